@@ -1,0 +1,72 @@
+"""HP-AMD control toolbox: the high-performance active mass driver of Wang, Lee
+and Chen as python-control models, its instantaneous optimal direct output
+feedback and closed-loop analysis.
+
+Everything is SI; the paper's kgf-based values enter through
+:mod:`control_design.constants` (``r_paper_to_si``, ``kgf_to_newton``).
+"""
+
+from .closed_loop import (
+    EVALUATIONS,
+    ModalAnalysis,
+    Mode,
+    closed_loop_matrix,
+    closed_loop_modes,
+    closed_loop_statespace,
+    foh_closed_loop,
+    modal_analysis,
+    uncontrolled_modes,
+    zoh_closed_loop,
+)
+from .constants import (
+    DEFAULT_SAMPLING_PERIOD,
+    PAPER_AMD_MASS_KG,
+    PAPER_CASES,
+    STANDARD_GRAVITY,
+    TABLE_II,
+    kgf_to_newton,
+    newton_to_kgf,
+    r_paper_to_si,
+    r_si_to_paper,
+)
+from .discretize import FOHMatrices, foh_matrices, foh_statespace, zoh_matrices
+from .gain import (
+    GainConvergenceError,
+    GainDesign,
+    design_controller,
+    instantaneous_optimal_gain,
+)
+from .model import HPAMDModel
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "HPAMDModel",
+    "FOHMatrices",
+    "foh_matrices",
+    "foh_statespace",
+    "zoh_matrices",
+    "GainDesign",
+    "GainConvergenceError",
+    "design_controller",
+    "instantaneous_optimal_gain",
+    "EVALUATIONS",
+    "Mode",
+    "ModalAnalysis",
+    "closed_loop_matrix",
+    "closed_loop_modes",
+    "closed_loop_statespace",
+    "foh_closed_loop",
+    "zoh_closed_loop",
+    "modal_analysis",
+    "uncontrolled_modes",
+    "DEFAULT_SAMPLING_PERIOD",
+    "PAPER_AMD_MASS_KG",
+    "PAPER_CASES",
+    "STANDARD_GRAVITY",
+    "TABLE_II",
+    "kgf_to_newton",
+    "newton_to_kgf",
+    "r_paper_to_si",
+    "r_si_to_paper",
+]

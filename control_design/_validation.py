@@ -1,0 +1,102 @@
+"""Argument checks shared by the public functions.
+
+Each raises ``ValueError`` naming the offending parameter, so that the CLI can
+print it as a one-line message.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "check_positive",
+    "check_nonnegative",
+    "check_finite_array",
+    "check_square",
+    "check_symmetric",
+    "check_definite",
+    "check_choice",
+]
+
+
+def check_positive(name: str, value) -> float:
+    """Return ``value`` as float if it is finite and > 0, else raise."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x}")
+    if x <= 0:
+        raise ValueError(f"{name} must be positive, got {x}")
+    return x
+
+
+def check_nonnegative(name: str, value) -> float:
+    """Return ``value`` as float if it is finite and >= 0, else raise."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x}")
+    if x < 0:
+        raise ValueError(f"{name} must be non-negative, got {x}")
+    return x
+
+
+def check_finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
+    """Return ``value`` as a float array; raise on NaN/Inf or wrong rank."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric") from None
+    if ndim is not None and arr.ndim != ndim:
+        raise ValueError(f"{name} must be {ndim}-dimensional, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or Inf")
+    return arr
+
+
+def check_square(name: str, value, n: int | None = None) -> np.ndarray:
+    """Return a finite square matrix (of size ``n`` if given), else raise."""
+    arr = check_finite_array(name, value, ndim=2)
+    if arr.shape[0] != arr.shape[1]:
+        raise ValueError(f"{name} must be square, got shape {arr.shape}")
+    if n is not None and arr.shape[0] != n:
+        raise ValueError(f"{name} must be {n}x{n}, got shape {arr.shape}")
+    return arr
+
+
+def check_symmetric(name: str, arr: np.ndarray, rtol: float = 1e-10) -> np.ndarray:
+    """Raise unless ``arr`` is symmetric to ``rtol`` relative to its size."""
+    scale = max(np.max(np.abs(arr)), np.finfo(float).tiny)
+    if np.max(np.abs(arr - arr.T)) > rtol * scale:
+        raise ValueError(f"{name} must be symmetric")
+    return arr
+
+
+def check_definite(name: str, arr: np.ndarray, semi: bool = False) -> np.ndarray:
+    """Raise unless symmetric ``arr`` is positive (semi-)definite."""
+    check_symmetric(name, arr)
+    eig = np.linalg.eigvalsh((arr + arr.T) / 2)
+    scale = max(np.max(np.abs(eig)), np.finfo(float).tiny) if eig.size else 1.0
+    # Round-off tolerance so that e.g. a rank-deficient Q still counts as PSD.
+    tol = 1e-12 * scale * arr.shape[0]
+    if semi and np.min(eig) < -tol:
+        raise ValueError(f"{name} must be positive semidefinite "
+                         f"(smallest eigenvalue {np.min(eig):.3g})")
+    if not semi and np.min(eig) <= tol:
+        raise ValueError(f"{name} must be positive definite "
+                         f"(smallest eigenvalue {np.min(eig):.3g})")
+    return arr
+
+
+def check_choice(name: str, value, choices) -> str:
+    """Raise unless ``value`` is one of ``choices``."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}; "
+                         f"got {value!r}")
+    return value

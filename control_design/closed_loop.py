@@ -1,0 +1,306 @@
+"""Closed loops of a designed gain and their modal analysis (eqs. 19-22).
+
+Three evaluations of the same gain ``G``:
+
+* ``"foh"``: eq. (20), the paper's idealised law, in which ``u[k] = G y[k]``
+  acts on the first-order-hold model with the same ``z[k]`` it is computed
+  from (an implicit, instantaneous law);
+* ``"zoh"``: sampled data, the command computed from the sample ``y[k]`` and
+  held constant over ``[kΔt, (k+1)Δt)``: ``z[k+1] = (A + Γ G D) z[k]``;
+* ``"continuous"``: ``ż = (A_c + B_c G D) z``, the limit of both as Δt -> 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from ._validation import check_choice, check_positive, check_square
+from .discretize import zoh_matrices
+from .gain import GainDesign
+
+__all__ = [
+    "EVALUATIONS",
+    "Mode",
+    "ModalAnalysis",
+    "foh_closed_loop",
+    "zoh_closed_loop",
+    "continuous_closed_loop",
+    "closed_loop_matrix",
+    "closed_loop_statespace",
+    "modal_analysis",
+    "closed_loop_modes",
+    "uncontrolled_modes",
+]
+
+EVALUATIONS = ("foh", "zoh", "continuous")
+
+#: |z - 1| below which a discrete pole counts as the AMD's rigid-body pole.
+RIGID_BODY_TOL = 1e-8
+
+
+def foh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A_u, E_1, E_0)`` of eqs. (20)-(22) for the ground input.
+
+    ``z[k] = A_u z[k-1] + E_1 w[k] + E_0 w[k-1]`` (eq. 19).
+    """
+    fohm, model = design.foh, design.model
+    GD = design.state_gain
+    B1, _ = fohm.input_matrices(model.Bc)
+    lhs = np.eye(B1.shape[0]) - B1 @ GD
+    Au = np.linalg.solve(lhs, fohm.A - fohm.P2 @ model.Bc @ GD)
+    E1 = np.linalg.solve(lhs, (fohm.P1 + fohm.P2) @ model.Ec)
+    E0 = -np.linalg.solve(lhs, fohm.P2 @ model.Ec)
+    return Au, E1, E0
+
+
+def zoh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sampled-data loop ``z[k] = A_z z[k-1] + F_1 w[k] + F_0 w[k-1]``.
+
+    The command ``u[k-1] = G D z[k-1]`` is held over the interval while the
+    ground acceleration, a linearly interpolated record, enters by the exact
+    first-order hold of the same matrices.
+    """
+    fohm, model = design.foh, design.model
+    Ad, Bd = zoh_matrices(model.Ac, model.Bc, design.dt)
+    Az = Ad + Bd @ design.state_gain
+    F1 = fohm.Phi @ model.Ec
+    F0 = (fohm.P1 - fohm.Phi) @ model.Ec
+    return Az, F1, F0
+
+
+def continuous_closed_loop(design: GainDesign) -> np.ndarray:
+    """``A_c + B_c G D``: the same gain applied in continuous time."""
+    return design.model.Ac + design.model.Bc @ design.state_gain
+
+
+def closed_loop_matrix(design: GainDesign, evaluation: str = "foh") -> np.ndarray:
+    """The closed-loop system matrix of one evaluation (see module docs)."""
+    check_choice("evaluation", evaluation, EVALUATIONS)
+    if evaluation == "foh":
+        return foh_closed_loop(design)[0]
+    if evaluation == "zoh":
+        return zoh_closed_loop(design)[0]
+    return continuous_closed_loop(design)
+
+
+def closed_loop_statespace(design: GainDesign, evaluation: str = "foh") -> control.StateSpace:
+    """The closed loop built independently with python-control's tools.
+
+    The plant is discretised by ``control.sample_system`` (``"foh"`` or
+    ``"zoh"``) or kept continuous, restricted to the fed-back outputs, and
+    closed with ``control.feedback(plant, G, sign=+1)``.  Its poles serve as
+    a cross-check of :func:`closed_loop_matrix`.
+    """
+    check_choice("evaluation", evaluation, EVALUATIONS)
+    model = design.model
+    plant = control.ss(model.Ac, model.Bc, design.D, 0)
+    if evaluation != "continuous":
+        plant = control.sample_system(plant, design.dt, method=evaluation)
+    return control.feedback(plant, design.gain, sign=1)
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One closed-loop mode.
+
+    Attributes
+    ----------
+    frequency_hz : float
+        Undamped natural frequency ``|s| / 2π``.
+    damping_ratio : float
+        ``-Re(s) / |s|`` (a ratio, 0.2755 for 27.55 %).
+    s : complex
+        Continuous-time equivalent pole ``ln(z) / Δt`` (upper half plane).
+    z : complex or None
+        Discrete pole (None for a continuous evaluation).
+    structural_share : float
+        Fraction of the mode's kinetic energy in the frame (not the AMD).
+    """
+
+    frequency_hz: float
+    damping_ratio: float
+    s: complex
+    z: complex | None = None
+    structural_share: float = 1.0
+
+    def as_dict(self) -> dict:
+        return {"frequency_hz": float(self.frequency_hz),
+                "damping_ratio": float(self.damping_ratio)}
+
+
+@dataclass
+class ModalAnalysis:
+    """Closed-loop modes of one evaluation.
+
+    Attributes
+    ----------
+    modes : list of Mode
+        The structural modes, by increasing frequency.
+    rigid_body : list of complex
+        Poles at z = 1 (s = 0): the AMD position under velocity feedback.
+    extra : list of Mode
+        Every other pole (real poles, surplus or aliased pairs).
+    poles : ndarray
+        All poles (z for discrete, s for continuous).
+    spectral_radius : float
+        max |z| (discrete) or max Re(s) (continuous: the spectral abscissa).
+    stable : bool
+        All poles strictly inside the unit circle (left half plane), the
+        rigid-body pole excepted (it is marginal, not unstable).
+    evaluation : str
+    dt : float or None
+    """
+
+    modes: list[Mode]
+    rigid_body: list[complex]
+    extra: list[Mode]
+    poles: np.ndarray
+    spectral_radius: float
+    stable: bool
+    evaluation: str
+    dt: float | None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return np.array([m.frequency_hz for m in self.modes])
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        return np.array([m.damping_ratio for m in self.modes])
+
+    def as_dict(self) -> dict:
+        return {
+            "evaluation": self.evaluation,
+            "dt": self.dt,
+            "modes": [m.as_dict() for m in self.modes],
+            "rigid_body_poles": len(self.rigid_body),
+            "extra_modes": [m.as_dict() | {"s_real": m.s.real, "s_imag": m.s.imag}
+                            for m in self.extra],
+            "stable": bool(self.stable),
+            "spectral_radius": float(self.spectral_radius),
+        }
+
+
+def _structural_share(vectors: np.ndarray, masses: np.ndarray,
+                      structural: np.ndarray) -> np.ndarray:
+    # Kinetic-energy share of the structural DOFs in each eigenvector's
+    # velocity part: a mode-shape criterion that does not depend on how far
+    # the control has moved the frequencies.
+    n = masses.size
+    vel = np.abs(vectors[n:, :]) ** 2 * masses[:, None]
+    total = vel.sum(axis=0)
+    return vel[structural, :].sum(axis=0) / np.where(total > 0, total, 1.0)
+
+
+def modal_analysis(
+    A,
+    dt: float | None,
+    masses,
+    structural=None,
+    n_modes: int = 5,
+    evaluation: str = "",
+) -> ModalAnalysis:
+    """Identify structural modes from a closed-loop system matrix.
+
+    Parameters
+    ----------
+    A : array_like, shape (2n, 2n)
+        Discrete (``dt`` given) or continuous (``dt=None``) system matrix for
+        the state ``[x; ẋ]``.
+    dt : float or None
+        Sampling period; the equivalent continuous pole is ``s = ln z / Δt``.
+    masses : array_like, shape (n,)
+        Diagonal of the mass matrix, to weigh mode shapes.
+    structural : array_like of bool, shape (n,), optional
+        Which DOFs are structural (default: all but the first, the AMD).
+    n_modes : int
+        Number of structural modes to report.
+
+    Notes
+    -----
+    Complex pairs (Im s > 0) are ranked by their structural energy share and
+    the ``n_modes`` most structural are reported, sorted by frequency.  The
+    rigid-body pole (``|z - 1| < 1e-8`` or ``|s|`` below the same bound) and
+    all other poles are kept apart.  For ``Δt`` too large the principal branch
+    of ``ln z`` aliases frequencies above the Nyquist frequency ``1/(2Δt)``.
+    """
+    A = check_square("A", A)
+    masses = np.asarray(masses, dtype=float)
+    n = masses.size
+    if A.shape[0] != 2 * n:
+        raise ValueError(f"A must be {2 * n}x{2 * n} for {n} masses, got {A.shape}")
+    if structural is None:
+        structural = np.arange(n) > 0
+    if dt is not None:
+        dt = check_positive("dt", dt)
+    poles, vectors = np.linalg.eig(A)
+    share = _structural_share(vectors, masses, np.asarray(structural, bool))
+    if dt is None:
+        s = poles.astype(complex)
+        rigid = np.abs(s) < RIGID_BODY_TOL
+        radius = float(np.max(poles.real[~rigid])) if np.any(~rigid) else 0.0
+        stable = bool(np.all(poles.real[~rigid] < 0))
+    else:
+        s = np.log(poles.astype(complex)) / dt
+        rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+        radius = float(np.max(np.abs(poles)))
+        stable = bool(np.all(np.abs(poles[~rigid]) < 1.0))
+
+    def to_mode(i: int) -> Mode:
+        mag = abs(s[i])
+        return Mode(frequency_hz=mag / (2 * np.pi),
+                    damping_ratio=-s[i].real / mag if mag > 0 else 1.0,
+                    s=complex(s[i].real, abs(s[i].imag)),
+                    z=None if dt is None else complex(poles[i]),
+                    structural_share=float(share[i]))
+
+    # One member of each complex-conjugate pair of the system matrix.  A
+    # negative real z is a single pole (ln z has Im = π/Δt), not a pair.
+    imag = poles.imag / np.maximum(1.0, np.abs(poles))
+    upper = [i for i in range(len(poles)) if not rigid[i] and imag[i] > 1e-9]
+    others = [i for i in range(len(poles)) if not rigid[i] and abs(imag[i]) <= 1e-9]
+    ranked = sorted(upper, key=lambda i: -share[i])
+    chosen = sorted(ranked[:n_modes], key=lambda i: abs(s[i]))
+    extra = [to_mode(i) for i in sorted(ranked[n_modes:] + others, key=lambda i: abs(s[i]))]
+    return ModalAnalysis(
+        modes=[to_mode(i) for i in chosen],
+        rigid_body=[complex(p) for p in poles[rigid]],
+        extra=extra,
+        poles=poles,
+        spectral_radius=radius,
+        stable=stable,
+        evaluation=evaluation,
+        dt=dt,
+    )
+
+
+def closed_loop_modes(design: GainDesign, evaluation: str = "foh") -> ModalAnalysis:
+    """Closed-loop modal table of a design (Table II's quantities).
+
+    Parameters
+    ----------
+    design : GainDesign
+    evaluation : {"foh", "zoh", "continuous"}
+
+    Returns
+    -------
+    ModalAnalysis
+    """
+    A = closed_loop_matrix(design, evaluation)
+    dt = None if evaluation == "continuous" else design.dt
+    result = modal_analysis(A, dt, np.diag(design.model.M), evaluation=evaluation)
+    result.info.update(gain=design.gain.tolist(), iterations=design.iterations,
+                       outputs=design.outputs)
+    return result
+
+
+def uncontrolled_modes(model) -> ModalAnalysis:
+    """Modes of the bare frame (Table I), from its continuous state matrix."""
+    sys = model.uncontrolled_structure()
+    return modal_analysis(sys.A, None, np.diag(model.Ms),
+                          structural=np.ones(model.Ms.shape[0], bool),
+                          evaluation="uncontrolled")

@@ -1,0 +1,122 @@
+"""The paper's constants, as printed, and their one conversion to SI.
+
+Table I of Wang, Lee and Chen gives the structure in kgf-based units
+(kgf·s²/m, kgf·s/m, kgf/m), roof first.  This module is the single source of
+truth for those numbers: every other module takes the SI matrices from here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "STANDARD_GRAVITY",
+    "N_STOREYS",
+    "TABLE_I_MASS_KGF",
+    "TABLE_I_STIFFNESS_KGF",
+    "TABLE_I_DAMPING_KGF",
+    "TABLE_I_FREQUENCIES_HZ",
+    "TABLE_I_DAMPING_RATIOS",
+    "TABLE_II",
+    "PAPER_CASES",
+    "PAPER_AMD_MASS_KG",
+    "DEFAULT_SAMPLING_PERIOD",
+    "structure_matrices_si",
+    "kgf_to_newton",
+    "newton_to_kgf",
+    "r_paper_to_si",
+    "r_si_to_paper",
+]
+
+#: Standard gravity (m/s²), the factor between kgf and N.
+STANDARD_GRAVITY: float = 9.80665
+
+N_STOREYS: int = 5
+
+# Table I, rows and columns ordered roof (5f) first, as printed.
+TABLE_I_MASS_KGF = np.diag([82.02, 84.32, 84.32, 84.32, 84.68])  # kgf·s²/m
+TABLE_I_STIFFNESS_KGF = np.array(  # kgf/m
+    [
+        [513553.3, -525459.0, 12804.06, -24463.4, 112196.0],
+        [-525459.0, 1059683.0, -637327.0, 141584.6, -121829.0],
+        [12804.06, -637327.0, 1231284.0, -733543.0, 49065.2],
+        [-24463.4, 141584.6, -733543.0, 1174386.0, -594433.0],
+        [112196.0, -121829.0, 49065.2, -594433.0, 1247133.0],
+    ]
+)
+TABLE_I_DAMPING_KGF = np.array(  # kgf·s/m
+    [
+        [207.53, -293.99, 112.21, 1.1, -20.68],
+        [-293.99, 645.65, -468.21, 78.35, 88.75],
+        [112.21, -468.21, 674.68, -387.97, 27.05],
+        [1.1, 78.35, -387.97, 660.46, -482.53],
+        [-20.68, 88.75, 27.05, -482.53, 754.89],
+    ]
+)
+TABLE_I_FREQUENCIES_HZ = np.array([2.77, 9.75, 17.82, 20.55, 27.02])
+TABLE_I_DAMPING_RATIOS = np.array([0.0035, 0.0073, 0.0180, 0.050, 0.050])
+
+#: The paper's m_a for Table II and Figures 4-10 (kg).
+PAPER_AMD_MASS_KG: float = 400.0
+
+#: The paper's design cases: alpha -> R as printed (kgf-based units).
+PAPER_CASES: dict[int, float] = {1: 1e-5, 2: 1e-6, 4: 6e-7}
+
+#: Table II: alpha -> (frequencies in Hz, damping ratios); alpha None is
+#: "without control".
+TABLE_II: dict[int | None, tuple[np.ndarray, np.ndarray]] = {
+    None: (TABLE_I_FREQUENCIES_HZ, TABLE_I_DAMPING_RATIOS),
+    1: (np.array([2.69, 9.72, 17.83, 20.55, 27.03]),
+        np.array([4.19, 2.47, 2.68, 5.18, 5.06]) / 100),
+    2: (np.array([2.18, 8.81, 17.22, 20.33, 27.00]),
+        np.array([9.14, 12.80, 9.62, 6.00, 5.58]) / 100),
+    4: (np.array([1.49, 7.91, 16.37, 20.21, 26.93]),
+        np.array([27.55, 21.34, 13.46, 5.83, 5.85]) / 100),
+}
+
+#: The paper does not state its sampling period; 0.01 s reproduces Table II
+#: best (see docs/REPRODUCTION.md, "Choice of the sampling period").
+DEFAULT_SAMPLING_PERIOD: float = 0.01
+
+
+def _scale(value, factor: float):
+    scaled = np.asarray(value, dtype=float) * factor
+    return float(scaled) if scaled.ndim == 0 else scaled
+
+
+def kgf_to_newton(force_kgf):
+    """Convert a force (or any kgf-based coefficient) from kgf to N."""
+    return _scale(force_kgf, STANDARD_GRAVITY)
+
+
+def newton_to_kgf(force_n):
+    """Convert a force from N to kgf."""
+    return _scale(force_n, 1.0 / STANDARD_GRAVITY)
+
+
+def r_paper_to_si(r_paper: float) -> float:
+    """Convert the control weight R from the paper's units to SI.
+
+    The paper's index J = ZᵀQZ + uᵀRu is an energy in kgf·m with u in kgf.
+    In SI, Q scales by g (kgf -> N) and J by g, so with u_N = g·u_kgf the same
+    J needs ``R_SI = R_paper / g`` (units 1/N·m per N², i.e. m/N).
+    """
+    return float(r_paper) / STANDARD_GRAVITY
+
+
+def r_si_to_paper(r_si: float) -> float:
+    """Inverse of :func:`r_paper_to_si`."""
+    return float(r_si) * STANDARD_GRAVITY
+
+
+def structure_matrices_si() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Table I's (M_s, C_s, K_s) in kg, N·s/m and N/m, roof first.
+
+    Returns fresh copies, so callers may modify them.
+    """
+    g = STANDARD_GRAVITY
+    return (
+        TABLE_I_MASS_KGF * g,
+        TABLE_I_DAMPING_KGF * g,
+        TABLE_I_STIFFNESS_KGF * g,
+    )

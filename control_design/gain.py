@@ -1,0 +1,302 @@
+"""Instantaneous optimal direct output feedback: eq. (18) and section 3.3.
+
+The gain ``G`` (p x r) of ``u[k] = G y[k] = G D z[k]`` minimises the trace of
+``H`` of eq. (16); eq. (18) is its stationarity condition, solved by the
+relaxed fixed-point iteration of section 3.3.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validation import (
+    check_choice,
+    check_definite,
+    check_finite_array,
+    check_positive,
+    check_square,
+)
+from .constants import DEFAULT_SAMPLING_PERIOD, r_paper_to_si
+from .discretize import DISCRETIZATION_METHODS, FOHMatrices, foh_matrices
+from .model import HPAMDModel
+
+__all__ = [
+    "GainConvergenceError",
+    "GainDesign",
+    "DEFAULT_OUTPUTS",
+    "FEEDBACKS",
+    "eq18_update",
+    "instantaneous_optimal_gain",
+    "design_controller",
+]
+
+#: The paper's measured outputs: roof velocity and AMD velocity.
+DEFAULT_OUTPUTS = ("roof_velocity", "amd_velocity")
+FEEDBACKS = ("output", "state")
+_TINY = np.finfo(float).tiny
+
+
+class GainConvergenceError(RuntimeError):
+    """The iteration of section 3.3 did not meet its tolerance.
+
+    Attributes
+    ----------
+    iterations : int
+        Iterations performed.
+    last_change : float
+        Relative change of the gain in the last iteration.
+    """
+
+    def __init__(self, iterations: int, last_change: float, tol: float) -> None:
+        self.iterations = iterations
+        self.last_change = last_change
+        super().__init__(
+            f"gain iteration did not converge in {iterations} iterations: last "
+            f"relative change {last_change:.3g} > tol {tol:.3g} (try a smaller "
+            f"step factor lam or a larger max_iter)"
+        )
+
+
+def eq18_update(G: np.ndarray, B1: np.ndarray, Q: np.ndarray, R: np.ndarray,
+                D: np.ndarray) -> np.ndarray:
+    """The right-hand side of eq. (18), Ḡ(G), evaluated directly as printed.
+
+    This is the slow, literal form (explicit inverses of n x n matrices); the
+    iteration uses an equivalent low-rank form.  Tests compare the two.
+    """
+    n = B1.shape[0]
+    Tinv = np.eye(n) - B1 @ G @ D
+    T = np.linalg.inv(Tinv)
+    middle = Q + D.T @ G.T @ R @ G @ D
+    N = D @ T @ T.T @ D.T
+    return -np.linalg.solve(R, B1.T @ T.T @ middle @ T @ T.T @ D.T @ np.linalg.inv(N))
+
+
+class _ReducedEq18:
+    """Eq. (18) reduced to r x r and p x r algebra.
+
+    ``B1 G D`` has rank p, so by the Woodbury identity
+    ``T = (I - B1 G D)^-1 = I + B1 S^-1 G D`` with ``S = I_p - G a`` and
+    ``a = D B1``.  Then ``Tᵀ Dᵀ = Dᵀ X`` with ``X = I_r + Gᵀ S^-T aᵀ``,
+    ``T Tᵀ Dᵀ = Dᵀ X + B1 Y`` with ``Y = S^-1 G Σ X`` and ``Σ = D Dᵀ``, and
+    with ``Z = G (Σ X + a Y)``::
+
+        Ḡ = -R^-1 S^-T (Ψ X + Ω Y + aᵀ Gᵀ R Z) (Xᵀ Σ X)^-1
+
+    where ``Ψ = B1ᵀ Q Dᵀ`` and ``Ω = B1ᵀ Q B1`` are computed once.  No n x n
+    product is left in the loop, which keeps the design well under a
+    millisecond (numpy's per-call overhead dominates at these sizes).
+    """
+
+    def __init__(self, B1, Q, R, D):
+        self.a = D @ B1
+        self.aT = self.a.T
+        self.Sigma = D @ D.T
+        self.Psi = B1.T @ Q @ D.T
+        self.Omega = B1.T @ Q @ B1
+        self.R = R
+        self.Rinv = np.linalg.inv(R)
+        self.Ip = np.eye(B1.shape[1])
+        self.Ir = np.eye(D.shape[0])
+
+    def __call__(self, G):
+        S = self.Ip - G @ self.a
+        # p = 1 (one actuator) is the usual case: a scalar reciprocal saves a
+        # LAPACK call per iteration.
+        Sinv = 1.0 / S if S.shape == (1, 1) else np.linalg.inv(S)
+        SinvT = Sinv.T
+        X = self.Ir + G.T @ (SinvT @ self.aT)
+        SX = self.Sigma @ X
+        GSX = G @ SX
+        Y = Sinv @ GSX
+        Z = GSX + (G @ self.a) @ Y
+        rhs = self.Psi @ X + self.Omega @ Y + self.aT @ (G.T @ (self.R @ Z))
+        return np.linalg.solve(SX.T @ X, -(self.Rinv @ SinvT @ rhs).T).T
+
+
+def instantaneous_optimal_gain(
+    B1,
+    Q,
+    R,
+    D,
+    lam: float = 1.0,
+    tol: float = 1e-10,
+    max_iter: int = 10_000,
+) -> tuple[np.ndarray, int, float]:
+    """Solve eq. (18) by the iteration of section 3.3.
+
+    Parameters
+    ----------
+    B1 : array_like, shape (n, p)
+        ``(P1 + P2) B_c`` of eq. (11).
+    Q : array_like, shape (n, n)
+        State weight, symmetric positive semidefinite.
+    R : float or array_like, shape (p, p)
+        Control weight, symmetric positive definite (SI).
+    D : array_like, shape (r, n)
+        Output selection, ``y = D z``, full row rank.
+    lam : float
+        Step factor λ > 0 of step (4): ``G ← (G + λḠ)/(1 + λ)``.
+    tol : float
+        Tolerance ε > 0 of step (5), applied to the relative change
+        ``max|G⁽ⁱ⁺¹⁾ - G⁽ⁱ⁾| / max|G⁽ⁱ⁺¹⁾|``.
+    max_iter : int
+        Iteration limit.
+
+    Returns
+    -------
+    G : ndarray, shape (p, r)
+    iterations : int
+    last_change : float
+
+    Raises
+    ------
+    GainConvergenceError
+        If the tolerance is not met within ``max_iter`` iterations or the
+        iteration diverges.
+    """
+    B1 = check_finite_array("B1", B1, ndim=2)
+    n, p = B1.shape
+    Q = check_square("Q", Q, n)
+    check_definite("Q", Q, semi=True)
+    R = check_finite_array("R", np.atleast_2d(R), ndim=2)
+    R = check_square("R", R, p)
+    check_definite("R", R)
+    D = check_finite_array("D", D, ndim=2)
+    if D.shape[1] != n:
+        raise ValueError(f"D must have {n} columns, got shape {D.shape}")
+    if np.linalg.matrix_rank(D) < D.shape[0]:
+        raise ValueError("D must have full row rank")
+    lam = check_positive("lam", lam)
+    tol = check_positive("tol", tol)
+    if int(max_iter) != max_iter or max_iter < 1:
+        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+
+    update = _ReducedEq18(B1, Q, R, D)
+    G = np.zeros((p, D.shape[0]))
+    change = np.inf
+    for it in range(1, int(max_iter) + 1):
+        Gbar = update(G)
+        G_new = (G + lam * Gbar) / (1.0 + lam)
+        scale = float(abs(G_new).max())
+        if not np.isfinite(scale):
+            raise GainConvergenceError(it, float("inf"), tol)
+        change = float(abs(G_new - G).max()) / max(scale, _TINY)
+        G = G_new
+        if change <= tol:
+            return G, it, change
+    raise GainConvergenceError(int(max_iter), change, tol)
+
+
+@dataclass
+class GainDesign:
+    """A designed controller and everything needed to evaluate it.
+
+    Attributes
+    ----------
+    model : HPAMDModel
+    gain : ndarray, shape (p, r)
+        ``G`` in SI (N per unit of each output, e.g. N·s/m for velocities).
+    D : ndarray, shape (r, 12)
+        Output selection ``y = D z``.
+    outputs : list of str
+        Names of the fed-back states.
+    r : float
+        Control weight R in SI.
+    dt : float
+        Sampling period (s).
+    foh : FOHMatrices
+        Discretisation used for the design.
+    iterations : int
+    last_change : float
+    lam, tol : float
+    """
+
+    model: HPAMDModel
+    gain: np.ndarray
+    D: np.ndarray
+    outputs: list[str]
+    r: float
+    dt: float
+    foh: FOHMatrices
+    iterations: int
+    last_change: float
+    lam: float
+    tol: float
+    feedback: str = "output"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def B1(self) -> np.ndarray:
+        """``(P1 + P2) B_c`` (eq. 11)."""
+        return self.foh.input_matrices(self.model.Bc)[0]
+
+    @property
+    def state_gain(self) -> np.ndarray:
+        """``G D``: the gain on the full state (p x 12)."""
+        return self.gain @ self.D
+
+
+def design_controller(
+    model: HPAMDModel,
+    r: float | None = None,
+    *,
+    r_paper: float | None = None,
+    dt: float = DEFAULT_SAMPLING_PERIOD,
+    feedback: str = "output",
+    outputs: Sequence[str] | None = None,
+    lam: float = 1.0,
+    tol: float = 1e-10,
+    max_iter: int = 10_000,
+    discretization: str = "expm",
+) -> GainDesign:
+    """Design the instantaneous optimal (output or state) feedback gain.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+    r : float, optional
+        Control weight R in SI (m/N).  Exactly one of ``r`` and ``r_paper``.
+    r_paper : float, optional
+        R as printed in the paper (kgf-based units); ``r = r_paper / g``.
+    dt : float
+        Sampling period (s); default 0.01 s (see docs/REPRODUCTION.md).
+    feedback : {"output", "state"}
+        ``"output"``: ``y`` = the states named in ``outputs`` (default roof and
+        AMD velocity).  ``"state"``: ``D = I``.
+    outputs : sequence of str, optional
+        State names or aliases for output feedback.
+    lam, tol, max_iter :
+        See :func:`instantaneous_optimal_gain`.
+    discretization : {"expm", "series"}
+        How to evaluate eqs. (4)-(8).
+
+    Returns
+    -------
+    GainDesign
+    """
+    if not isinstance(model, HPAMDModel):
+        raise ValueError("model must be an HPAMDModel")
+    if (r is None) == (r_paper is None):
+        raise ValueError("give exactly one of r (SI) and r_paper (paper's units)")
+    r_si = check_positive("r", r) if r is not None else r_paper_to_si(
+        check_positive("r_paper", r_paper))
+    check_choice("feedback", feedback, FEEDBACKS)
+    check_choice("discretization", discretization, DISCRETIZATION_METHODS)
+    if feedback == "state":
+        if outputs is not None:
+            raise ValueError("outputs applies to feedback='output' only")
+        names = list(model.state_names)
+    else:
+        names = list(DEFAULT_OUTPUTS if outputs is None else outputs)
+    D = model.selection_matrix(names)
+    fohm = foh_matrices(model.Ac, dt, method=discretization)
+    B1, _ = fohm.input_matrices(model.Bc)
+    G, iterations, change = instantaneous_optimal_gain(
+        B1, model.Q, np.array([[r_si]]), D, lam=lam, tol=tol, max_iter=max_iter)
+    return GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,
+                      dt=fohm.dt, foh=fohm, iterations=iterations,
+                      last_change=change, lam=lam, tol=tol, feedback=feedback)

@@ -55,7 +55,8 @@ def _table2(args: argparse.Namespace) -> int:
     if args.json:
         print_json([{"alpha": c.alpha, "r_paper": c.r_paper,
                      "paper": [{"frequency_hz": f, "damping_ratio": z}
-                               for f, z in zip(c.paper_frequencies_hz, c.paper_damping_ratios)],
+                               for f, z in zip(c.paper_frequencies_hz, c.paper_damping_ratios,
+                                               strict=True)],
                      **{ev: c.ours[ev].as_dict()["modes"] for ev in EVALUATIONS}}
                     for c in cases])
     else:

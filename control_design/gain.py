@@ -117,6 +117,76 @@ class _ReducedEq18:
         return np.linalg.solve(SX.T @ X, -(self.Rinv @ SinvT @ rhs).T).T
 
 
+class _SingleInputEq18:
+    """Eq. (18) for one actuator (p = 1) and few outputs, in plain floats.
+
+    With p = 1 the reduced form collapses further (``Z = Y``, rank-one
+    ``X``) to a handful of r-vectors and one r x r solve.  At the paper's
+    r = 2, numpy's per-call overhead (about 1 µs a call, 20 calls an
+    iteration) costs more than the arithmetic, so this path is written with
+    Python floats; it is used for r <= 4 and checked against the literal
+    eq. (18) in the tests.
+    """
+
+    def __init__(self, B1, Q, R, D):
+        self.a = (D @ B1)[:, 0].tolist()
+        self.Sigma = (D @ D.T).tolist()
+        self.Psi = (B1.T @ Q @ D.T)[0].tolist()
+        self.Omega = float((B1.T @ Q @ B1)[0, 0])
+        self.R = float(R[0, 0])
+        self.r = len(self.a)
+
+    def __call__(self, g: list[float]) -> list[float]:
+        a, Sig, Psi, R, idx = self.a, self.Sigma, self.Psi, self.R, range(self.r)
+        ga = sum(gi * ai for gi, ai in zip(g, a, strict=True))
+        S = 1.0 - ga
+        Sg = [sum(Sig[i][j] * g[j] for j in idx) for i in idx]
+        gSg = sum(gi * si for gi, si in zip(g, Sg, strict=True))
+        c = gSg / S
+        Y = [(Sg[i] + c * a[i]) / S for i in idx]
+        pg = sum(pi * gi for pi, gi in zip(Psi, g, strict=True)) / S
+        k = self.Omega + ga * R
+        rhs = [-(Psi[i] + pg * a[i] + k * Y[i]) / (R * S) for i in idx]
+        c2 = gSg / (S * S)
+        N = [[Sig[i][j] + (Sg[i] * a[j] + a[i] * Sg[j]) / S + c2 * a[i] * a[j]
+              for j in idx] for i in idx]
+        return _solve_small(N, rhs)
+
+
+def _solve_small(N: list[list[float]], b: list[float]) -> list[float]:
+    # Gaussian elimination without pivoting: N = Xᵀ Σ X is symmetric
+    # positive definite whenever D has full row rank and X is regular.
+    n = len(b)
+    M = [row[:] + [b[i]] for i, row in enumerate(N)]
+    for col in range(n):
+        pivot_row = M[col]
+        for row in M[col + 1:]:
+            f = row[col] / pivot_row[col]
+            for cc in range(col, n + 1):
+                row[cc] -= f * pivot_row[cc]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        x[i] = (M[i][n] - sum(M[i][j] * x[j] for j in range(i + 1, n))) / M[i][i]
+    return x
+
+
+def _iterate_floats(update, r: int, lam: float, tol: float, max_iter: int):
+    g = [0.0] * r
+    w = 1.0 / (1.0 + lam)
+    change = float("inf")
+    for it in range(1, max_iter + 1):
+        gbar = update(g)
+        g_new = [(gi + lam * bi) * w for gi, bi in zip(g, gbar, strict=True)]
+        scale = max(abs(x) for x in g_new)
+        if not np.isfinite(scale):
+            raise GainConvergenceError(it, float("inf"), tol)
+        change = max(abs(x - y) for x, y in zip(g_new, g, strict=True)) / max(scale, _TINY)
+        g = g_new
+        if change <= tol:
+            return np.array([g]), it, change
+    raise GainConvergenceError(max_iter, change, tol)
+
+
 def instantaneous_optimal_gain(
     B1,
     Q,
@@ -175,6 +245,9 @@ def instantaneous_optimal_gain(
     if int(max_iter) != max_iter or max_iter < 1:
         raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
 
+    if p == 1 and D.shape[0] <= 4:
+        return _iterate_floats(_SingleInputEq18(B1, Q, R, D), D.shape[0], lam, tol,
+                               int(max_iter))
     update = _ReducedEq18(B1, Q, R, D)
     G = np.zeros((p, D.shape[0]))
     change = np.inf

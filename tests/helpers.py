@@ -1,0 +1,13 @@
+"""Shared test utilities (independent of the code under test)."""
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+
+def match_poles(p, q) -> float:
+    """Largest distance between two pole sets after optimal pairing."""
+    p, q = np.asarray(p, complex), np.asarray(q, complex)
+    assert p.shape == q.shape
+    cost = np.abs(p[:, None] - q[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    return float(cost[rows, cols].max())

@@ -98,5 +98,5 @@ def test_discretisation_inputs():
         foh_matrices([[1.0]], 0.01, method="bilinear")
     with pytest.raises(ValueError, match="Bc must have 1 rows"):
         zoh_matrices([[1.0]], np.ones((2, 1)), 0.01)
-    with pytest.raises(ValueError, match="A must be 12x12"):
+    with pytest.raises(ValueError, match="A must be at least 12x12"):
         modal_analysis(np.eye(4), 0.01, np.ones(6))

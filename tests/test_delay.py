@@ -123,3 +123,24 @@ def test_delay_aware_alpha4_full_sample_delay_meets_goal():
     assert np.all(modal.damping_ratios >= TABLE_I_DAMPING_RATIOS)
     paper = delayed_modes(d, paper_law(d, 0.01))
     assert not paper.stable
+
+
+def test_delay_aware_alpha4_el_centro_force_within_actuator():
+    # A plain step loop over the packaged El Centro record (read here with
+    # numpy, independently of the toolbox's readers) at Δt = 10 ms.
+    from pathlib import Path
+
+    import control_design
+    from control_design.constants import STANDARD_GRAVITY
+
+    csv = Path(control_design.__file__).parent / "data" / "elcentro_1940_ns.csv"
+    rec = np.genfromtxt(csv, delimiter=",", comments="#", skip_header=5)
+    t = np.arange(0.0, rec[-1, 0] + 1e-9, 0.01)
+    w = np.interp(t, rec[:, 0], rec[:, 1]) * STANDARD_GRAVITY
+    d = design_controller(HPAMDModel(alpha=4), r_paper=4e-7)
+    loop = delayed_loop(d.model, d.dt, delay_aware_law(d, 0.01))
+    xi, peak = np.zeros(loop.A.shape[0]), 0.0
+    for k in range(1, t.size):
+        xi = loop.A @ xi + loop.F1[:, 0] * w[k] + loop.F0[:, 0] * w[k - 1]
+        peak = max(peak, abs(float((loop.K @ xi)[0])))
+    assert peak <= 1500 * STANDARD_GRAVITY  # MTS 244.11: 1.5 t

@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 from helpers import match_poles
 
-from control_design import HPAMDModel, design_controller, zoh_closed_loop, zoh_matrices
+from control_design import (
+    HPAMDModel,
+    closed_loop_modes,
+    design_controller,
+    zoh_closed_loop,
+    zoh_matrices,
+)
 from control_design.constants import TABLE_I_DAMPING_RATIOS
 from control_design.delay import (
     delay_aware_law,
@@ -144,3 +150,20 @@ def test_delay_aware_alpha4_el_centro_force_within_actuator():
         xi = loop.A @ xi + loop.F1[:, 0] * w[k] + loop.F0[:, 0] * w[k - 1]
         peak = max(peak, abs(float((loop.K @ xi)[0])))
     assert peak <= 1500 * STANDARD_GRAVITY  # MTS 244.11: 1.5 t
+
+
+@pytest.mark.parametrize("evaluation", ["foh", "zoh"])
+def test_centring_spring_moves_rigid_body_pole_inside(evaluation):
+    # Velocity-only feedback leaves the AMD position at z = 1; a soft
+    # centring spring (0.2 Hz for the mass block alone) moves it inside.
+    ma = 400.0
+    for ka, rigid in [(0.0, 1), (ma * (2 * np.pi * 0.2) ** 2, 0)]:
+        d = design_controller(HPAMDModel(alpha=4, mass=ma, amd_stiffness=ka), r_paper=6e-7)
+        modal = closed_loop_modes(d, evaluation)
+        assert len(modal.rigid_body) == rigid
+        if ka:
+            assert modal.spectral_radius < 1.0 and modal.stable
+            # the centring changes the modal table only slightly
+            ref = closed_loop_modes(design_controller(HPAMDModel(alpha=4), r_paper=6e-7),
+                                    evaluation)
+            np.testing.assert_allclose(modal.frequencies_hz, ref.frequencies_hz, rtol=0.05)

@@ -1,0 +1,404 @@
+"""Ground motions: the bundled El Centro record, file readers, resampling, scaling.
+
+A :class:`GroundMotion` is a uniformly sampled ground acceleration in m/s²,
+starting at t = 0.  Records come from
+
+* the bundled El Centro 1940 N-S record (``load_record("elcentro")``),
+* PEER NGA ``.AT2`` files (:func:`read_at2`),
+* two-column (time, acceleration) text or CSV files (:func:`read_two_column`).
+
+The controller runs at its own sampling period, so a record is brought to it
+by :func:`resample` (linear interpolation: the record is then exactly the
+piecewise-linear input that the first-order hold of eq. (3) assumes) and, if
+wanted, scaled to a target peak ground acceleration by :func:`scale_to_pga`.
+
+Malformed files raise ``ValueError`` with the file name and line number.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ._validation import check_finite_array, check_positive
+from .constants import STANDARD_GRAVITY
+
+__all__ = [
+    "GroundMotion",
+    "UNITS",
+    "ELCENTRO_NAME",
+    "load_record",
+    "elcentro",
+    "read_at2",
+    "read_two_column",
+    "resample",
+    "scale_to_pga",
+    "units_factor",
+]
+
+#: Acceleration units accepted by the readers -> factor to m/s².
+UNITS: dict[str, float] = {
+    "g": STANDARD_GRAVITY,
+    "m/s2": 1.0,
+    "m/s^2": 1.0,
+    "m/s²": 1.0,
+    "m/s/s": 1.0,
+    "cm/s2": 0.01,
+    "cm/s^2": 0.01,
+    "cm/s²": 0.01,
+    "cm/s/s": 0.01,
+    "gal": 0.01,
+}
+
+ELCENTRO_NAME = "El Centro 1940 N-S"
+_ELCENTRO_FILE = "elcentro_1940_ns.csv"
+
+#: Largest relative deviation of one time step from the mean step that still
+#: counts as uniform sampling (printed times carry a few digits only).
+_UNIFORM_RTOL = 1e-3
+
+
+@dataclass(frozen=True)
+class GroundMotion:
+    """A uniformly sampled ground acceleration.
+
+    Parameters
+    ----------
+    name : str
+        Label for reports and figures.
+    dt : float
+        Sampling period (s), > 0.
+    accel : array_like, shape (n,)
+        Ground acceleration ẍ_g in m/s², finite, n >= 2; sample k is at
+        t = k·dt.  Stored as a read-only float array.
+    """
+
+    name: str
+    dt: float
+    accel: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "dt", check_positive("dt", self.dt))
+        accel = check_finite_array("accel", self.accel, ndim=1).copy()
+        if accel.size < 2:
+            raise ValueError(f"accel must have at least 2 samples, got {accel.size}")
+        accel.setflags(write=False)
+        object.__setattr__(self, "accel", accel)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.accel.size)
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times ``k·dt`` (s)."""
+        return self.dt * np.arange(self.accel.size)
+
+    @property
+    def duration(self) -> float:
+        """Time of the last sample (s)."""
+        return self.dt * (self.accel.size - 1)
+
+    @property
+    def pga(self) -> float:
+        """Peak ground acceleration max|ẍ_g| (m/s²)."""
+        return float(np.max(np.abs(self.accel)))
+
+    @property
+    def pga_time(self) -> float:
+        """Time of the first sample at the peak (s)."""
+        return float(self.dt * np.argmax(np.abs(self.accel)))
+
+    def __repr__(self) -> str:
+        return (f"GroundMotion(name={self.name!r}, dt={self.dt:g}, "
+                f"n_samples={self.n_samples}, pga={self.pga / STANDARD_GRAVITY:.4g} g)")
+
+
+def units_factor(units: str) -> float:
+    """Factor from ``units`` (see :data:`UNITS`, case-insensitive) to m/s²."""
+    key = str(units).strip().lower().replace(" ", "")
+    if key not in UNITS:
+        raise ValueError(f"units must be one of {', '.join(UNITS)}; got {units!r}")
+    return UNITS[key]
+
+
+def _read_lines(path: Path) -> list[str]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a text file ({exc.reason} at byte {exc.start})") from None
+    return text.splitlines()
+
+
+def _parse_float(token: str, path: Path, lineno: int) -> float:
+    try:
+        value = float(token)
+    except ValueError:
+        raise ValueError(f"{path}, line {lineno}: not a number: {token!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{path}, line {lineno}: value is not finite: {token!r}")
+    return value
+
+
+def _units_from_header(header: str) -> str | None:
+    # The acceleration column's name: "accel_g", "acc (m/s2)", "a [cm/s^2]".
+    fields = [f for f in re.split(r"[,;\t]|\s{2,}", header.strip()) if f]
+    if len(fields) < 2:
+        fields = header.split()
+    if len(fields) < 2:
+        return None
+    name = fields[-1].strip().lower()
+    bracket = re.search(r"[\(\[]\s*([^\)\]]+?)\s*[\)\]]", name)
+    candidates = [bracket.group(1)] if bracket else []
+    candidates.append(name.rsplit("_", 1)[-1])
+    for cand in candidates:
+        key = cand.replace(" ", "")
+        if key in UNITS:
+            return key
+    return None
+
+
+def read_two_column(path, units: str | None = None, name: str | None = None) -> GroundMotion:
+    """Read a two-column (time, acceleration) text or CSV file.
+
+    Parameters
+    ----------
+    path : path-like
+        Columns separated by commas, semicolons, tabs or spaces.  Lines
+        starting with ``#`` and blank lines are ignored; one header line
+        before the data is allowed.  Times must start anywhere, increase and
+        be uniform (to 0.1 %); the first sample is taken as t = 0.
+    units : str, optional
+        Acceleration units, one of :data:`UNITS`.  Default: taken from the
+        header's acceleration column (``accel_g``, ``acc (m/s2)``, ...); an
+        error if the header does not say.
+    name : str, optional
+        Record name (default: the file name).
+
+    Returns
+    -------
+    GroundMotion
+
+    Raises
+    ------
+    ValueError
+        Naming the file and line: no data, a non-numeric or non-finite
+        value, a row without exactly two columns, time not increasing or not
+        uniform, unknown or missing units.
+    """
+    path = Path(path)
+    header: tuple[int, str] | None = None
+    times: list[float] = []
+    values: list[float] = []
+    lines: list[int] = []
+    for lineno, raw in enumerate(_read_lines(path), 1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        fields = [f for f in re.split(r"[,;\s]+", line) if f]
+        if not times and header is None and re.search(r"[a-df-zA-DF-Z]", line) \
+                and not _looks_numeric(fields):
+            header = (lineno, line)
+            continue
+        if len(fields) != 2:
+            raise ValueError(f"{path}, line {lineno}: expected 2 columns (time, acceleration), "
+                             f"got {len(fields)}")
+        times.append(_parse_float(fields[0], path, lineno))
+        values.append(_parse_float(fields[1], path, lineno))
+        lines.append(lineno)
+    if len(times) < 2:
+        raise ValueError(f"{path}: no data (need at least 2 rows of time, acceleration; "
+                         f"found {len(times)})")
+    if units is None:
+        units = _units_from_header(header[1]) if header is not None else None
+        if units is None:
+            where = f"line {header[0]}" if header is not None else "no header"
+            raise ValueError(f"{path}: units of the acceleration not given and not found in "
+                             f"the header ({where}); pass units (one of {', '.join(UNITS)})")
+    try:
+        factor = units_factor(units)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    t = np.asarray(times)
+    steps = np.diff(t)
+    bad = np.flatnonzero(steps <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise ValueError(f"{path}, line {lines[i]}: time does not increase "
+                         f"({times[i - 1]:g} s, then {times[i]:g} s)")
+    # The median step is the reference, so the message names the first line
+    # that breaks the pattern rather than one skewed by it.
+    typical = float(np.median(steps))
+    bad = np.flatnonzero(np.abs(steps - typical) > _UNIFORM_RTOL * typical)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise ValueError(f"{path}, line {lines[i]}: non-uniform time step "
+                         f"{steps[i - 1]:g} s (typical step {typical:g} s)")
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    return GroundMotion(name=name or path.name, dt=float(dt),
+                        accel=np.asarray(values) * factor)
+
+
+def _looks_numeric(fields: list[str]) -> bool:
+    try:
+        [float(f) for f in fields]
+    except ValueError:
+        return False
+    return True
+
+
+_AT2_NPTS = re.compile(r"NPTS\s*=\s*(\d+)", re.IGNORECASE)
+_AT2_DT = re.compile(r"DT\s*=\s*([0-9.eE+-]+)", re.IGNORECASE)
+# The older NGA layout: "  4000    .01000    NPTS, DT".
+_AT2_OLD = re.compile(r"^\s*(\d+)\s+([0-9.eE+-]+)\s+NPTS\s*,\s*DT", re.IGNORECASE)
+
+
+def read_at2(path, units: str | None = None, name: str | None = None) -> GroundMotion:
+    """Read a PEER NGA ``.AT2`` acceleration file.
+
+    The format has four header lines (database, event and station, units,
+    ``NPTS=..., DT=... SEC`` or the older ``npts dt NPTS, DT``) followed by
+    the samples, several per line.
+
+    Parameters
+    ----------
+    path : path-like
+    units : str, optional
+        Overrides the units stated on line 3 (``UNITS OF G`` or ``CM/S/S``).
+    name : str, optional
+        Record name (default: line 2 of the header, else the file name).
+
+    Returns
+    -------
+    GroundMotion
+
+    Raises
+    ------
+    ValueError
+        Naming the file and line: a missing or malformed header, a
+        non-numeric or non-finite sample, a sample count other than NPTS.
+    """
+    path = Path(path)
+    lines = _read_lines(path)
+    if len(lines) < 4:
+        raise ValueError(f"{path}: no data (an AT2 file has 4 header lines and samples; "
+                         f"found {len(lines)} lines)")
+    spec = lines[3]
+    old = _AT2_OLD.match(spec)
+    if old:
+        npts_s, dt_s = old.groups()
+    else:
+        npts_m, dt_m = _AT2_NPTS.search(spec), _AT2_DT.search(spec)
+        if not (npts_m and dt_m):
+            raise ValueError(f"{path}, line 4: expected 'NPTS= n, DT= dt SEC', "
+                             f"got {spec.strip()!r}")
+        npts_s, dt_s = npts_m.group(1), dt_m.group(1)
+    npts = int(npts_s)
+    dt = _parse_float(dt_s, path, 4)
+    if units is None:
+        unit_line = lines[2].upper()
+        if "UNITS OF G" in unit_line or re.search(r"\bIN G\b", unit_line):
+            units = "g"
+        elif re.search(r"CM/S(EC)?/S(EC)?|CM/S(EC)?\^?2|\bGAL\b", unit_line):
+            units = "cm/s2"
+        else:
+            raise ValueError(f"{path}, line 3: units not recognised in {lines[2].strip()!r}; "
+                             f"pass units (one of {', '.join(UNITS)})")
+    try:
+        factor = units_factor(units)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    values: list[float] = []
+    last = 4
+    for lineno, raw in enumerate(lines[4:], 5):
+        for token in raw.split():
+            values.append(_parse_float(token, path, lineno))
+        if raw.strip():
+            last = lineno
+    if not values:
+        raise ValueError(f"{path}: no data after the 4 header lines")
+    if len(values) != npts:
+        raise ValueError(f"{path}, line {last}: {len(values)} samples, header (line 4) "
+                         f"says NPTS = {npts}")
+    if dt <= 0:
+        raise ValueError(f"{path}, line 4: DT must be positive, got {dt:g}")
+    label = name or lines[1].strip() or path.name
+    return GroundMotion(name=label, dt=dt, accel=np.asarray(values) * factor)
+
+
+def elcentro() -> GroundMotion:
+    """The bundled El Centro 1940 N-S record (1,560 samples at 0.02 s, in m/s²)."""
+    ref = resources.files("control_design") / "data" / _ELCENTRO_FILE
+    with resources.as_file(ref) as path:
+        record = read_two_column(path, units="g", name=ELCENTRO_NAME)
+    return record
+
+
+def load_record(spec: str = "elcentro", units: str | None = None) -> GroundMotion:
+    """A ground motion by name or path.
+
+    Parameters
+    ----------
+    spec : str
+        ``"elcentro"`` for the bundled record, or the path of a ``.AT2``
+        file or a two-column text/CSV file.
+    units : str, optional
+        Acceleration units of a file (see :func:`read_two_column`,
+        :func:`read_at2`).  The bundled record is in g; other units for it
+        are an error.
+
+    Returns
+    -------
+    GroundMotion
+    """
+    spec = str(spec)
+    if spec.lower() in ("elcentro", "el-centro", "el_centro"):
+        if units is not None and units_factor(units) != STANDARD_GRAVITY:
+            raise ValueError(f"units: the bundled El Centro record is in g, got {units!r}")
+        return elcentro()
+    path = Path(spec)
+    if not path.is_file():
+        raise ValueError(f"record: {spec!r} is neither 'elcentro' nor an existing file")
+    if path.suffix.lower() == ".at2":
+        return read_at2(path, units=units)
+    return read_two_column(path, units=units)
+
+
+def resample(record: GroundMotion, dt: float) -> GroundMotion:
+    """The record linearly interpolated at ``t = k·dt`` over its duration.
+
+    Linear interpolation makes the resampled record the same
+    piecewise-linear signal as the original when ``dt`` divides the
+    original step, so the first-order hold of eq. (3) sees exactly the
+    record.  A coarser ``dt`` skips the samples in between (and can miss
+    the peak).
+    """
+    if not isinstance(record, GroundMotion):
+        raise ValueError("record must be a GroundMotion")
+    dt = check_positive("dt", dt)
+    # A tolerance of 1e-9 steps keeps the last sample when duration/dt is an
+    # integer up to round-off.
+    n = int(math.floor(record.duration / dt + 1e-9)) + 1
+    if n < 2:
+        raise ValueError(f"dt = {dt:g} s is longer than the record ({record.duration:g} s)")
+    t = dt * np.arange(n)
+    return GroundMotion(name=record.name, dt=dt,
+                        accel=np.interp(t, record.time, record.accel))
+
+
+def scale_to_pga(record: GroundMotion, pga_g: float) -> GroundMotion:
+    """The record scaled so that its peak ground acceleration is ``pga_g`` (in g)."""
+    if not isinstance(record, GroundMotion):
+        raise ValueError("record must be a GroundMotion")
+    pga_g = check_positive("pga", pga_g)
+    if record.pga == 0:
+        raise ValueError(f"record {record.name!r} is zero everywhere; cannot scale its PGA")
+    factor = pga_g * STANDARD_GRAVITY / record.pga
+    return GroundMotion(name=f"{record.name} (PGA {pga_g:g} g)", dt=record.dt,
+                        accel=record.accel * factor)

@@ -1,0 +1,102 @@
+"""``hpamd simulate``: JSON keys, agreement with the library, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import control_design as cd
+from control_design.cli import main
+from control_design.constants import STANDARD_GRAVITY
+from control_design.metrics import METRIC_KEYS, PEAK_KEYS, response_metrics
+from control_design.records import load_record, scale_to_pga
+from control_design.response import simulate
+
+#: The documented JSON names (docs/RESPONSE.md); spelled out, not imported.
+DOCUMENTED_KEYS = {
+    "roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri", "amd_stroke_peak_m",
+    "actuator_stroke_peak_m", "force_peak_n", "force_peak_kgf", "power_peak_w",
+    "drift_peaks_m",
+}
+
+
+def run_json(capsys, *argv):
+    assert main(["simulate", *argv, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_simulate_json_keys_and_values(capsys):
+    doc = run_json(capsys, "--alpha", "4", "--mass", "400", "--r-paper", "6e-7")
+    assert set(PEAK_KEYS) == DOCUMENTED_KEYS and set(METRIC_KEYS) < DOCUMENTED_KEYS
+    for part in ("controlled", "uncontrolled", "reduction"):
+        assert set(doc[part]) == DOCUMENTED_KEYS
+    assert doc["evaluation"] == "zoh" and doc["dt"] == 0.01
+    assert doc["record"]["steps"] == 3119
+    assert doc["record"]["pga_g"] == pytest.approx(0.3188, abs=5e-5)
+    # The same numbers as the library with the same inputs.
+    design = cd.design_controller(cd.HPAMDModel(alpha=4, mass=400), r_paper=6e-7)
+    lib = response_metrics(simulate(design, load_record()))
+    for part in ("controlled", "uncontrolled"):
+        for key in METRIC_KEYS:
+            if lib[part][key] is None:
+                assert doc[part][key] is None
+            else:
+                assert doc[part][key] == pytest.approx(lib[part][key], rel=1e-12)
+    c = doc["controlled"]
+    assert c["force_peak_kgf"] == pytest.approx(c["force_peak_n"] / STANDARD_GRAVITY, rel=1e-12)
+    assert c["actuator_stroke_peak_m"] == pytest.approx(c["amd_stroke_peak_m"] / 4, rel=1e-12)
+
+
+def test_simulate_pga_scales_linearly(capsys):
+    # Linear system: peaks scale with the PGA, the SRI with its square,
+    # reductions not at all.
+    a = run_json(capsys, "--alpha", "2", "--r-paper", "1e-6", "--evaluation", "foh")
+    b = run_json(capsys, "--alpha", "2", "--r-paper", "1e-6", "--evaluation", "foh",
+                 "--pga", "0.6")
+    s = 0.6 / a["record"]["pga_g"]
+    assert b["controlled"]["force_peak_n"] == pytest.approx(s * a["controlled"]["force_peak_n"],
+                                                           rel=1e-9)
+    assert b["controlled"]["sri"] == pytest.approx(s ** 2 * a["controlled"]["sri"], rel=1e-9)
+    assert b["reduction"]["sri"] == pytest.approx(a["reduction"]["sri"], rel=1e-9)
+
+
+def test_simulate_record_file_and_history(tmp_path, capsys):
+    rec = scale_to_pga(load_record(), 0.25)
+    path = tmp_path / "rec.txt"
+    np.savetxt(path, np.column_stack([rec.time, rec.accel * 100]), header="t a")
+    hist = tmp_path / "hist.csv"
+    doc = run_json(capsys, "--alpha", "4", "--r-paper", "6e-7", "--record", str(path),
+                   "--units", "cm/s2", "--history", str(hist))
+    assert doc["record"]["pga_g"] == pytest.approx(0.25, rel=1e-9)
+    data = np.genfromtxt(hist, delimiter=",", names=True)
+    assert data.shape == (3119,)
+    assert np.max(np.abs(data["force_n"])) == pytest.approx(
+        doc["controlled"]["force_peak_n"], rel=1e-9)
+
+
+def test_simulate_text_output(capsys):
+    assert main(["simulate", "--alpha", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "peak hydraulic power (W)" in out and "reduction" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--record", "missing.csv"], "neither 'elcentro' nor an existing file"),
+    (["--pga", "-1"], "pga must be positive"),
+    (["--alpha", "3"], "--r-paper or --r is required"),
+])
+def test_simulate_bad_input(capsys, argv, message):
+    assert main(["simulate", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hpamd: error:") and message in err
+    assert err.count("\n") == 1
+
+
+def test_simulate_bad_record_file_names_file_and_line(tmp_path, capsys):
+    path = tmp_path / "bad.csv"
+    path.write_text("t,a_g\n0,0.1\n0.01,oops\n", encoding="utf-8")
+    assert main(["simulate", "--record", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "line 3" in err

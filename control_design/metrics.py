@@ -32,9 +32,17 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.integrate
 
-from .constants import newton_to_kgf
+from .constants import N_STOREYS, newton_to_kgf
+from .model import HPAMDModel
 from .records import GroundMotion
-from .response import DEFAULT_EVALUATION, Response, prepare_record, simulate, simulate_batch
+from .response import (
+    DEFAULT_EVALUATION,
+    BatchResponse,
+    Response,
+    prepare_record,
+    simulate,
+    simulate_batch,
+)
 
 __all__ = [
     "METRIC_KEYS",
@@ -77,30 +85,66 @@ def structural_response_index(resp: Response) -> float:
     return float(scipy.integrate.trapezoid(energy_history(resp), dx=resp.dt))
 
 
-def _peak(a: np.ndarray) -> float:
-    return float(np.max(np.abs(a)))
+def _peak(a: np.ndarray, axis=-1) -> np.ndarray:
+    return np.max(np.abs(a), axis=axis)
+
+
+def _batch_peak_metrics(batch: BatchResponse) -> list[dict]:
+    """:func:`peak_metrics` of every member of a batch, vectorised over it."""
+    states, force, w = batch.states, batch.force, batch.record.accel
+    n = HPAMDModel.n_dof
+    x_s, v_s = states[:, :, 1:1 + N_STOREYS], states[:, :, n + 1:n + 1 + N_STOREYS]
+    models = batch.models
+    ks = np.stack([m.Ks for m in models])
+    ms = np.stack([m.Ms for m in models])
+    alpha = np.array([m.alpha for m in models])
+    acc_rows = []
+    for m in models:
+        cy, dy = m.output_matrices()
+        row = m.output_names.index("roof_abs_accel")
+        acc_rows.append((cy[row], dy[row, 0], dy[row, 1]))
+    c_acc = np.stack([r[0] for r in acc_rows])
+    roof_acc = ((states @ c_acc[:, :, None])[:, :, 0]
+                + np.array([r[1] for r in acc_rows])[:, None] * force
+                + np.array([r[2] for r in acc_rows])[:, None] * w[None, :])
+    # Quadratic forms through matmul (BLAS), several times faster than einsum.
+    energy = 0.5 * (np.sum((x_s @ ks) * x_s, axis=2) + np.sum((v_s @ ms) * v_s, axis=2))
+    sri = scipy.integrate.trapezoid(energy, dx=batch.record.dt, axis=1)
+    stroke = states[:, :, 0] - states[:, :, 1]
+    power = force * (states[:, :, n] - states[:, :, n + 1]) / alpha[:, None]
+    drifts = np.diff(x_s[:, :, ::-1], axis=2, prepend=0.0)  # storey 1 (ground-1f) first
+    peaks = {
+        "roof_abs_accel_peak_m_s2": _peak(roof_acc),
+        "roof_disp_peak_m": _peak(x_s[:, :, 0]),
+        "sri": sri,
+        "amd_stroke_peak_m": _peak(stroke),
+        "actuator_stroke_peak_m": _peak(stroke) / alpha,
+        "force_peak_n": _peak(force),
+        "force_peak_kgf": newton_to_kgf(_peak(force)),
+        "power_peak_w": _peak(power),
+    }
+    drift_peaks = _peak(drifts, axis=1)
+    out = []
+    for i, design in enumerate(batch.designs):
+        row = {key: float(np.atleast_1d(peaks[key])[i]) for key in METRIC_KEYS}
+        if design is None:
+            row.update(dict.fromkeys(AMD_KEYS))
+        row["drift_peaks_m"] = drift_peaks[i].tolist()
+        row["stable"] = bool(batch.stable[i])
+        out.append(row)
+    return out
 
 
 def peak_metrics(resp: Response) -> dict:
     """The metrics of one response, keys :data:`PEAK_KEYS` (see module docs)."""
-    out = {
-        "roof_abs_accel_peak_m_s2": _peak(resp.roof_abs_accel),
-        "roof_disp_peak_m": _peak(resp.roof_displacement),
-        "sri": structural_response_index(resp),
-    }
-    if resp.controlled:
-        force = _peak(resp.force)
-        out.update(
-            amd_stroke_peak_m=_peak(resp.amd_stroke),
-            actuator_stroke_peak_m=_peak(resp.actuator_stroke),
-            force_peak_n=force,
-            force_peak_kgf=newton_to_kgf(force),
-            power_peak_w=_peak(resp.power),
-        )
-    else:
-        out.update(dict.fromkeys(AMD_KEYS))
-    out["drift_peaks_m"] = np.max(np.abs(resp.drifts), axis=0).tolist()
-    return out
+    batch = BatchResponse(designs=[resp.design], models=[resp.model],
+                          evaluation=resp.evaluation, record=resp.record,
+                          states=resp.states[None], force=resp.force[None],
+                          stable=np.array([resp.extra.get("stable", True)]),
+                          spectral_radius=np.array([resp.extra.get("spectral_radius", 1.0)]))
+    row = _batch_peak_metrics(batch)[0]
+    del row["stable"]
+    return row
 
 
 def reductions(controlled: dict, uncontrolled: dict) -> dict:
@@ -164,6 +208,8 @@ def batch_metrics(
     Returns
     -------
     list of dict
+        Keys :data:`PEAK_KEYS` and ``"stable"``; the metrics of an unstable
+        closed loop are NaN.
     """
     designs = list(designs)
     if int(chunk_size) != chunk_size or chunk_size < 1:
@@ -173,7 +219,7 @@ def batch_metrics(
     out: list[dict] = []
     for start in range(0, len(designs), int(chunk_size)):
         chunk = designs[start:start + int(chunk_size)]
-        out.extend(peak_metrics(r) for r in simulate_batch(chunk, record, evaluation))
+        out.extend(_batch_peak_metrics(simulate_batch(chunk, record, evaluation)))
         if progress is not None:
             progress(len(chunk))
     return out

@@ -49,6 +49,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "prepare_record",
+    "UNSTABLE_RADIUS",
 ]
 
 #: Evaluations with a time-domain recursion (``"continuous"`` has none).
@@ -56,6 +57,11 @@ RESPONSE_EVALUATIONS = ("foh", "zoh")
 
 #: The default evaluation of responses: it matches Table II best.
 DEFAULT_EVALUATION = "zoh"
+
+#: Spectral radius above which a closed loop counts as unstable.  The
+#: AMD's rigid-body pole sits at z = 1; 1e-6 of growth a step is a factor
+#: 1.003 over El Centro, far from the overflow of a truly unstable loop.
+UNSTABLE_RADIUS = 1.0 + 1e-6
 
 #: Steps per block of :func:`lifted_recursion`.  16 keeps each matrix
 #: product below the size at which OpenBLAS starts threads: on a busy
@@ -391,8 +397,12 @@ class BatchResponse:
     evaluation : str
     record : GroundMotion
     states : ndarray, shape (N, T, 12)
+        NaN for an unstable closed loop.
     force : ndarray, shape (N, T)
     models : list of HPAMDModel
+    stable : ndarray of bool, shape (N,)
+        Spectral radius of the recursion at most :data:`UNSTABLE_RADIUS`.
+    spectral_radius : ndarray, shape (N,)
     """
 
     designs: list
@@ -401,6 +411,8 @@ class BatchResponse:
     record: GroundMotion
     states: np.ndarray
     force: np.ndarray
+    stable: np.ndarray
+    spectral_radius: np.ndarray
 
     def __len__(self) -> int:
         return len(self.designs)
@@ -408,7 +420,9 @@ class BatchResponse:
     def __getitem__(self, i: int) -> Response:
         return Response(model=self.models[i], design=self.designs[i],
                         evaluation=self.evaluation, record=self.record,
-                        states=self.states[i], force=self.force[i])
+                        states=self.states[i], force=self.force[i],
+                        extra={"stable": bool(self.stable[i]),
+                               "spectral_radius": float(self.spectral_radius[i])})
 
     def __iter__(self):
         return (self[i] for i in range(len(self)))
@@ -444,8 +458,18 @@ def simulate(
     Returns
     -------
     Response
+
+    Raises
+    ------
+    ValueError
+        If the closed loop is unstable (spectral radius above
+        :data:`UNSTABLE_RADIUS`): for instance the zoh evaluation of a small R.
     """
-    return simulate_batch([design], record, evaluation, model=model, dt=dt)[0]
+    batch = simulate_batch([design], record, evaluation, model=model, dt=dt)
+    if not batch.stable[0]:
+        raise ValueError(f"the {evaluation} closed loop is unstable (spectral radius "
+                         f"{batch.spectral_radius[0]:.6f} > 1): increase R or reduce dt")
+    return batch[0]
 
 
 def simulate_batch(
@@ -458,9 +482,11 @@ def simulate_batch(
     """Earthquake responses of many designs at once.
 
     All designs share one sampling period (the record is resampled once).
-    ``None`` entries are the uncontrolled structure of ``model``.  Memory is
-    ``N x T x 12`` floats (300 MB for 1,000 El Centro responses);
-    :func:`control_design.metrics.batch_metrics` works in chunks instead.
+    ``None`` entries are the uncontrolled structure of ``model``.  Unstable
+    closed loops are not an error here: their histories are NaN and
+    ``stable`` is False.  Memory is ``N x T x 12`` floats (300 MB for 1,000
+    El Centro responses); :func:`control_design.metrics.batch_metrics` works
+    in chunks instead.
 
     Returns
     -------
@@ -482,8 +508,16 @@ def simulate_batch(
     F1 = np.stack([m[1] for m in mats])
     F0 = np.stack([m[2] for m in mats])
     K = np.stack([m[3] for m in mats])
-    states = lifted_recursion(A, F1, F0, rec.accel)
-    force = np.einsum("ntj,nj->nt", states, K)
+    # The uncontrolled frame is stable by Table I; its free AMD is a Jordan
+    # block at z = 1, whose computed eigenvalues are only √ε accurate.
+    radius = np.array([1.0 if d is None else float(np.max(np.abs(np.linalg.eigvals(a))))
+                       for d, a in zip(designs, A, strict=True)])
+    stable = radius <= UNSTABLE_RADIUS
+    with np.errstate(over="ignore", invalid="ignore"):  # unstable loops blow up
+        states = lifted_recursion(A, F1, F0, rec.accel)
+        states[~stable] = np.nan
+        force = np.einsum("ntj,nj->nt", states, K)
     models = [d.model if d is not None else model for d in designs]
     return BatchResponse(designs=designs, models=models, evaluation=evaluation,
-                         record=rec, states=states, force=force)
+                         record=rec, states=states, force=force, stable=stable,
+                         spectral_radius=radius)

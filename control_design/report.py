@@ -7,9 +7,11 @@ The whole output folder is written atomically.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 
+from ._html import markdown_to_html
 from ._io import atomic_directory, atomic_write_text
 from .constants import DEFAULT_SAMPLING_PERIOD
 from .reproduction import (
@@ -97,6 +99,11 @@ any Δt: the paper's eigenvalues are better explained by a sampled-data
 #: The report's sections, in order; later issues append to this list.
 SECTIONS: list[Callable[[Path, bool], str]] = [_header, _table2_section]
 
+# Issue 3: earthquake response, efficiency curves, Figures 4-11.
+from ._report_response import SECTIONS as _RESPONSE_SECTIONS  # noqa: E402
+
+SECTIONS.extend(_RESPONSE_SECTIONS)
+
 
 def reproduce(out, docs_path=None, progress: bool = True) -> Path:
     """Run every section into ``out`` (replaced atomically) and return it.
@@ -114,6 +121,11 @@ def reproduce(out, docs_path=None, progress: bool = True) -> Path:
     with atomic_directory(out) as tmp:
         text = "\n".join(section(tmp, progress) for section in SECTIONS)
         (tmp / "REPRODUCTION.md").write_text(text, encoding="utf-8")
+        (tmp / "REPRODUCTION.html").write_text(
+            markdown_to_html(text, "Reproduction of Wang, Lee and Chen, HP-AMD"),
+            encoding="utf-8")
     if docs_path is not None:
-        atomic_write_text(docs_path, text)
+        # Figures stay in the output folder: point the copy's links there.
+        rel = Path(os.path.relpath(out.resolve(), Path(docs_path).resolve().parent))
+        atomic_write_text(docs_path, text.replace("](figures/", f"]({rel.as_posix()}/figures/"))
     return out

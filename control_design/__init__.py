@@ -1,6 +1,6 @@
 """HP-AMD control toolbox: the high-performance active mass driver of Wang, Lee
 and Chen as python-control models, its instantaneous optimal direct output
-feedback and closed-loop analysis.
+feedback, closed-loop analysis and earthquake responses.
 
 Everything is SI; the paper's kgf-based values enter through
 :mod:`control_design.constants` (``r_paper_to_si``, ``kgf_to_newton``).
@@ -36,7 +36,10 @@ from .gain import (
     design_controller,
     instantaneous_optimal_gain,
 )
+from .metrics import batch_metrics, peak_metrics, response_metrics
 from .model import HPAMDModel
+from .records import GroundMotion, load_record, resample, scale_to_pga
+from .response import BatchResponse, Response, simulate, simulate_batch
 
 __version__ = "0.1.0"
 
@@ -69,4 +72,15 @@ __all__ = [
     "newton_to_kgf",
     "r_paper_to_si",
     "r_si_to_paper",
+    "GroundMotion",
+    "load_record",
+    "resample",
+    "scale_to_pga",
+    "Response",
+    "BatchResponse",
+    "simulate",
+    "simulate_batch",
+    "peak_metrics",
+    "response_metrics",
+    "batch_metrics",
 ]

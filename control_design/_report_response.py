@@ -21,7 +21,7 @@ from .constants import (
 )
 from .figures import figure4, figure5, figure6, figure7, figure8, figure9, figure10, figure11
 from .gain import design_controller
-from .metrics import peak_metrics, reductions
+from .metrics import energy_history, peak_metrics, reductions
 from .model import HPAMDModel
 from .records import load_record, resample, scale_to_pga
 from .response import simulate
@@ -247,10 +247,14 @@ def response_section(out: Path, progress: bool) -> str:
                [{"reading": label} | {k: v for k, v in row.items()} for label, row in sens
                 if row])
 
-    return _markdown(record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare)
+    e_bare = energy_history(bare).max()
+    peak_energy = {a: 1.0 - energy_history(r).max() / e_bare for a, r in responses.items()}
+    return _markdown(record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
+                     peak_energy)
 
 
-def _markdown(record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare) -> str:
+def _markdown(record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
+              peak_energy) -> str:
     grid = DEFAULT_R_GRID
     lines = [f"""## Earthquake response (section 4, Figures 4-11)
 
@@ -352,7 +356,9 @@ Findings:
   resonant energy of an El Centro response by far more than 20 %; the
   paper's SRI must be defined or normalised differently from the integral
   we use (its definition is one sentence), so SRI reductions are compared
-  for their trend only.
+  for their trend only.  Tried: the peak of the energy instead of its
+  integral gives {', '.join(_pct(peak_energy[a]) for a in (1, 2, 4))} for
+  α = 1, 2, 4, no closer to 20, 60, 89 %.
 * **The shape of the curves is reproduced** (figures below): efficiency rises
   with force to an optimum and falls beyond it, the optimum force grows with
   α, output and state feedback nearly coincide, and the mass effect

@@ -63,7 +63,7 @@ _ELCENTRO_FILE = "elcentro_1940_ns.csv"
 _UNIFORM_RTOL = 1e-3
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: identity, not element-wise, equality
 class GroundMotion:
     """A uniformly sampled ground acceleration.
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from ._validation import check_choice, check_finite_array, check_positive
 from .closed_loop import foh_closed_loop, zoh_closed_loop
-from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
+from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS, r_si_to_paper
 from .discretize import foh_matrices
 from .gain import GainDesign
 from .model import HPAMDModel
@@ -378,10 +378,9 @@ class Response:
         return np.diff(x, axis=1, prepend=0.0)
 
     def label(self) -> str:
+        """A legend label: the design's parameters, or "uncontrolled"."""
         if self.design is None:
             return "uncontrolled"
-        from .constants import r_si_to_paper
-
         return (f"α = {self.model.alpha:g}, m_a = {self.model.mass:g} kg, "
                 f"R = {r_si_to_paper(self.design.r):.3g}, {self.design.feedback} feedback, "
                 f"{self.evaluation}")
@@ -426,10 +425,6 @@ class BatchResponse:
 
     def __iter__(self):
         return (self[i] for i in range(len(self)))
-
-
-def _check_record(record: GroundMotion, dt: float) -> GroundMotion:
-    return prepare_record(record, dt)
 
 
 def simulate(
@@ -502,7 +497,7 @@ def simulate_batch(
     if len(periods) > 1:
         raise ValueError(f"designs must share one sampling period, got {sorted(periods)}")
     step = periods.pop() if periods else DEFAULT_SAMPLING_PERIOD
-    rec = _check_record(record, step)
+    rec = prepare_record(record, step)
     mats = [recursion_matrices(d, evaluation, model=model, dt=step) for d in designs]
     A = np.stack([m[0] for m in mats])
     F1 = np.stack([m[1] for m in mats])

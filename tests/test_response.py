@@ -226,3 +226,18 @@ def test_bad_arguments(designs, elcentro):
         simulate_batch([], elcentro)
     with pytest.raises(ValueError, match="shapes do not match"):
         lifted_recursion(np.eye(3), np.zeros(2), np.zeros(3), np.zeros(5))
+
+
+def test_unstable_loop_is_an_error_alone_and_nan_in_a_batch(designs, elcentro):
+    # R = 1e-7 is below the zoh stability limit of α = 4 (its spectral
+    # radius exceeds 1; the foh loop of the same gain is stable).
+    strong = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=1e-7)
+    A, *_ = recursion_matrices(strong, "zoh")
+    assert np.max(np.abs(np.linalg.eigvals(A))) > 1.0
+    with pytest.raises(ValueError, match="unstable"):
+        simulate(strong, elcentro, "zoh")
+    batch = simulate_batch([designs[4, "output"], strong], elcentro, "zoh")
+    assert batch.stable.tolist() == [True, False]
+    assert np.all(np.isnan(batch.states[1]))
+    assert np.all(np.isfinite(batch.states[0]))
+    assert simulate(strong, elcentro, "foh").states.shape == (3119, 12)

@@ -26,7 +26,9 @@ def _blas_threads_from_argv() -> str:
 
 
 _THREADS = _blas_threads_from_argv()
-if _THREADS != "default":  # must precede the first import of numpy
+if "numpy" in sys.modules:  # e.g. run by run_all.py after another benchmark
+    _THREADS = "as set when numpy was first imported"
+elif _THREADS != "default":  # must precede the first import of numpy
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = _THREADS
 

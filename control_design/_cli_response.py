@@ -10,7 +10,7 @@ from ._io import atomic_write_text
 from .cli import add_design_arguments, design_from_args, print_json
 from .constants import STANDARD_GRAVITY, r_si_to_paper
 from .metrics import METRIC_KEYS, response_metrics
-from .records import UNITS, load_record, scale_to_pga
+from .records import load_record, scale_to_pga
 from .response import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, simulate
 
 __all__ = ["register", "history_csv"]
@@ -36,8 +36,9 @@ def register(sub) -> None:
     p.add_argument("--record", default="elcentro",
                    help="'elcentro' (bundled El Centro 1940 N-S) or a .AT2 / two-column "
                         "(time, acceleration) file")
-    p.add_argument("--units", default=None, choices=sorted(UNITS),
-                   help="acceleration units of a record file (default: from its header)")
+    p.add_argument("--units", default=None, metavar="UNITS",
+                   help="acceleration units of a record file: g, m/s2, cm/s2 (= gal); "
+                        "default: from its header")
     p.add_argument("--pga", type=float, default=None, metavar="G",
                    help="scale the record to this peak ground acceleration (in g)")
     p.add_argument("--history", metavar="CSV", default=None,

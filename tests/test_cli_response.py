@@ -86,6 +86,8 @@ def test_simulate_text_output(capsys):
     (["--record", "missing.csv"], "neither 'elcentro' nor an existing file"),
     (["--pga", "-1"], "pga must be positive"),
     (["--alpha", "3"], "--r-paper or --r is required"),
+    (["--units", "furlongs"], "units"),
+    (["--alpha", "4", "--r-paper", "1e-7"], "unstable"),
 ])
 def test_simulate_bad_input(capsys, argv, message):
     assert main(["simulate", *argv]) == 2

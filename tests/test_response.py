@@ -77,7 +77,7 @@ def test_engine_equals_step_loop_uncontrolled(elcentro):
     assert np.all(resp.force == 0)
 
 
-@pytest.mark.parametrize("T", [1, 2, 3, 16, 17, 18, 129, 130, 400, 2049])
+@pytest.mark.parametrize("T", [1, 2, 3, 16, 17, 18, 129, 130, 400, 529, 2049])
 @pytest.mark.parametrize("block", [1, 5, 16])
 def test_engine_any_length_and_block(T, block):
     rng = np.random.default_rng(T + 1000 * block)

@@ -297,21 +297,23 @@ Data: `paper_numbers.csv`.
 The paper's designs may sit elsewhere on the curve than ours at the same
 printed R (its units, Δt and sampling of the law are not all stated).  Read at
 the paper's u_max instead, by interpolating our efficiency curves (Fig. 7) in
-log R:
+log R (the paper's value in brackets where it quotes one):
 
-| α | paper's u_max (kgf) | R giving it (zoh) | roof accel. red. | roof disp. red. | SRI red. |
-|---|---|---|---|---|---|""")
+| α | paper's u_max (kgf) | evaluation | R giving it | roof accel. red. | roof disp. red. \
+| SRI red. |
+|---|---|---|---|---|---|---|""")
+    p = PAPER_NUMBERS
+    quoted = {4: (p["alpha4_reduction_roof_abs_accel"], p["alpha4_reduction_roof_disp"])}
     for a in (1, 2, 4):
-        c = curves[f"α = {a}", "zoh"]
-        fm = force_matched_reductions(c, PAPER_NUMBERS["u_max_kgf"][a])
-        paper_acc = ({4: PAPER_NUMBERS["alpha4_reduction_roof_abs_accel"]}).get(a)
-        paper_disp = ({4: PAPER_NUMBERS["alpha4_reduction_roof_disp"]}).get(a)
-        acc = _pct(fm["roof_abs_accel_peak_m_s2"]) + (
-            f" ({_pct(paper_acc)})" if paper_acc else "")
-        disp = _pct(fm["roof_disp_peak_m"]) + (f" ({_pct(paper_disp)})" if paper_disp else "")
-        lines.append(f"| {a} | {PAPER_NUMBERS['u_max_kgf'][a]:.0f} | {_num(fm['r_paper'])} | "
-                     f"{acc} | {disp} | {_pct(fm['sri'])} "
-                     f"({_pct(PAPER_NUMBERS['reduction_sri'][a])}) |")
+        for ev in _EVALS:
+            fm = force_matched_reductions(curves[f"α = {a}", ev], p["u_max_kgf"][a])
+            acc, disp = _pct(fm["roof_abs_accel_peak_m_s2"]), _pct(fm["roof_disp_peak_m"])
+            if a in quoted:
+                acc += f" ({_pct(quoted[a][0])})"
+                disp += f" ({_pct(quoted[a][1])})"
+            lines.append(f"| {a} | {p['u_max_kgf'][a]:.0f} | {ev} | {_num(fm['r_paper'])} | "
+                         f"{acc} | {disp} | {_pct(fm['sri'])} "
+                         f"({_pct(p['reduction_sri'][a])}) |")
     lines.append("")
 
     # What we tried.

@@ -20,7 +20,18 @@ __all__ = [
     "TABLE_II",
     "PAPER_CASES",
     "PAPER_AMD_MASS_KG",
+    "ACTUATOR_CAPACITY_KGF",
     "DEFAULT_SAMPLING_PERIOD",
+    "PSI",
+    "GALLON_US",
+    "ACTUATOR_DYNAMIC_STROKE_M",
+    "ACTUATOR_STATIC_STROKE_M",
+    "ACTUATOR_PISTON_AREA_M2",
+    "ACTUATOR_SUPPLY_PRESSURE_PA",
+    "SERVO_VALVE_RATED_FLOW_M3_S",
+    "SERVO_VALVE_RATED_DROP_PA",
+    "servo_valve_velocity",
+    "ACTUATOR_VELOCITY_LIMIT_M_S",
     "structure_matrices_si",
     "kgf_to_newton",
     "newton_to_kgf",
@@ -58,6 +69,10 @@ TABLE_I_DAMPING_RATIOS = np.array([0.0035, 0.0073, 0.0180, 0.050, 0.050])
 
 #: The paper's m_a for Table II and Figures 4-10 (kg).
 PAPER_AMD_MASS_KG: float = 400.0
+
+#: Maximum dynamic load of the MTS 244.11 actuator (section 2.1: 1.5 t), in
+#: kgf; ``kgf_to_newton`` gives N.
+ACTUATOR_CAPACITY_KGF: float = 1500.0
 
 #: The paper's design cases: alpha -> R as printed (kgf-based units).
 PAPER_CASES: dict[int, float] = {1: 1e-5, 2: 1e-6, 4: 6e-7}
@@ -120,3 +135,48 @@ def structure_matrices_si() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         TABLE_I_DAMPING_KGF * g,
         TABLE_I_STIFFNESS_KGF * g,
     )
+
+
+# --- The MTS 244.11 actuator of section 2.1 (issue 5, docs/LIMITS.md) -------
+
+#: One pound-force per square inch in Pa, and one US gallon in m³ (exact).
+PSI: float = 6894.757293168361
+GALLON_US: float = 3.785411784e-3
+
+#: Maximum dynamic stroke of the piston, ±7.5 cm (±9 cm static), section 2.1.
+ACTUATOR_DYNAMIC_STROKE_M: float = 0.075
+ACTUATOR_STATIC_STROKE_M: float = 0.09
+#: Effective piston area, 7.5 cm², and working pressure, 3000 psi.
+ACTUATOR_PISTON_AREA_M2: float = 7.5e-4
+ACTUATOR_SUPPLY_PRESSURE_PA: float = 3000.0 * PSI
+
+#: The servo-valve is not named in the paper: assumed 10 gpm (37.9 L/min) at
+#: the 1000 psi valve drop at which servo-valves are rated (docs/LIMITS.md).
+SERVO_VALVE_RATED_FLOW_M3_S: float = 10.0 * GALLON_US / 60.0
+SERVO_VALVE_RATED_DROP_PA: float = 1000.0 * PSI
+
+
+def servo_valve_velocity(force_n: float,
+                         rated_flow: float = SERVO_VALVE_RATED_FLOW_M3_S,
+                         rated_drop: float = SERVO_VALVE_RATED_DROP_PA,
+                         supply: float = ACTUATOR_SUPPLY_PRESSURE_PA,
+                         area: float = ACTUATOR_PISTON_AREA_M2) -> float:
+    """Piston velocity (m/s) a fully open servo-valve sustains at a load force.
+
+    The load-flow law of a critically lapped four-way valve: the flow through
+    it is ``Q = Q_r sqrt(Δp / Δp_r)`` with the valve drop
+    ``Δp = p_s - |F| / A`` while the actuator does work, so
+    ``v = Q / A = (Q_r / A) sqrt((p_s - |F|/A) / Δp_r)``.
+    """
+    drop = supply - abs(float(force_n)) / area
+    if drop <= 0:
+        raise ValueError(f"force_n {force_n:g} N is at or above the stall force "
+                         f"{supply * area:g} N")
+    return rated_flow / area * (drop / rated_drop) ** 0.5
+
+
+#: Piston velocity limit (m/s): what the valve sustains while the actuator
+#: delivers its full rated 1.5 t, so that the force and velocity limits hold
+#: together (a rectangle inside the valve's load-flow parabola): 0.331 m/s.
+ACTUATOR_VELOCITY_LIMIT_M_S: float = servo_valve_velocity(ACTUATOR_CAPACITY_KGF
+                                                          * STANDARD_GRAVITY)

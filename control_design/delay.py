@@ -95,6 +95,11 @@ class DelayedLoop:
     """Closed loop ``ξ_k = A ξ_{k-1} + F_1 w_k + F_0 w_{k-1}``, ``u_k = K ξ_k``.
 
     ``ξ = [z; u_{k-1}; ...; u_{k-L}]``; the first 12 states are the plant's.
+    ``A = Phi + Gamma K``: ``Phi`` and ``Gamma`` are the open loop
+    ``ξ_k = Phi ξ_{k-1} + Gamma u_{k-1} + ...`` (the saturating engine of
+    :mod:`control_design.limits` clips ``u`` between the two).
+    ``end_slot`` is the index in ``ξ_{k-1}`` of the command acting at the end
+    of the step (None: the new command ``u_{k-1}`` itself).
     """
 
     A: np.ndarray
@@ -104,6 +109,9 @@ class DelayedLoop:
     dt: float
     delay: float
     n_in_flight: int
+    Phi: np.ndarray | None = None
+    Gamma: np.ndarray | None = None
+    end_slot: int | None = None
 
 
 def _gamma(model: HPAMDModel, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -178,7 +186,8 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw) -> DelayedLoop:
     F0[:n] = (f.P1 - f.Phi) @ model.Ec
     # u_k = K ξ_k, hence ξ_{k+1} = (Φ + Γ K) ξ_k + ground terms.
     return DelayedLoop(A=Phi + Gam @ K, F1=F1, F0=F0, K=K, dt=dt, delay=law.delay,
-                       n_in_flight=L)
+                       n_in_flight=L, Phi=Phi, Gamma=Gam,
+                       end_slot=None if m == 0 else slot(m))
 
 
 def paper_law(design: GainDesign, delay: float) -> DelayedLaw:

@@ -104,8 +104,9 @@ def _batch_peak_metrics(batch: BatchResponse) -> list[dict]:
         row = m.output_names.index("roof_abs_accel")
         acc_rows.append((cy[row], dy[row, 0], dy[row, 1]))
     c_acc = np.stack([r[0] for r in acc_rows])
+    through_pulley = force if batch.contact_force is None else force + batch.contact_force
     roof_acc = ((states @ c_acc[:, :, None])[:, :, 0]
-                + np.array([r[1] for r in acc_rows])[:, None] * force
+                + np.array([r[1] for r in acc_rows])[:, None] * through_pulley
                 + np.array([r[2] for r in acc_rows])[:, None] * w[None, :])
     # Quadratic forms through matmul (BLAS), several times faster than einsum.
     energy = 0.5 * (np.sum((x_s @ ks) * x_s, axis=2) + np.sum((v_s @ ms) * v_s, axis=2))
@@ -141,7 +142,9 @@ def peak_metrics(resp: Response) -> dict:
                           evaluation=resp.evaluation, record=resp.record,
                           states=resp.states[None], force=resp.force[None],
                           stable=np.array([resp.extra.get("stable", True)]),
-                          spectral_radius=np.array([resp.extra.get("spectral_radius", 1.0)]))
+                          spectral_radius=np.array([resp.extra.get("spectral_radius", 1.0)]),
+                          contact_force=None if "contact_force_n" not in resp.extra else
+                          np.asarray(resp.extra["contact_force_n"])[None])
     row = _batch_peak_metrics(batch)[0]
     del row["stable"]
     return row

@@ -345,10 +345,16 @@ class Response:
 
     @cached_property
     def roof_abs_accel(self) -> np.ndarray:
-        """ẍ_5 + ẍ_g (m/s²) from eq. (2) at the samples."""
+        """ẍ_5 + ẍ_g (m/s²) from eq. (2) at the samples.
+
+        A force acting through the pulley besides the actuator's (the end
+        stops of :mod:`control_design.limits`, ``extra["contact_force_n"]``)
+        is included.
+        """
         cy, dy = self.model.output_matrices()
         row = self.model.output_names.index("roof_abs_accel")
-        return self.states @ cy[row] + dy[row, 0] * self.force + dy[row, 1] * self.ground_accel
+        force = self.force + self.extra.get("contact_force_n", 0.0)
+        return self.states @ cy[row] + dy[row, 0] * force + dy[row, 1] * self.ground_accel
 
     @property
     def amd_stroke(self) -> np.ndarray:
@@ -412,6 +418,9 @@ class BatchResponse:
     force: np.ndarray
     stable: np.ndarray
     spectral_radius: np.ndarray
+    #: (N, T) forces through the pulley besides the actuator's (end stops),
+    #: in the roof acceleration only; None for none.
+    contact_force: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.designs)

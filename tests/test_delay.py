@@ -167,3 +167,29 @@ def test_centring_spring_moves_rigid_body_pole_inside(evaluation):
             ref = closed_loop_modes(design_controller(HPAMDModel(alpha=4), r_paper=6e-7),
                                     evaluation)
             np.testing.assert_allclose(modal.frequencies_hz, ref.frequencies_hz, rtol=0.05)
+
+
+@pytest.mark.parametrize("kind", ["paper", "delay-aware"])
+def test_delay_sweep_consistent_with_zoh_table_and_root_locus(paper_designs, kind):
+    # The continuation in τ against two independent identifications: at
+    # τ = 0 the zoh modal table, at τ = Δt the root locus in the gain
+    # (delayed_modes), for the first mode, the least-damped pole and stability.
+    from control_design.limit_studies import delay_sweep, law_for
+
+    d = paper_designs[4]
+    taus = np.linspace(0.0, 2 * d.dt, 41)
+    sweep = delay_sweep(d, taus, kind)
+    zoh = closed_loop_modes(d, "zoh")
+    assert sweep.first_mode_damping[0] == zoh.damping_ratios[0]
+    assert sweep.first_mode_frequency_hz[0] == zoh.frequencies_hz[0]
+    assert sweep.least_damping[0] == pytest.approx(zoh.damping_ratios.min(), abs=1e-12)
+    assert sweep.spectral_radius[0] < 1.0 and sweep.stable[0]
+    i = int(np.argmin(np.abs(taus - d.dt)))
+    ref = delayed_modes(d, law_for(d, d.dt, kind))
+    assert sweep.first_mode_damping[i] == pytest.approx(ref.damping_ratios[0], abs=1e-9)
+    assert sweep.least_damping[i] == pytest.approx(ref.damping_ratios.min(), abs=1e-9)
+    assert sweep.stable[i] == ref.stable
+    if not ref.stable:
+        assert sweep.spectral_radius[i] == pytest.approx(ref.spectral_radius, rel=1e-12)
+    with pytest.raises(ValueError, match="delays must increase strictly from 0"):
+        delay_sweep(d, [0.001, 0.002])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ._cli_limits import add_loop_arguments, loop_from_args, loop_json
 from .cli import add_design_arguments, design_from_args, modal_table_text, print_json
 from .closed_loop import EVALUATIONS, closed_loop_modes
 from .constants import DEFAULT_SAMPLING_PERIOD
@@ -17,6 +18,7 @@ def register(sub) -> None:
     p.add_argument("--evaluation", choices=EVALUATIONS, default="zoh",
                    help="foh: eq. (20), the paper's idealised law; zoh: sampled "
                         "data (default); continuous: the gain in continuous time")
+    add_loop_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_modal)
 
@@ -35,16 +37,32 @@ def register(sub) -> None:
 
 def _modal(args: argparse.Namespace) -> int:
     design = design_from_args(args)
-    modal = closed_loop_modes(design, args.evaluation)
+    setup = loop_from_args(args, design)
+    if setup.law is not None:
+        if args.evaluation != "zoh":
+            raise ValueError("--delay and --design delay-aware need --evaluation zoh "
+                             "(a delayed command is sampled data)")
+        from .delay import delayed_modes
+
+        modal = delayed_modes(setup.evaluated, setup.law)
+        modal.evaluation = "zoh"
+    else:
+        modal = closed_loop_modes(setup.evaluated, args.evaluation)
     if args.json:
         doc = modal.as_dict()
         doc.update(gain=design.gain.ravel().tolist(), outputs=design.outputs,
                    iterations=design.iterations, r_si=design.r,
                    alpha=design.model.alpha, mass=design.model.mass,
                    coupling=design.model.coupling, feedback=design.feedback)
+        doc.update(loop_json(setup))
         print_json(doc)
     else:
         print(modal_table_text(design, modal))
+        if setup.law is not None:
+            print(f" delay τ = {setup.delay:g} s, {setup.law_kind} law, command gains "
+                  f"{[round(float(g), 6) for g in setup.law.command_gains]}")
+        if not setup.perturbation.is_nominal:
+            print(f" evaluated on the perturbed frame: {setup.perturbation.label()}")
     return 0
 
 

@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from ._cli_limits import add_loop_arguments, loop_from_args, loop_json
 from ._io import atomic_write_text
 from .cli import add_design_arguments, design_from_args, print_json
 from .constants import STANDARD_GRAVITY, r_si_to_paper
@@ -43,6 +44,7 @@ def register(sub) -> None:
                    help="scale the record to this peak ground acceleration (in g)")
     p.add_argument("--history", metavar="CSV", default=None,
                    help="also write the time histories to this CSV file")
+    add_loop_arguments(p, simulate=True)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_simulate)
 
@@ -74,11 +76,32 @@ def _cell(value) -> str:
 
 def _simulate(args: argparse.Namespace) -> int:
     design = design_from_args(args)
+    setup = loop_from_args(args, design)
     record = load_record(args.record, units=args.units)
     if args.pga is not None:
         record = scale_to_pga(record, args.pga)
-    resp = simulate(design, record, args.evaluation)
-    bare = simulate(None, resp.record, args.evaluation, model=design.model, dt=design.dt)
+    limited = (setup.law is not None or setup.limits is not None
+               or args.noise is not None)
+    saturation = None
+    if limited:
+        from .limits import saturation_metrics, simulate_limited
+        from .response import prepare_record
+        from .robustness import sensor_noise
+
+        if args.evaluation != "zoh":
+            raise ValueError("--delay, --design delay-aware, --limits and --noise need "
+                             "--evaluation zoh (sampled data)")
+        noise = None
+        if args.noise is not None:
+            n = prepare_record(record, design.dt).n_samples
+            noise = sensor_noise(n, args.noise, len(design.outputs), args.seed)
+        resp = simulate_limited(setup.evaluated, record, setup.limits, setup.law,
+                                noise=noise)
+        if setup.limits is not None:
+            saturation = saturation_metrics(resp)
+    else:
+        resp = simulate(setup.evaluated, record, args.evaluation)
+    bare = simulate(None, resp.record, args.evaluation, model=setup.bare_model, dt=design.dt)
     metrics = response_metrics(resp, bare)
     if args.history:
         atomic_write_text(args.history, history_csv(resp, bare))
@@ -91,6 +114,10 @@ def _simulate(args: argparse.Namespace) -> int:
         "r_paper": r_si_to_paper(design.r),
         "dt": design.dt,
         "evaluation": args.evaluation,
+        **loop_json(setup),
+        "limits": None if setup.limits is None else setup.limits.as_dict(),
+        "noise_rms_m_s": args.noise,
+        "saturation": saturation,
         "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
                    "pga_g": record.pga / STANDARD_GRAVITY, "steps": resp.states.shape[0]},
         **metrics,

@@ -56,8 +56,15 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def design_from_args(args: argparse.Namespace) -> GainDesign:
-    """Build the model and design the gain from :func:`add_design_arguments`."""
-    model = HPAMDModel(alpha=args.alpha, mass=args.mass, coupling=args.coupling)
+    """Build the model and design the gain from :func:`add_design_arguments`.
+
+    A centring device of the issue 5 options (``--centering``, see
+    :mod:`control_design._cli_limits`) is part of the model designed for.
+    """
+    from ._cli_limits import centring_from_args
+
+    model = centring_from_args(args, HPAMDModel(alpha=args.alpha, mass=args.mass,
+                                                coupling=args.coupling))
     if args.r_si is not None:
         return design_controller(model, r=args.r_si, dt=args.dt, feedback=args.feedback,
                                  lam=args.lam, tol=args.tol)

@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -21,7 +22,7 @@ import numpy as np
 
 from ._validation import check_choice, check_finite_array
 from .closed_loop import RIGID_BODY_TOL, closed_loop_modes
-from .constants import r_si_to_paper
+from .constants import N_STOREYS, r_si_to_paper
 from .delay import DelayedLaw, delay_aware_law, delayed_loop, paper_law
 from .gain import GainDesign
 
@@ -139,3 +140,298 @@ def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
     return DelaySweep(design=design, law=law, delays=delays, first_mode_frequency_hz=freq,
                       first_mode_damping=zeta, least_damping=least, spectral_radius=radius,
                       stable=stable, info={"r_paper": r_si_to_paper(design.r)})
+
+
+# --- Which α really helps (issue 5, item 4) ----------------------------------
+
+#: α of the study, and R as R_1 / α² with R_1 on this grid (paper's units):
+#: the paper's own R (1e-5, 1e-6, 6e-7 for α = 1, 2, 4) follow 1/α² roughly,
+#: and with the momentum coupling R_1/α² is exactly the α = 1 design (docs).
+ALPHA_STUDY_ALPHAS = tuple(range(1, 9))
+ALPHA_STUDY_R1_GRID = np.geomspace(1e-3, 1e-7, 21)
+CURVE_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri")
+
+
+@dataclass
+class AlphaStudy:
+    """Reductions against α at the actuator's limits, for each coupling.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per (coupling, α, R): ``coupling``, ``alpha``, ``r_paper``,
+        ``stable``, the metrics with limits (``reduction_*``, peaks, seconds
+        of saturation) and ``within_limits`` (the linear response respects
+        every limit, so no saturation happens).
+    best : dict
+        ``best[coupling][key]``: per α, the best reduction of ``key`` over R
+        with the limits on (saturation allowed), and
+        ``best_within[coupling][key]`` the best among designs within limits.
+    """
+
+    rows: list
+    alphas: tuple
+    limits: object
+    best: dict = field(default_factory=dict)
+    best_within: dict = field(default_factory=dict)
+
+
+def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_ALPHAS,
+                r1_grid: Sequence[float] = ALPHA_STUDY_R1_GRID,
+                couplings: Sequence[str] = ("paper", "momentum"),
+                mass: float | None = None) -> AlphaStudy:
+    """The α study: every (coupling, α, R) under ``record`` with ``limits``.
+
+    Parameters
+    ----------
+    record : GroundMotion, optional
+        Default El Centro.
+    limits : ActuatorLimits, optional
+        Default the MTS 244.11.
+    alphas : sequence of int
+    r1_grid : sequence of float
+        R = R_1 / α² (paper's units).
+    couplings : sequence of {"paper", "momentum"}
+    mass : float, optional
+        m_a (default 400 kg).
+    """
+    from .constants import PAPER_AMD_MASS_KG
+    from .gain import GainConvergenceError, design_controller
+    from .limits import MTS244, simulate_limited_batch
+    from .metrics import peak_metrics, reductions
+    from .model import HPAMDModel
+    from .records import load_record
+    from .response import prepare_record, simulate
+
+    limits = MTS244 if limits is None else limits
+    mass = PAPER_AMD_MASS_KG if mass is None else mass
+    record = prepare_record(load_record() if record is None else record, 0.01)
+    bare = peak_metrics(simulate(None, record, model=HPAMDModel(mass=mass)))
+    keys, designs = [], []
+    for coupling in couplings:
+        for alpha in alphas:
+            model = HPAMDModel(alpha=float(alpha), mass=mass, coupling=coupling)
+            for r1 in r1_grid:
+                r = float(r1) / alpha**2
+                try:
+                    designs.append(design_controller(model, r_paper=r))
+                except GainConvergenceError:
+                    continue
+                keys.append((coupling, int(alpha), r))
+    responses = simulate_limited_batch(designs, record, limits)
+    rows = []
+    for (coupling, alpha, r), resp in zip(keys, responses, strict=True):
+        stable = resp.extra["stable"]
+        m = peak_metrics(resp)
+        red = reductions(m, bare)
+        lin_force = float(np.max(np.abs(resp.command)))
+        row = {"coupling": coupling, "alpha": alpha, "r_paper": r, "stable": stable,
+               "engine": resp.engine,
+               "within_limits": bool(stable and resp.engine == "linear"),
+               "force_peak_kgf": m["force_peak_kgf"],
+               "command_peak_kgf": lin_force / 9.80665,
+               "actuator_stroke_peak_m": m["actuator_stroke_peak_m"],
+               "actuator_velocity_peak_m_s": float(np.max(np.abs(resp.actuator_velocity))),
+               "force_saturated_s": float(np.count_nonzero(resp.force_saturated) * resp.dt),
+               "velocity_limited_s": float(np.count_nonzero(resp.velocity_limited)
+                                           * resp.dt),
+               "end_stop_s": float(np.count_nonzero(resp.at_end_stop) * resp.dt)}
+        for key in CURVE_KEYS:
+            row[f"reduction_{key}"] = red[key] if stable else np.nan
+        rows.append(row)
+    study = AlphaStudy(rows=rows, alphas=tuple(int(a) for a in alphas), limits=limits)
+    for coupling in couplings:
+        study.best[coupling], study.best_within[coupling] = {}, {}
+        for key in CURVE_KEYS:
+            best, within = [], []
+            for alpha in study.alphas:
+                sel = [rw for rw in rows if rw["coupling"] == coupling and rw["alpha"] == alpha
+                       and rw["stable"]]
+                vals = [rw[f"reduction_{key}"] for rw in sel]
+                best.append(max(vals) if vals else np.nan)
+                inside = [rw[f"reduction_{key}"] for rw in sel if rw["within_limits"]]
+                within.append(max(inside) if inside else np.nan)
+            study.best[coupling][key] = np.array(best)
+            study.best_within[coupling][key] = np.array(within)
+    return study
+
+
+# --- Robustness (issue 5, item 5) --------------------------------------------
+
+#: Relative error of the storey stiffness and damping of the study.
+ROBUSTNESS_ERROR = 0.20
+#: RMS of the sensor noise on both velocities (m/s), and seeds per level.
+NOISE_LEVELS = (0.001, 0.005)
+NOISE_SEEDS = 5
+
+
+@dataclass
+class RobustnessStudy:
+    """A nominal design on perturbed frames and with noisy sensors.
+
+    Attributes
+    ----------
+    groups : dict
+        ``group name -> list of rows``, one row per case: ``label``,
+        ``stable``, ``spectral_radius``, ``first_mode_damping``,
+        ``least_damping`` (zoh modal table of the perturbed loop) and the
+        El Centro reductions (against the same perturbed frame uncontrolled)
+        and peak force.
+    nominal : dict
+        The row of the unperturbed case.
+    """
+
+    design: GainDesign
+    groups: dict
+    nominal: dict
+
+    def worst(self, group: str) -> dict:
+        """Worst value of each quantity over a group (min reductions, max force)."""
+        rows = self.groups[group]
+        out = {"cases": len(rows), "unstable": sum(not r["stable"] for r in rows),
+               "simulated": sum(bool(r.get("simulated", True)) for r in rows)}
+        for key in ("first_mode_damping", "least_damping") + tuple(
+                f"reduction_{k}" for k in CURVE_KEYS):
+            out[key] = float(np.nanmin([r[key] for r in rows]))
+        out["force_peak_kgf"] = float(np.nanmax([r["force_peak_kgf"] for r in rows]))
+        out["spectral_radius"] = float(np.nanmax([r["spectral_radius"] for r in rows]))
+        return out
+
+
+def _perturbation_groups(error: float) -> dict:
+    from .robustness import Perturbation
+
+    z = (0.0,) * N_STOREYS
+    groups = {"nominal": [Perturbation()]}
+    groups["uniform K and C"] = [Perturbation(stiffness=(sk * error,) * N_STOREYS,
+                                              damping=(sc * error,) * N_STOREYS)
+                                 for sk in (-1, 1) for sc in (-1, 1)]
+    one = []
+    for which in ("stiffness", "damping"):
+        for storey in range(N_STOREYS):
+            for sign in (-1, 1):
+                eps = list(z)
+                eps[storey] = sign * error
+                one.append(Perturbation(**{which: tuple(eps)}))
+    groups["one storey at a time"] = one
+    groups["every corner (2^10)"] = [
+        Perturbation(stiffness=tuple(error * np.array(signs[:N_STOREYS])),
+                     damping=tuple(error * np.array(signs[N_STOREYS:])))
+        for signs in itertools.product((-1, 1), repeat=2 * N_STOREYS)]
+    return groups
+
+
+def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_ERROR,
+                     noise_levels: Sequence[float] = NOISE_LEVELS,
+                     noise_seeds: int = NOISE_SEEDS, corner_responses: int = 64,
+                     seed: int = 5) -> RobustnessStudy:
+    """Evaluate ``design`` (made on the nominal frame) on perturbed frames and noise.
+
+    Parameters
+    ----------
+    design : GainDesign
+    record : GroundMotion, optional
+        Default El Centro.
+    error : float
+        ±error on each storey's stiffness and damping (0.2 = 20 %), see
+        :mod:`control_design.robustness` for how a full matrix is perturbed.
+    noise_levels : sequence of float
+        RMS of white noise on both measured velocities (m/s).
+    noise_seeds : int
+        Noise realisations per level.
+    corner_responses : int
+        Of the 2^10 vertices of the box, all are checked for stability and
+        damping; this many (drawn with ``seed``) also get an El Centro
+        response.
+
+    Notes
+    -----
+    Responses are linear (no actuator limits): the perturbations' effect
+    alone.  The worst case of a box need not be at a vertex; for these
+    smooth, nearly monotone dependences the vertices and the one-at-a-time
+    cases bracket it.
+    """
+    from .limits import simulate_limited_batch
+    from .metrics import _batch_peak_metrics, peak_metrics, reductions
+    from .records import load_record
+    from .response import BatchResponse, lifted_recursion, prepare_record, simulate
+    from .robustness import perturbed_model, sensor_noise, zoh_loop
+
+    record = prepare_record(load_record() if record is None else record, design.dt)
+    rng = np.random.default_rng(seed)
+    K = design.state_gain[0]
+    groups: dict[str, list] = {}
+    for name, perts in _perturbation_groups(float(error)).items():
+        models = [perturbed_model(design.model, p) for p in perts]
+        loops = [zoh_loop(m, K, design.dt) for m in models]
+        rows = []
+        for p, (A, _, _) in zip(perts, loops, strict=True):
+            poles = np.linalg.eigvals(A)
+            rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+            upper = poles[~rigid & (poles.imag > 1e-9)]
+            radius = float(np.abs(poles[~rigid]).max())
+            f, zeta = _damping(upper, design.dt)
+            rows.append({"group": name, "label": p.label(), "stable": radius < 1.0,
+                         "spectral_radius": radius,
+                         # The loop has exactly the five structural pairs, the
+                         # lowest in frequency is the first mode.
+                         "first_mode_damping": float(zeta[np.argmin(f)]),
+                         "least_damping": float(zeta.min()),
+                         **{f"reduction_{k}": np.nan for k in CURVE_KEYS},
+                         "force_peak_kgf": np.nan, "simulated": False})
+        pick = np.arange(len(perts))
+        if len(perts) > corner_responses:
+            pick = np.sort(rng.choice(len(perts), corner_responses, replace=False))
+        pick = [i for i in pick if rows[i]["stable"]]
+        if pick:
+            ctrl = _loop_metrics([loops[i] for i in pick], [models[i] for i in pick],
+                                 K, record, lifted_recursion, BatchResponse,
+                                 _batch_peak_metrics)
+            bare_loops = [zoh_loop(models[i], np.zeros_like(K), design.dt) for i in pick]
+            bare = _loop_metrics(bare_loops, [_bare(models[i]) for i in pick], None, record,
+                                 lifted_recursion, BatchResponse, _batch_peak_metrics)
+            for i, m, b in zip(pick, ctrl, bare, strict=True):
+                red = reductions(m, b)
+                rows[i].update({f"reduction_{k}": red[k] for k in CURVE_KEYS},
+                               force_peak_kgf=m["force_peak_kgf"], simulated=True)
+        groups[name] = rows
+    nominal = groups["nominal"][0]
+    # Sensor noise on the nominal frame, superposed on the El Centro response.
+    bare_nominal = peak_metrics(simulate(None, record, model=_bare(design.model)))
+    for level in noise_levels:
+        rows = []
+        for s in range(int(noise_seeds)):
+            noise = sensor_noise(record.n_samples, level, len(design.outputs), s)
+            m = peak_metrics(simulate_limited_batch([design], record, None, noise=noise)[0])
+            red = reductions(m, bare_nominal)
+            rows.append(nominal | {"group": f"sensor noise {1e3 * level:g} mm/s RMS",
+                                   "label": f"seed {s}",
+                                   **{f"reduction_{k}": red[k] for k in CURVE_KEYS},
+                                   "force_peak_kgf": m["force_peak_kgf"]})
+        groups[f"sensor noise {1e3 * level:g} mm/s RMS"] = rows
+    return RobustnessStudy(design=design, groups=groups, nominal=nominal)
+
+
+def _bare(model):
+    """The frame of ``model`` without its AMD device (the uncontrolled reference)."""
+    return type(model)(alpha=model.alpha, mass=model.mass, coupling=model.coupling,
+                       structure=(model.Ms, model.Cs, model.Ks))
+
+
+def _loop_metrics(loops, models, K, record, lifted_recursion, BatchResponse,
+                  batch_peak_metrics) -> list[dict]:
+    """Peak metrics of zoh loops ``(A, F1, F0)`` (u = K z, or none), in chunks."""
+    out = []
+    for start in range(0, len(loops), 64):
+        chunk = loops[start:start + 64]
+        states = lifted_recursion(np.stack([c[0] for c in chunk]),
+                                  np.stack([c[1] for c in chunk]),
+                                  np.stack([c[2] for c in chunk]), record.accel)
+        force = np.zeros(states.shape[:2]) if K is None else states @ K
+        batch = BatchResponse(designs=[None if K is None else True] * len(chunk),
+                              models=models[start:start + 64], evaluation="zoh",
+                              record=record, states=states, force=force,
+                              stable=np.ones(len(chunk), bool),
+                              spectral_radius=np.ones(len(chunk)))
+        out.extend(batch_peak_metrics(batch))
+    return out

@@ -337,11 +337,12 @@ def _first_binding(xi: np.ndarray, command: np.ndarray, alpha: np.ndarray,
     N, T, _ = xi.shape
     F, S, V = limits.bounds()
     first = np.full(N, T)
-    checks = (
-        (np.abs(command) > F, 1),  # u_k clipped: the sample after k differs
-        (np.abs(xi[:, :, 6] - xi[:, :, 7]) > (alpha * V)[:, None], 0),
-        (np.abs(xi[:, :, 0] - xi[:, :, 1]) > (alpha * S)[:, None], 0),
-    )
+    with np.errstate(over="ignore", invalid="ignore"):
+        checks = (
+            (np.abs(command) > F, 1),  # u_k clipped: the sample after k differs
+            (np.abs(xi[:, :, 6] - xi[:, :, 7]) > (alpha * V)[:, None], 0),
+            (np.abs(xi[:, :, 0] - xi[:, :, 1]) > (alpha * S)[:, None], 0),
+        )
     for mask, shift in checks:
         any_ = mask.any(axis=1)
         idx = np.argmax(mask, axis=1) + shift

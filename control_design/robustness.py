@@ -21,6 +21,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from ._validation import check_finite_array
 from .constants import N_STOREYS
@@ -36,6 +37,7 @@ __all__ = [
     "evaluate_on",
     "parse_perturbation",
     "sensor_noise",
+    "zoh_loop",
 ]
 
 
@@ -142,3 +144,25 @@ def sensor_noise(n_samples: int, rms: float, n_outputs: int = 2, seed: int = 0) 
     """White Gaussian measurement noise (samples x outputs), RMS ``rms`` (m/s)."""
     rng = np.random.default_rng(seed)
     return rng.normal(scale=float(rms), size=(int(n_samples), int(n_outputs)))
+
+
+def zoh_loop(model: HPAMDModel, state_gain, dt: float):
+    """``(A, F1, F0)`` of the zoh loop ``z_k = A z_{k-1} + F1 w_k + F0 w_{k-1}``.
+
+    The same loop as :func:`~control_design.closed_loop.zoh_closed_loop`
+    (command held, ground linearly interpolated), from one exponential of a
+    15 x 15 matrix instead of two larger ones: the study evaluates a
+    thousand frames, and the exponentials are its cost.
+    """
+    n = model.Ac.shape[0]
+    aug = np.zeros((n + 3, n + 3))
+    aug[:n, :n] = model.Ac
+    aug[:n, n] = model.Bc[:, 0]
+    aug[:n, n + 1] = model.Ec[:, 0]
+    aug[n + 1, n + 2] = 1.0 / dt  # w ramps from w_{k-1} by (w_k - w_{k-1}) over dt
+    E = scipy.linalg.expm(aug * dt)
+    Ad, Bd = E[:n, :n], E[:n, n]
+    F1 = E[:n, n + 2]
+    F0 = E[:n, n + 1] - E[:n, n + 2]
+    K = np.asarray(state_gain, float).reshape(-1)
+    return Ad + np.outer(Bd, K), F1, F0

@@ -31,6 +31,17 @@ __all__ = [
     "law_for",
     "DelaySweep",
     "delay_sweep",
+    "DriftStudy",
+    "drift_study",
+    "AlphaStudy",
+    "alpha_study",
+    "RobustnessStudy",
+    "robustness_study",
+    "BaselineStudy",
+    "baseline_study",
+    "CURVE_KEYS",
+    "NOISE_LEVELS",
+    "ROBUSTNESS_ERROR",
 ]
 
 #: ``--design``: the eq. (18) gain as designed, or with the in-flight commands.
@@ -61,9 +72,10 @@ class DelaySweep:
     first_mode_frequency_hz, first_mode_damping : ndarray, shape (n,)
         The first structural mode, followed from τ = 0 (the zoh modal table)
         by continuity in τ.
-    least_damping : ndarray, shape (n,)
+    least_damping, least_damped_frequency_hz : ndarray, shape (n,)
         The smallest damping ratio of any complex pole of the loop (negative
-        when it is unstable): no identification of modes needed.
+        when it is unstable), and that pole's frequency: no identification of
+        modes needed.
     spectral_radius : ndarray, shape (n,)
         max |z| of the loop, the AMD's rigid-body pole (z = 1) excluded.
     stable : ndarray of bool, shape (n,)
@@ -75,6 +87,7 @@ class DelaySweep:
     first_mode_frequency_hz: np.ndarray
     first_mode_damping: np.ndarray
     least_damping: np.ndarray
+    least_damped_frequency_hz: np.ndarray
     spectral_radius: np.ndarray
     stable: np.ndarray
     info: dict = field(default_factory=dict)
@@ -86,6 +99,7 @@ class DelaySweep:
                  "first_mode_frequency_hz": float(self.first_mode_frequency_hz[i]),
                  "first_mode_damping_ratio": float(self.first_mode_damping[i]),
                  "least_damping_ratio": float(self.least_damping[i]),
+                 "least_damped_frequency_hz": float(self.least_damped_frequency_hz[i]),
                  "spectral_radius": float(self.spectral_radius[i]),
                  "stable": bool(self.stable[i])}
                 for i, tau in enumerate(self.delays)]
@@ -122,7 +136,7 @@ def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
     zoh = closed_loop_modes(design, "zoh")
     current = complex(zoh.modes[0].z)
     n = delays.size
-    freq, zeta, least, radius = (np.empty(n) for _ in range(4))
+    freq, zeta, least, least_f, radius = (np.empty(n) for _ in range(5))
     stable = np.empty(n, bool)
     for i, tau in enumerate(delays):
         poles = np.linalg.eigvals(delayed_loop(design.model, design.dt,
@@ -133,12 +147,15 @@ def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
             current = complex(upper[np.argmin(np.abs(upper - current))])
         f, z = _damping(np.array([current]), design.dt)
         freq[i], zeta[i] = f[0], z[0]
-        least[i] = float(_damping(upper, design.dt)[1].min()) if upper.size else np.nan
+        f_all, z_all = _damping(upper, design.dt)
+        j = int(np.argmin(z_all))
+        least[i], least_f[i] = z_all[j], f_all[j]
         others = np.abs(poles[~rigid])
         radius[i] = float(others.max()) if others.size else 0.0
         stable[i] = bool(np.all(others < 1.0))
     return DelaySweep(design=design, law=law, delays=delays, first_mode_frequency_hz=freq,
-                      first_mode_damping=zeta, least_damping=least, spectral_radius=radius,
+                      first_mode_damping=zeta, least_damping=least,
+                      least_damped_frequency_hz=least_f, spectral_radius=radius,
                       stable=stable, info={"r_paper": r_si_to_paper(design.r)})
 
 
@@ -148,7 +165,7 @@ def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
 #: the paper's own R (1e-5, 1e-6, 6e-7 for α = 1, 2, 4) follow 1/α² roughly,
 #: and with the momentum coupling R_1/α² is exactly the α = 1 design (docs).
 ALPHA_STUDY_ALPHAS = tuple(range(1, 9))
-ALPHA_STUDY_R1_GRID = np.geomspace(1e-3, 1e-7, 21)
+ALPHA_STUDY_R1_GRID = np.geomspace(1e-3, 1e-7, 17)
 CURVE_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri")
 
 
@@ -323,7 +340,7 @@ def _perturbation_groups(error: float) -> dict:
 
 def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_ERROR,
                      noise_levels: Sequence[float] = NOISE_LEVELS,
-                     noise_seeds: int = NOISE_SEEDS, corner_responses: int = 64,
+                     noise_seeds: int = NOISE_SEEDS, corner_responses: int = 32,
                      seed: int = 5) -> RobustnessStudy:
     """Evaluate ``design`` (made on the nominal frame) on perturbed frames and noise.
 
@@ -435,3 +452,170 @@ def _loop_metrics(loops, models, K, record, lifted_recursion, BatchResponse,
                               spectral_radius=np.ones(len(chunk)))
         out.extend(batch_peak_metrics(batch))
     return out
+
+
+# --- Baselines (issue 5, item 6) ---------------------------------------------
+
+#: R grids (paper's units) of the baseline efficiency curves: the LQR's
+#: infinite-horizon index needs far larger R for the same force.
+BASELINE_R_GRID = np.geomspace(1e-4, 1e-7, 25)
+LQR_R_GRID = np.geomspace(1.0, 1e-7, 29)
+
+
+@dataclass
+class BaselineStudy:
+    """HP-AMD, discrete LQR, Den Hartog TMD and the bare frame under one record.
+
+    Attributes
+    ----------
+    curves : dict
+        ``label -> {"force_peak_kgf": array, "reduction_<key>": array,
+        "r_paper": array}`` over :data:`BASELINE_R_GRID` (zoh, linear).
+    table : list of dict
+        El Centro metrics of single designs: ``label``, the peak metrics,
+        reductions, AMD stroke.
+    tmd : TunedMassDamper
+    """
+
+    curves: dict
+    table: list
+    tmd: object
+
+
+def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
+                   lqr_r_grid=LQR_R_GRID, r_paper: float = 6e-7) -> BaselineStudy:
+    """Efficiency curves and El Centro metrics of the HP-AMD and the baselines.
+
+    Parameters
+    ----------
+    record : GroundMotion, optional
+        Default El Centro.
+    alpha : float
+        α of the HP-AMD and of the LQR's plant (both with the paper's coupling).
+    r_grid, lqr_r_grid : sequence of float
+        R (paper's units) of the HP-AMD's and of the LQR's curve.
+    r_paper : float
+        R of the single designs in the table.
+    """
+    from .baselines import den_hartog_tmd, lqr_design
+    from .constants import PAPER_AMD_MASS_KG
+    from .gain import GainConvergenceError, design_controller
+    from .metrics import batch_metrics, peak_metrics, reductions
+    from .model import HPAMDModel
+    from .records import load_record
+    from .response import prepare_record, simulate
+
+    record = prepare_record(load_record() if record is None else record, 0.01)
+    model = HPAMDModel(alpha=alpha)
+    bare = peak_metrics(simulate(None, record, model=model))
+    makers = {f"HP-AMD, output feedback (α = {alpha:g})":
+              (lambda r: design_controller(model, r_paper=r), r_grid),
+              f"discrete LQR, state feedback (α = {alpha:g})":
+              (lambda r: lqr_design(model, r_paper=r), lqr_r_grid)}
+    curves = {}
+    for label, (make, grid) in makers.items():
+        designs, rs = [], []
+        for r in grid:
+            try:
+                designs.append(make(float(r)))
+                rs.append(float(r))
+            except GainConvergenceError:
+                continue
+        metrics = batch_metrics(designs, record, "zoh")
+        curve = {"r_paper": np.array(rs),
+                 "force_peak_kgf": np.array([m["force_peak_kgf"] if m["stable"] else np.nan
+                                             for m in metrics])}
+        for key in CURVE_KEYS:
+            curve[f"reduction_{key}"] = np.array(
+                [reductions(m, bare)[key] if m["stable"] else np.nan for m in metrics])
+        curves[label] = curve
+    tmd = den_hartog_tmd(PAPER_AMD_MASS_KG)
+    tmd_resp = simulate(None, record, model=tmd.model)
+    rows = []
+
+    def add(label, resp, metrics=None):
+        m = peak_metrics(resp) if metrics is None else metrics
+        red = reductions(m, bare)
+        rows.append({"label": label, **{k: m[k] for k in CURVE_KEYS},
+                     **{f"reduction_{k}": red[k] for k in CURVE_KEYS},
+                     "force_peak_kgf": m["force_peak_kgf"],
+                     "amd_stroke_peak_m": float(np.max(np.abs(resp.amd_stroke)))
+                     if resp is not None else None})
+
+    rows.append({"label": "uncontrolled", **{k: bare[k] for k in CURVE_KEYS},
+                 **{f"reduction_{k}": 0.0 for k in CURVE_KEYS}, "force_peak_kgf": None,
+                 "amd_stroke_peak_m": None})
+    add(f"TMD, Den Hartog (m = {tmd.mass:g} kg, f = {tmd.frequency_ratio:.3f}·f_1, "
+        f"ζ = {tmd.damping_ratio:.3f})", tmd_resp)
+    hp = design_controller(model, r_paper=r_paper)
+    add(f"HP-AMD α = {alpha:g}, R = {r_paper:g}", simulate(hp, record, "zoh"))
+    lqr = lqr_design(model, r_paper=r_paper)
+    add(f"discrete LQR α = {alpha:g}, R = {r_paper:g}", simulate(lqr, record, "zoh"))
+    return BaselineStudy(curves=curves, table=rows, tmd=tmd)
+
+
+# --- Drift and centring (issue 5, item 3) ------------------------------------
+
+#: The offset of the drift study: 0.005 g, a baseline-uncorrected record.
+DRIFT_OFFSET_G = 0.005
+#: Centring frequencies of the study (Hz, the mass block alone), undamped.
+CENTERING_HZ = (0.2, 0.5)
+
+
+@dataclass
+class DriftStudy:
+    """Stroke histories with and without centring, and the modal tables.
+
+    Attributes
+    ----------
+    responses : dict
+        ``(record label, centring label) -> LimitedResponse`` (MTS limits on).
+    modal : dict
+        ``centring label -> ModalAnalysis`` (zoh).
+    drift_speed : float
+        Closed-form drift speed ``-α m_a a_0 / G_a`` of the uncentred design
+        under the offset (m/s).
+    offset : float
+        ``a_0`` (m/s²).
+    """
+
+    responses: dict
+    modal: dict
+    designs: dict
+    drift_speed: float
+    offset: float
+
+
+def drift_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
+                offset_g: float = DRIFT_OFFSET_G, centering_hz=CENTERING_HZ,
+                pad_seconds: float = 30.0) -> DriftStudy:
+    """The AMD stroke under El Centro and under the offset record, centred or not."""
+    from .constants import STANDARD_GRAVITY
+    from .drift import centered_model, offset_record
+    from .gain import design_controller
+    from .limits import MTS244, simulate_limited_batch
+    from .model import HPAMDModel
+    from .records import load_record
+    from .response import prepare_record
+
+    record = prepare_record(load_record() if record is None else record, 0.01)
+    a0 = offset_g * STANDARD_GRAVITY
+    base = HPAMDModel(alpha=alpha)
+    designs = {"velocity feedback only": design_controller(base, r_paper=r_paper)}
+    for f in centering_hz:
+        designs[f"centring {f:g} Hz"] = design_controller(centered_model(base, f),
+                                                          r_paper=r_paper)
+    records = {record.name: offset_record(record, 0.0, name=record.name,
+                                          pad_seconds=pad_seconds),
+               f"{record.name} + {offset_g:g} g offset":
+               offset_record(record, a0, pad_seconds=pad_seconds)}
+    responses = {}
+    for rlabel, rec in records.items():
+        batch = simulate_limited_batch(list(designs.values()), rec, MTS244)
+        for clabel, resp in zip(designs, batch, strict=True):
+            responses[rlabel, clabel] = resp
+    modal = {label: closed_loop_modes(d, "zoh") for label, d in designs.items()}
+    d0 = designs["velocity feedback only"]
+    g_a = d0.gain[0, d0.outputs.index("amd_velocity")]
+    return DriftStudy(responses=responses, modal=modal, designs=designs,
+                      drift_speed=-alpha * d0.model.mass * a0 / g_a, offset=a0)

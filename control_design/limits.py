@@ -133,7 +133,7 @@ class _Loop:
     noise_gain: np.ndarray  # (r,): G, on the measured outputs
 
 
-def _open_loop(design: GainDesign, law: DelayedLaw | None) -> _Loop:
+def _open_loop(design: GainDesign, law: DelayedLaw | None, cache: dict) -> _Loop:
     if not isinstance(design, GainDesign):
         raise ValueError("design must be a GainDesign")
     if design.gain.shape[0] != 1:
@@ -141,9 +141,22 @@ def _open_loop(design: GainDesign, law: DelayedLaw | None) -> _Loop:
     law = paper_law(design, 0.0) if law is None else law
     if not isinstance(law, DelayedLaw):
         raise ValueError("law must be a DelayedLaw (control_design.delay) or None")
-    loop = delayed_loop(design.model, design.dt, law)
-    Bd = zoh_matrices(design.model.Ac, design.model.Bc, design.dt)[1][:, 0]
-    return _Loop(loop=loop, design=design, law=law, Bd=Bd,
+    model = design.model
+    key = (id(model), design.dt)
+    if key not in cache:  # designs of a study share their model: one exponential each
+        cache[key] = (model, zoh_matrices(model.Ac, model.Bc, design.dt))
+    Ad, Bd = cache[key][1]
+    if law.delay == 0:
+        # The zoh loop of closed_loop.zoh_closed_loop, kept open: Φ = e^{A_cΔt},
+        # Γ = Γ(Δt), ground by the design's first-order hold.
+        K = np.asarray(law.output_gain, float) @ law.D
+        F1 = design.foh.Phi @ model.Ec
+        F0 = (design.foh.P1 - design.foh.Phi) @ model.Ec
+        loop = DelayedLoop(A=Ad + Bd @ K, F1=F1, F0=F0, K=K, dt=design.dt, delay=0.0,
+                           n_in_flight=0, Phi=Ad, Gamma=Bd, end_slot=None)
+    else:
+        loop = delayed_loop(model, design.dt, law)
+    return _Loop(loop=loop, design=design, law=law, Bd=Bd[:, 0],
                  noise_gain=np.asarray(law.output_gain, float)[0])
 
 
@@ -402,7 +415,8 @@ def simulate_limited_batch(
     if len(laws) != len(designs):
         raise ValueError(f"laws must have one entry per design ({len(designs)}), "
                          f"got {len(laws)}")
-    loops = [_open_loop(d, law) for d, law in zip(designs, laws, strict=True)]
+    cache: dict = {}
+    loops = [_open_loop(d, law, cache) for d, law in zip(designs, laws, strict=True)]
     st = _stack(loops)
     rec = prepare_record(record, st["dt"])
     w = rec.accel

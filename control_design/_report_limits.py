@@ -478,7 +478,10 @@ The LQR, with all twelve states measured, does better on displacement and
 SRI ({_pct(lqr['reduction_roof_disp_peak_m'])}, {_pct(lqr['reduction_sri'])})
 with less force ({lqr['force_peak_kgf']:.0f} kgf at the same R) — the price of
 the HP-AMD's two sensors and no observer; at equal force the curves above
-compare them directly.  All of these use the paper's coupling.
+compare them directly.  All of these use the paper's coupling; with the
+momentum-consistent one the HP-AMD's best roof-acceleration reduction under
+the limits is that of the α study above, for this law (two velocities,
+Q = diag(K, M)).
 """)
     return "\n".join(lines)
 

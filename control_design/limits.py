@@ -111,9 +111,9 @@ MTS244 = ActuatorLimits.mts244()
 #: Names accepted by ``--limits``.
 LIMIT_PRESETS: dict[str, ActuatorLimits | None] = {"none": None, "mts244": MTS244}
 
-#: ``"auto"``: linear unless a limit binds; ``"step"``: always the step loop;
-#: ``"linear"``: never saturate (limits only checked).
-ENGINES = ("auto", "step", "linear")
+#: ``"auto"``: the linear response unless a limit binds; ``"step"``: always
+#: the step loop (for checks: it equals the linear response when nothing binds).
+ENGINES = ("auto", "step")
 
 
 def limits_from_name(name: str) -> ActuatorLimits | None:
@@ -396,7 +396,7 @@ def simulate_limited_batch(
     laws : sequence of DelayedLaw or None, optional
         One per design (default: the paper's law without delay); all of one
         delay structure.
-    engine : {"auto", "step", "linear"}
+    engine : {"auto", "step"}
         See :data:`ENGINES`.
     noise : array_like, shape (T, r), optional
         Sensor noise on the measured outputs at the samples (same for all).
@@ -425,7 +425,7 @@ def simulate_limited_batch(
     A = st["Phi"] + st["Gamma"][:, :, None] * st["K"][:, None, :]
     radius = np.array([float(np.max(np.abs(np.linalg.eigvals(a)))) for a in A])
     unstable = radius > UNSTABLE_RADIUS
-    if np.any(unstable) and (limits is None or engine == "linear"):
+    if np.any(unstable) and limits is None:
         bad = int(np.argmax(radius))
         raise ValueError(f"the closed loop of design {bad} is unstable (spectral radius "
                          f"{radius[bad]:.6f} > 1) and no limit bounds it")
@@ -450,7 +450,7 @@ def simulate_limited_batch(
     for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
         res[key] = np.zeros((N, T), bool)
     engines = ["linear"] * N
-    if limits is not None and engine != "linear":
+    if limits is not None:
         finite = np.all(np.isfinite(xi), axis=(1, 2)) & ~unstable
         first = (np.zeros(N, int) if engine == "step" else
                  np.where(finite, _first_binding(xi, command, st["alpha"], limits), 0))
@@ -503,7 +503,8 @@ def simulate_limited(
         A delayed law (:func:`~control_design.delay.paper_law`,
         :func:`~control_design.delay.delay_aware_law`); default the paper's
         law without delay, i.e. the ``"zoh"`` evaluation.
-    engine : {"auto", "step", "linear"}
+    engine : {"auto", "step"}
+        See :data:`ENGINES`.
     noise : array_like, shape (T, r), optional
         Sensor noise on the measured outputs (m/s for the velocities).
 

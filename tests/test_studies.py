@@ -148,7 +148,15 @@ def test_reproduce_writes_everything(tmp_path):
         assert f"{stem}.csv" in names
         assert (out / "figures" / f"{stem}.png").stat().st_size > 10_000
     assert {"REPRODUCTION.md", "REPRODUCTION.html", "paper_numbers.csv"} <= names
+    # Issue 5's sections: figures and their data.
+    for png in ("delay_sweep", "limits_histories", "drift", "alpha_study",
+                "baselines_efficiency"):
+        assert (out / "figures" / f"{png}.png").stat().st_size > 10_000
+    assert {"delay_sweep.csv", "limits_cases.csv", "drift.csv", "centring_modes.csv",
+            "alpha_study.csv", "robustness.csv", "baselines_efficiency.csv",
+            "baselines_elcentro.csv"} <= names
     text = (out / "REPRODUCTION.md").read_text(encoding="utf-8")
+    assert "**Conclusion.**" in text and "](figures/alpha_study.png)" in text
     for paper_value in ("70 %", "73 %", "89 %", "2.59", "799", "808", "410", "20 %", "60 %"):
         assert paper_value in text
     doc = docs.read_text(encoding="utf-8")

@@ -23,7 +23,7 @@ __all__ = ["main", "build_parser", "add_design_arguments", "design_from_args",
            "CLIError"]
 
 #: Modules that add subcommands; each has ``register(subparsers)``.
-COMMAND_MODULES = ("control_design._cli_core",)
+COMMAND_MODULES = ("control_design._cli_core", "control_design._cli_study")
 
 
 class CLIError(Exception):

@@ -1,0 +1,186 @@
+"""Running study chunks on Dask: in-process, on local processes, or on a cluster.
+
+One code path for all three: a :class:`distributed.Client` to which the
+chunks are submitted, completed in any order with
+:func:`distributed.as_completed`, each result handed back to the caller
+(who writes it to disk at once, so an interruption loses no finished chunk).
+
+* ``"local"`` (default): an in-process cluster, one worker thread, no
+  sockets (``LocalCluster(processes=False)``);
+* ``"processes"``: a :class:`distributed.LocalCluster` of worker processes
+  on the loopback interface (127.0.0.1), one thread each;
+* anything else: the address of a running ``dask.distributed`` scheduler
+  (``tcp://host:8786`` or ``host:8786``); the workers need this package
+  installed.  An address that does not answer within ``connect_timeout``
+  seconds raises :class:`SchedulerError` naming it.
+
+Worker processes are started by Dask with one BLAS thread
+(``distributed.nanny.pre-spawn-environ``); in-process, the chunk function
+limits BLAS to one thread itself (:func:`single_threaded_blas`), because the
+engine's products are too small for threads to pay off and threads of
+other jobs on a busy machine make them much slower.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import re
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+__all__ = [
+    "SCHEDULERS",
+    "DEFAULT_CONNECT_TIMEOUT",
+    "SchedulerError",
+    "check_scheduler",
+    "dask_client",
+    "run_tasks",
+    "single_threaded_blas",
+]
+
+#: Named schedulers; any other value is a scheduler address.
+SCHEDULERS = ("local", "processes")
+
+#: Seconds to wait for a scheduler given by address.
+DEFAULT_CONNECT_TIMEOUT: float = 5.0
+
+_ADDRESS = re.compile(r"^(?:(tcp|tls|ws|wss|inproc|ucx)://)?[^\s:/]+(?::\d{1,5})?$")
+
+
+class SchedulerError(OSError):
+    """The Dask scheduler could not be reached or started."""
+
+
+def check_scheduler(scheduler: str) -> str:
+    """Return ``scheduler`` if it is ``"local"``, ``"processes"`` or an address, else raise."""
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise ValueError(f"scheduler must be 'local', 'processes' or an address, got "
+                         f"{scheduler!r}")
+    s = scheduler.strip()
+    if s in SCHEDULERS:
+        return s
+    if not _ADDRESS.match(s):
+        raise ValueError(f"scheduler: {s!r} is neither 'local', 'processes' nor a scheduler "
+                         f"address such as tcp://127.0.0.1:8786")
+    return s
+
+
+@contextlib.contextmanager
+def single_threaded_blas():
+    """Limit BLAS to one thread for the block (no-op without threadpoolctl)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl is in the study extra
+        yield
+        return
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
+@contextlib.contextmanager
+def dask_client(
+    scheduler: str = "local",
+    workers: int | None = None,
+    connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
+) -> Iterator[Any]:
+    """A :class:`distributed.Client` for ``scheduler`` (see the module docs).
+
+    Parameters
+    ----------
+    scheduler : str
+        ``"local"``, ``"processes"`` or a scheduler address.
+    workers : int, optional
+        Worker processes for ``"processes"`` (default 2); ignored otherwise.
+    connect_timeout : float
+        Seconds to wait for a scheduler address.
+
+    Yields
+    ------
+    distributed.Client
+        Closed, with any cluster it started, when the block ends.
+    """
+    scheduler = check_scheduler(scheduler)
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    quiet = {"silence_logs": logging.ERROR, "dashboard_address": None}
+    if scheduler == "local":
+        cluster = LocalCluster(processes=False, n_workers=1, threads_per_worker=1, **quiet)
+    elif scheduler == "processes":
+        n = 2 if workers is None else int(workers)
+        if n < 1:
+            raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        try:
+            cluster = LocalCluster(processes=True, n_workers=n, threads_per_worker=1,
+                                   host="127.0.0.1", **quiet)
+        except Exception as exc:  # startup failures come in many types
+            raise SchedulerError(f"could not start a LocalCluster of {n} processes: "
+                                 f"{exc}") from exc
+    try:
+        if cluster is not None:
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=connect_timeout)
+            except (OSError, TimeoutError) as exc:
+                raise SchedulerError(f"scheduler {scheduler} is unreachable (no answer within "
+                                     f"{connect_timeout:g} s): {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def run_tasks(
+    client,
+    fn: Callable,
+    tasks: Iterable,
+    shared: dict | None = None,
+    on_result: Callable[[Any, Any], None] | None = None,
+) -> int:
+    """Run ``fn(task, **shared)`` for every task and hand each result over as it completes.
+
+    Parameters
+    ----------
+    client : distributed.Client
+    fn : callable
+        Importable on the workers (a module-level function).
+    tasks : iterable
+        Picklable task descriptions.
+    shared : dict, optional
+        Large arguments common to all tasks, sent to every worker once
+        (``Client.scatter(..., broadcast=True)``).
+    on_result : callable, optional
+        ``on_result(task, result)``, called in this process in completion
+        order.  If it raises (or the user interrupts), the remaining tasks
+        are cancelled and the exception propagates.
+
+    Returns
+    -------
+    int
+        Number of tasks completed.
+    """
+    from distributed import as_completed
+
+    tasks = list(tasks)
+    if not tasks:
+        return 0
+    kwargs = client.scatter(shared, broadcast=True) if shared else {}
+    futures = [client.submit(fn, task, pure=False, **kwargs) for task in tasks]
+    task_of = {fut.key: task for fut, task in zip(futures, tasks, strict=True)}
+    done = 0
+    try:
+        for fut in as_completed(futures):
+            result = fut.result()
+            if on_result is not None:
+                on_result(task_of[fut.key], result)
+            done += 1
+            fut.release()
+    except BaseException:
+        client.cancel(futures)
+        raise
+    return done

@@ -23,7 +23,8 @@ __all__ = ["main", "build_parser", "add_design_arguments", "design_from_args",
            "CLIError"]
 
 #: Modules that add subcommands; each has ``register(subparsers)``.
-COMMAND_MODULES = ("control_design._cli_core", "control_design._cli_study")
+COMMAND_MODULES = ("control_design._cli_core", "control_design._cli_response",
+                   "control_design._cli_study")
 
 
 class CLIError(Exception):

@@ -12,10 +12,9 @@ product per design.  Nothing loops over cases in Python.  The results equal
 :func:`control_design.metrics.peak_metrics`, one case at a time, to
 round-off (tested to 1e-12).
 
-It also adds a *loop delay* of ``d`` samples (the command computed from
-``z[k]`` is applied from sample ``k + d``), by augmenting the state with the
-``d`` last commands (:func:`delayed_recursion_matrices`); ``d = 0`` is
-exactly :func:`control_design.response.recursion_matrices`.
+Loops with a delay come from :func:`control_design.delay.delayed_loop`
+(:func:`loop_matrices`); without delay they are exactly
+:func:`control_design.response.recursion_matrices`.
 
 The metrics are those of :mod:`control_design.metrics` (same names and
 definitions), evaluated vectorised over the grid by
@@ -39,8 +38,9 @@ __all__ = [
     "GRID_METRIC_KEYS",
     "DRIFT_KEYS",
     "STRUCTURE_KEYS",
+    "LAWS",
     "LoopSystem",
-    "delayed_recursion_matrices",
+    "loop_matrices",
     "loop_system",
     "stack_systems",
     "lifted_operators",
@@ -71,70 +71,48 @@ _OUT_DRIFT = 5
 _N_OUT = 5 + N_STOREYS
 
 
-def delayed_recursion_matrices(
+#: Control laws under a loop delay (:mod:`control_design.delay`): the eq. (18)
+#: gain applied as designed, or the delay-aware law.
+LAWS = ("paper", "delay-aware")
+
+
+def loop_matrices(
     design: GainDesign,
     evaluation: str,
-    delay_steps: int,
+    delay: float = 0.0,
+    law: str = "paper",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(A, F1, F0, K_out)`` of the loop with a delay of ``delay_steps`` samples.
+    """``(A, F1, F0, K_act)`` of a closed loop, ``K_act s[k]`` the force acting at sample k.
 
-    The recursion is ``s[k] = A s[k-1] + F1 w[k] + F0 w[k-1]`` for the
-    augmented state ``s[k] = [z[k]; c[k-1]; ...; c[k-d]]`` with the commands
-    ``c[j] = G D z[j]``, and the force acting at sample ``k`` is
-    ``u[k] = c[k-d] = K_out s[k]``.
-
-    * ``"zoh"``: ``z[k] = A_d z[k-1] + Γ u[k-1] + F1 w[k] + F0 w[k-1]`` with
-      ``u[k-1] = c[k-1-d]`` held over the step;
-    * ``"foh"``: eq. (3), ``z[k] = A z[k-1] + B1 u[k] + B0 u[k-1] + E1 w[k] +
-      E0 w[k-1]``, with ``u[k] = c[k-d]`` (explicit for ``d >= 1``).
-
-    ``delay_steps = 0`` returns :func:`control_design.response.recursion_matrices`.
+    ``delay = 0``: :func:`control_design.response.recursion_matrices`.
+    ``delay > 0`` (``evaluation="zoh"`` only): the sampled-data loop of
+    :func:`control_design.delay.delayed_loop` with ``law``, whose state
+    ``s = [z; u_{k-1}; ...; u_{k-L}]`` carries the ``L`` commands in flight;
+    at the sample instant ``t_k`` the actuator applies ``u_{k-L}`` (for
+    ``τ = mΔt + τ_f``: ``L = m`` if ``τ_f = 0``, else ``m + 1``), the last
+    slot.
 
     Notes
     -----
-    The gain is the same for every delay: eq. (18) does not compensate for
-    delay, so this measures robustness of the undelayed design.
+    The gain is the same for every delay (eq. 18 does not see it); the
+    ``"delay-aware"`` law adds the effect of the commands in flight.
     """
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
-    if int(delay_steps) != delay_steps or delay_steps < 0:
-        raise ValueError(f"delay_steps must be a non-negative integer, got {delay_steps!r}")
-    d = int(delay_steps)
-    if d == 0:
-        return recursion_matrices(design, evaluation)
-    model, fohm = design.model, design.foh
-    K = design.state_gain[0]
-    n = K.size
-    N = n + d
-    A = np.zeros((N, N))
-    F1 = np.zeros(N)
-    F0 = np.zeros(N)
-    # History shift: slot j of s[k] holds c[k-1-j]; c[k-1] = K z[k-1].
-    A[n, :n] = K
-    for j in range(1, d):
-        A[n + j, n + j - 1] = 1.0
-    last = n + d - 1  # c[k-1-d] in s[k-1]
-    if evaluation == "zoh":
-        from .discretize import zoh_matrices
+    check_choice("law", law, LAWS)
+    from .delay import delay_aware_law, delay_split, delayed_loop, paper_law
 
-        Ad, Bd = zoh_matrices(model.Ac, model.Bc, design.dt)
-        A[:n, :n] = Ad
-        A[:n, last] = Bd[:, 0]
-        F1[:n] = (fohm.Phi @ model.Ec)[:, 0]
-        F0[:n] = ((fohm.P1 - fohm.Phi) @ model.Ec)[:, 0]
-    else:
-        B1, B0 = fohm.input_matrices(model.Bc)
-        A[:n, :n] = fohm.A
-        # u[k] = c[k-d]: K z[k-1] for d = 1, else slot d-2 of s[k-1].
-        if d == 1:
-            A[:n, :n] += np.outer(B1[:, 0], K)
-        else:
-            A[:n, n + d - 2] += B1[:, 0]
-        A[:n, last] += B0[:, 0]
-        F1[:n] = ((fohm.P1 + fohm.P2) @ model.Ec)[:, 0]
-        F0[:n] = (-fohm.P2 @ model.Ec)[:, 0]
-    Kout = np.zeros(N)
-    Kout[last] = 1.0
-    return A, F1, F0, Kout
+    if delay < 0:
+        raise ValueError(f"delay must be non-negative, got {delay!r}")
+    if delay_split(delay, design.dt)[2] == 0:
+        return recursion_matrices(design, evaluation)
+    if evaluation != "zoh":
+        raise ValueError("a loop delay needs the sampled-data evaluation 'zoh' (eq. 20, "
+                         "'foh', is an instantaneous law)")
+    make = paper_law if law == "paper" else delay_aware_law
+    loop = delayed_loop(design.model, design.dt, make(design, delay))
+    K_act = np.zeros(loop.A.shape[0])
+    K_act[-1] = 1.0  # u_{k-L}
+    return loop.A, loop.F1[:, 0], loop.F0[:, 0], K_act
 
 
 @dataclass(frozen=True)
@@ -174,18 +152,22 @@ class LoopSystem:
 def loop_system(
     design: GainDesign | None,
     evaluation: str,
-    delay_steps: int = 0,
+    delay: float = 0.0,
+    law: str = "paper",
     model: HPAMDModel | None = None,
     dt: float | None = None,
 ) -> LoopSystem:
-    """The :class:`LoopSystem` of a design (``None``: the uncontrolled frame of ``model``)."""
+    """The :class:`LoopSystem` of a design (``None``: the uncontrolled frame of ``model``).
+
+    See :func:`loop_matrices` for ``delay`` and ``law``.
+    """
     if design is None:
-        if delay_steps:
+        if delay:
             raise ValueError("the uncontrolled structure has no loop delay")
         A, F1, F0, Kout = recursion_matrices(None, evaluation, model=model, dt=dt)
     else:
         model = design.model
-        A, F1, F0, Kout = delayed_recursion_matrices(design, evaluation, delay_steps)
+        A, F1, F0, Kout = loop_matrices(design, evaluation, delay, law)
     N = A.shape[0]
     n = 2 * model.n_dof
     cy, dy = model.output_matrices()

@@ -51,6 +51,7 @@ import tomllib
 
 from .batch import (
     GRID_METRIC_KEYS,
+    LAWS,
     STRUCTURE_KEYS,
     LoopSystem,
     case_metrics,
@@ -58,7 +59,6 @@ from .batch import (
     loop_system,
     stack_systems,
 )
-from .closed_loop import RIGID_BODY_TOL
 from .constants import (
     DEFAULT_SAMPLING_PERIOD,
     PAPER_AMD_MASS_KG,
@@ -68,7 +68,12 @@ from .constants import (
 from .gain import FEEDBACKS, design_controller
 from .model import COUPLINGS, HPAMDModel
 from .records import GroundMotion, load_record, scale_to_pga
-from .response import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, prepare_record
+from .response import (
+    DEFAULT_EVALUATION,
+    RESPONSE_EVALUATIONS,
+    UNSTABLE_RADIUS,
+    prepare_record,
+)
 from .synthetic import (
     ENVELOPES,
     KT_DEFAULT_OMEGA_G,
@@ -99,7 +104,7 @@ RESULTS_VERSION = 1
 RECORD_KINDS = ("elcentro", "file", "folder", "kanai-tajimi")
 
 #: The parameters a grid may sweep (exactly one of r_paper and r).
-GRID_KEYS = ("r_paper", "r", "alpha", "mass", "delay", "coupling")
+GRID_KEYS = ("r_paper", "r", "alpha", "mass", "delay", "coupling", "law")
 
 _STUDY_KEYS = {
     "name": "a name for reports (default: the file's stem)",
@@ -122,7 +127,6 @@ _RECORD_KEYS = {
 }
 _ENVELOPE_KEYS = ("kind", "rise", "plateau_end", "decay")
 _DEFAULT_CHUNK_CASES = 512
-_DELAY_RTOL = 1e-9
 
 
 class StudyError(ValueError):
@@ -300,8 +304,8 @@ class DesignPoint:
     alpha: float
     mass: float
     delay: float
-    delay_steps: int
     coupling: str
+    law: str = "paper"
 
     @property
     def design_key(self) -> tuple:
@@ -373,18 +377,17 @@ class Study:
 
     # --- grid ---------------------------------------------------------------
     def design_points(self) -> list[DesignPoint]:
-        """The grid's points, α outermost, then m_a, coupling, delay, R."""
+        """The grid's points, α outermost, then m_a, coupling, law, delay, R."""
         g = self.grid
         if "r" in g:
             rs = [(r, r_si_to_paper(r)) for r in g["r"]]
         else:
             rs = [(r_paper_to_si(r), r) for r in g["r_paper"]]
         points = []
-        for alpha, mass, coupling, delay, (r_si, r_paper) in itertools.product(
-                g["alpha"], g["mass"], g["coupling"], g["delay"], rs):
+        for alpha, mass, coupling, law, delay, (r_si, r_paper) in itertools.product(
+                g["alpha"], g["mass"], g["coupling"], g["law"], g["delay"], rs):
             points.append(DesignPoint(r_si=r_si, r_paper=r_paper, alpha=alpha, mass=mass,
-                                      delay=delay, delay_steps=round(delay / self.dt),
-                                      coupling=coupling))
+                                      delay=delay, coupling=coupling, law=law))
         return points
 
     # --- records ------------------------------------------------------------
@@ -479,8 +482,8 @@ class Study:
             doc = {"v": RESULTS_VERSION, "evaluation": self.evaluation, "dt": self.dt,
                    "uncontrolled": True, "record": record.record_id}
         else:
-            doc["design"] = [point.r_si, point.alpha, point.mass, point.delay_steps,
-                             point.coupling]
+            doc["design"] = [point.r_si, point.alpha, point.mass, point.delay,
+                             point.coupling, point.law]
         text = json.dumps(doc, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -525,7 +528,7 @@ def _parse(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
         if x is not None:
             kw["chunk_cases"] = x
     dt = kw.get("dt", DEFAULT_SAMPLING_PERIOD)
-
+    del dt
     grid_doc = doc.get("grid")
     grid: dict[str, list] = {}
     if not isinstance(grid_doc, dict):
@@ -541,7 +544,7 @@ def _parse(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
             if v is not None:
                 grid[key] = v
     defaults = {"alpha": None, "mass": [PAPER_AMD_MASS_KG], "delay": [0.0],
-                "coupling": ["paper"]}
+                "coupling": ["paper"], "law": ["paper"]}
     for key, default in defaults.items():
         if key not in grid_doc:
             if default is None:
@@ -549,22 +552,22 @@ def _parse(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
             else:
                 grid[key] = default
             continue
-        v = _grid_values(p, ("grid", key), grid_doc[key], text=key == "coupling",
+        v = _grid_values(p, ("grid", key), grid_doc[key], text=key in ("coupling", "law"),
                          positive=key in ("alpha", "mass"), nonneg=key == "delay")
         if v is None:
             continue
-        if key == "coupling":
-            bad = [c for c in v if c not in COUPLINGS]
+        choices = {"coupling": COUPLINGS, "law": LAWS}.get(key)
+        if choices is not None:
+            bad = [c for c in v if c not in choices]
             if bad:
-                p.add(("grid", key), f"unknown coupling {bad[0]!r}; one of "
-                                     f"{', '.join(map(repr, COUPLINGS))}")
+                p.add(("grid", key), f"unknown {key} {bad[0]!r}; one of "
+                                     f"{', '.join(map(repr, choices))}")
                 continue
-        if key == "delay":
-            bad = [d for d in v if abs(d / dt - round(d / dt)) > _DELAY_RTOL * max(1, d / dt)]
-            if bad:
-                p.add(("grid", key), f"delay {bad[0]:g} s is not a whole number of samples "
-                                     f"of dt = {dt:g} s")
-                continue
+        if key == "delay" and kw.get("evaluation", DEFAULT_EVALUATION) != "zoh" \
+                and any(d > 0 for d in v):
+            p.add(("grid", key), "a loop delay needs [study] evaluation = 'zoh' (the foh "
+                                 "law of eq. 20 is instantaneous)")
+            continue
         grid[key] = v
 
     recs = doc.get("records")
@@ -581,7 +584,7 @@ def _parse(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
     for i, spec in enumerate(recs):
         path = ("records", i)
         record_lines.append((lines or {}).get(path))
-        rec = _parse_record(p, path, spec, dt)
+        rec = _parse_record(p, path, spec, kw.get("dt", DEFAULT_SAMPLING_PERIOD))
         if rec is not None:
             records.append(rec)
 
@@ -988,20 +991,19 @@ def run_study(
     loop_index: dict[tuple, int] = {}
     point_loop: list[int] = []
     for pt in points:
-        k = (pt.design_key, pt.delay_steps)
+        k = (pt.design_key, pt.delay, pt.law)
         if k not in loop_index:
             loop_index[k] = len(loops)
-            loops.append(loop_system(designs[pt.design_key], study.evaluation,
-                                     pt.delay_steps))
+            loops.append(loop_system(designs[pt.design_key], study.evaluation, pt.delay,
+                                     pt.law))
         point_loop.append(loop_index[k])
     baseline = len(loops)
     loops.append(loop_system(None, study.evaluation, model=HPAMDModel(), dt=study.dt))
-    radius, stable = [], []
-    for s in loops:
-        poles = np.linalg.eigvals(s.A)
-        rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL  # the AMD's position (z = 1)
-        radius.append(float(np.max(np.abs(poles))))
-        stable.append(bool(np.all(np.abs(poles[~rigid]) < 1.0)))
+    # Stability as in control_design.response: spectral radius <= UNSTABLE_RADIUS
+    # (the AMD's rigid-body pole is at z = 1); the bare frame is stable.
+    radius = [float(np.max(np.abs(np.linalg.eigvals(s.A)))) if s.controlled else 1.0
+              for s in loops]
+    stable = [r <= UNSTABLE_RADIUS for r in radius]
 
     # Stacks per state dimension, and every case's key.
     by_order: dict[int, list[int]] = {}
@@ -1100,8 +1102,8 @@ def _results_table(study, points, records, case_rows, base_keys, done, radius, s
     pt_cols = {
         "r_paper": [p.r_paper for p in points], "r_si": [p.r_si for p in points],
         "alpha": [p.alpha for p in points], "mass_kg": [p.mass for p in points],
-        "delay_s": [p.delay for p in points], "delay_steps": [p.delay_steps for p in points],
-        "coupling": [p.coupling for p in points],
+        "delay_s": [p.delay for p in points], "coupling": [p.coupling for p in points],
+        "law": [p.law for p in points],
     }
     for key, values in pt_cols.items():
         cols[key] = pa.array([values[i] for i in ip])

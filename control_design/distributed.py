@@ -104,7 +104,9 @@ def dask_client(
     from distributed import Client, LocalCluster
 
     cluster = None
-    quiet = {"silence_logs": logging.ERROR, "dashboard_address": None}
+    # The scheduler always serves HTTP (health, metrics; the dashboard if bokeh
+    # is installed): on the loopback interface, on a free port.
+    quiet = {"silence_logs": logging.ERROR, "dashboard_address": "127.0.0.1:0"}
     if scheduler == "local":
         cluster = LocalCluster(processes=False, n_workers=1, threads_per_worker=1, **quiet)
     elif scheduler == "processes":

@@ -114,7 +114,7 @@ _STUDY_KEYS = {
     "feedback": "'output' (default) or 'state'",
     "lam": "step factor of the gain iteration (default 1)",
     "tol": "tolerance of the gain iteration (default 1e-10)",
-    "chunk_cases": "cases per chunk file and task (default 512)",
+    "chunk_cases": "cases per chunk file and task (default 256)",
 }
 _TOP_KEYS = ("study", "grid", "records", "metrics")
 _METRICS_KEYS = ("names",)
@@ -126,7 +126,7 @@ _RECORD_KEYS = {
                      "pga", "envelope", "name"),
 }
 _ENVELOPE_KEYS = ("kind", "rise", "plateau_end", "decay")
-_DEFAULT_CHUNK_CASES = 512
+_DEFAULT_CHUNK_CASES = 256
 
 
 class StudyError(ValueError):

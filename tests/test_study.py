@@ -218,7 +218,7 @@ def test_processes_and_cluster_address_give_identical_results(local_run, tmp_pat
                       progress=False, plot=False)
     _assert_tables_identical(local_run.table, procs.table)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+                      dashboard_address="127.0.0.1:0") as cluster:
         remote = run_study(small_study(), tmp_path / "remote",
                            scheduler=cluster.scheduler_address, progress=False, plot=False)
     _assert_tables_identical(local_run.table, remote.table)

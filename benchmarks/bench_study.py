@@ -1,0 +1,119 @@
+"""Parameter-study throughput (run on demand: ``make bench`` or directly).
+
+Measures, in the same run:
+
+* ``run_study`` wall time and cases per second against the number of cases
+  (10, 100, 1,000, 10,000 design x record cases of El Centro length: 3,119
+  steps at 0.01 s) in-process (``--scheduler local``) and on a
+  ``LocalCluster`` of 1 and 2 worker processes;
+* the same cases looped one at a time through ``hpamd simulate``'s API
+  (``design_controller``, ``simulate`` of the design and of the uncontrolled
+  frame, ``response_metrics``): the obvious alternative.
+
+Each figure is the median of ``--repeat`` runs (default 3), every run into a
+fresh output folder (nothing reused).  Goal (issue 6): 10,000 cases in
+under 60 s on the 2-core machine.  Other jobs share the machine: figures are
+noisy, compare ratios within one run.
+
+Usage: ``python benchmarks/bench_study.py [--quick] [--repeat N] [--json]``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from control_design import HPAMDModel, design_controller
+from control_design.metrics import response_metrics
+from control_design.response import simulate
+from control_design.study import Study, run_study
+
+#: El Centro's length at 0.01 s: 3,119 samples = 31.18 s.
+DURATION = 31.18
+#: (design points, records) for each case count.
+SIZES = {10: (10, 1), 100: (10, 10), 1000: (20, 50), 10_000: (100, 100)}
+
+
+def study_of(n_points: int, n_records: int) -> Study:
+    return Study.from_dict({
+        "study": {"name": f"bench-{n_points * n_records}"},
+        "grid": {"r_paper": {"geomspace": [1e-6, 1e-5], "num": n_points}, "alpha": 4},
+        "records": [{"kind": "kanai-tajimi", "count": n_records, "seed": 1, "s0": 0.005,
+                     "duration": DURATION,
+                     "envelope": {"kind": "amin-ang", "rise": 2.0, "plateau_end": 12.0,
+                                  "decay": 0.3}}],
+    })
+
+
+def time_study(study: Study, scheduler: str, workers: int | None, repeat: int) -> dict:
+    walls, engines = [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            res = run_study(study, out, scheduler=scheduler, workers=workers,
+                            progress=False, plot=False)
+            walls.append(time.perf_counter() - t0)
+            engines.append(res.elapsed)
+    n = res.n_cases
+    wall, engine = float(np.median(walls)), float(np.median(engines))
+    return {"cases": n, "wall_s": wall, "engine_s": engine, "cases_per_s": n / wall,
+            "engine_cases_per_s": res.n_computed / engine}
+
+
+def time_one_at_a_time(study: Study, n_cases: int) -> float:
+    """Seconds per case of the simulate API, looped (median over n_cases cases)."""
+    records = [r.motion for r in study.load_records()]
+    points = study.design_points()
+    times = []
+    for i in range(n_cases):
+        pt, rec = points[i % len(points)], records[i % len(records)]
+        t0 = time.perf_counter()
+        design = design_controller(HPAMDModel(alpha=pt.alpha, mass=pt.mass), r=pt.r_si)
+        resp = simulate(design, rec, "zoh")
+        bare = simulate(None, rec, "zoh", model=design.model, dt=design.dt)
+        response_metrics(resp, bare)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def main(argv: list[str]) -> dict:
+    quick = "--quick" in argv
+    repeat = int(argv[argv.index("--repeat") + 1]) if "--repeat" in argv else 3
+    sizes = {k: v for k, v in SIZES.items() if not quick or k <= 1000}
+    results: dict = {"repeat": repeat, "runs": []}
+    per_case = time_one_at_a_time(study_of(10, 10), 50)
+    results["simulate_api_s_per_case"] = per_case
+    for p, m in sizes.values():
+        study = study_of(p, m)
+        for scheduler, workers in (("local", None), ("processes", 1), ("processes", 2)):
+            row = time_study(study, scheduler, workers, repeat)
+            row.update(scheduler=scheduler, workers=workers or 1,
+                       speedup_vs_simulate_loop=per_case * row["cases"] / row["wall_s"])
+            results["runs"].append(row)
+    by = {(r["cases"], r["scheduler"], r["workers"]): r for r in results["runs"]}
+    results["speedup_2_vs_1_workers"] = {
+        n: by[(n, "processes", 1)]["wall_s"] / by[(n, "processes", 2)]["wall_s"]
+        for n in sizes}
+    return results
+
+
+if __name__ == "__main__":
+    res = main(sys.argv[1:])
+    if "--json" in sys.argv:
+        print(json.dumps(res, indent=2))
+    else:
+        print(f"simulate API looped one case at a time: "
+              f"{1e3 * res['simulate_api_s_per_case']:.2f} ms/case "
+              f"({1 / res['simulate_api_s_per_case']:.0f} cases/s)")
+        print(f"{'cases':>6} {'scheduler':>10} {'workers':>7} {'wall s':>8} "
+              f"{'cases/s':>9} {'engine cases/s':>15} {'vs loop':>8}")
+        for r in res["runs"]:
+            print(f"{r['cases']:>6} {r['scheduler']:>10} {r['workers']:>7} "
+                  f"{r['wall_s']:>8.2f} {r['cases_per_s']:>9.0f} "
+                  f"{r['engine_cases_per_s']:>15.0f} {r['speedup_vs_simulate_loop']:>7.1f}x")
+        for n, s in res["speedup_2_vs_1_workers"].items():
+            print(f"2 vs 1 worker processes at {n} cases: x{s:.2f}")

@@ -252,3 +252,40 @@ def test_synthetic_records_are_reproducible():
     b = small_study().load_records()
     assert [r.record_id for r in a] == [r.record_id for r in b]
     assert len({r.record_id for r in a}) == 5
+
+
+@pytest.mark.parametrize("delay, law", [(0.013, "paper"), (0.013, "delay-aware"),
+                                        (0.01, "delay-aware")])
+def test_fractional_delay_and_delay_aware_law_equal_the_core_loop(tmp_path, delay, law):
+    # Independent path: the core's delayed_loop simulated by the response
+    # engine's own lifted_recursion (one record), metrics from its states.
+    from control_design.delay import delay_aware_law, delayed_loop, paper_law
+    from control_design.response import lifted_recursion
+
+    doc = {"study": {"dt": 0.005}, "grid": {"r_paper": [1e-6], "alpha": [4],
+                                             "delay": [delay], "law": [law]},
+           "records": [{"kind": "kanai-tajimi", "count": 2, "seed": 5, "s0": 0.004,
+                        "duration": 8.0}]}
+    study = Study.from_dict(doc)
+    res = run_study(study, tmp_path, progress=False, plot=False)
+    design = design_controller(HPAMDModel(alpha=4), r_paper=1e-6, dt=0.005)
+    make = paper_law if law == "paper" else delay_aware_law
+    loop = delayed_loop(design.model, 0.005, make(design, delay))
+    model = design.model
+    cy, dy = model.output_matrices()
+    row_acc = model.output_names.index("roof_abs_accel")
+    for row, rec in zip(_rows(res.table), study.load_records(), strict=True):
+        assert row["stable"]
+        w = rec.motion.accel
+        s = lifted_recursion(loop.A, loop.F1[:, 0], loop.F0[:, 0], w)
+        z, u = s[:, :12], s[:, -1]  # the force acting at t_k: the oldest command
+        acc = z @ cy[row_acc] + dy[row_acc, 0] * u + dy[row_acc, 1] * w
+        xs, vs = z[:, 1:6], z[:, 7:12]
+        energy = 0.5 * (np.einsum("ti,ij,tj->t", xs, model.Ks, xs)
+                        + np.einsum("ti,ij,tj->t", vs, model.Ms, vs))
+        ref = {"roof_abs_accel_peak_m_s2": np.max(np.abs(acc)),
+               "sri": scipy.integrate.trapezoid(energy, dx=0.005),
+               "force_peak_n": np.max(np.abs(u)),
+               "power_peak_w": np.max(np.abs(u * (z[:, 6] - z[:, 7]))) / 4}
+        for key, value in ref.items():
+            assert _close(row[key], value), (key, row[key], value)

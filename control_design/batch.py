@@ -1,24 +1,25 @@
-"""Batched closed-loop responses and metrics over a grid of designs × records.
+"""Batched closed-loop responses and metrics of many design × record cases.
 
 :mod:`control_design.response` simulates many designs under *one* record
 (:func:`~control_design.response.lifted_recursion` takes one input
-sequence).  A parameter study needs every design of a block under every
-record of a block, so this module extends the same block-lifted recursion
-to a grid: the forced part of all ``P x M`` cases is one matrix product per
-design (all records' input blocks stacked), the block starts are one batched
-``(P, M, n) @ (P, n, n)`` product per block, and the free parts one more
-product per design.  Nothing loops over cases in Python.  The results equal
-:func:`control_design.response.simulate` with
-:func:`control_design.metrics.peak_metrics`, one case at a time, to
-round-off (tested to 1e-12).
+sequence).  A parameter study needs any list of (design, record) cases, so
+this module runs the same block-lifted recursion with one input per case
+(:func:`lifted_recursion_cases`): the lifted maps are computed once per
+system (:func:`lifted_operators`), each batch of cases gathers them, and
+the forced parts, the block starts and the free parts are batched matrix
+products over the cases.  Nothing loops over cases in Python; a case's
+numbers do not depend on the other cases of its batch.
 
 Loops with a delay come from :func:`control_design.delay.delayed_loop`
 (:func:`loop_matrices`); without delay they are exactly
 :func:`control_design.response.recursion_matrices`.
 
 The metrics are those of :mod:`control_design.metrics` (same names and
-definitions), evaluated vectorised over the grid by
-:func:`grid_metrics`.
+definitions), evaluated vectorised over the batch by :func:`case_metrics`
+from one projection of the states.  The results equal
+:func:`control_design.response.simulate` with
+:func:`control_design.metrics.peak_metrics`, one case at a time, to
+round-off (tested to 1e-12).
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ _BLOCK = 16
 #: faster per case than 128).
 _BATCH = 16
 
-# Output rows of the projection in grid_metrics.
+# Output columns of the projection in _metrics_of_batch.
 _OUT_ROOF, _OUT_ACC, _OUT_STROKE, _OUT_FORCE, _OUT_RELVEL = range(5)
 _OUT_DRIFT = 5
 _N_OUT = 5 + N_STOREYS
@@ -117,7 +118,7 @@ def loop_matrices(
 
 @dataclass(frozen=True)
 class LoopSystem:
-    """One closed loop, reduced to what the grid engine needs (picklable arrays).
+    """One closed loop, reduced to what the batch engine needs (picklable arrays).
 
     Attributes
     ----------

@@ -358,7 +358,7 @@ class Study:
     description: str = ""
     source: str | None = None
     base_dir: Path = field(default_factory=Path.cwd)
-    record_lines: list[str] = field(default_factory=list)
+    record_lines: list[int | None] = field(default_factory=list)
 
     @classmethod
     def from_dict(cls, doc: dict, source: str | None = None, base_dir=None,
@@ -463,6 +463,7 @@ class Study:
         env = dict(spec.get("envelope", {"kind": "none"}))
         env.setdefault("kind", "amin-ang")
         pga = spec.get("pga")
+        # Without s0 the motions are scaled to pga, so the level 1.0 is immaterial.
         return KanaiTajimi(
             s0=spec.get("s0", 1.0), omega_g=spec.get("omega_g", KT_DEFAULT_OMEGA_G),
             zeta_g=spec.get("zeta_g", KT_DEFAULT_ZETA_G),

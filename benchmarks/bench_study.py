@@ -8,7 +8,9 @@ Measures, in the same run:
   ``LocalCluster`` of 1 and 2 worker processes;
 * the same cases looped one at a time through ``hpamd simulate``'s API
   (``design_controller``, ``simulate`` of the design and of the uncontrolled
-  frame, ``response_metrics``): the obvious alternative.
+  frame, ``response_metrics``): the obvious alternative, timed right before
+  each study run (same load) with BLAS limited to one thread like the study's
+  workers (with OpenBLAS threads it is about 5x slower on a busy machine).
 
 Each figure is the median of ``--repeat`` runs (default 3), every run into a
 fresh output folder (nothing reused).  Goal (issue 6): 10,000 cases in
@@ -28,6 +30,7 @@ import time
 import numpy as np
 
 from control_design import HPAMDModel, design_controller
+from control_design.distributed import single_threaded_blas
 from control_design.metrics import response_metrics
 from control_design.response import simulate
 from control_design.study import Study, run_study
@@ -85,13 +88,19 @@ def main(argv: list[str]) -> dict:
     repeat = int(argv[argv.index("--repeat") + 1]) if "--repeat" in argv else 3
     sizes = {k: v for k, v in SIZES.items() if not quick or k <= 1000}
     results: dict = {"repeat": repeat, "runs": []}
-    per_case = time_one_at_a_time(study_of(10, 10), 50)
-    results["simulate_api_s_per_case"] = per_case
+    loop_study = study_of(10, 10)
     for p, m in sizes.values():
         study = study_of(p, m)
         for scheduler, workers in (("local", None), ("processes", 1), ("processes", 2)):
+            # The loop is timed right before each study run, so that both see
+            # the same load from other jobs on the machine.
+            # Single-threaded BLAS, as the study's workers: with OpenBLAS
+            # threads on a busy 2-core machine the loop is 5x slower.
+            with single_threaded_blas():
+                per_case = time_one_at_a_time(loop_study, 60)
             row = time_study(study, scheduler, workers, repeat)
             row.update(scheduler=scheduler, workers=workers or 1,
+                       simulate_api_s_per_case=per_case,
                        speedup_vs_simulate_loop=per_case * row["cases"] / row["wall_s"])
             results["runs"].append(row)
     by = {(r["cases"], r["scheduler"], r["workers"]): r for r in results["runs"]}
@@ -106,14 +115,13 @@ if __name__ == "__main__":
     if "--json" in sys.argv:
         print(json.dumps(res, indent=2))
     else:
-        print(f"simulate API looped one case at a time: "
-              f"{1e3 * res['simulate_api_s_per_case']:.2f} ms/case "
-              f"({1 / res['simulate_api_s_per_case']:.0f} cases/s)")
         print(f"{'cases':>6} {'scheduler':>10} {'workers':>7} {'wall s':>8} "
-              f"{'cases/s':>9} {'engine cases/s':>15} {'vs loop':>8}")
+              f"{'cases/s':>9} {'engine cases/s':>15} {'loop ms/case':>13} {'vs loop':>8}")
         for r in res["runs"]:
             print(f"{r['cases']:>6} {r['scheduler']:>10} {r['workers']:>7} "
                   f"{r['wall_s']:>8.2f} {r['cases_per_s']:>9.0f} "
-                  f"{r['engine_cases_per_s']:>15.0f} {r['speedup_vs_simulate_loop']:>7.1f}x")
+                  f"{r['engine_cases_per_s']:>15.0f} "
+                  f"{1e3 * r['simulate_api_s_per_case']:>13.2f} "
+                  f"{r['speedup_vs_simulate_loop']:>7.1f}x")
         for n, s in res["speedup_2_vs_1_workers"].items():
             print(f"2 vs 1 worker processes at {n} cases: x{s:.2f}")

@@ -20,6 +20,7 @@ __all__ = [
     "TABLE_II",
     "PAPER_CASES",
     "PAPER_AMD_MASS_KG",
+    "ACTUATOR_CAPACITY_KGF",
     "DEFAULT_SAMPLING_PERIOD",
     "structure_matrices_si",
     "kgf_to_newton",
@@ -58,6 +59,10 @@ TABLE_I_DAMPING_RATIOS = np.array([0.0035, 0.0073, 0.0180, 0.050, 0.050])
 
 #: The paper's m_a for Table II and Figures 4-10 (kg).
 PAPER_AMD_MASS_KG: float = 400.0
+
+#: Maximum dynamic load of the MTS 244.11 actuator (section 2.1: 1.5 t), in
+#: kgf; ``kgf_to_newton`` gives N.
+ACTUATOR_CAPACITY_KGF: float = 1500.0
 
 #: The paper's design cases: alpha -> R as printed (kgf-based units).
 PAPER_CASES: dict[int, float] = {1: 1e-5, 2: 1e-6, 4: 6e-7}

@@ -1,0 +1,326 @@
+"""The sampled-data loop of a co-simulation: plant step h, controller period Δt, delay τ.
+
+A co-simulation of the structure and controller FMUs is a multi-rate
+discrete system on the grid ``t_j = j·h``:
+
+* the plant holds both inputs over ``[t_j, t_{j+1})``:
+  ``z_{j+1} = A_h z_j + B_h u_j + E_h w_j`` (exact zero-order hold);
+* the controller samples ``z`` at the steps ``j = kN + o`` (``N = Δt/h``) and
+  its command ``c_k = sat(G D z_j)`` acts from step ``j + L`` on, held until
+  the next command.
+
+The latency ``L`` (in steps) and the sampling offset ``o`` depend on the
+delay and on how the master couples the two FMUs (see :data:`SCHEMES`):
+
+* ``"jacobi"`` (fmpy master, FMU container default, libcosim): both FMUs step
+  with the other's outputs of the previous communication point: ``o = 0``,
+  ``L = d = max(1, ⌈τ/h⌉)``;
+* ``"gauss-seidel"`` (container ``sequential`` mode, structure first): the
+  controller reads the outputs the structure has just computed, one step
+  ahead of its own clock: ``o = 1``, ``L = d - 1``.
+
+:func:`simulate_multirate` runs the loop (with saturation);
+:func:`lifted_matrix` is its linear map over one controller period (the
+state includes the commands in flight) and :func:`multirate_modes` its
+modal analysis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import check_choice, check_finite_array, check_nonnegative, check_positive
+from .closed_loop import RIGID_BODY_TOL, ModalAnalysis, Mode, _structural_share
+from .constants import newton_to_kgf
+from .discretize import zoh_matrices
+from .gain import GainDesign
+
+__all__ = [
+    "SCHEMES",
+    "MultirateLoop",
+    "latency_steps",
+    "multirate_loop",
+    "simulate_multirate",
+    "MultirateResponse",
+    "lifted_matrix",
+    "multirate_modes",
+    "response_outputs",
+    "peak_metrics",
+    "METRIC_KEYS",
+]
+
+#: Metric keys shared with ``hpamd simulate``.
+METRIC_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m",
+               "force_peak_n", "force_peak_kgf")
+
+SCHEMES = ("jacobi", "gauss-seidel")
+
+#: Relative tolerance of "h divides Δt" (the controller FMU uses the same).
+_TIME_RTOL = 1e-9
+
+
+def latency_steps(delay: float, step: float) -> int:
+    """``d = max(1, ⌈τ/h⌉)``: steps from a sample to its command in a Jacobi master.
+
+    FMI 2.0 co-simulation has no direct feedthrough: an output computed from
+    inputs set at ``t`` is available to the master at ``t + h`` at the
+    earliest, so no delay below one communication step can be realised.
+    """
+    return max(1, math.ceil(delay / step - _TIME_RTOL))
+
+
+@dataclass(frozen=True)
+class MultirateLoop:
+    """One sampled-data loop.
+
+    Attributes
+    ----------
+    A, B, E : ndarray
+        Zero-order hold of the plant over one step ``h`` (12x12, 12x1, 12x1).
+    K : ndarray
+        State gain ``G D`` (1x12).
+    step, sample_period, delay : float
+        ``h``, ``Δt = N h`` and the requested ``τ`` (s).
+    ratio : int
+        ``N``.
+    latency : int
+        ``L``: a command sampled at step ``j`` acts from step ``j + L``.
+    offset : int
+        ``o``: samples at ``j = kN + o``.
+    scheme : str
+    force_limit : float
+        Saturation of the command (N); ``inf`` for none.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    E: np.ndarray
+    K: np.ndarray
+    step: float
+    sample_period: float
+    delay: float
+    ratio: int
+    latency: int
+    offset: int
+    scheme: str
+    force_limit: float
+
+    @property
+    def effective_delay(self) -> float:
+        """Time from the sample of ``z`` to the command acting on the plant (s)."""
+        return self.latency * self.step
+
+
+def multirate_loop(design: GainDesign, step: float, delay: float,
+                   scheme: str = "jacobi", force_limit: float = math.inf) -> MultirateLoop:
+    """The loop of ``design`` co-simulated with step ``step`` and delay ``delay``.
+
+    Parameters
+    ----------
+    design : GainDesign
+        Gain ``G`` and sampling period ``Δt = design.dt``.
+    step : float
+        Communication step ``h`` (s); must divide ``Δt``.
+    delay : float
+        The controller's delay parameter ``τ`` (s), >= 0.
+    scheme : {"jacobi", "gauss-seidel"}
+        How the master couples the FMUs (module docs).
+    force_limit : float
+        Saturation (N), > 0; ``inf`` (default) for none.
+    """
+    h = check_positive("step", step)
+    tau = check_nonnegative("delay", delay)
+    check_choice("scheme", scheme, SCHEMES)
+    if not (force_limit > 0):
+        raise ValueError(f"force_limit must be positive, got {force_limit!r}")
+    ratio = design.dt / h
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > _TIME_RTOL * max(1.0, ratio):
+        raise ValueError(f"step {h:g} s does not divide the sampling period {design.dt:g} s")
+    d = latency_steps(tau, h)
+    latency, offset = (d, 0) if scheme == "jacobi" else (d - 1, 1)
+    model = design.model
+    A, BE = zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), h)
+    return MultirateLoop(A=A, B=BE[:, :1], E=BE[:, 1:], K=design.state_gain, step=h,
+                         sample_period=design.dt, delay=tau, ratio=n, latency=latency,
+                         offset=offset, scheme=scheme, force_limit=float(force_limit))
+
+
+@dataclass
+class MultirateResponse:
+    """Time histories of :func:`simulate_multirate` on the grid ``t_j = j h``.
+
+    Attributes
+    ----------
+    time : ndarray, shape (n + 1,)
+    states : ndarray, shape (n + 1, 12)
+        ``z_j``.
+    force : ndarray, shape (n + 1,)
+        ``u_j``, the force held over ``[t_j, t_{j+1})`` (last entry: the
+        force in effect at the end).
+    ground : ndarray, shape (n,)
+        ``w_j`` held over each step.
+    """
+
+    time: np.ndarray
+    states: np.ndarray
+    force: np.ndarray
+    ground: np.ndarray
+
+
+def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
+    """Run the loop from rest under ground accelerations ``w_j`` held over each step.
+
+    Parameters
+    ----------
+    loop : MultirateLoop
+    ground : array_like, shape (n,)
+        ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
+    """
+    w = check_finite_array("ground", ground, ndim=1)
+    n = w.size
+    A, B, E, K = loop.A, loop.B[:, 0], loop.E[:, 0], loop.K[0]
+    lim = loop.force_limit
+    N, L, o = loop.ratio, loop.latency, loop.offset
+    z = np.zeros((n + 1, A.shape[0]))
+    u = np.zeros(n + 1)
+    pending: list[tuple[int, float]] = []
+    held = 0.0
+    for j in range(n + 1):
+        if j >= o and (j - o) % N == 0:
+            pending.append((j + L, float(np.clip(K @ z[j], -lim, lim))))
+        while pending and pending[0][0] <= j:
+            held = pending.pop(0)[1]
+        u[j] = held
+        if j < n:
+            z[j + 1] = A @ z[j] + B * held + E * w[j]
+    return MultirateResponse(time=loop.step * np.arange(n + 1), states=z, force=u, ground=w)
+
+
+def lifted_matrix(loop: MultirateLoop) -> np.ndarray:
+    """The loop's linear map (no saturation, no ground motion) over one period Δt.
+
+    The state is ``X = [z_j; v_{j-1}, ..., v_{j-m}]`` at a sample step
+    ``j = kN + o``, with ``v`` the controller's undelayed output (the latest
+    command, held between samples) and ``m = max(L, 1)``: ``v_{j-L}`` is the
+    force acting at step ``j``, so the commands in flight are part of the
+    state.  The product of the ``N`` one-step maps is returned, size
+    ``12 + m``.
+    """
+    n = loop.A.shape[0]
+    L = loop.latency
+    m = max(L, 1)
+    size = n + m
+
+    def step_map(sample: bool) -> np.ndarray:
+        # v_j = K z_j (sample) or v_{j-1} (hold); u_j = v_{j-L};
+        # z_{j+1} = A z_j + B u_j; register <- [v_j, v_{j-1}, ..., v_{j-m+1}].
+        v_row = np.zeros(size)
+        if sample:
+            v_row[:n] = loop.K[0]
+        else:
+            v_row[n] = 1.0
+        u_row = v_row if L == 0 else np.eye(size)[n + L - 1]
+        M = np.zeros((size, size))
+        M[:n, :n] = loop.A
+        M[:n] += np.outer(loop.B[:, 0], u_row)
+        M[n] = v_row
+        for i in range(1, m):
+            M[n + i, n + i - 1] = 1.0
+        return M
+
+    lifted = step_map(True)
+    hold = step_map(False)
+    for _ in range(loop.ratio - 1):
+        lifted = hold @ lifted
+    return lifted
+
+
+def multirate_modes(design: GainDesign, step: float, delay: float,
+                    scheme: str = "jacobi", n_modes: int = 5) -> ModalAnalysis:
+    """Closed-loop modes of the co-simulated loop, from :func:`lifted_matrix`.
+
+    Poles ``z`` of the lifted map are per controller period; ``s = ln z / Δt``.
+    Modes are identified as in :func:`control_design.closed_loop.modal_analysis`
+    (structural kinetic-energy share of the eigenvector's ``z`` part); the
+    AMD's rigid-body pole (z = 1) is marginal and kept apart.
+
+    Returns
+    -------
+    ModalAnalysis
+        ``evaluation="cosim"``; ``info`` holds ``step``, ``delay``,
+        ``effective_delay``, ``scheme``, ``latency_steps``.
+    """
+    loop = multirate_loop(design, step, delay, scheme)
+    A = lifted_matrix(loop)
+    dt = loop.sample_period
+    masses = np.diag(design.model.M)
+    nz = loop.A.shape[0]
+    poles, vectors = np.linalg.eig(A)
+    # Eigenvalues at 0 come from the delay register (and the hold); they carry
+    # no dynamics.  The others' z-part is a mode shape of the frame.
+    share = _structural_share(vectors[:nz], masses, np.arange(masses.size) > 0)
+    with np.errstate(divide="ignore"):
+        s = np.log(poles.astype(complex)) / dt
+    rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+    null = np.abs(poles) < 1e-12
+    radius = float(np.max(np.abs(poles)))
+    stable = bool(np.all(np.abs(poles[~rigid]) < 1.0))
+
+    def to_mode(i: int) -> Mode:
+        mag = abs(s[i])
+        return Mode(frequency_hz=mag / (2 * np.pi),
+                    damping_ratio=-s[i].real / mag if mag > 0 else 1.0,
+                    s=complex(s[i].real, abs(s[i].imag)), z=complex(poles[i]),
+                    structural_share=float(share[i]))
+
+    # As modal_analysis: one member of each complex pair, the n_modes most
+    # structural as the modes, everything else (real poles, surplus pairs) as
+    # extra; register zeros are left out.
+    imag = poles.imag / np.maximum(1.0, np.abs(poles))
+    live = ~rigid & ~null
+    upper = [i for i in range(len(poles)) if live[i] and imag[i] > 1e-9]
+    others = [i for i in range(len(poles)) if live[i] and abs(imag[i]) <= 1e-9]
+    ranked = sorted(upper, key=lambda i: -share[i])
+    chosen = sorted(ranked[:n_modes], key=lambda i: abs(s[i]))
+    extra = [to_mode(i) for i in sorted(ranked[n_modes:] + others, key=lambda i: abs(s[i]))]
+    result = ModalAnalysis(modes=[to_mode(i) for i in chosen],
+                           rigid_body=[complex(p) for p in poles[rigid]], extra=extra,
+                           poles=poles, spectral_radius=radius, stable=stable,
+                           evaluation="cosim", dt=dt)
+    result.info.update(step=loop.step, delay=loop.delay, effective_delay=loop.effective_delay,
+                       scheme=scheme, latency_steps=loop.latency, ratio=loop.ratio,
+                       gain=design.gain.tolist())
+    return result
+
+
+def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
+    """The structure FMU's outputs computed from a :class:`MultirateResponse`.
+
+    Same names and definitions as the FMU: displacements and velocities at
+    ``t_j``; the roof absolute acceleration at ``t_j`` with the inputs held
+    over the step that ended there (0 at ``t_0``).
+    """
+    model = design.model
+    z = response.states
+    i_a, i_5 = model.state_index("x_a"), model.state_index("x_5")
+    v_a, v_5 = model.state_index("v_a"), model.state_index("v_5")
+    acc = np.zeros(z.shape[0])
+    acc[1:] = (z[1:] @ model.Ac[v_5] + model.Bc[v_5, 0] * response.force[:-1]
+               + (model.Ec[v_5, 0] + 1.0) * response.ground)
+    return {"roof_velocity": z[:, v_5], "amd_velocity": z[:, v_a],
+            "roof_displacement": z[:, i_5], "roof_absolute_acceleration": acc,
+            "amd_displacement": z[:, i_a], "amd_stroke": z[:, i_a] - z[:, i_5]}
+
+
+def peak_metrics(roof_displacement, roof_absolute_acceleration, amd_stroke, force) -> dict:
+    """Peaks of |x| of the histories, with the keys of ``hpamd simulate``."""
+    force_peak = float(np.max(np.abs(force)))
+    return {"roof_abs_accel_peak_m_s2": float(np.max(np.abs(roof_absolute_acceleration))),
+            "roof_disp_peak_m": float(np.max(np.abs(roof_displacement))),
+            "amd_stroke_peak_m": float(np.max(np.abs(amd_stroke))),
+            "force_peak_n": force_peak,
+            "force_peak_kgf": newton_to_kgf(force_peak)}

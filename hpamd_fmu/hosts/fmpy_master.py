@@ -1,0 +1,236 @@
+"""The project's own fixed-step co-simulation master on fmpy's ``FMU2Slave`` (Jacobi).
+
+Both FMUs step from ``t_j`` with the other's outputs at ``t_j``; the master
+feeds the ground acceleration ``w_j`` to the structure for ``[t_j, t_{j+1})``.
+
+The loop is the costly part (one coupled step = 2 ``fmi2SetReal``, 2
+``fmi2DoStep``, 2 ``fmi2GetReal``).  It calls the FMI functions of the
+libraries fmpy has loaded through ctypes prototypes taking raw addresses,
+and every value goes straight from one FMU to the other through
+preallocated numpy arrays: the structure writes its outputs into row
+``j + 1`` of the history, the controller reads its inputs from that row,
+and the controller writes its force next to the ground acceleration that the
+structure reads.  fmpy's own wrappers (``setReal([...], [...])``) build
+ctypes arrays and check statuses in Python on every call, which costs more
+than the FMUs themselves.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import shutil
+import time as _time
+from pathlib import Path
+
+import fmpy
+import numpy as np
+from fmpy import extract, fmi2, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
+
+__all__ = ["FMPyMaster", "run_fmpy", "Instance"]
+
+_SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                        ctypes.c_void_p)
+_DO = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                       ctypes.c_int)
+
+
+class Instance:
+    """One FMU instance: fmpy's ``FMU2Slave`` plus raw-address FMI functions.
+
+    Parameters
+    ----------
+    fmu : path
+        The FMU file.
+    name : str
+        Instance name.
+    logging : bool
+        Turn the FMU's logging on; messages are kept in :attr:`messages`
+        (and are part of a :class:`CosimError`).
+    unzip_dir : path, optional
+        Extract here instead of a temporary folder (removed by :meth:`free`).
+    """
+
+    def __init__(self, fmu, name: str, logging: bool = True, unzip_dir=None):
+        self.fmu = Path(fmu)
+        self.md = read_model_description(str(self.fmu))
+        self._own_dir = unzip_dir is None
+        self.dir = extract(str(self.fmu), unzipdir=None if unzip_dir is None else str(unzip_dir))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.messages: list[str] = []
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier,
+                               instanceName=name)
+        self.slave.instantiate(loggingOn=logging, callbacks=self._callbacks())
+        dll = self.slave.dll
+        self.set_real = _SET(("fmi2SetReal", dll))
+        self.get_real = _SET(("fmi2GetReal", dll))
+        self.do_step = _DO(("fmi2DoStep", dll))
+        self.component = self.slave.component.value if hasattr(
+            self.slave.component, "value") else self.slave.component
+
+    def _callbacks(self):
+        # fmpy's default callbacks print; ours keep the messages for the error.
+        cb = fmi2.fmi2CallbackFunctions()
+        cb.logger = fmi2.fmi2CallbackLoggerTYPE(self._logger)
+        cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        with contextlib.suppress(Exception):  # formats printf-style messages
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(cb))
+        self._cb = cb  # must outlive the instance
+        return cb
+
+    def _logger(self, component, instance_name, status, category, message):
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        self.messages.append(text)
+
+    def vrs(self, names) -> np.ndarray:
+        """Value references of ``names`` as a uint32 array (keep it alive)."""
+        try:
+            return np.array([self.vr[n] for n in names], dtype=np.uint32)
+        except KeyError as exc:
+            raise CosimError(f"{self.fmu.name} has no variable {exc}") from None
+
+    def set_start_values(self, values: dict) -> None:
+        """Set parameters (before ``exitInitializationMode``)."""
+        for name, value in values.items():
+            if name not in self.vr:
+                raise CosimError(f"{self.fmu.name} has no variable {name!r}")
+            if self.types[name] == "String":
+                self.slave.setString([self.vr[name]], [str(value).encode()])
+            else:
+                self.slave.setReal([self.vr[name]], [float(value)])
+
+    def initialize(self, start_time: float, start_values: dict) -> None:
+        try:
+            self.slave.setupExperiment(startTime=start_time)
+            self.slave.enterInitializationMode()
+            self.set_start_values(start_values)
+            self.slave.exitInitializationMode()
+        except CosimError:
+            raise
+        except Exception as exc:
+            raise CosimError(self.describe(f"initialisation failed ({exc})")) from None
+
+    def describe(self, what: str) -> str:
+        log = "; ".join(m for m in self.messages if "Fatal py exception" not in m)
+        return f"{self.md.modelName}: {what}" + (f": {log}" if log else "")
+
+    def free(self) -> None:
+        """Terminate (if possible), free the instance and remove the extracted files."""
+        try:
+            try:
+                self.slave.terminate()
+            except Exception:  # noqa: BLE001 - a failed instance cannot terminate
+                pass
+            self.slave.freeInstance()
+        finally:
+            if self._own_dir:
+                shutil.rmtree(self.dir, ignore_errors=True)
+
+
+class FMPyMaster:
+    """Fixed-step Jacobi master for the structure and controller FMUs.
+
+    Parameters
+    ----------
+    controller_fmu, structure_fmu : path
+    controller_values, structure_values : dict, optional
+        Parameter values set at initialisation (e.g. ``delay``).
+    logging : bool
+        FMU logging (on by default, so that errors carry their message).
+    """
+
+    host = "fmpy"
+    scheme = "jacobi"
+
+    def __init__(self, controller_fmu, structure_fmu, controller_values=None,
+                 structure_values=None, logging: bool = True):
+        self.controller_fmu = Path(controller_fmu)
+        self.structure_fmu = Path(structure_fmu)
+        self.controller_values = dict(controller_values or {})
+        self.structure_values = dict(structure_values or {})
+        self.logging = logging
+
+    def run(self, ground, step: float, start_time: float = 0.0) -> CosimResult:
+        """Co-simulate ``len(ground)`` steps of ``step`` seconds from rest.
+
+        Parameters
+        ----------
+        ground : array_like, shape (n,)
+            Ground acceleration ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
+        step : float
+            Communication step h (s); the controller's ``communication_step``
+            is set to it.
+        """
+        w = np.asarray(ground, dtype=float)
+        if w.ndim != 1 or w.size < 1 or not np.all(np.isfinite(w)):
+            raise ValueError("ground must be a finite 1-D array with at least one sample")
+        h = float(step)
+        n = w.size
+        ctrl = struct = None
+        try:
+            struct = Instance(self.structure_fmu, "structure", self.logging)
+            ctrl = Instance(self.controller_fmu, "controller", self.logging)
+            struct.initialize(start_time, self.structure_values)
+            ctrl.initialize(start_time, {"communication_step": h, **self.controller_values})
+            return self._loop(struct, ctrl, w, h, n, start_time)
+        finally:
+            for inst in (ctrl, struct):
+                if inst is not None:
+                    inst.free()
+
+    def _loop(self, struct: Instance, ctrl: Instance, w, h, n, t0) -> CosimResult:
+        k = len(RECORDED_OUTPUTS)
+        out = np.zeros((n + 1, k))            # structure outputs at t_j (row j)
+        inbuf = np.zeros((n + 1, 2))          # [force_j, w_j]: the structure's inputs
+        inbuf[:n, 1] = w
+        s_in = struct.vrs(["actuator_force", "ground_acceleration"])
+        s_out = struct.vrs(RECORDED_OUTPUTS)
+        c_in = ctrl.vrs(["roof_velocity", "amd_velocity"])
+        c_out = ctrl.vrs(["actuator_force"])
+        s_set, s_do, s_get, sc = struct.set_real, struct.do_step, struct.get_real, struct.component
+        c_set, c_do, c_get, cc = ctrl.set_real, ctrl.do_step, ctrl.get_real, ctrl.component
+        p_s_in, p_s_out = s_in.ctypes.data, s_out.ctypes.data
+        p_c_in, p_c_out = c_in.ctypes.data, c_out.ctypes.data
+        out_base, out_stride = out.ctypes.data, out.strides[0]
+        in_base, in_stride = inbuf.ctypes.data, inbuf.strides[0]
+        status = s_get(sc, p_s_out, k, out_base) | c_get(cc, p_c_out, 1, in_base)
+        if status:
+            raise CosimError("could not read the initial outputs")
+        wall = _time.perf_counter()
+        for j in range(n):
+            t = t0 + j * h
+            a_out = out_base + j * out_stride
+            a_in = in_base + j * in_stride
+            if (s_set(sc, p_s_in, 2, a_in) | c_set(cc, p_c_in, 2, a_out)
+                    | s_do(sc, t, h, 1) | c_do(cc, t, h, 1)
+                    | s_get(sc, p_s_out, k, a_out + out_stride)
+                    | c_get(cc, p_c_out, 1, a_in + in_stride)):
+                self._fail(struct, ctrl, t)
+        wall = _time.perf_counter() - wall
+        time = t0 + h * np.arange(n + 1)
+        outputs = {name: out[:, i].copy() for i, name in enumerate(RECORDED_OUTPUTS)}
+        return CosimResult(host=self.host, scheme=self.scheme, step=h, time=time,
+                           outputs=outputs, force=inbuf[:, 0].copy(),
+                           info={"wall_time_s": wall, "steps": n,
+                                 "us_per_step": 1e6 * wall / n})
+
+    @staticmethod
+    def _fail(struct: Instance, ctrl: Instance, t: float):
+        msgs = [inst.describe("step failed") for inst in (struct, ctrl) if inst.messages]
+        raise CosimError(f"co-simulation failed in the step from t = {t:.6g} s: "
+                         + (" | ".join(msgs) if msgs else "an FMU returned a non-OK status"))
+
+
+def run_fmpy(controller_fmu, structure_fmu, ground, step: float,
+             controller_values=None, structure_values=None) -> CosimResult:
+    """Shortcut: ``FMPyMaster(...).run(ground, step)``."""
+    return FMPyMaster(controller_fmu, structure_fmu, controller_values,
+                      structure_values).run(ground, step)

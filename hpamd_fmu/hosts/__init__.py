@@ -1,0 +1,70 @@
+"""Co-simulation hosts of the HP-AMD FMUs: same inputs, same result object.
+
+* ``fmpy``: :class:`~hpamd_fmu.hosts.fmpy_master.FMPyMaster`, the project's
+  fixed-step Jacobi master on fmpy's ``FMU2Slave``;
+* ``container``: Renault's FMU container run by ``fmpy.simulate_fmu``
+  (Jacobi or Gauss-Seidel);
+* ``libcosim``: the Open Simulation Platform's libcosim (Jacobi).
+
+:func:`run_host` dispatches by name.
+"""
+
+from __future__ import annotations
+
+from ._common import HOST_SCHEMES, RECORDED_OUTPUTS, CosimError, CosimResult
+
+__all__ = ["CosimResult", "CosimError", "RECORDED_OUTPUTS", "HOST_SCHEMES", "HOSTS",
+           "run_host", "host_unavailable"]
+
+HOSTS = tuple(HOST_SCHEMES)
+
+
+def host_unavailable(host: str) -> str | None:
+    """None if ``host`` can run on this machine, else the reason."""
+    if host == "fmpy":
+        return None
+    if host == "container":
+        from .container import container_available
+
+        return container_available()
+    if host == "libcosim":
+        from .libcosim import libcosim_available
+
+        return libcosim_available()
+    raise ValueError(f"host must be one of {', '.join(HOSTS)}; got {host!r}")
+
+
+def run_host(host: str, controller_fmu, structure_fmu, ground, step: float,
+             scheme: str = "jacobi", controller_values=None) -> CosimResult:
+    """Co-simulate with one host.
+
+    Parameters
+    ----------
+    host : {"fmpy", "container", "libcosim"}
+    controller_fmu, structure_fmu : path
+    ground : array_like, shape (n,)
+        Ground acceleration ``w_j`` (m/s²) held over ``[t_j, t_{j+1})``.
+    step : float
+        Communication step h (s).
+    scheme : str
+        ``"jacobi"``, or ``"gauss-seidel"`` for the container.
+    controller_values : dict, optional
+        Controller parameters (e.g. ``{"delay": 0.001}``).
+    """
+    if host not in HOST_SCHEMES:
+        raise ValueError(f"host must be one of {', '.join(HOSTS)}; got {host!r}")
+    if scheme not in HOST_SCHEMES[host]:
+        raise ValueError(f"host {host!r} supports scheme(s) {', '.join(HOST_SCHEMES[host])}; "
+                         f"got {scheme!r}")
+    if host == "fmpy":
+        from .fmpy_master import FMPyMaster
+
+        return FMPyMaster(controller_fmu, structure_fmu, controller_values).run(ground, step)
+    if host == "container":
+        from .container import run_container
+
+        return run_container(controller_fmu, structure_fmu, ground, step, scheme,
+                             controller_values)
+    from .libcosim import run_libcosim
+
+    return run_libcosim(controller_fmu, structure_fmu, ground, step, controller_values)

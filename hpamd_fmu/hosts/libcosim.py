@@ -1,0 +1,120 @@
+"""libcosimpy, the Open Simulation Platform's co-simulation engine (fixed step, Jacobi).
+
+libcosim's fixed-step algorithm steps every FMU from ``t_j`` and then
+transfers the outputs to the connected inputs, so the controller and the
+structure see each other's outputs of the previous communication point, as
+in :mod:`hpamd_fmu.hosts.fmpy_master`.  The ground acceleration enters
+through an override manipulator set before each step; a last-value
+observer reads the outputs after it.  Time is in integer nanoseconds.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
+
+__all__ = ["run_libcosim", "libcosim_available"]
+
+
+def libcosim_available() -> str | None:
+    """None if libcosimpy can run here, else the reason."""
+    try:
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+        log_output_level(CosimLogLevel.ERROR)
+        CosimExecution.from_step_size(step_size=1_000_000)
+    except Exception as exc:  # noqa: BLE001 - any failure is a reason to skip
+        return f"libcosimpy is not usable here ({exc!r}); pip install 'hpamd[hosts]'"
+    return None
+
+
+def _ns(seconds: float) -> int:
+    ns = round(seconds * 1e9)
+    if ns <= 0 or abs(ns - seconds * 1e9) > 1e-6 * max(1.0, seconds * 1e9):
+        raise ValueError(f"libcosim needs a step that is a whole number of nanoseconds, "
+                         f"got {seconds!r} s")
+    return ns
+
+
+def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
+                 controller_values=None) -> CosimResult:
+    """Co-simulate from rest with libcosim.
+
+    Parameters
+    ----------
+    ground : array_like, shape (n,)
+        ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
+    step : float
+        Communication step (s), a whole number of nanoseconds.
+    controller_values : dict, optional
+        Start values of the controller (``communication_step`` is set to ``step``).
+    """
+    reason = libcosim_available()
+    if reason:
+        raise CosimError(reason)
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    w = np.asarray(ground, dtype=float)
+    if w.ndim != 1 or w.size < 1 or not np.all(np.isfinite(w)):
+        raise ValueError("ground must be a finite 1-D array with at least one sample")
+    h = float(step)
+    n = w.size
+    log_output_level(CosimLogLevel.ERROR)  # libcosim's default level logs every FMI call
+    with tempfile.TemporaryDirectory(prefix="hpamd_libcosim_") as tmp:
+        # Copies with distinct names: libcosim caches FMUs by path.
+        ctrl_path = Path(tmp) / "HPAMDController.fmu"
+        struct_path = Path(tmp) / "HPAMDStructure.fmu"
+        shutil.copy(controller_fmu, ctrl_path)
+        shutil.copy(structure_fmu, struct_path)
+        execution = CosimExecution.from_step_size(step_size=_ns(h))
+        s_idx = execution.add_local_slave(CosimLocalSlave(fmu_path=str(struct_path),
+                                                          instance_name="structure"))
+        c_idx = execution.add_local_slave(CosimLocalSlave(fmu_path=str(ctrl_path),
+                                                          instance_name="controller"))
+        if s_idx < 0 or c_idx < 0:
+            raise CosimError("libcosim could not load the FMUs")
+        refs = {}
+        for idx in (s_idx, c_idx):
+            refs[idx] = {v.name.decode(): v.reference for v in execution.slave_variables(idx)}
+        s_vr, c_vr = refs[s_idx], refs[c_idx]
+        for name in ("roof_velocity", "amd_velocity"):
+            execution.connect_real_variables(s_idx, s_vr[name], c_idx, c_vr[name])
+        execution.connect_real_variables(c_idx, c_vr["actuator_force"], s_idx,
+                                         s_vr["actuator_force"])
+        for name, value in {"communication_step": h, **(controller_values or {})}.items():
+            if not execution.real_initial_value(c_idx, c_vr[name], float(value)):
+                raise CosimError(f"libcosim could not set the controller's {name}")
+        manipulator = CosimManipulator.create_override()
+        execution.add_manipulator(manipulator=manipulator)
+        observer = CosimObserver.create_last_value()
+        execution.add_observer(observer=observer)
+        out_vrs = [s_vr[name] for name in RECORDED_OUTPUTS]
+        ground_vr = [s_vr["ground_acceleration"]]
+        force_vr = [c_vr["actuator_force"]]
+        out = np.zeros((n + 1, len(RECORDED_OUTPUTS)))
+        force = np.zeros(n + 1)
+        wall = _time.perf_counter()
+        for j in range(n):
+            manipulator.slave_real_values(s_idx, ground_vr, [float(w[j])])
+            if not execution.step():
+                raise CosimError(f"libcosim step from t = {j * h:.6g} s failed: "
+                                 f"{execution.status()}")
+            out[j + 1] = observer.last_real_values(s_idx, out_vrs)
+            force[j + 1] = observer.last_real_values(c_idx, force_vr)[0]
+        wall = _time.perf_counter() - wall
+        del observer, manipulator, execution
+    outputs = {name: out[:, i].copy() for i, name in enumerate(RECORDED_OUTPUTS)}
+    return CosimResult(host="libcosim", scheme="jacobi", step=h, time=h * np.arange(n + 1),
+                       outputs=outputs, force=force,
+                       info={"wall_time_s": wall, "steps": n, "us_per_step": 1e6 * wall / n})

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from .cli import add_design_arguments, design_from_args, modal_table_text, print_json
+from .cli import (
+    add_cosim_loop_arguments,
+    add_design_arguments,
+    design_from_args,
+    modal_table_text,
+    print_json,
+)
 from .closed_loop import EVALUATIONS, closed_loop_modes
 from .constants import DEFAULT_SAMPLING_PERIOD
 
@@ -14,9 +20,11 @@ __all__ = ["register"]
 def register(sub) -> None:
     p = sub.add_parser("modal", help="closed-loop modal table of one design")
     add_design_arguments(p)
-    p.add_argument("--evaluation", choices=EVALUATIONS, default="zoh",
+    p.add_argument("--evaluation", choices=EVALUATIONS + ("cosim",), default="zoh",
                    help="foh: eq. (20), the paper's idealised law; zoh: sampled "
-                        "data (default); continuous: the gain in continuous time")
+                        "data (default); continuous: the gain in continuous time; "
+                        "cosim: the co-simulated loop (--step, --delay, --scheme)")
+    add_cosim_loop_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_modal)
 
@@ -35,9 +43,17 @@ def register(sub) -> None:
 
 def _modal(args: argparse.Namespace) -> int:
     design = design_from_args(args)
-    modal = closed_loop_modes(design, args.evaluation)
+    if args.evaluation == "cosim":
+        from .multirate import multirate_modes
+
+        modal = multirate_modes(design, args.step, args.delay, args.scheme)
+    else:
+        modal = closed_loop_modes(design, args.evaluation)
     if args.json:
         doc = modal.as_dict()
+        if args.evaluation == "cosim":
+            doc.update({k: modal.info[k] for k in ("step", "delay", "effective_delay",
+                                                   "scheme", "latency_steps")})
         doc.update(gain=design.gain.ravel().tolist(), outputs=design.outputs,
                    iterations=design.iterations, r_si=design.r,
                    alpha=design.model.alpha, mass=design.model.mass,

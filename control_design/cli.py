@@ -20,10 +20,10 @@ from .gain import FEEDBACKS, GainConvergenceError, GainDesign, design_controller
 from .model import COUPLINGS, HPAMDModel
 
 __all__ = ["main", "build_parser", "add_design_arguments", "design_from_args",
-           "CLIError"]
+           "add_cosim_loop_arguments", "CLIError"]
 
 #: Modules that add subcommands; each has ``register(subparsers)``.
-COMMAND_MODULES = ("control_design._cli_core",)
+COMMAND_MODULES = ("control_design._cli_core", "hpamd_fmu.cli")
 
 
 class CLIError(Exception):
@@ -53,6 +53,19 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--lam", type=float, default=1.0, help="step factor λ (default 1)")
     g.add_argument("--tol", type=float, default=1e-10,
                    help="relative tolerance ε of the gain iteration (default 1e-10)")
+
+
+def add_cosim_loop_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of the co-simulated loop: communication step, delay, coupling scheme."""
+    g = parser.add_argument_group("co-simulation loop")
+    g.add_argument("--step", type=float, default=0.001,
+                   help="communication step h in s; must divide --dt (default 0.001)")
+    g.add_argument("--delay", type=float, default=0.001,
+                   help="controller delay τ in s, >= 0; a host applies it after "
+                        "max(1, ceil(τ/h)) steps (default 0.001)")
+    g.add_argument("--scheme", choices=("jacobi", "gauss-seidel"), default="jacobi",
+                   help="coupling of the FMUs: jacobi (fmpy, libcosim, container "
+                        "default) or gauss-seidel (container -sequential)")
 
 
 def design_from_args(args: argparse.Namespace) -> GainDesign:

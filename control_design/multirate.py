@@ -31,6 +31,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from ._validation import check_choice, check_finite_array, check_nonnegative, check_positive
 from .closed_loop import RIGID_BODY_TOL, ModalAnalysis, Mode, _structural_share
@@ -244,9 +245,11 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     """Closed-loop modes of the co-simulated loop, from :func:`lifted_matrix`.
 
     Poles ``z`` of the lifted map are per controller period; ``s = ln z / Δt``.
-    Modes are identified as in :func:`control_design.closed_loop.modal_analysis`
-    (structural kinetic-energy share of the eigenvector's ``z`` part); the
-    AMD's rigid-body pole (z = 1) is marginal and kept apart.
+    Each of the frame's ``n_modes`` modes is the pole whose eigenvector's
+    floor displacements best match the frame's undamped mode shape (modal
+    assurance criterion); every other pole (delay-induced pairs, real poles)
+    is in ``extra``, the register's zero poles are left out and the AMD's
+    rigid-body pole (z = 1) is marginal and kept apart.
 
     Returns
     -------
@@ -257,15 +260,16 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     loop = multirate_loop(design, step, delay, scheme)
     A = lifted_matrix(loop)
     dt = loop.sample_period
-    masses = np.diag(design.model.M)
+    model = design.model
     nz = loop.A.shape[0]
     poles, vectors = np.linalg.eig(A)
-    # Eigenvalues at 0 come from the delay register (and the hold); they carry
-    # no dynamics.  The others' z-part is a mode shape of the frame.
+    masses = np.diag(model.M)
     share = _structural_share(vectors[:nz], masses, np.arange(masses.size) > 0)
     with np.errstate(divide="ignore"):
         s = np.log(poles.astype(complex)) / dt
     rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+    # Eigenvalues at 0 come from the delay register and the hold; they carry
+    # no dynamics and are left out of the tables.
     null = np.abs(poles) < 1e-12
     radius = float(np.max(np.abs(poles)))
     stable = bool(np.all(np.abs(poles[~rigid]) < 1.0))
@@ -277,16 +281,34 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
                     s=complex(s[i].real, abs(s[i].imag)), z=complex(poles[i]),
                     structural_share=float(share[i]))
 
-    # As modal_analysis: one member of each complex pair, the n_modes most
-    # structural as the modes, everything else (real poles, surplus pairs) as
-    # extra; register zeros are left out.
     imag = poles.imag / np.maximum(1.0, np.abs(poles))
     live = ~rigid & ~null
     upper = [i for i in range(len(poles)) if live[i] and imag[i] > 1e-9]
     others = [i for i in range(len(poles)) if live[i] and abs(imag[i]) <= 1e-9]
-    ranked = sorted(upper, key=lambda i: -share[i])
-    chosen = sorted(ranked[:n_modes], key=lambda i: abs(s[i]))
-    extra = [to_mode(i) for i in sorted(ranked[n_modes:] + others, key=lambda i: abs(s[i]))]
+    # The delay adds poles whose eigenvectors move the frame too, so the
+    # energy share of modal_analysis can rank one above the AMD-heavy first
+    # mode.  Instead each of the frame's modes (Table I's shapes) takes the
+    # pole whose floor displacements match its shape best (modal assurance
+    # criterion), the best matches first, each pole once.
+    _, shapes = scipy.linalg.eigh(model.Ks, model.Ms)
+    floors = slice(1, 1 + shapes.shape[0])
+    phi = vectors[floors][:, upper]
+    norms = np.sum(np.abs(phi) ** 2, axis=0)
+    mac = np.abs(shapes.T @ phi) ** 2 / (np.sum(shapes ** 2, axis=0)[:, None]
+                                         * np.where(norms > 0, norms, 1.0)[None, :])
+    chosen: list[int] = []
+    taken_modes: set[int] = set()
+    for flat in np.argsort(-mac, axis=None):
+        mode, col = divmod(int(flat), len(upper))
+        if len(chosen) == min(n_modes, shapes.shape[1], len(upper)):
+            break
+        if mode in taken_modes or upper[col] in chosen:
+            continue
+        taken_modes.add(mode)
+        chosen.append(upper[col])
+    chosen.sort(key=lambda i: abs(s[i]))
+    rest = [i for i in upper if i not in chosen] + others
+    extra = [to_mode(i) for i in sorted(rest, key=lambda i: abs(s[i]))]
     result = ModalAnalysis(modes=[to_mode(i) for i in chosen],
                            rigid_body=[complex(p) for p in poles[rigid]], extra=extra,
                            poles=poles, spectral_radius=radius, stable=stable,

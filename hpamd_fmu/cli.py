@@ -1,0 +1,167 @@
+"""Subcommands ``hpamd fmu build`` and ``hpamd cosim``: parsing and messages only."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+from control_design.cli import (
+    CLIError,
+    add_cosim_loop_arguments,
+    add_design_arguments,
+    design_from_args,
+    print_json,
+)
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("fmu", help="FMUs of the controller and the structure")
+    fsub = p.add_subparsers(dest="fmu_command", required=True)
+    b = fsub.add_parser("build", help="build HPAMDController.fmu and HPAMDStructure.fmu "
+                        "with a design's gains as start values")
+    add_design_arguments(b)
+    _add_fmu_arguments(b)
+    b.add_argument("--out", default="fmus", help="output folder (default fmus)")
+    b.add_argument("--json", action="store_true", help="print JSON")
+    b.set_defaults(func=_build)
+
+    c = sub.add_parser("cosim", help="co-simulate both FMUs under a ground motion")
+    add_design_arguments(c)
+    _add_fmu_arguments(c)
+    c.add_argument("--host", choices=("fmpy", "container", "libcosim"), default="fmpy",
+                   help="fmpy: the project's master (default); container: Renault's "
+                        "fmucontainer run by fmpy; libcosim: libcosimpy")
+    c.add_argument("--record", default="elcentro",
+                   help="'elcentro' (bundled) or the path of an .AT2 or two-column file")
+    c.add_argument("--units", default=None, help="acceleration units of a record file")
+    c.add_argument("--duration", type=float, default=None,
+                   help="simulate only the first DURATION seconds of the record")
+    c.add_argument("--fmus", default=None, metavar="DIR",
+                   help="use the FMUs built in DIR instead of building them for the design")
+    c.add_argument("--json", action="store_true", help="print JSON")
+    c.set_defaults(func=_cosim)
+
+
+def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
+    from .build import DEFAULT_FORCE_LIMIT
+
+    add_cosim_loop_arguments(p)
+    p.add_argument("--force-limit", type=float, default=DEFAULT_FORCE_LIMIT,
+                   help=f"actuator saturation in N (default {DEFAULT_FORCE_LIMIT:g}, the "
+                        "MTS 244.11's 1.5 t)")
+
+
+def _build_for(args, design, out):
+    from .build import BuildError, build_fmus
+
+    try:
+        return build_fmus(design, out, delay=args.delay, communication_step=args.step,
+                          force_limit=args.force_limit)
+    except BuildError as exc:
+        raise CLIError(str(exc)) from None
+
+
+def _build(args: argparse.Namespace) -> int:
+    design = design_from_args(args)
+    built = _build_for(args, design, args.out)
+    doc = {"controller": str(built.controller), "structure": str(built.structure),
+           "gain": list(built.gain), "sample_period": built.sample_period,
+           "delay": built.delay, "communication_step": built.communication_step,
+           "force_limit": built.force_limit, "alpha": built.alpha, "mass": built.mass,
+           "coupling": built.coupling}
+    if args.json:
+        print_json(doc)
+    else:
+        print(f"wrote {built.controller} and {built.structure}\n"
+              f"gain G = [{built.gain[0]:.6g}, {built.gain[1]:.6g}] N·s/m, "
+              f"Δt = {built.sample_period:g} s, τ = {built.delay:g} s, "
+              f"h = {built.communication_step:g} s, limit {built.force_limit:g} N")
+    return 0
+
+
+def _warn_if_unstable(design, args) -> dict:
+    from control_design.multirate import multirate_modes
+
+    modal = multirate_modes(design, args.step, args.delay, args.scheme)
+    if not modal.stable:
+        worst = max(modal.modes + modal.extra, key=lambda m: abs(m.z))
+        print(f"hpamd: warning: the co-simulated loop is unstable (spectral radius "
+              f"{modal.spectral_radius:.6g} per Δt; mode at {worst.frequency_hz:.3g} Hz "
+              f"with damping {worst.damping_ratio:.4g}): h = {args.step:g} s, "
+              f"τ = {args.delay:g} s, Δt = {design.dt:g} s; the response will grow",
+              file=sys.stderr)
+    return {"stable": modal.stable, "spectral_radius": modal.spectral_radius,
+            "effective_delay": modal.info["effective_delay"]}
+
+
+def _cosim(args: argparse.Namespace) -> int:
+    from control_design.multirate import (
+        multirate_loop,
+        peak_metrics,
+        response_outputs,
+        simulate_multirate,
+    )
+    from control_design.records import load_record, resample
+
+    from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
+
+    if args.scheme not in HOST_SCHEMES[args.host]:
+        raise CLIError(f"--host {args.host} supports --scheme "
+                       f"{' or '.join(HOST_SCHEMES[args.host])}")
+    reason = host_unavailable(args.host)
+    if reason:
+        raise CLIError(f"host {args.host} cannot run here: {reason}")
+    design = design_from_args(args)
+    loop_info = _warn_if_unstable(design, args)
+    record = load_record(args.record, units=args.units)
+    ground = resample(record, args.step).accel[:-1]
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise CLIError(f"--duration must be positive, got {args.duration:g}")
+        ground = ground[:max(1, round(args.duration / args.step))]
+    values = {"delay": args.delay, "force_limit": args.force_limit}
+    with tempfile.TemporaryDirectory(prefix="hpamd_cosim_") as tmp:
+        if args.fmus is None:
+            built = _build_for(args, design, tmp)
+            ctrl, struct = built.controller, built.structure
+        else:
+            ctrl = Path(args.fmus) / "HPAMDController.fmu"
+            struct = Path(args.fmus) / "HPAMDStructure.fmu"
+            for path in (ctrl, struct):
+                if not path.is_file():
+                    raise CLIError(f"{path} not found (build it with 'hpamd fmu build "
+                                   f"--out {args.fmus}')")
+        try:
+            result = run_host(args.host, ctrl, struct, ground, args.step, args.scheme, values)
+        except CosimError as exc:
+            raise CLIError(str(exc)) from None
+    loop = multirate_loop(design, args.step, args.delay, args.scheme, args.force_limit)
+    ref = simulate_multirate(loop, ground)
+    out = response_outputs(design, ref)
+    reference = peak_metrics(out["roof_displacement"], out["roof_absolute_acceleration"],
+                             out["amd_stroke"], ref.force)
+    rel = {k: abs(result.metrics[k] - v) / abs(v) if v else abs(result.metrics[k])
+           for k, v in reference.items()}
+    doc = {"host": args.host, "scheme": args.scheme, "record": record.name,
+           "duration_s": float(ground.size * args.step), "step": args.step,
+           "dt": design.dt, "delay": args.delay, **loop_info,
+           "gain": design.gain.ravel().tolist(), "alpha": design.model.alpha,
+           "mass": design.model.mass, **result.metrics,
+           "multirate_model": reference, "relative_difference": rel,
+           "us_per_step": result.info.get("us_per_step")}
+    if args.json:
+        print_json(doc)
+    else:
+        print(f"{args.host} ({args.scheme}), {record.name}, {doc['duration_s']:g} s, "
+              f"h = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
+              f"(effective {loop_info['effective_delay']:g} s)")
+        for k, v in result.metrics.items():
+            print(f"  {k:26s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
+                  f"rel. diff {rel[k]:.2g})")
+        print(f"  loop stable: {'yes' if loop_info['stable'] else 'NO'}, spectral radius "
+              f"{loop_info['spectral_radius']:.6f}")
+    return 0

@@ -181,14 +181,16 @@ class HPAMDController(Fmi2Slave):
             self.log(f"HPAMDController: doStep at t = {current_time!r} s, expected "
                      f"{expected!r} s (steps must follow each other)", Fmi2Status.error)
             return False
+        y1, y2 = self.roof_velocity, self.amd_velocity
+        # Checked at every step, sample instant or not: a host feeding NaN is
+        # told at once, and the force is never NaN.
+        if not (math.isfinite(y1) and math.isfinite(y2)):
+            self.log(f"HPAMDController: non-finite input at t = {current_time!r} s "
+                     f"(roof_velocity = {y1!r}, amd_velocity = {y2!r}); step "
+                     f"refused, actuator_force kept at {self.actuator_force!r} N",
+                     Fmi2Status.error)
+            return False
         if j % self._ratio == 0:
-            y1, y2 = self.roof_velocity, self.amd_velocity
-            if not (math.isfinite(y1) and math.isfinite(y2)):
-                self.log(f"HPAMDController: non-finite input at t = {current_time!r} s "
-                         f"(roof_velocity = {y1!r}, amd_velocity = {y2!r}); step "
-                         f"refused, actuator_force kept at {self.actuator_force!r} N",
-                         Fmi2Status.error)
-                return False
             u = self.gain_roof_velocity * y1 + self.gain_amd_velocity * y2
             lim = self.force_limit
             u = lim if u > lim else (-lim if u < -lim else u)

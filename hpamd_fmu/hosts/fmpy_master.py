@@ -30,12 +30,36 @@ from fmpy.fmi2 import FMU2Slave
 
 from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
 
-__all__ = ["FMPyMaster", "run_fmpy", "Instance"]
+__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks"]
 
 _SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
                         ctypes.c_void_p)
 _DO = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
                        ctypes.c_int)
+
+
+def make_callbacks(sink: list) -> fmi2.fmi2CallbackFunctions:
+    """FMI 2.0 callbacks whose logger appends each message to ``sink``.
+
+    fmpy's default callbacks print; these keep the messages, so that an error
+    can carry the FMU's own explanation.  The caller keeps the returned
+    structure alive as long as the instance.
+    """
+
+    def logger(component, instance_name, status, category, message):
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        sink.append(text)
+
+    cb = fmi2.fmi2CallbackFunctions()
+    cb.logger = fmi2.fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    with contextlib.suppress(Exception):  # formats printf-style messages
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(cb))
+    cb._hpamd_logger = logger  # keep the Python function alive with the structure
+    return cb
 
 
 class Instance:
@@ -74,21 +98,8 @@ class Instance:
             self.slave.component, "value") else self.slave.component
 
     def _callbacks(self):
-        # fmpy's default callbacks print; ours keep the messages for the error.
-        cb = fmi2.fmi2CallbackFunctions()
-        cb.logger = fmi2.fmi2CallbackLoggerTYPE(self._logger)
-        cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        with contextlib.suppress(Exception):  # formats printf-style messages
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(cb))
-        self._cb = cb  # must outlive the instance
-        return cb
-
-    def _logger(self, component, instance_name, status, category, message):
-        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
-        self.messages.append(text)
+        self._cb = make_callbacks(self.messages)  # must outlive the instance
+        return self._cb
 
     def vrs(self, names) -> np.ndarray:
         """Value references of ``names`` as a uint32 array (keep it alive)."""
@@ -103,7 +114,7 @@ class Instance:
             if name not in self.vr:
                 raise CosimError(f"{self.fmu.name} has no variable {name!r}")
             if self.types[name] == "String":
-                self.slave.setString([self.vr[name]], [str(value).encode()])
+                self.slave.setString([self.vr[name]], [str(value)])
             else:
                 self.slave.setReal([self.vr[name]], [float(value)])
 

@@ -1,0 +1,72 @@
+"""Shared by the FMU tests: one build of both FMUs per session, small FMI helpers."""
+
+from __future__ import annotations
+
+import functools
+import shutil
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+import control_design as cd
+from hpamd_fmu.build import build_fmus
+from hpamd_fmu.hosts.fmpy_master import make_callbacks
+
+#: The paper's α = 4 design at Δt = 10 ms, the default of ``hpamd fmu build``.
+ALPHA, R_PAPER, DT = 4.0, 6e-7, 0.01
+
+
+@functools.cache
+def design():
+    return cd.design_controller(cd.HPAMDModel(ALPHA, 400.0), r_paper=R_PAPER, dt=DT)
+
+
+_BUILT = {}
+
+
+def built_fmus(tmp_path_factory):
+    """Both FMUs built once per session (the first caller's tmp folder)."""
+    if "fmus" not in _BUILT:
+        _BUILT["fmus"] = build_fmus(design(), tmp_path_factory.mktemp("fmus"))
+    return _BUILT["fmus"]
+
+
+class Slave:
+    """An FMU2Slave with name-based get/set, its log kept, freed on close."""
+
+    def __init__(self, fmu: Path, name: str = "instance"):
+        self.md = read_model_description(str(fmu))
+        self.dir = extract(str(fmu))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.log: list[str] = []
+        self._callbacks = make_callbacks(self.log)
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate(loggingOn=True, callbacks=self._callbacks)
+
+    def init(self, **values):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**values)
+        self.fmu.exitInitializationMode()
+
+    def set(self, **values):
+        for k, v in values.items():
+            if isinstance(v, str):
+                self.fmu.setString([self.vr[k]], [v])
+            else:
+                self.fmu.setReal([self.vr[k]], [float(v)])
+
+    def get(self, *names) -> np.ndarray:
+        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:  # noqa: BLE001 - an instance in error cannot terminate
+            pass
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)

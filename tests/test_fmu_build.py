@@ -1,0 +1,126 @@
+"""The built FMUs: valid model descriptions, start values, unique modules, same plant."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+from fmu_support import built_fmus, design
+
+import control_design as cd
+from hpamd_fmu import structure as structure_template
+from hpamd_fmu.build import (
+    DEFAULT_FORCE_LIMIT,
+    build_controller_fmu,
+    check_structure_plant,
+    structure_data,
+)
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    return built_fmus(tmp_path_factory)
+
+
+def test_validate_fmu_reports_no_problem(fmus):
+    for path in (fmus.controller, fmus.structure):
+        assert validate_fmu(str(path)) == []
+
+
+def test_fmutool_check_passes(fmus):
+    fmutool = Path(sys.executable).with_name("fmutool")
+    if not fmutool.exists():
+        pytest.skip("fmu-manipulation-toolbox (fmutool) is not installed: pip install '.[hosts]'")
+    for path in (fmus.controller, fmus.structure):
+        run = subprocess.run([str(fmutool), "-input", str(path), "-check"],
+                             capture_output=True, text=True, timeout=120)
+        text = run.stdout + run.stderr
+        assert run.returncode == 0, text
+        assert "No semantic error" in text and "compliant with FMI-2.0" in text
+
+
+def test_start_values_are_the_design_exactly(fmus):
+    g = design().gain.ravel()
+    md = read_model_description(str(fmus.controller))
+    start = {v.name: v.start for v in md.modelVariables}
+    assert float(start["gain_roof_velocity"]) == g[0]
+    assert float(start["gain_amd_velocity"]) == g[1]
+    assert float(start["sample_period"]) == design().dt
+    # 1.5 t of the MTS 244.11 in N: 1500 kgf x 9.80665 N/kgf.
+    assert float(start["force_limit"]) == pytest.approx(1500 * 9.80665, rel=1e-15)
+    assert DEFAULT_FORCE_LIMIT == pytest.approx(14709.975, rel=1e-15)
+
+
+def test_units_are_declared(fmus):
+    md = read_model_description(str(fmus.controller))
+    units = {v.name: v.unit for v in md.modelVariables}
+    assert units["roof_velocity"] == units["amd_velocity"] == "m/s"
+    assert units["actuator_force"] == "N"
+    assert units["gain_roof_velocity"] == "N.s/m"
+    assert {u.name for u in md.unitDefinitions} >= {"m/s", "N", "N.s/m", "s"}
+    md = read_model_description(str(fmus.structure))
+    units = {v.name: v.unit for v in md.modelVariables}
+    assert units["ground_acceleration"] == units["roof_absolute_acceleration"] == "m/s2"
+    assert units["roof_displacement"] == units["amd_stroke"] == units["drift_1"] == "m"
+
+
+def test_model_structure_lists_outputs_and_initial_unknowns(fmus):
+    for path in (fmus.controller, fmus.structure):
+        md = read_model_description(str(path))
+        outputs = {v.name for v in md.modelVariables if v.causality == "output"}
+        assert {u.variable.name for u in md.outputs} == outputs
+        assert {u.variable.name for u in md.initialUnknowns} == outputs
+
+
+def _slave_module(path) -> str:
+    with zipfile.ZipFile(path) as z:
+        return z.read("resources/slavemodule.txt").decode().strip()
+
+
+def test_module_names_are_unique_to_the_content(fmus, tmp_path):
+    ctrl, struct = _slave_module(fmus.controller), _slave_module(fmus.structure)
+    assert ctrl.startswith("hpamd_controller_") and struct.startswith("hpamd_structure_")
+    other = build_controller_fmu(tmp_path / "other.fmu", [1.0, 2.0], sample_period=0.01)
+    assert _slave_module(other) != ctrl
+    # The build leaves no script module behind that could shadow an FMU's copy.
+    assert ctrl not in sys.modules and struct not in sys.modules
+
+
+@pytest.mark.parametrize("alpha,mass,coupling", [(1, 400, "paper"), (2, 700, "paper"),
+                                                  (4, 400, "momentum"), (3.3, 1000, "momentum")])
+def test_structure_fmu_plant_is_the_analysis_model(alpha, mass, coupling):
+    model = cd.HPAMDModel(alpha, mass, coupling=coupling)
+    Ac, Bc, Ec = structure_template.plant_matrices(structure_data(model), alpha, mass, coupling)
+    # Same operations in the same order: identical, not merely close.
+    np.testing.assert_array_equal(Ac, model.Ac)
+    np.testing.assert_array_equal(Bc, model.Bc)
+    np.testing.assert_array_equal(Ec, model.Ec)
+    check_structure_plant(model)
+    # The outputs that control_design also defines agree.
+    Cy, Dy = structure_template.output_matrices(Ac, Bc, Ec)
+    cy, dy = model.output_matrices()
+    names = model.output_names
+    for ours, theirs in [("roof_displacement", "x_5"), ("roof_velocity", "v_5"),
+                         ("amd_velocity", "v_a"), ("amd_stroke", "amd_stroke"),
+                         ("roof_absolute_acceleration", "roof_abs_accel")]:
+        i, k = structure_template.OUTPUTS.index(ours), names.index(theirs)
+        np.testing.assert_allclose(Cy[i], cy[k], rtol=0, atol=1e-12 * abs(cy[k]).max())
+        np.testing.assert_allclose(Dy[i], dy[k], rtol=0, atol=1e-12 * max(abs(dy[k]).max(), 1))
+
+
+@pytest.mark.parametrize("h", [1e-4, 1e-3, 1e-2, 0.05])
+def test_numpy_expm_matches_scipy(h):
+    model = cd.HPAMDModel(4, 400)
+    aug = np.zeros((14, 14))
+    aug[:12, :12] = model.Ac
+    aug[:12, 12:13], aug[:12, 13:] = model.Bc, model.Ec
+    ours = structure_template.expm(aug * h)
+    ref = scipy.linalg.expm(aug * h)
+    assert np.max(np.abs(ours - ref)) <= 1e-12 * np.max(np.abs(ref))

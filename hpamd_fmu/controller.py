@@ -202,6 +202,13 @@ class HPAMDController(Fmi2Slave):
         self._step_index = j
         return True
 
+    def set_real(self, vrs, values):
+        # Fast path for the two inputs (set every step by the host).
+        if vrs == [0, 1]:
+            self.roof_velocity, self.amd_velocity = values
+        else:
+            super().set_real(vrs, values)
+
     # --- FMU state: the registered variables plus the run state -----------------
     def _get_fmu_state(self):
         state = super()._get_fmu_state()

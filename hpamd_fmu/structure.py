@@ -196,11 +196,13 @@ class HPAMDStructure(Fmi2Slave):
                                     "held over each communication step", **inp))
         self.register_variable(Real("ground_acceleration", description="ground "
                                     "acceleration x_g'', held over each step", **inp))
+        self._output_index = {}
         for i, name in enumerate(OUTPUTS):
-            self.register_variable(Real(name, causality=Fmi2Causality.output,
-                                        variability=Fmi2Variability.continuous,
-                                        description=_DESCRIPTIONS[name],
-                                        getter=lambda i=i: self._y[i]))
+            var = Real(name, causality=Fmi2Causality.output,
+                       variability=Fmi2Variability.continuous,
+                       description=_DESCRIPTIONS[name], getter=lambda i=i: self._y[i])
+            self.register_variable(var)
+            self._output_index[var.value_reference] = i
         fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
         self.register_variable(Real("alpha", description="stroke amplification of the "
                                     "pulley block", **fixed))
@@ -237,22 +239,27 @@ class HPAMDStructure(Fmi2Slave):
         Cy, Dy = output_matrices(Ac, Bc, Ec)
         self._matrices = (Ac, np.hstack([Bc, Ec]), Cy, Dy)
         self._cache = {}
-        self._zv = np.array(self._z, dtype=float)
-        self._u = np.zeros(2)
+        self._nz = Ac.shape[0]
+        self._x = np.zeros(self._nz + 2)           # [z; u; w]
+        self._x[:self._nz] = self._z
 
     def _discrete(self, h):
         # Exact zero-order hold of both inputs: one exponential of the
         # augmented matrix [[Ac, [Bc Ec]], [0, 0]]·h, cached per step size.
+        # The step map and the outputs are fused into one matrix acting on
+        # x = [z; u; w]: [z'; y'] = [[A, B], [Cy A, Cy B + Dy]] x, so that a step
+        # costs one small matrix-vector product.
         try:
             return self._cache[h]
         except KeyError:
             pass
-        Ac, Bin = self._matrices[:2]
+        Ac, Bin, Cy, Dy = self._matrices
         n, m = Bin.shape
         aug = np.zeros((n + m, n + m))
         aug[:n, :n], aug[:n, n:] = Ac, Bin
         F = expm(aug * h)
-        self._cache[h] = F[:n, :n].copy(), F[:n, n:].copy()
+        A, B = F[:n, :n], F[:n, n:]
+        self._cache[h] = np.vstack([np.hstack([A, B]), np.hstack([Cy @ A, Cy @ B + Dy])])
         return self._cache[h]
 
     def do_step(self, current_time, step_size):
@@ -266,22 +273,38 @@ class HPAMDStructure(Fmi2Slave):
             self.log(f"HPAMDStructure: step size must be positive, got {step_size!r}",
                      Fmi2Status.error)
             return False
-        Ad, Bd = self._discrete(step_size)
-        inp = self._u
-        inp[0], inp[1] = u, w
-        z = Ad @ self._zv + Bd @ inp
-        self._zv = z
-        Cy, Dy = self._matrices[2:]
-        self._y = (Cy @ z + Dy @ inp).tolist()
+        x = self._x
+        x[self._nz] = u
+        x[self._nz + 1] = w
+        r = self._discrete(step_size) @ x
+        x[:self._nz] = r[:self._nz]
+        self._y = r[self._nz:].tolist()
         self._step_index += 1
         return True
+
+    def set_real(self, vrs, values):
+        # Fast path for the two inputs (set every step by the host).
+        if vrs == [0, 1]:
+            self.actuator_force, self.ground_acceleration = values
+        else:
+            super().set_real(vrs, values)
+
+    def get_real(self, vrs):
+        # Fast path for the outputs (read every step); anything else goes
+        # through pythonfmu's generic getter.
+        try:
+            y, index = self._y, self._output_index
+            return [y[index[vr]] for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)
 
     # --- FMU state: variables plus the continuous state ------------------------
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
         state.update(_y=list(self._y), _step_index=self._step_index,
                      _start_time=self._start_time,
-                     _z=(self._zv.tolist() if self._matrices is not None else list(self._z)))
+                     _z=(self._x[:self._nz].tolist() if self._matrices is not None
+                         else list(self._z)))
         return state
 
     def _set_fmu_state(self, state):
@@ -290,4 +313,4 @@ class HPAMDStructure(Fmi2Slave):
         self._y = list(state["_y"])
         self._z = list(state["_z"])
         if self._matrices is not None:
-            self._zv = np.array(self._z, dtype=float)
+            self._x[:self._nz] = self._z

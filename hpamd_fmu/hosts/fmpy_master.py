@@ -30,7 +30,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
 
-__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks"]
+__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks", "jacobi_pair_loop"]
 
 _SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
                         ctypes.c_void_p)
@@ -146,6 +146,79 @@ class Instance:
                 shutil.rmtree(self.dir, ignore_errors=True)
 
 
+def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_outputs,
+                     controller_inputs, controller_outputs, external, step: float,
+                     start_time: float = 0.0):
+    """The coupled fixed-step loop of two initialised instances (Jacobi).
+
+    The plant's inputs are the controller's outputs followed by the columns
+    of ``external``; the controller's inputs are the first plant outputs.
+
+    Parameters
+    ----------
+    plant, controller : Instance
+    plant_inputs : list of str
+        ``len(controller_outputs) + external.shape[1]`` names, in that order.
+    plant_outputs : list of str
+        Recorded; the first ``len(controller_inputs)`` feed the controller.
+    controller_inputs, controller_outputs : list of str
+    external : ndarray, shape (n, m)
+        External plant inputs held over each step ``[t_j, t_{j+1})``.
+    step, start_time : float
+
+    Returns
+    -------
+    out : ndarray, shape (n + 1, len(plant_outputs))
+        Plant outputs at ``t_j``.
+    inbuf : ndarray, shape (n + 1, len(plant_inputs))
+        Plant inputs of the step from ``t_j`` (controller outputs at ``t_j``
+        first).
+    wall : float
+        Seconds spent in the loop.
+    """
+    external = np.asarray(external, dtype=float)
+    n, m = external.shape
+    kc_out, k_out = len(controller_outputs), len(plant_outputs)
+    if len(plant_inputs) != kc_out + m or len(controller_inputs) > k_out:
+        raise ValueError("plant_inputs must be the controller outputs plus the external "
+                         "inputs; controller_inputs the first plant outputs")
+    h = float(step)
+    out = np.zeros((n + 1, k_out))
+    inbuf = np.zeros((n + 1, kc_out + m))
+    inbuf[:n, kc_out:] = external
+    s_in, s_out = plant.vrs(plant_inputs), plant.vrs(plant_outputs)
+    c_in, c_out = controller.vrs(controller_inputs), controller.vrs(controller_outputs)
+    k_in, kc_in = len(plant_inputs), len(controller_inputs)
+    s_set, s_do, s_get, sc = plant.set_real, plant.do_step, plant.get_real, plant.component
+    c_set, c_do, c_get, cc = (controller.set_real, controller.do_step, controller.get_real,
+                              controller.component)
+    p_s_in, p_s_out = s_in.ctypes.data, s_out.ctypes.data
+    p_c_in, p_c_out = c_in.ctypes.data, c_out.ctypes.data
+    out_base, out_stride = out.ctypes.data, out.strides[0]
+    in_base, in_stride = inbuf.ctypes.data, inbuf.strides[0]
+    if s_get(sc, p_s_out, k_out, out_base) | c_get(cc, p_c_out, kc_out, in_base):
+        raise CosimError("could not read the initial outputs")
+    wall = _time.perf_counter()
+    # One coupled step: 2 set, 2 doStep, 2 get, statuses OR-ed (fmi2OK = 0);
+    # addresses of the rows are computed, nothing is allocated.
+    for j in range(n):
+        t = start_time + j * h
+        a_out = out_base + j * out_stride
+        a_in = in_base + j * in_stride
+        if (s_set(sc, p_s_in, k_in, a_in) | c_set(cc, p_c_in, kc_in, a_out)
+                | s_do(sc, t, h, 1) | c_do(cc, t, h, 1)
+                | s_get(sc, p_s_out, k_out, a_out + out_stride)
+                | c_get(cc, p_c_out, kc_out, a_in + in_stride)):
+            _fail(plant, controller, t)
+    return out, inbuf, _time.perf_counter() - wall
+
+
+def _fail(plant: Instance, controller: Instance, t: float):
+    msgs = [inst.describe("step failed") for inst in (plant, controller) if inst.messages]
+    raise CosimError(f"co-simulation failed in the step from t = {t:.6g} s: "
+                     + (" | ".join(msgs) if msgs else "an FMU returned a non-OK status"))
+
+
 class FMPyMaster:
     """Fixed-step Jacobi master for the structure and controller FMUs.
 
@@ -198,46 +271,17 @@ class FMPyMaster:
                     inst.free()
 
     def _loop(self, struct: Instance, ctrl: Instance, w, h, n, t0) -> CosimResult:
-        k = len(RECORDED_OUTPUTS)
-        out = np.zeros((n + 1, k))            # structure outputs at t_j (row j)
-        inbuf = np.zeros((n + 1, 2))          # [force_j, w_j]: the structure's inputs
-        inbuf[:n, 1] = w
-        s_in = struct.vrs(["actuator_force", "ground_acceleration"])
-        s_out = struct.vrs(RECORDED_OUTPUTS)
-        c_in = ctrl.vrs(["roof_velocity", "amd_velocity"])
-        c_out = ctrl.vrs(["actuator_force"])
-        s_set, s_do, s_get, sc = struct.set_real, struct.do_step, struct.get_real, struct.component
-        c_set, c_do, c_get, cc = ctrl.set_real, ctrl.do_step, ctrl.get_real, ctrl.component
-        p_s_in, p_s_out = s_in.ctypes.data, s_out.ctypes.data
-        p_c_in, p_c_out = c_in.ctypes.data, c_out.ctypes.data
-        out_base, out_stride = out.ctypes.data, out.strides[0]
-        in_base, in_stride = inbuf.ctypes.data, inbuf.strides[0]
-        status = s_get(sc, p_s_out, k, out_base) | c_get(cc, p_c_out, 1, in_base)
-        if status:
-            raise CosimError("could not read the initial outputs")
-        wall = _time.perf_counter()
-        for j in range(n):
-            t = t0 + j * h
-            a_out = out_base + j * out_stride
-            a_in = in_base + j * in_stride
-            if (s_set(sc, p_s_in, 2, a_in) | c_set(cc, p_c_in, 2, a_out)
-                    | s_do(sc, t, h, 1) | c_do(cc, t, h, 1)
-                    | s_get(sc, p_s_out, k, a_out + out_stride)
-                    | c_get(cc, p_c_out, 1, a_in + in_stride)):
-                self._fail(struct, ctrl, t)
-        wall = _time.perf_counter() - wall
+        out, inbuf, wall = jacobi_pair_loop(
+            struct, ctrl, plant_inputs=["actuator_force", "ground_acceleration"],
+            plant_outputs=RECORDED_OUTPUTS, controller_inputs=["roof_velocity", "amd_velocity"],
+            controller_outputs=["actuator_force"], external=w[:, None], step=h,
+            start_time=t0)
         time = t0 + h * np.arange(n + 1)
         outputs = {name: out[:, i].copy() for i, name in enumerate(RECORDED_OUTPUTS)}
         return CosimResult(host=self.host, scheme=self.scheme, step=h, time=time,
                            outputs=outputs, force=inbuf[:, 0].copy(),
                            info={"wall_time_s": wall, "steps": n,
                                  "us_per_step": 1e6 * wall / n})
-
-    @staticmethod
-    def _fail(struct: Instance, ctrl: Instance, t: float):
-        msgs = [inst.describe("step failed") for inst in (struct, ctrl) if inst.messages]
-        raise CosimError(f"co-simulation failed in the step from t = {t:.6g} s: "
-                         + (" | ".join(msgs) if msgs else "an FMU returned a non-OK status"))
 
 
 def run_fmpy(controller_fmu, structure_fmu, ground, step: float,

@@ -265,7 +265,7 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     poles, vectors = np.linalg.eig(A)
     masses = np.diag(model.M)
     share = _structural_share(vectors[:nz], masses, np.arange(masses.size) > 0)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # register poles at z = 0
         s = np.log(poles.astype(complex)) / dt
     rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
     # Eigenvalues at 0 come from the delay register and the hold; they carry

@@ -23,7 +23,8 @@ __all__ = ["main", "build_parser", "add_design_arguments", "design_from_args",
            "add_cosim_loop_arguments", "CLIError"]
 
 #: Modules that add subcommands; each has ``register(subparsers)``.
-COMMAND_MODULES = ("control_design._cli_core", "hpamd_fmu.cli")
+COMMAND_MODULES = ("control_design._cli_core", "control_design._cli_response",
+                   "hpamd_fmu.cli")
 
 
 class CLIError(Exception):

@@ -38,6 +38,7 @@ from .closed_loop import RIGID_BODY_TOL, ModalAnalysis, Mode, _structural_share
 from .constants import newton_to_kgf
 from .discretize import zoh_matrices
 from .gain import GainDesign
+from .metrics import METRIC_KEYS as _METRIC_KEYS
 
 __all__ = [
     "SCHEMES",
@@ -53,9 +54,12 @@ __all__ = [
     "METRIC_KEYS",
 ]
 
-#: Metric keys shared with ``hpamd simulate``.
-METRIC_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m",
-               "force_peak_n", "force_peak_kgf")
+#: The peak metrics a co-simulation reports: those of ``hpamd simulate``
+#: (:data:`control_design.metrics.METRIC_KEYS`) that are peaks of the FMUs'
+#: outputs, in the same order and with the same names.
+METRIC_KEYS = tuple(k for k in _METRIC_KEYS if k in (
+    "roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m", "force_peak_n",
+    "force_peak_kgf"))
 
 SCHEMES = ("jacobi", "gauss-seidel")
 
@@ -341,8 +345,9 @@ def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
 def peak_metrics(roof_displacement, roof_absolute_acceleration, amd_stroke, force) -> dict:
     """Peaks of |x| of the histories, with the keys of ``hpamd simulate``."""
     force_peak = float(np.max(np.abs(force)))
-    return {"roof_abs_accel_peak_m_s2": float(np.max(np.abs(roof_absolute_acceleration))),
-            "roof_disp_peak_m": float(np.max(np.abs(roof_displacement))),
-            "amd_stroke_peak_m": float(np.max(np.abs(amd_stroke))),
-            "force_peak_n": force_peak,
-            "force_peak_kgf": newton_to_kgf(force_peak)}
+    peaks = {"roof_abs_accel_peak_m_s2": float(np.max(np.abs(roof_absolute_acceleration))),
+             "roof_disp_peak_m": float(np.max(np.abs(roof_displacement))),
+             "amd_stroke_peak_m": float(np.max(np.abs(amd_stroke))),
+             "force_peak_n": force_peak,
+             "force_peak_kgf": newton_to_kgf(force_peak)}
+    return {key: peaks[key] for key in METRIC_KEYS}

@@ -140,9 +140,13 @@ def _rss_kib() -> int:
 
 
 #: Bound on the resident-memory growth over 200 instantiate/free cycles after a
-#: warm-up of 20 (KiB).  One leaked FMU instance (library mapping and Python
-#: slave) costs more than 1 MiB; 16 MiB tolerates allocator noise only.
-CYCLE_GROWTH_BOUND_KIB = 16 * 1024
+#: warm-up of 20 (KiB).  pythonfmu 0.7 keeps the slave class of every
+#: instantiation alive (its module is executed again each time): measured
+#: 24-27 KiB per cycle for the controller, 29-34 KiB for the structure, i.e.
+#: 4.7-6.7 MiB per 200 cycles (a toy pythonfmu FMU: 7.5 KiB per cycle).  The
+#: bound, 50 KiB per cycle, allows that and fails on any further leak of that
+#: order (e.g. a freed instance's state or caches kept).
+CYCLE_GROWTH_BOUND_KIB = 10 * 1024
 
 
 def test_200_instantiate_free_cycles_and_reset_do_not_grow(fmus):

@@ -156,3 +156,48 @@ def test_a_host_without_numpy_gets_the_documented_message(fmus):
                          timeout=120)
     assert "STATUS 4" in run.stdout, run.stdout + run.stderr
     assert NUMPY_MISSING in run.stdout
+
+
+def test_two_instances_with_different_parameters_stay_independent(fmus):
+    import control_design as cd
+
+    a, b = Slave(fmus.structure, "a"), Slave(fmus.structure, "b")
+    try:
+        a.init()
+        b.init(alpha=1.0, coupling="momentum")
+        ra, rb = [], []
+        for j in range(150):  # interleaved
+            u, w = forcing(j)
+            for s, rows in ((a, ra), (b, rb)):
+                s.set(actuator_force=u, ground_acceleration=w)
+                s.fmu.doStep(j * 1e-3, 1e-3)
+                rows.append(s.get(*OUTPUTS))
+        assert_close(np.array(ra), reference([1e-3] * 150))
+        assert_close(np.array(rb), reference([1e-3] * 150, cd.HPAMDModel(1, 400, "momentum")))
+    finally:
+        a.close()
+        b.close()
+
+
+def test_200_instantiate_free_cycles_and_reset(fmus):
+    from test_fmu_controller import CYCLE_GROWTH_BOUND_KIB, _rss_kib
+
+    steps = [1e-3] * 10
+    want = reference(steps)
+
+    def cycle():
+        s = Slave(fmus.structure, "cycle")
+        s.init()
+        drive(s, steps)
+        s.fmu.reset()
+        s.init()
+        out = drive(s, steps)
+        s.close()
+        return out
+
+    for _ in range(20):
+        cycle()
+    before = _rss_kib()
+    for _ in range(200):
+        assert_close(cycle(), want)
+    assert _rss_kib() - before < CYCLE_GROWTH_BOUND_KIB

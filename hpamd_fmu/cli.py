@@ -14,6 +14,7 @@ from control_design.cli import (
     design_from_args,
     print_json,
 )
+from control_design.constants import ACTUATOR_CAPACITY_KGF, kgf_to_newton
 
 __all__ = ["register"]
 
@@ -47,8 +48,9 @@ def register(sub) -> None:
 
 
 def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
-    from .build import DEFAULT_FORCE_LIMIT
-
+    # The same value as hpamd_fmu.build.DEFAULT_FORCE_LIMIT, without importing
+    # pythonfmu for every hpamd command.
+    DEFAULT_FORCE_LIMIT = kgf_to_newton(ACTUATOR_CAPACITY_KGF)
     add_cosim_loop_arguments(p)
     p.add_argument("--force-limit", type=float, default=DEFAULT_FORCE_LIMIT,
                    help=f"actuator saturation in N (default {DEFAULT_FORCE_LIMIT:g}, the "

@@ -100,6 +100,17 @@ def _warn_if_unstable(design, args) -> dict:
             "effective_delay": modal.info["effective_delay"]}
 
 
+def _check_structure_matches(struct, design) -> None:
+    from fmpy import read_model_description
+
+    start = {v.name: v.start for v in read_model_description(str(struct)).modelVariables}
+    model = design.model
+    built = (float(start["alpha"]), float(start["mass"]), str(start["coupling"]))
+    if built != (model.alpha, model.mass, model.coupling):
+        raise CLIError(f"{struct} was built for alpha = {built[0]:g}, mass = {built[1]:g}, "
+                       f"coupling = {built[2]}; give the same --alpha, --mass, --coupling")
+
+
 def _cosim(args: argparse.Namespace) -> int:
     from control_design.multirate import (
         multirate_loop,
@@ -125,7 +136,12 @@ def _cosim(args: argparse.Namespace) -> int:
         if not args.duration > 0:
             raise CLIError(f"--duration must be positive, got {args.duration:g}")
         ground = ground[:max(1, round(args.duration / args.step))]
-    values = {"delay": args.delay, "force_limit": args.force_limit}
+    # The design's gains are set as parameters, so that FMUs built earlier
+    # (--fmus) run the loop that the reference model computes.
+    g = design.gain.ravel()
+    values = {"delay": args.delay, "force_limit": args.force_limit,
+              "gain_roof_velocity": float(g[0]), "gain_amd_velocity": float(g[1]),
+              "sample_period": design.dt}
     with tempfile.TemporaryDirectory(prefix="hpamd_cosim_") as tmp:
         if args.fmus is None:
             built = _build_for(args, design, tmp)
@@ -137,6 +153,7 @@ def _cosim(args: argparse.Namespace) -> int:
                 if not path.is_file():
                     raise CLIError(f"{path} not found (build it with 'hpamd fmu build "
                                    f"--out {args.fmus}')")
+            _check_structure_matches(struct, design)
         try:
             result = run_host(args.host, ctrl, struct, ground, args.step, args.scheme, values)
         except CosimError as exc:

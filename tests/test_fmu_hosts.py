@@ -114,3 +114,16 @@ def test_fmu_build_cli(tmp_path, capsys):
     assert (tmp_path / "HPAMDController.fmu").is_file()
     assert (tmp_path / "HPAMDStructure.fmu").is_file()
     assert doc["alpha"] == 2.0 and len(doc["gain"]) == 2
+
+
+def test_cosim_cli_with_prebuilt_fmus_uses_the_cli_design(tmp_path, capsys):
+    assert main(["fmu", "build", "--out", str(tmp_path), "--alpha", "2"]) == 0
+    capsys.readouterr()
+    # Other gains than the build's: set as parameters, the reference agrees.
+    assert main(["cosim", "--fmus", str(tmp_path), "--alpha", "2", "--r-paper", "2e-6",
+                 "--duration", "2", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert max(doc["relative_difference"].values()) <= PEAK_RTOL
+    # A structure built for another α is refused in one line.
+    assert main(["cosim", "--fmus", str(tmp_path), "--alpha", "4", "--duration", "1"]) == 2
+    assert "was built for alpha = 2" in capsys.readouterr().err

@@ -125,6 +125,7 @@ class HPAMDController(Fmi2Slave):
         self._ratio = 1               # N = sample_period / communication_step
         self._latency = 1             # d of the module docstring
         self._initialized = False
+        self._refusal = ""
 
         inp = dict(causality=Fmi2Causality.input, variability=Fmi2Variability.continuous)
         self.register_variable(Real("roof_velocity", description="roof (5th floor) "
@@ -160,16 +161,24 @@ class HPAMDController(Fmi2Slave):
                                    self.force_limit,
                                    (self.gain_roof_velocity, self.gain_amd_velocity))
         if problems:
+            # Refused: every message is logged now, and every doStep returns
+            # fmi2Discard.  Not an exception: pythonfmu 0.7 turns it into
+            # fmi2Fatal, after which FMI allows no call at all, and freeing
+            # such an instance corrupts pythonfmu's Python objects.
             for p in problems:
                 self.log(f"HPAMDController: {p}", Fmi2Status.error)
-            # pythonfmu turns the exception into fmi2Fatal; the messages above
-            # are the readable reason.
-            raise RuntimeError("HPAMDController: invalid parameters: " + "; ".join(problems))
+            self._refusal = ("HPAMDController: refused at initialisation: "
+                             + "; ".join(problems))
+            return
         self._ratio = round(self.sample_period / self.communication_step)
         self._latency = latency_steps(self.delay, self.communication_step)
         self._initialized = True
 
     def do_step(self, current_time, step_size):
+        if not self._initialized:
+            self.log(self._refusal or "HPAMDController: doStep before initialisation",
+                     Fmi2Status.error)
+            return False
         h = self.communication_step
         if abs(step_size - h) > _TIME_RTOL * h:
             self.log(f"HPAMDController: communication step {step_size!r} s differs from "
@@ -214,7 +223,8 @@ class HPAMDController(Fmi2Slave):
         state = super()._get_fmu_state()
         state.update(_step_index=self._step_index, _start_time=self._start_time,
                      _pending=[list(p) for p in self._pending], _ratio=self._ratio,
-                     _latency=self._latency, _initialized=self._initialized)
+                     _latency=self._latency, _initialized=self._initialized,
+                     _refusal=self._refusal)
         return state
 
     def _set_fmu_state(self, state):

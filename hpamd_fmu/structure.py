@@ -190,6 +190,7 @@ class HPAMDStructure(Fmi2Slave):
         self._start_time = 0.0
         self._cache = {}
         self._matrices = None
+        self._refusal = ""
 
         inp = dict(causality=Fmi2Causality.input, variability=Fmi2Variability.continuous)
         self.register_variable(Real("actuator_force", description="actuator force u, "
@@ -227,14 +228,18 @@ class HPAMDStructure(Fmi2Slave):
         return problems
 
     def exit_initialization_mode(self):
+        # A refusal is logged and makes every doStep return fmi2Discard; not an
+        # exception, which pythonfmu 0.7 turns into fmi2Fatal (see controller).
         if np is None:
             self.log(f"{NUMPY_MISSING} ({_NUMPY_IMPORT_ERROR})", Fmi2Status.error)
-            raise RuntimeError(NUMPY_MISSING)
+            self._refusal = NUMPY_MISSING
+            return
         problems = self.parameter_problems()
         if problems:
             for p in problems:
                 self.log(f"HPAMDStructure: {p}", Fmi2Status.error)
-            raise RuntimeError("HPAMDStructure: invalid parameters: " + "; ".join(problems))
+            self._refusal = "HPAMDStructure: refused at initialisation: " + "; ".join(problems)
+            return
         Ac, Bc, Ec = plant_matrices(self._data, self.alpha, self.mass, self.coupling)
         Cy, Dy = output_matrices(Ac, Bc, Ec)
         self._matrices = (Ac, np.hstack([Bc, Ec]), Cy, Dy)
@@ -263,6 +268,10 @@ class HPAMDStructure(Fmi2Slave):
         return self._cache[h]
 
     def do_step(self, current_time, step_size):
+        if self._matrices is None:
+            self.log(self._refusal or "HPAMDStructure: doStep before initialisation",
+                     Fmi2Status.error)
+            return False
         u, w = self.actuator_force, self.ground_acceleration
         if not (math.isfinite(u) and math.isfinite(w)):
             self.log(f"HPAMDStructure: non-finite input at t = {current_time!r} s "

@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import functools
-import shutil
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 import control_design as cd
 from hpamd_fmu.build import build_fmus
-from hpamd_fmu.hosts.fmpy_master import make_callbacks
+from hpamd_fmu.hosts.fmpy_master import extracted, make_callbacks
 
 #: The paper's α = 4 design at Δt = 10 ms, the default of ``hpamd fmu build``.
 ALPHA, R_PAPER, DT = 4.0, 6e-7, 0.01
@@ -38,7 +37,7 @@ class Slave:
 
     def __init__(self, fmu: Path, name: str = "instance"):
         self.md = read_model_description(str(fmu))
-        self.dir = extract(str(fmu))
+        self.dir = extracted(fmu)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.log: list[str] = []
         self._callbacks = make_callbacks(self.log)
@@ -69,4 +68,3 @@ class Slave:
         except Exception:  # noqa: BLE001 - an instance in error cannot terminate
             pass
         self.fmu.freeInstance()
-        shutil.rmtree(self.dir, ignore_errors=True)

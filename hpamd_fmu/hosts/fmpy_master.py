@@ -17,6 +17,7 @@ than the FMUs themselves.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import ctypes
 import shutil
@@ -30,7 +31,8 @@ from fmpy.fmi2 import FMU2Slave
 
 from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
 
-__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks", "jacobi_pair_loop"]
+__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks", "jacobi_pair_loop",
+           "extracted"]
 
 _SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
                         ctypes.c_void_p)
@@ -38,8 +40,10 @@ _DO = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_
                        ctypes.c_int)
 
 
-def make_callbacks(sink: list) -> fmi2.fmi2CallbackFunctions:
+def make_callbacks(sink: list, errors: list | None = None) -> fmi2.fmi2CallbackFunctions:
     """FMI 2.0 callbacks whose logger appends each message to ``sink``.
+
+    Messages logged with status fmi2Error or worse also go to ``errors``.
 
     fmpy's default callbacks print; these keep the messages, so that an error
     can carry the FMU's own explanation.  The caller keeps the returned
@@ -49,6 +53,8 @@ def make_callbacks(sink: list) -> fmi2.fmi2CallbackFunctions:
     def logger(component, instance_name, status, category, message):
         text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
         sink.append(text)
+        if errors is not None and status >= 3:
+            errors.append(text)
 
     cb = fmi2.fmi2CallbackFunctions()
     cb.logger = fmi2.fmi2CallbackLoggerTYPE(logger)
@@ -60,6 +66,36 @@ def make_callbacks(sink: list) -> fmi2.fmi2CallbackFunctions:
         addLoggerProxy(ctypes.byref(cb))
     cb._hpamd_logger = logger  # keep the Python function alive with the structure
     return cb
+
+
+_EXTRACTED: dict[tuple, str] = {}
+
+
+def extracted(fmu) -> str:
+    """The FMU unzipped once per process (by path, size and modification time).
+
+    Every new folder would make the process load another copy of the FMU's
+    shared library; pythonfmu's library keeps a thread and a Python state per
+    loaded copy and is never unloaded, so extracting anew for each run or
+    instance accumulates copies (and, with many of them, pythonfmu 0.7 has
+    been seen to crash in ``fmi2Reset``).  The folders are removed at exit.
+    """
+    path = Path(fmu).resolve()
+    st = path.stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    folder = _EXTRACTED.get(key)
+    if folder is None or not Path(folder).is_dir():
+        folder = extract(str(path))
+        if not _EXTRACTED:
+            atexit.register(_remove_extracted)
+        _EXTRACTED[key] = folder
+    return folder
+
+
+def _remove_extracted() -> None:
+    for folder in _EXTRACTED.values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _EXTRACTED.clear()
 
 
 class Instance:
@@ -75,17 +111,19 @@ class Instance:
         Turn the FMU's logging on; messages are kept in :attr:`messages`
         (and are part of a :class:`CosimError`).
     unzip_dir : path, optional
-        Extract here instead of a temporary folder (removed by :meth:`free`).
+        Extract here; by default the FMU is extracted once per process
+        (:func:`extracted`).
     """
 
     def __init__(self, fmu, name: str, logging: bool = True, unzip_dir=None):
         self.fmu = Path(fmu)
         self.md = read_model_description(str(self.fmu))
-        self._own_dir = unzip_dir is None
-        self.dir = extract(str(self.fmu), unzipdir=None if unzip_dir is None else str(unzip_dir))
+        self.dir = extracted(self.fmu) if unzip_dir is None else extract(
+            str(self.fmu), unzipdir=str(unzip_dir))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.messages: list[str] = []
+        self.errors: list[str] = []
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=name)
@@ -98,7 +136,7 @@ class Instance:
             self.slave.component, "value") else self.slave.component
 
     def _callbacks(self):
-        self._cb = make_callbacks(self.messages)  # must outlive the instance
+        self._cb = make_callbacks(self.messages, self.errors)  # must outlive the instance
         return self._cb
 
     def vrs(self, names) -> np.ndarray:
@@ -128,22 +166,23 @@ class Instance:
             raise
         except Exception as exc:
             raise CosimError(self.describe(f"initialisation failed ({exc})")) from None
+        # The HP-AMD FMUs refuse bad parameters by logging errors at
+        # initialisation (and discarding every step): stop here, with them.
+        if self.errors:
+            raise CosimError(f"{self.md.modelName}: initialisation refused: "
+                             + "; ".join(self.errors))
 
     def describe(self, what: str) -> str:
         log = "; ".join(m for m in self.messages if "Fatal py exception" not in m)
         return f"{self.md.modelName}: {what}" + (f": {log}" if log else "")
 
     def free(self) -> None:
-        """Terminate (if possible), free the instance and remove the extracted files."""
+        """Terminate (if possible) and free the instance."""
         try:
-            try:
-                self.slave.terminate()
-            except Exception:  # noqa: BLE001 - a failed instance cannot terminate
-                pass
-            self.slave.freeInstance()
-        finally:
-            if self._own_dir:
-                shutil.rmtree(self.dir, ignore_errors=True)
+            self.slave.terminate()
+        except Exception:  # noqa: BLE001 - a failed instance cannot terminate
+            pass
+        self.slave.freeInstance()
 
 
 def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_outputs,

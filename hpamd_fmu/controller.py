@@ -169,6 +169,7 @@ class HPAMDController(Fmi2Slave):
                 self.log(f"HPAMDController: {p}", Fmi2Status.error)
             self._refusal = ("HPAMDController: refused at initialisation: "
                              + "; ".join(problems))
+            self.log(self._refusal, Fmi2Status.error)
             return
         self._ratio = round(self.sample_period / self.communication_step)
         self._latency = latency_steps(self.delay, self.communication_step)

@@ -232,13 +232,15 @@ class HPAMDStructure(Fmi2Slave):
         # exception, which pythonfmu 0.7 turns into fmi2Fatal (see controller).
         if np is None:
             self.log(f"{NUMPY_MISSING} ({_NUMPY_IMPORT_ERROR})", Fmi2Status.error)
-            self._refusal = NUMPY_MISSING
+            self._refusal = f"HPAMDStructure: refused at initialisation: {NUMPY_MISSING}"
+            self.log(self._refusal, Fmi2Status.error)
             return
         problems = self.parameter_problems()
         if problems:
             for p in problems:
                 self.log(f"HPAMDStructure: {p}", Fmi2Status.error)
             self._refusal = "HPAMDStructure: refused at initialisation: " + "; ".join(problems)
+            self.log(self._refusal, Fmi2Status.error)
             return
         Ac, Bc, Ec = plant_matrices(self._data, self.alpha, self.mass, self.coupling)
         Cy, Dy = output_matrices(Ac, Bc, Ec)

@@ -205,7 +205,7 @@ def test_bad_parameters_are_refused_at_initialisation(ctrl, values, message):
 def test_the_master_stops_at_a_refused_initialisation(fmus):
     from hpamd_fmu.hosts import CosimError, run_host
 
-    with pytest.raises(CosimError, match="initialisation refused.*delay must be non-negative"):
+    with pytest.raises(CosimError, match="refused at initialisation: delay must be non-neg"):
         run_host("fmpy", fmus.controller, fmus.structure, np.zeros(10), H,
                  controller_values={"delay": -0.001})
 

@@ -166,11 +166,11 @@ class Instance:
             raise
         except Exception as exc:
             raise CosimError(self.describe(f"initialisation failed ({exc})")) from None
-        # The HP-AMD FMUs refuse bad parameters by logging errors at
-        # initialisation (and discarding every step): stop here, with them.
-        if self.errors:
-            raise CosimError(f"{self.md.modelName}: initialisation refused: "
-                             + "; ".join(self.errors))
+        # The HP-AMD FMUs refuse bad parameters by logging "... refused at
+        # initialisation: <reasons>" (and discarding every step): stop here.
+        refusals = [e for e in self.errors if "refused at initialisation" in e]
+        if refusals:
+            raise CosimError("; ".join(refusals))
 
     def describe(self, what: str) -> str:
         log = "; ".join(m for m in self.messages if "Fatal py exception" not in m)

@@ -167,3 +167,21 @@ def test_centring_spring_moves_rigid_body_pole_inside(evaluation):
             ref = closed_loop_modes(design_controller(HPAMDModel(alpha=4), r_paper=6e-7),
                                     evaluation)
             np.testing.assert_allclose(modal.frequencies_hz, ref.frequencies_hz, rtol=0.05)
+
+
+@pytest.mark.parametrize("step, delay", [(0.01, 0.01), (0.001, 0.001), (0.001, 0.003),
+                                         (0.002, 0.006), (0.001, 0.01)])
+def test_delayed_loop_equals_cosimulated_multirate_loop(step, delay):
+    # Two independent constructions of the same sampled-data loop: ours over
+    # Δt with the delay split exactly, the co-simulation's over N plant steps
+    # h with a command register (control_design.multirate, Jacobi coupling).
+    # Their state vectors differ by register entries, i.e. poles at z = 0;
+    # a nilpotent block spreads those by round-off (up to eps^(1/k)), so we
+    # compare the poles of magnitude above 0.1.
+    from control_design.multirate import lifted_matrix, multirate_loop
+
+    d = design_controller(HPAMDModel(alpha=4), r_paper=6e-7)
+    ours = np.linalg.eigvals(delayed_loop(d.model, d.dt, paper_law(d, delay)).A)
+    theirs = np.linalg.eigvals(lifted_matrix(multirate_loop(d, step=step, delay=delay)))
+    ours, theirs = ours[np.abs(ours) > 0.1], theirs[np.abs(theirs) > 0.1]
+    assert match_poles(ours, theirs) <= 1e-9

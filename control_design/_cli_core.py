@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 
 from ._cli_limits import add_loop_arguments, loop_from_args, loop_json
-from .cli import add_design_arguments, design_from_args, modal_table_text, print_json
+from .cli import (
+    add_cosim_loop_arguments,
+    add_design_arguments,
+    design_from_args,
+    modal_table_text,
+    print_json,
+)
 from .closed_loop import EVALUATIONS, closed_loop_modes
 from .constants import DEFAULT_SAMPLING_PERIOD
 
@@ -15,9 +21,11 @@ __all__ = ["register"]
 def register(sub) -> None:
     p = sub.add_parser("modal", help="closed-loop modal table of one design")
     add_design_arguments(p)
-    p.add_argument("--evaluation", choices=EVALUATIONS, default="zoh",
+    p.add_argument("--evaluation", choices=EVALUATIONS + ("cosim",), default="zoh",
                    help="foh: eq. (20), the paper's idealised law; zoh: sampled "
-                        "data (default); continuous: the gain in continuous time")
+                        "data (default); continuous: the gain in continuous time; "
+                        "cosim: the co-simulated loop (--step, --delay, --scheme)")
+    add_cosim_loop_arguments(p, delay=False)  # --delay is add_loop_arguments'
     add_loop_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_modal)
@@ -37,19 +45,34 @@ def register(sub) -> None:
 
 def _modal(args: argparse.Namespace) -> int:
     design = design_from_args(args)
-    setup = loop_from_args(args, design)
-    if setup.law is not None:
-        if args.evaluation != "zoh":
-            raise ValueError("--delay and --design delay-aware need --evaluation zoh "
-                             "(a delayed command is sampled data)")
-        from .delay import delayed_modes
+    if args.evaluation == "cosim":
+        from .constants import DEFAULT_COSIM_DELAY
+        from .multirate import cosim_law, multirate_modes
 
-        modal = delayed_modes(setup.evaluated, setup.law)
-        modal.evaluation = "zoh"
+        if args.delay is None:
+            args.delay = DEFAULT_COSIM_DELAY
+        setup = loop_from_args(args, design)
+        # The delay-aware law of a co-simulation is made for its effective delay.
+        setup.law = cosim_law(design, args.step, setup.delay, args.scheme, args.law)
+        modal = multirate_modes(setup.evaluated, args.step, setup.delay, args.scheme,
+                                command_gains=setup.law.command_gains)
     else:
-        modal = closed_loop_modes(setup.evaluated, args.evaluation)
+        setup = loop_from_args(args, design)
+        if setup.law is not None:
+            if args.evaluation != "zoh":
+                raise ValueError("--delay and --design delay-aware need --evaluation zoh "
+                                 "or cosim (a delayed command is sampled data)")
+            from .delay import delayed_modes
+
+            modal = delayed_modes(setup.evaluated, setup.law)
+            modal.evaluation = "zoh"
+        else:
+            modal = closed_loop_modes(setup.evaluated, args.evaluation)
     if args.json:
         doc = modal.as_dict()
+        if args.evaluation == "cosim":
+            doc.update({k: modal.info[k] for k in ("step", "delay", "effective_delay",
+                                                   "scheme", "latency_steps")})
         doc.update(gain=design.gain.ravel().tolist(), outputs=design.outputs,
                    iterations=design.iterations, r_si=design.r,
                    alpha=design.model.alpha, mass=design.model.mass,

@@ -22,6 +22,7 @@ __all__ = [
     "PAPER_AMD_MASS_KG",
     "ACTUATOR_CAPACITY_KGF",
     "DEFAULT_SAMPLING_PERIOD",
+    "DEFAULT_COSIM_DELAY",
     "PSI",
     "GALLON_US",
     "ACTUATOR_DYNAMIC_STROKE_M",
@@ -92,6 +93,10 @@ TABLE_II: dict[int | None, tuple[np.ndarray, np.ndarray]] = {
 #: The paper does not state its sampling period; 0.01 s reproduces Table II
 #: best (see docs/REPRODUCTION.md, "Choice of the sampling period").
 DEFAULT_SAMPLING_PERIOD: float = 0.01
+
+#: The co-simulation's default delay (s): FMI 2.0 co-simulation cannot apply
+#: a command before one communication step (1 ms by default) has passed.
+DEFAULT_COSIM_DELAY: float = 0.001
 
 
 def _scale(value, factor: float):

@@ -1,0 +1,330 @@
+"""The project's own fixed-step co-simulation master on fmpy's ``FMU2Slave`` (Jacobi).
+
+Both FMUs step from ``t_j`` with the other's outputs at ``t_j``; the master
+feeds the ground acceleration ``w_j`` to the structure for ``[t_j, t_{j+1})``.
+
+The loop is the costly part (one coupled step = 2 ``fmi2SetReal``, 2
+``fmi2DoStep``, 2 ``fmi2GetReal``).  It calls the FMI functions of the
+libraries fmpy has loaded through ctypes prototypes taking raw addresses,
+and every value goes straight from one FMU to the other through
+preallocated numpy arrays: the structure writes its outputs into row
+``j + 1`` of the history, the controller reads its inputs from that row,
+and the controller writes its force next to the ground acceleration that the
+structure reads.  fmpy's own wrappers (``setReal([...], [...])``) build
+ctypes arrays and check statuses in Python on every call, which costs more
+than the FMUs themselves.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import ctypes
+import shutil
+import time as _time
+from pathlib import Path
+
+import fmpy
+import numpy as np
+from fmpy import extract, fmi2, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
+
+__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks", "jacobi_pair_loop",
+           "extracted"]
+
+_SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                        ctypes.c_void_p)
+_DO = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                       ctypes.c_int)
+
+
+def make_callbacks(sink: list, errors: list | None = None) -> fmi2.fmi2CallbackFunctions:
+    """FMI 2.0 callbacks whose logger appends each message to ``sink``.
+
+    Messages logged with status fmi2Error or worse also go to ``errors``.
+
+    fmpy's default callbacks print; these keep the messages, so that an error
+    can carry the FMU's own explanation.  The caller keeps the returned
+    structure alive as long as the instance.
+    """
+
+    def logger(component, instance_name, status, category, message):
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        sink.append(text)
+        if errors is not None and status >= 3:
+            errors.append(text)
+
+    cb = fmi2.fmi2CallbackFunctions()
+    cb.logger = fmi2.fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    with contextlib.suppress(Exception):  # formats printf-style messages
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(cb))
+    cb._hpamd_logger = logger  # keep the Python function alive with the structure
+    return cb
+
+
+_EXTRACTED: dict[tuple, str] = {}
+
+
+def extracted(fmu) -> str:
+    """The FMU unzipped once per process (by path, size and modification time).
+
+    Every new folder would make the process load another copy of the FMU's
+    shared library; pythonfmu's library keeps a thread and a Python state per
+    loaded copy and is never unloaded, so extracting anew for each run or
+    instance accumulates copies (and, with many of them, pythonfmu 0.7 has
+    been seen to crash in ``fmi2Reset``).  The folders are removed at exit.
+    """
+    path = Path(fmu).resolve()
+    st = path.stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    folder = _EXTRACTED.get(key)
+    if folder is None or not Path(folder).is_dir():
+        folder = extract(str(path))
+        if not _EXTRACTED:
+            atexit.register(_remove_extracted)
+        _EXTRACTED[key] = folder
+    return folder
+
+
+def _remove_extracted() -> None:
+    for folder in _EXTRACTED.values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _EXTRACTED.clear()
+
+
+class Instance:
+    """One FMU instance: fmpy's ``FMU2Slave`` plus raw-address FMI functions.
+
+    Parameters
+    ----------
+    fmu : path
+        The FMU file.
+    name : str
+        Instance name.
+    logging : bool
+        Turn the FMU's logging on; messages are kept in :attr:`messages`
+        (and are part of a :class:`CosimError`).
+    unzip_dir : path, optional
+        Extract here; by default the FMU is extracted once per process
+        (:func:`extracted`).
+    """
+
+    def __init__(self, fmu, name: str, logging: bool = True, unzip_dir=None):
+        self.fmu = Path(fmu)
+        self.md = read_model_description(str(self.fmu))
+        self.dir = extracted(self.fmu) if unzip_dir is None else extract(
+            str(self.fmu), unzipdir=str(unzip_dir))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.messages: list[str] = []
+        self.errors: list[str] = []
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier,
+                               instanceName=name)
+        self.slave.instantiate(loggingOn=logging, callbacks=self._callbacks())
+        dll = self.slave.dll
+        self.set_real = _SET(("fmi2SetReal", dll))
+        self.get_real = _SET(("fmi2GetReal", dll))
+        self.do_step = _DO(("fmi2DoStep", dll))
+        self.component = self.slave.component.value if hasattr(
+            self.slave.component, "value") else self.slave.component
+
+    def _callbacks(self):
+        self._cb = make_callbacks(self.messages, self.errors)  # must outlive the instance
+        return self._cb
+
+    def vrs(self, names) -> np.ndarray:
+        """Value references of ``names`` as a uint32 array (keep it alive)."""
+        try:
+            return np.array([self.vr[n] for n in names], dtype=np.uint32)
+        except KeyError as exc:
+            raise CosimError(f"{self.fmu.name} has no variable {exc}") from None
+
+    def set_start_values(self, values: dict) -> None:
+        """Set parameters (before ``exitInitializationMode``)."""
+        for name, value in values.items():
+            if name not in self.vr:
+                raise CosimError(f"{self.fmu.name} has no variable {name!r}")
+            if self.types[name] == "String":
+                self.slave.setString([self.vr[name]], [str(value)])
+            else:
+                self.slave.setReal([self.vr[name]], [float(value)])
+
+    def initialize(self, start_time: float, start_values: dict) -> None:
+        try:
+            self.slave.setupExperiment(startTime=start_time)
+            self.slave.enterInitializationMode()
+            self.set_start_values(start_values)
+            self.slave.exitInitializationMode()
+        except CosimError:
+            raise
+        except Exception as exc:
+            raise CosimError(self.describe(f"initialisation failed ({exc})")) from None
+        # The HP-AMD FMUs refuse bad parameters by logging "... refused at
+        # initialisation: <reasons>" (and discarding every step): stop here.
+        refusals = [e for e in self.errors if "refused at initialisation" in e]
+        if refusals:
+            raise CosimError("; ".join(refusals))
+
+    def describe(self, what: str) -> str:
+        log = "; ".join(m for m in self.messages if "Fatal py exception" not in m)
+        return f"{self.md.modelName}: {what}" + (f": {log}" if log else "")
+
+    def free(self) -> None:
+        """Terminate (if possible) and free the instance."""
+        try:
+            self.slave.terminate()
+        except Exception:  # noqa: BLE001 - a failed instance cannot terminate
+            pass
+        self.slave.freeInstance()
+
+
+def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_outputs,
+                     controller_inputs, controller_outputs, external, step: float,
+                     start_time: float = 0.0):
+    """The coupled fixed-step loop of two initialised instances (Jacobi).
+
+    The plant's inputs are the controller's outputs followed by the columns
+    of ``external``; the controller's inputs are the first plant outputs.
+
+    Parameters
+    ----------
+    plant, controller : Instance
+    plant_inputs : list of str
+        ``len(controller_outputs) + external.shape[1]`` names, in that order.
+    plant_outputs : list of str
+        Recorded; the first ``len(controller_inputs)`` feed the controller.
+    controller_inputs, controller_outputs : list of str
+    external : ndarray, shape (n, m)
+        External plant inputs held over each step ``[t_j, t_{j+1})``.
+    step, start_time : float
+
+    Returns
+    -------
+    out : ndarray, shape (n + 1, len(plant_outputs))
+        Plant outputs at ``t_j``.
+    inbuf : ndarray, shape (n + 1, len(plant_inputs))
+        Plant inputs of the step from ``t_j`` (controller outputs at ``t_j``
+        first).
+    wall : float
+        Seconds spent in the loop.
+    """
+    external = np.asarray(external, dtype=float)
+    n, m = external.shape
+    kc_out, k_out = len(controller_outputs), len(plant_outputs)
+    if len(plant_inputs) != kc_out + m or len(controller_inputs) > k_out:
+        raise ValueError("plant_inputs must be the controller outputs plus the external "
+                         "inputs; controller_inputs the first plant outputs")
+    h = float(step)
+    out = np.zeros((n + 1, k_out))
+    inbuf = np.zeros((n + 1, kc_out + m))
+    inbuf[:n, kc_out:] = external
+    s_in, s_out = plant.vrs(plant_inputs), plant.vrs(plant_outputs)
+    c_in, c_out = controller.vrs(controller_inputs), controller.vrs(controller_outputs)
+    k_in, kc_in = len(plant_inputs), len(controller_inputs)
+    s_set, s_do, s_get, sc = plant.set_real, plant.do_step, plant.get_real, plant.component
+    c_set, c_do, c_get, cc = (controller.set_real, controller.do_step, controller.get_real,
+                              controller.component)
+    p_s_in, p_s_out = s_in.ctypes.data, s_out.ctypes.data
+    p_c_in, p_c_out = c_in.ctypes.data, c_out.ctypes.data
+    out_base, out_stride = out.ctypes.data, out.strides[0]
+    in_base, in_stride = inbuf.ctypes.data, inbuf.strides[0]
+    if s_get(sc, p_s_out, k_out, out_base) | c_get(cc, p_c_out, kc_out, in_base):
+        raise CosimError("could not read the initial outputs")
+    wall = _time.perf_counter()
+    # One coupled step: 2 set, 2 doStep, 2 get, statuses OR-ed (fmi2OK = 0);
+    # addresses of the rows are computed, nothing is allocated.
+    for j in range(n):
+        t = start_time + j * h
+        a_out = out_base + j * out_stride
+        a_in = in_base + j * in_stride
+        if (s_set(sc, p_s_in, k_in, a_in) | c_set(cc, p_c_in, kc_in, a_out)
+                | s_do(sc, t, h, 1) | c_do(cc, t, h, 1)
+                | s_get(sc, p_s_out, k_out, a_out + out_stride)
+                | c_get(cc, p_c_out, kc_out, a_in + in_stride)):
+            _fail(plant, controller, t)
+    return out, inbuf, _time.perf_counter() - wall
+
+
+def _fail(plant: Instance, controller: Instance, t: float):
+    msgs = [inst.describe("step failed") for inst in (plant, controller) if inst.messages]
+    raise CosimError(f"co-simulation failed in the step from t = {t:.6g} s: "
+                     + (" | ".join(msgs) if msgs else "an FMU returned a non-OK status"))
+
+
+class FMPyMaster:
+    """Fixed-step Jacobi master for the structure and controller FMUs.
+
+    Parameters
+    ----------
+    controller_fmu, structure_fmu : path
+    controller_values, structure_values : dict, optional
+        Parameter values set at initialisation (e.g. ``delay``).
+    logging : bool
+        FMU logging (on by default, so that errors carry their message).
+    """
+
+    host = "fmpy"
+    scheme = "jacobi"
+
+    def __init__(self, controller_fmu, structure_fmu, controller_values=None,
+                 structure_values=None, logging: bool = True):
+        self.controller_fmu = Path(controller_fmu)
+        self.structure_fmu = Path(structure_fmu)
+        self.controller_values = dict(controller_values or {})
+        self.structure_values = dict(structure_values or {})
+        self.logging = logging
+
+    def run(self, ground, step: float, start_time: float = 0.0) -> CosimResult:
+        """Co-simulate ``len(ground)`` steps of ``step`` seconds from rest.
+
+        Parameters
+        ----------
+        ground : array_like, shape (n,)
+            Ground acceleration ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
+        step : float
+            Communication step h (s); the controller's ``communication_step``
+            is set to it.
+        """
+        w = np.asarray(ground, dtype=float)
+        if w.ndim != 1 or w.size < 1 or not np.all(np.isfinite(w)):
+            raise ValueError("ground must be a finite 1-D array with at least one sample")
+        h = float(step)
+        n = w.size
+        ctrl = struct = None
+        try:
+            struct = Instance(self.structure_fmu, "structure", self.logging)
+            ctrl = Instance(self.controller_fmu, "controller", self.logging)
+            struct.initialize(start_time, self.structure_values)
+            ctrl.initialize(start_time, {"communication_step": h, **self.controller_values})
+            return self._loop(struct, ctrl, w, h, n, start_time)
+        finally:
+            for inst in (ctrl, struct):
+                if inst is not None:
+                    inst.free()
+
+    def _loop(self, struct: Instance, ctrl: Instance, w, h, n, t0) -> CosimResult:
+        out, inbuf, wall = jacobi_pair_loop(
+            struct, ctrl, plant_inputs=["actuator_force", "ground_acceleration"],
+            plant_outputs=RECORDED_OUTPUTS, controller_inputs=["roof_velocity", "amd_velocity"],
+            controller_outputs=["actuator_force"], external=w[:, None], step=h,
+            start_time=t0)
+        time = t0 + h * np.arange(n + 1)
+        outputs = {name: out[:, i].copy() for i, name in enumerate(RECORDED_OUTPUTS)}
+        return CosimResult(host=self.host, scheme=self.scheme, step=h, time=time,
+                           outputs=outputs, force=inbuf[:, 0].copy(),
+                           info={"wall_time_s": wall, "steps": n,
+                                 "us_per_step": 1e6 * wall / n})
+
+
+def run_fmpy(controller_fmu, structure_fmu, ground, step: float,
+             controller_values=None, structure_values=None) -> CosimResult:
+    """Shortcut: ``FMPyMaster(...).run(ground, step)``."""
+    return FMPyMaster(controller_fmu, structure_fmu, controller_values,
+                      structure_values).run(ground, step)

@@ -24,12 +24,20 @@ __all__ = ["add_loop_arguments", "LoopSetup", "loop_from_args", "centring_from_a
            "loop_json"]
 
 
-def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False) -> None:
-    """Add the issue 5 options; ``simulate`` adds ``--limits``, ``--noise``, ``--seed``."""
+def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
+                       delay: bool = True, fmu: bool = False) -> None:
+    """Add the issue 5 options.
+
+    ``simulate`` adds ``--limits``, ``--noise``, ``--seed``; ``fmu`` (``hpamd
+    fmu build``, ``hpamd cosim``) adds ``--limits`` with the FMUs' meaning;
+    ``delay=False`` leaves ``--delay`` to the co-simulation options.
+    """
     g = parser.add_argument_group("delay, centring, model errors and limits")
-    g.add_argument("--delay", type=float, default=None, metavar="TAU",
-                   help="computation/actuation delay τ in s (>= 0; default 0): the "
-                        "command computed at t_k acts from t_k + τ (zoh evaluation)")
+    if delay:
+        g.add_argument("--delay", type=float, default=None, metavar="TAU",
+                       help="computation/actuation delay τ in s (>= 0; default 0, and "
+                            "1 ms for --evaluation cosim): the command computed at t_k "
+                            "acts from t_k + τ")
     g.add_argument("--design", choices=DELAY_LAWS, default="paper", dest="law",
                    help="paper: the eq. (18) gain as designed; delay-aware: plus the "
                         "commands in flight, u_k = G (y_k + Σ D Λ_j u_(k-j))")
@@ -45,6 +53,11 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False) 
                    help="evaluate the nominal design on a frame with storey errors: "
                         "k=E,c=E (fractions, e.g. k=0.2,c=-0.2) or five per storey "
                         "k=E1/E2/E3/E4/E5 (storey 1 = ground-1f)")
+    if fmu:
+        g.add_argument("--limits", choices=tuple(LIMIT_PRESETS), default=None,
+                       help="mts244: force limit 1.5 t and the structure FMU's end stops at "
+                            "±7.5 cm of the piston; none: neither (force_limit inf); "
+                            "default: --force-limit only, no end stops")
     if simulate:
         g.add_argument("--limits", choices=tuple(LIMIT_PRESETS), default="none",
                        help="actuator limits: mts244 = 1.5 t, ±7.5 cm, 0.33 m/s at the "
@@ -97,7 +110,7 @@ def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
     evaluated = evaluate_on(design, perturbed_model(design.model, pert))
     use_law = delay > 0 or args.law != "paper"
     law = law_for(design, delay, args.law) if use_law else None
-    limits = limits_from_name(getattr(args, "limits", "none"))
+    limits = limits_from_name(getattr(args, "limits", None) or "none")
     return LoopSetup(design=design, evaluated=evaluated, law=law, delay=delay,
                      law_kind=args.law, perturbation=pert, limits=limits)
 

@@ -220,12 +220,16 @@ class MultirateResponse:
         force in effect at the end).
     ground : ndarray, shape (n,)
         ``w_j`` held over each step.
+    stop_force : ndarray, shape (n + 1,)
+        Mean end-stop force over each step (its impact included), 0 without
+        end stops.
     """
 
     time: np.ndarray
     states: np.ndarray
     force: np.ndarray
     ground: np.ndarray
+    stop_force: np.ndarray | None = None
 
 
 def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
@@ -251,6 +255,7 @@ def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
         b_s, c_imp = B[0] - B[1], imp[6] - imp[7]
     z = np.zeros((n + 1, A.shape[0]))
     u = np.zeros(n + 1)
+    stop = np.zeros(n + 1)
     pending: list[tuple[int, float]] = []
     held = 0.0
     for j in range(n + 1):
@@ -269,10 +274,14 @@ def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
                 # The end stop of control_design.limits, at each step h.
                 s = zn[0] - zn[1]
                 if abs(s) > s_lim:
-                    zn = zn + B * ((math.copysign(s_lim, s) - s) / b_s)
-                    zn = zn - imp * ((zn[6] - zn[7]) / c_imp)
+                    f = (math.copysign(s_lim, s) - s) / b_s
+                    zn = zn + B * f
+                    impulse = -(zn[6] - zn[7]) / c_imp
+                    zn = zn + imp * impulse
+                    stop[j] = f + impulse / loop.step
             z[j + 1] = zn
-    return MultirateResponse(time=loop.step * np.arange(n + 1), states=z, force=u, ground=w)
+    return MultirateResponse(time=loop.step * np.arange(n + 1), states=z, force=u, ground=w,
+                             stop_force=stop)
 
 
 def lifted_matrix(loop: MultirateLoop) -> np.ndarray:
@@ -417,7 +426,10 @@ def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
     i_a, i_5 = model.state_index("x_a"), model.state_index("x_5")
     v_a, v_5 = model.state_index("v_a"), model.state_index("v_5")
     acc = np.zeros(z.shape[0])
-    acc[1:] = (z[1:] @ model.Ac[v_5] + model.Bc[v_5, 0] * response.force[:-1]
+    through_pulley = response.force[:-1]
+    if response.stop_force is not None:
+        through_pulley = through_pulley + response.stop_force[:-1]
+    acc[1:] = (z[1:] @ model.Ac[v_5] + model.Bc[v_5, 0] * through_pulley
                + (model.Ec[v_5, 0] + 1.0) * response.ground)
     return {"roof_velocity": z[:, v_5], "amd_velocity": z[:, v_a],
             "roof_displacement": z[:, i_5], "roof_absolute_acceleration": acc,

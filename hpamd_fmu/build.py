@@ -28,7 +28,12 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from control_design.constants import ACTUATOR_CAPACITY_KGF, DEFAULT_COSIM_DELAY, kgf_to_newton
+from control_design.constants import (
+    ACTUATOR_CAPACITY_KGF,
+    ACTUATOR_DYNAMIC_STROKE_M,
+    DEFAULT_COSIM_DELAY,
+    kgf_to_newton,
+)
 from control_design.gain import GainDesign
 
 from . import controller as _controller_template
@@ -76,6 +81,9 @@ class BuiltFMUs:
     alpha: float
     mass: float
     coupling: str
+    command_gains: tuple[float, ...] = (0.0,) * 4
+    end_stops: bool = False
+    stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M
 
 
 def complete_model_description(xml_bytes: bytes, units: dict[str, str],
@@ -180,7 +188,8 @@ def _build_one(script_name: str, source: str, out: Path, units: dict, extra_file
 
 def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFAULT_DELAY,
                          communication_step: float = DEFAULT_STEP,
-                         force_limit: float = DEFAULT_FORCE_LIMIT) -> Path:
+                         force_limit: float = DEFAULT_FORCE_LIMIT,
+                         command_gains=()) -> Path:
     """Build ``HPAMDController.fmu`` with the given start values.
 
     Parameters
@@ -193,17 +202,25 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
         Δt, τ and h (s); checked here as the FMU checks them at initialisation.
     force_limit : float
         Saturation (N).
+    command_gains : sequence of float
+        K_1.. on the previous commands (delay-aware law), at most 4; the rest 0.
     """
     g = [float(x) for x in np.ravel(gain)]
     if len(g) != 2:
         raise ValueError(f"gain must have 2 entries (roof, AMD velocity), got {len(g)}")
+    names = _controller_template.COMMAND_GAINS
+    cg = [float(x) for x in np.ravel(command_gains)]
+    if len(cg) > len(names):
+        raise ValueError(f"command_gains: at most {len(names)}, got {len(cg)}")
+    cg += [0.0] * (len(names) - len(cg))
     problems = _controller_template.timing_problems(sample_period, delay, communication_step,
-                                                    force_limit, g)
+                                                    force_limit, g, cg)
     if problems:
         raise ValueError("; ".join(problems))
     defaults = {"gain_roof_velocity": g[0], "gain_amd_velocity": g[1],
                 "sample_period": sample_period, "delay": delay,
-                "force_limit": force_limit, "communication_step": communication_step}
+                "force_limit": force_limit, "communication_step": communication_step,
+                **dict(zip(names, cg, strict=True))}
     template = Path(_controller_template.__file__).read_text(encoding="utf-8")
     source = _replace_build_defaults(template, defaults)
     name = f"hpamd_controller_{_content_hash(source)}"
@@ -213,14 +230,17 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
                                    canHandleVariableCommunicationStepSize=False))
 
 
-def structure_data(model) -> dict:
+def structure_data(model, end_stops: bool = False,
+                   stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> dict:
     """The resource of the structure FMU: frame matrices and the build's plant.
 
-    Every number comes from :class:`control_design.model.HPAMDModel`.
+    Every number comes from :class:`control_design.model.HPAMDModel` (its
+    frame may be perturbed and carry a centring device: K_a, C_a).
     """
     return {
         "format": 1,
-        "build": {"alpha": model.alpha, "mass": model.mass, "coupling": model.coupling},
+        "build": {"alpha": model.alpha, "mass": model.mass, "coupling": model.coupling,
+                  "end_stops": bool(end_stops), "stroke_limit": float(stroke_limit)},
         "Ms": model.Ms.tolist(), "Cs": model.Cs.tolist(), "Ks": model.Ks.tolist(),
         "amd_damping": model.amd_damping, "amd_stiffness": model.amd_stiffness,
         "Ac": model.Ac.tolist(), "Bc": model.Bc.tolist(), "Ec": model.Ec.tolist(),
@@ -241,22 +261,42 @@ def check_structure_plant(model) -> None:
                              f"relative difference {err:.3g}")
 
 
-def build_structure_fmu(out, model) -> Path:
-    """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.model.HPAMDModel`."""
+def build_structure_fmu(out, model, *, end_stops: bool = False,
+                        stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> Path:
+    """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.model.HPAMDModel`.
+
+    ``end_stops``: the piston's end stops at ``±stroke_limit`` (m), the start
+    values of the FMU's parameters of the same names.
+    """
+    if not (np.isfinite(stroke_limit) and stroke_limit > 0):
+        raise ValueError(f"stroke_limit must be positive and finite, got {stroke_limit!r}")
     check_structure_plant(model)
-    data = json.dumps(structure_data(model))
+    data = json.dumps(structure_data(model, end_stops, stroke_limit))
     template = Path(_structure_template.__file__).read_text(encoding="utf-8")
     name = f"hpamd_structure_{_content_hash(template)}"
     return _build_one(name, template, Path(out), _structure_template.UNITS,
                       extra_files=[(_structure_template.DATA_FILE, data)],
-                      exact_starts={"alpha": model.alpha, "mass": model.mass},
+                      exact_starts={"alpha": model.alpha, "mass": model.mass,
+                                    "stroke_limit": float(stroke_limit)},
                       options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True))
 
 
 def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
                communication_step: float = DEFAULT_STEP,
-               force_limit: float = DEFAULT_FORCE_LIMIT) -> BuiltFMUs:
+               force_limit: float = DEFAULT_FORCE_LIMIT, command_gains=(),
+               end_stops: bool = False, stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
+               structure_model=None) -> BuiltFMUs:
     """Build both FMUs for a design; the design's gains and Δt are the start values.
+
+    Parameters
+    ----------
+    command_gains : sequence of float
+        The delay-aware law's K_i (``control_design.multirate.cosim_law``).
+    end_stops, stroke_limit :
+        The structure FMU's end stops (see :func:`build_structure_fmu`).
+    structure_model : HPAMDModel, optional
+        The plant of the structure FMU when it is not the design's (a
+        perturbed frame: the controller keeps the nominal gains).
 
     Returns
     -------
@@ -272,11 +312,16 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
     ctrl = build_controller_fmu(out / f"{CONTROLLER_MODEL}.fmu", design.gain.ravel(),
                                 sample_period=design.dt, delay=delay,
                                 communication_step=communication_step,
-                                force_limit=force_limit)
-    struct = build_structure_fmu(out / f"{STRUCTURE_MODEL}.fmu", design.model)
+                                force_limit=force_limit, command_gains=command_gains)
+    plant = design.model if structure_model is None else structure_model
+    struct = build_structure_fmu(out / f"{STRUCTURE_MODEL}.fmu", plant, end_stops=end_stops,
+                                 stroke_limit=stroke_limit)
     g = design.gain.ravel()
+    cg = [float(x) for x in np.ravel(command_gains)]
     return BuiltFMUs(controller=ctrl, structure=struct, gain=(float(g[0]), float(g[1])),
                      sample_period=design.dt, delay=float(delay),
                      communication_step=float(communication_step),
                      force_limit=float(force_limit), alpha=design.model.alpha,
-                     mass=design.model.mass, coupling=design.model.coupling)
+                     mass=design.model.mass, coupling=design.model.coupling,
+                     command_gains=tuple(cg + [0.0] * (4 - len(cg))),
+                     end_stops=bool(end_stops), stroke_limit=float(stroke_limit))

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
+from control_design._cli_limits import add_loop_arguments, loop_from_args, loop_json
 from control_design.cli import (
     CLIError,
     add_cosim_loop_arguments,
@@ -17,6 +20,10 @@ from control_design.cli import (
 from control_design.constants import ACTUATOR_CAPACITY_KGF, kgf_to_newton
 
 __all__ = ["register"]
+
+#: The same value as hpamd_fmu.build.DEFAULT_FORCE_LIMIT, without importing
+#: pythonfmu for every hpamd command: the MTS 244.11's 1.5 t.
+DEFAULT_FORCE_LIMIT = kgf_to_newton(ACTUATOR_CAPACITY_KGF)
 
 
 def register(sub) -> None:
@@ -48,33 +55,62 @@ def register(sub) -> None:
 
 
 def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
-    # The same value as hpamd_fmu.build.DEFAULT_FORCE_LIMIT, without importing
-    # pythonfmu for every hpamd command.
-    DEFAULT_FORCE_LIMIT = kgf_to_newton(ACTUATOR_CAPACITY_KGF)
     add_cosim_loop_arguments(p)
-    p.add_argument("--force-limit", type=float, default=DEFAULT_FORCE_LIMIT,
+    p.add_argument("--force-limit", type=float, default=None,
                    help=f"actuator saturation in N (default {DEFAULT_FORCE_LIMIT:g}, the "
-                        "MTS 244.11's 1.5 t)")
+                        "MTS 244.11's 1.5 t; inf for none)")
+    add_loop_arguments(p, delay=False, fmu=True)
 
 
-def _build_for(args, design, out):
+@dataclass
+class _FMUSetup:
+    """What the issue 5 options mean for a pair of FMUs."""
+
+    loop: object  # control_design._cli_limits.LoopSetup
+    command_gains: tuple
+    force_limit: float
+    end_stops: bool
+    stroke_limit: float
+
+
+def _fmu_setup(args, design) -> _FMUSetup:
+    from control_design.constants import ACTUATOR_DYNAMIC_STROKE_M
+    from control_design.multirate import cosim_law
+
+    setup = loop_from_args(args, design)
+    # The delay-aware law of a co-simulation is made for its effective delay.
+    law = cosim_law(design, args.step, args.delay, args.scheme, args.law)
+    setup.law = law
+    force = args.force_limit
+    if force is None:
+        force = math.inf if args.limits == "none" else DEFAULT_FORCE_LIMIT
+    return _FMUSetup(loop=setup, command_gains=tuple(float(k) for k in law.command_gains),
+                     force_limit=float(force), end_stops=args.limits == "mts244",
+                     stroke_limit=ACTUATOR_DYNAMIC_STROKE_M)
+
+
+def _build_for(args, design, out, fs: _FMUSetup):
     from .build import BuildError, build_fmus
 
     try:
         return build_fmus(design, out, delay=args.delay, communication_step=args.step,
-                          force_limit=args.force_limit)
+                          force_limit=fs.force_limit, command_gains=fs.command_gains,
+                          end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
+                          structure_model=fs.loop.evaluated.model)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
 
 
 def _build(args: argparse.Namespace) -> int:
     design = design_from_args(args)
-    built = _build_for(args, design, args.out)
+    fs = _fmu_setup(args, design)
+    built = _build_for(args, design, args.out, fs)
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "gain": list(built.gain), "sample_period": built.sample_period,
            "delay": built.delay, "communication_step": built.communication_step,
            "force_limit": built.force_limit, "alpha": built.alpha, "mass": built.mass,
-           "coupling": built.coupling}
+           "coupling": built.coupling, **loop_json(fs.loop),
+           "end_stops": built.end_stops, "stroke_limit": built.stroke_limit}
     if args.json:
         print_json(doc)
     else:
@@ -85,10 +121,11 @@ def _build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _warn_if_unstable(design, args) -> dict:
+def _warn_if_unstable(design, args, command_gains=()) -> dict:
     from control_design.multirate import multirate_modes
 
-    modal = multirate_modes(design, args.step, args.delay, args.scheme)
+    modal = multirate_modes(design, args.step, args.delay, args.scheme,
+                            command_gains=command_gains)
     if not modal.stable:
         worst = max(modal.modes + modal.extra, key=lambda m: abs(m.z))
         print(f"hpamd: warning: the co-simulated loop is unstable (spectral radius "
@@ -100,7 +137,7 @@ def _warn_if_unstable(design, args) -> dict:
             "effective_delay": modal.info["effective_delay"]}
 
 
-def _check_structure_matches(struct, design) -> None:
+def _check_structure_matches(struct, design, fs: _FMUSetup) -> None:
     from fmpy import read_model_description
 
     start = {v.name: v.start for v in read_model_description(str(struct)).modelVariables}
@@ -109,6 +146,10 @@ def _check_structure_matches(struct, design) -> None:
     if built != (model.alpha, model.mass, model.coupling):
         raise CLIError(f"{struct} was built for alpha = {built[0]:g}, mass = {built[1]:g}, "
                        f"coupling = {built[2]}; give the same --alpha, --mass, --coupling")
+    stops = str(start.get("end_stops", "false")).lower() in ("true", "1")
+    if stops != fs.end_stops or (stops and float(start["stroke_limit"]) != fs.stroke_limit):
+        raise CLIError(f"{struct} was built with end_stops = {stops}; give the same "
+                       f"--limits (mts244: end stops on)")
 
 
 def _cosim(args: argparse.Namespace) -> int:
@@ -129,7 +170,9 @@ def _cosim(args: argparse.Namespace) -> int:
     if reason:
         raise CLIError(f"host {args.host} cannot run here: {reason}")
     design = design_from_args(args)
-    loop_info = _warn_if_unstable(design, args)
+    fs = _fmu_setup(args, design)
+    plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame
+    loop_info = _warn_if_unstable(plant, args, fs.command_gains)
     record = load_record(args.record, units=args.units)
     ground = resample(record, args.step).accel[:-1]
     if args.duration is not None:
@@ -139,12 +182,14 @@ def _cosim(args: argparse.Namespace) -> int:
     # The design's gains are set as parameters, so that FMUs built earlier
     # (--fmus) run the loop that the reference model computes.
     g = design.gain.ravel()
-    values = {"delay": args.delay, "force_limit": args.force_limit,
+    values = {"delay": args.delay, "force_limit": fs.force_limit,
               "gain_roof_velocity": float(g[0]), "gain_amd_velocity": float(g[1]),
               "sample_period": design.dt}
+    values.update({f"command_gain_{i}": 0.0 for i in range(1, 5)})
+    values.update({f"command_gain_{i}": k for i, k in enumerate(fs.command_gains, 1)})
     with tempfile.TemporaryDirectory(prefix="hpamd_cosim_") as tmp:
         if args.fmus is None:
-            built = _build_for(args, design, tmp)
+            built = _build_for(args, design, tmp, fs)
             ctrl, struct = built.controller, built.structure
         else:
             ctrl = Path(args.fmus) / "HPAMDController.fmu"
@@ -153,14 +198,16 @@ def _cosim(args: argparse.Namespace) -> int:
                 if not path.is_file():
                     raise CLIError(f"{path} not found (build it with 'hpamd fmu build "
                                    f"--out {args.fmus}')")
-            _check_structure_matches(struct, design)
+            _check_structure_matches(struct, design, fs)
         try:
             result = run_host(args.host, ctrl, struct, ground, args.step, args.scheme, values)
         except CosimError as exc:
             raise CLIError(str(exc)) from None
-    loop = multirate_loop(design, args.step, args.delay, args.scheme, args.force_limit)
+    loop = multirate_loop(plant, args.step, args.delay, args.scheme, fs.force_limit,
+                          command_gains=fs.command_gains,
+                          stroke_limit=fs.stroke_limit if fs.end_stops else math.inf)
     ref = simulate_multirate(loop, ground)
-    out = response_outputs(design, ref)
+    out = response_outputs(plant, ref)
     reference = peak_metrics(out["roof_displacement"], out["roof_absolute_acceleration"],
                              out["amd_stroke"], ref.force)
     rel = {k: abs(result.metrics[k] - v) / abs(v) if v else abs(result.metrics[k])
@@ -169,7 +216,8 @@ def _cosim(args: argparse.Namespace) -> int:
            "duration_s": float(ground.size * args.step), "step": args.step,
            "dt": design.dt, "delay": args.delay, **loop_info,
            "gain": design.gain.ravel().tolist(), "alpha": design.model.alpha,
-           "mass": design.model.mass, **result.metrics,
+           "mass": design.model.mass, **loop_json(fs.loop), "force_limit": fs.force_limit,
+           "end_stops": fs.end_stops, **result.metrics,
            "multirate_model": reference, "relative_difference": rel,
            "us_per_step": result.info.get("us_per_step")}
     if args.json:

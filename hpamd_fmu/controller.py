@@ -9,7 +9,9 @@ two FMUs whose scripts share a name would silently run the same code.
 
 Timing (see docs/FMU.md): with communication step h, sample period Δt = N·h
 and delay τ, the controller reads its inputs at the start of each
-``doStep(t_k, h)`` with ``t_k = k·Δt``, computes ``c_k = sat(G·y_k)`` and
+``doStep(t_k, h)`` with ``t_k = k·Δt``, computes
+``c_k = sat(G·y_k + Σ_i K_i c_(k-i))`` (``K_i``: the command gains of the
+delay-aware law on its own previous commands; zero for the paper's law) and
 outputs it from the communication point ``t_k + d·h`` on, with
 ``d = max(1, ⌈τ/h⌉)``: the earliest point at which a co-simulation master
 can read an output computed from inputs set at ``t_k`` is ``t_k + h`` (FMI 2.0
@@ -28,11 +30,14 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["HPAMDController", "BUILD_DEFAULTS", "UNITS", "timing_problems",
-           "latency_steps"]
+__all__ = ["HPAMDController", "BUILD_DEFAULTS", "COMMAND_GAINS", "UNITS",
+           "timing_problems", "latency_steps"]
 
 #: Start values of the parameters; ``hpamd fmu build`` replaces this line.
-BUILD_DEFAULTS = {"gain_roof_velocity": 0.0, "gain_amd_velocity": 0.0, "sample_period": 0.01, "delay": 0.001, "force_limit": 14709.975, "communication_step": 0.001}  # noqa: E501
+BUILD_DEFAULTS = {"gain_roof_velocity": 0.0, "gain_amd_velocity": 0.0, "sample_period": 0.01, "delay": 0.001, "force_limit": 14709.975, "communication_step": 0.001, "command_gain_1": 0.0, "command_gain_2": 0.0, "command_gain_3": 0.0, "command_gain_4": 0.0}  # noqa: E501
+
+#: Command gains K_1..K_4 on the previous commands (delays up to 4 samples).
+COMMAND_GAINS = tuple(f"command_gain_{i}" for i in range(1, 5))
 
 #: Units of the variables, written into the model description by the build.
 UNITS = {
@@ -45,6 +50,8 @@ UNITS = {
     "delay": "s",
     "force_limit": "N",
     "communication_step": "s",
+    **{name: "1" for name in ("command_gain_1", "command_gain_2", "command_gain_3",
+                              "command_gain_4")},
 }
 
 #: Relative tolerance on "h divides Δt" and on the host's communication times.
@@ -61,7 +68,7 @@ def latency_steps(delay: float, step: float) -> int:
 
 
 def timing_problems(sample_period, delay, communication_step, force_limit=1.0,
-                    gains=(0.0, 0.0)) -> list[str]:
+                    gains=(0.0, 0.0), command_gains=()) -> list[str]:
     """Every problem with the controller's parameters (empty list: none).
 
     fmpy-style validation: all problems are reported, not only the first.
@@ -90,6 +97,8 @@ def timing_problems(sample_period, delay, communication_step, force_limit=1.0,
         problems.append(f"force_limit must be a number, got {force_limit!r}")
     for name, g in (("gain_roof_velocity", gains[0]), ("gain_amd_velocity", gains[1])):
         finite(name, g)
+    for i, k in enumerate(command_gains, 1):
+        finite(f"command_gain_{i}", k)
     if not problems:
         ratio = sample_period / communication_step
         if abs(ratio - round(ratio)) > _TIME_RTOL * max(1.0, ratio) or round(ratio) < 1:
@@ -108,8 +117,9 @@ class HPAMDController(Fmi2Slave):
     """
 
     author = "HP-AMD toolbox developers"
-    description = ("HP-AMD controller: u_k = sat(G y_k) sampled every sample_period, "
-                   "applied after delay (at least one communication step), held")
+    description = ("HP-AMD controller: u_k = sat(G y_k + sum_i K_i u_(k-i)) sampled every "
+                   "sample_period, applied after delay (at least one communication step), "
+                   "held")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -122,6 +132,7 @@ class HPAMDController(Fmi2Slave):
         self._step_index = 0          # communication steps done since start_time
         self._start_time = 0.0
         self._pending = []            # [[apply_at_step_index, command], ...] in order
+        self._history = [0.0] * len(COMMAND_GAINS)  # c_(k-1), c_(k-2), ... (saturated)
         self._ratio = 1               # N = sample_period / communication_step
         self._latency = 1             # d of the module docstring
         self._initialized = False
@@ -143,6 +154,10 @@ class HPAMDController(Fmi2Slave):
                                     "amd_velocity", **tunable))
         self.register_variable(Real("force_limit", description="saturation |u| <= "
                                     "force_limit (MTS 244.11: 1.5 t)", **tunable))
+        for i, name in enumerate(COMMAND_GAINS, 1):
+            self.register_variable(Real(name, description=f"K_{i}, on the command of {i} "
+                                        "sample(s) before (delay-aware law; 0: the paper's)",
+                                        **tunable))
         self.register_variable(Real("sample_period", description="controller "
                                     "sampling period Δt", **fixed))
         self.register_variable(Real("delay", description="delay τ from sampling to "
@@ -159,7 +174,8 @@ class HPAMDController(Fmi2Slave):
     def exit_initialization_mode(self):
         problems = timing_problems(self.sample_period, self.delay, self.communication_step,
                                    self.force_limit,
-                                   (self.gain_roof_velocity, self.gain_amd_velocity))
+                                   (self.gain_roof_velocity, self.gain_amd_velocity),
+                                   [getattr(self, name) for name in COMMAND_GAINS])
         if problems:
             # Refused: every message is logged now, and every doStep returns
             # fmi2Discard.  Not an exception: pythonfmu 0.7 turns it into
@@ -202,8 +218,12 @@ class HPAMDController(Fmi2Slave):
             return False
         if j % self._ratio == 0:
             u = self.gain_roof_velocity * y1 + self.gain_amd_velocity * y2
+            hist = self._history
+            u += (self.command_gain_1 * hist[0] + self.command_gain_2 * hist[1]
+                  + self.command_gain_3 * hist[2] + self.command_gain_4 * hist[3])
             lim = self.force_limit
             u = lim if u > lim else (-lim if u < -lim else u)
+            self._history = [u, hist[0], hist[1], hist[2]]
             self._pending.append([j + self._latency, u])
         j += 1
         pending = self._pending
@@ -224,6 +244,7 @@ class HPAMDController(Fmi2Slave):
         state = super()._get_fmu_state()
         state.update(_step_index=self._step_index, _start_time=self._start_time,
                      _pending=[list(p) for p in self._pending], _ratio=self._ratio,
+                     _history=list(self._history),
                      _latency=self._latency, _initialized=self._initialized,
                      _refusal=self._refusal)
         return state
@@ -231,3 +252,4 @@ class HPAMDController(Fmi2Slave):
     def _set_fmu_state(self, state):
         super()._set_fmu_state(state)
         self._pending = [list(p) for p in state["_pending"]]
+        self._history = list(state["_history"])

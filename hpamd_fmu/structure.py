@@ -12,6 +12,13 @@ held constant over each communication step [t, t + h), and the state
 advances by the exact zero-order-hold discretisation of eq. (2) for that h
 (cached per step size).  Outputs at a communication point use the inputs of
 the step that ended there (the left limit for the acceleration).
+
+With ``end_stops`` on, the actuator's end stops hold the piston within
+``±stroke_limit`` (the mass block within ±α·stroke_limit), as
+:mod:`control_design.limits` does: when a step would end past the stop, the
+stop's force over the step puts the piston at it and a plastic impact at the
+end of the step brings the stroke velocity to zero; the stop force (its
+impact spread over the step) enters the roof acceleration.
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ import json
 import math
 import os
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
 try:  # the host's Python must provide numpy; say so clearly when it does not
@@ -59,6 +66,7 @@ UNITS = {
     **{f"drift_{i}": "m" for i in range(1, 6)},
     "mass": "kg",
     "alpha": "1",
+    "stroke_limit": "m",
 }
 
 _DESCRIPTIONS = {
@@ -182,6 +190,9 @@ class HPAMDStructure(Fmi2Slave):
         self.alpha = float(build["alpha"])
         self.mass = float(build["mass"])
         self.coupling = str(build["coupling"])
+        # End stops (issue 5): off unless the build says otherwise.
+        self.end_stops = bool(build.get("end_stops", False))
+        self.stroke_limit = float(build.get("stroke_limit", 0.075))
         self.actuator_force = 0.0
         self.ground_acceleration = 0.0
         self._y = [0.0] * len(OUTPUTS)
@@ -211,6 +222,11 @@ class HPAMDStructure(Fmi2Slave):
         self.register_variable(String("coupling", description="'paper': B = [-1/alpha; L]"
                                       " as printed; 'momentum': B = [-1/alpha; L/alpha]",
                                       **fixed))
+        self.register_variable(Boolean("end_stops", description="the actuator's end "
+                                       "stops hold |x_a - x_5|/alpha <= stroke_limit",
+                                       **fixed))
+        self.register_variable(Real("stroke_limit", description="end stops of the "
+                                    "piston (MTS 244.11: 7.5 cm dynamic)", **fixed))
 
     # --- FMI life cycle ------------------------------------------------------
     def setup_experiment(self, start_time, *args):
@@ -225,6 +241,9 @@ class HPAMDStructure(Fmi2Slave):
                 problems.append(f"{name} must be positive and finite, got {value!r}")
         if self.coupling not in COUPLINGS:
             problems.append(f"coupling must be 'paper' or 'momentum', got {self.coupling!r}")
+        if self.end_stops and not (math.isfinite(self.stroke_limit) and self.stroke_limit > 0):
+            problems.append(f"stroke_limit must be positive and finite, got "
+                            f"{self.stroke_limit!r}")
         return problems
 
     def exit_initialization_mode(self):
@@ -245,6 +264,7 @@ class HPAMDStructure(Fmi2Slave):
         Ac, Bc, Ec = plant_matrices(self._data, self.alpha, self.mass, self.coupling)
         Cy, Dy = output_matrices(Ac, Bc, Ec)
         self._matrices = (Ac, np.hstack([Bc, Ec]), Cy, Dy)
+        self._impulse = Bc[:, 0].copy()  # [0; M^-1 B]: state change per unit impulse
         self._cache = {}
         self._nz = Ac.shape[0]
         self._x = np.zeros(self._nz + 2)           # [z; u; w]
@@ -287,11 +307,34 @@ class HPAMDStructure(Fmi2Slave):
         x = self._x
         x[self._nz] = u
         x[self._nz + 1] = w
-        r = self._discrete(step_size) @ x
-        x[:self._nz] = r[:self._nz]
-        self._y = r[self._nz:].tolist()
+        D = self._discrete(step_size)
+        r = D @ x
+        nz = self._nz
+        if self.end_stops:
+            s = r[0] - r[1]
+            lim = self.alpha * self.stroke_limit
+            if abs(s) > lim:
+                r = self._end_stop(r, s, lim, D, u, w, step_size)
+        x[:nz] = r[:nz]
+        self._y = r[nz:].tolist()
         self._step_index += 1
         return True
+
+    def _end_stop(self, r, s, lim, D, u, w, h):
+        # The stop force f over the step (through the force column of the
+        # step map) puts the piston at the stop; a plastic impact J at the end
+        # zeroes the stroke velocity (indices: x_a 0, x_5 1, v_a n, v_5 n+1).
+        nz = self._nz
+        n = nz // 2
+        Bd = D[:nz, nz]
+        imp = self._impulse
+        f = (math.copysign(lim, s) - s) / (Bd[0] - Bd[1])
+        z = r[:nz] + Bd * f
+        J = -(z[n] - z[n + 1]) / (imp[n] - imp[n + 1])
+        z = z + imp * J
+        _, _, Cy, Dy = self._matrices
+        y = Cy @ z + Dy[:, 0] * (u + f + J / h) + Dy[:, 1] * w
+        return np.concatenate([z, y])
 
     def set_real(self, vrs, values):
         # Fast path for the two inputs (set every step by the host).

@@ -104,6 +104,11 @@ from ._report_response import SECTIONS as _RESPONSE_SECTIONS  # noqa: E402
 
 SECTIONS.extend(_RESPONSE_SECTIONS)
 
+# Issue 5: delay, actuator limits, drift, α, robustness, baselines.
+from ._report_limits import SECTIONS as _LIMITS_SECTIONS  # noqa: E402
+
+SECTIONS.extend(_LIMITS_SECTIONS)
+
 
 def reproduce(out, docs_path=None, progress: bool = True) -> Path:
     """Run every section into ``out`` (replaced atomically) and return it.
@@ -134,8 +139,3 @@ def reproduce(out, docs_path=None, progress: bool = True) -> Path:
                 shutil.copy2(png, tmp_fig / png.name)
         atomic_write_text(docs_path, text)
     return out
-
-# Issue 5: delay, actuator limits, drift, α, robustness, baselines.
-from ._report_limits import SECTIONS as _LIMITS_SECTIONS  # noqa: E402
-
-SECTIONS.extend(_LIMITS_SECTIONS)

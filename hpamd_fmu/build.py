@@ -116,7 +116,7 @@ def complete_model_description(xml_bytes: bytes, units: dict[str, str],
         if real is not None and name in units:
             real.set("unit", units[name])
         if real is not None and exact_starts and name in exact_starts:
-            real.set("start", repr(float(exact_starts[name])))
+            real.set("start", _xml_double(exact_starts[name]))
         causality = sv.get("causality", "local")
         initial = sv.get("initial")
         if causality == "output" and initial in (None, "approx", "calculated"):
@@ -132,6 +132,14 @@ def complete_model_description(xml_bytes: bytes, units: dict[str, str],
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def _xml_double(value) -> str:
+    """``repr`` (17 digits, exact) in xs:double's spelling: ``INF``, not ``inf``."""
+    value = float(value)
+    if np.isinf(value):
+        return "INF" if value > 0 else "-INF"
+    return repr(value)
+
+
 def _content_hash(*parts: str) -> str:
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:12]
 
@@ -140,7 +148,10 @@ def _replace_build_defaults(source: str, defaults: dict) -> str:
     pattern = re.compile(r"^BUILD_DEFAULTS = .*$", re.MULTILINE)
     if len(pattern.findall(source)) != 1:
         raise BuildError("controller template: expected one BUILD_DEFAULTS line")
-    line = "BUILD_DEFAULTS = " + repr({k: float(v) for k, v in defaults.items()}) + "  # noqa: E501"
+    # float("inf") for an unlimited force: repr(inf) is not a Python literal.
+    body = ", ".join(f"{k!r}: " + (f"float({str(float(v))!r})" if not np.isfinite(float(v))
+                                    else repr(float(v))) for k, v in defaults.items())
+    line = "BUILD_DEFAULTS = {" + body + "}  # noqa: E501"
     return pattern.sub(lambda _m: line, source)
 
 

@@ -108,7 +108,9 @@ def _build(args: argparse.Namespace) -> int:
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "gain": list(built.gain), "sample_period": built.sample_period,
            "delay": built.delay, "communication_step": built.communication_step,
-           "force_limit": built.force_limit, "alpha": built.alpha, "mass": built.mass,
+           # JSON has no inf: null is "no force limit".
+           "force_limit": built.force_limit if math.isfinite(built.force_limit) else None,
+           "alpha": built.alpha, "mass": built.mass,
            "coupling": built.coupling, **loop_json(fs.loop),
            "end_stops": built.end_stops, "stroke_limit": built.stroke_limit}
     if args.json:
@@ -216,7 +218,8 @@ def _cosim(args: argparse.Namespace) -> int:
            "duration_s": float(ground.size * args.step), "step": args.step,
            "dt": design.dt, "delay": args.delay, **loop_info,
            "gain": design.gain.ravel().tolist(), "alpha": design.model.alpha,
-           "mass": design.model.mass, **loop_json(fs.loop), "force_limit": fs.force_limit,
+           "mass": design.model.mass, **loop_json(fs.loop),
+           "force_limit": fs.force_limit if math.isfinite(fs.force_limit) else None,
            "end_stops": fs.end_stops, **result.metrics,
            "multirate_model": reference, "relative_difference": rel,
            "us_per_step": result.info.get("us_per_step")}

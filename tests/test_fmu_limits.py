@@ -114,3 +114,16 @@ def test_modal_cosim_delay_aware(capsys):
     # Without --delay the co-simulation's default 1 ms applies.
     assert main(["modal", "--alpha", "4", "--evaluation", "cosim", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["delay_s"] == 0.001
+
+
+def test_unlimited_force_builds_a_valid_fmu(design, tmp_path, capsys):
+    # --limits none: force_limit inf, written as xs:double's INF; JSON null.
+    from fmpy.validation import validate_fmu
+
+    assert main(["fmu", "build", "--out", str(tmp_path), "--limits", "none", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["force_limit"] is None and doc["end_stops"] is False
+    ctrl = tmp_path / "HPAMDController.fmu"
+    assert validate_fmu(str(ctrl)) == []
+    start = {v.name: v.start for v in read_model_description(str(ctrl)).modelVariables}
+    assert float(start["force_limit"]) == float("inf")

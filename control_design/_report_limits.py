@@ -284,7 +284,8 @@ Effect of centring on the modal table (zoh, α = 4, R = 6e-7; data:
         lines.append(f"| {r['centring']} | {r['amd_stiffness_n_m']:.0f} | {modes} | "
                      f"{r['rigid_body_poles']} | {r['slowest_pole_s']:.3g} |")
     soft = modal_rows[1]
-    uncentred = rows[len(rows) // 2]  # the offset record, velocity feedback only
+    uncentred = next(r for r in rows if r["record"] != list(study.responses)[0][0]
+                     and r["centring"] == "velocity feedback only")  # the offset record
     stops = (f"Without centring the offset record drives the mass onto the ±30 cm "
              f"end stops ({uncentred['end_stop_s']:.1f} s against them); with centring "
              f"it settles near the spring's static stroke −m_a a_0 / K_a."

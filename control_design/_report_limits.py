@@ -207,18 +207,21 @@ fast linear engine when no limit binds.  The paper's designs under El Centro
             f"{_pct(r['reduction_roof_abs_accel_peak_m_s2_limited'])} | "
             f"{_pct(r['reduction_sri_linear'])} → {_pct(r['reduction_sri_limited'])} |")
     last = rows[-1]
+    inside = "; ".join(r["case"] for r in rows if r["engine"] == "linear") or "none"
+    flow_cases = "; ".join(r["case"] for r in rows if r["velocity_limited_s"] > 0) or "none"
+    change = 100 * (rows[3]["reduction_roof_abs_accel_peak_m_s2_limited"]
+                    - rows[3]["reduction_roof_abs_accel_peak_m_s2_linear"])
     lines.append(f"""
-With no delay the paper's α = 2 and α = 4 designs stay inside every limit
-(their peak forces, {rows[1]['command_peak_kgf']:.0f} and
-{rows[2]['command_peak_kgf']:.0f} kgf, are under 1.5 t); α = 1 at R = 1e-5 is
-the one the flow limit binds, since without amplification the piston must
-move as fast as the mass.  R = 4e-7 at α = 4 asks for
-{rows[3]['command_peak_kgf']:.0f} kgf and saturates briefly, at almost no cost.
-The paper's gain with a one-sample delay is unstable; the limits turn the
-divergence into a limit cycle in which the actuator saturates
-{last['force_saturated_s']:.1f} s of the record and the roof acceleration is
-{_pct(-last['reduction_roof_abs_accel_peak_m_s2_limited'])} *larger* than
-without control: the limits bound the damage, they do not make the loop work.
+Inside every limit (the fast linear engine sufficed): {inside}.  The flow
+limit binds on {flow_cases}: without amplification the piston must move as
+fast as the mass.  R = 4e-7 at α = 4 asks for
+{rows[3]['command_peak_kgf']:.0f} kgf, saturates {rows[3]['force_saturated_s']:.2f} s
+and its roof-acceleration reduction changes by {change:+.1f} pp.  The paper's gain
+with a one-sample delay is unstable; the limits turn the divergence into a
+limit cycle in which the actuator saturates {last['force_saturated_s']:.1f} s
+of the record and the roof acceleration is
+{_pct(-last['reduction_roof_abs_accel_peak_m_s2_limited'])} *larger* than without
+control: the limits bound the damage, they do not make the loop work.
 
 ![limits]({fig})
 """)

@@ -252,7 +252,8 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
                "force_saturated_s": float(np.count_nonzero(resp.force_saturated) * resp.dt),
                "velocity_limited_s": float(np.count_nonzero(resp.velocity_limited)
                                            * resp.dt),
-               "end_stop_s": float(np.count_nonzero(resp.at_end_stop) * resp.dt)}
+               "end_stop_s": float(np.count_nonzero(resp.at_end_stop) * resp.dt),
+               "velocity_unheld_samples": int(np.count_nonzero(resp.velocity_unheld))}
         for key in CURVE_KEYS:
             row[f"reduction_{key}"] = red[key] if stable else np.nan
         rows.append(row)

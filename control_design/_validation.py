@@ -21,14 +21,19 @@ __all__ = [
 ]
 
 
-def check_positive(name: str, value) -> float:
-    """Return ``value`` as float if it is finite and > 0, else raise."""
+def _finite_float(name: str, value) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a number, got {value!r}") from None
     if not math.isfinite(x):
         raise ValueError(f"{name} must be finite, got {x}")
+    return x
+
+
+def check_positive(name: str, value) -> float:
+    """Return ``value`` as float if it is finite and > 0, else raise."""
+    x = _finite_float(name, value)
     if x <= 0:
         raise ValueError(f"{name} must be positive, got {x}")
     return x
@@ -36,12 +41,7 @@ def check_positive(name: str, value) -> float:
 
 def check_nonnegative(name: str, value) -> float:
     """Return ``value`` as float if it is finite and >= 0, else raise."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x}")
+    x = _finite_float(name, value)
     if x < 0:
         raise ValueError(f"{name} must be non-negative, got {x}")
     return x

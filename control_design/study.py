@@ -32,23 +32,21 @@ on one machine.
 
 from __future__ import annotations
 
-import contextlib
 import fnmatch
 import hashlib
 import itertools
 import json
 import math
-import os
 import re
-import tempfile
 import time
+import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
+from ._io import atomic_file
 from .batch import (
     GRID_METRIC_KEYS,
     LAWS,
@@ -859,23 +857,7 @@ def _run_chunk(task: _Task, systems: dict, records: list) -> dict:
     return {"case_key": list(task.keys), **metrics}
 
 
-@contextlib.contextmanager
-def _atomic_file(path: Path):
-    """Yield a temporary path beside ``path``; rename it to ``path`` on success."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        # mkstemp makes the file private (0600); give it the usual permissions.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        yield Path(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+_atomic_file = atomic_file
 
 
 def _write_parquet(table, path: Path) -> None:

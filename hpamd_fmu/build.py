@@ -14,10 +14,8 @@ FMU is written completely or not at all.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
-import os
 import re
 import sys
 import tempfile
@@ -28,6 +26,7 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
+from control_design._io import atomic_file
 from control_design.constants import ACTUATOR_CAPACITY_KGF, kgf_to_newton
 from control_design.gain import GainDesign
 
@@ -160,21 +159,13 @@ def _build_one(script_name: str, source: str, out: Path, units: dict, extra_file
             # inside the FMU.
             sys.path[:] = saved_path
             sys.modules.pop(script_name, None)
-        fd, tmp_out = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-        os.close(fd)
-        try:
-            with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(tmp_out, "w",
-                                                              zipfile.ZIP_DEFLATED) as zout:
-                for item in zin.infolist():
-                    data = zin.read(item.filename)
-                    if item.filename == "modelDescription.xml":
-                        data = complete_model_description(data, units, exact_starts)
-                    zout.writestr(item, data)
-            os.replace(tmp_out, out)
-        except BaseException:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp_out)
-            raise
+        with atomic_file(out) as tmp_out, zipfile.ZipFile(raw) as zin, \
+                zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as zout:
+            for item in zin.infolist():
+                data = zin.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    data = complete_model_description(data, units, exact_starts)
+                zout.writestr(item, data)
     return out
 
 

@@ -87,10 +87,13 @@ def _slave_module(path) -> str:
 def test_module_names_are_unique_to_the_content(fmus, tmp_path):
     ctrl, struct = _slave_module(fmus.controller), _slave_module(fmus.structure)
     assert ctrl.startswith("hpamd_controller_") and struct.startswith("hpamd_structure_")
+    before = set(sys.modules)
     other = build_controller_fmu(tmp_path / "other.fmu", [1.0, 2.0], sample_period=0.01)
     assert _slave_module(other) != ctrl
-    # The build leaves no script module behind that could shadow an FMU's copy.
-    assert ctrl not in sys.modules and struct not in sys.modules
+    # The build leaves no script module behind that could shadow an FMU's copy
+    # (an FMU instantiated earlier in this process may have imported its own).
+    added = {m for m in set(sys.modules) - before if m.startswith("hpamd_")}
+    assert not added and _slave_module(other) not in sys.modules
 
 
 @pytest.mark.parametrize("alpha,mass,coupling", [(1, 400, "paper"), (2, 700, "paper"),

@@ -56,7 +56,7 @@ class GainConvergenceError(RuntimeError):
         super().__init__(
             f"gain iteration did not converge in {iterations} iterations: last "
             f"relative change {last_change:.3g} > tol {tol:.3g} (try a smaller "
-            f"step factor lam or a larger max_iter)"
+            f"step factor lam, a larger max_iter or a larger R)"
         )
 
 
@@ -175,7 +175,11 @@ def _iterate_floats(update, r: int, lam: float, tol: float, max_iter: int):
     w = 1.0 / (1.0 + lam)
     change = float("inf")
     for it in range(1, max_iter + 1):
-        gbar = update(g)
+        try:
+            gbar = update(g)
+        except ZeroDivisionError:
+            # S = 1 - G D B1 or a pivot of N hit zero: the iteration diverged.
+            raise GainConvergenceError(it, float("inf"), tol) from None
         g_new = [(gi + lam * bi) * w for gi, bi in zip(g, gbar, strict=True)]
         scale = max(abs(x) for x in g_new)
         if not np.isfinite(scale):
@@ -212,7 +216,9 @@ def instantaneous_optimal_gain(
         Step factor λ > 0 of step (4): ``G ← (G + λḠ)/(1 + λ)``.
     tol : float
         Tolerance ε > 0 of step (5), applied to the relative change
-        ``max|G⁽ⁱ⁺¹⁾ - G⁽ⁱ⁾| / max|G⁽ⁱ⁺¹⁾|``.
+        ``max|G⁽ⁱ⁺¹⁾ - G⁽ⁱ⁾| / max|G⁽ⁱ⁺¹⁾|``.  Since that change is
+        ``λ/(1+λ)`` times the eq. (18) residual ``|Ḡ - G|``, the residual at
+        the stop is about ``(1+λ)/λ · ε``: a small λ needs a smaller ε.
     max_iter : int
         Iteration limit.
 
@@ -252,7 +258,10 @@ def instantaneous_optimal_gain(
     G = np.zeros((p, D.shape[0]))
     change = np.inf
     for it in range(1, int(max_iter) + 1):
-        Gbar = update(G)
+        try:
+            Gbar = update(G)
+        except np.linalg.LinAlgError:
+            raise GainConvergenceError(it, float("inf"), tol) from None
         G_new = (G + lam * Gbar) / (1.0 + lam)
         scale = float(abs(G_new).max())
         if not np.isfinite(scale):

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ._html import markdown_to_html
-from ._io import atomic_directory, atomic_write_text
+from ._io import atomic_directory, atomic_file
 from .constants import DEFAULT_SAMPLING_PERIOD
 from .reproduction import (
     TABLE2_DAMPING_ATOL,
@@ -73,10 +73,12 @@ The foh and zoh columns, two readings of the same paper, differ by up to
 5.7 percentage points (α = 4, mode 3); moving Δt by ±0.5 ms within the best
 band below changes the zoh damping by up to about 1 point.  The tolerances sit
 just above the deviation left at the best reading (largest: α = 4, mode 1
-frequency, 1.53 against 1.49 Hz; α = 4 mode 2 damping, 22.9 against 21.3 %),
-well inside the spread of the unstated choices, and tight enough that any
-other reading of the paper (foh, another Δt, the momentum coupling, a wrong
-unit conversion of R) fails them.
+frequency, 1.53 against 1.49 Hz; α = 4 mode 2 damping, 22.9 against 21.3 %):
+they were set from this reading, not before it.  They are well inside the
+spread of the unstated choices, and tight enough to reject the other
+readings (tested in `tests/test_table2.py`): the foh evaluation (eq. 20), the
+momentum coupling, R used without the kgf conversion, and a Δt outside about
+9.5-11 ms all fail them; Δt = 10.5 and 11 ms pass, as the sweep below shows.
 
 ## Choice of the sampling period
 
@@ -132,10 +134,12 @@ def reproduce(out, docs_path=None, progress: bool = True) -> Path:
     if docs_path is not None:
         # The docs copy carries its figures (docs/figures/), so that the
         # committed report shows them without running anything.
+        # The text is staged first and renamed last: a failure while copying
+        # the figures leaves both the old text and the old figures.
         docs_path = Path(docs_path)
-        figures = docs_path.parent / "figures"
-        with atomic_directory(figures) as tmp_fig:
-            for png in sorted((out / "figures").glob("*.png")):
-                shutil.copy2(png, tmp_fig / png.name)
-        atomic_write_text(docs_path, text)
+        with atomic_file(docs_path) as tmp_text:
+            tmp_text.write_text(text, encoding="utf-8")
+            with atomic_directory(docs_path.parent / "figures") as tmp_fig:
+                for png in sorted((out / "figures").glob("*.png")):
+                    shutil.copy2(png, tmp_fig / png.name)
     return out

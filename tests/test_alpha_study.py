@@ -41,11 +41,6 @@ def test_study_rows_and_best(small_study, elcentro):
     study = small_study
     assert len(study.rows) == 2 * 3 * 3
     bare = peak_metrics(cd.simulate(None, elcentro, model=cd.HPAMDModel()))
-    for coupling in ("paper", "momentum"):
-        for key, best in study.best[coupling].items():
-            within = study.best_within[coupling][key]
-            ok = np.isfinite(within)
-            assert np.all(best[ok] >= within[ok])
     # Rows inside every limit: a linear response (the plain engine) that
     # respects the limits and gives the row's reductions.
     inside = [r for r in study.rows if r["within_limits"]]

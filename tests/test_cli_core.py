@@ -56,6 +56,7 @@ def test_readable_table_and_table2():
     (["modal", "--alpha", "3"], "--r-paper or --r is required"),
     (["modal", "--evaluation", "bogus"], "invalid choice"),
     (["modal", "--alpha", "abc"], "invalid float value"),
+    (["modal", "--alpha", "4", "--r-paper", "1e-12"], "did not converge"),
 ])
 def test_bad_input_one_line_no_traceback(args, needle):
     out = run(*args)

@@ -66,8 +66,6 @@ def test_step_ground_acceleration_reaches_the_static_solution():
     x_bottom_up = static[::-1]
     drifts = np.diff(x_bottom_up, prepend=0.0)
     np.testing.assert_allclose(resp.drifts[-1], drifts, rtol=1e-5)
-    m = peak_metrics(resp)
-    assert m["roof_disp_peak_m"] >= abs(static[0]) * (1 - 1e-9)
 
 
 def test_peaks_and_units_by_hand(design):

@@ -857,13 +857,10 @@ def _run_chunk(task: _Task, systems: dict, records: list) -> dict:
     return {"case_key": list(task.keys), **metrics}
 
 
-_atomic_file = atomic_file
-
-
 def _write_parquet(table, path: Path) -> None:
     import pyarrow.parquet as pq
 
-    with _atomic_file(path) as tmp:
+    with atomic_file(path) as tmp:
         pq.write_table(table, tmp)
 
 
@@ -1068,7 +1065,7 @@ def run_study(
         "files": {k: v.name for k, v in files.items()},
     }
     files["manifest"] = out / "study.json"
-    with _atomic_file(files["manifest"]) as tmp:
+    with atomic_file(files["manifest"]) as tmp:
         tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     return StudyResult(table=table, out=out, n_cases=len(case_rows), n_computed=len(todo),
                        n_reused=n_reused, elapsed=elapsed, files=files)
@@ -1124,11 +1121,11 @@ def _write_outputs(study: Study, out: Path, table, plot: bool) -> dict:
 
     files = {"parquet": out / "results.parquet", "csv": out / "results.csv"}
     _write_parquet(table, files["parquet"])
-    with _atomic_file(files["csv"]) as tmp:
+    with atomic_file(files["csv"]) as tmp:
         pcsv.write_csv(table, tmp)
     if plot:
         files["summary"] = out / "summary.png"
-        with _atomic_file(files["summary"]) as tmp:
+        with atomic_file(files["summary"]) as tmp:
             summary_plot(table, tmp, title=study.name)
     return files
 

@@ -7,7 +7,7 @@ Compares, in the same run:
 * ``closed_loop_modes`` against python-control: ``control.feedback`` on the
   sampled plant followed by ``control.damp``.
 
-Goal (issue 2): gain design ≤ 1 ms median on the 2-core machine.
+Goal: gain design ≤ 1 ms median on the 2-core machine.
 """
 
 from __future__ import annotations

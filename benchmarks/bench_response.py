@@ -2,7 +2,7 @@
 
 Run: ``.venv/bin/python benchmarks/bench_response.py [--blas-threads N|default]``
 
-Goals (issue 3): one El Centro response (3,119 steps, 12 states) at least 30x
+Goals: one El Centro response (3,119 steps, 12 states) at least 30x
 faster than ``control.forced_response`` on the same discrete system and equal
 to it to 1e-9 relative; a batch of 1,000 designs in under 2 s.  Both are
 measured in the same run, and the ratios printed.
@@ -38,14 +38,11 @@ import control  # noqa: E402
 import numpy as np  # noqa: E402
 
 import control_design as cd  # noqa: E402
+from control_design.lifted import lifted_recursion  # noqa: E402
+from control_design.loops import recursion_matrices  # noqa: E402
 from control_design.metrics import batch_metrics  # noqa: E402
 from control_design.records import load_record, resample  # noqa: E402
-from control_design.response import (  # noqa: E402
-    lifted_recursion,
-    recursion_matrices,
-    simulate,
-    simulate_batch,
-)
+from control_design.response import simulate, simulate_batch  # noqa: E402
 
 
 def best_of(func, repeat: int, number: int = 1) -> float:

@@ -13,7 +13,7 @@ Measures, in the same run:
   workers (with OpenBLAS threads it is about 5x slower on a busy machine).
 
 Each figure is the median of ``--repeat`` runs (default 3), every run into a
-fresh output folder (nothing reused).  Goal (issue 6): 10,000 cases in
+fresh output folder (nothing reused).  Goal: 10,000 cases in
 under 60 s on the 2-core machine.  Other jobs share the machine: figures are
 noisy, compare ratios within one run.
 
@@ -30,10 +30,11 @@ import time
 import numpy as np
 
 from control_design import HPAMDModel, design_controller
-from control_design.distributed import single_threaded_blas
 from control_design.metrics import response_metrics
 from control_design.response import simulate
-from control_design.study import Study, run_study
+from control_design.sweep.run import run_study
+from control_design.sweep.schedulers import single_threaded_blas
+from control_design.sweep.spec import Study
 
 #: El Centro's length at 0.01 s: 3,119 samples = 31.18 s.
 DURATION = 31.18

@@ -6,18 +6,6 @@ Everything is SI; the paper's kgf-based values enter through
 :mod:`control_design.constants` (``r_paper_to_si``, ``kgf_to_newton``).
 """
 
-from .closed_loop import (
-    EVALUATIONS,
-    ModalAnalysis,
-    Mode,
-    closed_loop_matrix,
-    closed_loop_modes,
-    closed_loop_statespace,
-    foh_closed_loop,
-    modal_analysis,
-    uncontrolled_modes,
-    zoh_closed_loop,
-)
 from .constants import (
     DEFAULT_SAMPLING_PERIOD,
     PAPER_AMD_MASS_KG,
@@ -30,14 +18,24 @@ from .constants import (
     r_si_to_paper,
 )
 from .discretize import FOHMatrices, foh_matrices, foh_statespace, zoh_matrices
-from .gain import (
-    GainConvergenceError,
-    GainDesign,
-    design_controller,
-    instantaneous_optimal_gain,
+from .exceptions import GainConvergenceError
+from .gain import GainDesign, design_controller, instantaneous_optimal_gain
+from .loops import (
+    EVALUATIONS,
+    closed_loop_matrix,
+    closed_loop_statespace,
+    foh_closed_loop,
+    zoh_closed_loop,
 )
 from .metrics import batch_metrics, peak_metrics, response_metrics
 from .model import HPAMDModel
+from .modes import (
+    ModalAnalysis,
+    Mode,
+    closed_loop_modes,
+    modal_analysis,
+    uncontrolled_modes,
+)
 from .records import GroundMotion, load_record, resample, scale_to_pga
 from .response import BatchResponse, Response, simulate, simulate_batch
 

@@ -17,11 +17,11 @@ import control
 import numpy as np
 import scipy.linalg
 
-from ._validation import check_positive
 from .constants import DEFAULT_SAMPLING_PERIOD, PAPER_AMD_MASS_KG, r_paper_to_si
 from .discretize import foh_matrices, zoh_matrices
 from .gain import GainDesign
 from .model import HPAMDModel
+from .validation import check_positive
 
 __all__ = ["lqr_design", "den_hartog", "TunedMassDamper", "den_hartog_tmd"]
 

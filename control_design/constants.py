@@ -142,7 +142,7 @@ def structure_matrices_si() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     )
 
 
-# --- The MTS 244.11 actuator of section 2.1 (issue 5, docs/LIMITS.md) -------
+# --- The MTS 244.11 actuator of section 2.1 (docs/LIMITS.md) ----------------
 
 #: One pound-force per square inch in Pa, and one US gallon in m³ (exact).
 PSI: float = 6894.757293168361

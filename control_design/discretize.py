@@ -19,7 +19,7 @@ import control
 import numpy as np
 import scipy.linalg
 
-from ._validation import check_choice, check_finite_array, check_positive, check_square
+from .validation import check_choice, check_finite_array, check_positive, check_square
 
 __all__ = [
     "FOHMatrices",

@@ -12,16 +12,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import (
+from .constants import DEFAULT_SAMPLING_PERIOD, r_paper_to_si
+from .discretize import DISCRETIZATION_METHODS, FOHMatrices, foh_matrices
+from .exceptions import GainConvergenceError
+from .model import HPAMDModel
+from .validation import (
     check_choice,
     check_definite,
     check_finite_array,
     check_positive,
     check_square,
 )
-from .constants import DEFAULT_SAMPLING_PERIOD, r_paper_to_si
-from .discretize import DISCRETIZATION_METHODS, FOHMatrices, foh_matrices
-from .model import HPAMDModel
 
 __all__ = [
     "GainConvergenceError",
@@ -37,27 +38,6 @@ __all__ = [
 DEFAULT_OUTPUTS = ("roof_velocity", "amd_velocity")
 FEEDBACKS = ("output", "state")
 _TINY = np.finfo(float).tiny
-
-
-class GainConvergenceError(RuntimeError):
-    """The iteration of section 3.3 did not meet its tolerance.
-
-    Attributes
-    ----------
-    iterations : int
-        Iterations performed.
-    last_change : float
-        Relative change of the gain in the last iteration.
-    """
-
-    def __init__(self, iterations: int, last_change: float, tol: float) -> None:
-        self.iterations = iterations
-        self.last_change = last_change
-        super().__init__(
-            f"gain iteration did not converge in {iterations} iterations: last "
-            f"relative change {last_change:.3g} > tol {tol:.3g} (try a smaller "
-            f"step factor lam, a larger max_iter or a larger R)"
-        )
 
 
 def eq18_update(G: np.ndarray, B1: np.ndarray, Q: np.ndarray, R: np.ndarray,

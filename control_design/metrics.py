@@ -31,30 +31,31 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.integrate
+import scipy.linalg
 
 from .constants import N_STOREYS, newton_to_kgf
+from .lifted import lifted_operators, lifted_recursion_cases
+from .loops import (
+    DEFAULT_EVALUATION,
+    N_OUT,
+    OUT_ACC,
+    OUT_DRIFT,
+    OUT_FORCE,
+    OUT_RELVEL,
+    OUT_ROOF,
+    OUT_STROKE,
+)
 from .model import HPAMDModel
 from .records import GroundMotion
-from .response import (
-    DEFAULT_EVALUATION,
-    BatchResponse,
-    Response,
-    prepare_record,
-    simulate,
-    simulate_batch,
+from .response import BatchResponse, Response, prepare_record, simulate, simulate_batch
+from .validation import (
+    check_finite_array,
 )
 
-__all__ = [
-    "METRIC_KEYS",
-    "PEAK_KEYS",
-    "AMD_KEYS",
-    "energy_history",
-    "structural_response_index",
-    "peak_metrics",
-    "reductions",
-    "response_metrics",
-    "batch_metrics",
-]
+__all__ = ["GRID_METRIC_KEYS", "DRIFT_KEYS", "STRUCTURE_KEYS", "case_metrics", "METRIC_KEYS",
+           "PEAK_KEYS", "AMD_KEYS", "energy_history", "structural_response_index", "peak_metrics",
+           "reductions", "response_metrics", "batch_metrics"]
+
 
 #: Scalar metrics, in the order of reports.
 METRIC_KEYS = (
@@ -73,6 +74,106 @@ AMD_KEYS = METRIC_KEYS[3:]
 PEAK_KEYS = METRIC_KEYS + ("drift_peaks_m",)
 
 
+#: Per-storey drift peaks as scalar columns (storey 1 = ground to 1f).
+DRIFT_KEYS = tuple(f"drift_peak_{i}_m" for i in range(1, N_STOREYS + 1))
+
+#: Every scalar metric computed here: :data:`control_design.metrics.METRIC_KEYS`
+#: and the drift peaks, one column per storey.
+GRID_METRIC_KEYS = tuple(METRIC_KEYS) + DRIFT_KEYS
+
+#: Metrics that the uncontrolled structure has too (reductions exist for them).
+STRUCTURE_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri") + DRIFT_KEYS
+#: Cases simulated at once by :func:`case_metrics`: about 10 MB of states
+#: for El Centro, which stays in cache (measured: 16 cases run about 1.8x
+#: faster per case than 128).
+_BATCH = 16
+
+
+def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
+                 batch: int = _BATCH) -> dict:
+    """Every metric (keys :data:`GRID_METRIC_KEYS`) of a list of cases.
+
+    Parameters
+    ----------
+    systems : dict
+        :func:`stack_systems` of ``S`` systems of one order.
+    index : array_like of int, shape (K,)
+        The system of each case.
+    W : array_like, shape (K, T)
+        The ground acceleration (m/s²) of each case at the controller's Δt;
+        all cases of a call have the same number of samples ``T``.
+    dt : float
+        Sampling period (s).
+    ops : dict, optional
+        :func:`lifted_operators` of ``systems`` (computed if omitted).
+    batch : int
+        Cases simulated at once (memory and cache: about ``batch x T x 34``
+        floats); the results do not depend on it.
+
+    Returns
+    -------
+    dict
+        ``key -> ndarray (K,)``; the device metrics are NaN for uncontrolled
+        systems.
+
+    Notes
+    -----
+    Same definitions as :func:`control_design.metrics.peak_metrics`: peaks
+    of absolute values over the samples, SRI by the trapezoidal rule.
+    """
+    index = np.asarray(index, dtype=int)
+    W = check_finite_array("W", W, ndim=2)
+    K = W.shape[0]
+    if index.shape != (K,):
+        raise ValueError(f"index must have {K} entries, got shape {index.shape}")
+    if ops is None:
+        ops = lifted_operators(systems["A"], systems["F1"], systems["F0"])
+    out = {key: np.empty(K) for key in GRID_METRIC_KEYS}
+    for start in range(0, K, int(batch)):
+        part = slice(start, min(K, start + int(batch)))
+        for key, value in _metrics_of_batch(systems, ops, index[part], W[part], dt).items():
+            out[key][part] = value
+    return out
+
+
+def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
+    K, T = W.shape
+    z = lifted_recursion_cases(ops, index, W)
+    R, n = z.shape[1:]
+    z = z[:, :T - 1]  # z[1] .. z[T-1]
+    proj = np.concatenate([systems["outputs"], systems["energy"]], axis=2)[index]
+    Y = np.matmul(z, proj)  # (K, T-1, outputs + n)
+    energy = np.einsum("ktj,ktj->kt", Y[..., N_OUT:], z)
+    Y = Y[..., :N_OUT]
+    ground = systems["accel_ground"][index]
+    Y[..., OUT_ACC] += ground[:, None] * W[:, 1:]
+    power = np.abs(Y[..., OUT_FORCE] * Y[..., OUT_RELVEL]).max(axis=1)
+    peaks = np.abs(Y).max(axis=1)  # (K, outputs)
+
+    out = {}
+    # Sample 0 is at rest (z = 0): only the ground term of the acceleration.
+    out["roof_abs_accel_peak_m_s2"] = np.maximum(peaks[:, OUT_ACC], np.abs(ground * W[:, 0]))
+    out["roof_disp_peak_m"] = peaks[:, OUT_ROOF]
+    # Trapezoid over samples 0 .. T-1 with E[0] = 0: dt (Σ E - E[T-1]/2).
+    out["sri"] = dt * (energy.sum(axis=1) - 0.5 * energy[:, -1])
+    stroke, force = peaks[:, OUT_STROKE], peaks[:, OUT_FORCE]
+    alpha = systems["alpha"][index]
+    device = {
+        "amd_stroke_peak_m": stroke,
+        "actuator_stroke_peak_m": stroke / alpha,
+        "force_peak_n": force,
+        "force_peak_kgf": newton_to_kgf(force),
+        "power_peak_w": power / alpha,
+    }
+    unc = ~systems["controlled"][index]
+    for key, value in device.items():
+        value = np.array(value, dtype=float)
+        value[unc] = np.nan
+        out[key] = value
+    for i, key in enumerate(DRIFT_KEYS):
+        out[key] = peaks[:, OUT_DRIFT + i]
+    return out
+
 def energy_history(resp: Response) -> np.ndarray:
     """Strain plus kinetic energy of the frame at each sample (J)."""
     x, v = resp.structure_displacements, resp.structure_velocities
@@ -89,7 +190,7 @@ def _peak(a: np.ndarray, axis=-1) -> np.ndarray:
     return np.max(np.abs(a), axis=axis)
 
 
-def _batch_peak_metrics(batch: BatchResponse) -> list[dict]:
+def peak_metrics_of_batch(batch: BatchResponse) -> list[dict]:
     """:func:`peak_metrics` of every member of a batch, vectorised over it."""
     states, force, w = batch.states, batch.force, batch.record.accel
     n = HPAMDModel.n_dof
@@ -145,7 +246,7 @@ def peak_metrics(resp: Response) -> dict:
                           spectral_radius=np.array([resp.extra.get("spectral_radius", 1.0)]),
                           contact_force=None if "contact_force_n" not in resp.extra else
                           np.asarray(resp.extra["contact_force_n"])[None])
-    row = _batch_peak_metrics(batch)[0]
+    row = peak_metrics_of_batch(batch)[0]
     del row["stable"]
     return row
 
@@ -222,7 +323,7 @@ def batch_metrics(
     out: list[dict] = []
     for start in range(0, len(designs), int(chunk_size)):
         chunk = designs[start:start + int(chunk_size)]
-        out.extend(_batch_peak_metrics(simulate_batch(chunk, record, evaluation)))
+        out.extend(peak_metrics_of_batch(simulate_batch(chunk, record, evaluation)))
         if progress is not None:
             progress(len(chunk))
     return out

@@ -13,14 +13,14 @@ import control
 import numpy as np
 import scipy.linalg
 
-from ._validation import (
+from .constants import N_STOREYS, PAPER_AMD_MASS_KG, structure_matrices_si
+from .validation import (
     check_choice,
     check_definite,
     check_nonnegative,
     check_positive,
     check_square,
 )
-from .constants import N_STOREYS, PAPER_AMD_MASS_KG, structure_matrices_si
 
 __all__ = ["HPAMDModel", "COUPLINGS", "OUTPUT_ALIASES"]
 

@@ -10,7 +10,7 @@ discrete system on the grid ``t_j = j·h``:
   on, held until the next command (the command gains ``K_i`` of the
   delay-aware law, :func:`cosim_law`; zero for the paper's law);
 * the structure's end stops (optional, ``stroke_limit``) hold the piston at
-  ±S at the end of each step, as :mod:`control_design.limits` does at each
+  ±S at the end of each step, as :mod:`control_design.saturation` does at each
   sample.
 
 The latency ``L`` (in steps) and the sampling offset ``o`` depend on the
@@ -37,12 +37,18 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ._validation import check_choice, check_finite_array, check_nonnegative, check_positive
-from .closed_loop import RIGID_BODY_TOL, ModalAnalysis, Mode, _structural_share
 from .constants import newton_to_kgf
 from .discretize import zoh_matrices
 from .gain import GainDesign
+from .laws import law_for
 from .metrics import METRIC_KEYS as _METRIC_KEYS
+from .modes import RIGID_BODY_TOL, ModalAnalysis, Mode, structural_shares
+from .validation import (
+    check_choice,
+    check_finite_array,
+    check_nonnegative,
+    check_positive,
+)
 
 __all__ = [
     "SCHEMES",
@@ -195,7 +201,6 @@ def cosim_law(design: GainDesign, step: float, delay: float, scheme: str = "jaco
     for ``τ_eff = L h``, not for the requested ``τ``; its command gains are
     the controller FMU's ``command_gain_i``.
     """
-    from .limit_studies import law_for
 
     loop = multirate_loop(design, step, delay, scheme)
     law = law_for(design, loop.effective_delay, kind)
@@ -271,7 +276,7 @@ def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
         if j < n:
             zn = A @ z[j] + B * held + E * w[j]
             if stops:
-                # The end stop of control_design.limits, at each step h.
+                # The end stop of control_design.saturation, at each step h.
                 s = zn[0] - zn[1]
                 if abs(s) > s_lim:
                     f = (math.copysign(s_lim, s) - s) / b_s
@@ -359,7 +364,7 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     nz = loop.A.shape[0]
     poles, vectors = np.linalg.eig(A)
     masses = np.diag(model.M)
-    share = _structural_share(vectors[:nz], masses, np.arange(masses.size) > 0)
+    share = structural_shares(vectors[:nz], masses, np.arange(masses.size) > 0)
     with np.errstate(divide="ignore", invalid="ignore"):  # register poles at z = 0
         s = np.log(poles.astype(complex)) / dt
     rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._validation import check_finite_array, check_positive
 from .constants import STANDARD_GRAVITY
+from .validation import check_finite_array, check_positive
 
 __all__ = [
     "GroundMotion",

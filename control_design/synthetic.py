@@ -39,9 +39,9 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from ._validation import check_choice, check_nonnegative, check_positive
 from .constants import STANDARD_GRAVITY
 from .records import GroundMotion
+from .validation import check_choice, check_nonnegative, check_positive
 
 __all__ = [
     "ENVELOPES",

@@ -26,13 +26,13 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from control_design._io import atomic_file
 from control_design.constants import (
     ACTUATOR_CAPACITY_KGF,
     ACTUATOR_DYNAMIC_STROKE_M,
     DEFAULT_COSIM_DELAY,
     kgf_to_newton,
 )
+from control_design.files import atomic_file
 from control_design.gain import GainDesign
 
 from . import controller as _controller_template

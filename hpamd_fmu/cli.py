@@ -9,14 +9,14 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from control_design._cli_limits import add_loop_arguments, loop_from_args, loop_json
-from control_design.cli import (
+from control_design.cli.common import (
     CLIError,
     add_cosim_loop_arguments,
     add_design_arguments,
     design_from_args,
     print_json,
 )
+from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json
 from control_design.constants import ACTUATOR_CAPACITY_KGF, kgf_to_newton
 
 __all__ = ["register"]
@@ -64,9 +64,9 @@ def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
 
 @dataclass
 class _FMUSetup:
-    """What the issue 5 options mean for a pair of FMUs."""
+    """What the delay, limits and centring options mean for a pair of FMUs."""
 
-    loop: object  # control_design._cli_limits.LoopSetup
+    loop: object  # control_design.cli.loop.LoopSetup
     command_gains: tuple
     force_limit: float
     end_stops: bool

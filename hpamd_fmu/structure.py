@@ -15,7 +15,7 @@ the step that ended there (the left limit for the acceleration).
 
 With ``end_stops`` on, the actuator's end stops hold the piston within
 ``±stroke_limit`` (the mass block within ±α·stroke_limit), as
-:mod:`control_design.limits` does: when a step would end past the stop, the
+:mod:`control_design.saturation` does: when a step would end past the stop, the
 stop's force over the step puts the piston at it and a plastic impact at the
 end of the step brings the stroke velocity to zero; the stop force (its
 impact spread over the step) enters the roof acceleration.
@@ -190,7 +190,7 @@ class HPAMDStructure(Fmi2Slave):
         self.alpha = float(build["alpha"])
         self.mass = float(build["mass"])
         self.coupling = str(build["coupling"])
-        # End stops (issue 5): off unless the build says otherwise.
+        # End stops: off unless the build says otherwise.
         self.end_stops = bool(build.get("end_stops", False))
         self.stroke_limit = float(build.get("stroke_limit", 0.075))
         self.actuator_force = 0.0

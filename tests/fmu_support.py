@@ -1,4 +1,4 @@
-"""Shared by the FMU tests: one build of both FMUs per session, small FMI helpers."""
+"""Shared by the FMU tests: one build of both FMUs per test run, small FMI utilities."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ _BUILT = {}
 
 
 def built_fmus(tmp_path_factory):
-    """Both FMUs built once per session (the first caller's tmp folder)."""
+    """Both FMUs built once per test run (the first caller's tmp folder)."""
     if "fmus" not in _BUILT:
         _BUILT["fmus"] = build_fmus(design(), tmp_path_factory.mktemp("fmus"))
     return _BUILT["fmus"]

@@ -1,0 +1,91 @@
+"""Compare ``hpamd reproduce`` at a git commit with the working tree, byte for byte.
+
+    python benchmarks/compare_reproduce.py [--base COMMIT] [--keep DIR]
+
+The base commit is checked out with ``git worktree add`` in a temporary folder
+and run with this interpreter (its installed dependencies) and ``PYTHONPATH``
+set to that tree, so each side runs its own ``control_design``.  Every CSV
+and Markdown file must be byte-identical; a differing line is printed with
+both versions.  Figures (PNG) and the HTML page are compared too and listed,
+but only CSV and Markdown decide the exit status (0: identical, 1: differ).
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TEXT_SUFFIXES = (".csv", ".md")
+
+
+def run_reproduce(tree: Path, out: Path) -> float:
+    """Run ``python -m control_design reproduce`` from ``tree``; return seconds."""
+    env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg")
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "control_design", "reproduce", "--quiet",
+                    "--out", str(out)], cwd=tree, env=env, check=True)
+    return time.perf_counter() - start
+
+
+def compare(base: Path, new: Path) -> tuple[list[str], list[str]]:
+    """(text differences, other differences) between two output folders."""
+    text, other = [], []
+    names = sorted({p.relative_to(base) for p in base.rglob("*") if p.is_file()}
+                   | {p.relative_to(new) for p in new.rglob("*") if p.is_file()})
+    for name in names:
+        a, b = base / name, new / name
+        bucket = text if name.suffix in TEXT_SUFFIXES else other
+        if not a.exists() or not b.exists():
+            bucket.append(f"{name}: only in {'working tree' if b.exists() else 'base'}")
+            continue
+        if a.read_bytes() == b.read_bytes():
+            continue
+        if name.suffix in TEXT_SUFFIXES:
+            diff = difflib.unified_diff(a.read_text().splitlines(), b.read_text().splitlines(),
+                                        f"base/{name}", f"new/{name}", n=0, lineterm="")
+            bucket.append("\n".join(diff))
+        else:
+            bucket.append(f"{name}: differs")
+    return text, other
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--base", default="HEAD", help="commit to compare with (default HEAD)")
+    parser.add_argument("--keep", default=None, metavar="DIR",
+                        help="keep both outputs in DIR/base and DIR/new")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="compare-reproduce-") as tmp:
+        tmp = Path(tmp)
+        outs = Path(args.keep) if args.keep else tmp
+        tree = tmp / "tree"
+        subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(tree), args.base],
+                       cwd=ROOT, check=True)
+        try:
+            t_base = run_reproduce(tree, outs / "base")
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT,
+                           check=False)
+        t_new = run_reproduce(ROOT, outs / "new")
+        text, other = compare(outs / "base", outs / "new")
+    print(f"base {args.base}: {t_base:.1f} s; working tree: {t_new:.1f} s")
+    for item in other:
+        print(f"(not CSV/Markdown) {item}")
+    if text:
+        print("CSV/Markdown differences:")
+        for item in text:
+            print(item)
+        return 1
+    print("CSV and Markdown: byte-identical")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""The ``hpamd`` command line: argument parsing and messages only.
+
+Every subcommand translates its arguments, calls the library and prints a
+readable table or, with ``--json``, one JSON document.  Bad input ends with a
+one-line ``hpamd: error: ...`` on stderr and exit status 2, never a traceback.
+
+The toolbox's own subcommands are plain imports below; other packages add
+theirs through the ``hpamd.commands`` entry-point group of ``pyproject.toml``
+(``hpamd_fmu`` adds ``fmu`` and ``cosim``), so that ``control_design`` never
+depends on them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from importlib.metadata import entry_points
+
+from ..exceptions import GainConvergenceError
+from . import modal, reproduce, simulate, study, table2
+from .common import CLIError
+
+__all__ = ["main", "build_parser", "COMMANDS", "ENTRY_POINT_GROUP"]
+
+#: The toolbox's subcommand modules, in help order; each has ``register(subparsers)``.
+COMMANDS = (modal, table2, reproduce, simulate, study)
+
+#: Entry-point group of other packages' subcommands: each entry is a ``register`` function.
+ENTRY_POINT_GROUP = "hpamd.commands"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors: one line, exit 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``hpamd`` parser with every subcommand."""
+    parser = _Parser(prog="hpamd", description="HP-AMD control design, response "
+                     "and co-simulation toolbox (Wang, Lee and Chen).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for module in COMMANDS:
+        module.register(sub)
+    for entry in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
+        entry.load()(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hpamd`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except BrokenPipeError:
+        # The reader of our stdout went away (e.g. `| head`): not an error.
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        return 0
+    except (CLIError, ValueError, GainConvergenceError, OSError) as exc:
+        print(f"hpamd: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hpamd: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,102 @@
+"""Options and helpers shared by the ``hpamd`` subcommands: design options, JSON output."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from ..constants import (
+    DEFAULT_COSIM_DELAY,
+    DEFAULT_SAMPLING_PERIOD,
+    PAPER_AMD_MASS_KG,
+    PAPER_CASES,
+)
+from ..gain import FEEDBACKS, GainDesign, design_controller
+from ..model import COUPLINGS, HPAMDModel
+from .loop import centring_from_args
+
+__all__ = ["CLIError", "add_design_arguments", "design_from_args", "add_cosim_loop_arguments",
+           "print_json"]
+
+class CLIError(Exception):
+    """An error to report as one line, without a traceback."""
+
+
+def add_design_arguments(parser: argparse.ArgumentParser) -> None:
+    """The model and gain-design options shared by every subcommand."""
+    g = parser.add_argument_group("design")
+    g.add_argument("--alpha", type=float, default=4.0,
+                   help="stroke amplification α (default 4)")
+    g.add_argument("--mass", type=float, default=PAPER_AMD_MASS_KG,
+                   help="AMD mass block m_a in kg (default 400)")
+    r = g.add_mutually_exclusive_group()
+    r.add_argument("--r-paper", type=float, default=None,
+                   help="control weight R as printed in the paper (kgf-based "
+                        "units; R_SI = R_paper / 9.80665). Default: the paper's "
+                        "R for α = 1, 2, 4 (1e-5, 1e-6, 6e-7)")
+    r.add_argument("--r", type=float, default=None, dest="r_si",
+                   help="control weight R in SI units (m/N)")
+    g.add_argument("--dt", type=float, default=DEFAULT_SAMPLING_PERIOD,
+                   help="sampling period Δt in s (default 0.01)")
+    g.add_argument("--feedback", choices=FEEDBACKS, default="output",
+                   help="output (roof and AMD velocity) or state feedback")
+    g.add_argument("--coupling", choices=COUPLINGS, default="paper",
+                   help="paper: B = [-1/α; L] as printed; momentum: B = [-1/α; L/α]")
+    g.add_argument("--lam", type=float, default=1.0, help="step factor λ (default 1)")
+    g.add_argument("--tol", type=float, default=1e-10,
+                   help="relative tolerance ε of the gain iteration (default 1e-10)")
+
+
+def add_cosim_loop_arguments(parser: argparse.ArgumentParser, delay: bool = True) -> None:
+    """Options of the co-simulated loop: communication step, delay, coupling scheme.
+
+    ``delay=False`` leaves ``--delay`` to the caller (``hpamd modal`` has one
+    for every evaluation, default 0 there and DEFAULT_COSIM_DELAY for cosim).
+    """
+    g = parser.add_argument_group("co-simulation loop")
+    g.add_argument("--step", type=float, default=0.001,
+                   help="communication step h in s; must divide --dt (default 0.001)")
+    if delay:
+        g.add_argument("--delay", type=float, default=DEFAULT_COSIM_DELAY,
+                       help="controller delay τ in s, >= 0; a host applies it after "
+                            f"max(1, ceil(τ/h)) steps (default {DEFAULT_COSIM_DELAY:g})")
+    g.add_argument("--scheme", choices=("jacobi", "gauss-seidel"), default="jacobi",
+                   help="coupling of the FMUs: jacobi (fmpy, libcosim, container "
+                        "default) or gauss-seidel (container -sequential)")
+
+
+def design_from_args(args: argparse.Namespace) -> GainDesign:
+    """Build the model and design the gain from :func:`add_design_arguments`.
+
+    A centring device (``--centering``, see :mod:`control_design.cli.loop`) is
+    part of the model designed for.
+    """
+    model = centring_from_args(args, HPAMDModel(alpha=args.alpha, mass=args.mass,
+                                                coupling=args.coupling))
+    if args.r_si is not None:
+        return design_controller(model, r=args.r_si, dt=args.dt, feedback=args.feedback,
+                                 lam=args.lam, tol=args.tol)
+    r_paper = args.r_paper
+    if r_paper is None:
+        if args.alpha not in PAPER_CASES:
+            raise CLIError("--r-paper or --r is required for α other than 1, 2, 4")
+        r_paper = PAPER_CASES[int(args.alpha)]
+    return design_controller(model, r_paper=r_paper, dt=args.dt, feedback=args.feedback,
+                             lam=args.lam, tol=args.tol)
+
+
+def _jsonable(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, complex):
+        return [obj.real, obj.imag]
+    raise TypeError(f"not JSON serialisable: {type(obj)}")
+
+
+def print_json(doc) -> None:
+    """Print one JSON document (numpy values converted)."""
+    print(json.dumps(doc, indent=2, default=_jsonable, allow_nan=False))

@@ -1,0 +1,129 @@
+"""Delay, limits, centring and model-error options of ``hpamd modal`` and ``hpamd simulate``.
+
+``--delay``/``--design`` choose the delayed law, ``--centering`` (or
+``--amd-stiffness``/``--amd-damping``) the centring device the gain is
+designed with, ``--perturb`` the frame the nominal design is evaluated on,
+``--limits`` and ``--noise`` the actuator and the sensors of ``simulate``.
+JSON keys: docs/LIMITS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+
+from ..actuator import LIMIT_PRESETS, ActuatorLimits, limits_from_name
+from ..centring import centered_model, parse_centering
+from ..gain import GainDesign
+from ..laws import DELAY_LAWS, DelayedLaw, law_for
+from ..model import HPAMDModel
+from ..perturb import Perturbation, evaluate_on, parse_perturbation, perturbed_model
+
+__all__ = ["add_loop_arguments", "LoopSetup", "loop_from_args", "centring_from_args",
+           "loop_json"]
+
+
+def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
+                       delay: bool = True, fmu: bool = False) -> None:
+    """Add the delay, centring, model-error and limits options.
+
+    ``simulate`` adds ``--limits``, ``--noise``, ``--seed``; ``fmu`` (``hpamd
+    fmu build``, ``hpamd cosim``) adds ``--limits`` with the FMUs' meaning;
+    ``delay=False`` leaves ``--delay`` to the co-simulation options.
+    """
+    g = parser.add_argument_group("delay, centring, model errors and limits")
+    if delay:
+        g.add_argument("--delay", type=float, default=None, metavar="TAU",
+                       help="computation/actuation delay τ in s (>= 0; default 0, and "
+                            "1 ms for --evaluation cosim): the command computed at t_k "
+                            "acts from t_k + τ")
+    g.add_argument("--design", choices=DELAY_LAWS, default="paper", dest="law",
+                   help="paper: the eq. (18) gain as designed; delay-aware: plus the "
+                        "commands in flight, u_k = G (y_k + Σ D Λ_j u_(k-j))")
+    g.add_argument("--centering", metavar="HZ[,ZETA]", default=None,
+                   help="centring spring (and damper) between mass and roof: the mass "
+                        "block alone at HZ with damping ratio ZETA; the gain is "
+                        "designed with it")
+    g.add_argument("--amd-stiffness", type=float, default=None, metavar="K_A",
+                   help="centring spring K_a in N/m (instead of --centering)")
+    g.add_argument("--amd-damping", type=float, default=None, metavar="C_A",
+                   help="centring damper C_a in N·s/m (instead of --centering)")
+    g.add_argument("--perturb", metavar="SPEC", default=None,
+                   help="evaluate the nominal design on a frame with storey errors: "
+                        "k=E,c=E (fractions, e.g. k=0.2,c=-0.2) or five per storey "
+                        "k=E1/E2/E3/E4/E5 (storey 1 = ground-1f)")
+    if fmu:
+        g.add_argument("--limits", choices=tuple(LIMIT_PRESETS), default=None,
+                       help="mts244: force limit 1.5 t and the structure FMU's end stops at "
+                            "±7.5 cm of the piston; none: neither (force_limit inf); "
+                            "default: --force-limit only, no end stops")
+    if simulate:
+        g.add_argument("--limits", choices=tuple(LIMIT_PRESETS), default="none",
+                       help="actuator limits: mts244 = 1.5 t, ±7.5 cm, 0.33 m/s at the "
+                            "piston (docs/LIMITS.md); none (default)")
+        g.add_argument("--noise", type=float, default=None, metavar="RMS",
+                       help="white sensor noise on both velocities, RMS in m/s")
+        g.add_argument("--seed", type=int, default=0, help="seed of --noise (default 0)")
+
+
+def centring_from_args(args: argparse.Namespace, model: HPAMDModel) -> HPAMDModel:
+    """``model`` with the centring device of the options (unchanged without)."""
+    spec = getattr(args, "centering", None)
+    ka, ca = getattr(args, "amd_stiffness", None), getattr(args, "amd_damping", None)
+    if spec is not None:
+        if ka is not None or ca is not None:
+            raise ValueError("give --centering or --amd-stiffness/--amd-damping, not both")
+        f, zeta = parse_centering(spec)
+        return centered_model(model, f, zeta)
+    if ka is not None or ca is not None:
+        return centered_model(model, stiffness=ka, damping=ca)
+    return model
+
+
+@dataclass
+class LoopSetup:
+    """What the options describe: the design, the loop it runs in, the plant."""
+
+    design: GainDesign  # designed on the nominal (centred) model
+    evaluated: GainDesign  # the same gain on the perturbed frame
+    law: DelayedLaw | None  # None: no delay, the plain evaluations
+    delay: float
+    law_kind: str
+    perturbation: Perturbation
+    limits: ActuatorLimits | None = None
+
+    @property
+    def bare_model(self) -> HPAMDModel:
+        """The uncontrolled frame the response is compared with (no centring device)."""
+        m = self.evaluated.model
+        return HPAMDModel(alpha=m.alpha, mass=m.mass, coupling=m.coupling,
+                          structure=(m.Ms, m.Cs, m.Ks))
+
+
+def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
+    """Build the :class:`LoopSetup` of the options for a designed gain."""
+    delay = 0.0 if args.delay is None else float(args.delay)
+    if delay < 0:
+        raise ValueError(f"delay must be non-negative, got {delay}")
+    pert = Perturbation() if args.perturb is None else parse_perturbation(args.perturb)
+    evaluated = evaluate_on(design, perturbed_model(design.model, pert))
+    use_law = delay > 0 or args.law != "paper"
+    law = law_for(design, delay, args.law) if use_law else None
+    limits = limits_from_name(getattr(args, "limits", None) or "none")
+    return LoopSetup(design=design, evaluated=evaluated, law=law, delay=delay,
+                     law_kind=args.law, perturbation=pert, limits=limits)
+
+
+def loop_json(setup: LoopSetup) -> dict:
+    """The JSON keys every command adds for the options (docs/LIMITS.md)."""
+    m = setup.design.model
+    doc = {
+        "delay_s": setup.delay,
+        "design_law": setup.law_kind,
+        "command_gains": [] if setup.law is None else [float(g) for g in
+                                                       setup.law.command_gains],
+        "centering": {"amd_stiffness_n_m": m.amd_stiffness,
+                      "amd_damping_n_s_m": m.amd_damping},
+        "perturbation": setup.perturbation.as_dict(),
+    }
+    return doc

@@ -1,0 +1,25 @@
+"""``hpamd reproduce``: every table, figure and the report."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("reproduce", help="the main job: every table, figure and the report")
+    p.add_argument("--out", default="reproduce-out", help="output folder (replaced atomically)")
+    p.add_argument("--update-docs", metavar="PATH", default=None,
+                   help="also write the report to PATH (e.g. docs/REPRODUCTION.md)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(func=_reproduce)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    # Deferred on purpose: the report pulls in matplotlib and every study.
+    from ..report import reproduce
+
+    result = reproduce(args.out, docs_path=args.update_docs, progress=not args.quiet)
+    print(f"wrote {result}")
+    return 0

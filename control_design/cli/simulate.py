@@ -1,0 +1,142 @@
+"""Subcommand ``simulate``: one design under a ground motion, metrics vs uncontrolled."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..constants import STANDARD_GRAVITY, r_si_to_paper
+from ..files import atomic_write_text
+from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
+from ..metrics import METRIC_KEYS, response_metrics
+from ..perturb import sensor_noise
+from ..records import load_record, scale_to_pga
+from ..response import prepare_record, simulate
+from ..saturation import saturation_metrics, simulate_limited
+from .common import add_design_arguments, design_from_args, print_json
+from .loop import add_loop_arguments, loop_from_args, loop_json
+
+__all__ = ["register", "history_csv"]
+
+_LABELS = {
+    "roof_abs_accel_peak_m_s2": "peak roof absolute acceleration (m/s²)",
+    "roof_disp_peak_m": "peak roof displacement (m)",
+    "sri": "SRI, ∫ strain + kinetic energy dt (J·s)",
+    "amd_stroke_peak_m": "peak AMD stroke x_a - x_5 (m)",
+    "actuator_stroke_peak_m": "peak actuator stroke (m)",
+    "force_peak_n": "peak actuator force (N)",
+    "force_peak_kgf": "peak actuator force (kgf)",
+    "power_peak_w": "peak hydraulic power (W)",
+}
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="earthquake response of one design: peaks, SRI, "
+                                        "stroke, force, power and their reductions")
+    add_design_arguments(p)
+    p.add_argument("--evaluation", choices=RESPONSE_EVALUATIONS, default=DEFAULT_EVALUATION,
+                   help="zoh: sampled data, command held (default); foh: eq. (19)-(22)")
+    p.add_argument("--record", default="elcentro",
+                   help="'elcentro' (bundled El Centro 1940 N-S) or a .AT2 / two-column "
+                        "(time, acceleration) file")
+    p.add_argument("--units", default=None, metavar="UNITS",
+                   help="acceleration units of a record file: g, m/s2, cm/s2 (= gal); "
+                        "default: from its header")
+    p.add_argument("--pga", type=float, default=None, metavar="G",
+                   help="scale the record to this peak ground acceleration (in g)")
+    p.add_argument("--history", metavar="CSV", default=None,
+                   help="also write the time histories to this CSV file")
+    add_loop_arguments(p, simulate=True)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_simulate)
+
+
+def history_csv(resp, uncontrolled) -> str:
+    """Time histories of a response and the uncontrolled structure as CSV text."""
+    cols = {
+        "time_s": resp.time,
+        "ground_accel_m_s2": resp.ground_accel,
+        "roof_abs_accel_m_s2": resp.roof_abs_accel,
+        "roof_disp_m": resp.roof_displacement,
+        "amd_stroke_m": resp.amd_stroke,
+        "actuator_stroke_m": resp.actuator_stroke,
+        "force_n": resp.force,
+        "power_w": resp.power,
+        "uncontrolled_roof_abs_accel_m_s2": uncontrolled.roof_abs_accel,
+        "uncontrolled_roof_disp_m": uncontrolled.roof_displacement,
+    }
+    for i, name in enumerate(resp.model.state_names):
+        cols[name] = resp.states[:, i]
+    data = np.column_stack(list(cols.values()))
+    lines = [",".join(cols)] + [",".join(f"{v:.10g}" for v in row) for row in data]
+    return "\n".join(lines) + "\n"
+
+
+def _cell(value) -> str:
+    return f"{value:12.5g}" if value is not None else f"{'-':>12s}"
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    design = design_from_args(args)
+    setup = loop_from_args(args, design)
+    record = load_record(args.record, units=args.units)
+    if args.pga is not None:
+        record = scale_to_pga(record, args.pga)
+    limited = (setup.law is not None or setup.limits is not None
+               or args.noise is not None)
+    saturation = None
+    if limited:
+        if args.evaluation != "zoh":
+            raise ValueError("--delay, --design delay-aware, --limits and --noise need "
+                             "--evaluation zoh (sampled data)")
+        noise = None
+        if args.noise is not None:
+            n = prepare_record(record, design.dt).n_samples
+            noise = sensor_noise(n, args.noise, len(design.outputs), args.seed)
+        resp = simulate_limited(setup.evaluated, record, setup.limits, setup.law,
+                                noise=noise)
+        if setup.limits is not None:
+            saturation = saturation_metrics(resp)
+    else:
+        resp = simulate(setup.evaluated, record, args.evaluation)
+    bare = simulate(None, resp.record, args.evaluation, model=setup.bare_model, dt=design.dt)
+    metrics = response_metrics(resp, bare)
+    if args.history:
+        atomic_write_text(args.history, history_csv(resp, bare))
+    doc = {
+        "alpha": design.model.alpha,
+        "mass_kg": design.model.mass,
+        "coupling": design.model.coupling,
+        "feedback": design.feedback,
+        "r_si": design.r,
+        "r_paper": r_si_to_paper(design.r),
+        "dt": design.dt,
+        "evaluation": args.evaluation,
+        **loop_json(setup),
+        "limits": None if setup.limits is None else setup.limits.as_dict(),
+        "noise_rms_m_s": args.noise,
+        "saturation": saturation,
+        "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
+                   "pga_g": record.pga / STANDARD_GRAVITY, "steps": resp.states.shape[0]},
+        **metrics,
+    }
+    if args.json:
+        print_json(doc)
+        return 0
+    print(f"{design.model!r}, R = {doc['r_paper']:.4g} (paper) = {design.r:.4g} (SI), "
+          f"Δt = {design.dt:g} s, {design.feedback} feedback, evaluation {args.evaluation}")
+    print(f"record: {record.name}, PGA {doc['record']['pga_g']:.4f} g, "
+          f"{resp.states.shape[0]} steps")
+    print()
+    print(f" {'':42s} {'controlled':>12s} {'uncontrolled':>12s} {'reduction':>10s}")
+    for key in METRIC_KEYS:
+        c, u, r = (metrics[part][key] for part in ("controlled", "uncontrolled", "reduction"))
+        red = f"{100 * r:9.1f}%" if r is not None else f"{'-':>10s}"
+        print(f" {_LABELS[key]:42s} {_cell(c)} {_cell(u)} {red}")
+    drifts = metrics["controlled"]["drift_peaks_m"]
+    bare_d = metrics["uncontrolled"]["drift_peaks_m"]
+    print(" peak drifts, storey 1..5 (mm): "
+          + ", ".join(f"{1e3 * d:.2f}" for d in drifts)
+          + "  (uncontrolled " + ", ".join(f"{1e3 * d:.2f}" for d in bare_d) + ")")
+    return 0

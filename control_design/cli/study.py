@@ -1,0 +1,67 @@
+"""``hpamd study``: run (or check) a parameter study described by a study file."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..sweep import load_study, run_study
+from .common import CLIError, print_json
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("study", help="parameter studies over designs x ground motions "
+                                     "(see docs/STUDIES.md)")
+    verbs = p.add_subparsers(dest="study_command", required=True)
+    r = verbs.add_parser("run", help="run a study file; resumable with the same --out")
+    r.add_argument("file", help="study file (.toml, or .yaml with PyYAML)")
+    r.add_argument("--scheduler", default="local",
+                   help="local (in-process, default), processes (a LocalCluster on "
+                        "127.0.0.1) or the address of a running dask scheduler "
+                        "(tcp://host:8786)")
+    r.add_argument("--workers", type=int, default=None,
+                   help="worker processes for --scheduler processes (default 2)")
+    r.add_argument("--out", default=None,
+                   help="output folder (default: <study name>-out); finished cases in "
+                        "OUT/chunks are reused")
+    r.add_argument("--timeout", type=float, default=None,
+                   help="seconds to wait for a scheduler address (default 5)")
+    r.add_argument("--no-plot", action="store_true", help="do not write summary.png")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--json", action="store_true", help="print a JSON summary")
+    r.set_defaults(func=_run)
+
+    v = verbs.add_parser("validate", help="check a study file and its records")
+    v.add_argument("file")
+    v.set_defaults(func=_validate)
+
+
+def _run(args: argparse.Namespace) -> int:
+    study = load_study(args.file)
+    out = args.out if args.out is not None else f"{study.name}-out"
+    res = run_study(study, out, scheduler=args.scheduler, workers=args.workers,
+                    progress=not args.quiet, connect_timeout=args.timeout,
+                    plot=not args.no_plot)
+    doc = {"study": study.name, "out": str(res.out), "cases": res.n_cases,
+           "computed": res.n_computed, "reused": res.n_reused,
+           "elapsed_s": res.elapsed, "cases_per_s": res.cases_per_second if res.n_computed
+           else None, "files": {k: str(v) for k, v in res.files.items()}}
+    if args.json:
+        print_json(doc)
+    else:
+        rate = f", {res.cases_per_second:.0f} cases/s" if res.n_computed else ""
+        print(f"{study.name}: {res.n_cases} cases ({res.n_computed} computed, "
+              f"{res.n_reused} reused{rate}) -> {res.files['parquet']}")
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    study = load_study(args.file)
+    records = study.load_records()
+    points = study.design_points()
+    if not points or not records:  # pragma: no cover - the schema forbids both
+        raise CLIError(f"{args.file}: the study has no cases")
+    print(f"{args.file}: ok: {len(points)} design points x {len(records)} records = "
+          f"{len(points) * len(records)} cases")
+    return 0

@@ -1,0 +1,33 @@
+"""``hpamd table2``: Table II side by side with the foh, zoh and continuous modes."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..constants import DEFAULT_SAMPLING_PERIOD
+from ..loops import EVALUATIONS
+from ..studies.table2 import table2_cases, table2_markdown
+from .common import print_json
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("table2", help="Table II side by side: paper | foh | zoh | continuous")
+    p.add_argument("--dt", type=float, default=DEFAULT_SAMPLING_PERIOD)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_table2)
+
+
+def _table2(args: argparse.Namespace) -> int:
+    cases = table2_cases(dt=args.dt)
+    if args.json:
+        print_json([{"alpha": c.alpha, "r_paper": c.r_paper,
+                     "paper": [{"frequency_hz": f, "damping_ratio": z}
+                               for f, z in zip(c.paper_frequencies_hz, c.paper_damping_ratios,
+                                               strict=True)],
+                     **{ev: c.ours[ev].as_dict()["modes"] for ev in EVALUATIONS}}
+                    for c in cases])
+    else:
+        print(table2_markdown(cases, dt=args.dt), end="")
+    return 0

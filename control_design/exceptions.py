@@ -1,0 +1,43 @@
+"""The toolbox's errors (bad input is a ``ValueError`` naming the parameter)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+__all__ = ["GainConvergenceError", "StudyError"]
+
+
+class GainConvergenceError(RuntimeError):
+    """The iteration of section 3.3 did not meet its tolerance.
+
+    Attributes
+    ----------
+    iterations : int
+        Iterations performed.
+    last_change : float
+        Relative change of the gain in the last iteration.
+    """
+
+    def __init__(self, iterations: int, last_change: float, tol: float) -> None:
+        self.iterations = iterations
+        self.last_change = last_change
+        super().__init__(
+            f"gain iteration did not converge in {iterations} iterations: last "
+            f"relative change {last_change:.3g} > tol {tol:.3g} (try a smaller "
+            f"step factor lam, a larger max_iter or a larger R)"
+        )
+
+
+class StudyError(ValueError):
+    """A study file (or study description) with problems.
+
+    Attributes
+    ----------
+    problems : list of str
+        One entry per problem, each naming the file, line and key where known.
+    """
+
+    def __init__(self, problems: Sequence[str], source: str | None = None) -> None:
+        self.problems = list(problems)
+        head = f"invalid study {source}: " if source else "invalid study: "
+        super().__init__(head + "; ".join(self.problems))

@@ -1,0 +1,129 @@
+"""Control laws: the paper's eq. (18) gain as designed and the delay-aware law.
+
+The one place a law is chosen by name (:func:`law_for`).  The delay-aware law
+(derived in ``docs/DESIGN.md``) is
+
+    u_k = G (y_k + Σ_j D Λ_j u_{k-j})
+
+where ``G`` is the eq. (18) gain and ``D Λ_j u_{k-j}`` is the exact effect on
+the measured outputs, at the instant ``t_k + τ`` the new command acts, of the
+commands still in flight.  At ``τ = 0`` it is the paper's law.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.integrate
+import scipy.linalg
+
+from .discretize import zoh_matrices
+from .gain import GainDesign, design_controller
+from .model import HPAMDModel
+from .validation import (
+    check_choice,
+    check_nonnegative,
+)
+
+__all__ = ["DelayedLaw", "delay_split", "in_flight_effect", "paper_law", "delay_aware_law",
+           "design_delay_aware", "DELAY_LAWS", "law_for"]
+
+
+# Delays within this fraction of a sample of a whole number of samples are
+# taken as that whole number (so that τ = Δt is not split into Δt and 1e-17).
+_SNAP = 1e-9
+
+
+def delay_split(delay: float, dt: float) -> tuple[int, float, int]:
+    """``(m, τ_f, L)``: whole samples, fraction (s) and commands in flight."""
+    tau = check_nonnegative("delay", delay)
+    ratio = tau / dt
+    m = math.floor(ratio + _SNAP)
+    frac = max(0.0, tau - m * dt)
+    if frac <= _SNAP * dt:
+        frac = 0.0
+    return m, frac, m + (1 if frac > 0 else 0)
+
+
+@dataclass(frozen=True)
+class DelayedLaw:
+    """``u_k = K_y y_k + Σ_{j=1}^{L} K_j u_{k-j}``.
+
+    Attributes
+    ----------
+    output_gain : ndarray, shape (1, r)
+        ``K_y`` on the measured outputs (N per output unit).
+    command_gains : ndarray, shape (L,)
+        ``K_j`` on the commands still in flight (dimensionless).
+    D : ndarray, shape (r, 12)
+        Output selection.
+    delay : float
+        The delay ``τ`` the law was made for (s).
+    """
+
+    output_gain: np.ndarray
+    command_gains: np.ndarray
+    D: np.ndarray
+    delay: float
+
+    def scaled(self, kappa: float) -> DelayedLaw:
+        return dataclasses.replace(self, output_gain=kappa * self.output_gain,
+                                   command_gains=kappa * self.command_gains)
+
+
+def hold_matrices(model: HPAMDModel, h: float) -> tuple[np.ndarray, np.ndarray]:
+    if h <= 0:
+        n = model.Ac.shape[0]
+        return np.eye(n), np.zeros((n, 1))
+    return zoh_matrices(model.Ac, model.Bc, h)
+
+
+def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndarray]:
+    """``Λ_j`` (12x1): effect of ``u_{k-j}`` on ``z(t_k + τ)``, ``j = 1..L``.
+
+    ``u_{k-j}`` acts on ``[t_k + τ - jΔt, t_k + τ - (j-1)Δt)``; the part of that
+    interval inside ``[t_k, t_k + τ]``, ``[a, b]``, contributes
+    ``e^{A_c(τ-b)} Γ(b - a)``.
+    """
+    _, _, L = delay_split(delay, dt)
+    out = []
+    for j in range(1, L + 1):
+        a = max(0.0, delay - j * dt)
+        b = min(delay, delay - (j - 1) * dt)
+        _, g = hold_matrices(model, b - a)
+        out.append(scipy.linalg.expm(model.Ac * (delay - b)) @ g)
+    return out
+
+
+def paper_law(design: GainDesign, delay: float) -> DelayedLaw:
+    """The eq. (18) gain applied as designed, ignoring the delay."""
+    _, _, L = delay_split(delay, design.dt)
+    return DelayedLaw(output_gain=design.gain.copy(), command_gains=np.zeros(L),
+                      D=design.D, delay=float(delay))
+
+
+def delay_aware_law(design: GainDesign, delay: float) -> DelayedLaw:
+    """``u_k = G (y_k + Σ_j D Λ_j u_{k-j})``: the in-flight commands' effect added."""
+    lam = in_flight_effect(design.model, design.dt, delay)
+    cg = np.array([float((design.gain @ design.D @ lj)[0, 0]) for lj in lam])
+    return DelayedLaw(output_gain=design.gain.copy(), command_gains=cg, D=design.D,
+                      delay=float(delay))
+
+
+def design_delay_aware(model: HPAMDModel, delay: float, **design_kwargs) -> tuple[
+        GainDesign, DelayedLaw]:
+    """Design the eq. (18) gain (``design_controller`` arguments) and its delay-aware law."""
+    design = design_controller(model, **design_kwargs)
+    return design, delay_aware_law(design, delay)
+
+#: ``--design``: the eq. (18) gain as designed, or with the in-flight commands.
+DELAY_LAWS = ("paper", "delay-aware")
+
+
+def law_for(design: GainDesign, delay: float, kind: str = "paper") -> DelayedLaw:
+    """The law ``kind`` (:data:`DELAY_LAWS`) of ``design`` for the delay ``τ``."""
+    check_choice("design", kind, DELAY_LAWS)
+    return paper_law(design, delay) if kind == "paper" else delay_aware_law(design, delay)

@@ -1,0 +1,283 @@
+"""The lifted engine: the closed-loop recursion ``z_{k+1} = A z_k + F_1 w_{k+1} +
+F_0 w_k`` evaluated a block of steps at a time with matrix products.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .validation import (
+    check_finite_array,
+)
+
+__all__ = ["lifted_recursion", "UNSTABLE_RADIUS", "lifted_operators",
+           "lifted_recursion_cases"]
+
+
+#: Spectral radius above which a closed loop counts as unstable.  The
+#: AMD's rigid-body pole sits at z = 1; 1e-6 of growth a step is a factor
+#: 1.003 over El Centro, far from the overflow of a truly unstable loop.
+UNSTABLE_RADIUS = 1.0 + 1e-6
+
+#: Steps per block of :func:`lifted_recursion`.  16 keeps each matrix
+#: product below the size at which OpenBLAS starts threads: on a busy
+#: 2-core machine a threaded 1e6-flop product can take 50x longer.
+_BLOCK = 16
+
+
+def _powers(A: np.ndarray, L: int) -> np.ndarray:
+    """``A^0 .. A^L`` for a stack ``A`` (N, n, n) -> (N, L+1, n, n)."""
+    N, n, _ = A.shape
+    powers = np.empty((N, L + 1, n, n))
+    powers[:, 0] = np.eye(n)
+    for j in range(1, L + 1):
+        powers[:, j] = A @ powers[:, j - 1]
+    return powers
+
+
+def _free_maps(powers: np.ndarray) -> np.ndarray:
+    # [n, i, (j, m)] = (A^(j+1))[m, i], so that a row vector x times it gives
+    # the free responses (A^(j+1) x)ᵀ of a block, j = 0..L-1, side by side.
+    N, L1, n, _ = powers.shape
+    return powers[:, 1:].transpose(0, 3, 1, 2).reshape(N, n, (L1 - 1) * n)
+
+
+#: Below this many steps the block starts are stepped in Python.
+_LOOP_STEPS = 24
+#: Block of the vector recursion: its Toeplitz matrix is (8·n)², measured
+#: fastest for n = 12.
+_VECTOR_BLOCK = 8
+
+
+def _vector_recursion(M: np.ndarray, g: np.ndarray, s0: np.ndarray) -> np.ndarray:
+    """``s[k+1] = M s[k] + g[k]``, ``s[0] = s0``: returns ``s[0..K]``, (N, K+1, n).
+
+    Lifted like :func:`lifted_recursion` (with a vector input, so the
+    block-Toeplitz matrix is (L·n x L·n)) and applied to its own block starts
+    until few enough remain to step in Python.
+    """
+    N, K, n = g.shape
+    s = np.empty((N, K + 1, n))
+    s[:, 0] = s0
+    if K <= _LOOP_STEPS:
+        MT = M.transpose(0, 2, 1)
+        x = s0
+        for k in range(K):
+            x = (x[:, None, :] @ MT)[:, 0] + g[:, k]
+            s[:, k + 1] = x
+        return s
+    L = _VECTOR_BLOCK
+    n_blocks = -(-K // L)
+    powers = _powers(M, L)
+    # toeplitz[n, (c, q), (j, i)] = (M^(j-c))[i, q] for c <= j, else 0.
+    lag = np.arange(L)[None, :] - np.arange(L)[:, None]  # [c, j] -> j - c
+    blocks = powers[:, np.clip(lag, 0, None)]  # (N, c, j, i, q)
+    blocks = np.where((lag >= 0)[None, :, :, None, None], blocks, 0.0)
+    toeplitz = blocks.transpose(0, 1, 4, 2, 3).reshape(N, L * n, L * n)
+    g_pad = np.zeros((N, n_blocks * L, n))
+    g_pad[:, :K] = g
+    forced = g_pad.reshape(N, n_blocks, L * n) @ toeplitz  # (N, blocks, L·n)
+    starts = _vector_recursion(powers[:, L], forced[:, :-1, (L - 1) * n:], s0)
+    exact = K == n_blocks * L
+    body = s[:, 1:] if exact else np.empty((N, n_blocks * L, n))
+    xi = body.reshape(N, n_blocks, L * n)  # a view: written in place
+    np.matmul(starts, _free_maps(powers), out=xi)
+    xi += forced
+    if not exact:
+        s[:, 1:] = body[:, :K]
+    return s
+
+
+def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None) -> np.ndarray:
+    """Solve ``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]``, ``z[0] = z0``, for a batch.
+
+    Parameters
+    ----------
+    A : array_like, shape (N, n, n) or (n, n)
+    F1, F0 : array_like, shape (N, n) or (n,)
+    w : array_like, shape (T,)
+        The input, common to the batch.
+    block : int
+        Steps per block (see Notes).
+    z0 : array_like, shape (N, n) or (n,), optional
+        Initial state (default 0: at rest).
+
+    Returns
+    -------
+    ndarray, shape (N, T, n) (or (T, n) for unbatched ``A``)
+
+    Notes
+    -----
+    Why hand-written and not a library call: ``control.forced_response`` and
+    ``scipy.signal.dlsim`` step through time in Python (about 3 µs a step),
+    and a diagonalised ``scipy.signal.lfilter`` per mode fails for a
+    defective ``A`` (the free AMD of the uncontrolled structure is a Jordan
+    block at z = 1) and loses digits with ill-conditioned eigenvectors.
+    Lifting is exact for any ``A``.
+
+    With ``ξ[k] = z[k] - F1 w[k]`` the recursion is causal,
+    ``ξ[k] = A ξ[k-1] + b w[k-1]`` with ``b = A F1 + F0`` and
+    ``ξ[0] = z0 - F1 w[0]``.  Over a block of ``L`` steps from ``k0``::
+
+        z[k0 + j] = A^j ξ[k0] + Σ_{c<j} A^(j-1-c) b w[k0 + c] + F1 w[k0 + j],
+
+    for ``j = 1..L``: the forced part of every block is one product of the
+    (blocks x L+1) matrix of inputs with the (L+1 x L·n) block-Toeplitz matrix
+    of Markov parameters, the block starts ``ξ[k0]`` obey the same kind of
+    recursion with ``A^L`` (solved by lifting again), and the free parts are
+    one more product with ``[A; A²; ...; A^L]``.  The result equals the step
+    loop to round-off (tested to 1e-9).
+    """
+    A = check_finite_array("A", A)
+    single = A.ndim == 2
+    if single:
+        A = A[None]
+    F1 = np.atleast_2d(check_finite_array("F1", F1))
+    F0 = np.atleast_2d(check_finite_array("F0", F0))
+    w = check_finite_array("w", w, ndim=1)
+    if A.ndim != 3:
+        raise ValueError(f"A must be (n, n) or (N, n, n), got shape {A.shape}")
+    N, n, _ = A.shape
+    if A.shape[2] != n or F1.shape != (N, n) or F0.shape != (N, n):
+        raise ValueError(f"shapes do not match: A {A.shape}, F1 {F1.shape}, F0 {F0.shape}")
+    if int(block) != block or block < 1:
+        raise ValueError(f"block must be a positive integer, got {block!r}")
+    z_init = np.zeros((N, n)) if z0 is None else np.broadcast_to(
+        check_finite_array("z0", z0), (N, n))
+    L = int(block)
+    T = w.size
+    n_blocks = max(1, -(-(T - 1) // L))
+
+    b = np.einsum("nij,nj->ni", A, F1) + F0
+    powers = _powers(A, L)
+    markov = np.einsum("nmij,nj->nmi", powers[:, :L], b)  # (N, L, n): A^m b
+    # toeplitz[n, c, (j, :)]: weight of w[k0 + c] (c = 0..L) in z[k0 + j + 1].
+    lag = np.arange(L)[None, :] - np.arange(L + 1)[:, None]  # [c, j] -> j - c
+    toeplitz = np.where((lag >= 0)[None, :, :, None], markov[:, np.clip(lag, 0, None)], 0.0)
+    toeplitz[:, 1:][:, np.arange(L), np.arange(L)] += F1[:, None, :]  # feedthrough F1 w
+    toeplitz = toeplitz.reshape(N, L + 1, L * n)
+
+    w_pad = np.zeros(n_blocks * L + 1)
+    w_pad[:T] = w
+    inputs = np.empty((n_blocks, L + 1))  # row: w[k0 .. k0 + L]
+    inputs[:, :L] = w_pad[:-1].reshape(n_blocks, L)
+    inputs[:, L] = w_pad[L::L]
+    forced = inputs @ toeplitz  # (N, blocks, L·n)
+
+    # Block starts ξ[k0]: z[k0 + L] less its feedthrough F1 w[k0 + L].
+    ends = forced[:, :-1, (L - 1) * n:] - w_pad[L:n_blocks * L:L][None, :, None] * F1[:, None]
+    starts = _vector_recursion(powers[:, L], ends, z_init - F1 * w[0])
+
+    z = np.empty((N, n_blocks * L + 1, n))
+    z[:, 0] = z_init
+    body = z[:, 1:].reshape(N, n_blocks, L * n)  # a view: written in place
+    np.matmul(starts, _free_maps(powers), out=body)
+    body += forced
+    z = z[:, :T]
+    return z[0] if single else z
+
+#: Steps per lifted block, as in :mod:`control_design.metrics`.
+_BLOCK = 16
+
+
+def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
+    """The block-lifted maps of ``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]`` per system.
+
+    Parameters
+    ----------
+    A : array_like, shape (S, n, n)
+    F1, F0 : array_like, shape (S, n)
+    block : int
+        Steps per block ``L``.
+
+    Returns
+    -------
+    dict
+        ``toeplitz`` (S, L, L·n): input block -> forced part of the next
+        ``L`` states; ``A_LT`` (S, n, n): ``(A^L)ᵀ``; ``free_maps``
+        (S, n, L·n): block start -> free part of the next ``L`` states;
+        ``F1`` (S, n); ``block``.  See
+        :func:`control_design.lifted.lifted_recursion` for the algebra.
+    """
+    A = check_finite_array("A", A, ndim=3)
+    F1 = check_finite_array("F1", F1, ndim=2)
+    F0 = check_finite_array("F0", F0, ndim=2)
+    S, n, _ = A.shape
+    if A.shape[2] != n or F1.shape != (S, n) or F0.shape != (S, n):
+        raise ValueError(f"shapes do not match: A {A.shape}, F1 {F1.shape}, F0 {F0.shape}")
+    L = int(block)
+    if L < 1:
+        raise ValueError(f"block must be a positive integer, got {block!r}")
+    b = np.einsum("pij,pj->pi", A, F1) + F0
+    powers = np.empty((S, L + 1, n, n))
+    powers[:, 0] = np.eye(n)
+    for j in range(1, L + 1):
+        powers[:, j] = A @ powers[:, j - 1]
+    markov = np.einsum("pmij,pj->pmi", powers[:, :L], b)  # A^m b
+    lag = np.arange(L)[None, :] - np.arange(L)[:, None]  # [c, j-1] -> (j-1) - c
+    toeplitz = np.where((lag >= 0)[None, :, :, None], markov[:, np.clip(lag, 0, None)], 0.0)
+    return {
+        "toeplitz": toeplitz.reshape(S, L, L * n),
+        "A_LT": np.ascontiguousarray(powers[:, L].transpose(0, 2, 1)),
+        "free_maps": powers[:, 1:].transpose(0, 3, 1, 2).reshape(S, n, L * n),
+        "F1": F1,
+        "block": L,
+    }
+
+
+def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
+    """States of a batch of cases, each a system of ``ops`` under its own input.
+
+    Parameters
+    ----------
+    ops : dict
+        :func:`lifted_operators` of ``S`` systems.
+    index : array_like of int, shape (K,)
+        System of each case.
+    W : array_like, shape (K, T)
+        Input of each case (T >= 2).
+
+    Returns
+    -------
+    ndarray, shape (K, R, n) with ``R = L·ceil((T-1)/L) >= T - 1``
+        ``z[1] .. z[R]`` (C-contiguous; rows past ``z[T-1]`` continue with
+        ``w = 0``).  ``z[0]`` is exactly zero (``ξ[0] + F1 w[0] = 0``) and not
+        stored.
+
+    Notes
+    -----
+    :func:`control_design.lifted.lifted_recursion` with one input per
+    batch member instead of one input for all: case ``k``'s forced part is
+    ``(blocks x L) @ (L x L·n)``, a separate product per case in numpy's
+    batched ``matmul``, so a case's result does not depend on the other
+    cases of its batch.
+    """
+    index = np.asarray(index, dtype=int)
+    W = check_finite_array("W", W, ndim=2)
+    K, T = W.shape
+    if index.shape != (K,):
+        raise ValueError(f"index must have {K} entries, got shape {index.shape}")
+    if T < 2:
+        raise ValueError("inputs must have at least 2 samples")
+    L = ops["block"]
+    n = ops["A_LT"].shape[1]
+    nb = -(-(T - 1) // L)
+    # Row (k, blk) of the inputs is w[k, k0 .. k0+L-1], k0 = blk·L, zero from
+    # T-1 on: w[k0 + c], c < L, drives the block from k0 to k0 + L.
+    w_in = np.zeros((K, nb * L))
+    w_in[:, :T - 1] = W[:, :T - 1]
+    xi = np.matmul(w_in.reshape(K, nb, L), ops["toeplitz"][index])  # (K, nb, L·n)
+    A_LT = ops["A_LT"][index]
+    F1 = ops["F1"][index]
+    starts = np.empty((K, nb, n))
+    x = -F1 * W[:, :1]
+    last = xi[:, :, (L - 1) * n:]
+    for blk in range(nb):
+        starts[:, blk] = x
+        x = (x[:, None, :] @ A_LT)[:, 0] + last[:, blk]
+    xi += np.matmul(starts, ops["free_maps"][index])
+    z = xi.reshape(K, nb * L, n)
+    w_next = np.zeros((K, nb * L))
+    w_next[:, :T - 1] = W[:, 1:]
+    z += w_next[:, :, None] * F1[:, None, :]
+    return z

@@ -1,0 +1,316 @@
+"""Closed-loop modes: :class:`Mode`, :class:`ModalAnalysis` and the pole classifier.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .gain import GainDesign
+from .laws import DelayedLaw
+from .loops import closed_loop_matrix, delayed_loop
+from .validation import (
+    check_finite_array,
+    check_positive,
+    check_square,
+)
+
+__all__ = ["Mode", "ModalAnalysis", "modal_analysis", "track_structural_poles",
+           "closed_loop_modes", "uncontrolled_modes", "delayed_modes"]
+
+
+#: |z - 1| below which a discrete pole counts as the AMD's rigid-body pole.
+RIGID_BODY_TOL = 1e-8
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One closed-loop mode.
+
+    Attributes
+    ----------
+    frequency_hz : float
+        Undamped natural frequency ``|s| / 2π``.
+    damping_ratio : float
+        ``-Re(s) / |s|`` (a ratio, 0.2755 for 27.55 %).
+    s : complex
+        Continuous-time equivalent pole ``ln(z) / Δt`` (upper half plane).
+    z : complex or None
+        Discrete pole (None for a continuous evaluation).
+    structural_share : float
+        Fraction of the mode's kinetic energy in the frame (not the AMD).
+    """
+
+    frequency_hz: float
+    damping_ratio: float
+    s: complex
+    z: complex | None = None
+    structural_share: float = 1.0
+
+    def as_dict(self) -> dict:
+        return {"frequency_hz": float(self.frequency_hz),
+                "damping_ratio": float(self.damping_ratio)}
+
+
+@dataclass
+class ModalAnalysis:
+    """Closed-loop modes of one evaluation.
+
+    Attributes
+    ----------
+    modes : list of Mode
+        The structural modes, by increasing frequency.
+    rigid_body : list of complex
+        Poles at z = 1 (s = 0): the AMD position under velocity feedback.
+    extra : list of Mode
+        Every other pole (real poles, surplus or aliased pairs).
+    poles : ndarray
+        All poles (z for discrete, s for continuous).
+    spectral_radius : float
+        max |z| (discrete) or max Re(s) (continuous: the spectral abscissa).
+    stable : bool
+        All poles strictly inside the unit circle (left half plane), the
+        rigid-body pole excepted (it is marginal, not unstable).
+    evaluation : str
+    dt : float or None
+    """
+
+    modes: list[Mode]
+    rigid_body: list[complex]
+    extra: list[Mode]
+    poles: np.ndarray
+    spectral_radius: float
+    stable: bool
+    evaluation: str
+    dt: float | None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return np.array([m.frequency_hz for m in self.modes])
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        return np.array([m.damping_ratio for m in self.modes])
+
+    def as_dict(self) -> dict:
+        return {
+            "evaluation": self.evaluation,
+            "dt": self.dt,
+            "modes": [m.as_dict() for m in self.modes],
+            "rigid_body_poles": len(self.rigid_body),
+            "extra_modes": [m.as_dict() | {"s_real": m.s.real, "s_imag": m.s.imag}
+                            for m in self.extra],
+            "stable": bool(self.stable),
+            "spectral_radius": float(self.spectral_radius),
+        }
+
+
+def structural_shares(vectors: np.ndarray, masses: np.ndarray,
+                      structural: np.ndarray) -> np.ndarray:
+    # Kinetic-energy share of the structural DOFs in each eigenvector's
+    # velocity part (rows n..2n-1; rows past 2n are controller states).
+    n = masses.size
+    vel = np.abs(vectors[n:2 * n, :]) ** 2 * masses[:, None]
+    total = vel.sum(axis=0)
+    return vel[structural, :].sum(axis=0) / np.where(total > 0, total, 1.0)
+
+
+def _upper_and_real(poles: np.ndarray, exclude: np.ndarray) -> tuple[list[int], list[int]]:
+    # One member of each complex-conjugate pair of the system matrix.  A
+    # negative real z is a single pole (ln z has Im = π/Δt), not a pair.
+    imag = poles.imag / np.maximum(1.0, np.abs(poles))
+    upper = [i for i in range(len(poles)) if not exclude[i] and imag[i] > 1e-9]
+    real = [i for i in range(len(poles)) if not exclude[i] and abs(imag[i]) <= 1e-9]
+    return upper, real
+
+
+def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
+                           n_modes: int = 5, max_halvings: int = 12) -> list[int]:
+    """Indices of ``final_poles`` that continue the open loop's structural pairs.
+
+    ``path(κ)`` is the system matrix with the gain scaled by κ ∈ [0, 1]; at
+    κ = 0 the structural pairs are the most structural eigenvectors, and each
+    step of κ pairs the poles to the previous ones by an optimal assignment
+    (a root locus).  Steps are halved while the pairing is ambiguous (a pole
+    moved more than a third of the distance between two poles).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    masses = np.asarray(masses, float)
+    poles0, vec0 = np.linalg.eig(path(0.0))
+    share0 = structural_shares(vec0, masses, structural)
+    rigid0 = np.zeros(len(poles0), bool)
+    upper0, _ = _upper_and_real(poles0, rigid0)
+    chosen0 = sorted(upper0, key=lambda i: -share0[i])[:n_modes]
+    labels = np.full(len(poles0), -1)
+    for k, i in enumerate(chosen0):
+        labels[i] = k
+        labels[int(np.argmin(np.abs(poles0 - np.conj(poles0[i]))))] = k
+    current, kappa, step = poles0, 0.0, 1.0 / 32
+    while kappa < 1.0:
+        target = min(1.0, kappa + step)
+        new = final_poles if target == 1.0 else np.linalg.eigvals(path(target))
+        cost = np.abs(current[:, None] - new[None, :])
+        rows, cols = linear_sum_assignment(cost)
+        gaps = np.abs(new[:, None] - new[None, :])
+        gaps = gaps[gaps > 1e-9]
+        moved = cost[rows, cols].max()
+        if gaps.size and moved > gaps.min() / 3 and step > 2.0 ** -max_halvings:
+            step /= 2
+            continue
+        new_labels = np.full(len(new), -1)
+        new_labels[cols] = labels[rows]
+        labels, current, kappa = new_labels, new, target
+        step = min(2 * step, 1.0 / 8)
+    return [i for i in range(len(final_poles))
+            if labels[i] >= 0 and final_poles[i].imag > 0]
+
+
+def modal_analysis(
+    A,
+    dt: float | None,
+    masses,
+    structural=None,
+    n_modes: int = 5,
+    evaluation: str = "",
+    path=None,
+) -> ModalAnalysis:
+    """Identify structural modes from a closed-loop system matrix.
+
+    Parameters
+    ----------
+    A : array_like, shape (N, N), N >= 2n
+        Discrete (``dt`` given) or continuous (``dt=None``) system matrix
+        whose first 2n states are ``[x; ẋ]``; further states (commands in
+        flight, controller states) may follow.
+    dt : float or None
+        Sampling period; the equivalent continuous pole is ``s = ln z / Δt``.
+    masses : array_like, shape (n,)
+        Diagonal of the mass matrix, to weigh mode shapes.
+    structural : array_like of bool, shape (n,), optional
+        Which DOFs are structural (default: all but the first, the AMD).
+    n_modes : int
+        Number of structural modes to report.
+    path : callable, optional
+        ``path(κ)``: the system matrix with the gain scaled by κ (``path(1)``
+        is ``A``).  Used, when there are more complex pairs than ``n_modes``,
+        to follow each structural mode from the open loop (a root locus)
+        instead of ranking pairs by their structural energy share.
+
+    Notes
+    -----
+    When the system has exactly ``n_modes`` complex pairs, those are the
+    structural modes.  The rigid-body pole (``|z - 1| < 1e-8`` or ``|s|``
+    below the same bound) and all other poles are kept apart.  For ``Δt`` too
+    large the principal branch of ``ln z`` aliases frequencies above the
+    Nyquist frequency ``1/(2Δt)``.
+    """
+    A = check_square("A", A)
+    masses = np.asarray(masses, dtype=float)
+    n = masses.size
+    if A.shape[0] < 2 * n:
+        raise ValueError(f"A must be at least {2 * n}x{2 * n} for {n} masses, got {A.shape}")
+    if structural is None:
+        structural = np.arange(n) > 0
+    structural = np.asarray(structural, bool)
+    if dt is not None:
+        dt = check_positive("dt", dt)
+    poles, vectors = np.linalg.eig(A)
+    share = structural_shares(vectors, masses, structural)
+    with np.errstate(divide="ignore"):
+        if dt is None:
+            s = poles.astype(complex)
+            rigid = np.abs(s) < RIGID_BODY_TOL
+            radius = float(np.max(poles.real[~rigid])) if np.any(~rigid) else 0.0
+            stable = bool(np.all(poles.real[~rigid] < 0))
+        else:
+            s = np.log(poles.astype(complex)) / dt
+            rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+            radius = float(np.max(np.abs(poles)))
+            stable = bool(np.all(np.abs(poles[~rigid]) < 1.0))
+
+    def to_mode(i: int) -> Mode:
+        mag = abs(s[i])
+        finite = np.isfinite(mag) and mag > 0
+        return Mode(frequency_hz=mag / (2 * np.pi) if finite else float("nan"),
+                    damping_ratio=-s[i].real / mag if finite else 1.0,
+                    s=complex(s[i].real, abs(s[i].imag)),
+                    z=None if dt is None else complex(poles[i]),
+                    structural_share=float(share[i]))
+
+    upper, real = _upper_and_real(poles, rigid)
+    if len(upper) <= n_modes:
+        chosen = upper
+    elif path is not None:
+        chosen = track_structural_poles(path, poles, masses, structural, n_modes)
+    else:
+        chosen = sorted(upper, key=lambda i: -share[i])[:n_modes]
+    chosen = sorted(chosen, key=lambda i: abs(s[i]))
+    rest = [i for i in upper if i not in chosen] + real
+    extra = [to_mode(i) for i in sorted(rest, key=lambda i: abs(s[i]))]
+    return ModalAnalysis(
+        modes=[to_mode(i) for i in chosen],
+        rigid_body=[complex(p) for p in poles[rigid]],
+        extra=extra,
+        poles=poles,
+        spectral_radius=radius,
+        stable=stable,
+        evaluation=evaluation,
+        dt=dt,
+    )
+
+
+def closed_loop_modes(design: GainDesign, evaluation: str = "foh") -> ModalAnalysis:
+    """Closed-loop modal table of a design (Table II's quantities).
+
+    Parameters
+    ----------
+    design : GainDesign
+    evaluation : {"foh", "zoh", "continuous"}
+
+    Returns
+    -------
+    ModalAnalysis
+    """
+    A = closed_loop_matrix(design, evaluation)
+    dt = None if evaluation == "continuous" else design.dt
+
+    def path(kappa: float) -> np.ndarray:
+        return closed_loop_matrix(dataclasses.replace(design, gain=kappa * design.gain),
+                                  evaluation)
+
+    result = modal_analysis(A, dt, np.diag(design.model.M), evaluation=evaluation,
+                            path=path)
+    result.info.update(gain=design.gain.tolist(), iterations=design.iterations,
+                       outputs=design.outputs)
+    return result
+
+
+def uncontrolled_modes(model) -> ModalAnalysis:
+    """Modes of the bare frame (Table I), from its continuous state matrix."""
+    sys = model.uncontrolled_structure()
+    return modal_analysis(sys.A, None, np.diag(model.Ms),
+                          structural=np.ones(model.Ms.shape[0], bool),
+                          evaluation="uncontrolled")
+
+
+def delayed_modes(design: GainDesign, law: DelayedLaw) -> ModalAnalysis:
+    """Closed-loop modes of ``law`` on ``design.model`` at ``design.dt``.
+
+    Structural modes are followed from the open loop by scaling the law
+    (a root locus), since the delay line adds complex pairs of its own.
+    """
+    check_finite_array("output_gain", law.output_gain)
+    loop = delayed_loop(design.model, design.dt, law)
+
+    def path(kappa: float) -> np.ndarray:
+        return delayed_loop(design.model, design.dt, law.scaled(kappa)).A
+
+    result = modal_analysis(loop.A, design.dt, np.diag(design.model.M),
+                            evaluation=f"delay {law.delay:g} s", path=path)
+    result.info.update(delay=law.delay, command_gains=np.asarray(law.command_gains).tolist(),
+                       output_gain=np.asarray(law.output_gain).ravel().tolist())
+    return result

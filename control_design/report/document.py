@@ -1,0 +1,138 @@
+"""``hpamd reproduce``: every table and figure of the paper, and the report.
+
+The report is assembled from sections; each section is a function returning
+Markdown (and writing its figures and CSV files into the output folder).
+The whole output folder is written atomically.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+from ..constants import DEFAULT_SAMPLING_PERIOD
+from ..files import atomic_directory, atomic_file
+from ..studies.table2 import (
+    TABLE2_DAMPING_ATOL,
+    TABLE2_FREQUENCY_RTOL,
+    sampling_period_markdown,
+    sampling_period_study,
+    table2_cases,
+    table2_markdown,
+)
+from .html import markdown_to_html
+from .limits import SECTIONS as LIMITS_SECTIONS
+from .response import SECTIONS as RESPONSE_SECTIONS
+
+__all__ = ["reproduce", "SECTIONS"]
+
+REGENERATE = "hpamd reproduce --out reproduce-out --update-docs docs/REPRODUCTION.md"
+
+
+def _header(out: Path, progress: bool) -> str:
+    return f"""# Reproduction of Wang, Lee and Chen, HP-AMD
+
+This file is generated: `{REGENERATE}` (or `make docs`) writes it, together
+with the figures and the CSV data behind them.  Paper values are copied from
+the paper; ours are computed by this toolbox.  SI inside; R is quoted as
+printed in the paper (kgf-based units, `R_SI = R_paper / 9.80665`).
+"""
+
+
+def _table2_section(out: Path, progress: bool) -> str:
+    cases = table2_cases(dt=DEFAULT_SAMPLING_PERIOD)
+    rows = sampling_period_study()
+    (out / "table2.md").write_text(table2_markdown(cases), encoding="utf-8")
+    best = min((r for r in rows if r["evaluation"] == "zoh"),
+               key=lambda r: r["damping_rms_abs"])
+    return f"""## Table II: closed-loop modes (m_a = 400 kg)
+
+Regenerate with `hpamd table2` (or `hpamd table2 --json`).
+
+{table2_markdown(cases)}
+Evaluations of the same eq. (18) gain:
+
+* **foh (eq. 20)**: the paper's idealised law, `u[k] = G D z[k]` inside the
+  first-order-hold model with the same `z[k]` (an implicit law);
+* **zoh (sampled data)**: the command computed at each sample and held over
+  the sample, `z[k+1] = (e^(A_c Δt) + Γ G D) z[k]`;
+* **continuous**: the same gain in continuous time, `A_c + B_c G D`.
+
+The uncontrolled structure is the same in every column (Table I's matrices,
+continuous-time eigenvalues).  With velocity feedback the AMD position has a
+closed-loop pole at z = 1 (s = 0) and the AMD velocity one real pole; both are
+reported apart (`hpamd modal`), not mixed into the table.
+
+### Tolerances of the reproduction
+
+The test suite checks the **zoh** column at Δt = 0.01 s against the paper for
+all 15 controlled modes: frequency within ±{100 * TABLE2_FREQUENCY_RTOL:g} %
+(relative) and damping within ±{100 * TABLE2_DAMPING_ATOL:g} percentage points.
+Why these and not the paper's rounding (±0.005 Hz, ±0.005 %): the paper does
+not state Δt nor how the law was sampled, and Table II is sensitive to both.
+The foh and zoh columns, two readings of the same paper, differ by up to
+5.7 percentage points (α = 4, mode 3); moving Δt by ±0.5 ms within the best
+band below changes the zoh damping by up to about 1 point.  The tolerances sit
+just above the deviation left at the best reading (largest: α = 4, mode 1
+frequency, 1.53 against 1.49 Hz; α = 4 mode 2 damping, 22.9 against 21.3 %):
+they were set from this reading, not before it.  They are well inside the
+spread of the unstated choices, and tight enough to reject the other
+readings (tested in `tests/test_table2.py`): the foh evaluation (eq. 20), the
+momentum coupling, R used without the kgf conversion, and a Δt outside about
+9.5-11 ms all fail them; Δt = 10.5 and 11 ms pass, as the sweep below shows.
+
+## Choice of the sampling period
+
+The paper does not state Δt.  Deviation of our closed-loop modes from
+Table II (α = 1, 2, 4, all 15 controlled modes; pp = percentage points of
+damping):
+
+{sampling_period_markdown(rows)}
+The zoh evaluation is closest over a flat band Δt ≈ 9.5-11 ms (smallest RMS
+damping deviation at Δt = {best['dt']:g} s: {100 * best['damping_rms_abs']:.2f} pp);
+below it the modes are too heavily damped, above it the 27 Hz mode nears the
+Nyquist frequency (at 20 ms it aliases to 23 Hz).  We take **Δt = 0.01 s**, a
+round value inside the band, as the default (`--dt` changes it everywhere).
+The foh evaluation (eq. 20) never gets closer than about 4 pp in damping at
+any Δt: the paper's eigenvalues are better explained by a sampled-data
+(held) implementation of its eq. (18) gain than by eq. (20) itself.
+"""
+
+
+#: The report's sections, in order.
+SECTIONS: list[Callable[[Path, bool], str]] = [_header, _table2_section, *RESPONSE_SECTIONS,
+                                               *LIMITS_SECTIONS]
+
+
+def reproduce(out, docs_path=None, progress: bool = True) -> Path:
+    """Run every section into ``out`` (replaced atomically) and return it.
+
+    Parameters
+    ----------
+    out : path
+        Output folder; written completely or left as it was.
+    docs_path : path, optional
+        Also write the report Markdown there (e.g. ``docs/REPRODUCTION.md``).
+    progress : bool
+        Show progress bars on the long sweeps.
+    """
+    out = Path(out)
+    with atomic_directory(out) as tmp:
+        text = "\n".join(section(tmp, progress) for section in SECTIONS)
+        (tmp / "REPRODUCTION.md").write_text(text, encoding="utf-8")
+        (tmp / "REPRODUCTION.html").write_text(
+            markdown_to_html(text, "Reproduction of Wang, Lee and Chen, HP-AMD"),
+            encoding="utf-8")
+    if docs_path is not None:
+        # The docs copy carries its figures (docs/figures/), so that the
+        # committed report shows them without running anything.
+        # The text is staged first and renamed last: a failure while copying
+        # the figures leaves both the old text and the old figures.
+        docs_path = Path(docs_path)
+        with atomic_file(docs_path) as tmp_text:
+            tmp_text.write_text(text, encoding="utf-8")
+            with atomic_directory(docs_path.parent / "figures") as tmp_fig:
+                for png in sorted((out / "figures").glob("*.png")):
+                    shutil.copy2(png, tmp_fig / png.name)
+    return out

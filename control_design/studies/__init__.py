@@ -1,0 +1,48 @@
+"""Pure computations behind each figure and table of the reproduction."""
+
+from .alpha import CURVE_KEYS, AlphaStudy, alpha_study
+from .baselines import BaselineStudy, baseline_study
+from .delay import DelaySweep, delay_sweep
+from .drift import DriftStudy, drift_study
+from .efficiency import (
+    DEFAULT_R_GRID,
+    FIGURE4_CONFIGS,
+    FIGURE7_CONFIGS,
+    FIGURE11_CONFIGS,
+    PAPER_NUMBERS,
+    Configuration,
+    EfficiencyCurve,
+    closed_loop_frequency_system,
+    efficiency_curves,
+    force_matched_reductions,
+    paper_case_designs,
+    paper_case_responses,
+    paper_numbers,
+    transfer_functions,
+)
+from .robustness import (
+    NOISE_LEVELS,
+    ROBUSTNESS_ERROR,
+    RobustnessStudy,
+    robustness_study,
+)
+from .table2 import (
+    SWEEP_PERIODS,
+    TABLE2_DAMPING_ATOL,
+    TABLE2_FREQUENCY_RTOL,
+    Table2Case,
+    sampling_period_markdown,
+    sampling_period_study,
+    table2_cases,
+    table2_markdown,
+)
+
+__all__ = ["AlphaStudy", "alpha_study", "CURVE_KEYS", "BaselineStudy", "baseline_study",
+           "DelaySweep", "delay_sweep", "DriftStudy", "drift_study", "Configuration",
+           "EfficiencyCurve", "DEFAULT_R_GRID", "FIGURE4_CONFIGS", "FIGURE7_CONFIGS",
+           "FIGURE11_CONFIGS", "PAPER_NUMBERS", "efficiency_curves", "paper_case_designs",
+           "paper_case_responses", "closed_loop_frequency_system", "transfer_functions",
+           "force_matched_reductions", "paper_numbers", "RobustnessStudy", "robustness_study",
+           "NOISE_LEVELS", "ROBUSTNESS_ERROR", "TABLE2_FREQUENCY_RTOL", "TABLE2_DAMPING_ATOL",
+           "Table2Case", "table2_cases", "table2_markdown", "sampling_period_study",
+           "sampling_period_markdown", "SWEEP_PERIODS"]

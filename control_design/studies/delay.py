@@ -1,0 +1,127 @@
+"""Delay sweep: closed-loop modes of the paper's and the delay-aware law against τ.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..constants import r_si_to_paper
+from ..gain import GainDesign
+from ..laws import DELAY_LAWS, law_for
+from ..loops import delayed_loop
+from ..modes import RIGID_BODY_TOL, closed_loop_modes
+from ..validation import (
+    check_choice,
+    check_finite_array,
+)
+
+__all__ = ['DelaySweep', 'delay_sweep']
+
+
+
+def pole_damping(z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    s = np.log(z.astype(complex)) / dt
+    return np.abs(s) / (2 * np.pi), -s.real / np.abs(s)
+
+
+@dataclass
+class DelaySweep:
+    """Closed-loop poles of one design and law over a grid of delays.
+
+    Attributes
+    ----------
+    delays : ndarray, shape (n,)
+        τ (s), increasing from 0.
+    law : str
+        ``"paper"`` or ``"delay-aware"``.
+    first_mode_frequency_hz, first_mode_damping : ndarray, shape (n,)
+        The first structural mode, followed from τ = 0 (the zoh modal table)
+        by continuity in τ.
+    least_damping, least_damped_frequency_hz : ndarray, shape (n,)
+        The smallest damping ratio of any complex pole of the loop (negative
+        when it is unstable), and that pole's frequency: no identification of
+        modes needed.
+    spectral_radius : ndarray, shape (n,)
+        max |z| of the loop, the AMD's rigid-body pole (z = 1) excluded.
+    stable : ndarray of bool, shape (n,)
+    """
+
+    design: GainDesign
+    law: str
+    delays: np.ndarray
+    first_mode_frequency_hz: np.ndarray
+    first_mode_damping: np.ndarray
+    least_damping: np.ndarray
+    least_damped_frequency_hz: np.ndarray
+    spectral_radius: np.ndarray
+    stable: np.ndarray
+    info: dict = field(default_factory=dict)
+
+    def rows(self) -> list[dict]:
+        return [{"alpha": self.design.model.alpha, "r_paper": self.info["r_paper"],
+                 "law": self.law, "delay_s": float(tau),
+                 "delay_samples": float(tau / self.design.dt),
+                 "first_mode_frequency_hz": float(self.first_mode_frequency_hz[i]),
+                 "first_mode_damping_ratio": float(self.first_mode_damping[i]),
+                 "least_damping_ratio": float(self.least_damping[i]),
+                 "least_damped_frequency_hz": float(self.least_damped_frequency_hz[i]),
+                 "spectral_radius": float(self.spectral_radius[i]),
+                 "stable": bool(self.stable[i])}
+                for i, tau in enumerate(self.delays)]
+
+
+def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
+                ) -> DelaySweep:
+    """First-mode damping and spectral radius against the delay.
+
+    Parameters
+    ----------
+    design : GainDesign
+    delays : sequence of float
+        Increasing, starting at 0, fine enough for the poles to move little
+        between neighbours (a step of Δt/40 is ample).
+    law : {"paper", "delay-aware"}
+
+    Notes
+    -----
+    At τ = 0 the first mode is that of the zoh modal table
+    (:func:`~control_design.modes.closed_loop_modes`, followed from the
+    open loop by a root locus).  Each further τ pairs it with the nearest
+    pole of the next loop: a continuation in τ, one eigenvalue problem per
+    delay, where a root locus per delay
+    (:func:`~control_design.modes.delayed_modes`, the check in the tests)
+    costs dozens.  The higher modes are not followed: with a delay their
+    poles come close to the delay line's, and which is "mode 4" depends on
+    the path (τ or gain); ``least_damping`` needs no such choice.
+    """
+    delays = check_finite_array("delays", delays, ndim=1)
+    if delays.size == 0 or delays[0] != 0.0 or np.any(np.diff(delays) <= 0):
+        raise ValueError("delays must increase strictly from 0")
+    check_choice("law", law, DELAY_LAWS)
+    zoh = closed_loop_modes(design, "zoh")
+    current = complex(zoh.modes[0].z)
+    n = delays.size
+    freq, zeta, least, least_f, radius = (np.empty(n) for _ in range(5))
+    stable = np.empty(n, bool)
+    for i, tau in enumerate(delays):
+        poles = np.linalg.eigvals(delayed_loop(design.model, design.dt,
+                                               law_for(design, tau, law)).A)
+        rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+        upper = poles[~rigid & (poles.imag > 1e-9)]
+        if i > 0:
+            current = complex(upper[np.argmin(np.abs(upper - current))])
+        f, z = pole_damping(np.array([current]), design.dt)
+        freq[i], zeta[i] = f[0], z[0]
+        f_all, z_all = pole_damping(upper, design.dt)
+        j = int(np.argmin(z_all))
+        least[i], least_f[i] = z_all[j], f_all[j]
+        others = np.abs(poles[~rigid])
+        radius[i] = float(others.max()) if others.size else 0.0
+        stable[i] = bool(np.all(others < 1.0))
+    return DelaySweep(design=design, law=law, delays=delays, first_mode_frequency_hz=freq,
+                      first_mode_damping=zeta, least_damping=least,
+                      least_damped_frequency_hz=least_f, spectral_radius=radius,
+                      stable=stable, info={"r_paper": r_si_to_paper(design.r)})

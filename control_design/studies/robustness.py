@@ -1,0 +1,199 @@
+"""Robustness: the nominal design on frames with storey errors and with sensor noise.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..constants import N_STOREYS
+from ..gain import GainDesign
+from ..lifted import lifted_recursion
+from ..metrics import peak_metrics, peak_metrics_of_batch, reductions
+from ..modes import RIGID_BODY_TOL
+from ..perturb import Perturbation, perturbed_model, sensor_noise, zoh_loop
+from ..records import load_record
+from ..response import BatchResponse, prepare_record, simulate
+from ..saturation import simulate_limited_batch
+from .alpha import CURVE_KEYS
+from .delay import pole_damping
+
+__all__ = ['RobustnessStudy', 'robustness_study', 'NOISE_LEVELS', 'ROBUSTNESS_ERROR']
+
+
+
+# --- Robustness --------------------------------------------
+
+#: Relative error of the storey stiffness and damping of the study.
+ROBUSTNESS_ERROR = 0.20
+#: RMS of the sensor noise on both velocities (m/s), and seeds per level.
+NOISE_LEVELS = (0.001, 0.005)
+NOISE_SEEDS = 5
+
+
+@dataclass
+class RobustnessStudy:
+    """A nominal design on perturbed frames and with noisy sensors.
+
+    Attributes
+    ----------
+    groups : dict
+        ``group name -> list of rows``, one row per case: ``label``,
+        ``stable``, ``spectral_radius``, ``first_mode_damping``,
+        ``least_damping`` (zoh modal table of the perturbed loop) and the
+        El Centro reductions (against the same perturbed frame uncontrolled)
+        and peak force.
+    nominal : dict
+        The row of the unperturbed case.
+    """
+
+    design: GainDesign
+    groups: dict
+    nominal: dict
+
+    def worst(self, group: str) -> dict:
+        """Worst value of each quantity over a group (min reductions, max force)."""
+        rows = self.groups[group]
+        out = {"cases": len(rows), "unstable": sum(not r["stable"] for r in rows),
+               "simulated": sum(bool(r.get("simulated", True)) for r in rows)}
+        for key in ("first_mode_damping", "least_damping") + tuple(
+                f"reduction_{k}" for k in CURVE_KEYS):
+            out[key] = float(np.nanmin([r[key] for r in rows]))
+        out["force_peak_kgf"] = float(np.nanmax([r["force_peak_kgf"] for r in rows]))
+        out["spectral_radius"] = float(np.nanmax([r["spectral_radius"] for r in rows]))
+        return out
+
+
+def _perturbation_groups(error: float) -> dict:
+    z = (0.0,) * N_STOREYS
+    groups = {"nominal": [Perturbation()]}
+    groups["uniform K and C"] = [Perturbation(stiffness=(sk * error,) * N_STOREYS,
+                                              damping=(sc * error,) * N_STOREYS)
+                                 for sk in (-1, 1) for sc in (-1, 1)]
+    one = []
+    for which in ("stiffness", "damping"):
+        for storey in range(N_STOREYS):
+            for sign in (-1, 1):
+                eps = list(z)
+                eps[storey] = sign * error
+                one.append(Perturbation(**{which: tuple(eps)}))
+    groups["one storey at a time"] = one
+    groups["every corner (2^10)"] = [
+        Perturbation(stiffness=tuple(error * np.array(signs[:N_STOREYS])),
+                     damping=tuple(error * np.array(signs[N_STOREYS:])))
+        for signs in itertools.product((-1, 1), repeat=2 * N_STOREYS)]
+    return groups
+
+
+def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_ERROR,
+                     noise_levels: Sequence[float] = NOISE_LEVELS,
+                     noise_seeds: int = NOISE_SEEDS, corner_responses: int = 32,
+                     seed: int = 5) -> RobustnessStudy:
+    """Evaluate ``design`` (made on the nominal frame) on perturbed frames and noise.
+
+    Parameters
+    ----------
+    design : GainDesign
+    record : GroundMotion, optional
+        Default El Centro.
+    error : float
+        ±error on each storey's stiffness and damping (0.2 = 20 %), see
+        :mod:`control_design.perturb` for how a full matrix is perturbed.
+    noise_levels : sequence of float
+        RMS of white noise on both measured velocities (m/s).
+    noise_seeds : int
+        Noise realisations per level.
+    corner_responses : int
+        Of the 2^10 vertices of the box, all are checked for stability and
+        damping; this many (drawn with ``seed``) also get an El Centro
+        response.
+
+    Notes
+    -----
+    Responses are linear (no actuator limits): the perturbations' effect
+    alone.  The worst case of a box need not be at a vertex; for these
+    smooth, nearly monotone dependences the vertices and the one-at-a-time
+    cases bracket it.
+    """
+
+    record = prepare_record(load_record() if record is None else record, design.dt)
+    rng = np.random.default_rng(seed)
+    K = design.state_gain[0]
+    groups: dict[str, list] = {}
+    for name, perts in _perturbation_groups(float(error)).items():
+        models = [perturbed_model(design.model, p) for p in perts]
+        loops = [zoh_loop(m, K, design.dt) for m in models]
+        rows = []
+        for p, (A, _, _) in zip(perts, loops, strict=True):
+            poles = np.linalg.eigvals(A)
+            rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+            upper = poles[~rigid & (poles.imag > 1e-9)]
+            radius = float(np.abs(poles[~rigid]).max())
+            f, zeta = pole_damping(upper, design.dt)
+            rows.append({"group": name, "label": p.label(), "stable": radius < 1.0,
+                         "spectral_radius": radius,
+                         # The loop has exactly the five structural pairs, the
+                         # lowest in frequency is the first mode.
+                         "first_mode_damping": float(zeta[np.argmin(f)]),
+                         "least_damping": float(zeta.min()),
+                         **{f"reduction_{k}": np.nan for k in CURVE_KEYS},
+                         "force_peak_kgf": np.nan, "simulated": False})
+        pick = np.arange(len(perts))
+        if len(perts) > corner_responses:
+            pick = np.sort(rng.choice(len(perts), corner_responses, replace=False))
+        pick = [i for i in pick if rows[i]["stable"]]
+        if pick:
+            ctrl = _loop_metrics([loops[i] for i in pick], [models[i] for i in pick],
+                                 K, record, lifted_recursion, BatchResponse,
+                                 peak_metrics_of_batch)
+            bare_loops = [zoh_loop(models[i], np.zeros_like(K), design.dt) for i in pick]
+            bare = _loop_metrics(bare_loops, [_bare(models[i]) for i in pick], None, record,
+                                 lifted_recursion, BatchResponse, peak_metrics_of_batch)
+            for i, m, b in zip(pick, ctrl, bare, strict=True):
+                red = reductions(m, b)
+                rows[i].update({f"reduction_{k}": red[k] for k in CURVE_KEYS},
+                               force_peak_kgf=m["force_peak_kgf"], simulated=True)
+        groups[name] = rows
+    nominal = groups["nominal"][0]
+    # Sensor noise on the nominal frame, superposed on the El Centro response.
+    bare_nominal = peak_metrics(simulate(None, record, model=_bare(design.model)))
+    for level in noise_levels:
+        rows = []
+        for s in range(int(noise_seeds)):
+            noise = sensor_noise(record.n_samples, level, len(design.outputs), s)
+            m = peak_metrics(simulate_limited_batch([design], record, None, noise=noise)[0])
+            red = reductions(m, bare_nominal)
+            rows.append(nominal | {"group": f"sensor noise {1e3 * level:g} mm/s RMS",
+                                   "label": f"seed {s}",
+                                   **{f"reduction_{k}": red[k] for k in CURVE_KEYS},
+                                   "force_peak_kgf": m["force_peak_kgf"]})
+        groups[f"sensor noise {1e3 * level:g} mm/s RMS"] = rows
+    return RobustnessStudy(design=design, groups=groups, nominal=nominal)
+
+
+def _bare(model):
+    """The frame of ``model`` without its AMD device (the uncontrolled reference)."""
+    return type(model)(alpha=model.alpha, mass=model.mass, coupling=model.coupling,
+                       structure=(model.Ms, model.Cs, model.Ks))
+
+
+def _loop_metrics(loops, models, K, record, lifted_recursion, BatchResponse,
+                  batch_peak_metrics) -> list[dict]:
+    """Peak metrics of zoh loops ``(A, F1, F0)`` (u = K z, or none), in chunks."""
+    out = []
+    for start in range(0, len(loops), 64):
+        chunk = loops[start:start + 64]
+        states = lifted_recursion(np.stack([c[0] for c in chunk]),
+                                  np.stack([c[1] for c in chunk]),
+                                  np.stack([c[2] for c in chunk]), record.accel)
+        force = np.zeros(states.shape[:2]) if K is None else states @ K
+        batch = BatchResponse(designs=[None if K is None else True] * len(chunk),
+                              models=models[start:start + 64], evaluation="zoh",
+                              record=record, states=states, force=force,
+                              stable=np.ones(len(chunk), bool),
+                              spectral_radius=np.ones(len(chunk)))
+        out.extend(batch_peak_metrics(batch))
+    return out

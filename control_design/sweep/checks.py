@@ -1,0 +1,290 @@
+"""The checks of a study document: where each key is (file line), what each value
+may be, and the record tables.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from ..records import units_factor
+from ..synthetic import (
+    ENVELOPES,
+    Envelope,
+    KanaiTajimi,
+)
+
+__all__ = ['RECORD_KINDS', 'GRID_KEYS']
+
+
+RECORD_KINDS = ("elcentro", "file", "folder", "kanai-tajimi")
+
+#: The parameters a grid may sweep (exactly one of r_paper and r).
+GRID_KEYS = ("r_paper", "r", "alpha", "mass", "delay", "coupling", "law")
+
+STUDY_KEYS = {
+    "name": "a name for reports (default: the file's stem)",
+    "description": "free text",
+    "evaluation": "'zoh' (default) or 'foh'",
+    "dt": "controller sampling period in s (default 0.01)",
+    "feedback": "'output' (default) or 'state'",
+    "lam": "step factor of the gain iteration (default 1)",
+    "tol": "tolerance of the gain iteration (default 1e-10)",
+    "chunk_cases": "cases per chunk file and task (default 256)",
+}
+TOP_KEYS = ("study", "grid", "records", "metrics")
+METRICS_KEYS = ("names",)
+RECORD_KEYS = {
+    "elcentro": ("kind", "pga"),
+    "file": ("kind", "path", "paths", "units", "pga"),
+    "folder": ("kind", "path", "pattern", "units", "pga"),
+    "kanai-tajimi": ("kind", "count", "seed", "s0", "omega_g", "zeta_g", "duration", "dt",
+                     "pga", "envelope", "name"),
+}
+ENVELOPE_KEYS = ("kind", "rise", "plateau_end", "decay")
+DEFAULT_CHUNK_CASES = 256
+
+
+# --- locating keys in a TOML file ---------------------------------------------
+
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\[\]]+?)\s*\]\]?\s*(#.*)?$")
+_KEYLINE = re.compile(r"^\s*(\"[^\"]*\"|'[^']*'|[A-Za-z0-9_\-]+)\s*(?:\.[^=]*)?=")
+_INLINE_KEY = re.compile(r"[{,]\s*(\"[^\"]*\"|[A-Za-z0-9_\-]+)\s*=")
+
+
+def key_lines(text: str) -> dict[tuple, int]:
+    """Line numbers of tables and keys of a TOML document, by key path.
+
+    ``("grid", "alpha")``, ``("records", 0, "kind")``, ``("records", 1)``
+    (the table's header) ...  An approximation (tomllib reports no
+    positions): enough to point at the line of a bad key or value.
+    """
+    lines: dict[tuple, int] = {}
+    counts: dict[str, int] = {}
+    table: tuple = ()
+    for lineno, raw in enumerate(text.splitlines(), 1):
+        head = _HEADER.match(raw)
+        if head:
+            parts = [p.strip().strip('"').strip("'") for p in head.group(2).split(".")]
+            if head.group(1) == "[[":
+                name = ".".join(parts)
+                counts[name] = counts.get(name, -1) + 1
+                table = tuple(parts) + (counts[name],)
+            else:
+                # [records.envelope] belongs to the last [[records]].
+                if parts[0] in counts and len(parts) > 1:
+                    table = (parts[0], counts[parts[0]]) + tuple(parts[1:])
+                else:
+                    table = tuple(parts)
+            lines.setdefault(table, lineno)
+            continue
+        key = _KEYLINE.match(raw)
+        if key:
+            name = key.group(1).strip('"').strip("'")
+            lines.setdefault(table + (name,), lineno)
+            for sub in _INLINE_KEY.finditer(raw):
+                lines.setdefault(table + (name, sub.group(1).strip('"')), lineno)
+    return lines
+
+
+class Problems:
+    """Collects problems, each prefixed with the file and line of its key."""
+
+    def __init__(self, source: str | None, lines: dict[tuple, int] | None) -> None:
+        self.source = source
+        self.lines = lines or {}
+        self.items: list[str] = []
+
+    def where(self, path: tuple) -> str:
+        line = None
+        for n in range(len(path), 0, -1):
+            line = self.lines.get(tuple(path[:n]))
+            if line is not None:
+                break
+        loc = self.source or "study"
+        return f"{loc}:{line}" if line is not None else loc
+
+    def add(self, path: tuple, message: str) -> None:
+        self.items.append(f"{self.where(path)}: {_label(path)}: {message}")
+
+
+def _label(path: tuple) -> str:
+    if not path:
+        return "(top level)"
+    out = f"[{path[0]}]"
+    rest = list(path[1:])
+    if rest and isinstance(rest[0], int):
+        out = f"[[{path[0]}]] #{rest.pop(0) + 1}"
+    if rest:
+        out += " " + ".".join(str(p) for p in rest)
+    return out
+
+
+# --- values ---------------------------------------------------------------------
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def check_number(p: Problems, path, v, *, positive=False, nonneg=False, integer=False):
+    if not _is_number(v) or (integer and not isinstance(v, int)):
+        p.add(path, f"must be {'an integer' if integer else 'a number'}, got {v!r}")
+        return None
+    x = v if integer else float(v)
+    if not math.isfinite(x):
+        p.add(path, f"must be finite, got {v!r}")
+        return None
+    if positive and x <= 0:
+        p.add(path, f"must be positive, got {v!r}")
+        return None
+    if nonneg and x < 0:
+        p.add(path, f"must be non-negative, got {v!r}")
+        return None
+    return x
+
+
+def check_unknown_keys(p: Problems, path: tuple, table: dict, allowed) -> None:
+    for key in table:
+        if key not in allowed:
+            p.add(path + (key,), f"unknown key {key!r}; allowed: {', '.join(allowed)}")
+
+
+def grid_values(p: Problems, path: tuple, v, *, text=False, positive=False,
+                 nonneg=False) -> list | None:
+    """A grid axis: a value, a list of values, or {geomspace|linspace = [a, b], num = n}."""
+    if isinstance(v, dict):
+        check_unknown_keys(p, path, v, ("geomspace", "linspace", "num"))
+        kinds = [k for k in ("geomspace", "linspace") if k in v]
+        if text or len(kinds) != 1 or "num" not in v:
+            p.add(path, "a range table needs exactly one of geomspace, linspace and num, "
+                        "e.g. {geomspace = [1e-7, 1e-5], num = 9}")
+            return None
+        ends = v[kinds[0]]
+        num = check_number(p, path + ("num",), v["num"], positive=True, integer=True)
+        if not (isinstance(ends, list) and len(ends) == 2):
+            p.add(path + (kinds[0],), f"must be [start, stop], got {ends!r}")
+            return None
+        a = check_number(p, path + (kinds[0],), ends[0], positive=kinds[0] == "geomspace"
+                    or positive, nonneg=nonneg)
+        b = check_number(p, path + (kinds[0],), ends[1], positive=kinds[0] == "geomspace"
+                    or positive, nonneg=nonneg)
+        if None in (a, b, num):
+            return None
+        fn = np.geomspace if kinds[0] == "geomspace" else np.linspace
+        return [float(x) for x in fn(a, b, num)]
+    values = v if isinstance(v, list) else [v]
+    if not values:
+        p.add(path, "must not be empty")
+        return None
+    out = []
+    for item in values:
+        if text:
+            if not isinstance(item, str):
+                p.add(path, f"must be a string or a list of strings, got {item!r}")
+                return None
+            out.append(item)
+        else:
+            x = check_number(p, path, item, positive=positive, nonneg=nonneg)
+            if x is None:
+                return None
+            out.append(x)
+    if len(set(out)) != len(out):
+        p.add(path, f"repeats a value: {values!r}")
+        return None
+    return out
+
+
+def parse_record(p: Problems, path: tuple, spec: dict, dt: float) -> dict | None:
+    kind = spec.get("kind")
+    if kind not in RECORD_KINDS:
+        p.add(path + ("kind",), "missing key 'kind'" if kind is None else
+              f"unknown record kind {kind!r}; one of {', '.join(map(repr, RECORD_KINDS))}")
+        return None
+    n_before = len(p.items)
+    check_unknown_keys(p, path, spec, RECORD_KEYS[kind])
+    out = {"kind": kind}
+    if "pga" in spec:
+        if kind == "kanai-tajimi":
+            x = check_number(p, path + ("pga",), spec["pga"], positive=True)
+            out["pga"] = None if x is None else [x]
+        else:
+            out["pga"] = grid_values(p, path + ("pga",), spec["pga"], positive=True)
+    if "units" in spec:
+        try:
+            units_factor(spec["units"])
+            out["units"] = spec["units"]
+        except ValueError as exc:
+            p.add(path + ("units",), str(exc))
+    if kind == "file":
+        if ("path" in spec) == ("paths" in spec):
+            p.add(path, "give exactly one of path and paths")
+        else:
+            paths = spec.get("paths", [spec.get("path")])
+            if not isinstance(paths, list) or not paths or \
+                    not all(isinstance(x, str) and x for x in paths):
+                p.add(path + ("paths" if "paths" in spec else "path",),
+                      "must be a file path (or a non-empty list of them)")
+            else:
+                out["paths"] = paths
+    elif kind == "folder":
+        if not isinstance(spec.get("path"), str) or not spec["path"]:
+            p.add(path + ("path",), "missing: the folder of the records")
+        else:
+            out["path"] = spec["path"]
+        if "pattern" in spec:
+            if isinstance(spec["pattern"], str) and spec["pattern"]:
+                out["pattern"] = spec["pattern"]
+            else:
+                p.add(path + ("pattern",), "must be a glob pattern such as '*.AT2'")
+    elif kind == "kanai-tajimi":
+        if "count" not in spec:
+            p.add(path, "missing key 'count' (number of motions)")
+        else:
+            x = check_number(p, path + ("count",), spec["count"], positive=True, integer=True)
+            if x is not None:
+                out["count"] = x
+        if "seed" not in spec:
+            p.add(path, "missing key 'seed' (synthetic motions must be seeded)")
+        else:
+            x = check_number(p, path + ("seed",), spec["seed"], nonneg=True, integer=True)
+            if x is not None:
+                out["seed"] = x
+        if "s0" not in spec and "pga" not in spec:
+            p.add(path, "give s0 (white-noise PSD, (m/s²)²·s/rad) or pga (g), or both")
+        for key in ("s0", "omega_g", "zeta_g", "duration", "dt"):
+            if key in spec:
+                x = check_number(p, path + (key,), spec[key], positive=True)
+                if x is not None:
+                    out[key] = x
+        if "name" in spec:
+            if isinstance(spec["name"], str) and spec["name"]:
+                out["name"] = spec["name"]
+            else:
+                p.add(path + ("name",), "must be a non-empty string")
+        if "envelope" in spec:
+            env = spec["envelope"]
+            epath = path + ("envelope",)
+            if not isinstance(env, dict):
+                p.add(epath, "must be a table, e.g. {kind = 'amin-ang', rise = 2, "
+                             "plateau_end = 10, decay = 0.25}")
+            else:
+                check_unknown_keys(p, epath, env, ENVELOPE_KEYS)
+                if env.get("kind", "amin-ang") not in ENVELOPES:
+                    p.add(epath + ("kind",), f"unknown envelope {env.get('kind')!r}; one of "
+                                             f"{', '.join(map(repr, ENVELOPES))}")
+                else:
+                    clean = {k: v for k, v in env.items() if k in ENVELOPE_KEYS}
+                    try:
+                        Envelope(**({"kind": "amin-ang"} | clean))
+                        out["envelope"] = clean
+                    except (TypeError, ValueError) as exc:
+                        p.add(epath, str(exc))
+        if len(p.items) == n_before:
+            try:
+                KanaiTajimi(s0=out.get("s0", 1.0), duration=out.get("duration", 30.0),
+                            dt=out.get("dt", dt), seed=out.get("seed", 0))
+            except ValueError as exc:
+                p.add(path, str(exc))
+    return out if len(p.items) == n_before else None

@@ -1,0 +1,41 @@
+"""Chunks of a study: cases grouped by system order, one result file each.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    key: str
+    order: int
+    dt: float
+    keys: tuple[str, ...]
+    systems: tuple[int, ...]  # index into the order's system stack
+    records: tuple[int, ...]
+
+
+def _chunk_name(keys: Sequence[str]) -> str:
+    h = hashlib.sha256("\n".join(keys).encode()).hexdigest()[:16]
+    return f"chunk-{h}"
+
+
+def plan_chunks(cases: list[tuple[str, int, int, int, int]], chunk_cases: int,
+          dt: float) -> list[ChunkTask]:
+    """Chunks of (key, order, system, record, length) cases, one order and length each."""
+    groups: dict[tuple[int, int], list] = {}
+    for key, order, system, rec, length in cases:
+        groups.setdefault((order, length), []).append((system, rec, key))
+    tasks = []
+    for (order, _length), items in sorted(groups.items()):
+        items.sort()
+        for start in range(0, len(items), chunk_cases):
+            part = items[start:start + chunk_cases]
+            keys = tuple(k for _, _, k in part)
+            tasks.append(ChunkTask(key=_chunk_name(keys), order=order, dt=dt, keys=keys,
+                               systems=tuple(s for s, _, _ in part),
+                               records=tuple(r for _, r, _ in part)))
+    return tasks

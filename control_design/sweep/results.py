@@ -1,0 +1,116 @@
+"""Study results: Parquet chunk files, the results table, CSV and summary outputs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import StudyError
+from ..files import atomic_file
+from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
+from ..plotting.sweep import summary_plot
+from .spec import Study
+
+__all__ = ['read_results']
+
+
+
+
+
+def write_parquet(table, path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    with atomic_file(path) as tmp:
+        pq.write_table(table, tmp)
+
+
+def read_chunks(folder: Path, wanted: set[str]) -> dict[str, dict]:
+    """Rows of the finished chunks whose case keys are in ``wanted``."""
+    import pyarrow.parquet as pq
+
+    found: dict[str, dict] = {}
+    if not folder.is_dir():
+        return found
+    for f in sorted(folder.glob("chunk-*.parquet")):
+        try:
+            t = pq.read_table(f)
+        except Exception as exc:  # a foreign or damaged file: say which
+            raise StudyError([f"{f}: unreadable result chunk ({exc}); delete it to "
+                              f"recompute its cases"]) from None
+        if "case_key" not in t.column_names or any(
+                k not in t.column_names for k in GRID_METRIC_KEYS):
+            continue  # another results version: its keys cannot match anyway
+        keys = t.column("case_key").to_pylist()
+        cols = {k: t.column(k).to_numpy(zero_copy_only=False) for k in GRID_METRIC_KEYS}
+        for i, key in enumerate(keys):
+            if key in wanted and key not in found:
+                found[key] = {k: float(cols[k][i]) for k in GRID_METRIC_KEYS}
+    return found
+
+
+def results_table(study, points, records, case_rows, base_keys, done, radius, stable,
+                   point_loop):
+    import pyarrow as pa
+
+    n = len(case_rows)
+    ip = np.array([c[1] for c in case_rows], dtype=int)
+    ir = np.array([c[2] for c in case_rows], dtype=int)
+    cols: dict[str, object] = {"case_key": pa.array([c[0] for c in case_rows], pa.string())}
+    pt_cols = {
+        "r_paper": [p.r_paper for p in points], "r_si": [p.r_si for p in points],
+        "alpha": [p.alpha for p in points], "mass_kg": [p.mass for p in points],
+        "delay_s": [p.delay for p in points], "coupling": [p.coupling for p in points],
+        "law": [p.law for p in points],
+    }
+    for key, values in pt_cols.items():
+        cols[key] = pa.array([values[i] for i in ip])
+    cols["feedback"] = pa.array([study.feedback] * n, pa.string())
+    cols["evaluation"] = pa.array([study.evaluation] * n, pa.string())
+    cols["dt_s"] = pa.array(np.full(n, study.dt))
+    cols["spectral_radius"] = pa.array(np.array([radius[point_loop[i]] for i in ip]))
+    cols["stable"] = pa.array([stable[point_loop[i]] for i in ip], pa.bool_())
+    cols["record_index"] = pa.array(ir)
+    cols["record_name"] = pa.array([records[i].motion.name for i in ir], pa.string())
+    cols["record_source"] = pa.array([records[i].source for i in ir], pa.string())
+    cols["record_id"] = pa.array([records[i].record_id for i in ir], pa.string())
+    cols["record_pga_m_s2"] = pa.array(np.array([records[i].motion.pga for i in ir]))
+    cols["record_duration_s"] = pa.array(np.array([records[i].motion.duration for i in ir]))
+    nan_row = dict.fromkeys(GRID_METRIC_KEYS, float("nan"))
+    rows = [done.get(c[0], nan_row) for c in case_rows]
+    base = [done[base_keys[i]] for i in ir]
+    for key in study.metrics:
+        cols[key] = pa.array(np.array([r[key] for r in rows]))
+    for key in study.metrics:
+        if key in STRUCTURE_KEYS:
+            cols[f"uncontrolled_{key}"] = pa.array(np.array([b[key] for b in base]))
+    for key in study.metrics:
+        if key in STRUCTURE_KEYS:
+            c = np.array([r[key] for r in rows])
+            u = np.array([b[key] for b in base])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                red = np.where(u != 0, 1.0 - c / u, np.nan)
+            cols[f"reduction_{key}"] = pa.array(red)
+    return pa.table(cols)
+
+
+def write_outputs(study: Study, out: Path, table, plot: bool) -> dict:
+    import pyarrow.csv as pcsv
+
+    files = {"parquet": out / "results.parquet", "csv": out / "results.csv"}
+    write_parquet(table, files["parquet"])
+    with atomic_file(files["csv"]) as tmp:
+        pcsv.write_csv(table, tmp)
+    if plot:
+        files["summary"] = out / "summary.png"
+        with atomic_file(files["summary"]) as tmp:
+            summary_plot(table, tmp, title=study.name)
+    return files
+
+
+def read_results(out):
+    """The results table of a study output folder (``pyarrow.Table``)."""
+    import pyarrow.parquet as pq
+
+    return pq.read_table(Path(out) / "results.parquet")

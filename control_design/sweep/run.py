@@ -1,0 +1,250 @@
+"""Running a study: plan the chunks, run them in process or on Dask, write the results.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import StudyError
+from ..files import atomic_file
+from ..gain import design_controller
+from ..lifted import UNSTABLE_RADIUS, lifted_operators
+from ..loops import LoopSystem, loop_system, stack_systems
+from ..metrics import GRID_METRIC_KEYS, case_metrics
+from ..model import HPAMDModel
+from .plan import ChunkTask, plan_chunks
+from .results import (
+    read_chunks,
+    results_table,
+    write_outputs,
+    write_parquet,
+)
+from .schedulers import (
+    DEFAULT_CONNECT_TIMEOUT,
+    check_scheduler,
+    dask_client,
+    run_tasks,
+    single_threaded_blas,
+)
+from .spec import RESULTS_VERSION, Study
+
+__all__ = ['StudyResult', 'run_study']
+
+
+
+# --- running --------------------------------------------------------------------
+
+@dataclass
+class StudyResult:
+    """What :func:`run_study` did.
+
+    Attributes
+    ----------
+    table : pyarrow.Table
+        The tidy results (one row per design × record case).
+    out : Path
+    n_cases : int
+        Controlled cases (rows).
+    n_computed, n_reused : int
+        Cases (controlled and uncontrolled baselines) computed in this run and
+        found in ``OUT/chunks``.
+    elapsed : float
+        Wall time of the case computations (s).
+    files : dict
+        ``name -> Path`` of the outputs.
+    """
+
+    table: object
+    out: Path
+    n_cases: int
+    n_computed: int
+    n_reused: int
+    elapsed: float
+    files: dict
+
+    @property
+    def cases_per_second(self) -> float:
+        return self.n_computed / self.elapsed if self.elapsed > 0 else float("nan")
+
+
+def _run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
+    """Worker side: the metrics of one chunk (module level, so Dask can ship it)."""
+
+    stack = systems[task.order]
+    used, local = np.unique(np.asarray(task.systems), return_inverse=True)
+    sub = {k: v[used] for k, v in stack.items()}
+    W = np.stack([records[i] for i in task.records])
+    with single_threaded_blas():
+        ops = lifted_operators(sub["A"], sub["F1"], sub["F0"])
+        metrics = case_metrics(sub, local, W, task.dt, ops=ops)
+    return {"case_key": list(task.keys), **metrics}
+
+
+def run_study(
+    study: Study,
+    out,
+    scheduler: str = "local",
+    workers: int | None = None,
+    progress: bool = True,
+    connect_timeout: float | None = None,
+    on_chunk: Callable[[int], None] | None = None,
+    plot: bool = True,
+) -> StudyResult:
+    """Run a study (resumably) and write its results.
+
+    Parameters
+    ----------
+    study : Study
+    out : path-like
+        Output folder; ``out/chunks`` keeps finished cases, so a rerun with the
+        same folder only computes what is missing.
+    scheduler : str
+        ``"local"`` (in-process, default), ``"processes"`` (a LocalCluster) or
+        a Dask scheduler address.
+    workers : int, optional
+        Worker processes for ``"processes"`` (default 2).
+    progress : bool
+        Show a tqdm bar (cases done, rate, time left) on stderr.
+    connect_timeout : float, optional
+        Seconds to wait for a scheduler address (default
+        :data:`control_design.sweep.schedulers.DEFAULT_CONNECT_TIMEOUT`).
+    on_chunk : callable, optional
+        Called with the number of chunks written so far after each one.
+    plot : bool
+        Write ``summary.png``.
+
+    Returns
+    -------
+    StudyResult
+
+    Raises
+    ------
+    StudyError
+        Bad records (before anything is written).
+    control_design.sweep.schedulers.SchedulerError
+        An unreachable scheduler (before anything is written).
+    """
+    from tqdm.auto import tqdm
+
+
+    scheduler = check_scheduler(scheduler)
+    out = Path(out)
+    records = study.load_records()
+    points = study.design_points()
+
+    # Designs once per (α, m_a, coupling, R); loops once per design and delay.
+    designs: dict[tuple, object] = {}
+    for pt in points:
+        if pt.design_key not in designs:
+            model = HPAMDModel(alpha=pt.alpha, mass=pt.mass, coupling=pt.coupling)
+            designs[pt.design_key] = design_controller(
+                model, r=pt.r_si, dt=study.dt, feedback=study.feedback, lam=study.lam,
+                tol=study.tol)
+    loops: list[LoopSystem] = []
+    loop_index: dict[tuple, int] = {}
+    point_loop: list[int] = []
+    for pt in points:
+        k = (pt.design_key, pt.delay, pt.law)
+        if k not in loop_index:
+            loop_index[k] = len(loops)
+            loops.append(loop_system(designs[pt.design_key], study.evaluation, pt.delay,
+                                     pt.law))
+        point_loop.append(loop_index[k])
+    baseline = len(loops)
+    loops.append(loop_system(None, study.evaluation, model=HPAMDModel(), dt=study.dt))
+    # Stability as in control_design.metrics: spectral radius <= UNSTABLE_RADIUS
+    # (the AMD's rigid-body pole is at z = 1); the bare frame is stable.
+    radius = [float(np.max(np.abs(np.linalg.eigvals(s.A)))) if s.controlled else 1.0
+              for s in loops]
+    stable = [r <= UNSTABLE_RADIUS for r in radius]
+
+    # Stacks per state dimension, and every case's key.
+    by_order: dict[int, list[int]] = {}
+    for i, s in enumerate(loops):
+        by_order.setdefault(s.order, []).append(i)
+    position = {i: (order, j) for order, idx in by_order.items() for j, i in enumerate(idx)}
+    stacks = {}
+    for order, idx in by_order.items():
+        stacks[order] = stack_systems([loops[i] for i in idx])
+    case_rows = []  # (key, point index or None, record index)
+    for ip, pt in enumerate(points):
+        for ir, rec in enumerate(records):
+            case_rows.append((study.case_key(pt, rec), ip, ir))
+    base_keys = [study.case_key(None, rec) for rec in records]
+    # Unstable loops diverge: their cases are not run and their metrics are NaN.
+    all_cases = [(k, point_loop[ip], ir) for k, ip, ir in case_rows
+                 if stable[point_loop[ip]]]
+    all_cases += [(k, baseline, ir) for ir, k in enumerate(base_keys)]
+    wanted = {k for k, _, _ in all_cases}
+    if len({c[0] for c in case_rows} | set(base_keys)) != len(case_rows) + len(base_keys):
+        raise StudyError(["the study repeats a case (the same design point and record "
+                          "twice: check the grid and the records)"], study.source)
+
+    # Connect before writing anything: an unreachable scheduler leaves no trace.
+    timeout = DEFAULT_CONNECT_TIMEOUT if connect_timeout is None else connect_timeout
+    with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client:
+        chunk_dir = out / "chunks"
+        done = read_chunks(chunk_dir, wanted)
+        n_reused = len(done)
+        todo = []
+        for key, sys_i, rec_i in all_cases:
+            if key not in done:
+                order, j = position[sys_i]
+                todo.append((key, order, j, rec_i, records[rec_i].motion.n_samples))
+        tasks = plan_chunks(todo, study.chunk_cases, study.dt)
+        chunk_dir.mkdir(parents=True, exist_ok=True)
+        bar = tqdm(total=len(all_cases), initial=n_reused, unit="case",
+                   desc=study.name, disable=not progress, dynamic_ncols=True)
+        written = 0
+
+        def on_result(task: ChunkTask, result: dict) -> None:
+            nonlocal written
+            import pyarrow as pa
+
+            table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
+                              **{k: pa.array(result[k], pa.float64())
+                                 for k in GRID_METRIC_KEYS}})
+            write_parquet(table, chunk_dir / f"{task.key}.parquet")
+            for i, key in enumerate(result["case_key"]):
+                done[key] = {k: float(result[k][i]) for k in GRID_METRIC_KEYS}
+            bar.update(len(task.keys))
+            written += 1
+            if on_chunk is not None:
+                on_chunk(written)
+
+        t0 = time.perf_counter()
+        try:
+            run_tasks(client, _run_chunk, tasks,
+                      shared={"systems": stacks,
+                              "records": [r.motion.accel for r in records]},
+                      on_result=on_result)
+        finally:
+            bar.close()
+        elapsed = time.perf_counter() - t0
+
+    table = results_table(study, points, records, case_rows, base_keys, done, radius,
+                           stable, point_loop)
+    files = write_outputs(study, out, table, plot)
+    manifest = {
+        "study": study.name, "source": study.source, "results_version": RESULTS_VERSION,
+        "cases": len(case_rows), "design_points": len(points), "records": len(records),
+        "designs_computed": len(designs), "computed": len(todo), "reused": n_reused,
+        "unstable_design_points": sum(not stable[i] for i in point_loop),
+        "chunks_run": len(tasks), "elapsed_s": elapsed,
+        "cases_per_s": len(todo) / elapsed if elapsed > 0 and todo else None,
+        "scheduler": scheduler if "://" not in scheduler else "address",
+        "evaluation": study.evaluation, "dt": study.dt, "feedback": study.feedback,
+        "metrics": list(study.metrics), "columns": table.column_names,
+        "files": {k: v.name for k, v in files.items()},
+    }
+    files["manifest"] = out / "study.json"
+    with atomic_file(files["manifest"]) as tmp:
+        tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    return StudyResult(table=table, out=out, n_cases=len(case_rows), n_computed=len(todo),
+                       n_reused=n_reused, elapsed=elapsed, files=files)

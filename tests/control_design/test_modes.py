@@ -1,0 +1,137 @@
+"""Closed loops (eqs. 19-22) and modal identification."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg
+from helpers import match_poles
+
+from control_design import (
+    EVALUATIONS,
+    HPAMDModel,
+    closed_loop_matrix,
+    closed_loop_modes,
+    closed_loop_statespace,
+    design_controller,
+    foh_closed_loop,
+    foh_matrices,
+    modal_analysis,
+)
+
+
+@pytest.mark.parametrize("evaluation", EVALUATIONS)
+@pytest.mark.parametrize("feedback", ["output", "state"])
+@pytest.mark.parametrize("alpha", [1, 2, 4])
+def test_against_python_control_interconnection(alpha, feedback, evaluation):
+    # 1e-9 on poles: our A_u / A_z / A_c + B_c G D against
+    # control.sample_system + control.feedback (an independent realisation).
+    r = {1: 1e-5, 2: 1e-6, 4: 6e-7}[alpha]
+    for coupling in ("paper", "momentum"):
+        d = design_controller(HPAMDModel(alpha=alpha, coupling=coupling), r_paper=r,
+                              feedback=feedback)
+        ours = np.linalg.eigvals(closed_loop_matrix(d, evaluation))
+        ref = closed_loop_statespace(d, evaluation).poles()
+        assert match_poles(ours, ref) <= 1e-9
+
+
+def test_eq19_matrices_against_direct_recursion(paper_designs):
+    # Eq. (19) against eq. (3) + eq. (12) solved step by step: at each step
+    # u[k] solves u = G D (A z[k-1] + B1 u + B0 u[k-1] + Φ E_c w[k] + ...).
+    d = paper_designs[4]
+    m, f = d.model, d.foh
+    Au, E1, E0 = foh_closed_loop(d)
+    B1, B0 = f.input_matrices(m.Bc)
+    W1, W0 = f.input_matrices(m.Ec)
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=50)
+    z_a = z_b = np.zeros(12)
+    u_prev = 0.0
+    GD = d.state_gain[0]
+    for k in range(1, 50):
+        z_a = Au @ z_a + E1[:, 0] * w[k] + E0[:, 0] * w[k - 1]
+        s = f.A @ z_b + B0[:, 0] * u_prev + W1[:, 0] * w[k] + W0[:, 0] * w[k - 1]
+        u = GD @ s / (1 - GD @ B1[:, 0])  # scalar implicit equation
+        z_b = s + B1[:, 0] * u
+        u_prev = u
+    np.testing.assert_allclose(z_a, z_b, rtol=1e-10, atol=1e-12 * np.max(np.abs(z_b)))
+
+
+def test_sampled_evaluations_tend_to_continuous():
+    # The same gain, re-evaluated with a tiny Δt, approaches the continuous loop.
+    d = design_controller(HPAMDModel(alpha=4), r_paper=6e-7)
+    cont = closed_loop_modes(d, "continuous")
+    small = 1e-5
+    d_small = dataclasses.replace(d, dt=small, foh=foh_matrices(d.model.Ac, small))
+    for ev in ("foh", "zoh"):
+        modal = closed_loop_modes(d_small, ev)
+        np.testing.assert_allclose(modal.frequencies_hz, cont.frequencies_hz, rtol=2e-3)
+        np.testing.assert_allclose(modal.damping_ratios, cont.damping_ratios, atol=2e-3)
+
+
+def test_rigid_body_pole_reported_apart(paper_designs):
+    for d in paper_designs.values():
+        for ev in EVALUATIONS:
+            modal = closed_loop_modes(d, ev)
+            assert len(modal.modes) == 5
+            assert len(modal.rigid_body) == 1
+            assert len(modal.extra) == 1  # the AMD velocity's real pole
+            assert modal.stable
+
+
+def _diagonal_system(freqs, zetas, amd_c=50.0, ma=400.0):
+    # 6 uncoupled DOFs: an AMD with a damper and no spring, 5 oscillators.
+    masses = np.array([ma, 800, 820, 830, 840, 850.0])
+    w = 2 * np.pi * np.asarray(freqs)
+    k = np.concatenate([[0.0], masses[1:] * w**2])
+    c = np.concatenate([[amd_c], 2 * np.asarray(zetas) * masses[1:] * w])
+    Ac = np.block([[np.zeros((6, 6)), np.eye(6)],
+                   [-np.diag(k / masses), -np.diag(c / masses)]])
+    return Ac, masses
+
+
+def test_modal_identification_closed_form():
+    freqs, zetas = [1.5, 7.9, 16.4, 20.2, 26.9], [0.28, 0.21, 0.13, 0.06, 0.06]
+    Ac, masses = _diagonal_system(freqs, zetas)
+    for dt in (None, 0.01):
+        A = Ac if dt is None else scipy.linalg.expm(Ac * dt)
+        modal = modal_analysis(A, dt, masses)
+        np.testing.assert_allclose(modal.frequencies_hz, freqs, rtol=1e-10)
+        np.testing.assert_allclose(modal.damping_ratios, zetas, rtol=1e-10)
+        assert len(modal.rigid_body) == 1
+        assert len(modal.extra) == 1
+        assert modal.extra[0].s.real == pytest.approx(-50.0 / 400.0, rel=1e-9)
+
+
+def test_negative_real_pole_is_not_a_mode():
+    # A real z < 0 has Im(ln z) = π/Δt; it must not displace a structural pair.
+    freqs, zetas = [1.5, 7.9, 16.4, 20.2, 26.9], [0.28, 0.21, 0.13, 0.06, 0.06]
+    Ac, masses = _diagonal_system(freqs, zetas)
+    A = scipy.linalg.expm(Ac * 0.01)
+    A[6, :] = 0.0
+    A[6, 6] = -0.3
+    modal = modal_analysis(A, 0.01, masses)
+    np.testing.assert_allclose(modal.frequencies_hz, freqs, rtol=1e-10)
+    assert [abs(m.z) for m in modal.extra] == [pytest.approx(0.3)]
+
+
+def test_aliasing_above_nyquist_is_visible():
+    # At Δt = 0.02 s the 27.02 Hz mode is above the 25 Hz Nyquist frequency
+    # and its pole s = σ + iω appears at σ + i(ω - 2π/Δt), about 23 Hz,
+    # which is how the Δt study shows it.
+    freqs, zetas = [2.77, 9.75, 17.82, 20.55, 27.02], [0.0035, 0.0073, 0.018, 0.05, 0.05]
+    Ac, masses = _diagonal_system(freqs, zetas)
+    modal = modal_analysis(scipy.linalg.expm(Ac * 0.02), 0.02, masses)
+    w = 2 * np.pi * 27.02
+    sigma, w_alias = -0.05 * w, w * np.sqrt(1 - 0.05**2) - 2 * np.pi / 0.02
+    assert modal.frequencies_hz[4] == pytest.approx(np.hypot(sigma, w_alias) / (2 * np.pi),
+                                                    rel=1e-9)
+
+
+def test_unstable_loop_reported():
+    d = design_controller(HPAMDModel(alpha=4), r_paper=6e-7)
+    bad = dataclasses.replace(d, gain=-d.gain)  # positive velocity feedback
+    modal = closed_loop_modes(bad, "zoh")
+    assert not modal.stable
+    assert modal.spectral_radius > 1.0
+    assert modal.as_dict()["stable"] is False

@@ -1,0 +1,71 @@
+"""The package layout's rules (docs/ARCHITECTURE.md), checked on the source."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCES = sorted(p for pkg in ("control_design", "hpamd_fmu") for p in (ROOT / pkg).rglob("*.py"))
+
+#: Longest module (lines), from the style rules.
+MAX_MODULE_LINES = 500
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path):
+    """(absolute module, imported names, node) of every ``from ... import``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = _module_name(path).split(".")
+    if path.name != "__init__.py":
+        package = package[:-1]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            yield module, [a.name for a in node.names], node
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                yield a.name, [], node
+
+
+def test_the_sources_were_found():
+    # Independent count: the two packages hold dozens of modules, not none.
+    assert len(SOURCES) > 40
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_module_size(path):
+    assert len(path.read_text(encoding="utf-8").splitlines()) <= MAX_MODULE_LINES
+
+
+def test_control_design_never_imports_hpamd_fmu():
+    offenders = [f"{p.relative_to(ROOT)}:{node.lineno}"
+                 for p in SOURCES if _module_name(p).startswith("control_design")
+                 for module, _, node in _imports(p) if module.split(".")[0] == "hpamd_fmu"]
+    assert offenders == []
+
+
+def test_no_private_name_imported_across_modules():
+    offenders = [f"{p.relative_to(ROOT)}:{node.lineno}: {module}.{name}"
+                 for p in SOURCES for module, names, node in _imports(p)
+                 if module.split(".")[0] in ("control_design", "hpamd_fmu")
+                 for name in names if name.startswith("_") and name != "__version__"]
+    assert offenders == []
+
+
+def test_no_module_imported_by_name_string():
+    offenders = [f"{p.relative_to(ROOT)}:{node.lineno}"
+                 for p in SOURCES for node in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
+                 if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                 and node.func.attr == "import_module"]
+    assert offenders == []

@@ -1,31 +1,42 @@
 """Build the controller and structure FMUs from a design (``hpamd fmu build``).
 
-Each FMU is built by pythonfmu from its template script
-(:mod:`hpamd_fmu.controller`, :mod:`hpamd_fmu.structure`), written under a
-module name that contains a hash of its content: pythonfmu imports every
-FMU's script into the host's one Python process by module name, so two FMUs
-with the same script name would silently share code (and start values).
+Two kinds of FMU with the same variables, units, start values and model
+structure (:mod:`hpamd_fmu.variables`, one writer:
+:func:`hpamd_fmu.model_description.model_description`):
 
-pythonfmu 0.7's model description lacks ``ModelStructure/InitialUnknowns``,
-units and round-trip start values; :func:`complete_model_description` adds
-them (so that ``fmpy.validation.validate_fmu`` reports no problem), and the
-FMU is written completely or not at all.
+* ``"native"`` (the default): the C core and FMI 2.0 layer of
+  ``hpamd_fmu/c``, compiled for every platform by :mod:`hpamd_fmu.native`;
+  no Python in the host;
+* ``"python"``: pythonfmu slaves (:mod:`hpamd_fmu.controller`,
+  :mod:`hpamd_fmu.structure`), which run inside the host's Python.
+
+Parameters reach both kinds through ``resources/hpamd_parameters.txt``
+(:mod:`hpamd_fmu.resource`), written here: the scripts and binaries are the
+same for every design.  A pythonfmu script is shipped under a module name
+that contains a hash of its content: pythonfmu imports every FMU's script
+into the host's one Python process by module name, so two toolbox versions'
+scripts must not share a name.
+
+The GUID is a hash of the build inputs (model, kind, parameter file, code):
+the same inputs give the same GUID.  Every FMU is written completely or not
+at all.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
-import re
+import html
 import sys
 import tempfile
+import uuid
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
 
+import control_design as cd
 from control_design._io import atomic_file
 from control_design.constants import (
     ACTUATOR_CAPACITY_KGF,
@@ -37,10 +48,14 @@ from control_design.gain import GainDesign
 
 from . import controller as _controller_template
 from . import structure as _structure_template
+from .model_description import model_description
+from .resource import RESOURCE_FILE, format_parameter_file
+from .variables import COMMAND_GAINS, CONTROLLER_PARAMETERS, variables_of
 
 __all__ = ["BuiltFMUs", "build_fmus", "build_controller_fmu", "build_structure_fmu",
-           "complete_model_description", "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP",
-           "DEFAULT_DELAY", "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError"]
+           "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP", "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS",
+           "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError", "structure_data",
+           "structure_resource", "check_structure_plant", "stable_guid"]
 
 CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
@@ -50,12 +65,9 @@ DEFAULT_FORCE_LIMIT: float = kgf_to_newton(ACTUATOR_CAPACITY_KGF)
 DEFAULT_STEP: float = 0.001
 DEFAULT_DELAY: float = DEFAULT_COSIM_DELAY
 
-#: FMI 2.0 base-unit exponents of the units the FMUs use.
-_BASE_UNITS = {
-    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "s": {"s": 1},
-    "kg": {"kg": 1}, "1": {},
-}
+#: The kinds of FMU, the default first (docs/FMU.md, "Which kind").
+KINDS = ("native", "python")
+DEFAULT_KIND = "native"
 
 #: Largest relative difference allowed between the FMU's plant assembly and
 #: control_design's (both do the same floating-point operations: 0 expected).
@@ -83,115 +95,176 @@ class BuiltFMUs:
     command_gains: tuple[float, ...] = (0.0,) * 4
     end_stops: bool = False
     stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M
+    kind: str = DEFAULT_KIND
+    notes: tuple[str, ...] = field(default=())
 
 
-def complete_model_description(xml_bytes: bytes, units: dict[str, str],
-                               exact_starts: dict[str, float] | None = None) -> bytes:
-    """Add units, ``InitialUnknowns`` and round-trip start values to a model description.
-
-    Parameters
-    ----------
-    xml_bytes : bytes
-        ``modelDescription.xml`` as written by pythonfmu.
-    units : dict
-        Variable name -> unit name (one of the keys of ``_BASE_UNITS``).
-    exact_starts : dict, optional
-        Variable name -> float start value, written with ``repr`` (17
-        significant digits, exact) instead of pythonfmu's 16.
-    """
-    root = ET.fromstring(xml_bytes)
-    used = sorted({u for u in units.values()})
-    defs = ET.Element("UnitDefinitions")
-    for name in used:
-        unit = ET.SubElement(defs, "Unit", name=name)
-        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in _BASE_UNITS[name].items()})
-    cosim = root.find("CoSimulation")
-    root.insert(list(root).index(cosim) + 1, defs)
-    variables = root.find("ModelVariables")
-    initial_unknowns = []
-    for index, sv in enumerate(variables.findall("ScalarVariable"), 1):
-        name = sv.get("name")
-        real = sv.find("Real")
-        if real is not None and name in units:
-            real.set("unit", units[name])
-        if real is not None and exact_starts and name in exact_starts:
-            real.set("start", _xml_double(exact_starts[name]))
-        causality = sv.get("causality", "local")
-        initial = sv.get("initial")
-        if causality == "output" and initial in (None, "approx", "calculated"):
-            initial_unknowns.append(index)
-    structure = root.find("ModelStructure")
-    if initial_unknowns and structure.find("InitialUnknowns") is None:
-        node = ET.SubElement(structure, "InitialUnknowns")
-        for index in initial_unknowns:
-            # No dependencies attribute: an output's initial value may depend on
-            # every input and parameter (FMI 2.0, section 2.2.8).
-            ET.SubElement(node, "Unknown", index=str(index))
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-
-
-def _xml_double(value) -> str:
-    """``repr`` (17 digits, exact) in xs:double's spelling: ``INF``, not ``inf``."""
-    value = float(value)
-    if np.isinf(value):
-        return "INF" if value > 0 else "-INF"
-    return repr(value)
+def stable_guid(*parts: str) -> str:
+    """A GUID that is a hash of ``parts`` (the same build inputs, the same GUID)."""
+    digest = hashlib.sha256("\0".join(parts).encode()).digest()
+    return "{" + str(uuid.UUID(bytes=digest[:16], version=5)) + "}"
 
 
 def _content_hash(*parts: str) -> str:
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:12]
 
 
-def _replace_build_defaults(source: str, defaults: dict) -> str:
-    pattern = re.compile(r"^BUILD_DEFAULTS = .*$", re.MULTILINE)
-    if len(pattern.findall(source)) != 1:
-        raise BuildError("controller template: expected one BUILD_DEFAULTS line")
-    # float("inf") for an unlimited force: repr(inf) is not a Python literal.
-    body = ", ".join(f"{k!r}: " + (f"float({str(float(v))!r})" if not np.isfinite(float(v))
-                                    else repr(float(v))) for k, v in defaults.items())
-    line = "BUILD_DEFAULTS = {" + body + "}  # noqa: E501"
-    return pattern.sub(lambda _m: line, source)
+def _check_kind(kind: str) -> None:
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
 
 
-def _build_one(script_name: str, source: str, out: Path, units: dict, extra_files=(),
-               exact_starts=None, options=None) -> Path:
-    from pythonfmu import FmuBuilder
+def _documentation(model: str, kind: str, starts: dict, step: float) -> str:
+    rows = []
+    for v in variables_of(model):
+        start = starts.get(v.name, "0" if v.causality == "input" else "")
+        rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
+            v.name, v.causality, v.variability, v.unit or "", start, v.description))
+            + "</tr>")
+    runs = ("any FMI 2.0 co-simulation host: no Python needed (C, libc and libm only)"
+            if kind == "native" else
+            "a host with Python: pythonfmu FMUs run inside the host's Python interpreter")
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{model}</title></head>
+<body>
+<h1>{model}</h1>
+<p>Part of the HP-AMD toolbox (high-performance active mass driver of Wang, Lee and Chen).
+FMI 2.0 co-simulation; kind: {kind}; runs in {runs}.</p>
+<h2>Stepping</h2>
+<ul>
+<li>DefaultExperiment step: {step!r} s (the build's communication step).</li>
+<li>Inputs are held over each communication step; no output depends on an input of the
+same step (every output's <code>dependencies</code> is empty): a value computed from inputs
+set at t appears at t + h.</li>
+<li>HPAMDController: any step h that divides <code>sample_period</code> works, also one that
+changes during the run, as long as no step passes a sample instant; another step is refused
+with fmi2Error and a logged message naming both values.  The command of the sample at
+t<sub>k</sub> acts from the first communication point at least max(h, delay) later.</li>
+<li>HPAMDStructure: any positive finite step (exact zero-order hold for that step).</li>
+</ul>
+<h2>Errors</h2>
+<p>Bad parameters are refused at fmi2ExitInitializationMode with fmi2Error and a logged
+message naming each; a fixed parameter set after initialisation, a bad tunable value
+(kept at its last good value), a non-finite input, an unknown value reference and a
+corrupt or foreign serialized state are fmi2Error with a message (the pythonfmu kind logs
+the same messages but can only return fmi2Discard from doStep).  The force is always
+finite and within &plusmn;force_limit.</p>
+<h2>Variables</h2>
+<table border="1"><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th>
+<th>start</th><th>description</th></tr>
+{chr(10).join(rows)}
+</table>
+<p>Parameters come from <code>resources/{RESOURCE_FILE}</code>, written at build time.</p>
+</body></html>
+"""
 
+
+def _write_fmu(out: Path, files: dict[str, bytes]) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_file(out) as tmp_out, zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(files):
+            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, files[name])
+    return out
+
+
+def _build_description(model: str, c_files: list[str]) -> bytes:
+    root = ET.Element("fmiBuildDescription", fmiVersion="2.0")
+    conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
+    files = ET.SubElement(conf, "SourceFileSet", language="C99")
+    for name in c_files:
+        ET.SubElement(files, "SourceFile", name=name)
+    ET.SubElement(conf, "Library", name="m")
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
+           step: float, python_script=None, python_options=None, platforms=None):
+    """Write one FMU of ``kind``; returns (path, notes)."""
+    from . import native
+
+    notes: tuple = ()
+    body = format_parameter_file(model, resource_entries)
+    if kind == "native":
+        sources = native.c_sources(model)
+        code = "".join(f"{k}\0{v}" for k, v in sorted(sources.items()))
+    else:
+        code = python_script[1]
+    guid = stable_guid(model, kind, body, code)
+    resource = format_parameter_file(model, resource_entries, guid=guid)
+    files: dict[str, bytes] = {f"resources/{RESOURCE_FILE}": resource.encode(),
+                               "documentation/index.html":
+                                   _documentation(model, kind, starts, step).encode()}
+    if kind == "native":
+        try:
+            compiled = native.compile_binaries(model, platforms)
+        except native.NativeBuildError as exc:
+            raise BuildError(str(exc)) from None
+        notes = compiled.notes
+        c_files = [n for n in sources if n.endswith(".c")]
+        for name, text in sources.items():
+            files[f"sources/{name}"] = text.encode()
+        files["sources/buildDescription.xml"] = _build_description(model, c_files)
+        for folder, path in compiled.binaries.items():
+            files[f"binaries/{folder}/{path.name.split('.')[0]}{path.suffix}"] = (
+                path.read_bytes())
+        files["modelDescription.xml"] = model_description(
+            model, kind="native", guid=guid, starts=starts, step=step, source_files=c_files)
+    else:
+        raw = _pythonfmu_files(model, python_script, resource, python_options or {})
+        files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
+        _check_pythonfmu_variables(model, raw["modelDescription.xml"])
+        files["modelDescription.xml"] = model_description(
+            model, kind="python", guid=guid, starts=starts, step=step)
+    return _write_fmu(out, files), notes
+
+
+def _pythonfmu_files(model: str, script, resource: str, options: dict) -> dict[str, bytes]:
+    from pythonfmu import FmuBuilder
+
+    script_name, source = script
     with tempfile.TemporaryDirectory(prefix="hpamd_fmu_build_") as tmp:
         tmp = Path(tmp)
-        script = tmp / f"{script_name}.py"
-        script.write_text(source, encoding="utf-8")
-        files = []
-        for name, text in extra_files:
-            (tmp / name).write_text(text, encoding="utf-8")
-            files.append(tmp / name)
+        path = tmp / f"{script_name}.py"
+        path.write_text(source, encoding="utf-8")
+        (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
         raw = tmp / "raw.fmu"
         saved_path = list(sys.path)
         try:
-            FmuBuilder.build_FMU(script, dest=raw, project_files=files, **(options or {}))
+            FmuBuilder.build_FMU(path, dest=raw, project_files=[tmp / RESOURCE_FILE],
+                                 **options)
         finally:
             # pythonfmu imports the script into this process and leaves its folder
             # on sys.path; undo both so that loading the FMU later imports the copy
             # inside the FMU.
             sys.path[:] = saved_path
             sys.modules.pop(script_name, None)
-        with atomic_file(out) as tmp_out, zipfile.ZipFile(raw) as zin, \
-                zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = zin.read(item.filename)
-                if item.filename == "modelDescription.xml":
-                    data = complete_model_description(data, units, exact_starts)
-                zout.writestr(item, data)
-    return out
+        with zipfile.ZipFile(raw) as z:
+            return {item.filename: z.read(item.filename) for item in z.infolist()
+                    if not item.is_dir()}
+
+
+def _check_pythonfmu_variables(model: str, xml: bytes) -> None:
+    """pythonfmu registered the variables of :mod:`hpamd_fmu.variables`, in order."""
+    root = ET.fromstring(xml)
+    got = [(sv.get("name"), int(sv.get("valueReference")), sv.get("causality"),
+            sv.get("variability"), sv[0].tag) for sv in root.iter("ScalarVariable")]
+    want = [(v.name, v.value_reference, v.causality, v.variability, v.type)
+            for v in variables_of(model)]
+    if got != want:
+        raise BuildError(f"{model}: the pythonfmu script's variables differ from "
+                         f"hpamd_fmu.variables: {got} != {want}")
 
 
 def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFAULT_DELAY,
                          communication_step: float = DEFAULT_STEP,
                          force_limit: float = DEFAULT_FORCE_LIMIT,
-                         command_gains=()) -> Path:
+                         command_gains=(), kind: str = DEFAULT_KIND,
+                         platforms=None) -> Path:
     """Build ``HPAMDController.fmu`` with the given start values.
 
     Parameters
@@ -206,52 +279,84 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
         Saturation (N).
     command_gains : sequence of float
         K_1.. on the previous commands (delay-aware law), at most 4; the rest 0.
+    kind : {"native", "python"}
+    platforms : sequence of str, optional
+        Native kind: FMI binary folders (default: every one of
+        :data:`hpamd_fmu.native.PLATFORMS`).
     """
+    return _controller(out, gain, sample_period=sample_period, delay=delay,
+                       communication_step=communication_step, force_limit=force_limit,
+                       command_gains=command_gains, kind=kind, platforms=platforms)[0]
+
+
+def _controller(out, gain, *, sample_period, delay, communication_step, force_limit,
+                command_gains, kind, platforms):
+    _check_kind(kind)
     g = [float(x) for x in np.ravel(gain)]
     if len(g) != 2:
         raise ValueError(f"gain must have 2 entries (roof, AMD velocity), got {len(g)}")
-    names = _controller_template.COMMAND_GAINS
     cg = [float(x) for x in np.ravel(command_gains)]
-    if len(cg) > len(names):
-        raise ValueError(f"command_gains: at most {len(names)}, got {len(cg)}")
-    cg += [0.0] * (len(names) - len(cg))
+    if len(cg) > len(COMMAND_GAINS):
+        raise ValueError(f"command_gains: at most {len(COMMAND_GAINS)}, got {len(cg)}")
+    cg += [0.0] * (len(COMMAND_GAINS) - len(cg))
     problems = _controller_template.timing_problems(sample_period, delay, communication_step,
                                                     force_limit, g, cg)
     if problems:
         raise ValueError("; ".join(problems))
-    defaults = {"gain_roof_velocity": g[0], "gain_amd_velocity": g[1],
-                "sample_period": sample_period, "delay": delay,
-                "force_limit": force_limit, "communication_step": communication_step,
-                **dict(zip(names, cg, strict=True))}
-    template = Path(_controller_template.__file__).read_text(encoding="utf-8")
-    source = _replace_build_defaults(template, defaults)
-    name = f"hpamd_controller_{_content_hash(source)}"
-    return _build_one(name, source, Path(out), _controller_template.UNITS,
-                      exact_starts=defaults,
-                      options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True,
-                                   canHandleVariableCommunicationStepSize=False))
+    starts = {"gain_roof_velocity": g[0], "gain_amd_velocity": g[1],
+              "force_limit": float(force_limit), **dict(zip(COMMAND_GAINS, cg, strict=True)),
+              "sample_period": float(sample_period), "delay": float(delay),
+              "communication_step": float(communication_step)}
+    assert tuple(starts) == CONTROLLER_PARAMETERS
+    script = None
+    if kind == "python":
+        source = Path(_controller_template.__file__).read_text(encoding="utf-8")
+        script = (f"hpamd_controller_{_content_hash(source)}", source)
+    return _build(CONTROLLER_MODEL, kind, Path(out), starts, starts, communication_step,
+                  python_script=script, platforms=platforms,
+                  python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True))
 
 
 def structure_data(model, end_stops: bool = False,
                    stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> dict:
-    """The resource of the structure FMU: frame matrices and the build's plant.
+    """The frame's matrices and the build's plant, from an HPAMDModel.
 
-    Every number comes from :class:`control_design.model.HPAMDModel` (its
-    frame may be perturbed and carry a centring device: K_a, C_a).
+    Every number comes from :class:`control_design.HPAMDModel` (its frame may
+    be perturbed and carry a centring device: K_a, C_a).
     """
     return {
-        "format": 1,
-        "build": {"alpha": model.alpha, "mass": model.mass, "coupling": model.coupling,
-                  "end_stops": bool(end_stops), "stroke_limit": float(stroke_limit)},
-        "Ms": model.Ms.tolist(), "Cs": model.Cs.tolist(), "Ks": model.Ks.tolist(),
-        "amd_damping": model.amd_damping, "amd_stiffness": model.amd_stiffness,
-        "Ac": model.Ac.tolist(), "Bc": model.Bc.tolist(), "Ec": model.Ec.tolist(),
-        "state_names": list(model.state_names),
+        "alpha": float(model.alpha), "mass": float(model.mass), "coupling": model.coupling,
+        "end_stops": bool(end_stops), "stroke_limit": float(stroke_limit),
+        "Ms": model.Ms, "Cs": model.Cs, "Ks": model.Ks,
+        "amd_damping": float(model.amd_damping), "amd_stiffness": float(model.amd_stiffness),
+        "Ac": model.Ac, "Bc": model.Bc, "Ec": model.Ec,
     }
 
 
+def structure_resource(model, step: float, end_stops: bool = False,
+                       stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> dict:
+    """Entries of the structure's parameter file.
+
+    The frame (to assemble the plant for other ``alpha``, ``mass``,
+    ``coupling``), the build's plant and its exact hold over ``step``, by
+    :func:`control_design.zoh_matrices` (the one of
+    :func:`control_design.multirate.multirate_loop`).
+    """
+    data = structure_data(model, end_stops, stroke_limit)
+    Ad, BEd = cd.zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), step)
+    storeys = model.Ms.shape[0]
+    if storeys != 5:
+        raise BuildError(f"the structure FMU models 5 storeys, the model has {storeys}")
+    return {"storeys": float(storeys), "alpha": data["alpha"], "mass": data["mass"],
+            "coupling": data["coupling"], "end_stops": float(bool(end_stops)),
+            "stroke_limit": data["stroke_limit"], "Ms": data["Ms"], "Cs": data["Cs"],
+            "Ks": data["Ks"], "amd_damping": data["amd_damping"],
+            "amd_stiffness": data["amd_stiffness"], "Ac": data["Ac"], "Bc": data["Bc"],
+            "Ec": data["Ec"], "step": float(step), "Ad": Ad, "BEd": BEd}
+
+
 def check_structure_plant(model) -> None:
-    """Raise :class:`BuildError` unless the FMU's plant equals control_design's."""
+    """Raise :class:`BuildError` unless the FMU's plant assembly equals control_design's."""
     data = structure_data(model)
     mats = _structure_template.plant_matrices(data, model.alpha, model.mass, model.coupling)
     for name, ours, ref in zip(("Ac", "Bc", "Ec"), mats, (model.Ac, model.Bc, model.Ec),
@@ -263,31 +368,48 @@ def check_structure_plant(model) -> None:
                              f"relative difference {err:.3g}")
 
 
-def build_structure_fmu(out, model, *, end_stops: bool = False,
-                        stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> Path:
-    """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.model.HPAMDModel`.
+def build_structure_fmu(out, model, *, communication_step: float = DEFAULT_STEP,
+                        end_stops: bool = False,
+                        stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
+                        kind: str = DEFAULT_KIND, platforms=None) -> Path:
+    """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.HPAMDModel`.
 
-    ``end_stops``: the piston's end stops at ``±stroke_limit`` (m), the start
-    values of the FMU's parameters of the same names.
+    ``communication_step``: the build's step (DefaultExperiment; its hold is
+    shipped, others are computed by the FMU).  ``end_stops``: the piston's
+    end stops at ``±stroke_limit`` (m), the start values of the FMU's
+    parameters of the same names.
     """
+    return _structure(out, model, communication_step=communication_step,
+                      end_stops=end_stops, stroke_limit=stroke_limit, kind=kind,
+                      platforms=platforms)[0]
+
+
+def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind, platforms):
+    _check_kind(kind)
     if not (np.isfinite(stroke_limit) and stroke_limit > 0):
         raise ValueError(f"stroke_limit must be positive and finite, got {stroke_limit!r}")
+    if not (np.isfinite(communication_step) and communication_step > 0):
+        raise ValueError(f"communication_step must be positive and finite, got "
+                         f"{communication_step!r}")
     check_structure_plant(model)
-    data = json.dumps(structure_data(model, end_stops, stroke_limit))
-    template = Path(_structure_template.__file__).read_text(encoding="utf-8")
-    name = f"hpamd_structure_{_content_hash(template)}"
-    return _build_one(name, template, Path(out), _structure_template.UNITS,
-                      extra_files=[(_structure_template.DATA_FILE, data)],
-                      exact_starts={"alpha": model.alpha, "mass": model.mass,
-                                    "stroke_limit": float(stroke_limit)},
-                      options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True))
+    entries = structure_resource(model, communication_step, end_stops, stroke_limit)
+    starts = {"alpha": float(model.alpha), "mass": float(model.mass),
+              "coupling": model.coupling, "end_stops": bool(end_stops),
+              "stroke_limit": float(stroke_limit)}
+    script = None
+    if kind == "python":
+        source = Path(_structure_template.__file__).read_text(encoding="utf-8")
+        script = (f"hpamd_structure_{_content_hash(source)}", source)
+    return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, communication_step,
+                  python_script=script, platforms=platforms,
+                  python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True))
 
 
 def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
                communication_step: float = DEFAULT_STEP,
                force_limit: float = DEFAULT_FORCE_LIMIT, command_gains=(),
                end_stops: bool = False, stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
-               structure_model=None) -> BuiltFMUs:
+               structure_model=None, kind: str = DEFAULT_KIND, platforms=None) -> BuiltFMUs:
     """Build both FMUs for a design; the design's gains and Δt are the start values.
 
     Parameters
@@ -299,6 +421,10 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
     structure_model : HPAMDModel, optional
         The plant of the structure FMU when it is not the design's (a
         perturbed frame: the controller keeps the nominal gains).
+    kind : {"native", "python"}
+        Native C FMUs (default) or pythonfmu FMUs.
+    platforms : sequence of str, optional
+        Native kind: the binary folders to build (default all).
 
     Returns
     -------
@@ -311,13 +437,15 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
         raise ValueError(f"the controller FMU takes roof_velocity, amd_velocity; the design "
                          f"feeds back {design.outputs}")
     out = Path(out)
-    ctrl = build_controller_fmu(out / f"{CONTROLLER_MODEL}.fmu", design.gain.ravel(),
+    ctrl, notes_c = _controller(out / f"{CONTROLLER_MODEL}.fmu", design.gain.ravel(),
                                 sample_period=design.dt, delay=delay,
                                 communication_step=communication_step,
-                                force_limit=force_limit, command_gains=command_gains)
+                                force_limit=force_limit, command_gains=command_gains,
+                                kind=kind, platforms=platforms)
     plant = design.model if structure_model is None else structure_model
-    struct = build_structure_fmu(out / f"{STRUCTURE_MODEL}.fmu", plant, end_stops=end_stops,
-                                 stroke_limit=stroke_limit)
+    struct, notes_s = _structure(out / f"{STRUCTURE_MODEL}.fmu", plant,
+                                 communication_step=communication_step, end_stops=end_stops,
+                                 stroke_limit=stroke_limit, kind=kind, platforms=platforms)
     g = design.gain.ravel()
     cg = [float(x) for x in np.ravel(command_gains)]
     return BuiltFMUs(controller=ctrl, structure=struct, gain=(float(g[0]), float(g[1])),
@@ -326,4 +454,5 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
                      force_limit=float(force_limit), alpha=design.model.alpha,
                      mass=design.model.mass, coupling=design.model.coupling,
                      command_gains=tuple(cg + [0.0] * (4 - len(cg))),
-                     end_stops=bool(end_stops), stroke_limit=float(stroke_limit))
+                     end_stops=bool(end_stops), stroke_limit=float(stroke_limit), kind=kind,
+                     notes=tuple(dict.fromkeys(notes_c + notes_s)))

@@ -1,23 +1,24 @@
 """The HP-AMD controller as a pythonfmu slave: the sampled, delayed, saturated law.
 
-This file is the template of the controller FMU's script.  ``hpamd fmu build``
-writes a copy under a module name unique to its content
-(``hpamd_controller_<hash>.py``, see :mod:`hpamd_fmu.build`) with
-:data:`BUILD_DEFAULTS` replaced by the design's values, because pythonfmu
-loads every FMU's script into the host's one Python process by module name:
-two FMUs whose scripts share a name would silently run the same code.
+This file is the controller FMU's script (the pythonfmu kind; the native
+kind is the C code of ``hpamd_fmu/c``, with the same law, timing and
+messages).  ``hpamd fmu build --kind python`` ships it under a module name
+unique to its content (``hpamd_controller_<hash>.py``, see
+:mod:`hpamd_fmu.build`), because pythonfmu loads every FMU's script into the
+host's one Python process by module name; the parameters' start values come
+from the resource file ``hpamd_parameters.txt`` written by the build.
 
-Timing (see docs/FMU.md): with communication step h, sample period Δt = N·h
-and delay τ, the controller reads its inputs at the start of each
-``doStep(t_k, h)`` with ``t_k = k·Δt``, computes
-``c_k = sat(G·y_k + Σ_i K_i c_(k-i))`` (``K_i``: the command gains of the
-delay-aware law on its own previous commands; zero for the paper's law) and
-outputs it from the communication point ``t_k + d·h`` on, with
-``d = max(1, ⌈τ/h⌉)``: the earliest point at which a co-simulation master
-can read an output computed from inputs set at ``t_k`` is ``t_k + h`` (FMI 2.0
-co-simulation has no direct feedthrough).  The output holds the last
-command (zero-order hold); commands still in flight are part of the FMU
-state.
+Timing (see docs/FMU.md): with sample period Δt and delay τ, the controller
+reads its inputs at the start of the ``doStep`` from each sample instant
+``t_k = t_0 + k·Δt``, computes ``c_k = sat(G·y_k + Σ_i K_i c_(k-i))``
+(``K_i``: the command gains of the delay-aware law on its own previous
+commands; zero for the paper's law) and outputs it from the first
+communication point at least ``max(h, τ)`` after ``t_k`` on (FMI 2.0
+co-simulation has no direct feedthrough); with a constant step h that is
+``t_k + d·h``, ``d = max(1, ⌈τ/h⌉)``.  Any step h that divides Δt works,
+also one that changes during the run, as long as no step passes a sample
+instant.  The output holds the last command (zero-order hold); commands
+still in flight are part of the FMU state.
 
 The module needs no third-party package at run time besides pythonfmu, which
 pythonfmu embeds in the FMU.
@@ -26,15 +27,22 @@ pythonfmu embeds in the FMU.
 from __future__ import annotations
 
 import math
+import os
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
-__all__ = ["HPAMDController", "BUILD_DEFAULTS", "COMMAND_GAINS", "UNITS",
-           "timing_problems", "latency_steps"]
+__all__ = ["HPAMDController", "COMMAND_GAINS", "UNITS", "PARAMETER_FILE",
+           "timing_problems", "latency_steps", "read_parameter_file", "safe_command"]
 
-#: Start values of the parameters; ``hpamd fmu build`` replaces this line.
-BUILD_DEFAULTS = {"gain_roof_velocity": 0.0, "gain_amd_velocity": 0.0, "sample_period": 0.01, "delay": 0.001, "force_limit": 14709.975, "communication_step": 0.001, "command_gain_1": 0.0, "command_gain_2": 0.0, "command_gain_3": 0.0, "command_gain_4": 0.0}  # noqa: E501
+#: The resource file with the parameters' start values (hpamd_fmu.resource).
+PARAMETER_FILE = "hpamd_parameters.txt"
+
+#: The parameters, in value-reference order (hpamd_fmu.variables).
+PARAMETERS = ("gain_roof_velocity", "gain_amd_velocity", "force_limit", "command_gain_1",
+              "command_gain_2", "command_gain_3", "command_gain_4", "sample_period", "delay",
+              "communication_step")
+_FIXED = frozenset(("sample_period", "delay", "communication_step"))
 
 #: Command gains K_1..K_4 on the previous commands (delays up to 4 samples).
 COMMAND_GAINS = tuple(f"command_gain_{i}" for i in range(1, 5))
@@ -56,6 +64,48 @@ UNITS = {
 
 #: Relative tolerance on "h divides Δt" and on the host's communication times.
 _TIME_RTOL = 1e-9
+
+
+def read_parameter_file(path: str) -> dict:
+    """Name -> float(s) or word of a parameter file (hpamd_fmu.resource's format).
+
+    A copy of :func:`hpamd_fmu.resource.parse_parameter_file`, because the
+    FMU's script runs without the toolbox installed; a test checks both.
+    """
+    out = {}
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            if not line.strip() or line.startswith("#"):
+                continue
+            name, *values = line.split()
+            if name in ("model", "guid", "coupling"):
+                out[name] = values[0]
+            else:
+                out[name] = [float.fromhex(v) for v in values]
+    return out
+
+
+def safe_command(gains, values) -> float:
+    """``Σ g_i x_i`` without spurious overflow (as hpamd_common's safe_sum).
+
+    The plain sum first; when it is not finite, the terms are summed as
+    mantissas scaled to the largest exponent, so that the result is the
+    correctly signed huge value (or ±inf beyond the largest double).
+    """
+    terms = []
+    for g, x in zip(gains, values, strict=True):
+        mg, eg = math.frexp(g)
+        mx, ex = math.frexp(x)
+        if mg * mx != 0.0:
+            terms.append((mg * mx, eg + ex))
+    if not terms:
+        return 0.0
+    emax = max(e for _, e in terms)
+    s = sum(m * 2.0 ** (e - emax) if e - emax >= -1100 else 0.0 for m, e in terms)
+    try:
+        return math.ldexp(s, emax)
+    except OverflowError:
+        return math.copysign(math.inf, s)
 
 
 def latency_steps(delay: float, step: float) -> int:
@@ -123,18 +173,18 @@ class HPAMDController(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, value in BUILD_DEFAULTS.items():
-            setattr(self, name, float(value))
+        start = read_parameter_file(os.path.join(self.resources, PARAMETER_FILE))
+        for name in PARAMETERS:
+            setattr(self, name, float(start[name][0]))
         self.roof_velocity = 0.0
         self.amd_velocity = 0.0
         self.actuator_force = 0.0
         # Run state (not FMI variables; saved with the FMU state).
-        self._step_index = 0          # communication steps done since start_time
+        self._next_sample = 0         # k of the next sample instant t_0 + k·Δt
         self._start_time = 0.0
-        self._pending = []            # [[apply_at_step_index, command], ...] in order
+        self._time = 0.0              # the current communication point
+        self._pending = []            # [[sample_instant, command], ...] in order
         self._history = [0.0] * len(COMMAND_GAINS)  # c_(k-1), c_(k-2), ... (saturated)
-        self._ratio = 1               # N = sample_period / communication_step
-        self._latency = 1             # d of the module docstring
         self._initialized = False
         self._refusal = ""
 
@@ -161,11 +211,9 @@ class HPAMDController(Fmi2Slave):
         self.register_variable(Real("sample_period", description="controller "
                                     "sampling period Δt", **fixed))
         self.register_variable(Real("delay", description="delay τ from sampling to "
-                                    "actuation (effective: max(1, ceil(τ/h)) steps h)",
-                                    **fixed))
-        self.register_variable(Real("communication_step", description="the host's "
-                                    "communication step h; must divide sample_period",
-                                    **fixed))
+                                    "actuation", **fixed))
+        self.register_variable(Real("communication_step", description="the build's "
+                                    "communication step h", **fixed))
 
     # --- FMI life cycle ------------------------------------------------------
     def setup_experiment(self, start_time, *args):
@@ -187,65 +235,109 @@ class HPAMDController(Fmi2Slave):
                              + "; ".join(problems))
             self.log(self._refusal, Fmi2Status.error)
             return
-        self._ratio = round(self.sample_period / self.communication_step)
-        self._latency = latency_steps(self.delay, self.communication_step)
+        self._time = self._start_time
+        self._next_sample = 0
+        self._pending = []
+        self._history = [0.0] * len(COMMAND_GAINS)
         self._initialized = True
+
+    def _refuse(self, message):
+        self.log(f"HPAMDController: {message}", Fmi2Status.error)
+        return False
 
     def do_step(self, current_time, step_size):
         if not self._initialized:
-            self.log(self._refusal or "HPAMDController: doStep before initialisation",
-                     Fmi2Status.error)
-            return False
-        h = self.communication_step
-        if abs(step_size - h) > _TIME_RTOL * h:
-            self.log(f"HPAMDController: communication step {step_size!r} s differs from "
-                     f"the parameter communication_step {h!r} s", Fmi2Status.error)
-            return False
-        j = self._step_index
-        expected = self._start_time + j * h
-        if abs(current_time - expected) > 1e-6 * h:
-            self.log(f"HPAMDController: doStep at t = {current_time!r} s, expected "
-                     f"{expected!r} s (steps must follow each other)", Fmi2Status.error)
-            return False
+            return self._refuse(self._refusal[len("HPAMDController: "):] if self._refusal
+                                else "doStep before a successful initialisation")
+        t, h = float(current_time), float(step_size)
+        if not (math.isfinite(t) and math.isfinite(h) and h > 0):
+            return self._refuse(f"doStep(t = {t!r} s, h = {h!r} s): the time must be finite "
+                                "and the step positive and finite")
+        tol = 1e-6 * h
+        if abs(t - self._time) > tol:
+            return self._refuse(f"doStep at t = {t!r} s, expected {self._time!r} s (steps "
+                                "must follow each other)")
+        dt = self.sample_period
+        ratio = dt / h
+        k = math.floor(ratio + 0.5)
+        if k < 1 or abs(ratio - k) > _TIME_RTOL * max(1.0, ratio):
+            return self._refuse(f"communication step h = {h!r} s does not divide "
+                                f"sample_period {dt!r} s (ratio {ratio:.12g}): step refused")
+        ts = self._start_time + self._next_sample * dt
+        at_sample = abs(t - ts) <= tol
+        if not at_sample and t + h > ts + tol:
+            return self._refuse(f"the step from t = {t!r} s with h = {h!r} s passes the "
+                                f"sample instant {ts!r} s (sample_period {dt!r} s): step "
+                                "refused")
         y1, y2 = self.roof_velocity, self.amd_velocity
         # Checked at every step, sample instant or not: a host feeding NaN is
         # told at once, and the force is never NaN.
         if not (math.isfinite(y1) and math.isfinite(y2)):
-            self.log(f"HPAMDController: non-finite input at t = {current_time!r} s "
-                     f"(roof_velocity = {y1!r}, amd_velocity = {y2!r}); step "
-                     f"refused, actuator_force kept at {self.actuator_force!r} N",
-                     Fmi2Status.error)
-            return False
-        if j % self._ratio == 0:
-            u = self.gain_roof_velocity * y1 + self.gain_amd_velocity * y2
+            return self._refuse(f"non-finite input at t = {t!r} s (roof_velocity = {y1!r}, "
+                                f"amd_velocity = {y2!r}); step refused, actuator_force kept "
+                                f"at {self.actuator_force!r} N")
+        if at_sample:
             hist = self._history
+            u = self.gain_roof_velocity * y1 + self.gain_amd_velocity * y2
             u += (self.command_gain_1 * hist[0] + self.command_gain_2 * hist[1]
                   + self.command_gain_3 * hist[2] + self.command_gain_4 * hist[3])
+            if not math.isfinite(u):
+                u = safe_command((self.gain_roof_velocity, self.gain_amd_velocity,
+                                  self.command_gain_1, self.command_gain_2,
+                                  self.command_gain_3, self.command_gain_4),
+                                 (y1, y2, *hist))
             lim = self.force_limit
             u = lim if u > lim else (-lim if u < -lim else u)
+            if not math.isfinite(u):
+                return self._refuse(f"the command at t = {t!r} s overflows and force_limit "
+                                    "is inf: step discarded, actuator_force kept at "
+                                    f"{self.actuator_force!r} N")
             self._history = [u, hist[0], hist[1], hist[2]]
-            self._pending.append([j + self._latency, u])
-        j += 1
+            self._pending.append([ts, u])
+            self._next_sample += 1
+        self._time = t + h
         pending = self._pending
-        while pending and pending[0][0] <= j:
+        tau = self.delay - _TIME_RTOL * h
+        while pending and self._time - pending[0][0] >= tau:
             self.actuator_force = pending.pop(0)[1]
-        self._step_index = j
         return True
 
     def set_real(self, vrs, values):
         # Fast path for the two inputs (set every step by the host).
         if vrs == [0, 1]:
             self.roof_velocity, self.amd_velocity = values
-        else:
+            return
+        if not self._initialized:
             super().set_real(vrs, values)
+            return
+        # After initialisation: fixed parameters refused, tunable ones
+        # validated, the last good value kept.  pythonfmu 0.7 returns fmi2OK
+        # whatever a setter does (an exception would be fmi2Fatal), so the
+        # refusal is a logged error only (docs/FMU.md, pythonfmu's limits).
+        names = {v.value_reference: v.name for v in self.vars.values()}
+        for vr, value in zip(vrs, values, strict=True):
+            name = names.get(vr)
+            if name in _FIXED:
+                self.log(f"HPAMDController: {name} is a fixed parameter and cannot be "
+                         f"changed after initialisation (kept at {getattr(self, name)!r})",
+                         Fmi2Status.error)
+                continue
+            if name == "force_limit" and (math.isnan(value) or not value > 0):
+                self.log(f"HPAMDController: force_limit must be positive (inf for none), "
+                         f"got {value!r}; kept at {self.force_limit!r}", Fmi2Status.error)
+                continue
+            if name in PARAMETERS and name != "force_limit" and not math.isfinite(value):
+                self.log(f"HPAMDController: {name} must be a finite number, got {value!r}; "
+                         f"kept at {getattr(self, name)!r}", Fmi2Status.error)
+                continue
+            super().set_real([vr], [value])
 
     # --- FMU state: the registered variables plus the run state -----------------
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
-        state.update(_step_index=self._step_index, _start_time=self._start_time,
-                     _pending=[list(p) for p in self._pending], _ratio=self._ratio,
-                     _history=list(self._history),
-                     _latency=self._latency, _initialized=self._initialized,
+        state.update(_next_sample=self._next_sample, _start_time=self._start_time,
+                     _time=self._time, _pending=[list(p) for p in self._pending],
+                     _history=list(self._history), _initialized=self._initialized,
                      _refusal=self._refusal)
         return state
 

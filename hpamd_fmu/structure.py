@@ -1,17 +1,20 @@
 """The five-storey frame with the HP-AMD as a pythonfmu slave (exact hold per step).
 
-This file is the template of the structure FMU's script; ``hpamd fmu build``
-ships it under a module name unique to its content (see
-:mod:`hpamd_fmu.build`) together with ``hpamd_structure_data.json``, the
-frame's matrices and the build's plant matrices computed by
-:mod:`control_design` (so the FMU needs only numpy at run time and the build
-checks that the FMU's plant is the analysis model's).
+This file is the structure FMU's script (the pythonfmu kind; the native kind
+is the C code of ``hpamd_fmu/c``, with the same operations).  ``hpamd fmu
+build --kind python`` ships it under a module name unique to its content
+(see :mod:`hpamd_fmu.build`) together with the resource file
+``hpamd_parameters.txt``: the frame's matrices, the build's plant and its
+exact hold over the build's step, computed by :mod:`control_design` (so the
+FMU needs only numpy at run time).
 
 Both inputs, ``actuator_force`` (N) and ``ground_acceleration`` (m/s²), are
 held constant over each communication step [t, t + h), and the state
-advances by the exact zero-order-hold discretisation of eq. (2) for that h
-(cached per step size).  Outputs at a communication point use the inputs of
-the step that ended there (the left limit for the acceleration).
+advances by the exact zero-order-hold discretisation of eq. (2) for that h:
+the build's for the build's step and plant, else computed here and kept in
+a cache of :data:`CACHE_SIZE` step sizes.  Outputs at a communication point
+use the inputs of the step that ended there (the left limit for the
+acceleration).
 
 With ``end_stops`` on, the actuator's end stops hold the piston within
 ``±stroke_limit`` (the mass block within ±α·stroke_limit), as
@@ -23,7 +26,6 @@ impact spread over the step) enters the roof acceleration.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -38,11 +40,35 @@ except ImportError as _exc:  # pragma: no cover - exercised by a subprocess test
 else:
     _NUMPY_IMPORT_ERROR = ""
 
-__all__ = ["HPAMDStructure", "UNITS", "OUTPUTS", "NUMPY_MISSING", "DATA_FILE",
-           "plant_matrices", "output_matrices", "expm"]
+__all__ = ["HPAMDStructure", "UNITS", "OUTPUTS", "NUMPY_MISSING", "PARAMETER_FILE",
+           "CACHE_SIZE", "plant_matrices", "output_matrices", "expm", "read_parameter_file"]
 
-#: Name of the resource file written by the build.
-DATA_FILE = "hpamd_structure_data.json"
+#: Name of the resource file written by the build (hpamd_fmu.resource).
+PARAMETER_FILE = "hpamd_parameters.txt"
+
+#: Step sizes whose hold is kept (the oldest is dropped first).
+CACHE_SIZE = 8
+
+_N_STATES = 12
+
+
+def read_parameter_file(path: str) -> dict:
+    """Name -> float(s) or word of a parameter file (hpamd_fmu.resource's format).
+
+    A copy of :func:`hpamd_fmu.resource.parse_parameter_file`, because the
+    FMU's script runs without the toolbox installed; a test checks both.
+    """
+    out = {}
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            if not line.strip() or line.startswith("#"):
+                continue
+            name, *values = line.split()
+            if name in ("model", "guid", "coupling"):
+                out[name] = values[0]
+            else:
+                out[name] = [float.fromhex(v) for v in values]
+    return out
 
 #: The error text when the host's Python has no numpy (documented in docs/FMU.md).
 NUMPY_MISSING = ("HPAMDStructure needs numpy in the Python interpreter that runs "
@@ -184,23 +210,22 @@ class HPAMDStructure(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        with open(os.path.join(self.resources, DATA_FILE), encoding="utf-8") as fh:
-            self._data = json.load(fh)
-        build = self._data["build"]
-        self.alpha = float(build["alpha"])
-        self.mass = float(build["mass"])
-        self.coupling = str(build["coupling"])
-        # End stops (issue 5): off unless the build says otherwise.
-        self.end_stops = bool(build.get("end_stops", False))
-        self.stroke_limit = float(build.get("stroke_limit", 0.075))
+        self._data = read_parameter_file(os.path.join(self.resources, PARAMETER_FILE))
+        data = self._data
+        self.alpha = data["alpha"][0]
+        self.mass = data["mass"][0]
+        self.coupling = data["coupling"]
+        self.end_stops = bool(data["end_stops"][0])
+        self.stroke_limit = data["stroke_limit"][0]
         self.actuator_force = 0.0
         self.ground_acceleration = 0.0
         self._y = [0.0] * len(OUTPUTS)
-        self._z = [0.0] * (2 * (len(self._data["Ms"]) + 1))
-        self._step_index = 0
+        self._z = [0.0] * _N_STATES
         self._start_time = 0.0
+        self._time = 0.0
         self._cache = {}
         self._matrices = None
+        self._initialized = False
         self._refusal = ""
 
         inp = dict(causality=Fmi2Causality.input, variability=Fmi2Variability.continuous)
@@ -261,85 +286,116 @@ class HPAMDStructure(Fmi2Slave):
             self._refusal = "HPAMDStructure: refused at initialisation: " + "; ".join(problems)
             self.log(self._refusal, Fmi2Status.error)
             return
-        Ac, Bc, Ec = plant_matrices(self._data, self.alpha, self.mass, self.coupling)
-        Cy, Dy = output_matrices(Ac, Bc, Ec)
-        self._matrices = (Ac, np.hstack([Bc, Ec]), Cy, Dy)
-        self._impulse = Bc[:, 0].copy()  # [0; M^-1 B]: state change per unit impulse
+        data = self._data
+        n = _N_STATES
+        build_plant = (self.alpha == data["alpha"][0] and self.mass == data["mass"][0]
+                       and self.coupling == data["coupling"])
+        if build_plant:
+            Ac = np.array(data["Ac"]).reshape(n, n)
+            Bc = np.array(data["Bc"]).reshape(n, 1)
+            Ec = np.array(data["Ec"]).reshape(n, 1)
+        else:
+            frame = {k: np.array(data[k]).reshape(5, 5) for k in ("Ms", "Cs", "Ks")}
+            frame.update(amd_damping=data["amd_damping"][0],
+                         amd_stiffness=data["amd_stiffness"][0])
+            Ac, Bc, Ec = plant_matrices(frame, self.alpha, self.mass, self.coupling)
+        self._matrices = (Ac, Bc[:, 0].copy(), Ec[:, 0].copy())
+        self._build_hold = None
+        if build_plant:
+            self._build_hold = (data["step"][0], np.array(data["Ad"]).reshape(n, n),
+                                np.array(data["BEd"]).reshape(n, 2))
         self._cache = {}
-        self._nz = Ac.shape[0]
-        self._x = np.zeros(self._nz + 2)           # [z; u; w]
-        self._x[:self._nz] = self._z
+        self._x = np.array(self._z, dtype=float)
+        self._time = self._start_time
+        self._initialized = True
 
     def _discrete(self, h):
-        # Exact zero-order hold of both inputs: one exponential of the
-        # augmented matrix [[Ac, [Bc Ec]], [0, 0]]·h, cached per step size.
-        # The step map and the outputs are fused into one matrix acting on
-        # x = [z; u; w]: [z'; y'] = [[A, B], [Cy A, Cy B + Dy]] x, so that a step
-        # costs one small matrix-vector product.
+        # Exact zero-order hold of both inputs: the exponential of the
+        # augmented matrix [[Ac, [Bc Ec]], [0, 0]]·h; the build's for its
+        # step, others cached (at most CACHE_SIZE: a run with varying steps
+        # costs bounded memory).
+        hold = self._build_hold
+        if hold is not None and h == hold[0]:
+            return hold[1], hold[2]
         try:
             return self._cache[h]
         except KeyError:
             pass
-        Ac, Bin, Cy, Dy = self._matrices
-        n, m = Bin.shape
-        aug = np.zeros((n + m, n + m))
-        aug[:n, :n], aug[:n, n:] = Ac, Bin
-        F = expm(aug * h)
-        A, B = F[:n, :n], F[:n, n:]
-        self._cache[h] = np.vstack([np.hstack([A, B]), np.hstack([Cy @ A, Cy @ B + Dy])])
+        Ac, Bc, Ec = self._matrices
+        n = Ac.shape[0]
+        aug = np.zeros((n + 2, n + 2))
+        aug[:n, :n], aug[:n, n], aug[:n, n + 1] = Ac, Bc, Ec
+        with np.errstate(all="ignore"):
+            F = expm(aug * h)
+        if not np.all(np.isfinite(F)):
+            return None
+        if len(self._cache) >= CACHE_SIZE:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[h] = (F[:n, :n], F[:n, n:])
         return self._cache[h]
 
+    def _refuse(self, message):
+        self.log(f"HPAMDStructure: {message}", Fmi2Status.error)
+        return False
+
     def do_step(self, current_time, step_size):
-        if self._matrices is None:
-            self.log(self._refusal or "HPAMDStructure: doStep before initialisation",
-                     Fmi2Status.error)
-            return False
+        if not self._initialized:
+            return self._refuse(self._refusal[len("HPAMDStructure: "):] if self._refusal
+                                else "doStep before a successful initialisation")
+        t, h = float(current_time), float(step_size)
+        if not (math.isfinite(t) and math.isfinite(h) and h > 0):
+            return self._refuse(f"doStep(t = {t!r} s, h = {h!r} s): the time must be finite "
+                                "and the step positive and finite")
+        if abs(t - self._time) > 1e-6 * h:
+            return self._refuse(f"doStep at t = {t!r} s, expected {self._time!r} s (steps "
+                                "must follow each other)")
         u, w = self.actuator_force, self.ground_acceleration
         if not (math.isfinite(u) and math.isfinite(w)):
-            self.log(f"HPAMDStructure: non-finite input at t = {current_time!r} s "
-                     f"(actuator_force = {u!r}, ground_acceleration = {w!r}); step refused",
-                     Fmi2Status.error)
-            return False
-        if not (step_size > 0):
-            self.log(f"HPAMDStructure: step size must be positive, got {step_size!r}",
-                     Fmi2Status.error)
-            return False
-        x = self._x
-        x[self._nz] = u
-        x[self._nz + 1] = w
-        D = self._discrete(step_size)
-        r = D @ x
-        nz = self._nz
-        if self.end_stops:
-            s = r[0] - r[1]
-            lim = self.alpha * self.stroke_limit
-            if abs(s) > lim:
-                r = self._end_stop(r, s, lim, D, u, w, step_size)
-        x[:nz] = r[:nz]
-        self._y = r[nz:].tolist()
-        self._step_index += 1
+            return self._refuse(f"non-finite input at t = {t!r} s (actuator_force = {u!r}, "
+                                f"ground_acceleration = {w!r}); step refused")
+        hold = self._discrete(h)
+        if hold is None:
+            return self._refuse(f"the hold over h = {h!r} s is not finite; step refused")
+        A, BE = hold
+        Ac, Bc, Ec = self._matrices
+        with np.errstate(all="ignore"):
+            # The order of control_design.multirate: (A z + B u) + E w.
+            zn = A @ self._x + BE[:, 0] * u + BE[:, 1] * w
+            stop = 0.0
+            if self.end_stops:
+                s = zn[0] - zn[1]
+                lim = self.alpha * self.stroke_limit
+                if abs(s) > lim:
+                    f = (math.copysign(lim, s) - s) / (BE[0, 0] - BE[1, 0])
+                    zn = zn + BE[:, 0] * f
+                    J = -(zn[6] - zn[7]) / (Bc[6] - Bc[7])
+                    zn = zn + Bc * J
+                    stop = f + J / h
+            acc = float(zn @ Ac[7]) + Bc[7] * (u + stop) + (Ec[7] + 1.0) * w
+        if not (np.all(np.isfinite(zn)) and math.isfinite(acc)):
+            return self._refuse(f"the state is not finite after the step from t = {t!r} s "
+                                "(inputs too large); step refused")
+        self._x = zn
+        z = zn.tolist()
+        self._y = [z[7], z[6], z[1], acc, z[0], z[0] - z[1],
+                   z[1] - z[2], z[2] - z[3], z[3] - z[4], z[4] - z[5], z[5]]
+        self._time = t + h
         return True
-
-    def _end_stop(self, r, s, lim, D, u, w, h):
-        # The stop force f over the step (through the force column of the
-        # step map) puts the piston at the stop; a plastic impact J at the end
-        # zeroes the stroke velocity (indices: x_a 0, x_5 1, v_a n, v_5 n+1).
-        nz = self._nz
-        n = nz // 2
-        Bd = D[:nz, nz]
-        imp = self._impulse
-        f = (math.copysign(lim, s) - s) / (Bd[0] - Bd[1])
-        z = r[:nz] + Bd * f
-        J = -(z[n] - z[n + 1]) / (imp[n] - imp[n + 1])
-        z = z + imp * J
-        _, _, Cy, Dy = self._matrices
-        y = Cy @ z + Dy[:, 0] * (u + f + J / h) + Dy[:, 1] * w
-        return np.concatenate([z, y])
 
     def set_real(self, vrs, values):
         # Fast path for the two inputs (set every step by the host).
         if vrs == [0, 1]:
             self.actuator_force, self.ground_acceleration = values
+        elif self._initialized and any(vr > 1 for vr in vrs):
+            # Every other Real is an output or a fixed parameter: refused after
+            # initialisation (a logged error: pythonfmu 0.7 returns fmi2OK).
+            for vr, value in zip(vrs, values, strict=True):
+                if vr <= 1:
+                    super().set_real([vr], [value])
+                else:
+                    self.log(f"HPAMDStructure: value reference {vr} is an output or a fixed "
+                             "parameter and cannot be set after initialisation",
+                             Fmi2Status.error)
         else:
             super().set_real(vrs, values)
 
@@ -355,10 +411,8 @@ class HPAMDStructure(Fmi2Slave):
     # --- FMU state: variables plus the continuous state ------------------------
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
-        state.update(_y=list(self._y), _step_index=self._step_index,
-                     _start_time=self._start_time,
-                     _z=(self._x[:self._nz].tolist() if self._matrices is not None
-                         else list(self._z)))
+        state.update(_y=list(self._y), _time=self._time, _start_time=self._start_time,
+                     _z=(self._x.tolist() if self._initialized else list(self._z)))
         return state
 
     def _set_fmu_state(self, state):
@@ -366,5 +420,5 @@ class HPAMDStructure(Fmi2Slave):
         super()._set_fmu_state({k: v for k, v in state.items() if k not in outputs})
         self._y = list(state["_y"])
         self._z = list(state["_z"])
-        if self._matrices is not None:
-            self._x[:self._nz] = self._z
+        if self._initialized:
+            self._x = np.array(self._z, dtype=float)

@@ -25,11 +25,11 @@ def design():
 _BUILT = {}
 
 
-def built_fmus(tmp_path_factory):
-    """Both FMUs built once per session (the first caller's tmp folder)."""
-    if "fmus" not in _BUILT:
-        _BUILT["fmus"] = build_fmus(design(), tmp_path_factory.mktemp("fmus"))
-    return _BUILT["fmus"]
+def built_fmus(tmp_path_factory, kind: str = "python"):
+    """Both FMUs of ``kind`` built once per session (the first caller's tmp folder)."""
+    if kind not in _BUILT:
+        _BUILT[kind] = build_fmus(design(), tmp_path_factory.mktemp(f"fmus_{kind}"), kind=kind)
+    return _BUILT[kind]
 
 
 class Slave:

@@ -12,7 +12,7 @@ import pytest
 import scipy.linalg
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
-from fmu_support import built_fmus, design
+from fmu_support import Slave, built_fmus, design
 
 import control_design as cd
 from hpamd_fmu import structure as structure_template
@@ -84,16 +84,28 @@ def _slave_module(path) -> str:
         return z.read("resources/slavemodule.txt").decode().strip()
 
 
-def test_module_names_are_unique_to_the_content(fmus, tmp_path):
+def test_module_names_are_unique_to_the_script_and_parameters_come_from_resources(
+        fmus, tmp_path):
     ctrl, struct = _slave_module(fmus.controller), _slave_module(fmus.structure)
     assert ctrl.startswith("hpamd_controller_") and struct.startswith("hpamd_structure_")
     before = set(sys.modules)
-    other = build_controller_fmu(tmp_path / "other.fmu", [1.0, 2.0], sample_period=0.01)
-    assert _slave_module(other) != ctrl
+    other = build_controller_fmu(tmp_path / "other.fmu", [1.0, 2.0], sample_period=0.01,
+                                 kind="python")
+    # The script is the same for every design (parameters are in the resource
+    # file), so the module name is too; two such FMUs in one process still
+    # start from their own parameters.
+    assert _slave_module(other) == ctrl
+    a, b = Slave(fmus.controller, "a"), Slave(other, "b")
+    try:
+        assert a.get("gain_roof_velocity")[0] == design().gain.ravel()[0]
+        assert b.get("gain_roof_velocity", "gain_amd_velocity").tolist() == [1.0, 2.0]
+    finally:
+        a.close()
+        b.close()
     # The build leaves no script module behind that could shadow an FMU's copy
     # (an FMU instantiated earlier in this process may have imported its own).
     added = {m for m in set(sys.modules) - before if m.startswith("hpamd_")}
-    assert not added and _slave_module(other) not in sys.modules
+    assert not added - {ctrl}
 
 
 @pytest.mark.parametrize("alpha,mass,coupling", [(1, 400, "paper"), (2, 700, "paper"),

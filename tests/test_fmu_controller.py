@@ -210,11 +210,13 @@ def test_the_master_stops_at_a_refused_initialisation(fmus):
                  controller_values={"delay": -0.001})
 
 
-def test_wrong_communication_step_is_refused_at_the_step(ctrl):
+def test_a_step_that_does_not_divide_the_period_is_refused_at_the_step(ctrl):
     ctrl.init(communication_step=H)
-    with pytest.raises(FMICallException):
-        ctrl.fmu.doStep(0.0, 2 * H)
-    assert any("differs from the parameter communication_step" in m for m in ctrl.log)
+    ctrl.fmu.doStep(0.0, 2 * H)  # 2 ms divides Δt = 10 ms: accepted
+    with pytest.raises(FMICallException) as err:
+        ctrl.fmu.doStep(2 * H, 3 * H)
+    assert err.value.status == 2  # pythonfmu 0.7's only non-OK, non-fatal status
+    assert any("h = 0.003 s does not divide sample_period 0.01 s" in m for m in ctrl.log)
 
 
 def test_timing_problems_lists_every_problem():

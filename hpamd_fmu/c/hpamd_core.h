@@ -1,0 +1,118 @@
+/*
+ * HP-AMD FMU core: the controller law and the structure's exact zero-order
+ * hold, independent of any FMI version.
+ *
+ * The FMI API layers (fmi2_api.c; an FMI 3.0 layer later) only translate
+ * between the FMI calls and the functions of a model's hpamd_model_ops: the
+ * core knows nothing of FMI types, phases or callbacks.  Status codes are
+ * those of FMI 2.0 (OK 0, warning 1, discard 2, error 3, fatal 4), which FMI
+ * 3.0 keeps.
+ *
+ * C99, libc and libm only.  A model's data is one plain struct without
+ * pointers, so that an FMU state is a copy of it and its serialised form is
+ * that copy behind a checked header.
+ */
+#ifndef HPAMD_CORE_H
+#define HPAMD_CORE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum { HPAMD_OK = 0, HPAMD_WARNING = 1, HPAMD_DISCARD = 2, HPAMD_ERROR = 3, HPAMD_FATAL = 4 };
+
+/* Where a model's message goes: the API layer forwards it to the host. */
+typedef struct {
+    void (*log)(void *env, int status, const char *message);
+    void *env;
+} hpamd_logger;
+
+void hpamd_logf(const hpamd_logger *lg, int status, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* Problems found by a validation: each is logged as it is added, and the
+ * joined text ends the refusal ("NAME: refused at initialisation: a; b"). */
+typedef struct {
+    char text[1024];
+    int count;
+} hpamd_problems;
+void hpamd_problem(hpamd_problems *p, const hpamd_logger *lg, const char *model,
+                   const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+/* Log the refusal; HPAMD_ERROR if there were problems, else HPAMD_OK. */
+int hpamd_refuse(const hpamd_problems *p, const hpamd_logger *lg, const char *model);
+
+/* Variable types of the value references. */
+enum { HPAMD_REAL = 0, HPAMD_BOOLEAN = 1, HPAMD_STRING = 2, HPAMD_NONE = -1 };
+
+/* Phase a setter is called in (variability rules are the core's). */
+enum { HPAMD_PHASE_INSTANTIATED = 0, HPAMD_PHASE_INIT = 1, HPAMD_PHASE_STEP = 2 };
+
+typedef struct {
+    const char *name;              /* model identifier */
+    uint32_t id;                   /* tag of serialised states */
+    size_t size;                   /* bytes of the model data */
+    /* Start values from the resource file `dir`/hpamd_parameters.txt. */
+    int (*load)(void *m, const char *resource_dir, const hpamd_logger *lg);
+    int (*vr_type)(unsigned vr);   /* HPAMD_REAL.. or HPAMD_NONE */
+    int (*get_real)(const void *m, unsigned vr, double *value, const hpamd_logger *lg);
+    int (*set_real)(void *m, unsigned vr, double value, int phase, const hpamd_logger *lg);
+    int (*get_boolean)(const void *m, unsigned vr, int *value, const hpamd_logger *lg);
+    int (*set_boolean)(void *m, unsigned vr, int value, int phase, const hpamd_logger *lg);
+    int (*get_string)(const void *m, unsigned vr, const char **value, const hpamd_logger *lg);
+    int (*set_string)(void *m, unsigned vr, const char *value, int phase,
+                      const hpamd_logger *lg);
+    /* Validate the parameters, prepare stepping from start_time. */
+    int (*initialize)(void *m, double start_time, const hpamd_logger *lg);
+    int (*do_step)(void *m, double t, double h, const hpamd_logger *lg);
+    /* A restored state is checked before use: 0 if it is consistent. */
+    int (*check_state)(const void *m, const hpamd_logger *lg);
+} hpamd_model_ops;
+
+extern const hpamd_model_ops hpamd_controller_ops;
+extern const hpamd_model_ops hpamd_structure_ops;
+
+/* --- serialised FMU state: header + model data + checksum ------------------ */
+size_t hpamd_serialized_size(const hpamd_model_ops *ops);
+void hpamd_serialize(const hpamd_model_ops *ops, const void *m, unsigned char *out);
+/* 0 and the data in `m` if `bytes` is a state of this model, else an error
+ * status with a message; `m` is left untouched on error. */
+int hpamd_deserialize(const hpamd_model_ops *ops, const unsigned char *bytes, size_t size,
+                      void *m, const hpamd_logger *lg);
+
+/* --- numerics shared by the models ----------------------------------------- */
+#define HPAMD_MAX_DIM 16
+/* Matrix exponential of the n x n row-major `a` (n <= HPAMD_MAX_DIM) by
+ * scaling and squaring with the degree-13 Padé approximant (Higham 2005).
+ * Returns 0, or -1 if the result is not finite. */
+int hpamd_expm(int n, const double *a, double *out);
+/* Solve a x = b for `nrhs` right-hand sides (row-major, b overwritten by x);
+ * partial pivoting.  Returns 0, or -1 if `a` is singular. */
+int hpamd_solve(int n, double *a, int nrhs, double *b);
+
+/* --- resource file: "name value value ..." lines, values as hex floats ----- */
+#define HPAMD_RESOURCE_FILE "hpamd_parameters.txt"
+typedef struct hpamd_resource hpamd_resource;
+hpamd_resource *hpamd_resource_open(const char *dir, const hpamd_logger *lg);
+void hpamd_resource_close(hpamd_resource *r);
+/* Exactly `count` numbers under `name`; 0 or -1 with a message. */
+int hpamd_resource_reals(hpamd_resource *r, const char *name, int count, double *out);
+/* The word after `name` (at most `cap - 1` characters); 0 or -1. */
+int hpamd_resource_word(hpamd_resource *r, const char *name, char *out, size_t cap);
+
+/* Relative tolerance on "h divides Δt" and on communication times. */
+#define HPAMD_TIME_RTOL 1e-9
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,92 @@
+"""The parameter file in an FMU's ``resources/`` (both kinds read it).
+
+One line per entry, ``name value value ...``; numbers are written as C99
+hexadecimal floats (``float.hex``), which ``strtod`` in C and
+``float.fromhex`` in Python read back exactly on every platform; ``#``
+starts a comment line.  The build writes it; the native C core
+(``hpamd_common.c``) and the pythonfmu scripts read it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+
+__all__ = ["RESOURCE_FILE", "FORMAT", "WORDS", "format_parameter_file", "parse_parameter_file"]
+
+RESOURCE_FILE = "hpamd_parameters.txt"
+FORMAT = 1
+
+
+def _number(x: float) -> str:
+    x = float(x)
+    if math.isnan(x):
+        raise ValueError("the parameter file holds no NaN")
+    return x.hex()
+
+
+def format_parameter_file(model: str, entries: Mapping[str, object], guid: str = "") -> str:
+    """The text of the parameter file.
+
+    Parameters
+    ----------
+    model : str
+        Model identifier, checked by the FMU.
+    entries : mapping
+        Name -> float, sequence of floats (written flat, row-major) or str
+        (one word).
+    guid : str
+        The FMU's GUID (the native binary, shared by every build, checks the
+        host's GUID against it); empty while the GUID is being computed.
+    """
+    lines = ["# HP-AMD FMU parameters, written by 'hpamd fmu build'; numbers are C99 "
+             "hexadecimal floats", f"format {FORMAT}", f"model {model}"]
+    if guid:
+        lines.append(f"guid {guid}")
+    for name, value in entries.items():
+        if isinstance(value, str):
+            if not value or any(c.isspace() for c in value):
+                raise ValueError(f"{name}: a word without spaces is needed, got {value!r}")
+            lines.append(f"{name} {value}")
+        elif isinstance(value, Iterable):
+            flat = [float(x) for x in _flatten(value)]
+            lines.append(" ".join([name] + [_number(x) for x in flat]))
+        else:
+            lines.append(f"{name} {_number(value)}")
+    return "\n".join(lines) + "\n"
+
+
+def _flatten(value):
+    for item in value:
+        if isinstance(item, Iterable) and not isinstance(item, str):
+            yield from _flatten(item)
+        else:
+            yield item
+
+
+#: Entries that are words, not numbers.
+WORDS = ("model", "guid", "coupling")
+
+
+def parse_parameter_file(text: str, source: str = RESOURCE_FILE) -> dict:
+    """Name -> list of floats, or the word of the entries in :data:`WORDS`.
+
+    Raises ValueError naming ``source`` and the line for a malformed line.
+    """
+    out = {}
+    for lineno, line in enumerate(text.splitlines(), 1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        name, *values = line.split()
+        if not values:
+            raise ValueError(f"{source}, line {lineno}: '{name}' has no value")
+        if name in WORDS:
+            if len(values) != 1:
+                raise ValueError(f"{source}, line {lineno}: '{name}' needs one word")
+            out[name] = values[0]
+            continue
+        try:
+            out[name] = [float.fromhex(v) for v in values]
+        except ValueError:
+            raise ValueError(f"{source}, line {lineno}: '{name}': not numbers") from None
+    return out

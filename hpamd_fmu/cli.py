@@ -56,6 +56,10 @@ def register(sub) -> None:
 
 def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
     add_cosim_loop_arguments(p)
+    p.add_argument("--kind", choices=("native", "python"), default=None,
+                   help="native: C FMUs that run in any FMI tool (default; with --fmus, "
+                        "the kind of the FMUs found); python: pythonfmu FMUs, which need "
+                        "Python in the host")
     p.add_argument("--force-limit", type=float, default=None,
                    help=f"actuator saturation in N (default {DEFAULT_FORCE_LIMIT:g}, the "
                         "MTS 244.11's 1.5 t; inf for none)")
@@ -89,16 +93,20 @@ def _fmu_setup(args, design) -> _FMUSetup:
                      stroke_limit=ACTUATOR_DYNAMIC_STROKE_M)
 
 
-def _build_for(args, design, out, fs: _FMUSetup):
+def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
     from .build import BuildError, build_fmus
 
     try:
-        return build_fmus(design, out, delay=args.delay, communication_step=args.step,
-                          force_limit=fs.force_limit, command_gains=fs.command_gains,
-                          end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
-                          structure_model=fs.loop.evaluated.model)
+        built = build_fmus(design, out, delay=args.delay, communication_step=args.step,
+                           force_limit=fs.force_limit, command_gains=fs.command_gains,
+                           end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
+                           structure_model=fs.loop.evaluated.model, kind=args.kind or "native",
+                           platforms=platforms)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
+    for note in built.notes:
+        print(f"hpamd: note: {note}", file=sys.stderr)
+    return built
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -106,7 +114,7 @@ def _build(args: argparse.Namespace) -> int:
     fs = _fmu_setup(args, design)
     built = _build_for(args, design, args.out, fs)
     doc = {"controller": str(built.controller), "structure": str(built.structure),
-           "gain": list(built.gain), "sample_period": built.sample_period,
+           "kind": built.kind, "gain": list(built.gain), "sample_period": built.sample_period,
            "delay": built.delay, "communication_step": built.communication_step,
            # JSON has no inf: null is "no force limit".
            "force_limit": built.force_limit if math.isfinite(built.force_limit) else None,
@@ -116,7 +124,7 @@ def _build(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
     else:
-        print(f"wrote {built.controller} and {built.structure}\n"
+        print(f"wrote {built.controller} and {built.structure} ({built.kind})\n"
               f"gain G = [{built.gain[0]:.6g}, {built.gain[1]:.6g}] N·s/m, "
               f"Δt = {built.sample_period:g} s, τ = {built.delay:g} s, "
               f"h = {built.communication_step:g} s, limit {built.force_limit:g} N")
@@ -152,6 +160,27 @@ def _check_structure_matches(struct, design, fs: _FMUSetup) -> None:
     if stops != fs.end_stops or (stops and float(start["stroke_limit"]) != fs.stroke_limit):
         raise CLIError(f"{struct} was built with end_stops = {stops}; give the same "
                        f"--limits (mts244: end stops on)")
+
+
+def _fmu_kind(path) -> str:
+    from fmpy import read_model_description
+
+    md = read_model_description(str(path))
+    return "python" if md.coSimulation.needsExecutionTool else "native"
+
+
+def _check_kind_matches(ctrl, struct, kind: str | None) -> str:
+    """The kind of both FMUs (one kind; the requested one if ``kind`` is given)."""
+    found = {path: _fmu_kind(path) for path in (ctrl, struct)}
+    kinds = set(found.values())
+    if len(kinds) > 1:
+        raise CLIError(f"{ctrl} is a {found[ctrl]} FMU and {struct} a {found[struct]} one; "
+                       "build both with the same --kind")
+    (have,) = kinds
+    if kind is not None and have != kind:
+        raise CLIError(f"{ctrl} is a {have} FMU; give --kind {have} or build the {kind} FMUs "
+                       f"with 'hpamd fmu build --kind {kind}'")
+    return have
 
 
 def _cosim(args: argparse.Namespace) -> int:
@@ -191,7 +220,11 @@ def _cosim(args: argparse.Namespace) -> int:
     values.update({f"command_gain_{i}": k for i, k in enumerate(fs.command_gains, 1)})
     with tempfile.TemporaryDirectory(prefix="hpamd_cosim_") as tmp:
         if args.fmus is None:
-            built = _build_for(args, design, tmp, fs)
+            from .native import host_platform
+
+            # Only this machine's binary is needed to run here.
+            host = host_platform()
+            built = _build_for(args, design, tmp, fs, None if host is None else [host])
             ctrl, struct = built.controller, built.structure
         else:
             ctrl = Path(args.fmus) / "HPAMDController.fmu"
@@ -201,6 +234,7 @@ def _cosim(args: argparse.Namespace) -> int:
                     raise CLIError(f"{path} not found (build it with 'hpamd fmu build "
                                    f"--out {args.fmus}')")
             _check_structure_matches(struct, design, fs)
+            args.kind = _check_kind_matches(ctrl, struct, args.kind)
         try:
             result = run_host(args.host, ctrl, struct, ground, args.step, args.scheme, values)
         except CosimError as exc:
@@ -214,7 +248,9 @@ def _cosim(args: argparse.Namespace) -> int:
                              out["amd_stroke"], ref.force)
     rel = {k: abs(result.metrics[k] - v) / abs(v) if v else abs(result.metrics[k])
            for k, v in reference.items()}
-    doc = {"host": args.host, "scheme": args.scheme, "record": record.name,
+    args.kind = args.kind or "native"
+    doc = {"host": args.host, "kind": args.kind, "scheme": args.scheme,
+           "record": record.name,
            "duration_s": float(ground.size * args.step), "step": args.step,
            "dt": design.dt, "delay": args.delay, **loop_info,
            "gain": design.gain.ravel().tolist(), "alpha": design.model.alpha,
@@ -226,7 +262,8 @@ def _cosim(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
     else:
-        print(f"{args.host} ({args.scheme}), {record.name}, {doc['duration_s']:g} s, "
+        print(f"{args.host} ({args.scheme}, {args.kind} FMUs), {record.name}, "
+              f"{doc['duration_s']:g} s, "
               f"h = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
               f"(effective {loop_info['effective_delay']:g} s)")
         for k, v in result.metrics.items():

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["PLATFORMS", "CompiledBinaries", "compile_binaries", "cache_dir", "c_sources",
-           "fmi_headers", "model_header", "NativeBuildError", "zig_available",
+           "fmi_headers", "model_header", "NativeBuildError", "zig_available", "host_platform",
            "universal_mach_o"]
 
 C_DIR = Path(__file__).with_name("c")
@@ -120,7 +120,8 @@ def _compiler_command(zig_target: str | None) -> list[str]:
     return [sys.executable, "-m", "ziglang", "cc", "-target", zig_target]
 
 
-def _host_folder() -> str | None:
+def host_platform() -> str | None:
+    """The FMI binary folder of this machine (None if this module builds none for it)."""
     machine = platform.machine().lower()
     if sys.platform.startswith("linux") and machine in ("x86_64", "amd64"):
         return "linux64"
@@ -184,7 +185,7 @@ def compile_binaries(model: str, platforms=None) -> CompiledBinaries:
         wanted = list(PLATFORMS) if platforms is None else list(platforms)
         compiler = "zig"
     else:
-        host = _host_folder()
+        host = host_platform()
         if host is None:
             raise NativeBuildError("the ziglang package is not installed and this host "
                                    "platform has no FMI 2.0 binary folder here: "

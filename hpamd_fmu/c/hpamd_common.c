@@ -25,6 +25,15 @@ void hpamd_logf(const hpamd_logger *lg, int status, const char *fmt, ...) {
     lg->log(lg->env, status, buf);
 }
 
+const char *hpamd_num(char *buf, double v) {
+    int digits;
+    for (digits = 1; digits <= 17; ++digits) {
+        snprintf(buf, 32, "%.*g", digits, v);
+        if (strtod(buf, NULL) == v || v != v) break;
+    }
+    return buf;
+}
+
 void hpamd_problem(hpamd_problems *p, const hpamd_logger *lg, const char *model,
                    const char *fmt, ...) {
     char buf[512];

@@ -98,14 +98,16 @@ static int set_real(void *mv, unsigned vr, double v, int phase, const hpamd_logg
     if (phase == HPAMD_PHASE_STEP) {
         const char *problem;
         if (vr >= FIRST_FIXED) {
+            char b[32];
             hpamd_logf(lg, HPAMD_ERROR, NAME ": %s is a fixed parameter and cannot be changed "
-                       "after initialisation (kept at %.17g)", PAR_NAMES[p], c->par[p]);
+                       "after initialisation (kept at %s)", PAR_NAMES[p], hpamd_num(b, c->par[p]));
             return HPAMD_ERROR;
         }
         problem = tunable_problem(p, v);
         if (problem) {
-            hpamd_logf(lg, HPAMD_ERROR, NAME ": %s %s, got %.17g; kept at %.17g",
-                       PAR_NAMES[p], problem, v, c->par[p]);
+            char b1[32], b2[32];
+            hpamd_logf(lg, HPAMD_ERROR, NAME ": %s %s, got %s; kept at %s", PAR_NAMES[p],
+                       problem, hpamd_num(b1, v), hpamd_num(b2, c->par[p]));
             return HPAMD_ERROR;
         }
     }
@@ -151,12 +153,14 @@ static void parameter_problems(const controller *c, hpamd_problems *pr,
                       p[P_STEP]);
     if (pr->count == 0) {
         double ratio = p[P_DT] / p[P_STEP], k = floor(ratio + 0.5);
+        char b1[32], b2[32];
         if (k < 1 || fabs(ratio - k) > HPAMD_TIME_RTOL * fmax(1.0, ratio))
-            hpamd_problem(pr, lg, NAME, "communication_step %.17g s does not divide "
-                          "sample_period %.17g s (ratio %.12g)", p[P_STEP], p[P_DT], ratio);
+            hpamd_problem(pr, lg, NAME, "communication_step %s s does not divide "
+                          "sample_period %s s (ratio %.12g)", hpamd_num(b1, p[P_STEP]),
+                          hpamd_num(b2, p[P_DT]), ratio);
         if (p[P_DELAY] >= (MAX_PENDING - 2) * p[P_DT])
-            hpamd_problem(pr, lg, NAME, "delay %.17g s must be less than %d sample periods",
-                          p[P_DELAY], MAX_PENDING - 2);
+            hpamd_problem(pr, lg, NAME, "delay %s s must be less than %d sample periods",
+                          hpamd_num(b1, p[P_DELAY]), MAX_PENDING - 2);
     }
 }
 
@@ -205,6 +209,7 @@ static int do_step(void *mv, double t, double h, const hpamd_logger *lg) {
     const double *p = c->par;
     double dt = p[P_DT], tol, ratio, k, ts, y1 = c->in[0], y2 = c->in[1];
     int at_sample;
+    char b1[32], b2[32], b3[32], b4[32];
     if (!c->initialized) {
         hpamd_logf(lg, HPAMD_ERROR, NAME ": doStep before a successful initialisation");
         return HPAMD_ERROR;
@@ -216,29 +221,30 @@ static int do_step(void *mv, double t, double h, const hpamd_logger *lg) {
     }
     tol = 1e-6 * h;
     if (fabs(t - c->time) > tol) {
-        hpamd_logf(lg, HPAMD_ERROR, NAME ": doStep at t = %.17g s, expected %.17g s (steps "
-                   "must follow each other)", t, c->time);
+        hpamd_logf(lg, HPAMD_ERROR, NAME ": doStep at t = %s s, expected %s s (steps must "
+                   "follow each other)", hpamd_num(b1, t), hpamd_num(b2, c->time));
         return HPAMD_ERROR;
     }
     ratio = dt / h;
     k = floor(ratio + 0.5);
     if (k < 1 || fabs(ratio - k) > HPAMD_TIME_RTOL * fmax(1.0, ratio)) {
-        hpamd_logf(lg, HPAMD_ERROR, NAME ": communication step h = %.17g s does not divide "
-                   "sample_period %.17g s (ratio %.12g): step refused", h, dt, ratio);
+        hpamd_logf(lg, HPAMD_ERROR, NAME ": communication step h = %s s does not divide "
+                   "sample_period %s s (ratio %.12g): step refused", hpamd_num(b1, h),
+                   hpamd_num(b2, dt), ratio);
         return HPAMD_ERROR;
     }
     ts = c->t0 + (double)c->next_sample * dt;
     at_sample = fabs(t - ts) <= tol;
     if (!at_sample && t + h > ts + tol) {
-        hpamd_logf(lg, HPAMD_ERROR, NAME ": the step from t = %.17g s with h = %.17g s "
-                   "passes the sample instant %.17g s (sample_period %.17g s): step refused",
-                   t, h, ts, dt);
+        hpamd_logf(lg, HPAMD_ERROR, NAME ": the step from t = %s s with h = %s s passes the "
+                   "sample instant %s s (sample_period %s s): step refused", hpamd_num(b1, t),
+                   hpamd_num(b2, h), hpamd_num(b3, ts), hpamd_num(b4, dt));
         return HPAMD_ERROR;
     }
     if (!isfinite(y1) || !isfinite(y2)) {
-        hpamd_logf(lg, HPAMD_ERROR, NAME ": non-finite input at t = %.17g s (roof_velocity "
-                   "= %g, amd_velocity = %g); step refused, actuator_force kept at %.17g N",
-                   t, y1, y2, c->force);
+        hpamd_logf(lg, HPAMD_ERROR, NAME ": non-finite input at t = %s s (roof_velocity = "
+                   "%g, amd_velocity = %g); step refused, actuator_force kept at %s N",
+                   hpamd_num(b1, t), y1, y2, hpamd_num(b2, c->force));
         return HPAMD_ERROR;
     }
     if (at_sample) {
@@ -253,10 +259,10 @@ static int do_step(void *mv, double t, double h, const hpamd_logger *lg) {
         }
         u = u > lim ? lim : (u < -lim ? -lim : u);
         if (!isfinite(u)) {
-            hpamd_logf(lg, HPAMD_DISCARD, NAME ": the command at t = %.17g s overflows "
+            hpamd_logf(lg, HPAMD_DISCARD, NAME ": the command at t = %s s overflows "
                        "(G y = %g * %g + %g * %g) and force_limit is inf: step discarded, "
-                       "actuator_force kept at %.17g N", t, p[P_G1], y1, p[P_G2], y2,
-                       c->force);
+                       "actuator_force kept at %s N", hpamd_num(b1, t), p[P_G1], y1, p[P_G2],
+                       y2, hpamd_num(b2, c->force));
             return HPAMD_DISCARD;
         }
         if (c->npending >= MAX_PENDING) {

@@ -36,6 +36,10 @@ void hpamd_logf(const hpamd_logger *lg, int status, const char *fmt, ...)
 #endif
     ;
 
+/* `v` with the fewest digits that read back exactly (as Python's repr):
+ * 0.003, not 0.0030000000000000001.  Returns buf (at least 32 chars). */
+const char *hpamd_num(char *buf, double v);
+
 /* Problems found by a validation: each is logged as it is added, and the
  * joined text ends the refusal ("NAME: refused at initialisation: a; b"). */
 typedef struct {

@@ -338,13 +338,15 @@ static int do_step(void *mv, double t, double h, const hpamd_logger *lg) {
         return HPAMD_ERROR;
     }
     if (fabs(t - s->time) > 1e-6 * h) {
-        hpamd_logf(lg, HPAMD_ERROR, NAME ": doStep at t = %.17g s, expected %.17g s (steps "
-                   "must follow each other)", t, s->time);
+        char b1[32], b2[32];
+        hpamd_logf(lg, HPAMD_ERROR, NAME ": doStep at t = %s s, expected %s s (steps must "
+                   "follow each other)", hpamd_num(b1, t), hpamd_num(b2, s->time));
         return HPAMD_ERROR;
     }
     if (!isfinite(u) || !isfinite(w)) {
-        hpamd_logf(lg, HPAMD_ERROR, NAME ": non-finite input at t = %.17g s (actuator_force = "
-                   "%g, ground_acceleration = %g); step refused", t, u, w);
+        char b[32];
+        hpamd_logf(lg, HPAMD_ERROR, NAME ": non-finite input at t = %s s (actuator_force = "
+                   "%g, ground_acceleration = %g); step refused", hpamd_num(b, t), u, w);
         return HPAMD_ERROR;
     }
     d = discrete(s, h);

@@ -40,9 +40,11 @@ def register(sub) -> None:
     c = sub.add_parser("cosim", help="co-simulate both FMUs under a ground motion")
     add_design_arguments(c)
     _add_fmu_arguments(c)
-    c.add_argument("--host", choices=("fmpy", "container", "libcosim"), default="fmpy",
+    c.add_argument("--host", choices=("fmpy", "container", "libcosim", "ecos"),
+                   default="fmpy",
                    help="fmpy: the project's master (default); container: Renault's "
-                        "fmucontainer run by fmpy; libcosim: libcosimpy")
+                        "fmucontainer run by fmpy; libcosim: libcosimpy; ecos: ecospy "
+                        "(native C++, from an SSP file; native FMUs)")
     c.add_argument("--record", default="elcentro",
                    help="'elcentro' (bundled) or the path of an .AT2 or two-column file")
     c.add_argument("--units", default=None, help="acceleration units of a record file")

@@ -1,13 +1,22 @@
 /*
- * A minimal non-Python FMI 2.0 co-simulation host for the HP-AMD structure FMU:
- * holds a constant actuator force and zero ground acceleration for `steps`
- * steps of `h` seconds and prints the roof displacement after each 100 steps.
+ * A minimal non-Python FMI 2.0 co-simulation host for the HP-AMD FMUs, with
+ * nothing but libc, libdl and libm (cc -O2 -o fmu_host fmu_host.c -ldl -lm).
+ *
+ * One FMU (the structure): a constant actuator force and no ground motion for
+ * `steps` steps of `h` seconds; prints the roof displacement every 100 steps.
  *
  *   fmu_host UNZIPPED_DIR MODEL_IDENTIFIER GUID [steps] [h] [force]
  *
- * pythonfmu's binary does not link libpython: the host process must provide
- * it (LD_PRELOAD), and the embedded interpreter must find numpy (PYTHONPATH).
- * See docs/FMU.md, "Loading the FMUs in a host that is not Python".
+ * The loop (controller and structure, Jacobi: both step from t_j with the
+ * other's outputs at t_j): ground accelerations (m/s2), one per line on
+ * stdin, each held over one step; prints, after each step, t, the roof
+ * displacement, the roof absolute acceleration, the AMD stroke and the force.
+ *
+ *   fmu_host --loop CONTROLLER_DIR CONTROLLER_GUID STRUCTURE_DIR STRUCTURE_GUID h
+ *
+ * The native FMUs need nothing else.  A pythonfmu FMU's binary does not link
+ * libpython: the host process must provide it (LD_PRELOAD), and the embedded
+ * interpreter must find numpy (PYTHONPATH); see docs/FMU.md.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -44,10 +53,101 @@ static void logger(void *env, const char *name, fmi2Status status, const char *c
     type name = (type)dlsym(lib, #name);                                       \
     if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
 
+typedef fmi2Component (*inst_t)(const char *, int, const char *, const char *,
+                                const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+typedef fmi2Status (*setup_t)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean,
+                              fmi2Real);
+typedef fmi2Status (*comp_t)(fmi2Component);
+typedef fmi2Status (*real_t)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
+typedef fmi2Status (*step_t)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+typedef void (*free_t)(fmi2Component);
+
+/* One loaded and initialised FMU. */
+typedef struct {
+    fmi2Component c;
+    real_t set, get;
+    step_t step;
+    comp_t terminate;
+    free_t free;
+} fmu;
+
+static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+
+static int open_fmu(fmu *f, const char *dir, const char *id, const char *guid) {
+    char path[4096], uri[4096];
+    void *lib;
+    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
+    snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        fprintf(stderr, "dlopen failed: %s\n", dlerror());
+        return 1;
+    }
+    LOAD(inst_t, fmi2Instantiate)
+    LOAD(setup_t, fmi2SetupExperiment)
+    LOAD(comp_t, fmi2EnterInitializationMode)
+    LOAD(comp_t, fmi2ExitInitializationMode)
+    LOAD(comp_t, fmi2Terminate)
+    LOAD(real_t, fmi2SetReal)
+    LOAD(real_t, fmi2GetReal)
+    LOAD(step_t, fmi2DoStep)
+    LOAD(free_t, fmi2FreeInstance)
+    f->c = fmi2Instantiate(id, 1 /* fmi2CoSimulation */, guid, uri, &callbacks, 0, 1);
+    if (!f->c) { fprintf(stderr, "fmi2Instantiate of %s failed\n", id); return 1; }
+    if (fmi2SetupExperiment(f->c, 0, 0.0, 0.0, 0, 0.0) || fmi2EnterInitializationMode(f->c) ||
+        fmi2ExitInitializationMode(f->c)) {
+        fprintf(stderr, "initialisation of %s failed\n", id);
+        return 1;
+    }
+    f->set = fmi2SetReal;
+    f->get = fmi2GetReal;
+    f->step = fmi2DoStep;
+    f->terminate = fmi2Terminate;
+    f->free = fmi2FreeInstance;
+    return 0;
+}
+
+/* Value references (see each modelDescription.xml). */
+static const fmi2ValueReference S_IN[2] = {0, 1};          /* actuator_force, ground_acc. */
+static const fmi2ValueReference S_OUT[5] = {2, 3, 4, 5, 7}; /* v_5, v_a, x_5, roof acc., stroke */
+static const fmi2ValueReference C_IN[2] = {0, 1};          /* roof_velocity, amd_velocity */
+static const fmi2ValueReference C_OUT[1] = {2};            /* actuator_force */
+
+static int run_loop(char **argv) {
+    fmu ctrl, st;
+    double h = atof(argv[6]), t = 0.0, w, y[5] = {0}, force = 0.0, u[2], v[2];
+    long j = 0;
+    if (open_fmu(&ctrl, argv[2], "HPAMDController", argv[3]) ||
+        open_fmu(&st, argv[4], "HPAMDStructure", argv[5]))
+        return 1;
+    while (scanf("%lf", &w) == 1) {
+        t = j * h;
+        u[0] = force;
+        u[1] = w;
+        v[0] = y[0];
+        v[1] = y[1];
+        if (st.set(st.c, S_IN, 2, u) || ctrl.set(ctrl.c, C_IN, 2, v) ||
+            st.step(st.c, t, h, 1) || ctrl.step(ctrl.c, t, h, 1) ||
+            st.get(st.c, S_OUT, 5, y) || ctrl.get(ctrl.c, C_OUT, 1, &force)) {
+            fprintf(stderr, "step %ld failed\n", j);
+            return 1;
+        }
+        ++j;
+        printf("%.17g %.17g %.17g %.17g %.17g\n", j * h, y[2], y[3], y[4], force);
+    }
+    st.terminate(st.c);
+    ctrl.terminate(ctrl.c);
+    st.free(st.c);
+    ctrl.free(ctrl.c);
+    return 0;
+}
+
 int main(int argc, char **argv) {
+    if (argc == 7 && strcmp(argv[1], "--loop") == 0) return run_loop(argv);
     if (argc < 4) {
-        fprintf(stderr, "usage: %s UNZIPPED_DIR MODEL_IDENTIFIER GUID [steps] [h] [force]\n",
-                argv[0]);
+        fprintf(stderr, "usage: %s UNZIPPED_DIR MODEL_IDENTIFIER GUID [steps] [h] [force]\n"
+                "       %s --loop CONTROLLER_DIR CONTROLLER_GUID STRUCTURE_DIR "
+                "STRUCTURE_GUID h < ground_accelerations\n", argv[0], argv[0]);
         return 2;
     }
     const char *dir = argv[1], *id = argv[2], *guid = argv[3];
@@ -62,14 +162,6 @@ int main(int argc, char **argv) {
         fprintf(stderr, "dlopen failed: %s\n", dlerror());
         return 1;
     }
-    typedef fmi2Component (*inst_t)(const char *, int, const char *, const char *,
-                                    const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-    typedef fmi2Status (*setup_t)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean,
-                                  fmi2Real);
-    typedef fmi2Status (*comp_t)(fmi2Component);
-    typedef fmi2Status (*real_t)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
-    typedef fmi2Status (*step_t)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-    typedef void (*free_t)(fmi2Component);
     LOAD(inst_t, fmi2Instantiate)
     LOAD(setup_t, fmi2SetupExperiment)
     LOAD(comp_t, fmi2EnterInitializationMode)
@@ -80,9 +172,8 @@ int main(int argc, char **argv) {
     LOAD(step_t, fmi2DoStep)
     LOAD(free_t, fmi2FreeInstance)
 
-    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = fmi2Instantiate("structure", 1 /* fmi2CoSimulation */, guid, uri, &cb,
-                                      0, 1);
+    fmi2Component c = fmi2Instantiate("structure", 1 /* fmi2CoSimulation */, guid, uri,
+                                      &callbacks, 0, 1);
     if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 1; }
     if (fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) || fmi2EnterInitializationMode(c) ||
         fmi2ExitInitializationMode(c)) {

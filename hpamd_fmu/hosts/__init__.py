@@ -4,7 +4,9 @@
   fixed-step Jacobi master on fmpy's ``FMU2Slave``;
 * ``container``: Renault's FMU container run by ``fmpy.simulate_fmu``
   (Jacobi or Gauss-Seidel);
-* ``libcosim``: the Open Simulation Platform's libcosim (Jacobi).
+* ``libcosim``: the Open Simulation Platform's libcosim (Jacobi);
+* ``ecos``: Ecos (``ecospy``), a native C++ engine, from an SSP description
+  (Jacobi).
 
 :func:`run_host` dispatches by name.
 """
@@ -31,6 +33,10 @@ def host_unavailable(host: str) -> str | None:
         from .libcosim import libcosim_available
 
         return libcosim_available()
+    if host == "ecos":
+        from .ecos import ecos_available
+
+        return ecos_available()
     raise ValueError(f"host must be one of {', '.join(HOSTS)}; got {host!r}")
 
 
@@ -40,7 +46,7 @@ def run_host(host: str, controller_fmu, structure_fmu, ground, step: float,
 
     Parameters
     ----------
-    host : {"fmpy", "container", "libcosim"}
+    host : {"fmpy", "container", "libcosim", "ecos"}
     controller_fmu, structure_fmu : path
     ground : array_like, shape (n,)
         Ground acceleration ``w_j`` (m/s²) held over ``[t_j, t_{j+1})``.
@@ -65,6 +71,10 @@ def run_host(host: str, controller_fmu, structure_fmu, ground, step: float,
 
         return run_container(controller_fmu, structure_fmu, ground, step, scheme,
                              controller_values)
+    if host == "ecos":
+        from .ecos import run_ecos
+
+        return run_ecos(controller_fmu, structure_fmu, ground, step, controller_values)
     from .libcosim import run_libcosim
 
     return run_libcosim(controller_fmu, structure_fmu, ground, step, controller_values)

@@ -17,7 +17,7 @@ RECORDED_OUTPUTS = ("roof_velocity", "amd_velocity", "roof_displacement",
 
 #: Coupling scheme of each host (see control_design.multirate.SCHEMES).
 HOST_SCHEMES = {"fmpy": ("jacobi",), "container": ("jacobi", "gauss-seidel"),
-                "libcosim": ("jacobi",)}
+                "libcosim": ("jacobi",), "ecos": ("jacobi",)}
 
 
 class CosimError(RuntimeError):

@@ -1,10 +1,12 @@
 """Cost per coupled step of each co-simulation host (``python benchmarks/bench_cosim.py``).
 
-Two pairs of FMUs, both built here with pythonfmu:
+Three pairs of FMUs, built here:
 
 * ``toy``: a one-state plant (inputs u, w; output y) and a proportional
   controller, the smallest pythonfmu pair: the hosts' own overhead;
-* ``hpamd``: the HP-AMD structure and controller FMUs of ``hpamd fmu build``.
+* ``hpamd-python``: the HP-AMD structure and controller FMUs of ``hpamd fmu
+  build --kind python`` (pythonfmu);
+* ``hpamd-native``: the same pair as native C FMUs (``--kind native``).
 
 Hosts, each timed over the same number of coupled steps (best of
 ``--repeat`` runs, wall clock):
@@ -21,7 +23,8 @@ Hosts, each timed over the same number of coupled steps (best of
 * ``numpy``: the same loop without FMUs (toy: the two update equations in
   Python; hpamd: :func:`control_design.multirate.simulate_multirate`).
 
-The ratio fmpy-master / container is printed for each pair.
+The ratio fmpy-master / container is printed for each pair, and the ratio
+pythonfmu pair / native pair for each host (all measured in the same run).
 """
 
 from __future__ import annotations
@@ -103,9 +106,9 @@ def build_toy(folder: Path) -> dict:
             "ground": "w", "ctrl_values": {}}
 
 
-def build_hpamd(folder: Path) -> dict:
+def build_hpamd(folder: Path, kind: str) -> dict:
     design = cd.design_controller(cd.HPAMDModel(4, 400), r_paper=6e-7, dt=0.01)
-    built = build_fmus(design, folder)
+    built = build_fmus(design, folder, kind=kind, platforms=["linux64"])
     return {"plant": built.structure, "controller": built.controller,
             "plant_in": ["actuator_force", "ground_acceleration"],
             "plant_out": list(RECORDED_OUTPUTS), "ctrl_in": ["roof_velocity", "amd_velocity"],
@@ -272,8 +275,9 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="hpamd_bench_") as tmp:
         tmp = Path(tmp)
         (tmp / "toy").mkdir()
-        (tmp / "hpamd").mkdir()
-        pairs = {"toy": build_toy(tmp / "toy"), "hpamd": build_hpamd(tmp / "hpamd")}
+        pairs = {"toy": build_toy(tmp / "toy"),
+                 "hpamd-python": build_hpamd(tmp / "hpamd-python", "python"),
+                 "hpamd-native": build_hpamd(tmp / "hpamd-native", "native")}
         hosts = {"fmpy-plain": time_fmpy_plain, "fmpy-master": time_fmpy_master,
                  "container": lambda s, x: time_container(s, x, tmp),
                  "container-simulate_fmu": lambda s, x: time_container_simulate(s, x, tmp),
@@ -293,20 +297,28 @@ def main(argv=None) -> int:
             r = results[pair]
             if r.get("container"):
                 r["ratio_master_to_container"] = r["fmpy-master"] / r["container"]
+        py, nat = results["hpamd-python"], results["hpamd-native"]
+        results["ratio_python_to_native"] = {
+            host: py[host] / nat[host] for host in hosts
+            if host != "numpy" and py.get(host) and nat.get(host)}
     if args.json:
         print(json.dumps(results, indent=2))
         return 0
     print(f"cost per coupled step (µs), h = {H:g} s, {args.steps} steps, best of {args.repeat}")
     names = ["fmpy-plain", "fmpy-master", "container", "container-simulate_fmu", "libcosim",
              "numpy"]
-    print(f"{'host':26s}" + "".join(f"{p:>12s}" for p in results))
+    columns = [p for p in results if p in pairs]
+    print(f"{'host':26s}" + "".join(f"{p:>14s}" for p in columns))
     for name in names:
-        row = [results[p][name] for p in results]
-        print(f"{name:26s}" + "".join(f"{x:12.2f}" if x is not None else f"{'n/a':>12s}"
+        row = [results[p][name] for p in columns]
+        print(f"{name:26s}" + "".join(f"{x:14.2f}" if x is not None else f"{'n/a':>14s}"
                                       for x in row))
-    for p, r in results.items():
+    for p in columns:
+        r = results[p]
         if r.get("ratio_master_to_container"):
             print(f"{p}: fmpy-master / container = {r['ratio_master_to_container']:.2f}")
+    for host, ratio in results["ratio_python_to_native"].items():
+        print(f"pythonfmu pair / native pair, {host}: {ratio:.1f}x")
     return 0
 
 

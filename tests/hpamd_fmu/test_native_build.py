@@ -51,6 +51,22 @@ def test_validate_fmu_reports_no_problem(fmus, model):
 
 
 @pytest.mark.parametrize("model", MODELS)
+def test_fmutool_check_passes(fmus, model):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    fmutool = Path(sys.executable).with_name("fmutool")
+    if not fmutool.exists():
+        pytest.skip("fmu-manipulation-toolbox (fmutool) is not installed: pip install '.[hosts]'")
+    run = subprocess.run([str(fmutool), "-input", str(getattr(fmus, model)), "-check"],
+                         capture_output=True, text=True, timeout=120)
+    text = run.stdout + run.stderr
+    assert run.returncode == 0, text
+    assert "No semantic error" in text and "compliant with FMI-2.0" in text
+
+
+@pytest.mark.parametrize("model", MODELS)
 def test_model_description_declares_what_tools_need(fmus, model):
     md = read_model_description(str(getattr(fmus, model)))
     cs = md.coSimulation

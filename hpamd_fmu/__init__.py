@@ -1,12 +1,21 @@
 """FMI 2.0 co-simulation components of the HP-AMD toolbox.
 
+Two kinds of FMU with the same variables: native C (``hpamd_fmu/c``: one
+core with the controller law, the structure's hold, the exponential, the
+FMU states and the parameter checks, behind a thin FMI 2.0 layer; the
+default) and pythonfmu.
+
+* :mod:`hpamd_fmu.variables`: the variables of both models, once;
+* :mod:`hpamd_fmu.model_description`: the one ``modelDescription.xml`` writer;
+* :mod:`hpamd_fmu.resource`: the parameter file both kinds read;
+* :mod:`hpamd_fmu.native`: compiles the C code for every platform (cached);
 * :mod:`hpamd_fmu.controller`: the controller slave (sampled, delayed,
   saturated law; its FMU state holds the commands in flight);
 * :mod:`hpamd_fmu.structure`: the structure slave (exact zero-order hold per
   communication step, numpy only at run time);
 * :mod:`hpamd_fmu.build`: builds both FMUs from a design (``hpamd fmu build``);
 * :mod:`hpamd_fmu.hosts`: co-simulation hosts (fmpy master, FMU container,
-  libcosim) returning the same :class:`~hpamd_fmu.hosts.CosimResult`;
+  libcosim, Ecos) returning the same :class:`~hpamd_fmu.hosts.CosimResult`;
 * :mod:`hpamd_fmu.cli`: ``hpamd fmu build`` and ``hpamd cosim``.
 
 See docs/FMU.md.

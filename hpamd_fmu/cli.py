@@ -70,7 +70,7 @@ def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
 
 @dataclass
 class _FMUSetup:
-    """What the issue 5 options mean for a pair of FMUs."""
+    """What the delay-aware law and limit options mean for a pair of FMUs."""
 
     loop: object  # control_design._cli_limits.LoopSetup
     command_gains: tuple

@@ -17,7 +17,6 @@ from control_design.multirate import (
     response_outputs,
     simulate_multirate,
 )
-from control_design.records import load_record, resample
 from hpamd_fmu.build import DEFAULT_FORCE_LIMIT, build_fmus
 from hpamd_fmu.hosts import run_host
 
@@ -43,7 +42,7 @@ CASES = {
 
 @pytest.fixture(scope="module")
 def ground():
-    return resample(load_record("elcentro"), H).accel[:-1]
+    return cd.resample(cd.load_record("elcentro"), H).accel[:-1]
 
 
 def _relative(a, b) -> float:

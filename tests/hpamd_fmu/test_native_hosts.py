@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from fmu_support import built_fmus, design
 
+import control_design as cd
 from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
-from control_design.records import load_record, resample
 from hpamd_fmu.hosts import host_unavailable, run_host
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -43,7 +43,7 @@ def fmus(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def ground():
-    return resample(load_record("elcentro"), H).accel[:-1][:round(DURATION / H)]
+    return cd.resample(cd.load_record("elcentro"), H).accel[:-1][:round(DURATION / H)]
 
 
 def _model(scheme, delay, ground, force_limit):

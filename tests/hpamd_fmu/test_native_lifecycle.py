@@ -13,7 +13,7 @@ import pytest
 from fmu_support import built_fmus
 
 HOST = Path(__file__).with_name("misuse_host.py")
-#: The issue's bound on growth over 10,000 instantiate/free cycles.
+#: The required bound on growth over 10,000 instantiate/free cycles.
 CYCLE_GROWTH_KIB = 5 * 1024
 
 

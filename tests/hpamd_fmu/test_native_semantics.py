@@ -379,3 +379,15 @@ def test_resource_file_is_the_only_difference_between_designs(tmp_path):
         differ = {n for n in za.namelist() if za.read(n) != zb.read(n)}
     assert differ == {"resources/hpamd_parameters.txt", "modelDescription.xml",
                       "documentation/index.html"}
+
+
+@pytest.mark.parametrize("model", ["controller", "structure"])
+def test_both_kinds_declare_empty_dependencies_and_the_build_step(pairs, kind, model):
+    from xml.etree import ElementTree as ET
+
+    fmu = getattr(pairs[kind], model)
+    with zipfile.ZipFile(fmu) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    unknowns = list(root.iter("Unknown"))
+    assert unknowns and all(u.get("dependencies") == "" for u in unknowns)
+    assert float(root.find("DefaultExperiment").get("stepSize")) == H

@@ -71,8 +71,10 @@ def test_cosim_refuses_fmus_of_another_kind_in_one_line(tmp_path, capsys):
 
 def test_without_ziglang_the_system_cc_builds_the_host_binary_and_says_so(
         tmp_path, monkeypatch):
-    if native.host_platform() != "linux64":
-        pytest.skip("the fallback is checked on linux64")
+    import shutil
+
+    if native.host_platform() != "linux64" or not (shutil.which("cc") or shutil.which("gcc")):
+        pytest.skip("the fallback is checked on linux64 with a system C compiler")
     monkeypatch.setattr(native, "zig_available", lambda: False)
     monkeypatch.setenv("HPAMD_CACHE_DIR", str(tmp_path / "cache"))
     compiled = native.compile_binaries("HPAMDController")

@@ -13,7 +13,7 @@ from fmpy.validation import validate_fmu
 from fmu_support import built_fmus, design
 
 from hpamd_fmu.build import build_controller_fmu, build_fmus
-from hpamd_fmu.native import PLATFORMS
+from hpamd_fmu.native import PLATFORMS, zig_available
 
 #: Every function of the FMI 2.0 co-simulation interface (FMI 2.0.4, 2.1 and 4.1).
 FMI2_CS_FUNCTIONS = (
@@ -35,6 +35,11 @@ ALLOWED_NEEDED = {"libc.so.6", "libm.so.6"}
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     return built_fmus(tmp_path_factory, "native")
+
+
+#: The cross-compiled binaries need the ziglang package (hpamd[native]).
+needs_zig = pytest.mark.skipif(not zig_available(),
+                               reason="ziglang is not installed: pip install 'hpamd[native]'")
 
 
 def _files(fmu) -> dict[str, bytes]:
@@ -136,6 +141,7 @@ def _elf(data: bytes):
     return ELFFile(BytesIO(data))
 
 
+@needs_zig
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("folder,machine", [("linux64", "EM_X86_64"),
                                             ("aarch64-linux", "EM_AARCH64")])
@@ -169,6 +175,7 @@ def test_linux_binaries_need_glibc_2_17_and_no_python(fmus, model, folder, machi
     assert not [s for s in undefined if s.startswith("Py")], undefined
 
 
+@needs_zig
 @pytest.mark.parametrize("model", MODELS)
 def test_windows_binary_is_a_pe32plus_x86_64_dll_with_the_fmi_functions(fmus, model):
     data = _files(getattr(fmus, model))[f"binaries/win64/HPAMD{model.capitalize()}.dll"]
@@ -182,6 +189,7 @@ def test_windows_binary_is_a_pe32plus_x86_64_dll_with_the_fmi_functions(fmus, mo
     assert b"python" not in data.lower()
 
 
+@needs_zig
 @pytest.mark.parametrize("model", MODELS)
 def test_macos_binary_is_universal_x86_64_and_arm64(fmus, model):
     data = _files(getattr(fmus, model))[f"binaries/darwin64/HPAMD{model.capitalize()}.dylib"]
@@ -197,6 +205,7 @@ def test_macos_binary_is_universal_x86_64_and_arm64(fmus, model):
     assert sorted(cpus) == [0x01000007, 0x0100000C]  # CPU_TYPE_X86_64, CPU_TYPE_ARM64
 
 
+@needs_zig
 def test_every_platform_is_shipped(fmus):
     for model in MODELS:
         folders = {n.split("/")[1] for n in _files(getattr(fmus, model))

@@ -20,6 +20,9 @@ Hosts, each timed over the same number of coupled steps (best of
   ``fmpy.simulate_fmu`` (what ``hpamd cosim --host container`` does);
 * ``libcosim``: libcosimpy stepping one step at a time with an override
   manipulator and a last-value observer (the ``--host libcosim`` loop);
+* ``ecos``: Ecos (ecospy) from an SSP file, one ``step`` per step from
+  Python with the outputs read by name (the ``--host ecos`` loop; HP-AMD
+  pairs only);
 * ``numpy``: the same loop without FMUs (toy: the two update equations in
   Python; hpamd: :func:`control_design.multirate.simulate_multirate`).
 
@@ -247,6 +250,14 @@ def time_libcosim(spec, w) -> float:
     return time.perf_counter() - start
 
 
+def time_ecos(spec, w) -> float | None:
+    if "design" not in spec:
+        return None
+    from hpamd_fmu.hosts.ecos import run_ecos
+
+    return run_ecos(spec["controller"], spec["plant"], w, H).info["wall_time_s"]
+
+
 def time_numpy(spec, w) -> float:
     if "design" in spec:
         loop = multirate_loop(spec["design"], H, H, force_limit=spec["force_limit"])
@@ -281,19 +292,19 @@ def main(argv=None) -> int:
         hosts = {"fmpy-plain": time_fmpy_plain, "fmpy-master": time_fmpy_master,
                  "container": lambda s, x: time_container(s, x, tmp),
                  "container-simulate_fmu": lambda s, x: time_container_simulate(s, x, tmp),
-                 "libcosim": time_libcosim, "numpy": time_numpy}
+                 "libcosim": time_libcosim, "ecos": time_ecos, "numpy": time_numpy}
         skip = {"container": host_unavailable("container"),
                 "container-simulate_fmu": host_unavailable("container"),
-                "libcosim": host_unavailable("libcosim")}
+                "libcosim": host_unavailable("libcosim"), "ecos": host_unavailable("ecos")}
         for pair, spec in pairs.items():
             results[pair] = {}
             for host, fn in hosts.items():
                 if skip.get(host):
                     results[pair][host] = None
                     continue
-                n = args.steps if host != "libcosim" else max(1, args.steps // 10)
-                best = min(fn(spec, w[:n]) for _ in range(args.repeat))
-                results[pair][host] = 1e6 * best / n
+                n = args.steps if host not in ("libcosim", "ecos") else max(1, args.steps // 10)
+                times = [fn(spec, w[:n]) for _ in range(args.repeat)]
+                results[pair][host] = None if None in times else 1e6 * min(times) / n
             r = results[pair]
             if r.get("container"):
                 r["ratio_master_to_container"] = r["fmpy-master"] / r["container"]
@@ -306,7 +317,7 @@ def main(argv=None) -> int:
         return 0
     print(f"cost per coupled step (µs), h = {H:g} s, {args.steps} steps, best of {args.repeat}")
     names = ["fmpy-plain", "fmpy-master", "container", "container-simulate_fmu", "libcosim",
-             "numpy"]
+             "ecos", "numpy"]
     columns = [p for p in results if p in pairs]
     print(f"{'host':26s}" + "".join(f"{p:>14s}" for p in columns))
     for name in names:

@@ -55,7 +55,7 @@ def offset_record(record: GroundMotion, offset: float, name: str | None = None,
     pad = int(round(check_nonnegative("pad_seconds", pad_seconds) / record.dt))
     accel = np.concatenate([record.accel, np.zeros(pad)]) + a0
     label = name or f"{record.name} + {a0:g} m/s² offset"
-    return GroundMotion(label, record.dt, accel)
+    return GroundMotion(label, record.dt, accel, time_scale=record.time_scale)
 
 
 def centering_parameters(mass: float, frequency_hz: float,

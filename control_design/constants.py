@@ -22,6 +22,7 @@ __all__ = [
     "PAPER_AMD_MASS_KG",
     "ACTUATOR_CAPACITY_KGF",
     "DEFAULT_SAMPLING_PERIOD",
+    "PAPER_TIME_SCALE",
     "DEFAULT_COSIM_DELAY",
     "PSI",
     "GALLON_US",
@@ -93,6 +94,13 @@ TABLE_II: dict[int | None, tuple[np.ndarray, np.ndarray]] = {
 #: The paper does not state its sampling period; 0.01 s reproduces Table II
 #: best (see docs/REPRODUCTION.md, "Choice of the sampling period").
 DEFAULT_SAMPLING_PERIOD: float = 0.01
+
+#: Time scale of the record in the reproduction of the paper's time-domain
+#: figures.  The paper does not state it; its structure is a model for a
+#: shaking table, and the record's time axis halved (a 1/4-scale model under
+#: equal accelerations) gives its stroke-to-force ratio, stroke and forces
+#: (docs/REPRODUCTION.md, "Which ground motion the paper used").
+PAPER_TIME_SCALE: float = 0.5
 
 #: The co-simulation's default delay (s): FMI 2.0 co-simulation cannot apply
 #: a command before one communication step (1 ms by default) has passed.

@@ -46,7 +46,7 @@ from .loops import (
     OUT_STROKE,
 )
 from .model import HPAMDModel
-from .records import GroundMotion
+from .records import GroundMotion, scale_time
 from .response import BatchResponse, Response, prepare_record, simulate, simulate_batch
 from .validation import (
     check_finite_array,
@@ -294,6 +294,7 @@ def batch_metrics(
     evaluation: str = DEFAULT_EVALUATION,
     chunk_size: int = 64,
     progress=None,
+    time_scale: float = 1.0,
 ) -> list[dict]:
     """:func:`peak_metrics` of many designs, simulated in chunks.
 
@@ -308,6 +309,8 @@ def batch_metrics(
     progress : callable, optional
         Called with the number of designs done after each chunk (e.g. a
         ``tqdm`` bar's ``update``).
+    time_scale : float
+        Multiply the record's time axis by this factor first (default 1).
 
     Returns
     -------
@@ -318,6 +321,7 @@ def batch_metrics(
     designs = list(designs)
     if int(chunk_size) != chunk_size or chunk_size < 1:
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    record = scale_time(record, time_scale)
     if designs and designs[0] is not None:
         record = prepare_record(record, designs[0].dt)
     out: list[dict] = []

@@ -12,6 +12,12 @@ by :func:`resample` (linear interpolation: the record is then exactly the
 piecewise-linear input that the first-order hold of eq. (3) assumes) and, if
 wanted, scaled to a target peak ground acceleration by :func:`scale_to_pga`.
 
+:func:`scale_time` compresses (S < 1) or stretches the time axis of a record,
+accelerations unchanged, as a shaking table does for a reduced-scale model
+(similitude with equal accelerations and length scale λ: S = √λ).  The
+factor travels with the record (:attr:`GroundMotion.time_scale`) so that every
+output naming the record can say which time axis it used.
+
 Malformed files raise ``ValueError`` with the file name and line number.
 """
 
@@ -38,6 +44,8 @@ __all__ = [
     "read_two_column",
     "resample",
     "scale_to_pga",
+    "scale_time",
+    "check_time_scale",
     "units_factor",
 ]
 
@@ -76,14 +84,20 @@ class GroundMotion:
     accel : array_like, shape (n,)
         Ground acceleration ẍ_g in m/s², finite, n >= 2; sample k is at
         t = k·dt.  Stored as a read-only float array.
+    time_scale : float
+        Factor by which the time axis of the source record was multiplied to
+        give ``dt`` (1: real time; see :func:`scale_time`).  A label only:
+        ``dt`` is already the scaled step.
     """
 
     name: str
     dt: float
     accel: np.ndarray
+    time_scale: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dt", check_positive("dt", self.dt))
+        object.__setattr__(self, "time_scale", check_time_scale(self.time_scale))
         accel = check_finite_array("accel", self.accel, ndim=1).copy()
         if accel.size < 2:
             raise ValueError(f"accel must have at least 2 samples, got {accel.size}")
@@ -116,8 +130,43 @@ class GroundMotion:
         return float(self.dt * np.argmax(np.abs(self.accel)))
 
     def __repr__(self) -> str:
+        scale = "" if self.time_scale == 1.0 else f", time_scale={self.time_scale:g}"
         return (f"GroundMotion(name={self.name!r}, dt={self.dt:g}, "
-                f"n_samples={self.n_samples}, pga={self.pga / STANDARD_GRAVITY:.4g} g)")
+                f"n_samples={self.n_samples}, pga={self.pga / STANDARD_GRAVITY:.4g} g{scale})")
+
+
+def check_time_scale(value, name: str = "time_scale") -> float:
+    """``value`` as a float if it is a finite number > 0, else ``ValueError`` naming ``name``."""
+    return check_positive(name, value)
+
+
+def scale_time(record: GroundMotion, factor: float) -> GroundMotion:
+    """The record with its time axis multiplied by ``factor``, accelerations unchanged.
+
+    The samples are the record's own (no interpolation): sample k moves from
+    ``k·dt`` to ``k·factor·dt``.  When ``factor·dt`` equals the controller's
+    Δt the controller sees exactly the record's samples.  ``factor = 1``
+    returns the record itself.
+
+    Parameters
+    ----------
+    record : GroundMotion
+    factor : float
+        Finite and > 0; 0.5 halves the duration (a 1/4-scale shaking-table
+        model under equal accelerations).
+
+    Returns
+    -------
+    GroundMotion
+        ``time_scale`` is the record's times ``factor``.
+    """
+    if not isinstance(record, GroundMotion):
+        raise ValueError("record must be a GroundMotion")
+    factor = check_time_scale(factor)
+    if factor == 1.0:
+        return record
+    return GroundMotion(name=record.name, dt=record.dt * factor, accel=record.accel,
+                        time_scale=record.time_scale * factor)
 
 
 def units_factor(units: str) -> float:
@@ -340,7 +389,8 @@ def elcentro() -> GroundMotion:
     return record
 
 
-def load_record(spec: str = "elcentro", units: str | None = None) -> GroundMotion:
+def load_record(spec: str = "elcentro", units: str | None = None,
+                time_scale: float = 1.0) -> GroundMotion:
     """A ground motion by name or path.
 
     Parameters
@@ -352,12 +402,19 @@ def load_record(spec: str = "elcentro", units: str | None = None) -> GroundMotio
         Acceleration units of a file (see :func:`read_two_column`,
         :func:`read_at2`).  The bundled record is in g; other units for it
         are an error.
+    time_scale : float
+        Multiply the record's time axis by this factor (see
+        :func:`scale_time`); default 1, the record in real time.
 
     Returns
     -------
     GroundMotion
     """
-    spec = str(spec)
+    factor = check_time_scale(time_scale)
+    return scale_time(_load_unscaled(str(spec), units), factor)
+
+
+def _load_unscaled(spec: str, units: str | None) -> GroundMotion:
     if spec.lower() in ("elcentro", "el-centro", "el_centro"):
         if units is not None and units_factor(units) != STANDARD_GRAVITY:
             raise ValueError(f"units: the bundled El Centro record is in g, got {units!r}")
@@ -389,7 +446,8 @@ def resample(record: GroundMotion, dt: float) -> GroundMotion:
         raise ValueError(f"dt = {dt:g} s is longer than the record ({record.duration:g} s)")
     t = dt * np.arange(n)
     return GroundMotion(name=record.name, dt=dt,
-                        accel=np.interp(t, record.time, record.accel))
+                        accel=np.interp(t, record.time, record.accel),
+                        time_scale=record.time_scale)
 
 
 def scale_to_pga(record: GroundMotion, pga_g: float) -> GroundMotion:
@@ -401,4 +459,4 @@ def scale_to_pga(record: GroundMotion, pga_g: float) -> GroundMotion:
         raise ValueError(f"record {record.name!r} is zero everywhere; cannot scale its PGA")
     factor = pga_g * STANDARD_GRAVITY / record.pga
     return GroundMotion(name=f"{record.name} (PGA {pga_g:g} g)", dt=record.dt,
-                        accel=record.accel * factor)
+                        accel=record.accel * factor, time_scale=record.time_scale)

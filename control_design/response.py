@@ -36,7 +36,7 @@ from .gain import GainDesign
 from .lifted import UNSTABLE_RADIUS, lifted_recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
 from .model import HPAMDModel
-from .records import GroundMotion, resample
+from .records import GroundMotion, resample, scale_time
 from .validation import (
     check_choice,
     check_positive,
@@ -48,10 +48,15 @@ __all__ = ["Response", "BatchResponse", "simulate",
 
 
 
-def prepare_record(record: GroundMotion, dt: float) -> GroundMotion:
-    """The record at the controller's Δt (linear interpolation if needed)."""
+def prepare_record(record: GroundMotion, dt: float, time_scale: float = 1.0) -> GroundMotion:
+    """The record, its time axis times ``time_scale``, at the controller's Δt.
+
+    Linear interpolation only if the (scaled) step differs from ``dt``: when
+    ``time_scale · record.dt == dt`` the controller sees the record's samples.
+    """
     if not isinstance(record, GroundMotion):
         raise ValueError("record must be a GroundMotion (see control_design.records)")
+    record = scale_time(record, time_scale)
     dt = check_positive("dt", dt)
     if abs(record.dt - dt) <= 1e-9 * dt:
         return record
@@ -222,6 +227,7 @@ def simulate(
     evaluation: str = DEFAULT_EVALUATION,
     model: HPAMDModel | None = None,
     dt: float | None = None,
+    time_scale: float = 1.0,
 ) -> Response:
     """Earthquake response of one design (or of the uncontrolled structure).
 
@@ -238,6 +244,9 @@ def simulate(
         For ``design=None``.
     dt : float, optional
         For ``design=None``; default 0.01 s.
+    time_scale : float
+        Multiply the record's time axis by this factor first, accelerations
+        unchanged (:func:`~control_design.records.scale_time`); default 1.
 
     Returns
     -------
@@ -249,7 +258,8 @@ def simulate(
         If the closed loop is unstable (spectral radius above
         :data:`UNSTABLE_RADIUS`): for instance the zoh evaluation of a small R.
     """
-    batch = simulate_batch([design], record, evaluation, model=model, dt=dt)
+    batch = simulate_batch([design], record, evaluation, model=model, dt=dt,
+                           time_scale=time_scale)
     if not batch.stable[0]:
         raise ValueError(f"the {evaluation} closed loop is unstable (spectral radius "
                          f"{batch.spectral_radius[0]:.6f} > 1): increase R or reduce dt")
@@ -262,6 +272,7 @@ def simulate_batch(
     evaluation: str = DEFAULT_EVALUATION,
     model: HPAMDModel | None = None,
     dt: float | None = None,
+    time_scale: float = 1.0,
 ) -> BatchResponse:
     """Earthquake responses of many designs at once.
 
@@ -270,7 +281,8 @@ def simulate_batch(
     closed loops are not an error here: their histories are NaN and
     ``stable`` is False.  Memory is ``N x T x 12`` floats (300 MB for 1,000
     El Centro responses); :func:`control_design.metrics.batch_metrics` works
-    in chunks instead.
+    in chunks instead.  ``time_scale`` multiplies the record's time axis
+    first, as in :func:`simulate`.
 
     Returns
     -------
@@ -286,7 +298,7 @@ def simulate_batch(
     if len(periods) > 1:
         raise ValueError(f"designs must share one sampling period, got {sorted(periods)}")
     step = periods.pop() if periods else DEFAULT_SAMPLING_PERIOD
-    rec = prepare_record(record, step)
+    rec = prepare_record(record, step, time_scale)
     mats = [recursion_matrices(d, evaluation, model=model, dt=step) for d in designs]
     A = np.stack([m[0] for m in mats])
     F1 = np.stack([m[1] for m in mats])

@@ -13,8 +13,10 @@ from control_design.cli.common import (
     CLIError,
     add_cosim_loop_arguments,
     add_design_arguments,
+    add_time_scale_argument,
     design_from_args,
     print_json,
+    time_scale_from_args,
 )
 from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json
 from control_design.constants import ACTUATOR_CAPACITY_KGF, kgf_to_newton
@@ -46,6 +48,7 @@ def register(sub) -> None:
     c.add_argument("--record", default="elcentro",
                    help="'elcentro' (bundled) or the path of an .AT2 or two-column file")
     c.add_argument("--units", default=None, help="acceleration units of a record file")
+    add_time_scale_argument(c, why=" (the record in real time)")
     c.add_argument("--duration", type=float, default=None,
                    help="simulate only the first DURATION seconds of the record")
     c.add_argument("--fmus", default=None, metavar="DIR",
@@ -165,6 +168,7 @@ def _cosim(args: argparse.Namespace) -> int:
 
     from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
 
+    time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
         raise CLIError(f"--host {args.host} supports --scheme "
                        f"{' or '.join(HOST_SCHEMES[args.host])}")
@@ -175,7 +179,7 @@ def _cosim(args: argparse.Namespace) -> int:
     fs = _fmu_setup(args, design)
     plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame
     loop_info = _warn_if_unstable(plant, args, fs.command_gains)
-    record = load_record(args.record, units=args.units)
+    record = load_record(args.record, units=args.units, time_scale=time_scale)
     ground = resample(record, args.step).accel[:-1]
     if args.duration is not None:
         if not args.duration > 0:
@@ -215,6 +219,7 @@ def _cosim(args: argparse.Namespace) -> int:
     rel = {k: abs(result.metrics[k] - v) / abs(v) if v else abs(result.metrics[k])
            for k, v in reference.items()}
     doc = {"host": args.host, "scheme": args.scheme, "record": record.name,
+           "record_time_scale": record.time_scale,
            "duration_s": float(ground.size * args.step), "step": args.step,
            "dt": design.dt, "delay": args.delay, **loop_info,
            "gain": design.gain.ravel().tolist(), "alpha": design.model.alpha,
@@ -226,7 +231,8 @@ def _cosim(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
     else:
-        print(f"{args.host} ({args.scheme}), {record.name}, {doc['duration_s']:g} s, "
+        print(f"{args.host} ({args.scheme}), {record.name} (time scale "
+              f"{record.time_scale:g}), {doc['duration_s']:g} s, "
               f"h = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
               f"(effective {loop_info['effective_delay']:g} s)")
         for k, v in result.metrics.items():

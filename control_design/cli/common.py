@@ -15,10 +15,11 @@ from ..constants import (
 )
 from ..gain import FEEDBACKS, GainDesign, design_controller
 from ..model import COUPLINGS, HPAMDModel
+from ..records import check_time_scale
 from .loop import centring_from_args
 
 __all__ = ["CLIError", "add_design_arguments", "design_from_args", "add_cosim_loop_arguments",
-           "print_json"]
+           "add_time_scale_argument", "time_scale_from_args", "print_json"]
 
 class CLIError(Exception):
     """An error to report as one line, without a traceback."""
@@ -65,6 +66,21 @@ def add_cosim_loop_arguments(parser: argparse.ArgumentParser, delay: bool = True
     g.add_argument("--scheme", choices=("jacobi", "gauss-seidel"), default="jacobi",
                    help="coupling of the FMUs: jacobi (fmpy, libcosim, container "
                         "default) or gauss-seidel (container -sequential)")
+
+
+def add_time_scale_argument(parser: argparse.ArgumentParser, default: float = 1.0,
+                            why: str = "") -> None:
+    """``--time-scale S``: the record's time axis multiplied by S, accelerations unchanged."""
+    parser.add_argument("--time-scale", type=float, default=default, metavar="S",
+                        dest="time_scale",
+                        help="multiply the record's time axis by S > 0, accelerations "
+                             "unchanged (0.5: a 1/4-scale shaking-table model under "
+                             f"equal accelerations); default {default:g}{why}")
+
+
+def time_scale_from_args(args: argparse.Namespace) -> float:
+    """The checked ``--time-scale`` (finite, > 0), or a ``ValueError`` naming the option."""
+    return check_time_scale(args.time_scale, "--time-scale")
 
 
 def design_from_args(args: argparse.Namespace) -> GainDesign:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from ..constants import PAPER_TIME_SCALE
+from .common import add_time_scale_argument, time_scale_from_args
+
 __all__ = ["register"]
 
 
@@ -12,6 +15,9 @@ def register(sub) -> None:
     p.add_argument("--out", default="reproduce-out", help="output folder (replaced atomically)")
     p.add_argument("--update-docs", metavar="PATH", default=None,
                    help="also write the report to PATH (e.g. docs/REPRODUCTION.md)")
+    add_time_scale_argument(p, default=PAPER_TIME_SCALE,
+                            why=" for the paper's time-domain figures (the reading the "
+                                "evidence supports; 1 for the record in real time)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=_reproduce)
 
@@ -20,6 +26,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     # Deferred on purpose: the report pulls in matplotlib and every study.
     from ..report import reproduce
 
-    result = reproduce(args.out, docs_path=args.update_docs, progress=not args.quiet)
+    time_scale = time_scale_from_args(args)
+    result = reproduce(args.out, docs_path=args.update_docs, progress=not args.quiet,
+                       time_scale=time_scale)
     print(f"wrote {result}")
     return 0

@@ -14,7 +14,13 @@ from ..perturb import sensor_noise
 from ..records import load_record, scale_to_pga
 from ..response import prepare_record, simulate
 from ..saturation import saturation_metrics, simulate_limited
-from .common import add_design_arguments, design_from_args, print_json
+from .common import (
+    add_design_arguments,
+    add_time_scale_argument,
+    design_from_args,
+    print_json,
+    time_scale_from_args,
+)
 from .loop import add_loop_arguments, loop_from_args, loop_json
 
 __all__ = ["register", "history_csv"]
@@ -45,6 +51,8 @@ def register(sub) -> None:
                         "default: from its header")
     p.add_argument("--pga", type=float, default=None, metavar="G",
                    help="scale the record to this peak ground acceleration (in g)")
+    add_time_scale_argument(p, why=" (the record in real time; the paper's reading is "
+                                   "0.5, see docs/REPRODUCTION.md)")
     p.add_argument("--history", metavar="CSV", default=None,
                    help="also write the time histories to this CSV file")
     add_loop_arguments(p, simulate=True)
@@ -80,7 +88,7 @@ def _cell(value) -> str:
 def _simulate(args: argparse.Namespace) -> int:
     design = design_from_args(args)
     setup = loop_from_args(args, design)
-    record = load_record(args.record, units=args.units)
+    record = load_record(args.record, units=args.units, time_scale=time_scale_from_args(args))
     if args.pga is not None:
         record = scale_to_pga(record, args.pga)
     limited = (setup.law is not None or setup.limits is not None
@@ -118,7 +126,8 @@ def _simulate(args: argparse.Namespace) -> int:
         "noise_rms_m_s": args.noise,
         "saturation": saturation,
         "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
-                   "pga_g": record.pga / STANDARD_GRAVITY, "steps": resp.states.shape[0]},
+                   "pga_g": record.pga / STANDARD_GRAVITY, "time_scale": record.time_scale,
+                   "steps": resp.states.shape[0]},
         **metrics,
     }
     if args.json:
@@ -126,8 +135,8 @@ def _simulate(args: argparse.Namespace) -> int:
         return 0
     print(f"{design.model!r}, R = {doc['r_paper']:.4g} (paper) = {design.r:.4g} (SI), "
           f"Δt = {design.dt:g} s, {design.feedback} feedback, evaluation {args.evaluation}")
-    print(f"record: {record.name}, PGA {doc['record']['pga_g']:.4f} g, "
-          f"{resp.states.shape[0]} steps")
+    print(f"record: {record.name}, PGA {doc['record']['pga_g']:.4f} g, time scale "
+          f"{record.time_scale:g}, {resp.states.shape[0]} steps")
     print()
     print(f" {'':42s} {'controlled':>12s} {'uncontrolled':>12s} {'reduction':>10s}")
     for key in METRIC_KEYS:

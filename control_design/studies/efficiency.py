@@ -147,6 +147,7 @@ def efficiency_curves(
     record: GroundMotion | None = None,
     dt: float = DEFAULT_SAMPLING_PERIOD,
     progress: Callable[[int], None] | None = None,
+    time_scale: float = 1.0,
 ) -> dict[tuple[str, str], EfficiencyCurve]:
     """Efficiency curves of several configurations, keyed ``(label, evaluation)``.
 
@@ -164,8 +165,10 @@ def efficiency_curves(
     progress : callable, optional
         Called with the number of steps done (designs, then simulations);
         ``len(configs) * len(r_grid) * (1 + len(evaluations))`` in all.
+    time_scale : float
+        Multiply the record's time axis by this factor first (default 1).
     """
-    record = prepare_record(load_record() if record is None else record, dt)
+    record = prepare_record(load_record() if record is None else record, dt, time_scale)
     r_grid = np.asarray(r_grid, dtype=float)
     for ev in evaluations:
         if ev not in RESPONSE_EVALUATIONS:
@@ -215,9 +218,13 @@ def paper_case_responses(
     evaluation: str = DEFAULT_EVALUATION,
     record: GroundMotion | None = None,
     dt: float = DEFAULT_SAMPLING_PERIOD,
+    time_scale: float = 1.0,
 ) -> tuple[dict[int, Response], Response]:
-    """Responses of the paper's three designs and of the bare frame (Figs. 5, 8-10)."""
-    record = prepare_record(load_record() if record is None else record, dt)
+    """Responses of the paper's three designs and of the bare frame (Figs. 5, 8-10).
+
+    ``time_scale`` multiplies the record's time axis first (default 1).
+    """
+    record = prepare_record(load_record() if record is None else record, dt, time_scale)
     designs = paper_case_designs(dt)
     responses = {a: simulate(d, record, evaluation) for a, d in designs.items()}
     bare = simulate(None, record, evaluation, model=HPAMDModel(), dt=dt)

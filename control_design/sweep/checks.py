@@ -37,11 +37,11 @@ STUDY_KEYS = {
 TOP_KEYS = ("study", "grid", "records", "metrics")
 METRICS_KEYS = ("names",)
 RECORD_KEYS = {
-    "elcentro": ("kind", "pga"),
-    "file": ("kind", "path", "paths", "units", "pga"),
-    "folder": ("kind", "path", "pattern", "units", "pga"),
+    "elcentro": ("kind", "pga", "time_scale"),
+    "file": ("kind", "path", "paths", "units", "pga", "time_scale"),
+    "folder": ("kind", "path", "pattern", "units", "pga", "time_scale"),
     "kanai-tajimi": ("kind", "count", "seed", "s0", "omega_g", "zeta_g", "duration", "dt",
-                     "pga", "envelope", "name"),
+                     "pga", "time_scale", "envelope", "name"),
 }
 ENVELOPE_KEYS = ("kind", "rise", "plateau_end", "decay")
 DEFAULT_CHUNK_CASES = 256
@@ -211,6 +211,14 @@ def parse_record(p: Problems, path: tuple, spec: dict, dt: float) -> dict | None
             out["pga"] = None if x is None else [x]
         else:
             out["pga"] = grid_values(p, path + ("pga",), spec["pga"], positive=True)
+    if "time_scale" in spec:
+        # The record's time axis times S, accelerations unchanged (records.scale_time).
+        if kind == "kanai-tajimi":
+            x = check_number(p, path + ("time_scale",), spec["time_scale"], positive=True)
+            scales = None if x is None else [x]
+        else:
+            scales = grid_values(p, path + ("time_scale",), spec["time_scale"], positive=True)
+        out["time_scale"] = None if scales is None else [float(x) for x in scales]
     if "units" in spec:
         try:
             units_factor(spec["units"])

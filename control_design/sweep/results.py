@@ -76,6 +76,7 @@ def results_table(study, points, records, case_rows, base_keys, done, radius, st
     cols["record_source"] = pa.array([records[i].source for i in ir], pa.string())
     cols["record_id"] = pa.array([records[i].record_id for i in ir], pa.string())
     cols["record_pga_m_s2"] = pa.array(np.array([records[i].motion.pga for i in ir]))
+    cols["record_time_scale"] = pa.array(np.array([records[i].motion.time_scale for i in ir]))
     cols["record_duration_s"] = pa.array(np.array([records[i].motion.duration for i in ir]))
     nan_row = dict.fromkeys(GRID_METRIC_KEYS, float("nan"))
     rows = [done.get(c[0], nan_row) for c in case_rows]

@@ -207,16 +207,28 @@ class Study:
         p = Path(path).expanduser()
         return p if p.is_absolute() else self.base_dir / p
 
-    def _scaled(self, motion: GroundMotion, source: str, pga) -> list[StudyRecord]:
-        motion = prepare_record(motion, self.dt)
-        versions = [motion] if pga is None else [scale_to_pga(motion, g) for g in pga]
+    def _scaled(self, motion: GroundMotion, source: str, pga,
+                time_scales=None) -> list[StudyRecord]:
+        timed = [prepare_record(motion, self.dt, s) for s in (time_scales or [1.0])]
+        versions = [m if pga is None else scale_to_pga(m, g) for m in timed
+                    for g in (pga or [None])]
         return [StudyRecord(m, source, _record_id(m)) for m in versions]
 
     def _load_one(self, spec: dict) -> list[StudyRecord]:
         kind = spec["kind"]
         pga = spec.get("pga")
+        if kind != "kanai-tajimi":
+            return self._load_recorded(spec, pga, spec.get("time_scale"))
+        gen = self.generator(spec)
+        motions = gen.motions(int(spec["count"]))
+        return [r for i, m in enumerate(motions)
+                for r in self._scaled(m, f"kanai-tajimi seed {gen.seed} #{i}", None,
+                                      spec.get("time_scale"))]
+
+    def _load_recorded(self, spec: dict, pga, time_scales) -> list[StudyRecord]:
+        kind = spec["kind"]
         if kind == "elcentro":
-            return self._scaled(load_record("elcentro"), "elcentro", pga)
+            return self._scaled(load_record("elcentro"), "elcentro", pga, time_scales)
         if kind == "file":
             paths = spec["paths"]
             out = []
@@ -225,26 +237,21 @@ class Study:
                 if not path.is_file():
                     raise ValueError(f"record file {str(path)!r} does not exist")
                 out.extend(self._scaled(load_record(str(path), units=spec.get("units")),
-                                        str(raw), pga))
+                                        str(raw), pga, time_scales))
             return out
-        if kind == "folder":
-            folder = self._resolve(spec["path"])
-            if not folder.is_dir():
-                raise ValueError(f"record folder {str(folder)!r} does not exist")
-            pattern = spec.get("pattern", "*.AT2").lower()
-            files = sorted(f for f in folder.iterdir()
-                           if f.is_file() and fnmatch.fnmatch(f.name.lower(), pattern))
-            if not files:
-                raise ValueError(f"no file in {str(folder)!r} matches {pattern!r}")
-            out = []
-            for f in files:
-                out.extend(self._scaled(load_record(str(f), units=spec.get("units")),
-                                        str(Path(spec["path"]) / f.name), pga))
-            return out
-        gen = self.generator(spec)
-        motions = gen.motions(int(spec["count"]))
-        return [r for i, m in enumerate(motions)
-                for r in self._scaled(m, f"kanai-tajimi seed {gen.seed} #{i}", None)]
+        folder = self._resolve(spec["path"])  # kind "folder"
+        if not folder.is_dir():
+            raise ValueError(f"record folder {str(folder)!r} does not exist")
+        pattern = spec.get("pattern", "*.AT2").lower()
+        files = sorted(f for f in folder.iterdir()
+                       if f.is_file() and fnmatch.fnmatch(f.name.lower(), pattern))
+        if not files:
+            raise ValueError(f"no file in {str(folder)!r} matches {pattern!r}")
+        out = []
+        for f in files:
+            out.extend(self._scaled(load_record(str(f), units=spec.get("units")),
+                                    str(Path(spec["path"]) / f.name), pga, time_scales))
+        return out
 
     def generator(self, spec: dict) -> KanaiTajimi:
         """The :class:`~control_design.synthetic.KanaiTajimi` of a record table."""

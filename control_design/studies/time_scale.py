@@ -1,0 +1,329 @@
+"""Which ground motion the paper's time-domain figures used: readings of the record.
+
+The paper's structure is a model "to be tested on a shaking table"; a
+reduced-scale model is driven by a record whose time axis is compressed by the
+similitude law (equal accelerations, length scale λ: time scale √λ).  The
+paper does not say which record, time scale or PGA it used, so each is a
+*reading*; this module computes the paper's every time-domain number under
+each reading and decides, against stated tolerances, which are reproduced:
+
+* :func:`readings_study`: real time, time scale 0.5, time scale 0.5 with the
+  record at 0.348 g, and the PGA-only scaling that fits the demands best;
+* :func:`time_factor_sweep`: the stroke-to-force ratio (a property of the
+  design, independent of the PGA) and the peak force against the time scale;
+* :func:`figure_key_numbers`: the key number of each of Figs. 4-11 under a
+  reading, to put the two readings side by side;
+* :func:`intersample_roof_accel`: the roof acceleration between the samples.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_CASES, STANDARD_GRAVITY
+from ..discretize import foh_matrices, zoh_matrices
+from ..gain import design_controller
+from ..metrics import peak_metrics, reductions
+from ..model import HPAMDModel
+from ..records import GroundMotion, load_record, scale_time, scale_to_pga
+from ..response import Response, prepare_record, simulate
+from .efficiency import (
+    CURVE_KEYS,
+    FIGURE4_CONFIGS,
+    FIGURE7_CONFIGS,
+    FIGURE11_CONFIGS,
+    PAPER_NUMBERS,
+    best_reduction,
+    efficiency_curves,
+)
+
+__all__ = ["ALTERNATIVE_PGA_G", "DEMAND_RTOL", "REDUCTION_ATOL", "FINE_SUBSTEPS",
+           "QUANTITIES", "Reading", "Verdict", "ReadingResult", "TimeFactorSweep",
+           "intersample_roof_accel", "paper_quantities", "best_pga_factor", "readings_study",
+           "time_factor_sweep", "figure_key_numbers", "PAPER_STROKE_TO_FORCE"]
+
+#: The peak of other versions of the El Centro N-S record in circulation (g).
+ALTERNATIVE_PGA_G = 0.348
+#: A force, stroke or power is reproduced within this relative deviation.
+DEMAND_RTOL = 0.10
+#: A reduction is reproduced within this many percentage points (as a fraction).
+REDUCTION_ATOL = 0.05
+#: Substeps of Δt for the roof acceleration between samples (1 ms at Δt = 10 ms).
+FINE_SUBSTEPS = 10
+
+_P = PAPER_NUMBERS
+#: The paper's time-domain numbers: (key, label, paper value, kind), kind
+#: ``"demand"`` (relative tolerance) or ``"reduction"`` (absolute).
+QUANTITIES: tuple[tuple[str, str, float, str], ...] = (
+    *((f"u_max_kgf_{a}", f"α = {a}: u_max (kgf)", _P["u_max_kgf"][a], "demand")
+      for a in (1, 2, 4)),
+    *((f"power_w_{a}", f"α = {a}: peak power (W)", _P["power_w"][a], "demand")
+      for a in (1, 2, 4)),
+    ("amd_stroke_cm", "α = 4: peak AMD stroke (cm)", 100 * _P["alpha4_amd_stroke_m"], "demand"),
+    ("actuator_stroke_cm", "α = 4: peak actuator stroke (cm)",
+     100 * _P["alpha4_actuator_stroke_m"], "demand"),
+    ("accel_reduction_4", "α = 4: roof acceleration reduction (at the samples)",
+     _P["alpha4_reduction_roof_abs_accel"], "reduction"),
+    ("accel_reduction_fine_4", "α = 4: roof acceleration reduction (1 ms grid)",
+     _P["alpha4_reduction_roof_abs_accel"], "reduction"),
+    ("disp_reduction_4", "α = 4: roof displacement reduction",
+     _P["alpha4_reduction_roof_disp"], "reduction"),
+    *((f"sri_reduction_{a}", f"α = {a}: SRI reduction", _P["reduction_sri"][a], "reduction")
+      for a in (1, 2, 4)),
+)
+#: The paper's AMD stroke over its peak force (cm/kgf): 2.59 cm / 800 kgf.
+PAPER_STROKE_TO_FORCE = 100 * _P["alpha4_amd_stroke_m"] / _P["alpha4_force_kgf"]
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading of the paper's ground motion: a time scale and a PGA."""
+
+    label: str
+    time_scale: float = 1.0
+    pga_g: float | None = None  # None: the record as bundled
+
+    def record(self, base: GroundMotion) -> GroundMotion:
+        scaled = base if self.pga_g is None else scale_to_pga(base, self.pga_g)
+        return scale_time(scaled, self.time_scale)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One of the paper's numbers against ours, under a stated tolerance."""
+
+    key: str
+    label: str
+    paper: float
+    ours: float
+    kind: str
+    deviation: float  # relative for demands, absolute (fraction) for reductions
+    tolerance: float
+
+    @property
+    def reproduced(self) -> bool:
+        return bool(np.isfinite(self.deviation) and abs(self.deviation) <= self.tolerance)
+
+
+@dataclass
+class ReadingResult:
+    """The paper's time-domain numbers under one reading (keys of :data:`QUANTITIES`)."""
+
+    reading: Reading
+    record: GroundMotion
+    values: dict[str, float]
+    responses: dict[int, Response] = field(repr=False, default_factory=dict)
+    bare: Response | None = field(repr=False, default=None)
+
+    def verdicts(self) -> list[Verdict]:
+        out = []
+        for key, label, paper, kind in QUANTITIES:
+            ours = self.values[key]
+            if kind == "demand":
+                out.append(Verdict(key, label, paper, ours, kind, ours / paper - 1.0,
+                                   DEMAND_RTOL))
+            else:
+                out.append(Verdict(key, label, paper, ours, kind, ours - paper, REDUCTION_ATOL))
+        return out
+
+
+def intersample_roof_accel(resp: Response, substeps: int = FINE_SUBSTEPS) -> np.ndarray:
+    """Roof absolute acceleration of a zoh response on the grid ``Δt / substeps``.
+
+    The actuator force acts on the roof directly, so the roof's acceleration
+    jumps with every new command and is not smooth between samples; a peak
+    read only at the samples can miss the largest values.  Between two
+    samples the command is held and the record is linear, so the plant is
+    stepped exactly (zero-order hold for the force, first-order hold for the
+    ground) from each sample of the response.  Hand-written because the
+    co-simulation engine (:mod:`control_design.multirate`) holds the ground
+    and delays the command by a step, which is not this loop.
+
+    Returns
+    -------
+    ndarray, shape ((T - 1)·substeps + 1,)
+        Sample ``j`` is at ``j·Δt/substeps``; every ``substeps``-th value is the
+        response's own ``roof_abs_accel``.
+    """
+    if resp.evaluation != "zoh":
+        raise ValueError("intersample values need the zoh evaluation (a held command); "
+                         f"got {resp.evaluation!r}")
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    m, n = resp.model, int(substeps)
+    h = resp.dt / n
+    Ad, Bd = zoh_matrices(m.Ac, m.Bc, h)
+    f = foh_matrices(m.Ac, h)
+    F1, F0 = (f.Phi @ m.Ec)[:, 0], ((f.P1 - f.Phi) @ m.Ec)[:, 0]
+    T = resp.states.shape[0]
+    fine_t = h * np.arange((T - 1) * n + 1)
+    w = np.interp(fine_t, resp.time, resp.ground_accel)
+    u = np.append(np.repeat(resp.force[:-1], n), resp.force[-1])
+    states = np.empty((fine_t.size, Ad.shape[0]))
+    states[::n] = resp.states
+    z = resp.states[:-1]
+    for j in range(1, n):  # all intervals at once, one substep at a time
+        z = (z @ Ad.T + np.outer(resp.force[:-1], Bd[:, 0])
+             + np.outer(w[j::n][:T - 1], F1) + np.outer(w[j - 1::n][:T - 1], F0))
+        states[j::n] = z
+    cy, dy = m.output_matrices()
+    row = m.output_names.index("roof_abs_accel")
+    return states @ cy[row] + dy[row, 0] * u + dy[row, 1] * w
+
+
+def paper_quantities(record: GroundMotion, dt: float = DEFAULT_SAMPLING_PERIOD,
+                     evaluation: str = "zoh") -> tuple[dict[str, float], dict, Response]:
+    """Our values of :data:`QUANTITIES` for the paper's three designs under ``record``.
+
+    Returns ``(values, responses by α, bare-frame response)``; ``values`` also
+    holds ``stroke_to_force_cm_per_kgf`` and ``power_to_force2_<α>`` (W/kgf²),
+    two ratios that no scaling of the accelerations changes.
+    """
+    rec = prepare_record(record, dt)
+    bare = simulate(None, rec, evaluation, model=HPAMDModel(), dt=dt)
+    bare_m = peak_metrics(bare)
+    values: dict[str, float] = {}
+    responses = {}
+    for a, r in PAPER_CASES.items():
+        resp = simulate(design_controller(HPAMDModel(alpha=a), r_paper=r, dt=dt), rec,
+                        evaluation)
+        responses[a] = resp
+        m = peak_metrics(resp)
+        red = reductions(m, bare_m)
+        values[f"u_max_kgf_{a}"] = m["force_peak_kgf"]
+        values[f"power_w_{a}"] = m["power_peak_w"]
+        values[f"sri_reduction_{a}"] = red["sri"]
+        values[f"power_to_force2_{a}"] = m["power_peak_w"] / m["force_peak_kgf"] ** 2
+    m4 = peak_metrics(responses[4])
+    red4 = reductions(m4, bare_m)
+    values["amd_stroke_cm"] = 100 * m4["amd_stroke_peak_m"]
+    values["actuator_stroke_cm"] = 100 * m4["actuator_stroke_peak_m"]
+    values["accel_reduction_4"] = red4["roof_abs_accel_peak_m_s2"]
+    values["disp_reduction_4"] = red4["roof_disp_peak_m"]
+    values["stroke_to_force_cm_per_kgf"] = values["amd_stroke_cm"] / m4["force_peak_kgf"]
+    if evaluation == "zoh":
+        fine_bare = np.max(np.abs(intersample_roof_accel(bare)))
+        fine = np.max(np.abs(intersample_roof_accel(responses[4])))
+        values["accel_reduction_fine_4"] = 1.0 - fine / fine_bare
+    else:
+        values["accel_reduction_fine_4"] = math.nan
+    return values, responses, bare
+
+
+def best_pga_factor(values: dict[str, float]) -> float:
+    """Factor on the accelerations that fits the paper's demands best.
+
+    Forces and strokes scale with the factor c, powers with c²; c minimises
+    the sum of squared log deviations of the eight demands of
+    :data:`QUANTITIES` (closed form: the problem is linear in log c).
+    """
+    lin, sq = [], []
+    for key, _, paper, kind in QUANTITIES:
+        if kind == "demand":
+            (sq if key.startswith("power") else lin).append(math.log(values[key] / paper))
+    return math.exp(-(sum(lin) + 2 * sum(sq)) / (len(lin) + 4 * len(sq)))
+
+
+def readings_study(base: GroundMotion | None = None, dt: float = DEFAULT_SAMPLING_PERIOD,
+                   time_scale: float = 0.5) -> list[ReadingResult]:
+    """The paper's numbers under four readings of its ground motion.
+
+    Real time; ``time_scale``; ``time_scale`` with the record at
+    :data:`ALTERNATIVE_PGA_G`; and the record in real time scaled by
+    :func:`best_pga_factor` (the best any PGA-only scaling can do).
+    """
+    base = load_record() if base is None else base
+    pga = base.pga / STANDARD_GRAVITY
+    readings = [Reading("real time (time scale 1)"),
+                Reading(f"time scale {time_scale:g}", time_scale),
+                Reading(f"time scale {time_scale:g}, PGA {ALTERNATIVE_PGA_G:g} g", time_scale,
+                        ALTERNATIVE_PGA_G)]
+    out = []
+    for reading in readings:
+        rec = reading.record(base)
+        values, responses, bare = paper_quantities(rec, dt)
+        out.append(ReadingResult(reading, rec, values, responses, bare))
+    best = Reading(f"real time, best PGA-only scaling (PGA "
+                   f"{pga * best_pga_factor(out[0].values):.3f} g)", 1.0,
+                   pga * best_pga_factor(out[0].values))
+    rec = best.record(base)
+    values, responses, bare = paper_quantities(rec, dt)
+    out.append(ReadingResult(best, rec, values, responses, bare))
+    return out
+
+
+@dataclass
+class TimeFactorSweep:
+    """Stroke-to-force ratio and peak force of one design against the time scale."""
+
+    time_scale: np.ndarray
+    stroke_to_force_cm_per_kgf: np.ndarray
+    force_kgf: np.ndarray
+    stroke_cm: np.ndarray
+    power_w: np.ndarray
+    alpha: float
+    r_paper: float
+    pga_g: float
+    paper_stroke_to_force: float = PAPER_STROKE_TO_FORCE
+    paper_force_kgf: float = _P["alpha4_force_kgf"]
+
+    def rows(self) -> list[dict]:
+        return [{"time_scale": float(s), "stroke_to_force_cm_per_kgf": float(q),
+                 "force_peak_kgf": float(f), "amd_stroke_cm": float(x), "power_peak_w": float(p)}
+                for s, q, f, x, p in zip(self.time_scale, self.stroke_to_force_cm_per_kgf,
+                                         self.force_kgf, self.stroke_cm, self.power_w,
+                                         strict=True)]
+
+
+def time_factor_sweep(factors=None, alpha: float = 4.0, r_paper: float = PAPER_CASES[4],
+                      base: GroundMotion | None = None,
+                      dt: float = DEFAULT_SAMPLING_PERIOD) -> TimeFactorSweep:
+    """The α = 4, R = 6e-7 design under the record at time scales 0.3-1.2 (default).
+
+    A time scale whose scaled step is not Δt is linearly interpolated to Δt.
+    """
+    factors = np.round(np.arange(0.3, 1.2 + 1e-9, 0.025), 4) if factors is None else \
+        np.asarray(factors, dtype=float)
+    base = load_record() if base is None else base
+    design = design_controller(HPAMDModel(alpha=alpha), r_paper=r_paper, dt=dt)
+    ms = [peak_metrics(simulate(design, base, time_scale=float(s))) for s in factors]
+    force = np.array([m["force_peak_kgf"] for m in ms])
+    stroke = 100 * np.array([m["amd_stroke_peak_m"] for m in ms])
+    return TimeFactorSweep(factors, stroke / force, force, stroke,
+                           np.array([m["power_peak_w"] for m in ms]), alpha, r_paper,
+                           base.pga / STANDARD_GRAVITY)
+
+
+def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
+                       dt: float = DEFAULT_SAMPLING_PERIOD) -> dict[str, float]:
+    """The key number of each of Figs. 4-11 (zoh) under the record at ``time_scale``.
+
+    Keys: ``fig04_force``/``fig04_accel`` (force and reduction at the best
+    roof-acceleration reduction, α = 4), ``fig05_stroke_cm``/``fig05_force``,
+    ``fig07_force_<α>`` (force at the best roof-acceleration reduction),
+    ``fig08_accel_<α>``, ``fig09_disp_<α>`` (reductions at the printed R),
+    ``fig10_power_<α>``, ``fig11_accel_<m_a>`` (best roof-acceleration
+    reduction).
+    """
+    base = load_record() if base is None else base
+    configs = FIGURE4_CONFIGS[:1] + FIGURE7_CONFIGS + FIGURE11_CONFIGS
+    curves = efficiency_curves(configs, record=base, dt=dt, time_scale=time_scale)
+    out: dict[str, float] = {}
+    red, force, _ = best_reduction(curves["output feedback", "zoh"], CURVE_KEYS[0])
+    out["fig04_force"], out["fig04_accel"] = force, red
+    values, responses, bare = paper_quantities(scale_time(base, time_scale), dt)
+    out["fig05_stroke_cm"], out["fig05_force"] = values["amd_stroke_cm"], values["u_max_kgf_4"]
+    bare_m = peak_metrics(bare)
+    for a in (1, 2, 4):
+        out[f"fig07_force_{a}"] = best_reduction(curves[f"α = {a}", "zoh"], CURVE_KEYS[0])[1]
+        r = reductions(peak_metrics(responses[a]), bare_m)
+        out[f"fig08_accel_{a}"] = r["roof_abs_accel_peak_m_s2"]
+        out[f"fig09_disp_{a}"] = r["roof_disp_peak_m"]
+        out[f"fig10_power_{a}"] = values[f"power_w_{a}"]
+    for m in (100, 400, 800):
+        out[f"fig11_accel_{m}"] = best_reduction(curves[f"m_a = {m} kg", "zoh"],
+                                                 CURVE_KEYS[0])[0]
+    return out

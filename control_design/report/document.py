@@ -7,12 +7,14 @@ The whole output folder is written atomically.
 
 from __future__ import annotations
 
+import functools
 import shutil
 from collections.abc import Callable
 from pathlib import Path
 
-from ..constants import DEFAULT_SAMPLING_PERIOD
+from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_TIME_SCALE
 from ..files import atomic_directory, atomic_file
+from ..records import check_time_scale
 from ..studies.table2 import (
     TABLE2_DAMPING_ATOL,
     TABLE2_FREQUENCY_RTOL,
@@ -24,6 +26,7 @@ from ..studies.table2 import (
 from .html import markdown_to_html
 from .limits import SECTIONS as LIMITS_SECTIONS
 from .response import SECTIONS as RESPONSE_SECTIONS
+from .time_scale import SECTIONS as TIME_SCALE_SECTIONS
 
 __all__ = ["reproduce", "SECTIONS"]
 
@@ -100,12 +103,21 @@ any Δt: the paper's eigenvalues are better explained by a sampled-data
 """
 
 
-#: The report's sections, in order.
-SECTIONS: list[Callable[[Path, bool], str]] = [_header, _table2_section, *RESPONSE_SECTIONS,
-                                               *LIMITS_SECTIONS]
+#: The report's sections, in order.  Those of the paper's time-domain figures
+#: take the record's time scale (``time_scale=``, see :func:`sections`).
+SECTIONS: list[Callable[..., str]] = [_header, _table2_section, *TIME_SCALE_SECTIONS,
+                                      *RESPONSE_SECTIONS, *LIMITS_SECTIONS]
+_TIME_SCALED = (*TIME_SCALE_SECTIONS, *RESPONSE_SECTIONS)
 
 
-def reproduce(out, docs_path=None, progress: bool = True) -> Path:
+def sections(time_scale: float = PAPER_TIME_SCALE) -> list[Callable[[Path, bool], str]]:
+    """:data:`SECTIONS` with the time-domain ones bound to ``time_scale``."""
+    return [functools.partial(s, time_scale=time_scale) if s in _TIME_SCALED else s
+            for s in SECTIONS]
+
+
+def reproduce(out, docs_path=None, progress: bool = True,
+              time_scale: float = PAPER_TIME_SCALE) -> Path:
     """Run every section into ``out`` (replaced atomically) and return it.
 
     Parameters
@@ -116,10 +128,14 @@ def reproduce(out, docs_path=None, progress: bool = True) -> Path:
         Also write the report Markdown there (e.g. ``docs/REPRODUCTION.md``).
     progress : bool
         Show progress bars on the long sweeps.
+    time_scale : float
+        Time scale of the record in the paper's time-domain figures (default
+        :data:`~control_design.constants.PAPER_TIME_SCALE`; 1: real time).
     """
+    time_scale = check_time_scale(time_scale)
     out = Path(out)
     with atomic_directory(out) as tmp:
-        text = "\n".join(section(tmp, progress) for section in SECTIONS)
+        text = "\n".join(section(tmp, progress) for section in sections(time_scale))
         (tmp / "REPRODUCTION.md").write_text(text, encoding="utf-8")
         (tmp / "REPRODUCTION.html").write_text(
             markdown_to_html(text, "Reproduction of Wang, Lee and Chen, HP-AMD"),

@@ -15,6 +15,7 @@ from tqdm import tqdm
 from ..constants import (
     DEFAULT_SAMPLING_PERIOD,
     PAPER_AMD_MASS_KG,
+    PAPER_TIME_SCALE,
     STANDARD_GRAVITY,
     newton_to_kgf,
 )
@@ -29,7 +30,8 @@ from ..plotting.paper import (
     figure10,
     figure11,
 )
-from ..records import load_record, resample
+from ..records import load_record
+from ..response import prepare_record
 from ..studies.efficiency import (
     CURVE_KEYS,
     DEFAULT_R_GRID,
@@ -104,10 +106,14 @@ def _curve_rows(curves) -> list[dict]:
     return [row for c in curves for row in c.rows()]
 
 
-def response_section(out: Path, progress: bool) -> str:
-    """Section 4 of the paper: the numbers, the figures, the comparison."""
+def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_SCALE) -> str:
+    """Section 4 of the paper: the numbers, the figures, the comparison.
+
+    ``time_scale`` multiplies the record's time axis (the paper's reading is
+    :data:`~control_design.constants.PAPER_TIME_SCALE`; 1 is real time).
+    """
     record_raw = load_record()
-    record = resample(record_raw, DEFAULT_SAMPLING_PERIOD)
+    record = prepare_record(record_raw, DEFAULT_SAMPLING_PERIOD, time_scale)
     configs = FIGURE4_CONFIGS + FIGURE7_CONFIGS + FIGURE11_CONFIGS
     total = len(configs) * len(DEFAULT_R_GRID) * (1 + len(_EVALS))
     with tqdm(total=total, desc="efficiency curves", unit="step", disable=not progress,
@@ -175,13 +181,15 @@ def _markdown(record_raw, record, curves, ours, numbers, sens, figs, tf, respons
     grid = DEFAULT_R_GRID
     lines = [f"""## Earthquake response (section 4, Figures 4-11)
 
-Regenerate one case with `hpamd simulate --alpha 4 --mass 400 --r-paper 6e-7`
-(add `--evaluation foh`, `--json`).  Ground motion: **{record_raw.name}**,
-{record_raw.n_samples} samples at {record_raw.dt:g} s, peak
+Regenerate one case with `hpamd simulate --alpha 4 --mass 400 --r-paper 6e-7
+--time-scale {record.time_scale:g}` (add `--evaluation foh`, `--json`).  Ground motion:
+**{record_raw.name}**, {record_raw.n_samples} samples at {record_raw.dt:g} s, peak
 {record_raw.pga / STANDARD_GRAVITY:.4f} g at {record_raw.pga_time:.2f} s (as
-bundled; the paper does not state a scaling, so none is applied), linearly
-interpolated to Δt = {record.dt:g} s ({record.n_samples} steps), the structure
-at rest at t = 0.  The uncontrolled structure is the bare frame (Table I).
+bundled; the paper does not state a scaling, so none is applied), its time
+axis multiplied by **{record.time_scale:g}** ({_time_axis_note(record_raw, record)}), {"fed" if
+record.n_samples == record_raw.n_samples else "linearly interpolated"} at Δt = {record.dt:g} s
+({record.n_samples} steps), the structure at rest at t = 0.  The uncontrolled
+structure is the bare frame (Table I).
 Responses use the **zoh** evaluation by default (it matches Table II best,
 above); the **foh** evaluation (eq. 19-22) is shown beside it wherever the
 paper's numbers are compared.  Metric definitions and JSON names:
@@ -255,19 +263,23 @@ log R (the paper's value in brackets where it quotes one):
 Findings:
 
 * **Structural reductions.** At the paper's α = 4 design we reduce the roof
-  acceleration more than the paper ({percent(z['alpha4_reduction_roof_abs_accel'])}
-  against 70 %) and the roof displacement less
+  acceleration {_more(z['alpha4_reduction_roof_abs_accel'], 0.70)} than the paper
+  ({percent(z['alpha4_reduction_roof_abs_accel'])} against 70 %) and the roof displacement
+  {_more(z['alpha4_reduction_roof_disp'], 0.73)}
   ({percent(z['alpha4_reduction_roof_disp'])} against 73 %); the SRI reduction
   is {percent(z['alpha4_reduction_sri'])} against 89 %.  No reading above brings
   all three to the paper's values at once.
-* **Device demand.** Our peak force ({z['alpha4_force_kgf']:.0f} kgf), AMD stroke
-  ({100 * z['alpha4_amd_stroke_m']:.2f} cm) and power
-  ({z['power_w'][4]:.0f} W) exceed the paper's (≈ 800 kgf, 2.59 cm, 410 W).  The
-  system is linear, so scaling the record changes every demand by the same
-  factor (power by its square) and no reduction: the PGA that brings u_max to
-  800 kgf still leaves the stroke and power above the paper's (last row).  The
-  ratio of stroke to force is a property of the design, not of the record,
-  and ours is larger than the paper's.
+* **Device demand.** Our peak force ({z['alpha4_force_kgf']:.0f} kgf,
+  {deviation(z['alpha4_force_kgf'], 800, 'val')}), AMD stroke
+  ({100 * z['alpha4_amd_stroke_m']:.2f} cm, {deviation(z['alpha4_amd_stroke_m'], 0.0259, 'val')})
+  and power ({z['power_w'][4]:.0f} W, {deviation(z['power_w'][4], 410, 'val')}) against the
+  paper's ≈ 800 kgf, 2.59 cm and 410 W.  The system is linear, so scaling the
+  record changes every demand by the same factor (power by its square) and no
+  reduction (last row: the PGA that brings u_max to 800 kgf).  The ratio of
+  stroke to force is a property of the design and of the record's time axis,
+  not of its level: ours is
+  {1e3 * z['alpha4_amd_stroke_m'] * 100 / z['alpha4_force_kgf']:.2f}·10⁻³ cm/kgf
+  against the paper's {1e3 * 2.59 / 800:.2f}·10⁻³ (the time-scale section above).
 * **SRI at α = 1 and 2.** The paper reports 20 % and 60 % SRI reduction; our
   curves give {percent(z['reduction_sri'][1])} and {percent(z['reduction_sri'][2])}
   at the printed R.  Our α = 1 design moves mode 1 to the Table II damping
@@ -359,8 +371,10 @@ actuator more; the optimal designs need u_max = 200, 670 and 800 kgf for
                  + ", ".join(f"α = {a}: {best[a][1]:.0f} kgf ({percent(best[a][0])})"
                              for a in (1, 2, 4))
                  + """.  The ordering of α and the growth of the optimal force
-with α are **reproduced**; the α = 1 and 2 optima are close to the paper's
-200 and 670 kgf, the α = 4 optimum lies at a higher force than 800 kgf.
+with α are **reproduced**; against the paper's 200, 670 and 800 kgf the forces
+of our roof-acceleration optima differ by """
+                 + ", ".join(deviation(best_a[a][1], p, "val")
+                             for a, p in ((1, 200), (2, 670), (4, 800))) + """.
 """)
     acc_peaks = {a: peak_metrics(r)["roof_abs_accel_peak_m_s2"] for a, r in responses.items()}
     disp_peaks = {a: peak_metrics(r)["roof_disp_peak_m"] for a, r in responses.items()}
@@ -395,9 +409,9 @@ Data: `fig09_roof_disp.csv`.  Peaks (zoh): uncontrolled {100 * bare_disp:.2f} cm
 Data: `fig10_power.csv`.  Paper: 799, 808 and 410 W for α = 1, 2, 4 (the power
 halves at α = 4 while control improves).  Ours: zoh
 {', '.join(f'{pw[a]:.0f} W' for a in (1, 2, 4))}; foh
-{', '.join(f'{pw_f[a]:.0f} W' for a in (1, 2, 4))}.  Ours are larger than the
-paper's (by {deviation(pw[1], 799, 'val')}, {deviation(pw[2], 808, 'val')},
-{deviation(pw[4], 410, 'val')}), as are our forces and strokes (above).  From α = 2
+{', '.join(f'{pw_f[a]:.0f} W' for a in (1, 2, 4))}.  Against the paper's: zoh
+{deviation(pw[1], 799, 'val')}, {deviation(pw[2], 808, 'val')},
+{deviation(pw[4], 410, 'val')} (forces and strokes: above).  From α = 2
 to α = 4 our peak power changes by {deviation(pw[4], pw[2], 'val')} (paper:
 {deviation(410, 808, 'val')}) while every reduction improves: the trend is
 {'reproduced' if pw[4] < pw[2] else 'not reproduced'}, its size is not.
@@ -422,6 +436,17 @@ reproduce` (figures in `figures/`); the report is also written as
     return "\n".join(lines)
 
 
+def _more(ours: float, paper: float) -> str:
+    return "more" if ours > paper else "less"
+
+
+def _time_axis_note(raw, record) -> str:
+    if record.time_scale == 1.0:
+        return "real time"
+    return (f"{raw.duration:.2f} s of record in {raw.duration * record.time_scale:.2f} s; "
+            "the reading of the time-scale section above")
+
+
 def _disp_order_note(disp_peaks: dict, curves) -> str:
     if disp_peaks[1] > disp_peaks[2] > disp_peaks[4]:
         return "Ours: **reproduced**.\n"
@@ -439,7 +464,7 @@ def _mass_note(curves) -> str:
     verdict = "reproduced" if gain_low > 2 * max(gain_high, 0) else "not reproduced"
     listing = ", ".join(f"m_a = {m} kg: {percent(best[m])}" for m in (100, 400, 800))
     return (f"Best roof-acceleration reduction over the sweep: {listing}, i.e.\n"
-            f"+{100 * gain_low:.0f} pp from 100 to 400 kg and +{100 * gain_high:.0f} pp from\n"
+            f"{100 * gain_low:+.0f} pp from 100 to 400 kg and {100 * gain_high:+.0f} pp from\n"
             f"400 to 800 kg: the saturation is **{verdict}**.\n")
 
 

@@ -43,7 +43,8 @@ from .efficiency import (
 __all__ = ["ALTERNATIVE_PGA_G", "DEMAND_RTOL", "REDUCTION_ATOL", "FINE_SUBSTEPS",
            "QUANTITIES", "Reading", "Verdict", "ReadingResult", "TimeFactorSweep",
            "intersample_roof_accel", "paper_quantities", "best_pga_factor", "readings_study",
-           "time_factor_sweep", "figure_key_numbers", "PAPER_STROKE_TO_FORCE"]
+           "time_factor_sweep", "figure_key_numbers", "PAPER_STROKE_TO_FORCE",
+           "sample_and_fine_reductions"]
 
 #: The peak of other versions of the El Centro N-S record in circulation (g).
 ALTERNATIVE_PGA_G = 0.348
@@ -306,14 +307,19 @@ def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
     ``fig07_force_<α>`` (force at the best roof-acceleration reduction),
     ``fig08_accel_<α>``, ``fig09_disp_<α>`` (reductions at the printed R),
     ``fig10_power_<α>``, ``fig11_accel_<m_a>`` (best roof-acceleration
-    reduction).
+    reduction); ``stroke_to_force_min``, the smallest AMD stroke over peak
+    force (cm/kgf) of any R of the Fig. 4 grid.
     """
     base = load_record() if base is None else base
     configs = FIGURE4_CONFIGS[:1] + FIGURE7_CONFIGS + FIGURE11_CONFIGS
     curves = efficiency_curves(configs, record=base, dt=dt, time_scale=time_scale)
     out: dict[str, float] = {}
-    red, force, _ = best_reduction(curves["output feedback", "zoh"], CURVE_KEYS[0])
+    fig4 = curves["output feedback", "zoh"]
+    red, force, _ = best_reduction(fig4, CURVE_KEYS[0])
     out["fig04_force"], out["fig04_accel"] = force, red
+    # The smallest stroke-to-force ratio of any R on the grid.
+    out["stroke_to_force_min"] = float(np.nanmin(100 * fig4.values("amd_stroke_peak_m")
+                                                 / fig4.force_peak_kgf))
     values, responses, bare = paper_quantities(scale_time(base, time_scale), dt)
     out["fig05_stroke_cm"], out["fig05_force"] = values["amd_stroke_cm"], values["u_max_kgf_4"]
     bare_m = peak_metrics(bare)
@@ -327,3 +333,13 @@ def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
         out[f"fig11_accel_{m}"] = best_reduction(curves[f"m_a = {m} kg", "zoh"],
                                                  CURVE_KEYS[0])[0]
     return out
+
+
+def sample_and_fine_reductions(result: ReadingResult,
+                               substeps: int = FINE_SUBSTEPS) -> dict[int, tuple[float, float]]:
+    """Roof-acceleration reduction of each design at the samples and on the fine grid."""
+    bare_s = np.max(np.abs(result.bare.roof_abs_accel))
+    bare_f = np.max(np.abs(intersample_roof_accel(result.bare, substeps)))
+    return {a: (1.0 - np.max(np.abs(r.roof_abs_accel)) / bare_s,
+                1.0 - np.max(np.abs(intersample_roof_accel(r, substeps))) / bare_f)
+            for a, r in result.responses.items()}

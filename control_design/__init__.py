@@ -36,7 +36,7 @@ from .modes import (
     modal_analysis,
     uncontrolled_modes,
 )
-from .records import GroundMotion, load_record, resample, scale_to_pga
+from .records import GroundMotion, load_record, resample, scale_time, scale_to_pga
 from .response import BatchResponse, Response, simulate, simulate_batch
 
 __version__ = "0.1.0"
@@ -74,6 +74,7 @@ __all__ = [
     "load_record",
     "resample",
     "scale_to_pga",
+    "scale_time",
     "Response",
     "BatchResponse",
     "simulate",

@@ -26,6 +26,7 @@ from .robustness import (
     RobustnessStudy,
     robustness_study,
 )
+from .sri_account import SRI_VARIANTS, DampingBound, damping_bound, sri_variants
 from .table2 import (
     SWEEP_PERIODS,
     TABLE2_DAMPING_ATOL,
@@ -36,6 +37,16 @@ from .table2 import (
     table2_cases,
     table2_markdown,
 )
+from .table2_readings import B1_READINGS, best_reading, table2_readings
+from .time_scale import (
+    Reading,
+    ReadingResult,
+    TimeFactorSweep,
+    figure_key_numbers,
+    intersample_roof_accel,
+    readings_study,
+    time_factor_sweep,
+)
 
 __all__ = ["AlphaStudy", "alpha_study", "CURVE_KEYS", "BaselineStudy", "baseline_study",
            "DelaySweep", "delay_sweep", "DriftStudy", "drift_study", "Configuration",
@@ -45,4 +56,7 @@ __all__ = ["AlphaStudy", "alpha_study", "CURVE_KEYS", "BaselineStudy", "baseline
            "force_matched_reductions", "paper_numbers", "RobustnessStudy", "robustness_study",
            "NOISE_LEVELS", "ROBUSTNESS_ERROR", "TABLE2_FREQUENCY_RTOL", "TABLE2_DAMPING_ATOL",
            "Table2Case", "table2_cases", "table2_markdown", "sampling_period_study",
-           "sampling_period_markdown", "SWEEP_PERIODS"]
+           "sampling_period_markdown", "SWEEP_PERIODS", "SRI_VARIANTS", "DampingBound",
+           "damping_bound", "sri_variants", "B1_READINGS", "best_reading", "table2_readings",
+           "Reading", "ReadingResult", "TimeFactorSweep", "figure_key_numbers",
+           "intersample_roof_accel", "readings_study", "time_factor_sweep"]

@@ -155,8 +155,24 @@ def test_reproduce_writes_everything(tmp_path):
     assert {"delay_sweep.csv", "limits_cases.csv", "drift.csv", "centring_modes.csv",
             "alpha_study.csv", "robustness.csv", "baselines_efficiency.csv",
             "baselines_elcentro.csv"} <= names
+    # The time-scale evidence: readings, the time-factor figure, SRI and Table II data.
+    assert {"readings.csv", "time_factor_sweep.csv", "sri_variants.csv",
+            "table2_readings.csv"} <= names
+    assert (out / "figures" / "time_factor.png").stat().st_size > 10_000
     text = (out / "REPRODUCTION.md").read_text(encoding="utf-8")
     assert "**Conclusion.**" in text and "](figures/alpha_study.png)" in text
+    # Each verdict of the list follows from readings.csv and its tolerance.
+    import csv
+    rows = [r for r in csv.DictReader((out / "readings.csv").open(encoding="utf-8"))
+            if r["reading"] == "time scale 0.5"]
+    assert len(rows) == 14
+    for r in rows:
+        ok = abs(float(r["deviation"])) <= float(r["tolerance"])
+        assert r["reproduced"] == str(ok)
+    listed = [line for line in text.splitlines()
+              if line.startswith(("* **reproduced**: α", "* **not reproduced**: α"))]
+    assert [line.startswith("* **reproduced**") for line in listed] == [
+        r["reproduced"] == "True" for r in rows]
     for paper_value in ("70 %", "73 %", "89 %", "2.59", "799", "808", "410", "20 %", "60 %"):
         assert paper_value in text
     doc = docs.read_text(encoding="utf-8")

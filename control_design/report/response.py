@@ -289,15 +289,16 @@ Findings:
   we use (its definition is one sentence), so SRI reductions are compared
   for their trend only.  Tried: the peak of the energy instead of its
   integral gives {', '.join(percent(peak_energy[a]) for a in (1, 2, 4))} for
-  α = 1, 2, 4, no closer to 20, 60, 89 %.
+  α = 1, 2, 4, still far from 20, 60, 89 % (the bound and every other
+  variant: the time-scale section above).
 * **The shape of the curves is reproduced** (figures below): efficiency rises
   with force to an optimum and falls beyond it, the optimum force grows with
   α, output and state feedback nearly coincide, and the mass effect
   saturates.  The forces of the optima are compared in the Fig. 7 notes.
-* **Tried and not adopted:** the `momentum` coupling (it matches the paper's
-  α = 2 force, but makes α = 4 behave like α = 1 at 16 times the R, far from
-  Table II), Δt = 5 and 20 ms (Table II rules them out, section above), the
-  foh evaluation (its Table II damping is 4 pp off).
+* **Tried and not adopted:** the `momentum` coupling (it makes α = 4 behave
+  like α = 1 at 16 times the R, far from Table II), Δt = 5 and 20 ms (Table II
+  rules them out, section above), the foh evaluation (its Table II damping is
+  4 pp off).
 """)
 
     # Figure notes.

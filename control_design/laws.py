@@ -21,7 +21,7 @@ import scipy.integrate
 import scipy.linalg
 
 from .discretize import zoh_matrices
-from .gain import GainDesign, design_controller
+from .gain import GainDesign
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -29,7 +29,7 @@ from .validation import (
 )
 
 __all__ = ["DelayedLaw", "delay_split", "in_flight_effect", "paper_law", "delay_aware_law",
-           "design_delay_aware", "DELAY_LAWS", "law_for"]
+           "DELAY_LAWS", "law_for"]
 
 
 # Delays within this fraction of a sample of a whole number of samples are
@@ -113,13 +113,8 @@ def delay_aware_law(design: GainDesign, delay: float) -> DelayedLaw:
                       delay=float(delay))
 
 
-def design_delay_aware(model: HPAMDModel, delay: float, **design_kwargs) -> tuple[
-        GainDesign, DelayedLaw]:
-    """Design the eq. (18) gain (``design_controller`` arguments) and its delay-aware law."""
-    design = design_controller(model, **design_kwargs)
-    return design, delay_aware_law(design, delay)
-
-#: ``--design``: the eq. (18) gain as designed, or with the in-flight commands.
+#: The control laws by name: the eq. (18) gain as designed, or with the
+#: in-flight commands (``--design``, a study's ``law``).
 DELAY_LAWS = ("paper", "delay-aware")
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
 from .discretize import foh_matrices, zoh_matrices
 from .gain import GainDesign
-from .laws import DelayedLaw, delay_aware_law, delay_split, hold_matrices, paper_law
+from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -21,7 +21,7 @@ from .validation import (
 
 __all__ = ["RESPONSE_EVALUATIONS", "DEFAULT_EVALUATION", "recursion_matrices", "EVALUATIONS",
            "foh_closed_loop", "zoh_closed_loop", "continuous_closed_loop", "closed_loop_matrix",
-           "closed_loop_statespace", "DelayedLoop", "delayed_loop", "LAWS", "LoopSystem",
+           "closed_loop_statespace", "DelayedLoop", "delayed_loop", "LoopSystem",
            "loop_matrices", "loop_system", "stack_systems"]
 
 
@@ -171,9 +171,6 @@ OUT_DRIFT = 5
 N_OUT = 5 + N_STOREYS
 
 
-#: Control laws under a loop delay (:mod:`control_design.metrics`): the eq. (18)
-#: gain applied as designed, or the delay-aware law.
-LAWS = ("paper", "delay-aware")
 
 
 #: Evaluations with a time-domain recursion (``"continuous"`` has none).
@@ -252,7 +249,7 @@ def loop_matrices(
     ``"delay-aware"`` law adds the effect of the commands in flight.
     """
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
-    check_choice("law", law, LAWS)
+    check_choice("law", law, DELAY_LAWS)
 
     if delay < 0:
         raise ValueError(f"delay must be non-negative, got {delay!r}")
@@ -261,8 +258,7 @@ def loop_matrices(
     if evaluation != "zoh":
         raise ValueError("a loop delay needs the sampled-data evaluation 'zoh' (eq. 20, "
                          "'foh', is an instantaneous law)")
-    make = paper_law if law == "paper" else delay_aware_law
-    loop = delayed_loop(design.model, design.dt, make(design, delay))
+    loop = delayed_loop(design.model, design.dt, law_for(design, delay, law))
     K_act = np.zeros(loop.A.shape[0])
     K_act[-1] = 1.0  # u_{k-L}
     return loop.A, loop.F1[:, 0], loop.F0[:, 0], K_act

@@ -1,4 +1,9 @@
 """Closed-loop modes: :class:`Mode`, :class:`ModalAnalysis` and the pole classifier.
+
+The classifier is written once here and used by every modal table and study:
+:func:`rigid_body_poles` (the AMD's pole at z = 1), :func:`classify_poles`
+(one member of each complex pair, and the real poles) and
+:func:`pole_frequency_damping` (``s = ln z / Δt``, ``|s| / 2π``, ``-Re s / |s|``).
 """
 
 from __future__ import annotations
@@ -17,12 +22,44 @@ from .validation import (
     check_square,
 )
 
-__all__ = ["Mode", "ModalAnalysis", "modal_analysis", "track_structural_poles",
+__all__ = ["Mode", "ModalAnalysis", "RIGID_BODY_TOL", "PAIR_TOL", "rigid_body_poles",
+           "classify_poles", "pole_frequency_damping", "modal_analysis", "track_structural_poles",
            "closed_loop_modes", "uncontrolled_modes", "delayed_modes"]
 
 
 #: |z - 1| below which a discrete pole counts as the AMD's rigid-body pole.
 RIGID_BODY_TOL = 1e-8
+
+#: ``|Im p| / max(1, |p|)`` above which a pole is one member of a complex pair.
+#: Relative to ``|p|`` because the round-off of an eigenvalue scales with it;
+#: for the stable poles (``|z| <= 1``) it is the absolute ``Im z > 1e-9``.
+PAIR_TOL = 1e-9
+
+
+def rigid_body_poles(poles: np.ndarray, dt: float | None) -> np.ndarray:
+    """Mask of the rigid-body poles: ``|z - 1|`` (``dt`` given) or ``|s|`` below the bound."""
+    poles = np.asarray(poles)
+    return np.abs(poles - (0.0 if dt is None else 1.0)) < RIGID_BODY_TOL
+
+
+def classify_poles(poles: np.ndarray, exclude=None) -> tuple[list[int], list[int]]:
+    """Indices of the upper member of each complex pair, and of the real poles.
+
+    A negative real z is a single pole (``ln z`` has ``Im = π/Δt``), not a
+    pair.  Poles where ``exclude`` is true are in neither list.
+    """
+    poles = np.asarray(poles)
+    exclude = np.zeros(poles.shape, bool) if exclude is None else np.asarray(exclude, bool)
+    imag = poles.imag / np.maximum(1.0, np.abs(poles))
+    upper = [i for i in range(len(poles)) if not exclude[i] and imag[i] > PAIR_TOL]
+    real = [i for i in range(len(poles)) if not exclude[i] and abs(imag[i]) <= PAIR_TOL]
+    return upper, real
+
+
+def pole_frequency_damping(z, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(|s| / 2π, -Re s / |s|)`` of discrete poles, ``s = ln z / Δt``."""
+    s = np.log(np.asarray(z).astype(complex)) / dt
+    return np.abs(s) / (2 * np.pi), -s.real / np.abs(s)
 
 
 @dataclass(frozen=True)
@@ -48,6 +85,21 @@ class Mode:
     s: complex
     z: complex | None = None
     structural_share: float = 1.0
+
+    @classmethod
+    def from_pole(cls, s: complex, z: complex | None, share: float) -> Mode:
+        """The mode of a continuous-equivalent pole ``s`` (and discrete ``z``)."""
+        mag = abs(s)
+        finite = np.isfinite(mag) and mag > 0
+        return cls(frequency_hz=mag / (2 * np.pi) if finite else float("nan"),
+                   damping_ratio=-s.real / mag if finite else 1.0,
+                   s=complex(s.real, abs(s.imag)), z=None if z is None else complex(z),
+                   structural_share=float(share))
+
+    @property
+    def is_oscillatory(self) -> bool:
+        """Whether ``s`` has an imaginary part (a negative real z has ``Im s = π/Δt``)."""
+        return abs(self.s.imag) >= PAIR_TOL * max(1.0, abs(self.s))
 
     def as_dict(self) -> dict:
         return {"frequency_hz": float(self.frequency_hz),
@@ -118,15 +170,6 @@ def structural_shares(vectors: np.ndarray, masses: np.ndarray,
     return vel[structural, :].sum(axis=0) / np.where(total > 0, total, 1.0)
 
 
-def _upper_and_real(poles: np.ndarray, exclude: np.ndarray) -> tuple[list[int], list[int]]:
-    # One member of each complex-conjugate pair of the system matrix.  A
-    # negative real z is a single pole (ln z has Im = π/Δt), not a pair.
-    imag = poles.imag / np.maximum(1.0, np.abs(poles))
-    upper = [i for i in range(len(poles)) if not exclude[i] and imag[i] > 1e-9]
-    real = [i for i in range(len(poles)) if not exclude[i] and abs(imag[i]) <= 1e-9]
-    return upper, real
-
-
 def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
                            n_modes: int = 5, max_halvings: int = 12) -> list[int]:
     """Indices of ``final_poles`` that continue the open loop's structural pairs.
@@ -143,7 +186,7 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
     poles0, vec0 = np.linalg.eig(path(0.0))
     share0 = structural_shares(vec0, masses, structural)
     rigid0 = np.zeros(len(poles0), bool)
-    upper0, _ = _upper_and_real(poles0, rigid0)
+    upper0, _ = classify_poles(poles0, rigid0)
     chosen0 = sorted(upper0, key=lambda i: -share0[i])[:n_modes]
     labels = np.full(len(poles0), -1)
     for k, i in enumerate(chosen0):
@@ -221,27 +264,20 @@ def modal_analysis(
     poles, vectors = np.linalg.eig(A)
     share = structural_shares(vectors, masses, structural)
     with np.errstate(divide="ignore"):
+        rigid = rigid_body_poles(poles, dt)
         if dt is None:
             s = poles.astype(complex)
-            rigid = np.abs(s) < RIGID_BODY_TOL
             radius = float(np.max(poles.real[~rigid])) if np.any(~rigid) else 0.0
             stable = bool(np.all(poles.real[~rigid] < 0))
         else:
             s = np.log(poles.astype(complex)) / dt
-            rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
             radius = float(np.max(np.abs(poles)))
             stable = bool(np.all(np.abs(poles[~rigid]) < 1.0))
 
     def to_mode(i: int) -> Mode:
-        mag = abs(s[i])
-        finite = np.isfinite(mag) and mag > 0
-        return Mode(frequency_hz=mag / (2 * np.pi) if finite else float("nan"),
-                    damping_ratio=-s[i].real / mag if finite else 1.0,
-                    s=complex(s[i].real, abs(s[i].imag)),
-                    z=None if dt is None else complex(poles[i]),
-                    structural_share=float(share[i]))
+        return Mode.from_pole(s[i], None if dt is None else poles[i], share[i])
 
-    upper, real = _upper_and_real(poles, rigid)
+    upper, real = classify_poles(poles, rigid)
     if len(upper) <= n_modes:
         chosen = upper
     elif path is not None:

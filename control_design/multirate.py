@@ -42,7 +42,7 @@ from .discretize import zoh_matrices
 from .gain import GainDesign
 from .laws import law_for
 from .metrics import METRIC_KEYS as _METRIC_KEYS
-from .modes import RIGID_BODY_TOL, ModalAnalysis, Mode, structural_shares
+from .modes import ModalAnalysis, Mode, classify_poles, rigid_body_poles, structural_shares
 from .validation import (
     check_choice,
     check_finite_array,
@@ -367,7 +367,7 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     share = structural_shares(vectors[:nz], masses, np.arange(masses.size) > 0)
     with np.errstate(divide="ignore", invalid="ignore"):  # register poles at z = 0
         s = np.log(poles.astype(complex)) / dt
-    rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+    rigid = rigid_body_poles(poles, dt)
     # Eigenvalues at 0 come from the delay register and the hold; they carry
     # no dynamics and are left out of the tables.
     null = np.abs(poles) < 1e-12
@@ -375,16 +375,9 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     stable = bool(np.all(np.abs(poles[~rigid]) < 1.0))
 
     def to_mode(i: int) -> Mode:
-        mag = abs(s[i])
-        return Mode(frequency_hz=mag / (2 * np.pi),
-                    damping_ratio=-s[i].real / mag if mag > 0 else 1.0,
-                    s=complex(s[i].real, abs(s[i].imag)), z=complex(poles[i]),
-                    structural_share=float(share[i]))
+        return Mode.from_pole(s[i], poles[i], share[i])
 
-    imag = poles.imag / np.maximum(1.0, np.abs(poles))
-    live = ~rigid & ~null
-    upper = [i for i in range(len(poles)) if live[i] and imag[i] > 1e-9]
-    others = [i for i in range(len(poles)) if live[i] and abs(imag[i]) <= 1e-9]
+    upper, others = classify_poles(poles, exclude=rigid | null)
     # The delay adds poles whose eigenvectors move the frame too, so the
     # energy share of modal_analysis can rank one above the AMD-heavy first
     # mode.  Instead each of the frame's modes (Table I's shapes) takes the

@@ -11,3 +11,19 @@ def match_poles(p, q) -> float:
     cost = np.abs(p[:, None] - q[None, :])
     rows, cols = linear_sum_assignment(cost)
     return float(cost[rows, cols].max())
+
+
+def run_main(main, argv, capsys) -> tuple[int, str, str]:
+    """``(exit status, stdout, stderr)`` of ``main(argv)`` run in this process.
+
+    argparse's own errors leave through ``SystemExit``; any other exception
+    propagates, so a test that expects a one-line error also fails on a
+    traceback.
+    """
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+

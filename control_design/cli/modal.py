@@ -89,7 +89,7 @@ def modal_table_text(design: GainDesign, modal) -> str:
     if modal.rigid_body:
         lines.append(f" rigid-body poles (AMD position): {len(modal.rigid_body)}")
     for m in modal.extra:
-        if abs(m.s.imag) < 1e-9 * max(1.0, abs(m.s)):
+        if not m.is_oscillatory:
             lines.append(f" extra real pole: s = {m.s.real:.4g} 1/s")
         else:
             lines.append(f" extra pole: {m.frequency_hz:.3f} Hz, damping "

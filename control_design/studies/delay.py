@@ -12,7 +12,7 @@ from ..constants import r_si_to_paper
 from ..gain import GainDesign
 from ..laws import DELAY_LAWS, law_for
 from ..loops import delayed_loop
-from ..modes import RIGID_BODY_TOL, closed_loop_modes
+from ..modes import classify_poles, closed_loop_modes, pole_frequency_damping, rigid_body_poles
 from ..validation import (
     check_choice,
     check_finite_array,
@@ -20,11 +20,6 @@ from ..validation import (
 
 __all__ = ['DelaySweep', 'delay_sweep']
 
-
-
-def pole_damping(z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    s = np.log(z.astype(complex)) / dt
-    return np.abs(s) / (2 * np.pi), -s.real / np.abs(s)
 
 
 @dataclass
@@ -109,13 +104,13 @@ def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
     for i, tau in enumerate(delays):
         poles = np.linalg.eigvals(delayed_loop(design.model, design.dt,
                                                law_for(design, tau, law)).A)
-        rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
-        upper = poles[~rigid & (poles.imag > 1e-9)]
+        rigid = rigid_body_poles(poles, design.dt)
+        upper = poles[classify_poles(poles, exclude=rigid)[0]]
         if i > 0:
             current = complex(upper[np.argmin(np.abs(upper - current))])
-        f, z = pole_damping(np.array([current]), design.dt)
+        f, z = pole_frequency_damping(np.array([current]), design.dt)
         freq[i], zeta[i] = f[0], z[0]
-        f_all, z_all = pole_damping(upper, design.dt)
+        f_all, z_all = pole_frequency_damping(upper, design.dt)
         j = int(np.argmin(z_all))
         least[i], least_f[i] = z_all[j], f_all[j]
         others = np.abs(poles[~rigid])

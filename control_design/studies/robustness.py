@@ -13,13 +13,12 @@ from ..constants import N_STOREYS
 from ..gain import GainDesign
 from ..lifted import lifted_recursion
 from ..metrics import peak_metrics, peak_metrics_of_batch, reductions
-from ..modes import RIGID_BODY_TOL
+from ..modes import classify_poles, pole_frequency_damping, rigid_body_poles
 from ..perturb import Perturbation, perturbed_model, sensor_noise, zoh_loop
 from ..records import load_record
 from ..response import BatchResponse, prepare_record, simulate
 from ..saturation import simulate_limited_batch
 from .alpha import CURVE_KEYS
-from .delay import pole_damping
 
 __all__ = ['RobustnessStudy', 'robustness_study', 'NOISE_LEVELS', 'ROBUSTNESS_ERROR']
 
@@ -129,10 +128,10 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
         rows = []
         for p, (A, _, _) in zip(perts, loops, strict=True):
             poles = np.linalg.eigvals(A)
-            rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
-            upper = poles[~rigid & (poles.imag > 1e-9)]
+            rigid = rigid_body_poles(poles, design.dt)
+            upper = poles[classify_poles(poles, exclude=rigid)[0]]
             radius = float(np.abs(poles[~rigid]).max())
-            f, zeta = pole_damping(upper, design.dt)
+            f, zeta = pole_frequency_damping(upper, design.dt)
             rows.append({"group": name, "label": p.label(), "stable": radius < 1.0,
                          "spectral_radius": radius,
                          # The loop has exactly the five structural pairs, the

@@ -49,7 +49,8 @@ from ..constants import (
 )
 from ..exceptions import StudyError
 from ..gain import FEEDBACKS
-from ..loops import DEFAULT_EVALUATION, LAWS, RESPONSE_EVALUATIONS
+from ..laws import DELAY_LAWS
+from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
 from ..metrics import GRID_METRIC_KEYS
 from ..model import COUPLINGS
 from ..records import GroundMotion, load_record, scale_to_pga
@@ -345,7 +346,7 @@ def parse_study(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
                          positive=key in ("alpha", "mass"), nonneg=key == "delay")
         if v is None:
             continue
-        choices = {"coupling": COUPLINGS, "law": LAWS}.get(key)
+        choices = {"coupling": COUPLINGS, "law": DELAY_LAWS}.get(key)
         if choices is not None:
             bad = [c for c in v if c not in choices]
             if bad:

@@ -135,3 +135,29 @@ def test_unstable_loop_reported():
     assert not modal.stable
     assert modal.spectral_radius > 1.0
     assert modal.as_dict()["stable"] is False
+
+
+def test_pole_classifier_pairs_real_and_rigid():
+    from control_design.modes import classify_poles, rigid_body_poles
+
+    # Built by hand: a pair, a positive and a negative real pole, the rigid
+    # pole, and a pole with |z| = 2 whose imaginary part is round-off relative
+    # to |z| (1.5e-9 / 2 < 1e-9) and so real.
+    poles = np.array([0.5 + 0.5j, 0.5 - 0.5j, 0.9, -0.3, 1.0 + 1e-12, 2.0 + 1.5e-9j])
+    rigid = rigid_body_poles(poles, dt=0.01)
+    assert rigid.tolist() == [False, False, False, False, True, False]
+    upper, real = classify_poles(poles, exclude=rigid)
+    assert upper == [0] and real == [2, 3, 5]
+    assert rigid_body_poles(np.array([1e-10, -2.0]), dt=None).tolist() == [True, False]
+
+
+def test_pole_frequency_damping_closed_form():
+    from control_design.modes import pole_frequency_damping
+
+    # z = exp(s Δt) with s = -ζω + iω√(1-ζ²): the frequency is ω/2π, the damping ζ.
+    dt, f, zeta = 0.01, np.array([1.53, 4.2]), np.array([0.281, 0.05])
+    w = 2 * np.pi * f
+    z = np.exp((-zeta * w + 1j * w * np.sqrt(1 - zeta**2)) * dt)
+    freq, damp = pole_frequency_damping(z, dt)
+    np.testing.assert_allclose(freq, f, rtol=1e-12)
+    np.testing.assert_allclose(damp, zeta, rtol=1e-12)

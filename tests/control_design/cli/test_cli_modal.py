@@ -1,4 +1,4 @@
-"""The ``hpamd`` CLI of the core: modal, table2, bad input."""
+"""The ``hpamd`` CLI of the core: modal, table2, bad input (in process, one end-to-end run)."""
 
 import json
 import subprocess
@@ -6,14 +6,10 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import run_main
 
 from control_design import HPAMDModel, closed_loop_modes, design_controller
 from control_design.cli import main
-
-
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "control_design", *args],
-                          capture_output=True, text=True, timeout=120)
 
 
 def test_modal_json_matches_api(capsys):
@@ -38,11 +34,18 @@ def test_r_si_and_state_feedback(capsys):
     np.testing.assert_allclose(doc["gain"], d.gain.ravel(), rtol=1e-12)
 
 
-def test_readable_table_and_table2():
-    out = run("modal", "--alpha", "2", "--r-paper", "1e-6", "--coupling", "momentum")
+@pytest.mark.slow
+def test_console_entry_point_end_to_end():
+    # The one spawned run: ``python -m control_design`` as a user runs it.
+    out = subprocess.run([sys.executable, "-m", "control_design", "modal", "--alpha", "2",
+                          "--r-paper", "1e-6", "--coupling", "momentum"],
+                         capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and "frequency (Hz)" in out.stdout and "stable: yes" in out.stdout
-    out = run("table2")
-    assert out.returncode == 0 and "27.55" in out.stdout
+
+
+def test_table2_text(capsys):
+    code, out, _ = run_main(main, ["table2"], capsys)
+    assert code == 0 and "27.55" in out
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -58,9 +61,9 @@ def test_readable_table_and_table2():
     (["modal", "--alpha", "abc"], "invalid float value"),
     (["modal", "--alpha", "4", "--r-paper", "1e-12"], "did not converge"),
 ])
-def test_bad_input_one_line_no_traceback(args, needle):
-    out = run(*args)
-    assert out.returncode == 2
-    assert needle in out.stderr
-    assert "Traceback" not in out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1
+def test_bad_input_one_line_no_traceback(args, needle, capsys):
+    code, _, err = run_main(main, args, capsys)
+    assert code == 2
+    assert needle in err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1

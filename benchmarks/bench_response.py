@@ -40,9 +40,12 @@ import numpy as np  # noqa: E402
 import control_design as cd  # noqa: E402
 from control_design.lifted import lifted_recursion  # noqa: E402
 from control_design.loops import recursion_matrices  # noqa: E402
-from control_design.metrics import batch_metrics  # noqa: E402
 from control_design.records import load_record, resample  # noqa: E402
-from control_design.response import simulate, simulate_batch  # noqa: E402
+from control_design.response import (  # noqa: E402
+    batch_metrics,  # noqa: E402
+    simulate,
+    simulate_batch,
+)
 
 
 def best_of(func, repeat: int, number: int = 1) -> float:

@@ -30,8 +30,7 @@ import time
 import numpy as np
 
 from control_design import HPAMDModel, design_controller
-from control_design.metrics import response_metrics
-from control_design.response import simulate
+from control_design.response import response_metrics, simulate
 from control_design.sweep.run import run_study
 from control_design.sweep.schedulers import single_threaded_blas
 from control_design.sweep.spec import Study

@@ -37,11 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .constants import newton_to_kgf
 from .discretize import zoh_matrices
 from .gain import GainDesign
 from .laws import law_for
-from .metrics import METRIC_KEYS as _METRIC_KEYS
 from .modes import ModalAnalysis, Mode, classify_poles, rigid_body_poles, structural_shares
 from .validation import (
     check_choice,
@@ -62,16 +60,8 @@ __all__ = [
     "lifted_matrix",
     "multirate_modes",
     "response_outputs",
-    "peak_metrics",
-    "METRIC_KEYS",
 ]
 
-#: The peak metrics a co-simulation reports: those of ``hpamd simulate``
-#: (:data:`control_design.metrics.METRIC_KEYS`) that are peaks of the FMUs'
-#: outputs, in the same order and with the same names.
-METRIC_KEYS = tuple(k for k in _METRIC_KEYS if k in (
-    "roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m", "force_peak_n",
-    "force_peak_kgf"))
 
 SCHEMES = ("jacobi", "gauss-seidel")
 
@@ -432,14 +422,3 @@ def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
     return {"roof_velocity": z[:, v_5], "amd_velocity": z[:, v_a],
             "roof_displacement": z[:, i_5], "roof_absolute_acceleration": acc,
             "amd_displacement": z[:, i_a], "amd_stroke": z[:, i_a] - z[:, i_5]}
-
-
-def peak_metrics(roof_displacement, roof_absolute_acceleration, amd_stroke, force) -> dict:
-    """Peaks of |x| of the histories, with the keys of ``hpamd simulate``."""
-    force_peak = float(np.max(np.abs(force)))
-    peaks = {"roof_abs_accel_peak_m_s2": float(np.max(np.abs(roof_absolute_acceleration))),
-             "roof_disp_peak_m": float(np.max(np.abs(roof_displacement))),
-             "amd_stroke_peak_m": float(np.max(np.abs(amd_stroke))),
-             "force_peak_n": force_peak,
-             "force_peak_kgf": newton_to_kgf(force_peak)}
-    return {key: peaks[key] for key in METRIC_KEYS}

@@ -35,6 +35,7 @@ from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS, r_si_to_paper
 from .gain import GainDesign
 from .lifted import UNSTABLE_RADIUS, lifted_recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
+from .metrics import peak_metrics, peak_metrics_of_batch, reductions
 from .model import HPAMDModel
 from .records import GroundMotion, resample
 from .validation import (
@@ -42,7 +43,7 @@ from .validation import (
     check_positive,
 )
 
-__all__ = ["Response", "BatchResponse", "simulate",
+__all__ = ["response_metrics", "batch_metrics", "Response", "BatchResponse", "simulate",
            "simulate_batch", "prepare_record"]
 
 
@@ -269,7 +270,7 @@ def simulate_batch(
     ``None`` entries are the uncontrolled structure of ``model``.  Unstable
     closed loops are not an error here: their histories are NaN and
     ``stable`` is False.  Memory is ``N x T x 12`` floats (300 MB for 1,000
-    El Centro responses); :func:`control_design.metrics.batch_metrics` works
+    El Centro responses); :func:`control_design.response.batch_metrics` works
     in chunks instead.
 
     Returns
@@ -305,3 +306,68 @@ def simulate_batch(
     return BatchResponse(designs=designs, models=models, evaluation=evaluation,
                          record=rec, states=states, force=force, stable=stable,
                          spectral_radius=radius)
+
+
+def response_metrics(resp: Response, uncontrolled: Response | None = None) -> dict:
+    """Metrics of a response, of the uncontrolled structure, and reductions.
+
+    Parameters
+    ----------
+    resp : Response
+        A controlled response.
+    uncontrolled : Response, optional
+        The uncontrolled structure under the same record (computed if
+        omitted).
+
+    Returns
+    -------
+    dict
+        ``{"controlled": {...}, "uncontrolled": {...}, "reduction": {...}}``
+        with the keys :data:`PEAK_KEYS` in each.
+    """
+    if uncontrolled is None:
+        uncontrolled = simulate(None, resp.record, resp.evaluation, model=resp.model,
+                                dt=resp.dt)
+    ours, bare = peak_metrics(resp), peak_metrics(uncontrolled)
+    return {"controlled": ours, "uncontrolled": bare, "reduction": reductions(ours, bare)}
+
+
+def batch_metrics(
+    designs: Sequence,
+    record: GroundMotion,
+    evaluation: str = DEFAULT_EVALUATION,
+    chunk_size: int = 64,
+    progress=None,
+) -> list[dict]:
+    """:func:`peak_metrics` of many designs, simulated in chunks.
+
+    Parameters
+    ----------
+    designs : sequence of GainDesign
+        Sharing one sampling period.
+    record : GroundMotion
+    evaluation : {"foh", "zoh"}
+    chunk_size : int
+        Designs simulated at once (memory ``chunk_size x T x 12`` floats).
+    progress : callable, optional
+        Called with the number of designs done after each chunk (e.g. a
+        ``tqdm`` bar's ``update``).
+
+    Returns
+    -------
+    list of dict
+        Keys :data:`PEAK_KEYS` and ``"stable"``; the metrics of an unstable
+        closed loop are NaN.
+    """
+    designs = list(designs)
+    if int(chunk_size) != chunk_size or chunk_size < 1:
+        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    if designs and designs[0] is not None:
+        record = prepare_record(record, designs[0].dt)
+    out: list[dict] = []
+    for start in range(0, len(designs), int(chunk_size)):
+        chunk = designs[start:start + int(chunk_size)]
+        out.extend(peak_metrics_of_batch(simulate_batch(chunk, record, evaluation)))
+        if progress is not None:
+            progress(len(chunk))
+    return out

@@ -13,12 +13,8 @@ import sys
 from pathlib import Path
 
 import control_design as cd
-from control_design.multirate import (
-    multirate_loop,
-    peak_metrics,
-    response_outputs,
-    simulate_multirate,
-)
+from control_design.metrics import history_peaks as peak_metrics
+from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
 from control_design.records import load_record, resample
 from hpamd_fmu.hosts.fmpy_master import FMPyMaster
 

@@ -155,12 +155,8 @@ def _check_structure_matches(struct, design, fs: _FMUSetup) -> None:
 
 
 def _cosim(args: argparse.Namespace) -> int:
-    from control_design.multirate import (
-        multirate_loop,
-        peak_metrics,
-        response_outputs,
-        simulate_multirate,
-    )
+    from control_design.metrics import history_peaks as peak_metrics
+    from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
     from control_design.records import load_record, resample
 
     from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host

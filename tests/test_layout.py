@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import ast
+import importlib
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -64,8 +67,30 @@ def test_no_private_name_imported_across_modules():
 
 
 def test_no_module_imported_by_name_string():
+    # The one exception: the package's lazy flat API (a fixed table of its own
+    # submodules, so that an FMU host need not load python-control).
+    lazy = ROOT / "control_design" / "__init__.py"
     offenders = [f"{p.relative_to(ROOT)}:{node.lineno}"
-                 for p in SOURCES for node in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
+                 for p in SOURCES if p != lazy
+                 for node in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
                  if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
                  and node.func.attr == "import_module"]
     assert offenders == []
+
+
+def test_flat_api_names_resolve():
+    import control_design as cd
+
+    exports = cd._EXPORTS  # noqa: SLF001 - the table behind the lazy names
+    assert sorted(exports) == sorted(cd.__all__)
+    for name in cd.__all__:
+        assert getattr(importlib.import_module(f"control_design.{exports[name]}"), name) is \
+            getattr(cd, name)
+
+
+def test_fmu_hosts_do_not_load_python_control():
+    # A fresh interpreter: in this one python-control is already loaded.
+    code = "import sys, hpamd_fmu.hosts; print('control' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120, check=True)
+    assert out.stdout.strip() == "False"

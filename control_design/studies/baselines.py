@@ -11,10 +11,10 @@ from ..baselines import den_hartog_tmd, lqr_design
 from ..constants import PAPER_AMD_MASS_KG
 from ..exceptions import GainConvergenceError
 from ..gain import design_controller
-from ..metrics import batch_metrics, peak_metrics, reductions
+from ..metrics import peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import load_record
-from ..response import prepare_record, simulate
+from ..response import batch_metrics, prepare_record, simulate
 from .alpha import CURVE_KEYS
 
 __all__ = ['BaselineStudy', 'baseline_study']

@@ -30,10 +30,10 @@ from ..constants import (
 from ..exceptions import GainConvergenceError
 from ..gain import GainDesign, design_controller
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
-from ..metrics import METRIC_KEYS, batch_metrics, peak_metrics, reductions
+from ..metrics import METRIC_KEYS, peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, resample, scale_to_pga
-from ..response import Response, prepare_record, simulate
+from ..response import Response, batch_metrics, prepare_record, simulate
 
 __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "best_reduction",
     "Configuration",

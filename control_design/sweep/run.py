@@ -16,8 +16,9 @@ from ..files import atomic_file
 from ..gain import design_controller
 from ..lifted import UNSTABLE_RADIUS, lifted_operators
 from ..loops import LoopSystem, loop_system, stack_systems
-from ..metrics import GRID_METRIC_KEYS, case_metrics
+from ..metrics import GRID_METRIC_KEYS
 from ..model import HPAMDModel
+from .engine import case_metrics
 from .plan import ChunkTask, plan_chunks
 from .results import (
     read_chunks,

@@ -13,7 +13,7 @@ strings, empty when the file is good) and :func:`run_study` runs it:
 3. the cases not already in ``OUT/chunks`` are grouped into chunks (same
    state dimension and record length, so a chunk is one vectorised batch)
    and run on Dask (:mod:`control_design.sweep.schedulers`) with
-   :func:`control_design.metrics.case_metrics`;
+   :func:`control_design.sweep.engine.case_metrics`;
 4. each finished chunk is written at once, atomically, as
    ``OUT/chunks/<key>.parquet``, its rows keyed by a hash of the case
    (parameters, record content, evaluation, Δt, results version), so a rerun

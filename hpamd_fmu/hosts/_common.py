@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from control_design.multirate import peak_metrics
+from control_design.metrics import history_peaks as peak_metrics
 
 __all__ = ["CosimResult", "CosimError", "RECORDED_OUTPUTS", "HOST_SCHEMES"]
 
@@ -40,7 +40,7 @@ class CosimResult:
         Controller output at each communication point (the force the
         structure holds over the following step).
     metrics : dict
-        :func:`control_design.multirate.peak_metrics` of the histories.
+        :func:`control_design.metrics.history_peaks` of the histories.
     info : dict
         Host-specific details (FMU paths, parameters, timings).
     """

@@ -13,14 +13,12 @@ from control_design.loops import recursion_matrices
 from control_design.metrics import (
     METRIC_KEYS,
     PEAK_KEYS,
-    batch_metrics,
     peak_metrics,
     reductions,
-    response_metrics,
     structural_response_index,
 )
 from control_design.records import GroundMotion, load_record, resample
-from control_design.response import Response, simulate
+from control_design.response import Response, batch_metrics, response_metrics, simulate
 
 
 @pytest.fixture(scope="module")

@@ -153,12 +153,12 @@ def test_bad_loop_parameters():
 
 
 def test_metric_keys_are_those_of_hpamd_simulate():
+    from control_design.metrics import COSIM_METRIC_KEYS, history_peaks
     from control_design.metrics import METRIC_KEYS as SIMULATE_KEYS
-    from control_design.multirate import METRIC_KEYS, peak_metrics
 
-    assert len(METRIC_KEYS) == 5 and set(METRIC_KEYS) <= set(SIMULATE_KEYS)
-    peaks = peak_metrics([0.0, -2.0], [1.0, 3.0], [0.5, -0.25], [0.0, -9.80665])
-    assert tuple(peaks) == METRIC_KEYS
+    assert len(COSIM_METRIC_KEYS) == 5 and set(COSIM_METRIC_KEYS) <= set(SIMULATE_KEYS)
+    peaks = history_peaks([0.0, -2.0], [1.0, 3.0], [0.5, -0.25], [0.0, -9.80665])
+    assert tuple(peaks) == COSIM_METRIC_KEYS
     assert peaks == {"roof_abs_accel_peak_m_s2": 3.0, "roof_disp_peak_m": 2.0,
                      "amd_stroke_peak_m": 0.5, "force_peak_n": 9.80665,
                      "force_peak_kgf": pytest.approx(1.0, rel=1e-15)}

@@ -9,12 +9,8 @@ import pytest
 from fmu_support import built_fmus, design
 
 from control_design.cli import main
-from control_design.multirate import (
-    multirate_loop,
-    peak_metrics,
-    response_outputs,
-    simulate_multirate,
-)
+from control_design.metrics import history_peaks as peak_metrics
+from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
 from control_design.records import load_record, resample
 from hpamd_fmu.hosts import host_unavailable, run_host
 

@@ -10,9 +10,9 @@ import pytest
 import control_design as cd
 from control_design.cli import main
 from control_design.constants import STANDARD_GRAVITY
-from control_design.metrics import METRIC_KEYS, PEAK_KEYS, response_metrics
+from control_design.metrics import METRIC_KEYS, PEAK_KEYS
 from control_design.records import load_record, scale_to_pga
-from control_design.response import simulate
+from control_design.response import response_metrics, simulate
 
 #: The documented JSON names (docs/RESPONSE.md); spelled out, not imported.
 DOCUMENTED_KEYS = {

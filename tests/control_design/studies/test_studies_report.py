@@ -7,12 +7,11 @@ import pytest
 from matplotlib.figure import Figure
 
 import control_design as cd
-from control_design.metrics import response_metrics
 from control_design.plotting.paper import figure4, figure5, figure6, figure8, figure10
 from control_design.records import GroundMotion, load_record, resample
 from control_design.report import document
 from control_design.report.html import markdown_to_html
-from control_design.response import simulate
+from control_design.response import response_metrics, simulate
 from control_design.studies.efficiency import (
     FIGURE4_CONFIGS,
     Configuration,

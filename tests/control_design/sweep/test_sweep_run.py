@@ -15,8 +15,8 @@ import scipy.integrate
 
 from control_design import HPAMDModel, design_controller
 from control_design.discretize import foh_matrices, zoh_matrices
-from control_design.metrics import peak_metrics, response_metrics
-from control_design.response import simulate
+from control_design.metrics import peak_metrics
+from control_design.response import response_metrics, simulate
 from control_design.sweep.run import run_study
 from control_design.sweep.spec import Study
 

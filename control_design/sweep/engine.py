@@ -1,0 +1,97 @@
+"""The study engine: cases (a system and a ground motion each) through the lifted
+recursion, straight to their metrics (:func:`case_metrics`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..constants import N_STOREYS
+from ..lifted import lifted_operators, lifted_recursion_cases
+from ..loops import N_OUT, OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
+from ..metrics import AMD_KEYS, DRIFT_KEYS, GRID_METRIC_KEYS, METRIC_KEYS, metric_set
+from ..validation import check_finite_array
+
+__all__ = ["case_metrics"]
+
+#: Cases simulated at once by :func:`case_metrics`: about 10 MB of states
+#: for El Centro, which stays in cache (measured: 16 cases run about 1.8x
+#: faster per case than 128).
+_BATCH = 16
+
+
+def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
+                 batch: int = _BATCH) -> dict:
+    """Every metric (keys :data:`GRID_METRIC_KEYS`) of a list of cases.
+
+    Parameters
+    ----------
+    systems : dict
+        :func:`stack_systems` of ``S`` systems of one order.
+    index : array_like of int, shape (K,)
+        The system of each case.
+    W : array_like, shape (K, T)
+        The ground acceleration (m/s²) of each case at the controller's Δt;
+        all cases of a call have the same number of samples ``T``.
+    dt : float
+        Sampling period (s).
+    ops : dict, optional
+        :func:`lifted_operators` of ``systems`` (computed if omitted).
+    batch : int
+        Cases simulated at once (memory and cache: about ``batch x T x 34``
+        floats); the results do not depend on it.
+
+    Returns
+    -------
+    dict
+        ``key -> ndarray (K,)``; the device metrics are NaN for uncontrolled
+        systems.
+
+    Notes
+    -----
+    The metrics are :func:`control_design.metrics.metric_set` of the
+    projected histories, the definitions of every response.
+    """
+    index = np.asarray(index, dtype=int)
+    W = check_finite_array("W", W, ndim=2)
+    K = W.shape[0]
+    if index.shape != (K,):
+        raise ValueError(f"index must have {K} entries, got shape {index.shape}")
+    if ops is None:
+        ops = lifted_operators(systems["A"], systems["F1"], systems["F0"])
+    out = {key: np.empty(K) for key in GRID_METRIC_KEYS}
+    for start in range(0, K, int(batch)):
+        part = slice(start, min(K, start + int(batch)))
+        for key, value in _metrics_of_batch(systems, ops, index[part], W[part], dt).items():
+            out[key][part] = value
+    return out
+
+
+def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
+    K, T = W.shape
+    z = lifted_recursion_cases(ops, index, W)
+    z = z[:, :T - 1]  # z[1] .. z[T-1]; z[0] = 0, the structure at rest
+    proj = np.concatenate([systems["outputs"], systems["energy"]], axis=2)[index]
+    Y = np.matmul(z, proj)  # (K, T-1, outputs + n)
+    energy = np.einsum("ktj,ktj->kt", Y[..., N_OUT:], z)
+    Y = Y[..., :N_OUT]
+    ground = systems["accel_ground"][index]
+    Y[..., OUT_ACC] += ground[:, None] * W[:, 1:]
+    at_rest = np.zeros((K, 1))
+    m = metric_set(
+        # Sample 0: only the ground term of the acceleration; every state is 0.
+        roof_abs_accel=np.concatenate([(ground * W[:, 0])[:, None], Y[..., OUT_ACC]], axis=1),
+        roof_displacement=Y[..., OUT_ROOF], amd_stroke=Y[..., OUT_STROKE],
+        force=Y[..., OUT_FORCE], relative_velocity=Y[..., OUT_RELVEL],
+        alpha=systems["alpha"][index], energy=np.concatenate([at_rest, energy], axis=1), dt=dt,
+        drifts=Y[..., OUT_DRIFT:OUT_DRIFT + N_STOREYS])
+    unc = ~systems["controlled"][index]
+    out = {}
+    for key in METRIC_KEYS:
+        value = np.array(m[key], dtype=float)
+        if key in AMD_KEYS:
+            value[unc] = np.nan
+        out[key] = value
+    for i, key in enumerate(DRIFT_KEYS):
+        out[key] = m["drift_peaks_m"][:, i]
+    return out

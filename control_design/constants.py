@@ -19,6 +19,7 @@ __all__ = [
     "TABLE_I_DAMPING_RATIOS",
     "TABLE_II",
     "PAPER_CASES",
+    "PAPER_NUMBERS",
     "PAPER_AMD_MASS_KG",
     "ACTUATOR_CAPACITY_KGF",
     "DEFAULT_SAMPLING_PERIOD",
@@ -88,6 +89,20 @@ TABLE_II: dict[int | None, tuple[np.ndarray, np.ndarray]] = {
         np.array([9.14, 12.80, 9.62, 6.00, 5.58]) / 100),
     4: (np.array([1.49, 7.91, 16.37, 20.21, 26.93]),
         np.array([27.55, 21.34, 13.46, 5.83, 5.85]) / 100),
+}
+
+#: The paper's quoted numbers (section 4), SI or fractions, by topic: the one
+#: place they are typed; the report's prose formats them from here.
+PAPER_NUMBERS = {
+    "alpha4_reduction_roof_abs_accel": 0.70,
+    "alpha4_reduction_roof_disp": 0.73,
+    "alpha4_reduction_sri": 0.89,
+    "alpha4_amd_stroke_m": 0.0259,
+    "alpha4_actuator_stroke_m": 0.0065,
+    "alpha4_force_kgf": 800.0,
+    "power_w": {1: 799.0, 2: 808.0, 4: 410.0},
+    "reduction_sri": {1: 0.20, 2: 0.60, 4: 0.89},
+    "u_max_kgf": {1: 200.0, 2: 670.0, 4: 800.0},
 }
 
 #: The paper does not state its sampling period; 0.01 s reproduces Table II

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..constants import newton_to_kgf
+from ..constants import ACTUATOR_CAPACITY_KGF, newton_to_kgf
 
 __all__ = [
     "delay_figure",
@@ -145,7 +145,7 @@ def baselines_figure(study) -> Figure:
         ax.axhline(100 * tmd[f"reduction_{key}"], color=_COLORS[2], ls="--",
                    label="passive TMD, same mass (no force)")
         ax.axhline(0, color="0.5", lw=0.8, label="uncontrolled")
-        ax.axvline(1500, color="k", ls=":", lw=1, label="MTS 244.11: 1.5 t")
+        ax.axvline(ACTUATOR_CAPACITY_KGF, color="k", ls=":", lw=1, label="MTS 244.11: 1.5 t")
         ax.set_title(_TITLES[key], fontsize=10)
         ax.set_xlabel("peak actuator force (kgf)")
         ax.set_ylabel("reduction (%)")

@@ -12,9 +12,9 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..constants import newton_to_kgf
+from ..constants import PAPER_NUMBERS, newton_to_kgf
 from ..response import Response
-from ..studies.efficiency import CURVE_KEYS, PAPER_NUMBERS, EfficiencyCurve
+from ..studies.efficiency import CURVE_KEYS, EfficiencyCurve
 
 __all__ = [
     "efficiency_figure",

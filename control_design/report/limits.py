@@ -16,9 +16,12 @@ from ..baselines import den_hartog_tmd
 from ..constants import (
     ACTUATOR_PISTON_AREA_M2,
     ACTUATOR_SUPPLY_PRESSURE_PA,
+    DEFAULT_SAMPLING_PERIOD,
+    PAPER_CASES,
     PSI,
     SERVO_VALVE_RATED_DROP_PA,
     SERVO_VALVE_RATED_FLOW_M3_S,
+    STANDARD_GRAVITY,
     newton_to_kgf,
     servo_valve_velocity,
 )
@@ -45,13 +48,12 @@ from .tables import percent, save_figure, write_csv
 
 __all__ = ["SECTIONS"]
 
-_DT = 0.01
 _NAMES = {"roof_abs_accel_peak_m_s2": "roof accel.", "roof_disp_peak_m": "roof disp.",
           "sri": "SRI"}
 
 
 def _record():
-    return resample(load_record(), _DT)
+    return resample(load_record(), DEFAULT_SAMPLING_PERIOD)
 
 
 def _stable_up_to(sweep) -> str:
@@ -66,15 +68,15 @@ def _stable_up_to(sweep) -> str:
 
 def delay_section(out: Path, progress: bool) -> str:
     """First-mode damping and spectral radius against τ, both laws."""
-    taus = np.linspace(0.0, 2 * _DT, 41)
+    taus = np.linspace(0.0, 2 * DEFAULT_SAMPLING_PERIOD, 41)
     cases = [(4, 6e-7, "paper"), (4, 6e-7, "delay-aware"), (4, 4e-7, "delay-aware"),
              (2, 1e-6, "paper"), (2, 1e-6, "delay-aware")]
-    designs = {(a, r): design_controller(HPAMDModel(alpha=a), r_paper=r, dt=_DT)
+    designs = {(a, r): design_controller(HPAMDModel(alpha=a), r_paper=r, dt=DEFAULT_SAMPLING_PERIOD)
                for a, r, _ in cases}
     sweeps = [delay_sweep(designs[a, r], taus, law) for a, r, law in cases]
     fig = save_figure(delay_figure(sweeps), out, "delay_sweep.png")
     write_csv(out / "delay_sweep.csv", [row for s in sweeps for row in s.rows()])
-    i_dt = int(np.argmin(np.abs(taus - _DT)))
+    i_dt = int(np.argmin(np.abs(taus - DEFAULT_SAMPLING_PERIOD)))
     lines = ["""## Delay, actuator limits, drift, α, robustness, baselines
 
 What an engineer asks before building the HP-AMD: what a delay does to the
@@ -121,17 +123,17 @@ and it loses stability too.  R = 4e-7 is the recommended delay-aware design at �
 
 
 def _limit_cases(record):
-    d = {a: design_controller(HPAMDModel(alpha=a), r_paper=r, dt=_DT)
-         for a, r in ((1, 1e-5), (2, 1e-6), (4, 6e-7))}
-    d4b = design_controller(HPAMDModel(alpha=4), r_paper=4e-7, dt=_DT)
+    tau = DEFAULT_SAMPLING_PERIOD  # a delay of one sample
+    d = {a: design_controller(HPAMDModel(alpha=a), r_paper=r, dt=tau)
+         for a, r in PAPER_CASES.items()}
+    d4b = design_controller(HPAMDModel(alpha=4), r_paper=4e-7, dt=tau)
     return {
         "α = 1, R = 1e-5": (d[1], None),
         "α = 2, R = 1e-6": (d[2], None),
         "α = 4, R = 6e-7": (d[4], None),
         "α = 4, R = 4e-7": (d4b, None),
-        "α = 4, R = 4e-7, τ = Δt, delay-aware": (d4b, law_for(d4b, _DT, "delay-aware")),
-        "α = 4, R = 6e-7, τ = Δt, paper's law (unstable)": (d[4], law_for(d[4], _DT,
-                                                                            "paper")),
+        "α = 4, R = 4e-7, τ = Δt, delay-aware": (d4b, law_for(d4b, tau, "delay-aware")),
+        "α = 4, R = 6e-7, τ = Δt, paper's law (unstable)": (d[4], law_for(d[4], tau, "paper")),
     }
 
 
@@ -257,7 +259,7 @@ position: the closed loop keeps a pole at z = 1.  A constant acceleration
 offset a_0 (a record without baseline correction) makes it drift at
 v_d = −α m_a a_0 / G_a, the speed at which the force on the AMD velocity
 balances the offset's inertial load: {1e3 * study.drift_speed:.2f} mm/s for
-a_0 = {a0:.4f} m/s² ({a0 / 9.80665:g} g) at α = 4, R = 6e-7 (tested against the
+a_0 = {a0:.4f} m/s² ({a0 / STANDARD_GRAVITY:g} g) at α = 4, R = 6e-7 (tested against the
 simulation, tests/test_drift.py).  A centring spring K_a (and damper C_a)
 between mass and roof, `--centering HZ[,ZETA]` (the mass block alone at HZ)
 or `--amd-stiffness`/`--amd-damping`, bounds it at −m_a a_0 / K_a; the gain is
@@ -381,7 +383,7 @@ delivers: the paper's "more α, more efficiency" is an artefact of its B matrix.
 
 def robustness_section(out: Path, progress: bool) -> str:
     """A nominal design on perturbed frames and with sensor noise."""
-    design = design_controller(HPAMDModel(alpha=4), r_paper=6e-7, dt=_DT)
+    design = design_controller(HPAMDModel(alpha=4), r_paper=6e-7, dt=DEFAULT_SAMPLING_PERIOD)
     study = robustness_study(design, _record())
     rows = []
     for name in study.groups:

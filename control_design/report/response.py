@@ -15,6 +15,7 @@ from tqdm import tqdm
 from ..constants import (
     DEFAULT_SAMPLING_PERIOD,
     PAPER_AMD_MASS_KG,
+    PAPER_NUMBERS,
     STANDARD_GRAVITY,
     newton_to_kgf,
 )
@@ -36,7 +37,6 @@ from ..studies.efficiency import (
     FIGURE4_CONFIGS,
     FIGURE7_CONFIGS,
     FIGURE11_CONFIGS,
-    PAPER_NUMBERS,
     best_reduction,
     efficiency_curves,
     force_matched_reductions,
@@ -220,6 +220,19 @@ log R (the paper's value in brackets where it quotes one):
 | SRI red. |
 |---|---|---|---|---|---|---|""")
     p = PAPER_NUMBERS
+    u_max = p["u_max_kgf"]
+    # The paper's numbers as the prose quotes them.
+    q = {"acc": percent(p["alpha4_reduction_roof_abs_accel"]),
+         "disp": percent(p["alpha4_reduction_roof_disp"]),
+         "sri": percent(p["alpha4_reduction_sri"]),
+         "stroke_cm": f"{100 * p['alpha4_amd_stroke_m']:.2f}",
+         "actuator_cm": f"{100 * p['alpha4_actuator_stroke_m']:.2f}",
+         "force": f"{p['alpha4_force_kgf']:.0f}", "power4": f"{p['power_w'][4]:.0f}",
+         "sri1": percent(p["reduction_sri"][1]), "sri2": percent(p["reduction_sri"][2]),
+         "sri_all": ", ".join(f"{100 * p['reduction_sri'][a]:.0f}" for a in (1, 2, 4)),
+         "power12": ", ".join(f"{p['power_w'][a]:.0f}" for a in (1, 2))}
+    q["demand"] = f"≈ {q['force']} kgf, {q['stroke_cm']} cm, {q['power4']} W"
+    q["strokes"] = f"{q['stroke_cm']} cm ({q['actuator_cm']} cm"
     quoted = {4: (p["alpha4_reduction_roof_abs_accel"], p["alpha4_reduction_roof_disp"])}
     for a in (1, 2, 4):
         for ev in _EVALS:
@@ -242,7 +255,10 @@ log R (the paper's value in brackets where it quotes one):
 | reading | roof accel. red. | roof disp. red. | SRI red. | AMD stroke (cm) \
 | u_max (kgf) | power (W) |
 |---|---|---|---|---|---|---|""")
-    lines.append("| paper | 70 % | 73 % | 89 % | 2.59 | ≈ 800 | 410 |")
+    lines.append(f"| paper | {q['acc']} | "
+                 f"{q['disp']} | {q['sri']} "
+                 f"| {q['stroke_cm']} | ≈ {q['force']} | "
+                 f"{q['power4']} |")
     for label, row in sens:
         if not row:
             lines.append(f"| {label} | – | – | – | – | – | – |")
@@ -256,28 +272,28 @@ Findings:
 
 * **Structural reductions.** At the paper's α = 4 design we reduce the roof
   acceleration more than the paper ({percent(z['alpha4_reduction_roof_abs_accel'])}
-  against 70 %) and the roof displacement less
-  ({percent(z['alpha4_reduction_roof_disp'])} against 73 %); the SRI reduction
-  is {percent(z['alpha4_reduction_sri'])} against 89 %.  No reading above brings
+  against {q['acc']}) and the roof displacement less
+  ({percent(z['alpha4_reduction_roof_disp'])} against {q['disp']}); the SRI reduction
+  is {percent(z['alpha4_reduction_sri'])} against {q['sri']}.  No reading above brings
   all three to the paper's values at once.
 * **Device demand.** Our peak force ({z['alpha4_force_kgf']:.0f} kgf), AMD stroke
   ({100 * z['alpha4_amd_stroke_m']:.2f} cm) and power
-  ({z['power_w'][4]:.0f} W) exceed the paper's (≈ 800 kgf, 2.59 cm, 410 W).  The
+  ({z['power_w'][4]:.0f} W) exceed the paper's ({q['demand']}).  The
   system is linear, so scaling the record changes every demand by the same
   factor (power by its square) and no reduction: the PGA that brings u_max to
-  800 kgf still leaves the stroke and power above the paper's (last row).  The
+  {q['force']} kgf still leaves the stroke and power above the paper's (last row).  The
   ratio of stroke to force is a property of the design, not of the record,
   and ours is larger than the paper's.
-* **SRI at α = 1 and 2.** The paper reports 20 % and 60 % SRI reduction; our
+* **SRI at α = 1 and 2.** The paper reports {q['sri1']} and {q['sri2']} SRI reduction; our
   curves give {percent(z['reduction_sri'][1])} and {percent(z['reduction_sri'][2])}
   at the printed R.  Our α = 1 design moves mode 1 to the Table II damping
   (about 4 %, from 0.35 %), and a damping ratio ten times larger cuts the
-  resonant energy of an El Centro response by far more than 20 %; the
+  resonant energy of an El Centro response by far more than {q['sri1']}; the
   paper's SRI must be defined or normalised differently from the integral
   we use (its definition is one sentence), so SRI reductions are compared
   for their trend only.  Tried: the peak of the energy instead of its
   integral gives {', '.join(percent(peak_energy[a]) for a in (1, 2, 4))} for
-  α = 1, 2, 4, no closer to 20, 60, 89 %.
+  α = 1, 2, 4, no closer to {q['sri_all']} %.
 * **The shape of the curves is reproduced** (figures below): efficiency rises
   with force to an optimum and falls beyond it, the optimum force grows with
   α, output and state feedback nearly coincide, and the mass effect
@@ -302,7 +318,7 @@ Findings:
 ![Fig. 4]({figs['fig04']})
 
 Data: `fig04_efficiency.csv`.  Paper: the two curves are almost identical and
-efficiency grows with the force until u_max ≈ 800 kgf.  Ours: at equal force
+efficiency grows with the force until u_max ≈ {u_max[4]:.0f} kgf.  Ours: at equal force
 the output- and state-feedback reductions differ by at most
 {100 * gaps['roof_abs_accel_peak_m_s2']:.1f} pp (roof acceleration),
 {100 * gaps['roof_disp_peak_m']:.1f} pp (roof displacement) and
@@ -317,11 +333,11 @@ reduction peaks at {percent(best_acc[0])} for u_max = {best_acc[1]:.0f} kgf
 
 ![Fig. 5]({figs['fig05']})
 
-Data: `fig05_amd_stroke_force.csv`.  Paper: peak AMD stroke 2.59 cm (0.65 cm
-at the actuator), force ≈ 800 kgf.  Ours (zoh): {100 * m4['amd_stroke_peak_m']:.2f} cm
+Data: `fig05_amd_stroke_force.csv`.  Paper: peak AMD stroke {q['strokes']}
+at the actuator), force ≈ {q['force']} kgf.  Ours (zoh): {100 * m4['amd_stroke_peak_m']:.2f} cm
 ({100 * m4['actuator_stroke_peak_m']:.2f} cm) and {m4['force_peak_kgf']:.0f} kgf, i.e.
-{deviation(m4['amd_stroke_peak_m'], PAPER_NUMBERS['alpha4_amd_stroke_m'], 'val')} and
-{deviation(m4['force_peak_kgf'], PAPER_NUMBERS['alpha4_force_kgf'], 'val')}; the strokes stay well
+{deviation(m4['amd_stroke_peak_m'], p['alpha4_amd_stroke_m'], 'val')} and
+{deviation(m4['force_peak_kgf'], p['alpha4_force_kgf'], 'val')}; the strokes stay well
 inside the device's ±30 cm (mass) and ±7.5 cm (actuator).
 """)
     f = tf["frequency_hz"]
@@ -351,7 +367,8 @@ the Table II frequencies do).
 ![Fig. 7]({figs['fig07']})
 
 Data: `fig07_efficiency.csv`.  Paper: larger α performs better and uses the
-actuator more; the optimal designs need u_max = 200, 670 and 800 kgf for
+actuator more; the optimal designs need u_max = """
+                 + f"{u_max[1]:.0f}, {u_max[2]:.0f} and {u_max[4]:.0f}" + """ kgf for
 α = 1, 2, 4.  Ours (zoh), force at the best roof-acceleration reduction: """
                  + ", ".join(f"α = {a}: {best_a[a][1]:.0f} kgf ({percent(best_a[a][0])})"
                              for a in (1, 2, 4))
@@ -360,7 +377,8 @@ actuator more; the optimal designs need u_max = 200, 670 and 800 kgf for
                              for a in (1, 2, 4))
                  + """.  The ordering of α and the growth of the optimal force
 with α are **reproduced**; the α = 1 and 2 optima are close to the paper's
-200 and 670 kgf, the α = 4 optimum lies at a higher force than 800 kgf.
+""" + f"""{u_max[1]:.0f} and {u_max[2]:.0f} kgf, the α = 4 optimum lies at a higher force than \
+{u_max[4]:.0f} kgf.
 """)
     acc_peaks = {a: peak_metrics(r)["roof_abs_accel_peak_m_s2"] for a, r in responses.items()}
     disp_peaks = {a: peak_metrics(r)["roof_disp_peak_m"] for a, r in responses.items()}
@@ -392,17 +410,17 @@ Data: `fig09_roof_disp.csv`.  Peaks (zoh): uncontrolled {100 * bare_disp:.2f} cm
 
 ![Fig. 10]({figs['fig10']})
 
-Data: `fig10_power.csv`.  Paper: 799, 808 and 410 W for α = 1, 2, 4 (the power
+Data: `fig10_power.csv`.  Paper: {q['power12']} and {q['power4']} W for α = 1, 2, 4 (the power
 halves at α = 4 while control improves).  Ours: zoh
 {', '.join(f'{pw[a]:.0f} W' for a in (1, 2, 4))}; foh
 {', '.join(f'{pw_f[a]:.0f} W' for a in (1, 2, 4))}.  Ours are larger than the
-paper's (by {deviation(pw[1], 799, 'val')}, {deviation(pw[2], 808, 'val')},
-{deviation(pw[4], 410, 'val')}), as are our forces and strokes (above).  From α = 2
+paper's (by {deviation(pw[1], p['power_w'][1], 'val')}, {deviation(pw[2], p['power_w'][2], 'val')},
+{deviation(pw[4], p['power_w'][4], 'val')}), as are our forces and strokes (above).  From α = 2
 to α = 4 our peak power changes by {deviation(pw[4], pw[2], 'val')} (paper:
-{deviation(410, 808, 'val')}) while every reduction improves: the trend is
+{deviation(p['power_w'][4], p['power_w'][2], 'val')}) while every reduction improves: the trend is
 {'reproduced' if pw[4] < pw[2] else 'not reproduced'}, its size is not.
 """)
-    fm = {m: force_matched_reductions(curves[f"m_a = {m} kg", "zoh"], 800.0)
+    fm = {m: force_matched_reductions(curves[f"m_a = {m} kg", "zoh"], p["u_max_kgf"][4])
           for m in (100, 400, 800)}
     at800 = ", ".join(f"m_a = {m} kg: {percent(fm[m]['roof_abs_accel_peak_m_s2'])}"
                       for m in (100, 400, 800))
@@ -413,7 +431,7 @@ to α = 4 our peak power changes by {deviation(pw[4], pw[2], 'val')} (paper:
 
 Data: `fig11_efficiency.csv`.  Paper: a substantial improvement from 100 to
 400 kg, a limited one from 400 to 800 kg.  Ours (zoh), roof-acceleration
-reduction at u_max = 800 kgf: {at800}; SRI: {sri800}.
+reduction at u_max = {u_max[4]:.0f} kgf: {at800}; SRI: {sri800}.
 {_mass_note(curves)}""")
     lines.append(f"""All figures and their CSV files are in the output folder of `hpamd
 reproduce` (figures in `figures/`); the report is also written as

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..actuator import MTS244
-from ..constants import PAPER_AMD_MASS_KG
+from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_AMD_MASS_KG, STANDARD_GRAVITY
 from ..exceptions import GainConvergenceError
 from ..gain import design_controller
 from ..metrics import peak_metrics, reductions
@@ -78,7 +78,8 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
 
     limits = MTS244 if limits is None else limits
     mass = PAPER_AMD_MASS_KG if mass is None else mass
-    record = prepare_record(load_record() if record is None else record, 0.01)
+    record = prepare_record(load_record() if record is None else record,
+                            DEFAULT_SAMPLING_PERIOD)
     bare = peak_metrics(simulate(None, record, model=HPAMDModel(mass=mass)))
     keys, designs = [], []
     for coupling in couplings:
@@ -102,7 +103,7 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
                "engine": resp.engine,
                "within_limits": bool(stable and resp.engine == "linear"),
                "force_peak_kgf": m["force_peak_kgf"],
-               "command_peak_kgf": lin_force / 9.80665,
+               "command_peak_kgf": lin_force / STANDARD_GRAVITY,
                "actuator_stroke_peak_m": m["actuator_stroke_peak_m"],
                "actuator_velocity_peak_m_s": float(np.max(np.abs(resp.actuator_velocity))),
                "force_saturated_s": float(np.count_nonzero(resp.force_saturated) * resp.dt),

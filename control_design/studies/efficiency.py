@@ -24,6 +24,7 @@ from ..constants import (
     DEFAULT_SAMPLING_PERIOD,
     PAPER_AMD_MASS_KG,
     PAPER_CASES,
+    PAPER_NUMBERS,
     STANDARD_GRAVITY,
     r_si_to_paper,
 )
@@ -42,7 +43,6 @@ __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "bes
     "FIGURE4_CONFIGS",
     "FIGURE7_CONFIGS",
     "FIGURE11_CONFIGS",
-    "PAPER_NUMBERS",
     "efficiency_curves",
     "paper_case_designs",
     "paper_case_responses",
@@ -300,20 +300,6 @@ def force_matched_reductions(curve: EfficiencyCurve, force_kgf: float) -> dict:
     return out
 
 
-#: The paper's quoted numbers (section 4), SI or fractions, by topic.
-PAPER_NUMBERS = {
-    "alpha4_reduction_roof_abs_accel": 0.70,
-    "alpha4_reduction_roof_disp": 0.73,
-    "alpha4_reduction_sri": 0.89,
-    "alpha4_amd_stroke_m": 0.0259,
-    "alpha4_actuator_stroke_m": 0.0065,
-    "alpha4_force_kgf": 800.0,
-    "power_w": {1: 799.0, 2: 808.0, 4: 410.0},
-    "reduction_sri": {1: 0.20, 2: 0.60, 4: 0.89},
-    "u_max_kgf": {1: 200.0, 2: 670.0, 4: 800.0},
-}
-
-
 def paper_numbers(responses: dict[int, Response], bare: Response) -> dict:
     """Our values of the paper's quoted numbers, from the paper's three designs."""
     ours = {a: peak_metrics(r) for a, r in responses.items()}
@@ -346,7 +332,7 @@ def alpha4_summary(design, record, evaluation, bare_metrics) -> dict:
 def sensitivity_study(record) -> list[tuple[str, dict]]:
     """α = 4, R = 6e-7 under other readings of the paper (what we tried)."""
     rows = []
-    r = 6e-7
+    r = PAPER_CASES[4]
     base_model = HPAMDModel(alpha=4)
     base = design_controller(base_model, r_paper=r)
     bare = peak_metrics(simulate(None, record, model=base_model))
@@ -368,7 +354,8 @@ def sensitivity_study(record) -> list[tuple[str, dict]]:
     pga = record.pga / STANDARD_GRAVITY * PAPER_NUMBERS["alpha4_force_kgf"] / ours
     scaled = scale_to_pga(record, pga)
     bare_s = peak_metrics(simulate(None, scaled, model=base_model))
-    rows.append((f"record scaled to PGA {pga:.3f} g (matches u_max = 800 kgf)",
+    u_max = PAPER_NUMBERS["alpha4_force_kgf"]
+    rows.append((f"record scaled to PGA {pga:.3f} g (matches u_max = {u_max:.0f} kgf)",
                  alpha4_summary(base, scaled, "zoh", bare_s)))
     return rows
 

@@ -194,7 +194,7 @@ def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
     -------
     dict
         ``toeplitz`` (S, L, L·n): input block -> forced part of the next
-        ``L`` states; ``A_LT`` (S, n, n): ``(A^L)ᵀ``; ``free_maps``
+        ``L`` states; ``A_L`` (S, n, n): ``A^L``; ``free_maps``
         (S, n, L·n): block start -> free part of the next ``L`` states;
         ``F1`` (S, n); ``block``.  See
         :func:`control_design.lifted.lifted_recursion` for the algebra.
@@ -209,17 +209,14 @@ def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
     if L < 1:
         raise ValueError(f"block must be a positive integer, got {block!r}")
     b = np.einsum("pij,pj->pi", A, F1) + F0
-    powers = np.empty((S, L + 1, n, n))
-    powers[:, 0] = np.eye(n)
-    for j in range(1, L + 1):
-        powers[:, j] = A @ powers[:, j - 1]
+    powers = _powers(A, L)
     markov = np.einsum("pmij,pj->pmi", powers[:, :L], b)  # A^m b
     lag = np.arange(L)[None, :] - np.arange(L)[:, None]  # [c, j-1] -> (j-1) - c
     toeplitz = np.where((lag >= 0)[None, :, :, None], markov[:, np.clip(lag, 0, None)], 0.0)
     return {
         "toeplitz": toeplitz.reshape(S, L, L * n),
-        "A_LT": np.ascontiguousarray(powers[:, L].transpose(0, 2, 1)),
-        "free_maps": powers[:, 1:].transpose(0, 3, 1, 2).reshape(S, n, L * n),
+        "A_L": powers[:, L],
+        "free_maps": _free_maps(powers),
         "F1": F1,
         "block": L,
     }
@@ -260,21 +257,17 @@ def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
     if T < 2:
         raise ValueError("inputs must have at least 2 samples")
     L = ops["block"]
-    n = ops["A_LT"].shape[1]
+    n = ops["A_L"].shape[1]
     nb = -(-(T - 1) // L)
     # Row (k, blk) of the inputs is w[k, k0 .. k0+L-1], k0 = blk·L, zero from
     # T-1 on: w[k0 + c], c < L, drives the block from k0 to k0 + L.
     w_in = np.zeros((K, nb * L))
     w_in[:, :T - 1] = W[:, :T - 1]
     xi = np.matmul(w_in.reshape(K, nb, L), ops["toeplitz"][index])  # (K, nb, L·n)
-    A_LT = ops["A_LT"][index]
     F1 = ops["F1"][index]
-    starts = np.empty((K, nb, n))
-    x = -F1 * W[:, :1]
-    last = xi[:, :, (L - 1) * n:]
-    for blk in range(nb):
-        starts[:, blk] = x
-        x = (x[:, None, :] @ A_LT)[:, 0] + last[:, blk]
+    # Block starts ξ[k0 + L] = A^L ξ[k0] + (forced end of the block), lifted
+    # again by the vector recursion of lifted_recursion (no loop over blocks).
+    starts = _vector_recursion(ops["A_L"][index], xi[:, :-1, (L - 1) * n:], -F1 * W[:, :1])
     xi += np.matmul(starts, ops["free_maps"][index])
     z = xi.reshape(K, nb * L, n)
     w_next = np.zeros((K, nb * L))

@@ -75,8 +75,9 @@ def results_table(study, points, records, case_rows, base_keys, done, radius, st
     cols["record_name"] = pa.array([records[i].motion.name for i in ir], pa.string())
     cols["record_source"] = pa.array([records[i].source for i in ir], pa.string())
     cols["record_id"] = pa.array([records[i].record_id for i in ir], pa.string())
-    cols["record_pga_m_s2"] = pa.array(np.array([records[i].motion.pga for i in ir]))
-    cols["record_duration_s"] = pa.array(np.array([records[i].motion.duration for i in ir]))
+    # Per record once, then per case by index (a record's PGA is a max over it).
+    cols["record_pga_m_s2"] = pa.array(np.array([r.motion.pga for r in records])[ir])
+    cols["record_duration_s"] = pa.array(np.array([r.motion.duration for r in records])[ir])
     nan_row = dict.fromkeys(GRID_METRIC_KEYS, float("nan"))
     rows = [done.get(c[0], nan_row) for c in case_rows]
     base = [done[base_keys[i]] for i in ir]

@@ -37,12 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .constants import newton_to_kgf
 from .discretize import zoh_matrices
 from .gain import GainDesign
 from .laws import law_for
-from .metrics import METRIC_KEYS as _METRIC_KEYS
-from .modes import RIGID_BODY_TOL, ModalAnalysis, Mode, structural_shares
+from .modes import ModalAnalysis, Mode, classify_poles, rigid_body_poles, structural_shares
 from .validation import (
     check_choice,
     check_finite_array,
@@ -62,16 +60,8 @@ __all__ = [
     "lifted_matrix",
     "multirate_modes",
     "response_outputs",
-    "peak_metrics",
-    "METRIC_KEYS",
 ]
 
-#: The peak metrics a co-simulation reports: those of ``hpamd simulate``
-#: (:data:`control_design.metrics.METRIC_KEYS`) that are peaks of the FMUs'
-#: outputs, in the same order and with the same names.
-METRIC_KEYS = tuple(k for k in _METRIC_KEYS if k in (
-    "roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m", "force_peak_n",
-    "force_peak_kgf"))
 
 SCHEMES = ("jacobi", "gauss-seidel")
 
@@ -367,7 +357,7 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     share = structural_shares(vectors[:nz], masses, np.arange(masses.size) > 0)
     with np.errstate(divide="ignore", invalid="ignore"):  # register poles at z = 0
         s = np.log(poles.astype(complex)) / dt
-    rigid = np.abs(poles - 1.0) < RIGID_BODY_TOL
+    rigid = rigid_body_poles(poles, dt)
     # Eigenvalues at 0 come from the delay register and the hold; they carry
     # no dynamics and are left out of the tables.
     null = np.abs(poles) < 1e-12
@@ -375,16 +365,9 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     stable = bool(np.all(np.abs(poles[~rigid]) < 1.0))
 
     def to_mode(i: int) -> Mode:
-        mag = abs(s[i])
-        return Mode(frequency_hz=mag / (2 * np.pi),
-                    damping_ratio=-s[i].real / mag if mag > 0 else 1.0,
-                    s=complex(s[i].real, abs(s[i].imag)), z=complex(poles[i]),
-                    structural_share=float(share[i]))
+        return Mode.from_pole(s[i], poles[i], share[i])
 
-    imag = poles.imag / np.maximum(1.0, np.abs(poles))
-    live = ~rigid & ~null
-    upper = [i for i in range(len(poles)) if live[i] and imag[i] > 1e-9]
-    others = [i for i in range(len(poles)) if live[i] and abs(imag[i]) <= 1e-9]
+    upper, others = classify_poles(poles, exclude=rigid | null)
     # The delay adds poles whose eigenvectors move the frame too, so the
     # energy share of modal_analysis can rank one above the AMD-heavy first
     # mode.  Instead each of the frame's modes (Table I's shapes) takes the
@@ -439,14 +422,3 @@ def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
     return {"roof_velocity": z[:, v_5], "amd_velocity": z[:, v_a],
             "roof_displacement": z[:, i_5], "roof_absolute_acceleration": acc,
             "amd_displacement": z[:, i_a], "amd_stroke": z[:, i_a] - z[:, i_5]}
-
-
-def peak_metrics(roof_displacement, roof_absolute_acceleration, amd_stroke, force) -> dict:
-    """Peaks of |x| of the histories, with the keys of ``hpamd simulate``."""
-    force_peak = float(np.max(np.abs(force)))
-    peaks = {"roof_abs_accel_peak_m_s2": float(np.max(np.abs(roof_absolute_acceleration))),
-             "roof_disp_peak_m": float(np.max(np.abs(roof_displacement))),
-             "amd_stroke_peak_m": float(np.max(np.abs(amd_stroke))),
-             "force_peak_n": force_peak,
-             "force_peak_kgf": newton_to_kgf(force_peak)}
-    return {key: peaks[key] for key in METRIC_KEYS}

@@ -25,7 +25,7 @@ def time_factor_figure(sweep: TimeFactorSweep, marked_scale: float = 0.5) -> Fig
     ax1.plot(sweep.time_scale, 1e3 * sweep.stroke_to_force_cm_per_kgf, ".-", color="tab:blue",
              label=label)
     ax1.axhline(1e3 * sweep.paper_stroke_to_force, color="k", ls="--", lw=1,
-                label=f"paper: 2.59 cm / 800 kgf = {1e3 * sweep.paper_stroke_to_force:.2f}")
+                label=f"paper: {1e3 * sweep.paper_stroke_to_force:.2f}")
     ax1.set_ylabel("AMD stroke / peak force (10⁻³ cm/kgf)")
     ax1.set_title("stroke-to-force ratio (independent of the PGA)", fontsize=10)
     ax2.plot(sweep.time_scale, sweep.force_kgf, ".-", color="tab:orange", label=label)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..constants import PAPER_TIME_SCALE, STANDARD_GRAVITY, TABLE_II
+from ..constants import PAPER_NUMBERS, PAPER_TIME_SCALE, STANDARD_GRAVITY, TABLE_II
 from ..plotting.time_scale import time_factor_figure
 from ..studies.sri_account import SRI_VARIANTS, damping_bound, sri_variants, variant_deviation
 from ..studies.table2_readings import (
@@ -38,6 +38,8 @@ from .tables import percent, save_figure, write_csv
 __all__ = ["time_scale_section", "SECTIONS"]
 
 REGENERATE = "hpamd reproduce --out reproduce-out --update-docs docs/REPRODUCTION.md"
+#: The paper's SRI reductions for α = 1, 2, 4, as prose.
+_SRI = " / ".join(f"{100 * PAPER_NUMBERS['reduction_sri'][a]:.0f}" for a in (1, 2, 4))
 
 
 def _value(v: float, kind: str) -> str:
@@ -63,7 +65,8 @@ def _readings_table(results) -> str:
     lines.append(f"| α = 4: AMD stroke / u_max (10⁻³ cm/kgf) | {1e3 * PAPER_STROKE_TO_FORCE:.2f}"
                  " | " + " | ".join(ratio) + " |")
     p2f = [f"{1e4 * r.values['power_to_force2_4']:.2f}" for r in results]
-    lines.append(f"| α = 4: power / u_max² (10⁻⁴ W/kgf²) | {1e4 * 410 / 800 ** 2:.2f} | "
+    paper_p2f = PAPER_NUMBERS["power_w"][4] / PAPER_NUMBERS["u_max_kgf"][4] ** 2
+    lines.append(f"| α = 4: power / u_max² (10⁻⁴ W/kgf²) | {1e4 * paper_p2f:.2f} | "
                  + " | ".join(p2f) + " |")
     counts = [f"{sum(x.reproduced for x in v)} of {len(v)}" for v in verdicts]
     lines.append("| **reproduced** | | " + " | ".join(f"**{c}**" for c in counts) + " |")
@@ -153,7 +156,7 @@ step other than Δt is interpolated to Δt): the ratio stays within
 {1e3 * np.min(sweep.stroke_to_force_cm_per_kgf[low]):.2f}-\
 {1e3 * np.max(sweep.stroke_to_force_cm_per_kgf[low]):.2f}·10⁻³ cm/kgf for
 S = 0.3-0.6 and grows to {1e3 * sweep.stroke_to_force_cm_per_kgf[-1]:.2f}·10⁻³ at
-S = {sweep.time_scale[-1]:g}; the peak force crosses the paper's 800 kgf at
+S = {sweep.time_scale[-1]:g}; the peak force crosses the paper's {sweep.paper_force_kgf:.0f} kgf at
 S = {s_cross:.2f}.  Fig. 4's α = 4 optimum (best roof-acceleration reduction)
 sits at u_max = {keys[PAPER_TIME_SCALE]['fig04_force']:.0f} kgf at time scale
 {PAPER_TIME_SCALE:g}, as the paper says ("until u_max ≈ 800 kg"), and at
@@ -208,12 +211,16 @@ Of the paper's stroke, u_max at α = 2 and 4 and power at α = 4,
 
 def _figures_side_by_side(keys: dict, adopted_scale: float) -> str:
     a, b = keys[PAPER_TIME_SCALE], keys[1.0]
+    pn = PAPER_NUMBERS
+    force = f"≈ {pn['alpha4_force_kgf']:.0f}"
     rows = [("Fig. 4", "α = 4 optimum: force at the best roof-acceleration reduction (kgf)",
-             "≈ 800", "fig04_force", "{:.0f}"),
-            ("Fig. 4", "α = 4: best roof-acceleration reduction", "70 %", "fig04_accel", "%"),
-            ("Fig. 5", "peak AMD stroke (cm)", "2.59", "fig05_stroke_cm", "{:.2f}"),
-            ("Fig. 5", "peak actuator force (kgf)", "≈ 800", "fig05_force", "{:.0f}")]
-    for al, p in ((1, "200"), (2, "670"), (4, "800")):
+             force, "fig04_force", "{:.0f}"),
+            ("Fig. 4", "α = 4: best roof-acceleration reduction",
+             percent(pn["alpha4_reduction_roof_abs_accel"]), "fig04_accel", "%"),
+            ("Fig. 5", "peak AMD stroke (cm)", f"{100 * pn['alpha4_amd_stroke_m']:.2f}",
+             "fig05_stroke_cm", "{:.2f}"),
+            ("Fig. 5", "peak actuator force (kgf)", force, "fig05_force", "{:.0f}")]
+    for al, p in ((a_, f"{pn['u_max_kgf'][a_]:.0f}") for a_ in (1, 2, 4)):
         rows.append(("Fig. 7", f"α = {al}: force at the best roof-acceleration reduction (kgf)",
                      p, f"fig07_force_{al}", "{:.0f}"))
     for al in (1, 2, 4):
@@ -221,8 +228,9 @@ def _figures_side_by_side(keys: dict, adopted_scale: float) -> str:
                      f"fig08_accel_{al}", "%"))
     for al in (1, 2, 4):
         rows.append(("Fig. 9", f"α = {al}: roof displacement reduction",
-                     "73 %" if al == 4 else "grows with α", f"fig09_disp_{al}", "%"))
-    for al, p in ((1, "799"), (2, "808"), (4, "410")):
+                     percent(pn["alpha4_reduction_roof_disp"]) if al == 4 else "grows with α",
+                     f"fig09_disp_{al}", "%"))
+    for al, p in ((a_, f"{pn['power_w'][a_]:.0f}") for a_ in (1, 2, 4)):
         rows.append(("Fig. 10", f"α = {al}: peak power (W)", p, f"fig10_power_{al}", "{:.0f}"))
     for m in (100, 400, 800):
         rows.append(("Fig. 11", f"m_a = {m} kg: best roof-acceleration reduction",
@@ -253,9 +261,9 @@ def _sri_section(out: Path, results) -> str:
          "rms_deviation": variant_deviation(v)}
         for label, vs in variants.items() for k, v in vs.items()])
     t2_zeta = {a: TABLE_II[a][1][0] for a in (1, 2, 4)}
-    lines = ["""### What no reading matches: the SRI reductions
+    lines = [f"""### What no reading matches: the SRI reductions
 
-The paper's SRI reductions, 20 / 60 / 89 % for α = 1 / 2 / 4, cannot be an
+The paper's SRI reductions, {_SRI} % for α = 1 / 2 / 4, cannot be an
 energy integral of the controlled frame given Table II's damping.  A bound
 that needs no controller at all: add damping to the first mode of the bare
 frame only (mode shapes, frequencies and the other modes unchanged) and
@@ -273,14 +281,14 @@ integrate its strain plus kinetic energy under the same record:
                      + " | ".join(percent(x.table2_modes_reduction[a])
                                   for x in bounds.values()) + " |")
     lines.append(f"""
-A 20 % reduction of the integral is reached by adding only
+A {percent(b.paper_reduction_alpha1)} reduction of the integral is reached by adding only
 {100 * need:.2f} % to the first mode ({scaled.reading.label}); Table II's α = 1
 loop adds {100 * b.table2_added:.2f} %, and a frame that merely has Table II's
 α = 1 modes, with no actuator force on it, already loses
 {percent(b.table2_modes_reduction[1])} of the integral.  Our α = 1 design, with
 those modes, gives {percent(scaled.values['sri_reduction_1'])}.  Whatever the
 paper's SRI is, it is not this integral.  Other readings of its one-sentence
-definition, ordered by RMS deviation from 20 / 60 / 89 % ({scaled.reading.label}):
+definition, ordered by RMS deviation from {_SRI} % ({scaled.reading.label}):
 
 | SRI variant | """ + " | ".join(f"α = 1 / 2 / 4, {k}" for k in variants)
                  + " | RMS dev. |\n|---|" + "---|" * (len(variants) + 1))
@@ -293,7 +301,8 @@ definition, ordered by RMS deviation from 20 / 60 / 89 % ({scaled.reading.label}
     lines.append(f"""
 The closest, {SRI_VARIANTS[best].split(' (')[0]}, is still
 {100 * variant_deviation(vs[best]):.0f} points RMS away, and every variant
-puts α = 1 far above 20 %: a {percent(vs[best][1])} reduction at least.
+puts α = 1 far above {percent(b.paper_reduction_alpha1)}: a
+{percent(min(v[1] for v in vs.values()))} reduction at least.
 SRI reductions are therefore compared for their ordering only
 (α = 1 < 2 < 4, reproduced by every variant at this reading:
 {'yes' if all(v[1] < v[2] < v[4] for v in vs.values()) else 'no'}).

@@ -20,12 +20,11 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, TABLE_II
+from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_NUMBERS, TABLE_II
 from ..metrics import structural_response_index
 from ..model import HPAMDModel
 from ..records import GroundMotion
 from ..response import Response, prepare_record, simulate
-from .efficiency import PAPER_NUMBERS
 
 __all__ = ["SRI_VARIANTS", "DampingBound", "damping_bound", "modal_frame", "sri_variants",
            "variant_deviation"]

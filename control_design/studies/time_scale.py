@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_CASES, STANDARD_GRAVITY
+from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_CASES, PAPER_NUMBERS, STANDARD_GRAVITY
 from ..discretize import foh_matrices, zoh_matrices
 from ..gain import design_controller
 from ..metrics import peak_metrics, reductions
@@ -35,7 +35,6 @@ from .efficiency import (
     FIGURE4_CONFIGS,
     FIGURE7_CONFIGS,
     FIGURE11_CONFIGS,
-    PAPER_NUMBERS,
     best_reduction,
     efficiency_curves,
 )

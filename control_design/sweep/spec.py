@@ -13,7 +13,7 @@ strings, empty when the file is good) and :func:`run_study` runs it:
 3. the cases not already in ``OUT/chunks`` are grouped into chunks (same
    state dimension and record length, so a chunk is one vectorised batch)
    and run on Dask (:mod:`control_design.sweep.schedulers`) with
-   :func:`control_design.metrics.case_metrics`;
+   :func:`control_design.sweep.engine.case_metrics`;
 4. each finished chunk is written at once, atomically, as
    ``OUT/chunks/<key>.parquet``, its rows keyed by a hash of the case
    (parameters, record content, evaluation, Δt, results version), so a rerun
@@ -49,7 +49,8 @@ from ..constants import (
 )
 from ..exceptions import StudyError
 from ..gain import FEEDBACKS
-from ..loops import DEFAULT_EVALUATION, LAWS, RESPONSE_EVALUATIONS
+from ..laws import DELAY_LAWS
+from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
 from ..metrics import GRID_METRIC_KEYS
 from ..model import COUPLINGS
 from ..records import GroundMotion, load_record, scale_to_pga
@@ -352,7 +353,7 @@ def parse_study(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
                          positive=key in ("alpha", "mass"), nonneg=key == "delay")
         if v is None:
             continue
-        choices = {"coupling": COUPLINGS, "law": LAWS}.get(key)
+        choices = {"coupling": COUPLINGS, "law": DELAY_LAWS}.get(key)
         if choices is not None:
             bad = [c for c in v if c not in choices]
             if bad:

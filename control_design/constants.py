@@ -19,9 +19,11 @@ __all__ = [
     "TABLE_I_DAMPING_RATIOS",
     "TABLE_II",
     "PAPER_CASES",
+    "PAPER_NUMBERS",
     "PAPER_AMD_MASS_KG",
     "ACTUATOR_CAPACITY_KGF",
     "DEFAULT_SAMPLING_PERIOD",
+    "PAPER_TIME_SCALE",
     "DEFAULT_COSIM_DELAY",
     "PSI",
     "GALLON_US",
@@ -90,9 +92,30 @@ TABLE_II: dict[int | None, tuple[np.ndarray, np.ndarray]] = {
         np.array([27.55, 21.34, 13.46, 5.83, 5.85]) / 100),
 }
 
+#: The paper's quoted numbers (section 4), SI or fractions, by topic: the one
+#: place they are typed; the report's prose formats them from here.
+PAPER_NUMBERS = {
+    "alpha4_reduction_roof_abs_accel": 0.70,
+    "alpha4_reduction_roof_disp": 0.73,
+    "alpha4_reduction_sri": 0.89,
+    "alpha4_amd_stroke_m": 0.0259,
+    "alpha4_actuator_stroke_m": 0.0065,
+    "alpha4_force_kgf": 800.0,
+    "power_w": {1: 799.0, 2: 808.0, 4: 410.0},
+    "reduction_sri": {1: 0.20, 2: 0.60, 4: 0.89},
+    "u_max_kgf": {1: 200.0, 2: 670.0, 4: 800.0},
+}
+
 #: The paper does not state its sampling period; 0.01 s reproduces Table II
 #: best (see docs/REPRODUCTION.md, "Choice of the sampling period").
 DEFAULT_SAMPLING_PERIOD: float = 0.01
+
+#: Time scale of the record in the reproduction of the paper's time-domain
+#: figures.  The paper does not state it; its structure is a model for a
+#: shaking table, and the record's time axis halved (a 1/4-scale model under
+#: equal accelerations) gives its stroke-to-force ratio, stroke and forces
+#: (docs/REPRODUCTION.md, "Which ground motion the paper used").
+PAPER_TIME_SCALE: float = 0.5
 
 #: The co-simulation's default delay (s): FMI 2.0 co-simulation cannot apply
 #: a command before one communication step (1 ms by default) has passed.

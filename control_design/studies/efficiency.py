@@ -24,16 +24,17 @@ from ..constants import (
     DEFAULT_SAMPLING_PERIOD,
     PAPER_AMD_MASS_KG,
     PAPER_CASES,
+    PAPER_NUMBERS,
     STANDARD_GRAVITY,
     r_si_to_paper,
 )
 from ..exceptions import GainConvergenceError
 from ..gain import GainDesign, design_controller
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
-from ..metrics import METRIC_KEYS, batch_metrics, peak_metrics, reductions
+from ..metrics import METRIC_KEYS, peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, resample, scale_to_pga
-from ..response import Response, prepare_record, simulate
+from ..response import Response, batch_metrics, prepare_record, simulate
 
 __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "best_reduction",
     "Configuration",
@@ -42,7 +43,6 @@ __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "bes
     "FIGURE4_CONFIGS",
     "FIGURE7_CONFIGS",
     "FIGURE11_CONFIGS",
-    "PAPER_NUMBERS",
     "efficiency_curves",
     "paper_case_designs",
     "paper_case_responses",
@@ -147,6 +147,7 @@ def efficiency_curves(
     record: GroundMotion | None = None,
     dt: float = DEFAULT_SAMPLING_PERIOD,
     progress: Callable[[int], None] | None = None,
+    time_scale: float = 1.0,
 ) -> dict[tuple[str, str], EfficiencyCurve]:
     """Efficiency curves of several configurations, keyed ``(label, evaluation)``.
 
@@ -164,8 +165,10 @@ def efficiency_curves(
     progress : callable, optional
         Called with the number of steps done (designs, then simulations);
         ``len(configs) * len(r_grid) * (1 + len(evaluations))`` in all.
+    time_scale : float
+        Multiply the record's time axis by this factor first (default 1).
     """
-    record = prepare_record(load_record() if record is None else record, dt)
+    record = prepare_record(load_record() if record is None else record, dt, time_scale)
     r_grid = np.asarray(r_grid, dtype=float)
     for ev in evaluations:
         if ev not in RESPONSE_EVALUATIONS:
@@ -215,9 +218,13 @@ def paper_case_responses(
     evaluation: str = DEFAULT_EVALUATION,
     record: GroundMotion | None = None,
     dt: float = DEFAULT_SAMPLING_PERIOD,
+    time_scale: float = 1.0,
 ) -> tuple[dict[int, Response], Response]:
-    """Responses of the paper's three designs and of the bare frame (Figs. 5, 8-10)."""
-    record = prepare_record(load_record() if record is None else record, dt)
+    """Responses of the paper's three designs and of the bare frame (Figs. 5, 8-10).
+
+    ``time_scale`` multiplies the record's time axis first (default 1).
+    """
+    record = prepare_record(load_record() if record is None else record, dt, time_scale)
     designs = paper_case_designs(dt)
     responses = {a: simulate(d, record, evaluation) for a, d in designs.items()}
     bare = simulate(None, record, evaluation, model=HPAMDModel(), dt=dt)
@@ -300,20 +307,6 @@ def force_matched_reductions(curve: EfficiencyCurve, force_kgf: float) -> dict:
     return out
 
 
-#: The paper's quoted numbers (section 4), SI or fractions, by topic.
-PAPER_NUMBERS = {
-    "alpha4_reduction_roof_abs_accel": 0.70,
-    "alpha4_reduction_roof_disp": 0.73,
-    "alpha4_reduction_sri": 0.89,
-    "alpha4_amd_stroke_m": 0.0259,
-    "alpha4_actuator_stroke_m": 0.0065,
-    "alpha4_force_kgf": 800.0,
-    "power_w": {1: 799.0, 2: 808.0, 4: 410.0},
-    "reduction_sri": {1: 0.20, 2: 0.60, 4: 0.89},
-    "u_max_kgf": {1: 200.0, 2: 670.0, 4: 800.0},
-}
-
-
 def paper_numbers(responses: dict[int, Response], bare: Response) -> dict:
     """Our values of the paper's quoted numbers, from the paper's three designs."""
     ours = {a: peak_metrics(r) for a, r in responses.items()}
@@ -346,7 +339,7 @@ def alpha4_summary(design, record, evaluation, bare_metrics) -> dict:
 def sensitivity_study(record) -> list[tuple[str, dict]]:
     """α = 4, R = 6e-7 under other readings of the paper (what we tried)."""
     rows = []
-    r = 6e-7
+    r = PAPER_CASES[4]
     base_model = HPAMDModel(alpha=4)
     base = design_controller(base_model, r_paper=r)
     bare = peak_metrics(simulate(None, record, model=base_model))
@@ -368,7 +361,8 @@ def sensitivity_study(record) -> list[tuple[str, dict]]:
     pga = record.pga / STANDARD_GRAVITY * PAPER_NUMBERS["alpha4_force_kgf"] / ours
     scaled = scale_to_pga(record, pga)
     bare_s = peak_metrics(simulate(None, scaled, model=base_model))
-    rows.append((f"record scaled to PGA {pga:.3f} g (matches u_max = 800 kgf)",
+    u_max = PAPER_NUMBERS["alpha4_force_kgf"]
+    rows.append((f"record scaled to PGA {pga:.3f} g (matches u_max = {u_max:.0f} kgf)",
                  alpha4_summary(base, scaled, "zoh", bare_s)))
     return rows
 

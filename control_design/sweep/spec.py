@@ -13,7 +13,7 @@ strings, empty when the file is good) and :func:`run_study` runs it:
 3. the cases not already in ``OUT/chunks`` are grouped into chunks (same
    state dimension and record length, so a chunk is one vectorised batch)
    and run on Dask (:mod:`control_design.sweep.schedulers`) with
-   :func:`control_design.metrics.case_metrics`;
+   :func:`control_design.sweep.engine.case_metrics`;
 4. each finished chunk is written at once, atomically, as
    ``OUT/chunks/<key>.parquet``, its rows keyed by a hash of the case
    (parameters, record content, evaluation, Δt, results version), so a rerun
@@ -49,7 +49,8 @@ from ..constants import (
 )
 from ..exceptions import StudyError
 from ..gain import FEEDBACKS
-from ..loops import DEFAULT_EVALUATION, LAWS, RESPONSE_EVALUATIONS
+from ..laws import DELAY_LAWS
+from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
 from ..metrics import GRID_METRIC_KEYS
 from ..model import COUPLINGS
 from ..records import GroundMotion, load_record, scale_to_pga
@@ -207,16 +208,28 @@ class Study:
         p = Path(path).expanduser()
         return p if p.is_absolute() else self.base_dir / p
 
-    def _scaled(self, motion: GroundMotion, source: str, pga) -> list[StudyRecord]:
-        motion = prepare_record(motion, self.dt)
-        versions = [motion] if pga is None else [scale_to_pga(motion, g) for g in pga]
+    def _scaled(self, motion: GroundMotion, source: str, pga,
+                time_scales=None) -> list[StudyRecord]:
+        timed = [prepare_record(motion, self.dt, s) for s in (time_scales or [1.0])]
+        versions = [m if pga is None else scale_to_pga(m, g) for m in timed
+                    for g in (pga or [None])]
         return [StudyRecord(m, source, _record_id(m)) for m in versions]
 
     def _load_one(self, spec: dict) -> list[StudyRecord]:
         kind = spec["kind"]
         pga = spec.get("pga")
+        if kind != "kanai-tajimi":
+            return self._load_recorded(spec, pga, spec.get("time_scale"))
+        gen = self.generator(spec)
+        motions = gen.motions(int(spec["count"]))
+        return [r for i, m in enumerate(motions)
+                for r in self._scaled(m, f"kanai-tajimi seed {gen.seed} #{i}", None,
+                                      spec.get("time_scale"))]
+
+    def _load_recorded(self, spec: dict, pga, time_scales) -> list[StudyRecord]:
+        kind = spec["kind"]
         if kind == "elcentro":
-            return self._scaled(load_record("elcentro"), "elcentro", pga)
+            return self._scaled(load_record("elcentro"), "elcentro", pga, time_scales)
         if kind == "file":
             paths = spec["paths"]
             out = []
@@ -225,26 +238,21 @@ class Study:
                 if not path.is_file():
                     raise ValueError(f"record file {str(path)!r} does not exist")
                 out.extend(self._scaled(load_record(str(path), units=spec.get("units")),
-                                        str(raw), pga))
+                                        str(raw), pga, time_scales))
             return out
-        if kind == "folder":
-            folder = self._resolve(spec["path"])
-            if not folder.is_dir():
-                raise ValueError(f"record folder {str(folder)!r} does not exist")
-            pattern = spec.get("pattern", "*.AT2").lower()
-            files = sorted(f for f in folder.iterdir()
-                           if f.is_file() and fnmatch.fnmatch(f.name.lower(), pattern))
-            if not files:
-                raise ValueError(f"no file in {str(folder)!r} matches {pattern!r}")
-            out = []
-            for f in files:
-                out.extend(self._scaled(load_record(str(f), units=spec.get("units")),
-                                        str(Path(spec["path"]) / f.name), pga))
-            return out
-        gen = self.generator(spec)
-        motions = gen.motions(int(spec["count"]))
-        return [r for i, m in enumerate(motions)
-                for r in self._scaled(m, f"kanai-tajimi seed {gen.seed} #{i}", None)]
+        folder = self._resolve(spec["path"])  # kind "folder"
+        if not folder.is_dir():
+            raise ValueError(f"record folder {str(folder)!r} does not exist")
+        pattern = spec.get("pattern", "*.AT2").lower()
+        files = sorted(f for f in folder.iterdir()
+                       if f.is_file() and fnmatch.fnmatch(f.name.lower(), pattern))
+        if not files:
+            raise ValueError(f"no file in {str(folder)!r} matches {pattern!r}")
+        out = []
+        for f in files:
+            out.extend(self._scaled(load_record(str(f), units=spec.get("units")),
+                                    str(Path(spec["path"]) / f.name), pga, time_scales))
+        return out
 
     def generator(self, spec: dict) -> KanaiTajimi:
         """The :class:`~control_design.synthetic.KanaiTajimi` of a record table."""
@@ -345,7 +353,7 @@ def parse_study(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
                          positive=key in ("alpha", "mass"), nonneg=key == "delay")
         if v is None:
             continue
-        choices = {"coupling": COUPLINGS, "law": LAWS}.get(key)
+        choices = {"coupling": COUPLINGS, "law": DELAY_LAWS}.get(key)
         if choices is not None:
             bad = [c for c in v if c not in choices]
             if bad:

@@ -13,16 +13,19 @@ Measures, in the same run:
   workers (with OpenBLAS threads it is about 5x slower on a busy machine).
 
 Each figure is the median of ``--repeat`` runs (default 3), every run into a
-fresh output folder (nothing reused).  Goal: 10,000 cases in
+fresh output folder (nothing reused), the schedulers taking turns; the
+machine's 1-minute load average before each run is printed beside it.  Goal: 10,000 cases in
 under 60 s on the 2-core machine.  Other jobs share the machine: figures are
 noisy, compare ratios within one run.
 
-Usage: ``python benchmarks/bench_study.py [--quick] [--repeat N] [--json]``.
+Usage: ``python benchmarks/bench_study.py [--quick] [--cases N] [--repeat N] [--json]``
+(``--cases 10000``: that size only).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 import tempfile
 import time
@@ -52,19 +55,25 @@ def study_of(n_points: int, n_records: int) -> Study:
     })
 
 
-def time_study(study: Study, scheduler: str, workers: int | None, repeat: int) -> dict:
-    walls, engines = [], []
-    for _ in range(repeat):
-        with tempfile.TemporaryDirectory() as out:
-            t0 = time.perf_counter()
-            res = run_study(study, out, scheduler=scheduler, workers=workers,
-                            progress=False, plot=False)
-            walls.append(time.perf_counter() - t0)
-            engines.append(res.elapsed)
-    n = res.n_cases
-    wall, engine = float(np.median(walls)), float(np.median(engines))
+def time_study(study: Study, scheduler: str, workers: int | None) -> dict:
+    """One run: wall and engine seconds, and the machine's 1-minute load before it."""
+    load = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        res = run_study(study, out, scheduler=scheduler, workers=workers,
+                        progress=False, plot=False)
+        wall = time.perf_counter() - t0
+    return {"cases": res.n_cases, "wall_s": wall, "engine_s": res.elapsed,
+            "computed": res.n_computed, "load": load}
+
+
+def summarise(runs: list[dict]) -> dict:
+    wall = float(np.median([r["wall_s"] for r in runs]))
+    engine = float(np.median([r["engine_s"] for r in runs]))
+    n = runs[0]["cases"]
     return {"cases": n, "wall_s": wall, "engine_s": engine, "cases_per_s": n / wall,
-            "engine_cases_per_s": res.n_computed / engine}
+            "engine_cases_per_s": runs[0]["computed"] / engine,
+            "load_1min": [round(r["load"], 2) for r in runs]}
 
 
 def time_one_at_a_time(study: Study, n_cases: int) -> float:
@@ -87,18 +96,29 @@ def main(argv: list[str]) -> dict:
     quick = "--quick" in argv
     repeat = int(argv[argv.index("--repeat") + 1]) if "--repeat" in argv else 3
     sizes = {k: v for k, v in SIZES.items() if not quick or k <= 1000}
+    if "--cases" in argv:
+        n = int(argv[argv.index("--cases") + 1])
+        sizes = {n: SIZES[n]}
     results: dict = {"repeat": repeat, "runs": []}
     loop_study = study_of(10, 10)
+    schedulers = (("local", None), ("processes", 1), ("processes", 2))
     for p, m in sizes.values():
         study = study_of(p, m)
-        for scheduler, workers in (("local", None), ("processes", 1), ("processes", 2)):
-            # The loop is timed right before each study run, so that both see
-            # the same load from other jobs on the machine.
-            # Single-threaded BLAS, as the study's workers: with OpenBLAS
-            # threads on a busy 2-core machine the loop is 5x slower.
-            with single_threaded_blas():
-                per_case = time_one_at_a_time(loop_study, 60)
-            row = time_study(study, scheduler, workers, repeat)
+        # The schedulers take turns within each repeat, so that a change of
+        # the machine's load (other jobs) falls on all of them alike.
+        runs: dict = {s: [] for s in schedulers}
+        loop: dict = {s: [] for s in schedulers}
+        for _ in range(repeat):
+            for sched in schedulers:
+                # The loop is timed right before each study run (same load),
+                # with single-threaded BLAS like the study's workers: with
+                # OpenBLAS threads on a busy 2-core machine it is 5x slower.
+                with single_threaded_blas():
+                    loop[sched].append(time_one_at_a_time(loop_study, 60))
+                runs[sched].append(time_study(study, *sched))
+        for (scheduler, workers) in schedulers:
+            row = summarise(runs[scheduler, workers])
+            per_case = float(np.median(loop[scheduler, workers]))
             row.update(scheduler=scheduler, workers=workers or 1,
                        simulate_api_s_per_case=per_case,
                        speedup_vs_simulate_loop=per_case * row["cases"] / row["wall_s"])
@@ -122,6 +142,6 @@ if __name__ == "__main__":
                   f"{r['wall_s']:>8.2f} {r['cases_per_s']:>9.0f} "
                   f"{r['engine_cases_per_s']:>15.0f} "
                   f"{1e3 * r['simulate_api_s_per_case']:>13.2f} "
-                  f"{r['speedup_vs_simulate_loop']:>7.1f}x")
+                  f"{r['speedup_vs_simulate_loop']:>7.1f}x  load {r['load_1min']}")
         for n, s in res["speedup_2_vs_1_workers"].items():
             print(f"2 vs 1 worker processes at {n} cases: x{s:.2f}")

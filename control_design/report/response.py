@@ -9,12 +9,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from ..constants import (
     DEFAULT_SAMPLING_PERIOD,
-    PAPER_AMD_MASS_KG,
     PAPER_NUMBERS,
     STANDARD_GRAVITY,
     newton_to_kgf,
@@ -32,20 +30,18 @@ from ..plotting.paper import (
 )
 from ..records import load_record, resample
 from ..studies.efficiency import (
-    CURVE_KEYS,
     DEFAULT_R_GRID,
     FIGURE4_CONFIGS,
     FIGURE7_CONFIGS,
     FIGURE11_CONFIGS,
-    best_reduction,
     efficiency_curves,
     force_matched_reductions,
-    max_gap_at_equal_force,
     paper_case_responses,
     paper_numbers,
     sensitivity_study,
     transfer_functions,
 )
+from .response_notes import ResponseResults, figure_notes, paper_quotes
 from .tables import (
     columns_csv,
     deviation,
@@ -166,14 +162,23 @@ def response_section(out: Path, progress: bool) -> str:
 
     e_bare = energy_history(bare).max()
     peak_energy = {a: 1.0 - energy_history(r).max() / e_bare for a, r in responses.items()}
-    return _markdown(record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
-                     peak_energy)
+    return _markdown(ResponseResults(record_raw, record, curves, ours, numbers, sens, figs, tf,
+                                      responses, bare, peak_energy))
 
 
-def _markdown(record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
-              peak_energy) -> str:
-    grid = DEFAULT_R_GRID
-    lines = [f"""## Earthquake response (section 4, Figures 4-11)
+def _markdown(res: ResponseResults) -> str:
+    lines: list[str] = []
+    for part in (_md_numbers, _md_force_matched, _md_tried, figure_notes):
+        part(res, lines)
+    return "\n".join(lines)
+
+
+def _md_numbers(res: ResponseResults, lines: list[str]) -> None:
+    """The paper's numbers beside ours."""
+    (record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
+     peak_energy) = res.fields()
+    p, u_max, q = paper_quotes()
+    lines.append(f"""## Earthquake response (section 4, Figures 4-11)
 
 Regenerate one case with `hpamd simulate --alpha 4 --mass 400 --r-paper 6e-7`
 (add `--evaluation foh`, `--json`).  Ground motion: **{record_raw.name}**,
@@ -200,7 +205,7 @@ The paper's three designs (m_a = 400 kg, R as printed: α = 1, R = 1e-5;
 Data: `paper_numbers.csv`.
 
 | quantity | paper | ours (zoh) | ours (foh) | zoh vs paper |
-|---|---|---|---|---|"""]
+|---|---|---|---|---|""")
     for label, paper, vals, kind in numbers:
         lines.append(f"| {label} | {_fmt_row_value(paper, kind)} | "
                      f"{_fmt_row_value(vals['zoh'], kind)} | {_fmt_row_value(vals['foh'], kind)}"
@@ -208,6 +213,12 @@ Data: `paper_numbers.csv`.
     lines.append("")
     lines.append("pp: percentage points; % : relative deviation.\n")
 
+
+def _md_force_matched(res: ResponseResults, lines: list[str]) -> None:
+    """The comparison at the paper's peak force."""
+    (record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
+     peak_energy) = res.fields()
+    p, u_max, q = paper_quotes()
     # Force-matched reading.
     lines.append("""### The same comparison at the paper's peak force
 
@@ -219,20 +230,6 @@ log R (the paper's value in brackets where it quotes one):
 | α | paper's u_max (kgf) | evaluation | R giving it | roof accel. red. | roof disp. red. \
 | SRI red. |
 |---|---|---|---|---|---|---|""")
-    p = PAPER_NUMBERS
-    u_max = p["u_max_kgf"]
-    # The paper's numbers as the prose quotes them.
-    q = {"acc": percent(p["alpha4_reduction_roof_abs_accel"]),
-         "disp": percent(p["alpha4_reduction_roof_disp"]),
-         "sri": percent(p["alpha4_reduction_sri"]),
-         "stroke_cm": f"{100 * p['alpha4_amd_stroke_m']:.2f}",
-         "actuator_cm": f"{100 * p['alpha4_actuator_stroke_m']:.2f}",
-         "force": f"{p['alpha4_force_kgf']:.0f}", "power4": f"{p['power_w'][4]:.0f}",
-         "sri1": percent(p["reduction_sri"][1]), "sri2": percent(p["reduction_sri"][2]),
-         "sri_all": ", ".join(f"{100 * p['reduction_sri'][a]:.0f}" for a in (1, 2, 4)),
-         "power12": ", ".join(f"{p['power_w'][a]:.0f}" for a in (1, 2))}
-    q["demand"] = f"≈ {q['force']} kgf, {q['stroke_cm']} cm, {q['power4']} W"
-    q["strokes"] = f"{q['stroke_cm']} cm ({q['actuator_cm']} cm"
     quoted = {4: (p["alpha4_reduction_roof_abs_accel"], p["alpha4_reduction_roof_disp"])}
     for a in (1, 2, 4):
         for ev in _EVALS:
@@ -246,6 +243,12 @@ log R (the paper's value in brackets where it quotes one):
                          f"({percent(p['reduction_sri'][a])}) |")
     lines.append("")
 
+
+def _md_tried(res: ResponseResults, lines: list[str]) -> None:
+    """Where ours differ, and what we tried."""
+    (record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
+     peak_energy) = res.fields()
+    p, u_max, q = paper_quotes()
     # What we tried.
     lines.append("""### Where ours differ, and what we tried
 
@@ -304,167 +307,5 @@ Findings:
   foh evaluation (its Table II damping is 4 pp off).
 """)
 
-    # Figure notes.
-    lines.append("### Figure by figure\n")
-    lines.append(f"R grid of the efficiency curves: {grid.size} values from {grid[0]:g} "
-                 f"down to {grid[-1]:g} (paper's units, log-spaced).  Solid: zoh, dashed: "
-                 "foh; black open markers: the paper's quoted points.  Designs whose zoh "
-                 "loop is unstable (small R) are left out of the zoh curves.\n")
-    out4, st4 = curves["output feedback", "zoh"], curves["state feedback", "zoh"]
-    gaps = {k: max_gap_at_equal_force(out4, st4, k) for k in CURVE_KEYS}
-    best_acc = best_reduction(out4, "roof_abs_accel_peak_m_s2")
-    lines.append(f"""#### Fig. 4: output vs state feedback (α = 4, m_a = 400 kg)
 
-![Fig. 4]({figs['fig04']})
-
-Data: `fig04_efficiency.csv`.  Paper: the two curves are almost identical and
-efficiency grows with the force until u_max ≈ {u_max[4]:.0f} kgf.  Ours: at equal force
-the output- and state-feedback reductions differ by at most
-{100 * gaps['roof_abs_accel_peak_m_s2']:.1f} pp (roof acceleration),
-{100 * gaps['roof_disp_peak_m']:.1f} pp (roof displacement) and
-{100 * gaps['sri']:.1f} pp (SRI): **reproduced**.  The roof-acceleration
-reduction peaks at {percent(best_acc[0])} for u_max = {best_acc[1]:.0f} kgf
-(R = {best_acc[2]:.2g}); the zoh loop goes unstable for R below about
-{_unstable_below(out4)}.
-""")
-    r4 = responses[4]
-    m4 = peak_metrics(r4)
-    lines.append(f"""#### Fig. 5: AMD stroke and actuator force (α = 4, R = 6e-7)
-
-![Fig. 5]({figs['fig05']})
-
-Data: `fig05_amd_stroke_force.csv`.  Paper: peak AMD stroke {q['strokes']}
-at the actuator), force ≈ {q['force']} kgf.  Ours (zoh): {100 * m4['amd_stroke_peak_m']:.2f} cm
-({100 * m4['actuator_stroke_peak_m']:.2f} cm) and {m4['force_peak_kgf']:.0f} kgf, i.e.
-{deviation(m4['amd_stroke_peak_m'], p['alpha4_amd_stroke_m'], 'val')} and
-{deviation(m4['force_peak_kgf'], p['alpha4_force_kgf'], 'val')}; the strokes stay well
-inside the device's ±30 cm (mass) and ±7.5 cm (actuator).
-""")
-    f = tf["frequency_hz"]
-    peaks = {label: (float(np.max(acc[f < 5])), float(f[f < 5][np.argmax(acc[f < 5])]))
-             for label, (acc, _) in tf["curves"].items()}
-    bare_peak = peaks["uncontrolled"][0]
-    lines.append(f"""#### Fig. 6: transfer functions (m_a = 400 kg)
-
-![Fig. 6]({figs['fig06']})
-
-Data: `fig06_transfer_functions.csv`.  `control.frequency_response` of the
-discrete closed loops (zoh; the bare frame under the same hold), ground
-acceleration to roof absolute acceleration and to roof displacement.  Paper:
-the peaks are reduced significantly, more with larger α.  Ours, first-mode
-peak of the acceleration transfer function: uncontrolled {bare_peak:.1f} at
-{peaks['uncontrolled'][1]:.2f} Hz; """ + "; ".join(
-        f"{label} {v:.1f} at {fr:.2f} Hz (÷{bare_peak / v:.0f})"
-        for label, (v, fr) in peaks.items() if label != "uncontrolled") + """:
-**reproduced** (the peak falls and moves to lower frequency as α grows, as
-the Table II frequencies do).
-""")
-    best = {a: best_reduction(curves[f"α = {a}", "zoh"], "sri") for a in (1, 2, 4)}
-    best_a = {a: best_reduction(curves[f"α = {a}", "zoh"], "roof_abs_accel_peak_m_s2")
-              for a in (1, 2, 4)}
-    lines.append(f"""#### Fig. 7: effect of the stroke amplification α (m_a = 400 kg)
-
-![Fig. 7]({figs['fig07']})
-
-Data: `fig07_efficiency.csv`.  Paper: larger α performs better and uses the
-actuator more; the optimal designs need u_max = """
-                 + f"{u_max[1]:.0f}, {u_max[2]:.0f} and {u_max[4]:.0f}" + """ kgf for
-α = 1, 2, 4.  Ours (zoh), force at the best roof-acceleration reduction: """
-                 + ", ".join(f"α = {a}: {best_a[a][1]:.0f} kgf ({percent(best_a[a][0])})"
-                             for a in (1, 2, 4))
-                 + "; at the best SRI reduction: "
-                 + ", ".join(f"α = {a}: {best[a][1]:.0f} kgf ({percent(best[a][0])})"
-                             for a in (1, 2, 4))
-                 + """.  The ordering of α and the growth of the optimal force
-with α are **reproduced**; the α = 1 and 2 optima are close to the paper's
-""" + f"""{u_max[1]:.0f} and {u_max[2]:.0f} kgf, the α = 4 optimum lies at a higher force than \
-{u_max[4]:.0f} kgf.
-""")
-    acc_peaks = {a: peak_metrics(r)["roof_abs_accel_peak_m_s2"] for a, r in responses.items()}
-    disp_peaks = {a: peak_metrics(r)["roof_disp_peak_m"] for a, r in responses.items()}
-    bare_m = peak_metrics(bare)
-    bare_acc, bare_disp = bare_m["roof_abs_accel_peak_m_s2"], bare_m["roof_disp_peak_m"]
-    acc_list = ", ".join(f"α = {a}: {v:.2f} m/s² (−{percent(1 - v / bare_acc)})"
-                         for a, v in acc_peaks.items())
-    acc_ok = acc_peaks[1] > acc_peaks[2] > acc_peaks[4]
-    lines.append(f"""#### Fig. 8: roof acceleration
-
-![Fig. 8]({figs['fig08']})
-
-Data: `fig08_roof_accel.csv`.  Peaks (zoh): uncontrolled {bare_acc:.2f} m/s²;
-{acc_list}.  Paper: the reduction grows clearly with α:
-**{'reproduced' if acc_ok else 'not reproduced'}**.
-""")
-    disp_list = ", ".join(f"α = {a}: {100 * v:.2f} cm (−{percent(1 - v / bare_disp)})"
-                          for a, v in disp_peaks.items())
-    lines.append(f"""#### Fig. 9: roof displacement
-
-![Fig. 9]({figs['fig09']})
-
-Data: `fig09_roof_disp.csv`.  Peaks (zoh): uncontrolled {100 * bare_disp:.2f} cm;
-{disp_list}.  Paper: the reduction grows with α.
-{_disp_order_note(disp_peaks, curves)}""")
-    pw = ours["zoh"]["power_w"]
-    pw_f = ours["foh"]["power_w"]
-    lines.append(f"""#### Fig. 10: power demand
-
-![Fig. 10]({figs['fig10']})
-
-Data: `fig10_power.csv`.  Paper: {q['power12']} and {q['power4']} W for α = 1, 2, 4 (the power
-halves at α = 4 while control improves).  Ours: zoh
-{', '.join(f'{pw[a]:.0f} W' for a in (1, 2, 4))}; foh
-{', '.join(f'{pw_f[a]:.0f} W' for a in (1, 2, 4))}.  Ours are larger than the
-paper's (by {deviation(pw[1], p['power_w'][1], 'val')}, {deviation(pw[2], p['power_w'][2], 'val')},
-{deviation(pw[4], p['power_w'][4], 'val')}), as are our forces and strokes (above).  From α = 2
-to α = 4 our peak power changes by {deviation(pw[4], pw[2], 'val')} (paper:
-{deviation(p['power_w'][4], p['power_w'][2], 'val')}) while every reduction improves: the trend is
-{'reproduced' if pw[4] < pw[2] else 'not reproduced'}, its size is not.
-""")
-    fm = {m: force_matched_reductions(curves[f"m_a = {m} kg", "zoh"], p["u_max_kgf"][4])
-          for m in (100, 400, 800)}
-    at800 = ", ".join(f"m_a = {m} kg: {percent(fm[m]['roof_abs_accel_peak_m_s2'])}"
-                      for m in (100, 400, 800))
-    sri800 = ", ".join(percent(fm[m]["sri"]) for m in (100, 400, 800))
-    lines.append(f"""#### Fig. 11: effect of the damper mass (α = 4)
-
-![Fig. 11]({figs['fig11']})
-
-Data: `fig11_efficiency.csv`.  Paper: a substantial improvement from 100 to
-400 kg, a limited one from 400 to 800 kg.  Ours (zoh), roof-acceleration
-reduction at u_max = {u_max[4]:.0f} kgf: {at800}; SRI: {sri800}.
-{_mass_note(curves)}""")
-    lines.append(f"""All figures and their CSV files are in the output folder of `hpamd
-reproduce` (figures in `figures/`); the report is also written as
-`REPRODUCTION.html`.  m_a = {PAPER_AMD_MASS_KG:g} kg unless stated.
-""")
-    return "\n".join(lines)
-
-
-def _disp_order_note(disp_peaks: dict, curves) -> str:
-    if disp_peaks[1] > disp_peaks[2] > disp_peaks[4]:
-        return "Ours: **reproduced**.\n"
-    best2 = best_reduction(curves["α = 2", "zoh"], "roof_disp_peak_m")
-    return (f"Ours: α = 4 reduces it most, but α = 2 at R = 1e-6 less than α = 1: the\n"
-            f"α = 2 displacement optimum lies at R = {best2[2]:.2g} ({percent(best2[0])} at\n"
-            f"{best2[1]:.0f} kgf), so the printed R is past it (Fig. 7, middle):\n"
-            "**partly reproduced**.\n")
-
-
-def _mass_note(curves) -> str:
-    best = {m: best_reduction(curves[f"m_a = {m} kg", "zoh"], "roof_abs_accel_peak_m_s2")[0]
-            for m in (100, 400, 800)}
-    gain_low, gain_high = best[400] - best[100], best[800] - best[400]
-    verdict = "reproduced" if gain_low > 2 * max(gain_high, 0) else "not reproduced"
-    listing = ", ".join(f"m_a = {m} kg: {percent(best[m])}" for m in (100, 400, 800))
-    return (f"Best roof-acceleration reduction over the sweep: {listing}, i.e.\n"
-            f"+{100 * gain_low:.0f} pp from 100 to 400 kg and +{100 * gain_high:.0f} pp from\n"
-            f"400 to 800 kg: the saturation is **{verdict}**.\n")
-
-
-def _unstable_below(curve) -> str:
-    unstable = curve.r_paper[~curve.stable]
-    return f"{unstable.max():.2g}" if unstable.size else "(none on the grid)"
-
-
-#: Sections appended to the report, in order.
 SECTIONS = [response_section]

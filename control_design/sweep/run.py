@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from ..exceptions import StudyError
 from ..files import atomic_file
@@ -87,55 +88,26 @@ def _run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
     return {"case_key": list(task.keys), **metrics}
 
 
-def run_study(
-    study: Study,
-    out,
-    scheduler: str = "local",
-    workers: int | None = None,
-    progress: bool = True,
-    connect_timeout: float | None = None,
-    on_chunk: Callable[[int], None] | None = None,
-    plot: bool = True,
-) -> StudyResult:
-    """Run a study (resumably) and write its results.
+@dataclass
+class _Prepared:
+    """A study's designs, loops and cases, before any file is written."""
 
-    Parameters
-    ----------
-    study : Study
-    out : path-like
-        Output folder; ``out/chunks`` keeps finished cases, so a rerun with the
-        same folder only computes what is missing.
-    scheduler : str
-        ``"local"`` (in-process, default), ``"processes"`` (a LocalCluster) or
-        a Dask scheduler address.
-    workers : int, optional
-        Worker processes for ``"processes"`` (default 2).
-    progress : bool
-        Show a tqdm bar (cases done, rate, time left) on stderr.
-    connect_timeout : float, optional
-        Seconds to wait for a scheduler address (default
-        :data:`control_design.sweep.schedulers.DEFAULT_CONNECT_TIMEOUT`).
-    on_chunk : callable, optional
-        Called with the number of chunks written so far after each one.
-    plot : bool
-        Write ``summary.png``.
-
-    Returns
-    -------
-    StudyResult
-
-    Raises
-    ------
-    StudyError
-        Bad records (before anything is written).
-    control_design.sweep.schedulers.SchedulerError
-        An unreachable scheduler (before anything is written).
-    """
-    from tqdm.auto import tqdm
+    records: object
+    points: object
+    designs: object
+    point_loop: object
+    radius: object
+    stable: object
+    position: object
+    stacks: object
+    case_rows: object
+    base_keys: object
+    all_cases: object
+    wanted: object
 
 
-    scheduler = check_scheduler(scheduler)
-    out = Path(out)
+def _prepare(study: Study) -> _Prepared:
+    """Records, designs, loop systems (stacked per order), stability and case keys."""
     records = study.load_records()
     points = study.design_points()
 
@@ -186,6 +158,81 @@ def run_study(
     if len({c[0] for c in case_rows} | set(base_keys)) != len(case_rows) + len(base_keys):
         raise StudyError(["the study repeats a case (the same design point and record "
                           "twice: check the grid and the records)"], study.source)
+    return _Prepared(records=records, points=points, designs=designs, point_loop=point_loop,
+                     radius=radius, stable=stable, position=position, stacks=stacks,
+                     case_rows=case_rows, base_keys=base_keys, all_cases=all_cases,
+                     wanted=wanted)
+
+
+def _manifest(study: Study, table, files: dict, prep: _Prepared, scheduler: str, *,
+              computed: int, reused: int, chunks: int, elapsed: float) -> dict:
+    """The contents of ``study.json``."""
+    case_rows, points, records = prep.case_rows, prep.points, prep.records
+    return {
+        "study": study.name, "source": study.source, "results_version": RESULTS_VERSION,
+        "cases": len(case_rows), "design_points": len(points), "records": len(records),
+        "designs_computed": len(prep.designs), "computed": computed, "reused": reused,
+        "unstable_design_points": sum(not prep.stable[i] for i in prep.point_loop),
+        "chunks_run": chunks, "elapsed_s": elapsed,
+        "cases_per_s": computed / elapsed if elapsed > 0 and computed else None,
+        "scheduler": scheduler if "://" not in scheduler else "address",
+        "evaluation": study.evaluation, "dt": study.dt, "feedback": study.feedback,
+        "metrics": list(study.metrics), "columns": table.column_names,
+        "files": {k: v.name for k, v in files.items()},
+    }
+
+
+def run_study(
+    study: Study,
+    out,
+    scheduler: str = "local",
+    workers: int | None = None,
+    progress: bool = True,
+    connect_timeout: float | None = None,
+    on_chunk: Callable[[int], None] | None = None,
+    plot: bool = True,
+) -> StudyResult:
+    """Run a study (resumably) and write its results.
+
+    Parameters
+    ----------
+    study : Study
+    out : path-like
+        Output folder; ``out/chunks`` keeps finished cases, so a rerun with the
+        same folder only computes what is missing.
+    scheduler : str
+        ``"local"`` (in-process, default), ``"processes"`` (a LocalCluster) or
+        a Dask scheduler address.
+    workers : int, optional
+        Worker processes for ``"processes"`` (default 2).
+    progress : bool
+        Show a tqdm bar (cases done, rate, time left) on stderr.
+    connect_timeout : float, optional
+        Seconds to wait for a scheduler address (default
+        :data:`control_design.sweep.schedulers.DEFAULT_CONNECT_TIMEOUT`).
+    on_chunk : callable, optional
+        Called with the number of chunks written so far after each one.
+    plot : bool
+        Write ``summary.png``.
+
+    Returns
+    -------
+    StudyResult
+
+    Raises
+    ------
+    StudyError
+        Bad records (before anything is written).
+    control_design.sweep.schedulers.SchedulerError
+        An unreachable scheduler (before anything is written).
+    """
+    scheduler = check_scheduler(scheduler)
+    out = Path(out)
+    prep = _prepare(study)
+    (records, points, point_loop, radius, stable,
+     position, stacks, case_rows, base_keys, all_cases, wanted) = (
+        prep.records, prep.points, prep.point_loop, prep.radius, prep.stable,
+        prep.position, prep.stacks, prep.case_rows, prep.base_keys, prep.all_cases, prep.wanted)
 
     # Connect before writing anything: an unreachable scheduler leaves no trace.
     timeout = DEFAULT_CONNECT_TIMEOUT if connect_timeout is None else connect_timeout
@@ -232,18 +279,8 @@ def run_study(
     table = results_table(study, points, records, case_rows, base_keys, done, radius,
                            stable, point_loop)
     files = write_outputs(study, out, table, plot)
-    manifest = {
-        "study": study.name, "source": study.source, "results_version": RESULTS_VERSION,
-        "cases": len(case_rows), "design_points": len(points), "records": len(records),
-        "designs_computed": len(designs), "computed": len(todo), "reused": n_reused,
-        "unstable_design_points": sum(not stable[i] for i in point_loop),
-        "chunks_run": len(tasks), "elapsed_s": elapsed,
-        "cases_per_s": len(todo) / elapsed if elapsed > 0 and todo else None,
-        "scheduler": scheduler if "://" not in scheduler else "address",
-        "evaluation": study.evaluation, "dt": study.dt, "feedback": study.feedback,
-        "metrics": list(study.metrics), "columns": table.column_names,
-        "files": {k: v.name for k, v in files.items()},
-    }
+    manifest = _manifest(study, table, files, prep, scheduler, computed=len(todo),
+                         reused=n_reused, chunks=len(tasks), elapsed=elapsed)
     files["manifest"] = out / "study.json"
     with atomic_file(files["manifest"]) as tmp:
         tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")

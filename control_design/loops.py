@@ -10,9 +10,9 @@ import control
 import numpy as np
 
 from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
-from .discretize import foh_matrices, zoh_matrices
+from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
-from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for
+from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -49,14 +49,11 @@ def zoh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndar
 
     The command ``u[k-1] = G D z[k-1]`` is held over the interval while the
     ground acceleration, a linearly interpolated record, enters by the exact
-    first-order hold of the same matrices.
+    first-order hold of the same matrices: :func:`delayed_loop` of the
+    paper's law without delay.
     """
-    fohm, model = design.foh, design.model
-    Ad, Bd = zoh_matrices(model.Ac, model.Bc, design.dt)
-    Az = Ad + Bd @ design.state_gain
-    F1 = fohm.Phi @ model.Ec
-    F0 = (fohm.P1 - fohm.Phi) @ model.Ec
-    return Az, F1, F0
+    loop = delayed_loop(design.model, design.dt, paper_law(design, 0.0), foh=design.foh)
+    return loop.A, loop.F1, loop.F0
 
 
 def continuous_closed_loop(design: GainDesign) -> np.ndarray:
@@ -114,11 +111,15 @@ class DelayedLoop:
     end_slot: int | None = None
 
 
-def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw) -> DelayedLoop:
+def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
+                 foh: FOHMatrices | None = None) -> DelayedLoop:
     """The sampled-data loop of ``law`` with its delay, exact for ZOH commands.
 
-    The ground acceleration enters by the first-order hold (it is a linearly
-    interpolated record), as in :func:`control_design.zoh_closed_loop`.
+    The one builder of the sampled-data loops: the zoh loop (:func:`zoh_closed_loop`,
+    no delay), the delayed loops and the saturating engine's open loop all come
+    from here.  The ground acceleration enters by the first-order hold (it is a
+    linearly interpolated record); ``foh`` (default: ``foh_matrices(A_c, Δt)``)
+    gives the hold's matrices, e.g. a design's own.
     """
     m, frac, L = delay_split(law.delay, dt)
     n = model.Ac.shape[0]
@@ -155,7 +156,7 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw) -> DelayedLoop:
         for j in range(2, L + 1):
             Phi[slot(j), slot(j - 1)] = 1.0
     # Ground: exact FOH of a piecewise-linear record, same matrices as zoh.
-    f = foh_matrices(model.Ac, dt)
+    f = foh_matrices(model.Ac, dt) if foh is None else foh
     F1 = np.zeros((N, 1))
     F0 = np.zeros((N, 1))
     F1[:n] = f.Phi @ model.Ec

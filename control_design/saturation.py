@@ -69,22 +69,14 @@ def _open_loop(design: GainDesign, law: DelayedLaw | None, cache: dict) -> _Loop
         raise ValueError("responses support one actuator (p = 1)")
     law = paper_law(design, 0.0) if law is None else law
     if not isinstance(law, DelayedLaw):
-        raise ValueError("law must be a DelayedLaw (control_design.metrics) or None")
+        raise ValueError("law must be a DelayedLaw (control_design.laws) or None")
     model = design.model
     key = (id(model), design.dt)
     if key not in cache:  # designs of a study share their model: one exponential each
         cache[key] = (model, zoh_matrices(model.Ac, model.Bc, design.dt))
-    Ad, Bd = cache[key][1]
-    if law.delay == 0:
-        # The zoh loop of closed_loop.zoh_closed_loop, kept open: Φ = e^{A_cΔt},
-        # Γ = Γ(Δt), ground by the design's first-order hold.
-        K = np.asarray(law.output_gain, float) @ law.D
-        F1 = design.foh.Phi @ model.Ec
-        F0 = (design.foh.P1 - design.foh.Phi) @ model.Ec
-        loop = DelayedLoop(A=Ad + Bd @ K, F1=F1, F0=F0, K=K, dt=design.dt, delay=0.0,
-                           n_in_flight=0, Phi=Ad, Gamma=Bd, end_slot=None)
-    else:
-        loop = delayed_loop(model, design.dt, law)
+    Bd = cache[key][1][1]
+    # The zoh loop (delay 0) with the design's own hold, or the delayed loop.
+    loop = delayed_loop(model, design.dt, law, foh=design.foh if law.delay == 0 else None)
     return _Loop(loop=loop, design=design, law=law, Bd=Bd[:, 0],
                  noise_gain=np.asarray(law.output_gain, float)[0])
 

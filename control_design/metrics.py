@@ -35,7 +35,8 @@ from .constants import N_STOREYS, newton_to_kgf
 __all__ = ["METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS", "GRID_METRIC_KEYS",
            "STRUCTURE_KEYS", "COSIM_METRIC_KEYS", "peak", "sri_of_energy",
            "structural_response_index", "metric_set", "history_peaks", "energy_history",
-           "peak_metrics", "peak_metrics_of_batch", "reductions"]
+           "peak_metrics", "peak_metrics_of_batch", "reductions",
+           "saturation_episodes", "saturation_metrics"]
 
 
 #: Scalar metrics, in the order of reports.
@@ -197,3 +198,45 @@ def reductions(controlled: dict, uncontrolled: dict) -> dict:
         else:
             out[key] = None if c is None or not u else 1.0 - c / u
     return out
+
+
+def saturation_episodes(mask) -> tuple[int, int]:
+    """``(episodes, longest)``: runs of True in ``mask`` and the longest, in samples."""
+    mask = np.asarray(mask, bool).astype(np.int8)
+    if not mask.any():
+        return 0, 0
+    edges = np.diff(np.concatenate([[0], mask, [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return int(starts.size), int((ends - starts).max())
+
+
+def saturation_metrics(resp) -> dict:
+    """Counts and durations of saturation, and the peaks the limits bound, of a ``LimitedResponse``.
+
+    Returns
+    -------
+    dict
+        ``engine``, ``limits`` (:meth:`ActuatorLimits.as_dict` or None),
+        ``actuator_velocity_peak_m_s``, ``controller_force_peak_n``,
+        ``end_stop_force_peak_n``, and per limit (``force``, ``velocity``,
+        ``stroke``) ``{"samples", "time_s", "episodes", "longest_s"}``:
+        samples at which it acted, their total time (samples x Δt), the
+        number of separate episodes and the longest one; ``velocity`` also
+        has ``unheld_samples``.
+    """
+    dt = resp.dt
+    doc = {
+        "engine": resp.engine,
+        "limits": None if resp.limits is None else resp.limits.as_dict(),
+        "actuator_velocity_peak_m_s": float(np.max(np.abs(resp.actuator_velocity))),
+        "controller_force_peak_n": float(np.max(np.abs(resp.controller_force))),
+        "end_stop_force_peak_n": float(np.max(np.abs(resp.end_stop_force))),
+    }
+    for key, mask in (("force", resp.force_saturated), ("velocity", resp.velocity_limited),
+                      ("stroke", resp.at_end_stop)):
+        episodes, longest = saturation_episodes(mask)
+        n = int(np.count_nonzero(mask))
+        doc[key] = {"samples": n, "time_s": n * dt, "episodes": episodes,
+                    "longest_s": longest * dt}
+    doc["velocity"]["unheld_samples"] = int(np.count_nonzero(resp.velocity_unheld))
+    return doc

@@ -42,8 +42,8 @@ from .records import GroundMotion
 from .response import Response, prepare_record
 from .validation import check_choice, check_finite_array
 
-__all__ = ["ENGINES", "LimitedResponse", "saturating_recursion", "simulate_limited",
-           "simulate_limited_batch", "saturation_episodes", "saturation_metrics"]
+__all__ = ["OpenLoops", "ENGINES", "LimitedResponse", "saturating_recursion", "simulate_limited",
+           "simulate_limited_batch"]
 
 
 #: ``"auto"``: the linear response unless a limit binds; ``"step"``: always
@@ -157,24 +157,47 @@ def _stack(loops: Sequence[_Loop]) -> dict:
     }
 
 
-def saturating_recursion(Phi, Gamma, K, F1, F0, Bd, impulse, alpha, w, limits,
-                         xi0, start: int, slots: tuple[int | None, int | None], dt: float,
-                         extra_command=None) -> dict:
-    """The step loop with force, flow and end-stop limits, for a batch.
+@dataclass(frozen=True)
+class OpenLoops:
+    """Open loops ``ξ_k = Φ ξ_{k-1} + Γ u_{k-1} + F1 w_k + F0 w_{k-1}``, ``u = sat(K ξ)``.
 
-    Parameters
+    The first 12 entries of ξ are the plant's ``[x_a, x_5..x_1, ẋ_a, ẋ_5..ẋ_1]``.
+
+    Attributes
     ----------
     Phi : ndarray, shape (N, m, m)
     Gamma, K, F1, F0 : ndarray, shape (N, m)
-        Open loop ``ξ_k = Φ ξ_{k-1} + Γ u_{k-1} + F1 w_k + F0 w_{k-1}`` and
-        the law ``u = sat(K ξ)``; the first 12 entries of ξ are the plant's
-        ``[x_a, x_5..x_1, ẋ_a, ẋ_5..ẋ_1]``.
     Bd : ndarray, shape (N, 12)
         The plant's zero-order-hold input over one sample (the stop and flow
         forces enter through it).
     impulse : ndarray, shape (N, 12)
         ``[0; M⁻¹B]``: the change of state per unit impulse through the pulley.
     alpha : ndarray, shape (N,)
+    slots : (int or None, int or None)
+        Indices in ``ξ_{k-1}`` of the commands acting at the start and at the
+        end of the sample that follows (None: the new command itself).
+    dt : float
+    """
+
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    K: np.ndarray
+    F1: np.ndarray
+    F0: np.ndarray
+    Bd: np.ndarray
+    impulse: np.ndarray
+    alpha: np.ndarray
+    slots: tuple
+    dt: float
+
+
+def saturating_recursion(loops: OpenLoops, w, limits, xi0, start: int,
+                         extra_command=None) -> dict:
+    """The step loop with force, flow and end-stop limits, for a batch.
+
+    Parameters
+    ----------
+    loops : OpenLoops
     w : ndarray, shape (T,)
         Ground acceleration at the samples.
     limits : ActuatorLimits
@@ -182,10 +205,6 @@ def saturating_recursion(Phi, Gamma, K, F1, F0, Bd, impulse, alpha, w, limits,
         ``ξ_start``.
     start : int
         Sample of ``xi0``; samples after it are computed.
-    slots : (int or None, int or None)
-        Indices in ``ξ_{k-1}`` of the commands acting at the start and at the
-        end of the sample that follows (None: the new command itself).
-    dt : float
     extra_command : ndarray, shape (N, T), optional
         Added to ``K ξ_k`` (sensor noise through the gain).
 
@@ -199,6 +218,8 @@ def saturating_recursion(Phi, Gamma, K, F1, F0, Bd, impulse, alpha, w, limits,
         the sample) and the flags ``force_sat``, ``vel_lim``, ``stop_hit``,
         ``unheld``.
     """
+    Phi, Gamma, K, F1, F0 = loops.Phi, loops.Gamma, loops.K, loops.F1, loops.F0
+    Bd, impulse, alpha, slots, dt = loops.Bd, loops.impulse, loops.alpha, loops.slots, loops.dt
     N, m, _ = Phi.shape
     T = w.size
     F, S, V = limits.bounds()
@@ -381,10 +402,12 @@ def simulate_limited_batch(
             start = max(int(first[idx].min()) - 1, 0)
             sub = {key: val[idx] for key, val in st.items() if isinstance(val, np.ndarray)}
             xi0 = xi[idx, start] if start > 0 else np.zeros((idx.size, xi.shape[2]))
-            loop_out = saturating_recursion(
-                sub["Phi"], sub["Gamma"], sub["K"], sub["F1"], sub["F0"], sub["Bd"],
-                sub["impulse"], sub["alpha"], w, limits, xi0, start, st["slots"],
-                st["dt"], None if extra is None else extra[idx])
+            open_loops = OpenLoops(
+                Phi=sub["Phi"], Gamma=sub["Gamma"], K=sub["K"], F1=sub["F1"], F0=sub["F0"],
+                Bd=sub["Bd"], impulse=sub["impulse"], alpha=sub["alpha"], slots=st["slots"],
+                dt=st["dt"])
+            loop_out = saturating_recursion(open_loops, w, limits, xi0, start,
+                                            None if extra is None else extra[idx])
             for key in res:
                 res[key][idx, start:] = loop_out[key][:, start:]
             for i in idx:
@@ -439,45 +462,3 @@ def simulate_limited(
         If the loop is unstable and nothing limits it (``limits`` None).
     """
     return simulate_limited_batch([design], record, limits, [law], engine, noise)[0]
-
-
-def saturation_episodes(mask) -> tuple[int, int]:
-    """``(episodes, longest)``: runs of True in ``mask`` and the longest, in samples."""
-    mask = np.asarray(mask, bool).astype(np.int8)
-    if not mask.any():
-        return 0, 0
-    edges = np.diff(np.concatenate([[0], mask, [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return int(starts.size), int((ends - starts).max())
-
-
-def saturation_metrics(resp: LimitedResponse) -> dict:
-    """Counts and durations of saturation, and the peaks the limits bound.
-
-    Returns
-    -------
-    dict
-        ``engine``, ``limits`` (:meth:`ActuatorLimits.as_dict` or None),
-        ``actuator_velocity_peak_m_s``, ``controller_force_peak_n``,
-        ``end_stop_force_peak_n``, and per limit (``force``, ``velocity``,
-        ``stroke``) ``{"samples", "time_s", "episodes", "longest_s"}``:
-        samples at which it acted, their total time (samples x Δt), the
-        number of separate episodes and the longest one; ``velocity`` also
-        has ``unheld_samples``.
-    """
-    dt = resp.dt
-    doc = {
-        "engine": resp.engine,
-        "limits": None if resp.limits is None else resp.limits.as_dict(),
-        "actuator_velocity_peak_m_s": float(np.max(np.abs(resp.actuator_velocity))),
-        "controller_force_peak_n": float(np.max(np.abs(resp.controller_force))),
-        "end_stop_force_peak_n": float(np.max(np.abs(resp.end_stop_force))),
-    }
-    for key, mask in (("force", resp.force_saturated), ("velocity", resp.velocity_limited),
-                      ("stroke", resp.at_end_stop)):
-        episodes, longest = saturation_episodes(mask)
-        n = int(np.count_nonzero(mask))
-        doc[key] = {"samples": n, "time_s": n * dt, "episodes": episodes,
-                    "longest_s": longest * dt}
-    doc["velocity"]["unheld_samples"] = int(np.count_nonzero(resp.velocity_unheld))
-    return doc

@@ -25,10 +25,7 @@ import numpy as np  # noqa: E402
 
 import control_design as cd  # noqa: E402
 from control_design.records import load_record  # noqa: E402
-from control_design.response import (
-    response_metrics,  # noqa: E402
-    simulate,  # noqa: E402
-)
+from control_design.response import response_metrics, simulate  # noqa: E402
 from control_design.studies.efficiency import closed_loop_frequency_system  # noqa: E402
 
 

@@ -9,11 +9,11 @@ import numpy as np
 from ..constants import STANDARD_GRAVITY, r_si_to_paper
 from ..files import atomic_write_text
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
-from ..metrics import METRIC_KEYS
+from ..metrics import METRIC_KEYS, saturation_metrics
 from ..perturb import sensor_noise
 from ..records import load_record, scale_to_pga
 from ..response import prepare_record, response_metrics, simulate
-from ..saturation import saturation_metrics, simulate_limited
+from ..saturation import simulate_limited
 from .common import add_design_arguments, design_from_args, print_json
 from .loop import add_loop_arguments, loop_from_args, loop_json
 

@@ -27,7 +27,7 @@ from ..constants import (
 )
 from ..gain import design_controller
 from ..laws import law_for
-from ..metrics import peak_metrics, reductions
+from ..metrics import peak_metrics, reductions, saturation_metrics
 from ..model import HPAMDModel
 from ..plotting.limits import (
     alpha_figure,
@@ -38,7 +38,7 @@ from ..plotting.limits import (
 )
 from ..records import load_record, resample
 from ..response import simulate
-from ..saturation import saturation_metrics, simulate_limited_batch
+from ..saturation import simulate_limited_batch
 from ..studies.alpha import CURVE_KEYS, alpha_study
 from ..studies.baselines import baseline_study
 from ..studies.delay import delay_sweep

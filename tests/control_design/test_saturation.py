@@ -14,13 +14,9 @@ from control_design.constants import (
     ACTUATOR_VELOCITY_LIMIT_M_S,
 )
 from control_design.laws import delay_aware_law
+from control_design.metrics import saturation_episodes, saturation_metrics
 from control_design.records import load_record, resample
-from control_design.saturation import (
-    saturation_episodes,
-    saturation_metrics,
-    simulate_limited,
-    simulate_limited_batch,
-)
+from control_design.saturation import simulate_limited, simulate_limited_batch
 
 G = 9.80665
 #: Limits are enforced exactly at the samples; round-off only.

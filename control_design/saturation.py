@@ -317,6 +317,24 @@ def _noise_command(loops: Sequence[_Loop], noise, T: int):
     return np.stack([noise @ lp.noise_gain for lp in loops])
 
 
+def _linear_states(st: dict, loops, A, w, noise, extra) -> tuple[np.ndarray, np.ndarray]:
+    """The linear (lifted) response of the stacked loops and its commands, noise included."""
+    with np.errstate(over="ignore", invalid="ignore"):  # unstable loops blow up
+        xi = lifted_recursion(A, st["F1"], st["F0"], w)
+        command = np.einsum("ntj,nj->nt", xi, st["K"])
+        if extra is not None:
+            # Superposition: the noise enters like a command, ξ_k += Γ G n_{k-1}.
+            zero = np.zeros_like(st["F1"])
+            for j in range(loops[0].noise_gain.size):
+                gain = np.array([lp.noise_gain[j] for lp in loops])
+                part = lifted_recursion(A, zero, st["Gamma"] * gain[:, None],
+                                        np.asarray(noise, float)[:, j])
+                xi += part
+                command += np.einsum("ntj,nj->nt", part, st["K"])
+            command += extra
+    return xi, command
+
+
 def simulate_limited_batch(
     designs: Sequence[GainDesign],
     record: GroundMotion,
@@ -371,19 +389,7 @@ def simulate_limited_batch(
         bad = int(np.argmax(radius))
         raise ValueError(f"the closed loop of design {bad} is unstable (spectral radius "
                          f"{radius[bad]:.6f} > 1) and no limit bounds it")
-    with np.errstate(over="ignore", invalid="ignore"):  # unstable loops blow up
-        xi = lifted_recursion(A, st["F1"], st["F0"], w)
-        command = np.einsum("ntj,nj->nt", xi, st["K"])
-        if extra is not None:
-            # Superposition: the noise enters like a command, ξ_k += Γ G n_{k-1}.
-            zero = np.zeros_like(st["F1"])
-            for j in range(loops[0].noise_gain.size):
-                gain = np.array([lp.noise_gain[j] for lp in loops])
-                part = lifted_recursion(A, zero, st["Gamma"] * gain[:, None],
-                                        np.asarray(noise, float)[:, j])
-                xi += part
-                command += np.einsum("ntj,nj->nt", part, st["K"])
-            command += extra
+    xi, command = _linear_states(st, loops, A, w, noise, extra)
     first_slot = st["slots"][0]
     res = {"xi": xi, "command": command, "controller": command.copy(),
            "force": command.copy() if first_slot is None else xi[:, :, first_slot].copy()}

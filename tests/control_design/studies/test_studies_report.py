@@ -136,6 +136,7 @@ def test_markdown_to_html():
     assert '<img alt="Fig" src="figures/x.png">' in out
 
 
+@pytest.mark.slow
 def test_reproduce_writes_everything(tmp_path):
     out = tmp_path / "rep"
     docs = tmp_path / "docs" / "REPRODUCTION.md"
@@ -181,6 +182,7 @@ def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
 
+@pytest.mark.slow
 def test_example_script_runs(tmp_path):
     # The python-control example, as a user runs it (fast grid, Agg).
     import subprocess

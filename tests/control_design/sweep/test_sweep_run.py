@@ -212,6 +212,7 @@ def _assert_tables_identical(a, b):
             assert list(ca[c]) == list(cb[c]), c
 
 
+@pytest.mark.slow
 def test_processes_and_cluster_address_give_identical_results(local_run, tmp_path):
     from distributed import LocalCluster
 
@@ -291,3 +292,20 @@ def test_fractional_delay_and_delay_aware_law_equal_the_core_loop(tmp_path, dela
                "power_peak_w": np.max(np.abs(u * (z[:, 6] - z[:, 7]))) / 4}
         for key, value in ref.items():
             assert _close(row[key], value), (key, row[key], value)
+
+
+def test_read_results_returns_the_written_table(local_run):
+    # Independent reader: the CSV file written beside the Parquet one, parsed
+    # with the standard library.
+    import csv
+
+    from control_design.sweep import read_results
+
+    table = read_results(local_run.out)
+    with open(local_run.files["csv"], newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert table.num_rows == len(rows) == local_run.n_cases
+    assert table.column_names == list(rows[0])
+    for key in ("roof_abs_accel_peak_m_s2", "sri", "reduction_sri"):
+        np.testing.assert_allclose(table.column(key).to_numpy(zero_copy_only=False),
+                                   [float(r[key]) for r in rows], rtol=1e-12)

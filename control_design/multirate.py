@@ -92,7 +92,7 @@ class MultirateLoop:
         Zero-order hold of the plant over one step ``h`` (12x12, 12x1, 12x1).
     K : ndarray
         State gain ``G D`` (1x12).
-    step, sample_period, delay : float
+    step, dt, delay : float
         ``h``, ``Δt = N h`` and the requested ``τ`` (s).
     ratio : int
         ``N``.
@@ -116,7 +116,7 @@ class MultirateLoop:
     E: np.ndarray
     K: np.ndarray
     step: float
-    sample_period: float
+    dt: float
     delay: float
     ratio: int
     latency: int
@@ -176,7 +176,7 @@ def multirate_loop(design: GainDesign, step: float, delay: float,
     model = design.model
     A, BE = zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), h)
     return MultirateLoop(A=A, B=BE[:, :1], E=BE[:, 1:], K=design.state_gain, step=h,
-                         sample_period=design.dt, delay=tau, ratio=n, latency=latency,
+                         dt=design.dt, delay=tau, ratio=n, latency=latency,
                          offset=offset, scheme=scheme, force_limit=float(force_limit),
                          command_gains=cg, stroke_limit=float(stroke_limit),
                          alpha=float(model.alpha), impulse=model.Bc[:, 0].copy())
@@ -349,7 +349,7 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     """
     loop = multirate_loop(design, step, delay, scheme, command_gains=command_gains)
     A = lifted_matrix(loop)
-    dt = loop.sample_period
+    dt = loop.dt
     model = design.model
     nz = loop.A.shape[0]
     poles, vectors = np.linalg.eig(A)

@@ -145,10 +145,9 @@ def limits_section(out: Path, progress: bool) -> str:
     rows, hist = [], {}
     for label, (design, law) in cases.items():
         limited = simulate_limited_batch([design], record, MTS244, [law])[0]
-        try:
-            free = simulate_limited_batch([design], record, None, [law])[0]
-        except ValueError:  # the unstable loop: only the limits bound it
-            free = None
+        # An unstable loop has no linear response: only the limits bound it.
+        free = (simulate_limited_batch([design], record, None, [law])[0]
+                if limited.extra["stable"] else None)
         sat = saturation_metrics(limited)
         red_l = reductions(peak_metrics(limited), bare)
         red_f = None if free is None else reductions(peak_metrics(free), bare)

@@ -34,7 +34,7 @@ from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
 from ..metrics import METRIC_KEYS, peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, resample, scale_to_pga
-from ..response import Response, batch_metrics, prepare_record, simulate
+from ..response import Response, batch_metrics, prepare_record, simulate, simulate_batch
 
 __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "best_reduction",
     "Configuration",
@@ -322,7 +322,12 @@ def paper_numbers(responses: dict[int, Response], bare: Response) -> dict:
 
 
 def alpha4_summary(design, record, evaluation, bare_metrics) -> dict:
-    m = peak_metrics(simulate(design, record, evaluation))
+    """Reductions and device demand of one design's response (a sensitivity row)."""
+    return _summary(simulate(design, record, evaluation), bare_metrics)
+
+
+def _summary(resp, bare_metrics) -> dict:
+    m = peak_metrics(resp)
     r = reductions(m, bare_metrics)
     return {"acc": r["roof_abs_accel_peak_m_s2"], "disp": r["roof_disp_peak_m"],
             "sri": r["sri"], "stroke_cm": 100 * m["amd_stroke_peak_m"],
@@ -346,9 +351,10 @@ def sensitivity_study(record) -> list[tuple[str, dict]]:
         d = design_controller(base_model, r_paper=r, dt=dt)
         rec = resample(record, dt)
         bare_dt = peak_metrics(simulate(None, rec, model=base_model, dt=dt))
-        try:
-            rows.append((f"Δt = {dt:g} s (zoh)", alpha4_summary(d, rec, "zoh", bare_dt)))
-        except ValueError:  # unstable
+        batch = simulate_batch([d], rec, "zoh")
+        if batch.stable[0]:
+            rows.append((f"Δt = {dt:g} s (zoh)", _summary(batch[0], bare_dt)))
+        else:
             rows.append((f"Δt = {dt:g} s (zoh): closed loop unstable", {}))
     ours = rows[0][1]["force_kgf"]
     pga = record.pga / STANDARD_GRAVITY * PAPER_NUMBERS["alpha4_force_kgf"] / ours

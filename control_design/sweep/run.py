@@ -182,6 +182,27 @@ def _manifest(study: Study, table, files: dict, prep: _Prepared, scheduler: str,
     }
 
 
+class _ChunkWriter:
+    """``on_result`` of the chunks: write each to its Parquet file at once, keep its rows."""
+
+    def __init__(self, chunk_dir: Path, done: dict, bar, on_chunk) -> None:
+        self.chunk_dir, self.done, self.bar, self.on_chunk = chunk_dir, done, bar, on_chunk
+        self.written = 0
+
+    def __call__(self, task: ChunkTask, result: dict) -> None:
+        import pyarrow as pa  # deferred on purpose: the study extra's dependency
+
+        table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
+                          **{k: pa.array(result[k], pa.float64()) for k in GRID_METRIC_KEYS}})
+        write_parquet(table, self.chunk_dir / f"{task.key}.parquet")
+        for i, key in enumerate(result["case_key"]):
+            self.done[key] = {k: float(result[k][i]) for k in GRID_METRIC_KEYS}
+        self.bar.update(len(task.keys))
+        self.written += 1
+        if self.on_chunk is not None:
+            self.on_chunk(self.written)
+
+
 def run_study(
     study: Study,
     out,
@@ -229,60 +250,41 @@ def run_study(
     scheduler = check_scheduler(scheduler)
     out = Path(out)
     prep = _prepare(study)
-    (records, points, point_loop, radius, stable,
-     position, stacks, case_rows, base_keys, all_cases, wanted) = (
-        prep.records, prep.points, prep.point_loop, prep.radius, prep.stable,
-        prep.position, prep.stacks, prep.case_rows, prep.base_keys, prep.all_cases, prep.wanted)
+    records = prep.records
 
     # Connect before writing anything: an unreachable scheduler leaves no trace.
     timeout = DEFAULT_CONNECT_TIMEOUT if connect_timeout is None else connect_timeout
     with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client:
         chunk_dir = out / "chunks"
-        done = read_chunks(chunk_dir, wanted)
+        done = read_chunks(chunk_dir, prep.wanted)
         n_reused = len(done)
         todo = []
-        for key, sys_i, rec_i in all_cases:
+        for key, sys_i, rec_i in prep.all_cases:
             if key not in done:
-                order, j = position[sys_i]
+                order, j = prep.position[sys_i]
                 todo.append((key, order, j, rec_i, records[rec_i].motion.n_samples))
         tasks = plan_chunks(todo, study.chunk_cases, study.dt)
         chunk_dir.mkdir(parents=True, exist_ok=True)
-        bar = tqdm(total=len(all_cases), initial=n_reused, unit="case",
+        bar = tqdm(total=len(prep.all_cases), initial=n_reused, unit="case",
                    desc=study.name, disable=not progress, dynamic_ncols=True)
-        written = 0
-
-        def on_result(task: ChunkTask, result: dict) -> None:
-            nonlocal written
-            import pyarrow as pa
-
-            table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
-                              **{k: pa.array(result[k], pa.float64())
-                                 for k in GRID_METRIC_KEYS}})
-            write_parquet(table, chunk_dir / f"{task.key}.parquet")
-            for i, key in enumerate(result["case_key"]):
-                done[key] = {k: float(result[k][i]) for k in GRID_METRIC_KEYS}
-            bar.update(len(task.keys))
-            written += 1
-            if on_chunk is not None:
-                on_chunk(written)
-
+        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk)
         t0 = time.perf_counter()
         try:
             run_tasks(client, _run_chunk, tasks,
-                      shared={"systems": stacks,
+                      shared={"systems": prep.stacks,
                               "records": [r.motion.accel for r in records]},
                       on_result=on_result)
         finally:
             bar.close()
         elapsed = time.perf_counter() - t0
 
-    table = results_table(study, points, records, case_rows, base_keys, done, radius,
-                           stable, point_loop)
+    table = results_table(study, prep.points, records, prep.case_rows, prep.base_keys, done,
+                          prep.radius, prep.stable, prep.point_loop)
     files = write_outputs(study, out, table, plot)
     manifest = _manifest(study, table, files, prep, scheduler, computed=len(todo),
                          reused=n_reused, chunks=len(tasks), elapsed=elapsed)
     files["manifest"] = out / "study.json"
     with atomic_file(files["manifest"]) as tmp:
         tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    return StudyResult(table=table, out=out, n_cases=len(case_rows), n_computed=len(todo),
+    return StudyResult(table=table, out=out, n_cases=len(prep.case_rows), n_computed=len(todo),
                        n_reused=n_reused, elapsed=elapsed, files=files)

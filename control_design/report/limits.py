@@ -27,7 +27,7 @@ from ..constants import (
 )
 from ..gain import design_controller
 from ..laws import law_for
-from ..metrics import peak_metrics, reductions
+from ..metrics import peak_metrics, reductions, saturation_metrics
 from ..model import HPAMDModel
 from ..plotting.limits import (
     alpha_figure,
@@ -38,7 +38,7 @@ from ..plotting.limits import (
 )
 from ..records import load_record, resample
 from ..response import simulate
-from ..saturation import saturation_metrics, simulate_limited_batch
+from ..saturation import simulate_limited_batch
 from ..studies.alpha import CURVE_KEYS, alpha_study
 from ..studies.baselines import baseline_study
 from ..studies.delay import delay_sweep
@@ -145,10 +145,9 @@ def limits_section(out: Path, progress: bool) -> str:
     rows, hist = [], {}
     for label, (design, law) in cases.items():
         limited = simulate_limited_batch([design], record, MTS244, [law])[0]
-        try:
-            free = simulate_limited_batch([design], record, None, [law])[0]
-        except ValueError:  # the unstable loop: only the limits bound it
-            free = None
+        # An unstable loop has no linear response: only the limits bound it.
+        free = (simulate_limited_batch([design], record, None, [law])[0]
+                if limited.extra["stable"] else None)
         sat = saturation_metrics(limited)
         red_l = reductions(peak_metrics(limited), bare)
         red_f = None if free is None else reductions(peak_metrics(free), bare)

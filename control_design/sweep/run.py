@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from ..exceptions import StudyError
 from ..files import atomic_file
@@ -87,55 +88,26 @@ def _run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
     return {"case_key": list(task.keys), **metrics}
 
 
-def run_study(
-    study: Study,
-    out,
-    scheduler: str = "local",
-    workers: int | None = None,
-    progress: bool = True,
-    connect_timeout: float | None = None,
-    on_chunk: Callable[[int], None] | None = None,
-    plot: bool = True,
-) -> StudyResult:
-    """Run a study (resumably) and write its results.
+@dataclass
+class _Prepared:
+    """A study's designs, loops and cases, before any file is written."""
 
-    Parameters
-    ----------
-    study : Study
-    out : path-like
-        Output folder; ``out/chunks`` keeps finished cases, so a rerun with the
-        same folder only computes what is missing.
-    scheduler : str
-        ``"local"`` (in-process, default), ``"processes"`` (a LocalCluster) or
-        a Dask scheduler address.
-    workers : int, optional
-        Worker processes for ``"processes"`` (default 2).
-    progress : bool
-        Show a tqdm bar (cases done, rate, time left) on stderr.
-    connect_timeout : float, optional
-        Seconds to wait for a scheduler address (default
-        :data:`control_design.sweep.schedulers.DEFAULT_CONNECT_TIMEOUT`).
-    on_chunk : callable, optional
-        Called with the number of chunks written so far after each one.
-    plot : bool
-        Write ``summary.png``.
-
-    Returns
-    -------
-    StudyResult
-
-    Raises
-    ------
-    StudyError
-        Bad records (before anything is written).
-    control_design.sweep.schedulers.SchedulerError
-        An unreachable scheduler (before anything is written).
-    """
-    from tqdm.auto import tqdm
+    records: object
+    points: object
+    designs: object
+    point_loop: object
+    radius: object
+    stable: object
+    position: object
+    stacks: object
+    case_rows: object
+    base_keys: object
+    all_cases: object
+    wanted: object
 
 
-    scheduler = check_scheduler(scheduler)
-    out = Path(out)
+def _prepare(study: Study) -> _Prepared:
+    """Records, designs, loop systems (stacked per order), stability and case keys."""
     records = study.load_records()
     points = study.design_points()
 
@@ -186,66 +158,133 @@ def run_study(
     if len({c[0] for c in case_rows} | set(base_keys)) != len(case_rows) + len(base_keys):
         raise StudyError(["the study repeats a case (the same design point and record "
                           "twice: check the grid and the records)"], study.source)
+    return _Prepared(records=records, points=points, designs=designs, point_loop=point_loop,
+                     radius=radius, stable=stable, position=position, stacks=stacks,
+                     case_rows=case_rows, base_keys=base_keys, all_cases=all_cases,
+                     wanted=wanted)
+
+
+def _manifest(study: Study, table, files: dict, prep: _Prepared, scheduler: str, *,
+              computed: int, reused: int, chunks: int, elapsed: float) -> dict:
+    """The contents of ``study.json``."""
+    case_rows, points, records = prep.case_rows, prep.points, prep.records
+    return {
+        "study": study.name, "source": study.source, "results_version": RESULTS_VERSION,
+        "cases": len(case_rows), "design_points": len(points), "records": len(records),
+        "designs_computed": len(prep.designs), "computed": computed, "reused": reused,
+        "unstable_design_points": sum(not prep.stable[i] for i in prep.point_loop),
+        "chunks_run": chunks, "elapsed_s": elapsed,
+        "cases_per_s": computed / elapsed if elapsed > 0 and computed else None,
+        "scheduler": scheduler if "://" not in scheduler else "address",
+        "evaluation": study.evaluation, "dt": study.dt, "feedback": study.feedback,
+        "metrics": list(study.metrics), "columns": table.column_names,
+        "files": {k: v.name for k, v in files.items()},
+    }
+
+
+class _ChunkWriter:
+    """``on_result`` of the chunks: write each to its Parquet file at once, keep its rows."""
+
+    def __init__(self, chunk_dir: Path, done: dict, bar, on_chunk) -> None:
+        self.chunk_dir, self.done, self.bar, self.on_chunk = chunk_dir, done, bar, on_chunk
+        self.written = 0
+
+    def __call__(self, task: ChunkTask, result: dict) -> None:
+        import pyarrow as pa  # deferred on purpose: the study extra's dependency
+
+        table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
+                          **{k: pa.array(result[k], pa.float64()) for k in GRID_METRIC_KEYS}})
+        write_parquet(table, self.chunk_dir / f"{task.key}.parquet")
+        for i, key in enumerate(result["case_key"]):
+            self.done[key] = {k: float(result[k][i]) for k in GRID_METRIC_KEYS}
+        self.bar.update(len(task.keys))
+        self.written += 1
+        if self.on_chunk is not None:
+            self.on_chunk(self.written)
+
+
+def run_study(
+    study: Study,
+    out,
+    scheduler: str = "local",
+    workers: int | None = None,
+    progress: bool = True,
+    connect_timeout: float | None = None,
+    on_chunk: Callable[[int], None] | None = None,
+    plot: bool = True,
+) -> StudyResult:
+    """Run a study (resumably) and write its results.
+
+    Parameters
+    ----------
+    study : Study
+    out : path-like
+        Output folder; ``out/chunks`` keeps finished cases, so a rerun with the
+        same folder only computes what is missing.
+    scheduler : str
+        ``"local"`` (in-process, default), ``"processes"`` (a LocalCluster) or
+        a Dask scheduler address.
+    workers : int, optional
+        Worker processes for ``"processes"`` (default 2).
+    progress : bool
+        Show a tqdm bar (cases done, rate, time left) on stderr.
+    connect_timeout : float, optional
+        Seconds to wait for a scheduler address (default
+        :data:`control_design.sweep.schedulers.DEFAULT_CONNECT_TIMEOUT`).
+    on_chunk : callable, optional
+        Called with the number of chunks written so far after each one.
+    plot : bool
+        Write ``summary.png``.
+
+    Returns
+    -------
+    StudyResult
+
+    Raises
+    ------
+    StudyError
+        Bad records (before anything is written).
+    control_design.sweep.schedulers.SchedulerError
+        An unreachable scheduler (before anything is written).
+    """
+    scheduler = check_scheduler(scheduler)
+    out = Path(out)
+    prep = _prepare(study)
+    records = prep.records
 
     # Connect before writing anything: an unreachable scheduler leaves no trace.
     timeout = DEFAULT_CONNECT_TIMEOUT if connect_timeout is None else connect_timeout
     with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client:
         chunk_dir = out / "chunks"
-        done = read_chunks(chunk_dir, wanted)
+        done = read_chunks(chunk_dir, prep.wanted)
         n_reused = len(done)
         todo = []
-        for key, sys_i, rec_i in all_cases:
+        for key, sys_i, rec_i in prep.all_cases:
             if key not in done:
-                order, j = position[sys_i]
+                order, j = prep.position[sys_i]
                 todo.append((key, order, j, rec_i, records[rec_i].motion.n_samples))
         tasks = plan_chunks(todo, study.chunk_cases, study.dt)
         chunk_dir.mkdir(parents=True, exist_ok=True)
-        bar = tqdm(total=len(all_cases), initial=n_reused, unit="case",
+        bar = tqdm(total=len(prep.all_cases), initial=n_reused, unit="case",
                    desc=study.name, disable=not progress, dynamic_ncols=True)
-        written = 0
-
-        def on_result(task: ChunkTask, result: dict) -> None:
-            nonlocal written
-            import pyarrow as pa
-
-            table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
-                              **{k: pa.array(result[k], pa.float64())
-                                 for k in GRID_METRIC_KEYS}})
-            write_parquet(table, chunk_dir / f"{task.key}.parquet")
-            for i, key in enumerate(result["case_key"]):
-                done[key] = {k: float(result[k][i]) for k in GRID_METRIC_KEYS}
-            bar.update(len(task.keys))
-            written += 1
-            if on_chunk is not None:
-                on_chunk(written)
-
+        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk)
         t0 = time.perf_counter()
         try:
             run_tasks(client, _run_chunk, tasks,
-                      shared={"systems": stacks,
+                      shared={"systems": prep.stacks,
                               "records": [r.motion.accel for r in records]},
                       on_result=on_result)
         finally:
             bar.close()
         elapsed = time.perf_counter() - t0
 
-    table = results_table(study, points, records, case_rows, base_keys, done, radius,
-                           stable, point_loop)
+    table = results_table(study, prep.points, records, prep.case_rows, prep.base_keys, done,
+                          prep.radius, prep.stable, prep.point_loop)
     files = write_outputs(study, out, table, plot)
-    manifest = {
-        "study": study.name, "source": study.source, "results_version": RESULTS_VERSION,
-        "cases": len(case_rows), "design_points": len(points), "records": len(records),
-        "designs_computed": len(designs), "computed": len(todo), "reused": n_reused,
-        "unstable_design_points": sum(not stable[i] for i in point_loop),
-        "chunks_run": len(tasks), "elapsed_s": elapsed,
-        "cases_per_s": len(todo) / elapsed if elapsed > 0 and todo else None,
-        "scheduler": scheduler if "://" not in scheduler else "address",
-        "evaluation": study.evaluation, "dt": study.dt, "feedback": study.feedback,
-        "metrics": list(study.metrics), "columns": table.column_names,
-        "files": {k: v.name for k, v in files.items()},
-    }
+    manifest = _manifest(study, table, files, prep, scheduler, computed=len(todo),
+                         reused=n_reused, chunks=len(tasks), elapsed=elapsed)
     files["manifest"] = out / "study.json"
     with atomic_file(files["manifest"]) as tmp:
         tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    return StudyResult(table=table, out=out, n_cases=len(case_rows), n_computed=len(todo),
+    return StudyResult(table=table, out=out, n_cases=len(prep.case_rows), n_computed=len(todo),
                        n_reused=n_reused, elapsed=elapsed, files=files)

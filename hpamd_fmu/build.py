@@ -49,13 +49,17 @@ from control_design.gain import GainDesign
 from . import controller as _controller_template
 from . import structure as _structure_template
 from .model_description import model_description
+from .model_description3 import model_description_fmi3, time_value_reference
 from .resource import RESOURCE_FILE, format_parameter_file
 from .variables import COMMAND_GAINS, CONTROLLER_PARAMETERS, variables_of
+
+#: FMI versions of the FMUs: 2 (the default) and 3.
+FMI_VERSIONS = (2, 3)
 
 __all__ = ["BuiltFMUs", "build_fmus", "build_controller_fmu", "build_structure_fmu",
            "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP", "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS",
            "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError", "structure_data",
-           "structure_resource", "check_structure_plant", "stable_guid"]
+           "structure_resource", "check_structure_plant", "stable_guid", "FMI_VERSIONS"]
 
 CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
@@ -97,6 +101,7 @@ class BuiltFMUs:
     stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M
     kind: str = DEFAULT_KIND
     notes: tuple[str, ...] = field(default=())
+    fmi_version: int = 2
 
 
 def stable_guid(*parts: str) -> str:
@@ -114,14 +119,17 @@ def _check_kind(kind: str) -> None:
         raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
 
 
-def _documentation(model: str, kind: str, starts: dict, step: float) -> str:
+def _documentation(model: str, kind: str, starts: dict, step: float,
+                   fmi_version: int = 2) -> str:
     rows = []
     for v in variables_of(model):
         start = starts.get(v.name, "0" if v.causality == "input" else "")
         rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
             v.name, v.causality, v.variability, v.unit or "", start, v.description))
             + "</tr>")
-    runs = ("any FMI 2.0 co-simulation host: no Python needed (C, libc and libm only)"
+    fmi = f"FMI {fmi_version}.0"
+    status = f"fmi{fmi_version}"
+    runs = (f"any {fmi} co-simulation host: no Python needed (C, libc and libm only)"
             if kind == "native" else
             "a host with Python: pythonfmu FMUs run inside the host's Python interpreter")
     return f"""<!DOCTYPE html>
@@ -129,7 +137,7 @@ def _documentation(model: str, kind: str, starts: dict, step: float) -> str:
 <body>
 <h1>{model}</h1>
 <p>Part of the HP-AMD toolbox (high-performance active mass driver of Wang, Lee and Chen).
-FMI 2.0 co-simulation; kind: {kind}; runs in {runs}.</p>
+{fmi} co-simulation; kind: {kind}; runs in {runs}.</p>
 <h2>Stepping</h2>
 <ul>
 <li>DefaultExperiment step: {step!r} s (the build's communication step).</li>
@@ -138,16 +146,16 @@ same step (every output's <code>dependencies</code> is empty): a value computed 
 set at t appears at t + h.</li>
 <li>HPAMDController: any step h that divides <code>sample_period</code> works, also one that
 changes during the run, as long as no step passes a sample instant; another step is refused
-with fmi2Error and a logged message naming both values.  The command of the sample at
+with {status}Error and a logged message naming both values.  The command of the sample at
 t<sub>k</sub> acts from the first communication point at least max(h, delay) later.</li>
 <li>HPAMDStructure: any positive finite step (exact zero-order hold for that step).</li>
 </ul>
 <h2>Errors</h2>
-<p>Bad parameters are refused at fmi2ExitInitializationMode with fmi2Error and a logged
+<p>Bad parameters are refused at {status}ExitInitializationMode with {status}Error and a logged
 message naming each; a fixed parameter set after initialisation, a bad tunable value
 (kept at its last good value), a non-finite input, an unknown value reference and a
-corrupt or foreign serialized state are fmi2Error with a message (the pythonfmu kind logs
-the same messages but can only return fmi2Discard from doStep).  The force is always
+corrupt or foreign serialized state are {status}Error with a message (the pythonfmu kind logs
+the same messages but can only return {status}Discard from doStep).  The force is always
 finite and within &plusmn;force_limit.</p>
 <h2>Variables</h2>
 <table border="1"><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th>
@@ -171,8 +179,8 @@ def _write_fmu(out: Path, files: dict[str, bytes]) -> Path:
     return out
 
 
-def _build_description(model: str, c_files: list[str]) -> bytes:
-    root = ET.Element("fmiBuildDescription", fmiVersion="2.0")
+def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
+    root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
     conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
     files = ET.SubElement(conf, "SourceFileSet", language="C99")
     for name in c_files:
@@ -183,37 +191,51 @@ def _build_description(model: str, c_files: list[str]) -> bytes:
 
 
 def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
-           step: float, python_script=None, python_options=None, platforms=None):
-    """Write one FMU of ``kind``; returns (path, notes)."""
+           step: float, python_script=None, python_options=None, platforms=None,
+           fmi_version: int = 2):
+    """Write one FMU of ``kind`` for FMI ``fmi_version``; returns (path, notes)."""
     from . import native
 
     notes: tuple = ()
     body = format_parameter_file(model, resource_entries)
     if kind == "native":
-        sources = native.c_sources(model)
+        sources = native.c_sources(model, fmi_version)
         code = "".join(f"{k}\0{v}" for k, v in sorted(sources.items()))
     else:
         code = python_script[1]
-    guid = stable_guid(model, kind, body, code)
+    # FMI 2.0 GUIDs are those of the inputs alone (unchanged by FMI 3.0's arrival).
+    guid = stable_guid(model, kind, body, code, *(("fmi3",) if fmi_version == 3 else ()))
     resource = format_parameter_file(model, resource_entries, guid=guid)
     files: dict[str, bytes] = {f"resources/{RESOURCE_FILE}": resource.encode(),
                                "documentation/index.html":
-                                   _documentation(model, kind, starts, step).encode()}
+                                   _documentation(model, kind, starts, step,
+                                                  fmi_version).encode()}
     if kind == "native":
         try:
-            compiled = native.compile_binaries(model, platforms)
+            compiled = native.compile_binaries(model, platforms, fmi_version)
         except native.NativeBuildError as exc:
             raise BuildError(str(exc)) from None
         notes = compiled.notes
         c_files = [n for n in sources if n.endswith(".c")]
         for name, text in sources.items():
             files[f"sources/{name}"] = text.encode()
-        files["sources/buildDescription.xml"] = _build_description(model, c_files)
+        files["sources/buildDescription.xml"] = _build_description(model, c_files, fmi_version)
         for folder, path in compiled.binaries.items():
             files[f"binaries/{folder}/{path.name.split('.')[0]}{path.suffix}"] = (
                 path.read_bytes())
-        files["modelDescription.xml"] = model_description(
-            model, kind="native", guid=guid, starts=starts, step=step, source_files=c_files)
+        if fmi_version == 3:
+            files["modelDescription.xml"] = model_description_fmi3(
+                model, kind="native", guid=guid, starts=starts, step=step)
+        else:
+            files["modelDescription.xml"] = model_description(
+                model, kind="native", guid=guid, starts=starts, step=step,
+                source_files=c_files)
+    elif fmi_version == 3:
+        raw = _pythonfmu3_files(model, python_script, resource, python_options or {})
+        files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
+        _check_pythonfmu3_variables(model, raw["modelDescription.xml"])
+        files["modelDescription.xml"] = model_description_fmi3(
+            model, kind="python", guid=guid, starts=starts, step=step)
     else:
         raw = _pythonfmu_files(model, python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
@@ -248,6 +270,43 @@ def _pythonfmu_files(model: str, script, resource: str, options: dict) -> dict[s
                     if not item.is_dir()}
 
 
+def _pythonfmu3_files(model: str, script, resource: str, options: dict) -> dict[str, bytes]:
+    """The files pythonfmu3 writes for ``script`` (its model description is replaced)."""
+    from pythonfmu3 import FmuBuilder as Fmu3Builder
+
+    script_name, source = script
+    with tempfile.TemporaryDirectory(prefix="hpamd_fmu3_build_") as tmp:
+        tmp = Path(tmp)
+        path = tmp / f"{script_name}.py"
+        path.write_text(source, encoding="utf-8")
+        (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
+        raw = tmp / "raw.fmu"
+        saved_path = list(sys.path)
+        try:
+            Fmu3Builder.build_FMU(path, dest=raw, project_files=[tmp / RESOURCE_FILE],
+                                  **options)
+        finally:
+            # As for pythonfmu: leave no trace of the script in this process.
+            sys.path[:] = saved_path
+            sys.modules.pop(script_name, None)
+        with zipfile.ZipFile(raw) as z:
+            return {item.filename: z.read(item.filename) for item in z.infolist()
+                    if not item.is_dir()}
+
+
+def _check_pythonfmu3_variables(model: str, xml: bytes) -> None:
+    """pythonfmu3 registered the variables of :mod:`hpamd_fmu.variables`, then ``time``."""
+    root = ET.fromstring(xml)
+    mv = root.find("ModelVariables")
+    got = [(sv.get("name"), int(sv.get("valueReference")), sv.get("causality"))
+           for sv in mv]
+    want = [(v.name, v.value_reference, v.causality) for v in variables_of(model)]
+    want.append(("time", time_value_reference(model), "independent"))
+    if got != want:
+        raise BuildError(f"{model}: the pythonfmu3 script's variables differ from "
+                         f"hpamd_fmu.variables: {got} != {want}")
+
+
 def _check_pythonfmu_variables(model: str, xml: bytes) -> None:
     """pythonfmu registered the variables of :mod:`hpamd_fmu.variables`, in order."""
     root = ET.fromstring(xml)
@@ -264,7 +323,7 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
                          communication_step: float = DEFAULT_STEP,
                          force_limit: float = DEFAULT_FORCE_LIMIT,
                          command_gains=(), kind: str = DEFAULT_KIND,
-                         platforms=None) -> Path:
+                         platforms=None, fmi_version: int = 2) -> Path:
     """Build ``HPAMDController.fmu`` with the given start values.
 
     Parameters
@@ -282,16 +341,25 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
     kind : {"native", "python"}
     platforms : sequence of str, optional
         Native kind: FMI binary folders (default: every one of
-        :data:`hpamd_fmu.native.PLATFORMS`).
+        :data:`hpamd_fmu.native.PLATFORMS`, or ``PLATFORMS_FMI3``).
+    fmi_version : {2, 3}
+        FMI 2.0 or 3.0 (the python kind of FMI 3.0 is written by pythonfmu3).
     """
     return _controller(out, gain, sample_period=sample_period, delay=delay,
                        communication_step=communication_step, force_limit=force_limit,
-                       command_gains=command_gains, kind=kind, platforms=platforms)[0]
+                       command_gains=command_gains, kind=kind, platforms=platforms,
+                       fmi_version=fmi_version)[0]
+
+
+def _check_fmi_version(fmi_version) -> None:
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
 
 
 def _controller(out, gain, *, sample_period, delay, communication_step, force_limit,
-                command_gains, kind, platforms):
+                command_gains, kind, platforms, fmi_version=2):
     _check_kind(kind)
+    _check_fmi_version(fmi_version)
     g = [float(x) for x in np.ravel(gain)]
     if len(g) != 2:
         raise ValueError(f"gain must have 2 entries (roof, AMD velocity), got {len(g)}")
@@ -309,12 +377,19 @@ def _controller(out, gain, *, sample_period, delay, communication_step, force_li
               "communication_step": float(communication_step)}
     assert tuple(starts) == CONTROLLER_PARAMETERS
     script = None
-    if kind == "python":
+    options = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+    if kind == "python" and fmi_version == 3:
+        from . import controller3
+
+        source = Path(controller3.__file__).read_text(encoding="utf-8")
+        script = (f"hpamd_controller3_{_content_hash(source)}", source)
+        options = dict(canGetAndSetFMUState=True, canSerializeFMUState=True)
+    elif kind == "python":
         source = Path(_controller_template.__file__).read_text(encoding="utf-8")
         script = (f"hpamd_controller_{_content_hash(source)}", source)
     return _build(CONTROLLER_MODEL, kind, Path(out), starts, starts, communication_step,
-                  python_script=script, platforms=platforms,
-                  python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True))
+                  python_script=script, platforms=platforms, python_options=options,
+                  fmi_version=fmi_version)
 
 
 def structure_data(model, end_stops: bool = False,
@@ -371,7 +446,8 @@ def check_structure_plant(model) -> None:
 def build_structure_fmu(out, model, *, communication_step: float = DEFAULT_STEP,
                         end_stops: bool = False,
                         stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
-                        kind: str = DEFAULT_KIND, platforms=None) -> Path:
+                        kind: str = DEFAULT_KIND, platforms=None,
+                        fmi_version: int = 2) -> Path:
     """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.HPAMDModel`.
 
     ``communication_step``: the build's step (DefaultExperiment; its hold is
@@ -381,11 +457,16 @@ def build_structure_fmu(out, model, *, communication_step: float = DEFAULT_STEP,
     """
     return _structure(out, model, communication_step=communication_step,
                       end_stops=end_stops, stroke_limit=stroke_limit, kind=kind,
-                      platforms=platforms)[0]
+                      platforms=platforms, fmi_version=fmi_version)[0]
 
 
-def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind, platforms):
+def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind, platforms,
+               fmi_version=2):
     _check_kind(kind)
+    _check_fmi_version(fmi_version)
+    if kind == "python" and fmi_version == 3:
+        raise ValueError("FMI 3.0 structure FMUs are native only (the python kind of FMI "
+                         "3.0 is the controller): build it with kind='native'")
     if not (np.isfinite(stroke_limit) and stroke_limit > 0):
         raise ValueError(f"stroke_limit must be positive and finite, got {stroke_limit!r}")
     if not (np.isfinite(communication_step) and communication_step > 0):
@@ -402,14 +483,16 @@ def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind,
         script = (f"hpamd_structure_{_content_hash(source)}", source)
     return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, communication_step,
                   python_script=script, platforms=platforms,
-                  python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True))
+                  python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
+                  fmi_version=fmi_version)
 
 
 def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
                communication_step: float = DEFAULT_STEP,
                force_limit: float = DEFAULT_FORCE_LIMIT, command_gains=(),
                end_stops: bool = False, stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
-               structure_model=None, kind: str = DEFAULT_KIND, platforms=None) -> BuiltFMUs:
+               structure_model=None, kind: str = DEFAULT_KIND, platforms=None,
+               fmi_version: int = 2) -> BuiltFMUs:
     """Build both FMUs for a design; the design's gains and Δt are the start values.
 
     Parameters
@@ -425,6 +508,10 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
         Native C FMUs (default) or pythonfmu FMUs.
     platforms : sequence of str, optional
         Native kind: the binary folders to build (default all).
+    fmi_version : {2, 3}
+        FMI 2.0 or 3.0.  FMI 3.0 with ``kind="python"``: the pythonfmu3
+        controller with the native FMI 3.0 structure (pythonfmu3 writes no
+        structure here).
 
     Returns
     -------
@@ -441,11 +528,13 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
                                 sample_period=design.dt, delay=delay,
                                 communication_step=communication_step,
                                 force_limit=force_limit, command_gains=command_gains,
-                                kind=kind, platforms=platforms)
+                                kind=kind, platforms=platforms, fmi_version=fmi_version)
     plant = design.model if structure_model is None else structure_model
+    struct_kind = "native" if fmi_version == 3 else kind
     struct, notes_s = _structure(out / f"{STRUCTURE_MODEL}.fmu", plant,
                                  communication_step=communication_step, end_stops=end_stops,
-                                 stroke_limit=stroke_limit, kind=kind, platforms=platforms)
+                                 stroke_limit=stroke_limit, kind=struct_kind,
+                                 platforms=platforms, fmi_version=fmi_version)
     g = design.gain.ravel()
     cg = [float(x) for x in np.ravel(command_gains)]
     return BuiltFMUs(controller=ctrl, structure=struct, gain=(float(g[0]), float(g[1])),
@@ -455,4 +544,4 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
                      mass=design.model.mass, coupling=design.model.coupling,
                      command_gains=tuple(cg + [0.0] * (4 - len(cg))),
                      end_stops=bool(end_stops), stroke_limit=float(stroke_limit), kind=kind,
-                     notes=tuple(dict.fromkeys(notes_c + notes_s)))
+                     notes=tuple(dict.fromkeys(notes_c + notes_s)), fmi_version=fmi_version)

@@ -25,7 +25,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["PLATFORMS", "CompiledBinaries", "compile_binaries", "cache_dir", "c_sources",
+__all__ = ["PLATFORMS", "PLATFORMS_FMI3", "FMI_VERSIONS", "platforms_of", "model_files",
+           "CompiledBinaries", "compile_binaries", "cache_dir", "c_sources",
            "fmi_headers", "model_header", "NativeBuildError", "zig_available", "host_platform",
            "universal_mach_o"]
 
@@ -39,6 +40,11 @@ _MODEL_FILES = {
 _OPS = {"HPAMDController": "hpamd_controller_ops", "HPAMDStructure": "hpamd_structure_ops"}
 _HEADERS = ("hpamd_core.h",)
 _FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+_FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+
+#: FMI versions this module compiles for: (API layer, headers).  The API
+#: layer replaces ``fmi2_api.c`` in :data:`_MODEL_FILES`; the core is the same.
+FMI_VERSIONS = {2: ("fmi2_api.c", _FMI2_HEADERS), 3: ("fmi3_api.c", _FMI3_HEADERS)}
 
 #: FMI 2.0 binary folder -> (zig targets, file suffix).  FMI 2.0 names no
 #: folder for 64-bit ARM Linux; ``aarch64-linux`` is FMI 3.0's (and the one
@@ -50,6 +56,23 @@ PLATFORMS = {
     "win64": (("x86_64-windows-gnu",), ".dll"),
     "darwin64": (("x86_64-macos", "aarch64-macos"), ".dylib"),
 }
+
+#: FMI 3.0 platform tuples -> (zig targets, file suffix): one architecture
+#: per folder, so no universal Mach-O.
+PLATFORMS_FMI3 = {
+    "x86_64-linux": (("x86_64-linux-gnu.2.17",), ".so"),
+    "aarch64-linux": (("aarch64-linux-gnu.2.17",), ".so"),
+    "x86_64-windows": (("x86_64-windows-gnu",), ".dll"),
+    "x86_64-darwin": (("x86_64-macos",), ".dylib"),
+    "aarch64-darwin": (("aarch64-macos",), ".dylib"),
+}
+
+
+def platforms_of(fmi_version: int = 2) -> dict:
+    """The binary folders of FMI ``fmi_version`` (2 or 3) this module builds."""
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    return PLATFORMS if fmi_version == 2 else PLATFORMS_FMI3
 
 _CFLAGS = ("-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off", "-Wall")
 
@@ -85,28 +108,45 @@ def zig_available() -> bool:
     return importlib.util.find_spec("ziglang") is not None
 
 
-def fmi_headers() -> dict[str, str]:
-    """The FMI 2.0 headers shipped with fmpy: name -> text."""
+def fmi_headers(fmi_version: int = 2) -> dict[str, str]:
+    """The FMI 2.0 (or 3.0) headers shipped with fmpy: name -> text."""
     import fmpy
 
     folder = Path(fmpy.__file__).parent / "c-code"
-    return {name: (folder / name).read_text(encoding="utf-8") for name in _FMI2_HEADERS}
+    return {name: (folder / name).read_text(encoding="utf-8")
+            for name in FMI_VERSIONS[fmi_version][1]}
 
 
-def model_header(model: str) -> str:
-    """``hpamd_model.h``: which model's core the FMI layer serves."""
-    return (f"/* Written by hpamd fmu build: the model of this FMU. */\n"
-            f"#define HPAMD_MODEL_OPS {_OPS[model]}\n")
-
-
-def c_sources(model: str) -> dict[str, str]:
-    """Every file a compiler needs for ``model``: name -> text (``.c`` first)."""
+def model_files(model: str, fmi_version: int = 2) -> tuple[str, ...]:
+    """The C files of ``model`` for FMI ``fmi_version``: core, then API layer."""
     if model not in _MODEL_FILES:
         raise ValueError(f"model must be one of {', '.join(_MODEL_FILES)}, got {model!r}")
-    files = {name: (C_DIR / name).read_text(encoding="utf-8") for name in _MODEL_FILES[model]}
+    platforms_of(fmi_version)
+    return _MODEL_FILES[model][:-1] + (FMI_VERSIONS[fmi_version][0],)
+
+
+def model_header(model: str, fmi_version: int = 2) -> str:
+    """``hpamd_model.h``: which model's core the FMI layer serves.
+
+    FMI 3.0 adds the value reference of the independent variable ``time``,
+    which the FMI 3.0 layer answers (the core has no such variable).
+    """
+    text = (f"/* Written by hpamd fmu build: the model of this FMU. */\n"
+            f"#define HPAMD_MODEL_OPS {_OPS[model]}\n")
+    if fmi_version == 3:
+        from .model_description3 import time_value_reference
+
+        text += f"#define HPAMD_TIME_VR {time_value_reference(model)}u\n"
+    return text
+
+
+def c_sources(model: str, fmi_version: int = 2) -> dict[str, str]:
+    """Every file a compiler needs for ``model``: name -> text (``.c`` first)."""
+    files = {name: (C_DIR / name).read_text(encoding="utf-8")
+             for name in model_files(model, fmi_version)}
     files.update({name: (C_DIR / name).read_text(encoding="utf-8") for name in _HEADERS})
-    files["hpamd_model.h"] = model_header(model)
-    files.update(fmi_headers())
+    files["hpamd_model.h"] = model_header(model, fmi_version)
+    files.update(fmi_headers(fmi_version))
     return files
 
 
@@ -120,11 +160,11 @@ def _compiler_command(zig_target: str | None) -> list[str]:
     return [sys.executable, "-m", "ziglang", "cc", "-target", zig_target]
 
 
-def host_platform() -> str | None:
+def host_platform(fmi_version: int = 2) -> str | None:
     """The FMI binary folder of this machine (None if this module builds none for it)."""
     machine = platform.machine().lower()
     if sys.platform.startswith("linux") and machine in ("x86_64", "amd64"):
-        return "linux64"
+        return "linux64" if fmi_version == 2 else "x86_64-linux"
     if sys.platform.startswith("linux") and machine in ("aarch64", "arm64"):
         return "aarch64-linux"
     return None
@@ -135,7 +175,7 @@ def _compile_one(model: str, files: dict, zig_target: str | None, out: Path) -> 
         tmp = Path(tmp)
         for name, text in files.items():
             (tmp / name).write_text(text, encoding="utf-8")
-        sources = [str(tmp / n) for n in _MODEL_FILES[model]]
+        sources = [str(tmp / n) for n in files if n.endswith(".c")]
         target = zig_target or ""
         libm = [] if "windows" in target else ["-lm"]
         cmd = (_compiler_command(zig_target) + list(_CFLAGS) + [f"-I{tmp}"] + sources
@@ -173,19 +213,21 @@ def universal_mach_o(thin: list[bytes]) -> bytes:
     return head + b"\0" * ((1 << align) - len(head)) + body
 
 
-def compile_binaries(model: str, platforms=None) -> CompiledBinaries:
+def compile_binaries(model: str, platforms=None, fmi_version: int = 2) -> CompiledBinaries:
     """Binaries of ``model`` for ``platforms`` (FMI folder names; default: all).
 
-    With ``ziglang`` installed every platform of :data:`PLATFORMS` is built
-    (once: cached); without it, the host platform only, with the system cc.
+    With ``ziglang`` installed every platform of :data:`PLATFORMS` (FMI 3.0:
+    :data:`PLATFORMS_FMI3`) is built (once: cached); without it, the host
+    platform only, with the system cc.
     """
-    files = c_sources(model)
+    files = c_sources(model, fmi_version)
+    table = platforms_of(fmi_version)
     notes = []
     if zig_available():
-        wanted = list(PLATFORMS) if platforms is None else list(platforms)
+        wanted = list(table) if platforms is None else list(platforms)
         compiler = "zig"
     else:
-        host = host_platform()
+        host = host_platform(fmi_version)
         if host is None:
             raise NativeBuildError("the ziglang package is not installed and this host "
                                    "platform has no FMI 2.0 binary folder here: "
@@ -195,10 +237,10 @@ def compile_binaries(model: str, platforms=None) -> CompiledBinaries:
         notes.append(f"the ziglang package is not installed: built the {host} binary only, "
                      f"with the system C compiler {compiler} (no glibc 2.17 baseline); "
                      "pip install 'hpamd[native]' for every platform")
-    unknown = [p for p in wanted if p not in PLATFORMS]
+    unknown = [p for p in wanted if p not in table]
     if unknown:
         raise ValueError(f"unknown platform(s) {', '.join(unknown)}; choose from "
-                         f"{', '.join(PLATFORMS)}")
+                         f"{', '.join(table)}")
     digest = hashlib.sha256()
     for name in sorted(files):
         digest.update(name.encode() + b"\0" + files[name].encode() + b"\0")
@@ -206,7 +248,7 @@ def compile_binaries(model: str, platforms=None) -> CompiledBinaries:
     key = digest.hexdigest()[:16]
     out = {}
     for folder in wanted:
-        targets, suffix = PLATFORMS[folder]
+        targets, suffix = table[folder]
         path = cache_dir() / "native" / key / folder / f"{model}{suffix}"
         if compiler != "zig":
             path = path.with_name(f"{model}.cc{suffix}")

@@ -1,5 +1,9 @@
 """The project's own fixed-step co-simulation master on fmpy's ``FMU2Slave`` (Jacobi).
 
+FMI 3.0 FMUs run the same loop on fmpy's ``FMU3Slave`` (``fmi3SetFloat64``,
+``fmi3DoStep``, ``fmi3GetFloat64``); :class:`Instance` picks the version from
+the model description.
+
 Both FMUs step from ``t_j`` with the other's outputs at ``t_j``; the master
 feeds the ground acceleration ``w_j`` to the structure for ``[t_j, t_{j+1})``.
 
@@ -31,13 +35,21 @@ from fmpy.fmi2 import FMU2Slave
 
 from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
 
-__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks", "jacobi_pair_loop",
+__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks", "make_log_message",
+           "jacobi_pair_loop",
            "extracted"]
 
 _SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
                         ctypes.c_void_p)
 _DO = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
                        ctypes.c_int)
+#: FMI 3.0: fmi3SetFloat64/fmi3GetFloat64 take the number of values too;
+#: fmi3DoStep returns four flags through pointers.
+_SET3 = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                         ctypes.c_void_p, ctypes.c_size_t)
+_DO3 = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                        ctypes.c_bool, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                        ctypes.c_void_p)
 
 
 def make_callbacks(sink: list, errors: list | None = None) -> fmi2.fmi2CallbackFunctions:
@@ -66,6 +78,22 @@ def make_callbacks(sink: list, errors: list | None = None) -> fmi2.fmi2CallbackF
         addLoggerProxy(ctypes.byref(cb))
     cb._hpamd_logger = logger  # keep the Python function alive with the structure
     return cb
+
+
+def make_log_message(sink: list, errors: list | None = None):
+    """An FMI 3.0 ``logMessage`` callback appending to ``sink`` (errors also to ``errors``).
+
+    Pass the returned Python function to ``FMU3Slave.instantiate(logMessage=...)``,
+    which wraps it and keeps the wrapper alive with the slave.
+    """
+
+    def log_message(env, status, category, message):
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        sink.append(text)
+        if errors is not None and status >= 3:
+            errors.append(text)
+
+    return log_message
 
 
 _EXTRACTED: dict[tuple, str] = {}
@@ -124,14 +152,27 @@ class Instance:
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.messages: list[str] = []
         self.errors: list[str] = []
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier,
-                               instanceName=name)
-        self.slave.instantiate(loggingOn=logging, callbacks=self._callbacks())
-        dll = self.slave.dll
-        self.set_real = _SET(("fmi2SetReal", dll))
-        self.get_real = _SET(("fmi2GetReal", dll))
-        self.do_step = _DO(("fmi2DoStep", dll))
+        #: 2 or 3, from the model description.
+        self.fmi_version = 3 if self.md.fmiVersion.startswith("3") else 2
+        args = dict(guid=self.md.guid, unzipDirectory=self.dir,
+                    modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        if self.fmi_version == 3:
+            from fmpy.fmi3 import FMU3Slave
+
+            self.slave = FMU3Slave(**args)
+            self._log3 = make_log_message(self.messages, self.errors)
+            self.slave.instantiate(loggingOn=logging, logMessage=self._log3)
+            dll = self.slave.dll
+            self.set_real = _SET3(("fmi3SetFloat64", dll))
+            self.get_real = _SET3(("fmi3GetFloat64", dll))
+            self.do_step = _DO3(("fmi3DoStep", dll))
+        else:
+            self.slave = FMU2Slave(**args)
+            self.slave.instantiate(loggingOn=logging, callbacks=self._callbacks())
+            dll = self.slave.dll
+            self.set_real = _SET(("fmi2SetReal", dll))
+            self.get_real = _SET(("fmi2GetReal", dll))
+            self.do_step = _DO(("fmi2DoStep", dll))
         self.component = self.slave.component.value if hasattr(
             self.slave.component, "value") else self.slave.component
 
@@ -153,13 +194,18 @@ class Instance:
                 raise CosimError(f"{self.fmu.name} has no variable {name!r}")
             if self.types[name] == "String":
                 self.slave.setString([self.vr[name]], [str(value)])
+            elif self.fmi_version == 3:
+                self.slave.setFloat64([self.vr[name]], [float(value)])
             else:
                 self.slave.setReal([self.vr[name]], [float(value)])
 
     def initialize(self, start_time: float, start_values: dict) -> None:
         try:
-            self.slave.setupExperiment(startTime=start_time)
-            self.slave.enterInitializationMode()
+            if self.fmi_version == 3:
+                self.slave.enterInitializationMode(startTime=start_time)
+            else:
+                self.slave.setupExperiment(startTime=start_time)
+                self.slave.enterInitializationMode()
             self.set_start_values(start_values)
             self.slave.exitInitializationMode()
         except CosimError:
@@ -235,6 +281,12 @@ def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_
     p_c_in, p_c_out = c_in.ctypes.data, c_out.ctypes.data
     out_base, out_stride = out.ctypes.data, out.strides[0]
     in_base, in_stride = inbuf.ctypes.data, inbuf.strides[0]
+    if plant.fmi_version != controller.fmi_version:
+        raise CosimError(f"{plant.fmu.name} is an FMI {plant.fmi_version}.0 FMU and "
+                         f"{controller.fmu.name} an FMI {controller.fmi_version}.0 one")
+    if plant.fmi_version == 3:
+        return _jacobi_pair_loop3(plant, controller, n, h, start_time, out, inbuf, k_out,
+                                  kc_out, s_in, s_out, c_in, c_out)
     if s_get(sc, p_s_out, k_out, out_base) | c_get(cc, p_c_out, kc_out, in_base):
         raise CosimError("could not read the initial outputs")
     wall = _time.perf_counter()
@@ -248,6 +300,41 @@ def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_
                 | s_do(sc, t, h, 1) | c_do(cc, t, h, 1)
                 | s_get(sc, p_s_out, k_out, a_out + out_stride)
                 | c_get(cc, p_c_out, kc_out, a_in + in_stride)):
+            _fail(plant, controller, t)
+    return out, inbuf, _time.perf_counter() - wall
+
+
+def _jacobi_pair_loop3(plant, controller, n, h, start_time, out, inbuf, k_out, kc_out, s_in,
+                       s_out, c_in, c_out):
+    """The loop of :func:`jacobi_pair_loop` with FMI 3.0's calls (same order, same data)."""
+    k_in, kc_in = len(s_in), len(c_in)
+    s_set, s_do, s_get, sc = plant.set_real, plant.do_step, plant.get_real, plant.component
+    c_set, c_do, c_get, cc = (controller.set_real, controller.do_step, controller.get_real,
+                              controller.component)
+    p_s_in, p_s_out = s_in.ctypes.data, s_out.ctypes.data
+    p_c_in, p_c_out = c_in.ctypes.data, c_out.ctypes.data
+    out_base, out_stride = out.ctypes.data, out.strides[0]
+    in_base, in_stride = inbuf.ctypes.data, inbuf.strides[0]
+    # fmi3DoStep's outputs: event handling needed, terminate, early return
+    # (three fmi3Boolean) and the last successful time; none is used by a
+    # fixed-step Jacobi master of FMUs without events, but they must exist.
+    flags = np.zeros(4, dtype=np.uint8)
+    last = np.zeros(1)
+    p_ev, p_term, p_early = (flags.ctypes.data + i for i in range(3))
+    p_last = last.ctypes.data
+    if (s_get(sc, p_s_out, k_out, out_base, k_out)
+            | c_get(cc, p_c_out, kc_out, in_base, kc_out)):
+        raise CosimError("could not read the initial outputs")
+    wall = _time.perf_counter()
+    for j in range(n):
+        t = start_time + j * h
+        a_out = out_base + j * out_stride
+        a_in = in_base + j * in_stride
+        if (s_set(sc, p_s_in, k_in, a_in, k_in) | c_set(cc, p_c_in, kc_in, a_out, kc_in)
+                | s_do(sc, t, h, True, p_ev, p_term, p_early, p_last)
+                | c_do(cc, t, h, True, p_ev, p_term, p_early, p_last)
+                | s_get(sc, p_s_out, k_out, a_out + out_stride, k_out)
+                | c_get(cc, p_c_out, kc_out, a_in + in_stride, kc_out)):
             _fail(plant, controller, t)
     return out, inbuf, _time.perf_counter() - wall
 

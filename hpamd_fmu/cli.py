@@ -62,6 +62,10 @@ def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
                    help="native: C FMUs that run in any FMI tool (default; with --fmus, "
                         "the kind of the FMUs found); python: pythonfmu FMUs, which need "
                         "Python in the host")
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=None,
+                   help="FMI 2.0 (default; with --fmus, the version of the FMUs found) or "
+                        "3.0 (--kind python with 3: the pythonfmu3 controller and the "
+                        "native structure)")
     p.add_argument("--force-limit", type=float, default=None,
                    help=f"actuator saturation in N (default {DEFAULT_FORCE_LIMIT:g}, the "
                         "MTS 244.11's 1.5 t; inf for none)")
@@ -103,7 +107,7 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
                            force_limit=fs.force_limit, command_gains=fs.command_gains,
                            end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
                            structure_model=fs.loop.evaluated.model, kind=args.kind or "native",
-                           platforms=platforms)
+                           platforms=platforms, fmi_version=args.fmi_version or 2)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
     for note in built.notes:
@@ -116,7 +120,8 @@ def _build(args: argparse.Namespace) -> int:
     fs = _fmu_setup(args, design)
     built = _build_for(args, design, args.out, fs)
     doc = {"controller": str(built.controller), "structure": str(built.structure),
-           "kind": built.kind, "gain": list(built.gain), "sample_period": built.sample_period,
+           "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
+           "sample_period": built.sample_period,
            "delay": built.delay, "communication_step": built.communication_step,
            # JSON has no inf: null is "no force limit".
            "force_limit": built.force_limit if math.isfinite(built.force_limit) else None,
@@ -126,7 +131,8 @@ def _build(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
     else:
-        print(f"wrote {built.controller} and {built.structure} ({built.kind})\n"
+        print(f"wrote {built.controller} and {built.structure} ({built.kind}, "
+              f"FMI {built.fmi_version}.0)\n"
               f"gain G = [{built.gain[0]:.6g}, {built.gain[1]:.6g}] N·s/m, "
               f"Δt = {built.sample_period:g} s, τ = {built.delay:g} s, "
               f"h = {built.communication_step:g} s, limit {built.force_limit:g} N")
@@ -171,9 +177,34 @@ def _fmu_kind(path) -> str:
     return "python" if md.coSimulation.needsExecutionTool else "native"
 
 
-def _check_kind_matches(ctrl, struct, kind: str | None) -> str:
-    """The kind of both FMUs (one kind; the requested one if ``kind`` is given)."""
+def _fmu_version(path) -> int:
+    from fmpy import read_model_description
+
+    return 3 if read_model_description(str(path)).fmiVersion.startswith("3") else 2
+
+
+def _check_version_matches(ctrl, struct, fmi_version: int | None) -> int:
+    """The FMI version of both FMUs (one version; the requested one if given)."""
+    found = {path: _fmu_version(path) for path in (ctrl, struct)}
+    if found[ctrl] != found[struct]:
+        raise CLIError(f"{ctrl} is an FMI {found[ctrl]}.0 FMU and {struct} an FMI "
+                       f"{found[struct]}.0 one; build both with the same --fmi-version")
+    have = found[ctrl]
+    if fmi_version is not None and have != fmi_version:
+        raise CLIError(f"{ctrl} is an FMI {have}.0 FMU; give --fmi-version {have} or build "
+                       f"FMI {fmi_version}.0 FMUs with 'hpamd fmu build --fmi-version "
+                       f"{fmi_version}'")
+    return have
+
+
+def _check_kind_matches(ctrl, struct, kind: str | None, fmi_version: int = 2) -> str:
+    """The kind of both FMUs (one kind; the requested one if ``kind`` is given).
+
+    FMI 3.0: the controller's kind (the python kind's structure is native).
+    """
     found = {path: _fmu_kind(path) for path in (ctrl, struct)}
+    if fmi_version == 3 and found[struct] == "native":
+        found[struct] = found[ctrl]
     kinds = set(found.values())
     if len(kinds) > 1:
         raise CLIError(f"{ctrl} is a {found[ctrl]} FMU and {struct} a {found[struct]} one; "
@@ -225,7 +256,7 @@ def _cosim(args: argparse.Namespace) -> int:
             from .native import host_platform
 
             # Only this machine's binary is needed to run here.
-            host = host_platform()
+            host = host_platform(args.fmi_version or 2)
             built = _build_for(args, design, tmp, fs, None if host is None else [host])
             ctrl, struct = built.controller, built.structure
         else:
@@ -236,7 +267,8 @@ def _cosim(args: argparse.Namespace) -> int:
                     raise CLIError(f"{path} not found (build it with 'hpamd fmu build "
                                    f"--out {args.fmus}')")
             _check_structure_matches(struct, design, fs)
-            args.kind = _check_kind_matches(ctrl, struct, args.kind)
+            args.fmi_version = _check_version_matches(ctrl, struct, args.fmi_version)
+            args.kind = _check_kind_matches(ctrl, struct, args.kind, args.fmi_version)
         try:
             result = run_host(args.host, ctrl, struct, ground, args.step, args.scheme, values)
         except CosimError as exc:
@@ -251,7 +283,9 @@ def _cosim(args: argparse.Namespace) -> int:
     rel = {k: abs(result.metrics[k] - v) / abs(v) if v else abs(result.metrics[k])
            for k, v in reference.items()}
     args.kind = args.kind or "native"
-    doc = {"host": args.host, "kind": args.kind, "scheme": args.scheme,
+    args.fmi_version = args.fmi_version or 2
+    doc = {"host": args.host, "kind": args.kind, "fmi_version": args.fmi_version,
+           "scheme": args.scheme,
            "record": record.name,
            "duration_s": float(ground.size * args.step), "step": args.step,
            "dt": design.dt, "delay": args.delay, **loop_info,
@@ -264,7 +298,8 @@ def _cosim(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
     else:
-        print(f"{args.host} ({args.scheme}, {args.kind} FMUs), {record.name}, "
+        print(f"{args.host} ({args.scheme}, {args.kind} FMI {args.fmi_version}.0 FMUs), "
+              f"{record.name}, "
               f"{doc['duration_s']:g} s, "
               f"h = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
               f"(effective {loop_info['effective_delay']:g} s)")

@@ -68,3 +68,57 @@ class Slave:
         except Exception:  # noqa: BLE001 - an instance in error cannot terminate
             pass
         self.fmu.freeInstance()
+
+
+_BUILT3 = {}
+
+
+def built_fmus3(tmp_path_factory, kind: str = "native"):
+    """The FMI 3.0 pair of ``kind`` built once per session (every platform)."""
+    if kind not in _BUILT3:
+        _BUILT3[kind] = build_fmus(design(), tmp_path_factory.mktemp(f"fmus3_{kind}"),
+                                   kind=kind, fmi_version=3)
+    return _BUILT3[kind]
+
+
+class Slave3:
+    """An FMU3Slave with name-based get/set, its log kept (errors apart), freed on close."""
+
+    def __init__(self, fmu: Path, name: str = "instance", **instantiate):
+        from fmpy.fmi3 import FMU3Slave
+
+        from hpamd_fmu.hosts.fmpy_master import make_log_message
+
+        self.md = read_model_description(str(fmu))
+        self.dir = extracted(fmu)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.log: list[str] = []
+        self.errors: list[str] = []
+        self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate(loggingOn=True,
+                             logMessage=make_log_message(self.log, self.errors),
+                             **instantiate)
+
+    def init(self, **values):
+        self.fmu.enterInitializationMode(startTime=0.0)
+        self.set(**values)
+        self.fmu.exitInitializationMode()
+
+    def set(self, **values):
+        for k, v in values.items():
+            if isinstance(v, str):
+                self.fmu.setString([self.vr[k]], [v])
+            else:
+                self.fmu.setFloat64([self.vr[k]], [float(v)])
+
+    def get(self, *names) -> np.ndarray:
+        return np.array(self.fmu.getFloat64([self.vr[n] for n in names]))
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:  # noqa: BLE001 - an instance in error cannot terminate
+            pass
+        self.fmu.freeInstance()

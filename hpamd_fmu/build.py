@@ -280,11 +280,11 @@ def _pythonfmu3_files(model: str, script, resource: str, options: dict) -> dict[
         path = tmp / f"{script_name}.py"
         path.write_text(source, encoding="utf-8")
         (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
-        raw = tmp / "raw.fmu"
+        raw = tmp / "raw"  # pythonfmu3 writes <modelIdentifier>.fmu into this folder
         saved_path = list(sys.path)
         try:
-            Fmu3Builder.build_FMU(path, dest=raw, project_files=[tmp / RESOURCE_FILE],
-                                  **options)
+            raw = Path(Fmu3Builder.build_FMU(path, dest=raw,
+                                             project_files=[tmp / RESOURCE_FILE], **options))
         finally:
             # As for pythonfmu: leave no trace of the script in this process.
             sys.path[:] = saved_path

@@ -131,8 +131,8 @@ def _build(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
     else:
-        print(f"wrote {built.controller} and {built.structure} ({built.kind}, "
-              f"FMI {built.fmi_version}.0)\n"
+        print(f"wrote {built.controller} and {built.structure} ({built.kind}), "
+              f"FMI {built.fmi_version}.0\n"
               f"gain G = [{built.gain[0]:.6g}, {built.gain[1]:.6g}] N·s/m, "
               f"Δt = {built.sample_period:g} s, τ = {built.delay:g} s, "
               f"h = {built.communication_step:g} s, limit {built.force_limit:g} N")

@@ -59,6 +59,14 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
     reason = libcosim_available()
     if reason:
         raise CosimError(reason)
+    from fmpy import read_model_description
+
+    for fmu in (controller_fmu, structure_fmu):
+        # libcosim loads FMI 1.0 and 2.0 FMUs only; an FMI 3.0 FMU crashes
+        # libcosimpy 0.0.6's process (measured: SIGSEGV), so refuse it here.
+        if read_model_description(str(fmu)).fmiVersion.startswith("3"):
+            raise CosimError(f"{fmu} is an FMI 3.0 FMU: libcosim runs FMI 1.0 and 2.0 FMUs "
+                             "only (use --host fmpy, container or ecos)")
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator

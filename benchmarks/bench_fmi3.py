@@ -1,4 +1,4 @@
-"""FMI 3.0 against FMI 2.0: cost per coupled step in the same run (``python benchmarks/bench_fmi3.py``).
+"""FMI 3.0 against FMI 2.0: cost per coupled step, same run (`python benchmarks/bench_fmi3.py`).
 
 Pairs, built here from the same design (α = 4, Δt = 10 ms, h = 1 ms):
 

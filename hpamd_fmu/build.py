@@ -49,17 +49,14 @@ from control_design.gain import GainDesign
 from . import controller as _controller_template
 from . import structure as _structure_template
 from .model_description import model_description
-from .model_description3 import model_description_fmi3, time_value_reference
+from .model_description3 import model_description_fmi3
 from .resource import RESOURCE_FILE, format_parameter_file
 from .variables import COMMAND_GAINS, CONTROLLER_PARAMETERS, variables_of
-
-#: FMI versions of the FMUs: 2 (the default) and 3.
-FMI_VERSIONS = (2, 3)
 
 __all__ = ["BuiltFMUs", "build_fmus", "build_controller_fmu", "build_structure_fmu",
            "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP", "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS",
            "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError", "structure_data",
-           "structure_resource", "check_structure_plant", "stable_guid", "FMI_VERSIONS"]
+           "structure_resource", "check_structure_plant", "stable_guid"]
 
 CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
@@ -114,13 +111,14 @@ def _content_hash(*parts: str) -> str:
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:12]
 
 
-def _check_kind(kind: str) -> None:
+def _check_kind(kind: str, fmi_version: int = 2) -> None:
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
 
 
-def _documentation(model: str, kind: str, starts: dict, step: float,
-                   fmi_version: int = 2) -> str:
+def _documentation(model: str, kind: str, starts: dict, step: float, fmi_version=2) -> str:
     rows = []
     for v in variables_of(model):
         start = starts.get(v.name, "0" if v.causality == "input" else "")
@@ -203,7 +201,6 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         code = "".join(f"{k}\0{v}" for k, v in sorted(sources.items()))
     else:
         code = python_script[1]
-    # FMI 2.0 GUIDs are those of the inputs alone (unchanged by FMI 3.0's arrival).
     guid = stable_guid(model, kind, body, code, *(("fmi3",) if fmi_version == 3 else ()))
     resource = format_parameter_file(model, resource_entries, guid=guid)
     files: dict[str, bytes] = {f"resources/{RESOURCE_FILE}": resource.encode(),
@@ -223,17 +220,18 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         for folder, path in compiled.binaries.items():
             files[f"binaries/{folder}/{path.name.split('.')[0]}{path.suffix}"] = (
                 path.read_bytes())
-        if fmi_version == 3:
-            files["modelDescription.xml"] = model_description_fmi3(
-                model, kind="native", guid=guid, starts=starts, step=step)
-        else:
-            files["modelDescription.xml"] = model_description(
-                model, kind="native", guid=guid, starts=starts, step=step,
-                source_files=c_files)
+        describe, extra = ((model_description_fmi3, {}) if fmi_version == 3 else
+                           (model_description, {"source_files": c_files}))
+        files["modelDescription.xml"] = describe(model, kind="native", guid=guid,
+                                                 starts=starts, step=step, **extra)
     elif fmi_version == 3:
-        raw = _pythonfmu3_files(model, python_script, resource, python_options or {})
+        from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
+
+        raw = pythonfmu3_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
-        _check_pythonfmu3_variables(model, raw["modelDescription.xml"])
+        problems = pythonfmu3_variable_problems(model, raw["modelDescription.xml"])
+        if problems:
+            raise BuildError("; ".join(problems))
         files["modelDescription.xml"] = model_description_fmi3(
             model, kind="python", guid=guid, starts=starts, step=step)
     else:
@@ -268,43 +266,6 @@ def _pythonfmu_files(model: str, script, resource: str, options: dict) -> dict[s
         with zipfile.ZipFile(raw) as z:
             return {item.filename: z.read(item.filename) for item in z.infolist()
                     if not item.is_dir()}
-
-
-def _pythonfmu3_files(model: str, script, resource: str, options: dict) -> dict[str, bytes]:
-    """The files pythonfmu3 writes for ``script`` (its model description is replaced)."""
-    from pythonfmu3 import FmuBuilder as Fmu3Builder
-
-    script_name, source = script
-    with tempfile.TemporaryDirectory(prefix="hpamd_fmu3_build_") as tmp:
-        tmp = Path(tmp)
-        path = tmp / f"{script_name}.py"
-        path.write_text(source, encoding="utf-8")
-        (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
-        raw = tmp / "raw"  # pythonfmu3 writes <modelIdentifier>.fmu into this folder
-        saved_path = list(sys.path)
-        try:
-            raw = Path(Fmu3Builder.build_FMU(path, dest=raw,
-                                             project_files=[tmp / RESOURCE_FILE], **options))
-        finally:
-            # As for pythonfmu: leave no trace of the script in this process.
-            sys.path[:] = saved_path
-            sys.modules.pop(script_name, None)
-        with zipfile.ZipFile(raw) as z:
-            return {item.filename: z.read(item.filename) for item in z.infolist()
-                    if not item.is_dir()}
-
-
-def _check_pythonfmu3_variables(model: str, xml: bytes) -> None:
-    """pythonfmu3 registered the variables of :mod:`hpamd_fmu.variables`, then ``time``."""
-    root = ET.fromstring(xml)
-    mv = root.find("ModelVariables")
-    got = [(sv.get("name"), int(sv.get("valueReference")), sv.get("causality"))
-           for sv in mv]
-    want = [(v.name, v.value_reference, v.causality) for v in variables_of(model)]
-    want.append(("time", time_value_reference(model), "independent"))
-    if got != want:
-        raise BuildError(f"{model}: the pythonfmu3 script's variables differ from "
-                         f"hpamd_fmu.variables: {got} != {want}")
 
 
 def _check_pythonfmu_variables(model: str, xml: bytes) -> None:
@@ -351,15 +312,10 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
                        fmi_version=fmi_version)[0]
 
 
-def _check_fmi_version(fmi_version) -> None:
-    if fmi_version not in FMI_VERSIONS:
-        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
-
 
 def _controller(out, gain, *, sample_period, delay, communication_step, force_limit,
                 command_gains, kind, platforms, fmi_version=2):
-    _check_kind(kind)
-    _check_fmi_version(fmi_version)
+    _check_kind(kind, fmi_version)
     g = [float(x) for x in np.ravel(gain)]
     if len(g) != 2:
         raise ValueError(f"gain must have 2 entries (roof, AMD velocity), got {len(g)}")
@@ -462,8 +418,7 @@ def build_structure_fmu(out, model, *, communication_step: float = DEFAULT_STEP,
 
 def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind, platforms,
                fmi_version=2):
-    _check_kind(kind)
-    _check_fmi_version(fmi_version)
+    _check_kind(kind, fmi_version)
     if kind == "python" and fmi_version == 3:
         raise ValueError("FMI 3.0 structure FMUs are native only (the python kind of FMI "
                          "3.0 is the controller): build it with kind='native'")
@@ -509,9 +464,7 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
     platforms : sequence of str, optional
         Native kind: the binary folders to build (default all).
     fmi_version : {2, 3}
-        FMI 2.0 or 3.0.  FMI 3.0 with ``kind="python"``: the pythonfmu3
-        controller with the native FMI 3.0 structure (pythonfmu3 writes no
-        structure here).
+        FMI 2.0 or 3.0 (with ``kind="python"``: the pythonfmu3 controller, native structure).
 
     Returns
     -------

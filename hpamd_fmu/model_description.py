@@ -23,7 +23,7 @@ from xml.etree import ElementTree as ET
 
 from .variables import variables_of
 
-__all__ = ["model_description", "BASE_UNITS", "DESCRIPTIONS", "AUTHOR", "COPYRIGHT",
+__all__ = ["model_description", "xml_double", "BASE_UNITS", "DESCRIPTIONS", "AUTHOR", "COPYRIGHT",
            "LICENSE", "toolbox_version"]
 
 AUTHOR = "HP-AMD toolbox developers"
@@ -60,7 +60,7 @@ def toolbox_version() -> str:
         return "0+unknown"
 
 
-def _xml_double(value) -> str:
+def xml_double(value) -> str:
     """``repr`` (17 digits, exact) in xs:double's spelling: ``INF``, not ``inf``."""
     value = float(value)
     if math.isinf(value):
@@ -120,7 +120,7 @@ def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, 
     cats = ET.SubElement(root, "LogCategories")
     for name, text in _LOG_CATEGORIES:
         ET.SubElement(cats, "Category", name=name, description=text)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=_xml_double(step))
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=xml_double(step))
     mv = ET.SubElement(root, "ModelVariables")
     outputs = []
     for index, v in enumerate(variables, 1):
@@ -134,7 +134,7 @@ def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, 
         elif v.causality == "parameter":
             value = starts[v.name]
             if v.type == "Real":
-                attrs["start"] = _xml_double(value)
+                attrs["start"] = xml_double(value)
             elif v.type == "Boolean":
                 attrs["start"] = "true" if value else "false"
             else:

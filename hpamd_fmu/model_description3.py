@@ -34,8 +34,8 @@ from .model_description import (
     COPYRIGHT,
     DESCRIPTIONS,
     LICENSE,
-    _xml_double,
     toolbox_version,
+    xml_double,
 )
 from .variables import variables_of
 
@@ -99,11 +99,11 @@ def model_description_fmi3(model: str, *, kind: str, guid: str, starts: Mapping[
         ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in BASE_UNITS[name].items()})
         if name in DISPLAY_UNITS:
             display, factor = DISPLAY_UNITS[name]
-            ET.SubElement(unit, "DisplayUnit", name=display, factor=_xml_double(factor))
+            ET.SubElement(unit, "DisplayUnit", name=display, factor=xml_double(factor))
     cats = ET.SubElement(root, "LogCategories")
     for name, text in _LOG_CATEGORIES:
         ET.SubElement(cats, "Category", name=name, description=text)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=_xml_double(step))
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=xml_double(step))
     mv = ET.SubElement(root, "ModelVariables")
     outputs = []
     for v in variables:
@@ -118,7 +118,7 @@ def model_description_fmi3(model: str, *, kind: str, guid: str, starts: Mapping[
         else:
             outputs.append(v.value_reference)
         if start is not None and v.type == "Real":
-            attrs["start"] = _xml_double(start)
+            attrs["start"] = xml_double(start)
         elif start is not None and v.type == "Boolean":
             attrs["start"] = "true" if start else "false"
         if v.unit:

@@ -1,0 +1,62 @@
+"""The pythonfmu3 step of an FMI 3.0 python-kind build (:mod:`hpamd_fmu.build`).
+
+pythonfmu3 packs the controller script (:mod:`hpamd_fmu.controller3`) with
+its C++ wrapper; the build keeps its files but replaces its model description
+with the toolbox's (:func:`hpamd_fmu.model_description3.model_description_fmi3`),
+after checking that the script registered the same variables.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from .model_description3 import time_value_reference
+from .resource import RESOURCE_FILE
+from .variables import variables_of
+
+__all__ = ["pythonfmu3_files", "pythonfmu3_variable_problems"]
+
+
+def pythonfmu3_files(script, resource: str, options: dict) -> dict[str, bytes]:
+    """Name -> bytes of the FMU pythonfmu3 writes for ``script`` = (module name, source).
+
+    ``resource`` is the parameter file's text, shipped as a project file;
+    ``options`` go to pythonfmu3's ``FmuBuilder.build_FMU``.
+    """
+    from pythonfmu3 import FmuBuilder
+
+    script_name, source = script
+    with tempfile.TemporaryDirectory(prefix="hpamd_fmu3_build_") as tmp:
+        tmp = Path(tmp)
+        path = tmp / f"{script_name}.py"
+        path.write_text(source, encoding="utf-8")
+        (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
+        saved_path = list(sys.path)
+        try:
+            # pythonfmu3 writes <modelIdentifier>.fmu into the folder `dest`.
+            raw = Path(FmuBuilder.build_FMU(path, dest=tmp / "raw",
+                                            project_files=[tmp / RESOURCE_FILE], **options))
+        finally:
+            # As for pythonfmu: leave no trace of the script in this process.
+            sys.path[:] = saved_path
+            sys.modules.pop(script_name, None)
+        with zipfile.ZipFile(raw) as z:
+            return {item.filename: z.read(item.filename) for item in z.infolist()
+                    if not item.is_dir()}
+
+
+def pythonfmu3_variable_problems(model: str, xml: bytes) -> list[str]:
+    """Problems (empty: none) if pythonfmu3's description does not list the
+    variables of :mod:`hpamd_fmu.variables` in order, then ``time``."""
+    mv = ET.fromstring(xml).find("ModelVariables")
+    got = [(v.get("name"), int(v.get("valueReference")), v.get("causality")) for v in mv]
+    want = [(v.name, v.value_reference, v.causality) for v in variables_of(model)]
+    want.append(("time", time_value_reference(model), "independent"))
+    if got != want:
+        return [f"{model}: the pythonfmu3 script's variables differ from "
+                f"hpamd_fmu.variables: {got} != {want}"]
+    return []

@@ -170,3 +170,16 @@ def test_binaries_are_of_their_platform_and_export_every_fmi3_function(fmus, mod
         magic, cpu = struct.unpack_from("<Ii", image, 0)
         assert magic == 0xFEEDFACF and cpu == cputype  # thin 64-bit Mach-O
         assert all(b"_" + f.encode() + b"\0" in image for f in functions)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_tool_run_with_its_defaults_runs_to_the_end(fmus, model):
+    # fmpy's simulate_fmu with no options: the DefaultExperiment's step,
+    # fmpy's default stop time (1 s), FMI 3.0 co-simulation.
+    from fmpy import simulate_fmu
+
+    fmu = getattr(fmus, model)
+    result = simulate_fmu(str(fmu))
+    step = float(read_model_description(str(fmu)).defaultExperiment.stepSize)
+    assert result["time"][-1] == pytest.approx(1.0, abs=1e-9)
+    assert len(result) == round(1.0 / step) + 1

@@ -35,23 +35,29 @@ from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS, r_si_to_paper
 from .gain import GainDesign
 from .lifted import UNSTABLE_RADIUS, lifted_recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
+from .metrics import peak_metrics, peak_metrics_of_batch, reductions
 from .model import HPAMDModel
-from .records import GroundMotion, resample
+from .records import GroundMotion, resample, scale_time
 from .validation import (
     check_choice,
     check_positive,
 )
 
-__all__ = ["Response", "BatchResponse", "simulate",
+__all__ = ["response_metrics", "batch_metrics", "Response", "BatchResponse", "simulate",
            "simulate_batch", "prepare_record"]
 
 
 
 
-def prepare_record(record: GroundMotion, dt: float) -> GroundMotion:
-    """The record at the controller's Δt (linear interpolation if needed)."""
+def prepare_record(record: GroundMotion, dt: float, time_scale: float = 1.0) -> GroundMotion:
+    """The record, its time axis times ``time_scale``, at the controller's Δt.
+
+    Linear interpolation only if the (scaled) step differs from ``dt``: when
+    ``time_scale · record.dt == dt`` the controller sees the record's samples.
+    """
     if not isinstance(record, GroundMotion):
         raise ValueError("record must be a GroundMotion (see control_design.records)")
+    record = scale_time(record, time_scale)
     dt = check_positive("dt", dt)
     if abs(record.dt - dt) <= 1e-9 * dt:
         return record
@@ -222,6 +228,7 @@ def simulate(
     evaluation: str = DEFAULT_EVALUATION,
     model: HPAMDModel | None = None,
     dt: float | None = None,
+    time_scale: float = 1.0,
 ) -> Response:
     """Earthquake response of one design (or of the uncontrolled structure).
 
@@ -238,6 +245,9 @@ def simulate(
         For ``design=None``.
     dt : float, optional
         For ``design=None``; default 0.01 s.
+    time_scale : float
+        Multiply the record's time axis by this factor first, accelerations
+        unchanged (:func:`~control_design.records.scale_time`); default 1.
 
     Returns
     -------
@@ -249,7 +259,8 @@ def simulate(
         If the closed loop is unstable (spectral radius above
         :data:`UNSTABLE_RADIUS`): for instance the zoh evaluation of a small R.
     """
-    batch = simulate_batch([design], record, evaluation, model=model, dt=dt)
+    batch = simulate_batch([design], record, evaluation, model=model, dt=dt,
+                           time_scale=time_scale)
     if not batch.stable[0]:
         raise ValueError(f"the {evaluation} closed loop is unstable (spectral radius "
                          f"{batch.spectral_radius[0]:.6f} > 1): increase R or reduce dt")
@@ -262,6 +273,7 @@ def simulate_batch(
     evaluation: str = DEFAULT_EVALUATION,
     model: HPAMDModel | None = None,
     dt: float | None = None,
+    time_scale: float = 1.0,
 ) -> BatchResponse:
     """Earthquake responses of many designs at once.
 
@@ -269,8 +281,9 @@ def simulate_batch(
     ``None`` entries are the uncontrolled structure of ``model``.  Unstable
     closed loops are not an error here: their histories are NaN and
     ``stable`` is False.  Memory is ``N x T x 12`` floats (300 MB for 1,000
-    El Centro responses); :func:`control_design.metrics.batch_metrics` works
-    in chunks instead.
+    El Centro responses); :func:`control_design.response.batch_metrics` works
+    in chunks instead.  ``time_scale`` multiplies the record's time axis
+    first, as in :func:`simulate`.
 
     Returns
     -------
@@ -286,7 +299,7 @@ def simulate_batch(
     if len(periods) > 1:
         raise ValueError(f"designs must share one sampling period, got {sorted(periods)}")
     step = periods.pop() if periods else DEFAULT_SAMPLING_PERIOD
-    rec = prepare_record(record, step)
+    rec = prepare_record(record, step, time_scale)
     mats = [recursion_matrices(d, evaluation, model=model, dt=step) for d in designs]
     A = np.stack([m[0] for m in mats])
     F1 = np.stack([m[1] for m in mats])
@@ -305,3 +318,72 @@ def simulate_batch(
     return BatchResponse(designs=designs, models=models, evaluation=evaluation,
                          record=rec, states=states, force=force, stable=stable,
                          spectral_radius=radius)
+
+
+def response_metrics(resp: Response, uncontrolled: Response | None = None) -> dict:
+    """Metrics of a response, of the uncontrolled structure, and reductions.
+
+    Parameters
+    ----------
+    resp : Response
+        A controlled response.
+    uncontrolled : Response, optional
+        The uncontrolled structure under the same record (computed if
+        omitted).
+
+    Returns
+    -------
+    dict
+        ``{"controlled": {...}, "uncontrolled": {...}, "reduction": {...}}``
+        with the keys :data:`PEAK_KEYS` in each.
+    """
+    if uncontrolled is None:
+        uncontrolled = simulate(None, resp.record, resp.evaluation, model=resp.model,
+                                dt=resp.dt)
+    ours, bare = peak_metrics(resp), peak_metrics(uncontrolled)
+    return {"controlled": ours, "uncontrolled": bare, "reduction": reductions(ours, bare)}
+
+
+def batch_metrics(
+    designs: Sequence,
+    record: GroundMotion,
+    evaluation: str = DEFAULT_EVALUATION,
+    chunk_size: int = 64,
+    progress=None,
+    time_scale: float = 1.0,
+) -> list[dict]:
+    """:func:`peak_metrics` of many designs, simulated in chunks.
+
+    Parameters
+    ----------
+    designs : sequence of GainDesign
+        Sharing one sampling period.
+    record : GroundMotion
+    evaluation : {"foh", "zoh"}
+    chunk_size : int
+        Designs simulated at once (memory ``chunk_size x T x 12`` floats).
+    progress : callable, optional
+        Called with the number of designs done after each chunk (e.g. a
+        ``tqdm`` bar's ``update``).
+    time_scale : float
+        Multiply the record's time axis by this factor first (default 1).
+
+    Returns
+    -------
+    list of dict
+        Keys :data:`PEAK_KEYS` and ``"stable"``; the metrics of an unstable
+        closed loop are NaN.
+    """
+    designs = list(designs)
+    if int(chunk_size) != chunk_size or chunk_size < 1:
+        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    record = scale_time(record, time_scale)
+    if designs and designs[0] is not None:
+        record = prepare_record(record, designs[0].dt)
+    out: list[dict] = []
+    for start in range(0, len(designs), int(chunk_size)):
+        chunk = designs[start:start + int(chunk_size)]
+        out.extend(peak_metrics_of_batch(simulate_batch(chunk, record, evaluation)))
+        if progress is not None:
+            progress(len(chunk))
+    return out

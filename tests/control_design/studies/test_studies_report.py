@@ -7,12 +7,11 @@ import pytest
 from matplotlib.figure import Figure
 
 import control_design as cd
-from control_design.metrics import response_metrics
 from control_design.plotting.paper import figure4, figure5, figure6, figure8, figure10
 from control_design.records import GroundMotion, load_record, resample
 from control_design.report import document
 from control_design.report.html import markdown_to_html
-from control_design.response import simulate
+from control_design.response import response_metrics, simulate
 from control_design.studies.efficiency import (
     FIGURE4_CONFIGS,
     Configuration,
@@ -155,8 +154,24 @@ def test_reproduce_writes_everything(tmp_path):
     assert {"delay_sweep.csv", "limits_cases.csv", "drift.csv", "centring_modes.csv",
             "alpha_study.csv", "robustness.csv", "baselines_efficiency.csv",
             "baselines_elcentro.csv"} <= names
+    # The time-scale evidence: readings, the time-factor figure, SRI and Table II data.
+    assert {"readings.csv", "time_factor_sweep.csv", "sri_variants.csv",
+            "table2_readings.csv"} <= names
+    assert (out / "figures" / "time_factor.png").stat().st_size > 10_000
     text = (out / "REPRODUCTION.md").read_text(encoding="utf-8")
     assert "**Conclusion.**" in text and "](figures/alpha_study.png)" in text
+    # Each verdict of the list follows from readings.csv and its tolerance.
+    import csv
+    rows = [r for r in csv.DictReader((out / "readings.csv").open(encoding="utf-8"))
+            if r["reading"] == "time scale 0.5"]
+    assert len(rows) == 14
+    for r in rows:
+        ok = abs(float(r["deviation"])) <= float(r["tolerance"])
+        assert r["reproduced"] == str(ok)
+    listed = [line for line in text.splitlines()
+              if line.startswith(("* **reproduced**: α", "* **not reproduced**: α"))]
+    assert [line.startswith("* **reproduced**") for line in listed] == [
+        r["reproduced"] == "True" for r in rows]
     for paper_value in ("70 %", "73 %", "89 %", "2.59", "799", "808", "410", "20 %", "60 %"):
         assert paper_value in text
     doc = docs.read_text(encoding="utf-8")

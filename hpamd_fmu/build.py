@@ -125,8 +125,8 @@ def _documentation(model: str, kind: str, starts: dict, step: float, fmi_version
         rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
             v.name, v.causality, v.variability, v.unit or "", start, v.description))
             + "</tr>")
-    fmi = f"FMI {fmi_version}.0"
-    status = f"fmi{fmi_version}"
+    fmi, status = f"FMI {fmi_version}.0", f"fmi{fmi_version}"
+    refusal = f"refused steps are {status}{'Error' if fmi_version == 3 else 'Discard'}"
     runs = (f"any {fmi} co-simulation host: no Python needed (C, libc and libm only)"
             if kind == "native" else
             "a host with Python: pythonfmu FMUs run inside the host's Python interpreter")
@@ -152,8 +152,8 @@ t<sub>k</sub> acts from the first communication point at least max(h, delay) lat
 <p>Bad parameters are refused at {status}ExitInitializationMode with {status}Error and a logged
 message naming each; a fixed parameter set after initialisation, a bad tunable value
 (kept at its last good value), a non-finite input, an unknown value reference and a
-corrupt or foreign serialized state are {status}Error with a message (the pythonfmu kind logs
-the same messages but can only return {status}Discard from doStep).  The force is always
+corrupt or foreign serialized state are {status}Error with a message (the python kind logs
+the same messages; its setters return OK, {refusal}).  The force is always
 finite and within &plusmn;force_limit.</p>
 <h2>Variables</h2>
 <table border="1"><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th>

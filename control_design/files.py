@@ -1,4 +1,15 @@
-"""Output files written completely or not at all."""
+"""Output files written completely or not at all, by one writer at a time.
+
+A file is written to a temporary name beside it and renamed over it
+(:func:`atomic_file`); a set of files that belong together, such as the
+controller and structure FMUs, is renamed into place only when all of them
+are complete (:func:`atomic_files`); a folder is built beside the old one and
+swapped in (:func:`atomic_directory`).  Concurrent writers of one output take
+its lock (:func:`output_lock`): the second is refused at once, before it does
+any work, with an error naming the output, so that two runs never leave a
+mixed result or each other's temporary folders.  Whoever holds the lock may
+remove the temporaries a killed writer left (:func:`remove_stale_temporaries`).
+"""
 
 from __future__ import annotations
 
@@ -6,10 +17,20 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-__all__ = ["atomic_file", "atomic_write_text", "atomic_directory"]
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: an exclusive lock file instead
+    fcntl = None
+
+__all__ = ["atomic_file", "atomic_write_text", "atomic_directory", "atomic_files",
+           "output_lock", "OutputBusyError", "remove_stale_temporaries"]
+
+
+class OutputBusyError(OSError):
+    """Another process is writing the same output."""
 
 
 def _umask() -> int:
@@ -48,16 +69,128 @@ def atomic_write_text(path, text: str) -> Path:
 
 
 @contextlib.contextmanager
+def atomic_files(paths: Sequence) -> Iterator[list[Path]]:
+    """Yield temporary paths for ``paths``; rename them all into place on success.
+
+    On an exception every temporary is removed and no file of ``paths`` is
+    touched, so the set is replaced as one unit (both FMUs of a pair or
+    neither).  Hold :func:`output_lock` of their folder to keep a concurrent
+    writer from interleaving its renames with these.
+    """
+    paths = [Path(p) for p in paths]
+    tmps: list[Path] = []
+    try:
+        for path in paths:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            os.close(fd)
+            tmps.append(Path(tmp))
+            os.chmod(tmp, 0o666 & ~_umask())
+        yield list(tmps)
+        for tmp, path in zip(tmps, paths, strict=True):
+            os.replace(tmp, path)
+    except BaseException:
+        for tmp in tmps:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise
+
+
+def _lock_path(out: Path) -> Path:
+    return out.parent / f".{out.name}.lock"
+
+
+@contextlib.contextmanager
+def output_lock(out) -> Iterator[Path]:
+    """Hold the lock of output ``out`` (a file or folder) for the block; refuse if taken.
+
+    The lock is ``.<name>.lock`` beside ``out``, an advisory ``flock`` where
+    the system has one; it is removed when the block ends.  A second writer
+    gets :class:`OutputBusyError` immediately: it should not wait, since its
+    result would replace the first's.
+    """
+    out = Path(out).absolute()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    lock = _lock_path(out)
+    busy = OutputBusyError(f"{out}: another hpamd process is writing it (lock file "
+                           f"{lock.name}); wait for it to finish or choose another output")
+    for _ in range(10):  # retried only if the lock file was replaced while we took it
+        if fcntl is None:  # pragma: no cover - Windows
+            try:
+                fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o666)
+            except FileExistsError:
+                raise busy from None
+            break
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise busy from None
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # the previous holder removed it after we opened it
+    else:  # pragma: no cover - ten replacements in a row
+        raise busy
+    try:
+        yield lock
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(lock)  # while still held: a new writer creates a new one
+        os.close(fd)
+
+
+def remove_stale_temporaries(folder, names: Sequence[str]) -> list[Path]:
+    """Remove the temporaries this module left for ``names`` in ``folder`` (a killed writer).
+
+    ``names`` are output names or glob patterns (``"chunk-*.parquet"``); only
+    ``.<name>.*.tmp`` files and folders (and ``.<name>.*.old`` folders) match,
+    never the outputs themselves.  Call it holding :func:`output_lock`, so that
+    no live writer's temporary is taken for a stale one.
+    """
+    folder = Path(folder)
+    removed = []
+    if not folder.is_dir():
+        return removed
+    for name in names:
+        for pattern in (f".{name}.*.tmp", f".{name}.*.old"):
+            for path in folder.glob(pattern):
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    with contextlib.suppress(FileNotFoundError):
+                        path.unlink()
+                removed.append(path)
+    return removed
+
+
+@contextlib.contextmanager
 def atomic_directory(out) -> Iterator[Path]:
     """Yield a temporary folder that replaces ``out`` only if the block succeeds.
 
     The folder is created beside ``out`` (same file system, so the final
     rename is atomic).  On an exception it is removed and ``out`` is left as
-    it was.
+    it was.  The block holds :func:`output_lock` of ``out``: a concurrent
+    writer is refused before it starts, and the temporaries of a writer that
+    was killed are removed first.
     """
     out = Path(out)
     parent = out.resolve().parent
     parent.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"{out}: exists and is not a folder; not replacing it")
+    with output_lock(out):
+        remove_stale_temporaries(parent, [out.name])
+        with _swap_directory(out, parent) as tmp:
+            yield tmp
+
+
+@contextlib.contextmanager
+def _swap_directory(out: Path, parent: Path) -> Iterator[Path]:
     tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.", suffix=".tmp"))
     try:
         yield tmp

@@ -357,6 +357,9 @@ def design_controller(
     D = model.selection_matrix(names)
     fohm = foh_matrices(model.Ac, dt, method=discretization)
     B1, _ = fohm.input_matrices(model.Bc)
+    if not (np.all(np.isfinite(fohm.A)) and np.all(np.isfinite(B1))):
+        raise ValueError(f"dt = {fohm.dt!r} s: the discretised model is not finite (the "
+                         f"sampling period is far beyond the structure's time scales)")
     G, iterations, change = instantaneous_optimal_gain(
         B1, model.Q, np.array([[r_si]]), D, lam=lam, tol=tol, max_iter=max_iter)
     return GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,

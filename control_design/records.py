@@ -18,6 +18,7 @@ Malformed files raise ``ValueError`` with the file name and line number.
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import dataclass
 from importlib import resources
@@ -27,11 +28,13 @@ import numpy as np
 
 from .constants import STANDARD_GRAVITY
 from .validation import check_finite_array, check_positive
+from .work_limits import check_magnitude, check_samples, limit
 
 __all__ = [
     "GroundMotion",
     "UNITS",
     "ELCENTRO_NAME",
+    "ELCENTRO_ALIASES",
     "load_record",
     "elcentro",
     "read_at2",
@@ -56,11 +59,16 @@ UNITS: dict[str, float] = {
 }
 
 ELCENTRO_NAME = "El Centro 1940 N-S"
+#: Names of the bundled record accepted by :func:`load_record`.
+ELCENTRO_ALIASES = ("elcentro", "el-centro", "el_centro")
 _ELCENTRO_FILE = "elcentro_1940_ns.csv"
 
 #: Largest relative deviation of one time step from the mean step that still
 #: counts as uniform sampling (printed times carry a few digits only).
 _UNIFORM_RTOL = 1e-3
+
+#: Largest relative error of a scaled record's PGA (a few roundings of float64).
+_PGA_RTOL = 1e-12
 
 
 @dataclass(frozen=True, eq=False)  # arrays: identity, not element-wise, equality
@@ -76,6 +84,13 @@ class GroundMotion:
     accel : array_like, shape (n,)
         Ground acceleration ẍ_g in m/s², finite, n >= 2; sample k is at
         t = k·dt.  Stored as a read-only float array.
+
+    Raises
+    ------
+    ValueError
+        A non-finite or non-positive ``dt``, a non-finite sample, fewer than
+        two samples, a duration ``dt·(n-1)`` that overflows, or a sample over
+        the ``pga_g`` work limit (docs/WORK_LIMITS.md).
     """
 
     name: str
@@ -87,6 +102,10 @@ class GroundMotion:
         accel = check_finite_array("accel", self.accel, ndim=1).copy()
         if accel.size < 2:
             raise ValueError(f"accel must have at least 2 samples, got {accel.size}")
+        if not math.isfinite(self.dt * (accel.size - 1)):
+            raise ValueError(f"dt = {self.dt:g} s over {accel.size} samples: the duration "
+                             f"is not finite")
+        check_magnitude("accel", float(np.max(np.abs(accel))))
         accel.setflags(write=False)
         object.__setattr__(self, "accel", accel)
 
@@ -129,11 +148,35 @@ def units_factor(units: str) -> float:
 
 
 def _read_lines(path: Path) -> list[str]:
+    """The file's lines, refused before reading if it is over the ``record_mb`` limit."""
+    max_bytes = int(limit("record_mb") * 1e6)
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if size > max_bytes:
+                raise ValueError(f"{path}: {size / 1e6:.1f} MB, over the limit of "
+                                 f"{max_bytes / 1e6:g} MB for a record file (raise it with "
+                                 f"HPAMD_MAX_RECORD_MB=...)")
+            # Bounded even when the size lies (a pipe, a growing file).
+            raw = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if len(raw) > max_bytes:
+        raise ValueError(f"{path}: over the limit of {max_bytes / 1e6:g} MB for a record file "
+                         f"(raise it with HPAMD_MAX_RECORD_MB=...)")
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ValueError(f"{path}: not a text file ({exc.reason} at byte {exc.start})") from None
     return text.splitlines()
+
+
+def _check_samples(accel: np.ndarray, lines: list[int], path: Path) -> None:
+    """Refuse the first sample over the ``pga_g`` limit, naming its line."""
+    big = np.flatnonzero(~(np.abs(accel) <= limit("pga_g") * STANDARD_GRAVITY))
+    if big.size:
+        i = int(big[0])
+        check_magnitude(f"{path}, line {lines[i]}: acceleration", float(accel[i]))
 
 
 def _parse_float(token: str, path: Path, lineno: int) -> float:
@@ -226,7 +269,13 @@ def read_two_column(path, units: str | None = None, name: str | None = None) -> 
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     t = np.asarray(times)
-    steps = np.diff(t)
+    with np.errstate(over="ignore", invalid="ignore"):
+        steps = np.diff(t)
+    bad = np.flatnonzero(~np.isfinite(steps))
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise ValueError(f"{path}, line {lines[i]}: time step is not finite "
+                         f"({times[i - 1]:g} s, then {times[i]:g} s)")
     bad = np.flatnonzero(steps <= 0)
     if bad.size:
         i = int(bad[0]) + 1
@@ -240,9 +289,14 @@ def read_two_column(path, units: str | None = None, name: str | None = None) -> 
         i = int(bad[0]) + 1
         raise ValueError(f"{path}, line {lines[i]}: non-uniform time step "
                          f"{steps[i - 1]:g} s (typical step {typical:g} s)")
-    dt = (t[-1] - t[0]) / (t.size - 1)
-    return GroundMotion(name=name or path.name, dt=float(dt),
-                        accel=np.asarray(values) * factor)
+    dt = t[-1] / (t.size - 1) - t[0] / (t.size - 1)  # no overflow of t[-1] - t[0]
+    with np.errstate(over="ignore"):
+        accel = np.asarray(values) * factor
+    _check_samples(accel, lines, path)
+    try:
+        return GroundMotion(name=name or path.name, dt=float(dt), accel=accel)
+    except ValueError as exc:
+        raise ValueError(f"{path}, line {lines[-1]}: {exc}") from None
 
 
 def _looks_numeric(fields: list[str]) -> bool:
@@ -314,11 +368,15 @@ def read_at2(path, units: str | None = None, name: str | None = None) -> GroundM
         factor = units_factor(units)
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
+    if dt <= 0:
+        raise ValueError(f"{path}, line 4: DT must be positive, got {dt:g}")
     values: list[float] = []
+    sample_lines: list[int] = []
     last = 4
     for lineno, raw in enumerate(lines[4:], 5):
         for token in raw.split():
             values.append(_parse_float(token, path, lineno))
+            sample_lines.append(lineno)
         if raw.strip():
             last = lineno
     if not values:
@@ -326,10 +384,17 @@ def read_at2(path, units: str | None = None, name: str | None = None) -> GroundM
     if len(values) != npts:
         raise ValueError(f"{path}, line {last}: {len(values)} samples, header (line 4) "
                          f"says NPTS = {npts}")
-    if dt <= 0:
-        raise ValueError(f"{path}, line 4: DT must be positive, got {dt:g}")
+    if npts < 2:
+        raise ValueError(f"{path}, line {last}: {npts} sample; a record needs at least "
+                         f"2 samples")
+    if not math.isfinite(dt * (npts - 1)):
+        raise ValueError(f"{path}, line 4: DT = {dt:g} s over NPTS = {npts} samples: the "
+                         f"duration is not finite")
+    with np.errstate(over="ignore"):
+        accel = np.asarray(values) * factor
+    _check_samples(accel, sample_lines, path)
     label = name or lines[1].strip() or path.name
-    return GroundMotion(name=label, dt=dt, accel=np.asarray(values) * factor)
+    return GroundMotion(name=label, dt=dt, accel=accel)
 
 
 def elcentro() -> GroundMotion:
@@ -358,9 +423,9 @@ def load_record(spec: str = "elcentro", units: str | None = None) -> GroundMotio
     GroundMotion
     """
     spec = str(spec)
-    if spec.lower() in ("elcentro", "el-centro", "el_centro"):
+    if spec.strip().lower() in ELCENTRO_ALIASES:
         if units is not None and units_factor(units) != STANDARD_GRAVITY:
-            raise ValueError(f"units: the bundled El Centro record is in g, got {units!r}")
+            raise ValueError(f"units {units!r}: the bundled El Centro record is in g")
         return elcentro()
     path = Path(spec)
     if not path.is_file():
@@ -383,8 +448,9 @@ def resample(record: GroundMotion, dt: float) -> GroundMotion:
         raise ValueError("record must be a GroundMotion")
     dt = check_positive("dt", dt)
     # A tolerance of 1e-9 steps keeps the last sample when duration/dt is an
-    # integer up to round-off.
-    n = int(math.floor(record.duration / dt + 1e-9)) + 1
+    # integer up to round-off; the count is checked before anything is allocated.
+    n = check_samples(f"record {record.name!r} resampled at dt = {dt:g} s",
+                      record.duration, dt)
     if n < 2:
         raise ValueError(f"dt = {dt:g} s is longer than the record ({record.duration:g} s)")
     t = dt * np.arange(n)
@@ -397,8 +463,18 @@ def scale_to_pga(record: GroundMotion, pga_g: float) -> GroundMotion:
     if not isinstance(record, GroundMotion):
         raise ValueError("record must be a GroundMotion")
     pga_g = check_positive("pga", pga_g)
+    check_magnitude(f"pga = {pga_g:g} g", pga_g * STANDARD_GRAVITY)
     if record.pga == 0:
         raise ValueError(f"record {record.name!r} is zero everywhere; cannot scale its PGA")
-    factor = pga_g * STANDARD_GRAVITY / record.pga
-    return GroundMotion(name=f"{record.name} (PGA {pga_g:g} g)", dt=record.dt,
-                        accel=record.accel * factor)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        factor = pga_g * STANDARD_GRAVITY / record.pga
+        accel = record.accel * factor
+    peak = float(np.max(np.abs(accel)))
+    # The peak must come out as asked: a factor that overflows, or a target so
+    # small that the samples become subnormal, would change the record's shape.
+    target = pga_g * STANDARD_GRAVITY
+    if not (math.isfinite(factor) and abs(peak - target) <= _PGA_RTOL * target):
+        raise ValueError(f"pga = {pga_g!r} g: record {record.name!r} (PGA "
+                         f"{record.pga / STANDARD_GRAVITY:g} g) cannot be scaled to it in "
+                         f"float64 (the scaled peak would be {peak / STANDARD_GRAVITY:g} g)")
+    return GroundMotion(name=f"{record.name} (PGA {pga_g:g} g)", dt=record.dt, accel=accel)

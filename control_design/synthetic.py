@@ -42,6 +42,7 @@ import scipy.signal
 from .constants import STANDARD_GRAVITY
 from .records import GroundMotion
 from .validation import check_choice, check_nonnegative, check_positive
+from .work_limits import check_count, check_magnitude, check_samples
 
 __all__ = [
     "ENVELOPES",
@@ -191,8 +192,15 @@ class KanaiTajimi:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
         if not isinstance(self.envelope, Envelope):
             raise ValueError("envelope must be an Envelope")
-        if self.n_samples < 2:
+        # Work limits before any allocation: one motion with its burn-in, and its RMS.
+        n = check_samples(f"kanai-tajimi duration = {self.duration:g} s at dt = {self.dt:g} s",
+                          self.duration, self.dt)
+        if n < 2:
             raise ValueError(f"duration {self.duration:g} s is shorter than dt {self.dt:g} s")
+        check_count("steps", n + self.burn_in, "samples with the burn-in",
+                    f"kanai-tajimi dt = {self.dt:g} s")
+        check_magnitude(f"kanai-tajimi s0 = {self.s0:g} (RMS acceleration)",
+                        math.sqrt(kanai_tajimi_variance(self.s0, self.omega_g, self.zeta_g)))
 
     @property
     def n_samples(self) -> int:
@@ -215,18 +223,24 @@ class KanaiTajimi:
         Lq = np.linalg.cholesky((Qd + Qd.T) / 2.0)
         num, den = scipy.signal.ss2tf(Ad, Lq, C, np.zeros((1, 2)), input=0)
         num1, _ = scipy.signal.ss2tf(Ad, Lq, C, np.zeros((1, 2)), input=1)
-        decay = -float(np.max(np.linalg.eigvals(A).real))
-        burn = int(math.ceil(-math.log(_BURN_IN_DECAY) / (decay * self.dt)))
-        return (num[0], num1[0]), den, burn
+        return (num[0], num1[0]), den, self.burn_in
+
+    @property
+    def burn_in(self) -> int:
+        """Samples generated and dropped before the first kept one (transient below 1e-9)."""
+        wg, zg = self.omega_g, self.zeta_g
+        A = np.array([[0.0, 1.0], [-wg ** 2, -2.0 * zg * wg]])
+        decay = -float(np.max(np.linalg.eigvals(A).real))  # the slowest pole
+        with np.errstate(all="ignore"):
+            steps = -math.log(_BURN_IN_DECAY) / (decay * self.dt)
+        return int(math.ceil(steps)) if math.isfinite(steps) else 2 ** 62
 
     def generate(self, indices: int | Sequence[int]) -> np.ndarray:
         """Accelerations (m/s²) of motions ``indices``, shape (len(indices), n_samples).
 
         ``indices`` may be a count ``k`` (motions ``0 .. k-1``).
         """
-        idx = list(range(indices)) if isinstance(indices, (int, np.integer)) else list(indices)
-        if any(int(i) != i or i < 0 for i in idx):
-            raise ValueError(f"motion indices must be non-negative integers, got {idx!r}")
+        idx = self._indices(indices)
         (b0, b1), a, burn = self._filter()
         n = self.n_samples
         noise = np.empty((len(idx), 2, burn + n))
@@ -244,9 +258,20 @@ class KanaiTajimi:
     def motion_name(self, i: int) -> str:
         return f"{self.name} #{int(i)} (seed {self.seed})"
 
+    def _indices(self, indices: int | Sequence[int]) -> list[int]:
+        """``indices`` as a list, refused before it is built if it is too much work."""
+        count = int(indices) if isinstance(indices, (int, np.integer)) else len(indices)
+        check_count("samples", count * (self.burn_in + self.n_samples),
+                    f"samples ({count} motions of {self.burn_in} + {self.n_samples})",
+                    f"kanai-tajimi: {count} motions")
+        idx = list(range(indices)) if isinstance(indices, (int, np.integer)) else list(indices)
+        if any(int(i) != i or i < 0 for i in idx):
+            raise ValueError(f"motion indices must be non-negative integers, got {idx!r}")
+        return idx
+
     def motions(self, indices: int | Sequence[int]) -> list[GroundMotion]:
         """The motions ``indices`` as :class:`~control_design.records.GroundMotion`."""
-        idx = list(range(indices)) if isinstance(indices, (int, np.integer)) else list(indices)
+        idx = self._indices(indices)
         out = []
         for i, acc in zip(idx, self.generate(idx), strict=True):
             gm = GroundMotion(name=self.motion_name(i), dt=self.dt, accel=acc)

@@ -18,6 +18,7 @@ __all__ = [
     "check_symmetric",
     "check_definite",
     "check_choice",
+    "check_finite_result",
 ]
 
 
@@ -100,3 +101,32 @@ def check_choice(name: str, value, choices) -> str:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}; "
                          f"got {value!r}")
     return value
+
+
+def _first_non_finite(value, path: str):
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        items = ((f"{path}[{i}]" if path else str(i), v) for i, v in enumerate(value))
+        return next((hit for k, v in items if (hit := _first_non_finite(v, k))), None)
+    elif isinstance(value, (bool, np.bool_)) or value is None or isinstance(value, str):
+        return None
+    else:
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            return None
+        return None if math.isfinite(x) else (path, x)
+    return next((hit for k, v in items
+                 if (hit := _first_non_finite(v, f"{path}.{k}" if path else str(k)))), None)
+
+
+def check_finite_result(what: str, result) -> None:
+    """Raise if a (nested dict/list of) result numbers holds NaN or ±inf, naming the first.
+
+    A computation that overflows is an error, never a result with "nan" in it.
+    """
+    hit = _first_non_finite(result, "")
+    if hit is not None:
+        raise ValueError(f"{what} is not finite: {hit[0]} = {hit[1]} (the computation "
+                         f"overflowed)")

@@ -18,8 +18,11 @@ import sys
 from collections.abc import Sequence
 from importlib.metadata import entry_points
 
+import numpy as np
+
 from ..exceptions import GainConvergenceError
 from . import modal, reproduce, simulate, study, table2
+from .arguments import check_arguments, harden_parser
 from .common import CLIError
 
 __all__ = ["main", "build_parser", "COMMANDS", "ENTRY_POINT_GROUP"]
@@ -33,7 +36,7 @@ ENTRY_POINT_GROUP = "hpamd.commands"
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own errors: one line, exit 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"hpamd: error: {message}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,22 +48,40 @@ def build_parser() -> argparse.ArgumentParser:
         module.register(sub)
     for entry in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
         entry.load()(sub)
+    harden_parser(parser)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``hpamd`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, already printed)
+        return exc.code if isinstance(exc.code, int) else 2
+    try:
+        check_arguments(args)
+        # Non-finite results are checked where they are reported; numpy's
+        # warnings on the way would only add lines to the one-line error.
+        with np.errstate(all="ignore"):
+            return int(args.func(args) or 0)
     except BrokenPipeError:
         # The reader of our stdout went away (e.g. `| head`): not an error.
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return 0
     except (CLIError, ValueError, GainConvergenceError, OSError) as exc:
-        print(f"hpamd: error: {exc}", file=sys.stderr)
+        print(f"hpamd: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except (OverflowError, FloatingPointError, MemoryError, RecursionError) as exc:
+        # A size or a value that slipped past the checks: still one line, naming the command.
+        kind = type(exc).__name__
+        print(f"hpamd: error: {args.command}: the input is too large to compute ({kind}: "
+              f"{_one_line(exc) or 'out of memory'}); see docs/WORK_LIMITS.md", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hpamd: interrupted", file=sys.stderr)
         return 130
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())

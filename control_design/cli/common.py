@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 
 import numpy as np
@@ -18,7 +19,7 @@ from ..model import COUPLINGS, HPAMDModel
 from .loop import centring_from_args
 
 __all__ = ["CLIError", "add_design_arguments", "design_from_args", "add_cosim_loop_arguments",
-           "print_json"]
+           "print_json", "dt_named"]
 
 class CLIError(Exception):
     """An error to report as one line, without a traceback."""
@@ -76,15 +77,28 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
     model = centring_from_args(args, HPAMDModel(alpha=args.alpha, mass=args.mass,
                                                 coupling=args.coupling))
     if args.r_si is not None:
-        return design_controller(model, r=args.r_si, dt=args.dt, feedback=args.feedback,
-                                 lam=args.lam, tol=args.tol)
-    r_paper = args.r_paper
-    if r_paper is None:
-        if args.alpha not in PAPER_CASES:
-            raise CLIError("--r-paper or --r is required for α other than 1, 2, 4")
-        r_paper = PAPER_CASES[int(args.alpha)]
-    return design_controller(model, r_paper=r_paper, dt=args.dt, feedback=args.feedback,
-                             lam=args.lam, tol=args.tol)
+        weight = {"r": args.r_si}
+    elif args.r_paper is not None:
+        weight = {"r_paper": args.r_paper}
+    elif args.alpha in PAPER_CASES:
+        weight = {"r_paper": PAPER_CASES[int(args.alpha)]}
+    else:
+        raise CLIError("--r-paper or --r is required for α other than 1, 2, 4")
+    with dt_named(args.dt):
+        return design_controller(model, dt=args.dt, feedback=args.feedback, lam=args.lam,
+                                 tol=args.tol, **weight)
+
+
+@contextlib.contextmanager
+def dt_named(dt: float):
+    """Report the design's "dt = ..." errors (a period the model cannot take) as ``--dt``."""
+    try:
+        yield
+    except ValueError as exc:
+        text = str(exc)
+        if text.startswith(f"dt = {dt!r} s: "):
+            raise CLIError(f"--dt {dt!r}: {text[len(f'dt = {dt!r} s: '):]}") from None
+        raise
 
 
 def _jsonable(obj):

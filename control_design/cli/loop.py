@@ -63,7 +63,8 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
                             "piston (docs/LIMITS.md); none (default)")
         g.add_argument("--noise", type=float, default=None, metavar="RMS",
                        help="white sensor noise on both velocities, RMS in m/s")
-        g.add_argument("--seed", type=int, default=0, help="seed of --noise (default 0)")
+        g.add_argument("--seed", type=int, default=None,
+                       help="seed of --noise (default 0)")
 
 
 def centring_from_args(args: argparse.Namespace, model: HPAMDModel) -> HPAMDModel:

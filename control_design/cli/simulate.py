@@ -14,7 +14,9 @@ from ..perturb import sensor_noise
 from ..records import load_record, scale_to_pga
 from ..response import prepare_record, simulate
 from ..saturation import saturation_metrics, simulate_limited
-from .common import add_design_arguments, design_from_args, print_json
+from ..validation import check_finite_result
+from ..work_limits import check_samples
+from .common import CLIError, add_design_arguments, design_from_args, print_json
 from .loop import add_loop_arguments, loop_from_args, loop_json
 
 __all__ = ["register", "history_csv"]
@@ -78,11 +80,22 @@ def _cell(value) -> str:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    try:
+        record = load_record(args.record, units=args.units)
+    except ValueError as exc:
+        raise CLIError(f"--record {args.record}: {exc}") from None
+    # The work limit before the design: the record's length at the controller's Δt.
+    if check_samples(f"--dt {args.dt!r} on record {record.name!r}", record.duration,
+                     args.dt) < 2:
+        raise CLIError(f"--dt {args.dt!r}: longer than the record {record.name!r} "
+                       f"({record.duration:g} s)")
     design = design_from_args(args)
     setup = loop_from_args(args, design)
-    record = load_record(args.record, units=args.units)
     if args.pga is not None:
-        record = scale_to_pga(record, args.pga)
+        try:
+            record = scale_to_pga(record, args.pga)
+        except ValueError as exc:
+            raise CLIError(f"--pga {args.pga!r}: {exc}") from None
     limited = (setup.law is not None or setup.limits is not None
                or args.noise is not None)
     saturation = None
@@ -93,7 +106,8 @@ def _simulate(args: argparse.Namespace) -> int:
         noise = None
         if args.noise is not None:
             n = prepare_record(record, design.dt).n_samples
-            noise = sensor_noise(n, args.noise, len(design.outputs), args.seed)
+            noise = sensor_noise(n, args.noise, len(design.outputs),
+                                 0 if args.seed is None else args.seed)
         resp = simulate_limited(setup.evaluated, record, setup.limits, setup.law,
                                 noise=noise)
         if setup.limits is not None:
@@ -102,6 +116,10 @@ def _simulate(args: argparse.Namespace) -> int:
         resp = simulate(setup.evaluated, record, args.evaluation)
     bare = simulate(None, resp.record, args.evaluation, model=setup.bare_model, dt=design.dt)
     metrics = response_metrics(resp, bare)
+    scaled_by = ", ".join(f"{flag} {value!r}" for flag, value in
+                          (("--pga", args.pga), ("--noise", args.noise)) if value is not None)
+    check_finite_result(f"the response to {record.name!r}"
+                        + (f" with {scaled_by}" if scaled_by else ""), metrics)
     if args.history:
         atomic_write_text(args.history, history_csv(resp, bare))
     doc = {

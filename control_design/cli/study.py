@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 
 from ..sweep import load_study, run_study
+from ..sweep.size import count_design_points, count_records
+from ..work_limits import limit
 from .common import CLIError, print_json
 
 __all__ = ["register"]
@@ -30,16 +34,34 @@ def register(sub) -> None:
     r.add_argument("--no-plot", action="store_true", help="do not write summary.png")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
+    _add_max_cases(r)
     r.set_defaults(func=_run)
 
     v = verbs.add_parser("validate", help="check a study file and its records")
     v.add_argument("file")
+    _add_max_cases(v)
     v.set_defaults(func=_validate)
 
 
+def _add_max_cases(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--max-cases", type=int, default=None, metavar="N",
+                   help=f"refuse a study of more than N cases (default "
+                        f"{limit('cases'):g}, or HPAMD_MAX_CASES; docs/WORK_LIMITS.md)")
+
+
+def _case_count(study) -> str:
+    points = count_design_points(study.grid)
+    records = sum(count_records(spec, study.base_dir) for spec in study.records)
+    return f"{points} design points x {records} records = {points * records} cases"
+
+
 def _run(args: argparse.Namespace) -> int:
-    study = load_study(args.file)
+    study = load_study(args.file, max_cases=args.max_cases)
     out = args.out if args.out is not None else f"{study.name}-out"
+    if Path(out).exists() and not Path(out).is_dir():
+        raise CLIError(f"--out {out}: exists and is not a folder")
+    if not args.quiet:
+        print(f"{study.name}: {_case_count(study)}", file=sys.stderr, flush=True)
     res = run_study(study, out, scheduler=args.scheduler, workers=args.workers,
                     progress=not args.quiet, connect_timeout=args.timeout,
                     plot=not args.no_plot)
@@ -57,7 +79,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    study = load_study(args.file)
+    study = load_study(args.file, max_cases=args.max_cases)
     records = study.load_records()
     points = study.design_points()
     if not points or not records:  # pragma: no cover - the schema forbids both

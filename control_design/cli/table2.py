@@ -7,7 +7,7 @@ import argparse
 from ..constants import DEFAULT_SAMPLING_PERIOD
 from ..loops import EVALUATIONS
 from ..studies.table2 import table2_cases, table2_markdown
-from .common import print_json
+from .common import dt_named, print_json
 
 __all__ = ["register"]
 
@@ -20,7 +20,8 @@ def register(sub) -> None:
 
 
 def _table2(args: argparse.Namespace) -> int:
-    cases = table2_cases(dt=args.dt)
+    with dt_named(args.dt):
+        cases = table2_cases(dt=args.dt)
     if args.json:
         print_json([{"alpha": c.alpha, "r_paper": c.r_paper,
                      "paper": [{"frequency_hz": f, "damping_ratio": z}

@@ -12,9 +12,12 @@ import numpy as np
 from ..records import units_factor
 from ..synthetic import (
     ENVELOPES,
+    KT_DEFAULT_OMEGA_G,
+    KT_DEFAULT_ZETA_G,
     Envelope,
     KanaiTajimi,
 )
+from ..work_limits import LIMITS, limit
 
 __all__ = ['RECORD_KINDS', 'GRID_KEYS']
 
@@ -92,10 +95,19 @@ def key_lines(text: str) -> dict[tuple, int]:
 class Problems:
     """Collects problems, each prefixed with the file and line of its key."""
 
-    def __init__(self, source: str | None, lines: dict[tuple, int] | None) -> None:
+    def __init__(self, source: str | None, lines: dict[tuple, int] | None,
+                 max_cases: int | None = None) -> None:
         self.source = source
         self.lines = lines or {}
         self.items: list[str] = []
+        #: The case limit in force (``--max-cases``, else the ``cases`` work limit).
+        self.max_cases = int(limit("cases")) if max_cases is None else int(max_cases)
+
+    def over_limit(self, path: tuple, what: str, name: str = "cases") -> None:
+        """Add "``what``, over the limit ..., raise it with ..." for the limit ``name``."""
+        lim = LIMITS[name]
+        bound = self.max_cases if name == "cases" else limit(name)
+        self.add(path, f"{what}, over the limit of {bound:g} {lim.unit} ({lim.raise_hint()})")
 
     def where(self, path: tuple) -> str:
         line = None
@@ -172,6 +184,9 @@ def grid_values(p: Problems, path: tuple, v, *, text=False, positive=False,
                     or positive, nonneg=nonneg)
         if None in (a, b, num):
             return None
+        if num > p.max_cases:  # before the values are made
+            p.over_limit(path + ("num",), f"num = {num} values")
+            return None
         fn = np.geomspace if kinds[0] == "geomspace" else np.linspace
         return [float(x) for x in fn(a, b, num)]
     values = v if isinstance(v, list) else [v]
@@ -211,6 +226,10 @@ def parse_record(p: Problems, path: tuple, spec: dict, dt: float) -> dict | None
             out["pga"] = None if x is None else [x]
         else:
             out["pga"] = grid_values(p, path + ("pga",), spec["pga"], positive=True)
+        big = [g for g in out["pga"] or () if not g <= limit("pga_g")]
+        if big:
+            p.over_limit(path + ("pga",), f"pga = {big[0]:g} g", "pga_g")
+            out["pga"] = None
     if "units" in spec:
         try:
             units_factor(spec["units"])
@@ -283,8 +302,29 @@ def parse_record(p: Problems, path: tuple, spec: dict, dt: float) -> dict | None
                         p.add(epath, str(exc))
         if len(p.items) == n_before:
             try:
-                KanaiTajimi(s0=out.get("s0", 1.0), duration=out.get("duration", 30.0),
-                            dt=out.get("dt", dt), seed=out.get("seed", 0))
+                gen = KanaiTajimi(s0=out.get("s0", 1.0), duration=out.get("duration", 30.0),
+                                  dt=out.get("dt", dt), seed=out.get("seed", 0),
+                                  omega_g=out.get("omega_g", KT_DEFAULT_OMEGA_G),
+                                  zeta_g=out.get("zeta_g", KT_DEFAULT_ZETA_G))
             except ValueError as exc:
                 p.add(path, str(exc))
+            else:
+                count = out["count"]
+                samples = count * (gen.burn_in + gen.n_samples)
+                if count > p.max_cases:
+                    p.over_limit(path + ("count",), f"count = {count} motions")
+                elif samples > limit("samples"):
+                    p.over_limit(path + ("count",), f"count = {count} motions of "
+                                 f"{gen.burn_in} + {gen.n_samples} samples = {samples} samples",
+                                 "samples")
     return out if len(p.items) == n_before else None
+
+
+def check_delays(p: Problems, path: tuple, delays: list[float], dt: float) -> None:
+    """Refuse a loop delay whose delay line is over the ``delay_samples`` limit."""
+    for d in delays:
+        samples = math.ceil(d / dt - 1e-9)
+        if not samples <= limit("delay_samples"):
+            p.over_limit(path, f"delay = {d:g} s is {samples} samples of dt = {dt:g} s",
+                         "delay_samples")
+            return

@@ -11,12 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..constants import STANDARD_GRAVITY
 from ..exceptions import StudyError
-from ..files import atomic_file
+from ..files import atomic_file, output_lock, remove_stale_temporaries
 from ..gain import design_controller
 from ..lifted import UNSTABLE_RADIUS, lifted_operators
 from ..loops import LoopSystem, loop_system, stack_systems
-from ..metrics import GRID_METRIC_KEYS, case_metrics
+from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS, case_metrics
 from ..model import HPAMDModel
 from .plan import ChunkTask, plan_chunks
 from .results import (
@@ -188,8 +189,14 @@ def run_study(
 
     # Connect before writing anything: an unreachable scheduler leaves no trace.
     timeout = DEFAULT_CONNECT_TIMEOUT if connect_timeout is None else connect_timeout
-    with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client:
+    if out.exists() and not out.is_dir():
+        raise StudyError([f"{out}: exists and is not a folder"], study.source)
+    with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client, \
+            output_lock(out):
         chunk_dir = out / "chunks"
+        # Holding the lock, any temporary left here was left by a killed run.
+        remove_stale_temporaries(chunk_dir, ["chunk-*.parquet"])
+        remove_stale_temporaries(out, OUTPUT_NAMES)
         done = read_chunks(chunk_dir, wanted)
         n_reused = len(done)
         todo = []
@@ -203,10 +210,14 @@ def run_study(
                    desc=study.name, disable=not progress, dynamic_ncols=True)
         written = 0
 
+        case_of = {k: (ip, ir) for k, ip, ir in case_rows}
+        case_of.update({k: (None, ir) for ir, k in enumerate(base_keys)})
+
         def on_result(task: ChunkTask, result: dict) -> None:
             nonlocal written
             import pyarrow as pa
 
+            _check_finite_chunk(result, case_of, points, records)
             table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
                               **{k: pa.array(result[k], pa.float64())
                                  for k in GRID_METRIC_KEYS}})
@@ -228,9 +239,41 @@ def run_study(
             bar.close()
         elapsed = time.perf_counter() - t0
 
-    table = results_table(study, points, records, case_rows, base_keys, done, radius,
-                           stable, point_loop)
-    files = write_outputs(study, out, table, plot)
+        table = results_table(study, points, records, case_rows, base_keys, done, radius,
+                              stable, point_loop)
+        files = write_outputs(study, out, table, plot)
+        files["manifest"] = out / "study.json"
+        write_manifest(files["manifest"], study, case_rows, points, records, designs, todo,
+                       n_reused, stable, point_loop, tasks, elapsed, scheduler, table, files)
+    return StudyResult(table=table, out=out, n_cases=len(case_rows), n_computed=len(todo),
+                       n_reused=n_reused, elapsed=elapsed, files=files)
+
+
+#: The files a run writes in its output folder (besides ``chunks/``).
+OUTPUT_NAMES = ("results.parquet", "results.csv", "summary.png", "study.json")
+
+
+def _check_finite_chunk(result: dict, case_of: dict, points, records) -> None:
+    """Refuse a chunk with a non-finite metric of a stable loop, naming the case."""
+    for i, key in enumerate(result["case_key"]):
+        ip, ir = case_of[key]
+        # The uncontrolled frame has no AMD: its stroke, force and power are NaN.
+        for metric in GRID_METRIC_KEYS if ip is not None else STRUCTURE_KEYS:
+            value = float(result[metric][i])
+            if not np.isfinite(value):
+                rec = records[ir].motion
+                design = "the uncontrolled frame" if ip is None else (
+                    f"r_paper = {points[ip].r_paper:g}, alpha = {points[ip].alpha:g}, "
+                    f"mass = {points[ip].mass:g}, delay = {points[ip].delay:g}")
+                pga = rec.pga / STANDARD_GRAVITY
+                raise StudyError([f"{metric} is not finite ({value}) for {design} under "
+                                  f"record {rec.name!r} (PGA {pga:g} g): the response "
+                                  f"overflowed; check the record's pga and units"])
+
+
+def write_manifest(path, study, case_rows, points, records, designs, todo, n_reused, stable,
+                   point_loop, tasks, elapsed, scheduler, table, files) -> None:
+    """``study.json``: what the run did."""
     manifest = {
         "study": study.name, "source": study.source, "results_version": RESULTS_VERSION,
         "cases": len(case_rows), "design_points": len(points), "records": len(records),
@@ -243,8 +286,5 @@ def run_study(
         "metrics": list(study.metrics), "columns": table.column_names,
         "files": {k: v.name for k, v in files.items()},
     }
-    files["manifest"] = out / "study.json"
-    with atomic_file(files["manifest"]) as tmp:
+    with atomic_file(path) as tmp:
         tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    return StudyResult(table=table, out=out, n_cases=len(case_rows), n_computed=len(todo),
-                       n_reused=n_reused, elapsed=elapsed, files=files)

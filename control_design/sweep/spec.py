@@ -60,6 +60,7 @@ from ..synthetic import (
     Envelope,
     KanaiTajimi,
 )
+from ..work_limits import check_count
 from .checks import (
     DEFAULT_CHUNK_CASES,
     GRID_KEYS,
@@ -67,11 +68,13 @@ from .checks import (
     STUDY_KEYS,
     TOP_KEYS,
     Problems,
+    check_delays,
     check_number,
     check_unknown_keys,
     grid_values,
     parse_record,
 )
+from .size import check_study_size
 
 __all__ = ['RESULTS_VERSION', 'DesignPoint', 'StudyRecord', 'Study']
 
@@ -150,15 +153,19 @@ class Study:
 
     @classmethod
     def from_dict(cls, doc: dict, source: str | None = None, base_dir=None,
-                  lines: dict[tuple, int] | None = None) -> Study:
+                  lines: dict[tuple, int] | None = None,
+                  max_cases: int | None = None) -> Study:
         """Validate a parsed study document and build the study.
+
+        ``max_cases`` bounds the cases (design points × records) and each grid
+        axis; default: the ``cases`` work limit (docs/WORK_LIMITS.md).
 
         Raises
         ------
         StudyError
             Listing every problem (:func:`validate_study`).
         """
-        problems, study = parse_study(doc, source, lines, base_dir)
+        problems, study = parse_study(doc, source, lines, base_dir, max_cases)
         if problems:
             raise StudyError(problems, source)
         return study
@@ -194,11 +201,15 @@ class Study:
             where = f"[[records]] #{i + 1} ({spec['kind']})"
             try:
                 out.extend(self._load_one(spec))
+                check_count("samples", sum(r.motion.n_samples for r in out),
+                            "samples in the records so far", "the study's records")
             except (ValueError, OSError) as exc:
                 line = self.record_lines[i] if i < len(self.record_lines) else None
                 loc = f"{self.source}:{line}" if self.source and line else (self.source or
                                                                              "study")
                 problems.items.append(f"{loc}: {where}: {exc}")
+                if "HPAMD_MAX_SAMPLES" in str(exc):
+                    break  # loading more would only add to it
         if problems.items:
             raise StudyError(problems.items, self.source)
         return out
@@ -277,8 +288,9 @@ class Study:
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def parse_study(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
-    p = Problems(source, lines)
+def parse_study(doc, source, lines, base_dir,
+                max_cases: int | None = None) -> tuple[list[str], Study | None]:
+    p = Problems(source, lines, max_cases)
     if not isinstance(doc, dict):
         p.add((), "a study must be a table")
         return p.items, None
@@ -357,6 +369,8 @@ def parse_study(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
             p.add(("grid", key), "a loop delay needs [study] evaluation = 'zoh' (the foh "
                                  "law of eq. 20 is instantaneous)")
             continue
+        if key == "delay":
+            check_delays(p, ("grid", key), v, kw.get("dt", DEFAULT_SAMPLING_PERIOD))
         grid[key] = v
 
     recs = doc.get("records")
@@ -396,6 +410,9 @@ def parse_study(doc, source, lines, base_dir) -> tuple[list[str], Study | None]:
                     p.add(("metrics", "names"), "repeats a metric")
                 else:
                     names = tuple(k for k in GRID_METRIC_KEYS if k in v)
+    if not p.items:
+        check_study_size(p, grid, records,
+                         Path(base_dir) if base_dir is not None else Path.cwd())
     if p.items:
         return p.items, None
     name = kw.pop("name", Path(source).stem if source else "study")

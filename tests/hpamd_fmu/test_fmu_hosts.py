@@ -97,8 +97,8 @@ def test_cosim_cli_warns_before_an_unstable_loop(capsys):
 
 @pytest.mark.parametrize("argv,message", [
     (["cosim", "--step", "0.003"], "does not divide"),
-    (["cosim", "--delay", "-0.001"], "delay must be non-negative"),
-    (["cosim", "--dt", "0"], "dt must be positive"),
+    (["cosim", "--delay", "-0.001"], "--delay: must be non-negative"),
+    (["cosim", "--dt", "0"], "--dt: must be positive"),
     (["cosim", "--record", "/no/such/file.csv"], "neither 'elcentro' nor an existing file"),
     (["cosim", "--host", "fmpy", "--scheme", "gauss-seidel"], "supports --scheme jacobi"),
 ])

@@ -100,7 +100,7 @@ def test_simulate_noise_is_reproducible(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["simulate", "--delay", "0.01", "--evaluation", "foh"], "need --evaluation zoh"),
     (["modal", "--delay", "0.01", "--evaluation", "continuous"], "need --evaluation zoh"),
-    (["modal", "--delay", "-0.01"], "delay must be non-negative"),
+    (["modal", "--delay", "-0.01"], "--delay: must be non-negative"),
     (["simulate", "--perturb", "q=1"], "perturb must be"),
     (["modal", "--perturb", "k=-1.5"], "stiffness must be > -1"),
     (["modal", "--centering", "abc"], "centering must be"),

@@ -46,16 +46,16 @@ def test_readable_table_and_table2():
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["modal", "--alpha", "-4"], "alpha must be positive"),
-    (["modal", "--mass", "0"], "mass must be positive"),
-    (["modal", "--r-paper", "-1"], "r_paper must be positive"),
-    (["modal", "--r", "0"], "r must be positive"),
-    (["modal", "--dt", "0"], "dt must be positive"),
-    (["modal", "--lam", "0"], "lam must be positive"),
-    (["modal", "--alpha", "nan"], "alpha must be finite"),
+    (["modal", "--alpha", "-4"], "--alpha: must be positive"),
+    (["modal", "--mass", "0"], "--mass: must be positive"),
+    (["modal", "--r-paper", "-1"], "--r-paper: must be positive"),
+    (["modal", "--r", "0"], "--r: must be positive"),
+    (["modal", "--dt", "0"], "--dt: must be positive"),
+    (["modal", "--lam", "0"], "--lam: must be positive"),
+    (["modal", "--alpha", "nan"], "--alpha: must be a number, got 'nan'"),
     (["modal", "--alpha", "3"], "--r-paper or --r is required"),
     (["modal", "--evaluation", "bogus"], "invalid choice"),
-    (["modal", "--alpha", "abc"], "invalid float value"),
+    (["modal", "--alpha", "abc"], "--alpha: must be a number"),
     (["modal", "--alpha", "4", "--r-paper", "1e-12"], "did not converge"),
 ])
 def test_bad_input_one_line_no_traceback(args, needle):

@@ -84,7 +84,7 @@ def test_simulate_text_output(capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["--record", "missing.csv"], "neither 'elcentro' nor an existing file"),
-    (["--pga", "-1"], "pga must be positive"),
+    (["--pga", "-1"], "--pga: must be positive"),
     (["--alpha", "3"], "--r-paper or --r is required"),
     (["--units", "furlongs"], "units"),
     (["--alpha", "4", "--r-paper", "1e-7"], "unstable"),

@@ -1,0 +1,54 @@
+"""The work a study asks for, counted from its description before any of it is done.
+
+A study's cases are its design points (the product of the grid's axes) times
+its records (files × their PGA values, the matching files of a folder,
+the synthetic motions), and both are counted without building either, so
+that a grid of a billion points is refused as fast as one of ten.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+from pathlib import Path
+
+from .checks import Problems
+
+__all__ = ["count_design_points", "count_records", "check_study_size"]
+
+
+def count_design_points(grid: dict[str, list]) -> int:
+    """Points of the grid's cross product (α × m_a × coupling × law × delay × R)."""
+    r = grid.get("r", grid.get("r_paper", []))
+    return math.prod(len(grid[k]) for k in ("alpha", "mass", "coupling", "law", "delay")) \
+        * len(r)
+
+
+def count_records(spec: dict, base_dir: Path) -> int:
+    """Records one ``[[records]]`` table adds (a missing folder counts none)."""
+    versions = len(spec.get("pga") or [None])
+    kind = spec["kind"]
+    if kind == "elcentro":
+        return versions
+    if kind == "file":
+        return len(spec["paths"]) * versions
+    if kind == "folder":
+        folder = Path(spec["path"]).expanduser()
+        folder = folder if folder.is_absolute() else base_dir / folder
+        if not folder.is_dir():
+            return 0
+        pattern = spec.get("pattern", "*.AT2").lower()
+        return versions * sum(1 for f in folder.iterdir()
+                              if fnmatch.fnmatch(f.name.lower(), pattern))
+    return int(spec["count"])
+
+
+def check_study_size(p: Problems, grid: dict[str, list], records: list[dict],
+                     base_dir: Path) -> None:
+    """Add a problem if the study has more cases than ``p.max_cases``."""
+    points = count_design_points(grid)
+    n_records = sum(count_records(spec, base_dir) for spec in records)
+    cases = points * n_records
+    if cases > p.max_cases:
+        p.over_limit(("grid",), f"{points} design points x {n_records} records = "
+                                f"{cases} cases")

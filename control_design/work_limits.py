@@ -1,0 +1,127 @@
+"""Limits on the amount of work one input may ask for (docs/WORK_LIMITS.md).
+
+Every input that sets an amount of work (time steps, samples, cases, delay
+samples, file size, nesting) is checked against one of these limits *before*
+the work starts, so that a typo such as ``--dt 1e-9`` is refused in a moment
+instead of ending in a ``MemoryError`` minutes later.  Each limit has a
+default sized for this toolbox's models (twelve states, records of minutes)
+on a laptop, and an environment variable that raises it; studies also take
+``--max-cases``.  The refusal is a ``ValueError`` naming the input, its value,
+the limit and how to raise it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+from .constants import STANDARD_GRAVITY
+
+__all__ = ["WorkLimit", "LIMITS", "limit", "check_count", "samples_over", "check_samples",
+           "check_magnitude"]
+
+
+@dataclass(frozen=True)
+class WorkLimit:
+    """One limit: its name, default, unit and the work it bounds."""
+
+    name: str
+    default: float
+    unit: str
+    bounds: str
+    how: str = ""
+
+    @property
+    def variable(self) -> str:
+        """The environment variable that sets it."""
+        return f"HPAMD_MAX_{self.name.upper()}"
+
+    def value(self) -> float:
+        """The limit in force: the environment variable if set, else the default."""
+        raw = os.environ.get(self.variable)
+        if raw is None or not raw.strip():
+            return self.default
+        try:
+            x = float(raw)
+        except ValueError:
+            x = math.nan
+        if not (math.isfinite(x) and x > 0):
+            raise ValueError(f"{self.variable} must be a positive number, got {raw!r}")
+        return x
+
+    def raise_hint(self) -> str:
+        return f"raise it with {self.how + ' or ' if self.how else ''}{self.variable}=..."
+
+
+#: Every work limit, by name (the table of docs/WORK_LIMITS.md).
+LIMITS: dict[str, WorkLimit] = {lim.name: lim for lim in (
+    WorkLimit("steps", 2_000_000, "steps",
+              "time steps of one response or co-simulation, and samples of one record "
+              "after resampling (duration / Δt, duration / h)"),
+    WorkLimit("samples", 50_000_000, "samples",
+              "samples of all the records of one study, and of one batch of synthetic "
+              "motions (count × (burn-in + duration / dt))"),
+    WorkLimit("cases", 100_000, "cases",
+              "design points × records of one study (and the values of one grid axis)",
+              how="--max-cases"),
+    WorkLimit("delay_samples", 100, "samples",
+              "samples of a loop delay: ⌈τ/Δt⌉ for a sampled loop, ⌈τ/h⌉ for a "
+              "co-simulated one (the delay line is part of the state)"),
+    WorkLimit("substeps", 1000, "steps per sample",
+              "communication steps per controller sample, Δt / h"),
+    WorkLimit("record_mb", 64, "MB", "size of one record file (read line by line)"),
+    WorkLimit("study_kb", 1024, "KB", "size of one study file"),
+    WorkLimit("nesting", 64, "levels", "nesting of arrays and tables in a study file"),
+    WorkLimit("yaml_nodes", 100_000, "nodes",
+              "nodes of a YAML study file with its aliases expanded"),
+    WorkLimit("pga_g", 1000, "g",
+              "magnitude of a ground acceleration (a sample, a PGA, a synthetic "
+              "motion's RMS): larger values overflow the energy metrics"),
+)}
+
+
+def limit(name: str) -> float:
+    """The value in force of the limit ``name`` (see :data:`LIMITS`)."""
+    return LIMITS[name].value()
+
+
+def _fmt(x: float) -> str:
+    return f"{int(x)}" if float(x).is_integer() and abs(x) < 1e18 else f"{x:g}"
+
+
+def check_count(name: str, count: float, what: str, subject: str) -> None:
+    """Raise unless ``count`` (of ``name``'s unit) is within the limit ``name``.
+
+    ``subject`` says which input asks for it (``"--dt 1e-09"``,
+    ``"[grid] r_paper"``); ``what`` what is counted (``"time steps"``).
+    """
+    lim = LIMITS[name]
+    bound = lim.value()
+    if not (count <= bound):  # NaN and inf are over any limit
+        raise ValueError(f"{subject}: {_fmt(count)} {what}, over the limit of {_fmt(bound)} "
+                         f"{lim.unit} ({lim.raise_hint()})")
+
+
+def samples_over(duration: float, dt: float) -> float:
+    """``floor(duration/dt) + 1`` as a float (inf when it overflows), without allocating."""
+    n = duration / dt  # float arithmetic: inf, never an exception, when it overflows
+    return math.floor(n + 1e-9) + 1.0 if math.isfinite(n) else math.inf
+
+
+def check_samples(subject: str, duration: float, dt: float, name: str = "steps") -> int:
+    """The sample count of ``duration`` at ``dt``, refused over the limit ``name``."""
+    n = samples_over(duration, dt)
+    check_count(name, n, f"samples ({duration:g} s at {dt:g} s)", subject)
+    return int(n)
+
+
+def check_magnitude(subject: str, value_m_s2: float) -> None:
+    """Raise if an acceleration (m/s²) is over the ``pga_g`` limit (non-finite included)."""
+    lim = LIMITS["pga_g"]
+    bound = lim.value()
+    g = abs(value_m_s2) / STANDARD_GRAVITY
+    if not (g <= bound):
+        raise ValueError(f"{subject}: {g:g} g, over the limit of {_fmt(bound)} g "
+                         f"({lim.raise_hint()})")
+

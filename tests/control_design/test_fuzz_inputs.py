@@ -1,0 +1,268 @@
+"""Property tests of the input layers: a finite result or a ``ValueError``, nothing else.
+
+Readers of record files, :func:`resample`, :func:`scale_to_pga` and the study
+parser get generated input (numbers near the limits of float64, NaN and
+infinities, malformed text) and must either return a record, a resampled or
+scaled record or a study whose every number is finite, or raise
+``ValueError`` (a one-line message).  Where the result has an independent
+property it is checked too: a resampled record stays within the original's
+range (linear interpolation), a scaled record has the requested PGA.
+
+CI runs :data:`EXAMPLES` examples per property (2,000 by default, set
+``HPAMD_FUZZ_EXAMPLES`` to change), derandomised so that every run draws
+the same inputs.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import control_design as cd
+from control_design.records import read_at2, read_two_column
+from control_design.sweep import Study, validate_study
+
+EXAMPLES = int(os.environ.get("HPAMD_FUZZ_EXAMPLES", "2000"))
+
+FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+G = cd.STANDARD_GRAVITY
+
+#: Numbers a file may hold: ordinary ones, float64's edges, and text that is not one.
+EDGE_FLOATS = st.sampled_from([0.0, -0.0, 1e-300, 5e-324, 2.2e-308, 1e300, 1.7976931348623157e308,
+                               -1e308, 1e-9, 1e9, 0.01, 0.02, -0.02])
+NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), EDGE_FLOATS,
+                    st.integers(-10, 10).map(float))
+TOKENS = st.one_of(NUMBERS.map(repr), NUMBERS.map(lambda x: f"{x:.3e}"),
+                   st.sampled_from(["nan", "-inf", "inf", "1e309", "-1e400", "", "abc",
+                                    "0x10", "1_0", "1e", "--1", "+.5", "NaN", "Infinity"]))
+SEPARATORS = st.sampled_from([",", ";", "\t", " ", ", ", "  "])
+
+
+def _tmpdir() -> Path:
+    # One folder for the module (a function-scoped fixture would be shared by
+    # every example anyway).
+    return Path(tempfile.mkdtemp(prefix="hpamd_fuzz_"))
+
+
+TMP = _tmpdir()
+
+
+def _write(name: str, text: str) -> Path:
+    path = TMP / name
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    return path
+
+
+def assert_finite_record(record: cd.GroundMotion) -> None:
+    # Every number a record reports is finite, and consistent with its samples.
+    assert isinstance(record, cd.GroundMotion)
+    assert record.n_samples >= 2
+    assert math.isfinite(record.dt) and record.dt > 0
+    assert np.all(np.isfinite(record.accel))
+    assert np.all(np.isfinite(record.time))
+    assert math.isfinite(record.duration)
+    assert math.isfinite(record.pga) and math.isfinite(record.pga_time)
+    assert record.duration == pytest.approx(record.dt * (record.n_samples - 1), rel=1e-12)
+
+
+def assert_value_error(exc: BaseException, path: Path | None = None) -> None:
+    assert isinstance(exc, ValueError), repr(exc)
+    message = str(exc)
+    assert message and "\n" not in message
+    if path is not None:
+        assert path.name in message, message
+
+
+# --- record readers ---------------------------------------------------------------
+
+@st.composite
+def two_column_files(draw):
+    sep = draw(SEPARATORS)
+    header = draw(st.sampled_from(["", "time_s,accel_g\n", "t (s), a (m/s2)\n", "# c\n",
+                                   "time accel_furlong\n", "t;a [cm/s^2]\n"]))
+    uniform = draw(st.booleans())
+    n = draw(st.integers(0, 12))
+    dt = draw(st.one_of(EDGE_FLOATS, st.floats(1e-6, 10.0)))
+    t0 = draw(st.one_of(st.just(0.0), NUMBERS))
+    rows = []
+    for k in range(n):
+        t = repr(t0 + k * dt) if uniform else draw(TOKENS)
+        a = draw(TOKENS)
+        extra = draw(st.sampled_from(["", "", "", f"{sep}1"]))
+        rows.append(f"{t}{sep}{a}{extra}")
+    return header + "\n".join(rows) + draw(st.sampled_from(["", "\n", "\n\n"]))
+
+
+@FUZZ
+@given(text=two_column_files(), units=st.sampled_from([None, "g", "m/s2", "gal", "furlong"]))
+def test_two_column_reader_gives_a_finite_record_or_a_value_error(text, units):
+    path = _write("fuzz.csv", text)
+    try:
+        record = read_two_column(path, units=units)
+    except Exception as exc:  # noqa: BLE001 - the property is about the exception type
+        assert_value_error(exc, path)
+        return
+    assert_finite_record(record)
+
+
+@st.composite
+def at2_files(draw):
+    units = draw(st.sampled_from(["ACCELERATION TIME SERIES IN UNITS OF G",
+                                  "ACCELERATION IN CM/SEC/SEC", "UNITS: ?"]))
+    samples = draw(st.lists(st.one_of(TOKENS, st.floats(-2.0, 2.0).map(repr)), max_size=12))
+    # Mostly the right count, so that the samples and DT are what is tested.
+    npts = draw(st.one_of(st.just(str(len(samples))), st.integers(0, 12).map(str),
+                          st.sampled_from(["99999999999999999999", "-3", "x"])))
+    dt = draw(st.one_of(TOKENS, EDGE_FLOATS.map(repr), st.floats(1e-6, 1.0).map(repr)))
+    spec = draw(st.sampled_from([f"NPTS= {npts}, DT= {dt} SEC",
+                                 f"  {npts}   {dt}   NPTS, DT", f"NPTS={npts} DT={dt}",
+                                 "garbage"]))
+    per_line = draw(st.integers(1, 5))
+    body = "\n".join(" ".join(samples[i:i + per_line])
+                     for i in range(0, len(samples), per_line))
+    return f"PEER NGA\nevent\n{units}\n{spec}\n{body}\n"
+
+
+@FUZZ
+@given(text=at2_files(), units=st.sampled_from([None, None, "g", "cm/s2"]))
+def test_at2_reader_gives_a_finite_record_or_a_value_error(text, units):
+    path = _write("fuzz.AT2", text)
+    try:
+        record = read_at2(path, units=units)
+    except Exception as exc:  # noqa: BLE001
+        assert_value_error(exc, path)
+        return
+    assert_finite_record(record)
+
+
+# --- resample and scale_to_pga ----------------------------------------------------
+
+RECORD_DT = st.one_of(EDGE_FLOATS, st.floats(1e-4, 1.0), st.floats(allow_nan=True))
+SAMPLES = st.lists(st.one_of(st.floats(-50.0, 50.0), EDGE_FLOATS), min_size=0, max_size=8)
+
+
+def _record_or_none(dt, accel):
+    try:
+        return cd.GroundMotion("fuzz", dt, accel)
+    except Exception as exc:  # noqa: BLE001
+        assert_value_error(exc)
+        return None
+
+
+@FUZZ
+@given(dt=RECORD_DT, accel=SAMPLES,
+       new_dt=st.one_of(st.floats(allow_nan=True, allow_infinity=True), EDGE_FLOATS,
+                        st.floats(1e-3, 2.0)))
+def test_resample_gives_a_finite_record_within_the_original_range_or_a_value_error(
+        dt, accel, new_dt):
+    record = _record_or_none(dt, accel)
+    if record is None:
+        return
+    assert_finite_record(record)
+    try:
+        out = cd.resample(record, new_dt)
+    except Exception as exc:  # noqa: BLE001
+        assert_value_error(exc)
+        return
+    assert_finite_record(out)
+    assert out.dt == new_dt
+    # Linear interpolation never leaves the range of the samples it joins.
+    lo, hi = float(np.min(record.accel)), float(np.max(record.accel))
+    assert np.all(out.accel >= lo) and np.all(out.accel <= hi)
+    assert out.duration <= record.duration * (1 + 1e-9)
+
+
+@FUZZ
+@given(dt=RECORD_DT, accel=SAMPLES,
+       pga=st.one_of(st.floats(allow_nan=True, allow_infinity=True), EDGE_FLOATS,
+                     st.floats(1e-3, 3.0)))
+def test_scale_to_pga_gives_the_requested_peak_or_a_value_error(dt, accel, pga):
+    record = _record_or_none(dt, accel)
+    if record is None:
+        return
+    try:
+        out = cd.scale_to_pga(record, pga)
+    except Exception as exc:  # noqa: BLE001
+        assert_value_error(exc)
+        return
+    assert_finite_record(out)
+    # The requested peak, to round-off of one multiplication and one division.
+    assert out.pga == pytest.approx(pga * G, rel=1e-12)
+    # Scaling keeps the shape: the same sample is the peak.
+    assert np.argmax(np.abs(out.accel)) == np.argmax(np.abs(record.accel))
+
+
+# --- the study parser -------------------------------------------------------------
+
+VALUES = st.recursive(
+    st.one_of(NUMBERS, st.integers(-2, 10 ** 10), st.booleans(),
+              st.sampled_from(["paper", "momentum", "delay-aware", "zoh", "foh", "output",
+                               "state", "elcentro", "kanai-tajimi", "file", "folder", "",
+                               "amin-ang", "none", "sri", "*.AT2"])),
+    lambda inner: st.one_of(st.lists(inner, max_size=4),
+                            st.dictionaries(st.sampled_from(["geomspace", "linspace", "num",
+                                                             "kind", "rise", "x"]),
+                                            inner, max_size=3)),
+    max_leaves=8)
+
+GRID_KEYS = ["r_paper", "r", "alpha", "mass", "delay", "coupling", "law", "beta"]
+STUDY_KEYS = ["name", "evaluation", "dt", "feedback", "lam", "tol", "chunk_cases", "speed"]
+RECORD_KEYS = ["kind", "pga", "count", "seed", "s0", "omega_g", "zeta_g", "duration", "dt",
+               "envelope", "name", "units", "path", "paths", "pattern"]
+
+
+@st.composite
+def study_documents(draw):
+    doc = {}
+    if draw(st.booleans()):
+        doc["study"] = draw(st.dictionaries(st.sampled_from(STUDY_KEYS), VALUES, max_size=3))
+    grid = {"r_paper": draw(st.one_of(VALUES, st.just([1e-6]))),
+            "alpha": draw(st.one_of(VALUES, st.just(4)))}
+    grid.update(draw(st.dictionaries(st.sampled_from(GRID_KEYS), VALUES, max_size=3)))
+    doc["grid"] = grid
+    recs = []
+    for _ in range(draw(st.integers(0, 2))):
+        rec = {"kind": draw(st.sampled_from(["elcentro", "kanai-tajimi", "file", "x"]))}
+        rec.update(draw(st.dictionaries(st.sampled_from(RECORD_KEYS), VALUES, max_size=4)))
+        recs.append(rec)
+    doc["records"] = recs
+    if draw(st.booleans()):
+        doc["metrics"] = {"names": draw(VALUES)}
+    return doc
+
+
+@FUZZ
+@given(doc=study_documents())
+def test_study_parser_gives_a_finite_study_or_a_value_error(doc):
+    try:
+        study = Study.from_dict(doc)
+    except Exception as exc:  # noqa: BLE001
+        assert_value_error(exc)
+        return
+    for key in ("dt", "lam", "tol"):
+        assert math.isfinite(getattr(study, key)) and getattr(study, key) > 0
+    points = study.design_points()
+    assert points
+    for p in points:
+        for x in (p.r_si, p.r_paper, p.alpha, p.mass, p.delay):
+            assert math.isfinite(x)
+        assert p.r_si > 0 and p.alpha > 0 and p.mass > 0 and p.delay >= 0
+
+
+@FUZZ
+@given(text=st.text(alphabet=st.sampled_from(list("[]{}=,.\"'#\n abr_pal0123e-+")),
+                    max_size=80))
+def test_study_file_text_gives_problems_or_a_study(text):
+    path = _write("fuzz.toml", text)
+    problems = validate_study(path)  # never raises: a list of one-line problems
+    assert isinstance(problems, list)
+    assert all(isinstance(p, str) and "\n" not in p for p in problems)

@@ -11,10 +11,13 @@ verdict:
 * ``ok`` for the examples expected to succeed (marked ``expect=0``).
 
 The comparison figure is ``hpamd --help`` (interpreter start-up and imports
-only): a refusal that costs about the same did no work.
+only): a refusal that costs about the same did no work.  ``--in-process``
+then times each refusal again as a call of ``control_design.cli.main`` in
+this process (imports done once): the time the checks take, without the
+interpreter's start-up, against the same call of ``main(["--help"])``.
 
 Usage: ``python benchmarks/bench_refusals.py [--timeout S] [--mem-gb G] [--only TEXT]
-[--big]`` (``--big`` adds the 200 MB record).
+[--big] [--in-process]`` (``--big`` adds the 200 MB record).
 """
 
 from __future__ import annotations
@@ -177,12 +180,41 @@ def verdict(code: int | None, output: str, expect: int) -> str:
     return f"exit {code}"
 
 
+def in_process(files: dict[str, Path], big: bool, labels: set[str]) -> None:
+    """Time the refused examples as ``main(argv)`` calls, after one warm-up."""
+    import contextlib
+    import io
+
+    from control_design.cli import main as hpamd
+
+    def call(argv):
+        sink = io.StringIO()
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            code = hpamd(argv)
+        return time.perf_counter() - t0, code
+
+    call(["--help"])  # imports, entry points
+    base, _ = call(["--help"])
+    print(f"\nin process: main(['--help']) {1e3 * base:.0f} ms")
+    worst = (0.0, "")
+    for label, argv, _ in examples(files, big):
+        if label not in labels:
+            continue
+        t, code = call(argv)
+        worst = max(worst, (t, label))
+        print(f"  {label:40s} {1e3 * t:8.0f} ms  exit {code}")
+    print(f"slowest in-process refusal: {1e3 * worst[0]:.0f} ms ({worst[1]})")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timeout", type=float, default=30.0)
     ap.add_argument("--mem-gb", type=float, default=3.0)
     ap.add_argument("--only", default=None, help="run the examples whose label has TEXT")
     ap.add_argument("--big", action="store_true", help="also the 200 MB record")
+    ap.add_argument("--in-process", action="store_true",
+                    help="also time each refused example as a main() call in this process")
     opts = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="hpamd_refusals_"))
     try:
@@ -203,6 +235,8 @@ def main() -> int:
             print(f"\n{len(refused)}/{len(rows) - 1} refused cleanly; slowest refusal "
                   f"{worst[1]:.2f} s ({worst[0]}), start-up alone {base:.2f} s "
                   f"(ratio {worst[1] / base:.2f})")
+        if opts.in_process and refused:
+            in_process(files, opts.big, {r[0] for r in refused})
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0

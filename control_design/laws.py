@@ -27,6 +27,7 @@ from .validation import (
     check_choice,
     check_nonnegative,
 )
+from .work_limits import check_count
 
 __all__ = ["DelayedLaw", "delay_split", "in_flight_effect", "paper_law", "delay_aware_law",
            "design_delay_aware", "DELAY_LAWS", "law_for"]
@@ -45,6 +46,9 @@ def delay_split(delay: float, dt: float) -> tuple[int, float, int]:
     frac = max(0.0, tau - m * dt)
     if frac <= _SNAP * dt:
         frac = 0.0
+    # The delay line is part of the loop's state: bounded (docs/WORK_LIMITS.md).
+    check_count("delay_samples", m + (1 if frac > 0 else 0), f"samples of dt = {dt:g} s",
+                f"delay = {tau:g} s")
     return m, frac, m + (1 if frac > 0 else 0)
 
 

@@ -49,6 +49,7 @@ from .validation import (
     check_nonnegative,
     check_positive,
 )
+from .work_limits import check_count
 
 __all__ = [
     "SCHEMES",
@@ -178,9 +179,13 @@ def multirate_loop(design: GainDesign, step: float, delay: float,
     if not (force_limit > 0):
         raise ValueError(f"force_limit must be positive, got {force_limit!r}")
     ratio = design.dt / h
+    check_count("substeps", ratio, f"communication steps per dt = {design.dt:g} s",
+                f"step = {h:g} s")
     n = round(ratio)
     if n < 1 or abs(ratio - n) > _TIME_RTOL * max(1.0, ratio):
         raise ValueError(f"step {h:g} s does not divide the sampling period {design.dt:g} s")
+    check_count("delay_samples", math.ceil(tau / h - _TIME_RTOL),
+                f"communication steps of {h:g} s", f"delay = {tau:g} s")
     d = latency_steps(tau, h)
     latency, offset = (d, 0) if scheme == "jacobi" else (d - 1, 1)
     model = design.model

@@ -463,7 +463,7 @@ def scale_to_pga(record: GroundMotion, pga_g: float) -> GroundMotion:
     if not isinstance(record, GroundMotion):
         raise ValueError("record must be a GroundMotion")
     pga_g = check_positive("pga", pga_g)
-    check_magnitude(f"pga = {pga_g:g} g", pga_g * STANDARD_GRAVITY)
+    check_magnitude("pga", pga_g * STANDARD_GRAVITY)
     if record.pga == 0:
         raise ValueError(f"record {record.name!r} is zero everywhere; cannot scale its PGA")
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):

@@ -32,7 +32,12 @@ from control_design.constants import (
     DEFAULT_COSIM_DELAY,
     kgf_to_newton,
 )
-from control_design.files import atomic_file
+from control_design.files import (
+    atomic_file,
+    atomic_files,
+    output_lock,
+    remove_stale_temporaries,
+)
 from control_design.gain import GainDesign
 
 from . import controller as _controller_template
@@ -311,13 +316,19 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
         raise ValueError(f"the controller FMU takes roof_velocity, amd_velocity; the design "
                          f"feeds back {design.outputs}")
     out = Path(out)
-    ctrl = build_controller_fmu(out / f"{CONTROLLER_MODEL}.fmu", design.gain.ravel(),
-                                sample_period=design.dt, delay=delay,
-                                communication_step=communication_step,
-                                force_limit=force_limit, command_gains=command_gains)
+    ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
     plant = design.model if structure_model is None else structure_model
-    struct = build_structure_fmu(out / f"{STRUCTURE_MODEL}.fmu", plant, end_stops=end_stops,
-                                 stroke_limit=stroke_limit)
+    # The pair is one unit: both FMUs replace the old pair, or neither does, and a
+    # concurrent build into the same folder is refused before it starts.
+    with output_lock(out):
+        # Under the lock, temporaries of these names were left by a killed build.
+        remove_stale_temporaries(out, [p.name for p in (ctrl, struct)]
+                                 + [f".{p.name}.*.tmp" for p in (ctrl, struct)])
+        with atomic_files([ctrl, struct]) as (c_tmp, s_tmp):
+            build_controller_fmu(c_tmp, design.gain.ravel(), sample_period=design.dt,
+                                 delay=delay, communication_step=communication_step,
+                                 force_limit=force_limit, command_gains=command_gains)
+            build_structure_fmu(s_tmp, plant, end_stops=end_stops, stroke_limit=stroke_limit)
     g = design.gain.ravel()
     cg = [float(x) for x in np.ravel(command_gains)]
     return BuiltFMUs(controller=ctrl, structure=struct, gain=(float(g[0]), float(g[1])),

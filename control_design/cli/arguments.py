@@ -18,10 +18,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ..centring import parse_centering
+from ..constants import STANDARD_GRAVITY
 from ..perturb import parse_perturbation
 from ..records import ELCENTRO_ALIASES, units_factor
 from ..sweep.schedulers import SCHEDULERS
-from ..work_limits import check_count
+from ..work_limits import check_count, check_magnitude
 
 __all__ = ["OPTION_TYPES", "harden_parser", "check_arguments", "number"]
 
@@ -157,14 +158,16 @@ def check_arguments(args: argparse.Namespace) -> None:
     if cosim and dt is not None:
         ratio = dt / step
         check_count("substeps", math.ceil(ratio - 1e-9),
-                    f"communication steps per --dt {dt!r} s", f"--step {step!r}")
+                    f"communication steps per --dt {dt:g} s", f"--step {step:g}")
     if delay:
         if dt is not None:
             check_count("delay_samples", math.ceil(delay / dt - 1e-9),
-                        f"samples of --dt {dt!r} s", f"--delay {delay!r}")
+                        f"samples of --dt {dt:g} s", f"--delay {delay:g}")
         if cosim:
             check_count("delay_samples", math.ceil(delay / step - 1e-9),
-                        f"communication steps of --step {step!r} s", f"--delay {delay!r}")
+                        f"communication steps of --step {step:g} s", f"--delay {delay:g}")
+    if _given(args, "pga") is not None:
+        check_magnitude(f"--pga {args.pga:g}", args.pga * STANDARD_GRAVITY)
     record = _given(args, "record")
     if record is not None and record.strip().lower() not in ELCENTRO_ALIASES \
             and not Path(record).is_file():

@@ -303,9 +303,6 @@ def test_cli_refuses(capsys, tmp_path, monkeypatch, argv, fragments):
     assert not any(tmp_path.iterdir()), list(tmp_path.iterdir())
 
 
-RECORD_COMMANDS = [["simulate", "--record"], ["cosim", "--record"]]
-
-
 @pytest.mark.parametrize("name", sorted(RECORD_FILES))
 def test_simulate_refuses_record_file(capsys, files, name):
     code, _, err, peak = run_cli(capsys, ["simulate", "--record", files / name], limited=True)
@@ -315,18 +312,13 @@ def test_simulate_refuses_record_file(capsys, files, name):
 
 @pytest.mark.parametrize("name", sorted(RECORD_FILES))
 def test_reader_refuses_record_file(files, name):
+    # The reader refuses the file, or (a long record) resample refuses the work it
+    # asks for; either way one line naming the file.
     reader = read_at2 if name.endswith(".AT2") else read_two_column
-    units = None
     with pytest.raises(ValueError) as info:
-        record = reader(files / name, units=units)
-        # Readers return a valid record; what overflows later is refused there.
-        cd.resample(record, 0.01)
-        rec = cd.resample(record, 0.01)
-        design = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=6e-7)
-        cd.simulate(design, rec)
+        cd.resample(reader(files / name), 0.01)
     message = str(info.value)
-    assert "\n" not in message
-    assert name in message or "limit" in message or "not finite" in message, message
+    assert "\n" not in message and name in message, message
 
 
 def test_record_file_size_is_limited(capsys, tmp_path, monkeypatch):
@@ -647,12 +639,16 @@ def test_study_run_option_refused(capsys, tmp_path, options, fragments):
     assert not out.exists()
 
 
-def test_study_out_that_is_a_file_is_refused(capsys, tmp_path):
-    path = _write(tmp_path, "good.toml", GOOD_STUDY)
+@pytest.mark.parametrize("command", [["study", "run", "good.toml", "--quiet"], ["reproduce"],
+                                     ["fmu", "build"]], ids=lambda c: " ".join(c[:2]))
+def test_an_out_that_is_a_user_file_is_refused_and_kept(capsys, tmp_path, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)
+    _write(tmp_path, "good.toml", GOOD_STUDY)
     user_file = _write(tmp_path, "notes.txt", "mine\n")
-    code, _, err, _ = run_cli(capsys, ["study", "run", path, "--quiet", "--out", user_file])
-    assert_refused(code, err, ["--out", "notes.txt"])
+    code, _, err, _ = run_cli(capsys, command + ["--out", user_file])
+    assert_refused(code, err, ["notes.txt"])
     assert user_file.read_text(encoding="utf-8") == "mine\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["good.toml", "notes.txt"]
 
 
 # --- the API ----------------------------------------------------------------------

@@ -1,0 +1,112 @@
+"""``build_fmus`` writes the controller and structure FMUs as one unit.
+
+The two builders are replaced by fakes that write which build they belong
+to (and can wait or fail), so that the pair logic is tested without
+pythonfmu: a failed build leaves the old pair, a concurrent build into the
+same folder is refused before it starts, and a killed build's temporaries
+are removed by the next.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+import control_design as cd
+from control_design.files import OutputBusyError
+from hpamd_fmu import build
+
+DESIGN = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=6e-7)
+
+
+@pytest.fixture
+def fake_builders(monkeypatch):
+    """Builders that write "<tag>" (the build's delay) into the FMU path."""
+    hooks = {"before_structure": None, "fail_structure": False}
+
+    def controller(out, gain, *, delay, **kwargs):
+        out.write_text(f"{delay}", encoding="utf-8")
+        return out
+
+    def structure(out, plant, **kwargs):
+        if hooks["before_structure"] is not None:
+            hooks["before_structure"]()
+        if hooks["fail_structure"]:
+            raise build.BuildError("structure failed")
+        # The structure records the controller it is paired with: the file beside it.
+        ctrl = sorted(out.parent.glob(".HPAMDController.fmu.*.tmp"))
+        out.write_text(ctrl[0].read_text(encoding="utf-8") if ctrl else "?", encoding="utf-8")
+        return out
+
+    monkeypatch.setattr(build, "build_controller_fmu", controller)
+    monkeypatch.setattr(build, "build_structure_fmu", structure)
+    return hooks
+
+
+def _pair(folder):
+    return [(folder / f"{m}.fmu").read_text(encoding="utf-8")
+            for m in (build.CONTROLLER_MODEL, build.STRUCTURE_MODEL)]
+
+
+def _hidden(folder):
+    return sorted(p.name for p in folder.parent.iterdir() if p.name.startswith(".")) + \
+        sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+def test_a_failed_structure_build_keeps_the_old_pair(tmp_path, fake_builders):
+    out = tmp_path / "fmus"
+    build.build_fmus(DESIGN, out, delay=0.001)
+    assert _pair(out) == ["0.001", "0.001"]
+    fake_builders["fail_structure"] = True
+    with pytest.raises(build.BuildError):
+        build.build_fmus(DESIGN, out, delay=0.002)
+    assert _pair(out) == ["0.001", "0.001"]  # neither FMU of the failed build
+    assert _hidden(out) == []
+
+
+def test_concurrent_builds_into_one_folder_one_pair_one_error(tmp_path, fake_builders):
+    out = tmp_path / "fmus"
+    inside, tried = threading.Event(), threading.Event()
+    errors = []
+
+    def wait_for_the_other():
+        inside.set()
+        tried.wait(10)
+
+    fake_builders["before_structure"] = wait_for_the_other
+
+    def first():
+        build.build_fmus(DESIGN, out, delay=0.001)
+
+    def second():
+        inside.wait(10)
+        try:
+            build.build_fmus(DESIGN, out, delay=0.002)
+        except OutputBusyError as exc:
+            errors.append(str(exc))
+        finally:
+            tried.set()
+
+    threads = [threading.Thread(target=first), threading.Thread(target=second)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(20)
+    assert len(errors) == 1 and str(out) in errors[0]
+    assert _pair(out) == ["0.001", "0.001"]  # the first build's pair, matched
+    assert _hidden(out) == []
+
+
+def test_a_killed_build_leaves_nothing_the_next_build_keeps(tmp_path, fake_builders):
+    out = tmp_path / "fmus"
+    out.mkdir()
+    # What kill -9 during a build leaves: empty temporaries of both FMUs.
+    for name in (".HPAMDController.fmu.k1ll3d.tmp", ".HPAMDStructure.fmu.k1ll3d.tmp",
+                 "..HPAMDController.fmu.k1ll3d.tmp.x.tmp"):
+        (out / name).write_bytes(b"")
+    (out / "notes.txt").write_text("mine", encoding="utf-8")
+    build.build_fmus(DESIGN, out, delay=0.003)
+    assert _pair(out) == ["0.003", "0.003"]
+    assert _hidden(out) == []
+    assert (out / "notes.txt").read_text(encoding="utf-8") == "mine"

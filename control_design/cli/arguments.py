@@ -113,6 +113,7 @@ OPTION_TYPES: dict[str, Callable[[str], object]] = {
     "--alpha": POSITIVE, "--mass": POSITIVE, "--r-paper": POSITIVE, "--r": POSITIVE,
     "--dt": POSITIVE, "--lam": POSITIVE, "--tol": POSITIVE, "--step": POSITIVE,
     "--pga": POSITIVE, "--duration": POSITIVE, "--timeout": POSITIVE,
+    "--time-scale": POSITIVE,
     "--force-limit": number("positive", allow_inf=True),  # inf: no force limit
     "--delay": NONNEGATIVE, "--noise": NONNEGATIVE, "--amd-stiffness": NONNEGATIVE,
     "--amd-damping": NONNEGATIVE,

@@ -8,21 +8,28 @@ Each API case asserts the exception type and the same naming.
 
 Work limits are checked before the work starts: the refusals of oversized
 input run under :mod:`tracemalloc` and must not allocate more than a few
-megabytes (the work they refuse would take gigabytes).  How long the
-refusals take is measured by ``benchmarks/bench_refusals.py``, not here.
+megabytes (the work they refuse would take gigabytes), and the work itself
+(the gain design of a command, the grid's points, the synthetic motions,
+the parser of a file refused for its nesting) is replaced by a function
+that fails the test if it is called.  How long the refusals take is measured
+by ``benchmarks/bench_refusals.py``, not here.
 """
 
 from __future__ import annotations
 
 import math
+import tomllib
 import tracemalloc
 
 import numpy as np
 import pytest
+import yaml  # PyYAML comes with Dask (the study extra)
 
 import control_design as cd
+import control_design.cli.common as cli_common
 from control_design.cli import main
 from control_design.records import read_at2, read_two_column
+from control_design.sweep import Study
 from control_design.synthetic import Envelope, KanaiTajimi
 
 #: Peak traced allocation allowed for a refusal of oversized work (bytes).
@@ -142,6 +149,15 @@ def run_cli(capsys, argv, *, limited=False):
             tracemalloc.stop()
     out, err = capsys.readouterr()
     return code, out, err, peak
+
+
+def forbid(monkeypatch, *targets):
+    """Make each (object, attribute) fail the test if it is called: work after a limit."""
+    for owner, name in targets:
+        def called(*args, _name=name, **kwargs):
+            raise AssertionError(f"{_name} was called: the work started before the limit "
+                                 f"check")
+        monkeypatch.setattr(owner, name, called)
 
 
 def assert_refused(code, err, fragments):
@@ -296,6 +312,8 @@ CLI_CASES = [
 def test_cli_refuses(capsys, tmp_path, monkeypatch, argv, fragments):
     monkeypatch.chdir(tmp_path)  # nothing may be written; nothing is found by accident
     limited = LIMIT in fragments
+    if limited:  # refused before the gain is designed
+        forbid(monkeypatch, (cli_common, "design_controller"))
     code, _, err, peak = run_cli(capsys, argv, limited=limited)
     assert_refused(code, err, fragments)
     if limited:
@@ -304,7 +322,8 @@ def test_cli_refuses(capsys, tmp_path, monkeypatch, argv, fragments):
 
 
 @pytest.mark.parametrize("name", sorted(RECORD_FILES))
-def test_simulate_refuses_record_file(capsys, files, name):
+def test_simulate_refuses_record_file(capsys, files, monkeypatch, name):
+    forbid(monkeypatch, (cli_common, "design_controller"))  # the record is refused first
     code, _, err, peak = run_cli(capsys, ["simulate", "--record", files / name], limited=True)
     assert_refused(code, err, RECORD_FILES[name][1])
     assert peak < REFUSAL_PEAK_BYTES
@@ -576,8 +595,13 @@ STUDY_CASES = [
 @pytest.mark.parametrize("verb", ["validate", "run"])
 @pytest.mark.parametrize("name, text, fragments", STUDY_CASES,
                          ids=[c[0] for c in STUDY_CASES])
-def test_study_file_refused(capsys, files, tmp_path, verb, name, text, fragments):
+def test_study_file_refused(capsys, files, tmp_path, monkeypatch, verb, name, text,
+                            fragments):
     path = _write(files, name, text)
+    if LIMIT in fragments:  # neither the grid nor the motions are made
+        forbid(monkeypatch, (Study, "design_points"), (KanaiTajimi, "generate"))
+        if name.startswith(("deep", "bomb")):  # nor is the document built
+            forbid(monkeypatch, (tomllib, "loads"), (yaml, "safe_load"))
     out = tmp_path / "out"
     argv = ["study", verb, path] + (["--out", out, "--quiet", "--no-plot"]
                                     if verb == "run" else [])

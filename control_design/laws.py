@@ -27,7 +27,7 @@ from .validation import (
     check_choice,
     check_nonnegative,
 )
-from .work_limits import check_count
+from .work_limits import check_count, steps_in
 
 __all__ = ["DelayedLaw", "delay_split", "in_flight_effect", "paper_law", "delay_aware_law",
            "DELAY_LAWS", "law_for"]
@@ -42,13 +42,13 @@ def delay_split(delay: float, dt: float) -> tuple[int, float, int]:
     """``(m, τ_f, L)``: whole samples, fraction (s) and commands in flight."""
     tau = check_nonnegative("delay", delay)
     ratio = tau / dt
+    # The delay line is part of the loop's state: bounded (docs/WORK_LIMITS.md).
+    check_count("delay_samples", steps_in(tau, dt, _SNAP), f"samples of dt = {dt:g} s",
+                f"delay = {tau:g} s")
     m = math.floor(ratio + _SNAP)
     frac = max(0.0, tau - m * dt)
     if frac <= _SNAP * dt:
         frac = 0.0
-    # The delay line is part of the loop's state: bounded (docs/WORK_LIMITS.md).
-    check_count("delay_samples", m + (1 if frac > 0 else 0), f"samples of dt = {dt:g} s",
-                f"delay = {tau:g} s")
     return m, frac, m + (1 if frac > 0 else 0)
 
 

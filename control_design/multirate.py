@@ -47,7 +47,7 @@ from .validation import (
     check_nonnegative,
     check_positive,
 )
-from .work_limits import check_count
+from .work_limits import check_count, steps_in
 
 __all__ = [
     "SCHEMES",
@@ -174,7 +174,7 @@ def multirate_loop(design: GainDesign, step: float, delay: float,
     n = round(ratio)
     if n < 1 or abs(ratio - n) > _TIME_RTOL * max(1.0, ratio):
         raise ValueError(f"step {h:g} s does not divide the sampling period {design.dt:g} s")
-    check_count("delay_samples", math.ceil(tau / h - _TIME_RTOL),
+    check_count("delay_samples", steps_in(tau, h, _TIME_RTOL),
                 f"communication steps of {h:g} s", f"delay = {tau:g} s")
     d = latency_steps(tau, h)
     latency, offset = (d, 0) if scheme == "jacobi" else (d - 1, 1)

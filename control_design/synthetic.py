@@ -197,10 +197,15 @@ class KanaiTajimi:
                           self.duration, self.dt)
         if n < 2:
             raise ValueError(f"duration {self.duration:g} s is shorter than dt {self.dt:g} s")
+        try:
+            rms = math.sqrt(kanai_tajimi_variance(self.s0, self.omega_g, self.zeta_g))
+        except OverflowError:
+            rms = math.inf
+        check_magnitude(f"kanai-tajimi s0 = {self.s0:g}, omega_g = {self.omega_g:g} rad/s, "
+                        f"zeta_g = {self.zeta_g:g} (RMS acceleration)", rms)
         check_count("steps", n + self.burn_in, "samples with the burn-in",
-                    f"kanai-tajimi dt = {self.dt:g} s")
-        check_magnitude(f"kanai-tajimi s0 = {self.s0:g} (RMS acceleration)",
-                        math.sqrt(kanai_tajimi_variance(self.s0, self.omega_g, self.zeta_g)))
+                    f"kanai-tajimi omega_g = {self.omega_g:g} rad/s, zeta_g = "
+                    f"{self.zeta_g:g}, dt = {self.dt:g} s")
 
     @property
     def n_samples(self) -> int:
@@ -229,10 +234,12 @@ class KanaiTajimi:
     def burn_in(self) -> int:
         """Samples generated and dropped before the first kept one (transient below 1e-9)."""
         wg, zg = self.omega_g, self.zeta_g
+        if not math.isfinite(wg * wg * zg):  # beyond float64: no burn-in can be sampled
+            return 2 ** 62
         A = np.array([[0.0, 1.0], [-wg ** 2, -2.0 * zg * wg]])
         decay = -float(np.max(np.linalg.eigvals(A).real))  # the slowest pole
-        with np.errstate(all="ignore"):
-            steps = -math.log(_BURN_IN_DECAY) / (decay * self.dt)
+        rate = decay * self.dt  # 0 when ω_g is too small to decay within float64
+        steps = -math.log(_BURN_IN_DECAY) / rate if rate > 0 else math.inf
         return int(math.ceil(steps)) if math.isfinite(steps) else 2 ** 62
 
     def generate(self, indices: int | Sequence[int]) -> np.ndarray:

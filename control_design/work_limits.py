@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from .constants import STANDARD_GRAVITY
 
 __all__ = ["WorkLimit", "LIMITS", "limit", "check_count", "samples_over", "check_samples",
-           "check_magnitude"]
+           "check_magnitude", "steps_in"]
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,12 @@ def samples_over(duration: float, dt: float) -> float:
     """``floor(duration/dt) + 1`` as a float (inf when it overflows), without allocating."""
     n = duration / dt  # float arithmetic: inf, never an exception, when it overflows
     return math.floor(n + 1e-9) + 1.0 if math.isfinite(n) else math.inf
+
+
+def steps_in(span: float, step: float, rtol: float = 1e-9) -> float:
+    """``⌈span/step⌉`` (less ``rtol`` of round-off) as a float: inf when it overflows."""
+    n = span / step
+    return float(math.ceil(n - rtol)) if math.isfinite(n) else math.inf
 
 
 def check_samples(subject: str, duration: float, dt: float, name: str = "steps") -> int:

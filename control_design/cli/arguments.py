@@ -22,7 +22,7 @@ from ..constants import STANDARD_GRAVITY
 from ..perturb import parse_perturbation
 from ..records import ELCENTRO_ALIASES, units_factor
 from ..sweep.schedulers import SCHEDULERS
-from ..work_limits import check_count, check_magnitude
+from ..work_limits import check_count, check_magnitude, steps_in
 
 __all__ = ["OPTION_TYPES", "harden_parser", "check_arguments", "number"]
 
@@ -157,15 +157,14 @@ def check_arguments(args: argparse.Namespace) -> None:
     dt, step, delay = _given(args, "dt"), _given(args, "step"), _given(args, "delay")
     cosim = step is not None and getattr(args, "evaluation", "cosim") == "cosim"
     if cosim and dt is not None:
-        ratio = dt / step
-        check_count("substeps", math.ceil(ratio - 1e-9),
+        check_count("substeps", steps_in(dt, step),
                     f"communication steps per --dt {dt:g} s", f"--step {step:g}")
     if delay:
         if dt is not None:
-            check_count("delay_samples", math.ceil(delay / dt - 1e-9),
+            check_count("delay_samples", steps_in(delay, dt),
                         f"samples of --dt {dt:g} s", f"--delay {delay:g}")
         if cosim:
-            check_count("delay_samples", math.ceil(delay / step - 1e-9),
+            check_count("delay_samples", steps_in(delay, step),
                         f"communication steps of --step {step:g} s", f"--delay {delay:g}")
     if _given(args, "pga") is not None:
         check_magnitude(f"--pga {args.pga:g}", args.pga * STANDARD_GRAVITY)

@@ -17,7 +17,7 @@ from ..synthetic import (
     Envelope,
     KanaiTajimi,
 )
-from ..work_limits import LIMITS, limit
+from ..work_limits import LIMITS, limit, steps_in
 
 __all__ = ['RECORD_KINDS', 'GRID_KEYS']
 
@@ -323,8 +323,8 @@ def parse_record(p: Problems, path: tuple, spec: dict, dt: float) -> dict | None
 def check_delays(p: Problems, path: tuple, delays: list[float], dt: float) -> None:
     """Refuse a loop delay whose delay line is over the ``delay_samples`` limit."""
     for d in delays:
-        samples = math.ceil(d / dt - 1e-9)
+        samples = steps_in(d, dt)
         if not samples <= limit("delay_samples"):
-            p.over_limit(path, f"delay = {d:g} s is {samples} samples of dt = {dt:g} s",
+            p.over_limit(path, f"delay = {d:g} s is {samples:g} samples of dt = {dt:g} s",
                          "delay_samples")
             return

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import control_design as cd
@@ -64,6 +64,7 @@ def _write(name: str, text: str) -> Path:
 
 def assert_finite_record(record: cd.GroundMotion) -> None:
     # Every number a record reports is finite, and consistent with its samples.
+    event("accepted (a finite record)")
     assert isinstance(record, cd.GroundMotion)
     assert record.n_samples >= 2
     assert math.isfinite(record.dt) and record.dt > 0
@@ -75,6 +76,7 @@ def assert_finite_record(record: cd.GroundMotion) -> None:
 
 
 def assert_value_error(exc: BaseException, path: Path | None = None) -> None:
+    event("refused (ValueError)")
     assert isinstance(exc, ValueError), repr(exc)
     message = str(exc)
     assert message and "\n" not in message
@@ -93,11 +95,17 @@ def two_column_files(draw):
     n = draw(st.integers(0, 12))
     dt = draw(st.one_of(EDGE_FLOATS, st.floats(1e-6, 10.0)))
     t0 = draw(st.one_of(st.just(0.0), NUMBERS))
+    # Half the files are well formed, so that the numbers (edges of float64
+    # included) are what is tested, not only the syntax.
+    clean = draw(st.booleans())
+    if clean:
+        header = draw(st.sampled_from(["time_s,accel_g\n", "t (s), a (m/s2)\n"]))
+        uniform = True
     rows = []
     for k in range(n):
         t = repr(t0 + k * dt) if uniform else draw(TOKENS)
-        a = draw(TOKENS)
-        extra = draw(st.sampled_from(["", "", "", f"{sep}1"]))
+        a = draw(st.one_of(st.floats(-2.0, 2.0), EDGE_FLOATS).map(repr) if clean else TOKENS)
+        extra = "" if clean else draw(st.sampled_from(["", "", "", f"{sep}1"]))
         rows.append(f"{t}{sep}{a}{extra}")
     return header + "\n".join(rows) + draw(st.sampled_from(["", "\n", "\n\n"]))
 
@@ -118,14 +126,18 @@ def test_two_column_reader_gives_a_finite_record_or_a_value_error(text, units):
 def at2_files(draw):
     units = draw(st.sampled_from(["ACCELERATION TIME SERIES IN UNITS OF G",
                                   "ACCELERATION IN CM/SEC/SEC", "UNITS: ?"]))
-    samples = draw(st.lists(st.one_of(TOKENS, st.floats(-2.0, 2.0).map(repr)), max_size=12))
-    # Mostly the right count, so that the samples and DT are what is tested.
-    npts = draw(st.one_of(st.just(str(len(samples))), st.integers(0, 12).map(str),
-                          st.sampled_from(["99999999999999999999", "-3", "x"])))
-    dt = draw(st.one_of(TOKENS, EDGE_FLOATS.map(repr), st.floats(1e-6, 1.0).map(repr)))
-    spec = draw(st.sampled_from([f"NPTS= {npts}, DT= {dt} SEC",
-                                 f"  {npts}   {dt}   NPTS, DT", f"NPTS={npts} DT={dt}",
-                                 "garbage"]))
+    clean = draw(st.booleans())  # half well formed: the numbers are what is tested
+    good = st.one_of(st.floats(-2.0, 2.0), EDGE_FLOATS).map(repr)
+    samples = draw(st.lists(good if clean else st.one_of(TOKENS, good), max_size=12))
+    npts = str(len(samples)) if clean else draw(st.one_of(
+        st.just(str(len(samples))), st.integers(0, 12).map(str),
+        st.sampled_from(["99999999999999999999", "-3", "x"])))
+    dt = draw(st.one_of(EDGE_FLOATS.map(repr), st.floats(1e-6, 1.0).map(repr))
+              if clean else st.one_of(TOKENS, EDGE_FLOATS.map(repr)))
+    spec = draw(st.sampled_from([f"NPTS= {npts}, DT= {dt} SEC", f"  {npts}   {dt}   NPTS, DT"]
+                                + ([] if clean else [f"NPTS={npts} DT={dt}", "garbage"])))
+    if clean:
+        units = units.replace("UNITS: ?", "ACCELERATION IN UNITS OF G")
     per_line = draw(st.integers(1, 5))
     body = "\n".join(" ".join(samples[i:i + per_line])
                      for i in range(0, len(samples), per_line))
@@ -220,8 +232,40 @@ RECORD_KEYS = ["kind", "pga", "count", "seed", "s0", "omega_g", "zeta_g", "durat
                "envelope", "name", "units", "path", "paths", "pattern"]
 
 
+GOOD_DOCUMENT = {
+    "study": {"name": "fuzz", "dt": 0.01},
+    "grid": {"r_paper": [6e-7, 1e-6], "alpha": 4, "mass": 400, "delay": 0.0},
+    "records": [{"kind": "elcentro", "pga": 0.3},
+                {"kind": "kanai-tajimi", "count": 2, "seed": 1, "s0": 0.01, "duration": 5}],
+}
+
+
+@st.composite
+def near_good_documents(draw):
+    """A valid study with one to three values replaced: every key's checks are reached."""
+    doc = {k: (dict(v) if isinstance(v, dict) else [dict(r) for r in v])
+           for k, v in GOOD_DOCUMENT.items()}
+    for _ in range(draw(st.sampled_from([0, 1, 1, 1, 2, 3]))):
+        where = draw(st.sampled_from(["study", "grid", "records"]))
+        if where == "records":
+            table = doc["records"][draw(st.integers(0, 1))]
+            keys = RECORD_KEYS
+        else:
+            table = doc[where]
+            keys = STUDY_KEYS if where == "study" else GRID_KEYS
+        # Half plausible values (in range, or at float64's edges), half anything.
+        plausible = st.one_of(st.floats(1e-3, 1e3), st.integers(1, 5), EDGE_FLOATS,
+                              st.lists(st.floats(1e-7, 10.0), min_size=1, max_size=3,
+                                       unique=True))
+        table[draw(st.sampled_from(keys))] = draw(
+            plausible if draw(st.booleans()) else st.one_of(VALUES, NUMBERS))
+    return doc
+
+
 @st.composite
 def study_documents(draw):
+    if draw(st.booleans()):
+        return draw(near_good_documents())
     doc = {}
     if draw(st.booleans()):
         doc["study"] = draw(st.dictionaries(st.sampled_from(STUDY_KEYS), VALUES, max_size=3))
@@ -248,6 +292,7 @@ def test_study_parser_gives_a_finite_study_or_a_value_error(doc):
     except Exception as exc:  # noqa: BLE001
         assert_value_error(exc)
         return
+    event("accepted (a study)")
     for key in ("dt", "lam", "tol"):
         assert math.isfinite(getattr(study, key)) and getattr(study, key) > 0
     points = study.design_points()
@@ -264,5 +309,6 @@ def test_study_parser_gives_a_finite_study_or_a_value_error(doc):
 def test_study_file_text_gives_problems_or_a_study(text):
     path = _write("fuzz.toml", text)
     problems = validate_study(path)  # never raises: a list of one-line problems
+    event("valid" if not problems else "problems listed")
     assert isinstance(problems, list)
     assert all(isinstance(p, str) and "\n" not in p for p in problems)

@@ -23,6 +23,7 @@ from .validation import (
     check_positive,
     check_square,
 )
+from .work_limits import check_count
 
 __all__ = [
     "GainConvergenceError",
@@ -355,11 +356,14 @@ def design_controller(
     else:
         names = list(DEFAULT_OUTPUTS if outputs is None else outputs)
     D = model.selection_matrix(names)
+    dt = check_positive("dt", dt)
+    check_count("sample_rate_hz", 1.0 / dt, "Hz sampling rate", f"dt = {dt!r} s")
     fohm = foh_matrices(model.Ac, dt, method=discretization)
     B1, _ = fohm.input_matrices(model.Bc)
     if not (np.all(np.isfinite(fohm.A)) and np.all(np.isfinite(B1))):
         raise ValueError(f"dt = {fohm.dt!r} s: the discretised model is not finite (the "
-                         f"sampling period is far beyond the structure's time scales)")
+                         f"sampling period is far beyond the model's time scales: check dt "
+                         f"and the model's masses, stiffnesses and dampings)")
     G, iterations, change = instantaneous_optimal_gain(
         B1, model.Q, np.array([[r_si]]), D, lam=lam, tol=tol, max_iter=max_iter)
     return GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,

@@ -94,6 +94,13 @@ class HPAMDModel:
             check_definite("C_s", cs, semi=True)
             check_definite("K_s", ks, semi=True)
         self.Ms, self.Cs, self.Ks = ms, cs, ks
+        with np.errstate(all="ignore"):
+            finite = all(np.all(np.isfinite(m)) for m in (self.Ac, self.Bc, self.Ec))
+        if not finite:
+            raise ValueError(f"the model with alpha = {self.alpha:g}, mass = {self.mass:g} kg, "
+                             f"amd_stiffness = {self.amd_stiffness:g} N/m, amd_damping = "
+                             f"{self.amd_damping:g} N·s/m is not finite (a parameter beyond "
+                             f"float64's range)")
 
     # --- second-order matrices -------------------------------------------------
     @cached_property

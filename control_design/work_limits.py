@@ -75,6 +75,9 @@ LIMITS: dict[str, WorkLimit] = {lim.name: lim for lim in (
     WorkLimit("nesting", 64, "levels", "nesting of arrays and tables in a study file"),
     WorkLimit("yaml_nodes", 100_000, "nodes",
               "nodes of a YAML study file with its aliases expanded"),
+    WorkLimit("sample_rate_hz", 1e6, "Hz",
+              "the controller's sampling rate 1/Δt: below Δt = 1 µs the discretised "
+              "poles of the frame are too close to z = 1 for its modes to be told apart"),
     WorkLimit("pga_g", 1000, "g",
               "magnitude of a ground acceleration (a sample, a PGA, a synthetic "
               "motion's RMS): larger values overflow the energy metrics"),

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from collections.abc import Callable
@@ -183,6 +184,30 @@ def _manifest(study: Study, table, files: dict, prep: _Prepared, scheduler: str,
     }
 
 
+class _ChunkWriter:
+    """``on_result`` of the chunks: write each to its Parquet file at once, keep its rows."""
+
+    def __init__(self, chunk_dir: Path, done: dict, bar, on_chunk, check=None) -> None:
+        self.chunk_dir, self.done, self.bar, self.on_chunk = chunk_dir, done, bar, on_chunk
+        self.check = check  # refuses a chunk before it is written (non-finite metrics)
+        self.written = 0
+
+    def __call__(self, task: ChunkTask, result: dict) -> None:
+        import pyarrow as pa  # deferred on purpose: the study extra's dependency
+
+        if self.check is not None:
+            self.check(result)
+        table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
+                          **{k: pa.array(result[k], pa.float64()) for k in GRID_METRIC_KEYS}})
+        write_parquet(table, self.chunk_dir / f"{task.key}.parquet")
+        for i, key in enumerate(result["case_key"]):
+            self.done[key] = {k: float(result[k][i]) for k in GRID_METRIC_KEYS}
+        self.bar.update(len(task.keys))
+        self.written += 1
+        if self.on_chunk is not None:
+            self.on_chunk(self.written)
+
+
 def run_study(
     study: Study,
     out,
@@ -230,57 +255,29 @@ def run_study(
     scheduler = check_scheduler(scheduler)
     out = Path(out)
     prep = _prepare(study)
-    (records, points, point_loop, radius, stable,
-     position, stacks, case_rows, base_keys, all_cases, wanted) = (
-        prep.records, prep.points, prep.point_loop, prep.radius, prep.stable,
-        prep.position, prep.stacks, prep.case_rows, prep.base_keys, prep.all_cases, prep.wanted)
+    records = prep.records
 
     # Connect before writing anything: an unreachable scheduler leaves no trace.
     timeout = DEFAULT_CONNECT_TIMEOUT if connect_timeout is None else connect_timeout
-    if out.exists() and not out.is_dir():
-        raise StudyError([f"{out}: exists and is not a folder"], study.source)
     with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client, \
-            output_lock(out):
+            _locked_output(out, study):
         chunk_dir = out / "chunks"
-        # Holding the lock, any temporary left here was left by a killed run.
-        remove_stale_temporaries(chunk_dir, ["chunk-*.parquet"])
-        remove_stale_temporaries(out, OUTPUT_NAMES)
-        done = read_chunks(chunk_dir, wanted)
+        done = read_chunks(chunk_dir, prep.wanted)
         n_reused = len(done)
         todo = []
-        for key, sys_i, rec_i in all_cases:
+        for key, sys_i, rec_i in prep.all_cases:
             if key not in done:
-                order, j = position[sys_i]
+                order, j = prep.position[sys_i]
                 todo.append((key, order, j, rec_i, records[rec_i].motion.n_samples))
         tasks = plan_chunks(todo, study.chunk_cases, study.dt)
         chunk_dir.mkdir(parents=True, exist_ok=True)
-        bar = tqdm(total=len(all_cases), initial=n_reused, unit="case",
+        bar = tqdm(total=len(prep.all_cases), initial=n_reused, unit="case",
                    desc=study.name, disable=not progress, dynamic_ncols=True)
-        written = 0
-
-        case_of = {k: (ip, ir) for k, ip, ir in case_rows}
-        case_of.update({k: (None, ir) for ir, k in enumerate(base_keys)})
-
-        def on_result(task: ChunkTask, result: dict) -> None:
-            nonlocal written
-            import pyarrow as pa
-
-            _check_finite_chunk(result, case_of, points, records)
-            table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
-                              **{k: pa.array(result[k], pa.float64())
-                                 for k in GRID_METRIC_KEYS}})
-            write_parquet(table, chunk_dir / f"{task.key}.parquet")
-            for i, key in enumerate(result["case_key"]):
-                done[key] = {k: float(result[k][i]) for k in GRID_METRIC_KEYS}
-            bar.update(len(task.keys))
-            written += 1
-            if on_chunk is not None:
-                on_chunk(written)
-
+        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, _FiniteCheck(prep))
         t0 = time.perf_counter()
         try:
             run_tasks(client, _run_chunk, tasks,
-                      shared={"systems": stacks,
+                      shared={"systems": prep.stacks,
                               "records": [r.motion.accel for r in records]},
                       on_result=on_result)
         finally:
@@ -288,15 +285,15 @@ def run_study(
         elapsed = time.perf_counter() - t0
 
         # Still under the lock: the outputs of one run, never of two.
-        table = results_table(study, points, records, case_rows, base_keys, done, radius,
-                              stable, point_loop)
+        table = results_table(study, prep.points, records, prep.case_rows, prep.base_keys,
+                              done, prep.radius, prep.stable, prep.point_loop)
         files = write_outputs(study, out, table, plot)
         manifest = _manifest(study, table, files, prep, scheduler, computed=len(todo),
                              reused=n_reused, chunks=len(tasks), elapsed=elapsed)
         files["manifest"] = out / "study.json"
         with atomic_file(files["manifest"]) as tmp:
             tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-    return StudyResult(table=table, out=out, n_cases=len(case_rows), n_computed=len(todo),
+    return StudyResult(table=table, out=out, n_cases=len(prep.case_rows), n_computed=len(todo),
                        n_reused=n_reused, elapsed=elapsed, files=files)
 
 
@@ -304,14 +301,35 @@ def run_study(
 OUTPUT_NAMES = ("results.parquet", "results.csv", "summary.png", "study.json")
 
 
-def _check_finite_chunk(result: dict, case_of: dict, points, records) -> None:
+@contextlib.contextmanager
+def _locked_output(out: Path, study: Study):
+    """Hold the output folder's lock; remove what a killed run left there."""
+    if out.exists() and not out.is_dir():
+        raise StudyError([f"{out}: exists and is not a folder"], study.source)
+    with output_lock(out):
+        # Holding the lock, any temporary left here was left by a killed run.
+        remove_stale_temporaries(out / "chunks", ["chunk-*.parquet"])
+        remove_stale_temporaries(out, OUTPUT_NAMES)
+        yield
+
+
+class _FiniteCheck:
     """Refuse a chunk with a non-finite metric of a stable loop, naming the case."""
-    for i, key in enumerate(result["case_key"]):
-        ip, ir = case_of[key]
-        # The uncontrolled frame has no AMD: its stroke, force and power are NaN.
-        for metric in GRID_METRIC_KEYS if ip is not None else STRUCTURE_KEYS:
-            value = float(result[metric][i])
-            if not np.isfinite(value):
+
+    def __init__(self, prep) -> None:
+        self.prep = prep
+        self.case_of = {k: (ip, ir) for k, ip, ir in prep.case_rows}
+        self.case_of.update({k: (None, ir) for ir, k in enumerate(prep.base_keys)})
+
+    def __call__(self, result: dict) -> None:
+        points, records = self.prep.points, self.prep.records
+        for i, key in enumerate(result["case_key"]):
+            ip, ir = self.case_of[key]
+            # The uncontrolled frame has no AMD: its stroke, force and power are NaN.
+            for metric in GRID_METRIC_KEYS if ip is not None else STRUCTURE_KEYS:
+                value = float(result[metric][i])
+                if np.isfinite(value):
+                    continue
                 rec = records[ir].motion
                 design = "the uncontrolled frame" if ip is None else (
                     f"r_paper = {points[ip].r_paper:g}, alpha = {points[ip].alpha:g}, "

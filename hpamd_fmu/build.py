@@ -25,7 +25,6 @@ at all.
 from __future__ import annotations
 
 import hashlib
-import html
 import sys
 import tempfile
 import uuid
@@ -43,11 +42,17 @@ from control_design.constants import (
     DEFAULT_COSIM_DELAY,
     kgf_to_newton,
 )
-from control_design.files import atomic_file
+from control_design.files import (
+    atomic_file,
+    atomic_files,
+    output_lock,
+    remove_stale_temporaries,
+)
 from control_design.gain import GainDesign
 
 from . import controller as _controller_template
 from . import structure as _structure_template
+from .documentation import documentation_html
 from .model_description import model_description
 from .model_description3 import model_description_fmi3
 from .resource import RESOURCE_FILE, format_parameter_file
@@ -118,53 +123,6 @@ def _check_kind(kind: str, fmi_version: int = 2) -> None:
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
 
 
-def _documentation(model: str, kind: str, starts: dict, step: float, fmi_version=2) -> str:
-    rows = []
-    for v in variables_of(model):
-        start = starts.get(v.name, "0" if v.causality == "input" else "")
-        rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
-            v.name, v.causality, v.variability, v.unit or "", start, v.description))
-            + "</tr>")
-    fmi, status = f"FMI {fmi_version}.0", f"fmi{fmi_version}"
-    refusal = f"refused steps are {status}{'Error' if fmi_version == 3 else 'Discard'}"
-    runs = (f"any {fmi} co-simulation host: no Python needed (C, libc and libm only)"
-            if kind == "native" else
-            "a host with Python: pythonfmu FMUs run inside the host's Python interpreter")
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{model}</title></head>
-<body>
-<h1>{model}</h1>
-<p>Part of the HP-AMD toolbox (high-performance active mass driver of Wang, Lee and Chen).
-{fmi} co-simulation; kind: {kind}; runs in {runs}.</p>
-<h2>Stepping</h2>
-<ul>
-<li>DefaultExperiment step: {step!r} s (the build's communication step).</li>
-<li>Inputs are held over each communication step; no output depends on an input of the
-same step (every output's <code>dependencies</code> is empty): a value computed from inputs
-set at t appears at t + h.</li>
-<li>HPAMDController: any step h that divides <code>sample_period</code> works, also one that
-changes during the run, as long as no step passes a sample instant; another step is refused
-with {status}Error and a logged message naming both values.  The command of the sample at
-t<sub>k</sub> acts from the first communication point at least max(h, delay) later.</li>
-<li>HPAMDStructure: any positive finite step (exact zero-order hold for that step).</li>
-</ul>
-<h2>Errors</h2>
-<p>Bad parameters are refused at {status}ExitInitializationMode with {status}Error and a logged
-message naming each; a fixed parameter set after initialisation, a bad tunable value
-(kept at its last good value), a non-finite input, an unknown value reference and a
-corrupt or foreign serialized state are {status}Error with a message (the python kind logs
-the same messages; its setters return OK, {refusal}).  The force is always
-finite and within &plusmn;force_limit.</p>
-<h2>Variables</h2>
-<table border="1"><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th>
-<th>start</th><th>description</th></tr>
-{chr(10).join(rows)}
-</table>
-<p>Parameters come from <code>resources/{RESOURCE_FILE}</code>, written at build time.</p>
-</body></html>
-"""
-
-
 def _write_fmu(out: Path, files: dict[str, bytes]) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -205,7 +163,7 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
     resource = format_parameter_file(model, resource_entries, guid=guid)
     files: dict[str, bytes] = {f"resources/{RESOURCE_FILE}": resource.encode(),
                                "documentation/index.html":
-                                   _documentation(model, kind, starts, step,
+                                   documentation_html(model, kind, starts, step,
                                                   fmi_version).encode()}
     if kind == "native":
         try:
@@ -477,17 +435,24 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
         raise ValueError(f"the controller FMU takes roof_velocity, amd_velocity; the design "
                          f"feeds back {design.outputs}")
     out = Path(out)
-    ctrl, notes_c = _controller(out / f"{CONTROLLER_MODEL}.fmu", design.gain.ravel(),
-                                sample_period=design.dt, delay=delay,
-                                communication_step=communication_step,
-                                force_limit=force_limit, command_gains=command_gains,
-                                kind=kind, platforms=platforms, fmi_version=fmi_version)
+    ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
     plant = design.model if structure_model is None else structure_model
     struct_kind = "native" if fmi_version == 3 else kind
-    struct, notes_s = _structure(out / f"{STRUCTURE_MODEL}.fmu", plant,
-                                 communication_step=communication_step, end_stops=end_stops,
-                                 stroke_limit=stroke_limit, kind=struct_kind,
-                                 platforms=platforms, fmi_version=fmi_version)
+    # The pair is one unit: both FMUs replace the old pair, or neither does, and a
+    # concurrent build into the same folder is refused before it starts.
+    with output_lock(out):
+        # Under the lock, temporaries of these names were left by a killed build.
+        remove_stale_temporaries(out, [p.name for p in (ctrl, struct)]
+                                 + [f".{p.name}.*.tmp" for p in (ctrl, struct)])
+        with atomic_files([ctrl, struct]) as (c_tmp, s_tmp):
+            _, notes_c = _controller(c_tmp, design.gain.ravel(), sample_period=design.dt,
+                                     delay=delay, communication_step=communication_step,
+                                     force_limit=force_limit, command_gains=command_gains,
+                                     kind=kind, platforms=platforms, fmi_version=fmi_version)
+            _, notes_s = _structure(s_tmp, plant, communication_step=communication_step,
+                                    end_stops=end_stops, stroke_limit=stroke_limit,
+                                    kind=struct_kind, platforms=platforms,
+                                    fmi_version=fmi_version)
     g = design.gain.ravel()
     cg = [float(x) for x in np.ravel(command_gains)]
     return BuiltFMUs(controller=ctrl, structure=struct, gain=(float(g[0]), float(g[1])),

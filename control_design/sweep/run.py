@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from collections.abc import Callable
@@ -12,12 +13,13 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from ..constants import STANDARD_GRAVITY
 from ..exceptions import StudyError
-from ..files import atomic_file
+from ..files import atomic_file, output_lock, remove_stale_temporaries
 from ..gain import design_controller
 from ..lifted import UNSTABLE_RADIUS, lifted_operators
 from ..loops import LoopSystem, loop_system, stack_systems
-from ..metrics import GRID_METRIC_KEYS
+from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
 from ..model import HPAMDModel
 from .engine import case_metrics
 from .plan import ChunkTask, plan_chunks
@@ -185,13 +187,16 @@ def _manifest(study: Study, table, files: dict, prep: _Prepared, scheduler: str,
 class _ChunkWriter:
     """``on_result`` of the chunks: write each to its Parquet file at once, keep its rows."""
 
-    def __init__(self, chunk_dir: Path, done: dict, bar, on_chunk) -> None:
+    def __init__(self, chunk_dir: Path, done: dict, bar, on_chunk, check=None) -> None:
         self.chunk_dir, self.done, self.bar, self.on_chunk = chunk_dir, done, bar, on_chunk
+        self.check = check  # refuses a chunk before it is written (non-finite metrics)
         self.written = 0
 
     def __call__(self, task: ChunkTask, result: dict) -> None:
         import pyarrow as pa  # deferred on purpose: the study extra's dependency
 
+        if self.check is not None:
+            self.check(result)
         table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
                           **{k: pa.array(result[k], pa.float64()) for k in GRID_METRIC_KEYS}})
         write_parquet(table, self.chunk_dir / f"{task.key}.parquet")
@@ -254,7 +259,8 @@ def run_study(
 
     # Connect before writing anything: an unreachable scheduler leaves no trace.
     timeout = DEFAULT_CONNECT_TIMEOUT if connect_timeout is None else connect_timeout
-    with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client:
+    with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client, \
+            _locked_output(out, study):
         chunk_dir = out / "chunks"
         done = read_chunks(chunk_dir, prep.wanted)
         n_reused = len(done)
@@ -267,7 +273,7 @@ def run_study(
         chunk_dir.mkdir(parents=True, exist_ok=True)
         bar = tqdm(total=len(prep.all_cases), initial=n_reused, unit="case",
                    desc=study.name, disable=not progress, dynamic_ncols=True)
-        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk)
+        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, _FiniteCheck(prep))
         t0 = time.perf_counter()
         try:
             run_tasks(client, _run_chunk, tasks,
@@ -278,13 +284,57 @@ def run_study(
             bar.close()
         elapsed = time.perf_counter() - t0
 
-    table = results_table(study, prep.points, records, prep.case_rows, prep.base_keys, done,
-                          prep.radius, prep.stable, prep.point_loop)
-    files = write_outputs(study, out, table, plot)
-    manifest = _manifest(study, table, files, prep, scheduler, computed=len(todo),
-                         reused=n_reused, chunks=len(tasks), elapsed=elapsed)
-    files["manifest"] = out / "study.json"
-    with atomic_file(files["manifest"]) as tmp:
-        tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+        # Still under the lock: the outputs of one run, never of two.
+        table = results_table(study, prep.points, records, prep.case_rows, prep.base_keys,
+                              done, prep.radius, prep.stable, prep.point_loop)
+        files = write_outputs(study, out, table, plot)
+        manifest = _manifest(study, table, files, prep, scheduler, computed=len(todo),
+                             reused=n_reused, chunks=len(tasks), elapsed=elapsed)
+        files["manifest"] = out / "study.json"
+        with atomic_file(files["manifest"]) as tmp:
+            tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     return StudyResult(table=table, out=out, n_cases=len(prep.case_rows), n_computed=len(todo),
                        n_reused=n_reused, elapsed=elapsed, files=files)
+
+
+#: The files a run writes in its output folder (besides ``chunks/``).
+OUTPUT_NAMES = ("results.parquet", "results.csv", "summary.png", "study.json")
+
+
+@contextlib.contextmanager
+def _locked_output(out: Path, study: Study):
+    """Hold the output folder's lock; remove what a killed run left there."""
+    if out.exists() and not out.is_dir():
+        raise StudyError([f"{out}: exists and is not a folder"], study.source)
+    with output_lock(out):
+        # Holding the lock, any temporary left here was left by a killed run.
+        remove_stale_temporaries(out / "chunks", ["chunk-*.parquet"])
+        remove_stale_temporaries(out, OUTPUT_NAMES)
+        yield
+
+
+class _FiniteCheck:
+    """Refuse a chunk with a non-finite metric of a stable loop, naming the case."""
+
+    def __init__(self, prep) -> None:
+        self.prep = prep
+        self.case_of = {k: (ip, ir) for k, ip, ir in prep.case_rows}
+        self.case_of.update({k: (None, ir) for ir, k in enumerate(prep.base_keys)})
+
+    def __call__(self, result: dict) -> None:
+        points, records = self.prep.points, self.prep.records
+        for i, key in enumerate(result["case_key"]):
+            ip, ir = self.case_of[key]
+            # The uncontrolled frame has no AMD: its stroke, force and power are NaN.
+            for metric in GRID_METRIC_KEYS if ip is not None else STRUCTURE_KEYS:
+                value = float(result[metric][i])
+                if np.isfinite(value):
+                    continue
+                rec = records[ir].motion
+                design = "the uncontrolled frame" if ip is None else (
+                    f"r_paper = {points[ip].r_paper:g}, alpha = {points[ip].alpha:g}, "
+                    f"mass = {points[ip].mass:g}, delay = {points[ip].delay:g}")
+                pga = rec.pga / STANDARD_GRAVITY
+                raise StudyError([f"{metric} is not finite ({value}) for {design} under "
+                                  f"record {rec.name!r} (PGA {pga:g} g): the response "
+                                  f"overflowed; check the record's pga and units"])

@@ -126,7 +126,7 @@ def test_bad_time_scales_are_refused_by_the_cli(command, bad, capsys, tmp_path, 
     monkeypatch.chdir(tmp_path)
     assert main([*command, "--time-scale", bad]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("hpamd: error: --time-scale must be")
+    assert len(err) == 1 and err[0].startswith("hpamd: error: argument --time-scale: must be")
     assert not (tmp_path / "never-written").exists()
 
 

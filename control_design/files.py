@@ -9,11 +9,21 @@ its lock (:func:`output_lock`): the second is refused at once, before it does
 any work, with an error naming the output, so that two runs never leave a
 mixed result or each other's temporary folders.  Whoever holds the lock may
 remove the temporaries a killed writer left (:func:`remove_stale_temporaries`).
+
+Ownership: the toolbox replaces or removes only files it wrote.  Every folder
+it writes into holds a manifest, ``.hpamd-manifest.json``, listing the names
+it wrote there (:func:`record_owned`).  A file of the same name as an output
+that the manifest does not list is refused, never replaced
+(:func:`check_replaceable_file`); a folder replaced as a whole (``hpamd
+reproduce --out``) is refused when it holds anything the manifest does not
+list (:func:`check_replaceable_folder`).  Other files in a folder the toolbox
+writes into are left untouched.  Folders are created with the umask's mode.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import tempfile
@@ -26,17 +36,134 @@ except ImportError:  # pragma: no cover - Windows: an exclusive lock file instea
     fcntl = None
 
 __all__ = ["atomic_file", "atomic_write_text", "atomic_directory", "atomic_files",
-           "output_lock", "OutputBusyError", "remove_stale_temporaries"]
+           "output_lock", "OutputBusyError", "remove_stale_temporaries",
+           "MANIFEST_NAME", "NotOwnedError", "owned_files", "foreign_files",
+           "record_owned", "check_replaceable_file", "check_replaceable_folder",
+           "check_parent_exists"]
+
+#: The manifest of a folder: the names of the files the toolbox wrote there.
+MANIFEST_NAME = ".hpamd-manifest.json"
 
 
 class OutputBusyError(OSError):
     """Another process is writing the same output."""
 
 
+class NotOwnedError(FileExistsError):
+    """An output would replace or remove a file the toolbox did not write."""
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def owned_files(folder) -> set[str]:
+    """The names (relative POSIX paths) the manifest of ``folder`` lists; empty without one.
+
+    An entry ending in ``/`` is a sub-folder the toolbox created (a study's
+    ``chunks/``).  An unreadable manifest owns nothing: the safe reading.
+    """
+    try:
+        doc = json.loads((Path(folder) / MANIFEST_NAME).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return set()
+    files = doc.get("files") if isinstance(doc, dict) else None
+    return {f for f in files if isinstance(f, str)} if isinstance(files, list) else set()
+
+
+def _bookkeeping(name: str) -> bool:
+    """The manifest, a lock or a temporary of this module (``.<name>.<random>.tmp``)."""
+    return name == MANIFEST_NAME or (name.startswith(".") and name.count(".") >= 2 and (
+        name.endswith((".lock", ".tmp", ".old"))))
+
+
+def foreign_files(folder) -> list[str]:
+    """What ``folder`` holds that its manifest does not list (files and empty folders)."""
+    folder = Path(folder)
+    owned = owned_files(folder)
+    owned_dirs = {f for f in owned if f.endswith("/")}
+    foreign = []
+    for path in sorted(folder.rglob("*")):
+        rel = path.relative_to(folder).as_posix()
+        if any(_bookkeeping(part) for part in rel.split("/")):
+            continue
+        if any(rel.startswith(d) for d in owned_dirs):
+            continue
+        if path.is_dir() and not path.is_symlink():
+            if f"{rel}/" in owned or any(f.startswith(f"{rel}/") for f in owned):
+                continue
+        elif rel in owned:
+            continue
+        foreign.append(rel)
+    return foreign
+
+
+def record_owned(folder, names: Sequence[str], *, replace: bool = False) -> Path:
+    """Add ``names`` to the manifest of ``folder`` (or make them its whole list); return it."""
+    folder = Path(folder)
+    current = set() if replace else owned_files(folder)
+    doc = {"written_by": "hpamd",
+           "note": "files in this folder written by hpamd; it replaces or removes only these",
+           "files": sorted(current | set(names))}
+    return atomic_write_text(folder / MANIFEST_NAME, json.dumps(doc, indent=2) + "\n")
+
+
+def _few(names: Sequence[str]) -> str:
+    shown = ", ".join(names[:3])
+    return shown + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+
+
+def check_replaceable_file(path, what: str = "") -> None:
+    """Refuse ``path`` as an output if it exists and the toolbox did not write it.
+
+    Raises
+    ------
+    NotOwnedError
+        ``path`` is a folder, or a file its folder's manifest does not list.
+    """
+    path = Path(path)
+    label = f"{what} {path}" if what else str(path)
+    if path.is_dir():
+        raise NotOwnedError(f"{label}: is a folder; not replacing it")
+    if (path.exists() or path.is_symlink()) and path.name not in owned_files(path.parent):
+        raise NotOwnedError(f"{label}: exists and was not written by hpamd (not listed in "
+                            f"{path.parent / MANIFEST_NAME}); not replacing it: move it or "
+                            f"choose another path")
+
+
+def check_replaceable_folder(out, what: str = "") -> None:
+    """Refuse folder ``out`` as an output replaced as a whole unless the toolbox wrote all of it.
+
+    Raises
+    ------
+    NotOwnedError
+        ``out`` is a file, or holds a file its manifest does not list.
+    """
+    out = Path(out)
+    label = f"{what} {out}" if what else str(out)
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise NotOwnedError(f"{label}: exists and is not a folder; not replacing it")
+    if out.is_dir():
+        foreign = foreign_files(out)
+        if foreign:
+            raise NotOwnedError(f"{label}: holds files hpamd did not write ({_few(foreign)}); "
+                                f"not replacing the folder: move them or choose another "
+                                f"output folder")
+
+
+def check_parent_exists(path, what: str = "") -> None:
+    """Refuse an output file whose folder does not exist (rather than create it silently)."""
+    path = Path(path)
+    label = f"{what} {path}" if what else str(path)
+    parent = path.absolute().parent
+    if not parent.is_dir():
+        raise FileNotFoundError(f"{label}: folder {parent} does not exist; create it first")
+
+
+def _make_dir(path: Path) -> None:
+    path.mkdir(parents=True, exist_ok=True)  # mode 0o777 & ~umask
 
 
 @contextlib.contextmanager
@@ -48,7 +175,7 @@ def atomic_file(path) -> Iterator[Path]:
     0600 is not what a user expects of a result).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    _make_dir(path.parent)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
@@ -181,17 +308,21 @@ def atomic_directory(out) -> Iterator[Path]:
     out = Path(out)
     parent = out.resolve().parent
     parent.mkdir(parents=True, exist_ok=True)
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"{out}: exists and is not a folder; not replacing it")
+    check_replaceable_folder(out)
     with output_lock(out):
         remove_stale_temporaries(parent, [out.name])
+        check_replaceable_folder(out)  # again, under the lock
         with _swap_directory(out, parent) as tmp:
             yield tmp
+            written = [p.relative_to(tmp).as_posix() for p in sorted(tmp.rglob("*"))
+                       if p.is_file() and p.name != MANIFEST_NAME]
+            record_owned(tmp, written, replace=True)
 
 
 @contextlib.contextmanager
 def _swap_directory(out: Path, parent: Path) -> Iterator[Path]:
     tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.", suffix=".tmp"))
+    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp's 0700 is not what a user expects
     try:
         yield tmp
     except BaseException:

@@ -45,7 +45,9 @@ from control_design.constants import (
 from control_design.files import (
     atomic_file,
     atomic_files,
+    check_replaceable_file,
     output_lock,
+    record_owned,
     remove_stale_temporaries,
 )
 from control_design.gain import GainDesign
@@ -444,6 +446,9 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
         # Under the lock, temporaries of these names were left by a killed build.
         remove_stale_temporaries(out, [p.name for p in (ctrl, struct)]
                                  + [f".{p.name}.*.tmp" for p in (ctrl, struct)])
+        # Only a pair an earlier build wrote is replaced; other files here are left alone.
+        for path in (ctrl, struct):
+            check_replaceable_file(path)
         with atomic_files([ctrl, struct]) as (c_tmp, s_tmp):
             _, notes_c = _controller(c_tmp, design.gain.ravel(), sample_period=design.dt,
                                      delay=delay, communication_step=communication_step,
@@ -453,6 +458,7 @@ def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
                                     fmi_version=fmi_version)
+        record_owned(out, [ctrl.name, struct.name])
     g = design.gain.ravel()
     cg = [float(x) for x in np.ravel(command_gains)]
     return BuiltFMUs(controller=ctrl, structure=struct, gain=(float(g[0]), float(g[1])),

@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
 from ..constants import STANDARD_GRAVITY, r_si_to_paper
-from ..files import atomic_write_text
+from ..files import (
+    atomic_write_text,
+    check_parent_exists,
+    check_replaceable_file,
+    record_owned,
+)
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
 from ..metrics import METRIC_KEYS, saturation_metrics
 from ..perturb import sensor_noise
@@ -90,6 +96,9 @@ def _cell(value) -> str:
 
 def _simulate(args: argparse.Namespace) -> int:
     time_scale = time_scale_from_args(args)
+    if args.history:  # refused before any work
+        check_parent_exists(args.history, "--history")
+        check_replaceable_file(args.history, "--history")
     try:
         record = load_record(args.record, units=args.units, time_scale=time_scale)
     except ValueError as exc:
@@ -132,6 +141,7 @@ def _simulate(args: argparse.Namespace) -> int:
                         + (f" with {scaled_by}" if scaled_by else ""), metrics)
     if args.history:
         atomic_write_text(args.history, history_csv(resp, bare))
+        record_owned(Path(args.history).parent, [Path(args.history).name])
     doc = {
         "alpha": design.model.alpha,
         "mass_kg": design.model.mass,

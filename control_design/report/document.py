@@ -13,7 +13,15 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_TIME_SCALE
-from ..files import atomic_directory, atomic_file
+from ..files import (
+    atomic_directory,
+    atomic_files,
+    check_replaceable_file,
+    check_replaceable_folder,
+    output_lock,
+    owned_files,
+    record_owned,
+)
 from ..records import check_time_scale
 from ..studies.table2 import (
     TABLE2_DAMPING_ATOL,
@@ -134,6 +142,11 @@ def reproduce(out, docs_path=None, progress: bool = True,
     """
     time_scale = check_time_scale(time_scale)
     out = Path(out)
+    # Refused before the long run, and again where each output is written.
+    check_replaceable_folder(out)
+    if docs_path is not None:
+        docs_path = Path(docs_path)
+        check_replaceable_file(docs_path)
     with atomic_directory(out) as tmp:
         text = "\n".join(section(tmp, progress) for section in sections(time_scale))
         (tmp / "REPRODUCTION.md").write_text(text, encoding="utf-8")
@@ -141,14 +154,30 @@ def reproduce(out, docs_path=None, progress: bool = True,
             markdown_to_html(text, "Reproduction of Wang, Lee and Chen, HP-AMD"),
             encoding="utf-8")
     if docs_path is not None:
-        # The docs copy carries its figures (docs/figures/), so that the
-        # committed report shows them without running anything.
-        # The text is staged first and renamed last: a failure while copying
-        # the figures leaves both the old text and the old figures.
-        docs_path = Path(docs_path)
-        with atomic_file(docs_path) as tmp_text:
-            tmp_text.write_text(text, encoding="utf-8")
-            with atomic_directory(docs_path.parent / "figures") as tmp_fig:
-                for png in sorted((out / "figures").glob("*.png")):
-                    shutil.copy2(png, tmp_fig / png.name)
+        _update_docs(docs_path, text, sorted((out / "figures").glob("*.png")))
     return out
+
+
+def _update_docs(docs_path: Path, text: str, pngs: list[Path]) -> None:
+    """Write the report to ``docs_path`` and its figures to the ``figures/`` folder beside it.
+
+    The docs copy carries its figures, so that the committed report shows
+    them without running anything.  Only files the toolbox wrote are
+    replaced (a user's own figure in that folder is left alone; one of the
+    same name refuses the update); the text and the figures are renamed
+    into place together, after all of them are complete.
+    """
+    fig_dir = docs_path.parent / "figures"
+    with output_lock(fig_dir):
+        targets = [docs_path] + [fig_dir / png.name for png in pngs]
+        for target in targets:
+            check_replaceable_file(target)
+        stale = owned_files(fig_dir) - {png.name for png in pngs}
+        with atomic_files(targets) as tmps:
+            tmps[0].write_text(text, encoding="utf-8")
+            for png, tmp in zip(pngs, tmps[1:], strict=True):
+                shutil.copyfile(png, tmp)
+        record_owned(docs_path.parent, [docs_path.name])
+        record_owned(fig_dir, [png.name for png in pngs], replace=True)
+        for name in stale:  # figures an earlier run wrote that this one does not
+            (fig_dir / name).unlink(missing_ok=True)

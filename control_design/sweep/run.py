@@ -15,7 +15,15 @@ from tqdm.auto import tqdm
 
 from ..constants import STANDARD_GRAVITY
 from ..exceptions import StudyError
-from ..files import atomic_file, output_lock, remove_stale_temporaries
+from ..files import (
+    NotOwnedError,
+    atomic_file,
+    check_replaceable_file,
+    output_lock,
+    owned_files,
+    record_owned,
+    remove_stale_temporaries,
+)
 from ..gain import design_controller
 from ..lifted import UNSTABLE_RADIUS, lifted_operators
 from ..loops import LoopSystem, loop_system, stack_systems
@@ -293,6 +301,7 @@ def run_study(
         files["manifest"] = out / "study.json"
         with atomic_file(files["manifest"]) as tmp:
             tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+        record_owned(out, [Path(f).name for f in files.values()])
     return StudyResult(table=table, out=out, n_cases=len(prep.case_rows), n_computed=len(todo),
                        n_reused=n_reused, elapsed=elapsed, files=files)
 
@@ -310,6 +319,14 @@ def _locked_output(out: Path, study: Study):
         # Holding the lock, any temporary left here was left by a killed run.
         remove_stale_temporaries(out / "chunks", ["chunk-*.parquet"])
         remove_stale_temporaries(out, OUTPUT_NAMES)
+        # Only what an earlier run wrote is replaced; anything else here is left alone.
+        for name in OUTPUT_NAMES:
+            check_replaceable_file(out / name)
+        if (out / "chunks").exists() and "chunks/" not in owned_files(out):
+            raise NotOwnedError(f"{out / 'chunks'}: exists and was not written by hpamd; "
+                                f"not writing study chunks into it: move it or choose "
+                                f"another --out")
+        record_owned(out, ["chunks/"])
         yield
 
 

@@ -7,6 +7,8 @@ import threading
 import pytest
 
 from control_design.files import (
+    MANIFEST_NAME,
+    NotOwnedError,
     OutputBusyError,
     atomic_directory,
     atomic_files,
@@ -16,7 +18,8 @@ from control_design.files import (
 
 
 def _leftovers(folder):
-    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+    return sorted(p.name for p in folder.iterdir()
+                  if p.name.startswith(".") and p.name != MANIFEST_NAME)
 
 
 def test_concurrent_writers_of_one_folder_one_result_one_error(tmp_path):
@@ -53,7 +56,7 @@ def test_concurrent_writers_of_one_folder_one_result_one_error(tmp_path):
         for t in threads:
             t.join(20)
         assert ran == ["first"] and len(errors) == 1 and str(out) in errors[0]
-        assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.txt"]
+        assert sorted(p.name for p in out.iterdir()) == [MANIFEST_NAME, "a.txt", "b.txt"]
         assert {(out / n).read_text(encoding="utf-8") for n in ("a.txt", "b.txt")} == {
             f"first {trial}\n"}
         assert _leftovers(tmp_path) == []
@@ -71,7 +74,8 @@ def test_sequential_writers_replace_the_folder(tmp_path):
 def test_a_folder_that_is_a_user_file_is_not_replaced(tmp_path):
     user = tmp_path / "notes"
     user.write_text("mine", encoding="utf-8")
-    with pytest.raises(NotADirectoryError, match="notes"), atomic_directory(user):
+    with pytest.raises(NotOwnedError, match="notes: exists and is not a folder"), \
+            atomic_directory(user):
         pass
     assert user.read_text(encoding="utf-8") == "mine"
 

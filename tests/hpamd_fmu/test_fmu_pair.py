@@ -14,7 +14,7 @@ import threading
 import pytest
 
 import control_design as cd
-from control_design.files import OutputBusyError
+from control_design.files import MANIFEST_NAME, NotOwnedError, OutputBusyError
 from hpamd_fmu import build
 
 DESIGN = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=6e-7)
@@ -52,7 +52,8 @@ def _pair(folder):
 
 def _hidden(folder):
     return sorted(p.name for p in folder.parent.iterdir() if p.name.startswith(".")) + \
-        sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+        sorted(p.name for p in folder.iterdir()
+               if p.name.startswith(".") and p.name != MANIFEST_NAME)
 
 
 def test_a_failed_structure_build_keeps_the_old_pair(tmp_path, fake_builders):
@@ -111,3 +112,22 @@ def test_a_killed_build_leaves_nothing_the_next_build_keeps(tmp_path, fake_build
     assert _pair(out) == ["0.003", "0.003"]
     assert _hidden(out) == []
     assert (out / "notes.txt").read_text(encoding="utf-8") == "mine"
+
+
+def test_a_users_files_in_the_fmu_folder_are_kept_and_never_replaced(tmp_path, fake_builders):
+    # A user's README beside the FMUs is left alone; a user's FMU of the name the
+    # build writes is refused (not replaced); a pair the toolbox built is replaced.
+    out = tmp_path / "fmus"
+    out.mkdir()
+    (out / "README.md").write_text("mine", encoding="utf-8")
+    build.build_fmus(DESIGN, out, delay=0.001)
+    build.build_fmus(DESIGN, out, delay=0.002)
+    assert _pair(out) == ["0.002", "0.002"]
+    assert (out / "README.md").read_text(encoding="utf-8") == "mine"
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    (theirs / f"{build.CONTROLLER_MODEL}.fmu").write_text("their own", encoding="utf-8")
+    with pytest.raises(NotOwnedError, match="not written by hpamd"):
+        build.build_fmus(DESIGN, theirs, delay=0.001)
+    assert (theirs / f"{build.CONTROLLER_MODEL}.fmu").read_text(encoding="utf-8") == "their own"
+    assert not (theirs / f"{build.STRUCTURE_MODEL}.fmu").exists()

@@ -7,6 +7,7 @@ import pytest
 from matplotlib.figure import Figure
 
 import control_design as cd
+from control_design.files import MANIFEST_NAME, record_owned
 from control_design.plotting.paper import figure4, figure5, figure6, figure8, figure10
 from control_design.records import GroundMotion, load_record, resample
 from control_design.report import document
@@ -187,6 +188,7 @@ def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch):
     out = tmp_path / "rep"
     out.mkdir()
     (out / "old.txt").write_text("old", encoding="utf-8")
+    record_owned(out, ["old.txt"])  # an earlier report's file
 
     def broken(out_dir, progress):
         raise RuntimeError("section failed")
@@ -194,7 +196,7 @@ def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch):
     monkeypatch.setattr(document, "SECTIONS", document.SECTIONS[:1] + [broken])
     with pytest.raises(RuntimeError):
         document.reproduce(out, progress=False)
-    assert [p.name for p in out.iterdir()] == ["old.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST_NAME, "old.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
 

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["GainConvergenceError", "StudyError"]
+__all__ = ["GainConvergenceError", "StudyError", "extra_hint"]
+
+
+def extra_hint(extra: str) -> str:
+    """How to install the optional extra ``extra`` (hpamd is installed from its repository)."""
+    return (f"install the toolbox's '{extra}' extra (pip install '.[{extra}]' in a clone "
+            f"of the repository, or 'hpamd[{extra}] @ git+<repository URL>')")
 
 
 class GainConvergenceError(RuntimeError):

@@ -155,7 +155,7 @@ def _compiler_command(zig_target: str | None) -> list[str]:
         cc = shutil.which("cc") or shutil.which("gcc")
         if cc is None:
             raise NativeBuildError("no C compiler: install the ziglang package "
-                                   "(pip install 'hpamd[native]') or a system cc")
+                                   "(pip install '.[native]' from the repository) or a system cc")
         return [cc, "-fPIC"]
     return [sys.executable, "-m", "ziglang", "cc", "-target", zig_target]
 
@@ -231,12 +231,12 @@ def compile_binaries(model: str, platforms=None, fmi_version: int = 2) -> Compil
         if host is None:
             raise NativeBuildError("the ziglang package is not installed and this host "
                                    "platform has no FMI 2.0 binary folder here: "
-                                   "pip install 'hpamd[native]'")
+                                   "pip install '.[native]' from the repository")
         wanted = [host] if platforms is None else [p for p in platforms if p == host]
         compiler = shutil.which("cc") or "cc"
         notes.append(f"the ziglang package is not installed: built the {host} binary only, "
                      f"with the system C compiler {compiler} (no glibc 2.17 baseline); "
-                     "pip install 'hpamd[native]' for every platform")
+                     "pip install '.[native]' from the repository for every platform")
     unknown = [p for p in wanted if p not in table]
     if unknown:
         raise ValueError(f"unknown platform(s) {', '.join(unknown)}; choose from "

@@ -1,12 +1,13 @@
 """Running study chunks on Dask: in-process, on local processes, or on a cluster.
 
-One code path for all three: a :class:`distributed.Client` to which the
-chunks are submitted, completed in any order with
-:func:`distributed.as_completed`, each result handed back to the caller
-(who writes it to disk at once, so an interruption loses no finished chunk).
+Each chunk's result is handed back to the caller as it completes (who writes
+it to disk at once, so an interruption loses no finished chunk).
 
-* ``"local"`` (default): an in-process cluster, one worker thread, no
-  sockets (``LocalCluster(processes=False)``);
+* ``"local"`` (default): the chunks run one after the other in this process
+  (:class:`InProcessClient`), with no Dask: the base install runs studies;
+* the others submit the chunks to a :class:`distributed.Client` and complete
+  them in any order with :func:`distributed.as_completed` (the ``study``
+  extra):
 * ``"processes"``: a :class:`distributed.LocalCluster` of worker processes
   on the loopback interface (127.0.0.1), one thread each;
 * anything else: the address of a running ``dask.distributed`` scheduler
@@ -29,12 +30,15 @@ import re
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+from ..exceptions import extra_hint
+
 __all__ = [
     "SCHEDULERS",
     "DEFAULT_CONNECT_TIMEOUT",
     "SchedulerError",
     "check_scheduler",
     "dask_client",
+    "InProcessClient",
     "run_tasks",
     "single_threaded_blas",
 ]
@@ -50,6 +54,17 @@ _ADDRESS = re.compile(r"^(?:(tcp|tls|ws|wss|inproc|ucx)://)?[^\s:/]+(?::\d{1,5})
 
 class SchedulerError(OSError):
     """The Dask scheduler could not be reached or started."""
+
+
+class InProcessClient:
+    """The ``"local"`` scheduler: tasks run in this process, in order, without Dask.
+
+    A Dask in-process cluster would add start-up time and a dependency for
+    what is a plain loop here.
+    """
+
+    def close(self) -> None:
+        """Nothing to release."""
 
 
 def check_scheduler(scheduler: str) -> str:
@@ -97,19 +112,24 @@ def dask_client(
 
     Yields
     ------
-    distributed.Client
+    InProcessClient or distributed.Client
         Closed, with any cluster it started, when the block ends.
     """
     scheduler = check_scheduler(scheduler)
-    from distributed import Client, LocalCluster
+    if scheduler == "local":
+        yield InProcessClient()
+        return
+    try:  # deferred on purpose: Dask is the optional 'study' extra
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise SchedulerError(f"scheduler {scheduler!r} needs Dask: {extra_hint('study')} "
+                             f"(or use the default in-process scheduler 'local')") from None
 
     cluster = None
     # The scheduler always serves HTTP (health, metrics; the dashboard if bokeh
     # is installed): on the loopback interface, on a free port.
     quiet = {"silence_logs": logging.ERROR, "dashboard_address": "127.0.0.1:0"}
-    if scheduler == "local":
-        cluster = LocalCluster(processes=False, n_workers=1, threads_per_worker=1, **quiet)
-    elif scheduler == "processes":
+    if scheduler == "processes":
         n = 2 if workers is None else int(workers)
         if n < 1:
             raise ValueError(f"workers must be a positive integer, got {workers!r}")
@@ -148,7 +168,7 @@ def run_tasks(
 
     Parameters
     ----------
-    client : distributed.Client
+    client : InProcessClient or distributed.Client
     fn : callable
         Importable on the workers (a module-level function).
     tasks : iterable
@@ -166,11 +186,16 @@ def run_tasks(
     int
         Number of tasks completed.
     """
-    from distributed import as_completed
-
     tasks = list(tasks)
     if not tasks:
         return 0
+    if isinstance(client, InProcessClient):
+        for task in tasks:
+            result = fn(task, **(shared or {}))
+            if on_result is not None:
+                on_result(task, result)
+        return len(tasks)
+    from distributed import as_completed
     kwargs = client.scatter(shared, broadcast=True) if shared else {}
     futures = [client.submit(fn, task, pure=False, **kwargs) for task in tasks]
     task_of = {fut.key: task for fut, task in zip(futures, tasks, strict=True)}

@@ -41,7 +41,8 @@ def container_available() -> str | None:
     try:
         import fmu_manipulation_toolbox.assembly  # noqa: F401
     except Exception as exc:  # noqa: BLE001 - any import failure is a reason
-        return f"fmu_manipulation_toolbox is not importable ({exc!r}); pip install 'hpamd[hosts]'"
+        return (f"fmu_manipulation_toolbox is not importable ({exc!r}); pip install "
+                "'.[hosts]' in a clone of the hpamd repository")
     return None
 
 

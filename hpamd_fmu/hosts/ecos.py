@@ -50,7 +50,8 @@ def ecos_available() -> str | None:
             _load_tbb()
         import ecospy  # noqa: F401
     except Exception as exc:  # noqa: BLE001 - any import failure is a reason
-        return f"ecospy is not usable here ({exc!r}); pip install 'hpamd[hosts]'"
+        return (f"ecospy is not usable here ({exc!r}); pip install "
+                "'.[hosts]' in a clone of the hpamd repository")
     return None
 
 

@@ -31,7 +31,8 @@ def libcosim_available() -> str | None:
         log_output_level(CosimLogLevel.ERROR)
         CosimExecution.from_step_size(step_size=1_000_000)
     except Exception as exc:  # noqa: BLE001 - any failure is a reason to skip
-        return f"libcosimpy is not usable here ({exc!r}); pip install 'hpamd[hosts]'"
+        return (f"libcosimpy is not usable here ({exc!r}); pip install "
+                "'.[hosts]' in a clone of the hpamd repository")
     return None
 
 

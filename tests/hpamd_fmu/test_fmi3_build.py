@@ -27,7 +27,7 @@ FMI3_PLATFORMS = {"x86_64-linux": ".so", "aarch64-linux": ".so", "x86_64-windows
                   "x86_64-darwin": ".dylib", "aarch64-darwin": ".dylib"}
 GLIBC_BASELINE = (2, 17)
 needs_zig = pytest.mark.skipif(not zig_available(),
-                               reason="ziglang is not installed: pip install 'hpamd[native]'")
+                               reason="ziglang is not installed: pip install '.[native]'")
 
 
 def _fmi3_functions() -> set[str]:
@@ -138,7 +138,7 @@ def test_every_fmi3_platform_is_shipped(fmus):
 @needs_zig
 @pytest.mark.parametrize("model", MODELS)
 def test_binaries_are_of_their_platform_and_export_every_fmi3_function(fmus, model):
-    pytest.importorskip("elftools", reason="pyelftools: pip install 'hpamd[native]'")
+    pytest.importorskip("elftools", reason="pyelftools: pip install '.[native]'")
     from elftools.elf.elffile import ELFFile
     from elftools.elf.gnuversions import GNUVerNeedSection
 

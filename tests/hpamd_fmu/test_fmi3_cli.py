@@ -26,7 +26,7 @@ def test_build_writes_fmi3_fmus(tmp_path, capsys):
 @pytest.mark.parametrize("kind", ["native", "python"])
 def test_cosim_reads_the_version_and_kind_from_prebuilt_fmus(tmp_path_factory, capsys, kind):
     if kind == "python":
-        pytest.importorskip("pythonfmu3", reason="pythonfmu3: pip install 'hpamd[fmi3]'")
+        pytest.importorskip("pythonfmu3", reason="pythonfmu3: pip install '.[fmi3]'")
     fmus = built_fmus3(tmp_path_factory, kind)
     assert main(["cosim", "--fmus", str(fmus.controller.parent), "--duration", "2",
                  "--json"]) == 0

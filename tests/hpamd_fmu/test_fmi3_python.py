@@ -21,7 +21,7 @@ from control_design.multirate import cosim_law
 from hpamd_fmu.build import DEFAULT_DELAY
 from hpamd_fmu.hosts import run_host
 
-pytest.importorskip("pythonfmu3", reason="pythonfmu3: pip install 'hpamd[fmi3]'")
+pytest.importorskip("pythonfmu3", reason="pythonfmu3: pip install '.[fmi3]'")
 
 H = 0.001
 FORCE_ATOL = 1e-12  # N

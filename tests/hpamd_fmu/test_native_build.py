@@ -39,7 +39,7 @@ def fmus(tmp_path_factory):
 
 #: The cross-compiled binaries need the ziglang package (hpamd[native]).
 needs_zig = pytest.mark.skipif(not zig_available(),
-                               reason="ziglang is not installed: pip install 'hpamd[native]'")
+                               reason="ziglang is not installed: pip install '.[native]'")
 
 
 def _files(fmu) -> dict[str, bytes]:
@@ -146,7 +146,7 @@ def _elf(data: bytes):
 @pytest.mark.parametrize("folder,machine", [("linux64", "EM_X86_64"),
                                             ("aarch64-linux", "EM_AARCH64")])
 def test_linux_binaries_need_glibc_2_17_and_no_python(fmus, model, folder, machine):
-    pytest.importorskip("elftools", reason="pyelftools: pip install 'hpamd[native]'")
+    pytest.importorskip("elftools", reason="pyelftools: pip install '.[native]'")
     from elftools.elf.dynamic import DynamicSection
     from elftools.elf.gnuversions import GNUVerNeedSection
 

@@ -23,11 +23,11 @@ from control_design import (
     PAPER_CASES,
     HPAMDModel,
     closed_loop_modes,
-    closed_loop_statespace,
     design_controller,
     instantaneous_optimal_gain,
 )
 from control_design.gain import eq18_update
+from control_design.loops import _feedback_closed_loop
 
 
 def median_time(fn, repeat: int = 200) -> float:
@@ -65,7 +65,7 @@ def bench_case(alpha: int, r_paper: float) -> dict:
     row["speedup_vs_literal"] = row["literal_eq18_ms"] / row["iteration_only_ms"]
     row["modal_ms"] = 1e3 * median_time(lambda: closed_loop_modes(d, "zoh"))
     row["python_control_damp_ms"] = 1e3 * median_time(
-        lambda: control.damp(closed_loop_statespace(d, "zoh"), doprint=False))
+        lambda: control.damp(_feedback_closed_loop(d, "zoh"), doprint=False))
     row["modal_ratio_vs_python_control"] = row["python_control_damp_ms"] / row["modal_ms"]
     return row
 

@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # the same names, for static tools
     from .gain import GainDesign, design_controller, instantaneous_optimal_gain
     from .loops import (
         EVALUATIONS,
+        closed_loop_initial_state,
         closed_loop_matrix,
         closed_loop_statespace,
         foh_closed_loop,
@@ -69,6 +70,7 @@ _EXPORTS = {
     "closed_loop_matrix": "loops",
     "closed_loop_modes": "modes",
     "closed_loop_statespace": "loops",
+    "closed_loop_initial_state": "loops",
     "foh_closed_loop": "loops",
     "zoh_closed_loop": "loops",
     "modal_analysis": "modes",
@@ -99,7 +101,8 @@ _EXPORTS = {
 __all__ = ["HPAMDModel", "FOHMatrices", "foh_matrices", "foh_statespace", "zoh_matrices",
            "GainDesign", "GainConvergenceError", "design_controller", "instantaneous_optimal_gain",
            "EVALUATIONS", "Mode", "ModalAnalysis", "closed_loop_matrix", "closed_loop_modes",
-           "closed_loop_statespace", "foh_closed_loop", "zoh_closed_loop", "modal_analysis",
+           "closed_loop_statespace", "closed_loop_initial_state", "foh_closed_loop",
+           "zoh_closed_loop", "modal_analysis",
            "uncontrolled_modes", "DEFAULT_SAMPLING_PERIOD", "PAPER_AMD_MASS_KG", "PAPER_CASES",
            "STANDARD_GRAVITY", "TABLE_II", "kgf_to_newton", "newton_to_kgf", "r_paper_to_si",
            "r_si_to_paper", "GroundMotion", "load_record", "resample", "scale_to_pga", "scale_time",

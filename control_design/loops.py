@@ -21,12 +21,16 @@ from .validation import (
 
 __all__ = ["RESPONSE_EVALUATIONS", "DEFAULT_EVALUATION", "recursion_matrices", "EVALUATIONS",
            "foh_closed_loop", "zoh_closed_loop", "continuous_closed_loop", "closed_loop_matrix",
-           "closed_loop_statespace", "DelayedLoop", "delayed_loop", "LoopSystem",
+           "closed_loop_statespace", "closed_loop_initial_state", "CLOSED_LOOP_OUTPUTS",
+           "DelayedLoop", "delayed_loop", "LoopSystem",
            "loop_matrices", "loop_system", "stack_systems"]
 
 
 
 EVALUATIONS = ("foh", "zoh", "continuous")
+
+#: The default evaluation of responses: it matches Table II best.
+DEFAULT_EVALUATION = "zoh"
 
 
 def foh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -61,7 +65,7 @@ def continuous_closed_loop(design: GainDesign) -> np.ndarray:
     return design.model.Ac + design.model.Bc @ design.state_gain
 
 
-def closed_loop_matrix(design: GainDesign, evaluation: str = "foh") -> np.ndarray:
+def closed_loop_matrix(design: GainDesign, evaluation: str = DEFAULT_EVALUATION) -> np.ndarray:
     """The closed-loop system matrix of one evaluation (see module docs)."""
     check_choice("evaluation", evaluation, EVALUATIONS)
     if evaluation == "foh":
@@ -71,13 +75,15 @@ def closed_loop_matrix(design: GainDesign, evaluation: str = "foh") -> np.ndarra
     return continuous_closed_loop(design)
 
 
-def closed_loop_statespace(design: GainDesign, evaluation: str = "foh") -> control.StateSpace:
-    """The closed loop built independently with python-control's tools.
+def _feedback_closed_loop(design: GainDesign, evaluation: str = "foh") -> control.StateSpace:
+    """The loop of the fed-back outputs, closed by ``control.feedback``: a pole cross-check.
 
     The plant is discretised by ``control.sample_system`` (``"foh"`` or
-    ``"zoh"``) or kept continuous, restricted to the fed-back outputs, and
-    closed with ``control.feedback(plant, G, sign=+1)``.  Its poles serve as
-    a cross-check of :func:`closed_loop_matrix`.
+    ``"zoh"``) or kept continuous, restricted to the fed-back outputs (its
+    only input is the actuator force, its outputs the fed-back signals), and
+    closed with ``control.feedback(plant, G, sign=+1)``.  Its poles cross-check
+    :func:`closed_loop_matrix`; for the earthquake response use
+    :func:`closed_loop_statespace`.
     """
     check_choice("evaluation", evaluation, EVALUATIONS)
     model = design.model
@@ -85,6 +91,87 @@ def closed_loop_statespace(design: GainDesign, evaluation: str = "foh") -> contr
     if evaluation != "continuous":
         plant = control.sample_system(plant, design.dt, method=evaluation)
     return control.feedback(plant, design.gain, sign=1)
+
+
+#: Outputs of :func:`closed_loop_statespace`, the FMUs' names (SI units).
+CLOSED_LOOP_OUTPUTS = ("roof_displacement", "roof_absolute_acceleration", "amd_stroke",
+                       "actuator_stroke", "actuator_force",
+                       *(f"drift_{i}" for i in range(1, N_STOREYS + 1)))
+
+
+def closed_loop_statespace(design: GainDesign,
+                           evaluation: str = DEFAULT_EVALUATION) -> control.StateSpace:
+    """The sampled closed loop from the ground acceleration to the physical signals.
+
+    A discrete python-control ``StateSpace`` (``dt`` = the design's Δt) with
+    input ``ground_acceleration`` (m/s²) and outputs
+    :data:`CLOSED_LOOP_OUTPUTS`: ``roof_displacement`` (m, relative to the
+    ground), ``roof_absolute_acceleration`` (m/s²), ``amd_stroke`` x_a - x_5
+    (m), ``actuator_stroke`` (x_a - x_5)/α (m), ``actuator_force`` (N) and the
+    inter-storey drifts ``drift_1`` (ground-1f) .. ``drift_5`` (4f-roof) (m).
+    ``control.forced_response(sys, T, record, X0)`` on the record sampled at
+    Δt, with ``X0 = closed_loop_initial_state(design, record[0])`` (the
+    structure at rest), gives :func:`~control_design.response.simulate`'s
+    histories; ``X0 = 0`` does too when the record starts at zero.
+
+    The ground acceleration enters as in :func:`recursion_matrices`, by the
+    first-order hold ``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]``; the states
+    are ``ξ[k] = z[k] - F1 w[k]`` (python-control's form of a held input), so
+    ``ξ[k+1] = A ξ[k] + (A F1 + F0) w[k]`` and ``y = C ξ + (C F1 + D) w``.
+
+    Parameters
+    ----------
+    design : GainDesign
+    evaluation : {"zoh", "foh"}
+        ``"zoh"`` (default, as ``simulate`` and ``hpamd simulate``): the
+        command held over the sample; ``"foh"``: eq. (19)-(22).
+
+    Returns
+    -------
+    control.StateSpace
+    """
+    check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
+    if not isinstance(design, GainDesign):
+        raise ValueError("design must be a GainDesign")
+    model = design.model
+    A, F1, F0, K = recursion_matrices(design, evaluation)
+    n = A.shape[0]
+    cy, dy = model.output_matrices()
+    row = model.output_names.index("roof_abs_accel")
+    i_a, i_5 = model.state_index("x_a"), model.state_index("x_5")
+    unit = np.eye(n)
+    floors = [np.zeros(n)] + [unit[model.state_index(f"x_{i}")]
+                              for i in range(1, N_STOREYS + 1)]
+    stroke = unit[i_a] - unit[i_5]
+    Cz = np.vstack([unit[i_5], cy[row] + dy[row, 0] * K, stroke, stroke / model.alpha, K,
+                    *(floors[i] - floors[i - 1] for i in range(1, N_STOREYS + 1))])
+    Dw = np.zeros((Cz.shape[0], 1))
+    Dw[1, 0] = dy[row, 1]
+    F1, F0 = F1.reshape(n, 1), F0.reshape(n, 1)
+    return control.ss(A, A @ F1 + F0, Cz, Cz @ F1 + Dw, design.dt,
+                      inputs=["ground_acceleration"], outputs=list(CLOSED_LOOP_OUTPUTS),
+                      states=[f"xi_{name}" for name in model.state_names],
+                      name=f"closed_loop_{evaluation}")
+
+
+def closed_loop_initial_state(design: GainDesign, ground_acceleration_0: float,
+                              evaluation: str = DEFAULT_EVALUATION) -> np.ndarray:
+    """The state of :func:`closed_loop_statespace` for the structure at rest, ``-F1 w[0]``.
+
+    Parameters
+    ----------
+    design : GainDesign
+    ground_acceleration_0 : float
+        The record's first sample (m/s²).
+    evaluation : {"zoh", "foh"}
+
+    Returns
+    -------
+    ndarray, shape (12,)
+    """
+    check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
+    F1 = recursion_matrices(design, evaluation)[1]
+    return -F1 * float(ground_acceleration_0)
 
 
 @dataclass(frozen=True)
@@ -177,8 +264,6 @@ N_OUT = 5 + N_STOREYS
 #: Evaluations with a time-domain recursion (``"continuous"`` has none).
 RESPONSE_EVALUATIONS = ("foh", "zoh")
 
-#: The default evaluation of responses: it matches Table II best.
-DEFAULT_EVALUATION = "zoh"
 
 
 def recursion_matrices(

@@ -15,7 +15,7 @@ import numpy as np
 
 from .gain import GainDesign
 from .laws import DelayedLaw
-from .loops import closed_loop_matrix, delayed_loop
+from .loops import DEFAULT_EVALUATION, closed_loop_matrix, delayed_loop
 from .validation import (
     check_finite_array,
     check_positive,
@@ -299,13 +299,15 @@ def modal_analysis(
     )
 
 
-def closed_loop_modes(design: GainDesign, evaluation: str = "foh") -> ModalAnalysis:
+def closed_loop_modes(design: GainDesign,
+                      evaluation: str = DEFAULT_EVALUATION) -> ModalAnalysis:
     """Closed-loop modal table of a design (Table II's quantities).
 
     Parameters
     ----------
     design : GainDesign
-    evaluation : {"foh", "zoh", "continuous"}
+    evaluation : {"zoh", "foh", "continuous"}
+        Default ``"zoh"``, as ``hpamd modal`` and ``simulate``.
 
     Returns
     -------

@@ -169,6 +169,33 @@ class Response:
         x = self.structure_displacements[:, ::-1]  # x_1 .. x_5
         return np.diff(x, axis=1, prepend=0.0)
 
+    def to_time_response(self):
+        """The response as a ``control.TimeResponseData``, python-control's layout.
+
+        Input ``ground_acceleration`` (m/s²); outputs named as the FMUs' and
+        :func:`~control_design.loops.closed_loop_statespace`'s
+        (``roof_displacement``, ``roof_absolute_acceleration``, ``amd_stroke``,
+        ``actuator_stroke``, ``actuator_force``, ``drift_1`` .. ``drift_5``;
+        SI), shape (outputs, T); states (12, T) named as the model's.  Its
+        ``to_pandas()`` needs pandas (the toolbox's ``pandas`` extra).
+        """
+        import control  # deferred: responses do not otherwise need python-control
+
+        signals = {"roof_displacement": self.roof_displacement,
+                   "roof_absolute_acceleration": self.roof_abs_accel,
+                   "amd_stroke": self.amd_stroke, "actuator_stroke": self.actuator_stroke,
+                   "actuator_force": self.force}
+        signals.update({f"drift_{i + 1}": self.drifts[:, i] for i in range(N_STOREYS)})
+        return control.TimeResponseData(
+            self.time, np.vstack(list(signals.values())), states=self.states.T,
+            inputs=self.ground_accel[None], output_labels=list(signals),
+            state_labels=self.model.state_names, input_labels=["ground_acceleration"],
+            title=f"{self.label()} under {self.record.name}", sysname="hpamd")
+
+    def to_pandas(self):
+        """``self.to_time_response().to_pandas()``: a DataFrame, one column per signal."""
+        return self.to_time_response().to_pandas()
+
     def label(self) -> str:
         """A legend label: the design's parameters, or "uncontrolled"."""
         if self.design is None:

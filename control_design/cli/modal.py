@@ -8,7 +8,7 @@ import numpy as np
 
 from ..constants import DEFAULT_COSIM_DELAY
 from ..gain import GainDesign
-from ..loops import EVALUATIONS
+from ..loops import DEFAULT_EVALUATION, EVALUATIONS
 from ..modes import closed_loop_modes, delayed_modes
 from ..multirate import cosim_law, multirate_modes
 from .common import (
@@ -25,7 +25,8 @@ __all__ = ["register", "modal_table_text"]
 def register(sub) -> None:
     p = sub.add_parser("modal", help="closed-loop modal table of one design")
     add_design_arguments(p)
-    p.add_argument("--evaluation", choices=EVALUATIONS + ("cosim",), default="zoh",
+    p.add_argument("--evaluation", choices=EVALUATIONS + ("cosim",),
+                   default=DEFAULT_EVALUATION,
                    help="foh: eq. (20), the paper's idealised law; zoh: sampled "
                         "data (default); continuous: the gain in continuous time; "
                         "cosim: the co-simulated loop (--step, --delay, --scheme)")

@@ -12,12 +12,12 @@ from control_design import (
     HPAMDModel,
     closed_loop_matrix,
     closed_loop_modes,
-    closed_loop_statespace,
     design_controller,
     foh_closed_loop,
     foh_matrices,
     modal_analysis,
 )
+from control_design.loops import _feedback_closed_loop
 
 
 @pytest.mark.parametrize("evaluation", EVALUATIONS)
@@ -31,7 +31,7 @@ def test_against_python_control_interconnection(alpha, feedback, evaluation):
         d = design_controller(HPAMDModel(alpha=alpha, coupling=coupling), r_paper=r,
                               feedback=feedback)
         ours = np.linalg.eigvals(closed_loop_matrix(d, evaluation))
-        ref = closed_loop_statespace(d, evaluation).poles()
+        ref = _feedback_closed_loop(d, evaluation).poles()
         assert match_poles(ours, ref) <= 1e-9
 
 

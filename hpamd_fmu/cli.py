@@ -6,6 +6,7 @@ import argparse
 import math
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from control_design.cli.common import (
 )
 from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json
 from control_design.constants import ACTUATOR_CAPACITY_KGF, kgf_to_newton
+from control_design.progress import note as progress_note
 
 __all__ = ["register"]
 
@@ -34,8 +36,9 @@ def register(sub) -> None:
     b = fsub.add_parser("build", help="build HPAMDController.fmu and HPAMDStructure.fmu "
                         "with a design's gains as start values")
     add_design_arguments(b)
-    _add_fmu_arguments(b)
-    b.add_argument("--out", default="fmus", help="output folder (default fmus)")
+    _add_fmu_arguments(b, found=False)
+    b.add_argument("--out", default="fmus",
+                   help="output folder (default fmus); other files in it are left alone")
     b.add_argument("--json", action="store_true", help="print JSON")
     b.set_defaults(func=_build)
 
@@ -49,26 +52,30 @@ def register(sub) -> None:
                         "(native C++, from an SSP file; native FMUs)")
     c.add_argument("--record", default="elcentro",
                    help="'elcentro' (bundled) or the path of an .AT2 or two-column file")
-    c.add_argument("--units", default=None, help="acceleration units of a record file")
+    c.add_argument("--units", default=None, metavar="UNITS",
+                   help="acceleration units of a record file: g, m/s2, cm/s2 (= gal); "
+                        "default: from its header")
     add_time_scale_argument(c, why=" (the record in real time)")
     c.add_argument("--duration", type=float, default=None,
                    help="simulate only the first DURATION seconds of the record")
     c.add_argument("--fmus", default=None, metavar="DIR",
                    help="use the FMUs built in DIR instead of building them for the design")
+    c.add_argument("--quiet", action="store_true", help="no progress output")
     c.add_argument("--json", action="store_true", help="print JSON")
     c.set_defaults(func=_cosim)
 
 
-def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
+def _add_fmu_arguments(p: argparse.ArgumentParser, found: bool = True) -> None:
+    """The FMU options of ``fmu build`` and ``cosim`` (``found``: cosim's ``--fmus``)."""
     add_cosim_loop_arguments(p)
+    kind_found = "; with --fmus, the kind of the FMUs found" if found else ""
+    version_found = "; with --fmus, the version of the FMUs found" if found else ""
     p.add_argument("--kind", choices=("native", "python"), default=None,
-                   help="native: C FMUs that run in any FMI tool (default; with --fmus, "
-                        "the kind of the FMUs found); python: pythonfmu FMUs, which need "
-                        "Python in the host")
+                   help=f"native: C FMUs that run in any FMI tool (default{kind_found}); "
+                        "python: pythonfmu FMUs, which need Python in the host")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=None,
-                   help="FMI 2.0 (default; with --fmus, the version of the FMUs found) or "
-                        "3.0 (--kind python with 3: the pythonfmu3 controller and the "
-                        "native structure)")
+                   help=f"FMI 2.0 (default{version_found}) or 3.0 (--kind python with 3: "
+                        "the pythonfmu3 controller and the native structure)")
     p.add_argument("--force-limit", type=float, default=None,
                    help=f"actuator saturation in N (default {DEFAULT_FORCE_LIMIT:g}, the "
                         "MTS 244.11's 1.5 t; inf for none)")
@@ -257,6 +264,7 @@ def _cosim(args: argparse.Namespace) -> int:
 
             # Only this machine's binary is needed to run here.
             host = host_platform(args.fmi_version or 2)
+            progress_note("cosim: building the FMUs for this machine", not args.quiet)
             built = _build_for(args, design, tmp, fs, None if host is None else [host])
             ctrl, struct = built.controller, built.structure
         else:
@@ -269,10 +277,15 @@ def _cosim(args: argparse.Namespace) -> int:
             _check_structure_matches(struct, design, fs)
             args.fmi_version = _check_version_matches(ctrl, struct, args.fmi_version)
             args.kind = _check_kind_matches(ctrl, struct, args.kind, args.fmi_version)
+        progress_note(f"cosim: running host {args.host} ({ground.size} steps of {args.step:g} s)",
+             not args.quiet)
+        t0 = time.perf_counter()
         try:
             result = run_host(args.host, ctrl, struct, ground, args.step, args.scheme, values)
         except CosimError as exc:
             raise CLIError(str(exc)) from None
+        progress_note(f"cosim: host {args.host} done in {time.perf_counter() - t0:.1f} s; checking "
+             f"against the multirate model", not args.quiet)
     loop = multirate_loop(plant, args.step, args.delay, args.scheme, fs.force_limit,
                           command_gains=fs.command_gains,
                           stroke_limit=fs.stroke_limit if fs.end_stops else math.inf)

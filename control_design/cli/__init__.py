@@ -34,15 +34,45 @@ COMMANDS = (modal, table2, reproduce, simulate, study)
 ENTRY_POINT_GROUP = "hpamd.commands"
 
 
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Every option's help ends with its default, unless the help already states it.
+
+    argparse's ``ArgumentDefaultsHelpFormatter`` would repeat the defaults
+    that the help texts explain in words ("default: from its header").
+    """
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS) \
+                or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _DefaultsFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message):  # argparse's own errors: one line, exit 2
         self.exit(2, f"hpamd: error: {message}\n")
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("hpamd")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree
+        from .. import __version__
+        return __version__
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``hpamd`` parser with every subcommand."""
     parser = _Parser(prog="hpamd", description="HP-AMD control design, response "
                      "and co-simulation toolbox (Wang, Lee and Chen).")
+    parser.add_argument("--version", action="version", version=f"hpamd {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for module in COMMANDS:
         module.register(sub)
@@ -69,7 +99,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader of our stdout went away (e.g. `| head`): not an error.
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return 0
-    except (CLIError, ValueError, GainConvergenceError, OSError) as exc:
+    except GainConvergenceError as exc:
+        # The options that change the iteration, named as the command line has them.
+        print(f"hpamd: error: gain iteration did not converge in {exc.iterations} "
+              f"iterations: last relative change {exc.last_change:.3g} (try a smaller "
+              f"--lam, a larger --max-iter, a larger --tol or a larger --r-paper)",
+              file=sys.stderr)
+        return 2
+    except (CLIError, ValueError, OSError) as exc:
         print(f"hpamd: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except (OverflowError, FloatingPointError, MemoryError, RecursionError) as exc:

@@ -49,6 +49,8 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--lam", type=float, default=1.0, help="step factor λ (default 1)")
     g.add_argument("--tol", type=float, default=1e-10,
                    help="relative tolerance ε of the gain iteration (default 1e-10)")
+    g.add_argument("--max-iter", type=int, default=10_000, metavar="N",
+                   help="iterations of the gain design before it gives up (default 10000)")
 
 
 def add_cosim_loop_arguments(parser: argparse.ArgumentParser, delay: bool = True) -> None:
@@ -61,7 +63,7 @@ def add_cosim_loop_arguments(parser: argparse.ArgumentParser, delay: bool = True
     g.add_argument("--step", type=float, default=0.001,
                    help="communication step h in s; must divide --dt (default 0.001)")
     if delay:
-        g.add_argument("--delay", type=float, default=DEFAULT_COSIM_DELAY,
+        g.add_argument("--delay", type=float, default=DEFAULT_COSIM_DELAY, metavar="TAU",
                        help="controller delay τ in s, >= 0; a host applies it after "
                             f"max(1, ceil(τ/h)) steps (default {DEFAULT_COSIM_DELAY:g})")
     g.add_argument("--scheme", choices=("jacobi", "gauss-seidel"), default="jacobi",
@@ -87,7 +89,7 @@ def time_scale_from_args(args: argparse.Namespace) -> float:
 def design_from_args(args: argparse.Namespace) -> GainDesign:
     """Build the model and design the gain from :func:`add_design_arguments`.
 
-    A centring device (``--centering``, see :mod:`control_design.cli.loop`) is
+    A centring device (``--centring``, see :mod:`control_design.cli.loop`) is
     part of the model designed for.
     """
     model = centring_from_args(args, HPAMDModel(alpha=args.alpha, mass=args.mass,
@@ -102,7 +104,7 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
         raise CLIError("--r-paper or --r is required for α other than 1, 2, 4")
     with dt_named(args.dt):
         return design_controller(model, dt=args.dt, feedback=args.feedback, lam=args.lam,
-                                 tol=args.tol, **weight)
+                                 tol=args.tol, max_iter=args.max_iter, **weight)
 
 
 @contextlib.contextmanager

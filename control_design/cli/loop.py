@@ -1,6 +1,6 @@
 """Delay, limits, centring and model-error options of ``hpamd modal`` and ``hpamd simulate``.
 
-``--delay``/``--design`` choose the delayed law, ``--centering`` (or
+``--delay``/``--design`` choose the delayed law, ``--centring`` (or
 ``--amd-stiffness``/``--amd-damping``) the centring device the gain is
 designed with, ``--perturb`` the frame the nominal design is evaluated on,
 ``--limits`` and ``--noise`` the actuator and the sensors of ``simulate``.
@@ -10,6 +10,7 @@ JSON keys: docs/LIMITS.md.
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import dataclass
 
 from ..actuator import LIMIT_PRESETS, ActuatorLimits, limits_from_name
@@ -19,7 +20,8 @@ from ..laws import DELAY_LAWS, DelayedLaw, law_for
 from ..model import HPAMDModel
 from ..perturb import Perturbation, evaluate_on, parse_perturbation, perturbed_model
 
-__all__ = ["add_loop_arguments", "LoopSetup", "loop_from_args", "centring_from_args",
+__all__ = ["applied_text", "add_loop_arguments", "LoopSetup", "loop_from_args",
+           "centring_from_args",
            "loop_json"]
 
 
@@ -33,21 +35,25 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
     """
     g = parser.add_argument_group("delay, centring, model errors and limits")
     if delay:
+        cosim_default = "" if simulate else ", and 1 ms for --evaluation cosim"
         g.add_argument("--delay", type=float, default=None, metavar="TAU",
-                       help="computation/actuation delay τ in s (>= 0; default 0, and "
-                            "1 ms for --evaluation cosim): the command computed at t_k "
-                            "acts from t_k + τ")
+                       help=f"computation/actuation delay τ in s (>= 0; default 0"
+                            f"{cosim_default}): the command computed at t_k acts from "
+                            f"t_k + τ")
     g.add_argument("--design", choices=DELAY_LAWS, default="paper", dest="law",
                    help="paper: the eq. (18) gain as designed; delay-aware: plus the "
                         "commands in flight, u_k = G (y_k + Σ D Λ_j u_(k-j))")
-    g.add_argument("--centering", metavar="HZ[,ZETA]", default=None,
+    g.add_argument("--centring", metavar="HZ[,ZETA]", default=None, dest="centring",
                    help="centring spring (and damper) between mass and roof: the mass "
                         "block alone at HZ with damping ratio ZETA; the gain is "
                         "designed with it")
+    # The former spelling, kept for scripts: hidden, warns.
+    g.add_argument("--centering", metavar="HZ[,ZETA]", dest="centring",
+                   action=DeprecatedAlias, new="--centring", help=argparse.SUPPRESS)
     g.add_argument("--amd-stiffness", type=float, default=None, metavar="K_A",
-                   help="centring spring K_a in N/m (instead of --centering)")
+                   help="centring spring K_a in N/m (instead of --centring)")
     g.add_argument("--amd-damping", type=float, default=None, metavar="C_A",
-                   help="centring damper C_a in N·s/m (instead of --centering)")
+                   help="centring damper C_a in N·s/m (instead of --centring)")
     g.add_argument("--perturb", metavar="SPEC", default=None,
                    help="evaluate the nominal design on a frame with storey errors: "
                         "k=E,c=E (fractions, e.g. k=0.2,c=-0.2) or five per storey "
@@ -67,13 +73,26 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
                        help="seed of --noise (default 0)")
 
 
+class DeprecatedAlias(argparse.Action):
+    """An option's former spelling: stores the value and warns once on stderr."""
+
+    def __init__(self, option_strings, dest, new: str, **kwargs) -> None:
+        self.new = new
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"hpamd: warning: {option_string} is deprecated; use {self.new}",
+              file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
 def centring_from_args(args: argparse.Namespace, model: HPAMDModel) -> HPAMDModel:
     """``model`` with the centring device of the options (unchanged without)."""
-    spec = getattr(args, "centering", None)
+    spec = getattr(args, "centring", None)
     ka, ca = getattr(args, "amd_stiffness", None), getattr(args, "amd_damping", None)
     if spec is not None:
         if ka is not None or ca is not None:
-            raise ValueError("give --centering or --amd-stiffness/--amd-damping, not both")
+            raise ValueError("give --centring or --amd-stiffness/--amd-damping, not both")
         f, zeta = parse_centering(spec)
         return centered_model(model, f, zeta)
     if ka is not None or ca is not None:
@@ -115,6 +134,28 @@ def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
                      law_kind=args.law, perturbation=pert, limits=limits)
 
 
+def applied_text(setup: LoopSetup, time_scale: float, noise: float | None = None) -> str:
+    """One line: the delay, law, centring, model errors, limits, noise and time scale applied."""
+    m = setup.design.model
+    parts = [f"delay {setup.delay:g} s" + (f" ({setup.law_kind} law)" if setup.law else ""),
+             "centring " + (f"K_a = {m.amd_stiffness:g} N/m, C_a = {m.amd_damping:g} N·s/m"
+                            if m.amd_stiffness or m.amd_damping else "none"),
+             "model errors " + ("none" if setup.perturbation.is_nominal
+                                else setup.perturbation.label()),
+             "limits " + ("none" if setup.limits is None else
+                          f"{setup.limits.name} ({_limits_text(setup.limits)})")]
+    if noise is not None:
+        parts.append(f"sensor noise {noise:g} m/s RMS")
+    parts.append(f"time scale {time_scale:g}")
+    return "applied: " + ", ".join(parts)
+
+
+def _limits_text(limits: ActuatorLimits) -> str:
+    items = [("force", limits.force_n, "N"), ("stroke", limits.stroke_m, "m"),
+             ("velocity", limits.velocity_m_s, "m/s")]
+    return ", ".join(f"{k} {v:g} {u}" for k, v, u in items if v is not None) or "none"
+
+
 def loop_json(setup: LoopSetup) -> dict:
     """The JSON keys every command adds for the options (docs/LIMITS.md)."""
     m = setup.design.model
@@ -123,7 +164,7 @@ def loop_json(setup: LoopSetup) -> dict:
         "design_law": setup.law_kind,
         "command_gains": [] if setup.law is None else [float(g) for g in
                                                        setup.law.command_gains],
-        "centering": {"amd_stiffness_n_m": m.amd_stiffness,
+        "centring": {"amd_stiffness_n_m": m.amd_stiffness,
                       "amd_damping_n_s_m": m.amd_damping},
         "perturbation": setup.perturbation.as_dict(),
     }

@@ -30,7 +30,7 @@ from .common import (
     print_json,
     time_scale_from_args,
 )
-from .loop import add_loop_arguments, loop_from_args, loop_json
+from .loop import add_loop_arguments, applied_text, loop_from_args, loop_json
 
 __all__ = ["register", "history_csv"]
 
@@ -158,6 +158,8 @@ def _simulate(args: argparse.Namespace) -> int:
         "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
                    "pga_g": record.pga / STANDARD_GRAVITY, "time_scale": record.time_scale,
                    "steps": resp.states.shape[0]},
+        # Peaks are taken at the controller's samples (``hpamd cosim``: every step h).
+        "peak_time_grid_s": design.dt,
         **metrics,
     }
     if args.json:
@@ -167,6 +169,8 @@ def _simulate(args: argparse.Namespace) -> int:
           f"Δt = {design.dt:g} s, {design.feedback} feedback, evaluation {args.evaluation}")
     print(f"record: {record.name}, PGA {doc['record']['pga_g']:.4f} g, time scale "
           f"{record.time_scale:g}, {resp.states.shape[0]} steps")
+    print(applied_text(setup, record.time_scale, args.noise))
+    print(f"peaks taken at the controller's samples, every Δt = {design.dt:g} s")
     print()
     print(f" {'':42s} {'controlled':>12s} {'uncontrolled':>12s} {'reduction':>10s}")
     for key in METRIC_KEYS:

@@ -18,7 +18,7 @@ def register(sub) -> None:
     p = sub.add_parser("study", help="parameter studies over designs x ground motions "
                                      "(see docs/STUDIES.md)")
     verbs = p.add_subparsers(dest="study_command", required=True)
-    r = verbs.add_parser("run", help="run a study file; resumable with the same --out")
+    r = verbs.add_parser("run", help="run a study file; resumable into the same output folder")
     r.add_argument("file", help="study file (.toml, or .yaml with PyYAML)")
     r.add_argument("--scheduler", default="local",
                    help="local (in-process, default), processes (a LocalCluster on "
@@ -38,7 +38,7 @@ def register(sub) -> None:
     r.set_defaults(func=_run)
 
     v = verbs.add_parser("validate", help="check a study file and its records")
-    v.add_argument("file")
+    v.add_argument("file", help="study file (.toml, or .yaml with PyYAML)")
     _add_max_cases(v)
     v.set_defaults(func=_validate)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import shutil
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from ..files import (
     owned_files,
     record_owned,
 )
+from ..progress import note
 from ..records import check_time_scale
 from ..studies.table2 import (
     TABLE2_DAMPING_ATOL,
@@ -148,7 +150,16 @@ def reproduce(out, docs_path=None, progress: bool = True,
         docs_path = Path(docs_path)
         check_replaceable_file(docs_path)
     with atomic_directory(out) as tmp:
-        text = "\n".join(section(tmp, progress) for section in sections(time_scale))
+        parts = sections(time_scale)
+        texts = []
+        for i, section in enumerate(parts, 1):
+            name = getattr(section, "func", section).__name__.strip("_").replace("_", " ")
+            note(f"reproduce: section {i}/{len(parts)}: {name}", progress)
+            t0 = time.perf_counter()
+            texts.append(section(tmp, progress))
+            note(f"reproduce: section {i}/{len(parts)}: {name} done in "
+                 f"{time.perf_counter() - t0:.1f} s", progress)
+        text = "\n".join(texts)
         (tmp / "REPRODUCTION.md").write_text(text, encoding="utf-8")
         (tmp / "REPRODUCTION.html").write_text(
             markdown_to_html(text, "Reproduction of Wang, Lee and Chen, HP-AMD"),

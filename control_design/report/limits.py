@@ -260,7 +260,7 @@ v_d = −α m_a a_0 / G_a, the speed at which the force on the AMD velocity
 balances the offset's inertial load: {1e3 * study.drift_speed:.2f} mm/s for
 a_0 = {a0:.4f} m/s² ({a0 / STANDARD_GRAVITY:g} g) at α = 4, R = 6e-7 (tested against the
 simulation, tests/test_drift.py).  A centring spring K_a (and damper C_a)
-between mass and roof, `--centering HZ[,ZETA]` (the mass block alone at HZ)
+between mass and roof, `--centring HZ[,ZETA]` (the mass block alone at HZ)
 or `--amd-stiffness`/`--amd-damping`, bounds it at −m_a a_0 / K_a; the gain is
 designed with it (it is part of K and Q).  Histories with the MTS limits on,
 the record followed by 60 s at rest (data: `drift.csv`):

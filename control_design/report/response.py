@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tqdm import tqdm
-
 from ..constants import (
     DEFAULT_SAMPLING_PERIOD,
     PAPER_NUMBERS,
@@ -29,6 +27,7 @@ from ..plotting.paper import (
     figure10,
     figure11,
 )
+from ..progress import progress_bar
 from ..records import load_record
 from ..response import prepare_record
 from ..studies.efficiency import (
@@ -112,8 +111,8 @@ def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_S
     record = prepare_record(record_raw, DEFAULT_SAMPLING_PERIOD, time_scale)
     configs = FIGURE4_CONFIGS + FIGURE7_CONFIGS + FIGURE11_CONFIGS
     total = len(configs) * len(DEFAULT_R_GRID) * (1 + len(_EVALS))
-    with tqdm(total=total, desc="efficiency curves", unit="step", disable=not progress,
-              leave=False) as bar:
+    with progress_bar(total, "efficiency curves", unit="step", enabled=progress,
+                      leave=False) as bar:
         curves = efficiency_curves(configs, DEFAULT_R_GRID, _EVALS, record,
                                    progress=bar.update)
 

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from ..constants import STANDARD_GRAVITY
 from ..exceptions import StudyError
@@ -29,6 +28,7 @@ from ..lifted import UNSTABLE_RADIUS, lifted_operators
 from ..loops import LoopSystem, loop_system, stack_systems
 from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
 from ..model import HPAMDModel
+from ..progress import progress_bar
 from .engine import case_metrics
 from .plan import ChunkTask, plan_chunks
 from .results import (
@@ -279,8 +279,8 @@ def run_study(
                 todo.append((key, order, j, rec_i, records[rec_i].motion.n_samples))
         tasks = plan_chunks(todo, study.chunk_cases, study.dt)
         chunk_dir.mkdir(parents=True, exist_ok=True)
-        bar = tqdm(total=len(prep.all_cases), initial=n_reused, unit="case",
-                   desc=study.name, disable=not progress, dynamic_ncols=True)
+        bar = progress_bar(len(prep.all_cases), study.name, unit="case", enabled=progress,
+                           initial=n_reused, dynamic_ncols=True)
         on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, _FiniteCheck(prep))
         t0 = time.perf_counter()
         try:

@@ -13,7 +13,7 @@ from control_design.cli import main
 from control_design.constants import STANDARD_GRAVITY
 
 #: docs/LIMITS.md: keys both commands add (spelled out, not imported).
-LOOP_KEYS = {"delay_s", "design_law", "command_gains", "centering", "perturbation"}
+LOOP_KEYS = {"delay_s", "design_law", "command_gains", "centring", "perturbation"}
 SIMULATE_KEYS = LOOP_KEYS | {"limits", "noise_rms_m_s", "saturation"}
 SATURATION_KEYS = {"engine", "limits", "actuator_velocity_peak_m_s", "controller_force_peak_n",
                    "end_stop_force_peak_n", "force", "velocity", "stroke"}
@@ -53,10 +53,10 @@ def test_modal_paper_law_with_delay_is_unstable(capsys):
 
 
 def test_modal_centering_and_perturb(capsys):
-    doc = run(capsys, "modal", "--alpha", "4", "--r-paper", "6e-7", "--centering", "0.2,0.1")
+    doc = run(capsys, "modal", "--alpha", "4", "--r-paper", "6e-7", "--centring", "0.2,0.1")
     ka = 400 * (2 * np.pi * 0.2) ** 2
-    assert doc["centering"]["amd_stiffness_n_m"] == pytest.approx(ka, rel=1e-12)
-    assert doc["centering"]["amd_damping_n_s_m"] == pytest.approx(
+    assert doc["centring"]["amd_stiffness_n_m"] == pytest.approx(ka, rel=1e-12)
+    assert doc["centring"]["amd_damping_n_s_m"] == pytest.approx(
         2 * 0.1 * 400 * 2 * np.pi * 0.2, rel=1e-12)
     assert doc["rigid_body_poles"] == 0 and doc["spectral_radius"] < 1
     nominal = run(capsys, "modal", "--alpha", "4", "--r-paper", "6e-7")
@@ -103,8 +103,8 @@ def test_simulate_noise_is_reproducible(capsys):
     (["modal", "--delay", "-0.01"], "--delay: must be non-negative"),
     (["simulate", "--perturb", "q=1"], "perturb must be"),
     (["modal", "--perturb", "k=-1.5"], "stiffness must be > -1"),
-    (["modal", "--centering", "abc"], "centering must be"),
-    (["modal", "--centering", "0.2", "--amd-stiffness", "10"], "not both"),
+    (["modal", "--centring", "abc"], "centering must be"),
+    (["modal", "--centring", "0.2", "--amd-stiffness", "10"], "not both"),
     (["simulate", "--limits", "mts999"], "invalid choice"),
 ])
 def test_bad_input(capsys, argv, message):

@@ -1,0 +1,87 @@
+"""One command line: --version, defaults in every help, one metavar per option, hints that exist."""
+
+from __future__ import annotations
+
+import argparse
+from importlib.metadata import version
+
+import pytest
+from helpers import run_main
+
+from control_design.cli import build_parser, main
+
+
+def _subparsers(parser, path=()):
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _subparsers(sub, (*path, name))
+    if path:
+        yield path, parser
+
+
+SUBCOMMANDS = list(_subparsers(build_parser()))
+
+
+def test_version(capsys):
+    code, out, _ = run_main(main, ["--version"], capsys)
+    assert code == 0 and out.strip() == f"hpamd {version('hpamd')}"
+
+
+@pytest.mark.parametrize("path", [p for p, _ in SUBCOMMANDS], ids=" ".join)
+def test_every_option_with_a_default_shows_it_and_help_names_only_its_options(path, capsys):
+    parser = dict(SUBCOMMANDS)[path]
+    code, out, _ = run_main(main, [*path, "--help"], capsys)
+    assert code == 0
+    text = " ".join(out.split())
+    packed = "".join(out.split())  # argparse wraps at hyphens too
+    flags = {f for a in parser._actions for f in a.option_strings}
+    for action in parser._actions:
+        if not action.option_strings or action.help == argparse.SUPPRESS:
+            continue
+        assert action.help, f"{path} {action.option_strings} has no help"
+        if action.default not in (None, False, argparse.SUPPRESS):
+            assert "default" in action.help or f"(default:{action.default})" in packed, \
+                f"{path} {action.option_strings[0]}: default {action.default!r} not shown"
+    import re
+    for mentioned in set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]+", text)):
+        assert mentioned in flags, f"hpamd {' '.join(path)} --help mentions {mentioned}"
+
+
+def test_an_option_has_one_metavar_and_default_across_subcommands():
+    seen: dict[str, set] = {}
+    for _, parser in SUBCOMMANDS:
+        for action in parser._actions:
+            for flag in action.option_strings:
+                seen.setdefault(flag, set()).add(action.metavar)
+    assert {f: m for f, m in seen.items() if len(m) > 1} == {}
+
+
+def test_the_gain_error_names_options_that_exist(capsys):
+    code, _, err = run_main(main, ["modal", "--max-iter", "1"], capsys)
+    assert code == 2 and err.startswith("hpamd: error: gain iteration did not converge")
+    flags = {f for _, p in SUBCOMMANDS if p.prog.endswith("modal")
+             for a in p._actions for f in a.option_strings}
+    import re
+    hinted = re.findall(r"--[a-z-]+", err)
+    assert hinted and set(hinted) <= flags
+
+
+def test_the_text_output_says_what_was_applied(capsys):
+    code, out, err = run_main(main, ["simulate", "--limits", "mts244", "--perturb",
+                                     "k=0.2,c=-0.2", "--time-scale", "0.5"], capsys)
+    assert code == 0, err
+    applied = next(line for line in out.splitlines() if line.startswith("applied: "))
+    assert "limits mts244 (force 14710 N" in applied
+    assert "model errors K +20 %, C -20 %" in applied and "time scale 0.5" in applied
+    assert "peaks taken at the controller's samples, every Δt = 0.01 s" in out
+
+
+def test_the_former_spelling_of_centring_warns_and_means_the_same(capsys):
+    code, new, err = run_main(main, ["modal", "--centring", "0.2", "--json"], capsys)
+    assert code == 0 and err == ""
+    code, old, err = run_main(main, ["modal", "--centering", "0.2", "--json"], capsys)
+    assert code == 0 and old == new
+    assert err == "hpamd: warning: --centering is deprecated; use --centring\n"
+    code, out, _ = run_main(main, ["modal", "--help"], capsys)
+    assert "--centering" not in out

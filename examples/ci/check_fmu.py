@@ -1,62 +1,143 @@
-"""A user's CI check of the HP-AMD FMUs, with fmpy only (besides building them).
+"""A user's CI check of built HP-AMD FMUs, with fmpy alone (no hpamd import).
 
-1. build both FMUs for the paper's α = 4 design (``hpamd fmu build``);
-2. validate them with ``fmpy.validation.validate_fmu`` (no problem allowed);
-3. co-simulate El Centro 1940 with fmpy (h = 1 ms, τ = 1 ms), once with the
-   design's gains and once with the gains set to zero through the FMU's
-   parameters (the AMD riding passively);
-4. check the peaks against bounds: the controller must cut the peak roof
-   displacement by at least ``MIN_REDUCTION`` and stay within the actuator's
-   1500 kgf.
+1. validate both FMUs with ``fmpy.validation.validate_fmu`` (no problem allowed);
+2. co-simulate them with fmpy's ``FMU2Slave`` (a Jacobi master, step h = the
+   FMUs' DefaultExperiment step) under a ground motion, once with the
+   design's gains and once with the gains set to zero through the
+   controller's parameters (the AMD riding passively);
+3. check the peaks against bounds: the controller must cut the peak roof
+   displacement by at least ``MIN_REDUCTION`` and keep the force within the
+   controller's ``force_limit``.
+
+The ground motion is a two-column CSV (time in s, acceleration in m/s²), e.g.
+the El Centro 1940 N-S record shipped with the toolbox
+(``control_design/data/elcentro_1940_ns.csv``; see its header for units).
 
 Exit status 0 when every check passes, 1 otherwise (each failure printed).
 
-    python examples/ci/check_fmu.py [--out fmus]
+    python check_fmu.py fmus/HPAMDController.fmu fmus/HPAMDStructure.fmu --record elcentro.csv
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
+import shutil
 import sys
-from pathlib import Path
+import tempfile
 
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from control_design.records import load_record, resample
-from hpamd_fmu.hosts import run_host
-
-#: Measured: 0.0209 m controlled against 0.0480 m with zero gains (56 %).
+#: Measured on the paper's α = 4 design under El Centro: 0.0209 m controlled
+#: against 0.0480 m with zero gains (56 % less).
 MIN_REDUCTION = 0.40
-FORCE_LIMIT_KGF = 1500.0
+#: Units of the record's second column, in m/s², by the header word that names them.
+UNITS = {"g": 9.80665, "m/s2": 1.0, "m/s^2": 1.0, "cm/s2": 0.01, "gal": 0.01}
+
+
+def read_record(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Time and ground acceleration (m/s²) of a two-column CSV; units from a '# ... units' line."""
+    scale = 1.0
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            if line.startswith("#") and "unit" in line.lower():
+                for word, factor in UNITS.items():
+                    if f" {word}" in line.lower().replace("(", " ").replace(")", " "):
+                        scale = factor
+    data = np.genfromtxt(path, delimiter=",", comments="#", invalid_raise=True)
+    data = data[~np.isnan(data).any(axis=1)]  # a header row of names
+    return data[:, 0], data[:, 1] * scale
+
+
+class Slave:
+    """One co-simulation FMU, its variables by name."""
+
+    def __init__(self, path: str, workdir: str, start: dict | None = None) -> None:
+        md = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        experiment = md.defaultExperiment
+        self.step = float(experiment.stepSize) if experiment and experiment.stepSize else None
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, workdir),
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=md.coSimulation.modelIdentifier)
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        for name, value in (start or {}).items():
+            self.fmu.setReal([self.vr[name]], [float(value)])
+        self.fmu.exitInitializationMode()
+
+    def get(self, *names: str) -> list[float]:
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def set(self, **values: float) -> None:
+        self.fmu.setReal([self.vr[n] for n in values], [float(v) for v in values.values()])
+
+    def close(self) -> None:
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def cosimulate(controller: str, structure: str, time: np.ndarray, accel: np.ndarray,
+               gains: dict | None = None) -> dict:
+    """Peaks of a Jacobi co-simulation of the pair at the FMUs' step."""
+    work = tempfile.mkdtemp(prefix="hpamd_check_")
+    try:
+        ctrl = Slave(controller, f"{work}/c", gains)
+        struct = Slave(structure, f"{work}/s")
+        h = ctrl.step or 0.001
+        ground = np.interp(np.arange(0.0, time[-1], h), time, accel)
+        peaks = {"roof_displacement": 0.0, "roof_absolute_acceleration": 0.0,
+                 "actuator_force": 0.0}
+        t = 0.0
+        for w in ground:
+            roof_v, amd_v, roof_x, roof_a = struct.get(
+                "roof_velocity", "amd_velocity", "roof_displacement",
+                "roof_absolute_acceleration")
+            (force,) = ctrl.get("actuator_force")
+            ctrl.set(roof_velocity=roof_v, amd_velocity=amd_v)
+            struct.set(actuator_force=force, ground_acceleration=w)
+            ctrl.fmu.doStep(t, h)
+            struct.fmu.doStep(t, h)
+            t += h
+            for name, value in (("roof_displacement", roof_x),
+                                ("roof_absolute_acceleration", roof_a),
+                                ("actuator_force", force)):
+                peaks[name] = max(peaks[name], abs(value))
+        (limit,) = ctrl.get("force_limit")
+        peaks["force_limit"] = limit
+        ctrl.close()
+        struct.close()
+        return peaks
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="fmus", help="where to build the FMUs")
+    parser.add_argument("controller", help="HPAMDController.fmu")
+    parser.add_argument("structure", help="HPAMDStructure.fmu")
+    parser.add_argument("--record", required=True,
+                        help="two-column CSV: time (s), ground acceleration")
     args = parser.parse_args(argv)
-    out = Path(args.out)
-    subprocess.run([sys.executable, "-m", "control_design", "fmu", "build", "--out", str(out)],
-                   check=True)
-    ctrl, struct = out / "HPAMDController.fmu", out / "HPAMDStructure.fmu"
     failures = []
-    for fmu in (ctrl, struct):
-        problems = validate_fmu(str(fmu))
-        failures += [f"{fmu.name}: {p}" for p in problems]
-    h = 0.001
-    ground = resample(load_record("elcentro"), h).accel[:-1]
-    on = run_host("fmpy", ctrl, struct, ground, h, controller_values={"delay": 0.001})
-    off = run_host("fmpy", ctrl, struct, ground, h,
-                   controller_values={"gain_roof_velocity": 0.0, "gain_amd_velocity": 0.0})
-    reduction = 1 - on.metrics["roof_disp_peak_m"] / off.metrics["roof_disp_peak_m"]
-    print(f"roof displacement peak: {on.metrics['roof_disp_peak_m']:.4f} m controlled, "
-          f"{off.metrics['roof_disp_peak_m']:.4f} m with zero gains ({100 * reduction:.1f} % less)")
-    print(f"force peak: {on.metrics['force_peak_kgf']:.1f} kgf")
+    for fmu in (args.controller, args.structure):
+        failures += [f"{fmu}: {p}" for p in validate_fmu(fmu)]
+    time, accel = read_record(args.record)
+    on = cosimulate(args.controller, args.structure, time, accel)
+    off = cosimulate(args.controller, args.structure, time, accel,
+                     {"gain_roof_velocity": 0.0, "gain_amd_velocity": 0.0})
+    reduction = 1 - on["roof_displacement"] / off["roof_displacement"]
+    print(f"roof displacement peak: {on['roof_displacement']:.4f} m controlled, "
+          f"{off['roof_displacement']:.4f} m with zero gains ({100 * reduction:.1f} % less)")
+    print(f"force peak: {on['actuator_force']:.1f} N (limit {on['force_limit']:.1f} N)")
     if reduction < MIN_REDUCTION:
         failures.append(f"roof displacement reduced by {100 * reduction:.1f} % < "
                         f"{100 * MIN_REDUCTION:.0f} %")
-    if on.metrics["force_peak_kgf"] > FORCE_LIMIT_KGF * (1 + 1e-12):
-        failures.append(f"force peak {on.metrics['force_peak_kgf']:.1f} kgf > {FORCE_LIMIT_KGF}")
+    if on["actuator_force"] > on["force_limit"] * (1 + 1e-12):
+        failures.append(f"force peak {on['actuator_force']:.1f} N > {on['force_limit']:.1f} N")
     for f in failures:
         print(f"FAIL: {f}")
     print("all checks passed" if not failures else f"{len(failures)} check(s) failed")

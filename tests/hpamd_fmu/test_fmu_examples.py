@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from fmu_support import built_fmus
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -16,16 +17,50 @@ def _run(*args, cwd):
                           cwd=cwd, timeout=300)
 
 
-def test_ci_check_builds_validates_and_passes(tmp_path):
-    run = _run(ROOT / "examples/ci/check_fmu.py", "--out", tmp_path / "fmus", cwd=tmp_path)
+def _check_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("check_fmu", ROOT / "examples/ci/check_fmu.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_ci_check_imports_only_fmpy_numpy_and_the_standard_library():
+    import ast
+
+    tree = ast.parse((ROOT / "examples/ci/check_fmu.py").read_text(encoding="utf-8"))
+    roots = {alias.name.split(".")[0] for node in ast.walk(tree)
+             if isinstance(node, ast.Import) for alias in node.names}
+    roots |= {node.module.split(".")[0] for node in ast.walk(tree)
+              if isinstance(node, ast.ImportFrom) and node.level == 0}
+    assert roots - set(sys.stdlib_module_names) == {"fmpy", "numpy"}
+
+
+def test_ci_check_passes_and_its_master_agrees_with_the_toolboxs(tmp_path_factory, tmp_path):
+    from control_design.records import load_record, resample
+    from hpamd_fmu.hosts import run_host
+
+    fmus = built_fmus(tmp_path_factory, "native")
+    record = ROOT / "control_design/data/elcentro_1940_ns.csv"
+    run = _run(ROOT / "examples/ci/check_fmu.py", fmus.controller, fmus.structure,
+               "--record", record, cwd=tmp_path)
     assert run.returncode == 0, run.stdout + run.stderr
     assert "all checks passed" in run.stdout
-    assert (tmp_path / "fmus/HPAMDController.fmu").is_file()
+    # The script's fmpy-only master against the toolbox's fmpy host (a second master).
+    time, accel = _check_module().read_record(str(record))
+    peaks = _check_module().cosimulate(str(fmus.controller), str(fmus.structure), time, accel)
+    ground = resample(load_record("elcentro"), 0.001).accel[:-1]
+    ref = run_host("fmpy", fmus.controller, fmus.structure, ground, 0.001).metrics
+    assert peaks["roof_displacement"] == pytest.approx(ref["roof_disp_peak_m"], rel=1e-9)
+    assert peaks["actuator_force"] == pytest.approx(ref["force_peak_n"], rel=1e-9)
 
 
-def test_ci_workflow_runs_the_check_script():
-    text = (ROOT / "examples/ci/github-workflow.yml").read_text()
-    assert "python examples/ci/check_fmu.py" in text
+def test_ci_workflow_installs_from_the_repository_and_checks_with_fmpy_alone():
+    text = (ROOT / "examples/ci/github-workflow.yml").read_text(encoding="utf-8")
+    assert "git+${HPAMD_GIT}" in text and 'bin/hpamd" fmu build --out fmus' in text
+    assert 'pip install "fmpy' in text and "ci/check_fmu.py fmus/HPAMDController.fmu" in text
+    assert "pip install ." not in text and "hpamd[" not in text
 
 
 def test_controller_alone_and_cosim_examples(tmp_path_factory, tmp_path):

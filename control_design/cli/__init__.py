@@ -13,6 +13,7 @@ depends on them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from collections.abc import Sequence
@@ -93,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_arguments(args)
         # Non-finite results are checked where they are reported; numpy's
         # warnings on the way would only add lines to the one-line error.
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), _blas_threads():
             return int(args.func(args) or 0)
     except BrokenPipeError:
         # The reader of our stdout went away (e.g. `| head`): not an error.
@@ -118,6 +119,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hpamd: interrupted", file=sys.stderr)
         return 130
+
+
+#: Environment variable of the BLAS threads of a command: a positive integer
+#: (default 1) or "default" (the BLAS library's own choice).
+BLAS_THREADS_VARIABLE = "HPAMD_BLAS_THREADS"
+
+
+@contextlib.contextmanager
+def _blas_threads():
+    """Limit BLAS to ``HPAMD_BLAS_THREADS`` threads (default 1) for the command.
+
+    The toolbox's products are 12 x 12 to 100 x 100: OpenBLAS's threads cost
+    more than they give and spin on a busy machine (one thread is 2-3x faster
+    here; benchmarks/bench_cli.py).
+    """
+    text = os.environ.get(BLAS_THREADS_VARIABLE, "1").strip()
+    if text.lower() == "default":
+        yield
+        return
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise CLIError(f"{BLAS_THREADS_VARIABLE}={text!r}: must be a positive integer or "
+                       f"'default'")
+    from threadpoolctl import threadpool_limits  # deferred: only a running command needs it
+
+    with threadpool_limits(limits=n, user_api="blas"):
+        yield
 
 
 def _one_line(exc: BaseException) -> str:

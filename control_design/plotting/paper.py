@@ -113,11 +113,30 @@ def figure11(curves: Sequence[EfficiencyCurve]) -> Figure:
                              "mass (α = 4)", [_paper_alpha4_point()])
 
 
-def _annotate_peak(ax, t, y, unit: str, fmt: str = "{:.3g}") -> None:
+def _annotate_peak(ax, t, y, unit: str, fmt: str = "{:.3g}", headroom: bool = False) -> None:
+    """Mark the peak of ``y``; with ``headroom``, label it in the free band above the data.
+
+    Beside the point, the label sits on the curves of a dense history (Fig. 8);
+    :func:`_add_headroom` leaves a band above every curve for it, and an arrow
+    points to the peak.
+    """
     i = int(np.nanargmax(np.abs(y)))
     ax.plot([t[i]], [y[i]], "o", color="k", ms=4)
-    ax.annotate(f"peak {fmt.format(abs(y[i]))} {unit} at {t[i]:.2f} s", (t[i], y[i]),
-                xytext=(8, -12 if y[i] > 0 else 8), textcoords="offset points", fontsize=8)
+    text = f"peak {fmt.format(abs(y[i]))} {unit} at {t[i]:.2f} s"
+    if headroom:
+        ax.annotate(text, (t[i], y[i]), xytext=(0.01, 0.96), textcoords="axes fraction",
+                    va="top", ha="left", fontsize=8,
+                    arrowprops={"arrowstyle": "-", "color": "k", "lw": 0.6,
+                                "shrinkB": 3})
+    else:
+        ax.annotate(text, (t[i], y[i]), xytext=(8, -12 if y[i] > 0 else 8),
+                    textcoords="offset points", fontsize=8)
+
+
+def _add_headroom(ax, fraction: float = 0.45) -> None:
+    """Raise the top of ``ax``'s y-range by ``fraction`` of it: a band no curve reaches."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + fraction * (hi - lo))
 
 
 def figure5(resp: Response) -> Figure:
@@ -181,13 +200,15 @@ def _history_figure(responses: dict, bare: Response | None, quantity: str, ylabe
                     fmt: str = "{:.3g}") -> Figure:
     fig = Figure(figsize=(10, 7.5), layout="constrained")
     axes = fig.subplots(len(responses), 1, sharex=True, sharey=True)
-    for i, (ax, (alpha, resp)) in enumerate(zip(axes, responses.items(), strict=True)):
-        t = resp.time
+    for i, (ax, (_, resp)) in enumerate(zip(axes, responses.items(), strict=True)):
         if bare is not None:
-            ax.plot(t, scale * getattr(bare, quantity), **_BARE)
-        y = scale * getattr(resp, quantity)
-        ax.plot(t, y, color=_COLORS[i], lw=0.9, label=resp.label())
-        _annotate_peak(ax, t, y, unit, fmt)
+            ax.plot(resp.time, scale * getattr(bare, quantity), **_BARE)
+        ax.plot(resp.time, scale * getattr(resp, quantity), color=_COLORS[i], lw=0.9,
+                label=resp.label())
+    _add_headroom(axes[0])  # the axes share y: one band above every curve of all three
+    for ax, (alpha, resp) in zip(axes, responses.items(), strict=True):
+        t, y = resp.time, scale * getattr(resp, quantity)
+        _annotate_peak(ax, t, y, unit, fmt, headroom=True)
         if paper is not None and alpha in paper:
             ax.axhline(scale * paper[alpha], color="k", ls=":", lw=1,
                        label=f"paper's peak {fmt.format(scale * paper[alpha])} {unit}")

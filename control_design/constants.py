@@ -208,3 +208,21 @@ def servo_valve_velocity(force_n: float,
 #: together (a rectangle inside the valve's load-flow parabola): 0.331 m/s.
 ACTUATOR_VELOCITY_LIMIT_M_S: float = servo_valve_velocity(ACTUATOR_CAPACITY_KGF
                                                           * STANDARD_GRAVITY)
+
+
+# Names of choices, here so that the command line builds its parser without
+# loading the models (python-control, scipy): each module re-exports its own.
+#: Feedback kinds of a design (``gain``).
+FEEDBACKS = ("output", "state")
+#: Couplings of the AMD to the roof (``model``).
+COUPLINGS = ("paper", "momentum")
+#: Control laws with a delay (``laws``).
+DELAY_LAWS = ("paper", "delay-aware")
+#: Closed-loop evaluations (``loops``).
+EVALUATIONS = ("foh", "zoh", "continuous")
+#: Evaluations of earthquake responses (``loops``).
+RESPONSE_EVALUATIONS = ("foh", "zoh")
+#: The default evaluation of responses and modes: it matches Table II best.
+DEFAULT_EVALUATION = "zoh"
+#: Named study schedulers; any other value is a scheduler address (``sweep.schedulers``).
+SCHEDULERS = ("local", "processes")

@@ -37,7 +37,8 @@ __all__ = [
 
 #: The paper's measured outputs: roof velocity and AMD velocity.
 DEFAULT_OUTPUTS = ("roof_velocity", "amd_velocity")
-FEEDBACKS = ("output", "state")
+from .constants import FEEDBACKS  # noqa: E402 - re-exported
+
 _TINY = np.finfo(float).tiny
 
 

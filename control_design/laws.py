@@ -119,7 +119,7 @@ def delay_aware_law(design: GainDesign, delay: float) -> DelayedLaw:
 
 #: The control laws by name: the eq. (18) gain as designed, or with the
 #: in-flight commands (``--design``, a study's ``law``).
-DELAY_LAWS = ("paper", "delay-aware")
+from .constants import DELAY_LAWS  # noqa: E402 - re-exported
 
 
 def law_for(design: GainDesign, delay: float, kind: str = "paper") -> DelayedLaw:

@@ -27,10 +27,7 @@ __all__ = ["RESPONSE_EVALUATIONS", "DEFAULT_EVALUATION", "recursion_matrices", "
 
 
 
-EVALUATIONS = ("foh", "zoh", "continuous")
-
-#: The default evaluation of responses: it matches Table II best.
-DEFAULT_EVALUATION = "zoh"
+from .constants import DEFAULT_EVALUATION, EVALUATIONS, RESPONSE_EVALUATIONS  # noqa: E402,F401
 
 
 def foh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -262,7 +259,6 @@ N_OUT = 5 + N_STOREYS
 
 
 #: Evaluations with a time-domain recursion (``"continuous"`` has none).
-RESPONSE_EVALUATIONS = ("foh", "zoh")
 
 
 

@@ -27,7 +27,7 @@ __all__ = ["HPAMDModel", "COUPLINGS", "OUTPUT_ALIASES"]
 #: ``"paper"``: B = [-1/α; L] as printed (the roof receives the full actuator
 #: force u, the mass u/α).  ``"momentum"``: B = [-1/α; L/α], the roof receives
 #: the reaction of the force on the mass, so the actuator is an internal force.
-COUPLINGS = ("paper", "momentum")
+from .constants import COUPLINGS  # noqa: E402 - re-exported
 
 #: Friendly names for single states, used when selecting feedback outputs.
 OUTPUT_ALIASES = {

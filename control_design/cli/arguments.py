@@ -17,11 +17,8 @@ import re
 from collections.abc import Callable
 from pathlib import Path
 
-from ..centring import parse_centering
-from ..constants import STANDARD_GRAVITY
-from ..perturb import parse_perturbation
+from ..constants import SCHEDULERS, STANDARD_GRAVITY
 from ..records import ELCENTRO_ALIASES, units_factor
-from ..sweep.schedulers import SCHEDULERS
 from ..work_limits import check_count, check_magnitude, steps_in
 
 __all__ = ["OPTION_TYPES", "harden_parser", "check_arguments", "number"]
@@ -82,6 +79,8 @@ def _units(text: str) -> str:
 
 
 def _centering(text: str) -> str:
+    from ..centring import parse_centering  # deferred: loads the model
+
     def check(t):
         f, zeta = parse_centering(t)
         if not (math.isfinite(f) and math.isfinite(zeta)):
@@ -90,6 +89,8 @@ def _centering(text: str) -> str:
 
 
 def _perturbation(text: str) -> str:
+    from ..perturb import parse_perturbation  # deferred: loads the model
+
     return _validated(parse_perturbation)(text)
 
 

@@ -5,17 +5,21 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..constants import (
+    COUPLINGS,
     DEFAULT_COSIM_DELAY,
     DEFAULT_SAMPLING_PERIOD,
+    FEEDBACKS,
     PAPER_AMD_MASS_KG,
     PAPER_CASES,
 )
-from ..gain import FEEDBACKS, GainDesign, design_controller
-from ..model import COUPLINGS, HPAMDModel
+
+if TYPE_CHECKING:
+    from ..gain import GainDesign
 from ..records import check_time_scale
 from .loop import centring_from_args
 
@@ -92,6 +96,9 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
     A centring device (``--centring``, see :mod:`control_design.cli.loop`) is
     part of the model designed for.
     """
+    from ..gain import design_controller  # deferred: the models load to run, not to parse
+    from ..model import HPAMDModel
+
     model = centring_from_args(args, HPAMDModel(alpha=args.alpha, mass=args.mass,
                                                 coupling=args.coupling))
     if args.r_si is not None:

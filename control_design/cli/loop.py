@@ -12,13 +12,16 @@ from __future__ import annotations
 import argparse
 import sys
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ..actuator import LIMIT_PRESETS, ActuatorLimits, limits_from_name
-from ..centring import centered_model, parse_centering
-from ..gain import GainDesign
-from ..laws import DELAY_LAWS, DelayedLaw, law_for
-from ..model import HPAMDModel
-from ..perturb import Perturbation, evaluate_on, parse_perturbation, perturbed_model
+from ..constants import DELAY_LAWS
+
+if TYPE_CHECKING:  # the models load when a command runs, not to parse its options
+    from ..gain import GainDesign
+    from ..laws import DelayedLaw
+    from ..model import HPAMDModel
+    from ..perturb import Perturbation
 
 __all__ = ["applied_text", "add_loop_arguments", "LoopSetup", "loop_from_args",
            "centring_from_args",
@@ -88,6 +91,8 @@ class DeprecatedAlias(argparse.Action):
 
 def centring_from_args(args: argparse.Namespace, model: HPAMDModel) -> HPAMDModel:
     """``model`` with the centring device of the options (unchanged without)."""
+    from ..centring import centered_model, parse_centering
+
     spec = getattr(args, "centring", None)
     ka, ca = getattr(args, "amd_stiffness", None), getattr(args, "amd_damping", None)
     if spec is not None:
@@ -115,6 +120,8 @@ class LoopSetup:
     @property
     def bare_model(self) -> HPAMDModel:
         """The uncontrolled frame the response is compared with (no centring device)."""
+        from ..model import HPAMDModel
+
         m = self.evaluated.model
         return HPAMDModel(alpha=m.alpha, mass=m.mass, coupling=m.coupling,
                           structure=(m.Ms, m.Cs, m.Ks))
@@ -122,6 +129,9 @@ class LoopSetup:
 
 def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
     """Build the :class:`LoopSetup` of the options for a designed gain."""
+    from ..laws import law_for
+    from ..perturb import Perturbation, evaluate_on, parse_perturbation, perturbed_model
+
     delay = 0.0 if args.delay is None else float(args.delay)
     if delay < 0:
         raise ValueError(f"delay must be non-negative, got {delay}")

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..constants import DEFAULT_COSIM_DELAY
-from ..gain import GainDesign
-from ..loops import DEFAULT_EVALUATION, EVALUATIONS
-from ..modes import closed_loop_modes, delayed_modes
-from ..multirate import cosim_law, multirate_modes
+from ..constants import DEFAULT_COSIM_DELAY, DEFAULT_EVALUATION, EVALUATIONS
+
+if TYPE_CHECKING:
+    from ..gain import GainDesign
 from .common import (
     add_cosim_loop_arguments,
     add_design_arguments,
@@ -37,6 +37,9 @@ def register(sub) -> None:
 
 
 def _modal(args: argparse.Namespace) -> int:
+    from ..modes import closed_loop_modes, delayed_modes  # deferred: see cli/__init__
+    from ..multirate import cosim_law, multirate_modes
+
     design = design_from_args(args)
     if args.evaluation == "cosim":
         if args.delay is None:

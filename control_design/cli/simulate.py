@@ -7,19 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..constants import STANDARD_GRAVITY, r_si_to_paper
+from ..constants import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, STANDARD_GRAVITY, r_si_to_paper
 from ..files import (
     atomic_write_text,
     check_parent_exists,
     check_replaceable_file,
     record_owned,
 )
-from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
-from ..metrics import METRIC_KEYS, saturation_metrics
-from ..perturb import sensor_noise
 from ..records import load_record, scale_to_pga
-from ..response import prepare_record, response_metrics, simulate
-from ..saturation import simulate_limited
 from ..validation import check_finite_result
 from ..work_limits import check_samples
 from .common import (
@@ -95,6 +90,12 @@ def _cell(value) -> str:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    # Deferred: the models load to run a command, not to parse its options.
+    from ..metrics import METRIC_KEYS, saturation_metrics
+    from ..perturb import sensor_noise
+    from ..response import prepare_record, response_metrics, simulate
+    from ..saturation import simulate_limited
+
     time_scale = time_scale_from_args(args)
     if args.history:  # refused before any work
         check_parent_exists(args.history, "--history")

@@ -6,8 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..sweep import load_study, run_study
-from ..sweep.size import count_design_points, count_records
 from ..work_limits import limit
 from .common import CLIError, print_json
 
@@ -50,12 +48,16 @@ def _add_max_cases(p: argparse.ArgumentParser) -> None:
 
 
 def _case_count(study) -> str:
+    from ..sweep.size import count_design_points, count_records
+
     points = count_design_points(study.grid)
     records = sum(count_records(spec, study.base_dir) for spec in study.records)
     return f"{points} design points x {records} records = {points * records} cases"
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ..sweep import load_study, run_study  # deferred: see cli/__init__
+
     study = load_study(args.file, max_cases=args.max_cases)
     out = args.out if args.out is not None else f"{study.name}-out"
     if Path(out).exists() and not Path(out).is_dir():
@@ -79,6 +81,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    from ..sweep import load_study
+
     study = load_study(args.file, max_cases=args.max_cases)
     records = study.load_records()
     points = study.design_points()

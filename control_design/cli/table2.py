@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..constants import DEFAULT_SAMPLING_PERIOD
-from ..loops import EVALUATIONS
-from ..studies.table2 import table2_cases, table2_markdown
+from ..constants import DEFAULT_SAMPLING_PERIOD, EVALUATIONS
 from .common import dt_named, print_json
 
 __all__ = ["register"]
@@ -21,6 +19,8 @@ def register(sub) -> None:
 
 
 def _table2(args: argparse.Namespace) -> int:
+    from ..studies.table2 import table2_cases, table2_markdown  # deferred: see cli/__init__
+
     with dt_named(args.dt):
         cases = table2_cases(dt=args.dt)
     if args.json:

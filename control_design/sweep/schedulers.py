@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 #: Named schedulers; any other value is a scheduler address.
-SCHEDULERS = ("local", "processes")
+from ..constants import SCHEDULERS  # noqa: E402 - re-exported
 
 #: Seconds to wait for a scheduler given by address.
 DEFAULT_CONNECT_TIMEOUT: float = 5.0

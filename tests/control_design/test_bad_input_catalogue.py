@@ -26,7 +26,7 @@ import pytest
 import yaml  # PyYAML comes with Dask (the study extra)
 
 import control_design as cd
-import control_design.cli.common as cli_common
+import control_design.gain as gain_module
 from control_design.cli import main
 from control_design.records import read_at2, read_two_column
 from control_design.sweep import Study
@@ -318,7 +318,7 @@ def test_cli_refuses(capsys, tmp_path, monkeypatch, argv, fragments):
     monkeypatch.chdir(tmp_path)  # nothing may be written; nothing is found by accident
     limited = LIMIT in fragments
     if limited:  # refused before the gain is designed
-        forbid(monkeypatch, (cli_common, "design_controller"))
+        forbid(monkeypatch, (gain_module, "design_controller"))
     code, _, err, peak = run_cli(capsys, argv, limited=limited)
     assert_refused(code, err, fragments)
     if limited:
@@ -328,7 +328,7 @@ def test_cli_refuses(capsys, tmp_path, monkeypatch, argv, fragments):
 
 @pytest.mark.parametrize("name", sorted(RECORD_FILES))
 def test_simulate_refuses_record_file(capsys, files, monkeypatch, name):
-    forbid(monkeypatch, (cli_common, "design_controller"))  # the record is refused first
+    forbid(monkeypatch, (gain_module, "design_controller"))  # the record is refused first
     code, _, err, peak = run_cli(capsys, ["simulate", "--record", files / name], limited=True)
     assert_refused(code, err, RECORD_FILES[name][1])
     assert peak < REFUSAL_PEAK_BYTES

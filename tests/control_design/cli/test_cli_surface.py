@@ -85,3 +85,23 @@ def test_the_former_spelling_of_centring_warns_and_means_the_same(capsys):
     assert err == "hpamd: warning: --centering is deprecated; use --centring\n"
     code, out, _ = run_main(main, ["modal", "--help"], capsys)
     assert "--centering" not in out
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["modal", "--alpha", "x"], ["simulate", "--help"],
+                                  ["fmu", "build", "--step", "0"]])
+def test_help_and_argument_errors_load_neither_python_control_nor_matplotlib(argv):
+    # The command line parses before it loads the models (benchmarks/bench_cli.py times it).
+    import subprocess
+    import sys
+
+    code = ("import sys, contextlib, io\n"
+            "from control_design.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()), "
+            "contextlib.redirect_stderr(io.StringIO()):\n"
+            f"    status = main({argv!r})\n"
+            "heavy = ('control', 'matplotlib', 'scipy.signal', 'scipy.integrate', 'pyarrow')\n"
+            "print(status, sorted(m for m in heavy if m in sys.modules))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=60)
+    status, loaded = done.stdout.split(" ", 1)
+    assert status in ("0", "2") and loaded.strip() == "[]", done.stdout

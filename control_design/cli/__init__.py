@@ -13,6 +13,7 @@ depends on them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from collections.abc import Sequence
@@ -34,15 +35,45 @@ COMMANDS = (modal, table2, reproduce, simulate, study)
 ENTRY_POINT_GROUP = "hpamd.commands"
 
 
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Every option's help ends with its default, unless the help already states it.
+
+    argparse's ``ArgumentDefaultsHelpFormatter`` would repeat the defaults
+    that the help texts explain in words ("default: from its header").
+    """
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS) \
+                or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _DefaultsFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message):  # argparse's own errors: one line, exit 2
         self.exit(2, f"hpamd: error: {message}\n")
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("hpamd")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree
+        from .. import __version__
+        return __version__
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``hpamd`` parser with every subcommand."""
     parser = _Parser(prog="hpamd", description="HP-AMD control design, response "
                      "and co-simulation toolbox (Wang, Lee and Chen).")
+    parser.add_argument("--version", action="version", version=f"hpamd {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for module in COMMANDS:
         module.register(sub)
@@ -63,13 +94,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_arguments(args)
         # Non-finite results are checked where they are reported; numpy's
         # warnings on the way would only add lines to the one-line error.
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), _blas_threads():
             return int(args.func(args) or 0)
     except BrokenPipeError:
         # The reader of our stdout went away (e.g. `| head`): not an error.
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
         return 0
-    except (CLIError, ValueError, GainConvergenceError, OSError) as exc:
+    except GainConvergenceError as exc:
+        # The options that change the iteration, named as the command line has them.
+        print(f"hpamd: error: gain iteration did not converge in {exc.iterations} "
+              f"iterations: last relative change {exc.last_change:.3g} (try a smaller "
+              f"--lam, a larger --max-iter, a larger --tol or a larger --r-paper)",
+              file=sys.stderr)
+        return 2
+    except (CLIError, ValueError, OSError) as exc:
         print(f"hpamd: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except (OverflowError, FloatingPointError, MemoryError, RecursionError) as exc:
@@ -81,6 +119,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hpamd: interrupted", file=sys.stderr)
         return 130
+
+
+#: Environment variable of the BLAS threads of a command: a positive integer
+#: (default 1) or "default" (the BLAS library's own choice).
+BLAS_THREADS_VARIABLE = "HPAMD_BLAS_THREADS"
+
+
+@contextlib.contextmanager
+def _blas_threads():
+    """Limit BLAS to ``HPAMD_BLAS_THREADS`` threads (default 1) for the command.
+
+    The toolbox's products are 12 x 12 to 100 x 100: OpenBLAS's threads cost
+    more than they give and spin on a busy machine (one thread is 2-3x faster
+    here; benchmarks/bench_cli.py).
+    """
+    text = os.environ.get(BLAS_THREADS_VARIABLE, "1").strip()
+    if text.lower() == "default":
+        yield
+        return
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise CLIError(f"{BLAS_THREADS_VARIABLE}={text!r}: must be a positive integer or "
+                       f"'default'")
+    from threadpoolctl import threadpool_limits  # deferred: only a running command needs it
+
+    with threadpool_limits(limits=n, user_api="blas"):
+        yield
 
 
 def _one_line(exc: BaseException) -> str:

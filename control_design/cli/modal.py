@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..constants import DEFAULT_COSIM_DELAY
-from ..gain import GainDesign
-from ..loops import EVALUATIONS
-from ..modes import closed_loop_modes, delayed_modes
-from ..multirate import cosim_law, multirate_modes
+from ..constants import DEFAULT_COSIM_DELAY, DEFAULT_EVALUATION, EVALUATIONS
+
+if TYPE_CHECKING:
+    from ..gain import GainDesign
 from .common import (
     add_cosim_loop_arguments,
     add_design_arguments,
@@ -25,7 +25,8 @@ __all__ = ["register", "modal_table_text"]
 def register(sub) -> None:
     p = sub.add_parser("modal", help="closed-loop modal table of one design")
     add_design_arguments(p)
-    p.add_argument("--evaluation", choices=EVALUATIONS + ("cosim",), default="zoh",
+    p.add_argument("--evaluation", choices=EVALUATIONS + ("cosim",),
+                   default=DEFAULT_EVALUATION,
                    help="foh: eq. (20), the paper's idealised law; zoh: sampled "
                         "data (default); continuous: the gain in continuous time; "
                         "cosim: the co-simulated loop (--step, --delay, --scheme)")
@@ -36,6 +37,9 @@ def register(sub) -> None:
 
 
 def _modal(args: argparse.Namespace) -> int:
+    from ..modes import closed_loop_modes, delayed_modes  # deferred: see cli/__init__
+    from ..multirate import cosim_law, multirate_modes
+
     design = design_from_args(args)
     if args.evaluation == "cosim":
         if args.delay is None:

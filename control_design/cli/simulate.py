@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
-from ..constants import STANDARD_GRAVITY, r_si_to_paper
-from ..files import atomic_write_text
-from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
-from ..metrics import METRIC_KEYS, saturation_metrics
-from ..perturb import sensor_noise
+from ..constants import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, STANDARD_GRAVITY, r_si_to_paper
+from ..files import (
+    atomic_write_text,
+    check_parent_exists,
+    check_replaceable_file,
+    record_owned,
+)
 from ..records import load_record, scale_to_pga
-from ..response import prepare_record, response_metrics, simulate
-from ..saturation import simulate_limited
 from ..validation import check_finite_result
 from ..work_limits import check_samples
 from .common import (
@@ -24,7 +25,7 @@ from .common import (
     print_json,
     time_scale_from_args,
 )
-from .loop import add_loop_arguments, loop_from_args, loop_json
+from .loop import add_loop_arguments, applied_text, loop_from_args, loop_json
 
 __all__ = ["register", "history_csv"]
 
@@ -89,7 +90,16 @@ def _cell(value) -> str:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    # Deferred: the models load to run a command, not to parse its options.
+    from ..metrics import METRIC_KEYS, saturation_metrics
+    from ..perturb import sensor_noise
+    from ..response import prepare_record, response_metrics, simulate
+    from ..saturation import simulate_limited
+
     time_scale = time_scale_from_args(args)
+    if args.history:  # refused before any work
+        check_parent_exists(args.history, "--history")
+        check_replaceable_file(args.history, "--history")
     try:
         record = load_record(args.record, units=args.units, time_scale=time_scale)
     except ValueError as exc:
@@ -132,6 +142,7 @@ def _simulate(args: argparse.Namespace) -> int:
                         + (f" with {scaled_by}" if scaled_by else ""), metrics)
     if args.history:
         atomic_write_text(args.history, history_csv(resp, bare))
+        record_owned(Path(args.history).parent, [Path(args.history).name])
     doc = {
         "alpha": design.model.alpha,
         "mass_kg": design.model.mass,
@@ -148,6 +159,8 @@ def _simulate(args: argparse.Namespace) -> int:
         "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
                    "pga_g": record.pga / STANDARD_GRAVITY, "time_scale": record.time_scale,
                    "steps": resp.states.shape[0]},
+        # Peaks are taken at the controller's samples (``hpamd cosim``: every step h).
+        "peak_time_grid_s": design.dt,
         **metrics,
     }
     if args.json:
@@ -157,6 +170,8 @@ def _simulate(args: argparse.Namespace) -> int:
           f"Δt = {design.dt:g} s, {design.feedback} feedback, evaluation {args.evaluation}")
     print(f"record: {record.name}, PGA {doc['record']['pga_g']:.4f} g, time scale "
           f"{record.time_scale:g}, {resp.states.shape[0]} steps")
+    print(applied_text(setup, record.time_scale, args.noise))
+    print(f"peaks taken at the controller's samples, every Δt = {design.dt:g} s")
     print()
     print(f" {'':42s} {'controlled':>12s} {'uncontrolled':>12s} {'reduction':>10s}")
     for key in METRIC_KEYS:

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..constants import DEFAULT_SAMPLING_PERIOD
-from ..loops import EVALUATIONS
-from ..studies.table2 import table2_cases, table2_markdown
+from ..constants import DEFAULT_SAMPLING_PERIOD, EVALUATIONS
 from .common import dt_named, print_json
 
 __all__ = ["register"]
@@ -14,12 +12,15 @@ __all__ = ["register"]
 
 def register(sub) -> None:
     p = sub.add_parser("table2", help="Table II side by side: paper | foh | zoh | continuous")
-    p.add_argument("--dt", type=float, default=DEFAULT_SAMPLING_PERIOD)
+    p.add_argument("--dt", type=float, default=DEFAULT_SAMPLING_PERIOD,
+                   help="sampling period Δt in s of every design of the table")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_table2)
 
 
 def _table2(args: argparse.Namespace) -> int:
+    from ..studies.table2 import table2_cases, table2_markdown  # deferred: see cli/__init__
+
     with dt_named(args.dt):
         cases = table2_cases(dt=args.dt)
     if args.json:

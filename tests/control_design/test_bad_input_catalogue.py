@@ -26,7 +26,7 @@ import pytest
 import yaml  # PyYAML comes with Dask (the study extra)
 
 import control_design as cd
-import control_design.cli.common as cli_common
+import control_design.gain as gain_module
 from control_design.cli import main
 from control_design.records import read_at2, read_two_column
 from control_design.sweep import Study
@@ -202,7 +202,7 @@ CLI_CASES = [
     (["table2", "--dt", "1e-300"], ["--dt", "1e-300", "HPAMD_MAX_SAMPLE_RATE_HZ"]),
     (["modal", "--mass", "1e-320"], ["model", "mass", "not finite"]),
     (["modal", "--amd-stiffness", "1e308"], ["dt", "not finite", "stiffnesses"]),
-    (["modal", "--centering", "1e300"], ["modal", "too large to compute"]),
+    (["modal", "--centring", "1e300"], ["modal", "too large to compute"]),
     (["modal", "--lam", "nan"], ["--lam", "nan"]),
     (["modal", "--lam", "0"], ["--lam", "positive"]),
     (["modal", "--lam", "-1"], ["--lam", "-1"]),
@@ -231,14 +231,14 @@ CLI_CASES = [
      ["--delay", "1000", LIMIT, "HPAMD_MAX_DELAY_SAMPLES"]),
     (["modal", "--scheme", "seidel"], ["--scheme", "seidel"]),
     (["modal", "--design", "smart"], ["--design", "smart"]),
-    (["modal", "--centering", "fast"], ["--centering", "fast"]),
-    (["modal", "--centering", "nan"], ["--centering", "nan"]),
-    (["modal", "--centering", "0.2,nan"], ["--centering", "nan"]),
-    (["modal", "--centering", "-0.2"], ["--centering", "-0.2"]),
+    (["modal", "--centring", "fast"], ["--centring", "fast"]),
+    (["modal", "--centring", "nan"], ["--centring", "nan"]),
+    (["modal", "--centring", "0.2,nan"], ["--centring", "nan"]),
+    (["modal", "--centring", "-0.2"], ["--centring", "-0.2"]),
     (["modal", "--amd-stiffness", "nan"], ["--amd-stiffness", "nan"]),
     (["modal", "--amd-stiffness", "-1"], ["--amd-stiffness", "-1"]),
     (["modal", "--amd-damping", "inf"], ["--amd-damping", "inf"]),
-    (["modal", "--centering", "0.2", "--amd-stiffness", "5"], ["--centering",
+    (["modal", "--centring", "0.2", "--amd-stiffness", "5"], ["--centring",
                                                                "--amd-stiffness"]),
     (["modal", "--perturb", "k=nan"], ["--perturb", "nan"]),
     (["modal", "--perturb", "x=0.1"], ["--perturb", "x"]),
@@ -318,7 +318,7 @@ def test_cli_refuses(capsys, tmp_path, monkeypatch, argv, fragments):
     monkeypatch.chdir(tmp_path)  # nothing may be written; nothing is found by accident
     limited = LIMIT in fragments
     if limited:  # refused before the gain is designed
-        forbid(monkeypatch, (cli_common, "design_controller"))
+        forbid(monkeypatch, (gain_module, "design_controller"))
     code, _, err, peak = run_cli(capsys, argv, limited=limited)
     assert_refused(code, err, fragments)
     if limited:
@@ -328,7 +328,7 @@ def test_cli_refuses(capsys, tmp_path, monkeypatch, argv, fragments):
 
 @pytest.mark.parametrize("name", sorted(RECORD_FILES))
 def test_simulate_refuses_record_file(capsys, files, monkeypatch, name):
-    forbid(monkeypatch, (cli_common, "design_controller"))  # the record is refused first
+    forbid(monkeypatch, (gain_module, "design_controller"))  # the record is refused first
     code, _, err, peak = run_cli(capsys, ["simulate", "--record", files / name], limited=True)
     assert_refused(code, err, RECORD_FILES[name][1])
     assert peak < REFUSAL_PEAK_BYTES

@@ -8,10 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .constants import (
-    ACTUATOR_CAPACITY_KGF,
+    ACTUATOR_CAPACITY_N,
     ACTUATOR_DYNAMIC_STROKE_M,
     ACTUATOR_VELOCITY_LIMIT_M_S,
-    kgf_to_newton,
 )
 from .validation import check_choice, check_positive
 
@@ -49,7 +48,7 @@ class ActuatorLimits:
     @classmethod
     def mts244(cls) -> ActuatorLimits:
         """The MTS 244.11 of the paper: 1.5 t, ±7.5 cm, 0.33 m/s (docs/LIMITS.md)."""
-        return cls(force_n=kgf_to_newton(ACTUATOR_CAPACITY_KGF),
+        return cls(force_n=ACTUATOR_CAPACITY_N,
                    stroke_m=ACTUATOR_DYNAMIC_STROKE_M,
                    velocity_m_s=ACTUATOR_VELOCITY_LIMIT_M_S, name="mts244")
 

@@ -22,6 +22,7 @@ __all__ = [
     "PAPER_NUMBERS",
     "PAPER_AMD_MASS_KG",
     "ACTUATOR_CAPACITY_KGF",
+    "ACTUATOR_CAPACITY_N",
     "DEFAULT_SAMPLING_PERIOD",
     "PAPER_TIME_SCALE",
     "DEFAULT_COSIM_DELAY",
@@ -130,6 +131,11 @@ def _scale(value, factor: float):
 def kgf_to_newton(force_kgf):
     """Convert a force (or any kgf-based coefficient) from kgf to N."""
     return _scale(force_kgf, STANDARD_GRAVITY)
+
+
+#: :data:`ACTUATOR_CAPACITY_KGF` in N: the default force limit of every loop,
+#: FMU and command that saturates the actuator.
+ACTUATOR_CAPACITY_N: float = kgf_to_newton(ACTUATOR_CAPACITY_KGF)
 
 
 def newton_to_kgf(force_n):

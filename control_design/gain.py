@@ -27,6 +27,8 @@ from .work_limits import check_count
 
 __all__ = [
     "GainConvergenceError",
+    "ReducedEq18",
+    "SingleInputEq18",
     "GainDesign",
     "DEFAULT_OUTPUTS",
     "FEEDBACKS",
@@ -56,7 +58,7 @@ def eq18_update(G: np.ndarray, B1: np.ndarray, Q: np.ndarray, R: np.ndarray,
     return -np.linalg.solve(R, B1.T @ T.T @ middle @ T @ T.T @ D.T @ np.linalg.inv(N))
 
 
-class _ReducedEq18:
+class ReducedEq18:
     """Eq. (18) reduced to r x r and p x r algebra.
 
     ``B1 G D`` has rank p, so by the Woodbury identity
@@ -98,7 +100,7 @@ class _ReducedEq18:
         return np.linalg.solve(SX.T @ X, -(self.Rinv @ SinvT @ rhs).T).T
 
 
-class _SingleInputEq18:
+class SingleInputEq18:
     """Eq. (18) for one actuator (p = 1) and few outputs, in plain floats.
 
     With p = 1 the reduced form collapses further (``Z = Y``, rank-one
@@ -233,9 +235,9 @@ def instantaneous_optimal_gain(
         raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
 
     if p == 1 and D.shape[0] <= 4:
-        return _iterate_floats(_SingleInputEq18(B1, Q, R, D), D.shape[0], lam, tol,
+        return _iterate_floats(SingleInputEq18(B1, Q, R, D), D.shape[0], lam, tol,
                                int(max_iter))
-    update = _ReducedEq18(B1, Q, R, D)
+    update = ReducedEq18(B1, Q, R, D)
     G = np.zeros((p, D.shape[0]))
     change = np.inf
     for it in range(1, int(max_iter) + 1):

@@ -37,10 +37,9 @@ import numpy as np
 
 import control_design as cd
 from control_design.constants import (
-    ACTUATOR_CAPACITY_KGF,
+    ACTUATOR_CAPACITY_N,
     ACTUATOR_DYNAMIC_STROKE_M,
     DEFAULT_COSIM_DELAY,
-    kgf_to_newton,
 )
 from control_design.files import (
     atomic_file,
@@ -67,7 +66,7 @@ CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
 
 #: The MTS 244.11's 1.5 t, in N.
-DEFAULT_FORCE_LIMIT: float = kgf_to_newton(ACTUATOR_CAPACITY_KGF)
+DEFAULT_FORCE_LIMIT: float = ACTUATOR_CAPACITY_N
 DEFAULT_STEP: float = 0.001
 DEFAULT_DELAY: float = DEFAULT_COSIM_DELAY
 

@@ -19,13 +19,10 @@ from control_design.cli.common import (
     time_scale_from_args,
 )
 from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json
-from control_design.constants import ACTUATOR_CAPACITY_KGF, kgf_to_newton
+from control_design.constants import ACTUATOR_CAPACITY_N
 
 __all__ = ["register"]
 
-#: The same value as hpamd_fmu.build.DEFAULT_FORCE_LIMIT, without importing
-#: pythonfmu for every hpamd command: the MTS 244.11's 1.5 t.
-DEFAULT_FORCE_LIMIT = kgf_to_newton(ACTUATOR_CAPACITY_KGF)
 
 
 def register(sub) -> None:
@@ -70,7 +67,7 @@ def _add_fmu_arguments(p: argparse.ArgumentParser) -> None:
                         "3.0 (--kind python with 3: the pythonfmu3 controller and the "
                         "native structure)")
     p.add_argument("--force-limit", type=float, default=None,
-                   help=f"actuator saturation in N (default {DEFAULT_FORCE_LIMIT:g}, the "
+                   help=f"actuator saturation in N (default {ACTUATOR_CAPACITY_N:g}, the "
                         "MTS 244.11's 1.5 t; inf for none)")
     add_loop_arguments(p, delay=False, fmu=True)
 
@@ -96,7 +93,7 @@ def _fmu_setup(args, design) -> _FMUSetup:
     setup.law = law
     force = args.force_limit
     if force is None:
-        force = math.inf if args.limits == "none" else DEFAULT_FORCE_LIMIT
+        force = math.inf if args.limits == "none" else ACTUATOR_CAPACITY_N
     return _FMUSetup(loop=setup, command_gains=tuple(float(k) for k in law.command_gains),
                      force_limit=float(force), end_stops=args.limits == "mts244",
                      stroke_limit=ACTUATOR_DYNAMIC_STROKE_M)

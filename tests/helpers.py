@@ -1,5 +1,7 @@
 """Shared test utilities (independent of the code under test)."""
 
+import resource
+
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
@@ -27,3 +29,9 @@ def run_main(main, argv, capsys) -> tuple[int, str, str]:
     captured = capsys.readouterr()
     return code, captured.out, captured.err
 
+
+
+def rss_kib() -> int:
+    """Resident memory of this process (KiB, from /proc/self/statm)."""
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * resource.getpagesize() // 1024

@@ -18,6 +18,7 @@ from ..records import check_time_scale
 from ..studies.table2 import (
     TABLE2_DAMPING_ATOL,
     TABLE2_FREQUENCY_RTOL,
+    best_sampling_period,
     sampling_period_markdown,
     sampling_period_study,
     table2_cases,
@@ -47,8 +48,7 @@ def _table2_section(out: Path, progress: bool) -> str:
     cases = table2_cases(dt=DEFAULT_SAMPLING_PERIOD)
     rows = sampling_period_study()
     (out / "table2.md").write_text(table2_markdown(cases), encoding="utf-8")
-    best = min((r for r in rows if r["evaluation"] == "zoh"),
-               key=lambda r: r["damping_rms_abs"])
+    best = best_sampling_period(rows)
     return f"""## Table II: closed-loop modes (m_a = 400 kg)
 
 Regenerate with `hpamd table2` (or `hpamd table2 --json`).

@@ -1,8 +1,8 @@
 """Report sections: delay, actuator limits, drift, α, robustness, baselines.
 
-:data:`SECTIONS` is appended to :data:`control_design.report.document.SECTIONS`.  Every
-number in the text is computed here; figures and CSV files go to the output
-folder.
+:data:`SECTIONS` is appended to :data:`control_design.report.document.SECTIONS`.  Formatting only:
+every number comes from a study in :mod:`control_design.studies`; figures and
+CSV files go to the output folder.
 """
 
 from __future__ import annotations
@@ -12,23 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from ..actuator import MTS244
-from ..baselines import den_hartog_tmd
 from ..constants import (
-    ACTUATOR_PISTON_AREA_M2,
-    ACTUATOR_SUPPLY_PRESSURE_PA,
-    DEFAULT_SAMPLING_PERIOD,
-    PAPER_CASES,
     PSI,
     SERVO_VALVE_RATED_DROP_PA,
     SERVO_VALVE_RATED_FLOW_M3_S,
     STANDARD_GRAVITY,
-    newton_to_kgf,
-    servo_valve_velocity,
 )
-from ..gain import design_controller
-from ..laws import law_for
-from ..metrics import peak_metrics, reductions, saturation_metrics
-from ..model import HPAMDModel
 from ..plotting.limits import (
     alpha_figure,
     baselines_figure,
@@ -36,14 +25,12 @@ from ..plotting.limits import (
     drift_figure,
     limits_figure,
 )
-from ..records import load_record, resample
-from ..response import simulate
-from ..saturation import simulate_limited_batch
-from ..studies.alpha import CURVE_KEYS, alpha_study
-from ..studies.baselines import baseline_study
-from ..studies.delay import delay_sweep
-from ..studies.drift import drift_study
-from ..studies.robustness import NOISE_LEVELS, robustness_study
+from ..studies.alpha import CURVE_KEYS, alpha_study, limit_binding
+from ..studies.baselines import baseline_study, tmd_reductions
+from ..studies.delay import delay_study
+from ..studies.drift import centring_mode_rows, drift_rows, drift_study
+from ..studies.limits import limit_cases_study, reproduction_record
+from ..studies.robustness import NOISE_LEVELS, paper_robustness_study
 from .tables import percent, save_figure, write_csv
 
 __all__ = ["SECTIONS"]
@@ -52,31 +39,22 @@ _NAMES = {"roof_abs_accel_peak_m_s2": "roof accel.", "roof_disp_peak_m": "roof d
           "sri": "SRI"}
 
 
-def _record():
-    return resample(load_record(), DEFAULT_SAMPLING_PERIOD)
-
-
 def _stable_up_to(sweep) -> str:
     """Largest τ of the grid up to which every delay is stable."""
-    bad = np.flatnonzero(~sweep.stable)
-    if bad.size == 0:
+    last = sweep.stable_until()
+    if last is None:
         return f"beyond {1e3 * sweep.delays[-1]:g} ms"
-    if bad[0] == 0:
+    if last < 0:
         return "never"
-    return f"{1e3 * sweep.delays[bad[0] - 1]:.1f} ms"
+    return f"{1e3 * sweep.delays[last]:.1f} ms"
 
 
 def delay_section(out: Path, progress: bool) -> str:
     """First-mode damping and spectral radius against τ, both laws."""
-    taus = np.linspace(0.0, 2 * DEFAULT_SAMPLING_PERIOD, 41)
-    cases = [(4, 6e-7, "paper"), (4, 6e-7, "delay-aware"), (4, 4e-7, "delay-aware"),
-             (2, 1e-6, "paper"), (2, 1e-6, "delay-aware")]
-    designs = {(a, r): design_controller(HPAMDModel(alpha=a), r_paper=r, dt=DEFAULT_SAMPLING_PERIOD)
-               for a, r, _ in cases}
-    sweeps = [delay_sweep(designs[a, r], taus, law) for a, r, law in cases]
+    study = delay_study()
+    sweeps, i_dt = study.sweeps, study.index_dt
     fig = save_figure(delay_figure(sweeps), out, "delay_sweep.png")
     write_csv(out / "delay_sweep.csv", [row for s in sweeps for row in s.rows()])
-    i_dt = int(np.argmin(np.abs(taus - DEFAULT_SAMPLING_PERIOD)))
     lines = ["""## Delay, actuator limits, drift, α, robustness, baselines
 
 What an engineer asks before building the HP-AMD: what a delay does to the
@@ -122,60 +100,20 @@ and it loses stability too.  R = 4e-7 is the recommended delay-aware design at �
     return "\n".join(lines)
 
 
-def _limit_cases(record):
-    tau = DEFAULT_SAMPLING_PERIOD  # a delay of one sample
-    d = {a: design_controller(HPAMDModel(alpha=a), r_paper=r, dt=tau)
-         for a, r in PAPER_CASES.items()}
-    d4b = design_controller(HPAMDModel(alpha=4), r_paper=4e-7, dt=tau)
-    return {
-        "α = 1, R = 1e-5": (d[1], None),
-        "α = 2, R = 1e-6": (d[2], None),
-        "α = 4, R = 6e-7": (d[4], None),
-        "α = 4, R = 4e-7": (d4b, None),
-        "α = 4, R = 4e-7, τ = Δt, delay-aware": (d4b, law_for(d4b, tau, "delay-aware")),
-        "α = 4, R = 6e-7, τ = Δt, paper's law (unstable)": (d[4], law_for(d[4], tau, "paper")),
-    }
-
-
 def limits_section(out: Path, progress: bool) -> str:
     """The MTS 244.11's figures and the paper's designs with saturation."""
-    record = _record()
-    bare = peak_metrics(simulate(None, record, model=HPAMDModel()))
-    cases = _limit_cases(record)
-    rows, hist = [], {}
-    for label, (design, law) in cases.items():
-        limited = simulate_limited_batch([design], record, MTS244, [law])[0]
-        # An unstable loop has no linear response: only the limits bound it.
-        free = (simulate_limited_batch([design], record, None, [law])[0]
-                if limited.extra["stable"] else None)
-        sat = saturation_metrics(limited)
-        red_l = reductions(peak_metrics(limited), bare)
-        red_f = None if free is None else reductions(peak_metrics(free), bare)
-        row = {"case": label, "engine": limited.engine,
-               "force_saturated_s": sat["force"]["time_s"],
-               "force_episodes": sat["force"]["episodes"],
-               "velocity_limited_s": sat["velocity"]["time_s"],
-               "end_stop_s": sat["stroke"]["time_s"],
-               "force_peak_kgf": newton_to_kgf(float(np.abs(limited.force).max())),
-               "command_peak_kgf": newton_to_kgf(float(np.abs(limited.command).max())),
-               "actuator_velocity_peak_m_s": sat["actuator_velocity_peak_m_s"],
-               "actuator_stroke_peak_m": float(np.abs(limited.actuator_stroke).max())}
-        for key in CURVE_KEYS:
-            row[f"reduction_{key}_linear"] = np.nan if red_f is None else red_f[key]
-            row[f"reduction_{key}_limited"] = red_l[key]
-        rows.append(row)
-        if free is not None and label in ("α = 1, R = 1e-5", "α = 4, R = 4e-7"):
-            hist[label] = (free, limited)
+    study = limit_cases_study(reproduction_record())
+    rows, hist = study.rows, study.histories
     write_csv(out / "limits_cases.csv", rows)
     fig = save_figure(limits_figure(hist, MTS244), out, "limits_histories.png")
     q = SERVO_VALVE_RATED_FLOW_M3_S
-    v_noload = servo_valve_velocity(0.0)
-    v_power = q / ACTUATOR_PISTON_AREA_M2
+    v_noload = study.velocity_no_load_m_s
+    v_power = study.velocity_max_power_m_s
     lines = [f"""### Actuator limits: the MTS 244.11
 
 Section 2.1 of the paper: 1.5 t dynamic load, ±7.5 cm dynamic stroke (±9 cm
 static), 7.5 cm² effective piston area at 3000 psi.  The stall force
-p_s·A = {newton_to_kgf(ACTUATOR_SUPPLY_PRESSURE_PA * ACTUATOR_PISTON_AREA_M2):.0f} kgf
+p_s·A = {study.stall_force_kgf:.0f} kgf
 is just above the rated 1.5 t.  The flow limit is the servo-valve's, which the
 paper does not name: we assume one rated {q * 60e3:.1f} L/min (10 gpm) at a
 {SERVO_VALVE_RATED_DROP_PA / PSI:.0f} psi valve drop (docs/LIMITS.md says
@@ -229,26 +167,11 @@ control: the limits bound the damage, they do not make the loop work.
 
 def drift_section(out: Path, progress: bool) -> str:
     """AMD drift and centring: histories and the modal table."""
-    study = drift_study(_record(), pad_seconds=60.0)
+    study = drift_study(reproduction_record(), pad_seconds=60.0)
     fig = save_figure(drift_figure(study, 4 * MTS244.stroke_m), out, "drift.png")
-    rows = []
-    for (rlabel, clabel), resp in study.responses.items():
-        rows.append({"record": rlabel, "centring": clabel,
-                     "amd_stroke_peak_m": float(np.abs(resp.amd_stroke).max()),
-                     "amd_stroke_final_m": float(resp.amd_stroke[-1]),
-                     "end_stop_s": float(np.count_nonzero(resp.at_end_stop) * resp.dt)})
+    rows = drift_rows(study)
     write_csv(out / "drift.csv", rows)
-    modal_rows = []
-    for label, m in study.modal.items():
-        d = study.designs[label]
-        row = {"centring": label, "amd_stiffness_n_m": d.model.amd_stiffness,
-               "rigid_body_poles": len(m.rigid_body), "spectral_radius": m.spectral_radius}
-        for j, mode in enumerate(m.modes, 1):
-            row[f"mode{j}_frequency_hz"] = mode.frequency_hz
-            row[f"mode{j}_damping_ratio"] = mode.damping_ratio
-        slow = [e for e in m.extra if e.frequency_hz < 1.0]
-        row["slowest_pole_s"] = slow[0].s.real if slow else 0.0
-        modal_rows.append(row)
+    modal_rows = centring_mode_rows(study)
     write_csv(out / "centring_modes.csv", modal_rows)
     a0 = study.offset
     lines = [f"""### AMD drift and centring
@@ -310,7 +233,8 @@ El Centro as bundled is baseline-corrected: its own drift is negligible.
 
 def alpha_section(out: Path, progress: bool) -> str:
     """Reductions against α at the actuator's limits, both couplings."""
-    study = alpha_study(_record())
+    record = reproduction_record()
+    study = alpha_study(record)
     fig = save_figure(alpha_figure(study), out, "alpha_study.png")
     write_csv(out / "alpha_study.csv", study.rows)
     acc = "roof_abs_accel_peak_m_s2"
@@ -338,15 +262,9 @@ units), El Centro, zoh, MTS 244.11 limits on; the best reduction over R
     for i, alpha in enumerate(study.alphas):
         lines.append(f"| {alpha} | " + " | ".join(
             f"{percent(pap[k][i])} / {percent(mom[k][i])}" for k in CURVE_KEYS) + " |")
-    i_pap = int(np.nanargmax(pap[acc]))
-    rows_m = [r for r in study.rows if r["coupling"] == "momentum"]
-    best_rows = {}
-    for alpha in study.alphas:
-        sel = [r for r in rows_m if r["alpha"] == alpha and r["stable"]]
-        best_rows[alpha] = max(sel, key=lambda r: r[f"reduction_{acc}"])
-    flow = [al for al, r in best_rows.items() if r["velocity_limited_s"] > 0]
-    force = [al for al, r in best_rows.items() if r["force_saturated_s"] > 0]
-    free = [al for al in study.alphas if al not in flow + force]
+    binding = limit_binding(study, acc)
+    i_pap, flow, force, free = (binding.best_paper_index, binding.flow, binding.force,
+                                binding.free)
 
     def span(key):
         return f"{percent(np.nanmin(mom[key]))}-{percent(np.nanmax(mom[key]))}"
@@ -354,10 +272,7 @@ units), El Centro, zoh, MTS 244.11 limits on; the best reduction over R
     def listing(alphas):
         return ", ".join(map(str, alphas)) if alphas else "none"
 
-
-    record = _record()
-    bare = peak_metrics(simulate(None, record, model=HPAMDModel()))
-    tmd = reductions(peak_metrics(simulate(None, record, model=den_hartog_tmd().model)), bare)
+    tmd = tmd_reductions(record)
     lines.append(f"""
 **Conclusion.** With the momentum-consistent coupling and the actuator's
 limits, **α does not improve the achievable reductions**.  Over α = 1…8 the
@@ -382,8 +297,7 @@ delivers: the paper's "more α, more efficiency" is an artefact of its B matrix.
 
 def robustness_section(out: Path, progress: bool) -> str:
     """A nominal design on perturbed frames and with sensor noise."""
-    design = design_controller(HPAMDModel(alpha=4), r_paper=6e-7, dt=DEFAULT_SAMPLING_PERIOD)
-    study = robustness_study(design, _record())
+    study = paper_robustness_study(reproduction_record())
     rows = []
     for name in study.groups:
         w = study.worst(name)
@@ -437,7 +351,7 @@ actuator force at once), and little of the displacement or SRI.
 
 def baselines_section(out: Path, progress: bool) -> str:
     """HP-AMD beside a discrete LQR, a Den Hartog TMD and the bare frame."""
-    study = baseline_study(_record())
+    study = baseline_study(reproduction_record())
     fig = save_figure(baselines_figure(study), out, "baselines_efficiency.png")
     curve_rows = []
     for label, c in study.curves.items():

@@ -2,7 +2,8 @@
 
 :data:`SECTIONS` is appended to :data:`control_design.report.document.SECTIONS`.  Each
 section writes its PNG figures and CSV data into the output folder and
-returns Markdown; every number in the text is computed here.
+returns Markdown; every number in the text comes from
+:func:`control_design.studies.paper_response.response_study`.
 """
 
 from __future__ import annotations
@@ -12,13 +13,11 @@ from pathlib import Path
 from tqdm import tqdm
 
 from ..constants import (
-    DEFAULT_SAMPLING_PERIOD,
     PAPER_NUMBERS,
     PAPER_TIME_SCALE,
     STANDARD_GRAVITY,
     newton_to_kgf,
 )
-from ..metrics import energy_history, peak_metrics
 from ..plotting.paper import (
     figure4,
     figure5,
@@ -29,20 +28,12 @@ from ..plotting.paper import (
     figure10,
     figure11,
 )
-from ..records import load_record
-from ..response import prepare_record
 from ..studies.efficiency import (
-    DEFAULT_R_GRID,
     FIGURE4_CONFIGS,
     FIGURE7_CONFIGS,
     FIGURE11_CONFIGS,
-    efficiency_curves,
-    force_matched_reductions,
-    paper_case_responses,
-    paper_numbers,
-    sensitivity_study,
-    transfer_functions,
 )
+from ..studies.paper_response import RESPONSE_EVALUATIONS, response_study, response_study_steps
 from .response_notes import ResponseResults, figure_notes, paper_quotes
 from .tables import (
     columns_csv,
@@ -57,7 +48,7 @@ __all__ = ['SECTIONS', 'response_section']
 
 
 
-_EVALS = ("zoh", "foh")  # default first
+_EVALS = RESPONSE_EVALUATIONS
 
 
 def _numbers_rows(ours: dict) -> list[tuple]:
@@ -108,14 +99,10 @@ def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_S
     ``time_scale`` multiplies the record's time axis (the paper's reading is
     :data:`~control_design.constants.PAPER_TIME_SCALE`; 1 is real time).
     """
-    record_raw = load_record()
-    record = prepare_record(record_raw, DEFAULT_SAMPLING_PERIOD, time_scale)
-    configs = FIGURE4_CONFIGS + FIGURE7_CONFIGS + FIGURE11_CONFIGS
-    total = len(configs) * len(DEFAULT_R_GRID) * (1 + len(_EVALS))
-    with tqdm(total=total, desc="efficiency curves", unit="step", disable=not progress,
-              leave=False) as bar:
-        curves = efficiency_curves(configs, DEFAULT_R_GRID, _EVALS, record,
-                                   progress=bar.update)
+    with tqdm(total=response_study_steps(), desc="efficiency curves", unit="step",
+              disable=not progress, leave=False) as bar:
+        study = response_study(time_scale, progress=bar.update)
+    curves = study.curves
 
     def pick(cfgs, evals=_EVALS):
         return [curves[c.label, ev] for ev in evals for c in cfgs]
@@ -127,16 +114,14 @@ def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_S
         figs[name] = save_figure(fn(pick(cfgs)), out, f"{name}_efficiency.png")
         write_csv(out / f"{name}_efficiency.csv", _curve_rows(pick(cfgs)))
 
-    resp = {ev: paper_case_responses(ev, record) for ev in _EVALS}
-    ours = {ev: paper_numbers(*resp[ev]) for ev in _EVALS}
-    responses, bare = resp["zoh"]
+    ours, responses, bare = study.ours, study.responses, study.bare
     r4 = responses[4]
     figs["fig05"] = save_figure(figure5(r4), out, "fig05_amd_stroke_force.png")
     columns_csv(out / "fig05_amd_stroke_force.csv",
                  {"time_s": r4.time, "amd_stroke_m": r4.amd_stroke,
                   "actuator_stroke_m": r4.actuator_stroke, "force_n": r4.force,
                   "force_kgf": newton_to_kgf(r4.force)})
-    tf = transfer_functions(evaluation="zoh")
+    tf = study.transfer
     figs["fig06"] = save_figure(figure6(tf), out, "fig06_transfer_functions.png")
     tf_cols = {"frequency_hz": tf["frequency_hz"]}
     for label, (acc, disp) in tf["curves"].items():
@@ -161,15 +146,13 @@ def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_S
     write_csv(out / "paper_numbers.csv",
                [{"quantity": label, "paper": paper, "ours_zoh": vals["zoh"],
                  "ours_foh": vals["foh"]} for label, paper, vals, _ in numbers])
-    sens = sensitivity_study(record)
+    sens = study.sensitivity
     write_csv(out / "sensitivity_alpha4.csv",
                [{"reading": label} | {k: v for k, v in row.items()} for label, row in sens
                 if row])
-
-    e_bare = energy_history(bare).max()
-    peak_energy = {a: 1.0 - energy_history(r).max() / e_bare for a, r in responses.items()}
-    return _markdown(ResponseResults(record_raw, record, curves, ours, numbers, sens, figs, tf,
-                                      responses, bare, peak_energy))
+    return _markdown(ResponseResults(study.record_raw, study.record, curves, ours, numbers,
+                                     sens, figs, tf, responses, bare, study.peak_energy,
+                                     study))
 
 
 def _markdown(res: ResponseResults) -> str:
@@ -202,9 +185,9 @@ paper's numbers are compared.  Metric definitions and JSON names:
 excluded; reductions are 1 − controlled/uncontrolled).
 
 Uncontrolled peaks: roof absolute acceleration
-{peak_metrics(bare)['roof_abs_accel_peak_m_s2']:.2f} m/s², roof displacement
-{100 * peak_metrics(bare)['roof_disp_peak_m']:.2f} cm, SRI
-{peak_metrics(bare)['sri']:.4g} J·s.
+{res.study.bare_metrics['roof_abs_accel_peak_m_s2']:.2f} m/s², roof displacement
+{100 * res.study.bare_metrics['roof_disp_peak_m']:.2f} cm, SRI
+{res.study.bare_metrics['sri']:.4g} J·s.
 
 ### The paper's numbers beside ours
 
@@ -241,7 +224,7 @@ log R (the paper's value in brackets where it quotes one):
     quoted = {4: (p["alpha4_reduction_roof_abs_accel"], p["alpha4_reduction_roof_disp"])}
     for a in (1, 2, 4):
         for ev in _EVALS:
-            fm = force_matched_reductions(curves[f"α = {a}", ev], p["u_max_kgf"][a])
+            fm = res.study.force_matched[f"α = {a}", ev]
             acc, disp = percent(fm["roof_abs_accel_peak_m_s2"]), percent(fm["roof_disp_peak_m"])
             if a in quoted:
                 acc += f" ({percent(quoted[a][0])})"

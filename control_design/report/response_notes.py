@@ -4,20 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..constants import (
     PAPER_AMD_MASS_KG,
     PAPER_NUMBERS,
 )
-from ..metrics import peak_metrics
-from ..studies.efficiency import (
-    CURVE_KEYS,
-    DEFAULT_R_GRID,
-    best_reduction,
-    force_matched_reductions,
-    max_gap_at_equal_force,
-)
+from ..studies.efficiency import DEFAULT_R_GRID
+from ..studies.paper_response import FIGURE11_MASSES, ResponseStudy
 from .tables import (
     deviation,
     percent,
@@ -43,6 +35,7 @@ class ResponseResults:
     responses: dict
     bare: object
     peak_energy: dict
+    study: ResponseStudy
 
     def fields(self) -> tuple:
         return (self.record_raw, self.record, self.curves, self.ours, self.numbers, self.sens,
@@ -85,9 +78,8 @@ def _md_figures_4_5(res: ResponseResults, lines: list[str]) -> None:
                  f"down to {grid[-1]:g} (paper's units, log-spaced).  Solid: zoh, dashed: "
                  "foh; black open markers: the paper's quoted points.  Designs whose zoh "
                  "loop is unstable (small R) are left out of the zoh curves.\n")
-    out4, st4 = curves["output feedback", "zoh"], curves["state feedback", "zoh"]
-    gaps = {k: max_gap_at_equal_force(out4, st4, k) for k in CURVE_KEYS}
-    best_acc = best_reduction(out4, "roof_abs_accel_peak_m_s2")
+    gaps = res.study.feedback_gaps
+    best_acc = res.study.best["output feedback", "roof_abs_accel_peak_m_s2"]
     lines.append(f"""#### Fig. 4: output vs state feedback (α = 4, m_a = 400 kg)
 
 ![Fig. 4]({figs['fig04']})
@@ -100,10 +92,9 @@ the output- and state-feedback reductions differ by at most
 {100 * gaps['sri']:.1f} pp (SRI): **reproduced**.  The roof-acceleration
 reduction peaks at {percent(best_acc[0])} for u_max = {best_acc[1]:.0f} kgf
 (R = {best_acc[2]:.2g}); the zoh loop goes unstable for R below about
-{_unstable_below(out4)}.
+{_unstable_below(res.study.unstable_below["output feedback"])}.
 """)
-    r4 = responses[4]
-    m4 = peak_metrics(r4)
+    m4 = res.study.metrics[4]
     lines.append(f"""#### Fig. 5: AMD stroke and actuator force (α = 4, R = 6e-7)
 
 ![Fig. 5]({figs['fig05']})
@@ -122,9 +113,7 @@ def _md_figures_6_7(res: ResponseResults, lines: list[str]) -> None:
     (record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
      peak_energy) = res.fields()
     p, u_max, q = paper_quotes()
-    f = tf["frequency_hz"]
-    peaks = {label: (float(np.max(acc[f < 5])), float(f[f < 5][np.argmax(acc[f < 5])]))
-             for label, (acc, _) in tf["curves"].items()}
+    peaks = res.study.transfer_peaks
     bare_peak = peaks["uncontrolled"][0]
     lines.append(f"""#### Fig. 6: transfer functions (m_a = 400 kg)
 
@@ -141,9 +130,8 @@ peak of the acceleration transfer function: uncontrolled {bare_peak:.1f} at
 **reproduced** (the peak falls and moves to lower frequency as α grows, as
 the Table II frequencies do).
 """)
-    best = {a: best_reduction(curves[f"α = {a}", "zoh"], "sri") for a in (1, 2, 4)}
-    best_a = {a: best_reduction(curves[f"α = {a}", "zoh"], "roof_abs_accel_peak_m_s2")
-              for a in (1, 2, 4)}
+    best = {a: res.study.best[f"α = {a}", "sri"] for a in (1, 2, 4)}
+    best_a = {a: res.study.best[f"α = {a}", "roof_abs_accel_peak_m_s2"] for a in (1, 2, 4)}
     lines.append(f"""#### Fig. 7: effect of the stroke amplification α (m_a = 400 kg)
 
 ![Fig. 7]({figs['fig07']})
@@ -170,13 +158,13 @@ def _md_figures_8_9(res: ResponseResults, lines: list[str]) -> None:
     (record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
      peak_energy) = res.fields()
     p, u_max, q = paper_quotes()
-    acc_peaks = {a: peak_metrics(r)["roof_abs_accel_peak_m_s2"] for a, r in responses.items()}
-    disp_peaks = {a: peak_metrics(r)["roof_disp_peak_m"] for a, r in responses.items()}
-    bare_m = peak_metrics(bare)
+    acc_peaks = {a: m["roof_abs_accel_peak_m_s2"] for a, m in res.study.metrics.items()}
+    disp_peaks = {a: m["roof_disp_peak_m"] for a, m in res.study.metrics.items()}
+    bare_m = res.study.bare_metrics
     bare_acc, bare_disp = bare_m["roof_abs_accel_peak_m_s2"], bare_m["roof_disp_peak_m"]
     acc_list = ", ".join(f"α = {a}: {v:.2f} m/s² (−{percent(1 - v / bare_acc)})"
                          for a, v in acc_peaks.items())
-    acc_ok = acc_peaks[1] > acc_peaks[2] > acc_peaks[4]
+    acc_ok = res.study.reproduced["fig8_order"]
     lines.append(f"""#### Fig. 8: roof acceleration
 
 ![Fig. 8]({figs['fig08']})
@@ -193,7 +181,7 @@ Data: `fig08_roof_accel.csv`.  Peaks (zoh): uncontrolled {bare_acc:.2f} m/s²;
 
 Data: `fig09_roof_disp.csv`.  Peaks (zoh): uncontrolled {100 * bare_disp:.2f} cm;
 {disp_list}.  Paper: the reduction grows with α.
-{_disp_order_note(disp_peaks, curves)}""")
+{_disp_order_note(res.study)}""")
 
 
 def _md_figures_10_11(res: ResponseResults, lines: list[str]) -> None:
@@ -215,10 +203,9 @@ halves at α = 4 while control improves).  Ours: zoh
 {deviation(pw[4], p['power_w'][4], 'val')} (forces and strokes: above).  From α = 2
 to α = 4 our peak power changes by {deviation(pw[4], pw[2], 'val')} (paper:
 {deviation(p['power_w'][4], p['power_w'][2], 'val')}) while every reduction improves: the trend is
-{'reproduced' if pw[4] < pw[2] else 'not reproduced'}, its size is not.
+{'reproduced' if res.study.reproduced['fig10_trend'] else 'not reproduced'}, its size is not.
 """)
-    fm = {m: force_matched_reductions(curves[f"m_a = {m} kg", "zoh"], p["u_max_kgf"][4])
-          for m in (100, 400, 800)}
+    fm = {m: res.study.force_matched[f"m_a = {m} kg", "zoh"] for m in FIGURE11_MASSES}
     at800 = ", ".join(f"m_a = {m} kg: {percent(fm[m]['roof_abs_accel_peak_m_s2'])}"
                       for m in (100, 400, 800))
     sri800 = ", ".join(percent(fm[m]["sri"]) for m in (100, 400, 800))
@@ -229,37 +216,36 @@ to α = 4 our peak power changes by {deviation(pw[4], pw[2], 'val')} (paper:
 Data: `fig11_efficiency.csv`.  Paper: a substantial improvement from 100 to
 400 kg, a limited one from 400 to 800 kg.  Ours (zoh), roof-acceleration
 reduction at u_max = {u_max[4]:.0f} kgf: {at800}; SRI: {sri800}.
-{_mass_note(curves)}""")
+{_mass_note(res.study)}""")
     lines.append(f"""All figures and their CSV files are in the output folder of `hpamd
 reproduce` (figures in `figures/`); the report is also written as
 `REPRODUCTION.html`.  m_a = {PAPER_AMD_MASS_KG:g} kg unless stated.
 """)
 
 
-def _disp_order_note(disp_peaks: dict, curves) -> str:
-    if disp_peaks[1] > disp_peaks[2] > disp_peaks[4]:
+def _disp_order_note(study: ResponseStudy) -> str:
+    if study.reproduced["fig9_order"]:
         return "Ours: **reproduced**.\n"
-    best2 = best_reduction(curves["α = 2", "zoh"], "roof_disp_peak_m")
+    best2 = study.best["α = 2", "roof_disp_peak_m"]
     return (f"Ours: α = 4 reduces it most, but α = 2 at R = 1e-6 less than α = 1: the\n"
             f"α = 2 displacement optimum lies at R = {best2[2]:.2g} ({percent(best2[0])} at\n"
             f"{best2[1]:.0f} kgf), so the printed R is past it (Fig. 7, middle):\n"
             "**partly reproduced**.\n")
 
 
-def _mass_note(curves) -> str:
-    best = {m: best_reduction(curves[f"m_a = {m} kg", "zoh"], "roof_abs_accel_peak_m_s2")[0]
-            for m in (100, 400, 800)}
-    gain_low, gain_high = best[400] - best[100], best[800] - best[400]
-    verdict = "reproduced" if gain_low > 2 * max(gain_high, 0) else "not reproduced"
-    listing = ", ".join(f"m_a = {m} kg: {percent(best[m])}" for m in (100, 400, 800))
+def _mass_note(study: ResponseStudy) -> str:
+    best = {m: study.best[f"m_a = {m} kg", "roof_abs_accel_peak_m_s2"][0]
+            for m in FIGURE11_MASSES}
+    gain_low, gain_high = study.mass_gains
+    verdict = "reproduced" if study.reproduced["fig11_saturation"] else "not reproduced"
+    listing = ", ".join(f"m_a = {m} kg: {percent(best[m])}" for m in FIGURE11_MASSES)
     return (f"Best roof-acceleration reduction over the sweep: {listing}, i.e.\n"
             f"{100 * gain_low:+.0f} pp from 100 to 400 kg and {100 * gain_high:+.0f} pp from\n"
             f"400 to 800 kg: the saturation is **{verdict}**.\n")
 
 
-def _unstable_below(curve) -> str:
-    unstable = curve.r_paper[~curve.stable]
-    return f"{unstable.max():.2g}" if unstable.size else "(none on the grid)"
+def _unstable_below(r_max) -> str:
+    return f"{r_max:.2g}" if r_max is not None else "(none on the grid)"
 
 
 #: Sections appended to the report, in order.

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from ..constants import PAPER_NUMBERS, PAPER_TIME_SCALE, STANDARD_GRAVITY, TABLE_II
 from ..plotting.time_scale import time_factor_figure
 from ..studies.sri_account import SRI_VARIANTS, damping_bound, sri_variants, variant_deviation
@@ -93,6 +91,27 @@ def _gap(verdict, adopted, other) -> str:
             "PGA")
 
 
+def _verdict_lines(adopted, other) -> list[str]:
+    """One line per verdict of the adopted reading, and the count of demands met."""
+    lines: list[str] = []
+    for v in adopted.verdicts():
+        mark = "reproduced" if v.reproduced else "not reproduced"
+        line = (f"* **{mark}**: {v.label}: {_value(v.ours, v.kind)} against "
+                f"{_value(v.paper, v.kind)} ({_dev(v)})")
+        if not v.reproduced:
+            line += f"; {_gap(v, adopted, other)}"
+        lines.append(line + ".")
+    goal = [v for v in adopted.verdicts()
+            if v.key in ("amd_stroke_cm", "u_max_kgf_2", "u_max_kgf_4", "power_w_4")]
+    met = [v.label for v in goal if v.reproduced]
+    lines.append(f"""
+Of the paper's stroke, u_max at α = 2 and 4 and power at α = 4,
+{len(met)} of {len(goal)} are within {100 * DEMAND_RTOL:g} % under this reading
+({', '.join(met) if met else 'none'}).
+""")
+    return lines
+
+
 def time_scale_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_SCALE) -> str:
     """The evidence on the paper's ground motion and what no reading matches."""
     results = readings_study(time_scale=PAPER_TIME_SCALE)
@@ -110,11 +129,8 @@ def time_scale_section(out: Path, progress: bool, time_scale: float = PAPER_TIME
     n_ok = [sum(x.reproduced for x in r.verdicts() if x.kind == "demand") for r in results]
     n_dem = sum(1 for q in QUANTITIES if q[3] == "demand")
     holds = n_ok[1] > max(n_ok[0], n_ok[3])
-    i_cross = np.flatnonzero(np.diff(np.sign(sweep.force_kgf - sweep.paper_force_kgf)))
-    s_cross = (float(np.interp(sweep.paper_force_kgf, sweep.force_kgf[i_cross[0]:i_cross[0] + 2],
-                               sweep.time_scale[i_cross[0]:i_cross[0] + 2]))
-               if i_cross.size else float("nan"))
-    low = sweep.time_scale <= 0.6
+    s_cross = sweep.paper_force_crossing()
+    ratio_low, ratio_high = sweep.ratio_range(0.6)
     lines = [f"""## Which ground motion the paper used: the shaking-table time scale
 
 Regenerate with `{REGENERATE}` (this section; `--time-scale 1` makes the
@@ -153,8 +169,7 @@ force together; at time scale {PAPER_TIME_SCALE:g} it is
 
 Against the time scale (α = 4, R = 6e-7, the record as bundled; a scaled
 step other than Δt is interpolated to Δt): the ratio stays within
-{1e3 * np.min(sweep.stroke_to_force_cm_per_kgf[low]):.2f}-\
-{1e3 * np.max(sweep.stroke_to_force_cm_per_kgf[low]):.2f}·10⁻³ cm/kgf for
+{1e3 * ratio_low:.2f}-{1e3 * ratio_high:.2f}·10⁻³ cm/kgf for
 S = 0.3-0.6 and grows to {1e3 * sweep.stroke_to_force_cm_per_kgf[-1]:.2f}·10⁻³ at
 S = {sweep.time_scale[-1]:g}; the peak force crosses the paper's {sweep.paper_force_kgf:.0f} kgf at
 S = {s_cross:.2f}.  Fig. 4's α = 4 optimum (best roof-acceleration reduction)
@@ -187,21 +202,7 @@ baselines) still use the record in real time.
 Each line follows from the table above and the stated tolerances; after a
 miss, the number that explains the gap.
 """]
-    for v in adopted.verdicts():
-        mark = "reproduced" if v.reproduced else "not reproduced"
-        line = (f"* **{mark}**: {v.label}: {_value(v.ours, v.kind)} against "
-                f"{_value(v.paper, v.kind)} ({_dev(v)})")
-        if not v.reproduced:
-            line += f"; {_gap(v, adopted, other)}"
-        lines.append(line + ".")
-    goal = [v for v in adopted.verdicts()
-            if v.key in ("amd_stroke_cm", "u_max_kgf_2", "u_max_kgf_4", "power_w_4")]
-    met = [v.label for v in goal if v.reproduced]
-    lines.append(f"""
-Of the paper's stroke, u_max at α = 2 and 4 and power at α = 4,
-{len(met)} of {len(goal)} are within {100 * DEMAND_RTOL:g} % under this reading
-({', '.join(met) if met else 'none'}).
-""")
+    lines.extend(_verdict_lines(adopted, other))
     lines.append(_figures_side_by_side(keys, adopted.reading.time_scale))
     lines.append(_sri_section(out, results))
     lines.append(_grid_section(results))
@@ -253,8 +254,7 @@ def _sri_section(out: Path, results) -> str:
     scaled, real = results[1], results[0]
     bounds = {r.reading.label: damping_bound(r.record) for r in (scaled, real)}
     b = bounds[scaled.reading.label]
-    need = float(np.interp(b.paper_reduction_alpha1, np.r_[0.0, b.sri_reduction],
-                           np.r_[0.0, b.added_damping]))
+    need = b.damping_for_paper_alpha1()
     variants = {r.reading.label: sri_variants(r.responses, r.bare) for r in (scaled, real)}
     write_csv(out / "sri_variants.csv", [
         {"reading": label, "variant": k, **{f"alpha{a}": v[a] for a in (1, 2, 4)},

@@ -18,7 +18,7 @@ from ..records import load_record
 from ..response import prepare_record, simulate
 from ..saturation import simulate_limited_batch
 
-__all__ = ['AlphaStudy', 'alpha_study', 'CURVE_KEYS']
+__all__ = ['AlphaStudy', 'alpha_study', 'CURVE_KEYS', 'LimitBinding', 'limit_binding']
 
 
 
@@ -129,3 +129,37 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
             study.best[coupling][key] = np.array(best)
             study.best_within[coupling][key] = np.array(within)
     return study
+
+
+@dataclass
+class LimitBinding:
+    """Which limit the best momentum-coupled design of each α touches.
+
+    Attributes
+    ----------
+    flow, force, free : list
+        α whose best design (largest reduction of the key, stable) is
+        flow-limited, force-saturated, or inside every limit.
+    best_paper_index : int
+        Index of the α with the largest reduction of the key with the
+        paper's coupling.
+    """
+
+    flow: list
+    force: list
+    free: list
+    best_paper_index: int
+
+
+def limit_binding(study: AlphaStudy, key: str = "roof_abs_accel_peak_m_s2") -> LimitBinding:
+    """The limits binding at the best design of each α (see :class:`LimitBinding`)."""
+    i_pap = int(np.nanargmax(study.best["paper"][key]))
+    rows_m = [r for r in study.rows if r["coupling"] == "momentum"]
+    best_rows = {}
+    for alpha in study.alphas:
+        sel = [r for r in rows_m if r["alpha"] == alpha and r["stable"]]
+        best_rows[alpha] = max(sel, key=lambda r: r[f"reduction_{key}"])
+    flow = [al for al, r in best_rows.items() if r["velocity_limited_s"] > 0]
+    force = [al for al, r in best_rows.items() if r["force_saturated_s"] > 0]
+    free = [al for al in study.alphas if al not in flow + force]
+    return LimitBinding(flow=flow, force=force, free=free, best_paper_index=i_pap)

@@ -17,7 +17,7 @@ from ..records import load_record
 from ..response import batch_metrics, prepare_record, simulate
 from .alpha import CURVE_KEYS
 
-__all__ = ['BaselineStudy', 'baseline_study']
+__all__ = ['BaselineStudy', 'baseline_study', 'tmd_reductions']
 
 
 
@@ -112,3 +112,9 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
     lqr = lqr_design(model, r_paper=r_paper)
     add(f"discrete LQR α = {alpha:g}, R = {r_paper:g}", simulate(lqr, record, "zoh"))
     return BaselineStudy(curves=curves, table=rows, tmd=tmd)
+
+
+def tmd_reductions(record) -> dict:
+    """Reductions of a Den Hartog TMD (the default mass) against the bare frame."""
+    bare = peak_metrics(simulate(None, record, model=HPAMDModel()))
+    return reductions(peak_metrics(simulate(None, record, model=den_hartog_tmd().model)), bare)

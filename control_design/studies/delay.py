@@ -8,17 +8,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..constants import r_si_to_paper
-from ..gain import GainDesign
+from ..constants import DEFAULT_SAMPLING_PERIOD, r_si_to_paper
+from ..gain import GainDesign, design_controller
 from ..laws import DELAY_LAWS, law_for
 from ..loops import delayed_loop
+from ..model import HPAMDModel
 from ..modes import classify_poles, closed_loop_modes, pole_frequency_damping, rigid_body_poles
 from ..validation import (
     check_choice,
     check_finite_array,
 )
 
-__all__ = ['DelaySweep', 'delay_sweep']
+__all__ = ['DelaySweep', 'delay_sweep', 'DelayStudy', 'delay_study', 'REPORT_DELAY_CASES']
 
 
 
@@ -66,6 +67,16 @@ class DelaySweep:
                  "spectral_radius": float(self.spectral_radius[i]),
                  "stable": bool(self.stable[i])}
                 for i, tau in enumerate(self.delays)]
+
+    def stable_until(self) -> int | None:
+        """Index of the largest delay up to which every delay is stable.
+
+        ``None`` when every delay of the grid is stable, ``-1`` when none is.
+        """
+        bad = np.flatnonzero(~self.stable)
+        if bad.size == 0:
+            return None
+        return int(bad[0]) - 1
 
 
 def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
@@ -120,3 +131,38 @@ def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
                       first_mode_damping=zeta, least_damping=least,
                       least_damped_frequency_hz=least_f, spectral_radius=radius,
                       stable=stable, info={"r_paper": r_si_to_paper(design.r)})
+
+
+#: The report's delay cases: (α, R in the paper's units, law).
+REPORT_DELAY_CASES = ((4, 6e-7, "paper"), (4, 6e-7, "delay-aware"), (4, 4e-7, "delay-aware"),
+                      (2, 1e-6, "paper"), (2, 1e-6, "delay-aware"))
+
+
+@dataclass
+class DelayStudy:
+    """Delay sweeps of several designs and laws on one grid of delays.
+
+    Attributes
+    ----------
+    delays : ndarray
+        τ (s), from 0 to 2Δt in steps of Δt/20.
+    sweeps : list of DelaySweep
+        One per case, in the order of the cases.
+    index_dt : int
+        Index of τ = Δt in ``delays``.
+    """
+
+    delays: np.ndarray
+    sweeps: list
+    index_dt: int
+
+
+def delay_study(dt: float = DEFAULT_SAMPLING_PERIOD,
+                cases: Sequence[tuple] = REPORT_DELAY_CASES) -> DelayStudy:
+    """:func:`delay_sweep` of each ``(α, R_paper, law)`` case, τ from 0 to 2Δt."""
+    taus = np.linspace(0.0, 2 * dt, 41)
+    designs = {(a, r): design_controller(HPAMDModel(alpha=a), r_paper=r, dt=dt)
+               for a, r, _ in cases}
+    sweeps = [delay_sweep(designs[a, r], taus, law) for a, r, law in cases]
+    return DelayStudy(delays=taus, sweeps=sweeps,
+                      index_dt=int(np.argmin(np.abs(taus - dt))))

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..actuator import MTS244
 from ..centring import centered_model, offset_record
 from ..constants import STANDARD_GRAVITY
@@ -15,7 +17,7 @@ from ..records import load_record
 from ..response import prepare_record
 from ..saturation import simulate_limited_batch
 
-__all__ = ['DriftStudy', 'drift_study']
+__all__ = ['DriftStudy', 'drift_study', 'drift_rows', 'centring_mode_rows']
 
 
 
@@ -77,3 +79,30 @@ def drift_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
     g_a = d0.gain[0, d0.outputs.index("amd_velocity")]
     return DriftStudy(responses=responses, modal=modal, designs=designs,
                       drift_speed=-alpha * d0.model.mass * a0 / g_a, offset=a0)
+
+
+def drift_rows(study: DriftStudy) -> list[dict]:
+    """Peak and final AMD stroke and time at the end stops of each history."""
+    rows = []
+    for (rlabel, clabel), resp in study.responses.items():
+        rows.append({"record": rlabel, "centring": clabel,
+                     "amd_stroke_peak_m": float(np.abs(resp.amd_stroke).max()),
+                     "amd_stroke_final_m": float(resp.amd_stroke[-1]),
+                     "end_stop_s": float(np.count_nonzero(resp.at_end_stop) * resp.dt)})
+    return rows
+
+
+def centring_mode_rows(study: DriftStudy) -> list[dict]:
+    """The modal table of each centring: five modes, rigid-body poles, slowest pole."""
+    modal_rows = []
+    for label, m in study.modal.items():
+        d = study.designs[label]
+        row = {"centring": label, "amd_stiffness_n_m": d.model.amd_stiffness,
+               "rigid_body_poles": len(m.rigid_body), "spectral_radius": m.spectral_radius}
+        for j, mode in enumerate(m.modes, 1):
+            row[f"mode{j}_frequency_hz"] = mode.frequency_hz
+            row[f"mode{j}_damping_ratio"] = mode.damping_ratio
+        slow = [e for e in m.extra if e.frequency_hz < 1.0]
+        row["slowest_pole_s"] = slow[0].s.real if slow else 0.0
+        modal_rows.append(row)
+    return modal_rows

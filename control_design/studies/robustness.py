@@ -9,10 +9,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import N_STOREYS
-from ..gain import GainDesign
+from ..constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
+from ..gain import GainDesign, design_controller
 from ..lifted import lifted_recursion
 from ..metrics import peak_metrics, peak_metrics_of_batch, reductions
+from ..model import HPAMDModel
 from ..modes import classify_poles, pole_frequency_damping, rigid_body_poles
 from ..perturb import Perturbation, perturbed_model, sensor_noise, zoh_loop
 from ..records import load_record
@@ -20,7 +21,8 @@ from ..response import BatchResponse, prepare_record, simulate
 from ..saturation import simulate_limited_batch
 from .alpha import CURVE_KEYS
 
-__all__ = ['RobustnessStudy', 'robustness_study', 'NOISE_LEVELS', 'ROBUSTNESS_ERROR']
+__all__ = ['RobustnessStudy', 'robustness_study', 'paper_robustness_study', 'NOISE_LEVELS',
+           'ROBUSTNESS_ERROR']
 
 
 
@@ -196,3 +198,10 @@ def _loop_metrics(loops, models, K, record, lifted_recursion, BatchResponse,
                               spectral_radius=np.ones(len(chunk)))
         out.extend(batch_peak_metrics(batch))
     return out
+
+
+def paper_robustness_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
+                           dt: float = DEFAULT_SAMPLING_PERIOD) -> RobustnessStudy:
+    """:func:`robustness_study` of the paper's design (default α = 4, R = 6e-7)."""
+    design = design_controller(HPAMDModel(alpha=alpha), r_paper=r_paper, dt=dt)
+    return robustness_study(design, record)

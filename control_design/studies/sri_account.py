@@ -77,6 +77,11 @@ class DampingBound:
     table2_modes_reduction: dict[int, float]  # frame with all of Table II's modes, per α
     paper_reduction_alpha1: float = PAPER_NUMBERS["reduction_sri"][1]
 
+    def damping_for_paper_alpha1(self) -> float:
+        """Added first-mode damping giving the paper's α = 1 SRI reduction (interpolated)."""
+        return float(np.interp(self.paper_reduction_alpha1, np.r_[0.0, self.sri_reduction],
+                               np.r_[0.0, self.added_damping]))
+
 
 def damping_bound(record: GroundMotion, added=(0.001, 0.002, 0.005, 0.01),
                   dt: float = DEFAULT_SAMPLING_PERIOD) -> DampingBound:

@@ -22,6 +22,7 @@ from ..model import HPAMDModel
 from ..modes import closed_loop_modes, uncontrolled_modes
 
 __all__ = [
+    "best_sampling_period",
     "TABLE2_FREQUENCY_RTOL",
     "TABLE2_DAMPING_ATOL",
     "Table2Case",
@@ -138,3 +139,9 @@ def sampling_period_markdown(rows: list[dict] | None = None) -> str:
                      f"{100 * r['freq_rms_rel']:.2f} | {100 * r['damping_max_abs']:.2f} | "
                      f"{100 * r['damping_rms_abs']:.2f} |")
     return "\n".join(lines) + "\n"
+
+
+def best_sampling_period(rows: list[dict], evaluation: str = "zoh") -> dict:
+    """The row of :func:`sampling_period_study` with the smallest RMS damping deviation."""
+    return min((r for r in rows if r["evaluation"] == evaluation),
+               key=lambda r: r["damping_rms_abs"])

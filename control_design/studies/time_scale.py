@@ -277,6 +277,21 @@ class TimeFactorSweep:
                                          self.force_kgf, self.stroke_cm, self.power_w,
                                          strict=True)]
 
+    def paper_force_crossing(self) -> float:
+        """Time scale at which the peak force first crosses the paper's (NaN: never)."""
+        i_cross = np.flatnonzero(np.diff(np.sign(self.force_kgf - self.paper_force_kgf)))
+        if not i_cross.size:
+            return float("nan")
+        i = i_cross[0]
+        return float(np.interp(self.paper_force_kgf, self.force_kgf[i:i + 2],
+                               self.time_scale[i:i + 2]))
+
+    def ratio_range(self, max_time_scale: float = 0.6) -> tuple[float, float]:
+        """(min, max) stroke-to-force ratio over time scales up to ``max_time_scale``."""
+        low = self.time_scale <= max_time_scale
+        return (float(np.min(self.stroke_to_force_cm_per_kgf[low])),
+                float(np.max(self.stroke_to_force_cm_per_kgf[low])))
+
 
 def time_factor_sweep(factors=None, alpha: float = 4.0, r_paper: float = PAPER_CASES[4],
                       base: GroundMotion | None = None,

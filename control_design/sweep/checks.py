@@ -211,6 +211,97 @@ def grid_values(p: Problems, path: tuple, v, *, text=False, positive=False,
     return out
 
 
+def _parse_file_record(p: Problems, path: tuple, spec: dict, out: dict) -> None:
+    """``kind = "file"``: one path or a list of them."""
+    if ("path" in spec) == ("paths" in spec):
+        p.add(path, "give exactly one of path and paths")
+    else:
+        paths = spec.get("paths", [spec.get("path")])
+        if not isinstance(paths, list) or not paths or \
+                not all(isinstance(x, str) and x for x in paths):
+            p.add(path + ("paths" if "paths" in spec else "path",),
+                  "must be a file path (or a non-empty list of them)")
+        else:
+            out["paths"] = paths
+
+
+def _parse_folder_record(p: Problems, path: tuple, spec: dict, out: dict) -> None:
+    """``kind = "folder"``: a folder and an optional glob pattern."""
+    if not isinstance(spec.get("path"), str) or not spec["path"]:
+        p.add(path + ("path",), "missing: the folder of the records")
+    else:
+        out["path"] = spec["path"]
+    if "pattern" in spec:
+        if isinstance(spec["pattern"], str) and spec["pattern"]:
+            out["pattern"] = spec["pattern"]
+        else:
+            p.add(path + ("pattern",), "must be a glob pattern such as '*.AT2'")
+
+
+def _parse_kanai_tajimi(p: Problems, path: tuple, spec: dict, out: dict, dt: float,
+                        n_before: int) -> None:
+    """``kind = "kanai-tajimi"``: seeded synthetic motions, their envelope and size."""
+    if "count" not in spec:
+        p.add(path, "missing key 'count' (number of motions)")
+    else:
+        x = check_number(p, path + ("count",), spec["count"], positive=True, integer=True)
+        if x is not None:
+            out["count"] = x
+    if "seed" not in spec:
+        p.add(path, "missing key 'seed' (synthetic motions must be seeded)")
+    else:
+        x = check_number(p, path + ("seed",), spec["seed"], nonneg=True, integer=True)
+        if x is not None:
+            out["seed"] = x
+    if "s0" not in spec and "pga" not in spec:
+        p.add(path, "give s0 (white-noise PSD, (m/s²)²·s/rad) or pga (g), or both")
+    for key in ("s0", "omega_g", "zeta_g", "duration", "dt"):
+        if key in spec:
+            x = check_number(p, path + (key,), spec[key], positive=True)
+            if x is not None:
+                out[key] = x
+    if "name" in spec:
+        if isinstance(spec["name"], str) and spec["name"]:
+            out["name"] = spec["name"]
+        else:
+            p.add(path + ("name",), "must be a non-empty string")
+    if "envelope" in spec:
+        env = spec["envelope"]
+        epath = path + ("envelope",)
+        if not isinstance(env, dict):
+            p.add(epath, "must be a table, e.g. {kind = 'amin-ang', rise = 2, "
+                         "plateau_end = 10, decay = 0.25}")
+        else:
+            check_unknown_keys(p, epath, env, ENVELOPE_KEYS)
+            if env.get("kind", "amin-ang") not in ENVELOPES:
+                p.add(epath + ("kind",), f"unknown envelope {env.get('kind')!r}; one of "
+                                         f"{', '.join(map(repr, ENVELOPES))}")
+            else:
+                clean = {k: v for k, v in env.items() if k in ENVELOPE_KEYS}
+                try:
+                    Envelope(**({"kind": "amin-ang"} | clean))
+                    out["envelope"] = clean
+                except (TypeError, ValueError) as exc:
+                    p.add(epath, str(exc))
+    if len(p.items) == n_before:
+        try:
+            gen = KanaiTajimi(s0=out.get("s0", 1.0), duration=out.get("duration", 30.0),
+                              dt=out.get("dt", dt), seed=out.get("seed", 0),
+                              omega_g=out.get("omega_g", KT_DEFAULT_OMEGA_G),
+                              zeta_g=out.get("zeta_g", KT_DEFAULT_ZETA_G))
+        except ValueError as exc:
+            p.add(path, str(exc))
+        else:
+            count = out["count"]
+            samples = count * (gen.burn_in + gen.n_samples)
+            if count > p.max_cases:
+                p.over_limit(path + ("count",), f"count = {count} motions")
+            elif samples > limit("samples"):
+                p.over_limit(path + ("count",), f"count = {count} motions of "
+                             f"{gen.burn_in} + {gen.n_samples} samples = {samples} samples",
+                             "samples")
+
+
 def parse_record(p: Problems, path: tuple, spec: dict, dt: float) -> dict | None:
     kind = spec.get("kind")
     if kind not in RECORD_KINDS:
@@ -245,86 +336,11 @@ def parse_record(p: Problems, path: tuple, spec: dict, dt: float) -> dict | None
         except ValueError as exc:
             p.add(path + ("units",), str(exc))
     if kind == "file":
-        if ("path" in spec) == ("paths" in spec):
-            p.add(path, "give exactly one of path and paths")
-        else:
-            paths = spec.get("paths", [spec.get("path")])
-            if not isinstance(paths, list) or not paths or \
-                    not all(isinstance(x, str) and x for x in paths):
-                p.add(path + ("paths" if "paths" in spec else "path",),
-                      "must be a file path (or a non-empty list of them)")
-            else:
-                out["paths"] = paths
+        _parse_file_record(p, path, spec, out)
     elif kind == "folder":
-        if not isinstance(spec.get("path"), str) or not spec["path"]:
-            p.add(path + ("path",), "missing: the folder of the records")
-        else:
-            out["path"] = spec["path"]
-        if "pattern" in spec:
-            if isinstance(spec["pattern"], str) and spec["pattern"]:
-                out["pattern"] = spec["pattern"]
-            else:
-                p.add(path + ("pattern",), "must be a glob pattern such as '*.AT2'")
+        _parse_folder_record(p, path, spec, out)
     elif kind == "kanai-tajimi":
-        if "count" not in spec:
-            p.add(path, "missing key 'count' (number of motions)")
-        else:
-            x = check_number(p, path + ("count",), spec["count"], positive=True, integer=True)
-            if x is not None:
-                out["count"] = x
-        if "seed" not in spec:
-            p.add(path, "missing key 'seed' (synthetic motions must be seeded)")
-        else:
-            x = check_number(p, path + ("seed",), spec["seed"], nonneg=True, integer=True)
-            if x is not None:
-                out["seed"] = x
-        if "s0" not in spec and "pga" not in spec:
-            p.add(path, "give s0 (white-noise PSD, (m/s²)²·s/rad) or pga (g), or both")
-        for key in ("s0", "omega_g", "zeta_g", "duration", "dt"):
-            if key in spec:
-                x = check_number(p, path + (key,), spec[key], positive=True)
-                if x is not None:
-                    out[key] = x
-        if "name" in spec:
-            if isinstance(spec["name"], str) and spec["name"]:
-                out["name"] = spec["name"]
-            else:
-                p.add(path + ("name",), "must be a non-empty string")
-        if "envelope" in spec:
-            env = spec["envelope"]
-            epath = path + ("envelope",)
-            if not isinstance(env, dict):
-                p.add(epath, "must be a table, e.g. {kind = 'amin-ang', rise = 2, "
-                             "plateau_end = 10, decay = 0.25}")
-            else:
-                check_unknown_keys(p, epath, env, ENVELOPE_KEYS)
-                if env.get("kind", "amin-ang") not in ENVELOPES:
-                    p.add(epath + ("kind",), f"unknown envelope {env.get('kind')!r}; one of "
-                                             f"{', '.join(map(repr, ENVELOPES))}")
-                else:
-                    clean = {k: v for k, v in env.items() if k in ENVELOPE_KEYS}
-                    try:
-                        Envelope(**({"kind": "amin-ang"} | clean))
-                        out["envelope"] = clean
-                    except (TypeError, ValueError) as exc:
-                        p.add(epath, str(exc))
-        if len(p.items) == n_before:
-            try:
-                gen = KanaiTajimi(s0=out.get("s0", 1.0), duration=out.get("duration", 30.0),
-                                  dt=out.get("dt", dt), seed=out.get("seed", 0),
-                                  omega_g=out.get("omega_g", KT_DEFAULT_OMEGA_G),
-                                  zeta_g=out.get("zeta_g", KT_DEFAULT_ZETA_G))
-            except ValueError as exc:
-                p.add(path, str(exc))
-            else:
-                count = out["count"]
-                samples = count * (gen.burn_in + gen.n_samples)
-                if count > p.max_cases:
-                    p.over_limit(path + ("count",), f"count = {count} motions")
-                elif samples > limit("samples"):
-                    p.over_limit(path + ("count",), f"count = {count} motions of "
-                                 f"{gen.burn_in} + {gen.n_samples} samples = {samples} samples",
-                                 "samples")
+        _parse_kanai_tajimi(p, path, spec, out, dt, n_before)
     return out if len(p.items) == n_before else None
 
 

@@ -296,13 +296,8 @@ class Study:
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def parse_study(doc, source, lines, base_dir,
-                max_cases: int | None = None) -> tuple[list[str], Study | None]:
-    p = Problems(source, lines, max_cases)
-    if not isinstance(doc, dict):
-        p.add((), "a study must be a table")
-        return p.items, None
-    check_unknown_keys(p, (), doc, TOP_KEYS)
+def _parse_study_table(p: Problems, doc: dict) -> dict:
+    """The [study] table: keyword arguments of :class:`Study`."""
     st = doc.get("study", {})
     if not isinstance(st, dict):
         p.add(("study",), "must be a table")
@@ -336,8 +331,11 @@ def parse_study(doc, source, lines, base_dir,
                     integer=True)
         if x is not None:
             kw["chunk_cases"] = x
-    dt = kw.get("dt", DEFAULT_SAMPLING_PERIOD)
-    del dt
+    return kw
+
+
+def _parse_grid(p: Problems, doc: dict, kw: dict) -> dict[str, list]:
+    """The [grid] table: name -> values, with the defaults of the keys left out."""
     grid_doc = doc.get("grid")
     grid: dict[str, list] = {}
     if not isinstance(grid_doc, dict):
@@ -380,7 +378,11 @@ def parse_study(doc, source, lines, base_dir,
         if key == "delay":
             check_delays(p, ("grid", key), v, kw.get("dt", DEFAULT_SAMPLING_PERIOD))
         grid[key] = v
+    return grid
 
+
+def _parse_records(p: Problems, doc: dict, lines, dt: float) -> tuple[list[dict], list]:
+    """The [[records]] tables, and the source line of each."""
     recs = doc.get("records")
     records: list[dict] = []
     record_lines: list = []
@@ -395,29 +397,49 @@ def parse_study(doc, source, lines, base_dir,
     for i, spec in enumerate(recs):
         path = ("records", i)
         record_lines.append((lines or {}).get(path))
-        rec = parse_record(p, path, spec, kw.get("dt", DEFAULT_SAMPLING_PERIOD))
+        rec = parse_record(p, path, spec, dt)
         if rec is not None:
             records.append(rec)
+    return records, record_lines
 
+
+def _parse_metrics(p: Problems, doc: dict) -> tuple[str, ...]:
+    """The [metrics] table: the metric names, in :data:`GRID_METRIC_KEYS` order."""
     metrics = doc.get("metrics", {})
     names = GRID_METRIC_KEYS
     if not isinstance(metrics, dict):
         p.add(("metrics",), "must be a table")
-    else:
-        check_unknown_keys(p, ("metrics",), metrics, METRICS_KEYS)
-        if "names" in metrics:
-            v = metrics["names"]
-            if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
-                p.add(("metrics", "names"), "must be a non-empty list of metric names")
+        return names
+    check_unknown_keys(p, ("metrics",), metrics, METRICS_KEYS)
+    if "names" in metrics:
+        v = metrics["names"]
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
+            p.add(("metrics", "names"), "must be a non-empty list of metric names")
+        else:
+            bad = [x for x in v if x not in GRID_METRIC_KEYS]
+            if bad:
+                p.add(("metrics", "names"), f"unknown metric {bad[0]!r}; known: "
+                                            f"{', '.join(GRID_METRIC_KEYS)}")
+            elif len(set(v)) != len(v):
+                p.add(("metrics", "names"), "repeats a metric")
             else:
-                bad = [x for x in v if x not in GRID_METRIC_KEYS]
-                if bad:
-                    p.add(("metrics", "names"), f"unknown metric {bad[0]!r}; known: "
-                                                f"{', '.join(GRID_METRIC_KEYS)}")
-                elif len(set(v)) != len(v):
-                    p.add(("metrics", "names"), "repeats a metric")
-                else:
-                    names = tuple(k for k in GRID_METRIC_KEYS if k in v)
+                names = tuple(k for k in GRID_METRIC_KEYS if k in v)
+    return names
+
+
+def parse_study(doc, source, lines, base_dir,
+                max_cases: int | None = None) -> tuple[list[str], Study | None]:
+    """A parsed study document: (problems, study); the study is None if any problem."""
+    p = Problems(source, lines, max_cases)
+    if not isinstance(doc, dict):
+        p.add((), "a study must be a table")
+        return p.items, None
+    check_unknown_keys(p, (), doc, TOP_KEYS)
+    kw = _parse_study_table(p, doc)
+    grid = _parse_grid(p, doc, kw)
+    records, record_lines = _parse_records(p, doc, lines,
+                                           kw.get("dt", DEFAULT_SAMPLING_PERIOD))
+    names = _parse_metrics(p, doc)
     if not p.items:
         check_study_size(p, grid, records,
                          Path(base_dir) if base_dir is not None else Path.cwd())

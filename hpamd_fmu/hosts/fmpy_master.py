@@ -35,7 +35,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
 
-__all__ = ["FMPyMaster", "run_fmpy", "Instance", "make_callbacks", "make_log_message",
+__all__ = ["FMPyMaster", "Instance", "make_callbacks", "make_log_message",
            "jacobi_pair_loop",
            "extracted"]
 
@@ -409,9 +409,3 @@ class FMPyMaster:
                            info={"wall_time_s": wall, "steps": n,
                                  "us_per_step": 1e6 * wall / n})
 
-
-def run_fmpy(controller_fmu, structure_fmu, ground, step: float,
-             controller_values=None, structure_values=None) -> CosimResult:
-    """Shortcut: ``FMPyMaster(...).run(ground, step)``."""
-    return FMPyMaster(controller_fmu, structure_fmu, controller_values,
-                      structure_values).run(ground, step)

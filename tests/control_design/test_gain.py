@@ -9,7 +9,7 @@ from control_design import (
     design_controller,
     instantaneous_optimal_gain,
 )
-from control_design.gain import eq18_update
+from control_design.gain import ReducedEq18, SingleInputEq18, eq18_update
 
 
 def _trace_h(G, B1, Q, R, D):
@@ -78,16 +78,14 @@ def test_output_and_state_feedback_same_case():
 def test_fast_updates_equal_literal_eq18():
     m = HPAMDModel(alpha=2)
     d = design_controller(m, r_paper=1e-6)
-    from control_design.gain import _ReducedEq18, _SingleInputEq18
-
     rng = np.random.default_rng(1)
     for D in (d.D, m.selection_matrix(["x_5", "v_5", "v_a", "v_3"])):
         G = rng.normal(scale=1e4, size=(1, D.shape[0]))
         R = np.array([[d.r]])
         lit = eq18_update(G, d.B1, m.Q, R, D)
-        np.testing.assert_allclose(_ReducedEq18(d.B1, m.Q, R, D)(G), lit, rtol=1e-9,
+        np.testing.assert_allclose(ReducedEq18(d.B1, m.Q, R, D)(G), lit, rtol=1e-9,
                                    atol=1e-9 * np.max(np.abs(lit)))
-        floats = _SingleInputEq18(d.B1, m.Q, R, D)(G[0].tolist())
+        floats = SingleInputEq18(d.B1, m.Q, R, D)(G[0].tolist())
         np.testing.assert_allclose(floats, lit[0], rtol=1e-9, atol=1e-9 * np.max(np.abs(lit)))
 
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import gc
 import math
-import resource
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmu_support import Slave, built_fmus
+from helpers import rss_kib
 
 from hpamd_fmu.controller import latency_steps, timing_problems
 
@@ -134,11 +134,6 @@ def test_two_instances_in_one_process_are_independent(fmus):
         b.close()
 
 
-def _rss_kib() -> int:
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * resource.getpagesize() // 1024
-
-
 #: Bound on the resident-memory growth over 200 instantiate/free cycles after a
 #: warm-up of 20 (KiB).  pythonfmu 0.7 keeps the slave class of every
 #: instantiation alive (its module is executed again each time): measured
@@ -161,11 +156,11 @@ def test_200_instantiate_free_cycles_and_reset_do_not_grow(fmus):
     for _ in range(20):
         cycle()
     gc.collect()
-    before = _rss_kib()
+    before = rss_kib()
     for _ in range(200):
         np.testing.assert_array_equal(cycle(), want)  # reset gives a fresh run
     gc.collect()
-    assert _rss_kib() - before < CYCLE_GROWTH_BOUND_KIB
+    assert rss_kib() - before < CYCLE_GROWTH_BOUND_KIB
 
 
 @pytest.mark.parametrize("bad,at", [(math.nan, 30), (math.inf, 30), (-math.inf, 30),

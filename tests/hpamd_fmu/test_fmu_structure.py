@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmu_support import Slave, built_fmus, design
+from helpers import rss_kib
 
 from control_design.discretize import zoh_matrices
 from hpamd_fmu.structure import NUMPY_MISSING, OUTPUTS
@@ -183,7 +184,7 @@ def test_two_instances_with_different_parameters_stay_independent(fmus):
 
 
 def test_200_instantiate_free_cycles_and_reset(fmus):
-    from test_fmu_controller import CYCLE_GROWTH_BOUND_KIB, _rss_kib
+    from test_fmu_controller import CYCLE_GROWTH_BOUND_KIB
 
     steps = [1e-3] * 10
     want = reference(steps)
@@ -197,7 +198,7 @@ def test_200_instantiate_free_cycles_and_reset(fmus):
 
     for _ in range(20):
         cycle()
-    before = _rss_kib()
+    before = rss_kib()
     for _ in range(200):
         assert_close(cycle(), want)
-    assert _rss_kib() - before < CYCLE_GROWTH_BOUND_KIB
+    assert rss_kib() - before < CYCLE_GROWTH_BOUND_KIB

@@ -51,7 +51,7 @@ from control_design.multirate import multirate_loop, simulate_multirate  # noqa:
 from hpamd_fmu.build import build_fmus  # noqa: E402
 from hpamd_fmu.hosts import host_unavailable  # noqa: E402
 from hpamd_fmu.hosts._common import RECORDED_OUTPUTS  # noqa: E402
-from hpamd_fmu.hosts.fmpy_master import Instance, jacobi_pair_loop  # noqa: E402
+from hpamd_fmu.hosts.fmpy_master import Instance, PairWiring, jacobi_pair_loop  # noqa: E402
 
 H = 0.001
 
@@ -154,8 +154,9 @@ def time_fmpy_plain(spec, w) -> float:
 def time_fmpy_master(spec, w) -> float:
     plant, ctrl = _pair(spec)
     try:
-        _, _, wall = jacobi_pair_loop(plant, ctrl, spec["plant_in"], spec["plant_out"],
-                                      spec["ctrl_in"], spec["ctrl_out"], w[:, None], H)
+        wiring = PairWiring(spec["plant_in"], spec["plant_out"], spec["ctrl_in"],
+                            spec["ctrl_out"])
+        _, _, wall = jacobi_pair_loop(plant, ctrl, wiring, w[:, None], H)
         return wall
     finally:
         ctrl.free()

@@ -8,7 +8,7 @@ relaxed fixed-point iteration of section 3.3.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -27,6 +27,7 @@ from .work_limits import check_count
 
 __all__ = [
     "GainConvergenceError",
+    "DesignOptions",
     "ReducedEq18",
     "SingleInputEq18",
     "GainDesign",
@@ -305,28 +306,12 @@ class GainDesign:
         return self.gain @ self.D
 
 
-def design_controller(
-    model: HPAMDModel,
-    r: float | None = None,
-    *,
-    r_paper: float | None = None,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
-    feedback: str = "output",
-    outputs: Sequence[str] | None = None,
-    lam: float = 1.0,
-    tol: float = 1e-10,
-    max_iter: int = 10_000,
-    discretization: str = "expm",
-) -> GainDesign:
-    """Design the instantaneous optimal (output or state) feedback gain.
+@dataclass(frozen=True)
+class DesignOptions:
+    """How :func:`design_controller` designs a gain (everything but the model and R).
 
-    Parameters
+    Attributes
     ----------
-    model : HPAMDModel
-    r : float, optional
-        Control weight R in SI (m/N).  Exactly one of ``r`` and ``r_paper``.
-    r_paper : float, optional
-        R as printed in the paper (kgf-based units); ``r = r_paper / g``.
     dt : float
         Sampling period (s); default 0.01 s (see docs/REPRODUCTION.md).
     feedback : {"output", "state"}
@@ -338,11 +323,55 @@ def design_controller(
         See :func:`instantaneous_optimal_gain`.
     discretization : {"expm", "series"}
         How to evaluate eqs. (4)-(8).
+    """
+
+    dt: float = DEFAULT_SAMPLING_PERIOD
+    feedback: str = "output"
+    outputs: Sequence[str] | None = None
+    lam: float = 1.0
+    tol: float = 1e-10
+    max_iter: int = 10_000
+    discretization: str = "expm"
+
+
+_DEFAULT_DESIGN_OPTIONS = DesignOptions()
+_DESIGN_OPTION_NAMES = frozenset(f.name for f in fields(DesignOptions))
+
+
+def design_controller(
+    model: HPAMDModel,
+    r: float | None = None,
+    *,
+    r_paper: float | None = None,
+    options: DesignOptions | None = None,
+    **changes,
+) -> GainDesign:
+    """Design the instantaneous optimal (output or state) feedback gain.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+    r : float, optional
+        Control weight R in SI (m/N).  Exactly one of ``r`` and ``r_paper``.
+    r_paper : float, optional
+        R as printed in the paper (kgf-based units); ``r = r_paper / g``.
+    options : DesignOptions, optional
+        Δt, feedback, outputs, the iteration's ``lam``, ``tol``,
+        ``max_iter`` and the discretization (default :class:`DesignOptions`).
+    **changes
+        Fields of :class:`DesignOptions` given by name (``dt=0.005``,
+        ``feedback="state"``, ...), applied over ``options``.
 
     Returns
     -------
     GainDesign
     """
+    unknown = sorted(set(changes) - _DESIGN_OPTION_NAMES)
+    if unknown:
+        raise TypeError(f"design_controller() got an unexpected keyword argument {unknown[0]!r}")
+    opts = replace(options if options is not None else _DEFAULT_DESIGN_OPTIONS, **changes)
+    dt, feedback, outputs = opts.dt, opts.feedback, opts.outputs
+    lam, tol, max_iter, discretization = opts.lam, opts.tol, opts.max_iter, opts.discretization
     if not isinstance(model, HPAMDModel):
         raise ValueError("model must be an HPAMDModel")
     if (r is None) == (r_paper is None):

@@ -29,7 +29,8 @@ import sys
 import tempfile
 import uuid
 import zipfile
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
@@ -57,7 +58,8 @@ from .model_description3 import model_description_fmi3
 from .resource import RESOURCE_FILE, format_parameter_file
 from .variables import COMMAND_GAINS, CONTROLLER_PARAMETERS, variables_of
 
-__all__ = ["BuiltFMUs", "build_fmus", "build_controller_fmu", "build_structure_fmu",
+__all__ = ["BuiltFMUs", "build_fmus", "FMUBuildOptions", "build_controller_fmu",
+           "build_structure_fmu",
            "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP", "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS",
            "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError", "structure_data",
            "structure_resource", "check_structure_plant", "stable_guid"]
@@ -399,34 +401,68 @@ def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind,
                   fmi_version=fmi_version)
 
 
-def build_fmus(design: GainDesign, out="fmus", *, delay: float = DEFAULT_DELAY,
-               communication_step: float = DEFAULT_STEP,
-               force_limit: float = DEFAULT_FORCE_LIMIT, command_gains=(),
-               end_stops: bool = False, stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
-               structure_model=None, kind: str = DEFAULT_KIND, platforms=None,
-               fmi_version: int = 2) -> BuiltFMUs:
-    """Build both FMUs for a design; the design's gains and Δt are the start values.
+@dataclass(frozen=True)
+class FMUBuildOptions:
+    """How :func:`build_fmus` builds the pair (everything but the design and folder).
 
-    Parameters
+    Attributes
     ----------
+    delay, communication_step, force_limit : float
+        The controller's delay τ (s), the co-simulation step h (s), saturation (N).
     command_gains : sequence of float
         The delay-aware law's K_i (``control_design.multirate.cosim_law``).
     end_stops, stroke_limit :
         The structure FMU's end stops (see :func:`build_structure_fmu`).
     structure_model : HPAMDModel, optional
-        The plant of the structure FMU when it is not the design's (a
-        perturbed frame: the controller keeps the nominal gains).
+        The structure FMU's plant when not the design's (a perturbed frame).
     kind : {"native", "python"}
         Native C FMUs (default) or pythonfmu FMUs.
     platforms : sequence of str, optional
         Native kind: the binary folders to build (default all).
     fmi_version : {2, 3}
         FMI 2.0 or 3.0 (with ``kind="python"``: the pythonfmu3 controller, native structure).
+    """
+
+    delay: float = DEFAULT_DELAY
+    communication_step: float = DEFAULT_STEP
+    force_limit: float = DEFAULT_FORCE_LIMIT
+    command_gains: Sequence[float] = ()
+    end_stops: bool = False
+    stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M
+    structure_model: object = None
+    kind: str = DEFAULT_KIND
+    platforms: Sequence[str] | None = None
+    fmi_version: int = 2
+
+
+_BUILD_OPTION_NAMES = frozenset(f.name for f in fields(FMUBuildOptions))
+
+
+def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None = None,
+               **changes) -> BuiltFMUs:
+    """Build both FMUs for a design; the design's gains and Δt are the start values.
+
+    Parameters
+    ----------
+    design : GainDesign
+    out : path
+        The folder of ``HPAMDController.fmu`` and ``HPAMDStructure.fmu``.
+    options : FMUBuildOptions, optional
+        Default :class:`FMUBuildOptions`.
+    **changes
+        Fields of :class:`FMUBuildOptions` given by name (``delay=0.002``,
+        ``kind="python"``, ...), applied over ``options``.
 
     Returns
     -------
     BuiltFMUs
     """
+    unknown = sorted(set(changes) - _BUILD_OPTION_NAMES)
+    if unknown:
+        raise TypeError(f"build_fmus() got an unexpected keyword argument {unknown[0]!r}")
+    opts = replace(options if options is not None else FMUBuildOptions(), **changes)
+    (delay, communication_step, force_limit, command_gains, end_stops, stroke_limit,
+     structure_model, kind, platforms, fmi_version) = (getattr(opts, f.name) for f in fields(opts))
     if design.gain.shape != (1, 2) or design.feedback != "output":
         raise ValueError("the controller FMU implements output feedback on roof and AMD "
                          "velocity: design with feedback='output' and the default outputs")

@@ -8,6 +8,30 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 
+@dataclass
+class PreparedStudy:
+    """A study's designs, loops and cases, before any file is written.
+
+    ``records`` and ``points`` are the study's records and design points;
+    ``point_loop[i]`` is the loop of point i, with its ``radius`` and
+    ``stable``; ``case_rows`` are ``(case key, point, record)``, and
+    ``base_keys[record]`` the key of the record's uncontrolled case.
+    """
+
+    records: object
+    points: object
+    designs: object
+    point_loop: object
+    radius: object
+    stable: object
+    position: object
+    stacks: object
+    case_rows: object
+    base_keys: object
+    all_cases: object
+    wanted: object
+
+
 @dataclass(frozen=True)
 class ChunkTask:
     key: str

@@ -11,6 +11,7 @@ from ..exceptions import StudyError
 from ..files import atomic_file
 from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
 from ..plotting.sweep import summary_plot
+from .plan import PreparedStudy
 from .spec import Study
 
 __all__ = ['read_results']
@@ -50,9 +51,16 @@ def read_chunks(folder: Path, wanted: set[str]) -> dict[str, dict]:
     return found
 
 
-def results_table(study, points, records, case_rows, base_keys, done, radius, stable,
-                   point_loop):
+def results_table(study, plan: PreparedStudy, done: dict):
+    """The results table of a study: one row per case of ``plan``, metrics from ``done``.
+
+    ``done`` maps a case key to its metrics (the uncontrolled cases included).
+    """
     import pyarrow as pa
+
+    points, records, case_rows = plan.points, plan.records, plan.case_rows
+    base_keys, radius, stable, point_loop = (plan.base_keys, plan.radius, plan.stable,
+                                             plan.point_loop)
 
     n = len(case_rows)
     ip = np.array([c[1] for c in case_rows], dtype=int)

@@ -22,7 +22,7 @@ from ..loops import LoopSystem, loop_system, stack_systems
 from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
 from ..model import HPAMDModel
 from .engine import case_metrics
-from .plan import ChunkTask, plan_chunks
+from .plan import ChunkTask, PreparedStudy, plan_chunks
 from .results import (
     read_chunks,
     results_table,
@@ -90,25 +90,7 @@ def _run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
     return {"case_key": list(task.keys), **metrics}
 
 
-@dataclass
-class _Prepared:
-    """A study's designs, loops and cases, before any file is written."""
-
-    records: object
-    points: object
-    designs: object
-    point_loop: object
-    radius: object
-    stable: object
-    position: object
-    stacks: object
-    case_rows: object
-    base_keys: object
-    all_cases: object
-    wanted: object
-
-
-def _prepare(study: Study) -> _Prepared:
+def _prepare(study: Study) -> PreparedStudy:
     """Records, designs, loop systems (stacked per order), stability and case keys."""
     records = study.load_records()
     points = study.design_points()
@@ -160,13 +142,13 @@ def _prepare(study: Study) -> _Prepared:
     if len({c[0] for c in case_rows} | set(base_keys)) != len(case_rows) + len(base_keys):
         raise StudyError(["the study repeats a case (the same design point and record "
                           "twice: check the grid and the records)"], study.source)
-    return _Prepared(records=records, points=points, designs=designs, point_loop=point_loop,
+    return PreparedStudy(records=records, points=points, designs=designs, point_loop=point_loop,
                      radius=radius, stable=stable, position=position, stacks=stacks,
                      case_rows=case_rows, base_keys=base_keys, all_cases=all_cases,
                      wanted=wanted)
 
 
-def _manifest(study: Study, table, files: dict, prep: _Prepared, scheduler: str, *,
+def _manifest(study: Study, table, files: dict, prep: PreparedStudy, scheduler: str, *,
               computed: int, reused: int, chunks: int, elapsed: float) -> dict:
     """The contents of ``study.json``."""
     case_rows, points, records = prep.case_rows, prep.points, prep.records
@@ -285,8 +267,7 @@ def run_study(
         elapsed = time.perf_counter() - t0
 
         # Still under the lock: the outputs of one run, never of two.
-        table = results_table(study, prep.points, records, prep.case_rows, prep.base_keys,
-                              done, prep.radius, prep.stable, prep.point_loop)
+        table = results_table(study, prep, done)
         files = write_outputs(study, out, table, plot)
         manifest = _manifest(study, table, files, prep, scheduler, computed=len(todo),
                              reused=n_reused, chunks=len(tasks), elapsed=elapsed)

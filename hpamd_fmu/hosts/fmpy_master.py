@@ -26,6 +26,7 @@ import contextlib
 import ctypes
 import shutil
 import time as _time
+from dataclasses import dataclass
 from pathlib import Path
 
 import fmpy
@@ -36,7 +37,7 @@ from fmpy.fmi2 import FMU2Slave
 from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
 
 __all__ = ["FMPyMaster", "Instance", "make_callbacks", "make_log_message",
-           "jacobi_pair_loop",
+           "jacobi_pair_loop", "PairWiring",
            "extracted"]
 
 _SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
@@ -231,9 +232,35 @@ class Instance:
         self.slave.freeInstance()
 
 
-def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_outputs,
-                     controller_inputs, controller_outputs, external, step: float,
-                     start_time: float = 0.0):
+@dataclass(frozen=True)
+class PairWiring:
+    """How a plant and a controller FMU are connected (variable names).
+
+    Attributes
+    ----------
+    plant_inputs : list of str
+        The controller's outputs, then the external inputs, in that order.
+    plant_outputs : list of str
+        Recorded; the first ``len(controller_inputs)`` feed the controller.
+    controller_inputs, controller_outputs : list of str
+    """
+
+    plant_inputs: list
+    plant_outputs: list
+    controller_inputs: list
+    controller_outputs: list
+
+
+#: The wiring of the HP-AMD pair: force and ground acceleration in, the two
+#: measured velocities to the controller.
+PAIR_WIRING = PairWiring(plant_inputs=["actuator_force", "ground_acceleration"],
+                         plant_outputs=list(RECORDED_OUTPUTS),
+                         controller_inputs=["roof_velocity", "amd_velocity"],
+                         controller_outputs=["actuator_force"])
+
+
+def jacobi_pair_loop(plant: Instance, controller: Instance, wiring: PairWiring, external,
+                     step: float, start_time: float = 0.0):
     """The coupled fixed-step loop of two initialised instances (Jacobi).
 
     The plant's inputs are the controller's outputs followed by the columns
@@ -242,11 +269,9 @@ def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_
     Parameters
     ----------
     plant, controller : Instance
-    plant_inputs : list of str
-        ``len(controller_outputs) + external.shape[1]`` names, in that order.
-    plant_outputs : list of str
-        Recorded; the first ``len(controller_inputs)`` feed the controller.
-    controller_inputs, controller_outputs : list of str
+    wiring : PairWiring
+        ``len(wiring.plant_inputs)`` must be ``len(wiring.controller_outputs)
+        + external.shape[1]``.
     external : ndarray, shape (n, m)
         External plant inputs held over each step ``[t_j, t_{j+1})``.
     step, start_time : float
@@ -261,6 +286,8 @@ def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_
     wall : float
         Seconds spent in the loop.
     """
+    plant_inputs, plant_outputs = wiring.plant_inputs, wiring.plant_outputs
+    controller_inputs, controller_outputs = wiring.controller_inputs, wiring.controller_outputs
     external = np.asarray(external, dtype=float)
     n, m = external.shape
     kc_out, k_out = len(controller_outputs), len(plant_outputs)
@@ -285,8 +312,8 @@ def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_
         raise CosimError(f"{plant.fmu.name} is an FMI {plant.fmi_version}.0 FMU and "
                          f"{controller.fmu.name} an FMI {controller.fmi_version}.0 one")
     if plant.fmi_version == 3:
-        return _jacobi_pair_loop3(plant, controller, n, h, start_time, out, inbuf, k_out,
-                                  kc_out, s_in, s_out, c_in, c_out)
+        return _jacobi_pair_loop3(plant, controller, (s_in, s_out, c_in, c_out), out, inbuf, h,
+                                  start_time)
     if s_get(sc, p_s_out, k_out, out_base) | c_get(cc, p_c_out, kc_out, in_base):
         raise CosimError("could not read the initial outputs")
     wall = _time.perf_counter()
@@ -304,9 +331,14 @@ def jacobi_pair_loop(plant: Instance, controller: Instance, plant_inputs, plant_
     return out, inbuf, _time.perf_counter() - wall
 
 
-def _jacobi_pair_loop3(plant, controller, n, h, start_time, out, inbuf, k_out, kc_out, s_in,
-                       s_out, c_in, c_out):
-    """The loop of :func:`jacobi_pair_loop` with FMI 3.0's calls (same order, same data)."""
+def _jacobi_pair_loop3(plant, controller, vrs, out, inbuf, h, start_time):
+    """The loop of :func:`jacobi_pair_loop` with FMI 3.0's calls (same order, same data).
+
+    ``vrs``: the value references of the plant's inputs and outputs and of the
+    controller's inputs and outputs.
+    """
+    s_in, s_out, c_in, c_out = vrs
+    n, k_out, kc_out = out.shape[0] - 1, len(s_out), len(c_out)
     k_in, kc_in = len(s_in), len(c_in)
     s_set, s_do, s_get, sc = plant.set_real, plant.do_step, plant.get_real, plant.component
     c_set, c_do, c_get, cc = (controller.set_real, controller.do_step, controller.get_real,
@@ -397,11 +429,8 @@ class FMPyMaster:
                     inst.free()
 
     def _loop(self, struct: Instance, ctrl: Instance, w, h, n, t0) -> CosimResult:
-        out, inbuf, wall = jacobi_pair_loop(
-            struct, ctrl, plant_inputs=["actuator_force", "ground_acceleration"],
-            plant_outputs=RECORDED_OUTPUTS, controller_inputs=["roof_velocity", "amd_velocity"],
-            controller_outputs=["actuator_force"], external=w[:, None], step=h,
-            start_time=t0)
+        out, inbuf, wall = jacobi_pair_loop(struct, ctrl, PAIR_WIRING, external=w[:, None],
+                                            step=h, start_time=t0)
         time = t0 + h * np.arange(n + 1)
         outputs = {name: out[:, i].copy() for i, name in enumerate(RECORDED_OUTPUTS)}
         return CosimResult(host=self.host, scheme=self.scheme, step=h, time=time,

@@ -19,7 +19,10 @@ under 60 s on the 2-core machine.  Other jobs share the machine: figures are
 noisy, compare ratios within one run.
 
 Usage: ``python benchmarks/bench_study.py [--quick] [--cases N] [--repeat N] [--json]``
-(``--cases 10000``: that size only).
+(``--cases 10000``: that size only).  The last lines give the ratio of 2 to 1
+worker processes with the load the machine had before those runs and before
+and after the benchmark: ``python benchmarks/bench_study.py --cases 10000``
+on an otherwise idle machine checks the 1.5x goal.
 """
 
 from __future__ import annotations
@@ -99,7 +102,8 @@ def main(argv: list[str]) -> dict:
     if "--cases" in argv:
         n = int(argv[argv.index("--cases") + 1])
         sizes = {n: SIZES[n]}
-    results: dict = {"repeat": repeat, "runs": []}
+    results: dict = {"repeat": repeat, "runs": [], "cpus": os.cpu_count(),
+                     "load_1min_before": round(os.getloadavg()[0], 2)}
     loop_study = study_of(10, 10)
     schedulers = (("local", None), ("processes", 1), ("processes", 2))
     for p, m in sizes.values():
@@ -127,6 +131,17 @@ def main(argv: list[str]) -> dict:
     results["speedup_2_vs_1_workers"] = {
         n: by[(n, "processes", 1)]["wall_s"] / by[(n, "processes", 2)]["wall_s"]
         for n in sizes}
+    # The same ratio of the engine time alone (run_tasks: shipping the systems
+    # and records, the chunks, writing them), without starting the cluster.
+    results["engine_speedup_2_vs_1_workers"] = {
+        n: by[(n, "processes", 1)]["engine_s"] / by[(n, "processes", 2)]["engine_s"]
+        for n in sizes}
+    # The load the 1- and 2-worker runs saw (1-minute averages before each):
+    # the 1.5x goal is for two otherwise idle cores, i.e. a load near 0.
+    results["load_1min_of_worker_runs"] = {
+        n: sorted(by[(n, "processes", 1)]["load_1min"] + by[(n, "processes", 2)]["load_1min"])
+        for n in sizes}
+    results["load_1min_after"] = round(os.getloadavg()[0], 2)
     return results
 
 
@@ -143,5 +158,11 @@ if __name__ == "__main__":
                   f"{r['engine_cases_per_s']:>15.0f} "
                   f"{1e3 * r['simulate_api_s_per_case']:>13.2f} "
                   f"{r['speedup_vs_simulate_loop']:>7.1f}x  load {r['load_1min']}")
+        print(f"{res['cpus']} CPUs; 1-minute load {res['load_1min_before']} before the "
+              f"benchmark, {res['load_1min_after']} after")
         for n, s in res["speedup_2_vs_1_workers"].items():
-            print(f"2 vs 1 worker processes at {n} cases: x{s:.2f}")
+            loads = res["load_1min_of_worker_runs"][n]
+            e = res["engine_speedup_2_vs_1_workers"][n]
+            print(f"2 vs 1 worker processes at {n} cases: x{s:.2f} wall, x{e:.2f} engine "
+                  f"(goal x1.5 on two otherwise idle cores; load before these runs "
+                  f"{loads[0]}-{loads[-1]})")

@@ -13,6 +13,7 @@ from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
 from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
+from .metrics import N_OUT, OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -166,10 +167,6 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
                        n_in_flight=L, Phi=Phi, Gamma=Gam,
                        end_slot=None if m == 0 else slot(m))
 
-# Output columns of the projection in _metrics_of_batch.
-OUT_ROOF, OUT_ACC, OUT_STROKE, OUT_FORCE, OUT_RELVEL = range(5)
-OUT_DRIFT = 5
-N_OUT = 5 + N_STOREYS
 
 
 

@@ -32,6 +32,13 @@ import scipy.integrate
 
 from .constants import N_STOREYS, newton_to_kgf
 
+#: Output columns of a loop system's projection (:func:`control_design.loops.loop_system`):
+#: roof displacement, roof absolute acceleration, AMD stroke, force, roof
+#: relative velocity, then the storey drifts from ``OUT_DRIFT``.
+OUT_ROOF, OUT_ACC, OUT_STROKE, OUT_FORCE, OUT_RELVEL = range(5)
+OUT_DRIFT = 5
+N_OUT = 5 + N_STOREYS
+
 __all__ = ["METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS", "GRID_METRIC_KEYS",
            "STRUCTURE_KEYS", "COSIM_METRIC_KEYS", "peak", "sri_of_energy",
            "structural_response_index", "metric_set", "history_peaks", "energy_history",

@@ -94,3 +94,24 @@ def test_fmu_hosts_do_not_load_python_control():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, timeout=120, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_study_worker_loads_neither_python_control_nor_matplotlib():
+    # What a Dask worker imports to run a chunk (the function it unpickles).
+    code = ("import sys, pickle, control_design.sweep.run as run; "
+            "name = run.run_chunk.__module__; del run; "
+            "print(name)")
+    module = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=ROOT, timeout=120, check=True).stdout.strip()
+    code = (f"import sys, {module}; "
+            "print(sorted(m for m in ('control', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_sweep_exports_resolve():
+    import control_design.sweep as sweep
+
+    for name in sweep.__all__:
+        assert getattr(sweep, name) is not None, name

@@ -8,11 +8,25 @@ import numpy as np
 
 from ..constants import N_STOREYS
 from ..lifted import lifted_operators, lifted_recursion_cases
-from ..loops import N_OUT, OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
-from ..metrics import AMD_KEYS, DRIFT_KEYS, GRID_METRIC_KEYS, METRIC_KEYS, metric_set
+from ..metrics import (
+    AMD_KEYS,
+    DRIFT_KEYS,
+    GRID_METRIC_KEYS,
+    METRIC_KEYS,
+    N_OUT,
+    OUT_ACC,
+    OUT_DRIFT,
+    OUT_FORCE,
+    OUT_RELVEL,
+    OUT_ROOF,
+    OUT_STROKE,
+    metric_set,
+)
 from ..validation import check_finite_array
+from .plan import ChunkTask
+from .schedulers import single_threaded_blas
 
-__all__ = ["case_metrics"]
+__all__ = ["case_metrics", "run_chunk"]
 
 #: Cases simulated at once by :func:`case_metrics`: about 10 MB of states
 #: for El Centro, which stays in cache (measured: 16 cases run about 1.8x
@@ -95,3 +109,21 @@ def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
     for i, key in enumerate(DRIFT_KEYS):
         out[key] = m["drift_peaks_m"][:, i]
     return out
+
+
+def run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
+    """Worker side: the metrics of one chunk of a study.
+
+    Here rather than in :mod:`control_design.sweep.run` so that a Dask
+    worker, which imports this module to unpickle the function, loads numpy
+    and scipy only (no python-control, no matplotlib: about a second saved
+    per worker).
+    """
+    stack = systems[task.order]
+    used, local = np.unique(np.asarray(task.systems), return_inverse=True)
+    sub = {k: v[used] for k, v in stack.items()}
+    W = np.stack([records[i] for i in task.records])
+    with single_threaded_blas():
+        ops = lifted_operators(sub["A"], sub["F1"], sub["F0"])
+        metrics = case_metrics(sub, local, W, task.dt, ops=ops)
+    return {"case_key": list(task.keys), **metrics}

@@ -17,11 +17,11 @@ from ..constants import STANDARD_GRAVITY
 from ..exceptions import StudyError
 from ..files import atomic_file, output_lock, remove_stale_temporaries
 from ..gain import design_controller
-from ..lifted import UNSTABLE_RADIUS, lifted_operators
+from ..lifted import UNSTABLE_RADIUS
 from ..loops import LoopSystem, loop_system, stack_systems
 from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
 from ..model import HPAMDModel
-from .engine import case_metrics
+from .engine import run_chunk
 from .plan import ChunkTask, PreparedStudy, plan_chunks
 from .results import (
     read_chunks,
@@ -34,7 +34,6 @@ from .schedulers import (
     check_scheduler,
     dask_client,
     run_tasks,
-    single_threaded_blas,
 )
 from .spec import RESULTS_VERSION, Study
 
@@ -75,19 +74,6 @@ class StudyResult:
     @property
     def cases_per_second(self) -> float:
         return self.n_computed / self.elapsed if self.elapsed > 0 else float("nan")
-
-
-def _run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
-    """Worker side: the metrics of one chunk (module level, so Dask can ship it)."""
-
-    stack = systems[task.order]
-    used, local = np.unique(np.asarray(task.systems), return_inverse=True)
-    sub = {k: v[used] for k, v in stack.items()}
-    W = np.stack([records[i] for i in task.records])
-    with single_threaded_blas():
-        ops = lifted_operators(sub["A"], sub["F1"], sub["F0"])
-        metrics = case_metrics(sub, local, W, task.dt, ops=ops)
-    return {"case_key": list(task.keys), **metrics}
 
 
 def _prepare(study: Study) -> PreparedStudy:
@@ -258,7 +244,7 @@ def run_study(
         on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, _FiniteCheck(prep))
         t0 = time.perf_counter()
         try:
-            run_tasks(client, _run_chunk, tasks,
+            run_tasks(client, run_chunk, tasks,
                       shared={"systems": prep.stacks,
                               "records": [r.motion.accel for r in records]},
                       on_result=on_result)

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from ..actuator import MTS244
 from ..constants import (
     PSI,
@@ -267,7 +265,8 @@ units), El Centro, zoh, MTS 244.11 limits on; the best reduction over R
                                 binding.free)
 
     def span(key):
-        return f"{percent(np.nanmin(mom[key]))}-{percent(np.nanmax(mom[key]))}"
+        low, high = binding.momentum_span[key]
+        return f"{percent(low)}-{percent(high)}"
 
     def listing(alphas):
         return ", ".join(map(str, alphas)) if alphas else "none"

@@ -26,6 +26,8 @@ from ..studies.time_scale import (
     PAPER_STROKE_TO_FORCE,
     QUANTITIES,
     REDUCTION_ATOL,
+    demand_gap,
+    demands_reproduced,
     figure_key_numbers,
     readings_study,
     sample_and_fine_reductions,
@@ -73,16 +75,10 @@ def _readings_table(results) -> str:
 
 def _gap(verdict, adopted, other) -> str:
     """One number that explains a quantity's gap."""
-    v = adopted.values
     if verdict.kind == "demand":
-        pga = adopted.record.pga / STANDARD_GRAVITY
-        power = verdict.key.startswith("power")
-        factor = (verdict.paper / verdict.ours) ** (0.5 if power else 1.0)
-        text = f"it would need the record at {pga * factor:.3f} g"
-        if power:
-            a = verdict.key.rsplit("_", 1)[1]
-            paper_u = dict((k, p) for k, _, p, _ in QUANTITIES)[f"u_max_kgf_{a}"]
-            ratio = v[f"power_to_force2_{a}"] / (verdict.paper / paper_u ** 2) - 1
+        pga_needed, ratio = demand_gap(verdict, adopted)
+        text = f"it would need the record at {pga_needed:.3f} g"
+        if ratio is not None:
             text += (f"; power / u_max², which no PGA changes, is {100 * ratio:+.0f} % "
                      "from the paper's")
         return text
@@ -126,9 +122,7 @@ def time_scale_section(out: Path, progress: bool, time_scale: float = PAPER_TIME
     write_csv(out / "time_factor_sweep.csv", sweep.rows())
     fig = save_figure(time_factor_figure(sweep, PAPER_TIME_SCALE), out, "time_factor.png")
     keys = {s: figure_key_numbers(s) for s in (PAPER_TIME_SCALE, 1.0)}
-    n_ok = [sum(x.reproduced for x in r.verdicts() if x.kind == "demand") for r in results]
-    n_dem = sum(1 for q in QUANTITIES if q[3] == "demand")
-    holds = n_ok[1] > max(n_ok[0], n_ok[3])
+    n_ok, n_dem, holds = demands_reproduced(results)
     s_cross = sweep.paper_force_crossing()
     ratio_low, ratio_high = sweep.ratio_range(0.6)
     lines = [f"""## Which ground motion the paper used: the shaking-table time scale

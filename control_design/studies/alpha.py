@@ -143,12 +143,15 @@ class LimitBinding:
     best_paper_index : int
         Index of the α with the largest reduction of the key with the
         paper's coupling.
+    momentum_span : dict
+        ``key -> (min, max)`` over α of the best momentum-coupled reductions.
     """
 
     flow: list
     force: list
     free: list
     best_paper_index: int
+    momentum_span: dict = field(default_factory=dict)
 
 
 def limit_binding(study: AlphaStudy, key: str = "roof_abs_accel_peak_m_s2") -> LimitBinding:
@@ -162,4 +165,7 @@ def limit_binding(study: AlphaStudy, key: str = "roof_abs_accel_peak_m_s2") -> L
     flow = [al for al, r in best_rows.items() if r["velocity_limited_s"] > 0]
     force = [al for al, r in best_rows.items() if r["force_saturated_s"] > 0]
     free = [al for al in study.alphas if al not in flow + force]
-    return LimitBinding(flow=flow, force=force, free=free, best_paper_index=i_pap)
+    mom = study.best["momentum"]
+    span = {k: (np.nanmin(mom[k]), np.nanmax(mom[k])) for k in CURVE_KEYS}
+    return LimitBinding(flow=flow, force=force, free=free, best_paper_index=i_pap,
+                        momentum_span=span)

@@ -39,7 +39,8 @@ from .efficiency import (
     efficiency_curves,
 )
 
-__all__ = ["ALTERNATIVE_PGA_G", "DEMAND_RTOL", "REDUCTION_ATOL", "FINE_SUBSTEPS",
+__all__ = ["demands_reproduced", "demand_gap", "ALTERNATIVE_PGA_G", "DEMAND_RTOL", "REDUCTION_ATOL",
+           "FINE_SUBSTEPS",
            "QUANTITIES", "Reading", "Verdict", "ReadingResult", "TimeFactorSweep",
            "intersample_roof_accel", "paper_quantities", "best_pga_factor", "readings_study",
            "time_factor_sweep", "figure_key_numbers", "PAPER_STROKE_TO_FORCE",
@@ -357,3 +358,34 @@ def sample_and_fine_reductions(result: ReadingResult,
     return {a: (1.0 - np.max(np.abs(r.roof_abs_accel)) / bare_s,
                 1.0 - np.max(np.abs(intersample_roof_accel(r, substeps))) / bare_f)
             for a, r in result.responses.items()}
+
+
+def demands_reproduced(results) -> tuple[list[int], int, bool]:
+    """Demands (forces, strokes, powers) within tolerance per reading of ``results``.
+
+    Returns the count per reading, the number of demands, and whether the
+    time-scaled reading (``results[1]``) beats both the real-time record
+    (``results[0]``) and the best PGA-only scaling (``results[3]``).
+    """
+    n_ok = [sum(x.reproduced for x in r.verdicts() if x.kind == "demand") for r in results]
+    n_dem = sum(1 for q in QUANTITIES if q[3] == "demand")
+    return n_ok, n_dem, n_ok[1] > max(n_ok[0], n_ok[3])
+
+
+def demand_gap(verdict, reading) -> tuple[float, float | None]:
+    """What explains a demand's gap under ``reading`` (a :class:`ReadingResult`).
+
+    Returns the PGA (g) the record would need for ``verdict``'s quantity to
+    match the paper's (powers scale with its square), and for a power the
+    relative deviation of power / u_max² from the paper's (no PGA changes it;
+    None for the other demands).
+    """
+    pga = reading.record.pga / STANDARD_GRAVITY
+    power = verdict.key.startswith("power")
+    factor = (verdict.paper / verdict.ours) ** (0.5 if power else 1.0)
+    if not power:
+        return pga * factor, None
+    a = verdict.key.rsplit("_", 1)[1]
+    paper_u = dict((k, p) for k, _, p, _ in QUANTITIES)[f"u_max_kgf_{a}"]
+    ratio = reading.values[f"power_to_force2_{a}"] / (verdict.paper / paper_u ** 2) - 1
+    return pga * factor, ratio

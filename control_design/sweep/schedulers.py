@@ -113,9 +113,18 @@ def dask_client(
         n = 2 if workers is None else int(workers)
         if n < 1:
             raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        # Dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 in their workers;
+        # setting it turns off glibc's dynamic mmap threshold, so every
+        # numpy temporary above 128 KiB is mmap-ed and unmapped again:
+        # measured 1.55x slower on the study engine (940 against 1460 cases/s
+        # in one process).  None unsets it (distributed.nanny docs).
+        import dask
+
         try:
-            cluster = LocalCluster(processes=True, n_workers=n, threads_per_worker=1,
-                                   host="127.0.0.1", **quiet)
+            with dask.config.set({"distributed.nanny.pre-spawn-environ."
+                                  "MALLOC_TRIM_THRESHOLD_": None}):
+                cluster = LocalCluster(processes=True, n_workers=n, threads_per_worker=1,
+                                       host="127.0.0.1", **quiet)
         except Exception as exc:  # startup failures come in many types
             raise SchedulerError(f"could not start a LocalCluster of {n} processes: "
                                  f"{exc}") from exc

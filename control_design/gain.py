@@ -8,7 +8,7 @@ relaxed fixed-point iteration of section 3.3.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -27,6 +27,9 @@ from .work_limits import check_count
 
 __all__ = [
     "GainConvergenceError",
+    "DesignOptions",
+    "ReducedEq18",
+    "SingleInputEq18",
     "GainDesign",
     "DEFAULT_OUTPUTS",
     "FEEDBACKS",
@@ -57,7 +60,7 @@ def eq18_update(G: np.ndarray, B1: np.ndarray, Q: np.ndarray, R: np.ndarray,
     return -np.linalg.solve(R, B1.T @ T.T @ middle @ T @ T.T @ D.T @ np.linalg.inv(N))
 
 
-class _ReducedEq18:
+class ReducedEq18:
     """Eq. (18) reduced to r x r and p x r algebra.
 
     ``B1 G D`` has rank p, so by the Woodbury identity
@@ -99,7 +102,7 @@ class _ReducedEq18:
         return np.linalg.solve(SX.T @ X, -(self.Rinv @ SinvT @ rhs).T).T
 
 
-class _SingleInputEq18:
+class SingleInputEq18:
     """Eq. (18) for one actuator (p = 1) and few outputs, in plain floats.
 
     With p = 1 the reduced form collapses further (``Z = Y``, rank-one
@@ -234,9 +237,9 @@ def instantaneous_optimal_gain(
         raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
 
     if p == 1 and D.shape[0] <= 4:
-        return _iterate_floats(_SingleInputEq18(B1, Q, R, D), D.shape[0], lam, tol,
+        return _iterate_floats(SingleInputEq18(B1, Q, R, D), D.shape[0], lam, tol,
                                int(max_iter))
-    update = _ReducedEq18(B1, Q, R, D)
+    update = ReducedEq18(B1, Q, R, D)
     G = np.zeros((p, D.shape[0]))
     change = np.inf
     for it in range(1, int(max_iter) + 1):
@@ -304,28 +307,12 @@ class GainDesign:
         return self.gain @ self.D
 
 
-def design_controller(
-    model: HPAMDModel,
-    r: float | None = None,
-    *,
-    r_paper: float | None = None,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
-    feedback: str = "output",
-    outputs: Sequence[str] | None = None,
-    lam: float = 1.0,
-    tol: float = 1e-10,
-    max_iter: int = 10_000,
-    discretization: str = "expm",
-) -> GainDesign:
-    """Design the instantaneous optimal (output or state) feedback gain.
+@dataclass(frozen=True)
+class DesignOptions:
+    """How :func:`design_controller` designs a gain (everything but the model and R).
 
-    Parameters
+    Attributes
     ----------
-    model : HPAMDModel
-    r : float, optional
-        Control weight R in SI (m/N).  Exactly one of ``r`` and ``r_paper``.
-    r_paper : float, optional
-        R as printed in the paper (kgf-based units); ``r = r_paper / g``.
     dt : float
         Sampling period (s); default 0.01 s (see docs/REPRODUCTION.md).
     feedback : {"output", "state"}
@@ -337,11 +324,55 @@ def design_controller(
         See :func:`instantaneous_optimal_gain`.
     discretization : {"expm", "series"}
         How to evaluate eqs. (4)-(8).
+    """
+
+    dt: float = DEFAULT_SAMPLING_PERIOD
+    feedback: str = "output"
+    outputs: Sequence[str] | None = None
+    lam: float = 1.0
+    tol: float = 1e-10
+    max_iter: int = 10_000
+    discretization: str = "expm"
+
+
+_DEFAULT_DESIGN_OPTIONS = DesignOptions()
+_DESIGN_OPTION_NAMES = frozenset(f.name for f in fields(DesignOptions))
+
+
+def design_controller(
+    model: HPAMDModel,
+    r: float | None = None,
+    *,
+    r_paper: float | None = None,
+    options: DesignOptions | None = None,
+    **changes,
+) -> GainDesign:
+    """Design the instantaneous optimal (output or state) feedback gain.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+    r : float, optional
+        Control weight R in SI (m/N).  Exactly one of ``r`` and ``r_paper``.
+    r_paper : float, optional
+        R as printed in the paper (kgf-based units); ``r = r_paper / g``.
+    options : DesignOptions, optional
+        Δt, feedback, outputs, the iteration's ``lam``, ``tol``,
+        ``max_iter`` and the discretization (default :class:`DesignOptions`).
+    **changes
+        Fields of :class:`DesignOptions` given by name (``dt=0.005``,
+        ``feedback="state"``, ...), applied over ``options``.
 
     Returns
     -------
     GainDesign
     """
+    unknown = sorted(set(changes) - _DESIGN_OPTION_NAMES)
+    if unknown:
+        raise TypeError(f"design_controller() got an unexpected keyword argument {unknown[0]!r}")
+    opts = replace(options if options is not None else _DEFAULT_DESIGN_OPTIONS, **changes)
+    dt, feedback, outputs = opts.dt, opts.feedback, opts.outputs
+    lam, tol, max_iter, discretization = opts.lam, opts.tol, opts.max_iter, opts.discretization
     if not isinstance(model, HPAMDModel):
         raise ValueError("model must be an HPAMDModel")
     if (r is None) == (r_paper is None):

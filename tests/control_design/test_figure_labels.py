@@ -14,8 +14,8 @@ from matplotlib.text import Text  # noqa: E402
 from control_design.constants import DEFAULT_SAMPLING_PERIOD, PAPER_TIME_SCALE  # noqa: E402
 from control_design.plotting.paper import figure8, figure9  # noqa: E402
 from control_design.records import load_record  # noqa: E402
-from control_design.report.response import paper_case_responses  # noqa: E402
 from control_design.response import prepare_record  # noqa: E402
+from control_design.studies.efficiency import paper_case_responses  # noqa: E402
 
 
 @pytest.mark.parametrize("figure", [figure8, figure9])

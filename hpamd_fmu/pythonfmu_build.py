@@ -1,0 +1,38 @@
+"""The pythonfmu (FMI 2.0) step of an FMU build: the script and its resource into FMU files."""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+from .resource import RESOURCE_FILE
+
+__all__ = ["pythonfmu_files"]
+
+
+def pythonfmu_files(script, resource: str, options: dict) -> dict[str, bytes]:
+    """The files of the FMU pythonfmu builds from ``script`` (name, source) and ``resource``."""
+    from pythonfmu import FmuBuilder
+
+    script_name, source = script
+    with tempfile.TemporaryDirectory(prefix="hpamd_fmu_build_") as tmp:
+        tmp = Path(tmp)
+        path = tmp / f"{script_name}.py"
+        path.write_text(source, encoding="utf-8")
+        (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
+        raw = tmp / "raw.fmu"
+        saved_path = list(sys.path)
+        try:
+            FmuBuilder.build_FMU(path, dest=raw, project_files=[tmp / RESOURCE_FILE],
+                                 **options)
+        finally:
+            # pythonfmu imports the script into this process and leaves its folder
+            # on sys.path; undo both so that loading the FMU later imports the copy
+            # inside the FMU.
+            sys.path[:] = saved_path
+            sys.modules.pop(script_name, None)
+        with zipfile.ZipFile(raw) as z:
+            return {item.filename: z.read(item.filename) for item in z.infolist()
+                    if not item.is_dir()}

@@ -42,7 +42,7 @@ N_OUT = 5 + N_STOREYS
 __all__ = ["METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS", "GRID_METRIC_KEYS",
            "STRUCTURE_KEYS", "COSIM_METRIC_KEYS", "peak", "sri_of_energy",
            "structural_response_index", "metric_set", "history_peaks", "energy_history",
-           "peak_metrics", "peak_metrics_of_batch", "reductions",
+           "peak_metrics", "peak_metrics_of_batch", "peak_metrics_on_grid", "reductions",
            "saturation_episodes", "saturation_metrics"]
 
 
@@ -189,6 +189,17 @@ def peak_metrics(resp) -> dict:
                            None if contact is None else np.asarray(contact)[None])
     row = {key: float(peaks[key][0]) for key in METRIC_KEYS}
     if resp.design is None:
+        row.update(dict.fromkeys(AMD_KEYS))
+    row["drift_peaks_m"] = peaks["drift_peaks_m"][0].tolist()
+    return row
+
+
+def peak_metrics_on_grid(states, force, ground, dt: float, model, controlled: bool) -> dict:
+    """:func:`peak_metrics` of histories on a uniform grid ``dt``: ``(T, 12)``, ``(T,)``."""
+    peaks = _state_metrics(np.asarray(states)[None], np.asarray(force)[None],
+                           np.asarray(ground), dt, [model], None)
+    row = {key: float(peaks[key][0]) for key in METRIC_KEYS}
+    if not controlled:
         row.update(dict.fromkeys(AMD_KEYS))
     row["drift_peaks_m"] = peaks["drift_peaks_m"][0].tolist()
     return row

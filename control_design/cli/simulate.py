@@ -57,6 +57,11 @@ def register(sub) -> None:
                    help="scale the record to this peak ground acceleration (in g)")
     add_time_scale_argument(p, why=" (the record in real time; the paper's reading is "
                                    "0.5, see docs/REPRODUCTION.md)")
+    p.add_argument("--peak-step", type=float, default=None, metavar="H",
+                   help="take the peaks and the SRI on the grid H (s), which must divide "
+                        "Δt: the structure between samples under the held command and the "
+                        "record interpolated linearly (zoh only; e.g. 0.001, the step of "
+                        "'hpamd cosim'); default: at the samples, every Δt")
     p.add_argument("--history", metavar="CSV", default=None,
                    help="also write the time histories to this CSV file")
     add_loop_arguments(p, simulate=True)
@@ -93,7 +98,7 @@ def _simulate(args: argparse.Namespace) -> int:
     # Deferred: the models load to run a command, not to parse its options.
     from ..metrics import METRIC_KEYS, saturation_metrics
     from ..perturb import sensor_noise
-    from ..response import prepare_record, response_metrics, simulate
+    from ..response import peak_substeps, prepare_record, response_metrics, simulate
     from ..saturation import simulate_limited
 
     time_scale = time_scale_from_args(args)
@@ -111,6 +116,13 @@ def _simulate(args: argparse.Namespace) -> int:
                        f"({record.duration:g} s)")
     design = design_from_args(args)
     setup = loop_from_args(args, design)
+    if args.peak_step is not None:
+        if args.evaluation != "zoh":
+            raise CLIError("--peak-step needs --evaluation zoh (a held command)")
+        try:
+            peak_substeps(design.dt, args.peak_step)
+        except ValueError as exc:
+            raise CLIError(f"--peak-step: {exc}") from None
     if args.pga is not None:
         try:
             record = scale_to_pga(record, args.pga)
@@ -135,7 +147,11 @@ def _simulate(args: argparse.Namespace) -> int:
     else:
         resp = simulate(setup.evaluated, record, args.evaluation)
     bare = simulate(None, resp.record, args.evaluation, model=setup.bare_model, dt=design.dt)
-    metrics = response_metrics(resp, bare)
+    try:
+        metrics = response_metrics(resp, bare, peak_step=args.peak_step)
+    except ValueError as exc:  # end stops between samples are not modelled
+        raise CLIError(f"--peak-step: {exc}") from None
+    peak_grid = design.dt if args.peak_step is None else args.peak_step
     scaled_by = ", ".join(f"{flag} {value!r}" for flag, value in
                           (("--pga", args.pga), ("--noise", args.noise)) if value is not None)
     check_finite_result(f"the response to {record.name!r}"
@@ -159,8 +175,8 @@ def _simulate(args: argparse.Namespace) -> int:
         "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
                    "pga_g": record.pga / STANDARD_GRAVITY, "time_scale": record.time_scale,
                    "steps": resp.states.shape[0]},
-        # Peaks are taken at the controller's samples (``hpamd cosim``: every step h).
-        "peak_time_grid_s": design.dt,
+        # Peaks at the controller's samples, or every --peak-step (``hpamd cosim``: every h).
+        "peak_time_grid_s": peak_grid,
         **metrics,
     }
     if args.json:
@@ -171,7 +187,10 @@ def _simulate(args: argparse.Namespace) -> int:
     print(f"record: {record.name}, PGA {doc['record']['pga_g']:.4f} g, time scale "
           f"{record.time_scale:g}, {resp.states.shape[0]} steps")
     print(applied_text(setup, record.time_scale, args.noise))
-    print(f"peaks taken at the controller's samples, every Δt = {design.dt:g} s")
+    if args.peak_step is None:
+        print(f"peaks taken at the controller's samples, every Δt = {design.dt:g} s")
+    else:
+        print(f"peaks taken every {peak_grid:g} s (--peak-step; Δt = {design.dt:g} s)")
     print()
     print(f" {'':42s} {'controlled':>12s} {'uncontrolled':>12s} {'reduction':>10s}")
     for key in METRIC_KEYS:

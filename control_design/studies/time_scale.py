@@ -24,12 +24,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_CASES, PAPER_NUMBERS, STANDARD_GRAVITY
-from ..discretize import foh_matrices, zoh_matrices
 from ..gain import design_controller
 from ..metrics import peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, scale_time, scale_to_pga
-from ..response import Response, prepare_record, simulate
+from ..response import Response, intersample_history, prepare_record, simulate
 from .efficiency import (
     CURVE_KEYS,
     FIGURE4_CONFIGS,
@@ -134,14 +133,7 @@ class ReadingResult:
 def intersample_roof_accel(resp: Response, substeps: int = FINE_SUBSTEPS) -> np.ndarray:
     """Roof absolute acceleration of a zoh response on the grid ``Δt / substeps``.
 
-    The actuator force acts on the roof directly, so the roof's acceleration
-    jumps with every new command and is not smooth between samples; a peak
-    read only at the samples can miss the largest values.  Between two
-    samples the command is held and the record is linear, so the plant is
-    stepped exactly (zero-order hold for the force, first-order hold for the
-    ground) from each sample of the response.  Hand-written because the
-    co-simulation engine (:mod:`control_design.multirate`) holds the ground
-    and delays the command by a step, which is not this loop.
+    The states between samples are :func:`~control_design.response.intersample_history`'s.
 
     Returns
     -------
@@ -149,30 +141,10 @@ def intersample_roof_accel(resp: Response, substeps: int = FINE_SUBSTEPS) -> np.
         Sample ``j`` is at ``j·Δt/substeps``; every ``substeps``-th value is the
         response's own ``roof_abs_accel``.
     """
-    if resp.evaluation != "zoh":
-        raise ValueError("intersample values need the zoh evaluation (a held command); "
-                         f"got {resp.evaluation!r}")
-    if int(substeps) != substeps or substeps < 1:
-        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
-    m, n = resp.model, int(substeps)
-    h = resp.dt / n
-    Ad, Bd = zoh_matrices(m.Ac, m.Bc, h)
-    f = foh_matrices(m.Ac, h)
-    F1, F0 = (f.Phi @ m.Ec)[:, 0], ((f.P1 - f.Phi) @ m.Ec)[:, 0]
-    T = resp.states.shape[0]
-    fine_t = h * np.arange((T - 1) * n + 1)
-    w = np.interp(fine_t, resp.time, resp.ground_accel)
-    u = np.append(np.repeat(resp.force[:-1], n), resp.force[-1])
-    states = np.empty((fine_t.size, Ad.shape[0]))
-    states[::n] = resp.states
-    z = resp.states[:-1]
-    for j in range(1, n):  # all intervals at once, one substep at a time
-        z = (z @ Ad.T + np.outer(resp.force[:-1], Bd[:, 0])
-             + np.outer(w[j::n][:T - 1], F1) + np.outer(w[j - 1::n][:T - 1], F0))
-        states[j::n] = z
-    cy, dy = m.output_matrices()
-    row = m.output_names.index("roof_abs_accel")
-    return states @ cy[row] + dy[row, 0] * u + dy[row, 1] * w
+    fine = intersample_history(resp, substeps)
+    cy, dy = resp.model.output_matrices()
+    row = resp.model.output_names.index("roof_abs_accel")
+    return fine.states @ cy[row] + dy[row, 0] * fine.force + dy[row, 1] * fine.ground
 
 
 def paper_quantities(record: GroundMotion, dt: float = DEFAULT_SAMPLING_PERIOD,

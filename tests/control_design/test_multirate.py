@@ -162,3 +162,34 @@ def test_metric_keys_are_those_of_hpamd_simulate():
     assert peaks == {"roof_abs_accel_peak_m_s2": 3.0, "roof_disp_peak_m": 2.0,
                      "amd_stroke_peak_m": 0.5, "force_peak_n": 9.80665,
                      "force_peak_kgf": pytest.approx(1.0, rel=1e-15)}
+
+
+def test_simulate_peaks_on_the_cosim_grid_equal_the_multirate_loop_without_latency():
+    # Under a constant ground acceleration the record's linear interpolation
+    # and the co-simulation's hold per step are the same input, and with the
+    # latency set to 0 the multirate loop is the zoh law sampled every Δt and
+    # held: the two models coincide, so the peaks on the grid h agree to
+    # round-off (1e-9 relative).  The multirate states come from its own
+    # step-by-step recursion, not from the intersample code under test.
+    import dataclasses
+
+    from control_design.metrics import peak_metrics_on_grid
+    from control_design.records import GroundMotion
+    from control_design.response import response_metrics
+
+    h, n_dt = 0.001, 300
+    d = paper_design(4)
+    rec = GroundMotion(name="constant", dt=DT, accel=np.full(n_dt + 1, 1.5))
+    resp = cd.simulate(d, rec)
+    ours = response_metrics(resp, peak_step=h)["controlled"]
+    loop = dataclasses.replace(multirate_loop(d, h, h), latency=0)
+    ref = simulate_multirate(loop, np.full(n_dt * round(DT / h), 1.5))
+    theirs = peak_metrics_on_grid(ref.states, ref.force, np.full(ref.force.size, 1.5), h,
+                                  d.model, controlled=True)
+    for key in ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m",
+                "force_peak_n", "power_peak_w", "sri"):
+        assert ours[key] == pytest.approx(theirs[key], rel=1e-9), key
+    np.testing.assert_allclose(ours["drift_peaks_m"], theirs["drift_peaks_m"], rtol=1e-9)
+    # The sample grid misses the intersample roof acceleration under a held command.
+    at_samples = response_metrics(resp)["controlled"]
+    assert at_samples["roof_abs_accel_peak_m_s2"] < ours["roof_abs_accel_peak_m_s2"]

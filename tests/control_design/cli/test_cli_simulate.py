@@ -102,3 +102,35 @@ def test_simulate_bad_record_file_names_file_and_line(tmp_path, capsys):
     assert main(["simulate", "--record", str(path)]) == 2
     err = capsys.readouterr().err
     assert str(path) in err and "line 3" in err
+
+
+def test_simulate_peak_step_takes_the_peaks_on_the_finer_grid(capsys):
+    # The CLI's peaks on the 1 ms grid are the library's (response_metrics with
+    # peak_step), and its roof acceleration is the intersample maximum of the
+    # time-scale evidence, computed by its own path.
+    from control_design.studies.time_scale import intersample_roof_accel
+
+    doc = run_json(capsys, "--alpha", "4", "--r-paper", "6e-7", "--peak-step", "0.001")
+    assert doc["peak_time_grid_s"] == 0.001
+    design = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=6e-7)
+    resp = simulate(design, load_record())
+    lib = response_metrics(resp, peak_step=0.001)
+    for key in METRIC_KEYS:
+        assert doc["controlled"][key] == pytest.approx(lib["controlled"][key], rel=1e-12), key
+    fine = np.max(np.abs(intersample_roof_accel(resp, 10)))
+    assert doc["controlled"]["roof_abs_accel_peak_m_s2"] == pytest.approx(fine, rel=1e-12)
+    coarse = run_json(capsys, "--alpha", "4", "--r-paper", "6e-7")
+    assert coarse["peak_time_grid_s"] == 0.01
+    assert main(["simulate", "--alpha", "4", "--r-paper", "6e-7", "--peak-step", "0.001"]) == 0
+    assert "peaks taken every 0.001 s" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--peak-step", "0.003"], "must divide"),
+    (["--peak-step", "-0.001"], "peak_step"),
+    (["--peak-step", "0.001", "--evaluation", "foh"], "--evaluation zoh"),
+])
+def test_simulate_peak_step_bad_values(capsys, argv, message):
+    assert main(["simulate", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hpamd: error: --peak-step") and message in err[0]

@@ -302,7 +302,9 @@ def _cosim(args: argparse.Namespace) -> int:
            "gain": design.gain.ravel().tolist(), "alpha": design.model.alpha,
            "mass": design.model.mass, **loop_json(fs.loop),
            "force_limit": fs.force_limit if math.isfinite(fs.force_limit) else None,
-           "end_stops": fs.end_stops, **result.metrics,
+           "end_stops": fs.end_stops,
+           # Peaks at every communication step h (the key of ``hpamd simulate``).
+           "peak_time_grid_s": args.step, **result.metrics,
            "multirate_model": reference, "relative_difference": rel,
            "us_per_step": result.info.get("us_per_step")}
     if args.json:
@@ -312,6 +314,7 @@ def _cosim(args: argparse.Namespace) -> int:
               f"{record.name} (time scale {record.time_scale:g}), {doc['duration_s']:g} s, "
               f"h = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
               f"(effective {loop_info['effective_delay']:g} s)")
+        print(f"peaks taken at every communication step, h = {args.step:g} s")
         for k, v in result.metrics.items():
             print(f"  {k:26s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
                   f"rel. diff {rel[k]:.2g})")

@@ -97,3 +97,13 @@ def test_binaries_are_compiled_once_and_cached(tmp_path, monkeypatch):
     again = native.compile_binaries("HPAMDStructure", ["linux64"]).binaries["linux64"]
     assert again == first and again.stat().st_mtime_ns == stamp
     assert native.cache_dir() in first.parents
+
+
+def test_cosim_states_its_peak_grid_like_simulate(capsys):
+    # The same key as ``hpamd simulate``: the peaks are read at every step h.
+    assert main(["cosim", "--kind", "native", "--duration", "1", "--step", "0.002",
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["peak_time_grid_s"] == doc["step"] == 0.002
+    assert main(["cosim", "--kind", "native", "--duration", "1", "--step", "0.002"]) == 0
+    assert "peaks taken at every communication step, h = 0.002 s" in capsys.readouterr().out

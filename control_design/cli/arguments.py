@@ -114,7 +114,7 @@ OPTION_TYPES: dict[str, Callable[[str], object]] = {
     "--alpha": POSITIVE, "--mass": POSITIVE, "--r-paper": POSITIVE, "--r": POSITIVE,
     "--dt": POSITIVE, "--lam": POSITIVE, "--tol": POSITIVE, "--step": POSITIVE,
     "--pga": POSITIVE, "--duration": POSITIVE, "--timeout": POSITIVE,
-    "--time-scale": POSITIVE,
+    "--time-scale": POSITIVE, "--peak-step": POSITIVE,
     "--force-limit": number("positive", allow_inf=True),  # inf: no force limit
     "--delay": NONNEGATIVE, "--noise": NONNEGATIVE, "--amd-stiffness": NONNEGATIVE,
     "--amd-damping": NONNEGATIVE,

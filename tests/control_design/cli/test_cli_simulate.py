@@ -127,10 +127,12 @@ def test_simulate_peak_step_takes_the_peaks_on_the_finer_grid(capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["--peak-step", "0.003"], "must divide"),
-    (["--peak-step", "-0.001"], "peak_step"),
+    (["--peak-step", "-0.001"], "must be positive"),
+    (["--peak-step", "nan"], "--peak-step"),
     (["--peak-step", "0.001", "--evaluation", "foh"], "--evaluation zoh"),
 ])
 def test_simulate_peak_step_bad_values(capsys, argv, message):
     assert main(["simulate", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("hpamd: error: --peak-step") and message in err[0]
+    assert len(err) == 1 and err[0].startswith("hpamd: error: ")
+    assert "--peak-step" in err[0] and message in err[0]

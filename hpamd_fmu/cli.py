@@ -31,7 +31,13 @@ def register(sub) -> None:
     p = sub.add_parser("fmu", help="FMUs of the controller and the structure")
     fsub = p.add_subparsers(dest="fmu_command", required=True)
     b = fsub.add_parser("build", help="build HPAMDController.fmu and HPAMDStructure.fmu "
-                        "with a design's gains as start values")
+                        "with a design's gains as start values",
+                        epilog="The limits are start values of the FMUs: without --limits "
+                               "or --force-limit the controller's force_limit is inf (no "
+                               "saturation), as in 'hpamd simulate'.  For the actuator's "
+                               "1.5 t saturation without end stops, the FMUs of "
+                               "fmus/README.md, give --force-limit 14709.975; for the end "
+                               "stops too, --limits mts244.")
     add_design_arguments(b)
     _add_fmu_arguments(b, found=False)
     b.add_argument("--out", default="fmus",
@@ -73,9 +79,6 @@ def _add_fmu_arguments(p: argparse.ArgumentParser, found: bool = True) -> None:
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=None,
                    help=f"FMI 2.0 (default{version_found}) or 3.0 (--kind python with 3: "
                         "the pythonfmu3 controller and the native structure)")
-    p.add_argument("--force-limit", type=float, default=None,
-                   help=f"actuator saturation in N (default {ACTUATOR_CAPACITY_N:g}, the "
-                        "MTS 244.11's 1.5 t; inf for none)")
     add_loop_arguments(p, delay=False, fmu=True)
 
 
@@ -100,7 +103,7 @@ def _fmu_setup(args, design) -> _FMUSetup:
     setup.law = law
     force = args.force_limit
     if force is None:
-        force = math.inf if args.limits == "none" else ACTUATOR_CAPACITY_N
+        force = ACTUATOR_CAPACITY_N if args.limits == "mts244" else math.inf
     return _FMUSetup(loop=setup, command_gains=tuple(float(k) for k in law.command_gains),
                      force_limit=float(force), end_stops=args.limits == "mts244",
                      stroke_limit=ACTUATOR_DYNAMIC_STROKE_M)

@@ -10,6 +10,8 @@ JSON keys: docs/LIMITS.md.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import sys
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -24,7 +26,7 @@ if TYPE_CHECKING:  # the models load when a command runs, not to parse its optio
     from ..perturb import Perturbation
 
 __all__ = ["applied_text", "add_loop_arguments", "LoopSetup", "loop_from_args",
-           "centring_from_args",
+           "centring_from_args", "limits_with_force",
            "loop_json"]
 
 
@@ -32,8 +34,9 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
                        delay: bool = True, fmu: bool = False) -> None:
     """Add the delay, centring, model-error and limits options.
 
-    ``simulate`` adds ``--limits``, ``--noise``, ``--seed``; ``fmu`` (``hpamd
-    fmu build``, ``hpamd cosim``) adds ``--limits`` with the FMUs' meaning;
+    ``simulate`` adds ``--limits``, ``--force-limit``, ``--noise``, ``--seed``;
+    ``fmu`` (``hpamd fmu build``, ``hpamd cosim``) adds ``--limits`` and
+    ``--force-limit`` with the same default (no limit) and meaning;
     ``delay=False`` leaves ``--delay`` to the co-simulation options.
     """
     g = parser.add_argument_group("delay, centring, model errors and limits")
@@ -61,15 +64,19 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
                    help="evaluate the nominal design on a frame with storey errors: "
                         "k=E,c=E (fractions, e.g. k=0.2,c=-0.2) or five per storey "
                         "k=E1/E2/E3/E4/E5 (storey 1 = ground-1f)")
-    if fmu:
-        g.add_argument("--limits", choices=tuple(LIMIT_PRESETS), default=None,
-                       help="mts244: force limit 1.5 t and the structure FMU's end stops at "
-                            "±7.5 cm of the piston; none: neither (force_limit inf); "
-                            "default: --force-limit only, no end stops")
-    if simulate:
+    if fmu or simulate:
+        # One default and meaning everywhere: no limit unless asked for.
+        modelled = ("force limit and the structure FMU's end stops at ±7.5 cm of the "
+                    "piston (the FMUs have no valve flow limit)" if fmu else
+                    "1.5 t, ±7.5 cm, 0.33 m/s at the piston (docs/LIMITS.md)")
         g.add_argument("--limits", choices=tuple(LIMIT_PRESETS), default="none",
-                       help="actuator limits: mts244 = 1.5 t, ±7.5 cm, 0.33 m/s at the "
-                            "piston (docs/LIMITS.md); none (default)")
+                       help=f"actuator limits: mts244 = the MTS 244.11's {modelled}; "
+                            "none: no limit (default)")
+        g.add_argument("--force-limit", type=float, default=None, metavar="N",
+                       help="actuator force saturation in N, in place of the --limits "
+                            "preset's (inf for none); default: the preset's, 14709.975 N "
+                            "(1.5 t) for mts244, none for none")
+    if simulate:
         g.add_argument("--noise", type=float, default=None, metavar="RMS",
                        help="white sensor noise on both velocities, RMS in m/s")
         g.add_argument("--seed", type=int, default=None,
@@ -127,6 +134,17 @@ class LoopSetup:
                           structure=(m.Ms, m.Cs, m.Ks))
 
 
+def limits_with_force(limits: ActuatorLimits | None,
+                      force_limit: float | None) -> ActuatorLimits | None:
+    """``limits`` with its force replaced by ``--force-limit`` (``None``: unchanged; inf: none)."""
+    if force_limit is None:
+        return limits
+    force = None if math.isinf(force_limit) else float(force_limit)
+    if limits is None:
+        return None if force is None else ActuatorLimits(force_n=force, name="force")
+    return dataclasses.replace(limits, force_n=force, name=f"{limits.name}+force")
+
+
 def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
     """Build the :class:`LoopSetup` of the options for a designed gain."""
     from ..laws import law_for
@@ -139,7 +157,8 @@ def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
     evaluated = evaluate_on(design, perturbed_model(design.model, pert))
     use_law = delay > 0 or args.law != "paper"
     law = law_for(design, delay, args.law) if use_law else None
-    limits = limits_from_name(getattr(args, "limits", None) or "none")
+    limits = limits_with_force(limits_from_name(getattr(args, "limits", None) or "none"),
+                               getattr(args, "force_limit", None))
     return LoopSetup(design=design, evaluated=evaluated, law=law, delay=delay,
                      law_kind=args.law, perturbation=pert, limits=limits)
 

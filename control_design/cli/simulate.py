@@ -133,8 +133,8 @@ def _simulate(args: argparse.Namespace) -> int:
     saturation = None
     if limited:
         if args.evaluation != "zoh":
-            raise ValueError("--delay, --design delay-aware, --limits and --noise need "
-                             "--evaluation zoh (sampled data)")
+            raise ValueError("--delay, --design delay-aware, --limits, --force-limit and "
+                             "--noise need --evaluation zoh (sampled data)")
         noise = None
         if args.noise is not None:
             n = prepare_record(record, design.dt).n_samples

@@ -127,3 +127,18 @@ def test_unlimited_force_builds_a_valid_fmu(design, tmp_path, capsys):
     assert validate_fmu(str(ctrl)) == []
     start = {v.name: v.start for v in read_model_description(str(ctrl)).modelVariables}
     assert float(start["force_limit"]) == float("inf")
+
+
+def test_the_default_build_has_no_limit_and_force_limit_gives_the_actuator_s(tmp_path, capsys):
+    # Like ``hpamd simulate``: no limit unless asked for; --force-limit
+    # 14709.975 builds the 1.5 t saturation (1500 kgf · g) without end stops.
+    for extra, force, stops in (([], float("inf"), False),
+                                (["--force-limit", "14709.975"], 1500 * 9.80665, False),
+                                (["--limits", "mts244"], 1500 * 9.80665, True)):
+        out = tmp_path / ("x".join(extra) or "default")
+        assert main(["fmu", "build", "--out", str(out), *extra, "--json"]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        assert doc["end_stops"] is stops
+        start = {v.name: v.start for v in
+                 read_model_description(str(out / "HPAMDController.fmu")).modelVariables}
+        assert float(start["force_limit"]) == pytest.approx(force, rel=1e-12)

@@ -57,6 +57,44 @@ def test_an_option_has_one_metavar_and_default_across_subcommands():
     assert {f: m for f, m in seen.items() if len(m) > 1} == {}
 
 
+def test_limits_and_force_limit_have_one_default_in_every_subcommand_with_limits():
+    # The rule of docs/LIMITS.md: wherever --limits exists, --force-limit does
+    # too, and both default to no limit.
+    with_limits = {path: {f: a for a in p._actions for f in a.option_strings}
+                   for path, p in SUBCOMMANDS
+                   if any("--limits" in a.option_strings for a in p._actions)}
+    assert set(with_limits) == {("simulate",), ("fmu", "build"), ("cosim",)}
+    for path, flags in with_limits.items():
+        assert "--force-limit" in flags, path
+        assert flags["--limits"].default == "none", path
+        assert flags["--limits"].choices == ("none", "mts244"), path
+        assert flags["--force-limit"].default is None, path
+
+
+def test_force_limit_alone_saturates_simulate_at_that_force(capsys):
+    # α = 4 with R = 6e-7 commands about 800 kgf (7.8 kN) unlimited: a 5 kN
+    # limit must cap the peak at exactly 5 kN; inf is the unlimited response.
+    import json
+
+    def run(*extra):
+        code, out, err = run_main(main, ["simulate", "--alpha", "4", "--r-paper", "6e-7",
+                                         *extra, "--json"], capsys)
+        assert code == 0, err
+        return json.loads(out)
+
+    free = run()
+    assert free["limits"] is None and free["controlled"]["force_peak_n"] > 5000.0
+    capped = run("--force-limit", "5000")
+    assert capped["limits"] == {"name": "force", "force_n": 5000.0, "stroke_m": None,
+                                "velocity_m_s": None}
+    assert capped["controlled"]["force_peak_n"] == pytest.approx(5000.0, rel=1e-12)
+    assert run("--force-limit", "inf")["controlled"] == free["controlled"]
+    both = run("--limits", "mts244", "--force-limit", "5000")["limits"]
+    assert both["force_n"] == 5000.0 and both["stroke_m"] == pytest.approx(0.075)
+    code, out, _ = run_main(main, ["simulate", "--force-limit", "5000"], capsys)
+    assert code == 0 and "limits force (force 5000 N" in out
+
+
 def test_the_gain_error_names_options_that_exist(capsys):
     code, _, err = run_main(main, ["modal", "--max-iter", "1"], capsys)
     assert code == 2 and err.startswith("hpamd: error: gain iteration did not converge")

@@ -43,12 +43,8 @@ from .validation import (
     check_positive,
 )
 
-#: Relative tolerance of "the peak step divides Δt".
-_DIVIDES_RTOL = 1e-9
-
 __all__ = ["response_metrics", "batch_metrics", "Response", "BatchResponse", "simulate",
-           "simulate_batch", "prepare_record", "IntersampleHistory", "intersample_history",
-           "peak_substeps"]
+           "simulate_batch", "prepare_record"]
 
 
 
@@ -351,81 +347,10 @@ def simulate_batch(
                          spectral_radius=radius)
 
 
-def peak_substeps(dt: float, peak_step: float | None) -> int:
-    """``Δt / peak_step`` as an integer (1 for ``None``); ValueError unless it divides Δt."""
-    if peak_step is None:
-        return 1
-    h = check_positive("peak_step", peak_step)
-    n = round(dt / h)
-    if n < 1 or abs(n * h - dt) > _DIVIDES_RTOL * dt:
-        raise ValueError(f"peak_step {peak_step!r} s must divide the sampling period "
-                         f"Δt = {dt:g} s")
-    return int(n)
-
-
-@dataclass
-class IntersampleHistory:
-    """A zoh response on the grid ``Δt / substeps`` (arrays of length ``(T-1)·substeps + 1``).
-
-    ``states`` has shape ``(n, 12)``; ``force`` is the command held over each
-    sample; ``ground`` the record interpolated linearly.
-    """
-
-    time: np.ndarray
-    states: np.ndarray
-    force: np.ndarray
-    ground: np.ndarray
-
-    @property
-    def dt(self) -> float:
-        return float(self.time[1] - self.time[0])
-
-
-def intersample_history(resp: Response, substeps: int) -> IntersampleHistory:
-    """The zoh response ``resp`` between its samples, on the grid ``Δt / substeps``.
-
-    The actuator force acts on the roof directly, so the roof's acceleration
-    jumps with every new command and is not smooth between samples; a peak
-    read only at the samples can miss the largest values.  Between two
-    samples the command is held and the record is linear, so the plant is
-    stepped exactly (zero-order hold for the force, first-order hold for the
-    ground) from each sample of the response.  Hand-written because the
-    co-simulation engine (:mod:`control_design.multirate`) holds the ground
-    and delays the command by a step, which is not this loop.  Every
-    ``substeps``-th value is the response's own sample.
-    """
-    from .discretize import foh_matrices, zoh_matrices
-
-    if resp.evaluation != "zoh":
-        raise ValueError("intersample values need the zoh evaluation (a held command); "
-                         f"got {resp.evaluation!r}")
-    if int(substeps) != substeps or substeps < 1:
-        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
-    if resp.extra.get("contact_force_n") is not None:
-        raise ValueError("intersample values of a response with end stops are not "
-                         "modelled (the stops act at the samples)")
-    m, n = resp.model, int(substeps)
-    h = resp.dt / n
-    Ad, Bd = zoh_matrices(m.Ac, m.Bc, h)
-    f = foh_matrices(m.Ac, h)
-    F1, F0 = (f.Phi @ m.Ec)[:, 0], ((f.P1 - f.Phi) @ m.Ec)[:, 0]
-    T = resp.states.shape[0]
-    fine_t = h * np.arange((T - 1) * n + 1)
-    w = np.interp(fine_t, resp.time, resp.ground_accel)
-    u = np.append(np.repeat(resp.force[:-1], n), resp.force[-1])
-    states = np.empty((fine_t.size, Ad.shape[0]))
-    states[::n] = resp.states
-    z = resp.states[:-1]
-    for j in range(1, n):  # all intervals at once, one substep at a time
-        z = (z @ Ad.T + np.outer(resp.force[:-1], Bd[:, 0])
-             + np.outer(w[j::n][:T - 1], F1) + np.outer(w[j - 1::n][:T - 1], F0))
-        states[j::n] = z
-    return IntersampleHistory(time=fine_t, states=states, force=u, ground=w)
-
-
 def _peaks(resp: Response, substeps: int) -> dict:
     if substeps == 1:
         return peak_metrics(resp)
+    from .intersample import intersample_history
     from .metrics import peak_metrics_on_grid
 
     fine = intersample_history(resp, substeps)
@@ -446,7 +371,8 @@ def response_metrics(resp: Response, uncontrolled: Response | None = None,
         omitted).
     peak_step : float, optional
         Take the peaks (and the SRI integral) on the grid ``peak_step``, which
-        must divide Δt (:func:`intersample_history`; zoh responses only);
+        must divide Δt (:func:`~control_design.intersample.intersample_history`; zoh
+        responses only);
         default: at the samples, every Δt.
 
     Returns
@@ -458,6 +384,8 @@ def response_metrics(resp: Response, uncontrolled: Response | None = None,
     if uncontrolled is None:
         uncontrolled = simulate(None, resp.record, resp.evaluation, model=resp.model,
                                 dt=resp.dt)
+    from .intersample import peak_substeps
+
     n = peak_substeps(resp.dt, peak_step)
     ours, bare = _peaks(resp, n), _peaks(uncontrolled, n)
     return {"controlled": ours, "uncontrolled": bare, "reduction": reductions(ours, bare)}

@@ -96,9 +96,10 @@ def _cell(value) -> str:
 
 def _simulate(args: argparse.Namespace) -> int:
     # Deferred: the models load to run a command, not to parse its options.
+    from ..intersample import peak_substeps
     from ..metrics import METRIC_KEYS, saturation_metrics
     from ..perturb import sensor_noise
-    from ..response import peak_substeps, prepare_record, response_metrics, simulate
+    from ..response import prepare_record, response_metrics, simulate
     from ..saturation import simulate_limited
 
     time_scale = time_scale_from_args(args)

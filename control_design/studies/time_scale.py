@@ -25,10 +25,11 @@ import numpy as np
 
 from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_CASES, PAPER_NUMBERS, STANDARD_GRAVITY
 from ..gain import design_controller
+from ..intersample import intersample_history
 from ..metrics import peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, scale_time, scale_to_pga
-from ..response import Response, intersample_history, prepare_record, simulate
+from ..response import Response, prepare_record, simulate
 from .efficiency import (
     CURVE_KEYS,
     FIGURE4_CONFIGS,
@@ -133,7 +134,7 @@ class ReadingResult:
 def intersample_roof_accel(resp: Response, substeps: int = FINE_SUBSTEPS) -> np.ndarray:
     """Roof absolute acceleration of a zoh response on the grid ``Δt / substeps``.
 
-    The states between samples are :func:`~control_design.response.intersample_history`'s.
+    The states between samples are :func:`~control_design.intersample.intersample_history`'s.
 
     Returns
     -------

@@ -347,7 +347,19 @@ def simulate_batch(
                          spectral_radius=radius)
 
 
-def response_metrics(resp: Response, uncontrolled: Response | None = None) -> dict:
+def _peaks(resp: Response, substeps: int) -> dict:
+    if substeps == 1:
+        return peak_metrics(resp)
+    from .intersample import intersample_history
+    from .metrics import peak_metrics_on_grid
+
+    fine = intersample_history(resp, substeps)
+    return peak_metrics_on_grid(fine.states, fine.force, fine.ground, fine.dt, resp.model,
+                                controlled=resp.design is not None)
+
+
+def response_metrics(resp: Response, uncontrolled: Response | None = None,
+                     peak_step: float | None = None) -> dict:
     """Metrics of a response, of the uncontrolled structure, and reductions.
 
     Parameters
@@ -357,6 +369,11 @@ def response_metrics(resp: Response, uncontrolled: Response | None = None) -> di
     uncontrolled : Response, optional
         The uncontrolled structure under the same record (computed if
         omitted).
+    peak_step : float, optional
+        Take the peaks (and the SRI integral) on the grid ``peak_step``, which
+        must divide Δt (:func:`~control_design.intersample.intersample_history`; zoh
+        responses only);
+        default: at the samples, every Δt.
 
     Returns
     -------
@@ -367,7 +384,10 @@ def response_metrics(resp: Response, uncontrolled: Response | None = None) -> di
     if uncontrolled is None:
         uncontrolled = simulate(None, resp.record, resp.evaluation, model=resp.model,
                                 dt=resp.dt)
-    ours, bare = peak_metrics(resp), peak_metrics(uncontrolled)
+    from .intersample import peak_substeps
+
+    n = peak_substeps(resp.dt, peak_step)
+    ours, bare = _peaks(resp, n), _peaks(uncontrolled, n)
     return {"controlled": ours, "uncontrolled": bare, "reduction": reductions(ours, bare)}
 
 

@@ -11,6 +11,8 @@ the controller).
 * :mod:`hpamd_fmu.model_description3`: its FMI 3.0 variant (same variables);
 * :mod:`hpamd_fmu.resource`: the parameter file both kinds read;
 * :mod:`hpamd_fmu.native`: compiles the C code for every platform (cached);
+* :mod:`hpamd_fmu.controller_law`: the controller's law, once for both
+  pythonfmu scripts (standard library only; shipped inside their FMUs);
 * :mod:`hpamd_fmu.controller`: the controller slave (sampled, delayed,
   saturated law; its FMU state holds the commands in flight);
 * :mod:`hpamd_fmu.controller3`: the same controller as a pythonfmu3 slave;

@@ -51,6 +51,7 @@ from control_design.files import (
 from control_design.gain import GainDesign
 
 from . import controller as _controller_template
+from . import controller_law as _controller_law
 from . import structure as _structure_template
 from .documentation import documentation_html
 from .model_description import model_description
@@ -248,6 +249,29 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
 
 
 
+#: The controller scripts' line naming the law's file, rewritten for the FMU.
+_LAW_FILE_LINE = 'LAW_FILE = "controller_law.py"\n'
+
+
+def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[str, str]]:
+    """(module name, source, {module name: source} shipped beside it) of a controller script.
+
+    The law (:mod:`hpamd_fmu.controller_law`) ships beside the script under a
+    name unique to its content, like the script itself: pythonfmu imports
+    every FMU's script into the host's one Python process by name, so two
+    FMUs with different laws must not share one (the script also loads it
+    from its own folder without a sys.modules entry).
+    """
+    law = Path(_controller_law.__file__).read_text(encoding="utf-8")
+    law_name = f"hpamd_controller_law_{_content_hash(law)}"
+    source = Path(script_file).read_text(encoding="utf-8")
+    if source.count(_LAW_FILE_LINE) != 1:
+        raise BuildError(f"{script_file}: expected one line {_LAW_FILE_LINE.strip()!r} "
+                         "to rewrite")
+    source = source.replace(_LAW_FILE_LINE, f'LAW_FILE = "{law_name}.py"\n')
+    return f"{prefix}_{_content_hash(source)}", source, {law_name: law}
+
+
 def _controller(out, gain, *, sample_period, delay, communication_step, force_limit,
                 command_gains, kind, platforms, fmi_version=2):
     _check_kind(kind, fmi_version)
@@ -272,12 +296,10 @@ def _controller(out, gain, *, sample_period, delay, communication_step, force_li
     if kind == "python" and fmi_version == 3:
         from . import controller3
 
-        source = Path(controller3.__file__).read_text(encoding="utf-8")
-        script = (f"hpamd_controller3_{_content_hash(source)}", source)
+        script = _controller_script("hpamd_controller3", controller3.__file__)
         options = dict(canGetAndSetFMUState=True, canSerializeFMUState=True)
     elif kind == "python":
-        source = Path(_controller_template.__file__).read_text(encoding="utf-8")
-        script = (f"hpamd_controller_{_content_hash(source)}", source)
+        script = _controller_script("hpamd_controller", _controller_template.__file__)
     return _build(CONTROLLER_MODEL, kind, Path(out), starts, starts, communication_step,
                   python_script=script, platforms=platforms, python_options=options,
                   fmi_version=fmi_version)
@@ -370,7 +392,7 @@ def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind,
     script = None
     if kind == "python":
         source = Path(_structure_template.__file__).read_text(encoding="utf-8")
-        script = (f"hpamd_structure_{_content_hash(source)}", source)
+        script = (f"hpamd_structure_{_content_hash(source)}", source, {})
     return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, communication_step,
                   python_script=script, platforms=platforms,
                   python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),

@@ -22,28 +22,34 @@ __all__ = ["pythonfmu3_files", "pythonfmu3_variable_problems"]
 
 
 def pythonfmu3_files(script, resource: str, options: dict) -> dict[str, bytes]:
-    """Name -> bytes of the FMU pythonfmu3 writes for ``script`` = (module name, source).
+    """Name -> bytes of the FMU pythonfmu3 writes for ``script`` = (module name, source,
+    {module name: source} shipped beside it).
 
     ``resource`` is the parameter file's text, shipped as a project file;
     ``options`` go to pythonfmu3's ``FmuBuilder.build_FMU``.
     """
     from pythonfmu3 import FmuBuilder
 
-    script_name, source = script
+    script_name, source, modules = script
     with tempfile.TemporaryDirectory(prefix="hpamd_fmu3_build_") as tmp:
         tmp = Path(tmp)
         path = tmp / f"{script_name}.py"
         path.write_text(source, encoding="utf-8")
         (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
+        project_files = [tmp / RESOURCE_FILE]
+        for name, text in modules.items():
+            (tmp / f"{name}.py").write_text(text, encoding="utf-8")
+            project_files.append(tmp / f"{name}.py")
         saved_path = list(sys.path)
         try:
             # pythonfmu3 writes <modelIdentifier>.fmu into the folder `dest`.
             raw = Path(FmuBuilder.build_FMU(path, dest=tmp / "raw",
-                                            project_files=[tmp / RESOURCE_FILE], **options))
+                                            project_files=project_files, **options))
         finally:
             # As for pythonfmu: leave no trace of the script in this process.
             sys.path[:] = saved_path
-            sys.modules.pop(script_name, None)
+            for name in (script_name, *modules):
+                sys.modules.pop(name, None)
         with zipfile.ZipFile(raw) as z:
             return {item.filename: z.read(item.filename) for item in z.infolist()
                     if not item.is_dir()}

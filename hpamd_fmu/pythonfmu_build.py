@@ -13,26 +13,34 @@ __all__ = ["pythonfmu_files"]
 
 
 def pythonfmu_files(script, resource: str, options: dict) -> dict[str, bytes]:
-    """The files of the FMU pythonfmu builds from ``script`` (name, source) and ``resource``."""
+    """The files of the FMU pythonfmu builds from ``script`` and ``resource``.
+
+    ``script`` = (module name, source, {module name: source} shipped beside it).
+    """
     from pythonfmu import FmuBuilder
 
-    script_name, source = script
+    script_name, source, modules = script
     with tempfile.TemporaryDirectory(prefix="hpamd_fmu_build_") as tmp:
         tmp = Path(tmp)
         path = tmp / f"{script_name}.py"
         path.write_text(source, encoding="utf-8")
         (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
+        project_files = [tmp / RESOURCE_FILE]
+        for name, text in modules.items():
+            (tmp / f"{name}.py").write_text(text, encoding="utf-8")
+            project_files.append(tmp / f"{name}.py")
         raw = tmp / "raw.fmu"
         saved_path = list(sys.path)
         try:
-            FmuBuilder.build_FMU(path, dest=raw, project_files=[tmp / RESOURCE_FILE],
+            FmuBuilder.build_FMU(path, dest=raw, project_files=project_files,
                                  **options)
         finally:
             # pythonfmu imports the script into this process and leaves its folder
             # on sys.path; undo both so that loading the FMU later imports the copy
             # inside the FMU.
             sys.path[:] = saved_path
-            sys.modules.pop(script_name, None)
+            for name in (script_name, *modules):
+                sys.modules.pop(name, None)
         with zipfile.ZipFile(raw) as z:
             return {item.filename: z.read(item.filename) for item in z.infolist()
                     if not item.is_dir()}

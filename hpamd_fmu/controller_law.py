@@ -1,0 +1,356 @@
+"""The HP-AMD controller's law, once for both pythonfmu scripts (FMI 2.0 and 3.0).
+
+The sampled, delayed, saturated law with command gains, its run state, its
+parameter checks and its messages, as the mix-in :class:`SampledLaw` of the
+slave classes of :mod:`hpamd_fmu.controller` (pythonfmu, FMI 2.0) and
+:mod:`hpamd_fmu.controller3` (pythonfmu3, FMI 3.0); the C core of
+``hpamd_fmu/c`` is the native twin.  The module is standard-library only and
+imports neither pythonfmu nor the toolbox, because it runs inside the FMUs:
+the build ships it next to the script under a module name unique to its
+content (``hpamd_controller_law_<hash>.py``, see :mod:`hpamd_fmu.build`),
+since pythonfmu imports every FMU's modules into the host's one Python
+process by name.  Timing: see :mod:`hpamd_fmu.controller` and docs/FMU.md.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+__all__ = ["SampledLaw", "COMMAND_GAINS", "UNITS", "PARAMETER_FILE", "PARAMETERS",
+           "FIXED_PARAMETERS", "DESCRIPTIONS", "timing_problems", "latency_steps",
+           "read_parameter_file", "safe_command"]
+
+#: The resource file with the parameters' start values (hpamd_fmu.resource).
+PARAMETER_FILE = "hpamd_parameters.txt"
+
+#: The parameters, in value-reference order (hpamd_fmu.variables).
+PARAMETERS = ("gain_roof_velocity", "gain_amd_velocity", "force_limit", "command_gain_1",
+              "command_gain_2", "command_gain_3", "command_gain_4", "sample_period", "delay",
+              "communication_step")
+FIXED_PARAMETERS = frozenset(("sample_period", "delay", "communication_step"))
+
+#: Command gains K_1..K_4 on the previous commands (delays up to 4 samples).
+COMMAND_GAINS = tuple(f"command_gain_{i}" for i in range(1, 5))
+
+#: Units of the variables, written into the model description by the build.
+UNITS = {
+    "roof_velocity": "m/s",
+    "amd_velocity": "m/s",
+    "actuator_force": "N",
+    "gain_roof_velocity": "N.s/m",
+    "gain_amd_velocity": "N.s/m",
+    "sample_period": "s",
+    "delay": "s",
+    "force_limit": "N",
+    "communication_step": "s",
+    **{name: "1" for name in ("command_gain_1", "command_gain_2", "command_gain_3",
+                              "command_gain_4")},
+}
+
+#: Relative tolerance on "h divides Δt" and on the host's communication times.
+_TIME_RTOL = 1e-9
+
+
+def read_parameter_file(path: str) -> dict:
+    """Name -> float(s) or word of a parameter file (hpamd_fmu.resource's format).
+
+    A copy of :func:`hpamd_fmu.resource.parse_parameter_file`, because the
+    FMU's script runs without the toolbox installed; a test checks both.
+    """
+    out = {}
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            if not line.strip() or line.startswith("#"):
+                continue
+            name, *values = line.split()
+            if name in ("model", "guid", "coupling"):
+                out[name] = values[0]
+            else:
+                out[name] = [float.fromhex(v) for v in values]
+    return out
+
+
+def safe_command(gains, values) -> float:
+    """``Σ g_i x_i`` without spurious overflow (as hpamd_common's safe_sum).
+
+    The plain sum first; when it is not finite, the terms are summed as
+    mantissas scaled to the largest exponent, so that the result is the
+    correctly signed huge value (or ±inf beyond the largest double).
+    """
+    terms = []
+    for g, x in zip(gains, values, strict=True):
+        mg, eg = math.frexp(g)
+        mx, ex = math.frexp(x)
+        if mg * mx != 0.0:
+            terms.append((mg * mx, eg + ex))
+    if not terms:
+        return 0.0
+    emax = max(e for _, e in terms)
+    s = sum(m * 2.0 ** (e - emax) if e - emax >= -1100 else 0.0 for m, e in terms)
+    try:
+        return math.ldexp(s, emax)
+    except OverflowError:
+        return math.copysign(math.inf, s)
+
+
+def latency_steps(delay: float, step: float) -> int:
+    """Communication steps from a sample to the step its command is applied in.
+
+    ``max(1, ⌈τ/h⌉)``: a command computed from inputs set at ``t`` is visible
+    to the master at ``t + h`` at the earliest.
+    """
+    return max(1, math.ceil(delay / step - _TIME_RTOL))
+
+
+def timing_problems(sample_period, delay, communication_step, force_limit=1.0,
+                    gains=(0.0, 0.0), command_gains=()) -> list[str]:
+    """Every problem with the controller's parameters (empty list: none).
+
+    fmpy-style validation: all problems are reported, not only the first.
+    """
+    problems = []
+
+    def finite(name, value):
+        try:
+            ok = math.isfinite(float(value))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            problems.append(f"{name} must be a finite number, got {value!r}")
+        return ok
+
+    if finite("sample_period", sample_period) and sample_period <= 0:
+        problems.append(f"sample_period must be positive, got {sample_period!r} s")
+    if finite("delay", delay) and delay < 0:
+        problems.append(f"delay must be non-negative, got {delay!r} s")
+    if finite("communication_step", communication_step) and communication_step <= 0:
+        problems.append(f"communication_step must be positive, got {communication_step!r} s")
+    try:
+        if math.isnan(float(force_limit)) or float(force_limit) <= 0:
+            problems.append(f"force_limit must be positive (inf for none), got {force_limit!r} N")
+    except (TypeError, ValueError):
+        problems.append(f"force_limit must be a number, got {force_limit!r}")
+    for name, g in (("gain_roof_velocity", gains[0]), ("gain_amd_velocity", gains[1])):
+        finite(name, g)
+    for i, k in enumerate(command_gains, 1):
+        finite(f"command_gain_{i}", k)
+    if not problems:
+        ratio = sample_period / communication_step
+        if abs(ratio - round(ratio)) > _TIME_RTOL * max(1.0, ratio) or round(ratio) < 1:
+            problems.append(
+                f"communication_step {communication_step!r} s does not divide "
+                f"sample_period {sample_period!r} s (ratio {ratio:.12g})")
+    return problems
+
+
+
+#: The model's inputs, in value-reference order (hpamd_fmu.variables).
+INPUTS = ("roof_velocity", "amd_velocity")
+
+#: Descriptions of the variables, as the scripts register them.
+DESCRIPTIONS = {
+    "roof_velocity": "roof (5th floor) velocity relative to the ground",
+    "amd_velocity": "mass-block velocity relative to the ground",
+    "actuator_force": "actuator force command in effect",
+    "gain_roof_velocity": "G_1, on roof_velocity",
+    "gain_amd_velocity": "G_2, on amd_velocity",
+    "force_limit": "saturation |u| <= force_limit (MTS 244.11: 1.5 t)",
+    **{name: f"K_{i}, on the command of {i} sample(s) before (delay-aware law; 0: the paper's)"
+       for i, name in enumerate(COMMAND_GAINS, 1)},
+    "sample_period": "controller sampling period Δt",
+    "delay": "delay τ from sampling to actuation",
+    "communication_step": "the build's communication step h",
+}
+
+
+class SampledLaw:
+    """The controller law as a mix-in of a pythonfmu / pythonfmu3 slave class.
+
+    The slave class (``class C(SampledLaw, Fmi2Slave)``) sets
+    ``_error_status`` (its FMI's error status for :meth:`log`), overrides
+    :meth:`_step_refused` (what its ``do_step`` returns on a refusal) and
+    :meth:`_set_communication_point` where FMI needs more than the run state,
+    and calls :meth:`_start_law` and :meth:`_register_law_variables` from its
+    ``__init__`` and :meth:`_set_parameters` from its float setter.
+    """
+
+    author = "HP-AMD toolbox developers"
+    description = ("HP-AMD controller: u_k = sat(G y_k + sum_i K_i u_(k-i)) sampled every "
+                   "sample_period, applied after delay (at least one communication step), "
+                   "held")
+    _error_status = None
+
+    def _start_law(self) -> None:
+        start = read_parameter_file(os.path.join(self.resources, PARAMETER_FILE))
+        for name in PARAMETERS:
+            setattr(self, name, float(start[name][0]))
+        self.roof_velocity = 0.0
+        self.amd_velocity = 0.0
+        self.actuator_force = 0.0
+        # Run state (not FMI variables; saved with the FMU state).
+        self._next_sample = 0         # k of the next sample instant t_0 + k·Δt
+        self._start_time = 0.0
+        self._time = 0.0              # the current communication point
+        self._pending = []            # [[sample_instant, command], ...] in order
+        self._history = [0.0] * len(COMMAND_GAINS)  # c_(k-1), c_(k-2), ... (saturated)
+        self._initialized = False
+        self._refusal = ""
+
+    def _register_law_variables(self, variable, causality, variability) -> None:
+        """Register the model's variables in value-reference order with the
+        framework's variable class and causality / variability enums."""
+        for name in INPUTS:
+            self.register_variable(variable(name, description=DESCRIPTIONS[name],
+                                            causality=causality.input,
+                                            variability=variability.continuous))
+        self.register_variable(variable("actuator_force", causality=causality.output,
+                                        variability=variability.discrete,
+                                        description=DESCRIPTIONS["actuator_force"]))
+        for name in PARAMETERS:
+            self.register_variable(variable(
+                name, description=DESCRIPTIONS[name], causality=causality.parameter,
+                variability=(variability.fixed if name in FIXED_PARAMETERS
+                             else variability.tunable)))
+
+    def _set_communication_point(self, t: float) -> None:
+        self._time = t
+
+    def _step_refused(self):
+        return False
+
+    # --- FMI life cycle ------------------------------------------------------
+    def setup_experiment(self, start_time, *args):
+        self._start_time = float(start_time)
+
+    def exit_initialization_mode(self):
+        problems = timing_problems(self.sample_period, self.delay, self.communication_step,
+                                   self.force_limit,
+                                   (self.gain_roof_velocity, self.gain_amd_velocity),
+                                   [getattr(self, name) for name in COMMAND_GAINS])
+        if problems:
+            # Refused: every message is logged now, and every doStep refuses
+            # with the reasons.  Not an exception: pythonfmu 0.7 turns it into
+            # fmi2Fatal, after which FMI allows no call at all, and freeing
+            # such an instance corrupts pythonfmu's Python objects.
+            for p in problems:
+                self.log(f"HPAMDController: {p}", self._error_status)
+            self._refusal = ("HPAMDController: refused at initialisation: "
+                             + "; ".join(problems))
+            self.log(self._refusal, self._error_status)
+            return
+        self._set_communication_point(self._start_time)
+        self._next_sample = 0
+        self._pending = []
+        self._history = [0.0] * len(COMMAND_GAINS)
+        self._initialized = True
+
+    def _refuse(self, message):
+        self.log(f"HPAMDController: {message}", self._error_status)
+        return self._step_refused()
+
+    def do_step(self, current_time, step_size):
+        if not self._initialized:
+            return self._refuse(self._refusal[len("HPAMDController: "):] if self._refusal
+                                else "doStep before a successful initialisation")
+        t, h = float(current_time), float(step_size)
+        if not (math.isfinite(t) and math.isfinite(h) and h > 0):
+            return self._refuse(f"doStep(t = {t!r} s, h = {h!r} s): the time must be finite "
+                                "and the step positive and finite")
+        tol = 1e-6 * h
+        if abs(t - self._time) > tol:
+            return self._refuse(f"doStep at t = {t!r} s, expected {self._time!r} s (steps "
+                                "must follow each other)")
+        dt = self.sample_period
+        ratio = dt / h
+        k = math.floor(ratio + 0.5)
+        if k < 1 or abs(ratio - k) > _TIME_RTOL * max(1.0, ratio):
+            return self._refuse(f"communication step h = {h!r} s does not divide "
+                                f"sample_period {dt!r} s (ratio {ratio:.12g}): step refused")
+        ts = self._start_time + self._next_sample * dt
+        at_sample = abs(t - ts) <= tol
+        if not at_sample and t + h > ts + tol:
+            return self._refuse(f"the step from t = {t!r} s with h = {h!r} s passes the "
+                                f"sample instant {ts!r} s (sample_period {dt!r} s): step "
+                                "refused")
+        y1, y2 = self.roof_velocity, self.amd_velocity
+        # Checked at every step, sample instant or not: a host feeding NaN is
+        # told at once, and the force is never NaN.
+        if not (math.isfinite(y1) and math.isfinite(y2)):
+            return self._refuse(f"non-finite input at t = {t!r} s (roof_velocity = {y1!r}, "
+                                f"amd_velocity = {y2!r}); step refused, actuator_force kept "
+                                f"at {self.actuator_force!r} N")
+        if at_sample:
+            hist = self._history
+            u = self.gain_roof_velocity * y1 + self.gain_amd_velocity * y2
+            u += (self.command_gain_1 * hist[0] + self.command_gain_2 * hist[1]
+                  + self.command_gain_3 * hist[2] + self.command_gain_4 * hist[3])
+            if not math.isfinite(u):
+                u = safe_command((self.gain_roof_velocity, self.gain_amd_velocity,
+                                  self.command_gain_1, self.command_gain_2,
+                                  self.command_gain_3, self.command_gain_4),
+                                 (y1, y2, *hist))
+            lim = self.force_limit
+            u = lim if u > lim else (-lim if u < -lim else u)
+            if not math.isfinite(u):
+                return self._refuse(f"the command at t = {t!r} s overflows and force_limit "
+                                    "is inf: step discarded, actuator_force kept at "
+                                    f"{self.actuator_force!r} N")
+            self._history = [u, hist[0], hist[1], hist[2]]
+            self._pending.append([ts, u])
+            self._next_sample += 1
+        self._set_communication_point(t + h)
+        pending = self._pending
+        tau = self.delay - _TIME_RTOL * h
+        while pending and self._time - pending[0][0] >= tau:
+            self.actuator_force = pending.pop(0)[1]
+        return True
+
+    def _set_parameters(self, vrs, values, set_values) -> None:
+        """The float setter: ``set_values`` is the framework's (``super().set_real``)."""
+        # Fast path for the two inputs (set every step by the host).
+        if vrs == [0, 1]:
+            self.roof_velocity, self.amd_velocity = values
+            return
+        if not self._initialized:
+            set_values(vrs, values)
+            return
+        # After initialisation: fixed parameters refused, tunable ones
+        # validated, the last good value kept.  pythonfmu returns OK whatever
+        # a setter does (an exception would be fmi2Fatal in pythonfmu 0.7),
+        # so the refusal is a logged error only (docs/FMU.md, pythonfmu's limits).
+        names = {v.value_reference: v.name for v in self.vars.values()}
+        for vr, value in zip(vrs, values, strict=True):
+            name = names.get(vr)
+            if name == "time":
+                self.log("HPAMDController: time is the independent variable and cannot be "
+                         "set", self._error_status)
+                continue
+            if name in FIXED_PARAMETERS:
+                self.log(f"HPAMDController: {name} is a fixed parameter and cannot be "
+                         f"changed after initialisation (kept at {getattr(self, name)!r})",
+                         self._error_status)
+                continue
+            if name == "force_limit" and (math.isnan(value) or not value > 0):
+                self.log(f"HPAMDController: force_limit must be positive (inf for none), "
+                         f"got {value!r}; kept at {self.force_limit!r}", self._error_status)
+                continue
+            if name in PARAMETERS and name != "force_limit" and not math.isfinite(value):
+                self.log(f"HPAMDController: {name} must be a finite number, got {value!r}; "
+                         f"kept at {getattr(self, name)!r}", self._error_status)
+                continue
+            set_values([vr], [value])
+
+    # --- FMU state: the registered variables plus the run state -----------------
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state.update(_next_sample=self._next_sample, _start_time=self._start_time,
+                     _time=self._time, _pending=[list(p) for p in self._pending],
+                     _history=list(self._history), _initialized=self._initialized,
+                     _refusal=self._refusal)
+        return state
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state)
+        self._pending = [list(p) for p in state["_pending"]]
+        self._history = list(state["_history"])

@@ -256,11 +256,8 @@ _LAW_FILE_LINE = 'LAW_FILE = "controller_law.py"\n'
 def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[str, str]]:
     """(module name, source, {module name: source} shipped beside it) of a controller script.
 
-    The law (:mod:`hpamd_fmu.controller_law`) ships beside the script under a
-    name unique to its content, like the script itself: pythonfmu imports
-    every FMU's script into the host's one Python process by name, so two
-    FMUs with different laws must not share one (the script also loads it
-    from its own folder without a sys.modules entry).
+    The law (:mod:`hpamd_fmu.controller_law`) gets a content-hashed name like
+    the script (see the module docstring); the script loads it from its folder.
     """
     law = Path(_controller_law.__file__).read_text(encoding="utf-8")
     law_name = f"hpamd_controller_law_{_content_hash(law)}"

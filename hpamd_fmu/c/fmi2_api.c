@@ -43,12 +43,6 @@ typedef struct {
     void *model;
 } instance;
 
-typedef struct {
-    uint32_t tag;
-    uint32_t model_id;
-    unsigned char data[1]; /* OPS->size bytes */
-} fmu_state;
-
 static void forward(void *env, int status, const char *message) {
     instance *c = (instance *)env;
     static const char *const CATEGORY[] = {"logAll", "logStatusWarning", "logStatusDiscard",
@@ -341,90 +335,57 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
     return (fmi2Status)worst;
 }
 
-/* --- FMU states ------------------------------------------------------------ */
-static fmu_state *new_state(void) {
-    fmu_state *s = (fmu_state *)malloc(offsetof(fmu_state, data) + OPS->size);
-    if (!s) return NULL;
-    s->tag = STATE_TAG;
-    s->model_id = OPS->id;
-    return s;
-}
-
-static fmu_state *our_state(fmi2FMUstate state) {
-    fmu_state *s = (fmu_state *)state;
-    return (s && s->tag == STATE_TAG && s->model_id == OPS->id) ? s : NULL;
-}
-
+/* --- FMU states (hpamd_common.c; this layer names the calls) --------------- */
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
-    fmu_state *s;
     GET_INSTANCE(c, comp);
     if (!state) return fail(c, "fmi2GetFMUstate: null pointer");
-    s = *state ? our_state(*state) : new_state();
-    if (!s) return fail(c, "fmi2GetFMUstate: not a state of this FMU, or out of memory");
-    memcpy(s->data, c->model, OPS->size);
-    *state = s;
+    if (hpamd_state_get(OPS, STATE_TAG, state, c->model) != HPAMD_OK)
+        return fail(c, "fmi2GetFMUstate: not a state of this FMU, or out of memory");
     return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
-    fmu_state *s;
     GET_INSTANCE(c, comp);
-    s = our_state(state);
-    if (!s) return fail(c, "fmi2SetFMUstate: not a state of this FMU");
-    memcpy(c->model, s->data, OPS->size);
+    if (hpamd_state_set(OPS, STATE_TAG, state, c->model) != HPAMD_OK)
+        return fail(c, "fmi2SetFMUstate: not a state of this FMU");
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state) {
-    fmu_state *s;
     GET_INSTANCE(c, comp);
-    if (!state || !*state) return fmi2OK;
-    s = our_state(*state);
-    if (!s) return fail(c, "fmi2FreeFMUstate: not a state of this FMU");
-    s->tag = 0;
-    free(s);
-    *state = NULL;
+    if (hpamd_state_free(OPS, STATE_TAG, state) != HPAMD_OK)
+        return fail(c, "fmi2FreeFMUstate: not a state of this FMU");
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size) {
     GET_INSTANCE(c, comp);
-    if (!our_state(state) || !size) return fail(c, "fmi2SerializedFMUstateSize: bad state");
+    if (!hpamd_state_is_ours(OPS, STATE_TAG, state) || !size)
+        return fail(c, "fmi2SerializedFMUstateSize: bad state");
     *size = hpamd_serialized_size(OPS);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byte bytes[],
                                  size_t size) {
-    fmu_state *s;
+    int status;
     GET_INSTANCE(c, comp);
-    s = our_state(state);
-    if (!s || !bytes) return fail(c, "fmi2SerializeFMUstate: bad state or buffer");
-    if (size < hpamd_serialized_size(OPS)) return fail(c, "fmi2SerializeFMUstate: buffer too small");
-    hpamd_serialize(OPS, s->data, (unsigned char *)bytes);
+    status = hpamd_state_serialize(OPS, STATE_TAG, state, (unsigned char *)bytes, size);
+    if (status == HPAMD_STATE_NOT_OURS)
+        return fail(c, "fmi2SerializeFMUstate: bad state or buffer");
+    if (status != HPAMD_OK) return fail(c, "fmi2SerializeFMUstate: buffer too small");
     return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte bytes[], size_t size,
                                    fmi2FMUstate *state) {
-    fmu_state *s;
     int status;
     GET_INSTANCE(c, comp);
     if (!state) return fail(c, "fmi2DeSerializeFMUstate: null pointer");
-    s = new_state();
-    if (!s) return fail(c, "out of memory");
-    status = hpamd_deserialize(OPS, (const unsigned char *)bytes, size, s->data, &c->lg);
-    if (status != HPAMD_OK) {
-        free(s);
-        return fmi2Error;
-    }
-    if (*state && our_state(*state)) {
-        memcpy(((fmu_state *)*state)->data, s->data, OPS->size);
-        free(s);
-    } else {
-        *state = s;
-    }
-    return fmi2OK;
+    status = hpamd_state_deserialize(OPS, STATE_TAG, (const unsigned char *)bytes, size,
+                                     state, &c->lg);
+    if (status == HPAMD_STATE_NOT_OURS) return fail(c, "out of memory");
+    return status == HPAMD_OK ? fmi2OK : fmi2Error;
 }
 
 /* --- what these FMUs do not provide ----------------------------------------- */

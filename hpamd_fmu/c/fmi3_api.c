@@ -51,12 +51,6 @@ typedef struct {
     void *model;
 } instance;
 
-typedef struct {
-    uint32_t tag;
-    uint32_t model_id;
-    unsigned char data[1]; /* OPS->size bytes */
-} fmu_state;
-
 static void forward(void *env, int status, const char *message) {
     instance *c = (instance *)env;
     static const char *const CATEGORY[] = {"logAll", "logStatusWarning", "logStatusDiscard",
@@ -456,90 +450,57 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance inst, fmi3ValueReference dep
     return fmi3OK;
 }
 
-/* --- FMU states ------------------------------------------------------------ */
-static fmu_state *new_state(void) {
-    fmu_state *s = (fmu_state *)malloc(offsetof(fmu_state, data) + OPS->size);
-    if (!s) return NULL;
-    s->tag = STATE_TAG;
-    s->model_id = OPS->id;
-    return s;
-}
-
-static fmu_state *our_state(fmi3FMUState state) {
-    fmu_state *s = (fmu_state *)state;
-    return (s && s->tag == STATE_TAG && s->model_id == OPS->id) ? s : NULL;
-}
-
+/* --- FMU states (hpamd_common.c; this layer names the calls) --------------- */
 fmi3Status fmi3GetFMUState(fmi3Instance inst, fmi3FMUState *state) {
-    fmu_state *s;
     GET_INSTANCE(c, inst);
     if (!state) return fail(c, "fmi3GetFMUState: null pointer");
-    s = *state ? our_state(*state) : new_state();
-    if (!s) return fail(c, "fmi3GetFMUState: not a state of this FMU, or out of memory");
-    memcpy(s->data, c->model, OPS->size);
-    *state = s;
+    if (hpamd_state_get(OPS, STATE_TAG, state, c->model) != HPAMD_OK)
+        return fail(c, "fmi3GetFMUState: not a state of this FMU, or out of memory");
     return fmi3OK;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance inst, fmi3FMUState state) {
-    fmu_state *s;
     GET_INSTANCE(c, inst);
-    s = our_state(state);
-    if (!s) return fail(c, "fmi3SetFMUState: not a state of this FMU");
-    memcpy(c->model, s->data, OPS->size);
+    if (hpamd_state_set(OPS, STATE_TAG, state, c->model) != HPAMD_OK)
+        return fail(c, "fmi3SetFMUState: not a state of this FMU");
     return fmi3OK;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance inst, fmi3FMUState *state) {
-    fmu_state *s;
     GET_INSTANCE(c, inst);
-    if (!state || !*state) return fmi3OK;
-    s = our_state(*state);
-    if (!s) return fail(c, "fmi3FreeFMUState: not a state of this FMU");
-    s->tag = 0;
-    free(s);
-    *state = NULL;
+    if (hpamd_state_free(OPS, STATE_TAG, state) != HPAMD_OK)
+        return fail(c, "fmi3FreeFMUState: not a state of this FMU");
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance inst, fmi3FMUState state, size_t *size) {
     GET_INSTANCE(c, inst);
-    if (!our_state(state) || !size) return fail(c, "fmi3SerializedFMUStateSize: bad state");
+    if (!hpamd_state_is_ours(OPS, STATE_TAG, state) || !size)
+        return fail(c, "fmi3SerializedFMUStateSize: bad state");
     *size = hpamd_serialized_size(OPS);
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance inst, fmi3FMUState state, fmi3Byte bytes[],
                                  size_t size) {
-    fmu_state *s;
+    int status;
     GET_INSTANCE(c, inst);
-    s = our_state(state);
-    if (!s || !bytes) return fail(c, "fmi3SerializeFMUState: bad state or buffer");
-    if (size < hpamd_serialized_size(OPS)) return fail(c, "fmi3SerializeFMUState: buffer too small");
-    hpamd_serialize(OPS, s->data, (unsigned char *)bytes);
+    status = hpamd_state_serialize(OPS, STATE_TAG, state, (unsigned char *)bytes, size);
+    if (status == HPAMD_STATE_NOT_OURS)
+        return fail(c, "fmi3SerializeFMUState: bad state or buffer");
+    if (status != HPAMD_OK) return fail(c, "fmi3SerializeFMUState: buffer too small");
     return fmi3OK;
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance inst, const fmi3Byte bytes[], size_t size,
                                    fmi3FMUState *state) {
-    fmu_state *s;
     int status;
     GET_INSTANCE(c, inst);
     if (!state) return fail(c, "fmi3DeserializeFMUState: null pointer");
-    s = new_state();
-    if (!s) return fail(c, "out of memory");
-    status = hpamd_deserialize(OPS, (const unsigned char *)bytes, size, s->data, &c->lg);
-    if (status != HPAMD_OK) {
-        free(s);
-        return fmi3Error;
-    }
-    if (*state && our_state(*state)) {
-        memcpy(((fmu_state *)*state)->data, s->data, OPS->size);
-        free(s);
-    } else {
-        *state = s;
-    }
-    return fmi3OK;
+    status = hpamd_state_deserialize(OPS, STATE_TAG, (const unsigned char *)bytes, size,
+                                     state, &c->lg);
+    if (status == HPAMD_STATE_NOT_OURS) return fail(c, "out of memory");
+    return status == HPAMD_OK ? fmi3OK : fmi3Error;
 }
 
 /* --- what these FMUs do not provide ----------------------------------------- */

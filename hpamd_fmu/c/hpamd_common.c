@@ -372,3 +372,82 @@ int hpamd_resource_word(hpamd_resource *r, const char *name, char *out, size_t c
     out[n] = '\0';
     return 0;
 }
+
+/* --- FMU states ------------------------------------------------------------ */
+typedef struct {
+    uint32_t tag;
+    uint32_t model_id;
+    unsigned char data[1]; /* ops->size bytes */
+} fmu_state;
+
+static fmu_state *new_state(const hpamd_model_ops *ops, uint32_t tag) {
+    fmu_state *s = (fmu_state *)malloc(offsetof(fmu_state, data) + ops->size);
+    if (!s) return NULL;
+    s->tag = tag;
+    s->model_id = ops->id;
+    return s;
+}
+
+static fmu_state *our_state(const hpamd_model_ops *ops, uint32_t tag, const void *state) {
+    fmu_state *s = (fmu_state *)state;
+    return (s && s->tag == tag && s->model_id == ops->id) ? s : NULL;
+}
+
+int hpamd_state_is_ours(const hpamd_model_ops *ops, uint32_t tag, const void *state) {
+    return our_state(ops, tag, state) != NULL;
+}
+
+int hpamd_state_get(const hpamd_model_ops *ops, uint32_t tag, void **state, const void *m) {
+    fmu_state *s = *state ? our_state(ops, tag, *state) : new_state(ops, tag);
+    if (!s) return HPAMD_STATE_NOT_OURS;
+    memcpy(s->data, m, ops->size);
+    *state = s;
+    return HPAMD_OK;
+}
+
+int hpamd_state_set(const hpamd_model_ops *ops, uint32_t tag, const void *state, void *m) {
+    fmu_state *s = our_state(ops, tag, state);
+    if (!s) return HPAMD_STATE_NOT_OURS;
+    memcpy(m, s->data, ops->size);
+    return HPAMD_OK;
+}
+
+int hpamd_state_free(const hpamd_model_ops *ops, uint32_t tag, void **state) {
+    fmu_state *s;
+    if (!state || !*state) return HPAMD_OK;
+    s = our_state(ops, tag, *state);
+    if (!s) return HPAMD_STATE_NOT_OURS;
+    s->tag = 0;
+    free(s);
+    *state = NULL;
+    return HPAMD_OK;
+}
+
+int hpamd_state_serialize(const hpamd_model_ops *ops, uint32_t tag, const void *state,
+                          unsigned char *bytes, size_t size) {
+    fmu_state *s = our_state(ops, tag, state);
+    if (!s || !bytes) return HPAMD_STATE_NOT_OURS;
+    if (size < hpamd_serialized_size(ops)) return HPAMD_STATE_TOO_SMALL;
+    hpamd_serialize(ops, s->data, bytes);
+    return HPAMD_OK;
+}
+
+int hpamd_state_deserialize(const hpamd_model_ops *ops, uint32_t tag,
+                            const unsigned char *bytes, size_t size, void **state,
+                            const hpamd_logger *lg) {
+    int status;
+    fmu_state *s = new_state(ops, tag);
+    if (!s) return HPAMD_STATE_NOT_OURS;
+    status = hpamd_deserialize(ops, bytes, size, s->data, lg);
+    if (status != HPAMD_OK) {
+        free(s);
+        return status;
+    }
+    if (*state && our_state(ops, tag, *state)) {
+        memcpy(((fmu_state *)*state)->data, s->data, ops->size);
+        free(s);
+    } else {
+        *state = s;
+    }
+    return HPAMD_OK;
+}

@@ -93,6 +93,29 @@ void hpamd_serialize(const hpamd_model_ops *ops, const void *m, unsigned char *o
 int hpamd_deserialize(const hpamd_model_ops *ops, const unsigned char *bytes, size_t size,
                       void *m, const hpamd_logger *lg);
 
+/* --- FMU states: tagged in-memory copies of a model's data ----------------- */
+/* `tag` marks the states of one API library (FMI 2.0 or 3.0): a state of
+ * another library or model is refused.  Each API layer only names its
+ * function in the messages and translates the status. */
+enum { HPAMD_STATE_NOT_OURS = -1, HPAMD_STATE_TOO_SMALL = -2 };
+/* Nonzero if `state` is a state of `ops` under `tag`. */
+int hpamd_state_is_ours(const hpamd_model_ops *ops, uint32_t tag, const void *state);
+/* Copy the model data `m` into *state (a new state if *state is NULL):
+ * HPAMD_OK, or HPAMD_STATE_NOT_OURS (also: out of memory). */
+int hpamd_state_get(const hpamd_model_ops *ops, uint32_t tag, void **state, const void *m);
+/* Copy `state` into `m`: HPAMD_OK or HPAMD_STATE_NOT_OURS. */
+int hpamd_state_set(const hpamd_model_ops *ops, uint32_t tag, const void *state, void *m);
+/* Free *state (none: OK) and null it: HPAMD_OK or HPAMD_STATE_NOT_OURS. */
+int hpamd_state_free(const hpamd_model_ops *ops, uint32_t tag, void **state);
+/* HPAMD_OK, HPAMD_STATE_NOT_OURS (also: no buffer) or HPAMD_STATE_TOO_SMALL. */
+int hpamd_state_serialize(const hpamd_model_ops *ops, uint32_t tag, const void *state,
+                          unsigned char *bytes, size_t size);
+/* Into *state (reused if ours, else a new one): HPAMD_OK, HPAMD_STATE_NOT_OURS
+ * (out of memory), or the logged error status of hpamd_deserialize. */
+int hpamd_state_deserialize(const hpamd_model_ops *ops, uint32_t tag,
+                            const unsigned char *bytes, size_t size, void **state,
+                            const hpamd_logger *lg);
+
 /* --- numerics shared by the models ----------------------------------------- */
 #define HPAMD_MAX_DIM 16
 /* Matrix exponential of the n x n row-major `a` (n <= HPAMD_MAX_DIM) by

@@ -38,7 +38,8 @@ __all__ = [
     "design_controller",
 ]
 
-#: The paper's measured outputs: roof velocity and AMD velocity.
+#: The paper's measured outputs: roof velocity and AMD velocity (any model:
+#: :meth:`HPAMDModel.default_outputs`).
 DEFAULT_OUTPUTS = ("roof_velocity", "amd_velocity")
 from .constants import FEEDBACKS  # noqa: E402 - re-exported
 
@@ -386,7 +387,7 @@ def design_controller(
             raise ValueError("outputs applies to feedback='output' only")
         names = list(model.state_names)
     else:
-        names = list(DEFAULT_OUTPUTS if outputs is None else outputs)
+        names = list(model.default_outputs() if outputs is None else outputs)
     D = model.selection_matrix(names)
     dt = check_positive("dt", dt)
     check_count("sample_rate_hz", 1.0 / dt, "Hz sampling rate", f"dt = {dt!r} s")
@@ -397,7 +398,7 @@ def design_controller(
                          f"sampling period is far beyond the model's time scales: check dt "
                          f"and the model's masses, stiffnesses and dampings)")
     G, iterations, change = instantaneous_optimal_gain(
-        B1, model.Q, np.array([[r_si]]), D, lam=lam, tol=tol, max_iter=max_iter)
+        B1, model.Q, r_si * np.eye(model.n_amds), D, lam=lam, tol=tol, max_iter=max_iter)
     return GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,
                       dt=fohm.dt, foh=fohm, iterations=iterations,
                       last_change=change, lam=lam, tol=tol, feedback=feedback)

@@ -15,6 +15,7 @@ from .gain import GainDesign
 from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
 from .metrics import N_OUT, OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
 from .model import HPAMDModel
+from .signals import GROUND_ACCELERATION, drift_names, floor_signal
 from .validation import (
     check_choice,
     check_positive,
@@ -23,6 +24,7 @@ from .validation import (
 __all__ = ["RESPONSE_EVALUATIONS", "DEFAULT_EVALUATION", "recursion_matrices", "EVALUATIONS",
            "foh_closed_loop", "zoh_closed_loop", "continuous_closed_loop", "closed_loop_matrix",
            "closed_loop_statespace", "closed_loop_initial_state", "CLOSED_LOOP_OUTPUTS",
+           "closed_loop_output_names",
            "DelayedLoop", "delayed_loop", "LoopSystem",
            "loop_matrices", "loop_system", "stack_systems"]
 
@@ -91,10 +93,20 @@ def _feedback_closed_loop(design: GainDesign, evaluation: str = "foh") -> contro
     return control.feedback(plant, design.gain, sign=1)
 
 
-#: Outputs of :func:`closed_loop_statespace`, the FMUs' names (SI units).
+#: Outputs of :func:`closed_loop_statespace` for the paper's frame (one AMD, five
+#: floors), the FMUs' names (SI units); :func:`closed_loop_output_names` for any model.
 CLOSED_LOOP_OUTPUTS = ("roof_displacement", "roof_absolute_acceleration", "amd_stroke",
-                       "actuator_stroke", "actuator_force",
-                       *(f"drift_{i}" for i in range(1, N_STOREYS + 1)))
+                       "actuator_stroke", "actuator_force", *drift_names(N_STOREYS))
+
+
+def closed_loop_output_names(model: HPAMDModel) -> list[str]:
+    """Outputs of :func:`closed_loop_statespace` of ``model``: roof displacement and
+    absolute acceleration, each AMD's ``amd_stroke``, ``actuator_stroke`` and
+    ``actuator_force``, then the storey drifts ``drift_1`` .. ``drift_n``."""
+    return ([floor_signal("displacement", model.n_floors, model.n_floors),
+             model.roof_acceleration_name] + model.amd_names("amd_stroke")
+            + model.amd_names("actuator_stroke") + model.amd_names("actuator_force")
+            + drift_names(model.n_floors))
 
 
 def closed_loop_statespace(design: GainDesign,
@@ -103,10 +115,11 @@ def closed_loop_statespace(design: GainDesign,
 
     A discrete python-control ``StateSpace`` (``dt`` = the design's Δt) with
     input ``ground_acceleration`` (m/s²) and outputs
-    :data:`CLOSED_LOOP_OUTPUTS`: ``roof_displacement`` (m, relative to the
-    ground), ``roof_absolute_acceleration`` (m/s²), ``amd_stroke`` x_a - x_5
-    (m), ``actuator_stroke`` (x_a - x_5)/α (m), ``actuator_force`` (N) and the
-    inter-storey drifts ``drift_1`` (ground-1f) .. ``drift_5`` (4f-roof) (m).
+    :func:`closed_loop_output_names` (:data:`CLOSED_LOOP_OUTPUTS` for the
+    paper): ``roof_displacement`` (m, relative to the ground),
+    ``roof_absolute_acceleration`` (m/s²), ``amd_stroke[_j]`` x_a - x_f (m),
+    ``actuator_stroke[_j]`` (x_a - x_f)/α (m), ``actuator_force[_j]`` (N) and
+    the inter-storey drifts ``drift_1`` (ground-1f) .. ``drift_n`` (m).
     ``control.forced_response(sys, T, record, X0)`` on the record sampled at
     Δt, with ``X0 = closed_loop_initial_state(design, record[0])`` (the
     structure at rest), gives :func:`~control_design.response.simulate`'s
@@ -134,20 +147,17 @@ def closed_loop_statespace(design: GainDesign,
     model = design.model
     A, F1, F0, K = recursion_matrices(design, evaluation)
     n = A.shape[0]
-    cy, dy = model.output_matrices()
-    row = model.output_names.index("roof_abs_accel")
-    i_a, i_5 = model.state_index("x_a"), model.state_index("x_5")
-    unit = np.eye(n)
-    floors = [np.zeros(n)] + [unit[model.state_index(f"x_{i}")]
-                              for i in range(1, N_STOREYS + 1)]
-    stroke = unit[i_a] - unit[i_5]
-    Cz = np.vstack([unit[i_5], cy[row] + dy[row, 0] * K, stroke, stroke / model.alpha, K,
-                    *(floors[i] - floors[i - 1] for i in range(1, N_STOREYS + 1))])
+    K = K.reshape(model.n_amds, n)
+    c_acc, d_force, d_ground = model.roof_acceleration_terms()
+    stroke = model.stroke_matrix()
+    Cz = np.vstack([np.eye(n)[model.state_index(
+        floor_signal("displacement", model.n_floors, model.n_floors))],
+        c_acc + d_force @ K, stroke, stroke / model.alphas[:, None], K, model.drift_matrix()])
     Dw = np.zeros((Cz.shape[0], 1))
-    Dw[1, 0] = dy[row, 1]
+    Dw[1, 0] = d_ground
     F1, F0 = F1.reshape(n, 1), F0.reshape(n, 1)
     return control.ss(A, A @ F1 + F0, Cz, Cz @ F1 + Dw, design.dt,
-                      inputs=["ground_acceleration"], outputs=list(CLOSED_LOOP_OUTPUTS),
+                      inputs=[GROUND_ACCELERATION], outputs=closed_loop_output_names(model),
                       states=[f"xi_{name}" for name in model.state_names],
                       name=f"closed_loop_{evaluation}")
 
@@ -398,27 +408,24 @@ def loop_system(
         A, F1, F0, Kout = loop_matrices(design, evaluation, delay, law)
     N = A.shape[0]
     n = 2 * model.n_dof
-    cy, dy = model.output_matrices()
-    row = model.output_names.index("roof_abs_accel")
+    c_acc, d_force, d_ground = model.roof_acceleration_terms()
     C = np.zeros((N, N_OUT))
-    i_a, i_5 = model.state_index("x_a"), model.state_index("x_5")
-    v_a, v_5 = model.state_index("v_a"), model.state_index("v_5")
-    C[i_5, OUT_ROOF] = 1.0
-    C[:n, OUT_ACC] = cy[row]
-    C[:, OUT_ACC] += dy[row, 0] * Kout
-    C[i_a, OUT_STROKE], C[i_5, OUT_STROKE] = 1.0, -1.0
+    k = model.n_amds
+    roof = model.state_index(floor_signal("displacement", model.n_floors, model.n_floors))
+    stroke = model.stroke_matrix()[0]
+    C[roof, OUT_ROOF] = 1.0
+    C[:n, OUT_ACC] = c_acc
+    C[:, OUT_ACC] += d_force[0] * Kout
+    C[:n, OUT_STROKE] = stroke
     C[:, OUT_FORCE] = Kout
-    C[v_a, OUT_RELVEL], C[v_5, OUT_RELVEL] = 1.0, -1.0
-    for storey in range(1, N_STOREYS + 1):
-        C[model.state_index(f"x_{storey}"), OUT_DRIFT + storey - 1] = 1.0
-        if storey > 1:
-            C[model.state_index(f"x_{storey - 1}"), OUT_DRIFT + storey - 1] = -1.0
+    C[n // 2:n, OUT_RELVEL] = stroke[:n // 2]
+    C[:n, OUT_DRIFT:OUT_DRIFT + model.n_floors] = model.drift_matrix().T
     energy = np.zeros((N, N))
-    xs = [model.state_index(f"x_{i}") for i in range(N_STOREYS, 0, -1)]
-    vs = [model.state_index(f"v_{i}") for i in range(N_STOREYS, 0, -1)]
+    xs = np.arange(k, model.n_dof)
+    vs = xs + model.n_dof
     energy[np.ix_(xs, xs)] = 0.5 * model.Ks
     energy[np.ix_(vs, vs)] = 0.5 * model.Ms
-    return LoopSystem(A=A, F1=F1, F0=F0, outputs=C, accel_ground=float(dy[row, 1]),
+    return LoopSystem(A=A, F1=F1, F0=F0, outputs=C, accel_ground=d_ground,
                       energy=energy, alpha=float(model.alpha),
                       controlled=design is not None)
 

@@ -150,7 +150,7 @@ def _state_metrics(states, force, w, dt, models, contact_force) -> dict:
     acc_rows = []
     for m in models:
         cy, dy = m.output_matrices()
-        row = m.output_names.index("roof_abs_accel")
+        row = m.output_names.index(m.roof_acceleration_name)
         acc_rows.append((cy[row], dy[row, 0], dy[row, 1]))
     c_acc = np.stack([r[0] for r in acc_rows])
     through_pulley = force if contact_force is None else force + contact_force

@@ -1,19 +1,31 @@
-"""The five-storey frame with the HP-AMD on its roof (paper, section 4.1).
+"""A linear building with one or several active mass drivers (paper, section 4.1).
 
-The displacement vector is ``x = [x_a; x_5, x_4, x_3, x_2, x_1]`` (mass block
-first, then the floors roof first, all relative to the ground), and the state
-is ``z = [x; ẋ]``.  Everything is SI.
+The displacement vector is ``x = [x_a1 .. x_ak; x_n, x_(n-1), .., x_1]``
+(the AMDs' mass blocks first, then the floors roof first, all relative to the
+ground), and the state is ``z = [x; ẋ]``, named by
+:func:`control_design.signals.state_names`.  Everything is SI.  The default
+is the paper's five-storey frame (Table I) with one AMD on the roof.
 """
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Sequence
 from functools import cached_property
 
 import control
 import numpy as np
 import scipy.linalg
 
-from .constants import N_STOREYS, PAPER_AMD_MASS_KG, structure_matrices_si
+from .building import AMDSpec, Building
+from .constants import COUPLINGS, PAPER_AMD_MASS_KG, structure_matrices_si
+from .signals import (
+    GROUND_ACCELERATION,
+    amd_signal,
+    drift_names,
+    floor_signal,
+    state_names,
+)
 from .validation import (
     check_choice,
     check_definite,
@@ -22,131 +34,256 @@ from .validation import (
     check_square,
 )
 
-__all__ = ["HPAMDModel", "COUPLINGS", "OUTPUT_ALIASES"]
+__all__ = ["HPAMDModel", "COUPLINGS", "legacy_state_name"]
 
-#: ``"paper"``: B = [-1/α; L] as printed (the roof receives the full actuator
-#: force u, the mass u/α).  ``"momentum"``: B = [-1/α; L/α], the roof receives
-#: the reaction of the force on the mass, so the actuator is an internal force.
-from .constants import COUPLINGS  # noqa: E402 - re-exported
+# ``COUPLINGS`` (re-exported): ``"paper"``: B = [-1/α; L] as printed (the floor
+# receives the full actuator force u, the mass u/α).  ``"momentum"``:
+# B = [-1/α; L/α], the floor receives the reaction of the force on the mass.
 
-#: Friendly names for single states, used when selecting feedback outputs.
-OUTPUT_ALIASES = {
-    "roof_velocity": "v_5",
-    "amd_velocity": "v_a",
-    "roof_displacement": "x_5",
-    "amd_displacement": "x_a",
-}
+#: The single AMD's keyword arguments and the paper's values for them.
+_AMD_KEYWORDS = {"alpha": 4.0, "mass": PAPER_AMD_MASS_KG, "coupling": "paper",
+                 "amd_damping": 0.0, "amd_stiffness": 0.0, "floor": 1}
+#: AMDSpec field of each keyword.
+_SPEC_FIELD = {"alpha": "alpha", "mass": "mass", "coupling": "coupling",
+               "amd_damping": "damping", "amd_stiffness": "stiffness", "floor": "floor"}
+
+
+def legacy_state_name(name: str, n_floors: int, n_amds: int) -> str | None:
+    """The vocabulary's name for an old state name (``x_5``, ``v_a``), or None.
+
+    Old names: ``x_a``/``v_a`` (the single AMD), ``x_i``/``v_i`` (floor i,
+    1 = first floor, n = roof).
+    """
+    prefix, sep, rest = name.partition("_")
+    if not sep or prefix not in ("x", "v"):
+        return None
+    quantity = "displacement" if prefix == "x" else "velocity"
+    if rest == "a":
+        return f"amd_{quantity}" if n_amds == 1 else None
+    if rest.isdigit() and 1 <= int(rest) <= n_floors:
+        return floor_signal(quantity, int(rest), n_floors)
+    return None
+
+
+def _structure(structure, building) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if structure is not None and building is not None:
+        raise ValueError("give structure or building, not both")
+    if building is not None:
+        if not isinstance(building, Building):
+            raise ValueError("building must be a control_design.building.Building")
+        structure = building.matrices()
+    if structure is None:
+        return structure_matrices_si()
+    if len(structure) != 3:
+        raise ValueError("structure must be a tuple (M_s, C_s, K_s)")
+    ms = check_square("M_s", structure[0])
+    n = ms.shape[0]
+    cs, ks = (check_square(name, arr, n)
+              for name, arr in zip(("C_s", "K_s"), structure[1:], strict=True))
+    check_definite("M_s", ms)
+    check_definite("C_s", cs, semi=True)
+    check_definite("K_s", ks, semi=True)
+    return ms, cs, ks
+
+
+def _amd_specs(given: dict, amds, building) -> tuple[AMDSpec, ...]:
+    """The AMDs from ``amds=``, ``building=`` and the single-AMD keywords."""
+    explicit = {key: value for key, value in given.items() if value is not None}
+    for key, value in explicit.items():  # errors name the keyword, not the AMDSpec field
+        if key in ("alpha", "mass"):
+            explicit[key] = check_positive(key, value)
+        elif key in ("amd_damping", "amd_stiffness"):
+            explicit[key] = check_nonnegative(key, value)
+        elif key == "coupling":
+            check_choice(key, value, COUPLINGS)
+    if amds is not None:
+        if explicit:
+            raise ValueError(f"amds: leave {', '.join(sorted(explicit))} at their defaults "
+                             f"when the AMDs are given as a sequence of AMDSpec")
+        specs = tuple(amds)
+        if not specs:
+            raise ValueError("amds must hold at least one AMDSpec")
+        for j, spec in enumerate(specs):
+            if not isinstance(spec, AMDSpec):
+                raise ValueError(f"amds[{j}] must be an AMDSpec, got {type(spec).__name__}")
+        return specs
+    base = building.amds if building is not None else ()
+    if len(base) > 1:
+        if explicit:
+            raise ValueError(f"building has {len(base)} AMDs: {', '.join(sorted(explicit))} "
+                             f"apply to a single AMD")
+        return tuple(base)
+    values = {key: getattr(base[0], _SPEC_FIELD[key]) if base else default
+              for key, default in _AMD_KEYWORDS.items()}
+    values.update(explicit)
+    return (AMDSpec(**{_SPEC_FIELD[key]: value for key, value in values.items()}),)
 
 
 class HPAMDModel:
-    """Structure plus active mass driver, eq. (1) with section 4.1's matrices.
+    """A building plus its active mass drivers, eq. (1) with section 4.1's matrices.
 
     Parameters
     ----------
     alpha : float
         Stroke amplification of the pulley block (mass stroke / actuator
-        stroke), > 0.
+        stroke), > 0 (default 4).
     mass : float
-        Mass block m_a in kg, > 0.
+        Mass block m_a in kg, > 0 (default 400).
     coupling : {"paper", "momentum"}
-        Location of the actuator force, see :data:`COUPLINGS`.
+        Location of the actuator force, see :data:`COUPLINGS` (default "paper").
     amd_damping, amd_stiffness : float
-        C_a (N·s/m) and K_a (N/m) between the mass block and the roof; the
+        C_a (N·s/m) and K_a (N/m) between the mass block and its floor; the
         paper uses 0 for both.
     structure : tuple of arrays, optional
-        (M_s, C_s, K_s) of the frame in SI, roof first; default Table I.
+        (M_s, C_s, K_s) of any n floors in SI, roof first (square, symmetric,
+        M_s positive definite, C_s and K_s positive semidefinite); default
+        Table I.
+    floor : int, optional
+        Level of the single AMD, counted down from the roof (1 = roof, the
+        default).
+    amds : sequence of AMDSpec, optional
+        Several AMDs (in this order: ``_1`` .. ``_k`` in signal names); the
+        single-AMD keywords above must then be left out.
+    building : Building, optional
+        The structure's matrices and, when it has any, its AMDs; the
+        single-AMD keywords given override its single AMD's values.
 
     Notes
     -----
+    The single-AMD keywords default to ``None``, "not given": the building's
+    AMD's value, else the paper's (α = 4, m_a = 400 kg, "paper", 0, 0, roof).
+
     Equation (1) reads ``M ẍ + C ẋ + K x = -E w + B u`` with
     ``E = [-m_a; -M_s 1]``.  We take the input ``w`` to be the ground
     acceleration ẍ_g and apply the physical inertial load ``-M 1 ẍ_g`` (the
     printed ``-E w`` would be the load of ``w = -ẍ_g``).  Peaks are unaffected;
-    the roof absolute acceleration ``ẍ_5 + ẍ_g`` needs the physical sign.
+    the roof absolute acceleration ``ẍ_n + ẍ_g`` needs the physical sign.
     """
-
-    n_dof: int = N_STOREYS + 1
 
     def __init__(
         self,
-        alpha: float = 4.0,
-        mass: float = PAPER_AMD_MASS_KG,
-        coupling: str = "paper",
-        amd_damping: float = 0.0,
-        amd_stiffness: float = 0.0,
+        alpha: float | None = None,
+        mass: float | None = None,
+        coupling: str | None = None,
+        amd_damping: float | None = None,
+        amd_stiffness: float | None = None,
         structure: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        *,
+        floor: int | None = None,
+        amds: Sequence[AMDSpec] | None = None,
+        building: Building | None = None,
     ) -> None:
-        self.alpha = check_positive("alpha", alpha)
-        self.mass = check_positive("mass", mass)
-        self.coupling = check_choice("coupling", coupling, COUPLINGS)
-        self.amd_damping = check_nonnegative("amd_damping", amd_damping)
-        self.amd_stiffness = check_nonnegative("amd_stiffness", amd_stiffness)
-        if structure is None:
-            ms, cs, ks = structure_matrices_si()
-        else:
-            if len(structure) != 3:
-                raise ValueError("structure must be a tuple (M_s, C_s, K_s)")
-            ms, cs, ks = (
-                check_square(name, arr, N_STOREYS)
-                for name, arr in zip(("M_s", "C_s", "K_s"), structure, strict=True)
-            )
-            check_definite("M_s", ms)
-            check_definite("C_s", cs, semi=True)
-            check_definite("K_s", ks, semi=True)
-        self.Ms, self.Cs, self.Ks = ms, cs, ks
+        self.Ms, self.Cs, self.Ks = _structure(structure, building)
+        self.amds = _amd_specs({"alpha": alpha, "mass": mass, "coupling": coupling,
+                                "amd_damping": amd_damping, "amd_stiffness": amd_stiffness,
+                                "floor": floor}, amds, building)
+        self.n_floors = int(self.Ms.shape[0])
+        self.n_amds = len(self.amds)
+        self.n_dof = self.n_amds + self.n_floors
+        self.building_name = None if building is None else building.name
+        for j, spec in enumerate(self.amds):
+            if spec.floor > self.n_floors:
+                where = "floor" if amds is None else f"amds[{j}].floor"
+                raise ValueError(f"{where} must be in 1..{self.n_floors} (1 = roof) for a "
+                                 f"building of {self.n_floors} floors, got {spec.floor}")
         with np.errstate(all="ignore"):
             finite = all(np.all(np.isfinite(m)) for m in (self.Ac, self.Bc, self.Ec))
         if not finite:
-            raise ValueError(f"the model with alpha = {self.alpha:g}, mass = {self.mass:g} kg, "
-                             f"amd_stiffness = {self.amd_stiffness:g} N/m, amd_damping = "
-                             f"{self.amd_damping:g} N·s/m is not finite (a parameter beyond "
+            raise ValueError(f"the model {self!r} is not finite (a parameter beyond "
                              f"float64's range)")
+
+    # --- the AMDs ----------------------------------------------------------------
+    def _single(self, name: str):
+        if self.n_amds != 1:
+            raise ValueError(f"{name} is defined for a single AMD; this model has "
+                             f"{self.n_amds}: use model.amds[j].{_SPEC_FIELD.get(name, name)}")
+        return getattr(self.amds[0], _SPEC_FIELD.get(name, name))
+
+    @property
+    def alpha(self) -> float:
+        """α of the single AMD (ValueError for several: see :attr:`alphas`)."""
+        return self._single("alpha")
+
+    @property
+    def mass(self) -> float:
+        """m_a of the single AMD (kg)."""
+        return self._single("mass")
+
+    @property
+    def coupling(self) -> str:
+        """Coupling of the single AMD."""
+        return self._single("coupling")
+
+    @property
+    def amd_damping(self) -> float:
+        """C_a of the single AMD (N·s/m)."""
+        return self._single("amd_damping")
+
+    @property
+    def amd_stiffness(self) -> float:
+        """K_a of the single AMD (N/m)."""
+        return self._single("amd_stiffness")
+
+    @cached_property
+    def alphas(self) -> np.ndarray:
+        """α of every AMD, shape (k,)."""
+        return np.array([spec.alpha for spec in self.amds])
+
+    def amd_floor_index(self, j: int) -> int:
+        """Row of AMD ``j``'s floor (0-based) among the floors, roof first."""
+        return self.amds[j].floor - 1
+
+    def amd_floor_number(self, j: int) -> int:
+        """Paper number of AMD ``j``'s floor (1 = first floor, n = roof)."""
+        return self.n_floors - self.amds[j].floor + 1
 
     # --- second-order matrices -------------------------------------------------
     @cached_property
     def L(self) -> np.ndarray:
-        """Location of the AMD on the floors (roof), shape (5, 1)."""
-        loc = np.zeros((N_STOREYS, 1))
-        loc[0, 0] = 1.0
+        """Location of the AMDs on the floors, shape (n, k): ``L[f, j] = 1``."""
+        loc = np.zeros((self.n_floors, self.n_amds))
+        for j in range(self.n_amds):
+            loc[self.amd_floor_index(j), j] = 1.0
         return loc
 
-    def _couple(self, structural: np.ndarray, device: float) -> np.ndarray:
-        # The block form of section 4.1 shared by C and K.
+    def _couple(self, structural: np.ndarray, device: np.ndarray) -> np.ndarray:
+        # The block form of section 4.1 shared by C and K, one device per AMD.
         L = self.L
-        top = np.hstack([[[device]], -device * L.T])
-        bottom = np.hstack([-device * L, structural + device * (L @ L.T)])
+        top = np.hstack([np.diag(device), (-device)[:, None] * L.T])
+        bottom = np.hstack([(-device)[None, :] * L, structural + L @ np.diag(device) @ L.T])
         return np.vstack([top, bottom])
 
     @cached_property
     def M(self) -> np.ndarray:
-        """6x6 mass matrix diag(m_a, M_s) (kg)."""
-        return scipy.linalg.block_diag([[self.mass]], self.Ms)
+        """Mass matrix diag(m_a1 .. m_ak, M_s) (kg)."""
+        return scipy.linalg.block_diag(np.diag([spec.mass for spec in self.amds]), self.Ms)
 
     @cached_property
     def C(self) -> np.ndarray:
-        """6x6 damping matrix with C_a (N·s/m)."""
-        return self._couple(self.Cs, self.amd_damping)
+        """Damping matrix with the AMDs' C_a (N·s/m)."""
+        return self._couple(self.Cs, np.array([spec.damping for spec in self.amds]))
 
     @cached_property
     def K(self) -> np.ndarray:
-        """6x6 stiffness matrix with K_a (N/m)."""
-        return self._couple(self.Ks, self.amd_stiffness)
+        """Stiffness matrix with the AMDs' K_a (N/m)."""
+        return self._couple(self.Ks, np.array([spec.stiffness for spec in self.amds]))
 
     @cached_property
     def E(self) -> np.ndarray:
-        """Earthquake location matrix [-m_a; -M_s 1] as printed, shape (6, 1)."""
+        """Earthquake location matrix [-m_a; -M_s 1] as printed, shape (n_dof, 1)."""
         return -self.M @ np.ones((self.n_dof, 1))
 
     @cached_property
     def B(self) -> np.ndarray:
-        """Control force location matrix, shape (6, 1), see :data:`COUPLINGS`."""
-        roof = 1.0 if self.coupling == "paper" else 1.0 / self.alpha
-        return np.vstack([[[-1.0 / self.alpha]], roof * self.L])
+        """Control force location matrix, shape (n_dof, k), see :data:`COUPLINGS`."""
+        floor = np.array([1.0 if spec.coupling == "paper" else 1.0 / spec.alpha
+                          for spec in self.amds])
+        return np.vstack([np.diag(-1.0 / self.alphas), floor[None, :] * self.L])
 
     # --- first-order form, eq. (2) -------------------------------------------
     @cached_property
     def Ac(self) -> np.ndarray:
-        """12x12 continuous system matrix."""
+        """Continuous system matrix (2 n_dof x 2 n_dof)."""
         n = self.n_dof
         minv_k = np.linalg.solve(self.M, self.K)
         minv_c = np.linalg.solve(self.M, self.C)
@@ -154,12 +291,12 @@ class HPAMDModel:
 
     @cached_property
     def Bc(self) -> np.ndarray:
-        """12x1 continuous control input matrix (input: actuator force, N)."""
-        return np.vstack([np.zeros((self.n_dof, 1)), np.linalg.solve(self.M, self.B)])
+        """Continuous control input matrix (2 n_dof x k; inputs: actuator forces, N)."""
+        return np.vstack([np.zeros((self.n_dof, self.n_amds)), np.linalg.solve(self.M, self.B)])
 
     @cached_property
     def Ec(self) -> np.ndarray:
-        """12x1 continuous ground input matrix (input: ẍ_g, m/s²)."""
+        """Continuous ground input matrix (2 n_dof x 1; input: ẍ_g, m/s²)."""
         return np.vstack([np.zeros((self.n_dof, 1)), np.linalg.solve(self.M, self.E)])
 
     @cached_property
@@ -170,21 +307,36 @@ class HPAMDModel:
     # --- names and outputs ---------------------------------------------------
     @cached_property
     def state_names(self) -> list[str]:
-        """``x_a, x_5 ... x_1, v_a, v_5 ... v_1``."""
-        dofs = ["a"] + [str(i) for i in range(N_STOREYS, 0, -1)]
-        return [f"x_{d}" for d in dofs] + [f"v_{d}" for d in dofs]
+        """:func:`control_design.signals.state_names` of this model."""
+        return state_names(self.n_floors, self.n_amds)
+
+    @cached_property
+    def input_names(self) -> list[str]:
+        """``actuator_force[_j]`` of each AMD, then ``ground_acceleration``."""
+        return self.amd_names("actuator_force") + [GROUND_ACCELERATION]
+
+    def amd_names(self, quantity: str) -> list[str]:
+        """``quantity`` of each AMD: ``["amd_stroke"]`` or ``["amd_stroke_1", ...]``."""
+        return [amd_signal(quantity, j, self.n_amds) for j in range(1, self.n_amds + 1)]
+
+    def floor_name(self, quantity: str, j: int) -> str:
+        """``quantity`` of AMD ``j``'s floor (0-based ``j``): ``"roof_velocity"``."""
+        return floor_signal(quantity, self.amd_floor_number(j), self.n_floors)
 
     def state_index(self, name: str) -> int:
-        """Index of a state by name or alias (e.g. ``"roof_velocity"``)."""
-        key = OUTPUT_ALIASES.get(name, name)
-        try:
-            return self.state_names.index(key)
-        except ValueError:
-            known = ", ".join(list(OUTPUT_ALIASES) + self.state_names)
-            raise ValueError(f"outputs: unknown state {name!r}; known: {known}") from None
+        """Index of a state by name (old names ``x_5``, ``v_a`` warn and still work)."""
+        names = self.state_names
+        if name in names:
+            return names.index(name)
+        new = legacy_state_name(str(name), self.n_floors, self.n_amds)
+        if new is not None:
+            warnings.warn(f"state name {name!r} is deprecated; use {new!r}",
+                          DeprecationWarning, stacklevel=2)
+            return names.index(new)
+        raise ValueError(f"outputs: unknown state {name!r}; known: {', '.join(names)}")
 
     def selection_matrix(self, names) -> np.ndarray:
-        """Matrix D (r x 12) with ``y = D z`` picking the named states."""
+        """Matrix D (r x 2 n_dof) with ``y = D z`` picking the named states."""
         names = list(names)
         if not names:
             raise ValueError("outputs must name at least one state")
@@ -195,41 +347,82 @@ class HPAMDModel:
             raise ValueError(f"outputs must not repeat a state: {names}")
         return D
 
+    def default_outputs(self) -> list[str]:
+        """For each AMD its floor's velocity and its own: the paper's roof and AMD velocity."""
+        out: list[str] = []
+        amd_v = self.amd_names("amd_velocity")
+        for j in range(self.n_amds):
+            for name in (self.floor_name("velocity", j), amd_v[j]):
+                if name not in out:
+                    out.append(name)
+        return out
+
+    @cached_property
+    def roof_acceleration_name(self) -> str:
+        """``roof_absolute_acceleration``."""
+        return floor_signal("absolute_acceleration", self.n_floors, self.n_floors)
+
     @cached_property
     def output_names(self) -> list[str]:
-        """Outputs of :meth:`plant`: the states, then derived quantities."""
-        return self.state_names + ["roof_abs_accel", "amd_stroke", "actuator_stroke"]
+        """Outputs of :meth:`plant`: the states, the roof absolute acceleration, each
+        AMD's ``amd_stroke`` and ``actuator_stroke``, the storey drifts."""
+        return (self.state_names + [self.roof_acceleration_name]
+                + self.amd_names("amd_stroke") + self.amd_names("actuator_stroke")
+                + drift_names(self.n_floors))
+
+    def stroke_matrix(self) -> np.ndarray:
+        """Rows ``x_aj - x_f(j)`` on the state (k x 2 n_dof): each AMD's stroke."""
+        S = np.zeros((self.n_amds, 2 * self.n_dof))
+        for j in range(self.n_amds):
+            S[j, j] = 1.0
+            S[j, self.n_amds + self.amd_floor_index(j)] = -1.0
+        return S
+
+    def drift_matrix(self) -> np.ndarray:
+        """Rows ``x_i - x_(i-1)`` on the state (n x 2 n_dof), storey 1 first."""
+        Dr = np.zeros((self.n_floors, 2 * self.n_dof))
+        k, n = self.n_amds, self.n_floors
+        for storey in range(1, n + 1):
+            Dr[storey - 1, k + n - storey] = 1.0
+            if storey > 1:
+                Dr[storey - 1, k + n - storey + 1] = -1.0
+        return Dr
 
     def output_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(C_y, D_y) with outputs ``C_y z + D_y [u; ẍ_g]`` of :meth:`plant`."""
-        n2 = 2 * self.n_dof
-        roof = self.n_dof + 1  # row of ẍ_5 in ż
-        i_a, i_5 = self.state_index("x_a"), self.state_index("x_5")
-        stroke = np.zeros((1, n2))
-        stroke[0, i_a], stroke[0, i_5] = 1.0, -1.0
-        cy = np.vstack([np.eye(n2), self.Ac[[roof]], stroke, stroke / self.alpha])
-        dy = np.zeros((n2 + 3, 2))
-        dy[n2, 0] = self.Bc[roof, 0]
-        dy[n2, 1] = self.Ec[roof, 0] + 1.0  # absolute = relative + ground
+        n2, k = 2 * self.n_dof, self.n_amds
+        roof = self.n_dof + k  # row of ẍ_n in ż
+        stroke = self.stroke_matrix()
+        cy = np.vstack([np.eye(n2), self.Ac[[roof]], stroke, stroke / self.alphas[:, None],
+                        self.drift_matrix()])
+        dy = np.zeros((cy.shape[0], k + 1))
+        dy[n2, :k] = self.Bc[roof, :]
+        dy[n2, k] = self.Ec[roof, 0] + 1.0  # absolute = relative + ground
         return cy, dy
 
+    def roof_acceleration_terms(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(c, d_u, d_w)`` with ``ẍ_n + ẍ_g = c z + d_u u + d_w ẍ_g``."""
+        cy, dy = self.output_matrices()
+        row = self.output_names.index(self.roof_acceleration_name)
+        return cy[row], dy[row, :self.n_amds], float(dy[row, self.n_amds])
+
     def plant(self) -> control.StateSpace:
-        """Continuous plant with inputs ``u`` (N) and ``ground_accel`` (m/s²)."""
+        """Continuous plant with inputs ``actuator_force[_j]`` (N), ``ground_acceleration``."""
         cy, dy = self.output_matrices()
         return control.ss(
             self.Ac,
             np.hstack([self.Bc, self.Ec]),
             cy,
             dy,
-            inputs=["u", "ground_accel"],
+            inputs=self.input_names,
             outputs=self.output_names,
             states=self.state_names,
-            name=f"hpamd_alpha{self.alpha:g}_m{self.mass:g}_{self.coupling}",
+            name=self._label(),
         )
 
     def uncontrolled_structure(self) -> control.StateSpace:
-        """The bare frame (no AMD), input ẍ_g, outputs its states."""
-        n = N_STOREYS
+        """The bare structure (no AMD), input ẍ_g, outputs its states."""
+        n = self.n_floors
         a = np.block(
             [[np.zeros((n, n)), np.eye(n)],
              [-np.linalg.solve(self.Ms, self.Ks), -np.linalg.solve(self.Ms, self.Cs)]]
@@ -237,7 +430,21 @@ class HPAMDModel:
         b = np.vstack([np.zeros((n, 1)), -np.ones((n, 1))])
         return control.ss(a, b, np.eye(2 * n), 0, name="frame")
 
+    def _label(self) -> str:
+        if self.n_amds == 1:
+            return f"hpamd_alpha{self.alpha:g}_m{self.mass:g}_{self.coupling}"
+        return f"hpamd_{self.n_floors}floors_{self.n_amds}amds"
+
     def __repr__(self) -> str:
-        return (f"HPAMDModel(alpha={self.alpha:g}, mass={self.mass:g}, "
-                f"coupling={self.coupling!r}, amd_damping={self.amd_damping:g}, "
-                f"amd_stiffness={self.amd_stiffness:g})")
+        if self.n_amds == 1:
+            spec = self.amds[0]
+            text = (f"HPAMDModel(alpha={spec.alpha:g}, mass={spec.mass:g}, "
+                    f"coupling={spec.coupling!r}, amd_damping={spec.damping:g}, "
+                    f"amd_stiffness={spec.stiffness:g}")
+            if spec.floor != 1:
+                text += f", floor={spec.floor}"
+        else:
+            text = f"HPAMDModel(amds={list(self.amds)!r}"
+        if self.n_floors != 5 or self.building_name is not None:
+            text += f", n_floors={self.n_floors}"
+        return text + ")"

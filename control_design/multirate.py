@@ -416,8 +416,8 @@ def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
     """
     model = design.model
     z = response.states
-    i_a, i_5 = model.state_index("x_a"), model.state_index("x_5")
-    v_a, v_5 = model.state_index("v_a"), model.state_index("v_5")
+    i_a, i_5 = model.state_index("amd_displacement"), model.state_index("roof_displacement")
+    v_a, v_5 = model.state_index("amd_velocity"), model.state_index("roof_velocity")
     acc = np.zeros(z.shape[0])
     through_pulley = response.force[:-1]
     if response.stop_force is not None:

@@ -138,7 +138,7 @@ class Response:
         is included.
         """
         cy, dy = self.model.output_matrices()
-        row = self.model.output_names.index("roof_abs_accel")
+        row = self.model.output_names.index(self.model.roof_acceleration_name)
         force = self.force + self.extra.get("contact_force_n", 0.0)
         return self.states @ cy[row] + dy[row, 0] * force + dy[row, 1] * self.ground_accel
 

@@ -35,6 +35,7 @@ from ..metrics import METRIC_KEYS, peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, resample, scale_to_pga
 from ..response import Response, batch_metrics, prepare_record, simulate, simulate_batch
+from ..signals import GROUND_ACCELERATION
 
 __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "best_reduction",
     "Configuration",
@@ -240,20 +241,21 @@ def closed_loop_frequency_system(
     """Discrete closed loop from ẍ_g to the roof absolute acceleration and x_5.
 
     The recursion ``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]`` in causal form
-    (``ξ = z - F1 w``), with outputs ``roof_abs_accel`` (m/s² per m/s²) and
-    ``roof_disp`` (m per m/s²); ``design=None`` is the bare frame of
+    (``ξ = z - F1 w``), with outputs ``roof_absolute_acceleration`` (m/s² per
+    m/s²) and ``roof_displacement`` (m per m/s²); ``design=None`` is the bare frame of
     ``model`` under the same first-order hold.
     """
     model = design.model if design is not None else model
     A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=dt)
     step = design.dt if design is not None else dt
     cy, dy = model.output_matrices()
-    row = model.output_names.index("roof_abs_accel")
+    row = model.output_names.index(model.roof_acceleration_name)
     c_acc = cy[row] + dy[row, 0] * K  # u = K z
-    C = np.vstack([c_acc, np.eye(A.shape[0])[model.state_index("x_5")]])
+    C = np.vstack([c_acc, np.eye(A.shape[0])[model.state_index("roof_displacement")]])
     Dw = np.array([[dy[row, 1]], [0.0]])
     return control.ss(A, (A @ F1 + F0)[:, None], C, C @ F1[:, None] + Dw, step,
-                      inputs=["ground_accel"], outputs=["roof_abs_accel", "roof_disp"])
+                      inputs=[GROUND_ACCELERATION],
+                      outputs=[model.roof_acceleration_name, "roof_displacement"])
 
 
 def transfer_functions(

@@ -144,7 +144,7 @@ def intersample_roof_accel(resp: Response, substeps: int = FINE_SUBSTEPS) -> np.
     """
     fine = intersample_history(resp, substeps)
     cy, dy = resp.model.output_matrices()
-    row = resp.model.output_names.index("roof_abs_accel")
+    row = resp.model.output_names.index(resp.model.roof_acceleration_name)
     return fine.states @ cy[row] + dy[row, 0] * fine.force + dy[row, 1] * fine.ground
 
 

@@ -40,7 +40,7 @@ def test_drift_speed_matches_closed_form(paper_designs):
         v_closed = -alpha * d.model.mass * a0 / g_a
         assert _late_slope(resp.time, resp.amd_stroke) == pytest.approx(v_closed, rel=1e-6)
         # ...while the frame is at rest (its velocities decay).
-        assert abs(resp.state("v_5")[-1]) < 1e-6 * abs(v_closed)
+        assert abs(resp.state("roof_velocity")[-1]) < 1e-6 * abs(v_closed)
 
 
 def test_stroke_grows_with_offset_and_is_bounded_with_centring(elcentro):

@@ -49,7 +49,7 @@ def test_series_with_few_terms_is_a_truncation():
 
 def _plant(alpha=4):
     m = HPAMDModel(alpha=alpha)
-    cy = m.selection_matrix(["roof_velocity", "amd_velocity", "x_5"])
+    cy = m.selection_matrix(["roof_velocity", "amd_velocity", "roof_displacement"])
     return m, cy
 
 

@@ -71,7 +71,7 @@ def test_output_and_state_feedback_same_case():
                                atol=1e-9 * np.max(np.abs(state.gain)))
     # The velocity-output gain is not the state gain restricted to velocities.
     out = design_controller(m, r_paper=6e-7)
-    restricted = state.gain[0, [m.state_index("v_5"), m.state_index("v_a")]]
+    restricted = state.gain[0, [m.state_index("roof_velocity"), m.state_index("amd_velocity")]]
     assert np.max(np.abs(out.gain[0] - restricted)) > 1e-3 * np.max(np.abs(restricted))
 
 
@@ -79,7 +79,8 @@ def test_fast_updates_equal_literal_eq18():
     m = HPAMDModel(alpha=2)
     d = design_controller(m, r_paper=1e-6)
     rng = np.random.default_rng(1)
-    for D in (d.D, m.selection_matrix(["x_5", "v_5", "v_a", "v_3"])):
+    for D in (d.D, m.selection_matrix(["roof_displacement", "roof_velocity",
+                                             "amd_velocity", "floor_3_velocity"])):
         G = rng.normal(scale=1e4, size=(1, D.shape[0]))
         R = np.array([[d.r]])
         lit = eq18_update(G, d.B1, m.Q, R, D)

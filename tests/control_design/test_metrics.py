@@ -73,8 +73,8 @@ def test_peaks_and_units_by_hand(design):
     m = peak_metrics(resp)
     assert set(m) == set(PEAK_KEYS)
     idx = design.model.state_index
-    stroke = resp.states[:, idx("x_a")] - resp.states[:, idx("x_5")]
-    rel_v = resp.states[:, idx("v_a")] - resp.states[:, idx("v_5")]
+    stroke = resp.states[:, idx("amd_displacement")] - resp.states[:, idx("roof_displacement")]
+    rel_v = resp.states[:, idx("amd_velocity")] - resp.states[:, idx("roof_velocity")]
     u = resp.states @ design.state_gain[0]
     assert m["amd_stroke_peak_m"] == pytest.approx(np.max(np.abs(stroke)), rel=1e-12)
     assert m["actuator_stroke_peak_m"] == pytest.approx(np.max(np.abs(stroke)) / 4, rel=1e-12)
@@ -92,7 +92,7 @@ def test_mass_block_momentum_balance(design):
     z0[1:6] = 0.01
     states = lifted_recursion(A, F1, F0, np.zeros(3000), z0=z0)
     u = states @ design.state_gain[0]
-    va = states[:, design.model.state_index("v_a")]
+    va = states[:, design.model.state_index("amd_velocity")]
     # zoh: u[k] is held over [k, k+1); the block's velocity change over a
     # sample is exactly -u[k]/(α m_a) Δt (no other force on it).
     dv = -u[:-1] / (4 * design.model.mass) * design.dt

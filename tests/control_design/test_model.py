@@ -92,8 +92,9 @@ def test_plant_outputs_and_names():
     m = HPAMDModel(alpha=4)
     plant = m.plant()
     assert isinstance(plant, control.StateSpace)
-    assert plant.input_labels == ["u", "ground_accel"]
-    for name in ["x_5", "v_5", "x_a", "v_a", "roof_abs_accel", "amd_stroke", "actuator_stroke"]:
+    assert plant.input_labels == ["actuator_force", "ground_acceleration"]
+    for name in ["roof_displacement", "roof_velocity", "amd_displacement", "amd_velocity",
+                 "roof_absolute_acceleration", "amd_stroke", "actuator_stroke"]:
         assert name in plant.output_labels
     # Roof absolute acceleration = d(v_5)/dt + ẍ_g, against a numerical
     # derivative of the simulated roof velocity (2nd-order differences).
@@ -101,11 +102,12 @@ def test_plant_outputs_and_names():
     inputs = np.vstack([200 * np.sin(9 * t), 0.5 * np.sin(13 * t)])
     resp = control.forced_response(plant, t, inputs)
     out = dict(zip(plant.output_labels, resp.outputs, strict=True))
-    acc = np.gradient(out["v_5"], t) + inputs[1]
+    acc = np.gradient(out["roof_velocity"], t) + inputs[1]
     inner = slice(10, -10)
-    err = np.max(np.abs(acc[inner] - out["roof_abs_accel"][inner]))
+    err = np.max(np.abs(acc[inner] - out["roof_absolute_acceleration"][inner]))
     assert err <= 1e-4 * np.max(np.abs(acc))
-    np.testing.assert_allclose(out["amd_stroke"], out["x_a"] - out["x_5"], atol=1e-15)
+    np.testing.assert_allclose(out["amd_stroke"],
+                               out["amd_displacement"] - out["roof_displacement"], atol=1e-15)
     np.testing.assert_allclose(out["actuator_stroke"], out["amd_stroke"] / 4, atol=1e-15)
 
 

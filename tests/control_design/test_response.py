@@ -181,9 +181,9 @@ def test_uncontrolled_outputs_match_python_control(elcentro):
     plant = control.sample_system(model.plant(), 0.01, method="foh")
     out = control.forced_response(plant, T=rec.time, U=np.vstack([0 * accel, accel]))
     names = model.output_names
-    acc = out.outputs[names.index("roof_abs_accel")]
+    acc = out.outputs[names.index("roof_absolute_acceleration")]
     assert rel_err(resp.roof_abs_accel, acc) < 1e-9
-    assert rel_err(resp.roof_displacement, out.outputs[names.index("x_5")]) < 1e-9
+    assert rel_err(resp.roof_displacement, out.outputs[names.index("roof_displacement")]) < 1e-9
 
 
 def test_zoh_and_foh_coincide_without_control(elcentro):

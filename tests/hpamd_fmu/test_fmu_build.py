@@ -122,10 +122,9 @@ def test_structure_fmu_plant_is_the_analysis_model(alpha, mass, coupling):
     Cy, Dy = structure_template.output_matrices(Ac, Bc, Ec)
     cy, dy = model.output_matrices()
     names = model.output_names
-    for ours, theirs in [("roof_displacement", "x_5"), ("roof_velocity", "v_5"),
-                         ("amd_velocity", "v_a"), ("amd_stroke", "amd_stroke"),
-                         ("roof_absolute_acceleration", "roof_abs_accel")]:
-        i, k = structure_template.OUTPUTS.index(ours), names.index(theirs)
+    for name in ["roof_displacement", "roof_velocity", "amd_velocity", "amd_stroke",
+                 "roof_absolute_acceleration"]:
+        i, k = structure_template.OUTPUTS.index(name), names.index(name)
         np.testing.assert_allclose(Cy[i], cy[k], rtol=0, atol=1e-12 * abs(cy[k]).max())
         np.testing.assert_allclose(Dy[i], dy[k], rtol=0, atol=1e-12 * max(abs(dy[k]).max(), 1))
 

@@ -64,7 +64,7 @@ def test_c_host_runs_the_structure_fmu_with_libpython_preloaded(host, tmp_path_f
     for j in range(300):
         z = A @ z + B[:, 0] * 1000.0
         if (j + 1) % 100 == 0:
-            want.append(z[model.state_index("x_5")])
+            want.append(z[model.state_index("roof_displacement")])
     np.testing.assert_allclose(got[:, 1], want, rtol=1e-10)
 
 

@@ -50,7 +50,7 @@ def reference(steps, model=None):
     model = model or design().model
     z = np.zeros(12)
     out = []
-    v5 = model.state_index("v_5")
+    v5 = model.state_index("roof_velocity")
     for j, h in enumerate(steps):
         u, w = forcing(j)
         A, B = zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), h)

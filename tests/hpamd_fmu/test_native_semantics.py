@@ -261,7 +261,7 @@ def test_other_alpha_mass_and_coupling_are_assembled_in_c(pairs):
             s.fmu.doStep(j * H, H)
             z = A @ z + B @ [u, w]
         got = s.get("roof_displacement", "amd_displacement")
-        want = z[[model.state_index("x_5"), model.state_index("x_a")]]
+        want = z[[model.state_index("roof_displacement"), model.state_index("amd_displacement")]]
         np.testing.assert_allclose(got, want, rtol=1e-11)
     finally:
         s.close()
@@ -286,7 +286,7 @@ def test_varying_structure_steps_are_exact_and_memory_is_bounded(pairs, kind):
                 A, B = cd.zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), float(h))
                 z = A @ z + B @ [500.0, 0.1]
                 assert s.get("roof_displacement")[0] == pytest.approx(
-                    z[model.state_index("x_5")], rel=1e-11)
+                    z[model.state_index("roof_displacement")], rel=1e-11)
             if j == 500:
                 rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         growth_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0

@@ -54,7 +54,7 @@ def test_intersample_acceleration_matches_an_ode_solver(alpha4):
     resp, m = alpha4, alpha4.model
     fine = intersample_roof_accel(resp, 10)
     cy, dy = m.output_matrices()
-    row = m.output_names.index("roof_abs_accel")
+    row = m.output_names.index(m.roof_acceleration_name)
     z = np.zeros(m.Ac.shape[0])
     worst = 0.0
     for k in range(50):

@@ -77,7 +77,7 @@ def _step_loop_metrics(design, accel, delay_steps):
         c[k] = K @ z[k]
         u[k] = c[k - delay_steps] if k >= delay_steps else 0.0
     cy, dy = model.output_matrices()
-    row = model.output_names.index("roof_abs_accel")
+    row = model.output_names.index(model.roof_acceleration_name)
     acc = z @ cy[row] + dy[row, 0] * u + dy[row, 1] * accel
     xs, vs = z[:, 1:6], z[:, 7:12]
     energy = 0.5 * (np.einsum("ti,ij,tj->t", xs, model.Ks, xs)
@@ -276,7 +276,7 @@ def test_fractional_delay_and_delay_aware_law_equal_the_core_loop(tmp_path, dela
     loop = delayed_loop(design.model, 0.005, make(design, delay))
     model = design.model
     cy, dy = model.output_matrices()
-    row_acc = model.output_names.index("roof_abs_accel")
+    row_acc = model.output_names.index(model.roof_acceleration_name)
     for row, rec in zip(_rows(res.table), study.load_records(), strict=True):
         assert row["stable"]
         w = rec.motion.accel

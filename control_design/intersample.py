@@ -80,13 +80,13 @@ def intersample_history(resp: Response, substeps: int) -> IntersampleHistory:
     Ad, Bd = zoh_matrices(m.Ac, m.Bc, h)
     f = foh_matrices(m.Ac, h)
     F1, F0 = (f.Phi @ m.Ec)[:, 0], ((f.P1 - f.Phi) @ m.Ec)[:, 0]
-    T = resp.states.shape[0]
+    T = resp.state_history.shape[0]
     fine_t = h * np.arange((T - 1) * n + 1)
     w = np.interp(fine_t, resp.time, resp.ground_accel)
     u = np.append(np.repeat(resp.force[:-1], n), resp.force[-1])
     states = np.empty((fine_t.size, Ad.shape[0]))
-    states[::n] = resp.states
-    z = resp.states[:-1]
+    states[::n] = resp.state_history
+    z = resp.state_history[:-1]
     for j in range(1, n):  # all intervals at once, one substep at a time
         z = (z @ Ad.T + np.outer(resp.force[:-1], Bd[:, 0])
              + np.outer(w[j::n][:T - 1], F1) + np.outer(w[j - 1::n][:T - 1], F0))

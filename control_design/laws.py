@@ -54,15 +54,15 @@ def delay_split(delay: float, dt: float) -> tuple[int, float, int]:
 
 @dataclass(frozen=True)
 class DelayedLaw:
-    """``u_k = K_y y_k + Σ_{j=1}^{L} K_j u_{k-j}``.
+    """``u_k = K_y y_k + Σ_{j=1}^{L} K_j u_{k-j}``, ``u`` the k actuator forces.
 
     Attributes
     ----------
-    output_gain : ndarray, shape (1, r)
+    output_gain : ndarray, shape (k, r)
         ``K_y`` on the measured outputs (N per output unit).
-    command_gains : ndarray, shape (L,)
+    command_gains : ndarray, shape (L,) for one actuator, (L, k, k) for several
         ``K_j`` on the commands still in flight (dimensionless).
-    D : ndarray, shape (r, 12)
+    D : ndarray, shape (r, 2 n_dof)
         Output selection.
     delay : float
         The delay ``τ`` the law was made for (s).
@@ -73,20 +73,31 @@ class DelayedLaw:
     D: np.ndarray
     delay: float
 
+    @property
+    def n_inputs(self) -> int:
+        """Number of actuators k."""
+        return int(np.shape(self.output_gain)[0])
+
+    def command_gain_blocks(self) -> np.ndarray:
+        """``K_j`` as (L, k, k) blocks, whatever the stored shape."""
+        k = self.n_inputs
+        return np.asarray(self.command_gains, float).reshape(-1, k, k)
+
     def scaled(self, kappa: float) -> DelayedLaw:
         return dataclasses.replace(self, output_gain=kappa * self.output_gain,
                                    command_gains=kappa * self.command_gains)
 
 
-def hold_matrices(model: HPAMDModel, h: float) -> tuple[np.ndarray, np.ndarray]:
-    if h <= 0:
+def hold_matrices(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order hold of the plant over ``step`` (s): ``(e^{A_c step}, Γ)``; identity at 0."""
+    if step <= 0:
         n = model.Ac.shape[0]
-        return np.eye(n), np.zeros((n, 1))
-    return zoh_matrices(model.Ac, model.Bc, h)
+        return np.eye(n), np.zeros((n, model.Bc.shape[1]))
+    return zoh_matrices(model.Ac, model.Bc, step)
 
 
 def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndarray]:
-    """``Λ_j`` (12x1): effect of ``u_{k-j}`` on ``z(t_k + τ)``, ``j = 1..L``.
+    """``Λ_j`` (2 n_dof x k): effect of ``u_{k-j}`` on ``z(t_k + τ)``, ``j = 1..L``.
 
     ``u_{k-j}`` acts on ``[t_k + τ - jΔt, t_k + τ - (j-1)Δt)``; the part of that
     interval inside ``[t_k, t_k + τ]``, ``[a, b]``, contributes
@@ -102,18 +113,28 @@ def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndar
     return out
 
 
+def _command_gains(blocks: list[np.ndarray], k: int) -> np.ndarray:
+    # One actuator: the historical (L,) vector of floats; several: (L, k, k).
+    if k == 1:
+        return np.array([float(b[0, 0]) for b in blocks])
+    return np.array(blocks).reshape(len(blocks), k, k)
+
+
 def paper_law(design: GainDesign, delay: float) -> DelayedLaw:
     """The eq. (18) gain applied as designed, ignoring the delay."""
     _, _, L = delay_split(delay, design.dt)
-    return DelayedLaw(output_gain=design.gain.copy(), command_gains=np.zeros(L),
+    k = design.gain.shape[0]
+    return DelayedLaw(output_gain=design.gain.copy(),
+                      command_gains=_command_gains([np.zeros((k, k))] * L, k),
                       D=design.D, delay=float(delay))
 
 
 def delay_aware_law(design: GainDesign, delay: float) -> DelayedLaw:
     """``u_k = G (y_k + Σ_j D Λ_j u_{k-j})``: the in-flight commands' effect added."""
     lam = in_flight_effect(design.model, design.dt, delay)
-    cg = np.array([float((design.gain @ design.D @ lj)[0, 0]) for lj in lam])
-    return DelayedLaw(output_gain=design.gain.copy(), command_gains=cg, D=design.D,
+    blocks = [design.gain @ design.D @ lj for lj in lam]
+    return DelayedLaw(output_gain=design.gain.copy(),
+                      command_gains=_command_gains(blocks, design.gain.shape[0]), D=design.D,
                       delay=float(delay))
 
 

@@ -13,8 +13,9 @@ from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
 from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
-from .metrics import N_OUT, OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
+from .metrics import OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
 from .model import HPAMDModel
+from .response_data import response_output_names
 from .signals import GROUND_ACCELERATION, drift_names, floor_signal
 from .validation import (
     check_choice,
@@ -102,11 +103,9 @@ CLOSED_LOOP_OUTPUTS = ("roof_displacement", "roof_absolute_acceleration", "amd_s
 def closed_loop_output_names(model: HPAMDModel) -> list[str]:
     """Outputs of :func:`closed_loop_statespace` of ``model``: roof displacement and
     absolute acceleration, each AMD's ``amd_stroke``, ``actuator_stroke`` and
-    ``actuator_force``, then the storey drifts ``drift_1`` .. ``drift_n``."""
-    return ([floor_signal("displacement", model.n_floors, model.n_floors),
-             model.roof_acceleration_name] + model.amd_names("amd_stroke")
-            + model.amd_names("actuator_stroke") + model.amd_names("actuator_force")
-            + drift_names(model.n_floors))
+    ``actuator_force``, then the storey drifts ``drift_1`` .. ``drift_n``; the
+    outputs of a :class:`~control_design.response.Response` too."""
+    return response_output_names(model)
 
 
 def closed_loop_statespace(design: GainDesign,
@@ -186,12 +185,13 @@ def closed_loop_initial_state(design: GainDesign, ground_acceleration_0: float,
 class DelayedLoop:
     """Closed loop ``ξ_k = A ξ_{k-1} + F_1 w_k + F_0 w_{k-1}``, ``u_k = K ξ_k``.
 
-    ``ξ = [z; u_{k-1}; ...; u_{k-L}]``; the first 12 states are the plant's.
-    ``A = Phi + Gamma K``: ``Phi`` and ``Gamma`` are the open loop
-    ``ξ_k = Phi ξ_{k-1} + Gamma u_{k-1} + ...`` (the saturating engine of
-    :mod:`control_design.saturation` clips ``u`` between the two).
-    ``end_slot`` is the index in ``ξ_{k-1}`` of the command acting at the end
-    of the step (None: the new command ``u_{k-1}`` itself).
+    ``ξ = [z; u_{k-1}; ...; u_{k-L}]`` (each ``u`` the p actuator forces); the
+    first 2 n_dof states are the plant's.  ``A = Phi + Gamma K``: ``Phi`` and
+    ``Gamma`` are the open loop ``ξ_k = Phi ξ_{k-1} + Gamma u_{k-1} + ...``
+    (the saturating engine of :mod:`control_design.saturation` clips ``u``
+    between the two).  ``end_slot`` is the index in ``ξ_{k-1}`` of the first
+    of the p commands acting at the end of the step (None: the new command
+    ``u_{k-1}`` itself).
     """
 
     A: np.ndarray
@@ -204,6 +204,29 @@ class DelayedLoop:
     Phi: np.ndarray | None = None
     Gamma: np.ndarray | None = None
     end_slot: int | None = None
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of actuators p."""
+        return int(self.K.shape[0])
+
+    @property
+    def first_slot(self) -> int | None:
+        """Index of the first of the commands acting as a sample starts (None: the new one)."""
+        if not self.n_in_flight:
+            return None
+        return self.A.shape[0] - self.n_inputs
+
+
+def ground_hold(model: HPAMDModel, dt: float,
+                foh: FOHMatrices | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(F1, F0)``, shape (2 n_dof, 1): the exact first-order hold of a linear record.
+
+    ``foh`` (default ``foh_matrices(A_c, Δt)``) gives the hold's matrices,
+    e.g. a design's own.
+    """
+    f = foh_matrices(model.Ac, dt) if foh is None else foh
+    return f.Phi @ model.Ec, (f.P1 - f.Phi) @ model.Ec
 
 
 def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
@@ -218,7 +241,8 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     """
     m, frac, L = delay_split(law.delay, dt)
     n = model.Ac.shape[0]
-    N = n + L
+    p = model.Bc.shape[1]
+    N = n + L * p
     Ad, Ga = hold_matrices(model, dt - frac)
     if frac > 0:
         Ef, Gf = hold_matrices(model, frac)
@@ -226,43 +250,39 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     else:
         Ad = zoh_matrices(model.Ac, model.Bc, dt)[0]
         Gb = None
-    K = np.zeros((1, N))
-    K[0, :n] = (np.asarray(law.output_gain) @ law.D)[0]
-    cg = np.asarray(law.command_gains, float).ravel()
-    if cg.size != L:
+    K = np.zeros((p, N))
+    K[:, :n] = np.asarray(law.output_gain) @ law.D
+    cg = law.command_gain_blocks()
+    if cg.shape[0] != L:
         raise ValueError(f"command_gains must have {L} entries for delay {law.delay:g} s "
-                         f"at dt {dt:g} s, got {cg.size}")
-    K[0, n:] = cg
+                         f"at dt {dt:g} s, got {cg.shape[0]}")
+    for j in range(L):
+        K[:, n + j * p:n + (j + 1) * p] = cg[j]
     Phi = np.zeros((N, N))
-    Gam = np.zeros((N, 1))
+    Gam = np.zeros((N, p))
     Phi[:n, :n] = Ad
 
-    def slot(j: int) -> int:  # index of u_{k-j} in ξ_k
-        return n + j - 1
+    def slot(j: int) -> slice:  # u_{k-j} in ξ_k
+        return slice(n + (j - 1) * p, n + j * p)
 
     if m == 0:
         Gam[:n] += Ga
     else:
-        Phi[:n, [slot(m)]] += Ga
+        Phi[:n, slot(m)] += Ga
     if Gb is not None:
-        Phi[:n, [slot(m + 1)]] += Gb
+        Phi[:n, slot(m + 1)] += Gb
     if L:
-        Gam[n, 0] = 1.0
+        Gam[slot(1)] = np.eye(p)
         for j in range(2, L + 1):
-            Phi[slot(j), slot(j - 1)] = 1.0
+            Phi[slot(j), slot(j - 1)] = np.eye(p)
     # Ground: exact FOH of a piecewise-linear record, same matrices as zoh.
-    f = foh_matrices(model.Ac, dt) if foh is None else foh
     F1 = np.zeros((N, 1))
     F0 = np.zeros((N, 1))
-    F1[:n] = f.Phi @ model.Ec
-    F0[:n] = (f.P1 - f.Phi) @ model.Ec
+    F1[:n], F0[:n] = ground_hold(model, dt, foh)
     # u_k = K ξ_k, hence ξ_{k+1} = (Φ + Γ K) ξ_k + ground terms.
     return DelayedLoop(A=Phi + Gam @ K, F1=F1, F0=F0, K=K, dt=dt, delay=law.delay,
                        n_in_flight=L, Phi=Phi, Gamma=Gam,
-                       end_slot=None if m == 0 else slot(m))
-
-
-
+                       end_slot=None if m == 0 else slot(m).start)
 
 
 #: Evaluations with a time-domain recursion (``"continuous"`` has none).
@@ -289,9 +309,9 @@ def recursion_matrices(
 
     Returns
     -------
-    A : ndarray, shape (12, 12)
-    F1, F0 : ndarray, shape (12,)
-    K : ndarray, shape (12,)
+    A : ndarray, shape (2 n_dof, 2 n_dof)
+    F1, F0 : ndarray, shape (2 n_dof,)
+    K : ndarray, shape (2 n_dof,) for one actuator, (p, 2 n_dof) for p
         ``G D`` (zero without control).
     """
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
@@ -304,15 +324,15 @@ def recursion_matrices(
         A = fohm.A
         F1 = (fohm.P1 + fohm.P2) @ model.Ec
         F0 = -fohm.P2 @ model.Ec
-        K = np.zeros(A.shape[0])
+        p = model.n_amds
+        K = np.zeros(A.shape[0]) if p == 1 else np.zeros((p, A.shape[0]))
     else:
         if not isinstance(design, GainDesign):
             raise ValueError("design must be a GainDesign or None")
-        if design.gain.shape[0] != 1:
-            raise ValueError("responses support one actuator (p = 1)")
         loop = foh_closed_loop if evaluation == "foh" else zoh_closed_loop
         A, F1, F0 = loop(design)
-        K = design.state_gain[0]
+        K = design.state_gain
+        K = K[0] if K.shape[0] == 1 else K
     return A, F1[:, 0], F0[:, 0], np.array(K, dtype=float)
 
 
@@ -348,9 +368,10 @@ def loop_matrices(
         raise ValueError("a loop delay needs the sampled-data evaluation 'zoh' (eq. 20, "
                          "'foh', is an instantaneous law)")
     loop = delayed_loop(design.model, design.dt, law_for(design, delay, law))
-    K_act = np.zeros(loop.A.shape[0])
-    K_act[-1] = 1.0  # u_{k-L}
-    return loop.A, loop.F1[:, 0], loop.F0[:, 0], K_act
+    p = loop.n_inputs
+    K_act = np.zeros((p, loop.A.shape[0]))
+    K_act[:, loop.first_slot:] = np.eye(p)  # u_{k-L}
+    return loop.A, loop.F1[:, 0], loop.F0[:, 0], K_act[0] if p == 1 else K_act
 
 
 @dataclass(frozen=True)
@@ -361,7 +382,7 @@ class LoopSystem:
     ----------
     A : ndarray, shape (N, N)
     F1, F0 : ndarray, shape (N,)
-    outputs : ndarray, shape (N, 10)
+    outputs : ndarray, shape (N, 5 + n_floors)
         Columns: roof displacement, roof absolute acceleration (without the
         ground term), AMD stroke, force, AMD relative velocity, drifts 1-5.
     accel_ground : float
@@ -406,10 +427,12 @@ def loop_system(
     else:
         model = design.model
         A, F1, F0, Kout = loop_matrices(design, evaluation, delay, law)
+    if model.n_amds != 1:
+        raise ValueError(f"a study's loop system has one AMD; the model has {model.n_amds}")
     N = A.shape[0]
     n = 2 * model.n_dof
     c_acc, d_force, d_ground = model.roof_acceleration_terms()
-    C = np.zeros((N, N_OUT))
+    C = np.zeros((N, OUT_DRIFT + model.n_floors))
     k = model.n_amds
     roof = model.state_index(floor_signal("displacement", model.n_floors, model.n_floors))
     stroke = model.stroke_matrix()[0]

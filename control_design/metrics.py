@@ -43,6 +43,7 @@ __all__ = ["METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS", "GRID_METRIC_KE
            "STRUCTURE_KEYS", "COSIM_METRIC_KEYS", "peak", "sri_of_energy",
            "structural_response_index", "metric_set", "history_peaks", "energy_history",
            "peak_metrics", "peak_metrics_of_batch", "peak_metrics_on_grid", "reductions",
+           "amd_metric_key", "metric_keys",
            "saturation_episodes", "saturation_metrics"]
 
 
@@ -90,20 +91,24 @@ def sri_of_energy(energy: np.ndarray, dt: float) -> np.ndarray:
     return scipy.integrate.trapezoid(energy, dx=dt, axis=-1)
 
 
-def metric_set(*, roof_abs_accel, roof_displacement, amd_stroke=None, force=None,
+def metric_set(*, roof_abs_accel=None, roof_displacement=None, amd_stroke=None, force=None,
                relative_velocity=None, alpha=None, energy=None, dt=None,
                drifts=None) -> dict:
     """The metrics of time histories, samples on the last axis (drifts: ``(..., T, 5)``).
 
     Every history has the same leading shape (one entry per response); each
     metric is an array of that shape.  Only the metrics whose histories are
-    given are returned: the AMD's with ``amd_stroke`` and ``force``, the
+    given are returned: the roof's with its histories, the AMD's with
+    ``amd_stroke`` and ``force``, the
     actuator stroke and power with ``alpha`` (and ``relative_velocity``
     ``ẋ_a - ẋ_5``), the SRI with ``energy`` and ``dt``, the drift peaks with
     ``drifts``.  Definitions: the module docstring.
     """
-    out = {"roof_abs_accel_peak_m_s2": peak(roof_abs_accel),
-           "roof_disp_peak_m": peak(roof_displacement)}
+    out = {}
+    if roof_abs_accel is not None:
+        out["roof_abs_accel_peak_m_s2"] = peak(roof_abs_accel)
+    if roof_displacement is not None:
+        out["roof_disp_peak_m"] = peak(roof_displacement)
     if energy is not None:
         out["sri"] = sri_of_energy(energy, dt)
     if amd_stroke is not None:
@@ -140,69 +145,95 @@ def structural_response_index(resp) -> float:
     return float(sri_of_energy(energy_history(resp), resp.dt))
 
 
+def amd_metric_key(key: str, j: int, n_amds: int) -> str:
+    """The key ``key`` of AMD ``j`` (1-based): unchanged for one AMD, else the suffix
+    before ``_peak`` (``amd_stroke_peak_m`` -> ``amd_stroke_2_peak_m``)."""
+    if n_amds == 1:
+        return key
+    head, sep, tail = key.partition("_peak")
+    return f"{head}_{j}{sep}{tail}"
+
+
+def metric_keys(n_amds: int = 1) -> tuple[str, ...]:
+    """:data:`METRIC_KEYS` of a model with ``n_amds`` AMDs (each AMD's keys in turn)."""
+    structure = tuple(k for k in METRIC_KEYS if k not in AMD_KEYS)
+    return structure + tuple(amd_metric_key(key, j, n_amds)
+                             for j in range(1, n_amds + 1) for key in AMD_KEYS)
+
+
 def _state_metrics(states, force, w, dt, models, contact_force) -> dict:
-    """:func:`metric_set` of state histories ``(K, T, 12)`` of ``models``."""
-    n = models[0].n_dof
-    x_s, v_s = states[:, :, 1:1 + N_STOREYS], states[:, :, n + 1:n + 1 + N_STOREYS]
+    """:func:`metric_set` of state histories ``(K, T, 2 n_dof)`` of ``models`` (one size).
+
+    ``force`` is ``(K, T)`` for one AMD, ``(K, T, k)`` for k; each AMD's keys
+    carry its suffix (:func:`amd_metric_key`).
+    """
+    m0 = models[0]
+    n_dof, k, n = m0.n_dof, m0.n_amds, m0.n_floors
+    x_s, v_s = states[:, :, k:k + n], states[:, :, n_dof + k:n_dof + k + n]
     ks = np.stack([m.Ks for m in models])
     ms = np.stack([m.Ms for m in models])
-    alpha = np.array([m.alpha for m in models])
-    acc_rows = []
-    for m in models:
-        cy, dy = m.output_matrices()
-        row = m.output_names.index(m.roof_acceleration_name)
-        acc_rows.append((cy[row], dy[row, 0], dy[row, 1]))
+    acc_rows = [m.roof_acceleration_terms() for m in models]
     c_acc = np.stack([r[0] for r in acc_rows])
+    d_u = np.stack([r[1] for r in acc_rows])
+    d_w = np.array([r[2] for r in acc_rows])
     through_pulley = force if contact_force is None else force + contact_force
-    roof_acc = ((states @ c_acc[:, :, None])[:, :, 0]
-                + np.array([r[1] for r in acc_rows])[:, None] * through_pulley
-                + np.array([r[2] for r in acc_rows])[:, None] * w[None, :])
+    if k == 1:
+        roof_acc = ((states @ c_acc[:, :, None])[:, :, 0] + d_u[:, 0][:, None] * through_pulley
+                    + d_w[:, None] * w[None, :])
+    else:
+        roof_acc = ((states @ c_acc[:, :, None])[:, :, 0]
+                    + np.einsum("ntp,np->nt", through_pulley, d_u) + d_w[:, None] * w[None, :])
     # Quadratic forms through matmul (BLAS), several times faster than einsum.
     energy = 0.5 * (np.sum((x_s @ ks) * x_s, axis=2) + np.sum((v_s @ ms) * v_s, axis=2))
-    return metric_set(roof_abs_accel=roof_acc, roof_displacement=x_s[:, :, 0],
-                      amd_stroke=states[:, :, 0] - states[:, :, 1], force=force,
-                      relative_velocity=states[:, :, n] - states[:, :, n + 1], alpha=alpha,
-                      energy=energy, dt=dt,
-                      drifts=np.diff(x_s[:, :, ::-1], axis=2, prepend=0.0))
+    out = metric_set(roof_abs_accel=roof_acc, roof_displacement=x_s[:, :, 0], energy=energy,
+                     dt=dt, drifts=np.diff(x_s[:, :, ::-1], axis=2, prepend=0.0))
+    for j in range(k):
+        f = k + m0.amd_floor_index(j)
+        amd = metric_set(amd_stroke=states[:, :, j] - states[:, :, f],
+                         force=force if k == 1 else force[:, :, j],
+                         relative_velocity=states[:, :, n_dof + j] - states[:, :, n_dof + f],
+                         alpha=np.array([m.amds[j].alpha for m in models]))
+        out.update({amd_metric_key(key, j + 1, k): amd[key] for key in AMD_KEYS})
+    return out
+
+
+def _rows(peaks: dict, i: int, n_amds: int, controlled: bool) -> dict:
+    row = {key: float(np.atleast_1d(peaks[key])[i]) for key in metric_keys(n_amds)}
+    if not controlled:
+        row.update(dict.fromkeys(amd_metric_key(key, j, n_amds)
+                                 for j in range(1, n_amds + 1) for key in AMD_KEYS))
+    row["drift_peaks_m"] = peaks["drift_peaks_m"][i].tolist()
+    return row
 
 
 def peak_metrics_of_batch(batch) -> list[dict]:
     """:func:`peak_metrics` of every member of a ``BatchResponse``, vectorised over it."""
     peaks = _state_metrics(batch.states, batch.force, batch.record.accel, batch.record.dt,
                            batch.models, batch.contact_force)
+    k = batch.models[0].n_amds
     out = []
     for i, design in enumerate(batch.designs):
-        row = {key: float(np.atleast_1d(peaks[key])[i]) for key in METRIC_KEYS}
-        if design is None:
-            row.update(dict.fromkeys(AMD_KEYS))
-        row["drift_peaks_m"] = peaks["drift_peaks_m"][i].tolist()
+        row = _rows(peaks, i, k, design is not None)
         row["stable"] = bool(batch.stable[i])
         out.append(row)
     return out
 
 
 def peak_metrics(resp) -> dict:
-    """The metrics of one ``Response``, keys :data:`PEAK_KEYS` (see module docs)."""
+    """The metrics of one ``Response``: keys :data:`PEAK_KEYS` (one AMD; module docs)
+    or :func:`metric_keys` and ``drift_peaks_m`` (several)."""
     contact = resp.extra.get("contact_force_n")
-    peaks = _state_metrics(resp.states[None], resp.force[None], resp.record.accel,
+    peaks = _state_metrics(resp.state_history[None], resp.force[None], resp.record.accel,
                            resp.record.dt, [resp.model],
                            None if contact is None else np.asarray(contact)[None])
-    row = {key: float(peaks[key][0]) for key in METRIC_KEYS}
-    if resp.design is None:
-        row.update(dict.fromkeys(AMD_KEYS))
-    row["drift_peaks_m"] = peaks["drift_peaks_m"][0].tolist()
-    return row
+    return _rows(peaks, 0, resp.model.n_amds, resp.design is not None)
 
 
 def peak_metrics_on_grid(states, force, ground, dt: float, model, controlled: bool) -> dict:
-    """:func:`peak_metrics` of histories on a uniform grid ``dt``: ``(T, 12)``, ``(T,)``."""
+    """:func:`peak_metrics` of histories on a uniform grid ``dt``: ``(T, 2 n_dof)``, ``(T,)``."""
     peaks = _state_metrics(np.asarray(states)[None], np.asarray(force)[None],
                            np.asarray(ground), dt, [model], None)
-    row = {key: float(peaks[key][0]) for key in METRIC_KEYS}
-    if not controlled:
-        row.update(dict.fromkeys(AMD_KEYS))
-    row["drift_peaks_m"] = peaks["drift_peaks_m"][0].tolist()
-    return row
+    return _rows(peaks, 0, model.n_amds, controlled)
 
 
 def reductions(controlled: dict, uncontrolled: dict) -> dict:

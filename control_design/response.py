@@ -26,18 +26,17 @@ iterations of a 12 x 12 product.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 
-from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS, r_si_to_paper
+from .constants import DEFAULT_SAMPLING_PERIOD
 from .gain import GainDesign
 from .lifted import UNSTABLE_RADIUS, lifted_recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
 from .metrics import peak_metrics, peak_metrics_of_batch, reductions
 from .model import HPAMDModel
 from .records import GroundMotion, resample, scale_time
+from .response_data import BatchResponse, Response
 from .validation import (
     check_choice,
     check_positive,
@@ -62,191 +61,6 @@ def prepare_record(record: GroundMotion, dt: float, time_scale: float = 1.0) -> 
     if abs(record.dt - dt) <= 1e-9 * dt:
         return record
     return resample(record, dt)
-
-
-@dataclass
-class Response:
-    """One earthquake time history.
-
-    Attributes
-    ----------
-    model : HPAMDModel
-    design : GainDesign or None
-        None for the uncontrolled structure.
-    evaluation : str
-        ``"foh"`` or ``"zoh"``.
-    record : GroundMotion
-        The ground motion at the sampling period used.
-    states : ndarray, shape (T, 12)
-        ``z = [x_a, x_5..x_1, v_a, v_5..v_1]`` (m, m/s; relative to the ground).
-    force : ndarray, shape (T,)
-        Actuator force ``u[k] = G D z[k]`` (N); held over the sample for zoh.
-    """
-
-    model: HPAMDModel
-    design: GainDesign | None
-    evaluation: str
-    record: GroundMotion
-    states: np.ndarray
-    force: np.ndarray
-    extra: dict = field(default_factory=dict)
-
-    @property
-    def controlled(self) -> bool:
-        return self.design is not None
-
-    @property
-    def dt(self) -> float:
-        return self.record.dt
-
-    @property
-    def time(self) -> np.ndarray:
-        """Sample times (s)."""
-        return self.record.time
-
-    @property
-    def ground_accel(self) -> np.ndarray:
-        """ẍ_g (m/s²)."""
-        return self.record.accel
-
-    def state(self, name: str) -> np.ndarray:
-        """One state by name (``"x_5"``) or alias (``"roof_velocity"``)."""
-        return self.states[:, self.model.state_index(name)]
-
-    @property
-    def structure_displacements(self) -> np.ndarray:
-        """x_5 .. x_1 (m), shape (T, 5)."""
-        return self.states[:, 1:1 + N_STOREYS]
-
-    @property
-    def structure_velocities(self) -> np.ndarray:
-        """ẋ_5 .. ẋ_1 (m/s), shape (T, 5)."""
-        n = self.model.n_dof
-        return self.states[:, n + 1:n + 1 + N_STOREYS]
-
-    @property
-    def roof_displacement(self) -> np.ndarray:
-        """x_5 relative to the ground (m)."""
-        return self.states[:, 1]
-
-    @cached_property
-    def roof_abs_accel(self) -> np.ndarray:
-        """ẍ_5 + ẍ_g (m/s²) from eq. (2) at the samples.
-
-        A force acting through the pulley besides the actuator's (the end
-        stops of :mod:`control_design.saturation`, ``extra["contact_force_n"]``)
-        is included.
-        """
-        cy, dy = self.model.output_matrices()
-        row = self.model.output_names.index(self.model.roof_acceleration_name)
-        force = self.force + self.extra.get("contact_force_n", 0.0)
-        return self.states @ cy[row] + dy[row, 0] * force + dy[row, 1] * self.ground_accel
-
-    @property
-    def amd_stroke(self) -> np.ndarray:
-        """Mass-block stroke x_a - x_5 (m)."""
-        return self.states[:, 0] - self.states[:, 1]
-
-    @property
-    def actuator_stroke(self) -> np.ndarray:
-        """Actuator stroke (x_a - x_5)/α (m)."""
-        return self.amd_stroke / self.model.alpha
-
-    @property
-    def amd_relative_velocity(self) -> np.ndarray:
-        """ẋ_a - ẋ_5 (m/s)."""
-        n = self.model.n_dof
-        return self.states[:, n] - self.states[:, n + 1]
-
-    @property
-    def power(self) -> np.ndarray:
-        """Hydraulic power u (ẋ_a - ẋ_5)/α (W), the paper's section 4.3."""
-        return self.force * self.amd_relative_velocity / self.model.alpha
-
-    @property
-    def drifts(self) -> np.ndarray:
-        """Inter-storey drifts (m), shape (T, 5), storey 1 (ground-1f) to 5 (4f-roof)."""
-        x = self.structure_displacements[:, ::-1]  # x_1 .. x_5
-        return np.diff(x, axis=1, prepend=0.0)
-
-    def to_time_response(self):
-        """The response as a ``control.TimeResponseData``, python-control's layout.
-
-        Input ``ground_acceleration`` (m/s²); outputs named as the FMUs' and
-        :func:`~control_design.loops.closed_loop_statespace`'s
-        (``roof_displacement``, ``roof_absolute_acceleration``, ``amd_stroke``,
-        ``actuator_stroke``, ``actuator_force``, ``drift_1`` .. ``drift_5``;
-        SI), shape (outputs, T); states (12, T) named as the model's.  Its
-        ``to_pandas()`` needs pandas (the toolbox's ``pandas`` extra).
-        """
-        import control  # deferred: responses do not otherwise need python-control
-
-        signals = {"roof_displacement": self.roof_displacement,
-                   "roof_absolute_acceleration": self.roof_abs_accel,
-                   "amd_stroke": self.amd_stroke, "actuator_stroke": self.actuator_stroke,
-                   "actuator_force": self.force}
-        signals.update({f"drift_{i + 1}": self.drifts[:, i] for i in range(N_STOREYS)})
-        return control.TimeResponseData(
-            self.time, np.vstack(list(signals.values())), states=self.states.T,
-            inputs=self.ground_accel[None], output_labels=list(signals),
-            state_labels=self.model.state_names, input_labels=["ground_acceleration"],
-            title=f"{self.label()} under {self.record.name}", sysname="hpamd")
-
-    def to_pandas(self):
-        """``self.to_time_response().to_pandas()``: a DataFrame, one column per signal."""
-        return self.to_time_response().to_pandas()
-
-    def label(self) -> str:
-        """A legend label: the design's parameters, or "uncontrolled"."""
-        if self.design is None:
-            return "uncontrolled"
-        return (f"α = {self.model.alpha:g}, m_a = {self.model.mass:g} kg, "
-                f"R = {r_si_to_paper(self.design.r):.3g}, {self.design.feedback} feedback, "
-                f"{self.evaluation}")
-
-
-@dataclass
-class BatchResponse:
-    """Time histories of many designs under one ground motion.
-
-    Attributes
-    ----------
-    designs : list of GainDesign or None
-    evaluation : str
-    record : GroundMotion
-    states : ndarray, shape (N, T, 12)
-        NaN for an unstable closed loop.
-    force : ndarray, shape (N, T)
-    models : list of HPAMDModel
-    stable : ndarray of bool, shape (N,)
-        Spectral radius of the recursion at most :data:`UNSTABLE_RADIUS`.
-    spectral_radius : ndarray, shape (N,)
-    """
-
-    designs: list
-    models: list
-    evaluation: str
-    record: GroundMotion
-    states: np.ndarray
-    force: np.ndarray
-    stable: np.ndarray
-    spectral_radius: np.ndarray
-    #: (N, T) forces through the pulley besides the actuator's (end stops),
-    #: in the roof acceleration only; None for none.
-    contact_force: np.ndarray | None = None
-
-    def __len__(self) -> int:
-        return len(self.designs)
-
-    def __getitem__(self, i: int) -> Response:
-        return Response(model=self.models[i], design=self.designs[i],
-                        evaluation=self.evaluation, record=self.record,
-                        states=self.states[i], force=self.force[i],
-                        extra={"stable": bool(self.stable[i]),
-                               "spectral_radius": float(self.spectral_radius[i])})
-
-    def __iter__(self):
-        return (self[i] for i in range(len(self)))
 
 
 def simulate(
@@ -340,7 +154,8 @@ def simulate_batch(
     with np.errstate(over="ignore", invalid="ignore"):  # unstable loops blow up
         states = lifted_recursion(A, F1, F0, rec.accel)
         states[~stable] = np.nan
-        force = np.einsum("ntj,nj->nt", states, K)
+        force = (np.einsum("ntj,nj->nt", states, K) if K.ndim == 2
+                 else np.einsum("ntj,npj->ntp", states, K))
     models = [d.model if d is not None else model for d in designs]
     return BatchResponse(designs=designs, models=models, evaluation=evaluation,
                          record=rec, states=states, force=force, stable=stable,

@@ -81,7 +81,12 @@ def _open_loop(design: GainDesign, law: DelayedLaw | None, cache: dict) -> _Loop
                  noise_gain=np.asarray(law.output_gain, float)[0])
 
 
-@dataclass
+#: The arrays of a :class:`LimitedResponse` beyond a :class:`Response`'s.
+_LIMITED_FIELDS = ("limits", "law", "engine", "xi", "command", "controller_force",
+                   "flow_correction", "end_stop_force", "force_saturated", "velocity_limited",
+                   "at_end_stop", "velocity_unheld")
+
+
 class LimitedResponse(Response):
     """A :class:`~control_design.response.Response` of the saturating engine.
 
@@ -98,7 +103,7 @@ class LimitedResponse(Response):
     law : DelayedLaw
     engine : str
         ``"linear"`` (no limit bound) or ``"step"``.
-    xi : ndarray, shape (T, 12 + L)
+    xi : ndarray, shape (T, 2 n_dof + L)
         The loop state, plant states then the L commands in flight.
     command : ndarray, shape (T,)
         The controller's command before saturation, ``K ξ_k`` (+ ``G n_k``).
@@ -115,18 +120,12 @@ class LimitedResponse(Response):
         exceeds V at the end of the sample).
     """
 
-    limits: ActuatorLimits | None = None
-    law: DelayedLaw | None = None
-    engine: str = "linear"
-    xi: np.ndarray | None = None
-    command: np.ndarray | None = None
-    controller_force: np.ndarray | None = None
-    flow_correction: np.ndarray | None = None
-    end_stop_force: np.ndarray | None = None
-    force_saturated: np.ndarray | None = None
-    velocity_limited: np.ndarray | None = None
-    at_end_stop: np.ndarray | None = None
-    velocity_unheld: np.ndarray | None = None
+    def __init__(self, *, limits: ActuatorLimits | None = None,
+                 law: DelayedLaw | None = None, engine: str = "linear", **arrays) -> None:
+        self.limits, self.law, self.engine = limits, law, engine
+        for name in _LIMITED_FIELDS[3:]:
+            setattr(self, name, arrays.pop(name, None))
+        super().__init__(**arrays)
 
     @property
     def actuator_velocity(self) -> np.ndarray:

@@ -67,7 +67,7 @@ def main(argv=None) -> dict:
     resp = simulate(design, record, "zoh")
     metrics = response_metrics(resp)
     c, r = metrics["controlled"], metrics["reduction"]
-    print(f"\nEl Centro 1940 N-S ({resp.states.shape[0]} steps at {resp.dt:g} s):")
+    print(f"\nEl Centro 1940 N-S ({resp.state_history.shape[0]} steps at {resp.dt:g} s):")
     print(f"  roof acceleration {c['roof_abs_accel_peak_m_s2']:.2f} m/s² "
           f"(−{100 * r['roof_abs_accel_peak_m_s2']:.0f} %), roof displacement "
           f"{100 * c['roof_disp_peak_m']:.2f} cm (−{100 * r['roof_disp_peak_m']:.0f} %), "

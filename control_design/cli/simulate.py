@@ -84,7 +84,7 @@ def history_csv(resp, uncontrolled) -> str:
         "uncontrolled_roof_disp_m": uncontrolled.roof_displacement,
     }
     for i, name in enumerate(resp.model.state_names):
-        cols[name] = resp.states[:, i]
+        cols[name] = resp.state_history[:, i]
     data = np.column_stack(list(cols.values()))
     lines = [",".join(cols)] + [",".join(f"{v:.10g}" for v in row) for row in data]
     return "\n".join(lines) + "\n"
@@ -175,7 +175,7 @@ def _simulate(args: argparse.Namespace) -> int:
         "saturation": saturation,
         "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
                    "pga_g": record.pga / STANDARD_GRAVITY, "time_scale": record.time_scale,
-                   "steps": resp.states.shape[0]},
+                   "steps": resp.state_history.shape[0]},
         # Peaks at the controller's samples, or every --peak-step (``hpamd cosim``: every h).
         "peak_time_grid_s": peak_grid,
         **metrics,
@@ -186,7 +186,7 @@ def _simulate(args: argparse.Namespace) -> int:
     print(f"{design.model!r}, R = {doc['r_paper']:.4g} (paper) = {design.r:.4g} (SI), "
           f"Δt = {design.dt:g} s, {design.feedback} feedback, evaluation {args.evaluation}")
     print(f"record: {record.name}, PGA {doc['record']['pga_g']:.4f} g, time scale "
-          f"{record.time_scale:g}, {resp.states.shape[0]} steps")
+          f"{record.time_scale:g}, {resp.state_history.shape[0]} steps")
     print(applied_text(setup, record.time_scale, args.noise))
     if args.peak_step is None:
         print(f"peaks taken at the controller's samples, every Δt = {design.dt:g} s")

@@ -109,7 +109,7 @@ def _variant_values(resp: Response) -> dict[str, float]:
     kinetic = 0.5 * np.einsum("ti,ij,tj->t", v, m.Ms, v)
     va = v + ground_v[:, None]
     kinetic_abs = 0.5 * np.einsum("ti,ij,tj->t", va, m.Ms, va)
-    amd_abs = (0.5 * m.mass * (resp.states[:, m.state_index("amd_velocity")] + ground_v) ** 2
+    amd_abs = (0.5 * m.mass * (resp.state_history[:, m.state_index("amd_velocity")] + ground_v) ** 2
                if resp.controlled else np.zeros_like(strain))
     # Energy the ground puts into the frame: ∫ -ẍ_g 1ᵀ M_s ẋ dt.
     ground_input = scipy.integrate.trapezoid(-resp.ground_accel * (v @ np.diag(m.Ms)),

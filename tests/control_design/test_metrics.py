@@ -73,9 +73,10 @@ def test_peaks_and_units_by_hand(design):
     m = peak_metrics(resp)
     assert set(m) == set(PEAK_KEYS)
     idx = design.model.state_index
-    stroke = resp.states[:, idx("amd_displacement")] - resp.states[:, idx("roof_displacement")]
-    rel_v = resp.states[:, idx("amd_velocity")] - resp.states[:, idx("roof_velocity")]
-    u = resp.states @ design.state_gain[0]
+    z = resp.state_history
+    stroke = z[:, idx("amd_displacement")] - z[:, idx("roof_displacement")]
+    rel_v = z[:, idx("amd_velocity")] - z[:, idx("roof_velocity")]
+    u = z @ design.state_gain[0]
     assert m["amd_stroke_peak_m"] == pytest.approx(np.max(np.abs(stroke)), rel=1e-12)
     assert m["actuator_stroke_peak_m"] == pytest.approx(np.max(np.abs(stroke)) / 4, rel=1e-12)
     assert m["force_peak_n"] == pytest.approx(np.max(np.abs(u)), rel=1e-12)

@@ -76,7 +76,8 @@ def test_zero_perturbation_is_nominal(paper_designs, elcentro):
     e = evaluate_on(d, explicit)
     ref = cd.simulate(d, elcentro)
     got = cd.simulate(e, elcentro)
-    assert np.abs(got.states - ref.states).max() <= 1e-9 * np.abs(ref.states).max()
+    scale = np.abs(ref.state_history).max()
+    assert np.abs(got.state_history - ref.state_history).max() <= 1e-9 * scale
 
 
 def test_robustness_study_nominal_equals_the_plain_engine(paper_designs, elcentro):
@@ -124,7 +125,8 @@ def test_sensor_noise_superposition_equals_step_loop(paper_designs, elcentro):
     lin = simulate_limited(d, elcentro, None, noise=noise)
     huge = ActuatorLimits(force_n=1e12, stroke_m=1e6, velocity_m_s=1e6)
     step = simulate_limited(d, elcentro, huge, noise=noise, engine="step")
-    assert np.abs(lin.states - step.states).max() <= 1e-9 * np.abs(step.states).max()
+    scale = np.abs(step.state_history).max()
+    assert np.abs(lin.state_history - step.state_history).max() <= 1e-9 * scale
     assert np.abs(lin.force - step.force).max() <= 1e-9 * np.abs(step.force).max()
     # Noise-free, the command is K z; with noise it adds G n.
     np.testing.assert_allclose(lin.command, lin.xi @ d.state_gain[0] + noise @ d.gain[0],

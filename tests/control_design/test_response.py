@@ -56,8 +56,8 @@ def test_engine_equals_step_loop_on_elcentro(designs, elcentro, key, evaluation)
     A, F1, F0, K = recursion_matrices(design, evaluation)
     reference = step_loop(A, F1, F0, elcentro.accel)
     resp = simulate(design, elcentro, evaluation)
-    assert resp.states.shape == (3119, 12)
-    assert rel_err(resp.states, reference) < ENGINE_RTOL
+    assert resp.state_history.shape == (3119, 12)
+    assert rel_err(resp.state_history, reference) < ENGINE_RTOL
     assert rel_err(resp.force, reference @ design.state_gain[0]) < ENGINE_RTOL
 
 
@@ -70,7 +70,7 @@ def test_engine_equals_step_loop_uncontrolled(elcentro):
     assert np.sum(np.abs(eig - 1) < 1e-8) == 2
     reference = step_loop(A, F1, F0, elcentro.accel)
     resp = simulate(None, elcentro, model=model)
-    assert rel_err(resp.states, reference) < ENGINE_RTOL
+    assert rel_err(resp.state_history, reference) < ENGINE_RTOL
     assert np.all(resp.force == 0)
 
 
@@ -190,7 +190,7 @@ def test_zoh_and_foh_coincide_without_control(elcentro):
     model = cd.HPAMDModel()
     a = simulate(None, elcentro, "foh", model=model)
     b = simulate(None, elcentro, "zoh", model=model)
-    assert rel_err(a.states, b.states) < 1e-12
+    assert rel_err(a.state_history, b.state_history) < 1e-12
 
 
 def test_batch_equals_single(designs, elcentro):
@@ -199,14 +199,14 @@ def test_batch_equals_single(designs, elcentro):
     assert len(batch) == 4
     for d, resp in zip(ds, batch, strict=True):
         single = simulate(d, elcentro, model=cd.HPAMDModel(alpha=4))
-        assert rel_err(resp.states, single.states) < 1e-12
+        assert rel_err(resp.state_history, single.state_history) < 1e-12
 
 
 def test_record_is_resampled_to_the_design_period(designs):
     raw = load_record()  # 0.02 s
     resp = simulate(designs[4, "output"], raw)
     assert resp.dt == pytest.approx(0.01)
-    assert resp.states.shape[0] == 3119
+    assert resp.state_history.shape[0] == 3119
 
 
 def test_bad_arguments(designs, elcentro):
@@ -237,4 +237,4 @@ def test_unstable_loop_is_an_error_alone_and_nan_in_a_batch(designs, elcentro):
     assert batch.stable.tolist() == [True, False]
     assert np.all(np.isnan(batch.states[1]))
     assert np.all(np.isfinite(batch.states[0]))
-    assert simulate(strong, elcentro, "foh").states.shape == (3119, 12)
+    assert simulate(strong, elcentro, "foh").state_history.shape == (3119, 12)

@@ -55,8 +55,8 @@ def test_linear_fast_path_and_step_loop_equal_linear_engine(paper_designs, elcen
     for engine, expect in (("auto", "linear"), ("step", "step")):
         r = simulate_limited(d, elcentro, MTS244, engine=engine)
         assert r.engine == expect
-        scale = np.abs(linear.states).max()
-        assert np.abs(r.states - linear.states).max() <= 1e-12 * scale
+        scale = np.abs(linear.state_history).max()
+        assert np.abs(r.state_history - linear.state_history).max() <= 1e-12 * scale
         assert np.abs(r.force - linear.force).max() <= 1e-12 * np.abs(linear.force).max()
         assert not (r.force_saturated.any() or r.velocity_limited.any() or r.at_end_stop.any())
 
@@ -111,7 +111,7 @@ def test_step_loop_equals_plain_loop_and_respects_limits(elcentro, alpha, r, lim
     assert resp.engine == "step"
     ref_states, ref_force = _plain_zoh_loop(d, elcentro.accel, limits.force_n,
                                             limits.stroke_m, limits.velocity_m_s)
-    assert np.abs(resp.states - ref_states).max() <= 1e-9 * np.abs(ref_states).max()
+    assert np.abs(resp.state_history - ref_states).max() <= 1e-9 * np.abs(ref_states).max()
     assert np.abs(resp.force[:-1] - ref_force).max() <= 1e-9 * np.abs(ref_force).max()
     # Never beyond a limit at any sample.
     tol = 1 + LIMIT_RTOL
@@ -134,7 +134,7 @@ def test_flow_limit_beyond_the_force_is_flagged(elcentro):
     resp = simulate_limited(d, elcentro, lim)
     ref_states, _ = _plain_zoh_loop(d, elcentro.accel, lim.force_n, lim.stroke_m,
                                     lim.velocity_m_s)
-    assert np.abs(resp.states - ref_states).max() <= 1e-9 * np.abs(ref_states).max()
+    assert np.abs(resp.state_history - ref_states).max() <= 1e-9 * np.abs(ref_states).max()
     unheld = np.flatnonzero(resp.velocity_unheld)
     assert unheld.size > 0
     exceeded = np.flatnonzero(np.abs(resp.actuator_velocity) > lim.velocity_m_s * 1.000001)
@@ -154,7 +154,8 @@ def test_each_limit_acts_where_expected(elcentro):
     assert saturation_metrics(r4)["velocity"]["samples"] == 0
     # Batched and single runs agree.
     single = simulate_limited(d4, elcentro, MTS244)
-    assert np.abs(single.states - r4.states).max() <= 1e-12 * np.abs(r4.states).max()
+    scale = np.abs(r4.state_history).max()
+    assert np.abs(single.state_history - r4.state_history).max() <= 1e-12 * scale
 
 
 def test_delayed_law_limits(elcentro):
@@ -202,7 +203,7 @@ def test_unstable_loop_needs_a_limit(elcentro):
     with pytest.raises(ValueError, match="unstable"):
         simulate_limited(d, elcentro, None, law=paper_law(d, 0.01))
     resp = simulate_limited(d, elcentro, MTS244, law=paper_law(d, 0.01))
-    assert resp.engine == "step" and np.all(np.isfinite(resp.states))
+    assert resp.engine == "step" and np.all(np.isfinite(resp.state_history))
     assert np.abs(resp.force).max() <= MTS244.force_n * (1 + LIMIT_RTOL)
 
 

@@ -28,7 +28,7 @@ def test_momentum_coupling_is_the_alpha1_design_scaled(elcentro, alpha):
                                 r_paper=r1 / alpha**2)
     np.testing.assert_allclose(many.gain, alpha * one.gain, rtol=1e-8)
     a, b = cd.simulate(one, elcentro), cd.simulate(many, elcentro)
-    assert np.abs(a.states - b.states).max() <= 1e-7 * np.abs(a.states).max()
+    assert np.abs(a.state_history - b.state_history).max() <= 1e-7 * np.abs(a.state_history).max()
     assert np.abs(b.force - alpha * a.force).max() <= 1e-7 * np.abs(b.force).max()
 
 

@@ -71,7 +71,7 @@ def test_intersample_acceleration_matches_an_ode_solver(alpha4):
         w = w0 + (w1 - w0) * np.arange(11) / 10
         acc = sol.y.T @ cy[row] + dy[row, 0] * u + dy[row, 1] * w
         worst = max(worst, np.max(np.abs(acc[:-1] - fine[10 * k:10 * k + 10])))
-        z = resp.states[k + 1]
+        z = resp.state_history[k + 1]
     assert worst <= 1e-6 * np.max(np.abs(fine))
 
 

@@ -27,6 +27,7 @@ state there, vectorised over a batch of designs.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -40,10 +41,12 @@ from .lifted import UNSTABLE_RADIUS, lifted_recursion
 from .loops import DelayedLoop, delayed_loop
 from .records import GroundMotion
 from .response import Response, prepare_record
+from .saturation_loop import OpenLoops, first_binding, limit_bounds, saturating_recursion
 from .validation import check_choice, check_finite_array
 
 __all__ = ["OpenLoops", "ENGINES", "LimitedResponse", "saturating_recursion", "simulate_limited",
            "simulate_limited_batch"]
+
 
 
 #: ``"auto"``: the linear response unless a limit binds; ``"step"``: always
@@ -58,15 +61,13 @@ class _Loop:
     loop: DelayedLoop
     design: GainDesign
     law: DelayedLaw
-    Bd: np.ndarray  # (12,): plant zoh input over one sample
-    noise_gain: np.ndarray  # (r,): G, on the measured outputs
+    Bd: np.ndarray  # (2 n_dof, k): plant zoh input over one sample
+    noise_gain: np.ndarray  # (k, r): G, on the measured outputs
 
 
 def _open_loop(design: GainDesign, law: DelayedLaw | None, cache: dict) -> _Loop:
     if not isinstance(design, GainDesign):
         raise ValueError("design must be a GainDesign")
-    if design.gain.shape[0] != 1:
-        raise ValueError("responses support one actuator (p = 1)")
     law = paper_law(design, 0.0) if law is None else law
     if not isinstance(law, DelayedLaw):
         raise ValueError("law must be a DelayedLaw (control_design.laws) or None")
@@ -77,8 +78,8 @@ def _open_loop(design: GainDesign, law: DelayedLaw | None, cache: dict) -> _Loop
     Bd = cache[key][1][1]
     # The zoh loop (delay 0) with the design's own hold, or the delayed loop.
     loop = delayed_loop(model, design.dt, law, foh=design.foh if law.delay == 0 else None)
-    return _Loop(loop=loop, design=design, law=law, Bd=Bd[:, 0],
-                 noise_gain=np.asarray(law.output_gain, float)[0])
+    return _Loop(loop=loop, design=design, law=law, Bd=Bd,
+                 noise_gain=np.asarray(law.output_gain, float))
 
 
 #: The arrays of a :class:`LimitedResponse` beyond a :class:`Response`'s.
@@ -129,215 +130,96 @@ class LimitedResponse(Response):
 
     @property
     def actuator_velocity(self) -> np.ndarray:
-        """Piston velocity (ẋ_a - ẋ_5)/α (m/s)."""
-        return self.amd_relative_velocity / self.model.alpha
+        """Piston velocity (ẋ_a - ẋ_f)/α (m/s): (T,), or (T, k) for k AMDs."""
+        m = self.model
+        return self.amd_relative_velocity / (m.alpha if m.n_amds == 1 else m.alphas)
 
 
-def _stack(loops: Sequence[_Loop]) -> dict:
+def _rows(model) -> tuple[tuple, tuple]:
+    """``((x_a, x_f), (ẋ_a, ẋ_f))`` state indices of each AMD and its floor."""
+    k, n_dof = model.n_amds, model.n_dof
+    a = np.arange(k)
+    f = k + np.array([model.amd_floor_index(j) for j in range(k)])
+    return (a, f), (a + n_dof, f + n_dof)
+
+
+def _stack(loops: Sequence[_Loop]) -> OpenLoops:
     n_xi = {lp.loop.A.shape[0] for lp in loops}
     slots = {(lp.loop.n_in_flight, lp.loop.end_slot) for lp in loops}
     dts = {lp.design.dt for lp in loops}
-    if len(n_xi) > 1 or len(slots) > 1 or len(dts) > 1:
-        raise ValueError("designs of one batch must share Δt and the delay structure")
-    n_in_flight, end_slot = slots.pop()
-    n = loops[0].design.model.Ac.shape[0]
-    return {
-        "Phi": np.stack([lp.loop.Phi for lp in loops]),
-        "Gamma": np.stack([lp.loop.Gamma[:, 0] for lp in loops]),
-        "K": np.stack([lp.loop.K[0] for lp in loops]),
-        "F1": np.stack([lp.loop.F1[:, 0] for lp in loops]),
-        "F0": np.stack([lp.loop.F0[:, 0] for lp in loops]),
-        "Bd": np.stack([lp.Bd for lp in loops]),
-        "impulse": np.stack([lp.design.model.Bc[:, 0] for lp in loops]),
-        "alpha": np.array([lp.design.model.alpha for lp in loops]),
+    sizes = {(lp.design.model.n_floors, lp.design.model.n_amds,
+              tuple(spec.floor for spec in lp.design.model.amds)) for lp in loops}
+    if len(n_xi) > 1 or len(slots) > 1 or len(dts) > 1 or len(sizes) > 1:
+        raise ValueError("designs of one batch must share Δt, the delay structure and the "
+                         "building's size and AMD floors")
+    stroke_rows, velocity_rows = _rows(loops[0].design.model)
+    return OpenLoops(
+        Phi=np.stack([lp.loop.Phi for lp in loops]),
+        Gamma=np.stack([lp.loop.Gamma for lp in loops]),
+        K=np.stack([lp.loop.K for lp in loops]),
+        F1=np.stack([lp.loop.F1[:, 0] for lp in loops]),
+        F0=np.stack([lp.loop.F0[:, 0] for lp in loops]),
+        Bd=np.stack([lp.Bd for lp in loops]),
+        impulse=np.stack([lp.design.model.Bc for lp in loops]),
+        alpha=np.stack([lp.design.model.alphas for lp in loops]),
         # The command acting as a sample starts: the oldest one in flight.
-        "slots": (n + n_in_flight - 1 if n_in_flight else None, end_slot),
-        "dt": dts.pop(),
-    }
-
-
-@dataclass(frozen=True)
-class OpenLoops:
-    """Open loops ``ξ_k = Φ ξ_{k-1} + Γ u_{k-1} + F1 w_k + F0 w_{k-1}``, ``u = sat(K ξ)``.
-
-    The first 12 entries of ξ are the plant's ``[x_a, x_5..x_1, ẋ_a, ẋ_5..ẋ_1]``.
-
-    Attributes
-    ----------
-    Phi : ndarray, shape (N, m, m)
-    Gamma, K, F1, F0 : ndarray, shape (N, m)
-    Bd : ndarray, shape (N, 12)
-        The plant's zero-order-hold input over one sample (the stop and flow
-        forces enter through it).
-    impulse : ndarray, shape (N, 12)
-        ``[0; M⁻¹B]``: the change of state per unit impulse through the pulley.
-    alpha : ndarray, shape (N,)
-    slots : (int or None, int or None)
-        Indices in ``ξ_{k-1}`` of the commands acting at the start and at the
-        end of the sample that follows (None: the new command itself).
-    dt : float
-    """
-
-    Phi: np.ndarray
-    Gamma: np.ndarray
-    K: np.ndarray
-    F1: np.ndarray
-    F0: np.ndarray
-    Bd: np.ndarray
-    impulse: np.ndarray
-    alpha: np.ndarray
-    slots: tuple
-    dt: float
-
-
-def saturating_recursion(loops: OpenLoops, w, limits, xi0, start: int,
-                         extra_command=None) -> dict:
-    """The step loop with force, flow and end-stop limits, for a batch.
-
-    Parameters
-    ----------
-    loops : OpenLoops
-    w : ndarray, shape (T,)
-        Ground acceleration at the samples.
-    limits : ActuatorLimits
-    xi0 : ndarray, shape (N, m)
-        ``ξ_start``.
-    start : int
-        Sample of ``xi0``; samples after it are computed.
-    extra_command : ndarray, shape (N, T), optional
-        Added to ``K ξ_k`` (sensor noise through the gain).
-
-    Returns
-    -------
-    dict of arrays
-        ``xi`` (N, T, m) for samples ``start..T-1`` (earlier ones zero), and
-        per sample (N, T): ``command`` (before saturation), ``controller``
-        (after), ``force`` (at the piston as the sample starts, the flow
-        correction included), ``flow``, ``stop`` (mean end-stop force over
-        the sample) and the flags ``force_sat``, ``vel_lim``, ``stop_hit``,
-        ``unheld``.
-    """
-    Phi, Gamma, K, F1, F0 = loops.Phi, loops.Gamma, loops.K, loops.F1, loops.F0
-    Bd, impulse, alpha, slots, dt = loops.Bd, loops.impulse, loops.alpha, loops.slots, loops.dt
-    N, m, _ = Phi.shape
-    T = w.size
-    F, S, V = limits.bounds()
-    s_lim, v_lim = alpha * S, alpha * V  # at the mass block
-    # Indices of x_a, x_5, ẋ_a, ẋ_5 in ξ.
-    ia, i5, iva, iv5 = 0, 1, 6, 7
-    b_s = Bd[:, ia] - Bd[:, i5]
-    b_v = Bd[:, iva] - Bd[:, iv5]
-    c_imp = impulse[:, iva] - impulse[:, iv5]
-    Bd_x = np.zeros((N, m))
-    Bd_x[:, :12] = Bd
-    imp_x = np.zeros((N, m))
-    imp_x[:, :12] = impulse
-    PhiT = Phi.transpose(0, 2, 1)
-    first_slot, end_slot = slots
-    out = {"xi": np.zeros((N, T, m))}
-    for key in ("command", "controller", "force", "flow", "stop"):
-        out[key] = np.zeros((N, T))
-    for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
-        out[key] = np.zeros((N, T), bool)
-    xi = np.array(xi0, float)
-    out["xi"][:, start] = xi
-    extra = None if extra_command is None else np.asarray(extra_command, float)
-    # Written as a loop over samples, vectorised over the batch: the lifted
-    # engine cannot saturate, and python-control has no saturating stepper.
-    for k in range(start + 1, T + 1):
-        uc = np.einsum("nj,nj->n", K, xi)
-        if extra is not None:
-            uc = uc + extra[:, k - 1]
-        u = np.clip(uc, -F, F)
-        acting = u if first_slot is None else xi[:, first_slot]
-        out["command"][:, k - 1] = uc
-        out["controller"][:, k - 1] = u
-        out["force_sat"][:, k - 1] = u != uc
-        if k == T:  # the last sample: nothing follows it
-            out["force"][:, k - 1] = acting
-            break
-        xn = (xi[:, None, :] @ PhiT)[:, 0] + Gamma * u[:, None] + F1 * w[k] + F0 * w[k - 1]
-        u_end = u if end_slot is None else xi[:, end_slot]
-        # Flow: the force nearest to the command that ends the sample at ±V,
-        # within ±F for both commands acting during the sample.
-        vrel = xn[:, iva] - xn[:, iv5]
-        over = np.abs(vrel) > v_lim
-        wanted = np.where(over, (np.sign(vrel) * v_lim - vrel) / b_v, 0.0)
-        flow = np.clip(wanted, -F - np.minimum(acting, u_end), F - np.maximum(acting, u_end))
-        xn += Bd_x * flow[:, None]
-        # End stop: at ±S at the end of the sample, then at rest there (a
-        # plastic impact through the pulley block).
-        s = xn[:, ia] - xn[:, i5]
-        hit = np.abs(s) > s_lim
-        f_stop = np.where(hit, (np.sign(s) * s_lim - s) / b_s, 0.0)
-        xn += Bd_x * f_stop[:, None]
-        vrel = xn[:, iva] - xn[:, iv5]
-        impulse_j = np.where(hit, -vrel / c_imp, 0.0)
-        xn += imp_x * impulse_j[:, None]
-        out["force"][:, k - 1] = acting + flow
-        out["flow"][:, k - 1] = flow
-        out["stop"][:, k - 1] = f_stop + impulse_j / dt
-        out["vel_lim"][:, k - 1] = over
-        out["unheld"][:, k - 1] = over & (flow != wanted)
-        out["stop_hit"][:, k - 1] = hit
-        xi = xn
-        out["xi"][:, k] = xi
-    return out
-
-
-def _first_binding(xi: np.ndarray, command: np.ndarray, alpha: np.ndarray,
-                   limits: ActuatorLimits) -> np.ndarray:
-    """First sample from which the step loop must run, per design (T if none)."""
-    N, T, _ = xi.shape
-    F, S, V = limits.bounds()
-    first = np.full(N, T)
-    with np.errstate(over="ignore", invalid="ignore"):
-        checks = (
-            (np.abs(command) > F, 1),  # u_k clipped: the sample after k differs
-            (np.abs(xi[:, :, 6] - xi[:, :, 7]) > (alpha * V)[:, None], 0),
-            (np.abs(xi[:, :, 0] - xi[:, :, 1]) > (alpha * S)[:, None], 0),
-        )
-    for mask, shift in checks:
-        any_ = mask.any(axis=1)
-        idx = np.argmax(mask, axis=1) + shift
-        first = np.where(any_, np.minimum(first, idx), first)
-    return first
+        slots=(loops[0].loop.first_slot, slots.pop()[1]),
+        dt=dts.pop(), stroke_rows=stroke_rows, velocity_rows=velocity_rows)
 
 
 def _noise_command(loops: Sequence[_Loop], noise, T: int):
-    """``G n_k`` per design (N, T), or None."""
+    """``G n_k`` per design (N, T, k), or None."""
     if noise is None:
         return None
     noise = check_finite_array("noise", noise, ndim=2)
-    r = loops[0].noise_gain.size
+    r = loops[0].noise_gain.shape[1]
     if noise.shape != (T, r):
         raise ValueError(f"noise must have shape ({T}, {r}) (samples, outputs), "
                          f"got {noise.shape}")
-    return np.stack([noise @ lp.noise_gain for lp in loops])
+    if loops[0].noise_gain.shape[0] == 1:  # one actuator: the historical product
+        return np.stack([noise @ lp.noise_gain[0] for lp in loops])[:, :, None]
+    return np.stack([noise @ lp.noise_gain.T for lp in loops])
 
 
-def _linear_states(st: dict, loops, A, w, noise, extra) -> tuple[np.ndarray, np.ndarray]:
+def _commands(xi: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """``K ξ`` per sample: (N, T, m) x (N, k, m) -> (N, T, k)."""
+    if K.shape[1] == 1:
+        return np.einsum("ntj,nj->nt", xi, K[:, 0])[:, :, None]
+    return np.einsum("ntj,nkj->ntk", xi, K)
+
+
+def _linear_states(st: OpenLoops, loops, A, w, noise, extra) -> tuple[np.ndarray, np.ndarray]:
     """The linear (lifted) response of the stacked loops and its commands, noise included."""
     with np.errstate(over="ignore", invalid="ignore"):  # unstable loops blow up
-        xi = lifted_recursion(A, st["F1"], st["F0"], w)
-        command = np.einsum("ntj,nj->nt", xi, st["K"])
+        xi = lifted_recursion(A, st.F1, st.F0, w)
+        command = _commands(xi, st.K)
         if extra is not None:
             # Superposition: the noise enters like a command, ξ_k += Γ G n_{k-1}.
-            zero = np.zeros_like(st["F1"])
-            for j in range(loops[0].noise_gain.size):
-                gain = np.array([lp.noise_gain[j] for lp in loops])
-                part = lifted_recursion(A, zero, st["Gamma"] * gain[:, None],
-                                        np.asarray(noise, float)[:, j])
+            zero = np.zeros_like(st.F1)
+            gains = np.stack([lp.noise_gain for lp in loops])  # (N, k, r)
+            for j in range(gains.shape[2]):
+                if gains.shape[1] == 1:
+                    drive = st.Gamma[:, :, 0] * gains[:, 0, j][:, None]
+                else:
+                    drive = np.einsum("nmk,nk->nm", st.Gamma, gains[:, :, j])
+                part = lifted_recursion(A, zero, drive, np.asarray(noise, float)[:, j])
                 xi += part
-                command += np.einsum("ntj,nj->nt", part, st["K"])
+                command += _commands(part, st.K)
             command += extra
     return xi, command
+
+
+def _closed(st: OpenLoops) -> np.ndarray:
+    """``Φ + Γ K`` of each design."""
+    if st.K.shape[1] == 1:
+        return st.Phi + st.Gamma[:, :, 0][:, :, None] * st.K[:, 0][:, None, :]
+    return st.Phi + st.Gamma @ st.K
 
 
 def simulate_limited_batch(
     designs: Sequence[GainDesign],
     record: GroundMotion,
-    limits: ActuatorLimits | None = MTS244,
+    limits: ActuatorLimits | Sequence[ActuatorLimits] | None = MTS244,
     laws: Sequence[DelayedLaw | None] | None = None,
     engine: str = "auto",
     noise=None,
@@ -347,11 +229,12 @@ def simulate_limited_batch(
     Parameters
     ----------
     designs : sequence of GainDesign
-        Sharing one Δt.
+        Sharing one Δt and one building size (floors, AMDs and their floors).
     record : GroundMotion
         Resampled to Δt if needed.
-    limits : ActuatorLimits or None
-        None: the linear response (``engine`` is then ignored).
+    limits : ActuatorLimits, sequence of ActuatorLimits, or None
+        One for every actuator, one per actuator, or None: the linear
+        response (``engine`` is then ignored).
     laws : sequence of DelayedLaw or None, optional
         One per design (default: the paper's law without delay); all of one
         delay structure.
@@ -363,13 +246,15 @@ def simulate_limited_batch(
     Returns
     -------
     list of LimitedResponse
+        One AMD: per-sample arrays (T,); k AMDs: (T, k).
     """
     designs = list(designs)
     if not designs:
         raise ValueError("designs must not be empty")
     check_choice("engine", engine, ENGINES)
-    if limits is not None and not isinstance(limits, ActuatorLimits):
-        raise ValueError("limits must be an ActuatorLimits or None")
+    items = limits if isinstance(limits, (list, tuple)) else [limits]
+    if limits is not None and not all(isinstance(x, ActuatorLimits) for x in items):
+        raise ValueError("limits must be an ActuatorLimits, one per actuator, or None")
     laws = [None] * len(designs) if laws is None else list(laws)
     if len(laws) != len(designs):
         raise ValueError(f"laws must have one entry per design ({len(designs)}), "
@@ -377,11 +262,13 @@ def simulate_limited_batch(
     cache: dict = {}
     loops = [_open_loop(d, law, cache) for d, law in zip(designs, laws, strict=True)]
     st = _stack(loops)
-    rec = prepare_record(record, st["dt"])
+    rec = prepare_record(record, st.dt)
     w = rec.accel
-    N, T = len(loops), rec.accel.size
+    N, T, k = len(loops), rec.accel.size, st.K.shape[1]
+    if limits is not None:
+        limit_bounds(limits, k)  # one per actuator, or one for all
     extra = _noise_command(loops, noise, T)
-    A = st["Phi"] + st["Gamma"][:, :, None] * st["K"][:, None, :]
+    A = _closed(st)
     radius = np.array([float(np.max(np.abs(np.linalg.eigvals(a)))) for a in A])
     unstable = radius > UNSTABLE_RADIUS
     if np.any(unstable) and limits is None:
@@ -389,47 +276,55 @@ def simulate_limited_batch(
         raise ValueError(f"the closed loop of design {bad} is unstable (spectral radius "
                          f"{radius[bad]:.6f} > 1) and no limit bounds it")
     xi, command = _linear_states(st, loops, A, w, noise, extra)
-    first_slot = st["slots"][0]
+    first_slot = st.slots[0]
     res = {"xi": xi, "command": command, "controller": command.copy(),
-           "force": command.copy() if first_slot is None else xi[:, :, first_slot].copy()}
+           "force": (command.copy() if first_slot is None
+                     else xi[:, :, first_slot:first_slot + k].copy())}
     for key in ("flow", "stop"):
-        res[key] = np.zeros((N, T))
+        res[key] = np.zeros((N, T, k))
     for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
-        res[key] = np.zeros((N, T), bool)
+        res[key] = np.zeros((N, T, k), bool)
     engines = ["linear"] * N
     if limits is not None:
         finite = np.all(np.isfinite(xi), axis=(1, 2)) & ~unstable
         first = (np.zeros(N, int) if engine == "step" else
-                 np.where(finite, _first_binding(xi, command, st["alpha"], limits), 0))
+                 np.where(finite, first_binding(xi, command, st, limits), 0))
         idx = np.flatnonzero(first < T)
         if idx.size:
             # Identical to the linear response up to the first binding sample.
             start = max(int(first[idx].min()) - 1, 0)
-            sub = {key: val[idx] for key, val in st.items() if isinstance(val, np.ndarray)}
             xi0 = xi[idx, start] if start > 0 else np.zeros((idx.size, xi.shape[2]))
-            open_loops = OpenLoops(
-                Phi=sub["Phi"], Gamma=sub["Gamma"], K=sub["K"], F1=sub["F1"], F0=sub["F0"],
-                Bd=sub["Bd"], impulse=sub["impulse"], alpha=sub["alpha"], slots=st["slots"],
-                dt=st["dt"])
-            loop_out = saturating_recursion(open_loops, w, limits, xi0, start,
+            sub = dataclasses.replace(st, **{f.name: getattr(st, f.name)[idx]
+                                             for f in dataclasses.fields(st)
+                                             if isinstance(getattr(st, f.name), np.ndarray)})
+            loop_out = saturating_recursion(sub, w, limits, xi0, start,
                                             None if extra is None else extra[idx])
             for key in res:
                 res[key][idx, start:] = loop_out[key][:, start:]
             for i in idx:
                 engines[i] = "step"
-    out = []
-    for i, lp in enumerate(loops):
-        out.append(LimitedResponse(
-            model=lp.design.model, design=lp.design, evaluation="zoh", record=rec,
-            states=res["xi"][i, :, :12], force=res["force"][i],
-            extra={"stable": bool(not unstable[i]), "spectral_radius": float(radius[i]),
-                   "delay": lp.law.delay, "contact_force_n": res["stop"][i]},
-            limits=limits, law=lp.law, engine=engines[i], xi=res["xi"][i],
-            command=res["command"][i], controller_force=res["controller"][i],
-            flow_correction=res["flow"][i], end_stop_force=res["stop"][i],
-            force_saturated=res["force_sat"][i], velocity_limited=res["vel_lim"][i],
-            at_end_stop=res["stop_hit"][i], velocity_unheld=res["unheld"][i]))
-    return out
+    return [_limited_response(lp, i, res, rec, limits, engines[i], unstable, radius)
+            for i, lp in enumerate(loops)]
+
+
+def _limited_response(lp: _Loop, i: int, res: dict, rec, limits, engine: str, unstable,
+                      radius) -> LimitedResponse:
+    model = lp.design.model
+    k = model.n_amds
+
+    def per_amd(key: str) -> np.ndarray:
+        return res[key][i, :, 0] if k == 1 else res[key][i]
+
+    return LimitedResponse(
+        model=model, design=lp.design, evaluation="zoh", record=rec,
+        states=res["xi"][i, :, :2 * model.n_dof], force=per_amd("force"),
+        extra={"stable": bool(not unstable[i]), "spectral_radius": float(radius[i]),
+               "delay": lp.law.delay, "contact_force_n": per_amd("stop")},
+        limits=limits, law=lp.law, engine=engine, xi=res["xi"][i],
+        command=per_amd("command"), controller_force=per_amd("controller"),
+        flow_correction=per_amd("flow"), end_stop_force=per_amd("stop"),
+        force_saturated=per_amd("force_sat"), velocity_limited=per_amd("vel_lim"),
+        at_end_stop=per_amd("stop_hit"), velocity_unheld=per_amd("unheld"))
 
 
 def simulate_limited(

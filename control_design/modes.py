@@ -24,6 +24,7 @@ from .validation import (
 
 __all__ = ["Mode", "ModalAnalysis", "RIGID_BODY_TOL", "PAIR_TOL", "rigid_body_poles",
            "classify_poles", "pole_frequency_damping", "modal_analysis", "track_structural_poles",
+           "structural_dofs", "match_mode_shapes",
            "closed_loop_modes", "uncontrolled_modes", "delayed_modes"]
 
 
@@ -160,6 +161,11 @@ class ModalAnalysis:
         }
 
 
+def structural_dofs(model) -> np.ndarray:
+    """Mask of the building's degrees of freedom (the floors, not the AMDs), shape (n_dof,)."""
+    return np.arange(model.n_dof) >= model.n_amds
+
+
 def structural_shares(vectors: np.ndarray, masses: np.ndarray,
                       structural: np.ndarray) -> np.ndarray:
     # Kinetic-energy share of the structural DOFs in each eigenvector's
@@ -212,6 +218,37 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
             if labels[i] >= 0 and final_poles[i].imag > 0]
 
 
+def match_mode_shapes(vectors: np.ndarray, candidates: list[int], model,
+                      n_modes: int | None = None) -> list[int]:
+    """The poles (of ``candidates``) whose floor displacements match the frame's modes.
+
+    Each undamped mode shape of ``(K_s, M_s)`` takes the candidate
+    eigenvector whose floor displacements match it best (modal assurance
+    criterion), the best matches first, each pole once; ``n_modes`` default
+    ``model.n_floors``.
+    """
+    import scipy.linalg  # deferred: only the co-simulated modes need it
+
+    n_modes = model.n_floors if n_modes is None else n_modes
+    _, shapes = scipy.linalg.eigh(model.Ks, model.Ms)
+    floors = slice(model.n_amds, model.n_amds + shapes.shape[0])
+    phi = vectors[floors][:, candidates]
+    norms = np.sum(np.abs(phi) ** 2, axis=0)
+    mac = np.abs(shapes.T @ phi) ** 2 / (np.sum(shapes ** 2, axis=0)[:, None]
+                                         * np.where(norms > 0, norms, 1.0)[None, :])
+    chosen: list[int] = []
+    taken_modes: set[int] = set()
+    for flat in np.argsort(-mac, axis=None):
+        mode, col = divmod(int(flat), len(candidates))
+        if len(chosen) == min(n_modes, shapes.shape[1], len(candidates)):
+            break
+        if mode in taken_modes or candidates[col] in chosen:
+            continue
+        taken_modes.add(mode)
+        chosen.append(candidates[col])
+    return chosen
+
+
 def modal_analysis(
     A,
     dt: float | None,
@@ -234,9 +271,10 @@ def modal_analysis(
     masses : array_like, shape (n,)
         Diagonal of the mass matrix, to weigh mode shapes.
     structural : array_like of bool, shape (n,), optional
-        Which DOFs are structural (default: all but the first, the AMD).
+        Which DOFs are structural (default: all but the first, the paper's
+        AMD; :func:`structural_dofs` of a model).
     n_modes : int
-        Number of structural modes to report.
+        Number of structural modes to report (a model's ``n_floors``).
     path : callable, optional
         ``path(κ)``: the system matrix with the gain scaled by κ (``path(1)``
         is ``A``).  Used, when there are more complex pairs than ``n_modes``,
@@ -246,8 +284,9 @@ def modal_analysis(
     Notes
     -----
     When the system has exactly ``n_modes`` complex pairs, those are the
-    structural modes.  The rigid-body pole (``|z - 1| < 1e-8`` or ``|s|``
-    below the same bound) and all other poles are kept apart.  For ``Δt`` too
+    structural modes.  The rigid-body poles (``|z - 1| < 1e-8`` or ``|s|``
+    below the same bound; one per AMD under velocity feedback) and all other
+    poles are kept apart.  For ``Δt`` too
     large the principal branch of ``ln z`` aliases frequencies above the
     Nyquist frequency ``1/(2Δt)``.
     """
@@ -320,8 +359,9 @@ def closed_loop_modes(design: GainDesign,
         return closed_loop_matrix(dataclasses.replace(design, gain=kappa * design.gain),
                                   evaluation)
 
-    result = modal_analysis(A, dt, np.diag(design.model.M), evaluation=evaluation,
-                            path=path)
+    model = design.model
+    result = modal_analysis(A, dt, np.diag(model.M), structural_dofs(model),
+                            n_modes=model.n_floors, evaluation=evaluation, path=path)
     result.info.update(gain=design.gain.tolist(), iterations=design.iterations,
                        outputs=design.outputs)
     return result
@@ -347,8 +387,10 @@ def delayed_modes(design: GainDesign, law: DelayedLaw) -> ModalAnalysis:
     def path(kappa: float) -> np.ndarray:
         return delayed_loop(design.model, design.dt, law.scaled(kappa)).A
 
-    result = modal_analysis(loop.A, design.dt, np.diag(design.model.M),
-                            evaluation=f"delay {law.delay:g} s", path=path)
+    model = design.model
+    result = modal_analysis(loop.A, design.dt, np.diag(model.M), structural_dofs(model),
+                            n_modes=model.n_floors, evaluation=f"delay {law.delay:g} s",
+                            path=path)
     result.info.update(delay=law.delay, command_gains=np.asarray(law.command_gains).tolist(),
                        output_gain=np.asarray(law.output_gain).ravel().tolist())
     return result

@@ -35,12 +35,20 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .discretize import zoh_matrices
 from .gain import GainDesign
 from .laws import law_for
-from .modes import ModalAnalysis, Mode, classify_poles, rigid_body_poles, structural_shares
+from .modes import (
+    ModalAnalysis,
+    Mode,
+    classify_poles,
+    match_mode_shapes,
+    rigid_body_poles,
+    structural_dofs,
+    structural_shares,
+)
+from .signals import floor_signal
 from .validation import (
     check_choice,
     check_finite_array,
@@ -85,14 +93,15 @@ def latency_steps(delay: float, step: float) -> int:
 
 @dataclass(frozen=True)
 class MultirateLoop:
-    """One sampled-data loop.
+    """One sampled-data loop (k actuators; the paper: k = 1).
 
     Attributes
     ----------
     A, B, E : ndarray
-        Zero-order hold of the plant over one step ``h`` (12x12, 12x1, 12x1).
+        Zero-order hold of the plant over one step ``h`` (2 n_dof square,
+        2 n_dof x k, 2 n_dof x 1).
     K : ndarray
-        State gain ``G D`` (1x12).
+        State gain ``G D`` (k x 2 n_dof).
     step, dt, delay : float
         ``h``, ``Δt = N h`` and the requested ``τ`` (s).
     ratio : int
@@ -102,14 +111,19 @@ class MultirateLoop:
     offset : int
         ``o``: samples at ``j = kN + o``.
     scheme : str
-    force_limit : float
-        Saturation of the command (N); ``inf`` for none.
-    command_gains : tuple of float
-        ``K_i`` on the controller's previous commands ``c_(k-i)``.
-    stroke_limit : float
-        End stops at ±S of the piston (mass block ±α S); ``inf`` for none.
+    force_limit : float or ndarray
+        Saturation of each command (N); ``inf`` for none.
+    command_gains : tuple
+        ``K_i`` on the controller's previous commands ``c_(k-i)``: floats for
+        one actuator, k x k arrays for several.
+    stroke_limit : float or ndarray
+        End stops at ±S of each piston (mass block ±α S); ``inf`` for none.
+    alpha : float or ndarray
     impulse : ndarray
-        ``[0; M⁻¹B]``, the state change per unit impulse through the pulley.
+        ``[0; M⁻¹B]``, the state change per unit impulse through each pulley
+        (2 n_dof,) for one actuator, (2 n_dof, k) for several.
+    stroke_rows, velocity_rows : tuple of ndarray
+        ``(x_a, x_f)`` and ``(ẋ_a, ẋ_f)`` state indices of each AMD and its floor.
     """
 
     A: np.ndarray
@@ -128,11 +142,41 @@ class MultirateLoop:
     stroke_limit: float = math.inf
     alpha: float = 1.0
     impulse: np.ndarray | None = None
+    stroke_rows: tuple = ((0,), (1,))
+    velocity_rows: tuple = ((6,), (7,))
 
     @property
     def effective_delay(self) -> float:
         """Time from the sample of ``z`` to the command acting on the plant (s)."""
         return self.latency * self.step
+
+    @property
+    def n_inputs(self) -> int:
+        return int(self.K.shape[0])
+
+    def command_gain_blocks(self) -> np.ndarray:
+        """``K_i`` as (L, k, k) blocks."""
+        k = self.n_inputs
+        return np.asarray(self.command_gains, float).reshape(-1, k, k)
+
+
+def _per_actuator(name: str, value, k: int):
+    items = [float(value)] if k == 1 else np.broadcast_to(np.asarray(value, float),
+                                                          (k,)).tolist()
+    if not all(x > 0 for x in items):
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return items[0] if k == 1 else np.array(items)
+
+
+def _command_gain_tuple(command_gains, k: int) -> tuple:
+    cg = check_finite_array("command_gains", np.asarray(command_gains, float).ravel())
+    if cg.size % (k * k):
+        raise ValueError(f"command_gains: {k}x{k} blocks for {k} actuators, got {cg.size} "
+                         f"numbers")
+    blocks = cg.reshape(-1, k, k)
+    if blocks.shape[0] > MAX_COMMAND_GAINS:
+        raise ValueError(f"command_gains: at most {MAX_COMMAND_GAINS}, got {blocks.shape[0]}")
+    return tuple(float(b[0, 0]) for b in blocks) if k == 1 else tuple(blocks)
 
 
 def multirate_loop(design: GainDesign, step: float, delay: float,
@@ -150,24 +194,23 @@ def multirate_loop(design: GainDesign, step: float, delay: float,
         The controller's delay parameter ``τ`` (s), >= 0.
     scheme : {"jacobi", "gauss-seidel"}
         How the master couples the FMUs (module docs).
-    force_limit : float
-        Saturation (N), > 0; ``inf`` (default) for none.
-    command_gains : sequence of float
-        ``K_i`` on the previous commands (at most :data:`MAX_COMMAND_GAINS`).
-    stroke_limit : float
-        End stops of the piston (m), > 0; ``inf`` (default) for none.
+    force_limit : float or sequence of float
+        Saturation (N), > 0, for every actuator or one each; ``inf``
+        (default) for none.
+    command_gains : sequence
+        ``K_i`` on the previous commands (at most :data:`MAX_COMMAND_GAINS`):
+        floats for one actuator, k x k blocks for several.
+    stroke_limit : float or sequence of float
+        End stops of the pistons (m), > 0; ``inf`` (default) for none.
     """
     h = check_positive("step", step)
-    cg = tuple(float(k) for k in check_finite_array("command_gains",
-                                                    list(np.ravel(command_gains))))
-    if len(cg) > MAX_COMMAND_GAINS:
-        raise ValueError(f"command_gains: at most {MAX_COMMAND_GAINS}, got {len(cg)}")
-    if not (stroke_limit > 0):
-        raise ValueError(f"stroke_limit must be positive, got {stroke_limit!r}")
+    model = design.model
+    k = model.n_amds
+    cg = _command_gain_tuple(command_gains, k)
+    stroke_limit = _per_actuator("stroke_limit", stroke_limit, k)
     tau = check_nonnegative("delay", delay)
     check_choice("scheme", scheme, SCHEMES)
-    if not (force_limit > 0):
-        raise ValueError(f"force_limit must be positive, got {force_limit!r}")
+    force_limit = _per_actuator("force_limit", force_limit, k)
     ratio = design.dt / h
     check_count("substeps", ratio, f"communication steps per dt = {design.dt:g} s",
                 f"step = {h:g} s")
@@ -178,13 +221,16 @@ def multirate_loop(design: GainDesign, step: float, delay: float,
                 f"communication steps of {h:g} s", f"delay = {tau:g} s")
     d = latency_steps(tau, h)
     latency, offset = (d, 0) if scheme == "jacobi" else (d - 1, 1)
-    model = design.model
     A, BE = zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), h)
-    return MultirateLoop(A=A, B=BE[:, :1], E=BE[:, 1:], K=design.state_gain, step=h,
+    a = np.arange(k)
+    f = k + np.array([model.amd_floor_index(j) for j in range(k)])
+    return MultirateLoop(A=A, B=BE[:, :k], E=BE[:, k:], K=design.state_gain, step=h,
                          dt=design.dt, delay=tau, ratio=n, latency=latency,
-                         offset=offset, scheme=scheme, force_limit=float(force_limit),
-                         command_gains=cg, stroke_limit=float(stroke_limit),
-                         alpha=float(model.alpha), impulse=model.Bc[:, 0].copy())
+                         offset=offset, scheme=scheme, force_limit=force_limit,
+                         command_gains=cg, stroke_limit=stroke_limit,
+                         alpha=float(model.alpha) if k == 1 else model.alphas.copy(),
+                         impulse=model.Bc[:, 0].copy() if k == 1 else model.Bc.copy(),
+                         stroke_rows=(a, f), velocity_rows=(a + model.n_dof, f + model.n_dof))
 
 
 def cosim_law(design: GainDesign, step: float, delay: float, scheme: str = "jacobi",
@@ -199,10 +245,10 @@ def cosim_law(design: GainDesign, step: float, delay: float, scheme: str = "jaco
 
     loop = multirate_loop(design, step, delay, scheme)
     law = law_for(design, loop.effective_delay, kind)
-    if law.command_gains.size > MAX_COMMAND_GAINS:
+    if law.command_gain_blocks().shape[0] > MAX_COMMAND_GAINS:
         raise ValueError(f"delay: the co-simulated delay {loop.effective_delay:g} s needs "
-                         f"{law.command_gains.size} command gains, the controller FMU has "
-                         f"{MAX_COMMAND_GAINS}")
+                         f"{law.command_gain_blocks().shape[0]} command gains, the "
+                         f"controller FMU has {MAX_COMMAND_GAINS}")
     return law
 
 
@@ -213,14 +259,14 @@ class MultirateResponse:
     Attributes
     ----------
     time : ndarray, shape (n + 1,)
-    states : ndarray, shape (n + 1, 12)
+    states : ndarray, shape (n + 1, 2 n_dof)
         ``z_j``.
-    force : ndarray, shape (n + 1,)
+    force : ndarray, shape (n + 1,), or (n + 1, k) for k actuators
         ``u_j``, the force held over ``[t_j, t_{j+1})`` (last entry: the
         force in effect at the end).
     ground : ndarray, shape (n,)
         ``w_j`` held over each step.
-    stop_force : ndarray, shape (n + 1,)
+    stop_force : ndarray, shape of ``force``
         Mean end-stop force over each step (its impact included), 0 without
         end stops.
     """
@@ -230,6 +276,27 @@ class MultirateResponse:
     force: np.ndarray
     ground: np.ndarray
     stop_force: np.ndarray | None = None
+
+
+def _end_stops(loop: MultirateLoop, zn: np.ndarray, stop: np.ndarray) -> np.ndarray:
+    """The end stops of :mod:`control_design.saturation` at the end of one step ``h``.
+
+    Several AMDs' stops are applied in turn (the step is short).
+    """
+    B = loop.B.reshape(loop.B.shape[0], -1)
+    imp = loop.impulse.reshape(B.shape)
+    s_lim = np.atleast_1d(loop.alpha * np.asarray(loop.stroke_limit))
+    (sa, sf), (va, vf) = loop.stroke_rows, loop.velocity_rows
+    for j in range(B.shape[1]):
+        s = zn[sa[j]] - zn[sf[j]]
+        if abs(s) > s_lim[j]:
+            b_s = B[sa[j], j] - B[sf[j], j]
+            f = (math.copysign(s_lim[j], s) - s) / b_s
+            zn = zn + B[:, j] * f
+            impulse = -(zn[va[j]] - zn[vf[j]]) / (imp[va[j], j] - imp[vf[j], j])
+            zn = zn + imp[:, j] * impulse
+            stop[j] = f + impulse / loop.step
+    return zn
 
 
 def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
@@ -243,43 +310,38 @@ def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
     """
     w = check_finite_array("ground", ground, ndim=1)
     n = w.size
-    A, B, E, K = loop.A, loop.B[:, 0], loop.E[:, 0], loop.K[0]
-    lim = loop.force_limit
+    p = loop.n_inputs
+    A, E, K = loop.A, loop.E[:, 0], loop.K
+    B = loop.B[:, 0] if p == 1 else loop.B
+    lim = np.asarray(loop.force_limit, float)
     N, L, o = loop.ratio, loop.latency, loop.offset
-    cg = loop.command_gains
-    history = [0.0] * len(cg)  # c_(k-1), c_(k-2), ...
-    stops = math.isfinite(loop.stroke_limit)
-    if stops:
-        s_lim = loop.alpha * loop.stroke_limit
-        imp = loop.impulse
-        b_s, c_imp = B[0] - B[1], imp[6] - imp[7]
+    cg = loop.command_gain_blocks()
+    history = [np.zeros(p)] * cg.shape[0]  # c_(k-1), c_(k-2), ...
+    stops = bool(np.all(np.isfinite(np.atleast_1d(loop.stroke_limit))))
     z = np.zeros((n + 1, A.shape[0]))
-    u = np.zeros(n + 1)
-    stop = np.zeros(n + 1)
-    pending: list[tuple[int, float]] = []
-    held = 0.0
+    u = np.zeros((n + 1, p))
+    stop = np.zeros((n + 1, p))
+    pending: list[tuple[int, np.ndarray]] = []
+    held = np.zeros(p)
     for j in range(n + 1):
         if j >= o and (j - o) % N == 0:
-            c = float(K @ z[j]) + sum(k * p for k, p in zip(cg, history, strict=True))
-            c = float(np.clip(c, -lim, lim))
-            if cg:
+            # Row by row: one actuator's command is the dot product it always was.
+            c = np.array([float(Ki @ z[j]) for Ki in K])
+            c = c + sum((Kc @ past for Kc, past in zip(cg, history, strict=True)), 0)
+            c = np.clip(c, -lim, lim)
+            if cg.shape[0]:
                 history = [c] + history[:-1]
             pending.append((j + L, c))
         while pending and pending[0][0] <= j:
             held = pending.pop(0)[1]
         u[j] = held
         if j < n:
-            zn = A @ z[j] + B * held + E * w[j]
+            zn = A @ z[j] + (B * held[0] if p == 1 else B @ held) + E * w[j]
             if stops:
-                # The end stop of control_design.saturation, at each step h.
-                s = zn[0] - zn[1]
-                if abs(s) > s_lim:
-                    f = (math.copysign(s_lim, s) - s) / b_s
-                    zn = zn + B * f
-                    impulse = -(zn[6] - zn[7]) / c_imp
-                    zn = zn + imp * impulse
-                    stop[j] = f + impulse / loop.step
+                zn = _end_stops(loop, zn, stop[j])
             z[j + 1] = zn
+    if p == 1:
+        u, stop = u[:, 0], stop[:, 0]
     return MultirateResponse(time=loop.step * np.arange(n + 1), states=z, force=u, ground=w,
                              stop_force=stop)
 
@@ -289,42 +351,48 @@ def lifted_matrix(loop: MultirateLoop) -> np.ndarray:
 
     The state is ``X = [z_j; v_{j-1}, ..., v_{j-m}]`` at a sample step
     ``j = kN + o``, with ``v`` the controller's undelayed output (the latest
-    command, held between samples) and ``m = max(L, 1)``: ``v_{j-L}`` is the
+    commands, held between samples) and ``m = max(L, 1)``: ``v_{j-L}`` is the
     force acting at step ``j``, so the commands in flight are part of the
     state.  The product of the ``N`` one-step maps is returned, size
-    ``12 + m``.
+    ``2 n_dof + (m + len(command_gains)) k``.
     """
     n = loop.A.shape[0]
+    p = loop.n_inputs
     L = loop.latency
     m = max(L, 1)
-    cg = np.asarray(loop.command_gains, float)
-    p0 = n + m  # the controller's previous commands c_(k-1).. follow the register
-    size = p0 + cg.size
+    cg = loop.command_gain_blocks()
+    p0 = n + m * p  # the controller's previous commands c_(k-1).. follow the register
+    size = p0 + cg.shape[0] * p
+    eye = np.eye(size)
+
+    def block(start: int, j: int) -> slice:
+        return slice(start + j * p, start + (j + 1) * p)
 
     def step_map(sample: bool) -> np.ndarray:
         # v_j = K z_j + Σ K_i c_(k-i) (sample) or v_{j-1} (hold); u_j = v_{j-L};
         # z_{j+1} = A z_j + B u_j; register <- [v_j, v_{j-1}, ..., v_{j-m+1}];
         # at a sample the previous commands shift in v_j, else they are held.
-        v_row = np.zeros(size)
+        v_rows = np.zeros((p, size))
         if sample:
-            v_row[:n] = loop.K[0]
-            v_row[p0:] = cg
+            v_rows[:, :n] = loop.K
+            for i in range(cg.shape[0]):
+                v_rows[:, block(p0, i)] = cg[i]
         else:
-            v_row[n] = 1.0
-        u_row = v_row if L == 0 else np.eye(size)[n + L - 1]
+            v_rows[:, block(n, 0)] = np.eye(p)
+        u_rows = v_rows if L == 0 else eye[block(n, L - 1)]
         M = np.zeros((size, size))
         M[:n, :n] = loop.A
-        M[:n] += np.outer(loop.B[:, 0], u_row)
-        M[n] = v_row
+        M[:n] += loop.B @ u_rows
+        M[block(n, 0)] = v_rows
         for i in range(1, m):
-            M[n + i, n + i - 1] = 1.0
-        if cg.size:
+            M[block(n, i), block(n, i - 1)] = np.eye(p)
+        if cg.shape[0]:
             if sample:
-                M[p0] = v_row
-                for i in range(1, cg.size):
-                    M[p0 + i, p0 + i - 1] = 1.0
+                M[block(p0, 0)] = v_rows
+                for i in range(1, cg.shape[0]):
+                    M[block(p0, i), block(p0, i - 1)] = np.eye(p)
             else:
-                M[p0:, p0:] = np.eye(cg.size)
+                M[p0:, p0:] = np.eye(cg.shape[0] * p)
         return M
 
     lifted = step_map(True)
@@ -335,7 +403,7 @@ def lifted_matrix(loop: MultirateLoop) -> np.ndarray:
 
 
 def multirate_modes(design: GainDesign, step: float, delay: float,
-                    scheme: str = "jacobi", n_modes: int = 5,
+                    scheme: str = "jacobi", n_modes: int | None = None,
                     command_gains=()) -> ModalAnalysis:
     """Closed-loop modes of the co-simulated loop, from :func:`lifted_matrix`.
 
@@ -359,7 +427,7 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     nz = loop.A.shape[0]
     poles, vectors = np.linalg.eig(A)
     masses = np.diag(model.M)
-    share = structural_shares(vectors[:nz], masses, np.arange(masses.size) > 0)
+    share = structural_shares(vectors[:nz], masses, structural_dofs(model))
     with np.errstate(divide="ignore", invalid="ignore"):  # register poles at z = 0
         s = np.log(poles.astype(complex)) / dt
     rigid = rigid_body_poles(poles, dt)
@@ -375,25 +443,8 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     upper, others = classify_poles(poles, exclude=rigid | null)
     # The delay adds poles whose eigenvectors move the frame too, so the
     # energy share of modal_analysis can rank one above the AMD-heavy first
-    # mode.  Instead each of the frame's modes (Table I's shapes) takes the
-    # pole whose floor displacements match its shape best (modal assurance
-    # criterion), the best matches first, each pole once.
-    _, shapes = scipy.linalg.eigh(model.Ks, model.Ms)
-    floors = slice(1, 1 + shapes.shape[0])
-    phi = vectors[floors][:, upper]
-    norms = np.sum(np.abs(phi) ** 2, axis=0)
-    mac = np.abs(shapes.T @ phi) ** 2 / (np.sum(shapes ** 2, axis=0)[:, None]
-                                         * np.where(norms > 0, norms, 1.0)[None, :])
-    chosen: list[int] = []
-    taken_modes: set[int] = set()
-    for flat in np.argsort(-mac, axis=None):
-        mode, col = divmod(int(flat), len(upper))
-        if len(chosen) == min(n_modes, shapes.shape[1], len(upper)):
-            break
-        if mode in taken_modes or upper[col] in chosen:
-            continue
-        taken_modes.add(mode)
-        chosen.append(upper[col])
+    # mode: each of the frame's modes takes its best shape match instead.
+    chosen = match_mode_shapes(vectors, upper, model, n_modes)
     chosen.sort(key=lambda i: abs(s[i]))
     rest = [i for i in upper if i not in chosen] + others
     extra = [to_mode(i) for i in sorted(rest, key=lambda i: abs(s[i]))]
@@ -412,18 +463,27 @@ def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
 
     Same names and definitions as the FMU: displacements and velocities at
     ``t_j``; the roof absolute acceleration at ``t_j`` with the inputs held
-    over the step that ended there (0 at ``t_0``).
+    over the step that ended there (0 at ``t_0``); each AMD's velocity,
+    displacement and stroke (suffixed ``_j`` for several AMDs).
     """
     model = design.model
     z = response.states
-    i_a, i_5 = model.state_index("amd_displacement"), model.state_index("roof_displacement")
-    v_a, v_5 = model.state_index("amd_velocity"), model.state_index("roof_velocity")
+    k, n = model.n_amds, model.n_floors
+    i_r = model.state_index(floor_signal("displacement", n, n))
+    v_r = model.state_index(floor_signal("velocity", n, n))
     acc = np.zeros(z.shape[0])
     through_pulley = response.force[:-1]
     if response.stop_force is not None:
         through_pulley = through_pulley + response.stop_force[:-1]
-    acc[1:] = (z[1:] @ model.Ac[v_5] + model.Bc[v_5, 0] * through_pulley
-               + (model.Ec[v_5, 0] + 1.0) * response.ground)
-    return {"roof_velocity": z[:, v_5], "amd_velocity": z[:, v_a],
-            "roof_displacement": z[:, i_5], "roof_absolute_acceleration": acc,
-            "amd_displacement": z[:, i_a], "amd_stroke": z[:, i_a] - z[:, i_5]}
+    forcing = (model.Bc[v_r, 0] * through_pulley if k == 1
+               else through_pulley @ model.Bc[v_r])
+    acc[1:] = z[1:] @ model.Ac[v_r] + forcing + (model.Ec[v_r, 0] + 1.0) * response.ground
+    floors = k + np.array([model.amd_floor_index(j) for j in range(k)])
+    amd = range(k)
+    return {"roof_velocity": z[:, v_r],
+            **dict(zip(model.amd_names("amd_velocity"), z[:, model.n_dof:][:, amd].T,
+                       strict=True)),
+            "roof_displacement": z[:, i_r], "roof_absolute_acceleration": acc,
+            **dict(zip(model.amd_names("amd_displacement"), z[:, amd].T, strict=True)),
+            **dict(zip(model.amd_names("amd_stroke"), (z[:, amd] - z[:, floors]).T,
+                       strict=True))}

@@ -21,11 +21,12 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .constants import N_STOREYS
 from .discretize import foh_matrices
 from .gain import GainDesign
+from .laws import DelayedLaw
+from .loops import delayed_loop
 from .model import HPAMDModel
 from .validation import check_finite_array
 
@@ -51,13 +52,15 @@ def drift_transform(n: int = N_STOREYS) -> np.ndarray:
     return T
 
 
-def _factors(name: str, eps) -> np.ndarray:
+def _factors(name: str, eps, n: int | None = N_STOREYS) -> np.ndarray:
+    # One value: every storey alike (n of them); a list: one per storey
+    # (any length if n is None, checked against the building later).
     eps = check_finite_array(name, eps)
     if eps.ndim == 0:
-        eps = np.full(N_STOREYS, float(eps))
-    if eps.shape != (N_STOREYS,):
-        raise ValueError(f"{name} must be one value or {N_STOREYS} (storeys 1..5), "
-                         f"got shape {eps.shape}")
+        eps = np.full(N_STOREYS if n is None else n, float(eps))
+    if eps.ndim != 1 or eps.size < 1 or (n is not None and eps.shape != (n,)):
+        want = "one value per storey" if n is None else f"{n} (storeys 1..{n})"
+        raise ValueError(f"{name} must be one value or {want}, got shape {eps.shape}")
     if np.any(eps <= -1.0):
         raise ValueError(f"{name} must be > -1 (a factor 1 + ε > 0), got {eps.tolist()}")
     return eps
@@ -66,7 +69,7 @@ def _factors(name: str, eps) -> np.ndarray:
 def storey_scaling(matrix, eps) -> np.ndarray:
     """``Tᵀ S T⁻ᵀ matrix T⁻¹ S T``: each storey's part scaled by ``1 + ε_i`` (module docs)."""
     matrix = check_finite_array("matrix", matrix, ndim=2)
-    e = _factors("eps", eps)
+    e = _factors("eps", eps, matrix.shape[0])
     T = drift_transform(matrix.shape[0])
     Tinv = np.linalg.inv(T)
     in_drifts = Tinv.T @ matrix @ Tinv
@@ -83,8 +86,21 @@ class Perturbation:
     damping: tuple[float, ...] = (0.0,) * N_STOREYS
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "stiffness", tuple(_factors("stiffness", self.stiffness)))
-        object.__setattr__(self, "damping", tuple(_factors("damping", self.damping)))
+        object.__setattr__(self, "stiffness", tuple(_factors("stiffness", self.stiffness, None)))
+        object.__setattr__(self, "damping", tuple(_factors("damping", self.damping, None)))
+
+    def for_storeys(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(ε_K, ε_C)`` for a building of ``n`` storeys (a uniform error fits any n)."""
+        out = []
+        for name, values in (("stiffness", self.stiffness), ("damping", self.damping)):
+            v = np.asarray(values, float)
+            if v.size != n:
+                if not np.all(v == v[0]):
+                    raise ValueError(f"perturbation {name} has {v.size} storeys, the "
+                                     f"building {n}")
+                v = np.full(n, v[0])
+            out.append(v)
+        return out[0], out[1]
 
     @property
     def is_nominal(self) -> bool:
@@ -108,11 +124,10 @@ def perturbed_model(model: HPAMDModel, perturbation: Perturbation) -> HPAMDModel
         raise ValueError("perturbation must be a Perturbation")
     if perturbation.is_nominal:
         return model
-    ks = storey_scaling(model.Ks, perturbation.stiffness)
-    cs = storey_scaling(model.Cs, perturbation.damping)
-    return HPAMDModel(alpha=model.alpha, mass=model.mass, coupling=model.coupling,
-                      amd_damping=model.amd_damping, amd_stiffness=model.amd_stiffness,
-                      structure=(model.Ms, cs, ks))
+    eps_k, eps_c = perturbation.for_storeys(model.n_floors)
+    ks = storey_scaling(model.Ks, eps_k)
+    cs = storey_scaling(model.Cs, eps_c)
+    return HPAMDModel(structure=(model.Ms, cs, ks), amds=model.amds)
 
 
 def evaluate_on(design: GainDesign, model: HPAMDModel) -> GainDesign:
@@ -149,20 +164,13 @@ def sensor_noise(n_samples: int, rms: float, n_outputs: int = 2, seed: int = 0) 
 def zoh_loop(model: HPAMDModel, state_gain, dt: float):
     """``(A, F1, F0)`` of the zoh loop ``z_k = A z_{k-1} + F1 w_k + F0 w_{k-1}``.
 
-    The same loop as :func:`~control_design.loops.zoh_closed_loop`
-    (command held, ground linearly interpolated), from one exponential of a
-    15 x 15 matrix instead of two larger ones: the study evaluates a
-    thousand frames, and the exponentials are its cost.
+    The loop of :func:`~control_design.loops.zoh_closed_loop` (command held,
+    ground linearly interpolated) for a state gain ``state_gain`` (k x 2 n_dof,
+    or its one row for one actuator) acting on ``model``: the one builder,
+    :func:`~control_design.loops.delayed_loop`, without delay.
     """
-    n = model.Ac.shape[0]
-    aug = np.zeros((n + 3, n + 3))
-    aug[:n, :n] = model.Ac
-    aug[:n, n] = model.Bc[:, 0]
-    aug[:n, n + 1] = model.Ec[:, 0]
-    aug[n + 1, n + 2] = 1.0 / dt  # w ramps from w_{k-1} by (w_k - w_{k-1}) over dt
-    E = scipy.linalg.expm(aug * dt)
-    Ad, Bd = E[:n, :n], E[:n, n]
-    F1 = E[:n, n + 2]
-    F0 = E[:n, n + 1] - E[:n, n + 2]
-    K = np.asarray(state_gain, float).reshape(-1)
-    return Ad + np.outer(Bd, K), F1, F0
+    K = np.asarray(state_gain, float).reshape(model.n_amds, -1)
+    law = DelayedLaw(output_gain=K, command_gains=np.zeros(0), D=np.eye(K.shape[1]),
+                     delay=0.0)
+    loop = delayed_loop(model, dt, law)
+    return loop.A, loop.F1[:, 0], loop.F0[:, 0]

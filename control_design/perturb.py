@@ -138,20 +138,30 @@ def evaluate_on(design: GainDesign, model: HPAMDModel) -> GainDesign:
                                extra=design.extra | {"designed_on": design.model})
 
 
-def parse_perturbation(text: str) -> Perturbation:
-    """``"k=0.2,c=-0.2"`` or ``"k=0.1/0/0/0/-0.2"`` (storeys 1..5) -> :class:`Perturbation`."""
+def parse_perturbation(text: str, n_storeys: int = N_STOREYS) -> Perturbation:
+    """``"k=0.2,c=-0.2"`` or ``"k=0.1/0/0/0/-0.2"`` (storeys 1..n) -> :class:`Perturbation`.
+
+    ``n_storeys`` (default the paper's 5) is the length a per-storey list must have.
+    """
     values = {"k": 0.0, "c": 0.0}
+    count = "five" if n_storeys == N_STOREYS else str(n_storeys)
     for part in str(text).split(","):
         key, sep, val = part.partition("=")
         key = key.strip().lower()
         if not sep or key not in values:
-            raise ValueError(f"perturb must be k=E and/or c=E (E a fraction, or five "
+            raise ValueError(f"perturb must be k=E and/or c=E (E a fraction, or {count} "
                              f"separated by '/'), got {text!r}")
         try:
             nums = [float(v) for v in val.split("/")]
         except ValueError:
-            raise ValueError(f"perturb: {part!r} is not a number or five numbers") from None
+            raise ValueError(f"perturb: {part!r} is not a number or {count} numbers") from None
+        if len(nums) not in (1, n_storeys):
+            raise ValueError(f"perturb: {part!r} must be one number or {count} (storeys "
+                             f"1..{n_storeys}), got {len(nums)}")
         values[key] = nums[0] if len(nums) == 1 else nums
+    if n_storeys != N_STOREYS:
+        values = {key: v if isinstance(v, list) else [v] * n_storeys
+                  for key, v in values.items()}
     return Perturbation(stiffness=values["k"], damping=values["c"])
 
 

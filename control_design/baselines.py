@@ -44,7 +44,7 @@ def lqr_design(model: HPAMDModel, r: float | None = None, *, r_paper: float | No
         check_positive("r_paper", r_paper))
     dt = check_positive("dt", dt)
     Ad, Bd = zoh_matrices(model.Ac, model.Bc, dt)
-    K, _, _ = control.dlqr(Ad, Bd, model.Q, np.array([[r_si]]))
+    K, _, _ = control.dlqr(Ad, Bd, model.Q, r_si * np.eye(model.n_amds))
     names = list(model.state_names)
     return GainDesign(model=model, gain=-np.asarray(K), D=np.eye(len(names)), outputs=names,
                       r=r_si, dt=dt, foh=foh_matrices(model.Ac, dt), iterations=0,

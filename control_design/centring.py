@@ -19,6 +19,7 @@ section 4.1 (zero there), so the gain is redesigned with them in ``K`` and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -77,20 +78,25 @@ def centering_parameters(mass: float, frequency_hz: float,
 def centered_model(model: HPAMDModel, frequency_hz: float | None = None,
                    damping_ratio: float = 0.0, *, stiffness: float | None = None,
                    damping: float | None = None) -> HPAMDModel:
-    """``model`` with a centring device: by frequency and ratio, or ``K_a``/``C_a`` in SI."""
+    """``model`` with a centring device: by frequency and ratio, or ``K_a``/``C_a`` in SI.
+
+    With several AMDs every one gets the device (by frequency: tuned to its
+    own mass).
+    """
     if not isinstance(model, HPAMDModel):
         raise ValueError("model must be an HPAMDModel")
-    if frequency_hz is not None:
-        if stiffness is not None or damping is not None:
-            raise ValueError("give frequency_hz (and damping_ratio) or stiffness/damping, "
-                             "not both")
-        ka, ca = centering_parameters(model.mass, frequency_hz, damping_ratio)
-    else:
-        ka = check_nonnegative("stiffness", 0.0 if stiffness is None else stiffness)
-        ca = check_nonnegative("damping", 0.0 if damping is None else damping)
-    return HPAMDModel(alpha=model.alpha, mass=model.mass, coupling=model.coupling,
-                      amd_damping=ca, amd_stiffness=ka,
-                      structure=(model.Ms, model.Cs, model.Ks))
+    if frequency_hz is not None and (stiffness is not None or damping is not None):
+        raise ValueError("give frequency_hz (and damping_ratio) or stiffness/damping, "
+                         "not both")
+    amds = []
+    for spec in model.amds:
+        if frequency_hz is not None:
+            ka, ca = centering_parameters(spec.mass, frequency_hz, damping_ratio)
+        else:
+            ka = check_nonnegative("stiffness", 0.0 if stiffness is None else stiffness)
+            ca = check_nonnegative("damping", 0.0 if damping is None else damping)
+        amds.append(dataclasses.replace(spec, stiffness=ka, damping=ca))
+    return HPAMDModel(structure=(model.Ms, model.Cs, model.Ks), amds=amds)
 
 
 def parse_centering(text: str) -> tuple[float, float]:

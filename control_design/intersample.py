@@ -40,7 +40,7 @@ def peak_substeps(dt: float, peak_step: float | None) -> int:
 class IntersampleHistory:
     """A zoh response on the grid ``Δt / substeps`` (arrays of length ``(T-1)·substeps + 1``).
 
-    ``states`` has shape ``(n, 12)``; ``force`` is the command held over each
+    ``states`` has shape ``(n, 2 n_dof)``; ``force`` is the command held over each
     sample; ``ground`` the record interpolated linearly.
     """
 
@@ -83,12 +83,15 @@ def intersample_history(resp: Response, substeps: int) -> IntersampleHistory:
     T = resp.state_history.shape[0]
     fine_t = h * np.arange((T - 1) * n + 1)
     w = np.interp(fine_t, resp.time, resp.ground_accel)
-    u = np.append(np.repeat(resp.force[:-1], n), resp.force[-1])
+    u = np.concatenate([np.repeat(resp.force[:-1], n, axis=0), resp.force[-1:]])
+    # One actuator: the historical outer product; several: forces (T-1, k) x Bdᵀ.
+    held = (np.outer(resp.force[:-1], Bd[:, 0]) if m.n_amds == 1
+            else resp.force[:-1] @ Bd.T)
     states = np.empty((fine_t.size, Ad.shape[0]))
     states[::n] = resp.state_history
     z = resp.state_history[:-1]
     for j in range(1, n):  # all intervals at once, one substep at a time
-        z = (z @ Ad.T + np.outer(resp.force[:-1], Bd[:, 0])
+        z = (z @ Ad.T + held
              + np.outer(w[j::n][:T - 1], F1) + np.outer(w[j - 1::n][:T - 1], F0))
         states[j::n] = z
     return IntersampleHistory(time=fine_t, states=states, force=u, ground=w)

@@ -35,3 +35,27 @@ def rss_kib() -> int:
     """Resident memory of this process (KiB, from /proc/self/statm)."""
     with open("/proc/self/statm") as fh:
         return int(fh.read().split()[1]) * resource.getpagesize() // 1024
+
+
+def shear_structure(masses, storey_stiffness, damping_ratio=None):
+    """(M_s, C_s, K_s) of a shear building written out by hand, lists roof first.
+
+    ``storey_stiffness[0]`` is the storey below the roof, the last the storey on
+    the ground.  ``damping_ratio``: Rayleigh damping with that ratio at the
+    first two modes (C = a M + b K), else no damping.
+    """
+    n = len(masses)
+    k = np.asarray(storey_stiffness, float)
+    K = np.zeros((n, n))
+    for i in range(n):  # storey i lies below row i (floor n - i)
+        K[i, i] += k[i]
+        if i + 1 < n:
+            K[i + 1, i + 1] += k[i]
+            K[i, i + 1] = K[i + 1, i] = -k[i]
+    M = np.diag(np.asarray(masses, float))
+    if damping_ratio is None:
+        return M, np.zeros((n, n)), K
+    w = np.sqrt(np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)[:2])
+    a, b = np.linalg.solve([[1 / (2 * w[0]), w[0] / 2], [1 / (2 * w[1]), w[1] / 2]],
+                           [damping_ratio, damping_ratio])
+    return M, a * M + b * K, K

@@ -6,6 +6,7 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg
+from helpers import shear_structure
 
 from control_design import HPAMDModel, uncontrolled_modes
 from control_design.building import AMDSpec, Building
@@ -13,16 +14,7 @@ from control_design.signals import state_names
 
 
 def shear(masses, storey_stiffness):
-    """(M_s, 0, K_s) of a shear building, lists roof first (storey below the roof first)."""
-    n = len(masses)
-    k = np.asarray(storey_stiffness, float)
-    K = np.zeros((n, n))
-    for i in range(n):  # storey i lies below row i (floor n - i), the last on the ground
-        K[i, i] += k[i]
-        if i + 1 < n:
-            K[i + 1, i + 1] += k[i]
-            K[i, i + 1] = K[i + 1, i] = -k[i]
-    return np.diag(np.asarray(masses, float)), np.zeros((n, n)), K
+    return shear_structure(masses, storey_stiffness)
 
 
 def test_shear_helper_against_two_floors_by_hand():
@@ -157,3 +149,12 @@ def test_bad_structures():
         HPAMDModel(structure=(-ms, cs, ks))
     with pytest.raises(ValueError, match="structure or building"):
         HPAMDModel(structure=(ms, cs, ks), building=Building(ms, cs, ks))
+
+
+def test_the_paper_as_a_building_is_the_default_model_bit_for_bit():
+    from control_design.constants import structure_matrices_si
+
+    paper = Building(*structure_matrices_si(), amds=(AMDSpec(),), name="paper")
+    a, b = HPAMDModel(), HPAMDModel(building=paper)
+    for name in ("M", "C", "K", "B", "E", "Ac", "Bc", "Ec", "Q"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name

@@ -11,7 +11,8 @@ from .validation import (
 )
 
 __all__ = ["lifted_recursion", "UNSTABLE_RADIUS", "lifted_operators",
-           "lifted_recursion_cases"]
+           "lifted_recursion_cases", "step_recursion", "recursion", "RECURSION_ENGINES",
+           "LIFTED_MAX_STATES"]
 
 
 #: Spectral radius above which a closed loop counts as unstable.  The
@@ -274,3 +275,63 @@ def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
     w_next[:, :T - 1] = W[:, 1:]
     z += w_next[:, :, None] * F1[:, None, :]
     return z
+
+
+#: Largest state size for which :func:`recursion` lifts: the lifted engine's
+#: cost grows faster with the size than a step loop's (a matrix-vector
+#: product and a few µs of Python a step).  Measured single-threaded
+#: (benchmarks/bench_building_size.py) the two cross between 102 and 142
+#: states: a 50-storey building (102 states) still lifts, a 70-storey steps.
+LIFTED_MAX_STATES = 128
+
+#: ``"auto"`` (by state size), ``"lifted"`` or ``"step"``.
+RECURSION_ENGINES = ("auto", "lifted", "step")
+
+
+def step_recursion(A, F1, F0, w, z0=None) -> np.ndarray:
+    """:func:`lifted_recursion`'s recursion stepped one sample at a time (same arguments).
+
+    Written as a loop (vectorised over the batch) because python-control's
+    ``forced_response`` and ``scipy.signal.dlsim`` take one system and a
+    (T, inputs) input each; stepping the causal form ``ξ[k] = A ξ[k-1] + b
+    w[k-1]`` costs one matrix-vector product a step.
+    """
+    A = check_finite_array("A", A)
+    single = A.ndim == 2
+    A = A[None] if single else A
+    F1 = np.atleast_2d(check_finite_array("F1", F1))
+    F0 = np.atleast_2d(check_finite_array("F0", F0))
+    w = check_finite_array("w", w, ndim=1)
+    N, n, _ = A.shape
+    if F1.shape != (N, n) or F0.shape != (N, n):
+        raise ValueError(f"shapes do not match: A {A.shape}, F1 {F1.shape}, F0 {F0.shape}")
+    z_init = np.zeros((N, n)) if z0 is None else np.broadcast_to(
+        check_finite_array("z0", z0), (N, n))
+    b = np.einsum("nij,nj->ni", A, F1) + F0
+    AT = A.transpose(0, 2, 1)
+    xi = np.empty((N, w.size, n))
+    x = z_init - F1 * w[0]
+    xi[:, 0] = x
+    for k in range(1, w.size):
+        x = (x[:, None, :] @ AT)[:, 0] + b * w[k - 1]
+        xi[:, k] = x
+    z = xi + w[None, :, None] * F1[:, None, :]
+    z[:, 0] = z_init
+    return z[0] if single else z
+
+
+def recursion(A, F1, F0, w, z0=None, engine: str = "auto") -> np.ndarray:
+    """``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]`` by the engine that suits the size.
+
+    ``"auto"``: :func:`lifted_recursion` up to :data:`LIFTED_MAX_STATES`
+    states (the paper's 12), :func:`step_recursion` above; arguments and
+    result as :func:`lifted_recursion`.
+    """
+    if engine not in RECURSION_ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(map(repr, RECURSION_ENGINES))}; "
+                         f"got {engine!r}")
+    n = np.shape(A)[-1]
+    if engine == "step" or (engine == "auto" and n > LIFTED_MAX_STATES):
+        return step_recursion(A, F1, F0, w, z0)
+    return lifted_recursion(A, F1, F0, w, z0=z0)
+

@@ -17,10 +17,12 @@ The control force is ``u[k] = G D z[k]`` and the outputs (roof absolute
 acceleration, strokes, drifts, hydraulic power) follow from ``z``, ``u`` and
 ``w`` at the samples.
 
-The engine is a *block-lifted* form of the recursion (see
-:func:`lifted_recursion`): the same arithmetic as the step loop, reorganised
-so that numpy does a handful of matrix products instead of 3,000 Python
-iterations of a 12 x 12 product.
+The engine is chosen by the loop's size (:func:`~control_design.lifted.recursion`):
+up to :data:`~control_design.lifted.LIFTED_MAX_STATES` states (the paper's
+12) a *block-lifted* form of the recursion, the same arithmetic as the step
+loop reorganised so that numpy does a handful of matrix products instead of
+3,000 Python iterations of a 12 x 12 product; above it, whose cost grows as
+n² per step, the step loop itself.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import numpy as np
 
 from .constants import DEFAULT_SAMPLING_PERIOD
 from .gain import GainDesign
-from .lifted import UNSTABLE_RADIUS, lifted_recursion
+from .lifted import UNSTABLE_RADIUS, recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
 from .metrics import peak_metrics, peak_metrics_of_batch, reductions
 from .model import HPAMDModel
@@ -152,7 +154,7 @@ def simulate_batch(
                        for d, a in zip(designs, A, strict=True)])
     stable = radius <= UNSTABLE_RADIUS
     with np.errstate(over="ignore", invalid="ignore"):  # unstable loops blow up
-        states = lifted_recursion(A, F1, F0, rec.accel)
+        states = recursion(A, F1, F0, rec.accel)
         states[~stable] = np.nan
         force = (np.einsum("ntj,nj->nt", states, K) if K.ndim == 2
                  else np.einsum("ntj,npj->ntp", states, K))

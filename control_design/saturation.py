@@ -37,7 +37,7 @@ from .actuator import MTS244, ActuatorLimits
 from .discretize import zoh_matrices
 from .gain import GainDesign
 from .laws import DelayedLaw, paper_law
-from .lifted import UNSTABLE_RADIUS, lifted_recursion
+from .lifted import UNSTABLE_RADIUS, recursion
 from .loops import DelayedLoop, delayed_loop
 from .records import GroundMotion
 from .response import Response, prepare_record
@@ -191,7 +191,7 @@ def _commands(xi: np.ndarray, K: np.ndarray) -> np.ndarray:
 def _linear_states(st: OpenLoops, loops, A, w, noise, extra) -> tuple[np.ndarray, np.ndarray]:
     """The linear (lifted) response of the stacked loops and its commands, noise included."""
     with np.errstate(over="ignore", invalid="ignore"):  # unstable loops blow up
-        xi = lifted_recursion(A, st.F1, st.F0, w)
+        xi = recursion(A, st.F1, st.F0, w)
         command = _commands(xi, st.K)
         if extra is not None:
             # Superposition: the noise enters like a command, ξ_k += Γ G n_{k-1}.
@@ -202,7 +202,7 @@ def _linear_states(st: OpenLoops, loops, A, w, noise, extra) -> tuple[np.ndarray
                     drive = st.Gamma[:, :, 0] * gains[:, 0, j][:, None]
                 else:
                     drive = np.einsum("nmk,nk->nm", st.Gamma, gains[:, :, j])
-                part = lifted_recursion(A, zero, drive, np.asarray(noise, float)[:, j])
+                part = recursion(A, zero, drive, np.asarray(noise, float)[:, j])
                 xi += part
                 command += _commands(part, st.K)
             command += extra

@@ -178,3 +178,21 @@ def test_multirate_step_loop_of_k_forces_by_hand(design):
         z[j + 1] = loop.A @ z[j] + loop.B @ held + loop.E[:, 0] * w[j]
         held = command
     np.testing.assert_allclose(res.states, z, rtol=0, atol=1e-12 * np.abs(z).max())
+
+
+def test_engines_by_size_agree(record):
+    # A 50-storey shear building: above LIFTED_MAX_STATES, simulate steps;
+    # the lifted engine (forced) and the step loop give the same states.
+    from control_design.lifted import LIFTED_MAX_STATES, lifted_recursion, step_recursion
+    from control_design.loops import recursion_matrices
+
+    model = cd.HPAMDModel(structure=shear_structure([1.0e5] * 50, [2.0e8] * 50, 0.02),
+                          mass=5.0e4)
+    d = cd.design_controller(model, r=1e-9)
+    A, F1, F0, _ = recursion_matrices(d, "zoh")
+    assert A.shape[0] > LIFTED_MAX_STATES
+    w = record.accel[:800]
+    lifted, stepped = lifted_recursion(A, F1, F0, w), step_recursion(A, F1, F0, w)
+    assert np.abs(lifted - stepped).max() <= 1e-9 * np.abs(stepped).max()
+    resp = cd.simulate(d, cd.GroundMotion("part", record.dt, w))
+    assert np.abs(resp.state_history - stepped).max() <= 1e-12 * np.abs(stepped).max()

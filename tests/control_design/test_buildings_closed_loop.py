@@ -181,12 +181,12 @@ def test_multirate_step_loop_of_k_forces_by_hand(design):
 
 
 def test_engines_by_size_agree(record):
-    # A 50-storey shear building: above LIFTED_MAX_STATES, simulate steps;
+    # A 70-storey shear building: above LIFTED_MAX_STATES, simulate steps;
     # the lifted engine (forced) and the step loop give the same states.
     from control_design.lifted import LIFTED_MAX_STATES, lifted_recursion, step_recursion
     from control_design.loops import recursion_matrices
 
-    model = cd.HPAMDModel(structure=shear_structure([1.0e5] * 50, [2.0e8] * 50, 0.02),
+    model = cd.HPAMDModel(structure=shear_structure([1.0e5] * 70, [2.0e8] * 70, 0.02),
                           mass=5.0e4)
     d = cd.design_controller(model, r=1e-9)
     A, F1, F0, _ = recursion_matrices(d, "zoh")

@@ -145,40 +145,14 @@ def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None) -> np.ndarray:
         raise ValueError(f"block must be a positive integer, got {block!r}")
     z_init = np.zeros((N, n)) if z0 is None else np.broadcast_to(
         check_finite_array("z0", z0), (N, n))
-    L = int(block)
     T = w.size
-    n_blocks = max(1, -(-(T - 1) // L))
-
-    b = np.einsum("nij,nj->ni", A, F1) + F0
-    powers = _powers(A, L)
-    markov = np.einsum("nmij,nj->nmi", powers[:, :L], b)  # (N, L, n): A^m b
-    # toeplitz[n, c, (j, :)]: weight of w[k0 + c] (c = 0..L) in z[k0 + j + 1].
-    lag = np.arange(L)[None, :] - np.arange(L + 1)[:, None]  # [c, j] -> j - c
-    toeplitz = np.where((lag >= 0)[None, :, :, None], markov[:, np.clip(lag, 0, None)], 0.0)
-    toeplitz[:, 1:][:, np.arange(L), np.arange(L)] += F1[:, None, :]  # feedthrough F1 w
-    toeplitz = toeplitz.reshape(N, L + 1, L * n)
-
-    w_pad = np.zeros(n_blocks * L + 1)
-    w_pad[:T] = w
-    inputs = np.empty((n_blocks, L + 1))  # row: w[k0 .. k0 + L]
-    inputs[:, :L] = w_pad[:-1].reshape(n_blocks, L)
-    inputs[:, L] = w_pad[L::L]
-    forced = inputs @ toeplitz  # (N, blocks, L·n)
-
-    # Block starts ξ[k0]: z[k0 + L] less its feedthrough F1 w[k0 + L].
-    ends = forced[:, :-1, (L - 1) * n:] - w_pad[L:n_blocks * L:L][None, :, None] * F1[:, None]
-    starts = _vector_recursion(powers[:, L], ends, z_init - F1 * w[0])
-
-    z = np.empty((N, n_blocks * L + 1, n))
+    ops = lifted_operators(A, F1, F0, int(block))
+    n_blocks = max(1, -(-(T - 1) // int(block)))
+    z = np.empty((N, n_blocks * int(block) + 1, n))
     z[:, 0] = z_init
-    body = z[:, 1:].reshape(N, n_blocks, L * n)  # a view: written in place
-    np.matmul(starts, _free_maps(powers), out=body)
-    body += forced
+    _lifted(ops, np.arange(N), w[None, :], z_init - F1 * w[0], out=z[:, 1:])
     z = z[:, :T]
     return z[0] if single else z
-
-#: Steps per lifted block, as in :mod:`control_design.metrics`.
-_BLOCK = 16
 
 
 def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
@@ -194,11 +168,11 @@ def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
     Returns
     -------
     dict
-        ``toeplitz`` (S, L, L·n): input block -> forced part of the next
-        ``L`` states; ``A_L`` (S, n, n): ``A^L``; ``free_maps``
-        (S, n, L·n): block start -> free part of the next ``L`` states;
-        ``F1`` (S, n); ``block``.  See
-        :func:`control_design.lifted.lifted_recursion` for the algebra.
+        ``toeplitz`` (S, L+1, L·n): inputs ``w[k0 .. k0+L]`` -> forced part of
+        the next ``L`` states (the feedthrough ``F1 w`` included); ``A_L``
+        (S, n, n): ``A^L``; ``free_maps`` (S, n, L·n): block start -> free
+        part of the next ``L`` states; ``F1`` (S, n); ``block``.  See
+        :func:`lifted_recursion` for the algebra.
     """
     A = check_finite_array("A", A, ndim=3)
     F1 = check_finite_array("F1", F1, ndim=2)
@@ -206,21 +180,52 @@ def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
     S, n, _ = A.shape
     if A.shape[2] != n or F1.shape != (S, n) or F0.shape != (S, n):
         raise ValueError(f"shapes do not match: A {A.shape}, F1 {F1.shape}, F0 {F0.shape}")
-    L = int(block)
-    if L < 1:
+    if int(block) != block or block < 1:
         raise ValueError(f"block must be a positive integer, got {block!r}")
-    b = np.einsum("pij,pj->pi", A, F1) + F0
+    L = int(block)
+    b = np.einsum("nij,nj->ni", A, F1) + F0
     powers = _powers(A, L)
-    markov = np.einsum("pmij,pj->pmi", powers[:, :L], b)  # A^m b
-    lag = np.arange(L)[None, :] - np.arange(L)[:, None]  # [c, j-1] -> (j-1) - c
+    markov = np.einsum("nmij,nj->nmi", powers[:, :L], b)  # (S, L, n): A^m b
+    # toeplitz[s, c, (j, :)]: weight of w[k0 + c] (c = 0..L) in z[k0 + j + 1].
+    lag = np.arange(L)[None, :] - np.arange(L + 1)[:, None]  # [c, j] -> j - c
     toeplitz = np.where((lag >= 0)[None, :, :, None], markov[:, np.clip(lag, 0, None)], 0.0)
-    return {
-        "toeplitz": toeplitz.reshape(S, L, L * n),
-        "A_L": powers[:, L],
-        "free_maps": _free_maps(powers),
-        "F1": F1,
-        "block": L,
-    }
+    toeplitz[:, 1:][:, np.arange(L), np.arange(L)] += F1[:, None, :]  # feedthrough F1 w
+    return {"toeplitz": toeplitz.reshape(S, L + 1, L * n), "A_L": powers[:, L],
+            "free_maps": _free_maps(powers), "F1": F1, "block": L}
+
+
+def _lifted(ops: dict, index: np.ndarray, W: np.ndarray, xi0: np.ndarray,
+            out: np.ndarray | None = None) -> np.ndarray:
+    """``z[1] .. z[R]`` (K, R, n), ``R = L·max(1, ceil((T-1)/L))``, of every case.
+
+    Case ``k`` is system ``index[k]`` of ``ops`` under the input ``W[k]`` (or
+    ``W[0]`` for all when ``W`` has one row) from ``ξ[0] = xi0[k]``; rows past
+    ``z[T-1]`` continue with ``w = 0``.  ``out`` (a view may do) receives the
+    result.  The one lifted computation of :func:`lifted_recursion` and
+    :func:`lifted_recursion_cases`.
+    """
+    K = index.size
+    L = ops["block"]
+    n = ops["A_L"].shape[1]
+    T = W.shape[1]
+    n_blocks = max(1, -(-(T - 1) // L))
+    w_pad = np.zeros((W.shape[0], n_blocks * L + 1))
+    w_pad[:, :T] = W
+    inputs = np.empty((W.shape[0], n_blocks, L + 1))  # row: w[k0 .. k0 + L]
+    inputs[:, :, :L] = w_pad[:, :-1].reshape(-1, n_blocks, L)
+    inputs[:, :, L] = w_pad[:, L::L]
+    if W.shape[0] == 1:  # one input for every system: one product per system
+        inputs = inputs[0]
+    forced = inputs @ ops["toeplitz"][index]  # (K, blocks, L·n)
+    F1 = ops["F1"][index]
+    # Block starts ξ[k0]: z[k0 + L] less its feedthrough F1 w[k0 + L].
+    ends = forced[:, :-1, (L - 1) * n:] - w_pad[:, L:n_blocks * L:L][..., None] * F1[:, None]
+    starts = _vector_recursion(ops["A_L"][index], ends, xi0)
+    body = np.empty((K, n_blocks * L, n)) if out is None else out
+    view = body.reshape(K, n_blocks, L * n)  # a view: written in place
+    np.matmul(starts, ops["free_maps"][index], out=view)
+    view += forced
+    return body
 
 
 def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
@@ -244,11 +249,9 @@ def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
 
     Notes
     -----
-    :func:`control_design.lifted.lifted_recursion` with one input per
-    batch member instead of one input for all: case ``k``'s forced part is
-    ``(blocks x L) @ (L x L·n)``, a separate product per case in numpy's
-    batched ``matmul``, so a case's result does not depend on the other
-    cases of its batch.
+    :func:`lifted_recursion`'s computation with one input per case: case
+    ``k``'s forced part is its own product in numpy's batched ``matmul``, so a
+    case's result does not depend on the other cases of its batch.
     """
     index = np.asarray(index, dtype=int)
     W = check_finite_array("W", W, ndim=2)
@@ -257,24 +260,7 @@ def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
         raise ValueError(f"index must have {K} entries, got shape {index.shape}")
     if T < 2:
         raise ValueError("inputs must have at least 2 samples")
-    L = ops["block"]
-    n = ops["A_L"].shape[1]
-    nb = -(-(T - 1) // L)
-    # Row (k, blk) of the inputs is w[k, k0 .. k0+L-1], k0 = blk·L, zero from
-    # T-1 on: w[k0 + c], c < L, drives the block from k0 to k0 + L.
-    w_in = np.zeros((K, nb * L))
-    w_in[:, :T - 1] = W[:, :T - 1]
-    xi = np.matmul(w_in.reshape(K, nb, L), ops["toeplitz"][index])  # (K, nb, L·n)
-    F1 = ops["F1"][index]
-    # Block starts ξ[k0 + L] = A^L ξ[k0] + (forced end of the block), lifted
-    # again by the vector recursion of lifted_recursion (no loop over blocks).
-    starts = _vector_recursion(ops["A_L"][index], xi[:, :-1, (L - 1) * n:], -F1 * W[:, :1])
-    xi += np.matmul(starts, ops["free_maps"][index])
-    z = xi.reshape(K, nb * L, n)
-    w_next = np.zeros((K, nb * L))
-    w_next[:, :T - 1] = W[:, 1:]
-    z += w_next[:, :, None] * F1[:, None, :]
-    return z
+    return _lifted(ops, index, W, -ops["F1"][index] * W[:, :1])
 
 
 #: Largest state size for which :func:`recursion` lifts: the lifted engine's

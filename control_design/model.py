@@ -401,10 +401,17 @@ class HPAMDModel:
         return cy, dy
 
     def roof_acceleration_terms(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(c, d_u, d_w)`` with ``ẍ_n + ẍ_g = c z + d_u u + d_w ẍ_g``."""
+        """``(c, d_u, d_w)`` with ``ẍ_n + ẍ_g = c z + d_u u + d_w ẍ_g`` (read-only arrays)."""
+        return self._roof_acceleration_terms
+
+    @cached_property
+    def _roof_acceleration_terms(self) -> tuple[np.ndarray, np.ndarray, float]:
+        # Every response and metric needs these rows: computed once per model.
         cy, dy = self.output_matrices()
         row = self.output_names.index(self.roof_acceleration_name)
-        return cy[row], dy[row, :self.n_amds], float(dy[row, self.n_amds])
+        c, d_u = cy[row].copy(), dy[row, :self.n_amds].copy()
+        c.flags.writeable = d_u.flags.writeable = False
+        return c, d_u, float(dy[row, self.n_amds])
 
     def plant(self) -> control.StateSpace:
         """Continuous plant with inputs ``actuator_force[_j]`` (N), ``ground_acceleration``."""

@@ -26,10 +26,8 @@ __all__ = ["RESPONSE_EVALUATIONS", "DEFAULT_EVALUATION", "recursion_matrices", "
            "foh_closed_loop", "zoh_closed_loop", "continuous_closed_loop", "closed_loop_matrix",
            "closed_loop_statespace", "closed_loop_initial_state", "CLOSED_LOOP_OUTPUTS",
            "closed_loop_output_names",
-           "DelayedLoop", "delayed_loop", "LoopSystem",
+           "DelayedLoop", "delayed_loop", "sampled_loop", "HOLDS", "ground_hold", "LoopSystem",
            "loop_matrices", "loop_system", "stack_systems"]
-
-
 
 from .constants import DEFAULT_EVALUATION, EVALUATIONS, RESPONSE_EVALUATIONS  # noqa: E402,F401
 
@@ -37,16 +35,12 @@ from .constants import DEFAULT_EVALUATION, EVALUATIONS, RESPONSE_EVALUATIONS  # 
 def foh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A_u, E_1, E_0)`` of eqs. (20)-(22) for the ground input.
 
-    ``z[k] = A_u z[k-1] + E_1 w[k] + E_0 w[k-1]`` (eq. 19).
+    ``z[k] = A_u z[k-1] + E_1 w[k] + E_0 w[k-1]`` (eq. 19): :func:`sampled_loop`
+    with the paper's hold.
     """
-    fohm, model = design.foh, design.model
-    GD = design.state_gain
-    B1, _ = fohm.input_matrices(model.Bc)
-    lhs = np.eye(B1.shape[0]) - B1 @ GD
-    Au = np.linalg.solve(lhs, fohm.A - fohm.P2 @ model.Bc @ GD)
-    E1 = np.linalg.solve(lhs, (fohm.P1 + fohm.P2) @ model.Ec)
-    E0 = -np.linalg.solve(lhs, fohm.P2 @ model.Ec)
-    return Au, E1, E0
+    loop = sampled_loop(design.model, design.dt, paper_law(design, 0.0), hold="foh",
+                        foh=design.foh)
+    return loop.A, loop.F1, loop.F0
 
 
 def zoh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -229,13 +223,50 @@ def ground_hold(model: HPAMDModel, dt: float,
     return f.Phi @ model.Ec, (f.P1 - f.Phi) @ model.Ec
 
 
+#: Holds of the command in :func:`sampled_loop`: ``"zoh"`` (held over the
+#: sample, the sampled-data loop) or ``"foh"`` (eqs. (19)-(22), the paper's
+#: first-order hold of an instantaneous law).
+HOLDS = ("zoh", "foh")
+
+
+def _foh_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
+              foh: FOHMatrices | None) -> DelayedLoop:
+    # Eqs. (20)-(22): u[k] = G D z[k] enters eq. (3) at both ends of the sample.
+    if delay_split(law.delay, dt)[2]:
+        raise ValueError("the first-order hold (eq. 20) is an instantaneous law: no delay")
+    fohm = foh_matrices(model.Ac, dt) if foh is None else foh
+    GD = np.asarray(law.output_gain) @ law.D
+    B1, _ = fohm.input_matrices(model.Bc)
+    lhs = np.eye(B1.shape[0]) - B1 @ GD
+    Au = np.linalg.solve(lhs, fohm.A - fohm.P2 @ model.Bc @ GD)
+    E1 = np.linalg.solve(lhs, (fohm.P1 + fohm.P2) @ model.Ec)
+    E0 = -np.linalg.solve(lhs, fohm.P2 @ model.Ec)
+    return DelayedLoop(A=Au, F1=E1, F0=E0, K=GD, dt=fohm.dt, delay=0.0, n_in_flight=0)
+
+
+def sampled_loop(model: HPAMDModel, dt: float, law: DelayedLaw, hold: str = "zoh",
+                 foh: FOHMatrices | None = None) -> DelayedLoop:
+    """The closed loop of ``law`` on ``model`` sampled at ``dt``: the one builder.
+
+    ``hold="zoh"``: :func:`delayed_loop` (any delay); ``hold="foh"``: eqs.
+    (19)-(22), no delay (``Phi`` and ``Gamma`` are then None).  ``foh``: the
+    first-order-hold matrices to use (default ``foh_matrices(A_c, Δt)``), e.g.
+    a design's own.
+    """
+    check_choice("hold", hold, HOLDS)
+    if hold == "foh":
+        return _foh_loop(model, dt, law, foh)
+    return delayed_loop(model, dt, law, foh)
+
+
 def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
                  foh: FOHMatrices | None = None) -> DelayedLoop:
     """The sampled-data loop of ``law`` with its delay, exact for ZOH commands.
 
-    The one builder of the sampled-data loops: the zoh loop (:func:`zoh_closed_loop`,
-    no delay), the delayed loops and the saturating engine's open loop all come
-    from here.  The ground acceleration enters by the first-order hold (it is a
+    The zoh builder of :func:`sampled_loop`: the zoh loop (:func:`zoh_closed_loop`,
+    no delay), the delayed loops, the saturating engine's open loop and the
+    robustness study's loops (:func:`~control_design.perturb.zoh_loop`) all
+    come from here.  The ground acceleration enters by the first-order hold (it is a
     linearly interpolated record); ``foh`` (default: ``foh_matrices(A_c, Δt)``)
     gives the hold's matrices, e.g. a design's own.
     """
@@ -283,10 +314,6 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     return DelayedLoop(A=Phi + Gam @ K, F1=F1, F0=F0, K=K, dt=dt, delay=law.delay,
                        n_in_flight=L, Phi=Phi, Gamma=Gam,
                        end_slot=None if m == 0 else slot(m).start)
-
-
-#: Evaluations with a time-domain recursion (``"continuous"`` has none).
-
 
 
 def recursion_matrices(

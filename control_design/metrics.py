@@ -250,8 +250,12 @@ def reductions(controlled: dict, uncontrolled: dict) -> dict:
 
 
 def saturation_episodes(mask) -> tuple[int, int]:
-    """``(episodes, longest)``: runs of True in ``mask`` and the longest, in samples."""
-    mask = np.asarray(mask, bool).astype(np.int8)
+    """``(episodes, longest)``: runs of True in ``mask`` and the longest, in samples.
+
+    A (T, k) mask (k actuators) counts the samples in which any actuator is limited.
+    """
+    mask = np.asarray(mask, bool)
+    mask = (mask.any(axis=1) if mask.ndim == 2 else mask).astype(np.int8)
     if not mask.any():
         return 0, 0
     edges = np.diff(np.concatenate([[0], mask, [0]]))
@@ -284,7 +288,7 @@ def saturation_metrics(resp) -> dict:
     for key, mask in (("force", resp.force_saturated), ("velocity", resp.velocity_limited),
                       ("stroke", resp.at_end_stop)):
         episodes, longest = saturation_episodes(mask)
-        n = int(np.count_nonzero(mask))
+        n = int(np.count_nonzero(np.asarray(mask).reshape(len(mask), -1).any(axis=1)))
         doc[key] = {"samples": n, "time_s": n * dt, "episodes": episodes,
                     "longest_s": longest * dt}
     doc["velocity"]["unheld_samples"] = int(np.count_nonzero(resp.velocity_unheld))

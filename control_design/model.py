@@ -335,16 +335,44 @@ class HPAMDModel:
             return names.index(new)
         raise ValueError(f"outputs: unknown state {name!r}; known: {', '.join(names)}")
 
+    def sensor_names(self) -> list[str]:
+        """Names a sensor may measure: the states, each AMD's ``amd_stroke`` and
+        ``actuator_stroke``, the storey drifts."""
+        return (self.state_names + self.amd_names("amd_stroke")
+                + self.amd_names("actuator_stroke") + drift_names(self.n_floors))
+
+    def sensor_row(self, name: str) -> np.ndarray:
+        """The row ``d`` (2 n_dof) with ``d z`` the signal ``name`` (:meth:`sensor_names`)."""
+        strokes, actuators = self.amd_names("amd_stroke"), self.amd_names("actuator_stroke")
+        if name in strokes:
+            return self.stroke_matrix()[strokes.index(name)]
+        if name in actuators:
+            j = actuators.index(name)
+            return self.stroke_matrix()[j] / self.amds[j].alpha
+        drifts = drift_names(self.n_floors)
+        if name in drifts:
+            return self.drift_matrix()[drifts.index(name)]
+        try:
+            index = self.state_index(name)
+        except ValueError:
+            raise ValueError(f"outputs: unknown signal {name!r}; known: "
+                             f"{', '.join(self.sensor_names())}") from None
+        return np.eye(2 * self.n_dof)[index]
+
     def selection_matrix(self, names) -> np.ndarray:
-        """Matrix D (r x 2 n_dof) with ``y = D z`` picking the named states."""
+        """Matrix D (r x 2 n_dof) with ``y = D z``, one row per named signal.
+
+        Names: :meth:`sensor_names` (states, strokes, drifts).
+        """
         names = list(names)
         if not names:
             raise ValueError("outputs must name at least one state")
         D = np.zeros((len(names), 2 * self.n_dof))
         for row, name in enumerate(names):
-            D[row, self.state_index(name)] = 1.0
+            D[row] = self.sensor_row(name)
         if np.linalg.matrix_rank(D) < len(names):
-            raise ValueError(f"outputs must not repeat a state: {names}")
+            raise ValueError(f"outputs must not repeat a state or be linearly dependent: "
+                             f"{names}")
         return D
 
     def default_outputs(self) -> list[str]:

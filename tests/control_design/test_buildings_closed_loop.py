@@ -196,3 +196,22 @@ def test_engines_by_size_agree(record):
     assert np.abs(lifted - stepped).max() <= 1e-9 * np.abs(stepped).max()
     resp = cd.simulate(d, cd.GroundMotion("part", record.dt, w))
     assert np.abs(resp.state_history - stepped).max() <= 1e-12 * np.abs(stepped).max()
+
+
+def test_sensors_by_name_strokes_and_drifts_satisfy_eq18():
+    # Sensors beyond the states: an AMD stroke and a storey drift.  The gain
+    # is a fixed point of eq. (18) evaluated literally (explicit inverses).
+    from control_design.gain import eq18_update
+
+    model = ten_storeys()
+    names = ["roof_velocity", "amd_velocity_1", "amd_stroke_2", "drift_3"]
+    D = model.selection_matrix(names)
+    z = np.random.default_rng(5).normal(size=D.shape[1])
+    np.testing.assert_array_equal(D[2] @ z, z[1] - z[model.state_index("floor_5_displacement")])
+    np.testing.assert_array_equal(D[3] @ z, z[model.state_index("floor_3_displacement")]
+                                  - z[model.state_index("floor_2_displacement")])
+    d = cd.design_controller(model, r=1e-7, outputs=names, tol=1e-12)
+    G = eq18_update(d.gain, d.B1, model.Q, d.r * np.eye(2), d.D)
+    np.testing.assert_allclose(d.gain, G, rtol=1e-8, atol=1e-8 * np.abs(G).max())
+    with pytest.raises(ValueError, match="unknown signal 'amd_stroke_3'"):
+        model.selection_matrix(["amd_stroke_3"])

@@ -52,7 +52,7 @@ def test_structure_matrices(index, mutate, message):
     ({"r_paper": 6e-7, "tol": -1}, "tol must be positive"),
     ({"r_paper": 6e-7, "feedback": "modal"}, "feedback"),
     ({"r_paper": 6e-7, "outputs": ["floor_9_velocity"]},
-     "outputs: unknown state 'floor_9_velocity'"),
+     "outputs: unknown signal 'floor_9_velocity'"),
     ({"r_paper": 6e-7, "outputs": []}, "outputs must name"),
     ({"r_paper": 6e-7, "outputs": ["roof_velocity", "roof_velocity"]},
      "outputs must not repeat"),

@@ -215,3 +215,37 @@ def test_sensors_by_name_strokes_and_drifts_satisfy_eq18():
     np.testing.assert_allclose(d.gain, G, rtol=1e-8, atol=1e-8 * np.abs(G).max())
     with pytest.raises(ValueError, match="unknown signal 'amd_stroke_3'"):
         model.selection_matrix(["amd_stroke_3"])
+
+
+@pytest.mark.parametrize("substeps", [7, 27])
+def test_delay_aware_law_of_k_forces_against_a_fine_grid(design, substeps):
+    # The plant on a 20x finer grid, both commands sampled every 20 steps and
+    # applied `substeps` fine steps later, the law's k x k command gains on
+    # the commands still in flight: against the delayed loop over Δt.
+    model = design.model
+    N, h = 20, design.dt / 20
+    law = delay_aware_law(design, substeps * h)
+    loop = delayed_loop(model, design.dt, law)
+    L = law.command_gains.shape[0]
+    Ah, Bh = cd.zoh_matrices(model.Ac, model.Bc, h)
+    z0 = np.random.default_rng(3).normal(scale=1e-3, size=24)
+    xi = np.concatenate([z0, np.zeros(2 * L)])
+    coarse = [xi[:24].copy()]
+    for _ in range(30):
+        xi = loop.A @ xi
+        coarse.append(xi[:24].copy())
+    z, applied, history, pending, fine = z0.copy(), np.zeros(2), [], [], [z0.copy()]
+    for j in range(30 * N):
+        if j % N == 0:
+            past = (history[::-1] + [np.zeros(2)] * L)[:L]
+            u = law.output_gain @ (design.D @ z) + sum(
+                (Kj @ uj for Kj, uj in zip(law.command_gains, past, strict=True)), np.zeros(2))
+            history.append(u)
+            pending.append((j + substeps, u))
+        while pending and pending[0][0] <= j:
+            applied = pending.pop(0)[1]
+        z = Ah @ z + Bh @ applied
+        if (j + 1) % N == 0:
+            fine.append(z.copy())
+    coarse, fine = np.array(coarse), np.array(fine)
+    assert np.max(np.abs(coarse - fine)) <= 1e-10 * np.max(np.abs(fine))

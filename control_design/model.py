@@ -96,9 +96,12 @@ def _amd_specs(given: dict, amds, building) -> tuple[AMDSpec, ...]:
             explicit[key] = check_nonnegative(key, value)
         elif key == "coupling":
             check_choice(key, value, COUPLINGS)
+    # With several AMDs the single-AMD keywords may only repeat their defaults.
+    conflicting = sorted(key for key, value in explicit.items()
+                         if value != _AMD_KEYWORDS[key])
     if amds is not None:
-        if explicit:
-            raise ValueError(f"amds: leave {', '.join(sorted(explicit))} at their defaults "
+        if conflicting:
+            raise ValueError(f"amds: leave {', '.join(conflicting)} at their defaults "
                              f"when the AMDs are given as a sequence of AMDSpec")
         specs = tuple(amds)
         if not specs:
@@ -109,8 +112,8 @@ def _amd_specs(given: dict, amds, building) -> tuple[AMDSpec, ...]:
         return specs
     base = building.amds if building is not None else ()
     if len(base) > 1:
-        if explicit:
-            raise ValueError(f"building has {len(base)} AMDs: {', '.join(sorted(explicit))} "
+        if conflicting:
+            raise ValueError(f"building has {len(base)} AMDs: {', '.join(conflicting)} "
                              f"apply to a single AMD")
         return tuple(base)
     values = {key: getattr(base[0], _SPEC_FIELD[key]) if base else default
@@ -152,6 +155,8 @@ class HPAMDModel:
     -----
     The single-AMD keywords default to ``None``, "not given": the building's
     AMD's value, else the paper's (α = 4, m_a = 400 kg, "paper", 0, 0, roof).
+    With ``amds`` (or a building of several AMDs) they may only be left out
+    or repeat those values.
 
     Equation (1) reads ``M ẍ + C ẋ + K x = -E w + B u`` with
     ``E = [-m_a; -M_s 1]``.  We take the input ``w`` to be the ground

@@ -123,6 +123,8 @@ def test_building_argument_and_overrides():
     assert HPAMDModel(building=two).n_amds == 2
     with pytest.raises(ValueError, match="single AMD"):
         HPAMDModel(building=two, alpha=2.0)
+    # The paper's values given explicitly are the defaults, not a conflict.
+    assert HPAMDModel(building=two, alpha=4.0, floor=1).amds == two.amds
 
 
 @pytest.mark.parametrize("kwargs, message", [

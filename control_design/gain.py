@@ -268,7 +268,7 @@ class GainDesign:
     model : HPAMDModel
     gain : ndarray, shape (p, r)
         ``G`` in SI (N per unit of each output, e.g. N·s/m for velocities).
-    D : ndarray, shape (r, 12)
+    D : ndarray, shape (r, 2 n_dof)
         Output selection ``y = D z``.
     outputs : list of str
         Names of the fed-back states.

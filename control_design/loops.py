@@ -168,7 +168,7 @@ def closed_loop_initial_state(design: GainDesign, ground_acceleration_0: float,
 
     Returns
     -------
-    ndarray, shape (12,)
+    ndarray, shape (2 n_dof,)
     """
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
     F1 = recursion_matrices(design, evaluation)[1]

@@ -20,6 +20,10 @@ Definitions (SI; peaks are maxima of the absolute value over the samples):
 * ``drift_peaks_m``: max |x_i - x_(i-1)| per storey, storey 1 (ground to 1f)
   first, storey 5 (4f to roof) last.
 
+Any building: the roof is floor n and each AMD's stroke and velocity are
+relative to its own floor; with k > 1 AMDs each AMD's keys carry its suffix
+before ``_peak`` (:func:`amd_metric_key`), and ``drift_peaks_m`` has n entries.
+
 The uncontrolled structure is the bare frame: its AMD quantities are
 ``None``.  A reduction is ``1 - controlled / uncontrolled`` (0.70 for 70 %),
 ``None`` where the uncontrolled value is ``None``.
@@ -101,7 +105,7 @@ def metric_set(*, roof_abs_accel=None, roof_displacement=None, amd_stroke=None, 
     given are returned: the roof's with its histories, the AMD's with
     ``amd_stroke`` and ``force``, the
     actuator stroke and power with ``alpha`` (and ``relative_velocity``
-    ``ẋ_a - ẋ_5``), the SRI with ``energy`` and ``dt``, the drift peaks with
+    ``ẋ_a - ẋ_f``), the SRI with ``energy`` and ``dt``, the drift peaks with
     ``drifts``.  Definitions: the module docstring.
     """
     out = {}

@@ -5,11 +5,11 @@ actuator piston (the mass block sees α times the stroke and velocity):
 
 * **force**: ``|u| <= F`` (1.5 t), applied by the controller to its command
   (``u_k = sat(K ξ_k)``; a delayed law keeps the saturated commands in flight);
-* **velocity** (servo-valve flow): ``|ẋ_a - ẋ_5| / α <= V``.  When the held
+* **velocity** (servo-valve flow): ``|ẋ_a - ẋ_f| / α <= V`` (``f`` the AMD's floor).  When the held
   force would carry the piston past ``V`` by the end of a sample, the valve
   passes no more flow: the actuator delivers, over that sample, the force
   nearest to its command that ends the sample at ``±V`` (never beyond ``±F``);
-* **stroke** (end stops): ``|x_a - x_5| / α <= S``.  A mechanical stop, acting
+* **stroke** (end stops): ``|x_a - x_f| / α <= S``.  A mechanical stop, acting
   through the pulley block like the actuator, with no force limit: when a
   sample would end past ``±S`` the stop force over the sample puts it at ``±S``
   and a plastic impact at the end of the sample brings the relative velocity

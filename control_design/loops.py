@@ -13,8 +13,10 @@ from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
 from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
-from .metrics import N_OUT, OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
+from .metrics import OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
 from .model import HPAMDModel
+from .response_data import response_output_names
+from .signals import GROUND_ACCELERATION, drift_names, floor_signal
 from .validation import (
     check_choice,
     check_positive,
@@ -23,10 +25,9 @@ from .validation import (
 __all__ = ["RESPONSE_EVALUATIONS", "DEFAULT_EVALUATION", "recursion_matrices", "EVALUATIONS",
            "foh_closed_loop", "zoh_closed_loop", "continuous_closed_loop", "closed_loop_matrix",
            "closed_loop_statespace", "closed_loop_initial_state", "CLOSED_LOOP_OUTPUTS",
-           "DelayedLoop", "delayed_loop", "LoopSystem",
+           "closed_loop_output_names",
+           "DelayedLoop", "delayed_loop", "sampled_loop", "HOLDS", "ground_hold", "LoopSystem",
            "loop_matrices", "loop_system", "stack_systems"]
-
-
 
 from .constants import DEFAULT_EVALUATION, EVALUATIONS, RESPONSE_EVALUATIONS  # noqa: E402,F401
 
@@ -34,16 +35,12 @@ from .constants import DEFAULT_EVALUATION, EVALUATIONS, RESPONSE_EVALUATIONS  # 
 def foh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A_u, E_1, E_0)`` of eqs. (20)-(22) for the ground input.
 
-    ``z[k] = A_u z[k-1] + E_1 w[k] + E_0 w[k-1]`` (eq. 19).
+    ``z[k] = A_u z[k-1] + E_1 w[k] + E_0 w[k-1]`` (eq. 19): :func:`sampled_loop`
+    with the paper's hold.
     """
-    fohm, model = design.foh, design.model
-    GD = design.state_gain
-    B1, _ = fohm.input_matrices(model.Bc)
-    lhs = np.eye(B1.shape[0]) - B1 @ GD
-    Au = np.linalg.solve(lhs, fohm.A - fohm.P2 @ model.Bc @ GD)
-    E1 = np.linalg.solve(lhs, (fohm.P1 + fohm.P2) @ model.Ec)
-    E0 = -np.linalg.solve(lhs, fohm.P2 @ model.Ec)
-    return Au, E1, E0
+    loop = sampled_loop(design.model, design.dt, paper_law(design, 0.0), hold="foh",
+                        foh=design.foh)
+    return loop.A, loop.F1, loop.F0
 
 
 def zoh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,10 +88,18 @@ def _feedback_closed_loop(design: GainDesign, evaluation: str = "foh") -> contro
     return control.feedback(plant, design.gain, sign=1)
 
 
-#: Outputs of :func:`closed_loop_statespace`, the FMUs' names (SI units).
+#: Outputs of :func:`closed_loop_statespace` for the paper's frame (one AMD, five
+#: floors), the FMUs' names (SI units); :func:`closed_loop_output_names` for any model.
 CLOSED_LOOP_OUTPUTS = ("roof_displacement", "roof_absolute_acceleration", "amd_stroke",
-                       "actuator_stroke", "actuator_force",
-                       *(f"drift_{i}" for i in range(1, N_STOREYS + 1)))
+                       "actuator_stroke", "actuator_force", *drift_names(N_STOREYS))
+
+
+def closed_loop_output_names(model: HPAMDModel) -> list[str]:
+    """Outputs of :func:`closed_loop_statespace` of ``model``: roof displacement and
+    absolute acceleration, each AMD's ``amd_stroke``, ``actuator_stroke`` and
+    ``actuator_force``, then the storey drifts ``drift_1`` .. ``drift_n``; the
+    outputs of a :class:`~control_design.response.Response` too."""
+    return response_output_names(model)
 
 
 def closed_loop_statespace(design: GainDesign,
@@ -103,10 +108,11 @@ def closed_loop_statespace(design: GainDesign,
 
     A discrete python-control ``StateSpace`` (``dt`` = the design's Δt) with
     input ``ground_acceleration`` (m/s²) and outputs
-    :data:`CLOSED_LOOP_OUTPUTS`: ``roof_displacement`` (m, relative to the
-    ground), ``roof_absolute_acceleration`` (m/s²), ``amd_stroke`` x_a - x_5
-    (m), ``actuator_stroke`` (x_a - x_5)/α (m), ``actuator_force`` (N) and the
-    inter-storey drifts ``drift_1`` (ground-1f) .. ``drift_5`` (4f-roof) (m).
+    :func:`closed_loop_output_names` (:data:`CLOSED_LOOP_OUTPUTS` for the
+    paper): ``roof_displacement`` (m, relative to the ground),
+    ``roof_absolute_acceleration`` (m/s²), ``amd_stroke[_j]`` x_a - x_f (m),
+    ``actuator_stroke[_j]`` (x_a - x_f)/α (m), ``actuator_force[_j]`` (N) and
+    the inter-storey drifts ``drift_1`` (ground-1f) .. ``drift_n`` (m).
     ``control.forced_response(sys, T, record, X0)`` on the record sampled at
     Δt, with ``X0 = closed_loop_initial_state(design, record[0])`` (the
     structure at rest), gives :func:`~control_design.response.simulate`'s
@@ -134,20 +140,17 @@ def closed_loop_statespace(design: GainDesign,
     model = design.model
     A, F1, F0, K = recursion_matrices(design, evaluation)
     n = A.shape[0]
-    cy, dy = model.output_matrices()
-    row = model.output_names.index("roof_abs_accel")
-    i_a, i_5 = model.state_index("x_a"), model.state_index("x_5")
-    unit = np.eye(n)
-    floors = [np.zeros(n)] + [unit[model.state_index(f"x_{i}")]
-                              for i in range(1, N_STOREYS + 1)]
-    stroke = unit[i_a] - unit[i_5]
-    Cz = np.vstack([unit[i_5], cy[row] + dy[row, 0] * K, stroke, stroke / model.alpha, K,
-                    *(floors[i] - floors[i - 1] for i in range(1, N_STOREYS + 1))])
+    K = K.reshape(model.n_amds, n)
+    c_acc, d_force, d_ground = model.roof_acceleration_terms()
+    stroke = model.stroke_matrix()
+    Cz = np.vstack([np.eye(n)[model.state_index(
+        floor_signal("displacement", model.n_floors, model.n_floors))],
+        c_acc + d_force @ K, stroke, stroke / model.alphas[:, None], K, model.drift_matrix()])
     Dw = np.zeros((Cz.shape[0], 1))
-    Dw[1, 0] = dy[row, 1]
+    Dw[1, 0] = d_ground
     F1, F0 = F1.reshape(n, 1), F0.reshape(n, 1)
     return control.ss(A, A @ F1 + F0, Cz, Cz @ F1 + Dw, design.dt,
-                      inputs=["ground_acceleration"], outputs=list(CLOSED_LOOP_OUTPUTS),
+                      inputs=[GROUND_ACCELERATION], outputs=closed_loop_output_names(model),
                       states=[f"xi_{name}" for name in model.state_names],
                       name=f"closed_loop_{evaluation}")
 
@@ -165,7 +168,7 @@ def closed_loop_initial_state(design: GainDesign, ground_acceleration_0: float,
 
     Returns
     -------
-    ndarray, shape (12,)
+    ndarray, shape (2 n_dof,)
     """
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
     F1 = recursion_matrices(design, evaluation)[1]
@@ -176,12 +179,13 @@ def closed_loop_initial_state(design: GainDesign, ground_acceleration_0: float,
 class DelayedLoop:
     """Closed loop ``ξ_k = A ξ_{k-1} + F_1 w_k + F_0 w_{k-1}``, ``u_k = K ξ_k``.
 
-    ``ξ = [z; u_{k-1}; ...; u_{k-L}]``; the first 12 states are the plant's.
-    ``A = Phi + Gamma K``: ``Phi`` and ``Gamma`` are the open loop
-    ``ξ_k = Phi ξ_{k-1} + Gamma u_{k-1} + ...`` (the saturating engine of
-    :mod:`control_design.saturation` clips ``u`` between the two).
-    ``end_slot`` is the index in ``ξ_{k-1}`` of the command acting at the end
-    of the step (None: the new command ``u_{k-1}`` itself).
+    ``ξ = [z; u_{k-1}; ...; u_{k-L}]`` (each ``u`` the p actuator forces); the
+    first 2 n_dof states are the plant's.  ``A = Phi + Gamma K``: ``Phi`` and
+    ``Gamma`` are the open loop ``ξ_k = Phi ξ_{k-1} + Gamma u_{k-1} + ...``
+    (the saturating engine of :mod:`control_design.saturation` clips ``u``
+    between the two).  ``end_slot`` is the index in ``ξ_{k-1}`` of the first
+    of the p commands acting at the end of the step (None: the new command
+    ``u_{k-1}`` itself).
     """
 
     A: np.ndarray
@@ -195,20 +199,81 @@ class DelayedLoop:
     Gamma: np.ndarray | None = None
     end_slot: int | None = None
 
+    @property
+    def n_inputs(self) -> int:
+        """Number of actuators p."""
+        return int(self.K.shape[0])
+
+    @property
+    def first_slot(self) -> int | None:
+        """Index of the first of the commands acting as a sample starts (None: the new one)."""
+        if not self.n_in_flight:
+            return None
+        return self.A.shape[0] - self.n_inputs
+
+
+def ground_hold(model: HPAMDModel, dt: float,
+                foh: FOHMatrices | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(F1, F0)``, shape (2 n_dof, 1): the exact first-order hold of a linear record.
+
+    ``foh`` (default ``foh_matrices(A_c, Δt)``) gives the hold's matrices,
+    e.g. a design's own.
+    """
+    f = foh_matrices(model.Ac, dt) if foh is None else foh
+    return f.Phi @ model.Ec, (f.P1 - f.Phi) @ model.Ec
+
+
+#: Holds of the command in :func:`sampled_loop`: ``"zoh"`` (held over the
+#: sample, the sampled-data loop) or ``"foh"`` (eqs. (19)-(22), the paper's
+#: first-order hold of an instantaneous law).
+HOLDS = ("zoh", "foh")
+
+
+def _foh_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
+              foh: FOHMatrices | None) -> DelayedLoop:
+    # Eqs. (20)-(22): u[k] = G D z[k] enters eq. (3) at both ends of the sample.
+    if delay_split(law.delay, dt)[2]:
+        raise ValueError("the first-order hold (eq. 20) is an instantaneous law: no delay")
+    fohm = foh_matrices(model.Ac, dt) if foh is None else foh
+    GD = np.asarray(law.output_gain) @ law.D
+    B1, _ = fohm.input_matrices(model.Bc)
+    lhs = np.eye(B1.shape[0]) - B1 @ GD
+    Au = np.linalg.solve(lhs, fohm.A - fohm.P2 @ model.Bc @ GD)
+    E1 = np.linalg.solve(lhs, (fohm.P1 + fohm.P2) @ model.Ec)
+    E0 = -np.linalg.solve(lhs, fohm.P2 @ model.Ec)
+    return DelayedLoop(A=Au, F1=E1, F0=E0, K=GD, dt=fohm.dt, delay=0.0, n_in_flight=0)
+
+
+def sampled_loop(model: HPAMDModel, dt: float, law: DelayedLaw, hold: str = "zoh",
+                 foh: FOHMatrices | None = None) -> DelayedLoop:
+    """The closed loop of ``law`` on ``model`` sampled at ``dt``: the one builder.
+
+    ``hold="zoh"``: :func:`delayed_loop` (any delay); ``hold="foh"``: eqs.
+    (19)-(22), no delay (``Phi`` and ``Gamma`` are then None).  ``foh``: the
+    first-order-hold matrices to use (default ``foh_matrices(A_c, Δt)``), e.g.
+    a design's own.
+    """
+    check_choice("hold", hold, HOLDS)
+    if hold == "foh":
+        return _foh_loop(model, dt, law, foh)
+    return delayed_loop(model, dt, law, foh)
+
 
 def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
                  foh: FOHMatrices | None = None) -> DelayedLoop:
     """The sampled-data loop of ``law`` with its delay, exact for ZOH commands.
 
-    The one builder of the sampled-data loops: the zoh loop (:func:`zoh_closed_loop`,
-    no delay), the delayed loops and the saturating engine's open loop all come
-    from here.  The ground acceleration enters by the first-order hold (it is a
+    The zoh builder of :func:`sampled_loop`: the zoh loop (:func:`zoh_closed_loop`,
+    no delay), the delayed loops, the saturating engine's open loop and the
+    robustness study's loops (:func:`~control_design.perturb.zoh_loop`) all
+    come from here.  The ground acceleration enters by the first-order hold (it is a
     linearly interpolated record); ``foh`` (default: ``foh_matrices(A_c, Δt)``)
     gives the hold's matrices, e.g. a design's own.
     """
     m, frac, L = delay_split(law.delay, dt)
     n = model.Ac.shape[0]
-    N = n + L
+    p = model.Bc.shape[1]
+    N = n + L * p
     Ad, Ga = hold_matrices(model, dt - frac)
     if frac > 0:
         Ef, Gf = hold_matrices(model, frac)
@@ -216,47 +281,39 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     else:
         Ad = zoh_matrices(model.Ac, model.Bc, dt)[0]
         Gb = None
-    K = np.zeros((1, N))
-    K[0, :n] = (np.asarray(law.output_gain) @ law.D)[0]
-    cg = np.asarray(law.command_gains, float).ravel()
-    if cg.size != L:
+    K = np.zeros((p, N))
+    K[:, :n] = np.asarray(law.output_gain) @ law.D
+    cg = law.command_gain_blocks()
+    if cg.shape[0] != L:
         raise ValueError(f"command_gains must have {L} entries for delay {law.delay:g} s "
-                         f"at dt {dt:g} s, got {cg.size}")
-    K[0, n:] = cg
+                         f"at dt {dt:g} s, got {cg.shape[0]}")
+    for j in range(L):
+        K[:, n + j * p:n + (j + 1) * p] = cg[j]
     Phi = np.zeros((N, N))
-    Gam = np.zeros((N, 1))
+    Gam = np.zeros((N, p))
     Phi[:n, :n] = Ad
 
-    def slot(j: int) -> int:  # index of u_{k-j} in ξ_k
-        return n + j - 1
+    def slot(j: int) -> slice:  # u_{k-j} in ξ_k
+        return slice(n + (j - 1) * p, n + j * p)
 
     if m == 0:
         Gam[:n] += Ga
     else:
-        Phi[:n, [slot(m)]] += Ga
+        Phi[:n, slot(m)] += Ga
     if Gb is not None:
-        Phi[:n, [slot(m + 1)]] += Gb
+        Phi[:n, slot(m + 1)] += Gb
     if L:
-        Gam[n, 0] = 1.0
+        Gam[slot(1)] = np.eye(p)
         for j in range(2, L + 1):
-            Phi[slot(j), slot(j - 1)] = 1.0
+            Phi[slot(j), slot(j - 1)] = np.eye(p)
     # Ground: exact FOH of a piecewise-linear record, same matrices as zoh.
-    f = foh_matrices(model.Ac, dt) if foh is None else foh
     F1 = np.zeros((N, 1))
     F0 = np.zeros((N, 1))
-    F1[:n] = f.Phi @ model.Ec
-    F0[:n] = (f.P1 - f.Phi) @ model.Ec
+    F1[:n], F0[:n] = ground_hold(model, dt, foh)
     # u_k = K ξ_k, hence ξ_{k+1} = (Φ + Γ K) ξ_k + ground terms.
     return DelayedLoop(A=Phi + Gam @ K, F1=F1, F0=F0, K=K, dt=dt, delay=law.delay,
                        n_in_flight=L, Phi=Phi, Gamma=Gam,
-                       end_slot=None if m == 0 else slot(m))
-
-
-
-
-
-#: Evaluations with a time-domain recursion (``"continuous"`` has none).
-
+                       end_slot=None if m == 0 else slot(m).start)
 
 
 def recursion_matrices(
@@ -279,9 +336,9 @@ def recursion_matrices(
 
     Returns
     -------
-    A : ndarray, shape (12, 12)
-    F1, F0 : ndarray, shape (12,)
-    K : ndarray, shape (12,)
+    A : ndarray, shape (2 n_dof, 2 n_dof)
+    F1, F0 : ndarray, shape (2 n_dof,)
+    K : ndarray, shape (2 n_dof,) for one actuator, (p, 2 n_dof) for p
         ``G D`` (zero without control).
     """
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
@@ -294,15 +351,15 @@ def recursion_matrices(
         A = fohm.A
         F1 = (fohm.P1 + fohm.P2) @ model.Ec
         F0 = -fohm.P2 @ model.Ec
-        K = np.zeros(A.shape[0])
+        p = model.n_amds
+        K = np.zeros(A.shape[0]) if p == 1 else np.zeros((p, A.shape[0]))
     else:
         if not isinstance(design, GainDesign):
             raise ValueError("design must be a GainDesign or None")
-        if design.gain.shape[0] != 1:
-            raise ValueError("responses support one actuator (p = 1)")
         loop = foh_closed_loop if evaluation == "foh" else zoh_closed_loop
         A, F1, F0 = loop(design)
-        K = design.state_gain[0]
+        K = design.state_gain
+        K = K[0] if K.shape[0] == 1 else K
     return A, F1[:, 0], F0[:, 0], np.array(K, dtype=float)
 
 
@@ -338,9 +395,10 @@ def loop_matrices(
         raise ValueError("a loop delay needs the sampled-data evaluation 'zoh' (eq. 20, "
                          "'foh', is an instantaneous law)")
     loop = delayed_loop(design.model, design.dt, law_for(design, delay, law))
-    K_act = np.zeros(loop.A.shape[0])
-    K_act[-1] = 1.0  # u_{k-L}
-    return loop.A, loop.F1[:, 0], loop.F0[:, 0], K_act
+    p = loop.n_inputs
+    K_act = np.zeros((p, loop.A.shape[0]))
+    K_act[:, loop.first_slot:] = np.eye(p)  # u_{k-L}
+    return loop.A, loop.F1[:, 0], loop.F0[:, 0], K_act[0] if p == 1 else K_act
 
 
 @dataclass(frozen=True)
@@ -351,7 +409,7 @@ class LoopSystem:
     ----------
     A : ndarray, shape (N, N)
     F1, F0 : ndarray, shape (N,)
-    outputs : ndarray, shape (N, 10)
+    outputs : ndarray, shape (N, 5 + n_floors)
         Columns: roof displacement, roof absolute acceleration (without the
         ground term), AMD stroke, force, AMD relative velocity, drifts 1-5.
     accel_ground : float
@@ -396,29 +454,28 @@ def loop_system(
     else:
         model = design.model
         A, F1, F0, Kout = loop_matrices(design, evaluation, delay, law)
+    if model.n_amds != 1:
+        raise ValueError(f"a study's loop system has one AMD; the model has {model.n_amds}")
     N = A.shape[0]
     n = 2 * model.n_dof
-    cy, dy = model.output_matrices()
-    row = model.output_names.index("roof_abs_accel")
-    C = np.zeros((N, N_OUT))
-    i_a, i_5 = model.state_index("x_a"), model.state_index("x_5")
-    v_a, v_5 = model.state_index("v_a"), model.state_index("v_5")
-    C[i_5, OUT_ROOF] = 1.0
-    C[:n, OUT_ACC] = cy[row]
-    C[:, OUT_ACC] += dy[row, 0] * Kout
-    C[i_a, OUT_STROKE], C[i_5, OUT_STROKE] = 1.0, -1.0
+    c_acc, d_force, d_ground = model.roof_acceleration_terms()
+    C = np.zeros((N, OUT_DRIFT + model.n_floors))
+    k = model.n_amds
+    roof = model.state_index(floor_signal("displacement", model.n_floors, model.n_floors))
+    stroke = model.stroke_matrix()[0]
+    C[roof, OUT_ROOF] = 1.0
+    C[:n, OUT_ACC] = c_acc
+    C[:, OUT_ACC] += d_force[0] * Kout
+    C[:n, OUT_STROKE] = stroke
     C[:, OUT_FORCE] = Kout
-    C[v_a, OUT_RELVEL], C[v_5, OUT_RELVEL] = 1.0, -1.0
-    for storey in range(1, N_STOREYS + 1):
-        C[model.state_index(f"x_{storey}"), OUT_DRIFT + storey - 1] = 1.0
-        if storey > 1:
-            C[model.state_index(f"x_{storey - 1}"), OUT_DRIFT + storey - 1] = -1.0
+    C[n // 2:n, OUT_RELVEL] = stroke[:n // 2]
+    C[:n, OUT_DRIFT:OUT_DRIFT + model.n_floors] = model.drift_matrix().T
     energy = np.zeros((N, N))
-    xs = [model.state_index(f"x_{i}") for i in range(N_STOREYS, 0, -1)]
-    vs = [model.state_index(f"v_{i}") for i in range(N_STOREYS, 0, -1)]
+    xs = np.arange(k, model.n_dof)
+    vs = xs + model.n_dof
     energy[np.ix_(xs, xs)] = 0.5 * model.Ks
     energy[np.ix_(vs, vs)] = 0.5 * model.Ms
-    return LoopSystem(A=A, F1=F1, F0=F0, outputs=C, accel_ground=float(dy[row, 1]),
+    return LoopSystem(A=A, F1=F1, F0=F0, outputs=C, accel_ground=d_ground,
                       energy=energy, alpha=float(model.alpha),
                       controlled=design is not None)
 

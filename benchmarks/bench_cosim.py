@@ -116,7 +116,7 @@ def build_hpamd(folder: Path, kind: str) -> dict:
             "plant_in": ["actuator_force", "ground_acceleration"],
             "plant_out": list(RECORDED_OUTPUTS), "ctrl_in": ["roof_velocity", "amd_velocity"],
             "ctrl_out": ["actuator_force"], "ground": "ground_acceleration",
-            "ctrl_values": {"communication_step": H}, "design": design,
+            "ctrl_values": {"step": H}, "design": design,
             "force_limit": built.force_limit}
 
 

@@ -22,7 +22,7 @@ signal = np.zeros(t.size, dtype=[("time", float), ("roof_velocity", float),
 signal["time"] = t
 signal["roof_velocity"] = 0.05 * np.sin(2 * np.pi * 2.0 * t)  # m/s
 result = simulate_fmu(fmu, stop_time=t[-1], output_interval=h, input=signal,
-                      start_values={"communication_step": h, "delay": 0.001},
+                      start_values={"step": h, "delay": 0.001},
                       output=["actuator_force"])
 for time, force in zip(result["time"][::5], result["actuator_force"][::5], strict=True):
     print(f"t = {time:6.3f} s   actuator_force = {force:10.2f} N")

@@ -25,6 +25,7 @@ at all.
 from __future__ import annotations
 
 import hashlib
+import math
 import uuid
 import zipfile
 from collections.abc import Sequence
@@ -36,7 +37,6 @@ import numpy as np
 
 import control_design as cd
 from control_design.constants import (
-    ACTUATOR_CAPACITY_N,
     ACTUATOR_DYNAMIC_STROKE_M,
     DEFAULT_COSIM_DELAY,
 )
@@ -69,8 +69,9 @@ __all__ = ["BuiltFMUs", "build_fmus", "FMUBuildOptions", "build_controller_fmu",
 CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
 
-#: The MTS 244.11's 1.5 t, in N.
-DEFAULT_FORCE_LIMIT: float = ACTUATOR_CAPACITY_N
+#: No saturation, as ``hpamd fmu build`` without ``--force-limit`` or ``--limits``
+#: (the MTS 244.11's 1.5 t is ``control_design.constants.ACTUATOR_CAPACITY_N``).
+DEFAULT_FORCE_LIMIT: float = math.inf
 DEFAULT_STEP: float = 0.001
 DEFAULT_DELAY: float = DEFAULT_COSIM_DELAY
 
@@ -94,9 +95,9 @@ class BuiltFMUs:
     controller: Path
     structure: Path
     gain: tuple[float, float]
-    sample_period: float
+    dt: float
     delay: float
-    communication_step: float
+    step: float
     force_limit: float
     alpha: float
     mass: float
@@ -216,8 +217,8 @@ def _check_pythonfmu_variables(model: str, xml: bytes) -> None:
                          f"hpamd_fmu.variables: {got} != {want}")
 
 
-def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFAULT_DELAY,
-                         communication_step: float = DEFAULT_STEP,
+def build_controller_fmu(out, gain, *, dt: float, delay: float = DEFAULT_DELAY,
+                         step: float = DEFAULT_STEP,
                          force_limit: float = DEFAULT_FORCE_LIMIT,
                          command_gains=(), kind: str = DEFAULT_KIND,
                          platforms=None, fmi_version: int = 2) -> Path:
@@ -229,7 +230,7 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
         FMU file to write.
     gain : sequence of 2 floats
         G on [roof_velocity, amd_velocity] (N·s/m).
-    sample_period, delay, communication_step : float
+    dt, delay, step : float
         Δt, τ and h (s); checked here as the FMU checks them at initialisation.
     force_limit : float
         Saturation (N).
@@ -242,8 +243,8 @@ def build_controller_fmu(out, gain, *, sample_period: float, delay: float = DEFA
     fmi_version : {2, 3}
         FMI 2.0 or 3.0 (the python kind of FMI 3.0 is written by pythonfmu3).
     """
-    return _controller(out, gain, sample_period=sample_period, delay=delay,
-                       communication_step=communication_step, force_limit=force_limit,
+    return _controller(out, gain, dt=dt, delay=delay,
+                       step=step, force_limit=force_limit,
                        command_gains=command_gains, kind=kind, platforms=platforms,
                        fmi_version=fmi_version)[0]
 
@@ -269,7 +270,7 @@ def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[st
     return f"{prefix}_{_content_hash(source)}", source, {law_name: law}
 
 
-def _controller(out, gain, *, sample_period, delay, communication_step, force_limit,
+def _controller(out, gain, *, dt, delay, step, force_limit,
                 command_gains, kind, platforms, fmi_version=2):
     _check_kind(kind, fmi_version)
     g = [float(x) for x in np.ravel(gain)]
@@ -279,14 +280,14 @@ def _controller(out, gain, *, sample_period, delay, communication_step, force_li
     if len(cg) > len(COMMAND_GAINS):
         raise ValueError(f"command_gains: at most {len(COMMAND_GAINS)}, got {len(cg)}")
     cg += [0.0] * (len(COMMAND_GAINS) - len(cg))
-    problems = _controller_template.timing_problems(sample_period, delay, communication_step,
+    problems = _controller_template.timing_problems(dt, delay, step,
                                                     force_limit, g, cg)
     if problems:
         raise ValueError("; ".join(problems))
     starts = {"gain_roof_velocity": g[0], "gain_amd_velocity": g[1],
               "force_limit": float(force_limit), **dict(zip(COMMAND_GAINS, cg, strict=True)),
-              "sample_period": float(sample_period), "delay": float(delay),
-              "communication_step": float(communication_step)}
+              "dt": float(dt), "delay": float(delay),
+              "step": float(step)}
     assert tuple(starts) == CONTROLLER_PARAMETERS
     script = None
     options = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
@@ -297,7 +298,7 @@ def _controller(out, gain, *, sample_period, delay, communication_step, force_li
         options = dict(canGetAndSetFMUState=True, canSerializeFMUState=True)
     elif kind == "python":
         script = _controller_script("hpamd_controller", _controller_template.__file__)
-    return _build(CONTROLLER_MODEL, kind, Path(out), starts, starts, communication_step,
+    return _build(CONTROLLER_MODEL, kind, Path(out), starts, starts, step,
                   python_script=script, platforms=platforms, python_options=options,
                   fmi_version=fmi_version)
 
@@ -353,24 +354,24 @@ def check_structure_plant(model) -> None:
                              f"relative difference {err:.3g}")
 
 
-def build_structure_fmu(out, model, *, communication_step: float = DEFAULT_STEP,
+def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
                         end_stops: bool = False,
                         stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
                         kind: str = DEFAULT_KIND, platforms=None,
                         fmi_version: int = 2) -> Path:
     """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.HPAMDModel`.
 
-    ``communication_step``: the build's step (DefaultExperiment; its hold is
+    ``step``: the build's step (DefaultExperiment; its hold is
     shipped, others are computed by the FMU).  ``end_stops``: the piston's
     end stops at ``±stroke_limit`` (m), the start values of the FMU's
     parameters of the same names.
     """
-    return _structure(out, model, communication_step=communication_step,
+    return _structure(out, model, step=step,
                       end_stops=end_stops, stroke_limit=stroke_limit, kind=kind,
                       platforms=platforms, fmi_version=fmi_version)[0]
 
 
-def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind, platforms,
+def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
                fmi_version=2):
     _check_kind(kind, fmi_version)
     if kind == "python" and fmi_version == 3:
@@ -378,11 +379,11 @@ def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind,
                          "3.0 is the controller): build it with kind='native'")
     if not (np.isfinite(stroke_limit) and stroke_limit > 0):
         raise ValueError(f"stroke_limit must be positive and finite, got {stroke_limit!r}")
-    if not (np.isfinite(communication_step) and communication_step > 0):
-        raise ValueError(f"communication_step must be positive and finite, got "
-                         f"{communication_step!r}")
+    if not (np.isfinite(step) and step > 0):
+        raise ValueError(f"step must be positive and finite, got "
+                         f"{step!r}")
     check_structure_plant(model)
-    entries = structure_resource(model, communication_step, end_stops, stroke_limit)
+    entries = structure_resource(model, step, end_stops, stroke_limit)
     starts = {"alpha": float(model.alpha), "mass": float(model.mass),
               "coupling": model.coupling, "end_stops": bool(end_stops),
               "stroke_limit": float(stroke_limit)}
@@ -390,7 +391,7 @@ def _structure(out, model, *, communication_step, end_stops, stroke_limit, kind,
     if kind == "python":
         source = Path(_structure_template.__file__).read_text(encoding="utf-8")
         script = (f"hpamd_structure_{_content_hash(source)}", source, {})
-    return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, communication_step,
+    return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms,
                   python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
                   fmi_version=fmi_version)
@@ -402,7 +403,7 @@ class FMUBuildOptions:
 
     Attributes
     ----------
-    delay, communication_step, force_limit : float
+    delay, step, force_limit : float
         The controller's delay τ (s), the co-simulation step h (s), saturation (N).
     command_gains : sequence of float
         The delay-aware law's K_i (``control_design.multirate.cosim_law``).
@@ -419,7 +420,7 @@ class FMUBuildOptions:
     """
 
     delay: float = DEFAULT_DELAY
-    communication_step: float = DEFAULT_STEP
+    step: float = DEFAULT_STEP
     force_limit: float = DEFAULT_FORCE_LIMIT
     command_gains: Sequence[float] = ()
     end_stops: bool = False
@@ -456,7 +457,7 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
     if unknown:
         raise TypeError(f"build_fmus() got an unexpected keyword argument {unknown[0]!r}")
     opts = replace(options if options is not None else FMUBuildOptions(), **changes)
-    (delay, communication_step, force_limit, command_gains, end_stops, stroke_limit,
+    (delay, step, force_limit, command_gains, end_stops, stroke_limit,
      structure_model, kind, platforms, fmi_version) = (getattr(opts, f.name) for f in fields(opts))
     if design.gain.shape != (1, 2) or design.feedback != "output":
         raise ValueError("the controller FMU implements output feedback on roof and AMD "
@@ -478,11 +479,11 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
         for path in (ctrl, struct):
             check_replaceable_file(path)
         with atomic_files([ctrl, struct]) as (c_tmp, s_tmp):
-            _, notes_c = _controller(c_tmp, design.gain.ravel(), sample_period=design.dt,
-                                     delay=delay, communication_step=communication_step,
+            _, notes_c = _controller(c_tmp, design.gain.ravel(), dt=design.dt,
+                                     delay=delay, step=step,
                                      force_limit=force_limit, command_gains=command_gains,
                                      kind=kind, platforms=platforms, fmi_version=fmi_version)
-            _, notes_s = _structure(s_tmp, plant, communication_step=communication_step,
+            _, notes_s = _structure(s_tmp, plant, step=step,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
                                     fmi_version=fmi_version)
@@ -490,8 +491,8 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
     g = design.gain.ravel()
     cg = [float(x) for x in np.ravel(command_gains)]
     return BuiltFMUs(controller=ctrl, structure=struct, gain=(float(g[0]), float(g[1])),
-                     sample_period=design.dt, delay=float(delay),
-                     communication_step=float(communication_step),
+                     dt=design.dt, delay=float(delay),
+                     step=float(step),
                      force_limit=float(force_limit), alpha=design.model.alpha,
                      mass=design.model.mass, coupling=design.model.coupling,
                      command_gains=tuple(cg + [0.0] * (4 - len(cg))),

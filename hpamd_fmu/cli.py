@@ -113,7 +113,7 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
     from .build import BuildError, build_fmus
 
     try:
-        built = build_fmus(design, out, delay=args.delay, communication_step=args.step,
+        built = build_fmus(design, out, delay=args.delay, step=args.step,
                            force_limit=fs.force_limit, command_gains=fs.command_gains,
                            end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
                            structure_model=fs.loop.evaluated.model, kind=args.kind or "native",
@@ -131,8 +131,8 @@ def _build(args: argparse.Namespace) -> int:
     built = _build_for(args, design, args.out, fs)
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
-           "sample_period": built.sample_period,
-           "delay": built.delay, "communication_step": built.communication_step,
+           "dt": built.dt,
+           "delay": built.delay, "step": built.step,
            # JSON has no inf: null is "no force limit".
            "force_limit": built.force_limit if math.isfinite(built.force_limit) else None,
            "alpha": built.alpha, "mass": built.mass,
@@ -144,8 +144,8 @@ def _build(args: argparse.Namespace) -> int:
         print(f"wrote {built.controller} and {built.structure} ({built.kind}), "
               f"FMI {built.fmi_version}.0\n"
               f"gain G = [{built.gain[0]:.6g}, {built.gain[1]:.6g}] N·s/m, "
-              f"Δt = {built.sample_period:g} s, τ = {built.delay:g} s, "
-              f"h = {built.communication_step:g} s, limit {built.force_limit:g} N")
+              f"Δt = {built.dt:g} s, τ = {built.delay:g} s, "
+              f"h = {built.step:g} s, limit {built.force_limit:g} N")
     return 0
 
 
@@ -255,7 +255,7 @@ def _cosim(args: argparse.Namespace) -> int:
     g = design.gain.ravel()
     values = {"delay": args.delay, "force_limit": fs.force_limit,
               "gain_roof_velocity": float(g[0]), "gain_amd_velocity": float(g[1]),
-              "sample_period": design.dt}
+              "dt": design.dt}
     values.update({f"command_gain_{i}": 0.0 for i in range(1, 5)})
     values.update({f"command_gain_{i}": k for i, k in enumerate(fs.command_gains, 1)})
     with tempfile.TemporaryDirectory(prefix="hpamd_cosim_") as tmp:

@@ -73,8 +73,8 @@ class HPAMDController(_law.SampledLaw, Fmi2Slave):
     """Instantaneous optimal direct output feedback of the HP-AMD, sampled and delayed.
 
     Inputs ``roof_velocity``, ``amd_velocity`` (m/s); output
-    ``actuator_force`` (N); parameters the gains (N·s/m), ``sample_period``,
-    ``delay``, ``communication_step`` (s) and ``force_limit`` (N).  A refused
+    ``actuator_force`` (N); parameters the gains (N·s/m), ``dt``,
+    ``delay``, ``step`` (s) and ``force_limit`` (N).  A refused
     step is ``fmi2Discard`` (pythonfmu's result of a ``False`` step).
     """
 

@@ -26,9 +26,9 @@ PARAMETER_FILE = "hpamd_parameters.txt"
 
 #: The parameters, in value-reference order (hpamd_fmu.variables).
 PARAMETERS = ("gain_roof_velocity", "gain_amd_velocity", "force_limit", "command_gain_1",
-              "command_gain_2", "command_gain_3", "command_gain_4", "sample_period", "delay",
-              "communication_step")
-FIXED_PARAMETERS = frozenset(("sample_period", "delay", "communication_step"))
+              "command_gain_2", "command_gain_3", "command_gain_4", "dt", "delay",
+              "step")
+FIXED_PARAMETERS = frozenset(("dt", "delay", "step"))
 
 #: Command gains K_1..K_4 on the previous commands (delays up to 4 samples).
 COMMAND_GAINS = tuple(f"command_gain_{i}" for i in range(1, 5))
@@ -40,10 +40,10 @@ UNITS = {
     "actuator_force": "N",
     "gain_roof_velocity": "N.s/m",
     "gain_amd_velocity": "N.s/m",
-    "sample_period": "s",
+    "dt": "s",
     "delay": "s",
     "force_limit": "N",
-    "communication_step": "s",
+    "step": "s",
     **{name: "1" for name in ("command_gain_1", "command_gain_2", "command_gain_3",
                               "command_gain_4")},
 }
@@ -103,7 +103,7 @@ def latency_steps(delay: float, step: float) -> int:
     return max(1, math.ceil(delay / step - _TIME_RTOL))
 
 
-def timing_problems(sample_period, delay, communication_step, force_limit=1.0,
+def timing_problems(dt, delay, step, force_limit=1.0,
                     gains=(0.0, 0.0), command_gains=()) -> list[str]:
     """Every problem with the controller's parameters (empty list: none).
 
@@ -120,12 +120,12 @@ def timing_problems(sample_period, delay, communication_step, force_limit=1.0,
             problems.append(f"{name} must be a finite number, got {value!r}")
         return ok
 
-    if finite("sample_period", sample_period) and sample_period <= 0:
-        problems.append(f"sample_period must be positive, got {sample_period!r} s")
+    if finite("dt", dt) and dt <= 0:
+        problems.append(f"dt must be positive, got {dt!r} s")
     if finite("delay", delay) and delay < 0:
         problems.append(f"delay must be non-negative, got {delay!r} s")
-    if finite("communication_step", communication_step) and communication_step <= 0:
-        problems.append(f"communication_step must be positive, got {communication_step!r} s")
+    if finite("step", step) and step <= 0:
+        problems.append(f"step must be positive, got {step!r} s")
     try:
         if math.isnan(float(force_limit)) or float(force_limit) <= 0:
             problems.append(f"force_limit must be positive (inf for none), got {force_limit!r} N")
@@ -136,11 +136,11 @@ def timing_problems(sample_period, delay, communication_step, force_limit=1.0,
     for i, k in enumerate(command_gains, 1):
         finite(f"command_gain_{i}", k)
     if not problems:
-        ratio = sample_period / communication_step
+        ratio = dt / step
         if abs(ratio - round(ratio)) > _TIME_RTOL * max(1.0, ratio) or round(ratio) < 1:
             problems.append(
-                f"communication_step {communication_step!r} s does not divide "
-                f"sample_period {sample_period!r} s (ratio {ratio:.12g})")
+                f"step {step!r} s does not divide "
+                f"dt {dt!r} s (ratio {ratio:.12g})")
     return problems
 
 
@@ -158,9 +158,9 @@ DESCRIPTIONS = {
     "force_limit": "saturation |u| <= force_limit (MTS 244.11: 1.5 t)",
     **{name: f"K_{i}, on the command of {i} sample(s) before (delay-aware law; 0: the paper's)"
        for i, name in enumerate(COMMAND_GAINS, 1)},
-    "sample_period": "controller sampling period Δt",
+    "dt": "controller sampling period Δt",
     "delay": "delay τ from sampling to actuation",
-    "communication_step": "the build's communication step h",
+    "step": "the build's communication step h",
 }
 
 
@@ -177,7 +177,7 @@ class SampledLaw:
 
     author = "HP-AMD toolbox developers"
     description = ("HP-AMD controller: u_k = sat(G y_k + sum_i K_i u_(k-i)) sampled every "
-                   "sample_period, applied after delay (at least one communication step), "
+                   "dt, applied after delay (at least one communication step), "
                    "held")
     _error_status = None
 
@@ -224,7 +224,7 @@ class SampledLaw:
         self._start_time = float(start_time)
 
     def exit_initialization_mode(self):
-        problems = timing_problems(self.sample_period, self.delay, self.communication_step,
+        problems = timing_problems(self.dt, self.delay, self.step,
                                    self.force_limit,
                                    (self.gain_roof_velocity, self.gain_amd_velocity),
                                    [getattr(self, name) for name in COMMAND_GAINS])
@@ -261,17 +261,17 @@ class SampledLaw:
         if abs(t - self._time) > tol:
             return self._refuse(f"doStep at t = {t!r} s, expected {self._time!r} s (steps "
                                 "must follow each other)")
-        dt = self.sample_period
+        dt = self.dt
         ratio = dt / h
         k = math.floor(ratio + 0.5)
         if k < 1 or abs(ratio - k) > _TIME_RTOL * max(1.0, ratio):
             return self._refuse(f"communication step h = {h!r} s does not divide "
-                                f"sample_period {dt!r} s (ratio {ratio:.12g}): step refused")
+                                f"dt {dt!r} s (ratio {ratio:.12g}): step refused")
         ts = self._start_time + self._next_sample * dt
         at_sample = abs(t - ts) <= tol
         if not at_sample and t + h > ts + tol:
             return self._refuse(f"the step from t = {t!r} s with h = {h!r} s passes the "
-                                f"sample instant {ts!r} s (sample_period {dt!r} s): step "
+                                f"sample instant {ts!r} s (dt {dt!r} s): step "
                                 "refused")
         y1, y2 = self.roof_velocity, self.amd_velocity
         # Checked at every step, sample instant or not: a host feeding NaN is

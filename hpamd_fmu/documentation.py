@@ -35,7 +35,7 @@ def documentation_html(model: str, kind: str, starts: dict, step: float, fmi_ver
 <li>Inputs are held over each communication step; no output depends on an input of the
 same step (every output's <code>dependencies</code> is empty): a value computed from inputs
 set at t appears at t + h.</li>
-<li>HPAMDController: any step h that divides <code>sample_period</code> works, also one that
+<li>HPAMDController: any step h that divides <code>dt</code> works, also one that
 changes during the run, as long as no step passes a sample instant; another step is refused
 with {status}Error and a logged message naming both values.  The command of the sample at
 t<sub>k</sub> acts from the first communication point at least max(h, delay) later.</li>

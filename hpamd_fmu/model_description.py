@@ -39,7 +39,7 @@ BASE_UNITS = {
 
 DESCRIPTIONS = {
     "HPAMDController": ("HP-AMD controller: u_k = sat(G y_k + sum_i K_i u_(k-i)) sampled "
-                        "every sample_period, applied after delay (at least one "
+                        "every dt, applied after delay (at least one "
                         "communication step), held"),
     "HPAMDStructure": ("HP-AMD five-storey frame (Wang, Lee and Chen): inputs held over "
                        "each communication step, exact zero-order-hold discretisation"),

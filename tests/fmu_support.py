@@ -10,6 +10,7 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 import control_design as cd
+from control_design.constants import ACTUATOR_CAPACITY_N
 from hpamd_fmu.build import build_fmus
 from hpamd_fmu.hosts.fmpy_master import extracted, make_callbacks
 
@@ -26,9 +27,11 @@ _BUILT = {}
 
 
 def built_fmus(tmp_path_factory, kind: str = "python"):
-    """Both FMUs of ``kind`` built once per session (the first caller's tmp folder)."""
+    """Both FMUs of ``kind`` built once per session (the first caller's tmp folder),
+    saturated at the actuator's 1.5 t."""
     if kind not in _BUILT:
-        _BUILT[kind] = build_fmus(design(), tmp_path_factory.mktemp(f"fmus_{kind}"), kind=kind)
+        _BUILT[kind] = build_fmus(design(), tmp_path_factory.mktemp(f"fmus_{kind}"), kind=kind,
+                                  force_limit=ACTUATOR_CAPACITY_N)
     return _BUILT[kind]
 
 
@@ -77,7 +80,7 @@ def built_fmus3(tmp_path_factory, kind: str = "native"):
     """The FMI 3.0 pair of ``kind`` built once per session (every platform)."""
     if kind not in _BUILT3:
         _BUILT3[kind] = build_fmus(design(), tmp_path_factory.mktemp(f"fmus3_{kind}"),
-                                   kind=kind, fmi_version=3)
+                                   kind=kind, fmi_version=3, force_limit=ACTUATOR_CAPACITY_N)
     return _BUILT3[kind]
 
 

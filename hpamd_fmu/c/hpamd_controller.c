@@ -8,7 +8,7 @@
  * Value references (the model description's): 0 roof_velocity,
  * 1 amd_velocity, 2 actuator_force, 3 gain_roof_velocity,
  * 4 gain_amd_velocity, 5 force_limit, 6..9 command_gain_1..4 (tunable),
- * 10 sample_period, 11 delay, 12 communication_step (fixed).
+ * 10 dt, 11 delay, 12 step (fixed).
  */
 #include <math.h>
 #include <string.h>
@@ -26,8 +26,8 @@ enum { P_G1, P_G2, P_LIMIT, P_K1, P_K2, P_K3, P_K4, P_DT, P_DELAY, P_STEP };
 
 static const char *const PAR_NAMES[NPAR] = {
     "gain_roof_velocity", "gain_amd_velocity", "force_limit", "command_gain_1",
-    "command_gain_2", "command_gain_3", "command_gain_4", "sample_period", "delay",
-    "communication_step"};
+    "command_gain_2", "command_gain_3", "command_gain_4", "dt", "delay",
+    "step"};
 
 typedef struct {
     double in[2];      /* roof_velocity, amd_velocity */
@@ -145,18 +145,18 @@ static void parameter_problems(const controller *c, hpamd_problems *pr,
         hpamd_problem(pr, lg, NAME, "force_limit must be positive (inf for none), got %g N",
                       p[P_LIMIT]);
     if (isfinite(p[P_DT]) && !(p[P_DT] > 0))
-        hpamd_problem(pr, lg, NAME, "sample_period must be positive, got %g s", p[P_DT]);
+        hpamd_problem(pr, lg, NAME, "dt must be positive, got %g s", p[P_DT]);
     if (isfinite(p[P_DELAY]) && p[P_DELAY] < 0)
         hpamd_problem(pr, lg, NAME, "delay must be non-negative, got %g s", p[P_DELAY]);
     if (isfinite(p[P_STEP]) && !(p[P_STEP] > 0))
-        hpamd_problem(pr, lg, NAME, "communication_step must be positive, got %g s",
+        hpamd_problem(pr, lg, NAME, "step must be positive, got %g s",
                       p[P_STEP]);
     if (pr->count == 0) {
         double ratio = p[P_DT] / p[P_STEP], k = floor(ratio + 0.5);
         char b1[32], b2[32];
         if (k < 1 || fabs(ratio - k) > HPAMD_TIME_RTOL * fmax(1.0, ratio))
-            hpamd_problem(pr, lg, NAME, "communication_step %s s does not divide "
-                          "sample_period %s s (ratio %.12g)", hpamd_num(b1, p[P_STEP]),
+            hpamd_problem(pr, lg, NAME, "step %s s does not divide "
+                          "dt %s s (ratio %.12g)", hpamd_num(b1, p[P_STEP]),
                           hpamd_num(b2, p[P_DT]), ratio);
         if (p[P_DELAY] >= (MAX_PENDING - 2) * p[P_DT])
             hpamd_problem(pr, lg, NAME, "delay %s s must be less than %d sample periods",
@@ -229,7 +229,7 @@ static int do_step(void *mv, double t, double h, const hpamd_logger *lg) {
     k = floor(ratio + 0.5);
     if (k < 1 || fabs(ratio - k) > HPAMD_TIME_RTOL * fmax(1.0, ratio)) {
         hpamd_logf(lg, HPAMD_ERROR, NAME ": communication step h = %s s does not divide "
-                   "sample_period %s s (ratio %.12g): step refused", hpamd_num(b1, h),
+                   "dt %s s (ratio %.12g): step refused", hpamd_num(b1, h),
                    hpamd_num(b2, dt), ratio);
         return HPAMD_ERROR;
     }
@@ -237,7 +237,7 @@ static int do_step(void *mv, double t, double h, const hpamd_logger *lg) {
     at_sample = fabs(t - ts) <= tol;
     if (!at_sample && t + h > ts + tol) {
         hpamd_logf(lg, HPAMD_ERROR, NAME ": the step from t = %s s with h = %s s passes the "
-                   "sample instant %s s (sample_period %s s): step refused", hpamd_num(b1, t),
+                   "sample instant %s s (dt %s s): step refused", hpamd_num(b1, t),
                    hpamd_num(b2, h), hpamd_num(b3, ts), hpamd_num(b4, dt));
         return HPAMD_ERROR;
     }

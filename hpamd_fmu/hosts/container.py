@@ -57,7 +57,7 @@ def build_container(controller_fmu, structure_fmu, out, step: float, scheme: str
         Container FMU to write.
     step : float
         The container's internal step (s); the controller's
-        ``communication_step`` start value is set to it.
+        ``step`` start value is set to it.
     scheme : {"jacobi", "gauss-seidel"}
     controller_values : dict, optional
         Further start values of the controller (e.g. ``delay``).
@@ -86,7 +86,7 @@ def build_container(controller_fmu, structure_fmu, out, step: float, scheme: str
         for name in RECORDED_OUTPUTS:
             node.add_output(_STRUCT, name, name)
         node.add_output(_CTRL, "actuator_force", "actuator_force")
-        values = {"communication_step": step, **(controller_values or {})}
+        values = {"step": step, **(controller_values or {})}
         for name, value in values.items():
             node.add_start_value(_CTRL, name, repr(float(value)))
         # The toolbox logs its progress at INFO level; keep the caller's output clean.

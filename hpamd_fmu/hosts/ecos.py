@@ -121,7 +121,7 @@ def run_ecos(controller_fmu, structure_fmu, ground, step: float,
     step : float
         Communication step (s).
     controller_values : dict, optional
-        Parameters of the controller (``communication_step`` is set to ``step``).
+        Parameters of the controller (``step`` is set to ``step``).
     """
     reason = ecos_available()
     if reason:
@@ -134,7 +134,7 @@ def run_ecos(controller_fmu, structure_fmu, ground, step: float,
     h = float(step)
     n = w.size
     EcosLib.set_log_level("warn")
-    values = {"communication_step": h, **(controller_values or {})}
+    values = {"step": h, **(controller_values or {})}
     with tempfile.TemporaryDirectory(prefix="hpamd_ecos_") as tmp:
         ssp = write_ssp(Path(tmp) / "loop", controller_fmu, structure_fmu, values)
         try:

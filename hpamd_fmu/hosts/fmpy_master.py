@@ -408,7 +408,7 @@ class FMPyMaster:
         ground : array_like, shape (n,)
             Ground acceleration ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
         step : float
-            Communication step h (s); the controller's ``communication_step``
+            Communication step h (s); the controller's ``step``
             is set to it.
         """
         w = np.asarray(ground, dtype=float)
@@ -421,7 +421,7 @@ class FMPyMaster:
             struct = Instance(self.structure_fmu, "structure", self.logging)
             ctrl = Instance(self.controller_fmu, "controller", self.logging)
             struct.initialize(start_time, self.structure_values)
-            ctrl.initialize(start_time, {"communication_step": h, **self.controller_values})
+            ctrl.initialize(start_time, {"step": h, **self.controller_values})
             return self._loop(struct, ctrl, w, h, n, start_time)
         finally:
             for inst in (ctrl, struct):

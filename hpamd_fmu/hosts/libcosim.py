@@ -55,7 +55,7 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
     step : float
         Communication step (s), a whole number of nanoseconds.
     controller_values : dict, optional
-        Start values of the controller (``communication_step`` is set to ``step``).
+        Start values of the controller (``step`` is set to ``step``).
     """
     reason = libcosim_available()
     if reason:
@@ -101,7 +101,7 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
             execution.connect_real_variables(s_idx, s_vr[name], c_idx, c_vr[name])
         execution.connect_real_variables(c_idx, c_vr["actuator_force"], s_idx,
                                          s_vr["actuator_force"])
-        for name, value in {"communication_step": h, **(controller_values or {})}.items():
+        for name, value in {"step": h, **(controller_values or {})}.items():
             if not execution.real_initial_value(c_idx, c_vr[name], float(value)):
                 raise CosimError(f"libcosim could not set the controller's {name}")
         manipulator = CosimManipulator.create_override()

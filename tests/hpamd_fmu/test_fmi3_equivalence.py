@@ -17,7 +17,8 @@ from control_design.multirate import (
     response_outputs,
     simulate_multirate,
 )
-from hpamd_fmu.build import DEFAULT_FORCE_LIMIT, build_fmus
+from control_design.constants import ACTUATOR_CAPACITY_N as FORCE_LIMIT
+from hpamd_fmu.build import build_fmus
 from hpamd_fmu.hosts import run_host
 
 H = 0.001
@@ -52,11 +53,11 @@ def test_fmi3_pair_equals_fmi2_pair_and_the_model(case, ground, tmp_path):
     runs = {}
     for version, folder in ((2, "linux64"), (3, "x86_64-linux")):
         fmus = build_fmus(design, tmp_path / f"fmi{version}", delay=delay,
-                          communication_step=H, force_limit=DEFAULT_FORCE_LIMIT,
+                          step=H, force_limit=FORCE_LIMIT,
                           command_gains=gains, end_stops=limits, stroke_limit=STROKE,
                           platforms=[folder], fmi_version=version)
         runs[version] = run_host("fmpy", fmus.controller, fmus.structure, ground, H)
-    loop = multirate_loop(design, H, delay, "jacobi", DEFAULT_FORCE_LIMIT, command_gains=gains,
+    loop = multirate_loop(design, H, delay, "jacobi", FORCE_LIMIT, command_gains=gains,
                           stroke_limit=STROKE if limits else np.inf)
     ref = simulate_multirate(loop, ground)
     model = response_outputs(design, ref)
@@ -67,9 +68,9 @@ def test_fmi3_pair_equals_fmi2_pair_and_the_model(case, ground, tmp_path):
         assert _relative(fmi3.outputs[name], fmi2.outputs[name]) <= HISTORY_RTOL, name
     assert _relative(fmi3.force, ref.force) <= HISTORY_RTOL
     assert _relative(fmi3.force, fmi2.force) <= HISTORY_RTOL
-    assert np.max(np.abs(fmi3.force)) <= DEFAULT_FORCE_LIMIT
+    assert np.max(np.abs(fmi3.force)) <= FORCE_LIMIT
     if limits:
         # The stops and the force limit acted (the case tests what it names).
         assert np.count_nonzero(ref.stop_force) > 0
         assert np.max(np.abs(fmi3.outputs["amd_stroke"])) <= alpha * STROKE * (1 + 1e-12)
-        assert np.max(np.abs(fmi3.force)) == DEFAULT_FORCE_LIMIT
+        assert np.max(np.abs(fmi3.force)) == FORCE_LIMIT

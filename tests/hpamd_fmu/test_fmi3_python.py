@@ -71,7 +71,7 @@ def test_pythonfmu3_refuses_what_the_native_fmu_refuses_with_fmi3error(python3):
         with pytest.raises(FMICallException) as info:
             c.fmu.doStep(0.0, 0.003)
         assert info.value.status == FMI3_ERROR
-        assert any("h = 0.003 s does not divide sample_period 0.01 s" in m for m in c.log)
+        assert any("h = 0.003 s does not divide dt 0.01 s" in m for m in c.log)
         c.set(roof_velocity=1e-3, amd_velocity=math.nan)
         with pytest.raises(FMICallException) as info:
             c.fmu.doStep(0.0, H)

@@ -51,7 +51,7 @@ def _status(call) -> int:
 def test_a_step_that_does_not_divide_the_period_is_fmi3error_naming_both(ctrl):
     ctrl.init()
     assert _status(lambda: ctrl.fmu.doStep(0.0, 0.003)) == FMI3_ERROR
-    assert any("h = 0.003 s does not divide sample_period 0.01 s" in m for m in ctrl.errors)
+    assert any("h = 0.003 s does not divide dt 0.01 s" in m for m in ctrl.errors)
     # Nothing happened: time is still 0, and the run goes on with a good step.
     assert ctrl.get("time")[0] == 0.0
     ctrl.fmu.doStep(0.0, 0.002)
@@ -73,7 +73,7 @@ def test_the_structure_refuses_an_infinite_step_and_keeps_finite_outputs(struct)
 
 
 @pytest.mark.parametrize("values,message", [
-    ({"communication_step": 0.003}, "does not divide sample_period"),
+    ({"step": 0.003}, "does not divide dt"),
     ({"force_limit": -1.0}, "force_limit must be positive"),
     ({"command_gain_3": math.inf}, "command_gain_3 must be a finite number"),
 ])
@@ -86,9 +86,9 @@ def test_bad_parameters_are_fmi3error_at_exit_initialization(ctrl, values, messa
 
 def test_a_fixed_parameter_after_initialisation_is_fmi3error(ctrl):
     ctrl.init()
-    assert _status(lambda: ctrl.set(sample_period=0.02)) == FMI3_ERROR
-    assert any("sample_period is a fixed parameter" in m for m in ctrl.errors)
-    assert ctrl.get("sample_period")[0] == design().dt
+    assert _status(lambda: ctrl.set(dt=0.02)) == FMI3_ERROR
+    assert any("dt is a fixed parameter" in m for m in ctrl.errors)
+    assert ctrl.get("dt")[0] == design().dt
 
 
 @pytest.mark.parametrize("value", [-100.0, math.nan, 0.0])

@@ -19,6 +19,7 @@ from hpamd_fmu import structure as structure_template
 from hpamd_fmu.build import (
     DEFAULT_FORCE_LIMIT,
     build_controller_fmu,
+    build_fmus,
     check_structure_plant,
     structure_data,
 )
@@ -52,10 +53,27 @@ def test_start_values_are_the_design_exactly(fmus):
     start = {v.name: v.start for v in md.modelVariables}
     assert float(start["gain_roof_velocity"]) == g[0]
     assert float(start["gain_amd_velocity"]) == g[1]
-    assert float(start["sample_period"]) == design().dt
+    assert float(start["dt"]) == design().dt
     # 1.5 t of the MTS 244.11 in N: 1500 kgf x 9.80665 N/kgf.
     assert float(start["force_limit"]) == pytest.approx(1500 * 9.80665, rel=1e-15)
-    assert DEFAULT_FORCE_LIMIT == pytest.approx(14709.975, rel=1e-15)
+
+
+def test_the_api_default_force_limit_is_the_cli_default_no_limit(tmp_path):
+    # hpamd fmu build without --force-limit or --limits: force_limit inf (JSON null);
+    # build_fmus without force_limit: the same FMU parameter.
+    import json
+
+    run = subprocess.run([sys.executable, "-m", "control_design", "fmu", "build", "--json",
+                          "--kind", "python", "--out", str(tmp_path / "cli")],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)["force_limit"] is None
+    cli = read_model_description(str(tmp_path / "cli" / "HPAMDController.fmu"))
+    built = build_fmus(design(), tmp_path / "api", kind="python")
+    api = read_model_description(str(built.controller))
+    limit = {md: float(next(v.start for v in md.modelVariables if v.name == "force_limit"))
+             for md in (cli, api)}
+    assert limit[cli] == limit[api] == DEFAULT_FORCE_LIMIT == built.force_limit == np.inf
 
 
 def test_units_are_declared(fmus):
@@ -89,7 +107,7 @@ def test_module_names_are_unique_to_the_script_and_parameters_come_from_resource
     ctrl, struct = _slave_module(fmus.controller), _slave_module(fmus.structure)
     assert ctrl.startswith("hpamd_controller_") and struct.startswith("hpamd_structure_")
     before = set(sys.modules)
-    other = build_controller_fmu(tmp_path / "other.fmu", [1.0, 2.0], sample_period=0.01,
+    other = build_controller_fmu(tmp_path / "other.fmu", [1.0, 2.0], dt=0.01,
                                  kind="python")
     # The script is the same for every design (parameters are in the resource
     # file), so the module name is too; two such FMUs in one process still

@@ -62,7 +62,7 @@ def run(slave, j_from, j_to, t0=0.0):
 def test_law_samples_every_period_and_applies_after_the_delay(ctrl, fmus, delay, latency):
     assert latency_steps(delay, H) == latency
     g = (3.0e5, -2.0e5)
-    ctrl.init(communication_step=H, delay=delay, gain_roof_velocity=g[0],
+    ctrl.init(step=H, delay=delay, gain_roof_velocity=g[0],
               gain_amd_velocity=g[1], force_limit=1e9)
     got = run(ctrl, 0, 60)
     np.testing.assert_array_equal(got, expected_force(60, g, 10, latency, 1e9))
@@ -70,7 +70,7 @@ def test_law_samples_every_period_and_applies_after_the_delay(ctrl, fmus, delay,
 
 def test_saturation_at_the_force_limit(ctrl):
     g = (5.0e7, 0.0)  # |G y| up to 5e4 N > limit
-    ctrl.init(communication_step=H, delay=0.001, gain_roof_velocity=g[0],
+    ctrl.init(step=H, delay=0.001, gain_roof_velocity=g[0],
               gain_amd_velocity=g[1], force_limit=1000.0)
     got = run(ctrl, 0, 50)
     want = expected_force(50, g, 10, 1, 1000.0)
@@ -90,7 +90,7 @@ def test_state_saved_mid_run_restores_an_identical_continuation(fmus):
     a = Slave(fmus.controller, "a")
     b = Slave(fmus.controller, "b")
     try:
-        a.init(communication_step=H, delay=0.025)
+        a.init(step=H, delay=0.025)
         run(a, 0, 37)
         state = a.fmu.getFMUstate()
         blob = a.fmu.serializeFMUstate(state)
@@ -99,7 +99,7 @@ def test_state_saved_mid_run_restores_an_identical_continuation(fmus):
         again = run(a, 37, 120)
         np.testing.assert_array_equal(again, first)
         # Serialised, into another (fresh, initialised) instance.
-        b.init(communication_step=H, delay=0.025)
+        b.init(step=H, delay=0.025)
         b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
         np.testing.assert_array_equal(run(b, 37, 120), first)
         np.testing.assert_array_equal(first, expected_force(120, fmus.gain, 10, 25,
@@ -114,8 +114,8 @@ def test_two_instances_in_one_process_are_independent(fmus):
     a = Slave(fmus.controller, "a")
     b = Slave(fmus.controller, "b")
     try:
-        a.init(communication_step=H, delay=0.001, gain_roof_velocity=1e5, gain_amd_velocity=0)
-        b.init(communication_step=H, delay=0.004, gain_roof_velocity=-3e5,
+        a.init(step=H, delay=0.001, gain_roof_velocity=1e5, gain_amd_velocity=0)
+        b.init(step=H, delay=0.004, gain_roof_velocity=-3e5,
                gain_amd_velocity=7e4)
         fa, fb = [], []
         for j in range(50):  # interleaved, b gets other inputs
@@ -147,7 +147,7 @@ CYCLE_GROWTH_BOUND_KIB = 10 * 1024
 def test_200_instantiate_free_cycles_and_reset_do_not_grow(fmus):
     def cycle():
         s = Slave(fmus.controller, "cycle")
-        s.init(communication_step=H)
+        s.init(step=H)
         out = run(s, 0, 12)
         s.close()
         return out
@@ -166,7 +166,7 @@ def test_200_instantiate_free_cycles_and_reset_do_not_grow(fmus):
 @pytest.mark.parametrize("bad,at", [(math.nan, 30), (math.inf, 30), (-math.inf, 30),
                                     (math.nan, 33)])
 def test_non_finite_input_is_an_error_with_a_message_never_a_nan_force(ctrl, bad, at):
-    ctrl.init(communication_step=H)
+    ctrl.init(step=H)
     run(ctrl, 0, at)  # a finite command is in effect
     before = ctrl.get("actuator_force")[0]
     assert before != 0.0
@@ -180,9 +180,9 @@ def test_non_finite_input_is_an_error_with_a_message_never_a_nan_force(ctrl, bad
 
 
 @pytest.mark.parametrize("values,message", [
-    ({"communication_step": 0.003}, "does not divide sample_period"),
+    ({"step": 0.003}, "does not divide dt"),
     ({"delay": -0.001}, "delay must be non-negative"),
-    ({"sample_period": 0.0}, "sample_period must be positive"),
+    ({"dt": 0.0}, "dt must be positive"),
     ({"force_limit": -1.0}, "force_limit must be positive"),
 ])
 def test_bad_parameters_are_refused_at_initialisation(ctrl, values, message):
@@ -206,12 +206,12 @@ def test_the_master_stops_at_a_refused_initialisation(fmus):
 
 
 def test_a_step_that_does_not_divide_the_period_is_refused_at_the_step(ctrl):
-    ctrl.init(communication_step=H)
+    ctrl.init(step=H)
     ctrl.fmu.doStep(0.0, 2 * H)  # 2 ms divides Δt = 10 ms: accepted
     with pytest.raises(FMICallException) as err:
         ctrl.fmu.doStep(2 * H, 3 * H)
     assert err.value.status == 2  # pythonfmu 0.7's only non-OK, non-fatal status
-    assert any("h = 0.003 s does not divide sample_period 0.01 s" in m for m in ctrl.log)
+    assert any("h = 0.003 s does not divide dt 0.01 s" in m for m in ctrl.log)
 
 
 def test_timing_problems_lists_every_problem():

@@ -55,7 +55,7 @@ def test_multirate_delay_aware_loop_equals_the_delayed_loop(design, delay):
 def limited_fmus(design, tmp_path_factory):
     law = cosim_law(design, H, 0.01, "jacobi")
     return build_fmus(design, tmp_path_factory.mktemp("fmus_limits"), delay=0.01,
-                      communication_step=H, command_gains=law.command_gains,
+                      step=H, command_gains=law.command_gains,
                       end_stops=True, stroke_limit=STROKE), law
 
 

@@ -78,7 +78,7 @@ def test_model_description_declares_what_tools_need(fmus, model):
     assert cs.needsExecutionTool is False
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     assert cs.canHandleVariableCommunicationStepSize
-    assert float(md.defaultExperiment.stepSize) == fmus.communication_step
+    assert float(md.defaultExperiment.stepSize) == fmus.step
     assert md.version and md.copyright and md.license == "BSD-3-Clause"
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert outputs and {u.variable.name for u in md.outputs} == {v.name for v in outputs}
@@ -122,7 +122,7 @@ def test_a_tool_run_with_its_defaults_runs_to_the_end(tmp_path_factory, kind, mo
 def test_the_guid_is_stable_for_the_same_build_inputs(tmp_path):
     guids = []
     for folder, gain in (("a", [1.0, 2.0]), ("b", [1.0, 2.0]), ("c", [1.0, 2.5])):
-        path = build_controller_fmu(tmp_path / folder / "c.fmu", gain, sample_period=0.01,
+        path = build_controller_fmu(tmp_path / folder / "c.fmu", gain, dt=0.01,
                                     platforms=["linux64"])
         guids.append(read_model_description(str(path)).guid)
     assert guids[0] == guids[1] != guids[2]

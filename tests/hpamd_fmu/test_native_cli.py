@@ -82,7 +82,7 @@ def test_without_ziglang_the_system_cc_builds_the_host_binary_and_says_so(
     assert compiled.notes and "ziglang package is not installed" in compiled.notes[0]
     assert "linux64 binary only" in compiled.notes[0]
     # The fallback's binary is a working FMU binary: build an FMU with it.
-    fmu = build_controller_fmu(tmp_path / "c.fmu", [1.0, 2.0], sample_period=0.01)
+    fmu = build_controller_fmu(tmp_path / "c.fmu", [1.0, 2.0], dt=0.01)
     with zipfile.ZipFile(fmu) as z:
         assert [n for n in z.namelist() if n.startswith("binaries/")] == [
             "binaries/linux64/HPAMDController.so"]

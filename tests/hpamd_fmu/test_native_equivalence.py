@@ -17,7 +17,8 @@ from control_design.multirate import (
     response_outputs,
     simulate_multirate,
 )
-from hpamd_fmu.build import DEFAULT_FORCE_LIMIT, build_fmus
+from control_design.constants import ACTUATOR_CAPACITY_N as FORCE_LIMIT
+from hpamd_fmu.build import build_fmus
 from hpamd_fmu.hosts import run_host
 
 H = 0.001
@@ -59,12 +60,12 @@ def test_native_pair_equals_pythonfmu_pair_and_the_model(case, ground, tmp_path)
     stroke = STROKE if limits else np.inf
     runs = {}
     for kind in ("native", "python"):
-        fmus = build_fmus(design, tmp_path / kind, delay=delay, communication_step=H,
-                          force_limit=DEFAULT_FORCE_LIMIT, command_gains=gains,
+        fmus = build_fmus(design, tmp_path / kind, delay=delay, step=H,
+                          force_limit=FORCE_LIMIT, command_gains=gains,
                           end_stops=limits, stroke_limit=STROKE, kind=kind,
                           platforms=["linux64"])
         runs[kind] = run_host("fmpy", fmus.controller, fmus.structure, ground, H)
-    loop = multirate_loop(design, H, delay, "jacobi", DEFAULT_FORCE_LIMIT,
+    loop = multirate_loop(design, H, delay, "jacobi", FORCE_LIMIT,
                           command_gains=gains, stroke_limit=stroke)
     ref = simulate_multirate(loop, ground)
     model = response_outputs(design, ref)
@@ -80,4 +81,4 @@ def test_native_pair_equals_pythonfmu_pair_and_the_model(case, ground, tmp_path)
         # reached its limit and stayed within it.
         assert np.count_nonzero(ref.stop_force) > 0
         assert np.max(np.abs(native.outputs["amd_stroke"])) <= alpha * STROKE * (1 + 1e-12)
-    assert np.max(np.abs(native.force)) <= DEFAULT_FORCE_LIMIT
+    assert np.max(np.abs(native.force)) <= FORCE_LIMIT

@@ -98,7 +98,7 @@ def test_any_step_that_divides_the_period_works_also_a_varying_one(ctrl, delay):
 def test_a_step_that_does_not_divide_the_period_is_refused_naming_both(ctrl, kind):
     ctrl.init()
     assert _status(lambda: ctrl.fmu.doStep(0.0, 0.003)) == ERROR[kind]
-    assert any("h = 0.003 s does not divide sample_period 0.01 s" in m for m in ctrl.log)
+    assert any("h = 0.003 s does not divide dt 0.01 s" in m for m in ctrl.log)
     # Nothing happened: the run goes on from t = 0 with a good step.
     ctrl.fmu.doStep(0.0, 0.002)
 
@@ -168,9 +168,9 @@ def test_a_non_finite_input_is_refused_and_the_force_kept(ctrl, kind, bad):
 
 # --- parameters ------------------------------------------------------------------
 @pytest.mark.parametrize("values,message", [
-    ({"communication_step": 0.003}, "does not divide sample_period"),
+    ({"step": 0.003}, "does not divide dt"),
     ({"delay": -0.001}, "delay must be non-negative"),
-    ({"sample_period": 0.0}, "sample_period must be positive"),
+    ({"dt": 0.0}, "dt must be positive"),
     ({"force_limit": -1.0}, "force_limit must be positive"),
     ({"force_limit": math.nan}, "force_limit must be positive"),
     ({"gain_roof_velocity": math.nan}, "gain_roof_velocity must be a finite number"),
@@ -196,8 +196,8 @@ def test_native_structure_bad_parameters_are_fmi2error(native_struct):
     assert refusal and "alpha must be positive" in refusal[0] and "sideways" in refusal[0]
 
 
-@pytest.mark.parametrize("name,value", [("sample_period", 0.02), ("delay", 0.0),
-                                        ("communication_step", 0.002)])
+@pytest.mark.parametrize("name,value", [("dt", 0.02), ("delay", 0.0),
+                                        ("step", 0.002)])
 def test_a_fixed_parameter_after_initialisation_is_refused(ctrl, kind, name, value):
     ctrl.init()
     before = ctrl.get(name)[0]
@@ -371,9 +371,9 @@ def test_resource_file_is_the_only_difference_between_designs(tmp_path):
     # The binary is the same for every design; the parameters are resources.
     from hpamd_fmu.build import build_controller_fmu
 
-    a = build_controller_fmu(tmp_path / "a.fmu", [1.0, 2.0], sample_period=DT,
+    a = build_controller_fmu(tmp_path / "a.fmu", [1.0, 2.0], dt=DT,
                              platforms=["linux64"])
-    b = build_controller_fmu(tmp_path / "b.fmu", [3.0, 2.0], sample_period=DT,
+    b = build_controller_fmu(tmp_path / "b.fmu", [3.0, 2.0], dt=DT,
                              platforms=["linux64"])
     with zipfile.ZipFile(a) as za, zipfile.ZipFile(b) as zb:
         differ = {n for n in za.namelist() if za.read(n) != zb.read(n)}

@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 import control_design as cd
+from control_design.constants import ACTUATOR_CAPACITY_N as FORCE_LIMIT
 from control_design.multirate import (
     cosim_law,
     multirate_loop,
     response_outputs,
     simulate_multirate,
 )
-from control_design.constants import ACTUATOR_CAPACITY_N as FORCE_LIMIT
 from hpamd_fmu.build import build_fmus
 from hpamd_fmu.hosts import run_host
 

@@ -36,6 +36,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 import control_design as cd
+from control_design import signals
 from control_design.constants import (
     ACTUATOR_DYNAMIC_STROKE_M,
     DEFAULT_COSIM_DELAY,
@@ -54,17 +55,25 @@ from . import controller as _controller_template
 from . import controller_law as _controller_law
 from . import structure as _structure_template
 from .documentation import documentation_html
+from .interface import (
+    MAX_COMMAND_DELAYS,
+    FMUInterface,
+    controller_interface,
+    fmu_interface,
+    model_amds,
+)
 from .model_description import model_description
 from .model_description3 import model_description_fmi3
 from .pythonfmu_build import pythonfmu_files
 from .resource import RESOURCE_FILE, format_parameter_file
-from .variables import COMMAND_GAINS, CONTROLLER_PARAMETERS, variables_of
+from .variables import PAPER_INTERFACE, variables_of
 
 __all__ = ["BuiltFMUs", "build_fmus", "FMUBuildOptions", "build_controller_fmu",
            "build_structure_fmu",
            "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP", "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS",
            "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError", "structure_data",
-           "structure_resource", "check_structure_plant", "stable_guid"]
+           "structure_resource", "structure_starts", "check_structure_plant", "stable_guid",
+           "design_sensors"]
 
 CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
@@ -94,7 +103,7 @@ class BuiltFMUs:
 
     controller: Path
     structure: Path
-    gain: tuple[float, float]
+    gain: tuple[float, ...]
     dt: float
     delay: float
     step: float
@@ -108,6 +117,9 @@ class BuiltFMUs:
     kind: str = DEFAULT_KIND
     notes: tuple[str, ...] = field(default=())
     fmi_version: int = 2
+    sensors: tuple[str, ...] = ("roof_velocity", "amd_velocity")
+    n_floors: int = 5
+    n_amds: int = 1
 
 
 def stable_guid(*parts: str) -> str:
@@ -152,7 +164,7 @@ def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> 
 
 def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
            step: float, python_script=None, python_options=None, platforms=None,
-           fmi_version: int = 2):
+           fmi_version: int = 2, interface=None):
     """Write one FMU of ``kind`` for FMI ``fmi_version``; returns (path, notes)."""
     from . import native
 
@@ -168,7 +180,7 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
     files: dict[str, bytes] = {f"resources/{RESOURCE_FILE}": resource.encode(),
                                "documentation/index.html":
                                    documentation_html(model, kind, starts, step,
-                                                  fmi_version).encode()}
+                                                  fmi_version, interface).encode()}
     if kind == "native":
         try:
             compiled = native.compile_binaries(model, platforms, fmi_version)
@@ -185,33 +197,34 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         describe, extra = ((model_description_fmi3, {}) if fmi_version == 3 else
                            (model_description, {"source_files": c_files}))
         files["modelDescription.xml"] = describe(model, kind="native", guid=guid,
-                                                 starts=starts, step=step, **extra)
+                                                 starts=starts, step=step,
+                                                 interface=interface, **extra)
     elif fmi_version == 3:
         from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
 
         raw = pythonfmu3_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
-        problems = pythonfmu3_variable_problems(model, raw["modelDescription.xml"])
+        problems = pythonfmu3_variable_problems(model, raw["modelDescription.xml"], interface)
         if problems:
             raise BuildError("; ".join(problems))
         files["modelDescription.xml"] = model_description_fmi3(
-            model, kind="python", guid=guid, starts=starts, step=step)
+            model, kind="python", guid=guid, starts=starts, step=step, interface=interface)
     else:
         raw = pythonfmu_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
-        _check_pythonfmu_variables(model, raw["modelDescription.xml"])
+        _check_pythonfmu_variables(model, raw["modelDescription.xml"], interface)
         files["modelDescription.xml"] = model_description(
-            model, kind="python", guid=guid, starts=starts, step=step)
+            model, kind="python", guid=guid, starts=starts, step=step, interface=interface)
     return _write_fmu(out, files), notes
 
 
-def _check_pythonfmu_variables(model: str, xml: bytes) -> None:
+def _check_pythonfmu_variables(model: str, xml: bytes, interface=None) -> None:
     """pythonfmu registered the variables of :mod:`hpamd_fmu.variables`, in order."""
     root = ET.fromstring(xml)
     got = [(sv.get("name"), int(sv.get("valueReference")), sv.get("causality"),
             sv.get("variability"), sv[0].tag) for sv in root.iter("ScalarVariable")]
     want = [(v.name, v.value_reference, v.causality, v.variability, v.type)
-            for v in variables_of(model)]
+            for v in variables_of(model, interface)]
     if got != want:
         raise BuildError(f"{model}: the pythonfmu script's variables differ from "
                          f"hpamd_fmu.variables: {got} != {want}")
@@ -221,20 +234,22 @@ def build_controller_fmu(out, gain, *, dt: float, delay: float = DEFAULT_DELAY,
                          step: float = DEFAULT_STEP,
                          force_limit: float = DEFAULT_FORCE_LIMIT,
                          command_gains=(), kind: str = DEFAULT_KIND,
-                         platforms=None, fmi_version: int = 2) -> Path:
+                         platforms=None, fmi_version: int = 2, sensors=None) -> Path:
     """Build ``HPAMDController.fmu`` with the given start values.
 
     Parameters
     ----------
     out : path
         FMU file to write.
-    gain : sequence of 2 floats
-        G on [roof_velocity, amd_velocity] (N·s/m).
+    gain : array_like, shape (k, r) (or r values for one force)
+        G on the sensors (N·s/m on velocities, N/m on displacements).
+    sensors : sequence of str, optional
+        The r inputs (default ``roof_velocity``, ``amd_velocity``).
     dt, delay, step : float
         Δt, τ and h (s); checked here as the FMU checks them at initialisation.
-    force_limit : float
+    force_limit : float or sequence of k floats
         Saturation (N).
-    command_gains : sequence of float
+    command_gains : array_like, shape (d, k, k) (or d values for one force)
         K_1.. on the previous commands (delay-aware law), at most 4; the rest 0.
     kind : {"native", "python"}
     platforms : sequence of str, optional
@@ -243,10 +258,13 @@ def build_controller_fmu(out, gain, *, dt: float, delay: float = DEFAULT_DELAY,
     fmi_version : {2, 3}
         FMI 2.0 or 3.0 (the python kind of FMI 3.0 is written by pythonfmu3).
     """
+    sensors = ("roof_velocity", "amd_velocity") if sensors is None else tuple(sensors)
+    k = int(np.size(gain)) // len(sensors)
+    interface = controller_interface(sensors, max(k, 1))
     return _controller(out, gain, dt=dt, delay=delay,
                        step=step, force_limit=force_limit,
                        command_gains=command_gains, kind=kind, platforms=platforms,
-                       fmi_version=fmi_version)[0]
+                       fmi_version=fmi_version, interface=interface)[0]
 
 
 
@@ -270,25 +288,48 @@ def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[st
     return f"{prefix}_{_content_hash(source)}", source, {law_name: law}
 
 
-def _controller(out, gain, *, dt, delay, step, force_limit,
-                command_gains, kind, platforms, fmi_version=2):
+def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind, platforms,
+                fmi_version=2, interface=None):
+    """``interface``: a :class:`~hpamd_fmu.interface.FMUInterface` or
+    :class:`~hpamd_fmu.interface.ControllerInterface` (default the paper's)."""
     _check_kind(kind, fmi_version)
+    if interface is None:
+        interface = PAPER_INTERFACE
+    if not isinstance(interface, FMUInterface):
+        interface = FMUInterface(structure=PAPER_INTERFACE.structure, controller=interface)
+    ci = interface.controller
+    k, r = len(ci.forces), len(ci.sensors)
     g = [float(x) for x in np.ravel(gain)]
-    if len(g) != 2:
-        raise ValueError(f"gain must have 2 entries (roof, AMD velocity), got {len(g)}")
-    cg = [float(x) for x in np.ravel(command_gains)]
-    if len(cg) > len(COMMAND_GAINS):
-        raise ValueError(f"command_gains: at most {len(COMMAND_GAINS)}, got {len(cg)}")
-    cg += [0.0] * (len(COMMAND_GAINS) - len(cg))
-    problems = _controller_template.timing_problems(dt, delay, step,
-                                                    force_limit, g, cg)
+    if len(g) != k * r:
+        raise ValueError(f"gain must have {k} x {r} entries (forces x sensors "
+                         f"{', '.join(ci.sensors)}), got {len(g)}")
+    cg = np.asarray(command_gains, dtype=float)
+    if cg.size and cg.ndim == 1 and k == 1:
+        cg = cg.reshape(-1, 1, 1)
+    if cg.size == 0:
+        cg = np.zeros((0, k, k))
+    if cg.ndim != 3 or cg.shape[1:] != (k, k):
+        raise ValueError(f"command_gains must be {k} x {k} per delay, got shape {cg.shape}")
+    if cg.shape[0] > MAX_COMMAND_DELAYS:
+        raise ValueError(f"command_gains: at most {MAX_COMMAND_DELAYS}, got {cg.shape[0]}")
+    cg = np.concatenate([cg, np.zeros((MAX_COMMAND_DELAYS - cg.shape[0], k, k))])
+    limits = [float(x) for x in np.broadcast_to(np.asarray(force_limit, dtype=float), (k,))]
+    gain_names = [n for row in ci.gains for n in row]
+    cg_names = [n for d in ci.command_gains for row in d for n in row]
+    problems = _controller_template.timing_problems(
+        dt, delay, step, limits if k > 1 else limits[0], g, list(cg.ravel()),
+        names={"gains": gain_names, "force_limits": list(ci.force_limits),
+               "command_gains": cg_names})
     if problems:
         raise ValueError("; ".join(problems))
-    starts = {"gain_roof_velocity": g[0], "gain_amd_velocity": g[1],
-              "force_limit": float(force_limit), **dict(zip(COMMAND_GAINS, cg, strict=True)),
-              "dt": float(dt), "delay": float(delay),
-              "step": float(step)}
-    assert tuple(starts) == CONTROLLER_PARAMETERS
+    starts = {**dict(zip(gain_names, g, strict=True)),
+              **dict(zip(ci.force_limits, limits, strict=True)),
+              **dict(zip(cg_names, (float(x) for x in cg.ravel()), strict=True)),
+              "dt": float(dt), "delay": float(delay), "step": float(step)}
+    assert tuple(starts) == ci.parameters
+    entries = {"sensors": float(r), "forces": float(k), "input_names": list(ci.sensors),
+               "output_names": list(ci.forces), "parameter_names": list(ci.parameters),
+               **starts}
     script = None
     options = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
     if kind == "python" and fmi_version == 3:
@@ -298,53 +339,96 @@ def _controller(out, gain, *, dt, delay, step, force_limit,
         options = dict(canGetAndSetFMUState=True, canSerializeFMUState=True)
     elif kind == "python":
         script = _controller_script("hpamd_controller", _controller_template.__file__)
-    return _build(CONTROLLER_MODEL, kind, Path(out), starts, starts, step,
+    return _build(CONTROLLER_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms, python_options=options,
-                  fmi_version=fmi_version)
+                  fmi_version=fmi_version, interface=interface)
+
+
+def _frame(model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M_s, C_s, K_s) of the model's structure (roof first)."""
+    if all(hasattr(model, name) for name in ("Ms", "Cs", "Ks")):
+        return model.Ms, model.Cs, model.Ks
+    building = getattr(model, "building", None)
+    if building is not None:
+        return building.matrices()
+    raise BuildError("the model has neither Ms, Cs, Ks nor a building: the structure FMU "
+                     "needs the structure's matrices")
 
 
 def structure_data(model, end_stops: bool = False,
                    stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> dict:
-    """The frame's matrices and the build's plant, from an HPAMDModel.
+    """The structure's matrices, its AMDs and the build's plant, from an HPAMDModel.
 
     Every number comes from :class:`control_design.HPAMDModel` (its frame may
-    be perturbed and carry a centring device: K_a, C_a).
+    be perturbed and its AMDs carry a centring device: K_a, C_a).
     """
+    amds = model_amds(model)
+    Ms, Cs, Ks = _frame(model)
     return {
-        "alpha": float(model.alpha), "mass": float(model.mass), "coupling": model.coupling,
-        "end_stops": bool(end_stops), "stroke_limit": float(stroke_limit),
-        "Ms": model.Ms, "Cs": model.Cs, "Ks": model.Ks,
-        "amd_damping": float(model.amd_damping), "amd_stiffness": float(model.amd_stiffness),
+        "alpha": [a.alpha for a in amds], "mass": [a.mass for a in amds],
+        "coupling": [a.coupling for a in amds], "end_stops": bool(end_stops),
+        "stroke_limit": float(stroke_limit), "Ms": Ms, "Cs": Cs, "Ks": Ks,
+        "amd_floor": [float(a.floor) for a in amds],
+        "amd_damping": [float(a.damping) for a in amds],
+        "amd_stiffness": [float(a.stiffness) for a in amds],
         "Ac": model.Ac, "Bc": model.Bc, "Ec": model.Ec,
     }
 
 
 def structure_resource(model, step: float, end_stops: bool = False,
-                       stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> dict:
+                       stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
+                       interface=None) -> dict:
     """Entries of the structure's parameter file.
 
-    The frame (to assemble the plant for other ``alpha``, ``mass``,
-    ``coupling``), the build's plant and its exact hold over ``step``, by
+    The dimensions and output map of the interface (``interface``: an
+    :class:`~hpamd_fmu.interface.FMUInterface`, default that of the model
+    with its default sensors), the parameters' start values, the frame (to
+    assemble the plant for other ``alpha``, ``mass``, ``coupling``), the
+    build's plant and its exact hold over ``step``, by
     :func:`control_design.zoh_matrices` (the one of
     :func:`control_design.multirate.multirate_loop`).
     """
+    interface = interface or fmu_interface(model)
+    si = interface.structure
     data = structure_data(model, end_stops, stroke_limit)
     Ad, BEd = cd.zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), step)
-    storeys = model.Ms.shape[0]
-    if storeys != 5:
-        raise BuildError(f"the structure FMU models 5 storeys, the model has {storeys}")
-    return {"storeys": float(storeys), "alpha": data["alpha"], "mass": data["mass"],
-            "coupling": data["coupling"], "end_stops": float(bool(end_stops)),
-            "stroke_limit": data["stroke_limit"], "Ms": data["Ms"], "Cs": data["Cs"],
-            "Ks": data["Ks"], "amd_damping": data["amd_damping"],
-            "amd_stiffness": data["amd_stiffness"], "Ac": data["Ac"], "Bc": data["Bc"],
-            "Ec": data["Ec"], "step": float(step), "Ad": Ad, "BEd": BEd}
+    starts = structure_starts(interface, end_stops, stroke_limit)
+    first_parameter = min(v.value_reference for v in si.variables if v.causality == "parameter")
+    secondary = sum(1 for v in si.variables
+                    if v.causality == "output" and v.value_reference > first_parameter)
+    return {"floors": float(si.n_floors), "amds": float(si.n_amds),
+            "outputs": float(len(si.outputs)), "secondary_outputs": float(secondary),
+            "input_names": list(si.inputs), "output_names": list(si.outputs),
+            **{name: (float(v) if isinstance(v, bool) else v) for name, v in starts.items()},
+            "amd_floor": data["amd_floor"], "amd_damping": data["amd_damping"],
+            "amd_stiffness": data["amd_stiffness"],
+            "Ms": data["Ms"], "Cs": data["Cs"], "Ks": data["Ks"],
+            "Ac": data["Ac"], "Bc": data["Bc"], "Ec": data["Ec"], "step": float(step),
+            "Ad": Ad, "BEd": BEd, "output_states": si.output_states,
+            "output_accelerations": [float(v) for v in si.output_accelerations]}
+
+
+def structure_starts(interface, end_stops: bool = False,
+                     stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> dict:
+    """The start values of the structure FMU's parameters, in value-reference order."""
+    si = interface.structure
+    starts: dict[str, object] = {}
+    for quantity in ("alpha", "mass", "coupling"):
+        for j, amd in enumerate(si.amds, 1):
+            value = getattr(amd, quantity)
+            name = si.amd_parameter(quantity, j)
+            starts[name] = value if isinstance(value, str) else float(value)
+    starts["end_stops"] = bool(end_stops)
+    for j in range(1, si.n_amds + 1):
+        starts[si.amd_parameter("stroke_limit", j)] = float(stroke_limit)
+    return starts
 
 
 def check_structure_plant(model) -> None:
     """Raise :class:`BuildError` unless the FMU's plant assembly equals control_design's."""
     data = structure_data(model)
-    mats = _structure_template.plant_matrices(data, model.alpha, model.mass, model.coupling)
+    mats = _structure_template.plant_matrices(data, data["alpha"], data["mass"],
+                                              data["coupling"])
     for name, ours, ref in zip(("Ac", "Bc", "Ec"), mats, (model.Ac, model.Bc, model.Ec),
                                strict=True):
         scale = max(float(np.max(np.abs(ref))), np.finfo(float).tiny)
@@ -358,21 +442,23 @@ def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
                         end_stops: bool = False,
                         stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
                         kind: str = DEFAULT_KIND, platforms=None,
-                        fmi_version: int = 2) -> Path:
+                        fmi_version: int = 2, outputs=None) -> Path:
     """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.HPAMDModel`.
 
     ``step``: the build's step (DefaultExperiment; its hold is
     shipped, others are computed by the FMU).  ``end_stops``: the piston's
     end stops at ``±stroke_limit`` (m), the start values of the FMU's
-    parameters of the same names.
+    parameters of the same names (one AMD).  ``outputs``: the signals a
+    controller senses (default :func:`~hpamd_fmu.interface.default_sensors`).
     """
     return _structure(out, model, step=step,
                       end_stops=end_stops, stroke_limit=stroke_limit, kind=kind,
-                      platforms=platforms, fmi_version=fmi_version)[0]
+                      platforms=platforms, fmi_version=fmi_version,
+                      interface=fmu_interface(model, outputs))[0]
 
 
 def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
-               fmi_version=2):
+               fmi_version=2, interface=None):
     _check_kind(kind, fmi_version)
     if kind == "python" and fmi_version == 3:
         raise ValueError("FMI 3.0 structure FMUs are native only (the python kind of FMI "
@@ -382,11 +468,13 @@ def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
     if not (np.isfinite(step) and step > 0):
         raise ValueError(f"step must be positive and finite, got "
                          f"{step!r}")
+    interface = interface or fmu_interface(model)
+    if end_stops and interface.structure.n_amds != 1:
+        raise ValueError(f"end_stops are modelled for one AMD, the model has "
+                         f"{interface.structure.n_amds}")
     check_structure_plant(model)
-    entries = structure_resource(model, step, end_stops, stroke_limit)
-    starts = {"alpha": float(model.alpha), "mass": float(model.mass),
-              "coupling": model.coupling, "end_stops": bool(end_stops),
-              "stroke_limit": float(stroke_limit)}
+    entries = structure_resource(model, step, end_stops, stroke_limit, interface)
+    starts = structure_starts(interface, end_stops, stroke_limit)
     script = None
     if kind == "python":
         source = Path(_structure_template.__file__).read_text(encoding="utf-8")
@@ -394,7 +482,7 @@ def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
     return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms,
                   python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
-                  fmi_version=fmi_version)
+                  fmi_version=fmi_version, interface=interface)
 
 
 @dataclass(frozen=True)
@@ -459,15 +547,16 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
     opts = replace(options if options is not None else FMUBuildOptions(), **changes)
     (delay, step, force_limit, command_gains, end_stops, stroke_limit,
      structure_model, kind, platforms, fmi_version) = (getattr(opts, f.name) for f in fields(opts))
-    if design.gain.shape != (1, 2) or design.feedback != "output":
-        raise ValueError("the controller FMU implements output feedback on roof and AMD "
-                         "velocity: design with feedback='output' and the default outputs")
-    if list(design.outputs) != ["roof_velocity", "amd_velocity"]:
-        raise ValueError(f"the controller FMU takes roof_velocity, amd_velocity; the design "
-                         f"feeds back {design.outputs}")
+    sensors = design_sensors(design)
     out = Path(out)
     ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
     plant = design.model if structure_model is None else structure_model
+    interface = fmu_interface(plant, sensors)
+    k = interface.structure.n_amds
+    if design.gain.shape != (k, len(sensors)):
+        raise ValueError(f"the design's gain is {design.gain.shape[0]} x "
+                         f"{design.gain.shape[1]}, the FMUs take {k} forces x "
+                         f"{len(sensors)} sensors")
     struct_kind = "native" if fmi_version == 3 else kind
     # The pair is one unit: both FMUs replace the old pair, or neither does, and a
     # concurrent build into the same folder is refused before it starts.
@@ -479,22 +568,48 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
         for path in (ctrl, struct):
             check_replaceable_file(path)
         with atomic_files([ctrl, struct]) as (c_tmp, s_tmp):
-            _, notes_c = _controller(c_tmp, design.gain.ravel(), dt=design.dt,
+            _, notes_c = _controller(c_tmp, design.gain, dt=design.dt,
                                      delay=delay, step=step,
                                      force_limit=force_limit, command_gains=command_gains,
-                                     kind=kind, platforms=platforms, fmi_version=fmi_version)
+                                     kind=kind, platforms=platforms, fmi_version=fmi_version,
+                                     interface=interface)
             _, notes_s = _structure(s_tmp, plant, step=step,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
-                                    fmi_version=fmi_version)
+                                    fmi_version=fmi_version, interface=interface)
         record_owned(out, [ctrl.name, struct.name])
-    g = design.gain.ravel()
+    g = design.gain
     cg = [float(x) for x in np.ravel(command_gains)]
-    return BuiltFMUs(controller=ctrl, structure=struct, gain=(float(g[0]), float(g[1])),
+    first = model_amds(design.model)[0]
+    limits = np.ravel(np.asarray(force_limit, dtype=float))
+    return BuiltFMUs(controller=ctrl, structure=struct,
+                     gain=tuple(float(x) for x in g.ravel()),
                      dt=design.dt, delay=float(delay),
                      step=float(step),
-                     force_limit=float(force_limit), alpha=design.model.alpha,
-                     mass=design.model.mass, coupling=design.model.coupling,
-                     command_gains=tuple(cg + [0.0] * (4 - len(cg))),
+                     force_limit=float(limits[0]) if limits.size == 1 else tuple(limits),
+                     alpha=first.alpha, mass=first.mass, coupling=first.coupling,
+                     command_gains=tuple(cg + [0.0] * (4 * k * k - len(cg))),
                      end_stops=bool(end_stops), stroke_limit=float(stroke_limit), kind=kind,
-                     notes=tuple(dict.fromkeys(notes_c + notes_s)), fmi_version=fmi_version)
+                     notes=tuple(dict.fromkeys(notes_c + notes_s)), fmi_version=fmi_version,
+                     sensors=tuple(sensors), n_floors=interface.structure.n_floors,
+                     n_amds=k)
+
+
+def design_sensors(design: GainDesign) -> list[str]:
+    """The design's sensors in the names of :mod:`control_design.signals`.
+
+    Output feedback: its outputs (aliases of states by their state name);
+    state feedback: every state.
+    """
+    model = design.model
+    n_amds = len(model_amds(model))
+    names = signals.state_names(int(np.shape(model.Ac)[0]) // 2 - n_amds, n_amds)
+    if design.feedback != "output":
+        return names
+    sensors = []
+    for name in design.outputs:
+        if name in names:
+            sensors.append(name)
+        else:
+            sensors.append(names[model.state_index(name)])
+    return sensors

@@ -18,13 +18,14 @@ import math
 import os
 
 __all__ = ["SampledLaw", "COMMAND_GAINS", "UNITS", "PARAMETER_FILE", "PARAMETERS",
-           "FIXED_PARAMETERS", "DESCRIPTIONS", "timing_problems", "latency_steps",
+           "FIXED_PARAMETERS", "DELAYS", "timing_problems", "latency_steps",
            "read_parameter_file", "safe_command"]
 
 #: The resource file with the parameters' start values (hpamd_fmu.resource).
 PARAMETER_FILE = "hpamd_parameters.txt"
 
-#: The parameters, in value-reference order (hpamd_fmu.variables).
+#: The paper's parameters, in value-reference order (hpamd_fmu.variables); a
+#: build's are its resource file's ``parameter_names``.
 PARAMETERS = ("gain_roof_velocity", "gain_amd_velocity", "force_limit", "command_gain_1",
               "command_gain_2", "command_gain_3", "command_gain_4", "dt", "delay",
               "step")
@@ -32,8 +33,9 @@ FIXED_PARAMETERS = frozenset(("dt", "delay", "step"))
 
 #: Command gains K_1..K_4 on the previous commands (delays up to 4 samples).
 COMMAND_GAINS = tuple(f"command_gain_{i}" for i in range(1, 5))
+DELAYS = len(COMMAND_GAINS)
 
-#: Units of the variables, written into the model description by the build.
+#: Units of the paper's variables (a build's are in its model description).
 UNITS = {
     "roof_velocity": "m/s",
     "amd_velocity": "m/s",
@@ -44,8 +46,7 @@ UNITS = {
     "delay": "s",
     "force_limit": "N",
     "step": "s",
-    **{name: "1" for name in ("command_gain_1", "command_gain_2", "command_gain_3",
-                              "command_gain_4")},
+    **{name: "1" for name in COMMAND_GAINS},
 }
 
 #: Relative tolerance on "h divides Δt" and on the host's communication times.
@@ -64,7 +65,9 @@ def read_parameter_file(path: str) -> dict:
             if not line.strip() or line.startswith("#"):
                 continue
             name, *values = line.split()
-            if name in ("model", "guid", "coupling"):
+            if name in ("input_names", "output_names", "parameter_names"):
+                out[name] = values
+            elif name in ("model", "guid", "coupling") or name.startswith("coupling_"):
                 out[name] = values[0]
             else:
                 out[name] = [float.fromhex(v) for v in values]
@@ -103,13 +106,24 @@ def latency_steps(delay: float, step: float) -> int:
     return max(1, math.ceil(delay / step - _TIME_RTOL))
 
 
-def timing_problems(dt, delay, step, force_limit=1.0,
-                    gains=(0.0, 0.0), command_gains=()) -> list[str]:
+def timing_problems(dt, delay, step, force_limit=1.0, gains=(0.0, 0.0), command_gains=(),
+                    names=None) -> list[str]:
     """Every problem with the controller's parameters (empty list: none).
 
     fmpy-style validation: all problems are reported, not only the first.
+    ``force_limit`` is one limit or one per force; ``names`` maps
+    ``"gains"``, ``"force_limits"``, ``"command_gains"`` to the parameter
+    names of the values (default: the paper's).
     """
     problems = []
+    names = names or {}
+    limits = list(force_limit) if isinstance(force_limit, (list, tuple)) else [force_limit]
+    gain_names = names.get("gains") or ["gain_roof_velocity", "gain_amd_velocity"]
+    limit_names = names.get("force_limits") or (
+        ["force_limit"] if len(limits) == 1 else [f"force_limit_{j}"
+                                                  for j in range(1, len(limits) + 1)])
+    command_names = names.get("command_gains") or [f"command_gain_{i}" for i in
+                                                   range(1, len(command_gains) + 1)]
 
     def finite(name, value):
         try:
@@ -126,15 +140,16 @@ def timing_problems(dt, delay, step, force_limit=1.0,
         problems.append(f"delay must be non-negative, got {delay!r} s")
     if finite("step", step) and step <= 0:
         problems.append(f"step must be positive, got {step!r} s")
-    try:
-        if math.isnan(float(force_limit)) or float(force_limit) <= 0:
-            problems.append(f"force_limit must be positive (inf for none), got {force_limit!r} N")
-    except (TypeError, ValueError):
-        problems.append(f"force_limit must be a number, got {force_limit!r}")
-    for name, g in (("gain_roof_velocity", gains[0]), ("gain_amd_velocity", gains[1])):
+    for name, limit in zip(limit_names, limits, strict=True):
+        try:
+            if math.isnan(float(limit)) or float(limit) <= 0:
+                problems.append(f"{name} must be positive (inf for none), got {limit!r} N")
+        except (TypeError, ValueError):
+            problems.append(f"{name} must be a number, got {limit!r}")
+    for name, g in zip(gain_names, gains, strict=True):
         finite(name, g)
-    for i, k in enumerate(command_gains, 1):
-        finite(f"command_gain_{i}", k)
+    for name, k in zip(command_names, command_gains, strict=True):
+        finite(name, k)
     if not problems:
         ratio = dt / step
         if abs(ratio - round(ratio)) > _TIME_RTOL * max(1.0, ratio) or round(ratio) < 1:
@@ -142,26 +157,6 @@ def timing_problems(dt, delay, step, force_limit=1.0,
                 f"step {step!r} s does not divide "
                 f"dt {dt!r} s (ratio {ratio:.12g})")
     return problems
-
-
-
-#: The model's inputs, in value-reference order (hpamd_fmu.variables).
-INPUTS = ("roof_velocity", "amd_velocity")
-
-#: Descriptions of the variables, as the scripts register them.
-DESCRIPTIONS = {
-    "roof_velocity": "roof (5th floor) velocity relative to the ground",
-    "amd_velocity": "mass-block velocity relative to the ground",
-    "actuator_force": "actuator force command in effect",
-    "gain_roof_velocity": "G_1, on roof_velocity",
-    "gain_amd_velocity": "G_2, on amd_velocity",
-    "force_limit": "saturation |u| <= force_limit (MTS 244.11: 1.5 t)",
-    **{name: f"K_{i}, on the command of {i} sample(s) before (delay-aware law; 0: the paper's)"
-       for i, name in enumerate(COMMAND_GAINS, 1)},
-    "dt": "controller sampling period Δt",
-    "delay": "delay τ from sampling to actuation",
-    "step": "the build's communication step h",
-}
 
 
 class SampledLaw:
@@ -173,6 +168,12 @@ class SampledLaw:
     :meth:`_set_communication_point` where FMI needs more than the run state,
     and calls :meth:`_start_law` and :meth:`_register_law_variables` from its
     ``__init__`` and :meth:`_set_parameters` from its float setter.
+
+    The sensors, forces and parameter names come from the resource file
+    (``input_names``, ``output_names``, ``parameter_names``): with r sensors
+    and k forces the parameters are the k x r gains (row by row), the k force
+    limits, the command gains of delays 1..4 (k x k each), ``dt``, ``delay``,
+    ``step``.
     """
 
     author = "HP-AMD toolbox developers"
@@ -183,33 +184,45 @@ class SampledLaw:
 
     def _start_law(self) -> None:
         start = read_parameter_file(os.path.join(self.resources, PARAMETER_FILE))
-        for name in PARAMETERS:
+        self._sensors = list(start["input_names"])
+        self._forces = list(start["output_names"])
+        self._parameters = list(start["parameter_names"])
+        r, k = len(self._sensors), len(self._forces)
+        names = self._parameters
+        self._gain_names = [names[j * r:(j + 1) * r] for j in range(k)]
+        self._limit_names = names[k * r:k * r + k]
+        base = k * r + k
+        self._command_names = [[names[base + (d * k + j) * k:base + (d * k + j + 1) * k]
+                                for j in range(k)] for d in range(DELAYS)]
+        for name in self._parameters:
             setattr(self, name, float(start[name][0]))
-        self.roof_velocity = 0.0
-        self.amd_velocity = 0.0
-        self.actuator_force = 0.0
+        for name in self._sensors + self._forces:
+            setattr(self, name, 0.0)
+        self._input_vrs = list(range(r))
         # Run state (not FMI variables; saved with the FMU state).
         self._next_sample = 0         # k of the next sample instant t_0 + k·Δt
         self._start_time = 0.0
         self._time = 0.0              # the current communication point
-        self._pending = []            # [[sample_instant, command], ...] in order
-        self._history = [0.0] * len(COMMAND_GAINS)  # c_(k-1), c_(k-2), ... (saturated)
+        self._pending = []            # [[sample_instant, [commands]], ...] in order
+        self._history = self._no_history()  # c_(k-1), c_(k-2), ... (saturated)
         self._initialized = False
         self._refusal = ""
+
+    def _no_history(self):
+        return [[0.0] * len(self._forces) for _ in range(DELAYS)]
 
     def _register_law_variables(self, variable, causality, variability) -> None:
         """Register the model's variables in value-reference order with the
         framework's variable class and causality / variability enums."""
-        for name in INPUTS:
-            self.register_variable(variable(name, description=DESCRIPTIONS[name],
-                                            causality=causality.input,
+        for name in self._sensors:
+            self.register_variable(variable(name, causality=causality.input,
                                             variability=variability.continuous))
-        self.register_variable(variable("actuator_force", causality=causality.output,
-                                        variability=variability.discrete,
-                                        description=DESCRIPTIONS["actuator_force"]))
-        for name in PARAMETERS:
+        for name in self._forces:
+            self.register_variable(variable(name, causality=causality.output,
+                                            variability=variability.discrete))
+        for name in self._parameters:
             self.register_variable(variable(
-                name, description=DESCRIPTIONS[name], causality=causality.parameter,
+                name, causality=causality.parameter,
                 variability=(variability.fixed if name in FIXED_PARAMETERS
                              else variability.tunable)))
 
@@ -224,10 +237,14 @@ class SampledLaw:
         self._start_time = float(start_time)
 
     def exit_initialization_mode(self):
+        value = self.__getattribute__
+        gains = [n for row in self._gain_names for n in row]
+        commands = [n for d in self._command_names for row in d for n in row]
         problems = timing_problems(self.dt, self.delay, self.step,
-                                   self.force_limit,
-                                   (self.gain_roof_velocity, self.gain_amd_velocity),
-                                   [getattr(self, name) for name in COMMAND_GAINS])
+                                   [value(n) for n in self._limit_names],
+                                   [value(n) for n in gains], [value(n) for n in commands],
+                                   names={"gains": gains, "force_limits": self._limit_names,
+                                          "command_gains": commands})
         if problems:
             # Refused: every message is logged now, and every doStep refuses
             # with the reasons.  Not an exception: pythonfmu 0.7 turns it into
@@ -242,12 +259,15 @@ class SampledLaw:
         self._set_communication_point(self._start_time)
         self._next_sample = 0
         self._pending = []
-        self._history = [0.0] * len(COMMAND_GAINS)
+        self._history = self._no_history()
         self._initialized = True
 
     def _refuse(self, message):
         self.log(f"HPAMDController: {message}", self._error_status)
         return self._step_refused()
+
+    def _kept(self) -> str:
+        return ", ".join(f"{name} kept at {getattr(self, name)!r} N" for name in self._forces)
 
     def do_step(self, current_time, step_size):
         if not self._initialized:
@@ -273,44 +293,55 @@ class SampledLaw:
             return self._refuse(f"the step from t = {t!r} s with h = {h!r} s passes the "
                                 f"sample instant {ts!r} s (dt {dt!r} s): step "
                                 "refused")
-        y1, y2 = self.roof_velocity, self.amd_velocity
+        ys = [getattr(self, name) for name in self._sensors]
         # Checked at every step, sample instant or not: a host feeding NaN is
         # told at once, and the force is never NaN.
-        if not (math.isfinite(y1) and math.isfinite(y2)):
-            return self._refuse(f"non-finite input at t = {t!r} s (roof_velocity = {y1!r}, "
-                                f"amd_velocity = {y2!r}); step refused, actuator_force kept "
-                                f"at {self.actuator_force!r} N")
+        if not all(math.isfinite(y) for y in ys):
+            listed = ", ".join(f"{name} = {y!r}" for name, y in zip(self._sensors, ys,
+                                                                     strict=True))
+            return self._refuse(f"non-finite input at t = {t!r} s ({listed}); step refused, "
+                                f"{self._kept()}")
         if at_sample:
             hist = self._history
-            u = self.gain_roof_velocity * y1 + self.gain_amd_velocity * y2
-            u += (self.command_gain_1 * hist[0] + self.command_gain_2 * hist[1]
-                  + self.command_gain_3 * hist[2] + self.command_gain_4 * hist[3])
-            if not math.isfinite(u):
-                u = safe_command((self.gain_roof_velocity, self.gain_amd_velocity,
-                                  self.command_gain_1, self.command_gain_2,
-                                  self.command_gain_3, self.command_gain_4),
-                                 (y1, y2, *hist))
-            lim = self.force_limit
-            u = lim if u > lim else (-lim if u < -lim else u)
-            if not math.isfinite(u):
-                return self._refuse(f"the command at t = {t!r} s overflows and force_limit "
-                                    "is inf: step discarded, actuator_force kept at "
-                                    f"{self.actuator_force!r} N")
-            self._history = [u, hist[0], hist[1], hist[2]]
-            self._pending.append([ts, u])
+            flat = [c for row in hist for c in row]
+            commands = []
+            for j in range(len(self._forces)):
+                g = [getattr(self, name) for name in self._gain_names[j]]
+                u = g[0] * ys[0]
+                for gi, y in zip(g[1:], ys[1:], strict=True):
+                    u += gi * y
+                K = [getattr(self, name) for d in self._command_names
+                     for name in d[j]]
+                c = K[0] * flat[0]
+                for ki, p in zip(K[1:], flat[1:], strict=True):
+                    c += ki * p
+                u += c
+                if not math.isfinite(u):
+                    u = safe_command(g + K, ys + flat)
+                lim = getattr(self, self._limit_names[j])
+                u = lim if u > lim else (-lim if u < -lim else u)
+                if not math.isfinite(u):
+                    return self._refuse(f"the command at t = {t!r} s overflows and "
+                                        f"{self._limit_names[j]} is inf: step discarded, "
+                                        f"{self._kept()}")
+                commands.append(u)
+            self._history = [commands] + hist[:-1]
+            self._pending.append([ts, commands])
             self._next_sample += 1
         self._set_communication_point(t + h)
         pending = self._pending
         tau = self.delay - _TIME_RTOL * h
         while pending and self._time - pending[0][0] >= tau:
-            self.actuator_force = pending.pop(0)[1]
+            for name, u in zip(self._forces, pending.pop(0)[1], strict=True):
+                setattr(self, name, u)
         return True
 
     def _set_parameters(self, vrs, values, set_values) -> None:
         """The float setter: ``set_values`` is the framework's (``super().set_real``)."""
-        # Fast path for the two inputs (set every step by the host).
-        if vrs == [0, 1]:
-            self.roof_velocity, self.amd_velocity = values
+        # Fast path for the inputs (set every step by the host).
+        if vrs == self._input_vrs:
+            for name, value in zip(self._sensors, values, strict=True):
+                setattr(self, name, value)
             return
         if not self._initialized:
             set_values(vrs, values)
@@ -320,6 +351,8 @@ class SampledLaw:
         # a setter does (an exception would be fmi2Fatal in pythonfmu 0.7),
         # so the refusal is a logged error only (docs/FMU.md, pythonfmu's limits).
         names = {v.value_reference: v.name for v in self.vars.values()}
+        limits = set(self._limit_names)
+        parameters = set(self._parameters)
         for vr, value in zip(vrs, values, strict=True):
             name = names.get(vr)
             if name == "time":
@@ -331,11 +364,11 @@ class SampledLaw:
                          f"changed after initialisation (kept at {getattr(self, name)!r})",
                          self._error_status)
                 continue
-            if name == "force_limit" and (math.isnan(value) or not value > 0):
-                self.log(f"HPAMDController: force_limit must be positive (inf for none), "
-                         f"got {value!r}; kept at {self.force_limit!r}", self._error_status)
+            if name in limits and (math.isnan(value) or not value > 0):
+                self.log(f"HPAMDController: {name} must be positive (inf for none), "
+                         f"got {value!r}; kept at {getattr(self, name)!r}", self._error_status)
                 continue
-            if name in PARAMETERS and name != "force_limit" and not math.isfinite(value):
+            if name in parameters and name not in limits and not math.isfinite(value):
                 self.log(f"HPAMDController: {name} must be a finite number, got {value!r}; "
                          f"kept at {getattr(self, name)!r}", self._error_status)
                 continue
@@ -345,12 +378,13 @@ class SampledLaw:
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
         state.update(_next_sample=self._next_sample, _start_time=self._start_time,
-                     _time=self._time, _pending=[list(p) for p in self._pending],
-                     _history=list(self._history), _initialized=self._initialized,
-                     _refusal=self._refusal)
+                     _time=self._time,
+                     _pending=[[p[0], list(p[1])] for p in self._pending],
+                     _history=[list(row) for row in self._history],
+                     _initialized=self._initialized, _refusal=self._refusal)
         return state
 
     def _set_fmu_state(self, state):
         super()._set_fmu_state(state)
-        self._pending = [list(p) for p in state["_pending"]]
-        self._history = list(state["_history"])
+        self._pending = [[p[0], list(p[1])] for p in state["_pending"]]
+        self._history = [list(row) for row in state["_history"]]

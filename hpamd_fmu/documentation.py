@@ -10,10 +10,11 @@ from .variables import variables_of
 __all__ = ["documentation_html"]
 
 
-def documentation_html(model: str, kind: str, starts: dict, step: float, fmi_version=2) -> str:
+def documentation_html(model: str, kind: str, starts: dict, step: float, fmi_version=2,
+                       interface=None) -> str:
     """The FMU's ``documentation/index.html``: stepping, errors and variables."""
     rows = []
-    for v in variables_of(model):
+    for v in variables_of(model, interface):
         start = starts.get(v.name, "0" if v.causality == "input" else "")
         rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
             v.name, v.causality, v.variability, v.unit or "", start, v.description))

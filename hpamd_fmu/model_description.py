@@ -23,7 +23,8 @@ from xml.etree import ElementTree as ET
 
 from .variables import variables_of
 
-__all__ = ["model_description", "xml_double", "BASE_UNITS", "DESCRIPTIONS", "AUTHOR", "COPYRIGHT",
+__all__ = ["model_description", "xml_double", "BASE_UNITS", "DESCRIPTIONS", "description_of",
+           "AUTHOR", "COPYRIGHT",
            "LICENSE", "toolbox_version"]
 
 AUTHOR = "HP-AMD toolbox developers"
@@ -33,7 +34,8 @@ LICENSE = "BSD-3-Clause"
 #: FMI 2.0 base-unit exponents of the units the FMUs use.
 BASE_UNITS = {
     "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "s": {"s": 1},
+    "N": {"kg": 1, "m": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "N/m": {"kg": 1, "s": -2},
+    "s": {"s": 1},
     "kg": {"kg": 1}, "1": {},
 }
 
@@ -44,6 +46,20 @@ DESCRIPTIONS = {
     "HPAMDStructure": ("HP-AMD five-storey frame (Wang, Lee and Chen): inputs held over "
                        "each communication step, exact zero-order-hold discretisation"),
 }
+
+
+
+def description_of(model: str, interface=None) -> str:
+    """The model's ``description`` attribute (the paper's, or of its building)."""
+    structure = None if interface is None else interface.structure
+    if model == "HPAMDStructure" and structure is not None and (
+            structure.n_floors, structure.n_amds, structure.amds[0].floor) != (5, 1, 1):
+        k = structure.n_amds
+        return (f"HP-AMD {structure.n_floors}-storey building with {k} AMD"
+                f"{'s' if k > 1 else ''}: inputs held over each communication step, exact "
+                "zero-order-hold discretisation")
+    return DESCRIPTIONS[model]
+
 
 _LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi2Warning status."),
                    ("logStatusDiscard", "Log messages with fmi2Discard status."),
@@ -70,7 +86,7 @@ def xml_double(value) -> str:
 
 def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, object],
                       step: float, source_files: Sequence[str] = (),
-                      can_handle_variable_step: bool = True) -> bytes:
+                      can_handle_variable_step: bool = True, interface=None) -> bytes:
     """``modelDescription.xml`` of ``model`` for an FMU of ``kind``.
 
     Parameters
@@ -87,16 +103,19 @@ def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, 
         C files under ``sources/`` (native kind).
     can_handle_variable_step : bool
         ``canHandleVariableCommunicationStepSize``.
+    interface : FMUInterface, optional
+        The pair's variables (:func:`hpamd_fmu.interface.fmu_interface`);
+        default the paper's.
     """
     if kind not in ("native", "python"):
         raise ValueError(f"kind must be 'native' or 'python', got {kind!r}")
-    variables = variables_of(model)
+    variables = variables_of(model, interface)
     missing = [v.name for v in variables if v.causality == "parameter" and v.name not in starts]
     if missing:
         raise ValueError(f"{model}: no start value for {', '.join(missing)}")
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": model, "guid": guid,
-        "description": DESCRIPTIONS[model], "author": AUTHOR,
+        "description": description_of(model, interface), "author": AUTHOR,
         "version": toolbox_version(), "copyright": COPYRIGHT, "license": LICENSE,
         "generationTool": f"hpamd {toolbox_version()} ({kind})",
         "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})

@@ -32,8 +32,8 @@ from .model_description import (
     AUTHOR,
     BASE_UNITS,
     COPYRIGHT,
-    DESCRIPTIONS,
     LICENSE,
+    description_of,
     toolbox_version,
     xml_double,
 )
@@ -44,7 +44,8 @@ __all__ = ["model_description_fmi3", "time_value_reference", "DISPLAY_UNITS"]
 #: Unit -> (display unit, factor): display value = factor * value.
 DISPLAY_UNITS = {
     "m": ("cm", 100.0), "m/s": ("cm/s", 100.0), "m/s2": ("cm/s2", 100.0),
-    "N": ("kN", 0.001), "N.s/m": ("kN.s/m", 0.001), "s": ("ms", 1000.0),
+    "N": ("kN", 0.001), "N.s/m": ("kN.s/m", 0.001), "N/m": ("kN/m", 0.001),
+    "s": ("ms", 1000.0),
 }
 
 _LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi3Warning status."),
@@ -56,13 +57,14 @@ _LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi3Warning status.")
 _TYPES = {"Real": "Float64", "Boolean": "Boolean", "String": "String"}
 
 
-def time_value_reference(model: str) -> int:
+def time_value_reference(model: str, interface=None) -> int:
     """Value reference of ``time``, the independent variable: after the model's."""
-    return max(v.value_reference for v in variables_of(model)) + 1
+    return max(v.value_reference for v in variables_of(model, interface)) + 1
 
 
 def model_description_fmi3(model: str, *, kind: str, guid: str, starts: Mapping[str, object],
-                           step: float, can_handle_variable_step: bool = True) -> bytes:
+                           step: float, can_handle_variable_step: bool = True,
+                           interface=None) -> bytes:
     """FMI 3.0 ``modelDescription.xml`` of ``model`` for an FMU of ``kind``.
 
     Parameters as :func:`hpamd_fmu.model_description.model_description`
@@ -71,13 +73,13 @@ def model_description_fmi3(model: str, *, kind: str, guid: str, starts: Mapping[
     """
     if kind not in ("native", "python"):
         raise ValueError(f"kind must be 'native' or 'python', got {kind!r}")
-    variables = variables_of(model)
+    variables = variables_of(model, interface)
     missing = [v.name for v in variables if v.causality == "parameter" and v.name not in starts]
     if missing:
         raise ValueError(f"{model}: no start value for {', '.join(missing)}")
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": model, "instantiationToken": guid,
-        "description": DESCRIPTIONS[model], "author": AUTHOR,
+        "description": description_of(model, interface), "author": AUTHOR,
         "version": toolbox_version(), "copyright": COPYRIGHT, "license": LICENSE,
         "generationTool": f"hpamd {toolbox_version()} ({kind})",
         "variableNamingConvention": "structured"})
@@ -129,7 +131,7 @@ def model_description_fmi3(model: str, *, kind: str, guid: str, starts: Mapping[
         if start is not None and v.type == "String":
             ET.SubElement(node, "Start", value=str(start))
     ET.SubElement(mv, "Float64", {
-        "name": "time", "valueReference": str(time_value_reference(model)),
+        "name": "time", "valueReference": str(time_value_reference(model, interface)),
         "description": "simulation time", "causality": "independent",
         "variability": "continuous", "unit": "s"})
     structure = ET.SubElement(root, "ModelStructure")

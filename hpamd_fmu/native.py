@@ -128,16 +128,12 @@ def model_files(model: str, fmi_version: int = 2) -> tuple[str, ...]:
 def model_header(model: str, fmi_version: int = 2) -> str:
     """``hpamd_model.h``: which model's core the FMI layer serves.
 
-    FMI 3.0 adds the value reference of the independent variable ``time``,
-    which the FMI 3.0 layer answers (the core has no such variable).
+    The same for every build (and FMI version): dimensions, and so the value
+    reference of FMI 3.0's ``time``, come from the resource file.
     """
-    text = (f"/* Written by hpamd fmu build: the model of this FMU. */\n"
+    del fmi_version
+    return (f"/* Written by hpamd fmu build: the model of this FMU. */\n"
             f"#define HPAMD_MODEL_OPS {_OPS[model]}\n")
-    if fmi_version == 3:
-        from .model_description3 import time_value_reference
-
-        text += f"#define HPAMD_TIME_VR {time_value_reference(model)}u\n"
-    return text
 
 
 def c_sources(model: str, fmi_version: int = 2) -> dict[str, str]:

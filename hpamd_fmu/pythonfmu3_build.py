@@ -55,13 +55,13 @@ def pythonfmu3_files(script, resource: str, options: dict) -> dict[str, bytes]:
                     if not item.is_dir()}
 
 
-def pythonfmu3_variable_problems(model: str, xml: bytes) -> list[str]:
+def pythonfmu3_variable_problems(model: str, xml: bytes, interface=None) -> list[str]:
     """Problems (empty: none) if pythonfmu3's description does not list the
     variables of :mod:`hpamd_fmu.variables` in order, then ``time``."""
     mv = ET.fromstring(xml).find("ModelVariables")
     got = [(v.get("name"), int(v.get("valueReference")), v.get("causality")) for v in mv]
-    want = [(v.name, v.value_reference, v.causality) for v in variables_of(model)]
-    want.append(("time", time_value_reference(model), "independent"))
+    want = [(v.name, v.value_reference, v.causality) for v in variables_of(model, interface)]
+    want.append(("time", time_value_reference(model, interface), "independent"))
     if got != want:
         return [f"{model}: the pythonfmu3 script's variables differ from "
                 f"hpamd_fmu.variables: {got} != {want}"]

@@ -1,6 +1,8 @@
 """The parameter file in an FMU's ``resources/`` (both kinds read it).
 
-One line per entry, ``name value value ...``; numbers are written as C99
+One line per entry, ``name value value ...``; the entries of :data:`WORDS`
+(and ``coupling_<j>``) hold one word, those of :data:`WORD_LISTS` several
+(variable names); numbers are written as C99
 hexadecimal floats (``float.hex``), which ``strtod`` in C and
 ``float.fromhex`` in Python read back exactly on every platform; ``#``
 starts a comment line.  The build writes it; the native C core
@@ -12,7 +14,8 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 
-__all__ = ["RESOURCE_FILE", "FORMAT", "WORDS", "format_parameter_file", "parse_parameter_file"]
+__all__ = ["RESOURCE_FILE", "FORMAT", "WORDS", "WORD_LISTS", "format_parameter_file",
+           "parse_parameter_file", "is_word"]
 
 RESOURCE_FILE = "hpamd_parameters.txt"
 FORMAT = 1
@@ -33,8 +36,8 @@ def format_parameter_file(model: str, entries: Mapping[str, object], guid: str =
     model : str
         Model identifier, checked by the FMU.
     entries : mapping
-        Name -> float, sequence of floats (written flat, row-major) or str
-        (one word).
+        Name -> float, sequence of floats (written flat, row-major), str
+        (one word) or, for the names in :data:`WORD_LISTS`, a sequence of words.
     guid : str
         The FMU's GUID (the native binary, shared by every build, checks the
         host's GUID against it); empty while the GUID is being computed.
@@ -44,10 +47,12 @@ def format_parameter_file(model: str, entries: Mapping[str, object], guid: str =
     if guid:
         lines.append(f"guid {guid}")
     for name, value in entries.items():
-        if isinstance(value, str):
-            if not value or any(c.isspace() for c in value):
-                raise ValueError(f"{name}: a word without spaces is needed, got {value!r}")
-            lines.append(f"{name} {value}")
+        words = [value] if isinstance(value, str) else list(value) if name in WORD_LISTS else None
+        if words is not None:
+            for word in words:
+                if not isinstance(word, str) or not word or any(c.isspace() for c in word):
+                    raise ValueError(f"{name}: a word without spaces is needed, got {word!r}")
+            lines.append(" ".join([name] + words))
         elif isinstance(value, Iterable):
             flat = [float(x) for x in _flatten(value)]
             lines.append(" ".join([name] + [_number(x) for x in flat]))
@@ -64,12 +69,19 @@ def _flatten(value):
             yield item
 
 
-#: Entries that are words, not numbers.
+#: Entries that are one word, not numbers (also ``coupling_<j>``).
 WORDS = ("model", "guid", "coupling")
+#: Entries that are several words.
+WORD_LISTS = ("input_names", "output_names", "parameter_names")
+
+
+def is_word(name: str) -> bool:
+    """True if the entry ``name`` is one word."""
+    return name in WORDS or name.startswith("coupling_")
 
 
 def parse_parameter_file(text: str, source: str = RESOURCE_FILE) -> dict:
-    """Name -> list of floats, or the word of the entries in :data:`WORDS`.
+    """Name -> list of floats, the word of a one-word entry, or the words of :data:`WORD_LISTS`.
 
     Raises ValueError naming ``source`` and the line for a malformed line.
     """
@@ -80,7 +92,10 @@ def parse_parameter_file(text: str, source: str = RESOURCE_FILE) -> dict:
         name, *values = line.split()
         if not values:
             raise ValueError(f"{source}, line {lineno}: '{name}' has no value")
-        if name in WORDS:
+        if name in WORD_LISTS:
+            out[name] = values
+            continue
+        if is_word(name):
             if len(values) != 1:
                 raise ValueError(f"{source}, line {lineno}: '{name}' needs one word")
             out[name] = values[0]

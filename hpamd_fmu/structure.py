@@ -1,4 +1,4 @@
-"""The five-storey frame with the HP-AMD as a pythonfmu slave (exact hold per step).
+"""A building with its HP-AMDs as a pythonfmu slave (exact hold per step).
 
 This file is the structure FMU's script (the pythonfmu kind; the native kind
 is the C code of ``hpamd_fmu/c``, with the same operations).  ``hpamd fmu
@@ -6,9 +6,11 @@ build --kind python`` ships it under a module name unique to its content
 (see :mod:`hpamd_fmu.build`) together with the resource file
 ``hpamd_parameters.txt``: the frame's matrices, the build's plant and its
 exact hold over the build's step, computed by :mod:`control_design` (so the
-FMU needs only numpy at run time).
+FMU needs only numpy at run time), and the dimensions, variable names and
+output map of :func:`hpamd_fmu.interface.fmu_interface`: the script is the
+same for every building (n floors, k AMDs).
 
-Both inputs, ``actuator_force`` (N) and ``ground_acceleration`` (m/s²), are
+The inputs, ``actuator_force[_j]`` (N) and ``ground_acceleration`` (m/s²), are
 held constant over each communication step [t, t + h), and the state
 advances by the exact zero-order-hold discretisation of eq. (2) for that h:
 the build's for the build's step and plant, else computed here and kept in
@@ -16,7 +18,7 @@ a cache of :data:`CACHE_SIZE` step sizes.  Outputs at a communication point
 use the inputs of the step that ended there (the left limit for the
 acceleration).
 
-With ``end_stops`` on, the actuator's end stops hold the piston within
+With ``end_stops`` on (one AMD), the actuator's end stops hold the piston within
 ``±stroke_limit`` (the mass block within ±α·stroke_limit), as
 :mod:`control_design.saturation` does: when a step would end past the stop, the
 stop's force over the step puts the piston at it and a plastic impact at the
@@ -40,7 +42,7 @@ except ImportError as _exc:  # pragma: no cover - exercised by a subprocess test
 else:
     _NUMPY_IMPORT_ERROR = ""
 
-__all__ = ["HPAMDStructure", "UNITS", "OUTPUTS", "NUMPY_MISSING", "PARAMETER_FILE",
+__all__ = ["HPAMDStructure", "OUTPUTS", "NUMPY_MISSING", "PARAMETER_FILE",
            "CACHE_SIZE", "plant_matrices", "output_matrices", "expm", "read_parameter_file"]
 
 #: Name of the resource file written by the build (hpamd_fmu.resource).
@@ -48,8 +50,6 @@ PARAMETER_FILE = "hpamd_parameters.txt"
 
 #: Step sizes whose hold is kept (the oldest is dropped first).
 CACHE_SIZE = 8
-
-_N_STATES = 12
 
 
 def read_parameter_file(path: str) -> dict:
@@ -64,7 +64,9 @@ def read_parameter_file(path: str) -> dict:
             if not line.strip() or line.startswith("#"):
                 continue
             name, *values = line.split()
-            if name in ("model", "guid", "coupling"):
+            if name in ("input_names", "output_names", "parameter_names"):
+                out[name] = values
+            elif name in ("model", "guid", "coupling") or name.startswith("coupling_"):
                 out[name] = values[0]
             else:
                 out[name] = [float.fromhex(v) for v in values]
@@ -75,35 +77,11 @@ NUMPY_MISSING = ("HPAMDStructure needs numpy in the Python interpreter that runs
                  "this FMU (pythonfmu FMUs run inside the host's Python): install it "
                  "there with 'python -m pip install numpy'")
 
-#: Outputs, in value-reference order (after the two inputs).
+#: The paper's primary outputs, in value-reference order (after the two
+#: inputs); a build's are its resource file's ``output_names``.
 OUTPUTS = ("roof_velocity", "amd_velocity", "roof_displacement",
            "roof_absolute_acceleration", "amd_displacement", "amd_stroke",
            "drift_5", "drift_4", "drift_3", "drift_2", "drift_1")
-
-UNITS = {
-    "actuator_force": "N",
-    "ground_acceleration": "m/s2",
-    "roof_velocity": "m/s",
-    "amd_velocity": "m/s",
-    "roof_displacement": "m",
-    "roof_absolute_acceleration": "m/s2",
-    "amd_displacement": "m",
-    "amd_stroke": "m",
-    **{f"drift_{i}": "m" for i in range(1, 6)},
-    "mass": "kg",
-    "alpha": "1",
-    "stroke_limit": "m",
-}
-
-_DESCRIPTIONS = {
-    "roof_velocity": "v_5, roof velocity relative to the ground",
-    "amd_velocity": "v_a, mass-block velocity relative to the ground",
-    "roof_displacement": "x_5, roof displacement relative to the ground",
-    "roof_absolute_acceleration": "x_5'' + x_g'', with the inputs of the last step",
-    "amd_displacement": "x_a, mass-block displacement relative to the ground",
-    "amd_stroke": "x_a - x_5, mass-block stroke relative to the roof",
-    **{f"drift_{i}": f"x_{i} - x_{i - 1} (x_0 = 0), storey {i} drift" for i in range(1, 6)},
-}
 
 COUPLINGS = ("paper", "momentum")
 
@@ -141,86 +119,97 @@ def expm(A):
     return R
 
 
-def _couple(structural, device, L):
-    # The block form of section 4.1 shared by C and K (as control_design.model).
-    top = np.hstack([[[device]], -device * L.T])
-    bottom = np.hstack([-device * L, structural + device * (L @ L.T)])
-    return np.vstack([top, bottom])
-
-
 def plant_matrices(data, alpha, mass, coupling):
     """(Ac, Bc, Ec) of eq. (2) from the frame matrices in ``data``.
 
-    The same operations as :class:`control_design.model.HPAMDModel`; the
-    build and the tests check that the results are identical.
+    ``data``: ``Ms``, ``Cs``, ``Ks`` (n x n, roof first) and per AMD
+    ``amd_floor`` (1 = roof), ``amd_damping``, ``amd_stiffness``; ``alpha``,
+    ``mass``, ``coupling``: one value per AMD (or a scalar for one AMD).  The
+    operations of :class:`control_design.model.HPAMDModel`: the build and the
+    tests check that the results are the same.
     """
-    Ms, Cs, Ks = (np.array(data[k], dtype=float) for k in ("Ms", "Cs", "Ks"))
-    ns = Ms.shape[0]
-    n = ns + 1
-    L = np.zeros((ns, 1))
-    L[0, 0] = 1.0
+    Ms, Cs, Ks = (np.array(data[key], dtype=float) for key in ("Ms", "Cs", "Ks"))
+    ns = int(round(math.sqrt(Ms.size)))
+    Ms, Cs, Ks = (x.reshape(ns, ns) for x in (Ms, Cs, Ks))
+    floors = [int(f) for f in np.ravel(data["amd_floor"])]
+    k = len(floors)
+    alpha, mass = np.broadcast_to(alpha, (k,)), np.broadcast_to(mass, (k,))
+    coupling = [coupling] * k if isinstance(coupling, str) else list(coupling)
+    cd_, kd = np.ravel(data["amd_damping"]), np.ravel(data["amd_stiffness"])
+    n = ns + k
     M = np.zeros((n, n))
-    M[0, 0] = mass
-    M[1:, 1:] = Ms
-    C = _couple(Cs, float(data["amd_damping"]), L)
-    K = _couple(Ks, float(data["amd_stiffness"]), L)
+    M[k:, k:] = Ms
+    C = np.zeros((n, n))
+    C[k:, k:] = Cs
+    K = np.zeros((n, n))
+    K[k:, k:] = Ks
+    B = np.zeros((n, k))
+    for j, f in enumerate(floors):
+        i = k + f - 1       # the AMD's floor, roof first
+        M[j, j] = mass[j]
+        # The device between the mass block and its floor (section 4.1's block form).
+        for mat, device in ((C, float(cd_[j])), (K, float(kd[j]))):
+            mat[j, j] += device
+            mat[j, i] -= device
+            mat[i, j] -= device
+            mat[i, i] += device
+        B[j, j] = -1.0 / alpha[j]
+        B[i, j] = 1.0 if coupling[j] == "paper" else 1.0 / alpha[j]
     E = -M @ np.ones((n, 1))
-    roof = 1.0 if coupling == "paper" else 1.0 / alpha
-    B = np.vstack([[[-1.0 / alpha]], roof * L])
     Ac = np.block([[np.zeros((n, n)), np.eye(n)],
                    [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
-    Bc = np.vstack([np.zeros((n, 1)), np.linalg.solve(M, B)])
+    Bc = np.vstack([np.zeros((n, k)), np.linalg.solve(M, B)])
     Ec = np.vstack([np.zeros((n, 1)), np.linalg.solve(M, E)])
     return Ac, Bc, Ec
 
 
-def output_matrices(Ac, Bc, Ec):
-    """(Cy, Dy) with ``[OUTPUTS] = Cy z + Dy [u, ẍ_g]`` for z = [x_a, x_5..x_1, v_a, v_5..v_1]."""
-    n2 = Ac.shape[0]
-    n = n2 // 2
-    rows = {"roof_velocity": {n + 1: 1.0}, "amd_velocity": {n: 1.0},
-            "roof_displacement": {1: 1.0}, "amd_displacement": {0: 1.0},
-            "amd_stroke": {0: 1.0, 1: -1.0}}
-    for storey in range(1, n):          # storey i is state index n - i (x_5 at 1)
-        idx = n - storey
-        rows[f"drift_{storey}"] = {idx: 1.0} if storey == 1 else {idx: 1.0, idx + 1: -1.0}
-    Cy = np.zeros((len(OUTPUTS), n2))
-    Dy = np.zeros((len(OUTPUTS), 2))
-    for r, name in enumerate(OUTPUTS):
-        if name == "roof_absolute_acceleration":
-            Cy[r] = Ac[n + 1]
-            Dy[r] = Bc[n + 1, 0], Ec[n + 1, 0] + 1.0
-        else:
-            for col, value in rows[name].items():
-                Cy[r, col] = value
+def output_matrices(Ac, Bc, Ec, output_states, output_accelerations):
+    """(Cy, Dy) with ``y = Cy z + Dy [u; ẍ_g]`` for the output map of a resource file."""
+    Cy = np.array(output_states, dtype=float).reshape(len(output_accelerations), Ac.shape[0])
+    Dy = np.zeros((Cy.shape[0], Bc.shape[1] + 1))
+    for r, v in enumerate(output_accelerations):
+        if v >= 0:
+            Cy[r] = Ac[v]
+            Dy[r, :-1] = Bc[v]
+            Dy[r, -1] = Ec[v, 0] + 1.0
     return Cy, Dy
 
 
-class HPAMDStructure(Fmi2Slave):
-    """Five-storey frame with the HP-AMD (Table I, section 4.1), exact hold per step.
+def _suffix(j: int, k: int) -> str:
+    return "" if k == 1 else f"_{j + 1}"
 
-    Inputs ``actuator_force`` (N), ``ground_acceleration`` (m/s²); outputs
-    :data:`OUTPUTS`; parameters ``alpha``, ``mass`` (kg) and ``coupling``
-    (``"paper"`` or ``"momentum"``).
+
+class HPAMDStructure(Fmi2Slave):
+    """A building with its HP-AMDs (section 4.1 for any n, k), exact hold per step.
+
+    Inputs ``actuator_force[_j]`` (N), ``ground_acceleration`` (m/s²); the
+    outputs of the resource file; parameters ``alpha[_j]``, ``mass[_j]``
+    (kg), ``coupling[_j]`` (``"paper"`` or ``"momentum"``), ``end_stops``,
+    ``stroke_limit[_j]``.
     """
 
     author = "HP-AMD toolbox developers"
-    description = ("HP-AMD five-storey frame (Wang, Lee and Chen): inputs held over "
-                   "each communication step, exact zero-order-hold discretisation")
+    description = ("HP-AMD building (Wang, Lee and Chen): inputs held over each "
+                   "communication step, exact zero-order-hold discretisation")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._data = read_parameter_file(os.path.join(self.resources, PARAMETER_FILE))
-        data = self._data
-        self.alpha = data["alpha"][0]
-        self.mass = data["mass"][0]
-        self.coupling = data["coupling"]
+        self._data = data = read_parameter_file(os.path.join(self.resources, PARAMETER_FILE))
+        k = self._k = int(data["amds"][0])
+        self._n_states = 2 * (int(data["floors"][0]) + k)
+        self._inputs = list(data["input_names"])
+        self._outputs = list(data["output_names"])
+        self._names = {q: [f"{q}{_suffix(j, k)}" for j in range(k)]
+                       for q in ("alpha", "mass", "coupling", "stroke_limit")}
+        for names in self._names.values():
+            for name in names:
+                value = data[name]
+                setattr(self, name, value if isinstance(value, str) else value[0])
         self.end_stops = bool(data["end_stops"][0])
-        self.stroke_limit = data["stroke_limit"][0]
-        self.actuator_force = 0.0
-        self.ground_acceleration = 0.0
-        self._y = [0.0] * len(OUTPUTS)
-        self._z = [0.0] * _N_STATES
+        for name in self._inputs:
+            setattr(self, name, 0.0)
+        self._y = [0.0] * len(self._outputs)
+        self._z = [0.0] * self._n_states
         self._start_time = 0.0
         self._time = 0.0
         self._cache = {}
@@ -229,29 +218,32 @@ class HPAMDStructure(Fmi2Slave):
         self._refusal = ""
 
         inp = dict(causality=Fmi2Causality.input, variability=Fmi2Variability.continuous)
-        self.register_variable(Real("actuator_force", description="actuator force u, "
-                                    "held over each communication step", **inp))
-        self.register_variable(Real("ground_acceleration", description="ground "
-                                    "acceleration x_g'', held over each step", **inp))
+        for name in self._inputs:
+            self.register_variable(Real(name, **inp))
         self._output_index = {}
-        for i, name in enumerate(OUTPUTS):
-            var = Real(name, causality=Fmi2Causality.output,
-                       variability=Fmi2Variability.continuous,
-                       description=_DESCRIPTIONS[name], getter=lambda i=i: self._y[i])
-            self.register_variable(var)
-            self._output_index[var.value_reference] = i
+        output = dict(causality=Fmi2Causality.output, variability=Fmi2Variability.continuous)
         fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
-        self.register_variable(Real("alpha", description="stroke amplification of the "
-                                    "pulley block", **fixed))
-        self.register_variable(Real("mass", description="mass block m_a", **fixed))
-        self.register_variable(String("coupling", description="'paper': B = [-1/alpha; L]"
-                                      " as printed; 'momentum': B = [-1/alpha; L/alpha]",
-                                      **fixed))
-        self.register_variable(Boolean("end_stops", description="the actuator's end "
-                                       "stops hold |x_a - x_5|/alpha <= stroke_limit",
-                                       **fixed))
-        self.register_variable(Real("stroke_limit", description="end stops of the "
-                                    "piston (MTS 244.11: 7.5 cm dynamic)", **fixed))
+        primary = len(self._outputs) - int(data["secondary_outputs"][0])
+        for i, name in enumerate(self._outputs[:primary]):
+            self._register_output(i, name, output)
+        for name in self._names["alpha"] + self._names["mass"]:
+            self.register_variable(Real(name, **fixed))
+        for name in self._names["coupling"]:
+            self.register_variable(String(name, **fixed))
+        self.register_variable(Boolean("end_stops", **fixed))
+        for name in self._names["stroke_limit"]:
+            self.register_variable(Real(name, **fixed))
+        for i, name in enumerate(self._outputs[primary:], primary):
+            self._register_output(i, name, output)
+        self._input_vrs = list(range(len(self._inputs)))
+
+    def _register_output(self, i, name, output):
+        var = Real(name, getter=lambda i=i: self._y[i], **output)
+        self.register_variable(var)
+        self._output_index[var.value_reference] = i
+
+    def _amd_values(self, quantity):
+        return [getattr(self, name) for name in self._names[quantity]]
 
     # --- FMI life cycle ------------------------------------------------------
     def setup_experiment(self, start_time, *args):
@@ -260,15 +252,22 @@ class HPAMDStructure(Fmi2Slave):
     def parameter_problems(self) -> list[str]:
         """Every problem with the parameters (empty: none)."""
         problems = []
-        for name in ("alpha", "mass"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                problems.append(f"{name} must be positive and finite, got {value!r}")
-        if self.coupling not in COUPLINGS:
-            problems.append(f"coupling must be 'paper' or 'momentum', got {self.coupling!r}")
-        if self.end_stops and not (math.isfinite(self.stroke_limit) and self.stroke_limit > 0):
-            problems.append(f"stroke_limit must be positive and finite, got "
-                            f"{self.stroke_limit!r}")
+        for quantity in ("alpha", "mass"):
+            for name in self._names[quantity]:
+                value = getattr(self, name)
+                if not (math.isfinite(value) and value > 0):
+                    problems.append(f"{name} must be positive and finite, got {value!r}")
+        for name in self._names["coupling"]:
+            if getattr(self, name) not in COUPLINGS:
+                problems.append(f"{name} must be 'paper' or 'momentum', got "
+                                f"{getattr(self, name)!r}")
+        if self.end_stops and self._k != 1:
+            problems.append("end_stops are modelled for one AMD, the building has "
+                            f"{self._k}")
+        elif self.end_stops:
+            limit = self._amd_values("stroke_limit")[0]
+            if not (math.isfinite(limit) and limit > 0):
+                problems.append(f"stroke_limit must be positive and finite, got {limit!r}")
         return problems
 
     def exit_initialization_mode(self):
@@ -287,30 +286,35 @@ class HPAMDStructure(Fmi2Slave):
             self.log(self._refusal, Fmi2Status.error)
             return
         data = self._data
-        n = _N_STATES
-        build_plant = (self.alpha == data["alpha"][0] and self.mass == data["mass"][0]
-                       and self.coupling == data["coupling"])
+        n, k = self._n_states, self._k
+        build_plant = all(getattr(self, name) == (data[name] if q == "coupling"
+                                                  else data[name][0])
+                          for q in ("alpha", "mass", "coupling") for name in self._names[q])
         if build_plant:
             Ac = np.array(data["Ac"]).reshape(n, n)
-            Bc = np.array(data["Bc"]).reshape(n, 1)
+            Bc = np.array(data["Bc"]).reshape(n, k)
             Ec = np.array(data["Ec"]).reshape(n, 1)
         else:
-            frame = {k: np.array(data[k]).reshape(5, 5) for k in ("Ms", "Cs", "Ks")}
-            frame.update(amd_damping=data["amd_damping"][0],
-                         amd_stiffness=data["amd_stiffness"][0])
-            Ac, Bc, Ec = plant_matrices(frame, self.alpha, self.mass, self.coupling)
-        self._matrices = (Ac, Bc[:, 0].copy(), Ec[:, 0].copy())
+            Ac, Bc, Ec = plant_matrices(data, self._amd_values("alpha"),
+                                        self._amd_values("mass"), self._amd_values("coupling"))
+        self._matrices = (Ac, Bc, Ec[:, 0].copy())
         self._build_hold = None
         if build_plant:
             self._build_hold = (data["step"][0], np.array(data["Ad"]).reshape(n, n),
-                                np.array(data["BEd"]).reshape(n, 2))
+                                np.array(data["BEd"]).reshape(n, k + 1))
+        ny = len(self._outputs)
+        self._output_states = np.array(data["output_states"]).reshape(ny, n)
+        self._accelerations = [(r, int(v)) for r, v in enumerate(data["output_accelerations"])
+                               if v >= 0]
+        floor = int(data["amd_floor"][0])
+        self._stroke = (0, k + floor - 1)   # x_a and its floor's x (one AMD)
         self._cache = {}
         self._x = np.array(self._z, dtype=float)
         self._time = self._start_time
         self._initialized = True
 
     def _discrete(self, h):
-        # Exact zero-order hold of both inputs: the exponential of the
+        # Exact zero-order hold of the inputs: the exponential of the
         # augmented matrix [[Ac, [Bc Ec]], [0, 0]]·h; the build's for its
         # step, others cached (at most CACHE_SIZE: a run with varying steps
         # costs bounded memory).
@@ -322,9 +326,9 @@ class HPAMDStructure(Fmi2Slave):
         except KeyError:
             pass
         Ac, Bc, Ec = self._matrices
-        n = Ac.shape[0]
-        aug = np.zeros((n + 2, n + 2))
-        aug[:n, :n], aug[:n, n], aug[:n, n + 1] = Ac, Bc, Ec
+        n, k = Ac.shape[0], Bc.shape[1]
+        aug = np.zeros((n + k + 1, n + k + 1))
+        aug[:n, :n], aug[:n, n:n + k], aug[:n, n + k] = Ac, Bc, Ec
         with np.errstate(all="ignore"):
             F = expm(aug * h)
         if not np.all(np.isfinite(F)):
@@ -349,48 +353,60 @@ class HPAMDStructure(Fmi2Slave):
         if abs(t - self._time) > 1e-6 * h:
             return self._refuse(f"doStep at t = {t!r} s, expected {self._time!r} s (steps "
                                 "must follow each other)")
-        u, w = self.actuator_force, self.ground_acceleration
-        if not (math.isfinite(u) and math.isfinite(w)):
-            return self._refuse(f"non-finite input at t = {t!r} s (actuator_force = {u!r}, "
-                                f"ground_acceleration = {w!r}); step refused")
+        inputs = [getattr(self, name) for name in self._inputs]
+        if not all(math.isfinite(x) for x in inputs):
+            listed = ", ".join(f"{name} = {x!r}" for name, x in zip(self._inputs, inputs,
+                                                                     strict=True))
+            return self._refuse(f"non-finite input at t = {t!r} s ({listed}); step refused")
         hold = self._discrete(h)
         if hold is None:
             return self._refuse(f"the hold over h = {h!r} s is not finite; step refused")
         A, BE = hold
         Ac, Bc, Ec = self._matrices
+        k = self._k
+        forces, w = inputs[:k], inputs[k]
         with np.errstate(all="ignore"):
-            # The order of control_design.multirate: (A z + B u) + E w.
-            zn = A @ self._x + BE[:, 0] * u + BE[:, 1] * w
+            # The order of control_design.multirate: ((A z + B u) + E w).
+            zn = A @ self._x
+            for j in range(k):
+                zn = zn + BE[:, j] * forces[j]
+            zn = zn + BE[:, k] * w
             stop = 0.0
             if self.end_stops:
-                s = zn[0] - zn[1]
-                lim = self.alpha * self.stroke_limit
+                xa, xf = self._stroke
+                va, vf = xa + Ac.shape[0] // 2, xf + Ac.shape[0] // 2
+                s = zn[xa] - zn[xf]
+                lim = self.alpha * self._amd_values("stroke_limit")[0]
                 if abs(s) > lim:
-                    f = (math.copysign(lim, s) - s) / (BE[0, 0] - BE[1, 0])
+                    f = (math.copysign(lim, s) - s) / (BE[xa, 0] - BE[xf, 0])
                     zn = zn + BE[:, 0] * f
-                    J = -(zn[6] - zn[7]) / (Bc[6] - Bc[7])
-                    zn = zn + Bc * J
+                    J = -(zn[va] - zn[vf]) / (Bc[va, 0] - Bc[vf, 0])
+                    zn = zn + Bc[:, 0] * J
                     stop = f + J / h
-            acc = float(zn @ Ac[7]) + Bc[7] * (u + stop) + (Ec[7] + 1.0) * w
-        if not (np.all(np.isfinite(zn)) and math.isfinite(acc)):
+            y = self._output_states @ zn
+            for r, v in self._accelerations:
+                acc = float(zn @ Ac[v])
+                for j in range(k):
+                    acc = acc + Bc[v, j] * (forces[j] + (stop if j == 0 else 0.0))
+                y[r] = acc + (Ec[v] + 1.0) * w
+        if not (np.all(np.isfinite(zn)) and np.all(np.isfinite(y))):
             return self._refuse(f"the state is not finite after the step from t = {t!r} s "
                                 "(inputs too large); step refused")
         self._x = zn
-        z = zn.tolist()
-        self._y = [z[7], z[6], z[1], acc, z[0], z[0] - z[1],
-                   z[1] - z[2], z[2] - z[3], z[3] - z[4], z[4] - z[5], z[5]]
+        self._y = y.tolist()
         self._time = t + h
         return True
 
     def set_real(self, vrs, values):
-        # Fast path for the two inputs (set every step by the host).
-        if vrs == [0, 1]:
-            self.actuator_force, self.ground_acceleration = values
-        elif self._initialized and any(vr > 1 for vr in vrs):
+        # Fast path for the inputs (set every step by the host).
+        if vrs == self._input_vrs:
+            for name, value in zip(self._inputs, values, strict=True):
+                setattr(self, name, value)
+        elif self._initialized and any(vr >= len(self._inputs) for vr in vrs):
             # Every other Real is an output or a fixed parameter: refused after
             # initialisation (a logged error: pythonfmu 0.7 returns fmi2OK).
             for vr, value in zip(vrs, values, strict=True):
-                if vr <= 1:
+                if vr < len(self._inputs):
                     super().set_real([vr], [value])
                 else:
                     self.log(f"HPAMDStructure: value reference {vr} is an output or a fixed "
@@ -416,7 +432,7 @@ class HPAMDStructure(Fmi2Slave):
         return state
 
     def _set_fmu_state(self, state):
-        outputs = set(OUTPUTS)
+        outputs = set(self._outputs)
         super()._set_fmu_state({k: v for k, v in state.items() if k not in outputs})
         self._y = list(state["_y"])
         self._z = list(state["_z"])

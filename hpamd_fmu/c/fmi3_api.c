@@ -25,12 +25,10 @@
 #ifndef HPAMD_MODEL_OPS
 #error "define HPAMD_MODEL_OPS (hpamd_controller_ops or hpamd_structure_ops)"
 #endif
-/* FMI 3.0's independent variable `time`, after the model's variables. */
-#ifndef HPAMD_TIME_VR
-#error "define HPAMD_TIME_VR (13u for the controller, 18u for the structure)"
-#endif
-
 #define OPS (&HPAMD_MODEL_OPS)
+/* FMI 3.0's independent variable `time`, after the model's variables (13 for
+ * the paper's controller, 18 for its structure). */
+#define TIME_VR(c) (OPS->vr_count((c)->model))
 
 enum { PH_INSTANTIATED, PH_INIT, PH_STEP, PH_TERMINATED };
 
@@ -284,7 +282,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance inst, const fmi3ValueReference vr[], size
     GET_INSTANCE(c, inst);
     CHECK_ARRAYS(c, vr, nvr, values, nValues);
     for (i = 0; i < nvr; ++i) {
-        if (vr[i] == HPAMD_TIME_VR) values[i] = c->last_time;
+        if (vr[i] == TIME_VR(c)) values[i] = c->last_time;
         else if (OPS->get_real(c->model, vr[i], &values[i], &c->lg) != HPAMD_OK)
             return fmi3Error;
     }
@@ -298,7 +296,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance inst, const fmi3ValueReference vr[], size
     GET_INSTANCE(c, inst);
     CHECK_ARRAYS(c, vr, nvr, values, nValues);
     for (i = 0; i < nvr; ++i) {
-        if (vr[i] == HPAMD_TIME_VR) {
+        if (vr[i] == TIME_VR(c)) {
             hpamd_logf(&c->lg, HPAMD_ERROR, "%s: time is the independent variable and cannot "
                        "be set", OPS->name);
             s = HPAMD_ERROR;
@@ -428,7 +426,7 @@ fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance inst, fmi3ValueRefer
                                                size_t *nDependencies) {
     GET_INSTANCE(c, inst);
     if (!nDependencies) return fail(c, "fmi3GetNumberOfVariableDependencies: null pointer");
-    if (vr != HPAMD_TIME_VR && OPS->vr_type(vr) == HPAMD_NONE)
+    if (vr != TIME_VR(c) && OPS->vr_type(c->model, vr) == HPAMD_NONE)
         return fail(c, "fmi3GetNumberOfVariableDependencies: unknown value reference");
     *nDependencies = 0;
     return fmi3OK;
@@ -443,7 +441,7 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance inst, fmi3ValueReference dep
     GET_INSTANCE(c, inst);
     (void)elementIndicesOfDependent; (void)independents; (void)elementIndicesOfIndependents;
     (void)dependencyKinds;
-    if (dependent != HPAMD_TIME_VR && OPS->vr_type(dependent) == HPAMD_NONE)
+    if (dependent != TIME_VR(c) && OPS->vr_type(c->model, dependent) == HPAMD_NONE)
         return fail(c, "fmi3GetVariableDependencies: unknown value reference");
     if (nDependencies != 0)
         return fail(c, "fmi3GetVariableDependencies: no variable has dependencies");

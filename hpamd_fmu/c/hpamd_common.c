@@ -199,13 +199,30 @@ static const double PADE13[14] = {
     182.0,               1.0};
 #define THETA13 5.371920351148152
 
+static int expm_work(int n, const double *a, double *out, double *A, double *A2, double *A4,
+                     double *A6, double *T, double *T2, double *U, double *V,
+                     const double *b, double *norm_, double *scale_, int *s_);
+
 int hpamd_expm(int n, const double *a, double *out) {
-    enum { M = HPAMD_MAX_DIM * HPAMD_MAX_DIM };
-    double A[M], A2[M], A4[M], A6[M], T[M], T2[M], U[M], V[M];
+    double *work, *A, *A2, *A4, *A6, *T, *T2, *U, *V;
     const double *b = PADE13;
-    double norm = 0.0, scale;
-    int i, j, s = 0, nn = n * n;
+    double norm = 0.0, scale = 1.0;
+    int s = 0, nn = n * n, status;
     if (n < 1 || n > HPAMD_MAX_DIM) return -1;
+    work = (double *)malloc(sizeof(double) * 8 * (size_t)nn);
+    if (!work) return -1;
+    A = work; A2 = A + nn; A4 = A2 + nn; A6 = A4 + nn;
+    T = A6 + nn; T2 = T + nn; U = T2 + nn; V = U + nn;
+    status = expm_work(n, a, out, A, A2, A4, A6, T, T2, U, V, b, &norm, &scale, &s);
+    free(work);
+    return status;
+}
+
+static int expm_work(int n, const double *a, double *out, double *A, double *A2, double *A4,
+                     double *A6, double *T, double *T2, double *U, double *V,
+                     const double *b, double *norm_, double *scale_, int *s_) {
+    double norm = *norm_, scale = *scale_;
+    int i, j, s = *s_, nn = n * n;
     for (j = 0; j < n; ++j) {
         double col = 0.0;
         for (i = 0; i < n; ++i) col += fabs(a[i * n + j]);
@@ -351,6 +368,33 @@ int hpamd_resource_reals(hpamd_resource *r, const char *name, int count, double 
                    name, count);
         return -1;
     }
+    return 0;
+}
+
+int hpamd_resource_word_at(hpamd_resource *r, const char *name, int index, char *out,
+                           size_t cap) {
+    int line, i;
+    size_t n = 0;
+    const char *p = find_line(r, name, &line);
+    if (!p) {
+        hpamd_logf(r->lg, HPAMD_ERROR, "%s: no line '%s'", r->path, name);
+        return -1;
+    }
+    for (i = 0;; ++i) {
+        while (*p == ' ') ++p;
+        n = 0;
+        while (p[n] && p[n] != ' ' && p[n] != '\n') ++n;
+        if (n == 0) break;
+        if (i == index) break;
+        p += n;
+    }
+    if (n == 0 || n >= cap) {
+        hpamd_logf(r->lg, HPAMD_ERROR, "%s, line %d: '%s' has no word %d of at most %lu "
+                   "characters", r->path, line, name, index + 1, (unsigned long)(cap - 1));
+        return -1;
+    }
+    memcpy(out, p, n);
+    out[n] = '\0';
     return 0;
 }
 

@@ -67,7 +67,7 @@ typedef struct {
     size_t size;                   /* bytes of the model data */
     /* Start values from the resource file `dir`/hpamd_parameters.txt. */
     int (*load)(void *m, const char *resource_dir, const hpamd_logger *lg);
-    int (*vr_type)(unsigned vr);   /* HPAMD_REAL.. or HPAMD_NONE */
+    int (*vr_type)(const void *m, unsigned vr); /* HPAMD_REAL.. or HPAMD_NONE */
     int (*get_real)(const void *m, unsigned vr, double *value, const hpamd_logger *lg);
     int (*set_real)(void *m, unsigned vr, double value, int phase, const hpamd_logger *lg);
     int (*get_boolean)(const void *m, unsigned vr, int *value, const hpamd_logger *lg);
@@ -80,6 +80,8 @@ typedef struct {
     int (*do_step)(void *m, double t, double h, const hpamd_logger *lg);
     /* A restored state is checked before use: 0 if it is consistent. */
     int (*check_state)(const void *m, const hpamd_logger *lg);
+    /* Number of value references (0 .. count - 1) of the loaded model. */
+    unsigned (*vr_count)(const void *m);
 } hpamd_model_ops;
 
 extern const hpamd_model_ops hpamd_controller_ops;
@@ -116,11 +118,26 @@ int hpamd_state_deserialize(const hpamd_model_ops *ops, uint32_t tag,
                             const unsigned char *bytes, size_t size, void **state,
                             const hpamd_logger *lg);
 
+/* --- sizes ------------------------------------------------------------------ */
+/* A model's data is one plain struct (an FMU state is a copy of it), sized
+ * for these maxima; the dimensions of a build come from its resource file.
+ * 60 degrees of freedom: e.g. 56 floors and 4 AMDs, or 52 floors and 8. */
+#define HPAMD_MAX_DOF 60
+#define HPAMD_MAX_AMDS 8
+#define HPAMD_MAX_STATES (2 * HPAMD_MAX_DOF)
+#define HPAMD_MAX_SENSORS HPAMD_MAX_STATES
+/* Outputs of the structure: each AMD's velocity, displacement and stroke, its
+ * floor's velocity, roof displacement and acceleration, the drifts, sensed states. */
+#define HPAMD_MAX_OUTPUTS (4 * HPAMD_MAX_AMDS + 2 + 2 * HPAMD_MAX_DOF)
+#define HPAMD_NAME_CAP 48
+#define HPAMD_DELAYS 4
+
 /* --- numerics shared by the models ----------------------------------------- */
-#define HPAMD_MAX_DIM 16
+#define HPAMD_MAX_DIM (HPAMD_MAX_STATES + HPAMD_MAX_AMDS + 1)
 /* Matrix exponential of the n x n row-major `a` (n <= HPAMD_MAX_DIM) by
  * scaling and squaring with the degree-13 Padé approximant (Higham 2005).
- * Returns 0, or -1 if the result is not finite. */
+ * Returns 0, or -1 if the result is not finite (or out of memory: the
+ * workspace is allocated, not on the stack). */
 int hpamd_expm(int n, const double *a, double *out);
 /* Solve a x = b for `nrhs` right-hand sides (row-major, b overwritten by x);
  * partial pivoting.  Returns 0, or -1 if `a` is singular. */
@@ -135,6 +152,9 @@ void hpamd_resource_close(hpamd_resource *r);
 int hpamd_resource_reals(hpamd_resource *r, const char *name, int count, double *out);
 /* The word after `name` (at most `cap - 1` characters); 0 or -1. */
 int hpamd_resource_word(hpamd_resource *r, const char *name, char *out, size_t cap);
+/* The word number `index` (0-based) after `name`; 0 or -1 with a message. */
+int hpamd_resource_word_at(hpamd_resource *r, const char *name, int index, char *out,
+                           size_t cap);
 
 /* Relative tolerance on "h divides Δt" and on communication times. */
 #define HPAMD_TIME_RTOL 1e-9

@@ -1,0 +1,387 @@
+"""The FMU interface of a model: the variables of both FMUs and the structure's output map.
+
+:func:`fmu_interface` turns a :class:`control_design.HPAMDModel` (any number
+of floors and AMDs) and the controller's sensors into what the build writes:
+the variables (names, value references, units, descriptions) of the
+structure and controller FMUs, and the matrices of the structure's outputs,
+which go into the resource file (:mod:`hpamd_fmu.resource`).  The C core and
+the pythonfmu scripts read the dimensions and matrices from that file; they
+hold no model of their own.
+
+Names follow :mod:`control_design.signals`.  Value references:
+
+* structure: ``actuator_force[_j]`` (k), ``ground_acceleration``; the outputs
+  the paper's FMU has always had, generalised (each AMD's floor velocity and
+  its own velocity, ``roof_displacement``, ``roof_absolute_acceleration``,
+  each AMD's displacement and stroke, ``drift_n`` .. ``drift_1``); the
+  parameters ``alpha[_j]``, ``mass[_j]``, ``coupling[_j]``, ``end_stops``,
+  ``stroke_limit[_j]``; then every other state the controller senses (any
+  state, drift or stroke may be sensed).  The paper's pair, with its two
+  sensors, keeps the value references of earlier versions;
+* controller: the sensors, ``actuator_force[_j]``, one gain per (force,
+  sensor) (``gain_<sensor>`` for one force, ``gain_<j>_<sensor>`` for
+  several), ``force_limit[_j]``, the command gains of delays 1..4 as k x k
+  (``command_gain_<d>`` for one force, ``command_gain_<d>_<j>_<l>``: on the
+  command of force l, d samples before, in force j), ``dt``, ``delay``,
+  ``step``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from control_design import signals
+from control_design.building import AMDSpec
+
+__all__ = ["Variable", "StructureInterface", "ControllerInterface", "FMUInterface",
+           "fmu_interface", "structure_interface", "building_interface", "controller_interface",
+           "model_amds", "default_sensors", "MAX_COMMAND_DELAYS", "MAX_DOF", "MAX_AMDS",
+           "MAX_SENSORS"]
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of an FMU (FMI 2.0 terms)."""
+
+    name: str
+    value_reference: int
+    type: str            # "Real", "Boolean", "String"
+    causality: str       # "input", "output", "parameter"
+    variability: str     # "continuous", "discrete", "fixed", "tunable"
+    description: str
+    unit: str | None = None
+
+
+#: Delays (in samples) the command gains cover.
+MAX_COMMAND_DELAYS = 4
+#: Limits of the C core's fixed-size data (hpamd_core.h): AMDs plus floors,
+#: AMDs, and controller inputs.  A model beyond them is refused by the build.
+MAX_DOF = 60
+MAX_AMDS = 8
+MAX_SENSORS = 2 * MAX_DOF
+
+
+def model_amds(model) -> tuple[AMDSpec, ...]:
+    """The model's AMDs (its ``amds``, or the single AMD of a one-AMD model)."""
+    amds = getattr(model, "amds", None)
+    if amds:
+        return tuple(amds)
+    return (AMDSpec(floor=1, alpha=model.alpha, mass=model.mass,
+                    stiffness=model.amd_stiffness, damping=model.amd_damping,
+                    coupling=model.coupling),)
+
+
+def _counts(model) -> tuple[int, int]:
+    k = len(model_amds(model))
+    n = int(np.shape(model.Ac)[0]) // 2 - k
+    return n, k
+
+
+def _floor_number(amd: AMDSpec, n: int) -> int:
+    """The paper's floor number (1 = first floor, n = roof) of an AMD's ``floor``."""
+    return n - amd.floor + 1
+
+
+def default_sensors(model) -> list[str]:
+    """For each AMD its floor's velocity and its own velocity (the paper: roof, AMD)."""
+    n, _ = _counts(model)
+    return _default_sensors(n, model_amds(model))
+
+
+def _default_sensors(n: int, amds) -> list[str]:
+    k = len(amds)
+    names: list[str] = []
+    for j, amd in enumerate(amds, 1):
+        for name in (signals.floor_signal("velocity", _floor_number(amd, n), n),
+                     signals.amd_signal("amd_velocity", j, k)):
+            if name not in names:
+                names.append(name)
+    return names
+
+
+def _unit(name: str) -> str:
+    if name.endswith("_velocity"):
+        return "m/s"
+    if name.endswith("_acceleration"):
+        return "m/s2"
+    if name.startswith("actuator_force"):
+        return "N"
+    return "m"
+
+
+def _describe(name: str, n: int, amds) -> str:
+    """A short description of a signal of :mod:`control_design.signals`."""
+    k = len(amds)
+    for j, amd in enumerate(amds, 1):
+        sfx = signals.amd_suffix(j, k)
+        floor = _floor_number(amd, n)
+        where = "the roof" if floor == n else f"floor {floor}"
+        of = "" if k == 1 else f" of AMD {j}"
+        if name == f"amd_velocity{sfx}":
+            return f"v_a, mass-block velocity{of} relative to the ground"
+        if name == f"amd_displacement{sfx}":
+            return f"x_a, mass-block displacement{of} relative to the ground"
+        if name == f"amd_stroke{sfx}":
+            return f"x_a - x_{floor}, mass-block stroke{of} relative to {where}"
+    if name == "roof_absolute_acceleration":
+        return f"x_{n}'' + x_g'', with the inputs of the last step"
+    if name.startswith("drift_"):
+        i = int(name[len("drift_"):])
+        return f"x_{i} - x_{i - 1} (x_0 = 0), storey {i} drift"
+    for quantity, sym in (("velocity", "v"), ("displacement", "x")):
+        for floor in range(1, n + 1):
+            if name == signals.floor_signal(quantity, floor, n):
+                label = "roof" if floor == n else f"floor {floor}"
+                return f"{sym}_{floor}, {label} {quantity} relative to the ground"
+    raise ValueError(f"unknown signal {name!r}")
+
+
+@dataclass(frozen=True)
+class StructureInterface:
+    """The structure FMU of a model: variables and the output map.
+
+    Attributes
+    ----------
+    n_floors : int
+    amds : tuple of AMDSpec
+    variables : tuple of Variable
+        In value-reference order.
+    outputs : tuple of str
+    output_states : ndarray, shape (len(outputs), 2 n_dof)
+        ``y = output_states @ z`` for every output but the accelerations
+        (zero rows).
+    output_accelerations : tuple of int
+        Per output, -1, or the index of the velocity state whose absolute
+        acceleration it is (``ż`` of that row plus the ground's).
+    """
+
+    n_floors: int
+    amds: tuple
+    variables: tuple
+    outputs: tuple
+    output_states: np.ndarray
+    output_accelerations: tuple
+
+    @property
+    def n_amds(self) -> int:
+        return len(self.amds)
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.variables if v.causality == "input")
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.variables if v.causality == "parameter")
+
+    def amd_parameter(self, quantity: str, j: int) -> str:
+        """``alpha``, ``mass``, ``coupling``, ``stroke_limit`` of AMD ``j`` (1-based)."""
+        return signals.amd_signal(quantity, j, self.n_amds)
+
+
+@dataclass(frozen=True)
+class ControllerInterface:
+    """The controller FMU for sensors and forces.
+
+    ``gains[j][i]`` is the name of the gain of force j on sensor i;
+    ``command_gains[d][j][l]`` that of the command of force l, d + 1 samples
+    before, in force j.
+    """
+
+    sensors: tuple
+    forces: tuple
+    gains: tuple
+    force_limits: tuple
+    command_gains: tuple
+    variables: tuple
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.variables if v.causality == "parameter")
+
+
+@dataclass(frozen=True)
+class FMUInterface:
+    """Both FMUs of a model and a sensor set (:func:`fmu_interface`)."""
+
+    structure: StructureInterface
+    controller: ControllerInterface
+
+
+def structure_interface(model, sensors=()) -> StructureInterface:
+    """The structure FMU's variables and output map for ``model`` and the sensed signals."""
+    n, _ = _counts(model)
+    return building_interface(n, model_amds(model), sensors)
+
+
+def building_interface(n: int, amds, sensors=()) -> StructureInterface:
+    """The structure FMU's interface for ``n`` floors, the AMDs ``amds`` and ``sensors``."""
+    amds = tuple(amds)
+    k = len(amds)
+    if n + k > MAX_DOF or k > MAX_AMDS:
+        raise ValueError(f"the structure FMU holds at most {MAX_DOF} degrees of freedom "
+                         f"(floors plus AMDs) and {MAX_AMDS} AMDs; the model has {n} floors "
+                         f"and {k} AMDs")
+    states = signals.state_names(n, k)
+    nz = len(states)
+    index = {name: i for i, name in enumerate(states)}
+
+    def floor_index(floor_number: int) -> int:  # displacement of the paper's floor i
+        return k + (n - floor_number)
+
+    rows: dict[str, dict[int, float]] = {}
+    accelerations: dict[str, int] = {}
+    primary: list[str] = []
+    for name in _default_sensors(n, amds):
+        primary.append(name)
+        rows[name] = {index[name]: 1.0}
+    primary += ["roof_displacement", "roof_absolute_acceleration"]
+    rows["roof_displacement"] = {index["roof_displacement"]: 1.0}
+    accelerations["roof_absolute_acceleration"] = index["roof_velocity"]
+    for j, amd in enumerate(amds, 1):
+        disp = signals.amd_signal("amd_displacement", j, k)
+        stroke = signals.amd_signal("amd_stroke", j, k)
+        primary += [disp, stroke]
+        rows[disp] = {index[disp]: 1.0}
+        rows[stroke] = {index[disp]: 1.0, floor_index(_floor_number(amd, n)): -1.0}
+    for i in range(n, 0, -1):
+        name = f"drift_{i}"
+        primary.append(name)
+        rows[name] = ({floor_index(1): 1.0} if i == 1
+                      else {floor_index(i): 1.0, floor_index(i - 1): -1.0})
+    unknown = [s for s in sensors if s not in rows and s not in index
+               or s in accelerations]
+    if unknown:
+        known = [s for s in rows if s not in accelerations] + [s for s in states
+                                                               if s not in rows]
+        raise ValueError(f"outputs: {unknown[0]!r} cannot be sensed; choose from "
+                         f"{', '.join(known)}")
+    rest = [s for s in sensors if s not in rows]
+    for name in rest:
+        rows[name] = {index[name]: 1.0}
+
+    forces = [signals.amd_signal("actuator_force", j, k) for j in range(1, k + 1)]
+    v = [Variable(name, vr, "Real", "input", "continuous",
+                  f"actuator force u{'' if k == 1 else f' of AMD {vr + 1}'}, held over each "
+                  "communication step", "N") for vr, name in enumerate(forces)]
+    v.append(Variable(signals.GROUND_ACCELERATION, k, "Real", "input", "continuous",
+                      "ground acceleration x_g'', held over each step", "m/s2"))
+    vr = k + 1
+    for name in primary:
+        v.append(Variable(name, vr, "Real", "output", "continuous", _describe(name, n, amds),
+                          _unit(name)))
+        vr += 1
+    sfx = [signals.amd_suffix(j, k) for j in range(1, k + 1)]
+    of = ["" if k == 1 else f" of AMD {j}" for j in range(1, k + 1)]
+    for s, o in zip(sfx, of, strict=True):
+        v.append(Variable(f"alpha{s}", vr, "Real", "parameter", "fixed",
+                          f"stroke amplification of the pulley block{o}", "1"))
+        vr += 1
+    for s, o in zip(sfx, of, strict=True):
+        v.append(Variable(f"mass{s}", vr, "Real", "parameter", "fixed", f"mass block m_a{o}",
+                          "kg"))
+        vr += 1
+    for s, o in zip(sfx, of, strict=True):
+        v.append(Variable(f"coupling{s}", vr, "String", "parameter", "fixed",
+                          f"'paper': B = [-1/alpha; L] as printed; 'momentum': B = "
+                          f"[-1/alpha; L/alpha]{o}"))
+        vr += 1
+    stroke_of = "x_a - x_5" if (n, k, amds[0].floor) == (5, 1, 1) else "the stroke"
+    v.append(Variable("end_stops", vr, "Boolean", "parameter", "fixed",
+                      f"the actuator's end stops hold |{stroke_of}|/alpha <= stroke_limit"))
+    vr += 1
+    for s, o in zip(sfx, of, strict=True):
+        v.append(Variable(f"stroke_limit{s}", vr, "Real", "parameter", "fixed",
+                          f"end stops of the piston{o} (MTS 244.11: 7.5 cm dynamic)", "m"))
+        vr += 1
+    for name in rest:
+        v.append(Variable(name, vr, "Real", "output", "continuous", _describe(name, n, amds),
+                          _unit(name)))
+        vr += 1
+    out_names = [x.name for x in v if x.causality == "output"]
+    C = np.zeros((len(out_names), nz))
+    acc = []
+    for r, name in enumerate(out_names):
+        for col, value in rows.get(name, {}).items():
+            C[r, col] = value
+        acc.append(accelerations.get(name, -1))
+    return StructureInterface(n_floors=n, amds=amds, variables=tuple(v),
+                              outputs=tuple(out_names), output_states=C,
+                              output_accelerations=tuple(acc))
+
+
+def controller_interface(sensors, n_forces: int = 1, n_floors: int = 5) -> ControllerInterface:
+    """The controller FMU's variables for ``sensors`` and ``n_forces`` forces."""
+    sensors = tuple(sensors)
+    k = int(n_forces)
+    if not sensors or len(set(sensors)) != len(sensors):
+        raise ValueError(f"the controller needs distinct sensors, got {list(sensors)}")
+    if len(sensors) > MAX_SENSORS or not 1 <= k <= MAX_AMDS:
+        raise ValueError(f"the controller FMU takes at most {MAX_SENSORS} sensors and "
+                         f"{MAX_AMDS} forces; got {len(sensors)} and {k}")
+    forces = tuple(signals.amd_signal("actuator_force", j, k) for j in range(1, k + 1))
+    r = len(sensors)
+    gains = tuple(tuple(f"gain_{s}" if k == 1 else f"gain_{j}_{s}" for s in sensors)
+                  for j in range(1, k + 1))
+    limits = tuple(signals.amd_signal("force_limit", j, k) for j in range(1, k + 1))
+    cgains = tuple(tuple(tuple(f"command_gain_{d}" if k == 1 else f"command_gain_{d}_{j}_{m}"
+                               for m in range(1, k + 1)) for j in range(1, k + 1))
+                   for d in range(1, MAX_COMMAND_DELAYS + 1))
+    paper = sensors == ("roof_velocity", "amd_velocity")
+    v = []
+    for vr, name in enumerate(sensors):
+        text = ("roof (5th floor) velocity relative to the ground" if paper and vr == 0
+                else "mass-block velocity relative to the ground" if paper
+                else f"the sensed {name.replace('_', ' ')}")
+        v.append(Variable(name, vr, "Real", "input", "continuous", text, _unit(name)))
+    for j, name in enumerate(forces):
+        v.append(Variable(name, r + j, "Real", "output", "discrete",
+                          "actuator force command in effect", "N"))
+    vr = r + k
+    for j in range(k):
+        for i, name in enumerate(gains[j]):
+            unit = "N.s/m" if _unit(sensors[i]) == "m/s" else "N/m"
+            label = f"G_{i + 1}" if k == 1 else f"G_{j + 1},{i + 1}"
+            v.append(Variable(name, vr, "Real", "parameter", "tunable",
+                              f"{label}, on {sensors[i]}", unit))
+            vr += 1
+    for name in limits:
+        v.append(Variable(name, vr, "Real", "parameter", "tunable",
+                          f"saturation |u| <= {name} (MTS 244.11: 1.5 t)", "N"))
+        vr += 1
+    for d in range(MAX_COMMAND_DELAYS):
+        for j in range(k):
+            for m in range(k):
+                of = "" if k == 1 else f" of force {m + 1}"
+                v.append(Variable(cgains[d][j][m], vr, "Real", "parameter", "tunable",
+                                  f"K_{d + 1}, on the command{of} of {d + 1} sample(s) before "
+                                  "(delay-aware law; 0: the paper's)", "1"))
+                vr += 1
+    v += [Variable("dt", vr, "Real", "parameter", "fixed", "controller sampling period Δt",
+                   "s"),
+          Variable("delay", vr + 1, "Real", "parameter", "fixed",
+                   "delay τ from sampling to actuation (effective: the first communication "
+                   "point at least max(h, τ) after the sample)", "s"),
+          Variable("step", vr + 2, "Real", "parameter", "fixed",
+                   "the build's communication step h (DefaultExperiment); must divide dt",
+                   "s")]
+    return ControllerInterface(sensors=sensors, forces=forces, gains=gains,
+                               force_limits=limits, command_gains=cgains, variables=tuple(v))
+
+
+def fmu_interface(model, outputs=None) -> FMUInterface:
+    """The FMU pair of ``model`` whose controller senses ``outputs``.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        Any number of floors and AMDs (uses ``Ac`` and the AMDs only).
+    outputs : sequence of str, optional
+        The controller's sensors, names of :mod:`control_design.signals` that
+        the structure outputs; default :func:`default_sensors`.
+    """
+    sensors = list(default_sensors(model) if outputs is None else outputs)
+    structure = structure_interface(model, sensors)
+    controller = controller_interface(sensors, structure.n_amds, structure.n_floors)
+    return FMUInterface(structure=structure, controller=controller)

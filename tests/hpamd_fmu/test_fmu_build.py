@@ -23,6 +23,7 @@ from hpamd_fmu.build import (
     check_structure_plant,
     structure_data,
 )
+from hpamd_fmu.interface import fmu_interface
 
 
 @pytest.fixture(scope="module")
@@ -137,12 +138,14 @@ def test_structure_fmu_plant_is_the_analysis_model(alpha, mass, coupling):
     np.testing.assert_array_equal(Ec, model.Ec)
     check_structure_plant(model)
     # The outputs that control_design also defines agree.
-    Cy, Dy = structure_template.output_matrices(Ac, Bc, Ec)
+    si = fmu_interface(model).structure
+    Cy, Dy = structure_template.output_matrices(Ac, Bc, Ec, si.output_states,
+                                                si.output_accelerations)
     cy, dy = model.output_matrices()
     names = model.output_names
     for name in ["roof_displacement", "roof_velocity", "amd_velocity", "amd_stroke",
                  "roof_absolute_acceleration"]:
-        i, k = structure_template.OUTPUTS.index(name), names.index(name)
+        i, k = si.outputs.index(name), names.index(name)
         np.testing.assert_allclose(Cy[i], cy[k], rtol=0, atol=1e-12 * abs(cy[k]).max())
         np.testing.assert_allclose(Dy[i], dy[k], rtol=0, atol=1e-12 * max(abs(dy[k]).max(), 1))
 

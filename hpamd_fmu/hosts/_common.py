@@ -36,9 +36,10 @@ class CosimResult:
     time : ndarray, shape (n + 1,)
     outputs : dict of str -> ndarray, shape (n + 1,)
         The structure's :data:`RECORDED_OUTPUTS` at each communication point.
-    force : ndarray, shape (n + 1,)
+    force : ndarray, shape (n + 1,) or (n + 1, k)
         Controller output at each communication point (the force the
-        structure holds over the following step).
+        structure holds over the following step); one column per AMD for
+        several.
     metrics : dict
         :func:`control_design.metrics.history_peaks` of the histories.
     info : dict
@@ -55,7 +56,8 @@ class CosimResult:
     info: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if not self.metrics:
+        # The paper's peaks; a pair with several AMDs has no single amd_stroke.
+        if not self.metrics and "amd_stroke" in self.outputs:
             self.metrics = peak_metrics(self.outputs["roof_displacement"],
                                         self.outputs["roof_absolute_acceleration"],
                                         self.outputs["amd_stroke"], self.force)

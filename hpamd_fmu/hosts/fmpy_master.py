@@ -37,7 +37,7 @@ from fmpy.fmi2 import FMU2Slave
 from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
 
 __all__ = ["FMPyMaster", "Instance", "make_callbacks", "make_log_message",
-           "jacobi_pair_loop", "PairWiring",
+           "jacobi_pair_loop", "PairWiring", "pair_wiring",
            "extracted"]
 
 _SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
@@ -251,12 +251,39 @@ class PairWiring:
     controller_outputs: list
 
 
-#: The wiring of the HP-AMD pair: force and ground acceleration in, the two
+#: The wiring of the paper's pair: force and ground acceleration in, the two
 #: measured velocities to the controller.
 PAIR_WIRING = PairWiring(plant_inputs=["actuator_force", "ground_acceleration"],
                          plant_outputs=list(RECORDED_OUTPUTS),
                          controller_inputs=["roof_velocity", "amd_velocity"],
                          controller_outputs=["actuator_force"])
+
+
+def pair_wiring(plant: Instance, controller: Instance) -> PairWiring:
+    """The wiring of a structure and controller pair, from their variables.
+
+    The controller's outputs (``actuator_force[_j]``) and the ground
+    acceleration drive the structure; the controller's inputs are the
+    structure outputs of the same names; the structure's recorded outputs are
+    those, then :data:`RECORDED_OUTPUTS` and each AMD's displacement and
+    stroke (the paper's pair: :data:`PAIR_WIRING`).
+    """
+    def names(inst, causality):
+        return [v.name for v in inst.md.modelVariables if v.causality == causality]
+
+    c_in, c_out = names(controller, "input"), names(controller, "output")
+    p_out = names(plant, "output")
+    missing = [n for n in c_in if n not in p_out]
+    if missing:
+        raise CosimError(f"{plant.fmu.name} has no output {missing[0]!r} for the "
+                         f"controller's input")
+    recorded = list(c_in)
+    for name in [*RECORDED_OUTPUTS, *(n for n in p_out if n.startswith(("amd_displacement",
+                                                                          "amd_stroke")))]:
+        if name in p_out and name not in recorded:
+            recorded.append(name)
+    return PairWiring(plant_inputs=[*c_out, "ground_acceleration"], plant_outputs=recorded,
+                      controller_inputs=c_in, controller_outputs=c_out)
 
 
 def jacobi_pair_loop(plant: Instance, controller: Instance, wiring: PairWiring, external,
@@ -429,12 +456,16 @@ class FMPyMaster:
                     inst.free()
 
     def _loop(self, struct: Instance, ctrl: Instance, w, h, n, t0) -> CosimResult:
-        out, inbuf, wall = jacobi_pair_loop(struct, ctrl, PAIR_WIRING, external=w[:, None],
+        wiring = pair_wiring(struct, ctrl)
+        out, inbuf, wall = jacobi_pair_loop(struct, ctrl, wiring, external=w[:, None],
                                             step=h, start_time=t0)
         time = t0 + h * np.arange(n + 1)
-        outputs = {name: out[:, i].copy() for i, name in enumerate(RECORDED_OUTPUTS)}
+        outputs = {name: out[:, i].copy() for i, name in enumerate(wiring.plant_outputs)}
+        k = len(wiring.controller_outputs)
+        # One force: its history; several: one column per force.
+        force = inbuf[:, 0].copy() if k == 1 else inbuf[:, :k].copy()
         return CosimResult(host=self.host, scheme=self.scheme, step=h, time=time,
-                           outputs=outputs, force=inbuf[:, 0].copy(),
+                           outputs=outputs, force=force,
                            info={"wall_time_s": wall, "steps": n,
                                  "us_per_step": 1e6 * wall / n})
 

@@ -146,12 +146,17 @@ def _elf(data: bytes):
 @pytest.mark.parametrize("folder,machine", [("linux64", "EM_X86_64"),
                                             ("aarch64-linux", "EM_AARCH64")])
 def test_linux_binaries_need_glibc_2_17_and_no_python(fmus, model, folder, machine):
+    name = f"binaries/{folder}/HPAMD{model.capitalize()}.so"
+    assert_linux_binary_is_portable(_files(getattr(fmus, model))[name], machine)
+
+
+def assert_linux_binary_is_portable(data: bytes, machine: str) -> None:
+    """glibc 2.17 symbols at most, libc and libm only, the FMI 2.0 functions, no Python."""
     pytest.importorskip("elftools", reason="pyelftools: pip install '.[native]'")
     from elftools.elf.dynamic import DynamicSection
     from elftools.elf.gnuversions import GNUVerNeedSection
 
-    name = f"binaries/{folder}/HPAMD{model.capitalize()}.so"
-    elf = _elf(_files(getattr(fmus, model))[name])
+    elf = _elf(data)
     assert elf["e_machine"] == machine
     versions = set()
     for section in elf.iter_sections():

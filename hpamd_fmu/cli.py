@@ -143,7 +143,8 @@ def _build(args: argparse.Namespace) -> int:
     else:
         print(f"wrote {built.controller} and {built.structure} ({built.kind}), "
               f"FMI {built.fmi_version}.0\n"
-              f"gain G = [{built.gain[0]:.6g}, {built.gain[1]:.6g}] N·s/m, "
+              f"gain G = [{', '.join(f'{g:.6g}' for g in built.gain)}] on "
+              f"{', '.join(built.sensors)}, "
               f"Δt = {built.dt:g} s, τ = {built.delay:g} s, "
               f"h = {built.step:g} s, limit {built.force_limit:g} N")
     return 0
@@ -226,6 +227,22 @@ def _check_kind_matches(ctrl, struct, kind: str | None, fmi_version: int = 2) ->
     return have
 
 
+def _controller_values(design, delay: float, fs: _FMUSetup) -> dict:
+    """The controller's parameters for the design, by the names of its FMU interface."""
+    from .build import design_sensors
+    from .interface import fmu_interface
+
+    ci = fmu_interface(design.model, design_sensors(design)).controller
+    values = {"delay": delay, "dt": design.dt}
+    values.update(zip((n for row in ci.gains for n in row), map(float, design.gain.ravel()),
+                      strict=True))
+    values.update({name: fs.force_limit for name in ci.force_limits})
+    commands = [n for d in ci.command_gains for row in d for n in row]
+    values.update({name: 0.0 for name in commands})
+    values.update(zip(commands, map(float, fs.command_gains), strict=False))
+    return values
+
+
 def _cosim(args: argparse.Namespace) -> int:
     from control_design.metrics import history_peaks as peak_metrics
     from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
@@ -252,12 +269,7 @@ def _cosim(args: argparse.Namespace) -> int:
         ground = ground[:max(1, round(args.duration / args.step))]
     # The design's gains are set as parameters, so that FMUs built earlier
     # (--fmus) run the loop that the reference model computes.
-    g = design.gain.ravel()
-    values = {"delay": args.delay, "force_limit": fs.force_limit,
-              "gain_roof_velocity": float(g[0]), "gain_amd_velocity": float(g[1]),
-              "dt": design.dt}
-    values.update({f"command_gain_{i}": 0.0 for i in range(1, 5)})
-    values.update({f"command_gain_{i}": k for i, k in enumerate(fs.command_gains, 1)})
+    values = _controller_values(design, args.delay, fs)
     with tempfile.TemporaryDirectory(prefix="hpamd_cosim_") as tmp:
         if args.fmus is None:
             from .native import host_platform

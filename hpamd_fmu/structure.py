@@ -383,12 +383,7 @@ class HPAMDStructure(Fmi2Slave):
                     J = -(zn[va] - zn[vf]) / (Bc[va, 0] - Bc[vf, 0])
                     zn = zn + Bc[:, 0] * J
                     stop = f + J / h
-            y = self._output_states @ zn
-            for r, v in self._accelerations:
-                acc = float(zn @ Ac[v])
-                for j in range(k):
-                    acc = acc + Bc[v, j] * (forces[j] + (stop if j == 0 else 0.0))
-                y[r] = acc + (Ec[v] + 1.0) * w
+            y = self._output_values(zn, forces, w, stop)
         if not (np.all(np.isfinite(zn)) and np.all(np.isfinite(y))):
             return self._refuse(f"the state is not finite after the step from t = {t!r} s "
                                 "(inputs too large); step refused")
@@ -396,6 +391,19 @@ class HPAMDStructure(Fmi2Slave):
         self._y = y.tolist()
         self._time = t + h
         return True
+
+    def _output_values(self, zn, forces, w, stop):
+        # The output map; an absolute acceleration in the order of
+        # control_design.multirate: ż row, then the held inputs (the stop
+        # force with the first actuator's), then the ground.
+        Ac, Bc, Ec = self._matrices
+        y = self._output_states @ zn
+        for r, v in self._accelerations:
+            acc = float(zn @ Ac[v])
+            for j, u in enumerate(forces):
+                acc = acc + Bc[v, j] * (u + stop if j == 0 else u)
+            y[r] = acc + (Ec[v] + 1.0) * w
+        return y
 
     def set_real(self, vrs, values):
         # Fast path for the inputs (set every step by the host).

@@ -194,3 +194,23 @@ def test_the_ten_storey_native_binaries_are_portable(designs, tmp_path_factory):
             for folder, machine in (("linux64", "EM_X86_64"), ("aarch64-linux", "EM_AARCH64")):
                 assert_linux_binary_is_portable(
                     z.read(f"binaries/{folder}/HPAMD{model}.so"), machine)
+
+
+def test_a_building_beyond_the_core_s_sizes_is_refused_by_name():
+    from hpamd_fmu.interface import MAX_AMDS, MAX_DOF, building_interface
+
+    building_interface(MAX_DOF - 4, [AMDSpec(floor=f) for f in (1, 2, 3, 4)])  # 56 + 4: fits
+    with pytest.raises(ValueError, match=f"at most {MAX_DOF} degrees of freedom"):
+        building_interface(MAX_DOF - 3, [AMDSpec(floor=f) for f in (1, 2, 3, 4)])
+    with pytest.raises(ValueError, match=f"{MAX_AMDS} AMDs"):
+        building_interface(20, [AMDSpec(floor=f) for f in range(1, MAX_AMDS + 2)])
+
+
+def test_unknown_sensors_and_end_stops_of_several_amds_are_refused(designs, tmp_path):
+    design = designs["10-storey"]
+    with pytest.raises(ValueError, match="'floor_12_velocity' cannot be sensed"):
+        fmu_interface(design.model, ["roof_velocity", "floor_12_velocity"])
+    with pytest.raises(ValueError, match="'roof_absolute_acceleration' cannot be sensed"):
+        fmu_interface(design.model, ["roof_absolute_acceleration"])
+    with pytest.raises(ValueError, match="end_stops are modelled for one AMD, the model has 2"):
+        build_fmus(design, tmp_path, end_stops=True, kind="python")

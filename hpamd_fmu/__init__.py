@@ -6,7 +6,10 @@ FMU states and the parameter checks, behind a thin FMI 2.0 layer and a thin
 FMI 3.0 layer; the default) and pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0,
 the controller).
 
-* :mod:`hpamd_fmu.variables`: the variables of both models, once;
+* :mod:`hpamd_fmu.interface`: a model's FMU interface (variables of both
+  FMUs, the structure's output map) for any building and sensors;
+* :mod:`hpamd_fmu.variables`: the paper's variables of both models;
+* :mod:`hpamd_fmu.structure_resource`: the structure's resource entries;
 * :mod:`hpamd_fmu.model_description`: the one ``modelDescription.xml`` writer;
 * :mod:`hpamd_fmu.model_description3`: its FMI 3.0 variant (same variables);
 * :mod:`hpamd_fmu.resource`: the parameter file both kinds read;
@@ -17,8 +20,8 @@ the controller).
   saturated law; its FMU state holds the commands in flight);
 * :mod:`hpamd_fmu.controller3`: the same controller as a pythonfmu3 slave;
 * :mod:`hpamd_fmu.pythonfmu3_build`: the pythonfmu3 step of an FMI 3.0 build;
-* :mod:`hpamd_fmu.structure`: the structure slave (exact zero-order hold per
-  communication step, numpy only at run time);
+* :mod:`hpamd_fmu.structure`: the structure slave (n floors, k AMDs, exact
+  zero-order hold per communication step, numpy only at run time);
 * :mod:`hpamd_fmu.build`: builds both FMUs from a design (``hpamd fmu build``);
 * :mod:`hpamd_fmu.hosts`: co-simulation hosts (fmpy master, FMU container,
   libcosim, Ecos) returning the same :class:`~hpamd_fmu.hosts.CosimResult`;

@@ -131,6 +131,7 @@ def _build(args: argparse.Namespace) -> int:
     built = _build_for(args, design, args.out, fs)
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
+           "sensors": list(built.sensors),
            "dt": built.dt,
            "delay": built.delay, "step": built.step,
            # JSON has no inf: null is "no force limit".

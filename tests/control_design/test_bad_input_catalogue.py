@@ -292,7 +292,6 @@ CLI_CASES = [
     (["fmu", "build", "--force-limit", "0"], ["--force-limit", "positive"]),
     (["fmu", "build", "--alpha", "nan"], ["--alpha", "nan"]),
     (["fmu", "build", "--out", ""], ["--out"]),
-    (["fmu", "build", "--feedback", "state"], ["feedback"]),
     # cosim (refused before the FMUs are built)
     (["cosim", "--step", "1e-9"], ["--step", "1e-09", LIMIT]),
     (["cosim", "--step", "nan"], ["--step", "nan"]),

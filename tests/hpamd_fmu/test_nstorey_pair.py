@@ -3,11 +3,11 @@
 The co-simulated pair (the project's fmpy master; native FMI 2.0 and 3.0,
 pythonfmu FMI 2.0) is compared over the whole El Centro record with
 
-* ``control_design.multirate`` for the one-AMD building (it models one AMD);
-* for the two-AMD building, an independent loop written here: the exact
-  zero-order hold of each communication step by ``scipy.linalg.expm`` of the
-  augmented matrix, the controller sampled every Δt and applied after the
-  co-simulation's latency, as the FMI 2.0 co-simulation defines it.
+* ``control_design.multirate``, the toolbox's model of the co-simulated loop;
+* an independent loop written here: the exact zero-order hold of each
+  communication step by ``scipy.linalg.expm`` of the augmented matrix, the
+  controller sampled every Δt and applied after the co-simulation's latency,
+  as the FMI 2.0 co-simulation defines it (the paper's law).
 """
 
 from __future__ import annotations
@@ -24,7 +24,12 @@ from test_native_build import assert_linux_binary_is_portable, needs_zig
 
 import control_design as cd
 from control_design.building import AMDSpec
-from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
+from control_design.multirate import (
+    cosim_law,
+    multirate_loop,
+    response_outputs,
+    simulate_multirate,
+)
 from hpamd_fmu.build import build_fmus
 from hpamd_fmu.hosts import run_host
 from hpamd_fmu.interface import fmu_interface
@@ -124,6 +129,14 @@ def _relative(a, b) -> float:
     return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
 
 
+def _assert_equals_the_multirate_model(design, result, ground, command_gains=()):
+    ref = simulate_multirate(multirate_loop(design, H, DELAY, command_gains=command_gains),
+                             ground)
+    for name, hist in response_outputs(design, ref).items():
+        assert _relative(result.outputs[name], hist) <= HISTORY_RTOL, name
+    assert _relative(result.force, ref.force) <= HISTORY_RTOL
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("build", list(BUILDS))
 @pytest.mark.parametrize("building", list(DESIGNS))
@@ -147,12 +160,31 @@ def test_cosimulated_pair_equals_the_sampled_data_loop(designs, tmp_path_factory
         floor = model.n_amds + amd.floor - 1
         stroke = z[:, j] - z[:, floor]
         assert _relative(result.outputs[f"amd_stroke{sfx}"], stroke) <= HISTORY_RTOL
-    if model.n_amds == 1:
-        # The toolbox's multirate model of the same loop.
-        ref = simulate_multirate(multirate_loop(design, H, DELAY), ground)
-        for name, hist in response_outputs(design, ref).items():
-            assert _relative(result.outputs[name], hist) <= HISTORY_RTOL, name
-        assert _relative(result.force, ref.force) <= HISTORY_RTOL
+    _assert_equals_the_multirate_model(design, result, ground)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("building", list(DESIGNS))
+def test_the_delay_aware_law_with_k_by_k_command_gains(designs, ground, tmp_path, building):
+    # The command gains of the delay-aware law (k x k per delay: two AMDs couple).
+    design = designs[building]
+    gains = cosim_law(design, H, DELAY, "jacobi").command_gains
+    assert np.count_nonzero(gains) > 0
+    fmus = build_fmus(design, tmp_path, delay=DELAY, step=H, command_gains=gains,
+                      platforms=["linux64"])
+    result = run_host("fmpy", fmus.controller, fmus.structure, ground, H)
+    _assert_equals_the_multirate_model(design, result, ground, gains)
+
+
+@pytest.mark.slow
+def test_a_state_feedback_pair_senses_every_state(designs, ground, tmp_path):
+    model = designs["3-storey"].model
+    design = cd.design_controller(model, r_paper=6e-7, dt=0.01, feedback="state")
+    fmus = build_fmus(design, tmp_path, delay=DELAY, step=H, kind="python")
+    md = read_model_description(str(fmus.controller))
+    assert [v.name for v in md.modelVariables if v.causality == "input"] == model.state_names
+    result = run_host("fmpy", fmus.controller, fmus.structure, ground, H)
+    _assert_equals_the_multirate_model(design, result, ground)
 
 
 @pytest.mark.parametrize("building", list(DESIGNS))
@@ -214,3 +246,19 @@ def test_unknown_sensors_and_end_stops_of_several_amds_are_refused(designs, tmp_
         fmu_interface(design.model, ["roof_absolute_acceleration"])
     with pytest.raises(ValueError, match="end_stops are modelled for one AMD, the model has 2"):
         build_fmus(design, tmp_path, end_stops=True, kind="python")
+
+
+def test_fmu_build_on_the_command_line_takes_state_feedback(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-m", "control_design", "fmu", "build", "--json",
+                          "--feedback", "state", "--kind", "python", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    doc = json.loads(run.stdout)
+    model = cd.HPAMDModel()
+    design = cd.design_controller(model, r_paper=cd.PAPER_CASES[4], feedback="state")
+    assert doc["sensors"] == model.state_names
+    assert doc["gain"] == design.gain.ravel().tolist()

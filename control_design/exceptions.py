@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["GainConvergenceError", "StudyError", "extra_hint"]
+__all__ = ["GainConvergenceError", "StudyError", "BuildingFileError", "extra_hint"]
 
 
 def extra_hint(extra: str) -> str:
@@ -46,4 +46,19 @@ class StudyError(ValueError):
     def __init__(self, problems: Sequence[str], source: str | None = None) -> None:
         self.problems = list(problems)
         head = f"invalid study {source}: " if source else "invalid study: "
+        super().__init__(head + "; ".join(self.problems))
+
+
+class BuildingFileError(ValueError):
+    """A structure file (or structure mapping) with problems.
+
+    Attributes
+    ----------
+    problems : list of str
+        One entry per problem, each naming the file, line and key where known.
+    """
+
+    def __init__(self, problems: Sequence[str], source: str | None = None) -> None:
+        self.problems = list(problems)
+        head = f"invalid structure file {source}: " if source else "invalid structure: "
         super().__init__(head + "; ".join(self.problems))

@@ -5,11 +5,11 @@ may be, and the record tables.
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 
 from ..records import units_factor
+from ..source_lines import line_of
 from ..synthetic import (
     ENVELOPES,
     KT_DEFAULT_OMEGA_G,
@@ -50,48 +50,6 @@ ENVELOPE_KEYS = ("kind", "rise", "plateau_end", "decay")
 DEFAULT_CHUNK_CASES = 256
 
 
-# --- locating keys in a TOML file ---------------------------------------------
-
-_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\[\]]+?)\s*\]\]?\s*(#.*)?$")
-_KEYLINE = re.compile(r"^\s*(\"[^\"]*\"|'[^']*'|[A-Za-z0-9_\-]+)\s*(?:\.[^=]*)?=")
-_INLINE_KEY = re.compile(r"[{,]\s*(\"[^\"]*\"|[A-Za-z0-9_\-]+)\s*=")
-
-
-def key_lines(text: str) -> dict[tuple, int]:
-    """Line numbers of tables and keys of a TOML document, by key path.
-
-    ``("grid", "alpha")``, ``("records", 0, "kind")``, ``("records", 1)``
-    (the table's header) ...  An approximation (tomllib reports no
-    positions): enough to point at the line of a bad key or value.
-    """
-    lines: dict[tuple, int] = {}
-    counts: dict[str, int] = {}
-    table: tuple = ()
-    for lineno, raw in enumerate(text.splitlines(), 1):
-        head = _HEADER.match(raw)
-        if head:
-            parts = [p.strip().strip('"').strip("'") for p in head.group(2).split(".")]
-            if head.group(1) == "[[":
-                name = ".".join(parts)
-                counts[name] = counts.get(name, -1) + 1
-                table = tuple(parts) + (counts[name],)
-            else:
-                # [records.envelope] belongs to the last [[records]].
-                if parts[0] in counts and len(parts) > 1:
-                    table = (parts[0], counts[parts[0]]) + tuple(parts[1:])
-                else:
-                    table = tuple(parts)
-            lines.setdefault(table, lineno)
-            continue
-        key = _KEYLINE.match(raw)
-        if key:
-            name = key.group(1).strip('"').strip("'")
-            lines.setdefault(table + (name,), lineno)
-            for sub in _INLINE_KEY.finditer(raw):
-                lines.setdefault(table + (name, sub.group(1).strip('"')), lineno)
-    return lines
-
-
 class Problems:
     """Collects problems, each prefixed with the file and line of its key."""
 
@@ -110,11 +68,7 @@ class Problems:
         self.add(path, f"{what}, over the limit of {bound:g} {lim.unit} ({lim.raise_hint()})")
 
     def where(self, path: tuple) -> str:
-        line = None
-        for n in range(len(path), 0, -1):
-            line = self.lines.get(tuple(path[:n]))
-            if line is not None:
-                break
+        line = line_of(self.lines, path)
         loc = self.source or "study"
         return f"{loc}:{line}" if line is not None else loc
 

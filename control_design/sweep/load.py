@@ -12,8 +12,8 @@ import tomllib
 from pathlib import Path
 
 from ..exceptions import StudyError
+from ..source_lines import toml_key_lines
 from ..work_limits import LIMITS, limit
-from .checks import key_lines
 from .spec import Study, parse_study
 
 __all__ = ['load_study', 'validate_study']
@@ -100,7 +100,7 @@ def _read_document(path: Path) -> tuple[dict, dict[tuple, int]]:
                 doc = tomllib.loads(text)
             except tomllib.TOMLDecodeError as exc:
                 raise StudyError([f"{path}: TOML syntax: {exc}"], str(path)) from None
-            return doc, key_lines(text)
+            return doc, toml_key_lines(text)
         return _read_yaml(path, text)
     except RecursionError:  # nesting the bracket count cannot see (YAML indentation)
         raise StudyError([f"{path}: nested too deeply to parse (limit of "

@@ -148,7 +148,8 @@ def _check_matrix(p: _Problems, path: tuple, arr: np.ndarray, semi: bool) -> boo
     try:
         check_symmetric(path[0], arr)
     except ValueError:
-        i, j = np.unravel_index(np.argmax(np.abs(arr - arr.T)), arr.shape)
+        # The worst pair, named by its upper entry (row i < column j).
+        i, j = np.unravel_index(np.argmax(np.abs(np.triu(arr - arr.T))), arr.shape)
         p.add(path, f"must be symmetric: row {i + 1}, column {j + 1} is {arr[i, j]:.10g} but "
                     f"row {j + 1}, column {i + 1} is {arr[j, i]:.10g}", path + (int(i),))
         return False
@@ -166,7 +167,7 @@ def _to_si(arr: np.ndarray | None, factor: float | None) -> np.ndarray | None:
 
 
 def _exactly_one(p: _Problems, doc: dict, keys: tuple[str, ...]) -> str | None:
-    given = [k for k in keys if k in doc]
+    given = [k for k in doc if k in keys]  # in the file's order
     if len(given) != 1:
         p.add((given[1],) if len(given) > 1 else (), f"give exactly one of {', '.join(keys)}"
               + (f" (got {', '.join(given)})" if given else ""))

@@ -302,3 +302,40 @@ def test_mapping_without_a_file():
 def test_table_i_stiffness_is_symmetric_as_printed():
     # The paper's file is checked like any other: Table I passes the symmetry test exactly.
     assert np.array_equal(TABLE_I_STIFFNESS_KGF, TABLE_I_STIFFNESS_KGF.T)
+
+
+@pytest.mark.parametrize(("name", "n", "f1", "ratio"), [("three_storey", 3, 3.0, 0.02),
+                                                        ("twenty_storey", 20, 0.5, 0.02)])
+def test_example_buildings_have_their_stated_first_mode(name, n, f1, ratio):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "buildings" / f"{name}.toml"
+    b = load_building(path)
+    assert b.n_floors == n and [a.floor for a in b.amds] == [1]
+    # The comment's closed form for a uniform shear building: f1 = sqrt(k/m) sin(π/(2(2n+1)))/π.
+    m, k = b.mass[0, 0], -b.stiffness[0, 1]
+    assert np.sqrt(k / m) * np.sin(np.pi / (2 * (2 * n + 1))) / np.pi == \
+        pytest.approx(f1, rel=1e-5)
+    w2, shapes = np.linalg.eigh(np.linalg.solve(np.sqrt(b.mass), np.linalg.solve(
+        np.sqrt(b.mass), b.stiffness).T))
+    assert np.sqrt(w2[0]) / (2 * np.pi) == pytest.approx(f1, rel=1e-5)
+    # First-mode damping ratio as stated (classical 2 %, Rayleigh 2 % at mode 1).
+    zeta1 = shapes[:, 0] @ np.linalg.solve(np.sqrt(b.mass), np.linalg.solve(
+        np.sqrt(b.mass), b.damping).T) @ shapes[:, 0] / (2 * np.sqrt(w2[0]))
+    assert zeta1 == pytest.approx(ratio, rel=1e-9)
+
+
+def test_the_documented_example_loads_the_same_from_toml_and_json(tmp_path):
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "BUILDINGS.md").read_text("utf-8")
+    toml_text = re.search(r"```toml\n(.*?)```", doc, re.DOTALL).group(1)
+    json_text = re.search(r"```json\n(.*?)```", doc, re.DOTALL).group(1)
+    a = load_building(write(tmp_path, toml_text, "doc.toml"))
+    b = load_building(write(tmp_path, json_text, "doc.json"))
+    for x, y in zip(a.matrices(), b.matrices(), strict=True):
+        assert np.array_equal(x, y)
+    assert a.amds[1].floor == 2 and a.amds[1].mass == 1500.0
+    assert a.amds[0] == b.amds[0]
+    assert a.amds[1] == b.amds[1]

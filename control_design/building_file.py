@@ -68,9 +68,8 @@ class _Problems:
 
     def add(self, path: tuple, message: str, at: tuple | None = None) -> None:
         line = line_of(self.lines, at or path)
-        where = self.source or "structure"
-        where = f"{where}:{line}" if line is not None else where
-        self.items.append(f"{where}: {_label(path)}: {message}")
+        where = (self.source or "") + (f":{line}" if line is not None else "")
+        self.items.append(f"{where + ': ' if where else ''}{_label(path)}: {message}")
 
 
 def _label(path: tuple) -> str:

@@ -60,5 +60,6 @@ class BuildingFileError(ValueError):
 
     def __init__(self, problems: Sequence[str], source: str | None = None) -> None:
         self.problems = list(problems)
-        head = f"invalid structure file {source}: " if source else "invalid structure: "
+        # Each problem names its file already.
+        head = "invalid structure file: " if source else "invalid structure: "
         super().__init__(head + "; ".join(self.problems))

@@ -94,6 +94,18 @@ def _perturbation(text: str) -> str:
     return _validated(parse_perturbation)(text)
 
 
+def _signal_names(text: str) -> str:
+    """NAME[,NAME...]: non-empty, none repeated (the model checks the names themselves)."""
+    names = [name.strip() for name in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"must be signal names separated by commas, got "
+                                         f"{text!r}")
+    repeated = next((n for i, n in enumerate(names) if n in names[:i]), None)
+    if repeated is not None:
+        raise argparse.ArgumentTypeError(f"repeats {repeated!r}")
+    return ",".join(names)
+
+
 def _scheduler(text: str) -> str:
     s = text.strip()
     if s in SCHEDULERS:
@@ -127,6 +139,8 @@ OPTION_TYPES: dict[str, Callable[[str], object]] = {
     "--scheduler": _scheduler,
     "--out": _path, "--history": _path, "--update-docs": _path, "--fmus": _path,
     "--record": _path,
+    "--structure": _path, "--outputs": _signal_names,
+    "--amd-floor": number("positive", integer=True),
 }
 
 

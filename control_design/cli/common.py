@@ -24,7 +24,8 @@ from ..records import check_time_scale
 from .loop import centring_from_args
 
 __all__ = ["CLIError", "add_design_arguments", "design_from_args", "add_cosim_loop_arguments",
-           "add_time_scale_argument", "time_scale_from_args", "print_json", "dt_named"]
+           "add_time_scale_argument", "time_scale_from_args", "print_json", "dt_named",
+           "add_structure_arguments", "model_from_args", "building_json"]
 
 class CLIError(Exception):
     """An error to report as one line, without a traceback."""
@@ -55,6 +56,73 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
                    help="relative tolerance ε of the gain iteration (default 1e-10)")
     g.add_argument("--max-iter", type=int, default=10_000, metavar="N",
                    help="iterations of the gain design before it gives up (default 10000)")
+
+
+def add_structure_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--structure FILE``, ``--amd-floor N`` and ``--outputs NAMES``: any building and sensors.
+
+    The single-AMD options of :func:`add_design_arguments` (``--alpha``,
+    ``--mass``, ``--coupling``) then default to "not given", so that a
+    structure file's AMD values stand unless an option overrides them.
+    """
+    g = parser.add_argument_group("building and sensors")
+    g.add_argument("--structure", metavar="FILE", default=None,
+                   help="structure file, .toml or .json (docs/BUILDINGS.md); default: the "
+                        "paper's frame (Table I) with its AMD.  The AMD options (--alpha, "
+                        "--mass, --coupling, --amd-floor, centring) override the file's "
+                        "single AMD or place one on a file without")
+    g.add_argument("--amd-floor", type=int, default=None, metavar="N", dest="amd_floor",
+                   help="floor of the AMD counted down from the roof (1 = roof); default: "
+                        "the structure file's, else 1")
+    g.add_argument("--outputs", metavar="NAME[,NAME...]", default=None,
+                   help="sensors of the output feedback, by signal name (roof_velocity, "
+                        "floor_3_velocity, amd_velocity, ...); default: each AMD's floor "
+                        "velocity and its own velocity (roof_velocity,amd_velocity for the "
+                        "paper)")
+    parser.set_defaults(alpha=None, mass=None, coupling=None)
+
+
+def model_from_args(args: argparse.Namespace):
+    """The :class:`~control_design.model.HPAMDModel` of the building and AMD options.
+
+    Without ``--structure`` the paper's frame is read from its packaged file
+    (:func:`~control_design.building_file.paper_building`), like any other.
+    """
+    from ..building_file import load_building, paper_building  # deferred: loads scipy
+    from ..model import HPAMDModel
+
+    path = getattr(args, "structure", None)
+    building = paper_building() if path is None else load_building(path)
+    given = {"alpha": args.alpha, "mass": args.mass, "coupling": args.coupling,
+             "floor": getattr(args, "amd_floor", None)}
+    if getattr(args, "centring", None) is None:  # --centring is applied to the model after
+        given.update(amd_stiffness=getattr(args, "amd_stiffness", None),
+                     amd_damping=getattr(args, "amd_damping", None))
+    flags = {"alpha": "--alpha", "mass": "--mass", "coupling": "--coupling",
+             "floor": "--amd-floor", "amd_stiffness": "--amd-stiffness",
+             "amd_damping": "--amd-damping"}
+    given = {k: v for k, v in given.items() if v is not None}
+    if len(building.amds) > 1 and given:
+        raise CLIError(f"{', '.join(flags[k] for k in given)}: the structure file "
+                       f"{path} has {len(building.amds)} AMDs; these options set a single "
+                       f"AMD (edit its [[amd]] tables instead)")
+    try:
+        return HPAMDModel(building=building, **given)
+    except ValueError as exc:
+        text = str(exc)
+        key = next((k for k in given if text.startswith(k + " ")), None)
+        if key is None:
+            raise
+        raise CLIError(f"{flags[key]} {given[key]}: {text}") from None
+
+
+def building_json(args: argparse.Namespace, model) -> dict:
+    """The JSON keys of the building a command ran on (docs/BUILDINGS.md)."""
+    return {"structure": getattr(args, "structure", None), "building": model.building_name,
+            "n_floors": model.n_floors,
+            "amds": [{"floor": a.floor, "alpha": a.alpha, "mass_kg": a.mass,
+                      "stiffness_n_m": a.stiffness, "damping_n_s_m": a.damping,
+                      "coupling": a.coupling} for a in model.amds]}
 
 
 def add_cosim_loop_arguments(parser: argparse.ArgumentParser, delay: bool = True) -> None:
@@ -99,19 +167,49 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
     from ..gain import design_controller  # deferred: the models load to run, not to parse
     from ..model import HPAMDModel
 
-    model = centring_from_args(args, HPAMDModel(alpha=args.alpha, mass=args.mass,
-                                                coupling=args.coupling))
+    if hasattr(args, "structure"):  # add_structure_arguments: any building, chosen sensors
+        model = model_from_args(args)
+        if getattr(args, "centring", None) is not None:
+            model = centring_from_args(args, model)
+    else:
+        model = centring_from_args(args, HPAMDModel(alpha=args.alpha, mass=args.mass,
+                                                    coupling=args.coupling))
     if args.r_si is not None:
         weight = {"r": args.r_si}
     elif args.r_paper is not None:
         weight = {"r_paper": args.r_paper}
-    elif args.alpha in PAPER_CASES:
-        weight = {"r_paper": PAPER_CASES[int(args.alpha)]}
+    elif _paper_alpha(model) in PAPER_CASES:
+        weight = {"r_paper": PAPER_CASES[int(model.alpha)]}
     else:
-        raise CLIError("--r-paper or --r is required for α other than 1, 2, 4")
+        raise CLIError("--r-paper or --r is required for α other than 1, 2, 4"
+                       + (" and for a building other than the paper's"
+                          if getattr(args, "structure", None) is not None else ""))
+    outputs = getattr(args, "outputs", None)
+    if outputs is not None:
+        if args.feedback != "output":
+            raise CLIError("--outputs applies only with --feedback output")
+        outputs = [name.strip() for name in outputs.split(",")]
     with dt_named(args.dt):
-        return design_controller(model, dt=args.dt, feedback=args.feedback, lam=args.lam,
-                                 tol=args.tol, max_iter=args.max_iter, **weight)
+        try:
+            return design_controller(model, dt=args.dt, feedback=args.feedback, lam=args.lam,
+                                     tol=args.tol, max_iter=args.max_iter, outputs=outputs,
+                                     **weight)
+        except ValueError as exc:
+            if outputs is None or not str(exc).startswith("outputs"):
+                raise
+            raise CLIError(f"--outputs {args.outputs}: {exc}") from None
+
+
+def _paper_alpha(model) -> float | None:
+    """α when the paper's R applies (its frame, one AMD): the paper gives R for α = 1, 2, 4."""
+    from ..building_file import paper_building
+
+    if model.n_amds != 1:
+        return None
+    paper = paper_building()
+    same = all(np.array_equal(a, b) for a, b in
+               zip((model.Ms, model.Cs, model.Ks), paper.matrices(), strict=True))
+    return model.alpha if same else None
 
 
 @contextlib.contextmanager

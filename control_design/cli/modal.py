@@ -14,6 +14,8 @@ if TYPE_CHECKING:
 from .common import (
     add_cosim_loop_arguments,
     add_design_arguments,
+    add_structure_arguments,
+    building_json,
     design_from_args,
     print_json,
 )
@@ -25,6 +27,7 @@ __all__ = ["register", "modal_table_text"]
 def register(sub) -> None:
     p = sub.add_parser("modal", help="closed-loop modal table of one design")
     add_design_arguments(p)
+    add_structure_arguments(p)
     p.add_argument("--evaluation", choices=EVALUATIONS + ("cosim",),
                    default=DEFAULT_EVALUATION,
                    help="foh: eq. (20), the paper's idealised law; zoh: sampled "
@@ -69,6 +72,7 @@ def _modal(args: argparse.Namespace) -> int:
                    alpha=design.model.alpha, mass=design.model.mass,
                    coupling=design.model.coupling, feedback=design.feedback)
         doc.update(loop_json(setup))
+        doc.update(building_json(args, design.model))
         print_json(doc)
     else:
         print(modal_table_text(design, modal))

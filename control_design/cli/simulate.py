@@ -20,7 +20,9 @@ from ..work_limits import check_samples
 from .common import (
     CLIError,
     add_design_arguments,
+    add_structure_arguments,
     add_time_scale_argument,
+    building_json,
     design_from_args,
     print_json,
     time_scale_from_args,
@@ -45,6 +47,7 @@ def register(sub) -> None:
     p = sub.add_parser("simulate", help="earthquake response of one design: peaks, SRI, "
                                         "stroke, force, power and their reductions")
     add_design_arguments(p)
+    add_structure_arguments(p)
     p.add_argument("--evaluation", choices=RESPONSE_EVALUATIONS, default=DEFAULT_EVALUATION,
                    help="zoh: sampled data, command held (default); foh: eq. (19)-(22)")
     p.add_argument("--record", default="elcentro",
@@ -170,6 +173,7 @@ def _simulate(args: argparse.Namespace) -> int:
         "dt": design.dt,
         "evaluation": args.evaluation,
         **loop_json(setup),
+        **building_json(args, design.model),
         "limits": None if setup.limits is None else setup.limits.as_dict(),
         "noise_rms_m_s": args.noise,
         "saturation": saturation,

@@ -295,7 +295,8 @@ def test_mapping_without_a_file():
     b = building_from_mapping(doc)
     assert b.n_floors == 1 and b.source is None
     assert b.stiffness[0, 0] == 100.0
-    with pytest.raises(BuildingFileError, match=r"structure: damping_ratios: entry 1 must lie"):
+    with pytest.raises(BuildingFileError,
+                       match=r"^invalid structure: damping_ratios: entry 1 must lie"):
         building_from_mapping(doc | {"damping_ratios": [2.0]})
 
 

@@ -1,0 +1,158 @@
+"""``--structure``, ``--amd-floor`` and ``--outputs``: any building through the commands."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg
+from helpers import run_main
+
+from control_design.building_file import paper_building, paper_building_path
+from control_design.cli import main
+from control_design.gain import design_controller
+from control_design.model import HPAMDModel
+
+REPO = Path(__file__).resolve().parents[3]
+THREE = str(REPO / "examples" / "buildings" / "three_storey.toml")
+DT = 0.01
+
+
+def run_json(capsys, argv) -> dict:
+    code, out, err = run_main(main, argv + ["--json"], capsys)
+    assert code == 0, err
+    return json.loads(out)
+
+
+def test_paper_building_gives_the_default_model_bit_for_bit():
+    default, from_file = HPAMDModel(), HPAMDModel(building=paper_building())
+    for name in ("M", "C", "K", "B", "E", "Ac", "Bc", "Ec", "Q"):
+        assert np.array_equal(getattr(default, name), getattr(from_file, name)), name
+    assert default.state_names == from_file.state_names
+    a = design_controller(default, r_paper=6e-7)
+    b = design_controller(from_file, r_paper=6e-7)
+    assert np.array_equal(a.gain, b.gain) and a.outputs == b.outputs
+
+
+def test_modal_of_the_paper_file_equals_the_default(capsys):
+    default = run_json(capsys, ["modal"])
+    named = run_json(capsys, ["modal", "--structure", str(paper_building_path())])
+    assert named.pop("structure") == str(paper_building_path())
+    assert default.pop("structure") is None
+    assert named == default
+    assert default["outputs"] == ["roof_velocity", "amd_velocity"]
+    assert default["amds"] == [{"floor": 1, "alpha": 4.0, "mass_kg": 400.0,
+                                "stiffness_n_m": 0.0, "damping_n_s_m": 0.0,
+                                "coupling": "paper"}]
+
+
+def zoh_first_mode(model: HPAMDModel, design) -> tuple[float, float]:
+    """(Hz, ζ) of the lowest closed-loop structural mode, from a hand-made zoh loop.
+
+    z_(k+1) = A_d z_k + B_d u_k, u_k = G D z_k (held), with A_d, B_d from one
+    augmented matrix exponential; s = ln z / Δt.
+    """
+    n, p = model.Ac.shape[0], design.gain.shape[0]
+    aug = np.zeros((n + p, n + p))
+    aug[:n, :n], aug[:n, n:] = model.Ac, model.Bc[:, :p]
+    big = scipy.linalg.expm(aug * DT)
+    Ad, Bd = big[:n, :n], big[:n, n:]
+    D = model.selection_matrix(design.outputs)
+    z = np.linalg.eigvals(Ad + Bd @ design.gain @ D)
+    s = np.log(z.astype(complex)) / DT
+    s = s[(s.imag > 0) & (np.abs(s) / (2 * np.pi) < 0.5 / DT)]
+    first = s[np.argmin(np.abs(s))]
+    return abs(first) / (2 * np.pi), -first.real / abs(first)
+
+
+@pytest.mark.parametrize("floor", [1, 2])
+def test_modal_of_a_three_storey_file_against_a_hand_made_loop(capsys, floor):
+    doc = run_json(capsys, ["modal", "--structure", THREE, "--r", "1e-8",
+                            "--amd-floor", str(floor)])
+    assert len(doc["modes"]) == 3 and doc["n_floors"] == 3
+    # floor 1 (roof) -> roof_velocity; floor 2 (one down) -> floor_2 in the paper's numbering.
+    assert doc["outputs"] == [["roof_velocity", "floor_2_velocity"][floor - 1], "amd_velocity"]
+    from control_design.building_file import load_building
+
+    model = HPAMDModel(building=load_building(THREE), floor=floor)
+    design = design_controller(model, r=1e-8, dt=DT)
+    assert doc["gain"] == pytest.approx(design.gain.ravel().tolist(), rel=1e-12)
+    hz, zeta = zoh_first_mode(model, design)
+    assert doc["modes"][0]["frequency_hz"] == pytest.approx(hz, rel=1e-9)
+    assert doc["modes"][0]["damping_ratio"] == pytest.approx(zeta, rel=1e-9)
+
+
+def test_options_override_the_files_amd(capsys):
+    doc = run_json(capsys, ["modal", "--structure", THREE, "--r", "1e-8", "--alpha", "2"])
+    assert [(a["floor"], a["alpha"], a["mass_kg"]) for a in doc["amds"]] == [(1, 2.0, 3000.0)]
+    doc = run_json(capsys, ["modal", "--structure", THREE, "--r", "1e-8", "--mass", "500",
+                            "--amd-stiffness", "1e4", "--coupling", "momentum"])
+    (amd,) = doc["amds"]
+    assert (amd["alpha"], amd["mass_kg"], amd["stiffness_n_m"], amd["coupling"]) == \
+        (4.0, 500.0, 1e4, "momentum")
+
+
+def test_options_place_the_amd_of_a_file_without_one(capsys, tmp_path):
+    text = Path(THREE).read_text(encoding="utf-8").split("[amd]")[0]
+    bare = tmp_path / "bare.toml"
+    bare.write_text(text, encoding="utf-8")
+    doc = run_json(capsys, ["modal", "--structure", str(bare), "--r", "1e-8"])
+    assert [(a["floor"], a["alpha"], a["mass_kg"]) for a in doc["amds"]] == [(1, 4.0, 400.0)]
+    doc = run_json(capsys, ["modal", "--structure", str(bare), "--r", "1e-8", "--alpha", "1",
+                            "--mass", "2000", "--amd-floor", "3"])
+    assert [(a["floor"], a["alpha"], a["mass_kg"]) for a in doc["amds"]] == [(3, 1.0, 2000.0)]
+    assert doc["outputs"] == ["floor_1_velocity", "amd_velocity"]
+
+
+def test_outputs_choose_the_sensors(capsys):
+    names = ["roof_velocity", "floor_2_velocity", "amd_velocity"]
+    doc = run_json(capsys, ["modal", "--structure", THREE, "--r", "1e-8",
+                            "--outputs", ",".join(names)])
+    assert doc["outputs"] == names and len(doc["gain"]) == 3
+    # The paper's frame with the default sensors named explicitly: the same gain.
+    explicit = run_json(capsys, ["modal", "--outputs", "roof_velocity,amd_velocity"])
+    assert explicit["gain"] == run_json(capsys, ["modal"])["gain"]
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["--structure", THREE, "--r", "1e-8", "--outputs", "roof_velocity,floor_9_velocity"],
+     "--outputs roof_velocity,floor_9_velocity: outputs: unknown state 'floor_9_velocity'"),
+    (["--structure", THREE, "--r", "1e-8", "--outputs", "roof_velocity", "--feedback",
+      "state"], "--outputs applies only with --feedback output"),
+    (["--structure", THREE, "--r", "1e-8", "--amd-floor", "4"],
+     "--amd-floor 4: floor must be in 1..3 (1 = roof)"),
+    (["--structure", THREE], "--r-paper or --r is required for α other than 1, 2, 4 and for "
+                             "a building other than the paper's"),
+    (["--structure", "absent.toml"], "invalid structure file: absent.toml: no such file"),
+    (["--outputs", "roof_velocity,roof_velocity"], "--outputs: repeats 'roof_velocity'"),
+    (["--amd-floor", "0"], "--amd-floor: must be positive"),
+])
+def test_bad_building_options_are_one_line_errors(capsys, argv, needle):
+    code, out, err = run_main(main, ["modal"] + argv, capsys)
+    assert code == 2 and out == ""
+    assert err.startswith("hpamd: error: ") and err.count("\n") == 1, err
+    assert needle in err
+
+
+def test_a_bad_structure_file_names_file_key_and_line(capsys, tmp_path):
+    text = Path(THREE).read_text(encoding="utf-8").replace(
+        "damping_ratios = [0.02, 0.02, 0.02]", "damping_ratios = [0.02, 1.5, 0.02]")
+    path = tmp_path / "bad.toml"
+    path.write_text(text, encoding="utf-8")
+    line = next(i for i, s in enumerate(text.splitlines(), 1) if s.startswith("damping_ratios"))
+    code, _, err = run_main(main, ["simulate", "--structure", str(path), "--r", "1e-8"], capsys)
+    assert code == 2
+    assert err == (f"hpamd: error: invalid structure file: {path}:{line}: damping_ratios: "
+                   f"entry 2 must lie in [0, 1), got 1.5\n")
+
+
+def test_single_amd_options_refused_on_a_file_of_several(capsys, tmp_path):
+    text = Path(THREE).read_text(encoding="utf-8").replace("[amd]", "[[amd]]") + \
+        "\n[[amd]]\nfloor = 2\nalpha = 2.0\nmass = 1500.0\n"
+    path = tmp_path / "two.toml"
+    path.write_text(text, encoding="utf-8")
+    code, _, err = run_main(main, ["modal", "--structure", str(path), "--r", "1e-8",
+                                   "--alpha", "3"], capsys)
+    assert code == 2 and f"--alpha: the structure file {path} has 2 AMDs" in err

@@ -204,7 +204,7 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f" {_LABELS[key]:42s} {_cell(c)} {_cell(u)} {red}")
     drifts = metrics["controlled"]["drift_peaks_m"]
     bare_d = metrics["uncontrolled"]["drift_peaks_m"]
-    print(" peak drifts, storey 1..5 (mm): "
+    print(f" peak drifts, storey 1..{len(drifts)} (mm): "
           + ", ".join(f"{1e3 * d:.2f}" for d in drifts)
           + "  (uncontrolled " + ", ".join(f"{1e3 * d:.2f}" for d in bare_d) + ")")
     return 0

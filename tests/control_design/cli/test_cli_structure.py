@@ -156,3 +156,29 @@ def test_single_amd_options_refused_on_a_file_of_several(capsys, tmp_path):
     code, _, err = run_main(main, ["modal", "--structure", str(path), "--r", "1e-8",
                                    "--alpha", "3"], capsys)
     assert code == 2 and f"--alpha: the structure file {path} has 2 AMDs" in err
+
+
+def test_simulate_a_three_storey_file_against_python_control(capsys):
+    # The uncontrolled roof displacement from python-control's forced_response (the
+    # record interpolated linearly on the controller's grid, its own assumption).
+    import control
+
+    from control_design.building_file import load_building
+    from control_design.records import load_record
+
+    doc = run_json(capsys, ["simulate", "--structure", THREE, "--r", "1e-8"])
+    M, C, K = load_building(THREE).matrices()
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    B = np.concatenate([np.zeros(n), -np.ones(n)])[:, None]
+    record = load_record("elcentro")
+    t = np.arange(0.0, record.duration + 1e-9, DT)
+    w = np.interp(t, np.arange(record.n_samples) * record.dt, record.accel)
+    out = np.asarray(control.forced_response(control.ss(A, B, np.eye(2 * n)[:n], 0), t, w).outputs)
+    un = doc["uncontrolled"]
+    assert un["roof_disp_peak_m"] == pytest.approx(np.max(np.abs(out[0])), rel=1e-9)
+    # Drifts, storey 1 (ground) first: x_1 is the last row (roof first).
+    drifts = [np.max(np.abs(out[n - 1]))] + [np.max(np.abs(out[n - 1 - i] - out[n - i]))
+                                             for i in range(1, n)]
+    assert un["drift_peaks_m"] == pytest.approx(drifts, rel=1e-9)
+    assert doc["n_floors"] == 3 and doc["amds"][0]["mass_kg"] == 3000.0

@@ -27,7 +27,7 @@ if TYPE_CHECKING:  # the models load when a command runs, not to parse its optio
 
 __all__ = ["applied_text", "add_loop_arguments", "LoopSetup", "loop_from_args",
            "centring_from_args", "limits_with_force",
-           "loop_json"]
+           "loop_json", "single_amd"]
 
 
 def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
@@ -130,8 +130,17 @@ class LoopSetup:
         from ..model import HPAMDModel
 
         m = self.evaluated.model
+        if m.n_amds > 1:  # each AMD on its floor, its centring device removed
+            return HPAMDModel(structure=(m.Ms, m.Cs, m.Ks), amds=[
+                dataclasses.replace(a, stiffness=0.0, damping=0.0) for a in m.amds])
         return HPAMDModel(alpha=m.alpha, mass=m.mass, coupling=m.coupling,
                           structure=(m.Ms, m.Cs, m.Ks))
+
+
+def single_amd(model: HPAMDModel, name: str):
+    """``model.<name>`` (``alpha``, ``mass``, ...) of its single AMD; None for several
+    (their values are in the JSON's ``amds`` list)."""
+    return getattr(model, name) if model.n_amds == 1 else None
 
 
 def limits_with_force(limits: ActuatorLimits | None,
@@ -167,8 +176,8 @@ def applied_text(setup: LoopSetup, time_scale: float, noise: float | None = None
     """One line: the delay, law, centring, model errors, limits, noise and time scale applied."""
     m = setup.design.model
     parts = [f"delay {setup.delay:g} s" + (f" ({setup.law_kind} law)" if setup.law else ""),
-             "centring " + (f"K_a = {m.amd_stiffness:g} N/m, C_a = {m.amd_damping:g} N·s/m"
-                            if m.amd_stiffness or m.amd_damping else "none"),
+             "centring " + ("; ".join(f"K_a = {a.stiffness:g} N/m, C_a = {a.damping:g} N·s/m"
+                                      for a in m.amds if a.stiffness or a.damping) or "none"),
              "model errors " + ("none" if setup.perturbation.is_nominal
                                 else setup.perturbation.label()),
              "limits " + ("none" if setup.limits is None else
@@ -193,8 +202,8 @@ def loop_json(setup: LoopSetup) -> dict:
         "design_law": setup.law_kind,
         "command_gains": [] if setup.law is None else [float(g) for g in
                                                        setup.law.command_gains],
-        "centring": {"amd_stiffness_n_m": m.amd_stiffness,
-                      "amd_damping_n_s_m": m.amd_damping},
+        "centring": {"amd_stiffness_n_m": single_amd(m, "amd_stiffness"),
+                      "amd_damping_n_s_m": single_amd(m, "amd_damping")},
         "perturbation": setup.perturbation.as_dict(),
     }
     return doc

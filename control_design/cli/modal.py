@@ -19,7 +19,7 @@ from .common import (
     design_from_args,
     print_json,
 )
-from .loop import add_loop_arguments, loop_from_args, loop_json
+from .loop import add_loop_arguments, loop_from_args, loop_json, single_amd
 
 __all__ = ["register", "modal_table_text"]
 
@@ -69,8 +69,9 @@ def _modal(args: argparse.Namespace) -> int:
                                                    "scheme", "latency_steps")})
         doc.update(gain=design.gain.ravel().tolist(), outputs=design.outputs,
                    iterations=design.iterations, r_si=design.r,
-                   alpha=design.model.alpha, mass=design.model.mass,
-                   coupling=design.model.coupling, feedback=design.feedback)
+                   alpha=single_amd(design.model, "alpha"),
+                   mass=single_amd(design.model, "mass"),
+                   coupling=single_amd(design.model, "coupling"), feedback=design.feedback)
         doc.update(loop_json(setup))
         doc.update(building_json(args, design.model))
         print_json(doc)

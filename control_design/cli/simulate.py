@@ -27,7 +27,7 @@ from .common import (
     print_json,
     time_scale_from_args,
 )
-from .loop import add_loop_arguments, applied_text, loop_from_args, loop_json
+from .loop import add_loop_arguments, applied_text, loop_from_args, loop_json, single_amd
 
 __all__ = ["register", "history_csv"]
 
@@ -100,7 +100,7 @@ def _cell(value) -> str:
 def _simulate(args: argparse.Namespace) -> int:
     # Deferred: the models load to run a command, not to parse its options.
     from ..intersample import peak_substeps
-    from ..metrics import METRIC_KEYS, saturation_metrics
+    from ..metrics import AMD_KEYS, METRIC_KEYS, amd_metric_key, saturation_metrics
     from ..perturb import sensor_noise
     from ..response import prepare_record, response_metrics, simulate
     from ..saturation import simulate_limited
@@ -164,9 +164,9 @@ def _simulate(args: argparse.Namespace) -> int:
         atomic_write_text(args.history, history_csv(resp, bare))
         record_owned(Path(args.history).parent, [Path(args.history).name])
     doc = {
-        "alpha": design.model.alpha,
-        "mass_kg": design.model.mass,
-        "coupling": design.model.coupling,
+        "alpha": single_amd(design.model, "alpha"),
+        "mass_kg": single_amd(design.model, "mass"),
+        "coupling": single_amd(design.model, "coupling"),
         "feedback": design.feedback,
         "r_si": design.r,
         "r_paper": r_si_to_paper(design.r),
@@ -198,10 +198,16 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"peaks taken every {peak_grid:g} s (--peak-step; Δt = {design.dt:g} s)")
     print()
     print(f" {'':42s} {'controlled':>12s} {'uncontrolled':>12s} {'reduction':>10s}")
-    for key in METRIC_KEYS:
-        c, u, r = (metrics[part][key] for part in ("controlled", "uncontrolled", "reduction"))
+    k = design.model.n_amds  # several AMDs: each AMD's rows, its keys suffixed
+    rows = [(key, _LABELS[key]) for key in METRIC_KEYS if key not in AMD_KEYS] + [
+        (amd_metric_key(key, j, k), _LABELS[key] + (f" #{j}" if k > 1 else ""))
+        for j in range(1, k + 1) for key in AMD_KEYS]
+    for key, label in rows:
+        # (.get: the reductions of several AMDs' keys are absent, those keys have none)
+        c, u, r = (metrics[part].get(key) for part in ("controlled", "uncontrolled",
+                                                       "reduction"))
         red = f"{100 * r:9.1f}%" if r is not None else f"{'-':>10s}"
-        print(f" {_LABELS[key]:42s} {_cell(c)} {_cell(u)} {red}")
+        print(f" {label:42s} {_cell(c)} {_cell(u)} {red}")
     drifts = metrics["controlled"]["drift_peaks_m"]
     bare_d = metrics["uncontrolled"]["drift_peaks_m"]
     print(f" peak drifts, storey 1..{len(drifts)} (mm): "

@@ -182,3 +182,30 @@ def test_simulate_a_three_storey_file_against_python_control(capsys):
                                              for i in range(1, n)]
     assert un["drift_peaks_m"] == pytest.approx(drifts, rel=1e-9)
     assert doc["n_floors"] == 3 and doc["amds"][0]["mass_kg"] == 3000.0
+
+
+def test_two_amds_from_a_file(capsys, tmp_path):
+    text = Path(THREE).read_text(encoding="utf-8").replace("[amd]", "[[amd]]") + \
+        "\n[[amd]]\nfloor = 2\nalpha = 2.0\nmass = 1500.0\n"
+    path = tmp_path / "two.toml"
+    path.write_text(text, encoding="utf-8")
+    doc = run_json(capsys, ["modal", "--structure", str(path), "--r", "1e-8"])
+    assert doc["outputs"] == ["roof_velocity", "amd_velocity_1", "floor_2_velocity",
+                              "amd_velocity_2"]
+    assert doc["alpha"] is None and [a["floor"] for a in doc["amds"]] == [1, 2]
+    from control_design.building_file import load_building
+
+    model = HPAMDModel(building=load_building(path))
+    design = design_controller(model, r=1e-8, dt=DT)
+    assert np.shape(design.gain) == (2, 4)
+    hz, zeta = zoh_first_mode(model, design)
+    assert doc["modes"][0]["frequency_hz"] == pytest.approx(hz, rel=1e-9)
+    assert doc["modes"][0]["damping_ratio"] == pytest.approx(zeta, rel=1e-9)
+    sim = run_json(capsys, ["simulate", "--structure", str(path), "--r", "1e-8"])
+    assert sim["alpha"] is None and sim["centring"]["amd_stiffness_n_m"] is None
+    # Each AMD's peaks under its own suffix; the uncontrolled building has none.
+    assert sim["controlled"]["amd_stroke_2_peak_m"] > 0
+    assert sim["uncontrolled"]["amd_stroke_2_peak_m"] is None
+    code, out, _ = run_main(main, ["simulate", "--structure", str(path), "--r", "1e-8"],
+                            capsys)
+    assert code == 0 and "peak drifts, storey 1..3 (mm)" in out

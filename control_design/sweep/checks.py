@@ -4,10 +4,15 @@ may be, and the record tables.
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numpy as np
 
+from ..building_file import load_building, paper_building
+from ..constants import N_STOREYS
+from ..exceptions import BuildingFileError
+from ..metrics import AMD_KEYS, DRIFT_KEYS, METRIC_KEYS
 from ..records import units_factor
 from ..source_lines import line_of
 from ..synthetic import (
@@ -19,13 +24,18 @@ from ..synthetic import (
 )
 from ..work_limits import LIMITS, limit, steps_in
 
-__all__ = ['RECORD_KINDS', 'GRID_KEYS']
+__all__ = ['RECORD_KINDS', 'GRID_KEYS', 'PAPER_BUILDING', 'drift_keys', 'study_metric_keys',
+           'parse_buildings', 'parse_building_axes', 'building_id']
 
 
 RECORD_KINDS = ("elcentro", "file", "folder", "kanai-tajimi")
 
 #: The parameters a grid may sweep (exactly one of r_paper and r).
-GRID_KEYS = ("r_paper", "r", "alpha", "mass", "delay", "coupling", "law")
+GRID_KEYS = ("r_paper", "r", "alpha", "mass", "delay", "coupling", "law", "building",
+             "amd_floor")
+
+#: ``[grid] building``: the paper's frame (the packaged file) by this name.
+PAPER_BUILDING = "paper"
 
 STUDY_KEYS = {
     "name": "a name for reports (default: the file's stem)",
@@ -306,3 +316,91 @@ def check_delays(p: Problems, path: tuple, delays: list[float], dt: float) -> No
             p.over_limit(path, f"delay = {d:g} s is {samples:g} samples of dt = {dt:g} s",
                          "delay_samples")
             return
+
+
+# --- buildings -------------------------------------------------------------------
+
+def drift_keys(n_floors: int) -> tuple[str, ...]:
+    """The drift columns of a building of ``n_floors`` storeys, storey 1 (ground) first.
+
+    Named like :data:`control_design.metrics.DRIFT_KEYS` (the paper's five).
+    """
+    head, _, tail = DRIFT_KEYS[0].partition("1")  # the key of storey 1
+    return tuple(f"{head}{i}{tail}" for i in range(1, int(n_floors) + 1))
+
+
+def study_metric_keys(n_floors: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(every metric column, the structure's columns) of buildings up to ``n_floors``.
+
+    For the paper's frame these are ``GRID_METRIC_KEYS`` and ``STRUCTURE_KEYS``.
+    """
+    drifts = drift_keys(n_floors)
+    return (tuple(METRIC_KEYS) + drifts,
+            tuple(k for k in METRIC_KEYS if k not in AMD_KEYS) + drifts)
+
+
+def parse_buildings(p: Problems, path: tuple, values: list[str], base_dir) -> dict:
+    """``[grid] building``: structure files (or "paper") -> :class:`Building`, each checked."""
+    from pathlib import Path
+
+    out = {}
+    for raw in values:
+        if raw == PAPER_BUILDING:
+            out[raw] = paper_building()
+            continue
+        file = Path(raw).expanduser()
+        file = file if file.is_absolute() or base_dir is None else Path(base_dir) / file
+        try:
+            building = load_building(file)
+        except BuildingFileError as exc:
+            p.add(path, f"structure file {raw!r}: {'; '.join(exc.problems)}")
+            continue
+        if len(building.amds) > 1:
+            p.add(path, f"structure file {raw!r} has {len(building.amds)} AMDs; a study's "
+                        f"grid sets a single AMD (alpha, mass, coupling, amd_floor)")
+            continue
+        out[raw] = building
+    return out
+
+
+def building_id(building) -> str:
+    """Hash of a building's matrices and AMD: its part of the case keys (not its path)."""
+    h = hashlib.sha256()
+    for arr in building.matrices():
+        h.update(np.ascontiguousarray(arr, dtype="<f8").tobytes())
+    h.update(repr(building.amds).encode())
+    return h.hexdigest()[:20]
+
+
+def parse_building_axes(p: Problems, grid_doc: dict, base_dir) -> tuple[dict, dict]:
+    """``[grid] building`` and ``amd_floor``: (grid entries, the buildings read)."""
+    grid: dict[str, list] = {}
+    buildings: dict = {}
+    if "building" in grid_doc:
+        names = grid_values(p, ("grid", "building"), grid_doc["building"], text=True)
+        if names is not None:
+            buildings = parse_buildings(p, ("grid", "building"), names, base_dir)
+            if len(buildings) == len(names):
+                grid["building"] = names
+    if "amd_floor" in grid_doc:
+        path = ("grid", "amd_floor")
+        raw = grid_doc["amd_floor"]
+        floors = [check_number(p, path, f, positive=True, integer=True)
+                  for f in (raw if isinstance(raw, list) else [raw])]
+        if not floors:
+            p.add(path, "must not be empty")
+        elif None not in floors:
+            if len(set(floors)) != len(floors):
+                p.add(path, f"repeats a value: {raw!r}")
+            for name, b in buildings.items() if "building" in grid_doc else \
+                    [(PAPER_BUILDING, None)]:
+                n = b.n_floors if b is not None else N_STOREYS
+                high = [f for f in floors if f > n]
+                if high:
+                    p.add(path, f"amd_floor = {high[0]} is not a floor of building "
+                                f"{name!r} ({n} floors: 1 = roof .. {n} = the first floor)")
+                    floors = None
+                    break
+            if floors:
+                grid["amd_floor"] = floors
+    return grid, buildings

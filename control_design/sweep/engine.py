@@ -6,14 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..constants import N_STOREYS
 from ..lifted import lifted_operators, lifted_recursion_cases
 from ..metrics import (
     AMD_KEYS,
-    DRIFT_KEYS,
-    GRID_METRIC_KEYS,
     METRIC_KEYS,
-    N_OUT,
     OUT_ACC,
     OUT_DRIFT,
     OUT_FORCE,
@@ -23,6 +19,7 @@ from ..metrics import (
     metric_set,
 )
 from ..validation import check_finite_array
+from .checks import drift_keys
 from .plan import ChunkTask
 from .schedulers import single_threaded_blas
 
@@ -36,7 +33,8 @@ _BATCH = 16
 
 def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
                  batch: int = _BATCH) -> dict:
-    """Every metric (keys :data:`GRID_METRIC_KEYS`) of a list of cases.
+    """Every metric (keys :data:`GRID_METRIC_KEYS`, drifts for every storey) of a list
+    of cases.
 
     Parameters
     ----------
@@ -73,11 +71,11 @@ def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
         raise ValueError(f"index must have {K} entries, got shape {index.shape}")
     if ops is None:
         ops = lifted_operators(systems["A"], systems["F1"], systems["F0"])
-    out = {key: np.empty(K) for key in GRID_METRIC_KEYS}
+    out: dict = {}
     for start in range(0, K, int(batch)):
         part = slice(start, min(K, start + int(batch)))
         for key, value in _metrics_of_batch(systems, ops, index[part], W[part], dt).items():
-            out[key][part] = value
+            out.setdefault(key, np.empty(K))[part] = value
     return out
 
 
@@ -87,8 +85,9 @@ def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
     z = z[:, :T - 1]  # z[1] .. z[T-1]; z[0] = 0, the structure at rest
     proj = np.concatenate([systems["outputs"], systems["energy"]], axis=2)[index]
     Y = np.matmul(z, proj)  # (K, T-1, outputs + n)
-    energy = np.einsum("ktj,ktj->kt", Y[..., N_OUT:], z)
-    Y = Y[..., :N_OUT]
+    n_out = systems["outputs"].shape[2]  # OUT_DRIFT + the building's storeys
+    energy = np.einsum("ktj,ktj->kt", Y[..., n_out:], z)
+    Y = Y[..., :n_out]
     ground = systems["accel_ground"][index]
     Y[..., OUT_ACC] += ground[:, None] * W[:, 1:]
     at_rest = np.zeros((K, 1))
@@ -98,7 +97,7 @@ def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
         roof_displacement=Y[..., OUT_ROOF], amd_stroke=Y[..., OUT_STROKE],
         force=Y[..., OUT_FORCE], relative_velocity=Y[..., OUT_RELVEL],
         alpha=systems["alpha"][index], energy=np.concatenate([at_rest, energy], axis=1), dt=dt,
-        drifts=Y[..., OUT_DRIFT:OUT_DRIFT + N_STOREYS])
+        drifts=Y[..., OUT_DRIFT:n_out])
     unc = ~systems["controlled"][index]
     out = {}
     for key in METRIC_KEYS:
@@ -106,7 +105,7 @@ def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
         if key in AMD_KEYS:
             value[unc] = np.nan
         out[key] = value
-    for i, key in enumerate(DRIFT_KEYS):
+    for i, key in enumerate(drift_keys(n_out - OUT_DRIFT)):
         out[key] = m["drift_peaks_m"][:, i]
     return out
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..exceptions import StudyError
 from ..files import atomic_file
-from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
+from ..metrics import GRID_METRIC_KEYS
 from ..plotting.sweep import summary_plot
 from .plan import PreparedStudy
 from .spec import Study
@@ -27,8 +27,9 @@ def write_parquet(table, path: Path) -> None:
         pq.write_table(table, tmp)
 
 
-def read_chunks(folder: Path, wanted: set[str]) -> dict[str, dict]:
-    """Rows of the finished chunks whose case keys are in ``wanted``."""
+def read_chunks(folder: Path, wanted: set[str],
+                columns: tuple[str, ...] = GRID_METRIC_KEYS) -> dict[str, dict]:
+    """Rows of the finished chunks whose case keys are in ``wanted`` (metrics ``columns``)."""
     import pyarrow.parquet as pq
 
     found: dict[str, dict] = {}
@@ -41,13 +42,13 @@ def read_chunks(folder: Path, wanted: set[str]) -> dict[str, dict]:
             raise StudyError([f"{f}: unreadable result chunk ({exc}); delete it to "
                               f"recompute its cases"]) from None
         if "case_key" not in t.column_names or any(
-                k not in t.column_names for k in GRID_METRIC_KEYS):
+                k not in t.column_names for k in columns):
             continue  # another results version: its keys cannot match anyway
         keys = t.column("case_key").to_pylist()
-        cols = {k: t.column(k).to_numpy(zero_copy_only=False) for k in GRID_METRIC_KEYS}
+        cols = {k: t.column(k).to_numpy(zero_copy_only=False) for k in columns}
         for i, key in enumerate(keys):
             if key in wanted and key not in found:
-                found[key] = {k: float(cols[k][i]) for k in GRID_METRIC_KEYS}
+                found[key] = {k: float(cols[k][i]) for k in columns}
     return found
 
 
@@ -72,6 +73,9 @@ def results_table(study, plan: PreparedStudy, done: dict):
         "delay_s": [p.delay for p in points], "coupling": [p.coupling for p in points],
         "law": [p.law for p in points],
     }
+    for axis in ("building", "amd_floor"):  # only when the grid names them
+        if axis in study.grid:
+            pt_cols[axis] = [getattr(p, axis) for p in points]
     for key, values in pt_cols.items():
         cols[key] = pa.array([values[i] for i in ip])
     cols["feedback"] = pa.array([study.feedback] * n, pa.string())
@@ -87,16 +91,17 @@ def results_table(study, plan: PreparedStudy, done: dict):
     cols["record_pga_m_s2"] = pa.array(np.array([r.motion.pga for r in records])[ir])
     cols["record_time_scale"] = pa.array(np.array([r.motion.time_scale for r in records])[ir])
     cols["record_duration_s"] = pa.array(np.array([r.motion.duration for r in records])[ir])
-    nan_row = dict.fromkeys(GRID_METRIC_KEYS, float("nan"))
+    all_keys, structure_keys = study.metric_columns()
+    nan_row = dict.fromkeys(all_keys, float("nan"))
     rows = [done.get(c[0], nan_row) for c in case_rows]
-    base = [done[base_keys[i]] for i in ir]
+    base = [done[base_keys[(points[p].building, r)]] for p, r in zip(ip, ir, strict=True)]
     for key in study.metrics:
         cols[key] = pa.array(np.array([r[key] for r in rows]))
     for key in study.metrics:
-        if key in STRUCTURE_KEYS:
+        if key in structure_keys:
             cols[f"uncontrolled_{key}"] = pa.array(np.array([b[key] for b in base]))
     for key in study.metrics:
-        if key in STRUCTURE_KEYS:
+        if key in structure_keys:
             c = np.array([r[key] for r in rows])
             u = np.array([b[key] for b in base])
             with np.errstate(divide="ignore", invalid="ignore"):

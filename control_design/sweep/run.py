@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..constants import STANDARD_GRAVITY
+from ..constants import N_STOREYS, STANDARD_GRAVITY
 from ..exceptions import StudyError
 from ..files import (
     NotOwnedError,
@@ -26,9 +26,10 @@ from ..files import (
 from ..gain import design_controller
 from ..lifted import UNSTABLE_RADIUS
 from ..loops import LoopSystem, loop_system, stack_systems
-from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
+from ..metrics import GRID_METRIC_KEYS
 from ..model import HPAMDModel
 from ..progress import progress_bar
+from .checks import study_metric_keys
 from .engine import run_chunk
 from .plan import ChunkTask, PreparedStudy, plan_chunks
 from .results import (
@@ -93,7 +94,9 @@ def _prepare(study: Study) -> PreparedStudy:
     designs: dict[tuple, object] = {}
     for pt in points:
         if pt.design_key not in designs:
-            model = HPAMDModel(alpha=pt.alpha, mass=pt.mass, coupling=pt.coupling)
+            # The paper's frame from its file: the same model as HPAMDModel(alpha, ...).
+            model = HPAMDModel(building=study.building(pt.building), floor=pt.amd_floor,
+                               alpha=pt.alpha, mass=pt.mass, coupling=pt.coupling)
             designs[pt.design_key] = design_controller(
                 model, r=pt.r_si, dt=study.dt, feedback=study.feedback, lam=study.lam,
                 tol=study.tol)
@@ -107,18 +110,24 @@ def _prepare(study: Study) -> PreparedStudy:
             loops.append(loop_system(designs[pt.design_key], study.evaluation, pt.delay,
                                      pt.law))
         point_loop.append(loop_index[k])
-    baseline = len(loops)
-    loops.append(loop_system(None, study.evaluation, model=HPAMDModel(), dt=study.dt))
+    # One uncontrolled loop per building (its bare structure; a free AMD mass does
+    # not move it), the last loops.
+    names = list(dict.fromkeys(pt.building for pt in points))
+    baseline = {name: len(loops) + i for i, name in enumerate(names)}
+    for name in names:
+        loops.append(loop_system(None, study.evaluation, dt=study.dt, model=HPAMDModel(
+            structure=study.building(name).matrices())))
     # Stability as in control_design.metrics: spectral radius <= UNSTABLE_RADIUS
     # (the AMD's rigid-body pole is at z = 1); the bare frame is stable.
     radius = [float(np.max(np.abs(np.linalg.eigvals(s.A)))) if s.controlled else 1.0
               for s in loops]
     stable = [r <= UNSTABLE_RADIUS for r in radius]
 
-    # Stacks per state dimension, and every case's key.
-    by_order: dict[int, list[int]] = {}
+    # Stacks per state dimension and output count (buildings of different sizes may
+    # share an order), and every case's key.
+    by_order: dict[tuple[int, int], list[int]] = {}
     for i, s in enumerate(loops):
-        by_order.setdefault(s.order, []).append(i)
+        by_order.setdefault((s.order, s.outputs.shape[1]), []).append(i)
     position = {i: (order, j) for order, idx in by_order.items() for j, i in enumerate(idx)}
     stacks = {}
     for order, idx in by_order.items():
@@ -127,13 +136,16 @@ def _prepare(study: Study) -> PreparedStudy:
     for ip, pt in enumerate(points):
         for ir, rec in enumerate(records):
             case_rows.append((study.case_key(pt, rec), ip, ir))
-    base_keys = [study.case_key(None, rec) for rec in records]
+    # The uncontrolled case of each building under each record.
+    base_keys = {(name, ir): study.case_key(name, rec) for name in names
+                 for ir, rec in enumerate(records)}
     # Unstable loops diverge: their cases are not run and their metrics are NaN.
     all_cases = [(k, point_loop[ip], ir) for k, ip, ir in case_rows
                  if stable[point_loop[ip]]]
-    all_cases += [(k, baseline, ir) for ir, k in enumerate(base_keys)]
+    all_cases += [(k, baseline[name], ir) for (name, ir), k in base_keys.items()]
     wanted = {k for k, _, _ in all_cases}
-    if len({c[0] for c in case_rows} | set(base_keys)) != len(case_rows) + len(base_keys):
+    if len({c[0] for c in case_rows} | set(base_keys.values())) != \
+            len(case_rows) + len(base_keys):
         raise StudyError(["the study repeats a case (the same design point and record "
                           "twice: check the grid and the records)"], study.source)
     return PreparedStudy(records=records, points=points, designs=designs, point_loop=point_loop,
@@ -163,9 +175,11 @@ def _manifest(study: Study, table, files: dict, prep: PreparedStudy, scheduler: 
 class _ChunkWriter:
     """``on_result`` of the chunks: write each to its Parquet file at once, keep its rows."""
 
-    def __init__(self, chunk_dir: Path, done: dict, bar, on_chunk, check=None) -> None:
+    def __init__(self, chunk_dir: Path, done: dict, bar, on_chunk, check=None,
+                 keys: tuple[str, ...] = GRID_METRIC_KEYS) -> None:
         self.chunk_dir, self.done, self.bar, self.on_chunk = chunk_dir, done, bar, on_chunk
         self.check = check  # refuses a chunk before it is written (non-finite metrics)
+        self.keys = keys  # the study's columns: a smaller building's missing drifts are NaN
         self.written = 0
 
     def __call__(self, task: ChunkTask, result: dict) -> None:
@@ -173,11 +187,13 @@ class _ChunkWriter:
 
         if self.check is not None:
             self.check(result)
+        nan = np.full(len(result["case_key"]), np.nan)
+        result = {k: result.get(k, nan) for k in self.keys} | {"case_key": result["case_key"]}
         table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
-                          **{k: pa.array(result[k], pa.float64()) for k in GRID_METRIC_KEYS}})
+                          **{k: pa.array(result[k], pa.float64()) for k in self.keys}})
         write_parquet(table, self.chunk_dir / f"{task.key}.parquet")
         for i, key in enumerate(result["case_key"]):
-            self.done[key] = {k: float(result[k][i]) for k in GRID_METRIC_KEYS}
+            self.done[key] = {k: float(result[k][i]) for k in self.keys}
         self.bar.update(len(task.keys))
         self.written += 1
         if self.on_chunk is not None:
@@ -238,7 +254,7 @@ def run_study(
     with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client, \
             _locked_output(out, study):
         chunk_dir = out / "chunks"
-        done = read_chunks(chunk_dir, prep.wanted)
+        done = read_chunks(chunk_dir, prep.wanted, study.metric_columns()[0])
         n_reused = len(done)
         todo = []
         for key, sys_i, rec_i in prep.all_cases:
@@ -249,7 +265,8 @@ def run_study(
         chunk_dir.mkdir(parents=True, exist_ok=True)
         bar = progress_bar(len(prep.all_cases), study.name, unit="case", enabled=progress,
                            initial=n_reused, dynamic_ncols=True)
-        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, _FiniteCheck(prep))
+        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, _FiniteCheck(prep, study),
+                                 study.metric_columns()[0])
         t0 = time.perf_counter()
         try:
             run_tasks(client, run_chunk, tasks,
@@ -300,17 +317,23 @@ def _locked_output(out: Path, study: Study):
 class _FiniteCheck:
     """Refuse a chunk with a non-finite metric of a stable loop, naming the case."""
 
-    def __init__(self, prep) -> None:
+    def __init__(self, prep, study: Study | None = None) -> None:
         self.prep = prep
-        self.case_of = {k: (ip, ir) for k, ip, ir in prep.case_rows}
-        self.case_of.update({k: (None, ir) for ir, k in enumerate(prep.base_keys)})
+        points = prep.points
+        self.case_of = {k: (ip, ir, points[ip].building) for k, ip, ir in prep.case_rows}
+        self.case_of.update({k: (None, ir, name) for (name, ir), k in prep.base_keys.items()})
+        self.columns = {}  # building -> (its metric columns, its structure's)
+        for _, _, name in self.case_of.values():
+            if name not in self.columns:
+                n = study.building(name).n_floors if study is not None else N_STOREYS
+                self.columns[name] = study_metric_keys(n)
 
     def __call__(self, result: dict) -> None:
         points, records = self.prep.points, self.prep.records
         for i, key in enumerate(result["case_key"]):
-            ip, ir = self.case_of[key]
+            ip, ir, name = self.case_of[key]
             # The uncontrolled frame has no AMD: its stroke, force and power are NaN.
-            for metric in GRID_METRIC_KEYS if ip is not None else STRUCTURE_KEYS:
+            for metric in self.columns[name][0 if ip is not None else 1]:
                 value = float(result[metric][i])
                 if np.isfinite(value):
                     continue

@@ -66,14 +66,18 @@ from .checks import (
     DEFAULT_CHUNK_CASES,
     GRID_KEYS,
     METRICS_KEYS,
+    PAPER_BUILDING,
     STUDY_KEYS,
     TOP_KEYS,
     Problems,
+    building_id,
     check_delays,
     check_number,
     check_unknown_keys,
     grid_values,
+    parse_building_axes,
     parse_record,
+    study_metric_keys,
 )
 from .size import check_study_size
 
@@ -98,11 +102,15 @@ class DesignPoint:
     delay: float
     coupling: str
     law: str = "paper"
+    #: ``[grid] building`` as written ("paper": the paper's frame) and the AMD's
+    #: floor, counted down from the roof (1 = roof).
+    building: str = PAPER_BUILDING
+    amd_floor: int = 1
 
     @property
     def design_key(self) -> tuple:
         """What the gain depends on (the delay does not change it)."""
-        return (self.alpha, self.mass, self.coupling, self.r_si)
+        return (self.alpha, self.mass, self.coupling, self.r_si, self.building, self.amd_floor)
 
 
 @dataclass(frozen=True)
@@ -151,6 +159,22 @@ class Study:
     source: str | None = None
     base_dir: Path = field(default_factory=Path.cwd)
     record_lines: list[int | None] = field(default_factory=list)
+    #: ``[grid] building`` entry -> :class:`~control_design.building.Building`
+    #: (default: the paper's frame only).
+    buildings: dict = field(default_factory=dict)
+
+    def building(self, name: str = PAPER_BUILDING):
+        """The :class:`~control_design.building.Building` of a ``[grid] building`` entry."""
+        if name not in self.buildings:
+            from ..building_file import paper_building
+
+            self.buildings[name] = paper_building()  # only "paper" is ever missing
+        return self.buildings[name]
+
+    def metric_columns(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """(every metric column, the structure's) for the study's largest building."""
+        names = self.grid.get("building", [PAPER_BUILDING])
+        return study_metric_keys(max(self.building(b).n_floors for b in names))
 
     @classmethod
     def from_dict(cls, doc: dict, source: str | None = None, base_dir=None,
@@ -180,10 +204,18 @@ class Study:
         else:
             rs = [(r_paper_to_si(r), r) for r in g["r_paper"]]
         points = []
-        for alpha, mass, coupling, law, delay, (r_si, r_paper) in itertools.product(
-                g["alpha"], g["mass"], g["coupling"], g["law"], g["delay"], rs):
+        for building, floor, alpha, mass, coupling, law, delay, (r_si, r_paper) in \
+                itertools.product(g.get("building", [PAPER_BUILDING]),
+                                  g.get("amd_floor", [None]), g["alpha"], g["mass"],
+                                  g["coupling"], g["law"], g["delay"], rs):
+            # Not in the grid: the building file's AMD (its floor and mass), else the
+            # roof and the paper's mass.
+            amd = self.building(building).amds[0] if self.building(building).amds else None
+            floor = floor if floor is not None else amd.floor if amd else 1
+            mass = mass if mass is not None else amd.mass if amd else PAPER_AMD_MASS_KG
             points.append(DesignPoint(r_si=r_si, r_paper=r_paper, alpha=alpha, mass=mass,
-                                      delay=delay, coupling=coupling, law=law))
+                                      delay=delay, coupling=coupling, law=law,
+                                      building=building, amd_floor=int(floor)))
         return points
 
     # --- records ------------------------------------------------------------
@@ -286,12 +318,18 @@ class Study:
     def case_key(self, point: DesignPoint | None, record: StudyRecord) -> str:
         """Hash identifying a case's result (``None``: the uncontrolled frame)."""
         doc = self._common() | {"record": record.record_id}
-        if point is None:
+        if point is None or isinstance(point, str):  # a building's uncontrolled case
+            building = point or PAPER_BUILDING
             doc = {"v": RESULTS_VERSION, "evaluation": self.evaluation, "dt": self.dt,
                    "uncontrolled": True, "record": record.record_id}
         else:
+            building = point.building
             doc["design"] = [point.r_si, point.alpha, point.mass, point.delay,
                              point.coupling, point.law]
+            if point.amd_floor != 1:
+                doc["amd_floor"] = point.amd_floor
+        if building != PAPER_BUILDING:  # the paper's keys are those of earlier runs
+            doc["building"] = building_id(self.building(building))
         text = json.dumps(doc, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -334,7 +372,7 @@ def _parse_study_table(p: Problems, doc: dict) -> dict:
     return kw
 
 
-def _parse_grid(p: Problems, doc: dict, kw: dict) -> dict[str, list]:
+def _parse_grid(p: Problems, doc: dict, kw: dict, base_dir=None) -> dict[str, list]:
     """The [grid] table: name -> values, with the defaults of the keys left out."""
     grid_doc = doc.get("grid")
     grid: dict[str, list] = {}
@@ -343,6 +381,8 @@ def _parse_grid(p: Problems, doc: dict, kw: dict) -> dict[str, list]:
               if grid_doc is None else "must be a table")
         grid_doc = {}
     check_unknown_keys(p, ("grid",), grid_doc, GRID_KEYS)
+    axes, kw["buildings"] = parse_building_axes(p, grid_doc, base_dir)
+    grid.update(axes)
     if ("r" in grid_doc) == ("r_paper" in grid_doc):
         p.add(("grid",), "give exactly one of r_paper (R as printed in the paper) and r (SI)")
     for key in ("r_paper", "r"):
@@ -350,8 +390,9 @@ def _parse_grid(p: Problems, doc: dict, kw: dict) -> dict[str, list]:
             v = grid_values(p, ("grid", key), grid_doc[key], positive=True)
             if v is not None:
                 grid[key] = v
-    defaults = {"alpha": None, "mass": [PAPER_AMD_MASS_KG], "delay": [0.0],
-                "coupling": ["paper"], "law": ["paper"]}
+    # With building files, m_a defaults to each file's AMD mass (None: resolved per building).
+    defaults = {"alpha": None, "mass": [None if "building" in grid_doc else PAPER_AMD_MASS_KG],
+                "delay": [0.0], "coupling": ["paper"], "law": ["paper"]}
     for key, default in defaults.items():
         if key not in grid_doc:
             if default is None:
@@ -403,10 +444,12 @@ def _parse_records(p: Problems, doc: dict, lines, dt: float) -> tuple[list[dict]
     return records, record_lines
 
 
-def _parse_metrics(p: Problems, doc: dict) -> tuple[str, ...]:
-    """The [metrics] table: the metric names, in :data:`GRID_METRIC_KEYS` order."""
+def _parse_metrics(p: Problems, doc: dict,
+                   known: tuple[str, ...] = GRID_METRIC_KEYS) -> tuple[str, ...]:
+    """The [metrics] table: the metric names, in the order of ``known`` (the study's
+    columns, :data:`known` for the paper's frame)."""
     metrics = doc.get("metrics", {})
-    names = GRID_METRIC_KEYS
+    names = known
     if not isinstance(metrics, dict):
         p.add(("metrics",), "must be a table")
         return names
@@ -416,14 +459,14 @@ def _parse_metrics(p: Problems, doc: dict) -> tuple[str, ...]:
         if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
             p.add(("metrics", "names"), "must be a non-empty list of metric names")
         else:
-            bad = [x for x in v if x not in GRID_METRIC_KEYS]
+            bad = [x for x in v if x not in known]
             if bad:
                 p.add(("metrics", "names"), f"unknown metric {bad[0]!r}; known: "
-                                            f"{', '.join(GRID_METRIC_KEYS)}")
+                                            f"{', '.join(known)}")
             elif len(set(v)) != len(v):
                 p.add(("metrics", "names"), "repeats a metric")
             else:
-                names = tuple(k for k in GRID_METRIC_KEYS if k in v)
+                names = tuple(k for k in known if k in v)
     return names
 
 
@@ -436,10 +479,11 @@ def parse_study(doc, source, lines, base_dir,
         return p.items, None
     check_unknown_keys(p, (), doc, TOP_KEYS)
     kw = _parse_study_table(p, doc)
-    grid = _parse_grid(p, doc, kw)
+    grid = _parse_grid(p, doc, kw, base_dir)
     records, record_lines = _parse_records(p, doc, lines,
                                            kw.get("dt", DEFAULT_SAMPLING_PERIOD))
-    names = _parse_metrics(p, doc)
+    floors = max([b.n_floors for b in kw["buildings"].values()], default=5)
+    names = _parse_metrics(p, doc, study_metric_keys(floors)[0])
     if not p.items:
         check_study_size(p, grid, records,
                          Path(base_dir) if base_dir is not None else Path.cwd())

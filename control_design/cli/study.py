@@ -33,12 +33,20 @@ def register(sub) -> None:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--json", action="store_true", help="print a JSON summary")
     _add_max_cases(r)
+    _add_structure(r)
     r.set_defaults(func=_run)
 
     v = verbs.add_parser("validate", help="check a study file and its records")
     v.add_argument("file", help="study file (.toml, or .yaml with PyYAML)")
     _add_max_cases(v)
+    _add_structure(v)
     v.set_defaults(func=_validate)
+
+
+def _add_structure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--structure", metavar="FILE", default=None,
+                   help="structure file (docs/BUILDINGS.md): the study's building when its "
+                        "[grid] names none; default: the paper's frame")
 
 
 def _add_max_cases(p: argparse.ArgumentParser) -> None:
@@ -58,7 +66,7 @@ def _case_count(study) -> str:
 def _run(args: argparse.Namespace) -> int:
     from ..sweep import load_study, run_study  # deferred: see cli/__init__
 
-    study = load_study(args.file, max_cases=args.max_cases)
+    study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
     out = args.out if args.out is not None else f"{study.name}-out"
     if Path(out).exists() and not Path(out).is_dir():
         raise CLIError(f"--out {out}: exists and is not a folder")
@@ -83,7 +91,7 @@ def _run(args: argparse.Namespace) -> int:
 def _validate(args: argparse.Namespace) -> int:
     from ..sweep import load_study
 
-    study = load_study(args.file, max_cases=args.max_cases)
+    study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
     records = study.load_records()
     points = study.design_points()
     if not points or not records:  # pragma: no cover - the schema forbids both

@@ -178,26 +178,39 @@ def _read_yaml(path: Path, text: str) -> tuple[dict, dict[tuple, int]]:
     return doc if doc is not None else {}, lines
 
 
-def validate_study(path, max_cases: int | None = None) -> list[str]:
+def _with_structure(path: Path, doc, structure) -> object:
+    """The document with ``[grid] building = [structure]`` (a study of that building)."""
+    if structure is None or not isinstance(doc, dict) or not isinstance(doc.get("grid"), dict):
+        return doc
+    if "building" in doc["grid"]:
+        raise StudyError([f"{path}: structure {structure}: the study's [grid] names its "
+                          f"buildings already"], str(path))
+    return doc | {"grid": doc["grid"] | {"building": [str(Path(structure).resolve())]}}
+
+
+def validate_study(path, max_cases: int | None = None, structure=None) -> list[str]:
     """Problems of a study file (empty if it is valid), each with file, line and key.
 
     Checks the document only; missing record files are found by
-    :meth:`Study.load_records` (and :func:`run_study`).
+    :meth:`Study.load_records` (and :func:`run_study`).  ``structure``: as
+    for :func:`load_study`.
     """
     path = Path(path)
     try:
         doc, lines = _read_document(path)
+        doc = _with_structure(path, doc, structure)
     except StudyError as exc:
         return exc.problems
     problems, _ = parse_study(doc, str(path), lines, path.parent, max_cases)
     return problems
 
 
-def load_study(path, max_cases: int | None = None) -> Study:
+def load_study(path, max_cases: int | None = None, structure=None) -> Study:
     """Read and validate a study file (TOML; YAML if PyYAML is installed).
 
     ``max_cases`` bounds the study's cases (default: the ``cases`` work
-    limit, docs/WORK_LIMITS.md).
+    limit, docs/WORK_LIMITS.md).  ``structure``, a structure file, is the
+    study's building when its ``[grid]`` names none (docs/BUILDINGS.md).
 
     Raises
     ------
@@ -206,5 +219,5 @@ def load_study(path, max_cases: int | None = None) -> Study:
     """
     path = Path(path)
     doc, lines = _read_document(path)
-    return Study.from_dict(doc, source=str(path), base_dir=path.parent.resolve(),
-                           lines=lines, max_cases=max_cases)
+    return Study.from_dict(_with_structure(path, doc, structure), source=str(path),
+                           base_dir=path.parent.resolve(), lines=lines, max_cases=max_cases)

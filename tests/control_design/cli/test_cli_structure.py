@@ -209,3 +209,41 @@ def test_two_amds_from_a_file(capsys, tmp_path):
     code, out, _ = run_main(main, ["simulate", "--structure", str(path), "--r", "1e-8"],
                             capsys)
     assert code == 0 and "peak drifts, storey 1..3 (mm)" in out
+
+
+def test_study_of_a_structure_file(capsys, tmp_path):
+    from control_design.building_file import load_building
+    from control_design.metrics import METRIC_KEYS
+    from control_design.records import load_record
+    from control_design.response import response_metrics, simulate
+    from control_design.sweep import read_results
+
+    study = tmp_path / "s.toml"
+    study.write_text('[grid]\nr = [1e-8]\nalpha = 4\namd_floor = [1, 3]\n\n'
+                     '[[records]]\nkind = "elcentro"\n', encoding="utf-8")
+    code, _, err = run_main(main, ["study", "validate", str(study), "--structure", THREE],
+                            capsys)
+    assert code == 0, err
+    doc = run_json(capsys, ["study", "run", str(study), "--structure", THREE, "--out",
+                            str(tmp_path / "out"), "--quiet", "--no-plot"])
+    assert doc["cases"] == 2
+    rows = read_results(tmp_path / "out").to_pylist()
+    assert [(r["building"], r["amd_floor"], r["mass_kg"]) for r in rows] == \
+        [(str(Path(THREE).resolve()), 1, 3000.0), (str(Path(THREE).resolve()), 3, 3000.0)]
+    building = load_building(THREE)
+    for row in rows:
+        design = design_controller(HPAMDModel(building=building, floor=row["amd_floor"]),
+                                   r=1e-8, dt=DT)
+        record = load_record("elcentro")
+        ref = response_metrics(simulate(design, record, "zoh"),
+                               simulate(None, record, "zoh", model=design.model, dt=DT))
+        for key in METRIC_KEYS:
+            assert row[key] == pytest.approx(ref["controlled"][key], rel=1e-12), key
+    # A study that names its buildings keeps them: --structure is refused, one line.
+    named = tmp_path / "named.toml"
+    named.write_text(study.read_text(encoding="utf-8").replace(
+        "alpha = 4\n", 'alpha = 4\nbuilding = "paper"\n'), encoding="utf-8")
+    code, _, err = run_main(main, ["study", "validate", str(named), "--structure", THREE],
+                            capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "the study's [grid] names its buildings already" in err

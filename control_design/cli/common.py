@@ -89,23 +89,39 @@ def model_from_args(args: argparse.Namespace):
     (:func:`~control_design.building_file.paper_building`), like any other.
     """
     from ..building_file import load_building, paper_building  # deferred: loads scipy
-    from ..model import HPAMDModel
 
     path = getattr(args, "structure", None)
     building = paper_building() if path is None else load_building(path)
+    centring = getattr(args, "centring", None)
     given = {"alpha": args.alpha, "mass": args.mass, "coupling": args.coupling,
-             "floor": getattr(args, "amd_floor", None)}
-    if getattr(args, "centring", None) is None:  # --centring is applied to the model after
-        given.update(amd_stiffness=getattr(args, "amd_stiffness", None),
-                     amd_damping=getattr(args, "amd_damping", None))
+             "floor": getattr(args, "amd_floor", None),
+             "amd_stiffness": getattr(args, "amd_stiffness", None),
+             "amd_damping": getattr(args, "amd_damping", None), "centring": centring}
     flags = {"alpha": "--alpha", "mass": "--mass", "coupling": "--coupling",
              "floor": "--amd-floor", "amd_stiffness": "--amd-stiffness",
-             "amd_damping": "--amd-damping"}
+             "amd_damping": "--amd-damping", "centring": "--centring"}
     given = {k: v for k, v in given.items() if v is not None}
     if len(building.amds) > 1 and given:
         raise CLIError(f"{', '.join(flags[k] for k in given)}: the structure file "
                        f"{path} has {len(building.amds)} AMDs; these options set a single "
                        f"AMD (edit its [[amd]] tables instead)")
+    if centring is not None:
+        # The spring and damper of --centring, for the AMD's mass, on its floor.
+        from ..centring import centering_parameters, parse_centering
+
+        if "amd_stiffness" in given or "amd_damping" in given:
+            raise ValueError("give --centring or --amd-stiffness/--amd-damping, not both")
+        del given["centring"]
+        mass = _model(building, given, flags).mass
+        given["amd_stiffness"], given["amd_damping"] = centering_parameters(
+            mass, *parse_centering(centring))
+    return _model(building, given, flags)
+
+
+def _model(building, given: dict, flags: dict):
+    """``HPAMDModel(building=..., **given)``, its errors named by the option."""
+    from ..model import HPAMDModel
+
     try:
         return HPAMDModel(building=building, **given)
     except ValueError as exc:
@@ -169,8 +185,6 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
 
     if hasattr(args, "structure"):  # add_structure_arguments: any building, chosen sensors
         model = model_from_args(args)
-        if getattr(args, "centring", None) is not None:
-            model = centring_from_args(args, model)
     else:
         model = centring_from_args(args, HPAMDModel(alpha=args.alpha, mass=args.mass,
                                                     coupling=args.coupling))

@@ -247,3 +247,19 @@ def test_study_of_a_structure_file(capsys, tmp_path):
                             capsys)
     assert code == 2 and err.count("\n") == 1
     assert "the study's [grid] names its buildings already" in err
+
+
+def test_centring_keeps_the_amd_on_its_floor(capsys):
+    doc = run_json(capsys, ["modal", "--structure", THREE, "--r", "1e-8", "--amd-floor", "2",
+                            "--centring", "0.2,0.1"])
+    (amd,) = doc["amds"]
+    # The mass block alone at 0.2 Hz with ratio 0.1: K_a = (2π f)² m, C_a = 2 ζ (2π f) m.
+    w = 2 * np.pi * 0.2
+    assert amd["floor"] == 2 and doc["outputs"][0] == "floor_2_velocity"
+    assert amd["stiffness_n_m"] == pytest.approx(w * w * 3000.0, rel=1e-12)
+    assert amd["damping_n_s_m"] == pytest.approx(2 * 0.1 * w * 3000.0, rel=1e-12)
+    assert doc["centring"] == {"amd_stiffness_n_m": amd["stiffness_n_m"],
+                               "amd_damping_n_s_m": amd["damping_n_s_m"]}
+    code, _, err = run_main(main, ["modal", "--centring", "0.2", "--amd-stiffness", "5"],
+                            capsys)
+    assert code == 2 and "give --centring or --amd-stiffness/--amd-damping, not both" in err

@@ -331,6 +331,7 @@ def test_the_documented_example_loads_the_same_from_toml_and_json(tmp_path):
     from pathlib import Path
 
     doc = (Path(__file__).resolve().parents[2] / "docs" / "BUILDINGS.md").read_text("utf-8")
+    doc = doc[doc.index("## A complete example"):]
     toml_text = re.search(r"```toml\n(.*?)```", doc, re.DOTALL).group(1)
     json_text = re.search(r"```json\n(.*?)```", doc, re.DOTALL).group(1)
     a = load_building(write(tmp_path, toml_text, "doc.toml"))

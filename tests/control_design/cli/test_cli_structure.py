@@ -184,20 +184,24 @@ def test_simulate_a_three_storey_file_against_python_control(capsys):
     assert doc["n_floors"] == 3 and doc["amds"][0]["mass_kg"] == 3000.0
 
 
-def test_two_amds_from_a_file(capsys, tmp_path):
+@pytest.mark.parametrize(("second", "outputs"), [
+    (2, ["roof_velocity", "amd_velocity_1", "floor_2_velocity", "amd_velocity_2"]),
+    # Two AMDs on one floor are two devices; the floor's velocity is sensed once.
+    (1, ["roof_velocity", "amd_velocity_1", "amd_velocity_2"]),
+])
+def test_two_amds_from_a_file(capsys, tmp_path, second, outputs):
     text = Path(THREE).read_text(encoding="utf-8").replace("[amd]", "[[amd]]") + \
-        "\n[[amd]]\nfloor = 2\nalpha = 2.0\nmass = 1500.0\n"
+        f"\n[[amd]]\nfloor = {second}\nalpha = 2.0\nmass = 1500.0\n"
     path = tmp_path / "two.toml"
     path.write_text(text, encoding="utf-8")
     doc = run_json(capsys, ["modal", "--structure", str(path), "--r", "1e-8"])
-    assert doc["outputs"] == ["roof_velocity", "amd_velocity_1", "floor_2_velocity",
-                              "amd_velocity_2"]
-    assert doc["alpha"] is None and [a["floor"] for a in doc["amds"]] == [1, 2]
+    assert doc["outputs"] == outputs
+    assert doc["alpha"] is None and [a["floor"] for a in doc["amds"]] == [1, second]
     from control_design.building_file import load_building
 
     model = HPAMDModel(building=load_building(path))
     design = design_controller(model, r=1e-8, dt=DT)
-    assert np.shape(design.gain) == (2, 4)
+    assert np.shape(design.gain) == (2, len(outputs))
     hz, zeta = zoh_first_mode(model, design)
     assert doc["modes"][0]["frequency_hz"] == pytest.approx(hz, rel=1e-9)
     assert doc["modes"][0]["damping_ratio"] == pytest.approx(zeta, rel=1e-9)

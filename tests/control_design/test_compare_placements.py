@@ -12,9 +12,12 @@ import scipy.linalg
 
 from control_design.building_file import load_building
 from control_design.gain import design_controller
+from control_design.metrics import METRIC_KEYS
 from control_design.model import HPAMDModel
 from control_design.records import load_record
 
+#: The key of the roof displacement peak, whatever its spelling.
+ROOF_DISPLACEMENT_PEAK = METRIC_KEYS[1]
 REPO = Path(__file__).resolve().parents[2]
 SCRIPT = REPO / "examples" / "compare_placements.py"
 
@@ -77,8 +80,8 @@ def test_uncontrolled_roof_peak_against_python_control(rows):
                       [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
         B = np.concatenate([np.zeros(n), -np.ones(n)])[:, None]
         roof = control.forced_response(control.ss(A, B, np.eye(2 * n)[:1], 0), t, w).outputs
-        assert r["uncontrolled"]["roof_disp_peak_m"] == pytest.approx(np.max(np.abs(roof)),
-                                                                      rel=1e-9)
+        assert r["uncontrolled"][ROOF_DISPLACEMENT_PEAK] == \
+            pytest.approx(np.max(np.abs(roof)), rel=1e-9)
         # The file's 2 % first-mode damping, uncontrolled, from the same system's poles.
         poles = control.poles(control.ss(A, B, np.eye(2 * n)[:1], 0))
         lowest = poles[np.argmin(np.abs(poles))]

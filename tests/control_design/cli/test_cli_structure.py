@@ -13,8 +13,11 @@ from helpers import run_main
 from control_design.building_file import paper_building, paper_building_path
 from control_design.cli import main
 from control_design.gain import design_controller
+from control_design.metrics import METRIC_KEYS
 from control_design.model import HPAMDModel
 
+#: The key of the roof displacement peak, whatever its spelling.
+ROOF_DISPLACEMENT_PEAK = METRIC_KEYS[1]
 REPO = Path(__file__).resolve().parents[3]
 THREE = str(REPO / "examples" / "buildings" / "three_storey.toml")
 DT = 0.01
@@ -176,7 +179,7 @@ def test_simulate_a_three_storey_file_against_python_control(capsys):
     w = np.interp(t, np.arange(record.n_samples) * record.dt, record.accel)
     out = np.asarray(control.forced_response(control.ss(A, B, np.eye(2 * n)[:n], 0), t, w).outputs)
     un = doc["uncontrolled"]
-    assert un["roof_disp_peak_m"] == pytest.approx(np.max(np.abs(out[0])), rel=1e-9)
+    assert un[ROOF_DISPLACEMENT_PEAK] == pytest.approx(np.max(np.abs(out[0])), rel=1e-9)
     # Drifts, storey 1 (ground) first: x_1 is the last row (roof first).
     drifts = [np.max(np.abs(out[n - 1]))] + [np.max(np.abs(out[n - 1 - i] - out[n - i]))
                                              for i in range(1, n)]
@@ -217,7 +220,6 @@ def test_two_amds_from_a_file(capsys, tmp_path, second, outputs):
 
 def test_study_of_a_structure_file(capsys, tmp_path):
     from control_design.building_file import load_building
-    from control_design.metrics import METRIC_KEYS
     from control_design.records import load_record
     from control_design.response import response_metrics, simulate
     from control_design.sweep import read_results

@@ -269,3 +269,24 @@ def test_centring_keeps_the_amd_on_its_floor(capsys):
     code, _, err = run_main(main, ["modal", "--centring", "0.2", "--amd-stiffness", "5"],
                             capsys)
     assert code == 2 and "give --centring or --amd-stiffness/--amd-damping, not both" in err
+
+
+def test_the_default_path_gives_the_constants_numbers_bit_for_bit(capsys):
+    # modal and simulate read the paper's frame from its file; HPAMDModel() takes
+    # Table I from control_design.constants: every number equal, not merely close.
+    from control_design.modes import closed_loop_modes
+    from control_design.records import load_record
+    from control_design.response import response_metrics, simulate
+
+    design = design_controller(HPAMDModel(), r_paper=6e-7)
+    modal = run_json(capsys, ["modal", "--alpha", "4", "--r-paper", "6e-7"])
+    ref = closed_loop_modes(design, "zoh")
+    assert [m["frequency_hz"] for m in modal["modes"]] == ref.frequencies_hz.tolist()
+    assert [m["damping_ratio"] for m in modal["modes"]] == ref.damping_ratios.tolist()
+    assert modal["gain"] == design.gain.ravel().tolist()
+    sim = run_json(capsys, ["simulate", "--alpha", "4", "--r-paper", "6e-7"])
+    record = load_record("elcentro")
+    metrics = response_metrics(simulate(design, record, "zoh"),
+                               simulate(None, record, "zoh", model=HPAMDModel(), dt=DT))
+    assert sim["controlled"] == metrics["controlled"]
+    assert sim["uncontrolled"] == metrics["uncontrolled"]

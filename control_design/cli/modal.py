@@ -14,10 +14,12 @@ if TYPE_CHECKING:
 from .common import (
     add_cosim_loop_arguments,
     add_design_arguments,
+    add_structure_arguments,
+    building_json,
     design_from_args,
     print_json,
 )
-from .loop import add_loop_arguments, loop_from_args, loop_json
+from .loop import add_loop_arguments, loop_from_args, loop_json, single_amd
 
 __all__ = ["register", "modal_table_text"]
 
@@ -25,6 +27,7 @@ __all__ = ["register", "modal_table_text"]
 def register(sub) -> None:
     p = sub.add_parser("modal", help="closed-loop modal table of one design")
     add_design_arguments(p)
+    add_structure_arguments(p)
     p.add_argument("--evaluation", choices=EVALUATIONS + ("cosim",),
                    default=DEFAULT_EVALUATION,
                    help="foh: eq. (20), the paper's idealised law; zoh: sampled "
@@ -66,9 +69,11 @@ def _modal(args: argparse.Namespace) -> int:
                                                    "scheme", "latency_steps")})
         doc.update(gain=design.gain.ravel().tolist(), outputs=design.outputs,
                    iterations=design.iterations, r_si=design.r,
-                   alpha=design.model.alpha, mass=design.model.mass,
-                   coupling=design.model.coupling, feedback=design.feedback)
+                   alpha=single_amd(design.model, "alpha"),
+                   mass=single_amd(design.model, "mass"),
+                   coupling=single_amd(design.model, "coupling"), feedback=design.feedback)
         doc.update(loop_json(setup))
+        doc.update(building_json(args, design.model))
         print_json(doc)
     else:
         print(modal_table_text(design, modal))

@@ -14,6 +14,7 @@ from control_design.cli.common import (
     CLIError,
     add_cosim_loop_arguments,
     add_design_arguments,
+    add_structure_arguments,
     add_time_scale_argument,
     design_from_args,
     print_json,
@@ -39,6 +40,7 @@ def register(sub) -> None:
                                "fmus/README.md, give --force-limit 14709.975; for the end "
                                "stops too, --limits mts244.")
     add_design_arguments(b)
+    add_structure_arguments(b)
     _add_fmu_arguments(b, found=False)
     b.add_argument("--out", default="fmus",
                    help="output folder (default fmus); other files in it are left alone")
@@ -47,6 +49,7 @@ def register(sub) -> None:
 
     c = sub.add_parser("cosim", help="co-simulate both FMUs under a ground motion")
     add_design_arguments(c)
+    add_structure_arguments(c)
     _add_fmu_arguments(c)
     c.add_argument("--host", choices=("fmpy", "container", "libcosim", "ecos"),
                    default="fmpy",
@@ -170,7 +173,16 @@ def _warn_if_unstable(design, args, command_gains=()) -> dict:
 def _check_structure_matches(struct, design, fs: _FMUSetup) -> None:
     from fmpy import read_model_description
 
-    start = {v.name: v.start for v in read_model_description(str(struct)).modelVariables}
+    from .build import design_sensors
+    from .interface import fmu_interface
+
+    variables = read_model_description(str(struct)).modelVariables
+    want = [v.name for v in fmu_interface(design.model, design_sensors(design))
+            .structure.variables]
+    if [v.name for v in variables] != want:
+        raise CLIError(f"{struct} was built for another building or other sensors; give the "
+                       f"same --structure and --outputs, or build it again")
+    start = {v.name: v.start for v in variables}
     model = design.model
     built = (float(start["alpha"]), float(start["mass"]), str(start["coupling"]))
     if built != (model.alpha, model.mass, model.coupling):
@@ -228,6 +240,21 @@ def _check_kind_matches(ctrl, struct, kind: str | None, fmi_version: int = 2) ->
     return have
 
 
+def _check_cosim_pair(design, host: str) -> None:
+    """One AMD (the peaks compared are one AMD's); the paper's sensors unless fmpy."""
+    from .build import design_sensors
+
+    k = design.model.n_amds
+    if k != 1:
+        raise CLIError(f"hpamd cosim compares the peaks of one AMD and the building has {k}: "
+                       f"build the pair with 'hpamd fmu build' and run it with "
+                       f"hpamd_fmu.hosts.FMPyMaster (docs/FMU.md, 'Any building')")
+    sensors = design_sensors(design)
+    if host != "fmpy" and sensors != ["roof_velocity", "amd_velocity"]:
+        raise CLIError(f"--host {host} wires the sensors roof_velocity, amd_velocity; the "
+                       f"design senses {', '.join(sensors)}: use --host fmpy")
+
+
 def _controller_values(design, delay: float, fs: _FMUSetup) -> dict:
     """The controller's parameters for the design, by the names of its FMU interface."""
     from .build import design_sensors
@@ -259,6 +286,7 @@ def _cosim(args: argparse.Namespace) -> int:
     if reason:
         raise CLIError(f"host {args.host} cannot run here: {reason}")
     design = design_from_args(args)
+    _check_cosim_pair(design, args.host)
     fs = _fmu_setup(args, design)
     plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame
     loop_info = _warn_if_unstable(plant, args, fs.command_gains)

@@ -179,7 +179,8 @@ def _check_structure_matches(struct, design, fs: _FMUSetup) -> None:
     variables = read_model_description(str(struct)).modelVariables
     want = [v.name for v in fmu_interface(design.model, design_sensors(design))
             .structure.variables]
-    if [v.name for v in variables] != want:
+    # FMI 3.0 adds the independent variable ``time``.
+    if [v.name for v in variables if v.causality != "independent"] != want:
         raise CLIError(f"{struct} was built for another building or other sensors; give the "
                        f"same --structure and --outputs, or build it again")
     start = {v.name: v.start for v in variables}

@@ -16,6 +16,8 @@ import sys
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from ..actuator import LIMIT_PRESETS, ActuatorLimits, limits_from_name
 from ..constants import DELAY_LAWS
 
@@ -200,8 +202,9 @@ def loop_json(setup: LoopSetup) -> dict:
     doc = {
         "delay_s": setup.delay,
         "design_law": setup.law_kind,
-        "command_gains": [] if setup.law is None else [float(g) for g in
-                                                       setup.law.command_gains],
+        # One number per command in flight; a k x k matrix each for k actuators.
+        "command_gains": [] if setup.law is None else
+        np.asarray(setup.law.command_gains, float).tolist(),
         "centring": {"amd_stiffness_n_m": single_amd(m, "amd_stiffness"),
                       "amd_damping_n_s_m": single_amd(m, "amd_damping")},
         "perturbation": setup.perturbation.as_dict(),

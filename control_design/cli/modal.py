@@ -79,7 +79,7 @@ def _modal(args: argparse.Namespace) -> int:
         print(modal_table_text(design, modal))
         if setup.law is not None:
             print(f" delay τ = {setup.delay:g} s, {setup.law_kind} law, command gains "
-                  f"{[round(float(g), 6) for g in setup.law.command_gains]}")
+                  f"{np.round(np.asarray(setup.law.command_gains, float), 6).tolist()}")
         if not setup.perturbation.is_nominal:
             print(f" evaluated on the perturbed frame: {setup.perturbation.label()}")
     return 0

@@ -290,3 +290,22 @@ def test_the_default_path_gives_the_constants_numbers_bit_for_bit(capsys):
                                simulate(None, record, "zoh", model=HPAMDModel(), dt=DT))
     assert sim["controlled"] == metrics["controlled"]
     assert sim["uncontrolled"] == metrics["uncontrolled"]
+
+
+def test_delay_aware_law_of_two_amds(capsys, tmp_path):
+    from control_design.building_file import load_building
+    from control_design.laws import law_for
+
+    text = Path(THREE).read_text(encoding="utf-8").replace("[amd]", "[[amd]]") + \
+        "\n[[amd]]\nfloor = 2\nalpha = 2.0\nmass = 1500.0\n"
+    path = tmp_path / "two.toml"
+    path.write_text(text, encoding="utf-8")
+    argv = ["modal", "--structure", str(path), "--r", "1e-8", "--delay", "0.01",
+            "--design", "delay-aware"]
+    doc = run_json(capsys, argv)
+    design = design_controller(HPAMDModel(building=load_building(path)), r=1e-8, dt=DT)
+    law = law_for(design, 0.01, "delay-aware")
+    # One 2 x 2 matrix per command in flight, as the law holds them.
+    assert np.array_equal(np.array(doc["command_gains"]), np.asarray(law.command_gains))
+    code, out, err = run_main(main, argv, capsys)
+    assert code == 0 and "delay-aware law, command gains [[[" in out, err

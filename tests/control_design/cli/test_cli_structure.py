@@ -121,7 +121,7 @@ def test_outputs_choose_the_sensors(capsys):
 
 @pytest.mark.parametrize(("argv", "needle"), [
     (["--structure", THREE, "--r", "1e-8", "--outputs", "roof_velocity,floor_9_velocity"],
-     "--outputs roof_velocity,floor_9_velocity: outputs: unknown state 'floor_9_velocity'"),
+     "--outputs roof_velocity,floor_9_velocity: outputs: unknown signal 'floor_9_velocity'"),
     (["--structure", THREE, "--r", "1e-8", "--outputs", "roof_velocity", "--feedback",
       "state"], "--outputs applies only with --feedback output"),
     (["--structure", THREE, "--r", "1e-8", "--amd-floor", "4"],

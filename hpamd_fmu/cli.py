@@ -14,6 +14,7 @@ from control_design.cli.common import (
     CLIError,
     add_cosim_loop_arguments,
     add_design_arguments,
+    add_structure_arguments,
     add_time_scale_argument,
     design_from_args,
     print_json,
@@ -39,6 +40,7 @@ def register(sub) -> None:
                                "fmus/README.md, give --force-limit 14709.975; for the end "
                                "stops too, --limits mts244.")
     add_design_arguments(b)
+    add_structure_arguments(b)
     _add_fmu_arguments(b, found=False)
     b.add_argument("--out", default="fmus",
                    help="output folder (default fmus); other files in it are left alone")
@@ -47,6 +49,7 @@ def register(sub) -> None:
 
     c = sub.add_parser("cosim", help="co-simulate both FMUs under a ground motion")
     add_design_arguments(c)
+    add_structure_arguments(c)
     _add_fmu_arguments(c)
     c.add_argument("--host", choices=("fmpy", "container", "libcosim", "ecos"),
                    default="fmpy",
@@ -113,7 +116,7 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
     from .build import BuildError, build_fmus
 
     try:
-        built = build_fmus(design, out, delay=args.delay, communication_step=args.step,
+        built = build_fmus(design, out, delay=args.delay, step=args.step,
                            force_limit=fs.force_limit, command_gains=fs.command_gains,
                            end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
                            structure_model=fs.loop.evaluated.model, kind=args.kind or "native",
@@ -131,8 +134,9 @@ def _build(args: argparse.Namespace) -> int:
     built = _build_for(args, design, args.out, fs)
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
-           "sample_period": built.sample_period,
-           "delay": built.delay, "communication_step": built.communication_step,
+           "sensors": list(built.sensors),
+           "dt": built.dt,
+           "delay": built.delay, "step": built.step,
            # JSON has no inf: null is "no force limit".
            "force_limit": built.force_limit if math.isfinite(built.force_limit) else None,
            "alpha": built.alpha, "mass": built.mass,
@@ -143,9 +147,10 @@ def _build(args: argparse.Namespace) -> int:
     else:
         print(f"wrote {built.controller} and {built.structure} ({built.kind}), "
               f"FMI {built.fmi_version}.0\n"
-              f"gain G = [{built.gain[0]:.6g}, {built.gain[1]:.6g}] N·s/m, "
-              f"Δt = {built.sample_period:g} s, τ = {built.delay:g} s, "
-              f"h = {built.communication_step:g} s, limit {built.force_limit:g} N")
+              f"gain G = [{', '.join(f'{g:.6g}' for g in built.gain)}] on "
+              f"{', '.join(built.sensors)}, "
+              f"Δt = {built.dt:g} s, τ = {built.delay:g} s, "
+              f"h = {built.step:g} s, limit {built.force_limit:g} N")
     return 0
 
 
@@ -168,7 +173,17 @@ def _warn_if_unstable(design, args, command_gains=()) -> dict:
 def _check_structure_matches(struct, design, fs: _FMUSetup) -> None:
     from fmpy import read_model_description
 
-    start = {v.name: v.start for v in read_model_description(str(struct)).modelVariables}
+    from .build import design_sensors
+    from .interface import fmu_interface
+
+    variables = read_model_description(str(struct)).modelVariables
+    want = [v.name for v in fmu_interface(design.model, design_sensors(design))
+            .structure.variables]
+    # FMI 3.0 adds the independent variable ``time``.
+    if [v.name for v in variables if v.causality != "independent"] != want:
+        raise CLIError(f"{struct} was built for another building or other sensors; give the "
+                       f"same --structure and --outputs, or build it again")
+    start = {v.name: v.start for v in variables}
     model = design.model
     built = (float(start["alpha"]), float(start["mass"]), str(start["coupling"]))
     if built != (model.alpha, model.mass, model.coupling):
@@ -226,6 +241,37 @@ def _check_kind_matches(ctrl, struct, kind: str | None, fmi_version: int = 2) ->
     return have
 
 
+def _check_cosim_pair(design, host: str) -> None:
+    """One AMD (the peaks compared are one AMD's); the paper's sensors unless fmpy."""
+    from .build import design_sensors
+
+    k = design.model.n_amds
+    if k != 1:
+        raise CLIError(f"hpamd cosim compares the peaks of one AMD and the building has {k}: "
+                       f"build the pair with 'hpamd fmu build' and run it with "
+                       f"hpamd_fmu.hosts.FMPyMaster (docs/FMU.md, 'Any building')")
+    sensors = design_sensors(design)
+    if host != "fmpy" and sensors != ["roof_velocity", "amd_velocity"]:
+        raise CLIError(f"--host {host} wires the sensors roof_velocity, amd_velocity; the "
+                       f"design senses {', '.join(sensors)}: use --host fmpy")
+
+
+def _controller_values(design, delay: float, fs: _FMUSetup) -> dict:
+    """The controller's parameters for the design, by the names of its FMU interface."""
+    from .build import design_sensors
+    from .interface import fmu_interface
+
+    ci = fmu_interface(design.model, design_sensors(design)).controller
+    values = {"delay": delay, "dt": design.dt}
+    values.update(zip((n for row in ci.gains for n in row), map(float, design.gain.ravel()),
+                      strict=True))
+    values.update({name: fs.force_limit for name in ci.force_limits})
+    commands = [n for d in ci.command_gains for row in d for n in row]
+    values.update({name: 0.0 for name in commands})
+    values.update(zip(commands, map(float, fs.command_gains), strict=False))
+    return values
+
+
 def _cosim(args: argparse.Namespace) -> int:
     from control_design.metrics import history_peaks as peak_metrics
     from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
@@ -241,6 +287,7 @@ def _cosim(args: argparse.Namespace) -> int:
     if reason:
         raise CLIError(f"host {args.host} cannot run here: {reason}")
     design = design_from_args(args)
+    _check_cosim_pair(design, args.host)
     fs = _fmu_setup(args, design)
     plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame
     loop_info = _warn_if_unstable(plant, args, fs.command_gains)
@@ -252,12 +299,7 @@ def _cosim(args: argparse.Namespace) -> int:
         ground = ground[:max(1, round(args.duration / args.step))]
     # The design's gains are set as parameters, so that FMUs built earlier
     # (--fmus) run the loop that the reference model computes.
-    g = design.gain.ravel()
-    values = {"delay": args.delay, "force_limit": fs.force_limit,
-              "gain_roof_velocity": float(g[0]), "gain_amd_velocity": float(g[1]),
-              "sample_period": design.dt}
-    values.update({f"command_gain_{i}": 0.0 for i in range(1, 5)})
-    values.update({f"command_gain_{i}": k for i, k in enumerate(fs.command_gains, 1)})
+    values = _controller_values(design, args.delay, fs)
     with tempfile.TemporaryDirectory(prefix="hpamd_cosim_") as tmp:
         if args.fmus is None:
             from .native import host_platform

@@ -4,12 +4,17 @@ may be, and the record tables.
 
 from __future__ import annotations
 
+import hashlib
 import math
-import re
 
 import numpy as np
 
+from ..building_file import load_building, paper_building
+from ..constants import N_STOREYS
+from ..exceptions import BuildingFileError
+from ..metrics import AMD_KEYS, DRIFT_KEYS, METRIC_KEYS
 from ..records import units_factor
+from ..source_lines import line_of
 from ..synthetic import (
     ENVELOPES,
     KT_DEFAULT_OMEGA_G,
@@ -19,13 +24,18 @@ from ..synthetic import (
 )
 from ..work_limits import LIMITS, limit, steps_in
 
-__all__ = ['RECORD_KINDS', 'GRID_KEYS']
+__all__ = ['RECORD_KINDS', 'GRID_KEYS', 'PAPER_BUILDING', 'drift_keys', 'study_metric_keys',
+           'parse_buildings', 'parse_building_axes', 'building_id']
 
 
 RECORD_KINDS = ("elcentro", "file", "folder", "kanai-tajimi")
 
 #: The parameters a grid may sweep (exactly one of r_paper and r).
-GRID_KEYS = ("r_paper", "r", "alpha", "mass", "delay", "coupling", "law")
+GRID_KEYS = ("r_paper", "r", "alpha", "mass", "delay", "coupling", "law", "building",
+             "amd_floor")
+
+#: ``[grid] building``: the paper's frame (the packaged file) by this name.
+PAPER_BUILDING = "paper"
 
 STUDY_KEYS = {
     "name": "a name for reports (default: the file's stem)",
@@ -50,48 +60,6 @@ ENVELOPE_KEYS = ("kind", "rise", "plateau_end", "decay")
 DEFAULT_CHUNK_CASES = 256
 
 
-# --- locating keys in a TOML file ---------------------------------------------
-
-_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\[\]]+?)\s*\]\]?\s*(#.*)?$")
-_KEYLINE = re.compile(r"^\s*(\"[^\"]*\"|'[^']*'|[A-Za-z0-9_\-]+)\s*(?:\.[^=]*)?=")
-_INLINE_KEY = re.compile(r"[{,]\s*(\"[^\"]*\"|[A-Za-z0-9_\-]+)\s*=")
-
-
-def key_lines(text: str) -> dict[tuple, int]:
-    """Line numbers of tables and keys of a TOML document, by key path.
-
-    ``("grid", "alpha")``, ``("records", 0, "kind")``, ``("records", 1)``
-    (the table's header) ...  An approximation (tomllib reports no
-    positions): enough to point at the line of a bad key or value.
-    """
-    lines: dict[tuple, int] = {}
-    counts: dict[str, int] = {}
-    table: tuple = ()
-    for lineno, raw in enumerate(text.splitlines(), 1):
-        head = _HEADER.match(raw)
-        if head:
-            parts = [p.strip().strip('"').strip("'") for p in head.group(2).split(".")]
-            if head.group(1) == "[[":
-                name = ".".join(parts)
-                counts[name] = counts.get(name, -1) + 1
-                table = tuple(parts) + (counts[name],)
-            else:
-                # [records.envelope] belongs to the last [[records]].
-                if parts[0] in counts and len(parts) > 1:
-                    table = (parts[0], counts[parts[0]]) + tuple(parts[1:])
-                else:
-                    table = tuple(parts)
-            lines.setdefault(table, lineno)
-            continue
-        key = _KEYLINE.match(raw)
-        if key:
-            name = key.group(1).strip('"').strip("'")
-            lines.setdefault(table + (name,), lineno)
-            for sub in _INLINE_KEY.finditer(raw):
-                lines.setdefault(table + (name, sub.group(1).strip('"')), lineno)
-    return lines
-
-
 class Problems:
     """Collects problems, each prefixed with the file and line of its key."""
 
@@ -110,11 +78,7 @@ class Problems:
         self.add(path, f"{what}, over the limit of {bound:g} {lim.unit} ({lim.raise_hint()})")
 
     def where(self, path: tuple) -> str:
-        line = None
-        for n in range(len(path), 0, -1):
-            line = self.lines.get(tuple(path[:n]))
-            if line is not None:
-                break
+        line = line_of(self.lines, path)
         loc = self.source or "study"
         return f"{loc}:{line}" if line is not None else loc
 
@@ -352,3 +316,91 @@ def check_delays(p: Problems, path: tuple, delays: list[float], dt: float) -> No
             p.over_limit(path, f"delay = {d:g} s is {samples:g} samples of dt = {dt:g} s",
                          "delay_samples")
             return
+
+
+# --- buildings -------------------------------------------------------------------
+
+def drift_keys(n_floors: int) -> tuple[str, ...]:
+    """The drift columns of a building of ``n_floors`` storeys, storey 1 (ground) first.
+
+    Named like :data:`control_design.metrics.DRIFT_KEYS` (the paper's five).
+    """
+    head, _, tail = DRIFT_KEYS[0].partition("1")  # the key of storey 1
+    return tuple(f"{head}{i}{tail}" for i in range(1, int(n_floors) + 1))
+
+
+def study_metric_keys(n_floors: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(every metric column, the structure's columns) of buildings up to ``n_floors``.
+
+    For the paper's frame these are ``GRID_METRIC_KEYS`` and ``STRUCTURE_KEYS``.
+    """
+    drifts = drift_keys(n_floors)
+    return (tuple(METRIC_KEYS) + drifts,
+            tuple(k for k in METRIC_KEYS if k not in AMD_KEYS) + drifts)
+
+
+def parse_buildings(p: Problems, path: tuple, values: list[str], base_dir) -> dict:
+    """``[grid] building``: structure files (or "paper") -> :class:`Building`, each checked."""
+    from pathlib import Path
+
+    out = {}
+    for raw in values:
+        if raw == PAPER_BUILDING:
+            out[raw] = paper_building()
+            continue
+        file = Path(raw).expanduser()
+        file = file if file.is_absolute() or base_dir is None else Path(base_dir) / file
+        try:
+            building = load_building(file)
+        except BuildingFileError as exc:
+            p.add(path, f"structure file {raw!r}: {'; '.join(exc.problems)}")
+            continue
+        if len(building.amds) > 1:
+            p.add(path, f"structure file {raw!r} has {len(building.amds)} AMDs; a study's "
+                        f"grid sets a single AMD (alpha, mass, coupling, amd_floor)")
+            continue
+        out[raw] = building
+    return out
+
+
+def building_id(building) -> str:
+    """Hash of a building's matrices and AMD: its part of the case keys (not its path)."""
+    h = hashlib.sha256()
+    for arr in building.matrices():
+        h.update(np.ascontiguousarray(arr, dtype="<f8").tobytes())
+    h.update(repr(building.amds).encode())
+    return h.hexdigest()[:20]
+
+
+def parse_building_axes(p: Problems, grid_doc: dict, base_dir) -> tuple[dict, dict]:
+    """``[grid] building`` and ``amd_floor``: (grid entries, the buildings read)."""
+    grid: dict[str, list] = {}
+    buildings: dict = {}
+    if "building" in grid_doc:
+        names = grid_values(p, ("grid", "building"), grid_doc["building"], text=True)
+        if names is not None:
+            buildings = parse_buildings(p, ("grid", "building"), names, base_dir)
+            if len(buildings) == len(names):
+                grid["building"] = names
+    if "amd_floor" in grid_doc:
+        path = ("grid", "amd_floor")
+        raw = grid_doc["amd_floor"]
+        floors = [check_number(p, path, f, positive=True, integer=True)
+                  for f in (raw if isinstance(raw, list) else [raw])]
+        if not floors:
+            p.add(path, "must not be empty")
+        elif None not in floors:
+            if len(set(floors)) != len(floors):
+                p.add(path, f"repeats a value: {raw!r}")
+            for name, b in buildings.items() if "building" in grid_doc else \
+                    [(PAPER_BUILDING, None)]:
+                n = b.n_floors if b is not None else N_STOREYS
+                high = [f for f in floors if f > n]
+                if high:
+                    p.add(path, f"amd_floor = {high[0]} is not a floor of building "
+                                f"{name!r} ({n} floors: 1 = roof .. {n} = the first floor)")
+                    floors = None
+                    break
+            if floors:
+                grid["amd_floor"] = floors
+    return grid, buildings

@@ -19,9 +19,11 @@ from hpamd_fmu import structure as structure_template
 from hpamd_fmu.build import (
     DEFAULT_FORCE_LIMIT,
     build_controller_fmu,
+    build_fmus,
     check_structure_plant,
     structure_data,
 )
+from hpamd_fmu.interface import fmu_interface
 
 
 @pytest.fixture(scope="module")
@@ -52,10 +54,27 @@ def test_start_values_are_the_design_exactly(fmus):
     start = {v.name: v.start for v in md.modelVariables}
     assert float(start["gain_roof_velocity"]) == g[0]
     assert float(start["gain_amd_velocity"]) == g[1]
-    assert float(start["sample_period"]) == design().dt
+    assert float(start["dt"]) == design().dt
     # 1.5 t of the MTS 244.11 in N: 1500 kgf x 9.80665 N/kgf.
     assert float(start["force_limit"]) == pytest.approx(1500 * 9.80665, rel=1e-15)
-    assert DEFAULT_FORCE_LIMIT == pytest.approx(14709.975, rel=1e-15)
+
+
+def test_the_api_default_force_limit_is_the_cli_default_no_limit(tmp_path):
+    # hpamd fmu build without --force-limit or --limits: force_limit inf (JSON null);
+    # build_fmus without force_limit: the same FMU parameter.
+    import json
+
+    run = subprocess.run([sys.executable, "-m", "control_design", "fmu", "build", "--json",
+                          "--kind", "python", "--out", str(tmp_path / "cli")],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)["force_limit"] is None
+    cli = read_model_description(str(tmp_path / "cli" / "HPAMDController.fmu"))
+    built = build_fmus(design(), tmp_path / "api", kind="python")
+    api = read_model_description(str(built.controller))
+    limit = {md: float(next(v.start for v in md.modelVariables if v.name == "force_limit"))
+             for md in (cli, api)}
+    assert limit[cli] == limit[api] == DEFAULT_FORCE_LIMIT == built.force_limit == np.inf
 
 
 def test_units_are_declared(fmus):
@@ -89,7 +108,7 @@ def test_module_names_are_unique_to_the_script_and_parameters_come_from_resource
     ctrl, struct = _slave_module(fmus.controller), _slave_module(fmus.structure)
     assert ctrl.startswith("hpamd_controller_") and struct.startswith("hpamd_structure_")
     before = set(sys.modules)
-    other = build_controller_fmu(tmp_path / "other.fmu", [1.0, 2.0], sample_period=0.01,
+    other = build_controller_fmu(tmp_path / "other.fmu", [1.0, 2.0], dt=0.01,
                                  kind="python")
     # The script is the same for every design (parameters are in the resource
     # file), so the module name is too; two such FMUs in one process still
@@ -119,12 +138,14 @@ def test_structure_fmu_plant_is_the_analysis_model(alpha, mass, coupling):
     np.testing.assert_array_equal(Ec, model.Ec)
     check_structure_plant(model)
     # The outputs that control_design also defines agree.
-    Cy, Dy = structure_template.output_matrices(Ac, Bc, Ec)
+    si = fmu_interface(model).structure
+    Cy, Dy = structure_template.output_matrices(Ac, Bc, Ec, si.output_states,
+                                                si.output_accelerations)
     cy, dy = model.output_matrices()
     names = model.output_names
     for name in ["roof_displacement", "roof_velocity", "amd_velocity", "amd_stroke",
                  "roof_absolute_acceleration"]:
-        i, k = structure_template.OUTPUTS.index(name), names.index(name)
+        i, k = si.outputs.index(name), names.index(name)
         np.testing.assert_allclose(Cy[i], cy[k], rtol=0, atol=1e-12 * abs(cy[k]).max())
         np.testing.assert_allclose(Dy[i], dy[k], rtol=0, atol=1e-12 * max(abs(dy[k]).max(), 1))
 

@@ -91,7 +91,12 @@ def _centering(text: str) -> str:
 def _perturbation(text: str) -> str:
     from ..perturb import parse_perturbation  # deferred: loads the model
 
-    return _validated(parse_perturbation)(text)
+    # The syntax only: a per-storey list's length is checked against the building
+    # (--structure) when the command runs.
+    lengths = [len(part.split("/")) for part in str(text).split(",")]
+    storeys = next((n for n in lengths if n > 1), None)
+    return _validated(lambda t: parse_perturbation(t, storeys) if storeys
+                      else parse_perturbation(t))(text)
 
 
 def _signal_names(text: str) -> str:

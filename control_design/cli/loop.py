@@ -164,7 +164,11 @@ def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
     delay = 0.0 if args.delay is None else float(args.delay)
     if delay < 0:
         raise ValueError(f"delay must be non-negative, got {delay}")
-    pert = Perturbation() if args.perturb is None else parse_perturbation(args.perturb)
+    try:  # a per-storey list has one value per storey of the building
+        pert = Perturbation() if args.perturb is None else parse_perturbation(
+            args.perturb, design.model.n_floors)
+    except ValueError as exc:
+        raise ValueError(f"--perturb: {exc}") from None
     evaluated = evaluate_on(design, perturbed_model(design.model, pert))
     use_law = delay > 0 or args.law != "paper"
     law = law_for(design, delay, args.law) if use_law else None

@@ -309,3 +309,30 @@ def test_delay_aware_law_of_two_amds(capsys, tmp_path):
     assert np.array_equal(np.array(doc["command_gains"]), np.asarray(law.command_gains))
     code, out, err = run_main(main, argv, capsys)
     assert code == 0 and "delay-aware law, command gains [[[" in out, err
+
+
+def test_per_storey_model_errors_of_a_shear_building(capsys):
+    from control_design.building_file import building_from_mapping
+
+    # Storey 1 (ground) +10 %, storey 2 +20 %, storey 3 (the roof's) +30 %: on a shear
+    # building, each storey's spring times (1 + ε): roof first, k (1.3, 1.2, 1.1).
+    doc = run_json(capsys, ["modal", "--structure", THREE, "--r", "1e-8",
+                            "--perturb", "k=0.1/0.2/0.3"])
+    assert doc["perturbation"]["stiffness"] == [0.1, 0.2, 0.3]
+    k = 1.79391e8
+    stiff = building_from_mapping({"mass": [1e5] * 3, "storey_stiffness": [1.3 * k, 1.2 * k,
+                                                                           1.1 * k],
+                                   "damping_ratios": [0.02] * 3})
+    from control_design.building_file import load_building
+
+    nominal = HPAMDModel(building=load_building(THREE))
+    design = design_controller(nominal, r=1e-8, dt=DT)
+    # The nominal gain on the stiffer frame (the nominal damping matrix kept).
+    frame = HPAMDModel(structure=(nominal.Ms, nominal.Cs, stiff.stiffness), alpha=4.0,
+                       mass=3000.0)
+    hz, zeta = zoh_first_mode(frame, design)
+    assert doc["modes"][0]["frequency_hz"] == pytest.approx(hz, rel=1e-9)
+    assert doc["modes"][0]["damping_ratio"] == pytest.approx(zeta, rel=1e-9)
+    code, _, err = run_main(main, ["modal", "--structure", THREE, "--r", "1e-8", "--perturb",
+                                   "k=0.1/0.2/0.3/0.4/0.5"], capsys)
+    assert code == 2 and err.startswith("hpamd: error: --perturb: ") and "3 (storeys 1..3)" in err

@@ -121,7 +121,7 @@ def test_outputs_choose_the_sensors(capsys):
 
 @pytest.mark.parametrize(("argv", "needle"), [
     (["--structure", THREE, "--r", "1e-8", "--outputs", "roof_velocity,floor_9_velocity"],
-     "--outputs roof_velocity,floor_9_velocity: outputs: unknown state 'floor_9_velocity'"),
+     "--outputs roof_velocity,floor_9_velocity: outputs: unknown signal 'floor_9_velocity'"),
     (["--structure", THREE, "--r", "1e-8", "--outputs", "roof_velocity", "--feedback",
       "state"], "--outputs applies only with --feedback output"),
     (["--structure", THREE, "--r", "1e-8", "--amd-floor", "4"],
@@ -336,3 +336,33 @@ def test_per_storey_model_errors_of_a_shear_building(capsys):
     code, _, err = run_main(main, ["modal", "--structure", THREE, "--r", "1e-8", "--perturb",
                                    "k=0.1/0.2/0.3/0.4/0.5"], capsys)
     assert code == 2 and err.startswith("hpamd: error: --perturb: ") and "3 (storeys 1..3)" in err
+
+
+def test_outputs_beyond_the_states(capsys):
+    # A stroke and a drift as sensors: D holds their rows (x_a - x_roof, x_1 - ground).
+    from control_design.building_file import load_building
+
+    names = ["roof_velocity", "amd_stroke", "drift_1"]
+    doc = run_json(capsys, ["modal", "--structure", THREE, "--r", "1e-8", "--outputs",
+                            ",".join(names)])
+    assert doc["outputs"] == names
+    model = HPAMDModel(building=load_building(THREE))
+    D = model.selection_matrix(names)
+    index = model.state_names.index
+    stroke = np.zeros(D.shape[1])
+    stroke[index("amd_displacement")], stroke[index("roof_displacement")] = 1.0, -1.0
+    assert np.array_equal(D[1], stroke)
+    assert D[2, index("floor_1_displacement")] == 1.0 and np.count_nonzero(D[2]) == 1
+    design = design_controller(model, r=1e-8, dt=DT, outputs=names)
+    assert doc["gain"] == pytest.approx(design.gain.ravel().tolist(), rel=1e-12)
+    # Each reported mode is a pole of the hand-made sampled loop (s = -ζω ± jω√(1-ζ²)).
+    n, p = model.Ac.shape[0], 1
+    aug = np.zeros((n + p, n + p))
+    aug[:n, :n], aug[:n, n:] = model.Ac, model.Bc[:, :p]
+    big = scipy.linalg.expm(aug * DT)
+    z = np.linalg.eigvals(big[:n, :n] + big[:n, n:] @ design.gain @ D)
+    s = np.log(z.astype(complex)) / DT
+    for mode in doc["modes"]:
+        w, zeta = 2 * np.pi * mode["frequency_hz"], mode["damping_ratio"]
+        pole = complex(-zeta * w, w * np.sqrt(1 - zeta * zeta))
+        assert np.min(np.abs(s - pole)) < 1e-9 * w

@@ -31,6 +31,7 @@ from .constants import COUPLINGS, STANDARD_GRAVITY
 from .exceptions import BuildingFileError
 from .source_lines import json_key_lines, line_of, toml_key_lines
 from .validation import check_definite, check_symmetric
+from .work_limits import LIMITS, limit
 
 __all__ = ["load_building", "building_from_mapping", "validate_building_file",
            "paper_building", "paper_building_path", "UNITS", "BUILDING_KEYS", "AMD_KEYS"]
@@ -359,6 +360,10 @@ def _read_document(path: Path) -> tuple[object, dict[tuple, int]]:
     if suffix not in (".toml", ".json"):
         raise fail(": a structure file must be .toml or .json")
     try:
+        size, max_kb = path.stat().st_size, limit("structure_kb")
+        if size > max_kb * 1024:  # refused before it is read
+            raise fail(f": {size / 1024:.0f} KB, over the limit of {max_kb:g} KB for a "
+                       f"structure file ({LIMITS['structure_kb'].raise_hint()})")
         raw = path.read_bytes()
     except FileNotFoundError:
         raise fail(": no such file") from None

@@ -72,6 +72,7 @@ LIMITS: dict[str, WorkLimit] = {lim.name: lim for lim in (
               "communication steps per controller sample, Δt / h"),
     WorkLimit("record_mb", 64, "MB", "size of one record file (read line by line)"),
     WorkLimit("study_kb", 1024, "KB", "size of one study file"),
+    WorkLimit("structure_kb", 16_384, "KB", "size of one structure file (a building)"),
     WorkLimit("nesting", 64, "levels", "nesting of arrays and tables in a study file"),
     WorkLimit("yaml_nodes", 100_000, "nodes",
               "nodes of a YAML study file with its aliases expanded"),

@@ -341,3 +341,14 @@ def test_the_documented_example_loads_the_same_from_toml_and_json(tmp_path):
     assert a.amds[1].floor == 2 and a.amds[1].mass == 1500.0
     assert a.amds[0] == b.amds[0]
     assert a.amds[1] == b.amds[1]
+
+
+def test_a_structure_file_over_its_size_limit_is_refused_unread(tmp_path, monkeypatch):
+    path = write(tmp_path, GOOD)
+    size = path.stat().st_size
+    monkeypatch.setenv("HPAMD_MAX_STRUCTURE_KB", str((size - 1) / 1024))
+    (problem,) = validate_building_file(path)
+    assert problem.startswith(f"{path}: ") and "over the limit of" in problem
+    assert "HPAMD_MAX_STRUCTURE_KB" in problem
+    monkeypatch.setenv("HPAMD_MAX_STRUCTURE_KB", str((size + 1) / 1024))
+    assert validate_building_file(path) == []

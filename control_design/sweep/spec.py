@@ -197,7 +197,8 @@ class Study:
 
     # --- grid ---------------------------------------------------------------
     def design_points(self) -> list[DesignPoint]:
-        """The grid's points, α outermost, then m_a, coupling, law, delay, R."""
+        """The grid's points: building outermost, then the AMD floor, α, m_a, coupling,
+        law, delay, R."""
         g = self.grid
         if "r" in g:
             rs = [(r, r_si_to_paper(r)) for r in g["r"]]

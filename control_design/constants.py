@@ -96,8 +96,8 @@ TABLE_II: dict[int | None, tuple[np.ndarray, np.ndarray]] = {
 #: The paper's quoted numbers (section 4), SI or fractions, by topic: the one
 #: place they are typed; the report's prose formats them from here.
 PAPER_NUMBERS = {
-    "alpha4_reduction_roof_abs_accel": 0.70,
-    "alpha4_reduction_roof_disp": 0.73,
+    "alpha4_reduction_roof_absolute_acceleration": 0.70,
+    "alpha4_reduction_roof_displacement": 0.73,
     "alpha4_reduction_sri": 0.89,
     "alpha4_amd_stroke_m": 0.0259,
     "alpha4_actuator_stroke_m": 0.0065,

@@ -2,8 +2,8 @@
 
 Definitions (SI; peaks are maxima of the absolute value over the samples):
 
-* ``roof_abs_accel_peak_m_s2``: max |ẍ_5 + ẍ_g|, roof absolute acceleration;
-* ``roof_disp_peak_m``: max |x_5|, roof displacement relative to the ground;
+* ``roof_absolute_acceleration_peak_m_s2``: max |ẍ_5 + ẍ_g|, roof absolute acceleration;
+* ``roof_displacement_peak_m``: max |x_5|, roof displacement relative to the ground;
 * ``sri``: structural response index (J·s), the time integral of the strain
   plus kinetic energy of the frame, the AMD excluded::
 
@@ -14,8 +14,8 @@ Definitions (SI; peaks are maxima of the absolute value over the samples):
   factor ½ and the quadrature do not matter to them);
 * ``amd_stroke_peak_m``: max |x_a - x_5|; ``actuator_stroke_peak_m``: the
   same divided by α;
-* ``force_peak_n`` / ``force_peak_kgf``: max |u| of the actuator;
-* ``power_peak_w``: max |u (ẋ_a - ẋ_5) / α|, the hydraulic power of
+* ``actuator_force_peak_n`` / ``actuator_force_peak_kgf``: max |u| of the actuator;
+* ``hydraulic_power_peak_w``: max |u (ẋ_a - ẋ_5) / α|, the hydraulic power of
   section 4.3;
 * ``drift_peaks_m``: max |x_i - x_(i-1)| per storey, storey 1 (ground to 1f)
   first, storey 5 (4f to roof) last.
@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.integrate
 
+from . import signals
 from .constants import N_STOREYS, newton_to_kgf
 
 #: Output columns of a loop system's projection (:func:`control_design.loops.loop_system`):
@@ -39,45 +40,66 @@ OUT_ROOF, OUT_ACC, OUT_STROKE, OUT_FORCE, OUT_RELVEL = range(5)
 OUT_DRIFT = 5
 N_OUT = 5 + N_STOREYS
 
-__all__ = ["METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS", "GRID_METRIC_KEYS",
+__all__ = ["peak_key", "ROOF_ACCELERATION_PEAK", "ROOF_DISPLACEMENT_PEAK", "SRI",
+           "AMD_STROKE_PEAK", "ACTUATOR_STROKE_PEAK", "ACTUATOR_FORCE_PEAK_N",
+           "ACTUATOR_FORCE_PEAK_KGF", "HYDRAULIC_POWER_PEAK", "DRIFT_PEAKS",
+           "METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS", "GRID_METRIC_KEYS",
            "STRUCTURE_KEYS", "COSIM_METRIC_KEYS", "peak", "sri_of_energy",
            "structural_response_index", "metric_set", "history_peaks", "energy_history",
            "peak_metrics", "peak_metrics_of_batch", "peak_metrics_on_grid", "reductions",
            "saturation_episodes", "saturation_metrics"]
 
 
+def peak_key(signal: str, unit: str) -> str:
+    """The name of a peak metric: ``<signal>_peak_<unit>`` (:mod:`control_design.signals`)."""
+    return f"{signal}_peak_{unit}"
+
+
+_ROOF = signals.floor_prefix(N_STOREYS, N_STOREYS)
+#: The metric keys, one per quantity, from the signal names of
+#: :mod:`control_design.signals` (one AMD, hence no suffix).
+ROOF_ACCELERATION_PEAK = peak_key(f"{_ROOF}_absolute_acceleration", "m_s2")
+ROOF_DISPLACEMENT_PEAK = peak_key(f"{_ROOF}_displacement", "m")
+SRI = "sri"
+AMD_STROKE_PEAK = peak_key(signals.amd_signal("amd_stroke", 1, 1), "m")
+ACTUATOR_STROKE_PEAK = peak_key(signals.amd_signal("actuator_stroke", 1, 1), "m")
+ACTUATOR_FORCE_PEAK_N = peak_key(signals.amd_signal("actuator_force", 1, 1), "n")
+ACTUATOR_FORCE_PEAK_KGF = peak_key(signals.amd_signal("actuator_force", 1, 1), "kgf")
+HYDRAULIC_POWER_PEAK = peak_key(signals.amd_signal("hydraulic_power", 1, 1), "w")
+DRIFT_PEAKS = "drift_peaks_m"
+
 #: Scalar metrics, in the order of reports.
 METRIC_KEYS = (
-    "roof_abs_accel_peak_m_s2",
-    "roof_disp_peak_m",
-    "sri",
-    "amd_stroke_peak_m",
-    "actuator_stroke_peak_m",
-    "force_peak_n",
-    "force_peak_kgf",
-    "power_peak_w",
+    ROOF_ACCELERATION_PEAK,
+    ROOF_DISPLACEMENT_PEAK,
+    SRI,
+    AMD_STROKE_PEAK,
+    ACTUATOR_STROKE_PEAK,
+    ACTUATOR_FORCE_PEAK_N,
+    ACTUATOR_FORCE_PEAK_KGF,
+    HYDRAULIC_POWER_PEAK,
 )
 #: Metrics of the device, ``None`` for the uncontrolled structure.
 AMD_KEYS = METRIC_KEYS[3:]
 #: Every key of :func:`peak_metrics`.
-PEAK_KEYS = METRIC_KEYS + ("drift_peaks_m",)
+PEAK_KEYS = METRIC_KEYS + (DRIFT_PEAKS,)
 
 
-#: Per-storey drift peaks as scalar columns (storey 1 = ground to 1f).
-DRIFT_KEYS = tuple(f"drift_peak_{i}_m" for i in range(1, N_STOREYS + 1))
+#: Per-storey drift peaks as scalar columns ``drift_<i>_peak_m`` (storey 1 = ground to 1f).
+DRIFT_KEYS = tuple(peak_key(name, "m") for name in signals.drift_names(N_STOREYS))
 
 #: Every scalar metric computed here: :data:`control_design.metrics.METRIC_KEYS`
 #: and the drift peaks, one column per storey.
 GRID_METRIC_KEYS = tuple(METRIC_KEYS) + DRIFT_KEYS
 
 #: Metrics that the uncontrolled structure has too (reductions exist for them).
-STRUCTURE_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri") + DRIFT_KEYS
+STRUCTURE_KEYS = (ROOF_ACCELERATION_PEAK, ROOF_DISPLACEMENT_PEAK, SRI) + DRIFT_KEYS
 
 #: The peak metrics of a co-simulation: those of :data:`METRIC_KEYS` that are
 #: peaks of the FMUs' outputs, in the same order and with the same names.
 COSIM_METRIC_KEYS = tuple(k for k in METRIC_KEYS if k in (
-    "roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m", "force_peak_n",
-    "force_peak_kgf"))
+    ROOF_ACCELERATION_PEAK, ROOF_DISPLACEMENT_PEAK, AMD_STROKE_PEAK, ACTUATOR_FORCE_PEAK_N,
+    ACTUATOR_FORCE_PEAK_KGF))
 
 
 def peak(a: np.ndarray, axis=-1) -> np.ndarray:
@@ -102,21 +124,22 @@ def metric_set(*, roof_abs_accel, roof_displacement, amd_stroke=None, force=None
     ``ẋ_a - ẋ_5``), the SRI with ``energy`` and ``dt``, the drift peaks with
     ``drifts``.  Definitions: the module docstring.
     """
-    out = {"roof_abs_accel_peak_m_s2": peak(roof_abs_accel),
-           "roof_disp_peak_m": peak(roof_displacement)}
+    out = {ROOF_ACCELERATION_PEAK: peak(roof_abs_accel),
+           ROOF_DISPLACEMENT_PEAK: peak(roof_displacement)}
     if energy is not None:
-        out["sri"] = sri_of_energy(energy, dt)
+        out[SRI] = sri_of_energy(energy, dt)
     if amd_stroke is not None:
-        out["amd_stroke_peak_m"] = peak(amd_stroke)
+        out[AMD_STROKE_PEAK] = peak(amd_stroke)
         if alpha is not None:
-            out["actuator_stroke_peak_m"] = out["amd_stroke_peak_m"] / alpha
+            out[ACTUATOR_STROKE_PEAK] = out[AMD_STROKE_PEAK] / alpha
     if force is not None:
-        out["force_peak_n"] = peak(force)
-        out["force_peak_kgf"] = newton_to_kgf(out["force_peak_n"])
+        out[ACTUATOR_FORCE_PEAK_N] = peak(force)
+        out[ACTUATOR_FORCE_PEAK_KGF] = newton_to_kgf(out[ACTUATOR_FORCE_PEAK_N])
         if relative_velocity is not None and alpha is not None:
-            out["power_peak_w"] = peak(force * relative_velocity / np.expand_dims(alpha, -1))
+            out[HYDRAULIC_POWER_PEAK] = peak(force * relative_velocity
+                                             / np.expand_dims(alpha, -1))
     if drifts is not None:
-        out["drift_peaks_m"] = peak(drifts, axis=-2)
+        out[DRIFT_PEAKS] = peak(drifts, axis=-2)
     return {key: out[key] for key in PEAK_KEYS if key in out}
 
 

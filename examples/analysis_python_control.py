@@ -68,12 +68,13 @@ def main(argv=None) -> dict:
     metrics = response_metrics(resp)
     c, r = metrics["controlled"], metrics["reduction"]
     print(f"\nEl Centro 1940 N-S ({resp.states.shape[0]} steps at {resp.dt:g} s):")
-    print(f"  roof acceleration {c['roof_abs_accel_peak_m_s2']:.2f} m/s² "
-          f"(−{100 * r['roof_abs_accel_peak_m_s2']:.0f} %), roof displacement "
-          f"{100 * c['roof_disp_peak_m']:.2f} cm (−{100 * r['roof_disp_peak_m']:.0f} %), "
+    print(f"  roof acceleration {c['roof_absolute_acceleration_peak_m_s2']:.2f} m/s² "
+          f"(−{100 * r['roof_absolute_acceleration_peak_m_s2']:.0f} %), roof displacement "
+          f"{100 * c['roof_displacement_peak_m']:.2f} cm "
+          f"(−{100 * r['roof_displacement_peak_m']:.0f} %), "
           f"SRI −{100 * r['sri']:.0f} %")
-    print(f"  peak force {c['force_peak_kgf']:.0f} kgf, AMD stroke "
-          f"{100 * c['amd_stroke_peak_m']:.2f} cm, power {c['power_peak_w']:.0f} W")
+    print(f"  peak force {c['actuator_force_peak_kgf']:.0f} kgf, AMD stroke "
+          f"{100 * c['amd_stroke_peak_m']:.2f} cm, power {c['hydraulic_power_peak_w']:.0f} W")
 
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

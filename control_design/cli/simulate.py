@@ -30,14 +30,14 @@ from .loop import add_loop_arguments, applied_text, loop_from_args, loop_json
 __all__ = ["register", "history_csv"]
 
 _LABELS = {
-    "roof_abs_accel_peak_m_s2": "peak roof absolute acceleration (m/s²)",
-    "roof_disp_peak_m": "peak roof displacement (m)",
+    "roof_absolute_acceleration_peak_m_s2": "peak roof absolute acceleration (m/s²)",
+    "roof_displacement_peak_m": "peak roof displacement (m)",
     "sri": "SRI, ∫ strain + kinetic energy dt (J·s)",
     "amd_stroke_peak_m": "peak AMD stroke x_a - x_5 (m)",
     "actuator_stroke_peak_m": "peak actuator stroke (m)",
-    "force_peak_n": "peak actuator force (N)",
-    "force_peak_kgf": "peak actuator force (kgf)",
-    "power_peak_w": "peak hydraulic power (W)",
+    "actuator_force_peak_n": "peak actuator force (N)",
+    "actuator_force_peak_kgf": "peak actuator force (kgf)",
+    "hydraulic_power_peak_w": "peak hydraulic power (W)",
 }
 
 
@@ -73,15 +73,15 @@ def history_csv(resp, uncontrolled) -> str:
     """Time histories of a response and the uncontrolled structure as CSV text."""
     cols = {
         "time_s": resp.time,
-        "ground_accel_m_s2": resp.ground_accel,
-        "roof_abs_accel_m_s2": resp.roof_abs_accel,
-        "roof_disp_m": resp.roof_displacement,
+        "ground_acceleration_m_s2": resp.ground_accel,
+        "roof_absolute_acceleration_m_s2": resp.roof_abs_accel,
+        "roof_displacement_m": resp.roof_displacement,
         "amd_stroke_m": resp.amd_stroke,
         "actuator_stroke_m": resp.actuator_stroke,
-        "force_n": resp.force,
-        "power_w": resp.power,
-        "uncontrolled_roof_abs_accel_m_s2": uncontrolled.roof_abs_accel,
-        "uncontrolled_roof_disp_m": uncontrolled.roof_displacement,
+        "actuator_force_n": resp.force,
+        "hydraulic_power_w": resp.power,
+        "uncontrolled_roof_absolute_acceleration_m_s2": uncontrolled.roof_abs_accel,
+        "uncontrolled_roof_displacement_m": uncontrolled.roof_displacement,
     }
     for i, name in enumerate(resp.model.state_names):
         cols[name] = resp.states[:, i]

@@ -23,8 +23,8 @@ __all__ = [
 
 _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 _TITLES = {
-    "roof_abs_accel_peak_m_s2": "peak roof absolute acceleration",
-    "roof_disp_peak_m": "peak roof displacement",
+    "roof_absolute_acceleration_peak_m_s2": "peak roof absolute acceleration",
+    "roof_displacement_peak_m": "peak roof displacement",
     "sri": "SRI",
 }
 
@@ -139,7 +139,7 @@ def baselines_figure(study) -> Figure:
     tmd = next(r for r in study.table if r["label"].startswith("TMD"))
     for i, (label, curve) in enumerate(study.curves.items()):
         for ax, key in zip(axes, _TITLES, strict=True):
-            ax.plot(curve["force_peak_kgf"], 100 * curve[f"reduction_{key}"], "-",
+            ax.plot(curve["actuator_force_peak_kgf"], 100 * curve[f"reduction_{key}"], "-",
                     marker=".", color=_COLORS[i], label=label)
     for ax, key in zip(axes, _TITLES, strict=True):
         ax.axhline(100 * tmd[f"reduction_{key}"], color=_COLORS[2], ls="--",

@@ -29,8 +29,8 @@ __all__ = [
 ]
 
 _CURVE_TITLES = {
-    "roof_abs_accel_peak_m_s2": "peak roof absolute acceleration",
-    "roof_disp_peak_m": "peak roof displacement",
+    "roof_absolute_acceleration_peak_m_s2": "peak roof absolute acceleration",
+    "roof_displacement_peak_m": "peak roof displacement",
     "sri": "SRI (∫ strain + kinetic energy dt)",
 }
 _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
@@ -59,7 +59,7 @@ def efficiency_figure(curves: Sequence[EfficiencyCurve], title: str,
     for curve in curves:
         color = _COLORS[labels.index(curve.config.label) % len(_COLORS)]
         style = "-" if curve.evaluation == evaluations[0] else "--"
-        force = curve.force_peak_kgf
+        force = curve.actuator_force_peak_kgf
         for ax, key in zip(axes, CURVE_KEYS, strict=True):
             ax.plot(force, 100 * curve.reductions_of(key), style, color=color, marker=".",
                     ms=4, lw=1.4, label=f"{curve.config.label} ({curve.evaluation})")
@@ -88,8 +88,8 @@ def efficiency_figure(curves: Sequence[EfficiencyCurve], title: str,
 def _paper_alpha4_point():
     p = PAPER_NUMBERS
     return ("α = 4, R = 6e-7", p["alpha4_force_kgf"],
-            (p["alpha4_reduction_roof_abs_accel"], p["alpha4_reduction_roof_disp"],
-             p["alpha4_reduction_sri"]))
+            (p["alpha4_reduction_roof_absolute_acceleration"],
+             p["alpha4_reduction_roof_displacement"], p["alpha4_reduction_sri"]))
 
 
 def figure4(curves: Sequence[EfficiencyCurve]) -> Figure:

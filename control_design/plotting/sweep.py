@@ -27,8 +27,8 @@ def summary_plot(table, path, title: str = "") -> None:
     alpha = table.column("alpha").to_numpy()
     fig, axes = plt.subplots(1, max(1, len(red_cols)), figsize=(4.2 * max(1, len(red_cols)),
                                                                 3.6), squeeze=False)
-    labels = {"reduction_roof_abs_accel_peak_m_s2": "roof acceleration",
-              "reduction_roof_disp_peak_m": "roof displacement",
+    labels = {"reduction_roof_absolute_acceleration_peak_m_s2": "roof acceleration",
+              "reduction_roof_displacement_peak_m": "roof displacement",
               "reduction_sri": "SRI"}
     for ax, col in zip(axes[0], red_cols, strict=False):
         vals = table.column(col).to_numpy(zero_copy_only=False)

@@ -33,8 +33,8 @@ from .tables import percent, save_figure, write_csv
 
 __all__ = ["SECTIONS"]
 
-_NAMES = {"roof_abs_accel_peak_m_s2": "roof accel.", "roof_disp_peak_m": "roof disp.",
-          "sri": "SRI"}
+_NAMES = {"roof_absolute_acceleration_peak_m_s2": "roof accel.",
+          "roof_displacement_peak_m": "roof disp.", "sri": "SRI"}
 
 
 def _stable_up_to(sweep) -> str:
@@ -138,14 +138,14 @@ fast linear engine when no limit binds.  The paper's designs under El Centro
             f"({r['force_episodes']} ep.) | {r['velocity_limited_s']:.2f} s | "
             f"{r['end_stop_s']:.2f} s | {r['command_peak_kgf']:.0f} | "
             f"{r['actuator_velocity_peak_m_s']:.3f} | "
-            f"{percent(r['reduction_roof_abs_accel_peak_m_s2_linear'])} → "
-            f"{percent(r['reduction_roof_abs_accel_peak_m_s2_limited'])} | "
+            f"{percent(r['reduction_roof_absolute_acceleration_peak_m_s2_linear'])} → "
+            f"{percent(r['reduction_roof_absolute_acceleration_peak_m_s2_limited'])} | "
             f"{percent(r['reduction_sri_linear'])} → {percent(r['reduction_sri_limited'])} |")
     last = rows[-1]
     inside = "; ".join(r["case"] for r in rows if r["engine"] == "linear") or "none"
     flow_cases = "; ".join(r["case"] for r in rows if r["velocity_limited_s"] > 0) or "none"
-    change = 100 * (rows[3]["reduction_roof_abs_accel_peak_m_s2_limited"]
-                    - rows[3]["reduction_roof_abs_accel_peak_m_s2_linear"])
+    change = 100 * (rows[3]["reduction_roof_absolute_acceleration_peak_m_s2_limited"]
+                    - rows[3]["reduction_roof_absolute_acceleration_peak_m_s2_linear"])
     lines.append(f"""
 Inside every limit (the fast linear engine sufficed): {inside}.  The flow
 limit binds on {flow_cases}: without amplification the piston must move as
@@ -155,7 +155,7 @@ and its roof-acceleration reduction changes by {change:+.1f} pp.  The paper's ga
 with a one-sample delay is unstable; the limits turn the divergence into a
 limit cycle in which the actuator saturates {last['force_saturated_s']:.1f} s
 of the record and the roof acceleration is
-{percent(-last['reduction_roof_abs_accel_peak_m_s2_limited'])} *larger* than without
+{percent(-last['reduction_roof_absolute_acceleration_peak_m_s2_limited'])} *larger* than without
 control: the limits bound the damage, they do not make the loop work.
 
 ![limits]({fig})
@@ -235,7 +235,7 @@ def alpha_section(out: Path, progress: bool) -> str:
     study = alpha_study(record)
     fig = save_figure(alpha_figure(study), out, "alpha_study.png")
     write_csv(out / "alpha_study.csv", study.rows)
-    acc = "roof_abs_accel_peak_m_s2"
+    acc = "roof_absolute_acceleration_peak_m_s2"
     mom, pap = study.best["momentum"], study.best["paper"]
     lines = ["""### Which α really helps
 
@@ -276,7 +276,7 @@ units), El Centro, zoh, MTS 244.11 limits on; the best reduction over R
 **Conclusion.** With the momentum-consistent coupling and the actuator's
 limits, **α does not improve the achievable reductions**.  Over α = 1…8 the
 best reductions span only {span(acc)} (roof acceleration),
-{span('roof_disp_peak_m')} (roof displacement) and {span('sri')} (SRI); for the
+{span('roof_displacement_peak_m')} (roof displacement) and {span('sri')} (SRI); for the
 α whose best design touches no limit (α = {listing(free)}) they are the same
 design (R_1/α², scaled).  The limits only decide which one the best design
 touches: the flow limit at α = {listing(flow)} (the piston moves with the
@@ -284,7 +284,7 @@ mass), the force on the structure, 1.5 t/α, at α = {listing(force)}.  What α
 buys is a smaller piston velocity and stroke for the same effect (a smaller
 servo-valve), not a larger effect; and the effect is modest: the passive Den
 Hartog TMD of the same 400 kg reduces the roof acceleration by
-{percent(tmd[acc])}, the displacement by {percent(tmd['roof_disp_peak_m'])} and the
+{percent(tmd[acc])}, the displacement by {percent(tmd['roof_displacement_peak_m'])} and the
 SRI by {percent(tmd['sri'])} (baselines, below).  With the paper's coupling the
 reductions grow with α (roof acceleration {percent(pap[acc][0])} at α = 1 to
 {percent(pap[acc][i_pap])} at α = {study.alphas[i_pap]}), but that growth comes from
@@ -322,23 +322,24 @@ random, also get an El Centro response.  Worst case of each group (data:
     for r in rows:
         lines.append(f"| {r['group']} | {r['cases']} | {r['unstable']} | "
                      f"{100 * r['first_mode_damping']:.1f} % | {100 * r['least_damping']:.1f} % | "
-                     f"{percent(r['reduction_roof_abs_accel_peak_m_s2'])} | "
-                     f"{percent(r['reduction_roof_disp_peak_m'])} | "
+                     f"{percent(r['reduction_roof_absolute_acceleration_peak_m_s2'])} | "
+                     f"{percent(r['reduction_roof_displacement_peak_m'])} | "
                      f"{percent(r['reduction_sri'])} | "
-                     f"{r['force_peak_kgf']:.0f} kgf |")
+                     f"{r['actuator_force_peak_kgf']:.0f} kgf |")
     corners = study.worst("every corner (2^10)")
     nom = rows[0]
+    disp = "reduction_roof_displacement_peak_m"
     noise = rows[-1]
     unstable = sum(r["unstable"] for r in rows)
-    noise_cost = 100 * (nom["reduction_roof_abs_accel_peak_m_s2"]
-                        - noise["reduction_roof_abs_accel_peak_m_s2"])
+    noise_cost = 100 * (nom["reduction_roof_absolute_acceleration_peak_m_s2"]
+                        - noise["reduction_roof_absolute_acceleration_peak_m_s2"])
     verdict = ("No perturbation destabilises the loop" if unstable == 0 else
                f"{unstable} perturbed cases are unstable")
     lines.append(f"""
 {verdict}; the worst vertex keeps
 {100 * corners['first_mode_damping']:.1f} % first-mode damping against
 {100 * nom['first_mode_damping']:.1f} % nominal, and the reductions drop by at most
-{100 * (nom['reduction_roof_disp_peak_m'] - corners['reduction_roof_disp_peak_m']):.0f} pp
+{100 * (nom[disp] - corners[disp]):.0f} pp
 (roof displacement).  Sensor noise feeds straight through the gain into the
 force: at {1e3 * NOISE_LEVELS[-1]:g} mm/s RMS it costs {noise_cost:.0f} pp
 of roof-acceleration reduction (the roof's absolute acceleration contains the
@@ -356,7 +357,7 @@ def baselines_section(out: Path, progress: bool) -> str:
     for label, c in study.curves.items():
         for i, r in enumerate(c["r_paper"]):
             curve_rows.append({"design": label, "r_paper": float(r),
-                               "force_peak_kgf": float(c["force_peak_kgf"][i]),
+                               "actuator_force_peak_kgf": float(c["actuator_force_peak_kgf"][i]),
                                **{f"reduction_{k}": float(c[f"reduction_{k}"][i])
                                   for k in CURVE_KEYS}})
     write_csv(out / "baselines_efficiency.csv", curve_rows)
@@ -376,24 +377,26 @@ tuned by Den Hartog's rules to the first mode
 roof accel. red. | roof disp. red. | SRI red. | peak force (kgf) | peak AMD stroke (cm) |
 |---|---|---|---|---|---|---|---|---|"""]
     for r in study.table:
-        force = "–" if r["force_peak_kgf"] is None else f"{r['force_peak_kgf']:.0f}"
+        force = ("–" if r["actuator_force_peak_kgf"] is None
+                 else f"{r['actuator_force_peak_kgf']:.0f}")
         stroke = "–" if r["amd_stroke_peak_m"] is None else f"{100 * r['amd_stroke_peak_m']:.1f}"
-        lines.append(f"| {r['label']} | {r['roof_abs_accel_peak_m_s2']:.2f} | "
-                     f"{100 * r['roof_disp_peak_m']:.2f} | {r['sri']:.4g} | "
-                     f"{percent(r['reduction_roof_abs_accel_peak_m_s2'])} | "
-                     f"{percent(r['reduction_roof_disp_peak_m'])} | "
+        lines.append(f"| {r['label']} | {r['roof_absolute_acceleration_peak_m_s2']:.2f} | "
+                     f"{100 * r['roof_displacement_peak_m']:.2f} | {r['sri']:.4g} | "
+                     f"{percent(r['reduction_roof_absolute_acceleration_peak_m_s2'])} | "
+                     f"{percent(r['reduction_roof_displacement_peak_m'])} | "
                      f"{percent(r['reduction_sri'])} | "
                      f"{force} | {stroke} |")
     tmd, hp, lqr = study.table[1], study.table[2], study.table[3]
+    acc_red = "reduction_roof_absolute_acceleration_peak_m_s2"
     lines.append(f"""
 The passive TMD already removes {percent(tmd['reduction_sri'])} of the SRI (the
 bare frame has 0.35 % first-mode damping) but only
-{percent(tmd['reduction_roof_abs_accel_peak_m_s2'])} of the peak roof
+{percent(tmd['reduction_roof_absolute_acceleration_peak_m_s2'])} of the peak roof
 acceleration; the HP-AMD with two velocity sensors reaches
-{percent(hp['reduction_roof_abs_accel_peak_m_s2'])} at {hp['force_peak_kgf']:.0f} kgf.
+{percent(hp[acc_red])} at {hp['actuator_force_peak_kgf']:.0f} kgf.
 The LQR, with all twelve states measured, does better on displacement and
-SRI ({percent(lqr['reduction_roof_disp_peak_m'])}, {percent(lqr['reduction_sri'])})
-with less force ({lqr['force_peak_kgf']:.0f} kgf at the same R) — the price of
+SRI ({percent(lqr['reduction_roof_displacement_peak_m'])}, {percent(lqr['reduction_sri'])})
+with less force ({lqr['actuator_force_peak_kgf']:.0f} kgf at the same R) — the price of
 the HP-AMD's two sensors and no observer; at equal force the curves above
 compare them directly.  All of these use the paper's coupling; with the
 momentum-consistent one the HP-AMD's best roof-acceleration reduction under

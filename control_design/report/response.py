@@ -54,10 +54,11 @@ def _numbers_rows(ours: dict) -> list[tuple]:
     """(label, paper value, {evaluation: ours}, kind, formatter) rows."""
     p = PAPER_NUMBERS
     rows = [
-        ("α = 4, R = 6e-7: roof acceleration reduction", p["alpha4_reduction_roof_abs_accel"],
-         "alpha4_reduction_roof_abs_accel", None, "frac"),
-        ("α = 4, R = 6e-7: roof displacement reduction", p["alpha4_reduction_roof_disp"],
-         "alpha4_reduction_roof_disp", None, "frac"),
+        ("α = 4, R = 6e-7: roof acceleration reduction",
+         p["alpha4_reduction_roof_absolute_acceleration"],
+         "alpha4_reduction_roof_absolute_acceleration", None, "frac"),
+        ("α = 4, R = 6e-7: roof displacement reduction", p["alpha4_reduction_roof_displacement"],
+         "alpha4_reduction_roof_displacement", None, "frac"),
         ("α = 4, R = 6e-7: SRI reduction", p["alpha4_reduction_sri"],
          "alpha4_reduction_sri", None, "frac"),
         ("α = 4: peak AMD stroke (cm)", 100 * p["alpha4_amd_stroke_m"],
@@ -118,15 +119,15 @@ def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_S
     figs["fig05"] = save_figure(figure5(r4), out, "fig05_amd_stroke_force.png")
     columns_csv(out / "fig05_amd_stroke_force.csv",
                  {"time_s": r4.time, "amd_stroke_m": r4.amd_stroke,
-                  "actuator_stroke_m": r4.actuator_stroke, "force_n": r4.force,
-                  "force_kgf": newton_to_kgf(r4.force)})
+                  "actuator_stroke_m": r4.actuator_stroke, "actuator_force_n": r4.force,
+                  "actuator_force_kgf": newton_to_kgf(r4.force)})
     tf = study.transfer
     figs["fig06"] = save_figure(figure6(tf), out, "fig06_transfer_functions.png")
     tf_cols = {"frequency_hz": tf["frequency_hz"]}
     for label, (acc, disp) in tf["curves"].items():
         tag = label.replace("α = ", "alpha").replace(" ", "")
-        tf_cols[f"{tag}_roof_abs_accel"] = acc
-        tf_cols[f"{tag}_roof_disp_s2"] = disp
+        tf_cols[f"{tag}_roof_absolute_acceleration"] = acc
+        tf_cols[f"{tag}_roof_displacement_s2"] = disp
     columns_csv(out / "fig06_transfer_functions.csv", tf_cols)
     for name, fn, quantity, fname in (
             ("fig08", figure8, "roof_abs_accel", "fig08_roof_accel"),
@@ -184,8 +185,8 @@ paper's numbers are compared.  Metric definitions and JSON names:
 excluded; reductions are 1 − controlled/uncontrolled).
 
 Uncontrolled peaks: roof absolute acceleration
-{res.study.bare_metrics['roof_abs_accel_peak_m_s2']:.2f} m/s², roof displacement
-{100 * res.study.bare_metrics['roof_disp_peak_m']:.2f} cm, SRI
+{res.study.bare_metrics['roof_absolute_acceleration_peak_m_s2']:.2f} m/s², roof displacement
+{100 * res.study.bare_metrics['roof_displacement_peak_m']:.2f} cm, SRI
 {res.study.bare_metrics['sri']:.4g} J·s.
 
 ### The paper's numbers beside ours
@@ -220,11 +221,13 @@ log R (the paper's value in brackets where it quotes one):
 | α | paper's u_max (kgf) | evaluation | R giving it | roof accel. red. | roof disp. red. \
 | SRI red. |
 |---|---|---|---|---|---|---|""")
-    quoted = {4: (p["alpha4_reduction_roof_abs_accel"], p["alpha4_reduction_roof_disp"])}
+    quoted = {4: (p["alpha4_reduction_roof_absolute_acceleration"],
+                  p["alpha4_reduction_roof_displacement"])}
     for a in (1, 2, 4):
         for ev in _EVALS:
             fm = res.study.force_matched[f"α = {a}", ev]
-            acc, disp = percent(fm["roof_abs_accel_peak_m_s2"]), percent(fm["roof_disp_peak_m"])
+            acc = percent(fm["roof_absolute_acceleration_peak_m_s2"])
+            disp = percent(fm["roof_displacement_peak_m"])
             if a in quoted:
                 acc += f" ({percent(quoted[a][0])})"
                 disp += f" ({percent(quoted[a][1])})"
@@ -260,14 +263,15 @@ def _md_tried(res: ResponseResults, lines: list[str]) -> None:
                      f"{percent(row['sri'])} | {row['stroke_cm']:.2f} | {row['force_kgf']:.0f} | "
                      f"{row['power_w']:.0f} |")
     z = ours["zoh"]
+    acc, disp = "alpha4_reduction_roof_absolute_acceleration", "alpha4_reduction_roof_displacement"
     lines.append(f"""
 Findings:
 
 * **Structural reductions.** At the paper's α = 4 design we reduce the roof
-  acceleration {_more(z['alpha4_reduction_roof_abs_accel'], p['alpha4_reduction_roof_abs_accel'])}
-  than the paper ({percent(z['alpha4_reduction_roof_abs_accel'])} against {q['acc']}) and the
-  roof displacement {_more(z['alpha4_reduction_roof_disp'], p['alpha4_reduction_roof_disp'])}
-  ({percent(z['alpha4_reduction_roof_disp'])} against {q['disp']}); the SRI reduction
+  acceleration {_more(z[acc], p[acc])}
+  than the paper ({percent(z[acc])} against {q['acc']}) and the
+  roof displacement {_more(z[disp], p[disp])}
+  ({percent(z[disp])} against {q['disp']}); the SRI reduction
   is {percent(z['alpha4_reduction_sri'])} against {q['sri']}.  No reading above brings
   all three to the paper's values at once.
 * **Device demand.** Our peak force ({z['alpha4_force_kgf']:.0f} kgf,

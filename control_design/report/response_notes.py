@@ -46,8 +46,8 @@ def paper_quotes() -> tuple[dict, dict, dict]:
     """The paper's numbers, its u_max per α, and both as the prose quotes them."""
     p = PAPER_NUMBERS
     u_max = p["u_max_kgf"]
-    q = {"acc": percent(p["alpha4_reduction_roof_abs_accel"]),
-         "disp": percent(p["alpha4_reduction_roof_disp"]),
+    q = {"acc": percent(p["alpha4_reduction_roof_absolute_acceleration"]),
+         "disp": percent(p["alpha4_reduction_roof_displacement"]),
          "sri": percent(p["alpha4_reduction_sri"]),
          "stroke_cm": f"{100 * p['alpha4_amd_stroke_m']:.2f}",
          "actuator_cm": f"{100 * p['alpha4_actuator_stroke_m']:.2f}",
@@ -79,7 +79,7 @@ def _md_figures_4_5(res: ResponseResults, lines: list[str]) -> None:
                  "foh; black open markers: the paper's quoted points.  Designs whose zoh "
                  "loop is unstable (small R) are left out of the zoh curves.\n")
     gaps = res.study.feedback_gaps
-    best_acc = res.study.best["output feedback", "roof_abs_accel_peak_m_s2"]
+    best_acc = res.study.best["output feedback", "roof_absolute_acceleration_peak_m_s2"]
     lines.append(f"""#### Fig. 4: output vs state feedback (α = 4, m_a = 400 kg)
 
 ![Fig. 4]({figs['fig04']})
@@ -87,8 +87,8 @@ def _md_figures_4_5(res: ResponseResults, lines: list[str]) -> None:
 Data: `fig04_efficiency.csv`.  Paper: the two curves are almost identical and
 efficiency grows with the force until u_max ≈ {u_max[4]:.0f} kgf.  Ours: at equal force
 the output- and state-feedback reductions differ by at most
-{100 * gaps['roof_abs_accel_peak_m_s2']:.1f} pp (roof acceleration),
-{100 * gaps['roof_disp_peak_m']:.1f} pp (roof displacement) and
+{100 * gaps['roof_absolute_acceleration_peak_m_s2']:.1f} pp (roof acceleration),
+{100 * gaps['roof_displacement_peak_m']:.1f} pp (roof displacement) and
 {100 * gaps['sri']:.1f} pp (SRI): **reproduced**.  The roof-acceleration
 reduction peaks at {percent(best_acc[0])} for u_max = {best_acc[1]:.0f} kgf
 (R = {best_acc[2]:.2g}); the zoh loop goes unstable for R below about
@@ -101,9 +101,9 @@ reduction peaks at {percent(best_acc[0])} for u_max = {best_acc[1]:.0f} kgf
 
 Data: `fig05_amd_stroke_force.csv`.  Paper: peak AMD stroke {q['strokes']}
 at the actuator), force ≈ {q['force']} kgf.  Ours (zoh): {100 * m4['amd_stroke_peak_m']:.2f} cm
-({100 * m4['actuator_stroke_peak_m']:.2f} cm) and {m4['force_peak_kgf']:.0f} kgf, i.e.
+({100 * m4['actuator_stroke_peak_m']:.2f} cm) and {m4['actuator_force_peak_kgf']:.0f} kgf, i.e.
 {deviation(m4['amd_stroke_peak_m'], p['alpha4_amd_stroke_m'], 'val')} and
-{deviation(m4['force_peak_kgf'], p['alpha4_force_kgf'], 'val')}; the strokes stay well
+{deviation(m4['actuator_force_peak_kgf'], p['alpha4_force_kgf'], 'val')}; the strokes stay well
 inside the device's ±30 cm (mass) and ±7.5 cm (actuator).
 """)
 
@@ -131,7 +131,8 @@ peak of the acceleration transfer function: uncontrolled {bare_peak:.1f} at
 the Table II frequencies do).
 """)
     best = {a: res.study.best[f"α = {a}", "sri"] for a in (1, 2, 4)}
-    best_a = {a: res.study.best[f"α = {a}", "roof_abs_accel_peak_m_s2"] for a in (1, 2, 4)}
+    best_a = {a: res.study.best[f"α = {a}", "roof_absolute_acceleration_peak_m_s2"]
+              for a in (1, 2, 4)}
     lines.append(f"""#### Fig. 7: effect of the stroke amplification α (m_a = 400 kg)
 
 ![Fig. 7]({figs['fig07']})
@@ -158,10 +159,11 @@ def _md_figures_8_9(res: ResponseResults, lines: list[str]) -> None:
     (record_raw, record, curves, ours, numbers, sens, figs, tf, responses, bare,
      peak_energy) = res.fields()
     p, u_max, q = paper_quotes()
-    acc_peaks = {a: m["roof_abs_accel_peak_m_s2"] for a, m in res.study.metrics.items()}
-    disp_peaks = {a: m["roof_disp_peak_m"] for a, m in res.study.metrics.items()}
+    acc_peaks = {a: m["roof_absolute_acceleration_peak_m_s2"] for a, m in res.study.metrics.items()}
+    disp_peaks = {a: m["roof_displacement_peak_m"] for a, m in res.study.metrics.items()}
     bare_m = res.study.bare_metrics
-    bare_acc, bare_disp = bare_m["roof_abs_accel_peak_m_s2"], bare_m["roof_disp_peak_m"]
+    bare_acc = bare_m["roof_absolute_acceleration_peak_m_s2"]
+    bare_disp = bare_m["roof_displacement_peak_m"]
     acc_list = ", ".join(f"α = {a}: {v:.2f} m/s² (−{percent(1 - v / bare_acc)})"
                          for a, v in acc_peaks.items())
     acc_ok = res.study.reproduced["fig8_order"]
@@ -206,7 +208,7 @@ to α = 4 our peak power changes by {deviation(pw[4], pw[2], 'val')} (paper:
 {'reproduced' if res.study.reproduced['fig10_trend'] else 'not reproduced'}, its size is not.
 """)
     fm = {m: res.study.force_matched[f"m_a = {m} kg", "zoh"] for m in FIGURE11_MASSES}
-    at800 = ", ".join(f"m_a = {m} kg: {percent(fm[m]['roof_abs_accel_peak_m_s2'])}"
+    at800 = ", ".join(f"m_a = {m} kg: {percent(fm[m]['roof_absolute_acceleration_peak_m_s2'])}"
                       for m in (100, 400, 800))
     sri800 = ", ".join(percent(fm[m]["sri"]) for m in (100, 400, 800))
     lines.append(f"""#### Fig. 11: effect of the damper mass (α = 4)
@@ -226,7 +228,7 @@ reproduce` (figures in `figures/`); the report is also written as
 def _disp_order_note(study: ResponseStudy) -> str:
     if study.reproduced["fig9_order"]:
         return "Ours: **reproduced**.\n"
-    best2 = study.best["α = 2", "roof_disp_peak_m"]
+    best2 = study.best["α = 2", "roof_displacement_peak_m"]
     return (f"Ours: α = 4 reduces it most, but α = 2 at R = 1e-6 less than α = 1: the\n"
             f"α = 2 displacement optimum lies at R = {best2[2]:.2g} ({percent(best2[0])} at\n"
             f"{best2[1]:.0f} kgf), so the printed R is past it (Fig. 7, middle):\n"
@@ -234,7 +236,7 @@ def _disp_order_note(study: ResponseStudy) -> str:
 
 
 def _mass_note(study: ResponseStudy) -> str:
-    best = {m: study.best[f"m_a = {m} kg", "roof_abs_accel_peak_m_s2"][0]
+    best = {m: study.best[f"m_a = {m} kg", "roof_absolute_acceleration_peak_m_s2"][0]
             for m in FIGURE11_MASSES}
     gain_low, gain_high = study.mass_gains
     verdict = "reproduced" if study.reproduced["fig11_saturation"] else "not reproduced"

@@ -211,7 +211,7 @@ def _figures_side_by_side(keys: dict, adopted_scale: float) -> str:
     rows = [("Fig. 4", "α = 4 optimum: force at the best roof-acceleration reduction (kgf)",
              force, "fig04_force", "{:.0f}"),
             ("Fig. 4", "α = 4: best roof-acceleration reduction",
-             percent(pn["alpha4_reduction_roof_abs_accel"]), "fig04_accel", "%"),
+             percent(pn["alpha4_reduction_roof_absolute_acceleration"]), "fig04_accel", "%"),
             ("Fig. 5", "peak AMD stroke (cm)", f"{100 * pn['alpha4_amd_stroke_m']:.2f}",
              "fig05_stroke_cm", "{:.2f}"),
             ("Fig. 5", "peak actuator force (kgf)", force, "fig05_force", "{:.0f}")]
@@ -223,7 +223,8 @@ def _figures_side_by_side(keys: dict, adopted_scale: float) -> str:
                      f"fig08_accel_{al}", "%"))
     for al in (1, 2, 4):
         rows.append(("Fig. 9", f"α = {al}: roof displacement reduction",
-                     percent(pn["alpha4_reduction_roof_disp"]) if al == 4 else "grows with α",
+                     percent(pn["alpha4_reduction_roof_displacement"]) if al == 4
+                     else "grows with α",
                      f"fig09_disp_{al}", "%"))
     for al, p in ((a_, f"{pn['power_w'][a_]:.0f}") for a_ in (1, 2, 4)):
         rows.append(("Fig. 10", f"α = {al}: peak power (W)", p, f"fig10_power_{al}", "{:.0f}"))

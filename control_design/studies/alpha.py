@@ -29,7 +29,7 @@ __all__ = ['AlphaStudy', 'alpha_study', 'CURVE_KEYS', 'LimitBinding', 'limit_bin
 #: and with the momentum coupling R_1/α² is exactly the α = 1 design (docs).
 ALPHA_STUDY_ALPHAS = tuple(range(1, 9))
 ALPHA_STUDY_R1_GRID = np.geomspace(1e-3, 1e-7, 17)
-CURVE_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri")
+CURVE_KEYS = ("roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m", "sri")
 
 
 @dataclass
@@ -102,7 +102,7 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
         row = {"coupling": coupling, "alpha": alpha, "r_paper": r, "stable": stable,
                "engine": resp.engine,
                "within_limits": bool(stable and resp.engine == "linear"),
-               "force_peak_kgf": m["force_peak_kgf"],
+               "actuator_force_peak_kgf": m["actuator_force_peak_kgf"],
                "command_peak_kgf": lin_force / STANDARD_GRAVITY,
                "actuator_stroke_peak_m": m["actuator_stroke_peak_m"],
                "actuator_velocity_peak_m_s": float(np.max(np.abs(resp.actuator_velocity))),
@@ -154,7 +154,8 @@ class LimitBinding:
     momentum_span: dict = field(default_factory=dict)
 
 
-def limit_binding(study: AlphaStudy, key: str = "roof_abs_accel_peak_m_s2") -> LimitBinding:
+def limit_binding(study: AlphaStudy,
+                  key: str = "roof_absolute_acceleration_peak_m_s2") -> LimitBinding:
     """The limits binding at the best design of each α (see :class:`LimitBinding`)."""
     i_pap = int(np.nanargmax(study.best["paper"][key]))
     rows_m = [r for r in study.rows if r["coupling"] == "momentum"]

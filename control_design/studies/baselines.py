@@ -36,7 +36,7 @@ class BaselineStudy:
     Attributes
     ----------
     curves : dict
-        ``label -> {"force_peak_kgf": array, "reduction_<key>": array,
+        ``label -> {"actuator_force_peak_kgf": array, "reduction_<key>": array,
         "r_paper": array}`` over :data:`BASELINE_R_GRID` (zoh, linear).
     table : list of dict
         El Centro metrics of single designs: ``label``, the peak metrics,
@@ -83,8 +83,9 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
                 continue
         metrics = batch_metrics(designs, record, "zoh")
         curve = {"r_paper": np.array(rs),
-                 "force_peak_kgf": np.array([m["force_peak_kgf"] if m["stable"] else np.nan
-                                             for m in metrics])}
+                 "actuator_force_peak_kgf": np.array(
+                     [m["actuator_force_peak_kgf"] if m["stable"] else np.nan
+                      for m in metrics])}
         for key in CURVE_KEYS:
             curve[f"reduction_{key}"] = np.array(
                 [reductions(m, bare)[key] if m["stable"] else np.nan for m in metrics])
@@ -98,12 +99,12 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
         red = reductions(m, bare)
         rows.append({"label": label, **{k: m[k] for k in CURVE_KEYS},
                      **{f"reduction_{k}": red[k] for k in CURVE_KEYS},
-                     "force_peak_kgf": m["force_peak_kgf"],
+                     "actuator_force_peak_kgf": m["actuator_force_peak_kgf"],
                      "amd_stroke_peak_m": float(np.max(np.abs(resp.amd_stroke)))
                      if resp is not None else None})
 
     rows.append({"label": "uncontrolled", **{k: bare[k] for k in CURVE_KEYS},
-                 **{f"reduction_{k}": 0.0 for k in CURVE_KEYS}, "force_peak_kgf": None,
+                 **{f"reduction_{k}": 0.0 for k in CURVE_KEYS}, "actuator_force_peak_kgf": None,
                  "amd_stroke_peak_m": None})
     add(f"TMD, Den Hartog (m = {tmd.mass:g} kg, f = {tmd.frequency_ratio:.3f}·f_1, "
         f"ζ = {tmd.damping_ratio:.3f})", tmd_resp)

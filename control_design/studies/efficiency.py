@@ -35,6 +35,7 @@ from ..metrics import METRIC_KEYS, peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, resample, scale_to_pga
 from ..response import Response, batch_metrics, prepare_record, simulate, simulate_batch
+from ..signals import GROUND_ACCELERATION
 
 __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "best_reduction",
     "Configuration",
@@ -56,7 +57,7 @@ __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "bes
 DEFAULT_R_GRID = np.geomspace(1e-4, 1e-7, 31)
 
 #: Reductions plotted on the efficiency curves (keys of the metrics).
-CURVE_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri")
+CURVE_KEYS = ("roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m", "sri")
 
 
 @dataclass(frozen=True)
@@ -114,8 +115,8 @@ class EfficiencyCurve:
         return np.array([np.nan if r[key] is None else r[key] for r in self.reduction], float)
 
     @property
-    def force_peak_kgf(self) -> np.ndarray:
-        return self.values("force_peak_kgf")
+    def actuator_force_peak_kgf(self) -> np.ndarray:
+        return self.values("actuator_force_peak_kgf")
 
     @property
     def stable(self) -> np.ndarray:
@@ -240,9 +241,10 @@ def closed_loop_frequency_system(
     """Discrete closed loop from ẍ_g to the roof absolute acceleration and x_5.
 
     The recursion ``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]`` in causal form
-    (``ξ = z - F1 w``), with outputs ``roof_abs_accel`` (m/s² per m/s²) and
-    ``roof_disp`` (m per m/s²); ``design=None`` is the bare frame of
-    ``model`` under the same first-order hold.
+    (``ξ = z - F1 w``), with input ``ground_acceleration`` and outputs
+    ``roof_absolute_acceleration`` (m/s² per m/s²) and ``roof_displacement``
+    (m per m/s²); ``design=None`` is the bare frame of ``model`` under the
+    same first-order hold.
     """
     model = design.model if design is not None else model
     A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=dt)
@@ -253,7 +255,8 @@ def closed_loop_frequency_system(
     C = np.vstack([c_acc, np.eye(A.shape[0])[model.state_index("x_5")]])
     Dw = np.array([[dy[row, 1]], [0.0]])
     return control.ss(A, (A @ F1 + F0)[:, None], C, C @ F1[:, None] + Dw, step,
-                      inputs=["ground_accel"], outputs=["roof_abs_accel", "roof_disp"])
+                      inputs=[GROUND_ACCELERATION],
+                      outputs=["roof_absolute_acceleration", "roof_displacement"])
 
 
 def transfer_functions(
@@ -292,9 +295,9 @@ def force_matched_reductions(curve: EfficiencyCurve, force_kgf: float) -> dict:
     Linear interpolation in log R between the two grid points around the
     force (the force grows monotonically as R falls); NaNs if out of range.
     """
-    force = curve.force_peak_kgf
+    force = curve.actuator_force_peak_kgf
     ok = np.isfinite(force)
-    out = {"force_peak_kgf": force_kgf, "r_paper": np.nan}
+    out = {"actuator_force_peak_kgf": force_kgf, "r_paper": np.nan}
     out.update(dict.fromkeys(CURVE_KEYS, np.nan))
     f, logr = force[ok], np.log(curve.r_paper[ok])
     if f.size < 2 or not (f.min() <= force_kgf <= f.max()):
@@ -313,18 +316,19 @@ def paper_numbers(responses: dict[int, Response], bare: Response) -> dict:
     bare_m = peak_metrics(bare)
     red = {a: reductions(m, bare_m) for a, m in ours.items()}
     return {
-        "alpha4_reduction_roof_abs_accel": red[4]["roof_abs_accel_peak_m_s2"],
-        "alpha4_reduction_roof_disp": red[4]["roof_disp_peak_m"],
+        "alpha4_reduction_roof_absolute_acceleration":
+            red[4]["roof_absolute_acceleration_peak_m_s2"],
+        "alpha4_reduction_roof_displacement": red[4]["roof_displacement_peak_m"],
         "alpha4_reduction_sri": red[4]["sri"],
         "alpha4_amd_stroke_m": ours[4]["amd_stroke_peak_m"],
         "alpha4_actuator_stroke_m": ours[4]["actuator_stroke_peak_m"],
-        "alpha4_force_kgf": ours[4]["force_peak_kgf"],
-        "power_w": {a: m["power_peak_w"] for a, m in ours.items()},
+        "alpha4_force_kgf": ours[4]["actuator_force_peak_kgf"],
+        "power_w": {a: m["hydraulic_power_peak_w"] for a, m in ours.items()},
         "reduction_sri": {a: r["sri"] for a, r in red.items()},
-        "u_max_kgf": {a: m["force_peak_kgf"] for a, m in ours.items()},
+        "u_max_kgf": {a: m["actuator_force_peak_kgf"] for a, m in ours.items()},
         "uncontrolled": bare_m,
         "r_paper": {a: r_si_to_paper(resp.design.r) for a, resp in responses.items()},
-        "force_peak_n": {a: m["force_peak_n"] for a, m in ours.items()},
+        "actuator_force_peak_n": {a: m["actuator_force_peak_n"] for a, m in ours.items()},
     }
 
 
@@ -336,9 +340,9 @@ def alpha4_summary(design, record, evaluation, bare_metrics) -> dict:
 def _summary(resp, bare_metrics) -> dict:
     m = peak_metrics(resp)
     r = reductions(m, bare_metrics)
-    return {"acc": r["roof_abs_accel_peak_m_s2"], "disp": r["roof_disp_peak_m"],
+    return {"acc": r["roof_absolute_acceleration_peak_m_s2"], "disp": r["roof_displacement_peak_m"],
             "sri": r["sri"], "stroke_cm": 100 * m["amd_stroke_peak_m"],
-            "force_kgf": m["force_peak_kgf"], "power_w": m["power_peak_w"]}
+            "force_kgf": m["actuator_force_peak_kgf"], "power_w": m["hydraulic_power_peak_w"]}
 
 
 def sensitivity_study(record) -> list[tuple[str, dict]]:
@@ -375,7 +379,7 @@ def sensitivity_study(record) -> list[tuple[str, dict]]:
 
 def max_gap_at_equal_force(curve_a, curve_b, key) -> float:
     """Largest |difference| of a reduction between two curves at equal force."""
-    fa, fb = curve_a.force_peak_kgf, curve_b.force_peak_kgf
+    fa, fb = curve_a.actuator_force_peak_kgf, curve_b.actuator_force_peak_kgf
     ra, rb = curve_a.reductions_of(key), curve_b.reductions_of(key)
     ok_b = np.isfinite(fb) & np.isfinite(rb)
     order = np.argsort(fb[ok_b])
@@ -392,4 +396,4 @@ def best_reduction(curve, key) -> tuple[float, float, float]:
     if not np.any(np.isfinite(red)):
         return np.nan, np.nan, np.nan
     i = int(np.nanargmax(red))
-    return float(red[i]), float(curve.force_peak_kgf[i]), float(curve.r_paper[i])
+    return float(red[i]), float(curve.actuator_force_peak_kgf[i]), float(curve.r_paper[i])

@@ -85,7 +85,7 @@ def _case_row(label: str, limited, free, bare: dict) -> dict:
            "force_episodes": sat["force"]["episodes"],
            "velocity_limited_s": sat["velocity"]["time_s"],
            "end_stop_s": sat["stroke"]["time_s"],
-           "force_peak_kgf": newton_to_kgf(float(np.abs(limited.force).max())),
+           "actuator_force_peak_kgf": newton_to_kgf(float(np.abs(limited.force).max())),
            "command_peak_kgf": newton_to_kgf(float(np.abs(limited.command).max())),
            "actuator_velocity_peak_m_s": sat["actuator_velocity_peak_m_s"],
            "actuator_stroke_peak_m": float(np.abs(limited.actuator_stroke).max())}

@@ -152,10 +152,10 @@ def response_study(time_scale: float = PAPER_TIME_SCALE,
     zoh = {label: c for (label, ev), c in curves.items() if ev == "zoh"}
     best = {(label, key): best_reduction(c, key) for label, c in zoh.items() for key in CURVE_KEYS}
     metrics = {a: peak_metrics(r) for a, r in responses.items()}
-    acc = {a: m["roof_abs_accel_peak_m_s2"] for a, m in metrics.items()}
-    disp = {a: m["roof_disp_peak_m"] for a, m in metrics.items()}
+    acc = {a: m["roof_absolute_acceleration_peak_m_s2"] for a, m in metrics.items()}
+    disp = {a: m["roof_displacement_peak_m"] for a, m in metrics.items()}
     pw = ours["zoh"]["power_w"]
-    mass_best = {m: best[f"m_a = {m} kg", "roof_abs_accel_peak_m_s2"][0]
+    mass_best = {m: best[f"m_a = {m} kg", "roof_absolute_acceleration_peak_m_s2"][0]
                  for m in FIGURE11_MASSES}
     gain_low, gain_high = mass_best[400] - mass_best[100], mass_best[800] - mass_best[400]
     out4, st4 = curves["output feedback", "zoh"], curves["state feedback", "zoh"]

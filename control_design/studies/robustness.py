@@ -63,7 +63,8 @@ class RobustnessStudy:
         for key in ("first_mode_damping", "least_damping") + tuple(
                 f"reduction_{k}" for k in CURVE_KEYS):
             out[key] = float(np.nanmin([r[key] for r in rows]))
-        out["force_peak_kgf"] = float(np.nanmax([r["force_peak_kgf"] for r in rows]))
+        out["actuator_force_peak_kgf"] = float(np.nanmax([r["actuator_force_peak_kgf"]
+                                                          for r in rows]))
         out["spectral_radius"] = float(np.nanmax([r["spectral_radius"] for r in rows]))
         return out
 
@@ -141,7 +142,7 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
                          "first_mode_damping": float(zeta[np.argmin(f)]),
                          "least_damping": float(zeta.min()),
                          **{f"reduction_{k}": np.nan for k in CURVE_KEYS},
-                         "force_peak_kgf": np.nan, "simulated": False})
+                         "actuator_force_peak_kgf": np.nan, "simulated": False})
         pick = np.arange(len(perts))
         if len(perts) > corner_responses:
             pick = np.sort(rng.choice(len(perts), corner_responses, replace=False))
@@ -156,7 +157,7 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
             for i, m, b in zip(pick, ctrl, bare, strict=True):
                 red = reductions(m, b)
                 rows[i].update({f"reduction_{k}": red[k] for k in CURVE_KEYS},
-                               force_peak_kgf=m["force_peak_kgf"], simulated=True)
+                               actuator_force_peak_kgf=m["actuator_force_peak_kgf"], simulated=True)
         groups[name] = rows
     nominal = groups["nominal"][0]
     # Sensor noise on the nominal frame, superposed on the El Centro response.
@@ -170,7 +171,7 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
             rows.append(nominal | {"group": f"sensor noise {1e3 * level:g} mm/s RMS",
                                    "label": f"seed {s}",
                                    **{f"reduction_{k}": red[k] for k in CURVE_KEYS},
-                                   "force_peak_kgf": m["force_peak_kgf"]})
+                                   "actuator_force_peak_kgf": m["actuator_force_peak_kgf"]})
         groups[f"sensor noise {1e3 * level:g} mm/s RMS"] = rows
     return RobustnessStudy(design=design, groups=groups, nominal=nominal)
 

@@ -67,11 +67,11 @@ QUANTITIES: tuple[tuple[str, str, float, str], ...] = (
     ("actuator_stroke_cm", "α = 4: peak actuator stroke (cm)",
      100 * _P["alpha4_actuator_stroke_m"], "demand"),
     ("accel_reduction_4", "α = 4: roof acceleration reduction (at the samples)",
-     _P["alpha4_reduction_roof_abs_accel"], "reduction"),
+     _P["alpha4_reduction_roof_absolute_acceleration"], "reduction"),
     ("accel_reduction_fine_4", "α = 4: roof acceleration reduction (1 ms grid)",
-     _P["alpha4_reduction_roof_abs_accel"], "reduction"),
+     _P["alpha4_reduction_roof_absolute_acceleration"], "reduction"),
     ("disp_reduction_4", "α = 4: roof displacement reduction",
-     _P["alpha4_reduction_roof_disp"], "reduction"),
+     _P["alpha4_reduction_roof_displacement"], "reduction"),
     *((f"sri_reduction_{a}", f"α = {a}: SRI reduction", _P["reduction_sri"][a], "reduction")
       for a in (1, 2, 4)),
 )
@@ -167,17 +167,18 @@ def paper_quantities(record: GroundMotion, dt: float = DEFAULT_SAMPLING_PERIOD,
         responses[a] = resp
         m = peak_metrics(resp)
         red = reductions(m, bare_m)
-        values[f"u_max_kgf_{a}"] = m["force_peak_kgf"]
-        values[f"power_w_{a}"] = m["power_peak_w"]
+        values[f"u_max_kgf_{a}"] = m["actuator_force_peak_kgf"]
+        values[f"power_w_{a}"] = m["hydraulic_power_peak_w"]
         values[f"sri_reduction_{a}"] = red["sri"]
-        values[f"power_to_force2_{a}"] = m["power_peak_w"] / m["force_peak_kgf"] ** 2
+        values[f"power_to_force2_{a}"] = (m["hydraulic_power_peak_w"]
+                                          / m["actuator_force_peak_kgf"] ** 2)
     m4 = peak_metrics(responses[4])
     red4 = reductions(m4, bare_m)
     values["amd_stroke_cm"] = 100 * m4["amd_stroke_peak_m"]
     values["actuator_stroke_cm"] = 100 * m4["actuator_stroke_peak_m"]
-    values["accel_reduction_4"] = red4["roof_abs_accel_peak_m_s2"]
-    values["disp_reduction_4"] = red4["roof_disp_peak_m"]
-    values["stroke_to_force_cm_per_kgf"] = values["amd_stroke_cm"] / m4["force_peak_kgf"]
+    values["accel_reduction_4"] = red4["roof_absolute_acceleration_peak_m_s2"]
+    values["disp_reduction_4"] = red4["roof_displacement_peak_m"]
+    values["stroke_to_force_cm_per_kgf"] = values["amd_stroke_cm"] / m4["actuator_force_peak_kgf"]
     if evaluation == "zoh":
         fine_bare = np.max(np.abs(intersample_roof_accel(bare)))
         fine = np.max(np.abs(intersample_roof_accel(responses[4])))
@@ -246,7 +247,8 @@ class TimeFactorSweep:
 
     def rows(self) -> list[dict]:
         return [{"time_scale": float(s), "stroke_to_force_cm_per_kgf": float(q),
-                 "force_peak_kgf": float(f), "amd_stroke_cm": float(x), "power_peak_w": float(p)}
+                 "actuator_force_peak_kgf": float(f), "amd_stroke_cm": float(x),
+                 "hydraulic_power_peak_w": float(p)}
                 for s, q, f, x, p in zip(self.time_scale, self.stroke_to_force_cm_per_kgf,
                                          self.force_kgf, self.stroke_cm, self.power_w,
                                          strict=True)]
@@ -279,10 +281,10 @@ def time_factor_sweep(factors=None, alpha: float = 4.0, r_paper: float = PAPER_C
     base = load_record() if base is None else base
     design = design_controller(HPAMDModel(alpha=alpha), r_paper=r_paper, dt=dt)
     ms = [peak_metrics(simulate(design, base, time_scale=float(s))) for s in factors]
-    force = np.array([m["force_peak_kgf"] for m in ms])
+    force = np.array([m["actuator_force_peak_kgf"] for m in ms])
     stroke = 100 * np.array([m["amd_stroke_peak_m"] for m in ms])
     return TimeFactorSweep(factors, stroke / force, force, stroke,
-                           np.array([m["power_peak_w"] for m in ms]), alpha, r_paper,
+                           np.array([m["hydraulic_power_peak_w"] for m in ms]), alpha, r_paper,
                            base.pga / STANDARD_GRAVITY)
 
 
@@ -307,15 +309,15 @@ def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
     out["fig04_force"], out["fig04_accel"] = force, red
     # The smallest stroke-to-force ratio of any R on the grid.
     out["stroke_to_force_min"] = float(np.nanmin(100 * fig4.values("amd_stroke_peak_m")
-                                                 / fig4.force_peak_kgf))
+                                                 / fig4.actuator_force_peak_kgf))
     values, responses, bare = paper_quantities(scale_time(base, time_scale), dt)
     out["fig05_stroke_cm"], out["fig05_force"] = values["amd_stroke_cm"], values["u_max_kgf_4"]
     bare_m = peak_metrics(bare)
     for a in (1, 2, 4):
         out[f"fig07_force_{a}"] = best_reduction(curves[f"α = {a}", "zoh"], CURVE_KEYS[0])[1]
         r = reductions(peak_metrics(responses[a]), bare_m)
-        out[f"fig08_accel_{a}"] = r["roof_abs_accel_peak_m_s2"]
-        out[f"fig09_disp_{a}"] = r["roof_disp_peak_m"]
+        out[f"fig08_accel_{a}"] = r["roof_absolute_acceleration_peak_m_s2"]
+        out[f"fig09_disp_{a}"] = r["roof_displacement_peak_m"]
         out[f"fig10_power_{a}"] = values[f"power_w_{a}"]
     for m in (100, 400, 800):
         out[f"fig11_accel_{m}"] = best_reduction(curves[f"m_a = {m} kg", "zoh"],

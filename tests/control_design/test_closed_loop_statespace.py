@@ -22,10 +22,10 @@ from control_design.records import load_record
 DESIGN = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=6e-7)
 
 #: closed_loop_statespace output -> simulate's peak key (or drift storey index).
-PEAK_OF = {"roof_displacement": "roof_disp_peak_m",
-           "roof_absolute_acceleration": "roof_abs_accel_peak_m_s2",
+PEAK_OF = {"roof_displacement": "roof_displacement_peak_m",
+           "roof_absolute_acceleration": "roof_absolute_acceleration_peak_m_s2",
            "amd_stroke": "amd_stroke_peak_m", "actuator_stroke": "actuator_stroke_peak_m",
-           "actuator_force": "force_peak_n"}
+           "actuator_force": "actuator_force_peak_n"}
 
 
 @pytest.mark.parametrize("evaluation", ["zoh", "foh"])
@@ -94,7 +94,7 @@ def test_the_readme_python_api_examples_run_and_agree_with_simulate():
     assert radii[-2] < 1
     resp = cd.simulate(ns["design"], ns["record"])
     assert np.max(np.abs(ns["roof"])) == pytest.approx(
-        peak_metrics(resp)["roof_abs_accel_peak_m_s2"], rel=1e-9)
+        peak_metrics(resp)["roof_absolute_acceleration_peak_m_s2"], rel=1e-9)
 
 
 def test_a_response_in_python_controls_layout_and_as_a_dataframe():
@@ -115,5 +115,5 @@ def test_a_response_in_python_controls_layout_and_as_a_dataframe():
     assert np.all(np.abs(ours - theirs) <= 1e-9 * scale)
     frame = resp.to_pandas()
     assert frame["roof_absolute_acceleration"].abs().max() == pytest.approx(
-        peak_metrics(resp)["roof_abs_accel_peak_m_s2"], rel=1e-12)
+        peak_metrics(resp)["roof_absolute_acceleration_peak_m_s2"], rel=1e-12)
     assert frame["time"].iloc[-1] == pytest.approx(resp.time[-1])

@@ -78,9 +78,10 @@ def test_peaks_and_units_by_hand(design):
     u = resp.states @ design.state_gain[0]
     assert m["amd_stroke_peak_m"] == pytest.approx(np.max(np.abs(stroke)), rel=1e-12)
     assert m["actuator_stroke_peak_m"] == pytest.approx(np.max(np.abs(stroke)) / 4, rel=1e-12)
-    assert m["force_peak_n"] == pytest.approx(np.max(np.abs(u)), rel=1e-12)
-    assert m["force_peak_kgf"] * 9.80665 == pytest.approx(m["force_peak_n"], rel=1e-12)
-    assert m["power_peak_w"] == pytest.approx(np.max(np.abs(u * rel_v / 4)), rel=1e-12)
+    assert m["actuator_force_peak_n"] == pytest.approx(np.max(np.abs(u)), rel=1e-12)
+    assert m["actuator_force_peak_kgf"] * 9.80665 == pytest.approx(m["actuator_force_peak_n"],
+                                                                  rel=1e-12)
+    assert m["hydraulic_power_peak_w"] == pytest.approx(np.max(np.abs(u * rel_v / 4)), rel=1e-12)
 
 
 def test_mass_block_momentum_balance(design):
@@ -100,18 +101,18 @@ def test_mass_block_momentum_balance(design):
 
 
 def test_reductions_arithmetic():
-    c = dict.fromkeys(PEAK_KEYS, None) | {"roof_abs_accel_peak_m_s2": 3.0,
-                                           "roof_disp_peak_m": 0.01, "sri": 10.0,
-                                           "force_peak_n": 5.0, "drift_peaks_m": [1, 2]}
-    u = dict.fromkeys(PEAK_KEYS, None) | {"roof_abs_accel_peak_m_s2": 10.0,
-                                           "roof_disp_peak_m": 0.04, "sri": 100.0,
+    c = dict.fromkeys(PEAK_KEYS, None) | {"roof_absolute_acceleration_peak_m_s2": 3.0,
+                                           "roof_displacement_peak_m": 0.01, "sri": 10.0,
+                                           "actuator_force_peak_n": 5.0, "drift_peaks_m": [1, 2]}
+    u = dict.fromkeys(PEAK_KEYS, None) | {"roof_absolute_acceleration_peak_m_s2": 10.0,
+                                           "roof_displacement_peak_m": 0.04, "sri": 100.0,
                                            "drift_peaks_m": [2, 8]}
     r = reductions(c, u)
-    assert r["roof_abs_accel_peak_m_s2"] == pytest.approx(0.7)
-    assert r["roof_disp_peak_m"] == pytest.approx(0.75)
+    assert r["roof_absolute_acceleration_peak_m_s2"] == pytest.approx(0.7)
+    assert r["roof_displacement_peak_m"] == pytest.approx(0.75)
     assert r["sri"] == pytest.approx(0.9)
     assert r["drift_peaks_m"] == [pytest.approx(0.5), pytest.approx(0.75)]
-    assert r["force_peak_n"] is None
+    assert r["actuator_force_peak_n"] is None
 
 
 def test_response_metrics_structure(design):

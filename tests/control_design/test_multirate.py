@@ -159,9 +159,9 @@ def test_metric_keys_are_those_of_hpamd_simulate():
     assert len(COSIM_METRIC_KEYS) == 5 and set(COSIM_METRIC_KEYS) <= set(SIMULATE_KEYS)
     peaks = history_peaks([0.0, -2.0], [1.0, 3.0], [0.5, -0.25], [0.0, -9.80665])
     assert tuple(peaks) == COSIM_METRIC_KEYS
-    assert peaks == {"roof_abs_accel_peak_m_s2": 3.0, "roof_disp_peak_m": 2.0,
-                     "amd_stroke_peak_m": 0.5, "force_peak_n": 9.80665,
-                     "force_peak_kgf": pytest.approx(1.0, rel=1e-15)}
+    assert peaks == {"roof_absolute_acceleration_peak_m_s2": 3.0, "roof_displacement_peak_m": 2.0,
+                     "amd_stroke_peak_m": 0.5, "actuator_force_peak_n": 9.80665,
+                     "actuator_force_peak_kgf": pytest.approx(1.0, rel=1e-15)}
 
 
 def test_simulate_peaks_on_the_cosim_grid_equal_the_multirate_loop_without_latency():
@@ -186,10 +186,11 @@ def test_simulate_peaks_on_the_cosim_grid_equal_the_multirate_loop_without_laten
     ref = simulate_multirate(loop, np.full(n_dt * round(DT / h), 1.5))
     theirs = peak_metrics_on_grid(ref.states, ref.force, np.full(ref.force.size, 1.5), h,
                                   d.model, controlled=True)
-    for key in ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m",
-                "force_peak_n", "power_peak_w", "sri"):
+    for key in ("roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m",
+                "amd_stroke_peak_m", "actuator_force_peak_n", "hydraulic_power_peak_w", "sri"):
         assert ours[key] == pytest.approx(theirs[key], rel=1e-9), key
     np.testing.assert_allclose(ours["drift_peaks_m"], theirs["drift_peaks_m"], rtol=1e-9)
     # The sample grid misses the intersample roof acceleration under a held command.
     at_samples = response_metrics(resp)["controlled"]
-    assert at_samples["roof_abs_accel_peak_m_s2"] < ours["roof_abs_accel_peak_m_s2"]
+    key = "roof_absolute_acceleration_peak_m_s2"
+    assert at_samples[key] < ours[key]

@@ -86,7 +86,7 @@ def test_robustness_study_nominal_equals_the_plain_engine(paper_designs, elcentr
     nom = study.nominal
     # The nominal row against simulate + response_metrics and the zoh table.
     metrics = cd.response_metrics(cd.simulate(d, elcentro))
-    for key in ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri"):
+    for key in ("roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m", "sri"):
         assert nom[f"reduction_{key}"] == pytest.approx(metrics["reduction"][key], rel=1e-9)
     modal = closed_loop_modes(d, "zoh")
     assert nom["first_mode_damping"] == pytest.approx(modal.damping_ratios[0], rel=1e-9)

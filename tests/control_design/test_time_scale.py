@@ -97,9 +97,9 @@ def test_frame_similitude_through_simulate():
     rec = load_record()
     ref = cd.peak_metrics(cd.simulate(None, rec, model=model, dt=dt))
     sim = cd.peak_metrics(cd.simulate(None, rec, model=scaled, dt=S * dt, time_scale=S))
-    assert sim["roof_abs_accel_peak_m_s2"] == pytest.approx(ref["roof_abs_accel_peak_m_s2"],
-                                                             rel=1e-9)
-    assert sim["roof_disp_peak_m"] == pytest.approx(S ** 2 * ref["roof_disp_peak_m"], rel=1e-9)
+    acc, disp = "roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m"
+    assert sim[acc] == pytest.approx(ref[acc], rel=1e-9)
+    assert sim[disp] == pytest.approx(S ** 2 * ref[disp], rel=1e-9)
 
 
 @pytest.mark.parametrize("bad", BAD_SCALES + ["fast", None])

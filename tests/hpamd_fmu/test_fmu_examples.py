@@ -52,8 +52,8 @@ def test_ci_check_passes_and_its_master_agrees_with_the_toolboxs(tmp_path_factor
     peaks = _check_module().cosimulate(str(fmus.controller), str(fmus.structure), time, accel)
     ground = resample(load_record("elcentro"), 0.001).accel[:-1]
     ref = run_host("fmpy", fmus.controller, fmus.structure, ground, 0.001).metrics
-    assert peaks["roof_displacement"] == pytest.approx(ref["roof_disp_peak_m"], rel=1e-9)
-    assert peaks["actuator_force"] == pytest.approx(ref["force_peak_n"], rel=1e-9)
+    assert peaks["roof_displacement"] == pytest.approx(ref["roof_displacement_peak_m"], rel=1e-9)
+    assert peaks["actuator_force"] == pytest.approx(ref["actuator_force_peak_n"], rel=1e-9)
 
 
 def test_ci_workflow_installs_from_the_repository_and_checks_with_fmpy_alone():
@@ -73,4 +73,4 @@ def test_controller_alone_and_cosim_examples(tmp_path_factory, tmp_path):
     assert "0.00 N" not in lines[3]
     run = _run(ROOT / "examples/cosim_fmpy.py", fmus.controller.parent, cwd=tmp_path)
     assert run.returncode == 0, run.stderr
-    assert "roof_disp_peak_m" in run.stdout
+    assert "roof_displacement_peak_m" in run.stdout

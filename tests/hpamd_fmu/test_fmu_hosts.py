@@ -54,8 +54,8 @@ def test_host_reproduces_the_sampled_data_model(fmus, ground, host, scheme, dela
     outputs, force = model_response(scheme, delay, ground, fmus)
     ref = peak_metrics(outputs["roof_displacement"], outputs["roof_absolute_acceleration"],
                        outputs["amd_stroke"], force)
-    for key in ("roof_disp_peak_m", "amd_stroke_peak_m", "force_peak_n",
-                "roof_abs_accel_peak_m_s2"):
+    for key in ("roof_displacement_peak_m", "amd_stroke_peak_m", "actuator_force_peak_n",
+                "roof_absolute_acceleration_peak_m_s2"):
         assert result.metrics[key] == pytest.approx(ref[key], rel=PEAK_RTOL), key
     for name, hist in outputs.items():
         assert np.max(np.abs(result.outputs[name] - hist)) <= HISTORY_RTOL * np.max(
@@ -78,8 +78,8 @@ def test_jacobi_hosts_agree_with_each_other(fmus, ground):
 def test_cosim_cli_json_reports_the_metrics(capsys):
     assert main(["cosim", "--duration", "3", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    for key in ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "amd_stroke_peak_m",
-                "force_peak_n", "force_peak_kgf"):
+    for key in ("roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m",
+                "amd_stroke_peak_m", "actuator_force_peak_n", "actuator_force_peak_kgf"):
         assert key in doc and doc["relative_difference"][key] <= PEAK_RTOL
     assert doc["stable"] is True and doc["effective_delay"] == pytest.approx(0.001)
 

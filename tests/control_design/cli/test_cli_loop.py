@@ -83,10 +83,10 @@ def test_simulate_limits_json(capsys):
     for key in ("force", "velocity", "stroke"):
         assert EPISODE_KEYS <= set(sat[key])
     assert sat["engine"] == "step" and sat["force"]["samples"] > 0
-    assert doc["controlled"]["force_peak_kgf"] <= 1500 * (1 + 1e-12)
+    assert doc["controlled"]["actuator_force_peak_kgf"] <= 1500 * (1 + 1e-12)
     # Without limits the same design asks for more than 1.5 t.
     free = run(capsys, "simulate", "--alpha", "4", "--r-paper", "4e-7")
-    assert free["controlled"]["force_peak_kgf"] > 1500
+    assert free["controlled"]["actuator_force_peak_kgf"] > 1500
 
 
 def test_simulate_noise_is_reproducible(capsys):
@@ -94,7 +94,7 @@ def test_simulate_noise_is_reproducible(capsys):
     b = run(capsys, "simulate", "--alpha", "2", "--noise", "0.002", "--seed", "3")
     c = run(capsys, "simulate", "--alpha", "2")
     assert a["noise_rms_m_s"] == 0.002 and a["controlled"] == b["controlled"]
-    assert a["controlled"]["force_peak_n"] != c["controlled"]["force_peak_n"]
+    assert a["controlled"]["actuator_force_peak_n"] != c["controlled"]["actuator_force_peak_n"]
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -16,8 +16,9 @@ from control_design.response import response_metrics, simulate
 
 #: The documented JSON names (docs/RESPONSE.md); spelled out, not imported.
 DOCUMENTED_KEYS = {
-    "roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri", "amd_stroke_peak_m",
-    "actuator_stroke_peak_m", "force_peak_n", "force_peak_kgf", "power_peak_w",
+    "roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m", "sri",
+    "amd_stroke_peak_m", "actuator_stroke_peak_m", "actuator_force_peak_n",
+    "actuator_force_peak_kgf", "hydraulic_power_peak_w",
     "drift_peaks_m",
 }
 
@@ -45,7 +46,8 @@ def test_simulate_json_keys_and_values(capsys):
             else:
                 assert doc[part][key] == pytest.approx(lib[part][key], rel=1e-12)
     c = doc["controlled"]
-    assert c["force_peak_kgf"] == pytest.approx(c["force_peak_n"] / STANDARD_GRAVITY, rel=1e-12)
+    assert c["actuator_force_peak_kgf"] == pytest.approx(
+        c["actuator_force_peak_n"] / STANDARD_GRAVITY, rel=1e-12)
     assert c["actuator_stroke_peak_m"] == pytest.approx(c["amd_stroke_peak_m"] / 4, rel=1e-12)
 
 
@@ -56,8 +58,8 @@ def test_simulate_pga_scales_linearly(capsys):
     b = run_json(capsys, "--alpha", "2", "--r-paper", "1e-6", "--evaluation", "foh",
                  "--pga", "0.6")
     s = 0.6 / a["record"]["pga_g"]
-    assert b["controlled"]["force_peak_n"] == pytest.approx(s * a["controlled"]["force_peak_n"],
-                                                           rel=1e-9)
+    assert b["controlled"]["actuator_force_peak_n"] == pytest.approx(
+        s * a["controlled"]["actuator_force_peak_n"], rel=1e-9)
     assert b["controlled"]["sri"] == pytest.approx(s ** 2 * a["controlled"]["sri"], rel=1e-9)
     assert b["reduction"]["sri"] == pytest.approx(a["reduction"]["sri"], rel=1e-9)
 
@@ -72,8 +74,8 @@ def test_simulate_record_file_and_history(tmp_path, capsys):
     assert doc["record"]["pga_g"] == pytest.approx(0.25, rel=1e-9)
     data = np.genfromtxt(hist, delimiter=",", names=True)
     assert data.shape == (3119,)
-    assert np.max(np.abs(data["force_n"])) == pytest.approx(
-        doc["controlled"]["force_peak_n"], rel=1e-9)
+    assert np.max(np.abs(data["actuator_force_n"])) == pytest.approx(
+        doc["controlled"]["actuator_force_peak_n"], rel=1e-9)
 
 
 def test_simulate_text_output(capsys):
@@ -118,7 +120,8 @@ def test_simulate_peak_step_takes_the_peaks_on_the_finer_grid(capsys):
     for key in METRIC_KEYS:
         assert doc["controlled"][key] == pytest.approx(lib["controlled"][key], rel=1e-12), key
     fine = np.max(np.abs(intersample_roof_accel(resp, 10)))
-    assert doc["controlled"]["roof_abs_accel_peak_m_s2"] == pytest.approx(fine, rel=1e-12)
+    assert doc["controlled"]["roof_absolute_acceleration_peak_m_s2"] == pytest.approx(
+        fine, rel=1e-12)
     coarse = run_json(capsys, "--alpha", "4", "--r-paper", "6e-7")
     assert coarse["peak_time_grid_s"] == 0.01
     assert main(["simulate", "--alpha", "4", "--r-paper", "6e-7", "--peak-step", "0.001"]) == 0

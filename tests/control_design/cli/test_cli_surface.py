@@ -83,11 +83,11 @@ def test_force_limit_alone_saturates_simulate_at_that_force(capsys):
         return json.loads(out)
 
     free = run()
-    assert free["limits"] is None and free["controlled"]["force_peak_n"] > 5000.0
+    assert free["limits"] is None and free["controlled"]["actuator_force_peak_n"] > 5000.0
     capped = run("--force-limit", "5000")
     assert capped["limits"] == {"name": "force", "force_n": 5000.0, "stroke_m": None,
                                 "velocity_m_s": None}
-    assert capped["controlled"]["force_peak_n"] == pytest.approx(5000.0, rel=1e-12)
+    assert capped["controlled"]["actuator_force_peak_n"] == pytest.approx(5000.0, rel=1e-12)
     assert run("--force-limit", "inf")["controlled"] == free["controlled"]
     both = run("--limits", "mts244", "--force-limit", "5000")["limits"]
     assert both["force_n"] == 5000.0 and both["stroke_m"] == pytest.approx(0.075)

@@ -50,11 +50,11 @@ def test_study_rows_and_best(small_study, elcentro):
                                  r_paper=row["r_paper"])
         resp = cd.simulate(d, elcentro)
         m = peak_metrics(resp)
-        assert m["force_peak_n"] <= MTS244.force_n
+        assert m["actuator_force_peak_n"] <= MTS244.force_n
         assert m["actuator_stroke_peak_m"] <= MTS244.stroke_m
         assert np.abs(resp.amd_relative_velocity).max() / row["alpha"] <= MTS244.velocity_m_s
         red = reductions(m, bare)
-        for key in ("roof_abs_accel_peak_m_s2", "sri"):
+        for key in ("roof_absolute_acceleration_peak_m_s2", "sri"):
             assert row[f"reduction_{key}"] == pytest.approx(red[key], rel=1e-9)
 
 

@@ -40,35 +40,37 @@ def test_efficiency_curve_points_equal_direct_simulation(small_curves, elcentro)
     curve = small_curves["output feedback", "zoh"]
     design = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=2e-6)
     direct = response_metrics(simulate(design, elcentro))
-    assert curve.force_peak_kgf[1] == pytest.approx(direct["controlled"]["force_peak_kgf"],
-                                                   rel=1e-12)
+    assert curve.actuator_force_peak_kgf[1] == pytest.approx(
+        direct["controlled"]["actuator_force_peak_kgf"], rel=1e-12)
     assert curve.reductions_of("sri")[1] == pytest.approx(direct["reduction"]["sri"], rel=1e-12)
 
 
 def test_force_grows_as_r_falls(small_curves):
     # Physics, not code: a cheaper control weight buys a larger force.
     for curve in small_curves.values():
-        assert np.all(np.diff(curve.force_peak_kgf) > 0)
+        assert np.all(np.diff(curve.actuator_force_peak_kgf) > 0)
 
 
 def test_duplicate_configuration_shares_results(small_curves):
     a = small_curves["output feedback", "foh"]
     b = small_curves["same as output", "foh"]
-    np.testing.assert_array_equal(a.force_peak_kgf, b.force_peak_kgf)
+    np.testing.assert_array_equal(a.actuator_force_peak_kgf, b.actuator_force_peak_kgf)
     assert b.config.label == "same as output"
 
 
 def test_force_matched_reductions_interpolates_in_log_r():
     r = np.array([1e-5, 1e-6])
-    metrics = [{"force_peak_kgf": 100.0, "roof_abs_accel_peak_m_s2": 8.0,
-                "roof_disp_peak_m": 0.04, "sri": 50.0, "stable": True},
-               {"force_peak_kgf": 300.0, "roof_abs_accel_peak_m_s2": 4.0,
-                "roof_disp_peak_m": 0.02, "sri": 10.0, "stable": True}]
-    bare = {"roof_abs_accel_peak_m_s2": 10.0, "roof_disp_peak_m": 0.05, "sri": 100.0}
+    metrics = [{"actuator_force_peak_kgf": 100.0, "roof_absolute_acceleration_peak_m_s2": 8.0,
+                "roof_displacement_peak_m": 0.04, "sri": 50.0, "stable": True},
+               {"actuator_force_peak_kgf": 300.0, "roof_absolute_acceleration_peak_m_s2": 4.0,
+                "roof_displacement_peak_m": 0.02, "sri": 10.0, "stable": True}]
+    bare = {"roof_absolute_acceleration_peak_m_s2": 10.0, "roof_displacement_peak_m": 0.05,
+            "sri": 100.0}
     curve = EfficiencyCurve(Configuration("x"), "zoh", r, metrics, bare)
     fm = force_matched_reductions(curve, 200.0)
     assert fm["r_paper"] == pytest.approx(np.sqrt(1e-5 * 1e-6), rel=1e-12)
-    assert fm["roof_abs_accel_peak_m_s2"] == pytest.approx(0.4, rel=1e-12)  # (0.2+0.6)/2
+    # (0.2 + 0.6) / 2
+    assert fm["roof_absolute_acceleration_peak_m_s2"] == pytest.approx(0.4, rel=1e-12)
     assert fm["sri"] == pytest.approx(0.7, rel=1e-12)  # (0.5+0.9)/2
     assert np.isnan(force_matched_reductions(curve, 1000.0)["sri"])
 

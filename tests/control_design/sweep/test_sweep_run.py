@@ -34,9 +34,10 @@ SMALL = {
          "envelope": {"kind": "amin-ang", "rise": 1.0, "plateau_end": 6.0, "decay": 0.5}},
     ],
 }
-METRICS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri", "amd_stroke_peak_m",
-           "actuator_stroke_peak_m", "force_peak_n", "force_peak_kgf", "power_peak_w")
-DRIFTS = tuple(f"drift_peak_{i}_m" for i in range(1, 6))
+METRICS = ("roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m", "sri",
+           "amd_stroke_peak_m", "actuator_stroke_peak_m", "actuator_force_peak_n",
+           "actuator_force_peak_kgf", "hydraulic_power_peak_w")
+DRIFTS = tuple(f"drift_{i}_peak_m" for i in range(1, 6))
 
 
 def small_study(**study_keys) -> Study:
@@ -86,14 +87,14 @@ def _step_loop_metrics(design, accel, delay_steps):
     x15 = xs[:, ::-1]
     drifts = np.diff(x15, axis=1, prepend=0.0)
     out = {
-        "roof_abs_accel_peak_m_s2": np.max(np.abs(acc)),
-        "roof_disp_peak_m": np.max(np.abs(z[:, 1])),
+        "roof_absolute_acceleration_peak_m_s2": np.max(np.abs(acc)),
+        "roof_displacement_peak_m": np.max(np.abs(z[:, 1])),
         "sri": scipy.integrate.trapezoid(energy, dx=dt),
         "amd_stroke_peak_m": np.max(np.abs(stroke)),
         "actuator_stroke_peak_m": np.max(np.abs(stroke)) / model.alpha,
-        "force_peak_n": np.max(np.abs(u)),
-        "force_peak_kgf": np.max(np.abs(u)) / 9.80665,
-        "power_peak_w": np.max(np.abs(u * (z[:, 6] - z[:, 7]) / model.alpha)),
+        "actuator_force_peak_n": np.max(np.abs(u)),
+        "actuator_force_peak_kgf": np.max(np.abs(u)) / 9.80665,
+        "hydraulic_power_peak_w": np.max(np.abs(u * (z[:, 6] - z[:, 7]) / model.alpha)),
     }
     out.update({k: np.max(np.abs(drifts[:, i])) for i, k in enumerate(DRIFTS)})
     return out
@@ -108,7 +109,8 @@ def test_table_shape_and_columns(local_run):
     assert t.num_rows == 8 * 5 == local_run.n_cases
     for col in ("r_paper", "r_si", "alpha", "mass_kg", "delay_s", "coupling", "law",
                 "record_name", "record_id", "spectral_radius", "stable", *METRICS, *DRIFTS,
-                "uncontrolled_sri", "reduction_sri", "reduction_roof_abs_accel_peak_m_s2"):
+                "uncontrolled_sri", "reduction_sri",
+                "reduction_roof_absolute_acceleration_peak_m_s2"):
         assert col in t.column_names, col
     # Parquet and CSV hold the same table; the summary plot was written.
     from_parquet = pq.read_table(local_run.files["parquet"])
@@ -134,7 +136,7 @@ def test_batched_equals_the_response_engine_one_case_at_a_time(local_run):
             assert _close(row[key], ref["controlled"][key]), (key, row[key])
         for i, key in enumerate(DRIFTS):
             assert _close(row[key], ref["controlled"]["drift_peaks_m"][i])
-        for key in ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri"):
+        for key in ("roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m", "sri"):
             assert _close(row[f"uncontrolled_{key}"], ref["uncontrolled"][key])
             # Reductions are 1 - c/u: compare their absolute difference.
             assert abs(row[f"reduction_{key}"] - ref["reduction"][key]) <= 1e-12
@@ -286,10 +288,10 @@ def test_fractional_delay_and_delay_aware_law_equal_the_core_loop(tmp_path, dela
         xs, vs = z[:, 1:6], z[:, 7:12]
         energy = 0.5 * (np.einsum("ti,ij,tj->t", xs, model.Ks, xs)
                         + np.einsum("ti,ij,tj->t", vs, model.Ms, vs))
-        ref = {"roof_abs_accel_peak_m_s2": np.max(np.abs(acc)),
+        ref = {"roof_absolute_acceleration_peak_m_s2": np.max(np.abs(acc)),
                "sri": scipy.integrate.trapezoid(energy, dx=0.005),
-               "force_peak_n": np.max(np.abs(u)),
-               "power_peak_w": np.max(np.abs(u * (z[:, 6] - z[:, 7]))) / 4}
+               "actuator_force_peak_n": np.max(np.abs(u)),
+               "hydraulic_power_peak_w": np.max(np.abs(u * (z[:, 6] - z[:, 7]))) / 4}
         for key, value in ref.items():
             assert _close(row[key], value), (key, row[key], value)
 
@@ -306,6 +308,6 @@ def test_read_results_returns_the_written_table(local_run):
         rows = list(csv.DictReader(f))
     assert table.num_rows == len(rows) == local_run.n_cases
     assert table.column_names == list(rows[0])
-    for key in ("roof_abs_accel_peak_m_s2", "sri", "reduction_sri"):
+    for key in ("roof_absolute_acceleration_peak_m_s2", "sri", "reduction_sri"):
         np.testing.assert_allclose(table.column(key).to_numpy(zero_copy_only=False),
                                    [float(r[key]) for r in rows], rtol=1e-12)

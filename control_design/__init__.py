@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the same names, for static tools
     from .constants import (
-        DEFAULT_SAMPLING_PERIOD,
+        DEFAULT_DT,
         PAPER_AMD_MASS_KG,
         PAPER_CASES,
         STANDARD_GRAVITY,
@@ -75,7 +75,7 @@ _EXPORTS = {
     "zoh_closed_loop": "loops",
     "modal_analysis": "modes",
     "uncontrolled_modes": "modes",
-    "DEFAULT_SAMPLING_PERIOD": "constants",
+    "DEFAULT_DT": "constants",
     "PAPER_AMD_MASS_KG": "constants",
     "PAPER_CASES": "constants",
     "STANDARD_GRAVITY": "constants",
@@ -103,7 +103,7 @@ __all__ = ["HPAMDModel", "FOHMatrices", "foh_matrices", "foh_statespace", "zoh_m
            "EVALUATIONS", "Mode", "ModalAnalysis", "closed_loop_matrix", "closed_loop_modes",
            "closed_loop_statespace", "closed_loop_initial_state", "foh_closed_loop",
            "zoh_closed_loop", "modal_analysis",
-           "uncontrolled_modes", "DEFAULT_SAMPLING_PERIOD", "PAPER_AMD_MASS_KG", "PAPER_CASES",
+           "uncontrolled_modes", "DEFAULT_DT", "PAPER_AMD_MASS_KG", "PAPER_CASES",
            "STANDARD_GRAVITY", "TABLE_II", "kgf_to_newton", "newton_to_kgf", "r_paper_to_si",
            "r_si_to_paper", "GroundMotion", "load_record", "resample", "scale_to_pga", "scale_time",
            "Response",

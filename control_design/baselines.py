@@ -17,7 +17,7 @@ import control
 import numpy as np
 import scipy.linalg
 
-from .constants import DEFAULT_SAMPLING_PERIOD, PAPER_AMD_MASS_KG, r_paper_to_si
+from .constants import DEFAULT_DT, PAPER_AMD_MASS_KG, r_paper_to_si
 from .discretize import foh_matrices, zoh_matrices
 from .gain import GainDesign
 from .model import HPAMDModel
@@ -27,7 +27,7 @@ __all__ = ["lqr_design", "den_hartog", "TunedMassDamper", "den_hartog_tmd"]
 
 
 def lqr_design(model: HPAMDModel, r: float | None = None, *, r_paper: float | None = None,
-               dt: float = DEFAULT_SAMPLING_PERIOD) -> GainDesign:
+               dt: float = DEFAULT_DT) -> GainDesign:
     """Discrete LQR ``u = -K z`` minimising ``Σ zᵀQz + uᵀRu`` on the ZOH plant.
 
     Parameters

@@ -23,9 +23,10 @@ __all__ = [
     "PAPER_AMD_MASS_KG",
     "ACTUATOR_CAPACITY_KGF",
     "ACTUATOR_CAPACITY_N",
-    "DEFAULT_SAMPLING_PERIOD",
+    "DEFAULT_DT",
     "PAPER_TIME_SCALE",
     "DEFAULT_COSIM_DELAY",
+    "DEFAULT_STEP",
     "PSI",
     "GALLON_US",
     "ACTUATOR_DYNAMIC_STROKE_M",
@@ -109,7 +110,7 @@ PAPER_NUMBERS = {
 
 #: The paper does not state its sampling period; 0.01 s reproduces Table II
 #: best (see docs/REPRODUCTION.md, "Choice of the sampling period").
-DEFAULT_SAMPLING_PERIOD: float = 0.01
+DEFAULT_DT: float = 0.01
 
 #: Time scale of the record in the reproduction of the paper's time-domain
 #: figures.  The paper does not state it; its structure is a model for a
@@ -121,6 +122,10 @@ PAPER_TIME_SCALE: float = 0.5
 #: The co-simulation's default delay (s): FMI 2.0 co-simulation cannot apply
 #: a command before one communication step (1 ms by default) has passed.
 DEFAULT_COSIM_DELAY: float = 0.001
+
+#: The co-simulation's default communication step ``step`` (s), a divisor of
+#: :data:`DEFAULT_DT`.
+DEFAULT_STEP: float = 0.001
 
 
 def _scale(value, factor: float):

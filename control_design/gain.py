@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from .constants import DEFAULT_SAMPLING_PERIOD, r_paper_to_si
+from .constants import DEFAULT_DT, r_paper_to_si
 from .discretize import DISCRETIZATION_METHODS, FOHMatrices, foh_matrices
 from .exceptions import GainConvergenceError
 from .model import HPAMDModel
@@ -326,7 +326,7 @@ class DesignOptions:
         How to evaluate eqs. (4)-(8).
     """
 
-    dt: float = DEFAULT_SAMPLING_PERIOD
+    dt: float = DEFAULT_DT
     feedback: str = "output"
     outputs: Sequence[str] | None = None
     lam: float = 1.0

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
+from .constants import DEFAULT_DT, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
 from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
@@ -288,7 +288,7 @@ def recursion_matrices(
     if design is None:
         if not isinstance(model, HPAMDModel):
             raise ValueError("model is required (an HPAMDModel) when design is None")
-        step = check_positive("dt", DEFAULT_SAMPLING_PERIOD if dt is None else dt)
+        step = check_positive("dt", DEFAULT_DT if dt is None else dt)
         fohm = foh_matrices(model.Ac, step)
         # G = 0: eq. (19) with A_u = A; the zoh loop is the same recursion.
         A = fohm.A

@@ -31,7 +31,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS, r_si_to_paper
+from .constants import DEFAULT_DT, N_STOREYS, r_si_to_paper
 from .gain import GainDesign
 from .lifted import UNSTABLE_RADIUS, lifted_recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
@@ -325,7 +325,7 @@ def simulate_batch(
         periods.add(check_positive("dt", dt))
     if len(periods) > 1:
         raise ValueError(f"designs must share one sampling period, got {sorted(periods)}")
-    step = periods.pop() if periods else DEFAULT_SAMPLING_PERIOD
+    step = periods.pop() if periods else DEFAULT_DT
     rec = prepare_record(record, step, time_scale)
     mats = [recursion_matrices(d, evaluation, model=model, dt=step) for d in designs]
     A = np.stack([m[0] for m in mats])

@@ -39,7 +39,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from .constants import DEFAULT_SAMPLING_PERIOD, STANDARD_GRAVITY
+from .constants import DEFAULT_DT, STANDARD_GRAVITY
 from .records import GroundMotion
 from .validation import check_choice, check_nonnegative, check_positive
 from .work_limits import check_count, check_magnitude, check_samples
@@ -176,7 +176,7 @@ class KanaiTajimi:
     omega_g: float = KT_DEFAULT_OMEGA_G
     zeta_g: float = KT_DEFAULT_ZETA_G
     duration: float = 30.0
-    dt: float = DEFAULT_SAMPLING_PERIOD
+    dt: float = DEFAULT_DT
     seed: int = 0
     envelope: Envelope = field(default_factory=Envelope)
     pga_g: float | None = None

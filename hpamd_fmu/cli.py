@@ -131,8 +131,8 @@ def _build(args: argparse.Namespace) -> int:
     built = _build_for(args, design, args.out, fs)
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
-           "sample_period": built.sample_period,
-           "delay": built.delay, "communication_step": built.communication_step,
+           "dt": built.sample_period,
+           "delay": built.delay, "step": built.communication_step,
            # JSON has no inf: null is "no force limit".
            "force_limit": built.force_limit if math.isfinite(built.force_limit) else None,
            "alpha": built.alpha, "mass": built.mass,
@@ -145,7 +145,7 @@ def _build(args: argparse.Namespace) -> int:
               f"FMI {built.fmi_version}.0\n"
               f"gain G = [{built.gain[0]:.6g}, {built.gain[1]:.6g}] N·s/m, "
               f"Δt = {built.sample_period:g} s, τ = {built.delay:g} s, "
-              f"h = {built.communication_step:g} s, limit {built.force_limit:g} N")
+              f"step = {built.communication_step:g} s, limit {built.force_limit:g} N")
     return 0
 
 
@@ -158,7 +158,7 @@ def _warn_if_unstable(design, args, command_gains=()) -> dict:
         worst = max(modal.modes + modal.extra, key=lambda m: abs(m.z))
         print(f"hpamd: warning: the co-simulated loop is unstable (spectral radius "
               f"{modal.spectral_radius:.6g} per Δt; mode at {worst.frequency_hz:.3g} Hz "
-              f"with damping {worst.damping_ratio:.4g}): h = {args.step:g} s, "
+              f"with damping {worst.damping_ratio:.4g}): step = {args.step:g} s, "
               f"τ = {args.delay:g} s, Δt = {design.dt:g} s; the response will grow",
               file=sys.stderr)
     return {"stable": modal.stable, "spectral_radius": modal.spectral_radius,
@@ -306,8 +306,8 @@ def _cosim(args: argparse.Namespace) -> int:
            "mass": design.model.mass, **loop_json(fs.loop),
            "force_limit": fs.force_limit if math.isfinite(fs.force_limit) else None,
            "end_stops": fs.end_stops,
-           # Peaks at every communication step h (the key of ``hpamd simulate``).
-           "peak_time_grid_s": args.step, **result.metrics,
+           # Peaks at every communication step (the key of ``hpamd simulate``).
+           "peak_step": args.step, **result.metrics,
            "multirate_model": reference, "relative_difference": rel,
            "us_per_step": result.info.get("us_per_step")}
     if args.json:
@@ -315,9 +315,9 @@ def _cosim(args: argparse.Namespace) -> int:
     else:
         print(f"{args.host} ({args.scheme}, {args.kind} FMI {args.fmi_version}.0 FMUs), "
               f"{record.name} (time scale {record.time_scale:g}), {doc['duration_s']:g} s, "
-              f"h = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
+              f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
               f"(effective {loop_info['effective_delay']:g} s)")
-        print(f"peaks taken at every communication step, h = {args.step:g} s")
+        print(f"peaks taken at every communication step, every {args.step:g} s")
         for k, v in result.metrics.items():
             print(f"  {k:26s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
                   f"rel. diff {rel[k]:.2g})")

@@ -78,7 +78,7 @@ def _units(text: str) -> str:
     return _validated(units_factor)(text)
 
 
-def _centering(text: str) -> str:
+def _centring(text: str) -> str:
     from ..centring import parse_centering  # deferred: loads the model
 
     def check(t):
@@ -122,7 +122,7 @@ OPTION_TYPES: dict[str, Callable[[str], object]] = {
     "--workers": number("positive", integer=True),
     "--max-cases": number("positive", integer=True),
     "--max-iter": number("positive", integer=True),
-    "--units": _units, "--centring": _centering, "--centering": _centering,
+    "--units": _units, "--centring": _centring, "--centering": _centring,
     "--perturb": _perturbation,
     "--scheduler": _scheduler,
     "--out": _path, "--history": _path, "--update-docs": _path, "--fmus": _path,

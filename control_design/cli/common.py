@@ -12,7 +12,8 @@ import numpy as np
 from ..constants import (
     COUPLINGS,
     DEFAULT_COSIM_DELAY,
-    DEFAULT_SAMPLING_PERIOD,
+    DEFAULT_DT,
+    DEFAULT_STEP,
     FEEDBACKS,
     PAPER_AMD_MASS_KG,
     PAPER_CASES,
@@ -44,7 +45,7 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
                         "R for α = 1, 2, 4 (1e-5, 1e-6, 6e-7)")
     r.add_argument("--r", type=float, default=None, dest="r_si",
                    help="control weight R in SI units (m/N)")
-    g.add_argument("--dt", type=float, default=DEFAULT_SAMPLING_PERIOD,
+    g.add_argument("--dt", type=float, default=DEFAULT_DT,
                    help="sampling period Δt in s (default 0.01)")
     g.add_argument("--feedback", choices=FEEDBACKS, default="output",
                    help="output (roof and AMD velocity) or state feedback")
@@ -64,12 +65,12 @@ def add_cosim_loop_arguments(parser: argparse.ArgumentParser, delay: bool = True
     for every evaluation, default 0 there and DEFAULT_COSIM_DELAY for cosim).
     """
     g = parser.add_argument_group("co-simulation loop")
-    g.add_argument("--step", type=float, default=0.001,
-                   help="communication step h in s; must divide --dt (default 0.001)")
+    g.add_argument("--step", type=float, default=DEFAULT_STEP,
+                   help=f"communication step in s; must divide --dt (default {DEFAULT_STEP:g})")
     if delay:
         g.add_argument("--delay", type=float, default=DEFAULT_COSIM_DELAY, metavar="TAU",
                        help="controller delay τ in s, >= 0; a host applies it after "
-                            f"max(1, ceil(τ/h)) steps (default {DEFAULT_COSIM_DELAY:g})")
+                            f"max(1, ceil(τ / step)) steps (default {DEFAULT_COSIM_DELAY:g})")
     g.add_argument("--scheme", choices=("jacobi", "gauss-seidel"), default="jacobi",
                    help="coupling of the FMUs: jacobi (fmpy, libcosim, container "
                         "default) or gauss-seidel (container -sequential)")

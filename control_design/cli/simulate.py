@@ -57,11 +57,11 @@ def register(sub) -> None:
                    help="scale the record to this peak ground acceleration (in g)")
     add_time_scale_argument(p, why=" (the record in real time; the paper's reading is "
                                    "0.5, see docs/REPRODUCTION.md)")
-    p.add_argument("--peak-step", type=float, default=None, metavar="H",
-                   help="take the peaks and the SRI on the grid H (s), which must divide "
-                        "Δt: the structure between samples under the held command and the "
-                        "record interpolated linearly (zoh only; e.g. 0.001, the step of "
-                        "'hpamd cosim'); default: at the samples, every Δt")
+    p.add_argument("--peak-step", type=float, default=None, metavar="PEAK_STEP",
+                   help="take the peaks and the SRI every PEAK_STEP s, which must divide "
+                        "--dt: the structure between samples under the held command and "
+                        "the record interpolated linearly (zoh only; e.g. 0.001, the "
+                        "communication step of 'hpamd cosim'); default: at the samples, every --dt")
     p.add_argument("--history", metavar="CSV", default=None,
                    help="also write the time histories to this CSV file")
     add_loop_arguments(p, simulate=True)
@@ -176,8 +176,8 @@ def _simulate(args: argparse.Namespace) -> int:
         "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
                    "pga_g": record.pga / STANDARD_GRAVITY, "time_scale": record.time_scale,
                    "steps": resp.states.shape[0]},
-        # Peaks at the controller's samples, or every --peak-step (``hpamd cosim``: every h).
-        "peak_time_grid_s": peak_grid,
+        # Peaks at the controller's samples, or every --peak-step (``hpamd cosim``: every step).
+        "peak_step": peak_grid,
         **metrics,
     }
     if args.json:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, EVALUATIONS
+from ..constants import DEFAULT_DT, EVALUATIONS
 from .common import dt_named, print_json
 
 __all__ = ["register"]
@@ -12,7 +12,7 @@ __all__ = ["register"]
 
 def register(sub) -> None:
     p = sub.add_parser("table2", help="Table II side by side: paper | foh | zoh | continuous")
-    p.add_argument("--dt", type=float, default=DEFAULT_SAMPLING_PERIOD,
+    p.add_argument("--dt", type=float, default=DEFAULT_DT,
                    help="sampling period Δt in s of every design of the table")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_table2)

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_TIME_SCALE
+from ..constants import DEFAULT_DT, PAPER_TIME_SCALE
 from ..files import (
     atomic_directory,
     atomic_files,
@@ -28,9 +28,9 @@ from ..records import check_time_scale
 from ..studies.table2 import (
     TABLE2_DAMPING_ATOL,
     TABLE2_FREQUENCY_RTOL,
-    best_sampling_period,
-    sampling_period_markdown,
-    sampling_period_study,
+    best_dt,
+    dt_study,
+    dt_study_markdown,
     table2_cases,
     table2_markdown,
 )
@@ -55,10 +55,10 @@ printed in the paper (kgf-based units, `R_SI = R_paper / 9.80665`).
 
 
 def _table2_section(out: Path, progress: bool) -> str:
-    cases = table2_cases(dt=DEFAULT_SAMPLING_PERIOD)
-    rows = sampling_period_study()
+    cases = table2_cases(dt=DEFAULT_DT)
+    rows = dt_study()
     (out / "table2.md").write_text(table2_markdown(cases), encoding="utf-8")
-    best = best_sampling_period(rows)
+    best = best_dt(rows)
     return f"""## Table II: closed-loop modes (m_a = 400 kg)
 
 Regenerate with `hpamd table2` (or `hpamd table2 --json`).
@@ -101,7 +101,7 @@ The paper does not state Δt.  Deviation of our closed-loop modes from
 Table II (α = 1, 2, 4, all 15 controlled modes; pp = percentage points of
 damping):
 
-{sampling_period_markdown(rows)}
+{dt_study_markdown(rows)}
 The zoh evaluation is closest over a flat band Δt ≈ 9.5-11 ms (smallest RMS
 damping deviation at Δt = {best['dt']:g} s: {100 * best['damping_rms_abs']:.2f} pp);
 below it the modes are too heavily damped, above it the 27 Hz mode nears the

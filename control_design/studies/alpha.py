@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..actuator import MTS244
-from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_AMD_MASS_KG, STANDARD_GRAVITY
+from ..constants import DEFAULT_DT, PAPER_AMD_MASS_KG, STANDARD_GRAVITY
 from ..exceptions import GainConvergenceError
 from ..gain import design_controller
 from ..metrics import peak_metrics, reductions
@@ -79,7 +79,7 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
     limits = MTS244 if limits is None else limits
     mass = PAPER_AMD_MASS_KG if mass is None else mass
     record = prepare_record(load_record() if record is None else record,
-                            DEFAULT_SAMPLING_PERIOD)
+                            DEFAULT_DT)
     bare = peak_metrics(simulate(None, record, model=HPAMDModel(mass=mass)))
     keys, designs = [], []
     for coupling in couplings:

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, r_si_to_paper
+from ..constants import DEFAULT_DT, r_si_to_paper
 from ..gain import GainDesign, design_controller
 from ..laws import DELAY_LAWS, law_for
 from ..loops import delayed_loop
@@ -157,7 +157,7 @@ class DelayStudy:
     index_dt: int
 
 
-def delay_study(dt: float = DEFAULT_SAMPLING_PERIOD,
+def delay_study(dt: float = DEFAULT_DT,
                 cases: Sequence[tuple] = REPORT_DELAY_CASES) -> DelayStudy:
     """:func:`delay_sweep` of each ``(α, R_paper, law)`` case, τ from 0 to 2Δt."""
     taus = np.linspace(0.0, 2 * dt, 41)

@@ -26,7 +26,7 @@ __all__ = ['DriftStudy', 'drift_study', 'drift_rows', 'centring_mode_rows']
 #: The offset of the drift study: 0.005 g, a baseline-uncorrected record.
 DRIFT_OFFSET_G = 0.005
 #: Centring frequencies of the study (Hz, the mass block alone), undamped.
-CENTERING_HZ = (0.2, 0.5)
+CENTRING_HZ = (0.2, 0.5)
 
 
 @dataclass
@@ -54,7 +54,7 @@ class DriftStudy:
 
 
 def drift_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
-                offset_g: float = DRIFT_OFFSET_G, centering_hz=CENTERING_HZ,
+                offset_g: float = DRIFT_OFFSET_G, centring_hz=CENTRING_HZ,
                 pad_seconds: float = 30.0) -> DriftStudy:
     """The AMD stroke under El Centro and under the offset record, centred or not."""
 
@@ -62,7 +62,7 @@ def drift_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
     a0 = offset_g * STANDARD_GRAVITY
     base = HPAMDModel(alpha=alpha)
     designs = {"velocity feedback only": design_controller(base, r_paper=r_paper)}
-    for f in centering_hz:
+    for f in centring_hz:
         designs[f"centring {f:g} Hz"] = design_controller(centered_model(base, f),
                                                           r_paper=r_paper)
     records = {record.name: offset_record(record, 0.0, name=record.name,

@@ -21,7 +21,7 @@ import control
 import numpy as np
 
 from ..constants import (
-    DEFAULT_SAMPLING_PERIOD,
+    DEFAULT_DT,
     PAPER_AMD_MASS_KG,
     PAPER_CASES,
     PAPER_NUMBERS,
@@ -146,7 +146,7 @@ def efficiency_curves(
     r_grid: Sequence[float] = DEFAULT_R_GRID,
     evaluations: Sequence[str] = (DEFAULT_EVALUATION,),
     record: GroundMotion | None = None,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
+    dt: float = DEFAULT_DT,
     progress: Callable[[int], None] | None = None,
     time_scale: float = 1.0,
 ) -> dict[tuple[str, str], EfficiencyCurve]:
@@ -208,7 +208,7 @@ def efficiency_curves(
     return curves
 
 
-def paper_case_designs(dt: float = DEFAULT_SAMPLING_PERIOD,
+def paper_case_designs(dt: float = DEFAULT_DT,
                        mass: float = PAPER_AMD_MASS_KG) -> dict[int, GainDesign]:
     """The paper's designs: α = 1, 2, 4 at R = 1e-5, 1e-6, 6e-7 (m_a = 400 kg)."""
     return {a: design_controller(HPAMDModel(alpha=a, mass=mass), r_paper=r, dt=dt)
@@ -218,7 +218,7 @@ def paper_case_designs(dt: float = DEFAULT_SAMPLING_PERIOD,
 def paper_case_responses(
     evaluation: str = DEFAULT_EVALUATION,
     record: GroundMotion | None = None,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
+    dt: float = DEFAULT_DT,
     time_scale: float = 1.0,
 ) -> tuple[dict[int, Response], Response]:
     """Responses of the paper's three designs and of the bare frame (Figs. 5, 8-10).
@@ -236,7 +236,7 @@ def closed_loop_frequency_system(
     design: GainDesign | None,
     evaluation: str = DEFAULT_EVALUATION,
     model: HPAMDModel | None = None,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
+    dt: float = DEFAULT_DT,
 ) -> control.StateSpace:
     """Discrete closed loop from ẍ_g to the roof absolute acceleration and x_5.
 
@@ -262,7 +262,7 @@ def closed_loop_frequency_system(
 def transfer_functions(
     frequencies_hz: Sequence[float] | None = None,
     evaluation: str = DEFAULT_EVALUATION,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
+    dt: float = DEFAULT_DT,
 ) -> dict:
     """Fig. 6: |roof absolute acceleration / ẍ_g| and |x_5 / ẍ_g|.
 

@@ -10,7 +10,7 @@ from ..actuator import MTS244
 from ..constants import (
     ACTUATOR_PISTON_AREA_M2,
     ACTUATOR_SUPPLY_PRESSURE_PA,
-    DEFAULT_SAMPLING_PERIOD,
+    DEFAULT_DT,
     PAPER_CASES,
     SERVO_VALVE_RATED_FLOW_M3_S,
     newton_to_kgf,
@@ -31,7 +31,7 @@ __all__ = ["LimitCases", "limit_cases_study", "reproduction_record"]
 HISTORY_CASES = ("α = 1, R = 1e-5", "α = 4, R = 4e-7")
 
 
-def reproduction_record(dt: float = DEFAULT_SAMPLING_PERIOD) -> GroundMotion:
+def reproduction_record(dt: float = DEFAULT_DT) -> GroundMotion:
     """The bundled El Centro record resampled at ``dt`` (real time)."""
     return resample(load_record(), dt)
 
@@ -96,7 +96,7 @@ def _case_row(label: str, limited, free, bare: dict) -> dict:
 
 
 def limit_cases_study(record: GroundMotion | None = None,
-                      tau: float = DEFAULT_SAMPLING_PERIOD) -> LimitCases:
+                      tau: float = DEFAULT_DT) -> LimitCases:
     """The paper's designs (and α = 4, R = 4e-7) with the MTS 244.11's limits.
 
     Parameters

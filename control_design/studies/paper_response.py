@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_NUMBERS, PAPER_TIME_SCALE
+from ..constants import DEFAULT_DT, PAPER_NUMBERS, PAPER_TIME_SCALE
 from ..metrics import energy_history, peak_metrics
 from ..records import load_record
 from ..response import prepare_record
@@ -138,7 +138,7 @@ def response_study(time_scale: float = PAPER_TIME_SCALE,
         Called with a number of steps done (:func:`response_study_steps` in all).
     """
     record_raw = load_record()
-    record = prepare_record(record_raw, DEFAULT_SAMPLING_PERIOD, time_scale)
+    record = prepare_record(record_raw, DEFAULT_DT, time_scale)
     configs = FIGURE4_CONFIGS + FIGURE7_CONFIGS + FIGURE11_CONFIGS
     curves = efficiency_curves(configs, DEFAULT_R_GRID, RESPONSE_EVALUATIONS, record,
                                progress=progress)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
+from ..constants import DEFAULT_DT, N_STOREYS
 from ..gain import GainDesign, design_controller
 from ..lifted import lifted_recursion
 from ..metrics import peak_metrics, peak_metrics_of_batch, reductions
@@ -202,7 +202,7 @@ def _loop_metrics(loops, models, K, record, lifted_recursion, BatchResponse,
 
 
 def paper_robustness_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
-                           dt: float = DEFAULT_SAMPLING_PERIOD) -> RobustnessStudy:
+                           dt: float = DEFAULT_DT) -> RobustnessStudy:
     """:func:`robustness_study` of the paper's design (default α = 4, R = 6e-7)."""
     design = design_controller(HPAMDModel(alpha=alpha), r_paper=r_paper, dt=dt)
     return robustness_study(design, record)

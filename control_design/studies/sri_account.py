@@ -20,7 +20,7 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_NUMBERS, TABLE_II
+from ..constants import DEFAULT_DT, PAPER_NUMBERS, TABLE_II
 from ..metrics import structural_response_index
 from ..model import HPAMDModel
 from ..records import GroundMotion
@@ -84,7 +84,7 @@ class DampingBound:
 
 
 def damping_bound(record: GroundMotion, added=(0.001, 0.002, 0.005, 0.01),
-                  dt: float = DEFAULT_SAMPLING_PERIOD) -> DampingBound:
+                  dt: float = DEFAULT_DT) -> DampingBound:
     """SRI reduction of the bare frame with damping added to its first mode."""
     rec = prepare_record(record, dt)
     bare = HPAMDModel()

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constants import (
-    DEFAULT_SAMPLING_PERIOD,
+    DEFAULT_DT,
     PAPER_AMD_MASS_KG,
     PAPER_CASES,
     TABLE_II,
@@ -22,15 +22,15 @@ from ..model import HPAMDModel
 from ..modes import closed_loop_modes, uncontrolled_modes
 
 __all__ = [
-    "best_sampling_period",
+    "best_dt",
     "TABLE2_FREQUENCY_RTOL",
     "TABLE2_DAMPING_ATOL",
     "Table2Case",
     "table2_cases",
     "table2_markdown",
-    "sampling_period_study",
-    "sampling_period_markdown",
-    "SWEEP_PERIODS",
+    "dt_study",
+    "dt_study_markdown",
+    "SWEEP_DTS",
 ]
 
 #: Tolerances of the Table II reproduction (zoh evaluation, Δt = 0.01 s),
@@ -39,8 +39,8 @@ __all__ = [
 TABLE2_FREQUENCY_RTOL = 0.03
 TABLE2_DAMPING_ATOL = 0.02
 
-#: Sampling periods of the Δt study (s).
-SWEEP_PERIODS = (0.002, 0.005, 0.008, 0.009, 0.0095, 0.01, 0.0105, 0.011,
+#: The values of Δt (s) of the Δt study.
+SWEEP_DTS = (0.002, 0.005, 0.008, 0.009, 0.0095, 0.01, 0.0105, 0.011,
                  0.012, 0.015, 0.02)
 
 
@@ -55,7 +55,7 @@ class Table2Case:
     ours: dict  # evaluation -> ModalAnalysis
 
 
-def table2_cases(dt: float = DEFAULT_SAMPLING_PERIOD, mass: float = PAPER_AMD_MASS_KG,
+def table2_cases(dt: float = DEFAULT_DT, mass: float = PAPER_AMD_MASS_KG,
                  **design_kwargs) -> list[Table2Case]:
     """Compute every block of Table II with each evaluation."""
     model0 = HPAMDModel(alpha=1.0, mass=mass)
@@ -78,7 +78,7 @@ def _r_label(r: float) -> str:
 
 
 def table2_markdown(cases: list[Table2Case] | None = None,
-                    dt: float = DEFAULT_SAMPLING_PERIOD) -> str:
+                    dt: float = DEFAULT_DT) -> str:
     """Markdown table: paper | foh | zoh | continuous, frequency (Hz) / damping (%)."""
     cases = table2_cases(dt) if cases is None else cases
     lines = [
@@ -101,14 +101,14 @@ def table2_markdown(cases: list[Table2Case] | None = None,
     return "\n".join(lines) + "\n"
 
 
-def sampling_period_study(periods=SWEEP_PERIODS, **design_kwargs) -> list[dict]:
+def dt_study(dts=SWEEP_DTS, **design_kwargs) -> list[dict]:
     """Deviation from Table II (α = 1, 2, 4; 15 modes) per Δt and evaluation.
 
     Returns rows with the largest and RMS relative frequency deviation and
     the largest and RMS damping deviation (ratio).
     """
     rows = []
-    for dt in periods:
+    for dt in dts:
         designs = {a: design_controller(HPAMDModel(alpha=a), r_paper=r, dt=dt,
                                         **design_kwargs)
                    for a, r in PAPER_CASES.items()}
@@ -128,9 +128,9 @@ def sampling_period_study(periods=SWEEP_PERIODS, **design_kwargs) -> list[dict]:
     return rows
 
 
-def sampling_period_markdown(rows: list[dict] | None = None) -> str:
-    """Markdown table of :func:`sampling_period_study`."""
-    rows = sampling_period_study() if rows is None else rows
+def dt_study_markdown(rows: list[dict] | None = None) -> str:
+    """Markdown table of :func:`dt_study`."""
+    rows = dt_study() if rows is None else rows
     lines = ["| Δt (s) | evaluation | freq. max dev. (%) | freq. RMS dev. (%) | "
              "damping max dev. (pp) | damping RMS dev. (pp) |",
              "|---|---|---|---|---|---|"]
@@ -141,7 +141,7 @@ def sampling_period_markdown(rows: list[dict] | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def best_sampling_period(rows: list[dict], evaluation: str = "zoh") -> dict:
-    """The row of :func:`sampling_period_study` with the smallest RMS damping deviation."""
+def best_dt(rows: list[dict], evaluation: str = "zoh") -> dict:
+    """The row of :func:`dt_study` with the smallest RMS damping deviation."""
     return min((r for r in rows if r["evaluation"] == evaluation),
                key=lambda r: r["damping_rms_abs"])

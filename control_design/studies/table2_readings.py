@@ -52,7 +52,7 @@ def design_with_b1(model: HPAMDModel, r_paper: float, dt: float, reading: str) -
                                extra={"b1": reading})
 
 
-def table2_readings(periods=(0.0095, 0.01, 0.0105, 0.011),
+def table2_readings(dts=(0.0095, 0.01, 0.0105, 0.011),
                     fractions=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5),
                     b1_readings=tuple(B1_READINGS)) -> list[dict]:
     """Every (Δt, B1, delay fraction) against Table II's 15 controlled modes (zoh).
@@ -62,7 +62,7 @@ def table2_readings(periods=(0.0095, 0.01, 0.0105, 0.011),
     ``freq_max_rel`` and ``damping_max_rel`` (largest relative deviations).
     """
     rows = []
-    for dt in periods:
+    for dt in dts:
         for b1 in b1_readings:
             designs = {a: design_with_b1(HPAMDModel(alpha=a), r, dt, b1)
                        for a, r in PAPER_CASES.items()}

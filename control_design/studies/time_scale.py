@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_CASES, PAPER_NUMBERS, STANDARD_GRAVITY
+from ..constants import DEFAULT_DT, PAPER_CASES, PAPER_NUMBERS, STANDARD_GRAVITY
 from ..gain import design_controller
 from ..intersample import intersample_history
 from ..metrics import peak_metrics, reductions
@@ -148,7 +148,7 @@ def intersample_roof_accel(resp: Response, substeps: int = FINE_SUBSTEPS) -> np.
     return fine.states @ cy[row] + dy[row, 0] * fine.force + dy[row, 1] * fine.ground
 
 
-def paper_quantities(record: GroundMotion, dt: float = DEFAULT_SAMPLING_PERIOD,
+def paper_quantities(record: GroundMotion, dt: float = DEFAULT_DT,
                      evaluation: str = "zoh") -> tuple[dict[str, float], dict, Response]:
     """Our values of :data:`QUANTITIES` for the paper's three designs under ``record``.
 
@@ -202,7 +202,7 @@ def best_pga_factor(values: dict[str, float]) -> float:
     return math.exp(-(sum(lin) + 2 * sum(sq)) / (len(lin) + 4 * len(sq)))
 
 
-def readings_study(base: GroundMotion | None = None, dt: float = DEFAULT_SAMPLING_PERIOD,
+def readings_study(base: GroundMotion | None = None, dt: float = DEFAULT_DT,
                    time_scale: float = 0.5) -> list[ReadingResult]:
     """The paper's numbers under four readings of its ground motion.
 
@@ -271,7 +271,7 @@ class TimeFactorSweep:
 
 def time_factor_sweep(factors=None, alpha: float = 4.0, r_paper: float = PAPER_CASES[4],
                       base: GroundMotion | None = None,
-                      dt: float = DEFAULT_SAMPLING_PERIOD) -> TimeFactorSweep:
+                      dt: float = DEFAULT_DT) -> TimeFactorSweep:
     """The α = 4, R = 6e-7 design under the record at time scales 0.3-1.2 (default).
 
     A time scale whose scaled step is not Δt is linearly interpolated to Δt.
@@ -289,7 +289,7 @@ def time_factor_sweep(factors=None, alpha: float = 4.0, r_paper: float = PAPER_C
 
 
 def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
-                       dt: float = DEFAULT_SAMPLING_PERIOD) -> dict[str, float]:
+                       dt: float = DEFAULT_DT) -> dict[str, float]:
     """The key number of each of Figs. 4-11 (zoh) under the record at ``time_scale``.
 
     Keys: ``fig04_force``/``fig04_accel`` (force and reduction at the best

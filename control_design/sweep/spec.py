@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import (
-    DEFAULT_SAMPLING_PERIOD,
+    DEFAULT_DT,
     PAPER_AMD_MASS_KG,
     r_paper_to_si,
     r_si_to_paper,
@@ -142,7 +142,7 @@ class Study:
     records: list[dict]
     metrics: tuple[str, ...] = GRID_METRIC_KEYS
     evaluation: str = DEFAULT_EVALUATION
-    dt: float = DEFAULT_SAMPLING_PERIOD
+    dt: float = DEFAULT_DT
     feedback: str = "output"
     lam: float = 1.0
     tol: float = 1e-10
@@ -376,7 +376,7 @@ def _parse_grid(p: Problems, doc: dict, kw: dict) -> dict[str, list]:
                                  "law of eq. 20 is instantaneous)")
             continue
         if key == "delay":
-            check_delays(p, ("grid", key), v, kw.get("dt", DEFAULT_SAMPLING_PERIOD))
+            check_delays(p, ("grid", key), v, kw.get("dt", DEFAULT_DT))
         grid[key] = v
     return grid
 
@@ -438,7 +438,7 @@ def parse_study(doc, source, lines, base_dir,
     kw = _parse_study_table(p, doc)
     grid = _parse_grid(p, doc, kw)
     records, record_lines = _parse_records(p, doc, lines,
-                                           kw.get("dt", DEFAULT_SAMPLING_PERIOD))
+                                           kw.get("dt", DEFAULT_DT))
     names = _parse_metrics(p, doc)
     if not p.items:
         check_study_size(p, grid, records,

@@ -11,7 +11,7 @@ import pytest  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
 
-from control_design.constants import DEFAULT_SAMPLING_PERIOD, PAPER_TIME_SCALE  # noqa: E402
+from control_design.constants import DEFAULT_DT, PAPER_TIME_SCALE  # noqa: E402
 from control_design.plotting.paper import figure8, figure9  # noqa: E402
 from control_design.records import load_record  # noqa: E402
 from control_design.response import prepare_record  # noqa: E402
@@ -20,7 +20,7 @@ from control_design.studies.efficiency import paper_case_responses  # noqa: E402
 
 @pytest.mark.parametrize("figure", [figure8, figure9])
 def test_no_peak_label_overlaps_a_curve(figure):
-    record = prepare_record(load_record(), DEFAULT_SAMPLING_PERIOD, PAPER_TIME_SCALE)
+    record = prepare_record(load_record(), DEFAULT_DT, PAPER_TIME_SCALE)
     responses, bare = paper_case_responses("zoh", record)
     fig = figure(responses, bare)
     canvas = FigureCanvasAgg(fig)

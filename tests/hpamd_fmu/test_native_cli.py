@@ -100,10 +100,10 @@ def test_binaries_are_compiled_once_and_cached(tmp_path, monkeypatch):
 
 
 def test_cosim_states_its_peak_grid_like_simulate(capsys):
-    # The same key as ``hpamd simulate``: the peaks are read at every step h.
+    # The same key as ``hpamd simulate``: the peaks are read at every step.
     assert main(["cosim", "--kind", "native", "--duration", "1", "--step", "0.002",
                  "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["peak_time_grid_s"] == doc["step"] == 0.002
+    assert doc["peak_step"] == doc["step"] == 0.002
     assert main(["cosim", "--kind", "native", "--duration", "1", "--step", "0.002"]) == 0
-    assert "peaks taken at every communication step, h = 0.002 s" in capsys.readouterr().out
+    assert "peaks taken at every communication step, every 0.002 s" in capsys.readouterr().out

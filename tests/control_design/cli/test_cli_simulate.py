@@ -113,7 +113,7 @@ def test_simulate_peak_step_takes_the_peaks_on_the_finer_grid(capsys):
     from control_design.studies.time_scale import intersample_roof_accel
 
     doc = run_json(capsys, "--alpha", "4", "--r-paper", "6e-7", "--peak-step", "0.001")
-    assert doc["peak_time_grid_s"] == 0.001
+    assert doc["peak_step"] == 0.001
     design = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=6e-7)
     resp = simulate(design, load_record())
     lib = response_metrics(resp, peak_step=0.001)
@@ -123,7 +123,7 @@ def test_simulate_peak_step_takes_the_peaks_on_the_finer_grid(capsys):
     assert doc["controlled"]["roof_absolute_acceleration_peak_m_s2"] == pytest.approx(
         fine, rel=1e-12)
     coarse = run_json(capsys, "--alpha", "4", "--r-paper", "6e-7")
-    assert coarse["peak_time_grid_s"] == 0.01
+    assert coarse["peak_step"] == 0.01
     assert main(["simulate", "--alpha", "4", "--r-paper", "6e-7", "--peak-step", "0.001"]) == 0
     assert "peaks taken every 0.001 s" in capsys.readouterr().out
 

@@ -7,7 +7,7 @@ from control_design import TABLE_II, closed_loop_modes
 from control_design.studies.table2 import (
     TABLE2_DAMPING_ATOL,
     TABLE2_FREQUENCY_RTOL,
-    sampling_period_study,
+    dt_study,
     table2_markdown,
 )
 
@@ -30,7 +30,7 @@ def test_quoted_figures_alpha4(paper_designs):
 
 
 def test_zoh_closer_than_foh_and_0p01_best_band():
-    rows = sampling_period_study(periods=(0.005, 0.01, 0.02))
+    rows = dt_study(dts=(0.005, 0.01, 0.02))
     by = {(r["dt"], r["evaluation"]): r for r in rows}
     # Against the paper's Table II: zoh beats eq. (20) at Δt = 0.01 s ...
     assert by[0.01, "zoh"]["damping_rms_abs"] < by[0.01, "foh"]["damping_rms_abs"]

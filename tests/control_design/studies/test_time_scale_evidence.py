@@ -15,7 +15,7 @@ from control_design.modes import uncontrolled_modes
 from control_design.records import load_record
 from control_design.response import prepare_record
 from control_design.studies.sri_account import modal_frame, sri_variants
-from control_design.studies.table2 import sampling_period_study
+from control_design.studies.table2 import dt_study
 from control_design.studies.table2_readings import design_with_b1, table2_readings
 from control_design.studies.time_scale import (
     QUANTITIES,
@@ -129,8 +129,8 @@ def test_the_integral_variant_is_the_metrics_sri(fast_record):
 
 
 def test_table2_readings_agree_with_the_sampling_period_study():
-    row = table2_readings(periods=(0.01,), fractions=(0.0,), b1_readings=("paper",))[0]
-    ref = next(r for r in sampling_period_study(periods=(0.01,)) if r["evaluation"] == "zoh")
+    row = table2_readings(dts=(0.01,), fractions=(0.0,), b1_readings=("paper",))[0]
+    ref = next(r for r in dt_study(dts=(0.01,)) if r["evaluation"] == "zoh")
     assert row["freq_max_rel"] == pytest.approx(ref["freq_max_rel"], rel=1e-9)
     # Another B1 gives another gain.
     model = cd.HPAMDModel(alpha=4)

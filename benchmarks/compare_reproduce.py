@@ -25,12 +25,13 @@ ROOT = Path(__file__).resolve().parents[1]
 TEXT_SUFFIXES = (".csv", ".md")
 
 
-def run_reproduce(tree: Path, out: Path) -> float:
-    """Run ``python -m control_design reproduce`` from ``tree``; return seconds."""
+def run_reproduce(tree: Path, out: Path, extra=()) -> float:
+    """Run ``python -m control_design reproduce`` (and ``extra`` options) from ``tree``; seconds."""
     env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg")
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "control_design", "reproduce", "--quiet",
-                    "--out", str(out)], cwd=tree, env=env, check=True)
+                    "--out", str(out), *extra], cwd=tree, env=env, check=True,
+                   stdout=subprocess.DEVNULL)
     return time.perf_counter() - start
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "PAPER_TIME_SCALE",
     "DEFAULT_COSIM_DELAY",
     "DEFAULT_STEP",
+    "REPRODUCE_WORKERS",
     "PSI",
     "GALLON_US",
     "ACTUATOR_DYNAMIC_STROKE_M",
@@ -122,6 +123,10 @@ PAPER_TIME_SCALE: float = 0.5
 #: The co-simulation's default delay (s): FMI 2.0 co-simulation cannot apply
 #: a command before one communication step (1 ms by default) has passed.
 DEFAULT_COSIM_DELAY: float = 0.001
+
+#: Processes of ``hpamd reproduce`` (``--workers``, ``reproduce(workers=)``):
+#: the report's sections run side by side, two at a time.
+REPRODUCE_WORKERS: int = 2
 
 #: The co-simulation's default communication step ``step`` (s), a divisor of
 #: :data:`DEFAULT_DT`.

@@ -345,7 +345,9 @@ def delayed_modes(design: GainDesign, law: DelayedLaw) -> ModalAnalysis:
     loop = delayed_loop(design.model, design.dt, law)
 
     def path(kappa: float) -> np.ndarray:
-        return delayed_loop(design.model, design.dt, law.scaled(kappa)).A
+        # The law enters only through K (linear in it): A(κ) = Φ + Γ κK, with
+        # the loop's discretisation computed once rather than at every step.
+        return loop.Phi + loop.Gamma @ (kappa * loop.K)
 
     result = modal_analysis(loop.A, design.dt, np.diag(design.model.M),
                             evaluation=f"delay {law.delay:g} s", path=path)

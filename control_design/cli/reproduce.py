@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..constants import PAPER_TIME_SCALE
+from ..constants import PAPER_TIME_SCALE, REPRODUCE_WORKERS
 from .common import add_time_scale_argument, time_scale_from_args
 
 __all__ = ["register"]
@@ -18,6 +18,9 @@ def register(sub) -> None:
     add_time_scale_argument(p, default=PAPER_TIME_SCALE,
                             why=" for the paper's time-domain figures (the reading the "
                                 "evidence supports; 1 for the record in real time)")
+    p.add_argument("--workers", type=int, default=REPRODUCE_WORKERS,
+                   help="processes that run the report's sections side by side (1: one "
+                        "after the other in this process; the outputs are the same)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=_reproduce)
 
@@ -28,6 +31,6 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     time_scale = time_scale_from_args(args)
     result = reproduce(args.out, docs_path=args.update_docs, progress=not args.quiet,
-                       time_scale=time_scale)
+                       time_scale=time_scale, workers=args.workers)
     print(f"wrote {result}")
     return 0

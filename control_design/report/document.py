@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from ..constants import DEFAULT_DT, PAPER_TIME_SCALE
+from ..constants import DEFAULT_DT, PAPER_TIME_SCALE, REPRODUCE_WORKERS
 from ..files import (
     atomic_directory,
     atomic_files,
@@ -119,6 +119,19 @@ SECTIONS: list[Callable[..., str]] = [_header, _table2_section, *TIME_SCALE_SECT
                                       *RESPONSE_SECTIONS, *LIMITS_SECTIONS]
 _TIME_SCALED = (*TIME_SCALE_SECTIONS, *RESPONSE_SECTIONS)
 
+#: The sections from the longest to the shortest (measured, about 4 s down to
+#: 0.3 s; the others take less), the order in which the workers take them.
+_LONGEST_FIRST = ("time_scale_section", "response_section", "alpha_section",
+                  "robustness_section", "baselines_section", "delay_section",
+                  "limits_section", "drift_section")
+
+
+def _cost_rank(section) -> int:
+    name = getattr(section, "func", section).__name__
+    return _LONGEST_FIRST.index(name) if name in _LONGEST_FIRST else len(_LONGEST_FIRST)
+
+
+
 
 def sections(time_scale: float = PAPER_TIME_SCALE) -> list[Callable[[Path, bool], str]]:
     """:data:`SECTIONS` with the time-domain ones bound to ``time_scale``."""
@@ -126,8 +139,54 @@ def sections(time_scale: float = PAPER_TIME_SCALE) -> list[Callable[[Path, bool]
             for s in SECTIONS]
 
 
+def _run_section(section, out: Path, progress: bool, i: int, n: int) -> str:
+    name = getattr(section, "func", section).__name__.strip("_").replace("_", " ")
+    note(f"reproduce: section {i}/{n}: {name}", progress)
+    t0 = time.perf_counter()
+    text = section(out, progress)
+    note(f"reproduce: section {i}/{n}: {name} done in {time.perf_counter() - t0:.1f} s",
+         progress)
+    return text
+
+
+def _start_worker(blas_threads: int | None) -> None:
+    # A forked worker keeps the parent's BLAS setting; a spawned one sets it again.
+    if blas_threads is not None:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(blas_threads)
+
+
+def _run_sections(parts, out: Path, progress: bool, workers: int) -> list[str]:
+    """The Markdown of every section, in order; ``workers`` processes run them at once.
+
+    The sections are independent (each writes its own files into ``out``), so
+    that two of them, with their figures, run side by side; the largest start
+    first (:data:`_LONGEST_FIRST`).  ``workers=1`` runs them here, in order.
+    """
+    n = len(parts)
+    if workers <= 1 or n < 2:
+        return [_run_section(s, out, progress, i, n) for i, s in enumerate(parts, 1)]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from threadpoolctl import threadpool_info
+
+    blas = [pool["num_threads"] for pool in threadpool_info()]
+    # fork where there is one: the worker starts with the toolbox imported
+    # (spawn would import numpy, scipy, python-control and matplotlib again).
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    order = sorted(range(n), key=lambda i: _cost_rank(parts[i]))
+    with ProcessPoolExecutor(min(workers, n), mp_context=multiprocessing.get_context(method),
+                             initializer=_start_worker,
+                             initargs=(min(blas) if blas else None,)) as pool:
+        futures = {i: pool.submit(_run_section, parts[i], out, progress, i + 1, n)
+                   for i in order}
+        return [futures[i].result() for i in range(n)]
+
+
 def reproduce(out, docs_path=None, progress: bool = True,
-              time_scale: float = PAPER_TIME_SCALE) -> Path:
+              time_scale: float = PAPER_TIME_SCALE, workers: int = REPRODUCE_WORKERS) -> Path:
     """Run every section into ``out`` (replaced atomically) and return it.
 
     Parameters
@@ -141,7 +200,13 @@ def reproduce(out, docs_path=None, progress: bool = True,
     time_scale : float
         Time scale of the record in the paper's time-domain figures (default
         :data:`~control_design.constants.PAPER_TIME_SCALE`; 1: real time).
+    workers : int
+        Processes that run the sections side by side (default
+        :data:`~control_design.constants.REPRODUCE_WORKERS`; 1: all in this
+        process, one after the other).  The outputs do not depend on it.
     """
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
     time_scale = check_time_scale(time_scale)
     out = Path(out)
     # Refused before the long run, and again where each output is written.
@@ -150,15 +215,7 @@ def reproduce(out, docs_path=None, progress: bool = True,
         docs_path = Path(docs_path)
         check_replaceable_file(docs_path)
     with atomic_directory(out) as tmp:
-        parts = sections(time_scale)
-        texts = []
-        for i, section in enumerate(parts, 1):
-            name = getattr(section, "func", section).__name__.strip("_").replace("_", " ")
-            note(f"reproduce: section {i}/{len(parts)}: {name}", progress)
-            t0 = time.perf_counter()
-            texts.append(section(tmp, progress))
-            note(f"reproduce: section {i}/{len(parts)}: {name} done in "
-                 f"{time.perf_counter() - t0:.1f} s", progress)
+        texts = _run_sections(sections(time_scale), tmp, progress, workers)
         text = "\n".join(texts)
         (tmp / "REPRODUCTION.md").write_text(text, encoding="utf-8")
         (tmp / "REPRODUCTION.html").write_text(

@@ -186,18 +186,26 @@ def test_reproduce_writes_everything(tmp_path):
     assert "<img" in (out / "REPRODUCTION.html").read_text(encoding="utf-8")
 
 
-def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch):
+def _broken_section(out_dir, progress):
+    (out_dir / "partial.csv").write_text("half", encoding="utf-8")
+    raise RuntimeError("section failed")
+
+
+def _named_section(out_dir, progress, name="a"):
+    (out_dir / f"{name}.csv").write_text(name, encoding="utf-8")
+    return f"section {name}"
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch, workers):
     out = tmp_path / "rep"
     out.mkdir()
     (out / "old.txt").write_text("old", encoding="utf-8")
     record_owned(out, ["old.txt"])  # an earlier report's file
 
-    def broken(out_dir, progress):
-        raise RuntimeError("section failed")
-
-    monkeypatch.setattr(document, "SECTIONS", document.SECTIONS[:1] + [broken])
-    with pytest.raises(RuntimeError):
-        document.reproduce(out, progress=False)
+    monkeypatch.setattr(document, "SECTIONS", document.SECTIONS[:1] + [_broken_section])
+    with pytest.raises(RuntimeError, match="section failed"):
+        document.reproduce(out, progress=False, workers=workers)
     assert sorted(p.name for p in out.iterdir()) == [MANIFEST_NAME, "old.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
@@ -215,3 +223,17 @@ def test_example_script_runs(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "El Centro 1940 N-S (3119 steps" in done.stdout
     assert (tmp_path / "analysis_python_control.png").stat().st_size > 10_000
+
+
+def test_sections_run_side_by_side_keep_their_order_and_files(tmp_path):
+    # Two workers take the sections longest first; the text comes back in the
+    # report's order and every section's files land in the one output folder.
+    import functools
+
+    names = list("abcde")
+    parts = [functools.partial(_named_section, name=n) for n in names]
+    texts = document._run_sections(parts, tmp_path, False, workers=2)
+    assert texts == [f"section {n}" for n in names]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{n}.csv" for n in names]
+    with pytest.raises(ValueError, match="workers must be a positive integer, got 0"):
+        document.reproduce(tmp_path / "out", progress=False, workers=0)

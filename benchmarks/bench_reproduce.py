@@ -1,0 +1,79 @@
+"""Wall time of ``hpamd reproduce`` at earlier commits and in the working tree, in one run.
+
+    python benchmarks/bench_reproduce.py [--base COMMIT ...] [--repeat N]
+
+Each base commit is checked out with ``git worktree add`` in a temporary
+folder and run with this interpreter and ``PYTHONPATH`` set to that tree
+(as in ``compare_reproduce.py``), so every side runs its own
+``control_design`` with the same installed libraries, the same environment
+(BLAS threads included: each side keeps its own default) and the same load.
+The working tree also runs with ``--workers 1`` (the sections, and their
+figures, one after the other in one process).  The sides run in turn,
+``--repeat`` times; the best time of each is kept and the ratios base /
+working tree are printed (> 1: the working tree is faster).
+The default bases are 59ba180 (the main before the one-BLAS-thread default
+and the layout) and 5919f43 (the main this branch started from).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from compare_reproduce import ROOT, run_reproduce  # noqa: E402
+
+DEFAULT_BASES = ("59ba180", "5919f43")
+SERIAL = "working tree --workers 1"
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--base", action="append", default=None, metavar="COMMIT",
+                        help=f"commit to time (repeatable; default {' '.join(DEFAULT_BASES)})")
+    parser.add_argument("--repeat", type=int, default=1, metavar="N",
+                        help="runs of each side, best kept (default 1)")
+    args = parser.parse_args(argv)
+    bases = args.base or list(DEFAULT_BASES)
+    sides = (*bases, "working tree", SERIAL)
+    times: dict[str, list[float]] = {b: [] for b in sides}
+    print(f"load average before: {_load()} (on {os.cpu_count()} cores)", flush=True)
+    with tempfile.TemporaryDirectory(prefix="bench-reproduce-") as tmp:
+        tmp = Path(tmp)
+        trees = {}
+        try:
+            for b in bases:
+                trees[b] = tmp / f"tree-{b}"
+                subprocess.run(["git", "worktree", "add", "--detach", "--quiet",
+                                str(trees[b]), b], cwd=ROOT, check=True)
+            trees["working tree"] = trees[SERIAL] = ROOT
+            for k in range(args.repeat):
+                for side, tree in trees.items():
+                    extra = ("--workers", "1") if side == SERIAL else ()
+                    seconds = run_reproduce(tree, tmp / f"out-{k}-{sides.index(side)}", extra)
+                    times[side].append(seconds)
+                    print(f"run {k + 1}: {side}: {seconds:.1f} s", flush=True)
+        finally:
+            for b in bases:
+                if b in trees:
+                    subprocess.run(["git", "worktree", "remove", "--force", str(trees[b])],
+                                   cwd=ROOT, check=False)
+    print(f"load average after: {_load()}")
+    best = {side: min(ts) for side, ts in times.items()}
+    print(f"hpamd reproduce, best of {args.repeat} (s): "
+          + ", ".join(f"{side} {t:.1f}" for side, t in best.items()))
+    for b in (*bases, SERIAL):
+        print(f"speed-up of the working tree over {b}: {best[b] / best['working tree']:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -19,7 +19,9 @@ def register(sub) -> None:
 
 
 def _table2(args: argparse.Namespace) -> int:
-    from ..studies.table2 import table2_cases, table2_markdown  # deferred: see cli/__init__
+    # Deferred: see cli/__init__.
+    from ..report.table2 import table2_markdown
+    from ..studies.table2 import table2_cases
 
     with dt_named(args.dt):
         cases = table2_cases(dt=args.dt)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
 from matplotlib.figure import Figure
 
 from ..constants import PAPER_NUMBERS, newton_to_kgf
@@ -113,14 +112,14 @@ def figure11(curves: Sequence[EfficiencyCurve]) -> Figure:
                              "mass (α = 4)", [_paper_alpha4_point()])
 
 
-def _annotate_peak(ax, t, y, unit: str, fmt: str = "{:.3g}", headroom: bool = False) -> None:
-    """Mark the peak of ``y``; with ``headroom``, label it in the free band above the data.
+def _annotate_peak(ax, t, y, i: int, unit: str, fmt: str = "{:.3g}",
+                   headroom: bool = False) -> None:
+    """Mark sample ``i`` of ``y``, its peak; with ``headroom``, label it above the data.
 
     Beside the point, the label sits on the curves of a dense history (Fig. 8);
     :func:`_add_headroom` leaves a band above every curve for it, and an arrow
     points to the peak.
     """
-    i = int(np.nanargmax(np.abs(y)))
     ax.plot([t[i]], [y[i]], "o", color="k", ms=4)
     text = f"peak {fmt.format(abs(y[i]))} {unit} at {t[i]:.2f} s"
     if headroom:
@@ -139,8 +138,12 @@ def _add_headroom(ax, fraction: float = 0.45) -> None:
     ax.set_ylim(lo, hi + fraction * (hi - lo))
 
 
-def figure5(resp: Response) -> Figure:
-    """Fig. 5: (a) AMD stroke and (b) actuator force (α = 4, R = 6e-7)."""
+def figure5(resp: Response, peaks: dict) -> Figure:
+    """Fig. 5: (a) AMD stroke and (b) actuator force (α = 4, R = 6e-7).
+
+    ``peaks``: the samples of the peak stroke and force,
+    ``{"amd_stroke": i, "force": j}`` (:attr:`ResponseStudy.history_peaks`).
+    """
     fig = Figure(figsize=(10, 5.5), layout="constrained")
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     t = resp.time
@@ -148,7 +151,7 @@ def figure5(resp: Response) -> Figure:
     ax1.plot(t, stroke, lw=0.9, color=_COLORS[0], label="AMD stroke x_a - x_5")
     ax1.plot(t, stroke / resp.model.alpha, lw=0.9, color=_COLORS[1],
              label=f"actuator stroke (÷ α = {resp.model.alpha:g})")
-    _annotate_peak(ax1, t, stroke, "cm")
+    _annotate_peak(ax1, t, stroke, peaks["amd_stroke"], "cm")
     p = PAPER_NUMBERS
     ax1.axhline(100 * p["alpha4_amd_stroke_m"], color="k", ls=":", lw=1,
                 label=f"paper's peak AMD stroke ±{100 * p['alpha4_amd_stroke_m']:.2f} cm")
@@ -158,7 +161,7 @@ def figure5(resp: Response) -> Figure:
     ax1.legend(fontsize=8, loc="upper right")
     force = newton_to_kgf(resp.force)
     ax2.plot(t, force, lw=0.9, color=_COLORS[2], label="actuator force u")
-    _annotate_peak(ax2, t, force, "kgf", "{:.0f}")
+    _annotate_peak(ax2, t, force, peaks["force"], "kgf", "{:.0f}")
     ax2.axhline(p["alpha4_force_kgf"], color="k", ls=":", lw=1,
                 label=f"paper's u_max ≈ {p['alpha4_force_kgf']:.0f} kgf")
     ax2.axhline(-p["alpha4_force_kgf"], color="k", ls=":", lw=1)
@@ -195,9 +198,9 @@ def figure6(tf: dict) -> Figure:
     return fig
 
 
-def _history_figure(responses: dict, bare: Response | None, quantity: str, ylabel: str,
-                    scale: float, unit: str, title: str, paper: dict | None = None,
-                    fmt: str = "{:.3g}") -> Figure:
+def _history_figure(responses: dict, bare: Response | None, quantity: str, peaks: dict,
+                    ylabel: str, scale: float, unit: str, title: str,
+                    paper: dict | None = None, fmt: str = "{:.3g}") -> Figure:
     fig = Figure(figsize=(10, 7.5), layout="constrained")
     axes = fig.subplots(len(responses), 1, sharex=True, sharey=True)
     for i, (ax, (_, resp)) in enumerate(zip(axes, responses.items(), strict=True)):
@@ -208,7 +211,7 @@ def _history_figure(responses: dict, bare: Response | None, quantity: str, ylabe
     _add_headroom(axes[0])  # the axes share y: one band above every curve of all three
     for ax, (alpha, resp) in zip(axes, responses.items(), strict=True):
         t, y = resp.time, scale * getattr(resp, quantity)
-        _annotate_peak(ax, t, y, unit, fmt, headroom=True)
+        _annotate_peak(ax, t, y, peaks[alpha], unit, fmt, headroom=True)
         if paper is not None and alpha in paper:
             ax.axhline(scale * paper[alpha], color="k", ls=":", lw=1,
                        label=f"paper's peak {fmt.format(scale * paper[alpha])} {unit}")
@@ -220,22 +223,25 @@ def _history_figure(responses: dict, bare: Response | None, quantity: str, ylabe
     return fig
 
 
-def figure8(responses: dict, bare: Response) -> Figure:
-    """Fig. 8: roof absolute acceleration, uncontrolled and α = 1, 2, 4."""
-    return _history_figure(responses, bare, "roof_abs_accel", "ẍ_5 + ẍ_g (m/s²)", 1.0,
+def figure8(responses: dict, bare: Response, peaks: dict) -> Figure:
+    """Fig. 8: roof absolute acceleration, uncontrolled and α = 1, 2, 4.
+
+    ``peaks``: α -> sample of each response's peak (:attr:`ResponseStudy.history_peaks`).
+    """
+    return _history_figure(responses, bare, "roof_abs_accel", peaks, "ẍ_5 + ẍ_g (m/s²)", 1.0,
                            "m/s²", "Fig. 8: roof absolute acceleration (m_a = 400 kg), "
                            "El Centro 1940 N-S")
 
 
-def figure9(responses: dict, bare: Response) -> Figure:
-    """Fig. 9: roof displacement, uncontrolled and α = 1, 2, 4."""
-    return _history_figure(responses, bare, "roof_displacement", "x_5 (cm)", 100.0, "cm",
+def figure9(responses: dict, bare: Response, peaks: dict) -> Figure:
+    """Fig. 9: roof displacement, uncontrolled and α = 1, 2, 4 (``peaks`` as Fig. 8)."""
+    return _history_figure(responses, bare, "roof_displacement", peaks, "x_5 (cm)", 100.0, "cm",
                            "Fig. 9: roof displacement relative to the ground "
                            "(m_a = 400 kg), El Centro 1940 N-S")
 
 
-def figure10(responses: dict) -> Figure:
-    """Fig. 10: hydraulic power u (ẋ_a - ẋ_5)/α for α = 1, 2, 4."""
-    return _history_figure(responses, None, "power", "power (W)", 1.0, "W",
+def figure10(responses: dict, peaks: dict) -> Figure:
+    """Fig. 10: hydraulic power u (ẋ_a - ẋ_5)/α for α = 1, 2, 4 (``peaks`` as Fig. 8)."""
+    return _history_figure(responses, None, "power", peaks, "power (W)", 1.0, "W",
                            "Fig. 10: power demand of the actuator, u (ẋ_a − ẋ_5)/α "
                            "(m_a = 400 kg)", paper=PAPER_NUMBERS["power_w"], fmt="{:.0f}")

@@ -1,19 +1,23 @@
 """``hpamd reproduce``: every table and figure of the paper, and the report.
 
-The report is assembled from sections; each section is a function returning
-Markdown (and writing its figures and CSV files into the output folder).
-The whole output folder is written atomically.
+The report is assembled from sections (:class:`Section`): each runs the
+studies it quotes (:mod:`control_design.studies.reproduction`) and hands
+their results to its formatter in :mod:`control_design.report`, which returns
+Markdown and writes the figures and CSV files into the output folder.  The
+sections run side by side in worker processes; the whole output folder is
+written atomically.
 """
 
 from __future__ import annotations
 
-import functools
 import shutil
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from ..constants import DEFAULT_DT, PAPER_TIME_SCALE, REPRODUCE_WORKERS
+from ..constants import PAPER_TIME_SCALE, REPRODUCE_WORKERS
 from ..files import (
     atomic_directory,
     atomic_files,
@@ -25,26 +29,26 @@ from ..files import (
 )
 from ..progress import note
 from ..records import check_time_scale
-from ..studies.table2 import (
-    TABLE2_DAMPING_ATOL,
-    TABLE2_FREQUENCY_RTOL,
-    best_dt,
-    dt_study,
-    dt_study_markdown,
-    table2_cases,
-    table2_markdown,
-)
+from ..studies import reproduction
 from .html import markdown_to_html
-from .limits import SECTIONS as LIMITS_SECTIONS
-from .response import SECTIONS as RESPONSE_SECTIONS
-from .time_scale import SECTIONS as TIME_SCALE_SECTIONS
+from .limits import (
+    alpha_section,
+    baselines_section,
+    delay_section,
+    drift_section,
+    limits_section,
+    robustness_section,
+)
+from .response import response_section
+from .table2 import table2_section
+from .time_scale import time_scale_section
 
-__all__ = ["reproduce", "SECTIONS"]
+__all__ = ["reproduce", "SECTIONS", "Section"]
 
 REGENERATE = "hpamd reproduce --out reproduce-out --update-docs docs/REPRODUCTION.md"
 
 
-def _header(out: Path, progress: bool) -> str:
+def _header(results: None, out: Path) -> str:
     return f"""# Reproduction of Wang, Lee and Chen, HP-AMD
 
 This file is generated: `{REGENERATE}` (or `make docs`) writes it, together
@@ -54,70 +58,45 @@ printed in the paper (kgf-based units, `R_SI = R_paper / 9.80665`).
 """
 
 
-def _table2_section(out: Path, progress: bool) -> str:
-    cases = table2_cases(dt=DEFAULT_DT)
-    rows = dt_study()
-    (out / "table2.md").write_text(table2_markdown(cases), encoding="utf-8")
-    best = best_dt(rows)
-    return f"""## Table II: closed-loop modes (m_a = 400 kg)
+@dataclass(frozen=True)
+class Section:
+    """One part of the report: the studies it quotes and the formatter of their results.
 
-Regenerate with `hpamd table2` (or `hpamd table2 --json`).
+    ``compute(progress[, time_scale=])`` (:mod:`control_design.studies.reproduction`)
+    returns the results; ``write(results, out)`` formats them as Markdown and
+    writes their CSV files and figures into ``out``, computing nothing.
+    ``time_scaled``: ``compute`` takes the record's time scale.
+    """
 
-{table2_markdown(cases)}
-Evaluations of the same eq. (18) gain:
+    write: Callable[[Any, Path], str]
+    compute: Callable[..., Any] | None = None
+    time_scaled: bool = False
 
-* **foh (eq. 20)**: the paper's idealised law, `u[k] = G D z[k]` inside the
-  first-order-hold model with the same `z[k]` (an implicit law);
-* **zoh (sampled data)**: the command computed at each sample and held over
-  the sample, `z[k+1] = (e^(A_c Δt) + Γ G D) z[k]`;
-* **continuous**: the same gain in continuous time, `A_c + B_c G D`.
+    @property
+    def name(self) -> str:
+        return self.write.__name__.strip("_").replace("_", " ")
 
-The uncontrolled structure is the same in every column (Table I's matrices,
-continuous-time eigenvalues).  With velocity feedback the AMD position has a
-closed-loop pole at z = 1 (s = 0) and the AMD velocity one real pole; both are
-reported apart (`hpamd modal`), not mixed into the table.
-
-### Tolerances of the reproduction
-
-The test suite checks the **zoh** column at Δt = 0.01 s against the paper for
-all 15 controlled modes: frequency within ±{100 * TABLE2_FREQUENCY_RTOL:g} %
-(relative) and damping within ±{100 * TABLE2_DAMPING_ATOL:g} percentage points.
-Why these and not the paper's rounding (±0.005 Hz, ±0.005 %): the paper does
-not state Δt nor how the law was sampled, and Table II is sensitive to both.
-The foh and zoh columns, two readings of the same paper, differ by up to
-5.7 percentage points (α = 4, mode 3); moving Δt by ±0.5 ms within the best
-band below changes the zoh damping by up to about 1 point.  The tolerances sit
-just above the deviation left at the best reading (largest: α = 4, mode 1
-frequency, 1.53 against 1.49 Hz; α = 4 mode 2 damping, 22.9 against 21.3 %):
-they were set from this reading, not before it.  They are well inside the
-spread of the unstated choices, and tight enough to reject the other
-readings (tested in `tests/test_table2.py`): the foh evaluation (eq. 20), the
-momentum coupling, R used without the kgf conversion, and a Δt outside about
-9.5-11 ms all fail them; Δt = 10.5 and 11 ms pass, as the sweep below shows.
-
-## Choice of the sampling period
-
-The paper does not state Δt.  Deviation of our closed-loop modes from
-Table II (α = 1, 2, 4, all 15 controlled modes; pp = percentage points of
-damping):
-
-{dt_study_markdown(rows)}
-The zoh evaluation is closest over a flat band Δt ≈ 9.5-11 ms (smallest RMS
-damping deviation at Δt = {best['dt']:g} s: {100 * best['damping_rms_abs']:.2f} pp);
-below it the modes are too heavily damped, above it the 27 Hz mode nears the
-Nyquist frequency (at 20 ms it aliases to 23 Hz).  We take **Δt = 0.01 s**, a
-round value inside the band, as the default (`--dt` changes it everywhere).
-The foh evaluation (eq. 20) never gets closer than about 4 pp in damping at
-any Δt: the paper's eigenvalues are better explained by a sampled-data
-(held) implementation of its eq. (18) gain than by eq. (20) itself.
-"""
+    def run(self, out: Path, progress: bool, time_scale: float = PAPER_TIME_SCALE) -> str:
+        """The section's Markdown (its files written into ``out``)."""
+        if self.compute is None:
+            return self.write(None, out)
+        kwargs = {"time_scale": time_scale} if self.time_scaled else {}
+        return self.write(self.compute(progress, **kwargs), out)
 
 
-#: The report's sections, in order.  Those of the paper's time-domain figures
-#: take the record's time scale (``time_scale=``, see :func:`sections`).
-SECTIONS: list[Callable[..., str]] = [_header, _table2_section, *TIME_SCALE_SECTIONS,
-                                      *RESPONSE_SECTIONS, *LIMITS_SECTIONS]
-_TIME_SCALED = (*TIME_SCALE_SECTIONS, *RESPONSE_SECTIONS)
+#: The report's sections, in order.
+SECTIONS: list[Section] = [
+    Section(_header),
+    Section(table2_section, reproduction.table2_results),
+    Section(time_scale_section, reproduction.time_scale_evidence, time_scaled=True),
+    Section(response_section, reproduction.response_results, time_scaled=True),
+    Section(delay_section, reproduction.delay_results),
+    Section(limits_section, reproduction.limits_results),
+    Section(drift_section, reproduction.drift_results),
+    Section(alpha_section, reproduction.alpha_results),
+    Section(robustness_section, reproduction.robustness_results),
+    Section(baselines_section, reproduction.baselines_results),
+]
 
 #: The sections from the longest to the shortest (measured, about 4 s down to
 #: 0.3 s; the others take less), the order in which the workers take them.
@@ -126,26 +105,18 @@ _LONGEST_FIRST = ("time_scale_section", "response_section", "alpha_section",
                   "limits_section", "drift_section")
 
 
-def _cost_rank(section) -> int:
-    name = getattr(section, "func", section).__name__
+def _cost_rank(section: Section) -> int:
+    name = section.write.__name__
     return _LONGEST_FIRST.index(name) if name in _LONGEST_FIRST else len(_LONGEST_FIRST)
 
 
-
-
-def sections(time_scale: float = PAPER_TIME_SCALE) -> list[Callable[[Path, bool], str]]:
-    """:data:`SECTIONS` with the time-domain ones bound to ``time_scale``."""
-    return [functools.partial(s, time_scale=time_scale) if s in _TIME_SCALED else s
-            for s in SECTIONS]
-
-
-def _run_section(section, out: Path, progress: bool, i: int, n: int) -> str:
-    name = getattr(section, "func", section).__name__.strip("_").replace("_", " ")
-    note(f"reproduce: section {i}/{n}: {name}", progress)
+def _run_section(section: Section, out: Path, progress: bool, time_scale: float,
+                 i: int, n: int) -> str:
+    note(f"reproduce: section {i}/{n}: {section.name}", progress)
     t0 = time.perf_counter()
-    text = section(out, progress)
-    note(f"reproduce: section {i}/{n}: {name} done in {time.perf_counter() - t0:.1f} s",
-         progress)
+    text = section.run(out, progress, time_scale)
+    note(f"reproduce: section {i}/{n}: {section.name} done in "
+         f"{time.perf_counter() - t0:.1f} s", progress)
     return text
 
 
@@ -157,7 +128,8 @@ def _start_worker(blas_threads: int | None) -> None:
         threadpool_limits(blas_threads)
 
 
-def _run_sections(parts, out: Path, progress: bool, workers: int) -> list[str]:
+def _run_sections(parts: list[Section], out: Path, progress: bool, workers: int,
+                  time_scale: float = PAPER_TIME_SCALE) -> list[str]:
     """The Markdown of every section, in order; ``workers`` processes run them at once.
 
     The sections are independent (each writes its own files into ``out``), so
@@ -166,7 +138,8 @@ def _run_sections(parts, out: Path, progress: bool, workers: int) -> list[str]:
     """
     n = len(parts)
     if workers <= 1 or n < 2:
-        return [_run_section(s, out, progress, i, n) for i, s in enumerate(parts, 1)]
+        return [_run_section(s, out, progress, time_scale, i, n)
+                for i, s in enumerate(parts, 1)]
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
@@ -180,7 +153,7 @@ def _run_sections(parts, out: Path, progress: bool, workers: int) -> list[str]:
     with ProcessPoolExecutor(min(workers, n), mp_context=multiprocessing.get_context(method),
                              initializer=_start_worker,
                              initargs=(min(blas) if blas else None,)) as pool:
-        futures = {i: pool.submit(_run_section, parts[i], out, progress, i + 1, n)
+        futures = {i: pool.submit(_run_section, parts[i], out, progress, time_scale, i + 1, n)
                    for i in order}
         return [futures[i].result() for i in range(n)]
 
@@ -215,7 +188,7 @@ def reproduce(out, docs_path=None, progress: bool = True,
         docs_path = Path(docs_path)
         check_replaceable_file(docs_path)
     with atomic_directory(out) as tmp:
-        texts = _run_sections(sections(time_scale), tmp, progress, workers)
+        texts = _run_sections(SECTIONS, tmp, progress, workers, time_scale)
         text = "\n".join(texts)
         (tmp / "REPRODUCTION.md").write_text(text, encoding="utf-8")
         (tmp / "REPRODUCTION.html").write_text(

@@ -1,8 +1,9 @@
 """Report sections: delay, actuator limits, drift, α, robustness, baselines.
 
-:data:`SECTIONS` is appended to :data:`control_design.report.document.SECTIONS`.  Formatting only:
-every number comes from a study in :mod:`control_design.studies`; figures and
-CSV files go to the output folder.
+Formatting only: each section receives the results of its studies
+(:mod:`control_design.studies.reproduction`, paired in
+:data:`control_design.report.document.SECTIONS`); figures and CSV files go
+to the output folder.
 """
 
 from __future__ import annotations
@@ -23,15 +24,18 @@ from ..plotting.limits import (
     drift_figure,
     limits_figure,
 )
-from ..studies.alpha import CURVE_KEYS, alpha_study, limit_binding
-from ..studies.baselines import baseline_study, tmd_reductions
-from ..studies.delay import delay_study
-from ..studies.drift import centring_mode_rows, drift_rows, drift_study
-from ..studies.limits import limit_cases_study, reproduction_record
-from ..studies.robustness import NOISE_LEVELS, paper_robustness_study
+from ..studies.alpha import CURVE_KEYS
+from ..studies.baselines import BaselineStudy
+from ..studies.delay import DelayStudy
+from ..studies.drift import DriftStudy, centring_mode_rows, drift_rows
+from ..studies.limits import LimitCases
+from ..studies.reproduction import AlphaResults
+from ..studies.robustness import NOISE_LEVELS, RobustnessStudy
+from .tables import PRINTED as P
 from .tables import percent, save_figure, write_csv
 
-__all__ = ["SECTIONS"]
+__all__ = ["delay_section", "limits_section", "drift_section", "alpha_section",
+           "robustness_section", "baselines_section"]
 
 _NAMES = {"roof_absolute_acceleration_peak_m_s2": "roof accel.",
           "roof_displacement_peak_m": "roof disp.", "sri": "SRI"}
@@ -47,9 +51,8 @@ def _stable_up_to(sweep) -> str:
     return f"{1e3 * sweep.delays[last]:.1f} ms"
 
 
-def delay_section(out: Path, progress: bool) -> str:
+def delay_section(study: DelayStudy, out: Path) -> str:
     """First-mode damping and spectral radius against τ, both laws."""
-    study = delay_study()
     sweeps, i_dt = study.sweeps, study.index_dt
     fig = save_figure(delay_figure(sweeps), out, "delay_sweep.png")
     write_csv(out / "delay_sweep.csv", [row for s in sweeps for row in s.rows()])
@@ -98,9 +101,8 @@ and it loses stability too.  R = 4e-7 is the recommended delay-aware design at �
     return "\n".join(lines)
 
 
-def limits_section(out: Path, progress: bool) -> str:
+def limits_section(study: LimitCases, out: Path) -> str:
     """The MTS 244.11's figures and the paper's designs with saturation."""
-    study = limit_cases_study(reproduction_record())
     rows, hist = study.rows, study.histories
     write_csv(out / "limits_cases.csv", rows)
     fig = save_figure(limits_figure(hist, MTS244), out, "limits_histories.png")
@@ -109,22 +111,23 @@ def limits_section(out: Path, progress: bool) -> str:
     v_power = study.velocity_max_power_m_s
     lines = [f"""### Actuator limits: the MTS 244.11
 
-Section 2.1 of the paper: 1.5 t dynamic load, ±7.5 cm dynamic stroke (±9 cm
-static), 7.5 cm² effective piston area at 3000 psi.  The stall force
+Section 2.1 of the paper: {P['capacity']} dynamic load, ±{P['stroke']} dynamic stroke \
+(±{P['static_stroke']}
+static), {P['area']} effective piston area at {P['pressure']}.  The stall force
 p_s·A = {study.stall_force_kgf:.0f} kgf
-is just above the rated 1.5 t.  The flow limit is the servo-valve's, which the
+is just above the rated {P['capacity']}.  The flow limit is the servo-valve's, which the
 paper does not name: we assume one rated {q * 60e3:.1f} L/min (10 gpm) at a
 {SERVO_VALVE_RATED_DROP_PA / PSI:.0f} psi valve drop (docs/LIMITS.md says
 why).  Its load-flow law v = (Q_r/A)·sqrt((p_s − |F|/A)/Δp_r) gives
 {v_noload:.2f} m/s without load, {v_power:.2f} m/s at the maximum-power point
-(|F|/A = 2p_s/3) and **{MTS244.velocity_m_s:.3f} m/s at the rated 1.5 t**,
+(|F|/A = 2p_s/3) and **{MTS244.velocity_m_s:.3f} m/s at the rated {P['capacity']}**,
 which we take as the velocity limit so that force and velocity limits hold
-together.  At the mass block these are α times the piston's: ±30 cm and
+together.  At the mass block these are α times the piston's: ±{P['mass_stroke']} and
 ±{4 * MTS244.velocity_m_s:.2f} m/s at α = 4.  `hpamd simulate --limits mts244`.
 
-The saturating engine clips the controller's command to ±1.5 t, lets the
+The saturating engine clips the controller's command to ±{P['capacity']}, lets the
 valve give up force when the piston would exceed the flow limit, and holds
-the piston at the ±7.5 cm end stops (a plastic stop); it falls back on the
+the piston at the ±{P['stroke']} end stops (a plastic stop); it falls back on the
 fast linear engine when no limit binds.  The paper's designs under El Centro
 (data: `limits_cases.csv`):
 
@@ -163,9 +166,8 @@ control: the limits bound the damage, they do not make the loop work.
     return "\n".join(lines)
 
 
-def drift_section(out: Path, progress: bool) -> str:
+def drift_section(study: DriftStudy, out: Path) -> str:
     """AMD drift and centring: histories and the modal table."""
-    study = drift_study(reproduction_record(), pad_seconds=60.0)
     fig = save_figure(drift_figure(study, 4 * MTS244.stroke_m), out, "drift.png")
     rows = drift_rows(study)
     write_csv(out / "drift.csv", rows)
@@ -209,7 +211,8 @@ Effect of centring on the modal table (zoh, α = 4, R = 6e-7; data:
     soft = modal_rows[1]
     uncentred = next(r for r in rows if r["record"] != list(study.responses)[0][0]
                      and r["centring"] == "velocity feedback only")  # the offset record
-    stops = (f"Without centring the offset record drives the mass onto the ±30 cm "
+    stops = (f"Without centring the offset record drives the mass onto the "
+             f"±{P['mass_stroke']} "
              f"end stops ({uncentred['end_stop_s']:.1f} s against them); with centring "
              f"it settles near the spring's static stroke −m_a a_0 / K_a."
              if uncentred["end_stop_s"] > 0 else
@@ -229,15 +232,14 @@ El Centro as bundled is baseline-corrected: its own drift is negligible.
     return "\n".join(lines)
 
 
-def alpha_section(out: Path, progress: bool) -> str:
+def alpha_section(results: AlphaResults, out: Path) -> str:
     """Reductions against α at the actuator's limits, both couplings."""
-    record = reproduction_record()
-    study = alpha_study(record)
+    study, binding = results.study, results.binding
     fig = save_figure(alpha_figure(study), out, "alpha_study.png")
     write_csv(out / "alpha_study.csv", study.rows)
     acc = "roof_absolute_acceleration_peak_m_s2"
     mom, pap = study.best["momentum"], study.best["paper"]
-    lines = ["""### Which α really helps
+    lines = [f"""### Which α really helps
 
 The momentum-consistent coupling (`--coupling momentum`, B = [−1/α; L/α]: the
 roof receives the reaction of the force on the mass) makes the pulley block
@@ -245,8 +247,9 @@ an ideal transmission: the structure and the mass see the force f = u/α, so
 the design at α with R_1/α² *is* the α = 1 design at R_1, with the same
 motion and u = α f (tested, tests/test_alpha_study.py).  Without limits α
 changes nothing; with them it only trades the force the actuator can put on
-the structure (1.5 t/α) against the mass block's stroke and velocity (α·7.5 cm,
-α·0.33 m/s).  The paper's coupling (B = [−1/α; L]) gives the roof the full
+the structure ({P['capacity']}/α) against the mass block's stroke and velocity \
+(α·{P['stroke']},
+α·{MTS244.velocity_m_s:.2f} m/s).  The paper's coupling (B = [−1/α; L]) gives the roof the full
 actuator force while the mass receives u/α, a free force amplifier.
 
 Study: α = 1…8, R = R_1/α² with R_1 from 1e-3 to 1e-7 (17 values, paper's
@@ -260,7 +263,6 @@ units), El Centro, zoh, MTS 244.11 limits on; the best reduction over R
     for i, alpha in enumerate(study.alphas):
         lines.append(f"| {alpha} | " + " | ".join(
             f"{percent(pap[k][i])} / {percent(mom[k][i])}" for k in CURVE_KEYS) + " |")
-    binding = limit_binding(study, acc)
     i_pap, flow, force, free = (binding.best_paper_index, binding.flow, binding.force,
                                 binding.free)
 
@@ -271,7 +273,7 @@ units), El Centro, zoh, MTS 244.11 limits on; the best reduction over R
     def listing(alphas):
         return ", ".join(map(str, alphas)) if alphas else "none"
 
-    tmd = tmd_reductions(record)
+    tmd = results.tmd
     lines.append(f"""
 **Conclusion.** With the momentum-consistent coupling and the actuator's
 limits, **α does not improve the achievable reductions**.  Over α = 1…8 the
@@ -280,7 +282,7 @@ best reductions span only {span(acc)} (roof acceleration),
 α whose best design touches no limit (α = {listing(free)}) they are the same
 design (R_1/α², scaled).  The limits only decide which one the best design
 touches: the flow limit at α = {listing(flow)} (the piston moves with the
-mass), the force on the structure, 1.5 t/α, at α = {listing(force)}.  What α
+mass), the force on the structure, {P['capacity']}/α, at α = {listing(force)}.  What α
 buys is a smaller piston velocity and stroke for the same effect (a smaller
 servo-valve), not a larger effect; and the effect is modest: the passive Den
 Hartog TMD of the same 400 kg reduces the roof acceleration by
@@ -294,9 +296,8 @@ delivers: the paper's "more α, more efficiency" is an artefact of its B matrix.
     return "\n".join(lines)
 
 
-def robustness_section(out: Path, progress: bool) -> str:
+def robustness_section(study: RobustnessStudy, out: Path) -> str:
     """A nominal design on perturbed frames and with sensor noise."""
-    study = paper_robustness_study(reproduction_record())
     rows = []
     for name in study.groups:
         w = study.worst(name)
@@ -349,9 +350,8 @@ actuator force at once), and little of the displacement or SRI.
     return "\n".join(lines)
 
 
-def baselines_section(out: Path, progress: bool) -> str:
+def baselines_section(study: BaselineStudy, out: Path) -> str:
     """HP-AMD beside a discrete LQR, a Den Hartog TMD and the bare frame."""
-    study = baseline_study(reproduction_record())
     fig = save_figure(baselines_figure(study), out, "baselines_efficiency.png")
     curve_rows = []
     for label, c in study.curves.items():
@@ -390,7 +390,7 @@ roof accel. red. | roof disp. red. | SRI red. | peak force (kgf) | peak AMD stro
     acc_red = "reduction_roof_absolute_acceleration_peak_m_s2"
     lines.append(f"""
 The passive TMD already removes {percent(tmd['reduction_sri'])} of the SRI (the
-bare frame has 0.35 % first-mode damping) but only
+bare frame has {P['bare_damping']} first-mode damping) but only
 {percent(tmd['reduction_roof_absolute_acceleration_peak_m_s2'])} of the peak roof
 acceleration; the HP-AMD with two velocity sensors reaches
 {percent(hp[acc_red])} at {hp['actuator_force_peak_kgf']:.0f} kgf.
@@ -404,8 +404,3 @@ the limits is that of the α study above, for this law (two velocities,
 Q = diag(K, M)).
 """)
     return "\n".join(lines)
-
-
-#: Sections appended to the report, in order.
-SECTIONS = [delay_section, limits_section, drift_section, alpha_section,
-            robustness_section, baselines_section]

@@ -1,9 +1,9 @@
 """Report sections: earthquake response, efficiency curves, Figs. 4-11.
 
-:data:`SECTIONS` is appended to :data:`control_design.report.document.SECTIONS`.  Each
-section writes its PNG figures and CSV data into the output folder and
-returns Markdown; every number in the text comes from
-:func:`control_design.studies.paper_response.response_study`.
+The section receives :func:`control_design.studies.reproduction.response_results`
+(paired in :data:`control_design.report.document.SECTIONS`), writes its PNG
+figures and CSV data into the output folder and returns Markdown; every
+number in the text comes from that study.
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from pathlib import Path
 
 from ..constants import (
     PAPER_NUMBERS,
-    PAPER_TIME_SCALE,
     STANDARD_GRAVITY,
     newton_to_kgf,
 )
@@ -26,14 +25,14 @@ from ..plotting.paper import (
     figure10,
     figure11,
 )
-from ..progress import progress_bar
 from ..studies.efficiency import (
     FIGURE4_CONFIGS,
     FIGURE7_CONFIGS,
     FIGURE11_CONFIGS,
 )
-from ..studies.paper_response import RESPONSE_EVALUATIONS, response_study, response_study_steps
+from ..studies.paper_response import RESPONSE_EVALUATIONS, ResponseStudy
 from .response_notes import ResponseResults, figure_notes, paper_quotes
+from .tables import PRINTED as P
 from .tables import (
     columns_csv,
     deviation,
@@ -43,7 +42,7 @@ from .tables import (
     write_csv,
 )
 
-__all__ = ['SECTIONS', 'response_section']
+__all__ = ["response_section"]
 
 
 
@@ -93,15 +92,12 @@ def _curve_rows(curves) -> list[dict]:
     return [row for c in curves for row in c.rows()]
 
 
-def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_SCALE) -> str:
+def response_section(study: ResponseStudy, out: Path) -> str:
     """Section 4 of the paper: the numbers, the figures, the comparison.
 
-    ``time_scale`` multiplies the record's time axis (the paper's reading is
-    :data:`~control_design.constants.PAPER_TIME_SCALE`; 1 is real time).
+    ``study``: :func:`control_design.studies.reproduction.response_results`
+    (its record's time scale is the paper's reading or real time).
     """
-    with progress_bar(response_study_steps(), "efficiency curves", unit="step",
-                      enabled=progress, leave=False) as bar:
-        study = response_study(time_scale, progress=bar.update)
     curves = study.curves
 
     def pick(cfgs, evals=_EVALS):
@@ -116,7 +112,7 @@ def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_S
 
     ours, responses, bare = study.ours, study.responses, study.bare
     r4 = responses[4]
-    figs["fig05"] = save_figure(figure5(r4), out, "fig05_amd_stroke_force.png")
+    figs["fig05"] = save_figure(figure5(r4, study.history_peaks), out, "fig05_amd_stroke_force.png")
     columns_csv(out / "fig05_amd_stroke_force.csv",
                  {"time_s": r4.time, "amd_stroke_m": r4.amd_stroke,
                   "actuator_stroke_m": r4.actuator_stroke, "actuator_force_n": r4.force,
@@ -133,7 +129,8 @@ def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_S
             ("fig08", figure8, "roof_abs_accel", "fig08_roof_accel"),
             ("fig09", figure9, "roof_displacement", "fig09_roof_disp"),
             ("fig10", figure10, "power", "fig10_power")):
-        fig = fn(responses, bare) if name != "fig10" else fn(responses)
+        peaks = study.history_peaks[quantity]
+        fig = fn(responses, bare, peaks) if name != "fig10" else fn(responses, peaks)
         figs[name] = save_figure(fig, out, f"{fname}.png")
         cols = {"time_s": bare.time}
         if name != "fig10":
@@ -290,7 +287,7 @@ Findings:
 * **SRI at α = 1 and 2.** The paper reports {q['sri1']} and {q['sri2']} SRI reduction; our
   curves give {percent(z['reduction_sri'][1])} and {percent(z['reduction_sri'][2])}
   at the printed R.  Our α = 1 design moves mode 1 to the Table II damping
-  (about 4 %, from 0.35 %), and a damping ratio ten times larger cuts the
+  (about 4 %, from {P['bare_damping']}), and a damping ratio ten times larger cuts the
   resonant energy of an El Centro response by far more than {q['sri1']}; the
   paper's SRI must be defined or normalised differently from the integral
   we use (its definition is one sentence), so SRI reductions are compared
@@ -318,6 +315,3 @@ def _time_axis_note(raw, record) -> str:
         return "real time"
     return (f"{raw.duration:.2f} s of record in {raw.duration * record.time_scale:.2f} s; "
             "the reading of the time-scale section above")
-
-
-SECTIONS = [response_section]

@@ -10,6 +10,7 @@ from ..constants import (
 )
 from ..studies.efficiency import DEFAULT_R_GRID
 from ..studies.paper_response import FIGURE11_MASSES, ResponseStudy
+from .tables import PRINTED as P
 from .tables import (
     deviation,
     percent,
@@ -104,7 +105,7 @@ at the actuator), force ≈ {q['force']} kgf.  Ours (zoh): {100 * m4['amd_stroke
 ({100 * m4['actuator_stroke_peak_m']:.2f} cm) and {m4['actuator_force_peak_kgf']:.0f} kgf, i.e.
 {deviation(m4['amd_stroke_peak_m'], p['alpha4_amd_stroke_m'], 'val')} and
 {deviation(m4['actuator_force_peak_kgf'], p['alpha4_force_kgf'], 'val')}; the strokes stay well
-inside the device's ±30 cm (mass) and ±7.5 cm (actuator).
+inside the device's ±{P['mass_stroke']} (mass) and ±{P['stroke']} (actuator).
 """)
 
 

@@ -8,6 +8,29 @@ from pathlib import Path
 
 import numpy as np
 
+from ..constants import (
+    ACTUATOR_CAPACITY_KGF,
+    ACTUATOR_DYNAMIC_STROKE_M,
+    ACTUATOR_PISTON_AREA_M2,
+    ACTUATOR_STATIC_STROKE_M,
+    ACTUATOR_SUPPLY_PRESSURE_PA,
+    PAPER_CASES,
+    PSI,
+    TABLE_II,
+)
+
+#: The paper's actuator data (its section 2.1, from :mod:`control_design.constants`)
+#: and the bare frame's first-mode damping (Table II), as the report's prose prints them.
+PRINTED = {
+    "capacity": f"{ACTUATOR_CAPACITY_KGF / 1000:g} t",
+    "stroke": f"{100 * ACTUATOR_DYNAMIC_STROKE_M:g} cm",
+    "static_stroke": f"{100 * ACTUATOR_STATIC_STROKE_M:g} cm",
+    "mass_stroke": f"{100 * max(PAPER_CASES) * ACTUATOR_DYNAMIC_STROKE_M:g} cm",
+    "area": f"{1e4 * ACTUATOR_PISTON_AREA_M2:g} cm²",
+    "pressure": f"{ACTUATOR_SUPPLY_PRESSURE_PA / PSI:.0f} psi",
+    "bare_damping": f"{100 * TABLE_II[None][1][0]:.2f} %",
+}
+
 
 def write_csv(path: Path, rows: list[dict]) -> None:
     with path.open("w", newline="", encoding="utf-8") as fh:

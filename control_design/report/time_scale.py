@@ -12,13 +12,13 @@ from pathlib import Path
 
 from ..constants import PAPER_NUMBERS, PAPER_TIME_SCALE, STANDARD_GRAVITY, TABLE_II
 from ..plotting.time_scale import time_factor_figure
-from ..studies.sri_account import SRI_VARIANTS, damping_bound, sri_variants, variant_deviation
+from ..studies.reproduction import TimeScaleEvidence
+from ..studies.sri_account import SRI_VARIANTS, variant_deviation
 from ..studies.table2_readings import (
     B1_READINGS,
     DAMPING_RTOL,
     FREQUENCY_RTOL,
     best_reading,
-    table2_readings,
 )
 from ..studies.time_scale import (
     ALTERNATIVE_PGA_G,
@@ -27,15 +27,10 @@ from ..studies.time_scale import (
     QUANTITIES,
     REDUCTION_ATOL,
     demand_gap,
-    demands_reproduced,
-    figure_key_numbers,
-    readings_study,
-    sample_and_fine_reductions,
-    time_factor_sweep,
 )
 from .tables import percent, save_figure, write_csv
 
-__all__ = ["time_scale_section", "SECTIONS"]
+__all__ = ["time_scale_section"]
 
 REGENERATE = "hpamd reproduce --out reproduce-out --update-docs docs/REPRODUCTION.md"
 #: The paper's SRI reductions for α = 1, 2, 4, as prose.
@@ -108,21 +103,22 @@ Of the paper's stroke, u_max at α = 2 and 4 and power at α = 4,
     return lines
 
 
-def time_scale_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_SCALE) -> str:
+def time_scale_section(evidence: TimeScaleEvidence, out: Path) -> str:
     """The evidence on the paper's ground motion and what no reading matches."""
-    results = readings_study(time_scale=PAPER_TIME_SCALE)
+    results = evidence.results
     real, scaled = results[0], results[1]
-    adopted, other = (scaled, real) if time_scale == PAPER_TIME_SCALE else (real, scaled)
+    adopted, other = ((scaled, real) if evidence.time_scale == PAPER_TIME_SCALE
+                      else (real, scaled))
     write_csv(out / "readings.csv", [
         {"reading": r.reading.label, "time_scale": r.reading.time_scale,
          "pga_g": r.record.pga / STANDARD_GRAVITY, "quantity": x.key, "paper": x.paper,
          "ours": x.ours, "deviation": x.deviation, "tolerance": x.tolerance,
          "reproduced": x.reproduced} for r in results for x in r.verdicts()])
-    sweep = time_factor_sweep()
+    sweep = evidence.sweep
     write_csv(out / "time_factor_sweep.csv", sweep.rows())
     fig = save_figure(time_factor_figure(sweep, PAPER_TIME_SCALE), out, "time_factor.png")
-    keys = {s: figure_key_numbers(s) for s in (PAPER_TIME_SCALE, 1.0)}
-    n_ok, n_dem, holds = demands_reproduced(results)
+    keys = evidence.keys
+    n_ok, n_dem, holds = evidence.demands
     s_cross = sweep.paper_force_crossing()
     ratio_low, ratio_high = sweep.ratio_range(0.6)
     lines = [f"""## Which ground motion the paper used: the shaking-table time scale
@@ -186,7 +182,7 @@ versions at {ALTERNATIVE_PGA_G:g} g exist, and with it the α = 4 power is
 {scaled.values['power_w_4'] * (ALTERNATIVE_PGA_G * STANDARD_GRAVITY / scaled.record.pga) ** 2:.0f} W
 (column 3), but the paper does not name its version either.  This section
 always compares time scale {PAPER_TIME_SCALE:g} with real time; the figures below
-use time scale {time_scale:g}.  **Table II is modal** (eigenvalues of the closed
+use time scale {evidence.time_scale:g}.  **Table II is modal** (eigenvalues of the closed
 loop): no record enters it, so it is the same under every reading.  The
 engineering studies of the last section (delay, limits, drift, α, robustness,
 baselines) still use the record in real time.
@@ -198,9 +194,9 @@ miss, the number that explains the gap.
 """]
     lines.extend(_verdict_lines(adopted, other))
     lines.append(_figures_side_by_side(keys, adopted.reading.time_scale))
-    lines.append(_sri_section(out, results))
-    lines.append(_grid_section(results))
-    lines.append(_table2_section(out))
+    lines.append(_sri_section(out, evidence))
+    lines.append(_grid_section(evidence))
+    lines.append(_table2_section(out, evidence.table2_rows))
     return "\n".join(lines)
 
 
@@ -245,12 +241,12 @@ figures themselves, further down, use time scale {adopted_scale:g}.
     return "\n".join(lines) + "\n"
 
 
-def _sri_section(out: Path, results) -> str:
-    scaled, real = results[1], results[0]
-    bounds = {r.reading.label: damping_bound(r.record) for r in (scaled, real)}
+def _sri_section(out: Path, evidence: TimeScaleEvidence) -> str:
+    scaled = evidence.results[1]
+    bounds = evidence.bounds
     b = bounds[scaled.reading.label]
     need = b.damping_for_paper_alpha1()
-    variants = {r.reading.label: sri_variants(r.responses, r.bare) for r in (scaled, real)}
+    variants = evidence.sri
     write_csv(out / "sri_variants.csv", [
         {"reading": label, "variant": k, **{f"alpha{a}": v[a] for a in (1, 2, 4)},
          "rms_deviation": variant_deviation(v)}
@@ -305,7 +301,8 @@ SRI reductions are therefore compared for their ordering only
     return "\n".join(lines)
 
 
-def _grid_section(results) -> str:
+def _grid_section(evidence: TimeScaleEvidence) -> str:
+    results = evidence.results
     lines = ["""### Roof acceleration at the samples and between them
 
 The actuator force acts on the roof directly, so the roof's absolute
@@ -317,10 +314,10 @@ command and the linear record stepped exactly between samples):
 | reading | α | at the samples | 1 ms grid | difference |
 |---|---|---|---|---|"""]
     for r in results[:2]:
-        for a, (s, f) in sample_and_fine_reductions(r).items():
+        for a, (s, f) in evidence.grid[r.reading.label].items():
             lines.append(f"| {r.reading.label} | {a} | {percent(s)} | {percent(f)} | "
                          f"{100 * (f - s):+.0f} pp |")
-    fine = {r.reading.label: sample_and_fine_reductions(r)[4] for r in results[:2]}
+    fine = {r.reading.label: evidence.grid[r.reading.label][4] for r in results[:2]}
     paper = QUANTITIES[[q[0] for q in QUANTITIES].index("accel_reduction_4")][2]
     nearer = all(abs(f - paper) < abs(s - paper) for s, f in fine.values())
     return "\n".join(lines) + (f"\n\nThe paper's {percent(paper)} (α = 4) is nearer the "
@@ -329,8 +326,7 @@ command and the linear record stepped exactly between samples):
                                                     for s, f in fine.values()) else "\n")
 
 
-def _table2_section(out: Path) -> str:
-    rows = table2_readings()
+def _table2_section(out: Path, rows: list[dict]) -> str:
     write_csv(out / "table2_readings.csv", rows)
     best = best_reading(rows)
     lines = [f"""### Table II once more: a fraction of a sample of delay, other readings of B1
@@ -366,7 +362,3 @@ brings every mode within them{'; the best has no delay' if best['fraction'] == 0
 reproduction keeps Δt = 0.01 s, the paper's B1 and no delay.
 """)
     return "\n".join(lines)
-
-
-#: Sections appended to the report, in order.
-SECTIONS = [time_scale_section]

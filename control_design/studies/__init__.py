@@ -32,9 +32,7 @@ from .table2 import (
     TABLE2_FREQUENCY_RTOL,
     Table2Case,
     dt_study,
-    dt_study_markdown,
     table2_cases,
-    table2_markdown,
 )
 from .table2_readings import B1_READINGS, best_reading, table2_readings
 from .time_scale import (
@@ -54,8 +52,7 @@ __all__ = ["AlphaStudy", "alpha_study", "CURVE_KEYS", "BaselineStudy", "baseline
            "paper_case_responses", "closed_loop_frequency_system", "transfer_functions",
            "force_matched_reductions", "paper_numbers", "RobustnessStudy", "robustness_study",
            "NOISE_LEVELS", "ROBUSTNESS_ERROR", "TABLE2_FREQUENCY_RTOL", "TABLE2_DAMPING_ATOL",
-           "Table2Case", "table2_cases", "table2_markdown", "dt_study",
-           "dt_study_markdown", "SWEEP_DTS", "SRI_VARIANTS", "DampingBound",
+           "Table2Case", "table2_cases", "dt_study", "SWEEP_DTS", "SRI_VARIANTS", "DampingBound",
            "damping_bound", "sri_variants", "B1_READINGS", "best_reading", "table2_readings",
            "Reading", "ReadingResult", "TimeFactorSweep", "figure_key_numbers",
            "intersample_roof_accel", "readings_study", "time_factor_sweep"]

@@ -27,7 +27,8 @@ from .efficiency import (
     transfer_functions,
 )
 
-__all__ = ["RESPONSE_EVALUATIONS", "ResponseStudy", "response_study", "response_study_steps"]
+__all__ = ["peak_index", "history_peaks", "RESPONSE_EVALUATIONS", "ResponseStudy", "response_study",
+           "response_study_steps"]
 
 #: Evaluations of the response section, the default first.
 RESPONSE_EVALUATIONS = ("zoh", "foh")
@@ -74,6 +75,10 @@ class ResponseStudy:
     mass_gains : tuple
         Best roof-acceleration reduction gained from 100 to 400 kg and from
         400 to 800 kg.
+    history_peaks : dict
+        The samples the figures mark as peaks (:func:`peak_index`):
+        ``"amd_stroke"`` and ``"force"`` of α = 4 (Fig. 5) and, per α,
+        ``"roof_abs_accel"``, ``"roof_displacement"``, ``"power"`` (Figs. 8-10).
     """
 
     record_raw: object
@@ -94,6 +99,20 @@ class ResponseStudy:
     unstable_below: dict
     reproduced: dict
     mass_gains: tuple
+    history_peaks: dict
+
+
+def peak_index(values) -> int:
+    """Index of the sample of largest ``|value|`` (NaN ignored): the peak a figure marks."""
+    return int(np.nanargmax(np.abs(np.asarray(values))))
+
+
+def history_peaks(responses: dict) -> dict:
+    """:attr:`ResponseStudy.history_peaks` of the paper's three designs' responses (by α)."""
+    out = {q: {a: peak_index(getattr(r, q)) for a, r in responses.items()}
+           for q in ("roof_abs_accel", "roof_displacement", "power")}
+    out.update({q: peak_index(getattr(responses[4], q)) for q in ("amd_stroke", "force")})
+    return out
 
 
 def response_study_steps() -> int:
@@ -171,4 +190,4 @@ def response_study(time_scale: float = PAPER_TIME_SCALE,
                     "fig9_order": disp[1] > disp[2] > disp[4],
                     "fig10_trend": pw[4] < pw[2],
                     "fig11_saturation": gain_low > 2 * max(gain_high, 0)},
-        mass_gains=(gain_low, gain_high))
+        mass_gains=(gain_low, gain_high), history_peaks=history_peaks(responses))

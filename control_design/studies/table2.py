@@ -1,7 +1,8 @@
 """Table II side by side with our evaluations, and the study behind Δt.
 
-``hpamd table2`` prints :func:`table2_markdown`; ``hpamd reproduce`` writes
-it into the report and ``docs/REPRODUCTION.md``.
+``hpamd table2`` prints the cases of :func:`table2_cases` with
+:func:`control_design.report.table2.table2_markdown`; ``hpamd reproduce``
+writes them into the report and ``docs/REPRODUCTION.md``.
 """
 
 from __future__ import annotations
@@ -23,13 +24,12 @@ from ..modes import closed_loop_modes, uncontrolled_modes
 
 __all__ = [
     "best_dt",
+    "table2_deviations",
     "TABLE2_FREQUENCY_RTOL",
     "TABLE2_DAMPING_ATOL",
     "Table2Case",
     "table2_cases",
-    "table2_markdown",
     "dt_study",
-    "dt_study_markdown",
     "SWEEP_DTS",
 ]
 
@@ -71,34 +71,26 @@ def table2_cases(dt: float = DEFAULT_DT, mass: float = PAPER_AMD_MASS_KG,
     return cases
 
 
-def _r_label(r: float) -> str:
-    mant, exp = f"{r:.0e}".split("e")
-    exp = int(exp)
-    return f"10^{exp}" if mant == "1" else f"{mant}×10^{exp}"
+def table2_deviations(cases: list[Table2Case], evaluation: str = "zoh",
+                      other: str = "foh") -> dict:
+    """Where ``evaluation`` is farthest from Table II and from ``other`` (controlled modes).
 
-
-def table2_markdown(cases: list[Table2Case] | None = None,
-                    dt: float = DEFAULT_DT) -> str:
-    """Markdown table: paper | foh | zoh | continuous, frequency (Hz) / damping (%)."""
-    cases = table2_cases(dt) if cases is None else cases
-    lines = [
-        f"Δt = {dt:g} s, m_a = {PAPER_AMD_MASS_KG:g} kg. Each cell: frequency (Hz) / "
-        "damping (%).",
-        "",
-        "| case | mode | paper | foh (eq. 20) | zoh (sampled data) | continuous |",
-        "|---|---|---|---|---|---|",
-    ]
-    for case in cases:
-        label = ("without control" if case.alpha is None
-                 else f"α = {case.alpha}, R = {_r_label(case.r_paper)}")
-        for i in range(5):
-            cells = [f"{case.paper_frequencies_hz[i]:.2f} / "
-                     f"{100 * case.paper_damping_ratios[i]:.2f}"]
-            for ev in EVALUATIONS:
-                m = case.ours[ev].modes[i]
-                cells.append(f"{m.frequency_hz:.2f} / {100 * m.damping_ratio:.2f}")
-            lines.append(f"| {label if i == 0 else ''} | {i + 1} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    Returns ``{"frequency": (alpha, mode, ours_hz, paper_hz)}`` at the largest
+    relative frequency deviation, ``"damping": (alpha, mode, ours, paper)`` at
+    the largest absolute damping deviation (ratios), and ``"spread": (alpha,
+    mode, |ζ_evaluation - ζ_other|)`` at the largest damping difference of the
+    two evaluations (modes numbered from 1).
+    """
+    rows = [(case.alpha, i + 1, case.ours[evaluation].modes[i], case.ours[other].modes[i],
+             case.paper_frequencies_hz[i], case.paper_damping_ratios[i])
+            for case in cases if case.alpha is not None for i in range(5)]
+    a, i, m, _, f, _ = max(rows, key=lambda r: abs(r[2].frequency_hz / r[4] - 1))
+    frequency = (a, i, m.frequency_hz, f)
+    a, i, m, _, _, z = max(rows, key=lambda r: abs(r[2].damping_ratio - r[5]))
+    damping = (a, i, m.damping_ratio, z)
+    a, i, m, o, _, _ = max(rows, key=lambda r: abs(r[2].damping_ratio - r[3].damping_ratio))
+    return {"frequency": frequency, "damping": damping,
+            "spread": (a, i, abs(m.damping_ratio - o.damping_ratio))}
 
 
 def dt_study(dts=SWEEP_DTS, **design_kwargs) -> list[dict]:
@@ -126,19 +118,6 @@ def dt_study(dts=SWEEP_DTS, **design_kwargs) -> list[dict]:
                          "damping_max_abs": float(dz.max()),
                          "damping_rms_abs": float(np.sqrt(np.mean(dz ** 2)))})
     return rows
-
-
-def dt_study_markdown(rows: list[dict] | None = None) -> str:
-    """Markdown table of :func:`dt_study`."""
-    rows = dt_study() if rows is None else rows
-    lines = ["| Δt (s) | evaluation | freq. max dev. (%) | freq. RMS dev. (%) | "
-             "damping max dev. (pp) | damping RMS dev. (pp) |",
-             "|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['dt']:g} | {r['evaluation']} | {100 * r['freq_max_rel']:.2f} | "
-                     f"{100 * r['freq_rms_rel']:.2f} | {100 * r['damping_max_abs']:.2f} | "
-                     f"{100 * r['damping_rms_abs']:.2f} |")
-    return "\n".join(lines) + "\n"
 
 
 def best_dt(rows: list[dict], evaluation: str = "zoh") -> dict:

@@ -14,7 +14,7 @@ from ..plotting.sweep import summary_plot
 from .plan import PreparedStudy
 from .spec import Study
 
-__all__ = ['read_results']
+__all__ = ['read_results', 'reduction_percentiles']
 
 
 
@@ -105,6 +105,33 @@ def results_table(study, plan: PreparedStudy, done: dict):
     return pa.table(cols)
 
 
+def reduction_percentiles(table, columns: int = 3) -> dict:
+    """Median and 84th percentile of each reduction column per (α, R).
+
+    Returns ``column -> α -> (R values, medians, 84th percentiles)`` for the
+    first ``columns`` ``reduction_*`` columns; the percentiles are over
+    records and every other swept parameter (m_a, delay, coupling) at the same
+    (α, R), unstable designs (NaN) left out.
+    """
+    red_cols = [c for c in table.column_names if c.startswith("reduction_")][:columns]
+    r = table.column("r_paper").to_numpy()
+    alpha = table.column("alpha").to_numpy()
+    out = {}
+    for col in red_cols:
+        vals = table.column(col).to_numpy(zero_copy_only=False)
+        out[col] = {}
+        for a in np.unique(alpha):
+            pts = []
+            for x in np.unique(r[alpha == a]):
+                v = vals[(alpha == a) & (r == x)]
+                v = v[np.isfinite(v)]
+                if v.size:
+                    pts.append((x, np.median(v), np.percentile(v, 84)))
+            if pts:
+                out[col][a] = tuple(np.array(c) for c in zip(*pts, strict=True))
+    return out
+
+
 def write_outputs(study: Study, out: Path, table, plot: bool) -> dict:
     import pyarrow.csv as pcsv
 
@@ -115,7 +142,7 @@ def write_outputs(study: Study, out: Path, table, plot: bool) -> dict:
     if plot:
         files["summary"] = out / "summary.png"
         with atomic_file(files["summary"]) as tmp:
-            summary_plot(table, tmp, title=study.name)
+            summary_plot(reduction_percentiles(table), table.num_rows, tmp, title=study.name)
     return files
 
 

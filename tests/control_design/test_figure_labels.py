@@ -16,13 +16,15 @@ from control_design.plotting.paper import figure8, figure9  # noqa: E402
 from control_design.records import load_record  # noqa: E402
 from control_design.response import prepare_record  # noqa: E402
 from control_design.studies.efficiency import paper_case_responses  # noqa: E402
+from control_design.studies.paper_response import history_peaks  # noqa: E402
 
 
-@pytest.mark.parametrize("figure", [figure8, figure9])
-def test_no_peak_label_overlaps_a_curve(figure):
+@pytest.mark.parametrize(("figure", "quantity"), [(figure8, "roof_abs_accel"),
+                                                  (figure9, "roof_displacement")])
+def test_no_peak_label_overlaps_a_curve(figure, quantity):
     record = prepare_record(load_record(), DEFAULT_DT, PAPER_TIME_SCALE)
     responses, bare = paper_case_responses("zoh", record)
-    fig = figure(responses, bare)
+    fig = figure(responses, bare, history_peaks(responses)[quantity])
     canvas = FigureCanvasAgg(fig)
     canvas.draw()  # the layout (constrained) places the axes only when drawn
     renderer = canvas.get_renderer()

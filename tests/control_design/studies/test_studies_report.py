@@ -23,6 +23,7 @@ from control_design.studies.efficiency import (
     paper_case_responses,
     transfer_functions,
 )
+from control_design.studies.paper_response import history_peaks
 
 
 @pytest.fixture(scope="module")
@@ -116,9 +117,11 @@ def test_transfer_function_matches_a_steady_state_simulation(elcentro):
 
 def test_figures_have_labels_and_legends(small_curves, tmp_path):
     responses, bare = paper_case_responses("zoh")
-    figs = [figure4(list(small_curves.values())[:2]), figure5(responses[4]),
+    peaks = history_peaks(responses)
+    figs = [figure4(list(small_curves.values())[:2]), figure5(responses[4], peaks),
             figure6(transfer_functions(np.linspace(0.1, 30, 50))),
-            figure8(responses, bare), figure10(responses)]
+            figure8(responses, bare, peaks["roof_abs_accel"]),
+            figure10(responses, peaks["power"])]
     for i, fig in enumerate(figs):
         assert isinstance(fig, Figure)
         assert all(ax.get_ylabel() for ax in fig.axes)
@@ -186,24 +189,35 @@ def test_reproduce_writes_everything(tmp_path):
     assert "<img" in (out / "REPRODUCTION.html").read_text(encoding="utf-8")
 
 
-def _broken_section(out_dir, progress):
+def _broken_results(progress):
+    raise RuntimeError("section failed")
+
+
+def _half_written(results, out_dir):
     (out_dir / "partial.csv").write_text("half", encoding="utf-8")
     raise RuntimeError("section failed")
 
 
-def _named_section(out_dir, progress, name="a"):
-    (out_dir / f"{name}.csv").write_text(name, encoding="utf-8")
-    return f"section {name}"
+def _letter(progress, name="a"):
+    return name
+
+
+def _letter_section(results, out_dir):
+    (out_dir / f"{results}.csv").write_text(results, encoding="utf-8")
+    return f"section {results}"
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch, workers):
+@pytest.mark.parametrize("broken", [document.Section(_half_written),
+                                    document.Section(_letter_section, _broken_results)],
+                         ids=["in the formatter", "in the study"])
+def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch, workers, broken):
     out = tmp_path / "rep"
     out.mkdir()
     (out / "old.txt").write_text("old", encoding="utf-8")
     record_owned(out, ["old.txt"])  # an earlier report's file
 
-    monkeypatch.setattr(document, "SECTIONS", document.SECTIONS[:1] + [_broken_section])
+    monkeypatch.setattr(document, "SECTIONS", document.SECTIONS[:1] + [broken])
     with pytest.raises(RuntimeError, match="section failed"):
         document.reproduce(out, progress=False, workers=workers)
     assert sorted(p.name for p in out.iterdir()) == [MANIFEST_NAME, "old.txt"]
@@ -231,9 +245,19 @@ def test_sections_run_side_by_side_keep_their_order_and_files(tmp_path):
     import functools
 
     names = list("abcde")
-    parts = [functools.partial(_named_section, name=n) for n in names]
+    parts = [document.Section(_letter_section, functools.partial(_letter, name=n))
+             for n in names]
     texts = document._run_sections(parts, tmp_path, False, workers=2)
     assert texts == [f"section {n}" for n in names]
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{n}.csv" for n in names]
     with pytest.raises(ValueError, match="workers must be a positive integer, got 0"):
         document.reproduce(tmp_path / "out", progress=False, workers=0)
+
+
+def test_the_marked_peak_is_the_largest_sample():
+    # Independent of peak_index: the largest |value| found by sorting.
+    from control_design.studies.paper_response import peak_index
+
+    values = np.array([0.5, -3.0, np.nan, 2.9, -1.0])
+    order = sorted((abs(v), i) for i, v in enumerate(values) if np.isfinite(v))
+    assert peak_index(values) == order[-1][1] == 1

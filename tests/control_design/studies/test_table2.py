@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 from control_design import TABLE_II, closed_loop_modes
+from control_design.report.table2 import table2_markdown
 from control_design.studies.table2 import (
     TABLE2_DAMPING_ATOL,
     TABLE2_FREQUENCY_RTOL,
     dt_study,
-    table2_markdown,
+    table2_cases,
 )
 
 
@@ -41,7 +42,7 @@ def test_zoh_closer_than_foh_and_0p01_best_band():
 
 
 def test_markdown_table_has_every_row():
-    text = table2_markdown()
+    text = table2_markdown(table2_cases(), 0.01)
     assert text.count("\n| ") == 2 + 4 * 5 - 1  # header rows + 20 mode rows
     assert "1.49 / 27.55" in text  # the paper's α = 4 mode 1, as printed
 

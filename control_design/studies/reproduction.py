@@ -1,0 +1,146 @@
+"""The studies behind each section of the reproduction report (``hpamd reproduce``).
+
+One function per section: it runs every study the section quotes and returns
+their results; the section of the same name in :mod:`control_design.report`
+formats them (Markdown, CSV, figures) and computes nothing.
+:data:`control_design.report.document.SECTIONS` pairs the two.  Every
+function takes ``progress`` (show progress on the long sweeps); those of the
+paper's time-domain figures take ``time_scale`` too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ..constants import DEFAULT_DT, PAPER_TIME_SCALE
+from ..progress import progress_bar
+from .alpha import AlphaStudy, LimitBinding, alpha_study, limit_binding
+from .baselines import BaselineStudy, baseline_study, tmd_reductions
+from .delay import DelayStudy, delay_study
+from .drift import DriftStudy, drift_study
+from .limits import LimitCases, limit_cases_study, reproduction_record
+from .paper_response import ResponseStudy, response_study, response_study_steps
+from .robustness import RobustnessStudy, paper_robustness_study
+from .sri_account import DampingBound, damping_bound, sri_variants
+from .table2 import Table2Case, best_dt, dt_study, table2_cases, table2_deviations
+from .table2_readings import table2_readings
+from .time_scale import (
+    ReadingResult,
+    TimeFactorSweep,
+    demands_reproduced,
+    figure_key_numbers,
+    readings_study,
+    sample_and_fine_reductions,
+    time_factor_sweep,
+)
+
+__all__ = ["Table2Results", "TimeScaleEvidence", "AlphaResults", "table2_results",
+           "time_scale_evidence", "response_results", "delay_results", "limits_results",
+           "drift_results", "alpha_results", "robustness_results", "baselines_results"]
+
+
+@dataclass
+class Table2Results:
+    """Table II with each evaluation at ``dt``, and the Δt study with its best row."""
+
+    dt: float
+    cases: list[Table2Case]
+    dt_rows: list[dict]
+    best: dict
+    deviations: dict
+
+
+def table2_results(progress: bool = False, dt: float = DEFAULT_DT) -> Table2Results:
+    """:func:`~.table2.table2_cases`, their deviations, :func:`~.table2.dt_study` (best Δt)."""
+    rows = dt_study()
+    cases = table2_cases(dt=dt)
+    return Table2Results(dt=dt, cases=cases, dt_rows=rows, best=best_dt(rows),
+                         deviations=table2_deviations(cases))
+
+
+@dataclass
+class TimeScaleEvidence:
+    """Every number of the section on the paper's ground motion.
+
+    ``results``: the readings (:func:`~.time_scale.readings_study`, real time
+    first, then the paper's time scale); ``keys``: the figures' key numbers
+    per time scale; ``demands``: :func:`~.time_scale.demands_reproduced`;
+    ``bounds`` and ``sri``: the SRI account per reading label; ``grid``: the
+    roof-acceleration reductions at the samples and on the fine grid per
+    reading label (the first two readings); ``table2_rows``: the Table II
+    readings of :func:`~.table2_readings.table2_readings`.
+    """
+
+    time_scale: float
+    results: list[ReadingResult]
+    sweep: TimeFactorSweep
+    keys: dict
+    demands: tuple
+    bounds: dict[str, DampingBound] = field(default_factory=dict)
+    sri: dict[str, dict] = field(default_factory=dict)
+    grid: dict[str, dict] = field(default_factory=dict)
+    table2_rows: list[dict] = field(default_factory=list)
+
+
+def time_scale_evidence(progress: bool = False,
+                        time_scale: float = PAPER_TIME_SCALE) -> TimeScaleEvidence:
+    """The readings of the record, the time-factor sweep, the SRI account, Table II readings.
+
+    ``time_scale`` is the reading the report adopts (its figures); the
+    readings themselves are always both, real time and the paper's scale.
+    """
+    results = readings_study(time_scale=PAPER_TIME_SCALE)
+    real, scaled = results[0], results[1]
+    return TimeScaleEvidence(
+        time_scale=time_scale, results=results, sweep=time_factor_sweep(),
+        keys={s: figure_key_numbers(s) for s in (PAPER_TIME_SCALE, 1.0)},
+        demands=demands_reproduced(results),
+        bounds={r.reading.label: damping_bound(r.record) for r in (scaled, real)},
+        sri={r.reading.label: sri_variants(r.responses, r.bare) for r in (scaled, real)},
+        grid={r.reading.label: sample_and_fine_reductions(r) for r in results[:2]},
+        table2_rows=table2_readings())
+
+
+def response_results(progress: bool = False,
+                     time_scale: float = PAPER_TIME_SCALE) -> ResponseStudy:
+    """:func:`~.paper_response.response_study`, with a progress bar over its steps."""
+    with progress_bar(response_study_steps(), "efficiency curves", unit="step",
+                      enabled=progress, leave=False) as bar:
+        return response_study(time_scale, progress=bar.update)
+
+
+def delay_results(progress: bool = False) -> DelayStudy:
+    return delay_study()
+
+
+def limits_results(progress: bool = False) -> LimitCases:
+    return limit_cases_study(reproduction_record())
+
+
+def drift_results(progress: bool = False) -> DriftStudy:
+    return drift_study(reproduction_record(), pad_seconds=60.0)
+
+
+@dataclass
+class AlphaResults:
+    """The α study, the limits binding at its best designs, a Den Hartog TMD's reductions."""
+
+    study: AlphaStudy
+    binding: LimitBinding
+    tmd: dict
+
+
+def alpha_results(progress: bool = False) -> AlphaResults:
+    record = reproduction_record()
+    study = alpha_study(record)
+    return AlphaResults(study=study,
+                        binding=limit_binding(study, "roof_absolute_acceleration_peak_m_s2"),
+                        tmd=tmd_reductions(record))
+
+
+def robustness_results(progress: bool = False) -> RobustnessStudy:
+    return paper_robustness_study(reproduction_record())
+
+
+def baselines_results(progress: bool = False) -> BaselineStudy:
+    return baseline_study(reproduction_record())

@@ -145,7 +145,12 @@ def _blas_threads():
     if n < 1:
         raise CLIError(f"{BLAS_THREADS_VARIABLE}={text!r}: must be a positive integer or "
                        f"'default'")
-    from threadpoolctl import threadpool_limits  # deferred: only a running command needs it
+    # Deferred: only a running command needs them.  threadpoolctl limits the
+    # BLAS libraries loaded when it is called: scipy's own OpenBLAS (expm,
+    # solve) is loaded here first, or it would keep its threads (and spin:
+    # a 12 x 12 expm took 6 ms instead of 40 µs on a busy machine).
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=n, user_api="blas"):
         yield

@@ -43,7 +43,8 @@ N_OUT = 5 + N_STOREYS
 __all__ = ["peak_key", "ROOF_ACCELERATION_PEAK", "ROOF_DISPLACEMENT_PEAK", "SRI",
            "AMD_STROKE_PEAK", "ACTUATOR_STROKE_PEAK", "ACTUATOR_FORCE_PEAK_N",
            "ACTUATOR_FORCE_PEAK_KGF", "HYDRAULIC_POWER_PEAK", "DRIFT_PEAKS",
-           "METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS", "GRID_METRIC_KEYS",
+           "METRIC_KEYS", "FORMER_METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS",
+           "GRID_METRIC_KEYS",
            "STRUCTURE_KEYS", "COSIM_METRIC_KEYS", "peak", "sri_of_energy",
            "structural_response_index", "metric_set", "history_peaks", "energy_history",
            "peak_metrics", "peak_metrics_of_batch", "peak_metrics_on_grid", "reductions",
@@ -87,6 +88,17 @@ PEAK_KEYS = METRIC_KEYS + (DRIFT_PEAKS,)
 
 #: Per-storey drift peaks as scalar columns ``drift_<i>_peak_m`` (storey 1 = ground to 1f).
 DRIFT_KEYS = tuple(peak_key(name, "m") for name in signals.drift_names(N_STOREYS))
+
+#: The former names of the metric keys (before the signal vocabulary), for the
+#: messages that refuse them: former name -> name.
+FORMER_METRIC_KEYS = {
+    "roof_abs_accel_peak_m_s2": ROOF_ACCELERATION_PEAK,
+    "roof_disp_peak_m": ROOF_DISPLACEMENT_PEAK,
+    "force_peak_n": ACTUATOR_FORCE_PEAK_N,
+    "force_peak_kgf": ACTUATOR_FORCE_PEAK_KGF,
+    "power_peak_w": HYDRAULIC_POWER_PEAK,
+    **{f"drift_peak_{i}_m": key for i, key in enumerate(DRIFT_KEYS, 1)},
+}
 
 #: Every scalar metric computed here: :data:`control_design.metrics.METRIC_KEYS`
 #: and the drift peaks, one column per storey.

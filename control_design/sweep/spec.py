@@ -51,7 +51,7 @@ from ..exceptions import StudyError
 from ..gain import FEEDBACKS
 from ..laws import DELAY_LAWS
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
-from ..metrics import GRID_METRIC_KEYS
+from ..metrics import FORMER_METRIC_KEYS, GRID_METRIC_KEYS
 from ..model import COUPLINGS
 from ..records import GroundMotion, load_record, scale_to_pga
 from ..response import prepare_record
@@ -418,7 +418,9 @@ def _parse_metrics(p: Problems, doc: dict) -> tuple[str, ...]:
         else:
             bad = [x for x in v if x not in GRID_METRIC_KEYS]
             if bad:
-                p.add(("metrics", "names"), f"unknown metric {bad[0]!r}; known: "
+                renamed = FORMER_METRIC_KEYS.get(bad[0])
+                hint = f" (renamed {renamed!r})" if renamed else ""
+                p.add(("metrics", "names"), f"unknown metric {bad[0]!r}{hint}; known: "
                                             f"{', '.join(GRID_METRIC_KEYS)}")
             elif len(set(v)) != len(v):
                 p.add(("metrics", "names"), "repeats a metric")

@@ -73,6 +73,10 @@ def test_several_problems_are_all_listed(tmp_path):
 def test_unknown_metric_and_missing_sections(tmp_path):
     p = validate_study(write(tmp_path, GOOD + '\n[metrics]\nnames = ["sri", "srii"]\n'))
     assert any("unknown metric 'srii'" in x and ":12:" in x for x in p), p
+    # A study file written with a former metric name is told the new one.
+    p = validate_study(write(tmp_path, GOOD + '\n[metrics]\nnames = ["force_peak_n"]\n'))
+    assert any("unknown metric 'force_peak_n' (renamed 'actuator_force_peak_n')" in x
+               for x in p), p
     p = validate_study(write(tmp_path, '[grid]\nr = [1e-7]\nalpha = 2\n'))
     assert any("at least one [[records]]" in x for x in p), p
     p = validate_study(write(tmp_path, '[[records]]\nkind = "elcentro"\n'))

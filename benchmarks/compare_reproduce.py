@@ -8,6 +8,9 @@ set to that tree, so each side runs its own ``control_design``.  Every CSV
 and Markdown file must be byte-identical; a differing line is printed with
 both versions.  Figures (PNG) and the HTML page are compared too and listed,
 but only CSV and Markdown decide the exit status (0: identical, 1: differ).
+With ``--renames``, the base's former signal names and metric keys (before
+the signal vocabulary of ``control_design.signals``) are renamed in its CSV
+and Markdown first: then only the names may have changed, not a number.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -23,6 +27,25 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TEXT_SUFFIXES = (".csv", ".md")
+
+#: Former names -> names (patterns): the metric keys, then the CSV columns.
+RENAMES = (
+    (r"roof_abs_accel_peak_m_s2", "roof_absolute_acceleration_peak_m_s2"),
+    (r"roof_disp_peak_m", "roof_displacement_peak_m"),
+    (r"(?<![A-Za-z0-9])power_peak_w", "hydraulic_power_peak_w"),
+    (r"(?<![A-Za-z0-9_])force_peak_(n|kgf)(?![A-Za-z0-9])", r"actuator_force_peak_\1"),
+    (r"drift_peak_(\d+)_m", r"drift_\1_peak_m"),
+    (r"(?<![A-Za-z0-9_])force_(n|kgf)(?=,|$)", r"actuator_force_\1"),
+    (r"_roof_abs_accel(?=,|$)", "_roof_absolute_acceleration"),
+    (r"_roof_disp_s2(?=,|$)", "_roof_displacement_s2"),
+)
+
+
+def renamed(text: str) -> str:
+    """``text`` with the former names of :data:`RENAMES` replaced (line by line)."""
+    for old, new in RENAMES:
+        text = re.sub(old, new, text, flags=re.MULTILINE)
+    return text
 
 
 def run_reproduce(tree: Path, out: Path, extra=()) -> float:
@@ -35,7 +58,7 @@ def run_reproduce(tree: Path, out: Path, extra=()) -> float:
     return time.perf_counter() - start
 
 
-def compare(base: Path, new: Path) -> tuple[list[str], list[str]]:
+def compare(base: Path, new: Path, renames: bool = False) -> tuple[list[str], list[str]]:
     """(text differences, other differences) between two output folders."""
     text, other = [], []
     names = sorted({p.relative_to(base) for p in base.rglob("*") if p.is_file()}
@@ -49,7 +72,10 @@ def compare(base: Path, new: Path) -> tuple[list[str], list[str]]:
         if a.read_bytes() == b.read_bytes():
             continue
         if name.suffix in TEXT_SUFFIXES:
-            diff = difflib.unified_diff(a.read_text().splitlines(), b.read_text().splitlines(),
+            old = renamed(a.read_text()) if renames else a.read_text()
+            if old == b.read_text():
+                continue
+            diff = difflib.unified_diff(old.splitlines(), b.read_text().splitlines(),
                                         f"base/{name}", f"new/{name}", n=0, lineterm="")
             bucket.append("\n".join(diff))
         else:
@@ -60,6 +86,8 @@ def compare(base: Path, new: Path) -> tuple[list[str], list[str]]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", default="HEAD", help="commit to compare with (default HEAD)")
+    parser.add_argument("--renames", action="store_true",
+                        help="rename the base's former signal names and metric keys first")
     parser.add_argument("--keep", default=None, metavar="DIR",
                         help="keep both outputs in DIR/base and DIR/new")
     args = parser.parse_args(argv)
@@ -75,7 +103,7 @@ def main(argv=None) -> int:
             subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT,
                            check=False)
         t_new = run_reproduce(ROOT, outs / "new")
-        text, other = compare(outs / "base", outs / "new")
+        text, other = compare(outs / "base", outs / "new", args.renames)
     print(f"base {args.base}: {t_base:.1f} s; working tree: {t_new:.1f} s")
     for item in other:
         print(f"(not CSV/Markdown) {item}")
@@ -84,7 +112,7 @@ def main(argv=None) -> int:
         for item in text:
             print(item)
         return 1
-    print("CSV and Markdown: byte-identical")
+    print("CSV and Markdown: byte-identical" + (" after the renames" if args.renames else ""))
     return 0
 
 

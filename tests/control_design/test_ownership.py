@@ -28,15 +28,16 @@ def _one_line_error(code, err, *words):
         assert word in err
 
 
+def _one_figure(results, out):
+    (out / "figures").mkdir(exist_ok=True)
+    (out / "figures" / "fig99.png").write_bytes(b"png of the toolbox")
+    return "# report\n"
+
+
 @pytest.fixture
 def quick_report(monkeypatch):
     """The report reduced to one section that writes one figure (the rest is not under test)."""
-    def section(out, progress):
-        (out / "figures").mkdir(exist_ok=True)
-        (out / "figures" / "fig99.png").write_bytes(b"png of the toolbox")
-        return "# report\n"
-
-    monkeypatch.setattr(document, "sections", lambda time_scale: [section])
+    monkeypatch.setattr(document, "SECTIONS", [document.Section(_one_figure)])
 
 
 def test_reproduce_refuses_a_folder_holding_a_users_file(tmp_path, capsys, quick_report):

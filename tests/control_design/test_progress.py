@@ -31,15 +31,20 @@ def test_a_disabled_bar_prints_nothing(capsys):
     assert capsys.readouterr().err == ""
 
 
-def test_reproduce_reports_each_section_in_plain_lines(tmp_path, capsys, monkeypatch):
-    def first(out, progress):
-        return "a\n"
+def _first(results, out):
+    return "a\n"
 
-    def second(out, progress):
-        return "b\n"
 
-    monkeypatch.setattr(document, "sections", lambda time_scale: [first, second])
-    code, _, err = run_main(main, ["reproduce", "--out", str(tmp_path / "o")], capsys)
+def _second(results, out):
+    return "b\n"
+
+
+def test_reproduce_reports_each_section_in_plain_lines(tmp_path, capfd, monkeypatch):
+    monkeypatch.setattr(document, "SECTIONS", [document.Section(_first),
+                                               document.Section(_second)])
+    # One worker: the sections one after the other, so the lines in order.
+    code, _, err = run_main(main, ["reproduce", "--out", str(tmp_path / "o"), "--workers", "1"],
+                            capfd)
     assert code == 0
     assert "\r" not in err
     assert [line for line in err.splitlines() if "section" in line] == [
@@ -50,8 +55,17 @@ def test_reproduce_reports_each_section_in_plain_lines(tmp_path, capsys, monkeyp
         next(line for line in err.splitlines() if line.startswith(
             "hpamd: reproduce: section 2/2: second done in ")),
     ]
+    # Two workers (the default): every section reported once, started before done
+    # (the workers write to the process's stderr: capfd, not capsys, sees them).
+    code, _, err = run_main(main, ["reproduce", "--out", str(tmp_path / "o")], capfd)
+    lines = [line for line in err.splitlines() if "section" in line]
+    assert code == 0 and "\r" not in err and len(lines) == 4
+    for name in ("1/2: first", "2/2: second"):
+        start = lines.index(f"hpamd: reproduce: section {name}")
+        assert lines[start + 1:].count(next(x for x in lines if x.startswith(
+            f"hpamd: reproduce: section {name} done in "))) == 1
     code, _, err = run_main(main, ["reproduce", "--out", str(tmp_path / "o"), "--quiet"],
-                            capsys)
+                            capfd)
     assert code == 0 and "section" not in err
 
 

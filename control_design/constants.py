@@ -23,9 +23,11 @@ __all__ = [
     "PAPER_AMD_MASS_KG",
     "ACTUATOR_CAPACITY_KGF",
     "ACTUATOR_CAPACITY_N",
-    "DEFAULT_SAMPLING_PERIOD",
+    "DEFAULT_DT",
     "PAPER_TIME_SCALE",
     "DEFAULT_COSIM_DELAY",
+    "DEFAULT_STEP",
+    "REPRODUCE_WORKERS",
     "PSI",
     "GALLON_US",
     "ACTUATOR_DYNAMIC_STROKE_M",
@@ -96,8 +98,8 @@ TABLE_II: dict[int | None, tuple[np.ndarray, np.ndarray]] = {
 #: The paper's quoted numbers (section 4), SI or fractions, by topic: the one
 #: place they are typed; the report's prose formats them from here.
 PAPER_NUMBERS = {
-    "alpha4_reduction_roof_abs_accel": 0.70,
-    "alpha4_reduction_roof_disp": 0.73,
+    "alpha4_reduction_roof_absolute_acceleration": 0.70,
+    "alpha4_reduction_roof_displacement": 0.73,
     "alpha4_reduction_sri": 0.89,
     "alpha4_amd_stroke_m": 0.0259,
     "alpha4_actuator_stroke_m": 0.0065,
@@ -109,7 +111,7 @@ PAPER_NUMBERS = {
 
 #: The paper does not state its sampling period; 0.01 s reproduces Table II
 #: best (see docs/REPRODUCTION.md, "Choice of the sampling period").
-DEFAULT_SAMPLING_PERIOD: float = 0.01
+DEFAULT_DT: float = 0.01
 
 #: Time scale of the record in the reproduction of the paper's time-domain
 #: figures.  The paper does not state it; its structure is a model for a
@@ -121,6 +123,14 @@ PAPER_TIME_SCALE: float = 0.5
 #: The co-simulation's default delay (s): FMI 2.0 co-simulation cannot apply
 #: a command before one communication step (1 ms by default) has passed.
 DEFAULT_COSIM_DELAY: float = 0.001
+
+#: Processes of ``hpamd reproduce`` (``--workers``, ``reproduce(workers=)``):
+#: the report's sections run side by side, two at a time.
+REPRODUCE_WORKERS: int = 2
+
+#: The co-simulation's default communication step ``step`` (s), a divisor of
+#: :data:`DEFAULT_DT`.
+DEFAULT_STEP: float = 0.001
 
 
 def _scale(value, factor: float):

@@ -31,7 +31,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .constants import DEFAULT_SAMPLING_PERIOD
+from .constants import DEFAULT_DT
 from .gain import GainDesign
 from .lifted import UNSTABLE_RADIUS, recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
@@ -141,7 +141,7 @@ def simulate_batch(
         periods.add(check_positive("dt", dt))
     if len(periods) > 1:
         raise ValueError(f"designs must share one sampling period, got {sorted(periods)}")
-    step = periods.pop() if periods else DEFAULT_SAMPLING_PERIOD
+    step = periods.pop() if periods else DEFAULT_DT
     rec = prepare_record(record, step, time_scale)
     mats = [recursion_matrices(d, evaluation, model=model, dt=step) for d in designs]
     A = np.stack([m[0] for m in mats])

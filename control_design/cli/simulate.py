@@ -32,14 +32,14 @@ from .loop import add_loop_arguments, applied_text, loop_from_args, loop_json, s
 __all__ = ["register", "history_csv"]
 
 _LABELS = {
-    "roof_abs_accel_peak_m_s2": "peak roof absolute acceleration (m/s²)",
-    "roof_disp_peak_m": "peak roof displacement (m)",
+    "roof_absolute_acceleration_peak_m_s2": "peak roof absolute acceleration (m/s²)",
+    "roof_displacement_peak_m": "peak roof displacement (m)",
     "sri": "SRI, ∫ strain + kinetic energy dt (J·s)",
     "amd_stroke_peak_m": "peak AMD stroke x_a - x_5 (m)",
     "actuator_stroke_peak_m": "peak actuator stroke (m)",
-    "force_peak_n": "peak actuator force (N)",
-    "force_peak_kgf": "peak actuator force (kgf)",
-    "power_peak_w": "peak hydraulic power (W)",
+    "actuator_force_peak_n": "peak actuator force (N)",
+    "actuator_force_peak_kgf": "peak actuator force (kgf)",
+    "hydraulic_power_peak_w": "peak hydraulic power (W)",
 }
 
 
@@ -60,11 +60,11 @@ def register(sub) -> None:
                    help="scale the record to this peak ground acceleration (in g)")
     add_time_scale_argument(p, why=" (the record in real time; the paper's reading is "
                                    "0.5, see docs/REPRODUCTION.md)")
-    p.add_argument("--peak-step", type=float, default=None, metavar="H",
-                   help="take the peaks and the SRI on the grid H (s), which must divide "
-                        "Δt: the structure between samples under the held command and the "
-                        "record interpolated linearly (zoh only; e.g. 0.001, the step of "
-                        "'hpamd cosim'); default: at the samples, every Δt")
+    p.add_argument("--peak-step", type=float, default=None, metavar="PEAK_STEP",
+                   help="take the peaks and the SRI every PEAK_STEP s, which must divide "
+                        "--dt: the structure between samples under the held command and "
+                        "the record interpolated linearly (zoh only; e.g. 0.001, the "
+                        "communication step of 'hpamd cosim'); default: at the samples, every --dt")
     p.add_argument("--history", metavar="CSV", default=None,
                    help="also write the time histories to this CSV file")
     add_loop_arguments(p, simulate=True)
@@ -76,15 +76,15 @@ def history_csv(resp, uncontrolled) -> str:
     """Time histories of a response and the uncontrolled structure as CSV text."""
     cols = {
         "time_s": resp.time,
-        "ground_accel_m_s2": resp.ground_accel,
-        "roof_abs_accel_m_s2": resp.roof_abs_accel,
-        "roof_disp_m": resp.roof_displacement,
+        "ground_acceleration_m_s2": resp.ground_accel,
+        "roof_absolute_acceleration_m_s2": resp.roof_abs_accel,
+        "roof_displacement_m": resp.roof_displacement,
         "amd_stroke_m": resp.amd_stroke,
         "actuator_stroke_m": resp.actuator_stroke,
-        "force_n": resp.force,
-        "power_w": resp.power,
-        "uncontrolled_roof_abs_accel_m_s2": uncontrolled.roof_abs_accel,
-        "uncontrolled_roof_disp_m": uncontrolled.roof_displacement,
+        "actuator_force_n": resp.force,
+        "hydraulic_power_w": resp.power,
+        "uncontrolled_roof_absolute_acceleration_m_s2": uncontrolled.roof_abs_accel,
+        "uncontrolled_roof_displacement_m": uncontrolled.roof_displacement,
     }
     for i, name in enumerate(resp.model.state_names):
         cols[name] = resp.state_history[:, i]
@@ -180,8 +180,8 @@ def _simulate(args: argparse.Namespace) -> int:
         "record": {"name": record.name, "dt": record.dt, "n_samples": record.n_samples,
                    "pga_g": record.pga / STANDARD_GRAVITY, "time_scale": record.time_scale,
                    "steps": resp.state_history.shape[0]},
-        # Peaks at the controller's samples, or every --peak-step (``hpamd cosim``: every h).
-        "peak_time_grid_s": peak_grid,
+        # Peaks at the controller's samples, or every --peak-step (``hpamd cosim``: every step).
+        "peak_step": peak_grid,
         **metrics,
     }
     if args.json:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, EVALUATIONS
+from ..constants import DEFAULT_DT, EVALUATIONS
 from .common import dt_named, print_json
 
 __all__ = ["register"]
@@ -12,14 +12,16 @@ __all__ = ["register"]
 
 def register(sub) -> None:
     p = sub.add_parser("table2", help="Table II side by side: paper | foh | zoh | continuous")
-    p.add_argument("--dt", type=float, default=DEFAULT_SAMPLING_PERIOD,
+    p.add_argument("--dt", type=float, default=DEFAULT_DT,
                    help="sampling period Δt in s of every design of the table")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_table2)
 
 
 def _table2(args: argparse.Namespace) -> int:
-    from ..studies.table2 import table2_cases, table2_markdown  # deferred: see cli/__init__
+    # Deferred: see cli/__init__.
+    from ..report.table2 import table2_markdown
+    from ..studies.table2 import table2_cases
 
     with dt_named(args.dt):
         cases = table2_cases(dt=args.dt)

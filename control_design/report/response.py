@@ -1,9 +1,9 @@
 """Report sections: earthquake response, efficiency curves, Figs. 4-11.
 
-:data:`SECTIONS` is appended to :data:`control_design.report.document.SECTIONS`.  Each
-section writes its PNG figures and CSV data into the output folder and
-returns Markdown; every number in the text comes from
-:func:`control_design.studies.paper_response.response_study`.
+The section receives :func:`control_design.studies.reproduction.response_results`
+(paired in :data:`control_design.report.document.SECTIONS`), writes its PNG
+figures and CSV data into the output folder and returns Markdown; every
+number in the text comes from that study.
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from pathlib import Path
 
 from ..constants import (
     PAPER_NUMBERS,
-    PAPER_TIME_SCALE,
     STANDARD_GRAVITY,
     newton_to_kgf,
 )
@@ -26,14 +25,14 @@ from ..plotting.paper import (
     figure10,
     figure11,
 )
-from ..progress import progress_bar
 from ..studies.efficiency import (
     FIGURE4_CONFIGS,
     FIGURE7_CONFIGS,
     FIGURE11_CONFIGS,
 )
-from ..studies.paper_response import RESPONSE_EVALUATIONS, response_study, response_study_steps
+from ..studies.paper_response import RESPONSE_EVALUATIONS, ResponseStudy
 from .response_notes import ResponseResults, figure_notes, paper_quotes
+from .tables import PRINTED as P
 from .tables import (
     columns_csv,
     deviation,
@@ -43,7 +42,7 @@ from .tables import (
     write_csv,
 )
 
-__all__ = ['SECTIONS', 'response_section']
+__all__ = ["response_section"]
 
 
 
@@ -54,10 +53,11 @@ def _numbers_rows(ours: dict) -> list[tuple]:
     """(label, paper value, {evaluation: ours}, kind, formatter) rows."""
     p = PAPER_NUMBERS
     rows = [
-        ("α = 4, R = 6e-7: roof acceleration reduction", p["alpha4_reduction_roof_abs_accel"],
-         "alpha4_reduction_roof_abs_accel", None, "frac"),
-        ("α = 4, R = 6e-7: roof displacement reduction", p["alpha4_reduction_roof_disp"],
-         "alpha4_reduction_roof_disp", None, "frac"),
+        ("α = 4, R = 6e-7: roof acceleration reduction",
+         p["alpha4_reduction_roof_absolute_acceleration"],
+         "alpha4_reduction_roof_absolute_acceleration", None, "frac"),
+        ("α = 4, R = 6e-7: roof displacement reduction", p["alpha4_reduction_roof_displacement"],
+         "alpha4_reduction_roof_displacement", None, "frac"),
         ("α = 4, R = 6e-7: SRI reduction", p["alpha4_reduction_sri"],
          "alpha4_reduction_sri", None, "frac"),
         ("α = 4: peak AMD stroke (cm)", 100 * p["alpha4_amd_stroke_m"],
@@ -92,15 +92,12 @@ def _curve_rows(curves) -> list[dict]:
     return [row for c in curves for row in c.rows()]
 
 
-def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_SCALE) -> str:
+def response_section(study: ResponseStudy, out: Path) -> str:
     """Section 4 of the paper: the numbers, the figures, the comparison.
 
-    ``time_scale`` multiplies the record's time axis (the paper's reading is
-    :data:`~control_design.constants.PAPER_TIME_SCALE`; 1 is real time).
+    ``study``: :func:`control_design.studies.reproduction.response_results`
+    (its record's time scale is the paper's reading or real time).
     """
-    with progress_bar(response_study_steps(), "efficiency curves", unit="step",
-                      enabled=progress, leave=False) as bar:
-        study = response_study(time_scale, progress=bar.update)
     curves = study.curves
 
     def pick(cfgs, evals=_EVALS):
@@ -115,24 +112,25 @@ def response_section(out: Path, progress: bool, time_scale: float = PAPER_TIME_S
 
     ours, responses, bare = study.ours, study.responses, study.bare
     r4 = responses[4]
-    figs["fig05"] = save_figure(figure5(r4), out, "fig05_amd_stroke_force.png")
+    figs["fig05"] = save_figure(figure5(r4, study.history_peaks), out, "fig05_amd_stroke_force.png")
     columns_csv(out / "fig05_amd_stroke_force.csv",
                  {"time_s": r4.time, "amd_stroke_m": r4.amd_stroke,
-                  "actuator_stroke_m": r4.actuator_stroke, "force_n": r4.force,
-                  "force_kgf": newton_to_kgf(r4.force)})
+                  "actuator_stroke_m": r4.actuator_stroke, "actuator_force_n": r4.force,
+                  "actuator_force_kgf": newton_to_kgf(r4.force)})
     tf = study.transfer
     figs["fig06"] = save_figure(figure6(tf), out, "fig06_transfer_functions.png")
     tf_cols = {"frequency_hz": tf["frequency_hz"]}
     for label, (acc, disp) in tf["curves"].items():
         tag = label.replace("α = ", "alpha").replace(" ", "")
-        tf_cols[f"{tag}_roof_abs_accel"] = acc
-        tf_cols[f"{tag}_roof_disp_s2"] = disp
+        tf_cols[f"{tag}_roof_absolute_acceleration"] = acc
+        tf_cols[f"{tag}_roof_displacement_s2"] = disp
     columns_csv(out / "fig06_transfer_functions.csv", tf_cols)
     for name, fn, quantity, fname in (
             ("fig08", figure8, "roof_abs_accel", "fig08_roof_accel"),
             ("fig09", figure9, "roof_displacement", "fig09_roof_disp"),
             ("fig10", figure10, "power", "fig10_power")):
-        fig = fn(responses, bare) if name != "fig10" else fn(responses)
+        peaks = study.history_peaks[quantity]
+        fig = fn(responses, bare, peaks) if name != "fig10" else fn(responses, peaks)
         figs[name] = save_figure(fig, out, f"{fname}.png")
         cols = {"time_s": bare.time}
         if name != "fig10":
@@ -184,8 +182,8 @@ paper's numbers are compared.  Metric definitions and JSON names:
 excluded; reductions are 1 − controlled/uncontrolled).
 
 Uncontrolled peaks: roof absolute acceleration
-{res.study.bare_metrics['roof_abs_accel_peak_m_s2']:.2f} m/s², roof displacement
-{100 * res.study.bare_metrics['roof_disp_peak_m']:.2f} cm, SRI
+{res.study.bare_metrics['roof_absolute_acceleration_peak_m_s2']:.2f} m/s², roof displacement
+{100 * res.study.bare_metrics['roof_displacement_peak_m']:.2f} cm, SRI
 {res.study.bare_metrics['sri']:.4g} J·s.
 
 ### The paper's numbers beside ours
@@ -220,11 +218,13 @@ log R (the paper's value in brackets where it quotes one):
 | α | paper's u_max (kgf) | evaluation | R giving it | roof accel. red. | roof disp. red. \
 | SRI red. |
 |---|---|---|---|---|---|---|""")
-    quoted = {4: (p["alpha4_reduction_roof_abs_accel"], p["alpha4_reduction_roof_disp"])}
+    quoted = {4: (p["alpha4_reduction_roof_absolute_acceleration"],
+                  p["alpha4_reduction_roof_displacement"])}
     for a in (1, 2, 4):
         for ev in _EVALS:
             fm = res.study.force_matched[f"α = {a}", ev]
-            acc, disp = percent(fm["roof_abs_accel_peak_m_s2"]), percent(fm["roof_disp_peak_m"])
+            acc = percent(fm["roof_absolute_acceleration_peak_m_s2"])
+            disp = percent(fm["roof_displacement_peak_m"])
             if a in quoted:
                 acc += f" ({percent(quoted[a][0])})"
                 disp += f" ({percent(quoted[a][1])})"
@@ -260,14 +260,15 @@ def _md_tried(res: ResponseResults, lines: list[str]) -> None:
                      f"{percent(row['sri'])} | {row['stroke_cm']:.2f} | {row['force_kgf']:.0f} | "
                      f"{row['power_w']:.0f} |")
     z = ours["zoh"]
+    acc, disp = "alpha4_reduction_roof_absolute_acceleration", "alpha4_reduction_roof_displacement"
     lines.append(f"""
 Findings:
 
 * **Structural reductions.** At the paper's α = 4 design we reduce the roof
-  acceleration {_more(z['alpha4_reduction_roof_abs_accel'], p['alpha4_reduction_roof_abs_accel'])}
-  than the paper ({percent(z['alpha4_reduction_roof_abs_accel'])} against {q['acc']}) and the
-  roof displacement {_more(z['alpha4_reduction_roof_disp'], p['alpha4_reduction_roof_disp'])}
-  ({percent(z['alpha4_reduction_roof_disp'])} against {q['disp']}); the SRI reduction
+  acceleration {_more(z[acc], p[acc])}
+  than the paper ({percent(z[acc])} against {q['acc']}) and the
+  roof displacement {_more(z[disp], p[disp])}
+  ({percent(z[disp])} against {q['disp']}); the SRI reduction
   is {percent(z['alpha4_reduction_sri'])} against {q['sri']}.  No reading above brings
   all three to the paper's values at once.
 * **Device demand.** Our peak force ({z['alpha4_force_kgf']:.0f} kgf,
@@ -286,7 +287,7 @@ Findings:
 * **SRI at α = 1 and 2.** The paper reports {q['sri1']} and {q['sri2']} SRI reduction; our
   curves give {percent(z['reduction_sri'][1])} and {percent(z['reduction_sri'][2])}
   at the printed R.  Our α = 1 design moves mode 1 to the Table II damping
-  (about 4 %, from 0.35 %), and a damping ratio ten times larger cuts the
+  (about 4 %, from {P['bare_damping']}), and a damping ratio ten times larger cuts the
   resonant energy of an El Centro response by far more than {q['sri1']}; the
   paper's SRI must be defined or normalised differently from the integral
   we use (its definition is one sentence), so SRI reductions are compared
@@ -314,6 +315,3 @@ def _time_axis_note(raw, record) -> str:
         return "real time"
     return (f"{raw.duration:.2f} s of record in {raw.duration * record.time_scale:.2f} s; "
             "the reading of the time-scale section above")
-
-
-SECTIONS = [response_section]

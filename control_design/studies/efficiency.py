@@ -21,7 +21,7 @@ import control
 import numpy as np
 
 from ..constants import (
-    DEFAULT_SAMPLING_PERIOD,
+    DEFAULT_DT,
     PAPER_AMD_MASS_KG,
     PAPER_CASES,
     PAPER_NUMBERS,
@@ -57,7 +57,7 @@ __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "bes
 DEFAULT_R_GRID = np.geomspace(1e-4, 1e-7, 31)
 
 #: Reductions plotted on the efficiency curves (keys of the metrics).
-CURVE_KEYS = ("roof_abs_accel_peak_m_s2", "roof_disp_peak_m", "sri")
+CURVE_KEYS = ("roof_absolute_acceleration_peak_m_s2", "roof_displacement_peak_m", "sri")
 
 
 @dataclass(frozen=True)
@@ -115,8 +115,8 @@ class EfficiencyCurve:
         return np.array([np.nan if r[key] is None else r[key] for r in self.reduction], float)
 
     @property
-    def force_peak_kgf(self) -> np.ndarray:
-        return self.values("force_peak_kgf")
+    def actuator_force_peak_kgf(self) -> np.ndarray:
+        return self.values("actuator_force_peak_kgf")
 
     @property
     def stable(self) -> np.ndarray:
@@ -146,7 +146,7 @@ def efficiency_curves(
     r_grid: Sequence[float] = DEFAULT_R_GRID,
     evaluations: Sequence[str] = (DEFAULT_EVALUATION,),
     record: GroundMotion | None = None,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
+    dt: float = DEFAULT_DT,
     progress: Callable[[int], None] | None = None,
     time_scale: float = 1.0,
 ) -> dict[tuple[str, str], EfficiencyCurve]:
@@ -208,7 +208,7 @@ def efficiency_curves(
     return curves
 
 
-def paper_case_designs(dt: float = DEFAULT_SAMPLING_PERIOD,
+def paper_case_designs(dt: float = DEFAULT_DT,
                        mass: float = PAPER_AMD_MASS_KG) -> dict[int, GainDesign]:
     """The paper's designs: α = 1, 2, 4 at R = 1e-5, 1e-6, 6e-7 (m_a = 400 kg)."""
     return {a: design_controller(HPAMDModel(alpha=a, mass=mass), r_paper=r, dt=dt)
@@ -218,7 +218,7 @@ def paper_case_designs(dt: float = DEFAULT_SAMPLING_PERIOD,
 def paper_case_responses(
     evaluation: str = DEFAULT_EVALUATION,
     record: GroundMotion | None = None,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
+    dt: float = DEFAULT_DT,
     time_scale: float = 1.0,
 ) -> tuple[dict[int, Response], Response]:
     """Responses of the paper's three designs and of the bare frame (Figs. 5, 8-10).
@@ -236,14 +236,15 @@ def closed_loop_frequency_system(
     design: GainDesign | None,
     evaluation: str = DEFAULT_EVALUATION,
     model: HPAMDModel | None = None,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
+    dt: float = DEFAULT_DT,
 ) -> control.StateSpace:
     """Discrete closed loop from ẍ_g to the roof absolute acceleration and x_5.
 
     The recursion ``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]`` in causal form
-    (``ξ = z - F1 w``), with outputs ``roof_absolute_acceleration`` (m/s² per
-    m/s²) and ``roof_displacement`` (m per m/s²); ``design=None`` is the bare frame of
-    ``model`` under the same first-order hold.
+    (``ξ = z - F1 w``), with input ``ground_acceleration`` and outputs
+    ``roof_absolute_acceleration`` (m/s² per m/s²) and ``roof_displacement``
+    (m per m/s²); ``design=None`` is the bare frame of ``model`` under the
+    same first-order hold.
     """
     model = design.model if design is not None else model
     A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=dt)
@@ -261,7 +262,7 @@ def closed_loop_frequency_system(
 def transfer_functions(
     frequencies_hz: Sequence[float] | None = None,
     evaluation: str = DEFAULT_EVALUATION,
-    dt: float = DEFAULT_SAMPLING_PERIOD,
+    dt: float = DEFAULT_DT,
 ) -> dict:
     """Fig. 6: |roof absolute acceleration / ẍ_g| and |x_5 / ẍ_g|.
 
@@ -294,9 +295,9 @@ def force_matched_reductions(curve: EfficiencyCurve, force_kgf: float) -> dict:
     Linear interpolation in log R between the two grid points around the
     force (the force grows monotonically as R falls); NaNs if out of range.
     """
-    force = curve.force_peak_kgf
+    force = curve.actuator_force_peak_kgf
     ok = np.isfinite(force)
-    out = {"force_peak_kgf": force_kgf, "r_paper": np.nan}
+    out = {"actuator_force_peak_kgf": force_kgf, "r_paper": np.nan}
     out.update(dict.fromkeys(CURVE_KEYS, np.nan))
     f, logr = force[ok], np.log(curve.r_paper[ok])
     if f.size < 2 or not (f.min() <= force_kgf <= f.max()):
@@ -315,18 +316,19 @@ def paper_numbers(responses: dict[int, Response], bare: Response) -> dict:
     bare_m = peak_metrics(bare)
     red = {a: reductions(m, bare_m) for a, m in ours.items()}
     return {
-        "alpha4_reduction_roof_abs_accel": red[4]["roof_abs_accel_peak_m_s2"],
-        "alpha4_reduction_roof_disp": red[4]["roof_disp_peak_m"],
+        "alpha4_reduction_roof_absolute_acceleration":
+            red[4]["roof_absolute_acceleration_peak_m_s2"],
+        "alpha4_reduction_roof_displacement": red[4]["roof_displacement_peak_m"],
         "alpha4_reduction_sri": red[4]["sri"],
         "alpha4_amd_stroke_m": ours[4]["amd_stroke_peak_m"],
         "alpha4_actuator_stroke_m": ours[4]["actuator_stroke_peak_m"],
-        "alpha4_force_kgf": ours[4]["force_peak_kgf"],
-        "power_w": {a: m["power_peak_w"] for a, m in ours.items()},
+        "alpha4_force_kgf": ours[4]["actuator_force_peak_kgf"],
+        "power_w": {a: m["hydraulic_power_peak_w"] for a, m in ours.items()},
         "reduction_sri": {a: r["sri"] for a, r in red.items()},
-        "u_max_kgf": {a: m["force_peak_kgf"] for a, m in ours.items()},
+        "u_max_kgf": {a: m["actuator_force_peak_kgf"] for a, m in ours.items()},
         "uncontrolled": bare_m,
         "r_paper": {a: r_si_to_paper(resp.design.r) for a, resp in responses.items()},
-        "force_peak_n": {a: m["force_peak_n"] for a, m in ours.items()},
+        "actuator_force_peak_n": {a: m["actuator_force_peak_n"] for a, m in ours.items()},
     }
 
 
@@ -338,9 +340,9 @@ def alpha4_summary(design, record, evaluation, bare_metrics) -> dict:
 def _summary(resp, bare_metrics) -> dict:
     m = peak_metrics(resp)
     r = reductions(m, bare_metrics)
-    return {"acc": r["roof_abs_accel_peak_m_s2"], "disp": r["roof_disp_peak_m"],
+    return {"acc": r["roof_absolute_acceleration_peak_m_s2"], "disp": r["roof_displacement_peak_m"],
             "sri": r["sri"], "stroke_cm": 100 * m["amd_stroke_peak_m"],
-            "force_kgf": m["force_peak_kgf"], "power_w": m["power_peak_w"]}
+            "force_kgf": m["actuator_force_peak_kgf"], "power_w": m["hydraulic_power_peak_w"]}
 
 
 def sensitivity_study(record) -> list[tuple[str, dict]]:
@@ -377,7 +379,7 @@ def sensitivity_study(record) -> list[tuple[str, dict]]:
 
 def max_gap_at_equal_force(curve_a, curve_b, key) -> float:
     """Largest |difference| of a reduction between two curves at equal force."""
-    fa, fb = curve_a.force_peak_kgf, curve_b.force_peak_kgf
+    fa, fb = curve_a.actuator_force_peak_kgf, curve_b.actuator_force_peak_kgf
     ra, rb = curve_a.reductions_of(key), curve_b.reductions_of(key)
     ok_b = np.isfinite(fb) & np.isfinite(rb)
     order = np.argsort(fb[ok_b])
@@ -394,4 +396,4 @@ def best_reduction(curve, key) -> tuple[float, float, float]:
     if not np.any(np.isfinite(red)):
         return np.nan, np.nan, np.nan
     i = int(np.nanargmax(red))
-    return float(red[i]), float(curve.force_peak_kgf[i]), float(curve.r_paper[i])
+    return float(red[i]), float(curve.actuator_force_peak_kgf[i]), float(curve.r_paper[i])

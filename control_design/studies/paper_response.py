@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import DEFAULT_SAMPLING_PERIOD, PAPER_NUMBERS, PAPER_TIME_SCALE
+from ..constants import DEFAULT_DT, PAPER_NUMBERS, PAPER_TIME_SCALE
 from ..metrics import energy_history, peak_metrics
 from ..records import load_record
 from ..response import prepare_record
@@ -27,7 +27,8 @@ from .efficiency import (
     transfer_functions,
 )
 
-__all__ = ["RESPONSE_EVALUATIONS", "ResponseStudy", "response_study", "response_study_steps"]
+__all__ = ["peak_index", "history_peaks", "RESPONSE_EVALUATIONS", "ResponseStudy", "response_study",
+           "response_study_steps"]
 
 #: Evaluations of the response section, the default first.
 RESPONSE_EVALUATIONS = ("zoh", "foh")
@@ -74,6 +75,10 @@ class ResponseStudy:
     mass_gains : tuple
         Best roof-acceleration reduction gained from 100 to 400 kg and from
         400 to 800 kg.
+    history_peaks : dict
+        The samples the figures mark as peaks (:func:`peak_index`):
+        ``"amd_stroke"`` and ``"force"`` of α = 4 (Fig. 5) and, per α,
+        ``"roof_abs_accel"``, ``"roof_displacement"``, ``"power"`` (Figs. 8-10).
     """
 
     record_raw: object
@@ -94,6 +99,20 @@ class ResponseStudy:
     unstable_below: dict
     reproduced: dict
     mass_gains: tuple
+    history_peaks: dict
+
+
+def peak_index(values) -> int:
+    """Index of the sample of largest ``|value|`` (NaN ignored): the peak a figure marks."""
+    return int(np.nanargmax(np.abs(np.asarray(values))))
+
+
+def history_peaks(responses: dict) -> dict:
+    """:attr:`ResponseStudy.history_peaks` of the paper's three designs' responses (by α)."""
+    out = {q: {a: peak_index(getattr(r, q)) for a, r in responses.items()}
+           for q in ("roof_abs_accel", "roof_displacement", "power")}
+    out.update({q: peak_index(getattr(responses[4], q)) for q in ("amd_stroke", "force")})
+    return out
 
 
 def response_study_steps() -> int:
@@ -138,7 +157,7 @@ def response_study(time_scale: float = PAPER_TIME_SCALE,
         Called with a number of steps done (:func:`response_study_steps` in all).
     """
     record_raw = load_record()
-    record = prepare_record(record_raw, DEFAULT_SAMPLING_PERIOD, time_scale)
+    record = prepare_record(record_raw, DEFAULT_DT, time_scale)
     configs = FIGURE4_CONFIGS + FIGURE7_CONFIGS + FIGURE11_CONFIGS
     curves = efficiency_curves(configs, DEFAULT_R_GRID, RESPONSE_EVALUATIONS, record,
                                progress=progress)
@@ -152,10 +171,10 @@ def response_study(time_scale: float = PAPER_TIME_SCALE,
     zoh = {label: c for (label, ev), c in curves.items() if ev == "zoh"}
     best = {(label, key): best_reduction(c, key) for label, c in zoh.items() for key in CURVE_KEYS}
     metrics = {a: peak_metrics(r) for a, r in responses.items()}
-    acc = {a: m["roof_abs_accel_peak_m_s2"] for a, m in metrics.items()}
-    disp = {a: m["roof_disp_peak_m"] for a, m in metrics.items()}
+    acc = {a: m["roof_absolute_acceleration_peak_m_s2"] for a, m in metrics.items()}
+    disp = {a: m["roof_displacement_peak_m"] for a, m in metrics.items()}
     pw = ours["zoh"]["power_w"]
-    mass_best = {m: best[f"m_a = {m} kg", "roof_abs_accel_peak_m_s2"][0]
+    mass_best = {m: best[f"m_a = {m} kg", "roof_absolute_acceleration_peak_m_s2"][0]
                  for m in FIGURE11_MASSES}
     gain_low, gain_high = mass_best[400] - mass_best[100], mass_best[800] - mass_best[400]
     out4, st4 = curves["output feedback", "zoh"], curves["state feedback", "zoh"]
@@ -171,4 +190,4 @@ def response_study(time_scale: float = PAPER_TIME_SCALE,
                     "fig9_order": disp[1] > disp[2] > disp[4],
                     "fig10_trend": pw[4] < pw[2],
                     "fig11_saturation": gain_low > 2 * max(gain_high, 0)},
-        mass_gains=(gain_low, gain_high))
+        mass_gains=(gain_low, gain_high), history_peaks=history_peaks(responses))

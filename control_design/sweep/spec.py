@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import (
-    DEFAULT_SAMPLING_PERIOD,
+    DEFAULT_DT,
     PAPER_AMD_MASS_KG,
     r_paper_to_si,
     r_si_to_paper,
@@ -51,7 +51,7 @@ from ..exceptions import StudyError
 from ..gain import FEEDBACKS
 from ..laws import DELAY_LAWS
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
-from ..metrics import GRID_METRIC_KEYS
+from ..metrics import FORMER_METRIC_KEYS, GRID_METRIC_KEYS
 from ..model import COUPLINGS
 from ..records import GroundMotion, load_record, scale_to_pga
 from ..response import prepare_record
@@ -150,7 +150,7 @@ class Study:
     records: list[dict]
     metrics: tuple[str, ...] = GRID_METRIC_KEYS
     evaluation: str = DEFAULT_EVALUATION
-    dt: float = DEFAULT_SAMPLING_PERIOD
+    dt: float = DEFAULT_DT
     feedback: str = "output"
     lam: float = 1.0
     tol: float = 1e-10
@@ -418,7 +418,7 @@ def _parse_grid(p: Problems, doc: dict, kw: dict, base_dir=None) -> dict[str, li
                                  "law of eq. 20 is instantaneous)")
             continue
         if key == "delay":
-            check_delays(p, ("grid", key), v, kw.get("dt", DEFAULT_SAMPLING_PERIOD))
+            check_delays(p, ("grid", key), v, kw.get("dt", DEFAULT_DT))
         grid[key] = v
     return grid
 
@@ -462,7 +462,9 @@ def _parse_metrics(p: Problems, doc: dict,
         else:
             bad = [x for x in v if x not in known]
             if bad:
-                p.add(("metrics", "names"), f"unknown metric {bad[0]!r}; known: "
+                renamed = FORMER_METRIC_KEYS.get(bad[0])
+                hint = f" (renamed {renamed!r})" if renamed else ""
+                p.add(("metrics", "names"), f"unknown metric {bad[0]!r}{hint}; known: "
                                             f"{', '.join(known)}")
             elif len(set(v)) != len(v):
                 p.add(("metrics", "names"), "repeats a metric")
@@ -482,7 +484,7 @@ def parse_study(doc, source, lines, base_dir,
     kw = _parse_study_table(p, doc)
     grid = _parse_grid(p, doc, kw, base_dir)
     records, record_lines = _parse_records(p, doc, lines,
-                                           kw.get("dt", DEFAULT_SAMPLING_PERIOD))
+                                           kw.get("dt", DEFAULT_DT))
     floors = max([b.n_floors for b in kw["buildings"].values()], default=5)
     names = _parse_metrics(p, doc, study_metric_keys(floors)[0])
     if not p.items:

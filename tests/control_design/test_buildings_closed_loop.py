@@ -14,7 +14,7 @@ import control_design as cd
 from control_design.building import AMDSpec
 from control_design.laws import delay_aware_law, paper_law
 from control_design.loops import closed_loop_initial_state, closed_loop_statespace, delayed_loop
-from control_design.metrics import AMD_KEYS, amd_metric_key, peak_metrics
+from control_design.metrics import AMD_KEYS, HYDRAULIC_POWER_PEAK, amd_metric_key, peak_metrics
 from control_design.multirate import lifted_matrix, multirate_loop, simulate_multirate
 from control_design.saturation import simulate_limited
 
@@ -113,7 +113,7 @@ def test_response_layout_and_metrics_of_several_amds(design, record):
                                atol=1e-12 * np.abs(force2).max())
     relv = z[:, model.state_index("amd_velocity_2")] - z[:, model.state_index("floor_5_velocity")]
     power = np.max(np.abs(force2 * relv / 2.0))
-    assert m[amd_metric_key("power_peak_w", 2, 2)] == pytest.approx(power, rel=1e-12)
+    assert m[amd_metric_key(HYDRAULIC_POWER_PEAK, 2, 2)] == pytest.approx(power, rel=1e-12)
     drifts = np.diff(z[:, [model.state_index(f"floor_{i}_displacement") for i in range(1, 10)]
                        + [model.state_index("roof_displacement")]], axis=1, prepend=0.0)
     np.testing.assert_allclose(m["drift_peaks_m"], np.abs(drifts).max(axis=0), rtol=1e-12)

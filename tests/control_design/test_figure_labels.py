@@ -11,18 +11,20 @@ import pytest  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
 
-from control_design.constants import DEFAULT_SAMPLING_PERIOD, PAPER_TIME_SCALE  # noqa: E402
+from control_design.constants import DEFAULT_DT, PAPER_TIME_SCALE  # noqa: E402
 from control_design.plotting.paper import figure8, figure9  # noqa: E402
 from control_design.records import load_record  # noqa: E402
 from control_design.response import prepare_record  # noqa: E402
 from control_design.studies.efficiency import paper_case_responses  # noqa: E402
+from control_design.studies.paper_response import history_peaks  # noqa: E402
 
 
-@pytest.mark.parametrize("figure", [figure8, figure9])
-def test_no_peak_label_overlaps_a_curve(figure):
-    record = prepare_record(load_record(), DEFAULT_SAMPLING_PERIOD, PAPER_TIME_SCALE)
+@pytest.mark.parametrize(("figure", "quantity"), [(figure8, "roof_abs_accel"),
+                                                  (figure9, "roof_displacement")])
+def test_no_peak_label_overlaps_a_curve(figure, quantity):
+    record = prepare_record(load_record(), DEFAULT_DT, PAPER_TIME_SCALE)
     responses, bare = paper_case_responses("zoh", record)
-    fig = figure(responses, bare)
+    fig = figure(responses, bare, history_peaks(responses)[quantity])
     canvas = FigureCanvasAgg(fig)
     canvas.draw()  # the layout (constrained) places the axes only when drawn
     renderer = canvas.get_renderer()

@@ -23,6 +23,7 @@ from control_design.studies.efficiency import (
     paper_case_responses,
     transfer_functions,
 )
+from control_design.studies.paper_response import history_peaks
 
 
 @pytest.fixture(scope="module")
@@ -40,35 +41,37 @@ def test_efficiency_curve_points_equal_direct_simulation(small_curves, elcentro)
     curve = small_curves["output feedback", "zoh"]
     design = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=2e-6)
     direct = response_metrics(simulate(design, elcentro))
-    assert curve.force_peak_kgf[1] == pytest.approx(direct["controlled"]["force_peak_kgf"],
-                                                   rel=1e-12)
+    assert curve.actuator_force_peak_kgf[1] == pytest.approx(
+        direct["controlled"]["actuator_force_peak_kgf"], rel=1e-12)
     assert curve.reductions_of("sri")[1] == pytest.approx(direct["reduction"]["sri"], rel=1e-12)
 
 
 def test_force_grows_as_r_falls(small_curves):
     # Physics, not code: a cheaper control weight buys a larger force.
     for curve in small_curves.values():
-        assert np.all(np.diff(curve.force_peak_kgf) > 0)
+        assert np.all(np.diff(curve.actuator_force_peak_kgf) > 0)
 
 
 def test_duplicate_configuration_shares_results(small_curves):
     a = small_curves["output feedback", "foh"]
     b = small_curves["same as output", "foh"]
-    np.testing.assert_array_equal(a.force_peak_kgf, b.force_peak_kgf)
+    np.testing.assert_array_equal(a.actuator_force_peak_kgf, b.actuator_force_peak_kgf)
     assert b.config.label == "same as output"
 
 
 def test_force_matched_reductions_interpolates_in_log_r():
     r = np.array([1e-5, 1e-6])
-    metrics = [{"force_peak_kgf": 100.0, "roof_abs_accel_peak_m_s2": 8.0,
-                "roof_disp_peak_m": 0.04, "sri": 50.0, "stable": True},
-               {"force_peak_kgf": 300.0, "roof_abs_accel_peak_m_s2": 4.0,
-                "roof_disp_peak_m": 0.02, "sri": 10.0, "stable": True}]
-    bare = {"roof_abs_accel_peak_m_s2": 10.0, "roof_disp_peak_m": 0.05, "sri": 100.0}
+    metrics = [{"actuator_force_peak_kgf": 100.0, "roof_absolute_acceleration_peak_m_s2": 8.0,
+                "roof_displacement_peak_m": 0.04, "sri": 50.0, "stable": True},
+               {"actuator_force_peak_kgf": 300.0, "roof_absolute_acceleration_peak_m_s2": 4.0,
+                "roof_displacement_peak_m": 0.02, "sri": 10.0, "stable": True}]
+    bare = {"roof_absolute_acceleration_peak_m_s2": 10.0, "roof_displacement_peak_m": 0.05,
+            "sri": 100.0}
     curve = EfficiencyCurve(Configuration("x"), "zoh", r, metrics, bare)
     fm = force_matched_reductions(curve, 200.0)
     assert fm["r_paper"] == pytest.approx(np.sqrt(1e-5 * 1e-6), rel=1e-12)
-    assert fm["roof_abs_accel_peak_m_s2"] == pytest.approx(0.4, rel=1e-12)  # (0.2+0.6)/2
+    # (0.2 + 0.6) / 2
+    assert fm["roof_absolute_acceleration_peak_m_s2"] == pytest.approx(0.4, rel=1e-12)
     assert fm["sri"] == pytest.approx(0.7, rel=1e-12)  # (0.5+0.9)/2
     assert np.isnan(force_matched_reductions(curve, 1000.0)["sri"])
 
@@ -114,9 +117,11 @@ def test_transfer_function_matches_a_steady_state_simulation(elcentro):
 
 def test_figures_have_labels_and_legends(small_curves, tmp_path):
     responses, bare = paper_case_responses("zoh")
-    figs = [figure4(list(small_curves.values())[:2]), figure5(responses[4]),
+    peaks = history_peaks(responses)
+    figs = [figure4(list(small_curves.values())[:2]), figure5(responses[4], peaks),
             figure6(transfer_functions(np.linspace(0.1, 30, 50))),
-            figure8(responses, bare), figure10(responses)]
+            figure8(responses, bare, peaks["roof_abs_accel"]),
+            figure10(responses, peaks["power"])]
     for i, fig in enumerate(figs):
         assert isinstance(fig, Figure)
         assert all(ax.get_ylabel() for ax in fig.axes)
@@ -184,18 +189,37 @@ def test_reproduce_writes_everything(tmp_path):
     assert "<img" in (out / "REPRODUCTION.html").read_text(encoding="utf-8")
 
 
-def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch):
+def _broken_results(progress):
+    raise RuntimeError("section failed")
+
+
+def _half_written(results, out_dir):
+    (out_dir / "partial.csv").write_text("half", encoding="utf-8")
+    raise RuntimeError("section failed")
+
+
+def _letter(progress, name="a"):
+    return name
+
+
+def _letter_section(results, out_dir):
+    (out_dir / f"{results}.csv").write_text(results, encoding="utf-8")
+    return f"section {results}"
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize("broken", [document.Section(_half_written),
+                                    document.Section(_letter_section, _broken_results)],
+                         ids=["in the formatter", "in the study"])
+def test_reproduce_is_complete_or_nothing(tmp_path, monkeypatch, workers, broken):
     out = tmp_path / "rep"
     out.mkdir()
     (out / "old.txt").write_text("old", encoding="utf-8")
     record_owned(out, ["old.txt"])  # an earlier report's file
 
-    def broken(out_dir, progress):
-        raise RuntimeError("section failed")
-
     monkeypatch.setattr(document, "SECTIONS", document.SECTIONS[:1] + [broken])
-    with pytest.raises(RuntimeError):
-        document.reproduce(out, progress=False)
+    with pytest.raises(RuntimeError, match="section failed"):
+        document.reproduce(out, progress=False, workers=workers)
     assert sorted(p.name for p in out.iterdir()) == [MANIFEST_NAME, "old.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
 
@@ -213,3 +237,27 @@ def test_example_script_runs(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "El Centro 1940 N-S (3119 steps" in done.stdout
     assert (tmp_path / "analysis_python_control.png").stat().st_size > 10_000
+
+
+def test_sections_run_side_by_side_keep_their_order_and_files(tmp_path):
+    # Two workers take the sections longest first; the text comes back in the
+    # report's order and every section's files land in the one output folder.
+    import functools
+
+    names = list("abcde")
+    parts = [document.Section(_letter_section, functools.partial(_letter, name=n))
+             for n in names]
+    texts = document._run_sections(parts, tmp_path, False, workers=2)
+    assert texts == [f"section {n}" for n in names]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{n}.csv" for n in names]
+    with pytest.raises(ValueError, match="workers must be a positive integer, got 0"):
+        document.reproduce(tmp_path / "out", progress=False, workers=0)
+
+
+def test_the_marked_peak_is_the_largest_sample():
+    # Independent of peak_index: the largest |value| found by sorting.
+    from control_design.studies.paper_response import peak_index
+
+    values = np.array([0.5, -3.0, np.nan, 2.9, -1.0])
+    order = sorted((abs(v), i) for i, v in enumerate(values) if np.isfinite(v))
+    assert peak_index(values) == order[-1][1] == 1

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 from control_design import TABLE_II, closed_loop_modes
+from control_design.report.table2 import table2_markdown
 from control_design.studies.table2 import (
     TABLE2_DAMPING_ATOL,
     TABLE2_FREQUENCY_RTOL,
-    sampling_period_study,
-    table2_markdown,
+    dt_study,
+    table2_cases,
 )
 
 
@@ -30,7 +31,7 @@ def test_quoted_figures_alpha4(paper_designs):
 
 
 def test_zoh_closer_than_foh_and_0p01_best_band():
-    rows = sampling_period_study(periods=(0.005, 0.01, 0.02))
+    rows = dt_study(dts=(0.005, 0.01, 0.02))
     by = {(r["dt"], r["evaluation"]): r for r in rows}
     # Against the paper's Table II: zoh beats eq. (20) at Δt = 0.01 s ...
     assert by[0.01, "zoh"]["damping_rms_abs"] < by[0.01, "foh"]["damping_rms_abs"]
@@ -41,7 +42,7 @@ def test_zoh_closer_than_foh_and_0p01_best_band():
 
 
 def test_markdown_table_has_every_row():
-    text = table2_markdown()
+    text = table2_markdown(table2_cases(), 0.01)
     assert text.count("\n| ") == 2 + 4 * 5 - 1  # header rows + 20 mode rows
     assert "1.49 / 27.55" in text  # the paper's α = 4 mode 1, as printed
 

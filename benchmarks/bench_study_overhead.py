@@ -22,7 +22,7 @@ from bench_study import study_of
 
 from control_design.gain import design_controller
 from control_design.lifted import lifted_operators
-from control_design.loops import loop_system, stack_systems
+from control_design.loop_systems import loop_system, stack_systems
 from control_design.model import HPAMDModel
 from control_design.sweep.engine import case_metrics
 from control_design.sweep.run import run_study

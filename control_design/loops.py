@@ -13,7 +13,6 @@ from .constants import DEFAULT_SAMPLING_PERIOD, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
 from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
-from .metrics import OUT_ACC, OUT_DRIFT, OUT_FORCE, OUT_RELVEL, OUT_ROOF, OUT_STROKE
 from .model import HPAMDModel
 from .response_data import response_output_names
 from .signals import GROUND_ACCELERATION, drift_names, floor_signal
@@ -26,8 +25,8 @@ __all__ = ["RESPONSE_EVALUATIONS", "DEFAULT_EVALUATION", "recursion_matrices", "
            "foh_closed_loop", "zoh_closed_loop", "continuous_closed_loop", "closed_loop_matrix",
            "closed_loop_statespace", "closed_loop_initial_state", "CLOSED_LOOP_OUTPUTS",
            "closed_loop_output_names",
-           "DelayedLoop", "delayed_loop", "sampled_loop", "HOLDS", "ground_hold", "LoopSystem",
-           "loop_matrices", "loop_system", "stack_systems"]
+           "DelayedLoop", "delayed_loop", "sampled_loop", "HOLDS", "ground_hold",
+           "register_loop", "step_hold", "loop_matrices"]
 
 from .constants import DEFAULT_EVALUATION, EVALUATIONS, RESPONSE_EVALUATIONS  # noqa: E402,F401
 
@@ -259,6 +258,82 @@ def sampled_loop(model: HPAMDModel, dt: float, law: DelayedLaw, hold: str = "zoh
     return delayed_loop(model, dt, law, foh)
 
 
+def step_hold(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A_h, B_h, E_h)``: the plant with its forces and the ground held over one step ``h``.
+
+    One zero-order hold of ``[B_c E_c]`` (the structure FMU's own matrices):
+    the co-simulation grid, where the ground acceleration too is held per step.
+    """
+    p = model.Bc.shape[1]
+    A, BE = zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), step)
+    return A, BE[:, :p], BE[:, p:]
+
+
+def register_loop(hold: tuple, K: np.ndarray, command_gains: np.ndarray, *, whole: int = 0,
+                  ratio: int = 1, slots: int | None = None,
+                  history: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, Phi, Gamma, K_s)``: a sampled-data loop with its command register, the one builder.
+
+    The plant is held over steps ``h``: ``z_{j+1} = A_d z_j + Γ_a v_{j-m} + Γ_b
+    v_{j-m-1}`` with ``hold = (A_d, Γ_a, Γ_b)`` and ``m = whole`` (``Γ_b``
+    None: ``v_{j-m}`` acts over the whole step, else ``v_{j-m-1}`` over its
+    start).  The controller samples every ``ratio`` steps, ``v_j = K z_j +
+    Σ_i K_i c_{k-i}`` (``K_i`` = ``command_gains``, (L, p, p)), and holds
+    ``v_j = v_{j-1}`` in between.  The state at a sample step is ``ξ = [z;
+    v_{j-1} .. v_{j-R}; c_{k-1} .. c_{k-g}]``: ``R = slots`` (default the
+    ``m + 1`` or ``m`` slots the plant reads), ``g = history``; with
+    ``history = 0`` (``ratio = 1`` only) the previous commands are the
+    register's slots.  ``A`` is the map over one controller period,
+    ``Phi + Gamma K_s`` the sample step's (``v = K_s ξ``).
+    """
+    Ad, Ga, Gb = hold
+    n, p = Ga.shape
+    cg = np.asarray(command_gains, float).reshape(-1, p, p)
+    used = whole + (Gb is not None)
+    R = used if slots is None else slots
+    if R < used or (ratio > 1 and (R < 1 or (cg.shape[0] and not history))):
+        raise ValueError(f"the register of {R} slots cannot hold the commands of latency "
+                         f"{whole} at {ratio} steps per sample")
+    c0 = n + R * p
+    size = c0 + history * p
+
+    def slot(j: int) -> slice:  # v_{j-i} in ξ_j (history: c_{k-i} after the register)
+        return slice(n + (j - 1) * p, n + j * p)
+
+    Phi = np.zeros((size, size))
+    Gam = np.zeros((size, p))
+    Phi[:n, :n] = Ad
+    if whole == 0:
+        Gam[:n] += Ga
+    else:
+        Phi[:n, slot(whole)] += Ga
+    if Gb is not None:
+        Phi[:n, slot(whole + 1)] += Gb
+    if R:
+        Gam[slot(1)] = np.eye(p)
+        for j in range(2, R + 1):
+            Phi[slot(j), slot(j - 1)] = np.eye(p)
+    Ks = np.zeros((p, size))
+    Ks[:, :n] = K
+    for i in range(cg.shape[0]):
+        Ks[:, slot(i + 1 + R) if history else slot(i + 1)] = cg[i]
+    held = Phi.copy()  # between samples the previous commands stay
+    held[c0:, c0:] = np.eye(history * p)
+    Gs = Gam.copy()
+    if history:  # at a sample they shift the new command in
+        Gs[slot(R + 1)] = np.eye(p)
+        for i in range(2, history + 1):
+            Phi[slot(R + i), slot(R + i - 1)] = np.eye(p)
+    A = Phi + Gs @ Ks
+    if ratio > 1:
+        Kh = np.zeros((p, size))
+        Kh[:, slot(1)] = np.eye(p)
+        step = held + Gam @ Kh
+        for _ in range(ratio - 1):
+            A = step @ A
+    return A, Phi, Gs, Ks
+
+
 def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
                  foh: FOHMatrices | None = None) -> DelayedLoop:
     """The sampled-data loop of ``law`` with its delay, exact for ZOH commands.
@@ -266,54 +341,32 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     The zoh builder of :func:`sampled_loop`: the zoh loop (:func:`zoh_closed_loop`,
     no delay), the delayed loops, the saturating engine's open loop and the
     robustness study's loops (:func:`~control_design.perturb.zoh_loop`) all
-    come from here.  The ground acceleration enters by the first-order hold (it is a
-    linearly interpolated record); ``foh`` (default: ``foh_matrices(A_c, Δt)``)
-    gives the hold's matrices, e.g. a design's own.
+    come from here, one step of :func:`register_loop` per sample (the
+    co-simulation's loop is the same builder over its steps ``h``).  The
+    ground acceleration enters by the first-order hold (it is a linearly
+    interpolated record); ``foh`` (default: ``foh_matrices(A_c, Δt)``) gives
+    the hold's matrices, e.g. a design's own.
     """
     m, frac, L = delay_split(law.delay, dt)
     n = model.Ac.shape[0]
-    p = model.Bc.shape[1]
-    N = n + L * p
     Ad, Ga = hold_matrices(model, dt - frac)
-    if frac > 0:
+    Gb = None
+    if frac > 0:  # u_{k-m-1} over the first τ_f of the sample, u_{k-m} after
         Ef, Gf = hold_matrices(model, frac)
         Ad, Gb = Ad @ Ef, Ad @ Gf
-    else:
-        Ad = zoh_matrices(model.Ac, model.Bc, dt)[0]
-        Gb = None
-    K = np.zeros((p, N))
-    K[:, :n] = np.asarray(law.output_gain) @ law.D
     cg = law.command_gain_blocks()
     if cg.shape[0] != L:
         raise ValueError(f"command_gains must have {L} entries for delay {law.delay:g} s "
                          f"at dt {dt:g} s, got {cg.shape[0]}")
-    for j in range(L):
-        K[:, n + j * p:n + (j + 1) * p] = cg[j]
-    Phi = np.zeros((N, N))
-    Gam = np.zeros((N, p))
-    Phi[:n, :n] = Ad
-
-    def slot(j: int) -> slice:  # u_{k-j} in ξ_k
-        return slice(n + (j - 1) * p, n + j * p)
-
-    if m == 0:
-        Gam[:n] += Ga
-    else:
-        Phi[:n, slot(m)] += Ga
-    if Gb is not None:
-        Phi[:n, slot(m + 1)] += Gb
-    if L:
-        Gam[slot(1)] = np.eye(p)
-        for j in range(2, L + 1):
-            Phi[slot(j), slot(j - 1)] = np.eye(p)
+    A, Phi, Gam, K = register_loop((Ad, Ga, Gb), np.asarray(law.output_gain) @ law.D, cg,
+                                   whole=m)
     # Ground: exact FOH of a piecewise-linear record, same matrices as zoh.
-    F1 = np.zeros((N, 1))
-    F0 = np.zeros((N, 1))
+    F1 = np.zeros((A.shape[0], 1))
+    F0 = np.zeros((A.shape[0], 1))
     F1[:n], F0[:n] = ground_hold(model, dt, foh)
-    # u_k = K ξ_k, hence ξ_{k+1} = (Φ + Γ K) ξ_k + ground terms.
-    return DelayedLoop(A=Phi + Gam @ K, F1=F1, F0=F0, K=K, dt=dt, delay=law.delay,
+    return DelayedLoop(A=A, F1=F1, F0=F0, K=K, dt=dt, delay=law.delay,
                        n_in_flight=L, Phi=Phi, Gamma=Gam,
-                       end_slot=None if m == 0 else slot(m).start)
+                       end_slot=None if m == 0 else n + (m - 1) * K.shape[0])
 
 
 def recursion_matrices(
@@ -399,99 +452,3 @@ def loop_matrices(
     K_act = np.zeros((p, loop.A.shape[0]))
     K_act[:, loop.first_slot:] = np.eye(p)  # u_{k-L}
     return loop.A, loop.F1[:, 0], loop.F0[:, 0], K_act[0] if p == 1 else K_act
-
-
-@dataclass(frozen=True)
-class LoopSystem:
-    """One closed loop, reduced to what the batch engine needs (picklable arrays).
-
-    Attributes
-    ----------
-    A : ndarray, shape (N, N)
-    F1, F0 : ndarray, shape (N,)
-    outputs : ndarray, shape (N, 5 + n_floors)
-        Columns: roof displacement, roof absolute acceleration (without the
-        ground term), AMD stroke, force, AMD relative velocity, drifts 1-5.
-    accel_ground : float
-        Coefficient of ``w`` in the roof absolute acceleration.
-    energy : ndarray, shape (N, N)
-        ``½ blockdiag(K_s, M_s)`` on the frame's states, zero elsewhere:
-        ``sᵀ energy s`` is the frame's strain plus kinetic energy.
-    alpha : float
-    controlled : bool
-    """
-
-    A: np.ndarray
-    F1: np.ndarray
-    F0: np.ndarray
-    outputs: np.ndarray
-    accel_ground: float
-    energy: np.ndarray
-    alpha: float
-    controlled: bool
-
-    @property
-    def order(self) -> int:
-        return self.A.shape[0]
-
-
-def loop_system(
-    design: GainDesign | None,
-    evaluation: str,
-    delay: float = 0.0,
-    law: str = "paper",
-    model: HPAMDModel | None = None,
-    dt: float | None = None,
-) -> LoopSystem:
-    """The :class:`LoopSystem` of a design (``None``: the uncontrolled frame of ``model``).
-
-    See :func:`loop_matrices` for ``delay`` and ``law``.
-    """
-    if design is None:
-        if delay:
-            raise ValueError("the uncontrolled structure has no loop delay")
-        A, F1, F0, Kout = recursion_matrices(None, evaluation, model=model, dt=dt)
-    else:
-        model = design.model
-        A, F1, F0, Kout = loop_matrices(design, evaluation, delay, law)
-    if model.n_amds != 1:
-        raise ValueError(f"a study's loop system has one AMD; the model has {model.n_amds}")
-    N = A.shape[0]
-    n = 2 * model.n_dof
-    c_acc, d_force, d_ground = model.roof_acceleration_terms()
-    C = np.zeros((N, OUT_DRIFT + model.n_floors))
-    k = model.n_amds
-    roof = model.state_index(floor_signal("displacement", model.n_floors, model.n_floors))
-    stroke = model.stroke_matrix()[0]
-    C[roof, OUT_ROOF] = 1.0
-    C[:n, OUT_ACC] = c_acc
-    C[:, OUT_ACC] += d_force[0] * Kout
-    C[:n, OUT_STROKE] = stroke
-    C[:, OUT_FORCE] = Kout
-    C[n // 2:n, OUT_RELVEL] = stroke[:n // 2]
-    C[:n, OUT_DRIFT:OUT_DRIFT + model.n_floors] = model.drift_matrix().T
-    energy = np.zeros((N, N))
-    xs = np.arange(k, model.n_dof)
-    vs = xs + model.n_dof
-    energy[np.ix_(xs, xs)] = 0.5 * model.Ks
-    energy[np.ix_(vs, vs)] = 0.5 * model.Ms
-    return LoopSystem(A=A, F1=F1, F0=F0, outputs=C, accel_ground=d_ground,
-                      energy=energy, alpha=float(model.alpha),
-                      controlled=design is not None)
-
-
-def stack_systems(systems: list[LoopSystem]) -> dict:
-    """Arrays of systems of one order, stacked along a leading axis (for a chunk)."""
-    orders = {s.order for s in systems}
-    if len(orders) != 1:
-        raise ValueError(f"systems of one chunk must share their order, got {sorted(orders)}")
-    return {
-        "A": np.stack([s.A for s in systems]),
-        "F1": np.stack([s.F1 for s in systems]),
-        "F0": np.stack([s.F0 for s in systems]),
-        "outputs": np.stack([s.outputs for s in systems]),
-        "accel_ground": np.array([s.accel_ground for s in systems]),
-        "energy": np.stack([s.energy for s in systems]),
-        "alpha": np.array([s.alpha for s in systems]),
-        "controlled": np.array([s.controlled for s in systems]),
-    }

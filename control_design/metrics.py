@@ -36,7 +36,7 @@ import scipy.integrate
 
 from .constants import N_STOREYS, newton_to_kgf
 
-#: Output columns of a loop system's projection (:func:`control_design.loops.loop_system`):
+#: Output columns of a loop system's projection (:func:`control_design.loop_systems.loop_system`):
 #: roof displacement, roof absolute acceleration, AMD stroke, force, roof
 #: relative velocity, then the storey drifts from ``OUT_DRIFT``.
 OUT_ROOF, OUT_ACC, OUT_STROKE, OUT_FORCE, OUT_RELVEL = range(5)

@@ -36,9 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .discretize import zoh_matrices
 from .gain import GainDesign
 from .laws import law_for
+from .loops import register_loop, step_hold
 from .modes import (
     ModalAnalysis,
     Mode,
@@ -221,10 +221,10 @@ def multirate_loop(design: GainDesign, step: float, delay: float,
                 f"communication steps of {h:g} s", f"delay = {tau:g} s")
     d = latency_steps(tau, h)
     latency, offset = (d, 0) if scheme == "jacobi" else (d - 1, 1)
-    A, BE = zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), h)
+    A, B, E = step_hold(model, h)
     a = np.arange(k)
     f = k + np.array([model.amd_floor_index(j) for j in range(k)])
-    return MultirateLoop(A=A, B=BE[:, :k], E=BE[:, k:], K=design.state_gain, step=h,
+    return MultirateLoop(A=A, B=B, E=E, K=design.state_gain, step=h,
                          dt=design.dt, delay=tau, ratio=n, latency=latency,
                          offset=offset, scheme=scheme, force_limit=force_limit,
                          command_gains=cg, stroke_limit=stroke_limit,
@@ -349,57 +349,19 @@ def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
 def lifted_matrix(loop: MultirateLoop) -> np.ndarray:
     """The loop's linear map (no saturation, no ground motion) over one period Δt.
 
-    The state is ``X = [z_j; v_{j-1}, ..., v_{j-m}]`` at a sample step
-    ``j = kN + o``, with ``v`` the controller's undelayed output (the latest
-    commands, held between samples) and ``m = max(L, 1)``: ``v_{j-L}`` is the
+    The state is ``X = [z_j; v_{j-1}, ..., v_{j-m}; c_{k-1}, ...]`` at a sample
+    step ``j = kN + o``, with ``v`` the controller's undelayed output (the
+    latest commands, held between samples), ``m = max(L, 1)`` and ``c`` the
+    controller's previous commands (one per command gain): ``v_{j-L}`` is the
     force acting at step ``j``, so the commands in flight are part of the
-    state.  The product of the ``N`` one-step maps is returned, size
+    state.  The product of the ``N`` one-step maps of
+    :func:`~control_design.loops.register_loop` is returned, size
     ``2 n_dof + (m + len(command_gains)) k``.
     """
-    n = loop.A.shape[0]
-    p = loop.n_inputs
-    L = loop.latency
-    m = max(L, 1)
     cg = loop.command_gain_blocks()
-    p0 = n + m * p  # the controller's previous commands c_(k-1).. follow the register
-    size = p0 + cg.shape[0] * p
-    eye = np.eye(size)
-
-    def block(start: int, j: int) -> slice:
-        return slice(start + j * p, start + (j + 1) * p)
-
-    def step_map(sample: bool) -> np.ndarray:
-        # v_j = K z_j + Σ K_i c_(k-i) (sample) or v_{j-1} (hold); u_j = v_{j-L};
-        # z_{j+1} = A z_j + B u_j; register <- [v_j, v_{j-1}, ..., v_{j-m+1}];
-        # at a sample the previous commands shift in v_j, else they are held.
-        v_rows = np.zeros((p, size))
-        if sample:
-            v_rows[:, :n] = loop.K
-            for i in range(cg.shape[0]):
-                v_rows[:, block(p0, i)] = cg[i]
-        else:
-            v_rows[:, block(n, 0)] = np.eye(p)
-        u_rows = v_rows if L == 0 else eye[block(n, L - 1)]
-        M = np.zeros((size, size))
-        M[:n, :n] = loop.A
-        M[:n] += loop.B @ u_rows
-        M[block(n, 0)] = v_rows
-        for i in range(1, m):
-            M[block(n, i), block(n, i - 1)] = np.eye(p)
-        if cg.shape[0]:
-            if sample:
-                M[block(p0, 0)] = v_rows
-                for i in range(1, cg.shape[0]):
-                    M[block(p0, i), block(p0, i - 1)] = np.eye(p)
-            else:
-                M[p0:, p0:] = np.eye(cg.shape[0] * p)
-        return M
-
-    lifted = step_map(True)
-    hold = step_map(False)
-    for _ in range(loop.ratio - 1):
-        lifted = hold @ lifted
-    return lifted
+    return register_loop((loop.A, loop.B, None), loop.K, cg, whole=loop.latency,
+                         ratio=loop.ratio, slots=max(loop.latency, 1),
+                         history=cg.shape[0])[0]
 
 
 def multirate_modes(design: GainDesign, step: float, delay: float,

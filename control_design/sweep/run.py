@@ -25,7 +25,7 @@ from ..files import (
 )
 from ..gain import design_controller
 from ..lifted import UNSTABLE_RADIUS
-from ..loops import LoopSystem, loop_system, stack_systems
+from ..loop_systems import LoopSystem, loop_system, stack_systems
 from ..metrics import GRID_METRIC_KEYS, STRUCTURE_KEYS
 from ..model import HPAMDModel
 from ..progress import progress_bar

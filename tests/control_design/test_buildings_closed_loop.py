@@ -153,8 +153,8 @@ def test_force_limits_per_actuator(design, record):
 
 @pytest.mark.parametrize("delay", [0.004, 0.01, 0.017])
 def test_delayed_loop_of_k_forces_equals_the_cosimulated_lifted_map(design, delay):
-    # Two constructions of the delayed loop: the sampled-data builder and the
-    # product of the co-simulation's one-step maps, here with h = 1 ms.
+    # The delayed loop built two ways: one step over Δt with the delay split
+    # exactly, and the product of the co-simulation's one-step maps, h = 1 ms.
     law = delay_aware_law(design, delay)
     assert law.command_gains.shape[1:] == (2, 2)
     ours = np.linalg.eigvals(delayed_loop(design.model, design.dt, paper_law(design, delay)).A)

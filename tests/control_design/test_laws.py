@@ -194,9 +194,11 @@ def test_delay_sweep_consistent_with_zoh_table_and_root_locus(paper_designs, kin
 @pytest.mark.parametrize("step, delay", [(0.01, 0.01), (0.001, 0.001), (0.001, 0.003),
                                          (0.002, 0.006), (0.001, 0.01)])
 def test_delayed_loop_equals_cosimulated_multirate_loop(step, delay):
-    # Two independent constructions of the same sampled-data loop: ours over
-    # Δt with the delay split exactly, the co-simulation's over N plant steps
-    # h with a command register (control_design.multirate, Jacobi coupling).
+    # The same sampled-data loop built two ways: one step over Δt with the
+    # delay split exactly (the holds e^{A(Δt-τ_f)} and e^{A τ_f}), and the
+    # product of N plant steps h with a command register of one slot per step
+    # (control_design.multirate, Jacobi coupling); the register code itself is
+    # checked against its previous construction in test_loop_builder.py.
     # Their state vectors differ by register entries, i.e. poles at z = 0;
     # a nilpotent block spreads those by round-off (up to eps^(1/k)), so we
     # compare the poles of magnitude above 0.1.

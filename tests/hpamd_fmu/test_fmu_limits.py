@@ -38,9 +38,10 @@ def design():
 
 @pytest.mark.parametrize("delay", [0.001, 0.01, 0.015])
 def test_multirate_delay_aware_loop_equals_the_delayed_loop(design, delay):
-    # Two constructions of the delay-aware loop: control_design.loops over Δt
-    # for the co-simulation's effective delay L·h, and the multirate register
-    # with the controller's previous commands.  Register poles at z = 0 are
+    # The delay-aware loop built two ways: one step over Δt for the
+    # co-simulation's effective delay L·h (gains on the register's slots), and
+    # the product of the N steps h with the controller's previous commands in
+    # a register of their own.  Register poles at z = 0 are
     # spread by round-off (see test_delay.py): compare |z| > 0.1.
     law = cosim_law(design, H, delay, "jacobi")
     assert law.command_gains.size == (2 if delay > design.dt else 1)

@@ -245,9 +245,10 @@ def _foh_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
 
 def sampled_loop(model: HPAMDModel, dt: float, law: DelayedLaw, hold: str = "zoh",
                  foh: FOHMatrices | None = None) -> DelayedLoop:
-    """The closed loop of ``law`` on ``model`` sampled at ``dt``: the one builder.
+    """The closed loop of ``law`` on ``model`` sampled at ``dt``, by its command hold.
 
-    ``hold="zoh"``: :func:`delayed_loop` (any delay); ``hold="foh"``: eqs.
+    ``hold="zoh"``: :func:`delayed_loop` (any delay, :func:`register_loop`
+    per sample); ``hold="foh"``: eqs.
     (19)-(22), no delay (``Phi`` and ``Gamma`` are then None).  ``foh``: the
     first-order-hold matrices to use (default ``foh_matrices(A_c, Δt)``), e.g.
     a design's own.
@@ -272,28 +273,55 @@ def step_hold(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarray, n
 def register_loop(hold: tuple, K: np.ndarray, command_gains: np.ndarray, *, whole: int = 0,
                   ratio: int = 1, slots: int | None = None,
                   history: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(A, Phi, Gamma, K_s)``: a sampled-data loop with its command register, the one builder.
+    """A sampled-data loop with its command register: the one builder of the zoh loops.
 
-    The plant is held over steps ``h``: ``z_{j+1} = A_d z_j + Γ_a v_{j-m} + Γ_b
-    v_{j-m-1}`` with ``hold = (A_d, Γ_a, Γ_b)`` and ``m = whole`` (``Γ_b``
-    None: ``v_{j-m}`` acts over the whole step, else ``v_{j-m-1}`` over its
-    start).  The controller samples every ``ratio`` steps, ``v_j = K z_j +
-    Σ_i K_i c_{k-i}`` (``K_i`` = ``command_gains``, (L, p, p)), and holds
-    ``v_j = v_{j-1}`` in between.  The state at a sample step is ``ξ = [z;
-    v_{j-1} .. v_{j-R}; c_{k-1} .. c_{k-g}]``: ``R = slots`` (default the
-    ``m + 1`` or ``m`` slots the plant reads), ``g = history``; with
-    ``history = 0`` (``ratio = 1`` only) the previous commands are the
-    register's slots.  ``A`` is the map over one controller period,
-    ``Phi + Gamma K_s`` the sample step's (``v = K_s ξ``).
+    The plant is held over steps ``h``, ``z_{j+1} = A_d z_j + Γ_a v_{j-m} +
+    Γ_b v_{j-m-1}`` (``v_{j-m-1}`` over the start of the step, ``v_{j-m}``
+    over the rest; ``v_j`` the controller's latest command); the controller
+    samples every ``ratio`` steps, ``v_j = K z_j + Σ_i K_i c_{k-i}``, and holds
+    ``v_j = v_{j-1}`` in between.  :func:`delayed_loop` is one step per sample
+    (``ratio = 1``, the delay split into ``m`` samples and a fraction);
+    :func:`~control_design.multirate.lifted_matrix` is the co-simulation's
+    ``ratio = N`` steps of ``h`` with a latency of ``m`` steps.
+
+    Parameters
+    ----------
+    hold : tuple
+        ``(A_d, Γ_a, Γ_b)``; ``Γ_b`` None: ``v_{j-m}`` acts over the whole step.
+    K : ndarray, shape (p, n)
+        State gain ``G D``.
+    command_gains : array_like, shape (L, p, p)
+        ``K_i`` on the previous commands ``c_{k-i}``.
+    whole : int
+        ``m``, whole steps from a sample to its command.
+    ratio : int
+        Steps per controller period.
+    slots : int, optional
+        ``R``, the register's slots ``v_{j-1} .. v_{j-R}`` (default: the ``m``
+        or ``m + 1`` the plant reads).
+    history : int
+        ``g``, previous commands ``c_{k-1} .. c_{k-g}`` kept apart from the
+        register; 0 (``ratio = 1`` only): they are the register's slots.
+
+    Returns
+    -------
+    A : ndarray
+        The map of ``ξ = [z; v_{j-1} .. v_{j-R}; c_{k-1} .. c_{k-g}]`` over one
+        controller period, from a sample step.
+    Phi, Gamma, K_s : ndarray
+        The sample step's open loop ``ξ⁺ = Phi ξ + Gamma v``, ``v = K_s ξ``.
     """
     Ad, Ga, Gb = hold
     n, p = Ga.shape
     cg = np.asarray(command_gains, float).reshape(-1, p, p)
     used = whole + (Gb is not None)
     R = used if slots is None else slots
-    if R < used or (ratio > 1 and (R < 1 or (cg.shape[0] and not history))):
-        raise ValueError(f"the register of {R} slots cannot hold the commands of latency "
-                         f"{whole} at {ratio} steps per sample")
+    if R < used or (ratio > 1 and R < 1):
+        raise ValueError(f"slots: {R} cannot hold the commands of latency {whole} at "
+                         f"{ratio} steps per sample")
+    if cg.shape[0] > (history if history or ratio > 1 else R):
+        raise ValueError(f"command_gains: {cg.shape[0]} gains, the register keeps "
+                         f"{history or R} previous commands")
     c0 = n + R * p
     size = c0 + history * p
 

@@ -222,3 +222,15 @@ def test_the_comparisons_can_fail(design, elcentro):
     later = dataclasses.replace(loop, latency=loop.latency + 1)
     assert rel(simulate_multirate(loop, w).states,
                simulate_multirate(later, w).states) > 1e6 * HISTORY_RTOL
+
+
+def test_register_errors_name_the_parameter():
+    from control_design.loops import register_loop
+
+    A, B = np.eye(2), np.ones((2, 1))
+    with pytest.raises(ValueError, match="slots: 1 cannot hold"):
+        register_loop((A, B, B), np.ones((1, 2)), [], whole=1, slots=1)
+    with pytest.raises(ValueError, match="command_gains: 2 gains"):
+        register_loop((A, B, None), np.ones((1, 2)), [0.1, 0.2], whole=1)
+    with pytest.raises(ValueError, match="command_gains: 1 gains"):
+        register_loop((A, B, None), np.ones((1, 2)), [0.1], whole=1, ratio=2)

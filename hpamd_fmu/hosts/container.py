@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
+from ._common import CosimError, CosimResult, LoopWiring, loop_wiring
 
 __all__ = ["build_container", "run_container", "container_available"]
 
@@ -47,8 +47,12 @@ def container_available() -> str | None:
 
 
 def build_container(controller_fmu, structure_fmu, out, step: float, scheme: str = "jacobi",
-                    controller_values=None) -> Path:
+                    controller_values=None, wiring: LoopWiring | None = None) -> Path:
     """Write the container FMU ``out`` (communication step ``step``).
+
+    Each controller input is linked from the structure output of the same
+    name and each force back (:func:`~hpamd_fmu.hosts._common.loop_wiring`);
+    the container's outputs are the recorded structure outputs and the forces.
 
     Parameters
     ----------
@@ -61,6 +65,8 @@ def build_container(controller_fmu, structure_fmu, out, step: float, scheme: str
     scheme : {"jacobi", "gauss-seidel"}
     controller_values : dict, optional
         Further start values of the controller (e.g. ``delay``).
+    wiring : LoopWiring, optional
+        Default: from the FMUs' model descriptions.
     """
     reason = container_available()
     if reason:
@@ -70,6 +76,7 @@ def build_container(controller_fmu, structure_fmu, out, step: float, scheme: str
     if scheme not in ("jacobi", "gauss-seidel"):
         raise ValueError(f"scheme must be 'jacobi' or 'gauss-seidel', got {scheme!r}")
     out = Path(out)
+    wiring = wiring or loop_wiring(controller_fmu, structure_fmu)
     with tempfile.TemporaryDirectory(prefix="hpamd_container_") as tmp:
         tmp = Path(tmp)
         shutil.copy(controller_fmu, tmp / _CTRL)
@@ -80,12 +87,14 @@ def build_container(controller_fmu, structure_fmu, out, step: float, scheme: str
         node.add_fmu(_STRUCT)
         node.add_fmu(_CTRL)
         node.add_input("ground_acceleration", _STRUCT, "ground_acceleration")
-        for name in ("roof_velocity", "amd_velocity"):
+        for name in wiring.sensors:
             node.add_link(_STRUCT, name, _CTRL, name)
-        node.add_link(_CTRL, "actuator_force", _STRUCT, "actuator_force")
-        for name in RECORDED_OUTPUTS:
+        for name in wiring.forces:
+            node.add_link(_CTRL, name, _STRUCT, name)
+        for name in wiring.recorded:
             node.add_output(_STRUCT, name, name)
-        node.add_output(_CTRL, "actuator_force", "actuator_force")
+        for name in wiring.forces:
+            node.add_output(_CTRL, name, name)
         values = {"step": step, **(controller_values or {})}
         for name, value in values.items():
             node.add_start_value(_CTRL, name, repr(float(value)))
@@ -124,11 +133,12 @@ def run_container(controller_fmu, structure_fmu, ground, step: float, scheme: st
         raise ValueError("ground must be a finite 1-D array with at least one sample")
     n = w.size
     h = float(step)
+    wiring = loop_wiring(controller_fmu, structure_fmu)
     ctx = (tempfile.TemporaryDirectory(prefix="hpamd_container_run_") if workdir is None
            else contextlib.nullcontext(str(workdir)))
     with ctx as tmp:
         fmu = build_container(controller_fmu, structure_fmu, Path(tmp) / "HPAMDLoop.fmu", h,
-                              scheme, controller_values)
+                              scheme, controller_values, wiring)
         t = h * np.arange(n + 1)
         signal = np.zeros(n + 1, dtype=[("time", np.float64), ("ground_acceleration",
                                                                  np.float64)])
@@ -140,7 +150,7 @@ def run_container(controller_fmu, structure_fmu, ground, step: float, scheme: st
         try:
             res = fmpy.simulate_fmu(str(fmu), start_time=0.0, stop_time=t[-1],
                                     output_interval=h, input=signal,
-                                    output=list(RECORDED_OUTPUTS) + ["actuator_force"],
+                                    output=[*wiring.recorded, *wiring.forces],
                                     logger=lambda *a: messages.append(str(a[-1])),
                                     debug_logging=False)
         except Exception as exc:
@@ -149,7 +159,8 @@ def run_container(controller_fmu, structure_fmu, ground, step: float, scheme: st
         wall = _time.perf_counter() - wall
     if res.shape[0] != n + 1 or not np.allclose(res["time"], t, rtol=0, atol=1e-9 * h + 1e-12):
         raise CosimError(f"container returned {res.shape[0]} samples, expected {n + 1}")
-    outputs = {name: np.asarray(res[name], dtype=float) for name in RECORDED_OUTPUTS}
+    outputs = {name: np.asarray(res[name], dtype=float) for name in wiring.recorded}
+    force = np.column_stack([np.asarray(res[name], dtype=float) for name in wiring.forces])
     return CosimResult(host="container", scheme=scheme, step=h, time=np.asarray(res["time"]),
-                       outputs=outputs, force=np.asarray(res["actuator_force"], dtype=float),
+                       outputs=outputs, force=force[:, 0] if force.shape[1] == 1 else force,
                        info={"wall_time_s": wall, "steps": n, "us_per_step": 1e6 * wall / n})

@@ -25,7 +25,7 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
+from ._common import CosimError, CosimResult, LoopWiring, loop_wiring
 
 __all__ = ["run_ecos", "write_ssp", "ecos_available"]
 
@@ -55,12 +55,17 @@ def ecos_available() -> str | None:
     return None
 
 
-def write_ssp(folder, controller_fmu, structure_fmu, controller_values=None) -> Path:
+def write_ssp(folder, controller_fmu, structure_fmu, controller_values=None,
+              wiring: LoopWiring | None = None) -> Path:
     """The loop as an SSP folder (``SystemStructure.ssd``, ``resources/``, ``ssv/``).
 
-    The structure's ``ground_acceleration`` is left unconnected: the caller
-    sets it before each step.
+    Each controller input is connected from the structure output of the same
+    name and each force back (``wiring``, default
+    :func:`~hpamd_fmu.hosts._common.loop_wiring` of the FMUs).  The
+    structure's ``ground_acceleration`` is left unconnected: the caller sets
+    it before each step.
     """
+    wiring = wiring or loop_wiring(controller_fmu, structure_fmu)
     folder = Path(folder)
     (folder / "resources").mkdir(parents=True, exist_ok=True)
     (folder / "ssv").mkdir(exist_ok=True)
@@ -74,12 +79,11 @@ def write_ssp(folder, controller_fmu, structure_fmu, controller_values=None) -> 
     system = ET.SubElement(root, f"{{{_SSD}}}System", name="HPAMDLoop",
                            description="HP-AMD controller and structure")
     elements = ET.SubElement(system, f"{{{_SSD}}}Elements")
-    ports = {"structure": ("HPAMDStructure.fmu", [("actuator_force", "input"),
-                                                  ("ground_acceleration", "input")]
-                           + [(n, "output") for n in RECORDED_OUTPUTS]),
-             "controller": ("HPAMDController.fmu", [("roof_velocity", "input"),
-                                                    ("amd_velocity", "input"),
-                                                    ("actuator_force", "output")])}
+    ports = {"structure": ("HPAMDStructure.fmu",
+                           [(n, "input") for n in (*wiring.forces, "ground_acceleration")]
+                           + [(n, "output") for n in wiring.recorded]),
+             "controller": ("HPAMDController.fmu", [(n, "input") for n in wiring.sensors]
+                            + [(n, "output") for n in wiring.forces])}
     for name, (source, connectors) in ports.items():
         comp = ET.SubElement(elements, f"{{{_SSD}}}Component", name=name,
                              source=f"resources/{source}")
@@ -98,10 +102,8 @@ def write_ssp(folder, controller_fmu, structure_fmu, controller_values=None) -> 
             ET.ElementTree(pset).write(folder / "ssv" / "controller.ssv", encoding="UTF-8",
                                        xml_declaration=True)
     connections = ET.SubElement(system, f"{{{_SSD}}}Connections")
-    for start, sc, end, ec in [("structure", "roof_velocity", "controller", "roof_velocity"),
-                               ("structure", "amd_velocity", "controller", "amd_velocity"),
-                               ("controller", "actuator_force", "structure",
-                                "actuator_force")]:
+    for start, sc, end, ec in ([("structure", n, "controller", n) for n in wiring.sensors]
+                               + [("controller", n, "structure", n) for n in wiring.forces]):
         ET.SubElement(connections, f"{{{_SSD}}}Connection", startElement=start,
                       startConnector=sc, endElement=end, endConnector=ec)
     ET.indent(root)
@@ -135,8 +137,9 @@ def run_ecos(controller_fmu, structure_fmu, ground, step: float,
     n = w.size
     EcosLib.set_log_level("warn")
     values = {"step": h, **(controller_values or {})}
+    wiring = loop_wiring(controller_fmu, structure_fmu)
     with tempfile.TemporaryDirectory(prefix="hpamd_ecos_") as tmp:
-        ssp = write_ssp(Path(tmp) / "loop", controller_fmu, structure_fmu, values)
+        ssp = write_ssp(Path(tmp) / "loop", controller_fmu, structure_fmu, values, wiring)
         try:
             sim = EcosSimulation(h, ssp_path=str(ssp))
         except Exception as exc:  # noqa: BLE001 - ecospy raises plain Exception
@@ -144,21 +147,22 @@ def run_ecos(controller_fmu, structure_fmu, ground, step: float,
         try:
             if not sim.init(parameter_set=_PARAMETER_SET):
                 raise CosimError(f"ecos initialisation failed: {EcosLib.get_last_error()}")
-            names = [f"structure::{k}" for k in RECORDED_OUTPUTS]
+            names = [f"structure::{k}" for k in wiring.recorded]
+            forces = [f"controller::{k}" for k in wiring.forces]
             out = np.zeros((n + 1, len(names)))
-            force = np.zeros(n + 1)
+            force = np.zeros((n + 1, len(forces)))
             get, set_real = sim.get_real, sim.set_real
             wall = _time.perf_counter()
             for j in range(n):
                 set_real("structure::ground_acceleration", float(w[j]))
                 sim.step(1)
                 out[j + 1] = [get(k) for k in names]
-                force[j + 1] = get("controller::actuator_force")
+                force[j + 1] = [get(k) for k in forces]
             wall = _time.perf_counter() - wall
             sim.terminate()
         finally:
             sim.free()
-    outputs = {name: out[:, i].copy() for i, name in enumerate(RECORDED_OUTPUTS)}
+    outputs = {name: out[:, i].copy() for i, name in enumerate(wiring.recorded)}
     return CosimResult(host="ecos", scheme="jacobi", step=h, time=h * np.arange(n + 1),
-                       outputs=outputs, force=force,
+                       outputs=outputs, force=force[:, 0].copy() if len(forces) == 1 else force,
                        info={"wall_time_s": wall, "steps": n, "us_per_step": 1e6 * wall / n})

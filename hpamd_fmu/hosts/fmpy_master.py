@@ -34,7 +34,7 @@ import numpy as np
 from fmpy import extract, fmi2, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
+from ._common import RECORDED_OUTPUTS, CosimError, CosimResult, wiring_of
 
 __all__ = ["FMPyMaster", "Instance", "make_callbacks", "make_log_message",
            "jacobi_pair_loop", "PairWiring", "pair_wiring",
@@ -265,25 +265,13 @@ def pair_wiring(plant: Instance, controller: Instance) -> PairWiring:
     The controller's outputs (``actuator_force[_j]``) and the ground
     acceleration drive the structure; the controller's inputs are the
     structure outputs of the same names; the structure's recorded outputs are
-    those, then :data:`RECORDED_OUTPUTS` and each AMD's displacement and
-    stroke (the paper's pair: :data:`PAIR_WIRING`).
+    those of :func:`~hpamd_fmu.hosts._common.wiring_of` (the paper's pair:
+    :data:`PAIR_WIRING`).
     """
-    def names(inst, causality):
-        return [v.name for v in inst.md.modelVariables if v.causality == causality]
-
-    c_in, c_out = names(controller, "input"), names(controller, "output")
-    p_out = names(plant, "output")
-    missing = [n for n in c_in if n not in p_out]
-    if missing:
-        raise CosimError(f"{plant.fmu.name} has no output {missing[0]!r} for the "
-                         f"controller's input")
-    recorded = list(c_in)
-    for name in [*RECORDED_OUTPUTS, *(n for n in p_out if n.startswith(("amd_displacement",
-                                                                          "amd_stroke")))]:
-        if name in p_out and name not in recorded:
-            recorded.append(name)
-    return PairWiring(plant_inputs=[*c_out, "ground_acceleration"], plant_outputs=recorded,
-                      controller_inputs=c_in, controller_outputs=c_out)
+    w = wiring_of(controller.md, plant.md, plant.fmu.name)
+    return PairWiring(plant_inputs=[*w.forces, "ground_acceleration"],
+                      plant_outputs=list(w.recorded), controller_inputs=list(w.sensors),
+                      controller_outputs=list(w.forces))
 
 
 def jacobi_pair_loop(plant: Instance, controller: Instance, wiring: PairWiring, external,

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import RECORDED_OUTPUTS, CosimError, CosimResult
+from ._common import CosimError, CosimResult, loop_wiring
 
 __all__ = ["run_libcosim", "libcosim_available"]
 
@@ -79,6 +79,7 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
         raise ValueError("ground must be a finite 1-D array with at least one sample")
     h = float(step)
     n = w.size
+    wiring = loop_wiring(controller_fmu, structure_fmu)
     log_output_level(CosimLogLevel.ERROR)  # libcosim's default level logs every FMI call
     with tempfile.TemporaryDirectory(prefix="hpamd_libcosim_") as tmp:
         # Copies with distinct names: libcosim caches FMUs by path.
@@ -97,10 +98,11 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
         for idx in (s_idx, c_idx):
             refs[idx] = {v.name.decode(): v.reference for v in execution.slave_variables(idx)}
         s_vr, c_vr = refs[s_idx], refs[c_idx]
-        for name in ("roof_velocity", "amd_velocity"):
+        # Each controller input from the structure output of its name, each force back.
+        for name in wiring.sensors:
             execution.connect_real_variables(s_idx, s_vr[name], c_idx, c_vr[name])
-        execution.connect_real_variables(c_idx, c_vr["actuator_force"], s_idx,
-                                         s_vr["actuator_force"])
+        for name in wiring.forces:
+            execution.connect_real_variables(c_idx, c_vr[name], s_idx, s_vr[name])
         for name, value in {"step": h, **(controller_values or {})}.items():
             if not execution.real_initial_value(c_idx, c_vr[name], float(value)):
                 raise CosimError(f"libcosim could not set the controller's {name}")
@@ -108,11 +110,11 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
         execution.add_manipulator(manipulator=manipulator)
         observer = CosimObserver.create_last_value()
         execution.add_observer(observer=observer)
-        out_vrs = [s_vr[name] for name in RECORDED_OUTPUTS]
+        out_vrs = [s_vr[name] for name in wiring.recorded]
         ground_vr = [s_vr["ground_acceleration"]]
-        force_vr = [c_vr["actuator_force"]]
-        out = np.zeros((n + 1, len(RECORDED_OUTPUTS)))
-        force = np.zeros(n + 1)
+        force_vr = [c_vr[name] for name in wiring.forces]
+        out = np.zeros((n + 1, len(out_vrs)))
+        force = np.zeros((n + 1, len(force_vr)))
         wall = _time.perf_counter()
         for j in range(n):
             manipulator.slave_real_values(s_idx, ground_vr, [float(w[j])])
@@ -120,10 +122,10 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
                 raise CosimError(f"libcosim step from t = {j * h:.6g} s failed: "
                                  f"{execution.status()}")
             out[j + 1] = observer.last_real_values(s_idx, out_vrs)
-            force[j + 1] = observer.last_real_values(c_idx, force_vr)[0]
+            force[j + 1] = observer.last_real_values(c_idx, force_vr)
         wall = _time.perf_counter() - wall
         del observer, manipulator, execution
-    outputs = {name: out[:, i].copy() for i, name in enumerate(RECORDED_OUTPUTS)}
+    outputs = {name: out[:, i].copy() for i, name in enumerate(wiring.recorded)}
     return CosimResult(host="libcosim", scheme="jacobi", step=h, time=h * np.arange(n + 1),
-                       outputs=outputs, force=force,
+                       outputs=outputs, force=force[:, 0].copy() if len(force_vr) == 1 else force,
                        info={"wall_time_s": wall, "steps": n, "us_per_step": 1e6 * wall / n})

@@ -10,17 +10,20 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from control_design.cli.common import (
     CLIError,
     add_cosim_loop_arguments,
     add_design_arguments,
     add_structure_arguments,
     add_time_scale_argument,
+    building_json,
     design_from_args,
     print_json,
     time_scale_from_args,
 )
-from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json
+from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json, single_amd
 from control_design.constants import ACTUATOR_CAPACITY_N
 from control_design.progress import note as progress_note
 
@@ -107,7 +110,11 @@ def _fmu_setup(args, design) -> _FMUSetup:
     force = args.force_limit
     if force is None:
         force = ACTUATOR_CAPACITY_N if args.limits == "mts244" else math.inf
-    return _FMUSetup(loop=setup, command_gains=tuple(float(k) for k in law.command_gains),
+    # One force: d numbers; several: d blocks k x k (the build's and the model's form).
+    blocks = [np.asarray(b, dtype=float) for b in law.command_gains]
+    command_gains = (tuple(blocks) if design.model.n_amds > 1
+                     else tuple(float(b) for b in blocks))
+    return _FMUSetup(loop=setup, command_gains=command_gains,
                      force_limit=float(force), end_stops=args.limits == "mts244",
                      stroke_limit=ACTUATOR_DYNAMIC_STROKE_M)
 
@@ -184,11 +191,16 @@ def _check_structure_matches(struct, design, fs: _FMUSetup) -> None:
         raise CLIError(f"{struct} was built for another building or other sensors; give the "
                        f"same --structure and --outputs, or build it again")
     start = {v.name: v.start for v in variables}
-    model = design.model
-    built = (float(start["alpha"]), float(start["mass"]), str(start["coupling"]))
-    if built != (model.alpha, model.mass, model.coupling):
-        raise CLIError(f"{struct} was built for alpha = {built[0]:g}, mass = {built[1]:g}, "
-                       f"coupling = {built[2]}; give the same --alpha, --mass, --coupling")
+    si = fmu_interface(design.model, design_sensors(design)).structure
+    for j, amd in enumerate(design.model.amds, 1):
+        name = {q: si.amd_parameter(q, j) for q in ("alpha", "mass", "coupling")}
+        built = (float(start[name["alpha"]]), float(start[name["mass"]]),
+                 str(start[name["coupling"]]))
+        if built != (amd.alpha, amd.mass, amd.coupling):
+            of = "" if si.n_amds == 1 else f" (AMD {j})"
+            raise CLIError(f"{struct} was built for {name['alpha']} = {built[0]:g}, "
+                           f"{name['mass']} = {built[1]:g}, {name['coupling']} = {built[2]}"
+                           f"{of}; give the same --alpha, --mass, --coupling or building file")
     stops = str(start.get("end_stops", "false")).lower() in ("true", "1")
     if stops != fs.end_stops or (stops and float(start["stroke_limit"]) != fs.stroke_limit):
         raise CLIError(f"{struct} was built with end_stops = {stops}; give the same "
@@ -241,21 +253,6 @@ def _check_kind_matches(ctrl, struct, kind: str | None, fmi_version: int = 2) ->
     return have
 
 
-def _check_cosim_pair(design, host: str) -> None:
-    """One AMD (the peaks compared are one AMD's); the paper's sensors unless fmpy."""
-    from .build import design_sensors
-
-    k = design.model.n_amds
-    if k != 1:
-        raise CLIError(f"hpamd cosim compares the peaks of one AMD and the building has {k}: "
-                       f"build the pair with 'hpamd fmu build' and run it with "
-                       f"hpamd_fmu.hosts.FMPyMaster (docs/FMU.md, 'Any building')")
-    sensors = design_sensors(design)
-    if host != "fmpy" and sensors != ["roof_velocity", "amd_velocity"]:
-        raise CLIError(f"--host {host} wires the sensors roof_velocity, amd_velocity; the "
-                       f"design senses {', '.join(sensors)}: use --host fmpy")
-
-
 def _controller_values(design, delay: float, fs: _FMUSetup) -> dict:
     """The controller's parameters for the design, by the names of its FMU interface."""
     from .build import design_sensors
@@ -268,16 +265,16 @@ def _controller_values(design, delay: float, fs: _FMUSetup) -> dict:
     values.update({name: fs.force_limit for name in ci.force_limits})
     commands = [n for d in ci.command_gains for row in d for n in row]
     values.update({name: 0.0 for name in commands})
-    values.update(zip(commands, map(float, fs.command_gains), strict=False))
+    values.update(zip(commands, map(float, np.ravel(fs.command_gains)), strict=False))
     return values
 
 
 def _cosim(args: argparse.Namespace) -> int:
-    from control_design.metrics import history_peaks as peak_metrics
     from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
     from control_design.records import load_record, resample
 
     from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
+    from .hosts._common import cosim_metrics
 
     time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
@@ -287,7 +284,6 @@ def _cosim(args: argparse.Namespace) -> int:
     if reason:
         raise CLIError(f"host {args.host} cannot run here: {reason}")
     design = design_from_args(args)
-    _check_cosim_pair(design, args.host)
     fs = _fmu_setup(args, design)
     plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame
     loop_info = _warn_if_unstable(plant, args, fs.command_gains)
@@ -332,9 +328,7 @@ def _cosim(args: argparse.Namespace) -> int:
                           command_gains=fs.command_gains,
                           stroke_limit=fs.stroke_limit if fs.end_stops else math.inf)
     ref = simulate_multirate(loop, ground)
-    out = response_outputs(plant, ref)
-    reference = peak_metrics(out["roof_displacement"], out["roof_absolute_acceleration"],
-                             out["amd_stroke"], ref.force)
+    reference = cosim_metrics(response_outputs(plant, ref), ref.force, design.model.n_amds)
     rel = {k: abs(result.metrics[k] - v) / abs(v) if v else abs(result.metrics[k])
            for k, v in reference.items()}
     args.kind = args.kind or "native"
@@ -344,8 +338,9 @@ def _cosim(args: argparse.Namespace) -> int:
            "record": record.name, "record_time_scale": record.time_scale,
            "duration_s": float(ground.size * args.step), "step": args.step,
            "dt": design.dt, "delay": args.delay, **loop_info,
-           "gain": design.gain.ravel().tolist(), "alpha": design.model.alpha,
-           "mass": design.model.mass, **loop_json(fs.loop),
+           "gain": design.gain.ravel().tolist(), "alpha": single_amd(design.model, "alpha"),
+           "mass": single_amd(design.model, "mass"), **building_json(args, design.model),
+           **loop_json(fs.loop),
            "force_limit": fs.force_limit if math.isfinite(fs.force_limit) else None,
            "end_stops": fs.end_stops,
            # Peaks at every communication step h (the key of ``hpamd simulate``).

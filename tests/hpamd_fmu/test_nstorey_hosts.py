@@ -51,6 +51,21 @@ def native_pair(tmp_path_factory, building):
     return _PAIRS[building]
 
 
+def model_peaks(design, outputs: dict, force) -> dict:
+    """The co-simulation's peaks of ``control_design.multirate``'s histories ``outputs``
+    and ``force``, each AMD's under its key (:func:`amd_metric_key`)."""
+    k = design.model.n_amds
+    force = np.asarray(force).reshape(len(force), -1)
+    expected = {}
+    for j in range(1, k + 1):
+        sfx = "" if k == 1 else f"_{j}"
+        peaks = history_peaks(outputs["roof_displacement"], outputs["roof_absolute_acceleration"],
+                              outputs[f"amd_stroke{sfx}"], force[:, j - 1])
+        expected.update({amd_metric_key(key, j, k) if key in AMD_KEYS else key: value
+                         for key, value in peaks.items()})
+    return expected
+
+
 def _relative(a, b) -> float:
     return float(np.max(np.abs(np.asarray(a) - b)) / np.max(np.abs(b)))
 
@@ -88,13 +103,7 @@ def test_host_runs_the_pair_of_any_building_like_the_model(tmp_path_factory, gro
     for j in range(k):
         assert _relative(force[:, j], ref_force[:, j]) <= HISTORY_RTOL, j
     # Each AMD's peaks under its own keys: the peaks of the model's histories.
-    expected = {}
-    for j in range(1, k + 1):
-        sfx = "" if k == 1 else f"_{j}"
-        peaks = history_peaks(outputs["roof_displacement"], outputs["roof_absolute_acceleration"],
-                              outputs[f"amd_stroke{sfx}"], ref_force[:, j - 1])
-        expected.update({amd_metric_key(key, j, k) if key in AMD_KEYS else key: value
-                         for key, value in peaks.items()})
+    expected = model_peaks(design, outputs, ref.force)
     assert set(result.metrics) == set(expected) and set(expected) <= set(metric_keys(k))
     for key, value in expected.items():
         assert result.metrics[key] == pytest.approx(value, rel=HISTORY_RTOL), key

@@ -146,8 +146,10 @@ def _build(args: argparse.Namespace) -> int:
            "delay": built.delay, "step": built.step,
            # JSON has no inf: null is "no force limit".
            "force_limit": built.force_limit if math.isfinite(built.force_limit) else None,
-           "alpha": built.alpha, "mass": built.mass,
-           "coupling": built.coupling, **loop_json(fs.loop),
+           # One AMD: its values; several: null (each AMD's are in "amds").
+           "alpha": single_amd(design.model, "alpha"), "mass": single_amd(design.model, "mass"),
+           "coupling": single_amd(design.model, "coupling"),
+           **building_json(args, design.model), **loop_json(fs.loop),
            "end_stops": built.end_stops, "stroke_limit": built.stroke_limit}
     if args.json:
         print_json(doc)

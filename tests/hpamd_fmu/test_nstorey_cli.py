@@ -14,7 +14,7 @@ import control_design as cd
 from control_design.building_file import load_building
 from control_design.cli import main
 from control_design.metrics import AMD_KEYS, amd_metric_key, metric_keys
-from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
+from control_design.multirate import cosim_law, multirate_loop, response_outputs, simulate_multirate
 from control_design.records import load_record, resample
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -84,20 +84,23 @@ def _two_amd_model(tmp_path):
     return two, cd.HPAMDModel(building=load_building(two))
 
 
-def _model_reference(model, delay, scheme="jacobi", duration=5.0):
+def _model_reference(model, delay, scheme="jacobi", duration=5.0, law="paper"):
     """The multirate model's histories of the CLI's design and record."""
     design = cd.design_controller(model, r_paper=6e-7)
     ground = resample(load_record("elcentro"), H).accel[:-1][:round(duration / H)]
-    ref = simulate_multirate(multirate_loop(design, H, delay, scheme), ground)
+    gains = () if law == "paper" else cosim_law(design, H, delay, scheme, law).command_gains
+    ref = simulate_multirate(multirate_loop(design, H, delay, scheme, command_gains=gains),
+                             ground)
     return design, ref, response_outputs(design, ref)
 
 
-def test_cosim_of_two_amds_reports_each_amd_s_peaks(tmp_path, capsys):
+@pytest.mark.parametrize("law", ["paper", "delay-aware"])
+def test_cosim_of_two_amds_reports_each_amd_s_peaks(tmp_path, capsys, law):
     two, model = _two_amd_model(tmp_path)
     assert main(["cosim", "--structure", str(two), "--r-paper", "6e-7", "--delay", "0.002",
-                 "--duration", "5", "--quiet", "--json"]) == 0
+                 "--design", law, "--duration", "5", "--quiet", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    design, ref, outputs = _model_reference(model, 0.002)
+    design, ref, outputs = _model_reference(model, 0.002, law=law)
     expected = model_peaks(design, outputs, ref.force)
     assert set(expected) <= set(metric_keys(2))
     for key, value in expected.items():

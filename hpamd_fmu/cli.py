@@ -357,8 +357,9 @@ def _cosim(args: argparse.Namespace) -> int:
               f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
               f"(effective {loop_info['effective_delay']:g} s)")
         print(f"peaks taken at every communication step, every {args.step:g} s")
+        width = max(map(len, result.metrics), default=0)
         for k, v in result.metrics.items():
-            print(f"  {k:26s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
+            print(f"  {k:{width}s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
                   f"rel. diff {rel[k]:.2g})")
         print(f"  loop stable: {'yes' if loop_info['stable'] else 'NO'}, spectral radius "
               f"{loop_info['spectral_radius']:.6f}")

@@ -240,10 +240,22 @@ def peak_metrics_on_grid(states, force, ground, dt: float, model, controlled: bo
     return _rows(peaks, 0, model.n_amds, controlled)
 
 
+def _amds_of(*metrics: dict) -> int:
+    """Number of AMDs whose keys a metrics dict carries (1: the unsuffixed keys)."""
+    k = 1
+    while any(amd_metric_key(AMD_KEYS[0], k + 1, k + 1) in m for m in metrics):
+        k += 1
+    return k
+
+
 def reductions(controlled: dict, uncontrolled: dict) -> dict:
-    """``1 - controlled / uncontrolled`` per key (``None`` where undefined)."""
+    """``1 - controlled / uncontrolled`` per key (``None`` where undefined).
+
+    The keys are those of the metrics: :data:`PEAK_KEYS` for one AMD,
+    :func:`metric_keys` and ``drift_peaks_m`` for several (each AMD's suffix).
+    """
     out = {}
-    for key in PEAK_KEYS:
+    for key in metric_keys(_amds_of(controlled, uncontrolled)) + PEAK_KEYS[len(METRIC_KEYS):]:
         c, u = controlled.get(key), uncontrolled.get(key)
         if key == "drift_peaks_m":
             out[key] = None if c is None or u is None else [

@@ -249,3 +249,26 @@ def test_delay_aware_law_of_k_forces_against_a_fine_grid(design, substeps):
             fine.append(z.copy())
     coarse, fine = np.array(coarse), np.array(fine)
     assert np.max(np.abs(coarse - fine)) <= 1e-10 * np.max(np.abs(fine))
+
+
+def test_reductions_of_several_amds_carry_the_same_keys_as_the_metrics(design, record):
+    # Every dict of response_metrics has each AMD's suffixed keys; the uncontrolled
+    # roof displacement is checked against python-control's forced_response of the
+    # bare frame (the free AMD masses do not load it), the reduction against it.
+    from control_design.metrics import METRIC_KEYS, metric_keys
+    from control_design.response import response_metrics
+
+    m = response_metrics(cd.simulate(design, record, "zoh"))
+    want = set(metric_keys(2)) | {"drift_peaks_m"}
+    for part in ("controlled", "uncontrolled", "reduction"):
+        assert set(m[part]) == want, part
+    frame = control.forced_response(design.model.uncontrolled_structure(), record.time,
+                                    record.accel)
+    bare_roof = float(np.max(np.abs(frame.outputs[0])))
+    assert m["uncontrolled"][METRIC_KEYS[1]] == pytest.approx(bare_roof, rel=1e-6)
+    roof = METRIC_KEYS[1]
+    assert m["reduction"][roof] == pytest.approx(1 - m["controlled"][roof] / bare_roof,
+                                                 rel=1e-6)
+    for j in (1, 2):
+        for key in AMD_KEYS:
+            assert m["reduction"][amd_metric_key(key, j, 2)] is None  # no AMD force bare

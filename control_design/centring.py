@@ -80,8 +80,8 @@ def centered_model(model: HPAMDModel, frequency_hz: float | None = None,
                    damping: float | None = None) -> HPAMDModel:
     """``model`` with a centring device: by frequency and ratio, or ``K_a``/``C_a`` in SI.
 
-    With several AMDs every one gets the device (by frequency: tuned to its
-    own mass).
+    The building (matrices and name) and every AMD, on its floor, are kept;
+    every AMD gets the device (by frequency: tuned to its own mass).
     """
     if not isinstance(model, HPAMDModel):
         raise ValueError("model must be an HPAMDModel")
@@ -96,7 +96,7 @@ def centered_model(model: HPAMDModel, frequency_hz: float | None = None,
             ka = check_nonnegative("stiffness", 0.0 if stiffness is None else stiffness)
             ca = check_nonnegative("damping", 0.0 if damping is None else damping)
         amds.append(dataclasses.replace(spec, stiffness=ka, damping=ca))
-    return HPAMDModel(structure=(model.Ms, model.Cs, model.Ks), amds=amds)
+    return model.replaced(amds=amds)
 
 
 def parse_centering(text: str) -> tuple[float, float]:

@@ -470,6 +470,17 @@ class HPAMDModel:
         b = np.vstack([np.zeros((n, 1)), -np.ones((n, 1))])
         return control.ss(a, b, np.eye(2 * n), 0, name="frame")
 
+    def replaced(self, *, structure=None, amds: Sequence[AMDSpec] | None = None
+                 ) -> HPAMDModel:
+        """The same building (its name too) with other ``(M_s, C_s, K_s)`` or AMDs.
+
+        What is not given is kept: the matrices, and every AMD with its floor.
+        """
+        out = HPAMDModel(structure=(self.Ms, self.Cs, self.Ks) if structure is None
+                         else structure, amds=self.amds if amds is None else amds)
+        out.building_name = self.building_name
+        return out
+
     def _label(self) -> str:
         if self.n_amds == 1:
             return f"hpamd_alpha{self.alpha:g}_m{self.mass:g}_{self.coupling}"

@@ -127,7 +127,7 @@ def perturbed_model(model: HPAMDModel, perturbation: Perturbation) -> HPAMDModel
     eps_k, eps_c = perturbation.for_storeys(model.n_floors)
     ks = storey_scaling(model.Ks, eps_k)
     cs = storey_scaling(model.Cs, eps_c)
-    return HPAMDModel(structure=(model.Ms, cs, ks), amds=model.amds)
+    return model.replaced(structure=(model.Ms, cs, ks))
 
 
 def evaluate_on(design: GainDesign, model: HPAMDModel) -> GainDesign:

@@ -129,14 +129,9 @@ class LoopSetup:
     @property
     def bare_model(self) -> HPAMDModel:
         """The uncontrolled frame the response is compared with (no centring device)."""
-        from ..model import HPAMDModel
-
-        m = self.evaluated.model
-        if m.n_amds > 1:  # each AMD on its floor, its centring device removed
-            return HPAMDModel(structure=(m.Ms, m.Cs, m.Ks), amds=[
-                dataclasses.replace(a, stiffness=0.0, damping=0.0) for a in m.amds])
-        return HPAMDModel(alpha=m.alpha, mass=m.mass, coupling=m.coupling,
-                          structure=(m.Ms, m.Cs, m.Ks))
+        m = self.evaluated.model  # each AMD on its floor, its centring device removed
+        return m.replaced(amds=[dataclasses.replace(a, stiffness=0.0, damping=0.0)
+                                for a in m.amds])
 
 
 def single_amd(model: HPAMDModel, name: str):

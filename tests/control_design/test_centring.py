@@ -90,3 +90,38 @@ def test_centring_parameters_and_parsing():
             parse_centering(bad)
     with pytest.raises(ValueError, match="not both"):
         centered_model(cd.HPAMDModel(), 0.2, stiffness=1.0)
+
+
+def test_centred_model_keeps_the_building_floors_and_every_amd():
+    # Three storeys, AMDs on floors 2 and 3 (counted down from the roof): each
+    # device is a spring K_a = m_a ω² (damper C_a = 2 ζ m_a ω) between the mass and
+    # its own floor, so K and C grow by K_a (e_a - e_f)(e_a - e_f)ᵀ, by hand here.
+    from control_design.building import AMDSpec, Building, shear_stiffness
+
+    mass = np.diag([3e4, 3e4, 3.5e4])
+    stiffness = shear_stiffness([4e7, 5e7, 6e7])
+    building = Building(mass=mass, damping=1e-3 * stiffness, stiffness=stiffness,
+                        amds=(AMDSpec(floor=2, mass=800.0), AMDSpec(floor=3, mass=500.0,
+                                                                    alpha=2.0)),
+                        name="three storeys")
+    model = cd.HPAMDModel(building=building)
+    f, zeta = 0.3, 0.1
+    centred = centered_model(model, f, zeta)
+    assert centred.building_name == "three storeys"
+    assert [a.floor for a in centred.amds] == [2, 3]
+    assert [a.alpha for a in centred.amds] == [4.0, 2.0]
+    np.testing.assert_array_equal(centred.Ks, model.Ks)
+    omega = 2 * np.pi * f
+    dK, dC = np.zeros_like(model.K), np.zeros_like(model.C)
+    for j, (m_a, floor) in enumerate(((800.0, 2), (500.0, 3))):
+        e = np.zeros(model.n_dof)
+        e[j], e[model.n_amds + floor - 1] = 1.0, -1.0
+        dK += m_a * omega**2 * np.outer(e, e)
+        dC += 2 * zeta * m_a * omega * np.outer(e, e)
+    # Round-off of the difference: a few ulps of the largest entry.
+    for new, old, want in ((centred.K, model.K, dK), (centred.C, model.C, dC)):
+        np.testing.assert_allclose(new - old, want, rtol=1e-12,
+                                   atol=4 * np.finfo(float).eps * np.abs(old).max())
+    # The single AMD of a model keeps its floor too.
+    single = centered_model(cd.HPAMDModel(floor=3), stiffness=1e3)
+    assert single.amds[0].floor == 3 and single.amd_stiffness == 1e3

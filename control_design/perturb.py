@@ -3,16 +3,20 @@
 Table I's stiffness and damping matrices are full (identified), not the
 tridiagonal matrices of a shear building, so "storey i is 20 % stiffer" needs
 a definition.  We perturb them **per storey in drift coordinates**: with
-``d = T x`` the inter-storey drifts (storey 1, ground to 1f, first),
-``K = Tᵀ K_d T`` and
+``d = T x`` the inter-storey drifts (storey 1, ground to first floor, first,
+like the signals ``drift_1 .. drift_n``), ``K = Tᵀ K_d T`` and
 
-    K' = Tᵀ S K_d S T,    S = diag(sqrt(1 + ε_1), ..., sqrt(1 + ε_5))
+    K' = Tᵀ S K_d S T,    S = diag(sqrt(1 + ε_1), ..., sqrt(1 + ε_n))
 
 (likewise ``C``).  For a shear building (``K_d`` diagonal) this multiplies
 storey i's spring by ``1 + ε_i`` exactly; for the full matrix it scales storey
 i's row and column of ``K_d`` (its diagonal by ``1 + ε_i``), keeps ``K'``
 symmetric and positive definite for ``ε_i > -1``, and is the identity at
 ``ε = 0``.  Uniform ``ε`` scales the whole matrix.
+
+Lists of errors run **roof first**, like Table I, the structure files and
+``storey_stiffness``: entry 0 is the storey just below the roof (``ε_n``), the
+last entry the storey on the ground (``ε_1``).
 """
 
 from __future__ import annotations
@@ -43,13 +47,17 @@ __all__ = [
 
 
 def drift_transform(n: int = N_STOREYS) -> np.ndarray:
-    """``T`` with ``d = T x``: x roof first (x_5..x_1), d storey 1 (ground-1f) first."""
+    """``T`` with ``d = T x``: x roof first (x_n..x_1), d storey 1 (ground storey) first."""
     T = np.zeros((n, n))
     for storey in range(1, n + 1):
         T[storey - 1, n - storey] = 1.0  # x_storey
         if storey > 1:
             T[storey - 1, n - storey + 1] = -1.0  # x_(storey-1)
     return T
+
+
+#: The order of a per-storey list, for messages.
+_ORDER = "roof first: the storey below the roof .. the storey on the ground"
 
 
 def _factors(name: str, eps, n: int | None = N_STOREYS) -> np.ndarray:
@@ -59,7 +67,7 @@ def _factors(name: str, eps, n: int | None = N_STOREYS) -> np.ndarray:
     if eps.ndim == 0:
         eps = np.full(N_STOREYS if n is None else n, float(eps))
     if eps.ndim != 1 or eps.size < 1 or (n is not None and eps.shape != (n,)):
-        want = "one value per storey" if n is None else f"{n} (storeys 1..{n})"
+        want = "one value per storey" if n is None else f"{n} ({_ORDER})"
         raise ValueError(f"{name} must be one value or {want}, got shape {eps.shape}")
     if np.any(eps <= -1.0):
         raise ValueError(f"{name} must be > -1 (a factor 1 + ε > 0), got {eps.tolist()}")
@@ -67,9 +75,13 @@ def _factors(name: str, eps, n: int | None = N_STOREYS) -> np.ndarray:
 
 
 def storey_scaling(matrix, eps) -> np.ndarray:
-    """``Tᵀ S T⁻ᵀ matrix T⁻¹ S T``: each storey's part scaled by ``1 + ε_i`` (module docs)."""
+    """``Tᵀ S T⁻ᵀ matrix T⁻¹ S T``: each storey's part scaled by ``1 + ε_i`` (module docs).
+
+    ``eps``: one value for every storey, or one per storey, roof first (the
+    storey just below the roof first, the ground storey last).
+    """
     matrix = check_finite_array("matrix", matrix, ndim=2)
-    e = _factors("eps", eps, matrix.shape[0])
+    e = _factors("eps", eps, matrix.shape[0])[::-1]  # storey 1 (ground) first, like T
     T = drift_transform(matrix.shape[0])
     Tinv = np.linalg.inv(T)
     in_drifts = Tinv.T @ matrix @ Tinv
@@ -80,7 +92,8 @@ def storey_scaling(matrix, eps) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Perturbation:
-    """Relative errors per storey (storey 1, ground to 1f, first)."""
+    """Relative errors per storey, roof first: the storey just below the roof first,
+    the storey on the ground last (one value: every storey alike)."""
 
     stiffness: tuple[float, ...] = (0.0,) * N_STOREYS
     damping: tuple[float, ...] = (0.0,) * N_STOREYS
@@ -110,6 +123,7 @@ class Perturbation:
         return {"stiffness": list(self.stiffness), "damping": list(self.damping)}
 
     def label(self) -> str:
+        """``"K +20 %, C -20 %"``, or per storey ``"K +20/+0/+0 %"`` (roof first)."""
         def one(values):
             v = np.asarray(values)
             if np.all(v == v[0]):
@@ -139,12 +153,14 @@ def evaluate_on(design: GainDesign, model: HPAMDModel) -> GainDesign:
 
 
 def parse_perturbation(text: str, n_storeys: int = N_STOREYS) -> Perturbation:
-    """``"k=0.2,c=-0.2"`` or ``"k=0.1/0/0/0/-0.2"`` (storeys 1..n) -> :class:`Perturbation`.
+    """``"k=0.2,c=-0.2"`` or ``"k=0.1/0/0/0/-0.2"`` (roof first) -> :class:`Perturbation`.
 
-    ``n_storeys`` (default the paper's 5) is the length a per-storey list must have.
+    A per-storey list runs roof first: its first entry is the storey just
+    below the roof, its last the storey on the ground.  ``n_storeys`` (default
+    the paper's 5) is the length such a list must have.
     """
     values = {"k": 0.0, "c": 0.0}
-    count = "five" if n_storeys == N_STOREYS else str(n_storeys)
+    count = str(n_storeys)
     for part in str(text).split(","):
         key, sep, val = part.partition("=")
         key = key.strip().lower()
@@ -156,8 +172,8 @@ def parse_perturbation(text: str, n_storeys: int = N_STOREYS) -> Perturbation:
         except ValueError:
             raise ValueError(f"perturb: {part!r} is not a number or {count} numbers") from None
         if len(nums) not in (1, n_storeys):
-            raise ValueError(f"perturb: {part!r} must be one number or {count} (storeys "
-                             f"1..{n_storeys}), got {len(nums)}")
+            raise ValueError(f"perturb: {part!r} must be one number or {count} ({_ORDER}), "
+                             f"got {len(nums)}")
         values[key] = nums[0] if len(nums) == 1 else nums
     if n_storeys != N_STOREYS:
         values = {key: v if isinstance(v, list) else [v] * n_storeys

@@ -64,8 +64,9 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
                    help="centring damper C_a in N·s/m (instead of --centring)")
     g.add_argument("--perturb", metavar="SPEC", default=None,
                    help="evaluate the nominal design on a frame with storey errors: "
-                        "k=E,c=E (fractions, e.g. k=0.2,c=-0.2) or five per storey "
-                        "k=E1/E2/E3/E4/E5 (storey 1 = ground-1f)")
+                        "k=E,c=E (fractions, e.g. k=0.2,c=-0.2) or one per storey, "
+                        "roof first: k=E/E/.../E from the storey just below the roof "
+                        "to the storey on the ground")
     if fmu or simulate:
         # One default and meaning everywhere: no limit unless asked for.
         modelled = ("force limit and the structure FMU's end stops at ±7.5 cm of the "

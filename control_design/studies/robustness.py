@@ -69,6 +69,9 @@ class RobustnessStudy:
 
 
 def _perturbation_groups(error: float) -> dict:
+    # The cases are generated storey 1 (ground) first, as they always were, and
+    # handed to Perturbation roof first (its order): the same frames, in the same
+    # order, as before lists ran roof first.
     z = (0.0,) * N_STOREYS
     groups = {"nominal": [Perturbation()]}
     groups["uniform K and C"] = [Perturbation(stiffness=(sk * error,) * N_STOREYS,
@@ -80,11 +83,11 @@ def _perturbation_groups(error: float) -> dict:
             for sign in (-1, 1):
                 eps = list(z)
                 eps[storey] = sign * error
-                one.append(Perturbation(**{which: tuple(eps)}))
+                one.append(Perturbation(**{which: tuple(eps[::-1])}))
     groups["one storey at a time"] = one
     groups["every corner (2^10)"] = [
-        Perturbation(stiffness=tuple(error * np.array(signs[:N_STOREYS])),
-                     damping=tuple(error * np.array(signs[N_STOREYS:])))
+        Perturbation(stiffness=tuple(error * np.array(signs[:N_STOREYS][::-1])),
+                     damping=tuple(error * np.array(signs[N_STOREYS:][::-1])))
         for signs in itertools.product((-1, 1), repeat=2 * N_STOREYS)]
     return groups
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import control_design as cd
+from control_design.building import shear_stiffness
 from control_design.loops import zoh_closed_loop
 from control_design.metrics import peak_metrics, reductions
 from control_design.modes import closed_loop_modes
@@ -45,10 +46,16 @@ def _shear_building(k):
 
 
 def test_storey_scaling_is_exact_for_a_shear_building():
-    k = np.array([5.0, 4.0, 3.0, 2.0, 1.0]) * 1e6
-    eps = np.array([0.2, -0.2, 0.1, 0.0, -0.1])
-    np.testing.assert_allclose(storey_scaling(_shear_building(k), eps),
-                               _shear_building(k * (1 + eps)), rtol=1e-12, atol=1e-3)
+    # Errors roof first, like storey_stiffness (building.shear_stiffness, written
+    # apart): entry 0 scales the storey just below the roof, the last the ground's.
+    k = np.array([1.0, 2.0, 3.0, 4.0, 5.0]) * 1e6  # roof's storey .. ground storey
+    eps = np.array([-0.1, 0.0, 0.1, -0.2, 0.2])
+    np.testing.assert_allclose(storey_scaling(shear_stiffness(k), eps),
+                               shear_stiffness(k * (1 + eps)), rtol=1e-12, atol=1e-3)
+    # The same building by the storey-1-first helper here: the order reversed.
+    np.testing.assert_allclose(storey_scaling(_shear_building(k[::-1]), eps),
+                               _shear_building((k * (1 + eps))[::-1]), rtol=1e-12,
+                               atol=1e-3)
     # Drift of storey 1 is x_1; of storey 5, x_5 - x_4 (x roof first).
     T = drift_transform()
     x = np.array([5.0, 4.0, 3.0, 2.0, 1.0])  # x_5 .. x_1
@@ -138,6 +145,14 @@ def test_parse_perturbation():
     assert p.stiffness == (0.2,) * 5 and p.damping == (-0.1,) * 5
     p = parse_perturbation("k=0.1/0/0/0/-0.2")
     assert p.stiffness == (0.1, 0, 0, 0, -0.2) and p.damping == (0.0,) * 5
+    # Roof first: on a shear building the roof's storey is 10 % stiffer, the
+    # ground storey 20 % softer (shear_stiffness builds the expected matrix).
+    k = np.array([1.0, 2.0, 3.0, 4.0, 5.0]) * 1e7
+    m = cd.HPAMDModel(structure=(np.eye(5) * 1e4, np.zeros((5, 5)), shear_stiffness(k)))
+    frame = perturbed_model(m, p)
+    np.testing.assert_allclose(frame.Ks, shear_stiffness(k * [1.1, 1, 1, 1, 0.8]),
+                               rtol=1e-12, atol=1e-4)
+    assert frame.amds == m.amds
     for bad in ("x=1", "k", "k=a", "k=0.1/0.2"):
         with pytest.raises(ValueError, match="perturb|stiffness"):
             parse_perturbation(bad)

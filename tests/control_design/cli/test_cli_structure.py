@@ -314,11 +314,12 @@ def test_delay_aware_law_of_two_amds(capsys, tmp_path):
 def test_per_storey_model_errors_of_a_shear_building(capsys):
     from control_design.building_file import building_from_mapping
 
-    # Storey 1 (ground) +10 %, storey 2 +20 %, storey 3 (the roof's) +30 %: on a shear
-    # building, each storey's spring times (1 + ε): roof first, k (1.3, 1.2, 1.1).
+    # Roof first, like storey_stiffness: the roof's storey +30 %, storey 2 +20 %,
+    # the ground storey +10 %: on a shear building each storey's spring times
+    # (1 + ε), k (1.3, 1.2, 1.1) roof first.
     doc = run_json(capsys, ["modal", "--structure", THREE, "--r", "1e-8",
-                            "--perturb", "k=0.1/0.2/0.3"])
-    assert doc["perturbation"]["stiffness"] == [0.1, 0.2, 0.3]
+                            "--perturb", "k=0.3/0.2/0.1"])
+    assert doc["perturbation"]["stiffness"] == [0.3, 0.2, 0.1]
     k = 1.79391e8
     stiff = building_from_mapping({"mass": [1e5] * 3, "storey_stiffness": [1.3 * k, 1.2 * k,
                                                                            1.1 * k],
@@ -335,7 +336,7 @@ def test_per_storey_model_errors_of_a_shear_building(capsys):
     assert doc["modes"][0]["damping_ratio"] == pytest.approx(zeta, rel=1e-9)
     code, _, err = run_main(main, ["modal", "--structure", THREE, "--r", "1e-8", "--perturb",
                                    "k=0.1/0.2/0.3/0.4/0.5"], capsys)
-    assert code == 2 and err.startswith("hpamd: error: --perturb: ") and "3 (storeys 1..3)" in err
+    assert code == 2 and err.startswith("hpamd: error: --perturb: ") and "or 3 (roof first" in err
 
 
 def test_outputs_beyond_the_states(capsys):

@@ -277,6 +277,9 @@ RECURSION_ENGINES = ("auto", "lifted", "step")
 def step_recursion(A, F1, F0, w, z0=None) -> np.ndarray:
     """:func:`lifted_recursion`'s recursion stepped one sample at a time (same arguments).
 
+    ``w`` may also be ``(N, T)``: one input per member of the batch (a
+    study's cases).
+
     Written as a loop (vectorised over the batch) because python-control's
     ``forced_response`` and ``scipy.signal.dlsim`` take one system and a
     (T, inputs) input each; stepping the causal form ``ξ[k] = A ξ[k-1] + b
@@ -287,21 +290,25 @@ def step_recursion(A, F1, F0, w, z0=None) -> np.ndarray:
     A = A[None] if single else A
     F1 = np.atleast_2d(check_finite_array("F1", F1))
     F0 = np.atleast_2d(check_finite_array("F0", F0))
-    w = check_finite_array("w", w, ndim=1)
+    w = check_finite_array("w", w)
     N, n, _ = A.shape
     if F1.shape != (N, n) or F0.shape != (N, n):
         raise ValueError(f"shapes do not match: A {A.shape}, F1 {F1.shape}, F0 {F0.shape}")
+    if w.ndim not in (1, 2) or (w.ndim == 2 and w.shape[0] != N):
+        raise ValueError(f"w must be (T,) or ({N}, T), got shape {w.shape}")
+    w = w[:, :, None] if w.ndim == 2 else w[None, :, None]  # (N or 1, T, 1)
     z_init = np.zeros((N, n)) if z0 is None else np.broadcast_to(
         check_finite_array("z0", z0), (N, n))
     b = np.einsum("nij,nj->ni", A, F1) + F0
     AT = A.transpose(0, 2, 1)
-    xi = np.empty((N, w.size, n))
-    x = z_init - F1 * w[0]
+    T = w.shape[1]
+    xi = np.empty((N, T, n))
+    x = z_init - F1 * w[:, 0]
     xi[:, 0] = x
-    for k in range(1, w.size):
-        x = (x[:, None, :] @ AT)[:, 0] + b * w[k - 1]
+    for k in range(1, T):
+        x = (x[:, None, :] @ AT)[:, 0] + b * w[:, k - 1]
         xi[:, k] = x
-    z = xi + w[None, :, None] * F1[:, None, :]
+    z = xi + w * F1[:, None, :]
     z[:, 0] = z_init
     return z[0] if single else z
 

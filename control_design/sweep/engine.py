@@ -1,12 +1,17 @@
-"""The study engine: cases (a system and a ground motion each) through the lifted
+"""The study engine: cases (a system and a ground motion each) through the closed-loop
 recursion, straight to their metrics (:func:`case_metrics`).
+
+The engine is the core's choice by size (:data:`control_design.lifted.LIFTED_MAX_STATES`,
+as :func:`control_design.lifted.recursion` with ``engine="auto"``): the lifted
+recursion for the paper's loop and buildings up to that many states, the step
+loop above it, where lifting costs more than it saves.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..lifted import lifted_operators, lifted_recursion_cases
+from ..lifted import LIFTED_MAX_STATES, lifted_operators, lifted_recursion_cases, step_recursion
 from ..metrics import (
     AMD_KEYS,
     METRIC_KEYS,
@@ -23,12 +28,17 @@ from .checks import drift_keys
 from .plan import ChunkTask
 from .schedulers import single_threaded_blas
 
-__all__ = ["case_metrics", "run_chunk"]
+__all__ = ["case_metrics", "run_chunk", "lifts"]
 
 #: Cases simulated at once by :func:`case_metrics`: about 10 MB of states
 #: for El Centro, which stays in cache (measured: 16 cases run about 1.8x
 #: faster per case than 128).
 _BATCH = 16
+
+
+def lifts(systems: dict) -> bool:
+    """Whether the cases of ``systems`` (:func:`stack_systems`) run on the lifted engine."""
+    return systems["A"].shape[1] <= LIFTED_MAX_STATES
 
 
 def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
@@ -48,10 +58,11 @@ def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
     dt : float
         Sampling period (s).
     ops : dict, optional
-        :func:`lifted_operators` of ``systems`` (computed if omitted).
+        :func:`lifted_operators` of ``systems`` (computed if omitted and
+        :func:`lifts`; unused by the step loop of larger systems).
     batch : int
-        Cases simulated at once (memory and cache: about ``batch x T x 34``
-        floats); the results do not depend on it.
+        Cases simulated at once (memory and cache: about ``batch x T x 3 N``
+        floats for systems of order ``N``); the results do not depend on it.
 
     Returns
     -------
@@ -69,7 +80,7 @@ def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
     K = W.shape[0]
     if index.shape != (K,):
         raise ValueError(f"index must have {K} entries, got shape {index.shape}")
-    if ops is None:
+    if ops is None and lifts(systems):
         ops = lifted_operators(systems["A"], systems["F1"], systems["F0"])
     out: dict = {}
     for start in range(0, K, int(batch)):
@@ -79,10 +90,18 @@ def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
     return out
 
 
+def _states(systems, ops, index, W) -> np.ndarray:
+    """``z[1] .. z[T-1]`` of each case (``z[0] = 0``, the structure at rest)."""
+    T = W.shape[1]
+    if ops is not None:
+        return lifted_recursion_cases(ops, index, W)[:, :T - 1]
+    return step_recursion(systems["A"][index], systems["F1"][index], systems["F0"][index],
+                          W)[:, 1:]
+
+
 def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
     K, T = W.shape
-    z = lifted_recursion_cases(ops, index, W)
-    z = z[:, :T - 1]  # z[1] .. z[T-1]; z[0] = 0, the structure at rest
+    z = _states(systems, ops, index, W)
     proj = np.concatenate([systems["outputs"], systems["energy"]], axis=2)[index]
     Y = np.matmul(z, proj)  # (K, T-1, outputs + n)
     n_out = systems["outputs"].shape[2]  # OUT_DRIFT + the building's storeys
@@ -123,6 +142,6 @@ def run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
     sub = {k: v[used] for k, v in stack.items()}
     W = np.stack([records[i] for i in task.records])
     with single_threaded_blas():
-        ops = lifted_operators(sub["A"], sub["F1"], sub["F0"])
+        ops = lifted_operators(sub["A"], sub["F1"], sub["F0"]) if lifts(sub) else None
         metrics = case_metrics(sub, local, W, task.dt, ops=ops)
     return {"case_key": list(task.keys), **metrics}

@@ -164,3 +164,67 @@ def test_amd_floor_on_the_paper_frame_alone(tmp_path):
     assert [(p.building, p.amd_floor, p.mass) for p in ok.design_points()] == \
         [("paper", 1, 400.0), ("paper", 3, 400.0)]
     assert np.array_equal(ok.building("paper").stiffness, paper_building().stiffness)
+
+
+def _tall_building(path: Path, n: int) -> Path:
+    """A uniform shear building of ``n`` storeys, Rayleigh 2 % at modes 1 and 2."""
+    path.write_text(f"""\
+name = "{n} storeys"
+mass = {[1.0e5] * n}
+storey_stiffness = {[2.0e8] * n}
+rayleigh = {{modes = [1, 2], ratios = [0.02, 0.02]}}
+
+[amd]
+alpha = 4.0
+mass = {0.02 * 1.0e5 * n}
+""", encoding="utf-8")
+    return path
+
+
+def test_a_building_above_the_lifted_size_steps_and_equals_one_at_a_time(tmp_path):
+    # 70 storeys and one AMD: 142 states, above LIFTED_MAX_STATES, so the study
+    # steps (the core's choice by size); each case equals simulate() of the API.
+    from control_design.lifted import LIFTED_MAX_STATES
+    from control_design.sweep.engine import lifts
+
+    file = _tall_building(tmp_path / "tall.toml", 70)
+    study = tmp_path / "s.toml"
+    study.write_text(f"""\
+[study]
+name = "tall"
+dt = 0.01
+
+[grid]
+building = ["{file}"]
+r = [3e-9]
+alpha = 4
+
+[[records]]
+kind = "elcentro"
+""", encoding="utf-8")
+    res = run_study(load_study(study), tmp_path / "out", progress=False)
+    (row,) = res.table.to_pylist()
+    assert 2 * (70 + 1) > LIFTED_MAX_STATES and not lifts({"A": np.zeros((1, 142, 142))})
+    b = load_building(file)
+    ref = _reference(b, 1, b.amds[0].mass, 3e-9)
+    assert row["stable"]
+    for k in METRIC_KEYS:
+        assert row[k] == pytest.approx(ref["controlled"][k], rel=1e-9), k
+    for i, k in enumerate(drift_keys(70)):
+        assert row[k] == pytest.approx(ref["controlled"]["drift_peaks_m"][i], rel=1e-9), k
+
+
+def test_the_step_engine_of_a_study_equals_the_lifted_one(monkeypatch, table, tmp_path):
+    # The same study with every system stepped (the size limit set to 0): the
+    # two engines of the core agree to round-off.
+    import control_design.sweep.engine as engine
+
+    monkeypatch.setattr(engine, "LIFTED_MAX_STATES", 0)
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY, encoding="utf-8")
+    stepped = run_study(load_study(path), tmp_path / "out", progress=False).table.to_pylist()
+    assert len(stepped) == len(table)
+    for a, b in zip(table, stepped, strict=True):
+        for k in METRIC_KEYS:
+            if isinstance(a[k], float) and not math.isnan(a[k]):
+                assert b[k] == pytest.approx(a[k], rel=1e-9), k

@@ -472,10 +472,7 @@ class HPAMDModel:
 
     def replaced(self, *, structure=None, amds: Sequence[AMDSpec] | None = None
                  ) -> HPAMDModel:
-        """The same building (its name too) with other ``(M_s, C_s, K_s)`` or AMDs.
-
-        What is not given is kept: the matrices, and every AMD with its floor.
-        """
+        """The same building (name too) with other ``(M_s, C_s, K_s)`` or AMDs (else kept)."""
         out = HPAMDModel(structure=(self.Ms, self.Cs, self.Ks) if structure is None
                          else structure, amds=self.amds if amds is None else amds)
         out.building_name = self.building_name

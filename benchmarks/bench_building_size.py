@@ -23,6 +23,16 @@ against ``simulate`` (both from a design to the histories, the exported
 system built beforehand), the plain loop against the engine (both from the
 loop's matrices).  The results are
 checked equal (1e-9 relative) before anything is timed.
+
+Then a study over a structure file of the same building (50 and 70
+storeys, ``STUDY_R`` designs and El Centro, plus the uncontrolled case the
+study runs too): ``run_study``'s engine time (``StudyResult.elapsed``: the
+cases to their metrics, the designs made before) against the plain loop over
+the same cases (histories only, no metrics; and with the metrics of each by
+:func:`control_design.metrics.peak_metrics_on_grid`), against the same study with the
+lifted engine forced at every size (the engine studies used before they chose
+by size) and against ``simulate`` + ``response_metrics`` one case at a time.
+The study's peaks are checked against the one-at-a-time metrics (1e-9) first.
 """
 
 from __future__ import annotations
@@ -45,7 +55,9 @@ elif _THREADS != "default":  # must precede the first import of numpy
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = _THREADS
 
+import tempfile  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import control  # noqa: E402
 import numpy as np  # noqa: E402
@@ -64,6 +76,9 @@ from control_design.loops import (  # noqa: E402
 )
 
 SIZES = (5, 20, 50, 70)
+#: Storeys of the building-file studies, and their designs (R in SI).
+STUDY_SIZES = (50, 70)
+STUDY_R = (2e-9, 3e-9, 5e-9, 1e-8)
 
 
 def shear_building(n: int) -> cd.HPAMDModel:
@@ -132,6 +147,87 @@ def measure(n: int, record) -> str:
             f"{t['plain'] / t['engine']:>6.1f}x")
 
 
+def building_file(path: Path, n: int) -> Path:
+    """:func:`shear_building` as a structure file (Rayleigh damping from the file)."""
+    path.write_text(f"""name = "{n} storeys"
+mass = {[1.0e5] * n}
+storey_stiffness = {[2.0e8] * n}
+rayleigh = {{modes = [1, 2], ratios = [0.02, 0.02]}}
+
+[amd]
+alpha = 4.0
+mass = {0.02 * n * 1.0e5}
+""", encoding="utf-8")
+    return path
+
+
+def study_row(n: int, folder: Path) -> str:
+    """The study of a building file of ``n`` storeys against its alternatives."""
+    import control_design.sweep.engine as engine
+    from control_design.building_file import load_building
+    from control_design.metrics import METRIC_KEYS, peak_metrics_on_grid
+    from control_design.response import response_metrics
+    from control_design.sweep import load_study
+    from control_design.sweep.run import run_study
+
+    file = building_file(folder / f"b{n}.toml", n)
+    spec = folder / f"s{n}.toml"
+    spec.write_text(f"""[study]
+name = "b{n}"
+dt = 0.01
+
+[grid]
+building = ["{file}"]
+r = {list(STUDY_R)}
+alpha = 4
+
+[[records]]
+kind = "elcentro"
+""", encoding="utf-8")
+    study = load_study(spec)
+    record = cd.load_record("elcentro")
+    model = cd.HPAMDModel(building=load_building(file))
+    designs = [cd.design_controller(model, r=r, dt=0.01) for r in STUDY_R]
+    bare = cd.HPAMDModel(structure=(model.Ms, model.Cs, model.Ks))
+    loops = [recursion_matrices(d, "zoh") for d in designs]
+    loops.append(recursion_matrices(None, "zoh", model=bare, dt=0.01))
+    models = [model] * len(designs) + [bare]
+    w = cd.resample(record, 0.01).accel
+
+    def run(tag):
+        return run_study(study, folder / f"out{n}{tag}", progress=False, plot=False)
+
+    first = {row["r_si"]: row for row in run("check").table.to_pylist()}
+    for r, d in zip(STUDY_R, designs, strict=True):
+        row = first[r]
+        ref = response_metrics(cd.simulate(d, record, "zoh"))["controlled"]
+        assert all(abs(row[k] - ref[k]) <= 1e-9 * abs(ref[k]) for k in METRIC_KEYS)
+    counter = iter(range(100))
+    t_study = min(run(next(counter)).elapsed for _ in range(3))
+    auto = engine.LIFTED_MAX_STATES_CASES
+    engine.LIFTED_MAX_STATES_CASES = 10**9  # every size lifted, as studies did before
+    try:
+        t_lifted = min(run(f"L{next(counter)}").elapsed for _ in range(3))
+    finally:
+        engine.LIFTED_MAX_STATES_CASES = auto
+    t_plain = best_of(lambda: [plain_loop(A, F1, F0, w) for A, F1, F0, _ in loops], 3)
+
+    def plain_with_metrics():
+        for (A, F1, F0, K), m in zip(loops, models, strict=True):
+            z = plain_loop(A, F1, F0, w)
+            peak_metrics_on_grid(z, z @ K, w, 0.01, m, m is model)
+
+    t_plain_metrics = best_of(plain_with_metrics, 3)
+    t_api = best_of(lambda: [response_metrics(cd.simulate(d, record, "zoh")) for d in designs],
+                    3)
+    order = loops[0][0].shape[0]
+    return (f"{n:>7} {order:>6} {len(loops):>5} {'lifted' if order <= auto else 'step':>7} "
+            f"{1e3 * t_study:>9.1f}ms {1e3 * t_lifted:>9.1f}ms {1e3 * t_plain:>9.1f}ms "
+            f"{1e3 * t_plain_metrics:>9.1f}ms {1e3 * t_api:>9.1f}ms   "
+            f"{t_plain / t_study:>6.2f}x {t_plain_metrics / t_study:>6.2f}x "
+            f"{t_lifted / t_study:>6.2f}x {t_api / t_study:>6.2f}x")
+
+
 def main() -> int:
     record = cd.resample(cd.load_record(), 0.01)
     print(f"El Centro, {record.accel.size} samples at 0.01 s; BLAS threads: {_THREADS}; "
@@ -141,6 +237,16 @@ def main() -> int:
           f"forced_resp/simulate plain/engine")
     for n in SIZES:
         print(measure(n, record), flush=True)
+    print(f"\nStudies of a building file: {len(STUDY_R)} designs x El Centro + the "
+          f"uncontrolled case (engine time; plain: the same cases' histories in a Python "
+          f"loop, no metrics; +metrics: and peak_metrics_on_grid of them; api: simulate + "
+          f"response_metrics per design)")
+    print(f"{'storeys':>7} {'states':>6} {'cases':>5} {'engine':>7} {'study':>11} "
+          f"{'lifted':>11} {'plain':>11} {'+metrics':>11} {'api':>11}   ratios: "
+          f"plain/study plain+metrics/study lifted/study api/study")
+    with tempfile.TemporaryDirectory() as folder:
+        for n in STUDY_SIZES:
+            print(study_row(n, Path(folder)), flush=True)
     return 0
 
 

@@ -12,7 +12,7 @@ from .validation import (
 
 __all__ = ["lifted_recursion", "UNSTABLE_RADIUS", "lifted_operators",
            "lifted_recursion_cases", "step_recursion", "recursion", "RECURSION_ENGINES",
-           "LIFTED_MAX_STATES"]
+           "LIFTED_MAX_STATES", "LIFTED_MAX_STATES_CASES"]
 
 
 #: Spectral radius above which a closed loop counts as unstable.  The
@@ -269,6 +269,13 @@ def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
 #: (benchmarks/bench_building_size.py) the two cross between 102 and 142
 #: states: a 50-storey building (102 states) still lifts, a 70-storey steps.
 LIFTED_MAX_STATES = 128
+
+#: The same limit for a batch of cases with one input each
+#: (:func:`lifted_recursion_cases`, a study's cases): each case's forced part is
+#: then its own product, so lifting saves less, and the step loop shares its
+#: Python overhead over the batch.  Measured single-threaded with 16 cases of
+#: El Centro (3,119 steps), step / lifted time: 1.28 at 62 states, 0.58 at 82.
+LIFTED_MAX_STATES_CASES = 72
 
 #: ``"auto"`` (by state size), ``"lifted"`` or ``"step"``.
 RECURSION_ENGINES = ("auto", "lifted", "step")

@@ -1,17 +1,23 @@
 """The study engine: cases (a system and a ground motion each) through the closed-loop
 recursion, straight to their metrics (:func:`case_metrics`).
 
-The engine is the core's choice by size (:data:`control_design.lifted.LIFTED_MAX_STATES`,
-as :func:`control_design.lifted.recursion` with ``engine="auto"``): the lifted
-recursion for the paper's loop and buildings up to that many states, the step
-loop above it, where lifting costs more than it saves.
+The engine is the core's choice by size for cases with one input each
+(:data:`control_design.lifted.LIFTED_MAX_STATES_CASES`, the batch counterpart
+of ``LIFTED_MAX_STATES`` of :func:`control_design.lifted.recursion`): the
+lifted recursion for the paper's loop and buildings up to that many states,
+the step loop above it, where lifting costs more than it saves.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..lifted import LIFTED_MAX_STATES, lifted_operators, lifted_recursion_cases, step_recursion
+from ..lifted import (
+    LIFTED_MAX_STATES_CASES,
+    lifted_operators,
+    lifted_recursion_cases,
+    step_recursion,
+)
 from ..metrics import (
     AMD_KEYS,
     METRIC_KEYS,
@@ -38,7 +44,7 @@ _BATCH = 16
 
 def lifts(systems: dict) -> bool:
     """Whether the cases of ``systems`` (:func:`stack_systems`) run on the lifted engine."""
-    return systems["A"].shape[1] <= LIFTED_MAX_STATES
+    return systems["A"].shape[1] <= LIFTED_MAX_STATES_CASES
 
 
 def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,

@@ -182,8 +182,8 @@ mass = {0.02 * 1.0e5 * n}
 
 
 def test_a_building_above_the_lifted_size_steps_and_equals_one_at_a_time(tmp_path):
-    # 70 storeys and one AMD: 142 states, above LIFTED_MAX_STATES, so the study
-    # steps (the core's choice by size); each case equals simulate() of the API.
+    # 70 storeys and one AMD: 142 states, above LIFTED_MAX_STATES (and the batch
+    # limit), so both the study and simulate() step; each case equals simulate().
     from control_design.lifted import LIFTED_MAX_STATES
     from control_design.sweep.engine import lifts
 
@@ -219,7 +219,7 @@ def test_the_step_engine_of_a_study_equals_the_lifted_one(monkeypatch, table, tm
     # two engines of the core agree to round-off.
     import control_design.sweep.engine as engine
 
-    monkeypatch.setattr(engine, "LIFTED_MAX_STATES", 0)
+    monkeypatch.setattr(engine, "LIFTED_MAX_STATES_CASES", 0)
     path = tmp_path / "s.toml"
     path.write_text(STUDY, encoding="utf-8")
     stepped = run_study(load_study(path), tmp_path / "out", progress=False).table.to_pylist()

@@ -35,7 +35,7 @@ _LABELS = {
     "roof_abs_accel_peak_m_s2": "peak roof absolute acceleration (m/s²)",
     "roof_disp_peak_m": "peak roof displacement (m)",
     "sri": "SRI, ∫ strain + kinetic energy dt (J·s)",
-    "amd_stroke_peak_m": "peak AMD stroke x_a - x_5 (m)",
+    "amd_stroke_peak_m": "peak AMD stroke on its floor, x_a - x_f (m)",
     "actuator_stroke_peak_m": "peak actuator stroke (m)",
     "force_peak_n": "peak actuator force (N)",
     "force_peak_kgf": "peak actuator force (kgf)",

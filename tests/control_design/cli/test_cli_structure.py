@@ -367,3 +367,12 @@ def test_outputs_beyond_the_states(capsys):
         w, zeta = 2 * np.pi * mode["frequency_hz"], mode["damping_ratio"]
         pole = complex(-zeta * w, w * np.sqrt(1 - zeta * zeta))
         assert np.min(np.abs(s - pole)) < 1e-9 * w
+
+
+def test_simulate_labels_speak_of_any_building(capsys):
+    # The AMD on floor 2 of three: its stroke is relative to that floor, not to
+    # the paper's x_5 (which a three-storey building does not have).
+    code, out, err = run_main(main, ["simulate", "--structure", THREE, "--r", "1e-8",
+                                     "--amd-floor", "2"], capsys)
+    assert code == 0, err
+    assert "x_5" not in out and "peak AMD stroke on its floor, x_a - x_f (m)" in out

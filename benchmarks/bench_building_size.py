@@ -25,14 +25,16 @@ loop's matrices).  The results are
 checked equal (1e-9 relative) before anything is timed.
 
 Then a study over a structure file of the same building (50 and 70
-storeys, ``STUDY_R`` designs and El Centro, plus the uncontrolled case the
-study runs too): ``run_study``'s engine time (``StudyResult.elapsed``: the
+storeys, ``STUDY_R`` designs and the uncontrolled case the study runs too,
+under ``STUDY_RECORDS`` synthetic records of El Centro's length):
+``run_study``'s engine time (``StudyResult.elapsed``: the
 cases to their metrics, the designs made before) against the plain loop over
 the same cases (histories only, no metrics; and with the metrics of each by
 :func:`control_design.metrics.peak_metrics_on_grid`), against the same study with the
 lifted engine forced at every size (the engine studies used before they chose
 by size) and against ``simulate`` + ``response_metrics`` one case at a time.
-The study's peaks are checked against the one-at-a-time metrics (1e-9) first.
+The study's peaks are checked against the one-at-a-time metrics (1e-9) first
+(for the first record).
 """
 
 from __future__ import annotations
@@ -79,6 +81,8 @@ SIZES = (5, 20, 50, 70)
 #: Storeys of the building-file studies, and their designs (R in SI).
 STUDY_SIZES = (50, 70)
 STUDY_R = (2e-9, 3e-9, 5e-9, 1e-8)
+#: Synthetic (Kanai-Tajimi) records of El Centro's length in those studies.
+STUDY_RECORDS = 8
 
 
 def shear_building(n: int) -> cd.HPAMDModel:
@@ -164,7 +168,6 @@ mass = {0.02 * n * 1.0e5}
 def study_row(n: int, folder: Path) -> str:
     """The study of a building file of ``n`` storeys against its alternatives."""
     import control_design.sweep.engine as engine
-    from control_design.building_file import load_building
     from control_design.metrics import METRIC_KEYS, peak_metrics_on_grid
     from control_design.response import response_metrics
     from control_design.sweep import load_study
@@ -182,25 +185,31 @@ r = {list(STUDY_R)}
 alpha = 4
 
 [[records]]
-kind = "elcentro"
+kind = "kanai-tajimi"
+count = {STUDY_RECORDS}
+seed = 1
+s0 = 0.005
+duration = 31.18
+envelope = {{kind = "amin-ang", rise = 2.0, plateau_end = 12.0, decay = 0.3}}
 """, encoding="utf-8")
     study = load_study(spec)
-    record = cd.load_record("elcentro")
-    model = cd.HPAMDModel(building=load_building(file))
-    designs = [cd.design_controller(model, r=r, dt=0.01) for r in STUDY_R]
+    records = [cd.resample(r.motion, 0.01) for r in study.load_records()]
+    model = cd.HPAMDModel(building=study.building(str(file)))
     bare = cd.HPAMDModel(structure=(model.Ms, model.Cs, model.Ks))
+    designs = [cd.design_controller(model, r=r, dt=0.01) for r in STUDY_R]
     loops = [recursion_matrices(d, "zoh") for d in designs]
     loops.append(recursion_matrices(None, "zoh", model=bare, dt=0.01))
     models = [model] * len(designs) + [bare]
-    w = cd.resample(record, 0.01).accel
+    cases = len(loops) * len(records)
 
     def run(tag):
         return run_study(study, folder / f"out{n}{tag}", progress=False, plot=False)
 
-    first = {row["r_si"]: row for row in run("check").table.to_pylist()}
-    for r, d in zip(STUDY_R, designs, strict=True):
-        row = first[r]
-        ref = response_metrics(cd.simulate(d, record, "zoh"))["controlled"]
+    first = {(row["r_si"], row["record_index"]): row
+             for row in run("check").table.to_pylist()}
+    for r, d in zip(STUDY_R, designs, strict=True):  # the first record, checked
+        row = first[r, 0]
+        ref = response_metrics(cd.simulate(d, records[0], "zoh"))["controlled"]
         assert all(abs(row[k] - ref[k]) <= 1e-9 * abs(ref[k]) for k in METRIC_KEYS)
     counter = iter(range(100))
     t_study = min(run(next(counter)).elapsed for _ in range(3))
@@ -210,20 +219,27 @@ kind = "elcentro"
         t_lifted = min(run(f"L{next(counter)}").elapsed for _ in range(3))
     finally:
         engine.LIFTED_MAX_STATES_CASES = auto
-    t_plain = best_of(lambda: [plain_loop(A, F1, F0, w) for A, F1, F0, _ in loops], 3)
 
-    def plain_with_metrics():
+    def plain(metrics: bool):
         for (A, F1, F0, K), m in zip(loops, models, strict=True):
-            z = plain_loop(A, F1, F0, w)
-            peak_metrics_on_grid(z, z @ K, w, 0.01, m, m is model)
+            for rec in records:
+                z = plain_loop(A, F1, F0, rec.accel)
+                if metrics:
+                    peak_metrics_on_grid(z, z @ K, rec.accel, 0.01, m, m is model)
 
-    t_plain_metrics = best_of(plain_with_metrics, 3)
-    t_api = best_of(lambda: [response_metrics(cd.simulate(d, record, "zoh")) for d in designs],
-                    3)
+    def api():
+        for rec in records:
+            b = cd.simulate(None, rec, "zoh", model=model, dt=0.01)
+            for d in designs:
+                response_metrics(cd.simulate(d, rec, "zoh"), b)
+
+    t_plain = best_of(lambda: plain(False), 2)
+    t_plain_metrics = best_of(lambda: plain(True), 2)
+    t_api = best_of(api, 2)
     order = loops[0][0].shape[0]
-    return (f"{n:>7} {order:>6} {len(loops):>5} {'lifted' if order <= auto else 'step':>7} "
-            f"{1e3 * t_study:>9.1f}ms {1e3 * t_lifted:>9.1f}ms {1e3 * t_plain:>9.1f}ms "
-            f"{1e3 * t_plain_metrics:>9.1f}ms {1e3 * t_api:>9.1f}ms   "
+    return (f"{n:>7} {order:>6} {cases:>5} {'lifted' if order <= auto else 'step':>7} "
+            f"{t_study:>9.2f}s {t_lifted:>9.2f}s {t_plain:>9.2f}s "
+            f"{t_plain_metrics:>9.2f}s {t_api:>9.2f}s   "
             f"{t_plain / t_study:>6.2f}x {t_plain_metrics / t_study:>6.2f}x "
             f"{t_lifted / t_study:>6.2f}x {t_api / t_study:>6.2f}x")
 
@@ -237,12 +253,12 @@ def main() -> int:
           f"forced_resp/simulate plain/engine")
     for n in SIZES:
         print(measure(n, record), flush=True)
-    print(f"\nStudies of a building file: {len(STUDY_R)} designs x El Centro + the "
-          f"uncontrolled case (engine time; plain: the same cases' histories in a Python "
-          f"loop, no metrics; +metrics: and peak_metrics_on_grid of them; api: simulate + "
-          f"response_metrics per design)")
-    print(f"{'storeys':>7} {'states':>6} {'cases':>5} {'engine':>7} {'study':>11} "
-          f"{'lifted':>11} {'plain':>11} {'+metrics':>11} {'api':>11}   ratios: "
+    print(f"\nStudies of a building file: ({len(STUDY_R)} designs + the uncontrolled "
+          f"case) x {STUDY_RECORDS} records of 3,119 steps (engine time; plain: the "
+          f"same cases' histories in a Python loop, no metrics; +metrics: and "
+          f"peak_metrics_on_grid of them; api: simulate + response_metrics per design)")
+    print(f"{'storeys':>7} {'states':>6} {'cases':>5} {'engine':>7} {'study':>10} "
+          f"{'lifted':>10} {'plain':>10} {'+metrics':>10} {'api':>10}   ratios: "
           f"plain/study plain+metrics/study lifted/study api/study")
     with tempfile.TemporaryDirectory() as folder:
         for n in STUDY_SIZES:

@@ -16,7 +16,7 @@ from ..lifted import (
     LIFTED_MAX_STATES_CASES,
     lifted_operators,
     lifted_recursion_cases,
-    step_recursion,
+    step_recursion_inputs,
 )
 from ..metrics import (
     AMD_KEYS,
@@ -101,18 +101,35 @@ def _states(systems, ops, index, W) -> np.ndarray:
     T = W.shape[1]
     if ops is not None:
         return lifted_recursion_cases(ops, index, W)[:, :T - 1]
-    return step_recursion(systems["A"][index], systems["F1"][index], systems["F0"][index],
-                          W)[:, 1:]
+    z = np.empty((index.size, T - 1, systems["A"].shape[1]))
+    for s in np.unique(index):  # the cases of one system: one product a step
+        rows = np.flatnonzero(index == s)
+        z[rows] = step_recursion_inputs(systems["A"][s], systems["F1"][s], systems["F0"][s],
+                                        W[rows])[:, 1:]
+    return z
+
+
+def _frame_energy(energy: np.ndarray, z: np.ndarray, n_floors: int) -> np.ndarray:
+    """``zᵀ energy z`` at each sample, from its two blocks ½ K_s and ½ M_s only.
+
+    A study's loop has one AMD (:func:`~control_design.loops.loop_system`):
+    the frame's displacements are states 1..n, its velocities n+2..2n+1.  The
+    two n x n products cost half the full (N x N) one, as much as the
+    recursion's step for a tall building.
+    """
+    xs = slice(1, n_floors + 1)
+    vs = slice(n_floors + 2, 2 * n_floors + 2)
+    x, v = z[..., xs], z[..., vs]
+    return (np.sum(np.matmul(x, energy[:, xs, xs]) * x, axis=2)
+            + np.sum(np.matmul(v, energy[:, vs, vs]) * v, axis=2))
 
 
 def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
     K, T = W.shape
     z = _states(systems, ops, index, W)
-    proj = np.concatenate([systems["outputs"], systems["energy"]], axis=2)[index]
-    Y = np.matmul(z, proj)  # (K, T-1, outputs + n)
+    Y = np.matmul(z, systems["outputs"][index])  # (K, T-1, outputs)
     n_out = systems["outputs"].shape[2]  # OUT_DRIFT + the building's storeys
-    energy = np.einsum("ktj,ktj->kt", Y[..., n_out:], z)
-    Y = Y[..., :n_out]
+    energy = _frame_energy(systems["energy"][index], z, n_out - OUT_DRIFT)
     ground = systems["accel_ground"][index]
     Y[..., OUT_ACC] += ground[:, None] * W[:, 1:]
     at_rest = np.zeros((K, 1))

@@ -228,3 +228,28 @@ def test_the_step_engine_of_a_study_equals_the_lifted_one(monkeypatch, table, tm
         for k in METRIC_KEYS:
             if isinstance(a[k], float) and not math.isnan(a[k]):
                 assert b[k] == pytest.approx(a[k], rel=1e-9), k
+
+
+def test_a_building_file_with_several_amds_is_refused_at_its_key_and_line(tmp_path):
+    # A study's grid sets one AMD (alpha, mass, coupling, amd_floor), so a file
+    # with two is refused where the grid names it.
+    file = tmp_path / "two.toml"
+    three = (BUILDINGS / "three_storey.toml").read_text(encoding="utf-8")
+    file.write_text(three.replace("[amd]\n", "[[amd]]\n", 1)
+                    + "\n[[amd]]\nfloor = 3\nalpha = 4.0\nmass = 1000.0\n", encoding="utf-8")
+    text = f'''[study]
+name = "two"
+
+[grid]
+building = ["{file}"]  # <-
+r = [1e-8]
+alpha = 4
+
+[[records]]
+kind = "elcentro"
+'''
+    path = tmp_path / "s.toml"
+    path.write_text(text, encoding="utf-8")
+    (problem,) = validate_study(path)
+    assert problem.startswith(f"{path}:{marked(text)}: [grid] building: ") and \
+        "has 2 AMDs" in problem, problem

@@ -120,8 +120,9 @@ def _frame_energy(energy: np.ndarray, z: np.ndarray, n_floors: int) -> np.ndarra
     xs = slice(1, n_floors + 1)
     vs = slice(n_floors + 2, 2 * n_floors + 2)
     x, v = z[..., xs], z[..., vs]
-    return (np.sum(np.matmul(x, energy[:, xs, xs]) * x, axis=2)
-            + np.sum(np.matmul(v, energy[:, vs, vs]) * v, axis=2))
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite cases: named later
+        return (np.sum(np.matmul(x, energy[:, xs, xs]) * x, axis=2)
+                + np.sum(np.matmul(v, energy[:, vs, vs]) * v, axis=2))
 
 
 def _metrics_of_batch(systems, ops, index, W, dt) -> dict:

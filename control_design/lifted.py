@@ -12,7 +12,7 @@ from .validation import (
 
 __all__ = ["lifted_recursion", "UNSTABLE_RADIUS", "lifted_operators",
            "lifted_recursion_cases", "step_recursion", "recursion", "RECURSION_ENGINES",
-           "LIFTED_MAX_STATES"]
+           "LIFTED_MAX_STATES", "LIFTED_MAX_STATES_CASES", "step_recursion_inputs"]
 
 
 #: Spectral radius above which a closed loop counts as unstable.  The
@@ -270,12 +270,22 @@ def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
 #: states: a 50-storey building (102 states) still lifts, a 70-storey steps.
 LIFTED_MAX_STATES = 128
 
+#: The same limit for a batch of cases with one input each
+#: (:func:`lifted_recursion_cases`, a study's cases): each case's forced part is
+#: then its own product, so lifting saves less, and the step loop shares its
+#: Python overhead over the batch.  Measured single-threaded with 16 cases of
+#: El Centro (3,119 steps), step / lifted time: 1.28 at 62 states, 0.58 at 82.
+LIFTED_MAX_STATES_CASES = 72
+
 #: ``"auto"`` (by state size), ``"lifted"`` or ``"step"``.
 RECURSION_ENGINES = ("auto", "lifted", "step")
 
 
 def step_recursion(A, F1, F0, w, z0=None) -> np.ndarray:
     """:func:`lifted_recursion`'s recursion stepped one sample at a time (same arguments).
+
+    ``w`` may also be ``(N, T)``: one input per member of the batch (a
+    study's cases).
 
     Written as a loop (vectorised over the batch) because python-control's
     ``forced_response`` and ``scipy.signal.dlsim`` take one system and a
@@ -287,23 +297,55 @@ def step_recursion(A, F1, F0, w, z0=None) -> np.ndarray:
     A = A[None] if single else A
     F1 = np.atleast_2d(check_finite_array("F1", F1))
     F0 = np.atleast_2d(check_finite_array("F0", F0))
-    w = check_finite_array("w", w, ndim=1)
+    w = check_finite_array("w", w)
     N, n, _ = A.shape
     if F1.shape != (N, n) or F0.shape != (N, n):
         raise ValueError(f"shapes do not match: A {A.shape}, F1 {F1.shape}, F0 {F0.shape}")
+    if w.ndim not in (1, 2) or (w.ndim == 2 and w.shape[0] != N):
+        raise ValueError(f"w must be (T,) or ({N}, T), got shape {w.shape}")
+    w = w[:, :, None] if w.ndim == 2 else w[None, :, None]  # (N or 1, T, 1)
     z_init = np.zeros((N, n)) if z0 is None else np.broadcast_to(
         check_finite_array("z0", z0), (N, n))
     b = np.einsum("nij,nj->ni", A, F1) + F0
     AT = A.transpose(0, 2, 1)
-    xi = np.empty((N, w.size, n))
-    x = z_init - F1 * w[0]
+    T = w.shape[1]
+    xi = np.empty((N, T, n))
+    x = z_init - F1 * w[:, 0]
     xi[:, 0] = x
-    for k in range(1, w.size):
-        x = (x[:, None, :] @ AT)[:, 0] + b * w[k - 1]
+    for k in range(1, T):
+        x = (x[:, None, :] @ AT)[:, 0] + b * w[:, k - 1]
         xi[:, k] = x
-    z = xi + w[None, :, None] * F1[:, None, :]
+    z = xi + w * F1[:, None, :]
     z[:, 0] = z_init
     return z[0] if single else z
+
+
+def step_recursion_inputs(A, F1, F0, W) -> np.ndarray:
+    """:func:`step_recursion` of one system ``(n, n)`` under several inputs ``W`` (M, T).
+
+    From rest; returns ``(M, T, n)``.  The inputs share ``A``, so each step is
+    one matrix-matrix product (M x n by n x n), which reads ``A`` once for all
+    of them: for a tall building about 2x faster than M matrix-vector products.
+    """
+    A = check_finite_array("A", A, ndim=2)
+    F1 = check_finite_array("F1", F1, ndim=1)
+    F0 = check_finite_array("F0", F0, ndim=1)
+    W = check_finite_array("W", W, ndim=2)
+    n = A.shape[0]
+    if A.shape != (n, n) or F1.shape != (n,) or F0.shape != (n,):
+        raise ValueError(f"shapes do not match: A {A.shape}, F1 {F1.shape}, F0 {F0.shape}")
+    M, T = W.shape
+    b = A @ F1 + F0
+    AT = np.ascontiguousarray(A.T)
+    xi = np.empty((M, T, n))
+    x = -W[:, :1] * F1
+    xi[:, 0] = x
+    for k in range(1, T):
+        x = x @ AT + W[:, k - 1:k] * b
+        xi[:, k] = x
+    z = xi + W[:, :, None] * F1
+    z[:, 0] = 0.0
+    return z
 
 
 def recursion(A, F1, F0, w, z0=None, engine: str = "auto") -> np.ndarray:

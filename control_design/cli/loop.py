@@ -64,8 +64,9 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
                    help="centring damper C_a in N·s/m (instead of --centring)")
     g.add_argument("--perturb", metavar="SPEC", default=None,
                    help="evaluate the nominal design on a frame with storey errors: "
-                        "k=E,c=E (fractions, e.g. k=0.2,c=-0.2) or five per storey "
-                        "k=E1/E2/E3/E4/E5 (storey 1 = ground-1f)")
+                        "k=E,c=E (fractions, e.g. k=0.2,c=-0.2) or one per storey, "
+                        "roof first: k=E/E/.../E from the storey just below the roof "
+                        "to the storey on the ground")
     if fmu or simulate:
         # One default and meaning everywhere: no limit unless asked for.
         modelled = ("force limit and the structure FMU's end stops at ±7.5 cm of the "
@@ -129,14 +130,9 @@ class LoopSetup:
     @property
     def bare_model(self) -> HPAMDModel:
         """The uncontrolled frame the response is compared with (no centring device)."""
-        from ..model import HPAMDModel
-
-        m = self.evaluated.model
-        if m.n_amds > 1:  # each AMD on its floor, its centring device removed
-            return HPAMDModel(structure=(m.Ms, m.Cs, m.Ks), amds=[
-                dataclasses.replace(a, stiffness=0.0, damping=0.0) for a in m.amds])
-        return HPAMDModel(alpha=m.alpha, mass=m.mass, coupling=m.coupling,
-                          structure=(m.Ms, m.Cs, m.Ks))
+        m = self.evaluated.model  # each AMD on its floor, its centring device removed
+        return m.replaced(amds=[dataclasses.replace(a, stiffness=0.0, damping=0.0)
+                                for a in m.amds])
 
 
 def single_amd(model: HPAMDModel, name: str):

@@ -1,12 +1,23 @@
-"""The study engine: cases (a system and a ground motion each) through the lifted
+"""The study engine: cases (a system and a ground motion each) through the closed-loop
 recursion, straight to their metrics (:func:`case_metrics`).
+
+The engine is the core's choice by size for cases with one input each
+(:data:`control_design.lifted.LIFTED_MAX_STATES_CASES`, the batch counterpart
+of ``LIFTED_MAX_STATES`` of :func:`control_design.lifted.recursion`): the
+lifted recursion for the paper's loop and buildings up to that many states,
+the step loop above it, where lifting costs more than it saves.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..lifted import lifted_operators, lifted_recursion_cases
+from ..lifted import (
+    LIFTED_MAX_STATES_CASES,
+    lifted_operators,
+    lifted_recursion_cases,
+    step_recursion_inputs,
+)
 from ..metrics import (
     AMD_KEYS,
     METRIC_KEYS,
@@ -23,12 +34,17 @@ from .checks import drift_keys
 from .plan import ChunkTask
 from .schedulers import single_threaded_blas
 
-__all__ = ["case_metrics", "run_chunk"]
+__all__ = ["case_metrics", "run_chunk", "lifts"]
 
 #: Cases simulated at once by :func:`case_metrics`: about 10 MB of states
 #: for El Centro, which stays in cache (measured: 16 cases run about 1.8x
 #: faster per case than 128).
 _BATCH = 16
+
+
+def lifts(systems: dict) -> bool:
+    """Whether the cases of ``systems`` (:func:`stack_systems`) run on the lifted engine."""
+    return systems["A"].shape[1] <= LIFTED_MAX_STATES_CASES
 
 
 def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
@@ -48,10 +64,11 @@ def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
     dt : float
         Sampling period (s).
     ops : dict, optional
-        :func:`lifted_operators` of ``systems`` (computed if omitted).
+        :func:`lifted_operators` of ``systems`` (computed if omitted and
+        :func:`lifts`; unused by the step loop of larger systems).
     batch : int
-        Cases simulated at once (memory and cache: about ``batch x T x 34``
-        floats); the results do not depend on it.
+        Cases simulated at once (memory and cache: about ``batch x T x 3 N``
+        floats for systems of order ``N``); the results do not depend on it.
 
     Returns
     -------
@@ -69,7 +86,7 @@ def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
     K = W.shape[0]
     if index.shape != (K,):
         raise ValueError(f"index must have {K} entries, got shape {index.shape}")
-    if ops is None:
+    if ops is None and lifts(systems):
         ops = lifted_operators(systems["A"], systems["F1"], systems["F0"])
     out: dict = {}
     for start in range(0, K, int(batch)):
@@ -79,15 +96,41 @@ def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
     return out
 
 
+def _states(systems, ops, index, W) -> np.ndarray:
+    """``z[1] .. z[T-1]`` of each case (``z[0] = 0``, the structure at rest)."""
+    T = W.shape[1]
+    if ops is not None:
+        return lifted_recursion_cases(ops, index, W)[:, :T - 1]
+    z = np.empty((index.size, T - 1, systems["A"].shape[1]))
+    for s in np.unique(index):  # the cases of one system: one product a step
+        rows = np.flatnonzero(index == s)
+        z[rows] = step_recursion_inputs(systems["A"][s], systems["F1"][s], systems["F0"][s],
+                                        W[rows])[:, 1:]
+    return z
+
+
+def _frame_energy(energy: np.ndarray, z: np.ndarray, n_floors: int) -> np.ndarray:
+    """``zᵀ energy z`` at each sample, from its two blocks ½ K_s and ½ M_s only.
+
+    A study's loop has one AMD (:func:`~control_design.loops.loop_system`):
+    the frame's displacements are states 1..n, its velocities n+2..2n+1.  The
+    two n x n products cost half the full (N x N) one, as much as the
+    recursion's step for a tall building.
+    """
+    xs = slice(1, n_floors + 1)
+    vs = slice(n_floors + 2, 2 * n_floors + 2)
+    x, v = z[..., xs], z[..., vs]
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite cases: named later
+        return (np.sum(np.matmul(x, energy[:, xs, xs]) * x, axis=2)
+                + np.sum(np.matmul(v, energy[:, vs, vs]) * v, axis=2))
+
+
 def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
     K, T = W.shape
-    z = lifted_recursion_cases(ops, index, W)
-    z = z[:, :T - 1]  # z[1] .. z[T-1]; z[0] = 0, the structure at rest
-    proj = np.concatenate([systems["outputs"], systems["energy"]], axis=2)[index]
-    Y = np.matmul(z, proj)  # (K, T-1, outputs + n)
+    z = _states(systems, ops, index, W)
+    Y = np.matmul(z, systems["outputs"][index])  # (K, T-1, outputs)
     n_out = systems["outputs"].shape[2]  # OUT_DRIFT + the building's storeys
-    energy = np.einsum("ktj,ktj->kt", Y[..., n_out:], z)
-    Y = Y[..., :n_out]
+    energy = _frame_energy(systems["energy"][index], z, n_out - OUT_DRIFT)
     ground = systems["accel_ground"][index]
     Y[..., OUT_ACC] += ground[:, None] * W[:, 1:]
     at_rest = np.zeros((K, 1))
@@ -123,6 +166,6 @@ def run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
     sub = {k: v[used] for k, v in stack.items()}
     W = np.stack([records[i] for i in task.records])
     with single_threaded_blas():
-        ops = lifted_operators(sub["A"], sub["F1"], sub["F0"])
+        ops = lifted_operators(sub["A"], sub["F1"], sub["F0"]) if lifts(sub) else None
         metrics = case_metrics(sub, local, W, task.dt, ops=ops)
     return {"case_key": list(task.keys), **metrics}

@@ -176,6 +176,30 @@ def structural_shares(vectors: np.ndarray, masses: np.ndarray,
     return vel[structural, :].sum(axis=0) / np.where(total > 0, total, 1.0)
 
 
+class _LocusPoles:
+    """Eigenvalues of ``path(κ)``, kept by κ, a few points computed ahead in one call.
+
+    The continuation asks again for points it rejected (a halved step comes
+    back to them), and it asks for the points just ahead or halfway: one
+    batched ``eigvals`` over a stack of them costs little more than one
+    (the per-call overhead dominates for these small matrices), and each
+    matrix's eigenvalues are the same as from a call of its own.
+    """
+
+    def __init__(self, path, final_poles: np.ndarray, ahead: int = 1):
+        self.path, self.ahead = path, ahead
+        self.known = {1.0: final_poles}
+
+    def __call__(self, target: float, kappa: float, step: float) -> np.ndarray:
+        if target not in self.known:
+            half = step / 2
+            wanted = [target, kappa + half, *(target + j * half for j in range(1, self.ahead + 1))]
+            wanted = [k for k in dict.fromkeys(wanted) if 0.0 < k < 1.0 and k not in self.known]
+            values = np.linalg.eigvals(np.stack([self.path(k) for k in wanted]))
+            self.known.update(zip(wanted, values, strict=True))
+        return self.known[target]
+
+
 def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
                            n_modes: int = 5, max_halvings: int = 12) -> list[int]:
     """Indices of ``final_poles`` that continue the open loop's structural pairs.
@@ -198,10 +222,11 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
     for k, i in enumerate(chosen0):
         labels[i] = k
         labels[int(np.argmin(np.abs(poles0 - np.conj(poles0[i]))))] = k
+    locus = _LocusPoles(path, final_poles)
     current, kappa, step = poles0, 0.0, 1.0 / 32
     while kappa < 1.0:
         target = min(1.0, kappa + step)
-        new = final_poles if target == 1.0 else np.linalg.eigvals(path(target))
+        new = locus(target, kappa, step)
         cost = np.abs(current[:, None] - new[None, :])
         rows, cols = linear_sum_assignment(cost)
         gaps = np.abs(new[:, None] - new[None, :])

@@ -50,9 +50,25 @@ def columns_csv(path: Path, columns: dict) -> None:
             fh.write(",".join(f"{v:.10g}" for v in row) + "\n")
 
 
+#: Resolution of the report's PNG figures.
+FIGURE_DPI = 110
+
+
 def save_figure(fig, out: Path, name: str) -> str:
     (out / "figures").mkdir(exist_ok=True)
-    fig.savefig(out / "figures" / name, dpi=110)
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        # savefig lays a constrained figure out twice, in a whole draw that
+        # renders nothing and again in the drawing; lay it out once, at the
+        # saving dpi, and save it with that layout fixed: the same pixels
+        # for one layout and one drawing.
+        dpi, fig.dpi = fig.dpi, FIGURE_DPI
+        try:
+            engine.execute(fig)
+        finally:
+            fig.dpi = dpi
+        fig.set_layout_engine("none")
+    fig.savefig(out / "figures" / name, dpi=FIGURE_DPI)
     return f"figures/{name}"
 
 

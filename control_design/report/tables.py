@@ -55,20 +55,18 @@ FIGURE_DPI = 110
 
 
 def save_figure(fig, out: Path, name: str) -> str:
+    """Write ``fig`` as ``out/figures/name`` (PNG at :data:`FIGURE_DPI`), its report link."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     (out / "figures").mkdir(exist_ok=True)
-    engine = fig.get_layout_engine()
-    if engine is not None:
-        # savefig lays a constrained figure out twice, in a whole draw that
-        # renders nothing and again in the drawing; lay it out once, at the
-        # saving dpi, and save it with that layout fixed: the same pixels
-        # for one layout and one drawing.
-        dpi, fig.dpi = fig.dpi, FIGURE_DPI
-        try:
-            engine.execute(fig)
-        finally:
-            fig.dpi = dpi
-        fig.set_layout_engine("none")
-    fig.savefig(out / "figures" / name, dpi=FIGURE_DPI)
+    # savefig lays a constrained figure out in a whole draw that renders
+    # nothing, then again in the drawing; the Agg canvas's print_png lays it
+    # out once, in the drawing: the same pixels for half the work.
+    dpi, fig.dpi = fig.dpi, FIGURE_DPI
+    try:
+        FigureCanvasAgg(fig).print_png(out / "figures" / name)
+    finally:
+        fig.dpi = dpi
     return f"figures/{name}"
 
 

@@ -10,7 +10,9 @@ folder and run with this interpreter and ``PYTHONPATH`` set to that tree
 The working tree also runs with ``--workers 1`` (the sections, and their
 figures, one after the other in one process).  The sides run in turn,
 ``--repeat`` times; the best time of each is kept and the ratios base /
-working tree are printed (> 1: the working tree is faster).
+working tree are printed (> 1: the working tree is faster), for the wall
+time and for the CPU time (user + system of the run and its workers, which
+the other programs on the machine disturb less).
 The default bases are 59ba180 (the main before the one-BLAS-thread default
 and the layout) and 5919f43 (the main this branch started from).
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -35,6 +38,11 @@ def _load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", action="append", default=None, metavar="COMMIT",
@@ -45,6 +53,7 @@ def main(argv=None) -> int:
     bases = args.base or list(DEFAULT_BASES)
     sides = (*bases, "working tree", SERIAL)
     times: dict[str, list[float]] = {b: [] for b in sides}
+    cpu: dict[str, list[float]] = {b: [] for b in sides}
     print(f"load average before: {_load()} (on {os.cpu_count()} cores)", flush=True)
     with tempfile.TemporaryDirectory(prefix="bench-reproduce-") as tmp:
         tmp = Path(tmp)
@@ -58,9 +67,12 @@ def main(argv=None) -> int:
             for k in range(args.repeat):
                 for side, tree in trees.items():
                     extra = ("--workers", "1") if side == SERIAL else ()
+                    cpu0 = _children_cpu()
                     seconds = run_reproduce(tree, tmp / f"out-{k}-{sides.index(side)}", extra)
                     times[side].append(seconds)
-                    print(f"run {k + 1}: {side}: {seconds:.1f} s", flush=True)
+                    cpu[side].append(_children_cpu() - cpu0)
+                    print(f"run {k + 1}: {side}: {seconds:.1f} s (CPU {cpu[side][-1]:.1f} s)",
+                          flush=True)
         finally:
             for b in bases:
                 if b in trees:
@@ -68,10 +80,14 @@ def main(argv=None) -> int:
                                    cwd=ROOT, check=False)
     print(f"load average after: {_load()}")
     best = {side: min(ts) for side, ts in times.items()}
+    best_cpu = {side: min(ts) for side, ts in cpu.items()}
     print(f"hpamd reproduce, best of {args.repeat} (s): "
           + ", ".join(f"{side} {t:.1f}" for side, t in best.items()))
+    print(f"CPU time, best of {args.repeat} (s): "
+          + ", ".join(f"{side} {t:.1f}" for side, t in best_cpu.items()))
     for b in (*bases, SERIAL):
-        print(f"speed-up of the working tree over {b}: {best[b] / best['working tree']:.2f}x")
+        print(f"speed-up of the working tree over {b}: {best[b] / best['working tree']:.2f}x "
+              f"wall, {best_cpu[b] / best_cpu['working tree']:.2f}x CPU")
     return 0
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import control
 import numpy as np
@@ -141,6 +142,21 @@ def _nan_metrics() -> dict:
                                                  "stable": False}
 
 
+@lru_cache(maxsize=16)
+def _designs(alpha: float, mass: float, feedback: str, r_grid: tuple[float, ...],
+             dt: float) -> tuple[GainDesign | None, ...]:
+    # Kept: the report evaluates the same designs under several time scales
+    # (the designs do not depend on the record); None where the gain diverges.
+    model = Configuration("", alpha=alpha, mass=mass, feedback=feedback).model()
+    designs: list[GainDesign | None] = []
+    for r in r_grid:
+        try:
+            designs.append(design_controller(model, r_paper=r, dt=dt, feedback=feedback))
+        except GainConvergenceError:
+            designs.append(None)
+    return tuple(designs)
+
+
 def efficiency_curves(
     configs: Sequence[Configuration],
     r_grid: Sequence[float] = DEFAULT_R_GRID,
@@ -188,16 +204,9 @@ def efficiency_curves(
                 progress(len(r_grid) * (1 + len(evaluations)))
             continue
         done[key] = config
-        model = config.model()
-        designs: list[GainDesign | None] = []
-        for r in r_grid:
-            try:
-                designs.append(design_controller(model, r_paper=float(r), dt=dt,
-                                                 feedback=config.feedback))
-            except GainConvergenceError:
-                designs.append(None)
-            if progress is not None:
-                progress(1)
+        designs = _designs(*key, tuple(float(r) for r in r_grid), float(dt))
+        if progress is not None:
+            progress(len(designs))
         ok = [d for d in designs if d is not None]
         for ev in evaluations:
             found = iter(batch_metrics(ok, record, ev) if ok else [])

@@ -161,3 +161,24 @@ def test_pole_frequency_damping_closed_form():
     freq, damp = pole_frequency_damping(z, dt)
     np.testing.assert_allclose(freq, f, rtol=1e-12)
     np.testing.assert_allclose(damp, zeta, rtol=1e-12)
+
+
+def test_locus_poles_equal_one_eigvals_call_each():
+    # Exact: each κ's eigenvalues from the batched, kept computation equal a
+    # call of np.linalg.eigvals on that κ's matrix alone; κ = 1 gives the
+    # final poles passed in.
+    from control_design.modes import _LocusPoles
+
+    rng = np.random.default_rng(3)
+    phi, gamma, gain = rng.normal(size=(13, 13)), rng.normal(size=(13, 1)), rng.normal(size=(1, 13))
+
+    def path(kappa):
+        return phi + gamma @ (kappa * gain)
+
+    final = np.linalg.eig(path(1.0))[0]
+    locus = _LocusPoles(path, final)
+    for target, start, width in [(1 / 32, 0.0, 1 / 32), (1 / 64, 0.0, 1 / 32),
+                                 (3 / 64, 1 / 64, 1 / 32), (1 / 32, 1 / 64, 1 / 64),
+                                 (0.9, 0.8, 0.1), (1.0, 0.9, 0.1)]:
+        expected = final if target == 1.0 else np.linalg.eigvals(path(target))
+        assert np.array_equal(locus(target, start, width), expected)

@@ -1,0 +1,64 @@
+"""CPU time of writing a report figure: ``save_figure`` against ``Figure.savefig``, in one run.
+
+    python benchmarks/bench_figure_saving.py [--figures N] [--repeat N]
+
+Both write the same constrained-layout figure as a PNG at the report's dpi
+(the same pixels, checked in the tests): ``Figure.savefig`` lays the figure
+out in a draw that renders nothing and again in the drawing;
+``control_design.report.tables.save_figure`` prints it on the Agg canvas,
+laid out once.  The best of ``--repeat`` runs of each is kept; ratio > 1:
+``save_figure`` is faster.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from control_design.report.tables import FIGURE_DPI, save_figure
+
+
+def _figure() -> Figure:
+    fig = Figure(figsize=(12, 4.0), layout="constrained")
+    t = np.linspace(0, 30, 3000)
+    for k, ax in enumerate(fig.subplots(1, 3)):
+        ax.plot(t, np.sin((k + 1) * t) * np.exp(-t / 20), label=f"floor {k + 1}")
+        ax.set(xlabel="time (s)", ylabel="drift (m)", title=f"case {k + 1}")
+        ax.legend()
+    fig.suptitle("responses")
+    return fig
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--figures", type=int, default=10, help="figures per run (default 10)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each, best kept")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="bench-figures-") as tmp:
+        tmp = Path(tmp)
+        sides = {
+            "Figure.savefig": lambda: _figure().savefig(tmp / "a.png", dpi=FIGURE_DPI),
+            "save_figure": lambda: save_figure(_figure(), tmp, "b.png"),
+        }
+        best = dict.fromkeys(sides, float("inf"))
+        for _ in range(args.repeat):
+            for name, write in sides.items():
+                start = time.process_time()
+                for _ in range(args.figures):
+                    write()
+                best[name] = min(best[name], time.process_time() - start)
+    print(f"{args.figures} figures, best of {args.repeat} (CPU s): "
+          + ", ".join(f"{name} {t:.2f}" for name, t in best.items()))
+    print(f"speed-up of save_figure over Figure.savefig: "
+          f"{best['Figure.savefig'] / best['save_figure']:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -50,9 +50,23 @@ def columns_csv(path: Path, columns: dict) -> None:
             fh.write(",".join(f"{v:.10g}" for v in row) + "\n")
 
 
+#: Resolution of the report's PNG figures.
+FIGURE_DPI = 110
+
+
 def save_figure(fig, out: Path, name: str) -> str:
+    """Write ``fig`` as ``out/figures/name`` (PNG at :data:`FIGURE_DPI`), its report link."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     (out / "figures").mkdir(exist_ok=True)
-    fig.savefig(out / "figures" / name, dpi=110)
+    # savefig lays a constrained figure out in a whole draw that renders
+    # nothing, then again in the drawing; the Agg canvas's print_png lays it
+    # out once, in the drawing: the same pixels for half the work.
+    dpi, fig.dpi = fig.dpi, FIGURE_DPI
+    try:
+        FigureCanvasAgg(fig).print_png(out / "figures" / name)
+    finally:
+        fig.dpi = dpi
     return f"figures/{name}"
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-__all__ = ["GainConvergenceError", "StudyError", "BuildingFileError", "extra_hint"]
+__all__ = ["GainConvergenceError", "ProblemsError", "StudyError", "BuildingFileError",
+           "extra_hint"]
 
 
 def extra_hint(extra: str) -> str:
@@ -34,8 +35,8 @@ class GainConvergenceError(RuntimeError):
         )
 
 
-class StudyError(ValueError):
-    """A study file (or study description) with problems.
+class ProblemsError(ValueError):
+    """A file (or its in-memory description) with problems, all of them reported.
 
     Attributes
     ----------
@@ -43,23 +44,28 @@ class StudyError(ValueError):
         One entry per problem, each naming the file, line and key where known.
     """
 
-    def __init__(self, problems: Sequence[str], source: str | None = None) -> None:
-        self.problems = list(problems)
-        head = f"invalid study {source}: " if source else "invalid study: "
-        super().__init__(head + "; ".join(self.problems))
-
-
-class BuildingFileError(ValueError):
-    """A structure file (or structure mapping) with problems.
-
-    Attributes
-    ----------
-    problems : list of str
-        One entry per problem, each naming the file, line and key where known.
-    """
+    #: The noun of the message: "invalid <what> <source>: a; b".
+    what = "input"
 
     def __init__(self, problems: Sequence[str], source: str | None = None) -> None:
         self.problems = list(problems)
+        super().__init__(f"invalid {self._head(source)}: " + "; ".join(self.problems))
+
+    def _head(self, source: str | None) -> str:
+        return f"{self.what} {source}" if source else self.what
+
+
+class StudyError(ProblemsError):
+    """A study file (or study description) with problems."""
+
+    what = "study"
+
+
+class BuildingFileError(ProblemsError):
+    """A structure file (or structure mapping) with problems."""
+
+    what = "structure"
+
+    def _head(self, source: str | None) -> str:
         # Each problem names its file already.
-        head = "invalid structure file: " if source else "invalid structure: "
-        super().__init__(head + "; ".join(self.problems))
+        return "structure file" if source else "structure"

@@ -1,5 +1,6 @@
 """Shared test utilities (independent of the code under test)."""
 
+import argparse
 import resource
 
 import numpy as np
@@ -59,3 +60,13 @@ def shear_structure(masses, storey_stiffness, damping_ratio=None):
     a, b = np.linalg.solve([[1 / (2 * w[0]), w[0] / 2], [1 / (2 * w[1]), w[1] / 2]],
                            [damping_ratio, damping_ratio])
     return M, a * M + b * K, K
+
+
+def subcommand_parsers(parser, path=()):
+    """``(path, parser)`` of every subcommand of a parser, e.g. ``(("fmu", "build"), p)``."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from subcommand_parsers(sub, (*path, name))
+    if path:
+        yield path, parser

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 import inspect
 
 import pytest
+from helpers import subcommand_parsers
 
 from control_design import HPAMDModel
 from control_design.cli import build_parser
@@ -13,15 +13,6 @@ from control_design.gain import DesignOptions
 from control_design.records import load_record
 from control_design.report import reproduce
 from control_design.response import simulate
-
-
-def _subparsers(parser, path=()):
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                yield from _subparsers(sub, (*path, name))
-    if path:
-        yield path, parser
 
 
 def _defaults(function) -> dict:
@@ -37,7 +28,7 @@ API_DEFAULTS = {
     "--dt": DESIGN.dt, "--feedback": DESIGN.feedback, "--lam": DESIGN.lam,
     "--tol": DESIGN.tol, "--max-iter": DESIGN.max_iter,
 }
-SUBCOMMANDS = dict(_subparsers(build_parser()))
+SUBCOMMANDS = dict(subcommand_parsers(build_parser()))
 
 
 @pytest.mark.parametrize("flag", list(API_DEFAULTS))

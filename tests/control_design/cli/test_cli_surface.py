@@ -6,21 +6,11 @@ import argparse
 from importlib.metadata import version
 
 import pytest
-from helpers import run_main
+from helpers import run_main, subcommand_parsers
 
 from control_design.cli import build_parser, main
 
-
-def _subparsers(parser, path=()):
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                yield from _subparsers(sub, (*path, name))
-    if path:
-        yield path, parser
-
-
-SUBCOMMANDS = list(_subparsers(build_parser()))
+SUBCOMMANDS = list(subcommand_parsers(build_parser()))
 
 
 def test_version(capsys):

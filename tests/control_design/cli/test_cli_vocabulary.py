@@ -8,12 +8,11 @@ written out here (not derived from the code) so that a regression shows.
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 
 import pytest
-from helpers import run_main
+from helpers import run_main, subcommand_parsers
 
 from control_design.cli import build_parser, main
 
@@ -50,16 +49,7 @@ def test_the_forbidden_patterns_catch_the_former_names():
     assert _violations(current) == []
 
 
-def _subparsers(parser, path=()):
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                yield from _subparsers(sub, (*path, name))
-    if path:
-        yield path, parser
-
-
-@pytest.mark.parametrize("path", [p for p, _ in _subparsers(build_parser())], ids=" ".join)
+@pytest.mark.parametrize("path", [p for p, _ in subcommand_parsers(build_parser())], ids=" ".join)
 def test_every_help_uses_one_name_per_quantity(path, capsys):
     code, out, _ = run_main(main, [*path, "--help"], capsys)
     assert code == 0

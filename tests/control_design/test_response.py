@@ -15,7 +15,7 @@ from control_design.modes import closed_loop_modes
 from control_design.records import GroundMotion, load_record, resample
 from control_design.response import simulate, simulate_batch
 
-# The engine reorganises the step loop's arithmetic; the brief's bound.
+# The engine reorganises the step loop's arithmetic: round-off only, far below this bound.
 ENGINE_RTOL = 1e-9
 
 

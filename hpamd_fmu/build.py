@@ -313,7 +313,7 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
     limits = [float(x) for x in np.broadcast_to(np.asarray(force_limit, dtype=float), (k,))]
     gain_names = [n for row in ci.gains for n in row]
     cg_names = [n for d in ci.command_gains for row in d for n in row]
-    problems = _controller_template.timing_problems(
+    problems = _controller_law.timing_problems(
         dt, delay, step, limits if k > 1 else limits[0], g, list(cg.ravel()),
         names={"gains": gain_names, "force_limits": list(ci.force_limits),
                "command_gains": cg_names})

@@ -47,16 +47,7 @@ else:             # the FMU's script; pythonfmu executes it again in the same
     # namespace at each instantiation: the law is loaded once
     _law = globals().get("_law") or _law_beside_script()
 
-COMMAND_GAINS = _law.COMMAND_GAINS
-PARAMETER_FILE = _law.PARAMETER_FILE
-UNITS = _law.UNITS
-latency_steps = _law.latency_steps
-read_parameter_file = _law.read_parameter_file
-safe_command = _law.safe_command
-timing_problems = _law.timing_problems
-
-__all__ = ["HPAMDController", "COMMAND_GAINS", "UNITS", "PARAMETER_FILE",
-           "timing_problems", "latency_steps", "read_parameter_file", "safe_command"]
+__all__ = ["HPAMDController"]
 
 
 class HPAMDController(_law.SampledLaw, Fmi3Slave):

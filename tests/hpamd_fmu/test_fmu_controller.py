@@ -11,7 +11,7 @@ from fmpy.fmi1 import FMICallException
 from fmu_support import Slave, built_fmus
 from helpers import rss_kib
 
-from hpamd_fmu.controller import latency_steps, timing_problems
+from hpamd_fmu.controller_law import latency_steps, timing_problems
 
 H = 0.001
 

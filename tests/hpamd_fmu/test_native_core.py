@@ -11,7 +11,7 @@ import pytest
 import scipy.linalg
 
 import control_design as cd
-from hpamd_fmu import controller, structure
+from hpamd_fmu import controller_law, structure
 from hpamd_fmu.native import C_DIR
 from hpamd_fmu.resource import format_parameter_file, parse_parameter_file
 
@@ -84,7 +84,7 @@ def test_the_parameter_file_reads_back_exactly_in_every_reader(tmp_path):
     text = format_parameter_file("HPAMDStructure", entries, guid="{x}")
     path = tmp_path / "p.txt"
     path.write_text(text)
-    for parsed in (parse_parameter_file(text), controller.read_parameter_file(str(path)),
+    for parsed in (parse_parameter_file(text), controller_law.read_parameter_file(str(path)),
                    structure.read_parameter_file(str(path))):
         assert parsed["model"] == "HPAMDStructure" and parsed["guid"] == "{x}"
         assert parsed["coupling"] == "momentum"

@@ -1,7 +1,9 @@
 """Designs a user would pick instead of the HP-AMD: discrete LQR and a passive TMD.
 
-* :func:`lqr_design`: python-control's ``dlqr`` on the zero-order-hold plant
-  with the same ``Q = diag(K, M)`` and ``R``; returned as a state-feedback
+* :func:`lqr_design`: the discrete LQR (scipy's DARE solver and the gain
+  formula, as python-control's ``dlqr`` computes them) on the
+  zero-order-hold plant with the same ``Q = diag(K, M)`` and ``R``; returned
+  as a state-feedback
   :class:`~control_design.gain.GainDesign` so every evaluation and the
   response engine accept it (evaluate it with ``"zoh"``, the hold it was
   designed for).
@@ -13,7 +15,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 import scipy.linalg
 
@@ -44,12 +45,20 @@ def lqr_design(model: HPAMDModel, r: float | None = None, *, r_paper: float | No
         check_positive("r_paper", r_paper))
     dt = check_positive("dt", dt)
     Ad, Bd = zoh_matrices(model.Ac, model.Bc, dt)
-    K, _, _ = control.dlqr(Ad, Bd, model.Q, r_si * np.eye(model.n_amds))
+    K = _dlqr_gain(Ad, Bd, model.Q, r_si * np.eye(model.n_amds))
     names = list(model.state_names)
     return GainDesign(model=model, gain=-np.asarray(K), D=np.eye(len(names)), outputs=names,
                       r=r_si, dt=dt, foh=foh_matrices(model.Ac, dt), iterations=0,
                       last_change=0.0, lam=float("nan"), tol=float("nan"), feedback="state",
                       extra={"method": "dlqr"})
+
+
+def _dlqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
+    # ``control.dlqr``'s gain (its scipy path, the same calls and arguments),
+    # written here because importing python-control costs more than the study
+    # that needs it: K = (BᵀXB + R)⁻¹ BᵀXA with X the stabilising DARE solution.
+    X = scipy.linalg.solve_discrete_are(A, B, Q, R, s=np.zeros(B.shape))
+    return scipy.linalg.solve(B.T @ X @ B + R, B.T @ X @ A)
 
 
 def den_hartog(mass_ratio: float) -> tuple[float, float]:

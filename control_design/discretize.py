@@ -14,12 +14,15 @@ linearly between samples; its matrices are
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 import scipy.linalg
 
 from .validation import check_choice, check_finite_array, check_positive, check_square
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "FOHMatrices",
@@ -156,6 +159,8 @@ def foh_statespace(
     ``control.sample_system(..., method="foh")``, only the same transfer
     function.
     """
+    import control  # deferred: only the python-control objects need it
+
     B1, B0 = fohm.input_matrices(np.asarray(Bc, dtype=float))
     Cy = np.asarray(Cy, dtype=float)
     Dy = np.zeros((Cy.shape[0], B1.shape[1])) if Dy is None else np.asarray(Dy, float)

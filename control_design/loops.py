@@ -5,21 +5,24 @@ delayed and study-case loops ``z_{k+1} = A z_k + F_1 w_{k+1} + F_0 w_k``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from .constants import DEFAULT_DT, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
+from .histories import response_output_names
 from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
 from .model import HPAMDModel
-from .response_data import response_output_names
 from .signals import GROUND_ACCELERATION, drift_names, floor_signal
 from .validation import (
     check_choice,
     check_positive,
 )
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["RESPONSE_EVALUATIONS", "DEFAULT_EVALUATION", "recursion_matrices", "EVALUATIONS",
            "foh_closed_loop", "zoh_closed_loop", "continuous_closed_loop", "closed_loop_matrix",
@@ -79,6 +82,8 @@ def _feedback_closed_loop(design: GainDesign, evaluation: str = "foh") -> contro
     :func:`closed_loop_matrix`; for the earthquake response use
     :func:`closed_loop_statespace`.
     """
+    import control  # deferred: only the python-control objects need it
+
     check_choice("evaluation", evaluation, EVALUATIONS)
     model = design.model
     plant = control.ss(model.Ac, model.Bc, design.D, 0)
@@ -133,6 +138,8 @@ def closed_loop_statespace(design: GainDesign,
     -------
     control.StateSpace
     """
+    import control  # deferred: only the python-control objects need it
+
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
     if not isinstance(design, GainDesign):
         raise ValueError("design must be a GainDesign")

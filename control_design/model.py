@@ -12,8 +12,8 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from functools import cached_property
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 import scipy.linalg
 
@@ -34,6 +34,8 @@ from .validation import (
     check_square,
 )
 
+if TYPE_CHECKING:  # python-control loads with the first StateSpace built (plant())
+    import control
 __all__ = ["HPAMDModel", "COUPLINGS", "legacy_state_name"]
 
 # ``COUPLINGS`` (re-exported): ``"paper"``: B = [-1/α; L] as printed (the floor
@@ -448,27 +450,26 @@ class HPAMDModel:
 
     def plant(self) -> control.StateSpace:
         """Continuous plant with inputs ``actuator_force[_j]`` (N), ``ground_acceleration``."""
+        import control  # deferred: only the python-control objects need it
+
         cy, dy = self.output_matrices()
-        return control.ss(
-            self.Ac,
-            np.hstack([self.Bc, self.Ec]),
-            cy,
-            dy,
-            inputs=self.input_names,
-            outputs=self.output_names,
-            states=self.state_names,
-            name=self._label(),
-        )
+        return control.ss(self.Ac, np.hstack([self.Bc, self.Ec]), cy, dy,
+                          inputs=self.input_names, outputs=self.output_names,
+                          states=self.state_names, name=self._label())
+
+    def uncontrolled_state_matrix(self) -> np.ndarray:
+        """State matrix of the bare structure (no AMD), states ``[x_s; ẋ_s]``."""
+        n, solve = self.n_floors, np.linalg.solve
+        return np.block([[np.zeros((n, n)), np.eye(n)],
+                         [-solve(self.Ms, self.Ks), -solve(self.Ms, self.Cs)]])
 
     def uncontrolled_structure(self) -> control.StateSpace:
         """The bare structure (no AMD), input ẍ_g, outputs its states."""
-        n = self.n_floors
-        a = np.block(
-            [[np.zeros((n, n)), np.eye(n)],
-             [-np.linalg.solve(self.Ms, self.Ks), -np.linalg.solve(self.Ms, self.Cs)]]
-        )
-        b = np.vstack([np.zeros((n, 1)), -np.ones((n, 1))])
-        return control.ss(a, b, np.eye(2 * n), 0, name="frame")
+        import control  # deferred: only the python-control objects need it
+
+        b = np.vstack([np.zeros((self.n_floors, 1)), -np.ones((self.n_floors, 1))])
+        return control.ss(self.uncontrolled_state_matrix(), b, np.eye(b.shape[0]), 0,
+                          name="frame")
 
     def replaced(self, *, structure=None, amds: Sequence[AMDSpec] | None = None
                  ) -> HPAMDModel:

@@ -394,8 +394,7 @@ def closed_loop_modes(design: GainDesign,
 
 def uncontrolled_modes(model) -> ModalAnalysis:
     """Modes of the bare frame (Table I), from its continuous state matrix."""
-    sys = model.uncontrolled_structure()
-    return modal_analysis(sys.A, None, np.diag(model.Ms),
+    return modal_analysis(model.uncontrolled_state_matrix(), None, np.diag(model.Ms),
                           structural=np.ones(model.Ms.shape[0], bool),
                           evaluation="uncontrolled")
 

@@ -28,26 +28,38 @@ n² per step, the step loop itself.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .constants import DEFAULT_DT
 from .gain import GainDesign
+from .histories import BatchResponse, ResponseHistory
 from .lifted import UNSTABLE_RADIUS, recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
 from .metrics import peak_metrics, peak_metrics_of_batch, reductions
 from .model import HPAMDModel
 from .records import GroundMotion, resample, scale_time
-from .response_data import BatchResponse, Response
 from .validation import (
     check_choice,
     check_positive,
 )
 
+if TYPE_CHECKING:
+    from .response_data import Response
+
 __all__ = ["response_metrics", "batch_metrics", "Response", "BatchResponse", "simulate",
-           "simulate_batch", "prepare_record"]
+           "simulate_batch", "simulate_history", "ResponseHistory", "prepare_record"]
 
 
+def __getattr__(name: str):
+    # ``Response`` is a ``control.TimeResponseData``: python-control loads
+    # with it, not with this module (the studies use ``simulate_history``).
+    if name == "Response":
+        from .response_data import Response
+
+        return Response
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def prepare_record(record: GroundMotion, dt: float, time_scale: float = 1.0) -> GroundMotion:
@@ -95,6 +107,8 @@ def simulate(
     Returns
     -------
     Response
+        A ``control.TimeResponseData``: :func:`simulate_history` as
+        python-control's type.
 
     Raises
     ------
@@ -102,12 +116,31 @@ def simulate(
         If the closed loop is unstable (spectral radius above
         :data:`UNSTABLE_RADIUS`): for instance the zoh evaluation of a small R.
     """
+    return simulate_history(design, record, evaluation, model=model, dt=dt,
+                            time_scale=time_scale).to_time_response()
+
+
+def simulate_history(
+    design: GainDesign | None,
+    record: GroundMotion,
+    evaluation: str = DEFAULT_EVALUATION,
+    model: HPAMDModel | None = None,
+    dt: float | None = None,
+    time_scale: float = 1.0,
+) -> ResponseHistory:
+    """:func:`simulate`'s histories and signals as plain arrays, without python-control.
+
+    The same parameters, arrays and errors as :func:`simulate`; a
+    :class:`~control_design.histories.ResponseHistory` (``to_time_response()``
+    gives the ``Response``).  For computations that need only histories and
+    peaks, such as the studies.
+    """
     batch = simulate_batch([design], record, evaluation, model=model, dt=dt,
                            time_scale=time_scale)
     if not batch.stable[0]:
         raise ValueError(f"the {evaluation} closed loop is unstable (spectral radius "
                          f"{batch.spectral_radius[0]:.6f} > 1): increase R or reduce dt")
-    return batch[0]
+    return batch.history(0)
 
 
 def simulate_batch(
@@ -164,7 +197,7 @@ def simulate_batch(
                          spectral_radius=radius)
 
 
-def _peaks(resp: Response, substeps: int) -> dict:
+def _peaks(resp: Response | ResponseHistory, substeps: int) -> dict:
     if substeps == 1:
         return peak_metrics(resp)
     from .intersample import intersample_history
@@ -175,15 +208,16 @@ def _peaks(resp: Response, substeps: int) -> dict:
                                 controlled=resp.design is not None)
 
 
-def response_metrics(resp: Response, uncontrolled: Response | None = None,
+def response_metrics(resp: Response | ResponseHistory,
+                     uncontrolled: Response | ResponseHistory | None = None,
                      peak_step: float | None = None) -> dict:
     """Metrics of a response, of the uncontrolled structure, and reductions.
 
     Parameters
     ----------
-    resp : Response
+    resp : Response or ResponseHistory
         A controlled response.
-    uncontrolled : Response, optional
+    uncontrolled : Response or ResponseHistory, optional
         The uncontrolled structure under the same record (computed if
         omitted).
     peak_step : float, optional
@@ -199,8 +233,8 @@ def response_metrics(resp: Response, uncontrolled: Response | None = None,
         with the keys :data:`PEAK_KEYS` in each.
     """
     if uncontrolled is None:
-        uncontrolled = simulate(None, resp.record, resp.evaluation, model=resp.model,
-                                dt=resp.dt)
+        uncontrolled = simulate_history(None, resp.record, resp.evaluation,
+                                        model=resp.model, dt=resp.dt)
     from .intersample import peak_substeps
 
     n = peak_substeps(resp.dt, peak_step)

@@ -30,22 +30,37 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .actuator import MTS244, ActuatorLimits
 from .discretize import zoh_matrices
 from .gain import GainDesign
+from .histories import LimitedHistory
 from .laws import DelayedLaw, paper_law
 from .lifted import UNSTABLE_RADIUS, recursion
 from .loops import DelayedLoop, delayed_loop
 from .records import GroundMotion
-from .response import Response, prepare_record
+from .response import prepare_record
 from .saturation_loop import OpenLoops, first_binding, limit_bounds, saturating_recursion
 from .validation import check_choice, check_finite_array
 
-__all__ = ["OpenLoops", "ENGINES", "LimitedResponse", "saturating_recursion", "simulate_limited",
-           "simulate_limited_batch"]
+if TYPE_CHECKING:
+    from .response_data import LimitedResponse
+
+__all__ = ["OpenLoops", "ENGINES", "LimitedResponse", "LimitedHistory", "saturating_recursion",
+           "simulate_limited", "simulate_limited_batch", "limited_histories"]
+
+
+def __getattr__(name: str):
+    # ``LimitedResponse`` is a ``control.TimeResponseData``: python-control
+    # loads with it, not with this module (the studies use ``limited_histories``).
+    if name == "LimitedResponse":
+        from .response_data import LimitedResponse
+
+        return LimitedResponse
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 
@@ -80,59 +95,6 @@ def _open_loop(design: GainDesign, law: DelayedLaw | None, cache: dict) -> _Loop
     loop = delayed_loop(model, design.dt, law, foh=design.foh if law.delay == 0 else None)
     return _Loop(loop=loop, design=design, law=law, Bd=Bd,
                  noise_gain=np.asarray(law.output_gain, float))
-
-
-#: The arrays of a :class:`LimitedResponse` beyond a :class:`Response`'s.
-_LIMITED_FIELDS = ("limits", "law", "engine", "xi", "command", "controller_force",
-                   "flow_correction", "end_stop_force", "force_saturated", "velocity_limited",
-                   "at_end_stop", "velocity_unheld")
-
-
-class LimitedResponse(Response):
-    """A :class:`~control_design.response.Response` of the saturating engine.
-
-    ``force[k]`` is the actuator force at the piston as the sample that
-    starts at ``t_k`` begins: the command acting then (``u_k`` without
-    delay, a command in flight with one), saturated, less what the flow
-    limit takes away over that sample.  The end-stop force is not part of it
-    (it is in ``end_stop_force`` and in the roof acceleration).  Arrays have
-    one value per sample.
-
-    Attributes
-    ----------
-    limits : ActuatorLimits or None
-    law : DelayedLaw
-    engine : str
-        ``"linear"`` (no limit bound) or ``"step"``.
-    xi : ndarray, shape (T, 2 n_dof + L)
-        The loop state, plant states then the L commands in flight.
-    command : ndarray, shape (T,)
-        The controller's command before saturation, ``K ξ_k`` (+ ``G n_k``).
-    controller_force : ndarray, shape (T,)
-        The command after saturation (the controller's output).
-    flow_correction : ndarray, shape (T,)
-        Force given up to the flow limit over the sample (N, <= 0 in effect).
-    end_stop_force : ndarray, shape (T,)
-        Mean force of the end stop over the sample, the end-of-sample impact
-        included (N).
-    force_saturated, velocity_limited, at_end_stop, velocity_unheld : ndarray of bool
-        Which limit acted in the sample; ``velocity_unheld`` marks samples in
-        which even ``±F`` could not hold the flow limit (the velocity then
-        exceeds V at the end of the sample).
-    """
-
-    def __init__(self, *, limits: ActuatorLimits | None = None,
-                 law: DelayedLaw | None = None, engine: str = "linear", **arrays) -> None:
-        self.limits, self.law, self.engine = limits, law, engine
-        for name in _LIMITED_FIELDS[3:]:
-            setattr(self, name, arrays.pop(name, None))
-        super().__init__(**arrays)
-
-    @property
-    def actuator_velocity(self) -> np.ndarray:
-        """Piston velocity (ẋ_a - ẋ_f)/α (m/s): (T,), or (T, k) for k AMDs."""
-        m = self.model
-        return self.amd_relative_velocity / (m.alpha if m.n_amds == 1 else m.alphas)
 
 
 def _rows(model) -> tuple[tuple, tuple]:
@@ -226,6 +188,23 @@ def simulate_limited_batch(
 ) -> list[LimitedResponse]:
     """Sampled-data (zoh) responses of many designs with actuator limits.
 
+    :func:`limited_histories` (same parameters) as ``LimitedResponse``
+    objects, ``control.TimeResponseData`` with the limits' arrays.
+    """
+    return [h.to_time_response()
+            for h in limited_histories(designs, record, limits, laws, engine, noise)]
+
+
+def limited_histories(
+    designs: Sequence[GainDesign],
+    record: GroundMotion,
+    limits: ActuatorLimits | Sequence[ActuatorLimits] | None = MTS244,
+    laws: Sequence[DelayedLaw | None] | None = None,
+    engine: str = "auto",
+    noise=None,
+) -> list[LimitedHistory]:
+    """Sampled-data (zoh) histories of many designs with actuator limits, as plain arrays.
+
     Parameters
     ----------
     designs : sequence of GainDesign
@@ -245,8 +224,9 @@ def simulate_limited_batch(
 
     Returns
     -------
-    list of LimitedResponse
-        One AMD: per-sample arrays (T,); k AMDs: (T, k).
+    list of LimitedHistory
+        One AMD: per-sample arrays (T,); k AMDs: (T, k); no python-control
+        object (:func:`simulate_limited_batch` makes them ``LimitedResponse``).
     """
     designs = list(designs)
     if not designs:
@@ -303,19 +283,19 @@ def simulate_limited_batch(
                 res[key][idx, start:] = loop_out[key][:, start:]
             for i in idx:
                 engines[i] = "step"
-    return [_limited_response(lp, i, res, rec, limits, engines[i], unstable, radius)
+    return [_limited_history(lp, i, res, rec, limits, engines[i], unstable, radius)
             for i, lp in enumerate(loops)]
 
 
-def _limited_response(lp: _Loop, i: int, res: dict, rec, limits, engine: str, unstable,
-                      radius) -> LimitedResponse:
+def _limited_history(lp: _Loop, i: int, res: dict, rec, limits, engine: str, unstable,
+                      radius) -> LimitedHistory:
     model = lp.design.model
     k = model.n_amds
 
     def per_amd(key: str) -> np.ndarray:
         return res[key][i, :, 0] if k == 1 else res[key][i]
 
-    return LimitedResponse(
+    return LimitedHistory(
         model=model, design=lp.design, evaluation="zoh", record=rec,
         states=res["xi"][i, :, :2 * model.n_dof], force=per_amd("force"),
         extra={"stable": bool(not unstable[i]), "spectral_radius": float(radius[i]),

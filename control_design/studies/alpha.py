@@ -15,8 +15,8 @@ from ..gain import design_controller
 from ..metrics import peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import load_record
-from ..response import prepare_record, simulate
-from ..saturation import simulate_limited_batch
+from ..response import prepare_record, simulate_history
+from ..saturation import limited_histories
 
 __all__ = ['AlphaStudy', 'alpha_study', 'CURVE_KEYS', 'LimitBinding', 'limit_binding']
 
@@ -80,7 +80,7 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
     mass = PAPER_AMD_MASS_KG if mass is None else mass
     record = prepare_record(load_record() if record is None else record,
                             DEFAULT_DT)
-    bare = peak_metrics(simulate(None, record, model=HPAMDModel(mass=mass)))
+    bare = peak_metrics(simulate_history(None, record, model=HPAMDModel(mass=mass)))
     keys, designs = [], []
     for coupling in couplings:
         for alpha in alphas:
@@ -92,7 +92,7 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
                 except GainConvergenceError:
                     continue
                 keys.append((coupling, int(alpha), r))
-    responses = simulate_limited_batch(designs, record, limits)
+    responses = limited_histories(designs, record, limits)
     rows = []
     for (coupling, alpha, r), resp in zip(keys, responses, strict=True):
         stable = resp.extra["stable"]

@@ -14,7 +14,7 @@ from ..gain import design_controller
 from ..metrics import peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import load_record
-from ..response import batch_metrics, prepare_record, simulate
+from ..response import batch_metrics, prepare_record, simulate_history
 from .alpha import CURVE_KEYS
 
 __all__ = ['BaselineStudy', 'baseline_study', 'tmd_reductions']
@@ -67,7 +67,7 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
 
     record = prepare_record(load_record() if record is None else record, 0.01)
     model = HPAMDModel(alpha=alpha)
-    bare = peak_metrics(simulate(None, record, model=model))
+    bare = peak_metrics(simulate_history(None, record, model=model))
     makers = {f"HP-AMD, output feedback (α = {alpha:g})":
               (lambda r: design_controller(model, r_paper=r), r_grid),
               f"discrete LQR, state feedback (α = {alpha:g})":
@@ -91,7 +91,7 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
                 [reductions(m, bare)[key] if m["stable"] else np.nan for m in metrics])
         curves[label] = curve
     tmd = den_hartog_tmd(PAPER_AMD_MASS_KG)
-    tmd_resp = simulate(None, record, model=tmd.model)
+    tmd_resp = simulate_history(None, record, model=tmd.model)
     rows = []
 
     def add(label, resp, metrics=None):
@@ -109,13 +109,14 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
     add(f"TMD, Den Hartog (m = {tmd.mass:g} kg, f = {tmd.frequency_ratio:.3f}·f_1, "
         f"ζ = {tmd.damping_ratio:.3f})", tmd_resp)
     hp = design_controller(model, r_paper=r_paper)
-    add(f"HP-AMD α = {alpha:g}, R = {r_paper:g}", simulate(hp, record, "zoh"))
+    add(f"HP-AMD α = {alpha:g}, R = {r_paper:g}", simulate_history(hp, record, "zoh"))
     lqr = lqr_design(model, r_paper=r_paper)
-    add(f"discrete LQR α = {alpha:g}, R = {r_paper:g}", simulate(lqr, record, "zoh"))
+    add(f"discrete LQR α = {alpha:g}, R = {r_paper:g}", simulate_history(lqr, record, "zoh"))
     return BaselineStudy(curves=curves, table=rows, tmd=tmd)
 
 
 def tmd_reductions(record) -> dict:
     """Reductions of a Den Hartog TMD (the default mass) against the bare frame."""
-    bare = peak_metrics(simulate(None, record, model=HPAMDModel()))
-    return reductions(peak_metrics(simulate(None, record, model=den_hartog_tmd().model)), bare)
+    bare = peak_metrics(simulate_history(None, record, model=HPAMDModel()))
+    return reductions(peak_metrics(simulate_history(None, record,
+                                                    model=den_hartog_tmd().model)), bare)

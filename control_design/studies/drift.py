@@ -15,7 +15,7 @@ from ..model import HPAMDModel
 from ..modes import closed_loop_modes
 from ..records import load_record
 from ..response import prepare_record
-from ..saturation import simulate_limited_batch
+from ..saturation import limited_histories
 
 __all__ = ['DriftStudy', 'drift_study', 'drift_rows', 'centring_mode_rows']
 
@@ -36,7 +36,7 @@ class DriftStudy:
     Attributes
     ----------
     responses : dict
-        ``(record label, centring label) -> LimitedResponse`` (MTS limits on).
+        ``(record label, centring label) -> LimitedHistory`` (MTS limits on).
     modal : dict
         ``centring label -> ModalAnalysis`` (zoh).
     drift_speed : float
@@ -71,7 +71,7 @@ def drift_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
                offset_record(record, a0, pad_seconds=pad_seconds)}
     responses = {}
     for rlabel, rec in records.items():
-        batch = simulate_limited_batch(list(designs.values()), rec, MTS244)
+        batch = limited_histories(list(designs.values()), rec, MTS244)
         for clabel, resp in zip(designs, batch, strict=True):
             responses[rlabel, clabel] = resp
     modal = {label: closed_loop_modes(d, "zoh") for label, d in designs.items()}

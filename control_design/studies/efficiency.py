@@ -5,7 +5,8 @@
   force, sweeping R on a log grid, for several configurations;
 * time histories of the paper's three designs (Figs. 5, 8, 9, 10);
 * frequency responses of the roof acceleration and displacement (Fig. 6),
-  by python-control's :func:`control.frequency_response`;
+  ``C (zI - A)⁻¹ B + D`` on the unit circle, as python-control's
+  :func:`control.frequency_response` evaluates it;
 * the paper's quoted numbers beside ours (:func:`paper_numbers`).
 
 Everything takes the record and the evaluation as parameters; the defaults
@@ -17,8 +18,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from ..constants import (
@@ -35,8 +36,17 @@ from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
 from ..metrics import METRIC_KEYS, peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, resample, scale_to_pga
-from ..response import Response, batch_metrics, prepare_record, simulate, simulate_batch
+from ..response import (
+    ResponseHistory,
+    batch_metrics,
+    prepare_record,
+    simulate_batch,
+    simulate_history,
+)
 from ..signals import GROUND_ACCELERATION
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "best_reduction",
     "Configuration",
@@ -49,6 +59,7 @@ __all__ = ["alpha4_summary", "sensitivity_study", "max_gap_at_equal_force", "bes
     "paper_case_designs",
     "paper_case_responses",
     "closed_loop_frequency_system",
+    "discrete_frequency_response",
     "transfer_functions",
     "force_matched_reductions",
     "paper_numbers",
@@ -190,7 +201,7 @@ def efficiency_curves(
     for ev in evaluations:
         if ev not in RESPONSE_EVALUATIONS:
             raise ValueError(f"evaluations must be among {RESPONSE_EVALUATIONS}, got {ev!r}")
-    bare = peak_metrics(simulate(None, record, model=HPAMDModel(), dt=dt))
+    bare = peak_metrics(simulate_history(None, record, model=HPAMDModel(), dt=dt))
     curves = {}
     done: dict[tuple, Configuration] = {}  # the same physics under another label
     for config in configs:
@@ -229,16 +240,34 @@ def paper_case_responses(
     record: GroundMotion | None = None,
     dt: float = DEFAULT_DT,
     time_scale: float = 1.0,
-) -> tuple[dict[int, Response], Response]:
+) -> tuple[dict[int, ResponseHistory], ResponseHistory]:
     """Responses of the paper's three designs and of the bare frame (Figs. 5, 8-10).
 
     ``time_scale`` multiplies the record's time axis first (default 1).
     """
     record = prepare_record(load_record() if record is None else record, dt, time_scale)
     designs = paper_case_designs(dt)
-    responses = {a: simulate(d, record, evaluation) for a, d in designs.items()}
-    bare = simulate(None, record, evaluation, model=HPAMDModel(), dt=dt)
+    responses = {a: simulate_history(d, record, evaluation) for a, d in designs.items()}
+    bare = simulate_history(None, record, evaluation, model=HPAMDModel(), dt=dt)
     return responses, bare
+
+
+def _frequency_matrices(
+    design: GainDesign | None,
+    evaluation: str,
+    model: HPAMDModel | None,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    # (A, B, C, D, Δt) of closed_loop_frequency_system.
+    model = design.model if design is not None else model
+    A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=dt)
+    step = design.dt if design is not None else dt
+    cy, dy = model.output_matrices()
+    row = model.output_names.index(model.roof_acceleration_name)
+    c_acc = cy[row] + dy[row, 0] * K  # u = K z
+    C = np.vstack([c_acc, np.eye(A.shape[0])[model.state_index("roof_displacement")]])
+    Dw = np.array([[dy[row, 1]], [0.0]])
+    return A, (A @ F1 + F0)[:, None], C, C @ F1[:, None] + Dw, step
 
 
 def closed_loop_frequency_system(
@@ -255,17 +284,26 @@ def closed_loop_frequency_system(
     (m per m/s²); ``design=None`` is the bare frame of ``model`` under the
     same first-order hold.
     """
+    import control  # deferred: only the python-control object needs it
+
     model = design.model if design is not None else model
-    A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=dt)
-    step = design.dt if design is not None else dt
-    cy, dy = model.output_matrices()
-    row = model.output_names.index(model.roof_acceleration_name)
-    c_acc = cy[row] + dy[row, 0] * K  # u = K z
-    C = np.vstack([c_acc, np.eye(A.shape[0])[model.state_index("roof_displacement")]])
-    Dw = np.array([[dy[row, 1]], [0.0]])
-    return control.ss(A, (A @ F1 + F0)[:, None], C, C @ F1[:, None] + Dw, step,
-                      inputs=[GROUND_ACCELERATION],
+    A, B, C, D, step = _frequency_matrices(design, evaluation, model, dt)
+    return control.ss(A, B, C, D, step, inputs=[GROUND_ACCELERATION],
                       outputs=[model.roof_acceleration_name, "roof_displacement"])
+
+
+def discrete_frequency_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+                                dt: float, omega: np.ndarray) -> np.ndarray:
+    """``C (zI - A)⁻¹ B + D`` at ``z = e^{jωΔt}``, shape (outputs, inputs, len(omega)).
+
+    Hand-written, not ``control.frequency_response``: importing python-control
+    costs more than the whole report section that needs these curves.  The
+    same arithmetic as python-control's evaluation without slycot (one LU
+    solve per frequency, here batched).
+    """
+    z = np.exp(1j * np.asarray(omega, dtype=float) * dt)
+    X = np.linalg.solve(z[:, None, None] * np.eye(A.shape[0]) - A, B)
+    return np.moveaxis(C @ X + D, 0, -1)
 
 
 def transfer_functions(
@@ -275,8 +313,8 @@ def transfer_functions(
 ) -> dict:
     """Fig. 6: |roof absolute acceleration / ẍ_g| and |x_5 / ẍ_g|.
 
-    Uncontrolled and α = 1, 2, 4 at the paper's R, from
-    :func:`control.frequency_response` of :func:`closed_loop_frequency_system`.
+    Uncontrolled and α = 1, 2, 4 at the paper's R: the frequency responses
+    (:func:`discrete_frequency_response`) of :func:`closed_loop_frequency_system`.
 
     Returns
     -------
@@ -286,14 +324,12 @@ def transfer_functions(
     f = np.linspace(0.05, 30.0, 1200) if frequencies_hz is None else np.asarray(
         frequencies_hz, dtype=float)
     omega = 2 * np.pi * f
-    systems = {"uncontrolled": closed_loop_frequency_system(None, evaluation,
-                                                            model=HPAMDModel(), dt=dt)}
+    systems = {"uncontrolled": _frequency_matrices(None, evaluation, HPAMDModel(), dt)}
     for a, design in paper_case_designs(dt).items():
-        systems[f"α = {a}"] = closed_loop_frequency_system(design, evaluation)
+        systems[f"α = {a}"] = _frequency_matrices(design, evaluation, None, dt)
     curves = {}
-    for label, sys in systems.items():
-        resp = control.frequency_response(sys, omega)
-        mag = np.abs(resp.complex)  # (outputs, inputs, freq)
+    for label, (A, B, C, D, step) in systems.items():
+        mag = np.abs(discrete_frequency_response(A, B, C, D, step, omega))
         curves[label] = (mag[0, 0], mag[1, 0])
     return {"frequency_hz": f, "curves": curves, "evaluation": evaluation}
 
@@ -319,7 +355,7 @@ def force_matched_reductions(curve: EfficiencyCurve, force_kgf: float) -> dict:
     return out
 
 
-def paper_numbers(responses: dict[int, Response], bare: Response) -> dict:
+def paper_numbers(responses: dict[int, ResponseHistory], bare: ResponseHistory) -> dict:
     """Our values of the paper's quoted numbers, from the paper's three designs."""
     ours = {a: peak_metrics(r) for a, r in responses.items()}
     bare_m = peak_metrics(bare)
@@ -343,7 +379,7 @@ def paper_numbers(responses: dict[int, Response], bare: Response) -> dict:
 
 def alpha4_summary(design, record, evaluation, bare_metrics) -> dict:
     """Reductions and device demand of one design's response (a sensitivity row)."""
-    return _summary(simulate(design, record, evaluation), bare_metrics)
+    return _summary(simulate_history(design, record, evaluation), bare_metrics)
 
 
 def _summary(resp, bare_metrics) -> dict:
@@ -360,7 +396,7 @@ def sensitivity_study(record) -> list[tuple[str, dict]]:
     r = PAPER_CASES[4]
     base_model = HPAMDModel(alpha=4)
     base = design_controller(base_model, r_paper=r)
-    bare = peak_metrics(simulate(None, record, model=base_model))
+    bare = peak_metrics(simulate_history(None, record, model=base_model))
     rows.append(("baseline: zoh, Δt = 0.01 s, coupling 'paper'",
                  alpha4_summary(base, record, "zoh", bare)))
     rows.append(("foh evaluation (eq. 19-22)", alpha4_summary(base, record, "foh", bare)))
@@ -370,16 +406,16 @@ def sensitivity_study(record) -> list[tuple[str, dict]]:
     for dt in (0.005, 0.02):
         d = design_controller(base_model, r_paper=r, dt=dt)
         rec = resample(record, dt)
-        bare_dt = peak_metrics(simulate(None, rec, model=base_model, dt=dt))
+        bare_dt = peak_metrics(simulate_history(None, rec, model=base_model, dt=dt))
         batch = simulate_batch([d], rec, "zoh")
         if batch.stable[0]:
-            rows.append((f"Δt = {dt:g} s (zoh)", _summary(batch[0], bare_dt)))
+            rows.append((f"Δt = {dt:g} s (zoh)", _summary(batch.history(0), bare_dt)))
         else:
             rows.append((f"Δt = {dt:g} s (zoh): closed loop unstable", {}))
     ours = rows[0][1]["force_kgf"]
     pga = record.pga / STANDARD_GRAVITY * PAPER_NUMBERS["alpha4_force_kgf"] / ours
     scaled = scale_to_pga(record, pga)
-    bare_s = peak_metrics(simulate(None, scaled, model=base_model))
+    bare_s = peak_metrics(simulate_history(None, scaled, model=base_model))
     u_max = PAPER_NUMBERS["alpha4_force_kgf"]
     rows.append((f"record scaled to PGA {pga:.3f} g (matches u_max = {u_max:.0f} kgf)",
                  alpha4_summary(base, scaled, "zoh", bare_s)))

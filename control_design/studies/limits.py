@@ -21,8 +21,8 @@ from ..laws import law_for
 from ..metrics import peak_metrics, reductions, saturation_metrics
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, resample
-from ..response import simulate
-from ..saturation import simulate_limited_batch
+from ..response import simulate_history
+from ..saturation import limited_histories
 from .alpha import CURVE_KEYS
 
 __all__ = ["LimitCases", "limit_cases_study", "reproduction_record"]
@@ -107,12 +107,12 @@ def limit_cases_study(record: GroundMotion | None = None,
         Δt of the designs and the delay of the delayed cases (one sample).
     """
     record = reproduction_record() if record is None else record
-    bare = peak_metrics(simulate(None, record, model=HPAMDModel()))
+    bare = peak_metrics(simulate_history(None, record, model=HPAMDModel()))
     rows, hist = [], {}
     for label, (design, law) in _limit_cases(tau).items():
-        limited = simulate_limited_batch([design], record, MTS244, [law])[0]
+        limited = limited_histories([design], record, MTS244, [law])[0]
         # An unstable loop has no linear response: only the limits bound it.
-        free = (simulate_limited_batch([design], record, None, [law])[0]
+        free = (limited_histories([design], record, None, [law])[0]
                 if limited.extra["stable"] else None)
         rows.append(_case_row(label, limited, free, bare))
         if free is not None and label in HISTORY_CASES:

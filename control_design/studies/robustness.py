@@ -17,8 +17,8 @@ from ..model import HPAMDModel
 from ..modes import classify_poles, pole_frequency_damping, rigid_body_poles
 from ..perturb import Perturbation, perturbed_model, sensor_noise, zoh_loop
 from ..records import load_record
-from ..response import BatchResponse, prepare_record, simulate
-from ..saturation import simulate_limited_batch
+from ..response import BatchResponse, prepare_record, simulate_history
+from ..saturation import limited_histories
 from .alpha import CURVE_KEYS
 
 __all__ = ['RobustnessStudy', 'robustness_study', 'paper_robustness_study', 'NOISE_LEVELS',
@@ -164,12 +164,12 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
         groups[name] = rows
     nominal = groups["nominal"][0]
     # Sensor noise on the nominal frame, superposed on the El Centro response.
-    bare_nominal = peak_metrics(simulate(None, record, model=_bare(design.model)))
+    bare_nominal = peak_metrics(simulate_history(None, record, model=_bare(design.model)))
     for level in noise_levels:
         rows = []
         for s in range(int(noise_seeds)):
             noise = sensor_noise(record.n_samples, level, len(design.outputs), s)
-            m = peak_metrics(simulate_limited_batch([design], record, None, noise=noise)[0])
+            m = peak_metrics(limited_histories([design], record, None, noise=noise)[0])
             red = reductions(m, bare_nominal)
             rows.append(nominal | {"group": f"sensor noise {1e3 * level:g} mm/s RMS",
                                    "label": f"seed {s}",

@@ -24,7 +24,7 @@ from ..constants import DEFAULT_DT, PAPER_NUMBERS, TABLE_II
 from ..metrics import structural_response_index
 from ..model import HPAMDModel
 from ..records import GroundMotion
-from ..response import Response, prepare_record, simulate
+from ..response import ResponseHistory, prepare_record, simulate_history
 
 __all__ = ["SRI_VARIANTS", "DampingBound", "damping_bound", "modal_frame", "sri_variants",
            "variant_deviation"]
@@ -90,7 +90,7 @@ def damping_bound(record: GroundMotion, added=(0.001, 0.002, 0.005, 0.01),
     bare = HPAMDModel()
 
     def sri(model):
-        return structural_response_index(simulate(None, rec, model=model, dt=dt))
+        return structural_response_index(simulate_history(None, rec, model=model, dt=dt))
 
     s0 = sri(bare)
     added = np.asarray(added, dtype=float)
@@ -101,7 +101,7 @@ def damping_bound(record: GroundMotion, added=(0.001, 0.002, 0.005, 0.01),
     return DampingBound(added, red, t2, float(t2_red), modes)
 
 
-def _variant_values(resp: Response) -> dict[str, float]:
+def _variant_values(resp: ResponseHistory) -> dict[str, float]:
     m = resp.model
     x, v = resp.structure_displacements, resp.structure_velocities
     ground_v = scipy.integrate.cumulative_trapezoid(resp.ground_accel, dx=resp.dt, initial=0.0)
@@ -128,7 +128,8 @@ def _variant_values(resp: Response) -> dict[str, float]:
     }
 
 
-def sri_variants(responses: dict[int, Response], bare: Response) -> dict[str, dict[int, float]]:
+def sri_variants(responses: dict[int, ResponseHistory],
+                 bare: ResponseHistory) -> dict[str, dict[int, float]]:
     """Reduction of each of :data:`SRI_VARIANTS` for the paper's designs, by α."""
     ref = _variant_values(bare)
     ours = {a: _variant_values(r) for a, r in responses.items()}

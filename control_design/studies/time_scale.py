@@ -29,7 +29,7 @@ from ..intersample import intersample_history
 from ..metrics import peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, scale_time, scale_to_pga
-from ..response import Response, prepare_record, simulate
+from ..response import ResponseHistory, prepare_record, simulate_history
 from .efficiency import (
     CURVE_KEYS,
     FIGURE4_CONFIGS,
@@ -116,8 +116,8 @@ class ReadingResult:
     reading: Reading
     record: GroundMotion
     values: dict[str, float]
-    responses: dict[int, Response] = field(repr=False, default_factory=dict)
-    bare: Response | None = field(repr=False, default=None)
+    responses: dict[int, ResponseHistory] = field(repr=False, default_factory=dict)
+    bare: ResponseHistory | None = field(repr=False, default=None)
 
     def verdicts(self) -> list[Verdict]:
         out = []
@@ -131,7 +131,7 @@ class ReadingResult:
         return out
 
 
-def intersample_roof_accel(resp: Response, substeps: int = FINE_SUBSTEPS) -> np.ndarray:
+def intersample_roof_accel(resp: ResponseHistory, substeps: int = FINE_SUBSTEPS) -> np.ndarray:
     """Roof absolute acceleration of a zoh response on the grid ``Δt / substeps``.
 
     The states between samples are :func:`~control_design.intersample.intersample_history`'s.
@@ -149,7 +149,7 @@ def intersample_roof_accel(resp: Response, substeps: int = FINE_SUBSTEPS) -> np.
 
 
 def paper_quantities(record: GroundMotion, dt: float = DEFAULT_DT,
-                     evaluation: str = "zoh") -> tuple[dict[str, float], dict, Response]:
+                     evaluation: str = "zoh") -> tuple[dict[str, float], dict, ResponseHistory]:
     """Our values of :data:`QUANTITIES` for the paper's three designs under ``record``.
 
     Returns ``(values, responses by α, bare-frame response)``; ``values`` also
@@ -157,13 +157,13 @@ def paper_quantities(record: GroundMotion, dt: float = DEFAULT_DT,
     two ratios that no scaling of the accelerations changes.
     """
     rec = prepare_record(record, dt)
-    bare = simulate(None, rec, evaluation, model=HPAMDModel(), dt=dt)
+    bare = simulate_history(None, rec, evaluation, model=HPAMDModel(), dt=dt)
     bare_m = peak_metrics(bare)
     values: dict[str, float] = {}
     responses = {}
     for a, r in PAPER_CASES.items():
-        resp = simulate(design_controller(HPAMDModel(alpha=a), r_paper=r, dt=dt), rec,
-                        evaluation)
+        resp = simulate_history(design_controller(HPAMDModel(alpha=a), r_paper=r, dt=dt),
+                                rec, evaluation)
         responses[a] = resp
         m = peak_metrics(resp)
         red = reductions(m, bare_m)
@@ -280,7 +280,7 @@ def time_factor_sweep(factors=None, alpha: float = 4.0, r_paper: float = PAPER_C
         np.asarray(factors, dtype=float)
     base = load_record() if base is None else base
     design = design_controller(HPAMDModel(alpha=alpha), r_paper=r_paper, dt=dt)
-    ms = [peak_metrics(simulate(design, base, time_scale=float(s))) for s in factors]
+    ms = [peak_metrics(simulate_history(design, base, time_scale=float(s))) for s in factors]
     force = np.array([m["actuator_force_peak_kgf"] for m in ms])
     stroke = 100 * np.array([m["amd_stroke_peak_m"] for m in ms])
     return TimeFactorSweep(factors, stroke / force, force, stroke,

@@ -102,8 +102,9 @@ def _simulate(args: argparse.Namespace) -> int:
     from ..intersample import peak_substeps
     from ..metrics import AMD_KEYS, METRIC_KEYS, amd_metric_key, saturation_metrics
     from ..perturb import sensor_noise
-    from ..response import prepare_record, response_metrics, simulate
-    from ..saturation import simulate_limited
+    # Histories, not python-control's TimeResponseData: it is not handed out.
+    from ..response import prepare_record, response_metrics, simulate_history
+    from ..saturation import limited_histories
 
     time_scale = time_scale_from_args(args)
     if args.history:  # refused before any work
@@ -144,13 +145,14 @@ def _simulate(args: argparse.Namespace) -> int:
             n = prepare_record(record, design.dt).n_samples
             noise = sensor_noise(n, args.noise, len(design.outputs),
                                  0 if args.seed is None else args.seed)
-        resp = simulate_limited(setup.evaluated, record, setup.limits, setup.law,
-                                noise=noise)
+        resp = limited_histories([setup.evaluated], record, setup.limits, [setup.law],
+                                 noise=noise)[0]
         if setup.limits is not None:
             saturation = saturation_metrics(resp)
     else:
-        resp = simulate(setup.evaluated, record, args.evaluation)
-    bare = simulate(None, resp.record, args.evaluation, model=setup.bare_model, dt=design.dt)
+        resp = simulate_history(setup.evaluated, record, args.evaluation)
+    bare = simulate_history(None, resp.record, args.evaluation, model=setup.bare_model,
+                            dt=design.dt)
     try:
         metrics = response_metrics(resp, bare, peak_step=args.peak_step)
     except ValueError as exc:  # end stops between samples are not modelled

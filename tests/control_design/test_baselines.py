@@ -11,7 +11,9 @@ from control_design.modes import modal_analysis
 
 
 def test_lqr_gain_solves_the_riccati_equation():
-    # Against scipy's DARE solver (independent of python-control's dlqr).
+    # The DARE and the gain formula written out here (the toolbox's own
+    # computation is compared with python-control's dlqr in
+    # test_deferred_control_import.py); the closed loop's poles below.
     m = HPAMDModel(alpha=4)
     d = lqr_design(m, r_paper=6e-7)
     Ad, Bd = zoh_matrices(m.Ac, m.Bc, d.dt)

@@ -99,10 +99,10 @@ def _cell(value) -> str:
 
 def _simulate(args: argparse.Namespace) -> int:
     # Deferred: the models load to run a command, not to parse its options.
+    # Histories, not python-control's TimeResponseData: none is handed out.
     from ..intersample import peak_substeps
     from ..metrics import AMD_KEYS, METRIC_KEYS, amd_metric_key, saturation_metrics
     from ..perturb import sensor_noise
-    # Histories, not python-control's TimeResponseData: it is not handed out.
     from ..response import prepare_record, response_metrics, simulate_history
     from ..saturation import limited_histories
 

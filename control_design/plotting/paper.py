@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from ..constants import PAPER_NUMBERS, newton_to_kgf
 from ..response import Response
 from ..studies.efficiency import CURVE_KEYS, EfficiencyCurve
+from .layout import TITLE_Y, Margins, figure_title, grid_figure
 
 __all__ = [
     "efficiency_figure",
@@ -34,6 +35,12 @@ _CURVE_TITLES = {
 }
 _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 _BARE = dict(color="0.6", lw=0.9, label="uncontrolled")
+# Margins (inches) of each figure's grid: room for its tick labels, titles and axis labels.
+_EFFICIENCY = Margins(left=0.56, wspace=0.68)
+_FIGURE5 = Margins(left=0.76, right=0.06, hspace=0.36)
+_FIGURE6 = Margins(left=0.7, right=0.06, wspace=0.78)
+# Rows share the time axis and carry no titles: the figure title alone sits above them.
+_HISTORY = Margins(left=0.76, right=0.06, top=0.3, hspace=0.15)
 
 
 def efficiency_figure(curves: Sequence[EfficiencyCurve], title: str,
@@ -51,8 +58,7 @@ def efficiency_figure(curves: Sequence[EfficiencyCurve], title: str,
         The paper's quoted points (reductions as fractions, None if not
         quoted), drawn as black markers.
     """
-    fig = Figure(figsize=(12, 4.0), layout="constrained")
-    axes = fig.subplots(1, 3, sharex=True)
+    fig, axes = grid_figure((12, 4.0), 1, 3, _EFFICIENCY, sharex=True)
     labels = list(dict.fromkeys(c.config.label for c in curves))
     evaluations = list(dict.fromkeys(c.evaluation for c in curves))
     for curve in curves:
@@ -63,7 +69,7 @@ def efficiency_figure(curves: Sequence[EfficiencyCurve], title: str,
             ax.plot(force, 100 * curve.reductions_of(key), style, color=color, marker=".",
                     ms=4, lw=1.4, label=f"{curve.config.label} ({curve.evaluation})")
     for ax, key in zip(axes, CURVE_KEYS, strict=True):
-        ax.set_title(_CURVE_TITLES[key], fontsize=10)
+        ax.set_title(_CURVE_TITLES[key], fontsize=10, y=TITLE_Y)
         ax.set_xlabel("peak actuator force u_max (kgf)")
         ax.set_ylabel("reduction (%)")
         ax.grid(True, alpha=0.3)
@@ -80,7 +86,7 @@ def efficiency_figure(curves: Sequence[EfficiencyCurve], title: str,
                         label=f"paper: {label}")
     handles, names = axes[2].get_legend_handles_labels()
     axes[2].legend(handles, names, fontsize=7.5, loc="lower right")
-    fig.suptitle(title, fontsize=11)
+    figure_title(fig, title, fontsize=11)
     return fig
 
 
@@ -144,8 +150,7 @@ def figure5(resp: Response, peaks: dict) -> Figure:
     ``peaks``: the samples of the peak stroke and force,
     ``{"amd_stroke": i, "force": j}`` (:attr:`ResponseStudy.history_peaks`).
     """
-    fig = Figure(figsize=(10, 5.5), layout="constrained")
-    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    fig, (ax1, ax2) = grid_figure((10, 5.5), 2, 1, _FIGURE5, sharex=True)
     t = resp.time
     stroke = 100 * resp.amd_stroke
     ax1.plot(t, stroke, lw=0.9, color=_COLORS[0], label="AMD stroke x_a - x_5")
@@ -157,7 +162,7 @@ def figure5(resp: Response, peaks: dict) -> Figure:
                 label=f"paper's peak AMD stroke ±{100 * p['alpha4_amd_stroke_m']:.2f} cm")
     ax1.axhline(-100 * p["alpha4_amd_stroke_m"], color="k", ls=":", lw=1)
     ax1.set_ylabel("stroke (cm)")
-    ax1.set_title("(a) AMD stroke", fontsize=10)
+    ax1.set_title("(a) AMD stroke", fontsize=10, y=TITLE_Y)
     ax1.legend(fontsize=8, loc="upper right")
     force = newton_to_kgf(resp.force)
     ax2.plot(t, force, lw=0.9, color=_COLORS[2], label="actuator force u")
@@ -167,18 +172,17 @@ def figure5(resp: Response, peaks: dict) -> Figure:
     ax2.axhline(-p["alpha4_force_kgf"], color="k", ls=":", lw=1)
     ax2.set_ylabel("force (kgf)")
     ax2.set_xlabel("time (s)")
-    ax2.set_title("(b) control force from the actuator", fontsize=10)
+    ax2.set_title("(b) control force from the actuator", fontsize=10, y=TITLE_Y)
     ax2.legend(fontsize=8, loc="upper right")
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
-    fig.suptitle(f"Fig. 5: {resp.label()}, El Centro 1940 N-S", fontsize=11)
+    figure_title(fig, f"Fig. 5: {resp.label()}, El Centro 1940 N-S", fontsize=11)
     return fig
 
 
 def figure6(tf: dict) -> Figure:
     """Fig. 6: transfer functions of roof acceleration and displacement."""
-    fig = Figure(figsize=(12, 4.2), layout="constrained")
-    ax1, ax2 = fig.subplots(1, 2)
+    fig, (ax1, ax2) = grid_figure((12, 4.2), 1, 2, _FIGURE6)
     f = tf["frequency_hz"]
     for i, (label, (acc, disp)) in enumerate(tf["curves"].items()):
         style = _BARE | {"label": label} if label == "uncontrolled" else dict(
@@ -186,14 +190,14 @@ def figure6(tf: dict) -> Figure:
         ax1.semilogy(f, acc, **style)
         ax2.semilogy(f, disp, **style)
     ax1.set_ylabel("|ẍ_5 + ẍ_g| / |ẍ_g|  (–)")
-    ax1.set_title("(a) roof absolute acceleration", fontsize=10)
+    ax1.set_title("(a) roof absolute acceleration", fontsize=10, y=TITLE_Y)
     ax2.set_ylabel("|x_5| / |ẍ_g|  (s²)")
-    ax2.set_title("(b) roof displacement", fontsize=10)
+    ax2.set_title("(b) roof displacement", fontsize=10, y=TITLE_Y)
     for ax in (ax1, ax2):
         ax.set_xlabel("frequency (Hz)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"Fig. 6: transfer functions from the ground acceleration (m_a = 400 kg, "
+    figure_title(fig, f"Fig. 6: transfer functions from the ground acceleration (m_a = 400 kg, "
                  f"paper's R; {tf['evaluation']} closed loop)", fontsize=11)
     return fig
 
@@ -201,8 +205,9 @@ def figure6(tf: dict) -> Figure:
 def _history_figure(responses: dict, bare: Response | None, quantity: str, peaks: dict,
                     ylabel: str, scale: float, unit: str, title: str,
                     paper: dict | None = None, fmt: str = "{:.3g}") -> Figure:
-    fig = Figure(figsize=(10, 7.5), layout="constrained")
-    axes = fig.subplots(len(responses), 1, sharex=True, sharey=True)
+    fig, axes = grid_figure((10, 7.5), len(responses), 1, _HISTORY, sharex=True, sharey=True,
+                            squeeze=False)
+    axes = axes[:, 0]
     for i, (ax, (_, resp)) in enumerate(zip(axes, responses.items(), strict=True)):
         if bare is not None:
             ax.plot(resp.time, scale * getattr(bare, quantity), **_BARE)
@@ -219,7 +224,7 @@ def _history_figure(responses: dict, bare: Response | None, quantity: str, peaks
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle(title, fontsize=11)
+    figure_title(fig, title, fontsize=11)
     return fig
 
 

@@ -8,13 +8,16 @@ renders them with Agg.  Every function returns the figure.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from matplotlib.figure import Figure
 
 from ..constants import PAPER_NUMBERS, newton_to_kgf
-from ..response import Response
 from ..studies.efficiency import CURVE_KEYS, EfficiencyCurve
 from .layout import TITLE_Y, Margins, figure_title, grid_figure
+
+if TYPE_CHECKING:  # annotations only: importing Response loads python-control
+    from ..response import Response
 
 __all__ = [
     "efficiency_figure",

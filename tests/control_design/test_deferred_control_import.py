@@ -47,14 +47,16 @@ def _modules_after(code: str) -> set[str]:
     return set(out.stdout.split())
 
 
-def test_every_section_of_reproduce_computes_without_python_control():
-    loaded = _modules_after("""
-        from control_design.studies import reproduction
-        for name in reproduction.__all__:
-            if name.endswith(("_results", "_evidence")):
-                getattr(reproduction, name)()
+@pytest.mark.slow
+def test_reproduce_does_not_import_python_control(tmp_path):
+    # The whole command, every section with its figures, in the interpreter.
+    loaded = _modules_after(f"""
+        from control_design.cli import main
+        assert main(["reproduce", "--out", {str(tmp_path / "out")!r}, "--workers", "1",
+                     "--quiet"]) == 0
     """)
     assert "control_design.studies.baselines" in loaded  # the sections did run
+    assert (tmp_path / "out" / "REPRODUCTION.md").is_file()
     assert "control" not in loaded
 
 
@@ -64,7 +66,8 @@ def test_commands_that_print_numbers_do_not_import_python_control():
         from control_design.cli import main
         for argv in (["--help"], ["modal"], ["modal", "--json"], ["simulate"],
                      ["simulate", "--json"], ["simulate", "--limits", "mts244"],
-                     ["simulate", "--delay", "0.005"], ["simulate", "--peak-step", "0.001"]):
+                     ["simulate", "--delay", "0.005"], ["simulate", "--peak-step", "0.001"],
+                     ["table2"], ["table2", "--json"]):
             with contextlib.redirect_stdout(io.StringIO()) as out:
                 assert main(argv) == 0, argv
             assert out.getvalue(), argv

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
+from math import isfinite
+from operator import mul, sub
 
 import numpy as np
 
@@ -123,19 +125,23 @@ class SingleInputEq18:
         self.r = len(self.a)
 
     def __call__(self, g: list[float]) -> list[float]:
-        a, Sig, Psi, R, idx = self.a, self.Sigma, self.Psi, self.R, range(self.r)
-        ga = sum(gi * ai for gi, ai in zip(g, a, strict=True))
+        # sum(map(mul, ...)) adds the same products in the same order as a
+        # loop would (from 0), with less interpreter work per term.
+        a, Sig, Psi, R = self.a, self.Sigma, self.Psi, self.R
+        ga = sum(map(mul, g, a))
         S = 1.0 - ga
-        Sg = [sum(Sig[i][j] * g[j] for j in idx) for i in idx]
-        gSg = sum(gi * si for gi, si in zip(g, Sg, strict=True))
+        Sg = [sum(map(mul, row, g)) for row in Sig]
+        gSg = sum(map(mul, g, Sg))
         c = gSg / S
-        Y = [(Sg[i] + c * a[i]) / S for i in idx]
-        pg = sum(pi * gi for pi, gi in zip(Psi, g, strict=True)) / S
+        Y = [(si + c * ai) / S for si, ai in zip(Sg, a, strict=True)]
+        pg = sum(map(mul, Psi, g)) / S
         k = self.Omega + ga * R
-        rhs = [-(Psi[i] + pg * a[i] + k * Y[i]) / (R * S) for i in idx]
+        RS = R * S
+        rhs = [-(pi + pg * ai + k * yi) / RS for pi, ai, yi in zip(Psi, a, Y, strict=True)]
         c2 = gSg / (S * S)
-        N = [[Sig[i][j] + (Sg[i] * a[j] + a[i] * Sg[j]) / S + c2 * a[i] * a[j]
-              for j in idx] for i in idx]
+        N = [[sij + (si * aj + ai * sj) / S + c2 * ai * aj
+              for sij, aj, sj in zip(row, a, Sg, strict=True)]
+             for row, si, ai in zip(Sig, Sg, a, strict=True)]
         return _solve_small(N, rhs)
 
 
@@ -143,16 +149,18 @@ def _solve_small(N: list[list[float]], b: list[float]) -> list[float]:
     # Gaussian elimination without pivoting: N = Xᵀ Σ X is symmetric
     # positive definite whenever D has full row rank and X is regular.
     n = len(b)
-    M = [row[:] + [b[i]] for i, row in enumerate(N)]
+    M = [row + [bi] for row, bi in zip(N, b, strict=True)]
     for col in range(n):
         pivot_row = M[col]
+        pivot = pivot_row[col]
         for row in M[col + 1:]:
-            f = row[col] / pivot_row[col]
+            f = row[col] / pivot
             for cc in range(col, n + 1):
                 row[cc] -= f * pivot_row[cc]
     x = [0.0] * n
     for i in range(n - 1, -1, -1):
-        x[i] = (M[i][n] - sum(M[i][j] * x[j] for j in range(i + 1, n))) / M[i][i]
+        Mi = M[i]
+        x[i] = (Mi[n] - sum(Mi[j] * x[j] for j in range(i + 1, n))) / Mi[i]
     return x
 
 
@@ -167,10 +175,10 @@ def _iterate_floats(update, r: int, lam: float, tol: float, max_iter: int):
             # S = 1 - G D B1 or a pivot of N hit zero: the iteration diverged.
             raise GainConvergenceError(it, float("inf"), tol) from None
         g_new = [(gi + lam * bi) * w for gi, bi in zip(g, gbar, strict=True)]
-        scale = max(abs(x) for x in g_new)
-        if not np.isfinite(scale):
+        scale = max(map(abs, g_new))
+        if not isfinite(scale):
             raise GainConvergenceError(it, float("inf"), tol)
-        change = max(abs(x - y) for x, y in zip(g_new, g, strict=True)) / max(scale, _TINY)
+        change = max(map(abs, map(sub, g_new, g))) / max(scale, _TINY)
         g = g_new
         if change <= tol:
             return np.array([g]), it, change

@@ -176,6 +176,16 @@ def structural_shares(vectors: np.ndarray, masses: np.ndarray,
     return vel[structural, :].sum(axis=0) / np.where(total > 0, total, 1.0)
 
 
+#: Poles closer than this are one (a double pole) for the step control.
+_SAME_POLE = 1e-9
+
+
+def _closest_gaps(values: np.ndarray) -> np.ndarray:
+    """Smallest distance between two distinct poles of each row (inf if none)."""
+    gaps = np.abs(values[:, :, None] - values[:, None, :])
+    return np.where(gaps > _SAME_POLE, gaps, np.inf).min(axis=(1, 2))
+
+
 class _LocusPoles:
     """Eigenvalues of ``path(κ)``, kept by κ, a few points computed ahead in one call.
 
@@ -183,21 +193,30 @@ class _LocusPoles:
     back to them), and it asks for the points just ahead or halfway: one
     batched ``eigvals`` over a stack of them costs little more than one
     (the per-call overhead dominates for these small matrices), and each
-    matrix's eigenvalues are the same as from a call of its own.
+    matrix's eigenvalues are the same as from a call of its own.  With each
+    κ's poles the smallest distance between two of them is kept (:meth:`gap`,
+    computed for the whole stack at once), which the step control needs.
     """
 
     def __init__(self, path, final_poles: np.ndarray, ahead: int = 1):
         self.path, self.ahead = path, ahead
         self.known = {1.0: final_poles}
+        self.gaps = {1.0: float(_closest_gaps(np.asarray(final_poles)[None])[0])}
 
     def __call__(self, target: float, kappa: float, step: float) -> np.ndarray:
-        if target not in self.known:
+        known = self.known
+        if target not in known:
             half = step / 2
             wanted = [target, kappa + half, *(target + j * half for j in range(1, self.ahead + 1))]
-            wanted = [k for k in dict.fromkeys(wanted) if 0.0 < k < 1.0 and k not in self.known]
+            wanted = [k for k in dict.fromkeys(wanted) if 0.0 < k < 1.0 and k not in known]
             values = np.linalg.eigvals(np.stack([self.path(k) for k in wanted]))
-            self.known.update(zip(wanted, values, strict=True))
-        return self.known[target]
+            known.update(zip(wanted, values, strict=True))
+            self.gaps.update(zip(wanted, _closest_gaps(values).tolist(), strict=True))
+        return known[target]
+
+    def gap(self, target: float) -> float:
+        """Smallest distance between two distinct poles at ``target`` (inf: none)."""
+        return self.gaps[target]
 
 
 def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
@@ -224,17 +243,25 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
         labels[int(np.argmin(np.abs(poles0 - np.conj(poles0[i]))))] = k
     locus = _LocusPoles(path, final_poles)
     current, kappa, step = poles0, 0.0, 1.0 / 32
+    smallest = 2.0 ** -max_halvings
     while kappa < 1.0:
         target = min(1.0, kappa + step)
         new = locus(target, kappa, step)
         cost = np.abs(current[:, None] - new[None, :])
-        rows, cols = linear_sum_assignment(cost)
-        gaps = np.abs(new[:, None] - new[None, :])
-        gaps = gaps[gaps > 1e-9]
-        moved = cost[rows, cols].max()
-        if gaps.size and moved > gaps.min() / 3 and step > 2.0 ** -max_halvings:
-            step /= 2
-            continue
+        limit = locus.gap(target) / 3
+        if step > smallest:
+            # Every pole moves at least to its nearest new pole, so the
+            # assignment's largest move is at least the largest of those: a
+            # step that fails on them is halved without the assignment.
+            if cost.min(axis=1).max() > limit:
+                step /= 2
+                continue
+            rows, cols = linear_sum_assignment(cost)
+            if cost[rows, cols].max() > limit:
+                step /= 2
+                continue
+        else:
+            rows, cols = linear_sum_assignment(cost)
         new_labels = np.full(len(new), -1)
         new_labels[cols] = labels[rows]
         labels, current, kappa = new_labels, new, target

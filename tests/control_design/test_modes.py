@@ -182,3 +182,68 @@ def test_locus_poles_equal_one_eigvals_call_each():
                                  (0.9, 0.8, 0.1), (1.0, 0.9, 0.1)]:
         expected = final if target == 1.0 else np.linalg.eigvals(path(target))
         assert np.array_equal(locus(target, start, width), expected)
+
+
+def _plain_track(path, final_poles, masses, structural, n_modes=5, max_halvings=12):
+    # The root locus written plainly: one eigvals call per κ, the gaps and the
+    # assignment computed at every step.
+    from scipy.optimize import linear_sum_assignment
+
+    from control_design.modes import classify_poles, structural_shares
+
+    poles0, vec0 = np.linalg.eig(path(0.0))
+    share0 = structural_shares(vec0, np.asarray(masses, float), structural)
+    upper0, _ = classify_poles(poles0, np.zeros(len(poles0), bool))
+    labels = np.full(len(poles0), -1)
+    for k, i in enumerate(sorted(upper0, key=lambda i: -share0[i])[:n_modes]):
+        labels[i] = k
+        labels[int(np.argmin(np.abs(poles0 - np.conj(poles0[i]))))] = k
+    current, kappa, step = poles0, 0.0, 1.0 / 32
+    while kappa < 1.0:
+        target = min(1.0, kappa + step)
+        new = final_poles if target == 1.0 else np.linalg.eigvals(path(target))
+        cost = np.abs(current[:, None] - new[None, :])
+        rows, cols = linear_sum_assignment(cost)
+        gaps = np.abs(new[:, None] - new[None, :])
+        gaps = gaps[gaps > 1e-9]
+        if gaps.size and cost[rows, cols].max() > gaps.min() / 3 \
+                and step > 2.0 ** -max_halvings:
+            step /= 2
+            continue
+        new_labels = np.full(len(new), -1)
+        new_labels[cols] = labels[rows]
+        labels, current, kappa = new_labels, new, target
+        step = min(2 * step, 1.0 / 8)
+    return [i for i in range(len(final_poles)) if labels[i] >= 0 and final_poles[i].imag > 0]
+
+
+def test_track_structural_poles_equals_the_plain_locus():
+    # Exact (the same indices): the kept eigenvalues and gaps, and the steps
+    # halved before the assignment when a pole's nearest new pole is already
+    # too far, take the same path as the plain continuation.  Delayed loops of
+    # the paper's designs (a command in flight adds complex pairs) and of a
+    # three-storey frame with two AMDs.
+    from control_design.building import AMDSpec
+    from control_design.laws import paper_law
+    from control_design.loops import delayed_loop
+    from control_design.modes import structural_dofs, track_structural_poles
+
+    models = [HPAMDModel(alpha=a) for a in (1.0, 2.0, 4.0)]
+    ms = np.diag([3e4, 3e4, 3e4])
+    ks = 4e7 * np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]])
+    models.append(HPAMDModel(structure=(ms, 2e-3 * ks, ks),
+                             amds=(AMDSpec(mass=300.0, floor=1), AMDSpec(mass=300.0, floor=2))))
+    checked = 0
+    for model in models:
+        design = design_controller(model, r_paper=1e-6)
+        for fraction in (0.2, 0.5, 0.8):
+            loop = delayed_loop(model, design.dt, paper_law(design, fraction * design.dt))
+            final = np.linalg.eig(loop.A)[0]
+
+            def path(kappa, loop=loop):
+                return loop.Phi + loop.Gamma @ (kappa * loop.K)
+
+            args = (path, final, np.diag(model.M), structural_dofs(model), model.n_floors)
+            assert track_structural_poles(*args) == _plain_track(*args)
+            checked += 1
+    assert checked == 12

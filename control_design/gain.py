@@ -399,6 +399,11 @@ def design_controller(
     D = model.selection_matrix(names)
     dt = check_positive("dt", dt)
     check_count("sample_rate_hz", 1.0 / dt, "Hz sampling rate", f"dt = {dt!r} s")
+    key = (_matrices_key(model.Ac, model.Bc, model.Q, D), tuple(names), r_si, dt, lam, tol,
+           max_iter, discretization, feedback)
+    known = _DESIGNS.get(key)
+    if known is not None:
+        return _fresh(known, model)
     fohm = foh_matrices(model.Ac, dt, method=discretization)
     B1, _ = fohm.input_matrices(model.Bc)
     if not (np.all(np.isfinite(fohm.A)) and np.all(np.isfinite(B1))):
@@ -407,6 +412,34 @@ def design_controller(
                          f"and the model's masses, stiffnesses and dampings)")
     G, iterations, change = instantaneous_optimal_gain(
         B1, model.Q, r_si * np.eye(model.n_amds), D, lam=lam, tol=tol, max_iter=max_iter)
-    return GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,
-                      dt=fohm.dt, foh=fohm, iterations=iterations,
-                      last_change=change, lam=lam, tol=tol, feedback=feedback)
+    design = GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,
+                        dt=fohm.dt, foh=fohm, iterations=iterations,
+                        last_change=change, lam=lam, tol=tol, feedback=feedback)
+    if len(_DESIGNS) >= _DESIGNS_KEPT:
+        del _DESIGNS[next(iter(_DESIGNS))]  # the oldest
+    _DESIGNS[key] = _fresh(design, None)
+    return design
+
+
+#: Designs already made, by what defines them: the model's matrices ``A_c``,
+#: ``B_c``, ``Q`` and the outputs' ``D`` (bytes and shapes), the output names, R
+#: and the options.  The studies ask for the paper's three designs again and
+#: again (on models built anew each time); a design is a pure function of
+#: these, so a kept one is returned as a copy, with the caller's model.
+_DESIGNS: dict = {}
+#: The most recent designs kept (a few hundred kB).
+_DESIGNS_KEPT = 128
+
+
+def _matrices_key(*arrays: np.ndarray) -> tuple:
+    return tuple((a.shape, a.tobytes()) for a in arrays)
+
+
+def _fresh(design: GainDesign, model) -> GainDesign:
+    """A copy of ``design`` (its arrays too) on ``model``."""
+    f = design.foh
+    return replace(design, model=model, gain=design.gain.copy(), D=design.D.copy(),
+                   outputs=list(design.outputs),
+                   foh=replace(f, A=f.A.copy(), P1=f.P1.copy(), P2=f.P2.copy(),
+                               Phi=f.Phi.copy()),
+                   extra=dict(design.extra))

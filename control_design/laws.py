@@ -93,7 +93,45 @@ def hold_matrices(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarra
     if step <= 0:
         n = model.Ac.shape[0]
         return np.eye(n), np.zeros((n, model.Bc.shape[1]))
-    return zoh_matrices(model.Ac, model.Bc, step)
+    return kept_discretization("zoh", model.Ac, model.Bc, step)
+
+
+#: Discretisations already computed, by kind, the plant's matrices (shapes and
+#: bytes) and the step: the studies build many loops on few distinct plants
+#: (every gain, delay and reading of B1 on the same model, or on the same model
+#: built anew), each loop one to three exponentials.  The most recent are kept,
+#: up to :data:`_KEPT_BYTES`.
+_KEPT: dict = {}
+_KEPT_BYTES = 8_000_000
+_kept_bytes = [0]
+
+
+def kept_discretization(kind: str, Ac: np.ndarray, Bc: np.ndarray | None, step: float):
+    """``zoh_matrices(Ac, Bc, step)`` (``kind="zoh"``) or ``foh_matrices(Ac, step)``
+    (``"foh"``), computed once for equal matrices and step; a copy each call."""
+    from .discretize import FOHMatrices, foh_matrices
+
+    arrays = (Ac,) if Bc is None else (Ac, Bc)
+    key = (kind, float(step), *((a.shape, a.tobytes()) for a in arrays))
+    value = _KEPT.get(key)
+    if value is None:
+        if kind == "zoh":
+            value = zoh_matrices(Ac, Bc, step)
+        else:
+            f = foh_matrices(Ac, step)
+            value = (f.A, f.P1, f.P2, f.Phi, f.dt)
+        _KEPT[key] = value
+        _kept_bytes[0] += sum(a.nbytes for a in arrays) + sum(
+            np.asarray(v).nbytes for v in value)
+        while _kept_bytes[0] > _KEPT_BYTES and len(_KEPT) > 1:
+            old_key, old = next(iter(_KEPT.items()))
+            _kept_bytes[0] -= sum(len(part[1]) for part in old_key[2:]) + sum(
+                np.asarray(v).nbytes for v in old)
+            del _KEPT[old_key]
+    if kind == "zoh":
+        return value[0].copy(), value[1].copy()
+    A, P1, P2, Phi, dt = value
+    return FOHMatrices(A=A.copy(), P1=P1.copy(), P2=P2.copy(), Phi=Phi.copy(), dt=dt)
 
 
 def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndarray]:

@@ -12,7 +12,15 @@ import numpy as np
 from .constants import DEFAULT_DT, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
-from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
+from .laws import (
+    DELAY_LAWS,
+    DelayedLaw,
+    delay_split,
+    hold_matrices,
+    kept_discretization,
+    law_for,
+    paper_law,
+)
 from .model import HPAMDModel
 from .response_data import response_output_names
 from .signals import GROUND_ACCELERATION, drift_names, floor_signal
@@ -218,7 +226,7 @@ def ground_hold(model: HPAMDModel, dt: float,
     ``foh`` (default ``foh_matrices(A_c, Δt)``) gives the hold's matrices,
     e.g. a design's own.
     """
-    f = foh_matrices(model.Ac, dt) if foh is None else foh
+    f = kept_discretization("foh", model.Ac, None, dt) if foh is None else foh
     return f.Phi @ model.Ec, (f.P1 - f.Phi) @ model.Ec
 
 

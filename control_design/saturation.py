@@ -34,9 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .actuator import MTS244, ActuatorLimits
-from .discretize import zoh_matrices
 from .gain import GainDesign
-from .laws import DelayedLaw, paper_law
+from .laws import DelayedLaw, hold_matrices, paper_law
 from .lifted import UNSTABLE_RADIUS, recursion
 from .loops import DelayedLoop, delayed_loop
 from .records import GroundMotion
@@ -65,17 +64,14 @@ class _Loop:
     noise_gain: np.ndarray  # (k, r): G, on the measured outputs
 
 
-def _open_loop(design: GainDesign, law: DelayedLaw | None, cache: dict) -> _Loop:
+def _open_loop(design: GainDesign, law: DelayedLaw | None) -> _Loop:
     if not isinstance(design, GainDesign):
         raise ValueError("design must be a GainDesign")
     law = paper_law(design, 0.0) if law is None else law
     if not isinstance(law, DelayedLaw):
         raise ValueError("law must be a DelayedLaw (control_design.laws) or None")
     model = design.model
-    key = (id(model), design.dt)
-    if key not in cache:  # designs of a study share their model: one exponential each
-        cache[key] = (model, zoh_matrices(model.Ac, model.Bc, design.dt))
-    Bd = cache[key][1][1]
+    Bd = hold_matrices(model, design.dt)[1]
     # The zoh loop (delay 0) with the design's own hold, or the delayed loop.
     loop = delayed_loop(model, design.dt, law, foh=design.foh if law.delay == 0 else None)
     return _Loop(loop=loop, design=design, law=law, Bd=Bd,
@@ -259,8 +255,7 @@ def simulate_limited_batch(
     if len(laws) != len(designs):
         raise ValueError(f"laws must have one entry per design ({len(designs)}), "
                          f"got {len(laws)}")
-    cache: dict = {}
-    loops = [_open_loop(d, law, cache) for d, law in zip(designs, laws, strict=True)]
+    loops = [_open_loop(d, law) for d, law in zip(designs, laws, strict=True)]
     st = _stack(loops)
     rec = prepare_record(record, st.dt)
     w = rec.accel

@@ -113,3 +113,33 @@ def test_r_units_paper_and_si_agree():
     a = design_controller(m, r_paper=6e-7)
     b = design_controller(m, r=6e-7 / 9.80665)
     np.testing.assert_array_equal(a.gain, b.gain)
+
+
+def test_a_kept_design_is_the_design_made_anew():
+    # Exact: design_controller keeps the designs it made (by the model's
+    # matrices, the outputs, R and the options); asked again on an equal model
+    # built anew, it returns the same gain as the iteration run on that model,
+    # on the caller's model, as arrays of its own.
+    from control_design.discretize import foh_matrices
+    from control_design.gain import _DESIGNS
+
+    first = design_controller(HPAMDModel(alpha=2.0), r_paper=1e-6)
+    assert _DESIGNS  # kept
+    model = HPAMDModel(alpha=2.0)
+    again = design_controller(model, r_paper=1e-6)
+    fohm = foh_matrices(model.Ac, 0.01)
+    B1, _ = fohm.input_matrices(model.Bc)
+    G, iterations, change = instantaneous_optimal_gain(B1, model.Q, np.array([[again.r]]),
+                                                       again.D)
+    assert np.array_equal(again.gain, G) and again.iterations == iterations
+    assert again.last_change == change
+    assert np.array_equal(again.foh.Phi, fohm.Phi) and np.array_equal(again.foh.P1, fohm.P1)
+    assert again.model is model and first.model is not model
+    again.gain[0, 0] = 0.0  # the caller's copy: the kept design does not change
+    assert design_controller(HPAMDModel(alpha=2.0), r_paper=1e-6).gain[0, 0] == G[0, 0]
+    # Anything that defines the design is in the key: another R, Δt or coupling
+    # is designed anew (gains differ).
+    for other in (design_controller(model, r_paper=2e-6),
+                  design_controller(model, r_paper=1e-6, dt=0.005),
+                  design_controller(HPAMDModel(alpha=2.0, coupling="momentum"), r_paper=1e-6)):
+        assert not np.array_equal(other.gain, G)

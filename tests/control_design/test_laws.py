@@ -209,3 +209,34 @@ def test_delayed_loop_equals_cosimulated_multirate_loop(step, delay):
     theirs = np.linalg.eigvals(lifted_matrix(multirate_loop(d, step=step, delay=delay)))
     ours, theirs = ours[np.abs(ours) > 0.1], theirs[np.abs(theirs) > 0.1]
     assert match_poles(ours, theirs) <= 1e-9
+
+
+def test_kept_discretization_equals_the_exponentials(monkeypatch):
+    # Exact: the kept holds are zoh_matrices / foh_matrices of the same
+    # matrices and step, returned as copies; the oldest are dropped past the
+    # byte budget.
+    import control_design.laws as laws
+    from control_design.discretize import foh_matrices, zoh_matrices
+
+    monkeypatch.setattr(laws, "_KEPT", {})
+    monkeypatch.setattr(laws, "_kept_bytes", [0])
+    model = HPAMDModel(alpha=2.0)
+    for step in (0.01, 0.0037):
+        Ad, Gd = zoh_matrices(model.Ac, model.Bc, step)
+        for _ in range(2):
+            kept = laws.kept_discretization("zoh", model.Ac, model.Bc, step)
+            assert np.array_equal(kept[0], Ad) and np.array_equal(kept[1], Gd)
+            kept[0][0, 0] = np.nan  # a copy: the next call is not affected
+        f = foh_matrices(model.Ac, step)
+        for _ in range(2):
+            g = laws.kept_discretization("foh", model.Ac, None, step)
+            assert all(np.array_equal(getattr(g, k), getattr(f, k)) for k in ("A", "P1", "P2",
+                                                                              "Phi"))
+            assert g.dt == f.dt
+            g.Phi[:] = 0.0
+    assert len(laws._KEPT) == 4
+    monkeypatch.setattr(laws, "_KEPT_BYTES", 1)
+    laws.kept_discretization("zoh", model.Ac, model.Bc, 0.02)
+    assert list(laws._KEPT) and len(laws._KEPT) == 1  # only the newest
+    assert laws._kept_bytes[0] == sum(len(p[1]) for p in next(iter(laws._KEPT))[2:]) + sum(
+        v.nbytes for v in next(iter(laws._KEPT.values())))

@@ -192,12 +192,13 @@ class DelayedLoop:
     (the saturating engine of :mod:`control_design.saturation` clips ``u``
     between the two).  ``end_slot`` is the index in ``ξ_{k-1}`` of the first
     of the p commands acting at the end of the step (None: the new command
-    ``u_{k-1}`` itself).
+    ``u_{k-1}`` itself).  ``F1`` and ``F0`` are None for a loop built without
+    the ground's hold (``delayed_loop(..., ground=False)``).
     """
 
     A: np.ndarray
-    F1: np.ndarray
-    F0: np.ndarray
+    F1: np.ndarray | None
+    F0: np.ndarray | None
     K: np.ndarray
     dt: float
     delay: float
@@ -371,7 +372,7 @@ def register_loop(hold: tuple, K: np.ndarray, command_gains: np.ndarray, *, whol
 
 
 def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
-                 foh: FOHMatrices | None = None) -> DelayedLoop:
+                 foh: FOHMatrices | None = None, ground: bool = True) -> DelayedLoop:
     """The sampled-data loop of ``law`` with its delay, exact for ZOH commands.
 
     The zoh builder of :func:`sampled_loop`: the zoh loop (:func:`zoh_closed_loop`,
@@ -381,7 +382,8 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     co-simulation's loop is the same builder over its steps ``h``).  The
     ground acceleration enters by the first-order hold (it is a linearly
     interpolated record); ``foh`` (default: ``foh_matrices(A_c, Δt)``) gives
-    the hold's matrices, e.g. a design's own.
+    the hold's matrices, e.g. a design's own.  ``ground=False`` leaves the
+    ground's ``F1``, ``F0`` out (None): a modal table needs the loop alone.
     """
     m, frac, L = delay_split(law.delay, dt)
     n = model.Ac.shape[0]
@@ -397,9 +399,11 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     A, Phi, Gam, K = register_loop((Ad, Ga, Gb), np.asarray(law.output_gain) @ law.D, cg,
                                    whole=m)
     # Ground: exact FOH of a piecewise-linear record, same matrices as zoh.
-    F1 = np.zeros((A.shape[0], 1))
-    F0 = np.zeros((A.shape[0], 1))
-    F1[:n], F0[:n] = ground_hold(model, dt, foh)
+    F1 = F0 = None
+    if ground:
+        F1 = np.zeros((A.shape[0], 1))
+        F0 = np.zeros((A.shape[0], 1))
+        F1[:n], F0[:n] = ground_hold(model, dt, foh)
     return DelayedLoop(A=A, F1=F1, F0=F0, K=K, dt=dt, delay=law.delay,
                        n_in_flight=L, Phi=Phi, Gamma=Gam,
                        end_slot=None if m == 0 else n + (m - 1) * K.shape[0])

@@ -434,7 +434,7 @@ def delayed_modes(design: GainDesign, law: DelayedLaw) -> ModalAnalysis:
     (a root locus), since the delay line adds complex pairs of its own.
     """
     check_finite_array("output_gain", law.output_gain)
-    loop = delayed_loop(design.model, design.dt, law)
+    loop = delayed_loop(design.model, design.dt, law, ground=False)  # the modes: A alone
 
     def path(kappa: float) -> np.ndarray:
         # The law enters only through K (linear in it): A(κ) = Φ + Γ κK, with

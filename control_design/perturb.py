@@ -22,6 +22,7 @@ last entry the storey on the ground (``ε_1``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,6 +75,15 @@ def _factors(name: str, eps, n: int | None = N_STOREYS) -> np.ndarray:
     return eps
 
 
+@functools.lru_cache(maxsize=8)
+def _drift_maps(n: int) -> tuple[np.ndarray, np.ndarray]:
+    # T and T⁻¹ of n storeys, read-only: every perturbed frame of a study uses them.
+    T = drift_transform(n)
+    Tinv = np.linalg.inv(T)
+    T.flags.writeable = Tinv.flags.writeable = False
+    return T, Tinv
+
+
 def storey_scaling(matrix, eps) -> np.ndarray:
     """``Tᵀ S T⁻ᵀ matrix T⁻¹ S T``: each storey's part scaled by ``1 + ε_i`` (module docs).
 
@@ -82,8 +92,7 @@ def storey_scaling(matrix, eps) -> np.ndarray:
     """
     matrix = check_finite_array("matrix", matrix, ndim=2)
     e = _factors("eps", eps, matrix.shape[0])[::-1]  # storey 1 (ground) first, like T
-    T = drift_transform(matrix.shape[0])
-    Tinv = np.linalg.inv(T)
+    T, Tinv = _drift_maps(matrix.shape[0])
     in_drifts = Tinv.T @ matrix @ Tinv
     s = np.sqrt(1.0 + e)
     out = T.T @ (s[:, None] * in_drifts * s[None, :]) @ T
@@ -187,16 +196,19 @@ def sensor_noise(n_samples: int, rms: float, n_outputs: int = 2, seed: int = 0) 
     return rng.normal(scale=float(rms), size=(int(n_samples), int(n_outputs)))
 
 
-def zoh_loop(model: HPAMDModel, state_gain, dt: float):
+def zoh_loop(model: HPAMDModel, state_gain, dt: float, ground: bool = True):
     """``(A, F1, F0)`` of the zoh loop ``z_k = A z_{k-1} + F1 w_k + F0 w_{k-1}``.
 
     The loop of :func:`~control_design.loops.zoh_closed_loop` (command held,
     ground linearly interpolated) for a state gain ``state_gain`` (k x 2 n_dof,
     or its one row for one actuator) acting on ``model``: the one builder,
-    :func:`~control_design.loops.delayed_loop`, without delay.
+    :func:`~control_design.loops.delayed_loop`, without delay.  ``ground=False``:
+    ``(A, None, None)``, the loop alone (its modes), without the ground's hold.
     """
     K = np.asarray(state_gain, float).reshape(model.n_amds, -1)
     law = DelayedLaw(output_gain=K, command_gains=np.zeros(0), D=np.eye(K.shape[1]),
                      delay=0.0)
-    loop = delayed_loop(model, dt, law)
+    loop = delayed_loop(model, dt, law, ground=ground)
+    if not ground:
+        return loop.A, None, None
     return loop.A, loop.F1[:, 0], loop.F0[:, 0]

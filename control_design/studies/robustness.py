@@ -130,9 +130,11 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
     groups: dict[str, list] = {}
     for name, perts in _perturbation_groups(float(error)).items():
         models = [perturbed_model(design.model, p) for p in perts]
-        loops = [zoh_loop(m, K, design.dt) for m in models]
+        # The modal table needs each loop alone; the ground's hold only the
+        # simulated cases (below).
+        loops = [zoh_loop(m, K, design.dt, ground=False)[0] for m in models]
         rows = []
-        for p, (A, _, _) in zip(perts, loops, strict=True):
+        for p, A in zip(perts, loops, strict=True):
             poles = np.linalg.eigvals(A)
             rigid = rigid_body_poles(poles, design.dt)
             upper = poles[classify_poles(poles, exclude=rigid)[0]]
@@ -151,7 +153,8 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
             pick = np.sort(rng.choice(len(perts), corner_responses, replace=False))
         pick = [i for i in pick if rows[i]["stable"]]
         if pick:
-            ctrl = _loop_metrics([loops[i] for i in pick], [models[i] for i in pick],
+            ctrl = _loop_metrics([zoh_loop(models[i], K, design.dt) for i in pick],
+                                 [models[i] for i in pick],
                                  K, record, lifted_recursion, BatchResponse,
                                  peak_metrics_of_batch)
             bare_loops = [zoh_loop(models[i], np.zeros_like(K), design.dt) for i in pick]

@@ -158,3 +158,21 @@ def test_parse_perturbation():
             parse_perturbation(bad)
     with pytest.raises(ValueError, match="stiffness must be > -1"):
         Perturbation(stiffness=-1.0)
+
+
+def test_loop_without_the_ground_hold_is_the_same_loop():
+    # Exact: the loop alone (for a modal table) is the loop of the full build,
+    # without the ground's F1, F0; for a perturbed frame and a delayed law too.
+    from control_design.laws import paper_law
+    from control_design.loops import delayed_loop
+
+    d = cd.design_controller(cd.HPAMDModel(alpha=4.0), r_paper=6e-7)
+    model = perturbed_model(d.model, Perturbation(stiffness=(0.2, 0, 0, 0, -0.2)))
+    full, alone = zoh_loop(model, d.state_gain[0], d.dt), zoh_loop(model, d.state_gain[0], d.dt,
+                                                                     ground=False)
+    assert np.array_equal(alone[0], full[0]) and alone[1:] == (None, None)
+    law = paper_law(d, 0.3 * d.dt)
+    a, b = delayed_loop(model, d.dt, law), delayed_loop(model, d.dt, law, ground=False)
+    for name in ("A", "Phi", "Gamma", "K"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+    assert b.F1 is None and b.F0 is None and a.F1.shape == (13, 1)

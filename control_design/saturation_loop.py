@@ -83,6 +83,22 @@ def _solve(M: np.ndarray, d: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.linalg.solve(A, np.where(mask, d, 0.0)[:, :, None])[:, :, 0]
 
 
+def _times_by(M: np.ndarray):
+    """:func:`_times` with ``M`` fixed: its slice for one actuator taken once."""
+    if M.shape[2] == 1:
+        column = M[:, :, 0]
+        return lambda v: column * v
+    return lambda v: np.einsum("nmk,nk->nm", M, v)
+
+
+def _solve_by(M: np.ndarray):
+    """:func:`_solve` with ``M`` fixed (one actuator: its column taken once)."""
+    if M.shape[2] == 1:
+        column = M[:, :, 0]
+        return lambda d, mask: np.where(mask, d / column, 0.0)
+    return lambda d, mask: _solve(M, d, mask)
+
+
 def _pair(M: np.ndarray, rows: tuple) -> np.ndarray:
     """``M[a_i] - M[f_i]`` of each AMD i, per actuator column: (N, k, k)."""
     a, f = rows
@@ -134,6 +150,13 @@ def saturating_recursion(loops: OpenLoops, w, limits, xi0, start: int,
     imp_x[:, :nz] = loops.impulse
     PhiT = Phi.transpose(0, 2, 1)
     first_slot, end_slot = loops.slots
+    # The loop's matrices with their per-sample slicing done once (the same
+    # products, sample for sample).
+    gamma_times, bd_times, imp_times = _times_by(Gamma), _times_by(Bd_x), _times_by(imp_x)
+    solve_v, solve_s, solve_imp = _solve_by(b_v), _solve_by(b_s), _solve_by(c_imp)
+    low, high = -F, F
+    clip, maximum, minimum, sign, absolute = np.clip, np.maximum, np.minimum, np.sign, np.abs
+    dt = loops.dt
     out = {"xi": np.zeros((N, T, m))}
     for key in ("command", "controller", "force", "flow", "stop"):
         out[key] = np.zeros((N, T, k))
@@ -142,47 +165,51 @@ def saturating_recursion(loops: OpenLoops, w, limits, xi0, start: int,
     xi = np.array(xi0, float)
     out["xi"][:, start] = xi
     extra = None if extra_command is None else np.asarray(extra_command, float)
+    out_xi, out_cmd, out_ctl = out["xi"], out["command"], out["controller"]
+    out_force = out["force"]
+    out_flow, out_stop, out_fsat = out["flow"], out["stop"], out["force_sat"]
+    out_vlim, out_hit, out_unheld = out["vel_lim"], out["stop_hit"], out["unheld"]
     # Written as a loop over samples, vectorised over the batch: the lifted
     # engine cannot saturate, and python-control has no saturating stepper.
     for step in range(start + 1, T + 1):
         uc = np.einsum("nkj,nj->nk", K, xi)
         if extra is not None:
             uc = uc + extra[:, step - 1]
-        u = np.clip(uc, -F, F)
+        u = clip(uc, low, high)
         acting = u if first_slot is None else xi[:, first_slot:first_slot + k]
-        out["command"][:, step - 1] = uc
-        out["controller"][:, step - 1] = u
-        out["force_sat"][:, step - 1] = u != uc
+        out_cmd[:, step - 1] = uc
+        out_ctl[:, step - 1] = u
+        out_fsat[:, step - 1] = u != uc
         if step == T:  # the last sample: nothing follows it
-            out["force"][:, step - 1] = acting
+            out_force[:, step - 1] = acting
             break
-        xn = ((xi[:, None, :] @ PhiT)[:, 0] + _times(Gamma, u) + F1 * w[step]
+        xn = ((xi[:, None, :] @ PhiT)[:, 0] + gamma_times(u) + F1 * w[step]
               + F0 * w[step - 1])
         u_end = u if end_slot is None else xi[:, end_slot:end_slot + k]
         # Flow: the forces nearest to the commands that end the sample at ±V,
         # within ±F for both commands acting during the sample.
         vrel = xn[:, va] - xn[:, vf]
-        over = np.abs(vrel) > v_lim
-        wanted = _solve(b_v, np.sign(vrel) * v_lim - vrel, over)
-        flow = np.clip(wanted, -F - np.minimum(acting, u_end), F - np.maximum(acting, u_end))
-        xn += _times(Bd_x, flow)
+        over = absolute(vrel) > v_lim
+        wanted = solve_v(sign(vrel) * v_lim - vrel, over)
+        flow = clip(wanted, low - minimum(acting, u_end), high - maximum(acting, u_end))
+        xn += bd_times(flow)
         # End stop: at ±S at the end of the sample, then at rest there (a
         # plastic impact through the pulley block).
         s = xn[:, sa] - xn[:, sf]
-        hit = np.abs(s) > s_lim
-        f_stop = _solve(b_s, np.sign(s) * s_lim - s, hit)
-        xn += _times(Bd_x, f_stop)
+        hit = absolute(s) > s_lim
+        f_stop = solve_s(sign(s) * s_lim - s, hit)
+        xn += bd_times(f_stop)
         vrel = xn[:, va] - xn[:, vf]
-        impulse_j = _solve(c_imp, -vrel, hit)
-        xn += _times(imp_x, impulse_j)
-        out["force"][:, step - 1] = acting + flow
-        out["flow"][:, step - 1] = flow
-        out["stop"][:, step - 1] = f_stop + impulse_j / loops.dt
-        out["vel_lim"][:, step - 1] = over
-        out["unheld"][:, step - 1] = over & (flow != wanted)
-        out["stop_hit"][:, step - 1] = hit
+        impulse_j = solve_imp(-vrel, hit)
+        xn += imp_times(impulse_j)
+        out_force[:, step - 1] = acting + flow
+        out_flow[:, step - 1] = flow
+        out_stop[:, step - 1] = f_stop + impulse_j / dt
+        out_vlim[:, step - 1] = over
+        out_unheld[:, step - 1] = over & (flow != wanted)
+        out_hit[:, step - 1] = hit
         xi = xn
-        out["xi"][:, step] = xi
+        out_xi[:, step] = xi
     return out
 
 

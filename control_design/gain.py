@@ -17,6 +17,7 @@ import numpy as np
 from .constants import DEFAULT_DT, r_paper_to_si
 from .discretize import DISCRETIZATION_METHODS, FOHMatrices, foh_matrices
 from .exceptions import GainConvergenceError
+from .kept import KeptResults, arrays_key
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -399,7 +400,7 @@ def design_controller(
     D = model.selection_matrix(names)
     dt = check_positive("dt", dt)
     check_count("sample_rate_hz", 1.0 / dt, "Hz sampling rate", f"dt = {dt!r} s")
-    key = (_matrices_key(model.Ac, model.Bc, model.Q, D), tuple(names), r_si, dt, lam, tol,
+    key = (arrays_key(model.Ac, model.Bc, model.Q, D), tuple(names), r_si, dt, lam, tol,
            max_iter, discretization, feedback)
     known = _DESIGNS.get(key)
     if known is not None:
@@ -415,24 +416,16 @@ def design_controller(
     design = GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,
                         dt=fohm.dt, foh=fohm, iterations=iterations,
                         last_change=change, lam=lam, tol=tol, feedback=feedback)
-    if len(_DESIGNS) >= _DESIGNS_KEPT:
-        del _DESIGNS[next(iter(_DESIGNS))]  # the oldest
-    _DESIGNS[key] = _fresh(design, None)
+    _DESIGNS.put(key, _fresh(design, None))
     return design
 
 
 #: Designs already made, by what defines them: the model's matrices ``A_c``,
-#: ``B_c``, ``Q`` and the outputs' ``D`` (bytes and shapes), the output names, R
-#: and the options.  The studies ask for the paper's three designs again and
-#: again (on models built anew each time); a design is a pure function of
-#: these, so a kept one is returned as a copy, with the caller's model.
-_DESIGNS: dict = {}
-#: The most recent designs kept (a few hundred kB).
-_DESIGNS_KEPT = 128
-
-
-def _matrices_key(*arrays: np.ndarray) -> tuple:
-    return tuple((a.shape, a.tobytes()) for a in arrays)
+#: ``B_c``, ``Q`` and the outputs' ``D``, the output names, R and the options.
+#: The studies ask for the paper's designs (and the efficiency curves' grids)
+#: again and again, on models built anew each time; a design is a pure
+#: function of these, so a kept one is returned as a copy, on the caller's model.
+_DESIGNS = KeptResults(8_000_000)
 
 
 def _fresh(design: GainDesign, model) -> GainDesign:

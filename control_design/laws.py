@@ -22,6 +22,7 @@ import scipy.linalg
 
 from .discretize import zoh_matrices
 from .gain import GainDesign
+from .kept import KeptResults, arrays_key
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -96,14 +97,11 @@ def hold_matrices(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarra
     return kept_discretization("zoh", model.Ac, model.Bc, step)
 
 
-#: Discretisations already computed, by kind, the plant's matrices (shapes and
-#: bytes) and the step: the studies build many loops on few distinct plants
-#: (every gain, delay and reading of B1 on the same model, or on the same model
-#: built anew), each loop one to three exponentials.  The most recent are kept,
-#: up to :data:`_KEPT_BYTES`.
-_KEPT: dict = {}
-_KEPT_BYTES = 8_000_000
-_kept_bytes = [0]
+#: Discretisations already computed, by kind, the plant's matrices and the
+#: step: the studies build many loops on few distinct plants (every gain, delay
+#: and reading of B1 on the same model, or on the same model built anew), each
+#: loop one to three exponentials.
+_KEPT = KeptResults(8_000_000)
 
 
 def kept_discretization(kind: str, Ac: np.ndarray, Bc: np.ndarray | None, step: float):
@@ -111,8 +109,7 @@ def kept_discretization(kind: str, Ac: np.ndarray, Bc: np.ndarray | None, step: 
     (``"foh"``), computed once for equal matrices and step; a copy each call."""
     from .discretize import FOHMatrices, foh_matrices
 
-    arrays = (Ac,) if Bc is None else (Ac, Bc)
-    key = (kind, float(step), *((a.shape, a.tobytes()) for a in arrays))
+    key = (kind, float(step), *arrays_key(*((Ac,) if Bc is None else (Ac, Bc))))
     value = _KEPT.get(key)
     if value is None:
         if kind == "zoh":
@@ -120,14 +117,7 @@ def kept_discretization(kind: str, Ac: np.ndarray, Bc: np.ndarray | None, step: 
         else:
             f = foh_matrices(Ac, step)
             value = (f.A, f.P1, f.P2, f.Phi, f.dt)
-        _KEPT[key] = value
-        _kept_bytes[0] += sum(a.nbytes for a in arrays) + sum(
-            np.asarray(v).nbytes for v in value)
-        while _kept_bytes[0] > _KEPT_BYTES and len(_KEPT) > 1:
-            old_key, old = next(iter(_KEPT.items()))
-            _kept_bytes[0] -= sum(len(part[1]) for part in old_key[2:]) + sum(
-                np.asarray(v).nbytes for v in old)
-            del _KEPT[old_key]
+        _KEPT.put(key, value)
     if kind == "zoh":
         return value[0].copy(), value[1].copy()
     A, P1, P2, Phi, dt = value

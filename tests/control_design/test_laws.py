@@ -217,9 +217,9 @@ def test_kept_discretization_equals_the_exponentials(monkeypatch):
     # byte budget.
     import control_design.laws as laws
     from control_design.discretize import foh_matrices, zoh_matrices
+    from control_design.kept import KeptResults
 
-    monkeypatch.setattr(laws, "_KEPT", {})
-    monkeypatch.setattr(laws, "_kept_bytes", [0])
+    monkeypatch.setattr(laws, "_KEPT", KeptResults(10_000_000))
     model = HPAMDModel(alpha=2.0)
     for step in (0.01, 0.0037):
         Ad, Gd = zoh_matrices(model.Ac, model.Bc, step)
@@ -235,8 +235,11 @@ def test_kept_discretization_equals_the_exponentials(monkeypatch):
             assert g.dt == f.dt
             g.Phi[:] = 0.0
     assert len(laws._KEPT) == 4
-    monkeypatch.setattr(laws, "_KEPT_BYTES", 1)
-    laws.kept_discretization("zoh", model.Ac, model.Bc, 0.02)
-    assert list(laws._KEPT) and len(laws._KEPT) == 1  # only the newest
-    assert laws._kept_bytes[0] == sum(len(p[1]) for p in next(iter(laws._KEPT))[2:]) + sum(
-        v.nbytes for v in next(iter(laws._KEPT.values())))
+    # One zoh entry: A_c, B_c (key) and e^{A_c Δt}, Γ (value), 8 bytes a number.
+    n, k = model.Bc.shape
+    one = 8 * 2 * (n * n + n * k)
+    monkeypatch.setattr(laws, "_KEPT", KeptResults(2 * one))
+    for step in (0.01, 0.02, 0.03):
+        laws.kept_discretization("zoh", model.Ac, model.Bc, step)
+    assert len(laws._KEPT) == 2 and laws._KEPT.nbytes == 2 * one  # the oldest dropped
+    assert laws._KEPT.get(("zoh", 0.01, *laws.arrays_key(model.Ac, model.Bc))) is None

@@ -1,0 +1,65 @@
+"""Results kept by the arrays that define them, the most recent first, within a byte budget.
+
+The studies of ``hpamd reproduce`` ask for the same design or discretisation
+many times, each time on a model built anew (equal matrices, another
+object): keyed by the arrays' shapes and bytes, a kept result is found again
+whatever object holds them.  Written by hand: ``functools.lru_cache`` needs
+hashable arguments (arrays are not) and counts entries, not bytes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+__all__ = ["KeptResults", "arrays_key"]
+
+
+def arrays_key(*arrays: np.ndarray) -> tuple:
+    """A hashable key of arrays: each one's shape and bytes."""
+    return tuple((a.shape, a.tobytes()) for a in (np.asarray(x) for x in arrays))
+
+
+def _nbytes(value) -> int:
+    if isinstance(value, np.ndarray):
+        return value.nbytes
+    if isinstance(value, bytes):
+        return len(value)
+    if isinstance(value, (tuple, list)):
+        return sum(_nbytes(v) for v in value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return sum(_nbytes(getattr(value, f.name)) for f in dataclasses.fields(value))
+    return 0
+
+
+class KeptResults:
+    """A dict of results that drops its oldest entries past ``max_bytes``.
+
+    The size of an entry is the bytes of the arrays (and ``bytes``) in its key
+    and value; :meth:`get` returns the value itself (callers copy what they
+    hand out).
+    """
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = int(max_bytes)
+        self._values: dict = {}
+        self._sizes: dict = {}
+        self.nbytes = 0
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def get(self, key):
+        return self._values.get(key)
+
+    def put(self, key, value) -> None:
+        if key in self._values:
+            return
+        size = _nbytes(key) + _nbytes(value)
+        self._values[key], self._sizes[key] = value, size
+        self.nbytes += size
+        while self.nbytes > self.max_bytes and len(self._values) > 1:
+            oldest = next(iter(self._values))
+            del self._values[oldest]
+            self.nbytes -= self._sizes.pop(oldest)

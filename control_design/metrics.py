@@ -51,7 +51,8 @@ __all__ = ["peak_key", "ROOF_ACCELERATION_PEAK", "ROOF_DISPLACEMENT_PEAK", "SRI"
            "GRID_METRIC_KEYS",
            "STRUCTURE_KEYS", "COSIM_METRIC_KEYS", "peak", "sri_of_energy",
            "structural_response_index", "metric_set", "history_peaks", "energy_history",
-           "peak_metrics", "peak_metrics_of_batch", "peak_metrics_on_grid", "reductions",
+           "peak_metrics", "peak_metrics_of_batch", "peak_metrics_of_responses",
+           "peak_metrics_on_grid", "reductions",
            "amd_metric_key", "metric_keys",
            "saturation_episodes", "saturation_metrics"]
 
@@ -266,6 +267,36 @@ def peak_metrics(resp) -> dict:
                            resp.record.dt, [resp.model],
                            None if contact is None else np.asarray(contact)[None])
     return _rows(peaks, 0, resp.model.n_amds, resp.design is not None)
+
+
+def peak_metrics_of_responses(responses, chunk: int = 32) -> list[dict]:
+    """:func:`peak_metrics` of each of ``responses`` (one building size), ``chunk`` at a time.
+
+    One vectorised computation per chunk instead of one per response: each
+    response's metrics are the same numbers (every product and reduction runs
+    along one response's own samples).
+    """
+    responses = list(responses)
+    out: list[dict] = []
+    for start in range(0, len(responses), int(chunk)):
+        part = responses[start:start + int(chunk)]
+        contact = [r.extra.get("contact_force_n") for r in part]
+        if any(c is None for c in contact):
+            contact = None if all(c is None for c in contact) else [
+                np.zeros_like(np.asarray(r.force, float)) if c is None else c
+                for r, c in zip(part, contact, strict=True)]
+        first = part[0]
+        if any(r.record.dt != first.record.dt or (r.record.accel is not first.record.accel
+               and not np.array_equal(r.record.accel, first.record.accel)) for r in part):
+            out.extend(peak_metrics(r) for r in part)  # different records: one by one
+            continue
+        peaks = _state_metrics(np.stack([r.state_history for r in part]),
+                               np.stack([r.force for r in part]), first.record.accel,
+                               first.record.dt, [r.model for r in part],
+                               None if contact is None else np.stack(contact))
+        out.extend(_rows(peaks, i, first.model.n_amds, r.design is not None)
+                   for i, r in enumerate(part))
+    return out
 
 
 def peak_metrics_on_grid(states, force, ground, dt: float, model, controlled: bool) -> dict:

@@ -12,7 +12,7 @@ from ..actuator import MTS244
 from ..constants import DEFAULT_DT, PAPER_AMD_MASS_KG, STANDARD_GRAVITY
 from ..exceptions import GainConvergenceError
 from ..gain import design_controller
-from ..metrics import peak_metrics, reductions
+from ..metrics import peak_metrics, peak_metrics_of_responses, reductions
 from ..model import HPAMDModel
 from ..records import load_record
 from ..response import prepare_record, simulate
@@ -94,9 +94,9 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
                 keys.append((coupling, int(alpha), r))
     responses = simulate_limited_batch(designs, record, limits)
     rows = []
-    for (coupling, alpha, r), resp in zip(keys, responses, strict=True):
+    for (coupling, alpha, r), resp, m in zip(keys, responses,
+                                             peak_metrics_of_responses(responses), strict=True):
         stable = resp.extra["stable"]
-        m = peak_metrics(resp)
         red = reductions(m, bare)
         lin_force = float(np.max(np.abs(resp.command)))
         row = {"coupling": coupling, "alpha": alpha, "r_paper": r, "stable": stable,

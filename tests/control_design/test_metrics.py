@@ -143,3 +143,25 @@ def test_batch_metrics_equal_single(design):
             assert m[key] == pytest.approx(single[key], rel=1e-12)
     with pytest.raises(ValueError, match="chunk_size"):
         batch_metrics(ds, rec, chunk_size=0)
+
+
+def test_metrics_of_responses_equal_each_response_alone():
+    # Exact: the chunked, vectorised metrics of many responses are each one's
+    # peak_metrics: limited responses of both couplings (stepped ones with
+    # end-stop forces in the roof acceleration, and linear ones), in chunks that
+    # do not divide the batch, and responses without limits, the bare frame
+    # among them.
+    from control_design.actuator import MTS244
+    from control_design.metrics import peak_metrics, peak_metrics_of_responses
+    from control_design.saturation import simulate_limited_batch
+
+    rec = resample(load_record(), 0.01)
+    designs = [cd.design_controller(cd.HPAMDModel(alpha=a, coupling=c), r_paper=r)
+               for a, r in ((1.0, 1e-5), (4.0, 4e-7), (8.0, 1e-7)) for c in ("paper", "momentum")]
+    limited = simulate_limited_batch(designs, rec, MTS244)
+    assert {r.engine for r in limited} == {"step", "linear"}
+    free = [simulate(d, rec) for d in designs[:2]] + [simulate(None, rec, model=cd.HPAMDModel())]
+    for responses in (limited, free):
+        alone = [peak_metrics(r) for r in responses]
+        for chunk in (4, 32):
+            assert peak_metrics_of_responses(responses, chunk=chunk) == alone

@@ -93,7 +93,9 @@ def time_scale_evidence(progress: bool = False,
     real, scaled = results[0], results[1]
     return TimeScaleEvidence(
         time_scale=time_scale, results=results, sweep=time_factor_sweep(),
-        keys={s: figure_key_numbers(s) for s in (PAPER_TIME_SCALE, 1.0)},
+        # The readings' paper quantities at these two time scales, not again.
+        keys={s: figure_key_numbers(s, reading=r)
+              for s, r in ((PAPER_TIME_SCALE, scaled), (1.0, real))},
         demands=demands_reproduced(results),
         bounds={r.reading.label: damping_bound(r.record) for r in (scaled, real)},
         sri={r.reading.label: sri_variants(r.responses, r.bare) for r in (scaled, real)},

@@ -289,7 +289,8 @@ def time_factor_sweep(factors=None, alpha: float = 4.0, r_paper: float = PAPER_C
 
 
 def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
-                       dt: float = DEFAULT_DT) -> dict[str, float]:
+                       dt: float = DEFAULT_DT, reading: ReadingResult | None = None
+                       ) -> dict[str, float]:
     """The key number of each of Figs. 4-11 (zoh) under the record at ``time_scale``.
 
     Keys: ``fig04_force``/``fig04_accel`` (force and reduction at the best
@@ -298,7 +299,10 @@ def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
     ``fig08_accel_<α>``, ``fig09_disp_<α>`` (reductions at the printed R),
     ``fig10_power_<α>``, ``fig11_accel_<m_a>`` (best roof-acceleration
     reduction); ``stroke_to_force_min``, the smallest AMD stroke over peak
-    force (cm/kgf) of any R of the Fig. 4 grid.
+    force (cm/kgf) of any R of the Fig. 4 grid.  ``reading``: the
+    :func:`paper_quantities` of the record at ``time_scale`` if already
+    computed (a :class:`ReadingResult` of :func:`readings_study` of the same
+    record, time scale and Δt, no PGA scaling).
     """
     base = load_record() if base is None else base
     configs = FIGURE4_CONFIGS[:1] + FIGURE7_CONFIGS + FIGURE11_CONFIGS
@@ -310,7 +314,9 @@ def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
     # The smallest stroke-to-force ratio of any R on the grid.
     out["stroke_to_force_min"] = float(np.nanmin(100 * fig4.values("amd_stroke_peak_m")
                                                  / fig4.actuator_force_peak_kgf))
-    values, responses, bare = paper_quantities(scale_time(base, time_scale), dt)
+    values, responses, bare = (paper_quantities(scale_time(base, time_scale), dt)
+                               if reading is None else
+                               (reading.values, reading.responses, reading.bare))
     out["fig05_stroke_cm"], out["fig05_force"] = values["amd_stroke_cm"], values["u_max_kgf_4"]
     bare_m = peak_metrics(bare)
     for a in (1, 2, 4):

@@ -136,3 +136,13 @@ def test_table2_readings_agree_with_the_sampling_period_study():
     model = cd.HPAMDModel(alpha=4)
     assert not np.allclose(design_with_b1(model, 6e-7, 0.01, "zoh").gain,
                            cd.design_controller(model, r_paper=6e-7).gain, rtol=1e-3)
+
+
+def test_figure_key_numbers_from_a_reading_equal_them_computed_anew():
+    # Exact: handing figure_key_numbers the reading of the same record (the
+    # readings study's time scale 0.5) gives the numbers it computes itself.
+    from control_design.studies.time_scale import figure_key_numbers, readings_study
+
+    scaled = readings_study(time_scale=0.5)[1]
+    assert scaled.reading.time_scale == 0.5 and scaled.reading.pga_g is None
+    assert figure_key_numbers(0.5, reading=scaled) == figure_key_numbers(0.5)

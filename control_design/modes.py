@@ -180,12 +180,6 @@ def structural_shares(vectors: np.ndarray, masses: np.ndarray,
 _SAME_POLE = 1e-9
 
 
-def _closest_gaps(values: np.ndarray) -> np.ndarray:
-    """Smallest distance between two distinct poles of each row (inf if none)."""
-    gaps = np.abs(values[:, :, None] - values[:, None, :])
-    return np.where(gaps > _SAME_POLE, gaps, np.inf).min(axis=(1, 2))
-
-
 class _LocusPoles:
     """Eigenvalues of ``path(κ)``, kept by κ, a few points computed ahead in one call.
 
@@ -193,15 +187,12 @@ class _LocusPoles:
     back to them), and it asks for the points just ahead or halfway: one
     batched ``eigvals`` over a stack of them costs little more than one
     (the per-call overhead dominates for these small matrices), and each
-    matrix's eigenvalues are the same as from a call of its own.  With each
-    κ's poles the smallest distance between two of them is kept (:meth:`gap`,
-    computed for the whole stack at once), which the step control needs.
+    matrix's eigenvalues are the same as from a call of its own.
     """
 
     def __init__(self, path, final_poles: np.ndarray, ahead: int = 1):
         self.path, self.ahead = path, ahead
         self.known = {1.0: final_poles}
-        self.gaps = {1.0: float(_closest_gaps(np.asarray(final_poles)[None])[0])}
 
     def __call__(self, target: float, kappa: float, step: float) -> np.ndarray:
         known = self.known
@@ -211,12 +202,7 @@ class _LocusPoles:
             wanted = [k for k in dict.fromkeys(wanted) if 0.0 < k < 1.0 and k not in known]
             values = np.linalg.eigvals(np.stack([self.path(k) for k in wanted]))
             known.update(zip(wanted, values, strict=True))
-            self.gaps.update(zip(wanted, _closest_gaps(values).tolist(), strict=True))
         return known[target]
-
-    def gap(self, target: float) -> float:
-        """Smallest distance between two distinct poles at ``target`` (inf: none)."""
-        return self.gaps[target]
 
 
 def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
@@ -226,8 +212,18 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
     ``path(κ)`` is the system matrix with the gain scaled by κ ∈ [0, 1]; at
     κ = 0 the structural pairs are the most structural eigenvectors, and each
     step of κ pairs the poles to the previous ones by an optimal assignment
-    (a root locus).  Steps are halved while the pairing is ambiguous (a pole
-    moved more than a third of the distance between two poles).
+    (a root locus).  Steps are halved while the pairing of the followed poles
+    is ambiguous: a pole moved more than a third of the distance from a
+    followed pole to its nearest other pole.
+
+    Notes
+    -----
+    Only the followed poles' distances bound the step: two other poles that
+    meet (two real poles becoming a complex pair, where their speed along
+    the locus has no bound) cannot be mistaken for a followed one, and
+    halving the step for them, as for every pair of poles, took five times
+    the eigenvalue problems on the delayed loops.  Every pole's move still
+    counts, so none can jump onto a followed pole's place unnoticed.
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -248,20 +244,14 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
         target = min(1.0, kappa + step)
         new = locus(target, kappa, step)
         cost = np.abs(current[:, None] - new[None, :])
-        limit = locus.gap(target) / 3
+        rows, cols = linear_sum_assignment(cost)
         if step > smallest:
-            # Every pole moves at least to its nearest new pole, so the
-            # assignment's largest move is at least the largest of those: a
-            # step that fails on them is halved without the assignment.
-            if cost.min(axis=1).max() > limit:
+            followed = new[cols[labels[rows] >= 0]]
+            gaps = np.abs(followed[:, None] - new[None, :])
+            gaps = gaps[gaps > _SAME_POLE]
+            if gaps.size and cost[rows, cols].max() > gaps.min() / 3:
                 step /= 2
                 continue
-            rows, cols = linear_sum_assignment(cost)
-            if cost[rows, cols].max() > limit:
-                step /= 2
-                continue
-        else:
-            rows, cols = linear_sum_assignment(cost)
         new_labels = np.full(len(new), -1)
         new_labels[cols] = labels[rows]
         labels, current, kappa = new_labels, new, target

@@ -185,8 +185,8 @@ def test_locus_poles_equal_one_eigvals_call_each():
 
 
 def _plain_track(path, final_poles, masses, structural, n_modes=5, max_halvings=12):
-    # The root locus written plainly: one eigvals call per κ, the gaps and the
-    # assignment computed at every step.
+    # The root locus with the plain step control: one eigvals call per κ, and
+    # every pair of poles bounds the step (not only the followed ones).
     from scipy.optimize import linear_sum_assignment
 
     from control_design.modes import classify_poles, structural_shares
@@ -218,11 +218,12 @@ def _plain_track(path, final_poles, masses, structural, n_modes=5, max_halvings=
 
 
 def test_track_structural_poles_equals_the_plain_locus():
-    # Exact (the same indices): the kept eigenvalues and gaps, and the steps
-    # halved before the assignment when a pole's nearest new pole is already
-    # too far, take the same path as the plain continuation.  Delayed loops of
-    # the paper's designs (a command in flight adds complex pairs) and of a
-    # three-storey frame with two AMDs.
+    # The same poles (indices, exactly) as the continuation whose steps every
+    # pair of poles bounds: bounding them by the followed poles' distances
+    # only takes fewer steps, not another path through the modes.  Delayed
+    # loops of the paper's designs (a command in flight adds a complex pair
+    # that meets and leaves the real poles) and of a three-storey frame with
+    # two AMDs.
     from control_design.building import AMDSpec
     from control_design.laws import paper_law
     from control_design.loops import delayed_loop

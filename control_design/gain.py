@@ -17,7 +17,7 @@ import numpy as np
 from .constants import DEFAULT_DT, r_paper_to_si
 from .discretize import DISCRETIZATION_METHODS, FOHMatrices, foh_matrices
 from .exceptions import GainConvergenceError
-from .kept import KeptResults, arrays_key
+from .kept import KeptResults, arrays_key, kept_discretization
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -405,7 +405,9 @@ def design_controller(
     known = _DESIGNS.get(key)
     if known is not None:
         return _fresh(known, model)
-    fohm = foh_matrices(model.Ac, dt, method=discretization)
+    # The grids of R share their model's discretisation: kept (a copy).
+    fohm = (kept_discretization("foh", model.Ac, None, dt) if discretization == "expm"
+            else foh_matrices(model.Ac, dt, method=discretization))
     B1, _ = fohm.input_matrices(model.Bc)
     if not (np.all(np.isfinite(fohm.A)) and np.all(np.isfinite(B1))):
         raise ValueError(f"dt = {fohm.dt!r} s: the discretised model is not finite (the "

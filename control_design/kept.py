@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["KeptResults", "arrays_key"]
+__all__ = ["KeptResults", "arrays_key", "kept_discretization"]
 
 
 def arrays_key(*arrays: np.ndarray) -> tuple:
@@ -63,3 +63,31 @@ class KeptResults:
             oldest = next(iter(self._values))
             del self._values[oldest]
             self.nbytes -= self._sizes.pop(oldest)
+
+
+#: Discretisations already computed, by kind, the plant's matrices and the
+#: step: the studies build many loops and designs on few distinct plants
+#: (every gain, delay and reading of B1 on the same model, or on the same
+#: model built anew), each one to three exponentials.
+_KEPT = KeptResults(8_000_000)
+
+
+def kept_discretization(kind: str, Ac: np.ndarray, Bc: np.ndarray | None, step: float):
+    """``zoh_matrices(Ac, Bc, step)`` (``kind="zoh"``) or ``foh_matrices(Ac, step)``
+    (``"foh"``, by the exponential), computed once for equal matrices and step; a
+    copy each call."""
+    from .discretize import FOHMatrices, foh_matrices, zoh_matrices
+
+    key = (kind, float(step), *arrays_key(*((Ac,) if Bc is None else (Ac, Bc))))
+    value = _KEPT.get(key)
+    if value is None:
+        if kind == "zoh":
+            value = zoh_matrices(Ac, Bc, step)
+        else:
+            f = foh_matrices(Ac, step)
+            value = (f.A, f.P1, f.P2, f.Phi, f.dt)
+        _KEPT.put(key, value)
+    if kind == "zoh":
+        return value[0].copy(), value[1].copy()
+    A, P1, P2, Phi, dt = value
+    return FOHMatrices(A=A.copy(), P1=P1.copy(), P2=P2.copy(), Phi=Phi.copy(), dt=dt)

@@ -20,9 +20,8 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 
-from .discretize import zoh_matrices
 from .gain import GainDesign
-from .kept import KeptResults, arrays_key
+from .kept import kept_discretization
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -95,33 +94,6 @@ def hold_matrices(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarra
         n = model.Ac.shape[0]
         return np.eye(n), np.zeros((n, model.Bc.shape[1]))
     return kept_discretization("zoh", model.Ac, model.Bc, step)
-
-
-#: Discretisations already computed, by kind, the plant's matrices and the
-#: step: the studies build many loops on few distinct plants (every gain, delay
-#: and reading of B1 on the same model, or on the same model built anew), each
-#: loop one to three exponentials.
-_KEPT = KeptResults(8_000_000)
-
-
-def kept_discretization(kind: str, Ac: np.ndarray, Bc: np.ndarray | None, step: float):
-    """``zoh_matrices(Ac, Bc, step)`` (``kind="zoh"``) or ``foh_matrices(Ac, step)``
-    (``"foh"``), computed once for equal matrices and step; a copy each call."""
-    from .discretize import FOHMatrices, foh_matrices
-
-    key = (kind, float(step), *arrays_key(*((Ac,) if Bc is None else (Ac, Bc))))
-    value = _KEPT.get(key)
-    if value is None:
-        if kind == "zoh":
-            value = zoh_matrices(Ac, Bc, step)
-        else:
-            f = foh_matrices(Ac, step)
-            value = (f.A, f.P1, f.P2, f.Phi, f.dt)
-        _KEPT.put(key, value)
-    if kind == "zoh":
-        return value[0].copy(), value[1].copy()
-    A, P1, P2, Phi, dt = value
-    return FOHMatrices(A=A.copy(), P1=P1.copy(), P2=P2.copy(), Phi=Phi.copy(), dt=dt)
 
 
 def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndarray]:

@@ -12,12 +12,12 @@ import numpy as np
 from .constants import DEFAULT_DT, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
+from .kept import kept_discretization
 from .laws import (
     DELAY_LAWS,
     DelayedLaw,
     delay_split,
     hold_matrices,
-    kept_discretization,
     law_for,
     paper_law,
 )

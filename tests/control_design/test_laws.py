@@ -215,31 +215,31 @@ def test_kept_discretization_equals_the_exponentials(monkeypatch):
     # Exact: the kept holds are zoh_matrices / foh_matrices of the same
     # matrices and step, returned as copies; the oldest are dropped past the
     # byte budget.
-    import control_design.laws as laws
+    import control_design.kept as store
     from control_design.discretize import foh_matrices, zoh_matrices
     from control_design.kept import KeptResults
 
-    monkeypatch.setattr(laws, "_KEPT", KeptResults(10_000_000))
+    monkeypatch.setattr(store, "_KEPT", KeptResults(10_000_000))
     model = HPAMDModel(alpha=2.0)
     for step in (0.01, 0.0037):
         Ad, Gd = zoh_matrices(model.Ac, model.Bc, step)
         for _ in range(2):
-            kept = laws.kept_discretization("zoh", model.Ac, model.Bc, step)
+            kept = store.kept_discretization("zoh", model.Ac, model.Bc, step)
             assert np.array_equal(kept[0], Ad) and np.array_equal(kept[1], Gd)
             kept[0][0, 0] = np.nan  # a copy: the next call is not affected
         f = foh_matrices(model.Ac, step)
         for _ in range(2):
-            g = laws.kept_discretization("foh", model.Ac, None, step)
+            g = store.kept_discretization("foh", model.Ac, None, step)
             assert all(np.array_equal(getattr(g, k), getattr(f, k)) for k in ("A", "P1", "P2",
                                                                               "Phi"))
             assert g.dt == f.dt
             g.Phi[:] = 0.0
-    assert len(laws._KEPT) == 4
+    assert len(store._KEPT) == 4
     # One zoh entry: A_c, B_c (key) and e^{A_c Δt}, Γ (value), 8 bytes a number.
     n, k = model.Bc.shape
     one = 8 * 2 * (n * n + n * k)
-    monkeypatch.setattr(laws, "_KEPT", KeptResults(2 * one))
+    monkeypatch.setattr(store, "_KEPT", KeptResults(2 * one))
     for step in (0.01, 0.02, 0.03):
-        laws.kept_discretization("zoh", model.Ac, model.Bc, step)
-    assert len(laws._KEPT) == 2 and laws._KEPT.nbytes == 2 * one  # the oldest dropped
-    assert laws._KEPT.get(("zoh", 0.01, *laws.arrays_key(model.Ac, model.Bc))) is None
+        store.kept_discretization("zoh", model.Ac, model.Bc, step)
+    assert len(store._KEPT) == 2 and store._KEPT.nbytes == 2 * one  # the oldest dropped
+    assert store._KEPT.get(("zoh", 0.01, *store.arrays_key(model.Ac, model.Bc))) is None

@@ -2,7 +2,8 @@
 
 Compares, in the same run:
 
-* ``design_controller`` (reduced eq. 18) against the same iteration with the
+* ``design_controller`` computed anew (its kept designs cleared) and kept, and the
+  reduced eq. (18) iteration against the same iteration with the
   literal eq. (18) (explicit 12 x 12 inverses), the obvious alternative;
 * ``closed_loop_modes`` against python-control: ``control.feedback`` on the
   sampled plant followed by ``control.damp``.
@@ -26,7 +27,8 @@ from control_design import (
     design_controller,
     instantaneous_optimal_gain,
 )
-from control_design.gain import eq18_update
+from control_design.gain import _DESIGNS, eq18_update
+from control_design.kept import _KEPT
 from control_design.loops import _feedback_closed_loop
 
 
@@ -50,12 +52,21 @@ def literal_iteration(B1, Q, R, D, lam=1.0, tol=1e-10):
     raise RuntimeError("no convergence")
 
 
+def _design_anew(model, r_paper):
+    # The design computed, not taken from the kept designs and discretisations.
+    _DESIGNS.clear()
+    _KEPT.clear()
+    return design_controller(model, r_paper=r_paper)
+
+
 def bench_case(alpha: int, r_paper: float) -> dict:
     model = HPAMDModel(alpha=alpha)
     d = design_controller(model, r_paper=r_paper)
     R = np.array([[d.r]])
     row = {"iterations": d.iterations}
-    row["design_ms"] = 1e3 * median_time(lambda: design_controller(model, r_paper=r_paper))
+    row["design_ms"] = 1e3 * median_time(lambda: _design_anew(model, r_paper))
+    # design_controller keeps its designs: asked again, it returns a copy.
+    row["kept_design_ms"] = 1e3 * median_time(lambda: design_controller(model, r_paper=r_paper))
     row["iteration_only_ms"] = 1e3 * median_time(
         lambda: instantaneous_optimal_gain(d.B1, model.Q, R, d.D))
     row["iteration_lam10_ms"] = 1e3 * median_time(
@@ -82,6 +93,7 @@ if __name__ == "__main__":
     else:
         for case, row in res.items():
             print(f"{case}: design {row['design_ms']:.3f} ms median "
+                  f"(kept: {row['kept_design_ms']:.3f} ms) "
                   f"(iteration {row['iteration_only_ms']:.3f} ms, {row['iterations']} it; "
                   f"λ=10 {row['iteration_lam10_ms']:.3f} ms); literal eq. (18) "
                   f"{row['literal_eq18_ms']:.3f} ms -> x{row['speedup_vs_literal']:.1f}; "

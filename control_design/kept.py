@@ -53,6 +53,12 @@ class KeptResults:
     def get(self, key):
         return self._values.get(key)
 
+    def clear(self) -> None:
+        """Forget every kept result."""
+        self._values.clear()
+        self._sizes.clear()
+        self.nbytes = 0
+
     def put(self, key, value) -> None:
         if key in self._values:
             return

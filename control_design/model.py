@@ -15,6 +15,7 @@ from functools import cached_property
 
 import control
 import numpy as np
+import scipy.linalg
 
 from .building import AMDSpec, Building
 from .constants import COUPLINGS, PAPER_AMD_MASS_KG, structure_matrices_si
@@ -119,15 +120,6 @@ def _amd_specs(given: dict, amds, building) -> tuple[AMDSpec, ...]:
               for key, default in _AMD_KEYWORDS.items()}
     values.update(explicit)
     return (AMDSpec(**{_SPEC_FIELD[key]: value for key, value in values.items()}),)
-
-
-def _block_diagonal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    # scipy.linalg.block_diag of two blocks, without its generality's overhead
-    # (every perturbed frame of a study builds M and Q).
-    out = np.zeros((a.shape[0] + b.shape[0], a.shape[1] + b.shape[1]))
-    out[:a.shape[0], :a.shape[1]] = a
-    out[a.shape[0]:, a.shape[1]:] = b
-    return out
 
 
 class HPAMDModel:
@@ -260,20 +252,16 @@ class HPAMDModel:
         return loc
 
     def _couple(self, structural: np.ndarray, device: np.ndarray) -> np.ndarray:
-        # The block form of section 4.1 shared by C and K, one device per AMD
-        # (filled in place: the stacking functions cost more than the algebra).
-        L, k = self.L, self.n_amds
-        out = np.empty((self.n_dof, self.n_dof))
-        out[:k, :k] = np.diag(device)
-        out[:k, k:] = (-device)[:, None] * L.T
-        out[k:, :k] = (-device)[None, :] * L
-        out[k:, k:] = structural + L @ np.diag(device) @ L.T
-        return out
+        # The block form of section 4.1 shared by C and K, one device per AMD.
+        L = self.L
+        top = np.hstack([np.diag(device), (-device)[:, None] * L.T])
+        bottom = np.hstack([(-device)[None, :] * L, structural + L @ np.diag(device) @ L.T])
+        return np.vstack([top, bottom])
 
     @cached_property
     def M(self) -> np.ndarray:
         """Mass matrix diag(m_a1 .. m_ak, M_s) (kg)."""
-        return _block_diagonal(np.diag([spec.mass for spec in self.amds]), self.Ms)
+        return scipy.linalg.block_diag(np.diag([spec.mass for spec in self.amds]), self.Ms)
 
     @cached_property
     def C(self) -> np.ndarray:
@@ -304,11 +292,7 @@ class HPAMDModel:
         n = self.n_dof
         minv_k = np.linalg.solve(self.M, self.K)
         minv_c = np.linalg.solve(self.M, self.C)
-        out = np.zeros((2 * n, 2 * n))
-        out[:n, n:] = np.eye(n)
-        out[n:, :n] = -minv_k
-        out[n:, n:] = -minv_c
-        return out
+        return np.block([[np.zeros((n, n)), np.eye(n)], [-minv_k, -minv_c]])
 
     @cached_property
     def Bc(self) -> np.ndarray:
@@ -323,7 +307,7 @@ class HPAMDModel:
     @cached_property
     def Q(self) -> np.ndarray:
         """Weighting matrix diag(K, M) of eq. (14): strain plus kinetic energy."""
-        return _block_diagonal(self.K, self.M)
+        return scipy.linalg.block_diag(self.K, self.M)
 
     # --- names and outputs ---------------------------------------------------
     @cached_property

@@ -118,30 +118,3 @@ def test_ground_acceleration_is_the_inertial_load():
     sys = control.ss(m.Ac, m.Ec, np.eye(12), 0)
     x_static = -np.linalg.solve(m.K, m.M @ np.ones(6)) * 1.0
     np.testing.assert_allclose(control.dcgain(sys)[:6].ravel(), x_static, rtol=1e-9)
-
-
-def test_matrices_equal_the_block_forms():
-    # Exact: M, Q, C, K and A_c filled in place equal scipy's block_diag and
-    # numpy's block of the same blocks (section 4.1), for the paper's model and
-    # for two AMDs (one with C_a, K_a) on a three-storey frame.
-    from control_design.building import AMDSpec
-
-    ms = np.diag([2e4, 3e4, 3e4])
-    ks = 4e7 * np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]])
-    models = [HPAMDModel(), HPAMDModel(structure=(ms, 1e-3 * ks, ks), amds=(
-        AMDSpec(mass=300.0, floor=1, damping=50.0, stiffness=2e3), AMDSpec(mass=200.0, floor=3)))]
-    for m in models:
-        masses = [spec.mass for spec in m.amds]
-        assert np.array_equal(m.M, scipy.linalg.block_diag(np.diag(masses), m.Ms))
-        assert np.array_equal(m.Q, scipy.linalg.block_diag(m.K, m.M))
-        for matrix, structural, name in ((m.C, m.Cs, "damping"), (m.K, m.Ks, "stiffness")):
-            device = np.array([getattr(spec, name) for spec in m.amds])
-            L = m.L
-            expected = np.vstack([np.hstack([np.diag(device), (-device)[:, None] * L.T]),
-                                  np.hstack([(-device)[None, :] * L,
-                                             structural + L @ np.diag(device) @ L.T])])
-            assert np.array_equal(matrix, expected)
-        n = m.n_dof
-        expected = np.block([[np.zeros((n, n)), np.eye(n)],
-                             [-np.linalg.solve(m.M, m.K), -np.linalg.solve(m.M, m.C)]])
-        assert np.array_equal(m.Ac, expected)

@@ -10,6 +10,7 @@ hashable arguments (arrays are not) and counts entries, not bytes.
 from __future__ import annotations
 
 import dataclasses
+import threading
 
 import numpy as np
 
@@ -38,7 +39,8 @@ class KeptResults:
 
     The size of an entry is the bytes of the arrays (and ``bytes``) in its key
     and value; :meth:`get` returns the value itself (callers copy what they
-    hand out).
+    hand out).  A value larger than the budget is not kept; a lock keeps the
+    store consistent when threads share it.
     """
 
     def __init__(self, max_bytes: int) -> None:
@@ -46,6 +48,7 @@ class KeptResults:
         self._values: dict = {}
         self._sizes: dict = {}
         self.nbytes = 0
+        self._lock = threading.Lock()
 
     def __len__(self) -> int:
         return len(self._values)
@@ -55,20 +58,24 @@ class KeptResults:
 
     def clear(self) -> None:
         """Forget every kept result."""
-        self._values.clear()
-        self._sizes.clear()
-        self.nbytes = 0
+        with self._lock:
+            self._values.clear()
+            self._sizes.clear()
+            self.nbytes = 0
 
     def put(self, key, value) -> None:
-        if key in self._values:
-            return
         size = _nbytes(key) + _nbytes(value)
-        self._values[key], self._sizes[key] = value, size
-        self.nbytes += size
-        while self.nbytes > self.max_bytes and len(self._values) > 1:
-            oldest = next(iter(self._values))
-            del self._values[oldest]
-            self.nbytes -= self._sizes.pop(oldest)
+        if size > self.max_bytes:
+            return
+        with self._lock:
+            if key in self._values:
+                return
+            self._values[key], self._sizes[key] = value, size
+            self.nbytes += size
+            while self.nbytes > self.max_bytes:
+                oldest = next(iter(self._values))
+                del self._values[oldest]
+                self.nbytes -= self._sizes.pop(oldest)
 
 
 #: Discretisations already computed, by kind, the plant's matrices and the

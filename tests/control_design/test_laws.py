@@ -243,3 +243,6 @@ def test_kept_discretization_equals_the_exponentials(monkeypatch):
         store.kept_discretization("zoh", model.Ac, model.Bc, step)
     assert len(store._KEPT) == 2 and store._KEPT.nbytes == 2 * one  # the oldest dropped
     assert store._KEPT.get(("zoh", 0.01, *store.arrays_key(model.Ac, model.Bc))) is None
+    tiny = KeptResults(one - 1)  # a result larger than the whole budget is not kept
+    tiny.put(("zoh", 0.01, *store.arrays_key(model.Ac, model.Bc)), (model.Ac, model.Bc))
+    assert len(tiny) == 0 and tiny.nbytes == 0

@@ -9,12 +9,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
+from math import isfinite
+from operator import mul, sub
 
 import numpy as np
 
 from .constants import DEFAULT_DT, r_paper_to_si
 from .discretize import DISCRETIZATION_METHODS, FOHMatrices, foh_matrices
 from .exceptions import GainConvergenceError
+from .kept import KeptResults, arrays_key, kept_discretization
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -123,19 +126,23 @@ class SingleInputEq18:
         self.r = len(self.a)
 
     def __call__(self, g: list[float]) -> list[float]:
-        a, Sig, Psi, R, idx = self.a, self.Sigma, self.Psi, self.R, range(self.r)
-        ga = sum(gi * ai for gi, ai in zip(g, a, strict=True))
+        # sum(map(mul, ...)) adds the same products in the same order as a
+        # loop would (from 0), with less interpreter work per term.
+        a, Sig, Psi, R = self.a, self.Sigma, self.Psi, self.R
+        ga = sum(map(mul, g, a))
         S = 1.0 - ga
-        Sg = [sum(Sig[i][j] * g[j] for j in idx) for i in idx]
-        gSg = sum(gi * si for gi, si in zip(g, Sg, strict=True))
+        Sg = [sum(map(mul, row, g)) for row in Sig]
+        gSg = sum(map(mul, g, Sg))
         c = gSg / S
-        Y = [(Sg[i] + c * a[i]) / S for i in idx]
-        pg = sum(pi * gi for pi, gi in zip(Psi, g, strict=True)) / S
+        Y = [(si + c * ai) / S for si, ai in zip(Sg, a, strict=True)]
+        pg = sum(map(mul, Psi, g)) / S
         k = self.Omega + ga * R
-        rhs = [-(Psi[i] + pg * a[i] + k * Y[i]) / (R * S) for i in idx]
+        RS = R * S
+        rhs = [-(pi + pg * ai + k * yi) / RS for pi, ai, yi in zip(Psi, a, Y, strict=True)]
         c2 = gSg / (S * S)
-        N = [[Sig[i][j] + (Sg[i] * a[j] + a[i] * Sg[j]) / S + c2 * a[i] * a[j]
-              for j in idx] for i in idx]
+        N = [[sij + (si * aj + ai * sj) / S + c2 * ai * aj
+              for sij, aj, sj in zip(row, a, Sg, strict=True)]
+             for row, si, ai in zip(Sig, Sg, a, strict=True)]
         return _solve_small(N, rhs)
 
 
@@ -143,16 +150,18 @@ def _solve_small(N: list[list[float]], b: list[float]) -> list[float]:
     # Gaussian elimination without pivoting: N = Xᵀ Σ X is symmetric
     # positive definite whenever D has full row rank and X is regular.
     n = len(b)
-    M = [row[:] + [b[i]] for i, row in enumerate(N)]
+    M = [row + [bi] for row, bi in zip(N, b, strict=True)]
     for col in range(n):
         pivot_row = M[col]
+        pivot = pivot_row[col]
         for row in M[col + 1:]:
-            f = row[col] / pivot_row[col]
+            f = row[col] / pivot
             for cc in range(col, n + 1):
                 row[cc] -= f * pivot_row[cc]
     x = [0.0] * n
     for i in range(n - 1, -1, -1):
-        x[i] = (M[i][n] - sum(M[i][j] * x[j] for j in range(i + 1, n))) / M[i][i]
+        Mi = M[i]
+        x[i] = (Mi[n] - sum(Mi[j] * x[j] for j in range(i + 1, n))) / Mi[i]
     return x
 
 
@@ -167,10 +176,10 @@ def _iterate_floats(update, r: int, lam: float, tol: float, max_iter: int):
             # S = 1 - G D B1 or a pivot of N hit zero: the iteration diverged.
             raise GainConvergenceError(it, float("inf"), tol) from None
         g_new = [(gi + lam * bi) * w for gi, bi in zip(g, gbar, strict=True)]
-        scale = max(abs(x) for x in g_new)
-        if not np.isfinite(scale):
+        scale = max(map(abs, g_new))
+        if not isfinite(scale):
             raise GainConvergenceError(it, float("inf"), tol)
-        change = max(abs(x - y) for x, y in zip(g_new, g, strict=True)) / max(scale, _TINY)
+        change = max(map(abs, map(sub, g_new, g))) / max(scale, _TINY)
         g = g_new
         if change <= tol:
             return np.array([g]), it, change
@@ -391,7 +400,14 @@ def design_controller(
     D = model.selection_matrix(names)
     dt = check_positive("dt", dt)
     check_count("sample_rate_hz", 1.0 / dt, "Hz sampling rate", f"dt = {dt!r} s")
-    fohm = foh_matrices(model.Ac, dt, method=discretization)
+    key = (arrays_key(model.Ac, model.Bc, model.Q, D), tuple(names), r_si, dt, lam, tol,
+           max_iter, discretization, feedback)
+    known = _DESIGNS.get(key)
+    if known is not None:
+        return _fresh(known, model)
+    # The grids of R share their model's discretisation: kept (a copy).
+    fohm = (kept_discretization("foh", model.Ac, None, dt) if discretization == "expm"
+            else foh_matrices(model.Ac, dt, method=discretization))
     B1, _ = fohm.input_matrices(model.Bc)
     if not (np.all(np.isfinite(fohm.A)) and np.all(np.isfinite(B1))):
         raise ValueError(f"dt = {fohm.dt!r} s: the discretised model is not finite (the "
@@ -399,6 +415,26 @@ def design_controller(
                          f"and the model's masses, stiffnesses and dampings)")
     G, iterations, change = instantaneous_optimal_gain(
         B1, model.Q, r_si * np.eye(model.n_amds), D, lam=lam, tol=tol, max_iter=max_iter)
-    return GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,
-                      dt=fohm.dt, foh=fohm, iterations=iterations,
-                      last_change=change, lam=lam, tol=tol, feedback=feedback)
+    design = GainDesign(model=model, gain=G, D=D, outputs=names, r=r_si,
+                        dt=fohm.dt, foh=fohm, iterations=iterations,
+                        last_change=change, lam=lam, tol=tol, feedback=feedback)
+    _DESIGNS.put(key, _fresh(design, None))
+    return design
+
+
+#: Designs already made, by what defines them: the model's matrices ``A_c``,
+#: ``B_c``, ``Q`` and the outputs' ``D``, the output names, R and the options.
+#: The studies ask for the paper's designs (and the efficiency curves' grids)
+#: again and again, on models built anew each time; a design is a pure
+#: function of these, so a kept one is returned as a copy, on the caller's model.
+_DESIGNS = KeptResults(8_000_000)
+
+
+def _fresh(design: GainDesign, model) -> GainDesign:
+    """A copy of ``design`` (its arrays too) on ``model``."""
+    f = design.foh
+    return replace(design, model=model, gain=design.gain.copy(), D=design.D.copy(),
+                   outputs=list(design.outputs),
+                   foh=replace(f, A=f.A.copy(), P1=f.P1.copy(), P2=f.P2.copy(),
+                               Phi=f.Phi.copy()),
+                   extra=dict(design.extra))

@@ -20,8 +20,8 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 
-from .discretize import zoh_matrices
 from .gain import GainDesign
+from .kept import kept_discretization
 from .model import HPAMDModel
 from .validation import (
     check_choice,
@@ -93,7 +93,7 @@ def hold_matrices(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarra
     if step <= 0:
         n = model.Ac.shape[0]
         return np.eye(n), np.zeros((n, model.Bc.shape[1]))
-    return zoh_matrices(model.Ac, model.Bc, step)
+    return kept_discretization("zoh", model.Ac, model.Bc, step)
 
 
 def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndarray]:

@@ -176,6 +176,10 @@ def structural_shares(vectors: np.ndarray, masses: np.ndarray,
     return vel[structural, :].sum(axis=0) / np.where(total > 0, total, 1.0)
 
 
+#: Poles closer than this are one (a double pole) for the step control.
+_SAME_POLE = 1e-9
+
+
 class _LocusPoles:
     """Eigenvalues of ``path(κ)``, kept by κ, a few points computed ahead in one call.
 
@@ -191,13 +195,14 @@ class _LocusPoles:
         self.known = {1.0: final_poles}
 
     def __call__(self, target: float, kappa: float, step: float) -> np.ndarray:
-        if target not in self.known:
+        known = self.known
+        if target not in known:
             half = step / 2
             wanted = [target, kappa + half, *(target + j * half for j in range(1, self.ahead + 1))]
-            wanted = [k for k in dict.fromkeys(wanted) if 0.0 < k < 1.0 and k not in self.known]
+            wanted = [k for k in dict.fromkeys(wanted) if 0.0 < k < 1.0 and k not in known]
             values = np.linalg.eigvals(np.stack([self.path(k) for k in wanted]))
-            self.known.update(zip(wanted, values, strict=True))
-        return self.known[target]
+            known.update(zip(wanted, values, strict=True))
+        return known[target]
 
 
 def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
@@ -207,8 +212,18 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
     ``path(κ)`` is the system matrix with the gain scaled by κ ∈ [0, 1]; at
     κ = 0 the structural pairs are the most structural eigenvectors, and each
     step of κ pairs the poles to the previous ones by an optimal assignment
-    (a root locus).  Steps are halved while the pairing is ambiguous (a pole
-    moved more than a third of the distance between two poles).
+    (a root locus).  Steps are halved while the pairing of the followed poles
+    is ambiguous: a pole moved more than a third of the distance from a
+    followed pole to its nearest other pole.
+
+    Notes
+    -----
+    Only the followed poles' distances bound the step: two other poles that
+    meet (two real poles becoming a complex pair, where their speed along
+    the locus has no bound) cannot be mistaken for a followed one, and
+    halving the step for them, as for every pair of poles, took five times
+    the eigenvalue problems on the delayed loops.  Every pole's move still
+    counts, so none can jump onto a followed pole's place unnoticed.
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -224,17 +239,19 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
         labels[int(np.argmin(np.abs(poles0 - np.conj(poles0[i]))))] = k
     locus = _LocusPoles(path, final_poles)
     current, kappa, step = poles0, 0.0, 1.0 / 32
+    smallest = 2.0 ** -max_halvings
     while kappa < 1.0:
         target = min(1.0, kappa + step)
         new = locus(target, kappa, step)
         cost = np.abs(current[:, None] - new[None, :])
         rows, cols = linear_sum_assignment(cost)
-        gaps = np.abs(new[:, None] - new[None, :])
-        gaps = gaps[gaps > 1e-9]
-        moved = cost[rows, cols].max()
-        if gaps.size and moved > gaps.min() / 3 and step > 2.0 ** -max_halvings:
-            step /= 2
-            continue
+        if step > smallest:
+            followed = new[cols[labels[rows] >= 0]]
+            gaps = np.abs(followed[:, None] - new[None, :])
+            gaps = gaps[gaps > _SAME_POLE]
+            if gaps.size and cost[rows, cols].max() > gaps.min() / 3:
+                step /= 2
+                continue
         new_labels = np.full(len(new), -1)
         new_labels[cols] = labels[rows]
         labels, current, kappa = new_labels, new, target
@@ -406,7 +423,7 @@ def delayed_modes(design: GainDesign, law: DelayedLaw) -> ModalAnalysis:
     (a root locus), since the delay line adds complex pairs of its own.
     """
     check_finite_array("output_gain", law.output_gain)
-    loop = delayed_loop(design.model, design.dt, law)
+    loop = delayed_loop(design.model, design.dt, law, ground=False)  # the modes: A alone
 
     def path(kappa: float) -> np.ndarray:
         # The law enters only through K (linear in it): A(κ) = Φ + Γ κK, with

@@ -209,3 +209,40 @@ def test_delayed_loop_equals_cosimulated_multirate_loop(step, delay):
     theirs = np.linalg.eigvals(lifted_matrix(multirate_loop(d, step=step, delay=delay)))
     ours, theirs = ours[np.abs(ours) > 0.1], theirs[np.abs(theirs) > 0.1]
     assert match_poles(ours, theirs) <= 1e-9
+
+
+def test_kept_discretization_equals_the_exponentials(monkeypatch):
+    # Exact: the kept holds are zoh_matrices / foh_matrices of the same
+    # matrices and step, returned as copies; the oldest are dropped past the
+    # byte budget.
+    import control_design.kept as store
+    from control_design.discretize import foh_matrices, zoh_matrices
+    from control_design.kept import KeptResults
+
+    monkeypatch.setattr(store, "_KEPT", KeptResults(10_000_000))
+    model = HPAMDModel(alpha=2.0)
+    for step in (0.01, 0.0037):
+        Ad, Gd = zoh_matrices(model.Ac, model.Bc, step)
+        for _ in range(2):
+            kept = store.kept_discretization("zoh", model.Ac, model.Bc, step)
+            assert np.array_equal(kept[0], Ad) and np.array_equal(kept[1], Gd)
+            kept[0][0, 0] = np.nan  # a copy: the next call is not affected
+        f = foh_matrices(model.Ac, step)
+        for _ in range(2):
+            g = store.kept_discretization("foh", model.Ac, None, step)
+            assert all(np.array_equal(getattr(g, k), getattr(f, k)) for k in ("A", "P1", "P2",
+                                                                              "Phi"))
+            assert g.dt == f.dt
+            g.Phi[:] = 0.0
+    assert len(store._KEPT) == 4
+    # One zoh entry: A_c, B_c (key) and e^{A_c Δt}, Γ (value), 8 bytes a number.
+    n, k = model.Bc.shape
+    one = 8 * 2 * (n * n + n * k)
+    monkeypatch.setattr(store, "_KEPT", KeptResults(2 * one))
+    for step in (0.01, 0.02, 0.03):
+        store.kept_discretization("zoh", model.Ac, model.Bc, step)
+    assert len(store._KEPT) == 2 and store._KEPT.nbytes == 2 * one  # the oldest dropped
+    assert store._KEPT.get(("zoh", 0.01, *store.arrays_key(model.Ac, model.Bc))) is None
+    tiny = KeptResults(one - 1)  # a result larger than the whole budget is not kept
+    tiny.put(("zoh", 0.01, *store.arrays_key(model.Ac, model.Bc)), (model.Ac, model.Bc))
+    assert len(tiny) == 0 and tiny.nbytes == 0

@@ -1,0 +1,106 @@
+"""Results kept by the arrays that define them, the most recent first, within a byte budget.
+
+The studies of ``hpamd reproduce`` ask for the same design or discretisation
+many times, each time on a model built anew (equal matrices, another
+object): keyed by the arrays' shapes and bytes, a kept result is found again
+whatever object holds them.  Written by hand: ``functools.lru_cache`` needs
+hashable arguments (arrays are not) and counts entries, not bytes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+
+import numpy as np
+
+__all__ = ["KeptResults", "arrays_key", "kept_discretization"]
+
+
+def arrays_key(*arrays: np.ndarray) -> tuple:
+    """A hashable key of arrays: each one's shape and bytes."""
+    return tuple((a.shape, a.tobytes()) for a in (np.asarray(x) for x in arrays))
+
+
+def _nbytes(value) -> int:
+    if isinstance(value, np.ndarray):
+        return value.nbytes
+    if isinstance(value, bytes):
+        return len(value)
+    if isinstance(value, (tuple, list)):
+        return sum(_nbytes(v) for v in value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return sum(_nbytes(getattr(value, f.name)) for f in dataclasses.fields(value))
+    return 0
+
+
+class KeptResults:
+    """A dict of results that drops its oldest entries past ``max_bytes``.
+
+    The size of an entry is the bytes of the arrays (and ``bytes``) in its key
+    and value; :meth:`get` returns the value itself (callers copy what they
+    hand out).  A value larger than the budget is not kept; a lock keeps the
+    store consistent when threads share it.
+    """
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = int(max_bytes)
+        self._values: dict = {}
+        self._sizes: dict = {}
+        self.nbytes = 0
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def get(self, key):
+        return self._values.get(key)
+
+    def clear(self) -> None:
+        """Forget every kept result."""
+        with self._lock:
+            self._values.clear()
+            self._sizes.clear()
+            self.nbytes = 0
+
+    def put(self, key, value) -> None:
+        size = _nbytes(key) + _nbytes(value)
+        if size > self.max_bytes:
+            return
+        with self._lock:
+            if key in self._values:
+                return
+            self._values[key], self._sizes[key] = value, size
+            self.nbytes += size
+            while self.nbytes > self.max_bytes:
+                oldest = next(iter(self._values))
+                del self._values[oldest]
+                self.nbytes -= self._sizes.pop(oldest)
+
+
+#: Discretisations already computed, by kind, the plant's matrices and the
+#: step: the studies build many loops and designs on few distinct plants
+#: (every gain, delay and reading of B1 on the same model, or on the same
+#: model built anew), each one to three exponentials.
+_KEPT = KeptResults(8_000_000)
+
+
+def kept_discretization(kind: str, Ac: np.ndarray, Bc: np.ndarray | None, step: float):
+    """``zoh_matrices(Ac, Bc, step)`` (``kind="zoh"``) or ``foh_matrices(Ac, step)``
+    (``"foh"``, by the exponential), computed once for equal matrices and step; a
+    copy each call."""
+    from .discretize import FOHMatrices, foh_matrices, zoh_matrices
+
+    key = (kind, float(step), *arrays_key(*((Ac,) if Bc is None else (Ac, Bc))))
+    value = _KEPT.get(key)
+    if value is None:
+        if kind == "zoh":
+            value = zoh_matrices(Ac, Bc, step)
+        else:
+            f = foh_matrices(Ac, step)
+            value = (f.A, f.P1, f.P2, f.Phi, f.dt)
+        _KEPT.put(key, value)
+    if kind == "zoh":
+        return value[0].copy(), value[1].copy()
+    A, P1, P2, Phi, dt = value
+    return FOHMatrices(A=A.copy(), P1=P1.copy(), P2=P2.copy(), Phi=Phi.copy(), dt=dt)

@@ -32,7 +32,6 @@ The uncontrolled structure is the bare frame: its AMD quantities are
 from __future__ import annotations
 
 import numpy as np
-import scipy.integrate
 
 from . import signals
 from .constants import N_STOREYS, newton_to_kgf
@@ -127,7 +126,8 @@ def peak(a: np.ndarray, axis=-1) -> np.ndarray:
 
 def sri_of_energy(energy: np.ndarray, dt: float) -> np.ndarray:
     """SRI: the trapezoidal integral of the frame's energy over the last axis (J·s)."""
-    return scipy.integrate.trapezoid(energy, dx=dt, axis=-1)
+    # numpy's trapezoid is scipy.integrate's arithmetic without its 0.16 s import.
+    return np.trapezoid(energy, dx=dt, axis=-1)
 
 
 def metric_set(*, roof_abs_accel=None, roof_displacement=None, amd_stroke=None, force=None,

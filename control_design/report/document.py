@@ -98,11 +98,12 @@ SECTIONS: list[Section] = [
     Section(baselines_section, reproduction.baselines_results),
 ]
 
-#: The sections from the longest to the shortest (measured, about 4 s down to
-#: 0.3 s; the others take less), the order in which the workers take them.
-_LONGEST_FIRST = ("time_scale_section", "response_section", "alpha_section",
-                  "robustness_section", "baselines_section", "delay_section",
-                  "limits_section", "drift_section")
+#: The sections from the longest to the shortest, the order in which the
+#: workers take them (measured with ``--workers 1``: about 2 s for the first
+#: three, 0.7 s down to 0.2 s for the others; the rest take less).
+_LONGEST_FIRST = ("alpha_section", "response_section", "time_scale_section",
+                  "robustness_section", "limits_section", "baselines_section",
+                  "delay_section", "drift_section")
 
 
 def _cost_rank(section: Section) -> int:

@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.integrate
 import scipy.linalg
 
 from ..constants import DEFAULT_DT, PAPER_NUMBERS, TABLE_II
@@ -101,10 +100,20 @@ def damping_bound(record: GroundMotion, added=(0.001, 0.002, 0.005, 0.01),
     return DampingBound(added, red, t2, float(t2_red), modes)
 
 
+def cumulative_trapezoid(y: np.ndarray, dx: float) -> np.ndarray:
+    """The running trapezoidal integral of ``y`` from 0, one value per sample.
+
+    ``scipy.integrate.cumulative_trapezoid(y, dx=dx, initial=0)`` in the same
+    arithmetic, written here because importing scipy.integrate (0.16 s) costs
+    more than this whole account.
+    """
+    return np.concatenate(([0.0], np.cumsum(dx * (y[1:] + y[:-1]) / 2.0)))
+
+
 def _variant_values(resp: ResponseHistory) -> dict[str, float]:
     m = resp.model
     x, v = resp.structure_displacements, resp.structure_velocities
-    ground_v = scipy.integrate.cumulative_trapezoid(resp.ground_accel, dx=resp.dt, initial=0.0)
+    ground_v = cumulative_trapezoid(resp.ground_accel, resp.dt)
     strain = 0.5 * np.einsum("ti,ij,tj->t", x, m.Ks, x)
     kinetic = 0.5 * np.einsum("ti,ij,tj->t", v, m.Ms, v)
     va = v + ground_v[:, None]
@@ -112,11 +121,10 @@ def _variant_values(resp: ResponseHistory) -> dict[str, float]:
     amd_abs = (0.5 * m.mass * (resp.state_history[:, m.state_index("amd_velocity")] + ground_v) ** 2
                if resp.controlled else np.zeros_like(strain))
     # Energy the ground puts into the frame: ∫ -ẍ_g 1ᵀ M_s ẋ dt.
-    ground_input = scipy.integrate.trapezoid(-resp.ground_accel * (v @ np.diag(m.Ms)),
-                                             dx=resp.dt)
+    ground_input = np.trapezoid(-resp.ground_accel * (v @ np.diag(m.Ms)), dx=resp.dt)
 
     def integral(e):
-        return float(scipy.integrate.trapezoid(e, dx=resp.dt))
+        return float(np.trapezoid(e, dx=resp.dt))
 
     e, e_abs, e_amd = strain + kinetic, strain + kinetic_abs, strain + kinetic_abs + amd_abs
     return {

@@ -165,3 +165,20 @@ def test_metrics_of_responses_equal_each_response_alone():
         alone = [peak_metrics(r) for r in responses]
         for chunk in (4, 32):
             assert peak_metrics_of_responses(responses, chunk=chunk) == alone
+
+
+def test_trapezoids_are_scipys_to_the_bit():
+    # numpy's trapezoid (the SRI) and the account's running integral against
+    # scipy.integrate, which the toolbox no longer imports: identical floats.
+    import scipy.integrate
+
+    from control_design.metrics import sri_of_energy
+    from control_design.studies.sri_account import cumulative_trapezoid
+
+    rng = np.random.default_rng(7)
+    energy = rng.standard_normal((5, 3119)) ** 2
+    assert np.array_equal(sri_of_energy(energy, 0.01),
+                          scipy.integrate.trapezoid(energy, dx=0.01, axis=-1))
+    y = rng.standard_normal(3119)
+    assert np.array_equal(cumulative_trapezoid(y, 0.005),
+                          scipy.integrate.cumulative_trapezoid(y, dx=0.005, initial=0.0))

@@ -13,6 +13,9 @@ figures, one after the other in one process).  The sides run in turn,
 working tree are printed (> 1: the working tree is faster), for the wall
 time and for the CPU time (user + system of the run and its workers, which
 the other programs on the machine disturb less).
+With ``--busy N``, N processes that only spin run beside every side, as on
+a machine shared with a test suite or another job (multi-threaded BLAS then
+competes with them for the cores).
 The default bases are 59ba180 (the main before the one-BLAS-thread default
 and the layout) and 5919f43 (the main this branch started from).
 """
@@ -49,12 +52,18 @@ def main(argv=None) -> int:
                         help=f"commit to time (repeatable; default {' '.join(DEFAULT_BASES)})")
     parser.add_argument("--repeat", type=int, default=1, metavar="N",
                         help="runs of each side, best kept (default 1)")
+    parser.add_argument("--busy", type=int, default=0, metavar="N",
+                        help="spinning processes beside the runs (default 0: none)")
     args = parser.parse_args(argv)
     bases = args.base or list(DEFAULT_BASES)
     sides = (*bases, "working tree", SERIAL)
     times: dict[str, list[float]] = {b: [] for b in sides}
     cpu: dict[str, list[float]] = {b: [] for b in sides}
     print(f"load average before: {_load()} (on {os.cpu_count()} cores)", flush=True)
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            for _ in range(args.busy)]
+    if busy:
+        print(f"{len(busy)} spinning process(es) beside the runs", flush=True)
     with tempfile.TemporaryDirectory(prefix="bench-reproduce-") as tmp:
         tmp = Path(tmp)
         trees = {}
@@ -74,6 +83,9 @@ def main(argv=None) -> int:
                     print(f"run {k + 1}: {side}: {seconds:.1f} s (CPU {cpu[side][-1]:.1f} s)",
                           flush=True)
         finally:
+            for proc in busy:
+                proc.kill()
+                proc.wait()
             for b in bases:
                 if b in trees:
                     subprocess.run(["git", "worktree", "remove", "--force", str(trees[b])],

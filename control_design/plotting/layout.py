@@ -15,8 +15,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import AutoLocator
 
-__all__ = ["Margins", "grid_figure", "figure_title", "TITLE_Y"]
+__all__ = ["Margins", "ViewTickLocator", "grid_figure", "figure_title", "TITLE_Y"]
 
 #: Height of the axes titles (axes fraction).  An explicit height keeps
 #: Matplotlib from measuring the axes' tick labels again at every drawing to
@@ -25,6 +26,23 @@ TITLE_Y = 1.0
 
 #: Gap between the figure's edge and its title or outermost labels (inches).
 EDGE = 0.04
+
+
+class ViewTickLocator(AutoLocator):
+    """Matplotlib's automatic ticks of a linear axis, only those inside the view.
+
+    :class:`~matplotlib.ticker.AutoLocator` also returns the round values just
+    outside the view; the axis makes a tick (five artists) for each and draws
+    none of them, a quarter of the ticks of the report's figures.  Their
+    labels are formatted from the same step, so the drawn ticks are the same.
+    """
+
+    def __call__(self):
+        locs = super().__call__()
+        low, high = sorted(self.axis.get_view_interval())
+        # The tolerance with which the axis keeps a tick at the view's edge.
+        slack = 1e-10 * (high - low)
+        return locs[(locs >= low - slack) & (locs <= high + slack)]
 
 
 @dataclass(frozen=True)
@@ -66,7 +84,11 @@ def grid_figure(figsize: tuple[float, float], nrows: int, ncols: int,
     fig.subplots_adjust(left=m.left / width, right=1 - m.right / width,
                         bottom=m.bottom / height, top=1 - m.top / height,
                         wspace=m.wspace / ax_width, hspace=m.hspace / ax_height)
-    return fig, fig.subplots(nrows, ncols, **subplots)
+    axes = fig.subplots(nrows, ncols, **subplots)
+    for ax in np.ravel(axes):
+        ax.xaxis.set_major_locator(ViewTickLocator())
+        ax.yaxis.set_major_locator(ViewTickLocator())
+    return fig, axes
 
 
 def figure_title(fig: Figure, text: str, fontsize: float = 11) -> None:

@@ -53,20 +53,43 @@ def columns_csv(path: Path, columns: dict) -> None:
 #: Resolution of the report's PNG figures.
 FIGURE_DPI = 110
 
+#: zlib level of the PNG files: level 3 deflates the report's 14 figures in
+#: about 0.27 s against 0.39 s at Pillow's default 6, into files of the same
+#: size (lines and flat fills leave deflate little to gain from a longer
+#: search; ``python benchmarks/bench_figure_saving.py``).
+PNG_COMPRESS_LEVEL = 3
+
 
 def save_figure(fig, out: Path, name: str) -> str:
-    """Write ``fig`` as ``out/figures/name`` (PNG at :data:`FIGURE_DPI`), its report link."""
+    """Write ``fig`` as ``out/figures/name`` (PNG at :data:`FIGURE_DPI`), its report link.
+
+    The pixels are those of ``fig.savefig``; an opaque figure is stored
+    without its alpha channel (RGB: a quarter fewer bytes to deflate, the same
+    picture).
+    """
+    import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image, PngImagePlugin
 
     (out / "figures").mkdir(exist_ok=True)
     # savefig lays a constrained figure out in a whole draw that renders
-    # nothing, then again in the drawing; the Agg canvas's print_png lays it
-    # out once, in the drawing: the same pixels for half the work.
+    # nothing, then again in the drawing; drawing the Agg canvas lays it out
+    # once: the same pixels for half the work.
     dpi, fig.dpi = fig.dpi, FIGURE_DPI
     try:
-        FigureCanvasAgg(fig).print_png(out / "figures" / name)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
     finally:
         fig.dpi = dpi
+    pixels = rgba[..., :3] if (rgba[..., 3] == 255).all() else rgba
+    # The metadata and resolution that Matplotlib's own PNG writer records.
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, "
+                              "https://matplotlib.org/")
+    Image.fromarray(np.ascontiguousarray(pixels)).save(
+        out / "figures" / name, format="png", pnginfo=info, dpi=(FIGURE_DPI, FIGURE_DPI),
+        compress_level=PNG_COMPRESS_LEVEL)
     return f"figures/{name}"
 
 

@@ -53,10 +53,10 @@ def columns_csv(path: Path, columns: dict) -> None:
 #: Resolution of the report's PNG figures.
 FIGURE_DPI = 110
 
-#: zlib level of the PNG files: level 3 deflates the report's 14 figures in
-#: about 0.27 s against 0.39 s at Pillow's default 6, into files of the same
-#: size (lines and flat fills leave deflate little to gain from a longer
-#: search; ``python benchmarks/bench_figure_saving.py``).
+#: zlib level of the PNG files.  The report's 14 figures, stored RGB, deflate
+#: in 0.27 s at level 3 against 0.37 s at Pillow's default 6, into 1 % more
+#: bytes: lines and flat fills leave a longer search little to find
+#: (``python benchmarks/bench_figure_saving.py``).
 PNG_COMPRESS_LEVEL = 3
 
 
@@ -82,14 +82,19 @@ def save_figure(fig, out: Path, name: str) -> str:
         rgba = np.asarray(canvas.buffer_rgba())
     finally:
         fig.dpi = dpi
-    pixels = rgba[..., :3] if (rgba[..., 3] == 255).all() else rgba
+    height, width = rgba.shape[:2]
+    if rgba[..., 3].min() == 255:
+        # Pillow's decoder drops the alpha bytes while it reads the buffer (no copy in numpy).
+        image = Image.new("RGB", (width, height))
+        image.frombytes(rgba, "raw", "RGBX")
+    else:
+        image = Image.frombuffer("RGBA", (width, height), rgba, "raw", "RGBA", 0, 1)
     # The metadata and resolution that Matplotlib's own PNG writer records.
     info = PngImagePlugin.PngInfo()
     info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, "
                               "https://matplotlib.org/")
-    Image.fromarray(np.ascontiguousarray(pixels)).save(
-        out / "figures" / name, format="png", pnginfo=info, dpi=(FIGURE_DPI, FIGURE_DPI),
-        compress_level=PNG_COMPRESS_LEVEL)
+    image.save(out / "figures" / name, format="png", pnginfo=info,
+               dpi=(FIGURE_DPI, FIGURE_DPI), compress_level=PNG_COMPRESS_LEVEL)
     return f"figures/{name}"
 
 

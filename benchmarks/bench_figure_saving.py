@@ -1,15 +1,26 @@
-"""CPU time of writing a report figure: ``save_figure`` against ``Figure.savefig``, in one run.
+"""CPU time of writing a report figure: ``save_figure`` against Matplotlib's writers, in one run.
 
     python benchmarks/bench_figure_saving.py [--figures N] [--repeat N]
 
-The first two write the same constrained-layout figure as a PNG at the
-report's dpi (the same pixels, checked in the tests): ``Figure.savefig`` lays
-the figure out in a draw that renders nothing and again in the drawing;
-``control_design.report.tables.save_figure`` prints it on the Agg canvas,
-laid out once.  The third is the same figure placed as the report's figures
-are, with margins fixed in inches (``control_design.plotting.layout``) and
-titles at a fixed height: nothing is measured before the drawing.  The best
-of ``--repeat`` runs of each is kept; ratio > 1: the second side is faster.
+Five ways to write a figure of three axes of 3000-point curves as a PNG at the
+report's dpi (the same pixels, checked in the tests):
+
+* ``Figure.savefig``: a constrained-layout figure, laid out in a draw that
+  renders nothing and again in the drawing;
+* ``print_png``: the same figure on the Agg canvas, laid out once (RGBA,
+  Pillow's default zlib level 6);
+* ``save_figure``: the same again through
+  ``control_design.report.tables.save_figure`` (an opaque figure stored RGB
+  at zlib level 3);
+* ``save_figure, fixed margins, all ticks``: the figure placed as the
+  report's figures are, margins fixed in inches and titles at a fixed
+  height, nothing measured before the drawing, but Matplotlib's default tick
+  locator (ticks made for the round values just outside the view too);
+* ``save_figure, fixed margins``: the report's figure as
+  ``control_design.plotting.layout.grid_figure`` makes it (ticks only in
+  the view).
+
+The best of ``--repeat`` runs of each is kept; ratio > 1: the second side is faster.
 """
 
 from __future__ import annotations
@@ -21,15 +32,21 @@ import time
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import AutoLocator
 
 from control_design.plotting.layout import TITLE_Y, Margins, figure_title, grid_figure
 from control_design.report.tables import FIGURE_DPI, save_figure
 
 
-def _figure(fixed: bool = False) -> Figure:
+def _figure(fixed: bool = False, view_ticks: bool = True) -> Figure:
     if fixed:
         fig, axes = grid_figure((12, 4.0), 1, 3, Margins())
+        if not view_ticks:
+            for ax in axes:
+                ax.xaxis.set_major_locator(AutoLocator())
+                ax.yaxis.set_major_locator(AutoLocator())
     else:
         fig = Figure(figsize=(12, 4.0), layout="constrained")
         axes = fig.subplots(1, 3)
@@ -38,12 +55,18 @@ def _figure(fixed: bool = False) -> Figure:
         ax.plot(t, np.sin((k + 1) * t) * np.exp(-t / 20), label=f"floor {k + 1}")
         ax.set(xlabel="time (s)", ylabel="drift (m)")
         ax.set_title(f"case {k + 1}", y=TITLE_Y if fixed else None)
+        ax.grid(True, alpha=0.3)
         ax.legend()
     if fixed:
         figure_title(fig, "responses", fontsize=12)
     else:
         fig.suptitle("responses")
     return fig
+
+
+def _print_png(fig: Figure, path: Path) -> None:
+    fig.dpi = FIGURE_DPI
+    FigureCanvasAgg(fig).print_png(path)
 
 
 def main(argv=None) -> int:
@@ -55,8 +78,11 @@ def main(argv=None) -> int:
         tmp = Path(tmp)
         sides = {
             "Figure.savefig": lambda: _figure().savefig(tmp / "a.png", dpi=FIGURE_DPI),
-            "save_figure": lambda: save_figure(_figure(), tmp, "b.png"),
-            "save_figure, fixed margins": lambda: save_figure(_figure(True), tmp, "c.png"),
+            "print_png": lambda: _print_png(_figure(), tmp / "b.png"),
+            "save_figure": lambda: save_figure(_figure(), tmp, "c.png"),
+            "save_figure, fixed margins, all ticks":
+                lambda: save_figure(_figure(True, view_ticks=False), tmp, "d.png"),
+            "save_figure, fixed margins": lambda: save_figure(_figure(True), tmp, "e.png"),
         }
         best = dict.fromkeys(sides, float("inf"))
         for _ in range(args.repeat):
@@ -65,12 +91,17 @@ def main(argv=None) -> int:
                 for _ in range(args.figures):
                     write()
                 best[name] = min(best[name], time.process_time() - start)
+        size = {name: (tmp / f).stat().st_size for name, f in
+                (("print_png", "b.png"), ("save_figure", "figures/c.png"))}
     print(f"{args.figures} figures, best of {args.repeat} (CPU s): "
           + ", ".join(f"{name} {t:.2f}" for name, t in best.items()))
-    print(f"speed-up of save_figure over Figure.savefig: "
-          f"{best['Figure.savefig'] / best['save_figure']:.2f}x")
-    print(f"speed-up of fixed margins over constrained layout (both save_figure): "
-          f"{best['save_figure'] / best['save_figure, fixed margins']:.2f}x")
+    for slow, fast in (("Figure.savefig", "print_png"), ("print_png", "save_figure"),
+                       ("save_figure", "save_figure, fixed margins, all ticks"),
+                       ("save_figure, fixed margins, all ticks", "save_figure, fixed margins"),
+                       ("Figure.savefig", "save_figure, fixed margins")):
+        print(f"speed-up of {fast} over {slow}: {best[slow] / best[fast]:.2f}x")
+    print(f"PNG bytes: print_png {size['print_png']}, save_figure {size['save_figure']} "
+          f"({size['save_figure'] / size['print_png']:.2f}x)")
     return 0
 
 

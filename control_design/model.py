@@ -24,6 +24,7 @@ from .signals import (
     amd_signal,
     drift_names,
     floor_signal,
+    legacy_state_name,
     state_names,
 )
 from .validation import (
@@ -46,26 +47,12 @@ __all__ = ["HPAMDModel", "COUPLINGS", "legacy_state_name"]
 _AMD_KEYWORDS = {"alpha": 4.0, "mass": PAPER_AMD_MASS_KG, "coupling": "paper",
                  "amd_damping": 0.0, "amd_stiffness": 0.0, "floor": 1}
 #: AMDSpec field of each keyword.
-_SPEC_FIELD = {"alpha": "alpha", "mass": "mass", "coupling": "coupling",
-               "amd_damping": "damping", "amd_stiffness": "stiffness", "floor": "floor"}
+_SPEC_FIELD = {key: key.removeprefix("amd_") for key in _AMD_KEYWORDS}
 
 
-def legacy_state_name(name: str, n_floors: int, n_amds: int) -> str | None:
-    """The vocabulary's name for an old state name (``x_5``, ``v_a``), or None.
-
-    Old names: ``x_a``/``v_a`` (the single AMD), ``x_i``/``v_i`` (floor i,
-    1 = first floor, n = roof).
-    """
-    prefix, sep, rest = name.partition("_")
-    if not sep or prefix not in ("x", "v"):
-        return None
-    quantity = "displacement" if prefix == "x" else "velocity"
-    if rest == "a":
-        return f"amd_{quantity}" if n_amds == 1 else None
-    if rest.isdigit() and 1 <= int(rest) <= n_floors:
-        return floor_signal(quantity, int(rest), n_floors)
-    return None
-
+#: A model on a congruent frame shares these with its own (arrays copied): free of C_s, K_s.
+_FRAME_FREE = ("Ms", "amds", "n_floors", "n_amds", "n_dof", "building_name")
+_FRAME_FREE_ARRAYS = ("alphas", "L", "M", "E", "B", "Bc", "Ec")
 
 def _structure(structure, building) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if structure is not None and building is not None:
@@ -478,6 +465,20 @@ class HPAMDModel:
                          else structure, amds=self.amds if amds is None else amds)
         out.building_name = self.building_name
         return out
+
+    def _on_congruent_frame(self, cs: np.ndarray, ks: np.ndarray) -> HPAMDModel:
+        """:meth:`replaced` with ``(M_s, cs, ks)``, ``cs``, ``ks`` congruent to ``C_s``, ``K_s``.
+
+        For frames derived from this validated one (``Tᵀ S … S T``, S > 0: definiteness
+        kept), not checked again; M, B, E, B_c, E_c: this model's.
+        """
+        out, mine = object.__new__(HPAMDModel), vars(self)
+        out.__dict__.update({k: mine[k] for k in _FRAME_FREE})
+        out.__dict__.update({k: mine[k].copy() for k in _FRAME_FREE_ARRAYS if k in mine})
+        out.Cs, out.Ks = np.array(cs, float), np.array(ks, float)
+        if np.all(np.isfinite(out.Ac)):
+            return out
+        raise ValueError(f"the model {out!r} is not finite (a parameter beyond float64's range)")
 
     def _label(self) -> str:
         if self.n_amds == 1:

@@ -148,9 +148,11 @@ def perturbed_model(model: HPAMDModel, perturbation: Perturbation) -> HPAMDModel
     if perturbation.is_nominal:
         return model
     eps_k, eps_c = perturbation.for_storeys(model.n_floors)
-    ks = storey_scaling(model.Ks, eps_k)
-    cs = storey_scaling(model.Cs, eps_c)
-    return model.replaced(structure=(model.Ms, cs, ks))
+    # Scaled by S > 0 in drift coordinates, the matrices stay as definite as the
+    # validated model's: the model on them is not validated again (a study builds
+    # a thousand), and shares the matrices that C_s and K_s do not enter.
+    return model._on_congruent_frame(storey_scaling(model.Cs, eps_c),
+                                     storey_scaling(model.Ks, eps_k))
 
 
 def evaluate_on(design: GainDesign, model: HPAMDModel) -> GainDesign:

@@ -34,7 +34,7 @@ A peak metric is named ``<signal>_peak_<unit>`` (``roof_displacement_peak_m``,
 from __future__ import annotations
 
 __all__ = ["GROUND_ACCELERATION", "floor_prefix", "floor_signal", "amd_signal",
-           "state_names", "drift_names", "amd_suffix"]
+           "state_names", "drift_names", "amd_suffix", "legacy_state_name"]
 
 #: The ground input of every plant, loop and structure FMU.
 GROUND_ACCELERATION = "ground_acceleration"
@@ -92,3 +92,20 @@ def state_names(n_floors: int, n_amds: int = 1) -> list[str]:
         names += [amd_signal(f"amd_{quantity}", j, n_amds) for j in range(1, n_amds + 1)]
         names += [floor_signal(quantity, f, n_floors) for f in range(n_floors, 0, -1)]
     return names
+
+
+def legacy_state_name(name: str, n_floors: int, n_amds: int) -> str | None:
+    """The vocabulary's name for an old state name (``x_5``, ``v_a``), or None.
+
+    Old names: ``x_a``/``v_a`` (the single AMD), ``x_i``/``v_i`` (floor i,
+    1 = first floor, n = roof).
+    """
+    prefix, sep, rest = name.partition("_")
+    if not sep or prefix not in ("x", "v"):
+        return None
+    quantity = "displacement" if prefix == "x" else "velocity"
+    if rest == "a":
+        return f"amd_{quantity}" if n_amds == 1 else None
+    if rest.isdigit() and 1 <= int(rest) <= n_floors:
+        return floor_signal(quantity, int(rest), n_floors)
+    return None

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import control_design as cd
-from control_design.building import shear_stiffness
+from control_design.building import AMDSpec, shear_stiffness
 from control_design.loops import zoh_closed_loop
 from control_design.metrics import peak_metrics, reductions
 from control_design.modes import closed_loop_modes
@@ -176,3 +176,36 @@ def test_loop_without_the_ground_hold_is_the_same_loop():
     for name in ("A", "Phi", "Gamma", "K"):
         assert np.array_equal(getattr(a, name), getattr(b, name))
     assert b.F1 is None and b.F0 is None and a.F1.shape == (13, 1)
+
+
+@pytest.mark.parametrize("model", [
+    cd.HPAMDModel(alpha=2.0, coupling="momentum", amd_damping=50.0, amd_stiffness=1e3),
+    cd.HPAMDModel(amds=[AMDSpec(alpha=4.0, mass=300.0, floor=1),
+                        AMDSpec(alpha=2.0, mass=200.0, floor=3, coupling="momentum")]),
+], ids=["one AMD with its own spring", "two AMDs"])
+def test_perturbed_model_equals_the_validated_construction(model):
+    # The perturbed frame skips the validation of its (congruent) matrices and
+    # shares what C_s and K_s do not enter: every matrix must equal, to the
+    # bit, the model built and validated from the same perturbed matrices.
+    p = Perturbation(stiffness=(0.2, -0.1, 0.0, 0.3, -0.2), damping=-0.2)
+    fast = perturbed_model(model, p)
+    eps_k, eps_c = p.for_storeys(model.n_floors)
+    plain = cd.HPAMDModel(structure=(model.Ms, storey_scaling(model.Cs, eps_c),
+                                     storey_scaling(model.Ks, eps_k)), amds=model.amds)
+    for name in ("Ms", "Cs", "Ks", "M", "C", "K", "E", "B", "L", "alphas", "Ac", "Bc", "Ec",
+                 "Q"):
+        assert np.array_equal(getattr(fast, name), getattr(plain, name)), name
+    for a, b in zip(fast.output_matrices(), plain.output_matrices(), strict=True):
+        assert np.array_equal(a, b)
+    assert (fast.amds, fast.output_names, repr(fast)) == (plain.amds, plain.output_names,
+                                                           repr(plain))
+    # Shared values, not shared arrays: the nominal model's stay as they were.
+    fast.M[0, 0] = -1.0
+    assert model.M[0, 0] == model.amds[0].mass
+
+
+@pytest.mark.filterwarnings("ignore:(overflow|invalid value):RuntimeWarning")
+def test_perturbed_model_of_a_frame_beyond_float_range_is_refused():
+    model = cd.HPAMDModel()
+    with pytest.raises(ValueError, match="not finite"):
+        perturbed_model(model, Perturbation(stiffness=1e308, damping=0.0))

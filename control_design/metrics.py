@@ -226,7 +226,8 @@ def _state_metrics(states, force, w, dt, models, contact_force) -> dict:
     # Quadratic forms through matmul (BLAS), several times faster than einsum.
     energy = 0.5 * (np.sum((x_s @ ks) * x_s, axis=2) + np.sum((v_s @ ms) * v_s, axis=2))
     out = metric_set(roof_abs_accel=roof_acc, roof_displacement=x_s[:, :, 0], energy=energy,
-                     dt=dt, drifts=np.diff(x_s[:, :, ::-1], axis=2, prepend=0.0))
+                     dt=dt)
+    out[DRIFT_PEAKS] = _drift_peaks(x_s)  # the last of PEAK_KEYS, as metric_set puts it
     for j in range(k):
         f = k + m0.amd_floor_index(j)
         amd = metric_set(amd_stroke=states[:, :, j] - states[:, :, f],
@@ -235,6 +236,20 @@ def _state_metrics(states, force, w, dt, models, contact_force) -> dict:
                          alpha=np.array([m.amds[j].alpha for m in models]))
         out.update({amd_metric_key(key, j + 1, k): amd[key] for key in AMD_KEYS})
     return out
+
+
+def _drift_peaks(x_s: np.ndarray) -> np.ndarray:
+    """``peak(drifts, axis=-2)`` of floor displacements ``(K, T, n)`` (roof first), (K, n).
+
+    The drifts of ``metric_set`` (``x_i - x_(i-1)``, storey 1 first), the same
+    subtractions and maxima, taken along contiguous rows of the samples: the
+    strided ``np.diff`` of the state's columns took four times as long.
+    """
+    xt = np.ascontiguousarray(x_s.transpose(0, 2, 1))  # (K, n, T): floor n (roof) first
+    d = np.empty(xt.shape)
+    d[:, 0] = xt[:, -1]  # storey 1: the first floor against the ground (x_1 - 0 = x_1)
+    np.subtract(xt[:, :-1][:, ::-1], xt[:, 1:][:, ::-1], out=d[:, 1:])
+    return np.max(np.abs(d, out=d), axis=2)
 
 
 def _rows(peaks: dict, i: int, n_amds: int, controlled: bool) -> dict:

@@ -182,3 +182,24 @@ def test_trapezoids_are_scipys_to_the_bit():
     y = rng.standard_normal(3119)
     assert np.array_equal(cumulative_trapezoid(y, 0.005),
                           scipy.integrate.cumulative_trapezoid(y, dx=0.005, initial=0.0))
+
+
+@pytest.mark.parametrize("n_floors", [1, 2, 5, 7])
+def test_drift_peaks_equal_the_plain_differences(n_floors):
+    # The drift peaks are taken along contiguous rows; they must be the plain
+    # formulation's numbers to the bit: np.diff of the floors (storey 1 from
+    # the ground) and the largest magnitude over the samples, NaN and -0 kept.
+    from control_design.metrics import _drift_peaks
+
+    rng = np.random.default_rng(n_floors)
+    states = rng.normal(size=(3, 400, 2 * (n_floors + 1)))
+    states[1, 17, 1] = np.nan
+    states[2, :, 1:1 + n_floors] *= 1e-3
+    states[2, 5] = -0.0
+    floors = states[:, :, 1:1 + n_floors]  # roof first, after the AMD
+    plain = np.max(np.abs(np.diff(floors[:, :, ::-1], axis=2, prepend=0.0)), axis=1)
+    assert np.array_equal(_drift_peaks(floors), plain, equal_nan=True)
+    # And by hand for one storey of one response: x_2 - x_1, x_1 the lowest floor.
+    if n_floors >= 2:
+        x1, x2 = states[0, :, n_floors], states[0, :, n_floors - 1]
+        assert _drift_peaks(floors)[0, 1] == np.max(np.abs(x2 - x1))

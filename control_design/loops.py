@@ -24,10 +24,7 @@ from .laws import (
 )
 from .model import HPAMDModel
 from .signals import GROUND_ACCELERATION, drift_names, floor_signal
-from .validation import (
-    check_choice,
-    check_positive,
-)
+from .validation import check_choice, check_positive
 
 if TYPE_CHECKING:
     import control

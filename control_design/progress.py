@@ -80,4 +80,7 @@ def progress_bar(total: int | None, desc: str, unit: str = "it", enabled: bool =
 def note(text: str, enabled: bool = True) -> None:
     """One progress line on stderr (``hpamd: <text>``)."""
     if enabled:
-        print(f"hpamd: {text}", file=sys.stderr, flush=True)
+        # One write of the whole line: print() writes the newline apart, and the
+        # lines of reproduce's worker processes then ran into each other.
+        sys.stderr.write(f"hpamd: {text}\n")
+        sys.stderr.flush()

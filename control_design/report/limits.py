@@ -364,9 +364,9 @@ def baselines_section(study: BaselineStudy, out: Path) -> str:
     write_csv(out / "baselines_elcentro.csv", study.table)
     lines = [f"""### Baselines a user would pick instead
 
-A discrete LQR (python-control `dlqr` on the zoh plant, full state feedback,
-the same Q = diag(K, M) and R), a passive tuned mass damper of the same 400 kg
-tuned by Den Hartog's rules to the first mode
+A discrete LQR (python-control's `dlqr` gain, to 1e-10, on the zoh plant,
+full state feedback, the same Q = diag(K, M) and R), a passive tuned mass
+damper of the same 400 kg tuned by Den Hartog's rules to the first mode
 (f = {study.tmd.frequency_ratio:.3f}·f_1, ζ = {study.tmd.damping_ratio:.3f},
 μ = {study.tmd.mass_ratio:.3f} of the first modal mass), and the bare frame
 (data: `baselines_efficiency.csv`, `baselines_elcentro.csv`):

@@ -120,7 +120,8 @@ def _md_figures_6_7(res: ResponseResults, lines: list[str]) -> None:
 
 ![Fig. 6]({figs['fig06']})
 
-Data: `fig06_transfer_functions.csv`.  `control.frequency_response` of the
+Data: `fig06_transfer_functions.csv`.  Frequency responses C (zI − A)⁻¹ B + D
+(equal to `control.frequency_response` to 1e-12, tested) of the
 discrete closed loops (zoh; the bare frame under the same hold), ground
 acceleration to roof absolute acceleration and to roof displacement.  Paper:
 the peaks are reduced significantly, more with larger α.  Ours, first-mode

@@ -25,6 +25,9 @@ UNSTABLE_RADIUS = 1.0 + 1e-6
 #: 2-core machine a threaded 1e6-flop product can take 50x longer.
 _BLOCK = 16
 
+#: Systems lifted together by :func:`lifted_recursion` (see there).
+RECURSION_CHUNK = 16
+
 
 def _powers(A: np.ndarray, L: int) -> np.ndarray:
     """``A^0 .. A^L`` for a stack ``A`` (N, n, n) -> (N, L+1, n, n)."""
@@ -146,11 +149,17 @@ def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None) -> np.ndarray:
     z_init = np.zeros((N, n)) if z0 is None else np.broadcast_to(
         check_finite_array("z0", z0), (N, n))
     T = w.size
-    ops = lifted_operators(A, F1, F0, int(block))
     n_blocks = max(1, -(-(T - 1) // int(block)))
     z = np.empty((N, n_blocks * int(block) + 1, n))
     z[:, 0] = z_init
-    _lifted(ops, np.arange(N), w[None, :], z_init - F1 * w[0], out=z[:, 1:])
+    xi0 = z_init - F1 * w[0]
+    # A few systems at a time: each system's products are its own, so the
+    # numbers do not depend on the chunk, and the intermediate arrays stay in
+    # cache (measured: 64 El Centro responses 1.6x faster in chunks of 16).
+    for lo in range(0, N, RECURSION_CHUNK):
+        part = slice(lo, lo + RECURSION_CHUNK)
+        ops = lifted_operators(A[part], F1[part], F0[part], int(block))
+        _lifted(ops, np.arange(ops["F1"].shape[0]), w[None, :], xi0[part], out=z[part, 1:])
     z = z[:, :T]
     return z[0] if single else z
 

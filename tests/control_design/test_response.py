@@ -202,6 +202,23 @@ def test_batch_equals_single(designs, elcentro):
         assert rel_err(resp.state_history, single.state_history) < 1e-12
 
 
+def test_a_system_lifted_in_a_batch_is_the_system_lifted_alone(elcentro):
+    # The engine lifts a batch a chunk of systems at a time; every system's
+    # states must be the bits it gets alone, in any chunk and at any place.
+    from control_design.lifted import RECURSION_CHUNK
+
+    rs = np.geomspace(6e-7, 1e-4, 2 * RECURSION_CHUNK + 3)  # stable; a last, partial chunk
+    mats = [recursion_matrices(cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=r), "zoh")
+            for r in rs]
+    A, F1, F0 = (np.stack([m[i] for m in mats]) for i in range(3))
+    batch = lifted_recursion(A, F1, F0, elcentro.accel)
+    for i in (0, RECURSION_CHUNK - 1, RECURSION_CHUNK, len(rs) - 1):
+        alone = lifted_recursion(A[i], F1[i], F0[i], elcentro.accel)
+        assert np.array_equal(batch[i], alone)
+    # ... and the step loop agrees to round-off (an independent value).
+    assert rel_err(batch[-1], step_loop(A[-1], F1[-1], F0[-1], elcentro.accel)) < 1e-9
+
+
 def test_record_is_resampled_to_the_design_period(designs):
     raw = load_record()  # 0.02 s
     resp = simulate(designs[4, "output"], raw)

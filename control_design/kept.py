@@ -1,4 +1,4 @@
-"""Results kept by the arrays that define them, the most recent first, within a byte budget.
+"""Results kept by the arrays that define them, within a byte budget (the oldest dropped first).
 
 The studies of ``hpamd reproduce`` ask for the same design or discretisation
 many times, each time on a model built anew (equal matrices, another

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import os
 import sys
 from collections.abc import Sequence
@@ -84,7 +85,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``hpamd`` console script."""
+    """Entry point of the ``hpamd`` console script.
+
+    ``argv`` None: the process's own command line, which ends with the
+    command; otherwise (a caller's list) the process's BLAS threads and
+    garbage collection are as they were after the command.
+    """
+    ends_process = argv is None
+    try:
+        return _command(argv, restore=not ends_process)
+    finally:
+        if ends_process:
+            # The objects left are freed by the exit; a last collection over
+            # every module's objects would only delay it (0.1-0.2 s after
+            # ``reproduce``).
+            gc.freeze()
+
+
+def _command(argv: Sequence[str] | None, restore: bool) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -94,7 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_arguments(args)
         # Non-finite results are checked where they are reported; numpy's
         # warnings on the way would only add lines to the one-line error.
-        with np.errstate(all="ignore"), _blas_threads():
+        with np.errstate(all="ignore"), _blas_threads(restore):
             return int(args.func(args) or 0)
     except BrokenPipeError:
         # The reader of our stdout went away (e.g. `| head`): not an error.
@@ -127,12 +145,14 @@ BLAS_THREADS_VARIABLE = "HPAMD_BLAS_THREADS"
 
 
 @contextlib.contextmanager
-def _blas_threads():
+def _blas_threads(restore: bool = True):
     """Limit BLAS to ``HPAMD_BLAS_THREADS`` threads (default 1) for the command.
 
     The toolbox's products are 12 x 12 to 100 x 100: OpenBLAS's threads cost
     more than they give and spin on a busy machine (one thread is 2-3x faster
-    here; benchmarks/bench_cli.py).
+    here; benchmarks/bench_cli.py).  ``restore=False`` keeps the limit after
+    the command: restoring OpenBLAS's threads starts them, only for the exit
+    to stop them again (0.1-0.2 s).
     """
     text = os.environ.get(BLAS_THREADS_VARIABLE, "1").strip()
     if text.lower() == "default":
@@ -152,8 +172,12 @@ def _blas_threads():
     import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=n, user_api="blas"):
+    limits = threadpool_limits(limits=n, user_api="blas")
+    try:
         yield
+    finally:
+        if restore:
+            limits.restore_original_limits()
 
 
 def _one_line(exc: BaseException) -> str:

@@ -10,6 +10,7 @@ written atomically.
 
 from __future__ import annotations
 
+import gc
 import shutil
 import time
 from collections.abc import Callable
@@ -151,12 +152,20 @@ def _run_sections(parts: list[Section], out: Path, progress: bool, workers: int,
     # (spawn would import numpy, scipy, python-control and matplotlib again).
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     order = sorted(range(n), key=lambda i: _cost_rank(parts[i]))
-    with ProcessPoolExecutor(min(workers, n), mp_context=multiprocessing.get_context(method),
-                             initializer=_start_worker,
-                             initargs=(min(blas) if blas else None,)) as pool:
-        futures = {i: pool.submit(_run_section, parts[i], out, progress, time_scale, i + 1, n)
-                   for i in order}
-        return [futures[i].result() for i in range(n)]
+    # The objects alive now (the modules, mostly) are left out of every
+    # collection until the workers are done: a forked worker's collections
+    # would otherwise write to each of them, copying the pages it shares with
+    # this process (0.2-0.3 s of system time in a run), and run longer.
+    gc.freeze()
+    try:
+        with ProcessPoolExecutor(min(workers, n), mp_context=multiprocessing.get_context(method),
+                                 initializer=_start_worker,
+                                 initargs=(min(blas) if blas else None,)) as pool:
+            futures = {i: pool.submit(_run_section, parts[i], out, progress, time_scale,
+                                      i + 1, n) for i in order}
+            return [futures[i].result() for i in range(n)]
+    finally:
+        gc.unfreeze()
 
 
 def reproduce(out, docs_path=None, progress: bool = True,

@@ -38,3 +38,39 @@ def test_every_blas_library_runs_the_set_number_of_threads(setting, expected):
     pools = json.loads(done.stdout)
     assert any("scipy" in path for path, _ in pools), pools  # scipy's own BLAS is seen
     assert {n for _, n in pools} == {expected}, pools
+
+
+RESTORE_CODE = """
+import gc, json, sys
+import scipy.linalg
+from threadpoolctl import threadpool_info
+from control_design.cli import _blas_threads, main
+
+def threads():
+    return sorted(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
+
+before = threads()
+with _blas_threads(restore=True):
+    inside = threads()
+restored = threads()
+main(["modal", "--json"])  # a caller's list: the process is left as it was
+after_main = threads(), gc.get_freeze_count()
+with _blas_threads(restore=False):
+    pass
+print(json.dumps({"before": before, "inside": inside, "restored": restored,
+                  "after_main": after_main, "kept": threads()}), file=sys.stderr)
+"""
+
+
+def test_the_limit_is_lifted_after_a_callers_command_and_kept_at_the_end_of_the_process():
+    env = {k: v for k, v in os.environ.items() if k not in (
+        "HPAMD_BLAS_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    env["OPENBLAS_NUM_THREADS"] = "2"  # a library default above the limit, on any machine
+    done = subprocess.run([sys.executable, "-c", RESTORE_CODE], capture_output=True,
+                          text=True, env=env, check=True, timeout=120)
+    seen = json.loads(done.stderr.strip().splitlines()[-1])
+    assert set(seen["before"]) == {2}, seen
+    assert set(seen["inside"]) == {1}, seen
+    assert seen["restored"] == seen["before"], seen
+    assert seen["after_main"] == [seen["before"], 0], seen  # threads back, nothing frozen
+    assert set(seen["kept"]) == {1}, seen

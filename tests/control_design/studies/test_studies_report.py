@@ -247,8 +247,11 @@ def test_sections_run_side_by_side_keep_their_order_and_files(tmp_path):
     names = list("abcde")
     parts = [document.Section(_letter_section, functools.partial(_letter, name=n))
              for n in names]
+    import gc
+
     texts = document._run_sections(parts, tmp_path, False, workers=2)
     assert texts == [f"section {n}" for n in names]
+    assert gc.get_freeze_count() == 0  # the objects frozen for the workers are collected again
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{n}.csv" for n in names]
     with pytest.raises(ValueError, match="workers must be a positive integer, got 0"):
         document.reproduce(tmp_path / "out", progress=False, workers=0)

@@ -2,10 +2,11 @@
 
     python benchmarks/bench_root_locus.py
 
-``track_structural_poles`` halves a step while a pole moved more than a third
-of the distance from a followed (structural) pole to its nearest other pole.
-The obvious alternative bounds the step by the distance between *any* two
-poles, which shrinks it wherever two other poles meet.  Both run in this
+``track_structural_poles`` halves a step while, of a followed (structural)
+pole and another pole, either moved more than a third of the distance
+between the two.  The obvious alternative bounds the step by the largest
+move of any pole against the distance between *any* two poles, which shrinks
+it wherever two other poles meet or one moves fast anywhere.  Both run in this
 script on the delayed loops of the Table II readings (Δt 10 ms, the four
 readings of B1, delays 0.1-0.5 Δt, the paper's three designs), with the
 eigenvalue problems counted; the modes they pick must be the same.

@@ -212,18 +212,22 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
     ``path(κ)`` is the system matrix with the gain scaled by κ ∈ [0, 1]; at
     κ = 0 the structural pairs are the most structural eigenvectors, and each
     step of κ pairs the poles to the previous ones by an optimal assignment
-    (a root locus).  Steps are halved while the pairing of the followed poles
-    is ambiguous: a pole moved more than a third of the distance from a
-    followed pole to its nearest other pole.
+    (a root locus).  Steps are halved while the pairing of a followed pole is
+    ambiguous: it or another pole moved more than a third of the distance
+    between the two.
 
     Notes
     -----
-    Only the followed poles' distances bound the step: two other poles that
+    Only pairs with a followed pole bound the step: two other poles that
     meet (two real poles becoming a complex pair, where their speed along
     the locus has no bound) cannot be mistaken for a followed one, and
     halving the step for them, as for every pair of poles, took five times
-    the eigenvalue problems on the delayed loops.  Every pole's move still
-    counts, so none can jump onto a followed pole's place unnoticed.
+    the eigenvalue problems on the delayed loops.  Each pair is judged by its
+    own distance: the delay line's poles leave z = 0 fast (as κ^(1/n)) but
+    far from the structural ones, and bounding every step by the fastest
+    pole anywhere took 2.5 times the steps again (Table II's readings: 96 per
+    locus, now 39, the same poles followed).  A pole that moves fast onto a
+    followed pole's place still halves the step.
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -246,10 +250,12 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
         cost = np.abs(current[:, None] - new[None, :])
         rows, cols = linear_sum_assignment(cost)
         if step > smallest:
-            followed = new[cols[labels[rows] >= 0]]
-            gaps = np.abs(followed[:, None] - new[None, :])
-            gaps = gaps[gaps > _SAME_POLE]
-            if gaps.size and cost[rows, cols].max() > gaps.min() / 3:
+            moved = np.empty(len(new))
+            moved[cols] = cost[rows, cols]
+            followed = cols[labels[rows] >= 0]
+            gaps = np.abs(new[followed][:, None] - new[None, :])
+            pair_moved = np.maximum(moved[followed][:, None], moved[None, :])
+            if np.any((gaps > _SAME_POLE) & (pair_moved > gaps / 3)):
                 step /= 2
                 continue
         new_labels = np.full(len(new), -1)

@@ -219,8 +219,9 @@ def _plain_track(path, final_poles, masses, structural, n_modes=5, max_halvings=
 
 def test_track_structural_poles_equals_the_plain_locus():
     # The same poles (indices, exactly) as the continuation whose steps every
-    # pair of poles bounds: bounding them by the followed poles' distances
-    # only takes fewer steps, not another path through the modes.  Delayed
+    # pair of poles bounds, by the largest move of any pole: bounding them only
+    # by the pairs with a followed pole, each by its own distance, takes fewer
+    # steps, not another path through the modes.  Delayed
     # loops of the paper's designs (a command in flight adds a complex pair
     # that meets and leaves the real poles) and of a three-storey frame with
     # two AMDs.

@@ -33,6 +33,7 @@ __all__ = [
     "DesignOptions",
     "ReducedEq18",
     "SingleInputEq18",
+    "TwoOutputEq18",
     "GainDesign",
     "DEFAULT_OUTPUTS",
     "FEEDBACKS",
@@ -146,6 +147,45 @@ class SingleInputEq18:
         return _solve_small(N, rhs)
 
 
+class TwoOutputEq18(SingleInputEq18):
+    """:class:`SingleInputEq18` for r = 2 outputs (the paper's law), unrolled.
+
+    The same operations in the same order as the general path, so the same
+    bits (tested): ``sum`` of two products is ``0.0 + x + y`` (the float sum
+    starts at 0.0), and the 2 x 2 solve is :func:`_solve_small`'s
+    elimination.  Unrolled because the loops and lists were most of an
+    iteration's cost, and every design of a study iterates 50-150 times.
+    """
+
+    def __call__(self, g: list[float]) -> list[float]:
+        g0, g1 = g
+        a0, a1 = self.a
+        (s00, s01), (s10, s11) = self.Sigma
+        p0, p1 = self.Psi
+        R = self.R
+        ga = 0.0 + g0 * a0 + g1 * a1
+        S = 1.0 - ga
+        Sg0 = 0.0 + s00 * g0 + s01 * g1
+        Sg1 = 0.0 + s10 * g0 + s11 * g1
+        gSg = 0.0 + g0 * Sg0 + g1 * Sg1
+        c = gSg / S
+        Y0 = (Sg0 + c * a0) / S
+        Y1 = (Sg1 + c * a1) / S
+        pg = (0.0 + p0 * g0 + p1 * g1) / S
+        k = self.Omega + ga * R
+        RS = R * S
+        b0 = -(p0 + pg * a0 + k * Y0) / RS
+        b1 = -(p1 + pg * a1 + k * Y1) / RS
+        c2 = gSg / (S * S)
+        n00 = s00 + (Sg0 * a0 + a0 * Sg0) / S + c2 * a0 * a0
+        n01 = s01 + (Sg0 * a1 + a0 * Sg1) / S + c2 * a0 * a1
+        n10 = s10 + (Sg1 * a0 + a1 * Sg0) / S + c2 * a1 * a0
+        n11 = s11 + (Sg1 * a1 + a1 * Sg1) / S + c2 * a1 * a1
+        f = n10 / n00
+        x1 = (b1 - f * b0) / (n11 - f * n01)
+        return [(b0 - (0.0 + n01 * x1)) / n00, x1]
+
+
 def _solve_small(N: list[list[float]], b: list[float]) -> list[float]:
     # Gaussian elimination without pivoting: N = Xᵀ Σ X is symmetric
     # positive definite whenever D has full row rank and X is regular.
@@ -247,8 +287,8 @@ def instantaneous_optimal_gain(
         raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
 
     if p == 1 and D.shape[0] <= 4:
-        return _iterate_floats(SingleInputEq18(B1, Q, R, D), D.shape[0], lam, tol,
-                               int(max_iter))
+        update = (TwoOutputEq18 if D.shape[0] == 2 else SingleInputEq18)(B1, Q, R, D)
+        return _iterate_floats(update, D.shape[0], lam, tol, int(max_iter))
     update = ReducedEq18(B1, Q, R, D)
     G = np.zeros((p, D.shape[0]))
     change = np.inf

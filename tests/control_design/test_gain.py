@@ -9,7 +9,7 @@ from control_design import (
     design_controller,
     instantaneous_optimal_gain,
 )
-from control_design.gain import ReducedEq18, SingleInputEq18, eq18_update
+from control_design.gain import ReducedEq18, SingleInputEq18, TwoOutputEq18, eq18_update
 
 
 def _trace_h(G, B1, Q, R, D):
@@ -88,6 +88,30 @@ def test_fast_updates_equal_literal_eq18():
                                    atol=1e-9 * np.max(np.abs(lit)))
         floats = SingleInputEq18(d.B1, m.Q, R, D)(G[0].tolist())
         np.testing.assert_allclose(floats, lit[0], rtol=1e-9, atol=1e-9 * np.max(np.abs(lit)))
+
+
+def test_two_output_update_is_the_general_update_bit_for_bit():
+    # Exact: the unrolled r = 2 path does the general path's operations in
+    # its order, so every update and every iterate are the same floats (the
+    # first iterate starts from zeros, where signed zeros could differ).
+    from control_design.gain import _iterate_floats
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for alpha in (1.0, 2.0, 4.0, 8.0):
+        m = HPAMDModel(alpha=alpha)
+        for r_paper in (1e-7, 1e-6, 1e-4):
+            d = design_controller(m, r_paper=r_paper)
+            R = np.array([[d.r]])
+            general, unrolled = SingleInputEq18(d.B1, m.Q, R, d.D), TwoOutputEq18(d.B1, m.Q, R, d.D)
+            for g in ([0.0, 0.0], [-0.0, 0.0], *rng.normal(scale=1e4, size=(20, 2)).tolist()):
+                assert unrolled(list(g)) == general(list(g))
+            for lam in (0.5, 1.0, 3.0):
+                a = _iterate_floats(general, 2, lam, 1e-12, 10_000)
+                b = _iterate_floats(unrolled, 2, lam, 1e-12, 10_000)
+                assert np.array_equal(a[0], b[0]) and a[1:] == b[1:]
+                checked += 1
+    assert checked == 36
 
 
 def test_step_factor_changes_speed_not_result():

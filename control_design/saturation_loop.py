@@ -57,6 +57,11 @@ class OpenLoops:
     velocity_rows: tuple
 
 
+#: The quiet samples' additions of zeros made with products taken once (see
+#: :func:`saturating_recursion`; False: every product at every sample).
+_ZEROS_TAKEN_ONCE = True
+
+
 def limit_bounds(limits, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(F, S, V)`` per actuator, shape (k,): one ``ActuatorLimits`` for all, or one each."""
     items = list(limits) if isinstance(limits, (list, tuple)) else [limits] * k
@@ -169,6 +174,16 @@ def saturating_recursion(loops: OpenLoops, w, limits, xi0, start: int,
     out_force = out["force"]
     out_flow, out_stop, out_fsat = out["flow"], out["stop"], out["force_sat"]
     out_vlim, out_hit, out_unheld = out["vel_lim"], out["stop_hit"], out["unheld"]
+    # One actuator: a sample where no velocity or stroke limit binds adds
+    # exact zeros (the corrections are np.where(False, ..., 0.0)), so those
+    # additions are made with the zeros' products taken once; their signed
+    # zeros keep every bit of the full computation.  Most samples bind
+    # nowhere in the batch (limit cases: 50 of 8908).
+    quiet = k == 1 and _ZEROS_TAKEN_ONCE
+    if quiet:
+        no_force = np.zeros((N, k))
+        zero_bd, zero_imp = bd_times(no_force), imp_times(no_force)
+    isfinite = np.isfinite
     # Written as a loop over samples, vectorised over the batch: the lifted
     # engine cannot saturate, and python-control has no saturating stepper.
     for step in range(start + 1, T + 1):
@@ -190,24 +205,34 @@ def saturating_recursion(loops: OpenLoops, w, limits, xi0, start: int,
         # within ±F for both commands acting during the sample.
         vrel = xn[:, va] - xn[:, vf]
         over = absolute(vrel) > v_lim
-        wanted = solve_v(sign(vrel) * v_lim - vrel, over)
-        flow = clip(wanted, low - minimum(acting, u_end), high - maximum(acting, u_end))
-        xn += bd_times(flow)
+        # The clip below returns the zero only between finite bounds.
+        if (quiet and not over.any() and isfinite(acting).all()
+                and (u_end is acting or isfinite(u_end).all())):
+            flow = no_force  # written as zeros, which out_flow already holds
+            xn += zero_bd
+        else:
+            wanted = solve_v(sign(vrel) * v_lim - vrel, over)
+            flow = clip(wanted, low - minimum(acting, u_end), high - maximum(acting, u_end))
+            xn += bd_times(flow)
+            out_flow[:, step - 1] = flow
+            out_vlim[:, step - 1] = over
+            out_unheld[:, step - 1] = over & (flow != wanted)
         # End stop: at ±S at the end of the sample, then at rest there (a
         # plastic impact through the pulley block).
         s = xn[:, sa] - xn[:, sf]
         hit = absolute(s) > s_lim
-        f_stop = solve_s(sign(s) * s_lim - s, hit)
-        xn += bd_times(f_stop)
-        vrel = xn[:, va] - xn[:, vf]
-        impulse_j = solve_imp(-vrel, hit)
-        xn += imp_times(impulse_j)
+        if quiet and not hit.any():
+            xn += zero_bd
+            xn += zero_imp
+        else:
+            f_stop = solve_s(sign(s) * s_lim - s, hit)
+            xn += bd_times(f_stop)
+            vrel = xn[:, va] - xn[:, vf]
+            impulse_j = solve_imp(-vrel, hit)
+            xn += imp_times(impulse_j)
+            out_stop[:, step - 1] = f_stop + impulse_j / dt
+            out_hit[:, step - 1] = hit
         out_force[:, step - 1] = acting + flow
-        out_flow[:, step - 1] = flow
-        out_stop[:, step - 1] = f_stop + impulse_j / dt
-        out_vlim[:, step - 1] = over
-        out_unheld[:, step - 1] = over & (flow != wanted)
-        out_hit[:, step - 1] = hit
         xi = xn
         out_xi[:, step] = xi
     return out

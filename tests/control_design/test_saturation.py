@@ -176,6 +176,50 @@ def test_delayed_law_limits(elcentro):
     np.testing.assert_allclose(free.force[1:], free.command[:-1], rtol=0, atol=1e-9)
 
 
+def test_quiet_samples_keep_every_bit_of_the_full_step(elcentro, monkeypatch):
+    # Exact: where no velocity or stroke limit binds, the step loop adds zeros
+    # whose products it took once; every output, signed zeros included (as
+    # bytes), equals the loop that takes every product at every sample.  A
+    # batch with binding and quiet members, a delayed law (the acting
+    # command from the state), noise on the sensors, an unstable loop held
+    # by its limits, and the engine run from the first sample.
+    import control_design.saturation_loop as loop
+    from control_design.laws import paper_law
+    from control_design.saturation import limited_histories
+
+    m = cd.HPAMDModel(alpha=4)
+    designs = [cd.design_controller(m, r_paper=r) for r in (4e-7, 6e-7, 1e-5)]
+    tight = ActuatorLimits(force_n=1200 * G, velocity_m_s=0.14, stroke_m=0.012)
+    noise = np.random.default_rng(2).normal(scale=1e-3, size=(elcentro.accel.size, 2))
+    cases = [
+        dict(designs=designs, limits=MTS244),
+        dict(designs=designs, limits=tight, engine="step"),
+        dict(designs=designs[:2], limits=tight, laws=[delay_aware_law(d, 0.01)
+                                                       for d in designs[:2]]),
+        dict(designs=designs[1:2], limits=MTS244, laws=[paper_law(designs[1], 0.01)]),
+        dict(designs=designs, limits=tight, noise=noise),
+    ]
+    runs = {}
+    for taken_once in (True, False):
+        monkeypatch.setattr(loop, "_ZEROS_TAKEN_ONCE", taken_once)
+        runs[taken_once] = [limited_histories(record=elcentro, **case) for case in cases]
+    fields = ("xi", "command", "controller_force", "force", "flow_correction", "end_stop_force",
+              "force_saturated", "velocity_limited", "at_end_stop", "velocity_unheld")
+    compared = 0
+    for fast, full in zip(runs[True], runs[False], strict=True):
+        for a, b in zip(fast, full, strict=True):
+            assert a.engine == b.engine
+            for name in fields:
+                x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+                assert x.dtype == y.dtype and x.tobytes() == y.tobytes(), name
+                compared += 1
+    assert compared == 12 * len(fields)
+    # Both paths ran: samples where a velocity or stroke limit binds, and quiet ones.
+    stepped = [h for run in runs[True] for h in run if h.engine == "step"]
+    binding = sum(int(np.count_nonzero(h.velocity_limited | h.at_end_stop)) for h in stepped)
+    assert len(stepped) >= 9 and 0 < binding < sum(h.force.size for h in stepped) // 2
+
+
 def test_saturation_episodes_by_hand():
     mask = [0, 1, 1, 0, 0, 1, 1, 1, 0, 1]
     assert saturation_episodes(mask) == (3, 3)

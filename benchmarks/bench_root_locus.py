@@ -2,14 +2,16 @@
 
     python benchmarks/bench_root_locus.py
 
-``track_structural_poles`` halves a step while, of a followed (structural)
-pole and another pole, either moved more than a third of the distance
-between the two.  The obvious alternative bounds the step by the largest
-move of any pole against the distance between *any* two poles, which shrinks
-it wherever two other poles meet or one moves fast anywhere.  Both run in this
-script on the delayed loops of the Table II readings (Δt 10 ms, the four
-readings of B1, delays 0.1-0.5 Δt, the paper's three designs), with the
-eigenvalue problems counted; the modes they pick must be the same.
+``track_structural_poles`` takes each followed (structural) pole to its
+nearest new pole and halves a step while, of a followed pole's new place and
+another pole, either moved more than a third of the distance between the two.
+The obvious alternative pairs all poles by an optimal assignment and bounds
+the step by the largest move of any pole against the distance between *any*
+two poles, which shrinks it wherever two other poles meet or one moves fast
+anywhere.  Both run in this script on the delayed loops of the Table II
+readings (Δt 10 ms, the four readings of B1, delays 0.1-0.5 Δt, the paper's
+three designs), with the eigenvalue problems counted; the modes they pick
+must be the same.
 """
 
 from __future__ import annotations

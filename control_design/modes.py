@@ -211,10 +211,11 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
 
     ``path(κ)`` is the system matrix with the gain scaled by κ ∈ [0, 1]; at
     κ = 0 the structural pairs are the most structural eigenvectors, and each
-    step of κ pairs the poles to the previous ones by an optimal assignment
-    (a root locus).  Steps are halved while the pairing of a followed pole is
-    ambiguous: it or another pole moved more than a third of the distance
-    between the two.
+    step of κ takes every followed pole to its nearest new pole (a root
+    locus).  Steps are halved while that is ambiguous: two followed poles
+    would meet one new pole, or, of a followed pole's new place and another
+    new pole, either moved more than a third of the distance between the two
+    (each new pole's move is from its nearest previous pole).
 
     Notes
     -----
@@ -226,21 +227,22 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
     own distance: the delay line's poles leave z = 0 fast (as κ^(1/n)) but
     far from the structural ones, and bounding every step by the fastest
     pole anywhere took 2.5 times the steps again (Table II's readings: 96 per
-    locus, now 39, the same poles followed).  A pole that moves fast onto a
-    followed pole's place still halves the step.
+    locus, now 39).  A pole that moves fast onto a followed pole's place
+    still halves the step.  Where the step accepts, the nearest poles are
+    what an optimal assignment of all the poles gives the followed ones (the
+    tests compare the two); only followed poles that stay together at the
+    smallest step are assigned by ``scipy.optimize.linear_sum_assignment``,
+    imported then (its package costs 0.15 s to import).
     """
-    from scipy.optimize import linear_sum_assignment
-
     masses = np.asarray(masses, float)
     poles0, vec0 = np.linalg.eig(path(0.0))
     share0 = structural_shares(vec0, masses, structural)
     rigid0 = np.zeros(len(poles0), bool)
     upper0, _ = classify_poles(poles0, rigid0)
     chosen0 = sorted(upper0, key=lambda i: -share0[i])[:n_modes]
-    labels = np.full(len(poles0), -1)
-    for k, i in enumerate(chosen0):
-        labels[i] = k
-        labels[int(np.argmin(np.abs(poles0 - np.conj(poles0[i]))))] = k
+    followed = np.array([j for i in chosen0
+                         for j in (i, int(np.argmin(np.abs(poles0 - np.conj(poles0[i])))))],
+                        dtype=int)
     locus = _LocusPoles(path, final_poles)
     current, kappa, step = poles0, 0.0, 1.0 / 32
     smallest = 2.0 ** -max_halvings
@@ -248,22 +250,26 @@ def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
         target = min(1.0, kappa + step)
         new = locus(target, kappa, step)
         cost = np.abs(current[:, None] - new[None, :])
-        rows, cols = linear_sum_assignment(cost)
+        to = cost[followed].argmin(axis=1)
+        distinct = np.unique(to).size == to.size
         if step > smallest:
-            moved = np.empty(len(new))
-            moved[cols] = cost[rows, cols]
-            followed = cols[labels[rows] >= 0]
-            gaps = np.abs(new[followed][:, None] - new[None, :])
-            pair_moved = np.maximum(moved[followed][:, None], moved[None, :])
+            if not distinct:
+                step /= 2
+                continue
+            moved = cost.min(axis=0)
+            gaps = np.abs(new[to][:, None] - new[None, :])
+            pair_moved = np.maximum(cost[followed, to][:, None], moved[None, :])
             if np.any((gaps > _SAME_POLE) & (pair_moved > gaps / 3)):
                 step /= 2
                 continue
-        new_labels = np.full(len(new), -1)
-        new_labels[cols] = labels[rows]
-        labels, current, kappa = new_labels, new, target
+        elif not distinct:
+            from scipy.optimize import linear_sum_assignment
+
+            to = linear_sum_assignment(cost)[1][followed]  # rows are 0..n-1 in order
+        followed, current, kappa = to, new, target
         step = min(2 * step, 1.0 / 8)
-    return [i for i in range(len(final_poles))
-            if labels[i] >= 0 and final_poles[i].imag > 0]
+    kept = set(followed.tolist())
+    return [i for i in range(len(final_poles)) if i in kept and final_poles[i].imag > 0]
 
 
 def match_mode_shapes(vectors: np.ndarray, candidates: list[int], model,

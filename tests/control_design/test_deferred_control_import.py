@@ -58,6 +58,10 @@ def test_reproduce_does_not_import_python_control(tmp_path):
     assert "control_design.studies.baselines" in loaded  # the sections did run
     assert (tmp_path / "out" / "REPRODUCTION.md").is_file()
     assert "control" not in loaded
+    # Nor scipy.optimize (240 modules): the root loci follow their poles to the
+    # nearest ones, its assignment only for poles that stay together.
+    assert "control_design.studies.table2_readings" in loaded
+    assert "scipy.optimize" not in loaded
 
 
 def test_commands_that_print_numbers_do_not_import_python_control():

@@ -219,9 +219,11 @@ def _plain_track(path, final_poles, masses, structural, n_modes=5, max_halvings=
 
 def test_track_structural_poles_equals_the_plain_locus():
     # The same poles (indices, exactly) as the continuation whose steps every
-    # pair of poles bounds, by the largest move of any pole: bounding them only
-    # by the pairs with a followed pole, each by its own distance, takes fewer
-    # steps, not another path through the modes.  Delayed
+    # pair of poles bounds, by the largest move of any pole, and that pairs
+    # all poles by an optimal assignment: bounding them only by the pairs with
+    # a followed pole, each by its own distance, and taking each followed pole
+    # to its nearest new pole, takes fewer steps, not another path through the
+    # modes.  Delayed
     # loops of the paper's designs (a command in flight adds a complex pair
     # that meets and leaves the real poles) and of a three-storey frame with
     # two AMDs.

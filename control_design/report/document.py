@@ -100,9 +100,10 @@ SECTIONS: list[Section] = [
 ]
 
 #: The sections from the longest to the shortest, the order in which the
-#: workers take them (measured with ``--workers 1``: about 2 s for the first
-#: three, 0.7 s down to 0.2 s for the others; the rest take less).
-_LONGEST_FIRST = ("alpha_section", "response_section", "time_scale_section",
+#: workers take them (measured beside each other with two workers: 2.1 s,
+#: 1.2-1.5 s and 1.1 s for the first three, 0.5 s down to 0.2 s for the
+#: others; the rest take less).
+_LONGEST_FIRST = ("response_section", "alpha_section", "time_scale_section",
                   "robustness_section", "limits_section", "baselines_section",
                   "delay_section", "drift_section")
 

@@ -28,7 +28,7 @@ state there, vectorised over a batch of designs.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -49,7 +49,8 @@ if TYPE_CHECKING:
     from .response_data import LimitedResponse
 
 __all__ = ["OpenLoops", "ENGINES", "LimitedResponse", "LimitedHistory", "saturating_recursion",
-           "simulate_limited", "simulate_limited_batch", "limited_histories"]
+           "simulate_limited", "simulate_limited_batch", "limited_histories",
+           "limited_history_chunks", "LIMITED_CHUNK"]
 
 
 def __getattr__(name: str):
@@ -191,6 +192,13 @@ def simulate_limited_batch(
             for h in limited_histories(designs, record, limits, laws, engine, noise)]
 
 
+#: Designs whose linear responses :func:`limited_history_chunks` holds at
+#: once: the whole batch's would be new memory, and its page faults took a
+#: third of the α study's time (272 designs, 81 MB of states; measured
+#: here), where 32 at a time reuse the memory.
+LIMITED_CHUNK = 32
+
+
 def limited_histories(
     designs: Sequence[GainDesign],
     record: GroundMotion,
@@ -224,6 +232,32 @@ def limited_histories(
         One AMD: per-sample arrays (T,); k AMDs: (T, k); no python-control
         object (:func:`simulate_limited_batch` makes them ``LimitedResponse``).
     """
+    out: list = [None] * len(designs)
+    for part, histories in limited_history_chunks(designs, record, limits, laws, engine, noise):
+        for i, history in zip(part, histories, strict=True):
+            out[i] = history
+    return out
+
+
+def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: str = "auto",
+                           noise=None, chunk: int = LIMITED_CHUNK
+                           ) -> Iterator[tuple[list[int], list[LimitedHistory]]]:
+    """:func:`limited_histories` (same parameters) ``chunk`` designs at a time.
+
+    Yields ``(indices, histories)``: the designs (indices into ``designs``)
+    whose response stays linear, in chunks, then those the step loop takes
+    over, in one batch; each history is the one :func:`limited_histories`
+    returns, to the bit.  A caller that keeps only what it needs of each
+    chunk holds the arrays of ``chunk`` linear designs at a time.
+
+    Notes
+    -----
+    Each design's linear response, commands and first binding sample are its
+    own (the lifted engine's numbers do not depend on the batch).  The step
+    loop starts, for every design it takes over, from the sample before the
+    earliest binding of them all; when that sample is not the first, their
+    linear states before it are computed again rather than kept.
+    """
     designs = list(designs)
     if not designs:
         raise ValueError("designs must not be empty")
@@ -235,6 +269,8 @@ def limited_histories(
     if len(laws) != len(designs):
         raise ValueError(f"laws must have one entry per design ({len(designs)}), "
                          f"got {len(laws)}")
+    if int(chunk) != chunk or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
     loops = [_open_loop(d, law) for d, law in zip(designs, laws, strict=True)]
     st = _stack(loops)
     rec = prepare_record(record, st.dt)
@@ -242,7 +278,7 @@ def limited_histories(
     N, T, k = len(loops), rec.accel.size, st.K.shape[1]
     if limits is not None:
         limit_bounds(limits, k)  # one per actuator, or one for all
-    extra = _noise_command(loops, noise, T)
+    _noise_command(loops[:1], noise, T)  # the noise's shape, checked before any work
     A = _closed(st)
     radius = np.array([float(np.max(np.abs(np.linalg.eigvals(a)))) for a in A])
     unstable = radius > UNSTABLE_RADIUS
@@ -250,52 +286,91 @@ def limited_histories(
         bad = int(np.argmax(radius))
         raise ValueError(f"the closed loop of design {bad} is unstable (spectral radius "
                          f"{radius[bad]:.6f} > 1) and no limit bounds it")
-    xi, command = _linear_states(st, loops, A, w, noise, extra)
-    first_slot = st.slots[0]
-    res = {"xi": xi, "command": command, "controller": command.copy(),
-           "force": (command.copy() if first_slot is None
-                     else xi[:, :, first_slot:first_slot + k].copy())}
-    for key in ("flow", "stop"):
-        res[key] = np.zeros((N, T, k))
-    for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
-        res[key] = np.zeros((N, T, k), bool)
-    engines = ["linear"] * N
-    if limits is not None:
-        finite = np.all(np.isfinite(xi), axis=(1, 2)) & ~unstable
-        first = (np.zeros(N, int) if engine == "step" else
-                 np.where(finite, first_binding(xi, command, st, limits), 0))
-        idx = np.flatnonzero(first < T)
-        if idx.size:
-            # Identical to the linear response up to the first binding sample.
-            start = max(int(first[idx].min()) - 1, 0)
-            xi0 = xi[idx, start] if start > 0 else np.zeros((idx.size, xi.shape[2]))
-            sub = dataclasses.replace(st, **{f.name: getattr(st, f.name)[idx]
-                                             for f in dataclasses.fields(st)
-                                             if isinstance(getattr(st, f.name), np.ndarray)})
-            loop_out = saturating_recursion(sub, w, limits, xi0, start,
-                                            None if extra is None else extra[idx])
-            for key in res:
-                res[key][idx, start:] = loop_out[key][:, start:]
-            for i in idx:
-                engines[i] = "step"
-    return [_limited_history(lp, i, res, rec, limits, engines[i], unstable, radius)
-            for i, lp in enumerate(loops)]
+
+    def linear(part: np.ndarray) -> tuple[OpenLoops, dict, np.ndarray | None]:
+        sub = _take(st, part)
+        extra = _noise_command([loops[i] for i in part], noise, T)
+        xi, command = _linear_states(sub, [loops[i] for i in part], A[part], w, noise, extra)
+        first_slot = sub.slots[0]
+        res = {"xi": xi, "command": command, "controller": command.copy(),
+               "force": (command.copy() if first_slot is None
+                         else xi[:, :, first_slot:first_slot + k].copy())}
+        for key in ("flow", "stop"):
+            res[key] = np.zeros((part.size, T, k))
+        for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
+            res[key] = np.zeros((part.size, T, k), bool)
+        return sub, res, extra
+
+    def histories(part: np.ndarray, res: dict, engine_name: str) -> list[LimitedHistory]:
+        return [_limited_history(loops[i], j, res, rec, limits, engine_name, unstable[i],
+                                 radius[i]) for j, i in enumerate(part)]
+
+    first = np.full(N, T)
+    every = np.arange(N)
+    if limits is None or engine != "step":
+        for lo in range(0, N, int(chunk)):
+            part = every[lo:lo + int(chunk)]
+            sub, res, _ = linear(part)
+            if limits is not None:
+                finite = np.all(np.isfinite(res["xi"]), axis=(1, 2)) & ~unstable[part]
+                first[part] = np.where(finite, first_binding(res["xi"], res["command"], sub,
+                                                             limits), 0)
+            done = first[part] >= T
+            if done.all():
+                yield part.tolist(), histories(part, res, "linear")
+            elif done.any():
+                keep = np.flatnonzero(done)
+                yield part[keep].tolist(), histories(part[keep], _pick(res, keep), "linear")
+    else:
+        first[:] = 0
+    taken = np.flatnonzero(first < T)
+    if not taken.size:
+        return
+    # Identical to the linear response up to the first binding sample.
+    start = max(int(first[taken].min()) - 1, 0)
+    # One batch: each sample of the step loop costs some 30 µs of Python
+    # whatever the batch, more than the new memory of its arrays.
+    if start > 0:
+        sub, res, extra = linear(taken)
+        xi0 = res["xi"][:, start]
+    else:
+        sub = _take(st, taken)
+        extra = _noise_command([loops[i] for i in taken], noise, T)
+        xi0 = np.zeros((taken.size, st.Phi.shape[1]))
+    loop_out = saturating_recursion(sub, w, limits, xi0, start, extra)
+    if start > 0:
+        for key in res:
+            res[key][:, start:] = loop_out[key][:, start:]
+    else:
+        res = loop_out
+    yield taken.tolist(), histories(taken, res, "step")
 
 
-def _limited_history(lp: _Loop, i: int, res: dict, rec, limits, engine: str, unstable,
-                      radius) -> LimitedHistory:
+def _take(st: OpenLoops, part: np.ndarray) -> OpenLoops:
+    """The loops of designs ``part`` of a stack."""
+    return dataclasses.replace(st, **{f.name: getattr(st, f.name)[part]
+                                      for f in dataclasses.fields(st)
+                                      if isinstance(getattr(st, f.name), np.ndarray)})
+
+
+def _pick(res: dict, keep: np.ndarray) -> dict:
+    return {key: value[keep] for key, value in res.items()}
+
+
+def _limited_history(lp: _Loop, j: int, res: dict, rec, limits, engine: str, unstable: bool,
+                     radius: float) -> LimitedHistory:
     model = lp.design.model
     k = model.n_amds
 
     def per_amd(key: str) -> np.ndarray:
-        return res[key][i, :, 0] if k == 1 else res[key][i]
+        return res[key][j, :, 0] if k == 1 else res[key][j]
 
     return LimitedHistory(
         model=model, design=lp.design, evaluation="zoh", record=rec,
-        states=res["xi"][i, :, :2 * model.n_dof], force=per_amd("force"),
-        extra={"stable": bool(not unstable[i]), "spectral_radius": float(radius[i]),
+        states=res["xi"][j, :, :2 * model.n_dof], force=per_amd("force"),
+        extra={"stable": bool(not unstable), "spectral_radius": float(radius),
                "delay": lp.law.delay, "contact_force_n": per_amd("stop")},
-        limits=limits, law=lp.law, engine=engine, xi=res["xi"][i],
+        limits=limits, law=lp.law, engine=engine, xi=res["xi"][j],
         command=per_amd("command"), controller_force=per_amd("controller"),
         flow_correction=per_amd("flow"), end_stop_force=per_amd("stop"),
         force_saturated=per_amd("force_sat"), velocity_limited=per_amd("vel_lim"),

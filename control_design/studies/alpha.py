@@ -16,7 +16,7 @@ from ..metrics import peak_metrics, peak_metrics_of_responses, reductions
 from ..model import HPAMDModel
 from ..records import load_record
 from ..response import prepare_record, simulate_history
-from ..saturation import limited_histories
+from ..saturation import limited_history_chunks
 
 __all__ = ['AlphaStudy', 'alpha_study', 'CURVE_KEYS', 'LimitBinding', 'limit_binding']
 
@@ -92,28 +92,12 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
                 except GainConvergenceError:
                     continue
                 keys.append((coupling, int(alpha), r))
-    responses = limited_histories(designs, record, limits)
-    rows = []
-    for (coupling, alpha, r), resp, m in zip(keys, responses,
-                                             peak_metrics_of_responses(responses), strict=True):
-        stable = resp.extra["stable"]
-        red = reductions(m, bare)
-        lin_force = float(np.max(np.abs(resp.command)))
-        row = {"coupling": coupling, "alpha": alpha, "r_paper": r, "stable": stable,
-               "engine": resp.engine,
-               "within_limits": bool(stable and resp.engine == "linear"),
-               "actuator_force_peak_kgf": m["actuator_force_peak_kgf"],
-               "command_peak_kgf": lin_force / STANDARD_GRAVITY,
-               "actuator_stroke_peak_m": m["actuator_stroke_peak_m"],
-               "actuator_velocity_peak_m_s": float(np.max(np.abs(resp.actuator_velocity))),
-               "force_saturated_s": float(np.count_nonzero(resp.force_saturated) * resp.dt),
-               "velocity_limited_s": float(np.count_nonzero(resp.velocity_limited)
-                                           * resp.dt),
-               "end_stop_s": float(np.count_nonzero(resp.at_end_stop) * resp.dt),
-               "velocity_unheld_samples": int(np.count_nonzero(resp.velocity_unheld))}
-        for key in CURVE_KEYS:
-            row[f"reduction_{key}"] = red[key] if stable else np.nan
-        rows.append(row)
+    rows: list = [None] * len(designs)
+    # A chunk of designs at a time: only each response's row is kept.
+    for part, responses in limited_history_chunks(designs, record, limits):
+        for i, resp, m in zip(part, responses, peak_metrics_of_responses(responses),
+                              strict=True):
+            rows[i] = _row(keys[i], resp, m, bare)
     study = AlphaStudy(rows=rows, alphas=tuple(int(a) for a in alphas), limits=limits)
     for coupling in couplings:
         study.best[coupling], study.best_within[coupling] = {}, {}
@@ -129,6 +113,28 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
             study.best[coupling][key] = np.array(best)
             study.best_within[coupling][key] = np.array(within)
     return study
+
+
+def _row(key: tuple, resp, m: dict, bare: dict) -> dict:
+    """The α study's row of one design's limited response ``resp`` (metrics ``m``)."""
+    coupling, alpha, r = key
+    stable = resp.extra["stable"]
+    red = reductions(m, bare)
+    lin_force = float(np.max(np.abs(resp.command)))
+    row = {"coupling": coupling, "alpha": alpha, "r_paper": r, "stable": stable,
+           "engine": resp.engine,
+           "within_limits": bool(stable and resp.engine == "linear"),
+           "actuator_force_peak_kgf": m["actuator_force_peak_kgf"],
+           "command_peak_kgf": lin_force / STANDARD_GRAVITY,
+           "actuator_stroke_peak_m": m["actuator_stroke_peak_m"],
+           "actuator_velocity_peak_m_s": float(np.max(np.abs(resp.actuator_velocity))),
+           "force_saturated_s": float(np.count_nonzero(resp.force_saturated) * resp.dt),
+           "velocity_limited_s": float(np.count_nonzero(resp.velocity_limited) * resp.dt),
+           "end_stop_s": float(np.count_nonzero(resp.at_end_stop) * resp.dt),
+           "velocity_unheld_samples": int(np.count_nonzero(resp.velocity_unheld))}
+    for k in CURVE_KEYS:
+        row[f"reduction_{k}"] = red[k] if stable else np.nan
+    return row
 
 
 @dataclass

@@ -220,6 +220,68 @@ def test_quiet_samples_keep_every_bit_of_the_full_step(elcentro, monkeypatch):
     assert len(stepped) >= 9 and 0 < binding < sum(h.force.size for h in stepped) // 2
 
 
+def test_chunks_of_designs_give_every_bit_of_one_batch(elcentro, monkeypatch):
+    # Exact: limited_history_chunks with small chunks yields, for each design,
+    # the arrays (as bytes) of the whole batch at once; every design once,
+    # the linear ones first.  Cases: an unstable loop held by its limits (the
+    # step loop from the first sample), late first bindings only (the step
+    # loop from a later sample: the linear states before it computed again),
+    # the step engine throughout, sensor noise, and no limits.
+    import control_design.saturation as saturation
+    from control_design.laws import paper_law
+    from control_design.saturation import limited_history_chunks
+
+    starts = []
+    step_loop = saturation.saturating_recursion
+
+    def recorded(loops, w, limits, xi0, start, extra=None):
+        starts.append(start)
+        return step_loop(loops, w, limits, xi0, start, extra)
+
+    monkeypatch.setattr(saturation, "saturating_recursion", recorded)
+    m = cd.HPAMDModel(alpha=4)
+    designs = [cd.design_controller(m, r_paper=r) for r in (1e-7, 4e-7, 6e-7, 1e-5, 1e-4)]
+    late = ActuatorLimits(force_n=1400 * G)
+    noise = np.random.default_rng(4).normal(scale=1e-3, size=(elcentro.accel.size, 2))
+    cases = [
+        dict(limits=MTS244, laws=[paper_law(d, 0.01) for d in designs]),
+        dict(limits=late),
+        dict(limits=MTS244, engine="step"),
+        dict(limits=late, noise=noise),
+        dict(limits=None),
+    ]
+    fields = ("xi", "command", "controller_force", "force", "flow_correction", "end_stop_force",
+              "force_saturated", "velocity_limited", "at_end_stop", "velocity_unheld")
+    step_counts, case_starts = [], []
+    all_designs = designs
+    for case in cases:
+        # r = 1e-7 is unstable on its own: held by the limits from the first
+        # sample in the first and the step-engine cases only.
+        designs = all_designs if case in (cases[0], cases[2]) else all_designs[1:]
+        starts.clear()
+        whole = {i: h for part, hs in limited_history_chunks(designs, elcentro,
+                                                             chunk=len(designs), **case)
+                 for i, h in zip(part, hs, strict=True)}
+        case_starts.append(list(starts))
+        step_counts.append(sum(h.engine == "step" for h in whole.values()))
+        for chunk in (1, 2):
+            seen, engines = [], []
+            for part, histories in limited_history_chunks(designs, elcentro, chunk=chunk,
+                                                          **case):
+                seen.extend(part)
+                for i, h in zip(part, histories, strict=True):
+                    assert h.engine == whole[i].engine
+                    engines.append(h.engine)
+                    for name in fields:
+                        a, b = np.asarray(getattr(h, name)), np.asarray(getattr(whole[i], name))
+                        assert a.tobytes() == b.tobytes(), (case, chunk, i, name)
+            assert sorted(seen) == list(range(len(designs)))
+            assert engines == sorted(engines)  # "linear" before "step"
+    assert case_starts[0] == [0] and case_starts[1][0] > 0 and case_starts[2] == [0]
+    assert step_counts[0] >= 1 and 0 < step_counts[1] < len(all_designs) - 1
+    assert step_counts[2] == len(all_designs) and step_counts[4] == 0 and case_starts[4] == []
+
+
 def test_saturation_episodes_by_hand():
     mask = [0, 1, 1, 0, 0, 1, 1, 1, 0, 1]
     assert saturation_episodes(mask) == (3, 3)

@@ -12,7 +12,8 @@ figures, one after the other in one process).  The sides run in turn,
 ``--repeat`` times; the best time of each is kept and the ratios base /
 working tree are printed (> 1: the working tree is faster), for the wall
 time and for the CPU time (user + system of the run and its workers, which
-the other programs on the machine disturb less).
+the other programs on the machine disturb less); also the median and range
+of the wall-time ratios run by run (the sides of a run follow one another).
 With ``--busy N``, N processes that only spin run beside every side, as on
 a machine shared with a test suite or another job (multi-threaded BLAS then
 competes with them for the cores).
@@ -25,6 +26,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -98,8 +100,12 @@ def main(argv=None) -> int:
     print(f"CPU time, best of {args.repeat} (s): "
           + ", ".join(f"{side} {t:.1f}" for side, t in best_cpu.items()))
     for b in (*bases, SERIAL):
+        # Each run's sides follow one another: their ratio is a pair, less
+        # moved by a machine whose speed drifts between runs than the bests.
+        paired = sorted(tb / tw for tb, tw in zip(times[b], times["working tree"], strict=True))
         print(f"speed-up of the working tree over {b}: {best[b] / best['working tree']:.2f}x "
-              f"wall, {best_cpu[b] / best_cpu['working tree']:.2f}x CPU")
+              f"wall, {best_cpu[b] / best_cpu['working tree']:.2f}x CPU; run by run "
+              f"{statistics.median(paired):.2f}x wall (median; {paired[0]:.2f}-{paired[-1]:.2f})")
     return 0
 
 

@@ -156,8 +156,11 @@ def _run_sections(parts: list[Section], out: Path, progress: bool, workers: int,
     # The objects alive now (the modules, mostly) are left out of every
     # collection until the workers are done: a forked worker's collections
     # would otherwise write to each of them, copying the pages it shares with
-    # this process (0.2-0.3 s of system time in a run), and run longer.
-    gc.freeze()
+    # this process (0.2-0.3 s of system time in a run), and run longer.  Not
+    # when the caller froze objects itself: unfreezing would free its own.
+    ours = gc.get_freeze_count() == 0
+    if ours:
+        gc.freeze()
     try:
         with ProcessPoolExecutor(min(workers, n), mp_context=multiprocessing.get_context(method),
                                  initializer=_start_worker,
@@ -166,7 +169,8 @@ def _run_sections(parts: list[Section], out: Path, progress: bool, workers: int,
                                       i + 1, n) for i in order}
             return [futures[i].result() for i in range(n)]
     finally:
-        gc.unfreeze()
+        if ours:
+            gc.unfreeze()
 
 
 def reproduce(out, docs_path=None, progress: bool = True,

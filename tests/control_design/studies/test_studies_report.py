@@ -255,6 +255,15 @@ def test_sections_run_side_by_side_keep_their_order_and_files(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{n}.csv" for n in names]
     with pytest.raises(ValueError, match="workers must be a positive integer, got 0"):
         document.reproduce(tmp_path / "out", progress=False, workers=0)
+    # A caller's own frozen objects stay frozen.
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        (tmp_path / "again").mkdir()
+        document._run_sections(parts, tmp_path / "again", False, workers=2)
+        assert gc.get_freeze_count() == frozen > 0
+    finally:
+        gc.unfreeze()
 
 
 def test_the_marked_peak_is_the_largest_sample():

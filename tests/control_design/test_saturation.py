@@ -254,10 +254,10 @@ def test_chunks_of_designs_give_every_bit_of_one_batch(elcentro, monkeypatch):
               "force_saturated", "velocity_limited", "at_end_stop", "velocity_unheld")
     step_counts, case_starts = [], []
     all_designs = designs
-    for case in cases:
+    for k, case in enumerate(cases):
         # r = 1e-7 is unstable on its own: held by the limits from the first
         # sample in the first and the step-engine cases only.
-        designs = all_designs if case in (cases[0], cases[2]) else all_designs[1:]
+        designs = all_designs if k in (0, 2) else all_designs[1:]
         starts.clear()
         whole = {i: h for part, hs in limited_history_chunks(designs, elcentro,
                                                              chunk=len(designs), **case)

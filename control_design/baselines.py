@@ -31,6 +31,10 @@ def lqr_design(model: HPAMDModel, r: float | None = None, *, r_paper: float | No
                dt: float = DEFAULT_DT) -> GainDesign:
     """Discrete LQR ``u = -K z`` minimising ``Σ zᵀQz + uᵀRu`` on the ZOH plant.
 
+    States that Q does not weigh and that no other state depends on (the
+    stroke of an AMD without a centring spring) get a zero gain: the Riccati
+    equation is solved on the other states, where it is well posed.
+
     Parameters
     ----------
     model : HPAMDModel
@@ -45,12 +49,27 @@ def lqr_design(model: HPAMDModel, r: float | None = None, *, r_paper: float | No
         check_positive("r_paper", r_paper))
     dt = check_positive("dt", dt)
     Ad, Bd = zoh_matrices(model.Ac, model.Bc, dt)
-    K = _dlqr_gain(Ad, Bd, model.Q, r_si * np.eye(model.n_amds))
+    K = np.zeros((model.n_amds, Ad.shape[0]))
+    # An AMD without a centring spring has a stroke state that nothing
+    # depends on and Q does not weigh: its pole stays at z = 1 whatever the
+    # gain, the full DARE is not detectable (its pencil has eigenvalues on the
+    # unit circle), and scipy accepts or refuses it on rounding (it refused
+    # R = 5.6e-7 with two OpenBLAS threads on an AMD EPYC).  The optimal gain
+    # ignores such a state, so the DARE is solved without it.
+    keep = ~_inert_states(model.Ac, model.Q)
+    K[:, keep] = _dlqr_gain(Ad[np.ix_(keep, keep)], Bd[keep], model.Q[np.ix_(keep, keep)],
+                            r_si * np.eye(model.n_amds))
     names = list(model.state_names)
     return GainDesign(model=model, gain=-np.asarray(K), D=np.eye(len(names)), outputs=names,
                       r=r_si, dt=dt, foh=foh_matrices(model.Ac, dt), iterations=0,
                       last_change=0.0, lam=float("nan"), tol=float("nan"), feedback="state",
                       extra={"method": "dlqr"})
+
+
+def _inert_states(Ac: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    # States no derivative depends on (a zero column of Ac) and Q does not
+    # weigh: the other states' discrete dynamics and cost do not see them.
+    return ~np.any(Ac, axis=0) & ~np.any(Q, axis=0) & ~np.any(Q, axis=1)
 
 
 def _dlqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:

@@ -4,9 +4,11 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg
+from helpers import shear_structure
 
 from control_design import HPAMDModel, closed_loop_modes, zoh_closed_loop, zoh_matrices
 from control_design.baselines import den_hartog, den_hartog_tmd, lqr_design
+from control_design.building import AMDSpec
 from control_design.modes import modal_analysis
 
 
@@ -63,3 +65,57 @@ def test_tmd_on_frame_damps_first_mode():
     assert low[0] == pytest.approx(low[1], rel=0.1)
     assert np.all((low > 0.35 * tmd.damping_ratio) & (low < 0.65 * tmd.damping_ratio))
     assert len(modal.rigid_body) == 0 and modal.stable
+
+
+def _policy_fixed_point_error(model, design):
+    # A second method: for the gain K, the cost matrix of the closed loop is
+    # the Lyapunov solution P = AₖᵀPAₖ + Q + KᵀRK (Aₖ = A - BK); K is the
+    # LQR's when it is the fixed point of policy iteration, K = (R + BᵀPB)⁻¹BᵀPA.
+    # On the states that something depends on or Q weighs (the stroke of an
+    # uncentred AMD stays at z = 1 and would make P unbounded).
+    keep = np.any(model.Ac, axis=0) | np.any(model.Q, axis=0)
+    Ad, Bd = zoh_matrices(model.Ac, model.Bc, design.dt)
+    A, B, Q = Ad[np.ix_(keep, keep)], Bd[keep], model.Q[np.ix_(keep, keep)]
+    K = -design.gain[:, keep]
+    R = design.r * np.eye(B.shape[1])
+    Ak = A - B @ K
+    P = scipy.linalg.solve_discrete_lyapunov(Ak.T, Q + K.T @ R @ K)
+    fixed = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    return np.max(np.abs(fixed - K)) / np.max(np.abs(K)), Ak
+
+
+@pytest.mark.parametrize("blas_threads", [1, 2])
+def test_lqr_over_the_report_grid_whatever_the_blas_threads(blas_threads):
+    # The uncentred AMD's stroke makes the full DARE not detectable: scipy
+    # refused R = 5.6e-7 with two OpenBLAS threads (AMD EPYC) and accepted it
+    # with one.  Solved without that state, every R of the report's grid works.
+    from threadpoolctl import threadpool_limits
+
+    from control_design.studies.baselines import LQR_R_GRID
+
+    model = HPAMDModel(alpha=4)
+    with threadpool_limits(blas_threads):
+        for r_paper in LQR_R_GRID:
+            d = lqr_design(model, r_paper=float(r_paper))
+            assert d.gain[0, model.state_names.index("amd_displacement")] == 0.0
+            error, Ak = _policy_fixed_point_error(model, d)
+            assert error <= 1e-7, r_paper
+            assert np.max(np.abs(np.linalg.eigvals(Ak))) < 1.0
+
+
+def test_lqr_with_two_uncentred_amds():
+    # Two AMDs without centring springs: two strokes nothing depends on, two
+    # poles at z = 1 and a zero gain on each; the rest is the LQR's.
+    model = HPAMDModel(structure=shear_structure([2.0e4] * 10, [3.0e7] * 10, damping_ratio=0.02),
+                       amds=[AMDSpec(floor=1, mass=2000.0), AMDSpec(floor=6, mass=1500.0,
+                                                                     alpha=2.0)])
+    d = lqr_design(model, r=1e-7)
+    strokes = [model.state_names.index(n) for n in model.state_names
+               if n.startswith("amd_displacement")]
+    assert len(strokes) == 2 and d.gain.shape == (2, len(model.state_names))
+    assert np.all(d.gain[:, strokes] == 0.0)
+    error, Ak = _policy_fixed_point_error(model, d)
+    assert error <= 1e-7
+    assert np.max(np.abs(np.linalg.eigvals(Ak))) < 1.0
+    modal = closed_loop_modes(d, "zoh")
+    assert modal.stable and len(modal.rigid_body) == 2

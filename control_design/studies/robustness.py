@@ -134,8 +134,9 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
         # simulated cases (below).
         loops = [zoh_loop(m, K, design.dt, ground=False)[0] for m in models]
         rows = []
-        for p, A in zip(perts, loops, strict=True):
-            poles = np.linalg.eigvals(A)
+        # One call for the group: numpy solves each matrix of a stack on its
+        # own (the same eigenvalues), without the per-call overhead.
+        for p, poles in zip(perts, np.linalg.eigvals(np.stack(loops)), strict=True):
             rigid = rigid_body_poles(poles, design.dt)
             upper = poles[classify_poles(poles, exclude=rigid)[0]]
             radius = float(np.abs(poles[~rigid]).max())

@@ -365,7 +365,9 @@ def baselines_section(study: BaselineStudy, out: Path) -> str:
     lines = [f"""### Baselines a user would pick instead
 
 A discrete LQR (python-control's `dlqr` gain, to 1e-10, on the zoh plant,
-full state feedback, the same Q = diag(K, M) and R), a passive tuned mass
+full state feedback, the same Q = diag(K, M) and R; the AMD's stroke, which
+nothing depends on and Q does not weigh, gets a zero gain and is left out of
+the Riccati equation, which it would make ill-posed), a passive tuned mass
 damper of the same 400 kg tuned by Den Hartog's rules to the first mode
 (f = {study.tmd.frequency_ratio:.3f}·f_1, ζ = {study.tmd.damping_ratio:.3f},
 μ = {study.tmd.mass_ratio:.3f} of the first modal mass), and the bare frame

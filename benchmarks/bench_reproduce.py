@@ -18,7 +18,7 @@ With ``--busy N``, N processes that only spin run beside every side, as on
 a machine shared with a test suite or another job (multi-threaded BLAS then
 competes with them for the cores).
 A base whose report stops where scipy refuses an LQR design (see
-:data:`BASE_MENDS`) is mended to skip that design, and the run says so.
+``compare_reproduce.BASE_MENDS``) is mended to skip that design, and the run says so.
 The default bases are 59ba180 (the main before the one-BLAS-thread default
 and the layout) and 5919f43 (the main this branch started from).
 """
@@ -35,35 +35,10 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from compare_reproduce import ROOT, run_reproduce  # noqa: E402
+from compare_reproduce import ROOT, mend_base, run_reproduce  # noqa: E402
 
 DEFAULT_BASES = ("59ba180", "5919f43")
 SERIAL = "working tree --workers 1"
-
-#: Mends applied to a base's checkout before it runs: (file, old text, new
-#: text).  Those bases solved the LQR baseline's full DARE, which an
-#: uncentred AMD's stroke makes ill-posed: scipy refuses R = 5.6e-7 of the
-#: report's grid on rounding (with two OpenBLAS threads on an AMD EPYC) and
-#: the base's ``reproduce`` ends there.  The mend skips a refused design as
-#: the base skips one whose gain iteration fails: one LQR design of 29 fewer,
-#: so the base does a little less work than it would have done.
-BASE_MENDS = tuple(
-    (path, "            except GainConvergenceError:\n                continue\n"
-           "        metrics = batch_metrics(designs, record, \"zoh\")",
-     "            except (GainConvergenceError, np.linalg.LinAlgError):\n"
-     "                continue\n        metrics = batch_metrics(designs, record, \"zoh\")")
-    for path in ("control_design/limit_studies.py", "control_design/studies/baselines.py"))
-
-
-def mend_base(tree: Path) -> list[str]:
-    """Apply :data:`BASE_MENDS` where the base has their text; the files mended."""
-    mended = []
-    for name, old, new in BASE_MENDS:
-        path = tree / name
-        if path.is_file() and old in (text := path.read_text()):
-            path.write_text(text.replace(old, new, 1))
-            mended.append(name)
-    return mended
 
 
 def _load() -> str:

@@ -11,6 +11,8 @@ but only CSV and Markdown decide the exit status (0: identical, 1: differ).
 With ``--renames``, the base's former signal names and metric keys (before
 the signal vocabulary of ``control_design.signals``) are renamed in its CSV
 and Markdown first: then only the names may have changed, not a number.
+A base that stops where scipy refuses an LQR design is mended first
+(:data:`BASE_MENDS`), and the run says so.
 """
 
 from __future__ import annotations
@@ -39,6 +41,32 @@ RENAMES = (
     (r"_roof_abs_accel(?=,|$)", "_roof_absolute_acceleration"),
     (r"_roof_disp_s2(?=,|$)", "_roof_displacement_s2"),
 )
+
+
+#: Mends applied to a base's checkout before it runs: (file, old text, new
+#: text).  Those bases solved the LQR baseline's full DARE, which an
+#: uncentred AMD's stroke makes ill-posed: scipy refuses R = 5.6e-7 of the
+#: report's grid on rounding (with two OpenBLAS threads on an AMD EPYC) and
+#: the base's ``reproduce`` ends there.  The mend skips a refused design as
+#: the base skips one whose gain iteration fails: one LQR design of 29 fewer,
+#: so the base does a little less work than it would have done.
+BASE_MENDS = tuple(
+    (path, "            except GainConvergenceError:\n                continue\n"
+           "        metrics = batch_metrics(designs, record, \"zoh\")",
+     "            except (GainConvergenceError, np.linalg.LinAlgError):\n"
+     "                continue\n        metrics = batch_metrics(designs, record, \"zoh\")")
+    for path in ("control_design/limit_studies.py", "control_design/studies/baselines.py"))
+
+
+def mend_base(tree: Path) -> list[str]:
+    """Apply :data:`BASE_MENDS` where the base has their text; the files mended."""
+    mended = []
+    for name, old, new in BASE_MENDS:
+        path = tree / name
+        if path.is_file() and old in (text := path.read_text()):
+            path.write_text(text.replace(old, new, 1))
+            mended.append(name)
+    return mended
 
 
 def renamed(text: str) -> str:
@@ -97,6 +125,9 @@ def main(argv=None) -> int:
         tree = tmp / "tree"
         subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(tree), args.base],
                        cwd=ROOT, check=True)
+        for name in mend_base(tree):
+            print(f"{args.base}: {name} skips an LQR design that scipy refuses "
+                  "(see BASE_MENDS; its baselines CSV has one row fewer)", flush=True)
         try:
             t_base = run_reproduce(tree, outs / "base")
         finally:

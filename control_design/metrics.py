@@ -223,8 +223,7 @@ def _state_metrics(states, force, w, dt, models, contact_force) -> dict:
     else:
         roof_acc = ((states @ c_acc[:, :, None])[:, :, 0]
                     + np.einsum("ntp,np->nt", through_pulley, d_u) + d_w[:, None] * w[None, :])
-    # Quadratic forms through matmul (BLAS), several times faster than einsum.
-    energy = 0.5 * (np.sum((x_s @ ks) * x_s, axis=2) + np.sum((v_s @ ms) * v_s, axis=2))
+    energy = 0.5 * (_quadratic_form(x_s, ks) + _quadratic_form(v_s, ms))
     out = metric_set(roof_abs_accel=roof_acc, roof_displacement=x_s[:, :, 0], energy=energy,
                      dt=dt)
     out[DRIFT_PEAKS] = _drift_peaks(x_s)  # the last of PEAK_KEYS, as metric_set puts it
@@ -235,6 +234,21 @@ def _state_metrics(states, force, w, dt, models, contact_force) -> dict:
                          relative_velocity=states[:, :, n_dof + j] - states[:, :, n_dof + f],
                          alpha=np.array([m.amds[j].alpha for m in models]))
         out.update({amd_metric_key(key, j + 1, k): amd[key] for key in AMD_KEYS})
+    return out
+
+
+def _quadratic_form(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``xᵀ m x`` of each sample: ``x`` (K, T, n), ``m`` (K, n, n) -> (K, T).
+
+    Through matmul (BLAS), several times faster than einsum; the n products
+    of a sample are added column by column, first to last: numpy's sum over
+    the short last axis (n = 5) gives the same numbers in twice the time.
+    """
+    z = x @ m
+    np.multiply(z, x, out=z)
+    out = z[:, :, 0].copy()
+    for i in range(1, z.shape[2]):
+        out += z[:, :, i]
     return out
 
 

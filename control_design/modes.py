@@ -60,7 +60,10 @@ def classify_poles(poles: np.ndarray, exclude=None) -> tuple[list[int], list[int
 def pole_frequency_damping(z, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """``(|s| / 2π, -Re s / |s|)`` of discrete poles, ``s = ln z / Δt``."""
     s = np.log(np.asarray(z).astype(complex)) / dt
-    return np.abs(s) / (2 * np.pi), -s.real / np.abs(s)
+    # |s| as hypot, like abs() of one pole in Mode.from_pole: numpy's complex
+    # abs over an array rounds the last bit apart from it on some CPUs.
+    mag = np.hypot(s.real, s.imag)
+    return mag / (2 * np.pi), -s.real / mag
 
 
 @dataclass(frozen=True)

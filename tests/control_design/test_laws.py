@@ -176,11 +176,8 @@ def test_delay_sweep_consistent_with_zoh_table_and_root_locus(paper_designs, kin
     taus = np.linspace(0.0, 2 * d.dt, 41)
     sweep = delay_sweep(d, taus, kind)
     zoh = closed_loop_modes(d, "zoh")
-    # The same pole; the table takes |s| with Python's abs, the sweep with
-    # numpy's, and the two round the last bit apart on some CPUs (one ulp of
-    # the damping with numpy 2.4 on an AMD EPYC).
-    assert sweep.first_mode_damping[0] == pytest.approx(zoh.damping_ratios[0], rel=1e-14)
-    assert sweep.first_mode_frequency_hz[0] == pytest.approx(zoh.frequencies_hz[0], rel=1e-14)
+    assert sweep.first_mode_damping[0] == zoh.damping_ratios[0]
+    assert sweep.first_mode_frequency_hz[0] == zoh.frequencies_hz[0]
     assert sweep.least_damping[0] == pytest.approx(zoh.damping_ratios.min(), abs=1e-12)
     assert sweep.spectral_radius[0] < 1.0 and sweep.stable[0]
     i = int(np.argmin(np.abs(taus - d.dt)))

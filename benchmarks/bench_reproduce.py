@@ -76,9 +76,7 @@ def main(argv=None) -> int:
                 trees[b] = tmp / f"tree-{b}"
                 subprocess.run(["git", "worktree", "add", "--detach", "--quiet",
                                 str(trees[b]), b], cwd=ROOT, check=True)
-                for name in mend_base(trees[b]):
-                    print(f"{b}: {name} skips an LQR design that scipy refuses "
-                          "(see BASE_MENDS)", flush=True)
+                mend_base(trees[b], b)
             trees["working tree"] = trees[SERIAL] = ROOT
             for k in range(args.repeat):
                 for side, tree in trees.items():

@@ -49,7 +49,8 @@ RENAMES = (
 #: report's grid on rounding (with two OpenBLAS threads on an AMD EPYC) and
 #: the base's ``reproduce`` ends there.  The mend skips a refused design as
 #: the base skips one whose gain iteration fails: one LQR design of 29 fewer,
-#: so the base does a little less work than it would have done.
+#: so the base does a little less work than it would have done.  Where scipy
+#: refuses nothing (a tree with the well-posed LQR), the mend changes nothing.
 BASE_MENDS = tuple(
     (path, "            except GainConvergenceError:\n                continue\n"
            "        metrics = batch_metrics(designs, record, \"zoh\")",
@@ -58,15 +59,14 @@ BASE_MENDS = tuple(
     for path in ("control_design/limit_studies.py", "control_design/studies/baselines.py"))
 
 
-def mend_base(tree: Path) -> list[str]:
-    """Apply :data:`BASE_MENDS` where the base has their text; the files mended."""
-    mended = []
+def mend_base(tree: Path, label: str) -> None:
+    """Apply :data:`BASE_MENDS` where the checkout of ``label`` has their text, and say so."""
     for name, old, new in BASE_MENDS:
         path = tree / name
         if path.is_file() and old in (text := path.read_text()):
             path.write_text(text.replace(old, new, 1))
-            mended.append(name)
-    return mended
+            print(f"{label}: {name} skips an LQR design if scipy refuses it "
+                  "(see BASE_MENDS)", flush=True)
 
 
 def renamed(text: str) -> str:
@@ -125,9 +125,7 @@ def main(argv=None) -> int:
         tree = tmp / "tree"
         subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(tree), args.base],
                        cwd=ROOT, check=True)
-        for name in mend_base(tree):
-            print(f"{args.base}: {name} skips an LQR design that scipy refuses "
-                  "(see BASE_MENDS; its baselines CSV has one row fewer)", flush=True)
+        mend_base(tree, args.base)
         try:
             t_base = run_reproduce(tree, outs / "base")
         finally:

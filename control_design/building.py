@@ -74,6 +74,8 @@ class Building:
         A short label for reports.
     source : str or None
         The file it was read from, if any.
+    hysteresis : Hysteresis or None
+        Hysteretic storeys (:mod:`control_design.hysteresis`); None: linear.
     """
 
     mass: np.ndarray
@@ -82,6 +84,7 @@ class Building:
     amds: tuple[AMDSpec, ...] = field(default_factory=tuple)
     name: str = "building"
     source: str | None = None
+    hysteresis: object | None = None
 
     @property
     def n_floors(self) -> int:

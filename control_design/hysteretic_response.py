@@ -42,8 +42,9 @@ from .hysteresis import Hysteresis, storey_springs
 from .laws import DelayedLaw, delay_split, paper_law
 from .validation import check_finite_array
 
-__all__ = ["DEFAULT_SUBSTEPS", "HystereticHistory", "simulate_hysteretic", "storey_forces",
-           "DivergenceError", "DIVERGED_DUCTILITY"]
+__all__ = ["DEFAULT_SUBSTEPS", "HystereticHistory", "simulate_hysteretic", "DivergenceError",
+           "DIVERGED_DUCTILITY", "HYSTERETIC_KEYS", "hysteretic_peak_metrics",
+           "hysteretic_response_metrics", "STRETCH_MAX"]
 
 #: Substeps per controller sample (Δt = 10 ms: a 1 ms substep).
 DEFAULT_SUBSTEPS = 10
@@ -462,34 +463,44 @@ class _BoucWenPlant(_Structure):
         self.Ax = m.Ac[self.n_dof:nz]  # (n_dof, nz): the linear accelerations
         self.Bu = m.Bc[self.n_dof:nz]
         self.soft = self.minv_tt * self.k_post[None, :]  # (n_dof, n)
+        # One product gives the linear accelerations, the drifts and their rates.
+        self.rows = np.vstack([self.Ax, np.hstack([self.T, np.zeros_like(self.T)]),
+                               np.hstack([np.zeros_like(self.T), self.T])])
+        self.cv = np.vstack([self.ones_m, model.C])  # (1 + n_dof, n_dof)
         self.flow_totals = np.zeros(3)
         self.X = np.zeros(self.size)
         self.law = (hysteresis.exponent, hysteresis.beta, hysteresis.gamma)
         self.C, self.B = m.C, m.B
 
-    def _rate(self, X, u, g):
-        n_dof, nz = self.n_dof, self.nz
-        x, v, z = X[:n_dof], X[n_dof:nz], X[self.iz]
-        d, dv = self.T @ x, self.T @ v
+    def _rate(self, X, bu, bv, g):
+        n, n_dof, nz = self.n, self.n_dof, self.nz
+        v, z = X[n_dof:nz], X[self.iz]
+        r = self.rows @ X[:nz]
+        d, dv = r[n_dof:n_dof + n], r[n_dof + n:]
         out = np.empty_like(X)
         out[:n_dof] = v
-        out[n_dof:nz] = self.Ax @ X[:nz] + self.Bu @ u - g + self.soft @ (d - self.dy * z)
+        out[n_dof:nz] = r[:n_dof] + bu - g + self.soft @ (d - self.dy * z)
         n_exp, beta, gamma = self.law
         az = np.abs(z)
         out[self.iz] = (dv - beta * np.abs(dv) * az ** (n_exp - 1) * z
                         - gamma * dv * az ** n_exp) / self.dy
-        out[self.ie] = np.concatenate(([-(v @ self.ones_m) * g, v @ (self.C @ v),
-                                        v @ (self.B @ u)], self.q_y * z * dv))
+        mc = self.cv @ v  # M 1 · v, C v
+        out[nz + n] = -mc[0] * g
+        out[nz + n + 1] = v @ mc[1:]
+        out[nz + n + 2] = v @ bv
+        out[nz + n + 3:] = self.q_y * z * dv
         return out
 
     def advance_rk(self, X, n_sub: int, u, g0: float, slope: float) -> np.ndarray:
-        h = self.h
+        h, rate = self.h, self._rate
+        bu, bv = self.Bu @ u, self.B @ u  # the held command's accelerations and loads
+        half = 0.5 * h
         for j in range(n_sub):
             g = g0 + slope * j * h
-            k1 = self._rate(X, u, g)
-            k2 = self._rate(X + 0.5 * h * k1, u, g + 0.5 * h * slope)
-            k3 = self._rate(X + 0.5 * h * k2, u, g + 0.5 * h * slope)
-            k4 = self._rate(X + h * k3, u, g + h * slope)
+            k1 = rate(X, bu, bv, g)
+            k2 = rate(X + half * k1, bu, bv, g + half * slope)
+            k3 = rate(X + half * k2, bu, bv, g + half * slope)
+            k4 = rate(X + h * k3, bu, bv, g + h * slope)
             X = X + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         return X
 
@@ -557,11 +568,6 @@ class HystereticHistory(ResponseHistory):
         """Peak drift over yield drift per storey, storey 1 first."""
         dy, _ = self.hysteresis.per_storey()
         return np.max(np.abs(self.drifts), axis=0) / dy
-
-
-def storey_forces(history: HystereticHistory) -> np.ndarray:
-    """Storey forces (N), storey 1 first, at the samples: ``history.storey_force``."""
-    return history.storey_force
 
 
 def simulate_hysteretic(design, record, hysteresis: Hysteresis, *, law: DelayedLaw | None = None,
@@ -870,3 +876,68 @@ def _check_divergence(plant, X, t: float) -> None:
         raise DivergenceError(f"the hysteretic response diverged: storey {i + 1} (1 = ground "
                               f"storey) reached a ductility of {mu[i]:.3g} at t = {t:.3f} s "
                               f"(over {DIVERGED_DUCTILITY:g})")
+
+
+#: The metrics a hysteretic response adds to :data:`control_design.metrics.PEAK_KEYS`
+#: (lists per storey, storey 1 first, as ``drift_peaks_m``).
+HYSTERETIC_KEYS = ("ductility", "hysteretic_energy_j", "hysteretic_energy_total_j",
+                   "residual_drift_m", "yielded_storeys")
+
+
+def hysteretic_peak_metrics(history: HystereticHistory) -> dict:
+    """:func:`control_design.metrics.peak_metrics` of a hysteretic response, and
+    :data:`HYSTERETIC_KEYS`.
+
+    The roof acceleration is the hysteretic building's, and the SRI's strain
+    energy the recoverable one, ``½ Σ (a k d² + (1 - a) k (d_y z)²)``.
+    """
+    from .metrics import AMD_KEYS, DRIFT_PEAKS, amd_metric_key, metric_keys, metric_set
+
+    m = history.model
+    k_spring, _ = storey_springs(m)
+    dy, ratio = history.hysteresis.per_storey()
+    d, z = history.drifts, history.hysteretic_variable
+    v = history.structure_velocities
+    strain = 0.5 * ((ratio * k_spring * d ** 2).sum(axis=1)
+                    + ((1 - ratio) * k_spring * (dy * z) ** 2).sum(axis=1))
+    kinetic = 0.5 * np.einsum("ti,ij,tj->t", v, m.Ms, v)
+    out = metric_set(roof_abs_accel=history.roof_abs_accel,
+                     roof_displacement=history.roof_displacement,
+                     energy=strain + kinetic, dt=history.dt)
+    controlled = history.design is not None
+    k = m.n_amds
+    stroke, rel, forces = history.amd_stroke, history.amd_relative_velocity, history.force
+    for j in range(k):
+        amd = metric_set(amd_stroke=stroke if k == 1 else stroke[:, j],
+                         force=forces if k == 1 else forces[:, j],
+                         relative_velocity=rel if k == 1 else rel[:, j],
+                         alpha=np.float64(m.amds[j].alpha))
+        for key in AMD_KEYS:
+            out[amd_metric_key(key, j + 1, k)] = amd[key] if controlled else None
+    row = {key: None if out.get(key) is None else float(out[key]) for key in metric_keys(k)}
+    row[DRIFT_PEAKS] = np.max(np.abs(d), axis=0).tolist()
+    row["ductility"] = history.ductility.tolist()
+    row["hysteretic_energy_j"] = np.asarray(history.dissipated_energy, float).tolist()
+    row["hysteretic_energy_total_j"] = float(np.sum(history.dissipated_energy))
+    row["residual_drift_m"] = history.residual_drift.tolist()
+    row["yielded_storeys"] = int(np.count_nonzero(history.yielded))
+    return row
+
+
+def hysteretic_response_metrics(history: HystereticHistory,
+                                uncontrolled: HystereticHistory) -> dict:
+    """``{"controlled", "uncontrolled", "reduction"}`` of a hysteretic response.
+
+    The reductions (``1 - controlled / uncontrolled``) are those of
+    :func:`control_design.metrics.reductions`, plus the peak ductility's and
+    the total hysteretic energy's (None where the uncontrolled value is 0).
+    """
+    from .metrics import reductions
+
+    ours, bare = hysteretic_peak_metrics(history), hysteretic_peak_metrics(uncontrolled)
+    red = reductions(ours, bare)
+    for key, c, u in (("ductility", max(ours["ductility"]), max(bare["ductility"])),
+                      ("hysteretic_energy_total_j", ours["hysteretic_energy_total_j"],
+                       bare["hysteretic_energy_total_j"])):
+        red[key] = 1.0 - c / u if u else None
+    return {"controlled": ours, "uncontrolled": bare, "reduction": red}

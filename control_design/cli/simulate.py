@@ -27,6 +27,12 @@ from .common import (
     print_json,
     time_scale_from_args,
 )
+from .hysteretic import (
+    add_substeps_argument,
+    hysteretic_lines,
+    hysteretic_run,
+    structure_hysteresis,
+)
 from .loop import add_loop_arguments, applied_text, loop_from_args, loop_json, single_amd
 
 __all__ = ["register", "history_csv"]
@@ -68,6 +74,7 @@ def register(sub) -> None:
     p.add_argument("--history", metavar="CSV", default=None,
                    help="also write the time histories to this CSV file")
     add_loop_arguments(p, simulate=True)
+    add_substeps_argument(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_simulate)
 
@@ -133,10 +140,17 @@ def _simulate(args: argparse.Namespace) -> int:
             record = scale_to_pga(record, args.pga)
         except ValueError as exc:
             raise CLIError(f"--pga {args.pga!r}: {exc}") from None
+    hysteresis = structure_hysteresis(args)  # None: a linear building
     limited = (setup.law is not None or setup.limits is not None
                or args.noise is not None)
-    saturation = None
-    if limited:
+    saturation = run = None
+    if hysteresis is not None:
+        noise = None if args.noise is None else sensor_noise(
+            prepare_record(record, design.dt).n_samples, args.noise, len(design.outputs),
+            0 if args.seed is None else args.seed)
+        run = hysteretic_run(args, setup, record, hysteresis, noise)
+        resp, bare, metrics = run.response, run.uncontrolled, run.metrics
+    elif limited:
         if args.evaluation != "zoh":
             raise ValueError("--delay, --design delay-aware, --limits, --force-limit and "
                              "--noise need --evaluation zoh (sampled data)")
@@ -151,12 +165,13 @@ def _simulate(args: argparse.Namespace) -> int:
             saturation = saturation_metrics(resp)
     else:
         resp = simulate_history(setup.evaluated, record, args.evaluation)
-    bare = simulate_history(None, resp.record, args.evaluation, model=setup.bare_model,
-                            dt=design.dt)
-    try:
-        metrics = response_metrics(resp, bare, peak_step=args.peak_step)
-    except ValueError as exc:  # end stops between samples are not modelled
-        raise CLIError(f"--peak-step: {exc}") from None
+    if run is None:
+        bare = simulate_history(None, resp.record, args.evaluation, model=setup.bare_model,
+                                dt=design.dt)
+        try:
+            metrics = response_metrics(resp, bare, peak_step=args.peak_step)
+        except ValueError as exc:  # end stops between samples are not modelled
+            raise CLIError(f"--peak-step: {exc}") from None
     peak_grid = design.dt if args.peak_step is None else args.peak_step
     scaled_by = ", ".join(f"{flag} {value!r}" for flag, value in
                           (("--pga", args.pga), ("--noise", args.noise)) if value is not None)
@@ -184,6 +199,7 @@ def _simulate(args: argparse.Namespace) -> int:
                    "steps": resp.state_history.shape[0]},
         # Peaks at the controller's samples, or every --peak-step (``hpamd cosim``: every step).
         "peak_step": peak_grid,
+        **({} if run is None else run.json),
         **metrics,
     }
     if args.json:
@@ -215,4 +231,6 @@ def _simulate(args: argparse.Namespace) -> int:
     print(f" peak drifts, storey 1..{len(drifts)} (mm): "
           + ", ".join(f"{1e3 * d:.2f}" for d in drifts)
           + "  (uncontrolled " + ", ".join(f"{1e3 * d:.2f}" for d in bare_d) + ")")
+    for line in [] if run is None else hysteretic_lines(run):
+        print(line)
     return 0

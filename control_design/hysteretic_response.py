@@ -29,6 +29,7 @@ events is what makes it both fast and exact.
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -39,6 +40,7 @@ import scipy.linalg
 from .actuator import ActuatorLimits
 from .histories import ResponseHistory
 from .hysteresis import Hysteresis, storey_springs
+from .kept import arrays_key
 from .laws import DelayedLaw, delay_split, paper_law
 from .validation import check_finite_array
 
@@ -67,6 +69,30 @@ class _Controller:
     whole: int  # whole samples of delay
     fraction_substeps: int  # substeps of the delay's fraction of a sample (0: none)
     force_limit: np.ndarray  # (k,), inf: none
+
+    @property
+    def key(self) -> tuple:
+        """What a linear stretch depends on (the force limit is checked, not modelled)."""
+        return (arrays_key(self.output_gain, self.command_gains, self.D), self.whole,
+                self.fraction_substeps)
+
+
+#: Buildings whose matrices are kept between responses (the latest first out last).
+_KEPT_BUILDINGS = 8
+_KEPT: collections.OrderedDict = collections.OrderedDict()
+
+
+def _kept_matrices(key: tuple) -> tuple[dict, dict, dict]:
+    """The status, map and stretch stores of a building, kept across responses."""
+    got = _KEPT.get(key)
+    if got is None:
+        got = ({}, {}, {})
+        _KEPT[key] = got
+        while len(_KEPT) > _KEPT_BUILDINGS:
+            _KEPT.popitem(last=False)
+    else:
+        _KEPT.move_to_end(key)
+    return got
 
 
 def _controller(design, law: DelayedLaw | None, limits, substeps: int, dt: float,
@@ -194,8 +220,10 @@ class _BilinearPlant(_Structure):
         rows[n:, self.n_dof:nz] = self.T
         self.rows = rows
         self.Q = _energy_forms(self, self.na, self.iu, self.ig) if energy else None
-        self._statuses: dict[tuple, _Status] = {}
-        self._maps: dict[tuple, tuple] = {}
+        # The matrices of each set of yielding storeys, kept for the next response
+        # of the same building (a study's cases).
+        self._statuses, self._maps, self._stretches = _kept_matrices(
+            (arrays_key(model.Ac, model.Bc, model.M), hysteresis, substeps, dt, energy))
         # State of the storeys: sign of yielding (0: elastic) and plastic drift.
         self.sign = np.zeros(n)
         self.plastic = np.zeros(n)
@@ -205,12 +233,12 @@ class _BilinearPlant(_Structure):
         self.yielded = np.zeros(n, bool)
         self._current = None
         self.quiet = 0  # segments in a row without a flagged substep
-        self._stretches: dict[tuple, _Stretch] = {}
         # The fast check: no event possible in a substep whose end points keep
         # |d - p| below (1 - margin) d_y; a drift between two points exceeds
-        # them by at most (ω h)²/8 of its amplitude, ω the fastest mode.
+        # them by at most (ω h)²/8 of its amplitude, ω the fastest mode (four
+        # times that here; the substep it flags is searched exactly).
         omega = float(np.max(np.abs(np.linalg.eigvals(model.Ac))))
-        self.margin = min(0.5, 2.0 * (omega * self.h) ** 2 + 1e-9)
+        self.margin = min(0.5, 0.5 * (omega * self.h) ** 2 + 1e-9)
 
     def status(self) -> _Status:
         """The augmented system of the current yielding storeys (kept per set)."""
@@ -303,11 +331,13 @@ class _BilinearPlant(_Structure):
         for _ in range(4 * self.n + 8):  # each pass changes one storey
             st = self.status()
             X[self.ic] = self._offsets
-            event = self._first_event(st, X, tau)
+            X1 = st.maps[1] @ X if tau == self.h else self.flow(st, X, tau)
+            event = self._first_event(st, X, X1, tau)
             if event is None:
                 if self.energy:
-                    self.flow_totals += _quadratic(_van_loan(st.A, self.Q, tau), X)
-                return self.flow(st, X, tau)
+                    self.flow_totals += _quadratic(
+                        st.flows if tau == self.h else _van_loan(st.A, self.Q, tau), X)
+                return X1
             theta, storey = event
             if theta > 0:
                 if self.energy:
@@ -333,9 +363,9 @@ class _BilinearPlant(_Structure):
             self.sign[i] = 0.0
         self._current = None
 
-    def _first_event(self, st: _Status, X0: np.ndarray, tau: float):
-        """``(θ, storey)`` of the first status change within ``(0, τ]``, or None."""
-        X1 = self.flow(st, X0, tau)
+    def _first_event(self, st: _Status, X0: np.ndarray, X1: np.ndarray, tau: float):
+        """``(θ, storey)`` of the first status change within ``(0, τ]``, or None
+        (``X1``: the state after ``τ`` with no change)."""
         r0, r1 = self.rows @ X0, self.rows @ X1
         a0, a1 = self.rows[self.n:] @ (st.A @ X0), self.rows[self.n:] @ (st.A @ X1)
         n, best = self.n, None
@@ -677,7 +707,7 @@ class _Stretch:
 
 def _stretch(plant: _BilinearPlant, ctl: _Controller, dt: float) -> _Stretch:
     st = plant.status()
-    key = tuple(plant.sign)
+    key = (ctl.key, tuple(plant.sign))
     got = plant._stretches.get(key)
     if got is not None:
         return got

@@ -113,6 +113,8 @@ class OpenSeesShearBuilding:
         ops = self.ops
         ops.timeSeries("Path", 1, "-dt", float(record_dt), "-values", *map(float, accel))
         ops.pattern("UniformExcitation", 1, 1, "-accel", 1)
+        ops.timeSeries("Constant", 2)  # the actuator's loads, held over a sample
+        ops.pattern("Plain", 2, 2)
         ops.constraints("Plain")
         ops.numberer("Plain")
         ops.system("BandGeneral")
@@ -165,7 +167,6 @@ class OpenSeesShearBuilding:
                 u = np.atleast_1d(controller(step, states[step]))
                 loads = self._B @ u
                 ops.remove("loadPattern", 2)
-                ops.timeSeries("Constant", 2)
                 ops.pattern("Plain", 2, 2)
                 for tag, value in zip(nodes, loads, strict=True):
                     if value:

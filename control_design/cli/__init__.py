@@ -23,14 +23,14 @@ from importlib.metadata import entry_points
 import numpy as np
 
 from ..exceptions import GainConvergenceError
-from . import modal, reproduce, simulate, study, table2
+from . import evaluate, modal, reproduce, simulate, study, table2
 from .arguments import check_arguments, harden_parser
 from .common import CLIError
 
 __all__ = ["main", "build_parser", "COMMANDS", "ENTRY_POINT_GROUP"]
 
 #: The toolbox's subcommand modules, in help order; each has ``register(subparsers)``.
-COMMANDS = (modal, table2, reproduce, simulate, study)
+COMMANDS = (modal, table2, reproduce, simulate, evaluate, study)
 
 #: Entry-point group of other packages' subcommands: each entry is a ``register`` function.
 ENTRY_POINT_GROUP = "hpamd.commands"

@@ -30,12 +30,16 @@ import numpy as np
 from .validation import check_choice
 
 __all__ = ["HYSTERESIS_MODELS", "HYSTERESIS_KEYS", "Hysteresis", "storey_springs",
-           "bouc_wen_rate"]
+           "bouc_wen_rate", "DivergenceError"]
 
 #: The hysteresis laws of a structure file's ``[hysteresis]`` table.
 HYSTERESIS_MODELS = ("bilinear", "bouc-wen")
 #: The keys of a ``[hysteresis]`` table.
 HYSTERESIS_KEYS = ("model", "yield_drift", "post_yield_ratio", "exponent", "beta", "gamma")
+
+
+class DivergenceError(ValueError):
+    """A hysteretic response that diverged (non-finite state or absurd ductility)."""
 
 
 def _per_storey(name: str, value, n: int | None) -> tuple[float, ...]:

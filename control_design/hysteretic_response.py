@@ -9,14 +9,14 @@ at its initial stiffness.
 
 Between samples the structure is integrated with a substep ``h = Δt / m``:
 
-* ``"bilinear"`` (:class:`_BilinearPlant`): the building is linear while no
+* ``"bilinear"`` (:class:`BilinearStoreys`): the building is linear while no
   storey changes between elastic and yielding, so each substep is the exact
   exponential of an augmented linear system (states, held command, storey
   offsets, ground value and slope); a storey that yields or unloads inside a
   substep is found by a cubic Hermite search and located exactly by Newton
   steps on the exact flow, and the substep goes on from there with the new
   stiffness.  The substep only sets how finely yielding is looked for.
-* ``"bouc-wen"`` (:class:`_BoucWenPlant`): classical fourth-order
+* ``"bouc-wen"`` (:class:`BoucWenStoreys`): classical fourth-order
   Runge-Kutta on states, ``z`` and the energy integrals, with the ground
   exact at the stages.
 
@@ -29,19 +29,19 @@ events is what makes it both fast and exact.
 
 from __future__ import annotations
 
-import collections
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-import scipy.linalg
 
 from .actuator import ActuatorLimits
+from .bilinear_storeys import BilinearStoreys
 from .histories import ResponseHistory
-from .hysteresis import Hysteresis, storey_springs
+from .hysteresis import DivergenceError, Hysteresis, storey_springs
+from .hysteretic_stretches import STRETCH_AFTER, STRETCH_MAX, stretch, try_stretch
 from .kept import arrays_key
 from .laws import DelayedLaw, delay_split, paper_law
+from .storey_plants import BoucWenStoreys
 from .validation import check_finite_array
 
 __all__ = ["DEFAULT_SUBSTEPS", "HystereticHistory", "simulate_hysteretic", "DivergenceError",
@@ -53,10 +53,6 @@ DEFAULT_SUBSTEPS = 10
 #: A ductility beyond any physical meaning: the run is stopped as diverged.
 DIVERGED_DUCTILITY = 1e3
 _DIVERGENCE_EVERY = 64  # samples between divergence checks
-
-
-class DivergenceError(ValueError):
-    """A hysteretic response that diverged (non-finite state or absurd ductility)."""
 
 
 @dataclass
@@ -76,23 +72,6 @@ class _Controller:
         return (arrays_key(self.output_gain, self.command_gains, self.D), self.whole,
                 self.fraction_substeps)
 
-
-#: Buildings whose matrices are kept between responses (the latest first out last).
-_KEPT_BUILDINGS = 8
-_KEPT: collections.OrderedDict = collections.OrderedDict()
-
-
-def _kept_matrices(key: tuple) -> tuple[dict, dict, dict]:
-    """The status, map and stretch stores of a building, kept across responses."""
-    got = _KEPT.get(key)
-    if got is None:
-        got = ({}, {}, {})
-        _KEPT[key] = got
-        while len(_KEPT) > _KEPT_BUILDINGS:
-            _KEPT.popitem(last=False)
-    else:
-        _KEPT.move_to_end(key)
-    return got
 
 
 def _controller(design, law: DelayedLaw | None, limits, substeps: int, dt: float,
@@ -124,422 +103,6 @@ def _controller(design, law: DelayedLaw | None, limits, substeps: int, dt: float
             force[j] = item.bounds()[0]
     return _Controller(np.asarray(law.output_gain, float), law.command_gain_blocks(),
                        np.asarray(law.D, float), whole, int(round(frac_sub)), force)
-
-
-class _Structure:
-    """The model's matrices and its storeys: what both integrators share."""
-
-    def __init__(self, model, hysteresis: Hysteresis, substeps: int, dt: float) -> None:
-        if hysteresis.n_storeys != model.n_floors:
-            raise ValueError(f"hysteresis describes {hysteresis.n_storeys} storeys, the "
-                             f"building has {model.n_floors}")
-        self.model, self.hysteresis = model, hysteresis
-        self.k_spring, self.T = storey_springs(model)
-        self.dy, self.ratio = hysteresis.per_storey()
-        self.k_post = (1.0 - self.ratio) * self.k_spring  # the yielding part k'
-        self.q_y = self.k_post * self.dy
-        self.n, self.k, self.n_dof = model.n_floors, model.n_amds, model.n_dof
-        self.nz = 2 * self.n_dof
-        self.h = dt / substeps
-        self.m = substeps
-        M = model.M
-        self.minv_tt = np.linalg.solve(M, self.T.T)  # (n_dof, n): storey forces -> ẍ
-        self.ones_m = M @ np.ones(self.n_dof)
-
-    def energy_now(self, x, v, hyst_elastic) -> tuple[float, float]:
-        """``(kinetic, strain)`` (J): the strain of the elastic parts and of the hysteretic
-        springs' recoverable deformation ``hyst_elastic`` (``d_y z``)."""
-        m = self.model
-        d = self.T @ x
-        strain = 0.5 * (x @ m.K @ x - self.k_post @ d ** 2 + self.k_post @ hyst_elastic ** 2)
-        return 0.5 * v @ m.M @ v, float(strain)
-
-
-def _energy_forms(st: _Structure, size: int, iu: slice, ig: int) -> np.ndarray:
-    """``Q`` (3, size, size) with the input, damped and actuator powers ``Xᵀ Q X``."""
-    m = st.model
-    n_dof = st.n_dof
-    v = slice(n_dof, 2 * n_dof)
-    Q = np.zeros((3, size, size))
-    Q[0, v, ig] = Q[0, ig, v] = -0.5 * st.ones_m  # -ẋᵀ M 1 ẍ_g
-    Q[1, v, v] = m.C  # ẋᵀ C ẋ
-    Q[2, v, iu] = 0.5 * m.B  # ẋᵀ B u
-    Q[2, iu, v] = 0.5 * m.B.T
-    return Q
-
-
-def _van_loan(A: np.ndarray, Q: np.ndarray, tau: float) -> np.ndarray:
-    """``∫_0^τ e^{Aᵀs} Q e^{As} ds`` for each of the stacked ``Q`` (Van Loan, 1978)."""
-    size = A.shape[0]
-    out = np.empty_like(Q)
-    for i, q in enumerate(Q):
-        big = np.zeros((2 * size, 2 * size))
-        big[:size, :size] = -A.T
-        big[:size, size:] = q
-        big[size:, size:] = A
-        F = scipy.linalg.expm(big * tau)
-        out[i] = F[size:, size:].T @ F[:size, size:]
-    return out
-
-
-@dataclass
-class _Status:
-    """One set of yielding storeys: the augmented system and its substep maps."""
-
-    A: np.ndarray  # (na, na)
-    maps: np.ndarray  # (m + 1, na, na): e^{A j h}, j = 0..m
-    watch: np.ndarray  # (m 3n, na): the fast check's rows at j = 1..m
-    taylor: int  # terms of the Taylor series of a fractional step
-    flows: np.ndarray | None  # (3, na, na) Van Loan integrals over h, or None
-
-
-class _BilinearPlant(_Structure):
-    """The bilinear building, exact between events (module docstring)."""
-
-    def __init__(self, model, hysteresis, substeps, dt, energy: bool) -> None:
-        super().__init__(model, hysteresis, substeps, dt)
-        n, k, nz = self.n, self.k, self.nz
-        self.iu = slice(nz, nz + k)
-        self.ic = slice(nz + k, nz + k + n)
-        self.ig = nz + k + n
-        self.na = self.ig + 2
-        self.energy = energy
-        # The augmented system with every storey elastic; a yielding storey
-        # removes its k' from the stiffness.
-        A = np.zeros((self.na, self.na))
-        A[:nz, :nz] = model.Ac
-        A[:nz, self.iu] = model.Bc
-        A[self.n_dof:nz, self.ic] = -self.minv_tt
-        A[self.n_dof:nz, self.ig] = -1.0  # M⁻¹ E = -1: the ground's inertial load
-        A[self.ig, self.ig + 1] = 1.0  # ġ = slope
-        self.A0 = A
-        self.yield_rows = self.minv_tt[:, :, None] * self.k_post[None, :, None] \
-            * self.T[None, :, :]  # (n_dof, n, n_dof): storey i's k' term
-        rows = np.zeros((2 * n, self.na))
-        rows[:n, :self.n_dof] = self.T
-        rows[n:, self.n_dof:nz] = self.T
-        self.rows = rows
-        self.Q = _energy_forms(self, self.na, self.iu, self.ig) if energy else None
-        # The matrices of each set of yielding storeys, kept for the next response
-        # of the same building (a study's cases).
-        self._statuses, self._maps, self._stretches = _kept_matrices(
-            (arrays_key(model.Ac, model.Bc, model.M), hysteresis, substeps, dt, energy))
-        # State of the storeys: sign of yielding (0: elastic) and plastic drift.
-        self.sign = np.zeros(n)
-        self.plastic = np.zeros(n)
-        self.dissipated = np.zeros(n)  # Σ q_y |Δp| per storey (J)
-        self.onset = np.zeros(n)  # plastic drift where the current yielding began
-        self.flow_totals = np.zeros(3)
-        self.yielded = np.zeros(n, bool)
-        self._current = None
-        self.quiet = 0  # segments in a row without a flagged substep
-        # The fast check: no event possible in a substep whose end points keep
-        # |d - p| below (1 - margin) d_y; a drift between two points exceeds
-        # them by at most (ω h)²/8 of its amplitude, ω the fastest mode (four
-        # times that here; the substep it flags is searched exactly).
-        omega = float(np.max(np.abs(np.linalg.eigvals(model.Ac))))
-        self.margin = min(0.5, 0.5 * (omega * self.h) ** 2 + 1e-9)
-
-    def status(self) -> _Status:
-        """The augmented system of the current yielding storeys (kept per set)."""
-        if self._current is not None:
-            return self._current
-        yielding = self.sign != 0
-        self._offsets = np.where(yielding, self.sign * self.q_y, -self.k_post * self.plastic)
-        key = tuple(self.sign)
-        got = self._statuses.get(key)
-        if got is None:
-            got = self._new_status(yielding)
-            self._statuses[key] = got
-        # The fast check's bounds: |d - p| of an elastic storey below (1 - margin) d_y,
-        # the drift rate of a yielding one not turned back; inf: no check.
-        inf = np.full(self.n, np.inf)
-        near = (1.0 - self.margin) * self.dy
-        bounds = np.concatenate([np.where(yielding, inf, self.plastic + near),
-                                 np.where(yielding, inf, near - self.plastic),
-                                 np.where(yielding, 0.0, inf)])
-        self._bounds = np.tile(bounds, self.m)
-        self._current = got
-        return got
-
-    def _new_status(self, yielding: np.ndarray) -> _Status:
-        mask_key = tuple(yielding)
-        shared = self._maps.get(mask_key)
-        if shared is None:
-            A = self.A0.copy()
-            if yielding.any():
-                A[self.n_dof:self.nz, :self.n_dof] += self.yield_rows[:, yielding, :].sum(axis=1)
-            maps = np.stack([np.eye(self.na)] + [scipy.linalg.expm(A * (j * self.h))
-                                                 for j in range(1, self.m + 1)])
-            rho = float(np.max(np.abs(np.linalg.eigvals(A)))) * self.h
-            terms = 8
-            while rho ** terms / math.factorial(terms) > 1e-18 and terms < 40:
-                terms += 1
-            flows = _van_loan(A, self.Q, self.h) if self.energy else None
-            shared = (A, maps, terms, flows)
-            self._maps[mask_key] = shared
-        A, maps, terms, flows = shared
-        n = self.n
-        checks = np.concatenate([self.rows[:n], -self.rows[:n],
-                                 -self.sign[:, None] * self.rows[n:]])  # (3n, na)
-        watch = (checks[None] @ maps[1:]).reshape(-1, self.na)
-        return _Status(A, maps, watch, terms, flows)
-    def offsets(self) -> np.ndarray:
-        """``c``: ``-k' p`` of an elastic storey, ``±q_y`` of a yielding one."""
-        self.status()
-        return self._offsets
-
-    def flow(self, st: _Status, X: np.ndarray, tau: float) -> np.ndarray:
-        """``e^{A τ} X`` by its Taylor series (τ at most a substep)."""
-        term, out, A = X, X.copy(), st.A
-        for i in range(1, st.taylor + 1):
-            term = (A @ term) * (tau / i)
-            out += term
-        return out
-
-    # --- one segment of a sample: a held command, substeps on the grid -----------
-    def advance(self, X: np.ndarray, n_sub: int) -> np.ndarray:
-        """``X`` (augmented, at a grid point) after ``n_sub`` substeps, events included."""
-        n = self.n
-        while n_sub > 0:
-            st = self.status()
-            X[self.ic] = self._offsets
-            rows = 3 * n * n_sub
-            # Elastic storeys near yield, yielding storeys whose drift turned back.
-            flagged = st.watch[:rows] @ X > self._bounds[:rows]
-            if not flagged.any():
-                self.quiet += 1
-                if self.energy:
-                    self._flows(st, X, n_sub)
-                return st.maps[n_sub] @ X
-            self.quiet = 0
-            j = int(np.argmax(flagged)) // (3 * n) + 1  # in substep j: grid j - 1 to j
-            if j > 1:
-                if self.energy:
-                    self._flows(st, X, j - 1)
-                X = st.maps[j - 1] @ X
-            X = self._substep_with_events(X, self.h)
-            n_sub -= j
-        return X
-
-    def _flows(self, st: _Status, X: np.ndarray, count: int) -> None:
-        starts = st.maps[:count] @ X  # (count, na)
-        self.flow_totals += np.einsum("ja,fab,jb->f", starts, st.flows, starts)
-
-    def _substep_with_events(self, X: np.ndarray, tau: float) -> np.ndarray:
-        """``X`` after ``tau`` (<= h) with every yield and unloading located inside it."""
-        for _ in range(4 * self.n + 8):  # each pass changes one storey
-            st = self.status()
-            X[self.ic] = self._offsets
-            X1 = st.maps[1] @ X if tau == self.h else self.flow(st, X, tau)
-            event = self._first_event(st, X, X1, tau)
-            if event is None:
-                if self.energy:
-                    self.flow_totals += _quadratic(
-                        st.flows if tau == self.h else _van_loan(st.A, self.Q, tau), X)
-                return X1
-            theta, storey = event
-            if theta > 0:
-                if self.energy:
-                    self.flow_totals += _quadratic(_van_loan(st.A, self.Q, theta), X)
-                X = self.flow(st, X, theta)
-            self._switch(storey, X)
-            tau -= theta
-            if tau <= 0:
-                return X
-        raise DivergenceError("the hysteretic integrator found more yield events in one "
-                              "substep than the storeys can make: the response diverged")
-
-    def _switch(self, i: int, X: np.ndarray) -> None:
-        d = float(self.T[i] @ X[:self.n_dof])
-        if self.sign[i] == 0:  # yields: the plastic drift now follows the drift
-            self.sign[i] = 1.0 if d - self.plastic[i] > 0 else -1.0
-            self.onset[i] = self.plastic[i]
-            self.yielded[i] = True
-        else:  # unloads: the plastic drift stops where it is
-            p = d - self.sign[i] * self.dy[i]
-            self.dissipated[i] += self.q_y[i] * abs(p - self.onset[i])
-            self.plastic[i] = p
-            self.sign[i] = 0.0
-        self._current = None
-
-    def _first_event(self, st: _Status, X0: np.ndarray, X1: np.ndarray, tau: float):
-        """``(θ, storey)`` of the first status change within ``(0, τ]``, or None
-        (``X1``: the state after ``τ`` with no change)."""
-        r0, r1 = self.rows @ X0, self.rows @ X1
-        a0, a1 = self.rows[self.n:] @ (st.A @ X0), self.rows[self.n:] @ (st.A @ X1)
-        n, best = self.n, None
-        for i in range(n):
-            if self.sign[i] == 0:
-                e0, e1 = r0[i] - self.plastic[i], r1[i] - self.plastic[i]
-                lim = self.dy[i]
-                if max(abs(e0), abs(e1)) < (1.0 - self.margin) * lim:
-                    continue
-                theta = _hermite_crossing(e0, e1, r0[n + i] * tau, r1[n + i] * tau, lim)
-                if theta is None:
-                    continue
-                target = math.copysign(lim, _hermite(e0, e1, r0[n + i] * tau,
-                                                     r1[n + i] * tau, theta))
-
-                def g(t, i=i, target=target):
-                    Xt = self.flow(st, X0, t)
-                    r = self.rows @ Xt
-                    return r[i] - self.plastic[i] - target, r[n + i]
-            else:
-                s = self.sign[i]
-                if s * r1[n + i] >= 0.0:
-                    continue
-                theta = _hermite_crossing(s * r0[n + i], s * r1[n + i], s * a0[i] * tau,
-                                          s * a1[i] * tau, 0.0, zero=True)
-                if theta is None:
-                    theta = 1.0
-
-                def g(t, i=i):
-                    Xt = self.flow(st, X0, t)
-                    return (self.rows[n + i] @ Xt,
-                            float(self.rows[n + i] @ (st.A @ Xt)))
-            t = _newton(g, theta * tau, tau)
-            if best is None or t < best[0]:
-                best = (t, i)
-        return best
-
-    # --- bookkeeping ----------------------------------------------------------
-    def forces_and_z(self, drifts, sign, plastic) -> tuple[np.ndarray, np.ndarray]:
-        """Storey forces (N) and ``z`` for drifts with their yielding signs and plastic drifts."""
-        z = np.where(sign != 0, sign, (drifts - plastic) / self.dy)
-        return self.ratio * self.k_spring * drifts + self.q_y * z, z
-
-    def storey_force(self, X: np.ndarray) -> np.ndarray:
-        """Storey forces (N, storey 1 first) at the augmented state ``X``."""
-        return self.forces_and_z(self.T @ X[:self.n_dof], self.sign, self.plastic)[0]
-
-    def hysteretic_variable(self, X: np.ndarray) -> np.ndarray:
-        """``z = (d - p)/d_y`` (elastic) or the yielding sign."""
-        return self.forces_and_z(self.T @ X[:self.n_dof], self.sign, self.plastic)[1]
-
-    def finish(self, X: np.ndarray) -> None:
-        """Close the yielding still under way at the end (its dissipation so far)."""
-        d = self.T @ X[:self.n_dof]
-        going = self.sign != 0
-        p = d - self.sign * self.dy
-        self.dissipated[going] += self.q_y[going] * np.abs(p - self.onset)[going]
-
-
-def _quadratic(W: np.ndarray, X: np.ndarray) -> np.ndarray:
-    return np.einsum("a,fab,b->f", X, W, X)
-
-
-def _hermite(y0, y1, m0, m1, t):
-    """The cubic Hermite interpolant on [0, 1] (slopes scaled to the interval)."""
-    t2, t3 = t * t, t * t * t
-    return ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * y1
-            + (t3 - t2) * m1)
-
-
-_GRID = np.linspace(0.0, 1.0, 33)
-#: The Hermite basis on the search grid: values = _BASIS @ (y0, m0, y1, m1).
-_BASIS = np.column_stack([2 * _GRID ** 3 - 3 * _GRID ** 2 + 1, _GRID ** 3 - 2 * _GRID ** 2 + _GRID,
-                          -2 * _GRID ** 3 + 3 * _GRID ** 2, _GRID ** 3 - _GRID ** 2])
-
-
-def _hermite_crossing(y0, y1, m0, m1, level, zero: bool = False):
-    """First ``t`` in (0, 1] where the Hermite cubic reaches ``±level`` (``zero``: 0), or None.
-
-    A guess for Newton's steps on the exact flow: the grid, then bisection.
-    """
-    vals = _BASIS @ np.array([y0, m0, y1, m1])
-    over = vals < 0.0 if zero else np.abs(vals) >= level
-    over[0] = False  # the start is valid: a storey that just unloaded sits at ±d_y
-    if not over.any():
-        return None
-    j = int(np.argmax(over))
-    lo, hi = _GRID[j - 1], _GRID[j]
-    for _ in range(12):
-        mid = 0.5 * (lo + hi)
-        v = _hermite(y0, y1, m0, m1, mid)
-        if (v < 0.0) if zero else (abs(v) >= level):
-            hi = mid
-        else:
-            lo = mid
-    return hi
-
-
-def _newton(g, t0: float, tau: float) -> float:
-    """Newton steps on the exact flow ``g(t) -> (value, slope)``, kept in [0, τ]."""
-    t = min(max(t0, 0.0), tau)
-    for _ in range(4):  # from the cubic's guess, quadratic convergence
-        value, slope = g(t)
-        if slope == 0.0 or not math.isfinite(slope):
-            break
-        t_new = min(max(t - value / slope, 0.0), tau)
-        done = abs(t_new - t) <= 1e-12 * tau
-        t = t_new
-        if done:
-            break
-    return t
-
-
-class _BoucWenPlant(_Structure):
-    """The Bouc-Wen building: fourth-order Runge-Kutta per substep."""
-
-    def __init__(self, model, hysteresis, substeps, dt, energy: bool) -> None:
-        super().__init__(model, hysteresis, substeps, dt)
-        n, nz = self.n, self.nz
-        self.iz = slice(nz, nz + n)
-        # Energy integrals: input, damped, actuator, then each storey's hysteretic work.
-        self.ie = slice(nz + n, nz + 2 * n + 3)
-        self.size = nz + 2 * n + 3
-        m = model
-        self.Ax = m.Ac[self.n_dof:nz]  # (n_dof, nz): the linear accelerations
-        self.Bu = m.Bc[self.n_dof:nz]
-        self.soft = self.minv_tt * self.k_post[None, :]  # (n_dof, n)
-        # One product gives the linear accelerations, the drifts and their rates.
-        self.rows = np.vstack([self.Ax, np.hstack([self.T, np.zeros_like(self.T)]),
-                               np.hstack([np.zeros_like(self.T), self.T])])
-        self.cv = np.vstack([self.ones_m, model.C])  # (1 + n_dof, n_dof)
-        self.flow_totals = np.zeros(3)
-        self.X = np.zeros(self.size)
-        self.law = (hysteresis.exponent, hysteresis.beta, hysteresis.gamma)
-        self.C, self.B = m.C, m.B
-
-    def _rate(self, X, bu, bv, g):
-        n, n_dof, nz = self.n, self.n_dof, self.nz
-        v, z = X[n_dof:nz], X[self.iz]
-        r = self.rows @ X[:nz]
-        d, dv = r[n_dof:n_dof + n], r[n_dof + n:]
-        out = np.empty_like(X)
-        out[:n_dof] = v
-        out[n_dof:nz] = r[:n_dof] + bu - g + self.soft @ (d - self.dy * z)
-        n_exp, beta, gamma = self.law
-        az = np.abs(z)
-        out[self.iz] = (dv - beta * np.abs(dv) * az ** (n_exp - 1) * z
-                        - gamma * dv * az ** n_exp) / self.dy
-        mc = self.cv @ v  # M 1 · v, C v
-        out[nz + n] = -mc[0] * g
-        out[nz + n + 1] = v @ mc[1:]
-        out[nz + n + 2] = v @ bv
-        out[nz + n + 3:] = self.q_y * z * dv
-        return out
-
-    def advance_rk(self, X, n_sub: int, u, g0: float, slope: float) -> np.ndarray:
-        h, rate = self.h, self._rate
-        bu, bv = self.Bu @ u, self.B @ u  # the held command's accelerations and loads
-        half = 0.5 * h
-        for j in range(n_sub):
-            g = g0 + slope * j * h
-            k1 = rate(X, bu, bv, g)
-            k2 = rate(X + half * k1, bu, bv, g + half * slope)
-            k3 = rate(X + half * k2, bu, bv, g + half * slope)
-            k4 = rate(X + h * k3, bu, bv, g + h * slope)
-            X = X + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        return X
-
-    def storey_force(self, X) -> np.ndarray:
-        d = self.T @ X[:self.n_dof]
-        return self.ratio * self.k_spring * d + self.q_y * X[self.iz]
-
-    def forces_and_z(self, drifts, z) -> tuple[np.ndarray, np.ndarray]:
-        return self.ratio * self.k_spring * drifts + self.q_y * z, z
 
 
 class HystereticHistory(ResponseHistory):
@@ -674,105 +237,10 @@ def simulate_hysteretic(design, record, hysteresis: Hysteresis, *, law: DelayedL
         noise_cmd = noise @ ctl.output_gain.T
     else:
         noise_cmd = None
-    cls = _BilinearPlant if hysteresis.model == "bilinear" else _BoucWenPlant
+    cls = BilinearStoreys if hysteresis.model == "bilinear" else BoucWenStoreys
     plant = cls(model, hysteresis, substeps, step, energy)
     return _run(plant, ctl, design, model, rec, noise_cmd, energy,
-                stretches and cls is _BilinearPlant and noise is None and not energy)
-
-
-#: Samples of one linear stretch at most, and quiet segments before one is tried.
-STRETCH_MAX = 48
-_STRETCH_AFTER = 4
-
-
-@dataclass
-class _Stretch:
-    """The closed loop over one sample while no storey changes, as a linear recursion.
-
-    ``ξ = [z; c; u_(k-1) .. u_(k-L)]``: ``ξ_(k+1) = A ξ_k + F1 w_(k+1) + F0 w_k``;
-    the fast check's values over the sample are ``watch ξ_k + watch_w0 w_k +
-    watch_w1 w_(k+1)`` and the command ``u_k = sent ξ_k``.
-    """
-
-    A: np.ndarray
-    F1: np.ndarray
-    F0: np.ndarray
-    watch: np.ndarray
-    watch_w0: np.ndarray
-    watch_w1: np.ndarray
-    sent: np.ndarray
-    powers: np.ndarray  # (STRETCH_MAX + 1, dim, dim): A^j
-    toeplitz: np.ndarray  # (STRETCH_MAX, STRETCH_MAX, dim): A^(i-c) (A F1 + F0), c <= i
-
-
-def _stretch(plant: _BilinearPlant, ctl: _Controller, dt: float) -> _Stretch:
-    st = plant.status()
-    key = (ctl.key, tuple(plant.sign))
-    got = plant._stretches.get(key)
-    if got is not None:
-        return got
-    nz, n, k, m = plant.nz, plant.n, plant.k, plant.m
-    L = ctl.command_gains.shape[0]
-    dim = nz + n + L * k
-    KD = ctl.output_gain @ ctl.D
-    frac, whole = ctl.fraction_substeps, ctl.whole
-
-    def one(xi, w0, w1):
-        # The step path's sample with the force limit not binding: linear in (ξ, w).
-        z, c = xi[:nz], xi[nz:nz + n]
-        hist = xi[nz + n:].reshape(L, k)
-        u = KD @ z + sum((g @ hist[j] for j, g in enumerate(ctl.command_gains)),
-                         np.zeros(k))
-        after = u if whole == 0 else hist[whole - 1]
-        X = np.concatenate([z, after if not frac else hist[whole], c,
-                            [w0, (w1 - w0) / dt]])
-        if frac:
-            seen = [st.watch[:frac * 3 * n] @ X]
-            X = st.maps[frac] @ X
-            X[plant.iu] = after
-            seen.append(st.watch[:(m - frac) * 3 * n] @ X)
-            X = st.maps[m - frac] @ X
-            seen = np.concatenate(seen)
-        else:
-            seen = st.watch[:m * 3 * n] @ X
-            X = st.maps[m] @ X
-        nxt = np.concatenate([X[:nz], c, u, hist[:-1].ravel()]) if L else \
-            np.concatenate([X[:nz], c])
-        return nxt, seen, u
-
-    eye = np.eye(dim)
-    cols = [one(eye[i], 0.0, 0.0) for i in range(dim)]
-    A = np.column_stack([c[0] for c in cols])
-    watch = np.column_stack([c[1] for c in cols])
-    sent = np.column_stack([c[2] for c in cols])
-    zero = np.zeros(dim)
-    F0, w0_seen, _ = one(zero, 1.0, 0.0)
-    F1, w1_seen, _ = one(zero, 0.0, 1.0)
-    powers = np.empty((STRETCH_MAX + 1, dim, dim))
-    powers[0] = np.eye(dim)
-    for j in range(1, STRETCH_MAX + 1):
-        powers[j] = A @ powers[j - 1]
-    drive = powers[:STRETCH_MAX] @ (A @ F1 + F0)  # (B, dim): A^i b
-    idx = np.arange(STRETCH_MAX)
-    lag = idx[:, None] - idx[None, :]
-    toeplitz = np.where((lag >= 0)[:, :, None], drive[np.clip(lag, 0, None)], 0.0)
-    got = _Stretch(A, F1, F0, watch, w0_seen, w1_seen, sent, powers, toeplitz)
-    plant._stretches[key] = got
-    return got
-
-
-def _try_stretch(plant, ctl, sx: _Stretch, xi0, w_seg, bounds):
-    """``(accepted, ξ_1..ξ_accepted, u at the accepted starts)`` of a stretch from ``ξ0``."""
-    B = w_seg.size - 1
-    eta0 = xi0 - sx.F1 * w_seg[0]
-    eta = sx.powers[1:B + 1] @ eta0 + np.einsum("icd,c->id", sx.toeplitz[:B, :B], w_seg[:B])
-    xi = eta + sx.F1[None, :] * w_seg[1:, None]
-    starts = np.vstack([xi0[None], xi[:-1]])
-    values = starts @ sx.watch.T + w_seg[:-1, None] * sx.watch_w0 + w_seg[1:, None] * sx.watch_w1
-    u = starts @ sx.sent.T
-    bad = (values > bounds).any(axis=1) | (np.abs(u) > ctl.force_limit).any(axis=1)
-    accepted = int(np.argmax(bad)) if bad.any() else B
-    return accepted, xi[:accepted], u[:accepted]
+                stretches and cls is BilinearStoreys and noise is None and not energy)
 
 
 def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
@@ -783,7 +251,7 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
     states = np.zeros((T_len, nz))
     sent = np.zeros((T_len, k))  # the saturated commands u_k
     commands = np.zeros((T_len, k))
-    bilinear = isinstance(plant, _BilinearPlant)
+    bilinear = isinstance(plant, BilinearStoreys)
     X = np.zeros(plant.na if bilinear else plant.size)
     # Per sample: the bilinear storeys' signs and plastic drifts, Bouc-Wen's z.
     signs = np.zeros((T_len, n)) if bilinear else None
@@ -806,12 +274,12 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
             plastic[step] = plant.plastic
         else:
             zvar[step] = X[plant.iz]
-        if stretches and plant.quiet >= _STRETCH_AFTER and step < T_len - 1:
-            sx = _stretch(plant, ctl, dt)
+        if stretches and plant.quiet >= STRETCH_AFTER and step < T_len - 1:
+            sx = stretch(plant, ctl, dt)
             hist = [sent[step - j] if step >= j else zero for j in range(1, L + 1)]
             xi0 = np.concatenate([z, plant._offsets] + hist)
             B = min(size, T_len - 1 - step)
-            took, xi, u = _try_stretch(plant, ctl, sx, xi0, w[step:step + B + 1],
+            took, xi, u = try_stretch(plant, ctl, sx, xi0, w[step:step + B + 1],
                                        plant._bounds)
             if took:
                 states[step + 1:step + took + 1] = xi[:, :nz]

@@ -26,7 +26,7 @@ def register(sub) -> None:
                                         "records and intensities")
     add_design_arguments(p)
     add_structure_arguments(p)
-    p.add_argument("--record", action="append", default=None, metavar="RECORD",
+    p.add_argument("--record", action="append", default=None,
                    help="'elcentro' or a .AT2 / two-column file; repeat for several "
                         "(default: elcentro)")
     p.add_argument("--units", default=None, metavar="UNITS",
@@ -36,6 +36,10 @@ def register(sub) -> None:
     p.add_argument("--format", choices=FORMATS, default="text", dest="table_format",
                    help="table format (text, markdown, csv)")
     add_loop_arguments(p, simulate=False, fmu=True)
+    for action in p._actions:  # the loop options' --delay speaks of cosim, which is not here
+        if "--delay" in action.option_strings:
+            action.help = ("computation/actuation delay τ in s (>= 0; default 0): the command "
+                           "computed at t_k acts from t_k + τ")
     add_substeps_argument(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_evaluate)

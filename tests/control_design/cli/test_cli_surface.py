@@ -53,7 +53,7 @@ def test_limits_and_force_limit_have_one_default_in_every_subcommand_with_limits
     with_limits = {path: {f: a for a in p._actions for f in a.option_strings}
                    for path, p in SUBCOMMANDS
                    if any("--limits" in a.option_strings for a in p._actions)}
-    assert set(with_limits) == {("simulate",), ("fmu", "build"), ("cosim",)}
+    assert set(with_limits) == {("simulate",), ("evaluate",), ("fmu", "build"), ("cosim",)}
     for path, flags in with_limits.items():
         assert "--force-limit" in flags, path
         assert flags["--limits"].default == "none", path

@@ -70,6 +70,12 @@ def register(sub) -> None:
     c.add_argument("--fmus", default=None, metavar="DIR",
                    help="use the FMUs built in DIR instead of building them for the design")
     c.add_argument("--quiet", action="store_true", help="no progress output")
+    c.add_argument("--opensees", default=None, metavar="MODEL.py",
+                   help="the structure is the openseespy model that MODEL.py's build(ops) "
+                        "builds, the controller FMU in the loop (docs/HYSTERESIS.md); "
+                        "--structure then gives the gain design its building")
+    c.add_argument("--opensees-substeps", type=int, default=2, metavar="N",
+                   help="with --opensees: Newmark steps per communication step")
     c.add_argument("--json", action="store_true", help="print JSON")
     c.set_defaults(func=_cosim)
 
@@ -278,6 +284,10 @@ def _cosim(args: argparse.Namespace) -> int:
     from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
     from .hosts._common import cosim_metrics
 
+    if args.opensees is not None:
+        from .opensees_cli import cosim_opensees
+
+        return cosim_opensees(args, _fmu_setup, _build_for, _controller_values)
     time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
         raise CLIError(f"--host {args.host} supports --scheme "

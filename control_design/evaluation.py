@@ -47,7 +47,8 @@ import numpy as np
 
 from .constants import STANDARD_GRAVITY
 
-__all__ = ["CRITERIA", "DEFAULT_INTENSITIES", "Evaluation", "evaluate", "response_measures"]
+__all__ = ["CRITERIA", "DEFAULT_INTENSITIES", "Evaluation", "evaluate", "response_measures",
+           "intensity_study"]
 
 #: Criterion key -> (short name, needs yielding storeys).
 CRITERIA = {
@@ -278,3 +279,50 @@ def _responses(design, rec, hysteresis, law, limits, bare_model, substeps):
     else:
         ours = limited_histories([design], rec, limits, [law])[0]
     return ours, simulate_history(None, ours.record, model=bare_model, dt=design.dt)
+
+
+def intensity_study(design, record, intensities, hysteresis, *, model=None, law=None,
+                    limits=None, substeps: int | None = None, progress=None) -> list[dict]:
+    """An incremental dynamic analysis: one hysteretic response per intensity of a record.
+
+    Parameters
+    ----------
+    design : GainDesign or None
+        None: the uncontrolled building of ``model``.
+    record : GroundMotion
+    intensities : sequence of float
+        Fractions of the record's own peak ground acceleration (> 0).
+    hysteresis : Hysteresis
+    model, law, limits, substeps :
+        As :func:`control_design.hysteretic_response.simulate_hysteretic`.
+    progress : callable, optional
+        Called with 1 after each case (a ``tqdm`` bar's ``update``).
+
+    Returns
+    -------
+    list of dict
+        Per intensity: ``intensity``, ``pga_g`` and
+        :func:`~control_design.hysteretic_response.hysteretic_peak_metrics`.
+        The building's matrices are computed once for all the cases.
+    """
+    from .hysteretic_response import (
+        DEFAULT_SUBSTEPS,
+        hysteretic_peak_metrics,
+        simulate_hysteretic,
+    )
+    from .records import scale_to_pga
+
+    m = DEFAULT_SUBSTEPS if substeps is None else substeps
+    dt = None if design is not None else 0.01
+    rows = []
+    for s in intensities:
+        s = float(s)
+        if not (np.isfinite(s) and s > 0):
+            raise ValueError(f"intensities must be positive numbers, got {s!r}")
+        pga = s * record.pga / STANDARD_GRAVITY
+        h = simulate_hysteretic(design, scale_to_pga(record, pga), hysteresis, model=model,
+                                dt=dt, law=law, limits=limits, substeps=m)
+        rows.append({"intensity": s, "pga_g": pga, **hysteretic_peak_metrics(h)})
+        if progress is not None:
+            progress(1)
+    return rows

@@ -359,6 +359,11 @@ def parse_buildings(p: Problems, path: tuple, values: list[str], base_dir) -> di
             p.add(path, f"structure file {raw!r} has {len(building.amds)} AMDs; a study's "
                         f"grid sets a single AMD (alpha, mass, coupling, amd_floor)")
             continue
+        if building.hysteresis is not None:  # the batched engine is linear
+            p.add(path, f"structure file {raw!r} has [hysteresis]: a study runs linear "
+                        f"buildings (a yielding one: hpamd evaluate, or "
+                        f"control_design.hysteretic_response over the cases)")
+            continue
         out[raw] = building
     return out
 

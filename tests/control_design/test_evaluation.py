@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from control_design.hysteretic_response import simulate_hysteretic
 from control_design.opensees_model import rayleigh_of
 
 FRAME = "examples/buildings/paper_frame_hysteretic.toml"
+FRAME_PATH = Path(FRAME).resolve()
 
 
 @pytest.fixture(scope="module")
@@ -101,3 +103,34 @@ def test_cli_evaluate_json_and_errors(capsys):
     code, _, err = run_main(main, ["evaluate", "--structure", FRAME, "--r-paper", "6e-7",
                                    "--limits", "mts244"], capsys)
     assert code == 2 and "--limits" in err and err.count("\n") == 1
+
+
+def test_intensity_study_first_yield_is_the_elastic_closed_form(frame):
+    # Below the first yield the building is linear, so its peak drifts scale with
+    # the intensity: the first storey yields at s* = min_i d_y,i / d_i(1) of the
+    # linear peaks d_i(1) at the record's own intensity.
+    from control_design.evaluation import intensity_study
+    from control_design.response import simulate_history
+
+    b, model, design = frame
+    rec = cd.load_record("elcentro")
+    linear = np.max(np.abs(simulate_history(None, rec, model=model, dt=0.01).drifts), axis=0)
+    dy, _ = b.hysteresis.per_storey()
+    first = float(np.min(dy / linear))
+    rows = intensity_study(None, rec, [0.5 * first, 0.999 * first, 1.001 * first, 1.5],
+                           b.hysteresis, model=model)
+    assert [r["yielded_storeys"] for r in rows[:3]] == [0, 0, 1]
+    np.testing.assert_allclose(rows[0]["drift_peaks_m"], 0.5 * first * linear, rtol=1e-9)
+    assert max(rows[1]["ductility"]) == pytest.approx(0.999, rel=1e-9)
+    assert rows[3]["hysteretic_energy_total_j"] > rows[2]["hysteretic_energy_total_j"] > 0
+
+
+def test_a_study_refuses_a_yielding_building(tmp_path):
+    from control_design.sweep import validate_study
+
+    study = tmp_path / "s.toml"
+    study.write_text(f'[grid]\nr_paper = 6e-7\nalpha = 4\nbuilding = "{FRAME_PATH}"\n'
+                     '[[records]]\nkind = "elcentro"\n', encoding="utf-8")
+    problems = validate_study(study)
+    assert len(problems) == 1 and "has [hysteresis]: a study runs linear buildings" in \
+        problems[0] and problems[0].startswith(f"{study}:4: [grid] building")

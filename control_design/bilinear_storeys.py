@@ -49,6 +49,7 @@ class _Status:
     A: np.ndarray  # (na, na)
     maps: np.ndarray  # (m + 1, na, na): e^{A j h}, j = 0..m
     watch: np.ndarray  # (m 3n, na): the fast check's rows at j = 1..m
+    seen: np.ndarray  # ((m + 1) 2n, na): drifts and drift rates at j = 0..m
     taylor: int  # terms of the Taylor series of a fractional step
     flows: np.ndarray | None  # (3, na, na) Van Loan integrals over h, or None
 
@@ -143,7 +144,8 @@ class BilinearStoreys(StoreyStructure):
         checks = np.concatenate([self.rows[:n], -self.rows[:n],
                                  -self.sign[:, None] * self.rows[n:]])  # (3n, na)
         watch = (checks[None] @ maps[1:]).reshape(-1, self.na)
-        return _Status(A, maps, watch, terms, flows)
+        seen = (self.rows[None] @ maps).reshape(-1, self.na)
+        return _Status(A, maps, watch, seen, terms, flows)
     def offsets(self) -> np.ndarray:
         """``c``: ``-k' p`` of an elastic storey, ``±q_y`` of a yielding one."""
         self.status()
@@ -173,7 +175,11 @@ class BilinearStoreys(StoreyStructure):
                     self._flows(st, X, n_sub)
                 return st.maps[n_sub] @ X
             self.quiet = 0
-            j = int(np.argmax(flagged)) // (3 * n) + 1  # in substep j: grid j - 1 to j
+            j = self._first_candidate(st, X, n_sub)  # in substep j: grid j - 1 to j
+            if j is None:  # near yield, but no cubic of the drift reaches it
+                if self.energy:
+                    self._flows(st, X, n_sub)
+                return st.maps[n_sub] @ X
             if j > 1:
                 if self.energy:
                     self._flows(st, X, j - 1)
@@ -181,6 +187,24 @@ class BilinearStoreys(StoreyStructure):
             X = self._substep_with_events(X, self.h)
             n_sub -= j
         return X
+
+    def _first_candidate(self, st: _Status, X: np.ndarray, n_sub: int) -> int | None:
+        """The first substep (1..n_sub) whose drift cubic may change a storey, or None.
+
+        The cubic Hermite interpolant of each storey's drift over each substep
+        (values and rates at its ends), on a grid: an elastic storey's reaching
+        ±d_y, a yielding storey's drift rate turned back at the substep's end.
+        """
+        n = self.n
+        seen = (st.seen[:(n_sub + 1) * 2 * n] @ X).reshape(n_sub + 1, 2 * n)
+        e, rate = seen[:, :n] - self.plastic, seen[:, n:] * self.h
+        cubic = (_BASIS[1:, 0, None, None] * e[:-1] + _BASIS[1:, 1, None, None] * rate[:-1]
+                 + _BASIS[1:, 2, None, None] * e[1:] + _BASIS[1:, 3, None, None] * rate[1:])
+        elastic = self.sign == 0
+        events = ((np.abs(cubic) >= self.dy).any(axis=0) & elastic) | \
+            ((seen[1:, n:] * self.sign < 0.0) & ~elastic)
+        hit = np.flatnonzero(events.any(axis=1))
+        return int(hit[0]) + 1 if hit.size else None
 
     def _flows(self, st: _Status, X: np.ndarray, count: int) -> None:
         starts = st.maps[:count] @ X  # (count, na)
@@ -227,14 +251,23 @@ class BilinearStoreys(StoreyStructure):
         """``(θ, storey)`` of the first status change within ``(0, τ]``, or None
         (``X1``: the state after ``τ`` with no change)."""
         r0, r1 = self.rows @ X0, self.rows @ X1
-        a0, a1 = self.rows[self.n:] @ (st.A @ X0), self.rows[self.n:] @ (st.A @ X1)
-        n, best = self.n, None
-        for i in range(n):
+        n = self.n
+        # Candidates, all storeys at once: an elastic storey whose drift's cubic
+        # reaches ±d_y on the search grid, a yielding one whose drift rate turned.
+        e0, e1 = r0[:n] - self.plastic, r1[:n] - self.plastic
+        cubic = _BASIS[1:] @ np.array([e0, r0[n:] * tau, e1, r1[n:] * tau])
+        elastic = self.sign == 0
+        crossing = elastic & (np.abs(cubic) >= self.dy).any(axis=0)
+        turned = ~elastic & (self.sign * r1[n:] < 0.0)
+        if not (crossing.any() or turned.any()):
+            return None
+        if turned.any():
+            a0, a1 = self.rows[n:] @ (st.A @ X0), self.rows[n:] @ (st.A @ X1)
+        best = None
+        for i in np.flatnonzero(crossing | turned).tolist():
             if self.sign[i] == 0:
                 e0, e1 = r0[i] - self.plastic[i], r1[i] - self.plastic[i]
                 lim = self.dy[i]
-                if max(abs(e0), abs(e1)) < (1.0 - self.margin) * lim:
-                    continue
                 theta = _hermite_crossing(e0, e1, r0[n + i] * tau, r1[n + i] * tau, lim)
                 if theta is None:
                     continue
@@ -247,8 +280,6 @@ class BilinearStoreys(StoreyStructure):
                     return r[i] - self.plastic[i] - target, r[n + i]
             else:
                 s = self.sign[i]
-                if s * r1[n + i] >= 0.0:
-                    continue
                 theta = _hermite_crossing(s * r0[n + i], s * r1[n + i], s * a0[i] * tau,
                                           s * a1[i] * tau, 0.0, zero=True)
                 if theta is None:
@@ -314,7 +345,7 @@ def _hermite_crossing(y0, y1, m0, m1, level, zero: bool = False):
         return None
     j = int(np.argmax(over))
     lo, hi = _GRID[j - 1], _GRID[j]
-    for _ in range(12):
+    for _ in range(30):  # to about 1e-11 of the substep: Newton then needs one step
         mid = 0.5 * (lo + hi)
         v = _hermite(y0, y1, m0, m1, mid)
         if (v < 0.0) if zero else (abs(v) >= level):
@@ -327,12 +358,13 @@ def _hermite_crossing(y0, y1, m0, m1, level, zero: bool = False):
 def _newton(g, t0: float, tau: float) -> float:
     """Newton steps on the exact flow ``g(t) -> (value, slope)``, kept in [0, τ]."""
     t = min(max(t0, 0.0), tau)
-    for _ in range(4):  # from the cubic's guess, quadratic convergence
+    for _ in range(4):
         value, slope = g(t)
         if slope == 0.0 or not math.isfinite(slope):
             break
         t_new = min(max(t - value / slope, 0.0), tau)
-        done = abs(t_new - t) <= 1e-12 * tau
+        # Quadratic convergence: a step of 1e-9 τ leaves an error of order 1e-18 τ.
+        done = abs(t_new - t) <= 1e-9 * tau
         t = t_new
         if done:
             break

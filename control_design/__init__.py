@@ -28,8 +28,11 @@ if TYPE_CHECKING:  # the same names, for static tools
         r_si_to_paper,
     )
     from .discretize import FOHMatrices, foh_matrices, foh_statespace, zoh_matrices
+    from .evaluation import evaluate
     from .exceptions import GainConvergenceError
     from .gain import GainDesign, design_controller, instantaneous_optimal_gain
+    from .hysteresis import Hysteresis
+    from .hysteretic_response import simulate_hysteretic
     from .loops import (
         EVALUATIONS,
         closed_loop_initial_state,
@@ -96,6 +99,9 @@ _EXPORTS = {
     "peak_metrics": "metrics",
     "response_metrics": "response",
     "batch_metrics": "response",
+    "Hysteresis": "hysteresis",
+    "simulate_hysteretic": "hysteretic_response",
+    "evaluate": "evaluation",
 }
 
 __all__ = ["HPAMDModel", "FOHMatrices", "foh_matrices", "foh_statespace", "zoh_matrices",
@@ -108,7 +114,7 @@ __all__ = ["HPAMDModel", "FOHMatrices", "foh_matrices", "foh_statespace", "zoh_m
            "r_si_to_paper", "GroundMotion", "load_record", "resample", "scale_to_pga", "scale_time",
            "Response",
            "BatchResponse", "simulate", "simulate_batch", "peak_metrics", "response_metrics",
-           "batch_metrics"]
+           "batch_metrics", "Hysteresis", "simulate_hysteretic", "evaluate"]
 
 
 def __getattr__(name: str):

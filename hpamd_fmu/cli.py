@@ -106,9 +106,14 @@ class _FMUSetup:
 
 
 def _fmu_setup(args, design) -> _FMUSetup:
+    from control_design.cli.hysteretic import structure_hysteresis
     from control_design.constants import ACTUATOR_DYNAMIC_STROKE_M
     from control_design.multirate import cosim_law
 
+    if getattr(args, "opensees", None) is None and structure_hysteresis(args) is not None:
+        raise CLIError(f"--structure {args.structure}: has [hysteresis], and the structure "
+                       f"FMU is linear; a yielding building runs in 'hpamd simulate', "
+                       f"'hpamd evaluate' and 'hpamd cosim --opensees' (docs/HYSTERESIS.md)")
     setup = loop_from_args(args, design)
     # The delay-aware law of a co-simulation is made for its effective delay.
     law = cosim_law(design, args.step, args.delay, args.scheme, args.law)

@@ -72,3 +72,10 @@ def test_cli_reports_the_toolbox_model_beside_opensees(capsys):
     doc = json.loads(out)
     assert doc["host"] == "opensees" and doc["effective_delay"] == pytest.approx(STEP)
     assert max(doc["relative_difference"].values()) < 0.01
+
+
+@pytest.mark.parametrize("argv", [["fmu", "build", "--out", "unused"], ["cosim"]])
+def test_the_linear_structure_fmu_refuses_a_yielding_building(argv, capsys):
+    code, _, err = run_main(main, [*argv, "--structure", BUILDING, "--r", str(R)], capsys)
+    assert code == 2 and "has [hysteresis], and the structure FMU is linear" in err
+    assert err.count("\n") == 1

@@ -51,6 +51,8 @@ class _Status:
     watch: np.ndarray  # (m 3n, na): the fast check's rows at j = 1..m
     seen: np.ndarray  # ((m + 1) 2n, na): drifts and drift rates at j = 0..m
     taylor: int  # terms of the Taylor series of a fractional step
+    powers: np.ndarray  # (taylor + 2, na, na): A^k
+    rows_powers: np.ndarray  # (taylor + 2, 2n, na): the drift rows of A^k
     flows: np.ndarray | None  # (3, na, na) Van Loan integrals over h, or None
 
 
@@ -145,7 +147,11 @@ class BilinearStoreys(StoreyStructure):
                                  -self.sign[:, None] * self.rows[n:]])  # (3n, na)
         watch = (checks[None] @ maps[1:]).reshape(-1, self.na)
         seen = (self.rows[None] @ maps).reshape(-1, self.na)
-        return _Status(A, maps, watch, seen, terms, flows)
+        powers = np.empty((terms + 2, self.na, self.na))
+        powers[0] = np.eye(self.na)
+        for k in range(1, terms + 2):
+            powers[k] = A @ powers[k - 1]
+        return _Status(A, maps, watch, seen, terms, powers, self.rows[None] @ powers, flows)
     def offsets(self) -> np.ndarray:
         """``c``: ``-k' p`` of an elastic storey, ``±q_y`` of a yielding one."""
         self.status()
@@ -153,11 +159,7 @@ class BilinearStoreys(StoreyStructure):
 
     def flow(self, st: _Status, X: np.ndarray, tau: float) -> np.ndarray:
         """``e^{A τ} X`` by its Taylor series (τ at most a substep)."""
-        term, out, A = X, X.copy(), st.A
-        for i in range(1, st.taylor + 1):
-            term = (A @ term) * (tau / i)
-            out += term
-        return out
+        return _taylor(tau, st.taylor) @ (st.powers[:st.taylor + 1] @ X)
 
     # --- one segment of a sample: a held command, substeps on the grid -----------
     def advance(self, X: np.ndarray, n_sub: int) -> np.ndarray:
@@ -264,6 +266,9 @@ class BilinearStoreys(StoreyStructure):
         if turned.any():
             a0, a1 = self.rows[n:] @ (st.A @ X0), self.rows[n:] @ (st.A @ X1)
         best = None
+        # The drift rows of e^{At} X0 for any t: Σ t^k/k! (rows A^k X0), taken once.
+        terms = st.taylor
+        R0 = st.rows_powers @ X0  # (terms + 2, 2n)
         for i in np.flatnonzero(crossing | turned).tolist():
             if self.sign[i] == 0:
                 e0, e1 = r0[i] - self.plastic[i], r1[i] - self.plastic[i]
@@ -275,8 +280,7 @@ class BilinearStoreys(StoreyStructure):
                                                      r1[n + i] * tau, theta))
 
                 def g(t, i=i, target=target):
-                    Xt = self.flow(st, X0, t)
-                    r = self.rows @ Xt
+                    r = _taylor(t, terms) @ R0[:terms + 1]
                     return r[i] - self.plastic[i] - target, r[n + i]
             else:
                 s = self.sign[i]
@@ -286,9 +290,8 @@ class BilinearStoreys(StoreyStructure):
                     theta = 1.0
 
                 def g(t, i=i):
-                    Xt = self.flow(st, X0, t)
-                    return (self.rows[n + i] @ Xt,
-                            float(self.rows[n + i] @ (st.A @ Xt)))
+                    c = _taylor(t, terms)
+                    return c @ R0[:terms + 1, n + i], c @ R0[1:terms + 2, n + i]
             t = _newton(g, theta * tau, tau)
             if best is None or t < best[0]:
                 best = (t, i)
@@ -314,6 +317,11 @@ class BilinearStoreys(StoreyStructure):
         going = self.sign != 0
         p = d - self.sign * self.dy
         self.dissipated[going] += self.q_y[going] * np.abs(p - self.onset)[going]
+
+
+def _taylor(t: float, terms: int) -> np.ndarray:
+    """``t^k / k!``, k = 0..terms."""
+    return np.cumprod(np.concatenate(([1.0], t / np.arange(1.0, terms + 1))))
 
 
 def _quadratic(W: np.ndarray, X: np.ndarray) -> np.ndarray:

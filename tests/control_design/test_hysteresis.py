@@ -326,3 +326,33 @@ def test_stroke_and_flow_limits_are_refused(frame):
     with pytest.raises(ValueError, match="models the force limit only"):
         simulate_hysteretic(design, cd.load_record("elcentro"), b.hysteresis,
                             limits=ActuatorLimits.mts244())
+
+
+def test_cli_simulate_reports_the_yielding_building(tmp_path, capsys):
+    import json
+
+    from helpers import run_main
+
+    from control_design.cli import main
+
+    history = tmp_path / "h.csv"
+    code, out, err = run_main(main, ["simulate", "--structure", FRAME, "--r-paper", "6e-7",
+                                     "--pga", "0.48", "--history", str(history), "--json"],
+                              capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["gain_model"] == "initial stiffness" and doc["substeps"] == 10
+    assert doc["hysteresis"]["yield_drift_m"] == [0.008] * 5
+    bare, ours = doc["uncontrolled"], doc["controlled"]
+    assert bare["yielded_storeys"] == 3 and len(ours["ductility"]) == 5
+    assert max(bare["ductility"]) == pytest.approx(max(bare["drift_peaks_m"]) / 0.008)
+    assert doc["reduction"]["ductility"] == pytest.approx(
+        1 - max(ours["ductility"]) / max(bare["ductility"]))
+    assert history.read_text().startswith("time_s,")
+    for extra, flag in ((["--peak-step", "0.001"], "--peak-step"),
+                        (["--evaluation", "foh"], "--evaluation"),
+                        (["--limits", "mts244"], "--limits"),
+                        (["--delay", "0.0015"], "--substeps")):
+        code, _, err = run_main(main, ["simulate", "--structure", FRAME, "--r-paper", "6e-7",
+                                       *extra], capsys)
+        assert code == 2 and err.startswith(f"hpamd: error: {flag}") and err.count("\n") == 1

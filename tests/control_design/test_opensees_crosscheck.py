@@ -52,10 +52,27 @@ def test_uncontrolled_peaks_and_residual_drift_within_one_percent(frame, intensi
     peaks_ours = np.max(np.abs(ours.drifts), axis=0)
     peaks_theirs = np.max(np.abs(_drifts(model, theirs["states"])), axis=0)
     np.testing.assert_allclose(peaks_ours, peaks_theirs, rtol=0.01)
-    # Residual drifts: 1 % of each (or of the largest, for a storey that stayed elastic).
-    scale = max(np.max(np.abs(theirs["residual_drift"])), 1e-6)
-    np.testing.assert_allclose(ours.residual_drift, theirs["residual_drift"],
-                               rtol=0.01, atol=0.01 * scale)
+    # The building's residual drift (its largest storey's) within 1 %, and every
+    # storey's within 1 % of it.
+    worst = np.max(np.abs(theirs["residual_drift"]))
+    if intensity > 0.5:
+        assert np.max(np.abs(ours.residual_drift)) == pytest.approx(worst, rel=0.01)
+    np.testing.assert_allclose(ours.residual_drift, theirs["residual_drift"], rtol=0,
+                               atol=0.01 * max(worst, 1e-6))
+
+
+@pytest.mark.slow
+def test_residual_drifts_storey_by_storey_converge_to_ours_at_second_order(frame):
+    # What remains storey by storey is OpenSees's integration error: a quarter of
+    # it when its step halves.
+    b, model = frame
+    rec = cd.load_record("elcentro")
+    ours = simulate_hysteretic(None, rec, b.hysteresis, model=model, dt=0.01)
+    errors = [np.abs(OpenSeesShearBuilding(model, b.hysteresis, h).run(rec, 0.01)[
+        "residual_drift"] - ours.residual_drift) for h in (0.001, 0.0005)]
+    yielded = np.abs(ours.residual_drift) > 1e-5
+    assert yielded.sum() >= 2
+    np.testing.assert_allclose(errors[0][yielded] / errors[1][yielded], 4.0, rtol=0.15)
 
 
 def test_elastic_limit_equals_the_linear_model_within_newmark_error(frame):

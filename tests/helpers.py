@@ -70,3 +70,22 @@ def subcommand_parsers(parser, path=()):
                 yield from subcommand_parsers(sub, (*path, name))
     if path:
         yield path, parser
+
+
+def killed_writer(folder, *names):
+    """The temporaries a writer killed mid-write (``kill -9``) leaves in ``folder``.
+
+    Each name is an output's (``results.csv``: a ``.results.csv.<random>.tmp``
+    file) or ends in ``.old`` (a ``.<name>.<random>.old`` folder): created and
+    listed in the folder's manifest as the toolbox does, never renamed or removed.
+    """
+    from pathlib import Path
+
+    from control_design.files import _new_temporary
+
+    made = []
+    for name in names:
+        path, suffix = (name[:-4], ".old") if name.endswith(".old") else (name, ".tmp")
+        made.append(_new_temporary(Path(folder) / path, suffix=suffix,
+                                   folder=suffix == ".old"))
+    return made

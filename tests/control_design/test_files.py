@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 
 import pytest
+from helpers import killed_writer
 
 from control_design.files import (
     MANIFEST_NAME,
@@ -12,6 +13,7 @@ from control_design.files import (
     OutputBusyError,
     atomic_directory,
     atomic_files,
+    listed_temporaries,
     output_lock,
     remove_stale_temporaries,
 )
@@ -108,15 +110,27 @@ def test_the_lock_is_exclusive_and_released(tmp_path):
 
 
 def test_stale_temporaries_are_removed_and_nothing_else(tmp_path):
-    stale = [tmp_path / ".results.csv.abc123.tmp", tmp_path / ".chunk-1.parquet.x.tmp"]
-    for p in stale:
-        p.write_bytes(b"")
-    (tmp_path / ".out.qq.old").mkdir()
+    stale = killed_writer(tmp_path, "results.csv", "chunk-1.parquet", "out.old")
     keep = [tmp_path / "results.csv", tmp_path / "notes.tmp", tmp_path / ".results.csv",
-            tmp_path / ".other.abc.tmp"]
+            tmp_path / ".other.abc.tmp",
+            # A user's files of the temporaries' own pattern, not listed: never removed.
+            tmp_path / ".results.csv.abc123.tmp", tmp_path / ".out.qq.old"]
     for p in keep:
         p.write_text("keep", encoding="utf-8")
     removed = remove_stale_temporaries(tmp_path, ["results.csv", "chunk-*.parquet", "out"])
-    assert sorted(p.name for p in removed) == sorted(
-        [".results.csv.abc123.tmp", ".chunk-1.parquet.x.tmp", ".out.qq.old"])
-    assert all(p.exists() for p in keep) and not any(p.exists() for p in stale)
+    assert sorted(removed) == sorted(stale)
+    assert all(p.read_text(encoding="utf-8") == "keep" for p in keep)
+    assert not any(p.exists() for p in stale)
+    assert listed_temporaries(tmp_path) == set()
+
+
+def test_a_listed_temporary_replaced_by_a_link_is_not_followed(tmp_path):
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    (target / "precious.txt").write_text("mine", encoding="utf-8")
+    (tmp,) = killed_writer(tmp_path, "out.old")
+    tmp.rmdir()
+    tmp.symlink_to(target)
+    assert remove_stale_temporaries(tmp_path, ["out"]) == []
+    assert (target / "precious.txt").read_text(encoding="utf-8") == "mine"
+    assert tmp.is_symlink()

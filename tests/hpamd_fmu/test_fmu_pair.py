@@ -12,6 +12,7 @@ from __future__ import annotations
 import threading
 
 import pytest
+from helpers import killed_writer
 
 import control_design as cd
 from control_design.files import MANIFEST_NAME, NotOwnedError, OutputBusyError
@@ -103,14 +104,16 @@ def test_concurrent_builds_into_one_folder_one_pair_one_error(tmp_path, fake_bui
 def test_a_killed_build_leaves_nothing_the_next_build_keeps(tmp_path, fake_builders):
     out = tmp_path / "fmus"
     out.mkdir()
-    # What kill -9 during a build leaves: empty temporaries of both FMUs.
-    for name in (".HPAMDController.fmu.k1ll3d.tmp", ".HPAMDStructure.fmu.k1ll3d.tmp",
-                 "..HPAMDController.fmu.k1ll3d.tmp.x.tmp"):
-        (out / name).write_bytes(b"")
+    # What kill -9 during a build leaves: listed temporaries of both FMUs (and of
+    # the controller's archive inside its temporary).
+    (ctrl_tmp, _) = killed_writer(out, "HPAMDController.fmu", "HPAMDStructure.fmu")
+    killed_writer(out, ctrl_tmp.name)
     (out / "notes.txt").write_text("mine", encoding="utf-8")
+    # A user's file of a temporary's pattern is not the toolbox's: kept.
+    (out / ".HPAMDController.fmu.mine.tmp").write_text("mine", encoding="utf-8")
     build.build_fmus(DESIGN, out, delay=0.003)
     assert _pair(out) == ["0.003", "0.003"]
-    assert _hidden(out) == []
+    assert _hidden(out) == [".HPAMDController.fmu.mine.tmp"]
     assert (out / "notes.txt").read_text(encoding="utf-8") == "mine"
 
 

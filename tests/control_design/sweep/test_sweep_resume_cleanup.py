@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from helpers import killed_writer
+
 from control_design.cli import main
 from control_design.sweep import load_study, read_results, run_study
 
@@ -23,16 +25,16 @@ def test_a_rerun_removes_stale_temporaries_and_keeps_the_results(tmp_path):
     path.write_text(STUDY, encoding="utf-8")
     out = tmp_path / "out"
     first = run_study(load_study(path), out, progress=False, plot=False)
-    # What kill -9 leaves: zero-byte temporaries of a chunk and of the outputs.
-    stale = [out / "chunks" / ".chunk-0123456789abcdef.parquet.k1ll3d.tmp",
-             out / ".results.csv.k1ll3d.tmp", out / ".study.json.k1ll3d.tmp"]
-    for p in stale:
-        p.write_bytes(b"")
-    user = out / "my-notes.tmp"
-    user.write_text("mine", encoding="utf-8")
+    # What kill -9 leaves: listed temporaries of a chunk and of the outputs.
+    stale = killed_writer(out / "chunks", "chunk-0123456789abcdef.parquet") + killed_writer(
+        out, "results.csv", "study.json")
+    # A user's files, one of them of a temporary's own pattern: never removed.
+    users = [out / "my-notes.tmp", out / ".results.csv.mine.tmp"]
+    for user in users:
+        user.write_text("mine", encoding="utf-8")
     again = run_study(load_study(path), out, progress=False, plot=False)
     assert not any(p.exists() for p in stale)
-    assert user.read_text(encoding="utf-8") == "mine"
+    assert all(user.read_text(encoding="utf-8") == "mine" for user in users)
     assert again.n_computed == 0 and again.n_reused == first.n_computed
     assert read_results(out).equals(first.table)
     assert not (tmp_path / ".out.lock").exists()

@@ -48,7 +48,8 @@ __all__ = ["atomic_file", "atomic_write_text", "atomic_directory", "atomic_files
            "output_lock", "OutputBusyError", "remove_stale_temporaries",
            "MANIFEST_NAME", "NotOwnedError", "owned_files", "foreign_files",
            "record_owned", "check_replaceable_file", "check_replaceable_folder",
-           "check_parent_exists", "check_not_symlink", "SymlinkError", "listed_temporaries"]
+           "check_parent_exists", "check_not_symlink", "SymlinkError", "listed_temporaries",
+           "plain_name_problem"]
 
 #: The manifest of a folder: the names of the files the toolbox wrote there.
 MANIFEST_NAME = ".hpamd-manifest.json"
@@ -84,6 +85,22 @@ def check_not_symlink(path, what: str = "") -> None:
         raise SymlinkError(f"{label}: is a symbolic link (to {target}); hpamd does not write "
                            f"or remove anything through a link: remove the link or choose "
                            f"another output")
+
+
+def plain_name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a file or folder in the current folder (None: it can).
+
+    A plain name has no path separator, is not ``.`` or ``..``, not absolute
+    (no drive either) and holds no NUL: an output named after it stays where
+    the user runs the command.
+    """
+    if "/" in name or "\\" in name or "\0" in name:
+        return "must be a plain name, without / or \\ (it names the output folder)"
+    if name.strip(".") == "":
+        return "must be a plain name, not . or .. (it names the output folder)"
+    if os.path.isabs(name) or os.path.splitdrive(name)[0]:
+        return "must be a plain name, not an absolute path (it names the output folder)"
+    return None
 
 
 def _umask() -> int:

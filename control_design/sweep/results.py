@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -14,10 +15,36 @@ from ..plotting.sweep import summary_plot
 from .plan import PreparedStudy
 from .spec import Study
 
-__all__ = ['read_results', 'reduction_percentiles']
+__all__ = ['read_results', 'reduction_percentiles', 'chunk_checksum', 'chunk_table']
 
 
 
+
+
+#: The key of a chunk file's checksum in its Parquet schema metadata.
+CHECKSUM_KEY = b"hpamd_sha256"
+
+
+def chunk_checksum(keys, columns: dict[str, np.ndarray]) -> str:
+    """SHA-256 of a chunk: its case keys (each a hash of the case that made it) and
+    every metric column, by name, as float64 bytes."""
+    h = hashlib.sha256()
+    h.update(b"hpamd study chunk\n")
+    h.update("\n".join(keys).encode())
+    for name in sorted(columns):
+        h.update(f"\n{name}\n".encode())
+        h.update(np.ascontiguousarray(columns[name], dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+def chunk_table(keys, columns: dict[str, np.ndarray]):
+    """The Parquet table of a chunk, its checksum in the schema metadata."""
+    import pyarrow as pa  # deferred on purpose: the study extra's dependency
+
+    table = pa.table({"case_key": pa.array(list(keys), pa.string()),
+                      **{k: pa.array(np.asarray(v, dtype=float), pa.float64())
+                         for k, v in columns.items()}})
+    return table.replace_schema_metadata({CHECKSUM_KEY: chunk_checksum(keys, columns)})
 
 
 def write_parquet(table, path: Path) -> None:
@@ -27,15 +54,22 @@ def write_parquet(table, path: Path) -> None:
         pq.write_table(table, tmp)
 
 
-def read_chunks(folder: Path, wanted: set[str],
-                columns: tuple[str, ...] = GRID_METRIC_KEYS) -> dict[str, dict]:
-    """Rows of the finished chunks whose case keys are in ``wanted`` (metrics ``columns``)."""
+def read_chunks(folder: Path, wanted: set[str], columns: tuple[str, ...] = GRID_METRIC_KEYS,
+                notes: list[str] | None = None) -> dict[str, dict]:
+    """Rows of the finished chunks whose case keys are in ``wanted`` (metrics ``columns``).
+
+    A chunk whose checksum does not match its content (edited, damaged, or
+    written without one) is not reused: it is removed, so that its cases are
+    computed again, and ``notes`` gets a line saying so.
+    """
     import pyarrow.parquet as pq
 
     found: dict[str, dict] = {}
     if not folder.is_dir():
         return found
     for f in sorted(folder.glob("chunk-*.parquet")):
+        if f.is_symlink():
+            continue  # not a chunk this toolbox wrote: never read through a link
         try:
             t = pq.read_table(f)
         except Exception as exc:  # a foreign or damaged file: say which
@@ -45,10 +79,18 @@ def read_chunks(folder: Path, wanted: set[str],
                 k not in t.column_names for k in columns):
             continue  # another results version: its keys cannot match anyway
         keys = t.column("case_key").to_pylist()
-        cols = {k: t.column(k).to_numpy(zero_copy_only=False) for k in columns}
+        every = {k: t.column(k).to_numpy(zero_copy_only=False).astype(float)
+                 for k in t.column_names if k != "case_key"}
+        stored = (t.schema.metadata or {}).get(CHECKSUM_KEY, b"").decode(errors="replace")
+        if stored != chunk_checksum(keys, every):
+            if notes is not None:
+                notes.append(f"{f}: does not match its checksum (edited or damaged); its "
+                             f"{len(keys)} cases are computed again")
+            f.unlink(missing_ok=True)
+            continue
         for i, key in enumerate(keys):
             if key in wanted and key not in found:
-                found[key] = {k: float(cols[k][i]) for k in columns}
+                found[key] = {k: float(every[k][i]) for k in columns}
     return found
 
 

@@ -17,6 +17,7 @@ from ..exceptions import StudyError
 from ..files import (
     NotOwnedError,
     atomic_file,
+    check_not_symlink,
     check_replaceable_file,
     output_lock,
     owned_files,
@@ -28,11 +29,12 @@ from ..lifted import UNSTABLE_RADIUS
 from ..loop_systems import LoopSystem, loop_system, stack_systems
 from ..metrics import GRID_METRIC_KEYS
 from ..model import HPAMDModel
-from ..progress import progress_bar
+from ..progress import note, progress_bar
 from .checks import study_metric_keys
 from .engine import run_chunk
 from .plan import ChunkTask, PreparedStudy, plan_chunks
 from .results import (
+    chunk_table,
     read_chunks,
     results_table,
     write_outputs,
@@ -70,6 +72,9 @@ class StudyResult:
         Wall time of the case computations (s).
     files : dict
         ``name -> Path`` of the outputs.
+    notes : tuple of str
+        What the run found and mended (a chunk that did not match its
+        checksum, computed again); also printed on stderr.
     """
 
     table: object
@@ -79,6 +84,7 @@ class StudyResult:
     n_reused: int
     elapsed: float
     files: dict
+    notes: tuple = ()
 
     @property
     def cases_per_second(self) -> float:
@@ -183,14 +189,11 @@ class _ChunkWriter:
         self.written = 0
 
     def __call__(self, task: ChunkTask, result: dict) -> None:
-        import pyarrow as pa  # deferred on purpose: the study extra's dependency
-
         if self.check is not None:
             self.check(result)
         nan = np.full(len(result["case_key"]), np.nan)
         result = {k: result.get(k, nan) for k in self.keys} | {"case_key": result["case_key"]}
-        table = pa.table({"case_key": pa.array(result["case_key"], pa.string()),
-                          **{k: pa.array(result[k], pa.float64()) for k in self.keys}})
+        table = chunk_table(result["case_key"], {k: result[k] for k in self.keys})
         write_parquet(table, self.chunk_dir / f"{task.key}.parquet")
         for i, key in enumerate(result["case_key"]):
             self.done[key] = {k: float(result[k][i]) for k in self.keys}
@@ -254,7 +257,12 @@ def run_study(
     with dask_client(scheduler, workers=workers, connect_timeout=timeout) as client, \
             _locked_output(out, study):
         chunk_dir = out / "chunks"
-        done = read_chunks(chunk_dir, prep.wanted, study.metric_columns()[0])
+        notes: list[str] = []
+        done = read_chunks(chunk_dir, prep.wanted, study.metric_columns()[0], notes)
+        for text in notes:
+            note(f"note: {text}")
+        finite = _FiniteCheck(prep, study)
+        finite.reused(done)  # a reused case is checked as a computed one is
         n_reused = len(done)
         todo = []
         for key, sys_i, rec_i in prep.all_cases:
@@ -265,7 +273,7 @@ def run_study(
         chunk_dir.mkdir(parents=True, exist_ok=True)
         bar = progress_bar(len(prep.all_cases), study.name, unit="case", enabled=progress,
                            initial=n_reused, dynamic_ncols=True)
-        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, _FiniteCheck(prep, study),
+        on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, finite,
                                  study.metric_columns()[0])
         t0 = time.perf_counter()
         try:
@@ -287,7 +295,7 @@ def run_study(
             tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
         record_owned(out, [Path(f).name for f in files.values()])
     return StudyResult(table=table, out=out, n_cases=len(prep.case_rows), n_computed=len(todo),
-                       n_reused=n_reused, elapsed=elapsed, files=files)
+                       n_reused=n_reused, elapsed=elapsed, files=files, notes=tuple(notes))
 
 
 #: The files a run writes in its output folder (besides ``chunks/``).
@@ -299,7 +307,9 @@ def _locked_output(out: Path, study: Study):
     """Hold the output folder's lock; remove what a killed run left there."""
     if out.exists() and not out.is_dir():
         raise StudyError([f"{out}: exists and is not a folder"], study.source)
+    check_not_symlink(out / "chunks", "study chunks folder")
     with output_lock(out):
+        check_not_symlink(out / "chunks", "study chunks folder")  # again, under the lock
         # Holding the lock, any temporary left here was left by a killed run.
         remove_stale_temporaries(out / "chunks", ["chunk-*.parquet"])
         remove_stale_temporaries(out, OUTPUT_NAMES)
@@ -327,6 +337,13 @@ class _FiniteCheck:
             if name not in self.columns:
                 n = study.building(name).n_floors if study is not None else N_STOREYS
                 self.columns[name] = study_metric_keys(n)
+
+    def reused(self, done: dict) -> None:
+        """Check the cases found in the chunks (``case key -> metrics``) as computed ones."""
+        if done:
+            keys = list(done)
+            self({"case_key": keys} | {m: np.array([done[k].get(m, np.nan) for k in keys])
+                                       for m in next(iter(done.values()))})
 
     def __call__(self, result: dict) -> None:
         points, records = self.prep.points, self.prep.records

@@ -48,6 +48,7 @@ from ..constants import (
     r_si_to_paper,
 )
 from ..exceptions import StudyError
+from ..files import plain_name_problem
 from ..gain import FEEDBACKS
 from ..laws import DELAY_LAWS
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
@@ -345,7 +346,11 @@ def _parse_study_table(p: Problems, doc: dict) -> dict:
     kw: dict = {}
     if "name" in st:
         if isinstance(st["name"], str) and st["name"].strip():
-            kw["name"] = st["name"].strip()
+            problem = plain_name_problem(st["name"].strip())
+            if problem:
+                p.add(("study", "name"), f"{problem}, got {st['name']!r}")
+            else:
+                kw["name"] = st["name"].strip()
         else:
             p.add(("study", "name"), f"must be a non-empty string, got {st['name']!r}")
     if "description" in st:

@@ -31,7 +31,7 @@ from .constants import COUPLINGS, STANDARD_GRAVITY
 from .exceptions import BuildingFileError
 from .source_lines import json_key_lines, line_of, toml_key_lines
 from .validation import check_definite, check_symmetric
-from .work_limits import LIMITS, limit
+from .work_limits import LIMITS, floors_problem, limit
 
 __all__ = ["load_building", "building_from_mapping", "validate_building_file",
            "paper_building", "paper_building_path", "UNITS", "BUILDING_KEYS", "AMD_KEYS"]
@@ -317,6 +317,8 @@ def _parse(p: _Problems, doc, name: str) -> Building | None:
     if units not in UNITS:
         p.add(("units",), f"must be one of {', '.join(map(repr, UNITS))}, got {units!r}")
     factor = _UNIT_FACTORS.get(units)
+    if _too_many_floors(p, doc):  # before any matrix of them is made
+        return None
     M = _parse_mass(p, doc)
     M = _to_si(M, factor) if M is not None and _check_matrix(p, ("mass",), M, False) else None
     n = _size(doc, M)
@@ -327,6 +329,20 @@ def _parse(p: _Problems, doc, name: str) -> Building | None:
         return None
     return Building(mass=M, damping=C, stiffness=K, amds=amds,
                     name=doc.get("name", name), source=p.source)
+
+
+def _too_many_floors(p: _Problems, doc: dict) -> bool:
+    """Add a problem if a per-floor key lists more floors than the work limits allow."""
+    sizes = [(len(doc[key]), key) for key in ("mass", "stiffness", "storey_stiffness",
+                                              "damping", "damping_ratios")
+             if isinstance(doc.get(key), list)]
+    if not sizes:
+        return False
+    n, key = max(sizes, key=lambda size: size[0])  # the first of the largest: mass
+    problem = floors_problem(n)
+    if problem:
+        p.add((key,), problem)
+    return problem is not None
 
 
 def building_from_mapping(doc, source: str | None = None,

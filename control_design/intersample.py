@@ -14,6 +14,7 @@ import numpy as np
 
 from .discretize import foh_matrices, zoh_matrices
 from .validation import check_positive
+from .work_limits import check_count
 
 if TYPE_CHECKING:
     from .response import Response
@@ -77,10 +78,12 @@ def intersample_history(resp: Response, substeps: int) -> IntersampleHistory:
                          "modelled (the stops act at the samples)")
     m, n = resp.model, int(substeps)
     h = resp.dt / n
+    T = resp.state_history.shape[0]
+    check_count("steps", (T - 1) * n + 1, f"samples ({(T - 1) * resp.dt:g} s at {h:g} s)",
+                f"peak_step {h:g} s")  # before the grid is made
     Ad, Bd = zoh_matrices(m.Ac, m.Bc, h)
     f = foh_matrices(m.Ac, h)
     F1, F0 = (f.Phi @ m.Ec)[:, 0], ((f.P1 - f.Phi) @ m.Ec)[:, 0]
-    T = resp.state_history.shape[0]
     fine_t = h * np.arange((T - 1) * n + 1)
     w = np.interp(fine_t, resp.time, resp.ground_accel)
     u = np.concatenate([np.repeat(resp.force[:-1], n, axis=0), resp.force[-1:]])

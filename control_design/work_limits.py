@@ -19,7 +19,8 @@ from dataclasses import dataclass
 from .constants import STANDARD_GRAVITY
 
 __all__ = ["WorkLimit", "LIMITS", "limit", "check_count", "samples_over", "check_samples",
-           "check_magnitude", "steps_in"]
+           "check_magnitude", "steps_in", "count_problem", "check_maximum", "matrix_mb",
+           "floors_problem"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,13 @@ LIMITS: dict[str, WorkLimit] = {lim.name: lim for lim in (
     WorkLimit("sample_rate_hz", 1e6, "Hz",
               "the controller's sampling rate 1/Δt: below Δt = 1 µs the discretised "
               "poles of the frame are too close to z = 1 for its modes to be told apart"),
+    WorkLimit("floors", 500, "floors",
+              "floors of one building (a structure file): its design and modal analysis "
+              "cost the cube of it (500 floors: about 20 s, 0.7 GB)"),
+    WorkLimit("matrix_mb", 1024, "MB",
+              "memory of the matrices of one computation: a structure file's mass, "
+              "damping and stiffness (3 n² values), a study's closed loops (3 order² "
+              "values each), float64"),
     WorkLimit("pga_g", 1000, "g",
               "magnitude of a ground acceleration (a sample, a PGA, a synthetic "
               "motion's RMS): larger values overflow the energy metrics"),
@@ -94,17 +102,51 @@ def _fmt(x: float) -> str:
     return f"{int(x)}" if float(x).is_integer() and abs(x) < 1e18 else f"{x:g}"
 
 
+def count_problem(name: str, count: float, what: str) -> str | None:
+    """``"<count> <what>, over the limit of ... (raise it with ...)"``, or None within it."""
+    lim = LIMITS[name]
+    bound = lim.value()
+    if count <= bound:  # NaN and inf are over any limit
+        return None
+    return (f"{_fmt(count)} {what}, over the limit of {_fmt(bound)} {lim.unit} "
+            f"({lim.raise_hint()})")
+
+
 def check_count(name: str, count: float, what: str, subject: str) -> None:
     """Raise unless ``count`` (of ``name``'s unit) is within the limit ``name``.
 
     ``subject`` says which input asks for it (``"--dt 1e-09"``,
     ``"[grid] r_paper"``); ``what`` what is counted (``"time steps"``).
     """
-    lim = LIMITS[name]
-    bound = lim.value()
-    if not (count <= bound):  # NaN and inf are over any limit
-        raise ValueError(f"{subject}: {_fmt(count)} {what}, over the limit of {_fmt(bound)} "
-                         f"{lim.unit} ({lim.raise_hint()})")
+    problem = count_problem(name, count, what)
+    if problem:
+        raise ValueError(f"{subject}: {problem}")
+
+
+def check_maximum(subject: str, count: float, what: str, maximum: float, why: str) -> None:
+    """Raise unless ``count`` is within a fixed ``maximum`` that no setting raises.
+
+    ``why`` says where the maximum comes from (``"the FMUs' C core, HPAMD_MAX_DOF in
+    hpamd_core.h"``), so that the message says how it could change.
+    """
+    if not (count <= maximum):
+        raise ValueError(f"{subject}: {_fmt(count)} {what}, over the maximum of "
+                         f"{_fmt(maximum)} ({why})")
+
+
+def matrix_mb(count: float, order: float) -> float:
+    """Megabytes of ``count`` float64 matrices of ``order`` x ``order`` (inf on overflow)."""
+    return float(count) * float(order) ** 2 * 8 / 1e6
+
+
+def floors_problem(n: int) -> str | None:
+    """Why a building of ``n`` floors is refused before its matrices are made (None: it is not).
+
+    The ``floors`` limit, and the ``matrix_mb`` limit on its three n x n matrices.
+    """
+    return (count_problem("floors", n, "floors")
+            or count_problem("matrix_mb", matrix_mb(3, n),
+                             f"MB for the mass, damping and stiffness matrices of {n} floors"))
 
 
 def samples_over(duration: float, dt: float) -> float:

@@ -19,12 +19,14 @@ from control_design.cli.common import (
     add_structure_arguments,
     add_time_scale_argument,
     building_json,
+    check_model_size,
     design_from_args,
     print_json,
     time_scale_from_args,
 )
 from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json, single_amd
 from control_design.constants import ACTUATOR_CAPACITY_N
+from control_design.files import MANIFEST_NAME
 from control_design.progress import note as progress_note
 
 __all__ = ["register"]
@@ -135,7 +137,16 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
     return built
 
 
+def _check_fmu_size(args) -> None:
+    """The FMUs' fixed maxima, before the design (which would take long for a tall building)."""
+    from .interface import MAX_AMDS, MAX_DOF
+
+    check_model_size(args, MAX_DOF, MAX_AMDS, "the FMUs' C core: HPAMD_MAX_DOF and "
+                     "HPAMD_MAX_AMDS in hpamd_fmu/c/hpamd_core.h")
+
+
 def _build(args: argparse.Namespace) -> int:
+    _check_fmu_size(args)
     design = design_from_args(args)
     fs = _fmu_setup(args, design)
     built = _build_for(args, design, args.out, fs)
@@ -150,7 +161,12 @@ def _build(args: argparse.Namespace) -> int:
            "alpha": single_amd(design.model, "alpha"), "mass": single_amd(design.model, "mass"),
            "coupling": single_amd(design.model, "coupling"),
            **building_json(args, design.model), **loop_json(fs.loop),
-           "end_stops": built.end_stops, "stroke_limit": built.stroke_limit}
+           "end_stops": built.end_stops, "stroke_limit": built.stroke_limit,
+           # "structure" is the structure file, as in every command; the FMUs by role:
+           "structure_fmu": str(built.structure),
+           "files": {"controller_fmu": str(built.controller),
+                     "structure_fmu": str(built.structure),
+                     "manifest": str(Path(built.controller).parent / MANIFEST_NAME)}}
     if args.json:
         print_json(doc)
     else:
@@ -285,6 +301,7 @@ def _cosim(args: argparse.Namespace) -> int:
     reason = host_unavailable(args.host)
     if reason:
         raise CLIError(f"host {args.host} cannot run here: {reason}")
+    _check_fmu_size(args)
     design = design_from_args(args)
     fs = _fmu_setup(args, design)
     plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame

@@ -22,11 +22,12 @@ from ..constants import (
 if TYPE_CHECKING:
     from ..gain import GainDesign
 from ..records import check_time_scale
+from ..work_limits import check_maximum
 from .loop import centring_from_args
 
 __all__ = ["CLIError", "add_design_arguments", "design_from_args", "add_cosim_loop_arguments",
            "add_time_scale_argument", "time_scale_from_args", "print_json", "dt_named",
-           "add_structure_arguments", "model_from_args", "building_json"]
+           "add_structure_arguments", "model_from_args", "building_json", "check_model_size"]
 
 class CLIError(Exception):
     """An error to report as one line, without a traceback."""
@@ -117,6 +118,21 @@ def model_from_args(args: argparse.Namespace):
         given["amd_stiffness"], given["amd_damping"] = centering_parameters(
             mass, *parse_centering(centring))
     return _model(building, given, flags)
+
+
+def check_model_size(args: argparse.Namespace, max_dof: int, max_amds: int, why: str) -> None:
+    """Refuse, before any design, a model of more floors plus AMDs than ``max_dof``.
+
+    ``why`` names what sets the maxima (the FMUs' C core); the model is built
+    from the structure and AMD options alone, which costs milliseconds.
+    """
+    model = model_from_args(args)
+    path = getattr(args, "structure", None)
+    subject = f"--structure {path}" if path is not None else "the model"
+    amds = f"{model.n_amds} AMD" + ("s" if model.n_amds != 1 else "")
+    check_maximum(subject, model.n_floors + model.n_amds, f"degrees of freedom "
+                  f"({model.n_floors} floors plus {amds})", max_dof, why)
+    check_maximum(subject, model.n_amds, "AMDs", max_amds, why)
 
 
 def _model(building, given: dict, flags: dict):

@@ -119,6 +119,9 @@ def _simulate(args: argparse.Namespace) -> int:
                      args.dt) < 2:
         raise CLIError(f"--dt {args.dt!r}: longer than the record {record.name!r} "
                        f"({record.duration:g} s)")
+    if args.peak_step is not None:  # the peak grid's samples, before the design too
+        check_samples(f"--peak-step {args.peak_step!r} on record {record.name!r}",
+                      record.duration, args.peak_step)
     design = design_from_args(args)
     setup = loop_from_args(args, design)
     if args.peak_step is not None:

@@ -12,16 +12,37 @@ import fnmatch
 import math
 from pathlib import Path
 
+from ..constants import N_STOREYS
+from ..work_limits import count_problem, matrix_mb, steps_in
 from .checks import Problems
 
-__all__ = ["count_design_points", "count_records", "check_study_size"]
+__all__ = ["count_design_points", "count_records", "check_study_size", "check_loop_memory"]
 
 
 def count_design_points(grid: dict[str, list]) -> int:
-    """Points of the grid's cross product (α × m_a × coupling × law × delay × R)."""
+    """Points of the grid's cross product (building × AMD floor × α × m_a × coupling ×
+    law × delay × R)."""
     r = grid.get("r", grid.get("r_paper", []))
     return math.prod(len(grid[k]) for k in ("alpha", "mass", "coupling", "law", "delay")) \
-        * len(r)
+        * len(r) * len(grid.get("building", [None])) * len(grid.get("amd_floor", [None]))
+
+
+def check_loop_memory(p: Problems, grid: dict[str, list], buildings: dict, dt: float) -> None:
+    """Add a problem if the study's closed loops would take more than the ``matrix_mb`` limit.
+
+    Every design point's loop is kept for the run: three matrices of its order
+    (the state matrix, the energy form, the outputs), the order being twice
+    the building's floors plus AMD and the longest delay line.  Counted from
+    the grid, before any design.
+    """
+    per_building = count_design_points(grid) / max(1, len(grid.get("building", [None])))
+    delay = max((steps_in(d, dt) for d in grid.get("delay", [0.0])), default=0.0)
+    floors = [b.n_floors for b in buildings.values()] or [N_STOREYS]
+    total = sum(matrix_mb(3 * per_building, 2 * (n + 1) + delay + 1) for n in floors)
+    problem = count_problem("matrix_mb", total, f"MB for the closed loops of "
+                            f"{count_design_points(grid)} design points")
+    if problem:
+        p.add(("grid",), problem)
 
 
 def count_records(spec: dict, base_dir: Path) -> int:

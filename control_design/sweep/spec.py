@@ -80,7 +80,7 @@ from .checks import (
     parse_record,
     study_metric_keys,
 )
-from .size import check_study_size
+from .size import check_loop_memory, check_study_size
 
 __all__ = ['RESULTS_VERSION', 'DesignPoint', 'StudyRecord', 'Study']
 
@@ -495,6 +495,8 @@ def parse_study(doc, source, lines, base_dir,
     if not p.items:
         check_study_size(p, grid, records,
                          Path(base_dir) if base_dir is not None else Path.cwd())
+    if not p.items:
+        check_loop_memory(p, grid, kw["buildings"], kw.get("dt", DEFAULT_DT))
     if p.items:
         return p.items, None
     name = kw.pop("name", Path(source).stem if source else "study")

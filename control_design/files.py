@@ -49,7 +49,7 @@ __all__ = ["atomic_file", "atomic_write_text", "atomic_directory", "atomic_files
            "MANIFEST_NAME", "NotOwnedError", "owned_files", "foreign_files",
            "record_owned", "check_replaceable_file", "check_replaceable_folder",
            "check_parent_exists", "check_not_symlink", "SymlinkError", "listed_temporaries",
-           "plain_name_problem"]
+           "plain_name_problem", "check_can_create"]
 
 #: The manifest of a folder: the names of the files the toolbox wrote there.
 MANIFEST_NAME = ".hpamd-manifest.json"
@@ -146,6 +146,9 @@ def listed_temporaries(folder) -> set[str]:
 
 def _write_manifest(folder: Path, files: set[str], temporaries: set[str]) -> Path:
     path = folder / MANIFEST_NAME
+    if path.is_dir() and not path.is_symlink():
+        raise NotOwnedError(f"{path}: is a folder, not the toolbox's manifest; not replacing "
+                            f"it: move it or choose another output")
     if not files and not temporaries:  # nothing to list: no manifest left behind
         if path.is_file() and not path.is_symlink():
             path.unlink()
@@ -255,8 +258,24 @@ def check_parent_exists(path, what: str = "") -> None:
         raise FileNotFoundError(f"{label}: folder {parent} does not exist; create it first")
 
 
+def check_can_create(folder, what: str = "") -> None:
+    """Refuse an output folder under a file (``notes.txt/out``): it could not be made."""
+    folder = Path(folder)
+    blocker = next((p for p in (folder, *folder.absolute().parents)
+                    if p.exists() and not p.is_dir()), None)
+    if blocker is not None:
+        label = f"{what} {folder}" if what else str(folder)
+        raise NotOwnedError(f"{label}: cannot create the folder: {blocker} is a file")
+
+
 def _make_dir(path: Path) -> None:
-    path.mkdir(parents=True, exist_ok=True)  # mode 0o777 & ~umask
+    try:
+        path.mkdir(parents=True, exist_ok=True)  # mode 0o777 & ~umask
+    except (FileExistsError, NotADirectoryError):
+        # A file where a folder of the path should be: name it, not "[Errno 17]".
+        blocker = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()),
+                       path)
+        raise NotOwnedError(f"{path}: cannot create the folder: {blocker} is a file") from None
 
 
 def _new_temporary(path: Path, suffix: str = ".tmp", folder: bool = False,

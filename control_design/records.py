@@ -33,6 +33,7 @@ import numpy as np
 
 from .constants import STANDARD_GRAVITY
 from .ground_motion import GroundMotion, check_time_scale, scale_time
+from .plausibility import plain_decimal_problem
 from .validation import check_positive
 from .work_limits import check_magnitude, check_samples, limit
 
@@ -126,6 +127,9 @@ def _parse_float(token: str, path: Path, lineno: int) -> float:
         raise ValueError(f"{path}, line {lineno}: not a number: {token!r}") from None
     if not math.isfinite(value):
         raise ValueError(f"{path}, line {lineno}: value is not finite: {token!r}")
+    problem = plain_decimal_problem(token)  # float() reads "1_0" as ten
+    if problem:
+        raise ValueError(f"{path}, line {lineno}: {problem}")
     return value
 
 

@@ -26,7 +26,7 @@ from control_design.cli.common import (
 )
 from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json, single_amd
 from control_design.constants import ACTUATOR_CAPACITY_N
-from control_design.files import MANIFEST_NAME
+from control_design.files import MANIFEST_NAME, check_can_create
 from control_design.progress import note as progress_note
 
 __all__ = ["register"]
@@ -146,6 +146,7 @@ def _check_fmu_size(args) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
+    check_can_create(args.out, "--out")
     _check_fmu_size(args)
     design = design_from_args(args)
     fs = _fmu_setup(args, design)

@@ -25,7 +25,7 @@ import numpy as np
 from ..exceptions import GainConvergenceError
 from . import modal, reproduce, simulate, study, table2
 from .arguments import check_arguments, harden_parser
-from .common import CLIError
+from .common import WARNINGS, CLIError
 
 __all__ = ["main", "build_parser", "COMMANDS", "ENTRY_POINT_GROUP"]
 
@@ -108,6 +108,7 @@ def _command(argv: Sequence[str] | None, restore: bool) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2, already printed)
         return exc.code if isinstance(exc.code, int) else 2
+    WARNINGS.clear()
     try:
         check_arguments(args)
         # Non-finite results are checked where they are reported; numpy's
@@ -181,4 +182,14 @@ def _blas_threads(restore: bool = True):
 
 
 def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())
+    text = str(exc)
+    if isinstance(exc, OSError) and exc.strerror and exc.filename is not None \
+            and text.startswith("[Errno"):
+        # The file first, as every other message: "path: Is a directory".
+        text = f"{exc.filename}: {exc.strerror}" + (
+            f" (and {exc.filename2})" if exc.filename2 is not None else "")
+    elif isinstance(exc, ValueError) and ("NaN or Inf" in text or "infs or NaNs" in text):
+        # A linear-algebra routine's words: name what the user can change.
+        text = (f"the model's matrices are not finite ({text}): check the values of the "
+                f"model's options and files (masses, stiffnesses, --perturb, --alpha)")
+    return " ".join(text.split())

@@ -18,8 +18,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ..constants import SCHEDULERS, STANDARD_GRAVITY
+from ..plausibility import pga_warning
 from ..records import ELCENTRO_ALIASES, units_factor
 from ..work_limits import check_count, check_magnitude, steps_in
+from .common import warn
 
 __all__ = ["OPTION_TYPES", "harden_parser", "check_arguments", "number"]
 
@@ -38,6 +40,9 @@ def number(kind: str = "any", integer: bool = False,
         except ValueError:
             what = "an integer" if integer else "a number"
             raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
+        if "_" in text:  # int() and float() take "1_0" for ten
+            what = "an integer" if integer else "a plain decimal number"
+            raise argparse.ArgumentTypeError(f"must be {what} (no '_'), got {text!r}")
         if not integer and math.isnan(value):
             raise argparse.ArgumentTypeError(f"must be a number, got {text!r}")
         if not integer and math.isinf(value) and not (allow_inf and value > 0):
@@ -190,6 +195,7 @@ def check_arguments(args: argparse.Namespace) -> None:
                         f"communication steps of --step {step:g} s", f"--delay {delay:g}")
     if _given(args, "pga") is not None:
         check_magnitude(f"--pga {args.pga:g}", args.pga * STANDARD_GRAVITY)
+        warn(pga_warning(args.pga))
     record = _given(args, "record")
     if record is not None and record.strip().lower() not in ELCENTRO_ALIASES \
             and not Path(record).is_file():

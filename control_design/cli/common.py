@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -27,10 +28,23 @@ from .loop import centring_from_args
 
 __all__ = ["CLIError", "add_design_arguments", "design_from_args", "add_cosim_loop_arguments",
            "add_time_scale_argument", "time_scale_from_args", "print_json", "dt_named",
-           "add_structure_arguments", "model_from_args", "building_json", "check_model_size"]
+           "add_structure_arguments", "model_from_args", "building_json", "check_model_size",
+           "warn", "WARNINGS"]
 
 class CLIError(Exception):
     """An error to report as one line, without a traceback."""
+
+
+#: The warnings of the command running (docs/WORK_LIMITS.md, "Plausibility"):
+#: printed on stderr as they arise and listed under "warnings" by --json.
+WARNINGS: list[str] = []
+
+
+def warn(text: str | None) -> None:
+    """Print ``hpamd: warning: text`` on stderr and keep it for the JSON (None: nothing)."""
+    if text and text not in WARNINGS:
+        WARNINGS.append(text)
+        print(f"hpamd: warning: {text}", file=sys.stderr, flush=True)
 
 
 def add_design_arguments(parser: argparse.ArgumentParser) -> None:
@@ -199,6 +213,7 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
     """
     from ..gain import design_controller  # deferred: the models load to run, not to parse
     from ..model import HPAMDModel
+    from ..plausibility import model_warnings
 
     if hasattr(args, "structure"):  # add_structure_arguments: any building, chosen sensors
         model = model_from_args(args)
@@ -215,6 +230,8 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
         raise CLIError("--r-paper or --r is required for α other than 1, 2, 4"
                        + (" and for a building other than the paper's"
                           if getattr(args, "structure", None) is not None else ""))
+    for text in model_warnings(model, args.dt):  # before the design: it may take long
+        warn(text)
     outputs = getattr(args, "outputs", None)
     if outputs is not None:
         if args.feedback != "output":
@@ -266,5 +283,7 @@ def _jsonable(obj):
 
 
 def print_json(doc) -> None:
-    """Print one JSON document (numpy values converted)."""
+    """Print one JSON document (numpy values converted), with the command's ``warnings``."""
+    if isinstance(doc, dict):
+        doc = doc | {"warnings": list(WARNINGS)}
     print(json.dumps(doc, indent=2, default=_jsonable, allow_nan=False))

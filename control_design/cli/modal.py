@@ -18,6 +18,7 @@ from .common import (
     building_json,
     design_from_args,
     print_json,
+    warn,
 )
 from .loop import add_loop_arguments, loop_from_args, loop_json, single_amd
 
@@ -62,6 +63,9 @@ def _modal(args: argparse.Namespace) -> int:
             modal.evaluation = "zoh"
         else:
             modal = closed_loop_modes(setup.evaluated, args.evaluation)
+    if not modal.stable:
+        warn(f"the closed loop is unstable (spectral radius {modal.spectral_radius:.6g} > 1): "
+             f"increase R or reduce --dt")
     if args.json:
         doc = modal.as_dict()
         if args.evaluation == "cosim":

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..constants import PAPER_TIME_SCALE, REPRODUCE_WORKERS
+from ..files import check_can_create, check_replaceable_file, check_replaceable_folder
 from .common import add_time_scale_argument, time_scale_from_args
 
 __all__ = ["register"]
@@ -30,6 +32,12 @@ def _reproduce(args: argparse.Namespace) -> int:
     from ..report import reproduce
 
     time_scale = time_scale_from_args(args)
+    # Named by their options, before the long run (reproduce checks them again).
+    check_can_create(Path(args.out).absolute().parent, "--out")
+    check_replaceable_folder(args.out, "--out")
+    if args.update_docs is not None:
+        check_can_create(Path(args.update_docs).absolute().parent, "--update-docs")
+        check_replaceable_file(args.update_docs, "--update-docs")
     result = reproduce(args.out, docs_path=args.update_docs, progress=not args.quiet,
                        time_scale=time_scale, workers=args.workers)
     print(f"wrote {result}")

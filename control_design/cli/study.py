@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..files import check_can_create
 from ..work_limits import limit
 from .common import CLIError, print_json
 
@@ -70,6 +71,7 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else f"{study.name}-out"
     if Path(out).exists() and not Path(out).is_dir():
         raise CLIError(f"--out {out}: exists and is not a folder")
+    check_can_create(Path(out).absolute().parent, "--out")
     if not args.quiet:
         print(f"{study.name}: {_case_count(study)}", file=sys.stderr, flush=True)
     res = run_study(study, out, scheduler=args.scheduler, workers=args.workers,

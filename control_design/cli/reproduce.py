@@ -6,7 +6,12 @@ import argparse
 from pathlib import Path
 
 from ..constants import PAPER_TIME_SCALE, REPRODUCE_WORKERS
-from ..files import check_can_create, check_replaceable_file, check_replaceable_folder
+from ..files import (
+    check_can_create,
+    check_not_symlink,
+    check_replaceable_file,
+    check_replaceable_folder,
+)
 from .common import add_time_scale_argument, time_scale_from_args
 
 __all__ = ["register"]
@@ -38,6 +43,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.update_docs is not None:
         check_can_create(Path(args.update_docs).absolute().parent, "--update-docs")
         check_replaceable_file(args.update_docs, "--update-docs")
+        check_not_symlink(Path(args.update_docs).parent / "figures", "--update-docs figures")
     result = reproduce(args.out, docs_path=args.update_docs, progress=not args.quiet,
                        time_scale=time_scale, workers=args.workers)
     print(f"wrote {result}")

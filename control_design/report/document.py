@@ -22,6 +22,7 @@ from ..constants import PAPER_TIME_SCALE, REPRODUCE_WORKERS
 from ..files import (
     atomic_directory,
     atomic_files,
+    check_not_symlink,
     check_replaceable_file,
     check_replaceable_folder,
     output_lock,
@@ -224,6 +225,7 @@ def _update_docs(docs_path: Path, text: str, pngs: list[Path]) -> None:
     into place together, after all of them are complete.
     """
     fig_dir = docs_path.parent / "figures"
+    check_not_symlink(fig_dir, "figures folder")  # never written through a link
     with output_lock(fig_dir):
         targets = [docs_path] + [fig_dir / png.name for png in pngs]
         for target in targets:

@@ -17,9 +17,11 @@ by ``benchmarks/bench_refusals.py``, not here.
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -111,6 +113,14 @@ RECORD_FILES = {
                       ["at2_units.AT2", "line 3", "units"]),
     "at2_1e307g.AT2": (AT2_HEAD + "NPTS=    2, DT= .01 SEC\n1e307 -1e307\n",
                        ["at2_1e307g.AT2", "line 5", "limit"]),
+    # Python's float() reads "1_0" as ten: not a plain decimal number.
+    "underscore.csv": ("time_s,accel_g\n0,0.1\n0.02,1_0\n",
+                       ["underscore.csv", "line 3", "plain decimal", "1_0"]),
+    "underscore_time.csv": ("time_s,accel_g\n0,0.1\n0.0_2,0.2\n",
+                            ["underscore_time.csv", "line 3", "plain decimal"]),
+    "at2_underscore.AT2": (AT2_HEAD + "NPTS=    2, DT= .01 SEC\n0.1 2_0\n",
+                           ["at2_underscore.AT2", "line 5", "plain decimal"]),
+    "hex.csv": ("time_s,accel_g\n0,0.1\n0.02,0x10\n", ["hex.csv", "line 3", "0x10"]),
 }
 
 
@@ -182,6 +192,14 @@ CLI_CASES = [
     (["modal", "--alpha", "-4"], ["--alpha", "-4"]),
     (["modal", "--alpha", "four"], ["--alpha", "four"]),
     (["modal", "--alpha", "1e400"], ["--alpha", "1e400"]),
+    (["modal", "--alpha", "1_0"], ["--alpha", "plain decimal", "1_0"]),
+    (["simulate", "--pga", "0_3"], ["--pga", "plain decimal"]),
+    (["modal", "--max-iter", "1_000"], ["--max-iter", "1_000"]),
+    (["simulate", "--peak-step", "1e-6"], ["--peak-step", "1e-06", LIMIT, "HPAMD_MAX_STEPS"]),
+    (["simulate", "--peak-step", "1e-9"], ["--peak-step", "1e-09", LIMIT, "HPAMD_MAX_STEPS"]),
+    (["simulate", "--peak-step", "1e-300"], ["--peak-step", LIMIT, "HPAMD_MAX_STEPS"]),
+    (["modal", "--mass", "1e-300", "--r-paper", "6e-7"], ["model", "not finite", "--alpha"]),
+    (["modal", "--perturb", "k=1e300"], ["model", "not finite", "--perturb"]),
     (["modal", "--alpha", "3"], ["--r-paper", "--r"]),
     (["modal", "--mass", "nan"], ["--mass", "nan"]),
     (["modal", "--mass", "0"], ["--mass", "positive"]),
@@ -388,6 +406,17 @@ STUDY_CASES = [
     ("top.toml", study_text(append="\n[extra]\nx = 1\n"), ["top.toml:11", "extra"]),
     ("name.toml", study_text(('name = "catalogue"', "name = 3")), ["name.toml:2", "name"]),
     ("name_empty.toml", study_text(('name = "catalogue"', 'name = " "')), ["name"]),
+    # The name makes the default --out, <name>-out: a plain name, never a path.
+    ("name_parent.toml", study_text(('name = "catalogue"', 'name = "../x"')),
+     ["name_parent.toml:2", "[study] name", "plain name", "../x"]),
+    ("name_absolute.toml", study_text(('name = "catalogue"', 'name = "/tmp/x"')),
+     ["name_absolute.toml:2", "[study] name", "plain name"]),
+    ("name_dotdot.toml", study_text(('name = "catalogue"', 'name = ".."')),
+     ["name_dotdot.toml:2", "[study] name", "plain name"]),
+    ("name_backslash.toml", study_text(('name = "catalogue"', 'name = "a\\\\b"')),
+     ["name_backslash.toml:2", "[study] name", "plain name"]),
+    ("name_nested.toml", study_text(('name = "catalogue"', 'name = "a/b"')),
+     ["name_nested.toml:2", "[study] name", "plain name"]),
     ("description.toml", study_text(('name = "catalogue"', 'name = "c"\ndescription = 1')),
      ["description.toml:3", "description"]),
     ("evaluation.toml", study_text(('name = "catalogue"', 'name = "c"\nevaluation = "x"')),
@@ -820,3 +849,409 @@ def test_good_inputs_still_pass(capsys, tmp_path):
     rec = cd.scale_to_pga(_elcentro(), 0.5)
     assert rec.pga / cd.STANDARD_GRAVITY == pytest.approx(0.5, rel=1e-12)
     assert np.all(np.isfinite(rec.accel))
+
+
+# --- sizes of buildings, before any matrix or design --------------------------------
+
+def shear_file(folder, n, *, mass=1000.0, stiffness=2e6, name=None, keys="full"):
+    """A uniform shear building of ``n`` floors (SI), roof first, with its AMD."""
+    path = folder / (name or f"shear{n}.toml")
+    lines = [f'name = "shear {n}"', f"mass = [{', '.join([repr(mass)] * n)}]"]
+    if keys == "full":
+        lines += [f"storey_stiffness = [{', '.join([repr(stiffness)] * n)}]",
+                  f"damping_ratios = [{', '.join(['0.02'] * n)}]"]
+    lines += ["[amd]", "floor = 1", "alpha = 4.0", "mass = 40.0"]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+#: (argv, the structure file's floors, fragments): refused before the design.
+STRUCTURE_SIZE_CASES = [
+    (["modal", "--r-paper", "6e-7"], 3000, ["3000 floors", "limit of 500", "HPAMD_MAX_FLOORS"]),
+    (["simulate", "--r-paper", "6e-7"], 3000, ["3000 floors", LIMIT, "HPAMD_MAX_FLOORS"]),
+    (["fmu", "build", "--r-paper", "6e-7"], 3000, ["3000 floors", LIMIT, "HPAMD_MAX_FLOORS"]),
+    (["cosim", "--r-paper", "6e-7"], 3000, ["3000 floors", LIMIT, "HPAMD_MAX_FLOORS"]),
+    (["study", "validate"], 3000, ["3000 floors", LIMIT, "HPAMD_MAX_FLOORS"]),
+    (["modal", "--r-paper", "6e-7"], 100_000, ["100000 floors", LIMIT, "HPAMD_MAX_FLOORS"]),
+    # Within the toolbox's limit, over the FMUs' fixed 60 degrees of freedom.
+    (["fmu", "build", "--r-paper", "6e-7"], 500, ["--structure", "501 degrees of freedom",
+                                                  "maximum of 60", "HPAMD_MAX_DOF"]),
+    (["cosim", "--r-paper", "6e-7"], 500, ["501 degrees of freedom", "maximum of 60"]),
+    (["fmu", "build", "--r-paper", "6e-7"], 60, ["61 degrees of freedom", "maximum of 60"]),
+]
+
+
+@pytest.mark.parametrize("argv, floors, fragments", STRUCTURE_SIZE_CASES,
+                         ids=[f"{' '.join(a[:2])} {n} floors" for a, n, _ in
+                              STRUCTURE_SIZE_CASES])
+def test_a_building_too_large_is_refused_before_the_design(capsys, tmp_path, monkeypatch,
+                                                           argv, floors, fragments):
+    monkeypatch.chdir(tmp_path)
+    path = shear_file(tmp_path, floors, keys="mass" if floors > 3000 else "full")
+    # Neither the gain nor the building's matrices (diag of the masses) are made.
+    forbid(monkeypatch, (gain_module, "design_controller"))
+    if floors > 500:
+        forbid(monkeypatch, (np, "diag"))
+    if argv[0] == "study":
+        study = _write(tmp_path, "tall.toml", study_text(
+            ("alpha = [4]", f'alpha = [4]\nbuilding = ["{path.name}"]')))
+        argv = argv + [study]
+    else:
+        argv = argv + ["--structure", path.name, "--out", "fmus"] if argv[0] == "fmu" else \
+            argv + ["--structure", path.name]
+    code, _, err, peak = run_cli(capsys, argv, limited=floors <= 3000)
+    assert_refused(code, err, fragments)
+    assert peak < REFUSAL_PEAK_BYTES
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [path.name] + (["tall.toml"] if argv[0] == "study" else []))
+
+
+def test_matrix_memory_limit_of_a_building(capsys, tmp_path, monkeypatch):
+    # 400 floors within the floors limit; their three matrices (3.84 MB) over 1 MB.
+    monkeypatch.setenv("HPAMD_MAX_MATRIX_MB", "1")
+    path = shear_file(tmp_path, 400)
+    forbid(monkeypatch, (gain_module, "design_controller"), (np, "diag"))
+    code, _, err, _ = run_cli(capsys, ["modal", "--r-paper", "6e-7", "--structure", path])
+    assert_refused(code, err, ["shear400.toml", "3.84 MB", "limit of 1 MB",
+                               "HPAMD_MAX_MATRIX_MB"])
+
+
+def test_a_study_whose_loops_exceed_the_matrix_memory_is_refused(capsys, tmp_path,
+                                                                  monkeypatch):
+    # 1,000 design points of a 200-floor building: 3 x 1000 x 403² float64 = 3.9 GB.
+    path = shear_file(tmp_path, 200)
+    study = _write(tmp_path, "loops.toml", study_text(
+        ("alpha = [4]", f'alpha = {{linspace = [1, 4], num = 10}}\nbuilding = ["{path.name}"]'),
+    ).replace("r_paper = [1e-6]", "r_paper = {geomspace = [1e-7, 1e-5], num = 100}"))
+    forbid(monkeypatch, (Study, "design_points"), (gain_module, "design_controller"))
+    for verb in ("validate", "run"):
+        out = tmp_path / "out"
+        extra = ["--out", out, "--quiet"] if verb == "run" else []
+        code, _, err, peak = run_cli(capsys, ["study", verb, study] + extra, limited=True)
+        expected = 3 * 1000 * (2 * 201 + 1) ** 2 * 8 / 1e6
+        assert_refused(code, err, ["loops.toml", "[grid]", f"{expected:g} MB",
+                                   "1000 design points", "HPAMD_MAX_MATRIX_MB"])
+        assert peak < REFUSAL_PEAK_BYTES
+        assert not out.exists()
+
+
+def test_the_peak_grid_is_limited_in_the_api_too():
+    from control_design.intersample import intersample_history
+
+    resp = cd.simulate(_design(), _elcentro())
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValueError) as info:
+            intersample_history(resp, 10 ** 6)  # 3.1e9 samples of 12 states: 300 GB
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert "HPAMD_MAX_STEPS" in str(info.value) and "peak_step" in str(info.value)
+    assert peak < REFUSAL_PEAK_BYTES
+
+
+# --- results that cannot be poisoned ----------------------------------------------------
+
+def _chunk_files(out):
+    return sorted((out / "chunks").glob("chunk-*.parquet"))
+
+
+def _edit_chunk(path, edit):
+    """Rewrite a chunk file as a user (or a disk) might: the values, the keys, the checksum."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    metric = "roof_displacement_peak_m"
+    values = table.column(metric).to_numpy().copy()
+    meta = table.schema.metadata
+    if edit == "nan":
+        values[0] = np.nan
+    elif edit == "finite":
+        values[0] *= 1.5
+    elif edit == "tiny":
+        values[0] = np.nextafter(values[0], np.inf)  # one unit in the last place
+    table = table.set_column(table.column_names.index(metric), metric, pa.array(values))
+    table = table.replace_schema_metadata(meta)  # the stored checksum, now stale
+    if edit == "no checksum":
+        table = table.replace_schema_metadata(None)
+    elif edit == "forged":  # a NaN with a checksum made for it: caught as non-finite
+        from control_design.sweep.results import chunk_table
+
+        values[0] = np.nan
+        cols = {k: table.column(k).to_numpy() for k in table.column_names if k != "case_key"}
+        table = chunk_table(table.column("case_key").to_pylist(), cols | {metric: values})
+    pq.write_table(table, path)
+
+
+@pytest.mark.parametrize("edit", ["nan", "finite", "tiny", "no checksum"])
+def test_an_edited_chunk_is_computed_again_and_said_so(capsys, tmp_path, edit):
+    path = _write(tmp_path, "good.toml", GOOD_STUDY)
+    out = tmp_path / "out"
+    argv = ["study", "run", path, "--out", out, "--quiet", "--no-plot", "--json"]
+    code, first, err, _ = run_cli(capsys, argv)
+    assert code == 0, err
+    clean = (out / "results.csv").read_bytes()
+    chunks = _chunk_files(out)  # the controlled case's and the bare frame's
+    for chunk in chunks:
+        _edit_chunk(chunk, edit)
+    code, again, err, _ = run_cli(capsys, argv)
+    assert code == 0, err
+    notes = [ln for ln in err.splitlines() if ln.startswith("hpamd: note: ")]
+    assert len(notes) == len(chunks), err
+    for chunk, note in zip(chunks, notes, strict=True):
+        assert chunk.name in note and "checksum" in note and "computed again" in note
+    # Every case computed again: the table equals the first run's byte for byte,
+    # and the new chunks match their checksums (a third run reuses them silently).
+    doc = json.loads(again)
+    assert doc["reused"] == 0 and doc["computed"] == json.loads(first)["computed"]
+    assert (out / "results.csv").read_bytes() == clean
+    code, third, err, _ = run_cli(capsys, argv)
+    assert code == 0 and "note" not in err, err
+    assert json.loads(third)["computed"] == 0
+
+
+def test_a_forged_non_finite_chunk_is_an_error_naming_the_case(capsys, tmp_path):
+    path = _write(tmp_path, "good.toml", GOOD_STUDY)
+    out = tmp_path / "out"
+    argv = ["study", "run", path, "--out", out, "--quiet", "--no-plot"]
+    assert run_cli(capsys, argv)[0] == 0
+    before = (out / "results.csv").read_bytes()
+    for chunk in _chunk_files(out):
+        _edit_chunk(chunk, "forged")
+    code, _, err, _ = run_cli(capsys, argv)
+    assert_refused(code, err, ["roof_displacement_peak_m", "not finite", "El Centro"])
+    assert (out / "results.csv").read_bytes() == before  # nothing replaced
+
+
+# --- output folders that stay where the user said -----------------------------------------
+
+def test_a_study_name_does_not_steer_the_default_output(capsys, tmp_path, monkeypatch):
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    for name in ("../escaped", str(tmp_path / "absolute")):
+        path = _write(work, "s.toml", study_text(('name = "catalogue"', f'name = "{name}"')))
+        code, _, err, _ = run_cli(capsys, ["study", "run", path, "--quiet", "--no-plot"])
+        assert_refused(code, err, ["s.toml:2", "[study] name", "plain name"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["work"]
+    assert sorted(p.name for p in work.iterdir()) == ["s.toml"]
+
+
+@pytest.fixture
+def fast_reproduce(monkeypatch):
+    """``hpamd reproduce`` with one section that writes a figure (the real run takes minutes)."""
+    from control_design.report import document
+
+    def sections(parts, out, progress, workers, time_scale):
+        (out / "figures").mkdir()
+        (out / "figures" / "fig1.png").write_bytes(b"png")
+        return ["# Reproduction\n"]
+
+    monkeypatch.setattr(document, "_run_sections", sections)
+
+
+@pytest.fixture
+def fast_builds(monkeypatch):
+    """``hpamd fmu build`` whose two FMUs are written as text (the real build compiles C)."""
+    from hpamd_fmu import build
+
+    def fmu(out, *args, **kwargs):
+        out.write_text("fmu", encoding="utf-8")
+        return out, ()
+
+    monkeypatch.setattr(build, "_controller", fmu)
+    monkeypatch.setattr(build, "_structure", fmu)
+
+
+#: Each output kind: (argv writing it into folder W, its lock path, its temporaries'
+#: names a user may also have, the links a run must refuse), all relative to W.
+OUTPUT_KINDS = {
+    "reproduce": (["reproduce", "--out", "rep", "--quiet", "--workers", "1"], ".rep.lock",
+                  [".rep.mine.tmp", ".rep.mine.old"], ["rep"]),
+    "study": (["study", "run", "good.toml", "--out", "st", "--quiet", "--no-plot"],
+              ".st.lock", ["st/.results.csv.mine.tmp", "st/chunks/.chunk-0.parquet.mine.tmp"],
+              ["st/chunks", "st/results.csv"]),
+    "fmu build": (["fmu", "build", "--out", "fm"], ".fm.lock",
+                  ["fm/.HPAMDController.fmu.mine.tmp", "fm/.HPAMDStructure.fmu.mine.tmp"],
+                  ["fm/HPAMDController.fmu"]),
+    "history": (["simulate", "--history", "h.csv"], None, [".h.csv.mine.tmp"], ["h.csv"]),
+    "docs": (["reproduce", "--out", "rep", "--quiet", "--workers", "1", "--update-docs",
+              "docs/R.md"], "docs/.figures.lock",
+             ["docs/.R.md.mine.tmp", "docs/figures/.fig1.png.mine.tmp"],
+             ["docs/figures", "docs/R.md"]),
+}
+
+
+def _prepare_kind(tmp_path, monkeypatch, kind):
+    monkeypatch.chdir(tmp_path)
+    _write(tmp_path, "good.toml", GOOD_STUDY)
+    (tmp_path / "docs").mkdir()
+    return OUTPUT_KINDS[kind]
+
+
+def _tree(folder):
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
+
+
+@pytest.mark.parametrize("kind", sorted(OUTPUT_KINDS))
+def test_a_users_files_named_like_temporaries_survive_two_runs(capsys, tmp_path, monkeypatch,
+                                                               fast_reproduce, fast_builds,
+                                                               kind):
+    argv, _, theirs, _ = _prepare_kind(tmp_path, monkeypatch, kind)
+    code, _, err, _ = run_cli(capsys, argv)  # the first run makes the folders
+    assert code == 0, err
+    for name in theirs:  # then a user's files of the temporaries' own patterns
+        path = tmp_path / name
+        if name.endswith(".old"):
+            path.mkdir()
+            (path / "keep.txt").write_text("mine", encoding="utf-8")
+        else:
+            path.write_text("mine", encoding="utf-8")
+    code, _, err, _ = run_cli(capsys, argv)  # replaces its outputs, and removes its .old
+    assert code == 0, err
+    for name in theirs:
+        path = tmp_path / name
+        kept = path / "keep.txt" if name.endswith(".old") else path
+        assert kept.read_text(encoding="utf-8") == "mine", name
+    # Nothing of the toolbox's own is left: every hidden temporary is the user's.
+    leftovers = [n for n in _tree(tmp_path)
+                 if any(part.startswith(".") and part.endswith((".tmp", ".old", ".lock"))
+                        for part in n.split("/"))
+                 and not any(n == t or n.startswith(f"{t}/") for t in theirs)]
+    assert leftovers == []
+
+
+@pytest.mark.parametrize("kind", sorted(k for k, v in OUTPUT_KINDS.items() if v[1]))
+def test_a_link_named_like_the_lock_is_refused_not_followed(capsys, tmp_path, monkeypatch,
+                                                            fast_reproduce, fast_builds, kind):
+    argv, lock, _, _ = _prepare_kind(tmp_path, monkeypatch, kind)
+    target = tmp_path / "elsewhere" / "created-by-the-lock"
+    target.parent.mkdir()
+    link = tmp_path / lock
+    link.parent.mkdir(parents=True, exist_ok=True)
+    link.symlink_to(target)
+    before = _tree(tmp_path)
+    code, _, err, _ = run_cli(capsys, argv)
+    assert_refused(code, err, [link.name, "symbolic link"])
+    assert not target.exists() and link.is_symlink()
+    if kind != "docs":  # the docs are written after the report, whose folder is new
+        assert _tree(tmp_path) == before
+
+
+@pytest.mark.parametrize("kind, link", [(k, ln) for k, v in sorted(OUTPUT_KINDS.items())
+                                        for ln in v[3]])
+def test_a_link_where_an_output_goes_is_refused_not_followed(capsys, tmp_path, monkeypatch,
+                                                             fast_reproduce, fast_builds, kind,
+                                                             link):
+    argv, _, _, _ = _prepare_kind(tmp_path, monkeypatch, kind)
+    code, _, err, _ = run_cli(capsys, argv)  # a first run: the outputs are the toolbox's
+    assert code == 0, err
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    (target / "precious.txt").write_text("mine", encoding="utf-8")
+    path = tmp_path / link
+    if path.is_dir():
+        import shutil
+
+        shutil.rmtree(path)
+    else:
+        path.unlink()
+    path.symlink_to(target)
+    code, _, err, _ = run_cli(capsys, argv)
+    assert_refused(code, err, [path.name, "symbolic link" if kind != "reproduce" else "not a"])
+    assert _tree(target) == ["precious.txt"]
+    assert (target / "precious.txt").read_text(encoding="utf-8") == "mine"
+
+
+# --- messages ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv", [["study", "run", "good.toml", "--quiet", "--out"],
+                                  ["reproduce", "--out"], ["fmu", "build", "--out"]],
+                         ids=lambda a: " ".join(a[:2]))
+def test_an_out_under_a_users_file_names_the_option(capsys, tmp_path, monkeypatch, argv):
+    monkeypatch.chdir(tmp_path)
+    _write(tmp_path, "good.toml", GOOD_STUDY)
+    _write(tmp_path, "notes.txt", "mine\n")
+    forbid(monkeypatch, (gain_module, "design_controller"))
+    code, _, err, _ = run_cli(capsys, argv + ["notes.txt/out"])
+    assert_refused(code, err, ["--out", "notes.txt", "is a file"])
+    assert "Errno" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["good.toml", "notes.txt"]
+
+
+def test_a_manifest_that_is_a_folder_is_named(capsys, tmp_path, monkeypatch, fast_builds):
+    from control_design.files import MANIFEST_NAME
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "fm" / MANIFEST_NAME).mkdir(parents=True)
+    code, _, err, _ = run_cli(capsys, ["fmu", "build", "--out", "fm"])
+    assert_refused(code, err, [MANIFEST_NAME, "is a folder"])
+    assert "Errno" not in err
+
+
+def test_fmu_build_json_lists_every_written_file_by_role(capsys, tmp_path, monkeypatch,
+                                                          fast_builds):
+    monkeypatch.chdir(tmp_path)
+    code, out, err, _ = run_cli(capsys, ["fmu", "build", "--out", "fm", "--json"])
+    assert code == 0, err
+    doc = json.loads(out)
+    files = {role: Path(p).resolve() for role, p in doc["files"].items()}
+    written = {p.resolve() for p in (tmp_path / "fm").iterdir()}
+    assert set(files.values()) == written  # every file, none twice, nothing else
+    assert files["controller_fmu"].name == "HPAMDController.fmu"
+    assert files["structure_fmu"].name == "HPAMDStructure.fmu"
+    assert doc["structure"] is None  # the structure *file* (none given), as elsewhere
+    assert doc["warnings"] == []
+
+
+# --- plausibility: warnings, not refusals -------------------------------------------------
+
+def _warnings(err):
+    return [ln[len("hpamd: warning: "):] for ln in err.splitlines()
+            if ln.startswith("hpamd: warning: ")]
+
+
+def test_modes_above_the_nyquist_frequency_are_warned_about(capsys, tmp_path):
+    # A frame typed in tonnes (1 t per floor read as 1 kg): a uniform shear building's
+    # modes are w_j = 2 sqrt(k/m) sin((2j-1) pi / (2(2n+1))), the highest far above
+    # the 50 Hz Nyquist frequency of dt = 0.01 s.
+    n, m, k = 5, 1.0, 2e7
+    path = shear_file(tmp_path, n, mass=m, stiffness=k)
+    code, out, err, _ = run_cli(capsys, ["modal", "--structure", path, "--r-paper", "6e-7",
+                                         "--mass", "0.04", "--json"])
+    assert code == 0, err
+    top = 2 * math.sqrt(k / m) * math.sin((2 * n - 1) * math.pi / (2 * (2 * n + 1)))
+    (nyquist,) = [w for w in _warnings(err) if "Nyquist" in w]
+    assert "5 of its 5 modes" in nyquist and "50 Hz" in nyquist
+    assert f"highest {top / (2 * math.pi):.4g} Hz" in nyquist
+    assert json.loads(out)["warnings"] == _warnings(err)
+
+
+#: (argv, fragments of one warning): accepted (exit 0), warned about on stderr and in JSON.
+WARNING_CASES = [
+    (["modal", "--dt", "10"], ["--dt = 10 s", "above 0.1 s"]),
+    (["modal", "--dt", "10"], ["closed loop is unstable"]),
+    (["modal", "--dt", "10"], ["Nyquist", "0.05 Hz"]),
+    (["simulate", "--pga", "40"], ["--pga = 40 g", "above 3 g"]),
+    (["modal", "--alpha", "1e300", "--r-paper", "6e-7"], ["alpha = 1e+300", "above 100"]),
+    (["modal", "--alpha", "0.05", "--r-paper", "1e-3"], ["alpha = 0.05", "below 0.1"]),
+    (["modal", "--mass", "2e7", "--r-paper", "6e-7"], ["mass = 2e+07 kg", "above 1e+07"]),
+]
+
+
+@pytest.mark.parametrize("argv, fragments", WARNING_CASES, ids=[" ".join(a) + f" {f[0]}"
+                                                                 for a, f in WARNING_CASES])
+def test_implausible_input_is_warned_about(capsys, argv, fragments):
+    code, out, err, _ = run_cli(capsys, argv + ["--json"])
+    assert code == 0, err
+    found = [w for w in _warnings(err) if all(f in w for f in fragments)]
+    assert len(found) == 1, err
+    assert found[0] in json.loads(out)["warnings"]
+
+
+def test_the_paper_frame_gives_no_warning(capsys):
+    for argv in (["modal", "--json"], ["simulate", "--json"], ["simulate", "--pga", "3",
+                                                               "--json"]):
+        code, out, err, _ = run_cli(capsys, argv)
+        assert code == 0 and err == "" and json.loads(out)["warnings"] == [], (argv, err)

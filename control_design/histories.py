@@ -1,48 +1,93 @@
-"""Earthquake time histories and the physical signals computed from them.
+"""Time histories: one array container, :class:`TimeHistory`, for every response.
 
-:class:`ResponseSignals` holds every signal computation of a response (roof
-absolute acceleration, strokes, drifts, hydraulic power, ...), written once.
-Two types use it:
+* :class:`TimeHistory`: time (s), states (samples first), actuator forces (N),
+  ground acceleration (m/s²) on one uniform grid; what the intersample
+  (:func:`~control_design.intersample.intersample_history`) and co-simulated
+  multirate (:func:`~control_design.multirate.simulate_multirate`) loops give;
+* :class:`ResponseHistory`: a :class:`TimeHistory` of one design under one
+  record, with every physical signal computed from it (roof absolute
+  acceleration, strokes, drifts, hydraulic power, ...), written once; a
+  response of the saturating engine carries, besides, which actuator limit
+  acted at each sample (:class:`LimitedSignals`, its :attr:`~ResponseHistory.limited`);
+* :class:`BatchResponse`: many designs under one record, states (N, T, n).
 
-* :class:`ResponseHistory`, plain arrays: what the studies and the report
-  need (histories and peaks), with no python-control object and so no
-  python-control import;
-* :class:`~control_design.response_data.Response`, the public
-  ``control.TimeResponseData`` that :func:`~control_design.response.simulate`
-  returns (python-control's layout, named signals, ``to_pandas``).
-
-:meth:`ResponseSignals.to_time_response` turns the first into the second.
-The limited engine's histories (:class:`LimitedHistory`) carry, besides,
-which actuator limit acted at each sample (:class:`LimitedSignals`).
+None of them imports python-control.  The python-control adapter is
+:class:`~control_design.response_data.Response`, a ``control.TimeResponseData``
+that holds a :class:`ResponseHistory` (``Response(history)``); the conversion
+goes that way only.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, fields
 from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .constants import r_si_to_paper
+from .deprecation import renamed
 from .signals import drift_names, floor_signal
 
 if TYPE_CHECKING:
     from .gain import GainDesign
     from .model import HPAMDModel
     from .records import GroundMotion
-    from .response_data import Response
 
-__all__ = ["ResponseSignals", "ResponseHistory", "BatchResponse", "LimitedSignals",
-           "LimitedHistory", "response_output_names", "LIMITED_FIELDS"]
+__all__ = ["TimeHistory", "ResponseHistory", "BatchResponse", "LimitedSignals",
+           "response_output_names", "response_output_map", "LIMITED_FIELDS"]
 
 
 def response_output_names(model: HPAMDModel) -> list[str]:
-    """The outputs of a :class:`Response` (and of ``closed_loop_statespace``) of ``model``."""
+    """The outputs of a :class:`~control_design.response_data.Response` of ``model``.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+
+    Returns
+    -------
+    list of str
+        ``roof_displacement``, ``roof_absolute_acceleration``, each AMD's
+        ``amd_stroke``, ``actuator_stroke`` and ``actuator_force``, then the
+        storey drifts ``drift_1`` .. ``drift_n``; also the outputs of
+        :func:`~control_design.loops.closed_loop_statespace`.
+    """
     return ([floor_signal("displacement", model.n_floors, model.n_floors),
              model.roof_acceleration_name] + model.amd_names("amd_stroke")
             + model.amd_names("actuator_stroke") + model.amd_names("actuator_force")
             + drift_names(model.n_floors))
+
+
+def response_output_map(model: HPAMDModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(C_z, D_u, d_w)``: the outputs :func:`response_output_names`, ``C_z z + D_u u + d_w ẍ_g``.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+
+    Returns
+    -------
+    C_z : ndarray, shape (p, 2 n_dof)
+        On the state ``z`` (m, m/s).
+    D_u : ndarray, shape (p, k)
+        On the actuator forces (N).
+    d_w : ndarray, shape (p,)
+        On the ground acceleration (m/s²).
+    """
+    k, n2 = model.n_amds, 2 * model.n_dof
+    c_acc, d_force, d_ground = model.roof_acceleration_terms()
+    stroke = model.stroke_matrix()
+    roof = np.eye(n2)[model.n_amds]
+    Cz = np.vstack([roof, c_acc, stroke, stroke / model.alphas[:, None], np.zeros((k, n2)),
+                    model.drift_matrix()])
+    Du = np.zeros((Cz.shape[0], k))
+    Du[1] = d_force
+    Du[2 + 2 * k:2 + 3 * k] = np.eye(k)
+    dw = np.zeros(Cz.shape[0])
+    dw[1] = d_ground
+    return Cz, Du, dw
 
 
 def _per_amd(values: np.ndarray) -> np.ndarray:
@@ -50,12 +95,116 @@ def _per_amd(values: np.ndarray) -> np.ndarray:
     return values[:, 0] if values.shape[1] == 1 else values
 
 
-class ResponseSignals:
-    """One earthquake time history and the physical signals computed from it.
+class TimeHistory:
+    """Arrays on one uniform time grid: the container of every time history.
+
+    Parameters
+    ----------
+    time : ndarray, shape (T,)
+        Sample times (s), uniformly spaced.
+    state_history : ndarray, shape (T, n), or (N, T, n) for a batch
+        The loop's states, samples first (m, m/s; relative to the ground).
+    force : ndarray, shape (T,) or (T, k); (N, T) or (N, T, k) for a batch
+        Actuator forces (N) in effect from each sample on.
+    ground : ndarray, shape (T,) or (T - 1,)
+        Ground acceleration (m/s²): at the samples, or held over each step
+        (``T - 1`` values, the co-simulated loop).
+    contact_force : ndarray, optional
+        Force through the pulley besides the actuator's (N; the end stops),
+        shape of ``force``; None for none.
+    """
+
+    def __init__(self, time: np.ndarray, state_history: np.ndarray, force: np.ndarray,
+                 ground: np.ndarray, contact_force: np.ndarray | None = None) -> None:
+        self.time = time
+        self.state_history = state_history
+        self.force = force
+        self.ground = ground
+        self.contact_force = contact_force
+
+    @property
+    def dt(self) -> float:
+        """The grid's step (s)."""
+        return float(self.time[1] - self.time[0])
+
+    @property
+    def states(self) -> np.ndarray:
+        """:attr:`state_history` (samples first)."""
+        return self.state_history
+
+    @property
+    def stop_force(self) -> np.ndarray | None:
+        """:attr:`contact_force`, the end stops' mean force over each step (N)."""
+        return self.contact_force
+
+
+#: The arrays of a :class:`LimitedSignals` (after ``limits``, ``law``, ``engine``).
+LIMITED_FIELDS = ("limits", "law", "engine", "xi", "command", "controller_force",
+                  "flow_correction", "end_stop_force", "force_saturated", "velocity_limited",
+                  "at_end_stop", "velocity_unheld")
+
+
+@dataclass
+class LimitedSignals:
+    """What a response of the saturating engine carries besides its histories.
+
+    ``force[k]`` of the response is the actuator force at the piston as the
+    sample that starts at ``t_k`` begins: the command acting then (``u_k``
+    without delay, a command in flight with one), saturated, less what the
+    flow limit takes away over that sample.  The end-stop force is not part
+    of it (it is in ``end_stop_force`` and in the roof acceleration).  Arrays
+    have one value per sample; for several AMDs one column each.
+
+    Attributes
+    ----------
+    limits : ActuatorLimits or None
+        The limits applied (None: linear).
+    law : DelayedLaw
+        The control law, delay included.
+    engine : str
+        ``"linear"`` (no limit bound) or ``"step"``.
+    xi : ndarray, shape (T, 2 n_dof + L)
+        The loop state, plant states then the L commands in flight.
+    command : ndarray, shape (T,)
+        The controller's command before saturation, ``K ξ_k`` (+ ``G n_k``) (N).
+    controller_force : ndarray, shape (T,)
+        The command after saturation, the controller's output (N).
+    flow_correction : ndarray, shape (T,)
+        Force given up to the flow limit over the sample (N, <= 0 in effect).
+    end_stop_force : ndarray, shape (T,)
+        Mean force of the end stop over the sample, the end-of-sample impact
+        included (N).
+    force_saturated, velocity_limited, at_end_stop, velocity_unheld : ndarray of bool
+        Which limit acted in the sample; ``velocity_unheld`` marks samples in
+        which even ``±F`` could not hold the flow limit (the velocity then
+        exceeds V at the end of the sample).
+    """
+
+    limits: object = None
+    law: object = None
+    engine: str = "linear"
+    xi: np.ndarray | None = None
+    command: np.ndarray | None = None
+    controller_force: np.ndarray | None = None
+    flow_correction: np.ndarray | None = None
+    end_stop_force: np.ndarray | None = None
+    force_saturated: np.ndarray | None = None
+    velocity_limited: np.ndarray | None = None
+    at_end_stop: np.ndarray | None = None
+    velocity_unheld: np.ndarray | None = None
+
+
+class ResponseHistory(TimeHistory):
+    """One design (or the bare structure) under one record, and its physical signals.
+
+    What :func:`~control_design.response.simulate_history` returns;
+    ``control_design.response_data.Response(history)`` is the same response
+    as a ``control.TimeResponseData``.
 
     Parameters
     ----------
     model : HPAMDModel
+        The structure and its AMDs.
     design : GainDesign or None
         None for the uncontrolled structure.
     evaluation : str
@@ -69,47 +218,77 @@ class ResponseSignals:
         Actuator forces ``u[k] = G D z[k]`` (N); held over the sample for zoh.
         One AMD: (T,); k AMDs: (T, k).
     extra : dict, optional
+        Details of the computation (``stable``, ``spectral_radius``; the
+        end stops' ``contact_force_n`` in N).
+    limited : LimitedSignals, optional
+        What the saturating engine adds (None for a linear response).
+    **limited_fields
+        The fields of :class:`LimitedSignals`, instead of ``limited``.
     """
 
     def __init__(self, model: HPAMDModel, design: GainDesign | None, evaluation: str,
                  record: GroundMotion, states: np.ndarray, force: np.ndarray,
-                 extra: dict | None = None) -> None:
+                 extra: dict | None = None, limited: LimitedSignals | None = None,
+                 **limited_fields) -> None:
+        extra = {} if extra is None else extra
+        super().__init__(record.time, states, force, record.accel,
+                         contact_force=extra.get("contact_force_n"))
         self.model = model
         self.design = design
         self.evaluation = evaluation
         self.record = record
-        self.state_history = states
-        self.force = force
-        self.extra = {} if extra is None else extra
+        self.extra = extra
+        if limited_fields:
+            limited = LimitedSignals(**limited_fields)
+        self.limited = limited
 
-    def _arguments(self) -> dict:
-        # What the constructor of either type takes, to convert one into the other.
-        return {"model": self.model, "design": self.design, "evaluation": self.evaluation,
-                "record": self.record, "states": self.state_history, "force": self.force,
-                "extra": self.extra}
+    def __getattr__(self, name: str):
+        # The saturating engine's arrays read as attributes of the response.
+        if name in _LIMITED_NAMES:
+            limited = self.__dict__.get("limited")
+            if limited is not None:
+                return getattr(limited, name)
+        if name == "states":
+            raise AttributeError("a ResponseHistory has state_history (T, n); "
+                                 "Response(history).states is python-control's (n, T)")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
-    def to_time_response(self) -> Response:
-        """These signals as a :class:`~control_design.response_data.Response`
-        (a ``control.TimeResponseData``): the response itself if it is one."""
-        from .response_data import Response
+    @property
+    def states(self):
+        """Not offered: :attr:`state_history` is (T, n), python-control's ``states`` (n, T)."""
+        raise AttributeError("states")
 
-        return Response(**self._arguments())
+    def to_time_response(self):
+        """Deprecated: ``control_design.response_data.Response(history)``."""
+        warnings.warn("ResponseHistory.to_time_response() is deprecated; use "
+                      "control_design.response_data.Response(history)", DeprecationWarning,
+                      stacklevel=2)
+        from .response_data import Response  # deferred: python-control, deprecated path
+
+        return Response(self)
 
     def output_history(self) -> np.ndarray:
-        """The outputs :func:`response_output_names`, python-control's layout (outputs, T)."""
-        k = self.model.n_amds
-        return np.vstack([self.roof_displacement[None], self.roof_abs_accel[None],
-                          np.reshape(self.amd_stroke.T, (k, -1)),
-                          np.reshape(self.actuator_stroke.T, (k, -1)),
-                          np.reshape(np.asarray(self.force).T, (k, -1)),
-                          self.drifts.T])
+        """The outputs :func:`response_output_names`, python-control's layout (outputs, T).
+
+        One product with :func:`response_output_map`; the same values as the
+        signal attributes (``roof_displacement``, ``roof_abs_accel``, ...).
+        """
+        Cz, Du, dw = response_output_map(self.model)
+        out = Cz @ self.state_history.T
+        out += Du @ self.forces.T
+        out += dw[:, None] * self.ground
+        if self.contact_force is not None:  # through the pulley: the roof only
+            out[1] += Du[1] @ np.reshape(self.contact_force, self.forces.shape).T
+        return out
 
     @property
     def controlled(self) -> bool:
+        """Whether a controller acts (False for the bare structure)."""
         return self.design is not None
 
     @property
     def dt(self) -> float:
+        """The sampling period (s)."""
         return self.record.dt
 
     @property
@@ -118,7 +297,13 @@ class ResponseSignals:
         return self.record.accel
 
     def state(self, name: str) -> np.ndarray:
-        """One state's history by name (``"roof_velocity"``)."""
+        """One state's history by name (``"roof_velocity"``), in m or m/s.
+
+        Parameters
+        ----------
+        name : str
+            A name of :attr:`~control_design.model.HPAMDModel.state_names`.
+        """
         return self.state_history[:, self.model.state_index(name)]
 
     @property
@@ -148,18 +333,18 @@ class ResponseSignals:
         """ẍ_n + ẍ_g (m/s²) from eq. (2) at the samples.
 
         A force acting through the pulley besides the actuator's (the end
-        stops of :mod:`control_design.saturation`, ``extra["contact_force_n"]``)
+        stops of :mod:`control_design.saturation`, :attr:`contact_force`)
         is included.
         """
         c, d_u, d_w = self.model.roof_acceleration_terms()
-        force = self.force + self.extra.get("contact_force_n", 0.0)
+        force = self.force + (0.0 if self.contact_force is None else self.contact_force)
         if self.model.n_amds == 1:
             return self.state_history @ c + d_u[0] * force + d_w * self.ground_accel
         return self.state_history @ c + force @ d_u + d_w * self.ground_accel
 
     @property
     def roof_absolute_acceleration(self) -> np.ndarray:
-        """:attr:`roof_abs_accel` under its signal name."""
+        """:attr:`roof_abs_accel` under its signal name (m/s²)."""
         return self.roof_abs_accel
 
     def _amd_difference(self, offset: int) -> np.ndarray:
@@ -174,10 +359,13 @@ class ResponseSignals:
         return _per_amd(self._amd_difference(0))
 
     @property
+    def _alpha(self):
+        return self.model.alpha if self.model.n_amds == 1 else self.model.alphas
+
+    @property
     def actuator_stroke(self) -> np.ndarray:
         """Actuator stroke (x_a - x_f)/α (m)."""
-        return self.amd_stroke / (self.model.alpha if self.model.n_amds == 1
-                                  else self.model.alphas)
+        return self.amd_stroke / self._alpha
 
     @property
     def amd_relative_velocity(self) -> np.ndarray:
@@ -185,10 +373,14 @@ class ResponseSignals:
         return _per_amd(self._amd_difference(self.model.n_dof))
 
     @property
+    def actuator_velocity(self) -> np.ndarray:
+        """Piston velocity (ẋ_a - ẋ_f)/α (m/s): (T,), or (T, k) for k AMDs."""
+        return self.amd_relative_velocity / self._alpha
+
+    @property
     def power(self) -> np.ndarray:
         """Hydraulic power u (ẋ_a - ẋ_f)/α (W), the paper's section 4.3."""
-        return self.force * self.amd_relative_velocity / (
-            self.model.alpha if self.model.n_amds == 1 else self.model.alphas)
+        return self.force * self.amd_relative_velocity / self._alpha
 
     @property
     def drifts(self) -> np.ndarray:
@@ -207,133 +399,77 @@ class ResponseSignals:
                 f"{self.design.feedback} feedback, {self.evaluation}")
 
 
-class ResponseHistory(ResponseSignals):
-    """One earthquake time history as plain arrays (parameters of :class:`ResponseSignals`).
-
-    What :func:`~control_design.response.simulate_history` returns: the
-    signals of a :class:`~control_design.response_data.Response` without
-    python-control (:meth:`to_time_response` makes the ``Response``).
-    """
-
-    @property
-    def time(self) -> np.ndarray:
-        """The sample times (s)."""
-        return self.record.time
+_LIMITED_NAMES = frozenset(f.name for f in fields(LimitedSignals))
 
 
-#: The arrays of a :class:`LimitedSignals` beyond a response's.
-LIMITED_FIELDS = ("limits", "law", "engine", "xi", "command", "controller_force",
-                  "flow_correction", "end_stop_force", "force_saturated", "velocity_limited",
-                  "at_end_stop", "velocity_unheld")
-
-
-class LimitedSignals:
-    """What a response of the saturating engine carries besides its histories.
-
-    ``force[k]`` is the actuator force at the piston as the sample that
-    starts at ``t_k`` begins: the command acting then (``u_k`` without
-    delay, a command in flight with one), saturated, less what the flow
-    limit takes away over that sample.  The end-stop force is not part of it
-    (it is in ``end_stop_force`` and in the roof acceleration).  Arrays have
-    one value per sample.
-
-    Attributes
-    ----------
-    limits : ActuatorLimits or None
-    law : DelayedLaw
-    engine : str
-        ``"linear"`` (no limit bound) or ``"step"``.
-    xi : ndarray, shape (T, 2 n_dof + L)
-        The loop state, plant states then the L commands in flight.
-    command : ndarray, shape (T,)
-        The controller's command before saturation, ``K ξ_k`` (+ ``G n_k``).
-    controller_force : ndarray, shape (T,)
-        The command after saturation (the controller's output).
-    flow_correction : ndarray, shape (T,)
-        Force given up to the flow limit over the sample (N, <= 0 in effect).
-    end_stop_force : ndarray, shape (T,)
-        Mean force of the end stop over the sample, the end-of-sample impact
-        included (N).
-    force_saturated, velocity_limited, at_end_stop, velocity_unheld : ndarray of bool
-        Which limit acted in the sample; ``velocity_unheld`` marks samples in
-        which even ``±F`` could not hold the flow limit (the velocity then
-        exceeds V at the end of the sample).
-    """
-
-    def __init__(self, *, limits=None, law=None, engine: str = "linear", **arrays) -> None:
-        self.limits, self.law, self.engine = limits, law, engine
-        for name in LIMITED_FIELDS[3:]:
-            setattr(self, name, arrays.pop(name, None))
-        super().__init__(**arrays)
-
-    def _arguments(self) -> dict:
-        return super()._arguments() | {name: getattr(self, name) for name in LIMITED_FIELDS}
-
-    def to_time_response(self):
-        """These signals as a :class:`~control_design.saturation.LimitedResponse`."""
-        from .response_data import LimitedResponse
-
-        return LimitedResponse(**self._arguments())
-
-    @property
-    def actuator_velocity(self) -> np.ndarray:
-        """Piston velocity (ẋ_a - ẋ_f)/α (m/s): (T,), or (T, k) for k AMDs."""
-        m = self.model
-        return self.amd_relative_velocity / (m.alpha if m.n_amds == 1 else m.alphas)
-
-
-class LimitedHistory(LimitedSignals, ResponseHistory):
-    """A :class:`ResponseHistory` of the saturating engine (:class:`LimitedSignals`)."""
-
-
-@dataclass
-class BatchResponse:
+class BatchResponse(TimeHistory):
     """Time histories of many designs under one ground motion.
 
-    Arrays, samples before states (the engine's layout); ``batch[i]`` is
-    member ``i`` as a :class:`~control_design.response_data.Response` (a
-    ``control.TimeResponseData``), ``batch.history(i)`` as a
-    :class:`ResponseHistory`.
+    Arrays, samples before states (the engine's layout); ``batch.history(i)``
+    is member ``i`` as a :class:`ResponseHistory`.
 
-    Attributes
+    Parameters
     ----------
     designs : list of GainDesign or None
-    evaluation : str
-    record : GroundMotion
-    states : ndarray, shape (N, T, 2 n_dof)
-        NaN for an unstable closed loop.
-    force : ndarray, shape (N, T), or (N, T, k) for k AMDs
+        None entries: the uncontrolled structure.
     models : list of HPAMDModel
+        The model of each member.
+    evaluation : str
+        ``"foh"`` or ``"zoh"``.
+    record : GroundMotion
+        The ground motion at the sampling period used.
+    states : ndarray, shape (N, T, 2 n_dof)
+        NaN for an unstable closed loop (m, m/s).
+    force : ndarray, shape (N, T), or (N, T, k) for k AMDs
+        Actuator forces (N).
     stable : ndarray of bool, shape (N,)
         Spectral radius of the recursion at most ``UNSTABLE_RADIUS``.
     spectral_radius : ndarray, shape (N,)
+        Of each member's recursion matrix.
+    contact_force : ndarray, optional
+        (N, T) forces through the pulley besides the actuator's (end stops,
+        N), in the roof acceleration only; None for none.
     """
 
-    designs: list
-    models: list
-    evaluation: str
-    record: GroundMotion
-    states: np.ndarray
-    force: np.ndarray
-    stable: np.ndarray
-    spectral_radius: np.ndarray
-    #: (N, T) forces through the pulley besides the actuator's (end stops),
-    #: in the roof acceleration only; None for none.
-    contact_force: np.ndarray | None = None
+    def __init__(self, designs: list, models: list, evaluation: str, record: GroundMotion,
+                 states: np.ndarray, force: np.ndarray, stable: np.ndarray,
+                 spectral_radius: np.ndarray, contact_force: np.ndarray | None = None) -> None:
+        super().__init__(record.time, states, force, record.accel, contact_force)
+        self.designs = designs
+        self.models = models
+        self.evaluation = evaluation
+        self.record = record
+        self.stable = stable
+        self.spectral_radius = spectral_radius
 
     def __len__(self) -> int:
         return len(self.designs)
 
     def history(self, i: int) -> ResponseHistory:
-        """Member ``i`` as a :class:`ResponseHistory`."""
+        """Member ``i`` as a :class:`ResponseHistory`.
+
+        Parameters
+        ----------
+        i : int
+            Index of the member.
+        """
         return ResponseHistory(model=self.models[i], design=self.designs[i],
                                evaluation=self.evaluation, record=self.record,
-                               states=self.states[i], force=self.force[i],
+                               states=self.state_history[i], force=self.force[i],
                                extra={"stable": bool(self.stable[i]),
                                       "spectral_radius": float(self.spectral_radius[i])})
 
-    def __getitem__(self, i: int) -> Response:
-        return self.history(i).to_time_response()
+    def __getitem__(self, i: int):
+        """Member ``i`` as a :class:`~control_design.response_data.Response`."""
+        from .response_data import Response  # deferred: python-control for the user's object
+
+        return Response(self.history(i))
 
     def __iter__(self):
         return (self[i] for i in range(len(self)))
+
+
+__getattr__ = renamed(__name__, {
+    "ResponseSignals": (ResponseHistory, "ResponseHistory"),
+    "LimitedHistory": (ResponseHistory, "ResponseHistory (its .limited: LimitedSignals)"),
+})

@@ -7,25 +7,33 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numpy as np
 
+from .deprecation import renamed
 from .discretize import foh_matrices, zoh_matrices
+from .histories import ResponseHistory, TimeHistory
 from .validation import check_positive
 
-if TYPE_CHECKING:
-    from .response import Response
-
-__all__ = ["IntersampleHistory", "intersample_history", "peak_substeps"]
+__all__ = ["intersample_history", "peak_substeps"]
 
 #: Relative tolerance of "the peak step divides Δt".
 _DIVIDES_RTOL = 1e-9
 
 
 def peak_substeps(dt: float, peak_step: float | None) -> int:
-    """``Δt / peak_step`` as an integer (1 for ``None``); ValueError unless it divides Δt."""
+    """``Δt / peak_step`` as an integer (1 for ``None``); ValueError unless it divides Δt.
+
+    Parameters
+    ----------
+    dt : float
+        The sampling period Δt (s).
+    peak_step : float or None
+        The finer grid's step (s).
+
+    Returns
+    -------
+    int
+    """
     if peak_step is None:
         return 1
     h = check_positive("peak_step", peak_step)
@@ -36,27 +44,25 @@ def peak_substeps(dt: float, peak_step: float | None) -> int:
     return int(n)
 
 
-@dataclass
-class IntersampleHistory:
-    """A zoh response on the grid ``Δt / substeps`` (arrays of length ``(T-1)·substeps + 1``).
-
-    ``states`` has shape ``(n, 2 n_dof)``; ``force`` is the command held over each
-    sample; ``ground`` the record interpolated linearly.
-    """
-
-    time: np.ndarray
-    states: np.ndarray
-    force: np.ndarray
-    ground: np.ndarray
-
-    @property
-    def dt(self) -> float:
-        return float(self.time[1] - self.time[0])
-
-
-def intersample_history(resp: Response, substeps: int) -> IntersampleHistory:
+def intersample_history(resp: ResponseHistory, substeps: int) -> TimeHistory:
     """The zoh response ``resp`` between its samples, on the grid ``Δt / substeps``.
 
+    Parameters
+    ----------
+    resp : ResponseHistory or Response
+        A zoh response without end stops.
+    substeps : int
+        Grid points per sample (>= 1).
+
+    Returns
+    -------
+    TimeHistory
+        Arrays of length ``(T-1)·substeps + 1``: ``states`` (n, 2 n_dof),
+        ``force`` the command held over each sample (N), ``ground`` the
+        record interpolated linearly (m/s²).
+
+    Notes
+    -----
     The actuator force acts on the roof directly, so the roof's acceleration
     jumps with every new command and is not smooth between samples; a peak
     read only at the samples can miss the largest values.  Between two
@@ -84,7 +90,7 @@ def intersample_history(resp: Response, substeps: int) -> IntersampleHistory:
     fine_t = h * np.arange((T - 1) * n + 1)
     w = np.interp(fine_t, resp.time, resp.ground_accel)
     u = np.concatenate([np.repeat(resp.force[:-1], n, axis=0), resp.force[-1:]])
-    # One actuator: the historical outer product; several: forces (T-1, k) x Bdᵀ.
+    # One actuator: an outer product; several: forces (T-1, k) x Bdᵀ.
     held = (np.outer(resp.force[:-1], Bd[:, 0]) if m.n_amds == 1
             else resp.force[:-1] @ Bd.T)
     states = np.empty((fine_t.size, Ad.shape[0]))
@@ -94,4 +100,9 @@ def intersample_history(resp: Response, substeps: int) -> IntersampleHistory:
         z = (z @ Ad.T + held
              + np.outer(w[j::n][:T - 1], F1) + np.outer(w[j - 1::n][:T - 1], F0))
         states[j::n] = z
-    return IntersampleHistory(time=fine_t, states=states, force=u, ground=w)
+    return TimeHistory(time=fine_t, state_history=states, force=u, ground=w)
+
+
+__getattr__ = renamed(__name__, {
+    "IntersampleHistory": (TimeHistory, "control_design.histories.TimeHistory"),
+})

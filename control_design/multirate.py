@@ -36,7 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .deprecation import renamed
 from .gain import GainDesign
+from .histories import TimeHistory
 from .laws import law_for
 from .loops import register_loop, step_hold
 from .modes import (
@@ -65,7 +67,6 @@ __all__ = [
     "latency_steps",
     "multirate_loop",
     "simulate_multirate",
-    "MultirateResponse",
     "lifted_matrix",
     "multirate_modes",
     "response_outputs",
@@ -252,32 +253,6 @@ def cosim_law(design: GainDesign, step: float, delay: float, scheme: str = "jaco
     return law
 
 
-@dataclass
-class MultirateResponse:
-    """Time histories of :func:`simulate_multirate` on the grid ``t_j = j h``.
-
-    Attributes
-    ----------
-    time : ndarray, shape (n + 1,)
-    states : ndarray, shape (n + 1, 2 n_dof)
-        ``z_j``.
-    force : ndarray, shape (n + 1,), or (n + 1, k) for k actuators
-        ``u_j``, the force held over ``[t_j, t_{j+1})`` (last entry: the
-        force in effect at the end).
-    ground : ndarray, shape (n,)
-        ``w_j`` held over each step.
-    stop_force : ndarray, shape of ``force``
-        Mean end-stop force over each step (its impact included), 0 without
-        end stops.
-    """
-
-    time: np.ndarray
-    states: np.ndarray
-    force: np.ndarray
-    ground: np.ndarray
-    stop_force: np.ndarray | None = None
-
-
 def _end_stops(loop: MultirateLoop, zn: np.ndarray, stop: np.ndarray) -> np.ndarray:
     """The end stops of :mod:`control_design.saturation` at the end of one step ``h``.
 
@@ -299,14 +274,26 @@ def _end_stops(loop: MultirateLoop, zn: np.ndarray, stop: np.ndarray) -> np.ndar
     return zn
 
 
-def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
+def simulate_multirate(loop: MultirateLoop, ground) -> TimeHistory:
     """Run the loop from rest under ground accelerations ``w_j`` held over each step.
 
     Parameters
     ----------
     loop : MultirateLoop
+        The co-simulated loop (:func:`multirate_loop`).
     ground : array_like, shape (n,)
         ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
+
+    Returns
+    -------
+    TimeHistory
+        On the grid ``t_j = j h``: ``states`` (n + 1, 2 n_dof) ``z_j``;
+        ``force`` (n + 1,), or (n + 1, k) for k actuators, ``u_j`` the force
+        held over ``[t_j, t_{j+1})`` (last entry: the force in effect at the
+        end, N); ``ground`` (n,) ``w_j`` held over each step; ``stop_force``
+        (its :attr:`~control_design.histories.TimeHistory.contact_force`)
+        the mean end-stop force over each step, its impact included (N, 0
+        without end stops).
     """
     w = check_finite_array("ground", ground, ndim=1)
     n = w.size
@@ -342,8 +329,8 @@ def simulate_multirate(loop: MultirateLoop, ground) -> MultirateResponse:
             z[j + 1] = zn
     if p == 1:
         u, stop = u[:, 0], stop[:, 0]
-    return MultirateResponse(time=loop.step * np.arange(n + 1), states=z, force=u, ground=w,
-                             stop_force=stop)
+    return TimeHistory(time=loop.step * np.arange(n + 1), state_history=z, force=u, ground=w,
+                       contact_force=stop)
 
 
 def lifted_matrix(loop: MultirateLoop) -> np.ndarray:
@@ -420,13 +407,24 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     return result
 
 
-def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
-    """The structure FMU's outputs computed from a :class:`MultirateResponse`.
+def response_outputs(design: GainDesign, response: TimeHistory) -> dict:
+    """The structure FMU's outputs computed from :func:`simulate_multirate`'s histories.
 
-    Same names and definitions as the FMU: displacements and velocities at
-    ``t_j``; the roof absolute acceleration at ``t_j`` with the inputs held
-    over the step that ended there (0 at ``t_0``); each AMD's velocity,
-    displacement and stroke (suffixed ``_j`` for several AMDs).
+    Parameters
+    ----------
+    design : GainDesign
+        The design of the co-simulated loop.
+    response : TimeHistory
+        :func:`simulate_multirate` of it.
+
+    Returns
+    -------
+    dict of str -> ndarray
+        Same names and definitions as the FMU: displacements (m) and
+        velocities (m/s) at ``t_j``; the roof absolute acceleration (m/s²) at
+        ``t_j`` with the inputs held over the step that ended there (0 at
+        ``t_0``); each AMD's velocity, displacement and stroke (suffixed
+        ``_j`` for several AMDs).
     """
     model = design.model
     z = response.states
@@ -449,3 +447,8 @@ def response_outputs(design: GainDesign, response: MultirateResponse) -> dict:
             **dict(zip(model.amd_names("amd_displacement"), z[:, amd].T, strict=True)),
             **dict(zip(model.amd_names("amd_stroke"), (z[:, amd] - z[:, floors]).T,
                        strict=True))}
+
+
+__getattr__ = renamed(__name__, {
+    "MultirateResponse": (TimeHistory, "control_design.histories.TimeHistory"),
+})

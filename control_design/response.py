@@ -116,8 +116,10 @@ def simulate(
         If the closed loop is unstable (spectral radius above
         :data:`UNSTABLE_RADIUS`): for instance the zoh evaluation of a small R.
     """
-    return simulate_history(design, record, evaluation, model=model, dt=dt,
-                            time_scale=time_scale).to_time_response()
+    from .response_data import Response  # deferred: python-control for the user's object
+
+    return Response(simulate_history(design, record, evaluation, model=model, dt=dt,
+                                     time_scale=time_scale))
 
 
 def simulate_history(
@@ -131,9 +133,9 @@ def simulate_history(
     """:func:`simulate`'s histories and signals as plain arrays, without python-control.
 
     The same parameters, arrays and errors as :func:`simulate`; a
-    :class:`~control_design.histories.ResponseHistory` (``to_time_response()``
-    gives the ``Response``).  For computations that need only histories and
-    peaks, such as the studies.
+    :class:`~control_design.histories.ResponseHistory`
+    (``control_design.response_data.Response(history)`` is the ``Response``).
+    For computations that need only histories and peaks, such as the studies.
     """
     batch = simulate_batch([design], record, evaluation, model=model, dt=dt,
                            time_scale=time_scale)
@@ -204,7 +206,7 @@ def _peaks(resp: Response | ResponseHistory, substeps: int) -> dict:
     from .metrics import peak_metrics_on_grid
 
     fine = intersample_history(resp, substeps)
-    return peak_metrics_on_grid(fine.states, fine.force, fine.ground, fine.dt, resp.model,
+    return peak_metrics_on_grid(fine.state_history, fine.force, fine.ground, fine.dt, resp.model,
                                 controlled=resp.design is not None)
 
 

@@ -1,82 +1,94 @@
-"""The public response types: one earthquake time history as a ``control.TimeResponseData``.
+"""The python-control adapter: one response as a ``control.TimeResponseData``.
 
-A :class:`Response` is python-control's ``TimeResponseData`` with the
-toolbox's named signals: input ``ground_acceleration``, outputs
-:func:`~control_design.loops.closed_loop_output_names` (``roof_displacement``,
-``roof_absolute_acceleration``, each AMD's ``amd_stroke``,
-``actuator_stroke`` and ``actuator_force``, the storey drifts), states the
-model's :attr:`~control_design.model.HPAMDModel.state_names`, in
-python-control's layout (``outputs`` (outputs, T), ``states`` (states, T)).
-The physical histories are also attributes, samples first (``force``,
-``amd_stroke``, ``drifts``, ..., and ``state_history`` (T, states)),
-computed by :class:`~control_design.histories.ResponseSignals`, which the
-light :class:`~control_design.histories.ResponseHistory` shares.
+``Response(history)`` wraps a :class:`~control_design.histories.ResponseHistory`
+(what the engines return) in python-control's type, with the toolbox's named
+signals: input ``ground_acceleration``, outputs
+:func:`~control_design.histories.response_output_names` (``roof_displacement``,
+``roof_absolute_acceleration``, each AMD's ``amd_stroke``, ``actuator_stroke``
+and ``actuator_force``, the storey drifts), states the model's
+:attr:`~control_design.model.HPAMDModel.state_names`, in python-control's
+layout (``outputs`` (outputs, T), ``states`` (states, T)).  The physical
+histories are read from the history it holds (:attr:`Response.history`),
+samples first: ``resp.force``, ``resp.amd_stroke``, ``resp.drifts``,
+``resp.state_history`` (T, states), ...
 
 This module imports python-control; :mod:`control_design.histories` does not.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import control
 import numpy as np
 
-from .gain import GainDesign
-from .histories import (
-    BatchResponse,
-    LimitedSignals,
-    ResponseSignals,
-    response_output_names,
-)
-from .model import HPAMDModel
-from .records import GroundMotion
+from .deprecation import renamed
+from .histories import BatchResponse, ResponseHistory, response_output_names
 from .signals import GROUND_ACCELERATION
 
-__all__ = ["Response", "LimitedResponse", "BatchResponse", "response_output_names"]
+__all__ = ["Response", "BatchResponse", "response_output_names"]
 
 
-class Response(ResponseSignals, control.TimeResponseData):
-    """One earthquake time history, a ``control.TimeResponseData``.
+class Response(control.TimeResponseData):
+    """One earthquake time history, a ``control.TimeResponseData`` with named signals.
 
     Parameters
     ----------
-    model : HPAMDModel
-    design : GainDesign or None
-        None for the uncontrolled structure.
-    evaluation : str
-        ``"foh"`` or ``"zoh"``.
-    record : GroundMotion
-        The ground motion at the sampling period used.
-    states : ndarray, shape (T, 2 n_dof)
-        ``z`` at the samples, samples first (m, m/s; relative to the ground);
-        :attr:`state_history` afterwards (``states`` is python-control's
-        (2 n_dof, T) layout).
-    force : ndarray, shape (T,) or (T, k)
-        Actuator forces ``u[k] = G D z[k]`` (N); held over the sample for zoh.
-        One AMD: (T,); k AMDs: (T, k).
-    extra : dict, optional
+    history : ResponseHistory
+        The response's arrays (:func:`~control_design.response.simulate_history`,
+        :func:`~control_design.saturation.limited_histories`, a batch member).
+    **arrays
+        Instead of ``history``: the parameters of
+        :class:`~control_design.histories.ResponseHistory` (``model``,
+        ``design``, ``evaluation``, ``record``, ``states``, ``force``,
+        ``extra``).
+
+    Attributes
+    ----------
+    history : ResponseHistory
+        The arrays and physical signals; every attribute of it (``model``,
+        ``design``, ``record``, ``force`` in N, ``roof_abs_accel`` in m/s²,
+        ``amd_stroke`` in m, ``drifts`` in m, ``power`` in W, the saturating
+        engine's ``force_saturated``, ...) reads on the response too.
     """
 
-    def __init__(self, model: HPAMDModel, design: GainDesign | None, evaluation: str,
-                 record: GroundMotion, states: np.ndarray, force: np.ndarray,
-                 extra: dict | None = None) -> None:
-        ResponseSignals.__init__(self, model, design, evaluation, record, states, force, extra)
-        control.TimeResponseData.__init__(
-            self, record.time, self.output_history(), states=states.T,
+    def __init__(self, history: ResponseHistory | None = None, /, **arrays) -> None:
+        if history is None:
+            history = ResponseHistory(**arrays)
+        elif arrays:
+            raise TypeError("Response takes a ResponseHistory or its parameters, not both")
+        self.history = history
+        model, record = history.model, history.record
+        super().__init__(
+            record.time, history.output_history(), states=history.state_history.T,
             inputs=record.accel[None], output_labels=response_output_names(model),
             state_labels=model.state_names, input_labels=[GROUND_ACCELERATION],
-            title=f"{self.label()} under {record.name}", sysname="hpamd")
+            title=f"{history.label()} under {record.name}", sysname="hpamd")
+
+    def __getattr__(self, name: str):
+        # The physical signals live on the history (composition, not inheritance).
+        history = self.__dict__.get("history")
+        if history is None or name.startswith("__"):
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return getattr(history, name)
 
     def to_time_response(self) -> Response:
-        """The response itself (it is a ``control.TimeResponseData``); kept for callers."""
+        """Deprecated: the response is a ``control.TimeResponseData`` already."""
+        warnings.warn("Response.to_time_response() is deprecated: a Response is a "
+                      "control.TimeResponseData", DeprecationWarning, stacklevel=2)
         return self
 
+    def state(self, name: str) -> np.ndarray:
+        """One state's history by name (``"roof_velocity"``), in m or m/s.
 
-class LimitedResponse(LimitedSignals, Response):
-    """A :class:`Response` of the saturating engine (:mod:`control_design.saturation`).
+        Parameters
+        ----------
+        name : str
+            A name of :attr:`~control_design.model.HPAMDModel.state_names`.
+        """
+        return self.history.state(name)
 
-    The attributes of :class:`~control_design.histories.LimitedSignals`
-    (which limit acted at each sample, the commands, the end-stop force)
-    besides a :class:`Response`'s.
-    """
 
-    to_time_response = Response.to_time_response
+__getattr__ = renamed(__name__, {
+    "LimitedResponse": (Response, "Response (its .limited: LimitedSignals)"),
+})

@@ -35,8 +35,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .actuator import MTS244, ActuatorLimits
+from .deprecation import renamed
 from .gain import GainDesign
-from .histories import LimitedHistory
+from .histories import LimitedSignals, ResponseHistory
 from .laws import DelayedLaw, hold_matrices, paper_law
 from .lifted import UNSTABLE_RADIUS, recursion
 from .loops import DelayedLoop, delayed_loop
@@ -46,21 +47,21 @@ from .saturation_loop import OpenLoops, first_binding, limit_bounds, saturating_
 from .validation import check_choice, check_finite_array
 
 if TYPE_CHECKING:
-    from .response_data import LimitedResponse
+    from .response_data import Response
 
-__all__ = ["OpenLoops", "ENGINES", "LimitedResponse", "LimitedHistory", "saturating_recursion",
+__all__ = ["OpenLoops", "ENGINES", "saturating_recursion",
            "simulate_limited", "simulate_limited_batch", "limited_histories",
            "limited_history_chunks", "LIMITED_CHUNK"]
 
+def _response_type():
+    from .response_data import Response  # deferred: python-control, a former name
 
-def __getattr__(name: str):
-    # ``LimitedResponse`` is a ``control.TimeResponseData``: python-control
-    # loads with it, not with this module (the studies use ``limited_histories``).
-    if name == "LimitedResponse":
-        from .response_data import LimitedResponse
+    return Response
 
-        return LimitedResponse
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+__getattr__ = renamed(__name__, {
+    "LimitedHistory": (ResponseHistory, "control_design.histories.ResponseHistory"),
+}, loaders={"LimitedResponse": (_response_type, "control_design.response_data.Response")})
 
 
 
@@ -182,13 +183,16 @@ def simulate_limited_batch(
     laws: Sequence[DelayedLaw | None] | None = None,
     engine: str = "auto",
     noise=None,
-) -> list[LimitedResponse]:
+) -> list[Response]:
     """Sampled-data (zoh) responses of many designs with actuator limits.
 
-    :func:`limited_histories` (same parameters) as ``LimitedResponse``
-    objects, ``control.TimeResponseData`` with the limits' arrays.
+    :func:`limited_histories` (same parameters) as
+    :class:`~control_design.response_data.Response` objects,
+    ``control.TimeResponseData`` with the limits' arrays.
     """
-    return [h.to_time_response()
+    from .response_data import Response  # deferred: python-control for the user's objects
+
+    return [Response(h)
             for h in limited_histories(designs, record, limits, laws, engine, noise)]
 
 
@@ -206,7 +210,7 @@ def limited_histories(
     laws: Sequence[DelayedLaw | None] | None = None,
     engine: str = "auto",
     noise=None,
-) -> list[LimitedHistory]:
+) -> list[ResponseHistory]:
     """Sampled-data (zoh) histories of many designs with actuator limits, as plain arrays.
 
     Parameters
@@ -228,9 +232,9 @@ def limited_histories(
 
     Returns
     -------
-    list of LimitedHistory
+    list of ResponseHistory
         One AMD: per-sample arrays (T,); k AMDs: (T, k); no python-control
-        object (:func:`simulate_limited_batch` makes them ``LimitedResponse``).
+        object (:func:`simulate_limited_batch` makes them ``Response``).
     """
     out: list = [None] * len(designs)
     for part, histories in limited_history_chunks(designs, record, limits, laws, engine, noise):
@@ -241,7 +245,7 @@ def limited_histories(
 
 def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: str = "auto",
                            noise=None, chunk: int = LIMITED_CHUNK
-                           ) -> Iterator[tuple[list[int], list[LimitedHistory]]]:
+                           ) -> Iterator[tuple[list[int], list[ResponseHistory]]]:
     """:func:`limited_histories` (same parameters) ``chunk`` designs at a time.
 
     Yields ``(indices, histories)``: the designs (indices into ``designs``)
@@ -301,7 +305,7 @@ def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: st
             res[key] = np.zeros((part.size, T, k), bool)
         return sub, res, extra
 
-    def histories(part: np.ndarray, res: dict, engine_name: str) -> list[LimitedHistory]:
+    def histories(part: np.ndarray, res: dict, engine_name: str) -> list[ResponseHistory]:
         return [_limited_history(loops[i], j, res, rec, limits, engine_name, unstable[i],
                                  radius[i]) for j, i in enumerate(part)]
 
@@ -358,23 +362,25 @@ def _pick(res: dict, keep: np.ndarray) -> dict:
 
 
 def _limited_history(lp: _Loop, j: int, res: dict, rec, limits, engine: str, unstable: bool,
-                     radius: float) -> LimitedHistory:
+                     radius: float) -> ResponseHistory:
     model = lp.design.model
     k = model.n_amds
 
     def per_amd(key: str) -> np.ndarray:
         return res[key][j, :, 0] if k == 1 else res[key][j]
 
-    return LimitedHistory(
-        model=model, design=lp.design, evaluation="zoh", record=rec,
-        states=res["xi"][j, :, :2 * model.n_dof], force=per_amd("force"),
-        extra={"stable": bool(not unstable), "spectral_radius": float(radius),
-               "delay": lp.law.delay, "contact_force_n": per_amd("stop")},
+    limited = LimitedSignals(
         limits=limits, law=lp.law, engine=engine, xi=res["xi"][j],
         command=per_amd("command"), controller_force=per_amd("controller"),
         flow_correction=per_amd("flow"), end_stop_force=per_amd("stop"),
         force_saturated=per_amd("force_sat"), velocity_limited=per_amd("vel_lim"),
         at_end_stop=per_amd("stop_hit"), velocity_unheld=per_amd("unheld"))
+    return ResponseHistory(
+        model=model, design=lp.design, evaluation="zoh", record=rec,
+        states=res["xi"][j, :, :2 * model.n_dof], force=per_amd("force"),
+        extra={"stable": bool(not unstable), "spectral_radius": float(radius),
+               "delay": lp.law.delay, "contact_force_n": per_amd("stop")},
+        limited=limited)
 
 
 def simulate_limited(
@@ -384,7 +390,7 @@ def simulate_limited(
     law: DelayedLaw | None = None,
     engine: str = "auto",
     noise=None,
-) -> LimitedResponse:
+) -> Response:
     """Sampled-data response of one design with actuator limits (see module docs).
 
     Parameters
@@ -404,7 +410,7 @@ def simulate_limited(
 
     Returns
     -------
-    LimitedResponse
+    Response
 
     Raises
     ------

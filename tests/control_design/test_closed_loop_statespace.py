@@ -101,7 +101,7 @@ def test_a_response_in_python_controls_layout_and_as_a_dataframe():
     pytest.importorskip("pandas")
     record = load_record("elcentro")
     resp = cd.simulate(DESIGN, record)
-    data = resp.to_time_response()
+    data = resp
     assert isinstance(data, control.TimeResponseData)
     assert data.output_labels == list(CLOSED_LOOP_OUTPUTS)
     assert data.outputs.shape == (len(CLOSED_LOOP_OUTPUTS), resp.time.size)

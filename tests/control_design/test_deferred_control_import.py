@@ -23,15 +23,12 @@ from control_design.actuator import ActuatorLimits
 from control_design.baselines import _dlqr_gain, lqr_design
 from control_design.constants import STANDARD_GRAVITY
 from control_design.discretize import zoh_matrices
-from control_design.histories import LimitedHistory, ResponseHistory
+from control_design.histories import ResponseHistory
 from control_design.metrics import peak_metrics
 from control_design.records import load_record
 from control_design.response import response_metrics, simulate_history
-from control_design.saturation import (
-    LimitedResponse,
-    limited_histories,
-    simulate_limited_batch,
-)
+from control_design.response_data import Response
+from control_design.saturation import limited_histories, simulate_limited_batch
 from control_design.studies.efficiency import (
     closed_loop_frequency_system,
     discrete_frequency_response,
@@ -128,13 +125,13 @@ def test_a_history_has_the_signals_of_the_exported_loops_forced_response():
     scale = np.abs(ref.outputs).max(axis=1, keepdims=True)
     assert np.all(np.abs(ours - ref.outputs) <= 1e-9 * scale)
     # The public Response made from it: python-control's type, the same arrays and metrics.
-    resp = history.to_time_response()
+    resp = Response(history)
     assert isinstance(resp, control.TimeResponseData) and isinstance(resp, cd.Response)
     assert resp.outputs.shape == ours.shape and resp.states.shape == (12, history.time.size)
     np.testing.assert_array_equal(resp.outputs, cd.simulate(design, record).outputs)
     assert peak_metrics(resp) == peak_metrics(history)
     bare = simulate_history(None, record, model=design.model)
-    assert response_metrics(resp, bare.to_time_response()) == response_metrics(history, bare)
+    assert response_metrics(resp, Response(bare)) == response_metrics(history, bare)
 
 
 def test_limited_histories_and_responses_agree():
@@ -144,15 +141,17 @@ def test_limited_histories_and_responses_agree():
     limits = ActuatorLimits(force_n=1200 * STANDARD_GRAVITY, velocity_m_s=0.14, stroke_m=0.012)
     history = limited_histories([design], record, limits)[0]
     resp = simulate_limited_batch([design], record, limits)[0]
-    assert isinstance(history, LimitedHistory) and not isinstance(history,
-                                                                  control.TimeResponseData)
-    assert isinstance(resp, LimitedResponse) and isinstance(resp, control.TimeResponseData)
-    assert resp.to_time_response() is resp
+    assert isinstance(history, ResponseHistory) and not isinstance(history,
+                                                                   control.TimeResponseData)
+    assert history.limited is not None and resp.history.limited is not None
+    assert isinstance(resp, Response) and isinstance(resp, control.TimeResponseData)
     assert history.engine == resp.engine == "step"
     assert history.force_saturated.any() and history.at_end_stop.any()
     for name in ("force", "end_stop_force", "force_saturated", "at_end_stop", "xi"):
         np.testing.assert_array_equal(getattr(history, name), getattr(resp, name))
     np.testing.assert_array_equal(history.actuator_velocity, resp.actuator_velocity)
-    # The roof acceleration row of the outputs includes the end-stop force.
+    # The roof acceleration row of the outputs (one product with the output
+    # map) includes the end-stop force, as the signal written out does.
     row = resp.output_labels.index("roof_absolute_acceleration")
-    np.testing.assert_array_equal(resp.outputs[row], history.roof_abs_accel)
+    scale = np.abs(history.roof_abs_accel).max()
+    assert np.abs(resp.outputs[row] - history.roof_abs_accel).max() <= 1e-12 * scale

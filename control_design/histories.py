@@ -270,15 +270,24 @@ class ResponseHistory(TimeHistory):
     def output_history(self) -> np.ndarray:
         """The outputs :func:`response_output_names`, python-control's layout (outputs, T).
 
-        One product with :func:`response_output_map`; the same values as the
-        signal attributes (``roof_displacement``, ``roof_abs_accel``, ...).
+        The rows are the signal attributes (``roof_displacement``,
+        ``roof_abs_accel``, ...), written into one array: each a column or a
+        difference of columns of the state, so the cost grows with the
+        outputs, not with outputs x states as a product with
+        :func:`response_output_map` would.
         """
-        Cz, Du, dw = response_output_map(self.model)
-        out = Cz @ self.state_history.T
-        out += Du @ self.forces.T
-        out += dw[:, None] * self.ground
-        if self.contact_force is not None:  # through the pulley: the roof only
-            out[1] += Du[1] @ np.reshape(self.contact_force, self.forces.shape).T
+        m, z = self.model, self.state_history
+        k, n = m.n_amds, m.n_floors
+        out = np.empty((2 + 3 * k + n, z.shape[0]))
+        out[0] = self.roof_displacement
+        out[1] = self.roof_abs_accel
+        strokes = out[2:2 + k]
+        strokes[:] = self._amd_difference(0).T
+        np.divide(strokes, np.atleast_1d(self._alpha)[:, None], out=out[2 + k:2 + 2 * k])
+        out[2 + 2 * k:2 + 3 * k] = self.forces.T
+        x = z[:, k:k + n]  # roof first: x_n .. x_1
+        out[2 + 3 * k] = x[:, n - 1]  # storey 1: x_1 - 0
+        np.subtract(x[:, n - 2::-1], x[:, n - 1:0:-1], out=out[3 + 3 * k:].T)
         return out
 
     @property

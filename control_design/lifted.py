@@ -47,52 +47,83 @@ def _free_maps(powers: np.ndarray) -> np.ndarray:
 
 
 #: Below this many steps the block starts are stepped in Python.
-_LOOP_STEPS = 24
+_LOOP_STEPS = 8
 #: Block of the vector recursion: its Toeplitz matrix is (8·n)², measured
 #: fastest for n = 12.
 _VECTOR_BLOCK = 8
 
 
-def _vector_recursion(M: np.ndarray, g: np.ndarray, s0: np.ndarray) -> np.ndarray:
+def _step_matrix(ops: dict, depth: int) -> np.ndarray:
+    """``M`` (S, n, n) of the block starts' recursion at ``depth`` (see :func:`_level`)."""
+    return ops["A_L"] if depth == 0 else _level(ops, depth - 1)["M_L"]
+
+
+def _level(ops: dict, depth: int) -> dict:
+    """The lifted operators of the block starts' recursion at ``depth`` (made once per ``ops``).
+
+    Depth 0 steps the starts of :func:`_lifted`'s blocks, ``s[k+1] = A^L s[k]
+    + g[k]``; depth ``d + 1`` the starts of depth ``d``'s blocks of
+    :data:`_VECTOR_BLOCK` steps, with ``M`` of :func:`_step_matrix`.  Holds
+    ``toeplitz`` (S, L·n, L·n) with ``[s, (c, q), (j, i)] = (M^(j-c))[i, q]``
+    for ``c <= j`` (else 0), ``free_maps`` (S, n, L·n) and ``M_L`` = ``M^L``.
+    """
+    levels = ops.setdefault("levels", {})
+    if depth not in levels:
+        L = _VECTOR_BLOCK
+        powers = _powers(_step_matrix(ops, depth), L)
+        S, _, n, _ = powers.shape
+        toeplitz = np.zeros((S, L, n, L, n))
+        for lag in range(L):  # block (c, c + lag) is (M^lag)ᵀ
+            power = powers[:, lag].transpose(0, 2, 1)
+            for c in range(L - lag):
+                toeplitz[:, c, :, c + lag, :] = power
+        levels[depth] = {"M_L": powers[:, L], "free_maps": _free_maps(powers),
+                         "toeplitz": toeplitz.reshape(S, L * n, L * n)}
+    return levels[depth]
+
+
+def _pick(array: np.ndarray, index: np.ndarray | None) -> np.ndarray:
+    return array if index is None else array[index]
+
+
+def _vector_recursion(ops: dict, index: np.ndarray | None, g: np.ndarray, s0: np.ndarray,
+                      depth: int = 0) -> np.ndarray:
     """``s[k+1] = M s[k] + g[k]``, ``s[0] = s0``: returns ``s[0..K]``, (N, K+1, n).
 
-    Lifted like :func:`lifted_recursion` (with a vector input, so the
-    block-Toeplitz matrix is (L·n x L·n)) and applied to its own block starts
-    until few enough remain to step in Python.
+    ``M`` is :func:`_step_matrix` at ``depth`` for the systems ``index`` (None:
+    every system of ``ops``, in order).  Lifted like :func:`lifted_recursion`
+    (with a vector input, so the block-Toeplitz matrix is (L·n x L·n)) and
+    applied to its own block starts until few enough remain to step in Python.
     """
     N, K, n = g.shape
     s = np.empty((N, K + 1, n))
     s[:, 0] = s0
     if K <= _LOOP_STEPS:
-        MT = M.transpose(0, 2, 1)
+        MT = _pick(_step_matrix(ops, depth), index).transpose(0, 2, 1)
         x = s0
         for k in range(K):
             x = (x[:, None, :] @ MT)[:, 0] + g[:, k]
             s[:, k + 1] = x
         return s
+    level = _level(ops, depth)
     L = _VECTOR_BLOCK
     n_blocks = -(-K // L)
-    powers = _powers(M, L)
-    # toeplitz[n, (c, q), (j, i)] = (M^(j-c))[i, q] for c <= j, else 0.
-    lag = np.arange(L)[None, :] - np.arange(L)[:, None]  # [c, j] -> j - c
-    blocks = powers[:, np.clip(lag, 0, None)]  # (N, c, j, i, q)
-    blocks = np.where((lag >= 0)[None, :, :, None, None], blocks, 0.0)
-    toeplitz = blocks.transpose(0, 1, 4, 2, 3).reshape(N, L * n, L * n)
     g_pad = np.zeros((N, n_blocks * L, n))
     g_pad[:, :K] = g
-    forced = g_pad.reshape(N, n_blocks, L * n) @ toeplitz  # (N, blocks, L·n)
-    starts = _vector_recursion(powers[:, L], forced[:, :-1, (L - 1) * n:], s0)
+    forced = g_pad.reshape(N, n_blocks, L * n) @ _pick(level["toeplitz"], index)
+    starts = _vector_recursion(ops, index, forced[:, :-1, (L - 1) * n:], s0, depth + 1)
     exact = K == n_blocks * L
     body = s[:, 1:] if exact else np.empty((N, n_blocks * L, n))
     xi = body.reshape(N, n_blocks, L * n)  # a view: written in place
-    np.matmul(starts, _free_maps(powers), out=xi)
+    np.matmul(starts, _pick(level["free_maps"], index), out=xi)
     xi += forced
     if not exact:
         s[:, 1:] = body[:, :K]
     return s
 
 
-def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None) -> np.ndarray:
+def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None, ops: dict | None = None
+                     ) -> np.ndarray:
     """Solve ``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]``, ``z[0] = z0``, for a batch.
 
     Parameters
@@ -105,6 +136,9 @@ def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None) -> np.ndarray:
         Steps per block (see Notes).
     z0 : array_like, shape (N, n) or (n,), optional
         Initial state (default 0: at rest).
+    ops : dict, optional
+        :func:`lifted_operators` of ``A``, ``F1``, ``F0`` with ``block`` steps,
+        made beforehand (for the same system under several inputs).
 
     Returns
     -------
@@ -156,10 +190,15 @@ def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None) -> np.ndarray:
     # A few systems at a time: each system's products are its own, so the
     # numbers do not depend on the chunk, and the intermediate arrays stay in
     # cache (measured: 64 El Centro responses 1.6x faster in chunks of 16).
-    for lo in range(0, N, RECURSION_CHUNK):
+    if ops is not None:
+        if ops["A_L"].shape[0] != N or ops["block"] != int(block):
+            raise ValueError(f"ops are for {ops['A_L'].shape[0]} systems in blocks of "
+                             f"{ops['block']}, not {N} in blocks of {int(block)}")
+        _lifted(ops, None, w[None, :], xi0, out=z[:, 1:])
+    for lo in range(0, N if ops is None else 0, RECURSION_CHUNK):
         part = slice(lo, lo + RECURSION_CHUNK)
-        ops = lifted_operators(A[part], F1[part], F0[part], int(block))
-        _lifted(ops, np.arange(ops["F1"].shape[0]), w[None, :], xi0[part], out=z[part, 1:])
+        chunk = lifted_operators(A[part], F1[part], F0[part], int(block))
+        _lifted(chunk, None, w[None, :], xi0[part], out=z[part, 1:])
     z = z[:, :T]
     return z[0] if single else z
 
@@ -203,17 +242,18 @@ def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
             "free_maps": _free_maps(powers), "F1": F1, "block": L}
 
 
-def _lifted(ops: dict, index: np.ndarray, W: np.ndarray, xi0: np.ndarray,
+def _lifted(ops: dict, index: np.ndarray | None, W: np.ndarray, xi0: np.ndarray,
             out: np.ndarray | None = None) -> np.ndarray:
     """``z[1] .. z[R]`` (K, R, n), ``R = L·max(1, ceil((T-1)/L))``, of every case.
 
-    Case ``k`` is system ``index[k]`` of ``ops`` under the input ``W[k]`` (or
-    ``W[0]`` for all when ``W`` has one row) from ``ξ[0] = xi0[k]``; rows past
+    Case ``k`` is system ``index[k]`` of ``ops`` (``index`` None: system
+    ``k``) under the input ``W[k]`` (or ``W[0]`` for all when ``W`` has one
+    row) from ``ξ[0] = xi0[k]``; rows past
     ``z[T-1]`` continue with ``w = 0``.  ``out`` (a view may do) receives the
     result.  The one lifted computation of :func:`lifted_recursion` and
     :func:`lifted_recursion_cases`.
     """
-    K = index.size
+    K = ops["A_L"].shape[0] if index is None else index.size
     L = ops["block"]
     n = ops["A_L"].shape[1]
     T = W.shape[1]
@@ -225,14 +265,14 @@ def _lifted(ops: dict, index: np.ndarray, W: np.ndarray, xi0: np.ndarray,
     inputs[:, :, L] = w_pad[:, L::L]
     if W.shape[0] == 1:  # one input for every system: one product per system
         inputs = inputs[0]
-    forced = inputs @ ops["toeplitz"][index]  # (K, blocks, L·n)
-    F1 = ops["F1"][index]
+    forced = inputs @ _pick(ops["toeplitz"], index)  # (K, blocks, L·n)
+    F1 = _pick(ops["F1"], index)
     # Block starts ξ[k0]: z[k0 + L] less its feedthrough F1 w[k0 + L].
     ends = forced[:, :-1, (L - 1) * n:] - w_pad[:, L:n_blocks * L:L][..., None] * F1[:, None]
-    starts = _vector_recursion(ops["A_L"][index], ends, xi0)
+    starts = _vector_recursion(ops, index, ends, xi0)
     body = np.empty((K, n_blocks * L, n)) if out is None else out
     view = body.reshape(K, n_blocks, L * n)  # a view: written in place
-    np.matmul(starts, ops["free_maps"][index], out=view)
+    np.matmul(starts, _pick(ops["free_maps"], index), out=view)
     view += forced
     return body
 
@@ -357,12 +397,14 @@ def step_recursion_inputs(A, F1, F0, W) -> np.ndarray:
     return z
 
 
-def recursion(A, F1, F0, w, z0=None, engine: str = "auto") -> np.ndarray:
+def recursion(A, F1, F0, w, z0=None, engine: str = "auto", ops: dict | None = None
+              ) -> np.ndarray:
     """``z[k] = A z[k-1] + F1 w[k] + F0 w[k-1]`` by the engine that suits the size.
 
     ``"auto"``: :func:`lifted_recursion` up to :data:`LIFTED_MAX_STATES`
     states (the paper's 12), :func:`step_recursion` above; arguments and
-    result as :func:`lifted_recursion`.
+    result as :func:`lifted_recursion` (``ops``: the lifted engine's
+    operators, made beforehand).
     """
     if engine not in RECURSION_ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, RECURSION_ENGINES))}; "
@@ -370,5 +412,5 @@ def recursion(A, F1, F0, w, z0=None, engine: str = "auto") -> np.ndarray:
     n = np.shape(A)[-1]
     if engine == "step" or (engine == "auto" and n > LIFTED_MAX_STATES):
         return step_recursion(A, F1, F0, w, z0)
-    return lifted_recursion(A, F1, F0, w, z0=z0)
+    return lifted_recursion(A, F1, F0, w, z0=z0, ops=ops)
 

@@ -27,6 +27,8 @@ n² per step, the step loop itself.
 
 from __future__ import annotations
 
+import weakref
+from collections import OrderedDict
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -35,11 +37,12 @@ import numpy as np
 from .constants import DEFAULT_DT
 from .gain import GainDesign
 from .histories import BatchResponse, ResponseHistory
-from .lifted import UNSTABLE_RADIUS, recursion
+from .lifted import LIFTED_MAX_STATES, UNSTABLE_RADIUS, lifted_operators, recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
 from .metrics import peak_metrics, peak_metrics_of_batch, reductions
 from .model import HPAMDModel
 from .records import GroundMotion, resample, scale_time
+from .threads import with_limited_blas_threads
 from .validation import (
     check_choice,
     check_positive,
@@ -77,6 +80,7 @@ def prepare_record(record: GroundMotion, dt: float, time_scale: float = 1.0) -> 
     return resample(record, dt)
 
 
+@with_limited_blas_threads
 def simulate(
     design: GainDesign | None,
     record: GroundMotion,
@@ -122,6 +126,7 @@ def simulate(
                                      time_scale=time_scale))
 
 
+@with_limited_blas_threads
 def simulate_history(
     design: GainDesign | None,
     record: GroundMotion,
@@ -145,6 +150,7 @@ def simulate_history(
     return batch.history(0)
 
 
+@with_limited_blas_threads
 def simulate_batch(
     designs: Sequence[GainDesign | None],
     record: GroundMotion,
@@ -178,25 +184,65 @@ def simulate_batch(
         raise ValueError(f"designs must share one sampling period, got {sorted(periods)}")
     step = periods.pop() if periods else DEFAULT_DT
     rec = prepare_record(record, step, time_scale)
-    mats = [recursion_matrices(d, evaluation, model=model, dt=step) for d in designs]
-    A = np.stack([m[0] for m in mats])
-    F1 = np.stack([m[1] for m in mats])
-    F0 = np.stack([m[2] for m in mats])
-    K = np.stack([m[3] for m in mats])
-    # The uncontrolled frame is stable by Table I; its free AMD is a Jordan
-    # block at z = 1, whose computed eigenvalues are only √ε accurate.
-    radius = np.array([1.0 if d is None else float(np.max(np.abs(np.linalg.eigvals(a))))
-                       for d, a in zip(designs, A, strict=True)])
+    if len(designs) == 1:
+        A, F1, F0, K, radius, ops = _loop_of(designs[0], evaluation, model, step)
+        A, F1, F0, K, radius = A[None], F1[None], F0[None], K[None], radius[None]
+    else:
+        ops = None
+        mats = [recursion_matrices(d, evaluation, model=model, dt=step) for d in designs]
+        A, F1, F0, K = (np.stack([m[i] for m in mats]) for i in range(4))
+        radius = np.array([_spectral_radius(d, a) for d, a in zip(designs, A, strict=True)])
     stable = radius <= UNSTABLE_RADIUS
     with np.errstate(over="ignore", invalid="ignore"):  # unstable loops blow up
-        states = recursion(A, F1, F0, rec.accel)
+        states = recursion(A, F1, F0, rec.accel, ops=ops)
         states[~stable] = np.nan
-        force = (np.einsum("ntj,nj->nt", states, K) if K.ndim == 2
-                 else np.einsum("ntj,npj->ntp", states, K))
+        force = (np.matmul(states, K[:, :, None])[..., 0] if K.ndim == 2
+                 else np.matmul(states, K.transpose(0, 2, 1)))
     models = [d.model if d is not None else model for d in designs]
     return BatchResponse(designs=designs, models=models, evaluation=evaluation,
                          record=rec, states=states, force=force, stable=stable,
                          spectral_radius=radius)
+
+
+def _spectral_radius(design: GainDesign | None, A: np.ndarray) -> float:
+    # The uncontrolled frame is stable by Table I; its free AMD is a Jordan
+    # block at z = 1, whose computed eigenvalues are only √ε accurate.
+    return 1.0 if design is None else float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+#: The loops of the designs simulated one at a time most recently: a script
+#: that runs one design under several records builds its loop once.
+_LOOP_CACHE_SIZE = 8
+_loop_cache: OrderedDict = OrderedDict()
+
+
+def _loop_of(design: GainDesign | None, evaluation: str, model: HPAMDModel | None,
+             step: float) -> tuple:
+    """``(A, F1, F0, K, radius, ops)`` of one design's recursion, kept for its next run.
+
+    An entry is used only for the same objects with the same gain (a weak
+    reference and the arrays' bytes), so a design changed in place is rebuilt.
+    """
+    owner = design if design is not None else model
+    key = (id(owner), evaluation, step)
+    stamp = (None if design is None else
+             (design.gain.tobytes(), design.D.tobytes(), id(design.model), id(design.foh)))
+    entry = _loop_cache.get(key)
+    if entry is not None and entry[0]() is owner and entry[1] == stamp:
+        _loop_cache.move_to_end(key)
+        return entry[2]
+    A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=step)
+    radius = np.array(_spectral_radius(design, A))
+    ops = (lifted_operators(A[None], F1[None], F0[None]) if A.shape[0] <= LIFTED_MAX_STATES
+           else None)
+    value = (A, F1, F0, K, radius, ops)
+    try:
+        _loop_cache[key] = (weakref.ref(owner), stamp, value)
+    except TypeError:  # not weakly referable (None without a model): not kept
+        return value
+    while len(_loop_cache) > _LOOP_CACHE_SIZE:
+        _loop_cache.popitem(last=False)
+    return value
 
 
 def _peaks(resp: Response | ResponseHistory, substeps: int) -> dict:
@@ -210,6 +256,7 @@ def _peaks(resp: Response | ResponseHistory, substeps: int) -> dict:
                                 controlled=resp.design is not None)
 
 
+@with_limited_blas_threads
 def response_metrics(resp: Response | ResponseHistory,
                      uncontrolled: Response | ResponseHistory | None = None,
                      peak_step: float | None = None) -> dict:
@@ -244,6 +291,7 @@ def response_metrics(resp: Response | ResponseHistory,
     return {"controlled": ours, "uncontrolled": bare, "reduction": reductions(ours, bare)}
 
 
+@with_limited_blas_threads
 def batch_metrics(
     designs: Sequence,
     record: GroundMotion,

@@ -60,10 +60,14 @@ class Response(control.TimeResponseData):
         self.history = history
         model, record = history.model, history.record
         super().__init__(
-            record.time, history.output_history(), states=history.state_history.T,
-            inputs=record.accel[None], output_labels=response_output_names(model),
-            state_labels=model.state_names, input_labels=[GROUND_ACCELERATION],
+            record.time, history.output_history(), inputs=record.accel[None],
+            output_labels=response_output_names(model), input_labels=[GROUND_ACCELERATION],
             title=f"{history.label()} under {record.name}", sysname="hpamd")
+        # The states as a view of the history's (python-control's constructor
+        # copies them, a strided copy as large as the response itself).
+        self.x = history.state_history.T
+        self.nstates = self.x.shape[0]
+        self.state_labels = list(model.state_names)
 
     def __getattr__(self, name: str):
         # The physical signals live on the history (composition, not inheritance).

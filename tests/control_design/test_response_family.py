@@ -111,3 +111,19 @@ def test_the_former_constructor_keywords_still_build_a_response():
     np.testing.assert_array_equal(resp.outputs, Response(history).outputs)
     with pytest.raises(TypeError, match="not both"):
         Response(history, model=history.model)
+
+
+def test_a_design_changed_in_place_is_simulated_with_its_new_gain():
+    # The loop of the last designs is kept between calls; a new gain must
+    # not reuse it.  Reference: python-control's forced_response (a second
+    # algorithm) on the changed design's exported loop.
+    design = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=6e-7)
+    before = cd.simulate(design, RECORD)
+    design.gain = design.gain * 0.5
+    after = cd.simulate(design, RECORD)
+    sys_ = cd.closed_loop_statespace(design)
+    x0 = cd.closed_loop_initial_state(design, after.record.accel[0])
+    ref = control.forced_response(sys_, T=after.time, U=after.record.accel, X0=x0).outputs
+    scale = np.abs(ref).max(axis=1, keepdims=True)
+    assert np.all(np.abs(after.outputs - ref) <= 1e-9 * scale)
+    assert np.abs(before.outputs - ref).max() > 1e-3 * scale.max()

@@ -166,3 +166,54 @@ def run_ecos(controller_fmu, structure_fmu, ground, step: float,
     return CosimResult(host="ecos", scheme="jacobi", step=h, time=h * np.arange(n + 1),
                        outputs=outputs, force=force[:, 0].copy() if len(forces) == 1 else force,
                        info={"wall_time_s": wall, "steps": n, "us_per_step": 1e6 * wall / n})
+
+
+def run_ecos_ssp(system, roles, n: int, external: dict) -> CosimResult:
+    """Run a read SSP package (:func:`hpamd_fmu.ssp_read.read_ssp`) as Ecos loads it.
+
+    Ecos reads the package file itself (components, connections, the
+    parameter set :attr:`~hpamd_fmu.ssp_read.SSPSystem.parameter_set`); the
+    values of ``external`` (``(component, input) -> w_j``) are set before
+    each step.  See :func:`hpamd_fmu.hosts.ssp_master.run_ssp`.
+    """
+    from .ssp_master import system_result
+
+    reason = ecos_available()
+    if reason:
+        raise CosimError(reason)
+    from ecospy import EcosLib, EcosSimulation
+
+    EcosLib.set_log_level("warn")
+    try:
+        sim = EcosSimulation(system.step, ssp_path=str(system.path))
+    except Exception as exc:  # noqa: BLE001 - ecospy raises plain Exception
+        raise CosimError(f"ecos could not load {system.path}: {exc}") from None
+    w = roles.wiring
+    s, c = roles.structure, roles.controller
+    names = [f"{s}::{k}" for k in w.recorded]
+    forces = [f"{c}::{k}" for k in w.forces]
+    source = f"{s}::ground_acceleration"  # what the structure holds over the step
+    sets = [(f"{comp}::{var}", values) for (comp, var), values in external.items()]
+    out = np.zeros((n + 1, len(names)))
+    force = np.zeros((n + 1, len(forces)))
+    ground = np.zeros(n)
+    try:
+        if not sim.init(parameter_set=system.parameter_set or None):
+            raise CosimError(f"ecos initialisation failed: {EcosLib.get_last_error()}")
+        get = sim.get_real
+        for i, name in enumerate(names):
+            out[0, i] = get(name)
+        wall = _time.perf_counter()
+        for j in range(n):
+            for name, values in sets:
+                sim.set_real(name, float(values[j]))
+            sim.step(1)
+            ground[j] = get(source)  # Ecos reads an input back after the step it was used in
+            out[j + 1] = [get(k) for k in names]
+            force[j + 1] = [get(k) for k in forces]
+        wall = _time.perf_counter() - wall
+        sim.terminate()
+    finally:
+        sim.free()
+    outputs = {name: out[:, i].copy() for i, name in enumerate(w.recorded)}
+    return system_result("ecos", system, roles, outputs, force, ground, wall)

@@ -129,3 +129,65 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
     return CosimResult(host="libcosim", scheme="jacobi", step=h, time=h * np.arange(n + 1),
                        outputs=outputs, force=force[:, 0].copy() if len(force_vr) == 1 else force,
                        info={"wall_time_s": wall, "steps": n, "us_per_step": 1e6 * wall / n})
+
+
+def run_libcosim_ssp(system, roles, n: int, external: dict) -> CosimResult:
+    """Run a read SSP package (:func:`hpamd_fmu.ssp_read.read_ssp`) as libcosim loads it.
+
+    libcosim reads the package file itself (components, connections, each
+    component's parameter set, the ``DefaultExperiment`` and its OSP fixed
+    step); the values of ``external`` (``(component, input) -> w_j``) are
+    overridden before each step.  FMI 2.0 packages only.
+    """
+    from .ssp_master import system_result
+
+    reason = libcosim_available()
+    if reason:
+        raise CosimError(reason)
+    if any(c.model_description.fmiVersion.startswith("3") for c in system.components):
+        raise CosimError(f"{system.path} holds FMI 3.0 FMUs: libcosim runs FMI 1.0 and 2.0 "
+                         "FMUs only (use --host fmpy or ecos)")
+    from libcosimpy._internal import get_last_error_message
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    try:
+        execution = CosimExecution.from_ssp_file(str(system.path))
+    except AssertionError:
+        raise CosimError(f"libcosim could not load {system.path}: "
+                         f"{get_last_error_message()}") from None
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    refs = {name: {v.name.decode(): v.reference for v in execution.slave_variables(i)}
+            for name, i in index.items()}
+    w = roles.wiring
+    s, c = roles.structure, roles.controller
+    manipulator = CosimManipulator.create_override()
+    execution.add_manipulator(manipulator=manipulator)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer=observer)
+    sets = [(index[comp], [refs[comp][var]], values) for (comp, var), values in external.items()]
+    out_vrs = [refs[s][k] for k in w.recorded]
+    force_vr = [refs[c][k] for k in w.forces]
+    ground_vr = [refs[s]["ground_acceleration"]]
+    out = np.zeros((n + 1, len(out_vrs)))
+    force = np.zeros((n + 1, len(force_vr)))
+    ground = np.zeros(n)
+    wall = _time.perf_counter()
+    for j in range(n):
+        for slave, vr, values in sets:
+            manipulator.slave_real_values(slave, vr, [float(values[j])])
+        if not execution.step():
+            raise CosimError(f"libcosim step from t = {j * system.step:.6g} s failed: "
+                             f"{get_last_error_message()}")
+        out[j + 1] = observer.last_real_values(index[s], out_vrs)
+        force[j + 1] = observer.last_real_values(index[c], force_vr)
+        # What the structure held over the step: libcosim's observer reads the
+        # input as it was during the step (measured: the values a run fed).
+        ground[j] = observer.last_real_values(index[s], ground_vr)[0]
+    wall = _time.perf_counter() - wall
+    del observer, manipulator, execution
+    outputs = {name: out[:, i].copy() for i, name in enumerate(w.recorded)}
+    return system_result("libcosim", system, roles, outputs, force, ground, wall)

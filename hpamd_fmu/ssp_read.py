@@ -192,6 +192,7 @@ def _components(z, ssd, where, folder, problems):
         name, source = node.get("name"), node.get("source") or ""
         here = f"{where}: {_at(SSD_FILE, node)}: ssd:Component {name!r}"
         member = str(PurePosixPath(source))
+        connectors[name] = None  # a broken component: its connections are not reported again
         if member not in names:
             problems.append(f"{here}: its FMU {source} is not in the package")
             continue
@@ -243,6 +244,8 @@ def _connections(ssd, where, connectors, problems) -> list[SSPConnection]:
                                          (c.end_element, c.end_connector, "input")):
             if element not in connectors:
                 problems.append(f"{here}: no component {element!r}")
+                bad = True
+            elif connectors[element] is None:
                 bad = True
             elif connectors[element].get(connector) != kind:
                 problems.append(f"{here}: {element} has no {kind} connector {connector!r}")

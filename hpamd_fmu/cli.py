@@ -27,6 +27,8 @@ from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_jso
 from control_design.constants import ACTUATOR_CAPACITY_N
 from control_design.progress import note as progress_note
 
+from .cli_system import add_cosim_ssp_argument, cosim_ssp, register_crosscheck
+
 __all__ = ["register"]
 
 
@@ -49,6 +51,7 @@ def register(sub) -> None:
                    help="output folder (default fmus); other files in it are left alone")
     b.add_argument("--json", action="store_true", help="print JSON")
     b.set_defaults(func=_build)
+    register_crosscheck(fsub)
 
     c = sub.add_parser("cosim", help="co-simulate both FMUs under a ground motion")
     add_design_arguments(c)
@@ -69,6 +72,7 @@ def register(sub) -> None:
                    help="simulate only the first DURATION seconds of the record")
     c.add_argument("--fmus", default=None, metavar="DIR",
                    help="use the FMUs built in DIR instead of building them for the design")
+    add_cosim_ssp_argument(c)
     c.add_argument("--quiet", action="store_true", help="no progress output")
     c.add_argument("--json", action="store_true", help="print JSON")
     c.set_defaults(func=_cosim)
@@ -278,6 +282,8 @@ def _cosim(args: argparse.Namespace) -> int:
     from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
     from .hosts._common import cosim_metrics
 
+    if args.ssp is not None:
+        return cosim_ssp(args)
     time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
         raise CLIError(f"--host {args.host} supports --scheme "

@@ -162,7 +162,7 @@ def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> 
 
 def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
            step: float, python_script=None, python_options=None, platforms=None,
-           fmi_version: int = 2, interface=None):
+           fmi_version: int = 2, interface=None, stop_time: float | None = None):
     """Write one FMU of ``kind`` for FMI ``fmi_version``; returns (path, notes)."""
     from . import native
 
@@ -196,7 +196,8 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
                            (model_description, {"source_files": c_files}))
         files["modelDescription.xml"] = describe(model, kind="native", guid=guid,
                                                  starts=starts, step=step,
-                                                 interface=interface, **extra)
+                                                 interface=interface, stop_time=stop_time,
+                                                 **extra)
     elif fmi_version == 3:
         from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
 
@@ -206,13 +207,15 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         if problems:
             raise BuildError("; ".join(problems))
         files["modelDescription.xml"] = model_description_fmi3(
-            model, kind="python", guid=guid, starts=starts, step=step, interface=interface)
+            model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
+            stop_time=stop_time)
     else:
         raw = pythonfmu_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
         _check_pythonfmu_variables(model, raw["modelDescription.xml"], interface)
         files["modelDescription.xml"] = model_description(
-            model, kind="python", guid=guid, starts=starts, step=step, interface=interface)
+            model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
+            stop_time=stop_time)
     return _write_fmu(out, files), notes
 
 
@@ -286,7 +289,7 @@ def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[st
 
 
 def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind, platforms,
-                fmi_version=2, interface=None):
+                fmi_version=2, interface=None, stop_time=None):
     """``interface``: a :class:`~hpamd_fmu.interface.FMUInterface` or
     :class:`~hpamd_fmu.interface.ControllerInterface` (default the paper's)."""
     _check_kind(kind, fmi_version)
@@ -338,7 +341,7 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
         script = _controller_script("hpamd_controller", _controller_template.__file__)
     return _build(CONTROLLER_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms, python_options=options,
-                  fmi_version=fmi_version, interface=interface)
+                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
 
 
 def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
@@ -361,7 +364,7 @@ def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
 
 
 def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
-               fmi_version=2, interface=None):
+               fmi_version=2, interface=None, stop_time=None):
     _check_kind(kind, fmi_version)
     if kind == "python" and fmi_version == 3:
         raise ValueError("FMI 3.0 structure FMUs are native only (the python kind of FMI "
@@ -385,7 +388,7 @@ def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
     return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms,
                   python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
-                  fmi_version=fmi_version, interface=interface)
+                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
 
 
 @dataclass(frozen=True)
@@ -408,6 +411,11 @@ class FMUBuildOptions:
         Native kind: the binary folders to build (default all).
     fmi_version : {2, 3}
         FMI 2.0 or 3.0 (with ``kind="python"``: the pythonfmu3 controller, native structure).
+    stop_time : float, optional
+        The ``DefaultExperiment`` stop time (s) of the structure, and of the
+        controller where a tool's default step divides Δt
+        (:func:`hpamd_fmu.ground_motion.controller_stop_time`); default the
+        duration of El Centro, the default record.
     """
 
     delay: float = DEFAULT_DELAY
@@ -420,6 +428,7 @@ class FMUBuildOptions:
     kind: str = DEFAULT_KIND
     platforms: Sequence[str] | None = None
     fmi_version: int = 2
+    stop_time: float | None = None
 
 
 _BUILD_OPTION_NAMES = frozenset(f.name for f in fields(FMUBuildOptions))
@@ -449,7 +458,11 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
         raise TypeError(f"build_fmus() got an unexpected keyword argument {unknown[0]!r}")
     opts = replace(options if options is not None else FMUBuildOptions(), **changes)
     (delay, step, force_limit, command_gains, end_stops, stroke_limit,
-     structure_model, kind, platforms, fmi_version) = (getattr(opts, f.name) for f in fields(opts))
+     structure_model, kind, platforms, fmi_version, stop_time) = (getattr(opts, f.name)
+                                                                  for f in fields(opts))
+    from .ground_motion import controller_stop_time, record_stop_time
+
+    stop_time = record_stop_time() if stop_time is None else float(stop_time)
     sensors = design_sensors(design)
     out = Path(out)
     ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
@@ -475,11 +488,13 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                                      delay=delay, step=step,
                                      force_limit=force_limit, command_gains=command_gains,
                                      kind=kind, platforms=platforms, fmi_version=fmi_version,
-                                     interface=interface)
+                                     interface=interface,
+                                     stop_time=controller_stop_time(stop_time, step, design.dt))
             _, notes_s = _structure(s_tmp, plant, step=step,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
-                                    fmi_version=fmi_version, interface=interface)
+                                    fmi_version=fmi_version, interface=interface,
+                                    stop_time=stop_time)
         record_owned(out, [ctrl.name, struct.name])
     g = design.gain
     cg = [float(x) for x in np.ravel(command_gains)]

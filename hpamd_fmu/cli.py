@@ -27,7 +27,14 @@ from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_jso
 from control_design.constants import ACTUATOR_CAPACITY_N
 from control_design.progress import note as progress_note
 
-from .cli_system import add_cosim_ssp_argument, cosim_ssp, register_crosscheck
+from .cli_system import (
+    add_cosim_ssp_argument,
+    add_record_arguments,
+    cosim_ssp,
+    load_ground,
+    register_crosscheck,
+    write_build_ssp,
+)
 
 __all__ = ["register"]
 
@@ -47,6 +54,11 @@ def register(sub) -> None:
     add_design_arguments(b)
     add_structure_arguments(b)
     _add_fmu_arguments(b, found=False)
+    add_record_arguments(b)
+    b.add_argument("--ssp", action="store_true",
+                   help="also write OUT/HPAMD.ssp: the ground motion, structure and "
+                        "controller FMUs as one SSP package (SSP 1.0; 2.0 with "
+                        "--fmi-version 3) that SSP tools run as it is")
     b.add_argument("--out", default="fmus",
                    help="output folder (default fmus); other files in it are left alone")
     b.add_argument("--json", action="store_true", help="print JSON")
@@ -123,7 +135,7 @@ def _fmu_setup(args, design) -> _FMUSetup:
                      stroke_limit=ACTUATOR_DYNAMIC_STROKE_M)
 
 
-def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
+def _build_for(args, design, out, fs: _FMUSetup, platforms=None, stop_time=None):
     from .build import BuildError, build_fmus
 
     try:
@@ -131,7 +143,8 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
                            force_limit=fs.force_limit, command_gains=fs.command_gains,
                            end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
                            structure_model=fs.loop.evaluated.model, kind=args.kind or "native",
-                           platforms=platforms, fmi_version=args.fmi_version or 2)
+                           platforms=platforms, fmi_version=args.fmi_version or 2,
+                           stop_time=stop_time)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
     for note in built.notes:
@@ -142,7 +155,9 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
 def _build(args: argparse.Namespace) -> int:
     design = design_from_args(args)
     fs = _fmu_setup(args, design)
-    built = _build_for(args, design, args.out, fs)
+    record, samples = load_ground(args, args.step)
+    built = _build_for(args, design, args.out, fs, stop_time=record.duration)
+    package = write_build_ssp(args, built, record, samples) if args.ssp else None
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
            "sensors": list(built.sensors),
@@ -154,7 +169,9 @@ def _build(args: argparse.Namespace) -> int:
            "alpha": single_amd(design.model, "alpha"), "mass": single_amd(design.model, "mass"),
            "coupling": single_amd(design.model, "coupling"),
            **building_json(args, design.model), **loop_json(fs.loop),
-           "end_stops": built.end_stops, "stroke_limit": built.stroke_limit}
+           "end_stops": built.end_stops, "stroke_limit": built.stroke_limit,
+           "record": record.name, "stop_time": record.duration,
+           "ssp": None if package is None else str(package)}
     if args.json:
         print_json(doc)
     else:
@@ -164,6 +181,9 @@ def _build(args: argparse.Namespace) -> int:
               f"{', '.join(built.sensors)}, "
               f"Δt = {built.dt:g} s, τ = {built.delay:g} s, "
               f"step = {built.step:g} s, limit {built.force_limit:g} N")
+        if package is not None:
+            print(f"wrote {package}: the ground motion ({record.name}, {record.duration:g} s), "
+                  f"structure and controller for SSP tools")
     return 0
 
 

@@ -26,7 +26,7 @@ from control_design.cli.common import (
 from control_design.progress import note as progress_note
 
 __all__ = ["add_record_arguments", "add_cosim_ssp_argument", "register_crosscheck",
-           "cosim_ssp", "load_ground"]
+           "cosim_ssp", "load_ground", "write_build_ssp", "crosscheck"]
 
 
 def add_record_arguments(p: argparse.ArgumentParser) -> None:
@@ -208,3 +208,20 @@ def crosscheck(args: argparse.Namespace) -> int:
         for problem in problems:
             print(f"  {problem}")
     return 1 if problems else 0
+
+
+def write_build_ssp(args, built, record, samples) -> Path:
+    """``fmu build --ssp``: the ground-motion FMU beside the pair, then ``OUT/HPAMD.ssp``."""
+    from .build import BuildError
+    from .ground_motion import build_ground_motion_fmu
+    from .ssp_build import SSP_FILE, write_hpamd_ssp
+
+    out = Path(args.out)
+    try:
+        ground = build_ground_motion_fmu(out, samples, step=args.step,
+                                         stop_time=record.duration, record_name=record.name,
+                                         fmi_version=built.fmi_version)
+    except BuildError as exc:
+        raise CLIError(str(exc)) from None
+    return write_hpamd_ssp(out / SSP_FILE, built, stop_time=record.duration, ground_fmu=ground,
+                           description=f"HP-AMD controlled building under {record.name}")

@@ -23,8 +23,8 @@ from xml.etree import ElementTree as ET
 
 from .variables import variables_of
 
-__all__ = ["model_description", "xml_double", "BASE_UNITS", "DESCRIPTIONS", "description_of",
-           "AUTHOR", "COPYRIGHT",
+__all__ = ["model_description", "default_experiment", "xml_double", "BASE_UNITS",
+           "DESCRIPTIONS", "description_of", "AUTHOR", "COPYRIGHT",
            "LICENSE", "toolbox_version"]
 
 AUTHOR = "HP-AMD toolbox developers"
@@ -84,9 +84,19 @@ def xml_double(value) -> str:
     return repr(value)
 
 
+def default_experiment(step: float, stop_time: float | None = None) -> dict:
+    """The ``DefaultExperiment`` attributes of every FMU (FMI 2.0 and 3.0 spell them alike)."""
+    attrs = {"startTime": "0.0"}
+    if stop_time is not None:
+        attrs["stopTime"] = xml_double(stop_time)
+    attrs["stepSize"] = xml_double(step)
+    return attrs
+
+
 def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, object],
                       step: float, source_files: Sequence[str] = (),
-                      can_handle_variable_step: bool = True, interface=None) -> bytes:
+                      can_handle_variable_step: bool = True, interface=None,
+                      stop_time: float | None = None) -> bytes:
     """``modelDescription.xml`` of ``model`` for an FMU of ``kind``.
 
     Parameters
@@ -106,6 +116,9 @@ def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, 
     interface : FMUInterface, optional
         The pair's variables (:func:`hpamd_fmu.interface.fmu_interface`);
         default the paper's.
+    stop_time : float, optional
+        ``DefaultExperiment/@stopTime``: the duration of the build's record,
+        so that a tool run with its defaults covers the earthquake.
     """
     if kind not in ("native", "python"):
         raise ValueError(f"kind must be 'native' or 'python', got {kind!r}")
@@ -139,7 +152,7 @@ def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, 
     cats = ET.SubElement(root, "LogCategories")
     for name, text in _LOG_CATEGORIES:
         ET.SubElement(cats, "Category", name=name, description=text)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=xml_double(step))
+    ET.SubElement(root, "DefaultExperiment", default_experiment(step, stop_time))
     mv = ET.SubElement(root, "ModelVariables")
     outputs = []
     for index, v in enumerate(variables, 1):

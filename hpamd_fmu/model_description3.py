@@ -33,6 +33,7 @@ from .model_description import (
     BASE_UNITS,
     COPYRIGHT,
     LICENSE,
+    default_experiment,
     description_of,
     toolbox_version,
     xml_double,
@@ -64,7 +65,7 @@ def time_value_reference(model: str, interface=None) -> int:
 
 def model_description_fmi3(model: str, *, kind: str, guid: str, starts: Mapping[str, object],
                            step: float, can_handle_variable_step: bool = True,
-                           interface=None) -> bytes:
+                           interface=None, stop_time: float | None = None) -> bytes:
     """FMI 3.0 ``modelDescription.xml`` of ``model`` for an FMU of ``kind``.
 
     Parameters as :func:`hpamd_fmu.model_description.model_description`
@@ -105,7 +106,7 @@ def model_description_fmi3(model: str, *, kind: str, guid: str, starts: Mapping[
     cats = ET.SubElement(root, "LogCategories")
     for name, text in _LOG_CATEGORIES:
         ET.SubElement(cats, "Category", name=name, description=text)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=xml_double(step))
+    ET.SubElement(root, "DefaultExperiment", default_experiment(step, stop_time))
     mv = ET.SubElement(root, "ModelVariables")
     outputs = []
     for v in variables:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import shutil
 import struct
@@ -175,11 +176,16 @@ def test_binaries_are_of_their_platform_and_export_every_fmi3_function(fmus, mod
 @pytest.mark.parametrize("model", MODELS)
 def test_a_tool_run_with_its_defaults_runs_to_the_end(fmus, model):
     # fmpy's simulate_fmu with no options: the DefaultExperiment's step,
-    # fmpy's default stop time (1 s), FMI 3.0 co-simulation.
+    # the DefaultExperiment's stop time, FMI 3.0 co-simulation.
     from fmpy import simulate_fmu
 
     fmu = getattr(fmus, model)
     result = simulate_fmu(str(fmu))
-    step = float(read_model_description(str(fmu)).defaultExperiment.stepSize)
-    assert result["time"][-1] == pytest.approx(1.0, abs=1e-9)
-    assert len(result) == round(1.0 / step) + 1
+    experiment = read_model_description(str(fmu)).defaultExperiment
+    stop, step = float(experiment.stopTime), float(experiment.stepSize)
+    # fmpy doubles the step until at most 1000 intervals remain, the last one
+    # shortened to end at the stop time.
+    while stop / step > 1000:
+        step *= 2
+    assert result["time"][-1] == pytest.approx(stop, abs=1e-9)
+    assert len(result) == math.ceil(stop / step - 1e-9) + 1

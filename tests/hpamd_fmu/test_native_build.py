@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import struct
 import zipfile
 from io import BytesIO
@@ -109,14 +110,19 @@ def test_source_fmu_lists_every_shipped_c_file(fmus, model):
 @pytest.mark.parametrize("model", MODELS)
 def test_a_tool_run_with_its_defaults_runs_to_the_end(tmp_path_factory, kind, model):
     # fmpy's simulate_fmu with no options, as fmusim or a checker would run it:
-    # the DefaultExperiment's step, fmpy's default stop time (1 s).
+    # the DefaultExperiment's stop time and step (doubled by fmpy for long runs).
     from fmpy import simulate_fmu
 
     fmu = getattr(built_fmus(tmp_path_factory, kind), model)
     result = simulate_fmu(str(fmu))
-    step = float(read_model_description(str(fmu)).defaultExperiment.stepSize)
-    assert result["time"][-1] == pytest.approx(1.0, abs=1e-9)
-    assert len(result) == round(1.0 / step) + 1
+    experiment = read_model_description(str(fmu)).defaultExperiment
+    stop, step = float(experiment.stopTime), float(experiment.stepSize)
+    # fmpy doubles the step until at most 1000 intervals remain, the last one
+    # shortened to end at the stop time.
+    while stop / step > 1000:
+        step *= 2
+    assert result["time"][-1] == pytest.approx(stop, abs=1e-9)
+    assert len(result) == math.ceil(stop / step - 1e-9) + 1
 
 
 def test_the_guid_is_stable_for_the_same_build_inputs(tmp_path):
@@ -216,3 +222,14 @@ def test_every_platform_is_shipped(fmus):
         folders = {n.split("/")[1] for n in _files(getattr(fmus, model))
                    if n.startswith("binaries/")}
         assert folders == set(PLATFORMS)
+
+
+def test_each_fmu_declares_the_record_s_duration_as_its_stop_time(tmp_path_factory):
+    # El Centro (the default record) lasts 1559 x 0.02 s; the controller's run is the
+    # longest whose fmpy default step (h doubled while over 1000 intervals: 2 ms)
+    # divides its dt of 10 ms.
+    fmus = built_fmus(tmp_path_factory, "native")
+    stops = {model: float(read_model_description(str(getattr(fmus, model)))
+                          .defaultExperiment.stopTime) for model in MODELS}
+    assert stops["controller"] == 2.0
+    assert stops["structure"] == pytest.approx(1559 * 0.02, abs=1e-12)

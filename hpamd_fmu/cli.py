@@ -29,6 +29,15 @@ from control_design.constants import ACTUATOR_CAPACITY_N
 from control_design.files import MANIFEST_NAME, check_can_create
 from control_design.progress import note as progress_note
 
+from .cli_system import (
+    add_cosim_ssp_argument,
+    add_record_arguments,
+    cosim_ssp,
+    load_ground,
+    register_crosscheck,
+    write_build_ssp,
+)
+
 __all__ = ["register"]
 
 
@@ -47,10 +56,16 @@ def register(sub) -> None:
     add_design_arguments(b)
     add_structure_arguments(b)
     _add_fmu_arguments(b, found=False)
+    add_record_arguments(b)
+    b.add_argument("--ssp", action="store_true",
+                   help="also write OUT/HPAMD.ssp: the ground motion, structure and "
+                        "controller FMUs as one SSP package (SSP 1.0; 2.0 with "
+                        "--fmi-version 3) that SSP tools run as it is")
     b.add_argument("--out", default="fmus",
                    help="output folder (default fmus); other files in it are left alone")
     b.add_argument("--json", action="store_true", help="print JSON")
     b.set_defaults(func=_build)
+    register_crosscheck(fsub)
 
     c = sub.add_parser("cosim", help="co-simulate both FMUs under a ground motion")
     add_design_arguments(c)
@@ -71,6 +86,7 @@ def register(sub) -> None:
                    help="simulate only the first DURATION seconds of the record")
     c.add_argument("--fmus", default=None, metavar="DIR",
                    help="use the FMUs built in DIR instead of building them for the design")
+    add_cosim_ssp_argument(c)
     c.add_argument("--quiet", action="store_true", help="no progress output")
     c.add_argument("--json", action="store_true", help="print JSON")
     c.set_defaults(func=_cosim)
@@ -121,7 +137,7 @@ def _fmu_setup(args, design) -> _FMUSetup:
                      stroke_limit=ACTUATOR_DYNAMIC_STROKE_M)
 
 
-def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
+def _build_for(args, design, out, fs: _FMUSetup, platforms=None, stop_time=None):
     from .build import BuildError, build_fmus
 
     try:
@@ -129,7 +145,8 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
                            force_limit=fs.force_limit, command_gains=fs.command_gains,
                            end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
                            structure_model=fs.loop.evaluated.model, kind=args.kind or "native",
-                           platforms=platforms, fmi_version=args.fmi_version or 2)
+                           platforms=platforms, fmi_version=args.fmi_version or 2,
+                           stop_time=stop_time)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
     for note in built.notes:
@@ -150,7 +167,9 @@ def _build(args: argparse.Namespace) -> int:
     _check_fmu_size(args)
     design = design_from_args(args)
     fs = _fmu_setup(args, design)
-    built = _build_for(args, design, args.out, fs)
+    record, samples = load_ground(args, args.step)
+    built = _build_for(args, design, args.out, fs, stop_time=record.duration)
+    package = write_build_ssp(args, built, record, samples) if args.ssp else None
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
            "sensors": list(built.sensors),
@@ -165,8 +184,11 @@ def _build(args: argparse.Namespace) -> int:
            "end_stops": built.end_stops, "stroke_limit": built.stroke_limit,
            # "structure" is the structure file, as in every command; the FMUs by role:
            "structure_fmu": str(built.structure),
+           "record": record.name, "stop_time": record.duration,
+           "ssp": None if package is None else str(package),
            "files": {"controller_fmu": str(built.controller),
                      "structure_fmu": str(built.structure),
+                     **({} if package is None else {"ssp_package": str(package)}),
                      "manifest": str(Path(built.controller).parent / MANIFEST_NAME)}}
     if args.json:
         print_json(doc)
@@ -177,6 +199,9 @@ def _build(args: argparse.Namespace) -> int:
               f"{', '.join(built.sensors)}, "
               f"Δt = {built.dt:g} s, τ = {built.delay:g} s, "
               f"step = {built.step:g} s, limit {built.force_limit:g} N")
+        if package is not None:
+            print(f"wrote {package}: the ground motion ({record.name}, {record.duration:g} s), "
+                  f"structure and controller for SSP tools")
     return 0
 
 
@@ -295,6 +320,8 @@ def _cosim(args: argparse.Namespace) -> int:
     from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
     from .hosts._common import cosim_metrics
 
+    if args.ssp is not None:
+        return cosim_ssp(args)
     time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
         raise CLIError(f"--host {args.host} supports --scheme "

@@ -35,6 +35,7 @@ from .cli_system import (
     cosim_ssp,
     load_ground,
     register_crosscheck,
+    ssp_name,
     write_build_ssp,
 )
 
@@ -57,10 +58,11 @@ def register(sub) -> None:
     add_structure_arguments(b)
     _add_fmu_arguments(b, found=False)
     add_record_arguments(b)
-    b.add_argument("--ssp", action="store_true",
-                   help="also write OUT/HPAMD.ssp: the ground motion, structure and "
-                        "controller FMUs as one SSP package (SSP 1.0; 2.0 with "
-                        "--fmi-version 3) that SSP tools run as it is")
+    b.add_argument("--ssp", nargs="?", const="HPAMD.ssp", default=None, metavar="FILE",
+                   help="also write OUT/FILE (a plain file name; HPAMD.ssp when --ssp is "
+                        "given alone): the ground motion, structure and controller FMUs "
+                        "as one SSP package (SSP 1.0; 2.0 with --fmi-version 3) that SSP "
+                        "tools run as it is")
     b.add_argument("--out", default="fmus",
                    help="output folder (default fmus); other files in it are left alone")
     b.add_argument("--json", action="store_true", help="print JSON")
@@ -164,6 +166,8 @@ def _check_fmu_size(args) -> None:
 
 def _build(args: argparse.Namespace) -> int:
     check_can_create(args.out, "--out")
+    if args.ssp is not None:
+        ssp_name(args)
     _check_fmu_size(args)
     design = design_from_args(args)
     fs = _fmu_setup(args, design)

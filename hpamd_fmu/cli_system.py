@@ -160,7 +160,7 @@ def register_crosscheck(fsub) -> None:
     add_structure_arguments(x)
     add_cosim_loop_arguments(x)
     add_record_arguments(x)
-    x.add_argument("--out", required=True, metavar="DIR",
+    x.add_argument("--out", required=True,
                    help="the vendor folder to write (replaced as a whole; only a folder "
                         "hpamd wrote)")
     x.add_argument("--json", action="store_true", help="print JSON")
@@ -210,18 +210,28 @@ def crosscheck(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
+def ssp_name(args) -> Path:
+    """``fmu build --ssp FILE``: a plain ``.ssp`` file name, written inside ``--out``."""
+    name = Path(args.ssp)
+    if name.name != args.ssp or name.suffix != ".ssp":
+        raise CLIError(f"--ssp: {args.ssp!r} is not a plain file name ending in .ssp "
+                       f"(the package is written inside --out)")
+    return name
+
+
 def write_build_ssp(args, built, record, samples) -> Path:
     """``fmu build --ssp``: the ground-motion FMU beside the pair, then ``OUT/HPAMD.ssp``."""
     from .build import BuildError
     from .ground_motion import build_ground_motion_fmu
-    from .ssp_build import SSP_FILE, write_hpamd_ssp
+    from .ssp_build import write_hpamd_ssp
 
     out = Path(args.out)
+    name = ssp_name(args)
     try:
         ground = build_ground_motion_fmu(out, samples, step=args.step,
                                          stop_time=record.duration, record_name=record.name,
                                          fmi_version=built.fmi_version)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
-    return write_hpamd_ssp(out / SSP_FILE, built, stop_time=record.duration, ground_fmu=ground,
+    return write_hpamd_ssp(out / name, built, stop_time=record.duration, ground_fmu=ground,
                            description=f"HP-AMD controlled building under {record.name}")

@@ -326,7 +326,7 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
     assert tuple(starts) == ci.parameters
     entries = {"sensors": float(r), "forces": float(k), "input_names": list(ci.sensors),
                "output_names": list(ci.forces), "parameter_names": list(ci.parameters),
-               **starts}
+               "variables": [v.name for v in ci.variables], **starts}
     script = None
     options = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
     if kind == "python" and fmi_version == 3:

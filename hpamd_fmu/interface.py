@@ -35,6 +35,8 @@ import numpy as np
 from control_design import signals
 from control_design.building import AMDSpec
 
+from . import variable_table
+
 __all__ = ["Variable", "StructureInterface", "ControllerInterface", "FMUInterface",
            "fmu_interface", "structure_interface", "building_interface", "controller_interface",
            "model_amds", "default_sensors", "MAX_COMMAND_DELAYS", "MAX_DOF", "MAX_AMDS",
@@ -262,43 +264,28 @@ def building_interface(n: int, amds, sensors=()) -> StructureInterface:
         rows[name] = {index[name]: 1.0}
 
     forces = [signals.amd_signal("actuator_force", j, k) for j in range(1, k + 1)]
-    v = [Variable(name, vr, "Real", "input", "continuous",
-                  f"actuator force u{'' if k == 1 else f' of AMD {vr + 1}'}, held over each "
-                  "communication step", "N") for vr, name in enumerate(forces)]
-    v.append(Variable(signals.GROUND_ACCELERATION, k, "Real", "input", "continuous",
-                      "ground acceleration x_g'', held over each step", "m/s2"))
-    vr = k + 1
-    for name in primary:
-        v.append(Variable(name, vr, "Real", "output", "continuous", _describe(name, n, amds),
-                          _unit(name)))
-        vr += 1
     sfx = [signals.amd_suffix(j, k) for j in range(1, k + 1)]
     of = ["" if k == 1 else f" of AMD {j}" for j in range(1, k + 1)]
-    for s, o in zip(sfx, of, strict=True):
-        v.append(Variable(f"alpha{s}", vr, "Real", "parameter", "fixed",
-                          f"stroke amplification of the pulley block{o}", "1"))
-        vr += 1
-    for s, o in zip(sfx, of, strict=True):
-        v.append(Variable(f"mass{s}", vr, "Real", "parameter", "fixed", f"mass block m_a{o}",
-                          "kg"))
-        vr += 1
-    for s, o in zip(sfx, of, strict=True):
-        v.append(Variable(f"coupling{s}", vr, "String", "parameter", "fixed",
-                          f"'paper': B = [-1/alpha; L] as printed; 'momentum': B = "
-                          f"[-1/alpha; L/alpha]{o}"))
-        vr += 1
     stroke_of = "x_a - x_5" if (n, k, amds[0].floor) == (5, 1, 1) else "the stroke"
-    v.append(Variable("end_stops", vr, "Boolean", "parameter", "fixed",
-                      f"the actuator's end stops hold |{stroke_of}|/alpha <= stroke_limit"))
-    vr += 1
-    for s, o in zip(sfx, of, strict=True):
-        v.append(Variable(f"stroke_limit{s}", vr, "Real", "parameter", "fixed",
-                          f"end stops of the piston{o} (MTS 244.11: 7.5 cm dynamic)", "m"))
-        vr += 1
-    for name in rest:
-        v.append(Variable(name, vr, "Real", "output", "continuous", _describe(name, n, amds),
-                          _unit(name)))
-        vr += 1
+    entries = {
+        "FORCE": [(name, f"actuator force u{'' if k == 1 else f' of AMD {j + 1}'}, held over "
+                   "each communication step", "N") for j, name in enumerate(forces)],
+        "GROUND": [(signals.GROUND_ACCELERATION,
+                    "ground acceleration x_g'', held over each step", "m/s2")],
+        "OUTPUT": [(name, _describe(name, n, amds), _unit(name)) for name in primary],
+        "ALPHA": [(f"alpha{s}", f"stroke amplification of the pulley block{o}", "1")
+                  for s, o in zip(sfx, of, strict=True)],
+        "MASS": [(f"mass{s}", f"mass block m_a{o}", "kg") for s, o in zip(sfx, of, strict=True)],
+        "COUPLING": [(f"coupling{s}", f"'paper': B = [-1/alpha; L] as printed; 'momentum': B = "
+                      f"[-1/alpha; L/alpha]{o}", None) for s, o in zip(sfx, of, strict=True)],
+        "END_STOPS": [("end_stops", f"the actuator's end stops hold |{stroke_of}|/alpha <= "
+                       "stroke_limit", None)],
+        "STROKE_LIMIT": [(f"stroke_limit{s}", f"end stops of the piston{o} (MTS 244.11: 7.5 cm "
+                          "dynamic)", "m") for s, o in zip(sfx, of, strict=True)],
+        "SENSED": [(name, _describe(name, n, amds), _unit(name)) for name in rest],
+    }
+    v = variable_table.numbered("HPAMDStructure", {"amds": k, "outputs": len(primary),
+                                                   "sensed": len(rest)}, entries)
     out_names = [x.name for x in v if x.causality == "output"]
     C = np.zeros((len(out_names), nz))
     acc = []
@@ -329,43 +316,34 @@ def controller_interface(sensors, n_forces: int = 1, n_floors: int = 5) -> Contr
                                for m in range(1, k + 1)) for j in range(1, k + 1))
                    for d in range(1, MAX_COMMAND_DELAYS + 1))
     paper = sensors == ("roof_velocity", "amd_velocity")
-    v = []
-    for vr, name in enumerate(sensors):
-        text = ("roof (5th floor) velocity relative to the ground" if paper and vr == 0
+    entries: dict[str, list] = {"SENSOR": [], "FORCE": [], "GAIN": [], "FORCE_LIMIT": [],
+                                "COMMAND_GAIN": []}
+    for i, name in enumerate(sensors):
+        text = ("roof (5th floor) velocity relative to the ground" if paper and i == 0
                 else "mass-block velocity relative to the ground" if paper
                 else f"the sensed {name.replace('_', ' ')}")
-        v.append(Variable(name, vr, "Real", "input", "continuous", text, _unit(name)))
-    for j, name in enumerate(forces):
-        v.append(Variable(name, r + j, "Real", "output", "discrete",
-                          "actuator force command in effect", "N"))
-    vr = r + k
+        entries["SENSOR"].append((name, text, _unit(name)))
+    entries["FORCE"] = [(name, "actuator force command in effect", "N") for name in forces]
     for j in range(k):
         for i, name in enumerate(gains[j]):
             unit = "N.s/m" if _unit(sensors[i]) == "m/s" else "N/m"
             label = f"G_{i + 1}" if k == 1 else f"G_{j + 1},{i + 1}"
-            v.append(Variable(name, vr, "Real", "parameter", "tunable",
-                              f"{label}, on {sensors[i]}", unit))
-            vr += 1
-    for name in limits:
-        v.append(Variable(name, vr, "Real", "parameter", "tunable",
-                          f"saturation |u| <= {name} (MTS 244.11: 1.5 t)", "N"))
-        vr += 1
+            entries["GAIN"].append((name, f"{label}, on {sensors[i]}", unit))
+    entries["FORCE_LIMIT"] = [(name, f"saturation |u| <= {name} (MTS 244.11: 1.5 t)", "N")
+                              for name in limits]
     for d in range(MAX_COMMAND_DELAYS):
         for j in range(k):
             for m in range(k):
                 of = "" if k == 1 else f" of force {m + 1}"
-                v.append(Variable(cgains[d][j][m], vr, "Real", "parameter", "tunable",
-                                  f"K_{d + 1}, on the command{of} of {d + 1} sample(s) before "
-                                  "(delay-aware law; 0: the paper's)", "1"))
-                vr += 1
-    v += [Variable("dt", vr, "Real", "parameter", "fixed", "controller sampling period Δt",
-                   "s"),
-          Variable("delay", vr + 1, "Real", "parameter", "fixed",
-                   "delay τ from sampling to actuation (effective: the first communication "
-                   "point at least max(h, τ) after the sample)", "s"),
-          Variable("step", vr + 2, "Real", "parameter", "fixed",
-                   "the build's communication step h (DefaultExperiment); must divide dt",
-                   "s")]
+                entries["COMMAND_GAIN"].append(
+                    (cgains[d][j][m], f"K_{d + 1}, on the command{of} of {d + 1} sample(s) "
+                     "before (delay-aware law; 0: the paper's)", "1"))
+    entries["DT"] = [("dt", "controller sampling period Δt", "s")]
+    entries["DELAY"] = [("delay", "delay τ from sampling to actuation (effective: the first "
+                         "communication point at least max(h, τ) after the sample)", "s")]
+    entries["STEP"] = [("step", "the build's communication step h (DefaultExperiment); must "
+                        "divide dt", "s")]
+    v = variable_table.numbered("HPAMDController", {"sensors": r, "forces": k}, entries)
     return ControllerInterface(sensors=sensors, forces=forces, gains=gains,
                                force_limits=limits, command_gains=cgains, variables=tuple(v))
 

@@ -33,12 +33,13 @@ __all__ = ["PLATFORMS", "PLATFORMS_FMI3", "FMI_VERSIONS", "platforms_of", "model
 C_DIR = Path(__file__).with_name("c")
 
 #: Core and API files of each model (the order of SourceFiles).
+_SHARED_FILES = ("hpamd_common.c", "hpamd_variables.c", "hpamd_instance.c")
 _MODEL_FILES = {
-    "HPAMDController": ("hpamd_common.c", "hpamd_controller.c", "fmi2_api.c"),
-    "HPAMDStructure": ("hpamd_common.c", "hpamd_structure.c", "fmi2_api.c"),
+    "HPAMDController": _SHARED_FILES + ("hpamd_controller.c", "fmi2_api.c"),
+    "HPAMDStructure": _SHARED_FILES + ("hpamd_structure.c", "fmi2_api.c"),
 }
 _OPS = {"HPAMDController": "hpamd_controller_ops", "HPAMDStructure": "hpamd_structure_ops"}
-_HEADERS = ("hpamd_core.h",)
+_HEADERS = ("hpamd_core.h", "hpamd_instance.h", "hpamd_variables.h")
 _FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 
@@ -74,7 +75,8 @@ def platforms_of(fmi_version: int = 2) -> dict:
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     return PLATFORMS if fmi_version == 2 else PLATFORMS_FMI3
 
-_CFLAGS = ("-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off", "-Wall")
+_CFLAGS = ("-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off", "-Wall",
+           "-Wextra", "-Werror")
 
 
 class NativeBuildError(RuntimeError):

@@ -2,11 +2,15 @@
 
 One line per entry, ``name value value ...``; the entries of :data:`WORDS`
 (and ``coupling_<j>``) hold one word, those of :data:`WORD_LISTS` several
-(variable names); numbers are written as C99
-hexadecimal floats (``float.hex``), which ``strtod`` in C and
-``float.fromhex`` in Python read back exactly on every platform; ``#``
-starts a comment line.  The build writes it; the native C core
-(``hpamd_common.c``) and the pythonfmu scripts read it.
+(variable names; ``variables`` names every variable in value-reference
+order); numbers are written as C99 hexadecimal floats (``float.hex``),
+which the C core reads exactly with its own reader, whatever the host's
+locale (``strtod`` takes the locale's radix), and ``float.fromhex`` in
+Python; ``#`` starts a comment line.  The last line, ``checksum`` and 16
+hexadecimal digits, is the FNV-1a (64-bit) hash of every byte before it:
+the native FMUs refuse a file whose content does not match it.  The build
+writes the file; the native C core (``hpamd_common.c``) and the pythonfmu
+scripts read it.
 """
 
 from __future__ import annotations
@@ -15,10 +19,22 @@ import math
 from collections.abc import Iterable, Mapping
 
 __all__ = ["RESOURCE_FILE", "FORMAT", "WORDS", "WORD_LISTS", "format_parameter_file",
-           "parse_parameter_file", "is_word"]
+           "parse_parameter_file", "is_word", "checksum"]
 
 RESOURCE_FILE = "hpamd_parameters.txt"
-FORMAT = 1
+FORMAT = 2
+_CHECKSUM = "checksum"
+
+
+def checksum(data: bytes) -> str:
+    """FNV-1a (64-bit) of ``data`` as 16 hexadecimal digits (``hpamd_fnv1a`` in C).
+
+    Written by hand: no library has it, and it has to be the C core's own.
+    """
+    h = 1469598103934665603
+    for byte in data:
+        h = ((h ^ byte) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
+    return f"{h:016x}"
 
 
 def _number(x: float) -> str:
@@ -58,7 +74,8 @@ def format_parameter_file(model: str, entries: Mapping[str, object], guid: str =
             lines.append(" ".join([name] + [_number(x) for x in flat]))
         else:
             lines.append(f"{name} {_number(value)}")
-    return "\n".join(lines) + "\n"
+    body = "\n".join(lines) + "\n"
+    return body + f"{_CHECKSUM} {checksum(body.encode())}\n"
 
 
 def _flatten(value):
@@ -72,7 +89,8 @@ def _flatten(value):
 #: Entries that are one word, not numbers (also ``coupling_<j>``).
 WORDS = ("model", "guid", "coupling")
 #: Entries that are several words.
-WORD_LISTS = ("input_names", "output_names", "parameter_names")
+WORD_LISTS = ("input_names", "output_names", "parameter_names", "variables",
+              "build_coupling")
 
 
 def is_word(name: str) -> bool:
@@ -90,6 +108,12 @@ def parse_parameter_file(text: str, source: str = RESOURCE_FILE) -> dict:
         if not line.strip() or line.startswith("#"):
             continue
         name, *values = line.split()
+        if name == _CHECKSUM:
+            body = text[:text.rfind(f"\n{_CHECKSUM} ") + 1].encode()
+            if values != [checksum(body)]:
+                raise ValueError(f"{source}, line {lineno}: the content does not match its "
+                                 "checksum (the file was changed after the build)")
+            continue
         if not values:
             raise ValueError(f"{source}, line {lineno}: '{name}' has no value")
         if name in WORD_LISTS:

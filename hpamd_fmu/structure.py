@@ -64,9 +64,10 @@ def read_parameter_file(path: str) -> dict:
             if not line.strip() or line.startswith("#"):
                 continue
             name, *values = line.split()
-            if name in ("input_names", "output_names", "parameter_names"):
+            if name in ("input_names", "output_names", "parameter_names", "variables",
+                        "build_coupling"):
                 out[name] = values
-            elif name in ("model", "guid", "coupling") or name.startswith("coupling_"):
+            elif name in ("model", "guid", "coupling", "checksum") or name.startswith("coupling_"):
                 out[name] = values[0]
             else:
                 out[name] = [float.fromhex(v) for v in values]

@@ -48,6 +48,7 @@ from control_design.files import (
     remove_stale_temporaries,
 )
 from control_design.gain import GainDesign
+from control_design.perturb import evaluate_on
 
 from . import controller as _controller_template
 from . import controller_law as _controller_law
@@ -64,6 +65,8 @@ from .model_description import model_description
 from .model_description3 import model_description_fmi3
 from .pythonfmu_build import pythonfmu_files
 from .resource import RESOURCE_FILE, format_parameter_file
+from .stability import resource_entries as stability_entries
+from .stability import stability_table
 from .structure_resource import (
     BuildError,
     check_structure_plant,
@@ -118,6 +121,8 @@ class BuiltFMUs:
     sensors: tuple[str, ...] = ("roof_velocity", "amd_velocity")
     n_floors: int = 5
     n_amds: int = 1
+    #: :class:`hpamd_fmu.stability.StabilityRow` of every step the controller FMU knows.
+    stability: tuple = ()
 
 
 def stable_guid(*parts: str) -> str:
@@ -152,7 +157,10 @@ def _write_fmu(out: Path, files: dict[str, bytes]) -> Path:
 def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
     root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
     conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
-    files = ET.SubElement(conf, "SourceFileSet", language="C99")
+    # No fused multiply-add: the sources say so themselves (hpamd_core.h's
+    # pragmas, for any compiler); the option is for tools that pass it on.
+    files = ET.SubElement(conf, "SourceFileSet", language="C99",
+                          compilerOptions="-ffp-contract=off")
     for name in c_files:
         ET.SubElement(files, "SourceFile", name=name)
     ET.SubElement(conf, "Library", name="m")
@@ -286,9 +294,11 @@ def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[st
 
 
 def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind, platforms,
-                fmi_version=2, interface=None):
+                fmi_version=2, interface=None, stability=()):
     """``interface``: a :class:`~hpamd_fmu.interface.FMUInterface` or
-    :class:`~hpamd_fmu.interface.ControllerInterface` (default the paper's)."""
+    :class:`~hpamd_fmu.interface.ControllerInterface` (default the paper's);
+    ``stability``: the rows of :func:`hpamd_fmu.stability.stability_table`
+    shipped in the resource file (none: the FMU cannot warn)."""
     _check_kind(kind, fmi_version)
     if interface is None:
         interface = PAPER_INTERFACE
@@ -326,7 +336,8 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
     assert tuple(starts) == ci.parameters
     entries = {"sensors": float(r), "forces": float(k), "input_names": list(ci.sensors),
                "output_names": list(ci.forces), "parameter_names": list(ci.parameters),
-               "variables": [v.name for v in ci.variables], **starts}
+               "variables": [v.name for v in ci.variables], **starts,
+               **(stability_entries(list(stability)) if stability else {})}
     script = None
     options = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
     if kind == "python" and fmi_version == 3:
@@ -461,6 +472,10 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                          f"{design.gain.shape[1]}, the FMUs take {k} forces x "
                          f"{len(sensors)} sensors")
     struct_kind = "native" if fmi_version == 3 else kind
+    # The loop the pair makes: the design's gains on the structure FMU's plant.
+    stability = stability_table(design if structure_model is None
+                                else evaluate_on(design, structure_model),
+                                delay, step, command_gains)
     # The pair is one unit: both FMUs replace the old pair, or neither does, and a
     # concurrent build into the same folder is refused before it starts.
     with output_lock(out):
@@ -475,7 +490,7 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                                      delay=delay, step=step,
                                      force_limit=force_limit, command_gains=command_gains,
                                      kind=kind, platforms=platforms, fmi_version=fmi_version,
-                                     interface=interface)
+                                     interface=interface, stability=stability)
             _, notes_s = _structure(s_tmp, plant, step=step,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
@@ -495,4 +510,4 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                      end_stops=bool(end_stops), stroke_limit=float(stroke_limit), kind=kind,
                      notes=tuple(dict.fromkeys(notes_c + notes_s)), fmi_version=fmi_version,
                      sensors=tuple(sensors), n_floors=interface.structure.n_floors,
-                     n_amds=k)
+                     n_amds=k, stability=tuple(stability))

@@ -166,15 +166,19 @@ def _build(args: argparse.Namespace) -> int:
 def _warn_if_unstable(design, args, command_gains=()) -> dict:
     from control_design.multirate import multirate_modes
 
+    from .stability import stability_table, warning_text
+
     modal = multirate_modes(design, args.step, args.delay, args.scheme,
                             command_gains=command_gains)
     if not modal.stable:
-        worst = max(modal.modes + modal.extra, key=lambda m: abs(m.z))
-        print(f"hpamd: warning: the co-simulated loop is unstable (spectral radius "
-              f"{modal.spectral_radius:.6g} per Δt; mode at {worst.frequency_hz:.3g} Hz "
-              f"with damping {worst.damping_ratio:.4g}): step = {args.step:g} s, "
-              f"τ = {args.delay:g} s, Δt = {design.dt:g} s; the response will grow",
-              file=sys.stderr)
+        # The controller FMU's own warning (its table, its words).
+        rows = stability_table(design, args.delay, args.step, command_gains)
+        text = warning_text(rows, args.step, args.delay, design.dt, args.scheme, model=None)
+        if text is None:  # a step outside the table
+            text = (f"the co-simulated loop is unstable with the communication step "
+                    f"h = {args.step:g} s: spectral radius {modal.spectral_radius:.6g} per "
+                    f"dt = {design.dt:g} s; the response will grow")
+        print(f"hpamd: warning: {text}", file=sys.stderr)
     return {"stable": modal.stable, "spectral_radius": modal.spectral_radius,
             "effective_delay": modal.info["effective_delay"]}
 

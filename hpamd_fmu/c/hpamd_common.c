@@ -369,6 +369,11 @@ int hpamd_resource_word(hpamd_resource *r, const char *name, int index, char *ou
     return 0;
 }
 
+int hpamd_resource_has(hpamd_resource *r, const char *name) {
+    int line;
+    return find_line(r, name, &line) != NULL;
+}
+
 int hpamd_resource_count(hpamd_resource *r, const char *name) {
     int line = 0, count = 0;
     size_t n;

@@ -27,7 +27,18 @@ typedef struct {
     int32_t initialized, npending;
     int64_t next_sample; /* k of the next sample instant t0 + k Δt */
     double t0, time;     /* start time, current communication point */
+    int32_t warned, unused; /* the step warning was given */
 } run_head;
+
+/* The loop's stability at the steps h = Δt/N of the build's table
+ * (hpamd_fmu.stability): per step, Jacobi and Gauss-Seidel. */
+enum { ST_STEP, ST_STABLE_J, ST_RADIUS_J, ST_DAMPING_J, ST_STABLE_GS, ST_RADIUS_GS,
+       ST_DAMPING_GS, ST_COLUMNS };
+static const char *const ST_LINES[ST_COLUMNS] = {
+    "stability_steps", "stability_stable_jacobi", "stability_radius_jacobi",
+    "stability_damping_jacobi", "stability_stable_gauss_seidel",
+    "stability_radius_gauss_seidel", "stability_damping_gauss_seidel"};
+#define MAX_ROWS 1000
 
 typedef struct {
     int32_t r, k, npar;
@@ -36,6 +47,9 @@ typedef struct {
     double *block;                         /* the run state */
     run_head *run;
     double *in, *force, *par, *hist, *pend_time, *pend_value;
+    int32_t nrows;
+    double *table[ST_COLUMNS]; /* nrows each; NULL: no table */
+    double checked_h;          /* the last step looked up in the table */
 } controller;
 
 #define DT(c) ((c)->par[(c)->par_of[HPAMD_CONTROLLER_DT]])
@@ -56,7 +70,39 @@ static void free_model(void *mv) {
     controller *c = (controller *)mv;
     if (!c) return;
     free(c->block);
+    free(c->table[0]);
     free(c);
+}
+
+/* The stability table, if the build shipped one; every value checked. */
+static int read_table(controller *c, hpamd_resource *r, const hpamd_env *env) {
+    int n, col, i;
+    if (!hpamd_resource_has(r, ST_LINES[ST_STEP])) return 0;
+    n = hpamd_resource_count(r, ST_LINES[ST_STEP]);
+    if (n < 1 || n > MAX_ROWS) {
+        hpamd_logf(env, HPAMD_ERROR, "%s: '%s' must have 1 to %d steps",
+                   hpamd_resource_path(r), ST_LINES[ST_STEP], MAX_ROWS);
+        return -1;
+    }
+    c->table[0] = (double *)calloc((size_t)(n * ST_COLUMNS), sizeof(double));
+    if (!c->table[0]) return -1;
+    for (col = 0; col < ST_COLUMNS; ++col) {
+        double *v = c->table[col] = c->table[0] + col * n;
+        if (hpamd_resource_reals(r, ST_LINES[col], n, v) != 0) return -1;
+        for (i = 0; i < n; ++i) {
+            int ok = col == ST_STEP ? (isfinite(v[i]) && v[i] > 0)
+                     : (col == ST_STABLE_J || col == ST_STABLE_GS) ? (v[i] == 0 || v[i] == 1)
+                     : (col == ST_RADIUS_J || col == ST_RADIUS_GS) ? (isfinite(v[i]) && v[i] >= 0)
+                     : isfinite(v[i]);
+            if (!ok) {
+                hpamd_logf(env, HPAMD_ERROR, "%s: value %d of '%s' is not valid",
+                           hpamd_resource_path(r), i + 1, ST_LINES[col]);
+                return -1;
+            }
+        }
+    }
+    c->nrows = n;
+    return 0;
 }
 
 static void *load(hpamd_resource *r, const hpamd_env *env) {
@@ -64,7 +110,6 @@ static void *load(hpamd_resource *r, const hpamd_env *env) {
     int32_t d[HPAMD_CONTROLLER_NDIMS];
     size_t n;
     int g;
-    (void)env;
     if (!c) return NULL;
     if (hpamd_resource_int(r, "sensors", 1, MAX_SENSORS, &c->r) != 0 ||
         hpamd_resource_int(r, "forces", 1, MAX_FORCES, &c->k) != 0) {
@@ -93,6 +138,10 @@ static void *load(hpamd_resource *r, const hpamd_env *env) {
     c->hist = c->par + c->npar;
     c->pend_time = c->hist + ND * c->k;
     c->pend_value = c->pend_time + MAX_PENDING;
+    if (read_table(c, r, env) != 0) {
+        free_model(c);
+        return NULL;
+    }
     return c;
 }
 
@@ -162,7 +211,42 @@ static int initialize(void *mv, double start_time, const hpamd_env *env) {
     c->run->npending = 0;
     memset(c->hist, 0, sizeof(double) * (size_t)(ND * c->k));
     c->run->initialized = 1;
+    c->run->warned = 0;
+    c->checked_h = 0.0;
     return HPAMD_OK;
+}
+
+/* HPAMD_WARNING (logged) the first time a step of the table whose loop is
+ * unstable under Jacobi coupling is taken; the text is that of
+ * hpamd_fmu.stability.warning_text. */
+static int step_warning(controller *c, double h, const hpamd_env *env) {
+    double largest = 0.0;
+    char b1[32], b2[32], b3[32], b4[32], other[160];
+    int i, row = -1;
+    if (c->run->warned || c->nrows == 0 || h == c->checked_h) return HPAMD_OK;
+    c->checked_h = h;
+    for (i = 0; i < c->nrows; ++i) {
+        if (fabs(c->table[ST_STEP][i] - h) <= 1e-9 * h) row = i;
+        if (c->table[ST_STABLE_J][i] != 0 && c->table[ST_STEP][i] > largest)
+            largest = c->table[ST_STEP][i];
+    }
+    if (row < 0 || c->table[ST_STABLE_J][row] != 0) return HPAMD_OK;
+    c->run->warned = 1;
+    if (c->table[ST_STABLE_GS][row] != 0)
+        snprintf(other, sizeof other, "Gauss-Seidel coupling, structure first: stable at this "
+                 "step");
+    else
+        snprintf(other, sizeof other, "Gauss-Seidel coupling, structure first: unstable too, "
+                 "spectral radius %.6g", c->table[ST_RADIUS_GS][row]);
+    if (largest > 0.0) snprintf(b4, sizeof b4, "%s", hpamd_num(b3, largest));
+    hpamd_logf(env, HPAMD_WARNING, NAME ": the co-simulated loop is unstable with the "
+               "communication step h = %s s (Jacobi coupling, delay %s s): spectral radius "
+               "%.6g per dt = %s s, smallest damping ratio %.4g; the response will grow; "
+               "%s%s%s (%s)", hpamd_num(b1, h), hpamd_num(b2, DELAY(c)),
+               c->table[ST_RADIUS_J][row], hpamd_num(b3, DT(c)), c->table[ST_DAMPING_J][row],
+               largest > 0.0 ? "the largest stable step is " : "no step of the table is stable",
+               largest > 0.0 ? b4 : "", largest > 0.0 ? " s" : "", other);
+    return HPAMD_WARNING;
 }
 
 /* Σ g_i x_i without spurious overflow: when the plain sum is not finite,
@@ -323,7 +407,7 @@ static int do_step(void *mv, double t, double h, const hpamd_env *env) {
                 sizeof(double) * (size_t)((run->npending - 1) * c->k));
         run->npending--;
     }
-    return HPAMD_OK;
+    return step_warning(c, h, env);
 }
 
 static void *state(void *mv, size_t *size) {
@@ -337,7 +421,8 @@ static int check_state(const void *mv, const void *bytes, const hpamd_env *env) 
     const run_head *run = (const run_head *)bytes;
     const double *d = (const double *)bytes, *force = d + ((const double *)c->force - c->block);
     const double *pend = d + (c->pend_time - c->block);
-    int i, bad = (run->initialized != 0 && run->initialized != 1) || run->npending < 0 ||
+    int i, bad = (run->initialized != 0 && run->initialized != 1) ||
+                 (run->warned != 0 && run->warned != 1) || run->npending < 0 ||
                  run->npending > MAX_PENDING || run->next_sample < 0 || !isfinite(run->t0) ||
                  !isfinite(run->time);
     for (i = 0; i < c->k && !bad; ++i) bad = !isfinite(force[i]);
@@ -352,8 +437,9 @@ static int check_state(const void *mv, const void *bytes, const hpamd_env *env) 
 }
 
 static int restored(void *mv, const hpamd_env *env) {
-    (void)mv; (void)env;
-    return HPAMD_OK; /* nothing derives from the run state */
+    (void)env;
+    ((controller *)mv)->checked_h = 0.0; /* the only thing derived from the run state */
+    return HPAMD_OK;
 }
 
 const hpamd_model_ops hpamd_controller_ops = {

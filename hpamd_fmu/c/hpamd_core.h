@@ -105,6 +105,8 @@ int hpamd_resource_int(hpamd_resource *r, const char *name, long lo, long hi, in
 /* The word number `index` (0-based) after `name`; 0 or -1 with a message. */
 int hpamd_resource_word(hpamd_resource *r, const char *name, int index, char *out,
                         size_t cap);
+/* Nonzero if the file has a line `name` (no message either way). */
+int hpamd_resource_has(hpamd_resource *r, const char *name);
 /* The number of words after `name` (-1 and a message if there is no such line). */
 int hpamd_resource_count(hpamd_resource *r, const char *name);
 /* The C99 hexadecimal float at `p` (as Python's float.hex writes it, or

@@ -332,7 +332,8 @@ def jacobi_pair_loop(plant: Instance, controller: Instance, wiring: PairWiring, 
     if s_get(sc, p_s_out, k_out, out_base) | c_get(cc, p_c_out, kc_out, in_base):
         raise CosimError("could not read the initial outputs")
     wall = _time.perf_counter()
-    # One coupled step: 2 set, 2 doStep, 2 get, statuses OR-ed (fmi2OK = 0);
+    # One coupled step: 2 set, 2 doStep, 2 get, statuses OR-ed (fmi2OK = 0; a
+    # warning alone, 1, lets the run go on: a discard or worse makes it exceed 1);
     # addresses of the rows are computed, nothing is allocated.
     for j in range(n):
         t = start_time + j * h
@@ -341,7 +342,7 @@ def jacobi_pair_loop(plant: Instance, controller: Instance, wiring: PairWiring, 
         if (s_set(sc, p_s_in, k_in, a_in) | c_set(cc, p_c_in, kc_in, a_out)
                 | s_do(sc, t, h, 1) | c_do(cc, t, h, 1)
                 | s_get(sc, p_s_out, k_out, a_out + out_stride)
-                | c_get(cc, p_c_out, kc_out, a_in + in_stride)):
+                | c_get(cc, p_c_out, kc_out, a_in + in_stride)) > _WARNING:
             _fail(plant, controller, t)
     return out, inbuf, _time.perf_counter() - wall
 
@@ -381,9 +382,13 @@ def _jacobi_pair_loop3(plant, controller, vrs, out, inbuf, h, start_time):
                 | s_do(sc, t, h, True, p_ev, p_term, p_early, p_last)
                 | c_do(cc, t, h, True, p_ev, p_term, p_early, p_last)
                 | s_get(sc, p_s_out, k_out, a_out + out_stride, k_out)
-                | c_get(cc, p_c_out, kc_out, a_in + in_stride, kc_out)):
+                | c_get(cc, p_c_out, kc_out, a_in + in_stride, kc_out)) > _WARNING:
             _fail(plant, controller, t)
     return out, inbuf, _time.perf_counter() - wall
+
+
+#: fmi2Warning / fmi3Warning: the step was taken (the FMU logged why it warns).
+_WARNING = 1
 
 
 def _fail(plant: Instance, controller: Instance, t: float):

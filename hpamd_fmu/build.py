@@ -48,6 +48,7 @@ from control_design.files import (
     remove_stale_temporaries,
 )
 from control_design.gain import GainDesign
+from control_design.perturb import evaluate_on
 
 from . import controller as _controller_template
 from . import controller_law as _controller_law
@@ -64,6 +65,8 @@ from .model_description import model_description
 from .model_description3 import model_description_fmi3
 from .pythonfmu_build import pythonfmu_files
 from .resource import RESOURCE_FILE, format_parameter_file
+from .stability import resource_entries as stability_entries
+from .stability import stability_table
 from .structure_resource import (
     BuildError,
     check_structure_plant,
@@ -118,6 +121,8 @@ class BuiltFMUs:
     sensors: tuple[str, ...] = ("roof_velocity", "amd_velocity")
     n_floors: int = 5
     n_amds: int = 1
+    #: :class:`hpamd_fmu.stability.StabilityRow` of every step the controller FMU knows.
+    stability: tuple = ()
 
 
 def stable_guid(*parts: str) -> str:
@@ -152,7 +157,10 @@ def _write_fmu(out: Path, files: dict[str, bytes]) -> Path:
 def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
     root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
     conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
-    files = ET.SubElement(conf, "SourceFileSet", language="C99")
+    # No fused multiply-add: the sources say so themselves (hpamd_core.h's
+    # pragmas, for any compiler); the option is for tools that pass it on.
+    files = ET.SubElement(conf, "SourceFileSet", language="C99",
+                          compilerOptions="-ffp-contract=off")
     for name in c_files:
         ET.SubElement(files, "SourceFile", name=name)
     ET.SubElement(conf, "Library", name="m")
@@ -162,7 +170,7 @@ def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> 
 
 def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
            step: float, python_script=None, python_options=None, platforms=None,
-           fmi_version: int = 2, interface=None):
+           fmi_version: int = 2, interface=None, stop_time: float | None = None):
     """Write one FMU of ``kind`` for FMI ``fmi_version``; returns (path, notes)."""
     from . import native
 
@@ -196,7 +204,8 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
                            (model_description, {"source_files": c_files}))
         files["modelDescription.xml"] = describe(model, kind="native", guid=guid,
                                                  starts=starts, step=step,
-                                                 interface=interface, **extra)
+                                                 interface=interface, stop_time=stop_time,
+                                                 **extra)
     elif fmi_version == 3:
         from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
 
@@ -206,13 +215,15 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         if problems:
             raise BuildError("; ".join(problems))
         files["modelDescription.xml"] = model_description_fmi3(
-            model, kind="python", guid=guid, starts=starts, step=step, interface=interface)
+            model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
+            stop_time=stop_time)
     else:
         raw = pythonfmu_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
         _check_pythonfmu_variables(model, raw["modelDescription.xml"], interface)
         files["modelDescription.xml"] = model_description(
-            model, kind="python", guid=guid, starts=starts, step=step, interface=interface)
+            model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
+            stop_time=stop_time)
     return _write_fmu(out, files), notes
 
 
@@ -286,9 +297,11 @@ def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[st
 
 
 def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind, platforms,
-                fmi_version=2, interface=None):
+                fmi_version=2, interface=None, stop_time=None, stability=()):
     """``interface``: a :class:`~hpamd_fmu.interface.FMUInterface` or
-    :class:`~hpamd_fmu.interface.ControllerInterface` (default the paper's)."""
+    :class:`~hpamd_fmu.interface.ControllerInterface` (default the paper's);
+    ``stability``: the rows of :func:`hpamd_fmu.stability.stability_table`
+    shipped in the resource file (none: the FMU cannot warn)."""
     _check_kind(kind, fmi_version)
     if interface is None:
         interface = PAPER_INTERFACE
@@ -326,7 +339,8 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
     assert tuple(starts) == ci.parameters
     entries = {"sensors": float(r), "forces": float(k), "input_names": list(ci.sensors),
                "output_names": list(ci.forces), "parameter_names": list(ci.parameters),
-               **starts}
+               "variables": [v.name for v in ci.variables], **starts,
+               **(stability_entries(list(stability)) if stability else {})}
     script = None
     options = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
     if kind == "python" and fmi_version == 3:
@@ -338,7 +352,7 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
         script = _controller_script("hpamd_controller", _controller_template.__file__)
     return _build(CONTROLLER_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms, python_options=options,
-                  fmi_version=fmi_version, interface=interface)
+                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
 
 
 def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
@@ -361,7 +375,7 @@ def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
 
 
 def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
-               fmi_version=2, interface=None):
+               fmi_version=2, interface=None, stop_time=None):
     _check_kind(kind, fmi_version)
     if kind == "python" and fmi_version == 3:
         raise ValueError("FMI 3.0 structure FMUs are native only (the python kind of FMI "
@@ -385,7 +399,7 @@ def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
     return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms,
                   python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
-                  fmi_version=fmi_version, interface=interface)
+                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
 
 
 @dataclass(frozen=True)
@@ -408,6 +422,11 @@ class FMUBuildOptions:
         Native kind: the binary folders to build (default all).
     fmi_version : {2, 3}
         FMI 2.0 or 3.0 (with ``kind="python"``: the pythonfmu3 controller, native structure).
+    stop_time : float, optional
+        The ``DefaultExperiment`` stop time (s) of the structure, and of the
+        controller where a tool's default step divides Δt
+        (:func:`hpamd_fmu.ground_motion.controller_stop_time`); default the
+        duration of El Centro, the default record.
     """
 
     delay: float = DEFAULT_DELAY
@@ -420,6 +439,7 @@ class FMUBuildOptions:
     kind: str = DEFAULT_KIND
     platforms: Sequence[str] | None = None
     fmi_version: int = 2
+    stop_time: float | None = None
 
 
 _BUILD_OPTION_NAMES = frozenset(f.name for f in fields(FMUBuildOptions))
@@ -449,7 +469,11 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
         raise TypeError(f"build_fmus() got an unexpected keyword argument {unknown[0]!r}")
     opts = replace(options if options is not None else FMUBuildOptions(), **changes)
     (delay, step, force_limit, command_gains, end_stops, stroke_limit,
-     structure_model, kind, platforms, fmi_version) = (getattr(opts, f.name) for f in fields(opts))
+     structure_model, kind, platforms, fmi_version, stop_time) = (getattr(opts, f.name)
+                                                                  for f in fields(opts))
+    from .ground_motion import controller_stop_time, record_stop_time
+
+    stop_time = record_stop_time() if stop_time is None else float(stop_time)
     sensors = design_sensors(design)
     out = Path(out)
     ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
@@ -461,6 +485,10 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                          f"{design.gain.shape[1]}, the FMUs take {k} forces x "
                          f"{len(sensors)} sensors")
     struct_kind = "native" if fmi_version == 3 else kind
+    # The loop the pair makes: the design's gains on the structure FMU's plant.
+    stability = stability_table(design if structure_model is None
+                                else evaluate_on(design, structure_model),
+                                delay, step, command_gains)
     # The pair is one unit: both FMUs replace the old pair, or neither does, and a
     # concurrent build into the same folder is refused before it starts.
     with output_lock(out):
@@ -475,11 +503,13 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                                      delay=delay, step=step,
                                      force_limit=force_limit, command_gains=command_gains,
                                      kind=kind, platforms=platforms, fmi_version=fmi_version,
-                                     interface=interface)
+                                     interface=interface, stability=stability,
+                                     stop_time=controller_stop_time(stop_time, step, design.dt))
             _, notes_s = _structure(s_tmp, plant, step=step,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
-                                    fmi_version=fmi_version, interface=interface)
+                                    fmi_version=fmi_version, interface=interface,
+                                    stop_time=stop_time)
         record_owned(out, [ctrl.name, struct.name])
     g = design.gain
     cg = [float(x) for x in np.ravel(command_gains)]
@@ -495,4 +525,4 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                      end_stops=bool(end_stops), stroke_limit=float(stroke_limit), kind=kind,
                      notes=tuple(dict.fromkeys(notes_c + notes_s)), fmi_version=fmi_version,
                      sensors=tuple(sensors), n_floors=interface.structure.n_floors,
-                     n_amds=k)
+                     n_amds=k, stability=tuple(stability))

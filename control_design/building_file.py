@@ -309,54 +309,14 @@ def _parse_amds(p: _Problems, doc: dict, n: int | None) -> tuple[AMDSpec, ...]:
 
 def _parse_hysteresis(p: _Problems, doc: dict, n: int | None):
     """The ``[hysteresis]`` table (docs/HYSTERESIS.md), or None for a linear building."""
-    from .hysteresis import HYSTERESIS_KEYS, HYSTERESIS_MODELS, Hysteresis
-
     if "hysteresis" not in doc:
         return None
-    spec, path = doc["hysteresis"], ("hysteresis",)
-    if not isinstance(spec, dict):
-        p.add(path, f"must be a table of {', '.join(HYSTERESIS_KEYS)}, got {spec!r:.60}")
-        return None
-    before = len(p.items)
-    _unknown(p, path, spec, HYSTERESIS_KEYS)
-    if "storey_stiffness" not in doc:
-        p.add(path, "needs a shear building: give storey_stiffness (the springs that "
-                    "yield), not a stiffness matrix")
-    model = spec.get("model")
-    if model not in HYSTERESIS_MODELS:
-        p.add(path + ("model",), f"must be one of {', '.join(map(repr, HYSTERESIS_MODELS))}, "
-                                 f"got {model!r}")
-    lists = {}
-    for key, what in (("yield_drift", "yield drift per storey in m, roof's storey first"),
-                      ("post_yield_ratio", "post-yield / initial stiffness per storey, "
-                                           "roof's storey first")):
-        if key not in spec:
-            p.add(path, f"missing key {key!r} ({what})")
-            continue
-        lists[key] = _vector(p, path + (key,), spec[key], n, what)
-    dy, ratio = lists.get("yield_drift"), lists.get("post_yield_ratio")
-    if dy is not None and np.any(dy <= 0):
-        bad = int(np.argmax(dy <= 0))
-        p.add(path + ("yield_drift",), f"entry {bad + 1} must be positive (m), got "
-                                       f"{spec['yield_drift'][bad]!r}")
-    if ratio is not None and not np.all((ratio >= 0) & (ratio < 1)):
-        bad = int(np.argmax((ratio < 0) | (ratio >= 1)))
-        p.add(path + ("post_yield_ratio",), f"entry {bad + 1} must lie in [0, 1), got "
-                                            f"{spec['post_yield_ratio'][bad]!r}")
-    shape = {key: _number(p, path + (key,), spec[key]) for key in ("exponent", "beta", "gamma")
-             if key in spec}
-    if model == "bilinear" and shape:
-        p.add(path + (next(iter(shape)),), "applies to model 'bouc-wen' only")
-    if shape.get("exponent") is not None and shape["exponent"] < 1:
-        p.add(path + ("exponent",), f"must be >= 1, got {spec['exponent']!r}")
-    beta, gamma = shape.get("beta", 0.5), shape.get("gamma", 0.5)
-    if beta is not None and gamma is not None and beta + gamma <= 0:
-        p.add(path + ("beta" if "beta" in spec else "gamma",),
-              f"beta + gamma must be positive, got {beta!r} + {gamma!r}")
-    if len(p.items) > before:
-        return None
-    return Hysteresis(model=model, yield_drift=tuple(dy), post_yield_ratio=tuple(ratio),
-                      **{k: v for k, v in shape.items() if v is not None})
+    from .hysteresis import hysteresis_from_table
+
+    law, problems = hysteresis_from_table(doc["hysteresis"], n, "storey_stiffness" in doc)
+    for key, message in problems:
+        p.add(("hysteresis",) + key, message)
+    return law
 
 
 def _parse(p: _Problems, doc, name: str) -> Building | None:

@@ -30,7 +30,7 @@ import numpy as np
 from .validation import check_choice
 
 __all__ = ["HYSTERESIS_MODELS", "HYSTERESIS_KEYS", "Hysteresis", "storey_springs",
-           "bouc_wen_rate", "DivergenceError"]
+           "bouc_wen_rate", "DivergenceError", "hysteresis_from_table"]
 
 #: The hysteresis laws of a structure file's ``[hysteresis]`` table.
 HYSTERESIS_MODELS = ("bilinear", "bouc-wen")
@@ -119,6 +119,84 @@ class Hysteresis:
         if self.model == "bouc-wen":
             doc.update(exponent=self.exponent, beta=self.beta, gamma=self.gamma)
         return doc
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and \
+        math.isfinite(value)
+
+
+def _storey_list(spec: dict, key: str, n: int | None, what: str, problems: list):
+    value = spec[key]
+    if not isinstance(value, list) or not value:
+        problems.append(((key,), f"must be a non-empty list of numbers ({what}), got {value!r}"))
+        return None
+    bad = next((i for i, v in enumerate(value) if not _finite(v)), None)
+    if bad is not None:
+        problems.append(((key,), f"entry {bad + 1} must be a finite number, got {value[bad]!r}"))
+        return None
+    if n is not None and len(value) != n:
+        problems.append(((key,), f"has {len(value)} entries, expected {n} ({what})"))
+        return None
+    return np.array(value, dtype=float)
+
+
+def hysteresis_from_table(spec, n: int | None, shear: bool):
+    """A structure file's ``[hysteresis]`` table: ``(Hysteresis or None, problems)``.
+
+    ``problems`` lists ``(key path within the table, message)``; ``n`` is the
+    building's number of storeys (if known), ``shear`` whether it gives
+    ``storey_stiffness``.
+    """
+    problems: list = []
+    if not isinstance(spec, dict):
+        return None, [((), f"must be a table of {', '.join(HYSTERESIS_KEYS)}, got {spec!r:.60}")]
+    problems += [((key,), f"unknown key {key!r}; allowed: {', '.join(HYSTERESIS_KEYS)}")
+                 for key in spec if key not in HYSTERESIS_KEYS]
+    if not shear:
+        problems.append(((), "needs a shear building: give storey_stiffness (the springs that "
+                             "yield), not a stiffness matrix"))
+    model = spec.get("model")
+    if model not in HYSTERESIS_MODELS:
+        problems.append((("model",), f"must be one of "
+                                     f"{', '.join(map(repr, HYSTERESIS_MODELS))}, got {model!r}"))
+    lists = {}
+    for key, what in (("yield_drift", "yield drift per storey in m, roof's storey first"),
+                      ("post_yield_ratio", "post-yield / initial stiffness per storey, "
+                                           "roof's storey first")):
+        if key not in spec:
+            problems.append(((), f"missing key {key!r} ({what})"))
+        else:
+            lists[key] = _storey_list(spec, key, n, what, problems)
+    dy, ratio = lists.get("yield_drift"), lists.get("post_yield_ratio")
+    if dy is not None and np.any(dy <= 0):
+        bad = int(np.argmax(dy <= 0))
+        problems.append((("yield_drift",), f"entry {bad + 1} must be positive (m), got "
+                                           f"{spec['yield_drift'][bad]!r}"))
+    if ratio is not None and not np.all((ratio >= 0) & (ratio < 1)):
+        bad = int(np.argmax((ratio < 0) | (ratio >= 1)))
+        problems.append((("post_yield_ratio",), f"entry {bad + 1} must lie in [0, 1), got "
+                                                f"{spec['post_yield_ratio'][bad]!r}"))
+    shape = {}
+    for key in ("exponent", "beta", "gamma"):
+        if key in spec:
+            if _finite(spec[key]):
+                shape[key] = spec[key]
+            else:
+                problems.append(((key,), f"must be a finite number, got {spec[key]!r}"))
+    if model == "bilinear" and any(k in spec for k in ("exponent", "beta", "gamma")):
+        first = next(k for k in spec if k in ("exponent", "beta", "gamma"))
+        problems.append(((first,), "applies to model 'bouc-wen' only"))
+    if shape.get("exponent", 1.0) < 1:
+        problems.append((("exponent",), f"must be >= 1, got {spec['exponent']!r}"))
+    if shape.get("beta", 0.5) + shape.get("gamma", 0.5) <= 0:
+        problems.append((("beta" if "beta" in spec else "gamma",),
+                         f"beta + gamma must be positive, got {shape.get('beta', 0.5)!r} + "
+                         f"{shape.get('gamma', 0.5)!r}"))
+    if problems:
+        return None, problems
+    return Hysteresis(model=model, yield_drift=tuple(dy), post_yield_ratio=tuple(ratio),
+                      **shape), []
 
 
 def storey_springs(model) -> tuple[np.ndarray, np.ndarray]:

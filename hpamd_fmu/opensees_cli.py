@@ -42,8 +42,12 @@ def cosim_opensees(args: argparse.Namespace, fmu_setup, build_for, controller_va
 
     from .hosts import CosimError
     from .native import host_platform
-    from .opensees_host import OpenSeesLoop
+    from .opensees_host import OpenSeesLoop, model_script
 
+    try:  # the script's own errors first, before OpenSees loads
+        model_script(args.opensees)
+    except CosimError as exc:
+        raise CLIError(str(exc)) from None
     reason = opensees_unavailable()
     if reason:
         raise CLIError(f"--opensees: {reason}")

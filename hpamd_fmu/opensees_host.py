@@ -40,7 +40,7 @@ import numpy as np
 from .hosts._common import CosimError
 from .hosts.fmpy_master import Instance
 
-__all__ = ["OpenSeesModel", "OpenSeesLoop", "load_opensees_model"]
+__all__ = ["OpenSeesModel", "OpenSeesLoop", "load_opensees_model", "model_script"]
 
 _MASS_NODE_BASE = 900_000  # tags of the mass blocks the adapter adds
 
@@ -55,8 +55,8 @@ class OpenSeesModel:
     source: str
 
 
-def load_opensees_model(path, ops) -> OpenSeesModel:
-    """Run the script ``path``'s ``build(ops)`` and check what it returns."""
+def model_script(path):
+    """The ``build(ops)`` function of the model script ``path`` (CosimError if none)."""
     path = Path(path)
     if not path.is_file():
         raise CosimError(f"{path}: no such model script")
@@ -70,6 +70,13 @@ def load_opensees_model(path, ops) -> OpenSeesModel:
     build = getattr(module, "build", None)
     if not callable(build):
         raise CosimError(f"{path}: defines no build(ops) function")
+    return build
+
+
+def load_opensees_model(path, ops) -> OpenSeesModel:
+    """Run the script ``path``'s ``build(ops)`` and check what it returns."""
+    path = Path(path)
+    build = model_script(path)
     ops.wipe()
     try:
         doc = build(ops)

@@ -11,17 +11,17 @@ error (second order: a step halved quarters the difference).
 from __future__ import annotations
 
 import numpy as np
+import opensees_support as opensees
 import pytest
 
 import control_design as cd
 from control_design.building_file import load_building
 from control_design.constants import STANDARD_GRAVITY
 from control_design.hysteretic_response import simulate_hysteretic
-from control_design.opensees_model import OpenSeesShearBuilding, opensees_unavailable
 from control_design.records import GroundMotion
 from control_design.response import simulate_history
 
-REASON = opensees_unavailable()
+REASON = opensees.unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"OpenSees: {REASON}")
 
 FRAME = "examples/buildings/paper_frame_hysteretic.toml"
@@ -44,7 +44,7 @@ def test_uncontrolled_peaks_and_residual_drift_within_one_percent(frame, intensi
     rec = cd.load_record("elcentro")
     rec = cd.scale_to_pga(rec, intensity * rec.pga / STANDARD_GRAVITY)
     ours = simulate_hysteretic(None, rec, b.hysteresis, model=model, dt=0.01)
-    theirs = OpenSeesShearBuilding(model, b.hysteresis, substep=0.0005).run(rec, 0.01)
+    theirs = opensees.shear_building(model, b.hysteresis, 0.0005, rec, 0.01)
     assert ours.yielded.any() == (intensity > 0.5)  # the frame's yield drifts: elastic at 0.5
     roof = model.n_amds
     assert np.max(np.abs(ours.state_history[:, roof])) == pytest.approx(
@@ -68,7 +68,7 @@ def test_residual_drifts_storey_by_storey_converge_to_ours_at_second_order(frame
     b, model = frame
     rec = cd.load_record("elcentro")
     ours = simulate_hysteretic(None, rec, b.hysteresis, model=model, dt=0.01)
-    errors = [np.abs(OpenSeesShearBuilding(model, b.hysteresis, h).run(rec, 0.01)[
+    errors = [np.abs(opensees.shear_building(model, b.hysteresis, h, rec, 0.01)[
         "residual_drift"] - ours.residual_drift) for h in (0.001, 0.0005)]
     yielded = np.abs(ours.residual_drift) > 1e-5
     assert yielded.sum() >= 2
@@ -83,7 +83,7 @@ def test_elastic_limit_equals_the_linear_model_within_newmark_error(frame):
     elastic = b.hysteresis.elastic()
     errors = []
     for h in (0.001, 0.0005):
-        theirs = OpenSeesShearBuilding(model, elastic, substep=h).run(short, 0.01)
+        theirs = opensees.shear_building(model, elastic, h, short, 0.01)
         x = theirs["states"][:, model.n_amds:model.n_dof]
         errors.append(np.max(np.abs(x - linear.structure_displacements))
                       / np.max(np.abs(linear.structure_displacements)))

@@ -9,8 +9,11 @@ co-simulation's effective delay) within 1 %, while its storeys yield.
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
+import opensees_support as opensees
 import pytest
 from helpers import run_main
 
@@ -19,12 +22,10 @@ from control_design.building_file import load_building
 from control_design.cli import main
 from control_design.hysteretic_response import simulate_hysteretic
 from control_design.laws import law_for
-from control_design.opensees_model import opensees_unavailable
 from control_design.records import GroundMotion
 from hpamd_fmu.build import build_fmus
-from hpamd_fmu.opensees_host import OpenSeesLoop
 
-REASON = opensees_unavailable()
+REASON = opensees.unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"OpenSees: {REASON}")
 
 EXAMPLE = "examples/opensees_three_storey.py"
@@ -40,7 +41,7 @@ def test_example_frame_equals_the_toolbox_hysteretic_response(tmp_path):
     built = build_fmus(design, tmp_path, delay=DELAY, step=STEP, kind="native")
     rec = cd.load_record("elcentro")
     rec = GroundMotion(name="first 10 s", dt=rec.dt, accel=rec.accel[:501])
-    got = OpenSeesLoop(built.controller, {}, EXAMPLE, STEP, substeps=4).run(rec)
+    got = opensees.opensees_loop(built.controller, {}, EXAMPLE, STEP, 4, rec)
     # Jacobi: the command computed from the state at t_k acts one step later.
     ours = simulate_hysteretic(design, rec, b.hysteresis, law=law_for(design, STEP))
     assert ours.yielded.any()
@@ -65,11 +66,13 @@ def test_cli_opensees_errors_are_one_line(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_cli_reports_the_toolbox_model_beside_opensees(capsys):
-    code, out, err = run_main(main, ["cosim", "--opensees", EXAMPLE, "--structure", BUILDING,
-                                     "--r", str(R), "--duration", "3", "--json"], capsys)
-    assert code == 0, err
-    doc = json.loads(out)
+def test_cli_reports_the_toolbox_model_beside_opensees():
+    # In a process of its own, as every OpenSees run of the tests (opensees_support).
+    done = subprocess.run([sys.executable, "-m", "control_design", "cosim", "--opensees",
+                           EXAMPLE, "--structure", BUILDING, "--r", str(R), "--duration", "3",
+                           "--json"], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
     assert doc["host"] == "opensees" and doc["effective_delay"] == pytest.approx(STEP)
     assert max(doc["relative_difference"].values()) < 0.01
 

@@ -394,7 +394,9 @@ def _parse_grid(p: Problems, doc: dict, kw: dict, base_dir=None) -> dict[str, li
     for key in ("r_paper", "r"):
         if key in grid_doc:
             v = grid_values(p, ("grid", key), grid_doc[key], positive=True)
-            if v is not None:
+            if v is not None and key == "r_paper" and min(map(r_paper_to_si, v)) <= 0:
+                p.add(("grid", key), f"{min(v):g} is zero in SI (R_SI = R_paper / g underflows)")
+            elif v is not None:
                 grid[key] = v
     # With building files, m_a defaults to each file's AMD mass (None: resolved per building).
     defaults = {"alpha": None, "mass": [None if "building" in grid_doc else PAPER_AMD_MASS_KG],

@@ -36,8 +36,10 @@ def fake_builders(monkeypatch):
         if hooks["fail_structure"]:
             raise build.BuildError("structure failed")
         # The structure records the controller it is paired with: the file beside it.
-        ctrl = sorted(out.parent.glob(".HPAMDController.fmu.*.tmp"))
-        out.write_text(ctrl[0].read_text(encoding="utf-8") if ctrl else "?", encoding="utf-8")
+        # The newest: a user's file of the same pattern may lie beside it.
+        ctrl = sorted(out.parent.glob(".HPAMDController.fmu.*.tmp"),
+                      key=lambda p: p.stat().st_mtime_ns)
+        out.write_text(ctrl[-1].read_text(encoding="utf-8") if ctrl else "?", encoding="utf-8")
         return out, ()
 
     # The one-FMU builders that build_fmus calls, each returning (path, build notes).

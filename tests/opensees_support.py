@@ -3,13 +3,17 @@
 The ``opensees`` wheel brings its own OpenBLAS, built for one thread; loaded
 into the test process it would be one more BLAS library there for the tests
 of the toolbox's BLAS threads.  Every OpenSees computation of the tests runs
-in one spawned worker instead (started at first use, for the session).
+in a spawned worker instead, started at first use and stopped by
+:func:`shutdown` (each OpenSees test module's fixture), so that no worker or
+thread of it outlives those modules.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
+import subprocess
+import sys
 
 _POOL: list = []
 
@@ -26,15 +30,21 @@ def call(function, *args, **kwargs):
     return _pool().submit(function, *args, **kwargs).result()
 
 
-def _unavailable():
-    from control_design.opensees_model import opensees_unavailable
-
-    return opensees_unavailable()
+def shutdown() -> None:
+    """Stop the worker (started again by the next :func:`call`)."""
+    while _POOL:
+        _POOL.pop().shutdown()
 
 
 def unavailable() -> str | None:
-    """Why OpenSees cannot run here (None: it can), asked in the worker."""
-    return call(_unavailable)
+    """Why OpenSees cannot run here (None: it can), asked in a process of its own."""
+    done = subprocess.run(
+        [sys.executable, "-c", "from control_design.opensees_model import opensees_unavailable "
+                               "as u; print(u() or '', end='')"],
+        capture_output=True, text=True, check=False)
+    if done.returncode:
+        return f"the check failed: {done.stderr.strip().splitlines()[-1:]}"
+    return done.stdout or None
 
 
 def _shear_building(model, hysteresis, substep, record, dt, gain):

@@ -24,6 +24,12 @@ from control_design.response import simulate_history
 REASON = opensees.unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"OpenSees: {REASON}")
 
+
+@pytest.fixture(scope="module", autouse=True)
+def _opensees_worker():
+    yield
+    opensees.shutdown()
+
 FRAME = "examples/buildings/paper_frame_hysteretic.toml"
 
 

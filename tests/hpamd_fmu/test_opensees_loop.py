@@ -28,6 +28,12 @@ from hpamd_fmu.build import build_fmus
 REASON = opensees.unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"OpenSees: {REASON}")
 
+
+@pytest.fixture(scope="module", autouse=True)
+def _opensees_worker():
+    yield
+    opensees.shutdown()
+
 EXAMPLE = "examples/opensees_three_storey.py"
 BUILDING = "examples/buildings/three_storey_hysteretic.toml"
 STEP, DELAY, R = 0.001, 0.001, 1e-9

@@ -1255,3 +1255,29 @@ def test_the_paper_frame_gives_no_warning(capsys):
                                                                "--json"]):
         code, out, err, _ = run_cli(capsys, argv)
         assert code == 0 and err == "" and json.loads(out)["warnings"] == [], (argv, err)
+
+
+# --- kept designs that cannot be poisoned ---------------------------------------------------
+
+def test_a_kept_design_changed_after_it_was_kept_is_designed_again():
+    # A design kept by the gain's store, then its kept gain overwritten in place (as a
+    # caller holding the kept arrays could): the next request designs again and returns
+    # the gain of a fresh design, never the changed one.
+    from control_design.kept import KeptResults
+
+    store = gain_module._DESIGNS
+    model = cd.HPAMDModel(alpha=2.5)
+    first = cd.design_controller(model, r_paper=7e-7)
+    (key,) = [k for k, v in store._values.items() if np.array_equal(v.gain, first.gain)]
+    store._values[key].gain[...] = 0.0  # the kept copy, poisoned
+    before = store.mismatches
+    again = cd.design_controller(cd.HPAMDModel(alpha=2.5), r_paper=7e-7)
+    assert store.mismatches == before + 1
+    np.testing.assert_array_equal(again.gain, first.gain)  # designed anew, bit for bit
+    # The store in general: a changed array is never returned.
+    kept = KeptResults(1 << 20)
+    value = (np.arange(4.0), np.eye(2))
+    kept.put(("k", 1.0), value)
+    assert kept.get(("k", 1.0)) is value
+    value[1][0, 1] = 1e-300
+    assert kept.get(("k", 1.0)) is None and len(kept) == 0 and kept.nbytes == 0

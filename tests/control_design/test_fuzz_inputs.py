@@ -312,3 +312,121 @@ def test_study_file_text_gives_problems_or_a_study(text):
     event("valid" if not problems else "problems listed")
     assert isinstance(problems, list)
     assert all(isinstance(p, str) and "\n" not in p for p in problems)
+
+
+# --- structure files --------------------------------------------------------------------
+
+#: Values a structure file's entries may hold: plausible, float64's edges, anything.
+ENTRIES = st.one_of(st.floats(1e-2, 1e9), EDGE_FLOATS, NUMBERS, st.integers(-3, 10**6),
+                    st.sampled_from(["1_0", "", None, True, [1.0]]))
+
+
+@st.composite
+def structure_documents(draw):
+    """A shear building (or a matrix one) with some entries replaced, and sometimes too tall."""
+    n = draw(st.one_of(st.integers(1, 6), st.sampled_from([0, 501, 2000])))
+    floors = max(n, 0)
+
+    def listed(good):
+        values = [good] * floors
+        for _ in range(draw(st.sampled_from([0, 0, 1, 2]))):
+            if values:
+                values[draw(st.integers(0, len(values) - 1))] = draw(ENTRIES)
+        return values
+
+    doc = {"mass": listed(1000.0)}
+    if draw(st.booleans()) and floors <= 6:
+        k = np.diag(np.full(floors, 4e6)) - np.diag(np.full(max(floors - 1, 0), 2e6), 1) \
+            - np.diag(np.full(max(floors - 1, 0), 2e6), -1)
+        doc["stiffness"] = [[float(x) for x in row] for row in k]
+        if floors and draw(st.booleans()):
+            i, j = draw(st.integers(0, floors - 1)), draw(st.integers(0, floors - 1))
+            doc["stiffness"][i][j] = draw(ENTRIES)
+    else:
+        doc["storey_stiffness"] = listed(2e6)
+    doc[draw(st.sampled_from(["damping_ratios", "rayleigh"]))] = (
+        listed(0.02) if draw(st.booleans()) else {"modes": [1, 2], "ratios": [0.02, 0.02]})
+    if draw(st.booleans()):
+        doc["units"] = draw(st.sampled_from(["SI", "paper", "tonnes"]))
+    if draw(st.booleans()):
+        doc["amd"] = {"floor": draw(st.sampled_from([1, 2, 0, 9])), "alpha": draw(ENTRIES),
+                      "mass": draw(st.sampled_from([40.0, 0.0, -1.0, 1e300]))}
+    return doc
+
+
+@FUZZ
+@given(doc=structure_documents())
+def test_structure_documents_give_a_finite_building_or_a_value_error(doc):
+    from control_design.building_file import building_from_mapping
+
+    try:
+        with np.errstate(all="ignore"):  # the checks' own overflow is what they refuse
+            building = building_from_mapping(doc, "fuzz.toml")
+    except Exception as exc:  # noqa: BLE001
+        assert_value_error(exc, Path("fuzz.toml"))
+        if len(doc["mass"]) > 500:  # refused for its size, naming the limit
+            assert "HPAMD_MAX_FLOORS" in str(exc)
+        return
+    event("accepted (a building)")
+    n = len(doc["mass"])
+    assert 1 <= n <= 500
+    M, C, K = building.matrices()
+    for A in (M, C, K):
+        assert A.shape == (n, n) and np.all(np.isfinite(A))
+        np.testing.assert_array_equal(A, A.T)
+    # A building the toolbox accepts has positive floor masses and a definite K.
+    assert np.all(np.diag(M) > 0)
+    assert np.all(np.linalg.eigvalsh(K) > 0)
+
+
+# --- study chunks ----------------------------------------------------------------------------
+
+MUTATIONS = ("none", "value", "nan", "key", "checksum", "no checksum", "column")
+
+
+@settings(FUZZ, max_examples=max(EXAMPLES // 4, 10))
+@given(n=st.integers(1, 6), values=st.lists(NUMBERS, min_size=12, max_size=12),
+       mutation=st.sampled_from(MUTATIONS), where=st.integers(0, 5))
+def test_a_chunk_is_reused_only_as_written(n, values, mutation, where):
+    # Whatever is changed in a chunk file after it was written, its rows are reused
+    # exactly as they were written (the file unchanged) or not at all (with a note).
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from control_design.sweep.results import chunk_table, read_chunks
+
+    folder = Path(tempfile.mkdtemp(dir=TMP))
+    keys = [f"case{i:02d}" for i in range(n)]
+    cols = {"a": np.array(values[:n]), "b": np.array(values[6:6 + n])}
+    table = chunk_table(keys, cols)
+    where %= n
+    if mutation == "value":
+        a = cols["a"].copy()
+        a[where] = np.nextafter(a[where], np.inf) if np.isfinite(a[where]) else 0.5
+        table = table.set_column(1, "a", pa.array(a))
+    elif mutation == "nan":
+        a = cols["a"].copy()
+        a[where] = np.nan if not np.isnan(a[where]) else 1.0
+        table = table.set_column(1, "a", pa.array(a))
+    elif mutation == "key":
+        table = table.set_column(0, "case_key", pa.array(
+            [k if i != where else "other" for i, k in enumerate(keys)], pa.string()))
+    elif mutation == "checksum":
+        table = table.replace_schema_metadata({b"hpamd_sha256": b"0" * 64})
+    elif mutation == "no checksum":
+        table = table.replace_schema_metadata(None)
+    elif mutation == "column":
+        table = table.append_column("c", pa.array(np.zeros(n)))
+    path = folder / "chunk-0.parquet"
+    pq.write_table(table, path)
+    notes = []
+    found = read_chunks(folder, set(keys) | {"other"}, ("a", "b"), notes)
+    if mutation == "none":
+        assert notes == [] and path.exists()
+        assert sorted(found) == keys
+        for i, k in enumerate(keys):
+            for c in ("a", "b"):
+                np.testing.assert_array_equal(found[k][c], cols[c][i])  # NaN == NaN here
+    else:
+        assert found == {} and len(notes) == 1 and "checksum" in notes[0]
+        assert not path.exists()

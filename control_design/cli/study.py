@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..files import check_can_create
 from ..work_limits import limit
-from .common import CLIError, print_json
+from .common import CLIError, print_json, warn
 
 __all__ = ["register"]
 
@@ -68,6 +68,8 @@ def _run(args: argparse.Namespace) -> int:
     from ..sweep import load_study, run_study  # deferred: see cli/__init__
 
     study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
+    for text in study.warnings():
+        warn(text)
     out = args.out if args.out is not None else f"{study.name}-out"
     if Path(out).exists() and not Path(out).is_dir():
         raise CLIError(f"--out {out}: exists and is not a folder")
@@ -94,6 +96,8 @@ def _validate(args: argparse.Namespace) -> int:
     from ..sweep import load_study
 
     study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
+    for text in study.warnings():
+        warn(text)
     records = study.load_records()
     points = study.design_points()
     if not points or not records:  # pragma: no cover - the schema forbids both

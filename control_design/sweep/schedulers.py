@@ -160,10 +160,32 @@ def dask_client(
         try:
             yield client
         finally:
-            client.close()
+            with _quiet_shutdown():
+                client.close()
     finally:
         if cluster is not None:
-            cluster.close()
+            with _quiet_shutdown():
+                cluster.close()
+
+
+@contextlib.contextmanager
+def _quiet_shutdown():
+    """Dask's loggers at CRITICAL while a client or cluster closes.
+
+    A worker or a comm closing while the scheduler stops logs an ERROR with a
+    traceback, after the study's results are written: a success that printed
+    a traceback.  A failure of the study itself surfaces as an exception of
+    its tasks, before this point.
+    """
+    loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
 
 
 def run_tasks(

@@ -54,6 +54,7 @@ from ..laws import DELAY_LAWS
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
 from ..metrics import FORMER_METRIC_KEYS, GRID_METRIC_KEYS
 from ..model import COUPLINGS
+from ..plausibility import dt_warning, nyquist_warning, pga_warning, range_warning
 from ..records import GroundMotion, load_record, scale_to_pga
 from ..response import prepare_record
 from ..synthetic import (
@@ -195,6 +196,23 @@ class Study:
         if problems:
             raise StudyError(problems, source)
         return study
+
+    def warnings(self) -> list[str]:
+        """The study's plausibility warnings (docs/WORK_LIMITS.md): Δt, PGAs, α, m_a and
+        each building's modes against the Nyquist frequency of Δt."""
+        where = self.source or "study"
+        out = [dt_warning(self.dt, f"{where}: [study] dt")]
+        for i, spec in enumerate(self.records):
+            out += [pga_warning(g, f"{where}: [[records]] #{i + 1} pga")
+                    for g in spec.get("pga") or ()]
+        out += [range_warning("alpha", a, f"{where}: [grid] alpha") for a in self.grid["alpha"]]
+        out += [range_warning("amd_mass", m, f"{where}: [grid] mass")
+                for m in self.grid["mass"] if m is not None]
+        for name in self.grid.get("building", [PAPER_BUILDING]):
+            M, _, K = self.building(name).matrices()
+            out.append(nyquist_warning(M, K, self.dt, f"{where}: [grid] building {name!r}",
+                                       "[study] dt"))
+        return list(dict.fromkeys(w for w in out if w))
 
     # --- grid ---------------------------------------------------------------
     def design_points(self) -> list[DesignPoint]:

@@ -1281,3 +1281,24 @@ def test_a_kept_design_changed_after_it_was_kept_is_designed_again():
     assert kept.get(("k", 1.0)) is value
     value[1][0, 1] = 1e-300
     assert kept.get(("k", 1.0)) is None and len(kept) == 0 and kept.nbytes == 0
+
+
+#: (study file edit, fragments of one warning of ``study validate`` and ``study run``).
+STUDY_WARNING_CASES = [
+    (('kind = "elcentro"', 'kind = "elcentro"\npga = [0.4, 5]'), ["#1 pga = 5 g", "above 3 g"]),
+    (('name = "catalogue"', 'name = "catalogue"\ndt = 0.2'), ["[study] dt = 0.2 s",
+                                                             "above 0.1 s"]),
+    (("alpha = [4]", "alpha = [4, 500]"), ["[grid] alpha = 500", "above 100"]),
+    (('name = "catalogue"', 'name = "catalogue"\ndt = 0.05'), ["'paper'", "Nyquist", "10 Hz",
+                                                              "[study] dt"]),
+]
+
+
+@pytest.mark.parametrize("edit, fragments", STUDY_WARNING_CASES,
+                         ids=[f[0] for _, f in STUDY_WARNING_CASES])
+def test_implausible_study_values_are_warned_about(capsys, tmp_path, edit, fragments):
+    path = _write(tmp_path, "w.toml", study_text(edit))
+    code, _, err, _ = run_cli(capsys, ["study", "validate", path])
+    assert code == 0, err
+    assert len([w for w in _warnings(err) if all(f in w for f in fragments)]) == 1, err
+    assert all(w.startswith(str(path)) for w in _warnings(err))

@@ -229,8 +229,13 @@ def _parse_damping(p: _Problems, doc: dict, n, factor, M, K) -> np.ndarray | Non
             p.add((key,), f"entry {bad + 1} must lie in [0, 1), got {doc[key][bad]!r}",
                   (key, bad))
             return None
-        return None if zeta is None or M is None or K is None else \
-            classical_damping(M, K, zeta)
+        if zeta is None or M is None or K is None:
+            return None
+        try:
+            return classical_damping(M, K, zeta)
+        except ValueError as exc:  # e.g. a stiffness that underflows: no mode to damp
+            p.add((key,), str(exc))
+            return None
     if key == "rayleigh":
         spec = doc[key]
         if not isinstance(spec, dict):

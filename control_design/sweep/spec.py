@@ -36,6 +36,7 @@ import fnmatch
 import hashlib
 import itertools
 import json
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -412,7 +413,12 @@ def _parse_grid(p: Problems, doc: dict, kw: dict, base_dir=None) -> dict[str, li
     for key in ("r_paper", "r"):
         if key in grid_doc:
             v = grid_values(p, ("grid", key), grid_doc[key], positive=True)
-            if v is not None:
+            tiny = [x for x in v or () if not (r_paper_to_si(x) if key == "r_paper" else x)
+                    >= sys.float_info.min]
+            if tiny:  # 5e-324 is positive, but R_SI = R_paper / g is then 0
+                p.add(("grid", key), f"{tiny[0]!r} is below the smallest normal float64 in "
+                                     f"SI units ({sys.float_info.min:g} m/N)")
+            elif v is not None:
                 grid[key] = v
     # With building files, m_a defaults to each file's AMD mass (None: resolved per building).
     defaults = {"alpha": None, "mass": [None if "building" in grid_doc else PAPER_AMD_MASS_KG],

@@ -402,7 +402,8 @@ def test_a_chunk_is_reused_only_as_written(n, values, mutation, where):
     where %= n
     if mutation == "value":
         a = cols["a"].copy()
-        a[where] = np.nextafter(a[where], np.inf) if np.isfinite(a[where]) else 0.5
+        with np.errstate(over="ignore"):  # the largest float's next is inf: changed too
+            a[where] = np.nextafter(a[where], np.inf) if np.isfinite(a[where]) else 0.5
         table = table.set_column(1, "a", pa.array(a))
     elif mutation == "nan":
         a = cols["a"].copy()

@@ -39,6 +39,15 @@ import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from .paths import (  # the path checks, re-exported beside the writers
+    NotOwnedError,
+    SymlinkError,
+    check_can_create,
+    check_not_symlink,
+    check_parent_exists,
+    plain_name_problem,
+)
+
 try:
     import fcntl
 except ImportError:  # pragma: no cover - Windows: an exclusive lock file instead
@@ -57,50 +66,6 @@ MANIFEST_NAME = ".hpamd-manifest.json"
 
 class OutputBusyError(OSError):
     """Another process is writing the same output."""
-
-
-class NotOwnedError(FileExistsError):
-    """An output would replace or remove a file the toolbox did not write."""
-
-
-class SymlinkError(NotOwnedError):
-    """An output, lock or temporary would be written or removed through a symbolic link."""
-
-
-def check_not_symlink(path, what: str = "") -> None:
-    """Refuse ``path`` if it is a symbolic link (an output is never written through one).
-
-    Raises
-    ------
-    SymlinkError
-        Naming the path and where it points.
-    """
-    path = Path(path)
-    if path.is_symlink():
-        label = f"{what} {path}" if what else str(path)
-        try:
-            target = os.readlink(path)
-        except OSError:  # pragma: no cover - removed meanwhile
-            target = "?"
-        raise SymlinkError(f"{label}: is a symbolic link (to {target}); hpamd does not write "
-                           f"or remove anything through a link: remove the link or choose "
-                           f"another output")
-
-
-def plain_name_problem(name: str) -> str | None:
-    """Why ``name`` cannot name a file or folder in the current folder (None: it can).
-
-    A plain name has no path separator, is not ``.`` or ``..``, not absolute
-    (no drive either) and holds no NUL: an output named after it stays where
-    the user runs the command.
-    """
-    if "/" in name or "\\" in name or "\0" in name:
-        return "must be a plain name, without / or \\ (it names the output folder)"
-    if name.strip(".") == "":
-        return "must be a plain name, not . or .. (it names the output folder)"
-    if os.path.isabs(name) or os.path.splitdrive(name)[0]:
-        return "must be a plain name, not an absolute path (it names the output folder)"
-    return None
 
 
 def _umask() -> int:
@@ -247,25 +212,6 @@ def check_replaceable_folder(out, what: str = "") -> None:
             raise NotOwnedError(f"{label}: holds files hpamd did not write ({_few(foreign)}); "
                                 f"not replacing the folder: move them or choose another "
                                 f"output folder")
-
-
-def check_parent_exists(path, what: str = "") -> None:
-    """Refuse an output file whose folder does not exist (rather than create it silently)."""
-    path = Path(path)
-    label = f"{what} {path}" if what else str(path)
-    parent = path.absolute().parent
-    if not parent.is_dir():
-        raise FileNotFoundError(f"{label}: folder {parent} does not exist; create it first")
-
-
-def check_can_create(folder, what: str = "") -> None:
-    """Refuse an output folder under a file (``notes.txt/out``): it could not be made."""
-    folder = Path(folder)
-    blocker = next((p for p in (folder, *folder.absolute().parents)
-                    if p.exists() and not p.is_dir()), None)
-    if blocker is not None:
-        label = f"{what} {folder}" if what else str(folder)
-        raise NotOwnedError(f"{label}: cannot create the folder: {blocker} is a file")
 
 
 def _make_dir(path: Path) -> None:

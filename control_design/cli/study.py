@@ -66,9 +66,10 @@ def _case_count(study) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     from ..sweep import load_study, run_study  # deferred: see cli/__init__
+    from ..sweep.checks import study_warnings
 
     study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
-    for text in study.warnings():
+    for text in study_warnings(study):
         warn(text)
     out = args.out if args.out is not None else f"{study.name}-out"
     if Path(out).exists() and not Path(out).is_dir():
@@ -94,9 +95,10 @@ def _run(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from ..sweep import load_study
+    from ..sweep.checks import study_warnings
 
     study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
-    for text in study.warnings():
+    for text in study_warnings(study):
         warn(text)
     records = study.load_records()
     points = study.design_points()

@@ -12,7 +12,11 @@ import numpy as np
 from ..building_file import load_building, paper_building
 from ..constants import N_STOREYS
 from ..exceptions import BuildingFileError
+from ..files import plain_name_problem
+from ..gain import FEEDBACKS
+from ..loops import RESPONSE_EVALUATIONS
 from ..metrics import AMD_KEYS, DRIFT_KEYS, METRIC_KEYS
+from ..plausibility import dt_warning, nyquist_warning, pga_warning, range_warning
 from ..records import units_factor
 from ..source_lines import line_of
 from ..synthetic import (
@@ -25,7 +29,8 @@ from ..synthetic import (
 from ..work_limits import LIMITS, limit, steps_in
 
 __all__ = ['RECORD_KINDS', 'GRID_KEYS', 'PAPER_BUILDING', 'drift_keys', 'study_metric_keys',
-           'parse_buildings', 'parse_building_axes', 'building_id']
+           'parse_buildings', 'parse_building_axes', 'building_id', 'parse_study_table',
+           'study_warnings']
 
 
 RECORD_KINDS = ("elcentro", "file", "folder", "kanai-tajimi")
@@ -404,3 +409,63 @@ def parse_building_axes(p: Problems, grid_doc: dict, base_dir) -> tuple[dict, di
             if floors:
                 grid["amd_floor"] = floors
     return grid, buildings
+
+
+def parse_study_table(p: Problems, doc: dict) -> dict:
+    """The [study] table: keyword arguments of :class:`Study`."""
+    st = doc.get("study", {})
+    if not isinstance(st, dict):
+        p.add(("study",), "must be a table")
+        st = {}
+    check_unknown_keys(p, ("study",), st, tuple(STUDY_KEYS))
+    kw: dict = {}
+    if "name" in st:
+        if isinstance(st["name"], str) and st["name"].strip():
+            problem = plain_name_problem(st["name"].strip())
+            if problem:
+                p.add(("study", "name"), f"{problem}, got {st['name']!r}")
+            else:
+                kw["name"] = st["name"].strip()
+        else:
+            p.add(("study", "name"), f"must be a non-empty string, got {st['name']!r}")
+    if "description" in st:
+        if isinstance(st["description"], str):
+            kw["description"] = st["description"]
+        else:
+            p.add(("study", "description"), "must be a string")
+    for key, choices in (("evaluation", RESPONSE_EVALUATIONS), ("feedback", FEEDBACKS)):
+        if key in st:
+            if st[key] in choices:
+                kw[key] = st[key]
+            else:
+                p.add(("study", key), f"must be one of {', '.join(map(repr, choices))}; "
+                                      f"got {st[key]!r}")
+    for key in ("dt", "lam", "tol"):
+        if key in st:
+            x = check_number(p, ("study", key), st[key], positive=True)
+            if x is not None:
+                kw[key] = x
+    if "chunk_cases" in st:
+        x = check_number(p, ("study", "chunk_cases"), st["chunk_cases"], positive=True,
+                    integer=True)
+        if x is not None:
+            kw["chunk_cases"] = x
+    return kw
+
+
+def study_warnings(study) -> list[str]:
+    """The study's plausibility warnings (docs/WORK_LIMITS.md): Δt, PGAs, α, m_a and
+    each building's modes against the Nyquist frequency of Δt."""
+    where = study.source or "study"
+    out = [dt_warning(study.dt, f"{where}: [study] dt")]
+    for i, spec in enumerate(study.records):
+        out += [pga_warning(g, f"{where}: [[records]] #{i + 1} pga")
+                for g in spec.get("pga") or ()]
+    out += [range_warning("alpha", a, f"{where}: [grid] alpha") for a in study.grid["alpha"]]
+    out += [range_warning("amd_mass", m, f"{where}: [grid] mass")
+            for m in study.grid["mass"] if m is not None]
+    for name in study.grid.get("building", [PAPER_BUILDING]):
+        M, _, K = study.building(name).matrices()
+        out.append(nyquist_warning(M, K, study.dt, f"{where}: [grid] building {name!r}",
+                                   "[study] dt"))
+    return list(dict.fromkeys(w for w in out if w))

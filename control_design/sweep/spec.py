@@ -49,13 +49,10 @@ from ..constants import (
     r_si_to_paper,
 )
 from ..exceptions import StudyError
-from ..files import plain_name_problem
-from ..gain import FEEDBACKS
 from ..laws import DELAY_LAWS
-from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
+from ..loops import DEFAULT_EVALUATION
 from ..metrics import FORMER_METRIC_KEYS, GRID_METRIC_KEYS
 from ..model import COUPLINGS
-from ..plausibility import dt_warning, nyquist_warning, pga_warning, range_warning
 from ..records import GroundMotion, load_record, scale_to_pga
 from ..response import prepare_record
 from ..synthetic import (
@@ -70,16 +67,15 @@ from .checks import (
     GRID_KEYS,
     METRICS_KEYS,
     PAPER_BUILDING,
-    STUDY_KEYS,
     TOP_KEYS,
     Problems,
     building_id,
     check_delays,
-    check_number,
     check_unknown_keys,
     grid_values,
     parse_building_axes,
     parse_record,
+    parse_study_table,
     study_metric_keys,
 )
 from .size import check_loop_memory, check_study_size
@@ -197,23 +193,6 @@ class Study:
         if problems:
             raise StudyError(problems, source)
         return study
-
-    def warnings(self) -> list[str]:
-        """The study's plausibility warnings (docs/WORK_LIMITS.md): Δt, PGAs, α, m_a and
-        each building's modes against the Nyquist frequency of Δt."""
-        where = self.source or "study"
-        out = [dt_warning(self.dt, f"{where}: [study] dt")]
-        for i, spec in enumerate(self.records):
-            out += [pga_warning(g, f"{where}: [[records]] #{i + 1} pga")
-                    for g in spec.get("pga") or ()]
-        out += [range_warning("alpha", a, f"{where}: [grid] alpha") for a in self.grid["alpha"]]
-        out += [range_warning("amd_mass", m, f"{where}: [grid] mass")
-                for m in self.grid["mass"] if m is not None]
-        for name in self.grid.get("building", [PAPER_BUILDING]):
-            M, _, K = self.building(name).matrices()
-            out.append(nyquist_warning(M, K, self.dt, f"{where}: [grid] building {name!r}",
-                                       "[study] dt"))
-        return list(dict.fromkeys(w for w in out if w))
 
     # --- grid ---------------------------------------------------------------
     def design_points(self) -> list[DesignPoint]:
@@ -355,48 +334,6 @@ class Study:
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def _parse_study_table(p: Problems, doc: dict) -> dict:
-    """The [study] table: keyword arguments of :class:`Study`."""
-    st = doc.get("study", {})
-    if not isinstance(st, dict):
-        p.add(("study",), "must be a table")
-        st = {}
-    check_unknown_keys(p, ("study",), st, tuple(STUDY_KEYS))
-    kw: dict = {}
-    if "name" in st:
-        if isinstance(st["name"], str) and st["name"].strip():
-            problem = plain_name_problem(st["name"].strip())
-            if problem:
-                p.add(("study", "name"), f"{problem}, got {st['name']!r}")
-            else:
-                kw["name"] = st["name"].strip()
-        else:
-            p.add(("study", "name"), f"must be a non-empty string, got {st['name']!r}")
-    if "description" in st:
-        if isinstance(st["description"], str):
-            kw["description"] = st["description"]
-        else:
-            p.add(("study", "description"), "must be a string")
-    for key, choices in (("evaluation", RESPONSE_EVALUATIONS), ("feedback", FEEDBACKS)):
-        if key in st:
-            if st[key] in choices:
-                kw[key] = st[key]
-            else:
-                p.add(("study", key), f"must be one of {', '.join(map(repr, choices))}; "
-                                      f"got {st[key]!r}")
-    for key in ("dt", "lam", "tol"):
-        if key in st:
-            x = check_number(p, ("study", key), st[key], positive=True)
-            if x is not None:
-                kw[key] = x
-    if "chunk_cases" in st:
-        x = check_number(p, ("study", "chunk_cases"), st["chunk_cases"], positive=True,
-                    integer=True)
-        if x is not None:
-            kw["chunk_cases"] = x
-    return kw
-
-
 def _parse_grid(p: Problems, doc: dict, kw: dict, base_dir=None) -> dict[str, list]:
     """The [grid] table: name -> values, with the defaults of the keys left out."""
     grid_doc = doc.get("grid")
@@ -510,7 +447,7 @@ def parse_study(doc, source, lines, base_dir,
         p.add((), "a study must be a table")
         return p.items, None
     check_unknown_keys(p, (), doc, TOP_KEYS)
-    kw = _parse_study_table(p, doc)
+    kw = parse_study_table(p, doc)
     grid = _parse_grid(p, doc, kw, base_dir)
     records, record_lines = _parse_records(p, doc, lines,
                                            kw.get("dt", DEFAULT_DT))

@@ -74,6 +74,12 @@ def _files(tmp: Path, big: bool) -> dict[str, Path]:
         "one.AT2": "PEER\nevent\nACCELERATION TIME SERIES IN UNITS OF G\n"
                    "NPTS=    1, DT= .01 SEC\n0.1\n",
     }
+    for n in (500, 3000, 100_000):  # uniform shear buildings, SI, with their AMD
+        files[f"floors{n}.toml"] = (
+            f"mass = [{', '.join(['1000.0'] * n)}]\n"
+            f"storey_stiffness = [{', '.join(['2e6'] * n)}]\n"
+            f"damping_ratios = [{', '.join(['0.02'] * n)}]\n"
+            "[amd]\nalpha = 4.0\nmass = 40.0\n")
     files["huge_rec.toml"] = _study("r_paper = 1e-6\nalpha = 4",
                                     '[[records]]\nkind = "file"\npath = "huge.csv"\n')
     files["at2_rec.toml"] = _study("r_paper = 1e-6\nalpha = 4",
@@ -144,6 +150,15 @@ def examples(f: dict[str, Path], big: bool) -> list[tuple[str, list[str], int]]:
                                            "--workers", "3", "--scheduler", "local",
                                            "--out", str(f["pga1e300.toml"].parent / "ow")],
          2),
+    ]
+    ex += [
+        ("simulate --peak-step 1e-6", ["simulate", "--peak-step", "1e-6"], 2),
+        ("simulate --peak-step 1e-9", ["simulate", "--peak-step", "1e-9"], 2),
+        *[(f"{' '.join(cmd)}: {n} floors", [*cmd, "--structure", str(f[f"floors{n}.toml"]),
+                                             "--r-paper", "6e-7"], 2)
+          for n, cmds in ((3000, (["modal"], ["simulate"], ["fmu", "build"], ["cosim"])),
+                          (100_000, (["modal"],)), (500, (["fmu", "build"], ["cosim"])))
+          for cmd in cmds],
     ]
     if big:
         ex.append(("simulate: 200 MB record", ["simulate", "--record", str(f["big.csv"])], 2))

@@ -9,8 +9,11 @@ property it is checked too: a resampled record stays within the original's
 range (linear interpolation), a scaled record has the requested PGA.
 
 CI runs :data:`EXAMPLES` examples per property (2,000 by default, set
-``HPAMD_FUZZ_EXAMPLES`` to change), derandomised so that every run draws
-the same inputs.
+``HPAMD_FUZZ_EXAMPLES`` to change; a quarter for structure documents and a
+tenth for study chunks, which cost a building or a Parquet file each),
+derandomised so that every run draws the same inputs.  Structure documents
+give a finite building or a one-line ``ValueError`` naming the file; a study
+chunk changed in any way after it was written is never reused.
 """
 
 from __future__ import annotations
@@ -354,7 +357,7 @@ def structure_documents(draw):
     return doc
 
 
-@FUZZ
+@settings(FUZZ, max_examples=max(EXAMPLES // 4, 10))  # a building a few ms each
 @given(doc=structure_documents())
 def test_structure_documents_give_a_finite_building_or_a_value_error(doc):
     from control_design.building_file import building_from_mapping
@@ -384,7 +387,7 @@ def test_structure_documents_give_a_finite_building_or_a_value_error(doc):
 MUTATIONS = ("none", "value", "nan", "key", "checksum", "no checksum", "column")
 
 
-@settings(FUZZ, max_examples=max(EXAMPLES // 4, 10))
+@settings(FUZZ, max_examples=max(EXAMPLES // 10, 10))  # a Parquet file each
 @given(n=st.integers(1, 6), values=st.lists(NUMBERS, min_size=12, max_size=12),
        mutation=st.sampled_from(MUTATIONS), where=st.integers(0, 5))
 def test_a_chunk_is_reused_only_as_written(n, values, mutation, where):

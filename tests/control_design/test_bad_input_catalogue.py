@@ -417,6 +417,8 @@ STUDY_CASES = [
      ["name_backslash.toml:2", "[study] name", "plain name"]),
     ("name_nested.toml", study_text(('name = "catalogue"', 'name = "a/b"')),
      ["name_nested.toml:2", "[study] name", "plain name"]),
+    ("name_nul.toml", study_text(('name = "catalogue"', 'name = "a\\u0000b"')),
+     ["name_nul.toml:2", "[study] name", "plain name"]),
     ("description.toml", study_text(('name = "catalogue"', 'name = "c"\ndescription = 1')),
      ["description.toml:3", "description"]),
     ("evaluation.toml", study_text(('name = "catalogue"', 'name = "c"\nevaluation = "x"')),
@@ -1162,6 +1164,33 @@ def test_a_link_where_an_output_goes_is_refused_not_followed(capsys, tmp_path, m
     assert_refused(code, err, [path.name, "symbolic link" if kind != "reproduce" else "not a"])
     assert _tree(target) == ["precious.txt"]
     assert (target / "precious.txt").read_text(encoding="utf-8") == "mine"
+
+
+def test_a_users_file_named_like_the_lock_is_refused_and_kept(capsys, tmp_path, monkeypatch,
+                                                              fast_builds):
+    monkeypatch.chdir(tmp_path)
+    lock = _write(tmp_path, ".fm.lock", "my notes\n")
+    code, _, err, _ = run_cli(capsys, ["fmu", "build", "--out", "fm"])
+    assert_refused(code, err, [".fm.lock", "not written by hpamd"])
+    assert lock.read_text(encoding="utf-8") == "my notes\n"
+    assert not (tmp_path / "fm").exists()
+
+
+def test_a_linked_manifest_owns_nothing(capsys, tmp_path, monkeypatch, fast_builds):
+    # A manifest that is a link to a document listing a user's FMU as the toolbox's:
+    # read as listing nothing, so the user's FMU is refused, not replaced.
+    from control_design.files import MANIFEST_NAME
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "fm").mkdir()
+    theirs = _write(tmp_path / "fm", "HPAMDController.fmu", "their own")
+    forged = _write(tmp_path, "forged.json", json.dumps(
+        {"files": ["HPAMDController.fmu", "HPAMDStructure.fmu"]}))
+    (tmp_path / "fm" / MANIFEST_NAME).symlink_to(forged)
+    code, _, err, _ = run_cli(capsys, ["fmu", "build", "--out", "fm"])
+    assert_refused(code, err, ["HPAMDController.fmu", "not written by hpamd"])
+    assert theirs.read_text(encoding="utf-8") == "their own"
+    assert json.loads(forged.read_text(encoding="utf-8"))["files"][0] == "HPAMDController.fmu"
 
 
 # --- messages ----------------------------------------------------------------------------

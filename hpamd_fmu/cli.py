@@ -29,6 +29,16 @@ from control_design.constants import ACTUATOR_CAPACITY_N
 from control_design.files import MANIFEST_NAME, check_can_create
 from control_design.progress import note as progress_note
 
+from .cli_system import (
+    add_cosim_ssp_argument,
+    add_record_arguments,
+    cosim_ssp,
+    load_ground,
+    register_crosscheck,
+    ssp_name,
+    write_build_ssp,
+)
+
 __all__ = ["register"]
 
 
@@ -47,10 +57,17 @@ def register(sub) -> None:
     add_design_arguments(b)
     add_structure_arguments(b)
     _add_fmu_arguments(b, found=False)
+    add_record_arguments(b)
+    b.add_argument("--ssp", nargs="?", const="HPAMD.ssp", default=None, metavar="FILE",
+                   help="also write OUT/FILE (a plain file name; HPAMD.ssp when --ssp is "
+                        "given alone): the ground motion, structure and controller FMUs "
+                        "as one SSP package (SSP 1.0; 2.0 with --fmi-version 3) that SSP "
+                        "tools run as it is")
     b.add_argument("--out", default="fmus",
                    help="output folder (default fmus); other files in it are left alone")
     b.add_argument("--json", action="store_true", help="print JSON")
     b.set_defaults(func=_build)
+    register_crosscheck(fsub)
 
     c = sub.add_parser("cosim", help="co-simulate both FMUs under a ground motion")
     add_design_arguments(c)
@@ -71,6 +88,7 @@ def register(sub) -> None:
                    help="simulate only the first DURATION seconds of the record")
     c.add_argument("--fmus", default=None, metavar="DIR",
                    help="use the FMUs built in DIR instead of building them for the design")
+    add_cosim_ssp_argument(c)
     c.add_argument("--quiet", action="store_true", help="no progress output")
     c.add_argument("--json", action="store_true", help="print JSON")
     c.set_defaults(func=_cosim)
@@ -121,7 +139,7 @@ def _fmu_setup(args, design) -> _FMUSetup:
                      stroke_limit=ACTUATOR_DYNAMIC_STROKE_M)
 
 
-def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
+def _build_for(args, design, out, fs: _FMUSetup, platforms=None, stop_time=None):
     from .build import BuildError, build_fmus
 
     try:
@@ -129,7 +147,8 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None):
                            force_limit=fs.force_limit, command_gains=fs.command_gains,
                            end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
                            structure_model=fs.loop.evaluated.model, kind=args.kind or "native",
-                           platforms=platforms, fmi_version=args.fmi_version or 2)
+                           platforms=platforms, fmi_version=args.fmi_version or 2,
+                           stop_time=stop_time)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
     for note in built.notes:
@@ -147,10 +166,14 @@ def _check_fmu_size(args) -> None:
 
 def _build(args: argparse.Namespace) -> int:
     check_can_create(args.out, "--out")
+    if args.ssp is not None:
+        ssp_name(args)
     _check_fmu_size(args)
     design = design_from_args(args)
     fs = _fmu_setup(args, design)
-    built = _build_for(args, design, args.out, fs)
+    record, samples = load_ground(args, args.step)
+    built = _build_for(args, design, args.out, fs, stop_time=record.duration)
+    package = write_build_ssp(args, built, record, samples) if args.ssp else None
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
            "sensors": list(built.sensors),
@@ -165,8 +188,11 @@ def _build(args: argparse.Namespace) -> int:
            "end_stops": built.end_stops, "stroke_limit": built.stroke_limit,
            # "structure" is the structure file, as in every command; the FMUs by role:
            "structure_fmu": str(built.structure),
+           "record": record.name, "stop_time": record.duration,
+           "ssp": None if package is None else str(package),
            "files": {"controller_fmu": str(built.controller),
                      "structure_fmu": str(built.structure),
+                     **({} if package is None else {"ssp_package": str(package)}),
                      "manifest": str(Path(built.controller).parent / MANIFEST_NAME)}}
     if args.json:
         print_json(doc)
@@ -177,21 +203,28 @@ def _build(args: argparse.Namespace) -> int:
               f"{', '.join(built.sensors)}, "
               f"Δt = {built.dt:g} s, τ = {built.delay:g} s, "
               f"step = {built.step:g} s, limit {built.force_limit:g} N")
+        if package is not None:
+            print(f"wrote {package}: the ground motion ({record.name}, {record.duration:g} s), "
+                  f"structure and controller for SSP tools")
     return 0
 
 
 def _warn_if_unstable(design, args, command_gains=()) -> dict:
     from control_design.multirate import multirate_modes
 
+    from .stability import stability_table, warning_text
+
     modal = multirate_modes(design, args.step, args.delay, args.scheme,
                             command_gains=command_gains)
     if not modal.stable:
-        worst = max(modal.modes + modal.extra, key=lambda m: abs(m.z))
-        print(f"hpamd: warning: the co-simulated loop is unstable (spectral radius "
-              f"{modal.spectral_radius:.6g} per Δt; mode at {worst.frequency_hz:.3g} Hz "
-              f"with damping {worst.damping_ratio:.4g}): step = {args.step:g} s, "
-              f"τ = {args.delay:g} s, Δt = {design.dt:g} s; the response will grow",
-              file=sys.stderr)
+        # The controller FMU's own warning (its table, its words).
+        rows = stability_table(design, args.delay, args.step, command_gains)
+        text = warning_text(rows, args.step, args.delay, design.dt, args.scheme, model=None)
+        if text is None:  # a step outside the table
+            text = (f"the co-simulated loop is unstable with the communication step "
+                    f"h = {args.step:g} s: spectral radius {modal.spectral_radius:.6g} per "
+                    f"dt = {design.dt:g} s; the response will grow")
+        print(f"hpamd: warning: {text}", file=sys.stderr)
     return {"stable": modal.stable, "spectral_radius": modal.spectral_radius,
             "effective_delay": modal.info["effective_delay"]}
 
@@ -295,6 +328,8 @@ def _cosim(args: argparse.Namespace) -> int:
     from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
     from .hosts._common import cosim_metrics
 
+    if args.ssp is not None:
+        return cosim_ssp(args)
     time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
         raise CLIError(f"--host {args.host} supports --scheme "

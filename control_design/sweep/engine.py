@@ -88,10 +88,12 @@ def case_metrics(systems: dict, index, W, dt: float, ops: dict | None = None,
         raise ValueError(f"index must have {K} entries, got shape {index.shape}")
     if ops is None and lifts(systems):
         ops = lifted_operators(systems["A"], systems["F1"], systems["F0"])
+    factors = _energy_factors(systems["energy"])
     out: dict = {}
     for start in range(0, K, int(batch)):
         part = slice(start, min(K, start + int(batch)))
-        for key, value in _metrics_of_batch(systems, ops, index[part], W[part], dt).items():
+        for key, value in _metrics_of_batch(systems, ops, index[part], W[part], dt,
+                                            factors).items():
             out.setdefault(key, np.empty(K))[part] = value
     return out
 
@@ -109,38 +111,40 @@ def _states(systems, ops, index, W) -> np.ndarray:
     return z
 
 
-def _frame_energy(energy: np.ndarray, z: np.ndarray, n_floors: int) -> np.ndarray:
-    """``zᵀ energy z`` at each sample, from its two blocks ½ K_s and ½ M_s only.
+def _energy_factors(energy: np.ndarray) -> np.ndarray:
+    """``F`` (S, N, r) with ``energy = F Fᵀ``: the frame's energy as a sum of r squares.
 
-    A study's loop has one AMD (:func:`~control_design.loops.loop_system`):
-    the frame's displacements are states 1..n, its velocities n+2..2n+1.  The
-    two n x n products cost half the full (N x N) one, as much as the
-    recursion's step for a tall building.
+    ``energy`` is ``½ blockdiag(K_s, M_s)`` on the frame's states (positive
+    semi-definite, rank ``r = 2 n_floors``): its eigenvectors scaled by the
+    square roots of the r non-zero eigenvalues.  The squares are then rows of
+    the one product that gives the outputs (:func:`_metrics_of_batch`),
+    instead of two more products and a reduction over the samples.
     """
-    xs = slice(1, n_floors + 1)
-    vs = slice(n_floors + 2, 2 * n_floors + 2)
-    x, v = z[..., xs], z[..., vs]
-    with np.errstate(invalid="ignore", over="ignore"):  # non-finite cases: named later
-        return (np.sum(np.matmul(x, energy[:, xs, xs]) * x, axis=2)
-                + np.sum(np.matmul(v, energy[:, vs, vs]) * v, axis=2))
+    lam, Q = np.linalg.eigh(energy)
+    r = int(np.max(np.sum(lam > 1e-12 * lam[..., -1:], axis=-1)))
+    return Q[..., -r:] * np.sqrt(np.clip(lam[..., -r:], 0.0, None))[..., None, :]
 
 
-def _metrics_of_batch(systems, ops, index, W, dt) -> dict:
+def _metrics_of_batch(systems, ops, index, W, dt, factors) -> dict:
     K, T = W.shape
     z = _states(systems, ops, index, W)
-    Y = np.matmul(z, systems["outputs"][index])  # (K, T-1, outputs)
     n_out = systems["outputs"].shape[2]  # OUT_DRIFT + the building's storeys
-    energy = _frame_energy(systems["energy"][index], z, n_out - OUT_DRIFT)
+    maps = np.concatenate([systems["outputs"][index], factors[index]], axis=2)
+    # Samples last (K, outputs + squares, T-1): each signal a contiguous row.
+    Y = np.matmul(maps.transpose(0, 2, 1), z.transpose(0, 2, 1))
+    squares = Y[:, n_out:]
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite cases: named later
+        energy = np.sum(squares * squares, axis=1)
     ground = systems["accel_ground"][index]
-    Y[..., OUT_ACC] += ground[:, None] * W[:, 1:]
+    Y[:, OUT_ACC] += ground[:, None] * W[:, 1:]
     at_rest = np.zeros((K, 1))
     m = metric_set(
         # Sample 0: only the ground term of the acceleration; every state is 0.
-        roof_abs_accel=np.concatenate([(ground * W[:, 0])[:, None], Y[..., OUT_ACC]], axis=1),
-        roof_displacement=Y[..., OUT_ROOF], amd_stroke=Y[..., OUT_STROKE],
-        force=Y[..., OUT_FORCE], relative_velocity=Y[..., OUT_RELVEL],
+        roof_abs_accel=np.concatenate([(ground * W[:, 0])[:, None], Y[:, OUT_ACC]], axis=1),
+        roof_displacement=Y[:, OUT_ROOF], amd_stroke=Y[:, OUT_STROKE],
+        force=Y[:, OUT_FORCE], relative_velocity=Y[:, OUT_RELVEL],
         alpha=systems["alpha"][index], energy=np.concatenate([at_rest, energy], axis=1), dt=dt,
-        drifts=Y[..., OUT_DRIFT:n_out])
+        drifts=Y[:, OUT_DRIFT:n_out].transpose(0, 2, 1))
     unc = ~systems["controlled"][index]
     out = {}
     for key in METRIC_KEYS:

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from .model import HPAMDModel
-from .records import GroundMotion
+from .records import GroundMotion, as_record
 from .validation import check_finite_array, check_nonnegative, check_positive
 
 __all__ = [
@@ -50,8 +50,7 @@ def offset_record(record: GroundMotion, offset: float, name: str | None = None,
         Zeros appended before the offset is added (the ground at rest after
         the record, so that the drift goes on).
     """
-    if not isinstance(record, GroundMotion):
-        raise ValueError("record must be a GroundMotion")
+    record = as_record(record)
     a0 = float(check_finite_array("offset", offset, ndim=0))
     pad = int(round(check_nonnegative("pad_seconds", pad_seconds) / record.dt))
     accel = np.concatenate([record.accel, np.zeros(pad)]) + a0

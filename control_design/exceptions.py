@@ -5,13 +5,39 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 __all__ = ["GainConvergenceError", "ProblemsError", "StudyError", "BuildingFileError",
-           "extra_hint"]
+           "extra_hint", "OPTIONAL_MODULES", "missing_extra_message"]
+
+#: The optional modules the toolbox imports, and the extra that installs each.
+OPTIONAL_MODULES = {"pythonfmu3": "fmi3", "pandas": "pandas", "dask": "study",
+                    "distributed": "study", "fmu_manipulation_toolbox": "hosts",
+                    "libcosimpy": "hosts", "ecospy": "hosts", "ziglang": "native",
+                    "elftools": "native"}
 
 
 def extra_hint(extra: str) -> str:
     """How to install the optional extra ``extra`` (hpamd is installed from its repository)."""
     return (f"install the toolbox's '{extra}' extra (pip install '.[{extra}]' in a clone "
             f"of the repository, or 'hpamd[{extra}] @ git+<repository URL>')")
+
+
+def missing_extra_message(exc: ImportError) -> str | None:
+    """One line naming the extra that installs the module ``exc`` did not find.
+
+    Parameters
+    ----------
+    exc : ImportError
+        From an import of an optional module.
+
+    Returns
+    -------
+    str or None
+        None if the missing module is not one of :data:`OPTIONAL_MODULES`.
+    """
+    top = (getattr(exc, "name", None) or "").split(".")[0]
+    extra = OPTIONAL_MODULES.get(top)
+    if extra is None:
+        return None
+    return f"this needs the optional module {top!r}: {extra_hint(extra)}"
 
 
 class GainConvergenceError(RuntimeError):

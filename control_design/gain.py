@@ -391,8 +391,8 @@ _DESIGN_OPTION_NAMES = frozenset(f.name for f in fields(DesignOptions))
 
 def design_controller(
     model: HPAMDModel,
+    *positional,
     r: float | None = None,
-    *,
     r_paper: float | None = None,
     options: DesignOptions | None = None,
     **changes,
@@ -402,8 +402,13 @@ def design_controller(
     Parameters
     ----------
     model : HPAMDModel
+        The structure and its AMDs.
+    *positional
+        Refused: R by position would not say its units (a TypeError that
+        names ``r=`` and ``r_paper=``).
     r : float, optional
-        Control weight R in SI (m/N).  Exactly one of ``r`` and ``r_paper``.
+        Control weight R in SI (m/N), by keyword.  Exactly one of ``r`` and
+        ``r_paper``.
     r_paper : float, optional
         R as printed in the paper (kgf-based units); ``r = r_paper / g``.
     options : DesignOptions, optional
@@ -417,6 +422,11 @@ def design_controller(
     -------
     GainDesign
     """
+    if positional:
+        value = positional[0]
+        raise TypeError(f"design_controller() takes R by keyword, in its units: "
+                        f"r={value!r} (SI) or r_paper={value!r} (as printed in the paper, "
+                        f"r = r_paper / g); got it by position")
     unknown = sorted(set(changes) - _DESIGN_OPTION_NAMES)
     if unknown:
         raise TypeError(f"design_controller() got an unexpected keyword argument {unknown[0]!r}")

@@ -77,8 +77,18 @@ class GroundMotion:
 
     @property
     def pga(self) -> float:
-        """Peak ground acceleration max|ẍ_g| (m/s²)."""
+        """Peak ground acceleration max|ẍ_g| in m/s² (:attr:`pga_g` in g, as ``--pga``)."""
         return float(np.max(np.abs(self.accel)))
+
+    @property
+    def pga_m_s2(self) -> float:
+        """Peak ground acceleration max|ẍ_g| (m/s²), the same as :attr:`pga`."""
+        return self.pga
+
+    @property
+    def pga_g(self) -> float:
+        """Peak ground acceleration in g (9.80665 m/s²), the unit of ``--pga``."""
+        return self.pga / STANDARD_GRAVITY
 
     @property
     def pga_time(self) -> float:

@@ -42,6 +42,7 @@ __all__ = [
     "ELCENTRO_NAME",
     "ELCENTRO_ALIASES",
     "load_record",
+    "as_record",
     "elcentro",
     "read_at2",
     "read_two_column",
@@ -370,6 +371,33 @@ def load_record(spec: str = "elcentro", units: str | None = None,
     return scale_time(_load_unscaled(str(spec), units), factor)
 
 
+def as_record(record: GroundMotion | str | os.PathLike) -> GroundMotion:
+    """A :class:`GroundMotion` as given, or :func:`load_record` of a name or path.
+
+    Every function that takes a record accepts the same: ``"elcentro"``, a
+    file's path, or a :class:`GroundMotion`.
+
+    Parameters
+    ----------
+    record : GroundMotion, str or path-like
+
+    Returns
+    -------
+    GroundMotion
+
+    Raises
+    ------
+    ValueError
+        For anything else (naming the type given).
+    """
+    if isinstance(record, GroundMotion):
+        return record
+    if isinstance(record, str | os.PathLike):
+        return load_record(os.fspath(record))
+    raise ValueError(f"record must be a GroundMotion, a record's name ('elcentro') or a "
+                     f"file's path; got {type(record).__name__}")
+
+
 def _load_unscaled(spec: str, units: str | None) -> GroundMotion:
     if spec.strip().lower() in ELCENTRO_ALIASES:
         if units is not None and units_factor(units) != STANDARD_GRAVITY:
@@ -383,7 +411,7 @@ def _load_unscaled(spec: str, units: str | None) -> GroundMotion:
     return read_two_column(path, units=units)
 
 
-def resample(record: GroundMotion, dt: float) -> GroundMotion:
+def resample(record: GroundMotion | str, dt: float) -> GroundMotion:
     """The record linearly interpolated at ``t = k·dt`` over its duration.
 
     Linear interpolation makes the resampled record the same
@@ -391,9 +419,19 @@ def resample(record: GroundMotion, dt: float) -> GroundMotion:
     original step, so the first-order hold of eq. (3) sees exactly the
     record.  A coarser ``dt`` skips the samples in between (and can miss
     the peak).
+
+    Parameters
+    ----------
+    record : GroundMotion, str or path-like
+        The record, or its name or file (:func:`as_record`).
+    dt : float
+        The new sampling period (s).
+
+    Returns
+    -------
+    GroundMotion
     """
-    if not isinstance(record, GroundMotion):
-        raise ValueError("record must be a GroundMotion")
+    record = as_record(record)
     dt = check_positive("dt", dt)
     # A tolerance of 1e-9 steps keeps the last sample when duration/dt is an
     # integer up to round-off; the count is checked before anything is allocated.
@@ -407,10 +445,21 @@ def resample(record: GroundMotion, dt: float) -> GroundMotion:
                         time_scale=record.time_scale)
 
 
-def scale_to_pga(record: GroundMotion, pga_g: float) -> GroundMotion:
-    """The record scaled so that its peak ground acceleration is ``pga_g`` (in g)."""
-    if not isinstance(record, GroundMotion):
-        raise ValueError("record must be a GroundMotion")
+def scale_to_pga(record: GroundMotion | str, pga_g: float) -> GroundMotion:
+    """The record scaled so that its peak ground acceleration is ``pga_g`` (in g).
+
+    Parameters
+    ----------
+    record : GroundMotion, str or path-like
+        The record, or its name or file (:func:`as_record`).
+    pga_g : float
+        The peak ground acceleration wanted, in g (not m/s²).
+
+    Returns
+    -------
+    GroundMotion
+    """
+    record = as_record(record)
     pga_g = check_positive("pga", pga_g)
     check_magnitude("pga", pga_g * STANDARD_GRAVITY)
     if record.pga == 0:

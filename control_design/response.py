@@ -41,7 +41,7 @@ from .lifted import LIFTED_MAX_STATES, UNSTABLE_RADIUS, lifted_operators, recurs
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
 from .metrics import peak_metrics, peak_metrics_of_batch, reductions
 from .model import HPAMDModel
-from .records import GroundMotion, resample, scale_time
+from .records import GroundMotion, as_record, resample, scale_time
 from .threads import with_limited_blas_threads
 from .validation import (
     check_choice,
@@ -65,15 +65,28 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def prepare_record(record: GroundMotion, dt: float, time_scale: float = 1.0) -> GroundMotion:
+def prepare_record(record: GroundMotion | str, dt: float, time_scale: float = 1.0
+                   ) -> GroundMotion:
     """The record, its time axis times ``time_scale``, at the controller's Δt.
 
     Linear interpolation only if the (scaled) step differs from ``dt``: when
     ``time_scale · record.dt == dt`` the controller sees the record's samples.
+
+    Parameters
+    ----------
+    record : GroundMotion, str or path-like
+        The record, or its name (``"elcentro"``) or file
+        (:func:`~control_design.records.as_record`).
+    dt : float
+        The controller's sampling period (s).
+    time_scale : float
+        Factor on the record's time axis (default 1).
+
+    Returns
+    -------
+    GroundMotion
     """
-    if not isinstance(record, GroundMotion):
-        raise ValueError("record must be a GroundMotion (see control_design.records)")
-    record = scale_time(record, time_scale)
+    record = scale_time(as_record(record), time_scale)
     dt = check_positive("dt", dt)
     if abs(record.dt - dt) <= 1e-9 * dt:
         return record
@@ -95,7 +108,7 @@ def simulate(
     ----------
     design : GainDesign or None
         None: the uncontrolled structure of ``model``.
-    record : GroundMotion
+    record : GroundMotion, str or path-like
         Resampled to the design's Δt (or ``dt``) by linear interpolation if
         its own sampling period differs.
     evaluation : {"foh", "zoh"}
@@ -306,7 +319,7 @@ def batch_metrics(
     ----------
     designs : sequence of GainDesign
         Sharing one sampling period.
-    record : GroundMotion
+    record : GroundMotion, str or path-like
     evaluation : {"foh", "zoh"}
     chunk_size : int
         Designs simulated at once (memory ``chunk_size x T x 12`` floats).
@@ -325,7 +338,7 @@ def batch_metrics(
     designs = list(designs)
     if int(chunk_size) != chunk_size or chunk_size < 1:
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
-    record = scale_time(record, time_scale)
+    record = scale_time(as_record(record), time_scale)
     if designs and designs[0] is not None:
         record = prepare_record(record, designs[0].dt)
     out: list[dict] = []

@@ -23,6 +23,7 @@ import control
 import numpy as np
 
 from .deprecation import renamed
+from .exceptions import extra_hint
 from .histories import BatchResponse, ResponseHistory, response_output_names
 from .signals import GROUND_ACCELERATION
 
@@ -81,6 +82,22 @@ class Response(control.TimeResponseData):
         warnings.warn("Response.to_time_response() is deprecated: a Response is a "
                       "control.TimeResponseData", DeprecationWarning, stacklevel=2)
         return self
+
+    def to_pandas(self):
+        """The response as a ``pandas.DataFrame`` (python-control's), one column per signal.
+
+        Needs the ``pandas`` extra; without it an ``ImportError`` names it.
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
+        try:
+            import pandas  # noqa: F401 - deferred on purpose: the optional extra
+        except ImportError:
+            raise ImportError(f"Response.to_pandas() needs pandas: {extra_hint('pandas')}"
+                              ) from None
+        return super().to_pandas()
 
     def state(self, name: str) -> np.ndarray:
         """One state's history by name (``"roof_velocity"``), in m or m/s.

@@ -217,7 +217,7 @@ def limited_histories(
     ----------
     designs : sequence of GainDesign
         Sharing one Δt and one building size (floors, AMDs and their floors).
-    record : GroundMotion
+    record : GroundMotion, str or path-like
         Resampled to Δt if needed.
     limits : ActuatorLimits, sequence of ActuatorLimits, or None
         One for every actuator, one per actuator, or None: the linear
@@ -396,7 +396,7 @@ def simulate_limited(
     Parameters
     ----------
     design : GainDesign
-    record : GroundMotion
+    record : GroundMotion, str or path-like
     limits : ActuatorLimits or None
         Default the MTS 244.11 (:data:`MTS244`); None: linear.
     law : DelayedLaw, optional

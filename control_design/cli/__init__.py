@@ -22,7 +22,7 @@ from importlib.metadata import entry_points
 
 import numpy as np
 
-from ..exceptions import GainConvergenceError
+from ..exceptions import GainConvergenceError, missing_extra_message
 from . import modal, reproduce, simulate, study, table2
 from .arguments import check_arguments, harden_parser
 from .common import CLIError
@@ -57,7 +57,20 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message):  # argparse's own errors: one line, exit 2
-        self.exit(2, f"hpamd: error: {message}\n")
+        self.exit(2, f"hpamd: error: {self._missing_command(message) or message}\n")
+
+    def _missing_command(self, message: str) -> str | None:
+        """'choose a command: ...' for a missing (sub)command, not its ``dest``."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction) and "invalid choice" in message:
+                return message.replace(f"argument {action.dest}:", "command:")
+            if (isinstance(action, argparse._SubParsersAction) and action.dest in message
+                    and "required" in message):
+                names = ", ".join(action.choices)
+                command = self.prog.partition(" ")[2]
+                return (f"{command + ': ' if command else ''}choose a command: {names} "
+                        f"('{self.prog} COMMAND --help' for its options)")
+        return None
 
 
 def _version() -> str:
@@ -127,6 +140,13 @@ def _command(argv: Sequence[str] | None, restore: bool) -> int:
         return 2
     except (CLIError, ValueError, OSError) as exc:
         print(f"hpamd: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except ImportError as exc:
+        # An optional dependency not installed: name the extra, in one line.
+        message = missing_extra_message(exc)
+        if message is None:
+            raise
+        print(f"hpamd: error: {args.command}: {message}", file=sys.stderr)
         return 2
     except (OverflowError, FloatingPointError, MemoryError, RecursionError) as exc:
         # A size or a value that slipped past the checks: still one line, naming the command.

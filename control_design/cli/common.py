@@ -51,7 +51,8 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--feedback", choices=FEEDBACKS, default="output",
                    help="output (roof and AMD velocity) or state feedback")
     g.add_argument("--coupling", choices=COUPLINGS, default="paper",
-                   help="paper: B = [-1/α; L] as printed; momentum: B = [-1/α; L/α]")
+                   help="paper: B = [-1/α; L] as printed; momentum: B = [-1/α; L/α] "
+                        "(default: paper, or a structure file's AMD coupling)")
     g.add_argument("--lam", type=float, default=1.0, help="step factor λ (default 1)")
     g.add_argument("--tol", type=float, default=1e-10,
                    help="relative tolerance ε of the gain iteration (default 1e-10)")
@@ -70,8 +71,8 @@ def add_structure_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--structure", metavar="FILE", default=None,
                    help="structure file, .toml or .json (docs/BUILDINGS.md); default: the "
                         "paper's frame (Table I) with its AMD.  The AMD options (--alpha, "
-                        "--mass, --coupling, --amd-floor, centring) override the file's "
-                        "single AMD or place one on a file without")
+                        "--mass, --coupling, --amd-floor, --centring) override the file's "
+                        "single AMD, or place one on a file that has none")
     g.add_argument("--amd-floor", type=int, default=None, metavar="N", dest="amd_floor",
                    help="floor of the AMD counted down from the roof (1 = roof); default: "
                         "the structure file's, else 1")

@@ -207,6 +207,9 @@ def loop_json(setup: LoopSetup) -> dict:
         np.asarray(setup.law.command_gains, float).tolist(),
         "centring": {"amd_stiffness_n_m": single_amd(m, "amd_stiffness"),
                       "amd_damping_n_s_m": single_amd(m, "amd_damping")},
-        "perturbation": setup.perturbation.as_dict(),
+        # One value per storey of this building (a uniform error fits any).
+        "perturbation": dict(zip(("stiffness", "damping"),
+                                 (v.tolist() for v in setup.perturbation.for_storeys(m.n_floors)),
+                                 strict=True)),
     }
     return doc

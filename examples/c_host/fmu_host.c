@@ -19,6 +19,7 @@
  * interpreter must find numpy (PYTHONPATH); see docs/FMU.md.
  */
 #include <dlfcn.h>
+#include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -73,11 +74,22 @@ typedef struct {
 
 static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
 
+/* The resources URI must be absolute (file:///...): a relative folder is resolved first. */
+static int resource_uri(char *uri, size_t size, const char *dir) {
+    char absolute[PATH_MAX];
+    if (!realpath(dir, absolute)) {
+        fprintf(stderr, "%s: not an unpacked FMU folder\n", dir);
+        return 1;
+    }
+    snprintf(uri, size, "file://%s/resources", absolute);
+    return 0;
+}
+
 static int open_fmu(fmu *f, const char *dir, const char *id, const char *guid) {
-    char path[4096], uri[4096];
+    char path[4096], uri[PATH_MAX + 32];
     void *lib;
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
-    snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    if (resource_uri(uri, sizeof uri, dir)) return 1;
     lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         fprintf(stderr, "dlopen failed: %s\n", dlerror());
@@ -154,9 +166,9 @@ int main(int argc, char **argv) {
     int steps = argc > 4 ? atoi(argv[4]) : 1000;
     double h = argc > 5 ? atof(argv[5]) : 1e-3;
     double force = argc > 6 ? atof(argv[6]) : 1000.0;
-    char path[4096], uri[4096];
+    char path[4096], uri[PATH_MAX + 32];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
-    snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    if (resource_uri(uri, sizeof uri, dir)) return 1;
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         fprintf(stderr, "dlopen failed: %s\n", dlerror());

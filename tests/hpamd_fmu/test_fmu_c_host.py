@@ -68,6 +68,20 @@ def test_c_host_runs_the_structure_fmu_with_libpython_preloaded(host, tmp_path_f
     np.testing.assert_allclose(got[:, 1], want, rtol=1e-10)
 
 
+def test_c_host_takes_a_relative_fmu_folder(host, tmp_path_factory, tmp_path):
+    # The native FMU reads its resources by the URI: a relative folder is
+    # made absolute first (file://<relative> names a host, not a folder).
+    fmus = built_fmus(tmp_path_factory, kind="native")
+    guid = _unzip(fmus.structure, tmp_path)
+    args = ["HPAMDStructure", guid, "300", "0.001", "1000"]
+    run = subprocess.run([str(host), tmp_path.name, *args], capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path.parent)
+    assert run.returncode == 0, run.stderr
+    absolute = subprocess.run([str(host), str(tmp_path), *args], capture_output=True,
+                              text=True, timeout=120)
+    assert run.stdout == absolute.stdout and run.stdout.strip()
+
+
 def test_c_host_without_libpython_fails_with_the_documented_error(host, tmp_path_factory,
                                                                   tmp_path):
     fmus = built_fmus(tmp_path_factory)

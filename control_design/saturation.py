@@ -243,6 +243,24 @@ def limited_histories(
     return out
 
 
+def _checked_arguments(designs, limits, laws, engine: str, chunk: int) -> tuple[list, list]:
+    """``(designs, laws)`` as lists, after the checks of :func:`limited_history_chunks`."""
+    designs = list(designs)
+    if not designs:
+        raise ValueError("designs must not be empty")
+    check_choice("engine", engine, ENGINES)
+    items = limits if isinstance(limits, (list, tuple)) else [limits]
+    if limits is not None and not all(isinstance(x, ActuatorLimits) for x in items):
+        raise ValueError("limits must be an ActuatorLimits, one per actuator, or None")
+    laws = [None] * len(designs) if laws is None else list(laws)
+    if len(laws) != len(designs):
+        raise ValueError(f"laws must have one entry per design ({len(designs)}), "
+                         f"got {len(laws)}")
+    if int(chunk) != chunk or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    return designs, laws
+
+
 def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: str = "auto",
                            noise=None, chunk: int = LIMITED_CHUNK
                            ) -> Iterator[tuple[list[int], list[ResponseHistory]]]:
@@ -262,19 +280,7 @@ def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: st
     earliest binding of them all; when that sample is not the first, their
     linear states before it are computed again rather than kept.
     """
-    designs = list(designs)
-    if not designs:
-        raise ValueError("designs must not be empty")
-    check_choice("engine", engine, ENGINES)
-    items = limits if isinstance(limits, (list, tuple)) else [limits]
-    if limits is not None and not all(isinstance(x, ActuatorLimits) for x in items):
-        raise ValueError("limits must be an ActuatorLimits, one per actuator, or None")
-    laws = [None] * len(designs) if laws is None else list(laws)
-    if len(laws) != len(designs):
-        raise ValueError(f"laws must have one entry per design ({len(designs)}), "
-                         f"got {len(laws)}")
-    if int(chunk) != chunk or chunk < 1:
-        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    designs, laws = _checked_arguments(designs, limits, laws, engine, chunk)
     loops = [_open_loop(d, law) for d, law in zip(designs, laws, strict=True)]
     st = _stack(loops)
     rec = prepare_record(record, st.dt)

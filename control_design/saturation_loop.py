@@ -110,6 +110,50 @@ def _pair(M: np.ndarray, rows: tuple) -> np.ndarray:
     return M[:, a, :] - M[:, f, :]
 
 
+def _step_maps(loops: OpenLoops) -> tuple:
+    """``Φᵀ`` and the products and solves of one sample, their slicing done once.
+
+    ``(PhiT, Γ·, B_d·, impulse·, solve flow, solve stroke, solve impulse)``:
+    the same products, sample for sample, as written out in the loop.
+    """
+    N, m, _ = loops.Phi.shape
+    k = loops.K.shape[1]
+    b_s, b_v = _pair(loops.Bd, loops.stroke_rows), _pair(loops.Bd, loops.velocity_rows)
+    c_imp = _pair(loops.impulse, loops.velocity_rows)
+    nz = loops.Bd.shape[1]
+    Bd_x = np.zeros((N, m, k))
+    Bd_x[:, :nz] = loops.Bd
+    imp_x = np.zeros((N, m, k))
+    imp_x[:, :nz] = loops.impulse
+    return (loops.Phi.transpose(0, 2, 1), _times_by(loops.Gamma), _times_by(Bd_x),
+            _times_by(imp_x), _solve_by(b_v), _solve_by(b_s), _solve_by(c_imp))
+
+
+def _quiet_zeros(N: int, k: int, bd_times, imp_times) -> tuple:
+    """``(quiet, zeros, B_d·zeros, impulse·zeros)`` of the samples where no limit binds.
+
+    One actuator: a sample where no velocity or stroke limit binds adds
+    exact zeros (the corrections are np.where(False, ..., 0.0)), so those
+    additions are made with the zeros' products taken once; their signed
+    zeros keep every bit of the full computation.  Most samples bind
+    nowhere in the batch (limit cases: 50 of 8908).
+    """
+    if not (k == 1 and _ZEROS_TAKEN_ONCE):
+        return False, None, None, None
+    no_force = np.zeros((N, k))
+    return True, no_force, bd_times(no_force), imp_times(no_force)
+
+
+def _limited_outputs(N: int, T: int, m: int, k: int) -> dict:
+    """The arrays :func:`saturating_recursion` fills, zero (False) where nothing acts."""
+    out = {"xi": np.zeros((N, T, m))}
+    for key in ("command", "controller", "force", "flow", "stop"):
+        out[key] = np.zeros((N, T, k))
+    for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
+        out[key] = np.zeros((N, T, k), bool)
+    return out
+
+
 def saturating_recursion(loops: OpenLoops, w, limits, xi0, start: int,
                          extra_command=None) -> dict:
     """The step loop with force, flow and end-stop limits, for a batch.
@@ -131,58 +175,32 @@ def saturating_recursion(loops: OpenLoops, w, limits, xi0, start: int,
     Returns
     -------
     dict of arrays
-        ``xi`` (N, T, m) for samples ``start..T-1`` (earlier ones zero), and
-        per sample (N, T, k): ``command`` (before saturation), ``controller``
-        (after), ``force`` (at the piston as the sample starts, the flow
-        correction included), ``flow``, ``stop`` (mean end-stop force over
-        the sample) and the flags ``force_sat``, ``vel_lim``, ``stop_hit``,
-        ``unheld``.
+        ``xi`` (N, T, m) for samples ``start..T-1`` (earlier ones zero), and per sample
+        (N, T, k): ``command`` (before saturation), ``controller`` (after), ``force`` (at
+        the piston as the sample starts, the flow correction included), ``flow``, ``stop``
+        (mean end-stop force over the sample), flags ``force_sat``, ``vel_lim``,
+        ``stop_hit``, ``unheld`` (forces in N).
     """
-    Phi, Gamma, K, F1, F0 = loops.Phi, loops.Gamma, loops.K, loops.F1, loops.F0
-    N, m, _ = Phi.shape
+    K, F1, F0 = loops.K, loops.F1, loops.F0
+    N, m, _ = loops.Phi.shape
     k = K.shape[1]
     T = w.size
     F, S, V = limit_bounds(limits, k)
     s_lim, v_lim = loops.alpha * S, loops.alpha * V  # at the mass blocks
-    sa, sf = loops.stroke_rows
-    va, vf = loops.velocity_rows
-    b_s, b_v = _pair(loops.Bd, loops.stroke_rows), _pair(loops.Bd, loops.velocity_rows)
-    c_imp = _pair(loops.impulse, loops.velocity_rows)
-    nz = loops.Bd.shape[1]
-    Bd_x = np.zeros((N, m, k))
-    Bd_x[:, :nz] = loops.Bd
-    imp_x = np.zeros((N, m, k))
-    imp_x[:, :nz] = loops.impulse
-    PhiT = Phi.transpose(0, 2, 1)
+    (sa, sf), (va, vf) = loops.stroke_rows, loops.velocity_rows
+    PhiT, gamma_times, bd_times, imp_times, solve_v, solve_s, solve_imp = _step_maps(loops)
     first_slot, end_slot = loops.slots
-    # The loop's matrices with their per-sample slicing done once (the same
-    # products, sample for sample).
-    gamma_times, bd_times, imp_times = _times_by(Gamma), _times_by(Bd_x), _times_by(imp_x)
-    solve_v, solve_s, solve_imp = _solve_by(b_v), _solve_by(b_s), _solve_by(c_imp)
     low, high = -F, F
     clip, maximum, minimum, sign, absolute = np.clip, np.maximum, np.minimum, np.sign, np.abs
-    dt = loops.dt
-    out = {"xi": np.zeros((N, T, m))}
-    for key in ("command", "controller", "force", "flow", "stop"):
-        out[key] = np.zeros((N, T, k))
-    for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
-        out[key] = np.zeros((N, T, k), bool)
+    dt, out = loops.dt, _limited_outputs(N, T, m, k)
     xi = np.array(xi0, float)
     out["xi"][:, start] = xi
     extra = None if extra_command is None else np.asarray(extra_command, float)
-    out_xi, out_cmd, out_ctl = out["xi"], out["command"], out["controller"]
-    out_force = out["force"]
-    out_flow, out_stop, out_fsat = out["flow"], out["stop"], out["force_sat"]
-    out_vlim, out_hit, out_unheld = out["vel_lim"], out["stop_hit"], out["unheld"]
-    # One actuator: a sample where no velocity or stroke limit binds adds
-    # exact zeros (the corrections are np.where(False, ..., 0.0)), so those
-    # additions are made with the zeros' products taken once; their signed
-    # zeros keep every bit of the full computation.  Most samples bind
-    # nowhere in the batch (limit cases: 50 of 8908).
-    quiet = k == 1 and _ZEROS_TAKEN_ONCE
-    if quiet:
-        no_force = np.zeros((N, k))
-        zero_bd, zero_imp = bd_times(no_force), imp_times(no_force)
+    out_xi, out_cmd, out_ctl, out_force, out_flow, out_stop = (
+        out[key] for key in ("xi", "command", "controller", "force", "flow", "stop"))
+    out_fsat, out_vlim, out_hit, out_unheld = (
+        out[key] for key in ("force_sat", "vel_lim", "stop_hit", "unheld"))
+    quiet, no_force, zero_bd, zero_imp = _quiet_zeros(N, k, bd_times, imp_times)
     isfinite = np.isfinite
     # Written as a loop over samples, vectorised over the batch: the lifted
     # engine cannot saturate, and python-control has no saturating stepper.

@@ -115,3 +115,35 @@ def test_sweep_exports_resolve():
 
     for name in sweep.__all__:
         assert getattr(sweep, name) is not None, name
+
+
+#: Longest function or method (lines, decorators excluded, docstring included).
+MAX_FUNCTION_LINES = 100
+
+
+def _functions():
+    for path in SOURCES:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                yield path, node
+
+
+def test_the_function_walk_sees_every_function():
+    # Independent count: hundreds of functions in the two packages.
+    assert sum(1 for _ in _functions()) > 500
+
+
+def test_no_function_is_longer_than_the_limit():
+    offenders = [f"{p.relative_to(ROOT)}:{n.lineno} {n.name} ({n.end_lineno - n.lineno + 1})"
+                 for p, n in _functions() if n.end_lineno - n.lineno + 1 > MAX_FUNCTION_LINES]
+    assert offenders == []
+
+
+def test_the_architecture_page_lists_every_module_of_the_package_root():
+    text = (ROOT / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    table = text[text.index("## Layers of `control_design`"):text.index("## What may import")]
+    root = ROOT / "control_design"
+    names = sorted([p.stem for p in root.glob("*.py") if p.stem != "__init__"]
+                   + [f"{p.name}/" for p in root.iterdir() if (p / "__init__.py").is_file()])
+    missing = [name for name in names if f"`{name}`" not in table]
+    assert missing == []

@@ -101,7 +101,7 @@ def _simulate(args: argparse.Namespace) -> int:
     # Deferred: the models load to run a command, not to parse its options.
     # Histories, not python-control's TimeResponseData: none is handed out.
     from ..intersample import peak_substeps
-    from ..metrics import AMD_KEYS, METRIC_KEYS, amd_metric_key, saturation_metrics
+    from ..metrics import saturation_metrics
     from ..perturb import sensor_noise
     from ..response import prepare_record, response_metrics, simulate_history
     from ..saturation import limited_histories
@@ -189,6 +189,15 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
         return 0
+    _print_text(args, doc, design, setup, record, resp)
+    return 0
+
+
+def _print_text(args: argparse.Namespace, doc: dict, design, setup, record, resp) -> None:
+    """The text output of ``hpamd simulate``: what was applied, then the table of metrics."""
+    from ..metrics import AMD_KEYS, METRIC_KEYS, amd_metric_key
+
+    metrics, peak_grid = doc, doc["peak_step"]
     print(f"{design.model!r}, R = {doc['r_paper']:.4g} (paper) = {design.r:.4g} (SI), "
           f"Δt = {design.dt:g} s, {design.feedback} feedback, evaluation {args.evaluation}")
     print(f"record: {record.name}, PGA {doc['record']['pga_g']:.4f} g, time scale "
@@ -215,4 +224,3 @@ def _simulate(args: argparse.Namespace) -> int:
     print(f" peak drifts, storey 1..{len(drifts)} (mm): "
           + ", ".join(f"{1e3 * d:.2f}" for d in drifts)
           + "  (uncontrolled " + ", ".join(f"{1e3 * d:.2f}" for d in bare_d) + ")")
-    return 0

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .constants import DEFAULT_DT
+from .deprecation import renamed
 from .gain import GainDesign
 from .histories import BatchResponse, ResponseHistory
 from .lifted import LIFTED_MAX_STATES, UNSTABLE_RADIUS, lifted_operators, recursion
@@ -51,18 +52,18 @@ from .validation import (
 if TYPE_CHECKING:
     from .response_data import Response
 
-__all__ = ["response_metrics", "batch_metrics", "Response", "BatchResponse", "simulate",
+__all__ = ["response_metrics", "batch_metrics", "BatchResponse", "simulate",
            "simulate_batch", "simulate_history", "ResponseHistory", "prepare_record"]
 
 
-def __getattr__(name: str):
-    # ``Response`` is a ``control.TimeResponseData``: python-control loads
-    # with it, not with this module (the studies use ``simulate_history``).
-    if name == "Response":
-        from .response_data import Response
+def _response_type():
+    from .response_data import Response  # deferred: python-control, a former name
 
-        return Response
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return Response
+
+
+__getattr__ = renamed(__name__, {}, loaders={
+    "Response": (_response_type, "control_design.Response (control_design.response_data)")})
 
 
 def prepare_record(record: GroundMotion | str, dt: float, time_scale: float = 1.0

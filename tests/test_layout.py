@@ -67,9 +67,9 @@ def test_no_private_name_imported_across_modules():
 
 
 def test_no_module_imported_by_name_string():
-    # The one exception: the package's lazy flat API (a fixed table of its own
+    # The one exception: the lazy names of the packages' stubs (their own
     # submodules, so that an FMU host need not load python-control).
-    lazy = ROOT / "control_design" / "__init__.py"
+    lazy = ROOT / "control_design" / "lazy.py"
     offenders = [f"{p.relative_to(ROOT)}:{node.lineno}"
                  for p in SOURCES if p != lazy
                  for node in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
@@ -78,14 +78,29 @@ def test_no_module_imported_by_name_string():
     assert offenders == []
 
 
-def test_flat_api_names_resolve():
-    import control_design as cd
+@pytest.mark.parametrize("package", ["control_design", "control_design.sweep"])
+def test_the_lazy_names_are_the_stubs_and_resolve(package):
+    # Independent of the loader: the stub's imports read by ast, resolved by import.
+    mod = importlib.import_module(package)
+    stub = Path(mod.__file__).with_suffix(".pyi")
+    expected = []
+    for node in ast.parse(stub.read_text(encoding="utf-8")).body:
+        assert isinstance(node, ast.ImportFrom | ast.Expr), ast.dump(node)
+        if isinstance(node, ast.ImportFrom):
+            target = importlib.import_module(
+                ("." * node.level) + (node.module or ""), package)
+            for alias in node.names:
+                assert alias.asname == alias.name  # re-exported under its own name
+                expected.append(alias.name)
+                assert getattr(mod, alias.name) is getattr(target, alias.name)
+    assert mod.__all__ == expected and len(set(expected)) == len(expected)
+    init = Path(mod.__file__).read_text(encoding="utf-8")
+    assert not [n for n in expected if f'"{n}"' in init]  # listed once, in the stub
 
-    exports = cd._EXPORTS  # noqa: SLF001 - the table behind the lazy names
-    assert sorted(exports) == sorted(cd.__all__)
-    for name in cd.__all__:
-        assert getattr(importlib.import_module(f"control_design.{exports[name]}"), name) is \
-            getattr(cd, name)
+
+def test_the_stubs_are_installed_with_the_package():
+    text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    assert '"*.pyi"' in text and '"sweep/*.pyi"' in text
 
 
 def test_fmu_hosts_do_not_load_python_control():

@@ -17,7 +17,7 @@ from ..studies.efficiency import CURVE_KEYS, EfficiencyCurve
 from .layout import TITLE_Y, Margins, figure_title, grid_figure
 
 if TYPE_CHECKING:  # annotations only: importing Response loads python-control
-    from ..response import Response
+    from ..response_data import Response
 
 __all__ = [
     "efficiency_figure",

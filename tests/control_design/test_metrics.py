@@ -18,7 +18,8 @@ from control_design.metrics import (
     structural_response_index,
 )
 from control_design.records import GroundMotion, load_record, resample
-from control_design.response import Response, batch_metrics, response_metrics, simulate
+from control_design.response import batch_metrics, response_metrics, simulate
+from control_design.response_data import Response
 
 
 @pytest.fixture(scope="module")

@@ -79,6 +79,7 @@ FORMER_NAMES = [
     ("control_design.response_data", "LimitedResponse", Response),
     ("control_design.intersample", "IntersampleHistory", TimeHistory),
     ("control_design.multirate", "MultirateResponse", TimeHistory),
+    ("control_design.response", "Response", Response),
 ]
 
 

@@ -139,7 +139,18 @@ def _scale(value, factor: float):
 
 
 def kgf_to_newton(force_kgf):
-    """Convert a force (or any kgf-based coefficient) from kgf to N."""
+    """Convert a force (or any kgf-based coefficient) from kgf to N.
+
+    Parameters
+    ----------
+    force_kgf : float or array_like
+        In kgf (or a kgf-based coefficient).
+
+    Returns
+    -------
+    float or ndarray
+        In N (times g = 9.80665 m/s²).
+    """
     return _scale(force_kgf, STANDARD_GRAVITY)
 
 
@@ -149,7 +160,18 @@ ACTUATOR_CAPACITY_N: float = kgf_to_newton(ACTUATOR_CAPACITY_KGF)
 
 
 def newton_to_kgf(force_n):
-    """Convert a force from N to kgf."""
+    """Convert a force from N to kgf.
+
+    Parameters
+    ----------
+    force_n : float or array_like
+        In N.
+
+    Returns
+    -------
+    float or ndarray
+        In kgf (divided by g = 9.80665 m/s²).
+    """
     return _scale(force_n, 1.0 / STANDARD_GRAVITY)
 
 
@@ -159,12 +181,33 @@ def r_paper_to_si(r_paper: float) -> float:
     The paper's index J = ZᵀQZ + uᵀRu is an energy in kgf·m with u in kgf.
     In SI, Q scales by g (kgf -> N) and J by g, so with u_N = g·u_kgf the same
     J needs ``R_SI = R_paper / g`` (units 1/N·m per N², i.e. m/N).
+
+    Parameters
+    ----------
+    r_paper : float
+        R as printed in the paper (kgf-based).
+
+    Returns
+    -------
+    float
+        R in SI.
     """
     return float(r_paper) / STANDARD_GRAVITY
 
 
 def r_si_to_paper(r_si: float) -> float:
-    """Inverse of :func:`r_paper_to_si`."""
+    """Inverse of :func:`r_paper_to_si`.
+
+    Parameters
+    ----------
+    r_si : float
+        R in SI.
+
+    Returns
+    -------
+    float
+        R in the paper's kgf-based units (times g).
+    """
     return float(r_si) * STANDARD_GRAVITY
 
 

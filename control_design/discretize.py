@@ -135,7 +135,22 @@ def foh_matrices(
 
 
 def zoh_matrices(Ac, Bc, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order hold: ``(e^{A_cΔt}, ∫₀^Δt e^{A_c s} ds B_c)``."""
+    """Zero-order hold: ``(e^{A_cΔt}, ∫₀^Δt e^{A_c s} ds B_c)``.
+
+    Parameters
+    ----------
+    Ac : array_like, shape (n, n)
+        Continuous state matrix (1/s).
+    Bc : array_like, shape (n, p)
+        Continuous input matrix.
+    dt : float
+        Hold period Δt (s).
+
+    Returns
+    -------
+    Ad, Bd : ndarray
+        ``(n, n)`` and ``(n, p)``.
+    """
     Ac = check_square("Ac", Ac)
     Bc = check_finite_array("Bc", Bc, ndim=2)
     if Bc.shape[0] != Ac.shape[0]:
@@ -158,6 +173,23 @@ def foh_statespace(
     ``y[k] = C_y ξ[k] + (C_y B1 + D_y) u[k]``.  This is not the realisation of
     ``control.sample_system(..., method="foh")``, only the same transfer
     function.
+
+    Parameters
+    ----------
+    fohm : FOHMatrices
+        The first-order hold of the plant (:func:`foh_matrices`).
+    Bc : array_like, shape (2 n_dof, p)
+        Continuous input matrix.
+    Cy : array_like, shape (q, 2 n_dof)
+        Output matrix.
+    Dy : array_like, shape (q, p), optional
+        Feedthrough (default zero).
+    **kwargs
+        Passed to ``control.ss`` (``dt`` is the hold's; names of the signals).
+
+    Returns
+    -------
+    control.StateSpace
     """
     import control  # deferred: only the python-control objects need it
 

@@ -43,12 +43,14 @@ def missing_extra_message(exc: ImportError) -> str | None:
 class GainConvergenceError(RuntimeError):
     """The iteration of section 3.3 did not meet its tolerance.
 
-    Attributes
+    Parameters
     ----------
     iterations : int
-        Iterations performed.
+        Iterations performed (also an attribute).
     last_change : float
-        Relative change of the gain in the last iteration.
+        Relative change of the gain in the last iteration (also an attribute).
+    tol : float
+        The tolerance it did not meet.
     """
 
     def __init__(self, iterations: int, last_change: float, tol: float) -> None:

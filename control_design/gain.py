@@ -330,6 +330,10 @@ class GainDesign:
     iterations : int
     last_change : float
     lam, tol : float
+    feedback : {"output", "state"}
+        Output feedback on ``outputs`` (the paper's) or full state feedback.
+    extra : dict
+        Details of the design (the paper's R, the law's options).
     """
 
     model: HPAMDModel

@@ -33,6 +33,9 @@ class GroundMotion:
     accel : array_like, shape (n,)
         Ground acceleration ẍ_g in m/s², finite, n >= 2; sample k is at
         t = k·dt.  Stored as a read-only float array.
+    time_scale : float
+        The factor its time axis was scaled by (default 1: real time;
+        :func:`scale_time`).
 
     Raises
     ------
@@ -102,7 +105,19 @@ class GroundMotion:
 
 
 def check_time_scale(value, name: str = "time_scale") -> float:
-    """``value`` as a float if it is a finite number > 0, else ``ValueError`` naming ``name``."""
+    """``value`` as a float if it is a finite number > 0, else ``ValueError`` naming ``name``.
+
+    Parameters
+    ----------
+    value : float
+        The factor on a record's time axis.
+    name : str
+        The parameter's name in the message.
+
+    Returns
+    -------
+    float
+    """
     return check_positive(name, value)
 
 

@@ -340,6 +340,19 @@ def step_recursion(A, F1, F0, w, z0=None) -> np.ndarray:
     ``forced_response`` and ``scipy.signal.dlsim`` take one system and a
     (T, inputs) input each; stepping the causal form ``ξ[k] = A ξ[k-1] + b
     w[k-1]`` costs one matrix-vector product a step.
+
+    Parameters
+    ----------
+    A : array_like, shape (N, n, n) or (n, n)
+    F1, F0 : array_like, shape (N, n) or (n,)
+    w : array_like, shape (T,) or (N, T)
+        One input for the batch, or one per member.
+    z0 : array_like, shape (N, n) or (n,), optional
+        Initial state (default 0: at rest).
+
+    Returns
+    -------
+    ndarray, shape (N, T, n) (or (T, n) for unbatched ``A``)
     """
     A = check_finite_array("A", A)
     single = A.ndim == 2
@@ -375,6 +388,17 @@ def step_recursion_inputs(A, F1, F0, W) -> np.ndarray:
     From rest; returns ``(M, T, n)``.  The inputs share ``A``, so each step is
     one matrix-matrix product (M x n by n x n), which reads ``A`` once for all
     of them: for a tall building about 2x faster than M matrix-vector products.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    F1, F0 : array_like, shape (n,)
+    W : array_like, shape (M, T)
+        The inputs.
+
+    Returns
+    -------
+    ndarray, shape (M, T, n)
     """
     A = check_finite_array("A", A, ndim=2)
     F1 = check_finite_array("F1", F1, ndim=1)
@@ -405,6 +429,23 @@ def recursion(A, F1, F0, w, z0=None, engine: str = "auto", ops: dict | None = No
     states (the paper's 12), :func:`step_recursion` above; arguments and
     result as :func:`lifted_recursion` (``ops``: the lifted engine's
     operators, made beforehand).
+
+    Parameters
+    ----------
+    A : array_like, shape (N, n, n) or (n, n)
+    F1, F0 : array_like, shape (N, n) or (n,)
+    w : array_like, shape (T,)
+        The input, common to the batch.
+    z0 : array_like, shape (N, n) or (n,), optional
+        Initial state (default 0: at rest).
+    engine : {"auto", "lifted", "step"}
+        Which engine (:data:`RECURSION_ENGINES`).
+    ops : dict, optional
+        :func:`lifted_operators` of the systems, made beforehand.
+
+    Returns
+    -------
+    ndarray, shape (N, T, n) (or (T, n) for unbatched ``A``)
     """
     if engine not in RECURSION_ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, RECURSION_ENGINES))}; "

@@ -60,6 +60,24 @@ def loop_system(
     """The :class:`LoopSystem` of a design (``None``: the uncontrolled frame of ``model``).
 
     See :func:`loop_matrices` for ``delay`` and ``law``.
+
+    Parameters
+    ----------
+    design : GainDesign or None
+        The controller; None for the uncontrolled frame of ``model``.
+    evaluation : {"zoh", "foh"}
+    delay : float
+        Loop delay (s), ``"zoh"`` only.
+    law : {"paper", "delay-aware"}
+        The law for a delay.
+    model : HPAMDModel, optional
+        For ``design=None``.
+    dt : float, optional
+        For ``design=None``: the sampling period (s).
+
+    Returns
+    -------
+    LoopSystem
     """
     if design is None:
         if delay:
@@ -95,7 +113,18 @@ def loop_system(
 
 
 def stack_systems(systems: list[LoopSystem]) -> dict:
-    """Arrays of systems of one order, stacked along a leading axis (for a chunk)."""
+    """Arrays of systems of one order, stacked along a leading axis (for a chunk).
+
+    Parameters
+    ----------
+    systems : list of LoopSystem
+        Of one order.
+
+    Returns
+    -------
+    dict of ndarray
+        The fields of :class:`LoopSystem`, each with a leading system axis.
+    """
     orders = {s.order for s in systems}
     if len(orders) != 1:
         raise ValueError(f"systems of one chunk must share their order, got {sorted(orders)}")

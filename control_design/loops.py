@@ -44,6 +44,16 @@ def foh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndar
 
     ``z[k] = A_u z[k-1] + E_1 w[k] + E_0 w[k-1]`` (eq. 19): :func:`sampled_loop`
     with the paper's hold.
+
+    Parameters
+    ----------
+    design : GainDesign
+        The designed controller.
+
+    Returns
+    -------
+    tuple of ndarray
+        The state matrix (2 n_dof, 2 n_dof) and the ground's two columns (2 n_dof, 1).
     """
     loop = sampled_loop(design.model, design.dt, paper_law(design, 0.0), hold="foh",
                         foh=design.foh)
@@ -57,6 +67,16 @@ def zoh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndar
     ground acceleration, a linearly interpolated record, enters by the exact
     first-order hold of the same matrices: :func:`delayed_loop` of the
     paper's law without delay.
+
+    Parameters
+    ----------
+    design : GainDesign
+        The designed controller.
+
+    Returns
+    -------
+    tuple of ndarray
+        The state matrix (2 n_dof, 2 n_dof) and the ground's two columns (2 n_dof, 1).
     """
     loop = delayed_loop(design.model, design.dt, paper_law(design, 0.0), foh=design.foh)
     return loop.A, loop.F1, loop.F0
@@ -68,7 +88,19 @@ def continuous_closed_loop(design: GainDesign) -> np.ndarray:
 
 
 def closed_loop_matrix(design: GainDesign, evaluation: str = DEFAULT_EVALUATION) -> np.ndarray:
-    """The closed-loop system matrix of one evaluation (see module docs)."""
+    """The closed-loop system matrix of one evaluation (see module docs).
+
+    Parameters
+    ----------
+    design : GainDesign
+        The designed controller.
+    evaluation : {"zoh", "foh", "continuous"}
+        The sampled-data loop (default), eq. (20), or the gain in continuous time.
+
+    Returns
+    -------
+    ndarray, shape (2 n_dof, 2 n_dof)
+    """
     check_choice("evaluation", evaluation, EVALUATIONS)
     if evaluation == "foh":
         return foh_closed_loop(design)[0]

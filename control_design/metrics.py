@@ -290,7 +290,17 @@ def peak_metrics_of_batch(batch) -> list[dict]:
 
 def peak_metrics(resp) -> dict:
     """The metrics of one ``Response``: keys :data:`PEAK_KEYS` (one AMD; module docs)
-    or :func:`metric_keys` and ``drift_peaks_m`` (several)."""
+    or :func:`metric_keys` and ``drift_peaks_m`` (several).
+
+    Parameters
+    ----------
+    resp : ResponseHistory or Response
+        One response.
+
+    Returns
+    -------
+    dict
+    """
     contact = resp.extra.get("contact_force_n")
     peaks = _state_metrics(resp.state_history[None], resp.force[None], resp.record.accel,
                            resp.record.dt, [resp.model],

@@ -131,6 +131,8 @@ class ModalAnalysis:
         rigid-body pole excepted (it is marginal, not unstable).
     evaluation : str
     dt : float or None
+    info : dict
+        Details of the evaluation (the co-simulated loop's step, delay, ...).
     """
 
     modes: list[Mode]
@@ -332,6 +334,8 @@ def modal_analysis(
         AMD; :func:`structural_dofs` of a model).
     n_modes : int
         Number of structural modes to report (a model's ``n_floors``).
+    evaluation : str
+        The evaluation's name, kept in the result (``"zoh"``, ``"foh"``, ...).
     path : callable, optional
         ``path(κ)``: the system matrix with the gain scaled by κ (``path(1)``
         is ``A``).  Used, when there are more complex pairs than ``n_modes``,
@@ -425,7 +429,17 @@ def closed_loop_modes(design: GainDesign,
 
 
 def uncontrolled_modes(model) -> ModalAnalysis:
-    """Modes of the bare frame (Table I), from its continuous state matrix."""
+    """Modes of the bare frame (Table I), from its continuous state matrix.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building (its AMD left out).
+
+    Returns
+    -------
+    ModalAnalysis
+    """
     return modal_analysis(model.uncontrolled_state_matrix(), None, np.diag(model.Ms),
                           structural=np.ones(model.Ms.shape[0], bool),
                           evaluation="uncontrolled")

@@ -88,6 +88,17 @@ def latency_steps(delay: float, step: float) -> int:
     FMI 2.0 co-simulation has no direct feedthrough: an output computed from
     inputs set at ``t`` is available to the master at ``t + h`` at the
     earliest, so no delay below one communication step can be realised.
+
+    Parameters
+    ----------
+    delay : float
+        τ (s).
+    step : float
+        h (s).
+
+    Returns
+    -------
+    int
     """
     return max(1, math.ceil(delay / step - _TIME_RTOL))
 
@@ -242,6 +253,20 @@ def cosim_law(design: GainDesign, step: float, delay: float, scheme: str = "jaco
     computed from (:func:`multirate_loop`), so the delay-aware law is made
     for ``τ_eff = L h``, not for the requested ``τ``; its command gains are
     the controller FMU's ``command_gain_i``.
+
+    Parameters
+    ----------
+    design : GainDesign
+    step : float
+        Communication step h (s).
+    delay : float
+        The requested delay τ (s).
+    scheme : {"jacobi", "gauss-seidel"}
+    kind : {"delay-aware", "paper"}
+
+    Returns
+    -------
+    DelayedLaw
     """
 
     loop = multirate_loop(design, step, delay, scheme)
@@ -344,6 +369,14 @@ def lifted_matrix(loop: MultirateLoop) -> np.ndarray:
     state.  The product of the ``N`` one-step maps of
     :func:`~control_design.loops.register_loop` is returned, size
     ``2 n_dof + (m + len(command_gains)) k``.
+
+    Parameters
+    ----------
+    loop : MultirateLoop
+
+    Returns
+    -------
+    ndarray
     """
     cg = loop.command_gain_blocks()
     return register_loop((loop.A, loop.B, None), loop.K, cg, whole=loop.latency,
@@ -362,6 +395,19 @@ def multirate_modes(design: GainDesign, step: float, delay: float,
     assurance criterion); every other pole (delay-induced pairs, real poles)
     is in ``extra``, the register's zero poles are left out and the AMD's
     rigid-body pole (z = 1) is marginal and kept apart.
+
+    Parameters
+    ----------
+    design : GainDesign
+    step : float
+        Communication step h (s).
+    delay : float
+        τ (s).
+    scheme : {"jacobi", "gauss-seidel"}
+    n_modes : int, optional
+        The frame's modes to match (default: its storeys).
+    command_gains : sequence, optional
+        ``K_i`` of the delay-aware law (default none).
 
     Returns
     -------

@@ -81,7 +81,18 @@ _PGA_RTOL = 1e-12
 
 
 def units_factor(units: str) -> float:
-    """Factor from ``units`` (see :data:`UNITS`, case-insensitive) to m/s²."""
+    """Factor from ``units`` (see :data:`UNITS`, case-insensitive) to m/s².
+
+    Parameters
+    ----------
+    units : str
+        ``"g"``, ``"m/s2"``, ``"cm/s2"``, ``"gal"`` or a spelling of :data:`UNITS`.
+
+    Returns
+    -------
+    float
+        m/s² per unit.
+    """
     key = str(units).strip().lower().replace(" ", "")
     if key not in UNITS:
         raise ValueError(f"units must be one of {', '.join(UNITS)}; got {units!r}")

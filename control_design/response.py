@@ -155,6 +155,25 @@ def simulate_history(
     :class:`~control_design.histories.ResponseHistory`
     (``control_design.response_data.Response(history)`` is the ``Response``).
     For computations that need only histories and peaks, such as the studies.
+
+    Parameters
+    ----------
+    design : GainDesign or None
+        None: the uncontrolled structure of ``model``.
+    record : GroundMotion, str or path-like
+        The record, or its name or file; resampled to Δt if needed.
+    evaluation : {"foh", "zoh"}
+        Default ``"zoh"``.
+    model : HPAMDModel, optional
+        For ``design=None``.
+    dt : float, optional
+        For ``design=None``; default 0.01 s.
+    time_scale : float
+        Factor on the record's time axis (default 1).
+
+    Returns
+    -------
+    ResponseHistory
     """
     batch = simulate_batch([design], record, evaluation, model=model, dt=dt,
                            time_scale=time_scale)
@@ -182,6 +201,21 @@ def simulate_batch(
     El Centro responses); :func:`control_design.response.batch_metrics` works
     in chunks instead.  ``time_scale`` multiplies the record's time axis
     first, as in :func:`simulate`.
+
+    Parameters
+    ----------
+    designs : sequence of GainDesign or None
+        Sharing one sampling period; None entries: the uncontrolled structure.
+    record : GroundMotion, str or path-like
+        The record, or its name or file; resampled once to Δt if needed.
+    evaluation : {"foh", "zoh"}
+        Default ``"zoh"``.
+    model : HPAMDModel, optional
+        For None entries.
+    dt : float, optional
+        For a batch of None entries only; default 0.01 s.
+    time_scale : float
+        Factor on the record's time axis (default 1).
 
     Returns
     -------

@@ -31,7 +31,7 @@ under ``STUDY_RECORDS`` synthetic records of El Centro's length):
 cases to their metrics, the designs made before) against the plain loop over
 the same cases (histories only, no metrics; and with the metrics of each by
 :func:`control_design.metrics.peak_metrics_on_grid`), against the same study with the
-lifted engine forced at every size (the engine studies used before they chose
+lifted engine forced at every size (rather than chosen
 by size) and against ``simulate`` + ``response_metrics`` one case at a time.
 The study's peaks are checked against the one-at-a-time metrics (1e-9) first
 (for the first record).

@@ -113,7 +113,7 @@ def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndar
 
 
 def _command_gains(blocks: list[np.ndarray], k: int) -> np.ndarray:
-    # One actuator: the historical (L,) vector of floats; several: (L, k, k).
+    # One actuator: an (L,) vector of floats; several: (L, k, k).
     if k == 1:
         return np.array([float(b[0, 0]) for b in blocks])
     return np.array(blocks).reshape(len(blocks), k, k)

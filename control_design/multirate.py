@@ -337,7 +337,7 @@ def simulate_multirate(loop: MultirateLoop, ground) -> TimeHistory:
     held = np.zeros(p)
     for j in range(n + 1):
         if j >= o and (j - o) % N == 0:
-            # Row by row: one actuator's command is the dot product it always was.
+            # Row by row: each actuator's command is one dot product.
             c = np.array([float(Ki @ z[j]) for Ki in K])
             c = c + sum((Kc @ past for Kc, past in zip(cg, history, strict=True)), 0)
             c = np.clip(c, -lim, lim)

@@ -136,7 +136,7 @@ def _noise_command(loops: Sequence[_Loop], noise, T: int):
     if noise.shape != (T, r):
         raise ValueError(f"noise must have shape ({T}, {r}) (samples, outputs), "
                          f"got {noise.shape}")
-    if loops[0].noise_gain.shape[0] == 1:  # one actuator: the historical product
+    if loops[0].noise_gain.shape[0] == 1:  # one actuator: a scalar product per sample
         return np.stack([noise @ lp.noise_gain[0] for lp in loops])[:, :, None]
     return np.stack([noise @ lp.noise_gain.T for lp in loops])
 

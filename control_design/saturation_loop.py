@@ -73,7 +73,7 @@ def limit_bounds(limits, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _times(M: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``M v`` per batch member: (N, m, k) x (N, k) -> (N, m)."""
-    if M.shape[2] == 1:  # one actuator: the historical product, bit for bit
+    if M.shape[2] == 1:  # one actuator: a scalar product per sample
         return M[:, :, 0] * v
     return np.einsum("nmk,nk->nm", M, v)
 

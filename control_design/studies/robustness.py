@@ -70,9 +70,8 @@ class RobustnessStudy:
 
 
 def _perturbation_groups(error: float) -> dict:
-    # The cases are generated storey 1 (ground) first, as they always were, and
-    # handed to Perturbation roof first (its order): the same frames, in the same
-    # order, as before lists ran roof first.
+    # The cases are generated storey 1 (ground) first and handed to
+    # Perturbation roof first (its order).
     z = (0.0,) * N_STOREYS
     groups = {"nominal": [Perturbation()]}
     groups["uniform K and C"] = [Perturbation(stiffness=(sk * error,) * N_STOREYS,

@@ -23,6 +23,7 @@ from importlib.metadata import entry_points
 import numpy as np
 
 from ..exceptions import GainConvergenceError, missing_extra_message
+from ..threads import blas_thread_count
 from . import modal, reproduce, simulate, study, table2
 from .arguments import check_arguments, harden_parser
 from .common import CLIError
@@ -159,10 +160,6 @@ def _command(argv: Sequence[str] | None, restore: bool) -> int:
         return 130
 
 
-#: Environment variable of the BLAS threads of a command: a positive integer
-#: (default 1) or "default" (the BLAS library's own choice).
-BLAS_THREADS_VARIABLE = "HPAMD_BLAS_THREADS"
-
 
 @contextlib.contextmanager
 def _blas_threads(restore: bool = True):
@@ -174,17 +171,13 @@ def _blas_threads(restore: bool = True):
     the command: restoring OpenBLAS's threads starts them, only for the exit
     to stop them again (0.1-0.2 s).
     """
-    text = os.environ.get(BLAS_THREADS_VARIABLE, "1").strip()
-    if text.lower() == "default":
+    try:
+        n = blas_thread_count()
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    if n is None:  # "default": the library's own choice
         yield
         return
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise CLIError(f"{BLAS_THREADS_VARIABLE}={text!r}: must be a positive integer or "
-                       f"'default'")
     # Deferred: only a running command needs them.  threadpoolctl limits the
     # BLAS libraries loaded when it is called: scipy's own OpenBLAS (expm,
     # solve) is loaded here first, or it would keep its threads (and spin:

@@ -12,7 +12,7 @@ megabytes (the work they refuse would take gigabytes), and the work itself
 (the gain design of a command, the grid's points, the synthetic motions,
 the parser of a file refused for its nesting) is replaced by a function
 that fails the test if it is called.  How long the refusals take is measured
-by ``benchmarks/bench_refusals.py``, not here.
+by ``tools/stress_refusals.py``, not here.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ then times each refusal again as a call of ``control_design.cli.main`` in
 this process (imports done once): the time the checks take, without the
 interpreter's start-up, against the same call of ``main(["--help"])``.
 
-Usage: ``python benchmarks/bench_refusals.py [--timeout S] [--mem-gb G] [--only TEXT]
+Usage: ``python tools/stress_refusals.py [--timeout S] [--mem-gb G] [--only TEXT]
 [--big] [--in-process]`` (``--big`` adds the 200 MB record).
 """
 

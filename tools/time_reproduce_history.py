@@ -1,6 +1,6 @@
 """Wall time of ``hpamd reproduce`` at earlier commits and in the working tree, in one run.
 
-    python benchmarks/bench_reproduce.py [--base COMMIT ...] [--repeat N]
+    python tools/time_reproduce_history.py [--base COMMIT ...] [--repeat N]
 
 Each base commit is checked out with ``git worktree add`` in a temporary
 folder and run with this interpreter and ``PYTHONPATH`` set to that tree

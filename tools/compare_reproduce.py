@@ -1,6 +1,6 @@
 """Compare ``hpamd reproduce`` at a git commit with the working tree, byte for byte.
 
-    python benchmarks/compare_reproduce.py [--base COMMIT] [--keep DIR]
+    python tools/compare_reproduce.py [--base COMMIT] [--rtol 1e-12] [--keep DIR]
 
 The base commit is checked out with ``git worktree add`` in a temporary folder
 and run with this interpreter (its installed dependencies) and ``PYTHONPATH``
@@ -18,7 +18,10 @@ A base that stops where scipy refuses an LQR design is mended first
 from __future__ import annotations
 
 import argparse
+import csv
 import difflib
+import io
+import math
 import os
 import re
 import subprocess
@@ -86,8 +89,30 @@ def run_reproduce(tree: Path, out: Path, extra=()) -> float:
     return time.perf_counter() - start
 
 
-def compare(base: Path, new: Path, renames: bool = False) -> tuple[list[str], list[str]]:
-    """(text differences, other differences) between two output folders."""
+def _cell_close(a: str, b: str, rtol: float) -> bool:
+    if a == b:
+        return True
+    try:
+        x, y = float(a), float(b)
+    except ValueError:
+        return False
+    return math.isclose(x, y, rel_tol=rtol, abs_tol=0.0) or (math.isnan(x) and math.isnan(y))
+
+
+def csv_close(old: str, new: str, rtol: float) -> bool:
+    """Whether two CSV texts have the same cells, numbers equal to ``rtol`` relative."""
+    a, b = list(csv.reader(io.StringIO(old))), list(csv.reader(io.StringIO(new)))
+    return len(a) == len(b) and all(
+        len(r) == len(q) and all(_cell_close(x, y, rtol) for x, y in zip(r, q, strict=True))
+        for r, q in zip(a, b, strict=True))
+
+
+def compare(base: Path, new: Path, renames: bool = False,
+            rtol: float = 0.0) -> tuple[list[str], list[str]]:
+    """(text differences, other differences) between two output folders.
+
+    With ``rtol`` > 0 a CSV whose numbers agree to ``rtol`` (relative) counts as equal.
+    """
     text, other = [], []
     names = sorted({p.relative_to(base) for p in base.rglob("*") if p.is_file()}
                    | {p.relative_to(new) for p in new.rglob("*") if p.is_file()})
@@ -101,7 +126,8 @@ def compare(base: Path, new: Path, renames: bool = False) -> tuple[list[str], li
             continue
         if name.suffix in TEXT_SUFFIXES:
             old = renamed(a.read_text()) if renames else a.read_text()
-            if old == b.read_text():
+            if old == b.read_text() or (rtol > 0 and name.suffix == ".csv"
+                                         and csv_close(old, b.read_text(), rtol)):
                 continue
             diff = difflib.unified_diff(old.splitlines(), b.read_text().splitlines(),
                                         f"base/{name}", f"new/{name}", n=0, lineterm="")
@@ -116,6 +142,9 @@ def main(argv=None) -> int:
     parser.add_argument("--base", default="HEAD", help="commit to compare with (default HEAD)")
     parser.add_argument("--renames", action="store_true",
                         help="rename the base's former signal names and metric keys first")
+    parser.add_argument("--rtol", type=float, default=0.0,
+                        help="CSV numbers equal to this relative tolerance count as equal "
+                             "(default 0: byte-identical)")
     parser.add_argument("--keep", default=None, metavar="DIR",
                         help="keep both outputs in DIR/base and DIR/new")
     args = parser.parse_args(argv)
@@ -132,7 +161,7 @@ def main(argv=None) -> int:
             subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT,
                            check=False)
         t_new = run_reproduce(ROOT, outs / "new")
-        text, other = compare(outs / "base", outs / "new", args.renames)
+        text, other = compare(outs / "base", outs / "new", args.renames, args.rtol)
     print(f"base {args.base}: {t_base:.1f} s; working tree: {t_new:.1f} s")
     for item in other:
         print(f"(not CSV/Markdown) {item}")
@@ -141,7 +170,8 @@ def main(argv=None) -> int:
         for item in text:
             print(item)
         return 1
-    print("CSV and Markdown: byte-identical" + (" after the renames" if args.renames else ""))
+    print("CSV and Markdown: byte-identical" + (" after the renames" if args.renames else "")
+          + (f" (CSV numbers to {args.rtol:g} relative)" if args.rtol else ""))
     return 0
 
 

@@ -14,7 +14,7 @@ Two checks, each started as separate processes at the same moment:
 
 Prints the counts of each outcome and the mean wall time of a trial.
 
-Usage: ``python benchmarks/bench_concurrent_outputs.py [--trials N] [--dir-trials N]``.
+Usage: ``python tools/stress_concurrent_outputs.py [--trials N] [--dir-trials N]``.
 """
 
 from __future__ import annotations

@@ -1,12 +1,14 @@
-"""The one sampled-data builder against the constructions it replaced.
+"""The one sampled-data builder, ``control_design.loops.register_loop``, against references.
 
-The delayed loop per sample (``control_design.loops.delayed_loop``) and the
-co-simulated loop over its communication steps (``control_design.multirate``)
-were built by two pieces of code; both now come from
-``control_design.loops.register_loop``.  The previous constructions are
-written out here, as they were, as the reference: the loop matrices and the
-El Centro histories of the paper's designs (α = 1, 2, 4) and of a 3-storey
-frame with two AMDs, both coupling schemes, delays 0, Δt/2 and 2Δt, both laws.
+The delayed loop per sample (``control_design.loops.delayed_loop``) is checked
+against an event-driven simulation of the plant written here: between the
+instants at which a command starts to act, the plant and the linearly
+interpolated record are stepped exactly by one matrix exponential of an
+augmented system (scipy), from the law's gains alone.  The co-simulated loop
+over its communication steps (``control_design.multirate``) is checked
+against the written-out product of its one-step maps.  The designs: the
+paper's (α = 1, 2, 4) and a 3-storey frame with two AMDs; delays 0, Δt/2 and
+2Δt; both laws; both coupling schemes.
 
 Tolerance: the same arithmetic in the same order gives the same bits; a
 different order of the sums may move the last bit, so the bounds are a few
@@ -25,9 +27,9 @@ from helpers import shear_structure
 
 import control_design as cd
 from control_design.building import AMDSpec
-from control_design.laws import delay_split, law_for
+from control_design.laws import law_for
 from control_design.lifted import step_recursion
-from control_design.loops import delayed_loop, ground_hold
+from control_design.loops import delayed_loop
 from control_design.multirate import cosim_law, lifted_matrix, multirate_loop, simulate_multirate
 from control_design.records import load_record, resample
 
@@ -36,6 +38,9 @@ H = 0.001
 MATRIX_RTOL = 1e-14
 #: Relative bound on whole El Centro histories (round-off through 5000+ steps).
 HISTORY_RTOL = 1e-12
+#: Relative bound of the event-driven reference against the loop: two ways of
+#: summing the same exact steps over 3,000 samples (measured up to 1.2e-13).
+EVENT_RTOL = 1e-11
 
 
 def _zoh(Ac, Bc, dt):
@@ -51,41 +56,41 @@ def _hold(model, step):
     return _zoh(model.Ac, model.Bc, step)
 
 
-def previous_delayed_loop(model, dt, law):
-    """The delayed loop as it was built per sample: ``(A, Phi, Gamma, K, F1, F0)``."""
-    m, frac, L = delay_split(law.delay, dt)
+def event_driven_states(model, law, dt: float, w: np.ndarray) -> np.ndarray:
+    """The plant's states at the samples under the delayed law, stepped between events.
+
+    The command ``c_k = G D z_k + Σ_j K_j c_(k-1-j)`` computed at ``t_k`` acts
+    from ``t_k + τ`` until the next one does, ``τ = m Δt + f`` (``0 <= f <
+    Δt``): over ``[t_k, t_k + f)`` the command ``c_(k-m-1)``, then ``c_(k-m)``.
+    The ground is linear between samples.  Each piece is one exponential of
+    ``d/dt [z; u; w; ẇ] = [[A_c, B_c, E_c, 0], 0, [0, 0, 0, 1], 0]``.
+    """
     n, p = model.Bc.shape
-    N = n + L * p
-    Ad, Ga = _hold(model, dt - frac)
-    if frac > 0:
-        Ef, Gf = _hold(model, frac)
-        Ad, Gb = Ad @ Ef, Ad @ Gf
-    else:
-        Ad, Gb = _zoh(model.Ac, model.Bc, dt)[0], None
-    K = np.zeros((p, N))
-    K[:, :n] = np.asarray(law.output_gain) @ law.D
-    cg = law.command_gain_blocks()
-    for j in range(L):
-        K[:, n + j * p:n + (j + 1) * p] = cg[j]
-    Phi, Gam = np.zeros((N, N)), np.zeros((N, p))
-    Phi[:n, :n] = Ad
+    m = int(np.floor(law.delay / dt + 1e-9))
+    f = law.delay - m * dt
+    f = 0.0 if f < 1e-12 * dt else f
+    M = np.zeros((n + p + 2, n + p + 2))
+    M[:n, :n], M[:n, n:n + p], M[:n, n + p] = model.Ac, model.Bc, model.Ec[:, 0]
+    M[n + p, n + p + 1] = 1.0
+    first, rest = scipy.linalg.expm(M * f), scipy.linalg.expm(M * (dt - f))
+    gain = np.asarray(law.output_gain) @ law.D
+    blocks = law.command_gain_blocks()
+    T = w.size
+    z = np.zeros((T, n))
+    c = np.zeros((T, p))
 
-    def slot(j):
-        return slice(n + (j - 1) * p, n + j * p)
+    def command(j):
+        return c[j] if j >= 0 else np.zeros(p)
 
-    if m == 0:
-        Gam[:n] += Ga
-    else:
-        Phi[:n, slot(m)] += Ga
-    if Gb is not None:
-        Phi[:n, slot(m + 1)] += Gb
-    if L:
-        Gam[slot(1)] = np.eye(p)
-        for j in range(2, L + 1):
-            Phi[slot(j), slot(j - 1)] = np.eye(p)
-    F1, F0 = np.zeros((N, 1)), np.zeros((N, 1))
-    F1[:n], F0[:n] = ground_hold(model, dt)
-    return Phi + Gam @ K, Phi, Gam, K, F1, F0
+    for k in range(T - 1):
+        c[k] = gain @ z[k] + sum((blocks[j] @ command(k - 1 - j)
+                                  for j in range(blocks.shape[0])), np.zeros(p))
+        x = np.concatenate([z[k], command(k - m - 1), [w[k], (w[k + 1] - w[k]) / dt]])
+        if f > 0:
+            x = first @ x
+        x[n:n + p] = command(k - m)
+        z[k + 1] = (rest @ x)[:n]
+    return z
 
 
 def previous_step_matrices(model, h):
@@ -174,20 +179,27 @@ DELAYS = {"0": 0.0, "dt/2": 0.5, "2dt": 2.0}
 
 @pytest.mark.parametrize("kind", ["paper", "delay-aware"])
 @pytest.mark.parametrize("delay", sorted(DELAYS))
-def test_delayed_loop_is_the_previous_construction(design, elcentro, delay, kind):
+def test_delayed_loop_matches_an_event_driven_simulation(design, elcentro, delay, kind):
     tau = DELAYS[delay] * design.dt
     law = law_for(design, tau, kind)
     ours = delayed_loop(design.model, design.dt, law)
-    ref = previous_delayed_loop(design.model, design.dt, law)
-    diffs = [rel(a, b) for a, b in zip((ours.A, ours.Phi, ours.Gamma, ours.K, ours.F1,
-                                        ours.F0), ref, strict=True)]
     w = resample(elcentro, design.dt).accel
-    hist = rel(step_recursion(ours.A, ours.F1[:, 0], ours.F0[:, 0], w),
-               step_recursion(ref[0], ref[4][:, 0], ref[5][:, 0], w))
+    n = 2 * design.model.n_dof
+    states = step_recursion(ours.A, ours.F1[:, 0], ours.F0[:, 0], w)[:, :n]
+    ref = event_driven_states(design.model, law, design.dt, w)
+    hist = rel(states, ref)
     print(f"delayed {design.model.n_floors}f/{design.model.n_amds}amd tau={delay} {kind}: "
-          f"matrices {max(diffs):.1e}, El Centro states {hist:.1e}")
-    assert max(diffs) <= MATRIX_RTOL
-    assert hist <= HISTORY_RTOL
+          f"El Centro states {hist:.1e} against the event-driven reference")
+    assert hist <= EVENT_RTOL
+
+
+def test_the_event_driven_reference_can_fail(design, elcentro):
+    # Half a sample more delay moves the histories far above the bound.
+    law = law_for(design, 0.5 * design.dt, "paper")
+    ours = delayed_loop(design.model, design.dt, law_for(design, design.dt, "paper"))
+    w = resample(elcentro, design.dt).accel[:1000]
+    states = step_recursion(ours.A, ours.F1[:, 0], ours.F0[:, 0], w)[:, :2 * design.model.n_dof]
+    assert rel(states, event_driven_states(design.model, law, design.dt, w)) > 1e3 * EVENT_RTOL
 
 
 @pytest.mark.slow

@@ -272,11 +272,20 @@ def _controller_values(design, delay: float, fs: _FMUSetup) -> dict:
 
 
 def _cosim(args: argparse.Namespace) -> int:
-    from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
+    design, fs, record, ground = _cosim_inputs(args)
+    doc, result, reference, rel = _cosim_run(args, design, fs, record, ground)
+    if args.json:
+        print_json(doc)
+    else:
+        _print_cosim(args, doc, design, record, result, reference, rel)
+    return 0
+
+
+def _cosim_inputs(args: argparse.Namespace) -> tuple:
+    """Parse: ``(design, FMU setup, record, ground)`` of ``hpamd cosim``'s options, checked."""
     from control_design.records import load_record, resample
 
-    from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
-    from .hosts._common import cosim_metrics
+    from .hosts import HOST_SCHEMES, host_unavailable
 
     time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
@@ -287,36 +296,51 @@ def _cosim(args: argparse.Namespace) -> int:
         raise CLIError(f"host {args.host} cannot run here: {reason}")
     design = design_from_args(args)
     fs = _fmu_setup(args, design)
-    plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame
-    loop_info = _warn_if_unstable(plant, args, fs.command_gains)
     record = load_record(args.record, units=args.units, time_scale=time_scale)
     ground = resample(record, args.step).accel[:-1]
     if args.duration is not None:
         if not args.duration > 0:
             raise CLIError(f"--duration must be positive, got {args.duration:g}")
         ground = ground[:max(1, round(args.duration / args.step))]
+    return design, fs, record, ground
+
+
+def _cosim_fmus(args: argparse.Namespace, design, fs, tmp: str) -> tuple[Path, Path]:
+    """The controller and structure FMUs: built here for this machine, or ``--fmus`` checked."""
+    if args.fmus is None:
+        from .native import host_platform
+
+        # Only this machine's binary is needed to run here.
+        host = host_platform(args.fmi_version or 2)
+        progress_note("cosim: building the FMUs for this machine", not args.quiet)
+        built = _build_for(args, design, tmp, fs, None if host is None else [host])
+        return built.controller, built.structure
+    ctrl = Path(args.fmus) / "HPAMDController.fmu"
+    struct = Path(args.fmus) / "HPAMDStructure.fmu"
+    for path in (ctrl, struct):
+        if not path.is_file():
+            raise CLIError(f"{path} not found (build it with 'hpamd fmu build "
+                           f"--out {args.fmus}')")
+    _check_structure_matches(struct, design, fs)
+    args.fmi_version = _check_version_matches(ctrl, struct, args.fmi_version)
+    args.kind = _check_kind_matches(ctrl, struct, args.kind, args.fmi_version)
+    return ctrl, struct
+
+
+def _cosim_run(args: argparse.Namespace, design, fs, record, ground) -> tuple:
+    """Compute: the host's co-simulation and the multirate model's; ``(doc, result, ref, rel)``."""
+    from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
+
+    from .hosts import CosimError, run_host
+    from .hosts._common import cosim_metrics
+
+    plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame
+    loop_info = _warn_if_unstable(plant, args, fs.command_gains)
     # The design's gains are set as parameters, so that FMUs built earlier
     # (--fmus) run the loop that the reference model computes.
     values = _controller_values(design, args.delay, fs)
     with tempfile.TemporaryDirectory(prefix="hpamd_cosim_") as tmp:
-        if args.fmus is None:
-            from .native import host_platform
-
-            # Only this machine's binary is needed to run here.
-            host = host_platform(args.fmi_version or 2)
-            progress_note("cosim: building the FMUs for this machine", not args.quiet)
-            built = _build_for(args, design, tmp, fs, None if host is None else [host])
-            ctrl, struct = built.controller, built.structure
-        else:
-            ctrl = Path(args.fmus) / "HPAMDController.fmu"
-            struct = Path(args.fmus) / "HPAMDStructure.fmu"
-            for path in (ctrl, struct):
-                if not path.is_file():
-                    raise CLIError(f"{path} not found (build it with 'hpamd fmu build "
-                                   f"--out {args.fmus}')")
-            _check_structure_matches(struct, design, fs)
-            args.fmi_version = _check_version_matches(ctrl, struct, args.fmi_version)
-            args.kind = _check_kind_matches(ctrl, struct, args.kind, args.fmi_version)
+        ctrl, struct = _cosim_fmus(args, design, fs, tmp)
         progress_note(f"cosim: running host {args.host} ({ground.size} steps of {args.step:g} s)",
              not args.quiet)
         t0 = time.perf_counter()
@@ -349,18 +373,20 @@ def _cosim(args: argparse.Namespace) -> int:
            "peak_step": args.step, **result.metrics,
            "multirate_model": reference, "relative_difference": rel,
            "us_per_step": result.info.get("us_per_step")}
-    if args.json:
-        print_json(doc)
-    else:
-        print(f"{args.host} ({args.scheme}, {args.kind} FMI {args.fmi_version}.0 FMUs), "
-              f"{record.name} (time scale {record.time_scale:g}), {doc['duration_s']:g} s, "
-              f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
-              f"(effective {loop_info['effective_delay']:g} s)")
-        print(f"peaks taken at every communication step, every {args.step:g} s")
-        width = max(map(len, result.metrics), default=0)
-        for k, v in result.metrics.items():
-            print(f"  {k:{width}s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
-                  f"rel. diff {rel[k]:.2g})")
-        print(f"  loop stable: {'yes' if loop_info['stable'] else 'NO'}, spectral radius "
-              f"{loop_info['spectral_radius']:.6f}")
-    return 0
+    return doc, result, reference, rel
+
+
+def _print_cosim(args: argparse.Namespace, doc: dict, design, record, result, reference: dict,
+                 rel: dict) -> None:
+    """Print: ``hpamd cosim``'s text output."""
+    print(f"{args.host} ({args.scheme}, {args.kind} FMI {args.fmi_version}.0 FMUs), "
+          f"{record.name} (time scale {record.time_scale:g}), {doc['duration_s']:g} s, "
+          f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
+          f"(effective {doc['effective_delay']:g} s)")
+    print(f"peaks taken at every communication step, every {args.step:g} s")
+    width = max(map(len, result.metrics), default=0)
+    for k, v in result.metrics.items():
+        print(f"  {k:{width}s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
+              f"rel. diff {rel[k]:.2g})")
+    print(f"  loop stable: {'yes' if doc['stable'] else 'NO'}, spectral radius "
+          f"{doc['spectral_radius']:.6f}")

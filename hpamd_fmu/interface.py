@@ -215,16 +215,11 @@ def structure_interface(model, sensors=()) -> StructureInterface:
     return building_interface(n, model_amds(model), sensors)
 
 
-def building_interface(n: int, amds, sensors=()) -> StructureInterface:
-    """The structure FMU's interface for ``n`` floors, the AMDs ``amds`` and ``sensors``."""
-    amds = tuple(amds)
+def _output_rows(n: int, amds: tuple, sensors) -> tuple[dict, dict, list, list]:
+    """Each output's row on the state (``{state: coefficient}``), the accelerations' velocity
+    rows, the outputs every structure FMU has and the extra sensors, in variable order."""
     k = len(amds)
-    if n + k > MAX_DOF or k > MAX_AMDS:
-        raise ValueError(f"the structure FMU holds at most {MAX_DOF} degrees of freedom "
-                         f"(floors plus AMDs) and {MAX_AMDS} AMDs; the model has {n} floors "
-                         f"and {k} AMDs")
     states = signals.state_names(n, k)
-    nz = len(states)
     index = {name: i for i, name in enumerate(states)}
 
     def floor_index(floor_number: int) -> int:  # displacement of the paper's floor i
@@ -261,6 +256,12 @@ def building_interface(n: int, amds, sensors=()) -> StructureInterface:
     for name in rest:
         rows[name] = {index[name]: 1.0}
 
+    return rows, accelerations, primary, rest
+
+
+def _structure_variables(n: int, amds: tuple, primary: list, rest: list) -> list:
+    """The structure FMU's variables: inputs, outputs, parameters, the extra sensors last."""
+    k = len(amds)
     forces = [signals.amd_signal("actuator_force", j, k) for j in range(1, k + 1)]
     v = [Variable(name, vr, "Real", "input", "continuous",
                   f"actuator force u{'' if k == 1 else f' of AMD {vr + 1}'}, held over each "
@@ -299,6 +300,20 @@ def building_interface(n: int, amds, sensors=()) -> StructureInterface:
         v.append(Variable(name, vr, "Real", "output", "continuous", _describe(name, n, amds),
                           _unit(name)))
         vr += 1
+    return v
+
+
+def building_interface(n: int, amds, sensors=()) -> StructureInterface:
+    """The structure FMU's interface for ``n`` floors, the AMDs ``amds`` and ``sensors``."""
+    amds = tuple(amds)
+    k = len(amds)
+    if n + k > MAX_DOF or k > MAX_AMDS:
+        raise ValueError(f"the structure FMU holds at most {MAX_DOF} degrees of freedom "
+                         f"(floors plus AMDs) and {MAX_AMDS} AMDs; the model has {n} floors "
+                         f"and {k} AMDs")
+    nz = len(signals.state_names(n, k))
+    rows, accelerations, primary, rest = _output_rows(n, amds, sensors)
+    v = _structure_variables(n, amds, primary, rest)
     out_names = [x.name for x in v if x.causality == "output"]
     C = np.zeros((len(out_names), nz))
     acc = []

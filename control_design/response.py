@@ -27,6 +27,7 @@ n² per step, the step loop itself.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -262,6 +263,7 @@ def _spectral_radius(design: GainDesign | None, A: np.ndarray) -> float:
 #: that runs one design under several records builds its loop once.
 _LOOP_CACHE_SIZE = 8
 _loop_cache: OrderedDict = OrderedDict()
+_loop_cache_lock = threading.Lock()  # callers' threads may simulate at once
 
 
 def _loop_of(design: GainDesign | None, evaluation: str, model: HPAMDModel | None,
@@ -275,21 +277,24 @@ def _loop_of(design: GainDesign | None, evaluation: str, model: HPAMDModel | Non
     key = (id(owner), evaluation, step)
     stamp = (None if design is None else
              (design.gain.tobytes(), design.D.tobytes(), id(design.model), id(design.foh)))
-    entry = _loop_cache.get(key)
-    if entry is not None and entry[0]() is owner and entry[1] == stamp:
-        _loop_cache.move_to_end(key)
-        return entry[2]
+    with _loop_cache_lock:
+        entry = _loop_cache.get(key)
+        if entry is not None and entry[0]() is owner and entry[1] == stamp:
+            _loop_cache.move_to_end(key)
+            return entry[2]
     A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=step)
     radius = np.array(_spectral_radius(design, A))
     ops = (lifted_operators(A[None], F1[None], F0[None]) if A.shape[0] <= LIFTED_MAX_STATES
            else None)
     value = (A, F1, F0, K, radius, ops)
     try:
-        _loop_cache[key] = (weakref.ref(owner), stamp, value)
-    except TypeError:  # not weakly referable (None without a model): not kept
+        ref = weakref.ref(owner)
+    except TypeError:  # not weakly referable: not kept
         return value
-    while len(_loop_cache) > _LOOP_CACHE_SIZE:
-        _loop_cache.popitem(last=False)
+    with _loop_cache_lock:
+        _loop_cache[key] = (ref, stamp, value)
+        while len(_loop_cache) > _LOOP_CACHE_SIZE:
+            _loop_cache.popitem(last=False)
     return value
 
 

@@ -38,7 +38,20 @@ _SNAP = 1e-9
 
 
 def delay_split(delay: float, dt: float) -> tuple[int, float, int]:
-    """``(m, τ_f, L)``: whole samples, fraction (s) and commands in flight."""
+    """``(m, τ_f, L)``: whole samples, fraction (s) and commands in flight.
+
+    Parameters
+    ----------
+    delay : float
+        τ (s).
+    dt : float
+        Δt (s).
+
+    Returns
+    -------
+    tuple
+        ``(m, τ_f, L)``: whole samples, the fraction (s) and the commands in flight.
+    """
     tau = check_nonnegative("delay", delay)
     ratio = tau / dt
     # The delay line is part of the loop's state: bounded (docs/WORK_LIMITS.md).
@@ -101,6 +114,14 @@ def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndar
     ``u_{k-j}`` acts on ``[t_k + τ - jΔt, t_k + τ - (j-1)Δt)``; the part of that
     interval inside ``[t_k, t_k + τ]``, ``[a, b]``, contributes
     ``e^{A_c(τ-b)} Γ(b - a)``.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+    dt : float
+        Δt (s).
+    delay : float
+        τ (s).
     """
     _, _, L = delay_split(delay, dt)
     out = []
@@ -120,7 +141,18 @@ def _command_gains(blocks: list[np.ndarray], k: int) -> np.ndarray:
 
 
 def paper_law(design: GainDesign, delay: float) -> DelayedLaw:
-    """The eq. (18) gain applied as designed, ignoring the delay."""
+    """The eq. (18) gain applied as designed, ignoring the delay.
+
+    Parameters
+    ----------
+    design : GainDesign
+    delay : float
+        τ (s); the gain is the design's (eq. 18 does not see the delay).
+
+    Returns
+    -------
+    DelayedLaw
+    """
     _, _, L = delay_split(delay, design.dt)
     k = design.gain.shape[0]
     return DelayedLaw(output_gain=design.gain.copy(),
@@ -129,7 +161,18 @@ def paper_law(design: GainDesign, delay: float) -> DelayedLaw:
 
 
 def delay_aware_law(design: GainDesign, delay: float) -> DelayedLaw:
-    """``u_k = G (y_k + Σ_j D Λ_j u_{k-j})``: the in-flight commands' effect added."""
+    """``u_k = G (y_k + Σ_j D Λ_j u_{k-j})``: the in-flight commands' effect added.
+
+    Parameters
+    ----------
+    design : GainDesign
+    delay : float
+        τ (s).
+
+    Returns
+    -------
+    DelayedLaw
+    """
     lam = in_flight_effect(design.model, design.dt, delay)
     blocks = [design.gain @ design.D @ lj for lj in lam]
     return DelayedLaw(output_gain=design.gain.copy(),
@@ -143,6 +186,18 @@ from .constants import DELAY_LAWS  # noqa: E402 - re-exported
 
 
 def law_for(design: GainDesign, delay: float, kind: str = "paper") -> DelayedLaw:
-    """The law ``kind`` (:data:`DELAY_LAWS`) of ``design`` for the delay ``τ``."""
+    """The law ``kind`` (:data:`DELAY_LAWS`) of ``design`` for the delay ``τ``.
+
+    Parameters
+    ----------
+    design : GainDesign
+    delay : float
+        τ (s).
+    kind : {"paper", "delay-aware"}
+
+    Returns
+    -------
+    DelayedLaw
+    """
     check_choice("design", kind, DELAY_LAWS)
     return paper_law(design, delay) if kind == "paper" else delay_aware_law(design, delay)

@@ -83,7 +83,13 @@ def zoh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def continuous_closed_loop(design: GainDesign) -> np.ndarray:
-    """``A_c + B_c G D``: the same gain applied in continuous time."""
+    """``A_c + B_c G D``: the same gain applied in continuous time.
+
+    Parameters
+    ----------
+    design : GainDesign
+        The designed controller.
+    """
     return design.model.Ac + design.model.Bc @ design.state_gain
 
 
@@ -139,7 +145,13 @@ def closed_loop_output_names(model: HPAMDModel) -> list[str]:
     """Outputs of :func:`closed_loop_statespace` of ``model``: roof displacement and
     absolute acceleration, each AMD's ``amd_stroke``, ``actuator_stroke`` and
     ``actuator_force``, then the storey drifts ``drift_1`` .. ``drift_n``; the
-    outputs of a :class:`~control_design.response.Response` too."""
+    outputs of a :class:`~control_design.response.Response` too.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building and its AMDs.
+    """
     return response_output_names(model)
 
 
@@ -230,6 +242,23 @@ class DelayedLoop:
     of the p commands acting at the end of the step (None: the new command
     ``u_{k-1}`` itself).  ``F1`` and ``F0`` are None for a loop built without
     the ground's hold (``delayed_loop(..., ground=False)``).
+
+    Attributes
+    ----------
+    A : ndarray
+        The closed loop's state matrix.
+    F1, F0 : ndarray or None
+        The ground's columns.
+    K : ndarray, shape (p, N)
+        The command ``u_k = K ξ_k`` (N per unit of state).
+    dt, delay : float
+        Δt and τ (s).
+    n_in_flight : int
+        L, the commands in flight.
+    Phi, Gamma : ndarray or None
+        The open loop.
+    end_slot : int or None
+        See above.
     """
 
     A: np.ndarray
@@ -262,6 +291,18 @@ def ground_hold(model: HPAMDModel, dt: float,
 
     ``foh`` (default ``foh_matrices(A_c, Δt)``) gives the hold's matrices,
     e.g. a design's own.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+    dt : float
+        Sampling period Δt (s).
+    foh : FOHMatrices, optional
+        The plant's first-order hold at Δt (computed if omitted).
+
+    Returns
+    -------
+    F1, F0 : ndarray, shape (2 n_dof, 1)
     """
     f = kept_discretization("foh", model.Ac, None, dt) if foh is None else foh
     return f.Phi @ model.Ec, (f.P1 - f.Phi) @ model.Ec
@@ -297,6 +338,21 @@ def sampled_loop(model: HPAMDModel, dt: float, law: DelayedLaw, hold: str = "zoh
     (19)-(22), no delay (``Phi`` and ``Gamma`` are then None).  ``foh``: the
     first-order-hold matrices to use (default ``foh_matrices(A_c, Δt)``), e.g.
     a design's own.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+    dt : float
+        Sampling period Δt (s).
+    law : DelayedLaw
+    hold : {"zoh", "foh"}
+        The command's hold (``"foh"``: eq. (20), without delay).
+    foh : FOHMatrices, optional
+        The plant's first-order hold at Δt (computed if omitted).
+
+    Returns
+    -------
+    DelayedLoop
     """
     check_choice("hold", hold, HOLDS)
     if hold == "foh":
@@ -309,6 +365,17 @@ def step_hold(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarray, n
 
     One zero-order hold of ``[B_c E_c]`` (the structure FMU's own matrices):
     the co-simulation grid, where the ground acceleration too is held per step.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+    step : float
+        Communication step h (s).
+
+    Returns
+    -------
+    A, B, E : ndarray
+        The plant's zero-order hold of the state, the forces and the ground over h.
     """
     p = model.Bc.shape[1]
     A, BE = zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), step)
@@ -420,6 +487,22 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     interpolated record); ``foh`` (default: ``foh_matrices(A_c, Δt)``) gives
     the hold's matrices, e.g. a design's own.  ``ground=False`` leaves the
     ground's ``F1``, ``F0`` out (None): a modal table needs the loop alone.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+    dt : float
+        Sampling period Δt (s).
+    law : DelayedLaw
+        The law, its delay included.
+    foh : FOHMatrices, optional
+        The plant's first-order hold at Δt (computed if omitted).
+    ground : bool
+        Whether to build the ground's hold ``F1``, ``F0`` (default True).
+
+    Returns
+    -------
+    DelayedLoop
     """
     m, frac, L = delay_split(law.delay, dt)
     n = model.Ac.shape[0]
@@ -512,6 +595,14 @@ def loop_matrices(
     -----
     The gain is the same for every delay (eq. 18 does not see it); the
     ``"delay-aware"`` law adds the effect of the commands in flight.
+
+    Parameters
+    ----------
+    design : GainDesign
+    evaluation : {"zoh", "foh"}
+    delay : float
+        Loop delay τ (s).
+    law : {"paper", "delay-aware"}
     """
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
     check_choice("law", law, DELAY_LAWS)

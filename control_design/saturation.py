@@ -189,6 +189,21 @@ def simulate_limited_batch(
     :func:`limited_histories` (same parameters) as
     :class:`~control_design.response_data.Response` objects,
     ``control.TimeResponseData`` with the limits' arrays.
+
+    Parameters
+    ----------
+    designs : sequence of GainDesign
+    record : GroundMotion, str or path-like
+    limits : ActuatorLimits, sequence of ActuatorLimits, or None
+        As :func:`limited_histories`.
+    laws : sequence of DelayedLaw or None, optional
+    engine : {"auto", "step"}
+    noise : array_like, shape (T, r), optional
+        Sensor noise on the measured outputs.
+
+    Returns
+    -------
+    list of Response
     """
     from .response_data import Response  # deferred: python-control for the user's objects
 
@@ -279,6 +294,13 @@ def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: st
     loop starts, for every design it takes over, from the sample before the
     earliest binding of them all; when that sample is not the first, their
     linear states before it are computed again rather than kept.
+
+    Parameters
+    ----------
+    designs, record, limits, laws, engine, noise
+        As :func:`limited_histories`.
+    chunk : int
+        Linear designs held at once (default :data:`LIMITED_CHUNK`).
     """
     designs, laws = _checked_arguments(designs, limits, laws, engine, chunk)
     loops = [_open_loop(d, law) for d, law in zip(designs, laws, strict=True)]

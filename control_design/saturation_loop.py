@@ -63,7 +63,15 @@ _ZEROS_TAKEN_ONCE = True
 
 
 def limit_bounds(limits, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(F, S, V)`` per actuator, shape (k,): one ``ActuatorLimits`` for all, or one each."""
+    """``(F, S, V)`` per actuator, shape (k,): one ``ActuatorLimits`` for all, or one each.
+
+    Parameters
+    ----------
+    limits : ActuatorLimits or sequence of ActuatorLimits
+        One for every actuator, or one per actuator.
+    k : int
+        Actuators.
+    """
     items = list(limits) if isinstance(limits, (list, tuple)) else [limits] * k
     if len(items) != k:
         raise ValueError(f"limits must be one ActuatorLimits or one per actuator ({k}), "
@@ -261,6 +269,15 @@ def first_binding(xi: np.ndarray, command: np.ndarray, loops: OpenLoops,
     """First sample from which the step loop must run, per design (T if none).
 
     ``xi`` (N, T, m), ``command`` (N, T, k).
+
+    Parameters
+    ----------
+    xi : ndarray, shape (N, T, m)
+        The linear loop states.
+    command : ndarray, shape (N, T, k)
+        The linear commands (N).
+    loops : OpenLoops
+    limits : ActuatorLimits or sequence of ActuatorLimits
     """
     N, T, _ = xi.shape
     F, S, V = limit_bounds(limits, command.shape[2])

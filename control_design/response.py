@@ -39,9 +39,10 @@ from .constants import DEFAULT_DT
 from .deprecation import renamed
 from .gain import GainDesign
 from .histories import BatchResponse, ResponseHistory
+from .intersample import intersample_history, peak_substeps
 from .lifted import LIFTED_MAX_STATES, UNSTABLE_RADIUS, lifted_operators, recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
-from .metrics import peak_metrics, peak_metrics_of_batch, reductions
+from .metrics import peak_metrics, peak_metrics_of_batch, peak_metrics_on_grid, reductions
 from .model import HPAMDModel
 from .records import GroundMotion, as_record, resample, scale_time
 from .threads import with_limited_blas_threads
@@ -301,9 +302,6 @@ def _loop_of(design: GainDesign | None, evaluation: str, model: HPAMDModel | Non
 def _peaks(resp: Response | ResponseHistory, substeps: int) -> dict:
     if substeps == 1:
         return peak_metrics(resp)
-    from .intersample import intersample_history
-    from .metrics import peak_metrics_on_grid
-
     fine = intersample_history(resp, substeps)
     return peak_metrics_on_grid(fine.state_history, fine.force, fine.ground, fine.dt, resp.model,
                                 controlled=resp.design is not None)
@@ -337,8 +335,6 @@ def response_metrics(resp: Response | ResponseHistory,
     if uncontrolled is None:
         uncontrolled = simulate_history(None, resp.record, resp.evaluation,
                                         model=resp.model, dt=resp.dt)
-    from .intersample import peak_substeps
-
     n = peak_substeps(resp.dt, peak_step)
     ours, bare = _peaks(resp, n), _peaks(uncontrolled, n)
     return {"controlled": ours, "uncontrolled": bare, "reduction": reductions(ours, bare)}

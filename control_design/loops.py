@@ -12,18 +12,11 @@ import numpy as np
 from .constants import DEFAULT_DT, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
-from .histories import response_output_names
+from .histories import response_output_map, response_output_names
 from .kept import kept_discretization
-from .laws import (
-    DELAY_LAWS,
-    DelayedLaw,
-    delay_split,
-    hold_matrices,
-    law_for,
-    paper_law,
-)
+from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
 from .model import HPAMDModel
-from .signals import GROUND_ACCELERATION, drift_names, floor_signal
+from .signals import GROUND_ACCELERATION, drift_names
 from .validation import check_choice, check_positive
 
 if TYPE_CHECKING:
@@ -48,12 +41,6 @@ def foh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndar
     Parameters
     ----------
     design : GainDesign
-        The designed controller.
-
-    Returns
-    -------
-    tuple of ndarray
-        The state matrix (2 n_dof, 2 n_dof) and the ground's two columns (2 n_dof, 1).
     """
     loop = sampled_loop(design.model, design.dt, paper_law(design, 0.0), hold="foh",
                         foh=design.foh)
@@ -71,25 +58,13 @@ def zoh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndar
     Parameters
     ----------
     design : GainDesign
-        The designed controller.
-
-    Returns
-    -------
-    tuple of ndarray
-        The state matrix (2 n_dof, 2 n_dof) and the ground's two columns (2 n_dof, 1).
     """
     loop = delayed_loop(design.model, design.dt, paper_law(design, 0.0), foh=design.foh)
     return loop.A, loop.F1, loop.F0
 
 
 def continuous_closed_loop(design: GainDesign) -> np.ndarray:
-    """``A_c + B_c G D``: the same gain applied in continuous time.
-
-    Parameters
-    ----------
-    design : GainDesign
-        The designed controller.
-    """
+    """``A_c + B_c G D``: the same gain applied in continuous time."""
     return design.model.Ac + design.model.Bc @ design.state_gain
 
 
@@ -99,13 +74,7 @@ def closed_loop_matrix(design: GainDesign, evaluation: str = DEFAULT_EVALUATION)
     Parameters
     ----------
     design : GainDesign
-        The designed controller.
     evaluation : {"zoh", "foh", "continuous"}
-        The sampled-data loop (default), eq. (20), or the gain in continuous time.
-
-    Returns
-    -------
-    ndarray, shape (2 n_dof, 2 n_dof)
     """
     check_choice("evaluation", evaluation, EVALUATIONS)
     if evaluation == "foh":
@@ -145,13 +114,7 @@ def closed_loop_output_names(model: HPAMDModel) -> list[str]:
     """Outputs of :func:`closed_loop_statespace` of ``model``: roof displacement and
     absolute acceleration, each AMD's ``amd_stroke``, ``actuator_stroke`` and
     ``actuator_force``, then the storey drifts ``drift_1`` .. ``drift_n``; the
-    outputs of a :class:`~control_design.response.Response` too.
-
-    Parameters
-    ----------
-    model : HPAMDModel
-        The building and its AMDs.
-    """
+    outputs of a :class:`~control_design.response.Response` too."""
     return response_output_names(model)
 
 
@@ -195,14 +158,8 @@ def closed_loop_statespace(design: GainDesign,
     model = design.model
     A, F1, F0, K = recursion_matrices(design, evaluation)
     n = A.shape[0]
-    K = K.reshape(model.n_amds, n)
-    c_acc, d_force, d_ground = model.roof_acceleration_terms()
-    stroke = model.stroke_matrix()
-    Cz = np.vstack([np.eye(n)[model.state_index(
-        floor_signal("displacement", model.n_floors, model.n_floors))],
-        c_acc + d_force @ K, stroke, stroke / model.alphas[:, None], K, model.drift_matrix()])
-    Dw = np.zeros((Cz.shape[0], 1))
-    Dw[1, 0] = d_ground
+    Cz, Du, dw = response_output_map(model)
+    Cz, Dw = Cz + Du @ K.reshape(model.n_amds, n), dw[:, None]  # u = K z
     F1, F0 = F1.reshape(n, 1), F0.reshape(n, 1)
     return control.ss(A, A @ F1 + F0, Cz, Cz @ F1 + Dw, design.dt,
                       inputs=[GROUND_ACCELERATION], outputs=closed_loop_output_names(model),
@@ -242,23 +199,6 @@ class DelayedLoop:
     of the p commands acting at the end of the step (None: the new command
     ``u_{k-1}`` itself).  ``F1`` and ``F0`` are None for a loop built without
     the ground's hold (``delayed_loop(..., ground=False)``).
-
-    Attributes
-    ----------
-    A : ndarray
-        The closed loop's state matrix.
-    F1, F0 : ndarray or None
-        The ground's columns.
-    K : ndarray, shape (p, N)
-        The command ``u_k = K ξ_k`` (N per unit of state).
-    dt, delay : float
-        Δt and τ (s).
-    n_in_flight : int
-        L, the commands in flight.
-    Phi, Gamma : ndarray or None
-        The open loop.
-    end_slot : int or None
-        See above.
     """
 
     A: np.ndarray
@@ -291,18 +231,6 @@ def ground_hold(model: HPAMDModel, dt: float,
 
     ``foh`` (default ``foh_matrices(A_c, Δt)``) gives the hold's matrices,
     e.g. a design's own.
-
-    Parameters
-    ----------
-    model : HPAMDModel
-    dt : float
-        Sampling period Δt (s).
-    foh : FOHMatrices, optional
-        The plant's first-order hold at Δt (computed if omitted).
-
-    Returns
-    -------
-    F1, F0 : ndarray, shape (2 n_dof, 1)
     """
     f = kept_discretization("foh", model.Ac, None, dt) if foh is None else foh
     return f.Phi @ model.Ec, (f.P1 - f.Phi) @ model.Ec
@@ -338,21 +266,6 @@ def sampled_loop(model: HPAMDModel, dt: float, law: DelayedLaw, hold: str = "zoh
     (19)-(22), no delay (``Phi`` and ``Gamma`` are then None).  ``foh``: the
     first-order-hold matrices to use (default ``foh_matrices(A_c, Δt)``), e.g.
     a design's own.
-
-    Parameters
-    ----------
-    model : HPAMDModel
-    dt : float
-        Sampling period Δt (s).
-    law : DelayedLaw
-    hold : {"zoh", "foh"}
-        The command's hold (``"foh"``: eq. (20), without delay).
-    foh : FOHMatrices, optional
-        The plant's first-order hold at Δt (computed if omitted).
-
-    Returns
-    -------
-    DelayedLoop
     """
     check_choice("hold", hold, HOLDS)
     if hold == "foh":
@@ -365,17 +278,6 @@ def step_hold(model: HPAMDModel, step: float) -> tuple[np.ndarray, np.ndarray, n
 
     One zero-order hold of ``[B_c E_c]`` (the structure FMU's own matrices):
     the co-simulation grid, where the ground acceleration too is held per step.
-
-    Parameters
-    ----------
-    model : HPAMDModel
-    step : float
-        Communication step h (s).
-
-    Returns
-    -------
-    A, B, E : ndarray
-        The plant's zero-order hold of the state, the forces and the ground over h.
     """
     p = model.Bc.shape[1]
     A, BE = zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), step)
@@ -487,22 +389,6 @@ def delayed_loop(model: HPAMDModel, dt: float, law: DelayedLaw,
     interpolated record); ``foh`` (default: ``foh_matrices(A_c, Δt)``) gives
     the hold's matrices, e.g. a design's own.  ``ground=False`` leaves the
     ground's ``F1``, ``F0`` out (None): a modal table needs the loop alone.
-
-    Parameters
-    ----------
-    model : HPAMDModel
-    dt : float
-        Sampling period Δt (s).
-    law : DelayedLaw
-        The law, its delay included.
-    foh : FOHMatrices, optional
-        The plant's first-order hold at Δt (computed if omitted).
-    ground : bool
-        Whether to build the ground's hold ``F1``, ``F0`` (default True).
-
-    Returns
-    -------
-    DelayedLoop
     """
     m, frac, L = delay_split(law.delay, dt)
     n = model.Ac.shape[0]
@@ -595,14 +481,6 @@ def loop_matrices(
     -----
     The gain is the same for every delay (eq. 18 does not see it); the
     ``"delay-aware"`` law adds the effect of the commands in flight.
-
-    Parameters
-    ----------
-    design : GainDesign
-    evaluation : {"zoh", "foh"}
-    delay : float
-        Loop delay τ (s).
-    law : {"paper", "delay-aware"}
     """
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
     check_choice("law", law, DELAY_LAWS)

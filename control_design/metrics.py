@@ -57,15 +57,7 @@ __all__ = ["peak_key", "ROOF_ACCELERATION_PEAK", "ROOF_DISPLACEMENT_PEAK", "SRI"
 
 
 def peak_key(signal: str, unit: str) -> str:
-    """The name of a peak metric: ``<signal>_peak_<unit>`` (:mod:`control_design.signals`).
-
-    Parameters
-    ----------
-    signal : str
-        A signal name (``roof_displacement``).
-    unit : str
-        Its unit's suffix (``m``).
-    """
+    """The name of a peak metric: ``<signal>_peak_<unit>`` (:mod:`control_design.signals`)."""
     return f"{signal}_peak_{unit}"
 
 
@@ -128,27 +120,12 @@ COSIM_METRIC_KEYS = tuple(k for k in METRIC_KEYS if k in (
 
 
 def peak(a: np.ndarray, axis=-1) -> np.ndarray:
-    """Maximum of the absolute value over ``axis`` (the samples).
-
-    Parameters
-    ----------
-    a : ndarray
-    axis : int
-        The samples' axis (default last).
-    """
+    """Maximum of the absolute value over ``axis`` (the samples)."""
     return np.max(np.abs(a), axis=axis)
 
 
 def sri_of_energy(energy: np.ndarray, dt: float) -> np.ndarray:
-    """SRI: the trapezoidal integral of the frame's energy over the last axis (J·s).
-
-    Parameters
-    ----------
-    energy : ndarray
-        The frame's energy at the samples (J), samples last.
-    dt : float
-        Sampling period (s).
-    """
+    """SRI: the trapezoidal integral of the frame's energy over the last axis (J·s)."""
     # numpy's trapezoid is scipy.integrate's arithmetic without its 0.16 s import.
     return np.trapezoid(energy, dx=dt, axis=-1)
 
@@ -165,21 +142,6 @@ def metric_set(*, roof_abs_accel=None, roof_displacement=None, amd_stroke=None, 
     actuator stroke and power with ``alpha`` (and ``relative_velocity``
     ``ẋ_a - ẋ_f``), the SRI with ``energy`` and ``dt``, the drift peaks with
     ``drifts``.  Definitions: the module docstring.
-
-    Parameters
-    ----------
-    roof_abs_accel, roof_displacement, amd_stroke, force : ndarray, optional
-        Histories (m/s², m, m, N), samples last.
-    relative_velocity : ndarray, optional
-        ẋ_a - ẋ_f (m/s).
-    alpha : float or ndarray, optional
-        The pulley's α of each response.
-    energy : ndarray, optional
-        The frame's energy (J).
-    dt : float, optional
-        Sampling period (s), with ``energy``.
-    drifts : ndarray, optional
-        ``(..., T, n)`` storey drifts (m).
     """
     out = {}
     if roof_abs_accel is not None:
@@ -204,19 +166,7 @@ def metric_set(*, roof_abs_accel=None, roof_displacement=None, amd_stroke=None, 
 
 
 def history_peaks(roof_displacement, roof_absolute_acceleration, amd_stroke, force) -> dict:
-    """:data:`COSIM_METRIC_KEYS` of one set of histories (floats), e.g. of a co-simulation.
-
-    Parameters
-    ----------
-    roof_displacement : array_like
-        (m).
-    roof_absolute_acceleration : array_like
-        (m/s²).
-    amd_stroke : array_like
-        (m).
-    force : array_like
-        (N).
-    """
+    """:data:`COSIM_METRIC_KEYS` of one set of histories (floats), e.g. of a co-simulation."""
     m = metric_set(roof_abs_accel=np.asarray(roof_absolute_acceleration),
                    roof_displacement=np.asarray(roof_displacement),
                    amd_stroke=np.asarray(amd_stroke), force=np.asarray(force))
@@ -224,39 +174,20 @@ def history_peaks(roof_displacement, roof_absolute_acceleration, amd_stroke, for
 
 
 def energy_history(resp) -> np.ndarray:
-    """Strain plus kinetic energy of the frame at each sample (J) of a ``Response``.
-
-    Parameters
-    ----------
-    resp : ResponseHistory or Response
-    """
+    """Strain plus kinetic energy of the frame at each sample (J) of a ``Response``."""
     x, v = resp.structure_displacements, resp.structure_velocities
     ks, ms = resp.model.Ks, resp.model.Ms
     return 0.5 * (np.einsum("ti,ij,tj->t", x, ks, x) + np.einsum("ti,ij,tj->t", v, ms, v))
 
 
 def structural_response_index(resp) -> float:
-    """SRI of a ``Response``: ∫ (strain + kinetic energy of the frame) dt (J·s).
-
-    Parameters
-    ----------
-    resp : ResponseHistory or Response
-    """
+    """SRI of a ``Response``: ∫ (strain + kinetic energy of the frame) dt (J·s)."""
     return float(sri_of_energy(energy_history(resp), resp.dt))
 
 
 def amd_metric_key(key: str, j: int, n_amds: int) -> str:
     """The key ``key`` of AMD ``j`` (1-based): unchanged for one AMD, else the suffix
-    before ``_peak`` (``amd_stroke_peak_m`` -> ``amd_stroke_2_peak_m``).
-
-    Parameters
-    ----------
-    key : str
-        A metric of :data:`AMD_KEYS`.
-    j : int
-        The AMD (1-based).
-    n_amds : int
-    """
+    before ``_peak`` (``amd_stroke_peak_m`` -> ``amd_stroke_2_peak_m``)."""
     if n_amds == 1:
         return key
     head, sep, tail = key.partition("_peak")
@@ -264,13 +195,7 @@ def amd_metric_key(key: str, j: int, n_amds: int) -> str:
 
 
 def metric_keys(n_amds: int = 1) -> tuple[str, ...]:
-    """:data:`METRIC_KEYS` of a model with ``n_amds`` AMDs (each AMD's keys in turn).
-
-    Parameters
-    ----------
-    n_amds : int
-        AMDs of the building (default 1).
-    """
+    """:data:`METRIC_KEYS` of a model with ``n_amds`` AMDs (each AMD's keys in turn)."""
     structure = tuple(k for k in METRIC_KEYS if k not in AMD_KEYS)
     return structure + tuple(amd_metric_key(key, j, n_amds)
                              for j in range(1, n_amds + 1) for key in AMD_KEYS)
@@ -351,12 +276,7 @@ def _rows(peaks: dict, i: int, n_amds: int, controlled: bool) -> dict:
 
 
 def peak_metrics_of_batch(batch) -> list[dict]:
-    """:func:`peak_metrics` of every member of a ``BatchResponse``, vectorised over it.
-
-    Parameters
-    ----------
-    batch : BatchResponse
-    """
+    """:func:`peak_metrics` of every member of a ``BatchResponse``, vectorised over it."""
     peaks = _state_metrics(batch.states, batch.force, batch.record.accel, batch.record.dt,
                            batch.models, batch.contact_force)
     k = batch.models[0].n_amds
@@ -394,12 +314,6 @@ def peak_metrics_of_responses(responses, chunk: int = 32) -> list[dict]:
     One vectorised computation per chunk instead of one per response: each
     response's metrics are the same numbers (every product and reduction runs
     along one response's own samples).
-
-    Parameters
-    ----------
-    responses : sequence of ResponseHistory or Response
-    chunk : int
-        Responses stacked at once.
     """
     responses = list(responses)
     out: list[dict] = []
@@ -425,21 +339,7 @@ def peak_metrics_of_responses(responses, chunk: int = 32) -> list[dict]:
 
 
 def peak_metrics_on_grid(states, force, ground, dt: float, model, controlled: bool) -> dict:
-    """:func:`peak_metrics` of histories on a uniform grid ``dt``: ``(T, 2 n_dof)``, ``(T,)``.
-
-    Parameters
-    ----------
-    states : ndarray, shape (T, 2 n_dof)
-    force : ndarray, shape (T,) or (T, k)
-        (N).
-    ground : ndarray, shape (T,)
-        (m/s²).
-    dt : float
-        The grid's step (s).
-    model : HPAMDModel
-    controlled : bool
-        False for the bare frame (its device metrics are None).
-    """
+    """:func:`peak_metrics` of histories on a uniform grid ``dt``: ``(T, 2 n_dof)``, ``(T,)``."""
     peaks = _state_metrics(np.asarray(states)[None], np.asarray(force)[None],
                            np.asarray(ground), dt, [model], None)
     return _rows(peaks, 0, model.n_amds, controlled)
@@ -458,11 +358,6 @@ def reductions(controlled: dict, uncontrolled: dict) -> dict:
 
     The keys are those of the metrics: :data:`PEAK_KEYS` for one AMD,
     :func:`metric_keys` and ``drift_peaks_m`` for several (each AMD's suffix).
-
-    Parameters
-    ----------
-    controlled, uncontrolled : dict
-        Metrics of the two responses.
     """
     out = {}
     for key in metric_keys(_amds_of(controlled, uncontrolled)) + PEAK_KEYS[len(METRIC_KEYS):]:
@@ -479,11 +374,6 @@ def saturation_episodes(mask) -> tuple[int, int]:
     """``(episodes, longest)``: runs of True in ``mask`` and the longest, in samples.
 
     A (T, k) mask (k actuators) counts the samples in which any actuator is limited.
-
-    Parameters
-    ----------
-    mask : array_like of bool
-        One value per sample.
     """
     mask = np.asarray(mask, bool)
     mask = (mask.any(axis=1) if mask.ndim == 2 else mask).astype(np.int8)
@@ -495,7 +385,7 @@ def saturation_episodes(mask) -> tuple[int, int]:
 
 
 def saturation_metrics(resp) -> dict:
-    """Counts and durations of saturation, and the peaks the limits bound, of a ``LimitedResponse``.
+    """Counts and durations of saturation, and the peaks the limits bound, of a limited response.
 
     Returns
     -------
@@ -507,11 +397,6 @@ def saturation_metrics(resp) -> dict:
         samples at which it acted, their total time (samples x Δt), the
         number of separate episodes and the longest one; ``velocity`` also
         has ``unheld_samples``.
-
-    Parameters
-    ----------
-    resp : ResponseHistory or Response
-        Of the saturating engine (its ``limited``).
     """
     dt = resp.dt
     doc = {

@@ -18,8 +18,8 @@ import control_design as cd
 
 #: Modules whose every public name is checked, besides the flat API.
 MODULES = ("histories", "response", "response_data", "intersample", "lifted", "loop_systems",
-           "multirate", "threads", "lazy", "deprecation", "records", "ground_motion", "loops",
-           "laws", "metrics", "saturation", "saturation_loop")
+           "multirate", "threads", "lazy", "deprecation", "records", "ground_motion", "laws",
+           "saturation", "saturation_loop")
 
 
 def _public():

@@ -1,6 +1,7 @@
 """The public call ``simulate`` against ``control.forced_response``, now and at a base commit.
 
-Run: ``.venv/bin/python benchmarks/bench_public_call.py [--base COMMIT] [--rounds N]``
+Run: ``.venv/bin/python benchmarks/bench_public_call.py [--base COMMIT] [--rounds N]
+[--study 10000]``
 
 For the paper's frame (12 states) and a 20-storey shear building (42
 states, :func:`bench_building_size.shear_building`), each over El Centro at
@@ -22,7 +23,9 @@ round the alternatives take turns, the calls 10 times each).
 
 Then under load: two processes spinning on the two cores, the BLAS library
 left at its default threads (``OPENBLAS_NUM_THREADS`` unset, as in a user's
-script), ``simulate`` of the paper's frame.
+script), ``simulate`` of the paper's frame.  With ``--study 10000``, last,
+``bench_study.py``'s study of that many cases in-process (wall and CPU time:
+on a shared machine the CPU time is the steadier figure).
 
 ``--base COMMIT`` (default: the branch's merge base with main) measures the
 same in a child interpreter with that commit's ``control_design`` (from
@@ -107,6 +110,22 @@ def _loaded(rounds: int) -> dict:
     return {"simulate_loaded_default_threads": best}
 
 
+def _study(cases: int) -> dict:
+    """``run_study`` in-process of ``cases`` cases (bench_study.py's study): wall and CPU (s)."""
+    sys.path.insert(0, str(HERE))
+    from bench_study import SIZES, study_of
+
+    from control_design.sweep.run import run_study
+
+    study = study_of(*SIZES[cases])
+    with tempfile.TemporaryDirectory() as out:
+        wall, cpu = time.perf_counter(), time.process_time()
+        res = run_study(study, out, scheduler="local", progress=False, plot=False)
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    return {"study_cases": res.n_cases, "study_wall_s": wall, "study_cpu_s": cpu,
+            "study_engine_s": res.elapsed}
+
+
 def _child(source: Path | None, what: str, rounds: int) -> dict:
     env = {k: v for k, v in os.environ.items()
            if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
@@ -114,6 +133,8 @@ def _child(source: Path | None, what: str, rounds: int) -> dict:
     if what == "measure":
         env["OPENBLAS_NUM_THREADS"] = "1"  # as bench_response.py: the engines, not the threads
     env["PYTHONPATH"] = str(source if source is not None else ROOT)
+    if what.startswith("study"):
+        env["OPENBLAS_NUM_THREADS"] = "1"  # as a study's workers run
     out = subprocess.run([sys.executable, str(Path(__file__)), "--child", what,
                           "--rounds", str(rounds)], env=env, capture_output=True, text=True,
                          check=True, cwd=source or ROOT)
@@ -149,10 +170,14 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", help="commit of today's figures (default: merge base)")
     parser.add_argument("--rounds", type=int, default=5)
-    parser.add_argument("--child", choices=("measure", "loaded"), help=argparse.SUPPRESS)
+    parser.add_argument("--study", type=int, default=0, choices=(0, 1000, 10_000),
+                        help="also time an in-process study of this many cases (default: none)")
+    parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
-        result = (_measure if args.child == "measure" else _loaded)(args.rounds)
+        result = (_measure(args.rounds) if args.child == "measure" else
+                  _loaded(args.rounds) if args.child == "loaded" else
+                  _study(int(args.child.removeprefix("study"))))
         print(json.dumps(result))
         return 0
     commit = _base_commit(args.base)
@@ -169,6 +194,9 @@ def main(argv: list[str]) -> int:
                         best[key] = min(best[key], value)
         for version, source in sources.items():
             runs[version].update(_under_load(source, args.rounds))
+        if args.study:
+            for version, source in sources.items():
+                runs[version].update(_child(source, f"study{args.study}", 1))
     print(f"El Centro (3,119 steps at 0.01 s); base {commit} and the working tree, one run; "
           f"load before: {os.getloadavg()[0]:.2f}")
     print(f"{'':24} {'base ms':>9} {'ratio':>7} {'now ms':>9} {'ratio':>7}   "
@@ -182,6 +210,12 @@ def main(argv: list[str]) -> int:
     b, n = (runs[k]["simulate_loaded_default_threads"] for k in ("base", "now"))
     print(f"simulate under load (2 spinning processes), default BLAS threads: base "
           f"{1e3 * b:.3f} ms, now {1e3 * n:.3f} ms ({b / n:.1f}x)")
+    if args.study:
+        b, n = runs["base"], runs["now"]
+        print(f"study of {n['study_cases']} cases in-process: base {b['study_wall_s']:.2f} s "
+              f"wall ({b['study_cpu_s']:.2f} s CPU), now {n['study_wall_s']:.2f} s wall "
+              f"({n['study_cpu_s']:.2f} s CPU): {b['study_wall_s'] / n['study_wall_s']:.2f}x "
+              f"wall, {b['study_cpu_s'] / n['study_cpu_s']:.2f}x CPU")
     print(json.dumps(runs))
     return 0
 

@@ -43,6 +43,7 @@ __all__ = [
     "ELCENTRO_NAME",
     "ELCENTRO_ALIASES",
     "load_record",
+    "as_record",
     "elcentro",
     "read_at2",
     "read_two_column",
@@ -81,7 +82,18 @@ _PGA_RTOL = 1e-12
 
 
 def units_factor(units: str) -> float:
-    """Factor from ``units`` (see :data:`UNITS`, case-insensitive) to m/s²."""
+    """Factor from ``units`` (see :data:`UNITS`, case-insensitive) to m/s².
+
+    Parameters
+    ----------
+    units : str
+        ``"g"``, ``"m/s2"``, ``"cm/s2"``, ``"gal"`` or a spelling of :data:`UNITS`.
+
+    Returns
+    -------
+    float
+        m/s² per unit.
+    """
     key = str(units).strip().lower().replace(" ", "")
     if key not in UNITS:
         raise ValueError(f"units must be one of {', '.join(UNITS)}; got {units!r}")
@@ -374,6 +386,33 @@ def load_record(spec: str = "elcentro", units: str | None = None,
     return scale_time(_load_unscaled(str(spec), units), factor)
 
 
+def as_record(record: GroundMotion | str | os.PathLike) -> GroundMotion:
+    """A :class:`GroundMotion` as given, or :func:`load_record` of a name or path.
+
+    Every function that takes a record accepts the same: ``"elcentro"``, a
+    file's path, or a :class:`GroundMotion`.
+
+    Parameters
+    ----------
+    record : GroundMotion, str or path-like
+
+    Returns
+    -------
+    GroundMotion
+
+    Raises
+    ------
+    ValueError
+        For anything else (naming the type given).
+    """
+    if isinstance(record, GroundMotion):
+        return record
+    if isinstance(record, str | os.PathLike):
+        return load_record(os.fspath(record))
+    raise ValueError(f"record must be a GroundMotion, a record's name ('elcentro') or a "
+                     f"file's path; got {type(record).__name__}")
+
+
 def _load_unscaled(spec: str, units: str | None) -> GroundMotion:
     if spec.strip().lower() in ELCENTRO_ALIASES:
         if units is not None and units_factor(units) != STANDARD_GRAVITY:
@@ -387,7 +426,7 @@ def _load_unscaled(spec: str, units: str | None) -> GroundMotion:
     return read_two_column(path, units=units)
 
 
-def resample(record: GroundMotion, dt: float) -> GroundMotion:
+def resample(record: GroundMotion | str, dt: float) -> GroundMotion:
     """The record linearly interpolated at ``t = k·dt`` over its duration.
 
     Linear interpolation makes the resampled record the same
@@ -395,9 +434,19 @@ def resample(record: GroundMotion, dt: float) -> GroundMotion:
     original step, so the first-order hold of eq. (3) sees exactly the
     record.  A coarser ``dt`` skips the samples in between (and can miss
     the peak).
+
+    Parameters
+    ----------
+    record : GroundMotion, str or path-like
+        The record, or its name or file (:func:`as_record`).
+    dt : float
+        The new sampling period (s).
+
+    Returns
+    -------
+    GroundMotion
     """
-    if not isinstance(record, GroundMotion):
-        raise ValueError("record must be a GroundMotion")
+    record = as_record(record)
     dt = check_positive("dt", dt)
     # A tolerance of 1e-9 steps keeps the last sample when duration/dt is an
     # integer up to round-off; the count is checked before anything is allocated.
@@ -411,10 +460,21 @@ def resample(record: GroundMotion, dt: float) -> GroundMotion:
                         time_scale=record.time_scale)
 
 
-def scale_to_pga(record: GroundMotion, pga_g: float) -> GroundMotion:
-    """The record scaled so that its peak ground acceleration is ``pga_g`` (in g)."""
-    if not isinstance(record, GroundMotion):
-        raise ValueError("record must be a GroundMotion")
+def scale_to_pga(record: GroundMotion | str, pga_g: float) -> GroundMotion:
+    """The record scaled so that its peak ground acceleration is ``pga_g`` (in g).
+
+    Parameters
+    ----------
+    record : GroundMotion, str or path-like
+        The record, or its name or file (:func:`as_record`).
+    pga_g : float
+        The peak ground acceleration wanted, in g (not m/s²).
+
+    Returns
+    -------
+    GroundMotion
+    """
+    record = as_record(record)
     pga_g = check_positive("pga", pga_g)
     check_magnitude("pga", pga_g * STANDARD_GRAVITY)
     if record.pga == 0:

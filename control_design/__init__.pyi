@@ -16,12 +16,15 @@ from .discretize import zoh_matrices as zoh_matrices
 from .exceptions import (
     GainConvergenceError as GainConvergenceError,
 )
+from .evaluation import evaluate as evaluate
 from .gain import GainDesign as GainDesign
 from .gain import design_controller as design_controller
 from .gain import instantaneous_optimal_gain as instantaneous_optimal_gain
 from .histories import BatchResponse as BatchResponse
 from .histories import ResponseHistory as ResponseHistory
 from .histories import TimeHistory as TimeHistory
+from .hysteresis import Hysteresis as Hysteresis
+from .hysteretic_response import simulate_hysteretic as simulate_hysteretic
 from .loops import EVALUATIONS as EVALUATIONS
 from .loops import closed_loop_initial_state as closed_loop_initial_state
 from .loops import closed_loop_matrix as closed_loop_matrix

@@ -24,14 +24,14 @@ import numpy as np
 
 from ..exceptions import GainConvergenceError, missing_extra_message
 from ..threads import blas_thread_count
-from . import modal, reproduce, simulate, study, table2
+from . import evaluate, modal, reproduce, simulate, study, table2
 from .arguments import check_arguments, harden_parser
 from .common import WARNINGS, CLIError
 
 __all__ = ["main", "build_parser", "COMMANDS", "ENTRY_POINT_GROUP"]
 
 #: The toolbox's subcommand modules, in help order; each has ``register(subparsers)``.
-COMMANDS = (modal, table2, reproduce, simulate, study)
+COMMANDS = (modal, table2, reproduce, simulate, evaluate, study)
 
 #: Entry-point group of other packages' subcommands: each entry is a ``register`` function.
 ENTRY_POINT_GROUP = "hpamd.commands"

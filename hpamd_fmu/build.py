@@ -75,7 +75,7 @@ from .structure_resource import (
 from .variables import PAPER_INTERFACE, variables_of
 
 __all__ = ["BuiltFMUs", "build_fmus", "FMUBuildOptions", "build_controller_fmu",
-           "build_structure_fmu",
+           "build_structure_fmu", "build_native_model",
            "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP", "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS",
            "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError", "structure_data",
            "structure_resource", "structure_starts", "check_structure_plant", "stable_guid",
@@ -217,6 +217,20 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
             model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
             stop_time=stop_time)
     return _write_fmu(out, files), notes
+
+
+def build_native_model(model: str, out, starts: dict, entries: dict, step: float, *,
+                       interface, platforms=None, fmi_version: int = 2,
+                       stop_time: float | None = None) -> tuple[Path, tuple]:
+    """One native FMU of any model of the C core; returns (path, notes).
+
+    ``starts``: every parameter's start value; ``entries``: the resource
+    file's lines; ``interface``: what :func:`hpamd_fmu.variables.variables_of`
+    gives for the model (the ground motion: :mod:`hpamd_fmu.ground_motion`).
+    """
+    _check_kind("native", fmi_version)
+    return _build(model, "native", Path(out), starts, entries, step, platforms=platforms,
+                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
 
 
 def _check_pythonfmu_variables(model: str, xml: bytes, interface=None) -> None:

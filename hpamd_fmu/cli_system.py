@@ -219,7 +219,7 @@ def write_build_ssp(args, built, record, samples) -> Path:
     out = Path(args.out)
     try:
         ground = build_ground_motion_fmu(out, samples, step=args.step,
-                                         stop_time=record.duration, record_name=record.name,
+                                         stop_time=record.duration,
                                          fmi_version=built.fmi_version)
     except BuildError as exc:
         raise CLIError(str(exc)) from None

@@ -12,12 +12,38 @@ not divide its Δt (:func:`controller_stop_time`).
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
 import numpy as np
 
-__all__ = ["GROUND_MODEL", "ground_samples", "record_stop_time", "controller_stop_time",
-           "FMPY_MAX_INTERVALS"]
+from .interface import Variable
+
+__all__ = ["GROUND_MODEL", "GROUND_FMU", "GROUND_INTERFACE", "GroundInterface", "MAX_SAMPLES",
+           "ground_samples", "record_stop_time", "controller_stop_time", "FMPY_MAX_INTERVALS",
+           "build_ground_motion_fmu"]
 
 GROUND_MODEL = "HPAMDGroundMotion"
+GROUND_FMU = f"{GROUND_MODEL}.fmu"
+#: Samples the C core holds (hpamd_ground_motion.c): 262 s at a step of 1 ms.
+MAX_SAMPLES = 262144
+
+
+@dataclass(frozen=True)
+class GroundInterface:
+    """The ground-motion FMU's variables (the same for every build)."""
+
+    variables: tuple
+
+
+GROUND_INTERFACE = GroundInterface(variables=(
+    Variable("ground_acceleration", 0, "Real", "output", "discrete",
+             "ground acceleration of the record (times scale), each sample held over its "
+             "communication step; 0 after the record", "m/s2"),
+    Variable("scale", 1, "Real", "parameter", "tunable",
+             "factor on the record's accelerations (1: the record as built)", "1"),
+))
 
 
 def ground_samples(record, step: float) -> np.ndarray:
@@ -67,3 +93,52 @@ def controller_stop_time(stop_time: float, step: float, dt: float) -> float:
     """
     n = max(1, round(dt / step))
     return min(float(stop_time), FMPY_MAX_INTERVALS * step * (n & -n))
+
+
+def build_ground_motion_fmu(folder, samples, *, step: float, stop_time: float,
+                            fmi_version: int = 2, platforms=None) -> Path:
+    """Build ``folder/HPAMDGroundMotion.fmu`` playing ``samples`` on the grid of ``step``.
+
+    Parameters
+    ----------
+    folder : path
+        Written into (the FMU replaces only an FMU the toolbox wrote there).
+    samples : array_like, shape (n + 1,)
+        ``w_0 .. w_n`` (m/s²), :func:`ground_samples` of the record.
+    step : float
+        The grid's step (s), the ``DefaultExperiment`` step.
+    stop_time : float
+        The record's duration (s), the ``DefaultExperiment`` stop time.
+    fmi_version : {2, 3}
+    platforms : sequence of str, optional
+        Binary folders (default every platform).
+
+    Raises
+    ------
+    BuildError
+        More than :data:`MAX_SAMPLES` samples, or a sample that is not finite.
+    """
+    from control_design.files import check_replaceable_file, output_lock, record_owned
+
+    from .build import BuildError, build_native_model
+
+    w = np.asarray(samples, dtype=float)
+    if w.ndim != 1 or not 2 <= w.size <= MAX_SAMPLES:
+        raise BuildError(f"{GROUND_MODEL} plays 2 to {MAX_SAMPLES} samples, the record has "
+                         f"{w.size} at a step of {step:g} s: choose a longer --step or a "
+                         "shorter record")
+    if not np.all(np.isfinite(w)):
+        raise BuildError(f"{GROUND_MODEL}: the record has a sample that is not finite")
+    if not (math.isfinite(step) and step > 0):
+        raise BuildError(f"step must be positive and finite, got {step!r}")
+    path = Path(folder) / GROUND_FMU
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with output_lock(path):
+        check_replaceable_file(path)
+        entries = {"samples": float(w.size), "sample_step": float(step),
+                   "ground_acceleration": w, "scale": 1.0}
+        build_native_model(GROUND_MODEL, path, {"scale": 1.0}, entries, step,
+                           interface=GROUND_INTERFACE, platforms=platforms,
+                           fmi_version=fmi_version, stop_time=stop_time)
+        record_owned(path.parent, [path.name])
+    return path

@@ -45,13 +45,15 @@ DESCRIPTIONS = {
                         "communication step), held"),
     "HPAMDStructure": ("HP-AMD five-storey frame (Wang, Lee and Chen): inputs held over "
                        "each communication step, exact zero-order-hold discretisation"),
+    "HPAMDGroundMotion": ("HP-AMD ground motion: a record played from the FMU's resources, "
+                          "each sample held over its communication step"),
 }
 
 
 
 def description_of(model: str, interface=None) -> str:
     """The model's ``description`` attribute (the paper's, or of its building)."""
-    structure = None if interface is None else interface.structure
+    structure = getattr(interface, "structure", None)
     if model == "HPAMDStructure" and structure is not None and (
             structure.n_floors, structure.n_amds, structure.amds[0].floor) != (5, 1, 1):
         k = structure.n_amds

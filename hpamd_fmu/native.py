@@ -36,8 +36,12 @@ C_DIR = Path(__file__).with_name("c")
 _MODEL_FILES = {
     "HPAMDController": ("hpamd_common.c", "hpamd_controller.c", "fmi2_api.c"),
     "HPAMDStructure": ("hpamd_common.c", "hpamd_structure.c", "fmi2_api.c"),
+    "HPAMDGroundMotion": ("hpamd_common.c", "hpamd_ground_motion.c", "fmi2_api.c"),
 }
-_OPS = {"HPAMDController": "hpamd_controller_ops", "HPAMDStructure": "hpamd_structure_ops"}
+_OPS = {"HPAMDController": "hpamd_controller_ops", "HPAMDStructure": "hpamd_structure_ops",
+        "HPAMDGroundMotion": "hpamd_ground_motion_ops"}
+#: Models whose ops hpamd_core.h declares; the model header declares the others'.
+_CORE_DECLARED = ("HPAMDController", "HPAMDStructure")
 _HEADERS = ("hpamd_core.h",)
 _FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
@@ -132,8 +136,10 @@ def model_header(model: str, fmi_version: int = 2) -> str:
     reference of FMI 3.0's ``time``, come from the resource file.
     """
     del fmi_version
+    declare = ("" if model in _CORE_DECLARED
+               else f"extern const hpamd_model_ops {_OPS[model]};\n")
     return (f"/* Written by hpamd fmu build: the model of this FMU. */\n"
-            f"#define HPAMD_MODEL_OPS {_OPS[model]}\n")
+            f"{declare}#define HPAMD_MODEL_OPS {_OPS[model]}\n")
 
 
 def c_sources(model: str, fmi_version: int = 2) -> dict[str, str]:

@@ -48,13 +48,18 @@ STRUCTURE_PARAMETERS = PAPER_INTERFACE.structure.parameters
 
 
 def variables_of(model: str, interface: FMUInterface | None = None) -> tuple[Variable, ...]:
-    """The variables of ``"HPAMDController"`` or ``"HPAMDStructure"`` (default: the paper's)."""
+    """The variables of ``"HPAMDController"``, ``"HPAMDStructure"`` (default: the paper's)
+    or ``"HPAMDGroundMotion"``."""
     interface = PAPER_INTERFACE if interface is None else interface
     part = _part(model, interface)
     return part.variables
 
 
 def _part(model: str, interface: FMUInterface) -> StructureInterface | ControllerInterface:
+    if model == "HPAMDGroundMotion":  # the same for every build
+        from .ground_motion import GROUND_INTERFACE
+
+        return GROUND_INTERFACE
     if model == "HPAMDController":
         return interface.controller
     if model == "HPAMDStructure":

@@ -192,7 +192,7 @@ def run_ecos_ssp(system, roles, n: int, external: dict) -> CosimResult:
     s, c = roles.structure, roles.controller
     names = [f"{s}::{k}" for k in w.recorded]
     forces = [f"{c}::{k}" for k in w.forces]
-    source = f"{s}::ground_acceleration"  # what the structure holds over the step
+    source = f"{roles.ground or s}::ground_acceleration"
     sets = [(f"{comp}::{var}", values) for (comp, var), values in external.items()]
     out = np.zeros((n + 1, len(names)))
     force = np.zeros((n + 1, len(forces)))
@@ -207,8 +207,11 @@ def run_ecos_ssp(system, roles, n: int, external: dict) -> CosimResult:
         for j in range(n):
             for name, values in sets:
                 sim.set_real(name, float(values[j]))
+            if roles.ground:
+                ground[j] = get(source)  # the ground motion's output at t_j
             sim.step(1)
-            ground[j] = get(source)  # Ecos reads an input back after the step it was used in
+            if not roles.ground:
+                ground[j] = get(source)  # Ecos reads a set input back after its step
             out[j + 1] = [get(k) for k in names]
             force[j + 1] = [get(k) for k in forces]
         wall = _time.perf_counter() - wall

@@ -173,6 +173,7 @@ def crosscheck(args: argparse.Namespace) -> int:
 
     from .build import BuildError, build_fmus
     from .crosscheck import STOP_TIME, crosscheck_problems, loop_models, write_crosscheck
+    from .ground_motion import build_ground_motion_fmu
     from .model_description import toolbox_version
 
     design = design_from_args(args)
@@ -189,12 +190,17 @@ def crosscheck(args: argparse.Namespace) -> int:
         for fmi_version in (2, 3):
             try:
                 built = build_fmus(design, Path(tmp) / f"fmi{fmi_version}", delay=args.delay,
-                                   step=args.step, fmi_version=fmi_version)
+                                   step=args.step, fmi_version=fmi_version,
+                                   stop_time=record.duration)
+                ground_fmu = build_ground_motion_fmu(Path(tmp) / f"fmi{fmi_version}", accel,
+                                                     step=args.step, stop_time=record.duration,
+                                                     fmi_version=fmi_version)
             except BuildError as exc:
                 raise CLIError(str(exc)) from None
             for note in built.notes:
                 print(f"hpamd: note: {note}", file=sys.stderr)
-            sets[fmi_version] = loop_models(design, built, response, ground)
+            sets[fmi_version] = loop_models(design, built, response, ground, ground_fmu,
+                                            accel[:n + 1])
         folders = write_crosscheck(args.out, sets, step=args.step, version=toolbox_version())
     problems = crosscheck_problems(args.out)
     doc = {"out": str(args.out), "record": record.name, "stop_time": STOP_TIME,

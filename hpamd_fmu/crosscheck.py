@@ -130,21 +130,24 @@ def loop_models(design, built, response, ground, ground_fmu=None,
         CrossCheckModel("HPAMDController", Path(built.controller),
                         inputs={k: v[:-1] for k, v in states.items()}, reference=forces,
                         description="the sampled, delayed output feedback law; inputs: the "
-                                    "structure's sensed velocities of the closed loop under "
-                                    "El Centro; reference: the loop's force"),
+                                    "structure's sensed signals in the closed loop under the "
+                                    "record; reference: the loop's force "
+                                    "(control_design.multirate)"),
         CrossCheckModel("HPAMDStructure", Path(built.structure),
                         inputs={**{k: v[:-1] for k, v in forces.items()},
                                 "ground_acceleration": np.asarray(ground, float)},
                         reference=structure_reference,
                         description="the building with its AMD; inputs: the closed loop's "
-                                    "force and El Centro's ground acceleration; reference: "
-                                    "the loop's structural response")]
+                                    "force and the record's ground acceleration; reference: "
+                                    "the loop's structural response "
+                                    "(control_design.multirate)")]
     if ground_fmu is not None:
         models.insert(0, CrossCheckModel(
             "HPAMDGroundMotion", Path(ground_fmu),
             reference={"ground_acceleration": np.asarray(ground_reference, float)},
             description="the ground-motion record played from the FMU's resources; "
-                        "reference: the record resampled at the step"))
+                        "reference: the record resampled at the step "
+                        "(control_design.records.resample)"))
     return models
 
 
@@ -177,8 +180,8 @@ def _readme(m: CrossCheckModel, fmi_version: int, version: str, step: float,
             f"* inputs ({m.model}_in.csv): {inputs}; each value is held over its "
             f"communication step (every time is written twice: the value before and after);\n"
             f"* reference ({m.model}_ref.csv): {', '.join(m.reference)} at every "
-            f"communication point, from the toolbox's own model of the loop "
-            f"(control_design.multirate), not from running the FMU;\n"
+            f"communication point, computed by the toolbox as said above "
+            f"(control_design), not by running the FMU;\n"
             f"* experiment ({m.model}_ref.opt): fixed step {step:g} s from 0 to {stop:g} s.\n\n"
             f"Written by `hpamd fmu crosscheck`; the toolbox's tests run the FMU on its "
             f"inputs with fmpy and compare with the reference (the rules' 10 % band and "

@@ -27,7 +27,7 @@ from hpamd_fmu.model_description import toolbox_version
 H, DELAY = 0.001, 0.001
 N = round(STOP_TIME / H)
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
-MODELS = ("HPAMDController", "HPAMDStructure")
+MODELS = ("HPAMDGroundMotion", "HPAMDController", "HPAMDStructure")
 #: Each history relative to its peak: the FMUs equal the model to round-off.
 RTOL = 1e-12
 #: fmpy 0.3's band check imports from scipy.ndimage.filters (deprecated, not ours).
@@ -64,7 +64,8 @@ def test_fmpy_finds_no_problem(vendor):
 @pytest.mark.parametrize("model", MODELS)
 def test_each_model_folder_has_the_rules_files(vendor, fmi_version, model):
     files = sorted(p.name for p in folder(vendor, fmi_version, model).iterdir())
-    assert files == sorted([f"{model}.fmu", f"{model}_ref.csv", f"{model}_in.csv",
+    inputs = [] if model == "HPAMDGroundMotion" else [f"{model}_in.csv"]  # it has none
+    assert files == sorted([f"{model}.fmu", f"{model}_ref.csv", *inputs,
                             f"{model}_ref.opt", "ReadMe.md"])
     opt = (folder(vendor, fmi_version, model) / f"{model}_ref.opt").read_text()
     assert opt.split() == ["StepSize,0.001", "StartTime,0.0", f"StopTime,{STOP_TIME!r}",
@@ -82,6 +83,8 @@ def test_the_references_are_the_loop_model(vendor, loop_reference):
     z = response.states
     np.testing.assert_array_equal(ref["drift_1"], z[:, 5])  # floor 1 over the ground
     np.testing.assert_array_equal(ref["drift_5"], z[:, 1] - z[:, 2])  # roof over floor 4
+    played = read_csv(str(folder(vendor, 2, "HPAMDGroundMotion") / "HPAMDGroundMotion_ref.csv"))
+    np.testing.assert_array_equal(played["ground_acceleration"][:N], ground)
     inputs = read_csv(str(folder(vendor, 2, "HPAMDStructure") / "HPAMDStructure_in.csv"))
     # Held over each step: every time twice, the value before and after it.
     np.testing.assert_array_equal(inputs["ground_acceleration"][0::2], ground)
@@ -91,7 +94,7 @@ def test_the_references_are_the_loop_model(vendor, loop_reference):
 def _run(vendor, fmi_version, model):
     path = folder(vendor, fmi_version, model)
     inputs = path / f"{model}_in.csv"
-    return simulate_fmu(str(path / f"{model}.fmu"), step_size=H, stop_time=STOP_TIME,
+    return simulate_fmu(str(path / f"{model}.fmu"), output_interval=H, stop_time=STOP_TIME,
                         input=read_csv(str(inputs)) if inputs.exists() else None), \
         read_csv(str(path / f"{model}_ref.csv"))
 

@@ -330,7 +330,9 @@ class SampledLaw:
             self._next_sample += 1
         self._set_communication_point(t + h)
         pending = self._pending
-        tau = self.delay - _TIME_RTOL * h
+        # The tolerance of the sample instants: a host that adds up its steps
+        # (Ecos) is 1e-12 s early after 11,621 steps of 1 ms.
+        tau = self.delay - 1e-6 * h
         while pending and self._time - pending[0][0] >= tau:
             for name, u in zip(self._forces, pending.pop(0)[1], strict=True):
                 setattr(self, name, u)

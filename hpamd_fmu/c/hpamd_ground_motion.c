@@ -5,10 +5,11 @@
  * The resource file holds the record resampled on the build's grid
  * (hpamd_fmu.ground_motion.ground_samples: control_design.records.resample at
  * the build's step h_b), w_0 .. w_n.  At a communication point t the output
- * is scale * w_j with j = floor((t - t_0) / h_b) (a point within 1e-9 steps
- * of the grid counts as on it): each sample is held over [t_j, t_{j+1}),
- * whatever the host's step; after the record's end (j > n) the ground is at
- * rest (0).  On the build's grid the output at t_j is w_j bit for bit.
+ * is scale * w_j with j = floor((t - t_0) / h_b) (a point within 1e-6 h_b
+ * of the grid counts as on it, as the controller's sample instants: hosts
+ * that add up their steps drift by far less): each sample is held over
+ * [t_j, t_{j+1}), whatever the host's step; after the record's end (j > n)
+ * the ground is at rest (0).  On the build's grid the output at t_j is w_j bit for bit.
  *
  * Value references: 0 ground_acceleration (output), 1 scale (tunable
  * parameter, a factor on the record, default 1).
@@ -38,7 +39,7 @@ typedef struct {
 
 /* scale * w_j at time t (held; 0 before the start and after the end). */
 static double sample_at(const ground_motion *g, double t) {
-    double x = (t - g->t0) / g->sample_step, j = floor(x + 1e-9);
+    double x = (t - g->t0) / g->sample_step, j = floor(x + 1e-6);
     if (!(j >= 0) || j >= (double)g->n) return 0.0;
     return g->scale * g->w[(int32_t)j];
 }

@@ -67,7 +67,7 @@ def test_another_step_holds_each_sample_and_the_ground_rests_after_the_record(fm
                                                                               version):
     w = cd.resample(record, H).accel
     times = 0.0025 * np.arange(round((record.duration + 0.5) / 0.0025) + 1)
-    j = np.floor(times / H + 1e-9).astype(int)
+    j = np.floor(times / H + 1e-6).astype(int)
     expected = np.where(j < w.size, w[np.minimum(j, w.size - 1)], 0.0)
     slave = _slave(fmus, version)
     try:

@@ -390,9 +390,11 @@ static int do_step(void *mv, double t, double h, const hpamd_logger *lg) {
         c->next_sample++;
     }
     c->time = t + h;
-    /* Apply every command whose delay has elapsed at the new point. */
+    /* Apply every command whose delay has elapsed at the new point, within the
+     * sample instants' tolerance (a host that adds up its steps, as Ecos does,
+     * is 1e-12 s early after 11,621 steps of 1 ms). */
     while (c->npending > 0 &&
-           c->time - c->pend_time[0] >= p[p_delay(c)] - HPAMD_TIME_RTOL * h) {
+           c->time - c->pend_time[0] >= p[p_delay(c)] - 1e-6 * h) {
         memcpy(c->force, c->pend_value[0], sizeof(double) * (size_t)c->k);
         memmove(c->pend_time, c->pend_time + 1, sizeof(double) * (size_t)(c->npending - 1));
         memmove(c->pend_value, c->pend_value + 1,

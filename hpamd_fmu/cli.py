@@ -32,6 +32,7 @@ from .cli_system import (
     add_record_arguments,
     cosim_ssp,
     load_ground,
+    print_peaks,
     register_crosscheck,
     write_build_ssp,
 )
@@ -382,11 +383,7 @@ def _cosim(args: argparse.Namespace) -> int:
               f"{record.name} (time scale {record.time_scale:g}), {doc['duration_s']:g} s, "
               f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
               f"(effective {loop_info['effective_delay']:g} s)")
-        print(f"peaks taken at every communication step, every {args.step:g} s")
-        width = max(map(len, result.metrics), default=0)
-        for k, v in result.metrics.items():
-            print(f"  {k:{width}s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
-                  f"rel. diff {rel[k]:.2g})")
+        print_peaks(result.metrics, reference, rel, args.step)
         print(f"  loop stable: {'yes' if loop_info['stable'] else 'NO'}, spectral radius "
               f"{loop_info['spectral_radius']:.6f}")
     return 0

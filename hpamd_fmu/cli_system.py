@@ -26,7 +26,7 @@ from control_design.cli.common import (
 from control_design.progress import note as progress_note
 
 __all__ = ["add_record_arguments", "add_cosim_ssp_argument", "register_crosscheck",
-           "cosim_ssp", "load_ground", "write_build_ssp", "crosscheck"]
+           "cosim_ssp", "load_ground", "write_build_ssp", "crosscheck", "print_peaks"]
 
 
 def add_record_arguments(p: argparse.ArgumentParser) -> None:
@@ -137,12 +137,17 @@ def cosim_ssp(args: argparse.Namespace) -> int:
     print(f"{args.host} ({args.ssp}, SSP {system.version}: {', '.join(doc['components'])}), "
           f"{doc['duration_s']:g} s, step = {system.step:g} s, Δt = {design.dt:g} s, "
           f"τ = {values['delay']:g} s")
-    print(f"peaks taken at every communication step, every {system.step:g} s")
-    width = max(map(len, result.metrics), default=0)
-    for key, v in result.metrics.items():
+    print_peaks(result.metrics, reference, rel, system.step)
+    return 0
+
+
+def print_peaks(metrics: dict, reference: dict, rel: dict, step: float) -> None:
+    """A co-simulation's peaks beside the multirate model's, one line each."""
+    print(f"peaks taken at every communication step, every {step:g} s")
+    width = max(map(len, metrics), default=0)
+    for key, v in metrics.items():
         print(f"  {key:{width}s} {v:14.6g}   (multirate model {reference[key]:.6g}, "
               f"rel. diff {rel[key]:.2g})")
-    return 0
 
 
 def register_crosscheck(fsub) -> None:

@@ -149,16 +149,8 @@ def run_ecos(controller_fmu, structure_fmu, ground, step: float,
                 raise CosimError(f"ecos initialisation failed: {EcosLib.get_last_error()}")
             names = [f"structure::{k}" for k in wiring.recorded]
             forces = [f"controller::{k}" for k in wiring.forces]
-            out = np.zeros((n + 1, len(names)))
-            force = np.zeros((n + 1, len(forces)))
-            get, set_real = sim.get_real, sim.set_real
-            wall = _time.perf_counter()
-            for j in range(n):
-                set_real("structure::ground_acceleration", float(w[j]))
-                sim.step(1)
-                out[j + 1] = [get(k) for k in names]
-                force[j + 1] = [get(k) for k in forces]
-            wall = _time.perf_counter() - wall
+            out, force, _, wall = _step_loop(
+                sim, n, names, forces, [("structure::ground_acceleration", w)])
             sim.terminate()
         finally:
             sim.free()
@@ -166,6 +158,35 @@ def run_ecos(controller_fmu, structure_fmu, ground, step: float,
     return CosimResult(host="ecos", scheme="jacobi", step=h, time=h * np.arange(n + 1),
                        outputs=outputs, force=force[:, 0].copy() if len(forces) == 1 else force,
                        info={"wall_time_s": wall, "steps": n, "us_per_step": 1e6 * wall / n})
+
+
+def _step_loop(sim, n: int, names, forces, sets, ground=None):
+    """Step an initialised Ecos simulation ``n`` times, recording after each step.
+
+    ``sets``: ``(identifier, values)`` set before each step; ``ground``:
+    ``(identifier, before)``, the ground acceleration held over each step,
+    read before the step (a component's output at ``t_j``) or after it (an
+    input Ecos was given: it reads it back after the step it was used in).
+    Returns (outputs, forces, ground, wall time).
+    """
+    get = sim.get_real
+    out = np.zeros((n + 1, len(names)))
+    force = np.zeros((n + 1, len(forces)))
+    held = np.zeros(n)
+    out[0] = [get(k) for k in names]
+    force[0] = [get(k) for k in forces]
+    wall = _time.perf_counter()
+    for j in range(n):
+        for name, values in sets:
+            sim.set_real(name, float(values[j]))
+        if ground is not None and ground[1]:
+            held[j] = get(ground[0])
+        sim.step(1)
+        if ground is not None and not ground[1]:
+            held[j] = get(ground[0])
+        out[j + 1] = [get(k) for k in names]
+        force[j + 1] = [get(k) for k in forces]
+    return out, force, held, _time.perf_counter() - wall
 
 
 def run_ecos_ssp(system, roles, n: int, external: dict) -> CosimResult:
@@ -194,27 +215,11 @@ def run_ecos_ssp(system, roles, n: int, external: dict) -> CosimResult:
     forces = [f"{c}::{k}" for k in w.forces]
     source = f"{roles.ground or s}::ground_acceleration"
     sets = [(f"{comp}::{var}", values) for (comp, var), values in external.items()]
-    out = np.zeros((n + 1, len(names)))
-    force = np.zeros((n + 1, len(forces)))
-    ground = np.zeros(n)
     try:
         if not sim.init(parameter_set=system.parameter_set or None):
             raise CosimError(f"ecos initialisation failed: {EcosLib.get_last_error()}")
-        get = sim.get_real
-        for i, name in enumerate(names):
-            out[0, i] = get(name)
-        wall = _time.perf_counter()
-        for j in range(n):
-            for name, values in sets:
-                sim.set_real(name, float(values[j]))
-            if roles.ground:
-                ground[j] = get(source)  # the ground motion's output at t_j
-            sim.step(1)
-            if not roles.ground:
-                ground[j] = get(source)  # Ecos reads a set input back after its step
-            out[j + 1] = [get(k) for k in names]
-            force[j + 1] = [get(k) for k in forces]
-        wall = _time.perf_counter() - wall
+        out, force, ground, wall = _step_loop(sim, n, names, forces, sets,
+                                              (source, roles.ground is not None))
         sim.terminate()
     finally:
         sim.free()

@@ -195,6 +195,8 @@ class Instance:
                 raise CosimError(f"{self.fmu.name} has no variable {name!r}")
             if self.types[name] == "String":
                 self.slave.setString([self.vr[name]], [str(value)])
+            elif self.types[name] == "Boolean":
+                self.slave.setBoolean([self.vr[name]], [bool(value)])
             elif self.fmi_version == 3:
                 self.slave.setFloat64([self.vr[name]], [float(value)])
             else:

@@ -158,36 +158,6 @@ def run_ssp(host: str, path, *, duration: float | None = None, ground=None) -> C
         return run_libcosim_ssp(system, roles, n, external)
 
 
-def _set_values(inst, values: dict) -> None:
-    """Parameter values of a component, each by the FMU variable's type."""
-    for name, value in values.items():
-        vr, kind = [inst.vr[name]], inst.types[name]
-        if kind == "String":
-            inst.slave.setString(vr, [str(value)])
-        elif kind == "Boolean":
-            inst.slave.setBoolean(vr, [bool(value)])
-        elif inst.fmi_version == 3:
-            inst.slave.setFloat64(vr, [float(value)])
-        else:
-            inst.slave.setReal(vr, [float(value)])
-
-
-def _initialize(inst, start_time: float, values: dict) -> None:
-    try:
-        if inst.fmi_version == 3:
-            inst.slave.enterInitializationMode(startTime=start_time)
-        else:
-            inst.slave.setupExperiment(startTime=start_time)
-            inst.slave.enterInitializationMode()
-        _set_values(inst, values)
-        inst.slave.exitInitializationMode()
-    except Exception as exc:  # noqa: BLE001 - fmpy raises on a non-OK status
-        raise CosimError(inst.describe(f"initialisation failed ({exc})")) from None
-    refusals = [e for e in inst.errors if "refused at initialisation" in e]
-    if refusals:
-        raise CosimError("; ".join(refusals))
-
-
 def run_fmpy_ssp(system, roles: SSPRoles, n: int, external: dict) -> CosimResult:
     """The project's Jacobi master over every component of a read package.
 
@@ -202,7 +172,7 @@ def run_fmpy_ssp(system, roles: SSPRoles, n: int, external: dict) -> CosimResult
         for c in system.components:
             insts[c.name] = Instance(c.fmu, c.name)
         for c in system.components:
-            _initialize(insts[c.name], system.start_time, c.parameters)
+            insts[c.name].initialize(system.start_time, c.parameters)
         return _loop(system, roles, insts, n, external)
     finally:
         for inst in insts.values():

@@ -137,3 +137,27 @@ def test_a_package_without_a_ground_motion_needs_the_ground(built, model, tmp_pa
         run_ssp("fmpy", package)
     result = run_ssp("fmpy", package, ground=model[0][:2000])
     np.testing.assert_array_equal(result.info["ground"], model[0][:2000])
+
+
+def test_a_ten_storey_package_with_two_amds_runs_as_it_is(tmp_path, record):
+    from test_nstorey_pair import DESIGNS
+
+    design = DESIGNS["10-storey"]()
+    pair = build_fmus(design, tmp_path, delay=DELAY, step=H, platforms=[host_platform(2)],
+                      stop_time=2.0)
+    samples = cd.resample(record, H).accel
+    ground = build_ground_motion_fmu(tmp_path, samples, step=H, stop_time=2.0,
+                                     platforms=[host_platform(2)])
+    package = write_hpamd_ssp(tmp_path / "HPAMD.ssp", pair, stop_time=2.0, ground_fmu=ground)
+    response = simulate_multirate(multirate_loop(design, H, DELAY), samples[:2000])
+    outputs = response_outputs(design, response)
+    for host in ("fmpy", "ecos"):
+        if host_unavailable(host):
+            continue
+        result = run_ssp(host, package)
+        assert result.force.shape == (2001, 2)
+        for name in ("roof_displacement", "amd_stroke_1", "amd_stroke_2"):
+            peak = np.max(np.abs(outputs[name]))
+            assert np.max(np.abs(result.outputs[name] - outputs[name])) <= RTOL * peak, name
+        assert np.max(np.abs(result.force - response.force)) <= RTOL * np.max(
+            np.abs(response.force))

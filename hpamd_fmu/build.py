@@ -35,10 +35,7 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from control_design.constants import (
-    ACTUATOR_DYNAMIC_STROKE_M,
-    DEFAULT_COSIM_DELAY,
-)
+from control_design.constants import ACTUATOR_DYNAMIC_STROKE_M, DEFAULT_COSIM_DELAY
 from control_design.files import (
     atomic_file,
     atomic_files,
@@ -53,6 +50,7 @@ from . import controller as _controller_template
 from . import controller_law as _controller_law
 from . import structure as _structure_template
 from .documentation import documentation_html
+from .ground_motion import controller_stop_time, default_stop
 from .interface import (
     MAX_COMMAND_DELAYS,
     FMUInterface,
@@ -75,11 +73,10 @@ from .structure_resource import (
 from .variables import PAPER_INTERFACE, variables_of
 
 __all__ = ["BuiltFMUs", "build_fmus", "FMUBuildOptions", "build_controller_fmu",
-           "build_structure_fmu", "build_native_model",
-           "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP", "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS",
-           "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError", "structure_data",
-           "structure_resource", "structure_starts", "check_structure_plant", "stable_guid",
-           "design_sensors"]
+           "build_structure_fmu", "build_model_fmu", "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP",
+           "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS", "CONTROLLER_MODEL", "STRUCTURE_MODEL",
+           "BuildError", "structure_data", "structure_resource", "structure_starts",
+           "check_structure_plant", "stable_guid", "design_sensors"]
 
 CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
@@ -175,6 +172,7 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         code = python_script[1]
     guid = stable_guid(model, kind, body, code, *(("fmi3",) if fmi_version == 3 else ()))
     resource = format_parameter_file(model, resource_entries, guid=guid)
+    described = dict(guid=guid, starts=starts, step=step, interface=interface, stop_time=stop_time)
     files: dict[str, bytes] = {f"resources/{RESOURCE_FILE}": resource.encode(),
                                "documentation/index.html":
                                    documentation_html(model, kind, starts, step,
@@ -194,10 +192,7 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
                 path.read_bytes())
         describe, extra = ((model_description_fmi3, {}) if fmi_version == 3 else
                            (model_description, {"source_files": c_files}))
-        files["modelDescription.xml"] = describe(model, kind="native", guid=guid,
-                                                 starts=starts, step=step,
-                                                 interface=interface, stop_time=stop_time,
-                                                 **extra)
+        files["modelDescription.xml"] = describe(model, kind="native", **described, **extra)
     elif fmi_version == 3:
         from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
 
@@ -206,31 +201,16 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         problems = pythonfmu3_variable_problems(model, raw["modelDescription.xml"], interface)
         if problems:
             raise BuildError("; ".join(problems))
-        files["modelDescription.xml"] = model_description_fmi3(
-            model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
-            stop_time=stop_time)
+        files["modelDescription.xml"] = model_description_fmi3(model, kind="python", **described)
     else:
         raw = pythonfmu_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
         _check_pythonfmu_variables(model, raw["modelDescription.xml"], interface)
-        files["modelDescription.xml"] = model_description(
-            model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
-            stop_time=stop_time)
+        files["modelDescription.xml"] = model_description(model, kind="python", **described)
     return _write_fmu(out, files), notes
 
 
-def build_native_model(model: str, out, starts: dict, entries: dict, step: float, *,
-                       interface, platforms=None, fmi_version: int = 2,
-                       stop_time: float | None = None) -> tuple[Path, tuple]:
-    """One native FMU of any model of the C core; returns (path, notes).
-
-    ``starts``: every parameter's start value; ``entries``: the resource
-    file's lines; ``interface``: what :func:`hpamd_fmu.variables.variables_of`
-    gives for the model (the ground motion: :mod:`hpamd_fmu.ground_motion`).
-    """
-    _check_kind("native", fmi_version)
-    return _build(model, "native", Path(out), starts, entries, step, platforms=platforms,
-                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
+build_model_fmu = _build  # one FMU of any model (the ground motion: hpamd_fmu.ground_motion)
 
 
 def _check_pythonfmu_variables(model: str, xml: bytes, interface=None) -> None:
@@ -355,7 +335,8 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
         script = _controller_script("hpamd_controller", _controller_template.__file__)
     return _build(CONTROLLER_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms, python_options=options,
-                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
+                  fmi_version=fmi_version, interface=interface,
+                  stop_time=stop_time and controller_stop_time(stop_time, step, dt))
 
 
 def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
@@ -426,10 +407,7 @@ class FMUBuildOptions:
     fmi_version : {2, 3}
         FMI 2.0 or 3.0 (with ``kind="python"``: the pythonfmu3 controller, native structure).
     stop_time : float, optional
-        The ``DefaultExperiment`` stop time (s) of the structure, and of the
-        controller where a tool's default step divides Δt
-        (:func:`hpamd_fmu.ground_motion.controller_stop_time`); default the
-        duration of El Centro, the default record.
+        DefaultExperiment stop time (s), default El Centro's duration (see ``ground_motion``).
     """
 
     delay: float = DEFAULT_DELAY
@@ -471,12 +449,8 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
     if unknown:
         raise TypeError(f"build_fmus() got an unexpected keyword argument {unknown[0]!r}")
     opts = replace(options if options is not None else FMUBuildOptions(), **changes)
-    (delay, step, force_limit, command_gains, end_stops, stroke_limit,
-     structure_model, kind, platforms, fmi_version, stop_time) = (getattr(opts, f.name)
-                                                                  for f in fields(opts))
-    from .ground_motion import controller_stop_time, record_stop_time
-
-    stop_time = record_stop_time() if stop_time is None else float(stop_time)
+    (delay, step, force_limit, command_gains, end_stops, stroke_limit, structure_model, kind,
+     platforms, fmi_version, stop_time) = (getattr(opts, f.name) for f in fields(opts))
     sensors = design_sensors(design)
     out = Path(out)
     ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
@@ -502,13 +476,12 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                                      delay=delay, step=step,
                                      force_limit=force_limit, command_gains=command_gains,
                                      kind=kind, platforms=platforms, fmi_version=fmi_version,
-                                     interface=interface,
-                                     stop_time=controller_stop_time(stop_time, step, design.dt))
+                                     interface=interface, stop_time=default_stop(stop_time))
             _, notes_s = _structure(s_tmp, plant, step=step,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
                                     fmi_version=fmi_version, interface=interface,
-                                    stop_time=stop_time)
+                                    stop_time=default_stop(stop_time))
         record_owned(out, [ctrl.name, struct.name])
     g = design.gain
     cg = [float(x) for x in np.ravel(command_gains)]

@@ -21,8 +21,8 @@ import numpy as np
 from .interface import Variable
 
 __all__ = ["GROUND_MODEL", "GROUND_FMU", "GROUND_INTERFACE", "GroundInterface", "MAX_SAMPLES",
-           "ground_samples", "record_stop_time", "controller_stop_time", "FMPY_MAX_INTERVALS",
-           "build_ground_motion_fmu"]
+           "ground_samples", "record_stop_time", "default_stop", "controller_stop_time",
+           "FMPY_MAX_INTERVALS", "build_ground_motion_fmu"]
 
 GROUND_MODEL = "HPAMDGroundMotion"
 GROUND_FMU = f"{GROUND_MODEL}.fmu"
@@ -59,6 +59,11 @@ def ground_samples(record, step: float) -> np.ndarray:
     from control_design.records import resample
 
     return np.asarray(resample(record, step).accel, dtype=float)
+
+
+def default_stop(stop_time: float | None) -> float:
+    """``stop_time``, or El Centro's duration (the default record) if it is None."""
+    return record_stop_time() if stop_time is None else float(stop_time)
 
 
 def record_stop_time(record=None) -> float:
@@ -120,7 +125,7 @@ def build_ground_motion_fmu(folder, samples, *, step: float, stop_time: float,
     """
     from control_design.files import check_replaceable_file, output_lock, record_owned
 
-    from .build import BuildError, build_native_model
+    from .build import BuildError, build_model_fmu
 
     w = np.asarray(samples, dtype=float)
     if w.ndim != 1 or not 2 <= w.size <= MAX_SAMPLES:
@@ -137,8 +142,8 @@ def build_ground_motion_fmu(folder, samples, *, step: float, stop_time: float,
         check_replaceable_file(path)
         entries = {"samples": float(w.size), "sample_step": float(step),
                    "ground_acceleration": w, "scale": 1.0}
-        build_native_model(GROUND_MODEL, path, {"scale": 1.0}, entries, step,
-                           interface=GROUND_INTERFACE, platforms=platforms,
-                           fmi_version=fmi_version, stop_time=stop_time)
+        build_model_fmu(GROUND_MODEL, "native", path, {"scale": 1.0}, entries, step,
+                        interface=GROUND_INTERFACE, platforms=platforms,
+                        fmi_version=fmi_version, stop_time=stop_time)
         record_owned(path.parent, [path.name])
     return path

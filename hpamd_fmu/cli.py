@@ -56,10 +56,10 @@ def register(sub) -> None:
     add_structure_arguments(b)
     _add_fmu_arguments(b, found=False)
     add_record_arguments(b)
-    b.add_argument("--ssp", action="store_true",
-                   help="also write OUT/HPAMD.ssp: the ground motion, structure and "
-                        "controller FMUs as one SSP package (SSP 1.0; 2.0 with "
-                        "--fmi-version 3) that SSP tools run as it is")
+    b.add_argument("--ssp", nargs="?", const="", default=None, metavar="FILE",
+                   help="also write the SSP package FILE (without FILE: OUT/HPAMD.ssp): "
+                        "the ground motion, structure and controller FMUs in one file "
+                        "that SSP tools run as it is (SSP 1.0; SSP 2.0 for FMI 3.0 FMUs)")
     b.add_argument("--out", default="fmus",
                    help="output folder (default fmus); other files in it are left alone")
     b.add_argument("--json", action="store_true", help="print JSON")
@@ -158,7 +158,7 @@ def _build(args: argparse.Namespace) -> int:
     fs = _fmu_setup(args, design)
     record, samples = load_ground(args, args.step)
     built = _build_for(args, design, args.out, fs, stop_time=record.duration)
-    package = write_build_ssp(args, built, record, samples) if args.ssp else None
+    package = write_build_ssp(args, built, record, samples) if args.ssp is not None else None
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
            "sensors": list(built.sensors),

@@ -165,7 +165,7 @@ def register_crosscheck(fsub) -> None:
     add_structure_arguments(x)
     add_cosim_loop_arguments(x)
     add_record_arguments(x)
-    x.add_argument("--out", required=True, metavar="DIR",
+    x.add_argument("--out", required=True,
                    help="the vendor folder to write (replaced as a whole; only a folder "
                         "hpamd wrote)")
     x.add_argument("--json", action="store_true", help="print JSON")
@@ -234,5 +234,6 @@ def write_build_ssp(args, built, record, samples) -> Path:
                                          fmi_version=built.fmi_version)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
-    return write_hpamd_ssp(out / SSP_FILE, built, stop_time=record.duration, ground_fmu=ground,
+    return write_hpamd_ssp(Path(args.ssp) if args.ssp else out / SSP_FILE, built,
+                           stop_time=record.duration, ground_fmu=ground,
                            description=f"HP-AMD controlled building under {record.name}")

@@ -115,3 +115,12 @@ def test_a_file_hpamd_did_not_write_is_not_replaced(tmp_path, capsys):
     assert code == 2 and err.count("\n") == 1
     assert "HPAMD.ssp: exists and was not written by hpamd" in err
     assert (out / "HPAMD.ssp").read_text() == "mine"
+
+
+def test_the_package_goes_where_the_user_names_it(tmp_path, capsys):
+    target = tmp_path / "elsewhere" / "building.ssp"
+    code, out, err = run_main(main, ["fmu", "build", "--out", str(tmp_path / "fmus"), "--ssp",
+                                     str(target), "--json"], capsys)
+    assert code == 0, err
+    assert json.loads(out)["ssp"] == str(target)
+    assert ssp_problems(target) == [] and not (tmp_path / "fmus" / "HPAMD.ssp").exists()

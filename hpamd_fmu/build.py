@@ -24,10 +24,7 @@ at all.
 
 from __future__ import annotations
 
-import hashlib
 import math
-import uuid
-import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -37,7 +34,6 @@ import numpy as np
 
 from control_design.constants import ACTUATOR_DYNAMIC_STROKE_M, DEFAULT_COSIM_DELAY
 from control_design.files import (
-    atomic_file,
     atomic_files,
     check_replaceable_file,
     output_lock,
@@ -45,11 +41,13 @@ from control_design.files import (
     remove_stale_temporaries,
 )
 from control_design.gain import GainDesign
+from control_design.perturb import evaluate_on
 
 from . import controller as _controller_template
 from . import controller_law as _controller_law
 from . import structure as _structure_template
 from .documentation import documentation_html
+from .fmu_archive import build_description, content_hash, stable_guid, write_fmu_archive
 from .ground_motion import controller_stop_time, default_stop
 from .interface import (
     MAX_COMMAND_DELAYS,
@@ -62,6 +60,8 @@ from .model_description import model_description
 from .model_description3 import model_description_fmi3
 from .pythonfmu_build import pythonfmu_files
 from .resource import RESOURCE_FILE, format_parameter_file
+from .stability import resource_entries as stability_entries
+from .stability import stability_table
 from .structure_resource import (
     BuildError,
     check_structure_plant,
@@ -115,16 +115,8 @@ class BuiltFMUs:
     sensors: tuple[str, ...] = ("roof_velocity", "amd_velocity")
     n_floors: int = 5
     n_amds: int = 1
-
-
-def stable_guid(*parts: str) -> str:
-    """A GUID that is a hash of ``parts`` (the same build inputs, the same GUID)."""
-    digest = hashlib.sha256("\0".join(parts).encode()).digest()
-    return "{" + str(uuid.UUID(bytes=digest[:16], version=5)) + "}"
-
-
-def _content_hash(*parts: str) -> str:
-    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:12]
+    #: :class:`hpamd_fmu.stability.StabilityRow` of every step the controller FMU knows.
+    stability: tuple = ()
 
 
 def _check_kind(kind: str, fmi_version: int = 2) -> None:
@@ -132,29 +124,6 @@ def _check_kind(kind: str, fmi_version: int = 2) -> None:
         raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
-
-
-def _write_fmu(out: Path, files: dict[str, bytes]) -> Path:
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_file(out) as tmp_out, zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
-        for name in sorted(files):
-            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            z.writestr(info, files[name])
-    return out
-
-
-def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
-    root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
-    conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
-    files = ET.SubElement(conf, "SourceFileSet", language="C99")
-    for name in c_files:
-        ET.SubElement(files, "SourceFile", name=name)
-    ET.SubElement(conf, "Library", name="m")
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
 def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
@@ -186,7 +155,7 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         c_files = [n for n in sources if n.endswith(".c")]
         for name, text in sources.items():
             files[f"sources/{name}"] = text.encode()
-        files["sources/buildDescription.xml"] = _build_description(model, c_files, fmi_version)
+        files["sources/buildDescription.xml"] = build_description(model, c_files, fmi_version)
         for folder, path in compiled.binaries.items():
             files[f"binaries/{folder}/{path.name.split('.')[0]}{path.suffix}"] = (
                 path.read_bytes())
@@ -207,7 +176,7 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
         _check_pythonfmu_variables(model, raw["modelDescription.xml"], interface)
         files["modelDescription.xml"] = model_description(model, kind="python", **described)
-    return _write_fmu(out, files), notes
+    return write_fmu_archive(out, files), notes
 
 
 build_model_fmu = _build  # one FMU of any model (the ground motion: hpamd_fmu.ground_motion)
@@ -273,19 +242,21 @@ def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[st
     the script (see the module docstring); the script loads it from its folder.
     """
     law = Path(_controller_law.__file__).read_text(encoding="utf-8")
-    law_name = f"hpamd_controller_law_{_content_hash(law)}"
+    law_name = f"hpamd_controller_law_{content_hash(law)}"
     source = Path(script_file).read_text(encoding="utf-8")
     if source.count(_LAW_FILE_LINE) != 1:
         raise BuildError(f"{script_file}: expected one line {_LAW_FILE_LINE.strip()!r} "
                          "to rewrite")
     source = source.replace(_LAW_FILE_LINE, f'LAW_FILE = "{law_name}.py"\n')
-    return f"{prefix}_{_content_hash(source)}", source, {law_name: law}
+    return f"{prefix}_{content_hash(source)}", source, {law_name: law}
 
 
 def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind, platforms,
-                fmi_version=2, interface=None, stop_time=None):
+                fmi_version=2, interface=None, stop_time=None, stability=()):
     """``interface``: a :class:`~hpamd_fmu.interface.FMUInterface` or
-    :class:`~hpamd_fmu.interface.ControllerInterface` (default the paper's)."""
+    :class:`~hpamd_fmu.interface.ControllerInterface` (default the paper's);
+    ``stability``: the rows of :func:`hpamd_fmu.stability.stability_table`
+    shipped in the resource file (none: the FMU cannot warn)."""
     _check_kind(kind, fmi_version)
     if interface is None:
         interface = PAPER_INTERFACE
@@ -323,7 +294,8 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
     assert tuple(starts) == ci.parameters
     entries = {"sensors": float(r), "forces": float(k), "input_names": list(ci.sensors),
                "output_names": list(ci.forces), "parameter_names": list(ci.parameters),
-               **starts}
+               "variables": [v.name for v in ci.variables], **starts,
+               **(stability_entries(list(stability)) if stability else {})}
     script = None
     options = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
     if kind == "python" and fmi_version == 3:
@@ -379,7 +351,7 @@ def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
     script = None
     if kind == "python":
         source = Path(_structure_template.__file__).read_text(encoding="utf-8")
-        script = (f"hpamd_structure_{_content_hash(source)}", source, {})
+        script = (f"hpamd_structure_{content_hash(source)}", source, {})
     return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms,
                   python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
@@ -462,6 +434,10 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                          f"{design.gain.shape[1]}, the FMUs take {k} forces x "
                          f"{len(sensors)} sensors")
     struct_kind = "native" if fmi_version == 3 else kind
+    # The loop the pair makes: the design's gains on the structure FMU's plant.
+    stability = stability_table(design if structure_model is None
+                                else evaluate_on(design, structure_model),
+                                delay, step, command_gains)
     # The pair is one unit: both FMUs replace the old pair, or neither does, and a
     # concurrent build into the same folder is refused before it starts.
     with output_lock(out):
@@ -476,7 +452,8 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                                      delay=delay, step=step,
                                      force_limit=force_limit, command_gains=command_gains,
                                      kind=kind, platforms=platforms, fmi_version=fmi_version,
-                                     interface=interface, stop_time=default_stop(stop_time))
+                                     interface=interface, stability=stability,
+                                     stop_time=default_stop(stop_time))
             _, notes_s = _structure(s_tmp, plant, step=step,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
@@ -497,4 +474,4 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                      end_stops=bool(end_stops), stroke_limit=float(stroke_limit), kind=kind,
                      notes=tuple(dict.fromkeys(notes_c + notes_s)), fmi_version=fmi_version,
                      sensors=tuple(sensors), n_floors=interface.structure.n_floors,
-                     n_amds=k)
+                     n_amds=k, stability=tuple(stability))

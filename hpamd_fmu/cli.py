@@ -19,12 +19,14 @@ from control_design.cli.common import (
     add_structure_arguments,
     add_time_scale_argument,
     building_json,
+    check_model_size,
     design_from_args,
     print_json,
     time_scale_from_args,
 )
 from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json, single_amd
 from control_design.constants import ACTUATOR_CAPACITY_N
+from control_design.files import MANIFEST_NAME, check_can_create
 from control_design.progress import note as progress_note
 
 from .cli_system import (
@@ -34,6 +36,7 @@ from .cli_system import (
     load_ground,
     print_peaks,
     register_crosscheck,
+    ssp_name,
     write_build_ssp,
 )
 
@@ -56,10 +59,11 @@ def register(sub) -> None:
     add_structure_arguments(b)
     _add_fmu_arguments(b, found=False)
     add_record_arguments(b)
-    b.add_argument("--ssp", nargs="?", const="", default=None, metavar="FILE",
-                   help="also write the SSP package FILE (without FILE: OUT/HPAMD.ssp): "
-                        "the ground motion, structure and controller FMUs in one file "
-                        "that SSP tools run as it is (SSP 1.0; SSP 2.0 for FMI 3.0 FMUs)")
+    b.add_argument("--ssp", nargs="?", const="HPAMD.ssp", default=None, metavar="FILE",
+                   help="also write OUT/FILE (a plain file name; HPAMD.ssp when --ssp is "
+                        "given alone): the ground motion, structure and controller FMUs "
+                        "as one SSP package (SSP 1.0; 2.0 with --fmi-version 3) that SSP "
+                        "tools run as it is")
     b.add_argument("--out", default="fmus",
                    help="output folder (default fmus); other files in it are left alone")
     b.add_argument("--json", action="store_true", help="print JSON")
@@ -153,7 +157,19 @@ def _build_for(args, design, out, fs: _FMUSetup, platforms=None, stop_time=None)
     return built
 
 
+def _check_fmu_size(args) -> None:
+    """The FMUs' fixed maxima, before the design (which would take long for a tall building)."""
+    from .interface import MAX_AMDS, MAX_DOF
+
+    check_model_size(args, MAX_DOF, MAX_AMDS, "the FMUs' C core: HPAMD_MAX_DOF and "
+                     "HPAMD_MAX_AMDS in hpamd_fmu/c/hpamd_core.h")
+
+
 def _build(args: argparse.Namespace) -> int:
+    check_can_create(args.out, "--out")
+    if args.ssp is not None:
+        ssp_name(args)
+    _check_fmu_size(args)
     design = design_from_args(args)
     fs = _fmu_setup(args, design)
     record, samples = load_ground(args, args.step)
@@ -171,8 +187,14 @@ def _build(args: argparse.Namespace) -> int:
            "coupling": single_amd(design.model, "coupling"),
            **building_json(args, design.model), **loop_json(fs.loop),
            "end_stops": built.end_stops, "stroke_limit": built.stroke_limit,
+           # "structure" is the structure file, as in every command; the FMUs by role:
+           "structure_fmu": str(built.structure),
            "record": record.name, "stop_time": record.duration,
-           "ssp": None if package is None else str(package)}
+           "ssp": None if package is None else str(package),
+           "files": {"controller_fmu": str(built.controller),
+                     "structure_fmu": str(built.structure),
+                     **({} if package is None else {"ssp_package": str(package)}),
+                     "manifest": str(Path(built.controller).parent / MANIFEST_NAME)}}
     if args.json:
         print_json(doc)
     else:
@@ -191,15 +213,19 @@ def _build(args: argparse.Namespace) -> int:
 def _warn_if_unstable(design, args, command_gains=()) -> dict:
     from control_design.multirate import multirate_modes
 
+    from .stability import stability_table, warning_text
+
     modal = multirate_modes(design, args.step, args.delay, args.scheme,
                             command_gains=command_gains)
     if not modal.stable:
-        worst = max(modal.modes + modal.extra, key=lambda m: abs(m.z))
-        print(f"hpamd: warning: the co-simulated loop is unstable (spectral radius "
-              f"{modal.spectral_radius:.6g} per Δt; mode at {worst.frequency_hz:.3g} Hz "
-              f"with damping {worst.damping_ratio:.4g}): step = {args.step:g} s, "
-              f"τ = {args.delay:g} s, Δt = {design.dt:g} s; the response will grow",
-              file=sys.stderr)
+        # The controller FMU's own warning (its table, its words).
+        rows = stability_table(design, args.delay, args.step, command_gains)
+        text = warning_text(rows, args.step, args.delay, design.dt, args.scheme, model=None)
+        if text is None:  # a step outside the table
+            text = (f"the co-simulated loop is unstable with the communication step "
+                    f"h = {args.step:g} s: spectral radius {modal.spectral_radius:.6g} per "
+                    f"dt = {design.dt:g} s; the response will grow")
+        print(f"hpamd: warning: {text}", file=sys.stderr)
     return {"stable": modal.stable, "spectral_radius": modal.spectral_radius,
             "effective_delay": modal.info["effective_delay"]}
 
@@ -312,6 +338,7 @@ def _cosim(args: argparse.Namespace) -> int:
     reason = host_unavailable(args.host)
     if reason:
         raise CLIError(f"host {args.host} cannot run here: {reason}")
+    _check_fmu_size(args)
     design = design_from_args(args)
     fs = _fmu_setup(args, design)
     plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame

@@ -18,8 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .interface import Variable
-
 __all__ = ["GROUND_MODEL", "GROUND_FMU", "GROUND_INTERFACE", "GroundInterface", "MAX_SAMPLES",
            "ground_samples", "record_stop_time", "default_stop", "controller_stop_time",
            "FMPY_MAX_INTERVALS", "build_ground_motion_fmu"]
@@ -37,13 +35,19 @@ class GroundInterface:
     variables: tuple
 
 
-GROUND_INTERFACE = GroundInterface(variables=(
-    Variable("ground_acceleration", 0, "Real", "output", "discrete",
-             "ground acceleration of the record (times scale), each sample held over its "
-             "communication step; 0 after the record", "m/s2"),
-    Variable("scale", 1, "Real", "parameter", "tunable",
-             "factor on the record's accelerations (1: the record as built)", "1"),
-))
+def _ground_interface() -> GroundInterface:
+    from . import variable_table
+
+    # The value references, types, causalities and variabilities are the table's.
+    return GroundInterface(variables=tuple(variable_table.numbered(GROUND_MODEL, {"samples": 2}, {
+        "OUTPUT": [("ground_acceleration", "ground acceleration of the record (times scale), "
+                    "each sample held over its communication step; 0 after the record",
+                    "m/s2")],
+        "SCALE": [("scale", "factor on the record's accelerations (1: the record as built)",
+                   "1")]})))
+
+
+GROUND_INTERFACE = _ground_interface()
 
 
 def ground_samples(record, step: float) -> np.ndarray:
@@ -140,8 +144,8 @@ def build_ground_motion_fmu(folder, samples, *, step: float, stop_time: float,
     path.parent.mkdir(parents=True, exist_ok=True)
     with output_lock(path):
         check_replaceable_file(path)
-        entries = {"samples": float(w.size), "sample_step": float(step),
-                   "ground_acceleration": w, "scale": 1.0}
+        entries = {"samples": float(w.size), "sample_step": float(step), "record": w,
+                   "variables": [v.name for v in GROUND_INTERFACE.variables], "scale": 1.0}
         build_model_fmu(GROUND_MODEL, "native", path, {"scale": 1.0}, entries, step,
                         interface=GROUND_INTERFACE, platforms=platforms,
                         fmi_version=fmi_version, stop_time=stop_time)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,14 +23,28 @@ from ..constants import (
 if TYPE_CHECKING:
     from ..gain import GainDesign
 from ..records import check_time_scale
+from ..work_limits import check_maximum
 from .loop import centring_from_args
 
 __all__ = ["CLIError", "add_design_arguments", "design_from_args", "add_cosim_loop_arguments",
            "add_time_scale_argument", "time_scale_from_args", "print_json", "dt_named",
-           "add_structure_arguments", "model_from_args", "building_json"]
+           "add_structure_arguments", "model_from_args", "building_json", "check_model_size",
+           "warn", "WARNINGS"]
 
 class CLIError(Exception):
     """An error to report as one line, without a traceback."""
+
+
+#: The warnings of the command running (docs/WORK_LIMITS.md, "Plausibility"):
+#: printed on stderr as they arise and listed under "warnings" by --json.
+WARNINGS: list[str] = []
+
+
+def warn(text: str | None) -> None:
+    """Print ``hpamd: warning: text`` on stderr and keep it for the JSON (None: nothing)."""
+    if text and text not in WARNINGS:
+        WARNINGS.append(text)
+        print(f"hpamd: warning: {text}", file=sys.stderr, flush=True)
 
 
 def add_design_arguments(parser: argparse.ArgumentParser) -> None:
@@ -119,6 +134,21 @@ def model_from_args(args: argparse.Namespace):
     return _model(building, given, flags)
 
 
+def check_model_size(args: argparse.Namespace, max_dof: int, max_amds: int, why: str) -> None:
+    """Refuse, before any design, a model of more floors plus AMDs than ``max_dof``.
+
+    ``why`` names what sets the maxima (the FMUs' C core); the model is built
+    from the structure and AMD options alone, which costs milliseconds.
+    """
+    model = model_from_args(args)
+    path = getattr(args, "structure", None)
+    subject = f"--structure {path}" if path is not None else "the model"
+    amds = f"{model.n_amds} AMD" + ("s" if model.n_amds != 1 else "")
+    check_maximum(subject, model.n_floors + model.n_amds, f"degrees of freedom "
+                  f"({model.n_floors} floors plus {amds})", max_dof, why)
+    check_maximum(subject, model.n_amds, "AMDs", max_amds, why)
+
+
 def _model(building, given: dict, flags: dict):
     """``HPAMDModel(building=..., **given)``, its errors named by the option."""
     from ..model import HPAMDModel
@@ -183,6 +213,7 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
     """
     from ..gain import design_controller  # deferred: the models load to run, not to parse
     from ..model import HPAMDModel
+    from ..plausibility import model_warnings
 
     if hasattr(args, "structure"):  # add_structure_arguments: any building, chosen sensors
         model = model_from_args(args)
@@ -199,6 +230,8 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
         raise CLIError("--r-paper or --r is required for α other than 1, 2, 4"
                        + (" and for a building other than the paper's"
                           if getattr(args, "structure", None) is not None else ""))
+    for text in model_warnings(model, args.dt):  # before the design: it may take long
+        warn(text)
     outputs = getattr(args, "outputs", None)
     if outputs is not None:
         if args.feedback != "output":
@@ -250,5 +283,7 @@ def _jsonable(obj):
 
 
 def print_json(doc) -> None:
-    """Print one JSON document (numpy values converted)."""
+    """Print one JSON document (numpy values converted), with the command's ``warnings``."""
+    if isinstance(doc, dict):
+        doc = doc | {"warnings": list(WARNINGS)}
     print(json.dumps(doc, indent=2, default=_jsonable, allow_nan=False))

@@ -117,10 +117,19 @@ def test_a_file_hpamd_did_not_write_is_not_replaced(tmp_path, capsys):
     assert (out / "HPAMD.ssp").read_text() == "mine"
 
 
-def test_the_package_goes_where_the_user_names_it(tmp_path, capsys):
-    target = tmp_path / "elsewhere" / "building.ssp"
-    code, out, err = run_main(main, ["fmu", "build", "--out", str(tmp_path / "fmus"), "--ssp",
-                                     str(target), "--json"], capsys)
+def test_the_package_takes_the_name_given_inside_the_output_folder(tmp_path, capsys):
+    out = tmp_path / "fmus"
+    code, stdout, err = run_main(main, ["fmu", "build", "--out", str(out), "--ssp",
+                                        "building.ssp", "--json"], capsys)
     assert code == 0, err
-    assert json.loads(out)["ssp"] == str(target)
-    assert ssp_problems(target) == [] and not (tmp_path / "fmus" / "HPAMD.ssp").exists()
+    assert json.loads(stdout)["ssp"] == str(out / "building.ssp")
+    assert ssp_problems(out / "building.ssp") == [] and not (out / "HPAMD.ssp").exists()
+
+
+def test_a_package_path_outside_the_output_folder_is_refused_before_the_build(tmp_path,
+                                                                              capsys):
+    code, _, err = run_main(main, ["fmu", "build", "--out", str(tmp_path / "fmus"), "--ssp",
+                                   str(tmp_path / "elsewhere.ssp")], capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "is not a plain file name ending in .ssp" in err
+    assert not (tmp_path / "fmus").exists()

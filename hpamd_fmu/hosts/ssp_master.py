@@ -12,8 +12,11 @@ it (:func:`hpamd_fmu.ssp_read.read_ssp`).  Hosts:
 * ``"libcosim"``: libcosim loads the package itself (FMI 2.0 only,
   :func:`hpamd_fmu.hosts.libcosim.run_libcosim_ssp`).
 
-FMPy's own SSP support (``fmpy.ssp.simulation.simulate_ssp``) cannot run
-these packages as they are; :func:`fmpy_ssp_limits` says why.
+FMPy's own SSP support (``fmpy.ssp.simulation.simulate_ssp``, fmpy 0.3)
+runs an FMI 2.0 package but not as it is: it applies no parameter binding
+of the package, sets no ``String``, and its connectors start at 0 with the
+FMUs' outputs after initialisation never read, so the first step sees no
+ground motion (docs/FMU.md, "Which tools read the package").
 
 Every host records the structure's outputs (those of
 :func:`~hpamd_fmu.hosts._common.wiring_of`) and each force at every
@@ -34,7 +37,7 @@ import numpy as np
 from ._common import CosimError, CosimResult, wiring_of
 
 __all__ = ["SSP_HOSTS", "run_ssp", "run_fmpy_ssp", "SSPRoles", "ssp_roles", "ssp_steps",
-           "fmpy_ssp_limits", "system_result"]
+           "system_result"]
 
 SSP_HOSTS = ("fmpy", "ecos", "libcosim")
 
@@ -258,27 +261,3 @@ def _fail(insts, t: float):
     msgs = [inst.describe("step failed") for inst in insts.values() if inst.messages]
     raise CosimError(f"co-simulation failed in the step from t = {t:.6g} s: "
                      + (" | ".join(msgs) if msgs else "an FMU returned a non-OK status"))
-
-
-def fmpy_ssp_limits(system) -> list[str]:
-    """Why ``fmpy.ssp.simulation.simulate_ssp`` (fmpy 0.3) cannot run ``system`` as it is.
-
-    Read from fmpy's code (``fmpy/ssp/simulation.py``): it instantiates every
-    FMU as ``FMU2Slave``; it sets only the parameter set passed by the caller
-    (``parameter_set=``), never the ones the package binds; its connectors all
-    start at 0.0 and it never reads the FMUs' outputs after initialisation, so
-    the first step of every FMU sees zero inputs; and it sets and reads
-    ``Real``, ``Integer`` and ``Boolean`` variables only (no ``String``).
-    """
-    limits = []
-    if any(c.model_description.fmiVersion.startswith("3") for c in system.components):
-        limits.append("it runs FMI 1.0 and 2.0 FMUs only (every FMU as FMU2Slave)")
-    if any(c.parameters for c in system.components):
-        limits.append("it ignores the package's parameter bindings (only a parameter set "
-                      "passed by the caller is applied)")
-    if any(isinstance(v, str) for c in system.components for v in c.parameters.values()):
-        limits.append("it cannot set String parameters (structure coupling)")
-    limits.append("its connectors start at 0 and the FMUs' outputs after initialisation are "
-                  "never read, so the first step sees zero inputs (the ground acceleration "
-                  "and the structure's state at t = 0 are lost)")
-    return limits

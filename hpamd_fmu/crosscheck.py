@@ -4,7 +4,8 @@ The FMI cross-check rules (modelica/fmi-cross-check) have each exporting
 tool publish, per model, ``fmus/<FMI version>/cs/<platform>/<tool>/<tool
 version>/<Model>/`` with the FMU, ``<Model>_ref.csv`` (the expected
 outputs), ``<Model>_in.csv`` (its inputs, where it has any),
-``<Model>_ref.opt`` (start, stop, step, tolerance) and a ``ReadMe.md``;
+``<Model>_ref.opt`` (start, stop, step, tolerance), a ``ReadMe.md`` and
+``<Model>_cc.sh`` (the FMI Compliance Checker's run the rules ask for);
 importing tools then run each FMU on its inputs and compare with the
 reference.  :func:`write_crosscheck` writes that layout for any list of
 models (:class:`CrossCheckModel`): FMI 2.0 under ``fmus/2.0/cs/linux64``,
@@ -36,14 +37,18 @@ import numpy as np
 from control_design.files import atomic_directory
 from control_design.signals import floor_signal
 
-__all__ = ["CrossCheckModel", "STOP_TIME", "TOOL", "PLATFORMS", "model_folder", "loop_models",
+__all__ = ["CrossCheckModel", "STOP_TIME", "TOOL", "PLATFORMS", "MAX_REFERENCE_SIGNALS",
+           "model_folder", "loop_models",
            "write_crosscheck", "crosscheck_problems", "csv_text"]
 
 #: El Centro's first 2 s: the peaks of the response, within the rules' 1 MB per file.
 STOP_TIME = 2.0
 TOOL = "hpamd"
-#: The cross-check platform folder of each FMI version (this machine's binaries are run).
+#: The cross-check platform folder of each FMI version (this machine's binaries are run);
+#: the rules (4.1) name FMI 1.0 and 2.0 folders only, FMI 3.0 takes its platform tuple.
 PLATFORMS = {2: "linux64", 3: "x86_64-linux"}
+#: The rules recommend at most 10 signals in a reference.
+MAX_REFERENCE_SIGNALS = 10
 
 
 @dataclass(frozen=True)
@@ -125,7 +130,8 @@ def loop_models(design, built, response, ground, ground_fmu=None,
 
     structure_outputs = [v.name for v in read_model_description(str(built.structure))
                          .modelVariables if v.causality == "output"]
-    structure_reference = _structure_reference(design, response, outputs, structure_outputs)
+    structure_reference = _structure_reference(design, response, outputs,
+                                               structure_outputs[:MAX_REFERENCE_SIGNALS])
     models = [
         CrossCheckModel("HPAMDController", Path(built.controller),
                         inputs={k: v[:-1] for k, v in states.items()}, reference=forces,
@@ -238,6 +244,11 @@ def _write_model(folder: Path, m: CrossCheckModel, fmi_version: int, version: st
         encoding="utf-8")
     (folder / "ReadMe.md").write_text(_readme(m, fmi_version, version, step, stop_time),
                                       encoding="utf-8")
+    inputs = f"-i {m.model}_in.csv " if m.inputs else ""
+    (folder / f"{m.model}_cc.sh").write_text(
+        "#!/bin/sh\n# The rules' run of the FMI Compliance Checker on this FMU (fmuCheck).\n"
+        f"fmuCheck.linux64 {inputs}-o {m.model}_cc.csv -e {m.model}_cc.log -l 3 -n 0 "
+        f"-h {step!r} -s {float(stop_time)!r} {m.model}.fmu\n", encoding="utf-8")
 
 
 def crosscheck_problems(out) -> list[str]:

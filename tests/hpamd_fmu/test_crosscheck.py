@@ -66,7 +66,7 @@ def test_each_model_folder_has_the_rules_files(vendor, fmi_version, model):
     files = sorted(p.name for p in folder(vendor, fmi_version, model).iterdir())
     inputs = [] if model == "HPAMDGroundMotion" else [f"{model}_in.csv"]  # it has none
     assert files == sorted([f"{model}.fmu", f"{model}_ref.csv", *inputs,
-                            f"{model}_ref.opt", "ReadMe.md"])
+                            f"{model}_ref.opt", "ReadMe.md", f"{model}_cc.sh"])
     opt = (folder(vendor, fmi_version, model) / f"{model}_ref.opt").read_text()
     assert opt.split() == ["StepSize,0.001", "StartTime,0.0", f"StopTime,{STOP_TIME!r}",
                            "RelTol,1e-06"]
@@ -81,8 +81,9 @@ def test_the_references_are_the_loop_model(vendor, loop_reference):
     for name in ("roof_displacement", "roof_absolute_acceleration", "amd_stroke"):
         np.testing.assert_array_equal(ref[name], outputs[name])
     z = response.states
-    np.testing.assert_array_equal(ref["drift_1"], z[:, 5])  # floor 1 over the ground
+    np.testing.assert_array_equal(ref["drift_2"], z[:, 4] - z[:, 5])  # floor 2 over floor 1
     np.testing.assert_array_equal(ref["drift_5"], z[:, 1] - z[:, 2])  # roof over floor 4
+    assert len(ref.dtype.names) - 1 == 10  # the rules' recommended most
     played = read_csv(str(folder(vendor, 2, "HPAMDGroundMotion") / "HPAMDGroundMotion_ref.csv"))
     np.testing.assert_array_equal(played["ground_acceleration"][:N], ground)
     inputs = read_csv(str(folder(vendor, 2, "HPAMDStructure") / "HPAMDStructure_in.csv"))

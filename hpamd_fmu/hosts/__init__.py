@@ -8,7 +8,8 @@
 * ``ecos``: Ecos (``ecospy``), a native C++ engine, from an SSP description
   (Jacobi).
 
-:func:`run_host` dispatches by name.
+:func:`run_host` dispatches by name; :func:`hpamd_fmu.hosts.ssp_master.run_ssp`
+runs an SSP package (``HPAMD.ssp``) as it is in the fmpy master, Ecos or libcosim.
 """
 
 from __future__ import annotations

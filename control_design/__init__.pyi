@@ -13,10 +13,10 @@ from .discretize import FOHMatrices as FOHMatrices
 from .discretize import foh_matrices as foh_matrices
 from .discretize import foh_statespace as foh_statespace
 from .discretize import zoh_matrices as zoh_matrices
+from .evaluation import evaluate as evaluate
 from .exceptions import (
     GainConvergenceError as GainConvergenceError,
 )
-from .evaluation import evaluate as evaluate
 from .gain import GainDesign as GainDesign
 from .gain import design_controller as design_controller
 from .gain import instantaneous_optimal_gain as instantaneous_optimal_gain

@@ -34,6 +34,7 @@ from .cli_system import (
     add_record_arguments,
     cosim_ssp,
     load_ground,
+    print_peaks,
     register_crosscheck,
     ssp_name,
     write_build_ssp,
@@ -184,7 +185,7 @@ def _build(args: argparse.Namespace) -> int:
     fs = _fmu_setup(args, design)
     record, samples = load_ground(args, args.step)
     built = _build_for(args, design, args.out, fs, stop_time=record.duration)
-    package = write_build_ssp(args, built, record, samples) if args.ssp else None
+    package = write_build_ssp(args, built, record, samples) if args.ssp is not None else None
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
            "sensors": list(built.sensors),
@@ -453,10 +454,6 @@ def _print_cosim(args: argparse.Namespace, doc: dict, design, record, result, re
           f"{record.name} (time scale {record.time_scale:g}), {doc['duration_s']:g} s, "
           f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
           f"(effective {doc['effective_delay']:g} s)")
-    print(f"peaks taken at every communication step, every {args.step:g} s")
-    width = max(map(len, result.metrics), default=0)
-    for k, v in result.metrics.items():
-        print(f"  {k:{width}s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
-              f"rel. diff {rel[k]:.2g})")
+    print_peaks(result.metrics, reference, rel, args.step)
     print(f"  loop stable: {'yes' if doc['stable'] else 'NO'}, spectral radius "
           f"{doc['spectral_radius']:.6f}")

@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= reproduce-out
 
-.PHONY: reproduce test lint docs bench clean
+.PHONY: reproduce test test-quick lint docs bench native crosscheck clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,21 @@ reproduce: $(BIN)/.installed
 test: $(BIN)/.installed
 	$(BIN)/python -m ruff check .
 	$(BIN)/python -m pytest -q
+
+# The quick subset (about 2 minutes): everything but the end-to-end runs marked slow.
+test-quick: $(BIN)/.installed
+	$(BIN)/python -m ruff check .
+	$(BIN)/python -m pytest -q -m "not slow"
+
+# The native FMUs' binaries for every platform, shipped in hpamd_fmu/binaries
+# (zig from the ziglang package; a test rebuilds them and compares).
+native: $(BIN)/.installed
+	$(BIN)/python -m hpamd_fmu.native ship
+
+# The aarch64 and win64 binaries run under qemu-aarch64 and wine against the
+# linux64 ones (Debian: qemu-user-static libc6-arm64-cross wine64); docs/FMU.md.
+crosscheck: $(BIN)/.installed
+	$(BIN)/python tests/hpamd_fmu/crosscheck.py
 
 docs: $(BIN)/.installed
 	$(BIN)/hpamd reproduce --out $(OUT) --update-docs docs/REPRODUCTION.md

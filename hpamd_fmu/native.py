@@ -1,20 +1,28 @@
-"""Compile the native FMUs' C code for every platform, with a cache.
+"""The native FMUs' binaries: shipped with the package, or compiled for every platform.
 
 The C binary of a model does not depend on the design (parameters come from
-``resources/hpamd_parameters.txt``), so it is compiled once per source text
-and target and kept in a cache folder owned by the toolbox
-(:func:`cache_dir`): tests and repeated builds reuse it.
+``resources/hpamd_parameters.txt``), so the binaries of the sources in
+``hpamd_fmu/c`` for every platform are shipped with the package
+(``hpamd_fmu/binaries/``, written by ``make native``, i.e. ``python -m
+hpamd_fmu.native ship``): a build needs no compiler and takes seconds.
+``binaries/SOURCES.json`` records the hash of the sources and flags each was
+built from; when the sources differ (a developer's change), the binaries are
+compiled, once per source text and target, into a cache folder owned by the
+toolbox (:func:`cache_dir`), one progress line per platform.
 
 The compiler is the ``ziglang`` package from PyPI (``pip install
 'hpamd[native]'``), which cross-compiles C for every FMI platform here with
-a glibc 2.17 baseline on Linux; without it, the system ``cc`` builds the
-host platform's binary only, and the build says so.
+a glibc 2.17 baseline on Linux, macOS 10.13 (x86_64) and 11.0 (arm64); without
+it, the system ``cc`` builds the host platform's binary only, and the build
+says so.
 """
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import importlib.util
+import json
 import os
 import platform
 import shutil
@@ -28,9 +36,12 @@ from pathlib import Path
 __all__ = ["PLATFORMS", "PLATFORMS_FMI3", "FMI_VERSIONS", "platforms_of", "model_files",
            "CompiledBinaries", "compile_binaries", "cache_dir", "c_sources",
            "fmi_headers", "model_header", "NativeBuildError", "zig_available", "host_platform",
-           "universal_mach_o"]
+           "universal_mach_o", "SHIPPED_DIR", "source_key", "shipped_binary", "ship"]
 
 C_DIR = Path(__file__).with_name("c")
+#: The binaries shipped with the package (``make native``).
+SHIPPED_DIR = Path(__file__).with_name("binaries")
+_MANIFEST = "SOURCES.json"
 
 #: Core and API files of each model (the order of SourceFiles).
 _SHARED_FILES = ("hpamd_common.c", "hpamd_variables.c", "hpamd_instance.c")
@@ -55,7 +66,7 @@ PLATFORMS = {
     "linux64": (("x86_64-linux-gnu.2.17",), ".so"),
     "aarch64-linux": (("aarch64-linux-gnu.2.17",), ".so"),
     "win64": (("x86_64-windows-gnu",), ".dll"),
-    "darwin64": (("x86_64-macos", "aarch64-macos"), ".dylib"),
+    "darwin64": (("x86_64-macos.10.13", "aarch64-macos.11.0"), ".dylib"),
 }
 
 #: FMI 3.0 platform tuples -> (zig targets, file suffix): one architecture
@@ -64,9 +75,10 @@ PLATFORMS_FMI3 = {
     "x86_64-linux": (("x86_64-linux-gnu.2.17",), ".so"),
     "aarch64-linux": (("aarch64-linux-gnu.2.17",), ".so"),
     "x86_64-windows": (("x86_64-windows-gnu",), ".dll"),
-    "x86_64-darwin": (("x86_64-macos",), ".dylib"),
-    "aarch64-darwin": (("aarch64-macos",), ".dylib"),
+    "x86_64-darwin": (("x86_64-macos.10.13",), ".dylib"),
+    "aarch64-darwin": (("aarch64-macos.11.0",), ".dylib"),
 }
+
 
 
 def platforms_of(fmi_version: int = 2) -> dict:
@@ -77,6 +89,8 @@ def platforms_of(fmi_version: int = 2) -> dict:
 
 _CFLAGS = ("-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off", "-Wall",
            "-Wextra", "-Werror")
+#: zig only: strip the symbols nothing loads (the exported FMI functions stay).
+_ZIG_FLAGS = ("-s",)
 
 
 class NativeBuildError(RuntimeError):
@@ -168,17 +182,25 @@ def host_platform(fmi_version: int = 2) -> str | None:
     return None
 
 
+def _link_flags(model: str, zig_target: str | None) -> list[str]:
+    target = zig_target or ""
+    flags = [] if "windows" in target else ["-lm"]
+    if "macos" in target:  # the install name a loader records: the model identifier's
+        flags.append(f"-Wl,-install_name,{model}.dylib")
+    return flags
+
+
 def _compile_one(model: str, files: dict, zig_target: str | None, out: Path) -> None:
     with tempfile.TemporaryDirectory(prefix="hpamd_cc_") as tmp:
         tmp = Path(tmp)
         for name, text in files.items():
             (tmp / name).write_text(text, encoding="utf-8")
-        sources = [str(tmp / n) for n in files if n.endswith(".c")]
-        target = zig_target or ""
-        libm = [] if "windows" in target else ["-lm"]
-        cmd = (_compiler_command(zig_target) + list(_CFLAGS) + [f"-I{tmp}"] + sources
-               + ["-o", str(tmp / "out.bin")] + libm)
-        run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        # Relative names, run in the folder: no temporary path ends up in a binary.
+        sources = [n for n in files if n.endswith(".c")]
+        extra = list(_ZIG_FLAGS) if zig_target else []
+        cmd = (_compiler_command(zig_target) + list(_CFLAGS) + extra + ["-I."] + sources
+               + ["-o", "out.bin"] + _link_flags(model, zig_target))
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp)
         if run.returncode != 0:
             raise NativeBuildError(f"compiling {model} for {zig_target or 'the host'} failed: "
                                    + (run.stderr.strip() or run.stdout.strip())[-2000:])
@@ -211,18 +233,62 @@ def universal_mach_o(thin: list[bytes]) -> bytes:
     return head + b"\0" * ((1 << align) - len(head)) + body
 
 
-def compile_binaries(model: str, platforms=None, fmi_version: int = 2) -> CompiledBinaries:
+def source_key(model: str, fmi_version: int = 2) -> str:
+    """The hash of everything a binary of ``model`` is built from (sources and flags)."""
+    files = c_sources(model, fmi_version)
+    digest = hashlib.sha256()
+    for name in sorted(files):
+        digest.update(name.encode() + b"\0" + files[name].encode() + b"\0")
+    digest.update(" ".join(_CFLAGS + _ZIG_FLAGS).encode())
+    digest.update(repr(sorted(platforms_of(fmi_version).items())).encode())
+    return digest.hexdigest()[:16]
+
+
+def _manifest(folder: Path) -> dict:
+    try:
+        return json.loads((folder / _MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+
+
+def shipped_binary(model: str, folder: str, fmi_version: int = 2,
+                   shipped: Path | None = None) -> Path | None:
+    """The shipped binary of ``model`` for the FMI binary ``folder``, if it was built from
+    the current sources (else None)."""
+    shipped = SHIPPED_DIR if shipped is None else Path(shipped)
+    key = _manifest(shipped).get("sources", {}).get(f"{model}/fmi{fmi_version}")
+    if key != source_key(model, fmi_version):
+        return None
+    path = shipped / f"fmi{fmi_version}" / folder / f"{model}{platforms_of(fmi_version)[folder][1]}"
+    return path if path.is_file() else None
+
+
+def _say(line: str) -> None:
+    print(f"hpamd: {line}", file=sys.stderr, flush=True)
+
+
+def compile_binaries(model: str, platforms=None, fmi_version: int = 2,
+                     progress=_say) -> CompiledBinaries:
     """Binaries of ``model`` for ``platforms`` (FMI folder names; default: all).
 
-    With ``ziglang`` installed every platform of :data:`PLATFORMS` (FMI 3.0:
-    :data:`PLATFORMS_FMI3`) is built (once: cached); without it, the host
-    platform only, with the system cc.
+    The shipped ones (:func:`shipped_binary`) when they are those of the current
+    sources; otherwise compiled, with ``ziglang`` for every platform of
+    :data:`PLATFORMS` (FMI 3.0: :data:`PLATFORMS_FMI3`; once: cached), without
+    it for the host platform only, with the system cc.  ``progress`` gets one
+    line per platform compiled (default: printed on stderr).
     """
-    files = c_sources(model, fmi_version)
     table = platforms_of(fmi_version)
+    wanted = list(table) if platforms is None else list(platforms)
+    unknown = [p for p in wanted if p not in table]
+    if unknown:
+        raise ValueError(f"unknown platform(s) {', '.join(unknown)}; choose from "
+                         f"{', '.join(table)}")
+    out = {p: shipped_binary(model, p, fmi_version) for p in wanted}
+    if all(out.values()):
+        return CompiledBinaries(binaries=out, compiler="shipped")
+    files = c_sources(model, fmi_version)
     notes = []
     if zig_available():
-        wanted = list(table) if platforms is None else list(platforms)
         compiler = "zig"
     else:
         host = host_platform(fmi_version)
@@ -230,27 +296,26 @@ def compile_binaries(model: str, platforms=None, fmi_version: int = 2) -> Compil
             raise NativeBuildError("the ziglang package is not installed and this host "
                                    "platform has no FMI 2.0 binary folder here: "
                                    "pip install '.[native]' from the repository")
-        wanted = [host] if platforms is None else [p for p in platforms if p == host]
+        wanted = [p for p in wanted if out[p] or p == host]
         compiler = shutil.which("cc") or "cc"
-        notes.append(f"the ziglang package is not installed: built the {host} binary only, "
-                     f"with the system C compiler {compiler} (no glibc 2.17 baseline); "
-                     "pip install '.[native]' from the repository for every platform")
-    unknown = [p for p in wanted if p not in table]
-    if unknown:
-        raise ValueError(f"unknown platform(s) {', '.join(unknown)}; choose from "
-                         f"{', '.join(table)}")
-    digest = hashlib.sha256()
-    for name in sorted(files):
-        digest.update(name.encode() + b"\0" + files[name].encode() + b"\0")
-    digest.update(" ".join(_CFLAGS).encode())
-    key = digest.hexdigest()[:16]
-    out = {}
+        notes.append(f"the ziglang package is not installed and the shipped binaries are not "
+                     f"those of these sources: built the {host} binary only, with the system C "
+                     f"compiler {compiler} (no glibc 2.17 baseline); pip install '.[native]' "
+                     "from the repository for every platform")
+    key = source_key(model, fmi_version)
+    result = {}
     for folder in wanted:
+        if out.get(folder):
+            result[folder] = out[folder]
+            continue
         targets, suffix = table[folder]
         path = cache_dir() / "native" / key / folder / f"{model}{suffix}"
         if compiler != "zig":
             path = path.with_name(f"{model}.cc{suffix}")
         if not path.is_file():
+            progress(f"compiling {model} (FMI {fmi_version}.0) for {folder} with "
+                     f"{'zig, ' + ' + '.join(targets) if compiler == 'zig' else compiler}: "
+                     "the first build of these sources takes up to a minute per platform")
             if compiler == "zig":
                 images = []
                 for target in targets:
@@ -264,5 +329,87 @@ def compile_binaries(model: str, platforms=None, fmi_version: int = 2) -> Compil
                     path.write_bytes(universal_mach_o([p.read_bytes() for p in images]))
             else:
                 _compile_one(model, files, None, path)
-        out[folder] = path
-    return CompiledBinaries(binaries=out, compiler=compiler, notes=tuple(notes))
+        result[folder] = path
+    return CompiledBinaries(binaries=result, compiler=compiler, notes=tuple(notes))
+
+
+MODELS = tuple(_MODEL_FILES)
+
+
+def ship(out: Path = SHIPPED_DIR, progress=_say) -> dict:
+    """Compile every model, FMI version and platform with zig into ``out`` (the
+    package's ``binaries/`` by default) and write its ``SOURCES.json``.
+
+    The binaries are compiled in a cache of their own under ``out`` (removed
+    after), never taken from the user's cache.  Returns the manifest.
+    """
+    if not zig_available():
+        raise NativeBuildError("shipping the binaries needs the ziglang package: "
+                               "pip install '.[native]' from the repository")
+    out = Path(out)
+    manifest = {"compiler": f"ziglang {_zig_version()}", "flags": list(_CFLAGS + _ZIG_FLAGS),
+                "sources": {}}
+    old_cache = os.environ.get("HPAMD_CACHE_DIR")
+    with tempfile.TemporaryDirectory(prefix="hpamd_ship_") as cache:
+        os.environ["HPAMD_CACHE_DIR"] = cache
+        try:
+            for version in FMI_VERSIONS:
+                for model in MODELS:
+                    built = _compile_fresh(model, version, progress)
+                    for folder, path in built.items():
+                        dest = out / f"fmi{version}" / folder / path.name
+                        dest.parent.mkdir(parents=True, exist_ok=True)
+                        shutil.copyfile(path, dest)
+                    manifest["sources"][f"{model}/fmi{version}"] = source_key(model, version)
+        finally:
+            if old_cache is None:
+                os.environ.pop("HPAMD_CACHE_DIR", None)
+            else:
+                os.environ["HPAMD_CACHE_DIR"] = old_cache
+    (out / _MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n",
+                                 encoding="utf-8")
+    return manifest
+
+
+def _compile_fresh(model: str, fmi_version: int, progress) -> dict:
+    """Every platform of ``model`` compiled with zig (not the shipped binaries)."""
+    files = c_sources(model, fmi_version)
+    key = source_key(model, fmi_version)
+    result = {}
+    for folder, (targets, suffix) in platforms_of(fmi_version).items():
+        path = cache_dir() / "native" / key / folder / f"{model}{suffix}"
+        progress(f"compiling {model} (FMI {fmi_version}.0) for {folder} with zig, "
+                 f"{' + '.join(targets)}")
+        images = []
+        for target in targets:
+            thin = path.with_name(f"{model}.{target}{suffix}")
+            _compile_one(model, files, target, thin)
+            images.append(thin)
+        if len(images) == 1:
+            shutil.copyfile(images[0], path)
+        else:
+            path.write_bytes(universal_mach_o([p.read_bytes() for p in images]))
+        result[folder] = path
+    return result
+
+
+def _zig_version() -> str:
+    run = subprocess.run(_compiler_command("x86_64-linux-gnu")[:3] + ["version"],
+                         capture_output=True, text=True, timeout=120)
+    return run.stdout.strip()
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hpamd_fmu.native",
+                                     description="Compile the native FMUs' binaries.")
+    parser.add_argument("command", choices=["ship"],
+                        help="ship: every platform into hpamd_fmu/binaries (make native)")
+    parser.add_argument("--out", default=str(SHIPPED_DIR), help="folder (default: the package's)")
+    args = parser.parse_args(argv)
+    manifest = ship(Path(args.out))
+    print(f"wrote {len(manifest['sources'])} model builds into {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

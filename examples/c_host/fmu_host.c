@@ -14,15 +14,76 @@
  *
  *   fmu_host --loop CONTROLLER_DIR CONTROLLER_GUID STRUCTURE_DIR STRUCTURE_GUID h
  *
+ * With a last argument `bits` the values are printed as the 16 hexadecimal
+ * digits of their IEEE 754 bits, so that runs on two platforms can be compared
+ * exactly (make crosscheck).
+ *
  * The native FMUs need nothing else.  A pythonfmu FMU's binary does not link
  * libpython: the host process must provide it (LD_PRELOAD), and the embedded
  * interpreter must find numpy (PYTHONPATH); see docs/FMU.md.
+ *
+ * Built for Windows too (zig cc -target x86_64-windows-gnu): the DLL is
+ * loaded by its wide-character (UTF-8 decoded) path, and the resource
+ * location is a file URI with the drive letter ("file:///Z:/...").
  */
-#include <dlfcn.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#ifdef _WIN32
+#include <windows.h>
+#define PLATFORM "win64"
+#define SUFFIX ".dll"
+static void *load_library(const char *path) {
+    wchar_t wide[4096];
+    if (!MultiByteToWideChar(CP_UTF8, 0, path, -1, wide, 4096)) return NULL;
+    return (void *)LoadLibraryW(wide);
+}
+static void *symbol(void *lib, const char *name) {
+    return (void *)GetProcAddress((HMODULE)lib, name);
+}
+static const char *load_error(void) { return "LoadLibraryW failed"; }
+#include <shellapi.h>
+/* The arguments in UTF-8 (main's argv is in the ANSI code page). */
+static char **utf8_arguments(int *argc) {
+    wchar_t **wide = CommandLineToArgvW(GetCommandLineW(), argc);
+    char **out = (char **)calloc((size_t)*argc + 1, sizeof *out);
+    int i;
+    for (i = 0; wide && out && i < *argc; ++i) {
+        int n = WideCharToMultiByte(CP_UTF8, 0, wide[i], -1, NULL, 0, NULL, NULL);
+        out[i] = (char *)malloc((size_t)n);
+        WideCharToMultiByte(CP_UTF8, 0, wide[i], -1, out[i], n, NULL, NULL);
+    }
+    return out;
+}
+#else
+#include <dlfcn.h>
+#if defined(__aarch64__)
+#define PLATFORM "aarch64-linux"
+#else
+#define PLATFORM "linux64"
+#endif
+#define SUFFIX ".so"
+static void *load_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *symbol(void *lib, const char *name) { return dlsym(lib, name); }
+static const char *load_error(void) { return dlerror(); }
+#endif
+
+/* The resource location of the folder `dir`: a file URI, non-ASCII bytes and
+ * spaces percent-encoded as RFC 3986 asks. */
+static void resource_uri(char *uri, size_t cap, const char *dir) {
+    size_t k = (size_t)snprintf(uri, cap, "file://%s", dir[0] && dir[1] == ':' ? "/" : "");
+    const unsigned char *p;
+    for (p = (const unsigned char *)dir; *p && k + 4 < cap; ++p) {
+        if (*p >= 0x80 || *p == ' ' || *p == '%')
+            k += (size_t)snprintf(uri + k, cap - k, "%%%02X", *p);
+        else
+            uri[k++] = *p == '\\' ? '/' : (char)*p;
+    }
+    snprintf(uri + k, cap - k, "/resources");
+}
 
 typedef void *fmi2Component;
 typedef unsigned int fmi2ValueReference;
@@ -50,7 +111,7 @@ static void logger(void *env, const char *name, fmi2Status status, const char *c
 }
 
 #define LOAD(type, name)                                                       \
-    type name = (type)dlsym(lib, #name);                                       \
+    type name = (type)symbol(lib, #name);                                      \
     if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
 
 typedef fmi2Component (*inst_t)(const char *, int, const char *, const char *,
@@ -76,11 +137,11 @@ static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
 static int open_fmu(fmu *f, const char *dir, const char *id, const char *guid) {
     char path[4096], uri[4096];
     void *lib;
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
-    snprintf(uri, sizeof uri, "file://%s/resources", dir);
-    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    snprintf(path, sizeof path, "%s/binaries/" PLATFORM "/%s" SUFFIX, dir, id);
+    resource_uri(uri, sizeof uri, dir);
+    lib = load_library(path);
     if (!lib) {
-        fprintf(stderr, "dlopen failed: %s\n", dlerror());
+        fprintf(stderr, "loading %s failed: %s\n", path, load_error());
         return 1;
     }
     LOAD(inst_t, fmi2Instantiate)
@@ -113,7 +174,14 @@ static const fmi2ValueReference S_OUT[5] = {2, 3, 4, 5, 7}; /* v_5, v_a, x_5, ro
 static const fmi2ValueReference C_IN[2] = {0, 1};          /* roof_velocity, amd_velocity */
 static const fmi2ValueReference C_OUT[1] = {2};            /* actuator_force */
 
-static int run_loop(char **argv) {
+/* The 16 hexadecimal digits of x's bits. */
+static void print_bits(double x) {
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    printf(" %08lx%08lx", (unsigned long)(b >> 32), (unsigned long)(b & 0xffffffffu));
+}
+
+static int run_loop(char **argv, int bits) {
     fmu ctrl, st;
     double h = atof(argv[6]), t = 0.0, w, y[5] = {0}, force = 0.0, u[2], v[2];
     long j = 0;
@@ -126,14 +194,24 @@ static int run_loop(char **argv) {
         u[1] = w;
         v[0] = y[0];
         v[1] = y[1];
-        if (st.set(st.c, S_IN, 2, u) || ctrl.set(ctrl.c, C_IN, 2, v) ||
-            st.step(st.c, t, h, 1) || ctrl.step(ctrl.c, t, h, 1) ||
-            st.get(st.c, S_OUT, 5, y) || ctrl.get(ctrl.c, C_OUT, 1, &force)) {
+        /* fmi2Warning (1) is a step taken: only a discard or worse stops the run. */
+        if (st.set(st.c, S_IN, 2, u) > 1 || ctrl.set(ctrl.c, C_IN, 2, v) > 1 ||
+            st.step(st.c, t, h, 1) > 1 || ctrl.step(ctrl.c, t, h, 1) > 1 ||
+            st.get(st.c, S_OUT, 5, y) > 1 || ctrl.get(ctrl.c, C_OUT, 1, &force) > 1) {
             fprintf(stderr, "step %ld failed\n", j);
             return 1;
         }
         ++j;
-        printf("%.17g %.17g %.17g %.17g %.17g\n", j * h, y[2], y[3], y[4], force);
+        if (bits) {
+            printf("%ld", j);
+            print_bits(y[2]);
+            print_bits(y[3]);
+            print_bits(y[4]);
+            print_bits(force);
+            printf("\n");
+        } else {
+            printf("%.17g %.17g %.17g %.17g %.17g\n", j * h, y[2], y[3], y[4], force);
+        }
     }
     st.terminate(st.c);
     ctrl.terminate(ctrl.c);
@@ -143,11 +221,16 @@ static int run_loop(char **argv) {
 }
 
 int main(int argc, char **argv) {
-    if (argc == 7 && strcmp(argv[1], "--loop") == 0) return run_loop(argv);
+#ifdef _WIN32
+    argv = utf8_arguments(&argc);
+#endif
+    if ((argc == 7 || (argc == 8 && strcmp(argv[7], "bits") == 0)) &&
+        strcmp(argv[1], "--loop") == 0)
+        return run_loop(argv, argc == 8);
     if (argc < 4) {
         fprintf(stderr, "usage: %s UNZIPPED_DIR MODEL_IDENTIFIER GUID [steps] [h] [force]\n"
                 "       %s --loop CONTROLLER_DIR CONTROLLER_GUID STRUCTURE_DIR "
-                "STRUCTURE_GUID h < ground_accelerations\n", argv[0], argv[0]);
+                "STRUCTURE_GUID h [bits] < ground_accelerations\n", argv[0], argv[0]);
         return 2;
     }
     const char *dir = argv[1], *id = argv[2], *guid = argv[3];
@@ -155,11 +238,11 @@ int main(int argc, char **argv) {
     double h = argc > 5 ? atof(argv[5]) : 1e-3;
     double force = argc > 6 ? atof(argv[6]) : 1000.0;
     char path[4096], uri[4096];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
-    snprintf(uri, sizeof uri, "file://%s/resources", dir);
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    snprintf(path, sizeof path, "%s/binaries/" PLATFORM "/%s" SUFFIX, dir, id);
+    resource_uri(uri, sizeof uri, dir);
+    void *lib = load_library(path);
     if (!lib) {
-        fprintf(stderr, "dlopen failed: %s\n", dlerror());
+        fprintf(stderr, "loading %s failed: %s\n", path, load_error());
         return 1;
     }
     LOAD(inst_t, fmi2Instantiate)

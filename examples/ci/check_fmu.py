@@ -6,8 +6,12 @@
    design's gains and once with the gains set to zero through the
    controller's parameters (the AMD riding passively);
 3. check the peaks against bounds: the controller must cut the peak roof
-   displacement by at least ``MIN_REDUCTION`` and keep the force within the
-   controller's ``force_limit``.
+   displacement by at least ``MIN_REDUCTION`` and keep the force within
+   ``--max-force`` (default: the controller's ``force_limit``, which must then
+   be finite: a build without a force limit is reported, since no force could
+   fail the check);
+4. check that both FMUs carry a binary for every platform users run them on
+   (linux64, aarch64-linux, win64, darwin64).
 
 The ground motion is a two-column CSV (time in s, acceleration in m/s²), e.g.
 the El Centro 1940 N-S record shipped with the toolbox
@@ -21,9 +25,11 @@ Exit status 0 when every check passes, 1 otherwise (each failure printed).
 from __future__ import annotations
 
 import argparse
+import math
 import shutil
 import sys
 import tempfile
+import zipfile
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -33,6 +39,8 @@ from fmpy.validation import validate_fmu
 #: Measured on the paper's α = 4 design under El Centro: 0.0209 m controlled
 #: against 0.0480 m with zero gains (56 % less).
 MIN_REDUCTION = 0.40
+#: The binary folders every FMU must carry (FMI 2.0 names; aarch64-linux is FMI 3.0's).
+PLATFORMS = {"linux64": ".so", "aarch64-linux": ".so", "win64": ".dll", "darwin64": ".dylib"}
 #: Units of the record's second column, in m/s², by the header word that names them.
 UNITS = {"g": 9.80665, "m/s2": 1.0, "m/s^2": 1.0, "cm/s2": 0.01, "gal": 0.01}
 
@@ -80,6 +88,16 @@ class Slave:
         self.fmu.freeInstance()
 
 
+def missing_binaries(fmu: str) -> list[str]:
+    """The platforms of :data:`PLATFORMS` the FMU has no binary for."""
+    with zipfile.ZipFile(fmu) as z:
+        names = set(z.namelist())
+    model = read_model_description(fmu).coSimulation.modelIdentifier
+    return [f"no binary for {folder} (binaries/{folder}/{model}{suffix})"
+            for folder, suffix in PLATFORMS.items()
+            if f"binaries/{folder}/{model}{suffix}" not in names]
+
+
 def cosimulate(controller: str, structure: str, time: np.ndarray, accel: np.ndarray,
                gains: dict | None = None) -> dict:
     """Peaks of a Jacobi co-simulation of the pair at the FMUs' step."""
@@ -121,10 +139,14 @@ def main(argv=None) -> int:
     parser.add_argument("structure", help="HPAMDStructure.fmu")
     parser.add_argument("--record", required=True,
                         help="two-column CSV: time (s), ground acceleration")
+    parser.add_argument("--max-force", type=float, default=None,
+                        help="bound on the force peak, N (default: the controller's "
+                             "force_limit)")
     args = parser.parse_args(argv)
     failures = []
     for fmu in (args.controller, args.structure):
         failures += [f"{fmu}: {p}" for p in validate_fmu(fmu)]
+        failures += [f"{fmu}: {p}" for p in missing_binaries(fmu)]
     time, accel = read_record(args.record)
     on = cosimulate(args.controller, args.structure, time, accel)
     off = cosimulate(args.controller, args.structure, time, accel,
@@ -132,12 +154,16 @@ def main(argv=None) -> int:
     reduction = 1 - on["roof_displacement"] / off["roof_displacement"]
     print(f"roof displacement peak: {on['roof_displacement']:.4f} m controlled, "
           f"{off['roof_displacement']:.4f} m with zero gains ({100 * reduction:.1f} % less)")
-    print(f"force peak: {on['actuator_force']:.1f} N (limit {on['force_limit']:.1f} N)")
+    bound = on["force_limit"] if args.max_force is None else args.max_force
+    print(f"force peak: {on['actuator_force']:.1f} N (bound {bound:.1f} N)")
     if reduction < MIN_REDUCTION:
         failures.append(f"roof displacement reduced by {100 * reduction:.1f} % < "
                         f"{100 * MIN_REDUCTION:.0f} %")
-    if on["actuator_force"] > on["force_limit"] * (1 + 1e-12):
-        failures.append(f"force peak {on['actuator_force']:.1f} N > {on['force_limit']:.1f} N")
+    if not math.isfinite(bound):
+        failures.append("force_limit is inf (the FMUs were built without --force-limit or "
+                        "--limits): give --max-force, or build with a force limit")
+    elif on["actuator_force"] > bound * (1 + 1e-12):
+        failures.append(f"force peak {on['actuator_force']:.1f} N > {bound:.1f} N")
     for f in failures:
         print(f"FAIL: {f}")
     print("all checks passed" if not failures else f"{len(failures)} check(s) failed")

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from fmu_support import built_fmus
+from fmu_support import built_fmus, design
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -74,3 +74,25 @@ def test_controller_alone_and_cosim_examples(tmp_path_factory, tmp_path):
     run = _run(ROOT / "examples/cosim_fmpy.py", fmus.controller.parent, cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     assert "roof_displacement_peak_m" in run.stdout
+
+
+def test_ci_check_fails_without_a_force_bound_a_platform_or_when_the_force_is_over(
+        tmp_path_factory, tmp_path):
+    """The force check can fail: no force limit in the build, a bound below the peak;
+    and an FMU without every platform's binary is reported."""
+    from hpamd_fmu.build import build_fmus
+
+    record = ROOT / "control_design/data/elcentro_1940_ns.csv"
+    plain = build_fmus(design(), tmp_path / "plain")  # no force limit: inf
+    run = _run(ROOT / "examples/ci/check_fmu.py", plain.controller, plain.structure,
+               "--record", record, cwd=tmp_path)
+    assert run.returncode == 1 and "force_limit is inf" in run.stdout
+    limited = built_fmus(tmp_path_factory, "native")  # 1.5 t
+    run = _run(ROOT / "examples/ci/check_fmu.py", limited.controller, limited.structure,
+               "--record", record, "--max-force", "5000", cwd=tmp_path)
+    assert run.returncode == 1 and "> 5000.0 N" in run.stdout
+    linux = build_fmus(design(), tmp_path / "linux", platforms=["linux64"],
+                       force_limit=14709.975)
+    run = _run(ROOT / "examples/ci/check_fmu.py", linux.controller, linux.structure,
+               "--record", record, cwd=tmp_path)
+    assert run.returncode == 1 and "no binary for win64" in run.stdout

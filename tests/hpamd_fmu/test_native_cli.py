@@ -76,6 +76,8 @@ def test_without_ziglang_the_system_cc_builds_the_host_binary_and_says_so(
     if native.host_platform() != "linux64" or not (shutil.which("cc") or shutil.which("gcc")):
         pytest.skip("the fallback is checked on linux64 with a system C compiler")
     monkeypatch.setattr(native, "zig_available", lambda: False)
+    # Sources that are not those of the shipped binaries (a developer's change).
+    monkeypatch.setattr(native, "shipped_binary", lambda *args, **kw: None)
     monkeypatch.setenv("HPAMD_CACHE_DIR", str(tmp_path / "cache"))
     compiled = native.compile_binaries("HPAMDController")
     assert set(compiled.binaries) == {"linux64"}
@@ -92,6 +94,7 @@ def test_without_ziglang_the_system_cc_builds_the_host_binary_and_says_so(
 
 
 def test_binaries_are_compiled_once_and_cached(tmp_path, monkeypatch):
+    monkeypatch.setattr(native, "shipped_binary", lambda *args, **kw: None)
     first = native.compile_binaries("HPAMDStructure", ["linux64"]).binaries["linux64"]
     stamp = first.stat().st_mtime_ns
     again = native.compile_binaries("HPAMDStructure", ["linux64"]).binaries["linux64"]

@@ -48,6 +48,7 @@ from ..constants import (
     r_si_to_paper,
 )
 from ..exceptions import StudyError
+from ..files import plain_name_problem
 from ..gain import FEEDBACKS
 from ..laws import DELAY_LAWS
 from ..loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS
@@ -79,7 +80,7 @@ from .checks import (
     parse_record,
     study_metric_keys,
 )
-from .size import check_study_size
+from .size import check_loop_memory, check_study_size
 
 __all__ = ['RESULTS_VERSION', 'DesignPoint', 'StudyRecord', 'Study']
 
@@ -345,7 +346,11 @@ def _parse_study_table(p: Problems, doc: dict) -> dict:
     kw: dict = {}
     if "name" in st:
         if isinstance(st["name"], str) and st["name"].strip():
-            kw["name"] = st["name"].strip()
+            problem = plain_name_problem(st["name"].strip())
+            if problem:
+                p.add(("study", "name"), f"{problem}, got {st['name']!r}")
+            else:
+                kw["name"] = st["name"].strip()
         else:
             p.add(("study", "name"), f"must be a non-empty string, got {st['name']!r}")
     if "description" in st:
@@ -389,7 +394,9 @@ def _parse_grid(p: Problems, doc: dict, kw: dict, base_dir=None) -> dict[str, li
     for key in ("r_paper", "r"):
         if key in grid_doc:
             v = grid_values(p, ("grid", key), grid_doc[key], positive=True)
-            if v is not None:
+            if v is not None and key == "r_paper" and min(map(r_paper_to_si, v)) <= 0:
+                p.add(("grid", key), f"{min(v):g} is zero in SI (R_SI = R_paper / g underflows)")
+            elif v is not None:
                 grid[key] = v
     # With building files, m_a defaults to each file's AMD mass (None: resolved per building).
     defaults = {"alpha": None, "mass": [None if "building" in grid_doc else PAPER_AMD_MASS_KG],
@@ -490,6 +497,8 @@ def parse_study(doc, source, lines, base_dir,
     if not p.items:
         check_study_size(p, grid, records,
                          Path(base_dir) if base_dir is not None else Path.cwd())
+    if not p.items:
+        check_loop_memory(p, grid, kw["buildings"], kw.get("dt", DEFAULT_DT))
     if p.items:
         return p.items, None
     name = kw.pop("name", Path(source).stem if source else "study")

@@ -32,7 +32,7 @@ native: $(BIN)/.installed
 # The aarch64 and win64 binaries run under qemu-aarch64 and wine against the
 # linux64 ones (Debian: qemu-user-static libc6-arm64-cross wine64); docs/FMU.md.
 crosscheck: $(BIN)/.installed
-	$(BIN)/python tests/hpamd_fmu/crosscheck.py
+	$(BIN)/python tests/hpamd_fmu/emulated_platforms.py
 
 docs: $(BIN)/.installed
 	$(BIN)/hpamd reproduce --out $(OUT) --update-docs docs/REPRODUCTION.md

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-_SPEC = importlib.util.spec_from_file_location("crosscheck",
-                                               Path(__file__).with_name("crosscheck.py"))
+_SPEC = importlib.util.spec_from_file_location("emulated_platforms",
+                                               Path(__file__).with_name("emulated_platforms.py"))
 crosscheck = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(crosscheck)
 

@@ -1,6 +1,6 @@
 """Run the native FMU pair's aarch64 and win64 binaries under emulation against linux64.
 
-    python tests/hpamd_fmu/crosscheck.py [--duration S]      (make crosscheck)
+    python tests/hpamd_fmu/emulated_platforms.py [--duration S]      (make crosscheck)
 
 The pair (FMI 2.0, the paper's design, the shipped binaries) is unzipped into a
 folder with a non-ASCII name, and the project's C host (examples/c_host) runs

@@ -231,8 +231,11 @@ def _parse_damping(p: _Problems, doc: dict, n, factor, M, K) -> np.ndarray | Non
             p.add((key,), f"entry {bad + 1} must lie in [0, 1), got {doc[key][bad]!r}",
                   (key, bad))
             return None
-        return None if zeta is None or M is None or K is None else \
-            classical_damping(M, K, zeta)
+        try:
+            return None if zeta is None or M is None or K is None else \
+                classical_damping(M, K, zeta)
+        except ValueError as exc:  # e.g. a stiffness that underflows: no mode to damp
+            return p.add((key,), str(exc))  # (None)
     if key == "rayleigh":
         spec = doc[key]
         if not isinstance(spec, dict):
@@ -331,8 +334,9 @@ def _parse(p: _Problems, doc, name: str) -> Building | None:
     if units not in UNITS:
         p.add(("units",), f"must be one of {', '.join(map(repr, UNITS))}, got {units!r}")
     factor = _UNIT_FACTORS.get(units)
-    if _too_many_floors(p, doc):  # before any matrix of them is made
-        return None
+    too_tall = floors_problem(doc)  # before any matrix of the floors is made
+    if too_tall:
+        return p.add(*too_tall)  # (None)
     M = _parse_mass(p, doc)
     M = _to_si(M, factor) if M is not None and _check_matrix(p, ("mass",), M, False) else None
     n = _size(doc, M)
@@ -344,20 +348,6 @@ def _parse(p: _Problems, doc, name: str) -> Building | None:
         return None
     return Building(mass=M, damping=C, stiffness=K, amds=amds,
                     name=doc.get("name", name), source=p.source, hysteresis=hysteresis)
-
-
-def _too_many_floors(p: _Problems, doc: dict) -> bool:
-    """Add a problem if a per-floor key lists more floors than the work limits allow."""
-    sizes = [(len(doc[key]), key) for key in ("mass", "stiffness", "storey_stiffness",
-                                              "damping", "damping_ratios")
-             if isinstance(doc.get(key), list)]
-    if not sizes:
-        return False
-    n, key = max(sizes, key=lambda size: size[0])  # the first of the largest: mass
-    problem = floors_problem(n)
-    if problem:
-        p.add((key,), problem)
-    return problem is not None
 
 
 def building_from_mapping(doc, source: str | None = None,

@@ -12,18 +12,11 @@ import numpy as np
 from .constants import DEFAULT_DT, N_STOREYS
 from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 from .gain import GainDesign
-from .histories import response_output_names
+from .histories import response_output_map, response_output_names
 from .kept import kept_discretization
-from .laws import (
-    DELAY_LAWS,
-    DelayedLaw,
-    delay_split,
-    hold_matrices,
-    law_for,
-    paper_law,
-)
+from .laws import DELAY_LAWS, DelayedLaw, delay_split, hold_matrices, law_for, paper_law
 from .model import HPAMDModel
-from .signals import GROUND_ACCELERATION, drift_names, floor_signal
+from .signals import GROUND_ACCELERATION, drift_names
 from .validation import check_choice, check_positive
 
 if TYPE_CHECKING:
@@ -44,6 +37,10 @@ def foh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndar
 
     ``z[k] = A_u z[k-1] + E_1 w[k] + E_0 w[k-1]`` (eq. 19): :func:`sampled_loop`
     with the paper's hold.
+
+    Parameters
+    ----------
+    design : GainDesign
     """
     loop = sampled_loop(design.model, design.dt, paper_law(design, 0.0), hold="foh",
                         foh=design.foh)
@@ -57,6 +54,10 @@ def zoh_closed_loop(design: GainDesign) -> tuple[np.ndarray, np.ndarray, np.ndar
     ground acceleration, a linearly interpolated record, enters by the exact
     first-order hold of the same matrices: :func:`delayed_loop` of the
     paper's law without delay.
+
+    Parameters
+    ----------
+    design : GainDesign
     """
     loop = delayed_loop(design.model, design.dt, paper_law(design, 0.0), foh=design.foh)
     return loop.A, loop.F1, loop.F0
@@ -68,7 +69,13 @@ def continuous_closed_loop(design: GainDesign) -> np.ndarray:
 
 
 def closed_loop_matrix(design: GainDesign, evaluation: str = DEFAULT_EVALUATION) -> np.ndarray:
-    """The closed-loop system matrix of one evaluation (see module docs)."""
+    """The closed-loop system matrix of one evaluation (see module docs).
+
+    Parameters
+    ----------
+    design : GainDesign
+    evaluation : {"zoh", "foh", "continuous"}
+    """
     check_choice("evaluation", evaluation, EVALUATIONS)
     if evaluation == "foh":
         return foh_closed_loop(design)[0]
@@ -151,14 +158,8 @@ def closed_loop_statespace(design: GainDesign,
     model = design.model
     A, F1, F0, K = recursion_matrices(design, evaluation)
     n = A.shape[0]
-    K = K.reshape(model.n_amds, n)
-    c_acc, d_force, d_ground = model.roof_acceleration_terms()
-    stroke = model.stroke_matrix()
-    Cz = np.vstack([np.eye(n)[model.state_index(
-        floor_signal("displacement", model.n_floors, model.n_floors))],
-        c_acc + d_force @ K, stroke, stroke / model.alphas[:, None], K, model.drift_matrix()])
-    Dw = np.zeros((Cz.shape[0], 1))
-    Dw[1, 0] = d_ground
+    Cz, Du, dw = response_output_map(model)
+    Cz, Dw = Cz + Du @ K.reshape(model.n_amds, n), dw[:, None]  # u = K z
     F1, F0 = F1.reshape(n, 1), F0.reshape(n, 1)
     return control.ss(A, A @ F1 + F0, Cz, Cz @ F1 + Dw, design.dt,
                       inputs=[GROUND_ACCELERATION], outputs=closed_loop_output_names(model),

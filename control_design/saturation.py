@@ -136,7 +136,7 @@ def _noise_command(loops: Sequence[_Loop], noise, T: int):
     if noise.shape != (T, r):
         raise ValueError(f"noise must have shape ({T}, {r}) (samples, outputs), "
                          f"got {noise.shape}")
-    if loops[0].noise_gain.shape[0] == 1:  # one actuator: the historical product
+    if loops[0].noise_gain.shape[0] == 1:  # one actuator: a scalar product per sample
         return np.stack([noise @ lp.noise_gain[0] for lp in loops])[:, :, None]
     return np.stack([noise @ lp.noise_gain.T for lp in loops])
 
@@ -189,6 +189,21 @@ def simulate_limited_batch(
     :func:`limited_histories` (same parameters) as
     :class:`~control_design.response_data.Response` objects,
     ``control.TimeResponseData`` with the limits' arrays.
+
+    Parameters
+    ----------
+    designs : sequence of GainDesign
+    record : GroundMotion, str or path-like
+    limits : ActuatorLimits, sequence of ActuatorLimits, or None
+        As :func:`limited_histories`.
+    laws : sequence of DelayedLaw or None, optional
+    engine : {"auto", "step"}
+    noise : array_like, shape (T, r), optional
+        Sensor noise on the measured outputs.
+
+    Returns
+    -------
+    list of Response
     """
     from .response_data import Response  # deferred: python-control for the user's objects
 
@@ -217,7 +232,7 @@ def limited_histories(
     ----------
     designs : sequence of GainDesign
         Sharing one Δt and one building size (floors, AMDs and their floors).
-    record : GroundMotion
+    record : GroundMotion, str or path-like
         Resampled to Δt if needed.
     limits : ActuatorLimits, sequence of ActuatorLimits, or None
         One for every actuator, one per actuator, or None: the linear
@@ -243,6 +258,24 @@ def limited_histories(
     return out
 
 
+def _checked_arguments(designs, limits, laws, engine: str, chunk: int) -> tuple[list, list]:
+    """``(designs, laws)`` as lists, after the checks of :func:`limited_history_chunks`."""
+    designs = list(designs)
+    if not designs:
+        raise ValueError("designs must not be empty")
+    check_choice("engine", engine, ENGINES)
+    items = limits if isinstance(limits, (list, tuple)) else [limits]
+    if limits is not None and not all(isinstance(x, ActuatorLimits) for x in items):
+        raise ValueError("limits must be an ActuatorLimits, one per actuator, or None")
+    laws = [None] * len(designs) if laws is None else list(laws)
+    if len(laws) != len(designs):
+        raise ValueError(f"laws must have one entry per design ({len(designs)}), "
+                         f"got {len(laws)}")
+    if int(chunk) != chunk or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    return designs, laws
+
+
 def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: str = "auto",
                            noise=None, chunk: int = LIMITED_CHUNK
                            ) -> Iterator[tuple[list[int], list[ResponseHistory]]]:
@@ -261,20 +294,15 @@ def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: st
     loop starts, for every design it takes over, from the sample before the
     earliest binding of them all; when that sample is not the first, their
     linear states before it are computed again rather than kept.
+
+    Parameters
+    ----------
+    designs, record, limits, laws, engine, noise
+        As :func:`limited_histories`.
+    chunk : int
+        Linear designs held at once (default :data:`LIMITED_CHUNK`).
     """
-    designs = list(designs)
-    if not designs:
-        raise ValueError("designs must not be empty")
-    check_choice("engine", engine, ENGINES)
-    items = limits if isinstance(limits, (list, tuple)) else [limits]
-    if limits is not None and not all(isinstance(x, ActuatorLimits) for x in items):
-        raise ValueError("limits must be an ActuatorLimits, one per actuator, or None")
-    laws = [None] * len(designs) if laws is None else list(laws)
-    if len(laws) != len(designs):
-        raise ValueError(f"laws must have one entry per design ({len(designs)}), "
-                         f"got {len(laws)}")
-    if int(chunk) != chunk or chunk < 1:
-        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    designs, laws = _checked_arguments(designs, limits, laws, engine, chunk)
     loops = [_open_loop(d, law) for d, law in zip(designs, laws, strict=True)]
     st = _stack(loops)
     rec = prepare_record(record, st.dt)
@@ -396,7 +424,7 @@ def simulate_limited(
     Parameters
     ----------
     design : GainDesign
-    record : GroundMotion
+    record : GroundMotion, str or path-like
     limits : ActuatorLimits or None
         Default the MTS 244.11 (:data:`MTS244`); None: linear.
     law : DelayedLaw, optional

@@ -20,7 +20,7 @@ from .constants import STANDARD_GRAVITY
 
 __all__ = ["WorkLimit", "LIMITS", "limit", "check_count", "samples_over", "check_samples",
            "check_magnitude", "steps_in", "count_problem", "check_maximum", "matrix_mb",
-           "floors_problem"]
+           "floors_problem", "PER_FLOOR_KEYS"]
 
 
 @dataclass(frozen=True)
@@ -139,14 +139,24 @@ def matrix_mb(count: float, order: float) -> float:
     return float(count) * float(order) ** 2 * 8 / 1e6
 
 
-def floors_problem(n: int) -> str | None:
-    """Why a building of ``n`` floors is refused before its matrices are made (None: it is not).
+#: The per-floor keys of a structure file, the mass first (the one a refusal names).
+PER_FLOOR_KEYS = ("mass", "stiffness", "storey_stiffness", "damping", "damping_ratios")
 
-    The ``floors`` limit, and the ``matrix_mb`` limit on its three n x n matrices.
+
+def floors_problem(doc: dict) -> tuple[tuple[str], str] | None:
+    """``((key,), why)`` if a structure document's floors are over the limits, else None.
+
+    The floors are the longest per-floor list, counted before any matrix is
+    made; the limits are ``floors`` and ``matrix_mb`` on the three n x n matrices.
     """
-    return (count_problem("floors", n, "floors")
-            or count_problem("matrix_mb", matrix_mb(3, n),
-                             f"MB for the mass, damping and stiffness matrices of {n} floors"))
+    sizes = [(len(doc[key]), key) for key in PER_FLOOR_KEYS if isinstance(doc.get(key), list)]
+    if not sizes:
+        return None
+    n, key = max(sizes, key=lambda size: size[0])  # the first of the largest
+    problem = (count_problem("floors", n, "floors")
+               or count_problem("matrix_mb", matrix_mb(3, n),
+                                f"MB for the mass, damping and stiffness matrices of {n} floors"))
+    return ((key,), problem) if problem else None
 
 
 def samples_over(duration: float, dt: float) -> float:

@@ -24,10 +24,7 @@ at all.
 
 from __future__ import annotations
 
-import hashlib
 import math
-import uuid
-import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -35,12 +32,8 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from control_design.constants import (
-    ACTUATOR_DYNAMIC_STROKE_M,
-    DEFAULT_COSIM_DELAY,
-)
+from control_design.constants import ACTUATOR_DYNAMIC_STROKE_M, DEFAULT_COSIM_DELAY
 from control_design.files import (
-    atomic_file,
     atomic_files,
     check_replaceable_file,
     output_lock,
@@ -54,6 +47,8 @@ from . import controller as _controller_template
 from . import controller_law as _controller_law
 from . import structure as _structure_template
 from .documentation import documentation_html
+from .fmu_archive import build_description, content_hash, stable_guid, write_fmu_archive
+from .ground_motion import controller_stop_time, default_stop
 from .interface import (
     MAX_COMMAND_DELAYS,
     FMUInterface,
@@ -78,11 +73,10 @@ from .structure_resource import (
 from .variables import PAPER_INTERFACE, variables_of
 
 __all__ = ["BuiltFMUs", "build_fmus", "FMUBuildOptions", "build_controller_fmu",
-           "build_structure_fmu",
-           "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP", "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS",
-           "CONTROLLER_MODEL", "STRUCTURE_MODEL", "BuildError", "structure_data",
-           "structure_resource", "structure_starts", "check_structure_plant", "stable_guid",
-           "design_sensors"]
+           "build_structure_fmu", "build_model_fmu", "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP",
+           "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS", "CONTROLLER_MODEL", "STRUCTURE_MODEL",
+           "BuildError", "structure_data", "structure_resource", "structure_starts",
+           "check_structure_plant", "stable_guid", "design_sensors"]
 
 CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
@@ -125,47 +119,11 @@ class BuiltFMUs:
     stability: tuple = ()
 
 
-def stable_guid(*parts: str) -> str:
-    """A GUID that is a hash of ``parts`` (the same build inputs, the same GUID)."""
-    digest = hashlib.sha256("\0".join(parts).encode()).digest()
-    return "{" + str(uuid.UUID(bytes=digest[:16], version=5)) + "}"
-
-
-def _content_hash(*parts: str) -> str:
-    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:12]
-
-
 def _check_kind(kind: str, fmi_version: int = 2) -> None:
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
-
-
-def _write_fmu(out: Path, files: dict[str, bytes]) -> Path:
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_file(out) as tmp_out, zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
-        for name in sorted(files):
-            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            z.writestr(info, files[name])
-    return out
-
-
-def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
-    root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
-    conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
-    # No fused multiply-add: the sources say so themselves (hpamd_core.h's
-    # pragmas, for any compiler); the option is for tools that pass it on.
-    files = ET.SubElement(conf, "SourceFileSet", language="C99",
-                          compilerOptions="-ffp-contract=off")
-    for name in c_files:
-        ET.SubElement(files, "SourceFile", name=name)
-    ET.SubElement(conf, "Library", name="m")
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
 def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
@@ -183,6 +141,7 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         code = python_script[1]
     guid = stable_guid(model, kind, body, code, *(("fmi3",) if fmi_version == 3 else ()))
     resource = format_parameter_file(model, resource_entries, guid=guid)
+    described = dict(guid=guid, starts=starts, step=step, interface=interface, stop_time=stop_time)
     files: dict[str, bytes] = {f"resources/{RESOURCE_FILE}": resource.encode(),
                                "documentation/index.html":
                                    documentation_html(model, kind, starts, step,
@@ -196,16 +155,13 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         c_files = [n for n in sources if n.endswith(".c")]
         for name, text in sources.items():
             files[f"sources/{name}"] = text.encode()
-        files["sources/buildDescription.xml"] = _build_description(model, c_files, fmi_version)
+        files["sources/buildDescription.xml"] = build_description(model, c_files, fmi_version)
         for folder, path in compiled.binaries.items():
             files[f"binaries/{folder}/{path.name.split('.')[0]}{path.suffix}"] = (
                 path.read_bytes())
         describe, extra = ((model_description_fmi3, {}) if fmi_version == 3 else
                            (model_description, {"source_files": c_files}))
-        files["modelDescription.xml"] = describe(model, kind="native", guid=guid,
-                                                 starts=starts, step=step,
-                                                 interface=interface, stop_time=stop_time,
-                                                 **extra)
+        files["modelDescription.xml"] = describe(model, kind="native", **described, **extra)
     elif fmi_version == 3:
         from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
 
@@ -214,17 +170,16 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         problems = pythonfmu3_variable_problems(model, raw["modelDescription.xml"], interface)
         if problems:
             raise BuildError("; ".join(problems))
-        files["modelDescription.xml"] = model_description_fmi3(
-            model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
-            stop_time=stop_time)
+        files["modelDescription.xml"] = model_description_fmi3(model, kind="python", **described)
     else:
         raw = pythonfmu_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
         _check_pythonfmu_variables(model, raw["modelDescription.xml"], interface)
-        files["modelDescription.xml"] = model_description(
-            model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
-            stop_time=stop_time)
-    return _write_fmu(out, files), notes
+        files["modelDescription.xml"] = model_description(model, kind="python", **described)
+    return write_fmu_archive(out, files), notes
+
+
+build_model_fmu = _build  # one FMU of any model (the ground motion: hpamd_fmu.ground_motion)
 
 
 def _check_pythonfmu_variables(model: str, xml: bytes, interface=None) -> None:
@@ -287,13 +242,13 @@ def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[st
     the script (see the module docstring); the script loads it from its folder.
     """
     law = Path(_controller_law.__file__).read_text(encoding="utf-8")
-    law_name = f"hpamd_controller_law_{_content_hash(law)}"
+    law_name = f"hpamd_controller_law_{content_hash(law)}"
     source = Path(script_file).read_text(encoding="utf-8")
     if source.count(_LAW_FILE_LINE) != 1:
         raise BuildError(f"{script_file}: expected one line {_LAW_FILE_LINE.strip()!r} "
                          "to rewrite")
     source = source.replace(_LAW_FILE_LINE, f'LAW_FILE = "{law_name}.py"\n')
-    return f"{prefix}_{_content_hash(source)}", source, {law_name: law}
+    return f"{prefix}_{content_hash(source)}", source, {law_name: law}
 
 
 def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind, platforms,
@@ -352,7 +307,8 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
         script = _controller_script("hpamd_controller", _controller_template.__file__)
     return _build(CONTROLLER_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms, python_options=options,
-                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
+                  fmi_version=fmi_version, interface=interface,
+                  stop_time=stop_time and controller_stop_time(stop_time, step, dt))
 
 
 def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
@@ -395,7 +351,7 @@ def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
     script = None
     if kind == "python":
         source = Path(_structure_template.__file__).read_text(encoding="utf-8")
-        script = (f"hpamd_structure_{_content_hash(source)}", source, {})
+        script = (f"hpamd_structure_{content_hash(source)}", source, {})
     return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, step,
                   python_script=script, platforms=platforms,
                   python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
@@ -423,10 +379,7 @@ class FMUBuildOptions:
     fmi_version : {2, 3}
         FMI 2.0 or 3.0 (with ``kind="python"``: the pythonfmu3 controller, native structure).
     stop_time : float, optional
-        The ``DefaultExperiment`` stop time (s) of the structure, and of the
-        controller where a tool's default step divides Δt
-        (:func:`hpamd_fmu.ground_motion.controller_stop_time`); default the
-        duration of El Centro, the default record.
+        DefaultExperiment stop time (s), default El Centro's duration (see ``ground_motion``).
     """
 
     delay: float = DEFAULT_DELAY
@@ -468,12 +421,8 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
     if unknown:
         raise TypeError(f"build_fmus() got an unexpected keyword argument {unknown[0]!r}")
     opts = replace(options if options is not None else FMUBuildOptions(), **changes)
-    (delay, step, force_limit, command_gains, end_stops, stroke_limit,
-     structure_model, kind, platforms, fmi_version, stop_time) = (getattr(opts, f.name)
-                                                                  for f in fields(opts))
-    from .ground_motion import controller_stop_time, record_stop_time
-
-    stop_time = record_stop_time() if stop_time is None else float(stop_time)
+    (delay, step, force_limit, command_gains, end_stops, stroke_limit, structure_model, kind,
+     platforms, fmi_version, stop_time) = (getattr(opts, f.name) for f in fields(opts))
     sensors = design_sensors(design)
     out = Path(out)
     ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
@@ -504,12 +453,12 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                                      force_limit=force_limit, command_gains=command_gains,
                                      kind=kind, platforms=platforms, fmi_version=fmi_version,
                                      interface=interface, stability=stability,
-                                     stop_time=controller_stop_time(stop_time, step, design.dt))
+                                     stop_time=default_stop(stop_time))
             _, notes_s = _structure(s_tmp, plant, step=step,
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
                                     fmi_version=fmi_version, interface=interface,
-                                    stop_time=stop_time)
+                                    stop_time=default_stop(stop_time))
         record_owned(out, [ctrl.name, struct.name])
     g = design.gain
     cg = [float(x) for x in np.ravel(command_gains)]

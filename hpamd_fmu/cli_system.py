@@ -26,7 +26,7 @@ from control_design.cli.common import (
 from control_design.progress import note as progress_note
 
 __all__ = ["add_record_arguments", "add_cosim_ssp_argument", "register_crosscheck",
-           "cosim_ssp", "load_ground", "write_build_ssp", "crosscheck"]
+           "cosim_ssp", "load_ground", "write_build_ssp", "crosscheck", "print_peaks"]
 
 
 def add_record_arguments(p: argparse.ArgumentParser) -> None:
@@ -137,12 +137,17 @@ def cosim_ssp(args: argparse.Namespace) -> int:
     print(f"{args.host} ({args.ssp}, SSP {system.version}: {', '.join(doc['components'])}), "
           f"{doc['duration_s']:g} s, step = {system.step:g} s, Δt = {design.dt:g} s, "
           f"τ = {values['delay']:g} s")
-    print(f"peaks taken at every communication step, every {system.step:g} s")
-    width = max(map(len, result.metrics), default=0)
-    for key, v in result.metrics.items():
+    print_peaks(result.metrics, reference, rel, system.step)
+    return 0
+
+
+def print_peaks(metrics: dict, reference: dict, rel: dict, step: float) -> None:
+    """A co-simulation's peaks beside the multirate model's, one line each."""
+    print(f"peaks taken at every communication step, every {step:g} s")
+    width = max(map(len, metrics), default=0)
+    for key, v in metrics.items():
         print(f"  {key:{width}s} {v:14.6g}   (multirate model {reference[key]:.6g}, "
               f"rel. diff {rel[key]:.2g})")
-    return 0
 
 
 def register_crosscheck(fsub) -> None:
@@ -173,6 +178,7 @@ def crosscheck(args: argparse.Namespace) -> int:
 
     from .build import BuildError, build_fmus
     from .crosscheck import STOP_TIME, crosscheck_problems, loop_models, write_crosscheck
+    from .ground_motion import build_ground_motion_fmu
     from .model_description import toolbox_version
 
     design = design_from_args(args)
@@ -189,12 +195,17 @@ def crosscheck(args: argparse.Namespace) -> int:
         for fmi_version in (2, 3):
             try:
                 built = build_fmus(design, Path(tmp) / f"fmi{fmi_version}", delay=args.delay,
-                                   step=args.step, fmi_version=fmi_version)
+                                   step=args.step, fmi_version=fmi_version,
+                                   stop_time=record.duration)
+                ground_fmu = build_ground_motion_fmu(Path(tmp) / f"fmi{fmi_version}", accel,
+                                                     step=args.step, stop_time=record.duration,
+                                                     fmi_version=fmi_version)
             except BuildError as exc:
                 raise CLIError(str(exc)) from None
             for note in built.notes:
                 print(f"hpamd: note: {note}", file=sys.stderr)
-            sets[fmi_version] = loop_models(design, built, response, ground)
+            sets[fmi_version] = loop_models(design, built, response, ground, ground_fmu,
+                                            accel[:n + 1])
         folders = write_crosscheck(args.out, sets, step=args.step, version=toolbox_version())
     problems = crosscheck_problems(args.out)
     doc = {"out": str(args.out), "record": record.name, "stop_time": STOP_TIME,
@@ -229,7 +240,7 @@ def write_build_ssp(args, built, record, samples) -> Path:
     name = ssp_name(args)
     try:
         ground = build_ground_motion_fmu(out, samples, step=args.step,
-                                         stop_time=record.duration, record_name=record.name,
+                                         stop_time=record.duration,
                                          fmi_version=built.fmi_version)
     except BuildError as exc:
         raise CLIError(str(exc)) from None

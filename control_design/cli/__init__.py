@@ -22,7 +22,8 @@ from importlib.metadata import entry_points
 
 import numpy as np
 
-from ..exceptions import GainConvergenceError
+from ..exceptions import GainConvergenceError, missing_extra_message
+from ..threads import blas_thread_count
 from . import evaluate, modal, reproduce, simulate, study, table2
 from .arguments import check_arguments, harden_parser
 from .common import WARNINGS, CLIError
@@ -57,7 +58,20 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message):  # argparse's own errors: one line, exit 2
-        self.exit(2, f"hpamd: error: {message}\n")
+        self.exit(2, f"hpamd: error: {self._missing_command(message) or message}\n")
+
+    def _missing_command(self, message: str) -> str | None:
+        """'choose a command: ...' for a missing (sub)command, not its ``dest``."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction) and "invalid choice" in message:
+                return message.replace(f"argument {action.dest}:", "command:")
+            if (isinstance(action, argparse._SubParsersAction) and action.dest in message
+                    and "required" in message):
+                names = ", ".join(action.choices)
+                command = self.prog.partition(" ")[2]
+                return (f"{command + ': ' if command else ''}choose a command: {names} "
+                        f"('{self.prog} COMMAND --help' for its options)")
+        return None
 
 
 def _version() -> str:
@@ -129,6 +143,13 @@ def _command(argv: Sequence[str] | None, restore: bool) -> int:
     except (CLIError, ValueError, OSError) as exc:
         print(f"hpamd: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except ImportError as exc:
+        # An optional dependency not installed: name the extra, in one line.
+        message = missing_extra_message(exc)
+        if message is None:
+            raise
+        print(f"hpamd: error: {args.command}: {message}", file=sys.stderr)
+        return 2
     except (OverflowError, FloatingPointError, MemoryError, RecursionError) as exc:
         # A size or a value that slipped past the checks: still one line, naming the command.
         kind = type(exc).__name__
@@ -139,10 +160,6 @@ def _command(argv: Sequence[str] | None, restore: bool) -> int:
         print("hpamd: interrupted", file=sys.stderr)
         return 130
 
-
-#: Environment variable of the BLAS threads of a command: a positive integer
-#: (default 1) or "default" (the BLAS library's own choice).
-BLAS_THREADS_VARIABLE = "HPAMD_BLAS_THREADS"
 
 
 @contextlib.contextmanager
@@ -155,17 +172,13 @@ def _blas_threads(restore: bool = True):
     the command: restoring OpenBLAS's threads starts them, only for the exit
     to stop them again (0.1-0.2 s).
     """
-    text = os.environ.get(BLAS_THREADS_VARIABLE, "1").strip()
-    if text.lower() == "default":
+    try:
+        n = blas_thread_count()
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    if n is None:  # "default": the library's own choice
         yield
         return
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise CLIError(f"{BLAS_THREADS_VARIABLE}={text!r}: must be a positive integer or "
-                       f"'default'")
     # Deferred: only a running command needs them.  threadpoolctl limits the
     # BLAS libraries loaded when it is called: scipy's own OpenBLAS (expm,
     # solve) is loaded here first, or it would keep its threads (and spin:

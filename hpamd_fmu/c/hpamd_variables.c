@@ -27,3 +27,9 @@ static const hpamd_group structure_groups[HPAMD_STRUCTURE_NGROUPS] = {
     {"sensed", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_CONTINUOUS, 1, {HPAMD_STRUCTURE_DIM_SENSED, -1}},
 };
 const hpamd_layout hpamd_structure_layout = {HPAMD_STRUCTURE_NDIMS, HPAMD_STRUCTURE_NGROUPS, structure_groups};
+
+static const hpamd_group ground_motion_groups[HPAMD_GROUND_MOTION_NGROUPS] = {
+    {"output", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_DISCRETE, 1, {-1, -1}},
+    {"scale", HPAMD_REAL, HPAMD_PARAMETER, HPAMD_TUNABLE, 1, {-1, -1}},
+};
+const hpamd_layout hpamd_ground_motion_layout = {HPAMD_GROUND_MOTION_NDIMS, HPAMD_GROUND_MOTION_NGROUPS, ground_motion_groups};

@@ -45,14 +45,21 @@ class HystereticRun:
     json: dict
 
 
-def hysteretic_run(args: argparse.Namespace, setup, record, hysteresis,
-                   noise=None) -> HystereticRun:
-    """The responses ``hpamd simulate`` reports for a hysteretic building."""
+def hysteretic_run(args: argparse.Namespace, setup, record, hysteresis) -> HystereticRun:
+    """The responses ``hpamd simulate`` reports for a hysteretic building (``--noise``
+    and ``--seed`` as for a linear one)."""
     from ..hysteretic_response import (
         DivergenceError,
         hysteretic_response_metrics,
         simulate_hysteretic,
     )
+    from ..perturb import sensor_noise
+    from ..response import prepare_record
+
+    noise = None
+    if getattr(args, "noise", None) is not None:
+        noise = sensor_noise(prepare_record(record, setup.design.dt).n_samples, args.noise,
+                             len(setup.design.outputs), 0 if args.seed is None else args.seed)
 
     if getattr(args, "evaluation", "zoh") != "zoh":
         raise CLIError("--evaluation: a hysteretic building runs the sampled-data loop "

@@ -147,11 +147,8 @@ def _simulate(args: argparse.Namespace) -> int:
     limited = (setup.law is not None or setup.limits is not None
                or args.noise is not None)
     saturation = run = None
-    if hysteresis is not None:
-        noise = None if args.noise is None else sensor_noise(
-            prepare_record(record, design.dt).n_samples, args.noise, len(design.outputs),
-            0 if args.seed is None else args.seed)
-        run = hysteretic_run(args, setup, record, hysteresis, noise)
+    if hysteresis is not None:  # the noise, the response and its metrics: cli.hysteretic
+        run = hysteretic_run(args, setup, record, hysteresis)
         resp, bare, metrics = run.response, run.uncontrolled, run.metrics
     elif limited:
         if args.evaluation != "zoh":

@@ -162,7 +162,7 @@ def register_crosscheck(fsub) -> None:
                                "model, ready for a pull request to the cross-check "
                                "repository; validated with fmpy.cross_check.")
     add_design_arguments(x)
-    add_structure_arguments(x)
+    add_structure_arguments(x, centring=False)
     add_cosim_loop_arguments(x)
     add_record_arguments(x)
     x.add_argument("--out", required=True,

@@ -75,19 +75,22 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
                    help="iterations of the gain design before it gives up (default 10000)")
 
 
-def add_structure_arguments(parser: argparse.ArgumentParser) -> None:
+def add_structure_arguments(parser: argparse.ArgumentParser, centring: bool = True) -> None:
     """``--structure FILE``, ``--amd-floor N`` and ``--outputs NAMES``: any building and sensors.
 
     The single-AMD options of :func:`add_design_arguments` (``--alpha``,
     ``--mass``, ``--coupling``) then default to "not given", so that a
     structure file's AMD values stand unless an option overrides them.
+    ``centring=False``: the command has no ``--centring`` (its help names none).
     """
     g = parser.add_argument_group("building and sensors")
+    amd_options = "--alpha, --mass, --coupling, --amd-floor" + (", --centring" if centring
+                                                                 else "")
     g.add_argument("--structure", metavar="FILE", default=None,
                    help="structure file, .toml or .json (docs/BUILDINGS.md); default: the "
-                        "paper's frame (Table I) with its AMD.  The AMD options (--alpha, "
-                        "--mass, --coupling, --amd-floor, --centring) override the file's "
-                        "single AMD, or place one on a file that has none")
+                        f"paper's frame (Table I) with its AMD.  The AMD options ({amd_options}"
+                        ") override the file's single AMD, or place one on a file that has "
+                        "none")
     g.add_argument("--amd-floor", type=int, default=None, metavar="N", dest="amd_floor",
                    help="floor of the AMD counted down from the roof (1 = roof); default: "
                         "the structure file's, else 1")

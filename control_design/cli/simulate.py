@@ -108,10 +108,6 @@ def _simulate(args: argparse.Namespace) -> int:
     # Deferred: the models load to run a command, not to parse its options.
     # Histories, not python-control's TimeResponseData: none is handed out.
     from ..intersample import peak_substeps
-    from ..metrics import saturation_metrics
-    from ..perturb import sensor_noise
-    from ..response import prepare_record, response_metrics, simulate_history
-    from ..saturation import limited_histories
 
     time_scale = time_scale_from_args(args)
     if args.history:  # refused before any work
@@ -143,38 +139,7 @@ def _simulate(args: argparse.Namespace) -> int:
             record = scale_to_pga(record, args.pga)
         except ValueError as exc:
             raise CLIError(f"--pga {args.pga!r}: {exc}") from None
-    hysteresis = structure_hysteresis(args)  # None: a linear building
-    limited = (setup.law is not None or setup.limits is not None
-               or args.noise is not None)
-    saturation = run = None
-    if hysteresis is not None:
-        noise = None if args.noise is None else sensor_noise(
-            prepare_record(record, design.dt).n_samples, args.noise, len(design.outputs),
-            0 if args.seed is None else args.seed)
-        run = hysteretic_run(args, setup, record, hysteresis, noise)
-        resp, bare, metrics = run.response, run.uncontrolled, run.metrics
-    elif limited:
-        if args.evaluation != "zoh":
-            raise ValueError("--delay, --design delay-aware, --limits, --force-limit and "
-                             "--noise need --evaluation zoh (sampled data)")
-        noise = None
-        if args.noise is not None:
-            n = prepare_record(record, design.dt).n_samples
-            noise = sensor_noise(n, args.noise, len(design.outputs),
-                                 0 if args.seed is None else args.seed)
-        resp = limited_histories([setup.evaluated], record, setup.limits, [setup.law],
-                                 noise=noise)[0]
-        if setup.limits is not None:
-            saturation = saturation_metrics(resp)
-    else:
-        resp = simulate_history(setup.evaluated, record, args.evaluation)
-    if run is None:
-        bare = simulate_history(None, resp.record, args.evaluation, model=setup.bare_model,
-                                dt=design.dt)
-        try:
-            metrics = response_metrics(resp, bare, peak_step=args.peak_step)
-        except ValueError as exc:  # end stops between samples are not modelled
-            raise CLIError(f"--peak-step: {exc}") from None
+    resp, bare, metrics, saturation, run = _responses(args, design, setup, record)
     peak_grid = design.dt if args.peak_step is None else args.peak_step
     scaled_by = ", ".join(f"{flag} {value!r}" for flag, value in
                           (("--pga", args.pga), ("--noise", args.noise)) if value is not None)
@@ -210,6 +175,44 @@ def _simulate(args: argparse.Namespace) -> int:
         return 0
     _print_text(args, doc, design, setup, record, resp, run)
     return 0
+
+
+def _responses(args: argparse.Namespace, design, setup, record) -> tuple:
+    """Compute: ``(response, uncontrolled, metrics, saturation counts, hysteretic run)``."""
+    from ..metrics import saturation_metrics
+    from ..perturb import sensor_noise
+    from ..response import prepare_record, response_metrics, simulate_history
+    from ..saturation import limited_histories
+
+    hysteresis = structure_hysteresis(args)  # None: a linear building
+    limited = (setup.law is not None or setup.limits is not None
+               or args.noise is not None)
+    saturation = run = None
+    # The sensor noise of the controller's samples, one draw for either engine.
+    noise = None if args.noise is None else sensor_noise(
+        prepare_record(record, design.dt).n_samples, args.noise, len(design.outputs),
+        0 if args.seed is None else args.seed)
+    if hysteresis is not None:
+        run = hysteretic_run(args, setup, record, hysteresis, noise)
+        resp, bare, metrics = run.response, run.uncontrolled, run.metrics
+    elif limited:
+        if args.evaluation != "zoh":
+            raise ValueError("--delay, --design delay-aware, --limits, --force-limit and "
+                             "--noise need --evaluation zoh (sampled data)")
+        resp = limited_histories([setup.evaluated], record, setup.limits, [setup.law],
+                                 noise=noise)[0]
+        if setup.limits is not None:
+            saturation = saturation_metrics(resp)
+    else:
+        resp = simulate_history(setup.evaluated, record, args.evaluation)
+    if run is None:
+        bare = simulate_history(None, resp.record, args.evaluation, model=setup.bare_model,
+                                dt=design.dt)
+        try:
+            metrics = response_metrics(resp, bare, peak_step=args.peak_step)
+        except ValueError as exc:  # end stops between samples are not modelled
+            raise CLIError(f"--peak-step: {exc}") from None
+    return resp, bare, metrics, saturation, run
 
 
 def _print_text(args: argparse.Namespace, doc: dict, design, setup, record, resp,

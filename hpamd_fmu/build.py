@@ -31,7 +31,6 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from xml.etree import ElementTree as ET
 
 import numpy as np
 
@@ -52,6 +51,7 @@ from control_design.perturb import evaluate_on
 
 from . import controller as _controller_template
 from . import controller_law as _controller_law
+from . import stability as _stability
 from . import structure as _structure_template
 from .documentation import documentation_html
 from .interface import (
@@ -61,12 +61,10 @@ from .interface import (
     fmu_interface,
     model_amds,
 )
-from .model_description import model_description
+from .model_description import check_registered_variables, model_description
 from .model_description3 import model_description_fmi3
 from .pythonfmu_build import pythonfmu_files
 from .resource import RESOURCE_FILE, format_parameter_file
-from .stability import resource_entries as stability_entries
-from .stability import stability_table
 from .structure_resource import (
     BuildError,
     check_structure_plant,
@@ -75,7 +73,7 @@ from .structure_resource import (
     structure_resource,
     structure_starts,
 )
-from .variables import PAPER_INTERFACE, variables_of
+from .variables import PAPER_INTERFACE
 
 __all__ = ["BuiltFMUs", "build_fmus", "FMUBuildOptions", "build_controller_fmu",
            "build_structure_fmu",
@@ -154,20 +152,6 @@ def _write_fmu(out: Path, files: dict[str, bytes]) -> Path:
     return out
 
 
-def _build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
-    root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
-    conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
-    # No fused multiply-add: the sources say so themselves (hpamd_core.h's
-    # pragmas, for any compiler); the option is for tools that pass it on.
-    files = ET.SubElement(conf, "SourceFileSet", language="C99",
-                          compilerOptions="-ffp-contract=off")
-    for name in c_files:
-        ET.SubElement(files, "SourceFile", name=name)
-    ET.SubElement(conf, "Library", name="m")
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-
-
 def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
            step: float, python_script=None, python_options=None, platforms=None,
            fmi_version: int = 2, interface=None, stop_time: float | None = None):
@@ -196,7 +180,8 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
         c_files = [n for n in sources if n.endswith(".c")]
         for name, text in sources.items():
             files[f"sources/{name}"] = text.encode()
-        files["sources/buildDescription.xml"] = _build_description(model, c_files, fmi_version)
+        files["sources/buildDescription.xml"] = native.build_description(model, c_files,
+                                                                          fmi_version)
         for folder, path in compiled.binaries.items():
             files[f"binaries/{folder}/{path.name.split('.')[0]}{path.suffix}"] = (
                 path.read_bytes())
@@ -220,23 +205,11 @@ def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dic
     else:
         raw = pythonfmu_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
-        _check_pythonfmu_variables(model, raw["modelDescription.xml"], interface)
+        check_registered_variables(model, raw["modelDescription.xml"], interface)
         files["modelDescription.xml"] = model_description(
             model, kind="python", guid=guid, starts=starts, step=step, interface=interface,
             stop_time=stop_time)
     return _write_fmu(out, files), notes
-
-
-def _check_pythonfmu_variables(model: str, xml: bytes, interface=None) -> None:
-    """pythonfmu registered the variables of :mod:`hpamd_fmu.variables`, in order."""
-    root = ET.fromstring(xml)
-    got = [(sv.get("name"), int(sv.get("valueReference")), sv.get("causality"),
-            sv.get("variability"), sv[0].tag) for sv in root.iter("ScalarVariable")]
-    want = [(v.name, v.value_reference, v.causality, v.variability, v.type)
-            for v in variables_of(model, interface)]
-    if got != want:
-        raise BuildError(f"{model}: the pythonfmu script's variables differ from "
-                         f"hpamd_fmu.variables: {got} != {want}")
 
 
 def build_controller_fmu(out, gain, *, dt: float, delay: float = DEFAULT_DELAY,
@@ -340,7 +313,7 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
     entries = {"sensors": float(r), "forces": float(k), "input_names": list(ci.sensors),
                "output_names": list(ci.forces), "parameter_names": list(ci.parameters),
                "variables": [v.name for v in ci.variables], **starts,
-               **(stability_entries(list(stability)) if stability else {})}
+               **(_stability.resource_entries(list(stability)) if stability else {})}
     script = None
     options = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
     if kind == "python" and fmi_version == 3:
@@ -485,10 +458,8 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                          f"{design.gain.shape[1]}, the FMUs take {k} forces x "
                          f"{len(sensors)} sensors")
     struct_kind = "native" if fmi_version == 3 else kind
-    # The loop the pair makes: the design's gains on the structure FMU's plant.
-    stability = stability_table(design if structure_model is None
-                                else evaluate_on(design, structure_model),
-                                delay, step, command_gains)
+    loop = design if structure_model is None else evaluate_on(design, structure_model)
+    stability = _stability.stability_table(loop, delay, step, command_gains)  # the pair's loop
     # The pair is one unit: both FMUs replace the old pair, or neither does, and a
     # concurrent build into the same folder is refused before it starts.
     with output_lock(out):

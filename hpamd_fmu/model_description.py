@@ -23,7 +23,8 @@ from xml.etree import ElementTree as ET
 
 from .variables import variables_of
 
-__all__ = ["model_description", "default_experiment", "xml_double", "BASE_UNITS",
+__all__ = ["model_description", "check_registered_variables", "default_experiment",
+           "xml_double", "BASE_UNITS",
            "DESCRIPTIONS", "description_of", "AUTHOR", "COPYRIGHT",
            "LICENSE", "toolbox_version"]
 
@@ -184,3 +185,18 @@ def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, 
             ET.SubElement(node, "Unknown", index=str(index), dependencies="")
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def check_registered_variables(model: str, xml: bytes, interface=None) -> None:
+    """Raise BuildError unless a pythonfmu description registers the variables of
+    :mod:`hpamd_fmu.variables`, in order."""
+    from .structure_resource import BuildError
+
+    root = ET.fromstring(xml)
+    got = [(sv.get("name"), int(sv.get("valueReference")), sv.get("causality"),
+            sv.get("variability"), sv[0].tag) for sv in root.iter("ScalarVariable")]
+    want = [(v.name, v.value_reference, v.causality, v.variability, v.type)
+            for v in variables_of(model, interface)]
+    if got != want:
+        raise BuildError(f"{model}: the pythonfmu script's variables differ from "
+                         f"hpamd_fmu.variables: {got} != {want}")

@@ -32,11 +32,13 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 __all__ = ["PLATFORMS", "PLATFORMS_FMI3", "FMI_VERSIONS", "platforms_of", "model_files",
            "CompiledBinaries", "compile_binaries", "cache_dir", "c_sources",
            "fmi_headers", "model_header", "NativeBuildError", "zig_available", "host_platform",
-           "universal_mach_o", "SHIPPED_DIR", "source_key", "shipped_binary", "ship"]
+           "universal_mach_o", "SHIPPED_DIR", "source_key", "shipped_binary", "ship",
+           "build_description"]
 
 C_DIR = Path(__file__).with_name("c")
 #: The binaries shipped with the package (``make native``).
@@ -263,6 +265,21 @@ def shipped_binary(model: str, folder: str, fmi_version: int = 2,
     return path if path.is_file() else None
 
 
+def build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
+    """``sources/buildDescription.xml`` of ``model``'s C files (FMI 3.0's format)."""
+    root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
+    conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
+    # No fused multiply-add: the sources say so themselves (hpamd_core.h's
+    # pragmas, for any compiler); the option is for tools that pass it on.
+    files = ET.SubElement(conf, "SourceFileSet", language="C99",
+                          compilerOptions="-ffp-contract=off")
+    for name in c_files:
+        ET.SubElement(files, "SourceFile", name=name)
+    ET.SubElement(conf, "Library", name="m")
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
 def _say(line: str) -> None:
     print(f"hpamd: {line}", file=sys.stderr, flush=True)
 
@@ -317,16 +334,7 @@ def compile_binaries(model: str, platforms=None, fmi_version: int = 2,
                      f"{'zig, ' + ' + '.join(targets) if compiler == 'zig' else compiler}: "
                      "the first build of these sources takes up to a minute per platform")
             if compiler == "zig":
-                images = []
-                for target in targets:
-                    thin = path.with_name(f"{model}.{target}{suffix}")
-                    if not thin.is_file():
-                        _compile_one(model, files, target, thin)
-                    images.append(thin)
-                if len(images) == 1:
-                    shutil.copyfile(images[0], path)
-                else:
-                    path.write_bytes(universal_mach_o([p.read_bytes() for p in images]))
+                _zig_binary(model, files, targets, path, reuse=True)
             else:
                 _compile_one(model, files, None, path)
         result[folder] = path
@@ -380,17 +388,24 @@ def _compile_fresh(model: str, fmi_version: int, progress) -> dict:
         path = cache_dir() / "native" / key / folder / f"{model}{suffix}"
         progress(f"compiling {model} (FMI {fmi_version}.0) for {folder} with zig, "
                  f"{' + '.join(targets)}")
-        images = []
-        for target in targets:
-            thin = path.with_name(f"{model}.{target}{suffix}")
-            _compile_one(model, files, target, thin)
-            images.append(thin)
-        if len(images) == 1:
-            shutil.copyfile(images[0], path)
-        else:
-            path.write_bytes(universal_mach_o([p.read_bytes() for p in images]))
+        _zig_binary(model, files, targets, path, reuse=False)
         result[folder] = path
     return result
+
+
+def _zig_binary(model: str, files: dict, targets, path: Path, reuse: bool) -> None:
+    """``path``: the binary of ``targets`` (one, or the slices of a universal Mach-O),
+    each compiled beside it (or, with ``reuse``, taken if already there)."""
+    images = []
+    for target in targets:
+        thin = path.with_name(f"{model}.{target}{path.suffix}")
+        if not (reuse and thin.is_file()):
+            _compile_one(model, files, target, thin)
+        images.append(thin)
+    if len(images) == 1:
+        shutil.copyfile(images[0], path)
+    else:
+        path.write_bytes(universal_mach_o([p.read_bytes() for p in images]))
 
 
 def _zig_version() -> str:

@@ -33,6 +33,9 @@ class GroundMotion:
     accel : array_like, shape (n,)
         Ground acceleration ẍ_g in m/s², finite, n >= 2; sample k is at
         t = k·dt.  Stored as a read-only float array.
+    time_scale : float
+        The factor its time axis was scaled by (default 1: real time;
+        :func:`scale_time`).
 
     Raises
     ------
@@ -77,8 +80,18 @@ class GroundMotion:
 
     @property
     def pga(self) -> float:
-        """Peak ground acceleration max|ẍ_g| (m/s²)."""
+        """Peak ground acceleration max|ẍ_g| in m/s² (:attr:`pga_g` in g, as ``--pga``)."""
         return float(np.max(np.abs(self.accel)))
+
+    @property
+    def pga_m_s2(self) -> float:
+        """Peak ground acceleration max|ẍ_g| (m/s²), the same as :attr:`pga`."""
+        return self.pga
+
+    @property
+    def pga_g(self) -> float:
+        """Peak ground acceleration in g (9.80665 m/s²), the unit of ``--pga``."""
+        return self.pga / STANDARD_GRAVITY
 
     @property
     def pga_time(self) -> float:
@@ -92,7 +105,19 @@ class GroundMotion:
 
 
 def check_time_scale(value, name: str = "time_scale") -> float:
-    """``value`` as a float if it is a finite number > 0, else ``ValueError`` naming ``name``."""
+    """``value`` as a float if it is a finite number > 0, else ``ValueError`` naming ``name``.
+
+    Parameters
+    ----------
+    value : float
+        The factor on a record's time axis.
+    name : str
+        The parameter's name in the message.
+
+    Returns
+    -------
+    float
+    """
     return check_positive(name, value)
 
 

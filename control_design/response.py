@@ -27,6 +27,7 @@ n² per step, the step loop itself.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -35,13 +36,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .constants import DEFAULT_DT
+from .deprecation import renamed
 from .gain import GainDesign
 from .histories import BatchResponse, ResponseHistory
+from .intersample import intersample_history, peak_substeps
 from .lifted import LIFTED_MAX_STATES, UNSTABLE_RADIUS, lifted_operators, recursion
 from .loops import DEFAULT_EVALUATION, RESPONSE_EVALUATIONS, recursion_matrices
-from .metrics import peak_metrics, peak_metrics_of_batch, reductions
+from .metrics import peak_metrics, peak_metrics_of_batch, peak_metrics_on_grid, reductions
 from .model import HPAMDModel
-from .records import GroundMotion, resample, scale_time
+from .records import GroundMotion, as_record, resample, scale_time
 from .threads import with_limited_blas_threads
 from .validation import (
     check_choice,
@@ -51,29 +54,42 @@ from .validation import (
 if TYPE_CHECKING:
     from .response_data import Response
 
-__all__ = ["response_metrics", "batch_metrics", "Response", "BatchResponse", "simulate",
+__all__ = ["response_metrics", "batch_metrics", "BatchResponse", "simulate",
            "simulate_batch", "simulate_history", "ResponseHistory", "prepare_record"]
 
 
-def __getattr__(name: str):
-    # ``Response`` is a ``control.TimeResponseData``: python-control loads
-    # with it, not with this module (the studies use ``simulate_history``).
-    if name == "Response":
-        from .response_data import Response
+def _response_type():
+    from .response_data import Response  # deferred: python-control, a former name
 
-        return Response
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return Response
 
 
-def prepare_record(record: GroundMotion, dt: float, time_scale: float = 1.0) -> GroundMotion:
+__getattr__ = renamed(__name__, {}, loaders={
+    "Response": (_response_type, "control_design.Response (control_design.response_data)")})
+
+
+def prepare_record(record: GroundMotion | str, dt: float, time_scale: float = 1.0
+                   ) -> GroundMotion:
     """The record, its time axis times ``time_scale``, at the controller's Δt.
 
     Linear interpolation only if the (scaled) step differs from ``dt``: when
     ``time_scale · record.dt == dt`` the controller sees the record's samples.
+
+    Parameters
+    ----------
+    record : GroundMotion, str or path-like
+        The record, or its name (``"elcentro"``) or file
+        (:func:`~control_design.records.as_record`).
+    dt : float
+        The controller's sampling period (s).
+    time_scale : float
+        Factor on the record's time axis (default 1).
+
+    Returns
+    -------
+    GroundMotion
     """
-    if not isinstance(record, GroundMotion):
-        raise ValueError("record must be a GroundMotion (see control_design.records)")
-    record = scale_time(record, time_scale)
+    record = scale_time(as_record(record), time_scale)
     dt = check_positive("dt", dt)
     if abs(record.dt - dt) <= 1e-9 * dt:
         return record
@@ -95,7 +111,7 @@ def simulate(
     ----------
     design : GainDesign or None
         None: the uncontrolled structure of ``model``.
-    record : GroundMotion
+    record : GroundMotion, str or path-like
         Resampled to the design's Δt (or ``dt``) by linear interpolation if
         its own sampling period differs.
     evaluation : {"foh", "zoh"}
@@ -141,6 +157,25 @@ def simulate_history(
     :class:`~control_design.histories.ResponseHistory`
     (``control_design.response_data.Response(history)`` is the ``Response``).
     For computations that need only histories and peaks, such as the studies.
+
+    Parameters
+    ----------
+    design : GainDesign or None
+        None: the uncontrolled structure of ``model``.
+    record : GroundMotion, str or path-like
+        The record, or its name or file; resampled to Δt if needed.
+    evaluation : {"foh", "zoh"}
+        Default ``"zoh"``.
+    model : HPAMDModel, optional
+        For ``design=None``.
+    dt : float, optional
+        For ``design=None``; default 0.01 s.
+    time_scale : float
+        Factor on the record's time axis (default 1).
+
+    Returns
+    -------
+    ResponseHistory
     """
     batch = simulate_batch([design], record, evaluation, model=model, dt=dt,
                            time_scale=time_scale)
@@ -168,6 +203,21 @@ def simulate_batch(
     El Centro responses); :func:`control_design.response.batch_metrics` works
     in chunks instead.  ``time_scale`` multiplies the record's time axis
     first, as in :func:`simulate`.
+
+    Parameters
+    ----------
+    designs : sequence of GainDesign or None
+        Sharing one sampling period; None entries: the uncontrolled structure.
+    record : GroundMotion, str or path-like
+        The record, or its name or file; resampled once to Δt if needed.
+    evaluation : {"foh", "zoh"}
+        Default ``"zoh"``.
+    model : HPAMDModel, optional
+        For None entries.
+    dt : float, optional
+        For a batch of None entries only; default 0.01 s.
+    time_scale : float
+        Factor on the record's time axis (default 1).
 
     Returns
     -------
@@ -214,6 +264,7 @@ def _spectral_radius(design: GainDesign | None, A: np.ndarray) -> float:
 #: that runs one design under several records builds its loop once.
 _LOOP_CACHE_SIZE = 8
 _loop_cache: OrderedDict = OrderedDict()
+_loop_cache_lock = threading.Lock()  # callers' threads may simulate at once
 
 
 def _loop_of(design: GainDesign | None, evaluation: str, model: HPAMDModel | None,
@@ -227,30 +278,30 @@ def _loop_of(design: GainDesign | None, evaluation: str, model: HPAMDModel | Non
     key = (id(owner), evaluation, step)
     stamp = (None if design is None else
              (design.gain.tobytes(), design.D.tobytes(), id(design.model), id(design.foh)))
-    entry = _loop_cache.get(key)
-    if entry is not None and entry[0]() is owner and entry[1] == stamp:
-        _loop_cache.move_to_end(key)
-        return entry[2]
+    with _loop_cache_lock:
+        entry = _loop_cache.get(key)
+        if entry is not None and entry[0]() is owner and entry[1] == stamp:
+            _loop_cache.move_to_end(key)
+            return entry[2]
     A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=step)
     radius = np.array(_spectral_radius(design, A))
     ops = (lifted_operators(A[None], F1[None], F0[None]) if A.shape[0] <= LIFTED_MAX_STATES
            else None)
     value = (A, F1, F0, K, radius, ops)
     try:
-        _loop_cache[key] = (weakref.ref(owner), stamp, value)
-    except TypeError:  # not weakly referable (None without a model): not kept
+        ref = weakref.ref(owner)
+    except TypeError:  # not weakly referable: not kept
         return value
-    while len(_loop_cache) > _LOOP_CACHE_SIZE:
-        _loop_cache.popitem(last=False)
+    with _loop_cache_lock:
+        _loop_cache[key] = (ref, stamp, value)
+        while len(_loop_cache) > _LOOP_CACHE_SIZE:
+            _loop_cache.popitem(last=False)
     return value
 
 
 def _peaks(resp: Response | ResponseHistory, substeps: int) -> dict:
     if substeps == 1:
         return peak_metrics(resp)
-    from .intersample import intersample_history
-    from .metrics import peak_metrics_on_grid
-
     fine = intersample_history(resp, substeps)
     return peak_metrics_on_grid(fine.state_history, fine.force, fine.ground, fine.dt, resp.model,
                                 controlled=resp.design is not None)
@@ -284,8 +335,6 @@ def response_metrics(resp: Response | ResponseHistory,
     if uncontrolled is None:
         uncontrolled = simulate_history(None, resp.record, resp.evaluation,
                                         model=resp.model, dt=resp.dt)
-    from .intersample import peak_substeps
-
     n = peak_substeps(resp.dt, peak_step)
     ours, bare = _peaks(resp, n), _peaks(uncontrolled, n)
     return {"controlled": ours, "uncontrolled": bare, "reduction": reductions(ours, bare)}
@@ -306,7 +355,7 @@ def batch_metrics(
     ----------
     designs : sequence of GainDesign
         Sharing one sampling period.
-    record : GroundMotion
+    record : GroundMotion, str or path-like
     evaluation : {"foh", "zoh"}
     chunk_size : int
         Designs simulated at once (memory ``chunk_size x T x 12`` floats).
@@ -325,7 +374,7 @@ def batch_metrics(
     designs = list(designs)
     if int(chunk_size) != chunk_size or chunk_size < 1:
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
-    record = scale_time(record, time_scale)
+    record = scale_time(as_record(record), time_scale)
     if designs and designs[0] is not None:
         record = prepare_record(record, designs[0].dt)
     out: list[dict] = []

@@ -32,13 +32,11 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from xml.etree import ElementTree as ET
 
 __all__ = ["PLATFORMS", "PLATFORMS_FMI3", "FMI_VERSIONS", "platforms_of", "model_files",
            "CompiledBinaries", "compile_binaries", "cache_dir", "c_sources",
            "fmi_headers", "model_header", "NativeBuildError", "zig_available", "host_platform",
-           "universal_mach_o", "SHIPPED_DIR", "source_key", "shipped_binary", "ship",
-           "build_description"]
+           "universal_mach_o", "SHIPPED_DIR", "source_key", "shipped_binary", "ship"]
 
 C_DIR = Path(__file__).with_name("c")
 #: The binaries shipped with the package (``make native``).
@@ -50,8 +48,12 @@ _SHARED_FILES = ("hpamd_common.c", "hpamd_variables.c", "hpamd_instance.c")
 _MODEL_FILES = {
     "HPAMDController": _SHARED_FILES + ("hpamd_controller.c", "fmi2_api.c"),
     "HPAMDStructure": _SHARED_FILES + ("hpamd_structure.c", "fmi2_api.c"),
+    "HPAMDGroundMotion": _SHARED_FILES + ("hpamd_ground_motion.c", "fmi2_api.c"),
 }
-_OPS = {"HPAMDController": "hpamd_controller_ops", "HPAMDStructure": "hpamd_structure_ops"}
+_OPS = {"HPAMDController": "hpamd_controller_ops", "HPAMDStructure": "hpamd_structure_ops",
+        "HPAMDGroundMotion": "hpamd_ground_motion_ops"}
+#: Models whose ops hpamd_core.h declares; the model header declares the others'.
+_CORE_DECLARED = ("HPAMDController", "HPAMDStructure")
 _HEADERS = ("hpamd_core.h", "hpamd_instance.h", "hpamd_variables.h")
 _FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
@@ -150,8 +152,10 @@ def model_header(model: str, fmi_version: int = 2) -> str:
     reference of FMI 3.0's ``time``, come from the resource file.
     """
     del fmi_version
+    declare = ("" if model in _CORE_DECLARED
+               else f"extern const hpamd_model_ops {_OPS[model]};\n")
     return (f"/* Written by hpamd fmu build: the model of this FMU. */\n"
-            f"#define HPAMD_MODEL_OPS {_OPS[model]}\n")
+            f"{declare}#define HPAMD_MODEL_OPS {_OPS[model]}\n")
 
 
 def c_sources(model: str, fmi_version: int = 2) -> dict[str, str]:
@@ -263,21 +267,6 @@ def shipped_binary(model: str, folder: str, fmi_version: int = 2,
         return None
     path = shipped / f"fmi{fmi_version}" / folder / f"{model}{platforms_of(fmi_version)[folder][1]}"
     return path if path.is_file() else None
-
-
-def build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
-    """``sources/buildDescription.xml`` of ``model``'s C files (FMI 3.0's format)."""
-    root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
-    conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
-    # No fused multiply-add: the sources say so themselves (hpamd_core.h's
-    # pragmas, for any compiler); the option is for tools that pass it on.
-    files = ET.SubElement(conf, "SourceFileSet", language="C99",
-                          compilerOptions="-ffp-contract=off")
-    for name in c_files:
-        ET.SubElement(files, "SourceFile", name=name)
-    ET.SubElement(conf, "Library", name="m")
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
 def _say(line: str) -> None:

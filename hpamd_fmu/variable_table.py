@@ -93,6 +93,10 @@ MODELS: tuple[ModelLayout, ...] = (
         _real("STROKE_LIMIT", "parameter", "fixed", "amds"),
         _real("SENSED", "output", "continuous", "sensed"),
     )),
+    ModelLayout("HPAMDGroundMotion", "GROUND_MOTION", ("samples",), (
+        _real("OUTPUT", "output", "discrete"),
+        _real("SCALE", "parameter", "tunable"),
+    )),
 )
 
 for _m in MODELS:

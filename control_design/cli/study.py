@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..files import check_can_create
 from ..work_limits import limit
-from .common import CLIError, print_json
+from .common import CLIError, print_json, warn
 
 __all__ = ["register"]
 
@@ -66,8 +66,11 @@ def _case_count(study) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     from ..sweep import load_study, run_study  # deferred: see cli/__init__
+    from ..sweep.checks import study_warnings
 
     study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
+    for text in study_warnings(study):
+        warn(text)
     out = args.out if args.out is not None else f"{study.name}-out"
     if Path(out).exists() and not Path(out).is_dir():
         raise CLIError(f"--out {out}: exists and is not a folder")
@@ -92,8 +95,11 @@ def _run(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from ..sweep import load_study
+    from ..sweep.checks import study_warnings
 
     study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
+    for text in study_warnings(study):
+        warn(text)
     records = study.load_records()
     points = study.design_points()
     if not points or not records:  # pragma: no cover - the schema forbids both

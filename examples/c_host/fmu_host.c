@@ -73,7 +73,17 @@ static const char *load_error(void) { return dlerror(); }
 
 /* The resource location of the folder `dir`: a file URI, non-ASCII bytes and
  * spaces percent-encoded as RFC 3986 asks. */
-static void resource_uri(char *uri, size_t cap, const char *dir) {
+static int resource_uri(char *uri, size_t cap, const char *folder) {
+    /* A URI names an absolute folder: a relative one is resolved first. */
+    char dir[4096];
+#ifdef _WIN32
+    if (!_fullpath(dir, folder, sizeof dir)) {
+#else
+    if (!realpath(folder, dir)) {
+#endif
+        fprintf(stderr, "%s: not an unpacked FMU folder\n", folder);
+        return 1;
+    }
     size_t k = (size_t)snprintf(uri, cap, "file://%s", dir[0] && dir[1] == ':' ? "/" : "");
     const unsigned char *p;
     for (p = (const unsigned char *)dir; *p && k + 4 < cap; ++p) {
@@ -83,6 +93,7 @@ static void resource_uri(char *uri, size_t cap, const char *dir) {
             uri[k++] = *p == '\\' ? '/' : (char)*p;
     }
     snprintf(uri + k, cap - k, "/resources");
+    return 0;
 }
 
 typedef void *fmi2Component;
@@ -138,7 +149,7 @@ static int open_fmu(fmu *f, const char *dir, const char *id, const char *guid) {
     char path[4096], uri[4096];
     void *lib;
     snprintf(path, sizeof path, "%s/binaries/" PLATFORM "/%s" SUFFIX, dir, id);
-    resource_uri(uri, sizeof uri, dir);
+    if (resource_uri(uri, sizeof uri, dir)) return 1;
     lib = load_library(path);
     if (!lib) {
         fprintf(stderr, "loading %s failed: %s\n", path, load_error());
@@ -239,7 +250,7 @@ int main(int argc, char **argv) {
     double force = argc > 6 ? atof(argv[6]) : 1000.0;
     char path[4096], uri[4096];
     snprintf(path, sizeof path, "%s/binaries/" PLATFORM "/%s" SUFFIX, dir, id);
-    resource_uri(uri, sizeof uri, dir);
+    if (resource_uri(uri, sizeof uri, dir)) return 1;
     void *lib = load_library(path);
     if (!lib) {
         fprintf(stderr, "loading %s failed: %s\n", path, load_error());

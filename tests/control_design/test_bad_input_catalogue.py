@@ -12,7 +12,7 @@ megabytes (the work they refuse would take gigabytes), and the work itself
 (the gain design of a command, the grid's points, the synthetic motions,
 the parser of a file refused for its nesting) is replaced by a function
 that fails the test if it is called.  How long the refusals take is measured
-by ``benchmarks/bench_refusals.py``, not here.
+by ``tools/stress_refusals.py``, not here.
 """
 
 from __future__ import annotations
@@ -417,6 +417,8 @@ STUDY_CASES = [
      ["name_backslash.toml:2", "[study] name", "plain name"]),
     ("name_nested.toml", study_text(('name = "catalogue"', 'name = "a/b"')),
      ["name_nested.toml:2", "[study] name", "plain name"]),
+    ("name_nul.toml", study_text(('name = "catalogue"', 'name = "a\\u0000b"')),
+     ["name_nul.toml:2", "[study] name", "plain name"]),
     ("description.toml", study_text(('name = "catalogue"', 'name = "c"\ndescription = 1')),
      ["description.toml:3", "description"]),
     ("evaluation.toml", study_text(('name = "catalogue"', 'name = "c"\nevaluation = "x"')),
@@ -1164,6 +1166,33 @@ def test_a_link_where_an_output_goes_is_refused_not_followed(capsys, tmp_path, m
     assert (target / "precious.txt").read_text(encoding="utf-8") == "mine"
 
 
+def test_a_users_file_named_like_the_lock_is_refused_and_kept(capsys, tmp_path, monkeypatch,
+                                                              fast_builds):
+    monkeypatch.chdir(tmp_path)
+    lock = _write(tmp_path, ".fm.lock", "my notes\n")
+    code, _, err, _ = run_cli(capsys, ["fmu", "build", "--out", "fm"])
+    assert_refused(code, err, [".fm.lock", "not written by hpamd"])
+    assert lock.read_text(encoding="utf-8") == "my notes\n"
+    assert not (tmp_path / "fm").exists()
+
+
+def test_a_linked_manifest_owns_nothing(capsys, tmp_path, monkeypatch, fast_builds):
+    # A manifest that is a link to a document listing a user's FMU as the toolbox's:
+    # read as listing nothing, so the user's FMU is refused, not replaced.
+    from control_design.files import MANIFEST_NAME
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "fm").mkdir()
+    theirs = _write(tmp_path / "fm", "HPAMDController.fmu", "their own")
+    forged = _write(tmp_path, "forged.json", json.dumps(
+        {"files": ["HPAMDController.fmu", "HPAMDStructure.fmu"]}))
+    (tmp_path / "fm" / MANIFEST_NAME).symlink_to(forged)
+    code, _, err, _ = run_cli(capsys, ["fmu", "build", "--out", "fm"])
+    assert_refused(code, err, ["HPAMDController.fmu", "not written by hpamd"])
+    assert theirs.read_text(encoding="utf-8") == "their own"
+    assert json.loads(forged.read_text(encoding="utf-8"))["files"][0] == "HPAMDController.fmu"
+
+
 # --- messages ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("argv", [["study", "run", "good.toml", "--quiet", "--out"],
@@ -1255,3 +1284,50 @@ def test_the_paper_frame_gives_no_warning(capsys):
                                                                "--json"]):
         code, out, err, _ = run_cli(capsys, argv)
         assert code == 0 and err == "" and json.loads(out)["warnings"] == [], (argv, err)
+
+
+# --- kept designs that cannot be poisoned ---------------------------------------------------
+
+def test_a_kept_design_changed_after_it_was_kept_is_designed_again():
+    # A design kept by the gain's store, then its kept gain overwritten in place (as a
+    # caller holding the kept arrays could): the next request designs again and returns
+    # the gain of a fresh design, never the changed one.
+    from control_design.kept import KeptResults
+
+    store = gain_module._DESIGNS
+    model = cd.HPAMDModel(alpha=2.5)
+    first = cd.design_controller(model, r_paper=7e-7)
+    (key,) = [k for k, v in store._values.items() if np.array_equal(v.gain, first.gain)]
+    store._values[key].gain[...] = 0.0  # the kept copy, poisoned
+    before = store.mismatches
+    again = cd.design_controller(cd.HPAMDModel(alpha=2.5), r_paper=7e-7)
+    assert store.mismatches == before + 1
+    np.testing.assert_array_equal(again.gain, first.gain)  # designed anew, bit for bit
+    # The store in general: a changed array is never returned.
+    kept = KeptResults(1 << 20)
+    value = (np.arange(4.0), np.eye(2))
+    kept.put(("k", 1.0), value)
+    assert kept.get(("k", 1.0)) is value
+    value[1][0, 1] = 1e-300
+    assert kept.get(("k", 1.0)) is None and len(kept) == 0 and kept.nbytes == 0
+
+
+#: (study file edit, fragments of one warning of ``study validate`` and ``study run``).
+STUDY_WARNING_CASES = [
+    (('kind = "elcentro"', 'kind = "elcentro"\npga = [0.4, 5]'), ["#1 pga = 5 g", "above 3 g"]),
+    (('name = "catalogue"', 'name = "catalogue"\ndt = 0.2'), ["[study] dt = 0.2 s",
+                                                             "above 0.1 s"]),
+    (("alpha = [4]", "alpha = [4, 500]"), ["[grid] alpha = 500", "above 100"]),
+    (('name = "catalogue"', 'name = "catalogue"\ndt = 0.05'), ["'paper'", "Nyquist", "10 Hz",
+                                                              "[study] dt"]),
+]
+
+
+@pytest.mark.parametrize("edit, fragments", STUDY_WARNING_CASES,
+                         ids=[f[0] for _, f in STUDY_WARNING_CASES])
+def test_implausible_study_values_are_warned_about(capsys, tmp_path, edit, fragments):
+    path = _write(tmp_path, "w.toml", study_text(edit))
+    code, _, err, _ = run_cli(capsys, ["study", "validate", path])
+    assert code == 0, err
+    assert len([w for w in _warnings(err) if all(f in w for f in fragments)]) == 1, err
+    assert all(w.startswith(str(path)) for w in _warnings(err))

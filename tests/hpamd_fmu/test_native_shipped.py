@@ -44,11 +44,13 @@ def test_rebuilt_binaries_equal_the_shipped_ones_byte_for_byte(tmp_path):
     shipped = sorted(p.relative_to(native.SHIPPED_DIR)
                      for p in native.SHIPPED_DIR.rglob("*") if p.is_file())
     rebuilt = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
-    assert shipped == rebuilt and len(shipped) == 19
+    # Nine platform folders (FMI 2.0: four, FMI 3.0: five) per model, and the manifest.
+    builds = 9 * len(native.MODELS)
+    assert shipped == rebuilt and len(shipped) == builds + 1
     for rel in shipped:
         if rel.name != "SOURCES.json":
             assert (tmp_path / rel).read_bytes() == (native.SHIPPED_DIR / rel).read_bytes(), rel
-    assert len(lines) == 18 and all(line.startswith("compiling ") for line in lines)
+    assert len(lines) == builds and all(line.startswith("compiling ") for line in lines)
 
 
 def test_a_build_takes_the_shipped_binaries_and_compiles_nothing(tmp_path, monkeypatch):

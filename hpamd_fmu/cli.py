@@ -334,6 +334,14 @@ def _controller_values(design, delay: float, fs: _FMUSetup) -> dict:
 
 
 def _cosim(args: argparse.Namespace) -> int:
+    if args.opensees is not None:
+        if args.ssp is not None:
+            raise CLIError("give --opensees or --ssp, not both")
+        from .opensees_cli import cosim_opensees
+
+        return cosim_opensees(args, _fmu_setup, _build_for, _controller_values)
+    if args.ssp is not None:  # the package's own FMUs, step and stop time
+        return cosim_ssp(args)
     design, fs, record, ground = _cosim_inputs(args)
     doc, result, reference, rel = _cosim_run(args, design, fs, record, ground)
     if args.json:
@@ -349,14 +357,6 @@ def _cosim_inputs(args: argparse.Namespace) -> tuple:
 
     from .hosts import HOST_SCHEMES, host_unavailable
 
-    if args.opensees is not None:
-        if args.ssp is not None:
-            raise CLIError("give --opensees or --ssp, not both")
-        from .opensees_cli import cosim_opensees
-
-        return cosim_opensees(args, _fmu_setup, _build_for, _controller_values)
-    if args.ssp is not None:
-        return cosim_ssp(args)
     time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
         raise CLIError(f"--host {args.host} supports --scheme "

@@ -17,7 +17,6 @@ import numpy as np
 from control_design.cli.common import (
     CLIError,
     add_design_arguments,
-    add_structure_arguments,
     add_time_scale_argument,
     design_from_args,
     print_json,
@@ -162,7 +161,6 @@ def register_crosscheck(fsub) -> None:
                                "model, ready for a pull request to the cross-check "
                                "repository; validated with fmpy.cross_check.")
     add_design_arguments(x)
-    add_structure_arguments(x)
     add_cosim_loop_arguments(x)
     add_record_arguments(x)
     x.add_argument("--out", required=True,

@@ -340,7 +340,7 @@ def _cosim(args: argparse.Namespace) -> int:
         from .opensees_cli import cosim_opensees
 
         return cosim_opensees(args, _fmu_setup, _build_for, _controller_values)
-    if args.ssp is not None:
+    if args.ssp is not None:  # the package's own FMUs, step and stop time
         return cosim_ssp(args)
     design, fs, record, ground = _cosim_inputs(args)
     doc, result, reference, rel = _cosim_run(args, design, fs, record, ground)

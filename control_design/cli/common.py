@@ -86,7 +86,7 @@ def add_structure_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--structure", metavar="FILE", default=None,
                    help="structure file, .toml or .json (docs/BUILDINGS.md); default: the "
                         "paper's frame (Table I) with its AMD.  The AMD options (--alpha, "
-                        "--mass, --coupling, --amd-floor, --centring) override the file's "
+                        "--mass, --coupling, --amd-floor, centring) override the file's "
                         "single AMD, or place one on a file that has none")
     g.add_argument("--amd-floor", type=int, default=None, metavar="N", dest="amd_floor",
                    help="floor of the AMD counted down from the roof (1 = roof); default: "

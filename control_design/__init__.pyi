@@ -13,6 +13,7 @@ from .discretize import FOHMatrices as FOHMatrices
 from .discretize import foh_matrices as foh_matrices
 from .discretize import foh_statespace as foh_statespace
 from .discretize import zoh_matrices as zoh_matrices
+from .evaluation import evaluate as evaluate
 from .exceptions import (
     GainConvergenceError as GainConvergenceError,
 )
@@ -22,6 +23,8 @@ from .gain import instantaneous_optimal_gain as instantaneous_optimal_gain
 from .histories import BatchResponse as BatchResponse
 from .histories import ResponseHistory as ResponseHistory
 from .histories import TimeHistory as TimeHistory
+from .hysteresis import Hysteresis as Hysteresis
+from .hysteretic_response import simulate_hysteretic as simulate_hysteretic
 from .loops import EVALUATIONS as EVALUATIONS
 from .loops import closed_loop_initial_state as closed_loop_initial_state
 from .loops import closed_loop_matrix as closed_loop_matrix

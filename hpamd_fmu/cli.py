@@ -34,6 +34,7 @@ from .cli_system import (
     add_record_arguments,
     cosim_ssp,
     load_ground,
+    print_peaks,
     register_crosscheck,
     ssp_name,
     write_build_ssp,
@@ -90,6 +91,12 @@ def register(sub) -> None:
                    help="use the FMUs built in DIR instead of building them for the design")
     add_cosim_ssp_argument(c)
     c.add_argument("--quiet", action="store_true", help="no progress output")
+    c.add_argument("--opensees", default=None, metavar="MODEL.py",
+                   help="the structure is the openseespy model that MODEL.py's build(ops) "
+                        "builds, the controller FMU in the loop (docs/HYSTERESIS.md); "
+                        "--structure then gives the gain design its building")
+    c.add_argument("--opensees-substeps", type=int, default=2, metavar="N",
+                   help="with --opensees: Newmark steps per communication step")
     c.add_argument("--json", action="store_true", help="print JSON")
     c.set_defaults(func=_cosim)
 
@@ -120,9 +127,14 @@ class _FMUSetup:
 
 
 def _fmu_setup(args, design) -> _FMUSetup:
+    from control_design.cli.hysteretic import structure_hysteresis
     from control_design.constants import ACTUATOR_DYNAMIC_STROKE_M
     from control_design.multirate import cosim_law
 
+    if getattr(args, "opensees", None) is None and structure_hysteresis(args) is not None:
+        raise CLIError(f"--structure {args.structure}: has [hysteresis], and the structure "
+                       f"FMU is linear; a yielding building runs in 'hpamd simulate', "
+                       f"'hpamd evaluate' and 'hpamd cosim --opensees' (docs/HYSTERESIS.md)")
     setup = loop_from_args(args, design)
     # The delay-aware law of a co-simulation is made for its effective delay.
     law = cosim_law(design, args.step, args.delay, args.scheme, args.law)
@@ -173,7 +185,7 @@ def _build(args: argparse.Namespace) -> int:
     fs = _fmu_setup(args, design)
     record, samples = load_ground(args, args.step)
     built = _build_for(args, design, args.out, fs, stop_time=record.duration)
-    package = write_build_ssp(args, built, record, samples) if args.ssp else None
+    package = write_build_ssp(args, built, record, samples) if args.ssp is not None else None
     doc = {"controller": str(built.controller), "structure": str(built.structure),
            "kind": built.kind, "fmi_version": built.fmi_version, "gain": list(built.gain),
            "sensors": list(built.sensors),
@@ -337,6 +349,12 @@ def _cosim_inputs(args: argparse.Namespace) -> tuple:
 
     from .hosts import HOST_SCHEMES, host_unavailable
 
+    if args.opensees is not None:
+        if args.ssp is not None:
+            raise CLIError("give --opensees or --ssp, not both")
+        from .opensees_cli import cosim_opensees
+
+        return cosim_opensees(args, _fmu_setup, _build_for, _controller_values)
     if args.ssp is not None:
         return cosim_ssp(args)
     time_scale = time_scale_from_args(args)
@@ -436,10 +454,6 @@ def _print_cosim(args: argparse.Namespace, doc: dict, design, record, result, re
           f"{record.name} (time scale {record.time_scale:g}), {doc['duration_s']:g} s, "
           f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
           f"(effective {doc['effective_delay']:g} s)")
-    print(f"peaks taken at every communication step, every {args.step:g} s")
-    width = max(map(len, result.metrics), default=0)
-    for k, v in result.metrics.items():
-        print(f"  {k:{width}s} {v:14.6g}   (multirate model {reference[k]:.6g}, "
-              f"rel. diff {rel[k]:.2g})")
+    print_peaks(result.metrics, reference, rel, args.step)
     print(f"  loop stable: {'yes' if doc['stable'] else 'NO'}, spectral radius "
           f"{doc['spectral_radius']:.6f}")

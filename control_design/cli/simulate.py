@@ -104,15 +104,8 @@ def _cell(value) -> str:
     return f"{value:12.5g}" if value is not None else f"{'-':>12s}"
 
 
-def _simulate(args: argparse.Namespace) -> int:
-    # Deferred: the models load to run a command, not to parse its options.
-    # Histories, not python-control's TimeResponseData: none is handed out.
-    from ..intersample import peak_substeps
-    from ..metrics import saturation_metrics
-    from ..perturb import sensor_noise
-    from ..response import prepare_record, response_metrics, simulate_history
-    from ..saturation import limited_histories
-
+def _checked_record(args: argparse.Namespace):
+    """Parse: the record of the options, refused before any work if it cannot be used."""
     time_scale = time_scale_from_args(args)
     if args.history:  # refused before any work
         check_parent_exists(args.history, "--history")
@@ -129,6 +122,19 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.peak_step is not None:  # the peak grid's samples, before the design too
         check_samples(f"--peak-step {args.peak_step!r} on record {record.name!r}",
                       record.duration, args.peak_step)
+    return record
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    # Deferred: the models load to run a command, not to parse its options.
+    # Histories, not python-control's TimeResponseData: none is handed out.
+    from ..intersample import peak_substeps
+    from ..metrics import saturation_metrics
+    from ..perturb import sensor_noise
+    from ..response import prepare_record, response_metrics, simulate_history
+    from ..saturation import limited_histories
+
+    record = _checked_record(args)
     design = design_from_args(args)
     setup = loop_from_args(args, design)
     if args.peak_step is not None:

@@ -1,43 +1,88 @@
 """Numpydoc of the public API, checked in the manner of python-control's docstrings_test.py.
 
-Every public function and class (its constructor) of the flat API
-(``control_design.__all__``) and of the response modules documents every
-parameter of its signature under ``Parameters`` (a dataclass its fields
-under ``Attributes``), and documents no parameter the signature does not have.
+Every public function and class (its constructor) of every ``control_design``
+module, and every public method of those classes, documents every parameter
+of its signature under ``Parameters`` (a dataclass its fields under
+``Attributes``), and documents no parameter the signature does not have.
+Public: no leading underscore, and in the module's ``__all__`` when it has one.
 """
 
 from __future__ import annotations
 
 import importlib
 import inspect
+import pkgutil
 import re
 
 import pytest
 
 import control_design as cd
 
-#: Modules whose every public name is checked, besides the flat API.
-MODULES = ("histories", "response", "response_data", "intersample", "lifted", "loop_systems",
-           "multirate", "threads", "lazy", "deprecation", "records", "ground_motion", "laws",
-           "saturation", "saturation_loop")
+#: Modules being written in parallel branches; their docstrings are checked there.
+EXCLUDED = {
+    "control_design.hysteresis", "control_design.hysteretic_response",
+    "control_design.storey_plants", "control_design.bilinear_storeys",
+    "control_design.hysteretic_stretches", "control_design.evaluation",
+    "control_design.opensees_model", "control_design.cli.evaluate",
+    "control_design.cli.hysteretic",
+}
+
+#: Modules whose public names still lack a complete Parameters section; each stays
+#: listed only while one of its names fails.
+STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
+    "actuator", "baselines", "building", "building_file", "centring", "cli",
+    "cli.arguments", "cli.common", "cli.loop", "cli.modal", "cli.reproduce", "cli.simulate",
+    "cli.study", "cli.table2", "constants", "discretize", "exceptions", "files", "gain",
+    "kept", "laws", "loops", "metrics", "model", "modes", "paths", "perturb",
+    "plausibility", "plotting.layout", "plotting.limits", "plotting.paper",
+    "plotting.sweep", "plotting.time_scale", "progress", "report.document", "report.html",
+    "report.limits", "report.response", "report.response_notes", "report.table2",
+    "report.tables", "report.time_scale", "signals", "source_lines", "studies.alpha",
+    "studies.baselines", "studies.delay", "studies.drift", "studies.efficiency",
+    "studies.limits", "studies.paper_response", "studies.reproduction",
+    "studies.robustness", "studies.sri_account", "studies.table2",
+    "studies.table2_readings", "studies.time_scale", "sweep.checks", "sweep.engine",
+    "sweep.load", "sweep.plan", "sweep.results", "sweep.schedulers", "sweep.size",
+    "sweep.spec", "synthetic", "validation", "work_limits",
+)}
+
+
+def _modules():
+    names = ["control_design"] + [m.name for m in pkgutil.walk_packages(
+        cd.__path__, "control_design.") if not m.name.endswith("__main__")]
+    return [n for n in names if n not in EXCLUDED]
+
+
+def _members(cls):
+    """The public methods a class defines itself (static and class methods too)."""
+    for name, value in vars(cls).items():
+        func = value.__func__ if isinstance(value, staticmethod | classmethod) else value
+        if not name.startswith("_") and inspect.isfunction(func):
+            yield f"{cls.__module__}.{cls.__qualname__}.{name}", func
 
 
 def _public():
+    """``{qualified name: (defining module, object)}`` of every public name."""
     seen = {}
-    for name in cd.__all__:
-        seen.setdefault(f"control_design.{name}", getattr(cd, name))
-    for module in MODULES:
-        mod = importlib.import_module(f"control_design.{module}")
-        for name in getattr(mod, "__all__", []):
+    for module in _modules():
+        mod = importlib.import_module(module)
+        if hasattr(mod, "__all__"):
+            names = list(mod.__all__)
+        else:
+            names = [n for n, v in vars(mod).items() if not n.startswith("_")
+                     and getattr(v, "__module__", None) == module]
+        for name in names:
             obj = getattr(mod, name)
-            if inspect.isfunction(obj) or inspect.isclass(obj):
-                seen.setdefault(f"{obj.__module__}.{obj.__qualname__}", obj)
-    unique, ids = {}, set()
-    for key, value in seen.items():  # one entry per object (the flat name first)
-        if (inspect.isfunction(value) or inspect.isclass(value)) and id(value) not in ids:
-            ids.add(id(value))
-            unique[key] = value
-    return unique
+            if not (inspect.isfunction(obj) or inspect.isclass(obj)):
+                continue
+            owner = obj.__module__
+            if owner in EXCLUDED or not owner.startswith("control_design"):
+                continue
+            seen.setdefault(f"{owner}.{obj.__qualname__}", (owner, obj))
+            if inspect.isclass(obj):
+                for key, func in _members(obj):
+                    seen.setdefault(key, (owner, func))
+    return seen
 
 
 PUBLIC = _public()
@@ -87,26 +132,47 @@ def _doc_of(obj) -> str:
     return obj.__doc__ or ""
 
 
-def test_the_walk_finds_the_public_api():
-    assert len(PUBLIC) > 60
-    assert "control_design.simulate" in PUBLIC and "control_design.lifted.recursion" in PUBLIC
-
-
-@pytest.mark.parametrize("name", sorted(PUBLIC))
-def test_every_parameter_is_documented(name):
-    obj = PUBLIC[name]
+def problem(name: str) -> str | None:
+    """What the docstring of the public ``name`` lacks (None: nothing)."""
+    obj = PUBLIC[name][1]
     params = _signature_names(obj)
     if inspect.isclass(obj) and "__init__" not in vars(obj) and not hasattr(
             obj, "__dataclass_fields__"):
         params = []  # the constructor of a base class, documented there
     doc = _doc_of(obj)
-    assert doc.strip(), f"{name}: no docstring"
+    if not doc.strip():
+        return f"{name}: no docstring"
     documented = documented_parameters(doc)
     if documented is None and hasattr(obj, "__dataclass_fields__"):
         documented = documented_parameters(doc, "Attributes")  # a dataclass's fields
     if not params:
-        return
-    assert documented is not None, f"{name}: no Parameters section for {params}"
+        return None
+    if documented is None:
+        return f"{name}: no Parameters section for {params}"
     missing = [p for p in params if p.lstrip("*") not in {d.lstrip("*") for d in documented}]
     extra = [d for d in documented if d.lstrip("*") not in {p.lstrip("*") for p in params}]
-    assert missing == [] and extra == [], f"{name}: missing {missing}, not in signature {extra}"
+    if missing or extra:
+        return f"{name}: missing {missing}, not in signature {extra}"
+    return None
+
+
+CHECKED = sorted(k for k, (module, _) in PUBLIC.items() if module not in STILL_TO_DOCUMENT)
+
+
+def test_the_walk_finds_the_public_api():
+    # Independent count: the package exports hundreds of functions, classes, methods.
+    assert len(PUBLIC) > 400
+    for name in ("control_design.response.simulate", "control_design.lifted.recursion",
+                 "control_design.model.HPAMDModel.state_index"):
+        assert name in PUBLIC
+    assert not [k for k, (module, _) in PUBLIC.items() if module in EXCLUDED]
+
+
+@pytest.mark.parametrize("name", CHECKED)
+def test_every_parameter_is_documented(name):
+    assert problem(name) is None, problem(name)
+
+
+@pytest.mark.parametrize("module", sorted(STILL_TO_DOCUMENT))
+def test_a_module_still_to_document_stays_listed_only_while_it_lacks(module):
+    assert [k for k, (m, _) in PUBLIC.items() if m == module and problem(k)]

@@ -53,6 +53,7 @@ class ActuatorLimits:
                    velocity_m_s=ACTUATOR_VELOCITY_LIMIT_M_S, name="mts244")
 
     def as_dict(self) -> dict:
+        """The limits as a JSON-ready ``dict`` (name, N, m, m/s)."""
         return {"name": self.name, "force_n": self.force_n, "stroke_m": self.stroke_m,
                 "velocity_m_s": self.velocity_m_s}
 
@@ -72,6 +73,17 @@ LIMIT_PRESETS: dict[str, ActuatorLimits | None] = {"none": None, "mts244": MTS24
 
 
 def limits_from_name(name: str) -> ActuatorLimits | None:
-    """The preset ``name`` of :data:`LIMIT_PRESETS`."""
+    """The preset ``name`` of :data:`LIMIT_PRESETS`.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`LIMIT_PRESETS` (``"none"``, ``"mts244"``).
+
+    Returns
+    -------
+    ActuatorLimits or None
+        The limits; None for an unlimited actuator.
+    """
     check_choice("limits", name, tuple(LIMIT_PRESETS))
     return LIMIT_PRESETS[name]

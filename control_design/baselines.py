@@ -85,6 +85,16 @@ def den_hartog(mass_ratio: float) -> tuple[float, float]:
 
     ``f = 1 / (1 + μ)`` (TMD frequency over the primary's) and
     ``ζ = sqrt(3μ / (8 (1 + μ)³))``.
+
+    Parameters
+    ----------
+    mass_ratio : float
+        TMD mass over the primary's, ``μ`` (dimensionless, > 0).
+
+    Returns
+    -------
+    f_opt, zeta_opt : float
+        Frequency ratio and damping ratio (dimensionless).
     """
     mu = check_positive("mass_ratio", mass_ratio)
     return 1.0 / (1.0 + mu), float(np.sqrt(3 * mu / (8 * (1 + mu) ** 3)))
@@ -92,7 +102,25 @@ def den_hartog(mass_ratio: float) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class TunedMassDamper:
-    """A passive TMD and the model carrying it (no actuator force)."""
+    """A passive TMD and the model carrying it (no actuator force).
+
+    Attributes
+    ----------
+    model : HPAMDModel
+        The building with the TMD on the roof.
+    mass : float
+        TMD mass (kg).
+    mass_ratio : float
+        TMD mass over the tuned mode's modal mass (dimensionless).
+    frequency_ratio : float
+        TMD frequency over the tuned mode's (dimensionless).
+    damping_ratio : float
+        TMD damping ratio (dimensionless).
+    stiffness : float
+        TMD spring (N/m).
+    damping : float
+        TMD dashpot (N s/m).
+    """
 
     model: HPAMDModel
     mass: float
@@ -108,6 +136,17 @@ def den_hartog_tmd(mass: float = PAPER_AMD_MASS_KG, mode: int = 1) -> TunedMassD
 
     The primary is the mode as an SDOF: modal mass ``φᵀ M_s φ`` with the
     shape scaled to 1 at the roof (where the TMD acts), frequency ``ω_j``.
+
+    Parameters
+    ----------
+    mass : float, default 400.0
+        TMD mass (kg); the paper's AMD mass by default.
+    mode : int, default 1
+        Mode tuned to, 1 the lowest.
+
+    Returns
+    -------
+    TunedMassDamper
     """
     mass = check_positive("mass", mass)
     bare = HPAMDModel()

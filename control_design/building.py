@@ -105,6 +105,16 @@ def shear_stiffness(storey_stiffness) -> np.ndarray:
     ``storey_stiffness[0]`` is the storey just below the roof, the last entry
     the storey on the ground (N/m).  Floor ``j`` (roof first) is tied to floor
     ``j + 1`` by spring ``j`` and the lowest floor to the ground by the last.
+
+    Parameters
+    ----------
+    storey_stiffness : array_like, shape (n,)
+        Storey springs, roof storey first (N/m).
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        Stiffness matrix (N/m).
     """
     k = np.array(storey_stiffness, dtype=float)
     if k.ndim != 1 or k.size < 1:
@@ -125,6 +135,20 @@ def undamped_modes(mass, stiffness) -> tuple[np.ndarray, np.ndarray]:
     """Circular frequencies ω (rad/s, ascending) and mass-normalised mode shapes.
 
     Solves ``K φ = ω² M φ``; the columns ``Φ`` satisfy ``Φᵀ M Φ = I``.
+
+    Parameters
+    ----------
+    mass : array_like, shape (n, n)
+        Mass matrix (kg).
+    stiffness : array_like, shape (n, n)
+        Stiffness matrix (N/m).
+
+    Returns
+    -------
+    omega : ndarray, shape (n,)
+        Circular frequencies (rad/s), ascending.
+    shapes : ndarray, shape (n, n)
+        Mass-normalised mode shapes, one per column.
     """
     eigenvalues, shapes = scipy.linalg.eigh(np.asarray(stiffness, float),
                                             np.asarray(mass, float))
@@ -148,6 +172,20 @@ def classical_damping(mass, stiffness, ratios) -> np.ndarray:
 
     ``C = M Φ diag(2 ζ_i ω_i) Φᵀ M`` with the mass-normalised undamped modes,
     so that ``Φᵀ C Φ = diag(2 ζ_i ω_i)``.
+
+    Parameters
+    ----------
+    mass : array_like, shape (n, n)
+        Mass matrix (kg).
+    stiffness : array_like, shape (n, n)
+        Stiffness matrix (N/m).
+    ratios : array_like, shape (n,)
+        Damping ratio of each mode, ascending frequency (dimensionless).
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        Damping matrix (N s/m).
     """
     M = np.asarray(mass, float)
     omega, shapes = undamped_modes(M, stiffness)
@@ -161,6 +199,24 @@ def rayleigh_coefficients(mass, stiffness, modes, ratios) -> tuple[float, float]
     """``(a0, a1)`` of ``C = a0 M + a1 K`` with ratio ``ratios[k]`` at mode ``modes[k]``.
 
     Modes are numbered 1 (lowest frequency) up; ``ζ = a0 / (2 ω) + a1 ω / 2``.
+
+    Parameters
+    ----------
+    mass : array_like, shape (n, n)
+        Mass matrix (kg).
+    stiffness : array_like, shape (n, n)
+        Stiffness matrix (N/m).
+    modes : sequence of int, length 2
+        The two modes, numbered from 1.
+    ratios : sequence of float, length 2
+        Damping ratio at each of them (dimensionless).
+
+    Returns
+    -------
+    a0 : float
+        Mass coefficient (1/s).
+    a1 : float
+        Stiffness coefficient (s).
     """
     omega, _ = undamped_modes(mass, stiffness)
     if len(modes) != 2 or len(set(modes)) != 2 or not all(
@@ -178,6 +234,22 @@ def rayleigh_damping(mass, stiffness, modes, ratios) -> np.ndarray:
 
     Raises ``ValueError`` when the pair gives some other mode a ratio below
     zero (a negative coefficient can): the matrix would not be a damper.
+
+    Parameters
+    ----------
+    mass : array_like, shape (n, n)
+        Mass matrix (kg).
+    stiffness : array_like, shape (n, n)
+        Stiffness matrix (N/m).
+    modes : sequence of int, length 2
+        The two modes, numbered from 1.
+    ratios : sequence of float, length 2
+        Damping ratio at each of them (dimensionless).
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        Damping matrix (N s/m).
     """
     a0, a1 = rayleigh_coefficients(mass, stiffness, modes, ratios)
     omega, _ = undamped_modes(mass, stiffness)

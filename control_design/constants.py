@@ -254,6 +254,29 @@ def servo_valve_velocity(force_n: float,
     it is ``Q = Q_r sqrt(Δp / Δp_r)`` with the valve drop
     ``Δp = p_s - |F| / A`` while the actuator does work, so
     ``v = Q / A = (Q_r / A) sqrt((p_s - |F|/A) / Δp_r)``.
+
+    Parameters
+    ----------
+    force_n : float
+        Actuator load force (N).
+    rated_flow : float, optional
+        Valve's rated flow (m³/s).
+    rated_drop : float, optional
+        Pressure drop at the rated flow (Pa).
+    supply : float, optional
+        Supply pressure ``p_s`` (Pa).
+    area : float, optional
+        Piston area ``A`` (m²).
+
+    Returns
+    -------
+    float
+        Piston velocity (m/s).
+
+    Raises
+    ------
+    ValueError
+        When ``|F| / A`` reaches the supply pressure (the stall force).
     """
     drop = supply - abs(float(force_n)) / area
     if drop <= 0:

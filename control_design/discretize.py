@@ -55,7 +55,18 @@ class FOHMatrices:
     dt: float
 
     def input_matrices(self, Bc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(B1, B0) with ``z[k] = A z[k-1] + B1 u[k] + B0 u[k-1]`` (eqs. 3, 11)."""
+        """(B1, B0) with ``z[k] = A z[k-1] + B1 u[k] + B0 u[k-1]`` (eqs. 3, 11).
+
+        Parameters
+        ----------
+        Bc : ndarray, shape (n, m)
+            Continuous input matrix.
+
+        Returns
+        -------
+        B1, B0 : ndarray, shape (n, m)
+            Input matrices of the current and the previous sample.
+        """
         return (self.P1 + self.P2) @ Bc, -self.P2 @ Bc
 
 
@@ -66,6 +77,20 @@ def nested_series_terms(Ac: np.ndarray, dt: float, eps: float = 1e-18) -> int:
     spectral radius of ``A_c``; a margin of 10 terms covers the transient
     growth of the non-normal powers (checked against the exponential in the
     tests).
+
+    Parameters
+    ----------
+    Ac : ndarray, shape (n, n)
+        Continuous state matrix (1/s).
+    dt : float
+        Sampling interval (s).
+    eps : float, default 1e-18
+        Truncation error allowed (relative).
+
+    Returns
+    -------
+    int
+        Number of terms.
     """
     rho_dt = float(np.max(np.abs(np.linalg.eigvals(Ac)))) * dt
     n, term = 2, 1.0

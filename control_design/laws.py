@@ -96,6 +96,17 @@ class DelayedLaw:
         return np.asarray(self.command_gains, float).reshape(-1, k, k)
 
     def scaled(self, kappa: float) -> DelayedLaw:
+        """The law with every gain multiplied by ``kappa`` (the same delay and outputs).
+
+        Parameters
+        ----------
+        kappa : float
+            Gain scale (dimensionless).
+
+        Returns
+        -------
+        DelayedLaw
+        """
         return dataclasses.replace(self, output_gain=kappa * self.output_gain,
                                    command_gains=kappa * self.command_gains)
 

@@ -30,10 +30,9 @@ EXCLUDED = {
 #: Modules whose public names still lack a complete Parameters section; each stays
 #: listed only while one of its names fails.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
-    "actuator", "baselines", "building", "building_file", "centring", "cli",
-    "cli.arguments", "cli.common", "cli.loop", "cli.modal", "cli.reproduce", "cli.simulate",
-    "cli.study", "cli.table2", "constants", "discretize", "exceptions", "files", "gain",
-    "kept", "laws", "loops", "metrics", "model", "modes", "paths", "perturb",
+    "building_file", "centring", "cli", "cli.arguments", "cli.common", "cli.loop",
+    "cli.modal", "cli.reproduce", "cli.simulate", "cli.study", "cli.table2", "exceptions",
+    "files", "gain", "kept", "loops", "metrics", "model", "modes", "paths", "perturb",
     "plausibility", "plotting.layout", "plotting.limits", "plotting.paper",
     "plotting.sweep", "plotting.time_scale", "progress", "report.document", "report.html",
     "report.limits", "report.response", "report.response_notes", "report.table2",

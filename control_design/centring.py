@@ -66,6 +66,22 @@ def centering_parameters(mass: float, frequency_hz: float,
     on its centring device, the roof held, would oscillate at ``f`` with
     damping ratio ``ζ``.  At the actuator piston (through the pulley block)
     the same spring is ``α² K_a``.
+
+    Parameters
+    ----------
+    mass : float
+        Mass block (kg).
+    frequency_hz : float
+        Frequency of the mass block on its device (Hz).
+    damping_ratio : float, default 0.0
+        Damping ratio of the device (dimensionless).
+
+    Returns
+    -------
+    K_a : float
+        Centring spring (N/m).
+    C_a : float
+        Centring damper (N s/m).
     """
     m = check_positive("mass", mass)
     f = check_positive("frequency_hz", frequency_hz)
@@ -81,6 +97,23 @@ def centered_model(model: HPAMDModel, frequency_hz: float | None = None,
 
     The building (matrices and name) and every AMD, on its floor, are kept;
     every AMD gets the device (by frequency: tuned to its own mass).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building with its AMDs.
+    frequency_hz : float, optional
+        Frequency each mass block is tuned to (Hz).
+    damping_ratio : float, default 0.0
+        Damping ratio of the device (dimensionless).
+    stiffness : float, optional
+        Centring spring ``K_a`` (N/m), instead of ``frequency_hz``.
+    damping : float, optional
+        Centring damper ``C_a`` (N s/m).
+
+    Returns
+    -------
+    HPAMDModel
     """
     if not isinstance(model, HPAMDModel):
         raise ValueError("model must be an HPAMDModel")
@@ -99,7 +132,17 @@ def centered_model(model: HPAMDModel, frequency_hz: float | None = None,
 
 
 def parse_centering(text: str) -> tuple[float, float]:
-    """``"0.2"`` or ``"0.2,0.1"`` -> ``(frequency_hz, damping_ratio)`` (for the CLI)."""
+    """``"0.2"`` or ``"0.2,0.1"`` -> ``(frequency_hz, damping_ratio)`` (for the CLI).
+
+    Parameters
+    ----------
+    text : str
+        ``"f"`` or ``"f,zeta"``: frequency (Hz) and damping ratio.
+
+    Returns
+    -------
+    frequency_hz, damping_ratio : float
+    """
     parts = [p.strip() for p in str(text).split(",")]
     if not 1 <= len(parts) <= 2:
         raise ValueError(f"centering must be HZ or HZ,ZETA, got {text!r}")

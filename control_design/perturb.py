@@ -48,7 +48,17 @@ __all__ = [
 
 
 def drift_transform(n: int = N_STOREYS) -> np.ndarray:
-    """``T`` with ``d = T x``: x roof first (x_n..x_1), d storey 1 (ground storey) first."""
+    """``T`` with ``d = T x``: x roof first (x_n..x_1), d storey 1 (ground storey) first.
+
+    Parameters
+    ----------
+    n : int, default 5
+        Number of storeys.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+    """
     T = np.zeros((n, n))
     for storey in range(1, n + 1):
         T[storey - 1, n - storey] = 1.0  # x_storey
@@ -89,6 +99,18 @@ def storey_scaling(matrix, eps) -> np.ndarray:
 
     ``eps``: one value for every storey, or one per storey, roof first (the
     storey just below the roof first, the ground storey last).
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (n, n)
+        Stiffness (N/m) or damping (N s/m) matrix, roof first.
+    eps : float or array_like, shape (n,)
+        Relative error of every storey, or of each (dimensionless).
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The scaled matrix, in the units of ``matrix``.
     """
     matrix = check_finite_array("matrix", matrix, ndim=2)
     e = _factors("eps", eps, matrix.shape[0])[::-1]  # storey 1 (ground) first, like T
@@ -102,7 +124,15 @@ def storey_scaling(matrix, eps) -> np.ndarray:
 @dataclass(frozen=True)
 class Perturbation:
     """Relative errors per storey, roof first: the storey just below the roof first,
-    the storey on the ground last (one value: every storey alike)."""
+    the storey on the ground last (one value: every storey alike).
+
+    Parameters
+    ----------
+    stiffness : tuple of float, default five zeros
+        Relative error of each storey's stiffness (dimensionless).
+    damping : tuple of float, default five zeros
+        Relative error of each storey's damping (dimensionless).
+    """
 
     stiffness: tuple[float, ...] = (0.0,) * N_STOREYS
     damping: tuple[float, ...] = (0.0,) * N_STOREYS
@@ -112,7 +142,18 @@ class Perturbation:
         object.__setattr__(self, "damping", tuple(_factors("damping", self.damping, None)))
 
     def for_storeys(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(ε_K, ε_C)`` for a building of ``n`` storeys (a uniform error fits any n)."""
+        """``(ε_K, ε_C)`` for a building of ``n`` storeys (a uniform error fits any n).
+
+        Parameters
+        ----------
+        n : int
+            Number of storeys.
+
+        Returns
+        -------
+        eps_k, eps_c : ndarray, shape (n,)
+            Relative stiffness and damping errors (dimensionless).
+        """
         out = []
         for name, values in (("stiffness", self.stiffness), ("damping", self.damping)):
             v = np.asarray(values, float)
@@ -129,6 +170,7 @@ class Perturbation:
         return not any(self.stiffness) and not any(self.damping)
 
     def as_dict(self) -> dict:
+        """The errors as a JSON-ready ``dict`` (``stiffness``, ``damping``, dimensionless)."""
         return {"stiffness": list(self.stiffness), "damping": list(self.damping)}
 
     def label(self) -> str:
@@ -142,7 +184,19 @@ class Perturbation:
 
 
 def perturbed_model(model: HPAMDModel, perturbation: Perturbation) -> HPAMDModel:
-    """``model`` on the frame with ``perturbation`` (the AMD unchanged)."""
+    """``model`` on the frame with ``perturbation`` (the AMD unchanged).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building as designed.
+    perturbation : Perturbation
+        Relative errors of its storeys.
+
+    Returns
+    -------
+    HPAMDModel
+    """
     if not isinstance(perturbation, Perturbation):
         raise ValueError("perturbation must be a Perturbation")
     if perturbation.is_nominal:
@@ -156,7 +210,19 @@ def perturbed_model(model: HPAMDModel, perturbation: Perturbation) -> HPAMDModel
 
 
 def evaluate_on(design: GainDesign, model: HPAMDModel) -> GainDesign:
-    """The same gain (designed on ``design.model``) acting on ``model``."""
+    """The same gain (designed on ``design.model``) acting on ``model``.
+
+    Parameters
+    ----------
+    design : GainDesign
+        The design whose gain is kept.
+    model : HPAMDModel
+        The building it acts on.
+
+    Returns
+    -------
+    GainDesign
+    """
     if model is design.model:
         return design
     return dataclasses.replace(design, model=model, foh=foh_matrices(model.Ac, design.dt),
@@ -169,6 +235,17 @@ def parse_perturbation(text: str, n_storeys: int = N_STOREYS) -> Perturbation:
     A per-storey list runs roof first: its first entry is the storey just
     below the roof, its last the storey on the ground.  ``n_storeys`` (default
     the paper's 5) is the length such a list must have.
+
+    Parameters
+    ----------
+    text : str
+        The perturbation, e.g. ``"k=0.2,c=-0.2"``.
+    n_storeys : int, default 5
+        Length a per-storey list must have.
+
+    Returns
+    -------
+    Perturbation
     """
     values = {"k": 0.0, "c": 0.0}
     count = str(n_storeys)
@@ -193,7 +270,24 @@ def parse_perturbation(text: str, n_storeys: int = N_STOREYS) -> Perturbation:
 
 
 def sensor_noise(n_samples: int, rms: float, n_outputs: int = 2, seed: int = 0) -> np.ndarray:
-    """White Gaussian measurement noise (samples x outputs), RMS ``rms`` (m/s)."""
+    """White Gaussian measurement noise (samples x outputs), RMS ``rms`` (m/s).
+
+    Parameters
+    ----------
+    n_samples : int
+        Number of samples.
+    rms : float
+        RMS of each output's noise (m/s).
+    n_outputs : int, default 2
+        Number of measured outputs.
+    seed : int, default 0
+        Seed of the random generator.
+
+    Returns
+    -------
+    ndarray, shape (n_samples, n_outputs)
+        Noise (m/s).
+    """
     rng = np.random.default_rng(seed)
     return rng.normal(scale=float(rms), size=(int(n_samples), int(n_outputs)))
 
@@ -206,6 +300,24 @@ def zoh_loop(model: HPAMDModel, state_gain, dt: float, ground: bool = True):
     or its one row for one actuator) acting on ``model``: the one builder,
     :func:`~control_design.loops.delayed_loop`, without delay.  ``ground=False``:
     ``(A, None, None)``, the loop alone (its modes), without the ground's hold.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building with its AMDs.
+    state_gain : array_like, shape (k, 2 n_dof) or (2 n_dof,)
+        State feedback gain (N per state unit).
+    dt : float
+        Sampling interval (s).
+    ground : bool, default True
+        Whether to include the ground's hold matrices.
+
+    Returns
+    -------
+    A : ndarray
+        Loop matrix.
+    F1, F0 : ndarray or None
+        Ground input matrices of the current and the previous sample.
     """
     K = np.asarray(state_gain, float).reshape(model.n_amds, -1)
     law = DelayedLaw(output_gain=K, command_gains=np.zeros(0), D=np.eye(K.shape[1]),

@@ -48,7 +48,19 @@ def _check_counts(n_floors: int, n_amds: int = 1) -> None:
 
 
 def floor_prefix(floor: int, n_floors: int) -> str:
-    """``"roof"`` for floor ``n_floors``, else ``"floor_<floor>"`` (1 = first floor)."""
+    """``"roof"`` for floor ``n_floors``, else ``"floor_<floor>"`` (1 = first floor).
+
+    Parameters
+    ----------
+    floor : int
+        Floor number, 1 the first floor.
+    n_floors : int
+        Number of floors.
+
+    Returns
+    -------
+    str
+    """
     _check_counts(n_floors)
     if not 1 <= floor <= n_floors:
         raise ValueError(f"floor must be in 1..{n_floors}, got {floor!r}")
@@ -56,12 +68,38 @@ def floor_prefix(floor: int, n_floors: int) -> str:
 
 
 def floor_signal(quantity: str, floor: int, n_floors: int) -> str:
-    """``floor_signal("velocity", 5, 5) == "roof_velocity"``."""
+    """``floor_signal("velocity", 5, 5) == "roof_velocity"``.
+
+    Parameters
+    ----------
+    quantity : str
+        The signal's quantity, e.g. ``"velocity"``.
+    floor : int
+        Floor number, 1 the first floor.
+    n_floors : int
+        Number of floors.
+
+    Returns
+    -------
+    str
+    """
     return f"{floor_prefix(floor, n_floors)}_{quantity}"
 
 
 def amd_suffix(j: int, n_amds: int) -> str:
-    """``""`` for a single AMD, ``"_<j>"`` (1-based) when there are several."""
+    """``""`` for a single AMD, ``"_<j>"`` (1-based) when there are several.
+
+    Parameters
+    ----------
+    j : int
+        AMD number, from 1.
+    n_amds : int
+        Number of AMDs.
+
+    Returns
+    -------
+    str
+    """
     _check_counts(1, n_amds)
     if not 1 <= j <= n_amds:
         raise ValueError(f"AMD index must be in 1..{n_amds}, got {j!r}")
@@ -69,12 +107,36 @@ def amd_suffix(j: int, n_amds: int) -> str:
 
 
 def amd_signal(quantity: str, j: int, n_amds: int) -> str:
-    """``amd_signal("actuator_force", 2, 3) == "actuator_force_2"``."""
+    """``amd_signal("actuator_force", 2, 3) == "actuator_force_2"``.
+
+    Parameters
+    ----------
+    quantity : str
+        The signal's quantity, e.g. ``"actuator_force"``.
+    j : int
+        AMD number, from 1.
+    n_amds : int
+        Number of AMDs.
+
+    Returns
+    -------
+    str
+    """
     return f"{quantity}{amd_suffix(j, n_amds)}"
 
 
 def drift_names(n_floors: int) -> list[str]:
-    """``drift_1`` (ground storey) .. ``drift_<n>`` (top storey)."""
+    """``drift_1`` (ground storey) .. ``drift_<n>`` (top storey).
+
+    Parameters
+    ----------
+    n_floors : int
+        Number of floors.
+
+    Returns
+    -------
+    list of str
+    """
     _check_counts(n_floors)
     return [f"drift_{i}" for i in range(1, n_floors + 1)]
 
@@ -85,6 +147,17 @@ def state_names(n_floors: int, n_amds: int = 1) -> list[str]:
     ``state_names(5)`` is ``amd_displacement, roof_displacement,
     floor_4_displacement .. floor_1_displacement, amd_velocity, roof_velocity,
     floor_4_velocity .. floor_1_velocity``.
+
+    Parameters
+    ----------
+    n_floors : int
+        Number of floors.
+    n_amds : int, default 1
+        Number of AMDs.
+
+    Returns
+    -------
+    list of str
     """
     _check_counts(n_floors, n_amds)
     names = []
@@ -99,6 +172,19 @@ def legacy_state_name(name: str, n_floors: int, n_amds: int) -> str | None:
 
     Old names: ``x_a``/``v_a`` (the single AMD), ``x_i``/``v_i`` (floor i,
     1 = first floor, n = roof).
+
+    Parameters
+    ----------
+    name : str
+        An old state name.
+    n_floors : int
+        Number of floors.
+    n_amds : int
+        Number of AMDs.
+
+    Returns
+    -------
+    str or None
     """
     prefix, sep, rest = name.partition("_")
     if not sep or prefix not in ("x", "v"):

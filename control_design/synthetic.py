@@ -71,7 +71,24 @@ _BURN_IN_DECAY = 1e-9
 
 def kanai_tajimi_psd(omega, s0: float, omega_g: float = KT_DEFAULT_OMEGA_G,
                      zeta_g: float = KT_DEFAULT_ZETA_G) -> np.ndarray:
-    """Two-sided KT spectrum ``S(ω)`` in (m/s²)²·s/rad at circular frequencies ``omega``."""
+    """Two-sided KT spectrum ``S(ω)`` in (m/s²)²·s/rad at circular frequencies ``omega``.
+
+    Parameters
+    ----------
+    omega : array_like
+        Circular frequencies (rad/s).
+    s0 : float
+        Bedrock white-noise intensity ``S0`` ((m/s²)²·s/rad).
+    omega_g : float, default 15.6
+        Ground filter frequency (rad/s).
+    zeta_g : float, default 0.6
+        Ground filter damping ratio (dimensionless).
+
+    Returns
+    -------
+    ndarray
+        Spectrum ((m/s²)²·s/rad).
+    """
     w2 = np.asarray(omega, dtype=float) ** 2
     wg2 = omega_g ** 2
     c = 4.0 * zeta_g ** 2 * wg2
@@ -88,6 +105,26 @@ def kanai_tajimi_psd_sampled(omega, s0: float, dt: float,
     ``|m| <= terms`` and the tail is added in closed form from the
     asymptote ``S(ω) ≈ 4 S0 ζ_g² ω_g² / ω²`` (relative error of the tail
     below 1e-8 for the default ``terms``).
+
+    Parameters
+    ----------
+    omega : array_like
+        Circular frequencies (rad/s), ``|omega| <= π/dt``.
+    s0 : float
+        Bedrock white-noise intensity ``S0`` ((m/s²)²·s/rad).
+    dt : float
+        Sampling interval (s).
+    omega_g : float, default 15.6
+        Ground filter frequency (rad/s).
+    zeta_g : float, default 0.6
+        Ground filter damping ratio (dimensionless).
+    terms : int, default 20000
+        Aliased terms summed on each side.
+
+    Returns
+    -------
+    ndarray
+        Spectrum ((m/s²)²·s/rad).
     """
     omega = np.asarray(omega, dtype=float)
     ws = 2.0 * np.pi / dt
@@ -100,7 +137,22 @@ def kanai_tajimi_psd_sampled(omega, s0: float, dt: float,
 
 def kanai_tajimi_variance(s0: float, omega_g: float = KT_DEFAULT_OMEGA_G,
                           zeta_g: float = KT_DEFAULT_ZETA_G) -> float:
-    """``∫ S(ω) dω`` over the real line: ``π S0 ω_g (1 + 4ζ_g²) / (2ζ_g)``."""
+    """``∫ S(ω) dω`` over the real line: ``π S0 ω_g (1 + 4ζ_g²) / (2ζ_g)``.
+
+    Parameters
+    ----------
+    s0 : float
+        Bedrock white-noise intensity ``S0`` ((m/s²)²·s/rad).
+    omega_g : float, default 15.6
+        Ground filter frequency (rad/s).
+    zeta_g : float, default 0.6
+        Ground filter damping ratio (dimensionless).
+
+    Returns
+    -------
+    float
+        Variance of the ground acceleration ((m/s²)²).
+    """
     return math.pi * s0 * omega_g * (1.0 + 4.0 * zeta_g ** 2) / (2.0 * zeta_g)
 
 
@@ -246,6 +298,16 @@ class KanaiTajimi:
         """Accelerations (m/s²) of motions ``indices``, shape (len(indices), n_samples).
 
         ``indices`` may be a count ``k`` (motions ``0 .. k-1``).
+
+        Parameters
+        ----------
+        indices : int or sequence of int
+            The motions, or their count.
+
+        Returns
+        -------
+        ndarray, shape (len(indices), n_samples)
+            Ground accelerations (m/s²).
         """
         idx = self._indices(indices)
         (b0, b1), a, burn = self._filter()
@@ -263,6 +325,17 @@ class KanaiTajimi:
         return y
 
     def motion_name(self, i: int) -> str:
+        """The name of motion ``i``, with the family's seed.
+
+        Parameters
+        ----------
+        i : int
+            Motion index.
+
+        Returns
+        -------
+        str
+        """
         return f"{self.name} #{int(i)} (seed {self.seed})"
 
     def _indices(self, indices: int | Sequence[int]) -> list[int]:
@@ -277,7 +350,17 @@ class KanaiTajimi:
         return idx
 
     def motions(self, indices: int | Sequence[int]) -> list[GroundMotion]:
-        """The motions ``indices`` as :class:`~control_design.records.GroundMotion`."""
+        """The motions ``indices`` as :class:`~control_design.records.GroundMotion`.
+
+        Parameters
+        ----------
+        indices : int or sequence of int
+            The motions, or their count.
+
+        Returns
+        -------
+        list of GroundMotion
+        """
         idx = self._indices(indices)
         out = []
         for i, acc in zip(idx, self.generate(idx), strict=True):

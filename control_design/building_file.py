@@ -424,7 +424,18 @@ def _read_document(path: Path) -> tuple[object, dict[tuple, int]]:
 
 
 def validate_building_file(path) -> list[str]:
-    """Every problem of a structure file (empty if it is valid), each with file, line and key."""
+    """Every problem of a structure file (empty if it is valid), each with file, line and key.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The structure file.
+
+    Returns
+    -------
+    list of str
+        One entry per problem.
+    """
     try:
         load_building(path)
     except BuildingFileError as exc:
@@ -434,6 +445,15 @@ def validate_building_file(path) -> list[str]:
 
 def load_building(path) -> Building:
     """Read a structure file (``.toml`` or ``.json``) into a :class:`Building` (SI).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The structure file.
+
+    Returns
+    -------
+    Building
 
     Raises
     ------

@@ -15,7 +15,18 @@ OPTIONAL_MODULES = {"pythonfmu3": "fmi3", "pandas": "pandas", "dask": "study",
 
 
 def extra_hint(extra: str) -> str:
-    """How to install the optional extra ``extra`` (hpamd is installed from its repository)."""
+    """How to install the optional extra ``extra`` (hpamd is installed from its repository).
+
+    Parameters
+    ----------
+    extra : str
+        Name of the optional extra, e.g. ``"pandas"``.
+
+    Returns
+    -------
+    str
+        The instruction to show the user.
+    """
     return (f"install the toolbox's '{extra}' extra (pip install '.[{extra}]' in a clone "
             f"of the repository, or 'hpamd[{extra}] @ git+<repository URL>')")
 
@@ -70,6 +81,13 @@ class ProblemsError(ValueError):
     ----------
     problems : list of str
         One entry per problem, each naming the file, line and key where known.
+
+    Parameters
+    ----------
+    problems : sequence of str
+        The problems, each naming the file, line and key where known.
+    source : str, optional
+        The file (or description) they were found in, named in the message.
     """
 
     #: The noun of the message: "invalid <what> <source>: a; b".

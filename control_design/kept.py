@@ -24,7 +24,17 @@ __all__ = ["KeptResults", "arrays_key", "kept_discretization", "content_digest"]
 
 
 def arrays_key(*arrays: np.ndarray) -> tuple:
-    """A hashable key of arrays: each one's shape and bytes."""
+    """A hashable key of arrays: each one's shape and bytes.
+
+    Parameters
+    ----------
+    *arrays : ndarray
+        The arrays.
+
+    Returns
+    -------
+    tuple
+    """
     return tuple((a.shape, a.tobytes()) for a in (np.asarray(x) for x in arrays))
 
 
@@ -62,7 +72,18 @@ def _feed(h, value) -> None:
 
 
 def content_digest(*parts) -> bytes:
-    """SHA-256 of arrays, bytes, scalars and dataclasses of them (their dtype, shape, bytes)."""
+    """SHA-256 of arrays, bytes, scalars and dataclasses of them (their dtype, shape, bytes).
+
+    Parameters
+    ----------
+    *parts : ndarray, bytes, scalar or dataclass
+        The content.
+
+    Returns
+    -------
+    bytes
+        The 32-byte digest.
+    """
     h = hashlib.sha256()
     for part in parts:
         _feed(h, part)
@@ -77,6 +98,11 @@ class KeptResults:
     hand out) if it still matches the checksum taken when it was kept, else
     None (``mismatches`` counts those).  A value larger than the budget is not
     kept; a lock keeps the store consistent when threads share it.
+
+    Parameters
+    ----------
+    max_bytes : int
+        Memory budget of the kept entries (bytes).
     """
 
     def __init__(self, max_bytes: int) -> None:
@@ -92,6 +118,17 @@ class KeptResults:
         return len(self._values)
 
     def get(self, key):
+        """The value kept under ``key`` if unchanged since, else None.
+
+        Parameters
+        ----------
+        key : hashable
+            The entry's key.
+
+        Returns
+        -------
+        object or None
+        """
         value = self._values.get(key)
         if value is None or content_digest(key, value) == self._digests.get(key):
             return value
@@ -111,6 +148,15 @@ class KeptResults:
             self.nbytes = 0
 
     def put(self, key, value) -> None:
+        """Keep ``value`` under ``key`` (not if larger than the budget or already kept).
+
+        Parameters
+        ----------
+        key : hashable
+            The entry's key.
+        value : object
+            The result.
+        """
         size = _nbytes(key) + _nbytes(value)
         if size > self.max_bytes:
             return
@@ -136,7 +182,24 @@ _KEPT = KeptResults(8_000_000)
 def kept_discretization(kind: str, Ac: np.ndarray, Bc: np.ndarray | None, step: float):
     """``zoh_matrices(Ac, Bc, step)`` (``kind="zoh"``) or ``foh_matrices(Ac, step)``
     (``"foh"``, by the exponential), computed once for equal matrices and step; a
-    copy each call."""
+    copy each call.
+
+    Parameters
+    ----------
+    kind : {"zoh", "foh"}
+        The hold.
+    Ac : ndarray, shape (n, n)
+        Continuous state matrix (1/s).
+    Bc : ndarray or None
+        Continuous input matrix (``"zoh"``); None for ``"foh"``.
+    step : float
+        Sampling interval (s).
+
+    Returns
+    -------
+    tuple of ndarray
+        What :func:`zoh_matrices` or :func:`foh_matrices` returns.
+    """
     from .discretize import FOHMatrices, foh_matrices, zoh_matrices
 
     key = (kind, float(step), *arrays_key(*((Ac,) if Bc is None else (Ac, Bc))))

@@ -28,6 +28,13 @@ class SymlinkError(NotOwnedError):
 def check_not_symlink(path, what: str = "") -> None:
     """Refuse ``path`` if it is a symbolic link (an output is never written through one).
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output file or folder.
+    what : str, optional
+        What it is, named in the message.
+
     Raises
     ------
     SymlinkError
@@ -51,6 +58,16 @@ def plain_name_problem(name: str) -> str | None:
     A plain name has no path separator, is not ``.`` or ``..``, not absolute
     (no drive either) and holds no NUL: an output named after it stays where
     the user runs the command.
+
+    Parameters
+    ----------
+    name : str
+        The proposed file or folder name.
+
+    Returns
+    -------
+    str or None
+        The reason, or None for a plain name.
     """
     if "/" in name or "\\" in name or "\0" in name:
         return "must be a plain name, without / or \\ (it names the output folder)"
@@ -62,7 +79,20 @@ def plain_name_problem(name: str) -> str | None:
 
 
 def check_parent_exists(path, what: str = "") -> None:
-    """Refuse an output file whose folder does not exist (rather than create it silently)."""
+    """Refuse an output file whose folder does not exist (rather than create it silently).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output file.
+    what : str, optional
+        What the file is, named in the message (e.g. ``"--out"``).
+
+    Raises
+    ------
+    FileNotFoundError
+        Naming the missing folder.
+    """
     path = Path(path)
     label = f"{what} {path}" if what else str(path)
     parent = path.absolute().parent
@@ -71,7 +101,20 @@ def check_parent_exists(path, what: str = "") -> None:
 
 
 def check_can_create(folder, what: str = "") -> None:
-    """Refuse an output folder under a file (``notes.txt/out``): it could not be made."""
+    """Refuse an output folder under a file (``notes.txt/out``): it could not be made.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The output folder.
+    what : str, optional
+        What it is, named in the message.
+
+    Raises
+    ------
+    NotOwnedError
+        Naming the file in the way.
+    """
     folder = Path(folder)
     blocker = next((p for p in (folder, *folder.absolute().parents)
                     if p.exists() and not p.is_dir()), None)

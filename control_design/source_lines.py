@@ -25,6 +25,16 @@ def toml_key_lines(text: str) -> dict[tuple, int]:
     ``("grid", "alpha")``, ``("records", 0, "kind")``, ``("records", 1)``
     (the table's header) ...  An approximation (tomllib reports no
     positions): enough to point at the line of a bad key or value.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+
+    Returns
+    -------
+    dict of tuple to int
+        Line number (from 1) of each key path.
     """
     lines: dict[tuple, int] = {}
     counts: dict[str, int] = {}
@@ -66,6 +76,16 @@ def json_key_lines(text: str) -> dict[tuple, int]:
     line where the third row of ``"stiffness"`` starts.  ``text`` must be
     valid JSON (parse it with :func:`json.loads` first): this only walks it.
     Written by hand because :mod:`json` keeps no positions.
+
+    Parameters
+    ----------
+    text : str
+        The JSON document, valid.
+
+    Returns
+    -------
+    dict of tuple to int
+        Line number (from 1) of each key path.
     """
     newlines = [m.start() for m in re.finditer("\n", text)]
     lines: dict[tuple, int] = {}
@@ -103,7 +123,19 @@ def json_key_lines(text: str) -> dict[tuple, int]:
 
 
 def line_of(lines: dict[tuple, int] | None, path: tuple) -> int | None:
-    """The line of ``path``, else of its nearest parent that has one, else None."""
+    """The line of ``path``, else of its nearest parent that has one, else None.
+
+    Parameters
+    ----------
+    lines : dict of tuple to int, or None
+        Line numbers by key path, as :func:`toml_key_lines` gives them.
+    path : tuple
+        The key path.
+
+    Returns
+    -------
+    int or None
+    """
     for n in range(len(path), 0, -1):
         line = (lines or {}).get(tuple(path[:n]))
         if line is not None:

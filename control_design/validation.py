@@ -33,7 +33,19 @@ def _finite_float(name: str, value) -> float:
 
 
 def check_positive(name: str, value) -> float:
-    """Return ``value`` as float if it is finite and > 0, else raise."""
+    """Return ``value`` as float if it is finite and > 0, else raise.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : float
+        Its value.
+
+    Returns
+    -------
+    float
+    """
     x = _finite_float(name, value)
     if x <= 0:
         raise ValueError(f"{name} must be positive, got {x}")
@@ -41,7 +53,19 @@ def check_positive(name: str, value) -> float:
 
 
 def check_nonnegative(name: str, value) -> float:
-    """Return ``value`` as float if it is finite and >= 0, else raise."""
+    """Return ``value`` as float if it is finite and >= 0, else raise.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : float
+        Its value.
+
+    Returns
+    -------
+    float
+    """
     x = _finite_float(name, value)
     if x < 0:
         raise ValueError(f"{name} must be non-negative, got {x}")
@@ -49,7 +73,21 @@ def check_nonnegative(name: str, value) -> float:
 
 
 def check_finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
-    """Return ``value`` as a float array; raise on NaN/Inf or wrong rank."""
+    """Return ``value`` as a float array; raise on NaN/Inf or wrong rank.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : array_like
+        Its value.
+    ndim : int, optional
+        The rank required.
+
+    Returns
+    -------
+    ndarray of float
+    """
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -62,7 +100,21 @@ def check_finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
 
 
 def check_square(name: str, value, n: int | None = None) -> np.ndarray:
-    """Return a finite square matrix (of size ``n`` if given), else raise."""
+    """Return a finite square matrix (of size ``n`` if given), else raise.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : array_like
+        Its value.
+    n : int, optional
+        The size required.
+
+    Returns
+    -------
+    ndarray of float, shape (n, n)
+    """
     arr = check_finite_array(name, value, ndim=2)
     if arr.shape[0] != arr.shape[1]:
         raise ValueError(f"{name} must be square, got shape {arr.shape}")
@@ -72,7 +124,22 @@ def check_square(name: str, value, n: int | None = None) -> np.ndarray:
 
 
 def check_symmetric(name: str, arr: np.ndarray, rtol: float = 1e-10) -> np.ndarray:
-    """Raise unless ``arr`` is symmetric to ``rtol`` relative to its size."""
+    """Raise unless ``arr`` is symmetric to ``rtol`` relative to its size.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    arr : ndarray
+        The square matrix.
+    rtol : float, default 1e-10
+        Asymmetry allowed, relative to the matrix's largest entry.
+
+    Returns
+    -------
+    ndarray
+        ``arr``.
+    """
     scale = max(np.max(np.abs(arr)), np.finfo(float).tiny)
     if np.max(np.abs(arr - arr.T)) > rtol * scale:
         raise ValueError(f"{name} must be symmetric")
@@ -80,7 +147,22 @@ def check_symmetric(name: str, arr: np.ndarray, rtol: float = 1e-10) -> np.ndarr
 
 
 def check_definite(name: str, arr: np.ndarray, semi: bool = False) -> np.ndarray:
-    """Raise unless symmetric ``arr`` is positive (semi-)definite."""
+    """Raise unless symmetric ``arr`` is positive (semi-)definite.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    arr : ndarray
+        The symmetric matrix.
+    semi : bool, default False
+        Whether positive semidefinite suffices.
+
+    Returns
+    -------
+    ndarray
+        ``arr``.
+    """
     check_symmetric(name, arr)
     eig = np.linalg.eigvalsh((arr + arr.T) / 2)
     scale = max(np.max(np.abs(eig)), np.finfo(float).tiny) if eig.size else 1.0
@@ -96,7 +178,22 @@ def check_definite(name: str, arr: np.ndarray, semi: bool = False) -> np.ndarray
 
 
 def check_choice(name: str, value, choices) -> str:
-    """Raise unless ``value`` is one of ``choices``."""
+    """Raise unless ``value`` is one of ``choices``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : str
+        Its value.
+    choices : sequence of str
+        The values allowed.
+
+    Returns
+    -------
+    str
+        ``value``.
+    """
     if value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}; "
                          f"got {value!r}")
@@ -125,6 +222,13 @@ def check_finite_result(what: str, result) -> None:
     """Raise if a (nested dict/list of) result numbers holds NaN or ±inf, naming the first.
 
     A computation that overflows is an error, never a result with "nan" in it.
+
+    Parameters
+    ----------
+    what : str
+        The result's name, for the message.
+    result : float, dict or list
+        The result, nested dicts and lists of numbers.
     """
     hit = _first_non_finite(result, "")
     if hit is not None:

@@ -30,19 +30,17 @@ EXCLUDED = {
 #: Modules whose public names still lack a complete Parameters section; each stays
 #: listed only while one of its names fails.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
-    "building_file", "cli", "cli.arguments", "cli.common", "cli.loop", "cli.modal",
-    "cli.reproduce", "cli.simulate", "cli.study", "cli.table2", "exceptions", "files",
-    "gain", "kept", "loops", "metrics", "model", "modes", "paths", "plausibility",
-    "plotting.layout", "plotting.limits", "plotting.paper", "plotting.sweep",
-    "plotting.time_scale", "progress", "report.document", "report.html", "report.limits",
-    "report.response", "report.response_notes", "report.table2", "report.tables",
-    "report.time_scale", "source_lines", "studies.alpha", "studies.baselines",
+    "cli", "cli.arguments", "cli.common", "cli.loop", "cli.modal", "cli.reproduce",
+    "cli.simulate", "cli.study", "cli.table2", "files", "gain", "loops", "metrics", "model",
+    "modes", "plausibility", "plotting.layout", "plotting.limits", "plotting.paper",
+    "plotting.sweep", "plotting.time_scale", "progress", "report.document", "report.html",
+    "report.limits", "report.response", "report.response_notes", "report.table2",
+    "report.tables", "report.time_scale", "studies.alpha", "studies.baselines",
     "studies.delay", "studies.drift", "studies.efficiency", "studies.limits",
     "studies.paper_response", "studies.reproduction", "studies.robustness",
     "studies.sri_account", "studies.table2", "studies.table2_readings",
     "studies.time_scale", "sweep.checks", "sweep.engine", "sweep.load", "sweep.plan",
-    "sweep.results", "sweep.schedulers", "sweep.size", "sweep.spec", "validation",
-    "work_limits",
+    "sweep.results", "sweep.schedulers", "sweep.size", "sweep.spec", "work_limits",
 )}
 
 

@@ -27,7 +27,17 @@ PLAIN_DECIMAL = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 
 
 def plain_decimal_problem(text: str) -> str | None:
-    """Why ``text`` is not a plain decimal number (None if it is)."""
+    """Why ``text`` is not a plain decimal number (None if it is).
+
+    Parameters
+    ----------
+    text : str
+        The number as typed.
+
+    Returns
+    -------
+    str or None
+    """
     if PLAIN_DECIMAL.fullmatch(text.strip()):
         return None
     return f"not a plain decimal number (digits, '.', an exponent; no '_'): {text!r}"
@@ -35,7 +45,19 @@ def plain_decimal_problem(text: str) -> str | None:
 
 @dataclass(frozen=True)
 class PhysicalRange:
-    """The range of a quantity in buildings and AMDs that exist, and why."""
+    """The range of a quantity in buildings and AMDs that exist, and why.
+
+    Attributes
+    ----------
+    what : str
+        The quantity, in words.
+    low, high : float
+        The range, in ``unit``.
+    unit : str
+        The unit (SI), empty for a ratio.
+    why : str
+        Where the range comes from.
+    """
 
     what: str
     low: float
@@ -44,6 +66,19 @@ class PhysicalRange:
     why: str
 
     def warning(self, value: float, where: str) -> str | None:
+        """The warning for ``value`` outside the range, or None within it.
+
+        Parameters
+        ----------
+        value : float
+            The value, in the range's unit.
+        where : str
+            What gave it (an option or a file's key), for the message.
+
+        Returns
+        -------
+        str or None
+        """
         if self.low <= value <= self.high:
             return None
         unit = f" {self.unit}" if self.unit else ""
@@ -73,23 +108,79 @@ RANGES = {
 
 
 def range_warning(key: str, value: float, where: str) -> str | None:
-    """The warning for ``value`` of quantity ``key`` of :data:`RANGES` (None within it)."""
+    """The warning for ``value`` of quantity ``key`` of :data:`RANGES` (None within it).
+
+    Parameters
+    ----------
+    key : str
+        A key of :data:`RANGES`.
+    value : float
+        The value, in the range's unit (SI).
+    where : str
+        What gave it (an option or a file's key), for the message.
+
+    Returns
+    -------
+    str or None
+    """
     return RANGES[key].warning(float(value), where)
 
 
 def pga_warning(pga_g: float, where: str = "--pga") -> str | None:
-    """A PGA above 3 g."""
+    """A PGA above 3 g.
+
+    Parameters
+    ----------
+    pga_g : float
+        Peak ground acceleration (g).
+    where : str, default "--pga"
+        What gave it, for the message.
+
+    Returns
+    -------
+    str or None
+    """
     return range_warning("pga_g", pga_g, where)
 
 
 def dt_warning(dt: float, where: str = "--dt") -> str | None:
-    """A sampling period above 0.1 s."""
+    """A sampling period above 0.1 s.
+
+    Parameters
+    ----------
+    dt : float
+        Sampling interval (s).
+    where : str, default "--dt"
+        What gave it, for the message.
+
+    Returns
+    -------
+    str or None
+    """
     return range_warning("dt", dt, where)
 
 
 def nyquist_warning(Ms: np.ndarray, Ks: np.ndarray, dt: float, where: str = "the building",
                     dt_name: str = "--dt") -> str | None:
-    """The building's highest undamped mode above the Nyquist frequency 1/(2Δt)."""
+    """The building's highest undamped mode above the Nyquist frequency 1/(2Δt).
+
+    Parameters
+    ----------
+    Ms : ndarray, shape (n, n)
+        Mass matrix (kg).
+    Ks : ndarray, shape (n, n)
+        Stiffness matrix (N/m).
+    dt : float
+        Sampling interval (s).
+    where : str, default "the building"
+        What the building is, for the message.
+    dt_name : str, default "--dt"
+        What gave ``dt``, for the message.
+
+    Returns
+    -------
+    str or None
+    """
     import scipy.linalg  # deferred: the model has loaded it already
 
     try:
@@ -110,7 +201,21 @@ def nyquist_warning(Ms: np.ndarray, Ks: np.ndarray, dt: float, where: str = "the
 
 
 def model_warnings(model, dt: float, dt_name: str = "--dt") -> list[str]:
-    """Every plausibility warning of a model (its AMDs, floors, storeys) at period ``dt``."""
+    """Every plausibility warning of a model (its AMDs, floors, storeys) at period ``dt``.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building with its AMDs.
+    dt : float
+        Sampling interval (s).
+    dt_name : str, default "--dt"
+        What gave ``dt``, for the message.
+
+    Returns
+    -------
+    list of str
+    """
     out = []
     for j, amd in enumerate(model.amds, 1):
         label = "AMD" if model.n_amds == 1 else f"AMD #{j}"

@@ -15,7 +15,21 @@ __all__ = ["progress_bar", "PlainProgress", "note"]
 
 
 class PlainProgress:
-    """A stand-in for a tqdm bar that prints at most six plain lines."""
+    """A stand-in for a tqdm bar that prints at most six plain lines.
+
+    Parameters
+    ----------
+    total : int or None
+        Number of units of the whole work; None when unknown.
+    desc : str
+        What the work is, at the start of each line.
+    unit : str, default "it"
+        What one unit is.
+    initial : int, default 0
+        Units already done.
+    file : file-like, optional
+        Where the lines go; ``sys.stderr`` by default.
+    """
 
     def __init__(self, total: int | None, desc: str, unit: str = "it", initial: int = 0,
                  file: TextIO | None = None) -> None:
@@ -30,6 +44,13 @@ class PlainProgress:
         print(f"{self.desc}: {text}", file=self.file or sys.stderr, flush=True)
 
     def update(self, n: int = 1) -> None:
+        """Count ``n`` more units done (a line at each quarter of ``total``).
+
+        Parameters
+        ----------
+        n : int, default 1
+            Units done since the last call.
+        """
         self.n += n
         if self.total:
             quarter = min(3, int(4 * self.n / self.total))
@@ -38,6 +59,7 @@ class PlainProgress:
                 self._print(f"{25 * quarter}% ({self.n}/{self.total} {self.unit})")
 
     def close(self) -> None:
+        """Print the closing line (units done, seconds taken), once."""
         if not self._closed:
             self._closed = True
             self._print(f"done, {self.n} {self.unit} in {time.perf_counter() - self._t0:.1f} s")
@@ -67,7 +89,28 @@ class _Silent:
 
 def progress_bar(total: int | None, desc: str, unit: str = "it", enabled: bool = True,
                  initial: int = 0, **tqdm_options: Any):
-    """A tqdm bar on a terminal, :class:`PlainProgress` lines otherwise, nothing if disabled."""
+    """A tqdm bar on a terminal, :class:`PlainProgress` lines otherwise, nothing if disabled.
+
+    Parameters
+    ----------
+    total : int or None
+        Number of units of the whole work; None when unknown.
+    desc : str
+        What the work is, shown before the bar.
+    unit : str, default "it"
+        What one unit is.
+    enabled : bool, default True
+        Whether to show anything.
+    initial : int, default 0
+        Units already done.
+    **tqdm_options
+        Further options of :class:`tqdm.tqdm`.
+
+    Returns
+    -------
+    tqdm.tqdm, PlainProgress or a silent stand-in
+        A context manager with ``update(n)`` and ``close()``.
+    """
     if not enabled:
         return _Silent()
     if sys.stderr.isatty():
@@ -78,7 +121,15 @@ def progress_bar(total: int | None, desc: str, unit: str = "it", enabled: bool =
 
 
 def note(text: str, enabled: bool = True) -> None:
-    """One progress line on stderr (``hpamd: <text>``)."""
+    """One progress line on stderr (``hpamd: <text>``).
+
+    Parameters
+    ----------
+    text : str
+        The line, without the ``hpamd:`` prefix.
+    enabled : bool, default True
+        Whether to print it.
+    """
     if enabled:
         # One write of the whole line: print() writes the newline apart, and the
         # lines of reproduce's worker processes then ran into each other.

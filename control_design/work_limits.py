@@ -25,7 +25,21 @@ __all__ = ["WorkLimit", "LIMITS", "limit", "check_count", "samples_over", "check
 
 @dataclass(frozen=True)
 class WorkLimit:
-    """One limit: its name, default, unit and the work it bounds."""
+    """One limit: its name, default, unit and the work it bounds.
+
+    Attributes
+    ----------
+    name : str
+        The limit's name, e.g. ``"steps"``.
+    default : float
+        Its value when the environment does not set it, in ``unit``.
+    unit : str
+        What it counts, e.g. ``"samples"``, ``"MB"``.
+    bounds : str
+        The work it bounds, in words.
+    how : str, optional
+        A command-line option that also raises it, e.g. ``"--max-cases"``.
+    """
 
     name: str
     default: float
@@ -52,6 +66,7 @@ class WorkLimit:
         return x
 
     def raise_hint(self) -> str:
+        """How to raise the limit: its option, if any, and its environment variable."""
         return f"raise it with {self.how + ' or ' if self.how else ''}{self.variable}=..."
 
 
@@ -94,7 +109,18 @@ LIMITS: dict[str, WorkLimit] = {lim.name: lim for lim in (
 
 
 def limit(name: str) -> float:
-    """The value in force of the limit ``name`` (see :data:`LIMITS`)."""
+    """The value in force of the limit ``name`` (see :data:`LIMITS`).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`LIMITS`.
+
+    Returns
+    -------
+    float
+        The limit, in its unit.
+    """
     return LIMITS[name].value()
 
 
@@ -103,7 +129,21 @@ def _fmt(x: float) -> str:
 
 
 def count_problem(name: str, count: float, what: str) -> str | None:
-    """``"<count> <what>, over the limit of ... (raise it with ...)"``, or None within it."""
+    """``"<count> <what>, over the limit of ... (raise it with ...)"``, or None within it.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`LIMITS`.
+    count : float
+        What the input asks for, in the limit's unit.
+    what : str
+        What is counted, for the message.
+
+    Returns
+    -------
+    str or None
+    """
     lim = LIMITS[name]
     bound = lim.value()
     if count <= bound:  # NaN and inf are over any limit
@@ -117,6 +157,22 @@ def check_count(name: str, count: float, what: str, subject: str) -> None:
 
     ``subject`` says which input asks for it (``"--dt 1e-09"``,
     ``"[grid] r_paper"``); ``what`` what is counted (``"time steps"``).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`LIMITS`.
+    count : float
+        What the input asks for, in the limit's unit.
+    what : str
+        What is counted, for the message.
+    subject : str
+        The input that asks for it, for the message.
+
+    Raises
+    ------
+    ValueError
+        Naming ``subject``, the count, the limit and how to raise it.
     """
     problem = count_problem(name, count, what)
     if problem:
@@ -128,6 +184,24 @@ def check_maximum(subject: str, count: float, what: str, maximum: float, why: st
 
     ``why`` says where the maximum comes from (``"the FMUs' C core, HPAMD_MAX_DOF in
     hpamd_core.h"``), so that the message says how it could change.
+
+    Parameters
+    ----------
+    subject : str
+        The input that asks for it, for the message.
+    count : float
+        What the input asks for.
+    what : str
+        What is counted, for the message.
+    maximum : float
+        The fixed maximum.
+    why : str
+        Where the maximum comes from, for the message.
+
+    Raises
+    ------
+    ValueError
+        Naming ``subject``, the count, the maximum and ``why``.
     """
     if not (count <= maximum):
         raise ValueError(f"{subject}: {_fmt(count)} {what}, over the maximum of "
@@ -135,7 +209,20 @@ def check_maximum(subject: str, count: float, what: str, maximum: float, why: st
 
 
 def matrix_mb(count: float, order: float) -> float:
-    """Megabytes of ``count`` float64 matrices of ``order`` x ``order`` (inf on overflow)."""
+    """Megabytes of ``count`` float64 matrices of ``order`` x ``order`` (inf on overflow).
+
+    Parameters
+    ----------
+    count : float
+        Number of matrices.
+    order : float
+        Order of each (rows = columns).
+
+    Returns
+    -------
+    float
+        Size (MB).
+    """
     return float(count) * float(order) ** 2 * 8 / 1e6
 
 
@@ -148,6 +235,16 @@ def floors_problem(doc: dict) -> tuple[tuple[str], str] | None:
 
     The floors are the longest per-floor list, counted before any matrix is
     made; the limits are ``floors`` and ``matrix_mb`` on the three n x n matrices.
+
+    Parameters
+    ----------
+    doc : dict
+        The structure document, as parsed from its file.
+
+    Returns
+    -------
+    tuple or None
+        ``((key,), why)``, or None within the limits.
     """
     sizes = [(len(doc[key]), key) for key in PER_FLOOR_KEYS if isinstance(doc.get(key), list)]
     if not sizes:
@@ -160,26 +257,84 @@ def floors_problem(doc: dict) -> tuple[tuple[str], str] | None:
 
 
 def samples_over(duration: float, dt: float) -> float:
-    """``floor(duration/dt) + 1`` as a float (inf when it overflows), without allocating."""
+    """``floor(duration/dt) + 1`` as a float (inf when it overflows), without allocating.
+
+    Parameters
+    ----------
+    duration : float
+        Length of the history (s).
+    dt : float
+        Sampling interval (s).
+
+    Returns
+    -------
+    float
+        Number of samples.
+    """
     n = duration / dt  # float arithmetic: inf, never an exception, when it overflows
     return math.floor(n + 1e-9) + 1.0 if math.isfinite(n) else math.inf
 
 
 def steps_in(span: float, step: float, rtol: float = 1e-9) -> float:
-    """``⌈span/step⌉`` (less ``rtol`` of round-off) as a float: inf when it overflows."""
+    """``⌈span/step⌉`` (less ``rtol`` of round-off) as a float: inf when it overflows.
+
+    Parameters
+    ----------
+    span : float
+        The interval (s).
+    step : float
+        The step (s).
+    rtol : float, default 1e-9
+        Round-off allowed, relative to one step.
+
+    Returns
+    -------
+    float
+        Number of steps.
+    """
     n = span / step
     return float(math.ceil(n - rtol)) if math.isfinite(n) else math.inf
 
 
 def check_samples(subject: str, duration: float, dt: float, name: str = "steps") -> int:
-    """The sample count of ``duration`` at ``dt``, refused over the limit ``name``."""
+    """The sample count of ``duration`` at ``dt``, refused over the limit ``name``.
+
+    Parameters
+    ----------
+    subject : str
+        The input that asks for the samples, for the message.
+    duration : float
+        Length of the history (s).
+    dt : float
+        Sampling interval (s).
+    name : str, default "steps"
+        A key of :data:`LIMITS`.
+
+    Returns
+    -------
+    int
+        Number of samples.
+    """
     n = samples_over(duration, dt)
     check_count(name, n, f"samples ({duration:g} s at {dt:g} s)", subject)
     return int(n)
 
 
 def check_magnitude(subject: str, value_m_s2: float) -> None:
-    """Raise if an acceleration (m/s²) is over the ``pga_g`` limit (non-finite included)."""
+    """Raise if an acceleration (m/s²) is over the ``pga_g`` limit (non-finite included).
+
+    Parameters
+    ----------
+    subject : str
+        The input, for the message.
+    value_m_s2 : float
+        The acceleration (m/s²).
+
+    Raises
+    ------
+    ValueError
+        Naming ``subject``, the value in g and the limit.
+    """
     lim = LIMITS["pga_g"]
     bound = lim.value()
     g = abs(value_m_s2) / STANDARD_GRAVITY

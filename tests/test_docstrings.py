@@ -32,15 +32,15 @@ EXCLUDED = {
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "cli", "cli.arguments", "cli.common", "cli.loop", "cli.modal", "cli.reproduce",
     "cli.simulate", "cli.study", "cli.table2", "files", "gain", "loops", "metrics", "model",
-    "modes", "plausibility", "plotting.layout", "plotting.limits", "plotting.paper",
-    "plotting.sweep", "plotting.time_scale", "progress", "report.document", "report.html",
-    "report.limits", "report.response", "report.response_notes", "report.table2",
-    "report.tables", "report.time_scale", "studies.alpha", "studies.baselines",
-    "studies.delay", "studies.drift", "studies.efficiency", "studies.limits",
-    "studies.paper_response", "studies.reproduction", "studies.robustness",
-    "studies.sri_account", "studies.table2", "studies.table2_readings",
-    "studies.time_scale", "sweep.checks", "sweep.engine", "sweep.load", "sweep.plan",
-    "sweep.results", "sweep.schedulers", "sweep.size", "sweep.spec", "work_limits",
+    "modes", "plotting.layout", "plotting.limits", "plotting.paper", "plotting.sweep",
+    "plotting.time_scale", "report.document", "report.html", "report.limits",
+    "report.response", "report.response_notes", "report.table2", "report.tables",
+    "report.time_scale", "studies.alpha", "studies.baselines", "studies.delay",
+    "studies.drift", "studies.efficiency", "studies.limits", "studies.paper_response",
+    "studies.reproduction", "studies.robustness", "studies.sri_account", "studies.table2",
+    "studies.table2_readings", "studies.time_scale", "sweep.checks", "sweep.engine",
+    "sweep.load", "sweep.plan", "sweep.results", "sweep.schedulers", "sweep.size",
+    "sweep.spec",
 )}
 
 

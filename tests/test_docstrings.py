@@ -38,9 +38,7 @@ STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "report.time_scale", "studies.alpha", "studies.baselines", "studies.delay",
     "studies.drift", "studies.efficiency", "studies.limits", "studies.paper_response",
     "studies.reproduction", "studies.robustness", "studies.sri_account", "studies.table2",
-    "studies.table2_readings", "studies.time_scale", "sweep.checks", "sweep.engine",
-    "sweep.load", "sweep.plan", "sweep.results", "sweep.schedulers", "sweep.size",
-    "sweep.spec",
+    "studies.table2_readings", "studies.time_scale", "sweep.checks", "sweep.spec",
 )}
 
 

@@ -43,7 +43,17 @@ _BATCH = 16
 
 
 def lifts(systems: dict) -> bool:
-    """Whether the cases of ``systems`` (:func:`stack_systems`) run on the lifted engine."""
+    """Whether the cases of ``systems`` (:func:`stack_systems`) run on the lifted engine.
+
+    Parameters
+    ----------
+    systems : dict
+        Stacked closed loops of one order (:func:`stack_systems`).
+
+    Returns
+    -------
+    bool
+    """
     return systems["A"].shape[1] <= LIFTED_MAX_STATES_CASES
 
 
@@ -164,6 +174,20 @@ def run_chunk(task: ChunkTask, systems: dict, records: list) -> dict:
     worker, which imports this module to unpickle the function, loads numpy
     and scipy only (no python-control, no matplotlib: about a second saved
     per worker).
+
+    Parameters
+    ----------
+    task : ChunkTask
+        The chunk's cases.
+    systems : dict
+        The stacked closed loops, by order (:func:`stack_systems`).
+    records : list of ndarray
+        Ground accelerations of the study's records (m/s²).
+
+    Returns
+    -------
+    dict
+        ``case_key`` and one metric column (SI) per metric.
     """
     stack = systems[task.order]
     used, local = np.unique(np.asarray(task.systems), return_inverse=True)

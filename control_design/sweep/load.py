@@ -194,6 +194,20 @@ def validate_study(path, max_cases: int | None = None, structure=None) -> list[s
     Checks the document only; missing record files are found by
     :meth:`Study.load_records` (and :func:`run_study`).  ``structure``: as
     for :func:`load_study`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The study file.
+    max_cases : int, optional
+        Most cases allowed.
+    structure : str or os.PathLike, optional
+        A structure file, the building of a grid that names none.
+
+    Returns
+    -------
+    list of str
+        One entry per problem.
     """
     path = Path(path)
     try:
@@ -211,6 +225,19 @@ def load_study(path, max_cases: int | None = None, structure=None) -> Study:
     ``max_cases`` bounds the study's cases (default: the ``cases`` work
     limit, docs/WORK_LIMITS.md).  ``structure``, a structure file, is the
     study's building when its ``[grid]`` names none (docs/BUILDINGS.md).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The study file.
+    max_cases : int, optional
+        Most cases allowed.
+    structure : str or os.PathLike, optional
+        A structure file, the building of a grid that names none.
+
+    Returns
+    -------
+    Study
 
     Raises
     ------

@@ -16,6 +16,33 @@ class PreparedStudy:
     ``point_loop[i]`` is the loop of point i, with its ``radius`` and
     ``stable``; ``case_rows`` are ``(case key, point, record)``, and
     ``base_keys[record]`` the key of the record's uncontrolled case.
+
+    Attributes
+    ----------
+    records : list
+        The study's records.
+    points : list of DesignPoint
+        The study's design points.
+    designs : list
+        Gain design of each point.
+    point_loop : list of int
+        Index of each point's closed loop.
+    radius : list of float
+        Spectral radius of each loop (dimensionless).
+    stable : list of bool
+        Whether each loop is stable.
+    position : dict
+        ``loop index -> (order, index in its stack)``.
+    stacks : dict
+        Stacked loops, by order (:func:`stack_systems`).
+    case_rows : list of tuple
+        ``(case key, point index, record index)`` of every controlled case.
+    base_keys : dict
+        ``(building, record index) -> case key`` of the uncontrolled cases.
+    all_cases : list of tuple
+        ``(case key, loop index, record index)`` of the cases to run.
+    wanted : set of str
+        Their case keys.
     """
 
     records: object
@@ -34,6 +61,23 @@ class PreparedStudy:
 
 @dataclass(frozen=True)
 class ChunkTask:
+    """One chunk of a study's cases, of one loop order, as a worker runs it.
+
+    Attributes
+    ----------
+    key : str
+        The chunk's name (a hash of its case keys).
+    order : tuple of int
+        The stack its loops are in (state order and output count).
+    dt : float
+        Sampling interval (s).
+    keys : tuple of str
+        Case keys.
+    systems : tuple of int
+        Index of each case's loop in the stack.
+    records : tuple of int
+        Index of each case's record.
+    """
     key: str
     order: int
     dt: float
@@ -49,7 +93,21 @@ def _chunk_name(keys: Sequence[str]) -> str:
 
 def plan_chunks(cases: list[tuple[str, int, int, int, int]], chunk_cases: int,
           dt: float) -> list[ChunkTask]:
-    """Chunks of (key, order, system, record, length) cases, one order and length each."""
+    """Chunks of (key, order, system, record, length) cases, one order and length each.
+
+    Parameters
+    ----------
+    cases : list of tuple
+        ``(key, order, system, record, length)`` of each case, length in samples.
+    chunk_cases : int
+        Most cases per chunk.
+    dt : float
+        Sampling interval (s).
+
+    Returns
+    -------
+    list of ChunkTask
+    """
     groups: dict[tuple[int, int], list] = {}
     for key, order, system, rec, length in cases:
         groups.setdefault((order, length), []).append((system, rec, key))

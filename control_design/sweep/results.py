@@ -27,7 +27,20 @@ CHECKSUM_KEY = b"hpamd_sha256"
 
 def chunk_checksum(keys, columns: dict[str, np.ndarray]) -> str:
     """SHA-256 of a chunk: its case keys (each a hash of the case that made it) and
-    every metric column, by name, as float64 bytes."""
+    every metric column, by name, as float64 bytes.
+
+    Parameters
+    ----------
+    keys : sequence of str
+        The chunk's case keys.
+    columns : dict of str to ndarray
+        Its metric columns, by name.
+
+    Returns
+    -------
+    str
+        Hexadecimal digest.
+    """
     h = hashlib.sha256()
     h.update(b"hpamd study chunk\n")
     h.update("\n".join(keys).encode())
@@ -38,7 +51,19 @@ def chunk_checksum(keys, columns: dict[str, np.ndarray]) -> str:
 
 
 def chunk_table(keys, columns: dict[str, np.ndarray]):
-    """The Parquet table of a chunk, its checksum in the schema metadata."""
+    """The Parquet table of a chunk, its checksum in the schema metadata.
+
+    Parameters
+    ----------
+    keys : sequence of str
+        The chunk's case keys.
+    columns : dict of str to ndarray
+        Its metric columns, by name.
+
+    Returns
+    -------
+    pyarrow.Table
+    """
     import pyarrow as pa  # deferred on purpose: the study extra's dependency
 
     table = pa.table({"case_key": pa.array(list(keys), pa.string()),
@@ -159,6 +184,19 @@ def reduction_percentiles(table, columns: int = 3) -> dict:
     first ``columns`` ``reduction_*`` columns; the percentiles are over
     records and every other swept parameter (m_a, delay, coupling) at the same
     (α, R), unstable designs (NaN) left out.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The results table (:func:`read_results`).
+    columns : int, default 3
+        Number of ``reduction_*`` columns summarised.
+
+    Returns
+    -------
+    dict
+        ``column -> α -> (R values, medians, 84th percentiles)``; reductions are
+        fractions (dimensionless).
     """
     red_cols = [c for c in table.column_names if c.startswith("reduction_")][:columns]
     r = table.column("r_paper").to_numpy()
@@ -194,7 +232,18 @@ def write_outputs(study: Study, out: Path, table, plot: bool) -> dict:
 
 
 def read_results(out):
-    """The results table of a study output folder (``pyarrow.Table``)."""
+    """The results table of a study output folder (``pyarrow.Table``).
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The study's output folder.
+
+    Returns
+    -------
+    pyarrow.Table
+        One row per case.
+    """
     import pyarrow.parquet as pq
 
     return pq.read_table(Path(out) / "results.parquet")

@@ -68,7 +68,18 @@ class InProcessClient:
 
 
 def check_scheduler(scheduler: str) -> str:
-    """Return ``scheduler`` if it is ``"local"``, ``"processes"`` or an address, else raise."""
+    """Return ``scheduler`` if it is ``"local"``, ``"processes"`` or an address, else raise.
+
+    Parameters
+    ----------
+    scheduler : str
+        ``"local"``, ``"processes"`` or a Dask scheduler's address (``host:port``).
+
+    Returns
+    -------
+    str
+        ``scheduler``.
+    """
     if not isinstance(scheduler, str) or not scheduler.strip():
         raise ValueError(f"scheduler must be 'local', 'processes' or an address, got "
                          f"{scheduler!r}")

@@ -21,7 +21,17 @@ __all__ = ["count_design_points", "count_records", "check_study_size", "check_lo
 
 def count_design_points(grid: dict[str, list]) -> int:
     """Points of the grid's cross product (building × AMD floor × α × m_a × coupling ×
-    law × delay × R)."""
+    law × delay × R).
+
+    Parameters
+    ----------
+    grid : dict of str to list
+        The study's ``[grid]``, each axis a list of values.
+
+    Returns
+    -------
+    int
+    """
     r = grid.get("r", grid.get("r_paper", []))
     return math.prod(len(grid[k]) for k in ("alpha", "mass", "coupling", "law", "delay")) \
         * len(r) * len(grid.get("building", [None])) * len(grid.get("amd_floor", [None]))
@@ -34,6 +44,17 @@ def check_loop_memory(p: Problems, grid: dict[str, list], buildings: dict, dt: f
     (the state matrix, the energy form, the outputs), the order being twice
     the building's floors plus AMD and the longest delay line.  Counted from
     the grid, before any design.
+
+    Parameters
+    ----------
+    p : Problems
+        Where the problem is added.
+    grid : dict of str to list
+        The study's ``[grid]``.
+    buildings : dict
+        The study's buildings, by name.
+    dt : float
+        Sampling interval (s).
     """
     per_building = count_design_points(grid) / max(1, len(grid.get("building", [None])))
     delay = max((steps_in(d, dt) for d in grid.get("delay", [0.0])), default=0.0)
@@ -46,7 +67,19 @@ def check_loop_memory(p: Problems, grid: dict[str, list], buildings: dict, dt: f
 
 
 def count_records(spec: dict, base_dir: Path) -> int:
-    """Records one ``[[records]]`` table adds (a missing folder counts none)."""
+    """Records one ``[[records]]`` table adds (a missing folder counts none).
+
+    Parameters
+    ----------
+    spec : dict
+        The ``[[records]]`` table.
+    base_dir : pathlib.Path
+        Folder its relative paths start from.
+
+    Returns
+    -------
+    int
+    """
     versions = len(spec.get("pga") or [None])
     kind = spec["kind"]
     if kind == "elcentro":
@@ -66,7 +99,19 @@ def count_records(spec: dict, base_dir: Path) -> int:
 
 def check_study_size(p: Problems, grid: dict[str, list], records: list[dict],
                      base_dir: Path) -> None:
-    """Add a problem if the study has more cases than ``p.max_cases``."""
+    """Add a problem if the study has more cases than ``p.max_cases``.
+
+    Parameters
+    ----------
+    p : Problems
+        Where the problem is added.
+    grid : dict of str to list
+        The study's ``[grid]``.
+    records : list of dict
+        The study's ``[[records]]`` tables.
+    base_dir : pathlib.Path
+        Folder their relative paths start from.
+    """
     points = count_design_points(grid)
     n_records = sum(count_records(spec, base_dir) for spec in records)
     cases = points * n_records

@@ -43,10 +43,15 @@ class AlphaStudy:
         ``stable``, the metrics with limits (``reduction_*``, peaks, seconds
         of saturation) and ``within_limits`` (the linear response respects
         every limit, so no saturation happens).
+    alphas : tuple of int
+        The stroke amplifications studied.
+    limits : ActuatorLimits
+        The actuator's limits the responses ran with.
     best : dict
         ``best[coupling][key]``: per α, the best reduction of ``key`` over R
-        with the limits on (saturation allowed), and
-        ``best_within[coupling][key]`` the best among designs within limits.
+        with the limits on (saturation allowed).
+    best_within : dict
+        ``best_within[coupling][key]``: the same among designs within limits.
     """
 
     rows: list
@@ -162,7 +167,19 @@ class LimitBinding:
 
 def limit_binding(study: AlphaStudy,
                   key: str = "roof_absolute_acceleration_peak_m_s2") -> LimitBinding:
-    """The limits binding at the best design of each α (see :class:`LimitBinding`)."""
+    """The limits binding at the best design of each α (see :class:`LimitBinding`).
+
+    Parameters
+    ----------
+    study : AlphaStudy
+        The α study.
+    key : str, default "roof_absolute_acceleration_peak_m_s2"
+        The metric whose best design is judged.
+
+    Returns
+    -------
+    LimitBinding
+    """
     i_pap = int(np.nanargmax(study.best["paper"][key]))
     rows_m = [r for r in study.rows if r["coupling"] == "momentum"]
     best_rows = {}

@@ -116,7 +116,18 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
 
 
 def tmd_reductions(record) -> dict:
-    """Reductions of a Den Hartog TMD (the default mass) against the bare frame."""
+    """Reductions of a Den Hartog TMD (the default mass) against the bare frame.
+
+    Parameters
+    ----------
+    record : GroundMotion
+        The ground motion.
+
+    Returns
+    -------
+    dict
+        Reduction of each peak metric (fraction; None where undefined).
+    """
     bare = peak_metrics(simulate_history(None, record, model=HPAMDModel()))
     return reductions(peak_metrics(simulate_history(None, record,
                                                     model=den_hartog_tmd().model)), bare)

@@ -29,6 +29,8 @@ class DelaySweep:
 
     Attributes
     ----------
+    design : GainDesign
+        The design (model, gain, sampling interval).
     delays : ndarray, shape (n,)
         τ (s), increasing from 0.
     law : str
@@ -43,6 +45,8 @@ class DelaySweep:
     spectral_radius : ndarray, shape (n,)
         max |z| of the loop, the AMD's rigid-body pole (z = 1) excluded.
     stable : ndarray of bool, shape (n,)
+    info : dict
+        ``r_paper``: the design's R as printed in the paper.
     """
 
     design: GainDesign
@@ -57,6 +61,7 @@ class DelaySweep:
     info: dict = field(default_factory=dict)
 
     def rows(self) -> list[dict]:
+        """One JSON-ready row per delay: the case, τ (s and samples) and the poles' figures."""
         return [{"alpha": self.design.model.alpha, "r_paper": self.info["r_paper"],
                  "law": self.law, "delay_s": float(tau),
                  "delay_samples": float(tau / self.design.dt),
@@ -159,7 +164,19 @@ class DelayStudy:
 
 def delay_study(dt: float = DEFAULT_DT,
                 cases: Sequence[tuple] = REPORT_DELAY_CASES) -> DelayStudy:
-    """:func:`delay_sweep` of each ``(α, R_paper, law)`` case, τ from 0 to 2Δt."""
+    """:func:`delay_sweep` of each ``(α, R_paper, law)`` case, τ from 0 to 2Δt.
+
+    Parameters
+    ----------
+    dt : float, default 0.01
+        Sampling interval (s).
+    cases : sequence of tuple
+        ``(alpha, r_paper, law)`` of each sweep; the report's cases by default.
+
+    Returns
+    -------
+    DelayStudy
+    """
     taus = np.linspace(0.0, 2 * dt, 41)
     designs = {(a, r): design_controller(HPAMDModel(alpha=a), r_paper=r, dt=dt)
                for a, r, _ in cases}

@@ -39,6 +39,8 @@ class DriftStudy:
         ``(record label, centring label) -> LimitedHistory`` (MTS limits on).
     modal : dict
         ``centring label -> ModalAnalysis`` (zoh).
+    designs : dict
+        ``centring label -> GainDesign``.
     drift_speed : float
         Closed-form drift speed ``-α m_a a_0 / G_a`` of the uncentred design
         under the offset (m/s).
@@ -56,7 +58,27 @@ class DriftStudy:
 def drift_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
                 offset_g: float = DRIFT_OFFSET_G, centring_hz=CENTRING_HZ,
                 pad_seconds: float = 30.0) -> DriftStudy:
-    """The AMD stroke under El Centro and under the offset record, centred or not."""
+    """The AMD stroke under El Centro and under the offset record, centred or not.
+
+    Parameters
+    ----------
+    record : GroundMotion, optional
+        The ground motion; El Centro by default.
+    alpha : float, default 4.0
+        Stroke amplification α (dimensionless).
+    r_paper : float, default 6e-7
+        Weighting R as printed in the paper.
+    offset_g : float, optional
+        Constant ground-acceleration offset of the second record (g).
+    centring_hz : sequence of float, default (0.2, 0.5)
+        Centring frequencies compared with velocity feedback alone (Hz).
+    pad_seconds : float, default 30.0
+        Quiet time appended to each record (s), so that a drift shows.
+
+    Returns
+    -------
+    DriftStudy
+    """
 
     record = prepare_record(load_record() if record is None else record, 0.01)
     a0 = offset_g * STANDARD_GRAVITY
@@ -82,7 +104,18 @@ def drift_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
 
 
 def drift_rows(study: DriftStudy) -> list[dict]:
-    """Peak and final AMD stroke and time at the end stops of each history."""
+    """Peak and final AMD stroke and time at the end stops of each history.
+
+    Parameters
+    ----------
+    study : DriftStudy
+        The drift study.
+
+    Returns
+    -------
+    list of dict
+        One JSON-ready row per (record, centring): strokes (m), times (s).
+    """
     rows = []
     for (rlabel, clabel), resp in study.responses.items():
         rows.append({"record": rlabel, "centring": clabel,
@@ -93,7 +126,18 @@ def drift_rows(study: DriftStudy) -> list[dict]:
 
 
 def centring_mode_rows(study: DriftStudy) -> list[dict]:
-    """The modal table of each centring: five modes, rigid-body poles, slowest pole."""
+    """The modal table of each centring: five modes, rigid-body poles, slowest pole.
+
+    Parameters
+    ----------
+    study : DriftStudy
+        The drift study.
+
+    Returns
+    -------
+    list of dict
+        One JSON-ready row per centring (Hz, dimensionless ratios).
+    """
     modal_rows = []
     for label, m in study.modal.items():
         d = study.designs[label]

@@ -32,7 +32,17 @@ HISTORY_CASES = ("α = 1, R = 1e-5", "α = 4, R = 4e-7")
 
 
 def reproduction_record(dt: float = DEFAULT_DT) -> GroundMotion:
-    """The bundled El Centro record resampled at ``dt`` (real time)."""
+    """The bundled El Centro record resampled at ``dt`` (real time).
+
+    Parameters
+    ----------
+    dt : float, default 0.01
+        Sampling interval (s).
+
+    Returns
+    -------
+    GroundMotion
+    """
     return resample(load_record(), dt)
 
 

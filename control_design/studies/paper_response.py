@@ -103,12 +103,33 @@ class ResponseStudy:
 
 
 def peak_index(values) -> int:
-    """Index of the sample of largest ``|value|`` (NaN ignored): the peak a figure marks."""
+    """Index of the sample of largest ``|value|`` (NaN ignored): the peak a figure marks.
+
+    Parameters
+    ----------
+    values : array_like
+        A history.
+
+    Returns
+    -------
+    int
+    """
     return int(np.nanargmax(np.abs(np.asarray(values))))
 
 
 def history_peaks(responses: dict) -> dict:
-    """:attr:`ResponseStudy.history_peaks` of the paper's three designs' responses (by α)."""
+    """:attr:`ResponseStudy.history_peaks` of the paper's three designs' responses (by α).
+
+    Parameters
+    ----------
+    responses : dict
+        ``alpha -> ResponseHistory`` of the paper's designs.
+
+    Returns
+    -------
+    dict
+        ``quantity -> sample index`` (by α for the roof's quantities and the power).
+    """
     out = {q: {a: peak_index(getattr(r, q)) for a, r in responses.items()}
            for q in ("roof_abs_accel", "roof_displacement", "power")}
     out.update({q: peak_index(getattr(responses[4], q)) for q in ("amd_stroke", "force")})

@@ -41,6 +41,8 @@ class RobustnessStudy:
 
     Attributes
     ----------
+    design : GainDesign
+        The nominal design.
     groups : dict
         ``group name -> list of rows``, one row per case: ``label``,
         ``stable``, ``spectral_radius``, ``first_mode_damping``,
@@ -56,7 +58,18 @@ class RobustnessStudy:
     nominal: dict
 
     def worst(self, group: str) -> dict:
-        """Worst value of each quantity over a group (min reductions, max force)."""
+        """Worst value of each quantity over a group (min reductions, max force).
+
+        Parameters
+        ----------
+        group : str
+            A key of :attr:`groups`.
+
+        Returns
+        -------
+        dict
+            The case count, the unstable count and the worst value of each quantity.
+        """
         rows = self.groups[group]
         out = {"cases": len(rows), "unstable": sum(not r["stable"] for r in rows),
                "simulated": sum(bool(r.get("simulated", True)) for r in rows)}
@@ -114,6 +127,12 @@ def robustness_study(design: GainDesign, record=None, error: float = ROBUSTNESS_
         Of the 2^10 vertices of the box, all are checked for stability and
         damping; this many (drawn with ``seed``) also get an El Centro
         response.
+    seed : int, default 5
+        Seed of the draw of those vertices.
+
+    Returns
+    -------
+    RobustnessStudy
 
     Notes
     -----
@@ -209,6 +228,22 @@ def _loop_metrics(loops, models, K, record, lifted_recursion, BatchResponse,
 
 def paper_robustness_study(record=None, alpha: float = 4.0, r_paper: float = 6e-7,
                            dt: float = DEFAULT_DT) -> RobustnessStudy:
-    """:func:`robustness_study` of the paper's design (default α = 4, R = 6e-7)."""
+    """:func:`robustness_study` of the paper's design (default α = 4, R = 6e-7).
+
+    Parameters
+    ----------
+    record : GroundMotion, optional
+        The ground motion; El Centro by default.
+    alpha : float, default 4.0
+        Stroke amplification α (dimensionless).
+    r_paper : float, default 6e-7
+        Weighting R as printed in the paper.
+    dt : float, optional
+        Sampling interval (s).
+
+    Returns
+    -------
+    RobustnessStudy
+    """
     design = design_controller(HPAMDModel(alpha=alpha), r_paper=r_paper, dt=dt)
     return robustness_study(design, record)

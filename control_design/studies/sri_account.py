@@ -48,6 +48,21 @@ def modal_frame(model: HPAMDModel, frequencies_hz=None, damping=None,
 
     ``added_first_mode_damping`` adds to the first mode's damping ratio only
     (a rank-one change of C_s along the mass-normalised first mode).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The frame.
+    frequencies_hz : array_like, optional
+        Modal frequencies (Hz), lowest first; the frame's by default.
+    damping : array_like, optional
+        Modal damping ratios (dimensionless).
+    added_first_mode_damping : float, default 0.0
+        Damping ratio added to the first mode.
+
+    Returns
+    -------
+    HPAMDModel
     """
     ms, cs, ks = model.Ms, model.Cs, model.Ks
     w2, phi = scipy.linalg.eigh(ks, ms)  # mass-normalised: φᵀ M φ = I
@@ -67,7 +82,23 @@ def modal_frame(model: HPAMDModel, frequencies_hz=None, damping=None,
 
 @dataclass
 class DampingBound:
-    """SRI (integral) reduction of the bare frame by added damping alone."""
+    """SRI (integral) reduction of the bare frame by added damping alone.
+
+    Attributes
+    ----------
+    added_damping : ndarray
+        Damping ratios added to the first mode (dimensionless).
+    sri_reduction : ndarray
+        SRI reduction at each (fraction).
+    table2_added : float
+        Table II's α = 1 first-mode damping ratio less Table I's.
+    table2_reduction : float
+        SRI reduction at that added damping (fraction).
+    table2_modes_reduction : dict of int to float
+        SRI reduction of the frame given all of Table II's modes, by α (fraction).
+    paper_reduction_alpha1 : float
+        The paper's SRI reduction at α = 1 (fraction).
+    """
 
     added_damping: np.ndarray  # added to the first mode's damping ratio
     sri_reduction: np.ndarray
@@ -84,7 +115,21 @@ class DampingBound:
 
 def damping_bound(record: GroundMotion, added=(0.001, 0.002, 0.005, 0.01),
                   dt: float = DEFAULT_DT) -> DampingBound:
-    """SRI reduction of the bare frame with damping added to its first mode."""
+    """SRI reduction of the bare frame with damping added to its first mode.
+
+    Parameters
+    ----------
+    record : GroundMotion
+        The ground motion.
+    added : sequence of float, default (0.001, 0.002, 0.005, 0.01)
+        Damping ratios added to the first mode (dimensionless).
+    dt : float, optional
+        Sampling interval (s).
+
+    Returns
+    -------
+    DampingBound
+    """
     rec = prepare_record(record, dt)
     bare = HPAMDModel()
 
@@ -138,13 +183,36 @@ def _variant_values(resp: ResponseHistory) -> dict[str, float]:
 
 def sri_variants(responses: dict[int, ResponseHistory],
                  bare: ResponseHistory) -> dict[str, dict[int, float]]:
-    """Reduction of each of :data:`SRI_VARIANTS` for the paper's designs, by α."""
+    """Reduction of each of :data:`SRI_VARIANTS` for the paper's designs, by α.
+
+    Parameters
+    ----------
+    responses : dict of int to ResponseHistory
+        Responses of the paper's designs, by α.
+    bare : ResponseHistory
+        Response of the uncontrolled frame.
+
+    Returns
+    -------
+    dict
+        ``variant -> α -> reduction`` (fraction).
+    """
     ref = _variant_values(bare)
     ours = {a: _variant_values(r) for a, r in responses.items()}
     return {k: {a: 1.0 - ours[a][k] / ref[k] for a in responses} for k in SRI_VARIANTS}
 
 
 def variant_deviation(reductions_by_alpha: dict[int, float]) -> float:
-    """RMS deviation (fraction) from the paper's 20 / 60 / 89 % over α = 1, 2, 4."""
+    """RMS deviation (fraction) from the paper's 20 / 60 / 89 % over α = 1, 2, 4.
+
+    Parameters
+    ----------
+    reductions_by_alpha : dict of int to float
+        Reductions at α = 1, 2, 4 (fraction).
+
+    Returns
+    -------
+    float
+    """
     paper = PAPER_NUMBERS["reduction_sri"]
     return math.sqrt(np.mean([(reductions_by_alpha[a] - paper[a]) ** 2 for a in paper]))

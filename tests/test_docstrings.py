@@ -35,8 +35,8 @@ STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "modes", "plotting.layout", "plotting.limits", "plotting.paper", "plotting.sweep",
     "plotting.time_scale", "report.document", "report.html", "report.limits",
     "report.response", "report.response_notes", "report.table2", "report.tables",
-    "report.time_scale", "studies.efficiency", "studies.reproduction", "studies.table2",
-    "studies.table2_readings", "studies.time_scale", "sweep.checks", "sweep.spec",
+    "report.time_scale", "studies.efficiency", "studies.time_scale", "sweep.checks",
+    "sweep.spec",
 )}
 
 

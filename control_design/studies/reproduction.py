@@ -41,7 +41,21 @@ __all__ = ["Table2Results", "TimeScaleEvidence", "AlphaResults", "table2_results
 
 @dataclass
 class Table2Results:
-    """Table II with each evaluation at ``dt``, and the Δt study with its best row."""
+    """Table II with each evaluation at ``dt``, and the Δt study with its best row.
+
+    Attributes
+    ----------
+    dt : float
+        Sampling interval of the evaluations (s).
+    cases : list of Table2Case
+        Table II's blocks with our modes.
+    dt_rows : list of dict
+        The Δt study's rows (:func:`~.table2.dt_study`).
+    best : dict
+        Its best row.
+    deviations : dict
+        Where the evaluations are farthest from Table II (:func:`~.table2.table2_deviations`).
+    """
 
     dt: float
     cases: list[Table2Case]
@@ -51,7 +65,19 @@ class Table2Results:
 
 
 def table2_results(progress: bool = False, dt: float = DEFAULT_DT) -> Table2Results:
-    """:func:`~.table2.table2_cases`, their deviations, :func:`~.table2.dt_study` (best Δt)."""
+    """:func:`~.table2.table2_cases`, their deviations, :func:`~.table2.dt_study` (best Δt).
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Accepted for the report's sections; this study shows no progress.
+    dt : float, default 0.01
+        Sampling interval (s).
+
+    Returns
+    -------
+    Table2Results
+    """
     rows = dt_study()
     cases = table2_cases(dt=dt)
     return Table2Results(dt=dt, cases=cases, dt_rows=rows, best=best_dt(rows),
@@ -62,13 +88,28 @@ def table2_results(progress: bool = False, dt: float = DEFAULT_DT) -> Table2Resu
 class TimeScaleEvidence:
     """Every number of the section on the paper's ground motion.
 
-    ``results``: the readings (:func:`~.time_scale.readings_study`, real time
-    first, then the paper's time scale); ``keys``: the figures' key numbers
-    per time scale; ``demands``: :func:`~.time_scale.demands_reproduced`;
-    ``bounds`` and ``sri``: the SRI account per reading label; ``grid``: the
-    roof-acceleration reductions at the samples and on the fine grid per
-    reading label (the first two readings); ``table2_rows``: the Table II
-    readings of :func:`~.table2_readings.table2_readings`.
+    Attributes
+    ----------
+    time_scale : float
+        The record's time scale the report adopts (dimensionless).
+    results : list of ReadingResult
+        The readings (:func:`~.time_scale.readings_study`), real time first,
+        then the paper's time scale.
+    sweep : TimeFactorSweep
+        The time-factor sweep.
+    keys : dict
+        The figures' key numbers, by time scale.
+    demands : tuple
+        :func:`~.time_scale.demands_reproduced` of the readings.
+    bounds : dict of str to DampingBound
+        The SRI account's damping bound, by reading label.
+    sri : dict of str to dict
+        The SRI variants' reductions, by reading label.
+    grid : dict of str to dict
+        The roof-acceleration reductions at the samples and on the fine grid,
+        by reading label (the first two readings).
+    table2_rows : list of dict
+        The Table II readings of :func:`~.table2_readings.table2_readings`.
     """
 
     time_scale: float
@@ -88,6 +129,17 @@ def time_scale_evidence(progress: bool = False,
 
     ``time_scale`` is the reading the report adopts (its figures); the
     readings themselves are always both, real time and the paper's scale.
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Accepted for the report's sections; this study shows no progress.
+    time_scale : float, default 0.5
+        The record's time scale the report adopts (dimensionless).
+
+    Returns
+    -------
+    TimeScaleEvidence
     """
     results = readings_study(time_scale=PAPER_TIME_SCALE)
     real, scaled = results[0], results[1]
@@ -105,27 +157,82 @@ def time_scale_evidence(progress: bool = False,
 
 def response_results(progress: bool = False,
                      time_scale: float = PAPER_TIME_SCALE) -> ResponseStudy:
-    """:func:`~.paper_response.response_study`, with a progress bar over its steps."""
+    """:func:`~.paper_response.response_study`, with a progress bar over its steps.
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Whether to show the progress bar.
+    time_scale : float, default 0.5
+        The record's time scale (dimensionless).
+
+    Returns
+    -------
+    ResponseStudy
+    """
     with progress_bar(response_study_steps(), "efficiency curves", unit="step",
                       enabled=progress, leave=False) as bar:
         return response_study(time_scale, progress=bar.update)
 
 
 def delay_results(progress: bool = False) -> DelayStudy:
+    """:func:`~.delay.delay_study` with the report's cases.
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Accepted for the report's sections; this study shows no progress.
+
+    Returns
+    -------
+    DelayStudy
+    """
     return delay_study()
 
 
 def limits_results(progress: bool = False) -> LimitCases:
+    """:func:`~.limits.limit_cases_study` under the reproduction's record.
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Accepted for the report's sections; this study shows no progress.
+
+    Returns
+    -------
+    LimitCases
+    """
     return limit_cases_study(reproduction_record())
 
 
 def drift_results(progress: bool = False) -> DriftStudy:
+    """:func:`~.drift.drift_study` under the reproduction's record, 60 s of quiet after it.
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Accepted for the report's sections; this study shows no progress.
+
+    Returns
+    -------
+    DriftStudy
+    """
     return drift_study(reproduction_record(), pad_seconds=60.0)
 
 
 @dataclass
 class AlphaResults:
-    """The α study, the limits binding at its best designs, a Den Hartog TMD's reductions."""
+    """The α study, the limits binding at its best designs, a Den Hartog TMD's reductions.
+
+    Attributes
+    ----------
+    study : AlphaStudy
+        The α study.
+    binding : LimitBinding
+        The limits binding at its best designs.
+    tmd : dict
+        A Den Hartog TMD's reductions (fraction).
+    """
 
     study: AlphaStudy
     binding: LimitBinding
@@ -133,6 +240,17 @@ class AlphaResults:
 
 
 def alpha_results(progress: bool = False) -> AlphaResults:
+    """:func:`~.alpha.alpha_study` under the reproduction's record, its binding limits, a TMD.
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Accepted for the report's sections; this study shows no progress.
+
+    Returns
+    -------
+    AlphaResults
+    """
     record = reproduction_record()
     study = alpha_study(record)
     return AlphaResults(study=study,
@@ -141,8 +259,30 @@ def alpha_results(progress: bool = False) -> AlphaResults:
 
 
 def robustness_results(progress: bool = False) -> RobustnessStudy:
+    """:func:`~.robustness.paper_robustness_study` under the reproduction's record.
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Accepted for the report's sections; this study shows no progress.
+
+    Returns
+    -------
+    RobustnessStudy
+    """
     return paper_robustness_study(reproduction_record())
 
 
 def baselines_results(progress: bool = False) -> BaselineStudy:
+    """:func:`~.baselines.baseline_study` under the reproduction's record.
+
+    Parameters
+    ----------
+    progress : bool, default False
+        Accepted for the report's sections; this study shows no progress.
+
+    Returns
+    -------
+    BaselineStudy
+    """
     return baseline_study(reproduction_record())

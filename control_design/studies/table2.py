@@ -46,7 +46,21 @@ SWEEP_DTS = (0.002, 0.005, 0.008, 0.009, 0.0095, 0.01, 0.0105, 0.011,
 
 @dataclass
 class Table2Case:
-    """One block of Table II: the paper's modes and ours per evaluation."""
+    """One block of Table II: the paper's modes and ours per evaluation.
+
+    Attributes
+    ----------
+    alpha : int or None
+        Stroke amplification α; None for the uncontrolled frame.
+    r_paper : float or None
+        Weighting R as printed in the paper; None for the uncontrolled frame.
+    paper_frequencies_hz : ndarray, shape (5,)
+        Table II's frequencies (Hz).
+    paper_damping_ratios : ndarray, shape (5,)
+        Table II's damping ratios (dimensionless).
+    ours : dict
+        ``evaluation -> ModalAnalysis`` (``"foh"``, ``"zoh"``, ``"continuous"``).
+    """
 
     alpha: int | None
     r_paper: float | None
@@ -57,7 +71,22 @@ class Table2Case:
 
 def table2_cases(dt: float = DEFAULT_DT, mass: float = PAPER_AMD_MASS_KG,
                  **design_kwargs) -> list[Table2Case]:
-    """Compute every block of Table II with each evaluation."""
+    """Compute every block of Table II with each evaluation.
+
+    Parameters
+    ----------
+    dt : float, default 0.01
+        Sampling interval (s).
+    mass : float, default 400.0
+        AMD mass (kg).
+    **design_kwargs
+        Further options of :func:`~control_design.gain.design_controller`.
+
+    Returns
+    -------
+    list of Table2Case
+        The uncontrolled block first, then α = 1, 2, 4.
+    """
     model0 = HPAMDModel(alpha=1.0, mass=mass)
     bare = uncontrolled_modes(model0)
     f0, z0 = TABLE_II[None]
@@ -80,6 +109,19 @@ def table2_deviations(cases: list[Table2Case], evaluation: str = "zoh",
     the largest absolute damping deviation (ratios), and ``"spread": (alpha,
     mode, |ζ_evaluation - ζ_other|)`` at the largest damping difference of the
     two evaluations (modes numbered from 1).
+
+    Parameters
+    ----------
+    cases : list of Table2Case
+        The blocks of :func:`table2_cases`.
+    evaluation : str, default "zoh"
+        The evaluation judged.
+    other : str, default "foh"
+        The evaluation it is compared with.
+
+    Returns
+    -------
+    dict
     """
     rows = [(case.alpha, i + 1, case.ours[evaluation].modes[i], case.ours[other].modes[i],
              case.paper_frequencies_hz[i], case.paper_damping_ratios[i])
@@ -98,6 +140,18 @@ def dt_study(dts=SWEEP_DTS, **design_kwargs) -> list[dict]:
 
     Returns rows with the largest and RMS relative frequency deviation and
     the largest and RMS damping deviation (ratio).
+
+    Parameters
+    ----------
+    dts : sequence of float, optional
+        Sampling intervals (s).
+    **design_kwargs
+        Further options of :func:`~control_design.gain.design_controller`.
+
+    Returns
+    -------
+    list of dict
+        One row per (Δt, evaluation).
     """
     rows = []
     for dt in dts:
@@ -121,6 +175,18 @@ def dt_study(dts=SWEEP_DTS, **design_kwargs) -> list[dict]:
 
 
 def best_dt(rows: list[dict], evaluation: str = "zoh") -> dict:
-    """The row of :func:`dt_study` with the smallest RMS damping deviation."""
+    """The row of :func:`dt_study` with the smallest RMS damping deviation.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of :func:`dt_study`.
+    evaluation : str, default "zoh"
+        The evaluation whose rows are compared.
+
+    Returns
+    -------
+    dict
+    """
     return min((r for r in rows if r["evaluation"] == evaluation),
                key=lambda r: r["damping_rms_abs"])

@@ -38,7 +38,23 @@ DAMPING_RTOL = 0.05
 
 
 def design_with_b1(model: HPAMDModel, r_paper: float, dt: float, reading: str) -> GainDesign:
-    """The eq. (18) gain designed with ``B1`` of one of :data:`B1_READINGS`."""
+    """The eq. (18) gain designed with ``B1`` of one of :data:`B1_READINGS`.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building with its AMD.
+    r_paper : float
+        Weighting R as printed in the paper.
+    dt : float
+        Sampling interval (s).
+    reading : str
+        A key of :data:`B1_READINGS`.
+
+    Returns
+    -------
+    GainDesign
+    """
     if reading not in B1_READINGS:
         raise ValueError(f"reading must be one of {', '.join(B1_READINGS)}, got {reading!r}")
     base = design_controller(model, r_paper=r_paper, dt=dt)
@@ -60,6 +76,19 @@ def table2_readings(dts=(0.0095, 0.01, 0.0105, 0.011),
     Rows: ``dt``, ``b1``, ``fraction`` (delay / Δt), ``stable`` (all three
     loops), ``within`` (modes inside both tolerances, of 15),
     ``freq_max_rel`` and ``damping_max_rel`` (largest relative deviations).
+
+    Parameters
+    ----------
+    dts : sequence of float, default (0.0095, 0.01, 0.0105, 0.011)
+        Sampling intervals (s).
+    fractions : sequence of float, default (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)
+        Loop delays, as fractions of Δt.
+    b1_readings : sequence of str, default ("paper", "zoh", "euler", "mean")
+        Keys of :data:`B1_READINGS`.
+
+    Returns
+    -------
+    list of dict
     """
     rows = []
     for dt in dts:
@@ -88,6 +117,16 @@ def table2_readings(dts=(0.0095, 0.01, 0.0105, 0.011),
 
 
 def best_reading(rows: list[dict]) -> dict:
-    """The row with most modes within tolerance (ties: smallest sum of largest deviations)."""
+    """The row with most modes within tolerance (ties: smallest sum of largest deviations).
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of :func:`table2_readings`.
+
+    Returns
+    -------
+    dict
+    """
     stable = [r for r in rows if r["stable"]]
     return min(stable, key=lambda r: (-r["within"], r["freq_max_rel"] + r["damping_max_rel"]))

@@ -68,6 +68,16 @@ class Section:
     returns the results; ``write(results, out)`` formats them as Markdown and
     writes their CSV files and figures into ``out``, computing nothing.
     ``time_scaled``: ``compute`` takes the record's time scale.
+
+    Attributes
+    ----------
+    write : callable
+        ``write(results, out)``: the section's Markdown.
+    compute : callable, optional
+        ``compute(progress[, time_scale=])``: its results; None for a section
+        that quotes no study.
+    time_scaled : bool, default False
+        Whether ``compute`` takes the record's time scale.
     """
 
     write: Callable[[Any, Path], str]
@@ -79,7 +89,22 @@ class Section:
         return self.write.__name__.strip("_").replace("_", " ")
 
     def run(self, out: Path, progress: bool, time_scale: float = PAPER_TIME_SCALE) -> str:
-        """The section's Markdown (its files written into ``out``)."""
+        """The section's Markdown (its files written into ``out``).
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            The report's folder.
+        progress : bool
+            Whether to show progress.
+        time_scale : float, default 0.5
+            The record's time scale (dimensionless).
+
+        Returns
+        -------
+        str
+            Markdown.
+        """
         if self.compute is None:
             return self.write(None, out)
         kwargs = {"time_scale": time_scale} if self.time_scaled else {}

@@ -40,7 +40,20 @@ def _table(rows: list[str]) -> str:
 
 
 def markdown_to_html(text: str, title: str = "Reproduction") -> str:
-    """Convert the report's Markdown to a standalone HTML page."""
+    """Convert the report's Markdown to a standalone HTML page.
+
+    Parameters
+    ----------
+    text : str
+        The report's Markdown.
+    title : str, default "Reproduction"
+        The page's title.
+
+    Returns
+    -------
+    str
+        HTML.
+    """
     lines = text.splitlines()
     out: list[str] = []
     i = 0

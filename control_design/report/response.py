@@ -97,6 +97,18 @@ def response_section(study: ResponseStudy, out: Path) -> str:
 
     ``study``: :func:`control_design.studies.reproduction.response_results`
     (its record's time scale is the paper's reading or real time).
+
+    Parameters
+    ----------
+    study : ResponseStudy
+        The response study.
+    out : pathlib.Path
+        The report's folder; the figures and CSV files are written into it.
+
+    Returns
+    -------
+    str
+        Markdown.
     """
     curves = study.curves
 

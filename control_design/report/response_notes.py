@@ -23,7 +23,35 @@ _EVALS = ("zoh", "foh")  # default first
 
 @dataclass
 class ResponseResults:
-    """What the response section's text is written from (computed by response_section)."""
+    """What the response section's text is written from (computed by response_section).
+
+    Attributes
+    ----------
+    record_raw : GroundMotion
+        The bundled record as read.
+    record : GroundMotion
+        The record the responses ran under (resampled, time-scaled).
+    curves : dict
+        ``(configuration label, evaluation) -> EfficiencyCurve``.
+    ours : dict
+        Our values of the paper's numbers, by evaluation.
+    numbers : list of tuple
+        ``(label, paper value, ours by evaluation, kind, formatter)`` of each quoted number.
+    sens : list of tuple
+        ``(reading label, row)`` of the α = 4 sensitivity table.
+    figs : dict
+        ``figure name -> report link`` of the written figures.
+    tf : dict
+        The transfer functions of Fig. 6 (``frequency_hz``, ``curves``).
+    responses : dict
+        ``alpha -> ResponseHistory`` of the paper's designs.
+    bare : ResponseHistory
+        The uncontrolled frame's response.
+    peak_energy : dict
+        The peak-energy readings of the SRI.
+    study : ResponseStudy
+        The study all of these come from.
+    """
 
     record_raw: object
     record: object
@@ -39,6 +67,7 @@ class ResponseResults:
     study: ResponseStudy
 
     def fields(self) -> tuple:
+        """The results the text reads, in the order of the attributes (the study left out)."""
         return (self.record_raw, self.record, self.curves, self.ours, self.numbers, self.sens,
                 self.figs, self.tf, self.responses, self.bare, self.peak_energy)
 
@@ -62,7 +91,15 @@ def paper_quotes() -> tuple[dict, dict, dict]:
 
 
 def figure_notes(res: ResponseResults, lines: list[str]) -> None:
-    """Append the notes on Figs. 4-11 to ``lines``."""
+    """Append the notes on Figs. 4-11 to ``lines``.
+
+    Parameters
+    ----------
+    res : ResponseResults
+        The response section's results.
+    lines : list of str
+        The Markdown lines appended to.
+    """
     for part in (_md_figures_4_5, _md_figures_6_7, _md_figures_8_9, _md_figures_10_11):
         part(res, lines)
 

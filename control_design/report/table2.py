@@ -26,6 +26,18 @@ def table2_markdown(cases: list[Table2Case], dt: float) -> str:
     """Markdown table of :func:`~control_design.studies.table2.table2_cases` at ``dt``.
 
     Columns: paper | foh | zoh | continuous, each cell frequency (Hz) / damping (%).
+
+    Parameters
+    ----------
+    cases : list of Table2Case
+        The blocks of Table II.
+    dt : float
+        Sampling interval (s).
+
+    Returns
+    -------
+    str
+        Markdown.
     """
     lines = [
         f"Δt = {dt:g} s, m_a = {PAPER_AMD_MASS_KG:g} kg. Each cell: frequency (Hz) / "
@@ -50,7 +62,18 @@ def table2_markdown(cases: list[Table2Case], dt: float) -> str:
 
 
 def dt_study_markdown(rows: list[dict]) -> str:
-    """Markdown table of the rows of :func:`~control_design.studies.table2.dt_study`."""
+    """Markdown table of the rows of :func:`~control_design.studies.table2.dt_study`.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of the Δt study.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     lines = ["| Δt (s) | evaluation | freq. max dev. (%) | freq. RMS dev. (%) | "
              "damping max dev. (pp) | damping RMS dev. (pp) |",
              "|---|---|---|---|---|---|"]
@@ -62,7 +85,20 @@ def dt_study_markdown(rows: list[dict]) -> str:
 
 
 def table2_section(results: Table2Results, out: Path) -> str:
-    """Table II beside our evaluations, its tolerances, and the choice of Δt."""
+    """Table II beside our evaluations, its tolerances, and the choice of Δt.
+
+    Parameters
+    ----------
+    results : Table2Results
+        Table II's results.
+    out : pathlib.Path
+        The report's folder; the section's files are written into it.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     cases, rows, best = results.cases, results.dt_rows, results.best
     freq, damp, spread = (results.deviations[k] for k in ("frequency", "damping", "spread"))
     spread_text = f"{100 * spread[2]:.1f} percentage points (α = {spread[0]}, mode {spread[1]})"

@@ -104,20 +104,7 @@ Of the paper's stroke, u_max at α = 2 and 4 and power at α = 4,
 
 
 def time_scale_section(evidence: TimeScaleEvidence, out: Path) -> str:
-    """The evidence on the paper's ground motion and what no reading matches.
-
-    Parameters
-    ----------
-    evidence : TimeScaleEvidence
-        The numbers of the section.
-    out : pathlib.Path
-        The report's folder; the figures and CSV files are written into it.
-
-    Returns
-    -------
-    str
-        Markdown.
-    """
+    """The evidence on the paper's ground motion and what no reading matches."""
     results = evidence.results
     real, scaled = results[0], results[1]
     adopted, other = ((scaled, real) if evidence.time_scale == PAPER_TIME_SCALE

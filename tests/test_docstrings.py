@@ -30,11 +30,10 @@ EXCLUDED = {
 #: Modules whose public names still lack a complete Parameters section; each stays
 #: listed only while one of its names fails.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
-    "cli", "cli.arguments", "cli.common", "cli.loop", "cli.modal", "cli.reproduce",
-    "cli.simulate", "cli.study", "cli.table2", "files", "gain", "loops", "metrics", "model",
-    "modes", "plotting.layout", "plotting.limits", "plotting.paper", "plotting.sweep",
-    "plotting.time_scale", "report.limits", "report.time_scale", "report.tables",
-    "studies.efficiency", "studies.time_scale", "sweep.checks", "sweep.spec",
+    "files", "gain", "loops", "metrics", "model", "modes", "plotting.layout",
+    "plotting.limits", "plotting.paper", "plotting.sweep", "plotting.time_scale",
+    "report.limits", "report.time_scale", "report.tables", "studies.efficiency",
+    "studies.time_scale", "sweep.checks", "sweep.spec",
 )}
 
 

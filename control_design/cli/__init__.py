@@ -104,6 +104,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     ``argv`` None: the process's own command line, which ends with the
     command; otherwise (a caller's list) the process's BLAS threads and
     garbage collection are as they were after the command.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after ``hpamd``; the process's command line by default.
+
+    Returns
+    -------
+    int
+        The exit status (0 done, 2 bad input, 130 interrupted).
     """
     ends_process = argv is None
     try:

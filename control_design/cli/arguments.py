@@ -32,7 +32,22 @@ _NUMBER = re.compile(r"^-((\d+\.?\d*|\.\d+)(e[-+]?\d+)?|inf|infinity|nan)$", re.
 
 def number(kind: str = "any", integer: bool = False,
            allow_inf: bool = False) -> Callable[[str], float | int]:
-    """An argparse type: a finite number that is ``kind`` ("positive", "nonnegative", "any")."""
+    """An argparse type: a finite number that is ``kind`` ("positive", "nonnegative", "any").
+
+    Parameters
+    ----------
+    kind : {"any", "positive", "nonnegative"}, default "any"
+        The sign required.
+    integer : bool, default False
+        Whether the number must be an integer.
+    allow_inf : bool, default False
+        Whether ``inf`` is accepted.
+
+    Returns
+    -------
+    callable
+        ``str -> float`` (or ``int``), raising ``argparse.ArgumentTypeError``.
+    """
 
     def parse(text: str):
         try:
@@ -160,6 +175,11 @@ def harden_parser(parser: argparse.ArgumentParser) -> None:
     Any other ``float`` option still refuses NaN and ±inf.  Negative numbers
     in scientific notation become values, not options.  argparse has no
     public way to walk a parser's actions, hence ``_actions``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
     """
     parser._negative_number_matcher = _NUMBER
     for action in parser._actions:
@@ -180,7 +200,18 @@ def _given(args, name):
 
 
 def check_arguments(args: argparse.Namespace) -> None:
-    """Refuse work over the limits and options that would be ignored (before any work)."""
+    """Refuse work over the limits and options that would be ignored (before any work).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Raises
+    ------
+    ValueError
+        Naming the option.
+    """
     dt, step, delay = _given(args, "dt"), _given(args, "step"), _given(args, "delay")
     cosim = step is not None and getattr(args, "evaluation", "cosim") == "cosim"
     if cosim and dt is not None:

@@ -41,14 +41,26 @@ WARNINGS: list[str] = []
 
 
 def warn(text: str | None) -> None:
-    """Print ``hpamd: warning: text`` on stderr and keep it for the JSON (None: nothing)."""
+    """Print ``hpamd: warning: text`` on stderr and keep it for the JSON (None: nothing).
+
+    Parameters
+    ----------
+    text : str or None
+        The warning.
+    """
     if text and text not in WARNINGS:
         WARNINGS.append(text)
         print(f"hpamd: warning: {text}", file=sys.stderr, flush=True)
 
 
 def add_design_arguments(parser: argparse.ArgumentParser) -> None:
-    """The model and gain-design options shared by every subcommand."""
+    """The model and gain-design options shared by every subcommand.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    """
     g = parser.add_argument_group("design")
     g.add_argument("--alpha", type=float, default=4.0,
                    help="stroke amplification α (default 4)")
@@ -81,6 +93,11 @@ def add_structure_arguments(parser: argparse.ArgumentParser) -> None:
     The single-AMD options of :func:`add_design_arguments` (``--alpha``,
     ``--mass``, ``--coupling``) then default to "not given", so that a
     structure file's AMD values stand unless an option overrides them.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
     """
     g = parser.add_argument_group("building and sensors")
     g.add_argument("--structure", metavar="FILE", default=None,
@@ -104,6 +121,15 @@ def model_from_args(args: argparse.Namespace):
 
     Without ``--structure`` the paper's frame is read from its packaged file
     (:func:`~control_design.building_file.paper_building`), like any other.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    HPAMDModel
     """
     from ..building_file import load_building, paper_building  # deferred: loads scipy
 
@@ -140,6 +166,22 @@ def check_model_size(args: argparse.Namespace, max_dof: int, max_amds: int, why:
 
     ``why`` names what sets the maxima (the FMUs' C core); the model is built
     from the structure and AMD options alone, which costs milliseconds.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    max_dof : int
+        Most floors plus AMDs.
+    max_amds : int
+        Most AMDs.
+    why : str
+        What sets the maxima, for the message.
+
+    Raises
+    ------
+    ValueError
+        Naming the options and the maxima.
     """
     model = model_from_args(args)
     path = getattr(args, "structure", None)
@@ -165,7 +207,19 @@ def _model(building, given: dict, flags: dict):
 
 
 def building_json(args: argparse.Namespace, model) -> dict:
-    """The JSON keys of the building a command ran on (docs/BUILDINGS.md)."""
+    """The JSON keys of the building a command ran on (docs/BUILDINGS.md).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    model : HPAMDModel
+        The model the command ran on.
+
+    Returns
+    -------
+    dict
+    """
     return {"structure": getattr(args, "structure", None), "building": model.building_name,
             "n_floors": model.n_floors,
             "amds": [{"floor": a.floor, "alpha": a.alpha, "mass_kg": a.mass,
@@ -178,6 +232,13 @@ def add_cosim_loop_arguments(parser: argparse.ArgumentParser, delay: bool = True
 
     ``delay=False`` leaves ``--delay`` to the caller (``hpamd modal`` has one
     for every evaluation, default 0 there and DEFAULT_COSIM_DELAY for cosim).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    delay : bool, default True
+        Whether to add ``--delay``.
     """
     g = parser.add_argument_group("co-simulation loop")
     g.add_argument("--step", type=float, default=DEFAULT_STEP,
@@ -193,7 +254,17 @@ def add_cosim_loop_arguments(parser: argparse.ArgumentParser, delay: bool = True
 
 def add_time_scale_argument(parser: argparse.ArgumentParser, default: float = 1.0,
                             why: str = "") -> None:
-    """``--time-scale S``: the record's time axis multiplied by S, accelerations unchanged."""
+    """``--time-scale S``: the record's time axis multiplied by S, accelerations unchanged.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    default : float, default 1.0
+        The option's default (dimensionless).
+    why : str, optional
+        Text appended to the help, e.g. why the default.
+    """
     parser.add_argument("--time-scale", type=float, default=default, metavar="S",
                         dest="time_scale",
                         help="multiply the record's time axis by S > 0, accelerations "
@@ -202,7 +273,18 @@ def add_time_scale_argument(parser: argparse.ArgumentParser, default: float = 1.
 
 
 def time_scale_from_args(args: argparse.Namespace) -> float:
-    """The checked ``--time-scale`` (finite, > 0), or a ``ValueError`` naming the option."""
+    """The checked ``--time-scale`` (finite, > 0), or a ``ValueError`` naming the option.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    float
+        The time scale (dimensionless).
+    """
     return check_time_scale(args.time_scale, "--time-scale")
 
 
@@ -211,6 +293,15 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
 
     A centring device (``--centring``, see :mod:`control_design.cli.loop`) is
     part of the model designed for.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    GainDesign
     """
     from ..gain import design_controller  # deferred: the models load to run, not to parse
     from ..model import HPAMDModel
@@ -263,7 +354,18 @@ def _paper_alpha(model) -> float | None:
 
 @contextlib.contextmanager
 def dt_named(dt: float):
-    """Report the design's "dt = ..." errors (a period the model cannot take) as ``--dt``."""
+    """Report the design's "dt = ..." errors (a period the model cannot take) as ``--dt``.
+
+    Parameters
+    ----------
+    dt : float
+        The sampling interval given with ``--dt`` (s).
+
+    Raises
+    ------
+    CLIError
+        Naming ``--dt``.
+    """
     try:
         yield
     except ValueError as exc:
@@ -284,7 +386,13 @@ def _jsonable(obj):
 
 
 def print_json(doc) -> None:
-    """Print one JSON document (numpy values converted), with the command's ``warnings``."""
+    """Print one JSON document (numpy values converted), with the command's ``warnings``.
+
+    Parameters
+    ----------
+    doc : dict
+        The document.
+    """
     if isinstance(doc, dict):
         doc = doc | {"warnings": list(WARNINGS)}
     print(json.dumps(doc, indent=2, default=_jsonable, allow_nan=False))

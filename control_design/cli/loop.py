@@ -40,6 +40,17 @@ def add_loop_arguments(parser: argparse.ArgumentParser, simulate: bool = False,
     ``fmu`` (``hpamd fmu build``, ``hpamd cosim``) adds ``--limits`` and
     ``--force-limit`` with the same default (no limit) and meaning;
     ``delay=False`` leaves ``--delay`` to the co-simulation options.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    simulate : bool, default False
+        Whether to add the options of ``hpamd simulate``.
+    delay : bool, default True
+        Whether to add ``--delay``.
+    fmu : bool, default False
+        Whether to add the limits options of the FMU commands.
     """
     g = parser.add_argument_group("delay, centring, model errors and limits")
     if delay:
@@ -100,7 +111,19 @@ class DeprecatedAlias(argparse.Action):
 
 
 def centring_from_args(args: argparse.Namespace, model: HPAMDModel) -> HPAMDModel:
-    """``model`` with the centring device of the options (unchanged without)."""
+    """``model`` with the centring device of the options (unchanged without).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    model : HPAMDModel
+        The model without the device.
+
+    Returns
+    -------
+    HPAMDModel
+    """
     from ..centring import centered_model, parse_centering
 
     spec = getattr(args, "centring", None)
@@ -117,7 +140,25 @@ def centring_from_args(args: argparse.Namespace, model: HPAMDModel) -> HPAMDMode
 
 @dataclass
 class LoopSetup:
-    """What the options describe: the design, the loop it runs in, the plant."""
+    """What the options describe: the design, the loop it runs in, the plant.
+
+    Attributes
+    ----------
+    design : GainDesign
+        The design on the nominal (centred) model.
+    evaluated : GainDesign
+        The same gain on the perturbed frame.
+    law : DelayedLaw or None
+        The discrete law with its delay; None without delay.
+    delay : float
+        Loop delay (s).
+    law_kind : str
+        ``"paper"`` or ``"delay-aware"``.
+    perturbation : Perturbation
+        Relative errors of the frame's storeys.
+    limits : ActuatorLimits, optional
+        The actuator's limits; None for none.
+    """
 
     design: GainDesign  # designed on the nominal (centred) model
     evaluated: GainDesign  # the same gain on the perturbed frame
@@ -137,13 +178,37 @@ class LoopSetup:
 
 def single_amd(model: HPAMDModel, name: str):
     """``model.<name>`` (``alpha``, ``mass``, ...) of its single AMD; None for several
-    (their values are in the JSON's ``amds`` list)."""
+    (their values are in the JSON's ``amds`` list).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The model.
+    name : str
+        The AMD attribute.
+
+    Returns
+    -------
+    float or None
+    """
     return getattr(model, name) if model.n_amds == 1 else None
 
 
 def limits_with_force(limits: ActuatorLimits | None,
                       force_limit: float | None) -> ActuatorLimits | None:
-    """``limits`` with its force replaced by ``--force-limit`` (``None``: unchanged; inf: none)."""
+    """``limits`` with its force replaced by ``--force-limit`` (``None``: unchanged; inf: none).
+
+    Parameters
+    ----------
+    limits : ActuatorLimits or None
+        The limits of ``--limits``.
+    force_limit : float or None
+        The ``--force-limit`` (N).
+
+    Returns
+    -------
+    ActuatorLimits or None
+    """
     if force_limit is None:
         return limits
     force = None if math.isinf(force_limit) else float(force_limit)
@@ -153,7 +218,19 @@ def limits_with_force(limits: ActuatorLimits | None,
 
 
 def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
-    """Build the :class:`LoopSetup` of the options for a designed gain."""
+    """Build the :class:`LoopSetup` of the options for a designed gain.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    design : GainDesign
+        The designed gain.
+
+    Returns
+    -------
+    LoopSetup
+    """
     from ..laws import law_for
     from ..perturb import Perturbation, evaluate_on, parse_perturbation, perturbed_model
 
@@ -175,7 +252,21 @@ def loop_from_args(args: argparse.Namespace, design: GainDesign) -> LoopSetup:
 
 
 def applied_text(setup: LoopSetup, time_scale: float, noise: float | None = None) -> str:
-    """One line: the delay, law, centring, model errors, limits, noise and time scale applied."""
+    """One line: the delay, law, centring, model errors, limits, noise and time scale applied.
+
+    Parameters
+    ----------
+    setup : LoopSetup
+        The loop of the options.
+    time_scale : float
+        The record's time scale (dimensionless).
+    noise : float, optional
+        RMS of the sensor noise (m/s).
+
+    Returns
+    -------
+    str
+    """
     m = setup.design.model
     parts = [f"delay {setup.delay:g} s" + (f" ({setup.law_kind} law)" if setup.law else ""),
              "centring " + ("; ".join(f"K_a = {a.stiffness:g} N/m, C_a = {a.damping:g} N·s/m"
@@ -197,7 +288,17 @@ def _limits_text(limits: ActuatorLimits) -> str:
 
 
 def loop_json(setup: LoopSetup) -> dict:
-    """The JSON keys every command adds for the options (docs/LIMITS.md)."""
+    """The JSON keys every command adds for the options (docs/LIMITS.md).
+
+    Parameters
+    ----------
+    setup : LoopSetup
+        The loop of the options.
+
+    Returns
+    -------
+    dict
+    """
     m = setup.design.model
     doc = {
         "delay_s": setup.delay,

@@ -26,6 +26,13 @@ __all__ = ["register", "modal_table_text"]
 
 
 def register(sub) -> None:
+    """Add the command's parser, its options and its handler to ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of ``hpamd``.
+    """
     p = sub.add_parser("modal", help="closed-loop modal table of one design")
     add_design_arguments(p)
     add_structure_arguments(p)
@@ -90,7 +97,19 @@ def _modal(args: argparse.Namespace) -> int:
 
 
 def modal_table_text(design: GainDesign, modal) -> str:
-    """A readable modal table for the terminal."""
+    """A readable modal table for the terminal.
+
+    Parameters
+    ----------
+    design : GainDesign
+        The design.
+    modal : ModalAnalysis
+        Its closed-loop modes.
+
+    Returns
+    -------
+    str
+    """
     lines = [f"{design.model!r}, R = {design.r:.4g} (SI), Δt = {design.dt:g} s, "
              f"evaluation = {modal.evaluation}",
              f"gain G = {np.array2string(design.gain.ravel(), precision=6)} "

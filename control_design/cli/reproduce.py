@@ -18,6 +18,13 @@ __all__ = ["register"]
 
 
 def register(sub) -> None:
+    """Add the command's parser, its options and its handler to ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of ``hpamd``.
+    """
     p = sub.add_parser("reproduce", help="the main job: every table, figure and the report")
     p.add_argument("--out", default="reproduce-out", help="output folder (replaced atomically)")
     p.add_argument("--update-docs", metavar="PATH", default=None,

@@ -50,6 +50,13 @@ _LABELS = {
 
 
 def register(sub) -> None:
+    """Add the command's parser, its options and its handler to ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of ``hpamd``.
+    """
     p = sub.add_parser("simulate", help="earthquake response of one design: peaks, SRI, "
                                         "stroke, force, power and their reductions")
     add_design_arguments(p)
@@ -80,7 +87,20 @@ def register(sub) -> None:
 
 
 def history_csv(resp, uncontrolled) -> str:
-    """Time histories of a response and the uncontrolled structure as CSV text."""
+    """Time histories of a response and the uncontrolled structure as CSV text.
+
+    Parameters
+    ----------
+    resp : ResponseHistory
+        The controlled response.
+    uncontrolled : ResponseHistory
+        The uncontrolled structure's response under the same record.
+
+    Returns
+    -------
+    str
+        CSV, SI units named in the column names.
+    """
     cols = {
         "time_s": resp.time,
         "ground_acceleration_m_s2": resp.ground_accel,

@@ -14,6 +14,13 @@ __all__ = ["register"]
 
 
 def register(sub) -> None:
+    """Add the command's parser, its options and its handler to ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of ``hpamd``.
+    """
     p = sub.add_parser("study", help="parameter studies over designs x ground motions "
                                      "(see docs/STUDIES.md)")
     verbs = p.add_subparsers(dest="study_command", required=True)

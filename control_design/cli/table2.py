@@ -11,6 +11,13 @@ __all__ = ["register"]
 
 
 def register(sub) -> None:
+    """Add the command's parser, its options and its handler to ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of ``hpamd``.
+    """
     p = sub.add_parser("table2", help="Table II side by side: paper | foh | zoh | continuous")
     p.add_argument("--dt", type=float, default=DEFAULT_DT,
                    help="sampling period Δt in s of every design of the table")

@@ -30,10 +30,8 @@ EXCLUDED = {
 #: Modules whose public names still lack a complete Parameters section; each stays
 #: listed only while one of its names fails.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
-    "files", "gain", "loops", "metrics", "model", "modes", "plotting.layout",
-    "plotting.limits", "plotting.paper", "plotting.sweep", "plotting.time_scale",
-    "report.limits", "report.time_scale", "report.tables", "studies.efficiency",
-    "studies.time_scale", "sweep.checks", "sweep.spec",
+    "files", "gain", "loops", "metrics", "model", "modes", "report.time_scale",
+    "studies.efficiency", "studies.time_scale", "sweep.checks", "sweep.spec",
 )}
 
 

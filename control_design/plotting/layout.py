@@ -52,6 +52,13 @@ class Margins:
     ``left``, ``right``, ``bottom``, ``top``: from the figure's edges to the
     outer axes (their tick labels, axis labels, titles and the figure title
     lie in it); ``wspace``, ``hspace``: between neighbouring axes.
+
+    Attributes
+    ----------
+    left, right, bottom, top : float
+        From the figure's edges to the outer axes (in).
+    wspace, hspace : float
+        Between neighbouring axes (in).
     """
 
     left: float = 0.62
@@ -62,7 +69,17 @@ class Margins:
     hspace: float = 0.35
 
     def with_(self, **changes: float) -> Margins:
-        """These margins with some of them changed."""
+        """These margins with some of them changed.
+
+        Parameters
+        ----------
+        **changes : float
+            New values of some margins, by name (in).
+
+        Returns
+        -------
+        Margins
+        """
         return replace(self, **changes)
 
 
@@ -72,6 +89,22 @@ def grid_figure(figsize: tuple[float, float], nrows: int, ncols: int,
 
     ``subplots`` go to :meth:`matplotlib.figure.Figure.subplots` (``sharex``,
     ``squeeze``, ...).  Returns the figure and its axes, as ``subplots`` does.
+
+    Parameters
+    ----------
+    figsize : tuple of float
+        Width and height of the figure (in).
+    nrows, ncols : int
+        Rows and columns of axes.
+    margins : Margins, optional
+        Space around and between the axes.
+    **subplots
+        Options of :meth:`matplotlib.figure.Figure.subplots`.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : ndarray of matplotlib.axes.Axes
     """
     width, height = figsize
     m = margins
@@ -92,5 +125,15 @@ def grid_figure(figsize: tuple[float, float], nrows: int, ncols: int,
 
 
 def figure_title(fig: Figure, text: str, fontsize: float = 11) -> None:
-    """The figure's title, centred, :data:`EDGE` below its top edge."""
+    """The figure's title, centred, :data:`EDGE` below its top edge.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    text : str
+        The title.
+    fontsize : float, default 11
+        Font size (pt).
+    """
     fig.suptitle(text, fontsize=fontsize, y=1 - EDGE / fig.get_size_inches()[1], va="top")

@@ -33,7 +33,17 @@ _MARGINS_1X3 = Margins(left=0.56, right=0.06, wspace=0.7)
 
 
 def delay_figure(sweeps: Sequence) -> Figure:
-    """First-mode damping, least damping and spectral radius against τ/Δt."""
+    """First-mode damping, least damping and spectral radius against τ/Δt.
+
+    Parameters
+    ----------
+    sweeps : sequence of DelaySweep
+        One sweep per (design, law).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, axes = grid_figure((13, 4.2), 1, 3, _MARGINS_1X3.with_(wspace=0.84), sharex=True)
     for i, s in enumerate(sweeps):
         x = s.delays / s.design.dt
@@ -60,7 +70,19 @@ def delay_figure(sweeps: Sequence) -> Figure:
 
 
 def limits_figure(cases: dict, limits) -> Figure:
-    """Force and piston velocity histories, linear against saturated."""
+    """Force and piston velocity histories, linear against saturated.
+
+    Parameters
+    ----------
+    cases : dict
+        ``label -> (linear, limited)`` responses of each design.
+    limits : ActuatorLimits
+        The limits drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, axes = grid_figure((12, 2.6 * len(cases)), len(cases), 2,
                             Margins(left=0.86, right=0.06, wspace=0.75), sharex=True,
                             squeeze=False)
@@ -93,7 +115,19 @@ def limits_figure(cases: dict, limits) -> Figure:
 
 
 def drift_figure(study, mass_stroke_limit: float) -> Figure:
-    """AMD stroke under El Centro and the offset record, with and without centring."""
+    """AMD stroke under El Centro and the offset record, with and without centring.
+
+    Parameters
+    ----------
+    study : DriftStudy
+        The drift study.
+    mass_stroke_limit : float
+        The mass block's stroke limit drawn (m).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     records = list(dict.fromkeys(k[0] for k in study.responses))
     fig, axes = grid_figure((12, 3.2 * len(records)), len(records), 1,
                             Margins(left=0.68, right=0.06), sharex=True)
@@ -114,7 +148,17 @@ def drift_figure(study, mass_stroke_limit: float) -> Figure:
 
 
 def alpha_figure(study) -> Figure:
-    """Best reductions against α at the actuator's limits, both couplings."""
+    """Best reductions against α at the actuator's limits, both couplings.
+
+    Parameters
+    ----------
+    study : AlphaStudy
+        The α study.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, axes = grid_figure((13, 4.0), 1, 3, _MARGINS_1X3, sharex=True)
     a = np.array(study.alphas)
     for i, coupling in enumerate(study.best):
@@ -135,7 +179,17 @@ def alpha_figure(study) -> Figure:
 
 
 def baselines_figure(study) -> Figure:
-    """Efficiency curves of the HP-AMD and the LQR, with the TMD and the bare frame."""
+    """Efficiency curves of the HP-AMD and the LQR, with the TMD and the bare frame.
+
+    Parameters
+    ----------
+    study : BaselineStudy
+        The baseline study.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, axes = grid_figure((13, 4.0), 1, 3, _MARGINS_1X3, sharex=True)
     tmd = next(r for r in study.table if r["label"].startswith("TMD"))
     for i, (label, curve) in enumerate(study.curves.items()):

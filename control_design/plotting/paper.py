@@ -101,13 +101,33 @@ def _paper_alpha4_point():
 
 
 def figure4(curves: Sequence[EfficiencyCurve]) -> Figure:
-    """Fig. 4: efficiency curves, output vs state feedback (m_a = 400 kg, α = 4)."""
+    """Fig. 4: efficiency curves, output vs state feedback (m_a = 400 kg, α = 4).
+
+    Parameters
+    ----------
+    curves : sequence of EfficiencyCurve
+        The curves drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     return efficiency_figure(curves, "Fig. 4: efficiency of control, output vs state "
                              "feedback (m_a = 400 kg, α = 4)", [_paper_alpha4_point()])
 
 
 def figure7(curves: Sequence[EfficiencyCurve]) -> Figure:
-    """Fig. 7: efficiency curves for α = 1, 2, 4 (m_a = 400 kg)."""
+    """Fig. 7: efficiency curves for α = 1, 2, 4 (m_a = 400 kg).
+
+    Parameters
+    ----------
+    curves : sequence of EfficiencyCurve
+        The curves drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     p = PAPER_NUMBERS
     points = [(f"α = {a}", p["u_max_kgf"][a], (None, None, p["reduction_sri"][a]))
               for a in (1, 2)] + [_paper_alpha4_point()]
@@ -116,7 +136,17 @@ def figure7(curves: Sequence[EfficiencyCurve]) -> Figure:
 
 
 def figure11(curves: Sequence[EfficiencyCurve]) -> Figure:
-    """Fig. 11: efficiency curves for m_a = 100, 400, 800 kg (α = 4)."""
+    """Fig. 11: efficiency curves for m_a = 100, 400, 800 kg (α = 4).
+
+    Parameters
+    ----------
+    curves : sequence of EfficiencyCurve
+        The curves drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     return efficiency_figure(curves, "Fig. 11: efficiency of control, effect of the damper "
                              "mass (α = 4)", [_paper_alpha4_point()])
 
@@ -152,6 +182,17 @@ def figure5(resp: Response, peaks: dict) -> Figure:
 
     ``peaks``: the samples of the peak stroke and force,
     ``{"amd_stroke": i, "force": j}`` (:attr:`ResponseStudy.history_peaks`).
+
+    Parameters
+    ----------
+    resp : ResponseHistory
+        The response of the α = 4 design.
+    peaks : dict
+        Samples of the peaks marked.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     fig, (ax1, ax2) = grid_figure((10, 5.5), 2, 1, _FIGURE5, sharex=True)
     t = resp.time
@@ -184,7 +225,17 @@ def figure5(resp: Response, peaks: dict) -> Figure:
 
 
 def figure6(tf: dict) -> Figure:
-    """Fig. 6: transfer functions of roof acceleration and displacement."""
+    """Fig. 6: transfer functions of roof acceleration and displacement.
+
+    Parameters
+    ----------
+    tf : dict
+        ``frequency_hz`` and ``curves``, ``label -> (acceleration, displacement)`` magnitudes.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, (ax1, ax2) = grid_figure((12, 4.2), 1, 2, _FIGURE6)
     f = tf["frequency_hz"]
     for i, (label, (acc, disp)) in enumerate(tf["curves"].items()):
@@ -235,6 +286,19 @@ def figure8(responses: dict, bare: Response, peaks: dict) -> Figure:
     """Fig. 8: roof absolute acceleration, uncontrolled and α = 1, 2, 4.
 
     ``peaks``: α -> sample of each response's peak (:attr:`ResponseStudy.history_peaks`).
+
+    Parameters
+    ----------
+    responses : dict
+        ``alpha -> ResponseHistory`` of the paper's designs.
+    bare : ResponseHistory
+        The uncontrolled frame's response.
+    peaks : dict
+        Samples of the peaks marked.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     return _history_figure(responses, bare, "roof_abs_accel", peaks, "ẍ_5 + ẍ_g (m/s²)", 1.0,
                            "m/s²", "Fig. 8: roof absolute acceleration (m_a = 400 kg), "
@@ -242,14 +306,40 @@ def figure8(responses: dict, bare: Response, peaks: dict) -> Figure:
 
 
 def figure9(responses: dict, bare: Response, peaks: dict) -> Figure:
-    """Fig. 9: roof displacement, uncontrolled and α = 1, 2, 4 (``peaks`` as Fig. 8)."""
+    """Fig. 9: roof displacement, uncontrolled and α = 1, 2, 4 (``peaks`` as Fig. 8).
+
+    Parameters
+    ----------
+    responses : dict
+        ``alpha -> ResponseHistory`` of the paper's designs.
+    bare : ResponseHistory
+        The uncontrolled frame's response.
+    peaks : dict
+        Samples of the peaks marked.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     return _history_figure(responses, bare, "roof_displacement", peaks, "x_5 (cm)", 100.0, "cm",
                            "Fig. 9: roof displacement relative to the ground "
                            "(m_a = 400 kg), El Centro 1940 N-S")
 
 
 def figure10(responses: dict, peaks: dict) -> Figure:
-    """Fig. 10: hydraulic power u (ẋ_a - ẋ_5)/α for α = 1, 2, 4 (``peaks`` as Fig. 8)."""
+    """Fig. 10: hydraulic power u (ẋ_a - ẋ_5)/α for α = 1, 2, 4 (``peaks`` as Fig. 8).
+
+    Parameters
+    ----------
+    responses : dict
+        ``alpha -> ResponseHistory`` of the paper's designs.
+    peaks : dict
+        Samples of the peaks marked.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     return _history_figure(responses, None, "power", peaks, "power (W)", 1.0, "W",
                            "Fig. 10: power demand of the actuator, u (ẋ_a − ẋ_5)/α "
                            "(m_a = 400 kg)", paper=PAPER_NUMBERS["power_w"], fmt="{:.0f}")

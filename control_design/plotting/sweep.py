@@ -12,6 +12,17 @@ def summary_plot(percentiles: dict, n_cases: int, path, title: str = "") -> None
     ``percentiles``: :func:`control_design.sweep.results.reduction_percentiles`
     of the results table (``column -> α -> (R, median, 84th percentile)``), one
     panel per column; ``n_cases``: the table's rows.
+
+    Parameters
+    ----------
+    percentiles : dict
+        Reductions by column and α.
+    n_cases : int
+        Number of cases.
+    path : str or os.PathLike
+        The PNG file written.
+    title : str, optional
+        The figure's title.
     """
     import matplotlib
 

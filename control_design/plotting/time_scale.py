@@ -19,6 +19,17 @@ def time_factor_figure(sweep: TimeFactorSweep, marked_scale: float = 0.5) -> Fig
 
     The paper's values are dashed horizontal lines; ``marked_scale`` (the
     1/4-scale similitude) a dotted vertical one.
+
+    Parameters
+    ----------
+    sweep : TimeFactorSweep
+        The time-factor sweep.
+    marked_scale : float, default 0.5
+        The time scale marked (dimensionless).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     # No figure title: the report's caption is its title.
     fig, (ax1, ax2) = grid_figure((11, 3.9), 1, 2, Margins(left=0.6, right=0.06, top=0.26,

@@ -52,7 +52,20 @@ def _stable_up_to(sweep) -> str:
 
 
 def delay_section(study: DelayStudy, out: Path) -> str:
-    """First-mode damping and spectral radius against τ, both laws."""
+    """First-mode damping and spectral radius against τ, both laws.
+
+    Parameters
+    ----------
+    study : DelayStudy
+        The delay study.
+    out : pathlib.Path
+        The report's folder; the section's files are written into it.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     sweeps, i_dt = study.sweeps, study.index_dt
     fig = save_figure(delay_figure(sweeps), out, "delay_sweep.png")
     write_csv(out / "delay_sweep.csv", [row for s in sweeps for row in s.rows()])
@@ -102,7 +115,20 @@ and it loses stability too.  R = 4e-7 is the recommended delay-aware design at �
 
 
 def limits_section(study: LimitCases, out: Path) -> str:
-    """The MTS 244.11's figures and the paper's designs with saturation."""
+    """The MTS 244.11's figures and the paper's designs with saturation.
+
+    Parameters
+    ----------
+    study : LimitCases
+        The limit cases.
+    out : pathlib.Path
+        The report's folder; the section's files are written into it.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     rows, hist = study.rows, study.histories
     write_csv(out / "limits_cases.csv", rows)
     fig = save_figure(limits_figure(hist, MTS244), out, "limits_histories.png")
@@ -167,7 +193,20 @@ control: the limits bound the damage, they do not make the loop work.
 
 
 def drift_section(study: DriftStudy, out: Path) -> str:
-    """AMD drift and centring: histories and the modal table."""
+    """AMD drift and centring: histories and the modal table.
+
+    Parameters
+    ----------
+    study : DriftStudy
+        The drift study.
+    out : pathlib.Path
+        The report's folder; the section's files are written into it.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     fig = save_figure(drift_figure(study, 4 * MTS244.stroke_m), out, "drift.png")
     rows = drift_rows(study)
     write_csv(out / "drift.csv", rows)
@@ -233,7 +272,20 @@ El Centro as bundled is baseline-corrected: its own drift is negligible.
 
 
 def alpha_section(results: AlphaResults, out: Path) -> str:
-    """Reductions against α at the actuator's limits, both couplings."""
+    """Reductions against α at the actuator's limits, both couplings.
+
+    Parameters
+    ----------
+    results : AlphaResults
+        The α study's results.
+    out : pathlib.Path
+        The report's folder; the section's files are written into it.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     study, binding = results.study, results.binding
     fig = save_figure(alpha_figure(study), out, "alpha_study.png")
     write_csv(out / "alpha_study.csv", study.rows)
@@ -297,7 +349,20 @@ delivers: the paper's "more α, more efficiency" is an artefact of its B matrix.
 
 
 def robustness_section(study: RobustnessStudy, out: Path) -> str:
-    """A nominal design on perturbed frames and with sensor noise."""
+    """A nominal design on perturbed frames and with sensor noise.
+
+    Parameters
+    ----------
+    study : RobustnessStudy
+        The robustness study.
+    out : pathlib.Path
+        The report's folder; the section's files are written into it.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     rows = []
     for name in study.groups:
         w = study.worst(name)
@@ -351,7 +416,20 @@ actuator force at once), and little of the displacement or SRI.
 
 
 def baselines_section(study: BaselineStudy, out: Path) -> str:
-    """HP-AMD beside a discrete LQR, a Den Hartog TMD and the bare frame."""
+    """HP-AMD beside a discrete LQR, a Den Hartog TMD and the bare frame.
+
+    Parameters
+    ----------
+    study : BaselineStudy
+        The baseline study.
+    out : pathlib.Path
+        The report's folder; the section's files are written into it.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     fig = save_figure(baselines_figure(study), out, "baselines_efficiency.png")
     curve_rows = []
     for label, c in study.curves.items():

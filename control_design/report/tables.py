@@ -33,6 +33,15 @@ PRINTED = {
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
+    """Write ``rows`` as CSV, the first row's keys the header (floats to 10 digits).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file written.
+    rows : list of dict
+        The rows, each with the same keys.
+    """
     with path.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
@@ -42,6 +51,15 @@ def write_csv(path: Path, rows: list[dict]) -> None:
 
 
 def columns_csv(path: Path, columns: dict) -> None:
+    """Write equal-length columns as CSV, their names the header (10 digits).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file written.
+    columns : dict of str to array_like
+        The columns, by name.
+    """
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], float) for n in names])
     with path.open("w", encoding="utf-8") as fh:
@@ -66,6 +84,20 @@ def save_figure(fig, out: Path, name: str) -> str:
     The pixels are those of ``fig.savefig``; an opaque figure is stored
     without its alpha channel (RGB: a quarter fewer bytes to deflate, the same
     picture).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    out : pathlib.Path
+        The report's folder.
+    name : str
+        The file's name.
+
+    Returns
+    -------
+    str
+        The link, relative to ``out``.
     """
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -99,15 +131,53 @@ def save_figure(fig, out: Path, name: str) -> str:
 
 
 def percent(x) -> str:
+    """``x`` (a fraction) in whole percent; a dash for None or non-finite.
+
+    Parameters
+    ----------
+    x : float or None
+        The fraction.
+
+    Returns
+    -------
+    str
+    """
     return "–" if x is None or not np.isfinite(x) else f"{100 * x:.0f} %"
 
 
 def number(x, fmt="{:.3g}") -> str:
+    """``x`` formatted with ``fmt``; a dash for None or non-finite.
+
+    Parameters
+    ----------
+    x : float or None
+        The value.
+    fmt : str, default "{:.3g}"
+        The format.
+
+    Returns
+    -------
+    str
+    """
     return "–" if x is None or not np.isfinite(x) else fmt.format(x)
 
 
 def deviation(ours, paper, kind: str) -> str:
-    """Deviation of ours from the paper: points for fractions, % otherwise."""
+    """Deviation of ours from the paper: points for fractions, % otherwise.
+
+    Parameters
+    ----------
+    ours : float or None
+        Our value.
+    paper : float
+        The paper's value.
+    kind : str
+        ``"frac"`` for a fraction, anything else for a value.
+
+    Returns
+    -------
+    str
+    """
     if ours is None or not np.isfinite(ours):
         return "–"
     if kind == "frac":

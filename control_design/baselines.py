@@ -42,6 +42,11 @@ def lqr_design(model: HPAMDModel, r: float | None = None, *, r_paper: float | No
         Control weight in SI or in the paper's units (exactly one).
     dt : float
         Sampling period (s).
+
+    Returns
+    -------
+    GainDesign
+        The LQR's state gain as a design on ``model``.
     """
     if (r is None) == (r_paper is None):
         raise ValueError("give exactly one of r (SI) and r_paper (paper's units)")

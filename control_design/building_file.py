@@ -363,6 +363,10 @@ def building_from_mapping(doc, source: str | None = None,
     lines : dict, optional
         Key path to line number (:mod:`control_design.source_lines`).
 
+    Returns
+    -------
+    Building
+
     Raises
     ------
     BuildingFileError

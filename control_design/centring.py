@@ -49,6 +49,10 @@ def offset_record(record: GroundMotion, offset: float, name: str | None = None,
     pad_seconds : float
         Zeros appended before the offset is added (the ground at rest after
         the record, so that the drift goes on).
+
+    Returns
+    -------
+    GroundMotion
     """
     record = as_record(record)
     a0 = float(check_finite_array("offset", offset, ndim=0))

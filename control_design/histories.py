@@ -312,6 +312,10 @@ class ResponseHistory(TimeHistory):
         ----------
         name : str
             A name of :attr:`~control_design.model.HPAMDModel.state_names`.
+
+        Returns
+        -------
+        ndarray, shape (T,)
         """
         return self.state_history[:, self.model.state_index(name)]
 
@@ -461,6 +465,10 @@ class BatchResponse(TimeHistory):
         ----------
         i : int
             Index of the member.
+
+        Returns
+        -------
+        ResponseHistory
         """
         return ResponseHistory(model=self.models[i], design=self.designs[i],
                                evaluation=self.evaluation, record=self.record,

@@ -133,6 +133,11 @@ def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndar
         Δt (s).
     delay : float
         τ (s).
+
+    Returns
+    -------
+    list of ndarray, shape (2 n_dof, k)
+        ``Λ_1 .. Λ_L``.
     """
     _, _, L = delay_split(delay, dt)
     out = []

@@ -106,6 +106,10 @@ class Response(control.TimeResponseData):
         ----------
         name : str
             A name of :attr:`~control_design.model.HPAMDModel.state_names`.
+
+        Returns
+        -------
+        ndarray, shape (T,)
         """
         return self.history.state(name)
 

@@ -71,6 +71,11 @@ def limit_bounds(limits, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         One for every actuator, or one per actuator.
     k : int
         Actuators.
+
+    Returns
+    -------
+    F, S, V : ndarray, shape (k,)
+        Force (N), stroke (m) and velocity (m/s) limits; ``inf`` for none.
     """
     items = list(limits) if isinstance(limits, (list, tuple)) else [limits] * k
     if len(items) != k:
@@ -278,6 +283,10 @@ def first_binding(xi: np.ndarray, command: np.ndarray, loops: OpenLoops,
         The linear commands (N).
     loops : OpenLoops
     limits : ActuatorLimits or sequence of ActuatorLimits
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
     """
     N, T, _ = xi.shape
     F, S, V = limit_bounds(limits, command.shape[2])

@@ -9,10 +9,12 @@ Public: no leading underscore, and in the module's ``__all__`` when it has one.
 
 from __future__ import annotations
 
+import ast
 import importlib
 import inspect
 import pkgutil
 import re
+import textwrap
 
 import pytest
 
@@ -33,6 +35,12 @@ STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "files", "gain", "loops", "metrics", "model", "modes", "report.time_scale",
     "studies.efficiency", "studies.time_scale", "sweep.checks", "sweep.spec",
 )}
+
+
+#: Functions that return a value without a Returns section: the section would take
+#: their module over 500 lines, or the function over 100 (tests/test_layout.py).
+RETURNS_STILL_TO_DOCUMENT = {"control_design.multirate.multirate_loop",
+                             "control_design.saturation.limited_history_chunks"}
 
 
 def _modules():
@@ -164,3 +172,51 @@ def test_every_parameter_is_documented(name):
 @pytest.mark.parametrize("module", sorted(STILL_TO_DOCUMENT))
 def test_a_module_still_to_document_stays_listed_only_while_it_lacks(module):
     assert [k for k, (m, _) in PUBLIC.items() if m == module and problem(k)]
+
+
+def returns_value(func) -> bool:
+    """Whether ``func`` returns (or yields) a value: a ``return x`` or ``yield x`` of its own."""
+    try:
+        source = textwrap.dedent(inspect.getsource(inspect.unwrap(func)))
+    except (OSError, TypeError):
+        return False
+    stack = list(ast.parse(source).body[0].body)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda | ast.ClassDef):
+            continue  # a nested scope's returns are its own
+        if isinstance(node, ast.Return | ast.Yield | ast.YieldFrom) and not (
+                node.value is None
+                or isinstance(node.value, ast.Constant) and node.value.value is None):
+            return True
+        stack.extend(ast.iter_child_nodes(node))
+    return False
+
+
+def test_the_return_walk_tells_a_value_from_none():
+    def gives():
+        def inner():
+            return 1
+        return inner
+
+    def gives_nothing():
+        def inner():
+            return 1
+        if inner:
+            return None
+
+    assert returns_value(gives) and not returns_value(gives_nothing)
+
+
+RETURNING = [k for k in CHECKED if not inspect.isclass(PUBLIC[k][1])
+             and _signature_names(PUBLIC[k][1]) and returns_value(PUBLIC[k][1])]
+
+
+@pytest.mark.parametrize("name", RETURNING)
+def test_a_returned_value_is_documented(name):
+    doc = PUBLIC[name][1].__doc__ or ""
+    sections = [documented_parameters(doc, h) for h in ("Returns", "Yields")]
+    if name in RETURNS_STILL_TO_DOCUMENT:
+        assert sections == [None, None], f"{name} documents its value: drop it from the list"
+        return
+    assert sections != [None, None], f"{name}: returns a value, no Returns section"

@@ -60,6 +60,10 @@ def efficiency_figure(curves: Sequence[EfficiencyCurve], title: str,
     paper_points : sequence of (label, force_kgf, (acc, disp, sri))
         The paper's quoted points (reductions as fractions, None if not
         quoted), drawn as black markers.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     fig, axes = grid_figure((12, 4.0), 1, 3, _EFFICIENCY, sharex=True)
     labels = list(dict.fromkeys(c.config.label for c in curves))

@@ -218,6 +218,11 @@ def reproduce(out, docs_path=None, progress: bool = True,
         Processes that run the sections side by side (default
         :data:`~control_design.constants.REPRODUCE_WORKERS`; 1: all in this
         process, one after the other).  The outputs do not depend on it.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
     """
     if int(workers) != workers or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")

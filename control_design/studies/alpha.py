@@ -79,6 +79,10 @@ def alpha_study(record=None, limits=None, alphas: Sequence[int] = ALPHA_STUDY_AL
     couplings : sequence of {"paper", "momentum"}
     mass : float, optional
         m_a (default 400 kg).
+
+    Returns
+    -------
+    AlphaStudy
     """
 
     limits = MTS244 if limits is None else limits

@@ -63,6 +63,10 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
         R (paper's units) of the HP-AMD's and of the LQR's curve.
     r_paper : float
         R of the single designs in the table.
+
+    Returns
+    -------
+    BaselineStudy
     """
 
     record = prepare_record(load_record() if record is None else record, 0.01)

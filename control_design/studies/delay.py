@@ -96,6 +96,10 @@ def delay_sweep(design: GainDesign, delays: Sequence[float], law: str = "paper"
         between neighbours (a step of Δt/40 is ample).
     law : {"paper", "delay-aware"}
 
+    Returns
+    -------
+    DelaySweep
+
     Notes
     -----
     At τ = 0 the first mode is that of the zoh modal table

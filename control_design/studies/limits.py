@@ -115,6 +115,10 @@ def limit_cases_study(record: GroundMotion | None = None,
         Default :func:`reproduction_record`.
     tau : float
         Δt of the designs and the delay of the delayed cases (one sample).
+
+    Returns
+    -------
+    LimitCases
     """
     record = reproduction_record() if record is None else record
     bare = peak_metrics(simulate_history(None, record, model=HPAMDModel()))

@@ -176,6 +176,10 @@ def response_study(time_scale: float = PAPER_TIME_SCALE,
         :data:`~control_design.constants.PAPER_TIME_SCALE`; 1 is real time).
     progress : callable, optional
         Called with a number of steps done (:func:`response_study_steps` in all).
+
+    Returns
+    -------
+    ResponseStudy
     """
     record_raw = load_record()
     record = prepare_record(record_raw, DEFAULT_DT, time_scale)

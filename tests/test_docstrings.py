@@ -30,7 +30,9 @@ EXCLUDED = {
 }
 
 #: Modules whose public names still lack a complete Parameters section; each stays
-#: listed only while one of its names fails.
+#: listed only while one of its names fails.  The sections would take each of these
+#: modules over the 500-line limit of tests/test_layout.py (report.time_scale: its
+#: section function over the 100-line limit); they wait for the modules' split.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "files", "gain", "loops", "metrics", "model", "modes", "report.time_scale",
     "studies.efficiency", "studies.time_scale", "sweep.checks", "sweep.spec",

@@ -50,6 +50,13 @@ _LABELS = {
 
 
 def register(sub) -> None:
+    """Add the command's parser, its options and its handler to ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of ``hpamd``.
+    """
     p = sub.add_parser("simulate", help="earthquake response of one design: peaks, SRI, "
                                         "stroke, force, power and their reductions")
     add_design_arguments(p)
@@ -80,7 +87,20 @@ def register(sub) -> None:
 
 
 def history_csv(resp, uncontrolled) -> str:
-    """Time histories of a response and the uncontrolled structure as CSV text."""
+    """Time histories of a response and the uncontrolled structure as CSV text.
+
+    Parameters
+    ----------
+    resp : ResponseHistory
+        The controlled response.
+    uncontrolled : ResponseHistory
+        The uncontrolled structure's response under the same record.
+
+    Returns
+    -------
+    str
+        CSV, SI units named in the column names.
+    """
     cols = {
         "time_s": resp.time,
         "ground_acceleration_m_s2": resp.ground_accel,
@@ -104,11 +124,8 @@ def _cell(value) -> str:
     return f"{value:12.5g}" if value is not None else f"{'-':>12s}"
 
 
-def _simulate(args: argparse.Namespace) -> int:
-    # Deferred: the models load to run a command, not to parse its options.
-    # Histories, not python-control's TimeResponseData: none is handed out.
-    from ..intersample import peak_substeps
-
+def _checked_record(args: argparse.Namespace):
+    """Parse: the record of the options, refused before any work if it cannot be used."""
     time_scale = time_scale_from_args(args)
     if args.history:  # refused before any work
         check_parent_exists(args.history, "--history")
@@ -125,6 +142,15 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.peak_step is not None:  # the peak grid's samples, before the design too
         check_samples(f"--peak-step {args.peak_step!r} on record {record.name!r}",
                       record.duration, args.peak_step)
+    return record
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    # Deferred: the models load to run a command, not to parse its options.
+    # Histories, not python-control's TimeResponseData: none is handed out.
+    from ..intersample import peak_substeps
+
+    record = _checked_record(args)
     design = design_from_args(args)
     setup = loop_from_args(args, design)
     if args.peak_step is not None:

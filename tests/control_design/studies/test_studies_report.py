@@ -239,7 +239,7 @@ def test_example_script_runs(tmp_path):
     assert (tmp_path / "analysis_python_control.png").stat().st_size > 10_000
 
 
-def test_sections_run_side_by_side_keep_their_order_and_files(tmp_path):
+def test_sections_run_side_by_side_keep_their_order_and_files(tmp_path, monkeypatch):
     # Two workers take the sections longest first; the text comes back in the
     # report's order and every section's files land in the one output folder.
     import functools
@@ -255,14 +255,20 @@ def test_sections_run_side_by_side_keep_their_order_and_files(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{n}.csv" for n in names]
     with pytest.raises(ValueError, match="workers must be a positive integer, got 0"):
         document.reproduce(tmp_path / "out", progress=False, workers=0)
-    # A caller's own frozen objects stay frozen.
+    # A caller's own frozen objects stay frozen: nothing is unfrozen or frozen
+    # again (their count alone could fall: frozen objects still die by reference
+    # counting, as other tests' objects may while the workers run).
+    calls = []
     gc.freeze()
     try:
-        frozen = gc.get_freeze_count()
+        assert gc.get_freeze_count() > 0
+        monkeypatch.setattr(gc, "unfreeze", lambda: calls.append("unfreeze"))
+        monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
         (tmp_path / "again").mkdir()
         document._run_sections(parts, tmp_path / "again", False, workers=2)
-        assert gc.get_freeze_count() == frozen > 0
+        assert calls == []
     finally:
+        monkeypatch.undo()
         gc.unfreeze()
 
 

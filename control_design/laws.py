@@ -96,6 +96,17 @@ class DelayedLaw:
         return np.asarray(self.command_gains, float).reshape(-1, k, k)
 
     def scaled(self, kappa: float) -> DelayedLaw:
+        """The law with every gain multiplied by ``kappa`` (the same delay and outputs).
+
+        Parameters
+        ----------
+        kappa : float
+            Gain scale (dimensionless).
+
+        Returns
+        -------
+        DelayedLaw
+        """
         return dataclasses.replace(self, output_gain=kappa * self.output_gain,
                                    command_gains=kappa * self.command_gains)
 
@@ -122,6 +133,11 @@ def in_flight_effect(model: HPAMDModel, dt: float, delay: float) -> list[np.ndar
         Δt (s).
     delay : float
         τ (s).
+
+    Returns
+    -------
+    list of ndarray, shape (2 n_dof, k)
+        ``Λ_1 .. Λ_L``.
     """
     _, _, L = delay_split(delay, dt)
     out = []

@@ -323,16 +323,7 @@ def compile_binaries(model: str, platforms=None, fmi_version: int = 2,
                      f"{'zig, ' + ' + '.join(targets) if compiler == 'zig' else compiler}: "
                      "the first build of these sources takes up to a minute per platform")
             if compiler == "zig":
-                images = []
-                for target in targets:
-                    thin = path.with_name(f"{model}.{target}{suffix}")
-                    if not thin.is_file():
-                        _compile_one(model, files, target, thin)
-                    images.append(thin)
-                if len(images) == 1:
-                    shutil.copyfile(images[0], path)
-                else:
-                    path.write_bytes(universal_mach_o([p.read_bytes() for p in images]))
+                _zig_binary(model, files, targets, path, reuse=True)
             else:
                 _compile_one(model, files, None, path)
         result[folder] = path
@@ -386,17 +377,24 @@ def _compile_fresh(model: str, fmi_version: int, progress) -> dict:
         path = cache_dir() / "native" / key / folder / f"{model}{suffix}"
         progress(f"compiling {model} (FMI {fmi_version}.0) for {folder} with zig, "
                  f"{' + '.join(targets)}")
-        images = []
-        for target in targets:
-            thin = path.with_name(f"{model}.{target}{suffix}")
-            _compile_one(model, files, target, thin)
-            images.append(thin)
-        if len(images) == 1:
-            shutil.copyfile(images[0], path)
-        else:
-            path.write_bytes(universal_mach_o([p.read_bytes() for p in images]))
+        _zig_binary(model, files, targets, path, reuse=False)
         result[folder] = path
     return result
+
+
+def _zig_binary(model: str, files: dict, targets, path: Path, reuse: bool) -> None:
+    """``path``: the binary of ``targets`` (one, or the slices of a universal Mach-O),
+    each compiled beside it (or, with ``reuse``, taken if already there)."""
+    images = []
+    for target in targets:
+        thin = path.with_name(f"{model}.{target}{path.suffix}")
+        if not (reuse and thin.is_file()):
+            _compile_one(model, files, target, thin)
+        images.append(thin)
+    if len(images) == 1:
+        shutil.copyfile(images[0], path)
+    else:
+        path.write_bytes(universal_mach_o([p.read_bytes() for p in images]))
 
 
 def _zig_version() -> str:

@@ -63,6 +63,10 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
         R (paper's units) of the HP-AMD's and of the LQR's curve.
     r_paper : float
         R of the single designs in the table.
+
+    Returns
+    -------
+    BaselineStudy
     """
 
     record = prepare_record(load_record() if record is None else record, 0.01)
@@ -116,7 +120,18 @@ def baseline_study(record=None, alpha: float = 4.0, r_grid=BASELINE_R_GRID,
 
 
 def tmd_reductions(record) -> dict:
-    """Reductions of a Den Hartog TMD (the default mass) against the bare frame."""
+    """Reductions of a Den Hartog TMD (the default mass) against the bare frame.
+
+    Parameters
+    ----------
+    record : GroundMotion
+        The ground motion.
+
+    Returns
+    -------
+    dict
+        Reduction of each peak metric (fraction; None where undefined).
+    """
     bare = peak_metrics(simulate_history(None, record, model=HPAMDModel()))
     return reductions(peak_metrics(simulate_history(None, record,
                                                     model=den_hartog_tmd().model)), bare)

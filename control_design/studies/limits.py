@@ -32,7 +32,17 @@ HISTORY_CASES = ("α = 1, R = 1e-5", "α = 4, R = 4e-7")
 
 
 def reproduction_record(dt: float = DEFAULT_DT) -> GroundMotion:
-    """The bundled El Centro record resampled at ``dt`` (real time)."""
+    """The bundled El Centro record resampled at ``dt`` (real time).
+
+    Parameters
+    ----------
+    dt : float, default 0.01
+        Sampling interval (s).
+
+    Returns
+    -------
+    GroundMotion
+    """
     return resample(load_record(), dt)
 
 
@@ -105,6 +115,10 @@ def limit_cases_study(record: GroundMotion | None = None,
         Default :func:`reproduction_record`.
     tau : float
         Δt of the designs and the delay of the delayed cases (one sample).
+
+    Returns
+    -------
+    LimitCases
     """
     record = reproduction_record() if record is None else record
     bare = peak_metrics(simulate_history(None, record, model=HPAMDModel()))

@@ -177,6 +177,8 @@ def _check_fmu_size(args) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
+    from .ground_motion import GROUND_MODEL
+
     check_can_create(args.out, "--out")
     if args.ssp is not None:
         ssp_name(args)
@@ -204,7 +206,9 @@ def _build(args: argparse.Namespace) -> int:
            "ssp": None if package is None else str(package),
            "files": {"controller_fmu": str(built.controller),
                      "structure_fmu": str(built.structure),
-                     **({} if package is None else {"ssp_package": str(package)}),
+                     **({} if package is None else {
+                         "ground_motion_fmu": str(Path(args.out) / f"{GROUND_MODEL}.fmu"),
+                         "ssp_package": str(package)}),
                      "manifest": str(Path(built.controller).parent / MANIFEST_NAME)}}
     if args.json:
         print_json(doc)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -133,3 +134,15 @@ def test_a_package_path_outside_the_output_folder_is_refused_before_the_build(tm
     assert code == 2 and err.count("\n") == 1
     assert "is not a plain file name ending in .ssp" in err
     assert not (tmp_path / "fmus").exists()
+
+
+def test_the_json_lists_every_file_the_build_wrote_by_role(tmp_path, capsys):
+    out = tmp_path / "fmus"
+    code, text, err = run_main(main, ["fmu", "build", "--ssp", "--out", str(out), "--json"],
+                               capsys)
+    assert code == 0, err
+    files = json.loads(text)["files"]
+    on_disk = sorted(p.name for p in out.iterdir())
+    assert sorted(Path(p).name for p in files.values()) == on_disk
+    assert {"controller_fmu", "structure_fmu", "ground_motion_fmu", "ssp_package",
+            "manifest"} == set(files)

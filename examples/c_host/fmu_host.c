@@ -60,6 +60,7 @@ static char **utf8_arguments(int *argc) {
 }
 #else
 #include <dlfcn.h>
+#include <unistd.h>
 #if defined(__aarch64__)
 #define PLATFORM "aarch64-linux"
 #else
@@ -70,6 +71,22 @@ static void *load_library(const char *path) { return dlopen(path, RTLD_NOW | RTL
 static void *symbol(void *lib, const char *name) { return dlsym(lib, name); }
 static const char *load_error(void) { return dlerror(); }
 #endif
+
+/* The end of a run that went well.  pythonfmu 0.7's library (the python
+ * kind) frees its interpreter state twice when the process exits normally: a
+ * static destructor, then its unload hook (PythonFMU issue 228; its library
+ * cannot be unloaded, so dlclose does not help).  That aborts in free() after
+ * every result is written.  Every instance is freed by now: leave without
+ * the exit handlers.  The native FMUs need none of this. */
+static int finish(void) {
+    fflush(stdout);
+    fflush(stderr);
+#ifdef _WIN32
+    return 0; /* DllMain's detach runs in the right order on Windows */
+#else
+    _exit(0);
+#endif
+}
 
 /* The resource location of the folder `dir`: a file URI, non-ASCII bytes and
  * spaces percent-encoded as RFC 3986 asks. */
@@ -228,7 +245,7 @@ static int run_loop(char **argv, int bits) {
     ctrl.terminate(ctrl.c);
     st.free(st.c);
     ctrl.free(ctrl.c);
-    return 0;
+    return finish();
 }
 
 int main(int argc, char **argv) {
@@ -287,5 +304,5 @@ int main(int argc, char **argv) {
     }
     fmi2Terminate(c);
     fmi2FreeInstance(c);
-    return 0;
+    return finish();
 }

@@ -42,7 +42,7 @@ from .hysteretic_stretches import STRETCH_AFTER, STRETCH_MAX, stretch, try_stret
 from .kept import arrays_key
 from .laws import DelayedLaw, delay_split, paper_law
 from .storey_plants import BoucWenStoreys
-from .validation import check_finite_array
+from .validation import check_choice, check_finite_array
 
 __all__ = ["DEFAULT_SUBSTEPS", "HystereticHistory", "simulate_hysteretic", "DivergenceError",
            "DIVERGED_DUCTILITY", "HYSTERETIC_KEYS", "hysteretic_peak_metrics",
@@ -166,7 +166,7 @@ class HystereticHistory(ResponseHistory):
 def simulate_hysteretic(design, record, hysteresis: Hysteresis, *, law: DelayedLaw | None = None,
                         limits=None, noise=None, model=None, dt: float | None = None,
                         substeps: int = DEFAULT_SUBSTEPS, energy: bool = False,
-                        stretches: bool = True) -> HystereticHistory:
+                        stretches: bool = True, ground: str = "linear") -> HystereticHistory:
     """Earthquake response of a hysteretic building under the sampled controller.
 
     Parameters
@@ -198,6 +198,11 @@ def simulate_hysteretic(design, record, hysteresis: Hysteresis, *, law: DelayedL
         Bilinear law: take the samples in which no storey can change (and
         the force limit does not bind) many at a time, as one linear
         recursion (the same numbers to round-off); False: sample by sample.
+    ground : {"linear", "held"}
+        ``"linear"``: the record interpolated linearly between samples;
+        ``"held"``: the record resampled to the substep ``Δt / substeps`` and
+        each value held over its substep, as a co-simulation's structure FMU
+        holds its input over each communication step (docs/FMU.md).
 
     Returns
     -------
@@ -222,7 +227,9 @@ def simulate_hysteretic(design, record, hysteresis: Hysteresis, *, law: DelayedL
         if model is None:
             raise ValueError("model is required for the uncontrolled building (design=None)")
         step = DEFAULT_DT if dt is None else float(dt)
+    check_choice("ground", ground, ("linear", "held"))
     rec = prepare_record(record, step)
+    held = prepare_record(record, step / substeps).accel if ground == "held" else None
     w = rec.accel
     T_len = w.size
     k = model.n_amds
@@ -240,11 +247,12 @@ def simulate_hysteretic(design, record, hysteresis: Hysteresis, *, law: DelayedL
     cls = BilinearStoreys if hysteresis.model == "bilinear" else BoucWenStoreys
     plant = cls(model, hysteresis, substeps, step, energy)
     return _run(plant, ctl, design, model, rec, noise_cmd, energy,
-                stretches and cls is BilinearStoreys and noise is None and not energy)
+                stretches and cls is BilinearStoreys and noise is None and not energy
+                and held is None, held)
 
 
 def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
-         stretches: bool) -> HystereticHistory:
+         stretches: bool, held=None) -> HystereticHistory:
     w = rec.accel
     T_len, dt = w.size, rec.dt
     k, n, nz, m = plant.k, plant.n, plant.nz, plant.m
@@ -313,8 +321,19 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
             segments = ((after, m),)
         slope = (w[step + 1] - w[step]) / dt
         g = w[step]
+        first = step * m  # the substep the sample starts (held ground)
         for u, count in segments:
             if count == 0:
+                continue
+            if held is not None:  # one substep at a time, each with its own ground value
+                for j in range(first, first + count):
+                    if bilinear:
+                        X[plant.iu] = u
+                        X[plant.ig], X[plant.ig + 1] = held[j], 0.0
+                        X = plant.advance(X, 1)
+                    else:
+                        X = plant.advance_rk(X, 1, u, held[j], 0.0)
+                first += count
                 continue
             if bilinear:
                 X[plant.iu] = u

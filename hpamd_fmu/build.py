@@ -74,7 +74,8 @@ __all__ = ["BuiltFMUs", "build_fmus", "FMUBuildOptions", "build_controller_fmu",
            "build_structure_fmu", "build_model_fmu", "DEFAULT_FORCE_LIMIT", "DEFAULT_STEP",
            "DEFAULT_DELAY", "DEFAULT_KIND", "KINDS", "CONTROLLER_MODEL", "STRUCTURE_MODEL",
            "BuildError", "structure_data", "structure_resource", "structure_starts",
-           "check_structure_plant", "stable_guid", "design_sensors"]
+           "check_structure_plant", "stable_guid", "design_sensors",
+           "check_hysteretic_structure"]
 
 CONTROLLER_MODEL = "HPAMDController"
 STRUCTURE_MODEL = "HPAMDStructure"
@@ -301,7 +302,7 @@ def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
                         end_stops: bool = False,
                         stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
                         kind: str = DEFAULT_KIND, platforms=None,
-                        fmi_version: int = 2, outputs=None) -> Path:
+                        fmi_version: int = 2, outputs=None, hysteresis=None) -> Path:
     """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.HPAMDModel`.
 
     ``step``: the build's step (DefaultExperiment; its hold is
@@ -309,16 +310,34 @@ def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
     end stops at ``±stroke_limit`` (m), the start values of the FMU's
     parameters of the same names (one AMD).  ``outputs``: the signals a
     controller senses (default :func:`~hpamd_fmu.interface.default_sensors`).
+    ``hysteresis``: yielding storeys (native only; :class:`FMUBuildOptions`).
     """
     return _structure(out, model, step=step,
                       end_stops=end_stops, stroke_limit=stroke_limit, kind=kind,
                       platforms=platforms, fmi_version=fmi_version,
-                      interface=fmu_interface(model, outputs))[0]
+                      interface=fmu_interface(model, outputs, hysteretic=hysteresis is not None),
+                      hysteresis=hysteresis)[0]
+
+
+def check_hysteretic_structure(hysteresis, kind: str, end_stops: bool) -> None:
+    """Raise :class:`BuildError` unless a structure FMU of ``kind`` can carry ``hysteresis``."""
+    from control_design.hysteresis import Hysteresis
+
+    if hysteresis is None:
+        return
+    if not isinstance(hysteresis, Hysteresis):
+        raise ValueError("hysteresis must be a control_design.hysteresis.Hysteresis or None")
+    if kind == "python":
+        raise BuildError("a structure with hysteretic storeys is a native FMU only (the "
+                         "pythonfmu structure is linear): build it with kind='native'")
+    if end_stops:
+        raise BuildError("end_stops are not modelled for a structure with hysteretic storeys")
 
 
 def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
-               fmi_version=2, interface=None, stop_time=None):
+               fmi_version=2, interface=None, stop_time=None, hysteresis=None):
     _check_kind(kind, fmi_version)
+    check_hysteretic_structure(hysteresis, kind, end_stops)
     if kind == "python" and fmi_version == 3:
         raise ValueError("FMI 3.0 structure FMUs are native only (the python kind of FMI "
                          "3.0 is the controller): build it with kind='native'")
@@ -327,12 +346,12 @@ def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
     if not (np.isfinite(step) and step > 0):
         raise ValueError(f"step must be positive and finite, got "
                          f"{step!r}")
-    interface = interface or fmu_interface(model)
+    interface = interface or fmu_interface(model, hysteretic=hysteresis is not None)
     if end_stops and interface.structure.n_amds != 1:
         raise ValueError(f"end_stops are modelled for one AMD, the model has "
                          f"{interface.structure.n_amds}")
     check_structure_plant(model)
-    entries = structure_resource(model, step, end_stops, stroke_limit, interface)
+    entries = structure_resource(model, step, end_stops, stroke_limit, interface, hysteresis)
     starts = structure_starts(interface, end_stops, stroke_limit)
     script = None
     if kind == "python":
@@ -366,6 +385,11 @@ class FMUBuildOptions:
         FMI 2.0 or 3.0 (with ``kind="python"``: the pythonfmu3 controller, native structure).
     stop_time : float, optional
         DefaultExperiment stop time (s), default El Centro's duration (see ``ground_motion``).
+    hysteresis : Hysteresis, optional
+        Yielding storeys (:class:`control_design.hysteresis.Hysteresis`, a
+        shear building): the native structure FMU steps the hysteretic
+        integrators of :mod:`control_design.hysteretic_response` and also
+        outputs each storey's force and ductility (docs/FMU.md).
     """
 
     delay: float = DEFAULT_DELAY
@@ -379,6 +403,7 @@ class FMUBuildOptions:
     platforms: Sequence[str] | None = None
     fmi_version: int = 2
     stop_time: float | None = None
+    hysteresis: object = None
 
 
 _BUILD_OPTION_NAMES = frozenset(f.name for f in fields(FMUBuildOptions))
@@ -408,12 +433,14 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
         raise TypeError(f"build_fmus() got an unexpected keyword argument {unknown[0]!r}")
     opts = replace(options if options is not None else FMUBuildOptions(), **changes)
     (delay, step, force_limit, command_gains, end_stops, stroke_limit, structure_model, kind,
-     platforms, fmi_version, stop_time) = (getattr(opts, f.name) for f in fields(opts))
+     platforms, fmi_version, stop_time, hysteresis) = (getattr(opts, f.name)
+                                                       for f in fields(opts))
     sensors = design_sensors(design)
     out = Path(out)
     ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
     plant = design.model if structure_model is None else structure_model
-    interface = fmu_interface(plant, sensors)
+    check_hysteretic_structure(hysteresis, kind, end_stops)
+    interface = fmu_interface(plant, sensors, hysteretic=hysteresis is not None)
     k = interface.structure.n_amds
     if design.gain.shape != (k, len(sensors)):
         raise ValueError(f"the design's gain is {design.gain.shape[0]} x "
@@ -442,7 +469,7 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
                                     end_stops=end_stops, stroke_limit=stroke_limit,
                                     kind=struct_kind, platforms=platforms,
                                     fmi_version=fmi_version, interface=interface,
-                                    stop_time=default_stop(stop_time))
+                                    stop_time=default_stop(stop_time), hysteresis=hysteresis)
         record_owned(out, [ctrl.name, struct.name])
     g = design.gain
     cg = [float(x) for x in np.ravel(command_gains)]

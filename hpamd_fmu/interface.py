@@ -156,6 +156,10 @@ class StructureInterface:
     output_accelerations : tuple of int
         Per output, -1, or the index of the velocity state whose absolute
         acceleration it is (``ż`` of that row plus the ground's).
+    storey_outputs : tuple of str
+        A hysteretic building's storey forces and ductilities (after
+        ``outputs``; not linear in the states, so outside the output map);
+        empty for a linear one.
     """
 
     n_floors: int
@@ -164,6 +168,7 @@ class StructureInterface:
     outputs: tuple
     output_states: np.ndarray
     output_accelerations: tuple
+    storey_outputs: tuple = ()
 
     @property
     def n_amds(self) -> int:
@@ -211,14 +216,17 @@ class FMUInterface:
     controller: ControllerInterface
 
 
-def structure_interface(model, sensors=()) -> StructureInterface:
-    """The structure FMU's variables and output map for ``model`` and the sensed signals."""
+def structure_interface(model, sensors=(), hysteretic: bool = False) -> StructureInterface:
+    """The structure FMU's variables and output map for ``model`` and the sensed signals
+    (``hysteretic``: with the storey forces and ductilities of yielding storeys)."""
     n, _ = _counts(model)
-    return building_interface(n, model_amds(model), sensors)
+    return building_interface(n, model_amds(model), sensors, hysteretic)
 
 
-def building_interface(n: int, amds, sensors=()) -> StructureInterface:
-    """The structure FMU's interface for ``n`` floors, the AMDs ``amds`` and ``sensors``."""
+def building_interface(n: int, amds, sensors=(), hysteretic: bool = False
+                       ) -> StructureInterface:
+    """The structure FMU's interface for ``n`` floors, the AMDs ``amds`` and ``sensors``
+    (``hysteretic``: with each storey's force and ductility)."""
     amds = tuple(amds)
     k = len(amds)
     if n + k > MAX_DOF or k > MAX_AMDS:
@@ -283,10 +291,19 @@ def building_interface(n: int, amds, sensors=()) -> StructureInterface:
         "STROKE_LIMIT": [(f"stroke_limit{s}", f"end stops of the piston{o} (MTS 244.11: 7.5 cm "
                           "dynamic)", "m") for s, o in zip(sfx, of, strict=True)],
         "SENSED": [(name, _describe(name, n, amds), _unit(name)) for name in rest],
+        "STOREY_FORCE": [(f"storey_force_{i}", f"shear force of storey {i}, the hysteretic "
+                          "law's (a k d + (1 - a) k d_y z)", "N")
+                         for i in range(n, 0, -1)] if hysteretic else [],
+        "DUCTILITY": [(f"ductility_{i}", f"peak |drift_{i}| over its yield drift, over the "
+                       "communication points so far", "1")
+                      for i in range(n, 0, -1)] if hysteretic else [],
     }
     v = variable_table.numbered("HPAMDStructure", {"amds": k, "outputs": len(primary),
-                                                   "sensed": len(rest)}, entries)
-    out_names = [x.name for x in v if x.causality == "output"]
+                                                   "sensed": len(rest),
+                                                   "storeys": n if hysteretic else 0}, entries)
+    storey_outputs = tuple(name for key in ("STOREY_FORCE", "DUCTILITY")
+                           for name, _, _ in entries[key])
+    out_names = [x.name for x in v if x.causality == "output" and x.name not in storey_outputs]
     C = np.zeros((len(out_names), nz))
     acc = []
     for r, name in enumerate(out_names):
@@ -295,7 +312,7 @@ def building_interface(n: int, amds, sensors=()) -> StructureInterface:
         acc.append(accelerations.get(name, -1))
     return StructureInterface(n_floors=n, amds=amds, variables=tuple(v),
                               outputs=tuple(out_names), output_states=C,
-                              output_accelerations=tuple(acc))
+                              output_accelerations=tuple(acc), storey_outputs=storey_outputs)
 
 
 def controller_interface(sensors, n_forces: int = 1, n_floors: int = 5) -> ControllerInterface:
@@ -348,7 +365,7 @@ def controller_interface(sensors, n_forces: int = 1, n_floors: int = 5) -> Contr
                                force_limits=limits, command_gains=cgains, variables=tuple(v))
 
 
-def fmu_interface(model, outputs=None) -> FMUInterface:
+def fmu_interface(model, outputs=None, hysteretic: bool = False) -> FMUInterface:
     """The FMU pair of ``model`` whose controller senses ``outputs``.
 
     Parameters
@@ -358,8 +375,11 @@ def fmu_interface(model, outputs=None) -> FMUInterface:
     outputs : sequence of str, optional
         The controller's sensors, names of :mod:`control_design.signals` that
         the structure outputs; default :func:`default_sensors`.
+    hysteretic : bool
+        The structure has yielding storeys: it also outputs their forces and
+        ductilities.
     """
     sensors = list(default_sensors(model) if outputs is None else outputs)
-    structure = structure_interface(model, sensors)
+    structure = structure_interface(model, sensors, hysteretic)
     controller = controller_interface(sensors, structure.n_amds, structure.n_floors)
     return FMUInterface(structure=structure, controller=controller)

@@ -87,7 +87,7 @@ def _flatten(value):
 
 
 #: Entries that are one word, not numbers (also ``coupling_<j>``).
-WORDS = ("model", "guid", "coupling")
+WORDS = ("model", "guid", "coupling", "hysteresis")
 #: Entries that are several words.
 WORD_LISTS = ("input_names", "output_names", "parameter_names", "variables",
               "build_coupling")

@@ -19,7 +19,8 @@ from control_design.gain import GainDesign
 from . import structure as _structure_template
 from .interface import fmu_interface, model_amds
 
-__all__ = ["BuildError", "structure_data", "structure_resource", "structure_starts",
+__all__ = ["BuildError", "structure_data", "structure_resource", "hysteresis_entries",
+           "structure_starts",
            "check_structure_plant", "design_sensors"]
 
 #: Largest relative difference allowed between the FMU's plant assembly and
@@ -64,7 +65,7 @@ def structure_data(model, end_stops: bool = False,
 
 def structure_resource(model, step: float, end_stops: bool = False,
                        stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M,
-                       interface=None) -> dict:
+                       interface=None, hysteresis=None) -> dict:
     """Entries of the structure's parameter file.
 
     The dimensions and output map of the interface (``interface``: an
@@ -73,16 +74,20 @@ def structure_resource(model, step: float, end_stops: bool = False,
     assemble the plant for other ``alpha``, ``mass``, ``coupling``), the
     build's plant and its exact hold over ``step``, by
     :func:`control_design.zoh_matrices` (the one of
-    :func:`control_design.multirate.multirate_loop`).
+    :func:`control_design.multirate.multirate_loop`).  With ``hysteresis``
+    (:class:`control_design.hysteresis.Hysteresis`) also the storeys' laws
+    (:func:`hysteresis_entries`).
     """
-    interface = interface or fmu_interface(model)
+    interface = interface or fmu_interface(model, hysteretic=hysteresis is not None)
     si = interface.structure
     data = structure_data(model, end_stops, stroke_limit)
     Ad, BEd = cd.zoh_matrices(model.Ac, np.hstack([model.Bc, model.Ec]), step)
     starts = structure_starts(interface, end_stops, stroke_limit)
     first_parameter = min(v.value_reference for v in si.variables if v.causality == "parameter")
     secondary = sum(1 for v in si.variables
-                    if v.causality == "output" and v.value_reference > first_parameter)
+                    if v.causality == "output" and v.value_reference > first_parameter
+                    and v.name not in si.storey_outputs)
+    storeys = {} if hysteresis is None else hysteresis_entries(model, hysteresis)
     return {"floors": float(si.n_floors), "amds": float(si.n_amds),
             "outputs": float(len(si.outputs)), "secondary_outputs": float(secondary),
             "input_names": list(si.inputs), "output_names": list(si.outputs),
@@ -95,7 +100,34 @@ def structure_resource(model, step: float, end_stops: bool = False,
             "Ms": data["Ms"], "Cs": data["Cs"], "Ks": data["Ks"],
             "Ac": data["Ac"], "Bc": data["Bc"], "Ec": data["Ec"], "step": float(step),
             "Ad": Ad, "BEd": BEd, "output_states": si.output_states,
-            "output_accelerations": [float(v) for v in si.output_accelerations]}
+            "output_accelerations": [float(v) for v in si.output_accelerations],
+            **storeys}
+
+
+def hysteresis_entries(model, hysteresis) -> dict:
+    """The hysteretic storeys' entries of the structure's parameter file.
+
+    Storey 1 (the ground storey) first, as the integrators of
+    :mod:`control_design.hysteretic_response`: the law, the storey springs
+    and drift map of the shear building (``d = T x``, ``K_s = T_sᵀ diag(k)
+    T_s``, which the C core checks), yield drifts, post-yield ratios, the
+    Bouc-Wen shape and the spectral radius of ``A_c`` (the bilinear
+    integrator's yield check margin, ``docs/HYSTERESIS.md``).
+    """
+    from control_design.hysteresis import storey_springs
+
+    if hysteresis.n_storeys != model.n_floors:
+        raise BuildError(f"hysteresis describes {hysteresis.n_storeys} storeys, the building "
+                         f"has {model.n_floors}")
+    try:
+        springs, T = storey_springs(model)
+    except ValueError as exc:
+        raise BuildError(str(exc)) from None
+    dy, ratio = hysteresis.per_storey()
+    return {"hysteresis": hysteresis.model, "storey_stiffness": springs, "drift_map": T,
+            "yield_drift": dy, "post_yield_ratio": ratio,
+            "bouc_wen": [hysteresis.exponent, hysteresis.beta, hysteresis.gamma],
+            "spectral_radius": float(np.max(np.abs(np.linalg.eigvals(model.Ac))))}
 
 
 def structure_starts(interface, end_stops: bool = False,

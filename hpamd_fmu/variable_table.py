@@ -82,7 +82,7 @@ MODELS: tuple[ModelLayout, ...] = (
         _real("DELAY", "parameter", "fixed"),
         _real("STEP", "parameter", "fixed"),
     )),
-    ModelLayout("HPAMDStructure", "STRUCTURE", ("amds", "outputs", "sensed"), (
+    ModelLayout("HPAMDStructure", "STRUCTURE", ("amds", "outputs", "sensed", "storeys"), (
         _real("FORCE", "input", "continuous", "amds"),
         _real("GROUND", "input", "continuous"),
         _real("OUTPUT", "output", "continuous", "outputs"),
@@ -92,6 +92,9 @@ MODELS: tuple[ModelLayout, ...] = (
         Group("END_STOPS", "Boolean", "parameter", "fixed"),
         _real("STROKE_LIMIT", "parameter", "fixed", "amds"),
         _real("SENSED", "output", "continuous", "sensed"),
+        # Hysteretic storeys only (none for a linear building).
+        _real("STOREY_FORCE", "output", "continuous", "storeys"),
+        _real("DUCTILITY", "output", "continuous", "storeys"),
     )),
     ModelLayout("HPAMDGroundMotion", "GROUND_MOTION", ("samples",), (
         _real("OUTPUT", "output", "discrete"),

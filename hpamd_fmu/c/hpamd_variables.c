@@ -25,6 +25,8 @@ static const hpamd_group structure_groups[HPAMD_STRUCTURE_NGROUPS] = {
     {"end_stops", HPAMD_BOOLEAN, HPAMD_PARAMETER, HPAMD_FIXED, 1, {-1, -1}},
     {"stroke_limit", HPAMD_REAL, HPAMD_PARAMETER, HPAMD_FIXED, 1, {HPAMD_STRUCTURE_DIM_AMDS, -1}},
     {"sensed", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_CONTINUOUS, 1, {HPAMD_STRUCTURE_DIM_SENSED, -1}},
+    {"storey_force", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_CONTINUOUS, 1, {HPAMD_STRUCTURE_DIM_STOREYS, -1}},
+    {"ductility", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_CONTINUOUS, 1, {HPAMD_STRUCTURE_DIM_STOREYS, -1}},
 };
 const hpamd_layout hpamd_structure_layout = {HPAMD_STRUCTURE_NDIMS, HPAMD_STRUCTURE_NGROUPS, structure_groups};
 

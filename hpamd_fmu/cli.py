@@ -132,9 +132,13 @@ def _fmu_setup(args, design) -> _FMUSetup:
     from control_design.multirate import cosim_law
 
     if getattr(args, "opensees", None) is None and structure_hysteresis(args) is not None:
-        raise CLIError(f"--structure {args.structure}: has [hysteresis], and the structure "
-                       f"FMU is linear; a yielding building runs in 'hpamd simulate', "
-                       f"'hpamd evaluate' and 'hpamd cosim --opensees' (docs/HYSTERESIS.md)")
+        if args.kind == "python":
+            raise CLIError(f"--structure {args.structure}: has [hysteresis], and the "
+                           f"structure with yielding storeys is a native FMU only (the "
+                           f"pythonfmu structure is linear); leave out --kind python")
+        if args.limits == "mts244":
+            raise CLIError(f"--structure {args.structure}: has [hysteresis], whose FMU models "
+                           f"the force limit only; give --force-limit, not --limits mts244")
     setup = loop_from_args(args, design)
     # The delay-aware law of a co-simulation is made for its effective delay.
     law = cosim_law(design, args.step, args.delay, args.scheme, args.law)
@@ -152,15 +156,18 @@ def _fmu_setup(args, design) -> _FMUSetup:
 
 
 def _build_for(args, design, out, fs: _FMUSetup, platforms=None, stop_time=None):
+    from control_design.cli.hysteretic import structure_hysteresis
+
     from .build import BuildError, build_fmus
 
+    hysteresis = None if getattr(args, "opensees", None) else structure_hysteresis(args)
     try:
         built = build_fmus(design, out, delay=args.delay, step=args.step,
                            force_limit=fs.force_limit, command_gains=fs.command_gains,
                            end_stops=fs.end_stops, stroke_limit=fs.stroke_limit,
                            structure_model=fs.loop.evaluated.model, kind=args.kind or "native",
                            platforms=platforms, fmi_version=args.fmi_version or 2,
-                           stop_time=stop_time)
+                           stop_time=stop_time, hysteresis=hysteresis)
     except BuildError as exc:
         raise CLIError(str(exc)) from None
     for note in built.notes:
@@ -245,19 +252,41 @@ def _warn_if_unstable(design, args, command_gains=()) -> dict:
             "effective_delay": modal.info["effective_delay"]}
 
 
-def _check_structure_matches(struct, design, fs: _FMUSetup) -> None:
+def _check_storeys_match(struct, model, hysteresis) -> None:
+    """A hysteretic structure FMU holds the storeys' laws of the structure file."""
+    import zipfile
+
+    from .resource import RESOURCE_FILE, parse_parameter_file
+    from .structure_resource import hysteresis_entries
+
+    with zipfile.ZipFile(struct) as z:
+        found = parse_parameter_file(z.read(f"resources/{RESOURCE_FILE}").decode("utf-8"))
+    for key, value in hysteresis_entries(model, hysteresis).items():
+        same = (found.get(key) == value if isinstance(value, str)
+                else np.array_equal(np.ravel(found.get(key, [])), np.ravel(value)))
+        if not same:
+            raise CLIError(f"{struct} was built for other hysteretic storeys ({key} differs); "
+                           f"give the same --structure, or build it again")
+
+
+def _check_structure_matches(struct, design, fs: _FMUSetup, args) -> None:
     from fmpy import read_model_description
+
+    from control_design.cli.hysteretic import structure_hysteresis
 
     from .build import design_sensors
     from .interface import fmu_interface
 
+    hysteresis = structure_hysteresis(args)
     variables = read_model_description(str(struct)).modelVariables
-    want = [v.name for v in fmu_interface(design.model, design_sensors(design))
-            .structure.variables]
+    want = [v.name for v in fmu_interface(design.model, design_sensors(design),
+                                          hysteretic=hysteresis is not None).structure.variables]
     # FMI 3.0 adds the independent variable ``time``.
     if [v.name for v in variables if v.causality != "independent"] != want:
         raise CLIError(f"{struct} was built for another building or other sensors; give the "
                        f"same --structure and --outputs, or build it again")
+    if hysteresis is not None:
+        _check_storeys_match(struct, design.model, hysteresis)
     start = {v.name: v.start for v in variables}
     si = fmu_interface(design.model, design_sensors(design)).structure
     for j, amd in enumerate(design.model.amds, 1):
@@ -396,7 +425,7 @@ def _cosim_fmus(args: argparse.Namespace, design, fs, tmp: str) -> tuple[Path, P
         if not path.is_file():
             raise CLIError(f"{path} not found (build it with 'hpamd fmu build "
                            f"--out {args.fmus}')")
-    _check_structure_matches(struct, design, fs)
+    _check_structure_matches(struct, design, fs, args)
     args.fmi_version = _check_version_matches(ctrl, struct, args.fmi_version)
     args.kind = _check_kind_matches(ctrl, struct, args.kind, args.fmi_version)
     return ctrl, struct
@@ -404,6 +433,7 @@ def _cosim_fmus(args: argparse.Namespace, design, fs, tmp: str) -> tuple[Path, P
 
 def _cosim_run(args: argparse.Namespace, design, fs, record, ground) -> tuple:
     """Compute: the host's co-simulation and the multirate model's; ``(doc, result, ref, rel)``."""
+    from control_design.cli.hysteretic import structure_hysteresis
     from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
 
     from .hosts import CosimError, run_host
@@ -424,14 +454,20 @@ def _cosim_run(args: argparse.Namespace, design, fs, record, ground) -> tuple:
         except CosimError as exc:
             raise CLIError(str(exc)) from None
         progress_note(f"cosim: host {args.host} done in {time.perf_counter() - t0:.1f} s; checking "
-             f"against the multirate model", not args.quiet)
-    loop = multirate_loop(plant, args.step, args.delay, args.scheme, fs.force_limit,
-                          command_gains=fs.command_gains,
-                          stroke_limit=fs.stroke_limit if fs.end_stops else math.inf)
-    ref = simulate_multirate(loop, ground)
-    reference = cosim_metrics(response_outputs(plant, ref), ref.force, design.model.n_amds)
-    rel = {k: abs(result.metrics[k] - v) / abs(v) if v else abs(result.metrics[k])
-           for k, v in reference.items()}
+             f"against the {'hysteretic' if structure_hysteresis(args) else 'multirate'} model",
+             not args.quiet)
+    hysteresis = structure_hysteresis(args)
+    if hysteresis is None:
+        loop = multirate_loop(plant, args.step, args.delay, args.scheme, fs.force_limit,
+                              command_gains=fs.command_gains,
+                              stroke_limit=fs.stroke_limit if fs.end_stops else math.inf)
+        ref = simulate_multirate(loop, ground)
+        reference = cosim_metrics(response_outputs(plant, ref), ref.force, design.model.n_amds)
+        extra = {}
+    else:
+        reference, extra = _hysteretic_reference(args, plant, fs, hysteresis, ground, result)
+    ours = extra.get("sample_peaks", result.metrics)
+    rel = {k: abs(ours[k] - v) / abs(v) if v else abs(ours[k]) for k, v in reference.items()}
     args.kind = args.kind or "native"
     args.fmi_version = args.fmi_version or 2
     doc = {"host": args.host, "kind": args.kind, "fmi_version": args.fmi_version,
@@ -446,9 +482,37 @@ def _cosim_run(args: argparse.Namespace, design, fs, record, ground) -> tuple:
            "end_stops": fs.end_stops,
            # Peaks at every communication step (the key of ``hpamd simulate``).
            "peak_step": args.step, **result.metrics,
-           "multirate_model": reference, "relative_difference": rel,
+           "multirate_model": reference, "relative_difference": rel, **extra,
            "us_per_step": result.info.get("us_per_step")}
     return doc, result, reference, rel
+
+
+def _hysteretic_reference(args, plant, fs, hysteresis, ground, result) -> tuple[dict, dict]:
+    """The toolbox's hysteretic response of the co-simulated loop: its peaks at every
+    communication step (none between samples: the sample values), and the agreement
+    of the histories at the samples."""
+    from control_design.hysteretic_response import hysteretic_peak_metrics
+
+    from .hosts._common import cosim_metrics
+    from .hysteretic_reference import hysteretic_reference, sample_agreement
+
+    try:
+        ref = hysteretic_reference(plant, hysteresis, ground, args.step, args.delay,
+                                   args.scheme, args.law, fs.loop.limits)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    peaks = hysteretic_peak_metrics(ref)
+    reference = {k: peaks[k] for k in result.metrics if peaks.get(k) is not None}
+    every = round(plant.dt / args.step)
+    sampled = cosim_metrics({k: v[::every] for k, v in result.outputs.items()},
+                            result.force[::every], plant.model.n_amds)
+    agreement = sample_agreement(result.outputs, result.force, ref, args.step)
+    ductility = [float(result.outputs[f"ductility_{i}"][-1])
+                 for i in range(1, plant.model.n_floors + 1)]
+    return reference, {"hysteresis": hysteresis.as_dict(), "ductility": ductility,
+                       "sample_peaks": {k: sampled[k] for k in reference},
+                       "hysteretic_model_agreement": agreement,
+                       "hysteretic_model_agreement_max": max(agreement.values())}
 
 
 def _print_cosim(args: argparse.Namespace, doc: dict, design, record, result, reference: dict,
@@ -458,6 +522,17 @@ def _print_cosim(args: argparse.Namespace, doc: dict, design, record, result, re
           f"{record.name} (time scale {record.time_scale:g}), {doc['duration_s']:g} s, "
           f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
           f"(effective {doc['effective_delay']:g} s)")
-    print_peaks(result.metrics, reference, rel, args.step)
+    hysteretic = "hysteretic_model_agreement" in doc
+    if hysteretic:  # the toolbox's response is at the samples: both peaks there
+        print_peaks(doc["sample_peaks"], reference, rel, design.dt, "hysteretic model",
+                    at="at the samples")
+    else:
+        print_peaks(result.metrics, reference, rel, args.step)
+    if hysteretic:
+        print(f"  storeys ({doc['hysteresis']['model']}): ductility "
+              f"{', '.join(f'{d:.3g}' for d in doc['ductility'])} (storey 1 first); the "
+              f"histories at the samples equal the toolbox's hysteretic response to "
+              f"{doc['hysteretic_model_agreement_max']:.2g} of their peaks")
     print(f"  loop stable: {'yes' if doc['stable'] else 'NO'}, spectral radius "
-          f"{doc['spectral_radius']:.6f}")
+          f"{doc['spectral_radius']:.6f}" + (" (at the initial stiffness)" if hysteretic
+                                             else ""))

@@ -141,12 +141,17 @@ def cosim_ssp(args: argparse.Namespace) -> int:
     return 0
 
 
-def print_peaks(metrics: dict, reference: dict, rel: dict, step: float) -> None:
-    """A co-simulation's peaks beside the multirate model's, one line each."""
-    print(f"peaks taken at every communication step, every {step:g} s")
+def print_peaks(metrics: dict, reference: dict, rel: dict, step: float,
+                label: str = "multirate model", at: str = "at every communication step"
+                ) -> None:
+    """A co-simulation's peaks beside the reference model's (``label``), one line each."""
+    print(f"peaks taken {at}, every {step:g} s")
     width = max(map(len, metrics), default=0)
     for key, v in metrics.items():
-        print(f"  {key:{width}s} {v:14.6g}   (multirate model {reference[key]:.6g}, "
+        if key not in reference:
+            print(f"  {key:{width}s} {v:14.6g}")
+            continue
+        print(f"  {key:{width}s} {v:14.6g}   ({label} {reference[key]:.6g}, "
               f"rel. diff {rel[key]:.2g})")
 
 

@@ -1,0 +1,218 @@
+"""The native structure FMU of a building whose storeys yield (bilinear and Bouc-Wen).
+
+The co-simulated pair (the project's fmpy master; FMI 2.0 and 3.0) over the
+first 3 s of El Centro at 1.5 times its intensity, where two storeys of the
+paper's frame made hysteretic yield, is compared at the samples with
+``control_design.hysteretic_response.simulate_hysteretic``, the toolbox's
+own integrators in Python, with the ground held over each substep as the
+FMU holds its input and the law made for the co-simulation's delay.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from test_native_trust import Folder, _line, _refused, _tampered
+
+import control_design as cd
+from control_design.building_file import load_building
+from control_design.hysteresis import Hysteresis
+from control_design.hysteretic_response import simulate_hysteretic
+from control_design.laws import law_for
+from control_design.multirate import multirate_loop
+from hpamd_fmu.build import BuildError, build_fmus
+from hpamd_fmu.hosts import run_host
+
+H, DELAY, SECONDS, INTENSITY = 0.001, 0.001, 3.0, 1.5
+#: The issue's bar for the co-simulated pair against the toolbox's response
+#: (measured: 1e-13 to 3e-13 bilinear, 1e-15 to 2e-14 Bouc-Wen, of the peaks).
+RTOL = 1e-9
+LAWS = ("bilinear", "bouc-wen")
+VERSIONS = (2, 3)
+FRAME = Path(__file__).parents[2] / "examples" / "buildings" / "paper_frame_hysteretic.toml"
+
+
+@pytest.fixture(scope="module")
+def setup():
+    building = load_building(FRAME)
+    design = cd.design_controller(cd.HPAMDModel(building=building), r_paper=6e-7, dt=0.01)
+    bilinear = building.hysteresis
+    laws = {"bilinear": bilinear,
+            "bouc-wen": Hysteresis("bouc-wen", bilinear.yield_drift, bilinear.post_yield_ratio,
+                                   exponent=2.0, beta=0.5, gamma=0.5)}
+    ground = INTENSITY * cd.resample(cd.load_record("elcentro"), H).accel[:round(SECONDS / H)]
+    return design, laws, ground
+
+
+_BUILT: dict = {}
+
+
+def built(setup, tmp_path_factory, law, version=2):
+    key = (law, version)
+    if key not in _BUILT:
+        design, laws, _ = setup
+        hysteresis = laws[law] if isinstance(law, str) else law
+        _BUILT[key] = build_fmus(design, tmp_path_factory.mktemp("hysteretic"), delay=DELAY,
+                                 step=H, fmi_version=version, hysteresis=hysteresis,
+                                 platforms=["linux64" if version == 2 else "x86_64-linux"])
+    return _BUILT[key]
+
+
+_RUNS: dict = {}
+
+
+def cosim(setup, tmp_path_factory, law, version=2):
+    key = (law, version)
+    if key not in _RUNS:
+        fmus = built(setup, tmp_path_factory, law, version)
+        _RUNS[key] = run_host("fmpy", fmus.controller, fmus.structure, setup[2], H)
+    return _RUNS[key]
+
+
+@pytest.fixture(scope="module")
+def references(setup):
+    design, laws, ground = setup
+    tau = multirate_loop(design, H, DELAY).effective_delay
+    record = cd.GroundMotion("El Centro, first 3 s", H, ground)
+    return {law: simulate_hysteretic(design, record, laws[law], law=law_for(design, tau),
+                                     substeps=round(design.dt / H), ground="held")
+            for law in LAWS}
+
+
+def _relative(a, b) -> float:
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("law", LAWS)
+def test_the_pair_equals_the_toolbox_hysteretic_response(setup, references, tmp_path_factory,
+                                                         law, version):
+    design, _, _ = setup
+    ref = references[law]
+    assert ref.yielded.any() and max(ref.ductility) > 1.1  # the storeys do yield
+    result = cosim(setup, tmp_path_factory, law, version)
+    every, n = round(design.dt / H), ref.time.size
+
+    def at_samples(name):
+        return result.outputs[name][::every][:n]
+
+    names = design.model.state_names
+    for name in ("roof_velocity", "amd_velocity", "roof_displacement", "amd_displacement"):
+        assert _relative(at_samples(name), ref.state_history[:, names.index(name)]) <= RTOL
+    for i in range(1, design.model.n_floors + 1):
+        assert _relative(at_samples(f"drift_{i}"), ref.drifts[:, i - 1]) <= RTOL, i
+        assert _relative(at_samples(f"storey_force_{i}"), ref.storey_force[:, i - 1]) <= RTOL
+    assert _relative(at_samples("roof_absolute_acceleration"), ref.roof_abs_accel) <= RTOL
+    assert _relative(np.ravel(result.force)[::every][:n], ref.force) <= RTOL
+    # Ductility: the peak |drift| over every communication point, over the yield drift.
+    dy, _ = ref.hysteresis.per_storey()
+    for i in range(1, design.model.n_floors + 1):
+        peak = np.max(np.abs(result.outputs[f"drift_{i}"])) / dy[i - 1]
+        assert result.outputs[f"ductility_{i}"][-1] == pytest.approx(peak, rel=1e-15)
+        assert peak >= ref.ductility[i - 1] * (1 - RTOL)
+
+
+def _drive(slave, ground, forces, start, stop):
+    """Step the structure alone from sample ``start`` to ``stop`` with given inputs."""
+    out = []
+    names = ["roof_displacement", "drift_2", "storey_force_2", "storey_force_3",
+             "roof_absolute_acceleration"]
+    for j in range(start, stop):
+        slave.fmu.setReal([slave.vr["actuator_force"], slave.vr["ground_acceleration"]],
+                          [float(forces[j]), float(ground[j])])
+        slave.fmu.doStep(j * H, H)
+        out.append(slave.fmu.getReal([slave.vr[n] for n in names]))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_a_state_saved_while_a_storey_yields_continues_bit_for_bit(setup, references,
+                                                                   tmp_path_factory, law):
+    _, _, ground = setup
+    fmus = built(setup, tmp_path_factory, law)
+    forces = np.ravel(cosim(setup, tmp_path_factory, law).force)
+    z = references[law].hysteretic_variable
+    # The first sample where storey 2 or 3 is deep in its plastic branch (|z| within
+    # 5 % of its largest: 1 for the bilinear law).
+    plastic = np.max(np.abs(z[:, 1:3]), axis=1)
+    sample = int(np.argmax(plastic >= 0.95 * plastic.max()))
+    assert plastic.max() > 0.8 and 0 < sample < z.shape[0] - 50
+    mid = 10 * sample
+    a = Folder(fmus.structure).start()
+    _drive(a, ground, forces, 0, mid)
+    blob = a.serialized()
+    first = _drive(a, ground, forces, mid, mid + 300)
+    b = Folder(fmus.structure).start()
+    b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
+    again = _drive(b, ground, forces, mid, mid + 300)
+    assert np.array_equal(first, again)
+    # The continuation is the co-simulation's own (same inputs, same states).
+    assert np.array_equal(first[:, 0], cosim(setup, tmp_path_factory, law)
+                          .outputs["roof_displacement"][mid + 1:mid + 301])
+    for s in (a, b):
+        s.fmu.terminate()
+        s.fmu.freeInstance()
+
+
+def test_a_state_of_another_hysteretic_build_is_refused(setup, tmp_path_factory):
+    bilinear = Folder(built(setup, tmp_path_factory, "bilinear").structure).start()
+    bouc_wen = Folder(built(setup, tmp_path_factory, "bouc-wen").structure).start()
+    foreign = bouc_wen.serialized()
+    assert len(foreign) == len(bilinear.serialized())
+    with pytest.raises(FMICallException):
+        bilinear.fmu.deSerializeFMUstate(foreign)
+    assert any("another build" in m for m in bilinear.log + bouc_wen.log)
+    for s in (bilinear, bouc_wen):
+        s.fmu.terminate()
+        s.fmu.freeInstance()
+
+
+@pytest.mark.parametrize("case,edit,message", [
+    ("negative yield drift", _line("yield_drift", " ".join([(-0.008).hex()] + [(0.008).hex()] * 4)),
+     "yield_drift of storey 1 must be positive"),
+    ("ratio of 1", _line("post_yield_ratio", " ".join([(0.1).hex()] * 4 + [(1.0).hex()])),
+     "post_yield_ratio of storey 5 must lie in [0, 1)"),
+    ("unknown law", _line("hysteresis", "steel02"), "must be 'bilinear' or 'bouc-wen'"),
+    ("springs of another frame", lambda b: re.sub(
+        r"^storey_stiffness (\S+)", lambda m: f"storey_stiffness {(2 * float.fromhex(m[1])).hex()}",
+        b, count=1, flags=re.M), "are not the frame's stiffness"),
+    ("decimal number", _line("spectral_radius", "170,5"), "spectral_radius"),
+    ("bouc-wen shape", _line("bouc_wen", " ".join(x.hex() for x in (0.5, 0.5, 0.5))),
+     "exponent must be finite and >= 1"),
+])
+def test_a_bad_hysteresis_resource_is_refused(setup, tmp_path_factory, tmp_path, case, edit,
+                                             message):
+    fmu = built(setup, tmp_path_factory, "bilinear").structure
+    log = _refused(fmu, _tampered(fmu, tmp_path, edit))
+    assert any(message in m for m in log), (case, log)
+
+
+def test_the_elastic_limit_equals_the_linear_structure(setup, tmp_path_factory):
+    # Yield drifts of 8 km: the bilinear storeys never yield, and the exact
+    # exponential of the augmented system is the linear structure's hold.
+    design, laws, ground = setup
+    elastic = run_host("fmpy", *_pair(built(setup, tmp_path_factory, laws["bilinear"]
+                                            .elastic(1e6))), ground, H)
+    linear_fmus = build_fmus(design, tmp_path_factory.mktemp("linear"), delay=DELAY, step=H,
+                             platforms=["linux64"])
+    linear = run_host("fmpy", linear_fmus.controller, linear_fmus.structure, ground, H)
+    for name, hist in linear.outputs.items():
+        assert _relative(elastic.outputs[name], hist) <= RTOL, name
+    assert _relative(elastic.force, linear.force) <= RTOL
+
+
+def _pair(fmus):
+    return fmus.controller, fmus.structure
+
+
+def test_the_python_kind_and_end_stops_are_refused(setup, tmp_path):
+    design, laws, _ = setup
+    with pytest.raises(BuildError, match="native FMU only"):
+        build_fmus(design, tmp_path, kind="python", hysteresis=laws["bilinear"])
+    with pytest.raises(BuildError, match="end_stops are not modelled"):
+        build_fmus(design, tmp_path, end_stops=True, hysteresis=laws["bilinear"])
+    assert not any(tmp_path.iterdir())

@@ -86,6 +86,7 @@ def _package_values(system, design) -> dict:
 
 def cosim_ssp(args: argparse.Namespace) -> int:
     """``hpamd cosim --ssp FILE``: run the package, compare with the multirate model."""
+    from control_design.cli.hysteretic import structure_hysteresis
     from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
 
     from .hosts import CosimError
@@ -115,14 +116,23 @@ def cosim_ssp(args: argparse.Namespace) -> int:
     command = [values[n] for n in values if n.startswith("command_gain_")]
     structure = system.component(ssp_roles(system).structure).parameters
     stops = bool(structure.get("end_stops", False))
-    loop = multirate_loop(design, system.step, values["delay"], "jacobi",
-                          limits[0] if k == 1 else limits, command_gains=command,
-                          stroke_limit=structure.get("stroke_limit", math.inf) if stops
-                          else math.inf)
-    # The model runs under the ground acceleration the package played.
-    ref = simulate_multirate(loop, result.info["ground"])
-    reference = cosim_metrics(response_outputs(design, ref), ref.force, k)
-    rel = {key: abs(result.metrics[key] - v) / abs(v) if v else abs(result.metrics[key])
+    hysteresis = structure_hysteresis(args)
+    extra, label = {}, "multirate model"
+    if hysteresis is None:
+        loop = multirate_loop(design, system.step, values["delay"], "jacobi",
+                              limits[0] if k == 1 else limits, command_gains=command,
+                              stroke_limit=structure.get("stroke_limit", math.inf) if stops
+                              else math.inf)
+        # The model runs under the ground acceleration the package played.
+        ref = simulate_multirate(loop, result.info["ground"])
+        reference = cosim_metrics(response_outputs(design, ref), ref.force, k)
+        ours = result.metrics
+    else:  # the toolbox's hysteretic response at the samples, under the package's ground
+        reference, ours, extra = _hysteretic_package(design, hysteresis, system.step,
+                                                     values["delay"], limits, command,
+                                                     result)
+        label = "hysteretic model"
+    rel = {key: abs(ours[key] - v) / abs(v) if v else abs(ours[key])
            for key, v in reference.items()}
     doc = {"host": args.host, "ssp": str(args.ssp), "ssp_version": system.version,
            "fmi_version": 3 if system.version == "2.0" else 2, "scheme": "jacobi",
@@ -130,15 +140,49 @@ def cosim_ssp(args: argparse.Namespace) -> int:
            "duration_s": float(len(result.info["ground"]) * system.step),
            "step": system.step, "dt": design.dt, "delay": values["delay"],
            "peak_step": system.step, **result.metrics, "multirate_model": reference,
-           "relative_difference": rel, "us_per_step": result.info.get("us_per_step")}
+           "relative_difference": rel, **extra, "us_per_step": result.info.get("us_per_step")}
     if args.json:
         print_json(doc)
         return 0
     print(f"{args.host} ({args.ssp}, SSP {system.version}: {', '.join(doc['components'])}), "
           f"{doc['duration_s']:g} s, step = {system.step:g} s, Δt = {design.dt:g} s, "
           f"τ = {values['delay']:g} s")
-    print_peaks(result.metrics, reference, rel, system.step)
+    if hysteresis is None:
+        print_peaks(result.metrics, reference, rel, system.step)
+    else:
+        print_peaks(ours, reference, rel, design.dt, label, at="at the samples")
+        print(f"  the histories at the samples equal the toolbox's hysteretic response to "
+              f"{extra['hysteretic_model_agreement_max']:.2g} of their peaks")
     return 0
+
+
+def _hysteretic_package(design, hysteresis, step, delay, limits, command, result):
+    """``(reference peaks, the package's peaks at the samples, JSON extras)`` of a package
+    whose structure has yielding storeys."""
+    from control_design.actuator import ActuatorLimits
+    from control_design.hysteretic_response import hysteretic_peak_metrics
+
+    from .hosts._common import cosim_metrics
+    from .hysteretic_reference import hysteretic_reference, sample_agreement
+
+    k = design.model.n_amds
+    bounded = [ActuatorLimits(force_n=f) for f in limits] if any(
+        math.isfinite(f) for f in limits) else None
+    try:
+        ref = hysteretic_reference(design, hysteresis, result.info["ground"], step, delay,
+                                   "jacobi", "delay-aware" if any(command) else "paper",
+                                   bounded)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    peaks = hysteretic_peak_metrics(ref)
+    reference = {key: peaks[key] for key in result.metrics if peaks.get(key) is not None}
+    every = round(design.dt / step)
+    sampled = cosim_metrics({key: v[::every] for key, v in result.outputs.items()},
+                            result.force[::every], k)
+    agreement = sample_agreement(result.outputs, result.force, ref, step)
+    return reference, {key: sampled[key] for key in reference}, {
+        "hysteresis": hysteresis.as_dict(), "hysteretic_model_agreement": agreement,
+        "hysteretic_model_agreement_max": max(agreement.values())}
 
 
 def print_peaks(metrics: dict, reference: dict, rel: dict, step: float,

@@ -10,16 +10,20 @@ FMU holds its input and the law made for the co-simulation's delay.
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
+from helpers import run_main
 from test_native_trust import Folder, _line, _refused, _tampered
 
 import control_design as cd
 from control_design.building_file import load_building
+from control_design.cli import main
 from control_design.hysteresis import Hysteresis
 from control_design.hysteretic_response import simulate_hysteretic
 from control_design.laws import law_for
@@ -216,3 +220,47 @@ def test_the_python_kind_and_end_stops_are_refused(setup, tmp_path):
     with pytest.raises(BuildError, match="end_stops are not modelled"):
         build_fmus(design, tmp_path, end_stops=True, hysteresis=laws["bilinear"])
     assert not any(tmp_path.iterdir())
+
+
+def test_cli_builds_the_hysteretic_pair_and_cosimulates_it(tmp_path, capsys):
+    # The frame at 1.5 times El Centro: its second and third storeys yield in 2 s.
+    frame = tmp_path / "frame.toml"
+    frame.write_text(FRAME.read_text(encoding="utf-8").replace(
+        "yield_drift = [0.008, 0.008, 0.008, 0.008, 0.008]",
+        "yield_drift = [0.005, 0.005, 0.005, 0.005, 0.005]"), encoding="utf-8")
+    design = ["--structure", str(frame), "--r-paper", "6e-7"]
+    code, out, err = run_main(main, ["fmu", "build", *design, "--out", str(tmp_path / "fmus"),
+                                     "--json"], capsys)
+    assert code == 0, err
+    names = [v.name for v in read_model_description(json.loads(out)["structure_fmu"])
+             .modelVariables]
+    assert names[-10:] == [f"storey_force_{i}" for i in range(5, 0, -1)] + [
+        f"ductility_{i}" for i in range(5, 0, -1)]
+    code, out, err = run_main(main, ["cosim", *design, "--fmus", str(tmp_path / "fmus"),
+                                     "--duration", "2", "--quiet", "--json"], capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["hysteresis"]["model"] == "bilinear" and max(doc["ductility"]) > 1.0
+    assert doc["hysteretic_model_agreement_max"] <= RTOL
+    assert max(doc["relative_difference"].values()) <= RTOL
+    # FMUs built for other storeys are refused, naming what differs.
+    other = tmp_path / "other.toml"
+    other.write_text(frame.read_text(encoding="utf-8").replace(
+        "post_yield_ratio = [0.1,", "post_yield_ratio = [0.2,"), encoding="utf-8")
+    code, _, err = run_main(main, ["cosim", "--structure", str(other), "--r-paper", "6e-7",
+                                   "--fmus", str(tmp_path / "fmus"), "--quiet"], capsys)
+    assert code == 2 and "post_yield_ratio differs" in err and err.count("\n") == 1
+
+
+def test_the_ssp_package_carries_the_hysteretic_structure(tmp_path, capsys):
+    design = ["--structure", str(FRAME), "--r-paper", "6e-7"]
+    code, out, err = run_main(main, ["fmu", "build", *design, "--out", str(tmp_path / "p"),
+                                     "--ssp", "--json"], capsys)
+    assert code == 0, err
+    package = json.loads(out)["ssp"]
+    code, out, err = run_main(main, ["cosim", *design, "--ssp", package, "--duration", "2",
+                                     "--quiet", "--json"], capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["hysteresis"]["model"] == "bilinear"
+    assert doc["hysteretic_model_agreement_max"] <= RTOL

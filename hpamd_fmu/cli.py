@@ -39,6 +39,7 @@ from .cli_system import (
     ssp_name,
     write_build_ssp,
 )
+from .hysteretic_reference import hysteretic_comparison, storeys_mismatch
 
 __all__ = ["register"]
 
@@ -132,13 +133,12 @@ def _fmu_setup(args, design) -> _FMUSetup:
     from control_design.multirate import cosim_law
 
     if getattr(args, "opensees", None) is None and structure_hysteresis(args) is not None:
-        if args.kind == "python":
-            raise CLIError(f"--structure {args.structure}: has [hysteresis], and the "
-                           f"structure with yielding storeys is a native FMU only (the "
-                           f"pythonfmu structure is linear); leave out --kind python")
-        if args.limits == "mts244":
-            raise CLIError(f"--structure {args.structure}: has [hysteresis], whose FMU models "
-                           f"the force limit only; give --force-limit, not --limits mts244")
+        why = ("the structure with yielding storeys is a native FMU only (the pythonfmu "
+               "structure is linear); leave out --kind python" if args.kind == "python" else
+               "whose FMU models the force limit only; give --force-limit, not --limits "
+               "mts244" if args.limits == "mts244" else None)
+        if why:
+            raise CLIError(f"--structure {args.structure}: has [hysteresis], {why}")
     setup = loop_from_args(args, design)
     # The delay-aware law of a co-simulation is made for its effective delay.
     law = cosim_law(design, args.step, args.delay, args.scheme, args.law)
@@ -252,23 +252,6 @@ def _warn_if_unstable(design, args, command_gains=()) -> dict:
             "effective_delay": modal.info["effective_delay"]}
 
 
-def _check_storeys_match(struct, model, hysteresis) -> None:
-    """A hysteretic structure FMU holds the storeys' laws of the structure file."""
-    import zipfile
-
-    from .resource import RESOURCE_FILE, parse_parameter_file
-    from .structure_resource import hysteresis_entries
-
-    with zipfile.ZipFile(struct) as z:
-        found = parse_parameter_file(z.read(f"resources/{RESOURCE_FILE}").decode("utf-8"))
-    for key, value in hysteresis_entries(model, hysteresis).items():
-        same = (found.get(key) == value if isinstance(value, str)
-                else np.array_equal(np.ravel(found.get(key, [])), np.ravel(value)))
-        if not same:
-            raise CLIError(f"{struct} was built for other hysteretic storeys ({key} differs); "
-                           f"give the same --structure, or build it again")
-
-
 def _check_structure_matches(struct, design, fs: _FMUSetup, args) -> None:
     from fmpy import read_model_description
 
@@ -285,8 +268,10 @@ def _check_structure_matches(struct, design, fs: _FMUSetup, args) -> None:
     if [v.name for v in variables if v.causality != "independent"] != want:
         raise CLIError(f"{struct} was built for another building or other sensors; give the "
                        f"same --structure and --outputs, or build it again")
-    if hysteresis is not None:
-        _check_storeys_match(struct, design.model, hysteresis)
+    key = None if hysteresis is None else storeys_mismatch(struct, design.model, hysteresis)
+    if key is not None:
+        raise CLIError(f"{struct} was built for other hysteretic storeys ({key} differs); "
+                       f"give the same --structure, or build it again")
     start = {v.name: v.start for v in variables}
     si = fmu_interface(design.model, design_sensors(design)).structure
     for j, amd in enumerate(design.model.amds, 1):
@@ -456,16 +441,21 @@ def _cosim_run(args: argparse.Namespace, design, fs, record, ground) -> tuple:
         progress_note(f"cosim: host {args.host} done in {time.perf_counter() - t0:.1f} s; checking "
              f"against the {'hysteretic' if structure_hysteresis(args) else 'multirate'} model",
              not args.quiet)
-    hysteresis = structure_hysteresis(args)
+    hysteresis, extra = structure_hysteresis(args), {}
     if hysteresis is None:
         loop = multirate_loop(plant, args.step, args.delay, args.scheme, fs.force_limit,
                               command_gains=fs.command_gains,
                               stroke_limit=fs.stroke_limit if fs.end_stops else math.inf)
         ref = simulate_multirate(loop, ground)
         reference = cosim_metrics(response_outputs(plant, ref), ref.force, design.model.n_amds)
-        extra = {}
     else:
-        reference, extra = _hysteretic_reference(args, plant, fs, hysteresis, ground, result)
+        try:
+            reference, extra["sample_peaks"], more = hysteretic_comparison(
+                plant, hysteresis, result, ground, args.step, args.delay, args.scheme, args.law,
+                fs.loop.limits)
+        except ValueError as exc:
+            raise CLIError(str(exc)) from None
+        extra.update(more)
     ours = extra.get("sample_peaks", result.metrics)
     rel = {k: abs(ours[k] - v) / abs(v) if v else abs(ours[k]) for k, v in reference.items()}
     args.kind = args.kind or "native"
@@ -487,34 +477,6 @@ def _cosim_run(args: argparse.Namespace, design, fs, record, ground) -> tuple:
     return doc, result, reference, rel
 
 
-def _hysteretic_reference(args, plant, fs, hysteresis, ground, result) -> tuple[dict, dict]:
-    """The toolbox's hysteretic response of the co-simulated loop: its peaks at every
-    communication step (none between samples: the sample values), and the agreement
-    of the histories at the samples."""
-    from control_design.hysteretic_response import hysteretic_peak_metrics
-
-    from .hosts._common import cosim_metrics
-    from .hysteretic_reference import hysteretic_reference, sample_agreement
-
-    try:
-        ref = hysteretic_reference(plant, hysteresis, ground, args.step, args.delay,
-                                   args.scheme, args.law, fs.loop.limits)
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
-    peaks = hysteretic_peak_metrics(ref)
-    reference = {k: peaks[k] for k in result.metrics if peaks.get(k) is not None}
-    every = round(plant.dt / args.step)
-    sampled = cosim_metrics({k: v[::every] for k, v in result.outputs.items()},
-                            result.force[::every], plant.model.n_amds)
-    agreement = sample_agreement(result.outputs, result.force, ref, args.step)
-    ductility = [float(result.outputs[f"ductility_{i}"][-1])
-                 for i in range(1, plant.model.n_floors + 1)]
-    return reference, {"hysteresis": hysteresis.as_dict(), "ductility": ductility,
-                       "sample_peaks": {k: sampled[k] for k in reference},
-                       "hysteretic_model_agreement": agreement,
-                       "hysteretic_model_agreement_max": max(agreement.values())}
-
-
 def _print_cosim(args: argparse.Namespace, doc: dict, design, record, result, reference: dict,
                  rel: dict) -> None:
     """Print: ``hpamd cosim``'s text output."""
@@ -533,6 +495,6 @@ def _print_cosim(args: argparse.Namespace, doc: dict, design, record, result, re
               f"{', '.join(f'{d:.3g}' for d in doc['ductility'])} (storey 1 first); the "
               f"histories at the samples equal the toolbox's hysteretic response to "
               f"{doc['hysteretic_model_agreement_max']:.2g} of their peaks")
+    initial = " (at the initial stiffness)" if hysteretic else ""
     print(f"  loop stable: {'yes' if doc['stable'] else 'NO'}, spectral radius "
-          f"{doc['spectral_radius']:.6f}" + (" (at the initial stiffness)" if hysteretic
-                                             else ""))
+          f"{doc['spectral_radius']:.6f}{initial}")

@@ -128,9 +128,18 @@ def cosim_ssp(args: argparse.Namespace) -> int:
         reference = cosim_metrics(response_outputs(design, ref), ref.force, k)
         ours = result.metrics
     else:  # the toolbox's hysteretic response at the samples, under the package's ground
-        reference, ours, extra = _hysteretic_package(design, hysteresis, system.step,
-                                                     values["delay"], limits, command,
-                                                     result)
+        from control_design.actuator import ActuatorLimits
+
+        from .hysteretic_reference import hysteretic_comparison
+
+        bounded = [ActuatorLimits(force_n=f) for f in limits] if any(
+            math.isfinite(f) for f in limits) else None
+        try:
+            reference, ours, extra = hysteretic_comparison(
+                design, hysteresis, result, result.info["ground"], system.step,
+                values["delay"], "jacobi", "delay-aware" if any(command) else "paper", bounded)
+        except ValueError as exc:
+            raise CLIError(str(exc)) from None
         label = "hysteretic model"
     rel = {key: abs(ours[key] - v) / abs(v) if v else abs(ours[key])
            for key, v in reference.items()}
@@ -154,35 +163,6 @@ def cosim_ssp(args: argparse.Namespace) -> int:
         print(f"  the histories at the samples equal the toolbox's hysteretic response to "
               f"{extra['hysteretic_model_agreement_max']:.2g} of their peaks")
     return 0
-
-
-def _hysteretic_package(design, hysteresis, step, delay, limits, command, result):
-    """``(reference peaks, the package's peaks at the samples, JSON extras)`` of a package
-    whose structure has yielding storeys."""
-    from control_design.actuator import ActuatorLimits
-    from control_design.hysteretic_response import hysteretic_peak_metrics
-
-    from .hosts._common import cosim_metrics
-    from .hysteretic_reference import hysteretic_reference, sample_agreement
-
-    k = design.model.n_amds
-    bounded = [ActuatorLimits(force_n=f) for f in limits] if any(
-        math.isfinite(f) for f in limits) else None
-    try:
-        ref = hysteretic_reference(design, hysteresis, result.info["ground"], step, delay,
-                                   "jacobi", "delay-aware" if any(command) else "paper",
-                                   bounded)
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
-    peaks = hysteretic_peak_metrics(ref)
-    reference = {key: peaks[key] for key in result.metrics if peaks.get(key) is not None}
-    every = round(design.dt / step)
-    sampled = cosim_metrics({key: v[::every] for key, v in result.outputs.items()},
-                            result.force[::every], k)
-    agreement = sample_agreement(result.outputs, result.force, ref, step)
-    return reference, {key: sampled[key] for key in reference}, {
-        "hysteresis": hysteresis.as_dict(), "hysteretic_model_agreement": agreement,
-        "hysteretic_model_agreement_max": max(agreement.values())}
 
 
 def print_peaks(metrics: dict, reference: dict, rel: dict, step: float,

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["hysteretic_reference", "sample_agreement"]
+__all__ = ["hysteretic_reference", "sample_agreement", "hysteretic_comparison",
+           "storeys_mismatch"]
 
 
 def hysteretic_reference(design, hysteresis, ground, step: float, delay: float,
@@ -79,3 +80,64 @@ def sample_agreement(outputs: dict, force, reference, step: float) -> dict:
         diff = float(np.max(np.abs(got - ref)))
         out[name] = diff / peak if peak else diff
     return out
+
+
+def hysteretic_comparison(design, hysteresis, result, ground, step: float, delay: float,
+                          scheme: str = "jacobi", law: str = "paper", limits=None
+                          ) -> tuple[dict, dict, dict]:
+    """A co-simulation of a hysteretic building beside the toolbox's own response.
+
+    Parameters
+    ----------
+    design, hysteresis, ground, step, delay, scheme, law, limits
+        As :func:`hysteretic_reference` (``ground``: what the co-simulation played).
+    result : CosimResult
+        The co-simulation: its recorded outputs, force and peaks.
+
+    Returns
+    -------
+    reference : dict
+        The toolbox's peaks (the keys of ``result.metrics`` it has), at the samples.
+    sampled : dict
+        The co-simulation's peaks at the samples, the same keys.
+    extras : dict
+        For the JSON: the law (``hysteresis``), each storey's ductility from
+        the FMU (storey 1 first), the agreement of every history at the
+        samples and its largest value.
+    """
+    from control_design.hysteretic_response import hysteretic_peak_metrics
+
+    from .hosts._common import cosim_metrics
+
+    ref = hysteretic_reference(design, hysteresis, ground, step, delay, scheme, law, limits)
+    peaks = hysteretic_peak_metrics(ref)
+    reference = {key: peaks[key] for key in result.metrics if peaks.get(key) is not None}
+    every = round(design.dt / step)
+    sampled = cosim_metrics({key: v[::every] for key, v in result.outputs.items()},
+                            result.force[::every], design.model.n_amds)
+    agreement = sample_agreement(result.outputs, result.force, ref, step)
+    n = design.model.n_floors
+    extras = {"hysteresis": hysteresis.as_dict(),
+              "ductility": [float(result.outputs[f"ductility_{i}"][-1])
+                            if f"ductility_{i}" in result.outputs else None
+                            for i in range(1, n + 1)],
+              "hysteretic_model_agreement": agreement,
+              "hysteretic_model_agreement_max": max(agreement.values())}
+    return reference, {key: sampled[key] for key in reference}, extras
+
+
+def storeys_mismatch(structure_fmu, model, hysteresis) -> str | None:
+    """None if the structure FMU holds these storeys' laws, else the entry that differs."""
+    import zipfile
+
+    from .resource import RESOURCE_FILE, parse_parameter_file
+    from .structure_resource import hysteresis_entries
+
+    with zipfile.ZipFile(structure_fmu) as z:
+        found = parse_parameter_file(z.read(f"resources/{RESOURCE_FILE}").decode("utf-8"))
+    for key, value in hysteresis_entries(model, hysteresis).items():
+        same = (found.get(key) == value if isinstance(value, str)
+                else np.array_equal(np.ravel(found.get(key, [])), np.ravel(value)))
+        if not same:
+            return key
+    return None

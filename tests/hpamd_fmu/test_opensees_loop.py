@@ -87,6 +87,6 @@ def test_cli_reports_the_toolbox_model_beside_opensees():
 def test_the_python_structure_fmu_refuses_a_yielding_building(argv, capsys):
     code, _, err = run_main(main, [*argv, "--structure", BUILDING, "--r", str(R), "--kind",
                                    "python"], capsys)
-    assert code == 2 and "has [hysteresis], and the structure with yielding storeys is a " \
+    assert code == 2 and "has [hysteresis], the structure with yielding storeys is a " \
         "native FMU only" in err
     assert err.count("\n") == 1

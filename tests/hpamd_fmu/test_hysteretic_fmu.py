@@ -207,6 +207,11 @@ def test_the_elastic_limit_equals_the_linear_structure(setup, tmp_path_factory):
     for name, hist in linear.outputs.items():
         assert _relative(elastic.outputs[name], hist) <= RTOL, name
     assert _relative(elastic.force, linear.force) <= RTOL
+    # The run state adds six values per storey: sign, plastic drift, z, peak drift and
+    # the two outputs.
+    sizes = [len(Folder(f).start().serialized()) for f in
+             (linear_fmus.structure, built(setup, tmp_path_factory, "bilinear").structure)]
+    assert sizes[1] - sizes[0] == 8 * 6 * design.model.n_floors
 
 
 def _pair(fmus):

@@ -20,6 +20,12 @@ def documentation_html(model: str, kind: str, starts: dict, step: float, fmi_ver
             v.name, v.causality, v.variability, v.unit or "", start, v.description))
             + "</tr>")
     fmi, status = f"FMI {fmi_version}.0", f"fmi{fmi_version}"
+    structure = getattr(interface, "structure", None)
+    storeys = ("\n<li>Yielding storeys: one substep of the toolbox's hysteretic integrator "
+               "per step up to the build's step (docs/FMU.md, \"Yielding buildings\"); a "
+               "step whose storey passes a ductility of 1000 is refused.</li>"
+               if model == "HPAMDStructure" and getattr(structure, "storey_outputs", ())
+               else "")
     refusal = f"refused steps are {status}{'Error' if fmi_version == 3 else 'Discard'}"
     runs = (f"any {fmi} co-simulation host: no Python needed (C, libc and libm only)"
             if kind == "native" else
@@ -40,7 +46,7 @@ set at t appears at t + h.</li>
 changes during the run, as long as no step passes a sample instant; another step is refused
 with {status}Error and a logged message naming both values.  The command of the sample at
 t<sub>k</sub> acts from the first communication point at least max(h, delay) later.</li>
-<li>HPAMDStructure: any positive finite step (exact zero-order hold for that step).</li>
+<li>HPAMDStructure: any positive finite step (exact zero-order hold for that step).</li>{storeys}
 </ul>
 <h2>Errors</h2>
 <p>Bad parameters are refused at {status}ExitInitializationMode with {status}Error and a logged

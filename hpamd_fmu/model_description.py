@@ -55,6 +55,11 @@ DESCRIPTIONS = {
 def description_of(model: str, interface=None) -> str:
     """The model's ``description`` attribute (the paper's, or of its building)."""
     structure = getattr(interface, "structure", None)
+    if model == "HPAMDStructure" and structure is not None and structure.storey_outputs:
+        k = structure.n_amds
+        return (f"HP-AMD {structure.n_floors}-storey building with {k} AMD"
+                f"{'s' if k > 1 else ''} and yielding storeys: inputs held over each "
+                "communication step, the toolbox's hysteretic integrators")
     if model == "HPAMDStructure" and structure is not None and (
             structure.n_floors, structure.n_amds, structure.amds[0].floor) != (5, 1, 1):
         k = structure.n_amds

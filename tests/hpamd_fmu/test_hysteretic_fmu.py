@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
 from helpers import run_main
 from test_native_trust import Folder, _line, _refused, _tampered
 
@@ -269,3 +270,14 @@ def test_the_ssp_package_carries_the_hysteretic_structure(tmp_path, capsys):
     doc = json.loads(out)
     assert doc["hysteresis"]["model"] == "bilinear"
     assert doc["hysteretic_model_agreement_max"] <= RTOL
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_the_hysteretic_structure_validates_and_says_what_it_is(setup, tmp_path_factory,
+                                                                version):
+    fmus = built(setup, tmp_path_factory, "bouc-wen", version)
+    assert validate_fmu(str(fmus.structure)) == []
+    md = read_model_description(str(fmus.structure))
+    assert "yielding storeys" in md.description
+    units = {v.name: v.declaredType or v.unit for v in md.modelVariables}
+    assert units["storey_force_1"] == "N" and units["ductility_5"] == "1"

@@ -157,7 +157,7 @@ class StructureInterface:
         Per output, -1, or the index of the velocity state whose absolute
         acceleration it is (``ż`` of that row plus the ground's).
     storey_outputs : tuple of str
-        A hysteretic building's storey forces and ductilities (after
+        A hysteretic building's storey forces, ductilities and energies (after
         ``outputs``; not linear in the states, so outside the output map);
         empty for a linear one.
     """
@@ -297,11 +297,14 @@ def building_interface(n: int, amds, sensors=(), hysteretic: bool = False
         "DUCTILITY": [(f"ductility_{i}", f"peak |drift_{i}| over its yield drift, over the "
                        "communication points so far", "1")
                       for i in range(n, 0, -1)] if hysteretic else [],
+        "HYSTERETIC_ENERGY": [(f"hysteretic_energy_{i}", f"energy storey {i} has dissipated "
+                               "so far (the toolbox's dissipated_energy)", "J")
+                              for i in range(n, 0, -1)] if hysteretic else [],
     }
     v = variable_table.numbered("HPAMDStructure", {"amds": k, "outputs": len(primary),
                                                    "sensed": len(rest),
                                                    "storeys": n if hysteretic else 0}, entries)
-    storey_outputs = tuple(name for key in ("STOREY_FORCE", "DUCTILITY")
+    storey_outputs = tuple(name for key in ("STOREY_FORCE", "DUCTILITY", "HYSTERETIC_ENERGY")
                            for name, _, _ in entries[key])
     out_names = [x.name for x in v if x.causality == "output" and x.name not in storey_outputs]
     C = np.zeros((len(out_names), nz))

@@ -95,6 +95,7 @@ MODELS: tuple[ModelLayout, ...] = (
         # Hysteretic storeys only (none for a linear building).
         _real("STOREY_FORCE", "output", "continuous", "storeys"),
         _real("DUCTILITY", "output", "continuous", "storeys"),
+        _real("HYSTERETIC_ENERGY", "output", "continuous", "storeys"),
     )),
     ModelLayout("HPAMDGroundMotion", "GROUND_MOTION", ("samples",), (
         _real("OUTPUT", "output", "discrete"),

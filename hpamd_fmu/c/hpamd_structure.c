@@ -38,6 +38,8 @@
 /* A ductility beyond any physical meaning: the step is refused as diverged
  * (control_design.hysteretic_response.DIVERGED_DUCTILITY). */
 #define DIVERGED_DUCTILITY 1e3
+/* Run-state values per storey: sign, plastic, zeta, peak, onset, energy. */
+#define RUN 6
 /* Agreement of the shipped plant and hold with their computation here
  * (measured: 1e-15 to 1e-13 relative). */
 #define CONSISTENCY_RTOL 1e-9
@@ -102,9 +104,11 @@ typedef struct {
     char *coupling; /* k x HPAMD_NAME_CAP */
     /* hysteretic storeys: their law, and in the run state (after the coupling
      * texts) each storey's sign of yielding, plastic drift, z, peak |drift|,
-     * then the storey force and ductility outputs (roof's storey first) */
+     * the plastic drift where its yielding began and its hysteretic energy
+     * (bilinear: closed yieldings; Bouc-Wen: the work integral), then the
+     * storey force, ductility and energy outputs (roof's storey first) */
     storeys st;
-    double *sign, *plastic, *zeta, *peak, *hy;
+    double *sign, *plastic, *zeta, *peak, *onset, *energy, *hy;
 } structure;
 
 static void dims(const void *mv, int32_t *d) {
@@ -145,7 +149,7 @@ static int allocate(structure *s) {
                 (2 * k + ny + 1) / 2 + 1; /* the int32 arrays in the last doubles */
     size_t nd = nz * nz + nz * k + nz + CACHE * (nz * nz + nz * (k + 1));
     size_t ns = sizeof(run_head) / sizeof(double) + (k + 1) + ny + 3 * k + nz +
-                k * HPAMD_NAME_CAP / sizeof(double) + (s->st.law == LINEAR ? 0 : 6 * n);
+                k * HPAMD_NAME_CAP / sizeof(double) + (s->st.law == LINEAR ? 0 : RUN * n + 3 * n);
     double *p;
     int i;
     s->konst = (double *)calloc(nk, sizeof(double));
@@ -193,7 +197,9 @@ static int allocate(structure *s) {
         s->plastic = take(&p, n);
         s->zeta = take(&p, n);
         s->peak = take(&p, n);
-        s->hy = take(&p, 2 * n);
+        s->onset = take(&p, n);
+        s->energy = take(&p, n);
+        s->hy = take(&p, 3 * n);
     }
     return 0;
 }
@@ -553,6 +559,7 @@ static double *real(void *mv, int group, int index) {
     case HPAMD_STRUCTURE_STROKE_LIMIT: return s->stroke_limit + index;
     case HPAMD_STRUCTURE_STOREY_FORCE: return s->hy + index;
     case HPAMD_STRUCTURE_DUCTILITY: return s->hy + s->n + index;
+    case HPAMD_STRUCTURE_HYSTERETIC_ENERGY: return s->hy + 2 * s->n + index;
     default: return s->y + (s->ny - s->nsec) + index; /* SENSED */
     }
 }
@@ -631,7 +638,7 @@ static int initialize(void *mv, double start_time, const hpamd_env *env) {
     s->run->t0 = s->run->time = start_time;
     memset(s->z, 0, sizeof(double) * (size_t)s->nz);
     memset(s->y, 0, sizeof(double) * (size_t)s->ny);
-    if (s->st.law != LINEAR) memset(s->sign, 0, sizeof(double) * 6 * (size_t)s->n);
+    if (s->st.law != LINEAR) memset(s->sign, 0, sizeof(double) * (RUN + 3) * (size_t)s->n);
     s->run->initialized = 1;
     return HPAMD_OK;
 }
@@ -866,12 +873,17 @@ static int first_event(structure *s, const double *X0, const double *X1, double 
 
 /* Storey i changes: yields (its plastic drift now follows the drift) or
  * unloads (the plastic drift stops where it is). */
-static void switch_storey(structure *s, int i, const double *X, double *sign, double *plastic) {
+static void switch_storey(structure *s, int i, const double *X, double *run) {
     const double d = drift_of(s, i, X);
+    const int n = s->n;
+    double *sign = run, *plastic = run + n, *onset = run + 4 * n, *energy = run + 5 * n;
     if (sign[i] == 0.0) {
         sign[i] = d - plastic[i] > 0 ? 1.0 : -1.0;
+        onset[i] = plastic[i];
     } else {
-        plastic[i] = d - sign[i] * s->st.dy[i];
+        const double p = d - sign[i] * s->st.dy[i];
+        energy[i] += s->st.qy[i] * fabs(p - onset[i]);
+        plastic[i] = p;
         sign[i] = 0.0;
     }
     set_status(s, sign);
@@ -879,8 +891,8 @@ static void switch_storey(structure *s, int i, const double *X, double *sign, do
 
 /* The bilinear building over one substep tau from the augmented X (forces
  * and ground in place): the fast check, then every event located. */
-static int bilinear_substep(structure *s, double *X, const double h_sub, double *sign,
-                            double *plastic) {
+static int bilinear_substep(structure *s, double *X, const double h_sub, double *run) {
+    double *sign = run, *plastic = run + s->n;
     storeys *h = &s->st;
     const int na = h->na, n = s->n;
     double *X1 = h->work + 4 * na * na, *Y = X1 + na;
@@ -925,7 +937,7 @@ static int bilinear_substep(structure *s, double *X, const double h_sub, double 
             if (flow(s, X, theta, Y) != 0) return -1;
             memcpy(X, Y, sizeof(double) * (size_t)na);
         }
-        switch_storey(s, storey, X, sign, plastic);
+        switch_storey(s, storey, X, run);
         tau -= theta;
         if (tau <= 0) {
             set_offsets(s, sign, plastic, X);
@@ -935,7 +947,7 @@ static int bilinear_substep(structure *s, double *X, const double h_sub, double 
     return -2; /* more events in one substep than the storeys can make: diverged */
 }
 
-/* The Bouc-Wen building's rate at X = [z; z_storeys] (the forces' accelerations
+/* The Bouc-Wen building's rate at X = [z; z_storeys; work] (the forces' accelerations
  * bu and the ground g held): storey_plants.BoucWenStoreys._rate. */
 static void bouc_wen_rate(const structure *s, const double *X, const double *bu, double g,
                           double *out) {
@@ -960,12 +972,13 @@ static void bouc_wen_rate(const structure *s, const double *X, const double *bu,
         const double z = X[nz + j], az = fabs(z);
         out[nz + j] = (dv[j] - beta * fabs(dv[j]) * pow(az, n_exp - 1) * z -
                        gamma * dv[j] * pow(az, n_exp)) / h->dy[j];
+        out[nz + n + j] = h->qy[j] * z * dv[j]; /* the storey's hysteretic work */
     }
 }
 
 /* One classical fourth-order Runge-Kutta substep of the Bouc-Wen building. */
 static void bouc_wen_substep(structure *s, double *X, double tau, const double *u, double g) {
-    const int size = s->nz + s->n, nd = s->nd, k = s->k;
+    const int size = s->nz + 2 * s->n, nd = s->nd, k = s->k;
     double *w = s->st.work + 6 * s->st.na * s->st.na, *k1 = w, *k2 = w + size,
            *k3 = w + 2 * size, *k4 = w + 3 * size, *Xs = w + 4 * size, bu[MAX_DOF];
     const double half = 0.5 * tau;
@@ -1002,25 +1015,27 @@ static void storey_outputs(const structure *s, const double *z, const double *si
 /* The hysteretic building over the step h (forces and ground held): the
  * substeps into zn, the storeys' run state into sign, plastic, zeta.
  * HPAMD_OK or HPAMD_ERROR with a message. */
-static int storeys_step(structure *s, double t, double h, double *zn, double *sign,
-                        double *plastic, double *zeta, const hpamd_env *env) {
+static int storeys_step(structure *s, double t, double h, double *zn, double *run,
+                        const hpamd_env *env) {
     storeys *hs = &s->st;
     const int nz = s->nz, k = s->k, n = s->n;
     const int nsub = h <= s->b_step * (1.0 + HPAMD_TIME_RTOL)
                          ? 1 : (int)ceil(h / s->b_step - HPAMD_TIME_RTOL);
     const double tau = nsub == 1 ? h : h / nsub;
-    double *X = hs->work + 7 * hs->na * hs->na;
+    double *X = hs->work + 7 * hs->na * hs->na, *zeta = run + 2 * n;
     int j, status = 0;
     memcpy(X, s->z, sizeof(double) * (size_t)nz);
     if (hs->law == BILINEAR) {
         for (j = 0; j < k; ++j) X[nz + j] = s->in[j];
         X[nz + k + n] = s->in[k];
-        set_status(s, sign);
-        for (j = 0; j < nsub && status == 0; ++j) status = bilinear_substep(s, X, tau, sign, plastic);
+        set_status(s, run);
+        for (j = 0; j < nsub && status == 0; ++j) status = bilinear_substep(s, X, tau, run);
     } else {
         memcpy(X + nz, zeta, sizeof(double) * (size_t)n);
+        memcpy(X + nz + n, run + 5 * n, sizeof(double) * (size_t)n);
         for (j = 0; j < nsub; ++j) bouc_wen_substep(s, X, tau, s->in, s->in[k]);
         memcpy(zeta, X + nz, sizeof(double) * (size_t)n);
+        memcpy(run + 5 * n, X + nz + n, sizeof(double) * (size_t)n);
     }
     if (status != 0) {
         hpamd_logf(env, HPAMD_ERROR, NAME ": the hysteretic response diverged in the step "
@@ -1082,23 +1097,33 @@ static int outputs(const structure *s, const double *zn, double stop, const doub
  * unless it succeeds. */
 static int hysteretic_step(structure *s, double t, double h, const hpamd_env *env) {
     const int n = s->n;
-    double zn[2 * MAX_DOF], y[4 * MAX_AMDS + 2 + 2 * MAX_DOF], run[4 * MAX_DOF],
-        dep[MAX_DOF] = {0.0}, force[MAX_DOF];
+    const storeys *st = &s->st;
+    double zn[2 * MAX_DOF], y[4 * MAX_AMDS + 2 + 2 * MAX_DOF], run[RUN * MAX_DOF],
+        dep[MAX_DOF] = {0.0}, force[MAX_DOF], energy[MAX_DOF];
     double *sign = run, *plastic = run + n, *zeta = run + 2 * n, *peak = run + 3 * n;
     int j;
-    memcpy(run, s->sign, sizeof(double) * 4 * (size_t)n);
-    if (storeys_step(s, t, h, zn, sign, plastic, zeta, env) != HPAMD_OK) return HPAMD_ERROR;
+    memcpy(run, s->sign, sizeof(double) * RUN * (size_t)n);
+    if (storeys_step(s, t, h, zn, run, env) != HPAMD_OK) return HPAMD_ERROR;
     storey_outputs(s, zn, sign, plastic, zeta, force);
     for (j = 0; j < n; ++j) {
         const double d = drift_of(s, j, zn);
-        dep[j] = force[n - 1 - j] - d * s->st.k[j];
+        dep[j] = force[n - 1 - j] - d * st->k[j];
         peak[j] = fmax(peak[j], fabs(d));
+        /* The energy dissipated so far: bilinear, the yielding under way closed
+         * where it stands; Bouc-Wen, the work less the recoverable part. */
+        if (st->law == BILINEAR)
+            energy[j] = run[5 * n + j] + (sign[j] != 0.0 ? st->qy[j] * fabs(
+                (d - sign[j] * st->dy[j]) - run[4 * n + j]) : 0.0);
+        else
+            energy[j] = run[5 * n + j] -
+                        0.5 * st->kpost[j] * ((st->dy[j] * zeta[j]) * (st->dy[j] * zeta[j]));
     }
     if (outputs(s, zn, 0.0, dep, t, y, env) != HPAMD_OK) return HPAMD_ERROR;
-    memcpy(s->sign, run, sizeof(double) * 4 * (size_t)n);
+    memcpy(s->sign, run, sizeof(double) * RUN * (size_t)n);
     for (j = 0; j < n; ++j) {
         s->hy[j] = force[j];
-        s->hy[n + j] = peak[n - 1 - j] / s->st.dy[n - 1 - j];
+        s->hy[n + j] = peak[n - 1 - j] / st->dy[n - 1 - j];
+        s->hy[2 * n + j] = energy[n - 1 - j];
     }
     memcpy(s->z, zn, sizeof(double) * (size_t)s->nz);
     memcpy(s->y, y, sizeof(double) * (size_t)s->ny);
@@ -1198,7 +1223,7 @@ static int check_state(const void *mv, const void *bytes, const hpamd_env *env) 
     if (!bad && s->st.law != LINEAR) {
         /* The storeys: a sign of yielding -1, 0 or 1 (0 for Bouc-Wen), the rest finite. */
         const double *sign = d + (s->sign - s->block);
-        bad = !all_finite(6 * s->n, sign);
+        bad = !all_finite((RUN + 3) * s->n, sign);
         for (j = 0; j < s->n && !bad; ++j)
             bad = !(sign[j] == 0.0 || (s->st.law == BILINEAR && fabs(sign[j]) == 1.0));
     }

@@ -27,6 +27,7 @@ static const hpamd_group structure_groups[HPAMD_STRUCTURE_NGROUPS] = {
     {"sensed", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_CONTINUOUS, 1, {HPAMD_STRUCTURE_DIM_SENSED, -1}},
     {"storey_force", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_CONTINUOUS, 1, {HPAMD_STRUCTURE_DIM_STOREYS, -1}},
     {"ductility", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_CONTINUOUS, 1, {HPAMD_STRUCTURE_DIM_STOREYS, -1}},
+    {"hysteretic_energy", HPAMD_REAL, HPAMD_OUTPUT, HPAMD_CONTINUOUS, 1, {HPAMD_STRUCTURE_DIM_STOREYS, -1}},
 };
 const hpamd_layout hpamd_structure_layout = {HPAMD_STRUCTURE_NDIMS, HPAMD_STRUCTURE_NGROUPS, structure_groups};
 

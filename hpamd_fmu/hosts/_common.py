@@ -66,8 +66,8 @@ def wiring_of(controller_md, structure_md, structure_name: str = "the structure"
                          f"controller's output")
     recorded = list(sensors)
     amd = ("amd_velocity", "amd_displacement", "amd_stroke")
-    # A structure with yielding storeys: also every drift, storey force and ductility.
-    storeys = ("drift_", "storey_force_", "ductility_") if any(
+    # A structure with yielding storeys: also every drift and storey output.
+    storeys = ("drift_", "storey_force_", "ductility_", "hysteretic_energy_") if any(
         n.startswith("storey_force_") for n in s_out) else ()
     for name in [*RECORDED_OUTPUTS, *(n for n in s_out if n.startswith(amd + storeys))]:
         if name in s_out and name not in recorded:

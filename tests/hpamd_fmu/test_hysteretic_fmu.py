@@ -119,6 +119,12 @@ def test_the_pair_equals_the_toolbox_hysteretic_response(setup, references, tmp_
         peak = np.max(np.abs(result.outputs[f"drift_{i}"])) / dy[i - 1]
         assert result.outputs[f"ductility_{i}"][-1] == pytest.approx(peak, rel=1e-15)
         assert peak >= ref.ductility[i - 1] * (1 - RTOL)
+    # The energy each storey dissipated, at the reference's last sample.
+    energy = [result.outputs[f"hysteretic_energy_{i}"][(n - 1) * every]
+              for i in range(1, design.model.n_floors + 1)]
+    assert max(energy) > 0
+    np.testing.assert_allclose(energy, ref.dissipated_energy, rtol=0,
+                               atol=RTOL * max(ref.dissipated_energy))
 
 
 def _drive(slave, ground, forces, start, stop):
@@ -208,11 +214,11 @@ def test_the_elastic_limit_equals_the_linear_structure(setup, tmp_path_factory):
     for name, hist in linear.outputs.items():
         assert _relative(elastic.outputs[name], hist) <= RTOL, name
     assert _relative(elastic.force, linear.force) <= RTOL
-    # The run state adds six values per storey: sign, plastic drift, z, peak drift and
-    # the two outputs.
+    # The run state adds nine values per storey: sign, plastic drift, z, peak drift, the
+    # plastic drift where its yielding began, the energy and the three outputs.
     sizes = [len(Folder(f).start().serialized()) for f in
              (linear_fmus.structure, built(setup, tmp_path_factory, "bilinear").structure)]
-    assert sizes[1] - sizes[0] == 8 * 6 * design.model.n_floors
+    assert sizes[1] - sizes[0] == 8 * 9 * design.model.n_floors
 
 
 def _pair(fmus):
@@ -240,8 +246,8 @@ def test_cli_builds_the_hysteretic_pair_and_cosimulates_it(tmp_path, capsys):
     assert code == 0, err
     names = [v.name for v in read_model_description(json.loads(out)["structure_fmu"])
              .modelVariables]
-    assert names[-10:] == [f"storey_force_{i}" for i in range(5, 0, -1)] + [
-        f"ductility_{i}" for i in range(5, 0, -1)]
+    assert names[-15:] == [f"{q}_{i}" for q in ("storey_force", "ductility",
+                                                "hysteretic_energy") for i in range(5, 0, -1)]
     code, out, err = run_main(main, ["cosim", *design, "--fmus", str(tmp_path / "fmus"),
                                      "--duration", "2", "--quiet", "--json"], capsys)
     assert code == 0, err

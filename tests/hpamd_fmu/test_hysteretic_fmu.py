@@ -11,7 +11,11 @@ FMU holds its input and the law made for the co-simulation's delay.
 from __future__ import annotations
 
 import json
+import os
 import re
+import shutil
+import subprocess
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -287,3 +291,53 @@ def test_the_hysteretic_structure_validates_and_says_what_it_is(setup, tmp_path_
     assert "yielding storeys" in md.description
     units = {v.name: v.declaredType or v.unit for v in md.modelVariables}
     assert units["storey_force_1"] == "N" and units["ductility_5"] == "1"
+
+
+@pytest.fixture(scope="module")
+def sanitized(setup, tmp_path_factory):
+    """The structure's C sources (the same for every law) and the C host, built once
+    with AddressSanitizer and UBSan."""
+    from test_native_sanitizers import FLAGS, ROOT, _cc
+
+    cc = _cc()
+    work = tmp_path_factory.mktemp("asan")
+    with zipfile.ZipFile(built(setup, tmp_path_factory, "bilinear").structure) as z:
+        z.extractall(work / "fmu")
+    src = work / "fmu" / "sources"
+    run = subprocess.run([cc, "-std=c99", "-shared", "-fPIC", *FLAGS, "-I", str(src)]
+                         + sorted(str(p) for p in src.glob("*.c"))
+                         + ["-o", str(work / "HPAMDStructure.so"), "-lm"],
+                         capture_output=True, text=True, timeout=600)
+    if run.returncode != 0:
+        pytest.skip(f"the compiler cannot build with the sanitizers: {run.stderr[-300:]}")
+    subprocess.run([cc, "-std=c99", *FLAGS, "-o", str(work / "fmu_host"),
+                    str(ROOT / "examples/c_host/fmu_host.c"), "-ldl", "-lm"],
+                   check=True, capture_output=True, timeout=300)
+    return work
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", LAWS)
+def test_the_yielding_storeys_are_clean_under_the_sanitizers(setup, sanitized,
+                                                             tmp_path_factory, tmp_path, law):
+    # The sanitized structure (leaks included) in the C host, coupled to the controller
+    # over the first 3 s at 1.5 times El Centro.
+    from test_native_sanitizers import _ENV, _clean
+
+    fmus = built(setup, tmp_path_factory, law)
+    dirs, guids = {}, {}
+    for fmu in (fmus.controller, fmus.structure):
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(tmp_path / fmu.stem)
+        guids[fmu.stem] = read_model_description(str(fmu)).guid
+        dirs[fmu.stem] = tmp_path / fmu.stem
+    shutil.copy(sanitized / "HPAMDStructure.so",
+                dirs["HPAMDStructure"] / "binaries" / "linux64" / "HPAMDStructure.so")
+    run = subprocess.run([str(sanitized / "fmu_host"), "--loop", str(dirs["HPAMDController"]),
+                          guids["HPAMDController"], str(dirs["HPAMDStructure"]),
+                          guids["HPAMDStructure"], str(H)],
+                         input="\n".join(map(repr, setup[2].tolist())) + "\n",
+                         capture_output=True, text=True, env={**os.environ, **_ENV},
+                         timeout=1200)
+    _clean(run)
+    assert len(run.stdout.splitlines()) == setup[2].size

@@ -439,7 +439,8 @@ def build_fmus(design: GainDesign, out="fmus", options: FMUBuildOptions | None =
     out = Path(out)
     ctrl, struct = out / f"{CONTROLLER_MODEL}.fmu", out / f"{STRUCTURE_MODEL}.fmu"
     plant = design.model if structure_model is None else structure_model
-    check_hysteretic_structure(hysteresis, kind, end_stops)
+    # FMI 3.0's python kind has the pythonfmu3 controller and the native structure.
+    check_hysteretic_structure(hysteresis, "native" if fmi_version == 3 else kind, end_stops)
     interface = fmu_interface(plant, sensors, hysteretic=hysteresis is not None)
     k = interface.structure.n_amds
     if design.gain.shape != (k, len(sensors)):

@@ -133,10 +133,11 @@ def _fmu_setup(args, design) -> _FMUSetup:
     from control_design.multirate import cosim_law
 
     if getattr(args, "opensees", None) is None and structure_hysteresis(args) is not None:
+        python = args.kind == "python" and args.fmi_version != 3  # FMI 3.0's is native
         why = ("the structure with yielding storeys is a native FMU only (the pythonfmu "
-               "structure is linear); leave out --kind python" if args.kind == "python" else
-               "whose FMU models the force limit only; give --force-limit, not --limits "
-               "mts244" if args.limits == "mts244" else None)
+               "structure is linear); leave out --kind python" if python else "whose FMU "
+               "models the force limit only; give --force-limit, not --limits mts244"
+               if args.limits == "mts244" else None)
         if why:
             raise CLIError(f"--structure {args.structure}: has [hysteresis], {why}")
     setup = loop_from_args(args, design)
@@ -485,12 +486,11 @@ def _print_cosim(args: argparse.Namespace, doc: dict, design, record, result, re
           f"step = {args.step:g} s, Δt = {design.dt:g} s, τ = {args.delay:g} s "
           f"(effective {doc['effective_delay']:g} s)")
     hysteretic = "hysteretic_model_agreement" in doc
-    if hysteretic:  # the toolbox's response is at the samples: both peaks there
+    if not hysteretic:
+        print_peaks(result.metrics, reference, rel, args.step)
+    else:  # the toolbox's response is at the samples: both peaks there
         print_peaks(doc["sample_peaks"], reference, rel, design.dt, "hysteretic model",
                     at="at the samples")
-    else:
-        print_peaks(result.metrics, reference, rel, args.step)
-    if hysteretic:
         print(f"  storeys ({doc['hysteresis']['model']}): ductility "
               f"{', '.join(f'{d:.3g}' for d in doc['ductility'])} (storey 1 first); the "
               f"histories at the samples equal the toolbox's hysteretic response to "

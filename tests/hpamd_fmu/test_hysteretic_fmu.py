@@ -341,3 +341,12 @@ def test_the_yielding_storeys_are_clean_under_the_sanitizers(setup, sanitized,
                          timeout=1200)
     _clean(run)
     assert len(run.stdout.splitlines()) == setup[2].size
+
+
+def test_the_python_kind_of_fmi3_has_the_native_hysteretic_structure(setup, tmp_path):
+    # FMI 3.0's python kind: the pythonfmu3 controller and the native structure.
+    design, laws, _ = setup
+    fmus = build_fmus(design, tmp_path, kind="python", fmi_version=3, step=H,
+                      hysteresis=laws["bilinear"], platforms=["x86_64-linux"])
+    names = [v.name for v in read_model_description(str(fmus.structure)).modelVariables]
+    assert "storey_force_1" in names and "hysteretic_energy_5" in names

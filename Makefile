@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= reproduce-out
 
-.PHONY: reproduce test test-quick lint docs bench native crosscheck clean
+.PHONY: reproduce test test-quick lint docs bench native native-check crosscheck clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,10 @@ test-quick: $(BIN)/.installed
 # (zig from the ziglang package; a test rebuilds them and compares).
 native: $(BIN)/.installed
 	$(BIN)/python -m hpamd_fmu.native ship
+
+# Every shipped binary rebuilt and compared byte for byte (the suite rebuilds linux64 only).
+native-check: $(BIN)/.installed
+	$(BIN)/python -m hpamd_fmu.native check
 
 # The aarch64 and win64 binaries run under qemu-aarch64 and wine against the
 # linux64 ones (Debian: qemu-user-static libc6-arm64-cross wine64); docs/FMU.md.

@@ -36,7 +36,8 @@ from pathlib import Path
 __all__ = ["PLATFORMS", "PLATFORMS_FMI3", "FMI_VERSIONS", "platforms_of", "model_files",
            "CompiledBinaries", "compile_binaries", "cache_dir", "c_sources",
            "fmi_headers", "model_header", "NativeBuildError", "zig_available", "host_platform",
-           "universal_mach_o", "SHIPPED_DIR", "source_key", "shipped_binary", "ship"]
+           "universal_mach_o", "SHIPPED_DIR", "source_key", "shipped_binary", "ship",
+           "check_shipped"]
 
 C_DIR = Path(__file__).with_name("c")
 #: The binaries shipped with the package (``make native``).
@@ -333,12 +334,28 @@ def compile_binaries(model: str, platforms=None, fmi_version: int = 2,
 MODELS = tuple(_MODEL_FILES)
 
 
-def ship(out: Path = SHIPPED_DIR, progress=_say) -> dict:
+def ship(out: Path = SHIPPED_DIR, progress=_say, platforms: dict | None = None) -> dict:
     """Compile every model, FMI version and platform with zig into ``out`` (the
     package's ``binaries/`` by default) and write its ``SOURCES.json``.
 
-    The binaries are compiled in a cache of their own under ``out`` (removed
-    after), never taken from the user's cache.  Returns the manifest.
+    The binaries are compiled in a cache of their own (removed after), never
+    taken from the user's cache.
+
+    Parameters
+    ----------
+    out : Path
+        The folder written: ``fmi<version>/<platform folder>/<model><suffix>``
+        and ``SOURCES.json``.
+    progress : callable
+        Called with one line per binary compiled.
+    platforms : dict, optional
+        FMI version -> the platform folders to compile (default: every
+        platform of every version).
+
+    Returns
+    -------
+    dict
+        The manifest written to ``SOURCES.json``.
     """
     if not zig_available():
         raise NativeBuildError("shipping the binaries needs the ziglang package: "
@@ -352,7 +369,8 @@ def ship(out: Path = SHIPPED_DIR, progress=_say) -> dict:
         try:
             for version in FMI_VERSIONS:
                 for model in MODELS:
-                    built = _compile_fresh(model, version, progress)
+                    wanted = None if platforms is None else platforms.get(version, ())
+                    built = _compile_fresh(model, version, progress, wanted)
                     for folder, path in built.items():
                         dest = out / f"fmi{version}" / folder / path.name
                         dest.parent.mkdir(parents=True, exist_ok=True)
@@ -368,12 +386,55 @@ def ship(out: Path = SHIPPED_DIR, progress=_say) -> dict:
     return manifest
 
 
-def _compile_fresh(model: str, fmi_version: int, progress) -> dict:
-    """Every platform of ``model`` compiled with zig (not the shipped binaries)."""
+def check_shipped(progress=_say, platforms: dict | None = None) -> list[str]:
+    """Rebuild the shipped binaries with zig and compare them byte for byte.
+
+    Parameters
+    ----------
+    progress : callable
+        Called with one line per binary compiled.
+    platforms : dict, optional
+        FMI version -> the platform folders to rebuild (default: all of them,
+        as ``make native-check``).
+
+    Returns
+    -------
+    list of str
+        The problems found: a manifest that differs, a binary missing on
+        either side or different bytes (empty when the rebuild equals the
+        shipped binaries).
+    """
+    problems = []
+    with tempfile.TemporaryDirectory(prefix="hpamd_check_") as tmp:
+        rebuilt_dir = Path(tmp)
+        manifest = ship(rebuilt_dir, progress, platforms)
+        shipped = json.loads((SHIPPED_DIR / _MANIFEST).read_text(encoding="utf-8"))
+        if manifest["sources"] != shipped["sources"]:
+            problems.append("SOURCES.json: the shipped sources differ from hpamd_fmu/c "
+                            "(run make native)")
+        for version in FMI_VERSIONS:
+            wanted = platforms_of(version) if platforms is None else platforms.get(version, ())
+            for model in MODELS:
+                for folder in wanted:
+                    name = f"{model}{platforms_of(version)[folder][1]}"
+                    rel = Path(f"fmi{version}") / folder / name
+                    ours, theirs = rebuilt_dir / rel, SHIPPED_DIR / rel
+                    if not theirs.is_file():
+                        problems.append(f"{rel}: not shipped")
+                    elif ours.read_bytes() != theirs.read_bytes():
+                        problems.append(f"{rel}: the rebuilt binary differs from the shipped one")
+    return problems
+
+
+def _compile_fresh(model: str, fmi_version: int, progress, wanted=None) -> dict:
+    """The platforms ``wanted`` (default: all) of ``model`` compiled with zig (not
+    the shipped binaries)."""
     files = c_sources(model, fmi_version)
     key = source_key(model, fmi_version)
     result = {}
     for folder, (targets, suffix) in platforms_of(fmi_version).items():
+        if wanted is not None and folder not in wanted:
+            continue
         path = cache_dir() / "native" / key / folder / f"{model}{suffix}"
         progress(f"compiling {model} (FMI {fmi_version}.0) for {folder} with zig, "
                  f"{' + '.join(targets)}")
@@ -406,10 +467,20 @@ def _zig_version() -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hpamd_fmu.native",
                                      description="Compile the native FMUs' binaries.")
-    parser.add_argument("command", choices=["ship"],
-                        help="ship: every platform into hpamd_fmu/binaries (make native)")
-    parser.add_argument("--out", default=str(SHIPPED_DIR), help="folder (default: the package's)")
+    parser.add_argument("command", choices=["ship", "check"],
+                        help="ship: every platform into hpamd_fmu/binaries (make native); "
+                             "check: rebuild every platform and compare with the shipped "
+                             "bytes (make native-check)")
+    parser.add_argument("--out", default=str(SHIPPED_DIR),
+                        help="ship: the folder (default: the package's)")
     args = parser.parse_args(argv)
+    if args.command == "check":
+        problems = check_shipped()
+        for problem in problems:
+            print(problem)
+        print("the shipped binaries are those of the sources" if not problems
+              else f"{len(problems)} problem(s)")
+        return 1 if problems else 0
     manifest = ship(Path(args.out))
     print(f"wrote {len(manifest['sources'])} model builds into {args.out}")
     return 0

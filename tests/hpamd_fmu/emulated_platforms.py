@@ -37,8 +37,12 @@ def _zig(target: str, out: Path) -> list[str]:
             str(HOST)] + (["-lshell32"] if "windows" in target else ["-ldl", "-lm"])
 
 
-def platforms(work: Path) -> dict:
-    """platform -> (command prefix, folder argument style) or the reason it cannot run."""
+EMULATED = ("aarch64-linux", "win64")
+
+
+def platforms(work: Path, emulated=EMULATED) -> dict:
+    """platform -> (command prefix, folder argument style) or the reason it cannot run,
+    for linux64 and the ``emulated`` platforms."""
     out: dict = {}
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc:
@@ -52,7 +56,9 @@ def platforms(work: Path) -> dict:
     except ImportError:
         out["aarch64-linux"] = out["win64"] = "the ziglang package is not installed"
         return out
-    if shutil.which(QEMU) and (ARM_SYSROOT / "lib").is_dir():
+    if "aarch64-linux" not in emulated:
+        pass
+    elif shutil.which(QEMU) and (ARM_SYSROOT / "lib").is_dir():
         exe = work / "host_aarch64"
         subprocess.run(_zig("aarch64-linux-gnu.2.17", exe), check=True, capture_output=True)
         out["aarch64-linux"] = ([QEMU, "-L", str(ARM_SYSROOT), str(exe)], "posix")
@@ -60,7 +66,9 @@ def platforms(work: Path) -> dict:
         out["aarch64-linux"] = (f"no {QEMU} or no {ARM_SYSROOT} (Debian: qemu-user-static, "
                                 "libc6-arm64-cross)")
     wine = shutil.which("wine64") or shutil.which("wine")
-    if wine:
+    if "win64" not in emulated:
+        pass
+    elif wine:
         exe = work / "host_win64.exe"
         subprocess.run(_zig("x86_64-windows-gnu", exe), check=True, capture_output=True)
         out["win64"] = ([wine, str(exe)], "wine")
@@ -78,7 +86,7 @@ def _ground(duration: float, h: float) -> str:
     return "\n".join(repr(float(w)) for w in accel[:n]) + "\n"
 
 
-def crosscheck(duration: float = 0.0, h: float = 0.001) -> dict:
+def crosscheck(duration: float = 0.0, h: float = 0.001, emulated=EMULATED) -> dict:
     sys.path[:0] = [str(ROOT)]
     import control_design as cd
     from hpamd_fmu.build import build_fmus
@@ -99,7 +107,7 @@ def crosscheck(duration: float = 0.0, h: float = 0.001) -> dict:
         ground = _ground(duration, h)
         report["steps"] = ground.count("\n")
         reference = None
-        for platform, how in platforms(work).items():
+        for platform, how in platforms(work, emulated).items():
             if isinstance(how, str):
                 report["platforms"][platform] = {"result": "skipped", "reason": how}
                 continue

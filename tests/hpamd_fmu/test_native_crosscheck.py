@@ -13,16 +13,16 @@ crosscheck = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(crosscheck)
 
 
-@pytest.mark.slow
-def test_emulated_platforms_give_the_linux64_bits():
-    """One second of El Centro, coupled, in a folder with a non-ASCII name."""
-    report = crosscheck.crosscheck(duration=1.0)
+def test_the_emulated_aarch64_binaries_give_the_linux64_bits():
+    """One second of El Centro, coupled, in a folder with a non-ASCII name.
+
+    win64 under wine runs in `make crosscheck` only: its host needs zig to build
+    mingw-w64's C runtime first, about five minutes on a fresh cache."""
+    report = crosscheck.crosscheck(duration=1.0, emulated=("aarch64-linux",))
     results = report["platforms"]
-    ran = [p for p in ("aarch64-linux", "win64") if results[p]["result"] != "skipped"]
-    if not ran:
-        pytest.skip("no emulator here: " + "; ".join(
-            f"{p}: {results[p]['reason']}" for p in ("aarch64-linux", "win64")))
+    if results["aarch64-linux"]["result"] == "skipped":
+        pytest.skip("no emulator here: " + results["aarch64-linux"]["reason"])
+    assert set(results) == {"linux64", "aarch64-linux"}
     assert results["linux64"]["result"] == "reference"
-    for p in ran:
-        assert results[p]["result"] == "identical bits", results[p]
-        assert results[p]["steps"] == report["steps"] == 1000
+    assert results["aarch64-linux"]["result"] == "identical bits", results["aarch64-linux"]
+    assert results["aarch64-linux"]["steps"] == report["steps"] == 1000

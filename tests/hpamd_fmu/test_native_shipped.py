@@ -4,6 +4,7 @@ takes them and compiles nothing; macOS slices with their deployment targets and 
 from __future__ import annotations
 
 import json
+import shutil
 import struct
 import zipfile
 
@@ -33,24 +34,35 @@ def test_every_shipped_binary_is_of_the_current_sources():
                 assert native.shipped_binary(model, folder, version) is not None
 
 
-@pytest.mark.slow
 @needs_zig
-def test_rebuilt_binaries_equal_the_shipped_ones_byte_for_byte(tmp_path):
-    """zig is byte-reproducible here (relative source names, stripped): every
-    platform's binary rebuilt from hpamd_fmu/c equals the shipped one."""
+def test_rebuilt_host_binaries_equal_the_shipped_ones_byte_for_byte():
+    """zig is byte-reproducible here (relative source names, stripped): the host
+    platform's binaries of every model, rebuilt from hpamd_fmu/c, equal the shipped
+    ones.  `make native-check` rebuilds every platform the same way."""
+    if native.host_platform() != "linux64":
+        pytest.skip("rebuilds the linux64 binaries")
     lines = []
-    manifest = native.ship(tmp_path, progress=lines.append)
-    assert manifest["sources"] == _manifest()["sources"]
-    shipped = sorted(p.relative_to(native.SHIPPED_DIR)
-                     for p in native.SHIPPED_DIR.rglob("*") if p.is_file())
-    rebuilt = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
-    # Nine platform folders (FMI 2.0: four, FMI 3.0: five) per model, and the manifest.
-    builds = 9 * len(native.MODELS)
-    assert shipped == rebuilt and len(shipped) == builds + 1
-    for rel in shipped:
-        if rel.name != "SOURCES.json":
-            assert (tmp_path / rel).read_bytes() == (native.SHIPPED_DIR / rel).read_bytes(), rel
-    assert len(lines) == builds and all(line.startswith("compiling ") for line in lines)
+    host = {2: ["linux64"], 3: ["x86_64-linux"]}
+    assert native.check_shipped(progress=lines.append, platforms=host) == []
+    assert len(lines) == 2 * len(native.MODELS)
+    assert all(line.startswith("compiling ") for line in lines)
+
+
+@needs_zig
+def test_a_changed_binary_is_reported(tmp_path, monkeypatch):
+    """The check can fail: a shipped binary with one byte changed is named."""
+    if native.host_platform() != "linux64":
+        pytest.skip("rebuilds the linux64 binary")
+    fake = tmp_path / "binaries"
+    shutil.copytree(native.SHIPPED_DIR, fake)
+    target = fake / "fmi2" / "linux64" / "HPAMDController.so"
+    data = bytearray(target.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    target.write_bytes(bytes(data))
+    monkeypatch.setattr(native, "SHIPPED_DIR", fake)
+    problems = native.check_shipped(progress=lambda line: None, platforms={2: ["linux64"]})
+    assert problems == ["fmi2/linux64/HPAMDController.so: the rebuilt binary differs from the "
+                        "shipped one"]
 
 
 def test_a_build_takes_the_shipped_binaries_and_compiles_nothing(tmp_path, monkeypatch):

@@ -37,8 +37,8 @@ from hpamd_fmu.build import BuildError, build_fmus
 from hpamd_fmu.hosts import run_host
 
 H, DELAY, SECONDS, INTENSITY = 0.001, 0.001, 3.0, 1.5
-#: The issue's bar for the co-simulated pair against the toolbox's response
-#: (measured: 1e-13 to 3e-13 bilinear, 1e-15 to 2e-14 Bouc-Wen, of the peaks).
+#: The required agreement of the co-simulated pair with the toolbox's response
+#: (measured over these 3 s: 1.1e-12 bilinear, 1.7e-14 Bouc-Wen, of the peaks).
 RTOL = 1e-9
 LAWS = ("bilinear", "bouc-wen")
 VERSIONS = (2, 3)

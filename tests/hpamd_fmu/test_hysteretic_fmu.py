@@ -32,7 +32,7 @@ from control_design.cli import main
 from control_design.hysteresis import Hysteresis
 from control_design.hysteretic_response import simulate_hysteretic
 from control_design.laws import law_for
-from control_design.multirate import multirate_loop
+from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
 from hpamd_fmu.build import BuildError, build_fmus
 from hpamd_fmu.hosts import run_host
 
@@ -350,3 +350,22 @@ def test_the_python_kind_of_fmi3_has_the_native_hysteretic_structure(setup, tmp_
                       hysteresis=laws["bilinear"], platforms=["x86_64-linux"])
     names = [v.name for v in read_model_description(str(fmus.structure)).modelVariables]
     assert "storey_force_1" in names and "hysteretic_energy_5" in names
+
+
+def test_the_held_ground_response_of_an_elastic_building_is_the_multirate_model(setup):
+    # The toolbox's hysteretic response with the ground held per substep, in the elastic
+    # limit, against the linear co-simulated loop of control_design.multirate.
+    design, laws, ground = setup
+    tau = multirate_loop(design, H, DELAY).effective_delay
+    ours = simulate_hysteretic(design, cd.GroundMotion("El Centro", H, ground),
+                               laws["bilinear"].elastic(1e6), law=law_for(design, tau),
+                               substeps=round(design.dt / H), ground="held")
+    linear = simulate_multirate(multirate_loop(design, H, DELAY), ground)
+    outputs = response_outputs(design, linear)
+    n = ours.time.size
+    names = design.model.state_names
+    for name in ("roof_displacement", "roof_velocity", "amd_stroke"):
+        ref = outputs[name][::10][:n]
+        got = (ours.state_history[:, names.index(name)] if name in names
+               else np.ravel(ours.amd_stroke))
+        assert _relative(got, ref) <= RTOL, name

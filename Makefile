@@ -17,12 +17,12 @@ reproduce: $(BIN)/.installed
 
 test: $(BIN)/.installed
 	$(BIN)/python -m ruff check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 # The quick subset (about 2 minutes): everything but the end-to-end runs marked slow.
 test-quick: $(BIN)/.installed
 	$(BIN)/python -m ruff check .
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow"
 
 # The native FMUs' binaries for every platform, shipped in hpamd_fmu/binaries
 # (zig from the ziglang package; a test rebuilds them and compares).

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 
 __all__ = ["NotOwnedError", "SymlinkError", "check_not_symlink", "plain_name_problem",
-           "check_parent_exists", "check_can_create"]
+           "check_parent_exists", "check_can_create", "make_folder"]
 
 
 class NotOwnedError(FileExistsError):
@@ -121,3 +121,32 @@ def check_can_create(folder, what: str = "") -> None:
     if blocker is not None:
         label = f"{what} {folder}" if what else str(folder)
         raise NotOwnedError(f"{label}: cannot create the folder: {blocker} is a file")
+
+
+def make_folder(path) -> Path:
+    """Create folder ``path`` and its parents (the umask's mode) if missing.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The folder.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    NotOwnedError
+        A file stands where a folder of the path should be (named in the message).
+    """
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)  # mode 0o777 & ~umask
+    except (FileExistsError, NotADirectoryError):
+        # A file where a folder of the path should be: name it, not "[Errno 17]".
+        blocker = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()),
+                       path)
+        raise NotOwnedError(f"{path}: cannot create the folder: {blocker} is a file") from None
+    return path

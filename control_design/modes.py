@@ -1,9 +1,8 @@
-"""Closed-loop modes: :class:`Mode`, :class:`ModalAnalysis` and the pole classifier.
+"""Closed-loop modes: :class:`Mode`, :class:`ModalAnalysis` and the modal tables.
 
-The classifier is written once here and used by every modal table and study:
-:func:`rigid_body_poles` (the AMD's pole at z = 1), :func:`classify_poles`
-(one member of each complex pair, and the real poles) and
-:func:`pole_frequency_damping` (``s = ln z / Δt``, ``|s| / 2π``, ``-Re s / |s|``).
+The pole classifier (:func:`rigid_body_poles`, :func:`classify_poles`,
+:func:`pole_frequency_damping`) and the choice of the structural poles are
+written once in :mod:`control_design.poles` and re-exported here.
 """
 
 from __future__ import annotations
@@ -16,6 +15,16 @@ import numpy as np
 from .gain import GainDesign
 from .laws import DelayedLaw
 from .loops import DEFAULT_EVALUATION, closed_loop_matrix, delayed_loop
+from .poles import (
+    PAIR_TOL,
+    RIGID_BODY_TOL,
+    classify_poles,
+    match_mode_shapes,
+    pole_frequency_damping,
+    rigid_body_poles,
+    structural_shares,
+    track_structural_poles,
+)
 from .validation import (
     check_finite_array,
     check_positive,
@@ -24,46 +33,8 @@ from .validation import (
 
 __all__ = ["Mode", "ModalAnalysis", "RIGID_BODY_TOL", "PAIR_TOL", "rigid_body_poles",
            "classify_poles", "pole_frequency_damping", "modal_analysis", "track_structural_poles",
-           "structural_dofs", "match_mode_shapes",
+           "structural_dofs", "match_mode_shapes", "structural_shares",
            "closed_loop_modes", "uncontrolled_modes", "delayed_modes"]
-
-
-#: |z - 1| below which a discrete pole counts as the AMD's rigid-body pole.
-RIGID_BODY_TOL = 1e-8
-
-#: ``|Im p| / max(1, |p|)`` above which a pole is one member of a complex pair.
-#: Relative to ``|p|`` because the round-off of an eigenvalue scales with it;
-#: for the stable poles (``|z| <= 1``) it is the absolute ``Im z > 1e-9``.
-PAIR_TOL = 1e-9
-
-
-def rigid_body_poles(poles: np.ndarray, dt: float | None) -> np.ndarray:
-    """Mask of the rigid-body poles: ``|z - 1|`` (``dt`` given) or ``|s|`` below the bound."""
-    poles = np.asarray(poles)
-    return np.abs(poles - (0.0 if dt is None else 1.0)) < RIGID_BODY_TOL
-
-
-def classify_poles(poles: np.ndarray, exclude=None) -> tuple[list[int], list[int]]:
-    """Indices of the upper member of each complex pair, and of the real poles.
-
-    A negative real z is a single pole (``ln z`` has ``Im = π/Δt``), not a
-    pair.  Poles where ``exclude`` is true are in neither list.
-    """
-    poles = np.asarray(poles)
-    exclude = np.zeros(poles.shape, bool) if exclude is None else np.asarray(exclude, bool)
-    imag = poles.imag / np.maximum(1.0, np.abs(poles))
-    upper = [i for i in range(len(poles)) if not exclude[i] and imag[i] > PAIR_TOL]
-    real = [i for i in range(len(poles)) if not exclude[i] and abs(imag[i]) <= PAIR_TOL]
-    return upper, real
-
-
-def pole_frequency_damping(z, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(|s| / 2π, -Re s / |s|)`` of discrete poles, ``s = ln z / Δt``."""
-    s = np.log(np.asarray(z).astype(complex)) / dt
-    # |s| as hypot, like abs() of one pole in Mode.from_pole: numpy's complex
-    # abs over an array rounds the last bit apart from it on some CPUs.
-    mag = np.hypot(s.real, s.imag)
-    return mag / (2 * np.pi), -s.real / mag
 
 
 @dataclass(frozen=True)
@@ -92,7 +63,23 @@ class Mode:
 
     @classmethod
     def from_pole(cls, s: complex, z: complex | None, share: float) -> Mode:
-        """The mode of a continuous-equivalent pole ``s`` (and discrete ``z``)."""
+        """The mode of a continuous-equivalent pole ``s`` (and discrete ``z``).
+
+        Parameters
+        ----------
+        s : complex
+            Continuous-time (equivalent) pole; stored in the upper half plane.
+        z : complex or None
+            The discrete pole (None for a continuous evaluation).
+        share : float
+            Fraction of the mode's kinetic energy in the frame.
+
+        Returns
+        -------
+        Mode
+            Frequency ``|s| / 2π`` and damping ``-Re s / |s|`` (NaN and 1 for
+            ``s = 0`` or an infinite ``s``).
+        """
         mag = abs(s)
         finite = np.isfinite(mag) and mag > 0
         return cls(frequency_hz=mag / (2 * np.pi) if finite else float("nan"),
@@ -106,6 +93,7 @@ class Mode:
         return abs(self.s.imag) >= PAIR_TOL * max(1.0, abs(self.s))
 
     def as_dict(self) -> dict:
+        """``{"frequency_hz", "damping_ratio"}`` as floats (the JSON of ``hpamd modal``)."""
         return {"frequency_hz": float(self.frequency_hz),
                 "damping_ratio": float(self.damping_ratio)}
 
@@ -154,6 +142,7 @@ class ModalAnalysis:
         return np.array([m.damping_ratio for m in self.modes])
 
     def as_dict(self) -> dict:
+        """The table as JSON types: evaluation, dt, modes, counts, stability, radius."""
         return {
             "evaluation": self.evaluation,
             "dt": self.dt,
@@ -167,145 +156,18 @@ class ModalAnalysis:
 
 
 def structural_dofs(model) -> np.ndarray:
-    """Mask of the building's degrees of freedom (the floors, not the AMDs), shape (n_dof,)."""
+    """Mask of the building's degrees of freedom (the floors, not the AMDs).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building and its AMDs (the AMDs' DOFs first).
+
+    Returns
+    -------
+    ndarray of bool, shape (n_dof,)
+    """
     return np.arange(model.n_dof) >= model.n_amds
-
-
-def structural_shares(vectors: np.ndarray, masses: np.ndarray,
-                      structural: np.ndarray) -> np.ndarray:
-    # Kinetic-energy share of the structural DOFs in each eigenvector's
-    # velocity part (rows n..2n-1; rows past 2n are controller states).
-    n = masses.size
-    vel = np.abs(vectors[n:2 * n, :]) ** 2 * masses[:, None]
-    total = vel.sum(axis=0)
-    return vel[structural, :].sum(axis=0) / np.where(total > 0, total, 1.0)
-
-
-#: Poles closer than this are one (a double pole) for the step control.
-_SAME_POLE = 1e-9
-
-
-class _LocusPoles:
-    """Eigenvalues of ``path(κ)``, kept by κ, a few points computed ahead in one call.
-
-    The continuation asks again for points it rejected (a halved step comes
-    back to them), and it asks for the points just ahead or halfway: one
-    batched ``eigvals`` over a stack of them costs little more than one
-    (the per-call overhead dominates for these small matrices), and each
-    matrix's eigenvalues are the same as from a call of its own.
-    """
-
-    def __init__(self, path, final_poles: np.ndarray, ahead: int = 1):
-        self.path, self.ahead = path, ahead
-        self.known = {1.0: final_poles}
-
-    def __call__(self, target: float, kappa: float, step: float) -> np.ndarray:
-        known = self.known
-        if target not in known:
-            half = step / 2
-            wanted = [target, kappa + half, *(target + j * half for j in range(1, self.ahead + 1))]
-            wanted = [k for k in dict.fromkeys(wanted) if 0.0 < k < 1.0 and k not in known]
-            values = np.linalg.eigvals(np.stack([self.path(k) for k in wanted]))
-            known.update(zip(wanted, values, strict=True))
-        return known[target]
-
-
-def track_structural_poles(path, final_poles: np.ndarray, masses, structural,
-                           n_modes: int = 5, max_halvings: int = 12) -> list[int]:
-    """Indices of ``final_poles`` that continue the open loop's structural pairs.
-
-    ``path(κ)`` is the system matrix with the gain scaled by κ ∈ [0, 1]; at
-    κ = 0 the structural pairs are the most structural eigenvectors, and each
-    step of κ takes every followed pole to its nearest new pole (a root
-    locus).  Steps are halved while that is ambiguous: two followed poles
-    would meet one new pole, or, of a followed pole's new place and another
-    new pole, either moved more than a third of the distance between the two
-    (each new pole's move is from its nearest previous pole).
-
-    Notes
-    -----
-    Only pairs with a followed pole bound the step: two other poles that
-    meet (two real poles becoming a complex pair, where their speed along
-    the locus has no bound) cannot be mistaken for a followed one, and
-    halving the step for them, as for every pair of poles, took five times
-    the eigenvalue problems on the delayed loops.  Each pair is judged by its
-    own distance: the delay line's poles leave z = 0 fast (as κ^(1/n)) but
-    far from the structural ones, and bounding every step by the fastest
-    pole anywhere took 2.5 times the steps again (Table II's readings: 96 per
-    locus, now 39).  A pole that moves fast onto a followed pole's place
-    still halves the step.  Where the step accepts, the nearest poles are
-    what an optimal assignment of all the poles gives the followed ones (the
-    tests compare the two); only followed poles that stay together at the
-    smallest step are assigned by ``scipy.optimize.linear_sum_assignment``,
-    imported then (its package costs 0.15 s to import).
-    """
-    masses = np.asarray(masses, float)
-    poles0, vec0 = np.linalg.eig(path(0.0))
-    share0 = structural_shares(vec0, masses, structural)
-    rigid0 = np.zeros(len(poles0), bool)
-    upper0, _ = classify_poles(poles0, rigid0)
-    chosen0 = sorted(upper0, key=lambda i: -share0[i])[:n_modes]
-    followed = np.array([j for i in chosen0
-                         for j in (i, int(np.argmin(np.abs(poles0 - np.conj(poles0[i])))))],
-                        dtype=int)
-    locus = _LocusPoles(path, final_poles)
-    current, kappa, step = poles0, 0.0, 1.0 / 32
-    smallest = 2.0 ** -max_halvings
-    while kappa < 1.0:
-        target = min(1.0, kappa + step)
-        new = locus(target, kappa, step)
-        cost = np.abs(current[:, None] - new[None, :])
-        to = cost[followed].argmin(axis=1)
-        distinct = np.unique(to).size == to.size
-        if step > smallest:
-            if not distinct:
-                step /= 2
-                continue
-            moved = cost.min(axis=0)
-            gaps = np.abs(new[to][:, None] - new[None, :])
-            pair_moved = np.maximum(cost[followed, to][:, None], moved[None, :])
-            if np.any((gaps > _SAME_POLE) & (pair_moved > gaps / 3)):
-                step /= 2
-                continue
-        elif not distinct:
-            from scipy.optimize import linear_sum_assignment
-
-            to = linear_sum_assignment(cost)[1][followed]  # rows are 0..n-1 in order
-        followed, current, kappa = to, new, target
-        step = min(2 * step, 1.0 / 8)
-    kept = set(followed.tolist())
-    return [i for i in range(len(final_poles)) if i in kept and final_poles[i].imag > 0]
-
-
-def match_mode_shapes(vectors: np.ndarray, candidates: list[int], model,
-                      n_modes: int | None = None) -> list[int]:
-    """The poles (of ``candidates``) whose floor displacements match the frame's modes.
-
-    Each undamped mode shape of ``(K_s, M_s)`` takes the candidate
-    eigenvector whose floor displacements match it best (modal assurance
-    criterion), the best matches first, each pole once; ``n_modes`` default
-    ``model.n_floors``.
-    """
-    import scipy.linalg  # deferred: only the co-simulated modes need it
-
-    n_modes = model.n_floors if n_modes is None else n_modes
-    _, shapes = scipy.linalg.eigh(model.Ks, model.Ms)
-    floors = slice(model.n_amds, model.n_amds + shapes.shape[0])
-    phi = vectors[floors][:, candidates]
-    norms = np.sum(np.abs(phi) ** 2, axis=0)
-    mac = np.abs(shapes.T @ phi) ** 2 / (np.sum(shapes ** 2, axis=0)[:, None]
-                                         * np.where(norms > 0, norms, 1.0)[None, :])
-    chosen: list[int] = []
-    taken_modes: set[int] = set()
-    for flat in np.argsort(-mac, axis=None):
-        mode, col = divmod(int(flat), len(candidates))
-        if len(chosen) == min(n_modes, shapes.shape[1], len(candidates)):
-            break
-        if mode in taken_modes or candidates[col] in chosen:
-            continue
-        taken_modes.add(mode)
-        chosen.append(candidates[col])
-    return chosen
 
 
 def modal_analysis(
@@ -341,6 +203,12 @@ def modal_analysis(
         is ``A``).  Used, when there are more complex pairs than ``n_modes``,
         to follow each structural mode from the open loop (a root locus)
         instead of ranking pairs by their structural energy share.
+
+    Returns
+    -------
+    ModalAnalysis
+        The structural modes by increasing frequency, the rigid-body poles
+        and every other pole.
 
     Notes
     -----
@@ -450,6 +318,18 @@ def delayed_modes(design: GainDesign, law: DelayedLaw) -> ModalAnalysis:
 
     Structural modes are followed from the open loop by scaling the law
     (a root locus), since the delay line adds complex pairs of its own.
+
+    Parameters
+    ----------
+    design : GainDesign
+        The building and the sampling period Δt.
+    law : DelayedLaw
+        The control law with its delay (:func:`control_design.laws.law_for`).
+
+    Returns
+    -------
+    ModalAnalysis
+        ``evaluation="delay <τ> s"``; ``info`` holds the delay and the law's gains.
     """
     check_finite_array("output_gain", law.output_gain)
     loop = delayed_loop(design.model, design.dt, law, ground=False)  # the modes: A alone

@@ -167,7 +167,7 @@ def test_locus_poles_equal_one_eigvals_call_each():
     # Exact: each κ's eigenvalues from the batched, kept computation equal a
     # call of np.linalg.eigvals on that κ's matrix alone; κ = 1 gives the
     # final poles passed in.
-    from control_design.modes import _LocusPoles
+    from control_design.poles import _LocusPoles
 
     rng = np.random.default_rng(3)
     phi, gamma, gain = rng.normal(size=(13, 13)), rng.normal(size=(13, 1)), rng.normal(size=(1, 13))

@@ -23,6 +23,7 @@ Definitions (SI; peaks are maxima of the absolute value over the samples):
 Any building: the roof is floor n and each AMD's stroke and velocity are
 relative to its own floor; with k > 1 AMDs each AMD's keys carry its suffix
 before ``_peak`` (:func:`amd_metric_key`), and ``drift_peaks_m`` has n entries.
+The keys are named in :mod:`control_design.metric_keys`, re-exported here.
 
 The uncontrolled structure is the bare frame: its AMD quantities are
 ``None``.  A reduction is ``1 - controlled / uncontrolled`` (0.70 for 70 %),
@@ -33,17 +34,40 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import signals
-from .constants import N_STOREYS, newton_to_kgf
+from .constants import newton_to_kgf
+from .metric_keys import (
+    ACTUATOR_FORCE_PEAK_KGF,
+    ACTUATOR_FORCE_PEAK_N,
+    ACTUATOR_STROKE_PEAK,
+    AMD_KEYS,
+    AMD_STROKE_PEAK,
+    COSIM_METRIC_KEYS,
+    DRIFT_KEYS,
+    DRIFT_PEAKS,
+    FORMER_METRIC_KEYS,
+    GRID_METRIC_KEYS,
+    HYDRAULIC_POWER_PEAK,
+    METRIC_KEYS,
+    N_OUT,
+    OUT_ACC,
+    OUT_DRIFT,
+    OUT_FORCE,
+    OUT_RELVEL,
+    OUT_ROOF,
+    OUT_STROKE,
+    PEAK_KEYS,
+    ROOF_ACCELERATION_PEAK,
+    ROOF_DISPLACEMENT_PEAK,
+    SRI,
+    STRUCTURE_KEYS,
+    amd_metric_key,
+    metric_keys,
+    peak_key,
+)
+from .saturation_counts import saturation_episodes, saturation_metrics
 
-#: Output columns of a loop system's projection (:func:`control_design.loop_systems.loop_system`):
-#: roof displacement, roof absolute acceleration, AMD stroke, force, roof
-#: relative velocity, then the storey drifts from ``OUT_DRIFT``.
-OUT_ROOF, OUT_ACC, OUT_STROKE, OUT_FORCE, OUT_RELVEL = range(5)
-OUT_DRIFT = 5
-N_OUT = 5 + N_STOREYS
-
-__all__ = ["peak_key", "ROOF_ACCELERATION_PEAK", "ROOF_DISPLACEMENT_PEAK", "SRI",
+__all__ = ["OUT_ROOF", "OUT_ACC", "OUT_STROKE", "OUT_FORCE", "OUT_RELVEL", "OUT_DRIFT",
+           "N_OUT", "peak_key", "ROOF_ACCELERATION_PEAK", "ROOF_DISPLACEMENT_PEAK", "SRI",
            "AMD_STROKE_PEAK", "ACTUATOR_STROKE_PEAK", "ACTUATOR_FORCE_PEAK_N",
            "ACTUATOR_FORCE_PEAK_KGF", "HYDRAULIC_POWER_PEAK", "DRIFT_PEAKS",
            "METRIC_KEYS", "FORMER_METRIC_KEYS", "AMD_KEYS", "PEAK_KEYS", "DRIFT_KEYS",
@@ -56,76 +80,39 @@ __all__ = ["peak_key", "ROOF_ACCELERATION_PEAK", "ROOF_DISPLACEMENT_PEAK", "SRI"
            "saturation_episodes", "saturation_metrics"]
 
 
-def peak_key(signal: str, unit: str) -> str:
-    """The name of a peak metric: ``<signal>_peak_<unit>`` (:mod:`control_design.signals`)."""
-    return f"{signal}_peak_{unit}"
-
-
-_ROOF = signals.floor_prefix(N_STOREYS, N_STOREYS)
-#: The metric keys, one per quantity, from the signal names of
-#: :mod:`control_design.signals` (one AMD, hence no suffix).
-ROOF_ACCELERATION_PEAK = peak_key(f"{_ROOF}_absolute_acceleration", "m_s2")
-ROOF_DISPLACEMENT_PEAK = peak_key(f"{_ROOF}_displacement", "m")
-SRI = "sri"
-AMD_STROKE_PEAK = peak_key(signals.amd_signal("amd_stroke", 1, 1), "m")
-ACTUATOR_STROKE_PEAK = peak_key(signals.amd_signal("actuator_stroke", 1, 1), "m")
-ACTUATOR_FORCE_PEAK_N = peak_key(signals.amd_signal("actuator_force", 1, 1), "n")
-ACTUATOR_FORCE_PEAK_KGF = peak_key(signals.amd_signal("actuator_force", 1, 1), "kgf")
-HYDRAULIC_POWER_PEAK = peak_key(signals.amd_signal("hydraulic_power", 1, 1), "w")
-DRIFT_PEAKS = "drift_peaks_m"
-
-#: Scalar metrics, in the order of reports.
-METRIC_KEYS = (
-    ROOF_ACCELERATION_PEAK,
-    ROOF_DISPLACEMENT_PEAK,
-    SRI,
-    AMD_STROKE_PEAK,
-    ACTUATOR_STROKE_PEAK,
-    ACTUATOR_FORCE_PEAK_N,
-    ACTUATOR_FORCE_PEAK_KGF,
-    HYDRAULIC_POWER_PEAK,
-)
-#: Metrics of the device, ``None`` for the uncontrolled structure.
-AMD_KEYS = METRIC_KEYS[3:]
-#: Every key of :func:`peak_metrics`.
-PEAK_KEYS = METRIC_KEYS + (DRIFT_PEAKS,)
-
-
-#: Per-storey drift peaks as scalar columns ``drift_<i>_peak_m`` (storey 1 = ground to 1f).
-DRIFT_KEYS = tuple(peak_key(name, "m") for name in signals.drift_names(N_STOREYS))
-
-#: The former names of the metric keys (before the signal vocabulary), for the
-#: messages that refuse them: former name -> name.
-FORMER_METRIC_KEYS = {
-    "roof_abs_accel_peak_m_s2": ROOF_ACCELERATION_PEAK,
-    "roof_disp_peak_m": ROOF_DISPLACEMENT_PEAK,
-    "force_peak_n": ACTUATOR_FORCE_PEAK_N,
-    "force_peak_kgf": ACTUATOR_FORCE_PEAK_KGF,
-    "power_peak_w": HYDRAULIC_POWER_PEAK,
-    **{f"drift_peak_{i}_m": key for i, key in enumerate(DRIFT_KEYS, 1)},
-}
-
-#: Every scalar metric computed here: :data:`control_design.metrics.METRIC_KEYS`
-#: and the drift peaks, one column per storey.
-GRID_METRIC_KEYS = tuple(METRIC_KEYS) + DRIFT_KEYS
-
-#: Metrics that the uncontrolled structure has too (reductions exist for them).
-STRUCTURE_KEYS = (ROOF_ACCELERATION_PEAK, ROOF_DISPLACEMENT_PEAK, SRI) + DRIFT_KEYS
-
-#: The peak metrics of a co-simulation: those of :data:`METRIC_KEYS` that are
-#: peaks of the FMUs' outputs, in the same order and with the same names.
-COSIM_METRIC_KEYS = tuple(k for k in METRIC_KEYS if k in (
-    ROOF_ACCELERATION_PEAK, ROOF_DISPLACEMENT_PEAK, AMD_STROKE_PEAK, ACTUATOR_FORCE_PEAK_N,
-    ACTUATOR_FORCE_PEAK_KGF))
-
-
 def peak(a: np.ndarray, axis=-1) -> np.ndarray:
-    """Maximum of the absolute value over ``axis`` (the samples)."""
+    """Maximum of the absolute value over ``axis`` (the samples).
+
+    Parameters
+    ----------
+    a : array_like
+        Histories.
+    axis : int
+        The samples' axis.
+
+    Returns
+    -------
+    ndarray
+        ``a``'s shape without ``axis``.
+    """
     return np.max(np.abs(a), axis=axis)
 
 
 def sri_of_energy(energy: np.ndarray, dt: float) -> np.ndarray:
-    """SRI: the trapezoidal integral of the frame's energy over the last axis (J·s)."""
+    """SRI: the trapezoidal integral of the frame's energy over the last axis (J·s).
+
+    Parameters
+    ----------
+    energy : ndarray
+        Strain plus kinetic energy of the frame (J), samples on the last axis.
+    dt : float
+        Sample period (s).
+
+    Returns
+    -------
+    ndarray
+        ``energy``'s shape without its last axis.
+    """
     # numpy's trapezoid is scipy.integrate's arithmetic without its 0.16 s import.
     return np.trapezoid(energy, dx=dt, axis=-1)
 
@@ -142,6 +129,32 @@ def metric_set(*, roof_abs_accel=None, roof_displacement=None, amd_stroke=None, 
     actuator stroke and power with ``alpha`` (and ``relative_velocity``
     ``ẋ_a - ẋ_f``), the SRI with ``energy`` and ``dt``, the drift peaks with
     ``drifts``.  Definitions: the module docstring.
+
+    Parameters
+    ----------
+    roof_abs_accel : ndarray, optional
+        Roof absolute acceleration (m/s²).
+    roof_displacement : ndarray, optional
+        Roof displacement relative to the ground (m).
+    amd_stroke : ndarray, optional
+        AMD stroke ``x_a - x_f`` (m).
+    force : ndarray, optional
+        Actuator force (N).
+    relative_velocity : ndarray, optional
+        ``ẋ_a - ẋ_f`` (m/s), for the hydraulic power.
+    alpha : float or ndarray, optional
+        The pulley ratio α, one per response (leading shape).
+    energy : ndarray, optional
+        The frame's strain plus kinetic energy (J), for the SRI.
+    dt : float, optional
+        Sample period (s), with ``energy``.
+    drifts : ndarray, optional
+        Storey drifts ``(..., T, n)`` (m), storey 1 first.
+
+    Returns
+    -------
+    dict of str -> ndarray
+        The metrics given, in the order of :data:`PEAK_KEYS`.
     """
     out = {}
     if roof_abs_accel is not None:
@@ -166,7 +179,23 @@ def metric_set(*, roof_abs_accel=None, roof_displacement=None, amd_stroke=None, 
 
 
 def history_peaks(roof_displacement, roof_absolute_acceleration, amd_stroke, force) -> dict:
-    """:data:`COSIM_METRIC_KEYS` of one set of histories (floats), e.g. of a co-simulation."""
+    """:data:`COSIM_METRIC_KEYS` of one set of histories (floats), e.g. of a co-simulation.
+
+    Parameters
+    ----------
+    roof_displacement : array_like
+        Roof displacement relative to the ground (m).
+    roof_absolute_acceleration : array_like
+        Roof absolute acceleration (m/s²).
+    amd_stroke : array_like
+        AMD stroke (m).
+    force : array_like
+        Actuator force (N).
+
+    Returns
+    -------
+    dict of str -> float
+    """
     m = metric_set(roof_abs_accel=np.asarray(roof_absolute_acceleration),
                    roof_displacement=np.asarray(roof_displacement),
                    amd_stroke=np.asarray(amd_stroke), force=np.asarray(force))
@@ -174,31 +203,35 @@ def history_peaks(roof_displacement, roof_absolute_acceleration, amd_stroke, for
 
 
 def energy_history(resp) -> np.ndarray:
-    """Strain plus kinetic energy of the frame at each sample (J) of a ``Response``."""
+    """Strain plus kinetic energy of the frame at each sample (J) of a ``Response``.
+
+    Parameters
+    ----------
+    resp : ResponseHistory or Response
+        One response (its structure's displacements, velocities and model).
+
+    Returns
+    -------
+    ndarray, shape (T,)
+    """
     x, v = resp.structure_displacements, resp.structure_velocities
     ks, ms = resp.model.Ks, resp.model.Ms
     return 0.5 * (np.einsum("ti,ij,tj->t", x, ks, x) + np.einsum("ti,ij,tj->t", v, ms, v))
 
 
 def structural_response_index(resp) -> float:
-    """SRI of a ``Response``: ∫ (strain + kinetic energy of the frame) dt (J·s)."""
+    """SRI of a ``Response``: ∫ (strain + kinetic energy of the frame) dt (J·s).
+
+    Parameters
+    ----------
+    resp : ResponseHistory or Response
+        One response.
+
+    Returns
+    -------
+    float
+    """
     return float(sri_of_energy(energy_history(resp), resp.dt))
-
-
-def amd_metric_key(key: str, j: int, n_amds: int) -> str:
-    """The key ``key`` of AMD ``j`` (1-based): unchanged for one AMD, else the suffix
-    before ``_peak`` (``amd_stroke_peak_m`` -> ``amd_stroke_2_peak_m``)."""
-    if n_amds == 1:
-        return key
-    head, sep, tail = key.partition("_peak")
-    return f"{head}_{j}{sep}{tail}"
-
-
-def metric_keys(n_amds: int = 1) -> tuple[str, ...]:
-    """:data:`METRIC_KEYS` of a model with ``n_amds`` AMDs (each AMD's keys in turn)."""
-    structure = tuple(k for k in METRIC_KEYS if k not in AMD_KEYS)
-    return structure + tuple(amd_metric_key(key, j, n_amds)
-                             for j in range(1, n_amds + 1) for key in AMD_KEYS)
 
 
 def _state_metrics(states, force, w, dt, models, contact_force) -> dict:
@@ -276,7 +309,18 @@ def _rows(peaks: dict, i: int, n_amds: int, controlled: bool) -> dict:
 
 
 def peak_metrics_of_batch(batch) -> list[dict]:
-    """:func:`peak_metrics` of every member of a ``BatchResponse``, vectorised over it."""
+    """:func:`peak_metrics` of every member of a ``BatchResponse``, vectorised over it.
+
+    Parameters
+    ----------
+    batch : BatchResponse
+        Responses of one building size to one record.
+
+    Returns
+    -------
+    list of dict
+        One per member, with ``stable`` besides the metrics.
+    """
     peaks = _state_metrics(batch.states, batch.force, batch.record.accel, batch.record.dt,
                            batch.models, batch.contact_force)
     k = batch.models[0].n_amds
@@ -314,6 +358,18 @@ def peak_metrics_of_responses(responses, chunk: int = 32) -> list[dict]:
     One vectorised computation per chunk instead of one per response: each
     response's metrics are the same numbers (every product and reduction runs
     along one response's own samples).
+
+    Parameters
+    ----------
+    responses : iterable of ResponseHistory or Response
+        Responses of buildings of one size.
+    chunk : int
+        Responses computed together.
+
+    Returns
+    -------
+    list of dict
+        One per response, in order.
     """
     responses = list(responses)
     out: list[dict] = []
@@ -339,7 +395,27 @@ def peak_metrics_of_responses(responses, chunk: int = 32) -> list[dict]:
 
 
 def peak_metrics_on_grid(states, force, ground, dt: float, model, controlled: bool) -> dict:
-    """:func:`peak_metrics` of histories on a uniform grid ``dt``: ``(T, 2 n_dof)``, ``(T,)``."""
+    """:func:`peak_metrics` of histories on a uniform grid ``dt``.
+
+    Parameters
+    ----------
+    states : array_like, shape (T, 2 n_dof)
+        The state ``[x; ẋ]`` at each sample.
+    force : array_like, shape (T,) or (T, k)
+        Actuator force (N).
+    ground : array_like, shape (T,)
+        Ground acceleration (m/s²).
+    dt : float
+        Sample period (s).
+    model : HPAMDModel
+        The building.
+    controlled : bool
+        False: the AMD quantities are ``None`` (the bare frame).
+
+    Returns
+    -------
+    dict
+    """
     peaks = _state_metrics(np.asarray(states)[None], np.asarray(force)[None],
                            np.asarray(ground), dt, [model], None)
     return _rows(peaks, 0, model.n_amds, controlled)
@@ -358,6 +434,16 @@ def reductions(controlled: dict, uncontrolled: dict) -> dict:
 
     The keys are those of the metrics: :data:`PEAK_KEYS` for one AMD,
     :func:`metric_keys` and ``drift_peaks_m`` for several (each AMD's suffix).
+
+    Parameters
+    ----------
+    controlled, uncontrolled : dict
+        Metrics of the two responses (:func:`peak_metrics`).
+
+    Returns
+    -------
+    dict
+        ``drift_peaks_m``: one reduction per storey.
     """
     out = {}
     for key in metric_keys(_amds_of(controlled, uncontrolled)) + PEAK_KEYS[len(METRIC_KEYS):]:
@@ -368,49 +454,3 @@ def reductions(controlled: dict, uncontrolled: dict) -> dict:
         else:
             out[key] = None if c is None or not u else 1.0 - c / u
     return out
-
-
-def saturation_episodes(mask) -> tuple[int, int]:
-    """``(episodes, longest)``: runs of True in ``mask`` and the longest, in samples.
-
-    A (T, k) mask (k actuators) counts the samples in which any actuator is limited.
-    """
-    mask = np.asarray(mask, bool)
-    mask = (mask.any(axis=1) if mask.ndim == 2 else mask).astype(np.int8)
-    if not mask.any():
-        return 0, 0
-    edges = np.diff(np.concatenate([[0], mask, [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return int(starts.size), int((ends - starts).max())
-
-
-def saturation_metrics(resp) -> dict:
-    """Counts and durations of saturation, and the peaks the limits bound, of a limited response.
-
-    Returns
-    -------
-    dict
-        ``engine``, ``limits`` (:meth:`ActuatorLimits.as_dict` or None),
-        ``actuator_velocity_peak_m_s``, ``controller_force_peak_n``,
-        ``end_stop_force_peak_n``, and per limit (``force``, ``velocity``,
-        ``stroke``) ``{"samples", "time_s", "episodes", "longest_s"}``:
-        samples at which it acted, their total time (samples x Δt), the
-        number of separate episodes and the longest one; ``velocity`` also
-        has ``unheld_samples``.
-    """
-    dt = resp.dt
-    doc = {
-        "engine": resp.engine,
-        "limits": None if resp.limits is None else resp.limits.as_dict(),
-        "actuator_velocity_peak_m_s": float(np.max(np.abs(resp.actuator_velocity))),
-        "controller_force_peak_n": float(np.max(np.abs(resp.controller_force))),
-        "end_stop_force_peak_n": float(np.max(np.abs(resp.end_stop_force))),
-    }
-    for key, mask in (("force", resp.force_saturated), ("velocity", resp.velocity_limited),
-                      ("stroke", resp.at_end_stop)):
-        episodes, longest = saturation_episodes(mask)
-        n = int(np.count_nonzero(np.asarray(mask).reshape(len(mask), -1).any(axis=1)))
-        doc[key] = {"samples": n, "time_s": n * dt, "episodes": episodes,
-                    "longest_s": longest * dt}
-    doc["velocity"]["unheld_samples"] = int(np.count_nonzero(resp.velocity_unheld))
-    return doc

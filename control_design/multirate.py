@@ -51,12 +51,7 @@ from .modes import (
     structural_shares,
 )
 from .signals import floor_signal
-from .validation import (
-    check_choice,
-    check_finite_array,
-    check_nonnegative,
-    check_positive,
-)
+from .validation import check_choice, check_finite_array, check_nonnegative, check_positive
 from .work_limits import check_count, steps_in
 
 __all__ = [
@@ -214,6 +209,10 @@ def multirate_loop(design: GainDesign, step: float, delay: float,
         floats for one actuator, k x k blocks for several.
     stroke_limit : float or sequence of float
         End stops of the pistons (m), > 0; ``inf`` (default) for none.
+
+    Returns
+    -------
+    MultirateLoop
     """
     h = check_positive("step", step)
     model = design.model

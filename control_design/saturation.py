@@ -287,6 +287,20 @@ def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: st
     returns, to the bit.  A caller that keeps only what it needs of each
     chunk holds the arrays of ``chunk`` linear designs at a time.
 
+    Parameters
+    ----------
+    designs, record, limits, laws, engine, noise
+        As :func:`limited_histories`.
+    chunk : int
+        Linear designs held at once (default :data:`LIMITED_CHUNK`).
+
+    Yields
+    ------
+    indices : list of int
+        The designs (positions in ``designs``) of this part, in order.
+    histories : list of ResponseHistory
+        Their responses.
+
     Notes
     -----
     Each design's linear response, commands and first binding sample are its
@@ -294,13 +308,6 @@ def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: st
     loop starts, for every design it takes over, from the sample before the
     earliest binding of them all; when that sample is not the first, their
     linear states before it are computed again rather than kept.
-
-    Parameters
-    ----------
-    designs, record, limits, laws, engine, noise
-        As :func:`limited_histories`.
-    chunk : int
-        Linear designs held at once (default :data:`LIMITED_CHUNK`).
     """
     designs, laws = _checked_arguments(designs, limits, laws, engine, chunk)
     loops = [_open_loop(d, law) for d, law in zip(designs, laws, strict=True)]
@@ -312,26 +319,13 @@ def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: st
         limit_bounds(limits, k)  # one per actuator, or one for all
     _noise_command(loops[:1], noise, T)  # the noise's shape, checked before any work
     A = _closed(st)
-    radius = np.array([float(np.max(np.abs(np.linalg.eigvals(a)))) for a in A])
-    unstable = radius > UNSTABLE_RADIUS
-    if np.any(unstable) and limits is None:
-        bad = int(np.argmax(radius))
-        raise ValueError(f"the closed loop of design {bad} is unstable (spectral radius "
-                         f"{radius[bad]:.6f} > 1) and no limit bounds it")
+    radius, unstable = _spectral_radii(A, limits)
 
     def linear(part: np.ndarray) -> tuple[OpenLoops, dict, np.ndarray | None]:
         sub = _take(st, part)
         extra = _noise_command([loops[i] for i in part], noise, T)
         xi, command = _linear_states(sub, [loops[i] for i in part], A[part], w, noise, extra)
-        first_slot = sub.slots[0]
-        res = {"xi": xi, "command": command, "controller": command.copy(),
-               "force": (command.copy() if first_slot is None
-                         else xi[:, :, first_slot:first_slot + k].copy())}
-        for key in ("flow", "stop"):
-            res[key] = np.zeros((part.size, T, k))
-        for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
-            res[key] = np.zeros((part.size, T, k), bool)
-        return sub, res, extra
+        return sub, _linear_result(xi, command, sub.slots[0], k), extra
 
     def histories(part: np.ndarray, res: dict, engine_name: str) -> list[ResponseHistory]:
         return [_limited_history(loops[i], j, res, rec, limits, engine_name, unstable[i],
@@ -376,6 +370,30 @@ def limited_history_chunks(designs, record, limits=MTS244, laws=None, engine: st
     else:
         res = loop_out
     yield taken.tolist(), histories(taken, res, "step")
+
+
+def _linear_result(xi: np.ndarray, command: np.ndarray, first_slot, k: int) -> dict:
+    """The arrays of linear responses ``xi`` (N, T, ...): no limit acted anywhere."""
+    shape = (*command.shape[:2], k)
+    res = {"xi": xi, "command": command, "controller": command.copy(),
+           "force": (command.copy() if first_slot is None
+                     else xi[:, :, first_slot:first_slot + k].copy())}
+    for key in ("flow", "stop"):
+        res[key] = np.zeros(shape)
+    for key in ("force_sat", "vel_lim", "stop_hit", "unheld"):
+        res[key] = np.zeros(shape, bool)
+    return res
+
+
+def _spectral_radii(A: np.ndarray, limits) -> tuple[np.ndarray, np.ndarray]:
+    """Each closed loop's spectral radius and whether it is unstable; refused unbounded."""
+    radius = np.array([float(np.max(np.abs(np.linalg.eigvals(a)))) for a in A])
+    unstable = radius > UNSTABLE_RADIUS
+    if np.any(unstable) and limits is None:
+        bad = int(np.argmax(radius))
+        raise ValueError(f"the closed loop of design {bad} is unstable (spectral radius "
+                         f"{radius[bad]:.6f} > 1) and no limit bounds it")
+    return radius, unstable
 
 
 def _take(st: OpenLoops, part: np.ndarray) -> OpenLoops:

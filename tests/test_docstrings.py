@@ -31,18 +31,15 @@ EXCLUDED = {
 
 #: Modules whose public names still lack a complete Parameters section; each stays
 #: listed only while one of its names fails.  The sections would take each of these
-#: modules over the 500-line limit of tests/test_layout.py (report.time_scale: its
-#: section function over the 100-line limit); they wait for the modules' split.
+#: modules over the 500-line limit of tests/test_layout.py; they wait for the
+#: modules' split.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
-    "gain", "loops", "model", "report.time_scale",
+    "gain", "loops", "model",
     "studies.efficiency", "studies.time_scale", "sweep.checks", "sweep.spec",
 )}
 
-
-#: Functions that return a value without a Returns section: the section would take
-#: their module over 500 lines, or the function over 100 (tests/test_layout.py).
-RETURNS_STILL_TO_DOCUMENT = {"control_design.multirate.multirate_loop",
-                             "control_design.saturation.limited_history_chunks"}
+#: Functions that return a value without a Returns section (none left).
+RETURNS_STILL_TO_DOCUMENT: set[str] = set()
 
 
 def _modules():

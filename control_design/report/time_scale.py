@@ -104,21 +104,28 @@ Of the paper's stroke, u_max at α = 2 and 4 and power at α = 4,
 
 
 def time_scale_section(evidence: TimeScaleEvidence, out: Path) -> str:
-    """The evidence on the paper's ground motion and what no reading matches."""
+    """The evidence on the paper's ground motion and what no reading matches.
+
+    Parameters
+    ----------
+    evidence : TimeScaleEvidence
+        The readings of the record, the time-factor sweep, the SRI variants and
+        Table II under each reading (:mod:`control_design.studies.time_scale`).
+    out : Path
+        The report's folder: the section's CSV files and figure are written there.
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+    """
     results = evidence.results
     real, scaled = results[0], results[1]
     adopted, other = ((scaled, real) if evidence.time_scale == PAPER_TIME_SCALE
                       else (real, scaled))
-    write_csv(out / "readings.csv", [
-        {"reading": r.reading.label, "time_scale": r.reading.time_scale,
-         "pga_g": r.record.pga / STANDARD_GRAVITY, "quantity": x.key, "paper": x.paper,
-         "ours": x.ours, "deviation": x.deviation, "tolerance": x.tolerance,
-         "reproduced": x.reproduced} for r in results for x in r.verdicts()])
     sweep = evidence.sweep
-    write_csv(out / "time_factor_sweep.csv", sweep.rows())
-    fig = save_figure(time_factor_figure(sweep, PAPER_TIME_SCALE), out, "time_factor.png")
+    fig = _write_readings(evidence, out)
     keys = evidence.keys
-    n_ok, n_dem, holds = evidence.demands
     s_cross = sweep.paper_force_crossing()
     ratio_low, ratio_high = sweep.ratio_range(0.6)
     lines = [f"""## Which ground motion the paper used: the shaking-table time scale
@@ -167,7 +174,19 @@ sits at u_max = {keys[PAPER_TIME_SCALE]['fig04_force']:.0f} kgf at time scale
 {PAPER_TIME_SCALE:g}, as the paper says ("until u_max ≈ 800 kg"), and at
 {keys[1.0]['fig04_force']:.0f} kgf in real time.
 
-**The reading adopted.**  Time scale {PAPER_TIME_SCALE:g} reproduces
+{_adopted_reading(evidence, scaled, adopted)}"""]
+    lines.extend(_verdict_lines(adopted, other))
+    lines.append(_figures_side_by_side(keys, adopted.reading.time_scale))
+    lines.append(_sri_section(out, evidence))
+    lines.append(_grid_section(evidence))
+    lines.append(_table2_section(out, evidence.table2_rows))
+    return "\n".join(lines)
+
+
+def _adopted_reading(evidence: TimeScaleEvidence, scaled, adopted) -> str:
+    """The paragraphs on the reading the reproduction adopts, and why."""
+    n_ok, n_dem, holds = evidence.demands
+    return f"""**The reading adopted.**  Time scale {PAPER_TIME_SCALE:g} reproduces
 {n_ok[1]} of the {n_dem} demands, the real-time record {n_ok[0]} and the best
 PGA-only scaling {n_ok[3]}: the evidence
 {'supports' if holds else 'does not support'} the time-scaled record.  The
@@ -191,13 +210,19 @@ baselines) still use the record in real time.
 
 Each line follows from the table above and the stated tolerances; after a
 miss, the number that explains the gap.
-"""]
-    lines.extend(_verdict_lines(adopted, other))
-    lines.append(_figures_side_by_side(keys, adopted.reading.time_scale))
-    lines.append(_sri_section(out, evidence))
-    lines.append(_grid_section(evidence))
-    lines.append(_table2_section(out, evidence.table2_rows))
-    return "\n".join(lines)
+"""
+
+
+def _write_readings(evidence: TimeScaleEvidence, out: Path) -> str:
+    """Write the readings' CSV, the time-factor sweep's CSV and figure; the figure's name."""
+    write_csv(out / "readings.csv", [
+        {"reading": r.reading.label, "time_scale": r.reading.time_scale,
+         "pga_g": r.record.pga / STANDARD_GRAVITY, "quantity": x.key, "paper": x.paper,
+         "ours": x.ours, "deviation": x.deviation, "tolerance": x.tolerance,
+         "reproduced": x.reproduced} for r in evidence.results for x in r.verdicts()])
+    write_csv(out / "time_factor_sweep.csv", evidence.sweep.rows())
+    return save_figure(time_factor_figure(evidence.sweep, PAPER_TIME_SCALE), out,
+                       "time_factor.png")
 
 
 def _figures_side_by_side(keys: dict, adopted_scale: float) -> str:

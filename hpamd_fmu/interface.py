@@ -39,6 +39,7 @@ from . import variable_table
 
 __all__ = ["Variable", "StructureInterface", "ControllerInterface", "FMUInterface",
            "fmu_interface", "structure_interface", "building_interface", "controller_interface",
+           "OutputMap", "output_map",
            "model_amds", "default_sensors", "MAX_COMMAND_DELAYS", "MAX_DOF", "MAX_AMDS",
            "MAX_SENSORS"]
 
@@ -217,16 +218,87 @@ def structure_interface(model, sensors=()) -> StructureInterface:
     return building_interface(n, model_amds(model), sensors)
 
 
-def building_interface(n: int, amds, sensors=()) -> StructureInterface:
-    """The structure FMU's interface for ``n`` floors, the AMDs ``amds`` and ``sensors``."""
-    amds = tuple(amds)
+@dataclass(frozen=True)
+class OutputMap:
+    """Which states make each output of the structure FMU (:func:`output_map`).
+
+    Attributes
+    ----------
+    outputs : tuple of str
+        The outputs every structure FMU has, in order: each AMD's sensors,
+        ``roof_displacement``, ``roof_absolute_acceleration``, each AMD's
+        displacement and stroke, ``drift_n`` .. ``drift_1``.
+    sensed : tuple of str
+        The further states the controller senses, in its order.
+    rows : dict of str -> dict of int -> float
+        Per output but the accelerations, its coefficients on the states.
+    accelerations : dict of str -> int
+        Per absolute acceleration, the index of the velocity state it derives.
+    n_states : int
+        ``2 n_dof``.
+    """
+
+    outputs: tuple
+    sensed: tuple
+    rows: dict
+    accelerations: dict
+    n_states: int
+
+    def matrix(self, names) -> tuple[np.ndarray, tuple[int, ...]]:
+        """``(C, acc)`` of the outputs ``names``: ``y = C z``, ``acc`` as in the interface.
+
+        Parameters
+        ----------
+        names : sequence of str
+            Outputs of :attr:`outputs` and :attr:`sensed`.
+
+        Returns
+        -------
+        C : ndarray, shape (len(names), n_states)
+            Zero rows for the accelerations.
+        acc : tuple of int
+            Per output, -1 or the velocity state of its absolute acceleration.
+        """
+        C = np.zeros((len(names), self.n_states))
+        for r, name in enumerate(names):
+            for col, value in self.rows.get(name, {}).items():
+                C[r, col] = value
+        return C, tuple(self.accelerations.get(name, -1) for name in names)
+
+
+def _check_size(n: int, amds: tuple) -> None:
     k = len(amds)
     if n + k > MAX_DOF or k > MAX_AMDS:
         raise ValueError(f"the structure FMU holds at most {MAX_DOF} degrees of freedom "
                          f"(floors plus AMDs) and {MAX_AMDS} AMDs; the model has {n} floors "
                          f"and {k} AMDs")
+
+
+def output_map(n: int, amds, sensors=()) -> OutputMap:
+    """The structure FMU's outputs as combinations of the state ``z = [x; ẋ]``.
+
+    Parameters
+    ----------
+    n : int
+        Floors.
+    amds : sequence of AMDSpec
+        The AMDs (their floors).
+    sensors : sequence of str
+        The controller's sensors: outputs of the structure, or any other state.
+
+    Returns
+    -------
+    OutputMap
+
+    Raises
+    ------
+    ValueError
+        A sensor that is neither an output nor a state (or is an acceleration),
+        naming the ones that can be sensed.
+    """
+    amds = tuple(amds)
+    k = len(amds)
     states = signals.state_names(n, k)
-    nz = len(states)
     index = {name: i for i, name in enumerate(states)}
 
     def floor_index(floor_number: int) -> int:  # displacement of the paper's floor i
@@ -262,17 +334,23 @@ def building_interface(n: int, amds, sensors=()) -> StructureInterface:
     rest = [s for s in sensors if s not in rows]
     for name in rest:
         rows[name] = {index[name]: 1.0}
+    return OutputMap(outputs=tuple(primary), sensed=tuple(rest), rows=rows,
+                     accelerations=accelerations, n_states=len(states))
 
+
+def _structure_entries(n: int, amds: tuple, omap: OutputMap) -> dict[str, list]:
+    """The structure FMU's variables by group: (name, description, unit)."""
+    k = len(amds)
     forces = [signals.amd_signal("actuator_force", j, k) for j in range(1, k + 1)]
     sfx = [signals.amd_suffix(j, k) for j in range(1, k + 1)]
     of = ["" if k == 1 else f" of AMD {j}" for j in range(1, k + 1)]
     stroke_of = "x_a - x_5" if (n, k, amds[0].floor) == (5, 1, 1) else "the stroke"
-    entries = {
+    return {
         "FORCE": [(name, f"actuator force u{'' if k == 1 else f' of AMD {j + 1}'}, held over "
                    "each communication step", "N") for j, name in enumerate(forces)],
         "GROUND": [(signals.GROUND_ACCELERATION,
                     "ground acceleration x_g'', held over each step", "m/s2")],
-        "OUTPUT": [(name, _describe(name, n, amds), _unit(name)) for name in primary],
+        "OUTPUT": [(name, _describe(name, n, amds), _unit(name)) for name in omap.outputs],
         "ALPHA": [(f"alpha{s}", f"stroke amplification of the pulley block{o}", "1")
                   for s, o in zip(sfx, of, strict=True)],
         "MASS": [(f"mass{s}", f"mass block m_a{o}", "kg") for s, o in zip(sfx, of, strict=True)],
@@ -282,20 +360,41 @@ def building_interface(n: int, amds, sensors=()) -> StructureInterface:
                        "stroke_limit", None)],
         "STROKE_LIMIT": [(f"stroke_limit{s}", f"end stops of the piston{o} (MTS 244.11: 7.5 cm "
                           "dynamic)", "m") for s, o in zip(sfx, of, strict=True)],
-        "SENSED": [(name, _describe(name, n, amds), _unit(name)) for name in rest],
+        "SENSED": [(name, _describe(name, n, amds), _unit(name)) for name in omap.sensed],
     }
-    v = variable_table.numbered("HPAMDStructure", {"amds": k, "outputs": len(primary),
-                                                   "sensed": len(rest)}, entries)
+
+
+def building_interface(n: int, amds, sensors=()) -> StructureInterface:
+    """The structure FMU's interface for ``n`` floors, the AMDs ``amds`` and ``sensors``.
+
+    The size is checked against the C core's limits, the outputs computed by
+    :func:`output_map`, the variables numbered by the variable table.
+
+    Parameters
+    ----------
+    n : int
+        Floors.
+    amds : sequence of AMDSpec
+        The AMDs.
+    sensors : sequence of str
+        The controller's sensors (:func:`output_map`).
+
+    Returns
+    -------
+    StructureInterface
+    """
+    amds = tuple(amds)
+    _check_size(n, amds)
+    omap = output_map(n, amds, sensors)
+    v = variable_table.numbered("HPAMDStructure", {"amds": len(amds),
+                                                   "outputs": len(omap.outputs),
+                                                   "sensed": len(omap.sensed)},
+                                _structure_entries(n, amds, omap))
     out_names = [x.name for x in v if x.causality == "output"]
-    C = np.zeros((len(out_names), nz))
-    acc = []
-    for r, name in enumerate(out_names):
-        for col, value in rows.get(name, {}).items():
-            C[r, col] = value
-        acc.append(accelerations.get(name, -1))
+    C, acc = omap.matrix(out_names)
     return StructureInterface(n_floors=n, amds=amds, variables=tuple(v),
                               outputs=tuple(out_names), output_states=C,
-                              output_accelerations=tuple(acc))
+                              output_accelerations=acc)
 
 
 def controller_interface(sensors, n_forces: int = 1, n_floors: int = 5) -> ControllerInterface:

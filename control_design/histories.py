@@ -20,7 +20,7 @@ goes that way only.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -28,7 +28,8 @@ import numpy as np
 
 from .constants import r_si_to_paper
 from .deprecation import renamed
-from .signals import drift_names, floor_signal
+from .limited_signals import LIMITED_FIELDS, LimitedSignals
+from .signals import GROUND_ACCELERATION, drift_names, floor_signal
 
 if TYPE_CHECKING:
     from .gain import GainDesign
@@ -134,64 +135,29 @@ class TimeHistory:
 
     @property
     def stop_force(self) -> np.ndarray | None:
-        """:attr:`contact_force`, the end stops' mean force over each step (N)."""
+        """:attr:`contact_force`, the end stops' mean force over each step (N).
+
+        Returns
+        -------
+        ndarray or None
+        """
         return self.contact_force
 
+    def named_signals(self) -> dict:
+        """The history's named signals in python-control's layout (signals, T).
 
-#: The arrays of a :class:`LimitedSignals` (after ``limits``, ``law``, ``engine``).
-LIMITED_FIELDS = ("limits", "law", "engine", "xi", "command", "controller_force",
-                  "flow_correction", "end_stop_force", "force_saturated", "velocity_limited",
-                  "at_end_stop", "velocity_unheld")
+        What :class:`~control_design.response_data.Response`, the one
+        python-control adapter of the family, wraps; each member with named
+        signals (a response, a co-simulation) says which it has.
 
-
-@dataclass
-class LimitedSignals:
-    """What a response of the saturating engine carries besides its histories.
-
-    ``force[k]`` of the response is the actuator force at the piston as the
-    sample that starts at ``t_k`` begins: the command acting then (``u_k``
-    without delay, a command in flight with one), saturated, less what the
-    flow limit takes away over that sample.  The end-stop force is not part
-    of it (it is in ``end_stop_force`` and in the roof acceleration).  Arrays
-    have one value per sample; for several AMDs one column each.
-
-    Attributes
-    ----------
-    limits : ActuatorLimits or None
-        The limits applied (None: linear).
-    law : DelayedLaw
-        The control law, delay included.
-    engine : str
-        ``"linear"`` (no limit bound) or ``"step"``.
-    xi : ndarray, shape (T, 2 n_dof + L)
-        The loop state, plant states then the L commands in flight.
-    command : ndarray, shape (T,)
-        The controller's command before saturation, ``K ξ_k`` (+ ``G n_k``) (N).
-    controller_force : ndarray, shape (T,)
-        The command after saturation, the controller's output (N).
-    flow_correction : ndarray, shape (T,)
-        Force given up to the flow limit over the sample (N, <= 0 in effect).
-    end_stop_force : ndarray, shape (T,)
-        Mean force of the end stop over the sample, the end-of-sample impact
-        included (N).
-    force_saturated, velocity_limited, at_end_stop, velocity_unheld : ndarray of bool
-        Which limit acted in the sample; ``velocity_unheld`` marks samples in
-        which even ``±F`` could not hold the flow limit (the velocity then
-        exceeds V at the end of the sample).
-    """
-
-    limits: object = None
-    law: object = None
-    engine: str = "linear"
-    xi: np.ndarray | None = None
-    command: np.ndarray | None = None
-    controller_force: np.ndarray | None = None
-    flow_correction: np.ndarray | None = None
-    end_stop_force: np.ndarray | None = None
-    force_saturated: np.ndarray | None = None
-    velocity_limited: np.ndarray | None = None
-    at_end_stop: np.ndarray | None = None
-    velocity_unheld: np.ndarray | None = None
+        Returns
+        -------
+        dict
+            ``outputs``, ``states`` (or None), ``inputs`` (or None): arrays
+            (signals, T); ``output_labels``, ``state_labels``,
+            ``input_labels``: their names; ``title``.
+        """
+        raise NotImplementedError(f"a {type(self).__name__} has no named signals")
 
 
 class ResponseHistory(TimeHistory):
@@ -266,6 +232,21 @@ class ResponseHistory(TimeHistory):
         from .response_data import Response  # deferred: python-control, deprecated path
 
         return Response(self)
+
+    def named_signals(self) -> dict:
+        """The outputs :func:`response_output_names`, the states, the ground acceleration.
+
+        Returns
+        -------
+        dict
+            As :meth:`TimeHistory.named_signals`; the states are a view of
+            :attr:`state_history`.
+        """
+        return {"outputs": self.output_history(),
+                "output_labels": response_output_names(self.model),
+                "states": self.state_history.T, "state_labels": list(self.model.state_names),
+                "inputs": self.record.accel[None], "input_labels": [GROUND_ACCELERATION],
+                "title": f"{self.label()} under {self.record.name}"}
 
     def output_history(self) -> np.ndarray:
         """The outputs :func:`response_output_names`, python-control's layout (outputs, T).

@@ -25,7 +25,6 @@ import numpy as np
 from .deprecation import renamed
 from .exceptions import extra_hint
 from .histories import BatchResponse, ResponseHistory, response_output_names
-from .signals import GROUND_ACCELERATION
 
 __all__ = ["Response", "BatchResponse", "response_output_names"]
 
@@ -35,9 +34,12 @@ class Response(control.TimeResponseData):
 
     Parameters
     ----------
-    history : ResponseHistory
+    history : ResponseHistory or TimeHistory
         The response's arrays (:func:`~control_design.response.simulate_history`,
-        :func:`~control_design.saturation.limited_histories`, a batch member).
+        :func:`~control_design.saturation.limited_histories`, a batch member),
+        or any member of the family with named signals
+        (:meth:`~control_design.histories.TimeHistory.named_signals`: a
+        co-simulation's ``hpamd_fmu.hosts.CosimResult``).
     **arrays
         Instead of ``history``: the parameters of
         :class:`~control_design.histories.ResponseHistory` (``model``,
@@ -46,7 +48,7 @@ class Response(control.TimeResponseData):
 
     Attributes
     ----------
-    history : ResponseHistory
+    history : ResponseHistory or TimeHistory
         The arrays and physical signals; every attribute of it (``model``,
         ``design``, ``record``, ``force`` in N, ``roof_abs_accel`` in m/s²,
         ``amd_stroke`` in m, ``drifts`` in m, ``power`` in W, the saturating
@@ -59,16 +61,17 @@ class Response(control.TimeResponseData):
         elif arrays:
             raise TypeError("Response takes a ResponseHistory or its parameters, not both")
         self.history = history
-        model, record = history.model, history.record
+        signals = history.named_signals()
         super().__init__(
-            record.time, history.output_history(), inputs=record.accel[None],
-            output_labels=response_output_names(model), input_labels=[GROUND_ACCELERATION],
-            title=f"{history.label()} under {record.name}", sysname="hpamd")
+            history.time, signals["outputs"], inputs=signals["inputs"],
+            output_labels=signals["output_labels"], input_labels=signals["input_labels"],
+            title=signals["title"], sysname="hpamd", issiso=False)
         # The states as a view of the history's (python-control's constructor
         # copies them, a strided copy as large as the response itself).
-        self.x = history.state_history.T
-        self.nstates = self.x.shape[0]
-        self.state_labels = list(model.state_names)
+        if signals["states"] is not None:
+            self.x = signals["states"]
+            self.nstates = self.x.shape[0]
+            self.state_labels = list(signals["state_labels"])
 
     def __getattr__(self, name: str):
         # The physical signals live on the history (composition, not inheritance).

@@ -14,6 +14,8 @@ runs an SSP package (``HPAMD.ssp``) as it is in the fmpy master, Ecos or libcosi
 
 from __future__ import annotations
 
+import numpy as np
+
 from ._common import HOST_SCHEMES, RECORDED_OUTPUTS, CosimError, CosimResult
 
 __all__ = ["CosimResult", "CosimError", "RECORDED_OUTPUTS", "HOST_SCHEMES", "HOSTS",
@@ -57,6 +59,11 @@ def run_host(host: str, controller_fmu, structure_fmu, ground, step: float,
         ``"jacobi"``, or ``"gauss-seidel"`` for the container.
     controller_values : dict, optional
         Controller parameters (e.g. ``{"delay": 0.001}``).
+
+    Returns
+    -------
+    CosimResult
+        The recorded histories, the ground acceleration played among them.
     """
     if host not in HOST_SCHEMES:
         raise ValueError(f"host must be one of {', '.join(HOSTS)}; got {host!r}")
@@ -66,16 +73,20 @@ def run_host(host: str, controller_fmu, structure_fmu, ground, step: float,
     if host == "fmpy":
         from .fmpy_master import FMPyMaster
 
-        return FMPyMaster(controller_fmu, structure_fmu, controller_values).run(ground, step)
-    if host == "container":
+        result = FMPyMaster(controller_fmu, structure_fmu, controller_values).run(ground, step)
+    elif host == "container":
         from .container import run_container
 
-        return run_container(controller_fmu, structure_fmu, ground, step, scheme,
-                             controller_values)
-    if host == "ecos":
+        result = run_container(controller_fmu, structure_fmu, ground, step, scheme,
+                               controller_values)
+    elif host == "ecos":
         from .ecos import run_ecos
 
-        return run_ecos(controller_fmu, structure_fmu, ground, step, controller_values)
-    from .libcosim import run_libcosim
+        result = run_ecos(controller_fmu, structure_fmu, ground, step, controller_values)
+    else:
+        from .libcosim import run_libcosim
 
-    return run_libcosim(controller_fmu, structure_fmu, ground, step, controller_values)
+        result = run_libcosim(controller_fmu, structure_fmu, ground, step, controller_values)
+    if result.ground is None:  # the record the host played: the result's input
+        result.ground = np.asarray(ground, dtype=float)
+    return result

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from control_design import signals
+from control_design.histories import TimeHistory
 from control_design.metrics import AMD_KEYS, amd_metric_key
 from control_design.metrics import history_peaks as peak_metrics
 
@@ -107,15 +109,37 @@ def cosim_metrics(outputs: dict, force, n_amds: int) -> dict:
     return metrics
 
 
+#: A state's name (:func:`control_design.signals.state_names`): an AMD's or a floor's
+#: displacement or velocity relative to the ground.
+_STATE_NAME = re.compile(r"^(?:amd_(?P<amd_q>displacement|velocity)(?:_(?P<j>\d+))?"
+                         r"|(?:roof|floor_(?P<floor>\d+))_(?P<floor_q>displacement|velocity))$")
+
+
+def _state_order(name: str) -> tuple:
+    """Sort key of :func:`control_design.signals.state_names`' order: displacements
+    before velocities, AMDs before floors, AMD 1 first, the roof first."""
+    m = _STATE_NAME.match(name)
+    if m["amd_q"]:
+        return (m["amd_q"] == "velocity", 0, int(m["j"] or 1))
+    return (m["floor_q"] == "velocity", 1, -int(m["floor"]) if m["floor"] else -np.inf)
+
+
 @dataclass
-class CosimResult:
+class CosimResult(TimeHistory):
     """Time histories on the communication grid ``t_j = t_0 + j h`` and their peaks.
+
+    A member of the time-history family (:class:`control_design.histories.TimeHistory`:
+    ``time``, ``force``, ``ground``, ``dt``); its FMUs' states are not
+    recorded (``state_history`` is None), its recorded outputs are named
+    signals.  ``control_design.Response(result)`` is the co-simulation as a
+    ``control.TimeResponseData`` with :func:`control_design.simulate`'s names
+    (:meth:`named_signals`).
 
     Attributes
     ----------
     host, scheme : str
     step : float
-        Communication step h (s).
+        Communication step h (s), the grid's ``dt``.
     time : ndarray, shape (n + 1,)
     outputs : dict of str -> ndarray, shape (n + 1,)
         The recorded structure outputs (:attr:`LoopWiring.recorded`) at each
@@ -128,6 +152,9 @@ class CosimResult:
         :func:`cosim_metrics` of the histories (each AMD's keys for several).
     info : dict
         Host-specific details (FMU paths, parameters, timings).
+    ground : ndarray, shape (n,), optional
+        Ground acceleration (m/s²) held over each step (:func:`run_host` and
+        the SSP runs record it); None if not known.
     """
 
     host: str
@@ -138,8 +165,11 @@ class CosimResult:
     force: np.ndarray
     metrics: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    ground: np.ndarray | None = None
 
     def __post_init__(self):
+        self.state_history = None  # the FMUs' states are inside them
+        self.contact_force = None
         force = np.asarray(self.force)
         k = 1 if force.ndim == 1 else force.shape[1]
         strokes = [signals.amd_signal("amd_stroke", j, k) for j in range(1, k + 1)]
@@ -147,3 +177,62 @@ class CosimResult:
                                     ("roof_displacement", "roof_absolute_acceleration",
                                      *strokes)):
             self.metrics = cosim_metrics(self.outputs, force, k)
+
+    @property
+    def n_amds(self) -> int:
+        """The AMDs (one force column each)."""
+        return 1 if np.ndim(self.force) == 1 else int(np.shape(self.force)[1])
+
+    def state(self, name: str) -> np.ndarray:
+        """A recorded state's history by name (``"roof_velocity"``), in m or m/s.
+
+        Parameters
+        ----------
+        name : str
+            A state name the structure outputs and the host recorded.
+
+        Returns
+        -------
+        ndarray, shape (n + 1,)
+        """
+        if _STATE_NAME.match(name) is None or name not in self.outputs:
+            known = [s for s in self.outputs if _STATE_NAME.match(s)]
+            raise ValueError(f"{name!r} is not a recorded state; recorded: {', '.join(known)}")
+        return self.outputs[name]
+
+    def named_signals(self) -> dict:
+        """The recorded signals under the names and in the order of ``simulate``'s.
+
+        Outputs: ``roof_displacement``, ``roof_absolute_acceleration``, each
+        AMD's ``amd_stroke`` and ``actuator_force`` (the controller's output,
+        :attr:`force`), the recorded ``drift_i``; states: the recorded states
+        (the sensors, each AMD's displacement, ``roof_displacement``), in the
+        order of :func:`control_design.signals.state_names`; input:
+        ``ground_acceleration`` held over each step, NaN at the last point
+        (no step follows it), when :attr:`ground` is known.  Each row is the
+        recorded array itself.
+
+        Returns
+        -------
+        dict
+            As :meth:`control_design.histories.TimeHistory.named_signals`.
+        """
+        k, rec = self.n_amds, self.outputs
+        force = np.asarray(self.force, float).reshape(len(self.time), k)
+        names = [n for n in ("roof_displacement", "roof_absolute_acceleration") if n in rec]
+        names += [n for j in range(1, k + 1) if (n := signals.amd_signal("amd_stroke", j, k))
+                  in rec]
+        drifts = sorted((n for n in rec if re.fullmatch(r"drift_\d+", n)),
+                        key=lambda n: int(n[len("drift_"):]))
+        forces = [signals.amd_signal("actuator_force", j, k) for j in range(1, k + 1)]
+        outputs = np.vstack([*(rec[n] for n in names), *force.T, *(rec[n] for n in drifts)])
+        states = sorted((n for n in rec if _STATE_NAME.match(n)), key=_state_order)
+        inputs = None
+        if self.ground is not None:
+            inputs = np.full((1, len(self.time)), np.nan)
+            inputs[0, :len(self.ground)] = self.ground
+        return {"outputs": outputs, "output_labels": names + forces + drifts,
+                "states": np.vstack([rec[n] for n in states]) if states else None,
+                "state_labels": states, "inputs": inputs,
+                "input_labels": [signals.GROUND_ACCELERATION] if inputs is not None else None,
+                "title": f"co-simulation ({self.host}, {self.scheme}, h = {self.step:g} s)"}

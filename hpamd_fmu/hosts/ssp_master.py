@@ -117,13 +117,13 @@ def system_result(host: str, system, roles: SSPRoles, outputs: dict, force, grou
     """A :class:`CosimResult` of the recorded histories of a package run."""
     n = len(ground)
     force = np.asarray(force, dtype=float)
+    ground = np.asarray(ground, dtype=float)
     return CosimResult(host=host, scheme="jacobi", step=system.step,
                        time=system.start_time + system.step * np.arange(n + 1),
                        outputs=outputs, force=force[:, 0].copy() if force.shape[1] == 1
-                       else force, info={"ground": np.asarray(ground, dtype=float),
-                                         "wall_time_s": wall, "steps": n,
-                                         "us_per_step": 1e6 * wall / max(n, 1),
-                                         "ssp": str(system.path)})
+                       else force, ground=ground,
+                       info={"ground": ground, "wall_time_s": wall, "steps": n,
+                             "us_per_step": 1e6 * wall / max(n, 1), "ssp": str(system.path)})
 
 
 def run_ssp(host: str, path, *, duration: float | None = None, ground=None) -> CosimResult:

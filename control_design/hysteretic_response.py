@@ -327,6 +327,21 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
         if step % _DIVERGENCE_EVERY == 0 or step == T_len - 2:
             _check_divergence(plant, X, (step + 1) * dt)
         step += 1
+    return _history(plant, ctl, design, model, rec, states, sent, commands, X,
+                    (signs, plastic, zvar), energy)
+
+
+def _history(plant, ctl, design, model, rec, states, sent, commands, X, per_sample,
+             energy: bool) -> HystereticHistory:
+    """The response of a run of :func:`_run` from its per-sample arrays and final state.
+
+    ``per_sample``: the bilinear storeys' signs and plastic drifts, or
+    Bouc-Wen's ``z`` (the others None).
+    """
+    signs, plastic, zvar = per_sample
+    T_len, k, m = states.shape[0], plant.k, plant.m
+    whole, frac = ctl.whole, ctl.fraction_substeps
+    bilinear = isinstance(plant, BilinearStoreys)
     # The command acting as each sample starts: the oldest one in flight.
     first = np.arange(T_len) - whole - (1 if frac else 0)
     acting_at_start = np.where((first >= 0)[:, None], sent[np.clip(first, 0, None)], 0.0)

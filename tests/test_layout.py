@@ -149,7 +149,7 @@ def test_the_function_walk_sees_every_function():
 
 
 #: Functions still to be split, ``path:name``; each stays listed only while it is too long.
-STILL_TOO_LONG = {"control_design/hysteretic_response.py:_run"}
+STILL_TOO_LONG: set[str] = set()
 
 
 def test_no_function_is_longer_than_the_limit():

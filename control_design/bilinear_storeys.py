@@ -57,7 +57,21 @@ class _Status:
 
 
 class BilinearStoreys(StoreyStructure):
-    """The bilinear building, exact between events (module docstring)."""
+    """The bilinear building, exact between events (module docstring).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        A shear building (:func:`control_design.hysteresis.storey_springs`) and its AMDs.
+    hysteresis : Hysteresis
+        The storeys' law, one entry per storey.
+    substeps : int
+        Substeps per sample.
+    dt : float
+        The controller's sampling period Δt (s).
+    energy : bool
+        Also integrate the energy balance.
+    """
 
     def __init__(self, model, hysteresis, substeps, dt, energy: bool) -> None:
         super().__init__(model, hysteresis, substeps, dt)
@@ -158,12 +172,38 @@ class BilinearStoreys(StoreyStructure):
         return self._offsets
 
     def flow(self, st: _Status, X: np.ndarray, tau: float) -> np.ndarray:
-        """``e^{A τ} X`` by its Taylor series (τ at most a substep)."""
+        """``e^{A τ} X`` by its Taylor series (τ at most a substep).
+
+        Parameters
+        ----------
+        st : _Status
+            The matrices of the current set of yielding storeys.
+        X : ndarray
+            The augmented state.
+        tau : float
+            Time (s), at most a substep.
+
+        Returns
+        -------
+        ndarray
+        """
         return _taylor(tau, st.taylor) @ (st.powers[:st.taylor + 1] @ X)
 
     # --- one segment of a sample: a held command, substeps on the grid -----------
     def advance(self, X: np.ndarray, n_sub: int) -> np.ndarray:
-        """``X`` (augmented, at a grid point) after ``n_sub`` substeps, events included."""
+        """``X`` (augmented, at a grid point) after ``n_sub`` substeps, events included.
+
+        Parameters
+        ----------
+        X : ndarray
+            The augmented state (the held command and ground in it).
+        n_sub : int
+            Substeps.
+
+        Returns
+        -------
+        ndarray
+        """
         n = self.n
         while n_sub > 0:
             st = self.status()
@@ -299,20 +339,61 @@ class BilinearStoreys(StoreyStructure):
 
     # --- bookkeeping ----------------------------------------------------------
     def forces_and_z(self, drifts, sign, plastic) -> tuple[np.ndarray, np.ndarray]:
-        """Storey forces (N) and ``z`` for drifts with their yielding signs and plastic drifts."""
+        """Storey forces (N) and ``z`` for drifts with their yielding signs and plastic drifts.
+
+        Parameters
+        ----------
+        drifts : ndarray, shape (..., n)
+            Storey drifts (m), storey 1 first.
+        sign : ndarray, shape (..., n)
+            ±1 for a yielding storey, 0 for an elastic one.
+        plastic : ndarray, shape (..., n)
+            Plastic drifts (m).
+
+        Returns
+        -------
+        forces : ndarray
+        z : ndarray
+        """
         z = np.where(sign != 0, sign, (drifts - plastic) / self.dy)
         return self.ratio * self.k_spring * drifts + self.q_y * z, z
 
     def storey_force(self, X: np.ndarray) -> np.ndarray:
-        """Storey forces (N, storey 1 first) at the augmented state ``X``."""
+        """Storey forces (N, storey 1 first) at the augmented state ``X``.
+
+        Parameters
+        ----------
+        X : ndarray
+            The augmented state.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
         return self.forces_and_z(self.T @ X[:self.n_dof], self.sign, self.plastic)[0]
 
     def hysteretic_variable(self, X: np.ndarray) -> np.ndarray:
-        """``z = (d - p)/d_y`` (elastic) or the yielding sign."""
+        """``z = (d - p)/d_y`` (elastic) or the yielding sign.
+
+        Parameters
+        ----------
+        X : ndarray
+            The augmented state.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
         return self.forces_and_z(self.T @ X[:self.n_dof], self.sign, self.plastic)[1]
 
     def finish(self, X: np.ndarray) -> None:
-        """Close the yielding still under way at the end (its dissipation so far)."""
+        """Close the yielding still under way at the end (its dissipation so far).
+
+        Parameters
+        ----------
+        X : ndarray
+            The augmented state at the end of the record.
+        """
         d = self.T @ X[:self.n_dof]
         going = self.sign != 0
         p = d - self.sign * self.dy

@@ -70,7 +70,19 @@ def _rms(a: np.ndarray, axis=0) -> np.ndarray:
 
 
 def response_measures(resp) -> dict:
-    """The measures behind the criteria of one response (linear or hysteretic history)."""
+    """The measures behind the criteria of one response (linear or hysteretic history).
+
+    Parameters
+    ----------
+    resp : ResponseHistory or HystereticHistory
+        One response (a hysteretic one's storey forces enter the restoring forces).
+
+    Returns
+    -------
+    dict of str -> float
+        Peaks and RMS of the drifts, floor accelerations and base shear, peak
+        displacement and velocity, the weight; the device's with a design.
+    """
     m = resp.model
     z, n_dof = resp.state_history, m.n_dof
     x, v = z[:, :n_dof], z[:, n_dof:]
@@ -158,7 +170,18 @@ class Evaluation:
     measures: list = field(default_factory=list)
 
     def worst(self, key: str) -> float | None:
-        """The benchmark's value of a criterion: its largest over the cases."""
+        """The benchmark's value of a criterion: its largest over the cases.
+
+        Parameters
+        ----------
+        key : str
+            A criterion (``"J1"`` ..).
+
+        Returns
+        -------
+        float or None
+            None when no case has a value.
+        """
         got = [v for v in self.values[key] if v is not None]
         return max(got) if got else None
 

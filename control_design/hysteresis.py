@@ -108,7 +108,17 @@ class Hysteresis:
         return (np.array(self.yield_drift[::-1]), np.array(self.post_yield_ratio[::-1]))
 
     def elastic(self, factor: float = 1e6) -> Hysteresis:
-        """The same law with every yield drift times ``factor``: elastic in practice."""
+        """The same law with every yield drift times ``factor``: elastic in practice.
+
+        Parameters
+        ----------
+        factor : float
+            The yield drifts' factor.
+
+        Returns
+        -------
+        Hysteresis
+        """
         return Hysteresis(self.model, tuple(d * factor for d in self.yield_drift),
                           self.post_yield_ratio, self.exponent, self.beta, self.gamma)
 
@@ -144,9 +154,21 @@ def _storey_list(spec: dict, key: str, n: int | None, what: str, problems: list)
 def hysteresis_from_table(spec, n: int | None, shear: bool):
     """A structure file's ``[hysteresis]`` table: ``(Hysteresis or None, problems)``.
 
-    ``problems`` lists ``(key path within the table, message)``; ``n`` is the
-    building's number of storeys (if known), ``shear`` whether it gives
-    ``storey_stiffness``.
+    Parameters
+    ----------
+    spec : dict
+        The table as read.
+    n : int or None
+        The building's number of storeys, if known.
+    shear : bool
+        Whether the file gives ``storey_stiffness`` (a shear building).
+
+    Returns
+    -------
+    hysteresis : Hysteresis or None
+        None when there are problems.
+    problems : list of (tuple, str)
+        ``(key path within the table, message)``.
     """
     problems: list = []
     if not isinstance(spec, dict):
@@ -206,6 +228,16 @@ def storey_springs(model) -> tuple[np.ndarray, np.ndarray]:
     roof first).  The structure must be a shear building, ``K_s = T_sᵀ
     diag(k) T_s``: the storeys that yield are its springs.
 
+    Parameters
+    ----------
+    model : HPAMDModel
+        A shear building and its AMDs.
+
+    Returns
+    -------
+    k : ndarray, shape (n,)
+    T : ndarray, shape (n, n_dof)
+
     Raises
     ------
     ValueError
@@ -227,7 +259,23 @@ def storey_springs(model) -> tuple[np.ndarray, np.ndarray]:
 
 
 def bouc_wen_rate(z, drift_rate, yield_drift, exponent: float, beta: float, gamma: float):
-    """``ż`` of the Bouc-Wen law (1/s) for ``z`` and the drift rate ``ḋ`` (arrays or floats)."""
+    """``ż`` of the Bouc-Wen law (1/s) for ``z`` and the drift rate ``ḋ`` (arrays or floats).
+
+    Parameters
+    ----------
+    z : float or ndarray
+        The hysteretic variable.
+    drift_rate : float or ndarray
+        ``ḋ`` (m/s).
+    yield_drift : float or ndarray
+        ``d_y`` (m).
+    exponent, beta, gamma : float
+        The law's ``n``, ``β``, ``γ``.
+
+    Returns
+    -------
+    float or ndarray
+    """
     az = np.abs(z)
     return (drift_rate - beta * np.abs(drift_rate) * az ** (exponent - 1) * z
             - gamma * drift_rate * az ** exponent) / yield_drift

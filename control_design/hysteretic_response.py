@@ -109,9 +109,9 @@ class HystereticHistory(ResponseHistory):
     """A :class:`~control_design.histories.ResponseHistory` of a hysteretic building.
 
     Besides the states and actuator forces at the samples (the force acting
-    as each sample starts, as :class:`~control_design.histories.LimitedHistory`):
+    as each sample starts, as in a response of the saturating engine):
 
-    Attributes
+    Parameters
     ----------
     hysteresis : Hysteresis
     substeps : int
@@ -133,6 +133,10 @@ class HystereticHistory(ResponseHistory):
         With ``energy=True``: the energy balance (J) over the record,
         ``input``, ``damped``, ``actuator``, ``hysteretic``, ``kinetic``,
         ``strain`` (at the end).
+    **arrays
+        The parameters of :class:`~control_design.histories.ResponseHistory`.
+
+    Each parameter is an attribute of the same name.
     """
 
     def __init__(self, *, hysteresis, substeps, storey_force, hysteretic_variable,
@@ -403,6 +407,15 @@ def hysteretic_peak_metrics(history: HystereticHistory) -> dict:
 
     The roof acceleration is the hysteretic building's, and the SRI's strain
     energy the recoverable one, ``½ Σ (a k d² + (1 - a) k (d_y z)²)``.
+
+    Parameters
+    ----------
+    history : HystereticHistory
+        One response.
+
+    Returns
+    -------
+    dict
     """
     from .metrics import AMD_KEYS, DRIFT_PEAKS, amd_metric_key, metric_keys, metric_set
 
@@ -444,6 +457,17 @@ def hysteretic_response_metrics(history: HystereticHistory,
     The reductions (``1 - controlled / uncontrolled``) are those of
     :func:`control_design.metrics.reductions`, plus the peak ductility's and
     the total hysteretic energy's (None where the uncontrolled value is 0).
+
+    Parameters
+    ----------
+    history : HystereticHistory
+        The controlled response.
+    uncontrolled : HystereticHistory
+        The uncontrolled building under the same record.
+
+    Returns
+    -------
+    dict
     """
     from .metrics import reductions
 

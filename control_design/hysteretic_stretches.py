@@ -28,6 +28,19 @@ class LinearStretch:
     ``ξ = [z; c; u_(k-1) .. u_(k-L)]``: ``ξ_(k+1) = A ξ_k + F1 w_(k+1) + F0 w_k``;
     the fast check's values over the sample are ``watch ξ_k + watch_w0 w_k +
     watch_w1 w_(k+1)`` and the command ``u_k = sent ξ_k``.
+
+    Parameters
+    ----------
+    A, F1, F0 : ndarray
+        The recursion.
+    watch, watch_w0, watch_w1 : ndarray
+        The fast check's rows on ``ξ_k``, ``w_k`` and ``w_(k+1)``.
+    sent : ndarray
+        The command's rows on ``ξ_k``.
+    powers : ndarray, shape (STRETCH_MAX + 1, dim, dim)
+        ``A^j``.
+    toeplitz : ndarray, shape (STRETCH_MAX, STRETCH_MAX, dim)
+        ``A^(i-c) (A F1 + F0)`` for ``c <= i``.
     """
 
     A: np.ndarray
@@ -42,7 +55,22 @@ class LinearStretch:
 
 
 def stretch(plant, ctl, dt: float) -> LinearStretch:
-    """The :class:`LinearStretch` of the plant's current yielding storeys under ``ctl``."""
+    """The :class:`LinearStretch` of the plant's current yielding storeys under ``ctl``.
+
+    Parameters
+    ----------
+    plant : BilinearStoreys
+        The building, its current set of yielding storeys.
+    ctl : object
+        The sampled controller of :func:`~control_design.hysteretic_response.simulate_hysteretic`
+        (its gains, delay and force limit).
+    dt : float
+        Sampling period Δt (s).
+
+    Returns
+    -------
+    LinearStretch
+    """
     st = plant.status()
     key = (ctl.key, tuple(plant.sign))
     got = plant._stretches.get(key)
@@ -99,7 +127,30 @@ def stretch(plant, ctl, dt: float) -> LinearStretch:
 
 
 def try_stretch(plant, ctl, sx: LinearStretch, xi0, w_seg, bounds):
-    """``(accepted, ξ_1..ξ_accepted, u at the accepted starts)`` of a stretch from ``ξ0``."""
+    """``(accepted, ξ_1..ξ_accepted, u at the accepted starts)`` of a stretch from ``ξ0``.
+
+    Parameters
+    ----------
+    plant : BilinearStoreys
+        The building.
+    ctl : object
+        The sampled controller.
+    sx : LinearStretch
+        The stretch's recursion (:func:`stretch`).
+    xi0 : ndarray
+        ``ξ`` at the first sample.
+    w_seg : ndarray, shape (B + 1,)
+        Ground acceleration at the stretch's samples (m/s²).
+    bounds : ndarray
+        The fast check's bounds: beyond them a storey may change.
+
+    Returns
+    -------
+    accepted : int
+        Samples taken before the first that fails the check or saturates.
+    xi : ndarray, shape (accepted, dim)
+    u : ndarray, shape (accepted, k)
+    """
     B = w_seg.size - 1
     eta0 = xi0 - sx.F1 * w_seg[0]
     eta = sx.powers[1:B + 1] @ eta0 + np.einsum("icd,c->id", sx.toeplitz[:B, :B], w_seg[:B])

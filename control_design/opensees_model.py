@@ -45,7 +45,17 @@ def import_openseespy():
 
 
 def rayleigh_of(model) -> tuple[float, float]:
-    """``(a0, a1)`` with ``C_s = a0 M_s + a1 K_s`` (ValueError if the damping is not Rayleigh)."""
+    """``(a0, a1)`` with ``C_s = a0 M_s + a1 K_s`` (ValueError if the damping is not Rayleigh).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        The building.
+
+    Returns
+    -------
+    a0, a1 : float
+    """
     M, C, K = model.Ms, model.Cs, model.Ks
     basis = np.column_stack([M.ravel(), K.ravel()])
     (a0, a1), *_ = np.linalg.lstsq(basis, C.ravel(), rcond=None)
@@ -139,6 +149,17 @@ class OpenSeesShearBuilding:
     def run(self, record, dt: float, controller=None, tolerance: float = 1e-12) -> dict:
         """The response to ``record`` sampled every ``dt``; ``controller(k, z) -> u`` (N, k
         values) is held over each sample as nodal loads ``B u``.
+
+        Parameters
+        ----------
+        record : GroundMotion
+            Resampled to ``dt`` if needed.
+        dt : float
+            Sampling period (s).
+        controller : callable, optional
+            ``controller(k, z) -> u``; None: uncontrolled.
+        tolerance : float
+            Newton's ``NormDispIncr`` tolerance (m).
 
         Returns
         -------

@@ -18,7 +18,19 @@ __all__ = ["StoreyStructure", "BoucWenStoreys", "energy_forms", "van_loan"]
 
 
 class StoreyStructure:
-    """A shear building's matrices and its storeys: what both integrators share."""
+    """A shear building's matrices and its storeys: what both integrators share.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        A shear building (:func:`control_design.hysteresis.storey_springs`) and its AMDs.
+    hysteresis : Hysteresis
+        The storeys' law, one entry per storey.
+    substeps : int
+        Substeps per sample.
+    dt : float
+        The controller's sampling period Δt (s).
+    """
 
     def __init__(self, model, hysteresis: Hysteresis, substeps: int, dt: float) -> None:
         if hysteresis.n_storeys != model.n_floors:
@@ -39,7 +51,19 @@ class StoreyStructure:
 
     def energy_now(self, x, v, hyst_elastic) -> tuple[float, float]:
         """``(kinetic, strain)`` (J): the strain of the elastic parts and of the hysteretic
-        springs' recoverable deformation ``hyst_elastic`` (``d_y z``)."""
+        springs' recoverable deformation ``hyst_elastic`` (``d_y z``).
+
+        Parameters
+        ----------
+        x, v : ndarray, shape (n_dof,)
+            Displacements (m) and velocities (m/s).
+        hyst_elastic : ndarray, shape (n,)
+            The hysteretic springs' recoverable drift ``d_y z`` (m).
+
+        Returns
+        -------
+        kinetic, strain : float
+        """
         m = self.model
         d = self.T @ x
         strain = 0.5 * (x @ m.K @ x - self.k_post @ d ** 2 + self.k_post @ hyst_elastic ** 2)
@@ -47,7 +71,23 @@ class StoreyStructure:
 
 
 def energy_forms(st: StoreyStructure, size: int, iu: slice, ig: int) -> np.ndarray:
-    """``Q`` (3, size, size) with the input, damped and actuator powers ``Xᵀ Q X``."""
+    """``Q`` (3, size, size) with the input, damped and actuator powers ``Xᵀ Q X``.
+
+    Parameters
+    ----------
+    st : StoreyStructure
+        The building.
+    size : int
+        Length of the augmented state ``X``.
+    iu : slice
+        The held commands' entries of ``X``.
+    ig : int
+        The ground acceleration's entry of ``X``.
+
+    Returns
+    -------
+    ndarray, shape (3, size, size)
+    """
     m = st.model
     n_dof = st.n_dof
     v = slice(n_dof, 2 * n_dof)
@@ -60,7 +100,21 @@ def energy_forms(st: StoreyStructure, size: int, iu: slice, ig: int) -> np.ndarr
 
 
 def van_loan(A: np.ndarray, Q: np.ndarray, tau: float) -> np.ndarray:
-    """``∫_0^τ e^{Aᵀs} Q e^{As} ds`` for each of the stacked ``Q`` (Van Loan, 1978)."""
+    """``∫_0^τ e^{Aᵀs} Q e^{As} ds`` for each of the stacked ``Q`` (Van Loan, 1978).
+
+    Parameters
+    ----------
+    A : ndarray, shape (size, size)
+        The system matrix.
+    Q : ndarray, shape (q, size, size)
+        The quadratic forms.
+    tau : float
+        The interval (s).
+
+    Returns
+    -------
+    ndarray, shape (q, size, size)
+    """
     size = A.shape[0]
     out = np.empty_like(Q)
     for i, q in enumerate(Q):
@@ -74,7 +128,21 @@ def van_loan(A: np.ndarray, Q: np.ndarray, tau: float) -> np.ndarray:
 
 
 class BoucWenStoreys(StoreyStructure):
-    """The Bouc-Wen building: fourth-order Runge-Kutta per substep (module docstring)."""
+    """The Bouc-Wen building: fourth-order Runge-Kutta per substep (module docstring).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        A shear building (:func:`control_design.hysteresis.storey_springs`) and its AMDs.
+    hysteresis : Hysteresis
+        The storeys' law, one entry per storey.
+    substeps : int
+        Substeps per sample.
+    dt : float
+        The controller's sampling period Δt (s).
+    energy : bool
+        Also integrate the energy balance.
+    """
 
     def __init__(self, model, hysteresis, substeps, dt, energy: bool) -> None:
         super().__init__(model, hysteresis, substeps, dt)
@@ -116,6 +184,25 @@ class BoucWenStoreys(StoreyStructure):
         return out
 
     def advance_rk(self, X, n_sub: int, u, g0: float, slope: float) -> np.ndarray:
+        """``X`` after ``n_sub`` Runge-Kutta substeps under a held command.
+
+        Parameters
+        ----------
+        X : ndarray
+            The state, ``z`` and the energy integrals.
+        n_sub : int
+            Substeps.
+        u : ndarray, shape (k,)
+            The command held (N).
+        g0 : float
+            Ground acceleration at the start (m/s²).
+        slope : float
+            Its rate over the sample (m/s³): linear between samples.
+
+        Returns
+        -------
+        ndarray
+        """
         h, rate = self.h, self._rate
         bu, bv = self.Bu @ u, self.B @ u  # the held command's accelerations and loads
         half = 0.5 * h
@@ -129,10 +216,35 @@ class BoucWenStoreys(StoreyStructure):
         return X
 
     def storey_force(self, X) -> np.ndarray:
+        """Storey forces (N, storey 1 first) at the state ``X``.
+
+        Parameters
+        ----------
+        X : ndarray
+            The state with ``z``.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
         d = self.T @ X[:self.n_dof]
         return self.ratio * self.k_spring * d + self.q_y * X[self.iz]
 
     def forces_and_z(self, drifts, z) -> tuple[np.ndarray, np.ndarray]:
+        """Storey forces (N) of drifts and ``z``, and ``z`` itself.
+
+        Parameters
+        ----------
+        drifts : ndarray, shape (..., n)
+            Storey drifts (m), storey 1 first.
+        z : ndarray, shape (..., n)
+            The hysteretic variables.
+
+        Returns
+        -------
+        forces : ndarray
+        z : ndarray
+        """
         return self.ratio * self.k_spring * drifts + self.q_y * z, z
 
 

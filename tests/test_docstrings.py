@@ -20,14 +20,8 @@ import pytest
 
 import control_design as cd
 
-#: Modules being written in parallel branches; their docstrings are checked there.
-EXCLUDED = {
-    "control_design.hysteresis", "control_design.hysteretic_response",
-    "control_design.storey_plants", "control_design.bilinear_storeys",
-    "control_design.hysteretic_stretches", "control_design.evaluation",
-    "control_design.opensees_model", "control_design.cli.evaluate",
-    "control_design.cli.hysteretic",
-}
+#: Modules left out of the check (none: every module of the package is checked).
+EXCLUDED: set[str] = set()
 
 #: Modules whose public names still lack a complete Parameters section; each stays
 #: listed only while one of its names fails.  The sections would take each of these

@@ -21,6 +21,13 @@ FORMATS = ("text", "markdown", "csv")
 
 
 def register(sub) -> None:
+    """Add the command's parser, its options and its handler to ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands of ``hpamd``.
+    """
     p = sub.add_parser("evaluate", help="the benchmark evaluation criteria (J1-J17, "
                                         "normalised by the uncontrolled building) over "
                                         "records and intensities")

@@ -17,7 +17,13 @@ __all__ = ["structure_hysteresis", "HystereticRun", "hysteretic_run", "hystereti
 
 
 def add_substeps_argument(parser: argparse.ArgumentParser) -> None:
-    """``--substeps M``: the hysteretic integrator's substeps per controller sample."""
+    """``--substeps M``: the hysteretic integrator's substeps per controller sample.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    """
     from ..hysteretic_response import DEFAULT_SUBSTEPS
 
     parser.add_argument("--substeps", type=int, default=DEFAULT_SUBSTEPS, metavar="M",
@@ -26,7 +32,17 @@ def add_substeps_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def structure_hysteresis(args: argparse.Namespace):
-    """The ``[hysteresis]`` of ``--structure`` (None: a linear building or no file)."""
+    """The ``[hysteresis]`` of ``--structure`` (None: a linear building or no file).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    Hysteresis or None
+    """
     path = getattr(args, "structure", None)
     if path is None:
         return None
@@ -37,7 +53,19 @@ def structure_hysteresis(args: argparse.Namespace):
 
 @dataclass
 class HystereticRun:
-    """A hysteretic building's response, its uncontrolled one and their metrics."""
+    """A hysteretic building's response, its uncontrolled one and their metrics.
+
+    Attributes
+    ----------
+    response : HystereticHistory
+        The controlled building.
+    uncontrolled : HystereticHistory
+        The same building with its AMDs free.
+    metrics : dict
+        :func:`~control_design.hysteretic_response.hysteretic_response_metrics`.
+    json : dict
+        What ``--json`` adds: the law, substeps, the gain's model, the engine.
+    """
 
     response: object
     uncontrolled: object
@@ -47,7 +75,31 @@ class HystereticRun:
 
 def hysteretic_run(args: argparse.Namespace, setup, record, hysteresis,
                    noise=None) -> HystereticRun:
-    """The responses ``hpamd simulate`` reports for a hysteretic building."""
+    """The responses ``hpamd simulate`` reports for a hysteretic building.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``--evaluation``, ``--peak-step``, ``--substeps``).
+    setup : LoopSetup
+        The command's loop (:func:`control_design.cli.loop.loop_from_args`):
+        the evaluated design, its law and limits, the bare model.
+    record : GroundMotion
+        The ground motion.
+    hysteresis : Hysteresis
+        The storeys' law.
+    noise : ndarray, optional
+        Sensor noise at the samples.
+
+    Returns
+    -------
+    HystereticRun
+
+    Raises
+    ------
+    CLIError
+        An option a hysteretic building does not take, or a diverging run.
+    """
     from ..hysteretic_response import (
         DivergenceError,
         hysteretic_response_metrics,
@@ -81,7 +133,17 @@ def hysteretic_run(args: argparse.Namespace, setup, record, hysteresis,
 
 
 def hysteretic_lines(run: HystereticRun) -> list[str]:
-    """The text lines ``hpamd simulate`` adds for a hysteretic building."""
+    """The text lines ``hpamd simulate`` adds for a hysteretic building.
+
+    Parameters
+    ----------
+    run : HystereticRun
+        The responses and their metrics.
+
+    Returns
+    -------
+    list of str
+    """
     c, u = run.metrics["controlled"], run.metrics["uncontrolled"]
 
     def row(label, key, scale=1.0, fmt="{:.2f}"):

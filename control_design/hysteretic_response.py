@@ -109,9 +109,9 @@ class HystereticHistory(ResponseHistory):
     """A :class:`~control_design.histories.ResponseHistory` of a hysteretic building.
 
     Besides the states and actuator forces at the samples (the force acting
-    as each sample starts, as :class:`~control_design.histories.LimitedHistory`):
+    as each sample starts, as in a response of the saturating engine):
 
-    Attributes
+    Parameters
     ----------
     hysteresis : Hysteresis
     substeps : int
@@ -133,6 +133,10 @@ class HystereticHistory(ResponseHistory):
         With ``energy=True``: the energy balance (J) over the record,
         ``input``, ``damped``, ``actuator``, ``hysteretic``, ``kinetic``,
         ``strain`` (at the end).
+    **arrays
+        The parameters of :class:`~control_design.histories.ResponseHistory`.
+
+    Each parameter is an attribute of the same name.
     """
 
     def __init__(self, *, hysteresis, substeps, storey_force, hysteretic_variable,
@@ -327,6 +331,21 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
         if step % _DIVERGENCE_EVERY == 0 or step == T_len - 2:
             _check_divergence(plant, X, (step + 1) * dt)
         step += 1
+    return _history(plant, ctl, design, model, rec, states, sent, commands, X,
+                    (signs, plastic, zvar), energy)
+
+
+def _history(plant, ctl, design, model, rec, states, sent, commands, X, per_sample,
+             energy: bool) -> HystereticHistory:
+    """The response of a run of :func:`_run` from its per-sample arrays and final state.
+
+    ``per_sample``: the bilinear storeys' signs and plastic drifts, or
+    Bouc-Wen's ``z`` (the others None).
+    """
+    signs, plastic, zvar = per_sample
+    T_len, k, m = states.shape[0], plant.k, plant.m
+    whole, frac = ctl.whole, ctl.fraction_substeps
+    bilinear = isinstance(plant, BilinearStoreys)
     # The command acting as each sample starts: the oldest one in flight.
     first = np.arange(T_len) - whole - (1 if frac else 0)
     acting_at_start = np.where((first >= 0)[:, None], sent[np.clip(first, 0, None)], 0.0)
@@ -388,6 +407,15 @@ def hysteretic_peak_metrics(history: HystereticHistory) -> dict:
 
     The roof acceleration is the hysteretic building's, and the SRI's strain
     energy the recoverable one, ``½ Σ (a k d² + (1 - a) k (d_y z)²)``.
+
+    Parameters
+    ----------
+    history : HystereticHistory
+        One response.
+
+    Returns
+    -------
+    dict
     """
     from .metrics import AMD_KEYS, DRIFT_PEAKS, amd_metric_key, metric_keys, metric_set
 
@@ -429,6 +457,17 @@ def hysteretic_response_metrics(history: HystereticHistory,
     The reductions (``1 - controlled / uncontrolled``) are those of
     :func:`control_design.metrics.reductions`, plus the peak ductility's and
     the total hysteretic energy's (None where the uncontrolled value is 0).
+
+    Parameters
+    ----------
+    history : HystereticHistory
+        The controlled response.
+    uncontrolled : HystereticHistory
+        The uncontrolled building under the same record.
+
+    Returns
+    -------
+    dict
     """
     from .metrics import reductions
 

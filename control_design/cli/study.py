@@ -67,13 +67,14 @@ def _case_count(study) -> str:
     from ..sweep.size import count_design_points, count_records
 
     points = count_design_points(study.grid)
-    records = sum(count_records(spec, study.base_dir) for spec in study.records)
+    records = sum(count_records(spec, study.base_dir) for spec in study.records) \
+        * len(study.grid.get("intensity", [1.0]))
     return f"{points} design points x {records} records = {points * records} cases"
 
 
 def _run(args: argparse.Namespace) -> int:
     from ..sweep import load_study, run_study  # deferred: see cli/__init__
-    from ..sweep.checks import study_warnings
+    from ..sweep.study_table import study_warnings
 
     study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
     for text in study_warnings(study):
@@ -102,7 +103,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from ..sweep import load_study
-    from ..sweep.checks import study_warnings
+    from ..sweep.study_table import study_warnings
 
     study = load_study(args.file, max_cases=args.max_cases, structure=args.structure)
     for text in study_warnings(study):

@@ -1,10 +1,10 @@
 """The public names of :mod:`control_design.sweep`, each loaded on first use."""
 
 from ..exceptions import StudyError as StudyError
-from .checks import GRID_KEYS as GRID_KEYS
-from .checks import RECORD_KINDS as RECORD_KINDS
 from .load import load_study as load_study
 from .load import validate_study as validate_study
+from .parse import GRID_KEYS as GRID_KEYS
+from .record_tables import RECORD_KINDS as RECORD_KINDS
 from .results import read_results as read_results
 from .run import StudyResult as StudyResult
 from .run import run_study as run_study

@@ -30,7 +30,7 @@ from ..metrics import (
     metric_set,
 )
 from ..validation import check_finite_array
-from .checks import drift_keys
+from .buildings import drift_keys
 from .plan import ChunkTask
 from .schedulers import single_threaded_blas
 

@@ -14,7 +14,8 @@ from pathlib import Path
 from ..exceptions import StudyError
 from ..source_lines import toml_key_lines
 from ..work_limits import LIMITS, limit
-from .spec import Study, parse_study
+from .parse import parse_study
+from .spec import Study
 
 __all__ = ['load_study', 'validate_study']
 

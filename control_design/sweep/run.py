@@ -30,7 +30,7 @@ from ..loop_systems import LoopSystem, loop_system, stack_systems
 from ..metrics import GRID_METRIC_KEYS
 from ..model import HPAMDModel
 from ..progress import note, progress_bar
-from .checks import study_metric_keys
+from .buildings import study_metric_keys
 from .engine import run_chunk
 from .plan import ChunkTask, PreparedStudy, plan_chunks
 from .results import (

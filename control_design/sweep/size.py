@@ -2,7 +2,7 @@
 
 A study's cases are its design points (the product of the grid's axes) times
 its records (files × their PGA values, the matching files of a folder,
-the synthetic motions), and both are counted without building either, so
+the synthetic motions, each at every intensity), and both are counted without building either, so
 that a grid of a billion points is refused as fast as one of ten.
 """
 
@@ -113,7 +113,8 @@ def check_study_size(p: Problems, grid: dict[str, list], records: list[dict],
         Folder their relative paths start from.
     """
     points = count_design_points(grid)
-    n_records = sum(count_records(spec, base_dir) for spec in records)
+    n_records = sum(count_records(spec, base_dir) for spec in records) \
+        * len(grid.get("intensity", [1.0]))
     cases = points * n_records
     if cases > p.max_cases:
         p.over_limit(("grid",), f"{points} design points x {n_records} records = "

@@ -17,7 +17,7 @@ from control_design.model import HPAMDModel
 from control_design.records import load_record
 from control_design.response import response_metrics, simulate
 from control_design.sweep import load_study, validate_study
-from control_design.sweep.checks import drift_keys
+from control_design.sweep.buildings import drift_keys
 from control_design.sweep.run import run_study
 from control_design.sweep.spec import RESULTS_VERSION, DesignPoint, Study
 

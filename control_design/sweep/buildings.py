@@ -14,8 +14,8 @@ from ..exceptions import BuildingFileError
 from ..metrics import AMD_KEYS, DRIFT_KEYS, METRIC_KEYS
 from .checks import Problems, check_number, grid_values
 
-__all__ = ["PAPER_BUILDING", "drift_keys", "hysteretic_keys", "study_metric_keys",
-           "parse_buildings", "building_id", "parse_building_axes"]
+__all__ = ["PAPER_BUILDING", "drift_keys", "HYSTERETIC_SUMMARY_KEYS", "hysteretic_keys",
+           "study_metric_keys", "parse_buildings", "building_id", "parse_building_axes"]
 
 #: ``[grid] building``: the paper's frame (the packaged file) by this name.
 PAPER_BUILDING = "paper"

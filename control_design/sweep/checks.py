@@ -15,7 +15,17 @@ __all__ = ["Problems", "check_number", "check_unknown_keys", "grid_values", "che
 
 
 class Problems:
-    """Collects problems, each prefixed with the file and line of its key."""
+    """Collects problems, each prefixed with the file and line of its key.
+
+    Parameters
+    ----------
+    source : str or None
+        The study file (None: a document without a file, named "study").
+    lines : dict or None
+        ``key path -> line`` of the document's keys.
+    max_cases : int, optional
+        The case limit in force (default: the ``cases`` work limit).
+    """
 
     def __init__(self, source: str | None, lines: dict[tuple, int] | None,
                  max_cases: int | None = None) -> None:
@@ -26,17 +36,47 @@ class Problems:
         self.max_cases = int(limit("cases")) if max_cases is None else int(max_cases)
 
     def over_limit(self, path: tuple, what: str, name: str = "cases") -> None:
-        """Add "``what``, over the limit ..., raise it with ..." for the limit ``name``."""
+        """Add "``what``, over the limit ..., raise it with ..." for the limit ``name``.
+
+        Parameters
+        ----------
+        path : tuple
+            The key's path in the document.
+        what : str
+            What is over the limit, in words.
+        name : str
+            The work limit (docs/WORK_LIMITS.md).
+        """
         lim = LIMITS[name]
         bound = self.max_cases if name == "cases" else limit(name)
         self.add(path, f"{what}, over the limit of {bound:g} {lim.unit} ({lim.raise_hint()})")
 
     def where(self, path: tuple) -> str:
+        """``file:line`` of a key (the file alone if its line is unknown).
+
+        Parameters
+        ----------
+        path : tuple
+            The key's path in the document.
+
+        Returns
+        -------
+        str
+        """
         line = line_of(self.lines, path)
         loc = self.source or "study"
         return f"{loc}:{line}" if line is not None else loc
 
     def add(self, path: tuple, message: str) -> None:
+        """Add ``file:line: [table] key: message``.
+
+        Parameters
+        ----------
+        path : tuple
+            The key's path in the document.
+        message : str
+            What is wrong with it.
+        """
         self.items.append(f"{self.where(path)}: {_label(path)}: {message}")
 
 
@@ -59,6 +99,24 @@ def _is_number(v) -> bool:
 
 
 def check_number(p: Problems, path, v, *, positive=False, nonneg=False, integer=False):
+    """A finite number (bool excluded), or None with a problem added.
+
+    Parameters
+    ----------
+    p : Problems
+        Where the problem is added.
+    path : tuple
+        The key's path in the document.
+    v : object
+        The value.
+    positive, nonneg, integer : bool
+        Also require ``v > 0``, ``v >= 0``, an integer.
+
+    Returns
+    -------
+    float, int or None
+        The value (float unless ``integer``); None if it has a problem.
+    """
     if not _is_number(v) or (integer and not isinstance(v, int)):
         p.add(path, f"must be {'an integer' if integer else 'a number'}, got {v!r}")
         return None
@@ -76,6 +134,19 @@ def check_number(p: Problems, path, v, *, positive=False, nonneg=False, integer=
 
 
 def check_unknown_keys(p: Problems, path: tuple, table: dict, allowed) -> None:
+    """Add a problem for every key of ``table`` not in ``allowed``, listing those.
+
+    Parameters
+    ----------
+    p : Problems
+        Where the problems are added.
+    path : tuple
+        The table's path in the document.
+    table : dict
+        The table.
+    allowed : sequence of str
+        Its keys.
+    """
     for key in table:
         if key not in allowed:
             p.add(path + (key,), f"unknown key {key!r}; allowed: {', '.join(allowed)}")
@@ -83,7 +154,26 @@ def check_unknown_keys(p: Problems, path: tuple, table: dict, allowed) -> None:
 
 def grid_values(p: Problems, path: tuple, v, *, text=False, positive=False,
                  nonneg=False) -> list | None:
-    """A grid axis: a value, a list of values, or {geomspace|linspace = [a, b], num = n}."""
+    """A grid axis: a value, a list of values, or {geomspace|linspace = [a, b], num = n}.
+
+    Parameters
+    ----------
+    p : Problems
+        Where the problems are added.
+    path : tuple
+        The key's path in the document.
+    v : object
+        The value as written.
+    text : bool
+        Strings (else numbers, finite).
+    positive, nonneg : bool
+        Numbers > 0, >= 0.
+
+    Returns
+    -------
+    list or None
+        The values, without repeats; None if they have a problem.
+    """
     if isinstance(v, dict):
         check_unknown_keys(p, path, v, ("geomspace", "linspace", "num"))
         kinds = [k for k in ("geomspace", "linspace") if k in v]
@@ -130,7 +220,19 @@ def grid_values(p: Problems, path: tuple, v, *, text=False, positive=False,
 
 
 def check_delays(p: Problems, path: tuple, delays: list[float], dt: float) -> None:
-    """Refuse a loop delay whose delay line is over the ``delay_samples`` limit."""
+    """Refuse a loop delay whose delay line is over the ``delay_samples`` limit.
+
+    Parameters
+    ----------
+    p : Problems
+        Where the problem is added.
+    path : tuple
+        The key's path in the document.
+    delays : list of float
+        Loop delays (s).
+    dt : float
+        Sampling interval (s).
+    """
     for d in delays:
         samples = steps_in(d, dt)
         if not samples <= limit("delay_samples"):

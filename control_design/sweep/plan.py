@@ -43,6 +43,10 @@ class PreparedStudy:
         ``(case key, loop index, record index)`` of the cases to run.
     wanted : set of str
         Their case keys.
+    hysteretic : HystereticSetup or None
+        The controllers and bare buildings of the loops whose building has
+        ``[hysteresis]`` (:mod:`control_design.sweep.hysteretic_cases`); their
+        cases run through the hysteretic response, not the batched engine.
     """
 
     records: object
@@ -57,6 +61,7 @@ class PreparedStudy:
     base_keys: object
     all_cases: object
     wanted: object
+    hysteretic: object = None
 
 
 @dataclass(frozen=True)
@@ -86,7 +91,18 @@ class ChunkTask:
     records: tuple[int, ...]
 
 
-def _chunk_name(keys: Sequence[str]) -> str:
+def chunk_name(keys: Sequence[str]) -> str:
+    """The name of a chunk: ``chunk-`` and a hash of its case keys.
+
+    Parameters
+    ----------
+    keys : sequence of str
+        The chunk's case keys.
+
+    Returns
+    -------
+    str
+    """
     h = hashlib.sha256("\n".join(keys).encode()).hexdigest()[:16]
     return f"chunk-{h}"
 
@@ -117,7 +133,7 @@ def plan_chunks(cases: list[tuple[str, int, int, int, int]], chunk_cases: int,
         for start in range(0, len(items), chunk_cases):
             part = items[start:start + chunk_cases]
             keys = tuple(k for _, _, k in part)
-            tasks.append(ChunkTask(key=_chunk_name(keys), order=order, dt=dt, keys=keys,
+            tasks.append(ChunkTask(key=chunk_name(keys), order=order, dt=dt, keys=keys,
                                systems=tuple(s for s, _, _ in part),
                                records=tuple(r for _, r, _ in part)))
     return tasks

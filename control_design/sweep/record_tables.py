@@ -119,6 +119,25 @@ def _parse_kanai_tajimi(p: Problems, path: tuple, spec: dict, out: dict, dt: flo
 
 
 def parse_record(p: Problems, path: tuple, spec: dict, dt: float) -> dict | None:
+    """A ``[[records]]`` table, checked: its kind's keys and values.
+
+    Parameters
+    ----------
+    p : Problems
+        Where the problems are added.
+    path : tuple
+        The table's path in the document (``("records", i)``).
+    spec : dict
+        The table.
+    dt : float
+        The study's Δt (s), for a synthetic motion's default sampling.
+
+    Returns
+    -------
+    dict or None
+        The checked table (``pga`` and ``time_scale`` as lists); None if it has a
+        problem.
+    """
     kind = spec.get("kind")
     if kind not in RECORD_KINDS:
         p.add(path + ("kind",), "missing key 'kind'" if kind is None else

@@ -158,6 +158,8 @@ def results_table(study, plan: PreparedStudy, done: dict):
     cols["record_pga_m_s2"] = pa.array(np.array([r.motion.pga for r in records])[ir])
     cols["record_time_scale"] = pa.array(np.array([r.motion.time_scale for r in records])[ir])
     cols["record_duration_s"] = pa.array(np.array([r.motion.duration for r in records])[ir])
+    if "intensity" in study.grid:  # the factor of the record's own peak
+        cols["intensity"] = pa.array(np.array([r.intensity for r in records])[ir])
     all_keys, structure_keys = study.metric_columns()
     nan_row = dict.fromkeys(all_keys, float("nan"))
     rows = [done.get(c[0], nan_row) for c in case_rows]

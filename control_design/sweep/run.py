@@ -25,6 +25,7 @@ from ..files import (
     remove_stale_temporaries,
 )
 from ..gain import design_controller
+from ..laws import law_for
 from ..lifted import UNSTABLE_RADIUS
 from ..loop_systems import LoopSystem, loop_system, stack_systems
 from ..metrics import GRID_METRIC_KEYS
@@ -32,6 +33,7 @@ from ..model import HPAMDModel
 from ..progress import note, progress_bar
 from .buildings import study_metric_keys
 from .engine import run_chunk
+from .hysteretic_cases import HystereticSetup, plan_hysteretic_chunks, run_hysteretic_chunk
 from .plan import ChunkTask, PreparedStudy, plan_chunks
 from .results import (
     chunk_table,
@@ -157,7 +159,27 @@ def _prepare(study: Study) -> PreparedStudy:
     return PreparedStudy(records=records, points=points, designs=designs, point_loop=point_loop,
                      radius=radius, stable=stable, position=position, stacks=stacks,
                      case_rows=case_rows, base_keys=base_keys, all_cases=all_cases,
-                     wanted=wanted)
+                     wanted=wanted,
+                     hysteretic=_hysteretic_setup(study, points, point_loop, designs,
+                                                  baseline))
+
+
+def _hysteretic_setup(study: Study, points, point_loop, designs: dict,
+                      baseline: dict) -> HystereticSetup | None:
+    """The controllers (design, law, hysteresis) and bare buildings of the loops whose
+    building has ``[hysteresis]`` (None: the study has none)."""
+    controllers = {}
+    for pt, loop in zip(points, point_loop, strict=True):
+        if study.hysteretic(pt.building) and loop not in controllers:
+            design = designs[pt.design_key]
+            controllers[loop] = (design, law_for(design, pt.delay, pt.law),
+                                 study.building(pt.building).hysteresis)
+    bare = {loop: (HPAMDModel(structure=study.building(name).matrices()),
+                   study.building(name).hysteresis)
+            for name, loop in baseline.items() if study.hysteretic(name)}
+    if not bare:
+        return None
+    return HystereticSetup(controllers=controllers, bare=bare, substeps=study.substeps)
 
 
 def _manifest(study: Study, table, files: dict, prep: PreparedStudy, scheduler: str, *,
@@ -173,6 +195,7 @@ def _manifest(study: Study, table, files: dict, prep: PreparedStudy, scheduler: 
         "cases_per_s": computed / elapsed if elapsed > 0 and computed else None,
         "scheduler": scheduler if "://" not in scheduler else "address",
         "evaluation": study.evaluation, "dt": study.dt, "feedback": study.feedback,
+        "substeps": None if prep.hysteretic is None else prep.hysteretic.substeps,
         "metrics": list(study.metrics), "columns": table.column_names,
         "files": {k: v.name for k, v in files.items()},
     }
@@ -264,38 +287,55 @@ def run_study(
         finite = _FiniteCheck(prep, study)
         finite.reused(done)  # a reused case is checked as a computed one is
         n_reused = len(done)
-        todo = []
-        for key, sys_i, rec_i in prep.all_cases:
-            if key not in done:
-                order, j = prep.position[sys_i]
-                todo.append((key, order, j, rec_i, records[rec_i].motion.n_samples))
-        tasks = plan_chunks(todo, study.chunk_cases, study.dt)
+        tasks, yielding_tasks = _plan(study, prep, done)
         chunk_dir.mkdir(parents=True, exist_ok=True)
         bar = progress_bar(len(prep.all_cases), study.name, unit="case", enabled=progress,
                            initial=n_reused, dynamic_ncols=True)
         on_result = _ChunkWriter(chunk_dir, done, bar, on_chunk, finite,
                                  study.metric_columns()[0])
         t0 = time.perf_counter()
+        accel = [r.motion.accel for r in records]
         try:
             run_tasks(client, run_chunk, tasks,
-                      shared={"systems": prep.stacks,
-                              "records": [r.motion.accel for r in records]},
+                      shared={"systems": prep.stacks, "records": accel},
+                      on_result=on_result)
+            run_tasks(client, run_hysteretic_chunk, yielding_tasks,
+                      shared={"setup": prep.hysteretic, "records": accel},
                       on_result=on_result)
         finally:
             bar.close()
         elapsed = time.perf_counter() - t0
+        computed = sum(len(task.keys) for task in tasks + yielding_tasks)
 
         # Still under the lock: the outputs of one run, never of two.
         table = results_table(study, prep, done)
         files = write_outputs(study, out, table, plot)
-        manifest = _manifest(study, table, files, prep, scheduler, computed=len(todo),
-                             reused=n_reused, chunks=len(tasks), elapsed=elapsed)
+        manifest = _manifest(study, table, files, prep, scheduler, computed=computed,
+                             reused=n_reused, chunks=len(tasks) + len(yielding_tasks),
+                             elapsed=elapsed)
         files["manifest"] = out / "study.json"
         with atomic_file(files["manifest"]) as tmp:
             tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
         record_owned(out, [Path(f).name for f in files.values()])
-    return StudyResult(table=table, out=out, n_cases=len(prep.case_rows), n_computed=len(todo),
+    return StudyResult(table=table, out=out, n_cases=len(prep.case_rows), n_computed=computed,
                        n_reused=n_reused, elapsed=elapsed, files=files, notes=tuple(notes))
+
+
+def _plan(study: Study, prep: PreparedStudy, done: dict) -> tuple[list, list]:
+    """The chunks of the cases not in ``done``: (batched engine's, hysteretic response's)."""
+    setup = prep.hysteretic
+    yielding = set() if setup is None else set(setup.controllers) | set(setup.bare)
+    todo, todo_yielding = [], []
+    for key, sys_i, rec_i in prep.all_cases:
+        if key in done:
+            continue
+        if sys_i in yielding:
+            todo_yielding.append((key, sys_i, rec_i))
+        else:
+            order, j = prep.position[sys_i]
+            todo.append((key, order, j, rec_i, prep.records[rec_i].motion.n_samples))
+    return (plan_chunks(todo, study.chunk_cases, study.dt),
+            plan_hysteretic_chunks(todo_yielding, study.chunk_cases, study.dt))
 
 
 #: The files a run writes in its output folder (besides ``chunks/``).
@@ -336,7 +376,8 @@ class _FiniteCheck:
         for _, _, name in self.case_of.values():
             if name not in self.columns:
                 n = study.building(name).n_floors if study is not None else N_STOREYS
-                self.columns[name] = study_metric_keys(n)
+                self.columns[name] = study_metric_keys(
+                    n, study is not None and study.hysteretic(name))
 
     def reused(self, done: dict) -> None:
         """Check the cases found in the chunks (``case key -> metrics``) as computed ones."""
@@ -346,19 +387,25 @@ class _FiniteCheck:
                                        for m in next(iter(done.values()))})
 
     def __call__(self, result: dict) -> None:
-        points, records = self.prep.points, self.prep.records
+        diverged = result.get("diverged") or [""] * len(result["case_key"])
         for i, key in enumerate(result["case_key"]):
             ip, ir, name = self.case_of[key]
+            if diverged[i]:
+                raise StudyError([f"{self._case(ip, ir)}: {diverged[i]}"])
             # The uncontrolled frame has no AMD: its stroke, force and power are NaN.
             for metric in self.columns[name][0 if ip is not None else 1]:
                 value = float(result[metric][i])
                 if np.isfinite(value):
                     continue
-                rec = records[ir].motion
-                design = "the uncontrolled frame" if ip is None else (
-                    f"r_paper = {points[ip].r_paper:g}, alpha = {points[ip].alpha:g}, "
-                    f"mass = {points[ip].mass:g}, delay = {points[ip].delay:g}")
-                pga = rec.pga / STANDARD_GRAVITY
-                raise StudyError([f"{metric} is not finite ({value}) for {design} under "
-                                  f"record {rec.name!r} (PGA {pga:g} g): the response "
-                                  f"overflowed; check the record's pga and units"])
+                raise StudyError([f"{metric} is not finite ({value}) for "
+                                  f"{self._case(ip, ir)}: the response overflowed; check "
+                                  f"the record's pga and units"])
+
+    def _case(self, ip, ir) -> str:
+        """The case in words: its design point (or the uncontrolled frame) and record."""
+        points, rec = self.prep.points, self.prep.records[ir]
+        design = "the uncontrolled frame" if ip is None else (
+            f"r_paper = {points[ip].r_paper:g}, alpha = {points[ip].alpha:g}, "
+            f"mass = {points[ip].mass:g}, delay = {points[ip].delay:g}")
+        pga = rec.motion.pga / STANDARD_GRAVITY
+        return f"{design} under record {rec.motion.name!r} (PGA {pga:g} g)"

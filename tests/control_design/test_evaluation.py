@@ -125,12 +125,11 @@ def test_intensity_study_first_yield_is_the_elastic_closed_form(frame):
     assert rows[3]["hysteretic_energy_total_j"] > rows[2]["hysteretic_energy_total_j"] > 0
 
 
-def test_a_study_refuses_a_yielding_building(tmp_path):
+def test_a_study_takes_a_yielding_building(tmp_path):
+    # Its cases run through the hysteretic response (tests/control_design/sweep).
     from control_design.sweep import validate_study
 
     study = tmp_path / "s.toml"
     study.write_text(f'[grid]\nr_paper = 6e-7\nalpha = 4\nbuilding = "{FRAME_PATH}"\n'
                      '[[records]]\nkind = "elcentro"\n', encoding="utf-8")
-    problems = validate_study(study)
-    assert len(problems) == 1 and "has [hysteresis]: a study runs linear buildings" in \
-        problems[0] and problems[0].startswith(f"{study}:4: [grid] building")
+    assert validate_study(study) == []

@@ -297,6 +297,19 @@ class BilinearStoreys(StoreyStructure):
                 best = (t, i)
         return best
 
+    # --- the actuator's end stops (control_design.hysteretic_limits) -------------
+    def invalidate(self) -> None:
+        """Forget the current status after the storeys' state was set from outside."""
+        self._current = None
+
+    def impact(self, X: np.ndarray, work: float) -> None:
+        """An end stop's impact changed the velocities in ``X``: book its ``work`` (J) with
+        the actuator's, and unload every yielding storey whose drift it turned back."""
+        self.flow_totals[2] += work
+        rate = self.T @ X[self.n_dof:self.nz]
+        for i in np.flatnonzero((self.sign != 0) & (self.sign * rate < 0)).tolist():
+            self._switch(i, X)
+
     # --- bookkeeping ----------------------------------------------------------
     def forces_and_z(self, drifts, sign, plastic) -> tuple[np.ndarray, np.ndarray]:
         """Storey forces (N) and ``z`` for drifts with their yielding signs and plastic drifts."""

@@ -30,14 +30,15 @@ events is what makes it both fast and exact.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, partial
 
 import numpy as np
 
 from .actuator import ActuatorLimits
 from .bilinear_storeys import BilinearStoreys
-from .histories import ResponseHistory
+from .histories import LimitedSignals, ResponseHistory
 from .hysteresis import DivergenceError, Hysteresis, storey_springs
+from .hysteretic_limits import limited_sample, sample_limits
 from .hysteretic_stretches import STRETCH_AFTER, STRETCH_MAX, stretch, try_stretch
 from .kept import arrays_key
 from .laws import DelayedLaw, delay_split, paper_law
@@ -65,6 +66,9 @@ class _Controller:
     whole: int  # whole samples of delay
     fraction_substeps: int  # substeps of the delay's fraction of a sample (0: none)
     force_limit: np.ndarray  # (k,), inf: none
+    stroke_limit: np.ndarray  # (k,) at the piston (m), inf: none
+    velocity_limit: np.ndarray  # (k,) at the piston (m/s), inf: none
+    limits: object = None  # as given, for the response
 
     @property
     def key(self) -> tuple:
@@ -80,7 +84,7 @@ def _controller(design, law: DelayedLaw | None, limits, substeps: int, dt: float
         if limits is not None or law is not None:
             raise ValueError("law and limits need a controller (design)")
         return _Controller(np.zeros((k, 1)), np.zeros((0, k, k)), np.zeros((1, nz)), 0, 0,
-                           np.full(k, np.inf))
+                           np.full(k, np.inf), np.full(k, np.inf), np.full(k, np.inf))
     law = paper_law(design, 0.0) if law is None else law
     if not isinstance(law, DelayedLaw):
         raise ValueError("law must be a DelayedLaw (control_design.laws) or None")
@@ -90,19 +94,15 @@ def _controller(design, law: DelayedLaw | None, limits, substeps: int, dt: float
         raise ValueError(f"substeps: the delay's fraction of a sample ({fraction:g} s) must "
                          f"be a whole number of substeps (Δt / substeps = "
                          f"{dt / substeps:g} s); choose substeps so that it is")
-    force = np.full(k, np.inf)
+    bounds = np.full((3, k), np.inf)  # F, S, V per actuator
     if limits is not None:
         items = list(limits) if isinstance(limits, (list, tuple)) else [limits] * k
         if len(items) != k or not all(isinstance(x, ActuatorLimits) for x in items):
             raise ValueError(f"limits must be one ActuatorLimits or one per actuator ({k})")
-        for j, item in enumerate(items):
-            if item.stroke_m is not None or item.velocity_m_s is not None:
-                raise ValueError("limits: a hysteretic building's response models the force "
-                                 "limit only (give --force-limit, not the stroke and flow "
-                                 f"limits of {item.name!r})")
-            force[j] = item.bounds()[0]
+        bounds = np.array([item.bounds() for item in items], float).T
     return _Controller(np.asarray(law.output_gain, float), law.command_gain_blocks(),
-                       np.asarray(law.D, float), whole, int(round(frac_sub)), force)
+                       np.asarray(law.D, float), whole, int(round(frac_sub)), *bounds,
+                       limits=limits)
 
 
 class HystereticHistory(ResponseHistory):
@@ -151,7 +151,11 @@ class HystereticHistory(ResponseHistory):
         from their initial stiffness."""
         m = self.model
         c, d_u, d_w = m.roof_acceleration_terms()
-        linear = self.state_history @ c + self.forces @ d_u + d_w * self.ground_accel
+        # The end stops' force acts through the pulleys like the actuator's.
+        contact = 0.0 if self.contact_force is None else np.reshape(
+            self.contact_force, self.forces.shape)
+        linear = self.state_history @ c + (self.forces + contact) @ d_u \
+            + d_w * self.ground_accel
         k_spring, T = storey_springs(m)
         departure = self.storey_force - self.drifts * k_spring
         return linear - departure @ np.linalg.solve(m.M, T.T)[m.n_amds]
@@ -183,7 +187,8 @@ def simulate_hysteretic(design, record, hysteresis: Hysteresis, *, law: DelayedL
         Delay and command gains (:func:`control_design.laws.law_for`);
         default: the paper's law without delay.
     limits : ActuatorLimits or sequence of them, optional
-        Force limits (the stroke and flow limits are not modelled here).
+        The actuator's force, stroke and flow limits, as the linear loop's
+        (:mod:`control_design.saturation`, :mod:`control_design.hysteretic_limits`).
     noise : array_like, shape (T, r), optional
         Sensor noise on the measured outputs at the samples.
     model : HPAMDModel, optional
@@ -264,6 +269,9 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
     limited = bool(np.any(np.isfinite(ctl.force_limit)))
     lo, hi = -ctl.force_limit, ctl.force_limit
     frac, whole = ctl.fraction_substeps, ctl.whole
+    lim = None if design is None else sample_limits(model, ctl.force_limit, ctl.stroke_limit,
+                                                    ctl.velocity_limit, dt)
+    acted = _Acted(T_len, k) if ctl.limits is not None else None
     size = 8
     step = 0
     while step < T_len:
@@ -281,6 +289,9 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
             B = min(size, T_len - 1 - step)
             took, xi, u = try_stretch(plant, ctl, sx, xi0, w[step:step + B + 1],
                                        plant._bounds)
+            if lim is not None:  # a stroke or flow limit binds at the first sample past it
+                took = lim.first_over(xi[:took, :nz])
+                xi, u = xi[:took], u[:took]
             if took:
                 states[step + 1:step + took + 1] = xi[:, :nz]
                 sent[step:step + took] = commands[step:step + took] = u
@@ -312,24 +323,22 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
         else:
             segments = ((after, m),)
         slope = (w[step + 1] - w[step]) / dt
-        g = w[step]
-        for u, count in segments:
-            if count == 0:
-                continue
-            if bilinear:
-                X[plant.iu] = u
-                X[plant.ig] = g
-                X[plant.ig + 1] = slope
-                X = plant.advance(X, count)
-            else:
-                X = plant.advance_rk(X, count, u, g, slope)
-            g = g + slope * count * plant.h
+        if lim is None:
+            X = _advance(plant, X, segments, w[step], slope, None)
+        else:
+            again = partial(_advance_from, plant, X.copy(), segments, w[step], slope)
+            X, *acts = limited_sample(plant, X, again, segments[0][0], segments[-1][0],
+                                      lim, dt)
+            acted.record(step, *acts)
         if step % _DIVERGENCE_EVERY == 0 or step == T_len - 2:
             _check_divergence(plant, X, (step + 1) * dt)
         step += 1
     # The command acting as each sample starts: the oldest one in flight.
     first = np.arange(T_len) - whole - (1 if frac else 0)
     acting_at_start = np.where((first >= 0)[:, None], sent[np.clip(first, 0, None)], 0.0)
+    if acted is not None:
+        acting_at_start = acting_at_start + acted.flow
+        acted.force_saturated = sent != commands
     drifts = states[:, :plant.n_dof] @ plant.T.T
     if bilinear:
         forces, zvar = plant.forces_and_z(drifts, signs, plastic)
@@ -353,15 +362,67 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
                    "kinetic": kinetic, "strain": strain}
     per_amd = (lambda a: a[:, 0]) if k == 1 else (lambda a: a)
     controlled = design is not None
+    engine = f"hysteretic-{plant.hysteresis.model}"
+    extra = {"stable": True, "engine": engine}
+    limited = None
+    if acted is not None:
+        extra["contact_force_n"] = per_amd(acted.stop)
+        limited = acted.signals(ctl.limits, engine, per_amd, commands, sent)
     return HystereticHistory(
         model=model, design=design, evaluation="zoh", record=rec, states=states,
-        force=per_amd(acting_at_start),
-        extra={"stable": True, "engine": f"hysteretic-{plant.hysteresis.model}"},
+        force=per_amd(acting_at_start), extra=extra, limited=limited,
         hysteresis=plant.hysteresis, substeps=m, storey_force=forces,
         hysteretic_variable=zvar, command=per_amd(commands) if controlled else None,
         controller_force=per_amd(sent) if controlled else None,
         dissipated_energy=dissipated, yielded=yielded, residual_drift=residual,
         energy=balance)
+
+
+def _advance(plant, X, segments, g: float, slope: float, extra) -> np.ndarray:
+    """The plant's state ``X`` after one sample: its segments ``(command, substeps)`` held,
+    the ground ``g + slope t``, and the force ``extra`` (k,) through the pulleys besides
+    (None: none)."""
+    bilinear = isinstance(plant, BilinearStoreys)
+    for u, count in segments:
+        if count == 0:
+            continue
+        if extra is not None:
+            u = u + extra
+        if bilinear:
+            X[plant.iu] = u
+            X[plant.ig] = g
+            X[plant.ig + 1] = slope
+            X = plant.advance(X, count)
+        else:
+            X = plant.advance_rk(X, count, u, g, slope)
+        g = g + slope * count * plant.h
+    return X
+
+
+def _advance_from(plant, X0, segments, g: float, slope: float, extra) -> np.ndarray:
+    """:func:`_advance` from a copy of ``X0`` (the sample's start, kept for another try)."""
+    return _advance(plant, X0.copy(), segments, g, slope, extra)
+
+
+class _Acted:
+    """What the actuator's limits did at each sample (flow and end-stop forces, flags)."""
+
+    def __init__(self, T: int, k: int) -> None:
+        self.flow, self.stop = np.zeros((T, k)), np.zeros((T, k))
+        self.limited, self.hit, self.unheld = (np.zeros((T, k), bool) for _ in range(3))
+        self.force_saturated = None
+
+    def record(self, step: int, flow, stop, limited, hit, unheld) -> None:
+        self.flow[step], self.stop[step] = flow, stop
+        self.limited[step], self.hit[step], self.unheld[step] = limited, hit, unheld
+
+    def signals(self, limits, engine: str, per_amd, commands, sent) -> LimitedSignals:
+        return LimitedSignals(
+            limits=limits, engine=engine, command=per_amd(commands),
+            controller_force=per_amd(sent), flow_correction=per_amd(self.flow),
+            end_stop_force=per_amd(self.stop), force_saturated=per_amd(self.force_saturated),
+            velocity_limited=per_amd(self.limited), at_end_stop=per_amd(self.hit),
+            velocity_unheld=per_amd(self.unheld))
 
 
 def _check_divergence(plant, X, t: float) -> None:

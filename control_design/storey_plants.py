@@ -128,6 +128,11 @@ class BoucWenStoreys(StoreyStructure):
             X = X + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         return X
 
+    def impact(self, X, work: float) -> None:
+        """An end stop's impact changed the velocities in ``X``: book its ``work`` (J) with
+        the actuator's (``z`` follows the new drift rates by itself)."""
+        X[self.nz + self.n + 2] += work
+
     def storey_force(self, X) -> np.ndarray:
         d = self.T @ X[:self.n_dof]
         return self.ratio * self.k_spring * d + self.q_y * X[self.iz]

@@ -1,8 +1,9 @@
 """``hpamd simulate`` on a structure file with ``[hysteresis]``: the yielding building's response.
 
 The gain is designed on the building at its initial stiffness (JSON
-``gain_model``); the loop options keep their meaning, but for the stroke and
-flow limits, which the hysteretic response does not model (docs/HYSTERESIS.md).
+``gain_model``); the loop options keep their meaning, the actuator's force,
+stroke and flow limits (``--limits``, ``--force-limit``) included
+(docs/HYSTERESIS.md).
 """
 
 from __future__ import annotations

@@ -221,6 +221,8 @@ def _responses(args: argparse.Namespace, design, setup, record) -> tuple:
     if hysteresis is not None:
         run = hysteretic_run(args, setup, record, hysteresis, noise)
         resp, bare, metrics = run.response, run.uncontrolled, run.metrics
+        if setup.limits is not None:
+            saturation = saturation_metrics(resp)
     elif limited:
         if args.evaluation != "zoh":
             raise ValueError("--delay, --design delay-aware, --limits, --force-limit and "

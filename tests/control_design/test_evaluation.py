@@ -100,9 +100,13 @@ def test_cli_evaluate_json_and_errors(capsys):
     assert doc["criteria"]["J9"]["values"][0] is None  # the bare frame stays elastic at 0.5
     code, _, err = run_main(main, ["evaluate", "--intensity", "-1"], capsys)
     assert code == 2 and err.startswith("hpamd: error: --intensity") and err.count("\n") == 1
-    code, _, err = run_main(main, ["evaluate", "--structure", FRAME, "--r-paper", "6e-7",
-                                   "--limits", "mts244"], capsys)
-    assert code == 2 and "--limits" in err and err.count("\n") == 1
+    # The actuator's limits act on the yielding building too: J11 is the peak force / W.
+    code, out, err = run_main(main, ["evaluate", "--structure", FRAME, "--r-paper", "6e-7",
+                                     "--alpha", "1", "--intensity", "1", "--limits", "mts244",
+                                     "--json"], capsys)
+    assert code == 0, err
+    weight = STANDARD_GRAVITY * float(np.sum(load_building(FRAME).matrices()[0]))
+    assert 0 < json.loads(out)["criteria"]["J11"]["values"][0] <= 14709.975 / weight + 1e-12
 
 
 def test_intensity_study_first_yield_is_the_elastic_closed_form(frame):

@@ -321,13 +321,6 @@ def test_a_diverging_run_ends_with_one_line_naming_it():
     assert "\n" not in str(info.value)
 
 
-def test_stroke_and_flow_limits_are_refused(frame):
-    b, model, design = frame
-    with pytest.raises(ValueError, match="models the force limit only"):
-        simulate_hysteretic(design, cd.load_record("elcentro"), b.hysteresis,
-                            limits=ActuatorLimits.mts244())
-
-
 def test_cli_simulate_reports_the_yielding_building(tmp_path, capsys):
     import json
 
@@ -351,7 +344,6 @@ def test_cli_simulate_reports_the_yielding_building(tmp_path, capsys):
     assert history.read_text().startswith("time_s,")
     for extra, flag in ((["--peak-step", "0.001"], "--peak-step"),
                         (["--evaluation", "foh"], "--evaluation"),
-                        (["--limits", "mts244"], "--limits"),
                         (["--delay", "0.0015"], "--substeps")):
         code, _, err = run_main(main, ["simulate", "--structure", FRAME, "--r-paper", "6e-7",
                                        *extra], capsys)

@@ -30,10 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bilinear_storeys import BilinearStoreys
+from .histories import LimitedSignals
 from .hysteresis import DivergenceError
 from .laws import hold_matrices
 
-__all__ = ["SampleLimits", "sample_limits", "PlantSnapshot", "limited_sample"]
+__all__ = ["SampleLimits", "sample_limits", "PlantSnapshot", "limited_sample",
+           "advance_sample", "LimitRecord"]
 
 #: Broyden iterations allowed to hold a limit in one sample, and the tolerance
 #: (a fraction of the limit).
@@ -248,3 +251,102 @@ def limited_sample(plant, X0: np.ndarray, run, acting: np.ndarray, u_end: np.nda
         plant.impact(X, 0.5 * (v_after @ lim.mass @ v_after - v @ lim.mass @ v))
         stop = f_stop + impulse / dt
     return X, flow, stop, over, hit, unheld
+
+
+def advance_sample(plant, X, segments, g: float, slope: float, extra,
+                   copy: bool = False) -> np.ndarray:
+    """The plant's state after one sample.
+
+    Parameters
+    ----------
+    plant : BilinearStoreys or BoucWenStoreys
+        The plant, at the sample's start.
+    X : ndarray
+        Its integrated state at the sample's start.
+    segments : sequence of (ndarray, int)
+        ``(command (k,), substeps)`` held in turn over the sample.
+    g, slope : float
+        The ground acceleration at the sample's start (m/s²) and its slope (m/s³).
+    extra : ndarray, shape (k,), or None
+        A force held through the pulleys over the whole sample besides (N).
+    copy : bool
+        Leave ``X`` as it is (the bilinear plant writes its inputs into it).
+
+    Returns
+    -------
+    ndarray
+        The state at the sample's end.
+    """
+    X = X.copy() if copy else X
+    bilinear = isinstance(plant, BilinearStoreys)
+    for u, count in segments:
+        if count == 0:
+            continue
+        if extra is not None:
+            u = u + extra
+        if bilinear:
+            X[plant.iu] = u
+            X[plant.ig] = g
+            X[plant.ig + 1] = slope
+            X = plant.advance(X, count)
+        else:
+            X = plant.advance_rk(X, count, u, g, slope)
+        g = g + slope * count * plant.h
+    return X
+
+
+class LimitRecord:
+    """What the actuator's limits did at each sample: flow and end-stop forces, flags.
+
+    Parameters
+    ----------
+    T : int
+        Samples.
+    k : int
+        Actuators.
+    """
+
+    def __init__(self, T: int, k: int) -> None:
+        self.flow, self.stop = np.zeros((T, k)), np.zeros((T, k))
+        self.limited, self.hit, self.unheld = (np.zeros((T, k), bool) for _ in range(3))
+        self.force_saturated = None
+
+    def record(self, step: int, flow, stop, limited, hit, unheld) -> None:
+        """Keep what :func:`limited_sample` returned for the sample ``step``.
+
+        Parameters
+        ----------
+        step : int
+            The sample.
+        flow, stop : ndarray, shape (k,)
+            Flow correction and mean end-stop force (N).
+        limited, hit, unheld : ndarray of bool, shape (k,)
+            The flow limit acted, the end stop acted, the flow limit was not held.
+        """
+        self.flow[step], self.stop[step] = flow, stop
+        self.limited[step], self.hit[step], self.unheld[step] = limited, hit, unheld
+
+    def signals(self, limits, engine: str, per_amd, commands, sent) -> LimitedSignals:
+        """The :class:`~control_design.histories.LimitedSignals` of the response.
+
+        Parameters
+        ----------
+        limits : ActuatorLimits or sequence of them
+            The limits applied.
+        engine : str
+            The engine's name.
+        per_amd : callable
+            Shapes a (T, k) array as the response's (T,) for one actuator.
+        commands, sent : ndarray, shape (T, k)
+            The commands before and after the force limit (N).
+
+        Returns
+        -------
+        LimitedSignals
+        """
+        return LimitedSignals(
+            limits=limits, engine=engine, command=per_amd(commands),
+            controller_force=per_amd(sent), flow_correction=per_amd(self.flow),
+            end_stop_force=per_amd(self.stop), force_saturated=per_amd(self.force_saturated),
+            velocity_limited=per_amd(self.limited), at_end_stop=per_amd(self.hit),
+            velocity_unheld=per_amd(self.unheld))

@@ -36,9 +36,9 @@ import numpy as np
 
 from .actuator import ActuatorLimits
 from .bilinear_storeys import BilinearStoreys
-from .histories import LimitedSignals, ResponseHistory
+from .histories import ResponseHistory
 from .hysteresis import DivergenceError, Hysteresis, storey_springs
-from .hysteretic_limits import limited_sample, sample_limits
+from .hysteretic_limits import LimitRecord, advance_sample, limited_sample, sample_limits
 from .hysteretic_stretches import STRETCH_AFTER, STRETCH_MAX, stretch, try_stretch
 from .kept import arrays_key
 from .laws import DelayedLaw, delay_split, paper_law
@@ -271,7 +271,7 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
     frac, whole = ctl.fraction_substeps, ctl.whole
     lim = None if design is None else sample_limits(model, ctl.force_limit, ctl.stroke_limit,
                                                     ctl.velocity_limit, dt)
-    acted = _Acted(T_len, k) if ctl.limits is not None else None
+    acted = LimitRecord(T_len, k) if ctl.limits is not None else None
     size = 8
     step = 0
     while step < T_len:
@@ -324,9 +324,10 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
             segments = ((after, m),)
         slope = (w[step + 1] - w[step]) / dt
         if lim is None:
-            X = _advance(plant, X, segments, w[step], slope, None)
+            X = advance_sample(plant, X, segments, w[step], slope, None)
         else:
-            again = partial(_advance_from, plant, X.copy(), segments, w[step], slope)
+            again = partial(advance_sample, plant, X.copy(), segments, w[step], slope,
+                            copy=True)
             X, *acts = limited_sample(plant, X, again, segments[0][0], segments[-1][0],
                                       lim, dt)
             acted.record(step, *acts)
@@ -376,53 +377,6 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
         controller_force=per_amd(sent) if controlled else None,
         dissipated_energy=dissipated, yielded=yielded, residual_drift=residual,
         energy=balance)
-
-
-def _advance(plant, X, segments, g: float, slope: float, extra) -> np.ndarray:
-    """The plant's state ``X`` after one sample: its segments ``(command, substeps)`` held,
-    the ground ``g + slope t``, and the force ``extra`` (k,) through the pulleys besides
-    (None: none)."""
-    bilinear = isinstance(plant, BilinearStoreys)
-    for u, count in segments:
-        if count == 0:
-            continue
-        if extra is not None:
-            u = u + extra
-        if bilinear:
-            X[plant.iu] = u
-            X[plant.ig] = g
-            X[plant.ig + 1] = slope
-            X = plant.advance(X, count)
-        else:
-            X = plant.advance_rk(X, count, u, g, slope)
-        g = g + slope * count * plant.h
-    return X
-
-
-def _advance_from(plant, X0, segments, g: float, slope: float, extra) -> np.ndarray:
-    """:func:`_advance` from a copy of ``X0`` (the sample's start, kept for another try)."""
-    return _advance(plant, X0.copy(), segments, g, slope, extra)
-
-
-class _Acted:
-    """What the actuator's limits did at each sample (flow and end-stop forces, flags)."""
-
-    def __init__(self, T: int, k: int) -> None:
-        self.flow, self.stop = np.zeros((T, k)), np.zeros((T, k))
-        self.limited, self.hit, self.unheld = (np.zeros((T, k), bool) for _ in range(3))
-        self.force_saturated = None
-
-    def record(self, step: int, flow, stop, limited, hit, unheld) -> None:
-        self.flow[step], self.stop[step] = flow, stop
-        self.limited[step], self.hit[step], self.unheld[step] = limited, hit, unheld
-
-    def signals(self, limits, engine: str, per_amd, commands, sent) -> LimitedSignals:
-        return LimitedSignals(
-            limits=limits, engine=engine, command=per_amd(commands),
-            controller_force=per_amd(sent), flow_correction=per_amd(self.flow),
-            end_stop_force=per_amd(self.stop), force_saturated=per_amd(self.force_saturated),
-            velocity_limited=per_amd(self.limited), at_end_stop=per_amd(self.hit),
-            velocity_unheld=per_amd(self.unheld))
 
 
 def _check_divergence(plant, X, t: float) -> None:

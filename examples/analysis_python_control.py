@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 import control_design as cd  # noqa: E402
 from control_design.records import load_record  # noqa: E402
 from control_design.response import response_metrics, simulate  # noqa: E402
-from control_design.studies.efficiency import closed_loop_frequency_system  # noqa: E402
+from control_design.studies.frequency_response import closed_loop_frequency_system  # noqa: E402
 
 
 def main(argv=None) -> dict:

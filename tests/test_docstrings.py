@@ -35,7 +35,6 @@ EXCLUDED = {
 #: section function over the 100-line limit); they wait for the modules' split.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "files", "gain", "loops", "metrics", "model", "modes", "report.time_scale",
-    "studies.efficiency", "studies.time_scale",
 )}
 
 

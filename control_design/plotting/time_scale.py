@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from matplotlib.figure import Figure
 
-from ..studies.time_scale import TimeFactorSweep
+from ..studies.time_factor import TimeFactorSweep
 from .layout import TITLE_Y, Margins, grid_figure
 
 __all__ = ["time_factor_figure"]

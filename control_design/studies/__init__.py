@@ -11,14 +11,11 @@ from .efficiency import (
     FIGURE11_CONFIGS,
     Configuration,
     EfficiencyCurve,
-    closed_loop_frequency_system,
     efficiency_curves,
     force_matched_reductions,
-    paper_case_designs,
-    paper_case_responses,
-    paper_numbers,
-    transfer_functions,
 )
+from .frequency_response import closed_loop_frequency_system, transfer_functions
+from .paper_cases import paper_case_designs, paper_case_responses, paper_numbers
 from .robustness import (
     NOISE_LEVELS,
     ROBUSTNESS_ERROR,
@@ -35,15 +32,8 @@ from .table2 import (
     table2_cases,
 )
 from .table2_readings import B1_READINGS, best_reading, table2_readings
-from .time_scale import (
-    Reading,
-    ReadingResult,
-    TimeFactorSweep,
-    figure_key_numbers,
-    intersample_roof_accel,
-    readings_study,
-    time_factor_sweep,
-)
+from .time_factor import TimeFactorSweep, figure_key_numbers, time_factor_sweep
+from .time_scale import Reading, ReadingResult, intersample_roof_accel, readings_study
 
 __all__ = ["AlphaStudy", "alpha_study", "CURVE_KEYS", "BaselineStudy", "baseline_study",
            "DelaySweep", "delay_sweep", "DriftStudy", "drift_study", "Configuration",

@@ -21,11 +21,9 @@ from .efficiency import (
     efficiency_curves,
     force_matched_reductions,
     max_gap_at_equal_force,
-    paper_case_responses,
-    paper_numbers,
-    sensitivity_study,
-    transfer_functions,
 )
+from .frequency_response import transfer_functions
+from .paper_cases import paper_case_responses, paper_numbers, sensitivity_study
 
 __all__ = ["peak_index", "history_peaks", "RESPONSE_EVALUATIONS", "ResponseStudy", "response_study",
            "response_study_steps"]
@@ -47,11 +45,11 @@ class ResponseStudy:
     curves : dict
         ``(configuration label, evaluation) -> EfficiencyCurve``.
     ours : dict
-        ``evaluation ->`` :func:`~control_design.studies.efficiency.paper_numbers`.
+        ``evaluation ->`` :func:`~control_design.studies.paper_cases.paper_numbers`.
     sensitivity : list
-        :func:`~control_design.studies.efficiency.sensitivity_study` rows.
+        :func:`~control_design.studies.paper_cases.sensitivity_study` rows.
     transfer : dict
-        :func:`~control_design.studies.efficiency.transfer_functions` (zoh).
+        :func:`~control_design.studies.frequency_response.transfer_functions` (zoh).
     responses, bare
         The paper's three designs' zoh responses (by α) and the bare frame's.
     peak_energy : dict

@@ -24,14 +24,12 @@ from .robustness import RobustnessStudy, paper_robustness_study
 from .sri_account import DampingBound, damping_bound, sri_variants
 from .table2 import Table2Case, best_dt, dt_study, table2_cases, table2_deviations
 from .table2_readings import table2_readings
+from .time_factor import TimeFactorSweep, figure_key_numbers, time_factor_sweep
 from .time_scale import (
     ReadingResult,
-    TimeFactorSweep,
     demands_reproduced,
-    figure_key_numbers,
     readings_study,
     sample_and_fine_reductions,
-    time_factor_sweep,
 )
 
 __all__ = ["Table2Results", "TimeScaleEvidence", "AlphaResults", "table2_results",

@@ -9,11 +9,10 @@ each reading and decides, against stated tolerances, which are reproduced:
 
 * :func:`readings_study`: real time, time scale 0.5, time scale 0.5 with the
   record at 0.348 g, and the PGA-only scaling that fits the demands best;
-* :func:`time_factor_sweep`: the stroke-to-force ratio (a property of the
-  design, independent of the PGA) and the peak force against the time scale;
-* :func:`figure_key_numbers`: the key number of each of Figs. 4-11 under a
-  reading, to put the two readings side by side;
 * :func:`intersample_roof_accel`: the roof acceleration between the samples.
+
+The sweep over the time scale and the figures' key numbers under a reading
+are in :mod:`control_design.studies.time_factor`.
 """
 
 from __future__ import annotations
@@ -30,21 +29,11 @@ from ..metrics import peak_metrics, reductions
 from ..model import HPAMDModel
 from ..records import GroundMotion, load_record, scale_time, scale_to_pga
 from ..response import ResponseHistory, prepare_record, simulate_history
-from .efficiency import (
-    CURVE_KEYS,
-    FIGURE4_CONFIGS,
-    FIGURE7_CONFIGS,
-    FIGURE11_CONFIGS,
-    best_reduction,
-    efficiency_curves,
-)
 
-__all__ = ["demands_reproduced", "demand_gap", "ALTERNATIVE_PGA_G", "DEMAND_RTOL", "REDUCTION_ATOL",
-           "FINE_SUBSTEPS",
-           "QUANTITIES", "Reading", "Verdict", "ReadingResult", "TimeFactorSweep",
-           "intersample_roof_accel", "paper_quantities", "best_pga_factor", "readings_study",
-           "time_factor_sweep", "figure_key_numbers", "PAPER_STROKE_TO_FORCE",
-           "sample_and_fine_reductions"]
+__all__ = ["demands_reproduced", "demand_gap", "ALTERNATIVE_PGA_G", "DEMAND_RTOL",
+           "REDUCTION_ATOL", "FINE_SUBSTEPS", "QUANTITIES", "Reading", "Verdict",
+           "ReadingResult", "intersample_roof_accel", "paper_quantities", "best_pga_factor",
+           "readings_study", "PAPER_STROKE_TO_FORCE", "sample_and_fine_reductions"]
 
 #: The peak of other versions of the El Centro N-S record in circulation (g).
 ALTERNATIVE_PGA_G = 0.348
@@ -81,37 +70,89 @@ PAPER_STROKE_TO_FORCE = 100 * _P["alpha4_amd_stroke_m"] / _P["alpha4_force_kgf"]
 
 @dataclass(frozen=True)
 class Reading:
-    """One reading of the paper's ground motion: a time scale and a PGA."""
+    """One reading of the paper's ground motion: a time scale and a PGA.
+
+    Attributes
+    ----------
+    label : str
+        The reading in words.
+    time_scale : float
+        The factor of the record's time axis (1: real time).
+    pga_g : float or None
+        The record's peak (g); None: the record as bundled.
+    """
 
     label: str
     time_scale: float = 1.0
-    pga_g: float | None = None  # None: the record as bundled
+    pga_g: float | None = None
 
     def record(self, base: GroundMotion) -> GroundMotion:
+        """The record under this reading.
+
+        Parameters
+        ----------
+        base : GroundMotion
+            The record as bundled.
+
+        Returns
+        -------
+        GroundMotion
+            Scaled to the reading's PGA, then its time axis by the time scale.
+        """
         scaled = base if self.pga_g is None else scale_to_pga(base, self.pga_g)
         return scale_time(scaled, self.time_scale)
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """One of the paper's numbers against ours, under a stated tolerance."""
+    """One of the paper's numbers against ours, under a stated tolerance.
+
+    Attributes
+    ----------
+    key, label : str
+        The quantity's key and label in :data:`QUANTITIES`.
+    paper, ours : float
+        The paper's value and ours.
+    kind : str
+        ``"demand"`` (relative tolerance) or ``"reduction"`` (absolute).
+    deviation : float
+        Ours against the paper's: relative for a demand, absolute (fraction) for a
+        reduction.
+    tolerance : float
+        The deviation allowed.
+    """
 
     key: str
     label: str
     paper: float
     ours: float
     kind: str
-    deviation: float  # relative for demands, absolute (fraction) for reductions
+    deviation: float
     tolerance: float
 
     @property
     def reproduced(self) -> bool:
+        """Whether the deviation is within the tolerance."""
         return bool(np.isfinite(self.deviation) and abs(self.deviation) <= self.tolerance)
 
 
 @dataclass
 class ReadingResult:
-    """The paper's time-domain numbers under one reading (keys of :data:`QUANTITIES`)."""
+    """The paper's time-domain numbers under one reading (keys of :data:`QUANTITIES`).
+
+    Attributes
+    ----------
+    reading : Reading
+        The reading.
+    record : GroundMotion
+        The record under it.
+    values : dict of str to float
+        Our values (:func:`paper_quantities`).
+    responses : dict of int to ResponseHistory
+        The paper's designs' responses, by α.
+    bare : ResponseHistory or None
+        The bare frame's.
+    """
 
     reading: Reading
     record: GroundMotion
@@ -120,6 +161,12 @@ class ReadingResult:
     bare: ResponseHistory | None = field(repr=False, default=None)
 
     def verdicts(self) -> list[Verdict]:
+        """Each of :data:`QUANTITIES` against the paper's, under its tolerance.
+
+        Returns
+        -------
+        list of Verdict
+        """
         out = []
         for key, label, paper, kind in QUANTITIES:
             ours = self.values[key]
@@ -135,6 +182,13 @@ def intersample_roof_accel(resp: ResponseHistory, substeps: int = FINE_SUBSTEPS)
     """Roof absolute acceleration of a zoh response on the grid ``Δt / substeps``.
 
     The states between samples are :func:`~control_design.intersample.intersample_history`'s.
+
+    Parameters
+    ----------
+    resp : ResponseHistory
+        A zoh response.
+    substeps : int
+        Points per sample.
 
     Returns
     -------
@@ -152,9 +206,25 @@ def paper_quantities(record: GroundMotion, dt: float = DEFAULT_DT,
                      evaluation: str = "zoh") -> tuple[dict[str, float], dict, ResponseHistory]:
     """Our values of :data:`QUANTITIES` for the paper's three designs under ``record``.
 
-    Returns ``(values, responses by α, bare-frame response)``; ``values`` also
-    holds ``stroke_to_force_cm_per_kgf`` and ``power_to_force2_<α>`` (W/kgf²),
-    two ratios that no scaling of the accelerations changes.
+    Parameters
+    ----------
+    record : GroundMotion
+        The record.
+    dt : float
+        Sampling period (s).
+    evaluation : {"zoh", "foh"}
+        The discretisation of the loop.
+
+    Returns
+    -------
+    values : dict of str to float
+        Our values; also ``stroke_to_force_cm_per_kgf`` and
+        ``power_to_force2_<α>`` (W/kgf²), two ratios that no scaling of the
+        accelerations changes.
+    responses : dict of int to ResponseHistory
+        The responses, by α.
+    bare : ResponseHistory
+        The bare frame's.
     """
     rec = prepare_record(record, dt)
     bare = simulate_history(None, rec, evaluation, model=HPAMDModel(), dt=dt)
@@ -194,6 +264,16 @@ def best_pga_factor(values: dict[str, float]) -> float:
     Forces and strokes scale with the factor c, powers with c²; c minimises
     the sum of squared log deviations of the eight demands of
     :data:`QUANTITIES` (closed form: the problem is linear in log c).
+
+    Parameters
+    ----------
+    values : dict of str to float
+        Our values (:func:`paper_quantities`) under the record to be scaled.
+
+    Returns
+    -------
+    float
+        The factor c (dimensionless).
     """
     lin, sq = [], []
     for key, _, paper, kind in QUANTITIES:
@@ -209,6 +289,20 @@ def readings_study(base: GroundMotion | None = None, dt: float = DEFAULT_DT,
     Real time; ``time_scale``; ``time_scale`` with the record at
     :data:`ALTERNATIVE_PGA_G`; and the record in real time scaled by
     :func:`best_pga_factor` (the best any PGA-only scaling can do).
+
+    Parameters
+    ----------
+    base : GroundMotion, optional
+        The record; default El Centro.
+    dt : float
+        Sampling period (s).
+    time_scale : float
+        The time scale of the second and third readings.
+
+    Returns
+    -------
+    list of ReadingResult
+        The four readings, in that order.
     """
     base = load_record() if base is None else base
     pga = base.pga / STANDARD_GRAVITY
@@ -230,110 +324,22 @@ def readings_study(base: GroundMotion | None = None, dt: float = DEFAULT_DT,
     return out
 
 
-@dataclass
-class TimeFactorSweep:
-    """Stroke-to-force ratio and peak force of one design against the time scale."""
-
-    time_scale: np.ndarray
-    stroke_to_force_cm_per_kgf: np.ndarray
-    force_kgf: np.ndarray
-    stroke_cm: np.ndarray
-    power_w: np.ndarray
-    alpha: float
-    r_paper: float
-    pga_g: float
-    paper_stroke_to_force: float = PAPER_STROKE_TO_FORCE
-    paper_force_kgf: float = _P["alpha4_force_kgf"]
-
-    def rows(self) -> list[dict]:
-        return [{"time_scale": float(s), "stroke_to_force_cm_per_kgf": float(q),
-                 "actuator_force_peak_kgf": float(f), "amd_stroke_cm": float(x),
-                 "hydraulic_power_peak_w": float(p)}
-                for s, q, f, x, p in zip(self.time_scale, self.stroke_to_force_cm_per_kgf,
-                                         self.force_kgf, self.stroke_cm, self.power_w,
-                                         strict=True)]
-
-    def paper_force_crossing(self) -> float:
-        """Time scale at which the peak force first crosses the paper's (NaN: never)."""
-        i_cross = np.flatnonzero(np.diff(np.sign(self.force_kgf - self.paper_force_kgf)))
-        if not i_cross.size:
-            return float("nan")
-        i = i_cross[0]
-        return float(np.interp(self.paper_force_kgf, self.force_kgf[i:i + 2],
-                               self.time_scale[i:i + 2]))
-
-    def ratio_range(self, max_time_scale: float = 0.6) -> tuple[float, float]:
-        """(min, max) stroke-to-force ratio over time scales up to ``max_time_scale``."""
-        low = self.time_scale <= max_time_scale
-        return (float(np.min(self.stroke_to_force_cm_per_kgf[low])),
-                float(np.max(self.stroke_to_force_cm_per_kgf[low])))
-
-
-def time_factor_sweep(factors=None, alpha: float = 4.0, r_paper: float = PAPER_CASES[4],
-                      base: GroundMotion | None = None,
-                      dt: float = DEFAULT_DT) -> TimeFactorSweep:
-    """The α = 4, R = 6e-7 design under the record at time scales 0.3-1.2 (default).
-
-    A time scale whose scaled step is not Δt is linearly interpolated to Δt.
-    """
-    factors = np.round(np.arange(0.3, 1.2 + 1e-9, 0.025), 4) if factors is None else \
-        np.asarray(factors, dtype=float)
-    base = load_record() if base is None else base
-    design = design_controller(HPAMDModel(alpha=alpha), r_paper=r_paper, dt=dt)
-    ms = [peak_metrics(simulate_history(design, base, time_scale=float(s))) for s in factors]
-    force = np.array([m["actuator_force_peak_kgf"] for m in ms])
-    stroke = 100 * np.array([m["amd_stroke_peak_m"] for m in ms])
-    return TimeFactorSweep(factors, stroke / force, force, stroke,
-                           np.array([m["hydraulic_power_peak_w"] for m in ms]), alpha, r_paper,
-                           base.pga / STANDARD_GRAVITY)
-
-
-def figure_key_numbers(time_scale: float, base: GroundMotion | None = None,
-                       dt: float = DEFAULT_DT, reading: ReadingResult | None = None
-                       ) -> dict[str, float]:
-    """The key number of each of Figs. 4-11 (zoh) under the record at ``time_scale``.
-
-    Keys: ``fig04_force``/``fig04_accel`` (force and reduction at the best
-    roof-acceleration reduction, α = 4), ``fig05_stroke_cm``/``fig05_force``,
-    ``fig07_force_<α>`` (force at the best roof-acceleration reduction),
-    ``fig08_accel_<α>``, ``fig09_disp_<α>`` (reductions at the printed R),
-    ``fig10_power_<α>``, ``fig11_accel_<m_a>`` (best roof-acceleration
-    reduction); ``stroke_to_force_min``, the smallest AMD stroke over peak
-    force (cm/kgf) of any R of the Fig. 4 grid.  ``reading``: the
-    :func:`paper_quantities` of the record at ``time_scale`` if already
-    computed (a :class:`ReadingResult` of :func:`readings_study` of the same
-    record, time scale and Δt, no PGA scaling).
-    """
-    base = load_record() if base is None else base
-    configs = FIGURE4_CONFIGS[:1] + FIGURE7_CONFIGS + FIGURE11_CONFIGS
-    curves = efficiency_curves(configs, record=base, dt=dt, time_scale=time_scale)
-    out: dict[str, float] = {}
-    fig4 = curves["output feedback", "zoh"]
-    red, force, _ = best_reduction(fig4, CURVE_KEYS[0])
-    out["fig04_force"], out["fig04_accel"] = force, red
-    # The smallest stroke-to-force ratio of any R on the grid.
-    out["stroke_to_force_min"] = float(np.nanmin(100 * fig4.values("amd_stroke_peak_m")
-                                                 / fig4.actuator_force_peak_kgf))
-    values, responses, bare = (paper_quantities(scale_time(base, time_scale), dt)
-                               if reading is None else
-                               (reading.values, reading.responses, reading.bare))
-    out["fig05_stroke_cm"], out["fig05_force"] = values["amd_stroke_cm"], values["u_max_kgf_4"]
-    bare_m = peak_metrics(bare)
-    for a in (1, 2, 4):
-        out[f"fig07_force_{a}"] = best_reduction(curves[f"α = {a}", "zoh"], CURVE_KEYS[0])[1]
-        r = reductions(peak_metrics(responses[a]), bare_m)
-        out[f"fig08_accel_{a}"] = r["roof_absolute_acceleration_peak_m_s2"]
-        out[f"fig09_disp_{a}"] = r["roof_displacement_peak_m"]
-        out[f"fig10_power_{a}"] = values[f"power_w_{a}"]
-    for m in (100, 400, 800):
-        out[f"fig11_accel_{m}"] = best_reduction(curves[f"m_a = {m} kg", "zoh"],
-                                                 CURVE_KEYS[0])[0]
-    return out
-
-
 def sample_and_fine_reductions(result: ReadingResult,
                                substeps: int = FINE_SUBSTEPS) -> dict[int, tuple[float, float]]:
-    """Roof-acceleration reduction of each design at the samples and on the fine grid."""
+    """Roof-acceleration reduction of each design at the samples and on the fine grid.
+
+    Parameters
+    ----------
+    result : ReadingResult
+        A reading's responses (zoh).
+    substeps : int
+        Points per sample of the fine grid.
+
+    Returns
+    -------
+    dict of int to (float, float)
+        By α: the reduction at the samples and on the fine grid (fractions).
+    """
     bare_s = np.max(np.abs(result.bare.roof_abs_accel))
     bare_f = np.max(np.abs(intersample_roof_accel(result.bare, substeps)))
     return {a: (1.0 - np.max(np.abs(r.roof_abs_accel)) / bare_s,
@@ -344,9 +350,21 @@ def sample_and_fine_reductions(result: ReadingResult,
 def demands_reproduced(results) -> tuple[list[int], int, bool]:
     """Demands (forces, strokes, powers) within tolerance per reading of ``results``.
 
-    Returns the count per reading, the number of demands, and whether the
-    time-scaled reading (``results[1]``) beats both the real-time record
-    (``results[0]``) and the best PGA-only scaling (``results[3]``).
+    Parameters
+    ----------
+    results : sequence of ReadingResult
+        The readings of :func:`readings_study`.
+
+    Returns
+    -------
+    counts : list of int
+        Demands reproduced under each reading.
+    demands : int
+        The number of demands.
+    time_scale_best : bool
+        Whether the time-scaled reading (``results[1]``) beats both the
+        real-time record (``results[0]``) and the best PGA-only scaling
+        (``results[3]``).
     """
     n_ok = [sum(x.reproduced for x in r.verdicts() if x.kind == "demand") for r in results]
     n_dem = sum(1 for q in QUANTITIES if q[3] == "demand")
@@ -356,10 +374,21 @@ def demands_reproduced(results) -> tuple[list[int], int, bool]:
 def demand_gap(verdict, reading) -> tuple[float, float | None]:
     """What explains a demand's gap under ``reading`` (a :class:`ReadingResult`).
 
-    Returns the PGA (g) the record would need for ``verdict``'s quantity to
-    match the paper's (powers scale with its square), and for a power the
-    relative deviation of power / u_max² from the paper's (no PGA changes it;
-    None for the other demands).
+    Parameters
+    ----------
+    verdict : Verdict
+        A demand's verdict.
+    reading : ReadingResult
+        The reading it was made under.
+
+    Returns
+    -------
+    pga_g : float
+        The PGA (g) the record would need for the quantity to match the
+        paper's (powers scale with its square).
+    power_ratio : float or None
+        For a power, the relative deviation of power / u_max² from the paper's
+        (no PGA changes it); None for the other demands.
     """
     pga = reading.record.pga / STANDARD_GRAVITY
     power = verdict.key.startswith("power")

@@ -29,11 +29,11 @@ from control_design.records import load_record
 from control_design.response import response_metrics, simulate_history
 from control_design.response_data import Response
 from control_design.saturation import limited_histories, simulate_limited_batch
-from control_design.studies.efficiency import (
+from control_design.studies.frequency_response import (
     closed_loop_frequency_system,
     discrete_frequency_response,
-    paper_case_designs,
 )
+from control_design.studies.paper_cases import paper_case_designs
 
 
 def _modules_after(code: str) -> set[str]:

@@ -15,7 +15,7 @@ from control_design.constants import DEFAULT_DT, PAPER_TIME_SCALE  # noqa: E402
 from control_design.plotting.paper import figure8, figure9  # noqa: E402
 from control_design.records import load_record  # noqa: E402
 from control_design.response import prepare_record  # noqa: E402
-from control_design.studies.efficiency import paper_case_responses  # noqa: E402
+from control_design.studies.paper_cases import paper_case_responses  # noqa: E402
 from control_design.studies.paper_response import history_peaks  # noqa: E402
 
 

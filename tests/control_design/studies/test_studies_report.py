@@ -17,12 +17,14 @@ from control_design.studies.efficiency import (
     FIGURE4_CONFIGS,
     Configuration,
     EfficiencyCurve,
-    closed_loop_frequency_system,
     efficiency_curves,
     force_matched_reductions,
-    paper_case_responses,
+)
+from control_design.studies.frequency_response import (
+    closed_loop_frequency_system,
     transfer_functions,
 )
+from control_design.studies.paper_cases import paper_case_responses
 from control_design.studies.paper_response import history_peaks
 
 

@@ -141,7 +141,8 @@ def test_table2_readings_agree_with_the_sampling_period_study():
 def test_figure_key_numbers_from_a_reading_equal_them_computed_anew():
     # Exact: handing figure_key_numbers the reading of the same record (the
     # readings study's time scale 0.5) gives the numbers it computes itself.
-    from control_design.studies.time_scale import figure_key_numbers, readings_study
+    from control_design.studies.time_factor import figure_key_numbers
+    from control_design.studies.time_scale import readings_study
 
     scaled = readings_study(time_scale=0.5)[1]
     assert scaled.reading.time_scale == 0.5 and scaled.reading.pga_g is None

@@ -26,9 +26,9 @@ from .schedulers import single_threaded_blas
 __all__ = ["HystereticTask", "HystereticSetup", "plan_hysteretic_chunks",
            "run_hysteretic_chunk", "study_row"]
 
-#: Most hysteretic cases per chunk: each takes about 15 ms over El Centro, so that a
+#: Most hysteretic cases per chunk: each takes 15-80 ms over El Centro, so that a
 #: chunk's result reaches the progress bar (and its file the disk) every second or so.
-HYSTERETIC_CHUNK = 64
+HYSTERETIC_CHUNK = 16
 
 
 @dataclass(frozen=True)

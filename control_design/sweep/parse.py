@@ -93,7 +93,10 @@ def _check_hysteretic(p: Problems, grid: dict, kw: dict) -> None:
                                        f"response runs the sampled-data loop, 'zoh' only")
     dt = kw.get("dt", DEFAULT_DT)
     for d in grid.get("delay", []):
-        fraction = delay_split(d, dt)[1] * kw.get("substeps", DEFAULT_SUBSTEPS) / dt
+        try:
+            fraction = delay_split(d, dt)[1] * kw.get("substeps", DEFAULT_SUBSTEPS) / dt
+        except ValueError:  # a delay line over its limit: check_delays names it
+            continue
         if abs(fraction - round(fraction)) > 1e-6:
             p.add(("grid", "delay"), f"delay = {d:g} s: building {yielding[0]!r} has "
                                      f"[hysteresis], whose response needs the delay's "

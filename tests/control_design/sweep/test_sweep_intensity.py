@@ -3,6 +3,7 @@ yielding buildings, against closed forms and the responses called one at a time.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -212,3 +213,25 @@ def test_a_diverging_yielding_case_ends_the_study_in_one_line_naming_it(tmp_path
     text = str(info.value)
     assert "\n" not in text and "under record 'record'" not in text
     assert "diverged" in text and "under record" in text and "ductility" in text
+
+
+def test_the_cli_runs_a_yielding_study_with_json(tmp_path, capsys):
+    from helpers import run_main
+
+    from control_design.cli import main
+
+    path, _ = _problems(tmp_path, "intensity = [0.5, 1.5]")
+    out = tmp_path / "out"
+    code, stdout, err = run_main(main, ["study", "run", str(path), "--structure", str(FRAME),
+                                        "--out", str(out), "--json", "--no-plot"], capsys)
+    assert code == 0, err
+    doc = json.loads(stdout)
+    # Two cases, each with the bare frame at its intensity: four hysteretic responses.
+    assert doc["cases"] == 2 and doc["computed"] == 4 and doc["reused"] == 0
+    assert "1 design points x 2 records = 2 cases" in err
+    manifest = json.loads((out / "study.json").read_text(encoding="utf-8"))
+    assert manifest["substeps"] == 10 and "yielded_storeys" in manifest["columns"]
+    code, stdout, _ = run_main(main, ["study", "run", str(path), "--structure", str(FRAME),
+                                      "--out", str(out), "--json", "--no-plot", "--quiet"],
+                               capsys)
+    assert code == 0 and json.loads(stdout)["reused"] == 4  # resumed: nothing computed

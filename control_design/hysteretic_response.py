@@ -5,7 +5,8 @@ computes ``u_k = sat(K_y (y_k + n_k) + Σ_j K_j u_(k-j))`` (the law of
 :mod:`control_design.laws`, force limit and sensor noise included), and the
 command acts from ``t_k + τ``, held; the ground acceleration is the record
 interpolated linearly between samples.  The gain is designed on the model
-at its initial stiffness.
+at its initial stiffness.  The actuator's flow and stroke limits act at the
+samples as on a linear building (:mod:`control_design.hysteretic_limits`).
 
 Between samples the structure is integrated with a substep ``h = Δt / m``:
 

@@ -84,8 +84,11 @@ def at_intensity(record: StudyRecord, intensity: float) -> StudyRecord:
     if intensity == 1.0:
         return record
     m = record.motion
-    motion = GroundMotion(name=m.name, dt=m.dt, accel=m.accel * intensity,
-                          time_scale=m.time_scale)
+    try:
+        motion = GroundMotion(name=m.name, dt=m.dt, accel=m.accel * intensity,
+                              time_scale=m.time_scale)
+    except ValueError as exc:  # a peak over the pga_g work limit
+        raise ValueError(f"at [grid] intensity {intensity:g}: {exc}") from None
     return StudyRecord(motion, record.source, record_id(motion), float(intensity))
 
 

@@ -235,3 +235,13 @@ def test_the_cli_runs_a_yielding_study_with_json(tmp_path, capsys):
                                       "--out", str(out), "--json", "--no-plot", "--quiet"],
                                capsys)
     assert code == 0 and json.loads(stdout)["reused"] == 4  # resumed: nothing computed
+
+
+def test_an_intensity_past_the_pga_limit_names_it(tmp_path):
+    from control_design.exceptions import StudyError
+
+    path, problems = _problems(tmp_path, "intensity = [1, 1e4]")
+    assert problems == []  # the record's peak is known once it is loaded
+    with pytest.raises(StudyError, match=r"s\.toml:6: \[\[records\]\] #1 \(elcentro\): at "
+                                         r"\[grid\] intensity 10000: accel: .* over the limit"):
+        load_study(path).load_records()

@@ -242,6 +242,6 @@ def test_an_intensity_past_the_pga_limit_names_it(tmp_path):
 
     path, problems = _problems(tmp_path, "intensity = [1, 1e4]")
     assert problems == []  # the record's peak is known once it is loaded
-    with pytest.raises(StudyError, match=r"s\.toml:6: \[\[records\]\] #1 \(elcentro\): at "
+    with pytest.raises(StudyError, match=r"s\.toml:5: \[\[records\]\] #1 \(elcentro\): at "
                                          r"\[grid\] intensity 10000: accel: .* over the limit"):
         load_study(path).load_records()

@@ -215,6 +215,11 @@ class BoucWenStoreys(StoreyStructure):
             X = X + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         return X
 
+    def impact(self, X, work: float) -> None:
+        """An end stop's impact changed the velocities in ``X``: book its ``work`` (J) with
+        the actuator's (``z`` follows the new drift rates by itself)."""
+        X[self.nz + self.n + 2] += work
+
     def storey_force(self, X) -> np.ndarray:
         """Storey forces (N, storey 1 first) at the state ``X``.
 

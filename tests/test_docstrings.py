@@ -29,7 +29,6 @@ EXCLUDED: set[str] = set()
 #: modules' split.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "gain", "loops", "model",
-    "studies.efficiency", "studies.time_scale", "sweep.checks", "sweep.spec",
 )}
 
 #: Functions that return a value without a Returns section (none left).

@@ -100,9 +100,13 @@ def test_cli_evaluate_json_and_errors(capsys):
     assert doc["criteria"]["J9"]["values"][0] is None  # the bare frame stays elastic at 0.5
     code, _, err = run_main(main, ["evaluate", "--intensity", "-1"], capsys)
     assert code == 2 and err.startswith("hpamd: error: --intensity") and err.count("\n") == 1
-    code, _, err = run_main(main, ["evaluate", "--structure", FRAME, "--r-paper", "6e-7",
-                                   "--limits", "mts244"], capsys)
-    assert code == 2 and "--limits" in err and err.count("\n") == 1
+    # The actuator's limits act on the yielding building too: J11 is the peak force / W.
+    code, out, err = run_main(main, ["evaluate", "--structure", FRAME, "--r-paper", "6e-7",
+                                     "--alpha", "1", "--intensity", "1", "--limits", "mts244",
+                                     "--json"], capsys)
+    assert code == 0, err
+    weight = STANDARD_GRAVITY * float(np.sum(load_building(FRAME).matrices()[0]))
+    assert 0 < json.loads(out)["criteria"]["J11"]["values"][0] <= 14709.975 / weight + 1e-12
 
 
 def test_intensity_study_first_yield_is_the_elastic_closed_form(frame):
@@ -125,12 +129,11 @@ def test_intensity_study_first_yield_is_the_elastic_closed_form(frame):
     assert rows[3]["hysteretic_energy_total_j"] > rows[2]["hysteretic_energy_total_j"] > 0
 
 
-def test_a_study_refuses_a_yielding_building(tmp_path):
+def test_a_study_takes_a_yielding_building(tmp_path):
+    # Its cases run through the hysteretic response (tests/control_design/sweep).
     from control_design.sweep import validate_study
 
     study = tmp_path / "s.toml"
     study.write_text(f'[grid]\nr_paper = 6e-7\nalpha = 4\nbuilding = "{FRAME_PATH}"\n'
                      '[[records]]\nkind = "elcentro"\n', encoding="utf-8")
-    problems = validate_study(study)
-    assert len(problems) == 1 and "has [hysteresis]: a study runs linear buildings" in \
-        problems[0] and problems[0].startswith(f"{study}:4: [grid] building")
+    assert validate_study(study) == []

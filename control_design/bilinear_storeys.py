@@ -344,7 +344,15 @@ class BilinearStoreys(StoreyStructure):
 
     def impact(self, X: np.ndarray, work: float) -> None:
         """An end stop's impact changed the velocities in ``X``: book its ``work`` (J) with
-        the actuator's, and unload every yielding storey whose drift it turned back."""
+        the actuator's, and unload every yielding storey whose drift it turned back.
+
+        Parameters
+        ----------
+        X : ndarray
+            The state just after the impact (its velocities changed).
+        work : float
+            The impact's work on the structure (J), booked with the actuator's.
+        """
         self.flow_totals[2] += work
         rate = self.T @ X[self.n_dof:self.nz]
         for i in np.flatnonzero((self.sign != 0) & (self.sign * rate < 0)).tolist():

@@ -340,15 +340,16 @@ def _run(plant, ctl, design, model, rec, noise_cmd, energy: bool,
             _check_divergence(plant, X, (step + 1) * dt)
         step += 1
     return _history(plant, ctl, design, model, rec, states, sent, commands, X,
-                    (signs, plastic, zvar), energy)
+                    (signs, plastic, zvar), energy, acted)
 
 
 def _history(plant, ctl, design, model, rec, states, sent, commands, X, per_sample,
-             energy: bool) -> HystereticHistory:
+             energy: bool, acted) -> HystereticHistory:
     """The response of a run of :func:`_run` from its per-sample arrays and final state.
 
     ``per_sample``: the bilinear storeys' signs and plastic drifts, or
-    Bouc-Wen's ``z`` (the others None).
+    Bouc-Wen's ``z`` (the others None); ``acted``: what the actuator limits
+    did at each sample (None without limits).
     """
     signs, plastic, zvar = per_sample
     T_len, k, m = states.shape[0], plant.k, plant.m

@@ -217,7 +217,15 @@ class BoucWenStoreys(StoreyStructure):
 
     def impact(self, X, work: float) -> None:
         """An end stop's impact changed the velocities in ``X``: book its ``work`` (J) with
-        the actuator's (``z`` follows the new drift rates by itself)."""
+        the actuator's (``z`` follows the new drift rates by itself).
+
+        Parameters
+        ----------
+        X : ndarray
+            The state just after the impact, with its energy integrals.
+        work : float
+            The impact's work on the structure (J), booked with the actuator's.
+        """
         X[self.nz + self.n + 2] += work
 
     def storey_force(self, X) -> np.ndarray:

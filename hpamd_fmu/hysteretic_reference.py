@@ -3,7 +3,7 @@
 A structure FMU with yielding storeys holds its inputs over each
 communication step and integrates with one substep per step; the toolbox's
 :func:`control_design.hysteretic_response.simulate_hysteretic` with the
-ground held per substep (``ground="held"``), ``Δt / h`` substeps and the
+ground held per substep (``held_ground=True``), ``Δt / h`` substeps and the
 law made for the co-simulation's effective delay is the same loop, computed
 by other code.  :func:`sample_agreement` compares the two at the samples.
 """
@@ -45,7 +45,7 @@ def hysteretic_reference(design, hysteresis, ground, step: float, delay: float,
     tau = multirate_loop(design, step, delay, scheme).effective_delay
     record = GroundMotion("co-simulation ground", step, np.asarray(ground, dtype=float))
     return simulate_hysteretic(design, record, hysteresis, law=law_for(design, tau, law),
-                               limits=limits, substeps=substeps, ground="held")
+                               limits=limits, substeps=substeps, held_ground=True)
 
 
 def sample_agreement(outputs: dict, force, reference, step: float) -> dict:

@@ -88,7 +88,7 @@ def references(setup):
     tau = multirate_loop(design, H, DELAY).effective_delay
     record = cd.GroundMotion("El Centro, first 3 s", H, ground)
     return {law: simulate_hysteretic(design, record, laws[law], law=law_for(design, tau),
-                                     substeps=round(design.dt / H), ground="held")
+                                     substeps=round(design.dt / H), held_ground=True)
             for law in LAWS}
 
 
@@ -359,7 +359,7 @@ def test_the_held_ground_response_of_an_elastic_building_is_the_multirate_model(
     tau = multirate_loop(design, H, DELAY).effective_delay
     ours = simulate_hysteretic(design, cd.GroundMotion("El Centro", H, ground),
                                laws["bilinear"].elastic(1e6), law=law_for(design, tau),
-                               substeps=round(design.dt / H), ground="held")
+                               substeps=round(design.dt / H), held_ground=True)
     linear = simulate_multirate(multirate_loop(design, H, DELAY), ground)
     outputs = response_outputs(design, linear)
     n = ours.time.size

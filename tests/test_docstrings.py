@@ -1,7 +1,8 @@
 """Numpydoc of the public API, checked in the manner of python-control's docstrings_test.py.
 
-Every public function and class (its constructor) of every ``control_design``
-module, and every public method of those classes, documents every parameter
+Every public function and class (its constructor) of every module of the
+``control_design`` and ``hpamd_fmu`` packages, and every public method of those
+classes, documents every parameter
 of its signature under ``Parameters`` (a dataclass its fields under
 ``Attributes``), and documents no parameter the signature does not have.
 Public: no leading underscore, and in the module's ``__all__`` when it has one.
@@ -18,10 +19,18 @@ import textwrap
 
 import pytest
 
-import control_design as cd
+#: The packages walked, every module below each.
+PACKAGES = ("control_design", "hpamd_fmu")
 
-#: Modules left out of the check (none: every module of the package is checked).
+#: Modules left out of the check (none: every module of both packages is checked;
+#: the pythonfmu slave scripts import outside an FMU, pythonfmu being a core
+#: dependency, and are checked like the rest).
 EXCLUDED: set[str] = set()
+
+#: The modules of the structure FMU being extended to yielding storeys: documented next.
+BEING_EXTENDED = {f"hpamd_fmu.{m}" for m in (
+    "build", "cli", "interface", "native", "structure_resource", "variable_table",
+)}
 
 #: Modules whose public names still lack a complete Parameters section; each stays
 #: listed only while one of its names fails.  The sections would take each of these
@@ -29,15 +38,26 @@ EXCLUDED: set[str] = set()
 #: modules' split.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "gain", "loops", "model",
+)} | {f"hpamd_fmu.{m}" for m in (
+    # The structure FMU's script, shipped by the build as one file.
+    "structure",
+)} | {f"hpamd_fmu.{m}" for m in (
+    "cli_system", "controller", "controller3", "controller_law", "crosscheck",
+    "documentation", "fmu_archive", "ground_motion", "hosts", "hosts._common",
+    "hosts.container", "hosts.ecos", "hosts.fmpy_master", "hosts.libcosim",
+    "hosts.ssp_master", "model_description", "model_description3", "opensees_cli",
+    "opensees_host", "pythonfmu3_build", "pythonfmu_build", "resource", "ssp",
+    "ssp_build", "ssp_read", "stability", "variables",
 )}
 
 #: Functions that return a value without a Returns section (none left).
 RETURNS_STILL_TO_DOCUMENT: set[str] = set()
 
 
-def _modules():
-    names = ["control_design"] + [m.name for m in pkgutil.walk_packages(
-        cd.__path__, "control_design.") if not m.name.endswith("__main__")]
+def _modules(package: str) -> list[str]:
+    names = [package] + [m.name for m in pkgutil.walk_packages(
+        importlib.import_module(package).__path__, f"{package}.")
+        if not m.name.endswith("__main__")]
     return [n for n in names if n not in EXCLUDED]
 
 
@@ -49,10 +69,10 @@ def _members(cls):
             yield f"{cls.__module__}.{cls.__qualname__}.{name}", func
 
 
-def _public():
-    """``{qualified name: (defining module, object)}`` of every public name."""
+def _public(package: str):
+    """``{qualified name: (defining module, object)}`` of every public name of ``package``."""
     seen = {}
-    for module in _modules():
+    for module in _modules(package):
         mod = importlib.import_module(module)
         if hasattr(mod, "__all__"):
             names = list(mod.__all__)
@@ -64,7 +84,7 @@ def _public():
             if not (inspect.isfunction(obj) or inspect.isclass(obj)):
                 continue
             owner = obj.__module__
-            if owner in EXCLUDED or not owner.startswith("control_design"):
+            if owner in EXCLUDED or owner.split(".")[0] != package:
                 continue
             seen.setdefault(f"{owner}.{obj.__qualname__}", (owner, obj))
             if inspect.isclass(obj):
@@ -73,7 +93,8 @@ def _public():
     return seen
 
 
-PUBLIC = _public()
+PUBLIC_OF = {package: _public(package) for package in PACKAGES}
+PUBLIC = {k: v for package in PACKAGES for k, v in PUBLIC_OF[package].items()}
 _HEADER = re.compile(r"^(?P<names>\*{0,2}[A-Za-z_][\w]*(?:\s*,\s*\*{0,2}[A-Za-z_]\w*)*)"
                      r"(?:\s*:.*)?$")
 
@@ -144,16 +165,35 @@ def problem(name: str) -> str | None:
     return None
 
 
-CHECKED = sorted(k for k, (module, _) in PUBLIC.items() if module not in STILL_TO_DOCUMENT)
+CHECKED = sorted(k for k, (module, _) in PUBLIC.items()
+                 if module not in STILL_TO_DOCUMENT | BEING_EXTENDED)
+
+#: Per package: (fewest public names, names the walk must find).  Independent of
+#: the walk: control_design exports hundreds of functions, classes and methods,
+#: hpamd_fmu over a hundred (the slaves, hosts, SSP and model description writers).
+EXPECTED = {
+    "control_design": (400, ("control_design.response.simulate",
+                             "control_design.lifted.recursion",
+                             "control_design.model.HPAMDModel.state_index")),
+    "hpamd_fmu": (100, ("hpamd_fmu.controller_law.SampledLaw.do_step",
+                        "hpamd_fmu.hosts.fmpy_master.FMPyMaster.run",
+                        "hpamd_fmu.ssp_read.read_ssp")),
+}
 
 
-def test_the_walk_finds_the_public_api():
-    # Independent count: the package exports hundreds of functions, classes, methods.
-    assert len(PUBLIC) > 400
-    for name in ("control_design.response.simulate", "control_design.lifted.recursion",
-                 "control_design.model.HPAMDModel.state_index"):
-        assert name in PUBLIC
-    assert not [k for k, (module, _) in PUBLIC.items() if module in EXCLUDED]
+@pytest.mark.parametrize("package", PACKAGES)
+def test_the_walk_finds_the_public_api(package):
+    fewest, names = EXPECTED[package]
+    public = PUBLIC_OF[package]
+    assert len(public) > fewest
+    for name in names:
+        assert name in public
+    assert not [k for k, (module, _) in public.items() if module in EXCLUDED]
+
+
+def test_the_modules_held_back_exist():
+    walked = {m for package in PACKAGES for m in _modules(package)}
+    assert STILL_TO_DOCUMENT | BEING_EXTENDED <= walked
 
 
 @pytest.mark.parametrize("name", CHECKED)

@@ -12,7 +12,28 @@ __all__ = ["documentation_html"]
 
 def documentation_html(model: str, kind: str, starts: dict, step: float, fmi_version=2,
                        interface=None) -> str:
-    """The FMU's ``documentation/index.html``: stepping, errors and variables."""
+    """The FMU's ``documentation/index.html``: stepping, errors and variables.
+
+    Parameters
+    ----------
+    model : str
+        ``"HPAMDController"`` or ``"HPAMDStructure"``.
+    kind : str
+        ``"native"`` or ``"python"``.
+    starts : dict
+        Variable name -> start value as written in the model description.
+    step : float
+        The DefaultExperiment step, s.
+    fmi_version : int
+        2 or 3.
+    interface : FMUInterface, optional
+        The build's interface; default the paper's pair.
+
+    Returns
+    -------
+    str
+        The HTML page.
+    """
     rows = []
     for v in variables_of(model, interface):
         start = starts.get(v.name, "0" if v.causality == "input" else "")

@@ -19,18 +19,53 @@ __all__ = ["stable_guid", "content_hash", "write_fmu_archive", "build_descriptio
 
 
 def stable_guid(*parts: str) -> str:
-    """A GUID that is a hash of ``parts`` (the same build inputs, the same GUID)."""
+    """A GUID that is a hash of ``parts`` (the same build inputs, the same GUID).
+
+    Parameters
+    ----------
+    *parts : str
+        The build inputs the GUID stands for.
+
+    Returns
+    -------
+    str
+        ``{xxxxxxxx-xxxx-5xxx-...}``, a version-5 UUID in braces.
+    """
     digest = hashlib.sha256("\0".join(parts).encode()).digest()
     return "{" + str(uuid.UUID(bytes=digest[:16], version=5)) + "}"
 
 
 def content_hash(*parts: str) -> str:
-    """12 hex digits of a hash of ``parts`` (names of shipped scripts)."""
+    """12 hex digits of a hash of ``parts`` (names of shipped scripts).
+
+    Parameters
+    ----------
+    *parts : str
+        The texts hashed (a script's source).
+
+    Returns
+    -------
+    str
+        The first 12 hex digits of their SHA-256.
+    """
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:12]
 
 
 def write_fmu_archive(out: Path, files: dict[str, bytes]) -> Path:
-    """Write the FMU ``out`` (a zip of ``files``, name -> bytes) completely or not at all."""
+    """Write the FMU ``out`` (a zip of ``files``) completely or not at all.
+
+    Parameters
+    ----------
+    out : path
+        The ``.fmu`` file; its folder is created if missing.
+    files : dict
+        Name in the archive -> bytes.
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_file(out) as tmp_out, zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
@@ -43,7 +78,22 @@ def write_fmu_archive(out: Path, files: dict[str, bytes]) -> Path:
 
 
 def build_description(model: str, c_files: list[str], fmi_version: int = 2) -> bytes:
-    """``sources/buildDescription.xml`` of a native FMU's C files."""
+    """``sources/buildDescription.xml`` of a native FMU's C files.
+
+    Parameters
+    ----------
+    model : str
+        The model identifier.
+    c_files : list of str
+        The C files under ``sources/``, compiled together.
+    fmi_version : int
+        2 or 3.
+
+    Returns
+    -------
+    bytes
+        The XML document, UTF-8.
+    """
     root = ET.Element("fmiBuildDescription", fmiVersion=f"{fmi_version}.0")
     conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model)
     # No fused multiply-add: the sources say so themselves (hpamd_core.h's

@@ -53,7 +53,21 @@ DESCRIPTIONS = {
 
 
 def description_of(model: str, interface=None) -> str:
-    """The model's ``description`` attribute (the paper's, or of its building)."""
+    """The model's ``description`` attribute (the paper's, or of its building).
+
+    Parameters
+    ----------
+    model : str
+        ``"HPAMDController"``, ``"HPAMDStructure"`` or ``"HPAMDGroundMotion"``.
+    interface : FMUInterface, optional
+        The pair's variables (:func:`hpamd_fmu.interface.fmu_interface`);
+        default the paper's.
+
+    Returns
+    -------
+    str
+        One sentence.
+    """
     structure = getattr(interface, "structure", None)
     if model == "HPAMDStructure" and structure is not None and (
             structure.n_floors, structure.n_amds, structure.amds[0].floor) != (5, 1, 1):
@@ -80,7 +94,18 @@ def toolbox_version() -> str:
 
 
 def xml_double(value) -> str:
-    """``repr`` (17 digits, exact) in xs:double's spelling: ``INF``, not ``inf``."""
+    """``repr`` (17 digits, exact) in xs:double's spelling: ``INF``, not ``inf``.
+
+    Parameters
+    ----------
+    value : float
+        The number.
+
+    Returns
+    -------
+    str
+        Its xs:double text.
+    """
     value = float(value)
     if math.isinf(value):
         return "INF" if value > 0 else "-INF"
@@ -88,7 +113,20 @@ def xml_double(value) -> str:
 
 
 def default_experiment(step: float, stop_time: float | None = None) -> dict:
-    """The ``DefaultExperiment`` attributes of every FMU (FMI 2.0 and 3.0 spell them alike)."""
+    """The ``DefaultExperiment`` attributes of every FMU (FMI 2.0 and 3.0 spell them alike).
+
+    Parameters
+    ----------
+    step : float
+        ``stepSize``, s.
+    stop_time : float, optional
+        ``stopTime``, s; left out when None.
+
+    Returns
+    -------
+    dict
+        Attribute name -> text.
+    """
     attrs = {"startTime": "0.0"}
     if stop_time is not None:
         attrs["stopTime"] = xml_double(stop_time)
@@ -122,6 +160,11 @@ def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, 
     stop_time : float, optional
         ``DefaultExperiment/@stopTime``: the duration of the build's record,
         so that a tool run with its defaults covers the earthquake.
+
+    Returns
+    -------
+    bytes
+        The XML document, UTF-8.
     """
     if kind not in ("native", "python"):
         raise ValueError(f"kind must be 'native' or 'python', got {kind!r}")
@@ -191,7 +234,18 @@ def model_description(model: str, *, kind: str, guid: str, starts: Mapping[str, 
 
 def check_registered_variables(model: str, xml: bytes, interface=None) -> None:
     """Raise BuildError unless a pythonfmu description registers the variables of
-    :mod:`hpamd_fmu.variables`, in order."""
+    :mod:`hpamd_fmu.variables`, in order.
+
+    Parameters
+    ----------
+    model : str
+        ``"HPAMDController"`` or ``"HPAMDStructure"``.
+    xml : bytes
+        The ``modelDescription.xml`` pythonfmu wrote.
+    interface : FMUInterface, optional
+        The pair's variables (:func:`hpamd_fmu.interface.fmu_interface`);
+        default the paper's.
+    """
     from .structure_resource import BuildError
 
     root = ET.fromstring(xml)

@@ -59,7 +59,21 @@ _TYPES = {"Real": "Float64", "Boolean": "Boolean", "String": "String"}
 
 
 def time_value_reference(model: str, interface=None) -> int:
-    """Value reference of ``time``, the independent variable: after the model's."""
+    """Value reference of ``time``, the independent variable: after the model's.
+
+    Parameters
+    ----------
+    model : str
+        ``"HPAMDController"``, ``"HPAMDStructure"`` or ``"HPAMDGroundMotion"``.
+    interface : FMUInterface, optional
+        The pair's variables (:func:`hpamd_fmu.interface.fmu_interface`);
+        default the paper's.
+
+    Returns
+    -------
+    int
+        One more than the model's largest value reference.
+    """
     return max(v.value_reference for v in variables_of(model, interface)) + 1
 
 
@@ -68,9 +82,30 @@ def model_description_fmi3(model: str, *, kind: str, guid: str, starts: Mapping[
                            interface=None, stop_time: float | None = None) -> bytes:
     """FMI 3.0 ``modelDescription.xml`` of ``model`` for an FMU of ``kind``.
 
-    Parameters as :func:`hpamd_fmu.model_description.model_description`
-    (``guid`` is the ``instantiationToken``); FMI 3.0 lists the C sources in
-    ``sources/buildDescription.xml``, not here.
+    FMI 3.0 lists the C sources in ``sources/buildDescription.xml``, not here.
+
+    Parameters
+    ----------
+    model : {"HPAMDController", "HPAMDStructure", "HPAMDGroundMotion"}
+    kind : {"native", "python"}
+    guid : str
+        The ``instantiationToken``, stable for the same build inputs.
+    starts : mapping
+        Parameter name -> start value (float, bool or str); every parameter.
+    step : float
+        The build's communication step, s: ``DefaultExperiment/@stepSize``.
+    can_handle_variable_step : bool
+        ``canHandleVariableCommunicationStepSize``.
+    interface : FMUInterface, optional
+        The pair's variables (:func:`hpamd_fmu.interface.fmu_interface`);
+        default the paper's.
+    stop_time : float, optional
+        ``DefaultExperiment/@stopTime``, s: the duration of the build's record.
+
+    Returns
+    -------
+    bytes
+        The XML document, UTF-8.
     """
     if kind not in ("native", "python"):
         raise ValueError(f"kind must be 'native' or 'python', got {kind!r}")

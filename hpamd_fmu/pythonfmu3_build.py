@@ -22,11 +22,22 @@ __all__ = ["pythonfmu3_files", "pythonfmu3_variable_problems"]
 
 
 def pythonfmu3_files(script, resource: str, options: dict) -> dict[str, bytes]:
-    """Name -> bytes of the FMU pythonfmu3 writes for ``script`` = (module name, source,
-    {module name: source} shipped beside it).
+    """The files of the FMU pythonfmu3 builds from ``script`` and ``resource``.
 
-    ``resource`` is the parameter file's text, shipped as a project file;
-    ``options`` go to pythonfmu3's ``FmuBuilder.build_FMU``.
+    Parameters
+    ----------
+    script : tuple
+        (module name, source, {module name: source} shipped beside it).
+    resource : str
+        The parameter file's text (:mod:`hpamd_fmu.resource`), shipped as a
+        project file.
+    options : dict
+        Keyword arguments of pythonfmu3's ``FmuBuilder.build_FMU``.
+
+    Returns
+    -------
+    dict
+        Name in the FMU -> bytes.
     """
     from pythonfmu3 import FmuBuilder
 
@@ -56,8 +67,24 @@ def pythonfmu3_files(script, resource: str, options: dict) -> dict[str, bytes]:
 
 
 def pythonfmu3_variable_problems(model: str, xml: bytes, interface=None) -> list[str]:
-    """Problems (empty: none) if pythonfmu3's description does not list the
-    variables of :mod:`hpamd_fmu.variables` in order, then ``time``."""
+    """Whether pythonfmu3's description lists the variables of
+    :mod:`hpamd_fmu.variables` in order, then ``time``.
+
+    Parameters
+    ----------
+    model : str
+        ``"HPAMDController"`` or ``"HPAMDStructure"``.
+    xml : bytes
+        The ``modelDescription.xml`` pythonfmu3 wrote.
+    interface : FMUInterface, optional
+        The pair's variables (:func:`hpamd_fmu.interface.fmu_interface`);
+        default the paper's.
+
+    Returns
+    -------
+    list of str
+        The problems (empty: none).
+    """
     mv = ET.fromstring(xml).find("ModelVariables")
     got = [(v.get("name"), int(v.get("valueReference")), v.get("causality")) for v in mv]
     want = [(v.name, v.value_reference, v.causality) for v in variables_of(model, interface)]

@@ -15,7 +15,20 @@ __all__ = ["pythonfmu_files"]
 def pythonfmu_files(script, resource: str, options: dict) -> dict[str, bytes]:
     """The files of the FMU pythonfmu builds from ``script`` and ``resource``.
 
-    ``script`` = (module name, source, {module name: source} shipped beside it).
+    Parameters
+    ----------
+    script : tuple
+        (module name, source, {module name: source} shipped beside it).
+    resource : str
+        The parameter file's text (:mod:`hpamd_fmu.resource`), shipped as a
+        project file.
+    options : dict
+        Keyword arguments of pythonfmu's ``FmuBuilder.build_FMU``.
+
+    Returns
+    -------
+    dict
+        Name in the FMU -> bytes.
     """
     from pythonfmu import FmuBuilder
 

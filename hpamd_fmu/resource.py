@@ -30,6 +30,16 @@ def checksum(data: bytes) -> str:
     """FNV-1a (64-bit) of ``data`` as 16 hexadecimal digits (``hpamd_fnv1a`` in C).
 
     Written by hand: no library has it, and it has to be the C core's own.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's body, up to its ``checksum`` line.
+
+    Returns
+    -------
+    str
+        16 lower-case hexadecimal digits.
     """
     h = 1469598103934665603
     for byte in data:
@@ -57,6 +67,11 @@ def format_parameter_file(model: str, entries: Mapping[str, object], guid: str =
     guid : str
         The FMU's GUID (the native binary, shared by every build, checks the
         host's GUID against it); empty while the GUID is being computed.
+
+    Returns
+    -------
+    str
+        The file's text, ending with its checksum line.
     """
     lines = ["# HP-AMD FMU parameters, written by 'hpamd fmu build'; numbers are C99 "
              "hexadecimal floats", f"format {FORMAT}", f"model {model}"]
@@ -94,14 +109,42 @@ WORD_LISTS = ("input_names", "output_names", "parameter_names", "variables",
 
 
 def is_word(name: str) -> bool:
-    """True if the entry ``name`` is one word."""
+    """Whether the entry ``name`` is one word (not numbers).
+
+    Parameters
+    ----------
+    name : str
+        The entry's name.
+
+    Returns
+    -------
+    bool
+        True for :data:`WORDS` and ``coupling_<j>``.
+    """
     return name in WORDS or name.startswith("coupling_")
 
 
 def parse_parameter_file(text: str, source: str = RESOURCE_FILE) -> dict:
-    """Name -> list of floats, the word of a one-word entry, or the words of :data:`WORD_LISTS`.
+    """Read a parameter file's text, checking its checksum.
 
-    Raises ValueError naming ``source`` and the line for a malformed line.
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    source : str
+        The file's name in error messages.
+
+    Returns
+    -------
+    dict
+        Name -> list of floats, the word of a one-word entry, or the words of
+        :data:`WORD_LISTS`.
+
+    Raises
+    ------
+    ValueError
+        Naming ``source`` and the line, for a malformed line or a checksum
+        that does not match.
     """
     out = {}
     for lineno, line in enumerate(text.splitlines(), 1):

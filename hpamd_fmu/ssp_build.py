@@ -21,7 +21,18 @@ COMPONENT_NAMES = {"ground": "ground", "structure": "structure", "controller": "
 
 
 def ssp_version_of(fmi_version: int) -> str:
-    """The SSP version of a package of FMI ``fmi_version`` FMUs (2 -> "1.0", 3 -> "2.0")."""
+    """The SSP version of a package of FMI ``fmi_version`` FMUs.
+
+    Parameters
+    ----------
+    fmi_version : int
+        2 or 3.
+
+    Returns
+    -------
+    str
+        ``"1.0"`` for FMI 2.0, ``"2.0"`` for FMI 3.0.
+    """
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     return "1.0" if fmi_version == 2 else "2.0"
@@ -44,6 +55,11 @@ def write_hpamd_ssp(out, built, *, stop_time: float, ground_fmu=None,
         ``ground_acceleration`` is left for the host to set.
     description : str
         The system's description.
+
+    Returns
+    -------
+    Path
+        The package written.
     """
     components = []
     if ground_fmu is not None:

@@ -48,8 +48,21 @@ STRUCTURE_PARAMETERS = PAPER_INTERFACE.structure.parameters
 
 
 def variables_of(model: str, interface: FMUInterface | None = None) -> tuple[Variable, ...]:
-    """The variables of ``"HPAMDController"``, ``"HPAMDStructure"`` (default: the paper's)
-    or ``"HPAMDGroundMotion"``."""
+    """The variables of one model's FMU, in value-reference order.
+
+    Parameters
+    ----------
+    model : str
+        ``"HPAMDController"``, ``"HPAMDStructure"`` or ``"HPAMDGroundMotion"``.
+    interface : FMUInterface, optional
+        The build's interface (:func:`hpamd_fmu.interface.fmu_interface`);
+        default the paper's pair.
+
+    Returns
+    -------
+    tuple of Variable
+        The FMU's variables.
+    """
     interface = PAPER_INTERFACE if interface is None else interface
     part = _part(model, interface)
     return part.variables
@@ -68,7 +81,21 @@ def _part(model: str, interface: FMUInterface) -> StructureInterface | Controlle
 
 
 def units_of(model: str, interface: FMUInterface | None = None) -> dict[str, str]:
-    """Unit of every variable of ``model`` that has one."""
+    """Unit of every variable of ``model`` that has one.
+
+    Parameters
+    ----------
+    model : str
+        ``"HPAMDController"``, ``"HPAMDStructure"`` or ``"HPAMDGroundMotion"``.
+    interface : FMUInterface, optional
+        The build's interface (:func:`hpamd_fmu.interface.fmu_interface`);
+        default the paper's pair.
+
+    Returns
+    -------
+    dict
+        Variable name -> unit (``"N"``, ``"m/s2"``, ...).
+    """
     return {v.name: v.unit for v in variables_of(model, interface) if v.unit}
 
 

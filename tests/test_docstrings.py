@@ -43,11 +43,11 @@ STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "structure",
 )} | {f"hpamd_fmu.{m}" for m in (
     "cli_system", "controller", "controller3", "controller_law", "crosscheck",
-    "documentation", "fmu_archive", "ground_motion", "hosts", "hosts._common",
+    "ground_motion", "hosts", "hosts._common",
     "hosts.container", "hosts.ecos", "hosts.fmpy_master", "hosts.libcosim",
-    "hosts.ssp_master", "model_description", "model_description3", "opensees_cli",
-    "opensees_host", "pythonfmu3_build", "pythonfmu_build", "resource", "ssp",
-    "ssp_build", "ssp_read", "stability", "variables",
+    "hosts.ssp_master", "opensees_cli",
+    "opensees_host", "ssp",
+    "ssp_read", "stability",
 )}
 
 #: Functions that return a value without a Returns section (none left).

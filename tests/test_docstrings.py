@@ -43,9 +43,9 @@ STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "structure",
 )} | {f"hpamd_fmu.{m}" for m in (
     "cli_system", "controller", "controller3", "controller_law", "crosscheck",
-    "ground_motion", "hosts", "hosts._common",
-    "hosts.container", "hosts.ecos", "hosts.fmpy_master", "hosts.libcosim",
-    "hosts.ssp_master", "opensees_cli",
+    "ground_motion",
+    "hosts.fmpy_master",
+    "opensees_cli",
     "opensees_host", "ssp",
     "ssp_read", "stability",
 )}

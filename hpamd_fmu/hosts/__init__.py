@@ -25,7 +25,17 @@ HOSTS = tuple(HOST_SCHEMES)
 
 
 def host_unavailable(host: str) -> str | None:
-    """None if ``host`` can run on this machine, else the reason."""
+    """Why ``host`` cannot run on this machine (None: it can).
+
+    Parameters
+    ----------
+    host : {"fmpy", "container", "libcosim", "ecos"}
+
+    Returns
+    -------
+    str or None
+        The reason, naming the package to install.
+    """
     if host == "fmpy":
         return None
     if host == "container":

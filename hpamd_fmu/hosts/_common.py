@@ -52,7 +52,25 @@ class LoopWiring:
 
 
 def wiring_of(controller_md, structure_md, structure_name: str = "the structure") -> LoopWiring:
-    """:class:`LoopWiring` of two fmpy model descriptions (controller, structure)."""
+    """:class:`LoopWiring` of two fmpy model descriptions (controller, structure).
+
+    Parameters
+    ----------
+    controller_md, structure_md : fmpy.model_description.ModelDescription
+        The controller's and the structure's model descriptions.
+    structure_name : str
+        The structure's name in error messages (its file or component).
+
+    Returns
+    -------
+    LoopWiring
+        Sensors, forces and the recorded structure outputs, by name.
+
+    Raises
+    ------
+    CosimError
+        If a controller input or output has no structure variable of its name.
+    """
     def names(md, causality):
         return [v.name for v in md.modelVariables if v.causality == causality]
 
@@ -75,7 +93,18 @@ def wiring_of(controller_md, structure_md, structure_name: str = "the structure"
 
 
 def loop_wiring(controller_fmu, structure_fmu) -> LoopWiring:
-    """:class:`LoopWiring` of two FMU files, from their model descriptions."""
+    """:class:`LoopWiring` of two FMU files, from their model descriptions.
+
+    Parameters
+    ----------
+    controller_fmu, structure_fmu : path
+        The controller and structure FMUs.
+
+    Returns
+    -------
+    LoopWiring
+        As :func:`wiring_of`.
+    """
     from pathlib import Path
 
     from fmpy import read_model_description
@@ -93,7 +122,14 @@ def cosim_metrics(outputs: dict, force, n_amds: int) -> dict:
         ``roof_displacement``, ``roof_absolute_acceleration`` and each AMD's
         ``amd_stroke[_j]`` (names of :mod:`control_design.signals`).
     force : ndarray, shape (T,) or (T, n_amds)
+        Controller force of each AMD (N).
     n_amds : int
+        Number of AMDs.
+
+    Returns
+    -------
+    dict
+        Metric key -> peak (SI units, :func:`control_design.metrics.history_peaks`).
     """
     force = np.asarray(force, dtype=float).reshape(len(force), -1)
     metrics: dict = {}

@@ -67,6 +67,11 @@ def build_container(controller_fmu, structure_fmu, out, step: float, scheme: str
         Further start values of the controller (e.g. ``delay``).
     wiring : LoopWiring, optional
         Default: from the FMUs' model descriptions.
+
+    Returns
+    -------
+    Path
+        ``out``.
     """
     reason = container_available()
     if reason:
@@ -120,11 +125,23 @@ def run_container(controller_fmu, structure_fmu, ground, step: float, scheme: st
 
     Parameters
     ----------
+    controller_fmu, structure_fmu : path
+        The controller and structure FMUs.
     ground : array_like, shape (n,)
         ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
     step : float
-        Communication step (the container's internal step and fmpy's
-        output interval).
+        Communication step (s): the container's internal step and fmpy's
+        output interval.
+    scheme : {"jacobi", "gauss-seidel"}
+    controller_values : dict, optional
+        Further start values of the controller (e.g. ``delay``).
+    workdir : path, optional
+        Folder for the container FMU (default: a temporary folder, removed).
+
+    Returns
+    -------
+    CosimResult
+        The recorded histories and their peaks.
     """
     import fmpy
 

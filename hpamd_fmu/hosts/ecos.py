@@ -64,6 +64,22 @@ def write_ssp(folder, controller_fmu, structure_fmu, controller_values=None,
     :func:`~hpamd_fmu.hosts._common.loop_wiring` of the FMUs).  The
     structure's ``ground_acceleration`` is left unconnected: the caller sets
     it before each step.
+
+    Parameters
+    ----------
+    folder : path
+        The SSP folder, created if missing.
+    controller_fmu, structure_fmu : path
+        The controller and structure FMUs.
+    controller_values : dict, optional
+        Parameters of the controller, in the folder's parameter set.
+    wiring : LoopWiring, optional
+        Default: from the FMUs' model descriptions.
+
+    Returns
+    -------
+    Path
+        ``folder``.
     """
     wiring = wiring or loop_wiring(controller_fmu, structure_fmu)
     folder = Path(folder)
@@ -118,12 +134,19 @@ def run_ecos(controller_fmu, structure_fmu, ground, step: float,
 
     Parameters
     ----------
+    controller_fmu, structure_fmu : path
+        The controller and structure FMUs.
     ground : array_like, shape (n,)
         ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
     step : float
         Communication step (s).
     controller_values : dict, optional
         Parameters of the controller (``step`` is set to ``step``).
+
+    Returns
+    -------
+    CosimResult
+        The recorded histories and their peaks.
     """
     reason = ecos_available()
     if reason:

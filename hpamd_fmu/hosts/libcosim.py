@@ -50,12 +50,19 @@ def run_libcosim(controller_fmu, structure_fmu, ground, step: float,
 
     Parameters
     ----------
+    controller_fmu, structure_fmu : path
+        The controller and structure FMUs.
     ground : array_like, shape (n,)
         ``w_j`` (m/s²) for the steps ``[t_j, t_{j+1})``.
     step : float
         Communication step (s), a whole number of nanoseconds.
     controller_values : dict, optional
         Start values of the controller (``step`` is set to ``step``).
+
+    Returns
+    -------
+    CosimResult
+        The recorded histories and their peaks.
     """
     reason = libcosim_available()
     if reason:

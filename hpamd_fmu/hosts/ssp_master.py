@@ -67,7 +67,18 @@ class SSPRoles:
 
 
 def ssp_roles(system) -> SSPRoles:
-    """The :class:`SSPRoles` of a read package (by the FMUs' model names)."""
+    """The :class:`SSPRoles` of a read package (by the FMUs' model names).
+
+    Parameters
+    ----------
+    system : SSPSystem
+        The package, as :func:`hpamd_fmu.ssp_read.read_ssp` reads it.
+
+    Returns
+    -------
+    SSPRoles
+        Its structure, controller and ground-motion components.
+    """
     by_model = {}
     for c in system.components:
         by_model.setdefault(c.model_description.modelName, []).append(c.name)
@@ -85,7 +96,20 @@ def ssp_roles(system) -> SSPRoles:
 
 
 def ssp_steps(system, duration: float | None = None) -> int:
-    """Communication steps from the package's start to its stop time (or ``duration``)."""
+    """Communication steps from the package's start to its stop time (or ``duration``).
+
+    Parameters
+    ----------
+    system : SSPSystem
+        The package, as :func:`hpamd_fmu.ssp_read.read_ssp` reads it.
+    duration : float, optional
+        Run only this long (s), a whole number of the package's steps.
+
+    Returns
+    -------
+    int
+        The number of steps.
+    """
     span = system.stop_time - system.start_time if duration is None else float(duration)
     if not (math.isfinite(span) and span > 0):
         raise ValueError(f"duration must be positive, got {span!r}")
@@ -114,7 +138,30 @@ def _external(system, roles, ground, n: int) -> dict:
 
 def system_result(host: str, system, roles: SSPRoles, outputs: dict, force, ground,
                   wall: float) -> CosimResult:
-    """A :class:`CosimResult` of the recorded histories of a package run."""
+    """A :class:`CosimResult` of the recorded histories of a package run.
+
+    Parameters
+    ----------
+    host : str
+        The host that ran the package.
+    system : SSPSystem
+        The package, as :func:`hpamd_fmu.ssp_read.read_ssp` reads it.
+    roles : SSPRoles
+        Its components' roles.
+    outputs : dict of str -> ndarray, shape (n + 1,)
+        The recorded structure outputs at each communication point.
+    force : ndarray, shape (n + 1, k)
+        Controller force (N) at each communication point.
+    ground : array_like, shape (n,)
+        Ground acceleration (m/s²) held over each step.
+    wall : float
+        Wall-clock time of the run (s).
+
+    Returns
+    -------
+    CosimResult
+        The histories, with the run's timing under ``info``.
+    """
     n = len(ground)
     force = np.asarray(force, dtype=float)
     ground = np.asarray(ground, dtype=float)
@@ -139,6 +186,11 @@ def run_ssp(host: str, path, *, duration: float | None = None, ground=None) -> C
     ground : array_like, optional
         Only for a package without a ground-motion component: ``w_j``
         (m/s²) for each step.
+
+    Returns
+    -------
+    CosimResult
+        The recorded histories and their peaks.
     """
     from ..ssp_read import read_ssp
 
@@ -167,6 +219,23 @@ def run_fmpy_ssp(system, roles: SSPRoles, n: int, external: dict) -> CosimResult
     Every FMU steps from ``t_j`` with the outputs of the others at ``t_j``
     (each connection copies an output of row ``j`` into an input of row
     ``j``); ``external`` holds the values of the unconnected inputs.
+
+    Parameters
+    ----------
+    system : SSPSystem
+        The package, as :func:`hpamd_fmu.ssp_read.read_ssp` reads it.
+    roles : SSPRoles
+        Its components' roles.
+    n : int
+        Number of communication steps.
+    external : dict
+        ``(component, input) -> w_j``: the unconnected inputs' values, one
+        per step.
+
+    Returns
+    -------
+    CosimResult
+        The recorded histories and their peaks.
     """
     from .fmpy_master import Instance
 

@@ -30,7 +30,14 @@ MAX_SAMPLES = 262144
 
 @dataclass(frozen=True)
 class GroundInterface:
-    """The ground-motion FMU's variables (the same for every build)."""
+    """The ground-motion FMU's variables (the same for every build).
+
+    Attributes
+    ----------
+    variables : tuple of Variable
+        ``ground_acceleration`` (output, m/s²) and ``scale`` (parameter), in
+        value-reference order.
+    """
 
     variables: tuple
 
@@ -59,6 +66,11 @@ def ground_samples(record, step: float) -> np.ndarray:
         Scaled and time-scaled as the user asked.
     step : float
         The communication step (s).
+
+    Returns
+    -------
+    ndarray, shape (n + 1,)
+        Ground acceleration (m/s²) at each grid point.
     """
     from control_design.records import resample
 
@@ -66,7 +78,18 @@ def ground_samples(record, step: float) -> np.ndarray:
 
 
 def default_stop(stop_time: float | None) -> float:
-    """``stop_time``, or El Centro's duration (the default record) if it is None."""
+    """``stop_time``, or El Centro's duration (the default record) if it is None.
+
+    Parameters
+    ----------
+    stop_time : float or None
+        The stop time asked for (s).
+
+    Returns
+    -------
+    float
+        The stop time (s).
+    """
     return record_stop_time() if stop_time is None else float(stop_time)
 
 
@@ -77,6 +100,11 @@ def record_stop_time(record=None) -> float:
     ----------
     record : GroundMotion, optional
         Default El Centro, the default record of every command.
+
+    Returns
+    -------
+    float
+        The duration (s).
     """
     if record is None:
         from control_design.records import load_record
@@ -99,6 +127,20 @@ def controller_stop_time(stop_time: float, step: float, dt: float) -> float:
     remain), so the stop time is at most the longest run whose doubled step
     still divides Δt: ``1000 · h · 2^k`` with ``2^k`` the largest power of
     two dividing ``Δt / h`` (2 s for h = 1 ms and Δt = 10 ms).
+
+    Parameters
+    ----------
+    stop_time : float
+        The record's duration (s).
+    step : float
+        The build's communication step h (s).
+    dt : float
+        The controller's sample period Δt (s).
+
+    Returns
+    -------
+    float
+        The stop time (s).
     """
     n = max(1, round(dt / step))
     return min(float(stop_time), FMPY_MAX_INTERVALS * step * (n & -n))
@@ -121,6 +163,11 @@ def build_ground_motion_fmu(folder, samples, *, step: float, stop_time: float,
     fmi_version : {2, 3}
     platforms : sequence of str, optional
         Binary folders (default every platform).
+
+    Returns
+    -------
+    Path
+        The FMU written.
 
     Raises
     ------

@@ -96,7 +96,15 @@ class SSPComponent:
 
 @dataclass(frozen=True)
 class SSPConnection:
-    """``start_element.start_connector`` drives ``end_element.end_connector``."""
+    """``start_element.start_connector`` drives ``end_element.end_connector``.
+
+    Attributes
+    ----------
+    start_element, start_connector : str
+        The driving component and its output.
+    end_element, end_connector : str
+        The driven component and its input.
+    """
 
     start_element: str
     start_connector: str
@@ -172,6 +180,11 @@ def parameter_set_document(version: str, md, values: Mapping[str, object]) -> ET
     md : fmpy ModelDescription
     values : mapping
         Parameter name -> value; names the FMU does not have are refused.
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+        The ``ssv:ParameterSet`` root.
     """
     params = {v.name: v for v in _variables(md, ("parameter",))}
     unknown = [n for n in values if n not in params]
@@ -225,6 +238,27 @@ def ssd_document(version: str, name: str, components: Sequence[tuple[str, str, o
 
     Each component has its inputs and outputs as connectors (typed, with
     units) and binds ``resources/<name>.ssv``.
+
+    Parameters
+    ----------
+    version : {"1.0", "2.0"}
+    name : str
+        The system's name.
+    components : sequence of (str, str, fmpy ModelDescription)
+        Each component's name, its FMU's path in the package and its model
+        description.
+    connections : sequence of SSPConnection
+    start_time, stop_time : float
+        The ``DefaultExperiment`` (s).
+    step : float
+        The communication step (s), as a fixed-step annotation.
+    description : str
+        The system's description (none if empty).
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+        The ``ssd:SystemStructureDescription`` root.
     """
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version=version, name=name)
     system = ET.SubElement(root, _q("ssd", "System"), name=name,

@@ -80,7 +80,23 @@ class SSPSystem:
     parameter_set: str
 
     def component(self, name: str) -> SSPSystemComponent:
-        """The component called ``name``."""
+        """The component called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            The component's name in the package.
+
+        Returns
+        -------
+        SSPSystemComponent
+            The component.
+
+        Raises
+        ------
+        KeyError
+            If the package has no component of that name.
+        """
         for c in self.components:
             if c.name == name:
                 return c
@@ -307,7 +323,18 @@ def _read(path, folder, problems: list) -> SSPSystem | None:
 
 
 def ssp_problems(path) -> list[str]:
-    """Every problem of the SSP package ``path`` (empty: it is good)."""
+    """Every problem of the SSP package ``path`` (empty: it is good).
+
+    Parameters
+    ----------
+    path : path
+        The ``.ssp`` file.
+
+    Returns
+    -------
+    list of str
+        The problems, each naming the package member.
+    """
     import tempfile
 
     problems: list[str] = []
@@ -325,6 +352,11 @@ def read_ssp(path, folder) -> SSPSystem:
         The ``.ssp`` file.
     folder : path
         An empty folder the caller owns (the FMUs are extracted there).
+
+    Returns
+    -------
+    SSPSystem
+        Its components, connections and default experiment.
 
     Raises
     ------

@@ -33,25 +33,71 @@ _SCHEME_TEXT = {"jacobi": "Jacobi coupling", "gauss-seidel": "Gauss-Seidel coupl
 
 @dataclass(frozen=True)
 class StabilityRow:
-    """The co-simulated loop at one communication step and coupling scheme."""
+    """The co-simulated loop at one communication step and coupling scheme.
+
+    Attributes
+    ----------
+    step : float
+        The communication step h = Δt/N (s).
+    ratio : int
+        N.
+    scheme : {"jacobi", "gauss-seidel"}
+    stable : bool
+        Whether every pole but the AMD's rigid-body one is inside the unit circle.
+    spectral_radius : float
+        Largest pole modulus of the loop over one sample period Δt.
+    damping_ratio : float
+        Smallest over the loop's modes (negative: growing).
+    """
 
     step: float
     ratio: int
     scheme: str
     stable: bool
     spectral_radius: float
-    damping_ratio: float  #: smallest over the loop's modes (negative: growing)
+    damping_ratio: float
 
 
 def table_ratios(dt: float, build_step: float) -> range:
-    """N of the steps h = Δt/N in the table: 1 to max(20, twice the build's Δt/h)."""
+    """N of the steps h = Δt/N in the table: 1 to max(20, twice the build's Δt/h).
+
+    Parameters
+    ----------
+    dt : float
+        The controller's sample period Δt (s).
+    build_step : float
+        The build's communication step h (s).
+
+    Returns
+    -------
+    range
+        The ratios N.
+    """
     n_build = max(1, round(dt / build_step))
     return range(1, max(20, 2 * n_build) + 1)
 
 
 def stability_table(design: GainDesign, delay: float, build_step: float,
                     command_gains=()) -> list[StabilityRow]:
-    """Rows for every h = Δt/N of :func:`table_ratios` and both schemes."""
+    """Rows for every h = Δt/N of :func:`table_ratios` and both schemes.
+
+    Parameters
+    ----------
+    design : GainDesign
+        The controller's design (its ``dt`` is Δt).
+    delay : float
+        The controller's delay τ (s).
+    build_step : float
+        The build's communication step (s).
+    command_gains : sequence
+        ``K_i`` on the previous commands of a delay-aware law (empty: the
+        paper's law), as :func:`control_design.multirate.multirate_loop` takes them.
+
+    Returns
+    -------
+    list of StabilityRow
+        By N, then scheme.
+    """
     rows = []
     for n in table_ratios(design.dt, build_step):
         h = design.dt / n
@@ -75,7 +121,18 @@ def _row(design, h, n, delay, scheme, command_gains) -> StabilityRow:
 
 
 def resource_entries(rows: list[StabilityRow]) -> dict:
-    """The table as lines of the controller's resource file (read by hpamd_controller.c)."""
+    """The table as lines of the controller's resource file (read by hpamd_controller.c).
+
+    Parameters
+    ----------
+    rows : list of StabilityRow
+        :func:`stability_table`'s rows.
+
+    Returns
+    -------
+    dict
+        Entry name -> numbers, for :func:`hpamd_fmu.resource.format_parameter_file`.
+    """
     out: dict = {"stability_steps": [r.step for r in rows if r.scheme == "jacobi"]}
     for scheme in SCHEMES:
         key = scheme.replace("-", "_")
@@ -101,6 +158,25 @@ def warning_text(rows: list[StabilityRow], step: float, delay: float, dt: float,
 
     The text is the controller FMU's (``hpamd_controller.c`` writes the same
     words with the same numbers), after ``model:`` (none if ``model`` is None).
+
+    Parameters
+    ----------
+    rows : list of StabilityRow
+        :func:`stability_table`'s rows.
+    step : float
+        The run's communication step (s).
+    delay : float
+        The controller's delay (s).
+    dt : float
+        The controller's sample period (s).
+    scheme : {"jacobi", "gauss-seidel"}
+    model : str or None
+        The prefix of the text.
+
+    Returns
+    -------
+    str or None
+        The warning.
     """
     mine = [r for r in rows if r.scheme == scheme]
     row = next((r for r in mine if abs(r.step - step) <= 1e-9 * step), None)

@@ -43,11 +43,7 @@ STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "structure",
 )} | {f"hpamd_fmu.{m}" for m in (
     "cli_system", "controller", "controller3", "controller_law", "crosscheck",
-    "ground_motion",
-    "hosts.fmpy_master",
-    "opensees_cli",
-    "opensees_host", "ssp",
-    "ssp_read", "stability",
+    "hosts.fmpy_master", "opensees_cli", "opensees_host",
 )}
 
 #: Functions that return a value without a Returns section (none left).

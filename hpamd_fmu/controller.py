@@ -67,6 +67,13 @@ class HPAMDController(_law.SampledLaw, Fmi2Slave):
     ``actuator_force`` (N); parameters the gains (N·s/m), ``dt``,
     ``delay``, ``step`` (s) and ``force_limit`` (N).  A refused
     step is ``fmi2Discard`` (pythonfmu's result of a ``False`` step).
+
+    Parameters
+    ----------
+    **kwargs
+        The instance's arguments from pythonfmu (``instance_name``,
+        ``resources``, ...); the parameters' start values come from the
+        resource file in ``resources``.
     """
 
     _error_status = Fmi2Status.error
@@ -77,4 +84,14 @@ class HPAMDController(_law.SampledLaw, Fmi2Slave):
         self._register_law_variables(Real, Fmi2Causality, Fmi2Variability)
 
     def set_real(self, vrs, values):
+        """Set Real variables; after initialisation a fixed parameter is refused and a
+        tunable one checked (refusals logged, the last good value kept).
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references.
+        values : list of float
+            Their values, as many.
+        """
         self._set_parameters(vrs, values, super().set_real)

@@ -56,6 +56,13 @@ class HPAMDController(_law.SampledLaw, Fmi3Slave):
     Inputs ``roof_velocity``, ``amd_velocity`` (m/s); output
     ``actuator_force`` (N); parameters the gains (N·s/m), ``dt``,
     ``delay``, ``step`` (s) and ``force_limit`` (N).
+
+    Parameters
+    ----------
+    **kwargs
+        The instance's arguments from pythonfmu3 (``instance_name``,
+        ``resources``, ...); the parameters' start values come from the
+        resource file in ``resources``.
     """
 
     _error_status = Fmi3Status.error
@@ -76,4 +83,14 @@ class HPAMDController(_law.SampledLaw, Fmi3Slave):
         return Fmi3StepResult(status=Fmi3Status.error)
 
     def set_float64(self, vrs, values):
+        """Set Float64 variables; after initialisation a fixed parameter is refused and a
+        tunable one checked (refusals logged, the last good value kept).
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references.
+        values : list of float
+            Their values, as many.
+        """
         self._set_parameters(vrs, values, super().set_float64)

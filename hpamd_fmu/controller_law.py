@@ -58,6 +58,16 @@ def read_parameter_file(path: str) -> dict:
 
     A copy of :func:`hpamd_fmu.resource.parse_parameter_file`, because the
     FMU's script runs without the toolbox installed; a test checks both.
+
+    Parameters
+    ----------
+    path : str
+        The resource file ``hpamd_parameters.txt``.
+
+    Returns
+    -------
+    dict
+        Name -> list of floats, a word, or a list of words.
     """
     out = {}
     with open(path, encoding="utf-8") as fh:
@@ -81,6 +91,18 @@ def safe_command(gains, values) -> float:
     The plain sum first; when it is not finite, the terms are summed as
     mantissas scaled to the largest exponent, so that the result is the
     correctly signed huge value (or ±inf beyond the largest double).
+
+    Parameters
+    ----------
+    gains : sequence of float
+        ``g_i`` (N·s/m for the sensor gains, 1 for the command gains).
+    values : sequence of float
+        ``x_i``, as many (m/s or N).
+
+    Returns
+    -------
+    float
+        The sum (N).
     """
     terms = []
     for g, x in zip(gains, values, strict=True):
@@ -103,6 +125,18 @@ def latency_steps(delay: float, step: float) -> int:
 
     ``max(1, ⌈τ/h⌉)``: a command computed from inputs set at ``t`` is visible
     to the master at ``t + h`` at the earliest.
+
+    Parameters
+    ----------
+    delay : float
+        The controller's delay τ (s).
+    step : float
+        The communication step h (s).
+
+    Returns
+    -------
+    int
+        ``d = max(1, ⌈τ/h⌉)``.
     """
     return max(1, math.ceil(delay / step - _TIME_RTOL))
 
@@ -112,9 +146,29 @@ def timing_problems(dt, delay, step, force_limit=1.0, gains=(0.0, 0.0), command_
     """Every problem with the controller's parameters (empty list: none).
 
     fmpy-style validation: all problems are reported, not only the first.
-    ``force_limit`` is one limit or one per force; ``names`` maps
-    ``"gains"``, ``"force_limits"``, ``"command_gains"`` to the parameter
-    names of the values (default: the paper's).
+
+    Parameters
+    ----------
+    dt : float
+        The sample period Δt (s).
+    delay : float
+        The delay τ (s), at most four samples.
+    step : float
+        The build's communication step h (s), dividing Δt.
+    force_limit : float or sequence of float
+        One limit or one per force (N).
+    gains : sequence of float
+        The sensor gains (N·s/m).
+    command_gains : sequence of float
+        The gains on the previous commands.
+    names : dict, optional
+        ``"gains"``, ``"force_limits"``, ``"command_gains"`` -> the parameter
+        names of the values (default: the paper's).
+
+    Returns
+    -------
+    list of str
+        The problems, each naming its parameter.
     """
     problems = []
     names = names or {}
@@ -235,9 +289,19 @@ class SampledLaw:
 
     # --- FMI life cycle ------------------------------------------------------
     def setup_experiment(self, start_time, *args):
+        """Keep the start time: the first sample instant.
+
+        Parameters
+        ----------
+        start_time : float
+            ``t_0`` (s).
+        *args
+            The stop time and tolerances, not used.
+        """
         self._start_time = float(start_time)
 
     def exit_initialization_mode(self):
+        """Check the parameters; the law starts, or every step is refused with the reasons."""
         value = self.__getattribute__
         gains = [n for row in self._gain_names for n in row]
         commands = [n for d in self._command_names for row in d for n in row]
@@ -271,6 +335,20 @@ class SampledLaw:
         return ", ".join(f"{name} kept at {getattr(self, name)!r} N" for name in self._forces)
 
     def do_step(self, current_time, step_size):
+        """Sample at the instants in ``[t, t + h)``; apply the commands whose delay has passed.
+
+        Parameters
+        ----------
+        current_time : float
+            The communication point t the step starts at (s).
+        step_size : float
+            The communication step h (s), dividing Δt.
+
+        Returns
+        -------
+        bool or pythonfmu3.Fmi3StepResult
+            True for a step taken; the framework's refusal (logged) otherwise.
+        """
         if not self._initialized:
             return self._refuse(self._refusal[len("HPAMDController: "):] if self._refusal
                                 else "doStep before a successful initialisation")

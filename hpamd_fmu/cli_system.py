@@ -30,7 +30,14 @@ __all__ = ["add_record_arguments", "add_cosim_ssp_argument", "register_crosschec
 
 
 def add_record_arguments(p: argparse.ArgumentParser) -> None:
-    """The ground motion of ``fmu build --ssp`` and ``fmu crosscheck``."""
+    """Add the ground motion's options of ``fmu build --ssp`` and ``fmu crosscheck``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser (``--record``, ``--units``, ``--pga`` in g,
+        ``--time-scale``).
+    """
     g = p.add_argument_group("ground motion")
     g.add_argument("--record", default="elcentro",
                    help="'elcentro' (bundled, default) or the path of an .AT2 or two-column "
@@ -44,7 +51,27 @@ def add_record_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def load_ground(args, step: float):
-    """(record, ``w_j`` for every step) of :func:`add_record_arguments`, as ``hpamd cosim``."""
+    """The record of :func:`add_record_arguments`'s options and its samples, as ``hpamd cosim``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    step : float
+        The communication step (s).
+
+    Returns
+    -------
+    record : GroundMotion
+        Loaded, time-scaled and scaled as asked.
+    accel : ndarray
+        ``w_j`` (m/s²) on the grid ``t_j = j·step``.
+
+    Raises
+    ------
+    CLIError
+        Naming ``--record`` for a file that cannot be read.
+    """
     from control_design.records import load_record, resample, scale_to_pga
 
     try:
@@ -58,7 +85,13 @@ def load_ground(args, step: float):
 
 
 def add_cosim_ssp_argument(c: argparse.ArgumentParser) -> None:
-    """``hpamd cosim --ssp FILE``."""
+    """Add ``hpamd cosim --ssp FILE``.
+
+    Parameters
+    ----------
+    c : argparse.ArgumentParser
+        The ``cosim`` parser.
+    """
     c.add_argument("--ssp", default=None, metavar="FILE",
                    help="run the SSP package FILE (from 'hpamd fmu build --ssp') as it is: "
                         "its FMUs, connections, parameters, step and stop time; with "
@@ -85,7 +118,18 @@ def _package_values(system, design) -> dict:
 
 
 def cosim_ssp(args: argparse.Namespace) -> int:
-    """``hpamd cosim --ssp FILE``: run the package, compare with the multirate model."""
+    """``hpamd cosim --ssp FILE``: run the package, compare with the multirate model.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+    """
     from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
 
     from .hosts import CosimError
@@ -142,7 +186,19 @@ def cosim_ssp(args: argparse.Namespace) -> int:
 
 
 def print_peaks(metrics: dict, reference: dict, rel: dict, step: float) -> None:
-    """A co-simulation's peaks beside the multirate model's, one line each."""
+    """Print a co-simulation's peaks beside the multirate model's, one line each.
+
+    Parameters
+    ----------
+    metrics : dict
+        Metric key -> the co-simulation's peak (SI units).
+    reference : dict
+        The same keys -> the multirate model's peak.
+    rel : dict
+        The same keys -> their relative difference.
+    step : float
+        The communication step the peaks were taken at (s).
+    """
     print(f"peaks taken at every communication step, every {step:g} s")
     width = max(map(len, metrics), default=0)
     for key, v in metrics.items():
@@ -151,7 +207,13 @@ def print_peaks(metrics: dict, reference: dict, rel: dict, step: float) -> None:
 
 
 def register_crosscheck(fsub) -> None:
-    """``hpamd fmu crosscheck --out DIR``."""
+    """Register ``hpamd fmu crosscheck --out DIR``.
+
+    Parameters
+    ----------
+    fsub : argparse._SubParsersAction
+        The ``hpamd fmu`` subcommands.
+    """
     from control_design.cli.common import add_cosim_loop_arguments
 
     x = fsub.add_parser("crosscheck", help="the FMI cross-check layout of the FMUs (FMI 2.0 "
@@ -173,7 +235,18 @@ def register_crosscheck(fsub) -> None:
 
 
 def crosscheck(args: argparse.Namespace) -> int:
-    """Build both FMI versions' FMUs, compute the references, write and validate the layout."""
+    """Build both FMI versions' FMUs, compute the references, write and validate the layout.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 1 if fmpy's cross-check validation found problems.
+    """
     from control_design.multirate import multirate_loop, simulate_multirate
 
     from .build import BuildError, build_fmus
@@ -231,7 +304,24 @@ def ssp_name(args) -> Path:
 
 
 def write_build_ssp(args, built, record, samples) -> Path:
-    """``fmu build --ssp``: the ground-motion FMU beside the pair, then ``OUT/HPAMD.ssp``."""
+    """``fmu build --ssp``: the ground-motion FMU beside the pair, then ``OUT/HPAMD.ssp``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    built : BuiltFMUs
+        The pair (:func:`hpamd_fmu.build.build_fmus`).
+    record : GroundMotion
+        The record the ground-motion FMU plays.
+    samples : ndarray
+        Its ``w_j`` (m/s²) on the build's grid.
+
+    Returns
+    -------
+    Path
+        The package written.
+    """
     from .build import BuildError
     from .ground_motion import build_ground_motion_fmu
     from .ssp_build import write_hpamd_ssp

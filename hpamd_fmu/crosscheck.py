@@ -76,13 +76,42 @@ class CrossCheckModel:
 
 
 def model_folder(out, fmi_version: int, model: str, version: str) -> Path:
-    """``out/fmus/<v>/cs/<platform>/hpamd/<version>/<model>``."""
+    """``out/fmus/<v>/cs/<platform>/hpamd/<version>/<model>``.
+
+    Parameters
+    ----------
+    out : path
+        The vendor folder.
+    fmi_version : {2, 3}
+    model : str
+        The model identifier.
+    version : str
+        The toolbox's version (the tool version of the layout).
+
+    Returns
+    -------
+    Path
+        The model's folder.
+    """
     return (Path(out) / "fmus" / f"{fmi_version}.0" / "cs" / PLATFORMS[fmi_version] / TOOL
             / version / model)
 
 
 def csv_text(time: np.ndarray, columns: Mapping[str, np.ndarray]) -> str:
-    """A cross-check CSV: ``"time",<names>`` and one row per time, 17 significant digits."""
+    """A cross-check CSV: ``"time",<names>`` and one row per time, 17 significant digits.
+
+    Parameters
+    ----------
+    time : ndarray, shape (m,)
+        The rows' times (s).
+    columns : mapping of str -> ndarray, shape (m,)
+        Variable name -> its values (SI units).
+
+    Returns
+    -------
+    str
+        The CSV text.
+    """
     header = ",".join(f'"{n}"' for n in ("time", *columns))
     data = np.column_stack([time, *columns.values()])
     rows = (",".join(f"{x:.17g}" for x in row) for row in data)
@@ -112,8 +141,14 @@ def loop_models(design, built, response, ground, ground_fmu=None,
     ground : ndarray, shape (n,)
         ``w_j`` held over each step.
     ground_fmu : path, optional
-        ``HPAMDGroundMotion.fmu``, with ``ground_reference`` (n + 1,): its
-        output at every ``t_j``.
+        ``HPAMDGroundMotion.fmu``; its model is included with ``ground_reference``.
+    ground_reference : ndarray, shape (n + 1,), optional
+        The ground-motion FMU's output (m/s²) at every ``t_j``.
+
+    Returns
+    -------
+    list of CrossCheckModel
+        The controller, the structure, then the ground motion if given.
     """
     from control_design.multirate import response_outputs
 
@@ -256,6 +291,16 @@ def crosscheck_problems(out) -> list[str]:
 
     ``validate_vendor_repo.validate_repo`` visits FMI 1.0 and 2.0 folders;
     the FMI 3.0 model folders are checked with its ``validate_test_fmu``.
+
+    Parameters
+    ----------
+    out : path
+        The vendor folder (:func:`write_crosscheck`).
+
+    Returns
+    -------
+    list of str
+        The problems.
     """
     from fmpy.cross_check.validate_vendor_repo import validate_repo, validate_test_fmu
 

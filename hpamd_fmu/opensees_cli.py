@@ -34,7 +34,24 @@ def _peaks(roof_x, roof_a, stroke, force) -> dict:
 
 
 def cosim_opensees(args: argparse.Namespace, fmu_setup, build_for, controller_values) -> int:
-    """Run ``hpamd cosim --opensees``; the FMU helpers are ``hpamd_fmu.cli``'s."""
+    """Run ``hpamd cosim --opensees``; the FMU helpers are ``hpamd_fmu.cli``'s.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    fmu_setup : callable
+        ``(args, design)`` -> the FMU build's settings.
+    build_for : callable
+        ``(args, design, folder, setup, platforms)`` -> the built FMUs.
+    controller_values : callable
+        ``(design, delay, setup)`` -> the controller's parameter values.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+    """
     from control_design.cli.hysteretic import structure_hysteresis
     from control_design.multirate import multirate_loop
     from control_design.opensees_model import opensees_unavailable

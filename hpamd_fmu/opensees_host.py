@@ -47,7 +47,20 @@ _MASS_NODE_BASE = 900_000  # tags of the mass blocks the adapter adds
 
 @dataclass
 class OpenSeesModel:
-    """What a model script's ``build(ops)`` returned, checked."""
+    """What a model script's ``build(ops)`` returned, checked (module docstring).
+
+    Attributes
+    ----------
+    sensors : dict
+        Controller input name -> OpenSees node tag.
+    actuators : list of dict
+        Per AMD: ``floor_node``, ``alpha``, ``mass_node`` or ``mass`` (kg) and
+        optionally ``coupling``.
+    roof_node : int or None
+        The node whose displacement and absolute acceleration are reported.
+    source : str
+        The model script's path.
+    """
 
     sensors: dict
     actuators: list
@@ -56,7 +69,23 @@ class OpenSeesModel:
 
 
 def model_script(path):
-    """The ``build(ops)`` function of the model script ``path`` (CosimError if none)."""
+    """The ``build(ops)`` function of the model script ``path``.
+
+    Parameters
+    ----------
+    path : path
+        The user's model script.
+
+    Returns
+    -------
+    callable
+        Its ``build(ops)``.
+
+    Raises
+    ------
+    CosimError
+        The script is missing, fails to load or defines no ``build``.
+    """
     path = Path(path)
     if not path.is_file():
         raise CosimError(f"{path}: no such model script")
@@ -74,7 +103,25 @@ def model_script(path):
 
 
 def load_opensees_model(path, ops) -> OpenSeesModel:
-    """Run the script ``path``'s ``build(ops)`` and check what it returns."""
+    """Run the script ``path``'s ``build(ops)`` and check what it returns.
+
+    Parameters
+    ----------
+    path : path
+        The user's model script.
+    ops : module
+        The openseespy interface (wiped first).
+
+    Returns
+    -------
+    OpenSeesModel
+        The sensors, actuators and roof node the script gave.
+
+    Raises
+    ------
+    CosimError
+        Naming the script, if ``build`` fails or returns something malformed.
+    """
     path = Path(path)
     build = model_script(path)
     ops.wipe()
@@ -115,6 +162,8 @@ class OpenSeesLoop:
         Communication step (s).
     substeps : int
         Newmark steps per communication step.
+    tolerance : float
+        OpenSees's ``NormDispIncr`` convergence tolerance (m).
     """
 
     def __init__(self, controller, values: dict, model, step: float, substeps: int = 2,
@@ -144,7 +193,20 @@ class OpenSeesLoop:
                 act["mass_node"] = tag
 
     def run(self, record) -> dict:
-        """Co-simulate ``record`` (a GroundMotion); the histories at every step."""
+        """Co-simulate ``record`` from rest.
+
+        Parameters
+        ----------
+        record : GroundMotion
+            The ground motion (m/s²).
+
+        Returns
+        -------
+        dict
+            ``time`` (s), ``actuator_force`` (N), ``sensors`` (m/s),
+            ``roof_displacement`` (m), ``roof_absolute_acceleration`` (m/s²)
+            and ``amd_stroke`` (m), at every communication point.
+        """
         ops, h = self.ops, self.step
         n = int(round(record.duration / h))
         if n < 1:

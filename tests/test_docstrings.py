@@ -41,8 +41,6 @@ STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
 )} | {f"hpamd_fmu.{m}" for m in (
     # The structure FMU's script, shipped by the build as one file.
     "structure",
-)} | {f"hpamd_fmu.{m}" for m in (
-    "hosts.fmpy_master",
 )}
 
 #: Functions that return a value without a Returns section (none left).

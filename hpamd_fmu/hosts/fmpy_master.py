@@ -21,20 +21,17 @@ than the FMUs themselves.
 
 from __future__ import annotations
 
-import atexit
-import contextlib
 import ctypes
-import shutil
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 
-import fmpy
 import numpy as np
-from fmpy import extract, fmi2, read_model_description
+from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from ._common import RECORDED_OUTPUTS, CosimError, CosimResult, wiring_of
+from .fmpy_loading import extracted, make_callbacks, make_log_message
 
 __all__ = ["FMPyMaster", "Instance", "make_callbacks", "make_log_message",
            "jacobi_pair_loop", "PairWiring", "pair_wiring",
@@ -51,80 +48,6 @@ _SET3 = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.
 _DO3 = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
                         ctypes.c_bool, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
                         ctypes.c_void_p)
-
-
-def make_callbacks(sink: list, errors: list | None = None) -> fmi2.fmi2CallbackFunctions:
-    """FMI 2.0 callbacks whose logger appends each message to ``sink``.
-
-    Messages logged with status fmi2Error or worse also go to ``errors``.
-
-    fmpy's default callbacks print; these keep the messages, so that an error
-    can carry the FMU's own explanation.  The caller keeps the returned
-    structure alive as long as the instance.
-    """
-
-    def logger(component, instance_name, status, category, message):
-        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
-        sink.append(text)
-        if errors is not None and status >= 3:
-            errors.append(text)
-
-    cb = fmi2.fmi2CallbackFunctions()
-    cb.logger = fmi2.fmi2CallbackLoggerTYPE(logger)
-    cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-    cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
-    with contextlib.suppress(Exception):  # formats printf-style messages
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(ctypes.byref(cb))
-    cb._hpamd_logger = logger  # keep the Python function alive with the structure
-    return cb
-
-
-def make_log_message(sink: list, errors: list | None = None):
-    """An FMI 3.0 ``logMessage`` callback appending to ``sink`` (errors also to ``errors``).
-
-    Pass the returned Python function to ``FMU3Slave.instantiate(logMessage=...)``,
-    which wraps it and keeps the wrapper alive with the slave.
-    """
-
-    def log_message(env, status, category, message):
-        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
-        sink.append(text)
-        if errors is not None and status >= 3:
-            errors.append(text)
-
-    return log_message
-
-
-_EXTRACTED: dict[tuple, str] = {}
-
-
-def extracted(fmu) -> str:
-    """The FMU unzipped once per process (by path, size and modification time).
-
-    Every new folder would make the process load another copy of the FMU's
-    shared library; pythonfmu's library keeps a thread and a Python state per
-    loaded copy and is never unloaded, so extracting anew for each run or
-    instance accumulates copies (and, with many of them, pythonfmu 0.7 has
-    been seen to crash in ``fmi2Reset``).  The folders are removed at exit.
-    """
-    path = Path(fmu).resolve()
-    st = path.stat()
-    key = (str(path), st.st_size, st.st_mtime_ns)
-    folder = _EXTRACTED.get(key)
-    if folder is None or not Path(folder).is_dir():
-        folder = extract(str(path))
-        if not _EXTRACTED:
-            atexit.register(_remove_extracted)
-        _EXTRACTED[key] = folder
-    return folder
-
-
-def _remove_extracted() -> None:
-    for folder in _EXTRACTED.values():
-        shutil.rmtree(folder, ignore_errors=True)
-    _EXTRACTED.clear()
 
 
 class Instance:
@@ -182,14 +105,31 @@ class Instance:
         return self._cb
 
     def vrs(self, names) -> np.ndarray:
-        """Value references of ``names`` as a uint32 array (keep it alive)."""
+        """Value references of ``names`` as a uint32 array (keep it alive).
+
+        Parameters
+        ----------
+        names : sequence of str
+            Variable names of the FMU.
+
+        Returns
+        -------
+        ndarray of uint32
+            Their value references, in order.
+        """
         try:
             return np.array([self.vr[n] for n in names], dtype=np.uint32)
         except KeyError as exc:
             raise CosimError(f"{self.fmu.name} has no variable {exc}") from None
 
     def set_start_values(self, values: dict) -> None:
-        """Set parameters (before ``exitInitializationMode``)."""
+        """Set parameters (before ``exitInitializationMode``).
+
+        Parameters
+        ----------
+        values : dict
+            Variable name -> value (float, bool or str, by the variable's type).
+        """
         for name, value in values.items():
             if name not in self.vr:
                 raise CosimError(f"{self.fmu.name} has no variable {name!r}")
@@ -203,6 +143,15 @@ class Instance:
                 self.slave.setReal([self.vr[name]], [float(value)])
 
     def initialize(self, start_time: float, start_values: dict) -> None:
+        """Initialise the instance with ``start_values``; CosimError if the FMU refuses.
+
+        Parameters
+        ----------
+        start_time : float
+            The start time (s).
+        start_values : dict
+            Parameters, as :meth:`set_start_values` takes them.
+        """
         try:
             if self.fmi_version == 3:
                 self.slave.enterInitializationMode(startTime=start_time)
@@ -222,6 +171,18 @@ class Instance:
             raise CosimError("; ".join(refusals))
 
     def describe(self, what: str) -> str:
+        """An error message: the model's name, ``what`` and the FMU's own messages.
+
+        Parameters
+        ----------
+        what : str
+            What failed.
+
+        Returns
+        -------
+        str
+            The message.
+        """
         log = "; ".join(m for m in self.messages if "Fatal py exception" not in m)
         return f"{self.md.modelName}: {what}" + (f": {log}" if log else "")
 
@@ -269,6 +230,16 @@ def pair_wiring(plant: Instance, controller: Instance) -> PairWiring:
     structure outputs of the same names; the structure's recorded outputs are
     those of :func:`~hpamd_fmu.hosts._common.wiring_of` (the paper's pair:
     :data:`PAIR_WIRING`).
+
+    Parameters
+    ----------
+    plant, controller : Instance
+        The structure and the controller.
+
+    Returns
+    -------
+    PairWiring
+        The names each FMU's inputs and outputs are wired by.
     """
     w = wiring_of(controller.md, plant.md, plant.fmu.name)
     return PairWiring(plant_inputs=[*w.forces, "ground_acceleration"],
@@ -432,6 +403,13 @@ class FMPyMaster:
         step : float
             Communication step h (s); the controller's ``step``
             is set to it.
+        start_time : float
+            ``t_0`` (s).
+
+        Returns
+        -------
+        CosimResult
+            The recorded histories and their peaks.
         """
         w = np.asarray(ground, dtype=float)
         if w.ndim != 1 or w.size < 1 or not np.all(np.isfinite(w)):

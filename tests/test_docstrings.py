@@ -2,9 +2,9 @@
 
 Every public function and class (its constructor) of every module of the
 ``control_design`` and ``hpamd_fmu`` packages, and every public method of those
-classes, documents every parameter
-of its signature under ``Parameters`` (a dataclass its fields under
-``Attributes``), and documents no parameter the signature does not have.
+classes, documents every parameter of its signature under ``Parameters`` (a
+dataclass its fields under ``Attributes``), and documents no parameter the
+signature does not have; a function that returns a value has ``Returns``.
 Public: no leading underscore, and in the module's ``__all__`` when it has one.
 """
 
@@ -39,7 +39,7 @@ BEING_EXTENDED = {f"hpamd_fmu.{m}" for m in (
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
     "gain", "loops", "model",
 )} | {f"hpamd_fmu.{m}" for m in (
-    # The structure FMU's script, shipped by the build as one file.
+    # The structure FMU's script: the build ships it as one file, so it is not split.
     "structure",
 )}
 

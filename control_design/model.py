@@ -18,7 +18,9 @@ import numpy as np
 import scipy.linalg
 
 from .building import AMDSpec, Building
-from .constants import COUPLINGS, PAPER_AMD_MASS_KG, structure_matrices_si
+from .constants import COUPLINGS
+from .model_inputs import AMD_SPEC_FIELD, amd_specs, checked_structure
+from .sensors import selection_matrix, sensor_row
 from .signals import (
     GROUND_ACCELERATION,
     amd_signal,
@@ -26,13 +28,6 @@ from .signals import (
     floor_signal,
     legacy_state_name,
     state_names,
-)
-from .validation import (
-    check_choice,
-    check_definite,
-    check_nonnegative,
-    check_positive,
-    check_square,
 )
 
 if TYPE_CHECKING:  # python-control loads with the first StateSpace built (plant())
@@ -43,72 +38,9 @@ __all__ = ["HPAMDModel", "COUPLINGS", "legacy_state_name"]
 # receives the full actuator force u, the mass u/α).  ``"momentum"``:
 # B = [-1/α; L/α], the floor receives the reaction of the force on the mass.
 
-#: The single AMD's keyword arguments and the paper's values for them.
-_AMD_KEYWORDS = {"alpha": 4.0, "mass": PAPER_AMD_MASS_KG, "coupling": "paper",
-                 "amd_damping": 0.0, "amd_stiffness": 0.0, "floor": 1}
-#: AMDSpec field of each keyword.
-_SPEC_FIELD = {key: key.removeprefix("amd_") for key in _AMD_KEYWORDS}
-
-
 #: A model on a congruent frame shares these with its own (arrays copied): free of C_s, K_s.
 _FRAME_FREE = ("Ms", "amds", "n_floors", "n_amds", "n_dof", "building_name")
 _FRAME_FREE_ARRAYS = ("alphas", "L", "M", "E", "B", "Bc", "Ec")
-
-def _structure(structure, building) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    if structure is not None and building is not None:
-        raise ValueError("give structure or building, not both")
-    if building is not None:
-        if not isinstance(building, Building):
-            raise ValueError("building must be a control_design.building.Building")
-        structure = building.matrices()
-    if structure is None:
-        return structure_matrices_si()
-    if len(structure) != 3:
-        raise ValueError("structure must be a tuple (M_s, C_s, K_s)")
-    ms = check_square("M_s", structure[0])
-    n = ms.shape[0]
-    cs, ks = (check_square(name, arr, n)
-              for name, arr in zip(("C_s", "K_s"), structure[1:], strict=True))
-    check_definite("M_s", ms)
-    check_definite("C_s", cs, semi=True)
-    check_definite("K_s", ks, semi=True)
-    return ms, cs, ks
-
-
-def _amd_specs(given: dict, amds, building) -> tuple[AMDSpec, ...]:
-    """The AMDs from ``amds=``, ``building=`` and the single-AMD keywords."""
-    explicit = {key: value for key, value in given.items() if value is not None}
-    for key, value in explicit.items():  # errors name the keyword, not the AMDSpec field
-        if key in ("alpha", "mass"):
-            explicit[key] = check_positive(key, value)
-        elif key in ("amd_damping", "amd_stiffness"):
-            explicit[key] = check_nonnegative(key, value)
-        elif key == "coupling":
-            check_choice(key, value, COUPLINGS)
-    # With several AMDs the single-AMD keywords may only repeat their defaults.
-    conflicting = sorted(key for key, value in explicit.items()
-                         if value != _AMD_KEYWORDS[key])
-    if amds is not None:
-        if conflicting:
-            raise ValueError(f"amds: leave {', '.join(conflicting)} at their defaults "
-                             f"when the AMDs are given as a sequence of AMDSpec")
-        specs = tuple(amds)
-        if not specs:
-            raise ValueError("amds must hold at least one AMDSpec")
-        for j, spec in enumerate(specs):
-            if not isinstance(spec, AMDSpec):
-                raise ValueError(f"amds[{j}] must be an AMDSpec, got {type(spec).__name__}")
-        return specs
-    base = building.amds if building is not None else ()
-    if len(base) > 1:
-        if conflicting:
-            raise ValueError(f"building has {len(base)} AMDs: {', '.join(conflicting)} "
-                             f"apply to a single AMD")
-        return tuple(base)
-    values = {key: getattr(base[0], _SPEC_FIELD[key]) if base else default
-              for key, default in _AMD_KEYWORDS.items()}
-    values.update(explicit)
-    return (AMDSpec(**{_SPEC_FIELD[key]: value for key, value in values.items()}),)
 
 
 class HPAMDModel:
@@ -167,8 +99,8 @@ class HPAMDModel:
         amds: Sequence[AMDSpec] | None = None,
         building: Building | None = None,
     ) -> None:
-        self.Ms, self.Cs, self.Ks = _structure(structure, building)
-        self.amds = _amd_specs({"alpha": alpha, "mass": mass, "coupling": coupling,
+        self.Ms, self.Cs, self.Ks = checked_structure(structure, building)
+        self.amds = amd_specs({"alpha": alpha, "mass": mass, "coupling": coupling,
                                 "amd_damping": amd_damping, "amd_stiffness": amd_stiffness,
                                 "floor": floor}, amds, building)
         self.n_floors = int(self.Ms.shape[0])
@@ -190,8 +122,8 @@ class HPAMDModel:
     def _single(self, name: str):
         if self.n_amds != 1:
             raise ValueError(f"{name} is defined for a single AMD; this model has "
-                             f"{self.n_amds}: use model.amds[j].{_SPEC_FIELD.get(name, name)}")
-        return getattr(self.amds[0], _SPEC_FIELD.get(name, name))
+                             f"{self.n_amds}: use model.amds[j].{AMD_SPEC_FIELD.get(name, name)}")
+        return getattr(self.amds[0], AMD_SPEC_FIELD.get(name, name))
 
     @property
     def alpha(self) -> float:
@@ -224,11 +156,31 @@ class HPAMDModel:
         return np.array([spec.alpha for spec in self.amds])
 
     def amd_floor_index(self, j: int) -> int:
-        """Row of AMD ``j``'s floor (0-based) among the floors, roof first."""
+        """Row of AMD ``j``'s floor (0-based) among the floors, roof first.
+
+        Parameters
+        ----------
+        j : int
+            The AMD, 0-based (the order of :attr:`amds`).
+
+        Returns
+        -------
+        int
+        """
         return self.amds[j].floor - 1
 
     def amd_floor_number(self, j: int) -> int:
-        """Paper number of AMD ``j``'s floor (1 = first floor, n = roof)."""
+        """Paper number of AMD ``j``'s floor (1 = first floor, n = roof).
+
+        Parameters
+        ----------
+        j : int
+            The AMD, 0-based (the order of :attr:`amds`).
+
+        Returns
+        -------
+        int
+        """
         return self.n_floors - self.amds[j].floor + 1
 
     # --- second-order matrices -------------------------------------------------
@@ -310,15 +262,52 @@ class HPAMDModel:
         return self.amd_names("actuator_force") + [GROUND_ACCELERATION]
 
     def amd_names(self, quantity: str) -> list[str]:
-        """``quantity`` of each AMD: ``["amd_stroke"]`` or ``["amd_stroke_1", ...]``."""
+        """``quantity`` of each AMD: ``["amd_stroke"]`` or ``["amd_stroke_1", ...]``.
+
+        Parameters
+        ----------
+        quantity : str
+            A per-AMD signal, e.g. ``"amd_stroke"``, ``"actuator_force"``.
+
+        Returns
+        -------
+        list of str
+        """
         return [amd_signal(quantity, j, self.n_amds) for j in range(1, self.n_amds + 1)]
 
     def floor_name(self, quantity: str, j: int) -> str:
-        """``quantity`` of AMD ``j``'s floor (0-based ``j``): ``"roof_velocity"``."""
+        """``quantity`` of AMD ``j``'s floor (0-based ``j``): ``"roof_velocity"``.
+
+        Parameters
+        ----------
+        quantity : str
+            A per-floor signal, e.g. ``"velocity"``.
+        j : int
+            The AMD, 0-based.
+
+        Returns
+        -------
+        str
+        """
         return floor_signal(quantity, self.amd_floor_number(j), self.n_floors)
 
     def state_index(self, name: str) -> int:
-        """Index of a state by name (old names ``x_5``, ``v_a`` warn and still work)."""
+        """Index of a state by name (old names ``x_5``, ``v_a`` warn and still work).
+
+        Parameters
+        ----------
+        name : str
+            A name of :attr:`state_names`.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        ValueError
+            For an unknown name, listing the known ones.
+        """
         names = self.state_names
         if name in names:
             return names.index(name)
@@ -336,38 +325,33 @@ class HPAMDModel:
                 + self.amd_names("actuator_stroke") + drift_names(self.n_floors))
 
     def sensor_row(self, name: str) -> np.ndarray:
-        """The row ``d`` (2 n_dof) with ``d z`` the signal ``name`` (:meth:`sensor_names`)."""
-        strokes, actuators = self.amd_names("amd_stroke"), self.amd_names("actuator_stroke")
-        if name in strokes:
-            return self.stroke_matrix()[strokes.index(name)]
-        if name in actuators:
-            j = actuators.index(name)
-            return self.stroke_matrix()[j] / self.amds[j].alpha
-        drifts = drift_names(self.n_floors)
-        if name in drifts:
-            return self.drift_matrix()[drifts.index(name)]
-        try:
-            index = self.state_index(name)
-        except ValueError:
-            raise ValueError(f"outputs: unknown signal {name!r}; known: "
-                             f"{', '.join(self.sensor_names())}") from None
-        return np.eye(2 * self.n_dof)[index]
+        """The row ``d`` (2 n_dof) with ``d z`` the signal ``name`` (:meth:`sensor_names`).
+
+        Parameters
+        ----------
+        name : str
+            A state, an AMD's ``amd_stroke`` or ``actuator_stroke``, or a drift.
+
+        Returns
+        -------
+        ndarray, shape (2 n_dof,)
+        """
+        return sensor_row(self, name)
 
     def selection_matrix(self, names) -> np.ndarray:
         """Matrix D (r x 2 n_dof) with ``y = D z``, one row per named signal.
 
-        Names: :meth:`sensor_names` (states, strokes, drifts).
+        Parameters
+        ----------
+        names : iterable of str
+            Names of :meth:`sensor_names` (states, strokes, drifts), linearly
+            independent.
+
+        Returns
+        -------
+        ndarray, shape (r, 2 n_dof)
         """
-        names = list(names)
-        if not names:
-            raise ValueError("outputs must name at least one state")
-        D = np.zeros((len(names), 2 * self.n_dof))
-        for row, name in enumerate(names):
-            D[row] = self.sensor_row(name)
-        if np.linalg.matrix_rank(D) < len(names):
-            raise ValueError(f"outputs must not repeat a state or be linearly dependent: "
-                             f"{names}")
-        return D
+        return selection_matrix(self, names)
 
     def default_outputs(self) -> list[str]:
         """For each AMD its floor's velocity and its own: the paper's roof and AMD velocity."""
@@ -460,7 +444,18 @@ class HPAMDModel:
 
     def replaced(self, *, structure=None, amds: Sequence[AMDSpec] | None = None
                  ) -> HPAMDModel:
-        """The same building (name too) with other ``(M_s, C_s, K_s)`` or AMDs (else kept)."""
+        """The same building (name too) with other ``(M_s, C_s, K_s)`` or AMDs (else kept).
+
+        Parameters
+        ----------
+        structure : tuple of arrays, optional
+            ``(M_s, C_s, K_s)`` in SI.
+        amds : sequence of AMDSpec, optional
+
+        Returns
+        -------
+        HPAMDModel
+        """
         out = HPAMDModel(structure=(self.Ms, self.Cs, self.Ks) if structure is None
                          else structure, amds=self.amds if amds is None else amds)
         out.building_name = self.building_name

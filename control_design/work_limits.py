@@ -20,7 +20,7 @@ from .constants import STANDARD_GRAVITY
 
 __all__ = ["WorkLimit", "LIMITS", "limit", "check_count", "samples_over", "check_samples",
            "check_magnitude", "steps_in", "count_problem", "check_maximum", "matrix_mb",
-           "floors_problem", "PER_FLOOR_KEYS"]
+           "floors_problem", "floor_count_problem", "PER_FLOOR_KEYS"]
 
 
 @dataclass(frozen=True)
@@ -250,10 +250,30 @@ def floors_problem(doc: dict) -> tuple[tuple[str], str] | None:
     if not sizes:
         return None
     n, key = max(sizes, key=lambda size: size[0])  # the first of the largest
-    problem = (count_problem("floors", n, "floors")
-               or count_problem("matrix_mb", matrix_mb(3, n),
-                                f"MB for the mass, damping and stiffness matrices of {n} floors"))
+    problem = floor_count_problem(n)
     return ((key,), problem) if problem else None
+
+
+def floor_count_problem(n: int) -> str | None:
+    """Why ``n`` floors are over the limits, or None: the one check of a building's size.
+
+    The limits are ``floors`` and ``matrix_mb`` on its three n x n matrices
+    (mass, damping, stiffness); a structure file and a model built from
+    arrays are held to them alike.
+
+    Parameters
+    ----------
+    n : int
+        The number of floors.
+
+    Returns
+    -------
+    str or None
+        What is over which limit and how to raise it, or None within them.
+    """
+    return (count_problem("floors", n, "floors")
+            or count_problem("matrix_mb", matrix_mb(3, n),
+                             f"MB for the mass, damping and stiffness matrices of {n} floors"))
 
 
 def samples_over(duration: float, dt: float) -> float:

@@ -34,7 +34,7 @@ EXCLUDED = {
 #: modules over the 500-line limit of tests/test_layout.py (report.time_scale: its
 #: section function over the 100-line limit); they wait for the modules' split.
 STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
-    "files", "gain", "loops", "metrics", "model", "modes", "report.time_scale",
+    "files", "metrics", "modes", "report.time_scale",
     "studies.efficiency", "studies.time_scale", "sweep.checks", "sweep.spec",
 )}
 

@@ -160,3 +160,27 @@ def test_the_paper_as_a_building_is_the_default_model_bit_for_bit():
     a, b = HPAMDModel(), HPAMDModel(building=paper)
     for name in ("M", "C", "K", "B", "E", "Ac", "Bc", "Ec", "Q"):
         assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+
+
+def test_a_model_from_arrays_is_held_to_the_floor_limit_of_a_structure_file(tmp_path,
+                                                                             monkeypatch):
+    from control_design.building_file import validate_building_file
+
+    monkeypatch.setenv("HPAMD_MAX_FLOORS", "3")
+    assert HPAMDModel(structure=shear([3e4] * 3, [2e7] * 3)).n_floors == 3
+    refusal = "4 floors, over the limit of 3 floors (raise it with HPAMD_MAX_FLOORS=...)"
+    with pytest.raises(ValueError) as arrays:
+        HPAMDModel(structure=shear([3e4] * 4, [2e7] * 4))
+    assert str(arrays.value) == f"structure: {refusal}"
+    with pytest.raises(ValueError, match="HPAMD_MAX_FLOORS"):
+        HPAMDModel(building=Building(*shear([3e4] * 4, [2e7] * 4)))
+    path = tmp_path / "four.toml"
+    path.write_text('units = "SI"\nmass = [3e4, 3e4, 3e4, 3e4]\n'
+                    'storey_stiffness = [2e7, 2e7, 2e7, 2e7]\n'
+                    'damping_ratios = [0.02, 0.02, 0.02, 0.02]\n',
+                    encoding="utf-8")
+    (problem,) = validate_building_file(path)
+    assert problem.endswith(refusal)
+    monkeypatch.setenv("HPAMD_MAX_FLOORS", "4")
+    assert HPAMDModel(structure=shear([3e4] * 4, [2e7] * 4)).n_floors == 4
+    assert validate_building_file(path) == []

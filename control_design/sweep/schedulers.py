@@ -104,6 +104,13 @@ def single_threaded_blas():
         yield
 
 
+#: glibc's malloc settings of the worker processes a LocalCluster starts: no
+#: mmap below 32 MiB (the engine's temporaries are a few MiB), no trimming
+#: of the heap below 256 MiB.
+WORKER_MALLOC = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20),
+                 "MALLOC_TRIM_THRESHOLD_": str(256 << 20)}
+
+
 @contextlib.contextmanager
 def dask_client(
     scheduler: str = "local",
@@ -144,16 +151,19 @@ def dask_client(
         n = 2 if workers is None else int(workers)
         if n < 1:
             raise ValueError(f"workers must be a positive integer, got {workers!r}")
-        # Dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 in their workers;
-        # setting it turns off glibc's dynamic mmap threshold, so every
-        # numpy temporary above 128 KiB is mmap-ed and unmapped again:
-        # measured 1.55x slower on the study engine (940 against 1460 cases/s
-        # in one process).  None unsets it (distributed.nanny docs).
+        # Dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 in their workers,
+        # which also fixes glibc's mmap threshold at 128 KiB: every numpy
+        # temporary above it is mmap-ed and unmapped again, each page of it
+        # faulted in anew (measured 1.55x slower on the study engine).  Even
+        # glibc's dynamic thresholds return the engine's freed megabytes to
+        # the system between chunks.  The workers are ours: they keep their
+        # heap (a 10,000-case study in one process: 146,000 page faults and
+        # 0.82 s system time by default, 17,500 and 0.25 s with these).
         import dask
 
         try:
-            with dask.config.set({"distributed.nanny.pre-spawn-environ."
-                                  "MALLOC_TRIM_THRESHOLD_": None}):
+            with dask.config.set({f"distributed.nanny.pre-spawn-environ.{key}": value
+                                  for key, value in WORKER_MALLOC.items()}):
                 cluster = LocalCluster(processes=True, n_workers=n, threads_per_worker=1,
                                        host="127.0.0.1", **quiet)
         except Exception as exc:  # startup failures come in many types

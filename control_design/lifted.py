@@ -46,8 +46,12 @@ def _free_maps(powers: np.ndarray) -> np.ndarray:
     return powers[:, 1:].transpose(0, 3, 1, 2).reshape(N, n, (L1 - 1) * n)
 
 
-#: Below this many steps the block starts are stepped in Python.
-_LOOP_STEPS = 8
+#: Up to this many steps the block starts are stepped in Python.  32: an El
+#: Centro response (194 block starts, 25 at the next depth) lifts one depth
+#: only, so a new system builds one set of depth operators, not two (for 42
+#: states about 0.4 ms of a first call); stepping 25 starts costs about as
+#: much as lifting them (measured for one system and for 256 study cases).
+_LOOP_STEPS = 32
 #: Block of the vector recursion: its Toeplitz matrix is (8·n)², measured
 #: fastest for n = 12.
 _VECTOR_BLOCK = 8

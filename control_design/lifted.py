@@ -81,7 +81,8 @@ def _level(ops: dict, depth: int) -> dict:
             power = powers[:, lag].transpose(0, 2, 1)
             for c in range(L - lag):
                 toeplitz[:, c, :, c + lag, :] = power
-        levels[depth] = {"M_L": powers[:, L], "free_maps": _free_maps(powers),
+        # M_L copied: a view would keep every power alive with the operators.
+        levels[depth] = {"M_L": powers[:, L].copy(), "free_maps": _free_maps(powers),
                          "toeplitz": toeplitz.reshape(S, L * n, L * n)}
     return levels[depth]
 
@@ -242,7 +243,7 @@ def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
     lag = np.arange(L)[None, :] - np.arange(L + 1)[:, None]  # [c, j] -> j - c
     toeplitz = np.where((lag >= 0)[None, :, :, None], markov[:, np.clip(lag, 0, None)], 0.0)
     toeplitz[:, 1:][:, np.arange(L), np.arange(L)] += F1[:, None, :]  # feedthrough F1 w
-    return {"toeplitz": toeplitz.reshape(S, L + 1, L * n), "A_L": powers[:, L],
+    return {"toeplitz": toeplitz.reshape(S, L + 1, L * n), "A_L": powers[:, L].copy(),
             "free_maps": _free_maps(powers), "F1": F1, "block": L}
 
 

@@ -283,6 +283,10 @@ def _loop_of(design: GainDesign | None, evaluation: str, model: HPAMDModel | Non
         if entry is not None and entry[0]() is owner and entry[1] == stamp:
             _loop_cache.move_to_end(key)
             return entry[2]
+        # The oldest loop goes before the new one is built, so that the new
+        # operators reuse its memory rather than fault in fresh pages.
+        while len(_loop_cache) >= _LOOP_CACHE_SIZE:
+            _loop_cache.popitem(last=False)
     A, F1, F0, K = recursion_matrices(design, evaluation, model=model, dt=step)
     radius = np.array(_spectral_radius(design, A))
     ops = (lifted_operators(A[None], F1[None], F0[None]) if A.shape[0] <= LIFTED_MAX_STATES

@@ -19,7 +19,7 @@ states, :func:`bench_building_size.shear_building`), each over El Centro at
 The outputs of both are checked equal (1e-9 relative per output) before
 anything is timed.  Each figure is the best of ``--rounds`` rounds (each
 round a fresh interpreter per version, the versions taking turns; within a
-round the alternatives take turns, the calls 10 times each).
+round the alternatives take turns, each called 10 times).
 
 Then under load: two processes spinning on the two cores, the BLAS library
 left at its default threads (``OPENBLAS_NUM_THREADS`` unset, as in a user's
@@ -84,7 +84,9 @@ def _measure(rounds: int) -> dict:
         assert np.all(np.abs(ours - ref) <= 1e-9 * scale), "simulate != forced_response"
         best = {"forced_response": np.inf, "simulate": np.inf, "simulate_new_design": np.inf}
         for _ in range(rounds):
-            for key, func, number in (("forced_response", forced, 1), ("simulate", warm, 10),
+            # As many calls of each: the best of fewer calls would be slower
+            # on a shared machine, and flatter the ratios.
+            for key, func, number in (("forced_response", forced, 10), ("simulate", warm, 10),
                                       ("simulate_new_design", cold, 10)):
                 for _ in range(number):
                     t0 = time.perf_counter()

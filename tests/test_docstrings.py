@@ -20,29 +20,15 @@ import pytest
 
 import control_design as cd
 
-#: Modules being written in parallel branches; their docstrings are checked there.
-EXCLUDED = {
-    "control_design.hysteresis", "control_design.hysteretic_response",
-    "control_design.storey_plants", "control_design.bilinear_storeys",
-    "control_design.hysteretic_stretches", "control_design.evaluation",
-    "control_design.opensees_model", "control_design.cli.evaluate",
-    "control_design.cli.hysteretic",
-}
+#: Modules left out of the check (none: every module of the package is checked).
+EXCLUDED: set[str] = set()
 
 #: Modules whose public names still lack a complete Parameters section; each stays
-#: listed only while one of its names fails.  The sections would take each of these
-#: modules over the 500-line limit of tests/test_layout.py (report.time_scale: its
-#: section function over the 100-line limit); they wait for the modules' split.
-STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
-    "files", "metrics", "modes", "report.time_scale",
-    "studies.efficiency", "studies.time_scale", "sweep.checks", "sweep.spec",
-)}
+#: listed only while one of its names fails (none left).
+STILL_TO_DOCUMENT: set[str] = set()
 
-
-#: Functions that return a value without a Returns section: the section would take
-#: their module over 500 lines, or the function over 100 (tests/test_layout.py).
-RETURNS_STILL_TO_DOCUMENT = {"control_design.multirate.multirate_loop",
-                             "control_design.saturation.limited_history_chunks"}
+#: Functions that return a value without a Returns section (none left).
+RETURNS_STILL_TO_DOCUMENT: set[str] = set()
 
 
 def _modules():

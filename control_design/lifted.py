@@ -46,8 +46,12 @@ def _free_maps(powers: np.ndarray) -> np.ndarray:
     return powers[:, 1:].transpose(0, 3, 1, 2).reshape(N, n, (L1 - 1) * n)
 
 
-#: Below this many steps the block starts are stepped in Python.
-_LOOP_STEPS = 8
+#: Up to this many steps the block starts are stepped in Python.  32: an El
+#: Centro response (194 block starts, 25 at the next depth) lifts one depth
+#: only, so a new system builds one set of depth operators, not two (for 42
+#: states about 0.4 ms of a first call); stepping 25 starts costs about as
+#: much as lifting them (measured for one system and for 256 study cases).
+_LOOP_STEPS = 32
 #: Block of the vector recursion: its Toeplitz matrix is (8·n)², measured
 #: fastest for n = 12.
 _VECTOR_BLOCK = 8
@@ -77,7 +81,8 @@ def _level(ops: dict, depth: int) -> dict:
             power = powers[:, lag].transpose(0, 2, 1)
             for c in range(L - lag):
                 toeplitz[:, c, :, c + lag, :] = power
-        levels[depth] = {"M_L": powers[:, L], "free_maps": _free_maps(powers),
+        # M_L copied: a view would keep every power alive with the operators.
+        levels[depth] = {"M_L": powers[:, L].copy(), "free_maps": _free_maps(powers),
                          "toeplitz": toeplitz.reshape(S, L * n, L * n)}
     return levels[depth]
 
@@ -238,7 +243,7 @@ def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
     lag = np.arange(L)[None, :] - np.arange(L + 1)[:, None]  # [c, j] -> j - c
     toeplitz = np.where((lag >= 0)[None, :, :, None], markov[:, np.clip(lag, 0, None)], 0.0)
     toeplitz[:, 1:][:, np.arange(L), np.arange(L)] += F1[:, None, :]  # feedthrough F1 w
-    return {"toeplitz": toeplitz.reshape(S, L + 1, L * n), "A_L": powers[:, L],
+    return {"toeplitz": toeplitz.reshape(S, L + 1, L * n), "A_L": powers[:, L].copy(),
             "free_maps": _free_maps(powers), "F1": F1, "block": L}
 
 

@@ -33,15 +33,10 @@ BEING_EXTENDED = {f"hpamd_fmu.{m}" for m in (
 )}
 
 #: Modules whose public names still lack a complete Parameters section; each stays
-#: listed only while one of its names fails.  The sections would take each of these
-#: modules over the 500-line limit of tests/test_layout.py; they wait for the
-#: modules' split.
-STILL_TO_DOCUMENT = {f"control_design.{m}" for m in (
-    "gain", "loops", "model",
-)} | {f"hpamd_fmu.{m}" for m in (
-    # The structure FMU's script: the build ships it as one file, so it is not split.
-    "structure",
-)}
+#: listed only while one of its names fails.  The sections would take the module
+#: over the 500-line limit of tests/test_layout.py, and the structure FMU's script
+#: is not split: the build ships it as one file.
+STILL_TO_DOCUMENT = {"hpamd_fmu.structure"}
 
 #: Functions that return a value without a Returns section (none left).
 RETURNS_STILL_TO_DOCUMENT: set[str] = set()

@@ -33,6 +33,11 @@ def hysteretic_reference(design, hysteresis, ground, step: float, delay: float,
     law : {"paper", "delay-aware"}
     limits : ActuatorLimits or sequence, optional
         The force limit.
+
+    Returns
+    -------
+    HystereticHistory
+        At the samples, ``Δt / h`` substeps per sample.
     """
     from control_design.ground_motion import GroundMotion
     from control_design.hysteretic_response import simulate_hysteretic
@@ -51,11 +56,24 @@ def hysteretic_reference(design, hysteresis, ground, step: float, delay: float,
 def sample_agreement(outputs: dict, force, reference, step: float) -> dict:
     """Largest difference of each co-simulated history at the samples, over its peak.
 
-    ``outputs``: the recorded structure outputs at every communication point
-    (:class:`hpamd_fmu.hosts.CosimResult`), ``force`` the controller's;
-    ``reference`` the :func:`hysteretic_reference`.  Keys: the outputs the
-    reference has (states, drifts, storey forces, the roof's absolute
-    acceleration) and ``actuator_force``.
+    Parameters
+    ----------
+    outputs : dict of str -> ndarray
+        The recorded structure outputs at every communication point
+        (:class:`hpamd_fmu.hosts.CosimResult`).
+    force : ndarray
+        The controller's force at every communication point.
+    reference : HystereticHistory
+        :func:`hysteretic_reference` of the same loop.
+    step : float
+        The communication step h (s).
+
+    Returns
+    -------
+    dict of str -> float
+        Per history the reference has (states, drifts, storey forces, the
+        roof's absolute acceleration) and ``actuator_force``: the largest
+        difference at the samples over the reference's peak.
     """
     every = round(reference.dt / step)
     n = reference.time.size
@@ -127,7 +145,22 @@ def hysteretic_comparison(design, hysteresis, result, ground, step: float, delay
 
 
 def storeys_mismatch(structure_fmu, model, hysteresis) -> str | None:
-    """None if the structure FMU holds these storeys' laws, else the entry that differs."""
+    """The first storey entry of the structure FMU's parameter file that differs.
+
+    Parameters
+    ----------
+    structure_fmu : path
+        A built ``HPAMDStructure.fmu``.
+    model : HPAMDModel
+        The building it should hold.
+    hysteresis : Hysteresis
+        The storeys' laws it should hold.
+
+    Returns
+    -------
+    str or None
+        The resource entry that differs (``yield_drift``, ...), None if all agree.
+    """
     import zipfile
 
     from .resource import RESOURCE_FILE, parse_parameter_file

@@ -39,7 +39,23 @@ _VARIABILITIES = ("continuous", "discrete", "tunable", "fixed")
 
 @dataclass(frozen=True)
 class Group:
-    """A run of value references: ``factor`` times the product of ``dims`` variables."""
+    """A run of value references: ``factor`` times the product of ``dims`` variables.
+
+    Attributes
+    ----------
+    key : str
+        The group's name (upper case; the C enumerator ``HPAMD_<PREFIX>_<key>``).
+    type : str
+        The FMI type of its variables: ``"Real"``, ``"Boolean"`` or ``"String"``.
+    causality : str
+        ``"input"``, ``"output"`` or ``"parameter"``.
+    variability : str
+        ``"continuous"``, ``"discrete"``, ``"tunable"`` or ``"fixed"``.
+    dims : tuple of str
+        The model dimensions whose product counts the variables (none: one).
+    factor : int
+        A further multiplier of that product (4: a 2x2 block per entry).
+    """
 
     key: str
     type: str
@@ -49,6 +65,18 @@ class Group:
     factor: int = 1
 
     def count(self, dims: dict[str, int]) -> int:
+        """The number of variables of the group.
+
+        Parameters
+        ----------
+        dims : dict of str to int
+            The model's dimensions (every one of :attr:`dims` among them).
+
+        Returns
+        -------
+        int
+            ``factor`` times the product of the group's dimensions.
+        """
         n = self.factor
         for d in self.dims:
             n *= int(dims[d])
@@ -57,7 +85,19 @@ class Group:
 
 @dataclass(frozen=True)
 class ModelLayout:
-    """A model: its identifier, C prefix, dimensions and groups in value-reference order."""
+    """A model: its identifier, C prefix, dimensions and groups in value-reference order.
+
+    Attributes
+    ----------
+    model : str
+        The FMU model identifier (``"HPAMDController"``, ...).
+    prefix : str
+        The prefix of its C names (``HPAMD_<prefix>_...``).
+    dims : tuple of str
+        The names of its dimensions, in the order of the C enumeration.
+    groups : tuple of Group
+        Its groups, in value-reference order.
+    """
 
     model: str
     prefix: str
@@ -110,7 +150,23 @@ for _m in MODELS:
 
 
 def model_layout(model: str) -> ModelLayout:
-    """The layout of ``model`` (its identifier)."""
+    """The layout of ``model``.
+
+    Parameters
+    ----------
+    model : str
+        The model identifier, one of :data:`MODELS`.
+
+    Returns
+    -------
+    ModelLayout
+        Its entry in :data:`MODELS`.
+
+    Raises
+    ------
+    ValueError
+        If no model has that identifier.
+    """
     for m in MODELS:
         if m.model == model:
             return m
@@ -119,7 +175,25 @@ def model_layout(model: str) -> ModelLayout:
 
 
 def group_counts(model: str, dims: dict[str, int]) -> dict[str, int]:
-    """The number of variables of each group of ``model`` for ``dims``."""
+    """The number of variables of each group of ``model`` for ``dims``.
+
+    Parameters
+    ----------
+    model : str
+        The model identifier, one of :data:`MODELS`.
+    dims : dict of str to int
+        The build's value of every dimension of the model.
+
+    Returns
+    -------
+    dict of str to int
+        The variable count of each group, by group key.
+
+    Raises
+    ------
+    ValueError
+        If a dimension of the model is missing from ``dims``.
+    """
     m = model_layout(model)
     missing = [d for d in m.dims if d not in dims]
     if missing:
@@ -128,7 +202,21 @@ def group_counts(model: str, dims: dict[str, int]) -> dict[str, int]:
 
 
 def layout(model: str, dims: dict[str, int]) -> list[tuple[Group, int, int]]:
-    """(group, first value reference, count) of every group of ``model`` for ``dims``."""
+    """(group, first value reference, count) of every group of ``model`` for ``dims``.
+
+    Parameters
+    ----------
+    model : str
+        The model identifier, one of :data:`MODELS`.
+    dims : dict of str to int
+        The build's value of every dimension of the model.
+
+    Returns
+    -------
+    list of (Group, int, int)
+        Each group in value-reference order, its first value reference and
+        its variable count.
+    """
     out, vr = [], 0
     m = model_layout(model)
     for g in m.groups:
@@ -141,9 +229,25 @@ def layout(model: str, dims: dict[str, int]) -> list[tuple[Group, int, int]]:
 def numbered(model: str, dims: dict[str, int], entries: dict[str, list]) -> list:
     """The variables of ``model``: ``entries[group key]`` numbered in table order.
 
-    ``entries`` gives, for each group, one ``(name, description, unit)`` per
-    variable; returns :class:`hpamd_fmu.interface.Variable` objects with the
-    value reference, type, causality and variability of their group.
+    Parameters
+    ----------
+    model : str
+        The model identifier, one of :data:`MODELS`.
+    dims : dict of str to int
+        The build's value of every dimension of the model.
+    entries : dict of str to list
+        For each group key, one ``(name, description, unit)`` per variable.
+
+    Returns
+    -------
+    list of hpamd_fmu.interface.Variable
+        The variables with the value reference, type, causality and
+        variability of their group.
+
+    Raises
+    ------
+    ValueError
+        If a group is given more or fewer entries than it has variables.
     """
     from .interface import Variable
 

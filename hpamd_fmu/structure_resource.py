@@ -49,6 +49,22 @@ def structure_data(model, end_stops: bool = False,
 
     Every number comes from :class:`control_design.HPAMDModel` (its frame may
     be perturbed and its AMDs carry a centring device: K_a, C_a).
+
+    Parameters
+    ----------
+    model : control_design.HPAMDModel
+        The building and its AMDs (SI units).
+    end_stops : bool
+        Whether the AMDs' strokes end at rigid stops (the parameter's start value).
+    stroke_limit : float
+        Each AMD's stroke limit, m (the parameter's start value).
+
+    Returns
+    -------
+    dict
+        ``alpha``, ``mass`` (kg), ``coupling``, ``end_stops``, ``stroke_limit``,
+        the frame ``Ms``, ``Cs``, ``Ks`` (SI), the AMDs' floors, damping (N s/m)
+        and stiffness (N/m), and the plant ``Ac``, ``Bc``, ``Ec``.
     """
     amds = model_amds(model)
     Ms, Cs, Ks = _frame(model)
@@ -77,6 +93,26 @@ def structure_resource(model, step: float, end_stops: bool = False,
     :func:`control_design.multirate.multirate_loop`).  With ``hysteresis``
     (:class:`control_design.hysteresis.Hysteresis`) also the storeys' laws
     (:func:`hysteresis_entries`).
+
+    Parameters
+    ----------
+    model : control_design.HPAMDModel
+        The building and its AMDs (SI units).
+    step : float
+        The FMU's communication step, s (the hold of the build's plant).
+    end_stops : bool
+        Whether the AMDs' strokes end at rigid stops (the parameter's start value).
+    stroke_limit : float
+        Each AMD's stroke limit, m (the parameter's start value).
+    interface : hpamd_fmu.interface.FMUInterface, optional
+        The FMU pair's variables (default: the model's, default sensors).
+    hysteresis : control_design.hysteresis.Hysteresis, optional
+        The storeys' hysteretic laws (None: a linear building).
+
+    Returns
+    -------
+    dict
+        The parameter file's entries, by name.
     """
     interface = interface or fmu_interface(model, hysteretic=hysteresis is not None)
     si = interface.structure
@@ -113,6 +149,23 @@ def hysteresis_entries(model, hysteresis) -> dict:
     T_s``, which the C core checks), yield drifts, post-yield ratios, the
     Bouc-Wen shape and the spectral radius of ``A_c`` (the bilinear
     integrator's yield check margin, ``docs/HYSTERESIS.md``).
+
+    Parameters
+    ----------
+    model : control_design.HPAMDModel
+        The building and its AMDs (SI units).
+    hysteresis : control_design.hysteresis.Hysteresis
+        The storeys' laws, one storey per floor of the building.
+
+    Returns
+    -------
+    dict
+        The hysteretic entries of the parameter file, by name.
+
+    Raises
+    ------
+    BuildError
+        If the storeys do not match the building, or it is no shear building.
     """
     from control_design.hysteresis import storey_springs
 
@@ -132,7 +185,22 @@ def hysteresis_entries(model, hysteresis) -> dict:
 
 def structure_starts(interface, end_stops: bool = False,
                      stroke_limit: float = ACTUATOR_DYNAMIC_STROKE_M) -> dict:
-    """The start values of the structure FMU's parameters, in value-reference order."""
+    """The start values of the structure FMU's parameters, in value-reference order.
+
+    Parameters
+    ----------
+    interface : hpamd_fmu.interface.FMUInterface
+        The FMU pair's variables (its structure's AMDs name the parameters).
+    end_stops : bool
+        Whether the AMDs' strokes end at rigid stops (the parameter's start value).
+    stroke_limit : float
+        Each AMD's stroke limit, m (the parameter's start value).
+
+    Returns
+    -------
+    dict
+        Each parameter's start value, by variable name.
+    """
     si = interface.structure
     starts: dict[str, object] = {}
     for quantity in ("alpha", "mass", "coupling"):
@@ -147,7 +215,18 @@ def structure_starts(interface, end_stops: bool = False,
 
 
 def check_structure_plant(model) -> None:
-    """Raise :class:`BuildError` unless the FMU's plant assembly equals control_design's."""
+    """Raise :class:`BuildError` unless the FMU's plant assembly equals control_design's.
+
+    Parameters
+    ----------
+    model : control_design.HPAMDModel
+        The building and its AMDs (SI units).
+
+    Raises
+    ------
+    BuildError
+        If ``Ac``, ``Bc`` or ``Ec`` differ (relative to their largest entry).
+    """
     data = structure_data(model)
     mats = _structure_template.plant_matrices(data, data["alpha"], data["mass"],
                                               data["coupling"])
@@ -165,6 +244,16 @@ def design_sensors(design: GainDesign) -> list[str]:
 
     Output feedback: its outputs (aliases of states by their state name);
     state feedback: every state.
+
+    Parameters
+    ----------
+    design : control_design.gain.GainDesign
+        The gain design (its model, feedback kind and outputs).
+
+    Returns
+    -------
+    list of str
+        The sensor names, in the gain's column order.
     """
     model = design.model
     n_amds = len(model_amds(model))

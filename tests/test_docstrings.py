@@ -29,7 +29,7 @@ EXCLUDED: set[str] = set()
 
 #: The modules of the structure FMU being extended to yielding storeys: documented next.
 BEING_EXTENDED = {f"hpamd_fmu.{m}" for m in (
-    "build", "cli", "interface", "native", "structure_resource",
+    "build", "cli", "interface", "native",
 )}
 
 #: Modules whose public names still lack a complete Parameters section; each stays

@@ -27,7 +27,9 @@ PACKAGES = ("control_design", "hpamd_fmu")
 #: dependency, and are checked like the rest).
 EXCLUDED: set[str] = set()
 
-#: The modules of the structure FMU being extended to yielding storeys: documented next.
+#: Modules of the structure FMU whose Parameters and Returns sections would take
+#: them over the 500-line limit of tests/test_layout.py (each is within a dozen
+#: lines of it): documented when they are split by topic.
 BEING_EXTENDED = {f"hpamd_fmu.{m}" for m in (
     "build", "cli", "interface", "native",
 )}
@@ -189,7 +191,7 @@ def test_every_parameter_is_documented(name):
     assert problem(name) is None, problem(name)
 
 
-@pytest.mark.parametrize("module", sorted(STILL_TO_DOCUMENT))
+@pytest.mark.parametrize("module", sorted(STILL_TO_DOCUMENT | BEING_EXTENDED))
 def test_a_module_still_to_document_stays_listed_only_while_it_lacks(module):
     assert [k for k, (m, _) in PUBLIC.items() if m == module and problem(k)]
 

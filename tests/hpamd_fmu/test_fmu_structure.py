@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import subprocess
 import sys
@@ -183,9 +184,15 @@ def test_two_instances_with_different_parameters_stay_independent(fmus):
         b.close()
 
 
-def test_200_instantiate_free_cycles_and_reset(fmus):
-    from test_fmu_controller import CYCLE_GROWTH_BOUND_KIB
+#: Bound on the resident-memory growth over 200 cycles after a warm-up of 20
+#: (KiB).  pythonfmu 0.7 executes the slave's module again at each
+#: instantiation and keeps it: measured 50-52 KiB per cycle for the structure
+#: (its module is larger than the controller's), in this test alone and within
+#: the suite.  Twice that fails on a leak of a freed instance's matrices.
+STRUCTURE_CYCLE_GROWTH_BOUND_KIB = 200 * 104
 
+
+def test_200_instantiate_free_cycles_and_reset(fmus):
     steps = [1e-3] * 10
     want = reference(steps)
 
@@ -198,7 +205,13 @@ def test_200_instantiate_free_cycles_and_reset(fmus):
 
     for _ in range(20):
         cycle()
+    gc.collect()
     before = rss_kib()
     for _ in range(200):
         assert_close(cycle(), want)
-    assert rss_kib() - before < CYCLE_GROWTH_BOUND_KIB
+    gc.collect()
+    # Exact: no slave outlives its fmi2FreeInstance (pythonfmu runs the slave in
+    # this process's interpreter, so the collector sees every one).
+    alive = [o for o in gc.get_objects() if type(o).__name__ == "HPAMDStructure"]
+    assert alive == []
+    assert rss_kib() - before < STRUCTURE_CYCLE_GROWTH_BOUND_KIB

@@ -8,14 +8,11 @@ after checking that the script registered the same variables.
 
 from __future__ import annotations
 
-import sys
-import tempfile
-import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from .model_description3 import time_value_reference
-from .resource import RESOURCE_FILE
+from .pythonfmu_build import script_fmu_files
 from .variables import variables_of
 
 __all__ = ["pythonfmu3_files", "pythonfmu3_variable_problems"]
@@ -41,29 +38,12 @@ def pythonfmu3_files(script, resource: str, options: dict) -> dict[str, bytes]:
     """
     from pythonfmu3 import FmuBuilder
 
-    script_name, source, modules = script
-    with tempfile.TemporaryDirectory(prefix="hpamd_fmu3_build_") as tmp:
-        tmp = Path(tmp)
-        path = tmp / f"{script_name}.py"
-        path.write_text(source, encoding="utf-8")
-        (tmp / RESOURCE_FILE).write_text(resource, encoding="utf-8")
-        project_files = [tmp / RESOURCE_FILE]
-        for name, text in modules.items():
-            (tmp / f"{name}.py").write_text(text, encoding="utf-8")
-            project_files.append(tmp / f"{name}.py")
-        saved_path = list(sys.path)
-        try:
-            # pythonfmu3 writes <modelIdentifier>.fmu into the folder `dest`.
-            raw = Path(FmuBuilder.build_FMU(path, dest=tmp / "raw",
-                                            project_files=project_files, **options))
-        finally:
-            # As for pythonfmu: leave no trace of the script in this process.
-            sys.path[:] = saved_path
-            for name in (script_name, *modules):
-                sys.modules.pop(name, None)
-        with zipfile.ZipFile(raw) as z:
-            return {item.filename: z.read(item.filename) for item in z.infolist()
-                    if not item.is_dir()}
+    def build(path: Path, project_files: list, folder: Path) -> Path:
+        # pythonfmu3 writes <modelIdentifier>.fmu into the folder `dest`.
+        return Path(FmuBuilder.build_FMU(path, dest=folder / "raw",
+                                         project_files=project_files, **options))
+
+    return script_fmu_files(script, resource, build)
 
 
 def pythonfmu3_variable_problems(model: str, xml: bytes, interface=None) -> list[str]:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .resource import RESOURCE_FILE
 
-__all__ = ["pythonfmu_files"]
+__all__ = ["pythonfmu_files", "script_fmu_files"]
 
 
 def pythonfmu_files(script, resource: str, options: dict) -> dict[str, bytes]:
@@ -32,6 +32,35 @@ def pythonfmu_files(script, resource: str, options: dict) -> dict[str, bytes]:
     """
     from pythonfmu import FmuBuilder
 
+    def build(path: Path, project_files: list, folder: Path) -> Path:
+        raw = folder / "raw.fmu"
+        FmuBuilder.build_FMU(path, dest=raw, project_files=project_files, **options)
+        return raw
+
+    return script_fmu_files(script, resource, build)
+
+
+def script_fmu_files(script, resource: str, build) -> dict[str, bytes]:
+    """The files of the FMU that a pythonfmu-style builder makes of ``script``.
+
+    The script, the modules shipped beside it and the parameter file are
+    written to a temporary folder and given to ``build``.
+
+    Parameters
+    ----------
+    script : tuple
+        (module name, source, {module name: source} shipped beside it).
+    resource : str
+        The parameter file's text, shipped as a project file.
+    build : callable
+        ``build(script_path, project_files, folder)`` builds the FMU in
+        ``folder`` and returns its path.
+
+    Returns
+    -------
+    dict
+        Name in the FMU -> bytes.
+    """
     script_name, source, modules = script
     with tempfile.TemporaryDirectory(prefix="hpamd_fmu_build_") as tmp:
         tmp = Path(tmp)
@@ -42,11 +71,9 @@ def pythonfmu_files(script, resource: str, options: dict) -> dict[str, bytes]:
         for name, text in modules.items():
             (tmp / f"{name}.py").write_text(text, encoding="utf-8")
             project_files.append(tmp / f"{name}.py")
-        raw = tmp / "raw.fmu"
         saved_path = list(sys.path)
         try:
-            FmuBuilder.build_FMU(path, dest=raw, project_files=project_files,
-                                 **options)
+            raw = build(path, project_files, tmp)
         finally:
             # pythonfmu imports the script into this process and leaves its folder
             # on sys.path; undo both so that loading the FMU later imports the copy

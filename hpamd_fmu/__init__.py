@@ -25,7 +25,8 @@ the controller).
 * :mod:`hpamd_fmu.build`: builds both FMUs from a design (``hpamd fmu build``);
 * :mod:`hpamd_fmu.hosts`: co-simulation hosts (fmpy master, FMU container,
   libcosim, Ecos) returning the same :class:`~hpamd_fmu.hosts.CosimResult`;
-* :mod:`hpamd_fmu.cli`: ``hpamd fmu build`` and ``hpamd cosim``.
+* :mod:`hpamd_fmu.cli`: ``hpamd fmu build`` and ``hpamd cosim``;
+  :mod:`hpamd_fmu.cli_found_fmus` checks the FMUs of ``cosim --fmus``.
 
 See docs/FMU.md.
 """

@@ -7,7 +7,9 @@ FMI 3.0 layer; the default) and pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0,
 the controller).
 
 * :mod:`hpamd_fmu.interface`: a model's FMU interface (variables of both
-  FMUs, the structure's output map) for any building and sensors;
+  FMUs) for any building and sensors;
+* :mod:`hpamd_fmu.structure_outputs`: the structure's output map (which states
+  make each output);
 * :mod:`hpamd_fmu.variables`: the paper's variables of both models;
 * :mod:`hpamd_fmu.structure_resource`: the structure's resource entries;
 * :mod:`hpamd_fmu.model_description`: the one ``modelDescription.xml`` writer;

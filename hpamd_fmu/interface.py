@@ -36,6 +36,7 @@ from control_design import signals
 from control_design.building import AMDSpec
 
 from . import variable_table
+from .structure_outputs import OutputMap, amd_sensors, floor_number, output_map
 
 __all__ = ["Variable", "StructureInterface", "ControllerInterface", "FMUInterface",
            "fmu_interface", "structure_interface", "building_interface", "controller_interface",
@@ -45,13 +46,31 @@ __all__ = ["Variable", "StructureInterface", "ControllerInterface", "FMUInterfac
 
 @dataclass(frozen=True)
 class Variable:
-    """One scalar variable of an FMU (FMI 2.0 terms)."""
+    """One scalar variable of an FMU (FMI 2.0 terms).
+
+    Attributes
+    ----------
+    name : str
+        The variable's name (:mod:`control_design.signals`).
+    value_reference : int
+        Its value reference, from the variable table.
+    type : str
+        ``"Real"``, ``"Boolean"`` or ``"String"``.
+    causality : str
+        ``"input"``, ``"output"`` or ``"parameter"``.
+    variability : str
+        ``"continuous"``, ``"discrete"``, ``"fixed"`` or ``"tunable"``.
+    description : str
+        One line for the tool's variable browser.
+    unit : str or None
+        SI unit (None: a Boolean or String).
+    """
 
     name: str
     value_reference: int
-    type: str            # "Real", "Boolean", "String"
-    causality: str       # "input", "output", "parameter"
-    variability: str     # "continuous", "discrete", "fixed", "tunable"
+    type: str
+    causality: str
+    variability: str
     description: str
     unit: str | None = None
 
@@ -66,7 +85,17 @@ MAX_SENSORS = 2 * MAX_DOF
 
 
 def model_amds(model) -> tuple[AMDSpec, ...]:
-    """The model's AMDs (its ``amds``, or the single AMD of a one-AMD model)."""
+    """The model's AMDs (its ``amds``, or the single AMD of a one-AMD model).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        Any number of floors and AMDs.
+
+    Returns
+    -------
+    tuple of AMDSpec
+    """
     amds = getattr(model, "amds", None)
     if amds:
         return tuple(amds)
@@ -81,26 +110,21 @@ def _counts(model) -> tuple[int, int]:
     return n, k
 
 
-def _floor_number(amd: AMDSpec, n: int) -> int:
-    """The paper's floor number (1 = first floor, n = roof) of an AMD's ``floor``."""
-    return n - amd.floor + 1
-
-
 def default_sensors(model) -> list[str]:
-    """For each AMD its floor's velocity and its own velocity (the paper: roof, AMD)."""
+    """For each AMD its floor's velocity and its own velocity (the paper: roof, AMD).
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        Any number of floors and AMDs.
+
+    Returns
+    -------
+    list of str
+        The sensors' names (:func:`hpamd_fmu.structure_outputs.amd_sensors`).
+    """
     n, _ = _counts(model)
-    return _default_sensors(n, model_amds(model))
-
-
-def _default_sensors(n: int, amds) -> list[str]:
-    k = len(amds)
-    names: list[str] = []
-    for j, amd in enumerate(amds, 1):
-        for name in (signals.floor_signal("velocity", _floor_number(amd, n), n),
-                     signals.amd_signal("amd_velocity", j, k)):
-            if name not in names:
-                names.append(name)
-    return names
+    return amd_sensors(n, model_amds(model))
 
 
 def _unit(name: str) -> str:
@@ -118,7 +142,7 @@ def _describe(name: str, n: int, amds) -> str:
     k = len(amds)
     for j, amd in enumerate(amds, 1):
         sfx = signals.amd_suffix(j, k)
-        floor = _floor_number(amd, n)
+        floor = floor_number(amd, n)
         where = "the roof" if floor == n else f"floor {floor}"
         of = "" if k == 1 else f" of AMD {j}"
         if name == f"amd_velocity{sfx}":
@@ -184,17 +208,42 @@ class StructureInterface:
         return tuple(v.name for v in self.variables if v.causality == "parameter")
 
     def amd_parameter(self, quantity: str, j: int) -> str:
-        """``alpha``, ``mass``, ``coupling``, ``stroke_limit`` of AMD ``j`` (1-based)."""
+        """The name of a parameter of AMD ``j``.
+
+        Parameters
+        ----------
+        quantity : str
+            ``"alpha"``, ``"mass"``, ``"coupling"`` or ``"stroke_limit"``.
+        j : int
+            The AMD, 1-based.
+
+        Returns
+        -------
+        str
+            ``quantity`` for one AMD, ``quantity_j`` for several.
+        """
         return signals.amd_signal(quantity, j, self.n_amds)
 
 
 @dataclass(frozen=True)
 class ControllerInterface:
-    """The controller FMU for sensors and forces.
+    """The controller FMU for sensors and forces (:func:`controller_interface`).
 
-    ``gains[j][i]`` is the name of the gain of force j on sensor i;
-    ``command_gains[d][j][l]`` that of the command of force l, d + 1 samples
-    before, in force j.
+    Attributes
+    ----------
+    sensors : tuple of str
+        The controller's inputs, in order.
+    forces : tuple of str
+        Its outputs, ``actuator_force[_j]``.
+    gains : tuple of tuple of str
+        ``gains[j][i]``: the name of the gain of force j on sensor i.
+    force_limits : tuple of str
+        Per force, the name of its saturation limit.
+    command_gains : tuple of tuple of tuple of str
+        ``command_gains[d][j][l]``: the name of the gain of the command of
+        force l, d + 1 samples before, in force j.
+    variables : tuple of Variable
+        In value-reference order.
     """
 
     sensors: tuple
@@ -211,65 +260,38 @@ class ControllerInterface:
 
 @dataclass(frozen=True)
 class FMUInterface:
-    """Both FMUs of a model and a sensor set (:func:`fmu_interface`)."""
+    """Both FMUs of a model and a sensor set (:func:`fmu_interface`).
+
+    Attributes
+    ----------
+    structure : StructureInterface
+        The structure FMU's variables and output map.
+    controller : ControllerInterface
+        The controller FMU's variables.
+    """
 
     structure: StructureInterface
     controller: ControllerInterface
 
 
 def structure_interface(model, sensors=(), hysteretic: bool = False) -> StructureInterface:
-    """The structure FMU's variables and output map for ``model`` and the sensed signals
-    (``hysteretic``: with the storey forces and ductilities of yielding storeys)."""
+    """The structure FMU's variables and output map for ``model`` and the sensed signals.
+
+    Parameters
+    ----------
+    model : HPAMDModel
+        Any number of floors and AMDs (uses ``Ac`` and the AMDs only).
+    sensors : sequence of str
+        The controller's sensors (:func:`output_map`).
+    hysteretic : bool
+        Yielding storeys: also each storey's force, ductility and dissipated energy.
+
+    Returns
+    -------
+    StructureInterface
+    """
     n, _ = _counts(model)
     return building_interface(n, model_amds(model), sensors, hysteretic)
-
-
-@dataclass(frozen=True)
-class OutputMap:
-    """Which states make each output of the structure FMU (:func:`output_map`).
-
-    Attributes
-    ----------
-    outputs : tuple of str
-        The outputs every structure FMU has, in order: each AMD's sensors,
-        ``roof_displacement``, ``roof_absolute_acceleration``, each AMD's
-        displacement and stroke, ``drift_n`` .. ``drift_1``.
-    sensed : tuple of str
-        The further states the controller senses, in its order.
-    rows : dict of str -> dict of int -> float
-        Per output but the accelerations, its coefficients on the states.
-    accelerations : dict of str -> int
-        Per absolute acceleration, the index of the velocity state it derives.
-    n_states : int
-        ``2 n_dof``.
-    """
-
-    outputs: tuple
-    sensed: tuple
-    rows: dict
-    accelerations: dict
-    n_states: int
-
-    def matrix(self, names) -> tuple[np.ndarray, tuple[int, ...]]:
-        """``(C, acc)`` of the outputs ``names``: ``y = C z``, ``acc`` as in the interface.
-
-        Parameters
-        ----------
-        names : sequence of str
-            Outputs of :attr:`outputs` and :attr:`sensed`.
-
-        Returns
-        -------
-        C : ndarray, shape (len(names), n_states)
-            Zero rows for the accelerations.
-        acc : tuple of int
-            Per output, -1 or the velocity state of its absolute acceleration.
-        """
-        C = np.zeros((len(names), self.n_states))
-        for r, name in enumerate(names):
-            for col, value in self.rows.get(name, {}).items():
-                C[r, col] = value
-        return C, tuple(self.accelerations.get(name, -1) for name in names)
 
 
 def _check_size(n: int, amds: tuple) -> None:
@@ -278,70 +300,6 @@ def _check_size(n: int, amds: tuple) -> None:
         raise ValueError(f"the structure FMU holds at most {MAX_DOF} degrees of freedom "
                          f"(floors plus AMDs) and {MAX_AMDS} AMDs; the model has {n} floors "
                          f"and {k} AMDs")
-
-
-def output_map(n: int, amds, sensors=()) -> OutputMap:
-    """The structure FMU's outputs as combinations of the state ``z = [x; ẋ]``.
-
-    Parameters
-    ----------
-    n : int
-        Floors.
-    amds : sequence of AMDSpec
-        The AMDs (their floors).
-    sensors : sequence of str
-        The controller's sensors: outputs of the structure, or any other state.
-
-    Returns
-    -------
-    OutputMap
-
-    Raises
-    ------
-    ValueError
-        A sensor that is neither an output nor a state (or is an acceleration),
-        naming the ones that can be sensed.
-    """
-    amds = tuple(amds)
-    k = len(amds)
-    states = signals.state_names(n, k)
-    index = {name: i for i, name in enumerate(states)}
-
-    def floor_index(floor_number: int) -> int:  # displacement of the paper's floor i
-        return k + (n - floor_number)
-
-    rows: dict[str, dict[int, float]] = {}
-    accelerations: dict[str, int] = {}
-    primary: list[str] = []
-    for name in _default_sensors(n, amds):
-        primary.append(name)
-        rows[name] = {index[name]: 1.0}
-    primary += ["roof_displacement", "roof_absolute_acceleration"]
-    rows["roof_displacement"] = {index["roof_displacement"]: 1.0}
-    accelerations["roof_absolute_acceleration"] = index["roof_velocity"]
-    for j, amd in enumerate(amds, 1):
-        disp = signals.amd_signal("amd_displacement", j, k)
-        stroke = signals.amd_signal("amd_stroke", j, k)
-        primary += [disp, stroke]
-        rows[disp] = {index[disp]: 1.0}
-        rows[stroke] = {index[disp]: 1.0, floor_index(_floor_number(amd, n)): -1.0}
-    for i in range(n, 0, -1):
-        name = f"drift_{i}"
-        primary.append(name)
-        rows[name] = ({floor_index(1): 1.0} if i == 1
-                      else {floor_index(i): 1.0, floor_index(i - 1): -1.0})
-    unknown = [s for s in sensors if s not in rows and s not in index
-               or s in accelerations]
-    if unknown:
-        known = [s for s in rows if s not in accelerations] + [s for s in states
-                                                               if s not in rows]
-        raise ValueError(f"outputs: {unknown[0]!r} cannot be sensed; choose from "
-                         f"{', '.join(known)}")
-    rest = [s for s in sensors if s not in rows]
-    for name in rest:
-        rows[name] = {index[name]: 1.0}
-    return OutputMap(outputs=tuple(primary), sensed=tuple(rest), rows=rows,
-                     accelerations=accelerations, n_states=len(states))
 
 
 def _structure_entries(n: int, amds: tuple, omap: OutputMap, hysteretic: bool = False
@@ -428,7 +386,26 @@ def building_interface(n: int, amds, sensors=(), hysteretic: bool = False
 
 
 def controller_interface(sensors, n_forces: int = 1, n_floors: int = 5) -> ControllerInterface:
-    """The controller FMU's variables for ``sensors`` and ``n_forces`` forces."""
+    """The controller FMU's variables for ``sensors`` and ``n_forces`` forces.
+
+    Parameters
+    ----------
+    sensors : sequence of str
+        The controller's inputs, distinct, at most :data:`MAX_SENSORS`.
+    n_forces : int
+        Forces (one per AMD), at most :data:`MAX_AMDS`.
+    n_floors : int
+        Floors of the building (the controller's variables do not depend on them).
+
+    Returns
+    -------
+    ControllerInterface
+
+    Raises
+    ------
+    ValueError
+        Sensors that repeat or are too many, or a number of forces out of range.
+    """
     sensors = tuple(sensors)
     k = int(n_forces)
     if not sensors or len(set(sensors)) != len(sensors):
@@ -490,6 +467,10 @@ def fmu_interface(model, outputs=None, hysteretic: bool = False) -> FMUInterface
     hysteretic : bool
         The structure has yielding storeys: it also outputs their forces and
         ductilities.
+
+    Returns
+    -------
+    FMUInterface
     """
     sensors = list(default_sensors(model) if outputs is None else outputs)
     structure = structure_interface(model, sensors, hysteretic)

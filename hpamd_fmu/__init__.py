@@ -25,6 +25,8 @@ the controller).
 * :mod:`hpamd_fmu.structure`: the structure slave (n floors, k AMDs, exact
   zero-order hold per communication step, numpy only at run time);
 * :mod:`hpamd_fmu.build`: builds both FMUs from a design (``hpamd fmu build``);
+* :mod:`hpamd_fmu.model_fmu`: writes one FMU of any model (binaries or script,
+  resource, description) as one archive;
 * :mod:`hpamd_fmu.hosts`: co-simulation hosts (fmpy master, FMU container,
   libcosim, Ecos) returning the same :class:`~hpamd_fmu.hosts.CosimResult`;
 * :mod:`hpamd_fmu.cli`: ``hpamd fmu build`` and ``hpamd cosim``;

@@ -46,8 +46,7 @@ from . import controller as _controller_template
 from . import controller_law as _controller_law
 from . import stability as _stability
 from . import structure as _structure_template
-from .documentation import documentation_html
-from .fmu_archive import build_description, content_hash, stable_guid, write_fmu_archive
+from .fmu_archive import content_hash, stable_guid
 from .ground_motion import controller_stop_time, default_stop
 from .interface import (
     MAX_COMMAND_DELAYS,
@@ -56,10 +55,7 @@ from .interface import (
     fmu_interface,
     model_amds,
 )
-from .model_description import check_registered_variables, model_description
-from .model_description3 import model_description_fmi3
-from .pythonfmu_build import pythonfmu_files
-from .resource import RESOURCE_FILE, format_parameter_file
+from .model_fmu import build_model_fmu, controller_script
 from .structure_resource import (
     BuildError,
     check_structure_plant,
@@ -93,7 +89,37 @@ DEFAULT_KIND = "native"
 
 @dataclass(frozen=True)
 class BuiltFMUs:
-    """Paths of a pair of built FMUs and the values they were built with."""
+    """Paths of a pair of built FMUs and the values they were built with.
+
+    Attributes
+    ----------
+    controller, structure : pathlib.Path
+        The controller's and the structure's FMU.
+    gain : tuple of float
+        G, forces x sensors, row by row (N·s/m on velocities, N/m on displacements).
+    dt, delay, step : float
+        The controller's sampling period Δt, delay τ and the communication step h (s).
+    force_limit : float or tuple of float
+        Saturation (N), one per force when they differ (inf: none).
+    alpha, mass, coupling : float, float, str
+        The first AMD's stroke amplification, mass (kg) and coupling.
+    command_gains : tuple of float
+        The delay-aware law's K_1..K_4, k x k each, zeros beyond those given.
+    end_stops, stroke_limit : bool, float
+        The structure's end stops and their stroke (m).
+    kind : {"native", "python"}
+        The FMUs' kind.
+    notes : tuple of str
+        What the native build has to say (a platform's shipped binary used).
+    fmi_version : {2, 3}
+        FMI 2.0 or 3.0.
+    sensors : tuple of str
+        The controller's inputs.
+    n_floors, n_amds : int
+        The building's floors and AMDs.
+    stability : tuple of hpamd_fmu.stability.StabilityRow
+        The closed loop's stability at every step the controller FMU knows.
+    """
 
     controller: Path
     structure: Path
@@ -114,7 +140,6 @@ class BuiltFMUs:
     sensors: tuple[str, ...] = ("roof_velocity", "amd_velocity")
     n_floors: int = 5
     n_amds: int = 1
-    #: :class:`hpamd_fmu.stability.StabilityRow` of every step the controller FMU knows.
     stability: tuple = ()
 
 
@@ -123,62 +148,6 @@ def _check_kind(kind: str, fmi_version: int = 2) -> None:
         raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
-
-
-def _build(model: str, kind: str, out: Path, starts: dict, resource_entries: dict,
-           step: float, python_script=None, python_options=None, platforms=None,
-           fmi_version: int = 2, interface=None, stop_time: float | None = None):
-    """Write one FMU of ``kind`` for FMI ``fmi_version``; returns (path, notes)."""
-    from . import native
-
-    notes: tuple = ()
-    body = format_parameter_file(model, resource_entries)
-    if kind == "native":
-        sources = native.c_sources(model, fmi_version)
-        code = "".join(f"{k}\0{v}" for k, v in sorted(sources.items()))
-    else:
-        code = python_script[1]
-    guid = stable_guid(model, kind, body, code, *(("fmi3",) if fmi_version == 3 else ()))
-    resource = format_parameter_file(model, resource_entries, guid=guid)
-    described = dict(guid=guid, starts=starts, step=step, interface=interface, stop_time=stop_time)
-    files: dict[str, bytes] = {f"resources/{RESOURCE_FILE}": resource.encode(),
-                               "documentation/index.html":
-                                   documentation_html(model, kind, starts, step,
-                                                  fmi_version, interface).encode()}
-    if kind == "native":
-        try:
-            compiled = native.compile_binaries(model, platforms, fmi_version)
-        except native.NativeBuildError as exc:
-            raise BuildError(str(exc)) from None
-        notes = compiled.notes
-        c_files = [n for n in sources if n.endswith(".c")]
-        for name, text in sources.items():
-            files[f"sources/{name}"] = text.encode()
-        files["sources/buildDescription.xml"] = build_description(model, c_files, fmi_version)
-        for folder, path in compiled.binaries.items():
-            files[f"binaries/{folder}/{path.name.split('.')[0]}{path.suffix}"] = (
-                path.read_bytes())
-        describe, extra = ((model_description_fmi3, {}) if fmi_version == 3 else
-                           (model_description, {"source_files": c_files}))
-        files["modelDescription.xml"] = describe(model, kind="native", **described, **extra)
-    elif fmi_version == 3:
-        from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
-
-        raw = pythonfmu3_files(python_script, resource, python_options or {})
-        files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
-        problems = pythonfmu3_variable_problems(model, raw["modelDescription.xml"], interface)
-        if problems:
-            raise BuildError("; ".join(problems))
-        files["modelDescription.xml"] = model_description_fmi3(model, kind="python", **described)
-    else:
-        raw = pythonfmu_files(python_script, resource, python_options or {})
-        files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
-        check_registered_variables(model, raw["modelDescription.xml"], interface)
-        files["modelDescription.xml"] = model_description(model, kind="python", **described)
-    return write_fmu_archive(out, files), notes
-
-
-build_model_fmu = _build  # one FMU of any model (the ground motion: hpamd_fmu.ground_motion)
 
 
 def build_controller_fmu(out, gain, *, dt: float, delay: float = DEFAULT_DELAY,
@@ -208,6 +177,11 @@ def build_controller_fmu(out, gain, *, dt: float, delay: float = DEFAULT_DELAY,
         :data:`hpamd_fmu.native.PLATFORMS`, or ``PLATFORMS_FMI3``).
     fmi_version : {2, 3}
         FMI 2.0 or 3.0 (the python kind of FMI 3.0 is written by pythonfmu3).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``, the FMU written.
     """
     sensors = ("roof_velocity", "amd_velocity") if sensors is None else tuple(sensors)
     k = int(np.size(gain)) // len(sensors)
@@ -216,26 +190,6 @@ def build_controller_fmu(out, gain, *, dt: float, delay: float = DEFAULT_DELAY,
                        step=step, force_limit=force_limit,
                        command_gains=command_gains, kind=kind, platforms=platforms,
                        fmi_version=fmi_version, interface=interface)[0]
-
-
-#: The controller scripts' line naming the law's file, rewritten for the FMU.
-_LAW_FILE_LINE = 'LAW_FILE = "controller_law.py"\n'
-
-
-def _controller_script(prefix: str, script_file: str) -> tuple[str, str, dict[str, str]]:
-    """(module name, source, {module name: source} shipped beside it) of a controller script.
-
-    The law (:mod:`hpamd_fmu.controller_law`) gets a content-hashed name like
-    the script (see the module docstring); the script loads it from its folder.
-    """
-    law = Path(_controller_law.__file__).read_text(encoding="utf-8")
-    law_name = f"hpamd_controller_law_{content_hash(law)}"
-    source = Path(script_file).read_text(encoding="utf-8")
-    if source.count(_LAW_FILE_LINE) != 1:
-        raise BuildError(f"{script_file}: expected one line {_LAW_FILE_LINE.strip()!r} "
-                         "to rewrite")
-    source = source.replace(_LAW_FILE_LINE, f'LAW_FILE = "{law_name}.py"\n')
-    return f"{prefix}_{content_hash(source)}", source, {law_name: law}
 
 
 def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind, platforms,
@@ -288,14 +242,14 @@ def _controller(out, gain, *, dt, delay, step, force_limit, command_gains, kind,
     if kind == "python" and fmi_version == 3:
         from . import controller3
 
-        script = _controller_script("hpamd_controller3", controller3.__file__)
+        script = controller_script("hpamd_controller3", controller3.__file__)
         options = dict(canGetAndSetFMUState=True, canSerializeFMUState=True)
     elif kind == "python":
-        script = _controller_script("hpamd_controller", _controller_template.__file__)
-    return _build(CONTROLLER_MODEL, kind, Path(out), starts, entries, step,
-                  python_script=script, platforms=platforms, python_options=options,
-                  fmi_version=fmi_version, interface=interface,
-                  stop_time=stop_time and controller_stop_time(stop_time, step, dt))
+        script = controller_script("hpamd_controller", _controller_template.__file__)
+    return build_model_fmu(CONTROLLER_MODEL, kind, Path(out), starts, entries, step,
+                           python_script=script, platforms=platforms, python_options=options,
+                           fmi_version=fmi_version, interface=interface,
+                           stop_time=stop_time and controller_stop_time(stop_time, step, dt))
 
 
 def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
@@ -305,12 +259,33 @@ def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
                         fmi_version: int = 2, outputs=None, hysteresis=None) -> Path:
     """Build ``HPAMDStructure.fmu`` for an :class:`~control_design.HPAMDModel`.
 
-    ``step``: the build's step (DefaultExperiment; its hold is
-    shipped, others are computed by the FMU).  ``end_stops``: the piston's
-    end stops at ``±stroke_limit`` (m), the start values of the FMU's
-    parameters of the same names (one AMD).  ``outputs``: the signals a
-    controller senses (default :func:`~hpamd_fmu.interface.default_sensors`).
-    ``hysteresis``: yielding storeys (native only; :class:`FMUBuildOptions`).
+    Parameters
+    ----------
+    out : path
+        FMU file to write.
+    model : HPAMDModel
+        The structure: any number of floors and AMDs.
+    step : float
+        The build's step h (s), the DefaultExperiment's; its hold is shipped,
+        the FMU computes those of other steps.
+    end_stops, stroke_limit : bool, float
+        The piston's end stops at ``±stroke_limit`` (m), the start values of
+        the FMU's parameters of the same names (one AMD).
+    kind : {"native", "python"}
+    platforms : sequence of str, optional
+        Native kind: FMI binary folders (default every one).
+    fmi_version : {2, 3}
+        FMI 2.0 or 3.0 (native only for 3.0).
+    outputs : sequence of str, optional
+        The signals a controller senses (default
+        :func:`~hpamd_fmu.interface.default_sensors`).
+    hysteresis : Hysteresis, optional
+        Yielding storeys (native only; see :class:`FMUBuildOptions`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``, the FMU written.
     """
     return _structure(out, model, step=step,
                       end_stops=end_stops, stroke_limit=stroke_limit, kind=kind,
@@ -320,7 +295,24 @@ def build_structure_fmu(out, model, *, step: float = DEFAULT_STEP,
 
 
 def check_hysteretic_structure(hysteresis, kind: str, end_stops: bool) -> None:
-    """Raise :class:`BuildError` unless a structure FMU of ``kind`` can carry ``hysteresis``."""
+    """Raise :class:`BuildError` unless a structure FMU of ``kind`` can carry ``hysteresis``.
+
+    Parameters
+    ----------
+    hysteresis : Hysteresis or None
+        Yielding storeys (:class:`control_design.hysteresis.Hysteresis`); None: linear.
+    kind : {"native", "python"}
+        The structure FMU's kind (the pythonfmu structure is linear).
+    end_stops : bool
+        Whether the structure has end stops (not modelled with yielding storeys).
+
+    Raises
+    ------
+    ValueError
+        If ``hysteresis`` is neither None nor a ``Hysteresis``.
+    BuildError
+        If the FMU cannot carry it.
+    """
     from control_design.hysteresis import Hysteresis
 
     if hysteresis is None:
@@ -357,10 +349,11 @@ def _structure(out, model, *, step, end_stops, stroke_limit, kind, platforms,
     if kind == "python":
         source = Path(_structure_template.__file__).read_text(encoding="utf-8")
         script = (f"hpamd_structure_{content_hash(source)}", source, {})
-    return _build(STRUCTURE_MODEL, kind, Path(out), starts, entries, step,
-                  python_script=script, platforms=platforms,
-                  python_options=dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
-                  fmi_version=fmi_version, interface=interface, stop_time=stop_time)
+    return build_model_fmu(STRUCTURE_MODEL, kind, Path(out), starts, entries, step,
+                           python_script=script, platforms=platforms,
+                           python_options=dict(canGetAndSetFMUstate=True,
+                                               canSerializeFMUstate=True),
+                           fmi_version=fmi_version, interface=interface, stop_time=stop_time)
 
 
 @dataclass(frozen=True)

@@ -176,7 +176,8 @@ def build_ground_motion_fmu(folder, samples, *, step: float, stop_time: float,
     """
     from control_design.files import check_replaceable_file, output_lock, record_owned
 
-    from .build import BuildError, build_model_fmu
+    from .model_fmu import build_model_fmu
+    from .structure_resource import BuildError
 
     w = np.asarray(samples, dtype=float)
     if w.ndim != 1 or not 2 <= w.size <= MAX_SAMPLES:

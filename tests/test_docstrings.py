@@ -31,7 +31,7 @@ EXCLUDED: set[str] = set()
 #: them over the 500-line limit of tests/test_layout.py (each is within a dozen
 #: lines of it): documented when they are split by topic.
 BEING_EXTENDED = {f"hpamd_fmu.{m}" for m in (
-    "build", "native",
+    "native",
 )}
 
 #: Modules whose public names still lack a complete Parameters section; each stays

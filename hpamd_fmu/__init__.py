@@ -15,6 +15,7 @@ the controller).
 * :mod:`hpamd_fmu.model_description`: the one ``modelDescription.xml`` writer;
 * :mod:`hpamd_fmu.model_description3`: its FMI 3.0 variant (same variables);
 * :mod:`hpamd_fmu.resource`: the parameter file both kinds read;
+* :mod:`hpamd_fmu.native_sources`: each model's C sources and the platforms;
 * :mod:`hpamd_fmu.native`: compiles the C code for every platform (cached);
 * :mod:`hpamd_fmu.controller_law`: the controller's law, once for both
   pythonfmu scripts (standard library only; shipped inside their FMUs);

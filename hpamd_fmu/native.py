@@ -8,7 +8,8 @@ hpamd_fmu.native ship``): a build needs no compiler and takes seconds.
 ``binaries/SOURCES.json`` records the hash of the sources and flags each was
 built from; when the sources differ (a developer's change), the binaries are
 compiled, once per source text and target, into a cache folder owned by the
-toolbox (:func:`cache_dir`), one progress line per platform.
+toolbox (:func:`cache_dir`), one progress line per platform.  The sources
+and platforms are :mod:`hpamd_fmu.native_sources`'.
 
 The compiler is the ``ziglang`` package from PyPI (``pip install
 'hpamd[native]'``), which cross-compiles C for every FMI platform here with
@@ -24,7 +25,6 @@ import hashlib
 import importlib.util
 import json
 import os
-import platform
 import shutil
 import struct
 import subprocess
@@ -33,64 +33,29 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from .native_sources import (
+    C_DIR,
+    FMI_VERSIONS,
+    MODELS,
+    PLATFORMS,
+    PLATFORMS_FMI3,
+    c_sources,
+    fmi_headers,
+    host_platform,
+    model_files,
+    model_header,
+    platforms_of,
+)
+
 __all__ = ["PLATFORMS", "PLATFORMS_FMI3", "FMI_VERSIONS", "platforms_of", "model_files",
            "CompiledBinaries", "compile_binaries", "cache_dir", "c_sources",
            "fmi_headers", "model_header", "NativeBuildError", "zig_available", "host_platform",
            "universal_mach_o", "SHIPPED_DIR", "source_key", "shipped_binary", "ship",
-           "check_shipped"]
+           "check_shipped", "C_DIR", "MODELS"]
 
-C_DIR = Path(__file__).with_name("c")
 #: The binaries shipped with the package (``make native``).
 SHIPPED_DIR = Path(__file__).with_name("binaries")
 _MANIFEST = "SOURCES.json"
-
-#: Core and API files of each model (the order of SourceFiles).
-_SHARED_FILES = ("hpamd_common.c", "hpamd_variables.c", "hpamd_instance.c")
-_MODEL_FILES = {
-    "HPAMDController": _SHARED_FILES + ("hpamd_controller.c", "fmi2_api.c"),
-    "HPAMDStructure": _SHARED_FILES + ("hpamd_structure.c", "fmi2_api.c"),
-    "HPAMDGroundMotion": _SHARED_FILES + ("hpamd_ground_motion.c", "fmi2_api.c"),
-}
-_OPS = {"HPAMDController": "hpamd_controller_ops", "HPAMDStructure": "hpamd_structure_ops",
-        "HPAMDGroundMotion": "hpamd_ground_motion_ops"}
-#: Models whose ops hpamd_core.h declares; the model header declares the others'.
-_CORE_DECLARED = ("HPAMDController", "HPAMDStructure")
-_HEADERS = ("hpamd_core.h", "hpamd_instance.h", "hpamd_variables.h")
-_FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-_FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
-
-#: FMI versions this module compiles for: (API layer, headers).  The API
-#: layer replaces ``fmi2_api.c`` in :data:`_MODEL_FILES`; the core is the same.
-FMI_VERSIONS = {2: ("fmi2_api.c", _FMI2_HEADERS), 3: ("fmi3_api.c", _FMI3_HEADERS)}
-
-#: FMI 2.0 binary folder -> (zig targets, file suffix).  FMI 2.0 names no
-#: folder for 64-bit ARM Linux; ``aarch64-linux`` is FMI 3.0's (and the one
-#: tools use for FMI 2.0 too).  ``darwin64`` holds one universal Mach-O
-#: (x86_64 and arm64), since FMI 2.0 has a single macOS folder.
-PLATFORMS = {
-    "linux64": (("x86_64-linux-gnu.2.17",), ".so"),
-    "aarch64-linux": (("aarch64-linux-gnu.2.17",), ".so"),
-    "win64": (("x86_64-windows-gnu",), ".dll"),
-    "darwin64": (("x86_64-macos.10.13", "aarch64-macos.11.0"), ".dylib"),
-}
-
-#: FMI 3.0 platform tuples -> (zig targets, file suffix): one architecture
-#: per folder, so no universal Mach-O.
-PLATFORMS_FMI3 = {
-    "x86_64-linux": (("x86_64-linux-gnu.2.17",), ".so"),
-    "aarch64-linux": (("aarch64-linux-gnu.2.17",), ".so"),
-    "x86_64-windows": (("x86_64-windows-gnu",), ".dll"),
-    "x86_64-darwin": (("x86_64-macos.10.13",), ".dylib"),
-    "aarch64-darwin": (("aarch64-macos.11.0",), ".dylib"),
-}
-
-
-
-def platforms_of(fmi_version: int = 2) -> dict:
-    """The binary folders of FMI ``fmi_version`` (2 or 3) this module builds."""
-    if fmi_version not in FMI_VERSIONS:
-        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
-    return PLATFORMS if fmi_version == 2 else PLATFORMS_FMI3
 
 _CFLAGS = ("-std=c99", "-O2", "-shared", "-fvisibility=hidden", "-ffp-contract=off", "-Wall",
            "-Wextra", "-Werror")
@@ -104,7 +69,17 @@ class NativeBuildError(RuntimeError):
 
 @dataclass(frozen=True)
 class CompiledBinaries:
-    """Paths of compiled binaries by FMI platform folder, and notes for the user."""
+    """Paths of compiled binaries by FMI platform folder, and notes for the user.
+
+    Attributes
+    ----------
+    binaries : dict of str -> pathlib.Path
+        FMI binary folder -> the binary (shipped, cached or just compiled).
+    compiler : str
+        ``"shipped"``, ``"zig"`` or the system C compiler's path.
+    notes : tuple of str
+        What the user should know (only the host's binary built, and why).
+    """
 
     binaries: dict
     compiler: str
@@ -116,6 +91,10 @@ def cache_dir() -> Path:
 
     ``$HPAMD_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/hpamd`` or
     ``~/.cache/hpamd``; binaries live under ``native/``.
+
+    Returns
+    -------
+    pathlib.Path
     """
     env = os.environ.get("HPAMD_CACHE_DIR")
     if env:
@@ -125,48 +104,13 @@ def cache_dir() -> Path:
 
 
 def zig_available() -> bool:
-    """True if the ``ziglang`` package is installed."""
-    return importlib.util.find_spec("ziglang") is not None
+    """Whether the ``ziglang`` package is installed.
 
-
-def fmi_headers(fmi_version: int = 2) -> dict[str, str]:
-    """The FMI 2.0 (or 3.0) headers shipped with fmpy: name -> text."""
-    import fmpy
-
-    folder = Path(fmpy.__file__).parent / "c-code"
-    return {name: (folder / name).read_text(encoding="utf-8")
-            for name in FMI_VERSIONS[fmi_version][1]}
-
-
-def model_files(model: str, fmi_version: int = 2) -> tuple[str, ...]:
-    """The C files of ``model`` for FMI ``fmi_version``: core, then API layer."""
-    if model not in _MODEL_FILES:
-        raise ValueError(f"model must be one of {', '.join(_MODEL_FILES)}, got {model!r}")
-    platforms_of(fmi_version)
-    return _MODEL_FILES[model][:-1] + (FMI_VERSIONS[fmi_version][0],)
-
-
-def model_header(model: str, fmi_version: int = 2) -> str:
-    """``hpamd_model.h``: which model's core the FMI layer serves.
-
-    The same for every build (and FMI version): dimensions, and so the value
-    reference of FMI 3.0's ``time``, come from the resource file.
+    Returns
+    -------
+    bool
     """
-    del fmi_version
-    declare = ("" if model in _CORE_DECLARED
-               else f"extern const hpamd_model_ops {_OPS[model]};\n")
-    return (f"/* Written by hpamd fmu build: the model of this FMU. */\n"
-            f"{declare}#define HPAMD_MODEL_OPS {_OPS[model]}\n")
-
-
-def c_sources(model: str, fmi_version: int = 2) -> dict[str, str]:
-    """Every file a compiler needs for ``model``: name -> text (``.c`` first)."""
-    files = {name: (C_DIR / name).read_text(encoding="utf-8")
-             for name in model_files(model, fmi_version)}
-    files.update({name: (C_DIR / name).read_text(encoding="utf-8") for name in _HEADERS})
-    files["hpamd_model.h"] = model_header(model, fmi_version)
-    files.update(fmi_headers(fmi_version))
-    return files
+    return importlib.util.find_spec("ziglang") is not None
 
 
 def _compiler_command(zig_target: str | None) -> list[str]:
@@ -177,16 +121,6 @@ def _compiler_command(zig_target: str | None) -> list[str]:
                                    "(pip install '.[native]' from the repository) or a system cc")
         return [cc, "-fPIC"]
     return [sys.executable, "-m", "ziglang", "cc", "-target", zig_target]
-
-
-def host_platform(fmi_version: int = 2) -> str | None:
-    """The FMI binary folder of this machine (None if this module builds none for it)."""
-    machine = platform.machine().lower()
-    if sys.platform.startswith("linux") and machine in ("x86_64", "amd64"):
-        return "linux64" if fmi_version == 2 else "x86_64-linux"
-    if sys.platform.startswith("linux") and machine in ("aarch64", "arm64"):
-        return "aarch64-linux"
-    return None
 
 
 def _link_flags(model: str, zig_target: str | None) -> list[str]:
@@ -223,6 +157,20 @@ def universal_mach_o(thin: list[bytes]) -> bytes:
     Written by hand: ``lipo`` is not available off macOS, and the format is
     a big-endian header of (cputype, cpusubtype, offset, size, align) per
     image, each image aligned to 2^14 bytes.
+
+    Parameters
+    ----------
+    thin : list of bytes
+        The thin images (x86_64, arm64).
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    NativeBuildError
+        If an image is not a 64-bit Mach-O.
     """
     align = 14
     header = struct.pack(">II", 0xCAFEBABE, len(thin))
@@ -241,7 +189,20 @@ def universal_mach_o(thin: list[bytes]) -> bytes:
 
 
 def source_key(model: str, fmi_version: int = 2) -> str:
-    """The hash of everything a binary of ``model`` is built from (sources and flags)."""
+    """The hash of everything a binary of ``model`` is built from (sources and flags).
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`MODELS`.
+    fmi_version : {2, 3}
+        FMI 2.0 or 3.0.
+
+    Returns
+    -------
+    str
+        16 hexadecimal digits (the key of ``SOURCES.json`` and of the cache).
+    """
     files = c_sources(model, fmi_version)
     digest = hashlib.sha256()
     for name in sorted(files):
@@ -260,8 +221,24 @@ def _manifest(folder: Path) -> dict:
 
 def shipped_binary(model: str, folder: str, fmi_version: int = 2,
                    shipped: Path | None = None) -> Path | None:
-    """The shipped binary of ``model`` for the FMI binary ``folder``, if it was built from
-    the current sources (else None)."""
+    """The shipped binary of ``model`` for the FMI binary ``folder``.
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`MODELS`.
+    folder : str
+        An FMI binary folder of :func:`platforms_of` ``(fmi_version)``.
+    fmi_version : {2, 3}
+        FMI 2.0 or 3.0.
+    shipped : pathlib.Path, optional
+        The folder of shipped binaries (default :data:`SHIPPED_DIR`).
+
+    Returns
+    -------
+    pathlib.Path or None
+        None unless it was built from the current sources (:func:`source_key`).
+    """
     shipped = SHIPPED_DIR if shipped is None else Path(shipped)
     key = _manifest(shipped).get("sources", {}).get(f"{model}/fmi{fmi_version}")
     if key != source_key(model, fmi_version):
@@ -281,8 +258,29 @@ def compile_binaries(model: str, platforms=None, fmi_version: int = 2,
     The shipped ones (:func:`shipped_binary`) when they are those of the current
     sources; otherwise compiled, with ``ziglang`` for every platform of
     :data:`PLATFORMS` (FMI 3.0: :data:`PLATFORMS_FMI3`; once: cached), without
-    it for the host platform only, with the system cc.  ``progress`` gets one
-    line per platform compiled (default: printed on stderr).
+    it for the host platform only, with the system cc.
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`MODELS`.
+    platforms : sequence of str, optional
+        FMI binary folders (default every one of the version's).
+    fmi_version : {2, 3}
+        FMI 2.0 or 3.0.
+    progress : callable
+        Called with one line per platform compiled (default: printed on stderr).
+
+    Returns
+    -------
+    CompiledBinaries
+
+    Raises
+    ------
+    ValueError
+        An unknown platform.
+    NativeBuildError
+        No compiler for the sources, or a compilation that failed.
     """
     table = platforms_of(fmi_version)
     wanted = list(table) if platforms is None else list(platforms)
@@ -329,9 +327,6 @@ def compile_binaries(model: str, platforms=None, fmi_version: int = 2,
                 _compile_one(model, files, None, path)
         result[folder] = path
     return CompiledBinaries(binaries=result, compiler=compiler, notes=tuple(notes))
-
-
-MODELS = tuple(_MODEL_FILES)
 
 
 def ship(out: Path = SHIPPED_DIR, progress=_say, platforms: dict | None = None) -> dict:

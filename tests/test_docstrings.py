@@ -27,13 +27,6 @@ PACKAGES = ("control_design", "hpamd_fmu")
 #: dependency, and are checked like the rest).
 EXCLUDED: set[str] = set()
 
-#: Modules of the structure FMU whose Parameters and Returns sections would take
-#: them over the 500-line limit of tests/test_layout.py (each is within a dozen
-#: lines of it): documented when they are split by topic.
-BEING_EXTENDED = {f"hpamd_fmu.{m}" for m in (
-    "native",
-)}
-
 #: Modules whose public names still lack a complete Parameters section; each stays
 #: listed only while one of its names fails.  The sections would take the module
 #: over the 500-line limit of tests/test_layout.py, and the structure FMU's script
@@ -156,7 +149,7 @@ def problem(name: str) -> str | None:
 
 
 CHECKED = sorted(k for k, (module, _) in PUBLIC.items()
-                 if module not in STILL_TO_DOCUMENT | BEING_EXTENDED)
+                 if module not in STILL_TO_DOCUMENT)
 
 #: Per package: (fewest public names, names the walk must find).  Independent of
 #: the walk: control_design exports hundreds of functions, classes and methods,
@@ -183,7 +176,7 @@ def test_the_walk_finds_the_public_api(package):
 
 def test_the_modules_held_back_exist():
     walked = {m for package in PACKAGES for m in _modules(package)}
-    assert STILL_TO_DOCUMENT | BEING_EXTENDED <= walked
+    assert STILL_TO_DOCUMENT <= walked
 
 
 @pytest.mark.parametrize("name", CHECKED)
@@ -191,7 +184,7 @@ def test_every_parameter_is_documented(name):
     assert problem(name) is None, problem(name)
 
 
-@pytest.mark.parametrize("module", sorted(STILL_TO_DOCUMENT | BEING_EXTENDED))
+@pytest.mark.parametrize("module", sorted(STILL_TO_DOCUMENT))
 def test_a_module_still_to_document_stays_listed_only_while_it_lacks(module):
     assert [k for k, (m, _) in PUBLIC.items() if m == module and problem(k)]
 

@@ -29,6 +29,7 @@ import numpy as np
 from .building import AMDSpec, Building, classical_damping, rayleigh_damping, shear_stiffness
 from .constants import COUPLINGS, STANDARD_GRAVITY
 from .exceptions import BuildingFileError
+from .hysteresis import hysteresis_from_table
 from .source_lines import json_key_lines, line_of, toml_key_lines
 from .validation import check_definite, check_symmetric
 from .work_limits import LIMITS, floors_problem, limit
@@ -314,8 +315,6 @@ def _parse_hysteresis(p: _Problems, doc: dict, n: int | None):
     """The ``[hysteresis]`` table (docs/HYSTERESIS.md), or None for a linear building."""
     if "hysteresis" not in doc:
         return None
-    from .hysteresis import hysteresis_from_table
-
     law, problems = hysteresis_from_table(doc["hysteresis"], n, "storey_stiffness" in doc)
     for key, message in problems:
         p.add(("hysteresis",) + key, message)

@@ -46,6 +46,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .constants import STANDARD_GRAVITY
+from .hysteresis import storey_springs
+from .hysteretic_response import DEFAULT_SUBSTEPS, hysteretic_peak_metrics, simulate_hysteretic
+from .records import GroundMotion, scale_to_pga
+from .response import simulate_history
+from .saturation import limited_histories
 
 __all__ = ["CRITERIA", "DEFAULT_INTENSITIES", "Evaluation", "evaluate", "response_measures",
            "intensity_study"]
@@ -89,8 +94,6 @@ def response_measures(resp) -> dict:
     restoring = x @ m.K.T
     storey = getattr(resp, "storey_force", None)
     if storey is not None:  # the storeys' departure from their initial stiffness
-        from .hysteresis import storey_springs
-
         k_spring, T = storey_springs(m)
         restoring = restoring + (storey - resp.drifts * k_spring) @ T
     loads = resp.forces @ m.B.T - v @ m.C.T - restoring
@@ -260,8 +263,6 @@ def evaluate(design, records: Sequence, intensities: Sequence[float] = DEFAULT_I
     -------
     Evaluation
     """
-    from .records import GroundMotion, scale_to_pga
-
     records = list(records)
     if not records or not all(isinstance(r, GroundMotion) for r in records):
         raise ValueError("records must be a non-empty sequence of GroundMotion")
@@ -286,17 +287,12 @@ def evaluate(design, records: Sequence, intensities: Sequence[float] = DEFAULT_I
 
 def _responses(design, rec, hysteresis, law, limits, bare_model, substeps):
     if hysteresis is not None:
-        from .hysteretic_response import DEFAULT_SUBSTEPS, simulate_hysteretic
-
         m = DEFAULT_SUBSTEPS if substeps is None else substeps
         ours = simulate_hysteretic(design, rec, hysteresis, law=law, limits=limits,
                                    substeps=m)
         bare = simulate_hysteretic(None, ours.record, hysteresis, model=bare_model,
                                    dt=design.dt, substeps=m)
         return ours, bare
-    from .response import simulate_history
-    from .saturation import limited_histories
-
     if law is None and limits is None:
         ours = simulate_history(design, rec)
     else:
@@ -328,13 +324,6 @@ def intensity_study(design, record, intensities, hysteresis, *, model=None, law=
         :func:`~control_design.hysteretic_response.hysteretic_peak_metrics`.
         The building's matrices are computed once for all the cases.
     """
-    from .hysteretic_response import (
-        DEFAULT_SUBSTEPS,
-        hysteretic_peak_metrics,
-        simulate_hysteretic,
-    )
-    from .records import scale_to_pga
-
     m = DEFAULT_SUBSTEPS if substeps is None else substeps
     dt = None if design is not None else 0.01
     rows = []

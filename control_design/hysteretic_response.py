@@ -37,12 +37,15 @@ import numpy as np
 
 from .actuator import ActuatorLimits
 from .bilinear_storeys import BilinearStoreys
+from .constants import DEFAULT_DT
 from .histories import ResponseHistory
 from .hysteresis import DivergenceError, Hysteresis, storey_springs
 from .hysteretic_limits import LimitRecord, advance_sample, limited_sample, sample_limits
 from .hysteretic_stretches import STRETCH_AFTER, STRETCH_MAX, stretch, try_stretch
 from .kept import arrays_key
 from .laws import DelayedLaw, delay_split, paper_law
+from .metrics import AMD_KEYS, DRIFT_PEAKS, amd_metric_key, metric_keys, metric_set, reductions
+from .response import prepare_record
 from .storey_plants import BoucWenStoreys
 from .validation import check_finite_array
 
@@ -220,9 +223,6 @@ def simulate_hysteretic(design, record, hysteresis: Hysteresis, *, law: DelayedL
     DivergenceError
         A non-finite state or a ductility above :data:`DIVERGED_DUCTILITY`.
     """
-    from .constants import DEFAULT_DT
-    from .response import prepare_record
-
     if not isinstance(hysteresis, Hysteresis):
         raise ValueError("hysteresis must be a control_design.hysteresis.Hysteresis")
     if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
@@ -437,8 +437,6 @@ def hysteretic_peak_metrics(history: HystereticHistory) -> dict:
     -------
     dict
     """
-    from .metrics import AMD_KEYS, DRIFT_PEAKS, amd_metric_key, metric_keys, metric_set
-
     m = history.model
     k_spring, _ = storey_springs(m)
     dy, ratio = history.hysteresis.per_storey()
@@ -489,8 +487,6 @@ def hysteretic_response_metrics(history: HystereticHistory,
     -------
     dict
     """
-    from .metrics import reductions
-
     ours, bare = hysteretic_peak_metrics(history), hysteretic_peak_metrics(uncontrolled)
     red = reductions(ours, bare)
     for key, c, u in (("ductility", max(ours["ductility"]), max(bare["ductility"])),

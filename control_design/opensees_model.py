@@ -16,6 +16,7 @@ import numpy as np
 
 from .exceptions import extra_hint
 from .hysteresis import Hysteresis, storey_springs
+from .response import prepare_record
 
 __all__ = ["opensees_unavailable", "import_openseespy", "rayleigh_of", "OpenSeesShearBuilding"]
 
@@ -167,8 +168,6 @@ class OpenSeesShearBuilding:
             ``states`` (T, 2 n_dof) at the samples, ``storey_forces`` (T, n),
             ``residual_drift`` (n): ``d - f/k`` at the end.
         """
-        from .response import prepare_record
-
         ops = self.ops
         rec = prepare_record(record, dt)
         m = int(round(dt / self.h))

@@ -13,6 +13,7 @@ them beside the modal tables.
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
 __all__ = ["RIGID_BODY_TOL", "PAIR_TOL", "rigid_body_poles", "classify_poles",
            "pole_frequency_damping", "structural_shares", "track_structural_poles",
@@ -266,8 +267,6 @@ def match_mode_shapes(vectors: np.ndarray, candidates: list[int], model,
     list of int
         The chosen members of ``candidates``, best match first.
     """
-    import scipy.linalg  # deferred: only the co-simulated modes need it
-
     n_modes = model.n_floors if n_modes is None else n_modes
     _, shapes = scipy.linalg.eigh(model.Ks, model.Ms)
     floors = slice(model.n_amds, model.n_amds + shapes.shape[0])

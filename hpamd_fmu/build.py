@@ -40,6 +40,7 @@ from control_design.files import (
     remove_stale_temporaries,
 )
 from control_design.gain import GainDesign
+from control_design.hysteresis import Hysteresis
 from control_design.perturb import evaluate_on
 
 from . import controller as _controller_template
@@ -313,8 +314,6 @@ def check_hysteretic_structure(hysteresis, kind: str, end_stops: bool) -> None:
     BuildError
         If the FMU cannot carry it.
     """
-    from control_design.hysteresis import Hysteresis
-
     if hysteresis is None:
         return
     if not isinstance(hysteresis, Hysteresis):

@@ -24,10 +24,12 @@ from control_design.cli.common import (
     print_json,
     time_scale_from_args,
 )
+from control_design.cli.hysteretic import structure_hysteresis
 from control_design.cli.loop import add_loop_arguments, loop_from_args, loop_json, single_amd
-from control_design.constants import ACTUATOR_CAPACITY_N
+from control_design.constants import ACTUATOR_CAPACITY_N, ACTUATOR_DYNAMIC_STROKE_M
 from control_design.files import MANIFEST_NAME, check_can_create
 from control_design.progress import note as progress_note
+from control_design.records import load_record, resample
 
 from .cli_found_fmus import check_found_fmus
 from .cli_system import (
@@ -40,7 +42,11 @@ from .cli_system import (
     ssp_name,
     write_build_ssp,
 )
+from .hosts import HOST_SCHEMES, CosimError, host_unavailable, run_host
+from .hosts._common import cosim_metrics
 from .hysteretic_reference import hysteretic_comparison
+from .native import host_platform
+from .opensees_cli import cosim_opensees
 
 __all__ = ["register"]
 
@@ -135,8 +141,6 @@ class _FMUSetup:
 
 
 def _fmu_setup(args, design) -> _FMUSetup:
-    from control_design.cli.hysteretic import structure_hysteresis
-    from control_design.constants import ACTUATOR_DYNAMIC_STROKE_M
     from control_design.multirate import cosim_law
 
     if getattr(args, "opensees", None) is None and structure_hysteresis(args) is not None:
@@ -164,8 +168,6 @@ def _fmu_setup(args, design) -> _FMUSetup:
 
 
 def _build_for(args, design, out, fs: _FMUSetup, platforms=None, stop_time=None):
-    from control_design.cli.hysteretic import structure_hysteresis
-
     from .build import BuildError, build_fmus
 
     hysteresis = None if getattr(args, "opensees", None) else structure_hysteresis(args)
@@ -280,8 +282,6 @@ def _cosim(args: argparse.Namespace) -> int:
     if args.opensees is not None:  # a user's OpenSees model, or a package, as the system
         if args.ssp is not None:
             raise CLIError("give --opensees or --ssp, not both")
-        from .opensees_cli import cosim_opensees
-
         return cosim_opensees(args, _fmu_setup, _build_for, _controller_values)
     if args.ssp is not None:  # the package's own FMUs, step and stop time
         return cosim_ssp(args)
@@ -296,10 +296,6 @@ def _cosim(args: argparse.Namespace) -> int:
 
 def _cosim_inputs(args: argparse.Namespace) -> tuple:
     """Parse: ``(design, FMU setup, record, ground)`` of ``hpamd cosim``'s options, checked."""
-    from control_design.records import load_record, resample
-
-    from .hosts import HOST_SCHEMES, host_unavailable
-
     time_scale = time_scale_from_args(args)
     if args.scheme not in HOST_SCHEMES[args.host]:
         raise CLIError(f"--host {args.host} supports --scheme "
@@ -322,8 +318,6 @@ def _cosim_inputs(args: argparse.Namespace) -> tuple:
 def _cosim_fmus(args: argparse.Namespace, design, fs, tmp: str) -> tuple[Path, Path]:
     """The controller and structure FMUs: built here for this machine, or ``--fmus`` checked."""
     if args.fmus is None:
-        from .native import host_platform
-
         # Only this machine's binary is needed to run here.
         host = host_platform(args.fmi_version or 2)
         progress_note("cosim: building the FMUs for this machine", not args.quiet)
@@ -342,11 +336,7 @@ def _cosim_fmus(args: argparse.Namespace, design, fs, tmp: str) -> tuple[Path, P
 
 def _cosim_run(args: argparse.Namespace, design, fs, record, ground) -> tuple:
     """Compute: the host's co-simulation and the multirate model's; ``(doc, result, ref, rel)``."""
-    from control_design.cli.hysteretic import structure_hysteresis
     from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
-
-    from .hosts import CosimError, run_host
-    from .hosts._common import cosim_metrics
 
     plant = fs.loop.evaluated  # the nominal gains on the (perturbed) frame
     loop_info = _warn_if_unstable(plant, args, fs.command_gains)

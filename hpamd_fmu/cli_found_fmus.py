@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from control_design.cli.common import CLIError
+from control_design.cli.hysteretic import structure_hysteresis
 
 from .hysteretic_reference import storeys_mismatch
 
@@ -46,8 +47,6 @@ def check_found_fmus(ctrl, struct, design, args, end_stops: bool,
 
 def _check_structure_matches(struct, design, args, end_stops: bool, stroke_limit: float) -> None:
     from fmpy import read_model_description
-
-    from control_design.cli.hysteretic import structure_hysteresis
 
     from .build import design_sensors
     from .interface import fmu_interface

@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from control_design.actuator import ActuatorLimits
 from control_design.cli.common import (
     CLIError,
+    add_cosim_loop_arguments,
     add_design_arguments,
     add_structure_arguments,
     add_time_scale_argument,
@@ -23,7 +25,14 @@ from control_design.cli.common import (
     print_json,
     time_scale_from_args,
 )
+from control_design.cli.hysteretic import structure_hysteresis
 from control_design.progress import note as progress_note
+from control_design.records import load_record, resample, scale_to_pga
+
+from .hosts import CosimError
+from .hosts._common import cosim_metrics
+from .hosts.ssp_master import SSP_HOSTS, run_ssp, ssp_roles
+from .hysteretic_reference import hysteretic_comparison
 
 __all__ = ["add_record_arguments", "add_cosim_ssp_argument", "register_crosscheck",
            "cosim_ssp", "load_ground", "write_build_ssp", "crosscheck", "print_peaks"]
@@ -72,8 +81,6 @@ def load_ground(args, step: float):
     CLIError
         Naming ``--record`` for a file that cannot be read.
     """
-    from control_design.records import load_record, resample, scale_to_pga
-
     try:
         record = load_record(args.record, units=args.units,
                              time_scale=time_scale_from_args(args))
@@ -101,8 +108,6 @@ def add_cosim_ssp_argument(c: argparse.ArgumentParser) -> None:
 
 def _package_values(system, design) -> dict:
     """The controller's parameters of the package, checked against ``design``'s gains."""
-    from .hosts.ssp_master import ssp_roles
-
     roles = ssp_roles(system)
     comp = system.component(roles.controller)
     values = {v.name: float(v.start) for v in comp.model_description.modelVariables
@@ -131,12 +136,8 @@ def cosim_ssp(args: argparse.Namespace) -> int:
     int
         The exit status (0).
     """
-    from control_design.cli.hysteretic import structure_hysteresis
     from control_design.multirate import multirate_loop, response_outputs, simulate_multirate
 
-    from .hosts import CosimError
-    from .hosts._common import cosim_metrics
-    from .hosts.ssp_master import SSP_HOSTS, run_ssp, ssp_roles
     from .ssp import SSPError
     from .ssp_read import read_ssp
 
@@ -173,10 +174,6 @@ def cosim_ssp(args: argparse.Namespace) -> int:
         reference = cosim_metrics(response_outputs(design, ref), ref.force, k)
         ours = result.metrics
     else:  # the toolbox's hysteretic response at the samples, under the package's ground
-        from control_design.actuator import ActuatorLimits
-
-        from .hysteretic_reference import hysteretic_comparison
-
         bounded = [ActuatorLimits(force_n=f) for f in limits] if any(
             math.isfinite(f) for f in limits) else None
         try:
@@ -248,8 +245,6 @@ def register_crosscheck(fsub) -> None:
     fsub : argparse._SubParsersAction
         The ``hpamd fmu`` subcommands.
     """
-    from control_design.cli.common import add_cosim_loop_arguments
-
     x = fsub.add_parser("crosscheck", help="the FMI cross-check layout of the FMUs (FMI 2.0 "
                         "and 3.0; submits nothing)",
                         epilog="Writes DIR/fmus/<2.0|3.0>/cs/<platform>/hpamd/<version>/"

@@ -35,7 +35,10 @@ from pathlib import Path
 import numpy as np
 
 from control_design.files import atomic_directory
+from control_design.multirate import response_outputs
 from control_design.signals import floor_signal
+
+from .hosts._common import loop_wiring
 
 __all__ = ["CrossCheckModel", "STOP_TIME", "TOOL", "PLATFORMS", "MAX_REFERENCE_SIGNALS",
            "model_folder", "loop_models",
@@ -150,10 +153,6 @@ def loop_models(design, built, response, ground, ground_fmu=None,
     list of CrossCheckModel
         The controller, the structure, then the ground motion if given.
     """
-    from control_design.multirate import response_outputs
-
-    from .hosts._common import loop_wiring
-
     wiring = loop_wiring(built.controller, built.structure)
     outputs = response_outputs(design, response)
     force = np.asarray(response.force, float).reshape(len(response.force), -1)

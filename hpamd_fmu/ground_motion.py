@@ -18,6 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from control_design.files import check_replaceable_file, output_lock, record_owned
+from control_design.records import load_record, resample
+
+from . import variable_table
+
 __all__ = ["GROUND_MODEL", "GROUND_FMU", "GROUND_INTERFACE", "GroundInterface", "MAX_SAMPLES",
            "ground_samples", "record_stop_time", "default_stop", "controller_stop_time",
            "FMPY_MAX_INTERVALS", "build_ground_motion_fmu"]
@@ -43,8 +48,6 @@ class GroundInterface:
 
 
 def _ground_interface() -> GroundInterface:
-    from . import variable_table
-
     # The value references, types, causalities and variabilities are the table's.
     return GroundInterface(variables=tuple(variable_table.numbered(GROUND_MODEL, {"samples": 2}, {
         "OUTPUT": [("ground_acceleration", "ground acceleration of the record (times scale), "
@@ -72,8 +75,6 @@ def ground_samples(record, step: float) -> np.ndarray:
     ndarray, shape (n + 1,)
         Ground acceleration (m/s²) at each grid point.
     """
-    from control_design.records import resample
-
     return np.asarray(resample(record, step).accel, dtype=float)
 
 
@@ -107,8 +108,6 @@ def record_stop_time(record=None) -> float:
         The duration (s).
     """
     if record is None:
-        from control_design.records import load_record
-
         record = load_record("elcentro")
     return float(record.duration)
 
@@ -174,8 +173,6 @@ def build_ground_motion_fmu(folder, samples, *, step: float, stop_time: float,
     BuildError
         More than :data:`MAX_SAMPLES` samples, or a sample that is not finite.
     """
-    from control_design.files import check_replaceable_file, output_lock, record_owned
-
     from .model_fmu import build_model_fmu
     from .structure_resource import BuildError
 

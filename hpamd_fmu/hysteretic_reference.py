@@ -10,7 +10,14 @@ by other code.  :func:`sample_agreement` compares the two at the samples.
 
 from __future__ import annotations
 
+import zipfile
+
 import numpy as np
+
+from control_design.ground_motion import GroundMotion
+
+from .hosts._common import cosim_metrics
+from .resource import RESOURCE_FILE, parse_parameter_file
 
 __all__ = ["hysteretic_reference", "sample_agreement", "hysteretic_comparison",
            "storeys_mismatch"]
@@ -39,7 +46,6 @@ def hysteretic_reference(design, hysteresis, ground, step: float, delay: float,
     HystereticHistory
         At the samples, ``Δt / h`` substeps per sample.
     """
-    from control_design.ground_motion import GroundMotion
     from control_design.hysteretic_response import simulate_hysteretic
     from control_design.laws import law_for
     from control_design.multirate import multirate_loop
@@ -125,8 +131,6 @@ def hysteretic_comparison(design, hysteresis, result, ground, step: float, delay
     """
     from control_design.hysteretic_response import hysteretic_peak_metrics
 
-    from .hosts._common import cosim_metrics
-
     ref = hysteretic_reference(design, hysteresis, ground, step, delay, scheme, law, limits)
     peaks = hysteretic_peak_metrics(ref)
     reference = {key: peaks[key] for key in result.metrics if peaks.get(key) is not None}
@@ -161,9 +165,6 @@ def storeys_mismatch(structure_fmu, model, hysteresis) -> str | None:
     str or None
         The resource entry that differs (``yield_drift``, ...), None if all agree.
     """
-    import zipfile
-
-    from .resource import RESOURCE_FILE, parse_parameter_file
     from .structure_resource import hysteresis_entries
 
     with zipfile.ZipFile(structure_fmu) as z:

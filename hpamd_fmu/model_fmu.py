@@ -13,10 +13,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import controller_law as _controller_law
+from . import native
 from .documentation import documentation_html
 from .fmu_archive import build_description, content_hash, stable_guid, write_fmu_archive
 from .model_description import check_registered_variables, model_description
 from .model_description3 import model_description_fmi3
+from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
 from .pythonfmu_build import pythonfmu_files
 from .resource import RESOURCE_FILE, format_parameter_file
 from .structure_resource import BuildError
@@ -70,8 +72,6 @@ def build_model_fmu(model: str, kind: str, out: Path, starts: dict, resource_ent
     BuildError
         If the binaries cannot be compiled or pythonfmu registers other variables.
     """
-    from . import native
-
     notes: tuple = ()
     body = format_parameter_file(model, resource_entries)
     if kind == "native":
@@ -103,8 +103,6 @@ def build_model_fmu(model: str, kind: str, out: Path, starts: dict, resource_ent
                            (model_description, {"source_files": c_files}))
         files["modelDescription.xml"] = describe(model, kind="native", **described, **extra)
     elif fmi_version == 3:
-        from .pythonfmu3_build import pythonfmu3_files, pythonfmu3_variable_problems
-
         raw = pythonfmu3_files(python_script, resource, python_options or {})
         files.update({k: v for k, v in raw.items() if k != "modelDescription.xml"})
         problems = pythonfmu3_variable_problems(model, raw["modelDescription.xml"], interface)

@@ -22,14 +22,18 @@ from control_design.cli.common import (
     print_json,
     time_scale_from_args,
 )
+from control_design.cli.hysteretic import structure_hysteresis
 from control_design.cli.loop import loop_json
+from control_design.metrics import history_peaks
+from control_design.records import GroundMotion, load_record
+
+from .hosts import CosimError
+from .native import host_platform
 
 __all__ = ["cosim_opensees"]
 
 
 def _peaks(roof_x, roof_a, stroke, force) -> dict:
-    from control_design.metrics import history_peaks
-
     return history_peaks(roof_x, roof_a, np.asarray(stroke)[:, 0], np.asarray(force)[:, 0])
 
 
@@ -52,13 +56,9 @@ def cosim_opensees(args: argparse.Namespace, fmu_setup, build_for, controller_va
     int
         The exit status (0).
     """
-    from control_design.cli.hysteretic import structure_hysteresis
     from control_design.multirate import multirate_loop
     from control_design.opensees_model import opensees_unavailable
-    from control_design.records import load_record
 
-    from .hosts import CosimError
-    from .native import host_platform
     from .opensees_host import OpenSeesLoop, model_script
 
     try:  # the script's own errors first, before OpenSees loads
@@ -81,8 +81,6 @@ def cosim_opensees(args: argparse.Namespace, fmu_setup, build_for, controller_va
     if args.duration is not None:
         if not args.duration > 0:
             raise CLIError(f"--duration must be positive, got {args.duration:g}")
-        from control_design.records import GroundMotion
-
         keep = min(record.n_samples, int(round(args.duration / record.dt)) + 1)
         record = GroundMotion(name=record.name, dt=record.dt, accel=record.accel[:keep],
                               time_scale=record.time_scale)

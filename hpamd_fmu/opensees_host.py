@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from control_design.opensees_model import import_openseespy
+
 from .hosts._common import CosimError
 from .hosts.fmpy_master import Instance
 
@@ -168,8 +170,6 @@ class OpenSeesLoop:
 
     def __init__(self, controller, values: dict, model, step: float, substeps: int = 2,
                  tolerance: float = 1e-12) -> None:
-        from control_design.opensees_model import import_openseespy
-
         self.ops = ops = import_openseespy()
         self.step, self.substeps, self.tolerance = float(step), int(substeps), tolerance
         self.model = load_opensees_model(model, ops)

@@ -15,6 +15,7 @@ The XML is parsed with lxml (an fmpy dependency) for the line numbers.
 from __future__ import annotations
 
 import math
+import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
@@ -335,8 +336,6 @@ def ssp_problems(path) -> list[str]:
     list of str
         The problems, each naming the package member.
     """
-    import tempfile
-
     problems: list[str] = []
     with tempfile.TemporaryDirectory(prefix="hpamd_ssp_") as folder:
         _read(path, folder, problems)

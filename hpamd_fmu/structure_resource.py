@@ -15,6 +15,7 @@ import control_design as cd
 from control_design import signals
 from control_design.constants import ACTUATOR_DYNAMIC_STROKE_M
 from control_design.gain import GainDesign
+from control_design.hysteresis import storey_springs
 
 from . import structure as _structure_template
 from .interface import fmu_interface, model_amds
@@ -167,8 +168,6 @@ def hysteresis_entries(model, hysteresis) -> dict:
     BuildError
         If the storeys do not match the building, or it is no shear building.
     """
-    from control_design.hysteresis import storey_springs
-
     if hysteresis.n_storeys != model.n_floors:
         raise BuildError(f"hysteresis describes {hysteresis.n_storeys} storeys, the building "
                          f"has {model.n_floors}")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from control_design.building import AMDSpec
 
+from .ground_motion import GROUND_INTERFACE
 from .interface import (
     ControllerInterface,
     FMUInterface,
@@ -70,8 +71,6 @@ def variables_of(model: str, interface: FMUInterface | None = None) -> tuple[Var
 
 def _part(model: str, interface: FMUInterface) -> StructureInterface | ControllerInterface:
     if model == "HPAMDGroundMotion":  # the same for every build
-        from .ground_motion import GROUND_INTERFACE
-
         return GROUND_INTERFACE
     if model == "HPAMDController":
         return interface.controller

@@ -18,10 +18,11 @@ import gc
 import os
 import sys
 from collections.abc import Sequence
-from importlib.metadata import entry_points
+from importlib.metadata import PackageNotFoundError, entry_points, version
 
 import numpy as np
 
+from .. import __version__
 from ..exceptions import GainConvergenceError, missing_extra_message
 from ..threads import blas_thread_count
 from . import evaluate, modal, reproduce, simulate, study, table2
@@ -75,12 +76,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("hpamd")
     except PackageNotFoundError:  # pragma: no cover - run from a source tree
-        from .. import __version__
         return __version__
 
 

@@ -22,6 +22,7 @@ from ..constants import (
 
 if TYPE_CHECKING:
     from ..gain import GainDesign
+from ..plausibility import model_warnings
 from ..records import check_time_scale
 from ..work_limits import check_maximum
 from .loop import centring_from_args
@@ -309,7 +310,6 @@ def design_from_args(args: argparse.Namespace) -> GainDesign:
     """
     from ..gain import design_controller  # deferred: the models load to run, not to parse
     from ..model import HPAMDModel
-    from ..plausibility import model_warnings
 
     if hasattr(args, "structure"):  # add_structure_arguments: any building, chosen sensors
         model = model_from_args(args)

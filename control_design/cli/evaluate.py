@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..records import load_record
 from .common import (
     CLIError,
     add_design_arguments,
@@ -65,7 +66,6 @@ def _intensities(text: str) -> list[float]:
 def _evaluate(args: argparse.Namespace) -> int:
     from ..evaluation import evaluate
     from ..hysteretic_response import DivergenceError
-    from ..records import load_record
 
     scales = _intensities(args.intensity)
     records = []

@@ -14,6 +14,7 @@ from ..files import (
     check_replaceable_file,
     record_owned,
 )
+from ..metrics import AMD_KEYS, METRIC_KEYS, amd_metric_key, saturation_metrics
 from ..records import load_record, scale_to_pga
 from ..validation import check_finite_result
 from ..work_limits import check_samples
@@ -205,7 +206,6 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _responses(args: argparse.Namespace, design, setup, record) -> tuple:
     """Compute: ``(response, uncontrolled, metrics, saturation counts, hysteretic run)``."""
-    from ..metrics import saturation_metrics
     from ..perturb import sensor_noise
     from ..response import prepare_record, response_metrics, simulate_history
     from ..saturation import limited_histories
@@ -247,8 +247,6 @@ def _print_text(args: argparse.Namespace, doc: dict, design, setup, record, resp
                 run=None) -> None:
     """The text output of ``hpamd simulate``: what was applied, the table of metrics, and
     a hysteretic building's yielding (``run``, None for a linear one)."""
-    from ..metrics import AMD_KEYS, METRIC_KEYS, amd_metric_key
-
     metrics, peak_grid = doc, doc["peak_step"]
     print(f"{design.model!r}, R = {doc['r_paper']:.4g} (paper) = {design.r:.4g} (SI), "
           f"Δt = {design.dt:g} s, {design.feedback} feedback, evaluation {args.evaluation}")

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..files import check_can_create
+from ..sweep.size import count_design_points, count_records
 from ..work_limits import limit
 from .common import CLIError, print_json, warn
 
@@ -64,8 +65,6 @@ def _add_max_cases(p: argparse.ArgumentParser) -> None:
 
 
 def _case_count(study) -> str:
-    from ..sweep.size import count_design_points, count_records
-
     points = count_design_points(study.grid)
     records = sum(count_records(spec, study.base_dir) for spec in study.records) \
         * len(study.grid.get("intensity", [1.0]))

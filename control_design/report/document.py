@@ -11,9 +11,11 @@ written atomically.
 from __future__ import annotations
 
 import gc
+import multiprocessing
 import shutil
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -169,9 +171,6 @@ def _run_sections(parts: list[Section], out: Path, progress: bool, workers: int,
     if workers <= 1 or n < 2:
         return [_run_section(s, out, progress, time_scale, i, n)
                 for i, s in enumerate(parts, 1)]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
     from threadpoolctl import threadpool_info
 
     blas = [pool["num_threads"] for pool in threadpool_info()]

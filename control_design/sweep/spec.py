@@ -43,6 +43,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..building_file import paper_building
 from ..constants import DEFAULT_DT, PAPER_AMD_MASS_KG, r_paper_to_si, r_si_to_paper
 from ..exceptions import StudyError
 from ..hysteretic_response import DEFAULT_SUBSTEPS
@@ -177,8 +178,6 @@ class Study:
         Building
         """
         if name not in self.buildings:
-            from ..building_file import paper_building
-
             self.buildings[name] = paper_building()  # only "paper" is ever missing
         return self.buildings[name]
 

@@ -17,6 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from ._common import HOST_SCHEMES, RECORDED_OUTPUTS, CosimError, CosimResult
+from .container import container_available, run_container
+from .ecos import ecos_available, run_ecos
+from .libcosim import libcosim_available, run_libcosim
 
 __all__ = ["CosimResult", "CosimError", "RECORDED_OUTPUTS", "HOST_SCHEMES", "HOSTS",
            "run_host", "host_unavailable"]
@@ -39,16 +42,10 @@ def host_unavailable(host: str) -> str | None:
     if host == "fmpy":
         return None
     if host == "container":
-        from .container import container_available
-
         return container_available()
     if host == "libcosim":
-        from .libcosim import libcosim_available
-
         return libcosim_available()
     if host == "ecos":
-        from .ecos import ecos_available
-
         return ecos_available()
     raise ValueError(f"host must be one of {', '.join(HOSTS)}; got {host!r}")
 
@@ -85,17 +82,11 @@ def run_host(host: str, controller_fmu, structure_fmu, ground, step: float,
 
         result = FMPyMaster(controller_fmu, structure_fmu, controller_values).run(ground, step)
     elif host == "container":
-        from .container import run_container
-
         result = run_container(controller_fmu, structure_fmu, ground, step, scheme,
                                controller_values)
     elif host == "ecos":
-        from .ecos import run_ecos
-
         result = run_ecos(controller_fmu, structure_fmu, ground, step, controller_values)
     else:
-        from .libcosim import run_libcosim
-
         result = run_libcosim(controller_fmu, structure_fmu, ground, step, controller_values)
     if result.ground is None:  # the record the host played: the result's input
         result.ground = np.asarray(ground, dtype=float)

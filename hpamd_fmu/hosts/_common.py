@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -108,8 +109,6 @@ def loop_wiring(controller_fmu, structure_fmu) -> LoopWiring:
     LoopWiring
         As :func:`wiring_of`.
     """
-    from pathlib import Path
-
     from fmpy import read_model_description
 
     return wiring_of(read_model_description(str(controller_fmu)),

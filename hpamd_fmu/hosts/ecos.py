@@ -26,6 +26,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from ._common import CosimError, CosimResult, LoopWiring, loop_wiring
+from .ssp_master import system_result
 
 __all__ = ["run_ecos", "write_ssp", "ecos_available"]
 
@@ -220,8 +221,6 @@ def run_ecos_ssp(system, roles, n: int, external: dict) -> CosimResult:
     values of ``external`` (``(component, input) -> w_j``) are set before
     each step.  See :func:`hpamd_fmu.hosts.ssp_master.run_ssp`.
     """
-    from .ssp_master import system_result
-
     reason = ecos_available()
     if reason:
         raise CosimError(reason)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ._common import CosimError, CosimResult, loop_wiring
+from .ssp_master import system_result
 
 __all__ = ["run_libcosim", "libcosim_available"]
 
@@ -146,8 +147,6 @@ def run_libcosim_ssp(system, roles, n: int, external: dict) -> CosimResult:
     step); the values of ``external`` (``(component, input) -> w_j``) are
     overridden before each step.  FMI 2.0 packages only.
     """
-    from .ssp_master import system_result
-
     reason = libcosim_available()
     if reason:
         raise CosimError(reason)

@@ -184,7 +184,7 @@ DEFERRED_THIRD_PARTY = {
     "distributed",  # optional `study` extra: the Dask scheduler
     "tqdm",  # optional: the progress bars
     "threadpoolctl",  # the BLAS thread limits, loaded only when they are set or read
-    "scipy.linalg",  # the CLI's parsing and plausibility's plain checks load numpy only
+    "scipy.linalg",  # the CLI's parsing, threads and plausibility (records' checks): numpy only
     "scipy.optimize",  # the root locus's assignment, only for followed poles that stay together
     "opensees",  # optional `opensees` extra (its openseespy)
     "fmpy",  # optional `fmu` extra: the hosts that are not FMPy do not load it

@@ -18,10 +18,11 @@ machine's 1-minute load average before each run is printed beside it.  Goal: 10,
 under 60 s on the 2-core machine.  Other jobs share the machine: figures are
 noisy, compare ratios within one run.
 
-The worker processes run with glibc's heap kept between chunks
-(``control_design.sweep.schedulers.WORKER_MALLOC``), not Dask's
+The engine runs with glibc's heap kept between chunks, in-process and in
+the worker processes (:mod:`control_design.heap`), not with Dask's
 ``MALLOC_TRIM_THRESHOLD_=65536``: with Dask's setting one worker process ran
-the engine at 899 cases/s against 1,547 without.
+the engine at 899 cases/s against 1,547 without (``HPAMD_HEAP=default`` to
+compare).
 
 Usage: ``python benchmarks/bench_study.py [--quick] [--cases N] [--repeat N] [--json]``
 (``--cases 10000``: that size only).  The last lines give the ratio of 2 to 1

@@ -19,7 +19,9 @@ Worker processes are started by Dask with one BLAS thread
 (``distributed.nanny.pre-spawn-environ``); in-process, the chunk function
 limits BLAS to one thread itself (:func:`single_threaded_blas`), because the
 engine's products are too small for threads to pay off and threads of
-other jobs on a busy machine make them much slower.
+other jobs on a busy machine make them much slower.  Both keep glibc's
+heap between chunks (:mod:`control_design.heap`): in-process for the run of
+the chunks, the workers from their start.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from ..exceptions import extra_hint
+from ..heap import kept_heap, malloc_environment
 
 __all__ = [
     "SCHEDULERS",
@@ -104,13 +107,6 @@ def single_threaded_blas():
         yield
 
 
-#: glibc's malloc settings of the worker processes a LocalCluster starts: no
-#: mmap below 32 MiB (the engine's temporaries are a few MiB), no trimming
-#: of the heap below 256 MiB.
-WORKER_MALLOC = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20),
-                 "MALLOC_TRIM_THRESHOLD_": str(256 << 20)}
-
-
 @contextlib.contextmanager
 def dask_client(
     scheduler: str = "local",
@@ -163,7 +159,7 @@ def dask_client(
 
         try:
             with dask.config.set({f"distributed.nanny.pre-spawn-environ.{key}": value
-                                  for key, value in WORKER_MALLOC.items()}):
+                                  for key, value in malloc_environment().items()}):
                 cluster = LocalCluster(processes=True, n_workers=n, threads_per_worker=1,
                                        host="127.0.0.1", **quiet)
         except Exception as exc:  # startup failures come in many types
@@ -242,10 +238,11 @@ def run_tasks(
     if not tasks:
         return 0
     if isinstance(client, InProcessClient):
-        for task in tasks:
-            result = fn(task, **(shared or {}))
-            if on_result is not None:
-                on_result(task, result)
+        with kept_heap():
+            for task in tasks:
+                result = fn(task, **(shared or {}))
+                if on_result is not None:
+                    on_result(task, result)
         return len(tasks)
     from distributed import as_completed
     kwargs = client.scatter(shared, broadcast=True) if shared else {}

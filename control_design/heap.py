@@ -1,0 +1,112 @@
+"""glibc's heap kept between the study engine's batches.
+
+Each batch of a study allocates and frees temporaries of a few MiB (the
+states and outputs of 16 cases over a record).  A fresh glibc process serves
+blocks above its mmap threshold (128 KiB until a larger mmapped block has
+been freed) with ``mmap`` and gives freed memory above its trim threshold
+back to the system, so every batch faults its pages in again: an in-process
+study of 10,000 cases took 10.6-13.7 s here, 3-6 s of it in the kernel for
+1.1-1.4 million page faults, against 5.3-7.6 s and about a thousand faults
+with the heap kept (``benchmarks/bench_study.py``).
+
+:func:`kept_heap` sets the two thresholds to 32 MiB and 64 MiB for the
+engine's run and afterwards gives the heap's free memory back
+(``malloc_trim``).  These are the values glibc's own dynamic thresholds reach
+in any process that has freed a 32 MiB block (its maximum on 64-bit
+systems: the mmap threshold becomes the freed block's size, the trim
+threshold twice that), and glibc never lowers them again; so a caller's
+process is left as glibc itself may leave it.  The worker processes of a
+LocalCluster start with the same values (:func:`malloc_environment`).  Only
+glibc has these settings (ctypes: no library offers them); elsewhere, or
+with ``HPAMD_HEAP=default``, nothing is changed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import sys
+from collections.abc import Iterator
+
+__all__ = ["kept_heap", "malloc_environment", "HEAP_VARIABLE", "MMAP_THRESHOLD_BYTES",
+           "TRIM_THRESHOLD_BYTES"]
+
+#: Environment variable: ``default`` leaves glibc's heap settings alone.
+HEAP_VARIABLE = "HPAMD_HEAP"
+#: Blocks below this come from the heap, not from ``mmap`` (glibc's
+#: ``DEFAULT_MMAP_THRESHOLD_MAX`` on 64-bit systems).
+MMAP_THRESHOLD_BYTES = 32 << 20
+#: Free memory at the heap's top beyond this goes back to the system.
+TRIM_THRESHOLD_BYTES = 2 * MMAP_THRESHOLD_BYTES
+
+# mallopt's parameter numbers (glibc's malloc.h).
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+
+_glibc: list = []
+
+
+def _glibc_library():
+    """The process's glibc (its ``mallopt`` and ``malloc_trim``), or None."""
+    if not _glibc:
+        lib = None
+        if sys.platform.startswith("linux"):
+            with contextlib.suppress(OSError):
+                process = ctypes.CDLL(None)
+                # gnu_get_libc_version: glibc, not musl (which has no mallopt thresholds).
+                if all(hasattr(process, name) for name in
+                       ("gnu_get_libc_version", "mallopt", "malloc_trim")):
+                    lib = process
+        _glibc.append(lib)
+    return _glibc[0]
+
+
+def _wanted() -> bool:
+    text = os.environ.get(HEAP_VARIABLE, "kept").strip().lower()
+    if text not in ("kept", "default"):
+        raise ValueError(f"{HEAP_VARIABLE}={text!r}: must be 'kept' or 'default'")
+    return text == "kept"
+
+
+def malloc_environment() -> dict[str, str]:
+    """glibc's environment variables for a worker process that keeps its heap.
+
+    Returns
+    -------
+    dict of str -> str
+        ``MALLOC_MMAP_THRESHOLD_`` and ``MALLOC_TRIM_THRESHOLD_`` (bytes), or
+        nothing with ``HPAMD_HEAP=default``.
+    """
+    if not _wanted():
+        return {}
+    return {"MALLOC_MMAP_THRESHOLD_": str(MMAP_THRESHOLD_BYTES),
+            "MALLOC_TRIM_THRESHOLD_": str(TRIM_THRESHOLD_BYTES)}
+
+
+@contextlib.contextmanager
+def kept_heap() -> Iterator[None]:
+    """Keep glibc's heap between allocations for the duration of the block.
+
+    On leaving, the heap's free memory goes back to the system.  Nothing is
+    done off glibc or with ``HPAMD_HEAP=default``.
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    ValueError
+        If ``HPAMD_HEAP`` is neither ``kept`` nor ``default``.
+    """
+    lib = _glibc_library() if _wanted() else None
+    if lib is None:
+        yield
+        return
+    lib.mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+    lib.mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
+    try:
+        yield
+    finally:
+        lib.malloc_trim(0)

@@ -1,0 +1,76 @@
+"""An in-process study keeps glibc's heap between its batches: the same results, few page faults."""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from control_design.heap import HEAP_VARIABLE, kept_heap, malloc_environment
+
+
+def _is_glibc() -> bool:
+    try:
+        return hasattr(ctypes.CDLL(None), "gnu_get_libc_version")
+    except OSError:
+        return False
+
+
+# A 2,000-case study (20 design points x 100 synthetic records of El Centro's
+# length) run twice in a fresh process; the second run's page faults and its
+# metrics table.
+_STUDY = textwrap.dedent("""
+    import json, resource, tempfile
+    from control_design.sweep.run import run_study
+    from control_design.sweep.spec import Study
+    study = Study.from_dict({
+        "study": {"name": "heap"},
+        "grid": {"r_paper": {"geomspace": [1e-6, 1e-5], "num": 20}, "alpha": 4},
+        "records": [{"kind": "kanai-tajimi", "count": 100, "seed": 1, "s0": 0.005,
+                     "duration": 31.18}]})
+    for _ in range(2):
+        with tempfile.TemporaryDirectory() as out:
+            before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+            res = run_study(study, out, scheduler="local", progress=False, plot=False)
+            faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+    table = res.table
+    print(json.dumps({"faults": faults, "rows": table.num_rows,
+                      "columns": {c: table[c].to_pylist() for c in table.column_names}}))
+""")
+
+
+def _run(heap: str) -> dict:
+    env = dict(os.environ, **{HEAP_VARIABLE: heap})
+    for key in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_"):
+        env.pop(key, None)
+    out = subprocess.run([sys.executable, "-c", _STUDY], env=env, capture_output=True,
+                         text=True, check=True, timeout=300)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+@pytest.mark.skipif(not _is_glibc(), reason="glibc's mallopt thresholds only")
+def test_the_kept_heap_gives_the_same_metrics_with_a_tenth_of_the_page_faults():
+    kept, default = _run("kept"), _run("default")
+    assert kept["rows"] == 2000
+    assert kept["columns"] == default["columns"]  # exactly: the heap is not the arithmetic
+    # Measured: 158,000-226,000 faults with glibc's defaults, 4,200-4,700 kept.
+    assert kept["faults"] < default["faults"] / 10, (kept["faults"], default["faults"])
+
+
+def test_default_leaves_the_heap_and_the_workers_environment_alone(monkeypatch):
+    monkeypatch.setenv(HEAP_VARIABLE, "default")
+    assert malloc_environment() == {}
+    with kept_heap():
+        pass
+
+
+def test_a_bad_setting_names_the_variable(monkeypatch):
+    monkeypatch.setenv(HEAP_VARIABLE, "huge")
+    with pytest.raises(ValueError, match="HPAMD_HEAP='huge': must be 'kept' or 'default'"):
+        with kept_heap():
+            pass

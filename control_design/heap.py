@@ -6,8 +6,8 @@ blocks above its mmap threshold (128 KiB until a larger mmapped block has
 been freed) with ``mmap`` and gives freed memory above its trim threshold
 back to the system, so every batch faults its pages in again: an in-process
 study of 10,000 cases took 10.6-13.7 s here, 3-6 s of it in the kernel for
-1.1-1.4 million page faults, against 5.3-7.6 s and about a thousand faults
-with the heap kept (``benchmarks/bench_study.py``).
+1.1-1.4 million page faults, against 4.4-7.2 s and 5,000-19,000 faults with
+the heap kept (``benchmarks/bench_study.py --cases 10000``: 5.3 s).
 
 :func:`kept_heap` sets the two thresholds to 32 MiB and 64 MiB for the
 engine's run and afterwards gives the heap's free memory back

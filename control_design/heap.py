@@ -25,11 +25,12 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import os
 import sys
 from collections.abc import Iterator
 
-__all__ = ["kept_heap", "malloc_environment", "HEAP_VARIABLE", "MMAP_THRESHOLD_BYTES",
+__all__ = ["kept_heap", "heap_kept", "malloc_environment", "HEAP_VARIABLE", "MMAP_THRESHOLD_BYTES",
            "TRIM_THRESHOLD_BYTES"]
 
 #: Environment variable: ``default`` leaves glibc's heap settings alone.
@@ -44,25 +45,32 @@ TRIM_THRESHOLD_BYTES = 2 * MMAP_THRESHOLD_BYTES
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
 
-_glibc: list = []
-
-
+@functools.cache
 def _glibc_library():
     """The process's glibc (its ``mallopt`` and ``malloc_trim``), or None."""
-    if not _glibc:
-        lib = None
-        if sys.platform.startswith("linux"):
-            with contextlib.suppress(OSError):
-                process = ctypes.CDLL(None)
-                # gnu_get_libc_version: glibc, not musl (which has no mallopt thresholds).
-                if all(hasattr(process, name) for name in
-                       ("gnu_get_libc_version", "mallopt", "malloc_trim")):
-                    lib = process
-        _glibc.append(lib)
-    return _glibc[0]
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        process = ctypes.CDLL(None)
+    except OSError:
+        return None
+    # gnu_get_libc_version: glibc, not musl (which has no mallopt thresholds).
+    names = ("gnu_get_libc_version", "mallopt", "malloc_trim")
+    return process if all(hasattr(process, name) for name in names) else None
 
 
-def _wanted() -> bool:
+def heap_kept() -> bool:
+    """Whether ``HPAMD_HEAP`` asks for the kept heap (``kept``, the default).
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ValueError
+        If ``HPAMD_HEAP`` is neither ``kept`` nor ``default``.
+    """
     text = os.environ.get(HEAP_VARIABLE, "kept").strip().lower()
     if text not in ("kept", "default"):
         raise ValueError(f"{HEAP_VARIABLE}={text!r}: must be 'kept' or 'default'")
@@ -78,7 +86,7 @@ def malloc_environment() -> dict[str, str]:
         ``MALLOC_MMAP_THRESHOLD_`` and ``MALLOC_TRIM_THRESHOLD_`` (bytes), or
         nothing with ``HPAMD_HEAP=default``.
     """
-    if not _wanted():
+    if not heap_kept():
         return {}
     return {"MALLOC_MMAP_THRESHOLD_": str(MMAP_THRESHOLD_BYTES),
             "MALLOC_TRIM_THRESHOLD_": str(TRIM_THRESHOLD_BYTES)}
@@ -100,7 +108,7 @@ def kept_heap() -> Iterator[None]:
     ValueError
         If ``HPAMD_HEAP`` is neither ``kept`` nor ``default``.
     """
-    lib = _glibc_library() if _wanted() else None
+    lib = _glibc_library() if heap_kept() else None
     if lib is None:
         yield
         return

@@ -25,6 +25,7 @@ from ..files import (
     remove_stale_temporaries,
 )
 from ..gain import design_controller
+from ..heap import heap_kept
 from ..laws import law_for
 from ..lifted import UNSTABLE_RADIUS
 from ..loop_systems import LoopSystem, loop_system, stack_systems
@@ -271,6 +272,7 @@ def run_study(
         An unreachable scheduler (before anything is written).
     """
     scheduler = check_scheduler(scheduler)
+    heap_kept()  # a bad HPAMD_HEAP is refused before anything is designed or written
     out = Path(out)
     prep = _prepare(study)
     records = prep.records

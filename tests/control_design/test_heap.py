@@ -8,9 +8,11 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
+from control_design.cli import main
 from control_design.heap import HEAP_VARIABLE, kept_heap, malloc_environment
 
 
@@ -74,3 +76,16 @@ def test_a_bad_setting_names_the_variable(monkeypatch):
     with pytest.raises(ValueError, match="HPAMD_HEAP='huge': must be 'kept' or 'default'"):
         with kept_heap():
             pass
+
+
+def test_a_study_with_a_bad_setting_is_refused_before_anything_is_written(
+        tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv(HEAP_VARIABLE, "huge")
+    study = Path(__file__).parents[2] / "examples" / "study_small.toml"
+    assert main(["study", "run", str(study), "--out", str(tmp_path / "res")]) == 2
+    err = capsys.readouterr().err
+    # The study's size line, then the error in one line.
+    assert err.strip().splitlines()[-1] == (
+        "hpamd: error: HPAMD_HEAP='huge': must be 'kept' or 'default'")
+    assert "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []

@@ -8,6 +8,7 @@ with the accelerations unchanged.  Readers, resampling and PGA scaling are in
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -68,10 +69,12 @@ class GroundMotion:
         """Number of samples."""
         return int(self.accel.size)
 
-    @property
+    @functools.cached_property
     def time(self) -> np.ndarray:
-        """Sample times ``k·dt`` (s)."""
-        return self.dt * np.arange(self.accel.size)
+        """Sample times ``k·dt`` (s), read-only (made once: every response holds it)."""
+        time = self.dt * np.arange(self.accel.size)
+        time.setflags(write=False)
+        return time
 
     @property
     def duration(self) -> float:

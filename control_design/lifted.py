@@ -34,8 +34,15 @@ def _powers(A: np.ndarray, L: int) -> np.ndarray:
     N, n, _ = A.shape
     powers = np.empty((N, L + 1, n, n))
     powers[:, 0] = np.eye(n)
-    for j in range(1, L + 1):
-        powers[:, j] = A @ powers[:, j - 1]
+    powers[:, 1] = A
+    # By doubling, A^(j+m) = A^j A^m for j = 1..m: one batched product per
+    # doubling rather than one per power (the overhead of 16 small calls is
+    # most of their cost).
+    m = 1
+    while m < L:
+        top = min(2 * m, L)
+        np.matmul(powers[:, 1:top - m + 1], powers[:, m:m + 1], out=powers[:, m + 1:top + 1])
+        m = top
     return powers
 
 
@@ -46,85 +53,47 @@ def _free_maps(powers: np.ndarray) -> np.ndarray:
     return powers[:, 1:].transpose(0, 3, 1, 2).reshape(N, n, (L1 - 1) * n)
 
 
-#: Up to this many steps the block starts are stepped in Python.  32: an El
-#: Centro response (194 block starts, 25 at the next depth) lifts one depth
-#: only, so a new system builds one set of depth operators, not two (for 42
-#: states about 0.4 ms of a first call); stepping 25 starts costs about as
-#: much as lifting them (measured for one system and for 256 study cases).
-_LOOP_STEPS = 32
-#: Block of the vector recursion: its Toeplitz matrix is (8·n)², measured
-#: fastest for n = 12.
-_VECTOR_BLOCK = 8
-
-
-def _step_matrix(ops: dict, depth: int) -> np.ndarray:
-    """``M`` (S, n, n) of the block starts' recursion at ``depth`` (see :func:`_level`)."""
-    return ops["A_L"] if depth == 0 else _level(ops, depth - 1)["M_L"]
-
-
-def _level(ops: dict, depth: int) -> dict:
-    """The lifted operators of the block starts' recursion at ``depth`` (made once per ``ops``).
-
-    Depth 0 steps the starts of :func:`_lifted`'s blocks, ``s[k+1] = A^L s[k]
-    + g[k]``; depth ``d + 1`` the starts of depth ``d``'s blocks of
-    :data:`_VECTOR_BLOCK` steps, with ``M`` of :func:`_step_matrix`.  Holds
-    ``toeplitz`` (S, L·n, L·n) with ``[s, (c, q), (j, i)] = (M^(j-c))[i, q]``
-    for ``c <= j`` (else 0), ``free_maps`` (S, n, L·n) and ``M_L`` = ``M^L``.
-    """
-    levels = ops.setdefault("levels", {})
-    if depth not in levels:
-        L = _VECTOR_BLOCK
-        powers = _powers(_step_matrix(ops, depth), L)
-        S, _, n, _ = powers.shape
-        toeplitz = np.zeros((S, L, n, L, n))
-        for lag in range(L):  # block (c, c + lag) is (M^lag)ᵀ
-            power = powers[:, lag].transpose(0, 2, 1)
-            for c in range(L - lag):
-                toeplitz[:, c, :, c + lag, :] = power
-        # M_L copied: a view would keep every power alive with the operators.
-        levels[depth] = {"M_L": powers[:, L].copy(), "free_maps": _free_maps(powers),
-                         "toeplitz": toeplitz.reshape(S, L * n, L * n)}
-    return levels[depth]
-
-
 def _pick(array: np.ndarray, index: np.ndarray | None) -> np.ndarray:
     return array if index is None else array[index]
 
 
-def _vector_recursion(ops: dict, index: np.ndarray | None, g: np.ndarray, s0: np.ndarray,
-                      depth: int = 0) -> np.ndarray:
-    """``s[k+1] = M s[k] + g[k]``, ``s[0] = s0``: returns ``s[0..K]``, (N, K+1, n).
+def _scan_powers(ops: dict, count: int) -> list:
+    """``(A_L^(2^j))ᵀ`` (S, n, n) for ``j < count``, squared once per ``ops`` and kept."""
+    powers = ops.get("scan_powers") or [ops["A_L"].transpose(0, 2, 1)]
+    if len(powers) < count:
+        # A new list, stored whole: threads that share ``ops`` never see a
+        # list being extended.
+        powers = list(powers)
+        while len(powers) < count:
+            powers.append(powers[-1] @ powers[-1])
+        ops["scan_powers"] = powers
+    return powers[:count]
 
-    ``M`` is :func:`_step_matrix` at ``depth`` for the systems ``index`` (None:
-    every system of ``ops``, in order).  Lifted like :func:`lifted_recursion`
-    (with a vector input, so the block-Toeplitz matrix is (L·n x L·n)) and
-    applied to its own block starts until few enough remain to step in Python.
+
+def _vector_recursion(ops: dict, index: np.ndarray | None, g: np.ndarray, s0: np.ndarray
+                      ) -> np.ndarray:
+    """``s[k+1] = M s[k] + g[k]``, ``s[0] = s0``, ``M = A_L``: returns ``s[0..K]``, (N, K+1, n).
+
+    ``M`` of the systems ``index`` (None: every system of ``ops``, in order).
+    A Hillis-Steele prefix scan: with ``y = [s0, g[0], ..., g[K-1]]``, the
+    pass ``d = 2^j`` adds ``M^d y[k-d]`` to every ``y[k]`` (k >= d), so
+    after ``ceil(log2(K+1))`` passes ``y[k] = s[k]``.  Each pass is one
+    batched product (each system's its own), where stepping would be K
+    products of a few µs of Python each (measured: the 194 block starts of
+    an El Centro response 50 µs against 110 µs for 12 states, 200 against
+    310 µs for 42).  Accurate as the step loop: against a long-double step
+    loop 7e-15 (paper's frame) and 1e-14 (20 storeys) relative to the peak.
     """
     N, K, n = g.shape
-    s = np.empty((N, K + 1, n))
-    s[:, 0] = s0
-    if K <= _LOOP_STEPS:
-        MT = _pick(_step_matrix(ops, depth), index).transpose(0, 2, 1)
-        x = s0
-        for k in range(K):
-            x = (x[:, None, :] @ MT)[:, 0] + g[:, k]
-            s[:, k + 1] = x
-        return s
-    level = _level(ops, depth)
-    L = _VECTOR_BLOCK
-    n_blocks = -(-K // L)
-    g_pad = np.zeros((N, n_blocks * L, n))
-    g_pad[:, :K] = g
-    forced = g_pad.reshape(N, n_blocks, L * n) @ _pick(level["toeplitz"], index)
-    starts = _vector_recursion(ops, index, forced[:, :-1, (L - 1) * n:], s0, depth + 1)
-    exact = K == n_blocks * L
-    body = s[:, 1:] if exact else np.empty((N, n_blocks * L, n))
-    xi = body.reshape(N, n_blocks, L * n)  # a view: written in place
-    np.matmul(starts, _pick(level["free_maps"], index), out=xi)
-    xi += forced
-    if not exact:
-        s[:, 1:] = body[:, :K]
-    return s
+    y = np.empty((N, K + 1, n))
+    y[:, 0] = s0
+    y[:, 1:] = g
+    passes = max(1, int(K).bit_length())  # 2^passes > K
+    for j, power in enumerate(_scan_powers(ops, passes)):
+        d = 1 << j
+        # The product is taken before the sum: y[k-d] is the previous pass's.
+        y[:, d:] += y[:, :-d] @ _pick(power, index)
+    return y
 
 
 def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None, ops: dict | None = None
@@ -167,17 +136,19 @@ def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None, ops: dict | Non
     for ``j = 1..L``: the forced part of every block is one product of the
     (blocks x L+1) matrix of inputs with the (L+1 x L·n) block-Toeplitz matrix
     of Markov parameters, the block starts ``ξ[k0]`` obey the same kind of
-    recursion with ``A^L`` (solved by lifting again), and the free parts are
+    recursion with ``A^L`` (solved by a prefix scan, one product per doubling
+    of the lag), and the free parts are
     one more product with ``[A; A²; ...; A^L]``.  The result equals the step
     loop to round-off (tested to 1e-9).
     """
-    A = check_finite_array("A", A)
+    # Read only, never written: not copied (a call's arrays are its loop's).
+    A = check_finite_array("A", A, copy=False)
     single = A.ndim == 2
     if single:
         A = A[None]
-    F1 = np.atleast_2d(check_finite_array("F1", F1))
-    F0 = np.atleast_2d(check_finite_array("F0", F0))
-    w = check_finite_array("w", w, ndim=1)
+    F1 = np.atleast_2d(check_finite_array("F1", F1, copy=False))
+    F0 = np.atleast_2d(check_finite_array("F0", F0, copy=False))
+    w = check_finite_array("w", w, ndim=1, copy=False)
     if A.ndim != 3:
         raise ValueError(f"A must be (n, n) or (N, n, n), got shape {A.shape}")
     N, n, _ = A.shape
@@ -186,7 +157,7 @@ def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None, ops: dict | Non
     if int(block) != block or block < 1:
         raise ValueError(f"block must be a positive integer, got {block!r}")
     z_init = np.zeros((N, n)) if z0 is None else np.broadcast_to(
-        check_finite_array("z0", z0), (N, n))
+        check_finite_array("z0", z0, copy=False), (N, n))
     T = w.size
     n_blocks = max(1, -(-(T - 1) // int(block)))
     z = np.empty((N, n_blocks * int(block) + 1, n))
@@ -372,7 +343,7 @@ def step_recursion(A, F1, F0, w, z0=None) -> np.ndarray:
         raise ValueError(f"w must be (T,) or ({N}, T), got shape {w.shape}")
     w = w[:, :, None] if w.ndim == 2 else w[None, :, None]  # (N or 1, T, 1)
     z_init = np.zeros((N, n)) if z0 is None else np.broadcast_to(
-        check_finite_array("z0", z0), (N, n))
+        check_finite_array("z0", z0, copy=False), (N, n))
     b = np.einsum("nij,nj->ni", A, F1) + F0
     AT = A.transpose(0, 2, 1)
     T = w.shape[1]

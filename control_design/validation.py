@@ -72,7 +72,8 @@ def check_nonnegative(name: str, value) -> float:
     return x
 
 
-def check_finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
+def check_finite_array(name: str, value, ndim: int | None = None, *, copy: bool = True
+                       ) -> np.ndarray:
     """Return ``value`` as a float array; raise on NaN/Inf or wrong rank.
 
     Parameters
@@ -83,13 +84,16 @@ def check_finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
         Its value.
     ndim : int, optional
         The rank required.
+    copy : bool
+        Always a new array (default); False: ``value`` itself when it is a
+        float array already, for a caller that only reads it.
 
     Returns
     -------
     ndarray of float
     """
     try:
-        arr = np.array(value, dtype=float)
+        arr = np.array(value, dtype=float) if copy else np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be numeric") from None
     if ndim is not None and arr.ndim != ndim:

@@ -90,6 +90,25 @@ def test_engine_any_length_and_block(T, block):
         np.testing.assert_allclose(z[i], ref, rtol=0, atol=ENGINE_RTOL * np.max(np.abs(ref)))
 
 
+@pytest.mark.parametrize("controlled", [True, False])
+def test_engine_round_off_against_a_long_double_step_loop(designs, elcentro, controlled):
+    # The step loop in 80-bit long double is the exact recursion to ~1e-18;
+    # the engine's blocks and its prefix scan over the block starts may lose
+    # no more than a double step loop does (measured 7.5e-15 controlled,
+    # 2.4e-14 for the free AMD's Jordan block).  1e-13: about 450 ε.
+    model = cd.HPAMDModel(alpha=4)
+    design = designs[4, "output"] if controlled else None
+    A, F1, F0, _ = recursion_matrices(design, "zoh", model=model, dt=0.01)
+    w = elcentro.accel
+    Al, F1l, F0l, wl = (np.asarray(x, dtype=np.longdouble) for x in (A, F1, F0, w))
+    exact = np.zeros((w.size, A.shape[0]), dtype=np.longdouble)
+    for k in range(1, w.size):
+        exact[k] = Al @ exact[k - 1] + F1l * wl[k] + F0l * wl[k - 1]
+    exact = exact.astype(float)
+    error = np.abs(lifted_recursion(A, F1, F0, w) - exact) / np.abs(exact).max(axis=0)
+    assert error.max() < 1e-13
+
+
 def test_engine_equals_control_forced_response(designs, elcentro):
     # Second method: python-control on the same discrete system, written
     # causally with ξ = z - F1 w (x0 = ξ[0] = -F1 w[0] for z[0] = 0).

@@ -1,4 +1,4 @@
-"""glibc's heap kept between the study engine's batches.
+"""glibc's heap kept between the engine's allocations: the studies' batches, the public calls.
 
 Each batch of a study allocates and frees temporaries of a few MiB (the
 states and outputs of 16 cases over a record).  A fresh glibc process serves
@@ -9,8 +9,15 @@ study of 10,000 cases took 10.6-13.7 s here, 3-6 s of it in the kernel for
 1.1-1.4 million page faults, against 4.4-7.2 s and 5,000-19,000 faults with
 the heap kept (``benchmarks/bench_study.py --cases 10000``: 5.3 s).
 
-:func:`kept_heap` sets the two thresholds to 32 MiB and 64 MiB for the
-engine's run and afterwards gives the heap's free memory back
+The same holds for one response: for a 20-storey building over El Centro
+each call of :func:`~control_design.response.simulate` allocates some 3 MiB
+in blocks of about 1 MiB; a script that drops each response before the next
+gave them back to the system with glibc's defaults and faulted them in again
+(528 page faults a call, 2.6 ms against 1.2 ms with the heap kept).
+
+:func:`keep_heap` sets the two thresholds to 32 MiB and 64 MiB (once per
+process; the response engine calls it); :func:`kept_heap` does so for a
+study's run and afterwards gives the heap's free memory back
 (``malloc_trim``).  These are the values glibc's own dynamic thresholds reach
 in any process that has freed a 32 MiB block (its maximum on 64-bit
 systems: the mmap threshold becomes the freed block's size, the trim
@@ -30,8 +37,8 @@ import os
 import sys
 from collections.abc import Iterator
 
-__all__ = ["kept_heap", "heap_kept", "malloc_environment", "HEAP_VARIABLE", "MMAP_THRESHOLD_BYTES",
-           "TRIM_THRESHOLD_BYTES"]
+__all__ = ["keep_heap", "kept_heap", "heap_kept", "malloc_environment", "HEAP_VARIABLE",
+           "MMAP_THRESHOLD_BYTES", "TRIM_THRESHOLD_BYTES"]
 
 #: Environment variable: ``default`` leaves glibc's heap settings alone.
 HEAP_VARIABLE = "HPAMD_HEAP"
@@ -92,12 +99,41 @@ def malloc_environment() -> dict[str, str]:
             "MALLOC_TRIM_THRESHOLD_": str(TRIM_THRESHOLD_BYTES)}
 
 
+def keep_heap() -> bool:
+    """Set glibc's mmap and trim thresholds to the kept values (once per process).
+
+    Nothing is done off glibc or with ``HPAMD_HEAP=default``.
+
+    Returns
+    -------
+    bool
+        Whether the thresholds are the kept ones.
+
+    Raises
+    ------
+    ValueError
+        If ``HPAMD_HEAP`` is neither ``kept`` nor ``default``.
+    """
+    return heap_kept() and _set_thresholds()
+
+
+@functools.cache
+def _set_thresholds() -> bool:
+    lib = _glibc_library()
+    if lib is None:
+        return False
+    lib.mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+    lib.mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
+    return True
+
+
 @contextlib.contextmanager
 def kept_heap() -> Iterator[None]:
     """Keep glibc's heap between allocations for the duration of the block.
 
-    On leaving, the heap's free memory goes back to the system.  Nothing is
-    done off glibc or with ``HPAMD_HEAP=default``.
+    The thresholds of :func:`keep_heap`; on leaving, the heap's free memory
+    goes back to the system.  Nothing is done off glibc or with
+    ``HPAMD_HEAP=default``.
 
     Yields
     ------
@@ -108,13 +144,10 @@ def kept_heap() -> Iterator[None]:
     ValueError
         If ``HPAMD_HEAP`` is neither ``kept`` nor ``default``.
     """
-    lib = _glibc_library() if heap_kept() else None
-    if lib is None:
+    if not keep_heap():
         yield
         return
-    lib.mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
-    lib.mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
     try:
         yield
     finally:
-        lib.malloc_trim(0)
+        _glibc_library().malloc_trim(0)

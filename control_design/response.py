@@ -38,6 +38,7 @@ import numpy as np
 from .constants import DEFAULT_DT
 from .deprecation import renamed
 from .gain import GainDesign
+from .heap import keep_heap
 from .histories import BatchResponse, ResponseHistory
 from .intersample import intersample_history, peak_substeps
 from .lifted import LIFTED_MAX_STATES, UNSTABLE_RADIUS, lifted_operators, recursion
@@ -227,6 +228,7 @@ def simulate_batch(
     if not designs:
         raise ValueError("designs must not be empty")
     check_choice("evaluation", evaluation, RESPONSE_EVALUATIONS)
+    keep_heap()  # the response's MiB-sized arrays reuse freed memory (control_design.heap)
     periods = {d.dt for d in designs if d is not None}
     if dt is not None:
         periods.add(check_positive("dt", dt))

@@ -89,3 +89,44 @@ def test_a_study_with_a_bad_setting_is_refused_before_anything_is_written(
         "hpamd: error: HPAMD_HEAP='huge': must be 'kept' or 'default'")
     assert "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+# Twenty responses of a 20-storey shear building (42 states: arrays of about
+# 1 MiB) to one record in a fresh process, each dropped before the next (with
+# glibc's defaults the freed top of the heap then goes back to the system);
+# the page faults of the last ten, and the outputs.
+_RESPONSES = textwrap.dedent("""
+    import json, resource
+    import numpy as np
+    import control_design as cd
+    from control_design.records import load_record, resample
+    n, m, k = 20, 1.0e5, 2.0e8
+    K = 2 * k * np.eye(n) - k * (np.eye(n, k=1) + np.eye(n, k=-1))
+    K[-1, -1] = k
+    model = cd.HPAMDModel(structure=(m * np.eye(n), 2e-3 * K, K), mass=0.02 * n * m)
+    design = cd.design_controller(model, r=3e-9)
+    record = resample(load_record("elcentro"), design.dt)
+    for i in range(20):
+        if i == 10:
+            before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        cd.simulate(design, record)  # dropped at once, as by max(simulate(...).outputs)
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+    outputs = cd.simulate(design, record).outputs
+    print(json.dumps({"faults_per_call": faults / 10, "outputs": outputs[:, ::97].tolist()}))
+""")
+
+
+@pytest.mark.skipif(not _is_glibc(), reason="glibc's mallopt thresholds only")
+def test_a_public_call_reuses_the_freed_heap_with_the_same_outputs():
+    def run(heap):
+        env = dict(os.environ, **{HEAP_VARIABLE: heap})
+        for key in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_"):
+            env.pop(key, None)
+        out = subprocess.run([sys.executable, "-c", _RESPONSES], env=env, capture_output=True,
+                             text=True, check=True, timeout=300)
+        return json.loads(out.stdout.splitlines()[-1])
+
+    kept, default = run("kept"), run("default")
+    assert kept["outputs"] == default["outputs"]  # exactly: the heap is not the arithmetic
+    # Measured: 528 faults a call with glibc's defaults, 0.0 kept.
+    assert kept["faults_per_call"] < default["faults_per_call"] / 10, (kept, default)

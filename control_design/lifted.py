@@ -46,13 +46,6 @@ def _powers(A: np.ndarray, L: int) -> np.ndarray:
     return powers
 
 
-def _free_maps(powers: np.ndarray) -> np.ndarray:
-    # [n, i, (j, m)] = (A^(j+1))[m, i], so that a row vector x times it gives
-    # the free responses (A^(j+1) x)ᵀ of a block, j = 0..L-1, side by side.
-    N, L1, n, _ = powers.shape
-    return powers[:, 1:].transpose(0, 3, 1, 2).reshape(N, n, (L1 - 1) * n)
-
-
 def _pick(array: np.ndarray, index: np.ndarray | None) -> np.ndarray:
     return array if index is None else array[index]
 
@@ -133,13 +126,15 @@ def lifted_recursion(A, F1, F0, w, block: int = _BLOCK, z0=None, ops: dict | Non
 
         z[k0 + j] = A^j ξ[k0] + Σ_{c<j} A^(j-1-c) b w[k0 + c] + F1 w[k0 + j],
 
-    for ``j = 1..L``: the forced part of every block is one product of the
-    (blocks x L+1) matrix of inputs with the (L+1 x L·n) block-Toeplitz matrix
-    of Markov parameters, the block starts ``ξ[k0]`` obey the same kind of
-    recursion with ``A^L`` (solved by a prefix scan, one product per doubling
-    of the lag), and the free parts are
-    one more product with ``[A; A²; ...; A^L]``.  The result equals the step
-    loop to round-off (tested to 1e-9).
+    for ``j = 1..L``.  The block starts ``ξ[k0]`` obey the same kind of
+    recursion with ``A^L``, its input the forced part of each block's last
+    state (one product of the (blocks x L+1) inputs with L+1 x n Markov
+    parameters); a prefix scan solves it (one product per doubling of the
+    lag).  Then every state of every block is one product: the rows ``[w[k0
+    .. k0+L], ξ[k0]]`` (blocks x L+1+n) times the block-Toeplitz matrix of
+    Markov parameters stacked on the free maps ``[A; A²; ...; A^L]``ᵀ (L+1+n
+    x L·n).  The result equals the step loop to round-off (tested to 1e-9,
+    and to 1e-13 against a long-double step loop).
     """
     # Read only, never written: not copied (a call's arrays are its loop's).
     A = check_finite_array("A", A, copy=False)
@@ -192,30 +187,37 @@ def lifted_operators(A, F1, F0, block: int = _BLOCK) -> dict:
     Returns
     -------
     dict
-        ``toeplitz`` (S, L+1, L·n): inputs ``w[k0 .. k0+L]`` -> forced part of
-        the next ``L`` states (the feedthrough ``F1 w`` included); ``A_L``
-        (S, n, n): ``A^L``; ``free_maps`` (S, n, L·n): block start -> free
-        part of the next ``L`` states; ``F1`` (S, n); ``block``.  See
-        :func:`lifted_recursion` for the algebra.
+        ``block_map`` (S, L+1+n, L·n): the inputs ``w[k0 .. k0+L]`` and the
+        block start ``ξ[k0]``, side by side, -> the next ``L`` states (its
+        first L+1 rows the block-Toeplitz matrix of the forced part, the
+        feedthrough ``F1 w`` included; its last n rows the free maps
+        ``[A; ...; A^L]``ᵀ); ``end_map`` (S, L+1, n): the inputs -> the forced
+        part of the block's last state; ``A_L`` (S, n, n): ``A^L``; ``F1``
+        (S, n); ``block``.  See :func:`lifted_recursion` for the algebra.
     """
-    A = check_finite_array("A", A, ndim=3)
-    F1 = check_finite_array("F1", F1, ndim=2)
-    F0 = check_finite_array("F0", F0, ndim=2)
+    A = check_finite_array("A", A, ndim=3, copy=False)  # only read
+    F1 = check_finite_array("F1", F1, ndim=2)  # a copy: the operators keep it
+    F0 = check_finite_array("F0", F0, ndim=2, copy=False)
     S, n, _ = A.shape
     if A.shape[2] != n or F1.shape != (S, n) or F0.shape != (S, n):
         raise ValueError(f"shapes do not match: A {A.shape}, F1 {F1.shape}, F0 {F0.shape}")
     if int(block) != block or block < 1:
         raise ValueError(f"block must be a positive integer, got {block!r}")
     L = int(block)
-    b = np.einsum("nij,nj->ni", A, F1) + F0
     powers = _powers(A, L)
-    markov = np.einsum("nmij,nj->nmi", powers[:, :L], b)  # (S, L, n): A^m b
-    # toeplitz[s, c, (j, :)]: weight of w[k0 + c] (c = 0..L) in z[k0 + j + 1].
-    lag = np.arange(L)[None, :] - np.arange(L + 1)[:, None]  # [c, j] -> j - c
-    toeplitz = np.where((lag >= 0)[None, :, :, None], markov[:, np.clip(lag, 0, None)], 0.0)
-    toeplitz[:, 1:][:, np.arange(L), np.arange(L)] += F1[:, None, :]  # feedthrough F1 w
-    return {"toeplitz": toeplitz.reshape(S, L + 1, L * n), "A_L": powers[:, L].copy(),
-            "free_maps": _free_maps(powers), "F1": F1, "block": L}
+    b = (A @ F1[:, :, None])[:, :, 0] + F0
+    markov = (powers[:, :L] @ b[:, None, :, None])[..., 0]  # (S, L, n): A^m b
+    # block_map[s, c, j, :]: weight of w[k0 + c] (c = 0..L) in z[k0 + j + 1],
+    # A^(j-c) b for c <= j, F1 for c = j + 1; block_map[s, L+1+q, j, i]:
+    # weight of ξ[k0]_q, (A^(j+1))[i, q].
+    block_map = np.zeros((S, L + 1 + n, L, n))
+    for j in range(L):
+        block_map[:, :j + 1, j] = markov[:, j::-1]
+        block_map[:, j + 1, j] = F1
+    block_map[:, L + 1:] = powers[:, 1:].transpose(0, 3, 1, 2)
+    return {"block_map": block_map.reshape(S, L + 1 + n, L * n),
+            "end_map": block_map[:, :L + 1, L - 1].copy(), "A_L": powers[:, L].copy(),
+            "F1": F1, "block": L}
 
 
 def _lifted(ops: dict, index: np.ndarray | None, W: np.ndarray, xi0: np.ndarray,
@@ -236,20 +238,18 @@ def _lifted(ops: dict, index: np.ndarray | None, W: np.ndarray, xi0: np.ndarray,
     n_blocks = max(1, -(-(T - 1) // L))
     w_pad = np.zeros((W.shape[0], n_blocks * L + 1))
     w_pad[:, :T] = W
-    inputs = np.empty((W.shape[0], n_blocks, L + 1))  # row: w[k0 .. k0 + L]
+    # Row of a block: its inputs w[k0 .. k0 + L], then its start ξ[k0].
+    operand = np.empty((K, n_blocks, L + 1 + n))
+    inputs = operand[:, :, :L + 1]
     inputs[:, :, :L] = w_pad[:, :-1].reshape(-1, n_blocks, L)
     inputs[:, :, L] = w_pad[:, L::L]
-    if W.shape[0] == 1:  # one input for every system: one product per system
-        inputs = inputs[0]
-    forced = inputs @ _pick(ops["toeplitz"], index)  # (K, blocks, L·n)
-    F1 = _pick(ops["F1"], index)
     # Block starts ξ[k0]: z[k0 + L] less its feedthrough F1 w[k0 + L].
-    ends = forced[:, :-1, (L - 1) * n:] - w_pad[:, L:n_blocks * L:L][..., None] * F1[:, None]
-    starts = _vector_recursion(ops, index, ends, xi0)
+    ends = (inputs[:, :-1] @ _pick(ops["end_map"], index)
+            - w_pad[:, L:n_blocks * L:L][..., None] * _pick(ops["F1"], index)[:, None])
+    operand[:, :, L + 1:] = _vector_recursion(ops, index, ends, xi0)
     body = np.empty((K, n_blocks * L, n)) if out is None else out
-    view = body.reshape(K, n_blocks, L * n)  # a view: written in place
-    np.matmul(starts, _pick(ops["free_maps"], index), out=view)
-    view += forced
+    # Forced and free parts in one product, written in place (a view).
+    np.matmul(operand, _pick(ops["block_map"], index), out=body.reshape(K, n_blocks, L * n))
     return body
 
 

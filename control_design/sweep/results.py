@@ -15,7 +15,8 @@ from ..plotting.sweep import summary_plot
 from .plan import PreparedStudy
 from .spec import Study
 
-__all__ = ['read_results', 'reduction_percentiles', 'chunk_checksum', 'chunk_table']
+__all__ = ['read_results', 'reduction_percentiles', 'chunk_checksum', 'chunk_table',
+           'arrow_array', 'arrow_table']
 
 
 
@@ -23,6 +24,64 @@ __all__ = ['read_results', 'reduction_percentiles', 'chunk_checksum', 'chunk_tab
 
 #: The key of a chunk file's checksum in its Parquet schema metadata.
 CHECKSUM_KEY = b"hpamd_sha256"
+
+#: numpy's type of each fixed-width column type (by pyarrow type name).
+_FIXED_WIDTH = {"double": np.float64, "int64": np.int64}
+
+
+def arrow_array(values, type_name: str | None = None):
+    """``values`` as a pyarrow array: ``string``, ``bool``, ``int64`` or ``double``.
+
+    Built from its buffers: ``pa.array`` and ``pa.table`` import pandas when
+    it is installed (pyarrow's pandas shim: 0.85 s here, paid by a study's
+    client while its workers wait for their next chunks); ``from_buffers``
+    does not.  NaN stays NaN (no nulls), as ``pa.array`` of a float array.
+
+    Parameters
+    ----------
+    values : sequence or ndarray
+        One column's values.
+    type_name : {"string", "bool", "int64", "double"}, optional
+        Default: inferred as ``pa.array`` does for str, bool, int and float
+        values.
+
+    Returns
+    -------
+    pyarrow.Array
+    """
+    import pyarrow as pa  # deferred on purpose: the study extra's dependency
+
+    if type_name is None:
+        kind = np.asarray(values).dtype.kind
+        type_name = {"U": "string", "b": "bool", "i": "int64", "u": "int64"}.get(kind, "double")
+    n = len(values)
+    if type_name == "string":
+        data = [str(v).encode() for v in values]
+        offsets = np.zeros(n + 1, dtype=np.int32)
+        np.cumsum([len(d) for d in data], out=offsets[1:])
+        return pa.Array.from_buffers(pa.string(), n, [None, pa.py_buffer(offsets),
+                                                      pa.py_buffer(b"".join(data))])
+    if type_name == "bool":
+        bits = np.packbits(np.asarray(values, dtype=bool), bitorder="little")
+        return pa.Array.from_buffers(pa.bool_(), n, [None, pa.py_buffer(bits)])
+    array = np.ascontiguousarray(values, dtype=_FIXED_WIDTH[type_name])
+    return pa.Array.from_buffers(pa.type_for_alias(type_name), n, [None, pa.py_buffer(array)])
+
+
+def arrow_table(columns: dict):
+    """A pyarrow table of ``name -> pyarrow.Array`` (:func:`arrow_array`'s), in order.
+
+    Parameters
+    ----------
+    columns : dict of str to pyarrow.Array
+
+    Returns
+    -------
+    pyarrow.Table
+    """
+    import pyarrow as pa
+
+    return pa.Table.from_arrays(list(columns.values()), names=list(columns))
 
 
 def chunk_checksum(keys, columns: dict[str, np.ndarray]) -> str:
@@ -64,11 +123,8 @@ def chunk_table(keys, columns: dict[str, np.ndarray]):
     -------
     pyarrow.Table
     """
-    import pyarrow as pa  # deferred on purpose: the study extra's dependency
-
-    table = pa.table({"case_key": pa.array(list(keys), pa.string()),
-                      **{k: pa.array(np.asarray(v, dtype=float), pa.float64())
-                         for k, v in columns.items()}})
+    table = arrow_table({"case_key": arrow_array(list(keys), "string"),
+                         **{k: arrow_array(v, "double") for k, v in columns.items()}})
     return table.replace_schema_metadata({CHECKSUM_KEY: chunk_checksum(keys, columns)})
 
 
@@ -124,8 +180,6 @@ def results_table(study, plan: PreparedStudy, done: dict):
 
     ``done`` maps a case key to its metrics (the uncontrolled cases included).
     """
-    import pyarrow as pa
-
     points, records, case_rows = plan.points, plan.records, plan.case_rows
     base_keys, radius, stable, point_loop = (plan.base_keys, plan.radius, plan.stable,
                                              plan.point_loop)
@@ -133,7 +187,7 @@ def results_table(study, plan: PreparedStudy, done: dict):
     n = len(case_rows)
     ip = np.array([c[1] for c in case_rows], dtype=int)
     ir = np.array([c[2] for c in case_rows], dtype=int)
-    cols: dict[str, object] = {"case_key": pa.array([c[0] for c in case_rows], pa.string())}
+    cols: dict[str, object] = {"case_key": arrow_array([c[0] for c in case_rows], "string")}
     pt_cols = {
         "r_paper": [p.r_paper for p in points], "r_si": [p.r_si for p in points],
         "alpha": [p.alpha for p in points], "mass_kg": [p.mass for p in points],
@@ -144,39 +198,39 @@ def results_table(study, plan: PreparedStudy, done: dict):
         if axis in study.grid:
             pt_cols[axis] = [getattr(p, axis) for p in points]
     for key, values in pt_cols.items():
-        cols[key] = pa.array([values[i] for i in ip])
-    cols["feedback"] = pa.array([study.feedback] * n, pa.string())
-    cols["evaluation"] = pa.array([study.evaluation] * n, pa.string())
-    cols["dt_s"] = pa.array(np.full(n, study.dt))
-    cols["spectral_radius"] = pa.array(np.array([radius[point_loop[i]] for i in ip]))
-    cols["stable"] = pa.array([stable[point_loop[i]] for i in ip], pa.bool_())
-    cols["record_index"] = pa.array(ir)
-    cols["record_name"] = pa.array([records[i].motion.name for i in ir], pa.string())
-    cols["record_source"] = pa.array([records[i].source for i in ir], pa.string())
-    cols["record_id"] = pa.array([records[i].record_id for i in ir], pa.string())
+        cols[key] = arrow_array([values[i] for i in ip])
+    cols["feedback"] = arrow_array([study.feedback] * n, "string")
+    cols["evaluation"] = arrow_array([study.evaluation] * n, "string")
+    cols["dt_s"] = arrow_array(np.full(n, study.dt))
+    cols["spectral_radius"] = arrow_array(np.array([radius[point_loop[i]] for i in ip]))
+    cols["stable"] = arrow_array([stable[point_loop[i]] for i in ip], "bool")
+    cols["record_index"] = arrow_array(ir)
+    cols["record_name"] = arrow_array([records[i].motion.name for i in ir], "string")
+    cols["record_source"] = arrow_array([records[i].source for i in ir], "string")
+    cols["record_id"] = arrow_array([records[i].record_id for i in ir], "string")
     # Per record once, then per case by index (a record's PGA is a max over it).
-    cols["record_pga_m_s2"] = pa.array(np.array([r.motion.pga for r in records])[ir])
-    cols["record_time_scale"] = pa.array(np.array([r.motion.time_scale for r in records])[ir])
-    cols["record_duration_s"] = pa.array(np.array([r.motion.duration for r in records])[ir])
+    cols["record_pga_m_s2"] = arrow_array(np.array([r.motion.pga for r in records])[ir])
+    cols["record_time_scale"] = arrow_array(np.array([r.motion.time_scale for r in records])[ir])
+    cols["record_duration_s"] = arrow_array(np.array([r.motion.duration for r in records])[ir])
     if "intensity" in study.grid:  # the factor of the record's own peak
-        cols["intensity"] = pa.array(np.array([r.intensity for r in records])[ir])
+        cols["intensity"] = arrow_array(np.array([r.intensity for r in records])[ir])
     all_keys, structure_keys = study.metric_columns()
     nan_row = dict.fromkeys(all_keys, float("nan"))
     rows = [done.get(c[0], nan_row) for c in case_rows]
     base = [done[base_keys[(points[p].building, r)]] for p, r in zip(ip, ir, strict=True)]
     for key in study.metrics:
-        cols[key] = pa.array(np.array([r[key] for r in rows]))
+        cols[key] = arrow_array(np.array([r[key] for r in rows]))
     for key in study.metrics:
         if key in structure_keys:
-            cols[f"uncontrolled_{key}"] = pa.array(np.array([b[key] for b in base]))
+            cols[f"uncontrolled_{key}"] = arrow_array(np.array([b[key] for b in base]))
     for key in study.metrics:
         if key in structure_keys:
             c = np.array([r[key] for r in rows])
             u = np.array([b[key] for b in base])
             with np.errstate(divide="ignore", invalid="ignore"):
                 red = np.where(u != 0, 1.0 - c / u, np.nan)
-            cols[f"reduction_{key}"] = pa.array(red)
-    return pa.table(cols)
+            cols[f"reduction_{key}"] = arrow_array(red)
+    return arrow_table(cols)
 
 
 def reduction_percentiles(table, columns: int = 3) -> dict:

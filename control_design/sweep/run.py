@@ -219,8 +219,9 @@ class _ChunkWriter:
         result = {k: result.get(k, nan) for k in self.keys} | {"case_key": result["case_key"]}
         table = chunk_table(result["case_key"], {k: result[k] for k in self.keys})
         write_parquet(table, self.chunk_dir / f"{task.key}.parquet")
+        values = {k: np.asarray(result[k], dtype=float).tolist() for k in self.keys}
         for i, key in enumerate(result["case_key"]):
-            self.done[key] = {k: float(result[k][i]) for k in self.keys}
+            self.done[key] = {k: column[i] for k, column in values.items()}
         self.bar.update(len(task.keys))
         self.written += 1
         if self.on_chunk is not None:
@@ -389,6 +390,8 @@ class _FiniteCheck:
                                        for m in next(iter(done.values()))})
 
     def __call__(self, result: dict) -> None:
+        if not self._has_problem(result):
+            return
         diverged = result.get("diverged") or [""] * len(result["case_key"])
         for i, key in enumerate(result["case_key"]):
             ip, ir, name = self.case_of[key]
@@ -402,6 +405,24 @@ class _FiniteCheck:
                 raise StudyError([f"{metric} is not finite ({value}) for "
                                   f"{self._case(ip, ir)}: the response overflowed; check "
                                   f"the record's pga and units"])
+
+    def _has_problem(self, result: dict) -> bool:
+        """Whether a case diverged or a metric it has is not finite: one test per column.
+
+        The cases of one kind (building, controlled or not) share their
+        metrics; the loop of :meth:`__call__` then names the first problem.
+        """
+        if any(result.get("diverged") or ()):
+            return True
+        kinds: dict[tuple, list[int]] = {}
+        for i, key in enumerate(result["case_key"]):
+            ip, _, name = self.case_of[key]
+            kinds.setdefault((name, ip is None), []).append(i)
+        for (name, bare), rows in kinds.items():
+            for metric in self.columns[name][1 if bare else 0]:
+                if not np.isfinite(np.asarray(result[metric], dtype=float)[rows]).all():
+                    return True
+        return False
 
     def _case(self, ip, ir) -> str:
         """The case in words: its design point (or the uncontrolled frame) and record."""

@@ -41,11 +41,10 @@ import time
 
 import numpy as np
 
-from control_design import HPAMDModel, design_controller
-from control_design.response import response_metrics, simulate
-from control_design.sweep.run import run_study
-from control_design.sweep.schedulers import single_threaded_blas
-from control_design.sweep.spec import Study
+# The toolbox is imported inside the functions: a LocalCluster's workers are
+# spawned, and Python's "spawn" runs the main script's module-level imports
+# again in every worker (measured: 1.5 s more per cluster start with the
+# toolbox imported here).  The study's own worker code imports what it needs.
 
 #: El Centro's length at 0.01 s: 3,119 samples = 31.18 s.
 DURATION = 31.18
@@ -53,7 +52,9 @@ DURATION = 31.18
 SIZES = {10: (10, 1), 100: (10, 10), 1000: (20, 50), 10_000: (100, 100)}
 
 
-def study_of(n_points: int, n_records: int) -> Study:
+def study_of(n_points: int, n_records: int):
+    from control_design.sweep.spec import Study
+
     return Study.from_dict({
         "study": {"name": f"bench-{n_points * n_records}"},
         "grid": {"r_paper": {"geomspace": [1e-6, 1e-5], "num": n_points}, "alpha": 4},
@@ -64,8 +65,10 @@ def study_of(n_points: int, n_records: int) -> Study:
     })
 
 
-def time_study(study: Study, scheduler: str, workers: int | None) -> dict:
+def time_study(study, scheduler: str, workers: int | None) -> dict:
     """One run: wall and engine seconds, and the machine's 1-minute load before it."""
+    from control_design.sweep.run import run_study
+
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
@@ -85,8 +88,11 @@ def summarise(runs: list[dict]) -> dict:
             "load_1min": [round(r["load"], 2) for r in runs]}
 
 
-def time_one_at_a_time(study: Study, n_cases: int) -> float:
+def time_one_at_a_time(study, n_cases: int) -> float:
     """Seconds per case of the simulate API, looped (median over n_cases cases)."""
+    from control_design import HPAMDModel, design_controller
+    from control_design.response import response_metrics, simulate
+
     records = [r.motion for r in study.load_records()]
     points = study.design_points()
     times = []
@@ -102,6 +108,8 @@ def time_one_at_a_time(study: Study, n_cases: int) -> float:
 
 
 def main(argv: list[str]) -> dict:
+    from control_design.sweep.schedulers import single_threaded_blas
+
     quick = "--quick" in argv
     repeat = int(argv[argv.index("--repeat") + 1]) if "--repeat" in argv else 3
     sizes = {k: v for k, v in SIZES.items() if not quick or k <= 1000}

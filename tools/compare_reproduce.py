@@ -8,6 +8,9 @@ set to that tree, so each side runs its own ``control_design``.  Every CSV
 and Markdown file must be byte-identical; a differing line is printed with
 both versions.  Figures (PNG) and the HTML page are compared too and listed,
 but only CSV and Markdown decide the exit status (0: identical, 1: differ).
+With ``--rtol``, CSV numbers within that relative tolerance plus one unit of
+their last printed digit count as equal (the report prints 10 significant
+digits: round-off can flip the last one).
 With ``--renames``, the base's former signal names and metric keys (before
 the signal vocabulary of ``control_design.signals``) are renamed in its CSV
 and Markdown first: then only the names may have changed, not a number.
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import decimal
 import difflib
 import io
 import math
@@ -89,14 +93,29 @@ def run_reproduce(tree: Path, out: Path, extra=()) -> float:
     return time.perf_counter() - start
 
 
+def _last_digit(text: str) -> float:
+    """One unit of the last digit printed in ``text`` (``"0.0285"``: 1e-4)."""
+    exponent = decimal.Decimal(text).as_tuple().exponent
+    return 10.0 ** exponent if isinstance(exponent, int) else 0.0
+
+
 def _cell_close(a: str, b: str, rtol: float) -> bool:
+    """Equal text, or numbers within ``rtol`` relative plus one unit of the last printed digit.
+
+    The report prints 10 significant digits: two values that differ by
+    round-off (1e-16 relative) can round to neighbouring last digits, a
+    difference of 1e-10 relative in the text.
+    """
     if a == b:
         return True
     try:
         x, y = float(a), float(b)
     except ValueError:
         return False
-    return math.isclose(x, y, rel_tol=rtol, abs_tol=0.0) or (math.isnan(x) and math.isnan(y))
+    if math.isnan(x) and math.isnan(y):
+        return True
+    printed = max(_last_digit(a), _last_digit(b))
+    return abs(x - y) <= rtol * max(abs(x), abs(y)) + printed
 
 
 def csv_close(old: str, new: str, rtol: float) -> bool:
@@ -143,8 +162,9 @@ def main(argv=None) -> int:
     parser.add_argument("--renames", action="store_true",
                         help="rename the base's former signal names and metric keys first")
     parser.add_argument("--rtol", type=float, default=0.0,
-                        help="CSV numbers equal to this relative tolerance count as equal "
-                             "(default 0: byte-identical)")
+                        help="CSV numbers equal to this relative tolerance, plus one unit of "
+                             "their last printed digit, count as equal (default 0: "
+                             "byte-identical)")
     parser.add_argument("--keep", default=None, metavar="DIR",
                         help="keep both outputs in DIR/base and DIR/new")
     args = parser.parse_args(argv)
@@ -170,8 +190,10 @@ def main(argv=None) -> int:
         for item in text:
             print(item)
         return 1
-    print("CSV and Markdown: byte-identical" + (" after the renames" if args.renames else "")
-          + (f" (CSV numbers to {args.rtol:g} relative)" if args.rtol else ""))
+    within = (f" (CSV numbers to {args.rtol:g} relative and one unit of their last printed "
+              f"digit)" if args.rtol else "")
+    verdict = "equal" if args.rtol else "byte-identical"
+    print(f"CSV and Markdown: {verdict}" + (" after the renames" if args.renames else "") + within)
     return 0
 
 

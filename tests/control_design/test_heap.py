@@ -130,3 +130,12 @@ def test_a_public_call_reuses_the_freed_heap_with_the_same_outputs():
     assert kept["outputs"] == default["outputs"]  # exactly: the heap is not the arithmetic
     # Measured: 528 faults a call with glibc's defaults, 0.0 kept.
     assert kept["faults_per_call"] < default["faults_per_call"] / 10, (kept, default)
+
+
+def test_a_public_call_refuses_a_bad_setting_too(monkeypatch):
+    import control_design as cd
+
+    design = cd.design_controller(cd.HPAMDModel(alpha=4), r_paper=6e-7)
+    monkeypatch.setenv(HEAP_VARIABLE, "huge")
+    with pytest.raises(ValueError, match="HPAMD_HEAP='huge': must be 'kept' or 'default'"):
+        cd.simulate(design, "elcentro")

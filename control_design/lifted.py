@@ -290,17 +290,21 @@ def lifted_recursion_cases(ops: dict, index, W) -> np.ndarray:
 
 #: Largest state size for which :func:`recursion` lifts: the lifted engine's
 #: cost grows faster with the size than a step loop's (a matrix-vector
-#: product and a few µs of Python a step).  Measured single-threaded
-#: (benchmarks/bench_building_size.py) the two cross between 102 and 142
-#: states: a 50-storey building (102 states) still lifts, a 70-storey steps.
-LIFTED_MAX_STATES = 128
+#: product and a few µs of Python a step).  Measured single-threaded over El
+#: Centro (3,119 steps), a new system's lifting with its operators against
+#: the step loop: 24 against 36 ms at 202 states, 38 against 48 ms at 250,
+#: 72 against 75 ms at 302 (with the operators kept, 11, 16 and 28 ms).
+LIFTED_MAX_STATES = 256
 
 #: The same limit for a batch of cases with one input each
 #: (:func:`lifted_recursion_cases`, a study's cases): each case's forced part is
-#: then its own product, so lifting saves less, and the step loop shares its
-#: Python overhead over the batch.  Measured single-threaded with 16 cases of
-#: El Centro (3,119 steps), step / lifted time: 1.28 at 62 states, 0.58 at 82.
-LIFTED_MAX_STATES_CASES = 72
+#: then its own product (and its operators a copy), so lifting saves less, and
+#: the step loop shares its Python overhead over the batch.  Measured
+#: single-threaded with 16 cases of El Centro, lifted against stepped: 42
+#: against 65 ms at 82 states, 109 against 130 ms at 142, 219 against 273 ms at
+#: 202, 300 against 277 ms at 250; 160 keeps the copies of the operators of a
+#: batch below 50 MB.
+LIFTED_MAX_STATES_CASES = 160
 
 #: ``"auto"`` (by state size), ``"lifted"`` or ``"step"``.
 RECURSION_ENGINES = ("auto", "lifted", "step")

@@ -180,22 +180,33 @@ def test_multirate_step_loop_of_k_forces_by_hand(design):
     np.testing.assert_allclose(res.states, z, rtol=0, atol=1e-12 * np.abs(z).max())
 
 
-def test_engines_by_size_agree(record):
-    # A 70-storey shear building: above LIFTED_MAX_STATES, simulate steps;
-    # the lifted engine (forced) and the step loop give the same states.
-    from control_design.lifted import LIFTED_MAX_STATES, lifted_recursion, step_recursion
+@pytest.mark.parametrize("limit", [None, 100])
+def test_engines_by_size_agree(record, monkeypatch, limit):
+    # A 70-storey shear building (142 states): simulate lifts it by default
+    # and steps it under a size limit of 100; both give the step loop's states.
+    import control_design.lifted as lifted_module
+    import control_design.response as response_module
+    from control_design.lifted import lifted_recursion, step_recursion
     from control_design.loops import recursion_matrices
 
+    if limit is not None:
+        for module in (lifted_module, response_module):
+            monkeypatch.setattr(module, "LIFTED_MAX_STATES", limit)
     model = cd.HPAMDModel(structure=shear_structure([1.0e5] * 70, [2.0e8] * 70, 0.02),
                           mass=5.0e4)
     d = cd.design_controller(model, r=1e-9)
     A, F1, F0, _ = recursion_matrices(d, "zoh")
-    assert A.shape[0] > LIFTED_MAX_STATES
+    lifts = A.shape[0] <= lifted_module.LIFTED_MAX_STATES
+    assert A.shape[0] == 142 and lifts == (limit is None)
     w = record.accel[:800]
     lifted, stepped = lifted_recursion(A, F1, F0, w), step_recursion(A, F1, F0, w)
     assert np.abs(lifted - stepped).max() <= 1e-9 * np.abs(stepped).max()
     resp = cd.simulate(d, cd.GroundMotion("part", record.dt, w))
-    assert np.abs(resp.state_history - stepped).max() <= 1e-12 * np.abs(stepped).max()
+    # Which engine ran: the kept loop has lifted operators or none.
+    assert (response_module._loop_of(d, "zoh", None, d.dt)[5] is not None) == lifts
+    # Stepped: the step loop's own numbers; lifted: round-off of the engine.
+    tolerance = 1e-12 if limit is not None else 1e-9
+    assert np.abs(resp.state_history - stepped).max() <= tolerance * np.abs(stepped).max()
 
 
 def test_sensors_by_name_strokes_and_drifts_satisfy_eq18():

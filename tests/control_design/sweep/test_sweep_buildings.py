@@ -181,11 +181,18 @@ mass = {0.02 * 1.0e5 * n}
     return path
 
 
-def test_a_building_above_the_lifted_size_steps_and_equals_one_at_a_time(tmp_path):
-    # 70 storeys and one AMD: 142 states, above LIFTED_MAX_STATES (and the batch
-    # limit), so both the study and simulate() step; each case equals simulate().
-    from control_design.lifted import LIFTED_MAX_STATES
+def test_a_building_above_the_lifted_size_steps_and_equals_one_at_a_time(tmp_path,
+                                                                         monkeypatch):
+    # 70 storeys and one AMD: 142 states, above size limits of 100, so both the
+    # study and simulate() step; each case equals simulate().
+    import control_design.lifted as lifted_module
+    import control_design.response as response_module
+    import control_design.sweep.engine as engine
     from control_design.sweep.engine import lifts
+
+    for module in (lifted_module, response_module):
+        monkeypatch.setattr(module, "LIFTED_MAX_STATES", 100)
+    monkeypatch.setattr(engine, "LIFTED_MAX_STATES_CASES", 100)
 
     file = _tall_building(tmp_path / "tall.toml", 70)
     study = tmp_path / "s.toml"
@@ -204,7 +211,7 @@ kind = "elcentro"
 """, encoding="utf-8")
     res = run_study(load_study(study), tmp_path / "out", progress=False)
     (row,) = res.table.to_pylist()
-    assert 2 * (70 + 1) > LIFTED_MAX_STATES and not lifts({"A": np.zeros((1, 142, 142))})
+    assert not lifts({"A": np.zeros((1, 142, 142))})
     b = load_building(file)
     ref = _reference(b, 1, b.amds[0].mass, 3e-9)
     assert row["stable"]

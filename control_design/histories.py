@@ -262,8 +262,7 @@ class ResponseHistory(TimeHistory):
         out = np.empty((2 + 3 * k + n, z.shape[0]))
         out[0] = self.roof_displacement
         out[1] = self.roof_abs_accel
-        for j in range(k):
-            np.subtract(z[:, j], z[:, k + m.amd_floor_index(j)], out=out[2 + j])
+        self._amd_rows(0, out[2:2 + k])
         np.divide(out[2:2 + k], np.atleast_1d(self._alpha)[:, None], out=out[2 + k:2 + 2 * k])
         out[2 + 2 * k:2 + 3 * k] = self.forces.T
         x = z[:, k:k + n]  # roof first: x_n .. x_1
@@ -344,11 +343,16 @@ class ResponseHistory(TimeHistory):
         """:attr:`roof_abs_accel` under its signal name (m/s²)."""
         return self.roof_abs_accel
 
-    def _amd_difference(self, offset: int) -> np.ndarray:
+    def _amd_rows(self, offset: int, out: np.ndarray) -> np.ndarray:
+        # Each AMD's state at ``offset`` less its floor's, as the rows of ``out`` (k, T).
         m, z = self.model, self.state_history
         k = m.n_amds
-        return np.stack([z[:, offset + j] - z[:, offset + k + m.amd_floor_index(j)]
-                         for j in range(k)], axis=1)
+        for j in range(k):
+            np.subtract(z[:, offset + j], z[:, offset + k + m.amd_floor_index(j)], out=out[j])
+        return out
+
+    def _amd_difference(self, offset: int) -> np.ndarray:
+        return self._amd_rows(offset, np.empty((self.model.n_amds, self.state_history.shape[0]))).T
 
     @property
     def amd_stroke(self) -> np.ndarray:

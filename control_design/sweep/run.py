@@ -215,12 +215,12 @@ class _ChunkWriter:
     def __call__(self, task: ChunkTask, result: dict) -> None:
         if self.check is not None:
             self.check(result)
-        nan = np.full(len(result["case_key"]), np.nan)
-        result = {k: result.get(k, nan) for k in self.keys} | {"case_key": result["case_key"]}
-        table = chunk_table(result["case_key"], {k: result[k] for k in self.keys})
-        write_parquet(table, self.chunk_dir / f"{task.key}.parquet")
-        values = {k: np.asarray(result[k], dtype=float).tolist() for k in self.keys}
-        for i, key in enumerate(result["case_key"]):
+        keys = result["case_key"]
+        nan = np.full(len(keys), np.nan)
+        columns = {k: np.asarray(result.get(k, nan), dtype=float) for k in self.keys}
+        write_parquet(chunk_table(keys, columns), self.chunk_dir / f"{task.key}.parquet")
+        values = {k: column.tolist() for k, column in columns.items()}
+        for i, key in enumerate(keys):
             self.done[key] = {k: column[i] for k, column in values.items()}
         self.bar.update(len(task.keys))
         self.written += 1

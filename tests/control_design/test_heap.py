@@ -46,11 +46,12 @@ _STUDY = textwrap.dedent("""
 """)
 
 
-def _run(heap: str) -> dict:
+def _run(heap: str, code: str = _STUDY) -> dict:
+    """``code``'s last line of JSON, run in a fresh process with ``HPAMD_HEAP=heap``."""
     env = dict(os.environ, **{HEAP_VARIABLE: heap})
     for key in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_"):
         env.pop(key, None)
-    out = subprocess.run([sys.executable, "-c", _STUDY], env=env, capture_output=True,
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, check=True, timeout=300)
     return json.loads(out.stdout.splitlines()[-1])
 
@@ -118,15 +119,7 @@ _RESPONSES = textwrap.dedent("""
 
 @pytest.mark.skipif(not _is_glibc(), reason="glibc's mallopt thresholds only")
 def test_a_public_call_reuses_the_freed_heap_with_the_same_outputs():
-    def run(heap):
-        env = dict(os.environ, **{HEAP_VARIABLE: heap})
-        for key in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_"):
-            env.pop(key, None)
-        out = subprocess.run([sys.executable, "-c", _RESPONSES], env=env, capture_output=True,
-                             text=True, check=True, timeout=300)
-        return json.loads(out.stdout.splitlines()[-1])
-
-    kept, default = run("kept"), run("default")
+    kept, default = _run("kept", _RESPONSES), _run("default", _RESPONSES)
     assert kept["outputs"] == default["outputs"]  # exactly: the heap is not the arithmetic
     # Measured: 528 faults a call with glibc's defaults, 0.0 kept.
     assert kept["faults_per_call"] < default["faults_per_call"] / 10, (kept, default)

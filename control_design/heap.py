@@ -11,9 +11,9 @@ the heap kept (``benchmarks/bench_study.py --cases 10000``: 5.3 s).
 
 The same holds for one response: for a 20-storey building over El Centro
 each call of :func:`~control_design.response.simulate` allocates some 3 MiB
-in blocks of about 1 MiB; a script that drops each response before the next
-gave them back to the system with glibc's defaults and faulted them in again
-(528 page faults a call, 2.6 ms against 1.2 ms with the heap kept).
+in blocks of about 1 MiB; with glibc's defaults a script that drops each
+response before the next gives them back to the system and faults them in
+again (528 page faults a call, 2.6 ms against 1.2 ms with the heap kept).
 
 :func:`keep_heap` sets the two thresholds to 32 MiB and 64 MiB (once per
 process; the response engine calls it); :func:`kept_heap` does so for a

@@ -178,7 +178,7 @@ DEFERRED_THIRD_PARTY = {
     "matplotlib",  # the figures: only the report and the plots draw
     "PIL",  # the figures' PNG metadata, with matplotlib
     "pandas",  # optional: Response.to_pandas only
-    "pyarrow",  # optional `study` extra: the Parquet and CSV results
+    "pyarrow",  # the Parquet and CSV results of studies, kept out of the toolbox's import
     "yaml",  # optional: YAML study files only
     "dask",  # optional `study` extra: the Dask scheduler
     "distributed",  # optional `study` extra: the Dask scheduler

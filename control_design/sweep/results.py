@@ -49,7 +49,7 @@ def arrow_array(values, type_name: str | None = None):
     -------
     pyarrow.Array
     """
-    import pyarrow as pa  # deferred on purpose: the study extra's dependency
+    import pyarrow as pa  # deferred on purpose: only studies write tables
 
     if type_name is None:
         kind = np.asarray(values).dtype.kind
